@@ -1,0 +1,1 @@
+"""Interaction controller with friction and gravity compensation for the Brake Actuated Manipulator."""

@@ -1,0 +1,1 @@
+"""Hardware driver (CAN) and simulated BAM for the Brake Actuated Manipulator."""

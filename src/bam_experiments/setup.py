@@ -1,0 +1,27 @@
+"""ament_python package bam_experiments: builds with colcon on the lab PC and installs with pip."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = "bam_experiments"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=['numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags'],
+    zip_safe=True,
+    maintainer="bam maintainers",
+    maintainer_email="bam@example.org",
+    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    license="Apache-2.0",
+    python_requires=">=3.11",
+    entry_points={
+        "console_scripts": [
+            'bam = bam_experiments.cli:main'
+        ],
+    },
+)

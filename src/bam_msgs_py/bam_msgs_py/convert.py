@@ -1,0 +1,194 @@
+"""Converters between the standard messages of the bam topics and plain numpy arrays.
+
+Every ``*_from_msg`` validates: wrong names, wrong length, wrong frame or non-finite values raise
+:class:`~bam_msgs_py.names.ContractError` with a message saying what was wrong. Every ``fill_*``
+writes into an existing message so the 1 kHz paths can reuse one message object.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from bam_msgs_py.names import (
+    ACTUATOR_NAMES,
+    BASE_FRAME,
+    FT_FRAME,
+    JOINT_NAMES,
+    ContractError,
+)
+
+_NS = 1_000_000_000
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time → integer nanoseconds."""
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int, out: Time | None = None) -> Time:
+    """Integer nanoseconds → builtin_interfaces/Time (written into ``out`` if given)."""
+    if ns < 0:
+        raise ContractError(f"negative stamp {ns} ns")
+    t = out if out is not None else Time()
+    t.sec, t.nanosec = divmod(int(ns), _NS)
+    return t
+
+
+def _finite(values: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ContractError(f"{what} has non-finite values: {arr.tolist()}")
+    return arr
+
+
+def _check_names(names: Sequence[str], expected: Sequence[str], what: str) -> None:
+    if tuple(names) != tuple(expected):
+        raise ContractError(f"{what}: names {list(names)} != expected {list(expected)}")
+
+
+@dataclass(frozen=True, slots=True)
+class JointSample:
+    """One joint-state sample: stamp (ns), position q (rad, rad, m), velocity q̇ (rad/s, rad/s, m/s)."""
+
+    stamp_ns: int
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class WrenchSample:
+    """One wrench sample: stamp (ns), frame id, force (N), torque (N·m)."""
+
+    stamp_ns: int
+    frame_id: str
+    force: np.ndarray
+    torque: np.ndarray
+
+
+def joint_state_from_msg(msg: JointState) -> JointSample:
+    """Validate a ``/bam/joint_states`` message and return its arrays."""
+    _check_names(msg.name, JOINT_NAMES, "joint state")
+    n = len(JOINT_NAMES)
+    if len(msg.position) != n or len(msg.velocity) != n:
+        raise ContractError(
+            f"joint state: need {n} positions and velocities, got "
+            f"{len(msg.position)} and {len(msg.velocity)}"
+        )
+    return JointSample(
+        stamp_to_ns(msg.header.stamp),
+        _finite(msg.position, "joint position"),
+        _finite(msg.velocity, "joint velocity"),
+    )
+
+
+def fill_joint_state(
+    msg: JointState, stamp_ns: int, position: Sequence[float], velocity: Sequence[float]
+) -> JointState:
+    """Write a ``/bam/joint_states`` message (names, frame-less header, position, velocity)."""
+    _finite(position, "joint position")
+    _finite(velocity, "joint velocity")
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = BASE_FRAME
+    if tuple(msg.name) != JOINT_NAMES:
+        msg.name = list(JOINT_NAMES)
+    msg.position = [float(x) for x in position]
+    msg.velocity = [float(x) for x in velocity]
+    msg.effort = []
+    return msg
+
+
+def command_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
+    """Validate a ``/bam/command`` message; return (stamp ns, efforts in ACTUATOR_NAMES order).
+
+    Brake efforts must be ≥ 0 (a brake has no sign); the motor effort is signed.
+    """
+    _check_names(msg.name, ACTUATOR_NAMES, "command")
+    if len(msg.effort) != len(ACTUATOR_NAMES):
+        raise ContractError(
+            f"command: need {len(ACTUATOR_NAMES)} efforts, got {len(msg.effort)}"
+        )
+    effort = _finite(msg.effort, "command effort")
+    if np.any(effort[:3] < 0.0):
+        raise ContractError(f"command: brake torques must be >= 0 N·m, got {effort[:3].tolist()}")
+    return stamp_to_ns(msg.header.stamp), effort
+
+
+def fill_command(msg: JointState, stamp_ns: int, effort: Sequence[float]) -> JointState:
+    """Write a ``/bam/command`` message from efforts in ACTUATOR_NAMES order (N·m)."""
+    arr = _finite(effort, "command effort")
+    if arr.shape != (len(ACTUATOR_NAMES),):
+        raise ContractError(f"command: need {len(ACTUATOR_NAMES)} efforts, got {arr.shape}")
+    if np.any(arr[:3] < 0.0):
+        raise ContractError(f"command: brake torques must be >= 0 N·m, got {arr[:3].tolist()}")
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    if tuple(msg.name) != ACTUATOR_NAMES:
+        msg.name = list(ACTUATOR_NAMES)
+    msg.position = []
+    msg.velocity = []
+    msg.effort = [float(x) for x in arr]
+    return msg
+
+
+def actuator_state_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
+    """Validate a ``/bam/actuator_state`` message; return (stamp ns, currents in A)."""
+    _check_names(msg.name, ACTUATOR_NAMES, "actuator state")
+    if len(msg.effort) != len(ACTUATOR_NAMES):
+        raise ContractError(f"actuator state: need {len(ACTUATOR_NAMES)} currents")
+    return stamp_to_ns(msg.header.stamp), _finite(msg.effort, "actuator current")
+
+
+def fill_actuator_state(msg: JointState, stamp_ns: int, current_a: Sequence[float]) -> JointState:
+    """Write a ``/bam/actuator_state`` message: measured coil currents (A) in ``effort``."""
+    arr = _finite(current_a, "actuator current")
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    if tuple(msg.name) != ACTUATOR_NAMES:
+        msg.name = list(ACTUATOR_NAMES)
+    msg.position = []
+    msg.velocity = []
+    msg.effort = [float(x) for x in arr]
+    return msg
+
+
+def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
+    """Validate a WrenchStamped against its expected frame id and return its arrays."""
+    if msg.header.frame_id != expected_frame:
+        raise ContractError(
+            f"wrench: frame_id {msg.header.frame_id!r} != expected {expected_frame!r}"
+        )
+    f, t = msg.wrench.force, msg.wrench.torque
+    force = np.array([f.x, f.y, f.z], dtype=float)
+    torque = np.array([t.x, t.y, t.z], dtype=float)
+    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(torque))):
+        raise ContractError(
+            f"wrench: non-finite values force={force.tolist()} torque={torque.tolist()}"
+        )
+    return WrenchSample(stamp_to_ns(msg.header.stamp), msg.header.frame_id, force, torque)
+
+
+def fill_wrench(
+    msg: WrenchStamped,
+    stamp_ns: int,
+    frame_id: str,
+    force: Sequence[float],
+    torque: Sequence[float] = (0.0, 0.0, 0.0),
+) -> WrenchStamped:
+    """Write a WrenchStamped (force in N, torque in N·m) in the given frame."""
+    if frame_id not in (BASE_FRAME, FT_FRAME):
+        raise ContractError(f"wrench: unknown frame_id {frame_id!r}")
+    fx, fy, fz = (float(x) for x in force)
+    tx, ty, tz = (float(x) for x in torque)
+    if not all(math.isfinite(v) for v in (fx, fy, fz, tx, ty, tz)):
+        raise ContractError("wrench: non-finite values")
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    w = msg.wrench
+    w.force.x, w.force.y, w.force.z = fx, fy, fz
+    w.torque.x, w.torque.y, w.torque.z = tx, ty, tz
+    return msg

@@ -1,0 +1,79 @@
+"""Names, frames and topics shared by every bam node (no ROS import).
+
+Joint order is (yaw θ, pitch φ, linear r) everywhere: arrays, messages, parameters.
+Actuator order is (brake on yaw, brake on pitch, brake on linear, motor on linear).
+
+Actuator command units (``/bam/command``, ``effort`` field), all at the actuator shaft:
+- brakes: torque magnitude in N·m, ≥ 0. A brake can only resist motion, so it has no sign.
+- motor: signed torque in N·m; positive drives r outward (extends the arm).
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+
+class ContractError(ValueError):
+    """A message or value that breaks the bam contract (names, length, frame, finiteness, range)."""
+
+
+JOINT_NAMES: Final[tuple[str, str, str]] = ("yaw", "pitch", "linear")
+N_JOINTS: Final[int] = 3
+YAW, PITCH, LINEAR = 0, 1, 2
+
+ACTUATOR_NAMES: Final[tuple[str, str, str, str]] = (
+    "brake_yaw",
+    "brake_pitch",
+    "brake_linear",
+    "motor_linear",
+)
+N_ACTUATORS: Final[int] = 4
+BRAKE_YAW, BRAKE_PITCH, BRAKE_LINEAR, MOTOR_LINEAR = 0, 1, 2, 3
+
+BASE_FRAME: Final[str] = "bam_base"
+"""Fixed frame at the shoulder: x forward, y left, z up; yaw about z, pitch is elevation."""
+FT_FRAME: Final[str] = "bam_ft_sensor"
+"""ATI Mini45 frame at the grip: x along the arm (radial), y azimuthal, z elevation direction."""
+
+
+class Topics:
+    """Topic names. Nothing outside bam_msgs_py spells a topic name."""
+
+    JOINT_STATES: Final[str] = "/bam/joint_states"
+    """sensor_msgs/JointState: yaw, pitch, linear position (rad, rad, m) and velocity."""
+    WRENCH: Final[str] = "/bam/wrench"
+    """geometry_msgs/WrenchStamped in FT_FRAME: the force (N) and torque (N·m) the user applies."""
+    VE_WRENCH: Final[str] = "/bam/ve/wrench"
+    """geometry_msgs/WrenchStamped in BASE_FRAME: f_ve, the force (N) the VE wants on the user."""
+    COMMAND: Final[str] = "/bam/command"
+    """sensor_msgs/JointState named by ACTUATOR_NAMES: effort per actuator (N·m)."""
+    ACTUATOR_STATE: Final[str] = "/bam/actuator_state"
+    """sensor_msgs/JointState named by ACTUATOR_NAMES: measured coil current (A) in ``effort``."""
+    TARGET: Final[str] = "/bam/target"
+    """geometry_msgs/PointStamped in BASE_FRAME: the trajectory-task target (m)."""
+    MARKERS: Final[str] = "/bam/markers"
+    """visualization_msgs/MarkerArray: target and grip position for RViz."""
+    DIAGNOSTICS: Final[str] = "/diagnostics"
+    CLOCK: Final[str] = "/clock"
+
+
+class Services:
+    """Service names, relative to the node that offers them (``~/``)."""
+
+    TARE: Final[str] = "~/tare"
+    ENABLE: Final[str] = "~/enable"
+    RESET: Final[str] = "~/reset"
+
+
+class NodeNames:
+    """Default node names."""
+
+    DRIVER: Final[str] = "bam_driver"
+    CONTROLLER: Final[str] = "bam_controller"
+    TASK: Final[str] = "bam_task"
+    RECORDER: Final[str] = "bam_recorder"
+
+    @staticmethod
+    def virtual_env(kind: str) -> str:
+        """Node name of a virtual-environment renderer of the given kind."""
+        return f"bam_ve_{kind}"

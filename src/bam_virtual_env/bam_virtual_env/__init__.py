@@ -1,0 +1,1 @@
+"""Virtual-environment renderers (viscous, Coulomb, wall, free) for the Brake Actuated Manipulator."""
