@@ -1,5 +1,7 @@
 """ament_python package bam_msgs_py: builds with colcon on the lab PC and installs with pip."""
 
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "bam_msgs_py"
@@ -11,6 +13,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        # config/ is a link to the repository's config folder: every default the stack uses.
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
     ],
     install_requires=['numpy'],
     zip_safe=True,
