@@ -1,0 +1,51 @@
+"""Viscous field, paper eq. (13), rendered as Cartesian viscosity (§4.1: 44 N·s/m).
+
+The paper prints f_ve = −B_ve q̇ but states the damping in Cartesian units and evaluates it "when
+transformed into Cartesian space and projected onto a single axis", so the velocity used is the
+Cartesian one, ṗ = J(q) q̇ (m/s):
+
+    f_ve = −E diag(b) Eᵀ ṗ        (N, ``bam_base``)
+
+with b = ``damping_ns_per_m`` and E the orthonormal frame in which B_ve is diagonal:
+E = [e_θ | e_φ | e_r] (frame ``"joint"``, from A(q) = [e_r | e_θ | e_φ]) or E = I (``"base"``).
+"Viscous on the pitch axis" is b = (0, 44, 0) in the joint frame: damping only along e_φ, so
+f_ve = −44 (e_φ·ṗ) e_φ = −44 r φ̇ e_φ. E diag(b) Eᵀ is positive semi-definite for b ≥ 0, so
+f_ve · ṗ = −Σ b_i (e_i·ṗ)² ≤ 0. The joint frame has no singularity (A(q) is defined everywhere).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from bam_control.kinematics import attitude, jacobian
+from numpy.typing import ArrayLike
+
+from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
+from bam_virtual_env.params import ViscousParams
+
+# Columns of A(q) = [e_r | e_θ | e_φ] reordered to joint order [e_θ | e_φ | e_r].
+_JOINT_ORDER = (1, 2, 0)
+
+
+class ViscousField(VirtualEnvironment):
+    """f_ve = −B_ve ṗ (eq. 13) with B_ve diagonal in N·s/m along the joint or base directions."""
+
+    kind = "viscous"
+
+    def __init__(self, params: ViscousParams | None = None) -> None:
+        self.params = params if params is not None else ViscousParams()
+        self._b = np.asarray(self.params.damping_ns_per_m, dtype=float)
+
+    def damping_matrix(self, q: ArrayLike) -> FloatArray:
+        """B_ve (N·s/m, 3×3, ``bam_base``) at configuration q: E diag(b) Eᵀ."""
+        qv = as_vec3("q", q)
+        if self.params.frame == "base":
+            return np.diag(self._b)
+        e = np.asarray(attitude(qv), dtype=float)[:, _JOINT_ORDER]
+        return (e * self._b) @ e.T
+
+    def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+        """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13)."""
+        check_time(t)
+        qv = as_vec3("q", q)
+        pd = np.asarray(jacobian(qv), dtype=float) @ as_vec3("qd", qd)
+        return -(self.damping_matrix(qv) @ pd)
