@@ -1,0 +1,53 @@
+"""The test fixtures themselves: child environment, log capture, stop escalation, wait_for."""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+import pytest
+from ros_helpers import session_domain_id, wait_for
+
+IGNORE = (
+    "import signal, sys, time\n"
+    "for s in sys.argv[1:]: signal.signal(getattr(signal, s), signal.SIG_IGN)\n"
+    "print('up', flush=True)\n"
+    "time.sleep(600)\n"
+)
+
+
+def test_child_environment_and_log(launch, ros_domain_id):
+    code = ("import os; print(os.environ['ROS_DOMAIN_ID'], "
+            "os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], 'ROS_STATIC_PEERS' in os.environ)")
+    proc = launch([sys.executable, "-c", code], name="env", env={"ROS_STATIC_PEERS": "x"})
+    assert proc.wait() == 0
+    # Explicit env entries win over the defaults (a test may want static peers on purpose).
+    assert proc.output().split() == [str(ros_domain_id), "LOCALHOST", "True"]
+    assert ros_domain_id == session_domain_id() and 1 <= ros_domain_id <= 100
+
+
+@pytest.mark.parametrize(
+    ("ignored", "expected"),
+    [
+        ((), -signal.SIGINT),
+        (("SIGINT",), -signal.SIGTERM),
+        (("SIGINT", "SIGTERM"), -signal.SIGKILL),
+    ],
+)
+def test_stop_escalates(launch, ignored, expected):
+    proc = launch([sys.executable, "-c", IGNORE, *ignored])
+    proc.wait_for_output("up")
+    assert proc.stop(sigint_s=0.5, sigterm_s=0.5) == expected
+    assert not proc.alive
+
+
+def test_wait_for():
+    assert wait_for(lambda: 42, timeout=1) == 42
+    with pytest.raises(AssertionError, match=r"timed out after 0\.2 s waiting for nothing"):
+        wait_for(lambda: False, timeout=0.2, what="nothing")
+
+
+def test_wait_for_output_fails_fast_when_the_process_died(launch):
+    proc = launch([sys.executable, "-c", "print('bye')"])
+    with pytest.raises(AssertionError, match="exited with 0"):
+        proc.wait_for_output("never printed")
