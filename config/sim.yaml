@@ -1,0 +1,60 @@
+# Simulated BAM (bam_driver.sim) and batch experiments: plain YAML, read with
+# bam_driver.sim.params.load_sim_params(). Unknown keys inside these sections are an error.
+# The dataclass defaults in src/bam_driver/bam_driver/sim/params.py equal this file (tested).
+# Joint order (yaw, pitch, linear); actuator torques at the shafts (docs/ARCHITECTURE.md).
+# "paper" = "Interaction Control for a Brake Actuated Manipulator"; [3] = its BAM dynamics reference.
+
+plant:
+  linear_mass_kg: 3.56                # kg; effective mass of linear joint + end effector (paper 2.2, from [3])
+  moving_mass_kg: 3.56                # kg; point mass at the grip for the revolute parallel-axis term (assumed = linear mass; confirm)
+  yaw_inertia0_kgm2: 0.6              # kg·m²; yaw inertia at r = 0 (assumed; confirm from [3])
+  pitch_inertia0_kgm2: 0.5            # kg·m²; pitch inertia at r = 0 incl. balancer (assumed; confirm from [3])
+  coulomb_friction: [0.8, 0.8, 15.81] # N·m, N·m, N; linear = Table I F_c; revolute "<2 N·m" (paper 2.1; 0.8 assumed)
+  viscous_friction: [0.05, 0.05, 7.59] # N·m·s/rad, N·m·s/rad, N·s/m; linear = Table I B; revolute assumed
+  linear_friction_noise_var_N2: 5.47  # N²; stationary variance of friction-magnitude noise w (Table I residual variance)
+  linear_friction_noise_cutoff_hz: 5.0 # Hz; first-order low-pass band-limiting w (assumed; confirm)
+  gravity_mps2: 9.81                  # m/s²; acts along r as -m g sin(pitch); pitch balanced by springs (paper 2.3)
+  q_min: [-1.5708, -0.7, 0.25]        # rad, rad, m; lower end stops (assumed; confirm on the device)
+  q_max: [1.5708, 0.7, 1.25]          # rad, rad, m; upper end stops; r_max 1.25 m (paper Fig. 6), angles assumed
+  q0: [0.0, 0.0, 0.76]                # rad, rad, m; initial configuration (r = 0.76 m as in paper Fig. 4)
+  stop_stiffness: [20000.0, 20000.0, 50000.0] # N·m/rad, N·m/rad, N/m; end-stop springs (assumed)
+  stop_damping: [400.0, 400.0, 500.0] # N·m·s/rad, N·m·s/rad, N·s/m; end-stop dampers (assumed)
+  max_substep_s: 0.0005               # s; longest physics substep: 2 substeps per 1 ms control step (design choice)
+  brake:
+    max_torque_Nm: 1.7                # N·m at brake shaft; B15 = 15 lb·in; 200 N at 1 m / 120 (paper 2.1)
+    time_constant_s: 0.02             # s; first-order lag, allowed 0.015-0.025 (paper 3: 15-25 ms)
+    hysteresis_Nm: 0.034              # N·m; play-operator width rising vs falling, 2 % of max (assumed; confirm)
+    residual_drag_Nm: 0.005           # N·m; drag at zero current (assumed; confirm)
+    torque_per_amp_NmpA: 4.0          # N·m/A; coil torque per amp, reporting only (assumed; confirm rated current)
+    kb: [0.008333333333333333, 0.008333333333333333, 0.0085] # brake N·m per joint N·m (1/120) / per N (m) (ARCHITECTURE.md; confirm)
+  motor:
+    km_m: 0.002125                    # m; motor N·m per N along r (ARCHITECTURE.md; confirm)
+    torque_limit_Nm: 0.13             # N·m at motor shaft (assumed 3257 limit; confirm)
+    torque_constant_NmpA: 0.0401      # N·m/A; Faulhaber 3257 024CR-like kt (assumed; confirm)
+    electrical_time_constant_s: 0.0003 # s; current-loop lag (assumed; confirm)
+  sensors:
+    encoder_counts_per_rev: 65536     # counts/rev joint side: 9.59e-5 rad (assumed; confirm)
+    encoder_linear_resolution_m: 5.0e-06 # m per count on r (assumed; confirm)
+    ft_force_range_N: [290.0, 290.0, 580.0] # ± N; ATI Mini45 SI-290-10 (hardware.md)
+    ft_torque_range_Nm: [10.0, 10.0, 10.0]  # ± N·m; ATI Mini45 SI-290-10 (hardware.md)
+    ft_force_resolution_N: 0.0625     # N; 1/16 N quantization (assumed; confirm from certificate)
+    ft_torque_resolution_Nm: 0.002    # N·m; quantization (assumed; confirm from certificate)
+    ft_force_noise_std_N: 0.1         # N; white noise std per force component (assumed)
+    ft_torque_noise_std_Nm: 0.002     # N·m; white noise std per torque component (assumed)
+
+operator:
+  stiffness_Npm: 400.0                # N/m; hand/arm stiffness about the equilibrium point (assumed; human arm range)
+  damping_Nspm: 40.0                  # N·s/m; hand/arm damping (assumed)
+  reaction_delay_s: 0.12              # s; visual reaction delay of the equilibrium point (assumed, 80-150 ms)
+  max_force_N: 60.0                   # N; bound on the hand force norm (assumed)
+  tremor_std_N: 0.3                   # N; band-limited tremor std per axis (assumed)
+  tremor_cutoff_hz: 10.0              # Hz; tremor low-pass cut-off (assumed, physiological tremor band)
+  tremor_sample_s: 0.001              # s; tremor generation grid (design choice)
+
+trajectory:
+  axis: pitch                         # yaw | pitch | linear; the oscillating dot's axis (paper 4.1)
+  centre: [0.0, 0.0, 0.76]            # rad, rad, m; centre configuration, r = 0.76 m (paper Fig. 4)
+  amplitude: 0.3                      # rad (yaw/pitch) or m (linear) (assumed)
+  frequency_hz: 0.3                   # Hz; oscillation / sweep start frequency (assumed)
+  sweep_to_hz: 0.3                    # Hz; sweep end frequency, = frequency_hz for a pure sinusoid (assumed)
+  sweep_period_s: 20.0                # s; raised-cosine sweep period f0 -> f1 -> f0 (assumed)

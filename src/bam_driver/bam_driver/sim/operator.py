@@ -1,0 +1,139 @@
+"""The simulated human operator and the target trajectory it tracks (paper section 4.1).
+
+The paper's trials: a sinusoidal target is shown as an oscillating dot, the user moves the grip to
+match it (pitch arc at r = 0.76 m in Fig. 4, or the linear axis); the friction identification
+(section 2.2) moves the linear joint "back and forth ... at varying speeds".
+
+Operator model (assumed; confirm against recorded trials). The hand is a Cartesian spring-damper
+about an equilibrium point, the equilibrium-point view of arm control, with bounded force::
+
+    f = sat_F( K (x_t(t − d) − p) + D (v_t(t − d) − ṗ) + tremor(t) )
+
+``x_t, v_t``: target position/velocity; ``d``: visual reaction delay (the equilibrium point follows
+what the operator saw d seconds ago; the arm's own stiffness and damping act without delay, which
+keeps the delayed loop stable); ``sat_F``: the force vector is scaled down to norm ≤ max_force_N.
+The axes off the target's axis are held by the same stiffness. The tremor is band-limited noise
+(first-order low-pass of white noise, per axis), generated on a fixed time grid from the seed so it
+is a function of t alone (any call pattern gives the same force for the same arguments).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.signal import lfilter
+
+from bam_driver.sim.params import OperatorParams, TrajectoryParams
+
+__all__ = ["Operator", "TargetTrajectory"]
+
+_AXIS_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
+_CHUNK = 4096
+
+
+class TargetTrajectory:
+    """Sinusoidal target along one joint axis about a centre configuration.
+
+    Phase ψ(t) = 2π ∫ f, with a raised-cosine frequency sweep
+    ``f(t) = f̄ − (Δf/2) cos(2π t / T_s)`` between ``frequency_hz`` (t = 0) and ``sweep_to_hz``
+    (t = T_s/2); a pure sinusoid when both are equal. Defined for all t (also t < 0).
+    """
+
+    def __init__(self, params: TrajectoryParams) -> None:
+        self.params = params
+        self._axis = _AXIS_INDEX[params.axis]
+        self._fbar = 0.5 * (params.frequency_hz + params.sweep_to_hz)
+        self._half_df = 0.5 * (params.sweep_to_hz - params.frequency_hz)
+        self._ws = 2.0 * math.pi / params.sweep_period_s
+
+    def frequency_hz(self, t: float) -> float:
+        """Instantaneous frequency f(t) (Hz)."""
+        return self._fbar - self._half_df * math.cos(self._ws * t)
+
+    def phase_rad(self, t: float) -> float:
+        """Phase ψ(t) (rad)."""
+        return 2.0 * math.pi * (self._fbar * t - self._half_df / self._ws * math.sin(self._ws * t))
+
+    def _joint(self, t: float) -> tuple[list[float], list[float]]:
+        psi = self.phase_rad(t)
+        a = self.params.amplitude
+        q = list(self.params.centre)
+        qd = [0.0, 0.0, 0.0]
+        q[self._axis] += a * math.sin(psi)
+        qd[self._axis] = a * math.cos(psi) * 2.0 * math.pi * self.frequency_hz(t)
+        return q, qd
+
+    def joint_position(self, t: float) -> NDArray[np.float64]:
+        """Target configuration (rad, rad, m) at t (s)."""
+        return np.array(self._joint(t)[0])
+
+    def joint_velocity(self, t: float) -> NDArray[np.float64]:
+        """Target joint velocity (rad/s, rad/s, m/s) at t (s)."""
+        return np.array(self._joint(t)[1])
+
+    def _cartesian(self, t: float) -> tuple[tuple[float, float, float],
+                                            tuple[float, float, float]]:
+        (th, ph, r), (vth, vph, vr) = self._joint(t)
+        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        a, b = r * cp * vth, r * vph
+        pos = (r * cp * ct, r * cp * st, r * sp)
+        vel = (-st * a - sp * ct * b + cp * ct * vr, ct * a - sp * st * b + cp * st * vr,
+               cp * b + sp * vr)
+        return pos, vel
+
+    def position(self, t: float) -> NDArray[np.float64]:
+        """Target grip position in ``bam_base`` (m) at t (s)."""
+        return np.array(self._cartesian(t)[0])
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """Target grip velocity in ``bam_base`` (m/s) at t (s)."""
+        return np.array(self._cartesian(t)[1])
+
+
+class Operator:
+    """Human hand pushing at the grip: ``force(t, p_grip, v_grip) -> f_hand_base`` (N)."""
+
+    def __init__(self, params: OperatorParams, trajectory: TargetTrajectory, seed: int) -> None:
+        self.params = params
+        self.trajectory = trajectory
+        self._rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])
+        a = math.exp(-2.0 * math.pi * params.tremor_cutoff_hz * params.tremor_sample_s)
+        self._a = a
+        self._b = params.tremor_std_N * math.sqrt(1.0 - a * a)
+        self._tremor: list[list[float]] = (
+            params.tremor_std_N * self._rng.standard_normal((1, 3))).tolist()
+
+    def _tremor_at(self, t: float) -> list[float]:
+        k = max(0, math.floor(t / self.params.tremor_sample_s))
+        while k >= len(self._tremor):
+            xi = self._rng.standard_normal((_CHUNK, 3))
+            zi = (self._a * np.array(self._tremor[-1]))[None, :]
+            chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
+            self._tremor.extend(chunk.tolist())
+        return self._tremor[k]
+
+    def tremor(self, t: float) -> NDArray[np.float64]:
+        """Tremor force (N, ``bam_base``) at t (s): zero-order hold on the tremor grid."""
+        return np.array(self._tremor_at(t))
+
+    def force(self, t: float, p_grip: ArrayLike, v_grip: ArrayLike) -> NDArray[np.float64]:
+        """Hand force on the grip (N, ``bam_base``) at time t (s) for the grip position (m) and
+        velocity (m/s); its norm never exceeds ``max_force_N``."""
+        p = self.params
+        px, py, pz = (float(x) for x in np.asarray(p_grip, dtype=float).reshape(3).tolist())
+        vx, vy, vz = (float(x) for x in np.asarray(v_grip, dtype=float).reshape(3).tolist())
+        if not all(math.isfinite(x) for x in (t, px, py, pz, vx, vy, vz)):
+            raise ValueError("t, p_grip and v_grip must be finite")
+        (xx, xy, xz), (ux, uy, uz) = self.trajectory._cartesian(t - p.reaction_delay_s)
+        tx, ty, tz = self._tremor_at(t)
+        k, d = p.stiffness_Npm, p.damping_Nspm
+        fx = k * (xx - px) + d * (ux - vx) + tx
+        fy = k * (xy - py) + d * (uy - vy) + ty
+        fz = k * (xz - pz) + d * (uz - vz) + tz
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        if norm > p.max_force_N:
+            scale = p.max_force_N / norm
+            fx, fy, fz = fx * scale, fy * scale, fz * scale
+        return np.array([fx, fy, fz])

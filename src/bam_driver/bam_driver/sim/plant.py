@@ -1,0 +1,438 @@
+"""The simulated BAM: a ROS-free, deterministic 3-DOF spherical arm with MR brakes and a motor.
+
+Dynamics (paper sections 2-3; ARCHITECTURE.md for coordinates and actuator units)
+---------------------------------------------------------------------------------
+q = (θ yaw rad, φ pitch rad, r m). Kinetic energy of a rigid structure plus a point mass m_mv at
+the grip (parallel-axis theorem, paper section 5)::
+
+    T = ½ [ (I_θ0 + m_mv (r cos φ)²) θ̇² + (I_φ0 + m_mv r²) φ̇² + m_lin ṙ² ]
+
+Coriolis/centrifugal terms are **included**, in momentum form (Lagrange): p_i = M_i(q) q̇_i,
+ṗ_i = ∂T/∂q_i + Q_i, with ∂T/∂φ = −m_mv r² cos φ sin φ θ̇², ∂T/∂r = m_mv r (cos²φ θ̇² + φ̇²).
+Generalized forces Q: hand (Jᵀ f_hand), gravity along r only (−m_lin g sin φ; the spring mechanism
+balances the pitch axis, paper 2.3, so there is no net pitch gravity torque), motor (τ/Km along r),
+joint friction, brakes (capacity/Kb) and end stops.
+
+Because the pitch balancer cancels the pitch torque but not the radial weight, the net "gravity"
+field (0, 0, −m g sin φ) is not the gradient of a potential; the ledger therefore records the work
+of gravity, not a potential (with φ fixed the work equals −Δ(m g r sin φ)).
+
+Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms control step)
+-------------------------------------------------------------------------------------------
+1. Non-friction impulse per joint ``P = M v + h (∂T/∂q + Q_hand + Q_grav + Q_motor)`` at the
+   substep's start. Viscous friction and the end-stop spring/damper are implicit (in the
+   denominator). Coulomb friction + brake + noise form one capacity C ≥ 0 (Karnopp /
+   time-stepping scheme): if |P| ≤ h C the joint sticks exactly (v = 0, no creep); otherwise
+   friction acts at full capacity against sign(P) and ``v' = (P ∓ h C)/(M + h b + ...)`` keeps
+   the sign of P — friction can stop a joint but never reverse it.
+2. End stops: spring on the penetration at the end of the substep (implicit), damper only when the
+   joint was already in contact; the contact force may push, never pull (complementarity by
+   monotonicity). Stops never inject energy: cumulative stop work ≤ −stop potential.
+3. Drift ``q ← q + h v'``; momenta are kept, so ``v ← M(q_old) v' / M(q_new)`` (angular momentum
+   of the cyclic yaw coordinate is conserved exactly).
+4. Works are force × displacement (h v') per substep, so friction, brake and viscous work are ≤ 0
+   at every substep by construction. The energy identity is closed by ``work_numerical_J``:
+   the scheme's own dissipation (implicit Euler loses ½ M Δv²); if the O(h²) inertia-coupling
+   error would ever *raise* T above T₀ + ΣW, the velocities are scaled down to match, so
+   work_numerical_J ≤ 0 always and the plant can never gain energy.
+
+Noise: the linear friction magnitude is F_c + w, with w band-limited (first-order low-pass white
+noise) of stationary variance 5.47 N² (Table I), clipped so the capacity stays ≥ 0: friction can
+only oppose motion.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bam_driver.sim.brake import BrakeBank
+from bam_driver.sim.noise import BandLimitedNoise
+from bam_driver.sim.params import PlantParams
+from bam_driver.sim.sensors import Encoders, ForceTorqueSensor
+
+__all__ = ["EnergyLedger", "SimulatedBAM"]
+
+
+@dataclass(frozen=True)
+class EnergyLedger:
+    """Energy bookkeeping since construction (J). Works are done *on* the arm.
+
+    Identity (exact up to rounding): ``kinetic_J − kinetic0_J = work_motor_J + work_brakes_J +
+    work_friction_J + work_gravity_J + work_hand_J + work_end_stops_J + work_numerical_J``.
+    Passivity: work_brakes_J ≤ 0, work_friction_J ≤ 0, work_numerical_J ≤ 0 and
+    work_end_stops_J ≤ −stop_potential_J at all times.
+    """
+
+    kinetic_J: float
+    kinetic0_J: float
+    work_motor_J: float
+    work_brakes_J: float
+    work_friction_J: float
+    work_gravity_J: float
+    work_hand_J: float
+    work_end_stops_J: float
+    work_numerical_J: float
+    stop_potential_J: float
+    """Energy stored in the end-stop springs now (J)."""
+
+    @property
+    def total_work_J(self) -> float:
+        """Sum of all works (J)."""
+        return (self.work_motor_J + self.work_brakes_J + self.work_friction_J
+                + self.work_gravity_J + self.work_hand_J + self.work_end_stops_J
+                + self.work_numerical_J)
+
+    @property
+    def residual_J(self) -> float:
+        """ΔKE − Σ works (J); zero up to floating-point rounding."""
+        return self.kinetic_J - self.kinetic0_J - self.total_work_J
+
+
+def _karnopp(imp: float, K: float, h: float, C: float) -> tuple[float, float]:
+    """Velocity after one substep and the applied Coulomb force (signed).
+
+    imp: impulse M v + h F without Coulomb friction (N·s); K: M plus the implicit h·damping terms;
+    C ≥ 0: Coulomb capacity. Sticks exactly when friction can absorb the impulse."""
+    hc = h * C
+    if imp > hc:
+        return (imp - hc) / K, -C
+    if imp < -hc:
+        return (imp + hc) / K, C
+    return 0.0, -imp / h
+
+
+def _solve_joint(
+    M: float, imp: float, h: float, b: float, C: float, q: float, lo: float, hi: float,
+    k: float, d: float,
+) -> tuple[float, float, float]:
+    """One joint's implicit substep: (v', Coulomb force, end-stop force)."""
+    K = M + h * b
+    v, fc = _karnopp(imp, K, h, C)
+    qn = q + h * v
+    if qn < lo:
+        pen = lo - q
+        F0 = k * pen
+        D = k * h + d if pen > 0.0 else k * h
+        vb, fcb = _karnopp(imp + h * F0, K + h * D, h, C)
+        fs = F0 - D * vb
+        if fs >= 0.0:
+            return vb, fcb, fs
+    elif qn > hi:
+        pen = q - hi
+        F0 = -k * pen
+        D = k * h + d if pen > 0.0 else k * h
+        vb, fcb = _karnopp(imp + h * F0, K + h * D, h, C)
+        fs = F0 - D * vb
+        if fs <= 0.0:
+            return vb, fcb, fs
+    return v, fc, 0.0
+
+
+def _vec(x: ArrayLike, n: int, name: str) -> list[float]:
+    seq = None  # fast path for plain sequences and flat float arrays
+    if isinstance(x, np.ndarray):
+        if x.shape == (n,) and x.dtype.kind in "fiu":
+            seq = x.tolist()
+    elif isinstance(x, list | tuple) and len(x) == n:
+        seq = x
+    if seq is not None:
+        try:
+            out = [float(v) for v in seq]
+        except (TypeError, ValueError):
+            out = None
+        if out is not None and all(math.isfinite(v) for v in out):
+            return out
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be {n} numbers, got {x!r}") from exc
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have {n} elements, got shape {np.shape(x)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr.tolist()
+
+
+class SimulatedBAM:
+    """The simulated Brake Actuated Manipulator (true state, actuators, sensors, energy ledger).
+
+    ``step(dt, actuator_cmd, f_hand_base)`` advances by ``dt`` seconds with internal substeps.
+    ``actuator_cmd`` = (brake_yaw, brake_pitch, brake_linear ≥ 0 N·m, motor N·m signed) at the
+    actuator shafts (ARCHITECTURE.md); ``f_hand_base`` is the hand's force on the grip (N,
+    ``bam_base``), held constant over the step. Deterministic for a given ``seed`` (separate
+    streams for the friction noise and the F/T noise, so reading sensors never changes the
+    physics). ``q0`` (rad, rad, m; default ``params.q0``) and ``qd0`` (rad/s, rad/s, m/s; default
+    0) set the initial state.
+    """
+
+    def __init__(
+        self,
+        params: PlantParams,
+        seed: int,
+        q0: ArrayLike | None = None,
+        qd0: ArrayLike | None = None,
+    ) -> None:
+        self.params = params
+        p = params
+        q_init = _vec(p.q0 if q0 is None else q0, 3, "q0")
+        self._q: list[float] = q_init
+        self._v: list[float] = [0.0, 0.0, 0.0] if qd0 is None else _vec(qd0, 3, "qd0")
+        self._t = 0.0
+        ss_fric, ss_sensor = np.random.SeedSequence(int(seed)).spawn(2)
+        self._noise = BandLimitedNoise(
+            math.sqrt(p.linear_friction_noise_var_N2), p.linear_friction_noise_cutoff_hz,
+            np.random.default_rng(ss_fric),
+        )
+        self._brakes = BrakeBank(p.brake)
+        self._encoders = Encoders(p.sensors)
+        self._ft = ForceTorqueSensor(p.sensors, np.random.default_rng(ss_sensor))
+        self._fh = [0.0, 0.0, 0.0]
+        self._motor_tau = 0.0  # actual motor shaft torque (N·m) after the electrical lag
+        self._motor_h = -1.0
+        self._motor_alpha = 1.0
+        self._w_motor = self._w_brakes = self._w_friction = 0.0
+        self._w_gravity = self._w_hand = self._w_stops = self._w_num = 0.0
+        self._ke0 = self.kinetic_energy_J()
+        # per-joint constants as plain floats (speed: the substep runs in pure Python)
+        self._kb = [float(x) for x in p.brake.kb]
+        self._fc = [float(x) for x in p.coulomb_friction]
+        self._b = [float(x) for x in p.viscous_friction]
+        self._lo = [float(x) for x in p.q_min]
+        self._hi = [float(x) for x in p.q_max]
+        self._ks = [float(x) for x in p.stop_stiffness]
+        self._ds = [float(x) for x in p.stop_damping]
+        self._I0 = (p.yaw_inertia0_kgm2, p.pitch_inertia0_kgm2)
+        self._mm = p.moving_mass_kg
+        self._ml = p.linear_mass_kg
+        self._mg = p.linear_mass_kg * p.gravity_mps2
+        self._km = p.motor.km_m
+
+    # ------------------------------------------------------------------ state
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """True joint positions (rad, rad, m)."""
+        return np.array(self._q)
+
+    @property
+    def qd(self) -> NDArray[np.float64]:
+        """True joint velocities (rad/s, rad/s, m/s)."""
+        return np.array(self._v)
+
+    @property
+    def t(self) -> float:
+        """Simulated time since construction (s)."""
+        return self._t
+
+    def mass_matrix(self) -> NDArray[np.float64]:
+        """Diagonal mass matrix M(q) (kg·m², kg·m², kg) as a (3, 3) array."""
+        return np.diag(self._masses(self._q[1], self._q[2]))
+
+    def _masses(self, phi: float, r: float) -> tuple[float, float, float]:
+        p = self.params
+        c = math.cos(phi)
+        mr2 = p.moving_mass_kg * r * r
+        return p.yaw_inertia0_kgm2 + mr2 * c * c, p.pitch_inertia0_kgm2 + mr2, p.linear_mass_kg
+
+    def kinetic_energy_J(self) -> float:
+        """Kinetic energy ½ q̇ᵀ M(q) q̇ (J)."""
+        m = self._masses(self._q[1], self._q[2])
+        v = self._v
+        return 0.5 * (m[0] * v[0] * v[0] + m[1] * v[1] * v[1] + m[2] * v[2] * v[2])
+
+    def stop_potential_J(self) -> float:
+        """Energy stored in the end-stop springs (J)."""
+        e = 0.0
+        for i in range(3):
+            pen = max(self._lo[i] - self._q[i], self._q[i] - self._hi[i], 0.0)
+            e += 0.5 * self._ks[i] * pen * pen
+        return e
+
+    def energy(self) -> EnergyLedger:
+        """Snapshot of the energy ledger (J)."""
+        return EnergyLedger(
+            kinetic_J=self.kinetic_energy_J(), kinetic0_J=self._ke0,
+            work_motor_J=self._w_motor, work_brakes_J=self._w_brakes,
+            work_friction_J=self._w_friction, work_gravity_J=self._w_gravity,
+            work_hand_J=self._w_hand, work_end_stops_J=self._w_stops,
+            work_numerical_J=self._w_num, stop_potential_J=self.stop_potential_J(),
+        )
+
+    def grip_position(self) -> NDArray[np.float64]:
+        """Grip position p(q) = r e_r in ``bam_base`` (m)."""
+        th, ph, r = self._q
+        cp = math.cos(ph)
+        return np.array([r * cp * math.cos(th), r * cp * math.sin(th), r * math.sin(ph)])
+
+    def grip_velocity(self) -> NDArray[np.float64]:
+        """Grip velocity ṗ = J(q) q̇ in ``bam_base`` (m/s)."""
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        a = r * cp * vth
+        b = r * vph
+        return np.array([
+            -st * a - sp * ct * b + cp * ct * vr,
+            ct * a - sp * st * b + cp * st * vr,
+            cp * b + sp * vr,
+        ])
+
+    # ------------------------------------------------------------------ sensors
+    def encoders(self) -> NDArray[np.float64]:
+        """Quantized joint positions (rad, rad, m), as the encoders report them."""
+        return self._encoders.read(np.array(self._q))
+
+    def ft_reading(self) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
+        """ATI Mini45 reading: (f_u (3,) N in ``bam_ft_sensor``, torque (3,) N·m, saturated).
+
+        f_u = Aᵀ f_hand of the hand force applied during the last step, plus noise,
+        quantization and range clipping (see :mod:`bam_driver.sim.sensors`)."""
+        return self._ft.read(self._q[0], self._q[1], np.array(self._fh))
+
+    def actuator_currents(self) -> NDArray[np.float64]:
+        """(4,) A: brake coil currents (yaw, pitch, linear) and the motor current τ/kt."""
+        out = np.empty(4)
+        out[:3] = self._brakes.coil_currents_A()
+        out[3] = self._motor_tau / self.params.motor.torque_constant_NmpA
+        return out
+
+    def brake_capacities_Nm(self) -> NDArray[np.float64]:
+        """Present brake friction capacities at the brake shafts (N·m), (3,)."""
+        return self._brakes.capacities_Nm()
+
+    @property
+    def motor_torque_Nm(self) -> float:
+        """Actual motor shaft torque after saturation and the electrical lag (N·m)."""
+        return self._motor_tau
+
+    @property
+    def friction_noise_N(self) -> float:
+        """Present value of the linear friction-magnitude noise w (N)."""
+        return self._noise.value
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, dt: float, actuator_cmd: Sequence[float] | ArrayLike,
+             f_hand_base: Sequence[float] | ArrayLike) -> None:
+        """Advance the true state by ``dt`` (s) with zero-order-hold inputs.
+
+        Raises ValueError on a non-finite or non-positive ``dt``, a malformed or non-finite
+        command or hand force, or a negative brake command (brakes take magnitudes, N·m ≥ 0).
+        The motor command is saturated at ``motor.torque_limit_Nm`` and brake commands at
+        ``brake.max_torque_Nm`` (device limits)."""
+        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
+        cmd = _vec(actuator_cmd, 4, "actuator_cmd")
+        if cmd[0] < 0.0 or cmd[1] < 0.0 or cmd[2] < 0.0:
+            raise ValueError(f"brake commands must be >= 0 N·m, got {cmd[:3]}")
+        fh = _vec(f_hand_base, 3, "f_hand_base")
+        self._fh = fh
+        self._brakes.set_command(cmd[0], cmd[1], cmd[2])
+        lim = self.params.motor.torque_limit_Nm
+        tau_cmd = min(max(cmd[3], -lim), lim)
+        n = max(1, math.ceil(dt / self.params.max_substep_s - 1e-9))
+        h = dt / n
+        if h != self._motor_h:
+            self._motor_h = h
+            te = self.params.motor.electrical_time_constant_s
+            self._motor_alpha = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
+        for _ in range(n):
+            self._substep(h, fh[0], fh[1], fh[2], tau_cmd)
+        self._t += dt
+
+    def _substep(self, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        ct, st, c, s = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        mm = self._mm
+        I0th, I0ph = self._I0
+        mr2 = mm * r * r
+        Mth = I0th + mr2 * c * c
+        Mph = I0ph + mr2
+        Mr = self._ml
+        ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
+
+        # actuators and noise over this substep
+        self._motor_tau += (tau_cmd - self._motor_tau) * self._motor_alpha
+        f_motor = self._motor_tau / self._km
+        k0, k1, k2 = self._brakes.advance(h)
+        kb = self._kb
+        cb0 = k0 / kb[0]
+        cb1 = k1 / kb[1]
+        cb2 = k2 / kb[2]
+        w = self._noise.advance(h)
+        fc = self._fc
+        cj2 = fc[2] + w
+        if cj2 < 0.0:
+            cj2 = 0.0
+
+        # generalized forces without friction: hand (Jᵀ f), gravity along r, motor, ∂T/∂q
+        horiz = ct * fx + st * fy
+        qh0 = r * c * (ct * fy - st * fx)
+        qh1 = r * (c * fz - s * horiz)
+        qh2 = c * horiz + s * fz
+        qg2 = -self._mg * s
+        dT1 = -mr2 * c * s * vth * vth
+        dT2 = mm * r * (c * c * vth * vth + vph * vph)
+
+        b, lo, hi, ks, ds = self._b, self._lo, self._hi, self._ks, self._ds
+        C0 = fc[0] + cb0
+        C1 = fc[1] + cb1
+        C2 = cj2 + cb2
+        v0, f0, s0 = _solve_joint(Mth, Mth * vth + h * qh0, h, b[0], C0, th, lo[0], hi[0],
+                                  ks[0], ds[0])
+        v1, f1, s1 = _solve_joint(Mph, Mph * vph + h * (qh1 + dT1), h, b[1], C1, ph, lo[1],
+                                  hi[1], ks[1], ds[1])
+        v2, f2, s2 = _solve_joint(Mr, Mr * vr + h * (qh2 + qg2 + f_motor + dT2), h, b[2], C2, r,
+                                  lo[2], hi[2], ks[2], ds[2])
+
+        # works = force · displacement (h v')
+        d0, d1, d2 = h * v0, h * v1, h * v2
+        wb = wf = 0.0
+        if d0 != 0.0:
+            share = cb0 / C0 if C0 > 0.0 else 0.0
+            wb += f0 * share * d0
+            wf += (f0 * (1.0 - share) - b[0] * v0) * d0
+        if d1 != 0.0:
+            share = cb1 / C1 if C1 > 0.0 else 0.0
+            wb += f1 * share * d1
+            wf += (f1 * (1.0 - share) - b[1] * v1) * d1
+        if d2 != 0.0:
+            share = cb2 / C2 if C2 > 0.0 else 0.0
+            wb += f2 * share * d2
+            wf += (f2 * (1.0 - share) - b[2] * v2) * d2
+        wm = f_motor * d2
+        wg = qg2 * d2
+        wh = qh0 * d0 + qh1 * d1 + qh2 * d2
+        ws = s0 * d0 + s1 * d1 + s2 * d2
+        self._w_brakes += wb
+        self._w_friction += wf
+        self._w_motor += wm
+        self._w_gravity += wg
+        self._w_hand += wh
+        self._w_stops += ws
+
+        # drift, keeping the momenta p = M(q_old) v'
+        p0, p1, p2 = Mth * v0, Mph * v1, Mr * v2
+        th += d0
+        ph += d1
+        r += d2
+        c = math.cos(ph)
+        mr2 = mm * r * r
+        Mth = I0th + mr2 * c * c
+        Mph = I0ph + mr2
+        v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
+        ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
+        allowed = ke0 + wb + wf + wm + wg + wh + ws
+        if ke1 > allowed:
+            scale = math.sqrt(allowed / ke1) if allowed > 0.0 else 0.0
+            v0 *= scale
+            v1 *= scale
+            v2 *= scale
+            ke1 = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
+        self._w_num += ke1 - allowed
+        self._q = [th, ph, r]
+        self._v = [v0, v1, v2]

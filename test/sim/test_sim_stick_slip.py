@@ -1,0 +1,143 @@
+"""Stick-slip: braked joints hold without creep below their level and slip above it; friction
+and brakes only ever oppose the motion."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from bam_driver.sim.params import PlantParams
+from bam_driver.sim.plant import SimulatedBAM
+from bam_driver.sim.sensors import attitude
+
+PARAMS = PlantParams()
+OFF = [0.0, 0.0, 0.0, 0.0]
+
+
+def e_phi(q: np.ndarray) -> np.ndarray:
+    return attitude(q[0], q[1])[:, 2]
+
+
+def e_r(q: np.ndarray) -> np.ndarray:
+    return attitude(q[0], q[1])[:, 0]
+
+
+def pitch_capacity_Nm(brake_cmd: float) -> float:
+    b = PARAMS.brake
+    return (brake_cmd - b.hysteresis_Nm / 2 + b.residual_drag_Nm) / b.kb[1] \
+        + PARAMS.coulomb_friction[1]
+
+
+def test_braked_pitch_below_level_does_not_creep() -> None:
+    plant = SimulatedBAM(PARAMS, seed=0)
+    cmd = [0.0, 1.0, 0.0, 0.0]
+    for _ in range(300):  # let the brake engage
+        plant.step(0.001, cmd, [0.0, 0.0, 0.0])
+    r = plant.q[2]
+    force = 0.9 * pitch_capacity_Nm(1.0) / r  # N along e_φ: 90 % of the holding torque
+    enc0 = plant.encoders()
+    for _ in range(3000):
+        plant.step(0.001, cmd, force * e_phi(plant.q))
+        assert plant.qd[1] == 0.0
+    np.testing.assert_array_equal(plant.encoders()[:2], enc0[:2])
+
+
+def test_braked_pitch_above_level_moves() -> None:
+    plant = SimulatedBAM(PARAMS, seed=0)
+    cmd = [0.0, 1.0, 0.0, 0.0]
+    for _ in range(300):
+        plant.step(0.001, cmd, [0.0, 0.0, 0.0])
+    force = 1.2 * pitch_capacity_Nm(1.0) / plant.q[2]
+    phi0 = plant.q[1]
+    for _ in range(200):
+        plant.step(0.001, cmd, force * e_phi(plant.q))
+        assert plant.qd[1] >= 0.0  # moves with the push, never against it
+    assert plant.q[1] - phi0 > 1e-3
+
+
+def test_linear_axis_held_by_friction_and_brake_then_slips() -> None:
+    plant = SimulatedBAM(PARAMS, seed=4)
+    cmd = [2.0, 2.0, 0.3, 0.0]  # revolute axes locked, linear brake ≈ 35 N + 15.81 N friction
+    for _ in range(300):
+        plant.step(0.001, cmd, [0.0, 0.0, 0.0])
+    r0 = plant.q[2]
+    for _ in range(3000):
+        plant.step(0.001, cmd, 30.0 * e_r(plant.q))
+    assert plant.q[2] == r0
+    for _ in range(300):
+        plant.step(0.001, cmd, 80.0 * e_r(plant.q))
+    assert plant.q[2] > r0 + 0.01
+
+
+def test_friction_alone_never_propels_a_resting_joint() -> None:
+    plant = SimulatedBAM(PARAMS, seed=11)
+    q0 = plant.q
+    noise = []
+    for _ in range(3000):
+        plant.step(0.001, OFF, [0.0, 0.0, 0.0])
+        noise.append(plant.friction_noise_N)
+    np.testing.assert_array_equal(plant.q, q0)
+    np.testing.assert_array_equal(plant.qd, 0.0)
+    assert np.var(noise) == pytest.approx(PARAMS.linear_friction_noise_var_N2, rel=0.8)
+
+
+def test_friction_noise_has_the_table_I_variance() -> None:
+    plant = SimulatedBAM(PARAMS, seed=7)
+    samples = []
+    for _ in range(60000):
+        plant._noise.advance(0.001)
+        samples.append(plant._noise.value)
+    assert np.var(samples) == pytest.approx(5.47, rel=0.15)
+    x = np.asarray(samples)
+    # band-limited: lag-1 ms correlation ≈ exp(-2π f_c Δt)
+    rho = np.corrcoef(x[:-1], x[1:])[0, 1]
+    assert rho == pytest.approx(math.exp(-2 * math.pi * 5.0 * 0.001), abs=0.01)
+
+
+def test_sliding_linear_joint_stops_without_reversing() -> None:
+    plant = SimulatedBAM(PARAMS, seed=2, qd0=[0.0, 0.0, 0.8])
+    v = []
+    for _ in range(400):
+        plant.step(0.001, OFF, [0.0, 0.0, 0.0])
+        v.append(plant.qd[2])
+    v = np.asarray(v)
+    assert np.all(v >= 0.0) and v[-1] == 0.0
+    # deceleration ≈ (F_c + B v)/m at the start (no chatter once stopped: exactly zero)
+    stop = int(np.argmax(v == 0.0))
+    assert np.all(v[stop:] == 0.0)
+    expected = PARAMS.linear_mass_kg * 0.8 / (PARAMS.coulomb_friction[2] + 0.5 * 7.59 * 0.8)
+    assert stop * 0.001 == pytest.approx(expected, rel=0.25)
+
+
+def test_gravity_pulls_the_carriage_down_when_the_arm_points_up() -> None:
+    plant = SimulatedBAM(PARAMS, seed=3, q0=[0.0, 0.69, 0.9])
+    for _ in range(1500):
+        plant.step(0.001, OFF, [0.0, 0.0, 0.0])
+    assert plant.q[2] < 0.85
+    assert plant.q[1] == 0.69  # the spring mechanism balances pitch: no pitch torque
+    assert plant.energy().work_gravity_J > 0.0
+    # pointing down, the carriage slides outward
+    plant = SimulatedBAM(PARAMS, seed=3, q0=[0.0, -0.69, 0.6])
+    for _ in range(1500):
+        plant.step(0.001, OFF, [0.0, 0.0, 0.0])
+    assert plant.q[2] > 0.65
+
+
+def test_motor_drives_r_outward_for_positive_torque_and_saturates() -> None:
+    plant = SimulatedBAM(PARAMS, seed=0)
+    for _ in range(300):
+        plant.step(0.001, [0.0, 0.0, 0.0, 0.13], [0.0, 0.0, 0.0])
+    assert plant.q[2] > 0.76 and plant.energy().work_motor_J > 0.0
+    plant = SimulatedBAM(PARAMS, seed=0)
+    for _ in range(300):
+        plant.step(0.001, [0.0, 0.0, 0.0, -5.0], [0.0, 0.0, 0.0])
+    assert plant.q[2] < 0.76
+    assert plant.motor_torque_Nm == pytest.approx(-0.13)
+    # 0.13 N·m / 2.125 mm = 61 N along r; below friction + 0.3 N·m linear brake it holds
+    plant = SimulatedBAM(PARAMS, seed=0)
+    for _ in range(300):  # engage the brake first (20 ms lag)
+        plant.step(0.001, [0.0, 0.0, 0.5, 0.0], [0.0, 0.0, 0.0])
+    for _ in range(500):
+        plant.step(0.001, [0.0, 0.0, 0.5, 0.13], [0.0, 0.0, 0.0])
+    assert plant.q[2] == 0.76
