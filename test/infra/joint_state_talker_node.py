@@ -13,11 +13,12 @@ import sys
 
 def main(argv: list[str] | None = None) -> int:
     import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from sensor_msgs.msg import JointState
+
     from bam_msgs_py.convert import fill_joint_state
     from bam_msgs_py.names import Topics
     from bam_msgs_py.qos import SENSOR_QOS
-    from rclpy.executors import ExternalShutdownException
-    from sensor_msgs.msg import JointState
 
     args = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser()

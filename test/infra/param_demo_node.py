@@ -44,9 +44,10 @@ class DemoSettings:
 
 def main(argv: list[str] | None = None) -> int:
     import rclpy
+    from rclpy.executors import ExternalShutdownException
+
     from bam_msgs_py.parameters import ParameterBinding, ParameterSettingsError
     from bam_msgs_py.settings import to_dict
-    from rclpy.executors import ExternalShutdownException
 
     rclpy.init(args=argv if argv is not None else sys.argv)
     node = rclpy.create_node(NODE_NAME)

@@ -9,12 +9,12 @@ import pytest
 
 pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 
-from bam_msgs_py.names import Topics
-from bam_msgs_py.qos import STATE_QOS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from test_rt_loop import make_loop
 
 from bam_msgs_py import diagnostics as diag
+from bam_msgs_py.names import Topics
+from bam_msgs_py.qos import STATE_QOS
 
 
 def values(status: DiagnosticStatus) -> dict[str, str]:

@@ -14,6 +14,12 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 
 import rclpy
+from param_demo_node import NODE_NAME, DemoSettings, Limits
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.parameter import Parameter
+
 from bam_msgs_py.parameters import (
     ParameterBinding,
     ParameterSettingsError,
@@ -21,11 +27,6 @@ from bam_msgs_py.parameters import (
     read_parameters,
 )
 from bam_msgs_py.settings import to_dict
-from param_demo_node import NODE_NAME, DemoSettings, Limits
-from rcl_interfaces.msg import ParameterType
-from rclpy.context import Context
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.parameter import Parameter
 
 DEMO_NODE = Path(__file__).with_name("param_demo_node.py")
 

@@ -10,13 +10,13 @@ from ros_helpers import wait_for
 
 pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 
-from bam_msgs_py.convert import joint_state_from_msg
-from bam_msgs_py.names import Topics
-from bam_msgs_py.qos import SENSOR_QOS
 from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py import BASE_FRAME, JOINT_NAMES
+from bam_msgs_py.convert import joint_state_from_msg
+from bam_msgs_py.names import Topics
+from bam_msgs_py.qos import SENSOR_QOS
 
 TALKER = Path(__file__).with_name("joint_state_talker_node.py")
 

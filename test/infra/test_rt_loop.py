@@ -6,12 +6,12 @@ import os
 import threading
 
 import pytest
-from bam_msgs_py.rt_loop import RtLoop
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from ros_helpers import wait_for
 
 from bam_msgs_py import rt_loop
+from bam_msgs_py.rt_loop import RtLoop
 
 P = 1_000_000  # 1 ms period, ns
 T0 = 5_000_000_000

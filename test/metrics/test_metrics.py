@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from bam_experiments.metrics import (
     DampingFit,
     damping_regression,

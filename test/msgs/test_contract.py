@@ -9,8 +9,7 @@ import pytest
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
-from bam_msgs_py import ACTUATOR_NAMES, BASE_FRAME, FT_FRAME, JOINT_NAMES, ContractError
-from bam_msgs_py import convert
+from bam_msgs_py import ACTUATOR_NAMES, BASE_FRAME, FT_FRAME, JOINT_NAMES, ContractError, convert
 from bam_msgs_py.names import NodeNames, Topics
 
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from bam_driver.sim.brake import BrakeBank
 from bam_driver.sim.params import BrakeParams, PlantParams
 from bam_driver.sim.plant import SimulatedBAM

@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from bam_driver.sim.operator import Operator, TargetTrajectory
 from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
 from bam_driver.sim.plant import SimulatedBAM

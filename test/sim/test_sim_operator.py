@@ -7,11 +7,12 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from bam_driver.sim.operator import Operator, TargetTrajectory
 from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
 from bam_driver.sim.plant import SimulatedBAM
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 QUIET = OperatorParams(tremor_std_N=0.0)
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+
 from bam_driver.sim.params import (
     BrakeParams,
     MotorParams,

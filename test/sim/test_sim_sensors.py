@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from bam_driver.sim.params import PlantParams, SensorParams
 from bam_driver.sim.plant import SimulatedBAM
 from bam_driver.sim.sensors import attitude

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from bam_driver.sim.params import PlantParams
 from bam_driver.sim.plant import SimulatedBAM
 from bam_driver.sim.sensors import attitude

@@ -6,6 +6,8 @@ import subprocess
 import sys
 
 import pytest
+
+from bam_msgs_py.config import config_file
 from bam_msgs_py.names import NodeNames
 from bam_msgs_py.settings import SettingsError, load_yaml, to_dict
 from bam_virtual_env.coulomb import NonlinearCoulomb
@@ -13,8 +15,6 @@ from bam_virtual_env.free import Free
 from bam_virtual_env.registry import KINDS, PARAMS, load_ve_params, make_params, make_ve
 from bam_virtual_env.viscous import ViscousField
 from bam_virtual_env.wall import Wall
-
-from bam_msgs_py.config import config_file
 
 
 @pytest.mark.parametrize("kind", KINDS)

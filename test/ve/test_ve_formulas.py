@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from bam_virtual_env.coulomb import NonlinearCoulomb
 from bam_virtual_env.free import Free
 from bam_virtual_env.params import CoulombParams, ViscousParams, WallParams

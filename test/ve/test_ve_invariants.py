@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from bam_control.kinematics import jacobian
 from bam_virtual_env.base import VirtualEnvironment
 from bam_virtual_env.params import CoulombParams, ViscousParams, WallParams
 from bam_virtual_env.registry import make_ve
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
 pitch = st.one_of(

@@ -1,4 +1,4 @@
-"""QoS profiles of the bam topics (the only module of the contract that imports rclpy)."""
+"""QoS profiles of the bam topics (imports rclpy; cores never import it)."""
 
 from __future__ import annotations
 
