@@ -1,0 +1,29 @@
+# Interaction controller (bam_control) — ROS 2 params file, node bam_controller.
+# Paper: "Interaction Control for a Brake Actuated Manipulator". Every number below is also the
+# default of bam_control.params.ControllerParams (a test checks they agree).
+# Joint vectors are (yaw, pitch, linear).
+bam_controller:
+  ros__parameters:
+    mode: "on"                  # "on": control (10)-(12) + compensation; "off": open loop, Sec. 4.1
+    kp: [1.0, 1.0, 1.0]         # Kp of (10), Table III, dimensionless
+    ki: [5.0, 5.0, 10.0]        # Ki of (10), Table III, 1/s
+    kis: [6.0, 6.0, 11.0]       # Kis of (11.b), Table III, 1/s; must be >= Kp*Ki (Sec. 3.2)
+    eta: [0.25, 0.75, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
+    delta: 3.0                  # effort bound delta of (9), N^2 (Sec. 2.3)
+    kc: 0.704                   # compensation gain Kc of (2), dimensionless; passivity bound (6)
+    fc_hat: 15.81               # Coulomb estimate Fc^ of (1), Table I, N
+    b_hat: 7.59                 # viscous estimate B^ of (1), Table I, N*s/m
+    alpha: 19.72                # sigmoid slope alpha of (1), Table I, s/m
+    sigma2: 5.47                # residual variance sigma^2 of (4)/(6), Table I, N^2
+    mass_kg: 3.56               # effective linear-joint mass m, Sec. 2.2 and (8), kg
+    gravity_mps2: 9.81          # g of (8)/(12), m/s^2
+    kb_yaw: 0.008333333333333333    # Kb yaw of (9)/brakes: brake N*m per joint N*m (1/120) (confirm)
+    kb_pitch: 0.008333333333333333  # Kb pitch: brake N*m per joint N*m (1/120) (confirm)
+    kb_linear_m: 0.0085         # Kb linear of (9.b): brake N*m per belt N (pulley radius), m (confirm)
+    km_m: 0.002125              # Km of (9.a): motor N*m per N (pulley radius / 4:1), m (confirm)
+    motor_torque_limit_nm: 0.13 # motor torque clamp, N*m (Faulhaber 3257)
+    brake_torque_limit_nm: [1.69, 1.69, 1.69]  # brake torque clamps, N*m (Placid B15, 15 lb*in)
+    free_threshold: 0.0         # free mode when u_i*(J^T A f_u)_i >= this, Sec. 3.2; N^2*m^2 / N^2
+    ve_timeout_s: 0.05          # f_ve older than this counts as absent (free motion), s
+    sensor_timeout_s: 0.02      # joint/wrench data older than this -> safe command, s
+    allow_kc_above_bound: false # accept kc above the passivity bound (6)

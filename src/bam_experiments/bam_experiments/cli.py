@@ -3,12 +3,21 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
+
+COMMAND_MODULES: tuple[str, ...] = (
+    "bam_experiments.commands.passivity_bound",
+    "bam_experiments.commands.identify",
+)
+"""Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bam", description=__doc__)
-    parser.add_subparsers(dest="command", required=True)
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(subparsers)
     return parser
 
 

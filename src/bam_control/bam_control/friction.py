@@ -1,0 +1,87 @@
+"""Linear-axis friction model, compensator and gravity term (paper Sec. 2.2-2.3, 3.3) — no ROS.
+
+Every function accepts a float (fast path for the 1 kHz controller: ``math``) or a numpy array
+(identification, plots: ``numpy``) and returns the same kind.
+
+Sign convention (docs/ARCHITECTURE.md): forces are along +e_r (outward). F̂_f(ṙ) has the sign of ṙ:
+it is the friction the user must overcome, so the compensation that *aids* the motion is +F̂_tot.
+
+The sigmoid of (1) is written with tanh: 2/(1 + e^(−αṙ)) − 1 = tanh(αṙ/2) exactly, which cannot
+overflow for large |αṙ| (the exp form overflows for αṙ < −709).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TypeVar
+
+import numpy as np
+
+__all__ = [
+    "compensator",
+    "friction_model",
+    "gravity_compensation",
+    "linear_axis_total",
+    "sigmoid_coulomb",
+]
+
+X = TypeVar("X", float, np.ndarray)
+
+
+def sigmoid_coulomb(rdot_mps: X, fc_hat_n: float, alpha_spm: float) -> X:
+    """Sigmoid Coulomb term of (1)/(2): F̂ = F̂c (2/(1 + e^(−α ṙ)) − 1) = F̂c tanh(α ṙ / 2) (N).
+
+    ``rdot_mps``: linear velocity ṙ (m/s); ``fc_hat_n``: F̂c (N); ``alpha_spm``: α (s/m)."""
+    if isinstance(rdot_mps, np.ndarray):
+        return fc_hat_n * np.tanh(0.5 * alpha_spm * rdot_mps)
+    return fc_hat_n * math.tanh(0.5 * alpha_spm * rdot_mps)
+
+
+def friction_model(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float) -> X:
+    """Friction model (1): F̂_f = F̂c (2/(1 + e^(−α ṙ)) − 1) + B̂ ṙ (N).
+
+    ``b_hat_nspm``: viscous coefficient B̂ (N·s/m)."""
+    return sigmoid_coulomb(rdot_mps, fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
+
+
+def compensator(
+    rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float, kc: float
+) -> X:
+    """Friction compensator (2): F̂_tot = Kc F̂ + B̂ ṙ (N), Kc the passivity-bounded gain of (6)
+    (dimensionless) applied to the Coulomb sigmoid only."""
+    return kc * sigmoid_coulomb(rdot_mps, fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
+
+
+def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:
+    """Gravity term of (8)/(12) as a force along +e_r (N): m g sin φ.
+
+    The paper prints m·g·r·sin φ, which is the gravity *torque* about the pitch axis (a moment, N·m,
+    handled there by the spring mechanism). Along the linear joint the carriage of mass m feels the
+    component of its weight −m g ẑ on e_r, i.e. −m g (ẑ·e_r) = −m g sin φ, independent of r; holding
+    it therefore needs +m g sin φ (N). ``phi_rad``: pitch φ (rad) above the horizontal."""
+    if isinstance(phi_rad, np.ndarray):
+        return mass_kg * gravity_mps2 * np.sin(phi_rad)
+    return mass_kg * gravity_mps2 * math.sin(phi_rad)
+
+
+def linear_axis_total(
+    rdot_mps: float,
+    phi_rad: float,
+    u_r_n: float,
+    *,
+    fc_hat_n: float,
+    b_hat_nspm: float,
+    alpha_spm: float,
+    kc: float,
+    mass_kg: float,
+    gravity_mps2: float,
+) -> float:
+    """Final linear-axis command (12): F_comp = F̂_tot(ṙ) + m g sin φ + u_r (N along +e_r).
+
+    F̂_tot from (2), the gravity term from (8) (see :func:`gravity_compensation` for the m g sin φ
+    reading), u_r the linear row of the interaction controller (11.b) (N)."""
+    return (
+        compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc)
+        + gravity_compensation(phi_rad, mass_kg, gravity_mps2)
+        + u_r_n
+    )

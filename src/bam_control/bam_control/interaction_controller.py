@@ -1,0 +1,340 @@
+"""Interaction controller of the BAM (paper Sec. 3, eqs. 9-12) — plain Python, no ROS import.
+
+Per step, with the sign convention of docs/ARCHITECTURE.md (f_u is the ATI reading, the force of
+the hand on the grip; f_ve the force the VE wants on the hand)::
+
+    τ_ve = Jᵀ f_ve                  feed-forward (10)
+    τ_u  = Jᵀ A f_u                 user's joint efforts
+    e    = τ_ve + τ_u               force error; the paper's Jᵀ(f_ve − A f_u) with f_u = ATI
+    u    = τ_ve + Kp (e + Ki ∫e) + Kis ∫e_s                                     (11.b)
+    e_s  = 0 inside the band, τ_ve − u outside it                              (11.a)
+
+and the linear axis gets F_comp = F̂_tot(ṙ) + m g sin φ + u_r (12), split by (9) into motor or brake.
+
+Implementation notes (each is documented where it is coded):
+
+* **Integrator states.** The controller stores the *contributions* I = ∫Kp·Ki·e dt and
+  S = ∫Kis·e_s dt (joint efforts, N·m or N), not ∫e. A gain change then leaves u continuous; on
+  top of that :meth:`InteractionController.set_params` moves (Kp_old − Kp_new)·e into I so the
+  proportional term cannot jump either.
+* **Band (11.a).** Read as a *signed* band: with s = u·sign(τ_ve), "inside" is
+  η|τ_ve| ≤ s ≤ (1+η)|τ_ve|. The paper writes |u| ∈ [...], but states that the integral action can
+  never command a brake torque opposite to f_ve — that needs the sign. The band saturates the
+  brake command; a command opposite in sign to the feed-forward (s ≤ 0) gives 0 instead.
+* **Anti-windup.** When the user's force saturates below the command (stuck in a stiff wall), e
+  stays > 0 for ever. The paper's Kis∫e_s term bounds u, but then ∫e → +∞ and ∫e_s → −∞ (their sum
+  is bounded, the states are not). We add (a) *conditional integration*: the Kp·Ki·e increment is
+  clamped so that it alone never pushes u across a band edge, and frozen while u is already outside
+  on the side e pushes towards; (b) *sign-consistent bookkeeping*: an increment of one state
+  opposite in sign to the other state first unwinds the other one. u depends on I + S only, so (b)
+  changes nothing in u, but it keeps I·S ≥ 0, hence |I| + |S| = |I + S|, and both stay bounded.
+  The e_s step is limited to Kis·dt ≤ 1 (no overshoot past τ_ve for coarse dt).
+* **Free mode (Sec. 3.2).** Joint i is free when u_i·τ_u,i ≥ free_threshold, with u_i the
+  unsaturated (11.b) output from the current states: its brake (its u_i) is 0 and its integrators
+  are reset to 0 on entering and held at 0 while free. The linear axis keeps friction and gravity
+  compensation in free mode (u_r = 0 in (12)).
+* **No VE** (``f_ve is None``): free motion — no brake from the controller, u = 0, integrators
+  reset, the linear axis runs the compensator (8)+(9) only (which may brake to hold gravity).
+* **Mode "off"**: the paper's open loop (Sec. 4.1): brake_i = Kb_i·|τ_ve,i|, motor 0, no
+  compensation, no integrators.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bam_control.params import ControllerParams
+
+__all__ = ["ControllerOutput", "InteractionController"]
+
+_JOINTS = ("yaw", "pitch", "linear")
+
+
+@dataclass(slots=True)
+class ControllerOutput:
+    """One controller step.
+
+    actuator: (brake_yaw, brake_pitch, brake_linear, motor_linear) shaft torques (N·m); brakes ≥ 0,
+      motor signed (+ drives r outward).
+    u: applied joint effort (N·m, N·m, N) after free mode, the band (11.a) and the sign rule — the
+      value the brakes render and that enters (12) as u_r.
+    u_raw: unsaturated (11.b) output (the value the free-mode test uses).
+    error: force error e = Jᵀ(f_ve + A f_u) (N·m, N·m, N); Jᵀ A f_u when there is no VE.
+    free: per-joint free mode flags (Sec. 3.2).
+    motor_mode: True when (9) chose the motor on the linear axis.
+    f_comp: F_comp of (12) (N along +e_r); 0 in mode "off".
+    """
+
+    actuator: NDArray[np.float64]
+    u: NDArray[np.float64]
+    u_raw: NDArray[np.float64]
+    error: NDArray[np.float64]
+    free: tuple[bool, bool, bool]
+    motor_mode: bool
+    f_comp: float
+
+
+def _vec3(x: ArrayLike, name: str) -> list[float]:
+    """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple)."""
+    if type(x) is np.ndarray:
+        x = x.tolist()
+    try:
+        a, b, c = x  # type: ignore[misc]
+        return [float(a), float(b), float(c)]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must have 3 finite numbers, got {x!r}") from None
+
+
+class InteractionController:
+    """PI force controller with feed-forward, dynamic saturation and back-propagated integral
+    (10)-(11), free mode (Sec. 3.2), and friction/gravity compensation with the hybrid
+    motor/brake switch on the linear axis (2), (8), (9), (12)."""
+
+    __slots__ = ("_free", "_gains", "_i", "_last_e", "_p", "_s")
+
+    def __init__(self, params: ControllerParams | None = None) -> None:
+        """Controller with ``params`` (default: the paper's values, :class:`ControllerParams`)."""
+        self._p = params if params is not None else ControllerParams()
+        self._gains = self._gain_table(self._p)
+        self._i = [0.0, 0.0, 0.0]
+        self._s = [0.0, 0.0, 0.0]
+        self._free = [False, False, False]
+        self._last_e = [0.0, 0.0, 0.0]
+
+    @staticmethod
+    def _gain_table(p: ControllerParams) -> tuple[tuple[float, float, float, float], ...]:
+        return tuple((p.kp[i], p.kp[i] * p.ki[i], p.kis[i], p.eta[i]) for i in range(3))
+
+    @property
+    def params(self) -> ControllerParams:
+        """The active parameters."""
+        return self._p
+
+    @property
+    def integrators(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """(I, S): the integral contributions ∫Kp·Ki·e dt and ∫Kis·e_s dt of (11.b) per joint
+        (N·m, N·m, N)."""
+        return (tuple(self._i), tuple(self._s))  # type: ignore[return-value]
+
+    @property
+    def free(self) -> tuple[bool, bool, bool]:
+        """Free-mode flags of the last step (Sec. 3.2)."""
+        return tuple(self._free)  # type: ignore[return-value]
+
+    def reset(self) -> None:
+        """Zero the integrators of (11.b) and the free-mode flags (Sec. 3.2)."""
+        self._i = [0.0, 0.0, 0.0]
+        self._s = [0.0, 0.0, 0.0]
+        self._free = [False, False, False]
+        self._last_e = [0.0, 0.0, 0.0]
+
+    def set_params(self, params: ControllerParams) -> None:
+        """Switch to ``params`` without a jump in u (11.b).
+
+        The integrators hold the contributions Kp·Ki∫e and Kis∫e_s, so changing Ki or Kis leaves
+        u unchanged; a change of Kp is absorbed by adding (Kp_old − Kp_new)·e_last to I. Switching
+        the mode resets the integrators."""
+        if not isinstance(params, ControllerParams):
+            raise TypeError("set_params needs a ControllerParams")
+        old = self._p
+        self._p = params
+        self._gains = self._gain_table(params)
+        if params.mode != old.mode:
+            self.reset()
+            return
+        for i in range(3):
+            delta = (old.kp[i] - params.kp[i]) * self._last_e[i]
+            if delta != 0.0 and not self._free[i]:
+                self._add_i(i, delta)
+
+    def _add_i(self, i: int, inc: float) -> None:
+        """Add ``inc`` to I_i, first unwinding S_i if it has the opposite sign (keeps I·S ≥ 0)."""
+        s = self._s[i]
+        if s * inc < 0.0:
+            if abs(inc) <= abs(s):
+                self._s[i] = s + inc
+                return
+            inc += s
+            self._s[i] = 0.0
+        self._i[i] += inc
+
+    def _add_s(self, i: int, inc: float) -> None:
+        """Add ``inc`` to S_i, first unwinding I_i if it has the opposite sign (keeps I·S ≥ 0)."""
+        a = self._i[i]
+        if a * inc < 0.0:
+            if abs(inc) <= abs(a):
+                self._i[i] = a + inc
+                return
+            inc += a
+            self._i[i] = 0.0
+        self._s[i] += inc
+
+    def step(
+        self,
+        dt: float,
+        q: ArrayLike,
+        qd: ArrayLike,
+        f_u: ArrayLike,
+        f_ve: ArrayLike | None,
+    ) -> ControllerOutput:
+        """One control period: (10)/(11) per joint, (2)+(8)+(12) and (9) on the linear axis.
+
+        dt: period (s, > 0); q: (θ rad, φ rad, r m); qd: (rad/s, rad/s, m/s); f_u: ATI force in
+        ``bam_ft_sensor`` (N); f_ve: VE force in ``bam_base`` (N) or None (free motion).
+        Raises ValueError on non-finite input or dt ≤ 0; the state is then unchanged."""
+        th, ph, r = _vec3(q, "q")
+        qd_y, qd_p, qd_r = _vec3(qd, "qd")
+        fux, fuy, fuz = _vec3(f_u, "f_u")
+        if f_ve is None:
+            fvx = fvy = fvz = 0.0
+        else:
+            fvx, fvy, fvz = _vec3(f_ve, "f_ve")
+        dt = float(dt)
+        total = dt + th + ph + r + qd_y + qd_p + qd_r + fux + fuy + fuz + fvx + fvy + fvz
+        if total - total != 0.0 or not dt > 0.0:
+            self._raise_bad_input(dt, q, qd, f_u, f_ve)
+        p = self._p
+
+        # Kinematics, plain floats (see kinematics.jt_times_fast / jt_a_times_fast).
+        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        rcp = r * cp
+        horiz = ct * fvx + st * fvy
+        ff = (rcp * (ct * fvy - st * fvx), r * (cp * fvz - sp * horiz), cp * horiz + sp * fvz)
+        tu = (rcp * fuy, r * fuz, fux)
+        err = [ff[0] + tu[0], ff[1] + tu[1], ff[2] + tu[2]]
+        self._last_e = err
+
+        if p.mode == "off":
+            # Open loop (Sec. 4.1): the VE effort straight to the brakes, nothing else.
+            self.reset()
+            self._last_e = err
+            lim = p.brake_torque_limit_nm
+            b0 = min(p.kb_yaw * abs(ff[0]), lim[0])
+            b1 = min(p.kb_pitch * abs(ff[1]), lim[1])
+            b2 = min(p.kb_linear_m * abs(ff[2]), lim[2])
+            u = np.array(ff)
+            return ControllerOutput(np.array([b0, b1, b2, 0.0]), u, u.copy(), np.array(err),
+                                    (False, False, False), False, 0.0)
+
+        if f_ve is None:
+            self._i = [0.0, 0.0, 0.0]
+            self._s = [0.0, 0.0, 0.0]
+            self._free = [True, True, True]
+            u_app = [0.0, 0.0, 0.0]
+            u_raw = [0.0, 0.0, 0.0]
+        else:
+            u_app, u_raw = self._pi_step(dt, ff, tu, err, p.free_threshold)
+
+        # Linear axis: (2) + (8) + (12), then (9).
+        f_comp = (p.kc * p.fc_hat * math.tanh(0.5 * p.alpha * qd_r) + p.b_hat * qd_r
+                  + p.mass_kg * p.gravity_mps2 * sp + u_app[2])
+        lim = p.brake_torque_limit_nm
+        if f_comp * fux >= p.delta:
+            motor = p.km_m * f_comp
+            mlim = p.motor_torque_limit_nm
+            if motor > mlim:
+                motor = mlim
+            elif motor < -mlim:
+                motor = -mlim
+            b2 = 0.0
+            motor_mode = True
+        else:
+            motor = 0.0
+            b2 = min(p.kb_linear_m * abs(f_comp), lim[2])
+            motor_mode = False
+        b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
+        b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
+        return ControllerOutput(
+            np.array([b0, b1, b2, motor]),
+            np.array(u_app),
+            np.array(u_raw),
+            np.array(err),
+            (self._free[0], self._free[1], self._free[2]),
+            motor_mode,
+            f_comp,
+        )
+
+    def _pi_step(
+        self, dt: float, ff: tuple[float, float, float], tu: tuple[float, float, float],
+        err: list[float], threshold: float,
+    ) -> tuple[list[float], list[float]]:
+        """(10)/(11.a)/(11.b) per joint with free mode and anti-windup (see the module docstring).
+        Returns (applied u, raw u); updates the integrator states for the next step."""
+        u_app = [0.0, 0.0, 0.0]
+        u_raw = [0.0, 0.0, 0.0]
+        istate, sstate, free = self._i, self._s, self._free
+        for j in range(3):
+            kp, kpki, kis, eta = self._gains[j]
+            f = ff[j]
+            e = err[j]
+            u = f + kp * e + istate[j] + sstate[j]
+            u_raw[j] = u
+            if u * tu[j] >= threshold:
+                # Free mode (Sec. 3.2): control off on this joint, integrals reset.
+                free[j] = True
+                istate[j] = 0.0
+                sstate[j] = 0.0
+                continue
+            free[j] = False
+            inc_i = kpki * e * dt
+            if f != 0.0:
+                sgn = 1.0 if f > 0.0 else -1.0
+                a = f * sgn
+                lo = eta * a
+                hi = a + lo
+                s = u * sgn  # projection on the feed-forward direction
+                # Brake command: band (11.a) as a saturation; opposite sign -> 0.
+                if s <= 0.0:
+                    u_app[j] = 0.0
+                elif s < lo:
+                    u_app[j] = sgn * lo
+                elif s > hi:
+                    u_app[j] = sgn * hi
+                else:
+                    u_app[j] = u
+                inside = lo <= s <= hi
+                # Conditional integration: the Ki term alone never drives u across an edge.
+                d = inc_i * sgn
+                if d > 0.0:
+                    room = hi - s
+                    if room <= 0.0:
+                        inc_i = 0.0
+                    elif d > room:
+                        inc_i = sgn * room
+                elif d < 0.0:
+                    room = s - lo
+                    if room <= 0.0:
+                        inc_i = 0.0
+                    elif -d > room:
+                        inc_i = -sgn * room
+            else:
+                # No feed-forward: the band is {0}; the Ki term may only bring u back to 0.
+                u_app[j] = 0.0
+                inside = u == 0.0
+                if inc_i * u >= 0.0:
+                    inc_i = 0.0
+                elif abs(inc_i) > abs(u):
+                    inc_i = -u
+            if inc_i != 0.0:
+                self._add_i(j, inc_i)
+            if not inside:
+                g = kis * dt
+                self._add_s(j, (g if g < 1.0 else 1.0) * (f - u))
+        return u_app, u_raw
+
+    def _raise_bad_input(
+        self, dt: float, q: ArrayLike, qd: ArrayLike, f_u: ArrayLike, f_ve: ArrayLike | None
+    ) -> None:
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be a finite period > 0 s, got {dt}")
+        for name, v in (("q", q), ("qd", qd), ("f_u", f_u), ("f_ve", f_ve)):
+            if v is None:
+                continue
+            vals = _vec3(v, name)
+            if not all(math.isfinite(x) for x in vals):
+                raise ValueError(f"{name} must be finite, got {vals}")
+        raise ValueError("inputs overflow to a non-finite sum")

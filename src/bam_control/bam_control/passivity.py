@@ -1,0 +1,41 @@
+"""Passivity bound on the friction-compensation gain Kc (paper Sec. 2.3, eq. 6) — no ROS import.
+
+With the true friction modelled as F_tot = F̂c sign(ṙ) + B̂ ṙ + w, w ~ N(0, σ²) (4), the compensator
+(2) stays dissipative (5) while |F_c + w| ≥ F̂c − 2σ (95 % interval) exceeds Kc·|F̂| ≤ Kc·F̂c, giving
+
+    Kc ≤ 1 − 2σ / F̂c                                   (6)
+
+and the proportion of friction that is guaranteed to be cancelled, (F̂c − 2σ) / (F̂c + 2σ).
+Table I (F̂c = 15.81 N, σ² = 5.47 N²): bound 1 − 2·√5.47/15.81 = 0.7042 (the paper's 0.704) and
+proportion 0.5433 (the paper's 0.54).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["cancelled_ratio", "kc_bound"]
+
+
+def _check(fc_hat_n: float, sigma2_n2: float) -> float:
+    if not (math.isfinite(fc_hat_n) and fc_hat_n > 0.0):
+        raise ValueError(f"fc_hat must be a finite Coulomb friction estimate > 0 N, got {fc_hat_n}")
+    if not (math.isfinite(sigma2_n2) and sigma2_n2 >= 0.0):
+        raise ValueError(f"sigma2 must be a finite residual variance >= 0 N², got {sigma2_n2}")
+    return math.sqrt(sigma2_n2)
+
+
+def kc_bound(fc_hat_n: float, sigma2_n2: float) -> float:
+    """Largest passive compensation gain, eq. (6): Kc_max = 1 − 2σ/F̂c (dimensionless).
+
+    ``fc_hat_n``: Coulomb estimate F̂c (N); ``sigma2_n2``: residual variance σ² (N²) of
+    F_tot − F̂_tot. The bound is ≤ 1; it is ≤ 0 (no passive gain exists) when 2σ ≥ F̂c."""
+    sigma = _check(fc_hat_n, sigma2_n2)
+    return 1.0 - 2.0 * sigma / fc_hat_n
+
+
+def cancelled_ratio(fc_hat_n: float, sigma2_n2: float) -> float:
+    """Proportion of friction cancelled under the bound, Sec. 2.3 after (6):
+    (F̂c − 2σ)/(F̂c + 2σ) (dimensionless; negative when 2σ > F̂c)."""
+    sigma = _check(fc_hat_n, sigma2_n2)
+    return (fc_hat_n - 2.0 * sigma) / (fc_hat_n + 2.0 * sigma)

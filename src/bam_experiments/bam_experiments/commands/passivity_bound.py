@@ -1,0 +1,42 @@
+"""``bam passivity-bound``: the bound (6) on Kc and the cancelled friction proportion (Sec. 2.3)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from bam_control.passivity import cancelled_ratio, kc_bound
+
+
+def register(subparsers: Any) -> None:
+    """Add ``passivity-bound`` to the ``bam`` subparsers."""
+    p = subparsers.add_parser(
+        "passivity-bound",
+        help="Kc bound (6) and cancelled friction proportion from F̂c and σ²",
+        description="Eq. (6): Kc <= 1 - 2σ/F̂c, and the proportion (F̂c - 2σ)/(F̂c + 2σ) of "
+                    "friction cancelled (paper Sec. 2.3). Table I: --fc 15.81 --sigma2 5.47.",
+    )
+    p.add_argument("--fc", type=float, required=True, help="Coulomb friction estimate F̂c (N)")
+    p.add_argument("--sigma2", type=float, required=True, help="residual variance σ² (N²)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the bound and the proportion; exit 2 on invalid input (paper eq. 6)."""
+    try:
+        bound = kc_bound(args.fc, args.sigma2)
+        ratio = cancelled_ratio(args.fc, args.sigma2)
+    except ValueError as exc:
+        print(f"bam passivity-bound: error: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps({"fc": args.fc, "sigma2": args.sigma2, "kc_bound": bound,
+                          "cancelled_ratio": ratio}))
+    else:
+        print(f"F̂c = {args.fc} N, σ² = {args.sigma2} N²")
+        print(f"Kc bound (6), 1 - 2σ/F̂c:                 {bound:.4f}")
+        print(f"cancelled proportion, (F̂c - 2σ)/(F̂c + 2σ): {ratio:.4f}")
+    return 0

@@ -1,0 +1,108 @@
+"""ControllerParams: Table III / Table I defaults, config/controller.yaml, validation."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import pytest
+
+from bam_control.params import ControllerParams, SettingsError
+from bam_msgs_py.settings import load_yaml, ros_parameters
+
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "controller.yaml"
+
+
+def test_paper_defaults() -> None:
+    p = ControllerParams()
+    assert p.kp == (1.0, 1.0, 1.0) and p.ki == (5.0, 5.0, 10.0)
+    assert p.kis == (6.0, 6.0, 11.0) and p.eta == (0.25, 0.75, 0.25)
+    assert (p.fc_hat, p.b_hat, p.alpha, p.sigma2, p.mass_kg) == (15.81, 7.59, 19.72, 5.47, 3.56)
+    assert p.delta == 3.0 and p.free_threshold == 0.0 and p.mode == "on"
+    assert p.kc == 0.704 and round(p.kc_bound, 3) == p.kc
+    assert p.kb_yaw == p.kb_pitch == 1.0 / 120.0
+    assert (p.kb_linear_m, p.km_m, p.motor_torque_limit_nm) == (0.0085, 0.002125, 0.13)
+    assert (p.ve_timeout_s, p.sensor_timeout_s, p.allow_kc_above_bound) == (0.05, 0.02, False)
+
+
+def test_config_file_equals_dataclass_defaults() -> None:
+    section = ros_parameters(load_yaml(CONFIG), "bam_controller")
+    defaults = ControllerParams().to_ros_parameters()
+    assert set(section) == set(defaults), "controller.yaml keys differ from ControllerParams fields"
+    for key, value in defaults.items():
+        assert section[key] == value, f"{key}: yaml {section[key]!r} != default {value!r}"
+        assert type(section[key]) is type(value), f"{key}: yaml type differs (write 1.0, not 1)"
+    assert ControllerParams.from_ros_params_file(CONFIG) == ControllerParams()
+    assert ControllerParams.default_file() == ControllerParams()
+
+
+def test_from_file_refuses_unknown_key(tmp_path: Path) -> None:
+    f = tmp_path / "c.yaml"
+    f.write_text("bam_controller:\n  ros__parameters:\n    kpp: [1.0, 1.0, 1.0]\n")
+    with pytest.raises(SettingsError, match="unknown key 'kpp'"):
+        ControllerParams.from_ros_params_file(f)
+    f.write_text("bam_controller:\n  ros__parameters:\n    kp: [1.0, 1.0]\n")
+    with pytest.raises(SettingsError, match="kp"):
+        ControllerParams.from_ros_params_file(f)
+
+
+@pytest.mark.parametrize(
+    ("changes", "reason"),
+    [
+        ({"kc": 0.0}, r"kc: must be in \(0, 1\]"),
+        ({"kc": 1.2, "allow_kc_above_bound": True}, r"kc: must be in \(0, 1\]"),
+        ({"kc": 0.9}, "passivity bound"),
+        ({"kp": (-1.0, 1.0, 1.0)}, "kp: gains must be >= 0"),
+        ({"ki": (5.0, -5.0, 10.0)}, "ki: gains must be >= 0"),
+        ({"kis": (6.0, -6.0, 11.0)}, "kis: gains must be >= 0"),
+        ({"eta": (0.25, 1.5, 0.25)}, r"eta: each value must be in \[0, 1\]"),
+        ({"eta": (-0.1, 0.75, 0.25)}, r"eta: each value must be in \[0, 1\]"),
+        ({"kis": (6.0, 6.0, 9.0)}, r"kis: linear Kis=9.0 < Kp·Ki=10.0"),
+        ({"kp": (2.0, 1.0, 1.0)}, r"kis: yaw Kis=6.0 < Kp·Ki=10.0"),
+        ({"delta": -1.0}, "delta: effort bound"),
+        ({"fc_hat": float("nan")}, "fc_hat: must be finite"),
+        ({"kp": (1.0, float("inf"), 1.0)}, r"kp(\[1\])?: must be finite"),
+        ({"fc_hat": 0.0}, "fc_hat: must be > 0"),
+        ({"alpha": -1.0}, "alpha: must be > 0"),
+        ({"mass_kg": 0.0}, "mass_kg: must be > 0"),
+        ({"sigma2": -1.0}, "sigma2: must be >= 0"),
+        ({"b_hat": -1.0}, "b_hat: must be >= 0"),
+        ({"km_m": 0.0}, "km_m: must be > 0"),
+        ({"kb_linear_m": -0.1}, "kb_linear_m: must be > 0"),
+        ({"motor_torque_limit_nm": 0.0}, "motor_torque_limit_nm: must be > 0"),
+        ({"brake_torque_limit_nm": (1.0, 0.0, 1.0)}, "brake_torque_limit_nm: must be > 0"),
+        ({"free_threshold": -1.0}, "free_threshold: must be >= 0"),
+        ({"ve_timeout_s": 0.0}, "ve_timeout_s: must be > 0"),
+        ({"sensor_timeout_s": -1.0}, "sensor_timeout_s: must be > 0"),
+        ({"mode": "auto"}, "mode"),
+        ({"kp": (1.0, 1.0)}, "kp: expected 3 values"),
+    ],
+)
+def test_invalid_parameters_raise_with_reason(changes: dict, reason: str) -> None:
+    with pytest.raises(ValueError, match=reason):
+        dataclasses.replace(ControllerParams(), **changes)
+    with pytest.raises(ValueError, match=reason):
+        ControllerParams().with_changes(**{k: list(v) if isinstance(v, tuple) else v
+                                           for k, v in changes.items()})
+
+
+def test_kc_above_bound_allowed_when_asked() -> None:
+    p = ControllerParams(kc=0.9, allow_kc_above_bound=True)
+    assert p.kc == 0.9
+    # the bound follows the estimates: a better fit (smaller σ²) admits a larger Kc
+    assert ControllerParams(kc=0.9, sigma2=0.5).kc == 0.9
+    assert ControllerParams(kc=1 - 2 * math.sqrt(5.47) / 15.81).kc > 0.704
+
+
+def test_with_changes_returns_validated_copy_and_keeps_old() -> None:
+    p = ControllerParams()
+    q = p.with_changes(kp=[0.5, 1.0, 1.0], delta=2)
+    assert q.kp == (0.5, 1.0, 1.0) and q.delta == 2.0 and isinstance(q.delta, float)
+    assert p.kp == (1.0, 1.0, 1.0)
+    with pytest.raises(SettingsError, match="unknown key"):
+        p.with_changes(nope=1.0)
+    with pytest.raises(SettingsError, match="expected a number"):
+        p.with_changes(delta="three")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.kc = 0.5  # type: ignore[misc]
