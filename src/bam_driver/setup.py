@@ -2,6 +2,13 @@
 
 from setuptools import find_packages, setup
 
+
+def _description() -> str:
+    """The one-line description, kept in package.xml only."""
+    with open("package.xml", encoding="utf-8") as fh:
+        return fh.read().split("<description>")[1].split("</description>")[0]
+
+
 PACKAGE = "bam_driver"
 
 setup(
@@ -16,12 +23,11 @@ setup(
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=_description(),
     license="Apache-2.0",
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            
         ],
     },
 )

@@ -70,7 +70,7 @@ def test_command_round_trip_and_rejections() -> None:
     bad = JointState(name=list(ACTUATOR_NAMES), effort=[0.0, 0.0, math.nan, 0.0])
     with pytest.raises(ContractError, match="non-finite"):
         convert.command_from_msg(bad)
-    wrong = JointState(name=list(JOINT_NAMES) + ["x"], effort=[0.0] * 4)
+    wrong = JointState(name=[*JOINT_NAMES, "x"], effort=[0.0] * 4)
     with pytest.raises(ContractError, match="names"):
         convert.command_from_msg(wrong)
     neg = JointState(name=list(ACTUATOR_NAMES), effort=[0.0, -1.0, 0.0, 0.0])

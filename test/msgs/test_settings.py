@@ -59,7 +59,9 @@ def test_rejections_name_the_key(mapping, match) -> None:
 
 def test_ros_parameters_sections(tmp_path) -> None:
     path = tmp_path / "p.yaml"
-    path.write_text("node_a:\n  ros__parameters:\n    count: 4\n/**:\n  ros__parameters:\n    x: 1\n")
+    path.write_text(
+        "node_a:\n  ros__parameters:\n    count: 4\n/**:\n  ros__parameters:\n    x: 1\n"
+    )
     doc = load_yaml(path)
     assert ros_parameters(doc, "node_a") == {"count": 4}
     assert ros_parameters(doc, "other") == {"x": 1}

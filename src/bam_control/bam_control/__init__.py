@@ -1,1 +1,3 @@
-"""Interaction controller with friction and gravity compensation for the Brake Actuated Manipulator."""
+"""Interaction controller with friction and gravity compensation for the Brake Actuated
+Manipulator.
+"""

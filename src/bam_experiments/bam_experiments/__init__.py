@@ -1,1 +1,3 @@
-"""Experiments, the trajectory task, analysis and the `bam` command line for the Brake Actuated Manipulator."""
+"""Experiments, the trajectory task, analysis and the `bam` command line for the Brake Actuated
+Manipulator.
+"""

@@ -55,7 +55,7 @@ def _check_names(names: Sequence[str], expected: Sequence[str], what: str) -> No
 
 @dataclass(frozen=True, slots=True)
 class JointSample:
-    """One joint-state sample: stamp (ns), position q (rad, rad, m), velocity q̇ (rad/s, rad/s, m/s)."""
+    """One joint-state sample: stamp (ns), position (rad, rad, m), velocity (rad/s, rad/s, m/s)."""
 
     stamp_ns: int
     position: np.ndarray

@@ -1,1 +1,1 @@
-"""Virtual-environment renderers (viscous, Coulomb, wall, free) for the Brake Actuated Manipulator."""
+"""Virtual-environment renderers (viscous, Coulomb, wall, free) for the BAM."""
