@@ -1,0 +1,530 @@
+"""The BAM driver's ROS-free core: backend abstraction, command watchdog, validation, velocity
+estimation, F/T tare and fault latching (no rclpy import; the ROS driver node wraps this).
+
+One :meth:`DriverCore.cycle` per control period (``DriverParams.rate_hz``, 1 kHz)::
+
+    command --(fresh? valid? no latched fault?)--> backend.apply(cmd or SAFE)
+    backend.advance(1 / rate_hz)          # simulation: physics; real hardware: no-op
+    raw = backend.read()                  # encoders, F/T, currents
+    velocity = VelocityEstimator(raw.position)
+    force, torque = raw − tare bias
+    -> SensorFrame
+
+Conventions (docs/ARCHITECTURE.md): joints (yaw rad, pitch rad, linear m); actuators
+(brake_yaw, brake_pitch, brake_linear ≥ 0 N·m, motor_linear N·m signed) at the shafts; the F/T
+force f_u (N) is the hand's force on the grip in ``bam_ft_sensor``.
+
+Safe command. ``SAFE = (safe_brake_torque_nm..., 0)``: motor off, brakes at
+``safe_brake_torque_nm``, default **0 N·m**. With every actuator off the BAM is a free *passive*
+mechanism: it cannot inject energy, and the user can always move (or let go of) the grip. A
+brake "hold" would instead lock the arm around a hand that may be caught or the user's arm at a
+stretch, and on a watchdog trip the controller's intent is unknown, so freezing the user is not
+obviously safer. The residual risk of 0 N·m: at a steep pitch (m g sin φ > F_c, φ ≳ 27° with the
+Table I friction) the carriage can slide down the linear axis into its end stop; set a small
+linear hold (e.g. 0.05 N·m ≈ 6 N) in ``config/driver.yaml`` if the setup needs it.
+
+Command freshness. ``age = now_ns − command_stamp_ns`` (the stamp is the command's receive time
+or header stamp; ``None`` means "received now"). The command is used while
+``−timeout ≤ age ≤ timeout``; otherwise (and when no command was ever given) the safe command is
+applied in that very cycle, ``stale`` counts it and ``watchdog_trips`` counts fresh→stale edges.
+
+Validation (never raises): shape (4,), all finite, brakes in [0, brake_max_torque_nm], |motor| ≤
+motor_torque_limit_nm. A bad command is counted in ``rejected`` and replaced by the safe command.
+
+Faults (latched until :meth:`DriverCore.reset_faults`): any exception from the backend, or a
+non-finite / wrongly shaped sample from ``read()``. While latched every cycle applies the safe
+command (best effort), returns the last good measurement with ``safe=True`` and ``fault`` set.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
+
+__all__ = [
+    "Backend",
+    "DriverCore",
+    "DriverParams",
+    "RawSample",
+    "SensorFrame",
+    "SimBackend",
+    "TareResult",
+    "VelocityEstimator",
+    "load_driver_params",
+]
+
+FloatArray = NDArray[np.float64]
+Vec3 = tuple[float, float, float]
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class DriverParams:
+    """Driver settings (``config/driver.yaml``, node ``bam_driver``, ``ros__parameters``).
+
+    Every default equals that file (a test checks it)."""
+
+    rate_hz: float = 1000.0
+    """Control/sampling rate (Hz); ``advance`` gets dt = 1 / rate_hz."""
+    command_timeout_s: float = 0.02
+    """A command older than this is stale (s); then the safe command is applied."""
+    safe_brake_torque_nm: Vec3 = (0.0, 0.0, 0.0)
+    """Brake torques of the safe command (N·m at the shafts, yaw, pitch, linear); 0 = a free
+    passive device (module docstring explains the choice)."""
+    motor_torque_limit_nm: float = 0.13
+    """|motor| above this is a rejected command (N·m, the plant's/controller's clamp)."""
+    brake_max_torque_nm: float = 1.7
+    """A brake command above this is a rejected command (N·m, B15 saturation)."""
+    tare_samples: int = 500
+    """Samples averaged for the F/T bias (0.5 s at 1 kHz)."""
+    tare_max_speed: Vec3 = (0.02, 0.02, 0.01)
+    """Tare is refused while any |joint speed| exceeds this (rad/s, rad/s, m/s)."""
+    velocity_window: int = 15
+    """Samples in the least-squares slope of the velocity estimator (see VelocityEstimator)."""
+
+    def __post_init__(self) -> None:
+        for name in ("rate_hz", "command_timeout_s", "motor_torque_limit_nm",
+                     "brake_max_torque_nm"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name}: must be finite and > 0, got {v!r}")
+        for name in ("safe_brake_torque_nm", "tare_max_speed"):
+            v = tuple(float(x) for x in getattr(self, name))
+            if len(v) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in v):
+                raise ValueError(f"{name}: expected 3 finite values >= 0, got {v!r}")
+            object.__setattr__(self, name, v)
+        if any(b > self.brake_max_torque_nm for b in self.safe_brake_torque_nm):
+            raise ValueError("safe_brake_torque_nm: must not exceed brake_max_torque_nm")
+        if not (isinstance(self.tare_samples, int) and self.tare_samples >= 1):
+            raise ValueError(f"tare_samples: must be an integer >= 1, got {self.tare_samples!r}")
+        if not (isinstance(self.velocity_window, int) and 2 <= self.velocity_window <= 1000):
+            raise ValueError(f"velocity_window: must be an integer in [2, 1000], got "
+                             f"{self.velocity_window!r}")
+
+    @property
+    def dt_s(self) -> float:
+        """Control period (s)."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def safe_command(self) -> FloatArray:
+        """(4,) safe actuator command: brakes at ``safe_brake_torque_nm``, motor 0 (N·m)."""
+        return np.array([*self.safe_brake_torque_nm, 0.0])
+
+
+def load_driver_params(
+    source: str | Path | Mapping[str, Any] | None = None, node_name: str = "bam_driver"
+) -> DriverParams:
+    """DriverParams from a ROS 2 params file (default ``config/driver.yaml``) or a flat mapping
+    (the ``ros__parameters`` content). Unknown keys raise :class:`SettingsError`."""
+    if isinstance(source, Mapping):
+        return build(DriverParams, source)
+    if source is None:
+        from bam_msgs_py.config import config_file
+
+        source = config_file("driver.yaml")
+    try:
+        return build(DriverParams, ros_parameters(load_yaml(source), node_name))
+    except SettingsError as exc:
+        raise SettingsError(f"{source}: {exc}") from exc
+
+
+# --------------------------------------------------------------------------- backend
+@dataclass(frozen=True, slots=True)
+class RawSample:
+    """One raw reading of the device.
+
+    position: encoder positions (rad, rad, m), quantized to counts; force: f_u (N, sensor frame);
+    torque: F/T torque (N·m); ft_saturated: any F/T channel beyond its range; currents: (4,) A
+    (brake coils yaw, pitch, linear; motor)."""
+
+    position: FloatArray
+    force: FloatArray
+    torque: FloatArray
+    ft_saturated: bool
+    currents: FloatArray
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What DriverCore needs from a device (simulated or the CAN hardware)."""
+
+    def apply(self, command: FloatArray) -> None:
+        """Send the (4,) actuator command (N·m; brakes ≥ 0, motor signed)."""
+
+    def advance(self, dt_s: float) -> None:
+        """Let ``dt_s`` seconds pass: the simulation integrates physics; hardware: no-op."""
+
+    def read(self) -> RawSample:
+        """The latest sensor sample."""
+
+    def close(self) -> None:
+        """Release the device (actuators off)."""
+
+
+class SimBackend:
+    """Backend over :class:`bam_driver.sim.SimulatedBAM`, with the operator model in the loop.
+
+    Each ``advance(dt)``: the operator's hand force is computed from the true grip state at the
+    present sim time (zero when ``operator_enabled`` is False, so the device rests), then the plant
+    is stepped with the applied command held. ``hand_force_override`` (N, ``bam_base``), when not
+    None, replaces the operator (tests). ``plant``, ``operator``, ``trajectory`` and ``t`` (s) are
+    exposed; ``last_hand_force`` is the hand force of the last step (N, base)."""
+
+    def __init__(
+        self,
+        params: Any,
+        seed: int,
+        operator_enabled: bool = True,
+        q0: ArrayLike | None = None,
+    ) -> None:
+        from bam_driver.sim.operator import Operator, TargetTrajectory
+        from bam_driver.sim.plant import SimulatedBAM
+
+        self.params = params
+        self.seed = int(seed)
+        ss_plant, ss_op = np.random.SeedSequence(self.seed).spawn(2)
+        plant_seed = int(ss_plant.generate_state(1)[0])
+        op_seed = int(ss_op.generate_state(1)[0])
+        if q0 is None:
+            q0 = params.trajectory.centre
+        self.plant = SimulatedBAM(params.plant, plant_seed, q0=q0)
+        self.trajectory = TargetTrajectory(params.trajectory)
+        self.operator = Operator(params.operator, self.trajectory, op_seed)
+        self.operator_enabled = bool(operator_enabled)
+        self.hand_force_override: FloatArray | None = None
+        self.last_hand_force: FloatArray = np.zeros(3)
+        self._cmd: list[float] = [0.0, 0.0, 0.0, 0.0]
+        self._closed = False
+
+    @property
+    def t(self) -> float:
+        """Simulated time (s)."""
+        return self.plant.t
+
+    def apply(self, command: FloatArray) -> None:
+        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if len(c) != 4:
+            raise ValueError(f"command must have 4 values, got {len(c)}")
+        self._cmd = c
+
+    def advance(self, dt_s: float) -> None:
+        if self._closed:
+            raise RuntimeError("SimBackend is closed")
+        plant = self.plant
+        if self.hand_force_override is not None:
+            f = np.asarray(self.hand_force_override, dtype=float)
+        elif self.operator_enabled:
+            f = self.operator.force(plant.t, plant.grip_position(), plant.grip_velocity())
+        else:
+            f = np.zeros(3)
+        self.last_hand_force = f
+        plant.step(dt_s, self._cmd, f)
+
+    def read(self) -> RawSample:
+        f, tq, sat = self.plant.ft_reading()
+        return RawSample(self.plant.encoders(), f, tq, sat, self.plant.actuator_currents())
+
+    def close(self) -> None:
+        self._cmd = [0.0, 0.0, 0.0, 0.0]
+        self._closed = True
+
+
+# --------------------------------------------------------------------------- velocity
+class VelocityEstimator:
+    """Joint velocity from quantized encoder positions: least-squares slope over a sliding window.
+
+    The estimate is the slope of the straight line fitted (OLS) to the last ``window`` samples
+    spaced ``dt_s``: exact for constant velocity, and for smooth motion it equals the velocity at
+    the window's centre, i.e. a pure delay of (window − 1)/2 · dt (7 ms for 15 samples at 1 kHz).
+    As a filter it is an FIR low-pass with its first zero at rate/window (≈ 67 Hz for 15 at
+    1 kHz; −3 dB near 0.44·rate/window ≈ 30 Hz). Quantization noise (uniform, step q) gives a
+    velocity std of q/√12 · √(12 / (N (N² − 1))) / dt: for q = 9.59e-5 rad and N = 15 about
+    1.7e-3 rad/s (1.3 mm/s at r = 0.76 m, 0.06 N of 44 N·s/m), for q = 5 µm about 9e-5 m/s.
+    Until the window is full the slope of the samples seen so far is used (0 for the first).
+    Deterministic: a fixed-weight dot product, no recursion, so no round-off drift.
+    """
+
+    def __init__(self, window: int, dt_s: float, n: int = 3) -> None:
+        if window < 2:
+            raise ValueError("window must be >= 2")
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise ValueError("dt_s must be finite and > 0")
+        self.window = int(window)
+        self.dt_s = float(dt_s)
+        self.n = n
+        self._weights = [self._slope_weights(k) for k in range(self.window + 1)]
+        self._buf = np.zeros((2 * self.window, n))
+        self._i = 0
+        self._count = 0
+
+    def _slope_weights(self, k: int) -> FloatArray:
+        if k < 2:
+            return np.zeros(max(k, 1))
+        idx = np.arange(k, dtype=float)
+        c = idx - idx.mean()
+        return c / (c @ c) / self.dt_s
+
+    @property
+    def delay_s(self) -> float:
+        """Group delay of the full-window estimate (s)."""
+        return 0.5 * (self.window - 1) * self.dt_s
+
+    def reset(self) -> None:
+        """Forget the history."""
+        self._buf[:] = 0.0
+        self._i = 0
+        self._count = 0
+
+    def update(self, position: ArrayLike) -> FloatArray:
+        """Add one sample (n,) and return the velocity estimate (n,)."""
+        w = self.window
+        i = self._i
+        self._buf[i] = position
+        self._buf[i + w] = position
+        self._i = i = (i + 1) % w
+        if self._count < w:
+            self._count += 1
+            k = self._count
+            if k < 2:
+                return np.zeros(self.n)
+            # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
+            return self._weights[k] @ self._buf[i + w - k:i + w]
+        return self._weights[w] @ self._buf[i:i + w]
+
+
+# --------------------------------------------------------------------------- core
+@dataclass(frozen=True, slots=True)
+class SensorFrame:
+    """One cycle's output.
+
+    stamp_ns: the cycle time; position (rad, rad, m) encoder; velocity (rad/s, rad/s, m/s)
+    estimated; force f_u (N, ``bam_ft_sensor``) and torque (N·m) minus the tare bias; currents
+    (4,) A; applied_command (4,) N·m what went to the backend; safe: True when that was the safe
+    command (stale/missing/rejected command or a latched fault); fault: the latched fault's text
+    (empty when none)."""
+
+    stamp_ns: int
+    position: FloatArray
+    velocity: FloatArray
+    force: FloatArray
+    torque: FloatArray
+    currents: FloatArray
+    ft_saturated: bool
+    applied_command: FloatArray
+    safe: bool
+    fault: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class TareResult:
+    """Outcome of a tare request: ``status`` "collecting", "success" or "refused"; the bias
+    (force N, torque N·m, sensor frame) on success; ``message`` says why it was refused."""
+
+    status: Literal["collecting", "success", "refused"]
+    bias_force: FloatArray = field(default_factory=lambda: np.zeros(3))
+    bias_torque: FloatArray = field(default_factory=lambda: np.zeros(3))
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        return self.status == "success"
+
+
+_COUNTERS = ("cycles", "stale", "watchdog_trips", "rejected", "faults", "ft_saturated",
+             "tare_success", "tare_refused")
+
+
+class DriverCore:
+    """Watchdog, command validation, velocity estimation, tare and fault latching over a
+    :class:`Backend` (module docstring). Never raises from :meth:`cycle`."""
+
+    def __init__(self, backend: Backend, params: DriverParams | None = None) -> None:
+        self.backend = backend
+        self.params = p = params if params is not None else DriverParams()
+        self._dt = p.dt_s
+        self._timeout_ns = round(p.command_timeout_s * 1e9)
+        self._safe = p.safe_command
+        self._safe_list = self._safe.tolist()
+        self._vel = VelocityEstimator(p.velocity_window, self._dt)
+        self._bias_f = np.zeros(3)
+        self._bias_t = np.zeros(3)
+        self.counters: dict[str, int] = dict.fromkeys(_COUNTERS, 0)
+        self._fault = ""
+        self._was_fresh = False
+        self._tare: TareResult | None = None
+        self._tare_n = 0
+        self._tare_sum_f = np.zeros(3)
+        self._tare_sum_t = np.zeros(3)
+        self._last: SensorFrame | None = None
+        self._last_speed_ok = True
+        self._mlim = p.motor_torque_limit_nm
+        self._blim = p.brake_max_torque_nm
+        self._vmax = p.tare_max_speed
+
+    # ------------------------------------------------------------------ status
+    @property
+    def fault(self) -> str:
+        """The latched fault ("" when none)."""
+        return self._fault
+
+    @property
+    def tare_result(self) -> TareResult | None:
+        """None before any request; then collecting / success / refused."""
+        return self._tare
+
+    @property
+    def bias(self) -> tuple[FloatArray, FloatArray]:
+        """Present tare bias (force N, torque N·m), sensor frame."""
+        return self._bias_f.copy(), self._bias_t.copy()
+
+    def reset_faults(self) -> None:
+        """Clear a latched fault (and the velocity history, which may hold the bad data)."""
+        self._fault = ""
+        self._vel.reset()
+
+    def request_tare(self) -> None:
+        """Start averaging ``tare_samples`` F/T samples; refused at once while moving or faulted."""
+        if self._fault:
+            self._refuse_tare(f"fault latched: {self._fault}")
+            return
+        if not self._last_speed_ok:
+            self._refuse_tare("device is moving")
+            return
+        self._tare = TareResult("collecting")
+        self._tare_n = 0
+        self._tare_sum_f = np.zeros(3)
+        self._tare_sum_t = np.zeros(3)
+
+    def _refuse_tare(self, why: str) -> None:
+        self._tare = TareResult("refused", message=why)
+        self.counters["tare_refused"] += 1
+
+    # ------------------------------------------------------------------ cycle
+    def _valid(self, command: Any) -> list[float] | None:
+        try:
+            c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+            if len(c) != 4:
+                return None
+            b0, b1, b2, m = (float(x) for x in c)
+        except (TypeError, ValueError):
+            return None
+        blim = self._blim
+        if not (0.0 <= b0 <= blim and 0.0 <= b1 <= blim and 0.0 <= b2 <= blim):
+            return None  # also catches NaN
+        if not -self._mlim <= m <= self._mlim:
+            return None
+        return [b0, b1, b2, m]
+
+    def cycle(
+        self, now_ns: int, command: ArrayLike | None, command_stamp_ns: int | None = None
+    ) -> SensorFrame:
+        """One control period: pick the command (fresh and valid, else safe), apply it, advance
+        the backend by 1/rate_hz, read, estimate velocity, subtract the tare bias."""
+        cnt = self.counters
+        cnt["cycles"] += 1
+        safe = True
+        cmd = self._safe_list
+        if command is None:
+            fresh = False
+        else:
+            age = 0 if command_stamp_ns is None else now_ns - command_stamp_ns
+            fresh = -self._timeout_ns <= age <= self._timeout_ns
+        if not fresh:
+            cnt["stale"] += 1
+            if self._was_fresh:
+                cnt["watchdog_trips"] += 1
+        self._was_fresh = fresh
+        if fresh:
+            valid = self._valid(command)
+            if valid is None:
+                cnt["rejected"] += 1
+            elif not self._fault:
+                cmd = valid
+                safe = False
+        applied = np.array(cmd)
+        backend = self.backend
+        raw = None
+        try:
+            backend.apply(applied)
+            backend.advance(self._dt)
+            raw = backend.read()
+            pos = np.asarray(raw.position, dtype=float)
+            force = np.asarray(raw.force, dtype=float)
+            torque = np.asarray(raw.torque, dtype=float)
+            cur = np.asarray(raw.currents, dtype=float)
+            if pos.shape != (3,) or force.shape != (3,) or torque.shape != (3,) \
+                    or cur.shape != (4,):
+                raise ValueError("backend sample has the wrong shape")
+            total = float(pos.sum() + force.sum() + torque.sum() + cur.sum())
+            if total - total != 0.0:
+                raise ValueError("backend sample is not finite")
+        except Exception as exc:  # any backend failure latches a fault
+            if not self._fault:
+                cnt["faults"] += 1
+                self._fault = f"{type(exc).__name__}: {exc}"
+                if self._tare is not None and self._tare.status == "collecting":
+                    self._refuse_tare(f"fault: {self._fault}")
+            if not safe:
+                # best effort: the fault must not leave a live command on the device
+                with contextlib.suppress(Exception):
+                    backend.apply(self._safe.copy())
+            last = self._last
+            z3 = np.zeros(3)
+            return SensorFrame(
+                now_ns,
+                last.position if last is not None else z3,
+                z3, last.force if last is not None else z3,
+                last.torque if last is not None else z3,
+                last.currents if last is not None else np.zeros(4),
+                last.ft_saturated if last is not None else False,
+                applied if safe else self._safe.copy(), True, self._fault)
+
+        vel = self._vel.update(pos)
+        vmax = self._vmax
+        speed_ok = (abs(vel[0]) <= vmax[0] and abs(vel[1]) <= vmax[1]
+                    and abs(vel[2]) <= vmax[2])
+        self._last_speed_ok = bool(speed_ok)
+        sat = bool(raw.ft_saturated)
+        if sat:
+            cnt["ft_saturated"] += 1
+        if self._tare is not None and self._tare.status == "collecting":
+            self._collect_tare(force, torque, speed_ok, sat)
+        frame = SensorFrame(
+            now_ns, pos, vel, force - self._bias_f, torque - self._bias_t, cur, sat, applied,
+            safe or bool(self._fault), self._fault)
+        self._last = frame
+        return frame
+
+    def _collect_tare(self, force: FloatArray, torque: FloatArray, speed_ok: bool,
+                      saturated: bool) -> None:
+        if not speed_ok:
+            self._refuse_tare("device moved during tare")
+            return
+        if saturated:
+            self._refuse_tare("F/T saturated during tare")
+            return
+        self._tare_sum_f += force
+        self._tare_sum_t += torque
+        self._tare_n += 1
+        if self._tare_n >= self.params.tare_samples:
+            self._bias_f = self._tare_sum_f / self._tare_n
+            self._bias_t = self._tare_sum_t / self._tare_n
+            self._tare = TareResult("success", self._bias_f.copy(), self._bias_t.copy())
+            self.counters["tare_success"] += 1
+
+    def close(self) -> None:
+        """Apply the safe command and close the backend (errors are swallowed)."""
+        with contextlib.suppress(Exception):
+            self.backend.apply(self._safe.copy())
+        with contextlib.suppress(Exception):
+            self.backend.close()
