@@ -28,7 +28,8 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            'bam = bam_experiments.cli:main'
+            'bam = bam_experiments.cli:main',
+            'recorder = bam_experiments.recorder_node:main',
         ],
     },
 )

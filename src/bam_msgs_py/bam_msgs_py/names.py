@@ -57,6 +57,27 @@ class Topics:
     CLOCK: Final[str] = "/clock"
 
 
+TOPIC_TYPES: Final[dict[str, str]] = {
+    Topics.JOINT_STATES: "sensor_msgs/msg/JointState",
+    Topics.WRENCH: "geometry_msgs/msg/WrenchStamped",
+    Topics.VE_WRENCH: "geometry_msgs/msg/WrenchStamped",
+    Topics.COMMAND: "sensor_msgs/msg/JointState",
+    Topics.ACTUATOR_STATE: "sensor_msgs/msg/JointState",
+    Topics.TARGET: "geometry_msgs/msg/PointStamped",
+    Topics.MARKERS: "visualization_msgs/msg/MarkerArray",
+    Topics.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+}
+"""Every topic a session consists of, with its ROS type (what a recorder subscribes to)."""
+
+STREAM_TOPICS: Final[tuple[str, ...]] = (
+    Topics.JOINT_STATES,
+    Topics.WRENCH,
+    Topics.VE_WRENCH,
+    Topics.COMMAND,
+)
+"""The 1 kHz streams: one message per driver cycle, each stamped with the cycle's sensor stamp."""
+
+
 class Services:
     """Service names, relative to the node that offers them (``~/``)."""
 

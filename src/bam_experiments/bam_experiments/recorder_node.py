@@ -1,0 +1,171 @@
+"""Session recorder: every bam topic and /diagnostics to an MCAP rosbag2 bag, no silent drops.
+
+Subscriptions are ``raw`` (no deserialization: about half the CPU of a deserializing recorder at
+4 k messages/s) and write straight into :class:`~bam_experiments.session_bag.SessionWriter`, which
+checks the 1 kHz streams for missing, repeated and reordered samples by their header stamps. At the
+end the recorder stores the parameters in force of every bam node it can reach in the bag's
+metadata (``custom_data``) and prints a summary; a bag that is incomplete says so.
+
+Run it in its own process, never in the 1 kHz container::
+
+    tools/loopback-only .venv/bin/recorder --out out/session --duration 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+
+from bam_experiments.session_bag import RecordingSummary, SessionWriter
+from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+
+
+def get_message(msgtype: str) -> type:
+    """The message class of ``pkg/msg/Type``."""
+    pkg, _msg, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+PARAMETER_NODES = (NodeNames.DRIVER, NodeNames.CONTROLLER, NodeNames.TASK)
+"""Nodes whose parameters go into the bag (plus every running ``bam_ve_*`` node)."""
+
+
+class RecorderNode(Node):
+    """Record the bam topics to ``out`` (an MCAP rosbag2 folder that must not exist yet)."""
+
+    def __init__(self, out: Path, **kwargs: object) -> None:
+        super().__init__(NodeNames.RECORDER, **kwargs)
+        self._writer = SessionWriter(out)
+        self._lock = threading.Lock()
+        self._closed = False
+        self._subs = [
+            self.create_subscription(
+                get_message(msgtype),
+                topic,
+                self._callback(topic),
+                SENSOR_QOS if topic in STREAM_TOPICS else STATE_QOS,
+                raw=True,
+            )
+            for topic, msgtype in TOPIC_TYPES.items()
+        ]
+        self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
+
+    def _callback(self, topic: str):
+        clock = self.get_clock()
+        writer = self._writer
+
+        def on_message(data: bytes) -> None:
+            with self._lock:
+                if not self._closed:
+                    writer.write(topic, clock.now().nanoseconds, data)
+
+        return on_message
+
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return sum(self._writer.summary.counts.values())
+
+    def collect_parameters(self, timeout_s: float = 2.0) -> dict[str, dict[str, object]]:
+        """Parameters in force of the bam nodes in the graph (node name → {name: value})."""
+        names = {n for n, _ns in self.get_node_names_and_namespaces()}
+        wanted = [n for n in names if n in PARAMETER_NODES or n.startswith("bam_ve_")]
+        found: dict[str, dict[str, object]] = {}
+        for node in sorted(wanted):
+            listed = self._call(ListParameters, f"/{node}/list_parameters",
+                                ListParameters.Request(), timeout_s)
+            if listed is None:
+                continue
+            req = GetParameters.Request(names=list(listed.result.names))
+            got = self._call(GetParameters, f"/{node}/get_parameters", req, timeout_s)
+            if got is None:
+                continue
+            found[node] = {
+                n: parameter_value_to_python(v) for n, v in zip(req.names, got.values, strict=True)
+            }
+        return found
+
+    def _call(self, srv_type: type, name: str, request: object, timeout_s: float) -> object:
+        client = self.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                return None
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout_s
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            return future.result() if future.done() else None
+        finally:
+            self.destroy_client(client)
+
+    def close(self, parameters: dict[str, dict[str, object]] | None = None) -> RecordingSummary:
+        """Stop writing, store the parameters in the metadata, and finish the bag."""
+        with self._lock:
+            self._closed = True
+            if parameters:
+                self._writer.set_custom_data("bam.parameters", json.dumps(parameters, default=str))
+            return self._writer.close()
+
+
+def record(out: Path, duration_s: float | None, args: list[str] | None = None) -> int:
+    """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary."""
+    rclpy.init(args=args)
+    try:
+        node = RecorderNode(out)
+    except Exception as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        rclpy.shutdown()
+        return 2
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    start = node.get_clock().now()
+    params: dict[str, dict[str, object]] | None = None
+    try:
+        while not stop.is_set():
+            if duration_s is not None:
+                elapsed = (node.get_clock().now() - start).nanoseconds * 1e-9
+                if elapsed >= duration_s:
+                    break
+            stop.wait(0.05)
+        params = node.collect_parameters()
+    finally:
+        summary = node.close(params)
+        executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=2.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(summary.describe())
+    print(json.dumps({"recording": summary.as_dict()}))
+    return 0 if summary.complete else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``recorder --out DIR [--duration S] [--ros-args ...]``: exit 1 when the bag is incomplete."""
+    argv = sys.argv[1:] if argv is None else argv
+    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    own = argv[: len(argv) - len(ros_args)]
+    parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True, help="bag folder (must not exist)")
+    parser.add_argument("--duration", type=float, default=None, help="seconds (node clock)")
+    opts = parser.parse_args(own)
+    return record(opts.out, opts.duration, ["recorder", *ros_args])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

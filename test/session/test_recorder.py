@@ -1,0 +1,88 @@
+"""The recorder: a real talker process, a real recorder process, the bag read back two ways."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros_helpers import VENV_BIN, wait_for
+
+pytest.importorskip("rclpy", reason="rclpy cannot be imported")
+
+from bam_experiments.session_bag import BagError, read_session
+from bam_msgs_py.names import Topics
+
+TALKER = Path(__file__).parents[1] / "infra" / "joint_state_talker_node.py"
+
+
+@pytest.mark.ros
+def test_record_and_read_back(launch, tmp_path):
+    bag = tmp_path / "bag"
+    rec = launch([str(VENV_BIN / "recorder"), "--out", str(bag)], name="recorder")
+    rec.wait_for_output("recording")
+    talker = launch.python(TALKER, "--rate", "200", name="talker")
+    talker.wait_for_output("READY")
+    wait_for(lambda: (bag / "bag.mcap").exists(), what="the bag file")
+    time.sleep(2.0)  # a few hundred samples; the assertions below are on counts, not on time
+    talker.stop()
+    published = int(talker.output().split("published")[-1].split()[0])
+    rec.stop()
+    out = rec.output()
+    summary = json.loads(next(ln for ln in out.splitlines() if ln.startswith('{"recording"')))
+    counts = summary["recording"]["counts"]
+    received = counts[Topics.JOINT_STATES]
+    assert 100 <= received <= published
+    # The talker numbers its samples consecutively, so from the first received one on nothing
+    # may be missing, repeated or reordered.
+    assert summary["recording"]["complete"] is True
+    assert summary["recording"]["streams"][Topics.JOINT_STATES]["missing"] == 0
+    assert rec.wait() == 0
+
+    session = read_session(bag)
+    assert len(session.joint_t) == received
+    np.testing.assert_allclose(session.q[:, 2], 0.3)
+    assert np.all(np.diff(session.joint_t) > 0)
+    assert "bam.recording" in session.custom_data
+
+    # An independent reader (the mcap library with its ROS 2 decoder) sees the same messages.
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(bag / "bag.mcap", "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        positions = [m.position[2] for _s, _c, _m, m in
+                     reader.iter_decoded_messages(topics=[Topics.JOINT_STATES])]
+    assert len(positions) == received
+
+
+def test_bad_bags_fail_with_one_clear_error(tmp_path):
+    with pytest.raises(BagError, match="no such bag"):
+        read_session(tmp_path / "missing")
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "metadata.yaml").write_text("not: a bag\n")
+    with pytest.raises(BagError, match="not a readable rosbag2 bag"):
+        read_session(tmp_path / "junk")
+
+
+def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from bam_experiments.session_bag import SessionWriter
+    from bam_msgs_py.convert import fill_joint_state
+
+    writer = SessionWriter(tmp_path / "bag")
+    msg = JointState()
+    for k in (0, 1, 2, 5, 5, 4, 6):
+        fill_joint_state(msg, k * 1_000_000, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0))
+        writer.write(Topics.JOINT_STATES, k * 1_000_000, serialize_message(msg))
+    summary = writer.close()
+    check = summary.streams[Topics.JOINT_STATES]
+    assert (check.received, check.missing, check.duplicates, check.reordered) == (7, 2, 1, 1)
+    assert not summary.complete
+    assert "INCOMPLETE" in summary.describe()
+    with pytest.raises(BagError, match="never overwritten"):
+        SessionWriter(tmp_path / "bag")
