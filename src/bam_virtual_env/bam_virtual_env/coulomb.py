@@ -18,9 +18,9 @@ Dissipative: f_ve · ṗ = Σ_i τ_i q̇_i over the rendered axes = −Σ c_i ta
 from __future__ import annotations
 
 import numpy as np
-from bam_control.kinematics import jacobian
 from numpy.typing import ArrayLike
 
+from bam_control.kinematics import jacobian
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
 from bam_virtual_env.params import CoulombParams
 

@@ -12,10 +12,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from bam_msgs_py import config as bam_config
 from bam_msgs_py.names import NodeNames
 from bam_msgs_py.settings import build, load_yaml, ros_parameters
-
-from bam_msgs_py import config as bam_config
 from bam_virtual_env.base import VirtualEnvironment
 from bam_virtual_env.coulomb import NonlinearCoulomb
 from bam_virtual_env.free import Free

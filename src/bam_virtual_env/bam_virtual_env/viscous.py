@@ -16,9 +16,9 @@ f_ve · ṗ = −Σ b_i (e_i·ṗ)² ≤ 0. The joint frame has no singularity (
 from __future__ import annotations
 
 import numpy as np
-from bam_control.kinematics import attitude, jacobian
 from numpy.typing import ArrayLike
 
+from bam_control.kinematics import attitude, jacobian
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
 from bam_virtual_env.params import ViscousParams
 

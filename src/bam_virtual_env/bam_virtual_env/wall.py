@@ -13,9 +13,9 @@ f_ve · ṗ = −k d (n·ṗ) ≤ 0 always (zero when holding).
 from __future__ import annotations
 
 import numpy as np
-from bam_control.kinematics import forward, jacobian
 from numpy.typing import ArrayLike
 
+from bam_control.kinematics import forward, jacobian
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
 from bam_virtual_env.params import WallParams
 
