@@ -178,7 +178,14 @@ class SimBackend:
     present sim time (zero when ``operator_enabled`` is False, so the device rests), then the plant
     is stepped with the applied command held. ``hand_force_override`` (N, ``bam_base``), when not
     None, replaces the operator (tests). ``plant``, ``operator``, ``trajectory`` and ``t`` (s) are
-    exposed; ``last_hand_force`` is the hand force of the last step (N, base)."""
+    exposed; ``last_hand_force`` is the hand force of the last step (N, base).
+
+    ``fast_sensors`` (default True) evaluates the plant's encoder and F/T models
+    (:mod:`bam_driver.sim.sensors`: A(q)ᵀ f_hand + noise, quantization, range clip) with plain
+    floats, drawing the F/T noise in blocks from the plant's own F/T stream, so the readings are
+    *identical* to ``plant.encoders()`` / ``plant.ft_reading()`` (a test checks it) at a tenth
+    of the numpy small-array cost. Do not mix both paths on one plant (they share the stream).
+    Reads the plant's private ``_q``, ``_fh`` and ``_ft`` for that; keep in sync with sensors.py."""
 
     def __init__(
         self,
@@ -186,6 +193,7 @@ class SimBackend:
         seed: int,
         operator_enabled: bool = True,
         q0: ArrayLike | None = None,
+        fast_sensors: bool = True,
     ) -> None:
         from bam_driver.sim.operator import Operator, TargetTrajectory
         from bam_driver.sim.plant import SimulatedBAM
@@ -205,6 +213,12 @@ class SimBackend:
         self.last_hand_force: FloatArray = np.zeros(3)
         self._cmd: list[float] = [0.0, 0.0, 0.0, 0.0]
         self._closed = False
+        self.fast_sensors = bool(fast_sensors)
+        sp = params.plant.sensors
+        self._res = (2.0 * math.pi / sp.encoder_counts_per_rev,
+                     2.0 * math.pi / sp.encoder_counts_per_rev, sp.encoder_linear_resolution_m)
+        self._noise_block: list[float] = []
+        self._noise_i = 0
 
     @property
     def t(self) -> float:
@@ -231,8 +245,44 @@ class SimBackend:
         plant.step(dt_s, self._cmd, f)
 
     def read(self) -> RawSample:
-        f, tq, sat = self.plant.ft_reading()
-        return RawSample(self.plant.encoders(), f, tq, sat, self.plant.actuator_currents())
+        plant = self.plant
+        if not self.fast_sensors:
+            f, tq, sat = plant.ft_reading()
+            return RawSample(plant.encoders(), f, tq, sat, plant.actuator_currents())
+        q = plant._q
+        r0, r1, r2 = self._res
+        pos = [round(q[0] / r0) * r0, round(q[1] / r1) * r1, round(q[2] / r2) * r2]
+        ft = plant._ft
+        sp = ft.params
+        i = self._noise_i
+        if i + 6 > len(self._noise_block):
+            self._noise_block = ft._rng.standard_normal((1024, 6)).ravel().tolist()
+            i = 0
+        n = self._noise_block
+        self._noise_i = i + 6
+        fx, fy, fz = plant._fh
+        th, ph = q[0], q[1]
+        ct, st, cp, spp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        # Aᵀ f with A = [e_r | e_θ | e_φ] (sensors.attitude)
+        f0 = (cp * ct) * fx + (cp * st) * fy + spp * fz
+        f1 = -st * fx + ct * fy + 0.0 * fz
+        f2 = (-spp * ct) * fx + (-spp * st) * fy + cp * fz
+        fs, ts = sp.ft_force_noise_std_N, sp.ft_torque_noise_std_Nm
+        fr, tr = sp.ft_force_resolution_N, sp.ft_torque_resolution_Nm
+        fv = [round((f0 + fs * n[i]) / fr) * fr, round((f1 + fs * n[i + 1]) / fr) * fr,
+              round((f2 + fs * n[i + 2]) / fr) * fr]
+        tv = [round(ts * n[i + 3] / tr) * tr, round(ts * n[i + 4] / tr) * tr,
+              round(ts * n[i + 5] / tr) * tr]
+        frng, trng = sp.ft_force_range_N, sp.ft_torque_range_Nm
+        sat = False
+        for k in range(3):
+            if abs(fv[k]) > frng[k]:
+                sat = True
+                fv[k] = frng[k] if fv[k] > 0.0 else -frng[k]
+            if abs(tv[k]) > trng[k]:
+                sat = True
+                tv[k] = trng[k] if tv[k] > 0.0 else -trng[k]
+        return RawSample(pos, fv, tv, sat, plant.actuator_currents().tolist())
 
     def close(self) -> None:
         self._cmd = [0.0, 0.0, 0.0, 0.0]
@@ -259,7 +309,7 @@ class VelocityEstimator:
             raise ValueError("window must be >= 2")
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError("dt_s must be finite and > 0")
-        self.window = int(window)
+        self.window = self._w = int(window)
         self.dt_s = float(dt_s)
         self.n = n
         self._weights = [self._slope_weights(k) for k in range(self.window + 1)]
@@ -287,10 +337,10 @@ class VelocityEstimator:
 
     def update(self, position: ArrayLike) -> FloatArray:
         """Add one sample (n,) and return the velocity estimate (n,)."""
-        w = self.window
+        w = self._w
         i = self._i
-        self._buf[i] = position
-        self._buf[i + w] = position
+        buf = self._buf
+        buf[i] = buf[i + w] = position
         self._i = i = (i + 1) % w
         if self._count < w:
             self._count += 1
@@ -303,7 +353,17 @@ class VelocityEstimator:
 
 
 # --------------------------------------------------------------------------- core
-@dataclass(frozen=True, slots=True)
+def _floats(x: Any, n: int) -> list[float]:
+    """``x`` (ndarray or sequence) as n plain floats; ValueError on a wrong length/type."""
+    if type(x) is list and len(x) == n:
+        return x  # SimBackend's fast path: already plain floats (finiteness checked by caller)
+    v = x.tolist() if isinstance(x, np.ndarray) else list(x)
+    if len(v) != n:
+        raise ValueError(f"backend sample has {len(v)} values where {n} are expected")
+    return [float(a) for a in v]
+
+
+@dataclass(slots=True)
 class SensorFrame:
     """One cycle's output.
 
@@ -311,7 +371,8 @@ class SensorFrame:
     estimated; force f_u (N, ``bam_ft_sensor``) and torque (N·m) minus the tare bias; currents
     (4,) A; applied_command (4,) N·m what went to the backend; safe: True when that was the safe
     command (stale/missing/rejected command or a latched fault); fault: the latched fault's text
-    (empty when none)."""
+    (empty when none). Not frozen only because a frozen dataclass costs ~4 µs more to build at
+    1 kHz; treat it as read-only."""
 
     stamp_ns: int
     position: FloatArray
@@ -358,6 +419,8 @@ class DriverCore:
         self._vel = VelocityEstimator(p.velocity_window, self._dt)
         self._bias_f = np.zeros(3)
         self._bias_t = np.zeros(3)
+        self._bias_f_l = [0.0, 0.0, 0.0]
+        self._bias_t_l = [0.0, 0.0, 0.0]
         self.counters: dict[str, int] = dict.fromkeys(_COUNTERS, 0)
         self._fault = ""
         self._was_fresh = False
@@ -453,59 +516,60 @@ class DriverCore:
                 safe = False
         applied = np.array(cmd)
         backend = self.backend
-        raw = None
         try:
             backend.apply(applied)
             backend.advance(self._dt)
             raw = backend.read()
-            pos = np.asarray(raw.position, dtype=float)
-            force = np.asarray(raw.force, dtype=float)
-            torque = np.asarray(raw.torque, dtype=float)
-            cur = np.asarray(raw.currents, dtype=float)
-            if pos.shape != (3,) or force.shape != (3,) or torque.shape != (3,) \
-                    or cur.shape != (4,):
-                raise ValueError("backend sample has the wrong shape")
-            total = float(pos.sum() + force.sum() + torque.sum() + cur.sum())
+            pos = _floats(raw.position, 3)
+            force = _floats(raw.force, 3)
+            torque = _floats(raw.torque, 3)
+            cur = _floats(raw.currents, 4)
+            total = sum(pos) + sum(force) + sum(torque) + sum(cur)
             if total - total != 0.0:
                 raise ValueError("backend sample is not finite")
         except Exception as exc:  # any backend failure latches a fault
-            if not self._fault:
-                cnt["faults"] += 1
-                self._fault = f"{type(exc).__name__}: {exc}"
-                if self._tare is not None and self._tare.status == "collecting":
-                    self._refuse_tare(f"fault: {self._fault}")
-            if not safe:
-                # best effort: the fault must not leave a live command on the device
-                with contextlib.suppress(Exception):
-                    backend.apply(self._safe.copy())
-            last = self._last
-            z3 = np.zeros(3)
-            return SensorFrame(
-                now_ns,
-                last.position if last is not None else z3,
-                z3, last.force if last is not None else z3,
-                last.torque if last is not None else z3,
-                last.currents if last is not None else np.zeros(4),
-                last.ft_saturated if last is not None else False,
-                applied if safe else self._safe.copy(), True, self._fault)
+            return self._faulted(now_ns, exc, applied, safe)
 
         vel = self._vel.update(pos)
+        v0, v1, v2 = vel.tolist()
         vmax = self._vmax
-        speed_ok = (abs(vel[0]) <= vmax[0] and abs(vel[1]) <= vmax[1]
-                    and abs(vel[2]) <= vmax[2])
-        self._last_speed_ok = bool(speed_ok)
+        speed_ok = abs(v0) <= vmax[0] and abs(v1) <= vmax[1] and abs(v2) <= vmax[2]
+        self._last_speed_ok = speed_ok
         sat = bool(raw.ft_saturated)
         if sat:
             cnt["ft_saturated"] += 1
         if self._tare is not None and self._tare.status == "collecting":
             self._collect_tare(force, torque, speed_ok, sat)
+        bf, bt = self._bias_f_l, self._bias_t_l
         frame = SensorFrame(
-            now_ns, pos, vel, force - self._bias_f, torque - self._bias_t, cur, sat, applied,
-            safe or bool(self._fault), self._fault)
+            now_ns, np.array(pos), vel,
+            np.array([force[0] - bf[0], force[1] - bf[1], force[2] - bf[2]]),
+            np.array([torque[0] - bt[0], torque[1] - bt[1], torque[2] - bt[2]]),
+            np.array(cur), sat, applied, safe or bool(self._fault), self._fault)
         self._last = frame
         return frame
 
-    def _collect_tare(self, force: FloatArray, torque: FloatArray, speed_ok: bool,
+    def _faulted(self, now_ns: int, exc: Exception, applied: FloatArray,
+                 safe: bool) -> SensorFrame:
+        if not self._fault:
+            self.counters["faults"] += 1
+            self._fault = f"{type(exc).__name__}: {exc}"
+            if self._tare is not None and self._tare.status == "collecting":
+                self._refuse_tare(f"fault: {self._fault}")
+        if not safe:
+            # best effort: the fault must not leave a live command on the device
+            with contextlib.suppress(Exception):
+                self.backend.apply(self._safe.copy())
+            applied = self._safe.copy()
+        last = self._last
+        z3 = np.zeros(3)
+        if last is None:
+            return SensorFrame(now_ns, z3, z3.copy(), z3.copy(), z3.copy(), np.zeros(4), False,
+                               applied, True, self._fault)
+        return SensorFrame(now_ns, last.position, z3, last.force, last.torque, last.currents,
+                           last.ft_saturated, applied, True, self._fault)
+
+    def _collect_tare(self, force: list[float], torque: list[float], speed_ok: bool,
                       saturated: bool) -> None:
         if not speed_ok:
             self._refuse_tare("device moved during tare")
@@ -513,12 +577,14 @@ class DriverCore:
         if saturated:
             self._refuse_tare("F/T saturated during tare")
             return
-        self._tare_sum_f += force
-        self._tare_sum_t += torque
+        self._tare_sum_f += np.array(force)
+        self._tare_sum_t += np.array(torque)
         self._tare_n += 1
         if self._tare_n >= self.params.tare_samples:
             self._bias_f = self._tare_sum_f / self._tare_n
             self._bias_t = self._tare_sum_t / self._tare_n
+            self._bias_f_l = self._bias_f.tolist()
+            self._bias_t_l = self._bias_t.tolist()
             self._tare = TareResult("success", self._bias_f.copy(), self._bias_t.copy())
             self.counters["tare_success"] += 1
 

@@ -9,6 +9,8 @@ import sys
 COMMAND_MODULES: tuple[str, ...] = (
     "bam_experiments.commands.passivity_bound",
     "bam_experiments.commands.identify",
+    "bam_experiments.commands.experiment",
+    "bam_experiments.commands.reproduce",
 )
 """Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""
 

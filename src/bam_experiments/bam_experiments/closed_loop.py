@@ -1,0 +1,260 @@
+"""Closed-loop batch simulation: plant + operator + VE + controller in lockstep at 1 kHz (no ROS).
+
+Every control period (dt = 1 / DriverParams.rate_hz) of :func:`run_closed_loop`::
+
+    frame = core.cycle(now, command, stamp)          # DriverCore over SimBackend: apply the last
+                                                     # command, step physics, read, estimate q̇
+    f_ve  = ve.force(t, frame.position, frame.velocity)    # or None (no VE: free motion)
+    out   = controller.step(dt, frame.position, frame.velocity, frame.force, f_ve)
+    command = out.actuator                           # applied in the next cycle
+
+The batch run therefore uses exactly the sensor pipeline of the ROS driver (DriverCore: quantized
+encoders → least-squares velocity, tared F/T, command watchdog/validation). ``controller=None``
+means "nothing commanded": the actuators stay off (the passive device of the Table I trial).
+
+Speed: the VE is evaluated through :func:`ve_force_function`, which for the built-in viscous and
+non-linear Coulomb fields uses the same formulas as ``ViscousField.force`` / ``NonlinearCoulomb.
+force`` with plain floats (a test checks equality to 1e-12 against the reference); any other VE
+is called as is.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
+from bam_driver.sim.params import SimParams
+
+__all__ = ["Trace", "run_closed_loop", "ve_force_function"]
+
+FloatArray = NDArray[np.float64]
+VeFn = Callable[[float, Sequence[float], Sequence[float]], Sequence[float]]
+
+
+def ve_force_function(ve: Any) -> VeFn | None:
+    """A fast f_ve(t, q, qd) -> (fx, fy, fz) (N, ``bam_base``) equal to ``ve.force`` (None → None).
+
+    Viscous (eq. 13) in the joint frame: ṗ's components on (e_θ, e_φ, e_r) are (r cos φ θ̇, r φ̇,
+    ṙ), so f_ve = −Σ b_i s_i e_i; base frame: f_ve = −diag(b) ṗ. Coulomb (eq. 14): τ_i = −c_i(t)
+    tanh(q̇_i / v_i), f_ve = Σ τ_i / s_i ê_i with lever arms s = (r cos φ, r, 1), axes with
+    s_i < min_lever_arm_m render zero."""
+    if ve is None:
+        return None
+    from bam_virtual_env.coulomb import NonlinearCoulomb
+    from bam_virtual_env.viscous import ViscousField
+
+    if type(ve) is ViscousField:
+        b0, b1, b2 = (float(x) for x in ve.params.damping_ns_per_m)
+        joint = ve.params.frame == "joint"
+
+        def viscous(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
+            th, ph, r = q
+            ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+            a = r * cp * qd[0]
+            b = r * qd[1]
+            c = qd[2]
+            if joint:
+                a, b, c = -b0 * a, -b1 * b, -b2 * c
+                # e_θ = (−sθ, cθ, 0), e_φ = (−sφcθ, −sφsθ, cφ), e_r = (cφcθ, cφsθ, sφ)
+                return (-st * a - sp * ct * b + cp * ct * c,
+                        ct * a - sp * st * b + cp * st * c,
+                        cp * b + sp * c)
+            vx = -st * a - sp * ct * b + cp * ct * c
+            vy = ct * a - sp * st * b + cp * st * c
+            vz = cp * b + sp * c
+            return (-b0 * vx, -b1 * vy, -b2 * vz)
+
+        return viscous
+    if type(ve) is NonlinearCoulomb:
+        p = ve.params
+        amp = [float(x) for x in p.amplitude]
+        off = [float(x) for x in p.offset]
+        om = [2.0 * math.pi * float(x) for x in p.frequency_hz]
+        ph0 = [float(x) for x in p.phase_rad]
+        vs = [float(x) for x in p.sign_velocity_scale]
+        lmin2 = float(p.min_lever_arm_m) ** 2
+
+        def coulomb(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
+            th, ph, r = q
+            ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+            s2 = ((r * cp) ** 2, r * r, 1.0)
+            k = [0.0, 0.0, 0.0]
+            for i in range(3):
+                c = off[i] + amp[i] * math.sin(om[i] * t + ph0[i])
+                if c > 0.0 and s2[i] >= lmin2:
+                    k[i] = -c * math.tanh(qd[i] / vs[i]) / s2[i]
+            # f = J k, J = [r cos φ e_θ | r e_φ | e_r]
+            a, b, c3 = r * cp * k[0], r * k[1], k[2]
+            return (-st * a - sp * ct * b + cp * ct * c3,
+                    ct * a - sp * st * b + cp * st * c3,
+                    cp * b + sp * c3)
+
+        return coulomb
+
+    def generic(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
+        return ve.force(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)).tolist()
+
+    return generic
+
+
+@dataclass
+class Trace:
+    """Arrays recorded by :func:`run_closed_loop`, one row per control period.
+
+    t (s) measurement time; q, qd true joint state; q_meas (encoders), qd_meas (estimated);
+    f_u (N, sensor frame, tared); f_u_base = A(q_meas) f_u (N, ``bam_base``); f_ve (N, base; zeros
+    when there is no VE, see ``has_ve``); p, pd grip position/velocity from the measured state
+    (m, m/s, base; pd = J(q_meas) qd_meas); f_hand (N, base) the operator's true force; u (joint
+    effort), actuator (4,) command computed at that row (applied during the next period);
+    applied (4,) the command the driver applied during the period that ended at t; free (3,) bool,
+    motor_mode bool; energy_t and energy (rows every ``energy_every`` periods: kinetic, motor,
+    brakes, friction, gravity, hand, end stops, numerical, in J); counters of the DriverCore."""
+
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    q_meas: FloatArray
+    qd_meas: FloatArray
+    f_u: FloatArray
+    f_u_base: FloatArray
+    f_ve: FloatArray
+    p: FloatArray
+    pd: FloatArray
+    f_hand: FloatArray
+    u: FloatArray
+    actuator: FloatArray
+    applied: FloatArray
+    free: NDArray[np.bool_]
+    motor_mode: NDArray[np.bool_]
+    energy_t: FloatArray
+    energy: FloatArray
+    has_ve: bool
+    counters: dict[str, int] = field(default_factory=dict)
+
+    ENERGY_COLUMNS = ("kinetic", "motor", "brakes", "friction", "gravity", "hand", "end_stops",
+                      "numerical")
+
+    def window(self, t_start: float) -> NDArray[np.bool_]:
+        """Boolean mask of rows with t ≥ t_start (s), e.g. after the settling interval."""
+        return self.t >= t_start
+
+
+def _attitude_times(th: float, ph: float, f: Sequence[float]) -> tuple[float, float, float]:
+    """A(q) f with A = [e_r | e_θ | e_φ] (ARCHITECTURE.md)."""
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+    fx, fy, fz = f
+    return (cp * ct * fx - st * fy - sp * ct * fz,
+            cp * st * fx + ct * fy - sp * st * fz,
+            sp * fx + cp * fz)
+
+
+def run_closed_loop(
+    sim: SimParams,
+    duration_s: float,
+    seed: int,
+    ve: Any = None,
+    controller: Any = None,
+    driver: DriverParams | None = None,
+    energy_every: int = 10,
+    operator_enabled: bool = True,
+    progress: Callable[[float], None] | None = None,
+) -> Trace:
+    """Simulate ``duration_s`` seconds and record a :class:`Trace` (see the module docstring).
+
+    ``sim``: plant, operator and trajectory; the plant starts at ``sim.trajectory.centre`` at
+    rest. ``ve``: a VirtualEnvironment or None (free motion). ``controller``: an
+    InteractionController (mode on/off) or None (actuators off). ``seed`` makes the run
+    deterministic. ``progress(fraction)`` is called about 100 times."""
+    dp = driver if driver is not None else DriverParams()
+    dt = dp.dt_s
+    n = round(duration_s / dt)
+    if n < 2:
+        raise ValueError(f"duration_s must cover at least 2 periods, got {duration_s}")
+    backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
+    core = DriverCore(backend, dp)
+    plant = backend.plant
+    ve_fn = ve_force_function(ve)
+    has_ve = ve_fn is not None
+    step = controller.step if controller is not None else None
+    dt_ns = round(dt * 1e9)
+
+    rows_t: list[float] = []
+    cols: dict[str, list[Any]] = {k: [] for k in (
+        "q", "qd", "q_meas", "qd_meas", "f_u", "f_u_base", "f_ve", "p", "pd", "f_hand", "u",
+        "actuator", "applied", "free", "motor_mode")}
+    (c_q, c_qd, c_qm, c_qdm, c_fu, c_fub, c_fve, c_p, c_pd, c_fh, c_u, c_act, c_app, c_free,
+     c_mm) = cols.values()
+    en_t: list[float] = []
+    en: list[list[float]] = []
+    command: FloatArray | None = np.zeros(4)
+    stamp = 0
+    zero3 = (0.0, 0.0, 0.0)
+    zero4 = np.zeros(4)
+    free_none = (False, False, False)
+    tick = max(1, n // 100)
+    for k in range(n):
+        now = k * dt_ns
+        frame = core.cycle(now, command, stamp)
+        t = (k + 1) * dt
+        qm = frame.position.tolist()
+        qdm = frame.velocity.tolist()
+        fu = frame.force.tolist()
+        f_ve = ve_fn(t, qm, qdm) if ve_fn is not None else None
+        if step is not None:
+            out = step(dt, qm, qdm, fu, f_ve)
+            command = out.actuator
+            c_u.append(out.u.tolist())
+            c_free.append(out.free)
+            c_mm.append(out.motor_mode)
+        else:
+            command = zero4
+            c_u.append(zero3)
+            c_free.append(free_none)
+            c_mm.append(False)
+        stamp = now
+        th, ph, r = qm
+        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        a = r * cp * qdm[0]
+        b = r * qdm[1]
+        c = qdm[2]
+        rows_t.append(t)
+        c_q.append(plant._q)  # a fresh list per substep, never mutated
+        c_qd.append(plant._v)
+        c_qm.append(qm)
+        c_qdm.append(qdm)
+        c_fu.append(fu)
+        c_fub.append(_attitude_times(th, ph, fu))
+        c_fve.append(f_ve if f_ve is not None else zero3)
+        c_p.append((r * cp * ct, r * cp * st, r * sp))
+        c_pd.append((-st * a - sp * ct * b + cp * ct * c, ct * a - sp * st * b + cp * st * c,
+                     cp * b + sp * c))
+        c_fh.append(backend.last_hand_force)
+        c_act.append(command)
+        c_app.append(frame.applied_command)
+        if k % energy_every == 0 or k == n - 1:
+            e = plant.energy()
+            en_t.append(t)
+            en.append([e.kinetic_J, e.work_motor_J, e.work_brakes_J, e.work_friction_J,
+                       e.work_gravity_J, e.work_hand_J, e.work_end_stops_J, e.work_numerical_J])
+        if progress is not None and k % tick == 0:
+            progress(k / n)
+    if progress is not None:
+        progress(1.0)
+
+    def arr(x: list[Any], dtype: Any = float) -> Any:
+        return np.array(x, dtype=dtype)
+
+    return Trace(
+        t=arr(rows_t), q=arr(c_q), qd=arr(c_qd), q_meas=arr(c_qm), qd_meas=arr(c_qdm),
+        f_u=arr(c_fu), f_u_base=arr(c_fub), f_ve=arr(c_fve), p=arr(c_p), pd=arr(c_pd),
+        f_hand=np.array([np.asarray(x, dtype=float) for x in c_fh]), u=arr(c_u),
+        actuator=np.array([np.asarray(x, dtype=float) for x in c_act]),
+        applied=np.array(c_app), free=arr(c_free, bool), motor_mode=arr(c_mm, bool),
+        energy_t=arr(en_t), energy=arr(en), has_ve=has_ve, counters=dict(core.counters),
+    )

@@ -1,0 +1,63 @@
+"""``bam experiment {friction,viscous,coulomb}``: one validation trial on the simulated BAM."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from bam_experiments.protocols import EXPERIMENTS
+
+
+def register(subparsers: Any) -> None:
+    """Add ``experiment`` to the ``bam`` subparsers."""
+    p = subparsers.add_parser(
+        "experiment", help="run one validation trial (paper Sec. 2.2, 4) in simulation",
+        description="Closed-loop batch trial: plant + operator + VE + controller at 1 kHz.")
+    p.add_argument("experiment", choices=EXPERIMENTS)
+    p.add_argument("--axis", choices=("pitch", "linear"), default=None,
+                   help="tested axis (friction: linear only; default pitch, friction linear)")
+    p.add_argument("--control", choices=("on", "off"), default="on")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--sim-config", default=None,
+                   help="YAML overriding any of plant, operator, trajectory, ve, controller, "
+                        "protocol")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    return x
+
+
+def error(msg: str, prog: str = "bam experiment") -> int:
+    """One line on stderr, exit code 2."""
+    print(f"{prog}: error: {' '.join(str(msg).split())}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    from bam_experiments.protocols import load_config, run_trial
+
+    axis = args.axis or ("linear" if args.experiment == "friction" else "pitch")
+    try:
+        cfg = load_config(args.sim_config)
+        res = run_trial(cfg, args.experiment, axis, args.control, args.seed, args.duration)
+    except (ValueError, OSError) as exc:
+        return error(str(exc))
+    m = _clean(res.metrics)
+    if args.json:
+        print(json.dumps(m))
+        return 0
+    for k, v in m.items():
+        print(f"{k:>22}: {v:.4g}" if isinstance(v, float) else f"{k:>22}: {v}")
+    return 0

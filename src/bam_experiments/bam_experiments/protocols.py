@@ -1,0 +1,266 @@
+"""The paper's validation protocol on the simulated BAM (Sec. 2.2, 4.1-4.2; Tables I, II, IV).
+
+Trials (settings: the ``protocol`` section of ``config/sim.yaml``; every key overridable):
+
+* **friction** (Sec. 2.2, Tables I/II, linear axis only): the operator drives r back and forth
+  following a frequency sweep. ``control="off"``: actuators off (brakes 0, no compensation) →
+  identify (1) = Table I. ``control="on"``: the controller with no VE (friction + gravity
+  compensation (2)/(8)/(9) only, Kc at the passivity bound 0.704) → identify = Table II.
+  The identification input is (t, encoder r, tared F/T x) and m = controller mass (3.56 kg).
+* **viscous** (Fig. 4): 44 N·s/m Cartesian viscosity along e_φ (pitch, r = 0.76 m) or e_r
+  (linear); control "off" = the paper's open loop (controller mode "off"), "on" = (10)-(12).
+* **coulomb** (Fig. 5): eq. (14) with C_ve(t) sinusoidal at 0.2 Hz on the tested axis only while
+  the operator tracks a dot at another frequency (0.45 Hz).
+
+Metrics (after discarding ``settle_s`` seconds: the operator first has to catch the dot and the
+brakes/integrators to settle; ITAE is integrated with t0 = the start of the kept window):
+
+* damping regression of the user's force A f_u on the grip velocity ṗ = J q̇ (measured:
+  encoders + DriverCore's velocity estimate), both projected on the tested axis direction
+  (e_φ or e_r at each sample): estimate ± SE (N·s/m), R²;
+* force error e = (−f_ve − A f_u) · axis (N): what the hand should push minus what it pushes;
+  RMS and ITAE = ∫ (t − t0)|e| dt (N·s²); for pitch also in joint units (×r: N·m, N·m·s²);
+* free-motion residual (friction trials): mean |f_u,x| per speed bin, both directions.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bam_control.interaction_controller import InteractionController
+from bam_control.params import ControllerParams
+from bam_driver.sim.params import SimParams, TrajectoryParams, default_sim_yaml, load_sim_params
+from bam_experiments.closed_loop import Trace, run_closed_loop
+from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
+from bam_msgs_py.settings import SettingsError, load_yaml, merge
+
+__all__ = ["EXPERIMENTS", "Config", "TrialResult", "load_config", "run_trial"]
+
+EXPERIMENTS = ("friction", "viscous", "coulomb")
+OVERRIDE_SECTIONS = ("plant", "operator", "trajectory", "ve", "controller", "protocol")
+_FREE_FORM = ("trajectory", "ve")  # protocol sub-mappings checked by their dataclasses instead
+
+
+def _deep_merge(base: Any, override: Any, key: str, free: bool = False) -> Any:
+    """``override`` merged into ``base``; unknown keys raise SettingsError (except free-form)."""
+    if not isinstance(override, Mapping):
+        return copy.deepcopy(override)
+    if not isinstance(base, Mapping):
+        raise SettingsError(f"{key}: expected a value, got a mapping")
+    out = dict(base)
+    for k, v in override.items():
+        sub = f"{key}.{k}" if key else str(k)
+        if k not in base:
+            if not free:
+                raise SettingsError(f"unknown key '{sub}' (known: {', '.join(sorted(base))})")
+            out[k] = copy.deepcopy(v)
+            continue
+        out[k] = _deep_merge(base[k], v, sub, free or k in _FREE_FORM)
+    return out
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything a trial needs: the sim sections, protocol, VE overrides and controller params."""
+
+    sim: SimParams
+    trajectory: dict[str, Any]
+    protocol: dict[str, Any]
+    ve: dict[str, dict[str, Any]]
+    controller: ControllerParams
+
+
+def load_config(override: str | Path | Mapping[str, Any] | None = None,
+                base: str | Path | None = None) -> Config:
+    """``config/sim.yaml`` (or ``base``) with ``override`` (a YAML file or mapping of any subset
+    of plant, operator, trajectory, ve, controller, protocol) applied. Unknown keys anywhere raise
+    :class:`SettingsError` naming the dotted key."""
+    doc = load_yaml(base if base is not None else default_sim_yaml())
+    doc.setdefault("ve", {})
+    doc.setdefault("controller", {})
+    if override is not None:
+        ov = dict(override) if isinstance(override, Mapping) else load_yaml(override)
+        for name in ov:
+            if name not in OVERRIDE_SECTIONS:
+                raise SettingsError(f"unknown section '{name}' (known: "
+                                    f"{', '.join(OVERRIDE_SECTIONS)})")
+        for name in ("plant", "operator", "trajectory", "protocol"):
+            if name in ov:
+                doc[name] = _deep_merge(doc.get(name, {}), ov[name], name,
+                                        free=name != "protocol")
+        for name in ("ve", "controller"):
+            if name in ov:
+                if not isinstance(ov[name], Mapping):
+                    raise SettingsError(f"{name}: expected a mapping")
+                doc[name] = {**doc[name], **ov[name]}
+    sim = load_sim_params(doc)  # validates plant/operator/trajectory
+    for k in doc["ve"]:
+        if k not in ("viscous", "coulomb"):
+            raise SettingsError(f"unknown key 've.{k}' (known: coulomb, viscous)")
+    controller = ControllerParams.default_file().with_changes(**doc["controller"])
+    cfg = Config(sim=sim, trajectory=dict(doc.get("trajectory", {})),
+                 protocol=dict(doc["protocol"]), ve=dict(doc["ve"]), controller=controller)
+    for exp in EXPERIMENTS:  # fail early on a bad trial trajectory/VE, not mid-reproduce
+        for axis in ("pitch", "linear"):
+            if exp == "friction" and axis == "pitch":
+                continue
+            _trial_sim(cfg, exp, axis)
+            if exp != "friction":
+                _trial_ve(cfg, exp, axis)
+    return cfg
+
+
+def _trial_section(cfg: Config, experiment: str, axis: str) -> dict[str, Any]:
+    sec = cfg.protocol[experiment]
+    return sec if experiment == "friction" else sec[axis]
+
+
+def _trial_sim(cfg: Config, experiment: str, axis: str) -> SimParams:
+    traj = {**cfg.trajectory, **_trial_section(cfg, experiment, axis).get("trajectory", {})}
+    tp = merge(TrajectoryParams(), traj, f"protocol.{experiment}.trajectory")
+    return SimParams(plant=cfg.sim.plant, operator=cfg.sim.operator, trajectory=tp)
+
+
+def _trial_ve(cfg: Config, experiment: str, axis: str) -> Any:
+    from bam_virtual_env.registry import make_ve
+
+    mapping = {**_trial_section(cfg, experiment, axis).get("ve", {}),
+               **cfg.ve.get(experiment, {})}
+    return make_ve(experiment, mapping)
+
+
+@dataclass
+class TrialResult:
+    """One trial: its metrics (JSON-ready), the trace and what produced it."""
+
+    experiment: str
+    axis: str
+    control: str
+    metrics: dict[str, Any]
+    trace: Trace
+    settle_s: float
+    extra: dict[str, Any]
+
+
+def _axis_dirs(q: np.ndarray, axis: str) -> np.ndarray:
+    th, ph = q[:, 0], q[:, 1]
+    if axis == "pitch":  # e_φ
+        return np.stack([-np.sin(ph) * np.cos(th), -np.sin(ph) * np.sin(th), np.cos(ph)], axis=1)
+    return np.stack([np.cos(ph) * np.cos(th), np.cos(ph) * np.sin(th), np.sin(ph)], axis=1)
+
+
+def plant_friction_truth(sim: SimParams) -> dict[str, float]:
+    """The simulated linear-axis friction: Coulomb F_c plus the brake's residual drag / Kb (an
+    always-present Coulomb term), viscous B, noise variance (N, N·s/m, N²)."""
+    p = sim.plant
+    drag = p.brake.residual_drag_Nm / p.brake.kb[2]
+    return {"fc": p.coulomb_friction[2] + drag, "fc_plant_only": p.coulomb_friction[2],
+            "brake_drag_n": drag, "b": p.viscous_friction[2],
+            "sigma2": p.linear_friction_noise_var_N2}
+
+
+def run_trial(
+    cfg: Config,
+    experiment: str,
+    axis: str,
+    control: str,
+    seed: int,
+    duration_s: float | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> TrialResult:
+    """Run one trial and compute its metrics (module docstring)."""
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {experiment!r}")
+    if axis not in ("pitch", "linear"):
+        raise ValueError(f"axis must be pitch or linear, got {axis!r}")
+    if control not in ("on", "off"):
+        raise ValueError(f"control must be on or off, got {control!r}")
+    if experiment == "friction" and axis != "linear":
+        raise ValueError("friction identification is done on the linear axis (paper 2.2)")
+    prot = cfg.protocol
+    settle = float(prot["settle_s"])
+    duration = float(duration_s if duration_s is not None else prot[experiment]["duration_s"])
+    if duration <= settle + 1.0:
+        raise ValueError(f"duration {duration} s must exceed settle_s + 1 s = {settle + 1.0} s")
+    sim = _trial_sim(cfg, experiment, axis)
+    if experiment == "friction":
+        controller = InteractionController(cfg.controller.with_changes(mode="on")) \
+            if control == "on" else None
+        trace = run_closed_loop(sim, duration, seed, ve=None, controller=controller,
+                                progress=progress)
+        metrics, extra = _friction_metrics(cfg, sim, trace, settle)
+    else:
+        ve = _trial_ve(cfg, experiment, axis)
+        controller = InteractionController(cfg.controller.with_changes(mode=control))
+        trace = run_closed_loop(sim, duration, seed, ve=ve, controller=controller,
+                                progress=progress)
+        metrics, extra = _field_metrics(trace, axis, settle)
+    metrics.update(experiment=experiment, axis=axis, control=control, seed=int(seed),
+                   duration_s=duration, settle_s=settle, counters=trace.counters)
+    return TrialResult(experiment, axis, control, metrics, trace, settle, extra)
+
+
+def _field_metrics(trace: Trace, axis: str, settle: float) -> tuple[dict[str, Any],
+                                                                     dict[str, Any]]:
+    m = trace.window(settle)
+    e_dir = _axis_dirs(trace.q_meas[m], axis)
+    fit = damping_regression(trace.pd[m], trace.f_u_base[m], e_dir)
+    desired = -np.einsum("ij,ij->i", trace.f_ve[m], e_dir)
+    measured = np.einsum("ij,ij->i", trace.f_u_base[m], e_dir)
+    t = trace.t[m]
+    lever = trace.q_meas[m, 2] if axis == "pitch" else np.ones(t.size)
+    j = 1 if axis == "pitch" else 2
+    metrics = {
+        "damping_estimate": fit.estimate, "damping_se": fit.se, "damping_r2": fit.r2,
+        "damping_intercept": fit.intercept, "n_samples": fit.n,
+        "rms_error": rms_error(desired, measured),
+        "itae": itae(t, desired, measured, t0=float(t[0])),
+        "rms_error_joint": rms_error(desired * lever, measured * lever),
+        "itae_joint": itae(t, desired * lever, measured * lever, t0=float(t[0])),
+        "joint_unit": "N·m" if axis == "pitch" else "N",
+        "free_fraction": float(np.mean(trace.free[m, j])),
+        "rms_velocity": float(np.sqrt(np.mean(np.einsum("ij,ij->i", trace.pd[m], e_dir) ** 2))),
+    }
+    extra = {"velocity": np.einsum("ij,ij->i", trace.pd[m], e_dir), "desired": desired,
+             "measured": measured, "t": t, "free": trace.free[m, j], "fit": fit}
+    return metrics, extra
+
+
+def _friction_metrics(cfg: Config, sim: SimParams, trace: Trace,
+                      settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
+    from bam_control.identification import differentiate, identify_friction
+
+    m = trace.window(settle)
+    t, r, fx = trace.t[m], trace.q_meas[m, 2], trace.f_u[m, 0]
+    phi = float(np.mean(trace.q_meas[m, 1]))
+    mass, g = cfg.controller.mass_kg, cfg.controller.gravity_mps2
+    fit = identify_friction(t, r, fx, mass_kg=mass, phi_rad=phi, gravity_mps2=g)
+    grid, rd, rdd, half = differentiate(t, r)
+    sl = slice(half, grid.size - half)
+    ffric = fx[sl] - mass * rdd[sl] - mass * g * math.sin(phi)
+    bins = [float(x) for x in cfg.protocol["friction"]["speed_bins"]]
+    res = free_motion_residual(rd[sl], fx[sl], bins)
+    truth = plant_friction_truth(sim)
+    metrics = fit.as_dict()
+    metrics.update(
+        truth_fc=truth["fc"], truth_fc_plant_only=truth["fc_plant_only"],
+        truth_brake_drag_n=truth["brake_drag_n"], truth_b=truth["b"],
+        truth_sigma2=truth["sigma2"],
+        residual_edges=bins, residual_pos=[_nan_none(x) for x in res.positive],
+        residual_neg=[_nan_none(x) for x in res.negative],
+        max_speed=float(np.max(np.abs(rd[sl]))),
+        motor_fraction=float(np.mean(trace.motor_mode[m])),
+    )
+    extra = {"velocity": rd[sl], "friction": ffric, "fit": fit}
+    return metrics, extra
+
+
+def _nan_none(x: float) -> float | None:
+    return None if not math.isfinite(float(x)) else float(x)
