@@ -67,21 +67,21 @@ protocol:
   quick_factor: 0.34                  # duration multiplier of `bam reproduce --quick`
   friction:                           # paper 2.2: linear joint back and forth at varying speeds, brakes off
     duration_s: 60.0                  # s
-    trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.1, sweep_to_hz: 0.6, sweep_period_s: 20.0}
+    trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.1, sweep_to_hz: 0.6, sweep_period_s: 20.0}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
     speed_bins: [0.05, 0.1, 0.2, 0.4, 0.8]  # m/s; free-motion residual bins
   viscous:                            # paper 4.1/4.2, Fig. 4: 44 N*s/m Cartesian viscosity on one axis
     duration_s: 30.0                  # s
     pitch:
-      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}
-      ve: {damping_ns_per_m: [0.0, 44.0, 0.0], frame: joint}
+      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
+      ve: {damping_ns_per_m: [0.0, 44.0, 0.0], frame: joint}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
     linear:
-      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}
-      ve: {damping_ns_per_m: [0.0, 0.0, 44.0], frame: joint}
+      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
+      ve: {damping_ns_per_m: [0.0, 0.0, 44.0], frame: joint}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
   coulomb:                            # paper 4.2, Fig. 5: C_ve(t) at 0.2 Hz, operator at another frequency
     duration_s: 30.0                  # s
     pitch:
-      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.3, frequency_hz: 0.45, sweep_to_hz: 0.45}
-      ve: {amplitude: [0.0, 2.5, 0.0], offset: [0.0, 3.5, 0.0], frequency_hz: [0.2, 0.2, 0.2]}
+      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.3, frequency_hz: 0.45, sweep_to_hz: 0.45}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
+      ve: {amplitude: [0.0, 2.5, 0.0], offset: [0.0, 3.5, 0.0], frequency_hz: [0.2, 0.2, 0.2]}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
     linear:
-      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.45, sweep_to_hz: 0.45}
-      ve: {amplitude: [0.0, 0.0, 8.0], offset: [0.0, 0.0, 12.0], frequency_hz: [0.2, 0.2, 0.2]}
+      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.45, sweep_to_hz: 0.45}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
+      ve: {amplitude: [0.0, 0.0, 8.0], offset: [0.0, 0.0, 12.0], frequency_hz: [0.2, 0.2, 0.2]}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges

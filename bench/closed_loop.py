@@ -1,0 +1,60 @@
+"""Benchmark: the 3-DOF closed loop (DriverCore + plant + operator + VE + controller) at 1 kHz.
+
+Prints µs per control period and the real-time factor (1 ms / time per period) for a bare loop
+(same iteration count, a no-op call) and the closed loop with the viscous and Coulomb fields,
+measured in the same run. Goal: >= 20x real time.
+
+    .venv/bin/python bench/closed_loop.py [--seconds S] [--repeats R]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from bam_control.interaction_controller import InteractionController
+from bam_control.params import ControllerParams
+from bam_experiments.closed_loop import run_closed_loop
+from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    cfg = load_config()
+    n = round(args.seconds * 1000)
+
+    def noop(*a: object) -> None:
+        return None
+
+    def bare() -> None:
+        for k in range(n):
+            noop(k, None, k)
+
+    cases = [("bare loop (no-op call)", bare)]
+    for exp, axis in (("viscous", "pitch"), ("coulomb", "linear")):
+        for mode in ("off", "on"):
+            sim, ve = _trial_sim(cfg, exp, axis), _trial_ve(cfg, exp, axis)
+
+            def body(sim=sim, ve=ve, mode=mode) -> None:
+                run_closed_loop(sim, args.seconds, 0, ve=ve,
+                                controller=InteractionController(ControllerParams(mode=mode)))
+
+            cases.append((f"closed loop {exp} {axis} {mode}", body))
+    print(f"control period 1.0 ms, {n} periods per run, best of {args.repeats}")
+    print(f"{'case':<34}{'us/step':>10}{'x real time':>14}")
+    for name, body in cases:
+        best = min(_timed(body) for _ in range(args.repeats)) / n
+        print(f"{name:<34}{best * 1e6:>10.2f}{1e-3 / best:>14.1f}")
+
+
+def _timed(body) -> float:
+    t0 = time.perf_counter()
+    body()
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    main()

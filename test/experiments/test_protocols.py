@@ -1,0 +1,91 @@
+"""Closed loop, protocols, determinism and the CLI (short runs: a few simulated seconds)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bam_experiments.cli import main
+from bam_experiments.closed_loop import ve_force_function
+from bam_experiments.protocols import load_config, run_trial
+from bam_virtual_env.registry import make_ve
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+@pytest.mark.parametrize("kind", ["viscous", "coulomb"])
+def test_fast_ve_equals_reference(kind):
+    ve = make_ve(kind, {"frame": "base"} if kind == "viscous" else {})
+    ve2 = make_ve(kind)
+    rng = np.random.default_rng(0)
+    for v in (ve, ve2):
+        f = ve_force_function(v)
+        for _ in range(50):
+            q = rng.uniform(-1, 1, 3)
+            q[2] = abs(q[2]) + 0.3
+            qd = rng.normal(size=3) * 0.1
+            t = float(rng.uniform(0, 10))
+            assert np.allclose(f(t, q.tolist(), qd.tolist()), v.force(t, q, qd), atol=1e-12)
+
+
+def test_determinism(cfg):
+    a = run_trial(cfg, "viscous", "pitch", "on", 1, duration_s=4.5).metrics
+    b = run_trial(cfg, "viscous", "pitch", "on", 1, duration_s=4.5).metrics
+    c = run_trial(cfg, "viscous", "pitch", "on", 2, duration_s=4.5).metrics
+    assert a == b
+    assert a["damping_estimate"] != c["damping_estimate"]
+
+
+def test_viscous_control_on_closer_to_44(cfg):
+    off = run_trial(cfg, "viscous", "linear", "off", 0, duration_s=8.0).metrics
+    on = run_trial(cfg, "viscous", "linear", "on", 0, duration_s=8.0).metrics
+    assert abs(on["damping_estimate"] - 44.0) < abs(off["damping_estimate"] - 44.0)
+    assert on["itae"] < off["itae"]
+
+
+def test_friction_identification_recovers_plant(cfg):
+    m = run_trial(cfg, "friction", "linear", "off", 0, duration_s=15.0).metrics
+    assert abs(m["fc"] - m["truth_fc"]) < 1.0  # N (truth includes the brake's residual drag)
+    assert abs(m["b"] - m["truth_b"]) < 1.0
+    on = run_trial(cfg, "friction", "linear", "on", 0, duration_s=15.0).metrics
+    assert on["fc"] < 0.7 * m["fc"]
+
+
+def test_cli_json_keys(capsys):
+    assert main(["experiment", "viscous", "--axis", "pitch", "--control", "off",
+                 "--duration", "4.5", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("damping_estimate", "damping_se", "damping_r2", "rms_error", "itae"):
+        assert isinstance(d[k], float)
+    assert main(["experiment", "friction", "--duration", "8", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for k in ("fc", "fc_sd", "b", "b_sd", "alpha", "alpha_sd", "sigma2", "kc_bound",
+              "cancelled_ratio"):
+        assert k in d
+
+
+@pytest.mark.parametrize("text", ["plant: {bogus: 1}\n", "wrong_section: {}\n",
+                                  "protocol: {viscous: {nope: 1}}\n", "controller: {kp: 3}\n",
+                                  "ve: {viscous: {frame: moon}}\n"])
+def test_bad_sim_config_exit_2(tmp_path, capsys, text):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    assert main(["experiment", "viscous", "--duration", "4.5", "--sim-config", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err
+
+
+def test_sim_config_override_applies(tmp_path, cfg):
+    p = tmp_path / "ok.yaml"
+    p.write_text("protocol: {settle_s: 1.0}\noperator: {tremor_std_N: 0.0}\n")
+    c = load_config(p)
+    assert c.protocol["settle_s"] == 1.0 and c.sim.operator.tremor_std_N == 0.0
+
+
+def test_friction_pitch_is_an_error(capsys):
+    assert main(["experiment", "friction", "--axis", "pitch"]) == 2
