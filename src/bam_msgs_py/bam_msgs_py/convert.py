@@ -120,20 +120,24 @@ def command_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
     return stamp_to_ns(msg.header.stamp), effort
 
 
-def fill_command(msg: JointState, stamp_ns: int, effort: Sequence[float]) -> JointState:
-    """Write a ``/bam/command`` message from efforts in ACTUATOR_NAMES order (N·m)."""
-    arr = _finite(effort, "command effort")
-    if arr.shape != (len(ACTUATOR_NAMES),):
-        raise ContractError(f"command: need {len(ACTUATOR_NAMES)} efforts, got {arr.shape}")
-    if np.any(arr[:3] < 0.0):
-        raise ContractError(f"command: brake torques must be >= 0 N·m, got {arr[:3].tolist()}")
+def _fill_per_actuator(msg: JointState, stamp_ns: int, values: np.ndarray, what: str) -> JointState:
+    if values.shape != (len(ACTUATOR_NAMES),):
+        raise ContractError(f"{what}: need {len(ACTUATOR_NAMES)} values, got {values.shape}")
     ns_to_stamp(stamp_ns, msg.header.stamp)
     if tuple(msg.name) != ACTUATOR_NAMES:
         msg.name = list(ACTUATOR_NAMES)
     msg.position = []
     msg.velocity = []
-    msg.effort = [float(x) for x in arr]
+    msg.effort = [float(x) for x in values]
     return msg
+
+
+def fill_command(msg: JointState, stamp_ns: int, effort: Sequence[float]) -> JointState:
+    """Write a ``/bam/command`` message from efforts in ACTUATOR_NAMES order (N·m)."""
+    arr = _finite(effort, "command effort")
+    if arr.shape == (len(ACTUATOR_NAMES),) and np.any(arr[:3] < 0.0):
+        raise ContractError(f"command: brake torques must be >= 0 N·m, got {arr[:3].tolist()}")
+    return _fill_per_actuator(msg, stamp_ns, arr, "command efforts")
 
 
 def actuator_state_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
@@ -146,14 +150,8 @@ def actuator_state_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
 
 def fill_actuator_state(msg: JointState, stamp_ns: int, current_a: Sequence[float]) -> JointState:
     """Write a ``/bam/actuator_state`` message: measured coil currents (A) in ``effort``."""
-    arr = _finite(current_a, "actuator current")
-    ns_to_stamp(stamp_ns, msg.header.stamp)
-    if tuple(msg.name) != ACTUATOR_NAMES:
-        msg.name = list(ACTUATOR_NAMES)
-    msg.position = []
-    msg.velocity = []
-    msg.effort = [float(x) for x in arr]
-    return msg
+    return _fill_per_actuator(msg, stamp_ns, _finite(current_a, "actuator current"),
+                              "actuator currents")
 
 
 def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
