@@ -1,0 +1,194 @@
+"""Driver-level passivity guard and energy tank for the one motor of the BAM (no ROS import).
+
+Only the linear motor can add energy to a brake-actuated device. The controller already keeps
+its friction compensator below the passivity bound (6), but the driver must not rely on that: a
+wrong or hostile controller must not make the device active. Two independent layers run in the
+driver, after the command is received and before it reaches the motor:
+
+1. **Envelope** (:class:`PassivityGuard`). The motor force along r may only
+
+   * hold the carriage against gravity, ``F_g = m·g·sin φ`` (8) (a conservative exchange with the
+     potential energy), plus
+   * cancel friction along the measured motion, by at most the compensator (2) at the bound:
+     ``s(ṙ) = Kc_max·F̂c·tanh(α ṙ / 2) + B̂·ṙ`` (the sigmoid of (1) written with tanh).
+
+   So ``F_m ∈ [F_g + min(0, s), F_g + max(0, s)]``: at rest exactly the gravity hold, in motion
+   never against gravity's hold by more than friction, never pushing ahead of the motion by more
+   than Kc_max·F̂c + B̂|ṙ|. Anything outside is clamped to the nearest edge and counted.
+
+2. **Energy tank** (:class:`EnergyTank`, after Franken et al. and Hannaford & Ryu's time-domain
+   passivity observer). The motor's non-conservative power into the mechanism is
+   ``P = (F_m − F_g)·ṙ``. The tank is charged only by the friction dissipation that is *certain*,
+   deliberately under-estimated from the identification: ``D = F_low·|tanh(α ṙ/2)|·|ṙ| +
+   B_low·ṙ²`` with ``F_low = F̂c − 2σ`` (the 95 % lower bound of the paper's passivity analysis
+   (5)-(6)) and ``B_low`` below B̂. ``E ← min(E_max, E + (D − P)·dt)``. While E is below
+   ``low_level_j`` the friction part of the envelope is scaled by ``E / low_level_j`` (down to 0:
+   only the gravity hold remains and the brake dissipates). The tank starts full only to
+   ``initial_level_j``.
+
+Both are stepped with an explicit dt and the measured state; deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
+
+
+def _meta(description: str, unit: str = "") -> dict[str, str]:
+    return {"description": description, "unit": unit}
+
+
+@dataclass(frozen=True)
+class GuardParams:
+    """What the driver itself knows about the linear axis (``config/driver.yaml``, ``guard.*``).
+
+    Deliberately separate from the controller's estimates: the guard must hold even when the
+    controller is misconfigured."""
+
+    enabled: bool = field(default=True, metadata=_meta("passivity guard on the motor command"))
+    fc_hat_n: float = field(default=15.81,
+        metadata=_meta("Coulomb friction estimate F̂c (Table I)", "N"))
+    b_hat_nspm: float = field(default=7.59,
+        metadata=_meta("viscous friction estimate B̂ (Table I)", "N·s/m"))
+    alpha_spm: float = field(default=19.72,
+        metadata=_meta("sigmoid constant α of (1) (Table I)", "s/m"))
+    sigma2_n2: float = field(default=5.47, metadata=_meta("residual variance σ² (Table I)", "N²"))
+    kc_max: float = field(default=0.704,
+        metadata=_meta("largest Coulomb gain allowed, the bound (6)"))
+    mass_kg: float = field(default=3.56, metadata=_meta("effective mass of the linear joint", "kg"))
+    gravity_mps2: float = field(default=9.81, metadata=_meta("gravitational acceleration", "m/s²"))
+    km_m: float = field(default=0.002125, metadata=_meta("motor gearing Km: shaft N·m per N", "m"))
+    dissipation_b_fraction: float = field(
+        default=0.8, metadata=_meta("B_low = fraction · B̂: viscous dissipation the tank counts"))
+    tank_max_j: float = field(default=2.0, metadata=_meta("energy tank capacity", "J"))
+    tank_initial_j: float = field(default=0.5, metadata=_meta("energy tank level at start", "J"))
+    tank_low_j: float = field(
+        default=0.5, metadata=_meta("below this level the compensation is scaled down", "J"))
+
+    def __post_init__(self) -> None:
+        for name in ("fc_hat_n", "b_hat_nspm", "alpha_spm", "sigma2_n2", "mass_kg",
+                     "gravity_mps2", "km_m", "tank_max_j", "tank_low_j"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"guard.{name}: must be finite and > 0, got {v!r}")
+        if not (0.0 <= self.kc_max <= 1.0):
+            raise ValueError(f"guard.kc_max: must be in [0, 1] (K_c > 1 runs away), "
+                             f"got {self.kc_max}")
+        if not (0.0 <= self.dissipation_b_fraction <= 1.0):
+            raise ValueError("guard.dissipation_b_fraction: must be in [0, 1] (an under-estimate)")
+        if not (0.0 <= self.tank_initial_j <= self.tank_max_j):
+            raise ValueError("guard.tank_initial_j: must be in [0, tank_max_j]")
+        if self.tank_low_j > self.tank_max_j:
+            raise ValueError("guard.tank_low_j: must not exceed tank_max_j")
+
+    @property
+    def f_low_n(self) -> float:
+        """Certain Coulomb friction F̂c − 2σ (N), never below 0 (the 95 % bound of (6))."""
+        return max(0.0, self.fc_hat_n - 2.0 * math.sqrt(self.sigma2_n2))
+
+
+@dataclass
+class GuardState:
+    """Counters and the energy account of one session (J, counts)."""
+
+    cycles: int = 0
+    clamped: int = 0
+    tank_limited: int = 0
+    tank_level_j: float = 0.0
+    injected_j: float = 0.0
+    """∫ max(P, 0) dt: non-conservative energy the motor put in (J)."""
+    net_motor_j: float = 0.0
+    """∫ P dt: net non-conservative motor work (J); negative when the motor brakes."""
+    credited_j: float = 0.0
+    """∫ D dt: certain friction dissipation the tank was charged with (J)."""
+
+
+class EnergyTank:
+    """Energy tank on the motor's non-conservative power (see the module docstring)."""
+
+    __slots__ = ("_b_low", "_f_low", "_half_alpha", "_low", "_max", "state")
+
+    def __init__(self, params: GuardParams, state: GuardState) -> None:
+        self._f_low = params.f_low_n
+        self._b_low = params.dissipation_b_fraction * params.b_hat_nspm
+        self._half_alpha = 0.5 * params.alpha_spm
+        self._max = params.tank_max_j
+        self._low = params.tank_low_j
+        self.state = state
+        state.tank_level_j = params.tank_initial_j
+
+    def scale(self) -> float:
+        """Factor in [0, 1] on the friction part of the envelope: 1 while the tank is above its
+        low level, falling linearly to 0 when it is empty."""
+        level = self.state.tank_level_j
+        return 1.0 if level >= self._low else max(0.0, level / self._low)
+
+    def update(self, dt_s: float, motor_force_n: float, gravity_force_n: float,
+               rdot_mps: float) -> None:
+        """Account one period: the motor force that was applied, the gravity hold, measured ṙ."""
+        st = self.state
+        power = (motor_force_n - gravity_force_n) * rdot_mps
+        dissipation = (self._f_low * abs(math.tanh(self._half_alpha * rdot_mps)) * abs(rdot_mps)
+                       + self._b_low * rdot_mps * rdot_mps)
+        st.net_motor_j += power * dt_s
+        if power > 0.0:
+            st.injected_j += power * dt_s
+        st.credited_j += dissipation * dt_s
+        st.tank_level_j = min(self._max, st.tank_level_j + (dissipation - power) * dt_s)
+
+
+class PassivityGuard:
+    """Clamp a motor torque command into the passive envelope, with the energy tank behind it."""
+
+    __slots__ = ("_fc_kc", "_half_alpha", "_p", "_tank", "state")
+
+    def __init__(self, params: GuardParams | None = None) -> None:
+        self._p = params if params is not None else GuardParams()
+        self.state = GuardState()
+        self._tank = EnergyTank(self._p, self.state)
+        self._fc_kc = self._p.kc_max * self._p.fc_hat_n
+        self._half_alpha = 0.5 * self._p.alpha_spm
+
+    @property
+    def params(self) -> GuardParams:
+        """The guard's parameters."""
+        return self._p
+
+    def gravity_force_n(self, phi_rad: float) -> float:
+        """Gravity hold along r (8): m·g·sin φ (N)."""
+        p = self._p
+        return p.mass_kg * p.gravity_mps2 * math.sin(phi_rad)
+
+    def envelope_n(self, rdot_mps: float, phi_rad: float) -> tuple[float, float]:
+        """(lowest, highest) motor force along +r (N) allowed now."""
+        fg = self.gravity_force_n(phi_rad)
+        s = (self._fc_kc * math.tanh(self._half_alpha * rdot_mps)
+             + self._p.b_hat_nspm * rdot_mps) * self._tank.scale()
+        return (fg + min(0.0, s), fg + max(0.0, s))
+
+    def filter(self, dt_s: float, motor_torque_nm: float, rdot_mps: float,
+               phi_rad: float) -> float:
+        """The motor torque (N·m) to apply: the command clamped into the envelope; accounts the
+        applied force in the energy tank. Non-finite input gives 0 N·m."""
+        st = self.state
+        st.cycles += 1
+        km = self._p.km_m
+        if not self._p.enabled:
+            return motor_torque_nm
+        if not (math.isfinite(motor_torque_nm) and math.isfinite(rdot_mps)
+                and math.isfinite(phi_rad)):
+            st.clamped += 1
+            return 0.0
+        force = motor_torque_nm / km
+        full = self._tank.scale() >= 1.0
+        lo, hi = self.envelope_n(rdot_mps, phi_rad)
+        if force < lo or force > hi:
+            st.clamped += 1
+            if not full:
+                st.tank_limited += 1
+            force = lo if force < lo else hi
+        self._tank.update(dt_s, force, self.gravity_force_n(phi_rad), rdot_mps)
+        return force * km

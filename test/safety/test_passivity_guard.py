@@ -1,0 +1,106 @@
+"""The driver's passivity guard and energy tank: invariants, and a hostile motor on the plant."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bam_driver.passivity_guard import GuardParams, PassivityGuard
+from bam_driver.sim.params import load_sim_params
+from bam_driver.sim.plant import SimulatedBAM
+
+KM = GuardParams().km_m
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(torque=st.floats(-10, 10, allow_nan=False), rdot=st.floats(-2, 2, allow_nan=False),
+       phi=st.floats(-0.7, 0.7, allow_nan=False))
+def test_output_always_inside_the_envelope(torque, rdot, phi):
+    guard = PassivityGuard()
+    lo, hi = guard.envelope_n(rdot, phi)
+    out = guard.filter(1e-3, torque, rdot, phi) / KM
+    assert lo - 1e-9 <= out <= hi + 1e-9
+    fg = guard.gravity_force_n(phi)
+    # The friction part never opposes the motion and never exceeds Kc_max·F̂c + B̂|ṙ|.
+    assert (out - fg) * rdot >= -1e-9
+    p = guard.params
+    assert abs(out - fg) <= p.kc_max * p.fc_hat_n + p.b_hat_nspm * abs(rdot) + 1e-9
+
+
+def test_at_rest_only_the_gravity_hold_passes():
+    guard = PassivityGuard()
+    phi = 0.4
+    out = guard.filter(1e-3, 0.13, 0.0, phi)
+    assert out == pytest.approx(KM * 3.56 * 9.81 * math.sin(phi))
+    assert guard.state.clamped == 1
+
+
+def test_a_valid_compensation_passes_unchanged():
+    guard = PassivityGuard()
+    rdot, phi = 0.2, 0.1
+    p = guard.params
+    gravity = 3.56 * 9.81 * math.sin(phi)
+    f = 0.5 * p.kc_max * p.fc_hat_n * math.tanh(0.5 * p.alpha_spm * rdot) + gravity
+    assert guard.filter(1e-3, KM * f, rdot, phi) == pytest.approx(KM * f)
+    assert guard.state.clamped == 0
+
+
+def test_non_finite_input_gives_zero_torque():
+    guard = PassivityGuard()
+    assert guard.filter(1e-3, math.nan, 0.1, 0.0) == 0.0
+    assert guard.filter(1e-3, 0.01, math.inf, 0.0) == 0.0
+    assert guard.state.clamped == 2
+
+
+def test_tank_empties_under_sustained_injection_and_scales_compensation_down():
+    guard = PassivityGuard(GuardParams(tank_initial_j=0.5, tank_low_j=0.5,
+                                       dissipation_b_fraction=0.0, sigma2_n2=60.0))
+    # F_low = 15.81 - 2·7.75 < 0.4 N: almost no credit; full compensation drains the tank.
+    rdot = 0.3
+    for _ in range(5000):
+        guard.filter(1e-3, 0.13, rdot, 0.0)
+    assert guard.state.tank_level_j < 0.05
+    _lo, hi = guard.envelope_n(rdot, 0.0)
+    assert hi < 0.2 * guard.params.kc_max * guard.params.fc_hat_n
+    assert guard.state.tank_limited > 0
+    assert guard.state.injected_j <= 0.5 + guard.state.credited_j + 1e-6
+
+
+def test_invalid_parameters_raise_with_reason():
+    with pytest.raises(ValueError, match="kc_max"):
+        GuardParams(kc_max=1.2)
+    with pytest.raises(ValueError, match="under-estimate"):
+        GuardParams(dissipation_b_fraction=1.5)
+    with pytest.raises(ValueError, match="tank_initial_j"):
+        GuardParams(tank_initial_j=5.0)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3])
+def test_hostile_motor_cannot_make_the_plant_active(phi):
+    """A 'controller' that always pushes the motor at its limit along the motion, with nobody on
+    the grip: with the guard the carriage's mechanical energy never grows beyond the tank's
+    initial charge; without it the motor accelerates the carriage into the end stops."""
+    plant_params = load_sim_params().plant
+
+    def run(guarded: bool) -> float:
+        plant = SimulatedBAM(plant_params, seed=3, q0=(0.0, phi, 0.7), qd0=(0.0, 0.0, 0.3))
+        guard = PassivityGuard()
+        worst = 0.0
+        rdot = 0.3
+        for _ in range(3000):
+            hostile = 0.13 if rdot >= 0 else -0.13
+            motor = guard.filter(1e-3, hostile, rdot, phi) if guarded else hostile
+            plant.step(1e-3, np.array([0.0, 0.0, 0.0, motor]), np.zeros(3))
+            rdot = float(plant.qd[2])
+            led = plant.energy()
+            gained = led.kinetic_J - led.kinetic0_J - led.work_gravity_J
+            worst = max(worst, gained)
+        return worst
+
+    assert run(guarded=True) <= GuardParams().tank_initial_j + 1e-3
+    assert run(guarded=False) > 5.0
