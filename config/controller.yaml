@@ -27,3 +27,4 @@ bam_controller:
     ve_timeout_s: 0.05          # f_ve older than this counts as absent (free motion), s
     sensor_timeout_s: 0.02      # joint/wrench data older than this -> safe command, s
     allow_kc_above_bound: false # accept kc above the passivity bound (6)
+    enable_ramp_s: 0.5          # on enable, brake and motor commands ramp in (smoothstep) over this, s; 0 = step

@@ -35,6 +35,9 @@ Implementation notes (each is documented where it is coded):
   compensation in free mode (u_r = 0 in (12)).
 * **No VE** (``f_ve is None``): free motion — no brake from the controller, u = 0, integrators
   reset, the linear axis runs the compensator (8)+(9) only (which may brake to hold gravity).
+* **Enable ramp** (beyond the paper): after :meth:`InteractionController.start_ramp` the actuator
+  commands are scaled by a smoothstep rising from 0 to 1 over ``enable_ramp_s``, so enabling the
+  controller is never felt as a bump.
 * **Mode "off"**: the paper's open loop (Sec. 4.1): brake_i = Kb_i·|τ_ve,i|, motor 0, no
   compensation, no integrators.
 """
@@ -94,7 +97,7 @@ class InteractionController:
     (10)-(11), free mode (Sec. 3.2), and friction/gravity compensation with the hybrid
     motor/brake switch on the linear axis (2), (8), (9), (12)."""
 
-    __slots__ = ("_free", "_gains", "_i", "_last_e", "_p", "_s")
+    __slots__ = ("_free", "_gains", "_i", "_last_e", "_p", "_ramp", "_s")
 
     def __init__(self, params: ControllerParams | None = None) -> None:
         """Controller with ``params`` (default: the paper's values, :class:`ControllerParams`)."""
@@ -104,6 +107,7 @@ class InteractionController:
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
         self._last_e = [0.0, 0.0, 0.0]
+        self._ramp = 1.0
 
     @staticmethod
     def _gain_table(p: ControllerParams) -> tuple[tuple[float, float, float, float], ...]:
@@ -131,6 +135,26 @@ class InteractionController:
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
         self._last_e = [0.0, 0.0, 0.0]
+
+    def start_ramp(self) -> None:
+        """Ramp brake and motor commands in from 0 over ``enable_ramp_s`` (call on enable): no
+        bump is felt when compensation and force feedback come on. The integrators run as usual;
+        only the actuator command is scaled, by a smoothstep of the elapsed fraction."""
+        self._ramp = 0.0 if self._p.enable_ramp_s > 0.0 else 1.0
+
+    @property
+    def ramp(self) -> float:
+        """Progress of the enable ramp in [0, 1] (1 = full commands)."""
+        return self._ramp
+
+    def _ramped(self, dt: float, b0: float, b1: float, b2: float, motor: float) -> NDArray:
+        r = self._ramp
+        if r >= 1.0:
+            return np.array([b0, b1, b2, motor])
+        r = min(1.0, r + dt / self._p.enable_ramp_s)
+        self._ramp = r
+        g = r * r * (3.0 - 2.0 * r)
+        return np.array([g * b0, g * b1, g * b2, g * motor])
 
     def set_params(self, params: ControllerParams) -> None:
         """Switch to ``params`` without a jump in u (11.b).
@@ -217,7 +241,7 @@ class InteractionController:
             b1 = min(p.kb_pitch * abs(ff[1]), lim[1])
             b2 = min(p.kb_linear_m * abs(ff[2]), lim[2])
             u = np.array(ff)
-            return ControllerOutput(np.array([b0, b1, b2, 0.0]), u, u.copy(), np.array(err),
+            return ControllerOutput(self._ramped(dt, b0, b1, b2, 0.0), u, u.copy(), np.array(err),
                                     (False, False, False), False, 0.0)
 
         if f_ve is None:
@@ -249,7 +273,7 @@ class InteractionController:
         b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
         return ControllerOutput(
-            np.array([b0, b1, b2, motor]),
+            self._ramped(dt, b0, b1, b2, motor),
             np.array(u_app),
             np.array(u_raw),
             np.array(err),

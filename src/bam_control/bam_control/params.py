@@ -53,6 +53,7 @@ _D = {
     "ve_timeout_s": "the node treats f_ve older than this as absent (free motion)",
     "sensor_timeout_s": "the node commands a safe state when sensors are older than this",
     "allow_kc_above_bound": "accept Kc above the passivity bound (6) (paper: 0.9 was usable)",
+    "enable_ramp_s": "on enable, brake and motor commands ramp in over this time (0 = step)",
 }
 """Description of every parameter (ROS ParameterDescriptor text; units in the metadata)."""
 
@@ -98,6 +99,7 @@ class ControllerParams:
     ve_timeout_s: float = field(default=0.05, metadata=_meta("ve_timeout_s", "s"))
     sensor_timeout_s: float = field(default=0.02, metadata=_meta("sensor_timeout_s", "s"))
     allow_kc_above_bound: bool = field(default=False, metadata=_meta("allow_kc_above_bound"))
+    enable_ramp_s: float = field(default=0.5, metadata=_meta("enable_ramp_s", "s"))
 
     def __post_init__(self) -> None:
         """Normalise vectors to float tuples and check every range (Table III, (6), (9), (11))."""
@@ -113,7 +115,7 @@ class ControllerParams:
             object.__setattr__(self, name, vec)
         scalars = ("delta", "kc", "fc_hat", "b_hat", "alpha", "sigma2", "mass_kg", "gravity_mps2",
                    "kb_yaw", "kb_pitch", "kb_linear_m", "km_m", "motor_torque_limit_nm",
-                   "free_threshold", "ve_timeout_s", "sensor_timeout_s")
+                   "free_threshold", "ve_timeout_s", "sensor_timeout_s", "enable_ramp_s")
         for name in scalars:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -147,7 +149,7 @@ class ControllerParams:
                      "motor_torque_limit_nm", "ve_timeout_s", "sensor_timeout_s"):
             if getattr(self, name) <= 0.0:
                 errors.append(f"{name}: must be > 0, got {getattr(self, name)}")
-        for name in ("b_hat", "sigma2", "gravity_mps2", "free_threshold"):
+        for name in ("b_hat", "sigma2", "gravity_mps2", "free_threshold", "enable_ramp_s"):
             if getattr(self, name) < 0.0:
                 errors.append(f"{name}: must be >= 0, got {getattr(self, name)}")
         if any(v <= 0.0 for v in self.brake_torque_limit_nm):
