@@ -11,6 +11,7 @@ plant:
   pitch_inertia0_kgm2: 0.5            # kg·m²; pitch inertia at r = 0 incl. balancer (assumed; confirm from [3])
   coulomb_friction: [0.8, 0.8, 15.81] # N·m, N·m, N; linear = Table I F_c; revolute "<2 N·m" (paper 2.1; 0.8 assumed)
   viscous_friction: [0.05, 0.05, 7.59] # N·m·s/rad, N·m·s/rad, N·s/m; linear = Table I B; revolute assumed
+  friction_alpha_spm: 19.72           # s/m; linear sliding friction shape α of model (1), F_c(2/(1+e^(-α|v|))-1) (Table I)
   linear_friction_noise_var_N2: 5.47  # N²; stationary variance of friction-magnitude noise w (Table I residual variance)
   linear_friction_noise_cutoff_hz: 5.0 # Hz; first-order low-pass band-limiting w (assumed; confirm)
   gravity_mps2: 9.81                  # m/s²; acts along r as -m g sin(pitch); pitch balanced by springs (paper 2.3)

@@ -104,11 +104,18 @@ def test_sliding_linear_joint_stops_without_reversing() -> None:
         v.append(plant.qd[2])
     v = np.asarray(v)
     assert np.all(v >= 0.0) and v[-1] == 0.0
-    # deceleration ≈ (F_c + B v)/m at the start (no chatter once stopped: exactly zero)
+    # no chatter once stopped: exactly zero
     stop = int(np.argmax(v == 0.0))
     assert np.all(v[stop:] == 0.0)
-    expected = PARAMS.linear_mass_kg * 0.8 / (PARAMS.coulomb_friction[2] + 0.5 * 7.59 * 0.8)
-    assert stop * 0.001 == pytest.approx(expected, rel=0.25)
+    # stop time = ∫ m dv / F(v) with F = model (1) + the brake's residual drag (a hard-sign
+    # Coulomb term): the sigmoid makes friction fade near v = 0, so the tail is longer than a
+    # hard-sign (F_c + B v) deceleration would give
+    drag = PARAMS.brake.residual_drag_Nm / PARAMS.brake.kb[2]
+    vs = np.linspace(1e-3, 0.8, 20001)
+    fric = (PARAMS.coulomb_friction[2] * np.tanh(0.5 * PARAMS.friction_alpha_spm * vs) + drag
+            + PARAMS.viscous_friction[2] * vs)
+    expected = float(np.trapezoid(PARAMS.linear_mass_kg / fric, vs))
+    assert stop * 0.001 == pytest.approx(expected, rel=0.1)
 
 
 def test_gravity_pulls_the_carriage_down_when_the_arm_points_up() -> None:
@@ -142,3 +149,38 @@ def test_motor_drives_r_outward_for_positive_torque_and_saturates() -> None:
     for _ in range(500):
         plant.step(0.001, [0.0, 0.0, 0.5, 0.13], [0.0, 0.0, 0.0])
     assert plant.q[2] == 0.76
+
+
+def _model_1(v: float | np.ndarray) -> float | np.ndarray:
+    """Paper (1) with the plant's Table I values, plus the brake's residual drag (N)."""
+    p = PARAMS
+    drag = p.brake.residual_drag_Nm / p.brake.kb[2]
+    return (p.coulomb_friction[2] * (2.0 / (1.0 + np.exp(-p.friction_alpha_spm * v)) - 1.0)
+            + p.viscous_friction[2] * v + drag)
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_steady_sliding_friction_follows_model_1(noisy: bool) -> None:
+    """Constant push along e_r (φ = 0, no gravity) on a joint already sliding (a push below
+    the static capacity F_c + drag would not break it loose): at the terminal speed the push
+    equals the mean sliding friction, which must be (1) (+ drag), sigmoid zero crossing
+    included."""
+    params = PARAMS if noisy else PlantParams(linear_friction_noise_var_N2=0.0)
+    for k, v_target in enumerate((0.02, 0.05, 0.1, 0.2, 0.4)):
+        push = float(_model_1(v_target))
+        plant = SimulatedBAM(params, seed=20 + k, q0=[0.0, 0.0, 0.3], qd0=[0.0, 0.0, v_target])
+        v = []
+        for i in range(int(min(2.0, 0.8 / v_target) * 1000)):
+            plant.step(0.001, OFF, [push, 0.0, 0.0])
+            if i >= 300:  # past the breakaway transient (time constants ≤ 25 ms)
+                v.append(plant.qd[2])
+        assert plant.q[2] < PARAMS.q_max[2]  # never reached the end stop
+        v_mean = float(np.mean(v))
+        if not noisy:
+            assert v_mean == pytest.approx(v_target, rel=2e-3)
+        else:
+            # mean friction at the measured mean speed matches (1) within the averaged noise:
+            # w has σ = 2.34 N, 5 Hz band → σ of a ≥ 0.5 s mean ≈ 0.8 N
+            assert float(_model_1(v_mean)) == pytest.approx(push, abs=1.2)
+    # well below the sigmoid's knee the sliding friction is far below F_c: no hard sign
+    assert _model_1(0.02) - 0.59 < 0.5 * PARAMS.coulomb_friction[2]

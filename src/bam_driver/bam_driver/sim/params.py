@@ -171,6 +171,9 @@ class PlantParams:
     """Coulomb friction (N·m, N·m, N); linear from Table I, revolute "<2 N·m" (paper 2.1)."""
     viscous_friction: tuple[float, float, float] = (0.05, 0.05, 7.59)
     """Viscous friction (N·m·s/rad, N·m·s/rad, N·s/m); linear from Table I."""
+    friction_alpha_spm: float = 19.72
+    """Shape α of the linear axis' sliding Coulomb term F_c (2/(1+e^{−α|v|}) − 1) of model (1)
+    (s/m, Table I); the revolute axes keep a hard-sign Coulomb term."""
     linear_friction_noise_var_N2: float = 5.47
     """Stationary variance of the linear friction-magnitude noise w (N², Table I)."""
     linear_friction_noise_cutoff_hz: float = 5.0
@@ -196,7 +199,7 @@ class PlantParams:
     def __post_init__(self) -> None:
         _all_finite(self)
         _positive(self, "linear_mass_kg", "yaw_inertia0_kgm2", "pitch_inertia0_kgm2",
-                  "linear_friction_noise_cutoff_hz")
+                  "linear_friction_noise_cutoff_hz", "friction_alpha_spm")
         _non_negative(self, "moving_mass_kg", "linear_friction_noise_var_N2", "gravity_mps2")
         for name in ("coulomb_friction", "viscous_friction", "stop_stiffness", "stop_damping",
                      "q_min", "q_max", "q0"):

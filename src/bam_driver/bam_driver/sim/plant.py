@@ -106,6 +106,79 @@ def _karnopp(imp: float, K: float, h: float, C: float) -> tuple[float, float]:
     return 0.0, -imp / h
 
 
+STICK_VELOCITY_MPS = 1e-3
+"""Karnopp dead band of the linear axis (m/s): inside it (or when the velocity would reverse) the
+joint sticks if the impulse is within the static capacity."""
+
+
+def _karnopp_sigmoid(
+    imp: float, K: float, h: float, Cs: float, Cb: float, a: float, v_prev: float,
+) -> tuple[float, float, float]:
+    """Linear-axis substep with model (1): velocity, Coulomb force, brake force (signed).
+
+    Sliding (implicit in v'): friction ``Cs·tanh(a|v'|) + Cb`` against the motion, with
+    a = α/2 (``2/(1+e^{−α|v|}) − 1 = tanh(α|v|/2)``), Cs = F_c + w, Cb the brake (+ drag)
+    capacity. Static capacity ``Cs + Cb`` (Karnopp): a joint in the dead band, or whose velocity
+    would reverse, sticks exactly when friction can absorb the impulse. The sliding root u of
+    ``K u + h (Cs tanh(a u) + Cb) = |imp|`` is unique and keeps the sign of ``imp``, so friction
+    never propels nor reverses the joint."""
+    big = imp if imp >= 0.0 else -imp
+    hst = h * (Cs + Cb)
+    if big <= hst and (v_prev * imp <= 0.0 or -STICK_VELOCITY_MPS < v_prev < STICK_VELOCITY_MPS):
+        return 0.0, -imp / h, 0.0
+    hcs = h * Cs
+    # g(u) = K u + h Cs tanh(a u) + h Cb − |imp| is increasing and concave: Newton from this
+    # start (where g ≤ 0) rises monotonically to the root.
+    u = (big - hst) / K
+    if u < 0.0:
+        u = 0.0
+    if big > h * Cb:
+        for _ in range(30):
+            th = math.tanh(a * u)
+            g = K * u + hcs * th + h * Cb - big
+            du = -g / (K + hcs * a * (1.0 - th * th))
+            u += du
+            if du < 1e-15 * (1.0 + u):
+                break
+        if u < 0.0:
+            u = 0.0
+    else:
+        u = 0.0
+    if u < STICK_VELOCITY_MPS and big <= hst:
+        return 0.0, -imp / h, 0.0
+    fcoul = Cs * math.tanh(a * u)
+    if imp > 0.0:
+        return u, -fcoul, -Cb
+    return -u, fcoul, Cb
+
+
+def _solve_linear(
+    M: float, imp: float, h: float, b: float, Cs: float, Cb: float, a: float, v_prev: float,
+    q: float, lo: float, hi: float, k: float, d: float,
+) -> tuple[float, float, float, float]:
+    """The linear joint's implicit substep: (v', Coulomb force, brake force, end-stop force)."""
+    K = M + h * b
+    v, fc, fb = _karnopp_sigmoid(imp, K, h, Cs, Cb, a, v_prev)
+    qn = q + h * v
+    if qn < lo:
+        pen = lo - q
+        F0 = k * pen
+        D = k * h + d if pen > 0.0 else k * h
+        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev)
+        fs = F0 - D * vb
+        if fs >= 0.0:
+            return vb, fcb, fbb, fs
+    elif qn > hi:
+        pen = q - hi
+        F0 = -k * pen
+        D = k * h + d if pen > 0.0 else k * h
+        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev)
+        fs = F0 - D * vb
+        if fs <= 0.0:
+            return vb, fcb, fbb, fs
+    return v, fc, fb, 0.0
+
+
 def _solve_joint(
     M: float, imp: float, h: float, b: float, C: float, q: float, lo: float, hi: float,
     k: float, d: float,
@@ -211,6 +284,7 @@ class SimulatedBAM:
         self._ml = p.linear_mass_kg
         self._mg = p.linear_mass_kg * p.gravity_mps2
         self._km = p.motor.km_m
+        self._half_alpha = 0.5 * p.friction_alpha_spm
 
     # ------------------------------------------------------------------ state
     @property
@@ -381,13 +455,13 @@ class SimulatedBAM:
         b, lo, hi, ks, ds = self._b, self._lo, self._hi, self._ks, self._ds
         C0 = fc[0] + cb0
         C1 = fc[1] + cb1
-        C2 = cj2 + cb2
         v0, f0, s0 = _solve_joint(Mth, Mth * vth + h * qh0, h, b[0], C0, th, lo[0], hi[0],
                                   ks[0], ds[0])
         v1, f1, s1 = _solve_joint(Mph, Mph * vph + h * (qh1 + dT1), h, b[1], C1, ph, lo[1],
                                   hi[1], ks[1], ds[1])
-        v2, f2, s2 = _solve_joint(Mr, Mr * vr + h * (qh2 + qg2 + f_motor + dT2), h, b[2], C2, r,
-                                  lo[2], hi[2], ks[2], ds[2])
+        v2, f2, fb2, s2 = _solve_linear(Mr, Mr * vr + h * (qh2 + qg2 + f_motor + dT2), h, b[2],
+                                        cj2, cb2, self._half_alpha, vr, r, lo[2], hi[2], ks[2],
+                                        ds[2])
 
         # works = force · displacement (h v')
         d0, d1, d2 = h * v0, h * v1, h * v2
@@ -401,9 +475,8 @@ class SimulatedBAM:
             wb += f1 * share * d1
             wf += (f1 * (1.0 - share) - b[1] * v1) * d1
         if d2 != 0.0:
-            share = cb2 / C2 if C2 > 0.0 else 0.0
-            wb += f2 * share * d2
-            wf += (f2 * (1.0 - share) - b[2] * v2) * d2
+            wb += fb2 * d2
+            wf += (f2 - b[2] * v2) * d2
         wm = f_motor * d2
         wg = qg2 * d2
         wh = qh0 * d0 + qh1 * d1 + qh2 * d2
