@@ -24,7 +24,12 @@ Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms 
    denominator). Coulomb friction + brake + noise form one capacity C ≥ 0 (Karnopp /
    time-stepping scheme): if |P| ≤ h C the joint sticks exactly (v = 0, no creep); otherwise
    friction acts at full capacity against sign(P) and ``v' = (P ∓ h C)/(M + h b + ...)`` keeps
-   the sign of P — friction can stop a joint but never reverse it.
+   the sign of P — friction can stop a joint but never reverse it. Linear axis (paper model (1),
+   Table I): the *sliding* Coulomb term is ``(F_c + w)·(2/(1+e^{−α|v'|}) − 1) = (F_c + w)
+   tanh(α|v'|/2)`` evaluated implicitly at the new velocity (unique root, sign of P kept), plus
+   the brake (with its residual drag, a hard-sign term); the *static* capacity of the Karnopp
+   stick test (joint inside the ±1 mm/s dead band, or whose velocity would reverse) stays
+   F_c + w + brake, so a joint pushed below it never creeps. Revolute axes: hard-sign Coulomb.
 2. End stops: spring on the penetration at the end of the substep (implicit), damper only when the
    joint was already in contact; the contact force may push, never pull (complementarity by
    monotonicity). Stops never inject energy: cumulative stop work ≤ −stop potential.
@@ -36,9 +41,9 @@ Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms 
    error would ever *raise* T above T₀ + ΣW, the velocities are scaled down to match, so
    work_numerical_J ≤ 0 always and the plant can never gain energy.
 
-Noise: the linear friction magnitude is F_c + w, with w band-limited (first-order low-pass white
-noise) of stationary variance 5.47 N² (Table I), clipped so the capacity stays ≥ 0: friction can
-only oppose motion.
+Noise: the linear Coulomb friction magnitude is F_c + w, with w band-limited (first-order low-pass
+white noise) of stationary variance 5.47 N² (Table I), clipped so the capacity stays ≥ 0:
+friction can only oppose motion.
 """
 
 from __future__ import annotations
