@@ -56,6 +56,23 @@ def test_friction_identification_recovers_plant(cfg):
     assert on["fc"] < 0.7 * m["fc"]
 
 
+def test_friction_identification_recovers_table_I_within_2_sd(cfg):
+    """Protocol (a) (60 s, actuators off) through identify_friction recovers the plant's model
+    (1) within 2 SD (autocorrelation-corrected SDs; truth = the (1) that best fits the plant's
+    noise-free mean friction, drag included, at the trial's speeds), and α near Table I."""
+    m = run_trial(cfg, "friction", "linear", "off", 0).metrics
+    for k in ("fc", "b", "alpha"):
+        assert abs(m[k] - m[f"truth_{k}_fit"]) < 2.0 * m[f"{k}_sd"], (k, m[k], m[f"{k}_sd"])
+        assert m[f"{k}_sd"] > m[f"{k}_sd_iid"]
+    assert m["truth_fc_fit"] == pytest.approx(m["truth_fc"], abs=0.2)
+    assert m["alpha"] == pytest.approx(19.72, rel=0.15)  # not the hard sign's ≈ 450 s/m
+    assert m["kc_bound"] > 0.6
+    # σ²: sliding samples see the (fading-near-0) noise; the static dwell at reversals adds
+    assert m["sigma2_moving"] == pytest.approx(m["truth_sigma2_fit"], rel=0.35)
+    assert m["sigma2_moving"] < m["sigma2"] < 1.6 * m["truth_sigma2"]
+    assert 0.0 < m["rest_fraction"] < 0.15
+
+
 def test_cli_json_keys(capsys):
     assert main(["experiment", "viscous", "--axis", "pitch", "--control", "off",
                  "--duration", "4.5", "--json"]) == 0

@@ -156,14 +156,54 @@ def _axis_dirs(q: np.ndarray, axis: str) -> np.ndarray:
     return np.stack([np.cos(ph) * np.cos(th), np.cos(ph) * np.sin(th), np.sin(ph)], axis=1)
 
 
-def plant_friction_truth(sim: SimParams) -> dict[str, float]:
-    """The simulated linear-axis friction: Coulomb F_c plus the brake's residual drag / Kb (an
-    always-present Coulomb term), viscous B, noise variance (N, N·s/m, N²)."""
+def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -> dict[str, float]:
+    """The simulated linear-axis friction, in the terms of model (1) (N, N·s/m, s/m, N²).
+
+    The plant's mean sliding friction is ``F_c tanh(α|v|/2) + B|v|`` (model (1) with the plant's
+    Table I values) **plus** the brake's residual drag at zero command, ``drag/Kb`` ≈ 0.59 N, a
+    hard-sign Coulomb term (physical: an MR brake drags a little with no current). (1) cannot
+    represent a sigmoid plus a step exactly, so an identification can only recover the (1) that
+    best fits the sum. Like with like:
+
+    * ``fc`` = F_c + drag (the high-speed asymptote the fit sees), ``fc_plant_only`` = F_c,
+      ``b`` = B, ``alpha`` = α (the plant's parameters), ``sigma2`` = var w;
+    * with ``velocities`` (the trial's true r speeds): ``fc_fit``, ``b_fit``, ``alpha_fit`` = (1)
+      fitted by least squares to the plant's noise-free mean friction at those speeds (the values
+      a perfect identification would return for this trial), and ``sigma2_fit`` = var w ·
+      mean(tanh²(α v/2)) (the noise multiplies the Coulomb term, so it fades near v = 0)."""
     p = sim.plant
     drag = p.brake.residual_drag_Nm / p.brake.kb[2]
-    return {"fc": p.coulomb_friction[2] + drag, "fc_plant_only": p.coulomb_friction[2],
-            "brake_drag_n": drag, "b": p.viscous_friction[2],
-            "sigma2": p.linear_friction_noise_var_N2}
+    fc, b, alpha = p.coulomb_friction[2], p.viscous_friction[2], p.friction_alpha_spm
+    out = {"fc": fc + drag, "fc_plant_only": fc, "brake_drag_n": drag, "b": b, "alpha": alpha,
+           "sigma2": p.linear_friction_noise_var_N2}
+    if velocities is not None:
+        from scipy.optimize import least_squares
+
+        v = np.asarray(velocities, dtype=float)
+        shape = np.tanh(0.5 * alpha * v)
+        mean = fc * shape + drag * np.sign(v) + b * v
+        sol = least_squares(lambda x: x[0] * np.tanh(0.5 * x[2] * v) + x[1] * v - mean,
+                            np.array([fc + drag, b, alpha]), x_scale="jac")
+        out.update(fc_fit=float(sol.x[0]), b_fit=float(sol.x[1]), alpha_fit=float(sol.x[2]),
+                   sigma2_fit=float(p.linear_friction_noise_var_N2 * np.mean(shape * shape)))
+    return out
+
+
+def _autocorr_inflation(res: np.ndarray, max_lag: int = 2000) -> float:
+    """Integrated autocorrelation time 1 + 2 Σ ρ_k of the fit residuals (in samples), summed
+    until ρ first drops below 0.05: the factor by which correlated residuals shrink the effective
+    sample count (the friction noise is band-limited, 5 Hz, sampled at 1 kHz)."""
+    x = res - np.mean(res)
+    n = x.size
+    spec = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(spec * np.conj(spec))[:min(max_lag, n - 1) + 1]
+    rho = acf / acf[0]
+    tau = 1.0
+    for k in range(1, rho.size):
+        if rho[k] < 0.05:
+            break
+        tau += 2.0 * rho[k]
+    return float(tau)
 
 
 def run_trial(
@@ -247,12 +287,30 @@ def _friction_metrics(cfg: Config, sim: SimParams, trace: Trace,
     ffric = fx[sl] - mass * rdd[sl] - mass * g * math.sin(phi)
     bins = [float(x) for x in cfg.protocol["friction"]["speed_bins"]]
     res = free_motion_residual(rd[sl], fx[sl], bins)
-    truth = plant_friction_truth(sim)
+    truth = plant_friction_truth(sim, trace.qd[m, 2])
     metrics = fit.as_dict()
+    # identify_friction's SDs assume independent residuals; the friction noise is band-limited,
+    # so consecutive 1 kHz residuals are strongly correlated. Report SDs inflated by the residual
+    # autocorrelation time (checked against the seed-to-seed spread), keep the i.i.d. ones too.
+    model = fit.fc * np.tanh(0.5 * fit.alpha * rd[sl]) + fit.b * rd[sl]
+    infl = math.sqrt(_autocorr_inflation(ffric - model))
+    for k in ("fc_sd", "b_sd", "alpha_sd"):
+        metrics[f"{k}_iid"] = metrics[k]
+        metrics[k] = metrics[k] * infl
+    # σ² splits into sliding samples and the static-friction dwell at reversals (the carriage at
+    # rest while the hand force swings through ±(F_c + drag): not a function of v, so (1) cannot
+    # fit it): report both parts
+    resid = ffric - model
+    moving = np.abs(rd[sl]) >= 0.01
     metrics.update(
+        sigma2_moving=float(np.mean(resid[moving] ** 2)) if moving.any() else float("nan"),
+        rest_fraction=float(np.mean(~moving)),
+        sd_inflation=infl,
         truth_fc=truth["fc"], truth_fc_plant_only=truth["fc_plant_only"],
         truth_brake_drag_n=truth["brake_drag_n"], truth_b=truth["b"],
-        truth_sigma2=truth["sigma2"],
+        truth_alpha=truth["alpha"], truth_sigma2=truth["sigma2"],
+        truth_fc_fit=truth["fc_fit"], truth_b_fit=truth["b_fit"],
+        truth_alpha_fit=truth["alpha_fit"], truth_sigma2_fit=truth["sigma2_fit"],
         residual_edges=bins, residual_pos=[_nan_none(x) for x in res.positive],
         residual_neg=[_nan_none(x) for x in res.negative],
         max_speed=float(np.max(np.abs(rd[sl]))),
