@@ -28,6 +28,7 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
+            "sim_firmware = bam_driver.can.firmware:main",
         ],
     },
 )

@@ -1,0 +1,295 @@
+"""CanBackend: the DriverCore ``Backend`` protocol over one or more python-can buses (no ROS
+import). The interface is whatever the bus factory builds — ``virtual`` in unit tests,
+``remote``/``socketcand`` on loopback across processes, ``socketcan`` on the lab PC.
+
+Construction (what the driver node does for ``backend: can``)::
+
+    backend = CanBackend.from_config("config/can_map.yaml")            # buses from the map
+    backend = CanBackend.from_config(path, bus_factory=my_factory)     # my_factory(name, kwargs)
+    core = DriverCore(backend, params)
+
+One cycle (DriverCore calls apply → advance → read):
+
+- ``apply(cmd)``: loop-stall check on the clock; encode and send RPDO1 (controlword, target
+  torque), ``brake_cmd`` (LUT currents), SYNC, the ATI poll, and the host heartbeat / NMT start
+  when due. While faults are latched the safe frames go out instead (0 N·m, controlword 0x07,
+  the map's safe brake currents) — every cycle, whatever the command.
+- ``advance(dt)``: calls ``on_advance(dt)`` if given (the in-process simulated firmware); real
+  hardware: nothing.
+- ``read()``: drain every bus without blocking, dispatch by (channel, id, actual data length),
+  run the age/heartbeat checks, and raise :class:`CanFaultError` while any fault is latched; else a
+  :class:`RawSample` (encoder positions, F/T, brake currents + motor current).
+
+Faults (:mod:`bam_driver.can.faults`): :meth:`faults` lists them, :meth:`reset_faults` clears
+them (and sends a CiA 402 fault reset if the drive is in fault). ``counters`` counts frames,
+unknown ids, error frames, lost sequence numbers.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import can
+import numpy as np
+from numpy.typing import NDArray
+
+from bam_driver.can.ati import AtiMini45
+from bam_driver.can.brake_board import BrakeBoard
+from bam_driver.can.codec import LengthError
+from bam_driver.can.encoders import EncoderBoard
+from bam_driver.can.faulhaber import FaulhaberDrive
+from bam_driver.can.faults import CanFaultError, Fault, FaultCode, FaultLatch, RateLimitedLog
+from bam_driver.can.frame_map import CanMap, load_can_map
+from bam_driver.driver_core import RawSample
+
+__all__ = ["CAN_ERR_BUSOFF", "BusFactory", "CanBackend", "default_bus_factory"]
+
+log = logging.getLogger("bam_driver.can")
+
+BusFactory = Callable[[str, Mapping[str, Any]], can.BusABC]
+"""``factory(channel_name, bus_kwargs) -> can.BusABC`` (kwargs from the map's ``channels``)."""
+
+CAN_ERR_BUSOFF = 0x040
+"""Linux SocketCAN error class bit "bus off" in an error frame's id (linux/can/error.h)."""
+
+
+def default_bus_factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
+    """``can.Bus(**kwargs)``; ``bitrate`` is dropped for ``virtual``/``remote`` (no bit timing)."""
+    kw = dict(kwargs)
+    if kw.get("interface") in ("virtual", "remote"):
+        kw.pop("bitrate", None)
+    return can.Bus(**kw)
+
+
+_FAULT_DEFAULTS = {"stall_cycles": 5, "unknown_ids_per_window": 10, "unknown_window_cycles": 1000,
+                   "bus_errors_per_window": 10, "max_rx_frames_per_cycle": 64, "log_every": 1000,
+                   "send_timeout_s": 0.001}
+
+
+class CanBackend:
+    """The real device (or the simulated firmware) over CAN; module docstring."""
+
+    def __init__(
+        self,
+        cmap: CanMap,
+        buses: Mapping[str, can.BusABC],
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        on_advance: Callable[[float], None] | None = None,
+        own_buses: bool = False,
+    ) -> None:
+        missing = set(cmap.channels) - set(buses)
+        if missing:
+            raise ValueError(f"no bus for channel(s) {sorted(missing)}")
+        self.cmap = cmap
+        self.buses = dict(buses)
+        self._own = own_buses
+        self.clock_ns = clock_ns
+        self.on_advance = on_advance
+        f = {**_FAULT_DEFAULTS, **cmap.faults}
+        unknown = set(f) - set(_FAULT_DEFAULTS)
+        if unknown:
+            raise ValueError(f"faults: unknown key(s) {sorted(unknown)}")
+        self.limits = f
+        self._period_ns = 1e9 / cmap.rate_hz
+        self.latch = FaultLatch()
+        self.cycle = 0
+        rep = self._report
+        self.encoders = EncoderBoard(cmap, rep)
+        self.brakes = BrakeBoard(cmap, rep)
+        self.ati = AtiMini45(cmap, rep)
+        self.motor = FaulhaberDrive(cmap, rep)
+        fr = cmap.frames
+        self._tx = {n: (fr[n].channel, fr[n].id) for n in
+                    ("sync", "motor_rpdo1", "brake_cmd", "ati_poll", "host_heartbeat", "nmt")}
+        self._rx: dict[tuple[str, int], dict[int, Callable[[bytes, int], None]]] = {}
+        handlers = {"encoders": self.encoders.on_frame, "brake_status": self.brakes.on_frame,
+                    "ati_reply0": self.ati.on_reply0, "ati_reply1": self.ati.on_reply1,
+                    "motor_tpdo1": self.motor.on_tpdo, "motor_heartbeat": self.motor.on_heartbeat,
+                    "motor_emcy": self.motor.on_emcy}
+        for name, h in handlers.items():
+            s = fr[name]
+            self._rx.setdefault((s.channel, s.id), {})[s.length] = h
+        self._unknown_log = RateLimitedLog(log, int(f["log_every"]))
+        self._unknown_window: list[int] = []
+        self._error_window: list[int] = []
+        self.counters: dict[str, int] = {"rx_frames": 0, "tx_frames": 0, "unknown_ids": 0,
+                                         "error_frames": 0, "wrong_length": 0, "send_failures": 0,
+                                         "stalls": 0}
+        self._last_apply_ns: int | None = None
+        self._closed = False
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_config(
+        cls,
+        can_map_path: str | Path | None = None,
+        bus_factory: BusFactory | None = None,
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        on_advance: Callable[[float], None] | None = None,
+        fault_overrides: Mapping[str, Any] | None = None,
+    ) -> CanBackend:
+        """Load and validate the frame map (default ``config/can_map.yaml``), open one bus per
+        channel with ``bus_factory(name, kwargs)`` (default :func:`default_bus_factory`:
+        ``can.Bus(**kwargs)``), and build the backend. The buses are closed by :meth:`close`.
+        ``fault_overrides`` replaces keys of the map's ``faults`` section."""
+        cmap = load_can_map(can_map_path)
+        if fault_overrides:
+            from dataclasses import replace
+
+            cmap = replace(cmap, faults={**cmap.faults, **fault_overrides})
+        factory = bus_factory or default_bus_factory
+        buses: dict[str, can.BusABC] = {}
+        try:
+            for name, spec in cmap.channels.items():
+                buses[name] = factory(name, spec.kwargs)
+        except Exception:
+            for b in buses.values():
+                b.shutdown()
+            raise
+        return cls(cmap, buses, clock_ns=clock_ns, on_advance=on_advance, own_buses=True)
+
+    # ------------------------------------------------------------------ faults
+    def _report(self, code: FaultCode, source: str, detail: str) -> None:
+        if not self.latch:
+            log.error("CAN fault %s %s: %s (cycle %d)", code.value, source, detail, self.cycle)
+        self.latch.raise_fault(code, source, detail, self.cycle)
+
+    def faults(self) -> list[Fault]:
+        """Latched faults, first first (empty when healthy)."""
+        return self.latch.active
+
+    def reset_faults(self) -> None:
+        """Clear the latched faults; the drive gets a CiA 402 fault reset if it is in fault.
+        A condition that persists latches again on the next cycle."""
+        self.latch.clear()
+        for dev in (self.encoders, self.brakes, self.ati):
+            dev.reset()
+        self.motor.request_fault_reset()
+        self._last_apply_ns = None
+
+    # ------------------------------------------------------------------ Backend protocol
+    def _send(self, name: str, data: bytes) -> None:
+        ch, fid = self._tx[name]
+        msg = can.Message(arbitration_id=fid, data=data, is_extended_id=False)
+        try:
+            self.buses[ch].send(msg, timeout=self.limits["send_timeout_s"])
+            self.counters["tx_frames"] += 1
+        except (can.CanError, OSError) as exc:  # BrokenPipeError of a dead socketcand peer too
+            self.counters["send_failures"] += 1
+            self._report(FaultCode.SEND_FAILED, name, f"{type(exc).__name__}: {exc}")
+
+    def apply(self, command: NDArray[np.float64] | list[float]) -> None:
+        """Send this cycle's frames for the (4,) command (N·m; brakes ≥ 0, motor signed)."""
+        if self._closed:
+            raise RuntimeError("CanBackend is closed")
+        self.cycle += 1
+        now = self.clock_ns()
+        if self._last_apply_ns is not None:
+            gap = (now - self._last_apply_ns) / self._period_ns
+            if gap > self.limits["stall_cycles"]:
+                self.counters["stalls"] += 1
+                self._report(FaultCode.LOOP_STALL, "host",
+                             f"{gap:.1f} cycles since the last one (max "
+                             f"{self.limits['stall_cycles']})")
+        self._last_apply_ns = now
+        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if len(c) != 4:
+            raise ValueError(f"command must have 4 values, got {len(c)}")
+        live = not self.latch
+        if self.motor.need_nmt_start:
+            self._send("nmt", self.motor.nmt_start_payload())
+        self._send("motor_rpdo1", self.motor.rpdo_payload(float(c[3]) if live else None))
+        self._send("brake_cmd", self.brakes.command_payload(c[:3] if live else None))
+        self._send("sync", b"")
+        self._send("ati_poll", b"")
+        self.ati.polled()
+        if self.cycle % self.motor.hb_period == 1 or self.motor.hb_period == 1:
+            self._send("host_heartbeat", self.motor.heartbeat_payload())
+
+    def advance(self, dt_s: float) -> None:
+        """In-process simulated firmware: ``on_advance(dt_s)``; hardware: nothing."""
+        if self.on_advance is not None:
+            self.on_advance(dt_s)
+
+    def read(self) -> RawSample:
+        """Drain the buses, run the checks; :class:`CanFaultError` while faults are latched."""
+        cyc = self.cycle
+        n = 0
+        for ch, bus in self.buses.items():
+            while True:
+                try:
+                    msg = bus.recv(0.0)
+                except (can.CanError, OSError) as exc:
+                    self._report(FaultCode.BUS_ERROR, ch, f"receive: {type(exc).__name__}: {exc}")
+                    break
+                if msg is None:
+                    break
+                n += 1
+                self._dispatch(ch, msg, cyc)
+        self.counters["rx_frames"] += n
+        if n > self.limits["max_rx_frames_per_cycle"]:
+            self._report(FaultCode.BABBLE, "bus", f"{n} frames in one cycle (max "
+                         f"{self.limits['max_rx_frames_per_cycle']})")
+        self.encoders.check(cyc)
+        self.brakes.check(cyc)
+        self.ati.check(cyc)
+        self.motor.check(cyc)
+        if self.latch:
+            raise CanFaultError(self.latch.active)
+        return RawSample(list(self.encoders.position), list(self.ati.force),
+                         list(self.ati.torque), self.ati.saturated,
+                         [*self.brakes.currents, self.motor.current_a])
+
+    def _window(self, events: list[int], cyc: int) -> int:
+        w = self.limits["unknown_window_cycles"]
+        events.append(cyc)
+        while events and events[0] <= cyc - w:
+            events.pop(0)
+        return len(events)
+
+    def _dispatch(self, ch: str, msg: can.Message, cyc: int) -> None:
+        if msg.is_error_frame:
+            self.counters["error_frames"] += 1
+            if msg.arbitration_id & CAN_ERR_BUSOFF:
+                self._report(FaultCode.BUS_OFF, ch, f"error frame 0x{msg.arbitration_id:X}")
+            elif self._window(self._error_window, cyc) > self.limits["bus_errors_per_window"]:
+                self._report(FaultCode.BUS_ERROR, ch, f"{len(self._error_window)} error frames "
+                             f"in {self.limits['unknown_window_cycles']} cycles")
+            return
+        by_len = self._rx.get((ch, msg.arbitration_id)) if not msg.is_extended_id else None
+        if by_len is None:
+            self.counters["unknown_ids"] += 1
+            self._unknown_log.event("unknown CAN id 0x%X on %s", msg.arbitration_id, ch)
+            if self._window(self._unknown_window, cyc) > self.limits["unknown_ids_per_window"]:
+                self._report(FaultCode.UNKNOWN_ID, ch, f"{len(self._unknown_window)} unknown-id "
+                             f"frames in {self.limits['unknown_window_cycles']} cycles (last "
+                             f"0x{msg.arbitration_id:X})")
+            return
+        data = bytes(msg.data)  # the actual length, never msg.dlc
+        handler = by_len.get(len(data))
+        if handler is None:
+            self.counters["wrong_length"] += 1
+            self._report(FaultCode.WRONG_LENGTH, f"0x{msg.arbitration_id:03X}",
+                         f"{len(data)} data bytes (dlc {msg.dlc}); the map has {sorted(by_len)}")
+            return
+        try:
+            handler(data, cyc)
+        except LengthError as exc:  # pragma: no cover - guarded by the length dispatch
+            self._report(FaultCode.WRONG_LENGTH, f"0x{msg.arbitration_id:03X}", str(exc))
+
+    def close(self) -> None:
+        """Send the safe frames once (motor 0, safe brake currents) and shut down own buses."""
+        if self._closed:
+            return
+        try:
+            self._send("motor_rpdo1", self.motor.rpdo_payload(None))
+            self._send("brake_cmd", self.brakes.command_payload(None))
+        finally:
+            self._closed = True
+            if self._own:
+                for b in self.buses.values():
+                    b.shutdown()

@@ -1,0 +1,449 @@
+"""Simulated firmware: the device side of every frame in the map, with the simulated BAM behind
+it and a fault-injection API (no ROS import).
+
+Nodes (one :meth:`SimulatedFirmware.step` = one firmware cycle of ``dt`` s):
+
+- brake board: ``brake_cmd`` → coil currents (A) → brake torques through the plant's coil
+  model (torque = current · ``plant.brake.torque_per_amp_NmpA``); its own watchdog drops every
+  coil to 0 A after ``devices.brake_board.watchdog_cycles`` cycles without a command (status
+  bit 0 set); ``brake_status`` every ``period_cycles`` with measured currents and a sequence;
+- Faulhaber drive: NMT (pre-operational until "start"), CiA 402 state machine driven by the
+  controlword of RPDO1, applied on SYNC (transmission type 1), cyclic synchronous torque (mode
+  10, assumed configured), TPDO1 after each SYNC, heartbeat every ``heartbeat_period_cycles``,
+  heartbeat consumer of the host (timeout ``heartbeat_timeout_cycles``: fault, torque 0, EMCY
+  0x8130 — the 0x1016/0x6007 behaviour);
+- encoder board: 16-bit wrapped counts of the simulated encoders, sequence counter;
+- ATI Mini45: answers each ``base|0x0`` poll with the two reply frames; gauges = C⁻¹ · wrench
+  counts, status 0x4000 when the simulated sensor saturates (assumed bit; confirm).
+
+The plant is a :class:`bam_driver.driver_core.SimBackend` (operator model included), so for the
+same seed the readings equal SimBackend's up to the frames' quantization.
+
+Fault injection (each acts on the firmware's outgoing frames or state): :meth:`drop`,
+:meth:`delay`, :meth:`duplicate`, :meth:`corrupt_length`, :meth:`freeze`, :meth:`jump`,
+:meth:`saturate`, :meth:`emcy`, :meth:`stop_heartbeat`, :meth:`bus_off`,
+:meth:`unknown_ids`, :meth:`babble`.
+
+Standalone (system tests): ``sim_firmware`` / ``python -m bam_driver.can.firmware`` runs the
+firmware on ``virtual`` buses inside a python-can-remote server per channel bound to 127.0.0.1
+(:func:`main`), stepping at the map's rate on the wall clock (no catch-up after a stall).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import can
+
+from bam_driver.can.ati import AtiConfig
+from bam_driver.can.backend import CAN_ERR_BUSOFF, default_bus_factory
+from bam_driver.can.codec import FrameCodec
+from bam_driver.can.faulhaber import CW_FAULT_RESET, NMT_OPERATIONAL, NMT_PRE_OPERATIONAL, NMT_START
+from bam_driver.can.faulhaber import Cia402State as S
+from bam_driver.can.frame_map import CanMap, load_can_map
+
+__all__ = ["SimulatedFirmware", "main"]
+
+_STATUSWORD = {S.SWITCH_ON_DISABLED: 0x0040, S.READY: 0x0031, S.SWITCHED_ON: 0x0033,
+               S.ENABLED: 0x0037, S.FAULT: 0x0008}
+EMCY_HEARTBEAT = 0x8130
+ATI_STATUS_SATURATED = 0x4000
+
+
+class SimulatedFirmware:
+    """Device side of the map over python-can buses (one per channel), module docstring.
+
+    ``sim``: the plant (a SimBackend); default ``SimBackend(load_sim_params(), seed)``.
+    ``on_event(dict)`` receives watchdog/heartbeat events (also kept in :attr:`events`)."""
+
+    def __init__(self, cmap: CanMap, buses: Mapping[str, can.BusABC], sim: Any = None,
+                 seed: int = 0, on_event: Callable[[dict[str, Any]], None] | None = None) -> None:
+        if sim is None:
+            from bam_driver.driver_core import SimBackend
+            from bam_driver.sim.params import load_sim_params
+
+            sim = SimBackend(load_sim_params(), seed)
+        self.sim = sim
+        self.cmap = cmap
+        self.buses = dict(buses)
+        self.on_event = on_event
+        self.events: list[dict[str, Any]] = []
+        self.cycle = 0
+        fr = cmap.frames
+        self.codec = {n: FrameCodec(s) for n, s in fr.items()}
+        self._by_id = {(s.channel, s.id): n for n, s in fr.items() if s.direction == "tx"}
+        dev = cmap.devices
+        self.enc_cpu = [float(x) for x in dev["encoders"]["counts_per_unit"]]
+        self.watchdog_cycles = int(dev["brake_board"]["watchdog_cycles"])
+        self.ati = AtiConfig(dev["ati"])
+        m = dev["motor"]
+        self.node_id = int(m["node_id"])
+        self.hb_period = int(m["heartbeat_period_cycles"])
+        self.hb_timeout = int(m["heartbeat_timeout_cycles"])
+        self.torque_per_amp = float(sim.params.plant.brake.torque_per_amp_NmpA)
+        # brake board
+        self.setpoints_a = [0.0, 0.0, 0.0]
+        self.last_brake_cmd_cycle: int | None = None
+        self.brake_tripped = False
+        self._brake_seq = 0
+        # drive
+        self.nmt_state = NMT_PRE_OPERATIONAL
+        self.state = S.SWITCH_ON_DISABLED
+        self._cw = 0
+        self._pending_rpdo: tuple[int, float] | None = None
+        self.target_torque_nm = 0.0
+        self.last_host_hb_cycle: int | None = None
+        self._sync = False
+        # encoders / ati
+        self._enc_seq = 0
+        self._polls = 0
+        # injection state
+        self._drop: dict[str, int] = defaultdict(int)
+        self._dup: dict[str, int] = defaultdict(int)
+        self._freeze: dict[str, int] = defaultdict(int)
+        self._delay: dict[str, int] = {}
+        self._corrupt: dict[str, list[int]] = {}
+        self._held: list[tuple[int, str, can.Message]] = []
+        self._last_sent: dict[str, can.Message] = {}
+        self._jump = [0, 0, 0]
+        self._saturate = 0
+        self._hb_stopped = False
+        self._bus_off: set[str] = set()
+        self._babble: dict[str, tuple[int, int]] = {}
+        self._babble_id = 0x001
+        self._unknown: list[tuple[str, int]] = []
+        self._lock = threading.Lock()
+
+    # ------------------------------------------------------------------ injection API
+    def drop(self, frame: str, cycles: int = 1) -> None:
+        """Do not send the next ``cycles`` instances of ``frame``."""
+        self._drop[self._check(frame)] += cycles
+
+    def delay(self, frame: str, cycles: int) -> None:
+        """Hold the next instance of ``frame`` for ``cycles`` cycles (later ones overtake it)."""
+        self._delay[self._check(frame)] = cycles
+
+    def duplicate(self, frame: str, count: int = 1) -> None:
+        """Send the next ``count`` instances of ``frame`` twice."""
+        self._dup[self._check(frame)] += count
+
+    def corrupt_length(self, frame: str, length: int, count: int = 1) -> None:
+        """Send the next ``count`` instances with ``length`` data bytes (dlc left as mapped)."""
+        self._corrupt[self._check(frame)] = [length, count]
+
+    def freeze(self, frame: str, cycles: int) -> None:
+        """Repeat the last sent instance of ``frame`` verbatim (same sequence) ``cycles`` times."""
+        self._freeze[self._check(frame)] += cycles
+
+    def jump(self, joint: int, counts: int) -> None:
+        """Offset encoder ``joint`` (0 yaw, 1 pitch, 2 linear) by ``counts`` from now on."""
+        self._jump[joint] += counts
+
+    def saturate(self, cycles: int = 1) -> None:
+        """Report full-scale gauges (32767) for ``cycles`` replies."""
+        self._saturate += cycles
+
+    def emcy(self, code: int = 0x2310, register: int = 0x03) -> None:
+        """The drive signals an emergency (default 0x2310 continuous over-current) and faults."""
+        self._enter_fault(code, register)
+
+    def stop_heartbeat(self, stopped: bool = True) -> None:
+        """Stop (or resume) the drive's heartbeat."""
+        self._hb_stopped = stopped
+
+    def bus_off(self, channel: str = "main") -> None:
+        """The firmware's controller on ``channel`` goes bus-off: one error frame, then silence."""
+        self._bus_off.add(channel)
+        err = can.Message(arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True, dlc=8,
+                          data=bytes(8), is_extended_id=False)
+        self.buses[channel].send(err, timeout=0.1)
+
+    def unknown_ids(self, n: int = 1, fid: int = 0x7E5, channel: str = "main") -> None:
+        """Send ``n`` frames with an id that is not in the map."""
+        self._unknown += [(channel, fid)] * n
+
+    def babble(self, channel: str = "main", frames_per_cycle: int = 200, cycles: int = 1,
+               fid: int = 0x001) -> None:
+        """Flood ``channel`` with high-priority frames (a babbling node)."""
+        self._babble[channel] = (frames_per_cycle, cycles)
+        self._babble_id = fid
+
+    def _check(self, frame: str) -> str:
+        spec = self.cmap.frame(frame)
+        if spec.direction != "rx":
+            raise ValueError(f"{frame} is not sent by the device")
+        return frame
+
+    def _event(self, kind: str, **kw: Any) -> None:
+        ev = {"event": kind, "cycle": self.cycle, **kw}
+        self.events.append(ev)
+        if self.on_event is not None:
+            self.on_event(ev)
+
+    # ------------------------------------------------------------------ sending
+    def _out(self, name: str, data: bytes) -> None:
+        spec = self.cmap.frames[name]
+        if spec.channel in self._bus_off:
+            return
+        if self._drop[name] > 0:
+            self._drop[name] -= 1
+            return
+        msg = can.Message(arbitration_id=spec.id, data=data, is_extended_id=False)
+        if self._freeze[name] > 0 and name in self._last_sent:
+            self._freeze[name] -= 1
+            msg = self._last_sent[name]
+        self._last_sent[name] = msg
+        if name in self._corrupt:
+            length, count = self._corrupt[name]
+            msg = can.Message(arbitration_id=spec.id, dlc=spec.length, is_extended_id=False,
+                              data=(bytes(data) + bytes(8))[:length])
+            if count <= 1:
+                del self._corrupt[name]
+            else:
+                self._corrupt[name][1] = count - 1
+        if name in self._delay:
+            self._held.append((self.cycle + self._delay.pop(name), spec.channel, msg))
+            return
+        self._send(spec.channel, msg)
+        if self._dup[name] > 0:
+            self._dup[name] -= 1
+            self._send(spec.channel, msg)
+
+    def _send(self, channel: str, msg: can.Message) -> None:
+        with contextlib.suppress(can.CanError):  # a full/vanished listener: the device goes on
+            self.buses[channel].send(msg, timeout=0.01)
+
+    # ------------------------------------------------------------------ receiving
+    def _receive(self) -> None:
+        for ch, bus in self.buses.items():
+            while (msg := bus.recv(0.0)) is not None:
+                if msg.is_error_frame:
+                    continue
+                name = self._by_id.get((ch, msg.arbitration_id))
+                if name is None:
+                    continue
+                data = bytes(msg.data)
+                if len(data) != self.cmap.frames[name].length:
+                    continue  # a real node discards malformed frames
+                self._on(name, data)
+
+    def _on(self, name: str, data: bytes) -> None:
+        c = self.codec[name]
+        if name == "brake_cmd":
+            vals = c.decode(data)
+            self.setpoints_a = [max(0.0, v) for v in vals[:3]]
+            self.last_brake_cmd_cycle = self.cycle
+            if self.brake_tripped:
+                self.brake_tripped = False
+                self._event("brake_watchdog_cleared")
+        elif name == "nmt":
+            cmd, node = c.decode_raw(data)
+            if node in (0, self.node_id) and cmd == NMT_START:
+                self.nmt_state = NMT_OPERATIONAL
+        elif name == "motor_rpdo1":
+            cw, tq = c.decode(data)
+            self._pending_rpdo = (int(cw), tq)
+        elif name == "sync":
+            self._sync = True
+        elif name == "host_heartbeat":
+            self.last_host_hb_cycle = self.cycle
+        elif name == "ati_poll":
+            self._polls += 1
+
+    # ------------------------------------------------------------------ drive
+    def _enter_fault(self, code: int, register: int) -> None:
+        self.state = S.FAULT
+        self.target_torque_nm = 0.0
+        if "main" not in self._bus_off:
+            self._out("motor_emcy", self.codec["motor_emcy"].encode_raw([code, register, 0, 0]))
+        self._event("drive_fault", emcy=f"0x{code:04X}")
+
+    def _controlword(self, cw: int) -> None:
+        st, prev = self.state, self._cw
+        self._cw = cw
+        if st == S.FAULT:
+            if cw & CW_FAULT_RESET and not prev & CW_FAULT_RESET:
+                self.state = S.SWITCH_ON_DISABLED
+            return
+        if not cw & 0x02:  # disable voltage
+            self.state = S.SWITCH_ON_DISABLED
+        elif cw & 0x0F == 0x06:
+            self.state = S.READY
+        elif cw & 0x0F == 0x07 and st in (S.READY, S.SWITCHED_ON, S.ENABLED):
+            self.state = S.SWITCHED_ON
+        elif cw & 0x0F == 0x0F and st in (S.SWITCHED_ON, S.ENABLED):
+            self.state = S.ENABLED
+
+    # ------------------------------------------------------------------ cycle
+    def step(self, dt_s: float) -> None:
+        """One firmware cycle: receive, watchdogs, plant step, send."""
+        with self._lock:
+            self._step(dt_s)
+
+    def _step(self, dt_s: float) -> None:
+        self.cycle += 1
+        cyc = self.cycle
+        self._sync = False
+        self._polls = 0
+        self._receive()
+        # brake board watchdog (its own cycles)
+        last = self.last_brake_cmd_cycle
+        if last is not None and cyc - last > self.watchdog_cycles and not self.brake_tripped:
+            self.brake_tripped = True
+            self.setpoints_a = [0.0, 0.0, 0.0]
+            self._event("brake_watchdog", last_command_cycle=last)
+        # drive: RPDO applied on SYNC, heartbeat consumer
+        operational = self.nmt_state == NMT_OPERATIONAL
+        if self._sync and operational and self._pending_rpdo is not None:
+            cw, tq = self._pending_rpdo
+            self._controlword(cw)
+            self.target_torque_nm = tq
+        hb = self.last_host_hb_cycle
+        if (operational and hb is not None and cyc - hb > self.hb_timeout
+                and self.state != S.FAULT):
+            self._event("heartbeat_consumer_timeout", last_host_heartbeat_cycle=hb)
+            self._enter_fault(EMCY_HEARTBEAT, 0x11)
+        motor = self.target_torque_nm if (self.state == S.ENABLED and operational) else 0.0
+        tpa = self.torque_per_amp
+        self.sim.apply([self.setpoints_a[0] * tpa, self.setpoints_a[1] * tpa,
+                        self.setpoints_a[2] * tpa, motor])
+        self.sim.advance(dt_s)
+        raw = self.sim.read()
+        self._send_all(raw, operational)
+
+    def _send_all(self, raw: Any, operational: bool) -> None:
+        cyc = self.cycle
+        fr = self.cmap.frames
+        if self._sync and operational:
+            tq_lim = fr["motor_tpdo1"].fields[1].range or (-1.0, 1.0)
+            tq = min(max(self.sim.plant.motor_torque_Nm, tq_lim[0]), tq_lim[1])
+            self._out("motor_tpdo1", self.codec["motor_tpdo1"].encode(
+                [_STATUSWORD.get(self.state, 0), tq]))
+        pos = list(raw.position)
+        counts = [(round(p * k) + j) & 0xFFFF
+                  for p, k, j in zip(pos, self.enc_cpu, self._jump, strict=True)]
+        self._enc_seq = (self._enc_seq + 1) & 0xFF
+        self._out("encoders", self.codec["encoders"].encode_raw([*counts, self._enc_seq]))
+        if cyc % max(1, fr["brake_status"].period_cycles) == 0:
+            self._brake_seq = (self._brake_seq + 1) & 0xFF
+            cur = [min(max(c, 0.0), 0.6) for c in list(raw.currents)[:3]]
+            self._out("brake_status", self.codec["brake_status"].encode(
+                [*cur, self._brake_seq, 1 if self.brake_tripped else 0]))
+        for _ in range(self._polls):
+            self._ati_reply(raw)
+        if (cyc % self.hb_period == 0) and not self._hb_stopped:
+            self._out("motor_heartbeat", self.codec["motor_heartbeat"].encode_raw(
+                [self.nmt_state]))
+        due = [h for h in self._held if h[0] <= cyc]
+        self._held = [h for h in self._held if h[0] > cyc]
+        for _, ch, msg in due:
+            self._send(ch, msg)
+        for ch, fid in self._unknown:
+            self._send(ch, can.Message(arbitration_id=fid, data=bytes(8), is_extended_id=False))
+        self._unknown = []
+        for ch, (n, left) in list(self._babble.items()):
+            for _ in range(n):
+                self._send(ch, can.Message(arbitration_id=self._babble_id, data=bytes(8),
+                                           is_extended_id=False))
+            if left <= 1:
+                del self._babble[ch]
+            else:
+                self._babble[ch] = (n, left - 1)
+
+    def _ati_reply(self, raw: Any) -> None:
+        status = ATI_STATUS_SATURATED if raw.ft_saturated else 0
+        if self._saturate > 0:
+            self._saturate -= 1
+            g = [32767] * 6
+        else:
+            g = [int(min(max(round(x), -32768), 32767))
+                 for x in self.ati.gauges([*raw.force, *raw.torque])]
+        self._out("ati_reply0", self.codec["ati_reply0"].encode_raw([status, g[0], g[2], g[4]]))
+        self._out("ati_reply1", self.codec["ati_reply1"].encode_raw([g[1], g[3], g[5]]))
+
+    # ------------------------------------------------------------------ standalone
+    def run(self, stop: threading.Event, max_cycles: int | None = None) -> None:
+        """Step at ``cmap.rate_hz`` on the wall clock until ``stop`` is set (no catch-up)."""
+        period = 1.0 / self.cmap.rate_hz
+        nxt = time.monotonic()
+        while not stop.is_set() and (max_cycles is None or self.cycle < max_cycles):
+            self.step(period)
+            nxt += period
+            delay = nxt - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -period:
+                nxt = time.monotonic()  # stalled: continue without catching up
+
+
+def _assert_loopback(host: str) -> None:
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        raise SystemExit(f"refusing to bind {host!r}: loopback only (127.0.0.1)")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``sim_firmware [--can-map PATH] [--port 54701] [--seed 0] [--cycles N]``: the simulated
+    device in its own process; channel i of the map is served by a python-can-remote server on
+    127.0.0.1:(port + i), clients use ``interface=remote, channel=ws://127.0.0.1:PORT/``.
+    Prints one JSON line per firmware event and ``{"event": "ready", ...}`` when serving."""
+    ap = argparse.ArgumentParser(prog="sim_firmware", description=main.__doc__)
+    ap.add_argument("--can-map", default=None, help="frame map (default config/can_map.yaml)")
+    ap.add_argument("--host", default="127.0.0.1", help="bind address (loopback only)")
+    ap.add_argument("--port", type=int, default=54701)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
+    ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")
+    a = ap.parse_args(argv)
+    _assert_loopback(a.host)
+    from can_remote.server import RemoteServer
+
+    from bam_driver.driver_core import SimBackend
+    from bam_driver.sim.params import load_sim_params
+
+    cmap = load_can_map(a.can_map)
+    servers = []
+    buses: dict[str, can.BusABC] = {}
+    ports: dict[str, int] = {}
+    for i, (name, spec) in enumerate(cmap.channels.items()):
+        kw = {"interface": "virtual", "channel": f"{spec.kwargs.get('channel', name)}"}
+        buses[name] = default_bus_factory(name, kw)
+        srv = RemoteServer(a.host, a.port + i, bustype="virtual", channel=kw["channel"])
+        threading.Thread(target=srv.serve_forever, daemon=True).start()
+        servers.append(srv)
+        ports[name] = a.port + i
+
+    def emit(ev: dict[str, Any]) -> None:
+        print(json.dumps(ev), flush=True)
+
+    sim = SimBackend(load_sim_params(), a.seed, operator_enabled=not a.no_operator)
+    fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit)
+    emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host})
+    stop = threading.Event()
+    import signal
+
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        fw.run(stop, a.cycles)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for srv in servers:
+            srv.shutdown()
+            srv.server_close()
+        for b in buses.values():
+            b.shutdown()
+    emit({"event": "stopped", "cycle": fw.cycle})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
