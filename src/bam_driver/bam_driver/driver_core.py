@@ -238,7 +238,14 @@ class SimBackend:
         if self.hand_force_override is not None:
             f = np.asarray(self.hand_force_override, dtype=float)
         elif self.operator_enabled:
-            f = self.operator.force(plant.t, plant.grip_position(), plant.grip_velocity())
+            pv = plant._grip_pv()
+            t = plant.t
+            if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
+                fl = self.operator._force_xyz(t, *pv)
+                self.last_hand_force = np.array(fl)
+                plant.step(dt_s, self._cmd, fl)
+                return
+            f = self.operator.force(t, plant.grip_position(), plant.grip_velocity())
         else:
             f = np.zeros(3)
         self.last_hand_force = f
@@ -282,7 +289,7 @@ class SimBackend:
             if abs(tv[k]) > trng[k]:
                 sat = True
                 tv[k] = trng[k] if tv[k] > 0.0 else -trng[k]
-        return RawSample(pos, fv, tv, sat, plant.actuator_currents().tolist())
+        return RawSample(pos, fv, tv, sat, plant._currents_list())
 
     def close(self) -> None:
         self._cmd = [0.0, 0.0, 0.0, 0.0]

@@ -121,11 +121,16 @@ class Operator:
     def force(self, t: float, p_grip: ArrayLike, v_grip: ArrayLike) -> NDArray[np.float64]:
         """Hand force on the grip (N, ``bam_base``) at time t (s) for the grip position (m) and
         velocity (m/s); its norm never exceeds ``max_force_N``."""
-        p = self.params
         px, py, pz = (float(x) for x in np.asarray(p_grip, dtype=float).reshape(3).tolist())
         vx, vy, vz = (float(x) for x in np.asarray(v_grip, dtype=float).reshape(3).tolist())
         if not all(math.isfinite(x) for x in (t, px, py, pz, vx, vy, vz)):
             raise ValueError("t, p_grip and v_grip must be finite")
+        return np.array(self._force_xyz(t, px, py, pz, vx, vy, vz))
+
+    def _force_xyz(self, t: float, px: float, py: float, pz: float, vx: float, vy: float,
+                   vz: float) -> tuple[float, float, float]:
+        """:meth:`force` on plain, finite floats (the sim backend's fast path)."""
+        p = self.params
         (xx, xy, xz), (ux, uy, uz) = self.trajectory._cartesian(t - p.reaction_delay_s)
         tx, ty, tz = self._tremor_at(t)
         k, d = p.stiffness_Npm, p.damping_Nspm
@@ -136,4 +141,4 @@ class Operator:
         if norm > p.max_force_N:
             scale = p.max_force_N / norm
             fx, fy, fz = fx * scale, fy * scale, fz * scale
-        return np.array([fx, fy, fz])
+        return fx, fy, fz

@@ -213,18 +213,21 @@ def _solve_joint(
 
 def _vec(x: ArrayLike, n: int, name: str) -> list[float]:
     seq = None  # fast path for plain sequences and flat float arrays
-    if isinstance(x, np.ndarray):
-        if x.shape == (n,) and x.dtype.kind in "fiu":
-            seq = x.tolist()
-    elif isinstance(x, list | tuple) and len(x) == n:
-        seq = x
+    if isinstance(x, list | tuple):
+        if len(x) == n:
+            seq = x
+    elif isinstance(x, np.ndarray) and x.shape == (n,) and x.dtype.kind in "fiu":
+        seq = x.tolist()
     if seq is not None:
         try:
             out = [float(v) for v in seq]
         except (TypeError, ValueError):
             out = None
-        if out is not None and all(math.isfinite(v) for v in out):
-            return out
+        if out is not None:
+            tot = sum(out)
+            # all finite ⇔ the sum is finite, unless it overflowed: then check one by one
+            if tot - tot == 0.0 or all(math.isfinite(v) for v in out):
+                return out
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -371,6 +374,25 @@ class SimulatedBAM:
         f_u = Aᵀ f_hand of the hand force applied during the last step, plus noise,
         quantization and range clipping (see :mod:`bam_driver.sim.sensors`)."""
         return self._ft.read(self._q[0], self._q[1], np.array(self._fh))
+
+    def _grip_pv(self) -> tuple[float, float, float, float, float, float]:
+        """Grip position and velocity as six floats (the fast path of the sim backend; same
+        arithmetic as :meth:`grip_position` / :meth:`grip_velocity`)."""
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        a = r * cp * vth
+        b = r * vph
+        return (r * cp * ct, r * cp * st, r * sp,
+                -st * a - sp * ct * b + cp * ct * vr, ct * a - sp * st * b + cp * st * vr,
+                cp * b + sp * vr)
+
+    def _currents_list(self) -> list[float]:
+        """:meth:`actuator_currents` as a list of floats (same values)."""
+        tpa = self.params.brake.torque_per_amp_NmpA
+        c = self._brakes._command
+        return [c[0] / tpa, c[1] / tpa, c[2] / tpa,
+                self._motor_tau / self.params.motor.torque_constant_NmpA]
 
     def actuator_currents(self) -> NDArray[np.float64]:
         """(4,) A: brake coil currents (yaw, pitch, linear) and the motor current τ/kt."""
