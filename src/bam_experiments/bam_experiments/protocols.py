@@ -21,12 +21,13 @@ brakes/integrators to settle; ITAE is integrated with t0 = the start of the kept
 * force error e = (−f_ve − A f_u) · axis (N): what the hand should push minus what it pushes;
   RMS and ITAE = ∫ (t − t0)|e| dt (N·s²); for pitch also in joint units (×r: N·m, N·m·s²);
 * free-motion residual (friction trials): mean |f_u,x| per speed bin, both directions.
+
+The metric definitions live in :mod:`bam_experiments.analysis` (shared with bag analysis).
 """
 
 from __future__ import annotations
 
 import copy
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,8 +38,13 @@ import numpy as np
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
 from bam_driver.sim.params import SimParams, TrajectoryParams, default_sim_yaml, load_sim_params
+from bam_experiments.analysis import (
+    autocorr_inflation,
+    axis_directions,
+    field_metrics,
+    friction_metrics,
+)
 from bam_experiments.closed_loop import Trace, run_closed_loop
-from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
 from bam_msgs_py.settings import SettingsError, load_yaml, merge
 
 __all__ = ["EXPERIMENTS", "Config", "TrialResult", "load_config", "run_trial"]
@@ -150,10 +156,7 @@ class TrialResult:
 
 
 def _axis_dirs(q: np.ndarray, axis: str) -> np.ndarray:
-    th, ph = q[:, 0], q[:, 1]
-    if axis == "pitch":  # e_φ
-        return np.stack([-np.sin(ph) * np.cos(th), -np.sin(ph) * np.sin(th), np.cos(ph)], axis=1)
-    return np.stack([np.cos(ph) * np.cos(th), np.cos(ph) * np.sin(th), np.sin(ph)], axis=1)
+    return axis_directions(q, axis)
 
 
 def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -> dict[str, float]:
@@ -189,21 +192,7 @@ def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -
     return out
 
 
-def _autocorr_inflation(res: np.ndarray, max_lag: int = 2000) -> float:
-    """Integrated autocorrelation time 1 + 2 Σ ρ_k of the fit residuals (in samples), summed
-    until ρ first drops below 0.05: the factor by which correlated residuals shrink the effective
-    sample count (the friction noise is band-limited, 5 Hz, sampled at 1 kHz)."""
-    x = res - np.mean(res)
-    n = x.size
-    spec = np.fft.rfft(x, 2 * n)
-    acf = np.fft.irfft(spec * np.conj(spec))[:min(max_lag, n - 1) + 1]
-    rho = acf / acf[0]
-    tau = 1.0
-    for k in range(1, rho.size):
-        if rho[k] < 0.05:
-            break
-        tau += 2.0 * rho[k]
-    return float(tau)
+_autocorr_inflation = autocorr_inflation  # the definition lives in analysis.py
 
 
 def run_trial(
@@ -249,76 +238,25 @@ def run_trial(
 
 def _field_metrics(trace: Trace, axis: str, settle: float) -> tuple[dict[str, Any],
                                                                      dict[str, Any]]:
-    m = trace.window(settle)
-    e_dir = _axis_dirs(trace.q_meas[m], axis)
-    fit = damping_regression(trace.pd[m], trace.f_u_base[m], e_dir)
-    desired = -np.einsum("ij,ij->i", trace.f_ve[m], e_dir)
-    measured = np.einsum("ij,ij->i", trace.f_u_base[m], e_dir)
-    t = trace.t[m]
-    lever = trace.q_meas[m, 2] if axis == "pitch" else np.ones(t.size)
-    j = 1 if axis == "pitch" else 2
-    metrics = {
-        "damping_estimate": fit.estimate, "damping_se": fit.se, "damping_r2": fit.r2,
-        "damping_intercept": fit.intercept, "n_samples": fit.n,
-        "rms_error": rms_error(desired, measured),
-        "itae": itae(t, desired, measured, t0=float(t[0])),
-        "rms_error_joint": rms_error(desired * lever, measured * lever),
-        "itae_joint": itae(t, desired * lever, measured * lever, t0=float(t[0])),
-        "joint_unit": "N·m" if axis == "pitch" else "N",
-        "free_fraction": float(np.mean(trace.free[m, j])),
-        "rms_velocity": float(np.sqrt(np.mean(np.einsum("ij,ij->i", trace.pd[m], e_dir) ** 2))),
-    }
-    extra = {"velocity": np.einsum("ij,ij->i", trace.pd[m], e_dir), "desired": desired,
-             "measured": measured, "t": t, "free": trace.free[m, j], "fit": fit}
-    return metrics, extra
+    """analysis.field_metrics on the trace (one definition with bag analysis)."""
+    return field_metrics(trace.t, trace.q_meas, trace.qd_meas, trace.f_u, trace.f_ve, axis,
+                         settle, free=trace.free, f_u_base=trace.f_u_base, pd=trace.pd)
 
 
 def _friction_metrics(cfg: Config, sim: SimParams, trace: Trace,
                       settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
-    from bam_control.identification import differentiate, identify_friction
-
-    m = trace.window(settle)
-    t, r, fx = trace.t[m], trace.q_meas[m, 2], trace.f_u[m, 0]
-    phi = float(np.mean(trace.q_meas[m, 1]))
-    mass, g = cfg.controller.mass_kg, cfg.controller.gravity_mps2
-    fit = identify_friction(t, r, fx, mass_kg=mass, phi_rad=phi, gravity_mps2=g)
-    grid, rd, rdd, half = differentiate(t, r)
-    sl = slice(half, grid.size - half)
-    ffric = fx[sl] - mass * rdd[sl] - mass * g * math.sin(phi)
+    """analysis.friction_metrics on the trace plus the simulated truth."""
     bins = [float(x) for x in cfg.protocol["friction"]["speed_bins"]]
-    res = free_motion_residual(rd[sl], fx[sl], bins)
-    truth = plant_friction_truth(sim, trace.qd[m, 2])
-    metrics = fit.as_dict()
-    # identify_friction's SDs assume independent residuals; the friction noise is band-limited,
-    # so consecutive 1 kHz residuals are strongly correlated. Report SDs inflated by the residual
-    # autocorrelation time (checked against the seed-to-seed spread), keep the i.i.d. ones too.
-    model = fit.fc * np.tanh(0.5 * fit.alpha * rd[sl]) + fit.b * rd[sl]
-    infl = math.sqrt(_autocorr_inflation(ffric - model))
-    for k in ("fc_sd", "b_sd", "alpha_sd"):
-        metrics[f"{k}_iid"] = metrics[k]
-        metrics[k] = metrics[k] * infl
-    # σ² splits into sliding samples and the static-friction dwell at reversals (the carriage at
-    # rest while the hand force swings through ±(F_c + drag): not a function of v, so (1) cannot
-    # fit it): report both parts
-    resid = ffric - model
-    moving = np.abs(rd[sl]) >= 0.01
+    metrics, extra = friction_metrics(trace.t, trace.q_meas[:, 2], trace.f_u[:, 0],
+                                      trace.q_meas[:, 1], settle, cfg.controller.mass_kg,
+                                      cfg.controller.gravity_mps2, bins,
+                                      motor_mode=trace.motor_mode)
+    truth = plant_friction_truth(sim, trace.qd[trace.window(settle), 2])
     metrics.update(
-        sigma2_moving=float(np.mean(resid[moving] ** 2)) if moving.any() else float("nan"),
-        rest_fraction=float(np.mean(~moving)),
-        sd_inflation=infl,
         truth_fc=truth["fc"], truth_fc_plant_only=truth["fc_plant_only"],
         truth_brake_drag_n=truth["brake_drag_n"], truth_b=truth["b"],
         truth_alpha=truth["alpha"], truth_sigma2=truth["sigma2"],
         truth_fc_fit=truth["fc_fit"], truth_b_fit=truth["b_fit"],
         truth_alpha_fit=truth["alpha_fit"], truth_sigma2_fit=truth["sigma2_fit"],
-        residual_edges=bins, residual_pos=[_nan_none(x) for x in res.positive],
-        residual_neg=[_nan_none(x) for x in res.negative],
-        max_speed=float(np.max(np.abs(rd[sl]))),
-        motor_fraction=float(np.mean(trace.motor_mode[m])),
     )
-    extra = {"velocity": rd[sl], "friction": ffric, "fit": fit}
     return metrics, extra
-
-
-def _nan_none(x: float) -> float | None:
-    return None if not math.isfinite(float(x)) else float(x)
