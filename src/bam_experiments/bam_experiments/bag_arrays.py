@@ -1,0 +1,297 @@
+"""Fast, vectorized reading of the bam 1 kHz streams of a rosbag2 bag (MCAP or sqlite3) — no ROS.
+
+Deserializing message by message costs ~45 µs each in Python (11 s for a 60 s session); here
+only the wanted topics are read, their serialized messages grouped by byte length, one message
+per group walked to find where the stamp and the float64 arrays sit, the group's fixed bytes
+(names, frame id, sequence lengths) checked equal across it, and the numbers taken with one
+``numpy`` view per field. Messages that do not fit a group's layout fall back to the lenient
+deserializer of :mod:`bam_experiments.session_bag`. Every failure is a :class:`BagError` with
+one sentence.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bam_experiments.session_bag import BagError, _custom_data, deserialize
+from bam_msgs_py.names import TOPIC_TYPES, Topics
+
+__all__ = ["BagArrays", "Stream", "load_bag"]
+
+FloatArray = NDArray[np.float64]
+_U32 = struct.Struct("<I")
+
+
+@dataclass
+class Stream:
+    """One topic's messages: header stamps (ns), receive times (ns), float fields (n, k).
+
+    ``fields`` maps a field name to an (n, k) array: ``position``/``velocity``/``effort`` for
+    JointState, ``force``/``torque`` for WrenchStamped. ``names`` the JointState names (first
+    message) and ``frame_id`` the header frame of the first message."""
+
+    topic: str
+    msgtype: str
+    stamp_ns: NDArray[np.int64]
+    recv_ns: NDArray[np.int64]
+    fields: dict[str, FloatArray]
+    names: tuple[str, ...] = ()
+    frame_id: str = ""
+
+
+@dataclass
+class BagArrays:
+    """What :func:`load_bag` found: streams by topic, decoded /diagnostics, metadata."""
+
+    path: str
+    streams: dict[str, Stream]
+    diagnostics: list[tuple[int, dict[str, dict[str, str]]]]
+    """(header stamp ns, {status name: {key: value}}) per /diagnostics message."""
+    custom_data: dict[str, str]
+    counts: dict[str, int] = field(default_factory=dict)
+    """Messages per topic in the bag (every topic, also those not decoded)."""
+    types: dict[str, str] = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------ CDR layout of one message
+
+
+def _align(pos: int, n: int) -> int:
+    return pos + (-pos % n)
+
+
+def _layout(body: bytes, msgtype: str) -> tuple[dict[str, tuple[int, int]], tuple[str, ...],
+                                                str, list[tuple[int, int]]]:
+    """Field → (byte offset in the body, number of doubles); names; frame id; the byte ranges
+    that define the layout (string and sequence lengths, strings). Padding bytes are not in
+    them: Fast-CDR leaves them uninitialised. Raises struct.error/ValueError on a bad message."""
+    fixed: list[tuple[int, int]] = []
+    (n,) = _U32.unpack_from(body, 8)
+    frame = bytes(body[12:12 + n - 1]).decode("utf-8", "replace") if n else ""
+    fixed.append((8, 12 + n))
+    pos = 12 + n
+    out: dict[str, tuple[int, int]] = {}
+    names: list[str] = []
+    if msgtype == "sensor_msgs/msg/JointState":
+        pos = _align(pos, 4)
+        (count,) = _U32.unpack_from(body, pos)
+        fixed.append((pos, pos + 4))
+        pos += 4
+        for _ in range(count):
+            pos = _align(pos, 4)
+            (n,) = _U32.unpack_from(body, pos)
+            names.append(bytes(body[pos + 4:pos + 3 + n]).decode("utf-8", "replace"))
+            fixed.append((pos, pos + 4 + n))
+            pos += 4 + n
+        for name in ("position", "velocity", "effort"):
+            pos = _align(pos, 4)
+            (count,) = _U32.unpack_from(body, pos)
+            fixed.append((pos, pos + 4))
+            pos += 4
+            if count:
+                pos = _align(pos, 8)
+            out[name] = (pos, count)
+            pos += 8 * count
+    elif msgtype == "geometry_msgs/msg/WrenchStamped":
+        pos = _align(pos, 8)
+        out["force"] = (pos, 3)
+        out["torque"] = (pos + 24, 3)
+        pos += 48
+    else:
+        raise ValueError(f"no fast layout for {msgtype}")
+    if pos > len(body):
+        raise ValueError("message shorter than its layout")
+    return out, tuple(names), frame, fixed
+
+
+def _from_messages(msgs: list, msgtype: str) -> dict[str, FloatArray]:
+    if msgtype == "sensor_msgs/msg/JointState":
+        return {k: np.array([list(getattr(m, k)) for m in msgs], dtype=float)
+                for k in ("position", "velocity", "effort")}
+    f = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for m in msgs])
+    tq = np.array([[m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] for m in msgs])
+    return {"force": f.reshape(-1, 3), "torque": tq.reshape(-1, 3)}
+
+
+def _decode_stream(topic: str, msgtype: str, raws: list[bytes],
+                   recv: list[int]) -> Stream:
+    """Vectorized decode of one topic's serialized messages (see the module docstring)."""
+    n = len(raws)
+    lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=n)
+    stamp = np.zeros(n, dtype=np.int64)
+    fields: dict[str, FloatArray] = {}
+    ok = np.zeros(n, dtype=bool)
+    names: tuple[str, ...] = ()
+    frame = ""
+    first = True
+    for length in np.unique(lengths):
+        idx = np.flatnonzero(lengths == length)
+        sample = raws[int(idx[0])]
+        if int(length) < 16 or bytes(sample[:2]) != b"\x00\x01":
+            continue  # big-endian or garbage: the per-message path decides
+        try:
+            layout, nm, fr, ranges = _layout(memoryview(sample)[4:], msgtype)
+        except (struct.error, ValueError):
+            continue
+        block = np.frombuffer(b"".join(raws[int(i)] for i in idx), dtype=np.uint8)
+        block = block.reshape(idx.size, int(length))
+        # bytes that must be equal in every message of the group: the layout-defining ones
+        fixed = np.zeros(int(length), dtype=bool)
+        fixed[:4] = True
+        for a, b in ranges:
+            fixed[4 + a:4 + b] = True
+        same = np.all(block[:, fixed] == block[0, fixed], axis=1)
+        good = idx[same]
+        block = block[same]
+        if good.size == 0:
+            continue
+        sec = block[:, 4:8].copy().view("<i4").ravel().astype(np.int64)
+        nsec = block[:, 8:12].copy().view("<u4").ravel().astype(np.int64)
+        stamp[good] = sec * 1_000_000_000 + nsec
+        for name, (off, cnt) in layout.items():
+            vals = block[:, 4 + off:4 + off + 8 * cnt].copy().view("<f8").reshape(good.size, cnt)
+            arr = fields.get(name)
+            if arr is None or arr.shape[1] != cnt:
+                if arr is not None and arr.shape[1] != cnt:
+                    continue  # a second layout with other sizes: per-message path below
+                arr = fields[name] = np.full((n, cnt), np.nan)
+            arr[good] = vals
+        ok[good] = True
+        if first:
+            names, frame, first = nm, fr, False
+    rest = np.flatnonzero(~ok)
+    if rest.size:
+        msgs = [deserialize(raws[int(i)], msgtype) for i in rest]
+        st = np.array([int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
+                       for m in msgs], dtype=np.int64)
+        stamp[rest] = st
+        for name, vals in _from_messages(msgs, msgtype).items():
+            arr = fields.get(name)
+            if arr is None:
+                arr = fields[name] = np.full((n, vals.shape[1] if vals.ndim == 2 else 0), np.nan)
+            if vals.ndim == 2 and vals.shape[1] == arr.shape[1]:
+                arr[rest] = vals
+        if first:
+            m0 = msgs[0]
+            names = tuple(getattr(m0, "name", ()))
+            frame = m0.header.frame_id
+    return Stream(topic, msgtype, stamp, np.asarray(recv, dtype=np.int64), fields, names, frame)
+
+
+# ------------------------------------------------------------------ the bag
+
+
+def open_reader(path: Path):
+    """An opened rosbags Reader for a bag folder or a single .mcap/.db3 file."""
+    from rosbags.rosbag2 import Reader
+
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    target = path
+    if path.is_file():
+        if path.suffix not in (".mcap", ".db3"):
+            raise BagError(f"{path}: not a rosbag2 bag (expected a bag folder, .mcap or .db3)")
+        if not (path.parent / "metadata.yaml").is_file():
+            raise BagError(f"{path}: no metadata.yaml beside it; pass the bag folder "
+                           "(ros2 bag reindex can recreate a lost metadata.yaml)")
+        target = path.parent
+    elif not (path / "metadata.yaml").is_file():
+        raise BagError(f"{path}: not a rosbag2 bag folder (no metadata.yaml)")
+    try:
+        reader = Reader(target)
+        reader.open()
+    except Exception as exc:  # rosbags raises several types for unreadable bags
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise BagError(f"{path}: not a readable rosbag2 bag ({msg})") from exc
+    return reader
+
+
+def load_bag(
+    path: str | Path,
+    required: Iterable[str] = (Topics.JOINT_STATES,),
+    optional: Iterable[str] = (Topics.WRENCH, Topics.VE_WRENCH, Topics.COMMAND),
+    progress: Callable[[float], None] | None = None,
+) -> BagArrays:
+    """Read the ``required`` and ``optional`` stream topics and /diagnostics of a bag.
+
+    A required topic that is missing, has a foreign type or no messages raises BagError; an
+    optional topic with a foreign type is ignored (absent from ``streams``)."""
+    path = Path(path)
+    required = tuple(required)
+    wanted_topics = set(required) | set(optional)
+    reader = open_reader(path)
+    try:
+        conns = list(reader.connections)
+        types = {c.topic: c.msgtype for c in conns}
+        counts = {c.topic: 0 for c in conns}
+        for c in conns:
+            counts[c.topic] += int(getattr(c, "msgcount", 0) or 0)
+        for topic in required:
+            if topic not in types:
+                raise BagError(f"{path}: topic {topic} is missing "
+                               f"(bag has: {', '.join(sorted(types)) or 'no topics'})")
+            if types[topic] != TOPIC_TYPES[topic]:
+                raise BagError(f"{path}: {topic} has type {types[topic]}, "
+                               f"expected {TOPIC_TYPES[topic]}")
+        use = [c for c in conns if (c.topic in wanted_topics or c.topic == Topics.DIAGNOSTICS)
+               and c.msgtype == TOPIC_TYPES.get(c.topic)]
+        raws: dict[str, list[bytes]] = {c.topic: [] for c in use}
+        recv: dict[str, list[int]] = {c.topic: [] for c in use}
+        total = max(1, sum(int(getattr(c, "msgcount", 0) or 0) for c in use))
+        tick = max(1, total // 50)
+        k = 0
+        try:
+            for conn, ts, raw in reader.messages(connections=use):
+                raws[conn.topic].append(raw)
+                recv[conn.topic].append(ts)
+                k += 1
+                if progress is not None and k % tick == 0:
+                    progress(min(0.8, 0.8 * k / total))
+        except BagError:
+            raise
+        except Exception as exc:
+            msg = " ".join(str(exc).split()) or type(exc).__name__
+            raise BagError(f"{path}: truncated or corrupt ({msg})") from exc
+    finally:
+        reader.close()
+    for topic in required:
+        if not raws.get(topic):
+            raise BagError(f"{path}: topic {topic} has no messages")
+    streams: dict[str, Stream] = {}
+    for i, (topic, rs) in enumerate(raws.items()):
+        if topic == Topics.DIAGNOSTICS or not rs:
+            continue
+        streams[topic] = _decode_stream(topic, types[topic], rs, recv[topic])
+        if progress is not None:
+            progress(0.8 + 0.15 * (i + 1) / len(raws))
+    diags: list[tuple[int, dict[str, dict[str, str]]]] = []
+    for raw in raws.get(Topics.DIAGNOSTICS, []):
+        m = deserialize(raw, TOPIC_TYPES[Topics.DIAGNOSTICS])
+        st = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
+        diags.append((st, {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}))
+    if progress is not None:
+        progress(1.0)
+    return BagArrays(str(path), streams, diags, _custom_data(path), counts, types)
+
+
+def stream_or_none(bag: BagArrays, topic: str) -> Stream | None:
+    """The stream of ``topic`` if the bag has it with messages."""
+    s = bag.streams.get(topic)
+    return s if s is not None and s.stamp_ns.size else None
+
+
+def custom_json(bag: BagArrays, key: str) -> Mapping[str, object]:
+    """A JSON mapping stored in the bag metadata (``{}`` when absent or malformed)."""
+    import json
+
+    try:
+        value = json.loads(bag.custom_data.get(key, "{}"))
+    except ValueError:
+        return {}
+    return value if isinstance(value, dict) else {}
