@@ -269,7 +269,9 @@ def test_brake_never_opposes_feed_forward(seed: int, dt: float) -> None:
             else:
                 assert out.u[i] * tau_ve[i] >= 0.0
                 assert abs(out.u[i]) <= (1.0 + P.eta[i]) * abs(tau_ve[i]) + 1e-9
-        np.testing.assert_allclose(out.actuator[:2], np.abs(out.u[:2]) * P.kb_yaw, atol=1e-12)
+        np.testing.assert_allclose(
+            out.actuator[:2],
+            np.minimum(np.abs(out.u[:2]) * P.kb_yaw, P.brake_torque_limit_nm[:2]), atol=1e-12)
 
 
 @settings(max_examples=40, deadline=None)
