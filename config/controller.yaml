@@ -28,3 +28,17 @@ bam_controller:
     sensor_timeout_s: 0.02      # joint/wrench data older than this -> safe command, s
     allow_kc_above_bound: false # accept kc above the passivity bound (6)
     enable_ramp_s: 0.5          # on enable, brake and motor commands ramp in (smoothstep) over this, s; 0 = step
+    # Release rule for brake-rendered walls (beyond the paper's sign test; "paper" = Sec. 3.2).
+    release_rule: "paper"       # "paper": free when u_i*(J^T A f_u)_i >= free_threshold; "filtered": below
+    release_tau_s: 0.02         # filtered: low-pass time constant on the user force, s
+    release_engage_n: 2.0       # filtered: re-engage when the filtered push against f_ve reaches this, N
+    release_release_n: -1.0     # filtered: release after it stays <= this for the dwell (negative = pull), N
+    release_dwell_s: 0.03       # filtered: dwell time below the release threshold before release, s
+    # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
+    gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))
+    schedule_ref_radius_m: 0.76 # r_ref where scheduled gains equal Table III (Fig. 4 radius), m
+    schedule_yaw_inertia0_kgm2: 0.6   # controller's yaw inertia estimate at r = 0, kg*m^2 (assumed)
+    schedule_pitch_inertia0_kgm2: 0.5 # controller's pitch inertia estimate at r = 0, kg*m^2 (assumed)
+    schedule_mass_kg: 3.56      # controller's moving-mass estimate for the m r^2 term, kg (Sec. 2.2)
+    schedule_ratio_min: 0.2     # clamp of the inertia ratio, lower
+    schedule_ratio_max: 1.0     # clamp of the inertia ratio, upper (1 = never above Table III)

@@ -38,6 +38,27 @@ Implementation notes (each is documented where it is coded):
 * **Enable ramp** (beyond the paper): after :meth:`InteractionController.start_ramp` the actuator
   commands are scaled by a smoothstep rising from 0 to 1 over ``enable_ramp_s``, so enabling the
   controller is never felt as a bump.
+* **Release rule** (``release_rule``). ``"paper"`` is the free-mode test above. ``"filtered"``
+  (beyond the paper) replaces it by a per-joint state machine on the user's force *against* the
+  VE, g_i = −sign(τ_ve,i)·τ_u,i / s_i (N; s = (r cos φ, r, 1) the lever arms, so g is the
+  Cartesian force along the joint direction; > 0 while the user pushes into a wall), low-pass
+  filtered with time constant ``release_tau_s``: an engaged joint releases (becomes free: brake 0,
+  integrators reset) once the filtered g has stayed ≤ ``release_release_n`` for
+  ``release_dwell_s``; a free joint re-engages as soon as it rises to ``release_engage_n``
+  (> release, the hysteresis). The test uses forces only, so a joint held at zero velocity by its
+  own brake still releases when the user pulls away; noise around zero force cannot toggle it.
+  While τ_ve,i = 0 the last non-zero sign of τ_ve,i is used (0 before any: g = 0).
+* **Gain scheduling** (``gain_schedule: inertia``, beyond the paper, Sec. 5). The revolute joints'
+  inertia follows the parallel-axis theorem with the controller's own estimates (I_θ0, I_φ0, m):
+
+      I_θ(q) = I_θ0 + m (r cos φ)²,   I_φ(q) = I_φ0 + m r²,   (linear: m, isotropic)
+      ρ_i(q) = clamp(I_i(q_ref) / I_i(q), ρ_min, ρ_max),  q_ref: φ = 0, r = schedule_ref_radius_m
+      Kp_i(q) = ρ_i Kp_i,   Kp_i Ki_i → ρ_i Kp_i Ki_i (Ki, the integral time, is kept),
+      Kis_i(q) = max(1, ρ_i) Kis_i (keeps Kis ≥ Kp Ki)
+
+  so the gains equal Table III at r_ref and fall as 1/I where the arm is extended (the paper: "Kp
+  below unity helps"). Kp changes smoothly with q, and the integrators hold contributions, so u
+  stays continuous.
 * **Mode "off"**: the paper's open loop (Sec. 4.1): brake_i = Kb_i·|τ_ve,i|, motor 0, no
   compensation, no integrators.
 """
@@ -97,7 +118,8 @@ class InteractionController:
     (10)-(11), free mode (Sec. 3.2), and friction/gravity compensation with the hybrid
     motor/brake switch on the linear axis (2), (8), (9), (12)."""
 
-    __slots__ = ("_free", "_gains", "_i", "_last_e", "_p", "_ramp", "_s")
+    __slots__ = ("_dir", "_dwell", "_engaged", "_filtered", "_free", "_gains", "_i", "_last_e",
+                 "_lp", "_p", "_pr", "_ramp", "_s", "_sched")
 
     def __init__(self, params: ControllerParams | None = None) -> None:
         """Controller with ``params`` (default: the paper's values, :class:`ControllerParams`)."""
@@ -108,6 +130,51 @@ class InteractionController:
         self._free = [False, False, False]
         self._last_e = [0.0, 0.0, 0.0]
         self._ramp = 1.0
+        self._pr = (0.0, self._p.schedule_ref_radius_m)
+        self._filtered = self._p.release_rule == "filtered"
+        self._sched = self._p.gain_schedule == "inertia"
+        self._reset_release()
+
+    def _reset_release(self) -> None:
+        self._lp = [0.0, 0.0, 0.0]
+        self._dir = [0.0, 0.0, 0.0]
+        self._dwell = [0.0, 0.0, 0.0]
+        self._engaged = [True, True, True]
+
+    @property
+    def release_state(self) -> tuple[tuple[float, float, float], tuple[bool, bool, bool]]:
+        """("filtered" rule) the filtered force against the VE per joint (N) and the engaged
+        flags (True = control on; a joint starts engaged)."""
+        return tuple(self._lp), tuple(self._engaged)  # type: ignore[return-value]
+
+    def inertia_ratio(self, q: ArrayLike) -> tuple[float, float, float]:
+        """Scheduling ratio ρ(q) = clamp(I_i(q_ref)/I_i(q)) per joint (linear: 1); see the module
+        docstring. Independent of ``gain_schedule`` (it is what "inertia" would use)."""
+        _, ph, r = _vec3(q, "q")
+        return self._ratio(ph, r)
+
+    def _ratio(self, ph: float, r: float) -> tuple[float, float, float]:
+        p = self._p
+        m = p.schedule_mass_kg
+        mr2 = m * p.schedule_ref_radius_m ** 2
+        rc = r * math.cos(ph)
+        ry = (p.schedule_yaw_inertia0_kgm2 + mr2) / (p.schedule_yaw_inertia0_kgm2 + m * rc * rc)
+        rp = (p.schedule_pitch_inertia0_kgm2 + mr2) / (p.schedule_pitch_inertia0_kgm2 + m * r * r)
+        lo, hi = p.schedule_ratio_min, p.schedule_ratio_max
+        return (min(max(ry, lo), hi), min(max(rp, lo), hi), 1.0)
+
+    def scheduled_gains(self, q: ArrayLike) -> tuple[tuple[float, float, float, float], ...]:
+        """(Kp, Kp·Ki, Kis, η) per joint at configuration q as this controller uses them (Table
+        III when ``gain_schedule`` is "none")."""
+        _, ph, r = _vec3(q, "q")
+        return self._gains_at(ph, r)
+
+    def _gains_at(self, ph: float, r: float) -> tuple[tuple[float, float, float, float], ...]:
+        if not self._sched:
+            return self._gains
+        rho = self._ratio(ph, r)
+        return tuple((kp * rho[i], kpki * rho[i], kis * max(1.0, rho[i]), eta)
+                     for i, (kp, kpki, kis, eta) in enumerate(self._gains))
 
     @staticmethod
     def _gain_table(p: ControllerParams) -> tuple[tuple[float, float, float, float], ...]:
@@ -135,6 +202,7 @@ class InteractionController:
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
         self._last_e = [0.0, 0.0, 0.0]
+        self._reset_release()
 
     def start_ramp(self) -> None:
         """Ramp brake and motor commands in from 0 over ``enable_ramp_s`` (call on enable): no
@@ -165,13 +233,19 @@ class InteractionController:
         if not isinstance(params, ControllerParams):
             raise TypeError("set_params needs a ControllerParams")
         old = self._p
+        kp_old = [g[0] for g in self._gains_at(*self._pr)]
         self._p = params
         self._gains = self._gain_table(params)
+        self._filtered = params.release_rule == "filtered"
+        self._sched = params.gain_schedule == "inertia"
         if params.mode != old.mode:
             self.reset()
             return
+        if params.release_rule != old.release_rule:
+            self._reset_release()
+        kp_new = [g[0] for g in self._gains_at(*self._pr)]
         for i in range(3):
-            delta = (old.kp[i] - params.kp[i]) * self._last_e[i]
+            delta = (kp_old[i] - kp_new[i]) * self._last_e[i]
             if delta != 0.0 and not self._free[i]:
                 self._add_i(i, delta)
 
@@ -231,6 +305,7 @@ class InteractionController:
         tu = (rcp * fuy, r * fuz, fux)
         err = [ff[0] + tu[0], ff[1] + tu[1], ff[2] + tu[2]]
         self._last_e = err
+        self._pr = (ph, r)
 
         if p.mode == "off":
             # Open loop (Sec. 4.1): the VE effort straight to the brakes, nothing else.
@@ -248,10 +323,15 @@ class InteractionController:
             self._i = [0.0, 0.0, 0.0]
             self._s = [0.0, 0.0, 0.0]
             self._free = [True, True, True]
+            if self._filtered:
+                self._reset_release()
             u_app = [0.0, 0.0, 0.0]
             u_raw = [0.0, 0.0, 0.0]
         else:
-            u_app, u_raw = self._pi_step(dt, ff, tu, err, p.free_threshold)
+            gains = self._gains_at(ph, r) if self._sched else self._gains
+            if self._filtered:
+                self._release_step(dt, ff, tu, (abs(rcp), abs(r), 1.0))
+            u_app, u_raw = self._pi_step(dt, ff, tu, err, p.free_threshold, gains)
 
         # Linear axis: (2) + (8) + (12), then (9).
         f_comp = (p.kc * p.fc_hat * math.tanh(0.5 * p.alpha * qd_r) + p.b_hat * qd_r
@@ -282,22 +362,55 @@ class InteractionController:
             f_comp,
         )
 
+    def _release_step(
+        self, dt: float, ff: tuple[float, float, float], tu: tuple[float, float, float],
+        lever: tuple[float, float, float],
+    ) -> None:
+        """The "filtered" release rule's state machine, one step (module docstring)."""
+        p = self._p
+        a = dt / (p.release_tau_s + dt)
+        lo, hi, dwell = p.release_release_n, p.release_engage_n, p.release_dwell_s
+        for j in range(3):
+            f = ff[j]
+            if f != 0.0:
+                self._dir[j] = 1.0 if f > 0.0 else -1.0
+            s = lever[j]
+            g = -self._dir[j] * tu[j] / s if s > 1e-9 else 0.0
+            y = self._lp[j] + a * (g - self._lp[j])
+            self._lp[j] = y
+            if self._engaged[j]:
+                if y <= lo:
+                    self._dwell[j] += dt
+                    if self._dwell[j] >= dwell - 1e-12:
+                        self._engaged[j] = False
+                        self._dwell[j] = 0.0
+                else:
+                    self._dwell[j] = 0.0
+            elif y >= hi:
+                self._engaged[j] = True
+                self._dwell[j] = 0.0
+
     def _pi_step(
         self, dt: float, ff: tuple[float, float, float], tu: tuple[float, float, float],
         err: list[float], threshold: float,
+        gains: tuple[tuple[float, float, float, float], ...] | None = None,
     ) -> tuple[list[float], list[float]]:
         """(10)/(11.a)/(11.b) per joint with free mode and anti-windup (see the module docstring).
         Returns (applied u, raw u); updates the integrator states for the next step."""
         u_app = [0.0, 0.0, 0.0]
         u_raw = [0.0, 0.0, 0.0]
         istate, sstate, free = self._i, self._s, self._free
+        if gains is None:
+            gains = self._gains
+        filtered = self._filtered
+        engaged = self._engaged
         for j in range(3):
-            kp, kpki, kis, eta = self._gains[j]
+            kp, kpki, kis, eta = gains[j]
             f = ff[j]
             e = err[j]
             u = f + kp * e + istate[j] + sstate[j]
             u_raw[j] = u
-            if u * tu[j] >= threshold:
+            if (not engaged[j]) if filtered else (u * tu[j] >= threshold):
                 # Free mode (Sec. 3.2): control off on this joint, integrals reset.
                 free[j] = True
                 istate[j] = 0.0

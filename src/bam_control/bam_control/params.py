@@ -54,6 +54,27 @@ _D = {
     "sensor_timeout_s": "the node commands a safe state when sensors are older than this",
     "allow_kc_above_bound": "accept Kc above the passivity bound (6) (paper: 0.9 was usable)",
     "enable_ramp_s": "on enable, brake and motor commands ramp in over this time (0 = step)",
+    "release_rule": '"paper": free mode per joint when u_i·(Jᵀ A f_u)_i >= free_threshold (Sec. 3.2);'
+                    ' "filtered": low-pass filtered user force with engage/release hysteresis and a '
+                    "dwell time (beyond the paper, see interaction_controller)",
+    "release_tau_s": '"filtered" rule: time constant of the first-order low-pass on the user force',
+    "release_engage_n": '"filtered" rule: a free joint re-engages when the filtered force pushing '
+                        "against the VE force rises to this (Cartesian N along the joint direction)",
+    "release_release_n": '"filtered" rule: an engaged joint releases once the filtered force has '
+                         "stayed <= this for release_dwell_s (N; negative = the user pulls away); "
+                         "must be < release_engage_n",
+    "release_dwell_s": '"filtered" rule: time below release_release_n before the joint releases',
+    "gain_schedule": '"none": Table III gains everywhere; "inertia": Kp of yaw/pitch scaled by '
+                     "I_i(q_ref)/I_i(q), the parallel-axis inertia ratio (beyond the paper, Sec. 5)",
+    "schedule_ref_radius_m": "radius r_ref at which the scheduled gains equal Table III "
+                             "(Fig. 4 trials: 0.76 m)",
+    "schedule_yaw_inertia0_kgm2": "controller's estimate of the yaw inertia at r = 0 (scheduling)",
+    "schedule_pitch_inertia0_kgm2": "controller's estimate of the pitch inertia at r = 0 "
+                                    "(scheduling)",
+    "schedule_mass_kg": "controller's estimate of the moving point mass at the grip (parallel-axis "
+                        "term m r², scheduling)",
+    "schedule_ratio_min": "lower clamp of the scheduled inertia ratio (> 0)",
+    "schedule_ratio_max": "upper clamp of the scheduled inertia ratio (1 = never above Table III)",
 }
 """Description of every parameter (ROS ParameterDescriptor text; units in the metadata)."""
 
@@ -100,6 +121,22 @@ class ControllerParams:
     sensor_timeout_s: float = field(default=0.02, metadata=_meta("sensor_timeout_s", "s"))
     allow_kc_above_bound: bool = field(default=False, metadata=_meta("allow_kc_above_bound"))
     enable_ramp_s: float = field(default=0.5, metadata=_meta("enable_ramp_s", "s"))
+    release_rule: Literal["paper", "filtered"] = field(default="paper",
+                                                       metadata=_meta("release_rule"))
+    release_tau_s: float = field(default=0.02, metadata=_meta("release_tau_s", "s"))
+    release_engage_n: float = field(default=2.0, metadata=_meta("release_engage_n", "N"))
+    release_release_n: float = field(default=-1.0, metadata=_meta("release_release_n", "N"))
+    release_dwell_s: float = field(default=0.03, metadata=_meta("release_dwell_s", "s"))
+    gain_schedule: Literal["none", "inertia"] = field(default="none",
+                                                      metadata=_meta("gain_schedule"))
+    schedule_ref_radius_m: float = field(default=0.76, metadata=_meta("schedule_ref_radius_m", "m"))
+    schedule_yaw_inertia0_kgm2: float = field(default=0.6, metadata=_meta(
+        "schedule_yaw_inertia0_kgm2", "kg·m²"))
+    schedule_pitch_inertia0_kgm2: float = field(default=0.5, metadata=_meta(
+        "schedule_pitch_inertia0_kgm2", "kg·m²"))
+    schedule_mass_kg: float = field(default=3.56, metadata=_meta("schedule_mass_kg", "kg"))
+    schedule_ratio_min: float = field(default=0.2, metadata=_meta("schedule_ratio_min"))
+    schedule_ratio_max: float = field(default=1.0, metadata=_meta("schedule_ratio_max"))
 
     def __post_init__(self) -> None:
         """Normalise vectors to float tuples and check every range (Table III, (6), (9), (11))."""
@@ -115,7 +152,11 @@ class ControllerParams:
             object.__setattr__(self, name, vec)
         scalars = ("delta", "kc", "fc_hat", "b_hat", "alpha", "sigma2", "mass_kg", "gravity_mps2",
                    "kb_yaw", "kb_pitch", "kb_linear_m", "km_m", "motor_torque_limit_nm",
-                   "free_threshold", "ve_timeout_s", "sensor_timeout_s", "enable_ramp_s")
+                   "free_threshold", "ve_timeout_s", "sensor_timeout_s", "enable_ramp_s",
+                   "release_tau_s", "release_engage_n", "release_release_n", "release_dwell_s",
+                   "schedule_ref_radius_m", "schedule_yaw_inertia0_kgm2",
+                   "schedule_pitch_inertia0_kgm2", "schedule_mass_kg", "schedule_ratio_min",
+                   "schedule_ratio_max")
         for name in scalars:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -128,6 +169,19 @@ class ControllerParams:
                 raise ValueError(f"{name}: must be finite, got {value!r}")
         if self.mode not in ("on", "off"):
             errors.append(f"mode: must be 'on' or 'off', got {self.mode!r}")
+        if self.release_rule not in ("paper", "filtered"):
+            errors.append(f"release_rule: must be 'paper' or 'filtered', got {self.release_rule!r}")
+        if self.gain_schedule not in ("none", "inertia"):
+            errors.append(f"gain_schedule: must be 'none' or 'inertia', got {self.gain_schedule!r}")
+        if self.release_release_n >= self.release_engage_n:
+            errors.append(f"release_release_n: must be < release_engage_n (hysteresis), got "
+                          f"{self.release_release_n} >= {self.release_engage_n}")
+        for name in ("schedule_ref_radius_m", "schedule_mass_kg", "schedule_ratio_min"):
+            if getattr(self, name) <= 0.0:
+                errors.append(f"{name}: must be > 0, got {getattr(self, name)}")
+        if self.schedule_ratio_max < self.schedule_ratio_min:
+            errors.append(f"schedule_ratio_max: must be >= schedule_ratio_min, got "
+                          f"{self.schedule_ratio_max} < {self.schedule_ratio_min}")
         if not isinstance(self.allow_kc_above_bound, bool):
             errors.append(f"allow_kc_above_bound: expected true/false, got "
                           f"{self.allow_kc_above_bound!r}")
@@ -149,7 +203,9 @@ class ControllerParams:
                      "motor_torque_limit_nm", "ve_timeout_s", "sensor_timeout_s"):
             if getattr(self, name) <= 0.0:
                 errors.append(f"{name}: must be > 0, got {getattr(self, name)}")
-        for name in ("b_hat", "sigma2", "gravity_mps2", "free_threshold", "enable_ramp_s"):
+        for name in ("b_hat", "sigma2", "gravity_mps2", "free_threshold", "enable_ramp_s",
+                     "release_tau_s", "release_dwell_s", "schedule_yaw_inertia0_kgm2",
+                     "schedule_pitch_inertia0_kgm2"):
             if getattr(self, name) < 0.0:
                 errors.append(f"{name}: must be >= 0, got {getattr(self, name)}")
         if any(v <= 0.0 for v in self.brake_torque_limit_nm):
