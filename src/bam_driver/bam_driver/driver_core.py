@@ -485,7 +485,8 @@ class DriverCore:
             c = command.tolist() if isinstance(command, np.ndarray) else list(command)
             if len(c) != 4:
                 return None
-            b0, b1, b2, m = (float(x) for x in c)
+            b0, b1, b2, m = c
+            b0, b1, b2, m = float(b0), float(b1), float(b2), float(m)
         except (TypeError, ValueError):
             return None
         blim = self._blim

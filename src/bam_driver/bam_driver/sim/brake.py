@@ -51,16 +51,25 @@ class BrakeBank:
     def set_command(self, cmd_yaw_Nm: float, cmd_pitch_Nm: float, cmd_linear_Nm: float) -> None:
         """Apply new commanded torques (N·m, ≥ 0, already validated): saturation and hysteresis."""
         hw, mx = self._half_width, self._max
-        for i, c in enumerate((cmd_yaw_Nm, cmd_pitch_Nm, cmd_linear_Nm)):
-            c = c if c < mx else mx
-            self._command[i] = c
-            y = self._play[i]
-            lower = max(c - hw, 2.0 * c - mx)  # the loop closes at saturation
+        play = self._play
+        c0 = cmd_yaw_Nm if cmd_yaw_Nm < mx else mx
+        c1 = cmd_pitch_Nm if cmd_pitch_Nm < mx else mx
+        c2 = cmd_linear_Nm if cmd_linear_Nm < mx else mx
+        self._command = [c0, c1, c2]
+        # play operator per brake (unrolled for speed); the loop closes at saturation
+        for i, c in ((0, c0), (1, c1), (2, c2)):
+            y = play[i]
+            lower = c - hw
+            sat = 2.0 * c - mx
+            if sat > lower:
+                lower = sat
             if y < lower:
                 y = lower
             elif y > c + hw:
                 y = c + hw
-            self._play[i] = min(max(y, 0.0), mx)
+            if y < 0.0:
+                y = 0.0
+            play[i] = y if y < mx else mx
 
     def advance(self, dt_s: float) -> tuple[float, float, float]:
         """Advance the lag by ``dt_s`` (s); return the three capacities (N·m, brake shaft)."""

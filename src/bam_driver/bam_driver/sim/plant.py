@@ -482,10 +482,31 @@ class SimulatedBAM:
         b, lo, hi, ks, ds = self._b, self._lo, self._hi, self._ks, self._ds
         C0 = fc[0] + cb0
         C1 = fc[1] + cb1
-        v0, f0, s0 = _solve_joint(Mth, Mth * vth + h * qh0, h, b[0], C0, th, lo[0], hi[0],
-                                  ks[0], ds[0])
-        v1, f1, s1 = _solve_joint(Mph, Mph * vph + h * (qh1 + dT1), h, b[1], C1, ph, lo[1],
-                                  hi[1], ks[1], ds[1])
+        # revolute joints: _solve_joint, inlined for the common no-contact case (same arithmetic)
+        imp = Mth * vth + h * qh0
+        hc = h * C0
+        if imp > hc:
+            v0, f0 = (imp - hc) / (Mth + h * b[0]), -C0
+        elif imp < -hc:
+            v0, f0 = (imp + hc) / (Mth + h * b[0]), C0
+        else:
+            v0, f0 = 0.0, -imp / h
+        s0 = 0.0
+        qn = th + h * v0
+        if qn < lo[0] or qn > hi[0]:
+            v0, f0, s0 = _solve_joint(Mth, imp, h, b[0], C0, th, lo[0], hi[0], ks[0], ds[0])
+        imp = Mph * vph + h * (qh1 + dT1)
+        hc = h * C1
+        if imp > hc:
+            v1, f1 = (imp - hc) / (Mph + h * b[1]), -C1
+        elif imp < -hc:
+            v1, f1 = (imp + hc) / (Mph + h * b[1]), C1
+        else:
+            v1, f1 = 0.0, -imp / h
+        s1 = 0.0
+        qn = ph + h * v1
+        if qn < lo[1] or qn > hi[1]:
+            v1, f1, s1 = _solve_joint(Mph, imp, h, b[1], C1, ph, lo[1], hi[1], ks[1], ds[1])
         v2, f2, fb2, s2 = _solve_linear(Mr, Mr * vr + h * (qh2 + qg2 + f_motor + dT2), h, b[2],
                                         cj2, cb2, self._half_alpha, vr, r, lo[2], hi[2], ks[2],
                                         ds[2])
