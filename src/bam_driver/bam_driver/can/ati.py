@@ -90,8 +90,8 @@ class AtiMini45:
         self.pairs = 0
 
     def reset(self) -> None:
+        """After a fault reset: forget a half pair (outstanding polls stay counted)."""
         self._pending = None
-        self.outstanding = 0
 
     def polled(self) -> None:
         """The host sent a poll this cycle."""

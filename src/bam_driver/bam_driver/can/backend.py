@@ -10,10 +10,12 @@ Construction (what the driver node does for ``backend: can``)::
 
 One cycle (DriverCore calls apply → advance → read):
 
-- ``apply(cmd)``: loop-stall check on the clock; encode and send RPDO1 (controlword, target
-  torque), ``brake_cmd`` (LUT currents), SYNC, the ATI poll, and the host heartbeat / NMT start
-  when due. While faults are latched the safe frames go out instead (0 N·m, controlword 0x07,
-  the map's safe brake currents) — every cycle, whatever the command.
+- ``apply(cmd)`` (a second call before ``read()`` only resends RPDO1 and ``brake_cmd``, as
+  DriverCore does with its safe command when a fault appears): loop-stall check on the clock;
+  encode and send RPDO1 (controlword, target torque), ``brake_cmd`` (LUT currents), SYNC, the
+  ATI poll, and the host heartbeat / NMT start when due. While faults are latched the safe
+  frames go out instead (0 N·m, controlword 0x07, the map's safe brake currents) — every
+  cycle, whatever the command.
 - ``advance(dt)``: calls ``on_advance(dt)`` if given (the in-process simulated firmware); real
   hardware: nothing.
 - ``read()``: drain every bus without blocking, dispatch by (channel, id, actual data length),
@@ -120,6 +122,7 @@ class CanBackend:
                                          "error_frames": 0, "wrong_length": 0, "send_failures": 0,
                                          "stalls": 0}
         self._last_apply_ns: int | None = None
+        self._applied = False
         self._closed = False
 
     # ------------------------------------------------------------------ construction
@@ -186,6 +189,17 @@ class CanBackend:
         """Send this cycle's frames for the (4,) command (N·m; brakes ≥ 0, motor signed)."""
         if self._closed:
             raise RuntimeError("CanBackend is closed")
+        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if len(c) != 4:
+            raise ValueError(f"command must have 4 values, got {len(c)}")
+        live = not self.latch
+        if self._applied:
+            # a second apply in the same cycle (DriverCore's best-effort safe command after a
+            # fault): resend the command frames only, no new cycle, SYNC or poll
+            self._send("motor_rpdo1", self.motor.rpdo_payload(float(c[3]) if live else None))
+            self._send("brake_cmd", self.brakes.command_payload(c[:3] if live else None))
+            return
+        self._applied = True
         self.cycle += 1
         now = self.clock_ns()
         if self._last_apply_ns is not None:
@@ -196,9 +210,6 @@ class CanBackend:
                              f"{gap:.1f} cycles since the last one (max "
                              f"{self.limits['stall_cycles']})")
         self._last_apply_ns = now
-        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
-        if len(c) != 4:
-            raise ValueError(f"command must have 4 values, got {len(c)}")
         live = not self.latch
         if self.motor.need_nmt_start:
             self._send("nmt", self.motor.nmt_start_payload())
@@ -218,6 +229,7 @@ class CanBackend:
     def read(self) -> RawSample:
         """Drain the buses, run the checks; :class:`CanFaultError` while faults are latched."""
         cyc = self.cycle
+        self._applied = False
         n = 0
         for ch, bus in self.buses.items():
             while True:
