@@ -208,6 +208,9 @@ def open_reader(path: Path):
         reader.open()
     except Exception as exc:  # rosbags raises several types for unreadable bags
         msg = " ".join(str(exc).split()) or type(exc).__name__
+        if any(w in msg.lower() for w in ("magic", "truncat", "unexpected end", "too short")):
+            raise BagError(f"{path}: truncated or corrupt ({msg}; an interrupted MCAP recording "
+                           "can be repaired with `mcap recover`)") from exc
         raise BagError(f"{path}: not a readable rosbag2 bag ({msg})") from exc
     return reader
 

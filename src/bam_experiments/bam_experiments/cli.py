@@ -11,6 +11,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bam_experiments.commands.identify",
     "bam_experiments.commands.experiment",
     "bam_experiments.commands.reproduce",
+    "bam_experiments.commands.record",
+    "bam_experiments.commands.analyze",
 )
 """Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""
 

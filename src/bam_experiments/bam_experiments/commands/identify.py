@@ -1,4 +1,7 @@
-"""``bam identify FILE.csv``: fit the friction model (1) to a linear-axis recording (Table I)."""
+"""``bam identify FILE.csv|BAG``: fit the friction model (1) to a linear-axis recording (Table I).
+
+A CSV file (columns t, r, force) or a session bag (folder, .mcap or .db3: t from the joint-state
+stamps, encoder r, tared F/T x); with ``--out DIR`` a Fig. 2-style plot is written for a bag."""
 
 from __future__ import annotations
 
@@ -8,6 +11,7 @@ import json
 import math
 import sys
 import unicodedata
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,8 +32,12 @@ def register(subparsers: Any) -> None:
                     "m·r̈ (paper Sec. 2.2); prints a Table I-style table with the Kc bound (6).",
     )
     p.add_argument("file", help="CSV with a header and columns t (s), r (m), force (N, user force "
-                                "along the linear axis)")
-    p.add_argument("--mass", type=float, default=3.56, help="effective mass m (kg), default 3.56")
+                                "along the linear axis), or a session bag (folder/.mcap/.db3)")
+    p.add_argument("--mass", type=float, default=None,
+                   help="effective mass m (kg); default 3.56 (a bag: its controller mass_kg)")
+    p.add_argument("--out", default=None, help="bag only: folder for fig2_friction.png")
+    p.add_argument("--settle", type=float, default=0.0,
+                   help="bag only: seconds dropped at the start (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -74,20 +82,69 @@ def read_csv(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1], data[:, 2]
 
 
+def is_bag(path: str) -> bool:
+    """A bag folder or a bag's storage file (a missing path unless it ends in .csv); anything
+    else is read as CSV."""
+    p = Path(path)
+    return p.is_dir() or p.suffix in (".mcap", ".db3") or (not p.exists() and p.suffix != ".csv")
+
+
+def _fail(exc: Exception) -> int:
+    msg = " ".join(str(exc).split())
+    print(f"bam identify: error: {msg}", file=sys.stderr)
+    return 2
+
+
 def run(args: argparse.Namespace) -> int:
     """Fit and print; exit 2 with one line on stderr for a malformed file (paper eq. 1, 6)."""
+    if is_bag(args.file):
+        return run_bag(args)
     try:
         t, r, force = read_csv(args.file)
         from bam_control.identification import identify_friction  # scipy: only when needed
 
-        fit = identify_friction(t, r, force, mass_kg=args.mass)
+        fit = identify_friction(t, r, force,
+                                mass_kg=3.56 if args.mass is None else args.mass)
     except ValueError as exc:
-        msg = str(exc).replace("\n", " ")
-        print(f"bam identify: error: {msg}", file=sys.stderr)
-        return 2
+        return _fail(exc)
     if args.json:
         print(json.dumps(fit.as_dict()))
         return 0
+    print_table(fit)
+    return 0
+
+
+def run_bag(args: argparse.Namespace) -> int:
+    """Identification from the linear axis of a session bag."""
+    from bam_experiments.bag_analysis import friction_figure, identify_bag
+    from bam_experiments.commands.progress import Progress
+    from bam_experiments.session_bag import BagError
+
+    bar = Progress(f"reading {Path(args.file).name}")
+    try:
+        metrics, extra = identify_bag(args.file, args.mass, args.settle, progress=bar)
+    except (BagError, ValueError, OSError) as exc:
+        bar.done()
+        return _fail(exc)
+    bar.done()
+    if args.out:
+        try:
+            metrics["figure"] = str(friction_figure(metrics, extra, Path(args.out)))
+        except OSError as exc:
+            return _fail(exc)
+    if args.json:
+        print(json.dumps(metrics))
+        return 0
+    print(f"bag {args.file}: linear axis, {metrics['n_samples']} samples, m = "
+          f"{metrics['mass_kg']} kg, φ = {math.degrees(metrics['phi_rad']):.1f}°")
+    print_table(extra["fit"])
+    if args.out:
+        print(f"wrote {metrics['figure']}")
+    return 0
+
+
+def print_table(fit: Any) -> None:
+    """Table I-style output of a FrictionFit."""
     rows = [
         ("F̂c", f"{fit.fc:.2f} N", f"{fit.fc_sd:.2f} N"),
         ("B̂", f"{fit.b:.2f} Ns/m", f"{fit.b_sd:.2f} Ns/m"),
@@ -101,4 +158,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"Variance of the residuals σ² = {fit.sigma2:.2f} N²   ({fit.n_samples} samples)")
     print(f"Kc bound (6) 1 - 2σ/F̂c      = {fit.kc_bound:.3f}")
     print(f"cancelled proportion        = {fit.cancelled_ratio:.2f}")
-    return 0

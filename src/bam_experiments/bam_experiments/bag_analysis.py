@@ -1,0 +1,613 @@
+"""Analysis of a recorded session bag: VE kind and axis, controller segments, §4 metrics, report.
+
+:func:`analyze_bag` reads a bag (ours or ``ros2 bag record``'s) with
+:func:`bam_experiments.bag_arrays.load_bag`, aligns the 1 kHz streams on the joint-state header
+stamps (every stream message carries the stamp of the driver cycle it belongs to; bags without
+matching stamps are aligned to the latest earlier sample), and
+
+* detects the VE kind (``bam.parameters`` in the metadata: the one ``bam_ve_<kind>`` node; else
+  from ``/bam/ve/wrench``: none or zero → free, linear in velocity → viscous, else coulomb) and
+  the tested axis (the axis the VE force points along; with no VE force the axis with the most
+  motion);
+* splits the session by controller state: ``/diagnostics`` statuses carrying a ``mode`` value
+  (and ``enabled``) change segment where they change; without such statuses the whole bag is one
+  segment;
+* computes per segment the metrics of :mod:`bam_experiments.analysis` (the batch simulator's
+  definitions: a segment's time τ starts one period before its first sample, as a batch trial's
+  t = 0 precedes its first sample by one period, and the first ``settle`` seconds are dropped),
+  the motor's energy ∫ (τ_m / Km) ṙ dt from ``/bam/command`` and the loop timing the driver
+  reports on ``/diagnostics``.
+
+:func:`write_report` writes ``report.md``, ``metrics.json`` and the Fig. 4 / Fig. 5 analogs.
+No ROS import.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bam_experiments.analysis import (
+    AXES,
+    axis_directions,
+    base_velocity,
+    field_metrics,
+    friction_metrics,
+    motor_energy,
+    sensor_to_base,
+)
+from bam_experiments.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
+from bam_experiments.metrics import free_motion_residual
+from bam_experiments.session_bag import BagError
+from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
+
+__all__ = ["SessionData", "analyze_bag", "load_session_data", "write_report"]
+
+FloatArray = NDArray[np.float64]
+VE_KINDS = ("viscous", "coulomb", "wall", "free")
+DEFAULTS = {"settle_s": 3.0, "mass_kg": 3.56, "gravity_mps2": 9.81, "km_m": 0.002125,
+            "speed_bins": [0.05, 0.1, 0.2, 0.4, 0.8]}
+"""Fallbacks when neither the bag nor config/ says otherwise (config/sim.yaml, controller.yaml)."""
+
+
+def _config_defaults() -> dict[str, Any]:
+    """settle_s, speed_bins from config/sim.yaml and mass/g/Km from config/controller.yaml."""
+    out = dict(DEFAULTS)
+    try:
+        from bam_control.params import ControllerParams
+        from bam_driver.sim.params import default_sim_yaml
+        from bam_msgs_py.settings import load_yaml
+
+        prot = load_yaml(default_sim_yaml()).get("protocol", {})
+        out["settle_s"] = float(prot.get("settle_s", out["settle_s"]))
+        out["speed_bins"] = [float(x) for x in prot.get("friction", {}).get(
+            "speed_bins", out["speed_bins"])]
+        cp = ControllerParams.default_file()
+        out.update(mass_kg=cp.mass_kg, gravity_mps2=cp.gravity_mps2, km_m=cp.km_m)
+    except Exception:
+        pass
+    return out
+
+
+@dataclass
+class SessionData:
+    """The aligned 1 kHz samples of a bag (one row per joint-state stamp present everywhere)."""
+
+    path: str
+    stamp_ns: NDArray[np.int64]
+    period_ns: int
+    q: FloatArray
+    qd: FloatArray
+    f_u: FloatArray
+    f_ve: FloatArray | None
+    command: FloatArray | None
+    diagnostics: list[tuple[int, dict[str, dict[str, str]]]]
+    parameters: dict[str, Any]
+    recording: dict[str, Any]
+    counts: dict[str, int]
+    dropped: int = 0
+    """Joint-state samples without a matching F/T sample (or duplicated stamps), left out."""
+    notes: list[str] = field(default_factory=list)
+
+
+def _align(base: NDArray[np.int64], s: Stream, period_ns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices into ``s`` for each base stamp and a validity mask (exact stamp, else ZOH)."""
+    order = np.argsort(s.stamp_ns, kind="stable")
+    st = s.stamp_ns[order]
+    i = np.searchsorted(st, base, side="right") - 1
+    valid = i >= 0
+    ic = np.clip(i, 0, None)
+    exact = valid & (st[ic] == base)
+    if np.count_nonzero(exact) >= 0.9 * base.size:
+        return order[ic], exact
+    return order[ic], valid & (base - st[ic] <= 2 * period_ns)
+
+
+def load_session_data(path: str | Path, need_wrench: bool = True,
+                      progress: Callable[[float], None] | None = None) -> SessionData:
+    """Read and align a bag; BagError (one sentence) for anything that is not a bam session."""
+    required = (Topics.JOINT_STATES, Topics.WRENCH) if need_wrench else (Topics.JOINT_STATES,)
+    bag: BagArrays = load_bag(path, required=required, progress=progress)
+    js = bag.streams[Topics.JOINT_STATES]
+    if js.names[:3] != JOINT_NAMES or js.fields["position"].shape[1] != 3 \
+            or js.fields["velocity"].shape[1] != 3:
+        raise BagError(f"{path}: {Topics.JOINT_STATES} is not a bam joint state (names "
+                       f"{list(js.names)}, {js.fields['position'].shape[1]} positions, "
+                       f"{js.fields['velocity'].shape[1]} velocities; expected "
+                       f"{list(JOINT_NAMES)} with 3 each)")
+    stamps, first = np.unique(js.stamp_ns, return_index=True)
+    if stamps.size < 3:
+        raise BagError(f"{path}: only {stamps.size} joint-state samples")
+    period = int(np.median(np.diff(stamps)))
+    if period <= 0:
+        raise BagError(f"{path}: joint-state stamps do not advance")
+    q = js.fields["position"][first]
+    qd = js.fields["velocity"][first]
+    keep = np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(qd), axis=1)
+    cols: dict[str, FloatArray | None] = {}
+    for topic, fname, width in ((Topics.WRENCH, "force", 3), (Topics.VE_WRENCH, "force", 3),
+                                (Topics.COMMAND, "effort", len(ACTUATOR_NAMES))):
+        s = stream_or_none(bag, topic)
+        if s is None or s.fields.get(fname) is None or s.fields[fname].shape[1] != width:
+            if topic == Topics.WRENCH and need_wrench:
+                raise BagError(f"{path}: {topic} has no usable force samples")
+            cols[topic] = None
+            continue
+        idx, ok = _align(stamps, s, period)
+        vals = s.fields[fname][idx]
+        ok &= np.all(np.isfinite(vals), axis=1)
+        if topic == Topics.WRENCH:
+            keep &= ok
+        elif not np.any(ok):
+            cols[topic] = None
+            continue
+        vals[~ok] = 0.0 if topic != Topics.VE_WRENCH else np.nan
+        cols[topic] = vals
+    if np.count_nonzero(keep) < 3:
+        raise BagError(f"{path}: joint states and F/T readings do not line up "
+                       "(no common stamps)")
+    dropped = int(js.stamp_ns.size - np.count_nonzero(keep))
+    notes = []
+    if dropped:
+        notes.append(f"{dropped} joint-state samples without a matching F/T sample or with a "
+                     "repeated stamp were left out")
+    f_ve = cols[Topics.VE_WRENCH]
+    if f_ve is not None:
+        f_ve = f_ve[keep]
+        bad = ~np.all(np.isfinite(f_ve), axis=1)
+        if np.any(bad):
+            notes.append(f"{int(np.count_nonzero(bad))} samples without a VE force (taken as 0)")
+            f_ve[bad] = 0.0
+    params = custom_json(bag, "bam.parameters")
+    return SessionData(
+        path=str(path), stamp_ns=stamps[keep], period_ns=period, q=q[keep], qd=qd[keep],
+        f_u=(cols[Topics.WRENCH][keep] if cols.get(Topics.WRENCH) is not None  # type: ignore[index]
+             else np.zeros((int(np.count_nonzero(keep)), 3))),
+        f_ve=f_ve,
+        command=None if cols[Topics.COMMAND] is None else cols[Topics.COMMAND][keep],
+        diagnostics=bag.diagnostics, parameters=dict(params),
+        recording=dict(custom_json(bag, "bam.recording")), counts=bag.counts, dropped=dropped,
+        notes=notes)
+
+
+# ------------------------------------------------------------------ detection
+
+
+def _param(params: dict[str, Any], name: str, default: Any) -> Any:
+    """A parameter from the controller's (then the driver's) stored parameters."""
+    for node in ("bam_controller", "bam_driver"):
+        values = params.get(node)
+        if isinstance(values, dict) and name in values:
+            return values[name]
+    return default
+
+
+def detect_ve(data: SessionData) -> tuple[str, str, dict[str, Any]]:
+    """(kind, how it was found, the VE node's parameters)."""
+    nodes = [n for n in data.parameters if isinstance(n, str) and n.startswith("bam_ve_")]
+    if len(nodes) == 1:
+        kind = nodes[0][len("bam_ve_"):]
+        p = data.parameters[nodes[0]]
+        return kind, f"bag parameters ({nodes[0]})", p if isinstance(p, dict) else {}
+    f = data.f_ve
+    if f is None or not np.any(np.abs(f) > 1e-9):
+        return "free", "no VE force in /bam/ve/wrench", {}
+    pd = base_velocity(data.q, data.qd)
+    x, y = pd.ravel(), f.ravel()
+    denom = float(np.dot(x, x))
+    if denom > 0.0:
+        b = -float(np.dot(x, y)) / denom
+        resid = y + b * x
+        r2 = 1.0 - float(np.dot(resid, resid)) / max(float(np.dot(y, y)), 1e-300)
+        if b > 0.0 and r2 > 0.99:
+            return "viscous", f"/bam/ve/wrench linear in velocity (R² {r2:.3f})", {}
+    return "coulomb", "/bam/ve/wrench not linear in velocity", {}
+
+
+def detect_axis(data: SessionData) -> tuple[str, str]:
+    """(axis, how): along the VE force if any, else the axis with the most motion."""
+    if data.f_ve is not None and np.any(np.abs(data.f_ve) > 1e-9):
+        rms = {a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", data.f_ve,
+                                                  axis_directions(data.q, a)) ** 2)))
+               for a in AXES}
+        return max(rms, key=rms.get), "direction of the VE force"  # type: ignore[arg-type]
+    pd = base_velocity(data.q, data.qd)
+    rms = {a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", pd, axis_directions(data.q, a)) ** 2)))
+           for a in AXES}
+    return max(rms, key=rms.get), "axis with the most motion"  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------ segments
+
+
+def _controller_states(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> list[
+        tuple[int, str, bool]]:
+    """(stamp ns, mode, enabled) from statuses with a ``mode`` value (controller first)."""
+    out = []
+    for stamp, statuses in diags:
+        cands = [(name, v) for name, v in statuses.items() if "mode" in v]
+        if not cands:
+            continue
+        cands.sort(key=lambda nv: "controller" not in nv[0])
+        values = cands[0][1]
+        enabled = values.get("enabled", "true").strip().lower() not in ("false", "0", "no", "off")
+        out.append((stamp, values["mode"].strip().lower(), enabled))
+    out.sort(key=lambda x: x[0])
+    return out
+
+
+@dataclass
+class Segment:
+    """Samples [start, stop) of one controller state."""
+
+    start: int
+    stop: int
+    mode: str | None
+    enabled: bool | None
+
+
+def segments(data: SessionData) -> tuple[list[Segment], str]:
+    """Split by controller state; (segments, how)."""
+    states = _controller_states(data.diagnostics)
+    n = data.stamp_ns.size
+    if not states:
+        return [Segment(0, n, None, None)], "no controller state in /diagnostics: one segment"
+    st = np.array([s[0] for s in states], dtype=np.int64)
+    which = np.clip(np.searchsorted(st, data.stamp_ns, side="right") - 1, 0, None)
+    labels = [(states[i][1], states[i][2]) for i in range(len(states))]
+    codes = np.array([labels.index(labels[i]) for i in range(len(labels))])[which]
+    cuts = np.flatnonzero(np.diff(codes)) + 1
+    bounds = [0, *cuts.tolist(), n]
+    segs = []
+    for a, b in itertools.pairwise(bounds):
+        mode, enabled = labels[int(codes[a])]
+        segs.append(Segment(a, b, mode, enabled))
+    return segs, "controller mode/enabled from /diagnostics"
+
+
+# ------------------------------------------------------------------ loop timing
+
+
+def loop_timing(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str, Any]:
+    """Per status with loop statistics (``period_p50_us``...): last values and worst p99/max."""
+    out: dict[str, dict[str, Any]] = {}
+    for _stamp, statuses in diags:
+        for name, values in statuses.items():
+            if not any(k.startswith(("period_", "jitter_", "exec_")) for k in values):
+                continue
+            rec = out.setdefault(name, {"reports": 0, "last": {}, "worst": {}})
+            rec["reports"] += 1
+            for k, v in values.items():
+                try:
+                    x = float(v)
+                except ValueError:
+                    rec["last"][k] = v
+                    continue
+                if not math.isfinite(x):
+                    continue
+                rec["last"][k] = x
+                if k.endswith(("_p99_us", "_max_us", "missed_rate")):
+                    rec["worst"][k] = max(x, rec["worst"].get(k, -math.inf))
+    return out
+
+
+# ------------------------------------------------------------------ analysis
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, np.floating | np.integer):
+        return _clean(x.item())
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    return x
+
+
+def analyze_session(data: SessionData, settle_s: float | None = None,
+                    axis: str | None = None, kind: str | None = None) -> tuple[dict[str, Any],
+                                                                              list[dict]]:
+    """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures)."""
+    cfg = _config_defaults()
+    settle = float(cfg["settle_s"] if settle_s is None else settle_s)
+    found_kind, kind_how, ve_params = detect_ve(data)
+    if kind is not None:
+        found_kind, kind_how = kind, "given"
+    found_axis, axis_how = detect_axis(data)
+    if axis is not None:
+        found_axis, axis_how = axis, "given"
+    segs, seg_how = segments(data)
+    km = float(_param(data.parameters, "km_m", cfg["km_m"]))
+    mass = float(_param(data.parameters, "mass_kg", cfg["mass_kg"]))
+    g = float(_param(data.parameters, "gravity_mps2", cfg["gravity_mps2"]))
+    period_s = data.period_ns * 1e-9
+    results, extras = [], []
+    for seg in segs:
+        sl = slice(seg.start, seg.stop)
+        tau = (data.stamp_ns[sl] - data.stamp_ns[seg.start] + data.period_ns) * 1e-9
+        rec: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled,
+                               "t_start_s": float((data.stamp_ns[seg.start] - data.stamp_ns[0])
+                                                  * 1e-9),
+                               "duration_s": float(tau[-1]) if tau.size else 0.0,
+                               "n_samples": int(seg.stop - seg.start)}
+        extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled}
+        if data.command is not None:
+            rec["motor_energy"] = motor_energy(tau, data.command[sl, 3], data.qd[sl, 2], km)
+            rec["motor_energy"]["km_m"] = km
+        if tau.size == 0 or tau[-1] <= settle + 1.0:
+            rec["skipped"] = f"shorter than settle {settle} s + 1 s"
+            results.append(rec)
+            extras.append(extra)
+            continue
+        try:
+            if found_kind == "free" or data.f_ve is None:
+                if found_axis == "linear":
+                    m, ex = friction_metrics(tau, data.q[sl, 2], data.f_u[sl, 0],
+                                             data.q[sl, 1], settle, mass, g, cfg["speed_bins"])
+                    extra["friction"] = ex
+                else:
+                    w = tau >= settle - 1e-9
+                    e_dir = axis_directions(data.q[sl][w], found_axis)
+                    v = np.einsum("ij,ij->i", base_velocity(data.q[sl][w], data.qd[sl][w]), e_dir)
+                    f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]),
+                                  e_dir)
+                    res = free_motion_residual(v, f, cfg["speed_bins"])
+                    m = {"residual_edges": cfg["speed_bins"], "residual_pos": res.positive.tolist(),
+                         "residual_neg": res.negative.tolist()}
+            else:
+                m, ex = field_metrics(tau, data.q[sl], data.qd[sl], data.f_u[sl],
+                                      data.f_ve[sl], found_axis, settle)
+                extra["field"] = ex
+        except ValueError as exc:
+            rec["skipped"] = " ".join(str(exc).split())
+            m = {}
+        rec["metrics"] = m
+        results.append(rec)
+        extras.append(extra)
+    result = {
+        "bag": data.path,
+        "ve": {"kind": found_kind, "kind_source": kind_how, "parameters": ve_params,
+               "axis": found_axis, "axis_source": axis_how},
+        "settle_s": settle,
+        "period_s": period_s,
+        "samples": int(data.stamp_ns.size),
+        "duration_s": float((data.stamp_ns[-1] - data.stamp_ns[0]) * 1e-9 + period_s),
+        "segmentation": seg_how,
+        "segments": results,
+        "loop_timing": loop_timing(data.diagnostics),
+        "recording": data.recording,
+        "counts": data.counts,
+        "notes": list(data.notes) + ([] if data.command is not None else
+                                     ["no /bam/command: motor energy not computed"]),
+    }
+    return _clean(result), extras
+
+
+def analyze_bag(path: str | Path, settle_s: float | None = None, axis: str | None = None,
+                kind: str | None = None,
+                progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any],
+                                                                          list[dict]]:
+    """:func:`load_session_data` + :func:`analyze_session`."""
+    data = load_session_data(path, progress=progress)
+    return analyze_session(data, settle_s, axis, kind)
+
+
+# ------------------------------------------------------------------ report
+
+
+def _fmt(x: Any, spec: str = ".4g") -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, float):
+        return format(x, spec)
+    return str(x)
+
+
+def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
+    """The human report of :func:`analyze_session`'s result."""
+    ve = result["ve"]
+    lines = [f"# bam analyze — {result['bag']}", "",
+             f"{result['samples']} samples over {result['duration_s']:.2f} s (period "
+             f"{1e3 * result['period_s']:.3f} ms). VE **{ve['kind']}** ({ve['kind_source']}), "
+             f"axis **{ve['axis']}** ({ve['axis_source']}). {result['segmentation']}; first "
+             f"{result['settle_s']} s of every segment discarded.", ""]
+    rec = result.get("recording") or {}
+    if rec:
+        lines += [f"Recording: {'complete' if rec.get('complete') else 'INCOMPLETE'} "
+                  f"(recorder's stream check).", ""]
+    lines += ["## Segments", "",
+              "| # | mode | enabled | start (s) | duration (s) | B̂ ± SE (N·s/m) | R² | RMS error "
+              "| ITAE | RMS (joint) | ITAE (joint) | motor energy net / injected (J) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for i, s in enumerate(result["segments"]):
+        m = s.get("metrics") or {}
+        en = s.get("motor_energy") or {}
+        fit = (f"{_fmt(m.get('damping_estimate'), '.2f')} ± {_fmt(m.get('damping_se'), '.3f')}"
+               if "damping_estimate" in m else "–")
+        lines.append(
+            f"| {i} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | {s['t_start_s']:.2f} | "
+            f"{s['duration_s']:.2f} | {fit} | {_fmt(m.get('damping_r2'), '.3f')} | "
+            f"{_fmt(m.get('rms_error'))} | {_fmt(m.get('itae'))} | "
+            f"{_fmt(m.get('rms_error_joint'))} {m.get('joint_unit', '')} | "
+            f"{_fmt(m.get('itae_joint'))} | {_fmt(en.get('net_J'))} / "
+            f"{_fmt(en.get('injected_J'))} |")
+    for i, s in enumerate(result["segments"]):
+        m = s.get("metrics") or {}
+        if "skipped" in s:
+            lines.append(f"\nSegment {i}: not analysed ({s['skipped']}).")
+        if "fc" in m:
+            lines.append(f"\nSegment {i} friction (1): F̂c {m['fc']:.2f} ± {m['fc_sd']:.2f} N, "
+                         f"B̂ {m['b']:.2f} ± {m['b_sd']:.2f} N·s/m, α {m['alpha']:.1f} ± "
+                         f"{m['alpha_sd']:.1f} s/m, σ² {m['sigma2']:.2f} N², Kc bound "
+                         f"{m['kc_bound']:.3f}.")
+        if "residual_pos" in m:
+            lines.append(f"\nSegment {i} free-motion residual (mean |force|, N) per speed bin "
+                         f"{m['residual_edges']} m/s: + {_list(m['residual_pos'])}, − "
+                         f"{_list(m['residual_neg'])}.")
+    lines += ["", "## Loop timing (/diagnostics)", ""]
+    timing = result.get("loop_timing") or {}
+    if not timing:
+        lines.append("No loop statistics in /diagnostics.")
+    for name, t in timing.items():
+        last = t["last"]
+        lines.append(
+            f"- {name} ({t['reports']} reports): period p50/p99 {_fmt(last.get('period_p50_us'))}"
+            f"/{_fmt(last.get('period_p99_us'))} µs, jitter p50/p99 "
+            f"{_fmt(last.get('jitter_p50_us'))}/{_fmt(last.get('jitter_p99_us'))} µs, exec "
+            f"p50/p99 {_fmt(last.get('exec_p50_us'))}/{_fmt(last.get('exec_p99_us'))} µs, "
+            f"missed {_fmt(last.get('missed'))} of {_fmt(last.get('cycles'))} cycles "
+            f"(worst p99 jitter {_fmt(t['worst'].get('jitter_p99_us'))} µs)")
+    if result.get("notes"):
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in result["notes"]]
+    if figures:
+        lines += ["", "Figures: " + ", ".join(figures) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def _list(xs: list) -> str:
+    return "[" + ", ".join("–" if x is None else f"{x:.2f}" for x in xs) + "]"
+
+
+_COLOURS = {"on": "tab:blue", "off": "tab:red", None: "tab:green"}
+
+
+def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list[str]:
+    """Fig. 4 analog (force vs velocity + regression lines) and Fig. 5 analog (desired vs
+    measured force, free-mode intervals shaded when known); returns the file names."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names: list[str] = []
+    fields = [(i, e["field"]) for i, e in enumerate(extras) if "field" in e]
+    axis = result["ve"]["axis"]
+    if fields:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        for i, ex in fields:
+            mode = extras[i]["mode"]
+            col = _COLOURS.get(mode, "tab:green")
+            v, f, fit = ex["velocity"], ex["measured"], ex["fit"]
+            k = max(1, v.size // 4000)
+            ax.plot(v[::k], f[::k], ".", ms=1, color=col, alpha=0.4)
+            vv = np.linspace(v.min(), v.max(), 10)
+            ax.plot(vv, fit.estimate * vv + fit.intercept, color=col,
+                    label=f"segment {i} (control {mode or '?'}): {fit.estimate:.1f} ± "
+                          f"{fit.se:.2f} N·s/m, R² {fit.r2:.2f}")
+        damping = (result["ve"].get("parameters") or {}).get("damping_ns_per_m")
+        if isinstance(damping, list) and len(damping) == 3:
+            b = float(damping[{"yaw": 0, "pitch": 1, "linear": 2}[axis]])
+            vv = np.linspace(*ax.get_xlim(), 10)
+            ax.plot(vv, b * vv, "k--", label=f"commanded {b:g} N·s/m")
+        ax.set_xlabel(f"velocity along {axis} direction (m/s)")
+        ax.set_ylabel("user force along the axis (N)")
+        ax.set_title(f"Fig. 4 analog: {result['ve']['kind']} VE, {axis} axis")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "fig4_force_velocity.png", dpi=110)
+        plt.close(fig)
+        names.append("fig4_force_velocity.png")
+        fig, ax = plt.subplots(figsize=(10, 4))
+        t_off = [result["segments"][i]["t_start_s"] - result["period_s"] for i, _ in fields]
+        for (i, ex), t0 in zip(fields, t_off, strict=True):
+            mode = extras[i]["mode"]
+            t = ex["t"] + t0
+            ax.plot(t, ex["desired"], "k:", lw=1, label="desired" if i == fields[0][0] else None)
+            ax.plot(t, ex["measured"], color=_COLOURS.get(mode, "tab:green"), lw=0.8,
+                    label=f"measured, control {mode or '?'}")
+            if ex.get("free") is not None:
+                ax.fill_between(t, 0, 1, where=ex["free"], color="0.85",
+                                transform=ax.get_xaxis_transform(),
+                                label="free mode" if i == fields[0][0] else None)
+        ax.set_xlabel("t (s, from the first sample)")
+        ax.set_ylabel(f"force along {axis} (N)")
+        ax.set_title("Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force"
+                     + ("" if any(ex.get("free") is not None for _, ex in fields)
+                        else " (free-mode intervals not in the bag)"))
+        ax.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
+        fig.savefig(out / "fig5_force_tracking.png", dpi=110)
+        plt.close(fig)
+        names.append("fig5_force_tracking.png")
+    return names
+
+
+def write_report(result: dict[str, Any], extras: list[dict], out: str | Path) -> list[Path]:
+    """DIR/report.md, DIR/metrics.json and the figures; the paths written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = write_figures(result, extras, out)
+    result = {**result, "figures": figs}
+    (out / "metrics.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    (out / "report.md").write_text(report_markdown(result, figs), encoding="utf-8")
+    return [out / "report.md", out / "metrics.json", *(out / f for f in figs)]
+
+
+# ------------------------------------------------------------------ identification
+
+
+def identify_bag(path: str | Path, mass_kg: float | None = None, settle_s: float = 0.0,
+                 progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any],
+                                                                           dict[str, Any]]:
+    """Friction identification (1) from the linear axis of a bag (Sec. 2.2, Table I).
+
+    t from the joint-state header stamps, r the encoder position, force the tared F/T x (the
+    user's force along +e_r), φ the mean pitch; the mass is ``mass_kg`` or the bag's controller
+    parameter (else config). Samples before ``settle_s`` are dropped. Returns (metrics: the
+    FrictionFit fields, residuals, φ, mass; arrays for Fig. 2)."""
+    data = load_session_data(path, progress=progress)
+    cfg = _config_defaults()
+    mass = float(mass_kg if mass_kg is not None else _param(data.parameters, "mass_kg",
+                                                            cfg["mass_kg"]))
+    g = float(_param(data.parameters, "gravity_mps2", cfg["gravity_mps2"]))
+    t = (data.stamp_ns - data.stamp_ns[0]) * 1e-9
+    metrics, extra = friction_metrics(t, data.q[:, 2], data.f_u[:, 0], data.q[:, 1], settle_s,
+                                      mass, g, cfg["speed_bins"])
+    metrics.update(mass_kg=mass, gravity_mps2=g, bag=str(path),
+                   kc_in_force=_param(data.parameters, "kc", None))
+    return _clean(metrics), extra
+
+
+def friction_figure(metrics: dict[str, Any], extra: dict[str, Any], out: Path) -> Path:
+    """Fig. 2 analog: friction data, fit (1) with its 95 % band (±1.96 σ), and the compensator
+    (2) at Kc = the bound (6)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from bam_control.friction import compensator, friction_model
+
+    out.mkdir(parents=True, exist_ok=True)
+    v, f, fit = extra["velocity"], extra["friction"], extra["fit"]
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    k = max(1, v.size // 5000)
+    ax.plot(v[::k], f[::k], ".", ms=1, color="0.7", label="data (F/T x − m r̈ − m g sin φ)")
+    vv = np.linspace(float(v.min()), float(v.max()), 400)
+    fm = friction_model(vv, fit.fc, fit.b, fit.alpha)
+    band = 1.96 * math.sqrt(fit.sigma2)
+    ax.plot(vv, fm, "k-", label=f"fit (1): F̂c {fit.fc:.2f} N, B̂ {fit.b:.2f} N·s/m, "
+                                f"α {fit.alpha:.1f} s/m")
+    ax.plot(vv, fm + band, "k:", label="95 % band (±1.96 σ)")
+    ax.plot(vv, fm - band, "k:")
+    ax.plot(vv, compensator(vv, fit.fc, fit.b, fit.alpha, fit.kc_bound), color="tab:blue",
+            label=f"compensator (2), Kc = bound {fit.kc_bound:.3f}")
+    ax.set_xlabel("ṙ (m/s)")
+    ax.set_ylabel("friction (N)")
+    ax.set_title("Fig. 2 analog: linear-axis friction")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = out / "fig2_friction.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,41 @@
+"""A plain-text progress bar on stderr for the bam commands (shown only on a terminal or when
+the work takes longer than a second)."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+class Progress:
+    """``bar(fraction)`` redraws ``[#####-----]  40% label`` on stderr; :meth:`done` ends it.
+
+    Nothing is drawn during the first ``delay_s`` seconds, so quick runs stay silent."""
+
+    def __init__(self, label: str, delay_s: float = 1.0, stream=None) -> None:
+        self.label = label
+        self.t0 = time.perf_counter()
+        self.delay_s = delay_s
+        self.stream = stream if stream is not None else sys.stderr
+        self._last = -1
+        self._drawn = False
+
+    def __call__(self, fraction: float) -> None:
+        elapsed = time.perf_counter() - self.t0
+        if elapsed < self.delay_s:
+            return
+        pct = max(0, min(100, int(100 * fraction)))
+        if pct == self._last:
+            return
+        self._last = pct
+        bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+        self.stream.write(f"\r[{bar}] {pct:3d}% {self.label} {elapsed:5.1f} s")
+        self.stream.flush()
+        self._drawn = True
+
+    def done(self) -> None:
+        """Finish the line (only if something was drawn)."""
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
