@@ -347,7 +347,8 @@ class VelocityEstimator:
         w = self._w
         i = self._i
         buf = self._buf
-        buf[i] = buf[i + w] = position
+        buf[i] = position
+        buf[i + w] = buf[i]
         self._i = i = (i + 1) % w
         if self._count < w:
             self._count += 1

@@ -75,7 +75,17 @@ class TargetTrajectory:
 
     def _cartesian(self, t: float) -> tuple[tuple[float, float, float],
                                             tuple[float, float, float]]:
-        (th, ph, r), (vth, vph, vr) = self._joint(t)
+        # _joint inlined (same arithmetic): this runs every control period
+        ws, hdf, fbar = self._ws, self._half_df, self._fbar
+        psi = 2.0 * math.pi * (fbar * t - hdf / ws * math.sin(ws * t))
+        a = self.params.amplitude
+        q = list(self.params.centre)
+        qd = [0.0, 0.0, 0.0]
+        ax = self._axis
+        q[ax] += a * math.sin(psi)
+        qd[ax] = a * math.cos(psi) * 2.0 * math.pi * (fbar - hdf * math.cos(ws * t))
+        th, ph, r = q
+        vth, vph, vr = qd
         ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
         a, b = r * cp * vth, r * vph
         pos = (r * cp * ct, r * cp * st, r * sp)

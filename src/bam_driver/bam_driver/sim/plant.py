@@ -507,9 +507,13 @@ class SimulatedBAM:
         qn = ph + h * v1
         if qn < lo[1] or qn > hi[1]:
             v1, f1, s1 = _solve_joint(Mph, imp, h, b[1], C1, ph, lo[1], hi[1], ks[1], ds[1])
-        v2, f2, fb2, s2 = _solve_linear(Mr, Mr * vr + h * (qh2 + qg2 + f_motor + dT2), h, b[2],
-                                        cj2, cb2, self._half_alpha, vr, r, lo[2], hi[2], ks[2],
-                                        ds[2])
+        imp = Mr * vr + h * (qh2 + qg2 + f_motor + dT2)
+        v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b[2], h, cj2, cb2, self._half_alpha, vr)
+        s2 = 0.0
+        qn = r + h * v2
+        if qn < lo[2] or qn > hi[2]:
+            v2, f2, fb2, s2 = _solve_linear(Mr, imp, h, b[2], cj2, cb2, self._half_alpha, vr, r,
+                                            lo[2], hi[2], ks[2], ds[2])
 
         # works = force · displacement (h v')
         d0, d1, d2 = h * v0, h * v1, h * v2
