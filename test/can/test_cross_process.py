@@ -1,0 +1,92 @@
+"""Cross-process: the simulated firmware in its own process behind python-can-remote servers
+bound to 127.0.0.1, the host (DriverCore + CanBackend) in another; kill the host and the
+simulated brake board and motor reach 0 within their watchdogs, counted in firmware cycles."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from bam_driver.can.frame_map import load_can_map
+
+HERE = Path(__file__).resolve().parent
+CAN_MAP = HERE.parents[1] / "config" / "can_map.yaml"
+
+
+def _free_port_pair() -> int:
+    for _ in range(50):
+        with socket.socket() as a:
+            a.bind(("127.0.0.1", 0))
+            p = a.getsockname()[1]
+        try:
+            with socket.socket() as b, socket.socket() as c:
+                b.bind(("127.0.0.1", p))
+                c.bind(("127.0.0.1", p + 1))
+            return p
+        except OSError:
+            continue
+    raise RuntimeError("no free port pair on 127.0.0.1")
+
+
+def _events(text: str) -> list[dict]:
+    out = []
+    for line in text.splitlines():
+        if line.startswith("{"):
+            with contextlib.suppress(json.JSONDecodeError):
+                out.append(json.loads(line))
+    return out
+
+
+@pytest.mark.slow
+def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
+    cmap = load_can_map(CAN_MAP)
+    wd = int(cmap.devices["brake_board"]["watchdog_cycles"])
+    hb_timeout = int(cmap.devices["motor"]["heartbeat_timeout_cycles"])
+    port = _free_port_pair()
+    fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
+                 "--no-operator", "--host", "127.0.0.1"], name="sim_firmware")
+    fw.wait_for_output(r'"event": "ready"', timeout=30)
+    host = launch.python(HERE / "remote_host.py", str(port), name="host")
+    host.wait_for_output("HOST RUNNING", timeout=60)
+    observer = can.Bus(interface="remote", channel=f"ws://127.0.0.1:{port}/")
+    try:
+        host.popen.send_signal(signal.SIGKILL)
+        host.popen.wait(10)
+        mark = len(fw.output())
+
+        def after_kill() -> list[dict]:
+            return _events(fw.output()[mark:])
+
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            kinds = [e["event"] for e in after_kill()]
+            if "brake_watchdog" in kinds and "heartbeat_consumer_timeout" in kinds:
+                break
+            time.sleep(0.05)
+        evs = after_kill()
+        brake = [e for e in evs if e["event"] == "brake_watchdog"][-1]
+        assert brake["cycle"] - brake["last_command_cycle"] <= wd + 1
+        assert not any(e["event"] == "brake_watchdog_cleared" for e in evs
+                       if e["cycle"] > brake["cycle"])
+        hb = [e for e in evs if e["event"] == "heartbeat_consumer_timeout"][-1]
+        assert hb["cycle"] - hb["last_host_heartbeat_cycle"] <= hb_timeout + 1
+        assert any(e["event"] == "drive_fault" and e["emcy"] == "0x8130" for e in evs)
+        # on the bus: measured coil currents 0 A, and the drive's EMCY was sent
+        status_id = cmap.frame("brake_status").id
+        seen = None
+        t_end = time.monotonic() + 1.0  # drain what was queued before the kill; keep the newest
+        while time.monotonic() < t_end:
+            msg = observer.recv(0.2)
+            if msg is not None and msg.arbitration_id == status_id and len(msg.data) == 8:
+                seen = bytes(msg.data)
+        assert seen is not None and seen[:6] == bytes(6) and seen[7] & 1, seen
+    finally:
+        observer.shutdown()
