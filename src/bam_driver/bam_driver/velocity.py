@@ -1,0 +1,168 @@
+"""Alternative joint-velocity estimators for quantized encoders (no ROS import).
+
+Same interface as :class:`bam_driver.driver_core.VelocityEstimator` (the driver's least-squares
+slope, kind ``"ls"``): ``update(position) -> velocity`` (both (n,) arrays, rad or m and rad/s or
+m/s) once per period, ``reset()``. They are selectable in the batch tools (``bam zwidth
+--estimator``); the driver itself still uses its least-squares estimator.
+
+* ``"deadband"`` (paper Sec. 5: "a dead band around the encoder resolution ... similar to [22]"):
+  the least-squares slope over ``window`` samples, set to 0 on a joint while its magnitude is below
+  ``deadband_counts`` encoder counts per window, |v| < k·q / ((window − 1)·dt). Below that speed
+  the slope is mostly quantization noise; the dead band removes it at the cost of a small step
+  (k·q/((N−1)dt)) when the estimate leaves the band.
+* ``"foaw"``: first-order adaptive windowing (Janabi-Sharifi, Hayward & Chen, IEEE TCST 2000,
+  end-fit variant). For window lengths n = 1, 2, ..., the line through the newest sample y_k and
+  y_{k−n} is accepted while every sample in between lies within ±d of it (d = ``fit_counts``
+  encoder counts); the velocity is the slope of the longest accepted line (n ≤ ``window_max``).
+  Fast motion → short window (little delay); slow motion → long window (little quantization
+  noise). Per-joint, vectorised over the window (about 20 µs per update for 30 samples).
+
+Resolutions are the encoder counts in joint units (rad, rad, m), e.g. from
+:func:`encoder_resolution`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "ESTIMATORS",
+    "DeadbandEstimator",
+    "FoawEstimator",
+    "VelocityEstimatorLike",
+    "encoder_resolution",
+    "make_velocity_estimator",
+]
+
+FloatArray = NDArray[np.float64]
+
+ESTIMATORS: tuple[str, ...] = ("ls", "deadband", "foaw")
+"""Known estimator kinds: the driver's least squares, least squares with a dead band, FOAW."""
+
+
+class VelocityEstimatorLike(Protocol):
+    """What the loops need from a velocity estimator."""
+
+    def update(self, position: ArrayLike) -> FloatArray: ...
+
+    def reset(self) -> None: ...
+
+
+def encoder_resolution(plant_params: Any) -> tuple[float, float, float]:
+    """Encoder count size (rad, rad, m) of a ``bam_driver.sim.params.PlantParams``."""
+    s = plant_params.sensors
+    q = 2.0 * math.pi / s.encoder_counts_per_rev
+    return (q, q, float(s.encoder_linear_resolution_m))
+
+
+def _check(dt_s: float, resolution: Sequence[float]) -> tuple[float, list[float]]:
+    if not (math.isfinite(dt_s) and dt_s > 0.0):
+        raise ValueError(f"dt_s must be finite and > 0, got {dt_s!r}")
+    res = [float(x) for x in resolution]
+    if not res or not all(math.isfinite(x) and x > 0.0 for x in res):
+        raise ValueError(f"resolution: every value must be finite and > 0, got {resolution!r}")
+    return float(dt_s), res
+
+
+class DeadbandEstimator:
+    """Least-squares slope (the driver's estimator) with a dead band of ``deadband_counts``
+    encoder counts per window around zero velocity (module docstring)."""
+
+    def __init__(self, window: int, dt_s: float, resolution: Sequence[float],
+                 deadband_counts: float = 1.0) -> None:
+        from bam_driver.driver_core import VelocityEstimator
+
+        dt_s, res = _check(dt_s, resolution)
+        if not (math.isfinite(deadband_counts) and deadband_counts >= 0.0):
+            raise ValueError(f"deadband_counts must be >= 0, got {deadband_counts!r}")
+        self._ls = VelocityEstimator(window, dt_s, n=len(res))
+        self.deadband = [deadband_counts * q / ((window - 1) * dt_s) for q in res]
+        """Dead band per joint (rad/s, rad/s, m/s)."""
+
+    def reset(self) -> None:
+        self._ls.reset()
+
+    def update(self, position: ArrayLike) -> FloatArray:
+        v = self._ls.update(position)
+        out = [x if abs(x) >= db else 0.0 for x, db in zip(v.tolist(), self.deadband, strict=True)]
+        return np.array(out)
+
+
+class FoawEstimator:
+    """First-order adaptive windowing, end-fit (module docstring)."""
+
+    def __init__(self, window_max: int, dt_s: float, resolution: Sequence[float],
+                 fit_counts: float = 1.0) -> None:
+        dt_s, res = _check(dt_s, resolution)
+        if not (isinstance(window_max, int) and 2 <= window_max <= 500):
+            raise ValueError(f"window_max must be an integer in [2, 500], got {window_max!r}")
+        if not (math.isfinite(fit_counts) and fit_counts > 0.0):
+            raise ValueError(f"fit_counts must be > 0, got {fit_counts!r}")
+        self.window_max = window_max
+        self.dt_s = dt_s
+        self.n = len(res)
+        self._d = np.array(res) * fit_counts
+        m = window_max + 1
+        j = np.arange(m, dtype=float)
+        nn = np.arange(m, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(nn[:, None] > 0, j[None, :] / nn[:, None], 0.0)
+        mask = (j[None, :] >= 1) & (j[None, :] < nn[:, None])
+        self._ratio = np.where(mask, ratio, 0.0)[:, :, None]  # (n_win, j, 1)
+        self._mask = mask[:, :, None]
+        self._buf = np.zeros((2 * m, self.n))
+        self._m = m
+        self._i = 0
+        self._count = 0
+        self._ns = np.arange(m, dtype=float)
+        self.last_window = np.zeros(self.n, dtype=int)
+        """Window length n chosen per joint at the last update (samples)."""
+
+    def reset(self) -> None:
+        self._buf[:] = 0.0
+        self._i = 0
+        self._count = 0
+
+    def update(self, position: ArrayLike) -> FloatArray:
+        m = self._m
+        i = self._i
+        self._buf[i] = self._buf[i + m] = position
+        self._i = (i + 1) % m
+        self._count = min(self._count + 1, m)
+        c = self._count
+        if c < 2:
+            return np.zeros(self.n)
+        # newest first: y[0] = y_k, y[j] = y_{k-j}
+        hist = self._buf[i + m - c + 1:i + m + 1][::-1]
+        d = hist[0] - hist  # d[j] = y_k − y_{k−j}, (c, n)
+        ratio = self._ratio[:c, :c]
+        mask = self._mask[:c, :c]
+        dev = np.abs(ratio * d[:, None, :] - d[None, :, :])  # (n_win, j, joint)
+        bad = np.any(mask & (dev > self._d), axis=1)  # (n_win, joint)
+        ok = np.logical_and.accumulate(~bad[1:], axis=0)  # windows 1..c-1
+        nsel = ok.sum(axis=0)  # ≥ 1 (window 1 has no interior points)
+        self.last_window = nsel
+        idx = np.arange(self.n)
+        return d[nsel, idx] / (nsel * self.dt_s)
+
+
+def make_velocity_estimator(
+    kind: str, dt_s: float, resolution: Sequence[float], window: int = 15,
+    deadband_counts: float = 1.0, foaw_window_max: int = 30, foaw_fit_counts: float = 1.0,
+) -> VelocityEstimatorLike:
+    """An estimator of ``kind`` (:data:`ESTIMATORS`); ``window`` is the least-squares window of
+    "ls" and "deadband" (the driver's ``velocity_window``)."""
+    from bam_driver.driver_core import VelocityEstimator
+
+    if kind == "ls":
+        return VelocityEstimator(window, dt_s, n=len(resolution))
+    if kind == "deadband":
+        return DeadbandEstimator(window, dt_s, resolution, deadband_counts)
+    if kind == "foaw":
+        return FoawEstimator(foaw_window_max, dt_s, resolution, foaw_fit_counts)
+    raise ValueError(f"unknown velocity estimator {kind!r}; known: {', '.join(ESTIMATORS)}")
