@@ -36,6 +36,15 @@ bam_ve_wall:
     normal: [-1.0, 0.0, 0.0]          # unit outward normal (into free space), normalised on use
     stiffness_n_per_m: 2000.0         # k, N/m
     max_force_n: 200.0                # cap, N (BAM: 200 N maximum resistance at 1 m, Sec. 2)
+    # shape: "plane" (point_m, normal above), "box" (free space inside [box_min_m, box_max_m]) or
+    # "cylinder" (free space inside radius cylinder_radius_m about the axis through
+    # cylinder_point_m along cylinder_axis); the same rule with d = distance to the limit.
+    shape: "plane"
+    box_min_m: [0.3, -0.5, -0.5]      # box corner, m, bam_base
+    box_max_m: [0.9, 0.5, 0.5]        # opposite corner, m, bam_base
+    cylinder_point_m: [0.0, 0.0, 0.0] # a point of the cylinder axis, m, bam_base
+    cylinder_axis: [0.0, 0.0, 1.0]    # axis direction, normalised on use
+    cylinder_radius_m: 1.0            # radius of the free region, m
 
 bam_ve_free:
   # Free motion, f_ve = 0: no parameters.

@@ -101,19 +101,31 @@ class CoulombParams:
 
 @dataclass(frozen=True)
 class WallParams:
-    """Brake-rendered (dissipative-only) wall: a plane through ``point_m`` (m, ``bam_base``).
+    """Brake-rendered (dissipative-only) wall or workspace limit, ``shape``:
 
-    ``normal`` (unitless, normalised on use) points out of the wall into free space. Signed
-    distance d = (p − point)·n is negative inside the wall. f_ve = −k·d·n (pushes out, k =
-    ``stiffness_n_per_m``) only while d < 0 and the hand moves in or holds (ṗ·n ≤ 0); zero while it
-    moves out, because brakes cannot push. The magnitude is capped at ``max_force_n`` (the BAM
-    resists up to 200 N at 1 m).
+    - ``"plane"`` (default): a plane through ``point_m`` (m, ``bam_base``) with ``normal``
+      (unitless, normalised on use) pointing out of the wall into free space; d = (p − point)·n.
+    - ``"box"``: free space is the axis-aligned box [``box_min_m``, ``box_max_m``] (m, base);
+      d = distance to the nearest face inside (> 0), −|p − clamp(p)| outside.
+    - ``"cylinder"``: free space is the infinite cylinder of radius ``cylinder_radius_m`` about
+      the axis through ``cylinder_point_m`` along ``cylinder_axis``; d = R − (radial distance).
+
+    d (m) is negative inside the wall, n is the unit direction back into free space. f_ve =
+    −k·d·n (pushes out, k = ``stiffness_n_per_m``) only while d < 0 and the hand moves in or holds
+    (ṗ·n ≤ 0); zero while it moves out, because brakes cannot push. The magnitude is capped at
+    ``max_force_n`` (the BAM resists up to 200 N at 1 m).
     """
 
     point_m: Vec3 = (0.6, 0.0, 0.0)
     normal: Vec3 = (-1.0, 0.0, 0.0)
     stiffness_n_per_m: float = 2000.0
     max_force_n: float = 200.0
+    shape: Literal["plane", "box", "cylinder"] = "plane"
+    box_min_m: Vec3 = (0.3, -0.5, -0.5)
+    box_max_m: Vec3 = (0.9, 0.5, 0.5)
+    cylinder_point_m: Vec3 = (0.0, 0.0, 0.0)
+    cylinder_axis: Vec3 = (0.0, 0.0, 1.0)
+    cylinder_radius_m: float = 1.0
 
     def __post_init__(self) -> None:
         _check_finite("point_m", self.point_m)
@@ -124,6 +136,20 @@ class WallParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
+        if self.shape not in ("plane", "box", "cylinder"):
+            raise ValueError(f"shape: must be 'plane', 'box' or 'cylinder', got {self.shape!r}")
+        _check_finite("box_min_m", self.box_min_m)
+        _check_finite("box_max_m", self.box_max_m)
+        if any(lo >= hi for lo, hi in zip(self.box_min_m, self.box_max_m, strict=True)):
+            raise ValueError(f"box_min_m must be < box_max_m on every axis, got "
+                             f"{self.box_min_m!r} and {self.box_max_m!r}")
+        _check_finite("cylinder_point_m", self.cylinder_point_m)
+        _check_finite("cylinder_axis", self.cylinder_axis)
+        if math.hypot(*self.cylinder_axis) < 1e-9:
+            raise ValueError(f"cylinder_axis: must be a non-zero vector, got "
+                             f"{self.cylinder_axis!r}")
+        if not (math.isfinite(self.cylinder_radius_m) and self.cylinder_radius_m > 0.0):
+            raise ValueError(f"cylinder_radius_m: must be > 0, got {self.cylinder_radius_m!r}")
 
 
 @dataclass(frozen=True)

@@ -1,16 +1,27 @@
-"""Basic brake-rendered wall (dissipative only; a richer wall comes later).
+"""Brake-rendered wall and workspace limits: plane, box or cylinder (dissipative only).
 
-A plane through point p0 (m) with unit normal n pointing out of the wall into free space. With the
-signed distance d = (p − p0)·n (m, negative inside) and stiffness k (N/m):
+Each shape defines, for a grip position p (m, ``bam_base``), a signed distance d(p) (m, negative
+inside the wall) and a unit direction n(p) back into free space:
 
-    f_ve = −k · d · n   if d < 0 and ṗ·n ≤ 0 (moving in, or holding),   else 0
+    plane     d = (p − p0)·n̂                                   n = n̂ (outward normal)
+    box       free space [lo, hi]; inside: d = min_i min(p_i − lo_i, hi_i − p_i), n = the normal
+              of the nearest face (pointing inwards); outside: c = clamp(p, lo, hi),
+              d = −|c − p|, n = (c − p)/|c − p|
+    cylinder  free space |ρ| ≤ R with ρ = (p − c) − ((p − c)·â) â; d = R − |ρ|, n = −ρ/|ρ|
 
-capped at ``max_force_n``. The force pushes out of the wall but only while the hand does not move
-out: brakes can resist motion into the wall, they cannot push the hand back out. Hence
-f_ve · ṗ = −k d (n·ṗ) ≤ 0 always (zero when holding).
+With stiffness k (N/m):
+
+    f_ve = min(−k d, max_force_n) · n   if d < 0 and ṗ·n ≤ 0 (moving in, or holding),   else 0
+
+The force pushes back into free space but only while the hand does not move out: brakes can
+resist motion into the wall, they cannot push the hand back out. Hence f_ve · ṗ = |f_ve| (n·ṗ)
+≤ 0 always (zero when holding). Releasing a hand held at rest by the brakes is the controller's
+job (``release_rule`` of bam_control.params); the VE only says which force to resist with.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -21,36 +32,71 @@ from bam_virtual_env.params import WallParams
 
 
 class Wall(VirtualEnvironment):
-    """Penalty wall that only resists motion into the plane (N, base frame)."""
+    """Penalty wall (plane, box or cylinder limit) that only resists motion into it (N, base)."""
 
     kind = "wall"
 
     def __init__(self, params: WallParams | None = None) -> None:
         self.params = params if params is not None else WallParams()
-        self._p0 = np.asarray(self.params.point_m, dtype=float)
-        n = np.asarray(self.params.normal, dtype=float)
+        p = self.params
+        self._p0 = np.asarray(p.point_m, dtype=float)
+        n = np.asarray(p.normal, dtype=float)
         self._n = n / np.linalg.norm(n)
+        self._lo = np.asarray(p.box_min_m, dtype=float)
+        self._hi = np.asarray(p.box_max_m, dtype=float)
+        self._c = np.asarray(p.cylinder_point_m, dtype=float)
+        a = np.asarray(p.cylinder_axis, dtype=float)
+        self._a = a / np.linalg.norm(a)
+        self._shape = p.shape
 
     @property
     def normal(self) -> FloatArray:
-        """Unit outward normal n (base frame)."""
+        """Unit outward normal n of the plane (base frame; the plane's parameter)."""
         return self._n.copy()
 
+    def distance_and_normal(self, p: ArrayLike) -> tuple[float, FloatArray]:
+        """(d, n) at grip position p (m, base): signed distance (m, < 0 inside the wall) and the
+        unit direction back into free space (module docstring)."""
+        pv = as_vec3("p", p)
+        if self._shape == "plane":
+            return float((pv - self._p0) @ self._n), self._n.copy()
+        if self._shape == "box":
+            c = np.clip(pv, self._lo, self._hi)
+            delta = c - pv
+            gap = float(np.linalg.norm(delta))
+            if gap > 0.0:
+                return -gap, delta / gap
+            below = pv - self._lo
+            above = self._hi - pv
+            i_lo, i_hi = int(np.argmin(below)), int(np.argmin(above))
+            n = np.zeros(3)
+            if below[i_lo] <= above[i_hi]:
+                n[i_lo] = 1.0
+                return float(below[i_lo]), n
+            n[i_hi] = -1.0
+            return float(above[i_hi]), n
+        rel = pv - self._c
+        rho = rel - (rel @ self._a) * self._a
+        dist = float(np.linalg.norm(rho))
+        d = self.params.cylinder_radius_m - dist
+        if dist == 0.0:
+            return d, np.zeros(3)  # on the axis: deep in free space (d = R > 0), no force
+        return d, -rho / dist
+
     def signed_distance(self, q: ArrayLike) -> float:
-        """d = (p(q) − p0)·n in m; negative when p is inside the wall."""
-        p = np.asarray(forward(as_vec3("q", q)), dtype=float)
-        return float((p - self._p0) @ self._n)
+        """d(p(q)) in m; negative when p is inside the wall."""
+        return self.distance_and_normal(np.asarray(forward(as_vec3("q", q)), dtype=float))[0]
 
     def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
-        """f_ve = −k d n while penetrating and not moving out, else 0 (N, base frame)."""
+        """f_ve = min(−k d, cap) n while penetrating and not moving out, else 0 (N, base)."""
         check_time(t)
         qv = as_vec3("q", q)
         qdv = as_vec3("qd", qd)
-        d = self.signed_distance(qv)
-        if d >= 0.0:
+        d, n = self.distance_and_normal(np.asarray(forward(qv), dtype=float))
+        if not d < 0.0:
             return np.zeros(3)
-        vn = float((np.asarray(jacobian(qv), dtype=float) @ qdv) @ self._n)
-        if vn > 0.0:
+        vn = float((np.asarray(jacobian(qv), dtype=float) @ qdv) @ n)
+        if vn > 0.0 or not math.isfinite(vn):
             return np.zeros(3)
         magnitude = min(-self.params.stiffness_n_per_m * d, self.params.max_force_n)
-        return magnitude * self._n
+        return magnitude * n
