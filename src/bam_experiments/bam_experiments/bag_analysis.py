@@ -521,12 +521,14 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
         t_off = [result["segments"][i]["t_start_s"] - result["period_s"] for i, _ in fields]
         for (i, ex), t0 in zip(fields, t_off, strict=True):
             mode = extras[i]["mode"]
-            t = ex["t"] + t0
-            ax.plot(t, ex["desired"], "k:", lw=1, label="desired" if i == fields[0][0] else None)
-            ax.plot(t, ex["measured"], color=_COLOURS.get(mode, "tab:green"), lw=0.8,
+            k = max(1, ex["t"].size // 15000)  # ≤ 15 k points per line: fast, same picture
+            t = ex["t"][::k] + t0
+            ax.plot(t, ex["desired"][::k], "k:", lw=1,
+                    label="desired" if i == fields[0][0] else None)
+            ax.plot(t, ex["measured"][::k], color=_COLOURS.get(mode, "tab:green"), lw=0.8,
                     label=f"measured, control {mode or '?'}")
             if ex.get("free") is not None:
-                ax.fill_between(t, 0, 1, where=ex["free"], color="0.85",
+                ax.fill_between(t, 0, 1, where=ex["free"][::k], color="0.85",
                                 transform=ax.get_xaxis_transform(),
                                 label="free mode" if i == fields[0][0] else None)
         ax.set_xlabel("t (s, from the first sample)")
