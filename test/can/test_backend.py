@@ -1,0 +1,73 @@
+"""CanBackend construction and bookkeeping."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import can
+import pytest
+from can_rig import CAN_MAP, Rig
+
+from bam_driver.can.backend import CanBackend
+from bam_driver.can.firmware import SimulatedFirmware
+from bam_driver.can.frame_map import load_can_map
+from bam_driver.driver_core import Backend
+
+
+def test_from_config_with_the_map_channels_and_a_factory() -> None:
+    made: list[tuple[str, dict[str, Any]]] = []
+
+    def factory(name: str, kwargs: Any) -> can.BusABC:
+        made.append((name, dict(kwargs)))
+        return can.Bus(interface="virtual", channel=f"fc-{name}")
+
+    be = CanBackend.from_config(CAN_MAP, bus_factory=factory)
+    assert isinstance(be, Backend)
+    assert [m[0] for m in made] == ["main", "ft"]
+    assert made[0][1]["interface"] == "virtual"
+    fw_buses = {n: can.Bus(interface="virtual", channel=f"fc-{n}") for n in be.cmap.channels}
+    fw = SimulatedFirmware(be.cmap, fw_buses, seed=0)
+    t = [0]
+    be.clock_ns = lambda: t[0]
+    be.on_advance = fw.step
+    for _ in range(10):
+        t[0] += 1_000_000
+        be.apply([0.0, 0.0, 0.0, 0.0])
+        be.advance(0.001)
+        sample = be.read()
+    assert sample.position[2] == pytest.approx(0.76, abs=1e-5)
+    be.close()
+    assert all(b._is_shutdown for b in be.buses.values())  # own buses closed
+    for b in fw_buses.values():
+        b.shutdown()
+
+
+def test_default_factory_and_fault_overrides() -> None:
+    be = CanBackend.from_config(CAN_MAP, fault_overrides={"stall_cycles": 50})
+    try:
+        assert be.limits["stall_cycles"] == 50
+        assert {b.channel_info for b in be.buses.values()}
+    finally:
+        be.close()
+
+
+def test_unknown_ids_are_logged_rate_limited(caplog: pytest.LogCaptureFixture) -> None:
+    r = Rig(seed=0, unknown_ids_per_window=10_000, log_every=100)
+    try:
+        caplog.set_level(logging.WARNING, logger="bam_driver.can")
+        r.run(5)
+        for _ in range(5):  # 50 per cycle: below the babble limit of 64 frames per cycle
+            r.fw.unknown_ids(50)
+            r.step()
+        assert r.backend.counters["unknown_ids"] == 250
+        logged = [m for m in caplog.messages if "unknown CAN id" in m]
+        assert len(logged) == 3  # 1st, 100th, 200th
+        assert not r.core.fault
+    finally:
+        r.close()
+
+
+def test_missing_bus_is_refused() -> None:
+    with pytest.raises(ValueError, match="no bus"):
+        CanBackend(load_can_map(CAN_MAP), {})
