@@ -1,0 +1,11 @@
+"""The real device over CAN (no ROS import): frame map, codec, device models, the CanBackend,
+and the simulated firmware that speaks the same frames.
+
+- :mod:`.frame_map` — ``config/can_map.yaml``, validated on load (bus load, COB-IDs, widths);
+- :mod:`.codec` — pack/unpack one frame (actual data length checked, never the dlc);
+- :mod:`.encoders`, :mod:`.ati`, :mod:`.brake_board`, :mod:`.faulhaber` — host-side devices;
+- :mod:`.backend` — :class:`~bam_driver.can.backend.CanBackend` (DriverCore ``Backend``);
+- :mod:`.faults` — fault codes and latch; :mod:`.firmware` — simulated firmware, ``sim_firmware``.
+
+docs/REAL_DEVICE.md explains bring-up on the lab PC.
+"""
