@@ -44,16 +44,20 @@ def main() -> None:
 
             cases.append((f"closed loop {exp} {axis} {mode}", body))
     print(f"control period 1.0 ms, {n} periods per run, best of {args.repeats}")
-    print(f"{'case':<34}{'us/step':>10}{'x real time':>14}")
+    print("wall = perf_counter; cpu = process_time (less sensitive to other load on the host)")
+    print(f"{'case':<34}{'us/step':>10}{'x real time':>14}{'cpu us/step':>14}{'x (cpu)':>10}")
     for name, body in cases:
-        best = min(_timed(body) for _ in range(args.repeats)) / n
-        print(f"{name:<34}{best * 1e6:>10.2f}{1e-3 / best:>14.1f}")
+        runs = [_timed(body) for _ in range(args.repeats)]
+        best = min(w for w, _ in runs) / n
+        cpu = min(c for _, c in runs) / n
+        print(f"{name:<34}{best * 1e6:>10.2f}{1e-3 / best:>14.1f}{cpu * 1e6:>14.2f}"
+              f"{1e-3 / cpu:>10.1f}")
 
 
-def _timed(body) -> float:
-    t0 = time.perf_counter()
+def _timed(body) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), time.process_time()
     body()
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, max(time.process_time() - c0, 1e-9)
 
 
 if __name__ == "__main__":

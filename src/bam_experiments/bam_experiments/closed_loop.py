@@ -234,9 +234,9 @@ def run_closed_loop(
         c_p.append((r * cp * ct, r * cp * st, r * sp))
         c_pd.append((-st * a - sp * ct * b + cp * ct * c, ct * a - sp * st * b + cp * st * c,
                      cp * b + sp * c))
-        c_fh.append(backend.last_hand_force)
-        c_act.append(command)
-        c_app.append(frame.applied_command)
+        c_fh.append(backend.last_hand_force.tolist())
+        c_act.append(command.tolist() if isinstance(command, np.ndarray) else list(command))
+        c_app.append(frame.applied_command.tolist())
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()
             en_t.append(t)
@@ -253,8 +253,7 @@ def run_closed_loop(
     return Trace(
         t=arr(rows_t), q=arr(c_q), qd=arr(c_qd), q_meas=arr(c_qm), qd_meas=arr(c_qdm),
         f_u=arr(c_fu), f_u_base=arr(c_fub), f_ve=arr(c_fve), p=arr(c_p), pd=arr(c_pd),
-        f_hand=np.array([np.asarray(x, dtype=float) for x in c_fh]), u=arr(c_u),
-        actuator=np.array([np.asarray(x, dtype=float) for x in c_act]),
-        applied=np.array(c_app), free=arr(c_free, bool), motor_mode=arr(c_mm, bool),
+        f_hand=arr(c_fh), u=arr(c_u), actuator=arr(c_act), applied=arr(c_app),
+        free=arr(c_free, bool), motor_mode=arr(c_mm, bool),
         energy_t=arr(en_t), energy=arr(en), has_ve=has_ve, counters=dict(core.counters),
     )
