@@ -459,7 +459,11 @@ class DriverCore:
         return self._bias_f.copy(), self._bias_t.copy()
 
     def reset_faults(self) -> None:
-        """Clear a latched fault (and the velocity history, which may hold the bad data)."""
+        """Clear a latched fault (and the velocity history, which may hold the bad data), and the
+        backend's own latched faults where it keeps any (``reset_faults()``, e.g. CanBackend)."""
+        backend_reset = getattr(self.backend, "reset_faults", None)
+        if callable(backend_reset):
+            backend_reset()
         self._fault = ""
         self._vel.reset()
 
