@@ -3,8 +3,9 @@
 Sample i (stamp i / rate s): φ = 0.3 sin(π t), r = 0.76 m, φ̇ = 0.3 π cos(π t); the VE wrench
 f_ve = −44 · r φ̇ · e_φ (bam_base) and the user's F/T reading 40 · r φ̇ along the sensor's z (the
 elevation direction e_φ), so the rendered damping is exactly 40 N·s/m. /diagnostics every 0.5 s
-with the controller state (mode on, enabled) and a loop status. Prints READY, exits 0 on SIGINT
-after printing ``published N``.
+with the controller state (mode on, enabled) and a loop status. Starts once every topic has a
+subscriber. Prints READY, ``PUBLISHED N`` after ``--announce`` samples, and ``published N`` when
+it exits (0) on SIGINT.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     args = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser()
     parser.add_argument("--rate", type=float, default=200.0)
+    parser.add_argument("--announce", type=int, default=600, help="print PUBLISHED N at N")
     opts = parser.parse_args(args[1:])
 
     rclpy.init(args=sys.argv if argv is None else argv)
@@ -43,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     every = max(1, round(0.5 * opts.rate))
 
     def tick() -> None:
+        if count[0] == 0 and not all(p.get_subscription_count() for p in pubs.values()):
+            return  # start the session once a recorder listens on every topic
         i = count[0]
         stamp = 1_000_000_000 + i * period_ns
         t = i * period_ns * 1e-9
@@ -63,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
                                                             "missed": 0, "cycles": i})]
             pubs[Topics.DIAGNOSTICS].publish(diag)
         count[0] += 1
+        if count[0] == opts.announce:
+            print(f"PUBLISHED {count[0]}", flush=True)
 
     node.create_timer(1.0 / opts.rate, tick)
     print("READY", flush=True)

@@ -144,3 +144,27 @@ def test_write_report_without_figures(viscous_bag, tmp_path):
     result, _ = analyze_bag(viscous_bag, settle_s=SETTLE)
     paths = write_report(result, [], tmp_path / "r")
     assert [p.name for p in paths] == ["report.md", "metrics.json"]
+
+
+def test_sqlite3_copy_and_mcap_file_path_give_the_same_metrics(viscous_bag, tmp_path):
+    """A ros2-bag-record-style sqlite3 bag without bam metadata, and the .mcap file itself."""
+    from rosbags.rosbag2 import Reader, Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    copy = tmp_path / "sqlite"
+    with Reader(viscous_bag) as reader, Writer(copy, version=8,
+                                                storage_plugin=StoragePlugin.SQLITE3) as writer:
+        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
+                 for c in reader.connections}
+        for conn, ts, raw in reader.messages():
+            writer.write(conns[conn.id], ts, raw)
+    ref, _ = analyze_bag(viscous_bag, settle_s=SETTLE)
+    for path in (copy, viscous_bag / "viscous.mcap"):
+        result, _ = analyze_bag(path, settle_s=SETTLE)
+        assert [s["mode"] for s in result["segments"]] == ["off", "on"]
+        for a, b in zip(result["segments"], ref["segments"], strict=True):
+            assert a["metrics"]["damping_estimate"] == b["metrics"]["damping_estimate"]
+            assert a["metrics"]["itae"] == b["metrics"]["itae"]
+    assert analyze_bag(copy, settle_s=SETTLE)[0]["ve"]["axis"] == AXIS

@@ -25,7 +25,8 @@ def test_record_then_analyze(launch, tmp_path, capsys):
     talker = launch.python(TALKER, "--rate", "200", name="talker")
     talker.wait_for_output("READY")
     wait_for(lambda: (bag / "session.mcap").exists(), what="the bag file")
-    time.sleep(4.0)  # ~800 samples; the assertions are on counts and values, not on time
+    talker.wait_for_output("PUBLISHED 600")  # 3 s of stamps; counts, not wall-clock time
+    time.sleep(0.2)
     talker.stop()
     rec.stop()
     out = rec.output()
@@ -43,6 +44,7 @@ def test_record_then_analyze(launch, tmp_path, capsys):
     # every joint state whose F/T sample was also received is analysed
     assert segs[0]["n_samples"] <= counts[Topics.JOINT_STATES]
     assert segs[0]["n_samples"] >= min(counts[Topics.JOINT_STATES], counts[Topics.WRENCH]) - 5
+    assert "metrics" in segs[0], (segs, counts)
     m = segs[0]["metrics"]
     assert m["damping_estimate"] == pytest.approx(40.0, rel=1e-6)
     assert m["damping_r2"] == pytest.approx(1.0, abs=1e-9)
