@@ -29,11 +29,11 @@ bam_controller:
     allow_kc_above_bound: false # accept kc above the passivity bound (6)
     enable_ramp_s: 0.5          # on enable, brake and motor commands ramp in (smoothstep) over this, s; 0 = step
     # Release rule for brake-rendered walls (beyond the paper's sign test; "paper" = Sec. 3.2).
-    release_rule: "paper"       # "paper": free when u_i*(J^T A f_u)_i >= free_threshold; "filtered": below
-    release_tau_s: 0.02         # filtered: low-pass time constant on the user force, s
+    release_rule: "paper"       # "paper": Sec. 3.2 sign test (free_threshold); "filtered": the rule below
+    release_tau_s: 0.01         # filtered: low-pass time constant on the user force, s
     release_engage_n: 2.0       # filtered: re-engage when the filtered push against f_ve reaches this, N
-    release_release_n: -1.0     # filtered: release after it stays <= this for the dwell (negative = pull), N
-    release_dwell_s: 0.03       # filtered: dwell time below the release threshold before release, s
+    release_release_n: -0.5     # filtered: release after it stays <= this for the dwell (negative = pull), N
+    release_dwell_s: 0.01       # filtered: dwell time below the release threshold before release, s
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))
     schedule_ref_radius_m: 0.76 # r_ref where scheduled gains equal Table III (Fig. 4 radius), m

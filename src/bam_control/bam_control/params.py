@@ -54,18 +54,20 @@ _D = {
     "sensor_timeout_s": "the node commands a safe state when sensors are older than this",
     "allow_kc_above_bound": "accept Kc above the passivity bound (6) (paper: 0.9 was usable)",
     "enable_ramp_s": "on enable, brake and motor commands ramp in over this time (0 = step)",
-    "release_rule": '"paper": free mode per joint when u_i·(Jᵀ A f_u)_i >= free_threshold (Sec. 3.2);'
-                    ' "filtered": low-pass filtered user force with engage/release hysteresis and a '
-                    "dwell time (beyond the paper, see interaction_controller)",
+    "release_rule": '"paper": free mode per joint when u_i·(Jᵀ A f_u)_i >= free_threshold '
+                    '(Sec. 3.2); "filtered": low-pass filtered user force with engage/release '
+                    "hysteresis and a dwell time (beyond the paper, see interaction_controller)",
     "release_tau_s": '"filtered" rule: time constant of the first-order low-pass on the user force',
     "release_engage_n": '"filtered" rule: a free joint re-engages when the filtered force pushing '
-                        "against the VE force rises to this (Cartesian N along the joint direction)",
+                        "against the VE force rises to this (Cartesian N along the joint "
+                        "direction)",
     "release_release_n": '"filtered" rule: an engaged joint releases once the filtered force has '
                          "stayed <= this for release_dwell_s (N; negative = the user pulls away); "
                          "must be < release_engage_n",
     "release_dwell_s": '"filtered" rule: time below release_release_n before the joint releases',
     "gain_schedule": '"none": Table III gains everywhere; "inertia": Kp of yaw/pitch scaled by '
-                     "I_i(q_ref)/I_i(q), the parallel-axis inertia ratio (beyond the paper, Sec. 5)",
+                     "I_i(q_ref)/I_i(q), the parallel-axis inertia ratio (beyond the paper, "
+                     "Sec. 5)",
     "schedule_ref_radius_m": "radius r_ref at which the scheduled gains equal Table III "
                              "(Fig. 4 trials: 0.76 m)",
     "schedule_yaw_inertia0_kgm2": "controller's estimate of the yaw inertia at r = 0 (scheduling)",
@@ -123,10 +125,10 @@ class ControllerParams:
     enable_ramp_s: float = field(default=0.5, metadata=_meta("enable_ramp_s", "s"))
     release_rule: Literal["paper", "filtered"] = field(default="paper",
                                                        metadata=_meta("release_rule"))
-    release_tau_s: float = field(default=0.02, metadata=_meta("release_tau_s", "s"))
+    release_tau_s: float = field(default=0.01, metadata=_meta("release_tau_s", "s"))
     release_engage_n: float = field(default=2.0, metadata=_meta("release_engage_n", "N"))
-    release_release_n: float = field(default=-1.0, metadata=_meta("release_release_n", "N"))
-    release_dwell_s: float = field(default=0.03, metadata=_meta("release_dwell_s", "s"))
+    release_release_n: float = field(default=-0.5, metadata=_meta("release_release_n", "N"))
+    release_dwell_s: float = field(default=0.01, metadata=_meta("release_dwell_s", "s"))
     gain_schedule: Literal["none", "inertia"] = field(default="none",
                                                       metadata=_meta("gain_schedule"))
     schedule_ref_radius_m: float = field(default=0.76, metadata=_meta("schedule_ref_radius_m", "m"))
