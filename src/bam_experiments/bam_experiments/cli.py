@@ -13,6 +13,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bam_experiments.commands.reproduce",
     "bam_experiments.commands.record",
     "bam_experiments.commands.analyze",
+    "bam_experiments.commands.zwidth",
 )
 """Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""
 
