@@ -168,3 +168,16 @@ def test_sqlite3_copy_and_mcap_file_path_give_the_same_metrics(viscous_bag, tmp_
             assert a["metrics"]["damping_estimate"] == b["metrics"]["damping_estimate"]
             assert a["metrics"]["itae"] == b["metrics"]["itae"]
     assert analyze_bag(copy, settle_s=SETTLE)[0]["ve"]["axis"] == AXIS
+
+
+def test_kind_from_the_ve_node_status(viscous_traces, tmp_path):
+    from bam_experiments.bag_analysis import analyze_session, load_session_data
+    from bam_experiments.sim_bag import write_trace_bag
+
+    path = tmp_path / "bag"
+    write_trace_bag(viscous_traces["on"], path, mode="on")
+    data = load_session_data(path)
+    data.diagnostics.append((int(data.stamp_ns[0]), {"bam_ve_coulomb: state": {"kind": "coulomb"}}))
+    result, _ = analyze_session(data, SETTLE)
+    assert result["ve"]["kind"] == "coulomb"
+    assert result["ve"]["kind_source"] == "/diagnostics (VE node status)"

@@ -6,9 +6,9 @@ stamps (every stream message carries the stamp of the driver cycle it belongs to
 matching stamps are aligned to the latest earlier sample), and
 
 * detects the VE kind (``bam.parameters`` in the metadata: the one ``bam_ve_<kind>`` node; else
-  from ``/bam/ve/wrench``: none or zero → free, linear in velocity → viscous, else coulomb) and
-  the tested axis (the axis the VE force points along; with no VE force the axis with the most
-  motion);
+  the ``kind`` value of the VE node's ``/diagnostics`` status; else from ``/bam/ve/wrench``:
+  none or zero → free, linear in velocity → viscous, else coulomb) and the tested axis (the
+  axis the VE force points along; with no VE force the axis with the most motion);
 * splits the session by controller state: ``/diagnostics`` statuses carrying a ``mode`` value
   (and ``enabled``) change segment where they change; without such statuses the whole bag is one
   segment;
@@ -197,6 +197,10 @@ def detect_ve(data: SessionData) -> tuple[str, str, dict[str, Any]]:
         kind = nodes[0][len("bam_ve_"):]
         p = data.parameters[nodes[0]]
         return kind, f"bag parameters ({nodes[0]})", p if isinstance(p, dict) else {}
+    kinds = {v["kind"] for _st, statuses in data.diagnostics for name, v in statuses.items()
+             if name.startswith("bam_ve_") and "kind" in v}
+    if len(kinds) == 1:
+        return kinds.pop(), "/diagnostics (VE node status)", {}
     f = data.f_ve
     if f is None or not np.any(np.abs(f) > 1e-9):
         return "free", "no VE force in /bam/ve/wrench", {}
