@@ -118,8 +118,11 @@ class RecorderNode(Node):
             return self._writer.close()
 
 
-def record(out: Path, duration_s: float | None, args: list[str] | None = None) -> int:
-    """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary."""
+def record(out: Path, duration_s: float | None, args: list[str] | None = None,
+           progress_s: float = 2.0) -> int:
+    """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary.
+
+    Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far."""
     rclpy.init(args=args)
     try:
         node = RecorderNode(out)
@@ -136,8 +139,12 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None) -
     spinner.start()
     start = node.get_clock().now()
     params: dict[str, dict[str, object]] | None = None
+    next_report = time.monotonic() + progress_s
     try:
         while not stop.is_set():
+            if time.monotonic() >= next_report:
+                print(f"recorded {node.message_count()} messages", flush=True)
+                next_report += progress_s
             if duration_s is not None:
                 elapsed = (node.get_clock().now() - start).nanoseconds * 1e-9
                 if elapsed >= duration_s:
@@ -163,8 +170,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True, help="bag folder (must not exist)")
     parser.add_argument("--duration", type=float, default=None, help="seconds (node clock)")
+    parser.add_argument("--progress", type=float, default=2.0,
+                        help="seconds between progress lines (wall clock)")
     opts = parser.parse_args(own)
-    return record(opts.out, opts.duration, ["recorder", *ros_args])
+    return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress)
 
 
 if __name__ == "__main__":
