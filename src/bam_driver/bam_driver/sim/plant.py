@@ -459,12 +459,27 @@ class SimulatedBAM:
         # actuators and noise over this substep
         self._motor_tau += (tau_cmd - self._motor_tau) * self._motor_alpha
         f_motor = self._motor_tau / self._km
-        k0, k1, k2 = self._brakes.advance(h)
+        br = self._brakes
+        if h == br._alpha_h:  # BrakeBank.advance inlined (same arithmetic) once h is cached
+            a = br._alpha
+            lv, py = br._level, br._play
+            lv[0] += (py[0] - lv[0]) * a
+            lv[1] += (py[1] - lv[1]) * a
+            lv[2] += (py[2] - lv[2]) * a
+            d, mx = br._drag, br._max
+            k0, k1, k2 = min(d + lv[0], mx), min(d + lv[1], mx), min(d + lv[2], mx)
+        else:
+            k0, k1, k2 = br.advance(h)
         kb = self._kb
         cb0 = k0 / kb[0]
         cb1 = k1 / kb[1]
         cb2 = k2 / kb[2]
-        w = self._noise.advance(h)
+        nz = self._noise
+        if h == nz._dt and nz._idx < len(nz._buf):  # BandLimitedNoise.advance inlined
+            w = nz.value = nz._a * nz.value + nz._b * nz._buf[nz._idx]
+            nz._idx += 1
+        else:
+            w = nz.advance(h)
         fc = self._fc
         cj2 = fc[2] + w
         if cj2 < 0.0:
