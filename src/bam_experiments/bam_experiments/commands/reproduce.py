@@ -114,7 +114,7 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         f"| B̂ (N·s/m) | {f0['b']:.2f} | {f0['b_sd']:.2f} | {t1['b']} | {t1['b_sd']} | "
         f"{f0['truth_b']} |",
         f"| α (s/m) | {f0['alpha']:.1f} | {f0['alpha_sd']:.1f} | {t1['alpha']} | {t1['alpha_sd']}"
-        " | ∞ (Karnopp sign) |",
+        f" | {f0['truth_alpha']} (fit to the plant's mean friction: {f0['truth_alpha_fit']:.1f}) |",
         f"| σ² (N²) | {f0['sigma2']:.2f} | | {t1['sigma2']} | | {f0['truth_sigma2']} (noise w) |",
         f"| Kc bound (6) | {f0['kc_bound']:.3f} | | {t1['kc_bound']} | | |",
         f"| cancelled ratio | {f0['cancelled_ratio']:.2f} | | {t1['cancelled_ratio']} | | |",
@@ -122,7 +122,10 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         f"F̂c − truth = {(f0['fc'] - f0['truth_fc']):+.2f} N = "
         f"{(f0['fc'] - f0['truth_fc']) / f0['fc_sd']:+.1f} SD; "
         f"B̂ − truth = {(f0['b'] - f0['truth_b']):+.2f} N·s/m = "
-        f"{(f0['b'] - f0['truth_b']) / f0['b_sd']:+.1f} SD.",
+        f"{(f0['b'] - f0['truth_b']) / f0['b_sd']:+.1f} SD. SDs are corrected for the "
+        "correlation of the band-limited friction noise (1 kHz residuals are not independent). "
+        f"σ² includes the {100 * f0.get('rest_fraction', 0.0):.0f} % of samples at rest at "
+        f"reversals; moving samples alone: {f0.get('sigma2_moving', float('nan')):.2f} N².",
         "",
         "## Table II — friction with compensation at Kc = controller kc (linear axis)",
         "",
