@@ -1,0 +1,133 @@
+"""Process entry points for bam nodes: init, one EventsExecutor, signals, gc.freeze, clean exit.
+
+Every node executable (``ve``, ``controller``, ``driver``, ``task``, ``container``) runs through
+:func:`run_nodes`::
+
+    def main(argv=None) -> int:
+        return run_nodes(lambda args: [ControllerNode()], argv)
+
+Why not ``rclpy.spin``: rclpy's EventsExecutor (``rclpy.experimental``; ~5 % CPU for a 1 kHz
+timer here, against ~50 % for the SingleThreadedExecutor) does not react to rclpy's SIGINT
+handling, and waking it from another thread while it spins deadlocks (measured on rclpy 7.1).
+So rclpy is initialised without signal handlers, Python's SIGINT/SIGTERM handlers set a flag,
+and the main thread spins in slices of ``spin_until_future_complete(never, timeout_sec=0.2)``
+(the hot path stays in C++; the flag is seen within 0.2 s). On exit every node's ``close()``
+(if it has one; e.g. the driver stops its loop and sends the safe command) runs before the node
+is destroyed, and the process exits 0.
+"""
+
+from __future__ import annotations
+
+import gc
+import signal
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+SPIN_SLICE_S = 0.2
+"""Longest time the main thread stays in the executor before it looks at the stop flag (s)."""
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (or by code: ``flag.set()``); the spin loop ends when set."""
+
+    def __init__(self) -> None:
+        self.is_set = False
+        self.signal: int | None = None
+
+    def set(self, signum: int | None = None) -> None:
+        self.is_set = True
+        self.signal = signum
+
+    def install(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda signum, _frame: self.set(signum))
+
+
+def spin_until_stopped(executor: object, stop: StopFlag, never: Future | None = None) -> None:
+    """Spin ``executor`` in slices until ``stop`` is set or the context shuts down."""
+    future = never if never is not None else Future()
+    while not stop.is_set and rclpy.ok():
+        executor.spin_until_future_complete(future, timeout_sec=SPIN_SLICE_S)  # type: ignore[attr-defined]
+        if future.done():
+            break
+
+
+def run_nodes(
+    build: Callable[[list[str]], Sequence[Node]],
+    argv: Sequence[str] | None = None,
+) -> int:
+    """Init rclpy with ``argv`` (default ``sys.argv``), build the nodes, spin, clean up; exit code.
+
+    ``build`` receives the arguments left after removing the ROS ones (``argv[1:]``) and returns
+    the nodes to add to the one executor. A ``SystemExit`` or exception from ``build`` shuts rclpy
+    down and propagates (argparse errors exit 2, bad settings raise).
+    """
+    args = list(sys.argv if argv is None else argv)
+    stop = StopFlag()
+    stop.install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    nodes: list[Node] = []
+    executor = None
+    try:
+        user_args = rclpy.utilities.remove_ros_args(args)[1:]
+        nodes = list(build(user_args))
+        executor = EventsExecutor()
+        for node in nodes:
+            executor.add_node(node)
+        for node in nodes:
+            start = getattr(node, "start", None)
+            if callable(start):
+                start()
+        gc.collect()
+        gc.freeze()  # start-up garbage is never scanned again: shorter gen-2 collections
+        for node in nodes:
+            node.get_logger().info("ready")
+        spin_until_stopped(executor, stop)
+    finally:
+        for node in reversed(nodes):
+            close = getattr(node, "close", None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:
+                    print(f"{node.get_name()}: close failed: {exc!r}", file=sys.stderr)
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+class ExecStats:
+    """Execution times (ns) of a callback in a preallocated ring; percentiles on demand (µs)."""
+
+    def __init__(self, window: int = 4096) -> None:
+        import numpy as np
+
+        self._np = np
+        self._buf = np.zeros(int(window), dtype=np.int64)
+        self._n = 0
+
+    def record(self, ns: int) -> None:
+        self._buf[self._n % self._buf.size] = ns
+        self._n += 1
+
+    def snapshot(self, prefix: str = "exec") -> dict[str, float]:
+        """``{prefix}_p50_us``, ``_p99_us``, ``_max_us``, ``_mean_us`` (µs) over the window."""
+        np = self._np
+        n = min(self._n, self._buf.size)
+        if n == 0:
+            return {f"{prefix}_p50_us": 0.0, f"{prefix}_p99_us": 0.0,
+                    f"{prefix}_max_us": 0.0, f"{prefix}_mean_us": 0.0}
+        v = self._buf[:n]
+        p50, p99 = np.percentile(v, (50.0, 99.0))
+        return {f"{prefix}_p50_us": float(p50) / 1e3, f"{prefix}_p99_us": float(p99) / 1e3,
+                f"{prefix}_max_us": float(v.max()) / 1e3,
+                f"{prefix}_mean_us": float(v.mean()) / 1e3}
