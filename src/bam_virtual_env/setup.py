@@ -28,6 +28,11 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
+            "ve = bam_virtual_env.ve_node:main",
+            "viscous = bam_virtual_env.ve_node:main_viscous",
+            "coulomb = bam_virtual_env.ve_node:main_coulomb",
+            "wall = bam_virtual_env.ve_node:main_wall",
+            "free = bam_virtual_env.ve_node:main_free",
         ],
     },
 )
