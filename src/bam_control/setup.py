@@ -28,6 +28,7 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
+            "controller = bam_control.controller_node:main",
         ],
     },
 )
