@@ -13,7 +13,9 @@ than ``sensor_timeout_s`` at S gives no command (counted). Each stamp is stepped
 
 Watchdog. When no joint state has arrived for ``sensor_timeout_s`` (steady clock) the node is
 ``stale``: it sends nothing (the driver's command watchdog applies its safe command) and says so
-in its diagnostics and log; the next sample resumes control (integrators reset first).
+in its diagnostics and log; the next sample resumes control. A gap in sample time longer than
+``sensor_timeout_s`` resets the integrators first (judged on stamps, not on the wall clock, so a
+lockstep run stays reproducible through machine stalls).
 
 Services: ``~/enable`` (std_srvs/SetBool; disabled → all-zero commands, still one per sample;
 re-enable resets the integrators and starts the enable ramp) and ``~/reset`` (std_srvs/Trigger).
@@ -68,7 +70,7 @@ class ControllerNode(Node):
             "samples": 0, "steps": 0, "steps_complete": 0, "steps_partial": 0,
             "rejected_joint_state": 0, "rejected_wrench": 0, "rejected_ve": 0,
             "no_wrench": 0, "ve_absent_steps": 0, "step_errors": 0, "stale_events": 0,
-            "duplicates": 0,
+            "duplicates": 0, "gap_resets": 0,
         }
         self.last_error = ""
         self._exec = ExecStats()
@@ -142,8 +144,13 @@ class ControllerNode(Node):
         self.counts["samples"] += 1
         if self.stale:
             self.stale = False
-            self.controller.reset()
             self.get_logger().info("sensor data back: resuming control")
+        last = self._last_step_stamp
+        if last is not None and s.stamp_ns - last > self._timeout_sensor_ns:
+            # a gap in *sample time* (not wall time, so lockstep runs stay reproducible through
+            # machine stalls): the integrators hold a stale history, start from zero
+            self.controller.reset()
+            self.counts["gap_resets"] += 1
         self._seen_sample = True
         pending = self._pending
         if pending is not None and pending[0] < s.stamp_ns:
