@@ -29,6 +29,7 @@ setup(
     entry_points={
         "console_scripts": [
             "sim_firmware = bam_driver.can.firmware:main",
+            "driver = bam_driver.driver_node:main",
         ],
     },
 )

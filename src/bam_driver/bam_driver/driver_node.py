@@ -1,0 +1,405 @@
+"""ROS 2 node of the BAM driver: the graph's one clock, wrapping :class:`DriverCore`.
+
+Each cycle: take the newest command (handed over from the subscription callback by one attribute
+assignment), ``DriverCore.cycle`` (watchdog, validation, backend step, velocity, tare), then
+publish ``/bam/wrench`` (``bam_ft_sensor``) and ``/bam/joint_states`` stamped with the cycle time,
+and every ``actuator_state_decimation``-th cycle ``/bam/actuator_state``. Diagnostics at 1 Hz:
+loop statistics, DriverCore counters, watchdog state, command latency (sample published →
+answering command received, steady clock).
+
+Two modes (parameter ``lockstep``):
+
+- **real time** (default): :class:`bam_msgs_py.rt_loop.RtLoop` in a dedicated thread at
+  ``rate_hz`` with absolute deadlines and missed-cycle counts; stamps are the node clock's time.
+- **lockstep** (sim only): simulated time. Step k has stamp ``k / rate_hz`` and publishes
+  ``/clock`` first; before step k+1 the loop waits for the command answering sample k (stamp
+  match) for at most ``lockstep_timeout_s`` (a timeout is counted; DriverCore then gets the
+  newest command it has, and its watchdog decides between it and the safe command). The first
+  sample is re-published until it is answered and ``lockstep_wait_subscribers`` subscriptions of
+  ``/bam/joint_states`` are matched (at most ``lockstep_startup_timeout_s``), so a run starts only
+  once the graph (and e.g. a recorder) is up. The run is as fast as the graph answers and does
+  not depend on
+  machine stalls: the same seed gives the same joint-state sequence.
+
+Service ``~/tare`` (std_srvs/Trigger): averages ``tare_samples`` F/T samples while the device is at
+rest; refused at once while moving. It answers after the averaging completes without blocking
+the node's executor: the service lives on a helper node (``<name>_services``, the service name is
+still ``/<name>/tare``) spun by its own small executor thread, whose callback waits for the
+loop thread to finish the averaging (rclpy's EventsExecutor runs no coroutine callbacks, so a
+deferred answer on the main executor is not possible).
+
+Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): stop the
+loop, apply the safe command (motor 0) to the backend, close it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from bam_driver.driver_core import DriverCore, DriverParams, SimBackend, load_driver_params
+from bam_msgs_py.convert import (
+    command_from_msg,
+    fill_actuator_state,
+    fill_joint_state,
+    fill_wrench,
+    ns_to_stamp,
+)
+from bam_msgs_py.diagnostics import (
+    ERROR,
+    OK,
+    WARN,
+    DiagnosticsPublisher,
+    dict_status,
+    loop_status,
+)
+from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.parameters import ParameterBinding
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.rt_loop import RtLoop
+from bam_msgs_py.run_node import ExecStats, run_nodes
+from bam_msgs_py.settings import SettingsError, merge
+
+_RO = {"read_only": True}
+
+
+@dataclass(frozen=True)
+class DriverNodeSettings:
+    """Node-level settings of the driver (structural: fixed at start-up)."""
+
+    backend: Literal["sim", "can"] = field(default="sim", metadata={
+        **_RO, "description": "hardware backend: sim (simulated BAM); can is not wired in yet"})
+    sim_config: str = field(default="", metadata={
+        **_RO, "description": "sim.yaml path for the sim backend ('' = config/sim.yaml)"})
+    seed: int = field(default=0, metadata={**_RO, "description": "simulation seed"})
+    operator_enabled: bool = field(default=True, metadata={
+        **_RO, "description": "sim: the operator model pushes the grip (false: device at rest)"})
+    lockstep: bool = field(default=False, metadata={
+        **_RO, "description": "sim: simulated time on /clock, each step waits for the answer"})
+    lockstep_timeout_s: float = field(default=0.5, metadata={
+        **_RO, "unit": "s", "range": (0.001, 60.0),
+        "description": "lockstep: longest wait for the command answering a sample"})
+    lockstep_startup_timeout_s: float = field(default=60.0, metadata={
+        **_RO, "unit": "s", "range": (0.0, 3600.0),
+        "description": "lockstep: longest wait for the first answer (the graph coming up)"})
+    lockstep_wait_subscribers: int = field(default=1, metadata={
+        **_RO, "range": (0, 100),
+        "description": "lockstep: hold the first sample until this many /bam/joint_states "
+                       "subscriptions are matched (e.g. 2 = controller + a recorder)"})
+    actuator_state_decimation: int = field(default=10, metadata={
+        **_RO, "range": (1, 1000),
+        "description": "publish /bam/actuator_state every this many cycles"})
+    realtime_priority: int = field(default=0, metadata={
+        **_RO, "range": (0, 99), "description": "SCHED_FIFO priority of the loop (0 = normal)"})
+
+
+def _driver_defaults() -> DriverParams:
+    try:
+        return load_driver_params()
+    except (FileNotFoundError, SettingsError):
+        return DriverParams()
+
+
+class _TareServer(Node):
+    """Helper node serving ``/<driver>/tare`` on its own executor thread (see module doc)."""
+
+    def __init__(self, driver: DriverNode) -> None:
+        super().__init__(f"{driver.get_name()}_services", namespace=driver.get_namespace(),
+                         context=driver.context)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._driver = driver
+        name = f"{driver.get_fully_qualified_name()}/tare"
+        self.create_service(Trigger, name, self._on_tare)
+        self._executor = SingleThreadedExecutor(context=driver.context)
+        self._executor.add_node(self)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name="bam_driver_services",
+                                        daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                self._executor.spin_once(timeout_sec=0.1)
+            except Exception as exc:  # context shut down under us: end quietly
+                if self.context.ok() and not self._stop.is_set():
+                    self.get_logger().error(f"service executor failed: {exc!r}")
+                return
+
+    def _on_tare(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        # Runs on this helper's own executor thread: waiting here never blocks the driver's
+        # executor (command subscription) nor its loop thread, which does the averaging.
+        generation = self._driver.request_tare()
+        p = self._driver.core.params
+        deadline = time.monotonic() + p.tare_samples / p.rate_hz + 10.0
+        result = None
+        while result is None and time.monotonic() < deadline and not self._stop.is_set():
+            time.sleep(0.01)
+            result = self._driver.tare_outcome(generation)
+        if result is None:
+            result = (False, "tare did not complete (driver loop not running?)")
+        resp.success, resp.message = result
+        return resp
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        self._executor.shutdown(timeout_sec=1.0)
+
+
+class DriverNode(Node):
+    """The BAM driver node (module docstring)."""
+
+    def __init__(self, *, node_name: str = NodeNames.DRIVER, **node_kwargs: Any) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self._settings = ParameterBinding(self, DriverNodeSettings(),
+                                          validate=lambda m: merge(DriverNodeSettings(), m))
+        s = self._settings.value
+        self._startup_params: DriverParams | None = None
+        self._params = ParameterBinding(self, _driver_defaults(),
+                                        validate=self._validate_driver_params)
+        p = self._params.value
+        self._startup_params = p
+        if s.backend != "sim":
+            raise ValueError(
+                f"backend {s.backend!r} is not available in the driver node yet (only 'sim'); "
+                "the CAN backend exists in bam_driver.can but is not wired to this node")
+        from bam_driver.sim import load_sim_params
+
+        sim = load_sim_params(s.sim_config or None)
+        self.backend = SimBackend(sim, s.seed, operator_enabled=s.operator_enabled)
+        self.core = DriverCore(self.backend, p)
+        self.lockstep = s.lockstep
+        self._period_ns = round(1e9 / p.rate_hz)
+        self._decim = s.actuator_state_decimation
+        # command hand-off: (stamp_ns, effort) replaced as a whole by the subscription callback
+        self._cmd: tuple[int, Any] | None = None
+        self._cond = threading.Condition()
+        self._published: tuple[int, int] = (-1, 0)  # (sample stamp, steady ns when published)
+        self._latency = ExecStats()
+        self.counts = {"commands": 0, "commands_rejected": 0, "late_commands": 0,
+                       "lockstep_timeouts": 0, "lockstep_steps": 0}
+        self.last_error = ""
+        self._frame: Any = None
+        self._tare_gen = 0
+        self._tare_req = 0
+        self._tare_seen: tuple[int, Any] = (0, None)
+        self._closed = False
+        # messages reused every cycle
+        self._js, self._wr, self._act = JointState(), WrenchStamped(), JointState()
+        self._clk = Clock()
+        self._pub_js = self.create_publisher(JointState, Topics.JOINT_STATES, SENSOR_QOS)
+        self._pub_wr = self.create_publisher(WrenchStamped, Topics.WRENCH, SENSOR_QOS)
+        self._pub_act = self.create_publisher(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
+        self._pub_clk = (self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS)
+                         if self.lockstep else None)
+        self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS)
+        self._loop = RtLoop(self._period_ns, self._rt_cycle, name=node_name,
+                            realtime_priority=s.realtime_priority or None)
+        self._lock_thread: threading.Thread | None = None
+        self._lock_stop = threading.Event()
+        self._lock_start_mono = 0
+        self._tare_server = _TareServer(self)
+        self._diag = DiagnosticsPublisher(self)
+        self._diag.add(self._loop_status_source, "loop")
+        self._diag.add(self._state_status, "state")
+        mode = "lockstep (sim time on /clock)" if self.lockstep else f"real time {p.rate_hz:g} Hz"
+        self.get_logger().info(f"backend sim, seed {s.seed}, operator "
+                               f"{'on' if s.operator_enabled else 'off'}, {mode}")
+
+    # ------------------------------------------------------------------ parameters
+    def _validate_driver_params(self, mapping: Any) -> DriverParams:
+        p = merge(DriverParams(), mapping)
+        if self._startup_params is not None and p != self._startup_params:
+            raise ValueError("driver parameters are fixed at start-up (DriverCore caches them); "
+                             "restart the driver with the new value")
+        return p
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        """Start the loop thread (called by run_nodes after the executor has the node)."""
+        if self.lockstep:
+            self._lock_thread = threading.Thread(target=self._lockstep_run,
+                                                 name="bam_driver_lockstep", daemon=True)
+            self._lock_start_mono = time.monotonic_ns()
+            self._lock_thread.start()
+        else:
+            self._loop.start()
+
+    def close(self) -> None:
+        """Stop the loop, apply the safe command (motor 0), close the backend. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._lock_stop.set()
+        with self._cond:
+            self._cond.notify_all()
+        if self._lock_thread is not None:
+            self._lock_thread.join(5.0)
+        self._loop.stop()
+        self.core.close()  # DriverCore: safe command to the backend, then close it
+        self._tare_server.close()
+        self._tare_server.destroy_node()
+        self.get_logger().info("stopped: safe command applied (motor 0), backend closed")
+
+    # ------------------------------------------------------------------ command input
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            stamp, effort = command_from_msg(msg)
+        except ContractError as exc:
+            self.counts["commands_rejected"] += 1
+            self.last_error = str(exc)
+            self.get_logger().warning(f"rejected command: {exc}", throttle_duration_sec=1.0)
+            return
+        self.counts["commands"] += 1
+        pub_stamp, pub_mono = self._published
+        if stamp == pub_stamp:
+            self._latency.record(time.monotonic_ns() - pub_mono)
+        elif stamp < pub_stamp:
+            self.counts["late_commands"] += 1
+        if self.lockstep:
+            with self._cond:
+                self._cmd = (stamp, effort)
+                self._cond.notify_all()
+        else:
+            self._cmd = (stamp, effort)
+
+    # ------------------------------------------------------------------ tare (any thread)
+    def request_tare(self) -> int:
+        """Ask the loop thread to start a tare; returns the request's generation."""
+        self._tare_gen += 1
+        return self._tare_gen
+
+    def tare_outcome(self, generation: int) -> tuple[bool, str] | None:
+        """(success, message) once the tare of ``generation`` is done; None while collecting."""
+        seen_gen, result = self._tare_seen
+        if seen_gen < generation or result is None or result.status == "collecting":
+            return None
+        if result.status == "success":
+            f = ", ".join(f"{v:.3f}" for v in result.bias_force)
+            return True, f"tare done: force bias [{f}] N"
+        return False, f"tare refused: {result.message}"
+
+    def _handle_tare(self) -> None:
+        gen = self._tare_gen
+        if gen != self._tare_req:
+            self._tare_req = gen
+            self.core.request_tare()
+        if self._tare_req:
+            self._tare_seen = (self._tare_req, self.core.tare_result)
+
+    # ------------------------------------------------------------------ cycles
+    def _publish(self, frame: Any, k: int) -> None:
+        stamp = frame.stamp_ns
+        fill_wrench(self._wr, stamp, FT_FRAME, frame.force, frame.torque)
+        fill_joint_state(self._js, stamp, frame.position, frame.velocity)
+        self._published = (stamp, time.monotonic_ns())
+        self._pub_wr.publish(self._wr)
+        self._pub_js.publish(self._js)
+        if k % self._decim == 0:
+            fill_actuator_state(self._act, stamp, frame.currents)
+            self._pub_act.publish(self._act)
+
+    def _rt_cycle(self, k: int, _deadline_ns: int) -> None:
+        now = self.get_clock().now().nanoseconds
+        self._handle_tare()
+        cmd = self._cmd
+        frame = (self.core.cycle(now, None) if cmd is None
+                 else self.core.cycle(now, cmd[1], cmd[0]))
+        self._frame = frame
+        self._publish(frame, k)
+
+    def _lockstep_run(self) -> None:
+        try:
+            self._lockstep_loop()
+        except Exception as exc:  # report; the node keeps serving diagnostics
+            self.last_error = f"lockstep loop failed: {exc!r}"
+            self.get_logger().error(self.last_error)
+
+    def _lockstep_loop(self) -> None:
+        s = self._settings.value
+        period = self._period_ns
+        stop = self._lock_stop
+        k = 0
+        prev_stamp: int | None = None
+        while not stop.is_set():
+            now = (k + 1) * period  # sim time of step k; stamps > 0
+            if prev_stamp is not None and not self._wait_answer(prev_stamp, s.lockstep_timeout_s):
+                if stop.is_set():
+                    return
+                self.counts["lockstep_timeouts"] += 1
+            self._handle_tare()
+            cmd = self._cmd
+            frame = (self.core.cycle(now, None) if cmd is None
+                     else self.core.cycle(now, cmd[1], cmd[0]))
+            self._frame = frame
+            ns_to_stamp(now, self._clk.clock)
+            self._pub_clk.publish(self._clk)  # type: ignore[union-attr]
+            self._publish(frame, k)
+            if k == 0:  # start-up: re-publish sample 0 until the graph answers it
+                deadline = time.monotonic() + s.lockstep_startup_timeout_s
+                need = s.lockstep_wait_subscribers
+                while (not stop.is_set() and time.monotonic() < deadline
+                       and not (self._wait_answer(now, 0.1)
+                                and self._pub_js.get_subscription_count() >= need)):
+                    self._pub_clk.publish(self._clk)  # type: ignore[union-attr]
+                    self._publish(frame, 1)
+            prev_stamp = now
+            k += 1
+            self.counts["lockstep_steps"] = k
+
+    def _wait_answer(self, stamp: int, timeout_s: float) -> bool:
+        with self._cond:
+            return self._cond.wait_for(
+                lambda: self._lock_stop.is_set() or (self._cmd is not None
+                                                     and self._cmd[0] == stamp),
+                timeout_s) and not self._lock_stop.is_set()
+
+    # ------------------------------------------------------------------ diagnostics
+    def _loop_status_source(self) -> Any:
+        name = f"{self.get_name()}: loop"
+        if not self.lockstep:
+            return loop_status(name, self._loop.stats())
+        steps = self.counts["lockstep_steps"]
+        elapsed = max((time.monotonic_ns() - self._lock_start_mono) * 1e-9, 1e-9)
+        values = {"running": bool(self._lock_thread and self._lock_thread.is_alive()),
+                  "lockstep": True, "cycles": steps,
+                  "timeouts": self.counts["lockstep_timeouts"],
+                  "steps_per_s": steps / elapsed, "sim_time_s": steps * self._period_ns * 1e-9}
+        level = OK if values["running"] else ERROR
+        return dict_status(name, values, level)
+
+    def _state_status(self) -> Any:
+        core = self.core
+        frame = self._frame
+        values: dict[str, Any] = {"backend": "sim", "lockstep": self.lockstep}
+        values.update(core.counters)
+        values.update(self.counts)
+        values["watchdog"] = "stale (safe command)" if frame is None or frame.safe else "commanding"
+        values["safe"] = True if frame is None else bool(frame.safe)
+        values["fault"] = core.fault
+        tare = core.tare_result
+        values["tare"] = "none" if tare is None else tare.status
+        values["last_error"] = self.last_error
+        values.update(self._latency.snapshot("latency"))
+        if core.fault:
+            return dict_status(f"{self.get_name()}: state", values, ERROR, f"fault: {core.fault}")
+        if values["safe"]:
+            return dict_status(f"{self.get_name()}: state", values, WARN,
+                               "WARN: no fresh command, safe command applied")
+        return dict_status(f"{self.get_name()}: state", values, OK)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``driver --ros-args --params-file config/driver.yaml [-p lockstep:=true ...]``."""
+    return run_nodes(lambda _args: [DriverNode()], argv)
