@@ -30,6 +30,8 @@ setup(
         "console_scripts": [
             'bam = bam_experiments.cli:main',
             'recorder = bam_experiments.recorder_node:main',
+            "task = bam_experiments.task_node:main",
+            "container = bam_experiments.container:main",
         ],
     },
 )

@@ -1,0 +1,134 @@
+"""ROS 2 node of the trajectory task: the paper's oscillating dot (Sec. 4.1) and RViz markers.
+
+Publishes the target grip position of :class:`bam_driver.sim.TargetTrajectory` as
+geometry_msgs/PointStamped on ``/bam/target`` (``bam_base``) at ``rate_hz`` (~100 Hz) on the node
+clock (so ``use_sim_time`` works: under lockstep the dot follows simulated time), and a
+visualization_msgs/MarkerArray on ``/bam/markers``: the target sphere (id 0) and the user's current
+grip position p(q) from ``/bam/joint_states`` (id 1).
+
+The trajectory comes from the ``trajectory`` section of ``config/sim.yaml`` (or ``sim_config``);
+every field is a parameter (``axis``, ``centre``, ``amplitude``, ``frequency_hz``, ``sweep_to_hz``,
+``sweep_period_s``) validated by TrajectoryParams. Task time t = node clock − the time of the first
+tick (s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from geometry_msgs.msg import PointStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
+from bam_control.kinematics import forward
+from bam_driver.sim import TargetTrajectory, TrajectoryParams, load_sim_params
+from bam_msgs_py.convert import joint_state_from_msg
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status
+from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.parameters import ParameterBinding
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.run_node import run_nodes
+from bam_msgs_py.settings import merge
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """Node-level settings of the task node."""
+
+    rate_hz: float = field(default=100.0, metadata={
+        "read_only": True, "unit": "Hz", "range": (1.0, 1000.0),
+        "description": "target publication rate"})
+    sim_config: str = field(default="", metadata={
+        "read_only": True,
+        "description": "sim.yaml giving the trajectory defaults ('' = config/sim.yaml)"})
+
+
+class TaskNode(Node):
+    """Oscillating-dot target and markers (module docstring)."""
+
+    def __init__(self, *, node_name: str = NodeNames.TASK, **node_kwargs: Any) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self._settings = ParameterBinding(self, TaskSettings(),
+                                          validate=lambda m: merge(TaskSettings(), m))
+        s = self._settings.value
+        traj = load_sim_params(s.sim_config or None).trajectory
+        self._traj_params = ParameterBinding(
+            self, traj, validate=lambda m: merge(TrajectoryParams(), m),
+            on_change=self._on_traj)
+        self.trajectory = TargetTrajectory(self._traj_params.value)
+        self._t0_ns: int | None = None
+        self._grip: tuple[float, float, float] | None = None
+        self.counts = {"ticks": 0, "joint_states": 0, "rejected": 0}
+        self._target = PointStamped()
+        self._target.header.frame_id = BASE_FRAME
+        self._markers = MarkerArray()
+        self._markers.markers = [self._marker(0, "target", (1.0, 0.2, 0.2), 0.04),
+                                 self._marker(1, "grip", (0.2, 0.6, 1.0), 0.03)]
+        self._pub_target = self.create_publisher(PointStamped, Topics.TARGET, STATE_QOS)
+        self._pub_markers = self.create_publisher(MarkerArray, Topics.MARKERS, STATE_QOS)
+        self.create_subscription(JointState, Topics.JOINT_STATES, self._on_joint_state,
+                                 SENSOR_QOS)
+        self.create_timer(1.0 / s.rate_hz, self._tick)
+        self._diag = DiagnosticsPublisher(self)
+        self._diag.add(lambda: dict_status(f"{self.get_name()}: state", {
+            "axis": self.trajectory.params.axis, **self.counts}), "state")
+
+    @staticmethod
+    def _marker(mid: int, ns: str, rgb: tuple[float, float, float], size: float) -> Marker:
+        m = Marker()
+        m.header.frame_id = BASE_FRAME
+        m.ns, m.id = ns, mid
+        m.type, m.action = Marker.SPHERE, Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = size
+        m.color.r, m.color.g, m.color.b = rgb
+        m.color.a = 1.0
+        return m
+
+    def _on_traj(self, params: TrajectoryParams) -> None:
+        self.trajectory = TargetTrajectory(params)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        # The 1 kHz stream is only sampled: keep the latest position, markers go out at rate_hz.
+        try:
+            q = joint_state_from_msg(msg).position
+        except ContractError:
+            self.counts["rejected"] += 1
+            return
+        self.counts["joint_states"] += 1
+        p = forward(q)
+        self._grip = (float(p[0]), float(p[1]), float(p[2]))
+
+    def target_time(self, now_ns: int) -> float:
+        if self._t0_ns is None:
+            self._t0_ns = now_ns
+        return (now_ns - self._t0_ns) * 1e-9
+
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        t = self.target_time(now.nanoseconds)
+        x, y, z = (float(v) for v in self.trajectory.position(t))
+        stamp = now.to_msg()
+        self._target.header.stamp = stamp
+        pt = self._target.point
+        pt.x, pt.y, pt.z = x, y, z
+        self._pub_target.publish(self._target)
+        target, grip = self._markers.markers
+        target.header.stamp = stamp
+        target.pose.position.x, target.pose.position.y, target.pose.position.z = x, y, z
+        if self._grip is not None:
+            grip.header.stamp = stamp
+            grip.pose.position.x, grip.pose.position.y, grip.pose.position.z = self._grip
+            grip.action = Marker.ADD
+        else:
+            grip.action = Marker.DELETE
+        self._pub_markers.publish(self._markers)
+        self.counts["ticks"] += 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``task --ros-args [-p amplitude:=0.2 ...] [-p use_sim_time:=true]``."""
+    return run_nodes(lambda _args: [TaskNode()], argv)
