@@ -1,0 +1,96 @@
+"""Driver → controller → driver with a VE, in separate processes; controller parameters."""
+
+from __future__ import annotations
+
+import pytest
+from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
+from ros_helpers import wait_for
+
+pytest.importorskip("rclpy", reason="rclpy cannot be imported")
+
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from bam_msgs_py.convert import command_from_msg, stamp_to_ns, wrench_from_msg
+from bam_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, Topics
+from bam_msgs_py.qos import SENSOR_QOS
+
+pytestmark = pytest.mark.ros
+
+
+def test_flow_commands_answer_samples(launch, ros_context):
+    diag = Diagnostics(ros_context)
+    cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
+    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS)
+    ves = ros_context.subscribe(WrenchStamped, Topics.VE_WRENCH, SENSOR_QOS)
+    launch(["controller", *CONTROLLER_ARGS])
+    launch(["viscous", *VE_ARGS])
+    launch(["driver", *DRIVER_ARGS])
+    cmds.wait_for_count(200)
+    ves.wait_for_count(50)
+    joint_stamps = {stamp_to_ns(m.header.stamp) for m in joints.messages}
+    got = cmds.messages
+    for m in got[-100:]:
+        _stamp, effort = command_from_msg(m)  # validates names, lengths, brake signs
+        assert tuple(m.name) == ACTUATOR_NAMES and effort.shape == (4,)
+    # every command is stamped with a driver sample's stamp
+    stamps = [stamp_to_ns(m.header.stamp) for m in got[-100:]]
+    assert len(set(stamps) & joint_stamps) >= 50
+    assert stamps == sorted(stamps)
+    v = wrench_from_msg(ves.latest, BASE_FRAME)
+    assert stamp_to_ns(ves.latest.header.stamp) in joint_stamps | set(stamps) or v.stamp_ns > 0
+    # the driver sees the commands arrive, fresh, and measures their latency
+    d = diag.wait("bam_driver: state",
+                  lambda v: int(v["commands"]) > 500 and v["watchdog"] == "commanding")
+    assert float(d["latency_p50_us"]) > 0.0
+    c = diag.wait("bam_controller: state", lambda v: int(v["steps"]) > 500)
+    assert c["mode"] == "on" and c["enabled"] == "true" and c["ve_publishers"] == "1"
+    assert int(c["steps_complete"]) > int(c["steps_partial"])
+    loop = diag.wait("bam_driver: loop", lambda v: int(v["cycles"]) > 1000)
+    assert loop["running"] == "true"
+
+
+def test_controller_parameters_validated(launch, ros_context):
+    proc = launch(["controller", *CONTROLLER_ARGS])
+    proc.wait_for_output("ready")
+    ros_context.wait_for_node("bam_controller")
+    node = "bam_controller"
+    assert ros_context.get_parameters(node, ["kc"])["kc"] == pytest.approx(0.704)
+
+    [bad] = ros_context.set_parameters(node, {"kc": 1.5})
+    assert not bad.successful and "kc" in bad.reason
+    [above] = ros_context.set_parameters(node, {"kc": 0.9})  # above the passivity bound (6)
+    assert not above.successful and "passivity" in above.reason
+    [neg] = ros_context.set_parameters(node, {"kp": [-1.0, 1.0, 1.0]})
+    assert not neg.successful and "kp" in neg.reason
+    values = ros_context.get_parameters(node, ["kc", "kp"])
+    assert values["kc"] == pytest.approx(0.704) and list(values["kp"]) == [1.0, 1.0, 1.0]
+
+    [ok] = ros_context.set_parameters(node, {"kc": 0.6})
+    assert ok.successful, ok.reason
+    [ok2] = ros_context.set_parameters(node, {"ki": [4.0, 5.0, 10.0]})
+    assert ok2.successful, ok2.reason
+    values = ros_context.get_parameters(node, ["kc", "ki"])
+    assert values["kc"] == pytest.approx(0.6) and list(values["ki"]) == [4.0, 5.0, 10.0]
+    proc.wait_for_output("controller parameters changed")
+    assert proc.stop() == 0
+
+
+def test_enable_disable_gives_zero_commands(launch, ros_context):
+    from std_srvs.srv import SetBool
+
+    cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
+    launch(["controller", *CONTROLLER_ARGS])
+    launch(["driver", *DRIVER_ARGS])
+    cmds.wait_for_count(100)
+    resp = ros_context.call(SetBool, "/bam_controller/enable", SetBool.Request(data=False))
+    assert resp.success
+    cmds.clear()
+    msgs = cmds.wait_for_count(50)
+    assert all(list(m.effort) == [0.0, 0.0, 0.0, 0.0] for m in msgs[-20:])
+    resp = ros_context.call(SetBool, "/bam_controller/enable", SetBool.Request(data=True))
+    assert resp.success
+    cmds.clear()
+    cmds.wait_for_count(300)
+    wait_for(lambda: any(any(e != 0.0 for e in m.effort) for m in cmds.messages),
+             what="non-zero commands after re-enable")

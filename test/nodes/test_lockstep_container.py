@@ -1,0 +1,95 @@
+"""Lockstep reproducibility (separate processes) and the composed container (one process)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics
+from ros_helpers import wait_for
+
+pytest.importorskip("rclpy", reason="rclpy cannot be imported")
+
+from geometry_msgs.msg import PointStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from bam_msgs_py.convert import joint_state_from_msg, stamp_to_ns
+from bam_msgs_py.names import Topics
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+
+pytestmark = pytest.mark.ros
+
+N_SAMPLES = 1500
+"""Simulated samples (1.5 s at 1 kHz) compared between two lockstep runs."""
+
+
+def _lockstep_run(launch, ros_context, seed: int) -> dict[int, tuple[float, ...]]:
+    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS, keep=100_000)
+    ctrl = launch(["controller", *CONTROLLER_ARGS, "-p", "use_sim_time:=true"])
+    ctrl.wait_for_output("ready")
+    driver = launch(["driver", *DRIVER_ARGS, "-p", "lockstep:=true", "-p", f"seed:={seed}",
+                     "-p", "lockstep_wait_subscribers:=2"])
+
+    def far_enough() -> bool:
+        m = joints.latest
+        return m is not None and stamp_to_ns(m.header.stamp) > N_SAMPLES * 1_000_000
+
+    wait_for(far_enough, 90.0, 0.1, lambda: f"{N_SAMPLES} lockstep samples; {driver.tail()}")
+    out = {}
+    for m in joints.messages:
+        s = joint_state_from_msg(m)
+        if s.stamp_ns <= N_SAMPLES * 1_000_000:
+            out[s.stamp_ns] = tuple(s.position) + tuple(s.velocity)
+    assert driver.stop() == 0 and ctrl.stop() == 0
+    ros_context.node.destroy_subscription(joints.subscription)
+    return out
+
+
+def test_lockstep_runs_are_reproducible(launch, ros_context):
+    first = _lockstep_run(launch, ros_context, seed=7)
+    second = _lockstep_run(launch, ros_context, seed=7)
+    common = sorted(set(first) & set(second))
+    # best effort depth 1: the test's own subscriber may drop samples, never the graph's answers
+    assert len(common) >= N_SAMPLES // 4, (len(first), len(second), len(common))
+    a = np.array([first[s] for s in common])
+    b = np.array([second[s] for s in common])
+    assert np.array_equal(a, b)  # bitwise identical at every common stamp
+    assert np.ptp(a[:, 1]) > 1e-3  # and the operator really moved the device (pitch)
+
+
+def test_container_composed_lockstep(launch, ros_context):
+    diag = Diagnostics(ros_context)
+    clock = ros_context.subscribe(Clock, Topics.CLOCK, SENSOR_QOS)
+    cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
+    target = ros_context.subscribe(PointStamped, Topics.TARGET, STATE_QOS)
+    markers = ros_context.subscribe(MarkerArray, Topics.MARKERS, STATE_QOS)
+    proc = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "3",
+                   "--params-file", "config/controller.yaml", "--params-file", "config/ve.yaml"])
+    proc.wait_for_output(r"\[bam_driver\]: ready")
+    for name in ("bam_driver", "bam_controller", "bam_ve_viscous", "bam_task"):
+        ros_context.wait_for_node(name)
+    cmds.wait_for_count(200)
+    clock.wait_for_count(200)
+    target.wait_for_count(5)
+    markers.wait_for_count(5)
+    t = target.latest
+    assert t.header.frame_id == "bam_base" and stamp_to_ns(t.header.stamp) > 0
+    assert [m.ns for m in markers.latest.markers] == ["target", "grip"]
+    loop = diag.wait("bam_driver: loop", lambda v: int(v["cycles"]) > 500)
+    assert loop["lockstep"] == "true"
+    c = diag.wait("bam_controller: state", lambda v: int(v["steps"]) > 500)
+    assert c["ve_publishers"] == "1"
+    assert proc.stop() == 0
+
+
+def test_container_real_time_no_ve(launch, ros_context):
+    diag = Diagnostics(ros_context)
+    cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
+    proc = launch(["container", "--ve", "none", "--no-task"])
+    cmds.wait_for_count(300)
+    c = diag.wait("bam_controller: state", lambda v: int(v["steps"]) > 500)
+    assert c["ve_publishers"] == "0" and c["free_yaw"] == "true"
+    d = diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
+    assert d["lockstep"] == "false"
+    assert proc.stop() == 0
