@@ -11,3 +11,20 @@ bam_driver:
     tare_samples: 500                     # samples averaged for the F/T bias (0.5 s at 1 kHz)
     tare_max_speed: [0.02, 0.02, 0.01]    # rad/s, rad/s, m/s; tare refused while any joint is faster
     velocity_window: 15                   # samples; least-squares slope window (7 ms delay, ~30 Hz -3 dB at 1 kHz)
+    # Passivity guard on the motor (bam_driver.passivity_guard), independent of the controller:
+    # the motor may only hold gravity and cancel friction along the motion, at most Kc_max*Fc + B*|rdot|;
+    # an energy tank charged by under-estimated friction dissipation scales compensation down when empty.
+    guard:
+      enabled: true                   # off only for tests of the guard itself
+      fc_hat_n: 15.81                 # N; Coulomb estimate, Table I
+      b_hat_nspm: 7.59                # N*s/m; viscous estimate, Table I
+      alpha_spm: 19.72                # s/m; sigmoid constant of (1), Table I
+      sigma2_n2: 5.47                 # N^2; residual variance, Table I (tank credits Fc - 2*sigma)
+      kc_max: 0.704                   # largest Coulomb gain let through: the passivity bound (6)
+      mass_kg: 3.56                   # kg; linear joint + end effector (gravity hold m*g*sin(phi))
+      gravity_mps2: 9.81              # m/s^2
+      km_m: 0.002125                  # m; motor N*m per N along r (pulley radius / 4:1) (confirm)
+      dissipation_b_fraction: 0.8     # the tank credits this fraction of B*rdot^2 (an under-estimate)
+      tank_max_j: 2.0                 # J; energy tank capacity
+      tank_initial_j: 0.5             # J; tank level at start
+      tank_low_j: 0.5                 # J; below this the compensation is scaled down linearly to 0

@@ -13,7 +13,8 @@ import can
 from bam_driver.can.backend import CanBackend
 from bam_driver.can.firmware import SimulatedFirmware
 from bam_driver.can.frame_map import CanMap, load_can_map
-from bam_driver.driver_core import DriverCore, SimBackend
+from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
+from bam_driver.passivity_guard import GuardParams
 from bam_driver.sim.params import load_sim_params
 
 REPO = Path(__file__).resolve().parents[2]
@@ -28,6 +29,10 @@ class FakeClock:
 
     def __call__(self) -> int:
         return self.ns
+
+
+NO_GUARD = DriverParams(guard=GuardParams(enabled=False))
+"""DriverCore settings for frame-level tests: no passivity guard reshaping the commands."""
 
 
 class Rig:
@@ -49,7 +54,8 @@ class Rig:
         self.clock = FakeClock()
         self.backend = CanBackend(cmap, self.host_buses, clock_ns=self.clock,
                                   on_advance=self.fw.step)
-        self.core = DriverCore(self.backend)
+        # The motor's passivity guard would reshape the test commands (test/safety covers it).
+        self.core = DriverCore(self.backend, NO_GUARD)
         self.frame: Any = None
 
     def step(self, command: Any = (0.0, 0.0, 0.0, 0.0), dt_ns: int = 1_000_000) -> Any:

@@ -4,7 +4,7 @@ SimBackend reads for the same seed (within the frames' quantization)."""
 from __future__ import annotations
 
 import numpy as np
-from can_rig import Rig
+from can_rig import NO_GUARD, Rig
 
 from bam_driver.driver_core import DriverCore, SimBackend
 from bam_driver.sim.params import load_sim_params
@@ -23,7 +23,7 @@ def _command(i: int) -> list[float]:
 def test_same_readings_as_sim_backend() -> None:
     seed = 7
     rig = Rig(seed=seed, operator=True)
-    ref = DriverCore(SimBackend(load_sim_params(), seed, operator_enabled=True))
+    ref = DriverCore(SimBackend(load_sim_params(), seed, operator_enabled=True), NO_GUARD)
     cpu = np.array(rig.cmap.devices["encoders"]["counts_per_unit"])
     try:
         worst = np.zeros(4)

@@ -15,6 +15,7 @@ from bam_driver.driver_core import (
     VelocityEstimator,
     load_driver_params,
 )
+from bam_driver.passivity_guard import GuardParams
 from bam_driver.sim.params import load_sim_params
 from bam_msgs_py.settings import SettingsError
 
@@ -50,7 +51,8 @@ def test_defaults_match_config():
 
 def test_stale_command_safe_within_one_cycle():
     b = Stub()
-    core = DriverCore(b, DriverParams())
+    # The passivity guard would clamp a motor torque at rest (test/safety covers it); off here.
+    core = DriverCore(b, DriverParams(guard=GuardParams(enabled=False)))
     cmd = [0.1, 0.2, 0.3, 0.05]
     for k in range(21):  # stamp 0; ages 0..20 ms are fresh
         f = core.cycle(k * MS, cmd, 0)

@@ -26,18 +26,24 @@ def test_output_always_inside_the_envelope(torque, rdot, phi):
     out = guard.filter(1e-3, torque, rdot, phi) / KM
     assert lo - 1e-9 <= out <= hi + 1e-9
     fg = guard.gravity_force_n(phi)
-    # The friction part never opposes the motion and never exceeds Kc_max·F̂c + B̂|ṙ|.
-    assert (out - fg) * rdot >= -1e-9
     p = guard.params
-    assert abs(out - fg) <= p.kc_max * p.fc_hat_n + p.b_hat_nspm * abs(rdot) + 1e-9
+    # Never more than the gravity hold plus the compensator at the bound along the motion, and
+    # the guard never makes a command: a motor that is off stays off.
+    assert abs(out) <= abs(fg) + p.kc_max * p.fc_hat_n + p.b_hat_nspm * abs(rdot) + 1e-9
+    if out * torque < 0:
+        raise AssertionError("the guard reversed the command")
+    assert abs(out) <= abs(torque / KM) + 1e-9
+    assert PassivityGuard().filter(1e-3, 0.0, rdot, phi) == 0.0
 
 
-def test_at_rest_only_the_gravity_hold_passes():
+def test_at_rest_at_most_the_gravity_hold_passes():
     guard = PassivityGuard()
     phi = 0.4
     out = guard.filter(1e-3, 0.13, 0.0, phi)
     assert out == pytest.approx(KM * 3.56 * 9.81 * math.sin(phi))
     assert guard.state.clamped == 1
+    assert guard.filter(1e-3, -0.05, 0.0, phi) == 0.0  # pulling the carriage down: not allowed
+    assert guard.filter(1e-3, 0.01, 0.0, phi) == 0.01  # less than the hold: allowed
 
 
 def test_a_valid_compensation_passes_unchanged():

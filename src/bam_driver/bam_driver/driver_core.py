@@ -48,6 +48,7 @@ from typing import Any, Literal, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_driver.passivity_guard import GuardParams, PassivityGuard
 from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
 
 __all__ = [
@@ -90,6 +91,8 @@ class DriverParams:
     """Tare is refused while any |joint speed| exceeds this (rad/s, rad/s, m/s)."""
     velocity_window: int = 15
     """Samples in the least-squares slope of the velocity estimator (see VelocityEstimator)."""
+    guard: GuardParams = field(default_factory=GuardParams)
+    """The motor's passivity guard and energy tank (``guard.*``; bam_driver.passivity_guard)."""
 
     def __post_init__(self) -> None:
         for name in ("rate_hz", "command_timeout_s", "motor_torque_limit_nm",
@@ -410,7 +413,7 @@ class TareResult:
 
 
 _COUNTERS = ("cycles", "stale", "watchdog_trips", "rejected", "faults", "ft_saturated",
-             "tare_success", "tare_refused")
+             "tare_success", "tare_refused", "guard_clamped")
 
 
 class DriverCore:
@@ -441,6 +444,9 @@ class DriverCore:
         self._mlim = p.motor_torque_limit_nm
         self._blim = p.brake_max_torque_nm
         self._vmax = p.tare_max_speed
+        self.guard = PassivityGuard(p.guard)
+        self._g_rdot = 0.0
+        self._g_phi = 0.0
 
     # ------------------------------------------------------------------ status
     @property
@@ -527,6 +533,13 @@ class DriverCore:
             elif not self._fault:
                 cmd = valid
                 safe = False
+        # The guard sees every cycle (its energy tank accounts the safe command's 0 N·m too).
+        guard = self.guard
+        before = guard.state.clamped
+        motor = guard.filter(self._dt, cmd[3], self._g_rdot, self._g_phi)
+        if guard.state.clamped != before:
+            cnt["guard_clamped"] += 1
+            cmd = [cmd[0], cmd[1], cmd[2], motor]
         applied = np.array(cmd)
         backend = self.backend
         try:
@@ -545,6 +558,8 @@ class DriverCore:
 
         vel = self._vel.update(pos)
         v0, v1, v2 = vel.tolist()
+        self._g_rdot = v2
+        self._g_phi = pos[1]
         vmax = self._vmax
         speed_ok = abs(v0) <= vmax[0] and abs(v1) <= vmax[1] and abs(v2) <= vmax[2]
         self._last_speed_ok = speed_ok

@@ -12,9 +12,11 @@ driver, after the command is received and before it reaches the motor:
    * cancel friction along the measured motion, by at most the compensator (2) at the bound:
      ``s(ṙ) = Kc_max·F̂c·tanh(α ṙ / 2) + B̂·ṙ`` (the sigmoid of (1) written with tanh).
 
-   So ``F_m ∈ [F_g + min(0, s), F_g + max(0, s)]``: at rest exactly the gravity hold, in motion
-   never against gravity's hold by more than friction, never pushing ahead of the motion by more
-   than Kc_max·F̂c + B̂|ṙ|. Anything outside is clamped to the nearest edge and counted.
+   So ``F_m`` must lie between 0 and the envelope ``[F_g + min(0, s), F_g + max(0, s)]``, i.e.
+   in ``[min(0, F_g + min(0, s)), max(0, F_g + max(0, s))]``: less compensation, down to a
+   motor that is off, is always allowed (the guard only ever reduces a command, it never makes
+   one); more than the gravity hold plus friction along the motion is not. At rest that leaves
+   at most the gravity hold. Anything outside is clamped to the nearest edge and counted.
 
 2. **Energy tank** (:class:`EnergyTank`, after Franken et al. and Hannaford & Ryu's time-domain
    passivity observer). The motor's non-conservative power into the mechanism is
@@ -163,11 +165,11 @@ class PassivityGuard:
         return p.mass_kg * p.gravity_mps2 * math.sin(phi_rad)
 
     def envelope_n(self, rdot_mps: float, phi_rad: float) -> tuple[float, float]:
-        """(lowest, highest) motor force along +r (N) allowed now."""
+        """(lowest, highest) motor force along +r (N) allowed now; 0 is always inside."""
         fg = self.gravity_force_n(phi_rad)
         s = (self._fc_kc * math.tanh(self._half_alpha * rdot_mps)
              + self._p.b_hat_nspm * rdot_mps) * self._tank.scale()
-        return (fg + min(0.0, s), fg + max(0.0, s))
+        return (min(0.0, fg + min(0.0, s)), max(0.0, fg + max(0.0, s)))
 
     def filter(self, dt_s: float, motor_torque_nm: float, rdot_mps: float,
                phi_rad: float) -> float:
