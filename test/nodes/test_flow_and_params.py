@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import wait_for
@@ -94,3 +96,38 @@ def test_enable_disable_gives_zero_commands(launch, ros_context):
     cmds.wait_for_count(300)
     wait_for(lambda: any(any(e != 0.0 for e in m.effort) for m in cmds.messages),
              what="non-zero commands after re-enable")
+
+
+def test_controller_rejects_bad_inputs(launch, ros_context):
+    from bam_msgs_py.convert import fill_joint_state, fill_wrench
+    from bam_msgs_py.names import FT_FRAME
+
+    diag = Diagnostics(ros_context)
+    cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
+    proc = launch(["controller", *CONTROLLER_ARGS])
+    proc.wait_for_output("ready")
+    js_pub = ros_context.node.create_publisher(JointState, Topics.JOINT_STATES, SENSOR_QOS)
+    wr_pub = ros_context.node.create_publisher(WrenchStamped, Topics.WRENCH, SENSOR_QOS)
+    wait_for(lambda: js_pub.get_subscription_count() >= 1 and wr_pub.get_subscription_count() >= 1,
+             what="controller subscriptions matched")
+    js, wr = JointState(), WrenchStamped()
+    for i in range(1, 40):
+        stamp = i * 1_000_000
+        fill_wrench(wr, stamp, BASE_FRAME, (1.0, 0.0, 0.0))  # wrong frame for f_u
+        wr_pub.publish(wr)
+        fill_joint_state(js, stamp, (0.0, 0.0, 0.76), (0.0, 0.0, 0.0))
+        js.velocity = [float("nan"), 0.0, 0.0] if i % 2 else js.velocity  # non-finite half
+        js_pub.publish(js)
+        time.sleep(0.002)
+    c = diag.wait("bam_controller: state", lambda v: int(v["rejected_wrench"]) >= 10
+                  and int(v["rejected_joint_state"]) >= 5)
+    assert c["_level"] >= 1 and int(c["steps"]) == 0
+    assert len(cmds) == 0  # nothing commanded from rejected inputs
+    for i in range(40, 60):  # valid inputs: commands again
+        stamp = i * 1_000_000
+        fill_wrench(wr, stamp, FT_FRAME, (1.0, 0.0, 0.0))
+        wr_pub.publish(wr)
+        fill_joint_state(js, stamp, (0.0, 0.0, 0.76), (0.0, 0.0, 0.0))
+        js_pub.publish(js)
+        time.sleep(0.002)
+    cmds.wait_for_count(5)
