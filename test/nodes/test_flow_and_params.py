@@ -111,23 +111,24 @@ def test_controller_rejects_bad_inputs(launch, ros_context):
     wait_for(lambda: js_pub.get_subscription_count() >= 1 and wr_pub.get_subscription_count() >= 1,
              what="controller subscriptions matched")
     js, wr = JointState(), WrenchStamped()
-    for i in range(1, 40):
+    for i in range(1, 100):
         stamp = i * 1_000_000
         fill_wrench(wr, stamp, BASE_FRAME, (1.0, 0.0, 0.0))  # wrong frame for f_u
         wr_pub.publish(wr)
         fill_joint_state(js, stamp, (0.0, 0.0, 0.76), (0.0, 0.0, 0.0))
         js.velocity = [float("nan"), 0.0, 0.0] if i % 2 else js.velocity  # non-finite half
         js_pub.publish(js)
-        time.sleep(0.002)
-    c = diag.wait("bam_controller: state", lambda v: int(v["rejected_wrench"]) >= 10
-                  and int(v["rejected_joint_state"]) >= 5)
+        time.sleep(0.004)
+    # best effort, depth 1: some samples are dropped on the way; enough of both kinds arrive
+    c = diag.wait("bam_controller: state", lambda v: int(v["rejected_wrench"]) >= 3
+                  and int(v["rejected_joint_state"]) >= 3)
     assert c["_level"] >= 1 and int(c["steps"]) == 0
     assert len(cmds) == 0  # nothing commanded from rejected inputs
-    for i in range(40, 60):  # valid inputs: commands again
+    for i in range(100, 160):  # valid inputs: commands again
         stamp = i * 1_000_000
         fill_wrench(wr, stamp, FT_FRAME, (1.0, 0.0, 0.0))
         wr_pub.publish(wr)
         fill_joint_state(js, stamp, (0.0, 0.0, 0.76), (0.0, 0.0, 0.0))
         js_pub.publish(js)
-        time.sleep(0.002)
+        time.sleep(0.004)
     cmds.wait_for_count(5)
