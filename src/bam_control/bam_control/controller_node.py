@@ -41,7 +41,7 @@ from bam_msgs_py.convert import fill_command, joint_state_from_msg, wrench_from_
 from bam_msgs_py.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, dict_status
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
-from bam_msgs_py.qos import SENSOR_QOS
+from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
 from bam_msgs_py.run_node import ExecStats, run_nodes
 
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
@@ -85,7 +85,7 @@ class ControllerNode(Node):
         self._ve_publishers = 0
         self._last_out: Any = None
         self._msg = JointState()
-        self._pub = self.create_publisher(JointState, Topics.COMMAND, SENSOR_QOS)
+        self._pub = self.create_publisher(JointState, Topics.COMMAND, STREAM_PUB_QOS)
         self.create_subscription(JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS)
         self.create_subscription(WrenchStamped, Topics.WRENCH, self._on_wrench, SENSOR_QOS)
         self.create_subscription(WrenchStamped, Topics.VE_WRENCH, self._on_ve, SENSOR_QOS)
@@ -106,10 +106,16 @@ class ControllerNode(Node):
         return self._params.value
 
     def _on_params(self, p: ControllerParams) -> None:
+        old_mode = self.controller.params.mode
         self.controller.set_params(p)
         self._timeout_ve_ns = round(p.ve_timeout_s * 1e9)
         self._timeout_sensor_ns = round(p.sensor_timeout_s * 1e9)
         self.get_logger().info("controller parameters changed")
+        if p.mode != old_mode:
+            # A new mode comes on like an enable (ramped in, no bump), and /diagnostics says so at
+            # once, so a recording's segments start where the mode really changed.
+            self.controller.start_ramp()
+            self._diag.publish_now()
 
     def _srv_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
         want = bool(req.data)

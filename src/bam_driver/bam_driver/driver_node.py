@@ -64,7 +64,7 @@ from bam_msgs_py.diagnostics import (
 )
 from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.rt_loop import RtLoop
 from bam_msgs_py.run_node import ExecStats, run_nodes
 from bam_msgs_py.settings import SettingsError, merge
@@ -198,8 +198,8 @@ class DriverNode(Node):
         # messages reused every cycle
         self._js, self._wr, self._act = JointState(), WrenchStamped(), JointState()
         self._clk = Clock()
-        self._pub_js = self.create_publisher(JointState, Topics.JOINT_STATES, SENSOR_QOS)
-        self._pub_wr = self.create_publisher(WrenchStamped, Topics.WRENCH, SENSOR_QOS)
+        self._pub_js = self.create_publisher(JointState, Topics.JOINT_STATES, STREAM_PUB_QOS)
+        self._pub_wr = self.create_publisher(WrenchStamped, Topics.WRENCH, STREAM_PUB_QOS)
         self._pub_act = self.create_publisher(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
         self._pub_clk = (self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS)
                          if self.lockstep else None)

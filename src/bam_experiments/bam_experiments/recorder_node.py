@@ -26,10 +26,12 @@ import rclpy
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from bam_experiments.session_bag import RecordingSummary, SessionWriter
 from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 
 
 def get_message(msgtype: str) -> type:
@@ -50,17 +52,36 @@ class RecorderNode(Node):
         self._writer = SessionWriter(out)
         self._lock = threading.Lock()
         self._closed = False
-        self._subs = [
-            self.create_subscription(
-                get_message(msgtype),
-                topic,
-                self._callback(topic),
-                SENSOR_QOS if topic in STREAM_TOPICS else STATE_QOS,
-                raw=True,
-            )
-            for topic, msgtype in TOPIC_TYPES.items()
-        ]
+        self._subs = {
+            topic: self._subscribe(topic, RECORDER_QOS if topic in STREAM_TOPICS else STATE_QOS)
+            for topic in TOPIC_TYPES
+        }
+        self._best_effort: set[str] = set()
+        self.create_timer(0.5, self._adapt_qos)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
+
+    def _subscribe(self, topic: str, qos: QoSProfile) -> Subscription:
+        return self.create_subscription(get_message(TOPIC_TYPES[topic]), topic,
+                                        self._callback(topic), qos, raw=True)
+
+    def _adapt_qos(self) -> None:
+        """Like ``ros2 bag record``: a reliable subscription does not match a best-effort
+        publisher, so a topic with one gets a best-effort subscription instead (said once; its
+        losses then show in the stream check)."""
+        for topic in TOPIC_TYPES:
+            if topic in self._best_effort:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
+                old = self._subs[topic]
+                qos = QoSProfile(depth=old.qos_profile.depth,
+                                 reliability=ReliabilityPolicy.BEST_EFFORT)
+                self._subs[topic] = self._subscribe(topic, qos)
+                self.destroy_subscription(old)
+                self._best_effort.add(topic)
+                self.get_logger().warning(
+                    f"{topic} has a best-effort publisher: recording it best effort "
+                    "(samples lost in transport are counted as missing)")
 
     def _callback(self, topic: str):
         clock = self.get_clock()

@@ -30,7 +30,7 @@ from bam_msgs_py.convert import fill_wrench, joint_state_from_msg
 from bam_msgs_py.diagnostics import OK, WARN, DiagnosticsPublisher, dict_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
-from bam_msgs_py.qos import SENSOR_QOS
+from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
 from bam_msgs_py.run_node import ExecStats, run_nodes
 from bam_msgs_py.settings import SettingsError, to_dict
 from bam_virtual_env.registry import KINDS, PARAMS, load_ve_params, make_params, make_ve
@@ -64,7 +64,7 @@ class VeNode(Node):
         self.counts = {"samples": 0, "published": 0, "rejected": 0, "param_changes": 0}
         self.last_error = ""
         self._exec = ExecStats()
-        self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, SENSOR_QOS)
+        self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, STREAM_PUB_QOS)
         self._sub = self.create_subscription(
             JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS)
         self._diag = DiagnosticsPublisher(self)

@@ -1,0 +1,35 @@
+"""``bam demo``: the main job on the simulated BAM (see :mod:`bam_experiments.demo`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add ``demo`` to the ``bam`` subparsers."""
+    p = subparsers.add_parser(
+        "demo", help="run the whole graph on the simulated BAM: viscous trial, control off/on",
+        description="Start the recorder and the node graph (lockstep sim), run the paper's "
+                    "viscous trial with control off then on, stop cleanly (motor 0), analyse "
+                    "the bag, print the metrics and write report.md, metrics.json, figures.")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<UTC>)")
+    p.add_argument("--axis", choices=("linear", "pitch"), default="linear",
+                   help="the axis of the trial (default linear)")
+    p.add_argument("--duration", type=float, default=20.0,
+                   help="seconds of device time per phase (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="simulation seed")
+    p.add_argument("--layout", choices=("composed", "separate"), default="composed",
+                   help="one container process (default) or one process per node")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from bam_experiments.demo import DemoOptions, default_out, run_demo
+
+    if args.duration < 5.0:
+        print("bam demo: --duration must be at least 5 s (3 s settle + data)")
+        return 2
+    return run_demo(DemoOptions(out=args.out or default_out(), axis=args.axis,
+                                duration_s=args.duration, seed=args.seed, layout=args.layout))

@@ -1,0 +1,340 @@
+"""The main job (``make demo`` / ``bam demo``): the whole graph on the simulated BAM.
+
+1. Writes the trial's settings into the output folder: the paper's viscous field (44 N·s/m,
+   Fig. 4) on one axis, the oscillating-dot trajectory of that trial (``config/sim.yaml``
+   ``protocol.viscous.<axis>``), the controller starting in mode ``off`` (the paper's open loop).
+2. Starts the session recorder (its own process, MCAP bag) and the graph — driver (sim backend,
+   lockstep: reproducible and immune to machine stalls), controller, viscous VE and task — composed
+   in one process (``container``) or as separate processes (``--layout separate``).
+3. Runs the trial with control off for ``--duration`` seconds of device time, switches the
+   controller to mode ``on`` through its parameter service, runs as long again.
+4. Stops the graph (SIGINT: every node exits, the driver applies the safe command, motor 0),
+   then the recorder, and checks both.
+5. Analyses the bag (:mod:`bam_experiments.bag_analysis`): per controller mode the damping
+   regression ± SE and R², RMS force error and ITAE; prints the table beside the paper's numbers
+   and writes ``report.md``, ``metrics.json`` and the figures.
+
+Ctrl-C at any point stops the run the same clean way (and still analyses what was recorded).
+Every process runs in the caller's network namespace: start it through ``tools/loopback-only``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bam_msgs_py.config import config_file
+from bam_msgs_py.names import NodeNames
+
+PAPER_VISCOUS = {  # §4.2, Fig. 4: average viscosity (N·s/m) ± SE and R², control off / on
+    "pitch": {"off": (33.94, 0.085, 0.92), "on": (45.69, 0.56, 0.98)},
+    "linear": {"off": (49.33, 0.24, 0.83), "on": (44.77, 0.081, 0.98)},
+}
+PAPER_ITAE = {"pitch": {"on": 456.0, "off": 2160.0}, "linear": {"on": 436.0, "off": 2630.0}}
+COMMANDED_DAMPING = 44.0
+
+
+@dataclass
+class DemoOptions:
+    """What ``bam demo`` runs."""
+
+    out: Path
+    axis: str = "linear"
+    duration_s: float = 20.0
+    seed: int = 0
+    layout: str = "composed"
+    timeout_s: float = 600.0
+
+
+class DemoInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
+    """Ctrl-C / SIGTERM during the run."""
+
+
+def _venv_bin(name: str) -> str:
+    return str(Path(sys.executable).with_name(name))
+
+
+def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
+    """The trial's sim config and ROS params file in ``opts.out``; (sim yaml, params yaml)."""
+    base = yaml.safe_load(config_file("sim.yaml").read_text(encoding="utf-8"))
+    trial = base["protocol"]["viscous"][opts.axis]
+    sim = {k: base[k] for k in ("plant", "operator")}
+    sim["trajectory"] = {**base["trajectory"], **trial["trajectory"]}
+    sim_path = opts.out / "trial_sim.yaml"
+    sim_path.write_text(yaml.safe_dump(sim, sort_keys=False), encoding="utf-8")
+    wait_for = 4  # joint-state subscribers before the first sample: controller, VE, task, recorder
+    params = {
+        NodeNames.DRIVER: {"ros__parameters": {
+            "sim_config": str(sim_path), "seed": opts.seed, "lockstep": True,
+            "lockstep_wait_subscribers": wait_for}},
+        NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": True}},
+        NodeNames.virtual_env("viscous"): {"ros__parameters": {
+            **{k: v for k, v in trial["ve"].items()}, "use_sim_time": True}},
+        NodeNames.TASK: {"ros__parameters": {"sim_config": str(sim_path), "use_sim_time": True}},
+    }
+    params_path = opts.out / "trial_params.yaml"
+    params_path.write_text(yaml.safe_dump(params, sort_keys=False), encoding="utf-8")
+    return sim_path, params_path
+
+
+def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list[str]]]:
+    """(name, argv) of the graph's processes for the chosen layout."""
+    pf = ["--ros-args", "--params-file", str(params_path)]
+    if opts.layout == "composed":
+        return [("container", [_venv_bin("container"), "--ve", "viscous", "--lockstep",
+                               "--seed", str(opts.seed), *pf])]
+    return [
+        ("controller", [_venv_bin("controller"), *pf]),
+        ("viscous", [_venv_bin("viscous"), *pf]),
+        ("task", [_venv_bin("task"), *pf]),
+        ("driver", [_venv_bin("driver"), *pf]),
+    ]
+
+
+class _Procs:
+    """Child processes with their logs in the output folder; stopped with SIGINT, then harder."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(self, name: str, argv: list[str]) -> None:
+        log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 - lives with the process
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
+        self.procs[name] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                            start_new_session=True)
+
+    def alive(self, name: str) -> bool:
+        return self.procs[name].poll() is None
+
+    def stop(self, name: str, grace_s: float = 10.0) -> int:
+        proc = self.procs[name]
+        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 5.0),
+                            (signal.SIGKILL, 5.0)):
+            if proc.poll() is not None:
+                break
+            proc.send_signal(sig)
+            try:
+                proc.wait(wait_s)
+            except subprocess.TimeoutExpired:
+                continue
+        return proc.wait()
+
+    def log(self, name: str) -> str:
+        return (self.log_dir / f"{name}.log").read_text(encoding="utf-8", errors="replace")
+
+
+class _Operator:
+    """The demo's own small rclpy node: follows sim time, switches the controller's mode."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+        from rosgraph_msgs.msg import Clock
+
+        from bam_msgs_py.names import Topics
+        from bam_msgs_py.qos import SENSOR_QOS
+
+        self._rclpy = rclpy
+        self._Parameter = Parameter
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context,
+                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("bam_demo", context=self.context)
+        self.sim_time_s = 0.0
+        self.node.create_subscription(Clock, Topics.CLOCK, self._on_clock, SENSOR_QOS)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        with contextlib.suppress(ExternalShutdownException):
+            while self._rclpy.ok(context=self.context):
+                self.executor.spin_once(timeout_sec=0.1)
+
+    def _on_clock(self, msg: Any) -> None:
+        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def set_controller_mode(self, mode: str, timeout_s: float = 30.0) -> None:
+        from rcl_interfaces.srv import SetParameters
+
+        client = self.node.create_client(SetParameters,
+                                         f"/{NodeNames.CONTROLLER}/set_parameters")
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise RuntimeError("the controller's parameter service did not appear")
+        req = SetParameters.Request(
+            parameters=[self._Parameter("mode", value=mode).to_parameter_msg()])
+        future = client.call_async(req)
+        deadline = time.monotonic() + timeout_s
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise RuntimeError("the controller did not answer the mode change")
+            time.sleep(0.01)
+        result = future.result().results[0]
+        if not result.successful:
+            raise RuntimeError(f"the controller refused mode {mode}: {result.reason}")
+
+    def close(self) -> None:
+        self._rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
+def _wait_sim_time(op: _Operator, until_s: float, procs: _Procs, names: list[str],
+                   stop: threading.Event, deadline: float, label: str) -> None:
+    last_print = 0.0
+    while op.sim_time_s < until_s:
+        if stop.is_set():
+            raise DemoInterrupted
+        dead = [n for n in names if not procs.alive(n)]
+        if dead:
+            raise RuntimeError(f"{', '.join(dead)} exited early; see {procs.log_dir}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the trial took longer than its time-out ({label})")
+        now = time.monotonic()
+        if now - last_print >= 2.0:
+            frac = min(1.0, op.sim_time_s / until_s)
+            bar = "#" * int(30 * frac)
+            print(f"\r  {label:<12} [{bar:<30}] {op.sim_time_s:5.1f} / {until_s:.0f} s device "
+                  "time", end="", file=sys.stderr, flush=True)
+            last_print = now
+        time.sleep(0.05)
+    print(f"\r  {label:<12} [{'#' * 30}] {until_s:5.1f} / {until_s:.0f} s device time",
+          file=sys.stderr, flush=True)
+
+
+def _fmt_segment(axis: str, seg: dict[str, Any]) -> str:
+    mode = seg.get("mode") or "?"
+    paper = PAPER_VISCOUS[axis].get(mode)
+    m = seg.get("metrics") or {}
+    if "skipped" in seg or "damping_estimate" not in m:
+        why = seg.get("skipped", "no metrics")
+        return f"| {mode} | {why} | | | | {paper[0] if paper else '—'} |"
+    est, se, r2 = m["damping_estimate"], m["damping_se"], m["damping_r2"]
+    itae = m.get("itae_joint") or m.get("itae")
+    return (f"| {mode} | {est:.2f} ± {se:.2f} | {r2:.3f} | {m['rms_error']:.2f} | "
+            f"{itae:.0f} | {paper[0]} ± {paper[1]} (R² {paper[2]}); ITAE "
+            f"{PAPER_ITAE[axis][mode]:.0f} |")
+
+
+def run_demo(opts: DemoOptions) -> int:
+    """The whole main job; exit code 0 when every step worked."""
+    from bam_experiments.bag_analysis import analyze_bag, write_report
+
+    opts.out.mkdir(parents=True, exist_ok=True)
+    _, params_path = write_trial_files(opts)
+    bag = opts.out / "bag"
+    procs = _Procs(opts.out)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    graph = graph_commands(opts, params_path)
+    names = [n for n, _ in graph]
+    interrupted = False
+    problems: list[str] = []
+    op: _Operator | None = None
+    print(f"bam demo: viscous field {COMMANDED_DAMPING:.0f} N·s/m on the {opts.axis} axis, "
+          f"control off then on, {opts.duration_s:.0f} s each (device time, lockstep), "
+          f"{opts.layout} graph, seed {opts.seed}", flush=True)
+    print(f"  output: {opts.out}", flush=True)
+    t_wall = time.monotonic()
+    try:
+        procs.start("recorder", [_venv_bin("recorder"), "--out", str(bag), "--ros-args",
+                                 "-p", "use_sim_time:=true"])
+        for name, argv in graph:
+            procs.start(name, argv)
+        op = _Operator()
+        deadline = time.monotonic() + opts.timeout_s
+        _wait_sim_time(op, opts.duration_s, procs, [*names, "recorder"], stop, deadline,
+                       "control off")
+        op.set_controller_mode("on")
+        _wait_sim_time(op, 2.0 * opts.duration_s, procs, [*names, "recorder"], stop, deadline,
+                       "control on")
+    except DemoInterrupted:
+        interrupted = True
+        print("\n  interrupted: stopping the graph cleanly", file=sys.stderr, flush=True)
+    except RuntimeError as exc:
+        problems.append(str(exc))
+    finally:
+        if op is not None:
+            op.close()
+        codes = {}
+        # The driver goes first so the device is safe; in the composed layout it is the container.
+        for name in sorted(names, key=lambda n: n not in ("driver", "container")):
+            if name in procs.procs:
+                codes[name] = procs.stop(name)
+        if "recorder" in procs.procs:
+            codes["recorder"] = procs.stop("recorder")
+        for s, h in previous.items():
+            signal.signal(s, h)
+    wall = time.monotonic() - t_wall
+
+    driver_log = procs.log("container" if opts.layout == "composed" else "driver") \
+        if names else ""
+    safe = "safe command applied (motor 0)" in driver_log
+    for name, code in codes.items():
+        if name != "recorder" and code != 0:
+            problems.append(f"{name} exited with {code} (log: {opts.out / (name + '.log')})")
+    if not safe:
+        problems.append("the driver did not report its safe command at shutdown")
+    rec_log = procs.log("recorder") if "recorder" in procs.procs else ""
+    summary_line = next((ln for ln in rec_log.splitlines() if ln.startswith('{"recording"')), "")
+    recording = json.loads(summary_line)["recording"] if summary_line else None
+    print(f"  graph stopped: {', '.join(f'{n} exit {c}' for n, c in codes.items())}; "
+          f"driver safe state {'confirmed (motor 0)' if safe else 'NOT confirmed'}; "
+          f"{wall:.0f} s wall", flush=True)
+    if recording is None:
+        problems.append("the recorder wrote no summary")
+        return _finish(problems, interrupted)
+    streams = recording["streams"]
+    print("  recording: " + ("complete" if recording["complete"] else "INCOMPLETE") + "; "
+          + ", ".join(f"{t} {s['received']} (missing {s['missing']})"
+                      for t, s in streams.items() if s["received"]), flush=True)
+
+    try:
+        result, extras = analyze_bag(bag, axis=opts.axis, kind="viscous")
+        paths = write_report(result, extras, opts.out)
+    except Exception as exc:  # the analysis must say what went wrong, not crash the demo
+        problems.append(f"analysis failed: {exc}")
+        return _finish(problems, interrupted)
+    segs = [s for s in result.get("segments", []) if s.get("mode") in ("off", "on")]
+    print()
+    print(f"Viscous field, {opts.axis} axis, commanded {COMMANDED_DAMPING:.0f} N·s/m "
+          "(metrics after the settle interval of each segment)")
+    print("| control | damping (N·s/m) ± SE | R² | RMS error (N) | ITAE | paper |")
+    print("|---|---|---|---|---|---|")
+    for seg in segs:
+        print(_fmt_segment(opts.axis, seg))
+    print(f"\nwrote {', '.join(str(p) for p in paths)} and the bag {bag}")
+    if not {s.get("mode") for s in segs} >= {"off", "on"} and not interrupted:
+        problems.append("the bag does not hold both an 'off' and an 'on' segment")
+    return _finish(problems, interrupted)
+
+
+def _finish(problems: list[str], interrupted: bool) -> int:
+    for p in problems:
+        print(f"bam demo: {p}", file=sys.stderr)
+    if interrupted:
+        return 130
+    return 1 if problems else 0
+
+
+def default_out() -> Path:
+    """out/demo-<UTC stamp>."""
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%d-%H%M%S")
+    return Path("out") / f"demo-{stamp}"
