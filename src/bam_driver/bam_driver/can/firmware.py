@@ -27,6 +27,10 @@ Fault injection (each acts on the firmware's outgoing frames or state): :meth:`d
 Standalone (system tests): ``sim_firmware`` / ``python -m bam_driver.can.firmware`` runs the
 firmware on ``virtual`` buses inside a python-can-remote server per channel bound to 127.0.0.1
 (:func:`main`), stepping at the map's rate on the wall clock (no catch-up after a stall).
+With ``--control-port P`` it also serves a JSON-lines control channel on 127.0.0.1:P
+(:func:`serve_control`): ``{"op": "status"}`` (brake setpoints, drive state, motor torque, cycle)
+and ``{"op": "emcy"}``, ``{"op": "saturate", "args": [5]}``, ... (the injection API) from another
+process (:func:`control_request`).
 """
 
 from __future__ import annotations
@@ -384,14 +388,93 @@ class SimulatedFirmware:
                 nxt = time.monotonic()  # stalled: continue without catching up
 
 
+INJECTIONS = ("drop", "delay", "duplicate", "corrupt_length", "freeze", "jump", "saturate", "emcy",
+              "stop_heartbeat", "bus_off", "unknown_ids", "babble")
+"""Methods of :class:`SimulatedFirmware` the control channel may call."""
+
+
+def status(fw: SimulatedFirmware) -> dict[str, Any]:
+    """The firmware's observable device state (what a test asserts on)."""
+    return {"cycle": fw.cycle, "brake_setpoints_a": list(fw.setpoints_a),
+            "brake_tripped": fw.brake_tripped, "drive_state": str(fw.state),
+            "nmt_state": fw.nmt_state, "target_torque_nm": fw.target_torque_nm,
+            "motor_torque_nm": float(fw.sim.plant.motor_torque_Nm),
+            "last_brake_cmd_cycle": fw.last_brake_cmd_cycle,
+            "last_host_hb_cycle": fw.last_host_hb_cycle}
+
+
+def control(fw: SimulatedFirmware, request: Mapping[str, Any]) -> dict[str, Any]:
+    """One control-channel request: ``{"op": "status"}`` or ``{"op": "<injection>", "args": [..],
+    "kwargs": {..}}`` (an :data:`INJECTIONS` method); the answer is ``{"ok": .., ...}``."""
+    op = request.get("op")
+    if op == "status":
+        with fw._lock:
+            return {"ok": True, **status(fw)}
+    if op not in INJECTIONS:
+        return {"ok": False, "error": f"unknown op {op!r} (status, {', '.join(INJECTIONS)})"}
+    try:
+        with fw._lock:
+            getattr(fw, op)(*request.get("args", []), **request.get("kwargs", {}))
+            cyc = fw.cycle
+    except (TypeError, ValueError, KeyError) as exc:
+        return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+    fw._event("injected", op=op, args=list(request.get("args", [])))
+    return {"ok": True, "cycle": cyc}
+
+
+def serve_control(fw: SimulatedFirmware, host: str, port: int) -> Any:
+    """A line-oriented JSON control channel on ``host:port`` (TCP, loopback only): one request
+    object per line (:func:`control`), one answer line each. Returns the started server."""
+    import socketserver
+
+    _assert_loopback(host)
+
+    class Handler(socketserver.StreamRequestHandler):
+        def handle(self) -> None:
+            for line in self.rfile:
+                try:
+                    req = json.loads(line)
+                    ans = control(fw, req) if isinstance(req, dict) else {
+                        "ok": False, "error": "a request is a JSON object"}
+                except json.JSONDecodeError as exc:
+                    ans = {"ok": False, "error": f"bad JSON: {exc}"}
+                self.wfile.write((json.dumps(ans) + "\n").encode())
+
+    class Server(socketserver.ThreadingTCPServer):
+        daemon_threads = True
+        allow_reuse_address = True
+
+    srv = Server((host, port), Handler)
+    threading.Thread(target=srv.serve_forever, name="sim_firmware_control", daemon=True).start()
+    return srv
+
+
+def control_request(port: int, request: Mapping[str, Any], host: str = "127.0.0.1",
+                    timeout_s: float = 5.0) -> dict[str, Any]:
+    """Client side of :func:`serve_control`: send one request, return the answer."""
+    import socket
+
+    _assert_loopback(host)
+    with socket.create_connection((host, port), timeout=timeout_s) as sock:
+        sock.sendall((json.dumps(request) + "\n").encode())
+        buf = b""
+        while not buf.endswith(b"\n"):
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            buf += chunk
+    return json.loads(buf)
+
+
 def _assert_loopback(host: str) -> None:
     if host not in ("127.0.0.1", "localhost", "::1"):
         raise SystemExit(f"refusing to bind {host!r}: loopback only (127.0.0.1)")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``sim_firmware [--can-map PATH] [--port 54701] [--seed 0] [--cycles N]``: the simulated
-    device in its own process; channel i of the map is served by a python-can-remote server on
+    """``sim_firmware [--can-map PATH] [--port 54701] [--seed 0] [--cycles N] [--sim-config
+    PATH] [--control-port PORT]``: the simulated device in its own process; channel i of the
+    map is served by a python-can-remote server on
     127.0.0.1:(port + i), clients use ``interface=remote, channel=ws://127.0.0.1:PORT/``.
     Prints one JSON line per firmware event and ``{"event": "ready", ...}`` when serving."""
     ap = argparse.ArgumentParser(prog="sim_firmware", description=main.__doc__)
@@ -401,6 +484,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
     ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")
+    ap.add_argument("--sim-config", default=None, help="sim.yaml of the plant (default "
+                    "config/sim.yaml)")
+    ap.add_argument("--control-port", type=int, default=None,
+                    help="serve the JSON-lines control channel (status, fault injection) on "
+                         "127.0.0.1:PORT")
     a = ap.parse_args(argv)
     _assert_loopback(a.host)
     from can_remote.server import RemoteServer
@@ -423,8 +511,11 @@ def main(argv: list[str] | None = None) -> int:
     def emit(ev: dict[str, Any]) -> None:
         print(json.dumps(ev), flush=True)
 
-    sim = SimBackend(load_sim_params(), a.seed, operator_enabled=not a.no_operator)
+    sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
     fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit)
+    if a.control_port is not None:
+        servers.append(serve_control(fw, a.host, a.control_port))
+        ports["control"] = a.control_port
     emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host})
     stop = threading.Event()
     import signal
