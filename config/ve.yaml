@@ -18,10 +18,10 @@ bam_ve_coulomb:
     # c_i(t) = offset_i + amplitude_i * sin(2 pi frequency_hz_i t + phase_rad_i)
     # Units per entry [N*m, N*m, N]; offset >= |amplitude| keeps C_ve >= 0.
     # Defaults resemble Fig. 5: 1-6 N*m on pitch (and yaw), 4-20 N on the linear axis.
-    amplitude: [2.5, 2.5, 8.0]
-    offset: [3.5, 3.5, 12.0]
-    frequency_hz: [0.2, 0.2, 0.2]
-    phase_rad: [0.0, 0.0, 0.0]
+    amplitude: [2.5, 2.5, 8.0]      # amplitude_i of c_i(t): N*m, N*m, N
+    offset: [3.5, 3.5, 12.0]        # offset_i of c_i(t): N*m, N*m, N (>= |amplitude_i|)
+    frequency_hz: [0.2, 0.2, 0.2]   # frequency of c_i(t), Hz (Fig. 5: slower than the operator)
+    phase_rad: [0.0, 0.0, 0.0]      # phase of c_i(t), rad
     # Smooth sign: sign(qdot_i) -> tanh(qdot_i / scale_i); units [rad/s, rad/s, m/s].
     sign_velocity_scale: [0.02, 0.02, 0.01]
     # Lever arm |J e_i| (r cos(phi), r, 1) below which axis i renders zero force
