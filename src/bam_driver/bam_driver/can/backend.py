@@ -120,7 +120,7 @@ class CanBackend:
         self._error_window: list[int] = []
         self.counters: dict[str, int] = {"rx_frames": 0, "tx_frames": 0, "unknown_ids": 0,
                                          "error_frames": 0, "wrong_length": 0, "send_failures": 0,
-                                         "stalls": 0}
+                                         "stalls": 0, "discarded_at_start": 0}
         self._last_apply_ns: int | None = None
         self._applied = False
         self._closed = False
@@ -200,6 +200,8 @@ class CanBackend:
             self._send("brake_cmd", self.brakes.command_payload(c[:3] if live else None))
             return
         self._applied = True
+        if self.cycle == 0:
+            self._drain_backlog()
         self.cycle += 1
         now = self.clock_ns()
         if self._last_apply_ns is not None:
@@ -220,6 +222,18 @@ class CanBackend:
         self.ati.polled()
         if self.cycle % self.motor.hb_period == 1 or self.motor.hb_period == 1:
             self._send("host_heartbeat", self.motor.heartbeat_payload())
+
+    def _drain_backlog(self) -> None:
+        """Before the first cycle: discard what a running device sent between the buses being
+        opened and now (not this host's cycle; it would read as babble or stale data)."""
+        for bus in self.buses.values():
+            for _ in range(100_000):
+                try:
+                    if bus.recv(0.0) is None:
+                        break
+                except (can.CanError, OSError):
+                    break
+                self.counters["discarded_at_start"] += 1
 
     def advance(self, dt_s: float) -> None:
         """In-process simulated firmware: ``on_advance(dt_s)``; hardware: nothing."""
