@@ -28,6 +28,17 @@ still ``/<name>/tare``) spun by its own small executor thread, whose callback wa
 loop thread to finish the averaging (rclpy's EventsExecutor runs no coroutine callbacks, so a
 deferred answer on the main executor is not possible).
 
+Service ``~/reset`` (std_srvs/Trigger, on the same helper node): the loop thread clears the
+latched faults between two cycles (``DriverCore.reset_faults``, which also resets the backend's
+latch) and the answer says whether the fault is gone one cycle later. Faults stay latched until
+then; meanwhile every cycle applies the safe command.
+
+Backend (parameter ``backend``): ``sim`` (SimBackend) or ``can`` (``CanBackend.from_config``
+with ``can_map``; ``can_interface``, ``can_channel_main``, ``can_channel_ft`` override the map's
+buses, e.g. ``socketcan``/``can0``/``can1`` on the lab PC, ``remote``/``ws://127.0.0.1:P/``
+against ``sim_firmware``). ``can`` runs in real time only (lockstep is refused); its latched
+faults and frame counters are the ``<name>: can`` diagnostics status.
+
 Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): stop the
 loop, apply the safe command (motor 0) to the backend, close it.
 """
@@ -77,7 +88,22 @@ class DriverNodeSettings:
     """Node-level settings of the driver (structural: fixed at start-up)."""
 
     backend: Literal["sim", "can"] = field(default="sim", metadata={
-        **_RO, "description": "hardware backend: sim (simulated BAM); can is not wired in yet"})
+        **_RO, "description": "hardware backend: sim (simulated BAM) or can (the real device, "
+                              "or sim_firmware, over python-can)"})
+    can_map: str = field(default="", metadata={
+        **_RO, "description": "can: frame map path ('' = config/can_map.yaml)"})
+    can_interface: str = field(default="", metadata={
+        **_RO, "description": "can: python-can interface of every channel, e.g. socketcan or "
+                              "remote ('' = the map's)"})
+    can_channel_main: str = field(default="", metadata={
+        **_RO, "description": "can: channel of the main bus, e.g. can0 or ws://127.0.0.1:P/ "
+                              "('' = the map's)"})
+    can_channel_ft: str = field(default="", metadata={
+        **_RO, "description": "can: channel of the F/T bus, e.g. can1 ('' = the map's)"})
+    can_stall_cycles: int = field(default=0, metadata={
+        **_RO, "range": (0, 1_000_000),
+        "description": "can: host-loop stall fault after this many periods (0 = the map's "
+                       "faults.stall_cycles)"})
     sim_config: str = field(default="", metadata={
         **_RO, "description": "sim.yaml path for the sim backend ('' = config/sim.yaml)"})
     seed: int = field(default=0, metadata={**_RO, "description": "simulation seed"})
@@ -120,6 +146,7 @@ class _TareServer(Node):
         self._driver = driver
         name = f"{driver.get_fully_qualified_name()}/tare"
         self.create_service(Trigger, name, self._on_tare)
+        self.create_service(Trigger, f"{driver.get_fully_qualified_name()}/reset", self._on_reset)
         self._executor = SingleThreadedExecutor(context=driver.context)
         self._executor.add_node(self)
         self._stop = threading.Event()
@@ -151,6 +178,23 @@ class _TareServer(Node):
         resp.success, resp.message = result
         return resp
 
+    def _on_reset(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        # The loop thread clears the faults between two cycles (never during one) and reports
+        # the fault state one cycle later; this helper thread waits for it.
+        generation = self._driver.request_reset()
+        deadline = time.monotonic() + 5.0
+        fault = None
+        while fault is None and time.monotonic() < deadline and not self._stop.is_set():
+            time.sleep(0.005)
+            fault = self._driver.reset_outcome(generation)
+        if fault is None:
+            resp.success, resp.message = False, "reset did not complete (driver loop not running?)"
+        elif fault:
+            resp.success, resp.message = False, f"reset done, but the fault latched again: {fault}"
+        else:
+            resp.success, resp.message = True, "faults cleared"
+        return resp
+
     def close(self) -> None:
         self._stop.set()
         self._thread.join(2.0)
@@ -170,14 +214,7 @@ class DriverNode(Node):
                                         validate=self._validate_driver_params)
         p = self._params.value
         self._startup_params = p
-        if s.backend != "sim":
-            raise ValueError(
-                f"backend {s.backend!r} is not available in the driver node yet (only 'sim'); "
-                "the CAN backend exists in bam_driver.can but is not wired to this node")
-        from bam_driver.sim import load_sim_params
-
-        sim = load_sim_params(s.sim_config or None)
-        self.backend = SimBackend(sim, s.seed, operator_enabled=s.operator_enabled)
+        self.backend = self._make_backend(s)
         self.core = DriverCore(self.backend, p)
         self.lockstep = s.lockstep
         self._period_ns = round(1e9 / p.rate_hz)
@@ -194,6 +231,8 @@ class DriverNode(Node):
         self._tare_gen = 0
         self._tare_req = 0
         self._tare_seen: tuple[int, Any] = (0, None)
+        self._reset_gen = 0  # ~/reset requests (service thread) ...
+        self._reset_done: tuple[int, str] = (0, "")  # ... and (generation, fault after it)
         self._closed = False
         # messages reused every cycle
         self._js, self._wr, self._act = JointState(), WrenchStamped(), JointState()
@@ -213,9 +252,44 @@ class DriverNode(Node):
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(self._loop_status_source, "loop")
         self._diag.add(self._state_status, "state")
+        if s.backend == "can":
+            self._diag.add(self._can_status, "can")
         mode = "lockstep (sim time on /clock)" if self.lockstep else f"real time {p.rate_hz:g} Hz"
-        self.get_logger().info(f"backend sim, seed {s.seed}, operator "
-                               f"{'on' if s.operator_enabled else 'off'}, {mode}")
+        if s.backend == "can":
+            self.get_logger().info(f"backend can, map {s.can_map or 'config/can_map.yaml'}, "
+                                   f"{mode}")
+        else:
+            self.get_logger().info(f"backend sim, seed {s.seed}, operator "
+                                   f"{'on' if s.operator_enabled else 'off'}, {mode}")
+
+    # ------------------------------------------------------------------ backend
+    def _make_backend(self, s: DriverNodeSettings) -> Any:
+        """SimBackend, or CanBackend over the map's buses with the node's channel overrides."""
+        if s.backend == "sim":
+            from bam_driver.sim import load_sim_params
+
+            sim = load_sim_params(s.sim_config or None)
+            return SimBackend(sim, s.seed, operator_enabled=s.operator_enabled)
+        if s.lockstep:
+            raise ValueError("lockstep is sim-only: backend 'can' talks to a device (or "
+                             "sim_firmware) that runs on its own clock; run it in real time "
+                             "(lockstep:=false)")
+        from bam_driver.can.backend import CanBackend, default_bus_factory
+
+        channels = {"main": s.can_channel_main, "ft": s.can_channel_ft}
+
+        def factory(name: str, kwargs: Any) -> Any:
+            kw = dict(kwargs)
+            if s.can_interface:
+                kw["interface"] = s.can_interface
+            if channels.get(name):
+                kw["channel"] = channels[name]
+            self.get_logger().info(f"CAN channel {name}: {kw}")
+            return default_bus_factory(name, kw)
+
+        overrides = {"stall_cycles": s.can_stall_cycles} if s.can_stall_cycles else None
+        return CanBackend.from_config(s.can_map or None, bus_factory=factory,
+                                      fault_overrides=overrides)
 
     # ------------------------------------------------------------------ parameters
     def _validate_driver_params(self, mapping: Any) -> DriverParams:
@@ -290,6 +364,27 @@ class DriverNode(Node):
             return True, f"tare done: force bias [{f}] N"
         return False, f"tare refused: {result.message}"
 
+    # ------------------------------------------------------------------ reset (any thread)
+    def request_reset(self) -> int:
+        """Ask the loop thread to clear the latched faults; returns the request's generation."""
+        self._reset_gen += 1
+        return self._reset_gen
+
+    def reset_outcome(self, generation: int) -> str | None:
+        """None until the reset of ``generation`` was done, then the fault text ("" = clear)
+        one cycle after it (a persisting condition latches again)."""
+        done, fault = self._reset_done
+        return fault if done >= generation else None
+
+    def _handle_reset(self) -> None:
+        gen = self._reset_gen
+        done = self._reset_done[0]
+        if gen != done and done >= 0:
+            self.core.reset_faults()  # DriverCore and the backend's latch (CanBackend)
+            self._reset_done = (-gen, "")  # report after the next cycle
+        elif done < 0:
+            self._reset_done = (-done, self.core.fault)
+
     def _handle_tare(self) -> None:
         gen = self._tare_gen
         if gen != self._tare_req:
@@ -312,6 +407,7 @@ class DriverNode(Node):
 
     def _rt_cycle(self, k: int, _deadline_ns: int) -> None:
         now = self.get_clock().now().nanoseconds
+        self._handle_reset()
         self._handle_tare()
         cmd = self._cmd
         frame = (self.core.cycle(now, None) if cmd is None
@@ -338,6 +434,7 @@ class DriverNode(Node):
                 if stop.is_set():
                     return
                 self.counts["lockstep_timeouts"] += 1
+            self._handle_reset()
             self._handle_tare()
             cmd = self._cmd
             frame = (self.core.cycle(now, None) if cmd is None
@@ -382,7 +479,8 @@ class DriverNode(Node):
     def _state_status(self) -> Any:
         core = self.core
         frame = self._frame
-        values: dict[str, Any] = {"backend": "sim", "lockstep": self.lockstep}
+        values: dict[str, Any] = {"backend": self._settings.value.backend,
+                                  "lockstep": self.lockstep}
         values.update(core.counters)
         values.update(self.counts)
         values["watchdog"] = "stale (safe command)" if frame is None or frame.safe else "commanding"
@@ -398,6 +496,55 @@ class DriverNode(Node):
             return dict_status(f"{self.get_name()}: state", values, WARN,
                                "WARN: no fresh command, safe command applied")
         return dict_status(f"{self.get_name()}: state", values, OK)
+
+
+    def _can_status(self) -> Any:
+        """backend can: latched faults (code, source, detail, cycle), the latch's counts per
+        code, the backend's frame counters and the drive's CiA 402 state."""
+        b = self.backend
+        faults = b.faults()
+        values: dict[str, Any] = {"faults": len(faults),
+                                  "fault_codes": ",".join(f.code.value for f in faults),
+                                  "cycle": b.cycle, "drive_state": b.motor.state}
+        for i, f in enumerate(faults[:8]):
+            values[f"fault_{i}"] = str(f)
+        values.update(b.counters)
+        values.update({f"latched_{k}": v for k, v in b.latch.counts.items()})
+        name = f"{self.get_name()}: can"
+        if faults:
+            return dict_status(name, values, ERROR, f"latched: {faults[0]} (until ~/reset)")
+        return dict_status(name, values, OK)
+
+
+    def _guard_status(self) -> Any:
+        """The passivity guard and energy tank of this session (bags carry them)."""
+        g = self.core.guard
+        st = g.state
+        values: dict[str, Any] = {
+            "enabled": g.params.enabled, "guard_cycles": st.cycles,
+            "guard_clamped": st.clamped, "tank_limited": st.tank_limited,
+            "tank_level_j": st.tank_level_j, "tank_max_j": g.params.tank_max_j,
+            "injected_j": st.injected_j, "credited_j": st.credited_j,
+            "net_motor_j": st.net_motor_j}
+        name = f"{self.get_name()}: guard"
+        if not g.params.enabled:
+            return dict_status(name, values, WARN, "passivity guard disabled")
+        if st.clamped:
+            return dict_status(name, values, WARN, f"{st.clamped} motor commands clamped")
+        return dict_status(name, values, OK)
+
+    def _commander_status(self) -> Any:
+        values: dict[str, Any] = {
+            "expected": self._expected_commander, "publishers": ", ".join(self._commanders),
+            "refusing": bool(self.commander_fault), "reason": self.commander_fault,
+            **{k: self.counts[k] for k in ("commander_faults", "commander_recoveries",
+                                           "commands_refused", "commands_future",
+                                           "commands_past", "commands_rejected")}}
+        name = f"{self.get_name()}: commander"
+        if self.commander_fault:
+            return dict_status(name, values, ERROR,
+                               f"refusing commands (safe state): {self.commander_fault}")
+        return dict_status(name, values, OK)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
