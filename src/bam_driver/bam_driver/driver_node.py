@@ -126,6 +126,13 @@ class DriverNodeSettings:
         "description": "publish /bam/actuator_state every this many cycles"})
     realtime_priority: int = field(default=0, metadata={
         **_RO, "range": (0, 99), "description": "SCHED_FIFO priority of the loop (0 = normal)"})
+    expected_commander: str = field(default=NodeNames.CONTROLLER, metadata={
+        **_RO, "description": "the one node allowed to publish /bam/command (one commander: "
+                              "any other or a second publisher -> safe state)"})
+    command_stamp_tolerance_s: float = field(default=0.02, metadata={
+        **_RO, "unit": "s", "range": (0.0, 10.0),
+        "description": "a command stamped this much after the newest published sample is "
+                       "from the future and rejected"})
 
 
 def _driver_defaults() -> DriverParams:
@@ -243,6 +250,7 @@ class DriverNode(Node):
         self._pub_clk = (self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS)
                          if self.lockstep else None)
         self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS)
+        self._init_safety(s, p)
         self._loop = RtLoop(self._period_ns, self._rt_cycle, name=node_name,
                             realtime_priority=s.realtime_priority or None)
         self._lock_thread: threading.Thread | None = None
@@ -252,6 +260,8 @@ class DriverNode(Node):
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(self._loop_status_source, "loop")
         self._diag.add(self._state_status, "state")
+        self._diag.add(self._guard_status, "guard")
+        self._diag.add(self._commander_status, "commander")
         if s.backend == "can":
             self._diag.add(self._can_status, "can")
         mode = "lockstep (sim time on /clock)" if self.lockstep else f"real time {p.rate_hz:g} Hz"
@@ -327,7 +337,61 @@ class DriverNode(Node):
         self.get_logger().info("stopped: safe command applied (motor 0), backend closed")
 
     # ------------------------------------------------------------------ command input
+    def _init_safety(self, s: DriverNodeSettings, p: DriverParams) -> None:
+        """One commander (graph check at 20 Hz, steady clock) and stamp tolerances."""
+        from rclpy.clock import Clock, ClockType
+
+        self._expected_commander = s.expected_commander
+        self._stamp_tol_ns = round(s.command_stamp_tolerance_s * 1e9)
+        self._past_ns = round(p.command_timeout_s * 1e9)
+        self.commander_fault = ""  # why commands are refused ("" = the graph is right)
+        self._commanders: list[str] = []
+        self.counts.update({"commands_future": 0, "commands_past": 0, "commands_refused": 0,
+                            "commander_faults": 0, "commander_recoveries": 0})
+        self._graph_timer = self.create_timer(
+            0.05, self._check_commanders, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _check_commanders(self) -> None:
+        """Exactly one commander: refuse every command while /bam/command has more than one
+        publisher or one from a node other than ``expected_commander`` (none is not a fault:
+        the command watchdog handles silence)."""
+        infos = self.get_publishers_info_by_topic(Topics.COMMAND)
+        names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        self._commanders = names
+        why = ""
+        if len(names) > 1:
+            why = f"{len(names)} publishers on {Topics.COMMAND}: {', '.join(names)}"
+        elif names and infos[0].node_name != self._expected_commander:
+            why = (f"command publisher {names[0]} is not the expected commander "
+                   f"{self._expected_commander}")
+        if why and not self.commander_fault:
+            self.commander_fault = why
+            self.counts["commander_faults"] += 1
+            self._drop_command()
+            self.last_error = f"commands refused: {why}"
+            self.get_logger().error(f"one-commander rule broken: {why}; refusing commands, "
+                                    "safe command applied (motor 0)")
+            self._diag.publish_now()
+        elif not why and self.commander_fault:
+            self.commander_fault = ""
+            self.counts["commander_recoveries"] += 1
+            self.get_logger().info("one commander again: accepting commands")
+            self._diag.publish_now()
+        elif why:
+            self.commander_fault = why
+
+    def _drop_command(self) -> None:
+        if self.lockstep:
+            with self._cond:
+                self._cmd = None
+                self._cond.notify_all()
+        else:
+            self._cmd = None
+
     def _on_command(self, msg: JointState) -> None:
+        if self.commander_fault:
+            self.counts["commands_refused"] += 1
+            return
         try:
             stamp, effort = command_from_msg(msg)
         except ContractError as exc:
@@ -335,8 +399,23 @@ class DriverNode(Node):
             self.last_error = str(exc)
             self.get_logger().warning(f"rejected command: {exc}", throttle_duration_sec=1.0)
             return
-        self.counts["commands"] += 1
         pub_stamp, pub_mono = self._published
+        if stamp > pub_stamp + self._stamp_tol_ns:
+            # a command answers a published sample: one stamped after the newest is forged
+            self.counts["commands_future"] += 1
+            self.last_error = (f"command stamped {(stamp - pub_stamp) * 1e-9:.3f} s after the "
+                               "newest sample (from the future)")
+            self.get_logger().warning(f"rejected command: {self.last_error}",
+                                      throttle_duration_sec=1.0)
+            return
+        if stamp < pub_stamp - self._past_ns:
+            self.counts["commands_past"] += 1
+            self.last_error = (f"command stamped {(pub_stamp - stamp) * 1e-9:.3f} s before the "
+                               "newest sample (older than command_timeout_s)")
+            self.get_logger().warning(f"rejected command: {self.last_error}",
+                                      throttle_duration_sec=1.0)
+            return
+        self.counts["commands"] += 1
         if stamp == pub_stamp:
             self._latency.record(time.monotonic_ns() - pub_mono)
         elif stamp < pub_stamp:
