@@ -49,6 +49,10 @@ _DT_NOMINAL_S = 0.001
 _DT_MAX_S = 0.05
 """A step after a longer gap integrates at most this long (s): a stall must not kick the
 integrators."""
+_FUTURE_TOL_NS = 250_000_000
+"""An input stamped more than this after the node clock's now is from the future: rejected and
+counted (the driver stamps with the same clock, or with the sim time this node reads on /clock),
+so a forged far-future stamp cannot make every later real sample look like a duplicate."""
 
 
 class ControllerNode(Node):
@@ -70,7 +74,8 @@ class ControllerNode(Node):
             "samples": 0, "steps": 0, "steps_complete": 0, "steps_partial": 0,
             "rejected_joint_state": 0, "rejected_wrench": 0, "rejected_ve": 0,
             "no_wrench": 0, "ve_absent_steps": 0, "step_errors": 0, "stale_events": 0,
-            "duplicates": 0, "gap_resets": 0,
+            "duplicates": 0, "gap_resets": 0, "rejected_stamp_future": 0,
+            "rejected_stamp_past": 0,
         }
         self.last_error = ""
         self._exec = ExecStats()
@@ -141,12 +146,23 @@ class ControllerNode(Node):
         self.get_logger().warning(f"{key}: {why}", throttle_duration_sec=1.0)
 
     def _on_joint_state(self, msg: JointState) -> None:
-        self._last_arrival = time.monotonic()
         try:
             s = joint_state_from_msg(msg)
         except ContractError as exc:
             self._reject("rejected_joint_state", str(exc))
             return
+        if self._bad_stamp(s.stamp_ns, "joint state"):
+            return
+        last = self._last_step_stamp
+        pending = self._pending
+        if (last is not None and s.stamp_ns < last) or (pending is not None
+                                                        and s.stamp_ns < pending[0]):
+            # older than what was stepped/pending: reordered or replayed; never displaces the
+            # pending sample
+            self._reject("rejected_stamp_past", f"joint state stamp {s.stamp_ns} ns is older "
+                         "than the newest sample")
+            return
+        self._last_arrival = time.monotonic()  # only valid samples keep the watchdog quiet
         self.counts["samples"] += 1
         if self.stale:
             self.stale = False
@@ -170,6 +186,8 @@ class ControllerNode(Node):
         except ContractError as exc:
             self._reject("rejected_wrench", str(exc))
             return
+        if self._bad_stamp(w.stamp_ns, "wrench"):
+            return
         self._wrench = (w.stamp_ns, w.force)
         self._try_step()
 
@@ -179,8 +197,26 @@ class ControllerNode(Node):
         except ContractError as exc:
             self._reject("rejected_ve", str(exc))
             return
+        if self._bad_stamp(w.stamp_ns, "VE wrench"):
+            return
         self._ve = (w.stamp_ns, w.force)
         self._try_step()
+
+    def _bad_stamp(self, stamp_ns: int, what: str) -> bool:
+        """Reject (and count) an input stamped in the future, or older than the newest joint
+        sample by more than sensor_timeout_s (it could only displace a current one)."""
+        now = self.get_clock().now().nanoseconds
+        if stamp_ns > now + _FUTURE_TOL_NS:
+            self._reject("rejected_stamp_future",
+                         f"{what} stamped {(stamp_ns - now) * 1e-9:.3f} s in the future")
+            return True
+        newest = self._pending[0] if self._pending is not None else self._last_step_stamp
+        if newest is not None and stamp_ns < newest - self._timeout_sensor_ns:
+            self._reject("rejected_stamp_past",
+                         f"{what} stamped {(newest - stamp_ns) * 1e-9:.3f} s before the newest "
+                         "sample")
+            return True
+        return False
 
     def _try_step(self) -> None:
         pending = self._pending
@@ -274,7 +310,8 @@ class ControllerNode(Node):
             return dict_status(f"{self.get_name()}: state", values, ERROR,
                                "ERROR: sensor data stale, not commanding")
         bad = (self.counts["rejected_joint_state"] + self.counts["rejected_wrench"]
-               + self.counts["rejected_ve"] + self.counts["step_errors"])
+               + self.counts["rejected_ve"] + self.counts["step_errors"]
+               + self.counts["rejected_stamp_future"] + self.counts["rejected_stamp_past"])
         level = WARN if bad or not self.enabled else OK
         msg = "disabled" if not self.enabled else (f"{bad} rejected inputs" if bad else "")
         return dict_status(f"{self.get_name()}: state", values, level, msg)

@@ -35,6 +35,9 @@ from bam_msgs_py.run_node import ExecStats, run_nodes
 from bam_msgs_py.settings import SettingsError, to_dict
 from bam_virtual_env.registry import KINDS, PARAMS, load_ve_params, make_params, make_ve
 
+_FUTURE_TOL_NS = 250_000_000
+"""A joint state stamped more than this after the node clock's now is rejected (counted)."""
+
 
 def _defaults(kind: str) -> Any:
     """The VE's params from config/ve.yaml (its dataclass defaults if the file has no section)."""
@@ -61,7 +64,9 @@ class VeNode(Node):
         self._ve = make_ve(kind, to_dict(self._params.value))
         self._msg = WrenchStamped()
         self._t0_ns: int | None = None
-        self.counts = {"samples": 0, "published": 0, "rejected": 0, "param_changes": 0}
+        self.counts = {"samples": 0, "published": 0, "rejected": 0, "rejected_stamp": 0,
+                       "param_changes": 0}
+        self._newest_ns = -1
         self.last_error = ""
         self._exec = ExecStats()
         self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, STREAM_PUB_QOS)
@@ -92,6 +97,15 @@ class VeNode(Node):
         except ContractError as exc:
             self._reject(str(exc))
             return
+        now = self.get_clock().now().nanoseconds
+        if sample.stamp_ns > now + _FUTURE_TOL_NS or sample.stamp_ns < self._newest_ns:
+            # from the future (would also set a wrong VE time origin) or older than the newest
+            # sample (replayed / reordered): no f_ve for it
+            self.counts["rejected_stamp"] += 1
+            self._reject(f"joint state stamp {sample.stamp_ns} ns: "
+                         + ("in the future" if sample.stamp_ns > now else "older than the newest"))
+            return
+        self._newest_ns = sample.stamp_ns
         if self._t0_ns is None:
             self._t0_ns = sample.stamp_ns
         t = (sample.stamp_ns - self._t0_ns) * 1e-9
