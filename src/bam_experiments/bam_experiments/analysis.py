@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
 
 __all__ = ["AXES", "autocorr_inflation", "axis_directions", "base_velocity", "field_metrics",
-           "friction_metrics", "lever_arm", "motor_energy", "sensor_to_base"]
+           "friction_metrics", "lever_arm", "motor_energy", "passivity_audit", "sensor_to_base"]
 
 FloatArray = NDArray[np.float64]
 AXES = ("yaw", "pitch", "linear")
@@ -240,3 +240,63 @@ def motor_energy(t: FloatArray, motor_torque_nm: FloatArray, rdot: FloatArray,
     return {"net_J": float(np.trapezoid(p, tt)),
             "injected_J": float(np.trapezoid(np.clip(p, 0.0, None), tt)),
             "absorbed_J": float(np.trapezoid(np.clip(p, None, 0.0), tt))}
+
+
+PASSIVITY_TOLERANCE_J = 0.05
+"""Slack of the audit's verdicts (J): trapezoid round-off, F/T noise and quantization."""
+
+
+def passivity_audit(t: FloatArray, q: FloatArray, qd: FloatArray, f_u: FloatArray,
+                    motor_torque_nm: FloatArray | None, km_m: float, mass_kg: float,
+                    gravity_mps2: float,
+                    tolerance_j: float = PASSIVITY_TOLERANCE_J) -> dict[str, Any]:
+    """Energy the actuators put into the user over a session (J), and a verdict.
+
+    * motor: :func:`motor_energy` of the commanded torque, and its non-conservative part
+      ``∫ (τ_m/Km − m g sin φ) ṙ dt`` (the gravity hold (8) only exchanges potential energy,
+      as the driver's energy tank counts it). The motor may only cancel friction, so this net
+      must be ≤ 0 J (+ tolerance): ``motor_passive``.
+    * hand: ``hand_work_J = ∫ (A f_u)·ṗ dt``, the work the user's hand did on the grip;
+      ``energy_to_user_J = −hand_work_J − ΔE`` with ΔE the change of the linear carriage's
+      kinetic + potential energy (what the device gave back beyond what it stored). A passive
+      device gives the user no net energy: ``energy_to_user_J`` ≤ 0 J (+ tolerance):
+      ``device_passive``.
+
+    ``net_J`` is the motor's non-conservative net; ``passive`` both verdicts; ``flags`` says in
+    words what broke. Motor figures are None without a command stream."""
+    tt = np.asarray(t, dtype=float)
+    qq = np.asarray(q, dtype=float)
+    vv = np.asarray(qd, dtype=float)
+    out: dict[str, Any] = {"tolerance_J": tolerance_j, "flags": []}
+    if tt.size < 2:
+        out.update(net_J=0.0, passive=True, motor_passive=True, device_passive=True)
+        return out
+    pd = base_velocity(qq, vv)
+    p_hand = _dot(sensor_to_base(qq, np.asarray(f_u, dtype=float)), pd)
+    hand = float(np.trapezoid(p_hand, tt))
+    r, phi, rdot = qq[:, 2], qq[:, 1], vv[:, 2]
+    stored = (0.5 * mass_kg * (rdot[-1] ** 2 - rdot[0] ** 2)
+              + mass_kg * gravity_mps2 * (r[-1] * math.sin(phi[-1]) - r[0] * math.sin(phi[0])))
+    to_user = -hand - float(stored)
+    out.update(hand_work_J=hand, stored_change_J=float(stored), energy_to_user_J=to_user,
+               device_passive=bool(to_user <= tolerance_j))
+    if not out["device_passive"]:
+        out["flags"].append(f"the device gave the user {to_user:.3f} J net (> {tolerance_j} J)")
+    if motor_torque_nm is None:
+        out.update(net_J=None, motor=None, motor_passive=None)
+        out["flags"].append("no motor command stream: motor energy not audited")
+    else:
+        tau = np.asarray(motor_torque_nm, dtype=float)
+        motor = motor_energy(tt, tau, rdot, km_m)
+        grav = float(np.trapezoid(mass_kg * gravity_mps2 * np.sin(phi) * rdot, tt))
+        p_nc = (tau / km_m - mass_kg * gravity_mps2 * np.sin(phi)) * rdot
+        net = float(np.trapezoid(p_nc, tt))
+        motor.update(gravity_hold_J=grav, nonconservative_net_J=net,
+                     nonconservative_injected_J=float(np.trapezoid(np.clip(p_nc, 0.0, None),
+                                                                   tt)))
+        out.update(net_J=net, motor=motor, motor_passive=bool(net <= tolerance_j))
+        if not out["motor_passive"]:
+            out["flags"].append(f"the motor put {net:.3f} J net into the device beyond the "
+                                f"gravity hold (> {tolerance_j} J)")
+    out["passive"] = bool(out["device_passive"] and out["motor_passive"] is not False)
+    return out

@@ -42,6 +42,7 @@ from bam_experiments.analysis import (
     field_metrics,
     friction_metrics,
     motor_energy,
+    passivity_audit,
     sensor_to_base,
 )
 from bam_experiments.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
@@ -303,6 +304,44 @@ def loop_timing(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str,
     return out
 
 
+# ------------------------------------------------------------------ passivity guard
+
+_GUARD_KEYS = ("guard_clamped", "tank_limited", "tank_level_j", "tank_max_j", "injected_j",
+               "credited_j", "net_motor_j", "guard_cycles", "enabled")
+
+
+def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str, Any] | None:
+    """The driver's passivity guard / energy tank as its last ``<driver>: guard`` status said
+    (cumulative over the driver's life), with the lowest tank level seen; None without one."""
+    last: dict[str, Any] | None = None
+    low = math.inf
+    reports = 0
+    for _stamp, statuses in diags:
+        for name, values in statuses.items():
+            if not name.endswith(": guard") or "guard_clamped" not in values:
+                continue
+            reports += 1
+            rec: dict[str, Any] = {"status": name}
+            for k in _GUARD_KEYS:
+                v = values.get(k)
+                if v is None:
+                    continue
+                try:
+                    rec[k] = int(v) if k in ("guard_clamped", "tank_limited", "guard_cycles") \
+                        else float(v)
+                except ValueError:
+                    rec[k] = v.strip().lower() in ("true", "1")
+            lvl = rec.get("tank_level_j")
+            if isinstance(lvl, float) and math.isfinite(lvl):
+                low = min(low, lvl)
+            last = rec
+    if last is None:
+        return None
+    last["reports"] = reports
+    last["tank_min_level_j"] = low if math.isfinite(low) else None
+    return last
+
+
 # ------------------------------------------------------------------ analysis
 
 
@@ -378,6 +417,17 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
         rec["metrics"] = m
         results.append(rec)
         extras.append(extra)
+    audit = passivity_audit(
+        (data.stamp_ns - data.stamp_ns[0] + data.period_ns) * 1e-9, data.q, data.qd, data.f_u,
+        None if data.command is None else data.command[:, 3], km, mass, g)
+    audit["motor_source"] = "commanded torque (/bam/command), before the driver's guard"
+    guard = guard_figures(data.diagnostics)
+    if guard is None:
+        audit["flags"].append("no driver guard status in /diagnostics")
+    elif guard.get("net_motor_j", 0.0) > audit["tolerance_J"]:
+        audit["flags"].append(f"the driver's tank counted {guard['net_motor_j']:.3f} J net "
+                              "motor work beyond the gravity hold")
+        audit["passive"] = False
     result = {
         "bag": data.path,
         "ve": {"kind": found_kind, "kind_source": kind_how, "parameters": ve_params,
@@ -389,6 +439,8 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
         "segmentation": seg_how,
         "segments": results,
         "loop_timing": loop_timing(data.diagnostics),
+        "passivity": audit,
+        "guard": guard,
         "recording": data.recording,
         "counts": data.counts,
         "notes": list(data.notes) + ([] if data.command is not None else
@@ -458,7 +510,7 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
             lines.append(f"\nSegment {i} free-motion residual (mean |force|, N) per speed bin "
                          f"{m['residual_edges']} m/s: + {_list(m['residual_pos'])}, − "
                          f"{_list(m['residual_neg'])}.")
-    lines += ["", "## Loop timing (/diagnostics)", ""]
+    lines += ["", *passivity_markdown(result), "", "## Loop timing (/diagnostics)", ""]
     timing = result.get("loop_timing") or {}
     if not timing:
         lines.append("No loop statistics in /diagnostics.")
@@ -476,6 +528,46 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
     if figures:
         lines += ["", "Figures: " + ", ".join(figures) + "."]
     return "\n".join(lines) + "\n"
+
+
+def passivity_markdown(result: dict[str, Any]) -> list[str]:
+    """The report's passivity audit section (lines)."""
+    a = result.get("passivity") or {}
+    lines = ["## Passivity audit", ""]
+    if not a:
+        return [*lines, "Not computed."]
+    net = a.get("net_J")
+    verdict = ("net ≤ 0 J: PASSIVE" if a.get("passive")
+               else "FLAGGED: " + "; ".join(a.get("flags") or ["not passive"]))
+    lines.append(f"**{verdict}** (tolerance {_fmt(a.get('tolerance_J'))} J).")
+    lines.append("")
+    m = a.get("motor") or {}
+    lines += [
+        "| figure | J |", "|---|---|",
+        f"| motor net work beyond the gravity hold ∫ (τ/Km − m g sin φ) ṙ dt | {_fmt(net)} |",
+        f"| motor work injected (positive part, same) | "
+        f"{_fmt(m.get('nonconservative_injected_J'))} |",
+        f"| motor net work ∫ (τ/Km) ṙ dt / injected | {_fmt(m.get('net_J'))} / "
+        f"{_fmt(m.get('injected_J'))} |",
+        f"| hand's work on the grip ∫ (A f_u)·ṗ dt | {_fmt(a.get('hand_work_J'))} |",
+        f"| carriage stored-energy change ΔE | {_fmt(a.get('stored_change_J'))} |",
+        f"| energy to the user −hand work − ΔE | {_fmt(a.get('energy_to_user_J'))} |"]
+    g = result.get("guard")
+    lines.append("")
+    if g:
+        lines.append(
+            f"Driver guard ({g.get('status')}, {g.get('reports')} reports, cumulative): "
+            f"{g.get('guard_clamped')} commands clamped ({g.get('tank_limited')} while the tank "
+            f"was low), tank {_fmt(g.get('tank_level_j'))} J of {_fmt(g.get('tank_max_j'))} J "
+            f"(lowest {_fmt(g.get('tank_min_level_j'))} J), applied motor work injected "
+            f"{_fmt(g.get('injected_j'))} J / net {_fmt(g.get('net_motor_j'))} J, credited "
+            f"dissipation {_fmt(g.get('credited_j'))} J.")
+    else:
+        lines.append("No driver guard status in /diagnostics (guard figures unknown).")
+    rest = [f for f in a.get("flags") or [] if a.get("passive")]
+    if rest:
+        lines.append("Notes: " + "; ".join(rest) + ".")
+    return lines
 
 
 def _list(xs: list) -> str:
