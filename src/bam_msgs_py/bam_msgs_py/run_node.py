@@ -14,11 +14,18 @@ and the main thread spins in slices of ``spin_until_future_complete(never, timeo
 (the hot path stays in C++; the flag is seen within 0.2 s). On exit every node's ``close()``
 (if it has one; e.g. the driver stops its loop and sends the safe command) runs before the node
 is destroyed, and the process exits 0.
+
+Real-time scheduling (opt-in): with ``BAM_RT_PRIORITY=P`` (1..99) in the environment the main
+thread is put under SCHED_FIFO at ``P`` *before* ``rclpy.init()``, so every thread created after it
+(the executor, the DDS receive threads, the driver's loop thread unless it sets its own priority)
+inherits it: competing normal processes then no longer delay a sample or its command. Where it is
+not permitted it is skipped with a warning; unset or 0 leaves the scheduling as it was.
 """
 
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -31,6 +38,26 @@ from rclpy.task import Future
 
 SPIN_SLICE_S = 0.2
 """Longest time the main thread stays in the executor before it looks at the stop flag (s)."""
+RT_PRIORITY_ENV = "BAM_RT_PRIORITY"
+
+
+def apply_rt_priority_from_env() -> bool:
+    """SCHED_FIFO for the calling thread at ``$BAM_RT_PRIORITY`` (module doc); True if set."""
+    raw = os.environ.get(RT_PRIORITY_ENV, "").strip()
+    if not raw or raw == "0":
+        return False
+    from bam_msgs_py.rt_loop import try_realtime
+
+    try:
+        prio = int(raw)
+    except ValueError:
+        print(f"{RT_PRIORITY_ENV}={raw!r} is not an integer: ignored", file=sys.stderr)
+        return False
+    if not 1 <= prio <= 99 or not try_realtime(prio):
+        print(f"{RT_PRIORITY_ENV}={prio}: SCHED_FIFO not permitted here, normal scheduling",
+              file=sys.stderr)
+        return False
+    return True
 
 
 class StopFlag:
@@ -71,6 +98,7 @@ def run_nodes(
     args = list(sys.argv if argv is None else argv)
     stop = StopFlag()
     stop.install()
+    apply_rt_priority_from_env()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     executor = None
