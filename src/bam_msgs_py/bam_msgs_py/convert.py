@@ -7,6 +7,7 @@ writes into an existing message so the 1 kHz paths can reuse one message object.
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -46,6 +47,26 @@ def _finite(values: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ContractError(f"{what} has non-finite values: {arr.tolist()}")
     return arr
+
+
+def _finite_floats(values: Sequence[float] | np.ndarray, what: str) -> array.array:
+    """``values`` as an ``array.array('d')`` (what the message fields hold), all finite.
+
+    The 1 kHz ``fill_*`` paths use this instead of numpy: a plain-float check of 3-4 values, and
+    an ``array.array`` is taken by the generated message setters as is (a list is re-validated
+    element by element). Same checks and error text as :func:`_finite`.
+    """
+    try:
+        out = array.array("d", values)
+    except TypeError:  # e.g. numpy integers, or a non-flat sequence
+        arr = _finite(values, what)
+        if arr.ndim != 1:
+            raise ContractError(f"{what}: need a flat sequence, got shape {arr.shape}") from None
+        out = array.array("d", arr.tolist())
+    for v in out:
+        if v - v != 0.0:  # nan or ±inf
+            raise ContractError(f"{what} has non-finite values: {out.tolist()}")
+    return out
 
 
 def _check_names(names: Sequence[str], expected: Sequence[str], what: str) -> None:
@@ -92,15 +113,16 @@ def fill_joint_state(
     msg: JointState, stamp_ns: int, position: Sequence[float], velocity: Sequence[float]
 ) -> JointState:
     """Write a ``/bam/joint_states`` message (names, frame-less header, position, velocity)."""
-    _finite(position, "joint position")
-    _finite(velocity, "joint velocity")
+    pos = _finite_floats(position, "joint position")
+    vel = _finite_floats(velocity, "joint velocity")
     ns_to_stamp(stamp_ns, msg.header.stamp)
     msg.header.frame_id = BASE_FRAME
     if tuple(msg.name) != JOINT_NAMES:
         msg.name = list(JOINT_NAMES)
-    msg.position = [float(x) for x in position]
-    msg.velocity = [float(x) for x in velocity]
-    msg.effort = []
+    msg.position = pos
+    msg.velocity = vel
+    if len(msg.effort):
+        msg.effort = array.array("d")
     return msg
 
 
@@ -120,22 +142,25 @@ def command_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
     return stamp_to_ns(msg.header.stamp), effort
 
 
-def _fill_per_actuator(msg: JointState, stamp_ns: int, values: np.ndarray, what: str) -> JointState:
-    if values.shape != (len(ACTUATOR_NAMES),):
-        raise ContractError(f"{what}: need {len(ACTUATOR_NAMES)} values, got {values.shape}")
+def _fill_per_actuator(msg: JointState, stamp_ns: int, values: array.array,
+                       what: str) -> JointState:
+    if len(values) != len(ACTUATOR_NAMES):
+        raise ContractError(f"{what}: need {len(ACTUATOR_NAMES)} values, got ({len(values)},)")
     ns_to_stamp(stamp_ns, msg.header.stamp)
     if tuple(msg.name) != ACTUATOR_NAMES:
         msg.name = list(ACTUATOR_NAMES)
-    msg.position = []
-    msg.velocity = []
-    msg.effort = [float(x) for x in values]
+    if len(msg.position):
+        msg.position = array.array("d")
+    if len(msg.velocity):
+        msg.velocity = array.array("d")
+    msg.effort = values
     return msg
 
 
 def fill_command(msg: JointState, stamp_ns: int, effort: Sequence[float]) -> JointState:
     """Write a ``/bam/command`` message from efforts in ACTUATOR_NAMES order (N·m)."""
-    arr = _finite(effort, "command effort")
-    if arr.shape == (len(ACTUATOR_NAMES),) and np.any(arr[:3] < 0.0):
+    arr = _finite_floats(effort, "command effort")
+    if len(arr) == len(ACTUATOR_NAMES) and (arr[0] < 0.0 or arr[1] < 0.0 or arr[2] < 0.0):
         raise ContractError(f"command: brake torques must be >= 0 N·m, got {arr[:3].tolist()}")
     return _fill_per_actuator(msg, stamp_ns, arr, "command efforts")
 
@@ -150,7 +175,7 @@ def actuator_state_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
 
 def fill_actuator_state(msg: JointState, stamp_ns: int, current_a: Sequence[float]) -> JointState:
     """Write a ``/bam/actuator_state`` message: measured coil currents (A) in ``effort``."""
-    return _fill_per_actuator(msg, stamp_ns, _finite(current_a, "actuator current"),
+    return _fill_per_actuator(msg, stamp_ns, _finite_floats(current_a, "actuator current"),
                               "actuator currents")
 
 
@@ -180,9 +205,12 @@ def fill_wrench(
     """Write a WrenchStamped (force in N, torque in N·m) in the given frame."""
     if frame_id not in (BASE_FRAME, FT_FRAME):
         raise ContractError(f"wrench: unknown frame_id {frame_id!r}")
-    fx, fy, fz = (float(x) for x in force)
-    tx, ty, tz = (float(x) for x in torque)
-    if not all(math.isfinite(v) for v in (fx, fy, fz, tx, ty, tz)):
+    fx, fy, fz = force
+    tx, ty, tz = torque
+    fx, fy, fz, tx, ty, tz = float(fx), float(fy), float(fz), float(tx), float(ty), float(tz)
+    isfinite = math.isfinite
+    if not (isfinite(fx) and isfinite(fy) and isfinite(fz)
+            and isfinite(tx) and isfinite(ty) and isfinite(tz)):
         raise ContractError("wrench: non-finite values")
     ns_to_stamp(stamp_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
