@@ -81,6 +81,10 @@ from bam_msgs_py.run_node import ExecStats, run_nodes
 from bam_msgs_py.settings import SettingsError, merge
 
 _RO = {"read_only": True}
+_UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+"""What the graph reports as the node name of an endpoint discovered before its node."""
+_RECOVER_CHECKS = 10
+"""One-commander recovery: the graph must be right this many checks (20 Hz) in a row."""
 
 
 @dataclass(frozen=True)
@@ -345,6 +349,8 @@ class DriverNode(Node):
         self._stamp_tol_ns = round(s.command_stamp_tolerance_s * 1e9)
         self._past_ns = round(p.command_timeout_s * 1e9)
         self.commander_fault = ""  # why commands are refused ("" = the graph is right)
+        self._identifying = False  # a lone command publisher of still unknown name
+        self._good_checks = 0
         self._commanders: list[str] = []
         self.counts.update({"commands_future": 0, "commands_past": 0, "commands_refused": 0,
                             "commander_faults": 0, "commander_recoveries": 0})
@@ -354,31 +360,43 @@ class DriverNode(Node):
     def _check_commanders(self) -> None:
         """Exactly one commander: refuse every command while /bam/command has more than one
         publisher or one from a node other than ``expected_commander`` (none is not a fault:
-        the command watchdog handles silence)."""
+        the command watchdog handles silence). A lone publisher whose node name discovery has
+        not delivered yet is refused without a fault event (every node starts that way);
+        recovery needs the graph right for ``_RECOVER_CHECKS`` checks in a row (0.5 s), so a
+        glitch of the graph cache does not let a rogue through."""
         infos = self.get_publishers_info_by_topic(Topics.COMMAND)
         names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
         self._commanders = names
         why = ""
+        unknown = len(infos) == 1 and infos[0].node_name == _UNKNOWN_NODE
         if len(names) > 1:
             why = f"{len(names)} publishers on {Topics.COMMAND}: {', '.join(names)}"
-        elif names and infos[0].node_name != self._expected_commander:
+        elif names and not unknown and infos[0].node_name != self._expected_commander:
             why = (f"command publisher {names[0]} is not the expected commander "
                    f"{self._expected_commander}")
-        if why and not self.commander_fault:
+        if unknown and not self.commander_fault:
+            self._identifying = True  # refuse until the name is known
+            self._good_checks = 0
+            return
+        self._identifying = False
+        if why:
+            self._good_checks = 0
+            if not self.commander_fault:
+                self.counts["commander_faults"] += 1
+                self._drop_command()
+                self.last_error = f"commands refused: {why}"
+                self.get_logger().error(f"one-commander rule broken: {why}; refusing commands, "
+                                        "safe command applied (motor 0)")
+                self.commander_fault = why
+                self._diag.publish_now()
             self.commander_fault = why
-            self.counts["commander_faults"] += 1
-            self._drop_command()
-            self.last_error = f"commands refused: {why}"
-            self.get_logger().error(f"one-commander rule broken: {why}; refusing commands, "
-                                    "safe command applied (motor 0)")
-            self._diag.publish_now()
-        elif not why and self.commander_fault:
-            self.commander_fault = ""
-            self.counts["commander_recoveries"] += 1
-            self.get_logger().info("one commander again: accepting commands")
-            self._diag.publish_now()
-        elif why:
-            self.commander_fault = why
+        elif self.commander_fault and not unknown:
+            self._good_checks += 1
+            if self._good_checks >= _RECOVER_CHECKS:
+                self.commander_fault = ""
+                self.counts["commander_recoveries"] += 1
+                self.get_logger().info("one commander again: accepting commands")
+                self._diag.publish_now()
 
     def _drop_command(self) -> None:
         if self.lockstep:
@@ -389,7 +407,7 @@ class DriverNode(Node):
             self._cmd = None
 
     def _on_command(self, msg: JointState) -> None:
-        if self.commander_fault:
+        if self.commander_fault or self._identifying:
             self.counts["commands_refused"] += 1
             return
         try:
