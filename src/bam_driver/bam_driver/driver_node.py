@@ -118,6 +118,10 @@ class DriverNodeSettings:
     lockstep_timeout_s: float = field(default=0.5, metadata={
         **_RO, "unit": "s", "range": (0.001, 60.0),
         "description": "lockstep: longest wait for the command answering a sample"})
+    lockstep_max_speed: float = field(default=0.0, metadata={
+        **_RO, "range": (0.0, 1000.0),
+        "description": "lockstep: at most this many times real time (0 = as fast as the graph "
+                       "answers); a recorder in another process keeps up more easily"})
     lockstep_startup_timeout_s: float = field(default=60.0, metadata={
         **_RO, "unit": "s", "range": (0.0, 3600.0),
         "description": "lockstep: longest wait for the first answer (the graph coming up)"})
@@ -524,6 +528,7 @@ class DriverNode(Node):
         period = self._period_ns
         stop = self._lock_stop
         k = 0
+        t0 = 0
         prev_stamp: int | None = None
         while not stop.is_set():
             now = (k + 1) * period  # sim time of step k; stamps > 0
@@ -551,6 +556,12 @@ class DriverNode(Node):
             prev_stamp = now
             k += 1
             self.counts["lockstep_steps"] = k
+            if s.lockstep_max_speed > 0.0:
+                if k == 1:
+                    t0 = time.monotonic_ns()
+                ahead = t0 + int(k * period / s.lockstep_max_speed) - time.monotonic_ns()
+                if ahead > 0:
+                    stop.wait(ahead * 1e-9)
 
     def _wait_answer(self, stamp: int, timeout_s: float) -> bool:
         with self._cond:

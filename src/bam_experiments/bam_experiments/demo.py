@@ -8,8 +8,8 @@
    in one process (``container``) or as separate processes (``--layout separate``).
 3. Runs the trial with control off for ``--duration`` seconds of device time, switches the
    controller to mode ``on`` through its parameter service, runs as long again.
-4. Stops the graph (SIGINT: every node exits, the driver applies the safe command, motor 0),
-   then the recorder, and checks both.
+4. Stops the recorder (it stores the nodes' parameters in force in the bag), then the graph
+   (SIGINT: every node exits, the driver applies the safe command, motor 0), and checks both.
 5. Analyses the bag (:mod:`bam_experiments.bag_analysis`): per controller mode the damping
    regression ± SE and R², RMS force error and ITAE; prints the table beside the paper's numbers
    and writes ``report.md``, ``metrics.json`` and the figures.
@@ -55,6 +55,9 @@ class DemoOptions:
     duration_s: float = 20.0
     seed: int = 0
     layout: str = "composed"
+    max_speed: float = 1.0
+    """Lockstep at most this many times real time (0: as fast as the graph answers). Real time
+    leaves the recorder, a separate process, room to keep every sample on a busy machine."""
     timeout_s: float = 600.0
 
 
@@ -78,7 +81,7 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     params = {
         NodeNames.DRIVER: {"ros__parameters": {
             "sim_config": str(sim_path), "seed": opts.seed, "lockstep": True,
-            "lockstep_wait_subscribers": wait_for}},
+            "lockstep_wait_subscribers": wait_for, "lockstep_max_speed": opts.max_speed}},
         NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": True}},
         NodeNames.virtual_env("viscous"): {"ros__parameters": {
             **{k: v for k, v in trial["ve"].items()}, "use_sim_time": True}},
@@ -274,12 +277,14 @@ def run_demo(opts: DemoOptions) -> int:
         if op is not None:
             op.close()
         codes = {}
-        # The driver goes first so the device is safe; in the composed layout it is the container.
+        # The recorder first, while the nodes still answer for their parameters in force; then
+        # the driver (the device goes safe: motor 0; in the composed layout the container), then
+        # the rest.
+        if "recorder" in procs.procs:
+            codes["recorder"] = procs.stop("recorder", grace_s=30.0)
         for name in sorted(names, key=lambda n: n not in ("driver", "container")):
             if name in procs.procs:
                 codes[name] = procs.stop(name)
-        if "recorder" in procs.procs:
-            codes["recorder"] = procs.stop("recorder")
         for s, h in previous.items():
             signal.signal(s, h)
     wall = time.monotonic() - t_wall

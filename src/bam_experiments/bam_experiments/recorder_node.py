@@ -14,6 +14,7 @@ Run it in its own process, never in the 1 kHz container::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import signal
@@ -23,10 +24,12 @@ import time
 from pathlib import Path
 
 import rclpy
+from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
+from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
 
 from bam_experiments.session_bag import RecordingSummary, SessionWriter
@@ -40,6 +43,9 @@ def get_message(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
+PARAMETER_EVENTS = "/parameter_events"
+PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
+
 PARAMETER_NODES = (NodeNames.DRIVER, NodeNames.CONTROLLER, NodeNames.TASK)
 """Nodes whose parameters go into the bag (plus every running ``bam_ve_*`` node)."""
 
@@ -49,16 +55,44 @@ class RecorderNode(Node):
 
     def __init__(self, out: Path, **kwargs: object) -> None:
         super().__init__(NodeNames.RECORDER, **kwargs)
-        self._writer = SessionWriter(out)
+        self._writer = SessionWriter(
+            out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE})
+        self._events: dict[str, dict[str, object]] = {}
         self._lock = threading.Lock()
         self._closed = False
         self._subs = {
             topic: self._subscribe(topic, RECORDER_QOS if topic in STREAM_TOPICS else STATE_QOS)
             for topic in TOPIC_TYPES
         }
+        # /parameter_events: recorded as it is, and folded into the parameters in force (so a
+        # session carries them even when the graph is gone before the recorder stops).
+        self._subs[PARAMETER_EVENTS] = self.create_subscription(
+            ParameterEvent, PARAMETER_EVENTS, self._on_parameter_event,
+            qos_profile_parameter_events)
         self._best_effort: set[str] = set()
+        self._param_clients: dict[str, object] = {}
+        self._helper: Node | None = None
+        self._helper_exec: rclpy.executors.Executor | None = None
         self.create_timer(0.5, self._adapt_qos)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
+
+    def _on_parameter_event(self, event: ParameterEvent) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            self._writer.write(PARAMETER_EVENTS, self.get_clock().now().nanoseconds,
+                               serialize_message(event))
+        node = event.node.lstrip("/")
+        values = self._events.setdefault(node, {})
+        for p in (*event.new_parameters, *event.changed_parameters):
+            values[p.name] = parameter_value_to_python(p.value)
+        for p in event.deleted_parameters:
+            values.pop(p.name, None)
+
+    def parameters_from_events(self) -> dict[str, dict[str, object]]:
+        """Node → {parameter: value} as declared and changed on /parameter_events so far."""
+        return {n: dict(v) for n, v in self._events.items()
+                if n in PARAMETER_NODES or n.startswith("bam_ve_")}
 
     def _subscribe(self, topic: str, qos: QoSProfile) -> Subscription:
         return self.create_subscription(get_message(TOPIC_TYPES[topic]), topic,
@@ -118,17 +152,45 @@ class RecorderNode(Node):
         return found
 
     def _call(self, srv_type: type, name: str, request: object, timeout_s: float) -> object:
-        client = self.create_client(srv_type, name)
-        try:
-            if not client.wait_for_service(timeout_sec=timeout_s):
-                return None
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout_s
-            while not future.done() and time.monotonic() < deadline:
-                time.sleep(0.01)
-            return future.result() if future.done() else None
-        finally:
-            self.destroy_client(client)
+        # Service clients live on a helper node with its own executor thread, and are kept (never
+        # destroyed while spinning): the recording subscriptions' executor is never disturbed.
+        helper = self._param_helper()
+        client = self._param_clients.get(name)
+        if client is None:
+            client = self._param_clients[name] = helper.create_client(srv_type, name)
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return None
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout_s
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return future.result() if future.done() else None
+
+    def _param_helper(self) -> Node:
+        if self._helper is None:
+            self._helper = rclpy.create_node(f"{NodeNames.RECORDER}_params",
+                                             context=self.context)
+            self._helper_exec = rclpy.executors.SingleThreadedExecutor(context=self.context)
+            self._helper_exec.add_node(self._helper)
+            threading.Thread(target=self._spin_helper, daemon=True).start()
+        return self._helper
+
+    def _spin_helper(self) -> None:
+        with contextlib.suppress(Exception):  # ends with the context at shutdown
+            self._helper_exec.spin()
+
+    def destroy_node(self) -> None:
+        """Also stop the parameter helper."""
+        if self._helper is not None:
+            self._helper_exec.shutdown(timeout_sec=1.0)
+            self._helper.destroy_node()
+            self._helper = None
+        super().destroy_node()
+
+    def stop_recording(self) -> None:
+        """Write no more messages (the bag stays open for its metadata)."""
+        with self._lock:
+            self._closed = True
 
     def close(self, parameters: dict[str, dict[str, object]] | None = None) -> RecordingSummary:
         """Stop writing, store the parameters in the metadata, and finish the bag."""
@@ -171,7 +233,12 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
                 if elapsed >= duration_s:
                     break
             stop.wait(0.05)
-        params = node.collect_parameters()
+        node.stop_recording()  # the session ends here; asking for parameters must not add to it
+        # Parameters in force: every declaration and change seen on /parameter_events, then what
+        # the nodes still running answer now (the newest values win).
+        params = node.parameters_from_events()
+        for name, values in node.collect_parameters(timeout_s=1.0).items():
+            params.setdefault(name, {}).update(values)
     finally:
         summary = node.close(params)
         executor.shutdown(timeout_sec=1.0)

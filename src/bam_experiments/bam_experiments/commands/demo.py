@@ -20,6 +20,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--duration", type=float, default=20.0,
                    help="seconds of device time per phase (default 20)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed")
+    p.add_argument("--max-speed", type=float, default=1.0,
+                   help="lockstep at most this many times real time (0 = unlimited; default 1)")
     p.add_argument("--layout", choices=("composed", "separate"), default="composed",
                    help="one container process (default) or one process per node")
     p.set_defaults(func=run)
@@ -32,4 +34,5 @@ def run(args: argparse.Namespace) -> int:
         print("bam demo: --duration must be at least 5 s (3 s settle + data)")
         return 2
     return run_demo(DemoOptions(out=args.out or default_out(), axis=args.axis,
-                                duration_s=args.duration, seed=args.seed, layout=args.layout))
+                                duration_s=args.duration, seed=args.seed, layout=args.layout,
+                                max_speed=args.max_speed))
