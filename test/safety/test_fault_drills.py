@@ -1,0 +1,102 @@
+"""Fault drills while the whole graph runs as separate processes (driver, controller, viscous VE,
+task, recorder): stall the controller (SIGSTOP, SIGCONT), kill the task, the VE, the controller,
+stop the driver, stop the recorder; each ends in the state the README's Safety table documents,
+motor 0 where required, and the bag is readable and says what was lost."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "nodes"))
+from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
+from ros_helpers import VENV_BIN, wait_for
+
+pytest.importorskip("rclpy", reason="rclpy cannot be imported")
+from sensor_msgs.msg import JointState
+
+from bam_msgs_py.names import Topics
+from bam_msgs_py.qos import STATE_QOS
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+DRV, CTRL = "bam_driver: state", "bam_controller: state"
+
+
+def _motor_zero(acts):
+    acts.clear()
+    wait_for(lambda: acts.latest is not None and abs(acts.latest.effort[3]) < 1e-6,
+             what="motor current 0")
+
+
+def _kill(proc, sig=signal.SIGKILL):
+    proc._signal(sig)
+    if sig in (signal.SIGKILL, signal.SIGTERM):
+        proc.popen.wait(15)
+
+
+def test_fault_drills(launch, ros_context, tmp_path):
+    diag = Diagnostics(ros_context)
+    acts = ros_context.subscribe(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
+    bag = tmp_path / "drill_bag"
+    rec = launch([str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.5"],
+                 name="recorder")
+    rec.wait_for_output("recording")
+    ctrl = launch(["controller", *CONTROLLER_ARGS])
+    ve = launch(["viscous", *VE_ARGS])
+    task = launch(["task"])
+    drv = launch(["driver", *DRIVER_ARGS])
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+    diag.wait(CTRL, lambda v: v["ve_publishers"] == "1")
+
+    # 1. stall the controller: driver watchdog -> safe command, motor 0; resumes on SIGCONT
+    trips = int(diag.wait(DRV, lambda v: "watchdog_trips" in v)["watchdog_trips"])
+    ctrl._signal(signal.SIGSTOP)
+    diag.wait(DRV, lambda v: v["safe"] == "true" and int(v["watchdog_trips"]) > trips)
+    _motor_zero(acts)
+    ctrl._signal(signal.SIGCONT)
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+
+    # 2. kill the task: nothing else changes
+    _kill(task)
+    time.sleep(1.5)
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+
+    # 3. kill the VE: the controller renders free motion, keeps commanding
+    steps = int(diag.wait(CTRL, lambda v: True)["ve_absent_steps"])
+    _kill(ve)
+    diag.wait(CTRL, lambda v: v["ve_publishers"] == "0"
+              and int(v["ve_absent_steps"]) > steps + 200)
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+
+    # 4. kill the controller: driver safe, motor 0, WARN says why
+    _kill(ctrl)
+    d = diag.wait(DRV, lambda v: v["watchdog"] == "stale (safe command)")
+    assert d["_level"] == 1 and "safe command" in d["_message"]
+    _motor_zero(acts)
+
+    # 5. restart the controller, then stop the driver (SIGTERM): safe command applied on the
+    #    way out, the controller goes stale (ERROR) and commands nothing
+    ctrl2 = launch(["controller", *CONTROLLER_ARGS])
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+    _kill(drv, signal.SIGTERM)
+    assert drv.returncode == 0 and "safe command applied (motor 0)" in drv.output()
+    c = diag.wait(CTRL, lambda v: v["stale"] == "true")
+    assert c["_level"] == 2
+    assert ctrl2.alive
+
+    # 6. stop the recorder: the bag is closed, readable, and its summary says what was lost
+    assert rec.stop() in (0, 1)
+    summary = json.loads(rec.output().strip().splitlines()[-1])["recording"]
+    assert summary is not None
+    from bam_experiments.bag_analysis import analyze_bag
+
+    result, _ = analyze_bag(bag, settle_s=0.5)
+    assert result["samples"] > 1000
+    assert result["passivity"]["motor_passive"] in (True, False)
+    assert result["guard"] is not None and result["guard"]["guard_cycles"] > 1000
+    print(json.dumps({"recording": summary, "passivity": result["passivity"]}, default=str))
