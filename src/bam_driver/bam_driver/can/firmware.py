@@ -125,6 +125,8 @@ class SimulatedFirmware:
         self._babble_id = 0x001
         self._unknown: list[tuple[str, int]] = []
         self._lock = threading.Lock()
+        self.hold_until_host = False
+        """Plant time stands still (device at rest at q0) until the first brake_cmd arrives."""
 
     # ------------------------------------------------------------------ injection API
     def drop(self, frame: str, cycles: int = 1) -> None:
@@ -319,7 +321,8 @@ class SimulatedFirmware:
         tpa = self.torque_per_amp
         self.sim.apply([self.setpoints_a[0] * tpa, self.setpoints_a[1] * tpa,
                         self.setpoints_a[2] * tpa, motor])
-        self.sim.advance(dt_s)
+        if not (self.hold_until_host and self.last_brake_cmd_cycle is None):
+            self.sim.advance(dt_s)
         raw = self.sim.read()
         self._send_all(raw, operational)
 
@@ -486,6 +489,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")
     ap.add_argument("--sim-config", default=None, help="sim.yaml of the plant (default "
                     "config/sim.yaml)")
+    ap.add_argument("--hold-until-host", action="store_true",
+                    help="the plant's time (operator, trajectory) starts with the host's first "
+                         "brake command (like a driver-side sim backend)")
     ap.add_argument("--control-port", type=int, default=None,
                     help="serve the JSON-lines control channel (status, fault injection) on "
                          "127.0.0.1:PORT")
@@ -513,6 +519,7 @@ def main(argv: list[str] | None = None) -> int:
 
     sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
     fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit)
+    fw.hold_until_host = a.hold_until_host
     if a.control_port is not None:
         servers.append(serve_control(fw, a.host, a.control_port))
         ports["control"] = a.control_port
