@@ -14,6 +14,12 @@
    regression ± SE and R², RMS force error and ITAE; prints the table beside the paper's numbers
    and writes ``report.md``, ``metrics.json`` and the figures.
 
+``--backend can`` runs the same trial over CAN frames: ``sim_firmware`` (the simulated device,
+its own process, python-can-remote on 127.0.0.1) with the trial's plant, and the driver with
+``backend: can`` against it; no lockstep (the firmware runs on the wall clock), so the graph runs
+in real time and phases are timed by the driver's sample stamps. ``--realtime`` runs the sim
+backend the same way (the fair comparison with ``can``).
+
 Ctrl-C at any point stops the run the same clean way (and still analyses what was recorded).
 Every process runs in the caller's network namespace: start it through ``tools/loopback-only``.
 """
@@ -59,6 +65,16 @@ class DemoOptions:
     """Lockstep at most this many times real time (0: as fast as the graph answers). Real time
     leaves the recorder, a separate process, room to keep every sample on a busy machine."""
     timeout_s: float = 600.0
+    backend: str = "sim"
+    """sim (the driver simulates the BAM) or can (sim_firmware over CAN, real time)."""
+    realtime: bool = False
+    """Real time instead of lockstep (always with backend can)."""
+    can_port: int = 54721
+    """backend can: sim_firmware's ports (main, ft) on 127.0.0.1."""
+
+    @property
+    def lockstep(self) -> bool:
+        return self.backend == "sim" and not self.realtime
 
 
 class DemoInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
@@ -78,14 +94,26 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     sim_path = opts.out / "trial_sim.yaml"
     sim_path.write_text(yaml.safe_dump(sim, sort_keys=False), encoding="utf-8")
     wait_for = 4  # joint-state subscribers before the first sample: controller, VE, task, recorder
+    lock = opts.lockstep
+    driver: dict[str, Any] = {"sim_config": str(sim_path), "seed": opts.seed, "lockstep": lock}
+    if lock:
+        driver.update({"lockstep_wait_subscribers": wait_for,
+                       "lockstep_max_speed": opts.max_speed})
+    if opts.backend == "can":
+        from bam_driver.can.loopback import write_loopback_map
+
+        port = opts.can_port
+        driver.update({"backend": "can",
+                       "can_map": str(write_loopback_map(opts.out / "can_map_loopback.yaml")),
+                       "can_interface": "remote",
+                       "can_channel_main": f"ws://127.0.0.1:{port}/",
+                       "can_channel_ft": f"ws://127.0.0.1:{port + 1}/"})
     params = {
-        NodeNames.DRIVER: {"ros__parameters": {
-            "sim_config": str(sim_path), "seed": opts.seed, "lockstep": True,
-            "lockstep_wait_subscribers": wait_for, "lockstep_max_speed": opts.max_speed}},
-        NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": True}},
+        NodeNames.DRIVER: {"ros__parameters": driver},
+        NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": lock}},
         NodeNames.virtual_env("viscous"): {"ros__parameters": {
-            **{k: v for k, v in trial["ve"].items()}, "use_sim_time": True}},
-        NodeNames.TASK: {"ros__parameters": {"sim_config": str(sim_path), "use_sim_time": True}},
+            **{k: v for k, v in trial["ve"].items()}, "use_sim_time": lock}},
+        NodeNames.TASK: {"ros__parameters": {"sim_config": str(sim_path), "use_sim_time": lock}},
     }
     params_path = opts.out / "trial_params.yaml"
     params_path.write_text(yaml.safe_dump(params, sort_keys=False), encoding="utf-8")
@@ -96,7 +124,8 @@ def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list
     """(name, argv) of the graph's processes for the chosen layout."""
     pf = ["--ros-args", "--params-file", str(params_path)]
     if opts.layout == "composed":
-        return [("container", [_venv_bin("container"), "--ve", "viscous", "--lockstep",
+        lock = ["--lockstep"] if opts.lockstep else []
+        return [("container", [_venv_bin("container"), "--ve", "viscous", *lock,
                                "--seed", str(opts.seed), *pf])]
     return [
         ("controller", [_venv_bin("controller"), *pf]),
@@ -159,6 +188,15 @@ class _Operator:
         self.node = rclpy.create_node("bam_demo", context=self.context)
         self.sim_time_s = 0.0
         self.node.create_subscription(Clock, Topics.CLOCK, self._on_clock, SENSOR_QOS)
+        # real time (no /clock): device time = actuator-state stamps since the first one
+        from sensor_msgs.msg import JointState
+
+        from bam_msgs_py.qos import STATE_QOS
+
+        self._t0_ns: int | None = None
+        self._clocked = False
+        self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state,
+                                      STATE_QOS)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -172,7 +210,16 @@ class _Operator:
                 self.executor.spin_once(timeout_sec=0.1)
 
     def _on_clock(self, msg: Any) -> None:
+        self._clocked = True
         self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_state(self, msg: Any) -> None:
+        if self._clocked:
+            return  # lockstep: /clock is the device time
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._t0_ns is None:
+            self._t0_ns = ns
+        self.sim_time_s = max(self.sim_time_s, (ns - self._t0_ns) * 1e-9)
 
     def set_controller_mode(self, mode: str, timeout_s: float = 30.0) -> None:
         from rcl_interfaces.srv import SetParameters
@@ -222,6 +269,14 @@ def _wait_sim_time(op: _Operator, until_s: float, procs: _Procs, names: list[str
           file=sys.stderr, flush=True)
 
 
+def _wait_log(procs: _Procs, name: str, text: str, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while text not in procs.log(name):
+        if not procs.alive(name) or time.monotonic() > deadline:
+            raise RuntimeError(f"{name} did not start; see {procs.log_dir / (name + '.log')}")
+        time.sleep(0.1)
+
+
 def _fmt_segment(axis: str, seg: dict[str, Any]) -> str:
     mode = seg.get("mode") or "?"
     paper = PAPER_VISCOUS[axis].get(mode)
@@ -251,14 +306,21 @@ def run_demo(opts: DemoOptions) -> int:
     interrupted = False
     problems: list[str] = []
     op: _Operator | None = None
+    timing = "lockstep" if opts.lockstep else "real time"
     print(f"bam demo: viscous field {COMMANDED_DAMPING:.0f} N·s/m on the {opts.axis} axis, "
-          f"control off then on, {opts.duration_s:.0f} s each (device time, lockstep), "
-          f"{opts.layout} graph, seed {opts.seed}", flush=True)
+          f"control off then on, {opts.duration_s:.0f} s each (device time, {timing}), "
+          f"{opts.layout} graph, backend {opts.backend}, seed {opts.seed}", flush=True)
     print(f"  output: {opts.out}", flush=True)
     t_wall = time.monotonic()
     try:
+        if opts.backend == "can":
+            procs.start("sim_firmware", [
+                _venv_bin("sim_firmware"), "--host", "127.0.0.1", "--port", str(opts.can_port),
+                "--seed", str(opts.seed), "--sim-config", str(opts.out / "trial_sim.yaml"),
+                "--can-map", str(opts.out / "can_map_loopback.yaml"), "--hold-until-host"])
+            _wait_log(procs, "sim_firmware", '"event": "ready"', 30.0)
         procs.start("recorder", [_venv_bin("recorder"), "--out", str(bag), "--ros-args",
-                                 "-p", "use_sim_time:=true"])
+                                 "-p", f"use_sim_time:={'true' if opts.lockstep else 'false'}"])
         for name, argv in graph:
             procs.start(name, argv)
         op = _Operator()
@@ -285,6 +347,8 @@ def run_demo(opts: DemoOptions) -> int:
         for name in sorted(names, key=lambda n: n not in ("driver", "container")):
             if name in procs.procs:
                 codes[name] = procs.stop(name)
+        if "sim_firmware" in procs.procs:  # after the driver: the device outlives its host
+            procs.stop("sim_firmware")
         for s, h in previous.items():
             signal.signal(s, h)
     wall = time.monotonic() - t_wall

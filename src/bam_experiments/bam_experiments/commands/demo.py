@@ -24,6 +24,13 @@ def register(subparsers: Any) -> None:
                    help="lockstep at most this many times real time (0 = unlimited; default 1)")
     p.add_argument("--layout", choices=("composed", "separate"), default="composed",
                    help="one container process (default) or one process per node")
+    p.add_argument("--backend", choices=("sim", "can"), default="sim",
+                   help="sim (default) or can: sim_firmware in its own process over CAN frames "
+                        "(python-can-remote on 127.0.0.1), the graph in real time")
+    p.add_argument("--realtime", action="store_true",
+                   help="real time instead of lockstep (implied by --backend can)")
+    p.add_argument("--can-port", type=int, default=54721,
+                   help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)")
     p.set_defaults(func=run)
 
 
@@ -35,4 +42,5 @@ def run(args: argparse.Namespace) -> int:
         return 2
     return run_demo(DemoOptions(out=args.out or default_out(), axis=args.axis,
                                 duration_s=args.duration, seed=args.seed, layout=args.layout,
-                                max_speed=args.max_speed))
+                                max_speed=args.max_speed, backend=args.backend,
+                                realtime=args.realtime, can_port=args.can_port))
