@@ -9,14 +9,14 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "nodes"))
-from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics  # noqa: E402
+from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics
 
 pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 
-from sensor_msgs.msg import JointState  # noqa: E402
+from sensor_msgs.msg import JointState
 
-from bam_msgs_py.names import Topics  # noqa: E402
-from bam_msgs_py.qos import STATE_QOS  # noqa: E402
+from bam_msgs_py.names import Topics
+from bam_msgs_py.qos import STATE_QOS
 
 pytestmark = pytest.mark.ros
 ROGUE = Path(__file__).with_name("rogue_commander_node.py")
