@@ -24,16 +24,17 @@ import time
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.subscription import Subscription
 
 from bam_experiments.session_bag import RecordingSummary, SessionWriter
-from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames
+from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames, Topics
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 
 
@@ -58,6 +59,7 @@ class RecorderNode(Node):
         self._writer = SessionWriter(
             out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE})
         self._events: dict[str, dict[str, object]] = {}
+        self._missed_first: int | None = None
         self._lock = threading.Lock()
         self._closed = False
         self._subs = {
@@ -121,12 +123,32 @@ class RecorderNode(Node):
         clock = self.get_clock()
         writer = self._writer
 
+        track_driver = topic == Topics.DIAGNOSTICS
+
         def on_message(data: bytes) -> None:
             with self._lock:
                 if not self._closed:
                     writer.write(topic, clock.now().nanoseconds, data)
+            if track_driver:
+                self._track_driver_missed(data)
 
         return on_message
+
+    def _track_driver_missed(self, data: bytes) -> None:
+        """Follow the driver's missed-deadline count (1 Hz) so the summary can tell cycles the
+        driver never ran from samples lost on the way."""
+        try:
+            msg = deserialize_message(data, DiagnosticArray)
+        except Exception:  # a foreign or broken status is simply not used
+            return
+        for status in msg.status:
+            if status.name == f"{NodeNames.DRIVER}: loop":
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get("missed", "").isdigit():
+                    missed = int(values["missed"])
+                    if self._missed_first is None:
+                        self._missed_first = missed
+                    self._writer.summary.driver_skipped = missed - self._missed_first
 
     def message_count(self) -> int:
         """Messages written so far."""

@@ -90,6 +90,9 @@ class RecordingSummary:
     path: str
     counts: dict[str, int] = field(default_factory=dict)
     streams: dict[str, StreamCheck] = field(default_factory=dict)
+    driver_skipped: int | None = None
+    """Cycles the driver itself skipped (missed deadlines, from its /diagnostics) while recording:
+    stamps that were never published, so not lost by the recording. None when unknown."""
 
     @property
     def complete(self) -> bool:
@@ -102,6 +105,7 @@ class RecordingSummary:
         return {
             "path": self.path,
             "complete": self.complete,
+            "driver_skipped": self.driver_skipped,
             "counts": dict(self.counts),
             "streams": {
                 k: {"received": s.received, "missing": s.missing, "duplicates": s.duplicates,
@@ -113,6 +117,9 @@ class RecordingSummary:
     def describe(self) -> str:
         """One human line per stream."""
         lines = [f"bag {self.path}: {'complete' if self.complete else 'INCOMPLETE'}"]
+        if self.driver_skipped:
+            lines.append(f"  (the driver skipped {self.driver_skipped} cycles itself: missed "
+                         "deadlines, never published; the rest of 'missing' was lost in transport)")
         for topic, s in self.streams.items():
             lines.append(
                 f"  {topic}: {s.received} received, {s.missing} missing, "
