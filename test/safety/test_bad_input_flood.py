@@ -224,9 +224,11 @@ def test_hostile_commander_flood_stays_in_the_guard(launch):
         v = diag.wait("bam_driver: commander", lambda v: int(v["commands_rejected"]) > 0)
         assert int(v["commands_future"]) > 0 and int(v["commands_past"]) > 0
         assert v["refusing"] == "false"  # the one expected commander: content checks only
-        s = diag.wait("bam_driver: state", lambda v: int(v["rejected"]) > 0)
-        g = diag.wait("bam_driver: guard", lambda v: int(v["guard_clamped"]) > 0)
-        assert int(s["guard_clamped"]) == int(g["guard_clamped"]) > 0
+        diag.wait("bam_driver: state", lambda v: int(v["rejected"]) > 0)
+        # DriverCore's count and the guard's own agree (two statuses: compare the newest of each,
+        # waiting until both have caught up with the end of the flood).
+        diag.wait("bam_driver: guard", lambda v: int(v["guard_clamped"]) > 0 and int(
+            v["guard_clamped"]) == int(diag.latest("bam_driver: state")["guard_clamped"]))
         sim = load_sim_params()
         gp = GuardParams()
         assert _envelope_ok(acts.messages, joints.messages,
