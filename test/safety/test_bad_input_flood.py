@@ -219,6 +219,14 @@ def test_hostile_commander_flood_stays_in_the_guard(launch):
             time.sleep(0.002)
 
         flood_commands()
+        # Whatever hypothesis drew, the two stamp rejections are exercised every run.
+        for offset in (-5.0, 0.5):
+            m = JointState(name=list(ACTUATOR_NAMES), effort=[0.0, 0.0, 0.0, 0.0])
+            ns = max(0, newest["ns"] + int(offset * 1e9))
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
+            for _ in range(20):
+                pub.publish(m)
+                time.sleep(0.002)
         time.sleep(2.5)
         assert drv.alive, drv.describe()
         v = diag.wait("bam_driver: commander", lambda v: int(v["commands_rejected"]) > 0)
