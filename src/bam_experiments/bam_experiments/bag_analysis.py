@@ -46,6 +46,7 @@ from bam_experiments.analysis import (
     sensor_to_base,
 )
 from bam_experiments.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
+from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
 from bam_experiments.session_bag import BagError
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
@@ -345,16 +346,6 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
 # ------------------------------------------------------------------ analysis
 
 
-def _clean(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, np.floating | np.integer):
-        return _clean(x.item())
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
-    return x
 
 
 def analyze_session(data: SessionData, settle_s: float | None = None,
@@ -446,7 +437,7 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
         "notes": list(data.notes) + ([] if data.command is not None else
                                      ["no /bam/command: motor energy not computed"]),
     }
-    return _clean(result), extras
+    return json_ready(result), extras
 
 
 def analyze_bag(path: str | Path, settle_s: float | None = None, axis: str | None = None,
@@ -673,7 +664,7 @@ def identify_bag(path: str | Path, mass_kg: float | None = None, settle_s: float
                                       mass, g, cfg["speed_bins"])
     metrics.update(mass_kg=mass, gravity_mps2=g, bag=str(path),
                    kc_in_force=_param(data.parameters, "kc", None))
-    return _clean(metrics), extra
+    return json_ready(metrics), extra
 
 
 def friction_figure(metrics: dict[str, Any], extra: dict[str, Any], out: Path) -> Path:

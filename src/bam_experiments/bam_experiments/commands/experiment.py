@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
+from bam_experiments.jsonable import json_ready
 from bam_experiments.protocols import EXPERIMENTS
 
 
@@ -29,14 +29,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _clean(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
-    return x
 
 
 def error(msg: str, prog: str = "bam experiment") -> int:
@@ -54,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         res = run_trial(cfg, args.experiment, axis, args.control, args.seed, args.duration)
     except (ValueError, OSError) as exc:
         return error(str(exc))
-    m = _clean(res.metrics)
+    m = json_ready(res.metrics)
     if args.json:
         print(json.dumps(m))
         return 0

@@ -9,7 +9,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands.experiment import _clean, error
+from bam_experiments.commands.experiment import error
+from bam_experiments.jsonable import json_ready
 
 PAPER = {
     "table1": {"fc": 15.81, "fc_sd": 0.05, "b": 7.59, "b_sd": 0.04, "alpha": 19.72,
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
             progress=lambda f, label=label, w=w: bar.show(label, f, w))
         bar.done += w
     sys.stderr.write("\n")
-    metrics = {f"{e}/{a}/{c}": _clean(r.metrics) for (e, a, c), r in results.items()}
+    metrics = {f"{e}/{a}/{c}": json_ready(r.metrics) for (e, a, c), r in results.items()}
     metrics["_meta"] = {"seed": args.seed, "quick": args.quick,
                         "wall_s": time.perf_counter() - bar.t0}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")

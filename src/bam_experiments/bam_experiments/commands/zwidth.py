@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from bam_driver.velocity import ESTIMATORS
+from bam_experiments.jsonable import json_ready
 
 
 def register(subparsers: Any) -> None:
@@ -39,14 +39,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _clean(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
-    return x
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
            "results": [x.to_dict() for x in results], "paper_1p25m_ns_per_m": 122.0}
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "zwidth.json").write_text(json.dumps(_clean(doc), indent=1))
+        (args.out / "zwidth.json").write_text(json.dumps(json_ready(doc), indent=1))
         examples = []
         r_hi = max(cfg.radii_m)
         none_z = next((x.zwidth for x in results if x.r_m == r_hi and x.schedule == "none"),
@@ -90,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
                                           estimator=args.estimator[0], keep_signals=True))
         plot(results, cfg, args.out / "zwidth.png", examples)
     if args.json:
-        print(json.dumps(_clean(doc)))
+        print(json.dumps(json_ready(doc)))
         return 0
     print(f"{'r (m)':>6} {'estimator':>9} {'none':>8} {'inertia':>8} {'gain':>7}   (N·s/m)")
     for row in table:
