@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -215,14 +216,14 @@ class InteractionController:
         """Progress of the enable ramp in [0, 1] (1 = full commands)."""
         return self._ramp
 
-    def _ramped(self, dt: float, b0: float, b1: float, b2: float, motor: float) -> NDArray:
+    def _ramped(self, dt: float, b0: float, b1: float, b2: float, motor: float) -> list[float]:
         r = self._ramp
         if r >= 1.0:
-            return np.array([b0, b1, b2, motor])
+            return [b0, b1, b2, motor]
         r = min(1.0, r + dt / self._p.enable_ramp_s)
         self._ramp = r
         g = r * r * (3.0 - 2.0 * r)
-        return np.array([g * b0, g * b1, g * b2, g * motor])
+        return [g * b0, g * b1, g * b2, g * motor]
 
     def set_params(self, params: ControllerParams) -> None:
         """Switch to ``params`` without a jump in u (11.b).
@@ -284,6 +285,15 @@ class InteractionController:
         dt: period (s, > 0); q: (θ rad, φ rad, r m); qd: (rad/s, rad/s, m/s); f_u: ATI force in
         ``bam_ft_sensor`` (N); f_ve: VE force in ``bam_base`` (N) or None (free motion).
         Raises ValueError on non-finite input or dt ≤ 0; the state is then unchanged."""
+        act, u, u_raw, err, free, motor_mode, f_comp = self._step_lists(dt, q, qd, f_u, f_ve)
+        return ControllerOutput(np.array(act), np.array(u), np.array(u_raw), np.array(err), free,
+                                motor_mode, f_comp)
+
+    def _step_lists(
+        self, dt: float, q: ArrayLike, qd: ArrayLike, f_u: ArrayLike, f_ve: ArrayLike | None,
+    ) -> tuple[list[float], Any, Any, list[float], tuple[bool, bool, bool], bool, float]:
+        """:meth:`step` returning the ControllerOutput fields as plain lists/tuples (the batch
+        loop's fast path; same values, no arrays)."""
         th, ph, r = _vec3(q, "q")
         qd_y, qd_p, qd_r = _vec3(qd, "qd")
         fux, fuy, fuz = _vec3(f_u, "f_u")
@@ -315,9 +325,8 @@ class InteractionController:
             b0 = min(p.kb_yaw * abs(ff[0]), lim[0])
             b1 = min(p.kb_pitch * abs(ff[1]), lim[1])
             b2 = min(p.kb_linear_m * abs(ff[2]), lim[2])
-            u = np.array(ff)
-            return ControllerOutput(self._ramped(dt, b0, b1, b2, 0.0), u, u.copy(), np.array(err),
-                                    (False, False, False), False, 0.0)
+            return (self._ramped(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False,
+                    0.0)
 
         if f_ve is None:
             self._i = [0.0, 0.0, 0.0]
@@ -352,11 +361,11 @@ class InteractionController:
             motor_mode = False
         b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
-        return ControllerOutput(
+        return (
             self._ramped(dt, b0, b1, b2, motor),
-            np.array(u_app),
-            np.array(u_raw),
-            np.array(err),
+            u_app,
+            u_raw,
+            err,
             (self._free[0], self._free[1], self._free[2]),
             motor_mode,
             f_comp,

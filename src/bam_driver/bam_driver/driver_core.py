@@ -213,7 +213,7 @@ class SimBackend:
         self.operator = Operator(params.operator, self.trajectory, op_seed)
         self.operator_enabled = bool(operator_enabled)
         self.hand_force_override: FloatArray | None = None
-        self.last_hand_force: FloatArray = np.zeros(3)
+        self._hand: FloatArray | tuple[float, float, float] = np.zeros(3)
         self._cmd: list[float] = [0.0, 0.0, 0.0, 0.0]
         self._closed = False
         self.fast_sensors = bool(fast_sensors)
@@ -221,12 +221,32 @@ class SimBackend:
         self._res = (2.0 * math.pi / sp.encoder_counts_per_rev,
                      2.0 * math.pi / sp.encoder_counts_per_rev, sp.encoder_linear_resolution_m)
         self._noise_block: list[float] = []
+        self._ft_p: Any = None
+        self._ft_c: tuple[Any, ...] = ()
         self._noise_i = 0
 
     @property
     def t(self) -> float:
         """Simulated time (s)."""
         return self.plant.t
+
+    @property
+    def last_hand_force(self) -> FloatArray:
+        """The hand force of the last step (N, ``bam_base``); built on first access (the batch
+        loop reads the plain floats instead)."""
+        h = self._hand
+        if type(h) is tuple:
+            self._hand = h = np.array(h)
+        return h  # type: ignore[return-value]
+
+    @last_hand_force.setter
+    def last_hand_force(self, value: FloatArray) -> None:
+        self._hand = value
+
+    def _last_hand_list(self) -> list[float]:
+        """:attr:`last_hand_force` as a list of floats (same values, no array built)."""
+        h = self._hand
+        return list(h) if type(h) is tuple else h.tolist()
 
     def apply(self, command: FloatArray) -> None:
         c = command.tolist() if isinstance(command, np.ndarray) else list(command)
@@ -245,7 +265,7 @@ class SimBackend:
             t = plant.t
             if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
                 fl = self.operator._force_xyz(t, *pv)
-                self.last_hand_force = np.array(fl)
+                self._hand = fl  # a tuple of floats; the property makes the array on demand
                 plant.step(dt_s, self._cmd, fl)
                 return
             f = self.operator.force(t, plant.grip_position(), plant.grip_velocity())
@@ -277,13 +297,16 @@ class SimBackend:
         f0 = (cp * ct) * fx + (cp * st) * fy + spp * fz
         f1 = -st * fx + ct * fy + 0.0 * fz
         f2 = (-spp * ct) * fx + (-spp * st) * fy + cp * fz
-        fs, ts = sp.ft_force_noise_std_N, sp.ft_torque_noise_std_Nm
-        fr, tr = sp.ft_force_resolution_N, sp.ft_torque_resolution_Nm
+        if sp is not self._ft_p:  # the sensor constants, cached per params object
+            self._ft_p = sp
+            self._ft_c = (sp.ft_force_noise_std_N, sp.ft_torque_noise_std_Nm,
+                          sp.ft_force_resolution_N, sp.ft_torque_resolution_Nm,
+                          sp.ft_force_range_N, sp.ft_torque_range_Nm)
+        fs, ts, fr, tr, frng, trng = self._ft_c
         fv = [round((f0 + fs * n[i]) / fr) * fr, round((f1 + fs * n[i + 1]) / fr) * fr,
               round((f2 + fs * n[i + 2]) / fr) * fr]
         tv = [round(ts * n[i + 3] / tr) * tr, round(ts * n[i + 4] / tr) * tr,
               round(ts * n[i + 5] / tr) * tr]
-        frng, trng = sp.ft_force_range_N, sp.ft_torque_range_Nm
         sat = False
         for k in range(3):
             if abs(fv[k]) > frng[k]:
@@ -350,8 +373,7 @@ class VelocityEstimator:
         w = self._w
         i = self._i
         buf = self._buf
-        buf[i] = position
-        buf[i + w] = buf[i]
+        buf[i] = buf[i + w] = position
         self._i = i = (i + 1) % w
         if self._count < w:
             self._count += 1
@@ -359,8 +381,8 @@ class VelocityEstimator:
             if k < 2:
                 return np.zeros(self.n)
             # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
-            return self._weights[k] @ self._buf[i + w - k:i + w]
-        return self._weights[w] @ self._buf[i:i + w]
+            return self._weights[k] @ buf[i + w - k:i + w]
+        return self._weights[w] @ buf[i:i + w]
 
 
 # --------------------------------------------------------------------------- core
@@ -439,7 +461,8 @@ class DriverCore:
         self._tare_n = 0
         self._tare_sum_f = np.zeros(3)
         self._tare_sum_t = np.zeros(3)
-        self._last: SensorFrame | None = None
+        self._last: tuple[list[float], list[float], list[float], list[float], bool] | None = None
+        self._sim = type(backend) is SimBackend  # apply() takes the plain list (no array)
         self._last_speed_ok = True
         self._mlim = p.motor_torque_limit_nm
         self._blim = p.brake_max_torque_nm
@@ -512,6 +535,21 @@ class DriverCore:
     ) -> SensorFrame:
         """One control period: pick the command (fresh and valid, else safe), apply it, advance
         the backend by 1/rate_hz, read, estimate velocity, subtract the tare bias."""
+        r = self._cycle_lists(now_ns, command, command_stamp_ns)
+        if type(r) is SensorFrame:
+            return r
+        pos, vel, force, torque, cur, sat, applied, safe, fault = r  # type: ignore[misc]
+        return SensorFrame(
+            now_ns, np.array(pos), np.array(vel), np.array(force), np.array(torque),
+            np.array(cur), sat, applied if type(applied) is np.ndarray else np.array(applied),
+            safe, fault)
+
+    def _cycle_lists(self, now_ns: int, command: Any, command_stamp_ns: int | None
+                     ) -> SensorFrame | tuple[Any, ...]:
+        """:meth:`cycle` with plain lists instead of arrays (the batch loop's fast path):
+        (position, velocity, force, torque, currents, ft_saturated, applied, safe, fault) with
+        ``applied`` a list for a SimBackend, else the array given to ``apply``; on a fault the
+        SensorFrame itself."""
         cnt = self.counters
         cnt["cycles"] += 1
         safe = True
@@ -535,29 +573,37 @@ class DriverCore:
                 safe = False
         # The guard sees every cycle (its energy tank accounts the safe command's 0 N·m too).
         guard = self.guard
-        before = guard.state.clamped
+        gst = guard.state
+        before = gst.clamped
         motor = guard.filter(self._dt, cmd[3], self._g_rdot, self._g_phi)
-        if guard.state.clamped != before:
+        if gst.clamped != before:
             cnt["guard_clamped"] += 1
             cmd = [cmd[0], cmd[1], cmd[2], motor]
-        applied = np.array(cmd)
+        # SimBackend.apply copies the values; any other backend gets its own array
+        applied = cmd[:] if self._sim else np.array(cmd)
         backend = self.backend
         try:
             backend.apply(applied)
             backend.advance(self._dt)
             raw = backend.read()
-            pos = _floats(raw.position, 3)
-            force = _floats(raw.force, 3)
-            torque = _floats(raw.torque, 3)
-            cur = _floats(raw.currents, 4)
+            pos, force, torque, cur = raw.position, raw.force, raw.torque, raw.currents
+            if not (type(pos) is list and type(force) is list and type(torque) is list
+                    and type(cur) is list and len(pos) == 3 and len(force) == 3
+                    and len(torque) == 3 and len(cur) == 4):  # else: SimBackend's fast path
+                pos = _floats(pos, 3)
+                force = _floats(force, 3)
+                torque = _floats(torque, 3)
+                cur = _floats(cur, 4)
             total = sum(pos) + sum(force) + sum(torque) + sum(cur)
             if total - total != 0.0:
                 raise ValueError("backend sample is not finite")
         except Exception as exc:  # any backend failure latches a fault
+            if type(applied) is not np.ndarray:
+                applied = np.array(applied)
             return self._faulted(now_ns, exc, applied, safe)
 
-        vel = self._vel.update(pos)
-        v0, v1, v2 = vel.tolist()
+        vel = self._vel.update(pos).tolist()
+        v0, v1, v2 = vel
         self._g_rdot = v2
         self._g_phi = pos[1]
         vmax = self._vmax
@@ -569,13 +615,10 @@ class DriverCore:
         if self._tare is not None and self._tare.status == "collecting":
             self._collect_tare(force, torque, speed_ok, sat)
         bf, bt = self._bias_f_l, self._bias_t_l
-        frame = SensorFrame(
-            now_ns, np.array(pos), vel,
-            np.array([force[0] - bf[0], force[1] - bf[1], force[2] - bf[2]]),
-            np.array([torque[0] - bt[0], torque[1] - bt[1], torque[2] - bt[2]]),
-            np.array(cur), sat, applied, safe or bool(self._fault), self._fault)
-        self._last = frame
-        return frame
+        ft = [force[0] - bf[0], force[1] - bf[1], force[2] - bf[2]]
+        tt = [torque[0] - bt[0], torque[1] - bt[1], torque[2] - bt[2]]
+        self._last = (pos, ft, tt, cur, sat)
+        return pos, vel, ft, tt, cur, sat, applied, safe or bool(self._fault), self._fault
 
     def _faulted(self, now_ns: int, exc: Exception, applied: FloatArray,
                  safe: bool) -> SensorFrame:
@@ -594,8 +637,9 @@ class DriverCore:
         if last is None:
             return SensorFrame(now_ns, z3, z3.copy(), z3.copy(), z3.copy(), np.zeros(4), False,
                                applied, True, self._fault)
-        return SensorFrame(now_ns, last.position, z3, last.force, last.torque, last.currents,
-                           last.ft_saturated, applied, True, self._fault)
+        pos, force, torque, cur, sat = last
+        return SensorFrame(now_ns, np.array(pos), z3, np.array(force), np.array(torque),
+                           np.array(cur), sat, applied, True, self._fault)
 
     def _collect_tare(self, force: list[float], torque: list[float], speed_ok: bool,
                       saturated: bool) -> None:

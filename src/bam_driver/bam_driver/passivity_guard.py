@@ -185,12 +185,30 @@ class PassivityGuard:
             st.clamped += 1
             return 0.0
         force = motor_torque_nm / km
-        full = self._tank.scale() >= 1.0
-        lo, hi = self.envelope_n(rdot_mps, phi_rad)
+        # envelope_n, EnergyTank.scale and EnergyTank.update inlined (same arithmetic; the one
+        # tanh and sin are shared): this runs every control period
+        tank = self._tank
+        level = st.tank_level_j
+        scale = 1.0 if level >= tank._low else max(0.0, level / tank._low)
+        p = self._p
+        fg = p.mass_kg * p.gravity_mps2 * math.sin(phi_rad)
+        th = math.tanh(self._half_alpha * rdot_mps)
+        s = (self._fc_kc * th + p.b_hat_nspm * rdot_mps) * scale
+        lo = min(0.0, fg + min(0.0, s))
+        hi = max(0.0, fg + max(0.0, s))
         if force < lo or force > hi:
             st.clamped += 1
-            if not full:
+            if scale < 1.0:
                 st.tank_limited += 1
             force = lo if force < lo else hi
-        self._tank.update(dt_s, force, self.gravity_force_n(phi_rad), rdot_mps)
+        power = (force - fg) * rdot_mps
+        if tank._half_alpha != self._half_alpha:  # never with GuardParams (same alpha_spm)
+            th = math.tanh(tank._half_alpha * rdot_mps)
+        dissipation = (tank._f_low * abs(th) * abs(rdot_mps)
+                       + tank._b_low * rdot_mps * rdot_mps)
+        st.net_motor_j += power * dt_s
+        if power > 0.0:
+            st.injected_j += power * dt_s
+        st.credited_j += dissipation * dt_s
+        st.tank_level_j = min(tank._max, level + (dissipation - power) * dt_s)
         return force * km

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
+from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame, SimBackend
 from bam_driver.sim.params import SimParams
 
 __all__ = ["Trace", "run_closed_loop", "ve_force_function"]
@@ -80,17 +80,30 @@ def ve_force_function(ve: Any) -> VeFn | None:
         vs = [float(x) for x in p.sign_velocity_scale]
         lmin2 = float(p.min_lever_arm_m) ** 2
 
+        o0, o1, o2 = off
+        a0, a1, a2 = amp
+        w0, w1, w2 = om
+        p0, p1, p2 = ph0
+        vs0, vs1, vs2 = vs
+        sin, tanh = math.sin, math.tanh
+
         def coulomb(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
             th, ph, r = q
             ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-            s2 = ((r * cp) ** 2, r * r, 1.0)
-            k = [0.0, 0.0, 0.0]
-            for i in range(3):
-                c = off[i] + amp[i] * math.sin(om[i] * t + ph0[i])
-                if c > 0.0 and s2[i] >= lmin2:
-                    k[i] = -c * math.tanh(qd[i] / vs[i]) / s2[i]
+            s20, s21 = (r * cp) ** 2, r * r
+            # τ_i / s_i² per joint, unrolled (same arithmetic as the loop over i)
+            k0 = k1 = k2 = 0.0
+            c = o0 + a0 * sin(w0 * t + p0)
+            if c > 0.0 and s20 >= lmin2:
+                k0 = -c * tanh(qd[0] / vs0) / s20
+            c = o1 + a1 * sin(w1 * t + p1)
+            if c > 0.0 and s21 >= lmin2:
+                k1 = -c * tanh(qd[1] / vs1) / s21
+            c = o2 + a2 * sin(w2 * t + p2)
+            if c > 0.0 and lmin2 <= 1.0:
+                k2 = -c * tanh(qd[2] / vs2) / 1.0
             # f = J k, J = [r cos φ e_θ | r e_φ | e_r]
-            a, b, c3 = r * cp * k[0], r * k[1], k[2]
+            a, b, c3 = r * cp * k0, r * k1, k2
             return (-st * a - sp * ct * b + cp * ct * c3,
                     ct * a - sp * st * b + cp * st * c3,
                     cp * b + sp * c3)
@@ -181,7 +194,14 @@ def run_closed_loop(
     plant = backend.plant
     ve_fn = ve_force_function(ve)
     has_ve = ve_fn is not None
-    step = controller.step if controller is not None else None
+    # InteractionController and DriverCore over a SimBackend: their list fast paths (the same
+    # values as step() / cycle(), without building and unpacking arrays every period)
+    from bam_control.interaction_controller import InteractionController
+
+    fast_ctl = type(controller) is InteractionController
+    step = (controller._step_lists if fast_ctl else controller.step) \
+        if controller is not None else None
+    cycle = core._cycle_lists
     dt_ns = round(dt * 1e9)
 
     rows_t: list[float] = []
@@ -200,13 +220,23 @@ def run_closed_loop(
     tick = max(1, n // 100)
     for k in range(n):
         now = k * dt_ns
-        frame = core.cycle(now, command, stamp)
+        r = cycle(now, command, stamp)
+        if type(r) is SensorFrame:  # latched fault: the frame itself
+            qm = r.position.tolist()
+            qdm = r.velocity.tolist()
+            fu = r.force.tolist()
+            applied = r.applied_command
+        else:
+            qm, qdm, fu, _, _, _, applied, _, _ = r
         t = (k + 1) * dt
-        qm = frame.position.tolist()
-        qdm = frame.velocity.tolist()
-        fu = frame.force.tolist()
         f_ve = ve_fn(t, qm, qdm) if ve_fn is not None else None
-        if step is not None:
+        if fast_ctl:
+            act, u, _, _, free, mm, _ = step(dt, qm, qdm, fu, f_ve)
+            command = act
+            c_u.append(u)
+            c_free.append(free)
+            c_mm.append(mm)
+        elif step is not None:
             out = step(dt, qm, qdm, fu, f_ve)
             command = out.actuator
             c_u.append(out.u.tolist())
@@ -234,9 +264,9 @@ def run_closed_loop(
         c_p.append((r * cp * ct, r * cp * st, r * sp))
         c_pd.append((-st * a - sp * ct * b + cp * ct * c, ct * a - sp * st * b + cp * st * c,
                      cp * b + sp * c))
-        c_fh.append(backend.last_hand_force.tolist())
+        c_fh.append(backend._last_hand_list())
         c_act.append(command.tolist() if isinstance(command, np.ndarray) else list(command))
-        c_app.append(frame.applied_command.tolist())
+        c_app.append(applied.tolist() if type(applied) is np.ndarray else applied)
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()
             en_t.append(t)

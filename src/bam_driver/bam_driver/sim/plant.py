@@ -276,6 +276,9 @@ class SimulatedBAM:
         self._motor_tau = 0.0  # actual motor shaft torque (N·m) after the electrical lag
         self._motor_h = -1.0
         self._motor_alpha = 1.0
+        self._step_dt = -1.0
+        self._step_nh = (1, 1.0)
+        self._step_p: PlantParams | None = None
         self._w_motor = self._w_brakes = self._w_friction = 0.0
         self._w_gravity = self._w_hand = self._w_stops = self._w_num = 0.0
         self._ke0 = self.kinetic_energy_J()
@@ -424,9 +427,21 @@ class SimulatedBAM:
         command or hand force, or a negative brake command (brakes take magnitudes, N·m ≥ 0).
         The motor command is saturated at ``motor.torque_limit_Nm`` and brake commands at
         ``brake.max_torque_Nm`` (device limits)."""
-        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
+        if not (type(dt) is float and 0.0 < dt < math.inf) and not (
+                isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
-        cmd = _vec(actuator_cmd, 4, "actuator_cmd")
+        cmd = None
+        if type(actuator_cmd) is list and len(actuator_cmd) == 4:  # _vec's fast path, inlined
+            try:
+                cmd = [float(v) for v in actuator_cmd]
+            except (TypeError, ValueError):
+                cmd = None
+            if cmd is not None:
+                tot = cmd[0] + cmd[1] + cmd[2] + cmd[3]
+                if tot - tot != 0.0:
+                    cmd = None
+        if cmd is None:
+            cmd = _vec(actuator_cmd, 4, "actuator_cmd")
         if cmd[0] < 0.0 or cmd[1] < 0.0 or cmd[2] < 0.0:
             raise ValueError(f"brake commands must be >= 0 N·m, got {cmd[:3]}")
         fh = _vec(f_hand_base, 3, "f_hand_base")
@@ -434,8 +449,12 @@ class SimulatedBAM:
         self._brakes.set_command(cmd[0], cmd[1], cmd[2])
         lim = self.params.motor.torque_limit_Nm
         tau_cmd = min(max(cmd[3], -lim), lim)
-        n = max(1, math.ceil(dt / self.params.max_substep_s - 1e-9))
-        h = dt / n
+        if dt == self._step_dt and self.params is self._step_p:  # cached for this dt
+            n, h = self._step_nh
+        else:
+            n = max(1, math.ceil(dt / self.params.max_substep_s - 1e-9))
+            h = dt / n
+            self._step_dt, self._step_nh, self._step_p = dt, (n, h), self.params
         if h != self._motor_h:
             self._motor_h = h
             te = self.params.motor.electrical_time_constant_s
