@@ -308,7 +308,12 @@ class SimBackend:
         tv = [round(ts * n[i + 3] / tr) * tr, round(ts * n[i + 4] / tr) * tr,
               round(ts * n[i + 5] / tr) * tr]
         sat = False
-        for k in range(3):
+        fr0, fr1, fr2 = frng
+        tr0, tr1, tr2 = trng
+        if (abs(fv[0]) > fr0 or abs(fv[1]) > fr1 or abs(fv[2]) > fr2 or abs(tv[0]) > tr0
+                or abs(tv[1]) > tr1 or abs(tv[2]) > tr2):
+            sat = True  # rare: clip the channels beyond their range
+        for k in range(3 if sat else 0):
             if abs(fv[k]) > frng[k]:
                 sat = True
                 fv[k] = frng[k] if fv[k] > 0.0 else -frng[k]
