@@ -28,8 +28,10 @@ def test_flow_commands_answer_samples(launch, ros_context):
     launch(["controller", *CONTROLLER_ARGS])
     launch(["viscous", *VE_ARGS])
     launch(["driver", *DRIVER_ARGS])
-    cmds.wait_for_count(200)
+    joints.wait_for_count(200)
+    n_cmds = len(cmds.wait_for_count(200))
     ves.wait_for_count(50)
+    cmds.wait_for_count(n_cmds + 100)  # commands that answer samples this test surely saw
     joint_stamps = {stamp_to_ns(m.header.stamp) for m in joints.messages}
     got = cmds.messages
     for m in got[-100:]:
