@@ -72,6 +72,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_control.hybrid_switch import hybrid_switch_fast
 from bam_control.params import ControllerParams
 
 __all__ = ["ControllerOutput", "InteractionController"]
@@ -346,19 +347,8 @@ class InteractionController:
         f_comp = (p.kc * p.fc_hat * math.tanh(0.5 * p.alpha * qd_r) + p.b_hat * qd_r
                   + p.mass_kg * p.gravity_mps2 * sp + u_app[2])
         lim = p.brake_torque_limit_nm
-        if f_comp * fux >= p.delta:
-            motor = p.km_m * f_comp
-            mlim = p.motor_torque_limit_nm
-            if motor > mlim:
-                motor = mlim
-            elif motor < -mlim:
-                motor = -mlim
-            b2 = 0.0
-            motor_mode = True
-        else:
-            motor = 0.0
-            b2 = min(p.kb_linear_m * abs(f_comp), lim[2])
-            motor_mode = False
+        motor, b2, motor_mode = hybrid_switch_fast(
+            f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2])
         b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
         return (
