@@ -410,6 +410,11 @@ class DriverNode(Node):
         else:
             self._cmd = None
 
+    def _reject_stamp(self, counter: str, why: str) -> None:
+        self.counts[counter] += 1
+        self.last_error = why
+        self.get_logger().warning(f"rejected command: {why}", throttle_duration_sec=1.0)
+
     def _on_command(self, msg: JointState) -> None:
         if self.commander_fault or self._identifying:
             self.counts["commands_refused"] += 1
@@ -424,18 +429,14 @@ class DriverNode(Node):
         pub_stamp, pub_mono = self._published
         if stamp > pub_stamp + self._stamp_tol_ns:
             # a command answers a published sample: one stamped after the newest is forged
-            self.counts["commands_future"] += 1
-            self.last_error = (f"command stamped {(stamp - pub_stamp) * 1e-9:.3f} s after the "
+            ahead_s = (stamp - pub_stamp) * 1e-9
+            self._reject_stamp("commands_future", f"command stamped {ahead_s:.3f} s after the "
                                "newest sample (from the future)")
-            self.get_logger().warning(f"rejected command: {self.last_error}",
-                                      throttle_duration_sec=1.0)
             return
         if stamp < pub_stamp - self._past_ns:
-            self.counts["commands_past"] += 1
-            self.last_error = (f"command stamped {(pub_stamp - stamp) * 1e-9:.3f} s before the "
+            behind_s = (pub_stamp - stamp) * 1e-9
+            self._reject_stamp("commands_past", f"command stamped {behind_s:.3f} s before the "
                                "newest sample (older than command_timeout_s)")
-            self.get_logger().warning(f"rejected command: {self.last_error}",
-                                      throttle_duration_sec=1.0)
             return
         self.counts["commands"] += 1
         if stamp == pub_stamp:
