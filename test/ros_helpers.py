@@ -53,6 +53,7 @@ def ros_env(extra: Mapping[str, str] | None = None) -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(session_domain_id())
     env["PYTHONUNBUFFERED"] = "1"
+    env["PYTHONFAULTHANDLER"] = "1"  # a crash (abort, segfault) logs every thread's stack
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
     env.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "0")
     if extra:

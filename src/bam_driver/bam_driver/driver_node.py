@@ -77,7 +77,7 @@ from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.rt_loop import RtLoop
-from bam_msgs_py.run_node import ExecStats, run_nodes
+from bam_msgs_py.run_node import BackgroundSpinner, ExecStats, run_nodes
 from bam_msgs_py.settings import SettingsError, merge
 
 _RO = {"read_only": True}
@@ -162,21 +162,10 @@ class _TareServer(Node):
         name = f"{driver.get_fully_qualified_name()}/tare"
         self.create_service(Trigger, name, self._on_tare)
         self.create_service(Trigger, f"{driver.get_fully_qualified_name()}/reset", self._on_reset)
-        self._executor = SingleThreadedExecutor(context=driver.context)
-        self._executor.add_node(self)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, name="bam_driver_services",
-                                        daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set() and self.context.ok():
-            try:
-                self._executor.spin_once(timeout_sec=0.1)
-            except Exception as exc:  # context shut down under us: end quietly
-                if self.context.ok() and not self._stop.is_set():
-                    self.get_logger().error(f"service executor failed: {exc!r}")
-                return
+        self._spinner = BackgroundSpinner(SingleThreadedExecutor(context=driver.context),
+                                          "bam_driver_services")
+        self._spinner.executor.add_node(self)
+        self._spinner.start()
 
     def _on_tare(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         # Runs on this helper's own executor thread: waiting here never blocks the driver's
@@ -185,7 +174,7 @@ class _TareServer(Node):
         p = self._driver.core.params
         deadline = time.monotonic() + p.tare_samples / p.rate_hz + 10.0
         result = None
-        while result is None and time.monotonic() < deadline and not self._stop.is_set():
+        while result is None and time.monotonic() < deadline and not self._spinner.stopping:
             time.sleep(0.01)
             result = self._driver.tare_outcome(generation)
         if result is None:
@@ -199,7 +188,7 @@ class _TareServer(Node):
         generation = self._driver.request_reset()
         deadline = time.monotonic() + 5.0
         fault = None
-        while fault is None and time.monotonic() < deadline and not self._stop.is_set():
+        while fault is None and time.monotonic() < deadline and not self._spinner.stopping:
             time.sleep(0.005)
             fault = self._driver.reset_outcome(generation)
         if fault is None:
@@ -211,9 +200,8 @@ class _TareServer(Node):
         return resp
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(2.0)
-        self._executor.shutdown(timeout_sec=1.0)
+        if not self._spinner.stop():
+            self.get_logger().error("service executor thread did not end")
 
 
 class DriverNode(Node):

@@ -26,7 +26,6 @@ Every process runs in the caller's network namespace: start it through ``tools/l
 
 from __future__ import annotations
 
-import contextlib
 import datetime as dt
 import json
 import os
@@ -197,17 +196,12 @@ class _Operator:
         self._clocked = False
         self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state,
                                       STATE_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
+        from bam_msgs_py.run_node import BackgroundSpinner
 
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        with contextlib.suppress(ExternalShutdownException):
-            while self._rclpy.ok(context=self.context):
-                self.executor.spin_once(timeout_sec=0.1)
+        self._spinner = BackgroundSpinner(SingleThreadedExecutor(context=self.context),
+                                          "bam_demo_spin")
+        self._spinner.executor.add_node(self.node)
+        self._spinner.start()
 
     def _on_clock(self, msg: Any) -> None:
         self._clocked = True
@@ -241,9 +235,9 @@ class _Operator:
             raise RuntimeError(f"the controller refused mode {mode}: {result.reason}")
 
     def close(self) -> None:
-        self._rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
+        self._spinner.stop()
         self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
 
 
 def _wait_sim_time(op: _Operator, until_s: float, procs: _Procs, names: list[str],

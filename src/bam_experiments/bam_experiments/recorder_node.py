@@ -14,7 +14,6 @@ Run it in its own process, never in the 1 kHz container::
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import json
 import signal
@@ -36,6 +35,7 @@ from rclpy.subscription import Subscription
 from bam_experiments.session_bag import RecordingSummary, SessionWriter
 from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames, Topics
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
+from bam_msgs_py.run_node import BackgroundSpinner
 
 
 def get_message(msgtype: str) -> type:
@@ -74,7 +74,7 @@ class RecorderNode(Node):
         self._best_effort: set[str] = set()
         self._param_clients: dict[str, object] = {}
         self._helper: Node | None = None
-        self._helper_exec: rclpy.executors.Executor | None = None
+        self._helper_spin: BackgroundSpinner | None = None
         self.create_timer(0.5, self._adapt_qos)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
 
@@ -192,19 +192,17 @@ class RecorderNode(Node):
         if self._helper is None:
             self._helper = rclpy.create_node(f"{NodeNames.RECORDER}_params",
                                              context=self.context)
-            self._helper_exec = rclpy.executors.SingleThreadedExecutor(context=self.context)
-            self._helper_exec.add_node(self._helper)
-            threading.Thread(target=self._spin_helper, daemon=True).start()
+            self._helper_spin = BackgroundSpinner(
+                rclpy.executors.SingleThreadedExecutor(context=self.context),
+                "bam_recorder_params")
+            self._helper_spin.executor.add_node(self._helper)
+            self._helper_spin.start()
         return self._helper
 
-    def _spin_helper(self) -> None:
-        with contextlib.suppress(Exception):  # ends with the context at shutdown
-            self._helper_exec.spin()
-
     def destroy_node(self) -> None:
-        """Also stop the parameter helper."""
-        if self._helper is not None:
-            self._helper_exec.shutdown(timeout_sec=1.0)
+        """Also stop the parameter helper (its thread joined first)."""
+        if self._helper is not None and self._helper_spin is not None:
+            self._helper_spin.stop()
             self._helper.destroy_node()
             self._helper = None
         super().destroy_node()
@@ -238,9 +236,8 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    executor = rclpy.executors.SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner = BackgroundSpinner(rclpy.executors.SingleThreadedExecutor(), "bam_recorder_spin")
+    spinner.executor.add_node(node)
     spinner.start()
     start = node.get_clock().now()
     params: dict[str, dict[str, object]] | None = None
@@ -262,13 +259,14 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
         for name, values in node.collect_parameters(timeout_s=1.0).items():
             params.setdefault(name, {}).update(values)
     finally:
+        # The bag is finished and its summary printed before anything of rclpy is torn down.
         summary = node.close(params)
-        executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=2.0)
+        print(summary.describe())
+        print(json.dumps({"recording": summary.as_dict()}), flush=True)
+        if not spinner.stop():
+            print("recorder: executor thread did not end", file=sys.stderr)
         node.destroy_node()
         rclpy.try_shutdown()
-    print(summary.describe())
-    print(json.dumps({"recording": summary.as_dict()}))
     return 0 if summary.complete else 1
 
 

@@ -28,6 +28,7 @@ import gc
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -131,6 +132,53 @@ def run_nodes(
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+class BackgroundSpinner:
+    """An executor spun in slices on its own thread, stopped by :meth:`stop`, which *joins* it.
+
+    A spinning thread still inside rclpy when the interpreter exits aborts the process
+    ("terminate called without an active exception", ros2/rclpy#1484), and rclpy 7.1's
+    ``Executor.shutdown`` does not wait for a spin in another thread to end. So the thread spins
+    ``spin_once(timeout_sec=slice_s)`` while no stop is asked for and the context is valid, and
+    :meth:`stop` waits for it to leave before the executor is shut down (the caller then
+    destroys its nodes)."""
+
+    def __init__(self, executor: object, name: str, slice_s: float = 0.1) -> None:
+        self.executor = executor
+        self._slice_s = float(slice_s)
+        self._stop = threading.Event()
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+
+    def start(self) -> BackgroundSpinner:
+        self._thread.start()
+        return self
+
+    @property
+    def stopping(self) -> bool:
+        """True once :meth:`stop` was called (callbacks that wait should give up)."""
+        return self._stop.is_set()
+
+    def _run(self) -> None:
+        context = self.executor._context  # type: ignore[attr-defined]
+        while not self._stop.is_set() and context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=self._slice_s)  # type: ignore[attr-defined]
+            except Exception as exc:  # the context shut down under us: end, keep the reason
+                if context.ok() and not self._stop.is_set():
+                    self.error = exc
+                return
+
+    def stop(self, timeout_s: float = 30.0) -> bool:
+        """Ask the thread to end, join it (at most ``timeout_s``), shut the executor down;
+        True if the thread ended."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout_s)
+        ended = not self._thread.is_alive()
+        self.executor.shutdown(timeout_sec=1.0)  # type: ignore[attr-defined]
+        return ended
 
 
 class ExecStats:
