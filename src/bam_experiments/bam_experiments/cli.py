@@ -14,6 +14,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bam_experiments.commands.record",
     "bam_experiments.commands.analyze",
     "bam_experiments.commands.zwidth",
+    "bam_experiments.commands.wall",
     "bam_experiments.commands.demo",
 )
 """Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""

@@ -40,7 +40,8 @@ from bam_experiments.closed_loop import Trace, run_closed_loop
 from bam_virtual_env.params import WallParams
 from bam_virtual_env.wall import Wall
 
-__all__ = ["RULES", "WallScenario", "run_wall_trial", "wall_metrics"]
+__all__ = ["RULES", "WallScenario", "compare_rules", "plot_rules", "run_wall_trial",
+           "wall_metrics"]
 
 RULES = ("paper", "filtered", "none")
 
@@ -145,3 +146,52 @@ def run_wall_trial(
     tr = run_closed_loop(_sim(base, sc), sc.duration_s, sc.seed, ve=wall,
                          controller=InteractionController(cp))
     return wall_metrics(tr, wall, sc), tr
+
+
+def compare_rules(sc: WallScenario | None = None, rules: tuple[str, ...] = RULES,
+                  sim: SimParams | None = None,
+                  progress: Any = None) -> tuple[dict[str, dict[str, Any]], dict[str, Trace]]:
+    """Every release rule on the same wall and operator (same seed); (metrics, traces) by rule.
+    ``progress(fraction)`` is called after each rule."""
+    sc = sc if sc is not None else WallScenario()
+    metrics: dict[str, dict[str, Any]] = {}
+    traces: dict[str, Trace] = {}
+    for i, rule in enumerate(rules):
+        metrics[rule], traces[rule] = run_wall_trial(rule, sc, sim)
+        if progress is not None:
+            progress((i + 1) / len(rules))
+    return metrics, traces
+
+
+def plot_rules(traces: dict[str, Trace], sc: WallScenario, path: Any) -> None:
+    """Per rule: grip height above the wall (mm), measured push into the wall (N), free mode
+    of the pitch joint; one column of panels per quantity, one line per rule (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    wall = Wall(sc.wall_params())
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for rule, tr in traces.items():
+        q = tr.q
+        p = q[:, 2:3] * np.column_stack([np.cos(q[:, 1]) * np.cos(q[:, 0]),
+                                         np.cos(q[:, 1]) * np.sin(q[:, 0]), np.sin(q[:, 1])])
+        dn = [wall.distance_and_normal(x) for x in p]
+        d = np.array([x[0] for x in dn])
+        n = np.array([x[1] for x in dn])
+        push = -np.einsum("ij,ij->i", tr.f_u_base, n)
+        axes[0].plot(tr.t, -d * 1e3, label=rule, lw=1)
+        axes[1].plot(tr.t, push, label=rule, lw=1)
+        axes[2].step(tr.t, tr.free[:, 1].astype(float), where="post", label=rule, lw=1)
+    axes[0].axhline(0.0, color="k", lw=0.6)
+    axes[0].set_ylabel("penetration (mm; < 0 outside)")
+    axes[1].set_ylabel("push into wall (N)")
+    axes[2].set_ylabel("pitch free mode")
+    axes[2].set_xlabel("t (s)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    fig.suptitle(f"Brake-rendered wall at φ = {sc.wall_pitch_rad:g} rad, r = {sc.r_m:g} m: "
+                 "release rules")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
