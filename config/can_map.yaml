@@ -33,6 +33,9 @@ devices:
     watchdog_cycles: 20           # board cycles without a brake_cmd -> all coils 0 A (the board's own watchdog)
   ati:
     base_id: 0x3E                 # Net CAN OEM base id (default 0x20 collides with RPDOs of nodes 1-15): confirm / set with opcode 0xD
+    calibration_source: sensor    # sensor: READ_MATRIX (0x2) / READ_COUNTSPERU (0x7) at start-up, the values below (if given) are a cross-check; config: the values below
+    calibration_tolerance: 1.0e-4  # relative; sensor vs map entry beyond this (of the row's largest |entry|, or of the count) -> start-up error
+    read_timeout_s: 0.5           # s; longest wait for the answer to one start-up request (READ_MATRIX row, READ_COUNTSPERU, serial, firmware)
     counts_per_force: 16.0        # counts/N (READ_COUNTSPERU, SI-290-10 certificate: confirm)
     counts_per_torque: 500.0      # counts/(N*m) (READ_COUNTSPERU: confirm)
     saturation_counts: 32000      # |gauge| >= this -> F/T saturation fault (gauges are i16, ATI: near +-32767)
@@ -49,6 +52,28 @@ devices:
     torque_constant_nm_per_a: 0.0401  # kt of the 3257 (confirm), for the reported motor current
     heartbeat_period_cycles: 10   # host heartbeat period (the drive's consumer 0x1016 watches it)
     heartbeat_timeout_cycles: 30  # drive heartbeat missing this long -> HEARTBEAT_LOST; also the drive's consumer time
+    sdo_timeout_s: 0.5            # s; longest wait for one SDO response at start-up (canopen's client uses 0.3 s)
+    rated_torque_use: check       # 0x6076 read at start-up: check = must equal the torque scale below (scale = 0x6076 mN*m / 1e6), scale = use it as the scale
+    rated_torque_tolerance: 0.001  # relative; check: |0x6076 / 1e6 - scale| beyond this -> start-up error
+    # CiA 301 expedited SDO at start-up, in order, after NMT "enter pre-operational" (before the first cycle).
+    # access: read (logged), write, check (read, must equal value: `why` says what a mismatch means).
+    # value: an integer, or cycle_period_us (1e6 / rate_hz), consumer_heartbeat ((host_node_id << 16) |
+    # heartbeat_timeout_cycles in ms), producer_heartbeat_ms (motor_heartbeat period in ms). use: rated_torque.
+    # An SDO abort or timeout is a start-up error: no motor output (docs/REAL_DEVICE.md).
+    startup_sdo:
+      - {name: device_type, index: 0x1000, type: u32, access: read}
+      - {name: vendor_id, index: 0x1018, subindex: 1, type: u32, access: read}
+      - {name: product_code, index: 0x1018, subindex: 2, type: u32, access: read}
+      - {name: revision, index: 0x1018, subindex: 3, type: u32, access: read}
+      - {name: serial_number, index: 0x1018, subindex: 4, type: u32, access: read}
+      - {name: modes_of_operation, index: 0x6060, type: i8, access: write, value: 10}   # 10 = cyclic synchronous torque
+      - {name: modes_of_operation_display, index: 0x6061, type: i8, access: check, value: 10,
+         why: "the drive does not run cyclic synchronous torque (mode 10)"}
+      - {name: communication_cycle_period, index: 0x1006, type: u32, access: write, value: cycle_period_us}
+      - {name: consumer_heartbeat_time, index: 0x1016, subindex: 1, type: u32, access: write, value: consumer_heartbeat}
+      - {name: producer_heartbeat_time, index: 0x1017, type: u16, access: write, value: producer_heartbeat_ms}
+      - {name: abort_connection_option, index: 0x6007, type: i16, access: write, value: 1}  # 1 = fault on heartbeat loss (confirm: 2 disable voltage, 3 quick stop)
+      - {name: rated_torque, index: 0x6076, type: u32, access: read, use: rated_torque}   # mN*m (confirm unit)
     # CiA 402: controlword 0x6040, statusword 0x6041, mode 0x6060 = 10 (CST), target torque 0x6071 and
     # torque actual 0x6077 in per-mille of rated torque 0x6076 (the scale of those fields below)
 
@@ -151,3 +176,26 @@ frames:
       - {name: sg1, type: i16, unit: count}
       - {name: sg3, type: i16, unit: count}
       - {name: sg5, type: i16, unit: count}
+  # start-up frames (startup: true, period 0: exchanged once before the first cycle, not in the bus-load estimate)
+  - {name: motor_sdo_request, id: 0x601, channel: main, direction: tx, length: 8, period_cycles: 0, canopen: true, startup: true,
+     fields: [{name: command, type: u8}, {name: index, type: u16}, {name: subindex, type: u8}, {name: data, type: u32}]}  # SDO rx of node 1 (0x600 + 1)
+  - {name: motor_sdo_response, id: 0x581, channel: main, direction: rx, length: 8, period_cycles: 0, canopen: true, startup: true,
+     fields: [{name: command, type: u8}, {name: index, type: u16}, {name: subindex, type: u8}, {name: data, type: u32}]}  # SDO tx of node 1 (0x580 + 1)
+  - {name: ati_read_matrix, id: 0x3E2, channel: ft, direction: tx, length: 1, period_cycles: 0, startup: true,
+     fields: [{name: row, type: u8}]}                        # READ_MATRIX (base << 4) | 0x2: row 0-5 = Fx Fy Fz Tx Ty Tz
+  - {name: ati_matrix_reply0, id: 0x3E2, channel: ft, direction: rx, length: 8, byte_order: big, period_cycles: 0, startup: true,
+     fields: [{name: sg0, type: f32}, {name: sg1, type: f32}]}   # row entries for gauges 0, 1
+  - {name: ati_matrix_reply1, id: 0x3E3, channel: ft, direction: rx, length: 8, byte_order: big, period_cycles: 0, startup: true,
+     fields: [{name: sg2, type: f32}, {name: sg3, type: f32}]}
+  - {name: ati_matrix_reply2, id: 0x3E4, channel: ft, direction: rx, length: 8, byte_order: big, period_cycles: 0, startup: true,
+     fields: [{name: sg4, type: f32}, {name: sg5, type: f32}]}
+  - {name: ati_read_serial, id: 0x3E5, channel: ft, direction: tx, length: 0, period_cycles: 0, startup: true, fields: []}  # READ_SERIAL 0x5
+  - {name: ati_serial_reply, id: 0x3E5, channel: ft, direction: rx, length: 8, period_cycles: 0, startup: true,
+     fields: [{name: c0, type: u8}, {name: c1, type: u8}, {name: c2, type: u8}, {name: c3, type: u8},
+              {name: c4, type: u8}, {name: c5, type: u8}, {name: c6, type: u8}, {name: c7, type: u8}]}  # ASCII
+  - {name: ati_read_countsperu, id: 0x3E7, channel: ft, direction: tx, length: 0, period_cycles: 0, startup: true, fields: []}  # READ_COUNTSPERU 0x7
+  - {name: ati_countsperu_reply, id: 0x3E7, channel: ft, direction: rx, length: 8, byte_order: big, period_cycles: 0, startup: true,
+     fields: [{name: counts_per_force, type: u32}, {name: counts_per_torque, type: u32}]}   # counts/N, counts/(N*m)
+  - {name: ati_read_firmware, id: 0x3EF, channel: ft, direction: tx, length: 0, period_cycles: 0, startup: true, fields: []}  # READ_FIRMWARE_VERSION 0xF
+  - {name: ati_firmware_reply, id: 0x3EF, channel: ft, direction: rx, length: 4, byte_order: big, period_cycles: 0, startup: true,
+     fields: [{name: major, type: u8}, {name: minor, type: u8}, {name: build, type: u16}]}

@@ -39,7 +39,7 @@ class Rig:
     """One host + firmware pair; :meth:`run` steps whole cycles."""
 
     def __init__(self, seed: int = 0, operator: bool = False, cmap: CanMap | None = None,
-                 **fault_overrides: Any) -> None:
+                 sync_clocked: bool = False, **fault_overrides: Any) -> None:
         cmap = cmap or load_can_map(CAN_MAP)
         if fault_overrides:
             cmap = replace(cmap, faults={**cmap.faults, **fault_overrides})
@@ -51,9 +51,10 @@ class Rig:
                          for n in cmap.channels}
         self.sim = SimBackend(load_sim_params(), seed, operator_enabled=operator)
         self.fw = SimulatedFirmware(cmap, self.fw_buses, sim=self.sim)
+        self.fw.sync_clocked = sync_clocked
         self.clock = FakeClock()
         self.backend = CanBackend(cmap, self.host_buses, clock_ns=self.clock,
-                                  on_advance=self.fw.step)
+                                  on_advance=self.fw.step, lockstep=sync_clocked)
         # The motor's passivity guard would reshape the test commands (test/safety covers it).
         self.core = DriverCore(self.backend, NO_GUARD)
         self.frame: Any = None

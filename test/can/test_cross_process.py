@@ -90,3 +90,56 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
         assert seen is not None and seen[:6] == bytes(6) and seen[7] & 1, seen
     finally:
         observer.shutdown()
+
+
+@pytest.mark.slow
+def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(launch) -> None:
+    """``sim_firmware --sync-clocked`` in its own process, the host in this one with the
+    backend in lockstep, over python-can-remote on 127.0.0.1 with the lab map (no relaxed
+    timing: in lockstep nothing is late): for the same seed and commands, every sample equals
+    SimBackend's (encoder counts exactly, wrench to the frames' resolution), however slowly
+    either process runs."""
+    import numpy as np
+    from can_rig import NO_GUARD
+    from test_equivalence import MOTOR_LSB_NM, _command
+
+    from bam_driver.can.backend import CanBackend
+    from bam_driver.driver_core import DriverCore, SimBackend
+    from bam_driver.sim.params import load_sim_params
+
+    seed = 3
+    cmap = load_can_map(CAN_MAP)
+    port = _free_port_pair()
+    fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
+                 "--host", "127.0.0.1", "--sync-clocked", "--seed", str(seed)],
+                name="sim_firmware")
+    fw.wait_for_output(r'"event": "ready"', timeout=30)
+    ports = {"main": port, "ft": port + 1}
+    backend = CanBackend.from_config(
+        CAN_MAP, lockstep=True, reply_timeout_s=10.0,
+        bus_factory=lambda name, _kw: can.Bus(interface="remote",
+                                              channel=f"ws://127.0.0.1:{ports[name]}/"))
+    host = DriverCore(backend, NO_GUARD)
+    ref = DriverCore(SimBackend(load_sim_params(), seed, operator_enabled=True), NO_GUARD)
+    cpu = np.array(cmap.devices["encoders"]["counts_per_unit"])
+    n = 1500
+    try:
+        worst_counts = worst_force = 0.0
+        for i in range(n):
+            cmd = _command(i)
+            now = (i + 1) * 1_000_000
+            a = host.cycle(now, cmd)
+            b = ref.cycle(now, cmd)
+            assert not a.fault, (i, a.fault)
+            worst_counts = max(worst_counts, float(np.max(np.abs(a.position - b.position) * cpu)))
+            worst_force = max(worst_force, float(np.max(np.abs(a.force - b.force))))
+            assert abs(a.currents[3] - b.currents[3]) <= 0.5 * MOTOR_LSB_NM / 0.0401 + 1e-9
+        assert worst_counts < 1e-6
+        assert worst_force < 1e-9
+        assert backend.counters["sync_timeouts"] == 0
+        assert backend.counters["rx_frames"] >= 3 * n  # encoders, TPDO, ATI pair per cycle
+    finally:
+        host.close()  # its safe command is one more cycle (SYNC)
+    fw.stop()
+    stopped = [e for e in _events(fw.output()) if e["event"] == "stopped"]
+    assert stopped and stopped[-1]["cycle"] == backend.cycle  # one firmware cycle per SYNC

@@ -4,6 +4,7 @@ SimBackend reads for the same seed (within the frames' quantization)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from can_rig import NO_GUARD, Rig
 
 from bam_driver.driver_core import DriverCore, SimBackend
@@ -20,9 +21,12 @@ def _command(i: int) -> list[float]:
     return [*brakes, motor]
 
 
-def test_same_readings_as_sim_backend() -> None:
+@pytest.mark.parametrize("sync_clocked", [False, True], ids=["wall-clocked", "sync-clocked"])
+def test_same_readings_as_sim_backend(sync_clocked: bool) -> None:
+    """Wall-clocked firmware stepped between apply and read, or SYNC-clocked firmware with the
+    backend in lockstep: the same readings as SimBackend."""
     seed = 7
-    rig = Rig(seed=seed, operator=True)
+    rig = Rig(seed=seed, operator=True, sync_clocked=sync_clocked)
     ref = DriverCore(SimBackend(load_sim_params(), seed, operator_enabled=True), NO_GUARD)
     cpu = np.array(rig.cmap.devices["encoders"]["counts_per_unit"])
     try:
@@ -49,5 +53,8 @@ def test_same_readings_as_sim_backend() -> None:
         assert worst[3] <= 0.5e-4 + 1e-12  # 0.1 mA current LSB
         moved = abs(b.position[1] - 0.0) > 0.01 or abs(b.position[2] - 0.76) > 0.001
         assert moved, "the operator should have moved the arm"
+        if sync_clocked:
+            assert rig.fw.cycle == rig.backend.cycle == 3000  # one firmware cycle per SYNC
+            assert rig.backend.counters["sync_timeouts"] == 0
     finally:
         rig.close()

@@ -13,21 +13,33 @@ import pytest
 pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 
 BAM = str(Path(sys.executable).with_name("bam"))
+SEED, DURATION_S = 1, "8"
 
 
-@pytest.mark.ros
-@pytest.mark.slow
-def test_demo_runs_off_then_on_and_stops_cleanly(tmp_path, ros_domain_id):
-    out = tmp_path / "demo"
-    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain_id),
+def _demo(out: Path, domain_id: int, *extra: str) -> dict[str, dict]:
+    """Run ``bam demo`` (viscous trial, linear axis); its metrics per controller mode."""
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id),
            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    proc = subprocess.run([BAM, "demo", "--out", str(out), "--duration", "8", "--seed", "1"],
+    proc = subprocess.run([BAM, "demo", "--out", str(out), "--duration", DURATION_S,
+                           "--seed", str(SEED), *extra],
                           capture_output=True, text=True, timeout=420, env=env)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert "driver safe state confirmed (motor 0)" in proc.stdout
     assert "recording: complete" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
-    by_mode = {s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s}
+    return {s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s}
+
+
+@pytest.fixture(scope="module")
+def sim_demo(tmp_path_factory, ros_domain_id) -> tuple[Path, dict[str, dict]]:
+    out = tmp_path_factory.mktemp("demo_sim") / "demo"
+    return out, _demo(out, ros_domain_id)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_runs_off_then_on_and_stops_cleanly(sim_demo):
+    out, by_mode = sim_demo
     assert set(by_mode) == {"off", "on"}
     # The paper's claim in the graph: interaction control brings the rendered damping to the
     # commanded 44 N·s/m; the open loop is far off on the linear axis (its friction).
@@ -38,6 +50,26 @@ def test_demo_runs_off_then_on_and_stops_cleanly(tmp_path, ros_domain_id):
     for name in ("report.md", "fig4_force_velocity.png", "fig5_force_tracking.png"):
         assert (out / name).is_file()
     assert (out / "bag" / "metadata.yaml").is_file()
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_over_can_gives_the_sim_metrics(sim_demo, tmp_path, ros_domain_id):
+    """The same trial with ``--backend can``: sim_firmware in its own process, SYNC-clocked,
+    every sample over CAN frames (python-can-remote on 127.0.0.1), the driver in lockstep with
+    the lab frame map. The metrics equal the sim backend's within noise (the frames quantize
+    brake currents and motor torque)."""
+    _, sim = sim_demo
+    can = _demo(tmp_path / "demo_can", ros_domain_id, "--backend", "can")
+    assert set(can) == set(sim) == {"off", "on"}
+    for mode in ("off", "on"):
+        a, b = can[mode], sim[mode]
+        se = (a["damping_se"] ** 2 + b["damping_se"] ** 2) ** 0.5
+        assert abs(a["damping_estimate"] - b["damping_estimate"]) <= 3.0 * se + 0.05, (mode, a, b)
+        assert abs(a["damping_r2"] - b["damping_r2"]) <= 0.01, (mode, a, b)
+        assert abs(a["rms_error"] - b["rms_error"]) <= 0.05 * b["rms_error"], (mode, a, b)
+        assert abs(a["itae"] - b["itae"]) <= 0.10 * b["itae"] + 1.0, (mode, a, b)
+    assert abs(can["on"]["damping_estimate"] - 44.0) < 0.1 * 44.0
 
 
 def test_demo_refuses_a_too_short_trial(tmp_path):

@@ -5,9 +5,11 @@ injected in the firmware (its control channel on 127.0.0.1) is latched by the dr
 sends the safe command every cycle until ``~/reset``.
 
 Assertions are on counts and states (cycles, frames, fault codes), never on wall-clock timing:
-the VM stalls. Both processes use :func:`bam_driver.can.loopback.write_loopback_map`'s copy of
-``config/can_map.yaml`` (age, heartbeat and watchdog limits ≥ 1000 cycles, host-stall fault off):
-with the lab-PC limits a 65-170 ms stall of one process latches a fault within seconds. The
+the VM stalls. The real-time tests use :func:`bam_driver.can.loopback.write_loopback_map`'s copy
+of ``config/can_map.yaml`` on both sides (age, heartbeat and watchdog limits ≥ 1000 cycles,
+host-stall fault off): with the lab-PC limits a 65-170 ms stall of one process latches a fault
+within seconds. The fault-latch test runs in lockstep against the SYNC-clocked firmware with the
+lab map itself (nothing is late in lockstep). The
 exact lab-map watchdog counts are checked in-process (test/can/test_faults.py) and across
 processes without ROS (test/can/test_cross_process.py).
 """
@@ -20,6 +22,7 @@ import signal
 import socket
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
@@ -38,6 +41,7 @@ from bam_msgs_py.qos import SENSOR_QOS
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 STATE, CAN = "bam_driver: state", "bam_driver: can"
+CAN_MAP_LAB = Path(__file__).resolve().parents[2] / "config" / "can_map.yaml"
 
 
 def _free_ports(n: int = 3) -> int:
@@ -73,14 +77,20 @@ def _events(text: str) -> list[dict]:
 
 
 class Device:
-    """sim_firmware (channels on PORT, PORT+1, control channel on PORT+2) and its driver."""
+    """sim_firmware (channels on PORT, PORT+1, control channel on PORT+2) and its driver.
 
-    def __init__(self, launch, *, operator: bool = True) -> None:
+    ``lockstep``: the firmware SYNC-clocked with the lab map, the driver in lockstep; else the
+    firmware on the wall clock with the relaxed loopback map, the driver in real time."""
+
+    def __init__(self, launch, *, operator: bool = True, lockstep: bool = False) -> None:
         self.port = _free_ports(3)
         self.control_port = self.port + 2
-        self.can_map = write_loopback_map(launch.log_dir / "can_map_loopback.yaml")
+        self.lockstep = lockstep
+        self.can_map = (CAN_MAP_LAB if lockstep
+                        else write_loopback_map(launch.log_dir / "can_map_loopback.yaml"))
         argv = ["sim_firmware", "--port", str(self.port), "--control-port",
-                str(self.control_port), "--host", "127.0.0.1", "--can-map", str(self.can_map)]
+                str(self.control_port), "--host", "127.0.0.1", "--can-map", str(self.can_map),
+                *(["--sync-clocked"] if lockstep else [])]
         self.fw = launch([*argv, *([] if operator else ["--no-operator"])], name="sim_firmware")
         self.fw.wait_for_output(r'"event": "ready"', timeout=30)
         self.launch = launch
@@ -89,7 +99,8 @@ class Device:
         return [*DRIVER_ARGS, "-p", "backend:=can", "-p", f"can_map:={self.can_map}",
                 "-p", "can_interface:=remote",
                 "-p", f"can_channel_main:=ws://127.0.0.1:{self.port}/",
-                "-p", f"can_channel_ft:=ws://127.0.0.1:{self.port + 1}/"]
+                "-p", f"can_channel_ft:=ws://127.0.0.1:{self.port + 1}/",
+                "-p", f"lockstep:={'true' if self.lockstep else 'false'}"]
 
     def start_driver(self):
         self.driver = self.launch(["driver", *self.driver_args()], name="driver")
@@ -106,11 +117,12 @@ class Device:
         return ans
 
 
-def _graph(launch, ros_context, operator: bool = True):
-    dev = Device(launch, operator=operator)
+def _graph(launch, ros_context, operator: bool = True, lockstep: bool = False):
+    dev = Device(launch, operator=operator, lockstep=lockstep)
     diag = Diagnostics(ros_context)
-    launch(["controller", *CONTROLLER_ARGS])
-    launch(["viscous", *VE_ARGS])
+    sim_time = ["-p", "use_sim_time:=true"] if lockstep else []
+    launch(["controller", *CONTROLLER_ARGS, *sim_time])
+    launch(["viscous", *VE_ARGS, *sim_time])
     dev.start_driver()
     return dev, diag
 
@@ -143,6 +155,8 @@ def test_can_backend_drives_the_graph(launch, ros_context):
     assert max(spread) > 1e-4, spread
     st = dev.status()
     assert st["last_brake_cmd_cycle"] is not None and not st["brake_tripped"]
+    # the drive starts unconfigured (like after power-up): the driver's SDO start-up set CST
+    assert st["modes_of_operation"] == 10
     assert dev.fw.alive
 
 
@@ -173,17 +187,14 @@ def test_kill_driver_device_reaches_zero(launch, ros_context):
     assert st["target_torque_nm"] == 0.0 and st["motor_torque_nm"] == pytest.approx(0.0, abs=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 5 open: python-can-remote's Python websocket transport (~12k frames/s) "
-           "oversubscribes 2 cores with the graph running; the simulated drive then falls behind "
-           "and re-faults after ~/reset within the test's window. The latch itself is checked in "
-           "test/can/test_faults.py on a virtual bus.")
 def test_injected_fault_latched_until_reset(launch, ros_context):
+    """In lockstep against the SYNC-clocked firmware (lab map, exact frame ages): the outcome
+    depends on the frames only, not on how the two cores are shared."""
     from std_srvs.srv import Trigger
 
-    dev, diag = _graph(launch, ros_context)
-    _commanding(dev, diag)
+    dev, diag = _graph(launch, ros_context, lockstep=True)
+    d = _commanding(dev, diag)
+    assert d["lockstep"].lower() == "true"
     assert diag.wait(CAN, lambda v: int(v["cycle"]) > 1000)["faults"] == "0"
     dev.inject("emcy", 0x2310)
     c = diag.wait(CAN, lambda v: "emcy" in v["fault_codes"].split(","), timeout=30)
@@ -213,16 +224,10 @@ def test_injected_fault_latched_until_reset(launch, ros_context):
     assert resp is not None and resp.success, resp
     clear = diag.wait(CAN, lambda v: v["faults"] == "0" and int(v["cycle"]) > int(later["cycle"]))
     assert clear["_level"] == 0
+    assert clear["sync_timeouts"] == "0"
     wait_for(lambda: dev.status()["drive_state"] == "operation_enabled", 30,
              what="drive re-enabled after the reset")
     diag.wait(STATE, lambda v: v["fault"] == "" and v["watchdog"] == "commanding")
-
-
-def test_can_refuses_lockstep(launch):
-    dev = Device(launch, operator=False)
-    proc = launch(["driver", *dev.driver_args(), "-p", "lockstep:=true"], name="driver")
-    assert proc.wait(60) != 0
-    assert "lockstep is sim-only" in proc.output()
 
 
 if __name__ == "__main__":  # pragma: no cover

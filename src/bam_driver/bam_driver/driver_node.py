@@ -11,7 +11,9 @@ Two modes (parameter ``lockstep``):
 
 - **real time** (default): :class:`bam_msgs_py.rt_loop.RtLoop` in a dedicated thread at
   ``rate_hz`` with absolute deadlines and missed-cycle counts; stamps are the node clock's time.
-- **lockstep** (sim only): simulated time. Step k has stamp ``k / rate_hz`` and publishes
+- **lockstep**: simulated time (backend ``sim``, or ``can`` against ``sim_firmware
+  --sync-clocked``, whose plant steps once per SYNC; the backend waits for each cycle's
+  replies). Step k has stamp ``k / rate_hz`` and publishes
   ``/clock`` first; before step k+1 the loop waits for the command answering sample k (stamp
   match) for at most ``lockstep_timeout_s`` (a timeout is counted; DriverCore then gets the
   newest command it has, and its watchdog decides between it and the safe command). The first
@@ -36,8 +38,9 @@ then; meanwhile every cycle applies the safe command.
 Backend (parameter ``backend``): ``sim`` (SimBackend) or ``can`` (``CanBackend.from_config``
 with ``can_map``; ``can_interface``, ``can_channel_main``, ``can_channel_ft`` override the map's
 buses, e.g. ``socketcan``/``can0``/``can1`` on the lab PC, ``remote``/``ws://127.0.0.1:P/``
-against ``sim_firmware``). ``can`` runs in real time only (lockstep is refused); its latched
-faults and frame counters are the ``<name>: can`` diagnostics status.
+against ``sim_firmware``); with ``lockstep`` the device must be SYNC-clocked (a real device
+is not: its physics does not wait for the host). Its latched faults and frame counters are the
+``<name>: can`` diagnostics status.
 
 Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): stop the
 loop, apply the safe command (motor 0) to the backend, close it.
@@ -108,13 +111,18 @@ class DriverNodeSettings:
         **_RO, "range": (0, 1_000_000),
         "description": "can: host-loop stall fault after this many periods (0 = the map's "
                        "faults.stall_cycles)"})
+    can_reply_timeout_s: float = field(default=2.0, metadata={
+        **_RO, "unit": "s", "range": (0.001, 60.0),
+        "description": "can + lockstep: longest wait for a cycle's encoder frame and ATI "
+                       "replies (sim_firmware --sync-clocked); a timeout is counted"})
     sim_config: str = field(default="", metadata={
         **_RO, "description": "sim.yaml path for the sim backend ('' = config/sim.yaml)"})
     seed: int = field(default=0, metadata={**_RO, "description": "simulation seed"})
     operator_enabled: bool = field(default=True, metadata={
         **_RO, "description": "sim: the operator model pushes the grip (false: device at rest)"})
     lockstep: bool = field(default=False, metadata={
-        **_RO, "description": "sim: simulated time on /clock, each step waits for the answer"})
+        **_RO, "description": "simulated time on /clock, each step waits for the answer (sim, "
+                              "or can against sim_firmware --sync-clocked)"})
     lockstep_timeout_s: float = field(default=0.5, metadata={
         **_RO, "unit": "s", "range": (0.001, 60.0),
         "description": "lockstep: longest wait for the command answering a sample"})
@@ -276,10 +284,6 @@ class DriverNode(Node):
 
             sim = load_sim_params(s.sim_config or None)
             return SimBackend(sim, s.seed, operator_enabled=s.operator_enabled)
-        if s.lockstep:
-            raise ValueError("lockstep is sim-only: backend 'can' talks to a device (or "
-                             "sim_firmware) that runs on its own clock; run it in real time "
-                             "(lockstep:=false)")
         from bam_driver.can.backend import CanBackend, default_bus_factory
 
         channels = {"main": s.can_channel_main, "ft": s.can_channel_ft}
@@ -295,7 +299,8 @@ class DriverNode(Node):
 
         overrides = {"stall_cycles": s.can_stall_cycles} if s.can_stall_cycles else None
         return CanBackend.from_config(s.can_map or None, bus_factory=factory,
-                                      fault_overrides=overrides)
+                                      fault_overrides=overrides, lockstep=s.lockstep,
+                                      reply_timeout_s=s.can_reply_timeout_s)
 
     # ------------------------------------------------------------------ parameters
     def _validate_driver_params(self, mapping: Any) -> DriverParams:
@@ -307,7 +312,19 @@ class DriverNode(Node):
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
-        """Start the loop thread (called by run_nodes after the executor has the node)."""
+        """Start the loop thread (called by run_nodes after the executor has the node); a CAN
+        backend first runs its start-up configuration (SDO, ATI calibration), so the loop's
+        first cycle is an ordinary one. A start-up failure is logged and stays latched: the loop
+        runs and sends only the safe frames, and ``/diagnostics`` says why."""
+        backend_start = getattr(self.core.backend, "start", None)
+        if callable(backend_start):
+            try:
+                info = backend_start()
+                self.get_logger().info(f"device start-up done: {info}")
+            except Exception as exc:  # CanStartupError: latched in the backend, safe frames
+                self.last_error = f"device start-up failed: {exc}"
+                self.get_logger().error(f"{self.last_error}; only safe frames are sent "
+                                        "(fix the device or config/can_map.yaml, restart)")
         if self.lockstep:
             self._lock_thread = threading.Thread(target=self._lockstep_run,
                                                  name="bam_driver_lockstep", daemon=True)

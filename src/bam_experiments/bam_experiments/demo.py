@@ -15,10 +15,13 @@
    and writes ``report.md``, ``metrics.json`` and the figures.
 
 ``--backend can`` runs the same trial over CAN frames: ``sim_firmware`` (the simulated device,
-its own process, python-can-remote on 127.0.0.1) with the trial's plant, and the driver with
-``backend: can`` against it; no lockstep (the firmware runs on the wall clock), so the graph runs
-in real time and phases are timed by the driver's sample stamps. ``--realtime`` runs the sim
-backend the same way (the fair comparison with ``can``).
+its own process, python-can-remote on 127.0.0.1) with the trial's plant and seed, and the driver
+with ``backend: can`` against it. In lockstep (default) the firmware is SYNC-clocked (one
+plant step per SYNC) and the driver waits for each cycle's replies, with the lab frame map
+unchanged: the trial is the sim backend's, frame by frame. ``--realtime`` runs either backend on
+the wall clock instead (``can``: the firmware's own clock and the relaxed-timing map of
+:mod:`bam_driver.can.loopback`; the loopback transport does not keep 1 kHz on two cores with the
+graph beside it, so expect stale-frame faults there).
 
 Ctrl-C at any point stops the run the same clean way (and still analyses what was recorded).
 Every process runs in the caller's network namespace: start it through ``tools/loopback-only``.
@@ -65,15 +68,15 @@ class DemoOptions:
     leaves the recorder, a separate process, room to keep every sample on a busy machine."""
     timeout_s: float = 600.0
     backend: str = "sim"
-    """sim (the driver simulates the BAM) or can (sim_firmware over CAN, real time)."""
+    """sim (the driver simulates the BAM) or can (sim_firmware in its own process, over CAN)."""
     realtime: bool = False
-    """Real time instead of lockstep (always with backend can)."""
+    """Real time instead of lockstep."""
     can_port: int = 54721
     """backend can: sim_firmware's ports (main, ft) on 127.0.0.1."""
 
     @property
     def lockstep(self) -> bool:
-        return self.backend == "sim" and not self.realtime
+        return not self.realtime
 
 
 class DemoInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
@@ -102,8 +105,9 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
         from bam_driver.can.loopback import write_loopback_map
 
         port = opts.can_port
-        driver.update({"backend": "can",
-                       "can_map": str(write_loopback_map(opts.out / "can_map_loopback.yaml")),
+        can_map = (config_file("can_map.yaml") if lock
+                   else write_loopback_map(opts.out / "can_map_loopback.yaml"))
+        driver.update({"backend": "can", "can_map": str(can_map),
                        "can_interface": "remote",
                        "can_channel_main": f"ws://127.0.0.1:{port}/",
                        "can_channel_ft": f"ws://127.0.0.1:{port + 1}/"})
@@ -308,10 +312,13 @@ def run_demo(opts: DemoOptions) -> int:
     t_wall = time.monotonic()
     try:
         if opts.backend == "can":
+            clock = (["--sync-clocked", "--can-map", str(config_file("can_map.yaml"))]
+                     if opts.lockstep else
+                     ["--hold-until-host", "--can-map", str(opts.out / "can_map_loopback.yaml")])
             procs.start("sim_firmware", [
                 _venv_bin("sim_firmware"), "--host", "127.0.0.1", "--port", str(opts.can_port),
                 "--seed", str(opts.seed), "--sim-config", str(opts.out / "trial_sim.yaml"),
-                "--can-map", str(opts.out / "can_map_loopback.yaml"), "--hold-until-host"])
+                *clock])
             _wait_log(procs, "sim_firmware", '"event": "ready"', 30.0)
         procs.start("recorder", [_venv_bin("recorder"), "--out", str(bag), "--ros-args",
                                  "-p", f"use_sim_time:={'true' if opts.lockstep else 'false'}"])

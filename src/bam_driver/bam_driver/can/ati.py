@@ -10,6 +10,12 @@ SI-290-10 certificate) divided by counts per force / counts per torque (``READ_C
 Status ≠ 0 is an error (ATI convention: out of range, gauge broken, supply, temperature); a gauge
 with |count| ≥ ``saturation_counts`` is saturation. Force f_u (N) and torque (N·m) in
 ``bam_ft_sensor``.
+
+Calibration (``devices.ati.calibration_source``): ``sensor`` (default) — the matrix and the counts
+per unit are read from the sensor at start-up (:mod:`bam_driver.can.startup`), the map's values,
+if given, are a cross-check; ``config`` — the map's values are used as they are. Until a
+calibration is known (sensor source, start-up not run, no map values) every reply pair is a
+``startup`` fault: no wrench without a calibration.
 """
 
 from __future__ import annotations
@@ -24,36 +30,76 @@ from bam_driver.can.devices import AgeCheck, Report
 from bam_driver.can.faults import FaultCode
 from bam_driver.can.frame_map import CanMap, CanMapError
 
-__all__ = ["OP_READ_SG", "AtiConfig", "AtiMini45"]
+__all__ = ["OP_READ_COUNTSPERU", "OP_READ_FIRMWARE", "OP_READ_MATRIX", "OP_READ_SERIAL",
+           "OP_READ_SG", "AtiConfig", "AtiMini45"]
 
 OP_READ_SG = 0x0
+OP_READ_MATRIX = 0x2          # replies on opcodes 0x2, 0x3, 0x4 (gauges 0-1, 2-3, 4-5)
+OP_READ_SERIAL = 0x5
+OP_READ_COUNTSPERU = 0x7
+OP_READ_FIRMWARE = 0xF
 
 
 class AtiConfig:
-    """``devices.ati`` of the map, validated (the matrix must be 6×6 and invertible)."""
+    """``devices.ati`` of the map, validated (the matrix must be 6×6 and invertible).
+
+    With ``calibration_source: sensor`` the matrix and counts per unit may be left out of the map
+    (:attr:`calibrated` is then False until :meth:`set_calibration`)."""
 
     def __init__(self, d: Mapping[str, Any]) -> None:
+        self.calibration_source = d.get("calibration_source", "sensor")
+        if self.calibration_source not in ("sensor", "config"):
+            raise CanMapError(f"devices.ati.calibration_source: sensor or config, got "
+                              f"{self.calibration_source!r}")
+        given = [k for k in ("calibration_matrix", "counts_per_force", "counts_per_torque")
+                 if k in d]
+        if (self.calibration_source == "config" and len(given) < 3) or 0 < len(given) < 3:
+            raise CanMapError("devices.ati: calibration_matrix, counts_per_force and "
+                              "counts_per_torque are needed together (all three, or none with "
+                              "calibration_source: sensor)")
         try:
             self.base_id = int(d["base_id"])
-            self.counts_per_force = float(d["counts_per_force"])
-            self.counts_per_torque = float(d["counts_per_torque"])
             self.saturation_counts = int(d["saturation_counts"])
-            self.matrix = np.asarray(d["calibration_matrix"], dtype=float)
+            self.tolerance = float(d.get("calibration_tolerance", 1e-4))
         except (KeyError, TypeError, ValueError) as exc:
             raise CanMapError(f"devices.ati: {exc!r}") from None
-        if self.matrix.shape != (6, 6) or not np.all(np.isfinite(self.matrix)):
-            raise CanMapError(f"devices.ati.calibration_matrix: expected 6x6 finite, got shape "
-                              f"{self.matrix.shape}")
-        if abs(np.linalg.det(self.matrix)) < 1e-12:
-            raise CanMapError("devices.ati.calibration_matrix: singular")
-        if self.counts_per_force <= 0 or self.counts_per_torque <= 0:
-            raise CanMapError("devices.ati: counts per unit must be > 0")
         if not 0 < self.saturation_counts <= 32767:
             raise CanMapError("devices.ati.saturation_counts: must be in (0, 32767]")
         if not 0 <= self.base_id <= 0x7F:
             raise CanMapError("devices.ati.base_id: must fit 7 bits (id = base << 4 | opcode)")
+        if not 0.0 <= self.tolerance < 1.0:
+            raise CanMapError("devices.ati.calibration_tolerance: must be in [0, 1)")
+        self.calibrated = False
+        self.matrix = np.eye(6)
+        self.counts_per_force = self.counts_per_torque = 1.0
+        self.scale = np.ones(6)
+        self.map_calibration: tuple[np.ndarray, float, float] | None = None
+        if given:
+            try:
+                m = np.asarray(d["calibration_matrix"], dtype=float)
+                cf, ct = float(d["counts_per_force"]), float(d["counts_per_torque"])
+            except (TypeError, ValueError) as exc:
+                raise CanMapError(f"devices.ati: {exc!r}") from None
+            self.set_calibration(m, cf, ct, "devices.ati")
+            self.map_calibration = (self.matrix.copy(), cf, ct)
+
+    def set_calibration(self, matrix: Any, counts_per_force: float, counts_per_torque: float,
+                        where: str = "ATI calibration") -> None:
+        """Install a calibration (6×6 finite invertible matrix, counts/N, counts/(N·m) > 0)."""
+        m = np.asarray(matrix, dtype=float)
+        if m.shape != (6, 6) or not np.all(np.isfinite(m)):
+            raise CanMapError(f"{where}.calibration_matrix: expected 6x6 finite, got shape "
+                              f"{m.shape}")
+        if abs(np.linalg.det(m)) < 1e-12:
+            raise CanMapError(f"{where}.calibration_matrix: singular")
+        if not (counts_per_force > 0 and counts_per_torque > 0):
+            raise CanMapError(f"{where}: counts per unit must be > 0")
+        self.matrix = m
+        self.counts_per_force, self.counts_per_torque = float(counts_per_force), \
+            float(counts_per_torque)
         self.scale = np.array([1.0 / self.counts_per_force] * 3
                               + [1.0 / self.counts_per_torque] * 3)
+        self.calibrated = True
 
     def wrench(self, gauges: Sequence[float]) -> np.ndarray:
         """(6,) Fx Fy Fz (N), Tx Ty Tz (N·m) from gauges sg0..sg5 (counts)."""
@@ -119,6 +165,10 @@ class AtiMini45:
             self._report(FaultCode.DUPLICATE, "ati", "reply pair without an outstanding poll")
             return
         self.outstanding -= 1
+        if not self.cfg.calibrated:
+            self._report(FaultCode.STARTUP, "ati", "no calibration (calibration_source: sensor "
+                         "and the start-up read did not run)")
+            return
         sg1, sg3, sg5 = raw1
         g = (sg0, sg1, sg2, sg3, sg4, sg5)
         if status != 0:

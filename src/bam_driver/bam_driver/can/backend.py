@@ -22,6 +22,22 @@ One cycle (DriverCore calls apply → advance → read):
   run the age/heartbeat checks, and raise :class:`CanFaultError` while any fault is latched; else a
   :class:`RawSample` (encoder positions, F/T, brake currents + motor current).
 
+Lockstep (``lockstep=True``; the driver's ``lockstep`` mode against ``sim_firmware
+--sync-clocked``, whose plant steps once per SYNC): ``read()`` also *waits* (at most
+``reply_timeout_s`` of wall time, counted in ``sync_timeouts``) until this cycle's encoder frame
+and ATI reply pair are in, so every sample answers this cycle's SYNC and poll — the same
+sequence as a SimBackend stepped by the same commands, however slowly the processes run. The
+host-stall check is off in lockstep (the host's cycles are simulated time and cannot stall).
+
+Start-up (:mod:`bam_driver.can.startup`): before the first cycle :meth:`start` configures the
+drive by SDO (NMT pre-operational, the map's ``devices.motor.startup_sdo``: mode 10, cycle period,
+heartbeats, abort-connection option, rated torque) and reads the ATI calibration from the sensor
+(``devices.ati.calibration_source: sensor``). ``from_config`` backends run it on their first
+``apply`` (``startup=True``; or call :meth:`start` earlier); a backend built directly runs it only
+when :meth:`start` is called (tests of the cyclic frames skip it). A failure raises
+:class:`~bam_driver.can.startup.CanStartupError` from :meth:`start` and latches a sticky
+``startup`` fault (``reset_faults`` keeps it): safe frames only, never motor output.
+
 Faults (:mod:`bam_driver.can.faults`): :meth:`faults` lists them, :meth:`reset_faults` clears
 them (and sends a CiA 402 fault reset if the drive is in fault). ``counters`` counts frames,
 unknown ids, error frames, lost sequence numbers.
@@ -29,6 +45,7 @@ unknown ids, error frames, lost sequence numbers.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 from collections.abc import Callable, Mapping
@@ -46,6 +63,12 @@ from bam_driver.can.encoders import EncoderBoard
 from bam_driver.can.faulhaber import FaulhaberDrive
 from bam_driver.can.faults import CanFaultError, Fault, FaultCode, FaultLatch, RateLimitedLog
 from bam_driver.can.frame_map import CanMap, load_can_map
+from bam_driver.can.startup import (
+    AtiStartupConfig,
+    CanStartupError,
+    MotorStartupConfig,
+    run_startup,
+)
 from bam_driver.driver_core import RawSample
 
 __all__ = ["CAN_ERR_BUSOFF", "BusFactory", "CanBackend", "default_bus_factory"]
@@ -82,6 +105,9 @@ class CanBackend:
         clock_ns: Callable[[], int] = time.monotonic_ns,
         on_advance: Callable[[float], None] | None = None,
         own_buses: bool = False,
+        lockstep: bool = False,
+        reply_timeout_s: float = 1.0,
+        startup: bool = False,
     ) -> None:
         missing = set(cmap.channels) - set(buses)
         if missing:
@@ -112,6 +138,8 @@ class CanBackend:
                     "ati_reply0": self.ati.on_reply0, "ati_reply1": self.ati.on_reply1,
                     "motor_tpdo1": self.motor.on_tpdo, "motor_heartbeat": self.motor.on_heartbeat,
                     "motor_emcy": self.motor.on_emcy}
+        self._enc_handler = handlers["encoders"]
+        self._ati_handler = handlers["ati_reply1"]
         for name, h in handlers.items():
             s = fr[name]
             self._rx.setdefault((s.channel, s.id), {})[s.length] = h
@@ -121,9 +149,24 @@ class CanBackend:
         self.counters: dict[str, int] = {"rx_frames": 0, "tx_frames": 0, "unknown_ids": 0,
                                          "error_frames": 0, "wrong_length": 0, "send_failures": 0,
                                          "stalls": 0, "discarded_at_start": 0}
+        self.counters["sync_timeouts"] = 0
+        self.lockstep = bool(lockstep)
+        self._arrived_enc = 0  # lockstep: encoder frames / ATI second replies received
+        self._arrived_ati = 0
+        self._polls_sent = 0
+        self._silent = False
+        if not reply_timeout_s > 0.0:
+            raise ValueError(f"reply_timeout_s must be > 0, got {reply_timeout_s!r}")
+        self.reply_timeout_s = float(reply_timeout_s)
         self._last_apply_ns: int | None = None
         self._applied = False
         self._closed = False
+        self.startup_motor = MotorStartupConfig(cmap)  # validates devices.motor.startup_sdo
+        self.startup_ati = AtiStartupConfig(cmap, self.ati.cfg)
+        self._startup_pending = bool(startup)
+        self._started = False
+        self.startup_error: CanStartupError | None = None
+        self.startup_info: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -134,11 +177,16 @@ class CanBackend:
         clock_ns: Callable[[], int] = time.monotonic_ns,
         on_advance: Callable[[float], None] | None = None,
         fault_overrides: Mapping[str, Any] | None = None,
+        lockstep: bool = False,
+        reply_timeout_s: float = 1.0,
+        startup: bool = True,
     ) -> CanBackend:
         """Load and validate the frame map (default ``config/can_map.yaml``), open one bus per
         channel with ``bus_factory(name, kwargs)`` (default :func:`default_bus_factory`:
         ``can.Bus(**kwargs)``), and build the backend. The buses are closed by :meth:`close`.
-        ``fault_overrides`` replaces keys of the map's ``faults`` section."""
+        ``fault_overrides`` replaces keys of the map's ``faults`` section; ``lockstep`` and
+        ``reply_timeout_s`` (s): module docstring; ``startup``: run :meth:`start` on the first
+        ``apply`` (default; False only for tests without a device)."""
         cmap = load_can_map(can_map_path)
         if fault_overrides:
             from dataclasses import replace
@@ -153,7 +201,8 @@ class CanBackend:
             for b in buses.values():
                 b.shutdown()
             raise
-        return cls(cmap, buses, clock_ns=clock_ns, on_advance=on_advance, own_buses=True)
+        return cls(cmap, buses, clock_ns=clock_ns, on_advance=on_advance, own_buses=True,
+                   lockstep=lockstep, reply_timeout_s=reply_timeout_s, startup=startup)
 
     # ------------------------------------------------------------------ faults
     def _report(self, code: FaultCode, source: str, detail: str) -> None:
@@ -169,10 +218,42 @@ class CanBackend:
         """Clear the latched faults; the drive gets a CiA 402 fault reset if it is in fault.
         A condition that persists latches again on the next cycle."""
         self.latch.clear()
+        if self.startup_error is not None:  # sticky: a failed start-up never allows output
+            self._report(FaultCode.STARTUP, self.startup_error.device, str(self.startup_error))
         for dev in (self.encoders, self.brakes, self.ati):
             dev.reset()
         self.motor.request_fault_reset()
         self._last_apply_ns = None
+
+    # ------------------------------------------------------------------ start-up
+    def start(self) -> dict[str, Any]:
+        """Run the start-up configuration once, before the first cycle (module docstring;
+        :func:`bam_driver.can.startup.run_startup`). Returns what was read (``startup_info``).
+        Raises :class:`CanStartupError` (and latches the sticky ``startup`` fault) on failure;
+        a second call returns the first result or raises the first error again."""
+        if self.startup_error is not None:
+            raise self.startup_error
+        if self._started:
+            return self.startup_info
+        if self.cycle > 0:
+            raise RuntimeError("CanBackend.start() must run before the first cycle")
+        self._startup_pending = False
+        self._started = True
+        try:
+            self.startup_info = run_startup(self, self.startup_motor, self.startup_ati)
+        except CanStartupError as exc:
+            self.startup_error = exc
+            self._report(FaultCode.STARTUP, exc.device, str(exc))
+            raise
+        log.info("CAN start-up done: %s", self.startup_info)
+        return self.startup_info
+
+    def _start_if_pending(self) -> None:
+        """``from_config`` backends: the start-up on the first ``apply`` (a failure is the
+        latched ``startup`` fault; this cycle and every later one sends the safe frames)."""
+        if self._startup_pending:
+            with contextlib.suppress(CanStartupError):  # latched; logged by _report
+                self.start()
 
     # ------------------------------------------------------------------ Backend protocol
     def _send(self, name: str, data: bytes) -> None:
@@ -192,6 +273,7 @@ class CanBackend:
         c = command.tolist() if isinstance(command, np.ndarray) else list(command)
         if len(c) != 4:
             raise ValueError(f"command must have 4 values, got {len(c)}")
+        self._start_if_pending()
         live = not self.latch
         if self._applied:
             # a second apply in the same cycle (DriverCore's best-effort safe command after a
@@ -204,7 +286,7 @@ class CanBackend:
             self._drain_backlog()
         self.cycle += 1
         now = self.clock_ns()
-        if self._last_apply_ns is not None:
+        if self._last_apply_ns is not None and not self.lockstep:
             gap = (now - self._last_apply_ns) / self._period_ns
             if gap > self.limits["stall_cycles"]:
                 self.counters["stalls"] += 1
@@ -219,6 +301,7 @@ class CanBackend:
         self._send("brake_cmd", self.brakes.command_payload(c[:3] if live else None))
         self._send("sync", b"")
         self._send("ati_poll", b"")
+        self._polls_sent += 1
         self.ati.polled()
         if self.cycle % self.motor.hb_period == 1 or self.motor.hb_period == 1:
             self._send("host_heartbeat", self.motor.heartbeat_payload())
@@ -244,18 +327,9 @@ class CanBackend:
         """Drain the buses, run the checks; :class:`CanFaultError` while faults are latched."""
         cyc = self.cycle
         self._applied = False
-        n = 0
-        for ch, bus in self.buses.items():
-            while True:
-                try:
-                    msg = bus.recv(0.0)
-                except (can.CanError, OSError) as exc:
-                    self._report(FaultCode.BUS_ERROR, ch, f"receive: {type(exc).__name__}: {exc}")
-                    break
-                if msg is None:
-                    break
-                n += 1
-                self._dispatch(ch, msg, cyc)
+        n = sum(self._drain(ch, bus, cyc) for ch, bus in self.buses.items())
+        if self.lockstep:
+            n += self._await_replies(cyc)
         self.counters["rx_frames"] += n
         if n > self.limits["max_rx_frames_per_cycle"]:
             self._report(FaultCode.BABBLE, "bus", f"{n} frames in one cycle (max "
@@ -269,6 +343,53 @@ class CanBackend:
         return RawSample(list(self.encoders.position), list(self.ati.force),
                          list(self.ati.torque), self.ati.saturated,
                          [*self.brakes.currents, self.motor.current_a])
+
+    def _drain(self, ch: str, bus: can.BusABC, cyc: int, first_timeout_s: float = 0.0) -> int:
+        """Dispatch what ``bus`` has (the first receive may wait ``first_timeout_s``); count."""
+        n = 0
+        timeout = first_timeout_s
+        while True:
+            try:
+                msg = bus.recv(timeout)
+            except (can.CanError, OSError) as exc:
+                self._report(FaultCode.BUS_ERROR, ch, f"receive: {type(exc).__name__}: {exc}")
+                return n
+            if msg is None:
+                return n
+            timeout = 0.0
+            n += 1
+            self._dispatch(ch, msg, cyc)
+
+    def _await_replies(self, cyc: int) -> int:
+        """Lockstep: wait until an encoder frame has arrived for every SYNC sent and an ATI
+        reply pair for every poll (accepted or not: a fault is the checks' business), at most
+        ``reply_timeout_s`` (counted in ``sync_timeouts``). After a timeout the device counts
+        as silent and later cycles do not wait until it answers in full again (a dead device
+        must not slow the safe state down to one cycle per timeout)."""
+        enc_ch = self.encoders.spec.channel
+        ati_ch = self.ati.r1_spec.channel
+        deadline = time.monotonic() + (0.0 if self._silent else self.reply_timeout_s)
+        n = 0
+        while True:
+            missing = [ch for ch, got, want in ((enc_ch, self._arrived_enc, self.cycle),
+                                                (ati_ch, self._arrived_ati, self._polls_sent))
+                       if got < want]
+            if not missing:
+                self._silent = False
+                return n
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                if not self._silent:
+                    self.counters["sync_timeouts"] += 1
+                    log.warning("lockstep: no full reply to cycle %d within %.3f s; not "
+                                "waiting again until the device answers", cyc,
+                                self.reply_timeout_s)
+                self._silent = True
+                return n
+            n += self._drain(missing[0], self.buses[missing[0]], cyc, min(left, 0.005))
+            for ch, bus in self.buses.items():
+                if ch != missing[0]:
+                    n += self._drain(ch, bus, cyc)
 
     def _window(self, events: list[int], cyc: int) -> int:
         w = self.limits["unknown_window_cycles"]
@@ -302,6 +423,10 @@ class CanBackend:
             self._report(FaultCode.WRONG_LENGTH, f"0x{msg.arbitration_id:03X}",
                          f"{len(data)} data bytes (dlc {msg.dlc}); the map has {sorted(by_len)}")
             return
+        if handler == self._enc_handler:
+            self._arrived_enc += 1
+        elif handler == self._ati_handler:
+            self._arrived_ati += 1
         try:
             handler(data, cyc)
         except LengthError as exc:  # pragma: no cover - guarded by the length dispatch

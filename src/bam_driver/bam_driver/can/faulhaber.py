@@ -13,8 +13,9 @@ The ``canopen`` library supplies the object dictionary of those objects (types c
 the frame map's ``od`` fields at start) and the EMCY code descriptions; the 1 kHz PDOs are
 packed by :class:`bam_driver.can.codec.FrameCodec` because canopen's network layer (its own
 notifier thread and SDO/PDO bookkeeping per frame) does not fit a deterministic 1 kHz step with a
-fake clock. Configuration by SDO (mode 10, 0x1016, 0x6007, 0x1006, PDO mapping) is done once
-on the real device with the vendor tool or canopen's SDO client (docs/REAL_DEVICE.md).
+fake clock. Mode 10, 0x1016, 0x6007, 0x1006 and 0x1017 are written by SDO at every start-up
+(:mod:`bam_driver.can.startup`); the PDO mapping is configured once with the vendor tool
+(docs/REAL_DEVICE.md).
 """
 
 from __future__ import annotations

@@ -38,6 +38,8 @@ class FaultCode(StrEnum):
     SEND_FAILED = "send_failed"            # python-can send raised
     LOOP_STALL = "loop_stall"              # the host loop stalled for more than stall_cycles
     BABBLE = "babble"                      # more frames per cycle than possible on a sane bus
+    STARTUP = "startup"                    # start-up configuration failed (SDO abort/timeout,
+                                           # wrong calibration): sticky, reset_faults keeps it
 
 
 @dataclass(frozen=True, slots=True)

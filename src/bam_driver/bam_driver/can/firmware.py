@@ -7,14 +7,18 @@ Nodes (one :meth:`SimulatedFirmware.step` = one firmware cycle of ``dt`` s):
   model (torque = current · ``plant.brake.torque_per_amp_NmpA``); its own watchdog drops every
   coil to 0 A after ``devices.brake_board.watchdog_cycles`` cycles without a command (status
   bit 0 set); ``brake_status`` every ``period_cycles`` with measured currents and a sequence;
-- Faulhaber drive: NMT (pre-operational until "start"), CiA 402 state machine driven by the
-  controlword of RPDO1, applied on SYNC (transmission type 1), cyclic synchronous torque (mode
-  10, assumed configured), TPDO1 after each SYNC, heartbeat every ``heartbeat_period_cycles``,
+- Faulhaber drive: NMT (pre-operational until "start", again after "enter pre-operational"),
+  an expedited SDO server on its object dictionary (:mod:`bam_driver.can.sim_startup`: the
+  host's start-up writes mode 10, heartbeats, cycle period; ``assume_configured=False`` starts
+  it unconfigured), CiA 402 state machine driven by the controlword of RPDO1, applied on SYNC
+  (transmission type 1), cyclic synchronous torque (enable operation only while 0x6060 = 10),
+  TPDO1 after each SYNC, heartbeat every ``heartbeat_period_cycles``,
   heartbeat consumer of the host (timeout ``heartbeat_timeout_cycles``: fault, torque 0, EMCY
   0x8130 — the 0x1016/0x6007 behaviour);
 - encoder board: 16-bit wrapped counts of the simulated encoders, sequence counter;
 - ATI Mini45: answers each ``base|0x0`` poll with the two reply frames; gauges = C⁻¹ · wrench
-  counts, status 0x4000 when the simulated sensor saturates (assumed bit; confirm).
+  counts, status 0x4000 when the simulated sensor saturates (assumed bit; confirm); answers
+  READ_MATRIX / READ_COUNTSPERU / serial / firmware requests from the map's calibration.
 
 The plant is a :class:`bam_driver.driver_core.SimBackend` (operator model included), so for the
 same seed the readings equal SimBackend's up to the frames' quantization.
@@ -22,11 +26,27 @@ same seed the readings equal SimBackend's up to the frames' quantization.
 Fault injection (each acts on the firmware's outgoing frames or state): :meth:`drop`,
 :meth:`delay`, :meth:`duplicate`, :meth:`corrupt_length`, :meth:`freeze`, :meth:`jump`,
 :meth:`saturate`, :meth:`emcy`, :meth:`stop_heartbeat`, :meth:`bus_off`,
-:meth:`unknown_ids`, :meth:`babble`.
+:meth:`unknown_ids`, :meth:`babble`; start-up: :meth:`sdo_abort`, :meth:`sdo_no_answer`,
+:meth:`sdo_value`, :meth:`ati_wrong_row`.
+
+Two clocks:
+
+- **wall-clocked** (default; :meth:`SimulatedFirmware.step` per tick of the map's rate): like the
+  real device, the physics and every watchdog run on the firmware's own clock, whatever the host
+  does; the frames of a tick are answered at its end.
+- **SYNC-clocked** (``sync_clocked = True``, ``sim_firmware --sync-clocked``; for the driver's
+  lockstep mode): one firmware cycle per SYNC received — RPDO and brake command applied, plant
+  stepped by 1/rate_hz, TPDO, encoder and brake-status frames sent — and the n-th ATI poll is
+  answered with the sample of the n-th SYNC (held if it overtook its SYNC on the other channel).
+  Watchdogs and heartbeats count these cycles, so the device is a pure function of the frame
+  stream: simulated time stands still while the host does (a killed host freezes the simulated
+  world; the watchdog drills run wall-clocked). Deterministic for a seed however the processes
+  are scheduled, which is what makes ``backend: can`` comparable with ``backend: sim``.
 
 Standalone (system tests): ``sim_firmware`` / ``python -m bam_driver.can.firmware`` runs the
 firmware on ``virtual`` buses inside a python-can-remote server per channel bound to 127.0.0.1
-(:func:`main`), stepping at the map's rate on the wall clock (no catch-up after a stall).
+(:func:`main`), wall-clocked at the map's rate (no catch-up after a stall) or SYNC-clocked;
+its drive starts unconfigured, as after power-up, so the host's SDO start-up must set it up.
 With ``--control-port P`` it also serves a JSON-lines control channel on 127.0.0.1:P
 (:func:`serve_control`): ``{"op": "status"}`` (brake setpoints, drive state, motor torque, cycle)
 and ``{"op": "emcy"}``, ``{"op": "saturate", "args": [5]}``, ... (the injection API) from another
@@ -41,7 +61,7 @@ import json
 import sys
 import threading
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -53,12 +73,21 @@ from bam_driver.can.codec import FrameCodec
 from bam_driver.can.faulhaber import CW_FAULT_RESET, NMT_OPERATIONAL, NMT_PRE_OPERATIONAL, NMT_START
 from bam_driver.can.faulhaber import Cia402State as S
 from bam_driver.can.frame_map import CanMap, load_can_map
+from bam_driver.can.sim_startup import (
+    ATI_REQUESTS,
+    CIA402_CST,
+    SimulatedAtiCalibration,
+    SimulatedDriveOd,
+)
+from bam_driver.can.startup import NMT_ENTER_PRE_OPERATIONAL
 
 __all__ = ["SimulatedFirmware", "main"]
 
 _STATUSWORD = {S.SWITCH_ON_DISABLED: 0x0040, S.READY: 0x0031, S.SWITCHED_ON: 0x0033,
                S.ENABLED: 0x0037, S.FAULT: 0x0008}
 EMCY_HEARTBEAT = 0x8130
+_SYNC_FIFO = 16
+"""SYNC-clocked: samples kept for polls that have not arrived yet (and polls for SYNCs)."""
 ATI_STATUS_SATURATED = 0x4000
 
 
@@ -69,7 +98,8 @@ class SimulatedFirmware:
     ``on_event(dict)`` receives watchdog/heartbeat events (also kept in :attr:`events`)."""
 
     def __init__(self, cmap: CanMap, buses: Mapping[str, can.BusABC], sim: Any = None,
-                 seed: int = 0, on_event: Callable[[dict[str, Any]], None] | None = None) -> None:
+                 seed: int = 0, on_event: Callable[[dict[str, Any]], None] | None = None,
+                 assume_configured: bool = True) -> None:
         if sim is None:
             from bam_driver.driver_core import SimBackend
             from bam_driver.sim.params import load_sim_params
@@ -127,6 +157,15 @@ class SimulatedFirmware:
         self._lock = threading.Lock()
         self.hold_until_host = False
         """Plant time stands still (device at rest at q0) until the first brake_cmd arrives."""
+        self.sync_clocked = False
+        """One firmware cycle per SYNC received instead of per wall-clock tick (module doc)."""
+        self._sync_samples: deque[Any] = deque(maxlen=_SYNC_FIFO)
+        self._polls_waiting = 0
+        # start-up (bam_driver.can.sim_startup): the drive's SDO server, the ATI's calibration
+        self.od = SimulatedDriveOd(cmap, assume_configured)
+        self.od.dynamic[(0x6041, 0)] = lambda: _STATUSWORD.get(self.state, 0)
+        self.od.on_write = self._on_sdo_write
+        self.ati_startup = SimulatedAtiCalibration(self.ati)
 
     # ------------------------------------------------------------------ injection API
     def drop(self, frame: str, cycles: int = 1) -> None:
@@ -182,6 +221,28 @@ class SimulatedFirmware:
         self._babble[channel] = (frames_per_cycle, cycles)
         self._babble_id = fid
 
+    def sdo_abort(self, index: int, code: int = 0x08000000) -> None:
+        """The drive answers every SDO request to ``index`` with abort ``code`` (CiA 301)."""
+        self.od.aborts[int(index)] = int(code)
+
+    def sdo_no_answer(self, index: int | None = None) -> None:
+        """The drive does not answer SDO requests to ``index`` (None: to any index)."""
+        if index is None:
+            self.od.silent_all = True
+        else:
+            self.od.silent.add(int(index))
+
+    def sdo_value(self, index: int, subindex: int, value: int) -> None:
+        """SDO reads of ``index``:``subindex`` answer ``value`` (e.g. 0x6061, 0x6076)."""
+        self.od.overrides[(int(index), int(subindex))] = int(value)
+
+    def ati_wrong_row(self, row: int, delta: float = 0.01, entry: int | None = None) -> None:
+        """READ_MATRIX reports row ``row`` off by ``delta`` (every entry, or only ``entry``)."""
+        if entry is None:
+            self.ati_startup.row_offsets[row] += delta
+        else:
+            self.ati_startup.row_offsets[row, entry] += delta
+
     def _check(self, frame: str) -> str:
         spec = self.cmap.frame(frame)
         if spec.direction != "rx":
@@ -231,15 +292,18 @@ class SimulatedFirmware:
     def _receive(self) -> None:
         for ch, bus in self.buses.items():
             while (msg := bus.recv(0.0)) is not None:
-                if msg.is_error_frame:
-                    continue
-                name = self._by_id.get((ch, msg.arbitration_id))
-                if name is None:
-                    continue
-                data = bytes(msg.data)
-                if len(data) != self.cmap.frames[name].length:
-                    continue  # a real node discards malformed frames
-                self._on(name, data)
+                self._dispatch(ch, msg)
+
+    def _dispatch(self, ch: str, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            return
+        name = self._by_id.get((ch, msg.arbitration_id))
+        if name is None:
+            return
+        data = bytes(msg.data)
+        if len(data) != self.cmap.frames[name].length:
+            return  # a real node discards malformed frames
+        self._on(name, data)
 
     def _on(self, name: str, data: bytes) -> None:
         c = self.codec[name]
@@ -254,17 +318,48 @@ class SimulatedFirmware:
             cmd, node = c.decode_raw(data)
             if node in (0, self.node_id) and cmd == NMT_START:
                 self.nmt_state = NMT_OPERATIONAL
+            elif node in (0, self.node_id) and cmd == NMT_ENTER_PRE_OPERATIONAL:
+                self.nmt_state = NMT_PRE_OPERATIONAL
+        elif name == "motor_sdo_request":
+            self._on_sdo(data)
+        elif name in ATI_REQUESTS:
+            for reply, payload in self.ati_startup.answer(name, data):
+                self._out(reply, payload)
         elif name == "motor_rpdo1":
             cw, tq = c.decode(data)
             self._pending_rpdo = (int(cw), tq)
         elif name == "sync":
             self._sync = True
+            if self.sync_clocked:
+                self.cycle += 1
+                self._cycle_body(1.0 / self.cmap.rate_hz)
         elif name == "host_heartbeat":
             self.last_host_hb_cycle = self.cycle
         elif name == "ati_poll":
-            self._polls += 1
+            if not self.sync_clocked:
+                self._polls += 1
+            elif self._sync_samples:
+                self._ati_reply(self._sync_samples.popleft())
+            else:
+                self._polls_waiting = min(self._polls_waiting + 1, _SYNC_FIFO)
 
     # ------------------------------------------------------------------ drive
+    def _on_sdo(self, data: bytes) -> None:
+        """One SDO request (CiA 301 expedited): the answer goes out at once."""
+        answer = self.od.handle(data)
+        if answer is not None:
+            self._out("motor_sdo_response", answer)
+
+    def _on_sdo_write(self, index: int, subindex: int, value: int) -> None:
+        """Objects that change the simulated drive's behaviour when written."""
+        per_ms = self.cmap.rate_hz / 1000.0
+        if (index, subindex) == (0x1016, 1):  # consumer heartbeat: (node << 16) | time ms
+            ms = value & 0xFFFF
+            self.hb_timeout = max(1, round(ms * per_ms)) if ms else 10**9
+        elif (index, subindex) == (0x1017, 0):  # producer heartbeat time, ms (0 = off)
+            self.hb_period = max(1, round(value * per_ms)) if value else 10**9
+        self._event("sdo_write", index=f"0x{index:04X}", subindex=subindex, value=value)
+
     def _enter_fault(self, code: int, register: int) -> None:
         self.state = S.FAULT
         self.target_torque_nm = 0.0
@@ -285,7 +380,8 @@ class SimulatedFirmware:
             self.state = S.READY
         elif cw & 0x0F == 0x07 and st in (S.READY, S.SWITCHED_ON, S.ENABLED):
             self.state = S.SWITCHED_ON
-        elif cw & 0x0F == 0x0F and st in (S.SWITCHED_ON, S.ENABLED):
+        elif (cw & 0x0F == 0x0F and st in (S.SWITCHED_ON, S.ENABLED)
+              and self.od.mode == CIA402_CST):  # no torque unless configured for CST
             self.state = S.ENABLED
 
     # ------------------------------------------------------------------ cycle
@@ -295,11 +391,18 @@ class SimulatedFirmware:
             self._step(dt_s)
 
     def _step(self, dt_s: float) -> None:
+        if self.sync_clocked:
+            self._receive()  # every SYNC in it is a cycle (_on)
+            return
         self.cycle += 1
-        cyc = self.cycle
         self._sync = False
         self._polls = 0
         self._receive()
+        self._cycle_body(dt_s)
+
+    def _cycle_body(self, dt_s: float) -> None:
+        """Watchdogs, drive, plant step of ``dt_s``, outgoing frames: after this cycle's input."""
+        cyc = self.cycle
         # brake board watchdog (its own cycles)
         last = self.last_brake_cmd_cycle
         if last is not None and cyc - last > self.watchdog_cycles and not self.brake_tripped:
@@ -325,6 +428,13 @@ class SimulatedFirmware:
             self.sim.advance(dt_s)
         raw = self.sim.read()
         self._send_all(raw, operational)
+        if self.sync_clocked:
+            self._sync = False
+            if self._polls_waiting > 0:
+                self._polls_waiting -= 1
+                self._ati_reply(raw)
+            else:
+                self._sync_samples.append(raw)
 
     def _send_all(self, raw: Any, operational: bool) -> None:
         cyc = self.cycle
@@ -378,7 +488,11 @@ class SimulatedFirmware:
 
     # ------------------------------------------------------------------ standalone
     def run(self, stop: threading.Event, max_cycles: int | None = None) -> None:
-        """Step at ``cmap.rate_hz`` on the wall clock until ``stop`` is set (no catch-up)."""
+        """Step at ``cmap.rate_hz`` on the wall clock until ``stop`` is set (no catch-up), or,
+        SYNC-clocked, run a cycle for every SYNC as it arrives."""
+        if self.sync_clocked:
+            self._run_sync_clocked(stop, max_cycles)
+            return
         period = 1.0 / self.cmap.rate_hz
         nxt = time.monotonic()
         while not stop.is_set() and (max_cycles is None or self.cycle < max_cycles):
@@ -391,8 +505,44 @@ class SimulatedFirmware:
                 nxt = time.monotonic()  # stalled: continue without catching up
 
 
+    def _run_sync_clocked(self, stop: threading.Event, max_cycles: int | None) -> None:
+        """One reader thread per bus feeds one queue; frames are handled in arrival order."""
+        import queue
+
+        q: queue.Queue[tuple[str, can.Message]] = queue.Queue()
+
+        def reader(ch: str, bus: can.BusABC) -> None:
+            while not stop.is_set():
+                try:
+                    msg = bus.recv(0.1)
+                except (can.CanError, OSError, ValueError):
+                    if stop.is_set():
+                        return
+                    continue
+                if msg is not None:
+                    q.put((ch, msg))
+
+        threads = [threading.Thread(target=reader, args=(ch, bus), name=f"fw_rx_{ch}",
+                                    daemon=True) for ch, bus in self.buses.items()]
+        for t in threads:
+            t.start()
+        try:
+            while not stop.is_set() and (max_cycles is None or self.cycle < max_cycles):
+                try:
+                    ch, msg = q.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                with self._lock:
+                    self._dispatch(ch, msg)
+        finally:
+            stop.set()
+            for t in threads:
+                t.join(1.0)
+
+
 INJECTIONS = ("drop", "delay", "duplicate", "corrupt_length", "freeze", "jump", "saturate", "emcy",
-              "stop_heartbeat", "bus_off", "unknown_ids", "babble")
+              "stop_heartbeat", "bus_off", "unknown_ids", "babble", "sdo_abort", "sdo_no_answer",
+              "sdo_value", "ati_wrong_row")
 """Methods of :class:`SimulatedFirmware` the control channel may call."""
 
 
@@ -403,7 +553,7 @@ def status(fw: SimulatedFirmware) -> dict[str, Any]:
             "nmt_state": fw.nmt_state, "target_torque_nm": fw.target_torque_nm,
             "motor_torque_nm": float(fw.sim.plant.motor_torque_Nm),
             "last_brake_cmd_cycle": fw.last_brake_cmd_cycle,
-            "last_host_hb_cycle": fw.last_host_hb_cycle}
+            "last_host_hb_cycle": fw.last_host_hb_cycle, "modes_of_operation": fw.od.mode}
 
 
 def control(fw: SimulatedFirmware, request: Mapping[str, Any]) -> dict[str, Any]:
@@ -477,8 +627,11 @@ def _assert_loopback(host: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     """``sim_firmware [--can-map PATH] [--port 54701] [--seed 0] [--cycles N] [--sim-config
     PATH] [--control-port PORT]``: the simulated device in its own process; channel i of the
-    map is served by a python-can-remote server on
-    127.0.0.1:(port + i), clients use ``interface=remote, channel=ws://127.0.0.1:PORT/``.
+    map is served on 127.0.0.1:(port + i) by ``--transport remote`` (default): a python-can-remote
+    server, clients use ``interface=remote, channel=ws://127.0.0.1:PORT/``; ``--transport
+    socketcand``: a socketcand-protocol server (:mod:`bam_driver.can.socketcand_server`), clients
+    use ``interface=socketcand, host=127.0.0.1, port=PORT, channel=<the map's channel name,
+    e.g. bam_main>``.
     Prints one JSON line per firmware event and ``{"event": "ready", ...}`` when serving."""
     ap = argparse.ArgumentParser(prog="sim_firmware", description=main.__doc__)
     ap.add_argument("--can-map", default=None, help="frame map (default config/can_map.yaml)")
@@ -492,12 +645,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--hold-until-host", action="store_true",
                     help="the plant's time (operator, trajectory) starts with the host's first "
                          "brake command (like a driver-side sim backend)")
+    ap.add_argument("--sync-clocked", action="store_true",
+                    help="one firmware cycle per SYNC received (for the driver's lockstep mode; "
+                         "module docstring)")
     ap.add_argument("--control-port", type=int, default=None,
                     help="serve the JSON-lines control channel (status, fault injection) on "
                          "127.0.0.1:PORT")
+    ap.add_argument("--transport", choices=("remote", "socketcand"), default="remote",
+                    help="how each channel is served: python-can-remote (websocket) or the "
+                         "socketcand protocol (python-can's socketcand client)")
     a = ap.parse_args(argv)
     _assert_loopback(a.host)
-    from can_remote.server import RemoteServer
 
     from bam_driver.driver_core import SimBackend
     from bam_driver.sim.params import load_sim_params
@@ -508,22 +666,31 @@ def main(argv: list[str] | None = None) -> int:
     ports: dict[str, int] = {}
     for i, (name, spec) in enumerate(cmap.channels.items()):
         kw = {"interface": "virtual", "channel": f"{spec.kwargs.get('channel', name)}"}
+        ports[name] = a.port + i
+        if a.transport == "socketcand":
+            from bam_driver.can.socketcand_server import SocketcandServerBus
+
+            buses[name] = SocketcandServerBus(kw["channel"], a.host, ports[name])
+            continue
+        from can_remote.server import RemoteServer
+
         buses[name] = default_bus_factory(name, kw)
         srv = RemoteServer(a.host, a.port + i, bustype="virtual", channel=kw["channel"])
         threading.Thread(target=srv.serve_forever, daemon=True).start()
         servers.append(srv)
-        ports[name] = a.port + i
 
     def emit(ev: dict[str, Any]) -> None:
         print(json.dumps(ev), flush=True)
 
     sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
-    fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit)
+    fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit, assume_configured=False)
     fw.hold_until_host = a.hold_until_host
+    fw.sync_clocked = a.sync_clocked
     if a.control_port is not None:
         servers.append(serve_control(fw, a.host, a.control_port))
         ports["control"] = a.control_port
-    emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host})
+    emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host,
+          "clock": "sync" if a.sync_clocked else "wall", "transport": a.transport})
     stop = threading.Event()
     import signal
 

@@ -22,7 +22,8 @@ Bus-load estimate. Classic CAN, 11-bit identifier, n data bytes, worst-case bit 
 revised", eq. 1 with g = 34): ``bits(n) = 8n + 47 + ⌊(34 + 8n − 1) / 4⌋`` including the 3-bit
 interframe space; 55 bits for n = 0, 135 bits for n = 8. Load of a channel =
 Σ_frames bits(n) · rate_hz / period_cycles / bitrate; event-driven frames (period 0, e.g. EMCY)
-are excluded.
+and start-up frames (``startup: true``: the SDO configuration and the ATI calibration reads,
+exchanged once before the first cycle; they must have period 0) are excluded.
 """
 
 from __future__ import annotations
@@ -98,6 +99,8 @@ class FrameSpec:
     period_cycles: int = 1
     max_age_cycles: int = 0
     canopen: bool = False
+    startup: bool = False
+    """Exchanged only during start-up (before the first cycle), never cyclic."""
 
     @property
     def struct_format(self) -> str:
@@ -158,7 +161,8 @@ def frame_bits_worst_case(n_bytes: int) -> int:
 def bus_load(cmap: CanMap, channel: str) -> float:
     """Estimated worst-case load of ``channel`` at ``cmap.rate_hz`` (fraction, 1.0 = full)."""
     bits_per_s = sum(frame_bits_worst_case(f.length) * cmap.rate_hz / f.period_cycles
-                     for f in cmap.frames.values() if f.channel == channel and f.period_cycles > 0)
+                     for f in cmap.frames.values()
+                     if f.channel == channel and f.period_cycles > 0 and not f.startup)
     return bits_per_s / cmap.channels[channel].bitrate_bps
 
 
@@ -189,7 +193,7 @@ def _int(v: Any, where: str, lo: int = 0, hi: int | None = None) -> int:
 
 _FIELD_KEYS = {"name", "type", "scale", "offset", "unit", "range", "safe", "role", "od"}
 _FRAME_KEYS = {"name", "id", "channel", "direction", "length", "fields", "byte_order",
-               "period_cycles", "max_age_cycles", "canopen"}
+               "period_cycles", "max_age_cycles", "canopen", "startup"}
 
 
 def _field(d: Any, where: str) -> FieldSpec:
@@ -274,7 +278,14 @@ def _frame(d: Any, i: int, channels: Mapping[str, ChannelSpec]) -> FrameSpec:
     canopen = d.get("canopen", False)
     if not isinstance(canopen, bool):
         raise CanMapError(f"{where}.canopen: expected true/false")
-    return FrameSpec(name, fid, ch, direction, length, fields, order, period, max_age, canopen)
+    startup = d.get("startup", False)
+    if not isinstance(startup, bool):
+        raise CanMapError(f"{where}.startup: expected true/false")
+    if startup and (period != 0 or max_age != 0):
+        raise CanMapError(f"{where}: a start-up frame is not cyclic: period_cycles and "
+                          f"max_age_cycles must be 0")
+    return FrameSpec(name, fid, ch, direction, length, fields, order, period, max_age, canopen,
+                     startup)
 
 
 def parse_can_map(doc: Mapping[str, Any], source: str = "") -> CanMap:

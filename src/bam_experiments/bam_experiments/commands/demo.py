@@ -26,9 +26,10 @@ def register(subparsers: Any) -> None:
                    help="one container process (default) or one process per node")
     p.add_argument("--backend", choices=("sim", "can"), default="sim",
                    help="sim (default) or can: sim_firmware in its own process over CAN frames "
-                        "(python-can-remote on 127.0.0.1), the graph in real time")
+                        "(python-can-remote on 127.0.0.1), SYNC-clocked in lockstep")
     p.add_argument("--realtime", action="store_true",
-                   help="real time instead of lockstep (implied by --backend can)")
+                   help="real time instead of lockstep (with --backend can: the firmware on "
+                        "the wall clock, relaxed frame ages)")
     p.add_argument("--can-port", type=int, default=54721,
                    help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)")
     p.set_defaults(func=run)
