@@ -15,6 +15,7 @@ from pathlib import Path
 import can
 import pytest
 
+from bam_driver.can.firmware import control_request
 from bam_driver.can.frame_map import load_can_map
 
 HERE = Path(__file__).resolve().parent
@@ -92,13 +93,23 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
         observer.shutdown()
 
 
+def _host_bus(transport: str, port: int, kwargs: dict) -> can.BusABC:
+    """The host's end of a ``sim_firmware --transport TRANSPORT`` channel on 127.0.0.1:port."""
+    if transport == "socketcand":
+        return can.Bus(interface="socketcand", host="127.0.0.1", port=port,
+                       channel=kwargs["channel"])
+    return can.Bus(interface="remote", channel=f"ws://127.0.0.1:{port}/")
+
+
 @pytest.mark.slow
-def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(launch) -> None:
+@pytest.mark.parametrize("transport", ["remote", "socketcand"])
+def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
+        launch, transport: str) -> None:
     """``sim_firmware --sync-clocked`` in its own process, the host in this one with the
-    backend in lockstep, over python-can-remote on 127.0.0.1 with the lab map (no relaxed
-    timing: in lockstep nothing is late): for the same seed and commands, every sample equals
-    SimBackend's (encoder counts exactly, wrench to the frames' resolution), however slowly
-    either process runs."""
+    backend in lockstep, over python-can-remote or the socketcand protocol (python-can's
+    client) on 127.0.0.1 with the lab map (no relaxed timing: in lockstep nothing is late):
+    for the same seed and commands, every sample equals SimBackend's (encoder counts exactly,
+    wrench to the frames' resolution), however slowly either process runs."""
     import numpy as np
     from can_rig import NO_GUARD
     from test_equivalence import MOTOR_LSB_NM, _command
@@ -110,15 +121,18 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(launch)
     seed = 3
     cmap = load_can_map(CAN_MAP)
     port = _free_port_pair()
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        control_port = probe.getsockname()[1]
     fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
-                 "--host", "127.0.0.1", "--sync-clocked", "--seed", str(seed)],
+                 "--host", "127.0.0.1", "--sync-clocked", "--seed", str(seed),
+                 "--transport", transport, "--control-port", str(control_port)],
                 name="sim_firmware")
     fw.wait_for_output(r'"event": "ready"', timeout=30)
     ports = {"main": port, "ft": port + 1}
     backend = CanBackend.from_config(
         CAN_MAP, lockstep=True, reply_timeout_s=10.0,
-        bus_factory=lambda name, _kw: can.Bus(interface="remote",
-                                              channel=f"ws://127.0.0.1:{ports[name]}/"))
+        bus_factory=lambda name, kw: _host_bus(transport, ports[name], kw))
     host = DriverCore(backend, NO_GUARD)
     ref = DriverCore(SimBackend(load_sim_params(), seed, operator_enabled=True), NO_GUARD)
     cpu = np.array(cmap.devices["encoders"]["counts_per_unit"])
@@ -140,6 +154,11 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(launch)
         assert backend.counters["rx_frames"] >= 3 * n  # encoders, TPDO, ATI pair per cycle
     finally:
         host.close()  # its safe command is one more cycle (SYNC)
+    # that SYNC may still be in flight (socketcand closes at once): let it land before SIGINT
+    deadline = time.monotonic() + 5.0
+    while (control_request(control_port, {"op": "status"})["cycle"] < backend.cycle
+           and time.monotonic() < deadline):
+        time.sleep(0.01)
     fw.stop()
     stopped = [e for e in _events(fw.output()) if e["event"] == "stopped"]
     assert stopped and stopped[-1]["cycle"] == backend.cycle  # one firmware cycle per SYNC

@@ -44,9 +44,14 @@ Two clocks:
   are scheduled, which is what makes ``backend: can`` comparable with ``backend: sim``.
 
 Standalone (system tests): ``sim_firmware`` / ``python -m bam_driver.can.firmware`` runs the
-firmware on ``virtual`` buses inside a python-can-remote server per channel bound to 127.0.0.1
-(:func:`main`), wall-clocked at the map's rate (no catch-up after a stall) or SYNC-clocked;
-its drive starts unconfigured, as after power-up, so the host's SDO start-up must set it up.
+firmware in its own process, one server per channel bound to 127.0.0.1 (:func:`main`;
+``--transport remote``: python-can-remote over ``virtual`` buses, clients
+``interface=remote, channel=ws://127.0.0.1:PORT/``; ``--transport socketcand``:
+:mod:`bam_driver.can.socketcand_server`, clients ``interface=socketcand, host=127.0.0.1,
+port=PORT, channel=<the map's channel>``, about 1.5x the lockstep cycles/s at 37 % less
+firmware CPU: bench/can_lockstep.py), wall-clocked at the map's rate (no catch-up after a
+stall) or SYNC-clocked; its drive starts unconfigured, as after power-up, so the host's SDO
+start-up must set it up.
 With ``--control-port P`` it also serves a JSON-lines control channel on 127.0.0.1:P
 (:func:`serve_control`): ``{"op": "status"}`` (brake setpoints, drive state, motor torque, cycle)
 and ``{"op": "emcy"}``, ``{"op": "saturate", "args": [5]}``, ... (the injection API) from another
