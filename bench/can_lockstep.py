@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import socket
 import statistics
 import subprocess
 import sys
@@ -36,6 +35,7 @@ import can
 from bam_driver.can.backend import CanBackend
 from bam_driver.can.firmware import SimulatedFirmware
 from bam_driver.can.frame_map import load_can_map
+from bam_driver.can.loopback import free_loopback_ports
 from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
 from bam_driver.passivity_guard import GuardParams
 from bam_driver.sim.params import load_sim_params
@@ -71,21 +71,6 @@ def _run(core: DriverCore, cycles: int, fw_pid: int | None = None) -> dict[str, 
     return out
 
 
-def _free_port_pair() -> int:
-    for _ in range(50):
-        with socket.socket() as a:
-            a.bind(("127.0.0.1", 0))
-            p = a.getsockname()[1]
-        try:
-            with socket.socket() as b, socket.socket() as c:
-                b.bind(("127.0.0.1", p))
-                c.bind(("127.0.0.1", p + 1))
-            return p
-        except OSError:
-            continue
-    raise RuntimeError("no free port pair on 127.0.0.1")
-
-
 def bench_sim(cycles: int) -> float:
     return _run(DriverCore(SimBackend(load_sim_params(), 0), PARAMS), cycles)["rate"]
 
@@ -119,7 +104,7 @@ def bench_process(cycles: int, transport: str,
                   tcp_tune: bool = False) -> tuple[dict[str, float], dict[str, int]]:
     """``sim_firmware --sync-clocked --transport TRANSPORT`` in its own process, the host here:
     :func:`_run`'s numbers and the backend's counters."""
-    port = _free_port_pair()
+    port = free_loopback_ports(2)
     fw = subprocess.Popen([sys.executable, "-m", "bam_driver.can.firmware", "--host",
                            "127.0.0.1", "--port", str(port), "--sync-clocked",
                            "--transport", transport],

@@ -7,7 +7,6 @@ from __future__ import annotations
 import contextlib
 import json
 import signal
-import socket
 import sys
 import time
 from pathlib import Path
@@ -17,24 +16,10 @@ import pytest
 
 from bam_driver.can.firmware import control_request
 from bam_driver.can.frame_map import load_can_map
+from bam_driver.can.loopback import free_loopback_ports
 
 HERE = Path(__file__).resolve().parent
 CAN_MAP = HERE.parents[1] / "config" / "can_map.yaml"
-
-
-def _free_port_pair() -> int:
-    for _ in range(50):
-        with socket.socket() as a:
-            a.bind(("127.0.0.1", 0))
-            p = a.getsockname()[1]
-        try:
-            with socket.socket() as b, socket.socket() as c:
-                b.bind(("127.0.0.1", p))
-                c.bind(("127.0.0.1", p + 1))
-            return p
-        except OSError:
-            continue
-    raise RuntimeError("no free port pair on 127.0.0.1")
 
 
 def _events(text: str) -> list[dict]:
@@ -51,7 +36,7 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
     cmap = load_can_map(CAN_MAP)
     wd = int(cmap.devices["brake_board"]["watchdog_cycles"])
     hb_timeout = int(cmap.devices["motor"]["heartbeat_timeout_cycles"])
-    port = _free_port_pair()
+    port = free_loopback_ports(2)
     fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
                  "--no-operator", "--host", "127.0.0.1"], name="sim_firmware")
     fw.wait_for_output(r'"event": "ready"', timeout=30)
@@ -120,10 +105,8 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
 
     seed = 3
     cmap = load_can_map(CAN_MAP)
-    port = _free_port_pair()
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        control_port = probe.getsockname()[1]
+    port = free_loopback_ports(3)
+    control_port = port + 2
     fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
                  "--host", "127.0.0.1", "--sync-clocked", "--seed", str(seed),
                  "--transport", transport, "--control-port", str(control_port)],

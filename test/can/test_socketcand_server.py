@@ -224,9 +224,9 @@ def test_clients_can_join_while_the_device_streams(server: SocketcandServerBus) 
 
 def test_sim_firmware_serves_socketcand() -> None:
     """``sim_firmware --transport socketcand``: a python-can client opens the map's channel."""
-    from test_cross_process import _free_port_pair
+    from bam_driver.can.loopback import free_loopback_ports
 
-    port = _free_port_pair()
+    port = free_loopback_ports(2)
     fw = subprocess.Popen([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
                            "--transport", "socketcand", "--no-operator"],
                           stdout=subprocess.PIPE, text=True)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import json
 import signal
-import socket
 import sys
 import time
 from pathlib import Path
@@ -34,7 +33,7 @@ from sensor_msgs.msg import JointState
 
 from bam_driver.can.firmware import control_request
 from bam_driver.can.frame_map import load_can_map
-from bam_driver.can.loopback import write_loopback_map
+from bam_driver.can.loopback import free_loopback_ports, write_loopback_map
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import SENSOR_QOS
 
@@ -42,29 +41,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 STATE, CAN = "bam_driver: state", "bam_driver: can"
 CAN_MAP_LAB = Path(__file__).resolve().parents[2] / "config" / "can_map.yaml"
-
-
-def _free_ports(n: int = 3) -> int:
-    """A base port with ``n`` consecutive free ports on 127.0.0.1."""
-    for _ in range(100):
-        with socket.socket() as a:
-            a.bind(("127.0.0.1", 0))
-            base = a.getsockname()[1]
-        if base + n > 65535:
-            continue
-        socks = []
-        try:
-            for i in range(n):
-                s = socket.socket()
-                socks.append(s)
-                s.bind(("127.0.0.1", base + i))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    raise RuntimeError("no free port range on 127.0.0.1")
 
 
 def _events(text: str) -> list[dict]:
@@ -83,7 +59,7 @@ class Device:
     firmware on the wall clock with the relaxed loopback map, the driver in real time."""
 
     def __init__(self, launch, *, operator: bool = True, lockstep: bool = False) -> None:
-        self.port = _free_ports(3)
+        self.port = free_loopback_ports(3)
         self.control_port = self.port + 2
         self.lockstep = lockstep
         self.can_map = (CAN_MAP_LAB if lockstep

@@ -26,7 +26,7 @@ import yaml
 
 from bam_driver.can.frame_map import load_can_map
 
-__all__ = ["write_loopback_map"]
+__all__ = ["free_loopback_ports", "write_loopback_map"]
 
 
 def write_loopback_map(out: str | Path, source: str | Path | None = None, cycles: int = 1000,
@@ -54,3 +54,29 @@ def write_loopback_map(out: str | Path, source: str | Path | None = None, cycles
                    + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     load_can_map(out)
     return out
+
+
+def free_loopback_ports(n: int = 2, attempts: int = 100) -> int:
+    """A base port P with P .. P+n-1 all free on 127.0.0.1 right now (for ``sim_firmware
+    --port P``: one port per channel, then e.g. its control channel). RuntimeError if none."""
+    import socket
+
+    for _ in range(attempts):
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            base = probe.getsockname()[1]
+        if base + n > 65535:
+            continue
+        socks: list[socket.socket] = []
+        try:
+            for i in range(n):
+                sock = socket.socket()
+                socks.append(sock)
+                sock.bind(("127.0.0.1", base + i))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise RuntimeError(f"no {n} consecutive free ports on 127.0.0.1")
