@@ -35,7 +35,7 @@ from rclpy.subscription import Subscription
 from bam_experiments.session_bag import RecordingSummary, SessionWriter
 from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames, Topics
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
-from bam_msgs_py.run_node import BackgroundSpinner
+from bam_msgs_py.run_node import BackgroundSpinner, use_bam_dds_profile
 
 
 def get_message(msgtype: str) -> type:
@@ -226,6 +226,7 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
     """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary.
 
     Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far."""
+    use_bam_dds_profile()
     rclpy.init(args=args)
     try:
         node = RecorderNode(out)

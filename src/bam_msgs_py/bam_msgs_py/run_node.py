@@ -15,6 +15,11 @@ and the main thread spins in slices of ``spin_until_future_complete(never, timeo
 (if it has one; e.g. the driver stops its loop and sends the safe command) runs before the node
 is destroyed, and the process exits 0.
 
+DDS profile: :func:`use_bam_dds_profile` (called before ``rclpy.init()``) points Fast DDS at
+``config/fastdds_profile.xml`` (a 5 s participant lease instead of 20 s, so a killed node's
+endpoints leave the graph quickly) unless the environment names a profile file already or another
+RMW is chosen.
+
 Real-time scheduling (opt-in): with ``BAM_RT_PRIORITY=P`` (1..99) in the environment the main
 thread is put under SCHED_FIFO at ``P`` *before* ``rclpy.init()``, so every thread created after it
 (the executor, the DDS receive threads, the driver's loop thread unless it sets its own priority)
@@ -61,6 +66,30 @@ def apply_rt_priority_from_env() -> bool:
     return True
 
 
+DDS_PROFILE_ENVS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+DDS_PROFILE_FILE = "fastdds_profile.xml"
+
+
+def use_bam_dds_profile() -> str | None:
+    """Set ``FASTRTPS_DEFAULT_PROFILES_FILE`` to the project's Fast DDS profile (module doc) for
+    this process, unless a profile file is set already or ``RMW_IMPLEMENTATION`` is not Fast
+    DDS; the path set, or None. Call before ``rclpy.init()``."""
+    if any(os.environ.get(k) for k in DDS_PROFILE_ENVS):
+        return None
+    if os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") not in ("", "rmw_fastrtps_cpp"):
+        return None
+    from bam_msgs_py.config import config_dir
+
+    try:
+        path = config_dir() / DDS_PROFILE_FILE
+    except FileNotFoundError:
+        return None
+    if not path.is_file():
+        return None
+    os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(path)
+    return str(path)
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM (or by code: ``flag.set()``); the spin loop ends when set."""
 
@@ -100,6 +129,7 @@ def run_nodes(
     stop = StopFlag()
     stop.install()
     apply_rt_priority_from_env()
+    use_bam_dds_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     executor = None
