@@ -71,3 +71,19 @@ def test_unknown_ids_are_logged_rate_limited(caplog: pytest.LogCaptureFixture) -
 def test_missing_bus_is_refused() -> None:
     with pytest.raises(ValueError, match="no bus"):
         CanBackend(load_can_map(CAN_MAP), {})
+
+
+def test_socketcand_channel_url_expands_to_python_can_kwargs() -> None:
+    import pytest
+
+    from bam_driver.can.backend import expand_channel
+
+    kw = expand_channel({"interface": "remote", "channel": "socketcand://127.0.0.1:54721/bam_main",
+                         "bitrate": 1000000})
+    assert kw == {"interface": "socketcand", "host": "127.0.0.1", "port": 54721,
+                  "channel": "bam_main", "bitrate": 1000000}
+    assert expand_channel({"interface": "socketcan", "channel": "can0"}) == {
+        "interface": "socketcan", "channel": "can0"}
+    for bad in ("socketcand://127.0.0.1/bam_main", "socketcand://127.0.0.1:5/", "socketcand://:5/x"):
+        with pytest.raises(ValueError, match="socketcand://HOST:PORT/CHANNEL"):
+            expand_channel({"channel": bad})

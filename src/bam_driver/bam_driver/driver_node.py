@@ -294,6 +294,8 @@ class DriverNode(Node):
                 kw["interface"] = s.can_interface
             if channels.get(name):
                 kw["channel"] = channels[name]
+                if kw["channel"].startswith("socketcand://"):
+                    kw["interface"] = "socketcand"
             self.get_logger().info(f"CAN channel {name}: {kw}")
             return default_bus_factory(name, kw)
 

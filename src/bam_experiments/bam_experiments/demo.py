@@ -73,6 +73,8 @@ class DemoOptions:
     """Real time instead of lockstep."""
     can_port: int = 54721
     """backend can: sim_firmware's ports (main, ft) on 127.0.0.1."""
+    transport: str = "remote"
+    """backend can: sim_firmware's loopback transport, remote (python-can-remote) or socketcand."""
 
     @property
     def lockstep(self) -> bool:
@@ -108,9 +110,7 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
         can_map = (config_file("can_map.yaml") if lock
                    else write_loopback_map(opts.out / "can_map_loopback.yaml"))
         driver.update({"backend": "can", "can_map": str(can_map),
-                       "can_interface": "remote",
-                       "can_channel_main": f"ws://127.0.0.1:{port}/",
-                       "can_channel_ft": f"ws://127.0.0.1:{port + 1}/"})
+                       **_can_channels(opts.transport, port)})
     params = {
         NodeNames.DRIVER: {"ros__parameters": driver},
         NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": lock}},
@@ -121,6 +121,21 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     params_path = opts.out / "trial_params.yaml"
     params_path.write_text(yaml.safe_dump(params, sort_keys=False), encoding="utf-8")
     return sim_path, params_path
+
+
+def _can_channels(transport: str, port: int) -> dict[str, str]:
+    """The driver's channel parameters for ``sim_firmware --transport T --port P``."""
+    if transport == "socketcand":
+        from bam_driver.can.frame_map import load_can_map
+
+        names = {n: c.kwargs.get("channel", n) for n, c in load_can_map().channels.items()}
+        return {"can_interface": "socketcand",
+                "can_channel_main": f"socketcand://127.0.0.1:{port}/{names['main']}",
+                "can_channel_ft": f"socketcand://127.0.0.1:{port + 1}/{names['ft']}"}
+    if transport != "remote":
+        raise ValueError(f"transport must be remote or socketcand, got {transport!r}")
+    return {"can_interface": "remote", "can_channel_main": f"ws://127.0.0.1:{port}/",
+            "can_channel_ft": f"ws://127.0.0.1:{port + 1}/"}
 
 
 def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list[str]]]:
@@ -318,7 +333,7 @@ def run_demo(opts: DemoOptions) -> int:
             procs.start("sim_firmware", [
                 _venv_bin("sim_firmware"), "--host", "127.0.0.1", "--port", str(opts.can_port),
                 "--seed", str(opts.seed), "--sim-config", str(opts.out / "trial_sim.yaml"),
-                *clock])
+                "--transport", opts.transport, *clock])
             _wait_log(procs, "sim_firmware", '"event": "ready"', 30.0)
         procs.start("recorder", [_venv_bin("recorder"), "--out", str(bag), "--ros-args",
                                  "-p", f"use_sim_time:={'true' if opts.lockstep else 'false'}"])

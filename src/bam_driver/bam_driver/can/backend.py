@@ -71,7 +71,7 @@ from bam_driver.can.startup import (
 )
 from bam_driver.driver_core import RawSample
 
-__all__ = ["CAN_ERR_BUSOFF", "BusFactory", "CanBackend", "default_bus_factory"]
+__all__ = ["CAN_ERR_BUSOFF", "BusFactory", "CanBackend", "default_bus_factory", "expand_channel"]
 
 log = logging.getLogger("bam_driver.can")
 
@@ -83,11 +83,30 @@ CAN_ERR_BUSOFF = 0x040
 
 
 def default_bus_factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
-    """``can.Bus(**kwargs)``; ``bitrate`` is dropped for ``virtual``/``remote`` (no bit timing)."""
-    kw = dict(kwargs)
-    if kw.get("interface") in ("virtual", "remote"):
+    """``can.Bus(**kwargs)`` after :func:`expand_channel`; ``bitrate`` is dropped for
+    ``virtual``/``remote``/``socketcand`` (no bit timing on those)."""
+    kw = expand_channel(kwargs)
+    if kw.get("interface") in ("virtual", "remote", "socketcand"):
         kw.pop("bitrate", None)
     return can.Bus(**kw)
+
+
+def expand_channel(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """Bus kwargs with a ``socketcand://HOST:PORT/CHANNEL`` channel expanded into python-can's
+    socketcand kwargs (``interface=socketcand, host, port, channel``), so one channel string
+    (the driver's ``can_channel_*`` parameters) can name a socketcand server, e.g.
+    ``sim_firmware --transport socketcand`` on 127.0.0.1. Other channels are left as they are."""
+    kw = dict(kwargs)
+    ch = kw.get("channel")
+    if isinstance(ch, str) and ch.startswith("socketcand://"):
+        from urllib.parse import urlsplit
+
+        url = urlsplit(ch)
+        if not url.hostname or url.port is None or not url.path.strip("/"):
+            raise ValueError(f"channel {ch!r}: expected socketcand://HOST:PORT/CHANNEL")
+        kw.update(interface="socketcand", host=url.hostname, port=url.port,
+                  channel=url.path.strip("/"))
+    return kw
 
 
 _FAULT_DEFAULTS = {"stall_cycles": 5, "unknown_ids_per_window": 10, "unknown_window_cycles": 1000,

@@ -30,6 +30,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="real time instead of lockstep (with --backend can: the firmware on "
                         "the wall clock, relaxed frame ages)")
+    p.add_argument("--transport", choices=("remote", "socketcand"), default="remote",
+                   help="backend can: sim_firmware's loopback transport (default remote: "
+                        "python-can-remote; socketcand is lighter)")
     p.add_argument("--can-port", type=int, default=54721,
                    help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)")
     p.set_defaults(func=run)
@@ -44,4 +47,5 @@ def run(args: argparse.Namespace) -> int:
     return run_demo(DemoOptions(out=args.out or default_out(), axis=args.axis,
                                 duration_s=args.duration, seed=args.seed, layout=args.layout,
                                 max_speed=args.max_speed, backend=args.backend,
-                                realtime=args.realtime, can_port=args.can_port))
+                                realtime=args.realtime, can_port=args.can_port,
+                                transport=args.transport))
