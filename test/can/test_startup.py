@@ -150,10 +150,16 @@ FAILURES: list[tuple[str, Callable[[SimulatedFirmware], Any], str, int | None]] 
 ]
 
 
-@pytest.mark.parametrize(("inject", "message", "code"), [c[1:] for c in FAILURES],
+TRANSIENT = {"sdo response lost", "ati row missing"}
+"""Failures from a one-off frame loss: the start-up run again by a reset succeeds."""
+
+
+@pytest.mark.parametrize(("inject", "message", "code", "transient"),
+                         [(*c[1:], c[0] in TRANSIENT) for c in FAILURES],
                          ids=[c[0] for c in FAILURES])
 def test_startup_failure_is_a_sticky_fault_without_motor_output(
-        inject: Callable[[SimulatedFirmware], Any], message: str, code: int | None) -> None:
+        inject: Callable[[SimulatedFirmware], Any], message: str, code: int | None,
+        transient: bool) -> None:
     r = startup_rig(inject)
     try:
         r.run(20, LIVE)
@@ -169,12 +175,38 @@ def test_startup_failure_is_a_sticky_fault_without_motor_output(
         assert r.fw.state != Cia402State.ENABLED
         assert r.sim.plant.motor_torque_Nm == 0.0
         assert r.fw.target_torque_nm == 0.0
-        # a reset does not clear it
+        # a reset runs the start-up again: a persisting cause keeps the fault (no output); a
+        # one-off loss (the two drop cases) is gone, so the retry succeeds and the fault clears
         r.backend.reset_faults()
         r.core.reset_faults()
         r.run(5, LIVE)
+        if transient:
+            assert FaultCode.STARTUP not in r.backend.latch.codes()
+            assert r.backend.startup_error is None
+        else:
+            assert FaultCode.STARTUP in r.backend.latch.codes()
+            assert r.sim.plant.motor_torque_Nm == 0.0
+    finally:
+        r.close()
+
+
+def test_reset_retries_the_startup_once_the_drive_answers() -> None:
+    """The drive silent at start-up (powered on late): sticky fault, safe frames; once it
+    answers, ~/reset (reset_faults) runs the start-up again, the drive is configured and
+    enabled by the cyclic controlword, and the motor command reaches the plant."""
+    r = startup_rig(lambda fw: fw.sdo_no_answer())
+    try:
+        r.run(20, LIVE)
         assert FaultCode.STARTUP in r.backend.latch.codes()
-        assert r.sim.plant.motor_torque_Nm == 0.0
+        assert r.fw.od.mode != 10 and r.sim.plant.motor_torque_Nm == 0.0
+        r.fw.od.silent_all = False  # the drive comes up
+        r.backend.reset_faults()
+        r.core.reset_faults()
+        assert r.backend.startup_error is None and r.fw.od.mode == 10
+        r.cycles_until(lambda rig: rig.fw.state == Cia402State.ENABLED, 200, LIVE)
+        r.run(50, LIVE)
+        assert not r.backend.faults(), r.backend.faults()
+        assert r.fw.target_torque_nm != 0.0
     finally:
         r.close()
 

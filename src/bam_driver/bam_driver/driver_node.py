@@ -326,7 +326,8 @@ class DriverNode(Node):
             except Exception as exc:  # CanStartupError: latched in the backend, safe frames
                 self.last_error = f"device start-up failed: {exc}"
                 self.get_logger().error(f"{self.last_error}; only safe frames are sent "
-                                        "(fix the device or config/can_map.yaml, restart)")
+                                        "(fix the device, then ~/reset runs the start-up again; a "
+                                        "wrong config/can_map.yaml needs a restart)")
         if self.lockstep:
             self._lock_thread = threading.Thread(target=self._lockstep_run,
                                                  name="bam_driver_lockstep", daemon=True)

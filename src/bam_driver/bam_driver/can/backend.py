@@ -235,7 +235,11 @@ class CanBackend:
 
     def reset_faults(self) -> None:
         """Clear the latched faults; the drive gets a CiA 402 fault reset if it is in fault.
-        A condition that persists latches again on the next cycle."""
+        A condition that persists latches again on the next cycle. After a failed start-up the
+        whole start-up runs again first (e.g. the drive was powered on late); only if it now
+        succeeds can the ``startup`` fault clear — until then it stays latched (no output)."""
+        if self.startup_error is not None:
+            self._retry_startup()
         self.latch.clear()
         if self.startup_error is not None:  # sticky: a failed start-up never allows output
             self._report(FaultCode.STARTUP, self.startup_error.device, str(self.startup_error))
@@ -266,6 +270,20 @@ class CanBackend:
             raise
         log.info("CAN start-up done: %s", self.startup_info)
         return self.startup_info
+
+    def _retry_startup(self) -> None:
+        """Run the start-up again after a failure (between two cycles; the drive then needs
+        its NMT start again). Success clears ``startup_error``; a new failure replaces it."""
+        self.startup_error = None
+        self._started = True
+        try:
+            self.startup_info = run_startup(self, self.startup_motor, self.startup_ati)
+        except CanStartupError as exc:
+            self.startup_error = exc
+            log.error("CAN start-up retry failed: %s", exc)
+            return
+        self.motor.need_nmt_start = True
+        log.info("CAN start-up retry done: %s", self.startup_info)
 
     def _start_if_pending(self) -> None:
         """``from_config`` backends: the start-up on the first ``apply`` (a failure is the

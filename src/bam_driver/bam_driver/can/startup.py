@@ -23,7 +23,8 @@
 Every failure (SDO abort — with its code and CiA 301 meaning —, no answer within
 ``sdo_timeout_s`` / ``read_timeout_s``, a check or cross-check mismatch) raises
 :class:`CanStartupError`; the backend latches it as a sticky ``startup`` fault, so no motor
-output follows (safe frames only, ``read()`` raises). Waiting: with an in-process firmware
+output follows (safe frames only, ``read()`` raises) until a ``reset_faults()`` (the driver's
+``~/reset``) has run the start-up again with success. Waiting: with an in-process firmware
 (``on_advance``) every empty receive steps it by one period and the timeout counts those
 periods; otherwise the wait is wall time (``bus.recv(timeout)``).
 
