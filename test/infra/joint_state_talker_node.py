@@ -2,7 +2,8 @@
 
 Sample i (i = 0, 1, ...) has stamp ``i·1 ms + 1 ns``, position ``(0.001 i, -0.002 i, 0.3)`` and
 velocity ``(i, -i, 0.5)``, written with ``convert.fill_joint_state`` into one reused message, at
-``--rate`` Hz on the contract topic and QoS. Prints READY, exits 0 on SIGINT.
+``--rate`` Hz on the contract topic and QoS (``--reliable``: the stream publishers'
+STREAM_PUB_QOS instead of SENSOR_QOS). Prints READY, exits 0 on SIGINT.
 """
 
 from __future__ import annotations
@@ -18,16 +19,18 @@ def main(argv: list[str] | None = None) -> int:
 
     from bam_msgs_py.convert import fill_joint_state
     from bam_msgs_py.names import Topics
-    from bam_msgs_py.qos import SENSOR_QOS
+    from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
 
     args = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser()
     parser.add_argument("--rate", type=float, default=100.0)
+    parser.add_argument("--reliable", action="store_true")
     opts = parser.parse_args(args[1:])
 
     rclpy.init(args=sys.argv if argv is None else argv)
     node = rclpy.create_node("bam_test_talker")
-    pub = node.create_publisher(JointState, Topics.JOINT_STATES, SENSOR_QOS)
+    pub = node.create_publisher(JointState, Topics.JOINT_STATES,
+                                STREAM_PUB_QOS if opts.reliable else SENSOR_QOS)
     msg = JointState()
     count = [0]
 

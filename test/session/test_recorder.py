@@ -93,3 +93,44 @@ def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
     assert "INCOMPLETE" in summary.describe()
     with pytest.raises(BagError, match="never overwritten"):
         SessionWriter(tmp_path / "bag")
+
+
+@pytest.mark.ros
+def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
+    """A recorder that lags (here: SIGSTOP for 2 s while a reliable 500 Hz stream goes on) and is
+    then stopped still records every sample sent before the stop: the reliable queues hold the
+    backlog and the stop drains it (DDS source timestamps before the cut)."""
+    import signal
+    import time
+
+    bag = tmp_path / "bag"
+    rec = launch([str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"],
+                 name="recorder")
+    rec.wait_for_output("recording")
+    talker = launch.python(TALKER, "--rate", "500", "--reliable", name="talker")
+    talker.wait_for_output("READY")
+
+    def recorded() -> int:
+        lines = [ln for ln in rec.output().splitlines() if ln.startswith("recorded ")]
+        return int(lines[-1].split()[1]) if lines else 0
+
+    wait_for(lambda: recorded() >= 300, what="a few hundred samples in the bag")
+    rec._signal(signal.SIGSTOP)
+    stopped_at = time.monotonic()
+    time.sleep(2.0)
+    rec._signal(signal.SIGCONT)
+    rec._signal(signal.SIGINT)  # the stop, with ~1000 samples still queued
+    lag_s = time.monotonic() - stopped_at
+    assert rec.wait(60) == 0, rec.output()[-2000:]
+    talker.stop()
+    summary = json.loads(next(ln for ln in rec.output().splitlines()
+                              if ln.startswith('{"recording"')))["recording"]
+    stream = summary["streams"][Topics.JOINT_STATES]
+    assert summary["complete"] and stream["missing"] == 0, summary
+    session = read_session(bag)
+    # the samples sent while the recorder was stopped are in the bag (2 s at 500 Hz = 1000),
+    # up to the stop: its last stamp is at least ~lag_s of samples after the first
+    first = round(session.joint_t[0] / 1e-3)
+    last = round(session.joint_t[-1] / 1e-3)
+    assert last - first + 1 == stream["received"]
+    assert stream["received"] >= 300 + 0.8 * 500 * lag_s, (stream, lag_s)

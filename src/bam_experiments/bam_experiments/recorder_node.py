@@ -62,6 +62,9 @@ class RecorderNode(Node):
         self._missed_first: int | None = None
         self._lock = threading.Lock()
         self._closed = False
+        self._cut_ns: int | None = None
+        self._caught_up: set[str] = set()
+        self._seen: dict[str, float] = {}
         self._subs = {
             topic: self._subscribe(topic, RECORDER_QOS if topic in STREAM_TOPICS else STATE_QOS)
             for topic in TOPIC_TYPES
@@ -122,10 +125,15 @@ class RecorderNode(Node):
     def _callback(self, topic: str):
         clock = self.get_clock()
         writer = self._writer
-
         track_driver = topic == Topics.DIAGNOSTICS
+        seen = self._seen
 
-        def on_message(data: bytes) -> None:
+        def on_message(data: bytes, info: dict) -> None:
+            seen[topic] = time.monotonic()
+            cut = self._cut_ns
+            if cut is not None and info.get("source_timestamp", 0) > cut:
+                self._caught_up.add(topic)  # sent after the stop request: not this session's
+                return
             with self._lock:
                 if not self._closed:
                     writer.write(topic, clock.now().nanoseconds, data)
@@ -133,6 +141,27 @@ class RecorderNode(Node):
                 self._track_driver_missed(data)
 
         return on_message
+
+    def drain(self, timeout_s: float = 20.0, idle_s: float = 1.0) -> float:
+        """End the session at *now* (wall clock) and keep recording what was sent before it.
+
+        Under load the recorder can lag the 1 kHz streams by seconds (its reliable queues hold
+        them, :data:`~bam_msgs_py.qos.RECORDER_QOS`); stopping at once would cut that backlog
+        off. Every stream counts as drained once a sample sent after the cut arrives (its
+        DDS source timestamp), or when none of it has arrived for ``idle_s`` since the later of
+        its last sample and the cut (its publisher is gone), or it never had one. Returns the
+        seconds it took (at most ``timeout_s``)."""
+        t0 = time.monotonic()
+        self._cut_ns = time.time_ns()  # DDS source timestamps are system time
+        while time.monotonic() - t0 < timeout_s:
+            now = time.monotonic()
+            pending = [t for t in STREAM_TOPICS if t not in self._caught_up and t in self._seen
+                       and now - max(self._seen[t], t0) < idle_s]
+            if not pending:
+                break
+            time.sleep(0.02)
+        self.stop_recording()
+        return time.monotonic() - t0
 
     def _track_driver_missed(self, data: bytes) -> None:
         """Follow the driver's missed-deadline count (1 Hz) so the summary can tell cycles the
@@ -253,7 +282,11 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
                 if elapsed >= duration_s:
                     break
             stop.wait(0.05)
-        node.stop_recording()  # the session ends here; asking for parameters must not add to it
+        # the session ends here (what was sent before now is still recorded: drain); asking for
+        # parameters afterwards must not add to it
+        drained_s = node.drain()
+        if drained_s > 0.5:
+            print(f"recorder: caught up with {drained_s:.1f} s of queued samples", flush=True)
         # Parameters in force: every declaration and change seen on /parameter_events, then what
         # the nodes still running answer now (the newest values win).
         params = node.parameters_from_events()
