@@ -42,7 +42,7 @@ from bam_msgs_py.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, dict_
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
-from bam_msgs_py.run_node import ExecStats, run_nodes
+from bam_msgs_py.run_node import ExecStats, clock_ns, run_nodes
 
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 _DT_NOMINAL_S = 0.001
@@ -79,6 +79,7 @@ class ControllerNode(Node):
         }
         self.last_error = ""
         self._exec = ExecStats()
+        self._now_ns = clock_ns(self.get_clock())
         # pending joint sample (stamp, q, qd) not yet stepped; newest wrench and VE samples
         self._pending: tuple[int, Any, Any] | None = None
         self._wrench: tuple[int, Any] | None = None
@@ -205,7 +206,7 @@ class ControllerNode(Node):
     def _bad_stamp(self, stamp_ns: int, what: str) -> bool:
         """Reject (and count) an input stamped in the future, or older than the newest joint
         sample by more than sensor_timeout_s (it could only displace a current one)."""
-        now = self.get_clock().now().nanoseconds
+        now = self._now_ns()
         if stamp_ns > now + _FUTURE_TOL_NS:
             self._reject("rejected_stamp_future",
                          f"{what} stamped {(stamp_ns - now) * 1e-9:.3f} s in the future")

@@ -60,7 +60,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from bam_driver.driver_core import DriverCore, DriverParams, SimBackend, load_driver_params
+from bam_driver.driver_core import (
+    DriverCore,
+    DriverParams,
+    SensorFrame,
+    SimBackend,
+    load_driver_params,
+)
 from bam_msgs_py.convert import (
     command_from_msg,
     fill_actuator_state,
@@ -80,7 +86,7 @@ from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.rt_loop import RtLoop
-from bam_msgs_py.run_node import BackgroundSpinner, ExecStats, run_nodes
+from bam_msgs_py.run_node import BackgroundSpinner, ExecStats, clock_ns, run_nodes
 from bam_msgs_py.settings import SettingsError, merge
 
 _RO = {"read_only": True}
@@ -235,6 +241,7 @@ class DriverNode(Node):
         self._cond = threading.Condition()
         self._published: tuple[int, int] = (-1, 0)  # (sample stamp, steady ns when published)
         self._latency = ExecStats()
+        self._now_ns = clock_ns(self.get_clock())
         self.counts = {"commands": 0, "commands_rejected": 0, "late_commands": 0,
                        "lockstep_timeouts": 0, "lockstep_steps": 0}
         self.last_error = ""
@@ -515,13 +522,23 @@ class DriverNode(Node):
             fill_actuator_state(self._act, stamp, frame.currents)
             self._pub_act.publish(self._act)
 
+    def _core_cycle(self, now: int, cmd: tuple[int, Any] | None) -> SensorFrame:
+        """``DriverCore.cycle`` through its plain-list path (the same cycle; the message fill
+        takes lists as they are, and no six numpy arrays are built per cycle just to be read
+        back): the frame, with lists for the vectors."""
+        core = self.core
+        r = (core._cycle_lists(now, None, None) if cmd is None
+             else core._cycle_lists(now, cmd[1], cmd[0]))
+        if type(r) is SensorFrame:  # latched fault: the frame itself
+            return r
+        pos, vel, force, torque, cur, sat, applied, safe, fault = r  # type: ignore[misc]
+        return SensorFrame(now, pos, vel, force, torque, cur, sat, applied, safe, fault)
+
     def _rt_cycle(self, k: int, _deadline_ns: int) -> None:
-        now = self.get_clock().now().nanoseconds
+        now = self._now_ns()
         self._handle_reset()
         self._handle_tare()
-        cmd = self._cmd
-        frame = (self.core.cycle(now, None) if cmd is None
-                 else self.core.cycle(now, cmd[1], cmd[0]))
+        frame = self._core_cycle(now, self._cmd)
         self._frame = frame
         self._publish(frame, k)
 
@@ -547,9 +564,7 @@ class DriverNode(Node):
                 self.counts["lockstep_timeouts"] += 1
             self._handle_reset()
             self._handle_tare()
-            cmd = self._cmd
-            frame = (self.core.cycle(now, None) if cmd is None
-                     else self.core.cycle(now, cmd[1], cmd[0]))
+            frame = self._core_cycle(now, self._cmd)
             self._frame = frame
             ns_to_stamp(now, self._clk.clock)
             self._pub_clk.publish(self._clk)  # type: ignore[union-attr]

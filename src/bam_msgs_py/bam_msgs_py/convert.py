@@ -44,7 +44,12 @@ def ns_to_stamp(ns: int, out: Time | None = None) -> Time:
 
 def _finite(values: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if arr.ndim == 1:
+        # the 1 kHz inputs (3-4 values): a plain-float loop costs ~0.2 µs, np.all ~2 µs
+        for v in arr.tolist():
+            if v - v != 0.0:  # nan or ±inf
+                raise ContractError(f"{what} has non-finite values: {arr.tolist()}")
+    elif not np.all(np.isfinite(arr)):
         raise ContractError(f"{what} has non-finite values: {arr.tolist()}")
     return arr
 
@@ -137,7 +142,8 @@ def command_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
             f"command: need {len(ACTUATOR_NAMES)} efforts, got {len(msg.effort)}"
         )
     effort = _finite(msg.effort, "command effort")
-    if np.any(effort[:3] < 0.0):
+    b = effort.tolist()
+    if b[0] < 0.0 or b[1] < 0.0 or b[2] < 0.0:
         raise ContractError(f"command: brake torques must be >= 0 N·m, got {effort[:3].tolist()}")
     return stamp_to_ns(msg.header.stamp), effort
 
@@ -188,7 +194,11 @@ def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
     f, t = msg.wrench.force, msg.wrench.torque
     force = np.array([f.x, f.y, f.z], dtype=float)
     torque = np.array([t.x, t.y, t.z], dtype=float)
-    if not (np.all(np.isfinite(force)) and np.all(np.isfinite(torque))):
+    fx, fy, fz = force.tolist()
+    tx, ty, tz = torque.tolist()
+    isfinite = math.isfinite  # six plain-float checks: ~0.3 µs against ~4 µs for np.all twice
+    if not (isfinite(fx) and isfinite(fy) and isfinite(fz)
+            and isfinite(tx) and isfinite(ty) and isfinite(tz)):
         raise ContractError(
             f"wrench: non-finite values force={force.tolist()} torque={torque.tolist()}"
         )

@@ -35,6 +35,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import rclpy
 from rclpy.experimental import EventsExecutor
@@ -209,6 +210,19 @@ class BackgroundSpinner:
         ended = not self._thread.is_alive()
         self.executor.shutdown(timeout_sec=1.0)  # type: ignore[attr-defined]
         return ended
+
+
+def clock_ns(clock: Any) -> Callable[[], int]:
+    """A function returning ``clock.now().nanoseconds`` (same clock, same value: ROS time with
+    its sim-time override, or steady) without building an rclpy ``Time`` per call: about 1.7 µs
+    instead of 4.5 µs, which the 1 kHz paths pay several times per sample."""
+    handle = clock.handle
+
+    def now_ns() -> int:
+        with handle:
+            return handle.get_now().nanoseconds
+
+    return now_ns
 
 
 class ExecStats:

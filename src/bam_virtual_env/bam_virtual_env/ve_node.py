@@ -31,7 +31,7 @@ from bam_msgs_py.diagnostics import OK, WARN, DiagnosticsPublisher, dict_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
-from bam_msgs_py.run_node import ExecStats, run_nodes
+from bam_msgs_py.run_node import ExecStats, clock_ns, run_nodes
 from bam_msgs_py.settings import SettingsError, to_dict
 from bam_virtual_env.registry import KINDS, PARAMS, load_ve_params, make_params, make_ve
 
@@ -69,6 +69,7 @@ class VeNode(Node):
         self._newest_ns = -1
         self.last_error = ""
         self._exec = ExecStats()
+        self._now_ns = clock_ns(self.get_clock())
         self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, STREAM_PUB_QOS)
         self._sub = self.create_subscription(
             JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS)
@@ -97,7 +98,7 @@ class VeNode(Node):
         except ContractError as exc:
             self._reject(str(exc))
             return
-        now = self.get_clock().now().nanoseconds
+        now = self._now_ns()
         if sample.stamp_ns > now + _FUTURE_TOL_NS or sample.stamp_ns < self._newest_ns:
             # from the future (would also set a wrong VE time origin) or older than the newest
             # sample (replayed / reordered): no f_ve for it
