@@ -260,26 +260,30 @@ class CanBackend:
             return self.startup_info
         if self.cycle > 0:
             raise RuntimeError("CanBackend.start() must run before the first cycle")
+        exc = self._run_startup()
+        if exc is not None:
+            self._report(FaultCode.STARTUP, exc.device, str(exc))
+            raise exc
+        log.info("CAN start-up done: %s", self.startup_info)
+        return self.startup_info
+
+    def _run_startup(self) -> CanStartupError | None:
+        """One run of the start-up sequence; the error (also kept in ``startup_error``)."""
         self._startup_pending = False
         self._started = True
         try:
             self.startup_info = run_startup(self, self.startup_motor, self.startup_ati)
         except CanStartupError as exc:
             self.startup_error = exc
-            self._report(FaultCode.STARTUP, exc.device, str(exc))
-            raise
-        log.info("CAN start-up done: %s", self.startup_info)
-        return self.startup_info
+            return exc
+        self.startup_error = None
+        return None
 
     def _retry_startup(self) -> None:
         """Run the start-up again after a failure (between two cycles; the drive then needs
         its NMT start again). Success clears ``startup_error``; a new failure replaces it."""
-        self.startup_error = None
-        self._started = True
-        try:
-            self.startup_info = run_startup(self, self.startup_motor, self.startup_ati)
-        except CanStartupError as exc:
-            self.startup_error = exc
+        exc = self._run_startup()
+        if exc is not None:
             log.error("CAN start-up retry failed: %s", exc)
             return
         self.motor.need_nmt_start = True
