@@ -4,8 +4,6 @@ simulated brake board and motor reach 0 within their watchdogs, counted in firmw
 
 from __future__ import annotations
 
-import contextlib
-import json
 import signal
 import sys
 import time
@@ -14,21 +12,12 @@ from pathlib import Path
 import can
 import pytest
 
-from bam_driver.can.firmware import control_request
+from bam_driver.can.firmware import control_request, parse_events
 from bam_driver.can.frame_map import load_can_map
 from bam_driver.can.loopback import free_loopback_ports
 
 HERE = Path(__file__).resolve().parent
 CAN_MAP = HERE.parents[1] / "config" / "can_map.yaml"
-
-
-def _events(text: str) -> list[dict]:
-    out = []
-    for line in text.splitlines():
-        if line.startswith("{"):
-            with contextlib.suppress(json.JSONDecodeError):
-                out.append(json.loads(line))
-    return out
 
 
 @pytest.mark.slow
@@ -49,7 +38,7 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
         mark = len(fw.output())
 
         def after_kill() -> list[dict]:
-            return _events(fw.output()[mark:])
+            return parse_events(fw.output()[mark:])
 
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:
@@ -143,5 +132,5 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
            and time.monotonic() < deadline):
         time.sleep(0.01)
     fw.stop()
-    stopped = [e for e in _events(fw.output()) if e["event"] == "stopped"]
+    stopped = [e for e in parse_events(fw.output()) if e["event"] == "stopped"]
     assert stopped and stopped[-1]["cycle"] == backend.cycle  # one firmware cycle per SYNC

@@ -16,8 +16,6 @@ processes without ROS (test/can/test_cross_process.py).
 
 from __future__ import annotations
 
-import contextlib
-import json
 import signal
 import sys
 import time
@@ -31,7 +29,7 @@ pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 
 from sensor_msgs.msg import JointState
 
-from bam_driver.can.firmware import control_request
+from bam_driver.can.firmware import control_request, parse_events
 from bam_driver.can.frame_map import load_can_map
 from bam_driver.can.loopback import free_loopback_ports, write_loopback_map
 from bam_msgs_py.names import Topics
@@ -41,15 +39,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 STATE, CAN = "bam_driver: state", "bam_driver: can"
 CAN_MAP_LAB = Path(__file__).resolve().parents[2] / "config" / "can_map.yaml"
-
-
-def _events(text: str) -> list[dict]:
-    out = []
-    for line in text.splitlines():
-        if line.startswith("{"):
-            with contextlib.suppress(json.JSONDecodeError):
-                out.append(json.loads(line))
-    return out
 
 
 class Device:
@@ -147,11 +136,11 @@ def test_kill_driver_device_reaches_zero(launch, ros_context):
     dev.driver.popen.wait(10)
 
     def kinds() -> set[str]:
-        return {e["event"] for e in _events(dev.fw.output()[mark:])}
+        return {e["event"] for e in parse_events(dev.fw.output()[mark:])}
 
     wait_for(lambda: {"brake_watchdog", "heartbeat_consumer_timeout"} <= kinds(), 30,
              what="firmware watchdog events after the kill")
-    evs = _events(dev.fw.output()[mark:])
+    evs = parse_events(dev.fw.output()[mark:])
     brake = [e for e in evs if e["event"] == "brake_watchdog"][-1]
     assert brake["cycle"] - brake["last_command_cycle"] <= wd + 1
     hb = [e for e in evs if e["event"] == "heartbeat_consumer_timeout"][-1]

@@ -607,6 +607,17 @@ def serve_control(fw: SimulatedFirmware, host: str, port: int) -> Any:
     return srv
 
 
+def parse_events(text: str) -> list[dict[str, Any]]:
+    """The JSON event lines ``sim_firmware`` printed (``{"event": ...}``), in order; other
+    lines and broken JSON are skipped."""
+    out = []
+    for line in text.splitlines():
+        if line.startswith("{"):
+            with contextlib.suppress(json.JSONDecodeError):
+                out.append(json.loads(line))
+    return out
+
+
 def control_request(port: int, request: Mapping[str, Any], host: str = "127.0.0.1",
                     timeout_s: float = 5.0) -> dict[str, Any]:
     """Client side of :func:`serve_control`: send one request, return the answer."""
