@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from bam_experiments.bag_analysis import analyze_bag, identify_bag, write_report
 from bam_experiments.cli import main
@@ -57,7 +58,7 @@ def test_motor_energy_and_loop_timing(viscous_bag, viscous_traces):
     tr = viscous_traces["on"]
     km = 0.002125
     p = tr.actuator[:, 3] / km * tr.qd_meas[:, 2]
-    assert on["motor_energy"]["net_J"] == pytest.approx(np.trapezoid(p, tr.t), rel=1e-6,
+    assert on["motor_energy"]["net_J"] == pytest.approx(trapezoid(p, tr.t), rel=1e-6,
                                                         abs=1e-9)
     loop = result["loop_timing"]["bam_driver: loop"]
     assert loop["reports"] >= 8

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from bam_experiments.analysis import passivity_audit
 from bam_experiments.bag_analysis import guard_figures, passivity_markdown
@@ -25,7 +26,7 @@ def test_motor_pushing_along_the_motion_is_flagged() -> None:
     f_u = np.zeros((t.size, 3))
     tau = 10.0 * np.sign(rdot) * KM  # 10 N along the motion
     a = passivity_audit(t, q, qd, f_u, tau, KM, M, G)
-    expect = float(np.trapezoid(10.0 * np.abs(rdot), t))
+    expect = float(trapezoid(10.0 * np.abs(rdot), t))
     assert a["net_J"] == pytest.approx(expect, rel=1e-9)
     assert a["motor_passive"] is False and a["passive"] is False
     assert any("motor put" in f for f in a["flags"])
@@ -39,7 +40,7 @@ def test_braking_motor_and_hand_pushing_through_friction_is_passive() -> None:
     f_u[:, 0] = 5.0 * np.sign(rdot)  # hand pushes along e_r, with the motion: work in
     tau = -3.0 * np.sign(rdot) * KM
     a = passivity_audit(t, q, qd, f_u, tau, KM, M, G)
-    assert a["hand_work_J"] == pytest.approx(float(np.trapezoid(5.0 * np.abs(rdot), t)), rel=1e-6)
+    assert a["hand_work_J"] == pytest.approx(float(trapezoid(5.0 * np.abs(rdot), t)), rel=1e-6)
     assert a["energy_to_user_J"] < 0 and a["net_J"] < 0
     assert a["passive"] is True and a["flags"] == []
     text = "\n".join(passivity_markdown({"passivity": a, "guard": None}))

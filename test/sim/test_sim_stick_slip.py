@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from bam_driver.sim.params import PlantParams
 from bam_driver.sim.plant import SimulatedBAM
@@ -114,7 +115,7 @@ def test_sliding_linear_joint_stops_without_reversing() -> None:
     vs = np.linspace(1e-3, 0.8, 20001)
     fric = (PARAMS.coulomb_friction[2] * np.tanh(0.5 * PARAMS.friction_alpha_spm * vs) + drag
             + PARAMS.viscous_friction[2] * vs)
-    expected = float(np.trapezoid(PARAMS.linear_mass_kg / fric, vs))
+    expected = float(trapezoid(PARAMS.linear_mass_kg / fric, vs))
     assert stop * 0.001 == pytest.approx(expected, rel=0.1)
 
 

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.integrate import trapezoid
 
 from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
 
@@ -237,9 +238,9 @@ def motor_energy(t: FloatArray, motor_torque_nm: FloatArray, rdot: FloatArray,
     if tt.size < 2:
         return {"net_J": 0.0, "injected_J": 0.0, "absorbed_J": 0.0}
     p = np.asarray(motor_torque_nm, dtype=float) / km_m * np.asarray(rdot, dtype=float)
-    return {"net_J": float(np.trapezoid(p, tt)),
-            "injected_J": float(np.trapezoid(np.clip(p, 0.0, None), tt)),
-            "absorbed_J": float(np.trapezoid(np.clip(p, None, 0.0), tt))}
+    return {"net_J": float(trapezoid(p, tt)),
+            "injected_J": float(trapezoid(np.clip(p, 0.0, None), tt)),
+            "absorbed_J": float(trapezoid(np.clip(p, None, 0.0), tt))}
 
 
 PASSIVITY_TOLERANCE_J = 0.05
@@ -273,7 +274,7 @@ def passivity_audit(t: FloatArray, q: FloatArray, qd: FloatArray, f_u: FloatArra
         return out
     pd = base_velocity(qq, vv)
     p_hand = _dot(sensor_to_base(qq, np.asarray(f_u, dtype=float)), pd)
-    hand = float(np.trapezoid(p_hand, tt))
+    hand = float(trapezoid(p_hand, tt))
     r, phi, rdot = qq[:, 2], qq[:, 1], vv[:, 2]
     stored = (0.5 * mass_kg * (rdot[-1] ** 2 - rdot[0] ** 2)
               + mass_kg * gravity_mps2 * (r[-1] * math.sin(phi[-1]) - r[0] * math.sin(phi[0])))
@@ -288,11 +289,11 @@ def passivity_audit(t: FloatArray, q: FloatArray, qd: FloatArray, f_u: FloatArra
     else:
         tau = np.asarray(motor_torque_nm, dtype=float)
         motor = motor_energy(tt, tau, rdot, km_m)
-        grav = float(np.trapezoid(mass_kg * gravity_mps2 * np.sin(phi) * rdot, tt))
+        grav = float(trapezoid(mass_kg * gravity_mps2 * np.sin(phi) * rdot, tt))
         p_nc = (tau / km_m - mass_kg * gravity_mps2 * np.sin(phi)) * rdot
-        net = float(np.trapezoid(p_nc, tt))
+        net = float(trapezoid(p_nc, tt))
         motor.update(gravity_hold_J=grav, nonconservative_net_J=net,
-                     nonconservative_injected_J=float(np.trapezoid(np.clip(p_nc, 0.0, None),
+                     nonconservative_injected_J=float(trapezoid(np.clip(p_nc, 0.0, None),
                                                                    tt)))
         out.update(net_J=net, motor=motor, motor_passive=bool(net <= tolerance_j))
         if not out["motor_passive"]:

@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
+from scipy.integrate import trapezoid
 
 FloatArray = NDArray[np.float64]
 
@@ -161,7 +162,7 @@ def itae(
         raise ValueError(f"t0: must be finite and <= t[0], got {t0!r}")
     w = tt - start
     integrand = np.abs(e) * (w if e.ndim == 1 else w[:, None])
-    value = np.trapezoid(integrand, tt, axis=0)
+    value = trapezoid(integrand, tt, axis=0)
     return float(value) if e.ndim == 1 else value
 
 
