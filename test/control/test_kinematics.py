@@ -11,10 +11,16 @@ from hypothesis import strategies as st
 
 from bam_control.kinematics import (
     attitude,
+    attitude_t_times,
+    attitude_times,
     forward,
+    grip_position,
     jacobian,
-    jt_a_times_fast,
-    jt_times_fast,
+    jacobian_times,
+    joint_inertias,
+    jt_a_times,
+    jt_times,
+    lever_arms,
     unit_vectors,
 )
 
@@ -60,14 +66,38 @@ def test_attitude_orthonormal_det_plus_one(th: float, ph: float, r: float) -> No
 
 @settings(max_examples=60, deadline=None)
 @given(angles, pitches, radii, forces, forces, forces)
-def test_fast_paths_equal_matrix_products(th: float, ph: float, r: float,
-                                          fx: float, fy: float, fz: float) -> None:
+def test_products_equal_matrix_products(th: float, ph: float, r: float,
+                                        fx: float, fy: float, fz: float) -> None:
     q = [th, ph, r]
     f = np.array([fx, fy, fz])
-    j = jacobian(q)
-    np.testing.assert_allclose(jt_times_fast(th, ph, r, fx, fy, fz), j.T @ f, atol=1e-9)
-    np.testing.assert_allclose(jt_a_times_fast(ph, r, f.tolist()), j.T @ attitude(q) @ f,
-                               atol=1e-9)
+    j, a = jacobian(q), attitude(q)
+    np.testing.assert_allclose(jt_times(th, ph, r, fx, fy, fz), j.T @ f, atol=1e-9)
+    np.testing.assert_allclose(jt_a_times(ph, r, fx, fy, fz), j.T @ a @ f, atol=1e-9)
+    np.testing.assert_allclose(jacobian_times(th, ph, r, fx, fy, fz), j @ f, atol=1e-9)
+    np.testing.assert_allclose(attitude_times(th, ph, fx, fy, fz), a @ f, atol=1e-9)
+    np.testing.assert_allclose(attitude_t_times(th, ph, fx, fy, fz), a.T @ f, atol=1e-9)
+    # the lever arms are J's column norms
+    np.testing.assert_allclose(np.abs(lever_arms(ph, r)), np.linalg.norm(j, axis=0), atol=1e-12)
+
+
+def test_products_on_arrays_equal_the_float_path() -> None:
+    rng = np.random.default_rng(3)
+    n = 50
+    th, ph, r = rng.uniform(-3, 3, n), rng.uniform(-1.4, 1.4, n), rng.uniform(0.1, 1.5, n)
+    f = rng.normal(0.0, 20.0, (3, n))
+    for fn, args in ((jt_times, (th, ph, r, *f)), (jacobian_times, (th, ph, r, *f)),
+                     (attitude_times, (th, ph, *f)), (attitude_t_times, (th, ph, *f)),
+                     (jt_a_times, (ph, r, *f)), (grip_position, (th, ph, r))):
+        vec = np.column_stack(fn(*args))
+        one = np.array([fn(*(float(x[i]) for x in args)) for i in range(n)])
+        assert all(type(v) is float for v in fn(*(float(x[0]) for x in args)))
+        np.testing.assert_allclose(vec, one, rtol=1e-12, atol=1e-12)
+
+
+def test_joint_inertias_parallel_axis() -> None:
+    # I_θ = I_θ0 + m (r cos φ)², I_φ = I_φ0 + m r², linear mass unchanged
+    i = joint_inertias(math.pi / 3, 2.0, 0.6, 0.5, 3.0, 3.56)
+    assert i == pytest.approx((0.6 + 3.0 * 1.0, 0.5 + 3.0 * 4.0, 3.56))
 
 
 def test_bad_q_rejected() -> None:

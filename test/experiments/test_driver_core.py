@@ -135,13 +135,3 @@ def test_velocity_estimator_ramp_and_sine():
     assert np.max(np.abs(errs)) < 2e-3
 
 
-def test_fast_sensors_equal_reference():
-    sim = load_sim_params()
-    a, b = SimBackend(sim, 9), SimBackend(sim, 9, fast_sensors=False)
-    for _ in range(300):
-        for x in (a, b):
-            x.apply(np.array([0.02, 0.01, 0.0, 0.02]))
-            x.advance(0.001)
-        ra, rb = a.read(), b.read()
-        assert np.array_equal(ra.position, rb.position)
-        assert np.array_equal(ra.force, rb.force) and np.array_equal(ra.torque, rb.torque)

@@ -4,33 +4,15 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 from bam_experiments.cli import main
-from bam_experiments.closed_loop import ve_force_function
 from bam_experiments.protocols import load_config, run_trial
-from bam_virtual_env.registry import make_ve
 
 
 @pytest.fixture(scope="module")
 def cfg():
     return load_config()
-
-
-@pytest.mark.parametrize("kind", ["viscous", "coulomb"])
-def test_fast_ve_equals_reference(kind):
-    ve = make_ve(kind, {"frame": "base"} if kind == "viscous" else {})
-    ve2 = make_ve(kind)
-    rng = np.random.default_rng(0)
-    for v in (ve, ve2):
-        f = ve_force_function(v)
-        for _ in range(50):
-            q = rng.uniform(-1, 1, 3)
-            q[2] = abs(q[2]) + 0.3
-            qd = rng.normal(size=3) * 0.1
-            t = float(rng.uniform(0, 10))
-            assert np.allclose(f(t, q.tolist(), qd.tolist()), v.force(t, q, qd), atol=1e-12)
 
 
 def test_determinism(cfg):

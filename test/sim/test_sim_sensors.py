@@ -7,9 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from bam_control.kinematics import attitude as _attitude
+from bam_control.kinematics import forward, jacobian
 from bam_driver.sim.params import PlantParams, SensorParams
 from bam_driver.sim.plant import SimulatedBAM
-from bam_driver.sim.sensors import attitude
+from bam_driver.sim.sensors import ForceTorqueSensor
 
 PARAMS = PlantParams()
 
@@ -32,7 +34,7 @@ def test_ft_reads_the_hand_force_in_the_sensor_frame() -> None:
     f_hand = np.array([10.0, -20.0, 30.0])
     plant.step(0.001, [2.0, 2.0, 2.0, 0.0], f_hand)
     readings = np.array([plant.ft_reading()[0] for _ in range(400)])
-    expected = attitude(q0[0], q0[1]).T @ f_hand
+    expected = _attitude(q0).T @ f_hand
     np.testing.assert_allclose(readings.mean(axis=0), expected, atol=0.03)
     s = PARAMS.sensors
     np.testing.assert_allclose(readings / s.ft_force_resolution_N,
@@ -41,20 +43,30 @@ def test_ft_reads_the_hand_force_in_the_sensor_frame() -> None:
     _, torque, saturated = plant.ft_reading()
     assert not saturated and np.all(np.abs(torque) < 0.02)
     # along the arm the reading is the sensor's x component (ARCHITECTURE.md)
-    e_r = attitude(q0[0], q0[1])[:, 0]
+    e_r = _attitude(q0)[:, 0]
     plant.step(0.001, [2.0, 2.0, 2.0, 0.0], 25.0 * e_r)
     f, _, _ = plant.ft_reading()
     assert f[0] == pytest.approx(25.0, abs=0.5) and abs(f[1]) < 0.5 and abs(f[2]) < 0.5
 
 
-def test_attitude_matches_bam_control_kinematics_if_present() -> None:
-    kin = pytest.importorskip("bam_control.kinematics")
+def test_plant_grip_state_is_the_kinematics() -> None:
     for q in ([0.0, 0.0, 1.0], [0.7, -0.4, 0.5], [-1.2, 0.6, 1.1]):
-        np.testing.assert_allclose(attitude(q[0], q[1]), kin.attitude(q), atol=1e-15)
         plant = SimulatedBAM(PARAMS, seed=0, q0=q, qd0=[0.3, -0.2, 0.1])
-        np.testing.assert_allclose(plant.grip_position(), kin.forward(q), atol=1e-15)
-        np.testing.assert_allclose(plant.grip_velocity(), kin.jacobian(q) @ plant.qd,
-                                   atol=1e-14)
+        np.testing.assert_allclose(plant.grip_position(), forward(q), atol=1e-15)
+        np.testing.assert_allclose(plant.grip_velocity(), jacobian(q) @ plant.qd, atol=1e-14)
+
+
+def test_ft_noise_drawn_in_blocks_is_the_six_at_a_time_stream() -> None:
+    sensor = ForceTorqueSensor(SensorParams(ft_force_resolution_N=1e-12,
+                                            ft_torque_resolution_Nm=1e-12),
+                               np.random.default_rng(5))
+    reference = np.random.default_rng(5)
+    s = sensor.params
+    for _ in range(2500):  # more than two blocks
+        force, torque, _ = sensor.read(0.0, 0.0, 0.0, 0.0, 0.0)
+        n = reference.standard_normal(6)
+        np.testing.assert_allclose(force, s.ft_force_noise_std_N * n[:3], atol=1e-11)
+        np.testing.assert_allclose(torque, s.ft_torque_noise_std_Nm * n[3:], atol=1e-11)
 
 
 @pytest.mark.parametrize(
@@ -65,7 +77,7 @@ def test_attitude_matches_bam_control_kinematics_if_present() -> None:
 def test_ft_saturation_flag_and_clipping(f_sensor, saturated) -> None:
     q0 = [0.2, -0.1, 0.8]
     plant = SimulatedBAM(PARAMS, seed=0, q0=q0)
-    f_base = attitude(q0[0], q0[1]) @ np.array(f_sensor)
+    f_base = _attitude(q0) @ np.array(f_sensor)
     plant.step(0.001, [2.0, 2.0, 2.0, 0.0], f_base)
     f, _, sat = plant.ft_reading()
     assert sat is saturated

@@ -9,20 +9,20 @@ import numpy as np
 import pytest
 from scipy.integrate import trapezoid
 
+from bam_control.kinematics import attitude
 from bam_driver.sim.params import PlantParams
 from bam_driver.sim.plant import SimulatedBAM
-from bam_driver.sim.sensors import attitude
 
 PARAMS = PlantParams()
 OFF = [0.0, 0.0, 0.0, 0.0]
 
 
 def e_phi(q: np.ndarray) -> np.ndarray:
-    return attitude(q[0], q[1])[:, 2]
+    return attitude(q)[:, 2]
 
 
 def e_r(q: np.ndarray) -> np.ndarray:
-    return attitude(q[0], q[1])[:, 0]
+    return attitude(q)[:, 0]
 
 
 def pitch_capacity_Nm(brake_cmd: float) -> float:

@@ -18,8 +18,10 @@ from typing import TypeVar
 import numpy as np
 
 __all__ = [
+    "compensation_force",
     "compensator",
     "friction_model",
+    "friction_power",
     "gravity_compensation",
     "linear_axis_total",
     "sigmoid_coulomb",
@@ -32,9 +34,8 @@ def sigmoid_coulomb(rdot_mps: X, fc_hat_n: float, alpha_spm: float) -> X:
     """Sigmoid Coulomb term of (1)/(2): F̂ = F̂c (2/(1 + e^(−α ṙ)) − 1) = F̂c tanh(α ṙ / 2) (N).
 
     ``rdot_mps``: linear velocity ṙ (m/s); ``fc_hat_n``: F̂c (N); ``alpha_spm``: α (s/m)."""
-    if isinstance(rdot_mps, np.ndarray):
-        return fc_hat_n * np.tanh(0.5 * alpha_spm * rdot_mps)
-    return fc_hat_n * math.tanh(0.5 * alpha_spm * rdot_mps)
+    tanh = math.tanh if type(rdot_mps) is float or not isinstance(rdot_mps, np.ndarray) else np.tanh
+    return fc_hat_n * tanh(0.5 * alpha_spm * rdot_mps)
 
 
 def friction_model(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float) -> X:
@@ -44,12 +45,20 @@ def friction_model(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: f
     return sigmoid_coulomb(rdot_mps, fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
 
 
+def friction_power(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float) -> X:
+    """Power (W, ≥ 0) dissipated by friction of model (1) at ṙ: F̂_f(ṙ)·ṙ = F̂c tanh(α|ṙ|/2)|ṙ|
+    + B̂ ṙ² — the right-hand side of the energy balance (5). With the 95 % lower bound F̂c − 2σ of
+    (6) it is the dissipation that is certain (the driver's energy tank)."""
+    speed = abs(rdot_mps)
+    return sigmoid_coulomb(speed, fc_hat_n, alpha_spm) * speed + b_hat_nspm * rdot_mps * rdot_mps
+
+
 def compensator(
     rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float, kc: float
 ) -> X:
     """Friction compensator (2): F̂_tot = Kc F̂ + B̂ ṙ (N), Kc the passivity-bounded gain of (6)
-    (dimensionless) applied to the Coulomb sigmoid only."""
-    return kc * sigmoid_coulomb(rdot_mps, fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
+    (dimensionless) applied to the Coulomb sigmoid only (a sigmoid of magnitude Kc·F̂c)."""
+    return sigmoid_coulomb(rdot_mps, kc * fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
 
 
 def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:
@@ -59,29 +68,27 @@ def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:
     handled there by the spring mechanism). Along the linear joint the carriage of mass m feels the
     component of its weight −m g ẑ on e_r, i.e. −m g (ẑ·e_r) = −m g sin φ, independent of r; holding
     it therefore needs +m g sin φ (N). ``phi_rad``: pitch φ (rad) above the horizontal."""
-    if isinstance(phi_rad, np.ndarray):
-        return mass_kg * gravity_mps2 * np.sin(phi_rad)
-    return mass_kg * gravity_mps2 * math.sin(phi_rad)
+    sin = math.sin if type(phi_rad) is float or not isinstance(phi_rad, np.ndarray) else np.sin
+    return mass_kg * gravity_mps2 * sin(phi_rad)
+
+
+def compensation_force(
+    rdot_mps: X, phi_rad: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float, kc: float,
+    mass_kg: float, gravity_mps2: float,
+) -> X:
+    """Total compensation (8) along +e_r (N): F_comp = F̂_tot(ṙ) + m g sin φ — the compensator (2)
+    plus the gravity hold (:func:`gravity_compensation`)."""
+    return (compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc)
+            + gravity_compensation(phi_rad, mass_kg, gravity_mps2))
 
 
 def linear_axis_total(
-    rdot_mps: float,
-    phi_rad: float,
-    u_r_n: float,
-    *,
-    fc_hat_n: float,
-    b_hat_nspm: float,
-    alpha_spm: float,
-    kc: float,
-    mass_kg: float,
-    gravity_mps2: float,
-) -> float:
+    rdot_mps: X, phi_rad: X, u_r_n: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float,
+    kc: float, mass_kg: float, gravity_mps2: float,
+) -> X:
     """Final linear-axis command (12): F_comp = F̂_tot(ṙ) + m g sin φ + u_r (N along +e_r).
 
-    F̂_tot from (2), the gravity term from (8) (see :func:`gravity_compensation` for the m g sin φ
-    reading), u_r the linear row of the interaction controller (11.b) (N)."""
-    return (
-        compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc)
-        + gravity_compensation(phi_rad, mass_kg, gravity_mps2)
-        + u_r_n
-    )
+    (8) from :func:`compensation_force`, u_r the linear row of the interaction controller (11.b)
+    (N). The controller's 1 kHz step calls this with plain floats."""
+    return compensation_force(rdot_mps, phi_rad, fc_hat_n, b_hat_nspm, alpha_spm, kc, mass_kg,
+                              gravity_mps2) + u_r_n

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
+from bam_control.friction import friction_model, gravity_compensation, sigmoid_coulomb
 from bam_control.passivity import cancelled_ratio, kc_bound
 
 __all__ = ["FrictionFit", "differentiate", "identify_friction"]
@@ -145,7 +146,7 @@ def identify_friction(
         force = np.interp(grid, t, force)
     sl = slice(half, grid.size - half)
     v = rd[sl]
-    f_fric = force[sl] - mass_kg * rdd[sl] - mass_kg * gravity_mps2 * math.sin(phi_rad)
+    f_fric = force[sl] - mass_kg * rdd[sl] - gravity_compensation(phi_rad, mass_kg, gravity_mps2)
     n = v.size
 
     # Start: α from the velocity scale, then (F̂c, B̂) by linear least squares for that α.
@@ -153,15 +154,15 @@ def identify_friction(
     if not vscale > 0.0:
         raise ValueError("the axis did not move: cannot identify friction")
     alpha0 = 4.0 / vscale
-    basis = np.column_stack([np.tanh(0.5 * alpha0 * v), v])
+    basis = np.column_stack([sigmoid_coulomb(v, 1.0, alpha0), v])
     (fc0, b0), *_ = np.linalg.lstsq(basis, f_fric, rcond=None)
     x0 = np.array([max(float(fc0), 1e-3), float(b0), alpha0])
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return x[0] * np.tanh(0.5 * x[2] * v) + x[1] * v - f_fric
+        return friction_model(v, x[0], x[1], x[2]) - f_fric
 
     def jac(x: np.ndarray) -> np.ndarray:
-        th = np.tanh(0.5 * x[2] * v)
+        th = sigmoid_coulomb(v, 1.0, x[2])  # ∂F̂_f/∂F̂c of (1)
         return np.column_stack([th, v, x[0] * 0.5 * v * (1.0 - th * th)])
 
     sol = least_squares(residual, x0, jac=jac, bounds=([0.0, -np.inf, 1e-6], np.inf),

@@ -72,7 +72,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_control.friction import linear_axis_total
 from bam_control.hybrid_switch import hybrid_switch_fast
+from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, lever_arms
 from bam_control.params import ControllerParams
 
 __all__ = ["ControllerOutput", "InteractionController"]
@@ -120,13 +122,14 @@ class InteractionController:
     (10)-(11), free mode (Sec. 3.2), and friction/gravity compensation with the hybrid
     motor/brake switch on the linear axis (2), (8), (9), (12)."""
 
-    __slots__ = ("_dir", "_dwell", "_engaged", "_filtered", "_free", "_gains", "_i", "_last_e",
-                 "_lp", "_p", "_pr", "_ramp", "_s", "_sched")
+    __slots__ = ("_comp", "_dir", "_dwell", "_engaged", "_filtered", "_free", "_gains", "_i",
+                 "_last_e", "_lp", "_p", "_pr", "_ramp", "_s", "_sched")
 
     def __init__(self, params: ControllerParams | None = None) -> None:
         """Controller with ``params`` (default: the paper's values, :class:`ControllerParams`)."""
         self._p = params if params is not None else ControllerParams()
         self._gains = self._gain_table(self._p)
+        self._comp = self._compensation(self._p)
         self._i = [0.0, 0.0, 0.0]
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
@@ -157,13 +160,12 @@ class InteractionController:
 
     def _ratio(self, ph: float, r: float) -> tuple[float, float, float]:
         p = self._p
-        m = p.schedule_mass_kg
-        mr2 = m * p.schedule_ref_radius_m ** 2
-        rc = r * math.cos(ph)
-        ry = (p.schedule_yaw_inertia0_kgm2 + mr2) / (p.schedule_yaw_inertia0_kgm2 + m * rc * rc)
-        rp = (p.schedule_pitch_inertia0_kgm2 + mr2) / (p.schedule_pitch_inertia0_kgm2 + m * r * r)
+        i0 = (p.schedule_yaw_inertia0_kgm2, p.schedule_pitch_inertia0_kgm2, p.schedule_mass_kg,
+              p.schedule_mass_kg)
+        ref_y, ref_p, _ = joint_inertias(0.0, p.schedule_ref_radius_m, *i0)
+        i_y, i_p, _ = joint_inertias(ph, r, *i0)
         lo, hi = p.schedule_ratio_min, p.schedule_ratio_max
-        return (min(max(ry, lo), hi), min(max(rp, lo), hi), 1.0)
+        return (min(max(ref_y / i_y, lo), hi), min(max(ref_p / i_p, lo), hi), 1.0)
 
     def scheduled_gains(self, q: ArrayLike) -> tuple[tuple[float, float, float, float], ...]:
         """(Kp, Kp·Ki, Kis, η) per joint at configuration q as this controller uses them (Table
@@ -177,6 +179,11 @@ class InteractionController:
         rho = self._ratio(ph, r)
         return tuple((kp * rho[i], kpki * rho[i], kis * max(1.0, rho[i]), eta)
                      for i, (kp, kpki, kis, eta) in enumerate(self._gains))
+
+    @staticmethod
+    def _compensation(p: ControllerParams) -> tuple[float, ...]:
+        """The estimates of (2)/(8) in :func:`linear_axis_total`'s order (F̂c, B̂, α, Kc, m, g)."""
+        return (p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2)
 
     @staticmethod
     def _gain_table(p: ControllerParams) -> tuple[tuple[float, float, float, float], ...]:
@@ -238,6 +245,7 @@ class InteractionController:
         kp_old = [g[0] for g in self._gains_at(*self._pr)]
         self._p = params
         self._gains = self._gain_table(params)
+        self._comp = self._compensation(params)
         self._filtered = params.release_rule == "filtered"
         self._sched = params.gain_schedule == "inertia"
         if params.mode != old.mode:
@@ -308,12 +316,8 @@ class InteractionController:
             self._raise_bad_input(dt, q, qd, f_u, f_ve)
         p = self._p
 
-        # Kinematics, plain floats (see kinematics.jt_times_fast / jt_a_times_fast).
-        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        rcp = r * cp
-        horiz = ct * fvx + st * fvy
-        ff = (rcp * (ct * fvy - st * fvx), r * (cp * fvz - sp * horiz), cp * horiz + sp * fvz)
-        tu = (rcp * fuy, r * fuz, fux)
+        ff = jt_times(th, ph, r, fvx, fvy, fvz)  # τ_ve = Jᵀ f_ve, feed-forward of (10)
+        tu = jt_a_times(ph, r, fux, fuy, fuz)  # τ_u = Jᵀ A f_u, the user's joint efforts
         err = [ff[0] + tu[0], ff[1] + tu[1], ff[2] + tu[2]]
         self._last_e = err
         self._pr = (ph, r)
@@ -340,12 +344,11 @@ class InteractionController:
         else:
             gains = self._gains_at(ph, r) if self._sched else self._gains
             if self._filtered:
-                self._release_step(dt, ff, tu, (abs(rcp), abs(r), 1.0))
+                self._release_step(dt, ff, tu, lever_arms(ph, r))
             u_app, u_raw = self._pi_step(dt, ff, tu, err, p.free_threshold, gains)
 
         # Linear axis: (2) + (8) + (12), then (9).
-        f_comp = (p.kc * p.fc_hat * math.tanh(0.5 * p.alpha * qd_r) + p.b_hat * qd_r
-                  + p.mass_kg * p.gravity_mps2 * sp + u_app[2])
+        f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
         lim = p.brake_torque_limit_nm
         motor, b2, motor_mode = hybrid_switch_fast(
             f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2])
@@ -373,7 +376,7 @@ class InteractionController:
             f = ff[j]
             if f != 0.0:
                 self._dir[j] = 1.0 if f > 0.0 else -1.0
-            s = lever[j]
+            s = abs(lever[j])
             g = -self._dir[j] * tu[j] / s if s > 1e-9 else 0.0
             y = self._lp[j] + a * (g - self._lp[j])
             self._lp[j] = y

@@ -183,12 +183,8 @@ class SimBackend:
     None, replaces the operator (tests). ``plant``, ``operator``, ``trajectory`` and ``t`` (s) are
     exposed; ``last_hand_force`` is the hand force of the last step (N, base).
 
-    ``fast_sensors`` (default True) evaluates the plant's encoder and F/T models
-    (:mod:`bam_driver.sim.sensors`: A(q)ᵀ f_hand + noise, quantization, range clip) with plain
-    floats, drawing the F/T noise in blocks from the plant's own F/T stream, so the readings are
-    *identical* to ``plant.encoders()`` / ``plant.ft_reading()`` (a test checks it) at a tenth
-    of the numpy small-array cost. Do not mix both paths on one plant (they share the stream).
-    Reads the plant's private ``_q``, ``_fh`` and ``_ft`` for that; keep in sync with sensors.py."""
+    ``read()`` returns the plant's encoder, F/T and current models (:mod:`bam_driver.sim.sensors`)
+    as lists of floats, the driver's list fast path."""
 
     def __init__(
         self,
@@ -196,7 +192,6 @@ class SimBackend:
         seed: int,
         operator_enabled: bool = True,
         q0: ArrayLike | None = None,
-        fast_sensors: bool = True,
     ) -> None:
         from bam_driver.sim.operator import Operator, TargetTrajectory
         from bam_driver.sim.plant import SimulatedBAM
@@ -216,14 +211,6 @@ class SimBackend:
         self._hand: FloatArray | tuple[float, float, float] = np.zeros(3)
         self._cmd: list[float] = [0.0, 0.0, 0.0, 0.0]
         self._closed = False
-        self.fast_sensors = bool(fast_sensors)
-        sp = params.plant.sensors
-        self._res = (2.0 * math.pi / sp.encoder_counts_per_rev,
-                     2.0 * math.pi / sp.encoder_counts_per_rev, sp.encoder_linear_resolution_m)
-        self._noise_block: list[float] = []
-        self._ft_p: Any = None
-        self._ft_c: tuple[Any, ...] = ()
-        self._noise_i = 0
 
     @property
     def t(self) -> float:
@@ -276,51 +263,8 @@ class SimBackend:
 
     def read(self) -> RawSample:
         plant = self.plant
-        if not self.fast_sensors:
-            f, tq, sat = plant.ft_reading()
-            return RawSample(plant.encoders(), f, tq, sat, plant.actuator_currents())
-        q = plant._q
-        r0, r1, r2 = self._res
-        pos = [round(q[0] / r0) * r0, round(q[1] / r1) * r1, round(q[2] / r2) * r2]
-        ft = plant._ft
-        sp = ft.params
-        i = self._noise_i
-        if i + 6 > len(self._noise_block):
-            self._noise_block = ft._rng.standard_normal((1024, 6)).ravel().tolist()
-            i = 0
-        n = self._noise_block
-        self._noise_i = i + 6
-        fx, fy, fz = plant._fh
-        th, ph = q[0], q[1]
-        ct, st, cp, spp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        # Aᵀ f with A = [e_r | e_θ | e_φ] (sensors.attitude)
-        f0 = (cp * ct) * fx + (cp * st) * fy + spp * fz
-        f1 = -st * fx + ct * fy + 0.0 * fz
-        f2 = (-spp * ct) * fx + (-spp * st) * fy + cp * fz
-        if sp is not self._ft_p:  # the sensor constants, cached per params object
-            self._ft_p = sp
-            self._ft_c = (sp.ft_force_noise_std_N, sp.ft_torque_noise_std_Nm,
-                          sp.ft_force_resolution_N, sp.ft_torque_resolution_Nm,
-                          sp.ft_force_range_N, sp.ft_torque_range_Nm)
-        fs, ts, fr, tr, frng, trng = self._ft_c
-        fv = [round((f0 + fs * n[i]) / fr) * fr, round((f1 + fs * n[i + 1]) / fr) * fr,
-              round((f2 + fs * n[i + 2]) / fr) * fr]
-        tv = [round(ts * n[i + 3] / tr) * tr, round(ts * n[i + 4] / tr) * tr,
-              round(ts * n[i + 5] / tr) * tr]
-        sat = False
-        fr0, fr1, fr2 = frng
-        tr0, tr1, tr2 = trng
-        if (abs(fv[0]) > fr0 or abs(fv[1]) > fr1 or abs(fv[2]) > fr2 or abs(tv[0]) > tr0
-                or abs(tv[1]) > tr1 or abs(tv[2]) > tr2):
-            sat = True  # rare: clip the channels beyond their range
-        for k in range(3 if sat else 0):
-            if abs(fv[k]) > frng[k]:
-                sat = True
-                fv[k] = frng[k] if fv[k] > 0.0 else -frng[k]
-            if abs(tv[k]) > trng[k]:
-                sat = True
-                tv[k] = trng[k] if tv[k] > 0.0 else -trng[k]
-        return RawSample(pos, fv, tv, sat, plant._currents_list())
+        force, torque, saturated = plant.ft_reading_list()
+        return RawSample(plant.encoders_list(), force, torque, saturated, plant._currents_list())
 
     def close(self) -> None:
         self._cmd = [0.0, 0.0, 0.0, 0.0]

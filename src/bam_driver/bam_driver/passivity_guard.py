@@ -36,6 +36,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from bam_control.friction import compensator, friction_power, gravity_compensation
+
 __all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
 
 
@@ -111,12 +113,12 @@ class GuardState:
 class EnergyTank:
     """Energy tank on the motor's non-conservative power (see the module docstring)."""
 
-    __slots__ = ("_b_low", "_f_low", "_half_alpha", "_low", "_max", "state")
+    __slots__ = ("_alpha", "_b_low", "_f_low", "_low", "_max", "state")
 
     def __init__(self, params: GuardParams, state: GuardState) -> None:
         self._f_low = params.f_low_n
         self._b_low = params.dissipation_b_fraction * params.b_hat_nspm
-        self._half_alpha = 0.5 * params.alpha_spm
+        self._alpha = params.alpha_spm
         self._max = params.tank_max_j
         self._low = params.tank_low_j
         self.state = state
@@ -130,11 +132,14 @@ class EnergyTank:
 
     def update(self, dt_s: float, motor_force_n: float, gravity_force_n: float,
                rdot_mps: float) -> None:
-        """Account one period: the motor force that was applied, the gravity hold, measured ṙ."""
+        """Account one period: the motor force that was applied, the gravity hold, measured ṙ.
+
+        Charged with the certain dissipation D = F̂_f(ṙ)·ṙ of model (1) at (F_low, B_low)
+        (:func:`bam_control.friction.friction_power`), drained by the motor's power beyond the
+        gravity hold."""
         st = self.state
         power = (motor_force_n - gravity_force_n) * rdot_mps
-        dissipation = (self._f_low * abs(math.tanh(self._half_alpha * rdot_mps)) * abs(rdot_mps)
-                       + self._b_low * rdot_mps * rdot_mps)
+        dissipation = friction_power(rdot_mps, self._f_low, self._b_low, self._alpha)
         st.net_motor_j += power * dt_s
         if power > 0.0:
             st.injected_j += power * dt_s
@@ -145,14 +150,12 @@ class EnergyTank:
 class PassivityGuard:
     """Clamp a motor torque command into the passive envelope, with the energy tank behind it."""
 
-    __slots__ = ("_fc_kc", "_half_alpha", "_p", "_tank", "state")
+    __slots__ = ("_p", "_tank", "state")
 
     def __init__(self, params: GuardParams | None = None) -> None:
         self._p = params if params is not None else GuardParams()
         self.state = GuardState()
         self._tank = EnergyTank(self._p, self.state)
-        self._fc_kc = self._p.kc_max * self._p.fc_hat_n
-        self._half_alpha = 0.5 * self._p.alpha_spm
 
     @property
     def params(self) -> GuardParams:
@@ -161,15 +164,19 @@ class PassivityGuard:
 
     def gravity_force_n(self, phi_rad: float) -> float:
         """Gravity hold along r (8): m·g·sin φ (N)."""
+        return gravity_compensation(phi_rad, self._p.mass_kg, self._p.gravity_mps2)
+
+    def _envelope(self, gravity_n: float, rdot_mps: float) -> tuple[float, float]:
         p = self._p
-        return p.mass_kg * p.gravity_mps2 * math.sin(phi_rad)
+        s = compensator(rdot_mps, p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.kc_max)
+        s *= self._tank.scale()
+        return (min(0.0, gravity_n + min(0.0, s)), max(0.0, gravity_n + max(0.0, s)))
 
     def envelope_n(self, rdot_mps: float, phi_rad: float) -> tuple[float, float]:
-        """(lowest, highest) motor force along +r (N) allowed now; 0 is always inside."""
-        fg = self.gravity_force_n(phi_rad)
-        s = (self._fc_kc * math.tanh(self._half_alpha * rdot_mps)
-             + self._p.b_hat_nspm * rdot_mps) * self._tank.scale()
-        return (min(0.0, fg + min(0.0, s)), max(0.0, fg + max(0.0, s)))
+        """(lowest, highest) motor force along +r (N) allowed now; 0 is always inside: the gravity
+        hold (8) plus the compensator (2) at Kc_max along the motion, its friction part scaled by
+        the tank."""
+        return self._envelope(self.gravity_force_n(phi_rad), rdot_mps)
 
     def filter(self, dt_s: float, motor_torque_nm: float, rdot_mps: float,
                phi_rad: float) -> float:
@@ -177,38 +184,20 @@ class PassivityGuard:
         applied force in the energy tank. Non-finite input gives 0 N·m."""
         st = self.state
         st.cycles += 1
-        km = self._p.km_m
-        if not self._p.enabled:
+        p = self._p
+        if not p.enabled:
             return motor_torque_nm
         if not (math.isfinite(motor_torque_nm) and math.isfinite(rdot_mps)
                 and math.isfinite(phi_rad)):
             st.clamped += 1
             return 0.0
-        force = motor_torque_nm / km
-        # envelope_n, EnergyTank.scale and EnergyTank.update inlined (same arithmetic; the one
-        # tanh and sin are shared): this runs every control period
-        tank = self._tank
-        level = st.tank_level_j
-        scale = 1.0 if level >= tank._low else max(0.0, level / tank._low)
-        p = self._p
-        fg = p.mass_kg * p.gravity_mps2 * math.sin(phi_rad)
-        th = math.tanh(self._half_alpha * rdot_mps)
-        s = (self._fc_kc * th + p.b_hat_nspm * rdot_mps) * scale
-        lo = min(0.0, fg + min(0.0, s))
-        hi = max(0.0, fg + max(0.0, s))
+        force = motor_torque_nm / p.km_m
+        fg = self.gravity_force_n(phi_rad)
+        lo, hi = self._envelope(fg, rdot_mps)
         if force < lo or force > hi:
             st.clamped += 1
-            if scale < 1.0:
+            if self._tank.scale() < 1.0:
                 st.tank_limited += 1
             force = lo if force < lo else hi
-        power = (force - fg) * rdot_mps
-        if tank._half_alpha != self._half_alpha:  # never with GuardParams (same alpha_spm)
-            th = math.tanh(tank._half_alpha * rdot_mps)
-        dissipation = (tank._f_low * abs(th) * abs(rdot_mps)
-                       + tank._b_low * rdot_mps * rdot_mps)
-        st.net_motor_j += power * dt_s
-        if power > 0.0:
-            st.injected_j += power * dt_s
-        st.credited_j += dissipation * dt_s
-        st.tank_level_j = min(tank._max, level + (dissipation - power) * dt_s)
-        return force * km
+        self._tank.update(dt_s, force, fg, rdot_mps)
+        return force * p.km_m

@@ -27,6 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import trapezoid
 
+from bam_control.friction import friction_model
+from bam_control.kinematics import attitude_times, jacobian_times, lever_arms
 from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
 
 __all__ = ["AXES", "autocorr_inflation", "axis_directions", "base_velocity", "field_metrics",
@@ -42,47 +44,31 @@ def _check_axis(axis: str) -> None:
         raise ValueError(f"axis must be one of {', '.join(AXES)}, got {axis!r}")
 
 
+_UNIT_IN_SENSOR = {"yaw": (0.0, 1.0, 0.0), "pitch": (0.0, 0.0, 1.0), "linear": (1.0, 0.0, 0.0)}
+"""The joint directions e_θ, e_φ, e_r in the sensor frame (the columns of A)."""
+
+
 def axis_directions(q: FloatArray, axis: str) -> FloatArray:
     """Unit direction of the tested axis at each sample (N, 3): e_θ, e_φ or e_r (bam_base)."""
     _check_axis(axis)
-    th, ph = q[:, 0], q[:, 1]
-    if axis == "yaw":
-        return np.stack([-np.sin(th), np.cos(th), np.zeros_like(th)], axis=1)
-    if axis == "pitch":
-        return np.stack([-np.sin(ph) * np.cos(th), -np.sin(ph) * np.sin(th), np.cos(ph)], axis=1)
-    return np.stack([np.cos(ph) * np.cos(th), np.cos(ph) * np.sin(th), np.sin(ph)], axis=1)
+    return np.stack(attitude_times(q[:, 0], q[:, 1], *_UNIT_IN_SENSOR[axis]), axis=1)
 
 
 def lever_arm(q: FloatArray, axis: str) -> FloatArray:
     """|J e_i|: m per rad (r cos φ yaw, r pitch) or 1 (linear), per sample."""
     _check_axis(axis)
-    if axis == "yaw":
-        return q[:, 2] * np.cos(q[:, 1])
-    if axis == "pitch":
-        return q[:, 2].copy()
-    return np.ones(q.shape[0])
+    return np.asarray(lever_arms(q[:, 1], q[:, 2])[JOINT_INDEX[axis]], dtype=float).copy()
 
 
 def sensor_to_base(q: FloatArray, f_u: FloatArray) -> FloatArray:
     """A(q) f_u per sample (N, 3): the F/T reading in ``bam_base`` (A = [e_r | e_θ | e_φ])."""
-    th, ph = q[:, 0], q[:, 1]
-    ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ph), np.sin(ph)
-    fx, fy, fz = f_u[:, 0], f_u[:, 1], f_u[:, 2]
-    return np.stack([cp * ct * fx - st * fy - sp * ct * fz,
-                     cp * st * fx + ct * fy - sp * st * fz,
-                     sp * fx + cp * fz], axis=1)
+    return np.stack(attitude_times(q[:, 0], q[:, 1], f_u[:, 0], f_u[:, 1], f_u[:, 2]), axis=1)
 
 
 def base_velocity(q: FloatArray, qd: FloatArray) -> FloatArray:
     """ṗ = J(q) q̇ per sample (N, 3), m/s in ``bam_base``."""
-    th, ph, r = q[:, 0], q[:, 1], q[:, 2]
-    ct, st, cp, sp = np.cos(th), np.sin(th), np.cos(ph), np.sin(ph)
-    a = r * cp * qd[:, 0]
-    b = r * qd[:, 1]
-    c = qd[:, 2]
-    return np.stack([-st * a - sp * ct * b + cp * ct * c,
-                     ct * a - sp * st * b + cp * st * c,
-                     cp * b + sp * c], axis=1)
+    return np.stack(jacobian_times(q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2]),
+                    axis=1)
 
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -182,7 +168,7 @@ def friction_metrics(
     # identify_friction's SDs assume independent residuals; the friction noise is band-limited,
     # so consecutive 1 kHz residuals are strongly correlated. Report SDs inflated by the residual
     # autocorrelation time (checked against the seed-to-seed spread), keep the i.i.d. ones too.
-    model = fit.fc * np.tanh(0.5 * fit.alpha * rd[sl]) + fit.b * rd[sl]
+    model = friction_model(rd[sl], fit.fc, fit.b, fit.alpha)
     resid = ffric - model
     infl = math.sqrt(autocorr_inflation(resid))
     for k in ("fc_sd", "b_sd", "alpha_sd"):

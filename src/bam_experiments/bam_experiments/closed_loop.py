@@ -12,15 +12,12 @@ The batch run therefore uses exactly the sensor pipeline of the ROS driver (Driv
 encoders → least-squares velocity, tared F/T, command watchdog/validation). ``controller=None``
 means "nothing commanded": the actuators stay off (the passive device of the Table I trial).
 
-Speed: the VE is evaluated through :func:`ve_force_function`, which for the built-in viscous and
-non-linear Coulomb fields uses the same formulas as ``ViscousField.force`` / ``NonlinearCoulomb.
-force`` with plain floats (a test checks equality to 1e-12 against the reference); any other VE
-is called as is.
+Speed: the VE is evaluated through its float form ``VirtualEnvironment.force_xyz`` (the law the
+VE node renders), the controller and the driver core through their list fast paths.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,92 +25,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bam_control.kinematics import attitude_times, grip_position, jacobian_times
 from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame, SimBackend
 from bam_driver.sim.params import SimParams
 
-__all__ = ["Trace", "run_closed_loop", "ve_force_function"]
+__all__ = ["Trace", "run_closed_loop"]
 
 FloatArray = NDArray[np.float64]
 VeFn = Callable[[float, Sequence[float], Sequence[float]], Sequence[float]]
-
-
-def ve_force_function(ve: Any) -> VeFn | None:
-    """A fast f_ve(t, q, qd) -> (fx, fy, fz) (N, ``bam_base``) equal to ``ve.force`` (None → None).
-
-    Viscous (eq. 13) in the joint frame: ṗ's components on (e_θ, e_φ, e_r) are (r cos φ θ̇, r φ̇,
-    ṙ), so f_ve = −Σ b_i s_i e_i; base frame: f_ve = −diag(b) ṗ. Coulomb (eq. 14): τ_i = −c_i(t)
-    tanh(q̇_i / v_i), f_ve = Σ τ_i / s_i ê_i with lever arms s = (r cos φ, r, 1), axes with
-    s_i < min_lever_arm_m render zero."""
-    if ve is None:
-        return None
-    from bam_virtual_env.coulomb import NonlinearCoulomb
-    from bam_virtual_env.viscous import ViscousField
-
-    if type(ve) is ViscousField:
-        b0, b1, b2 = (float(x) for x in ve.params.damping_ns_per_m)
-        joint = ve.params.frame == "joint"
-
-        def viscous(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
-            th, ph, r = q
-            ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-            a = r * cp * qd[0]
-            b = r * qd[1]
-            c = qd[2]
-            if joint:
-                a, b, c = -b0 * a, -b1 * b, -b2 * c
-                # e_θ = (−sθ, cθ, 0), e_φ = (−sφcθ, −sφsθ, cφ), e_r = (cφcθ, cφsθ, sφ)
-                return (-st * a - sp * ct * b + cp * ct * c,
-                        ct * a - sp * st * b + cp * st * c,
-                        cp * b + sp * c)
-            vx = -st * a - sp * ct * b + cp * ct * c
-            vy = ct * a - sp * st * b + cp * st * c
-            vz = cp * b + sp * c
-            return (-b0 * vx, -b1 * vy, -b2 * vz)
-
-        return viscous
-    if type(ve) is NonlinearCoulomb:
-        p = ve.params
-        amp = [float(x) for x in p.amplitude]
-        off = [float(x) for x in p.offset]
-        om = [2.0 * math.pi * float(x) for x in p.frequency_hz]
-        ph0 = [float(x) for x in p.phase_rad]
-        vs = [float(x) for x in p.sign_velocity_scale]
-        lmin2 = float(p.min_lever_arm_m) ** 2
-
-        o0, o1, o2 = off
-        a0, a1, a2 = amp
-        w0, w1, w2 = om
-        p0, p1, p2 = ph0
-        vs0, vs1, vs2 = vs
-        sin, tanh = math.sin, math.tanh
-
-        def coulomb(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
-            th, ph, r = q
-            ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-            s20, s21 = (r * cp) ** 2, r * r
-            # τ_i / s_i² per joint, unrolled (same arithmetic as the loop over i)
-            k0 = k1 = k2 = 0.0
-            c = o0 + a0 * sin(w0 * t + p0)
-            if c > 0.0 and s20 >= lmin2:
-                k0 = -c * tanh(qd[0] / vs0) / s20
-            c = o1 + a1 * sin(w1 * t + p1)
-            if c > 0.0 and s21 >= lmin2:
-                k1 = -c * tanh(qd[1] / vs1) / s21
-            c = o2 + a2 * sin(w2 * t + p2)
-            if c > 0.0 and lmin2 <= 1.0:
-                k2 = -c * tanh(qd[2] / vs2) / 1.0
-            # f = J k, J = [r cos φ e_θ | r e_φ | e_r]
-            a, b, c3 = r * cp * k0, r * k1, k2
-            return (-st * a - sp * ct * b + cp * ct * c3,
-                    ct * a - sp * st * b + cp * st * c3,
-                    cp * b + sp * c3)
-
-        return coulomb
-
-    def generic(t: float, q: Sequence[float], qd: Sequence[float]) -> Sequence[float]:
-        return ve.force(t, np.asarray(q, dtype=float), np.asarray(qd, dtype=float)).tolist()
-
-    return generic
 
 
 @dataclass
@@ -158,15 +77,6 @@ class Trace:
         return self.t >= t_start
 
 
-def _attitude_times(th: float, ph: float, f: Sequence[float]) -> tuple[float, float, float]:
-    """A(q) f with A = [e_r | e_θ | e_φ] (ARCHITECTURE.md)."""
-    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-    fx, fy, fz = f
-    return (cp * ct * fx - st * fy - sp * ct * fz,
-            cp * st * fx + ct * fy - sp * st * fz,
-            sp * fx + cp * fz)
-
-
 def run_closed_loop(
     sim: SimParams,
     duration_s: float,
@@ -192,7 +102,7 @@ def run_closed_loop(
     backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
     core = DriverCore(backend, dp)
     plant = backend.plant
-    ve_fn = ve_force_function(ve)
+    ve_fn = ve.force_xyz if ve is not None else None
     has_ve = ve_fn is not None
     # InteractionController and DriverCore over a SimBackend: their list fast paths (the same
     # values as step() / cycle(), without building and unpacking arrays every period)
@@ -249,21 +159,16 @@ def run_closed_loop(
             c_mm.append(False)
         stamp = now
         th, ph, r = qm
-        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        a = r * cp * qdm[0]
-        b = r * qdm[1]
-        c = qdm[2]
         rows_t.append(t)
         c_q.append(plant._q)  # a fresh list per substep, never mutated
         c_qd.append(plant._v)
         c_qm.append(qm)
         c_qdm.append(qdm)
         c_fu.append(fu)
-        c_fub.append(_attitude_times(th, ph, fu))
+        c_fub.append(attitude_times(th, ph, fu[0], fu[1], fu[2]))
         c_fve.append(f_ve if f_ve is not None else zero3)
-        c_p.append((r * cp * ct, r * cp * st, r * sp))
-        c_pd.append((-st * a - sp * ct * b + cp * ct * c, ct * a - sp * st * b + cp * st * c,
-                     cp * b + sp * c))
+        c_p.append(grip_position(th, ph, r))
+        c_pd.append(jacobian_times(th, ph, r, qdm[0], qdm[1], qdm[2]))
         c_fh.append(backend._last_hand_list())
         c_act.append(command.tolist() if isinstance(command, np.ndarray) else list(command))
         c_app.append(applied.tolist() if type(applied) is np.ndarray else applied)

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from bam_control.friction import friction_model, sigmoid_coulomb
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
 from bam_driver.sim.params import SimParams, TrajectoryParams, default_sim_yaml, load_sim_params
@@ -183,9 +184,9 @@ def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -
         from scipy.optimize import least_squares
 
         v = np.asarray(velocities, dtype=float)
-        shape = np.tanh(0.5 * alpha * v)
-        mean = fc * shape + drag * np.sign(v) + b * v
-        sol = least_squares(lambda x: x[0] * np.tanh(0.5 * x[2] * v) + x[1] * v - mean,
+        shape = sigmoid_coulomb(v, 1.0, alpha)
+        mean = friction_model(v, fc, b, alpha) + drag * np.sign(v)
+        sol = least_squares(lambda x: friction_model(v, x[0], x[1], x[2]) - mean,
                             np.array([fc + drag, b, alpha]), x_scale="jac")
         out.update(fc_fit=float(sol.x[0]), b_fit=float(sol.x[1]), alpha_fit=float(sol.x[2]),
                    sigma2_fit=float(p.linear_friction_noise_var_N2 * np.mean(shape * shape)))

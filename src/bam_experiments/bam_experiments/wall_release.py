@@ -32,13 +32,17 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bam_control.interaction_controller import InteractionController
+from bam_control.kinematics import grip_position
 from bam_control.params import ControllerParams
 from bam_driver.sim.params import SimParams, load_sim_params
 from bam_experiments.closed_loop import Trace, run_closed_loop
 from bam_virtual_env.params import WallParams
 from bam_virtual_env.wall import Wall
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["RULES", "WallScenario", "compare_rules", "plot_rules", "run_wall_trial",
            "wall_metrics"]
@@ -72,15 +76,18 @@ def _sim(base: SimParams, sc: WallScenario) -> SimParams:
     return dataclasses.replace(base, trajectory=tr)
 
 
+def penetration(tr: Trace, wall: Wall) -> tuple[FloatArray, FloatArray]:
+    """Per row of the trace: the wall's signed distance d (m, < 0 inside) at the true grip
+    position, and its unit normal n back into free space (base frame)."""
+    q = tr.q
+    p = np.column_stack(grip_position(q[:, 0], q[:, 1], q[:, 2]))
+    dn = [wall.distance_and_normal(x) for x in p]
+    return np.array([x[0] for x in dn]), np.array([x[1] for x in dn])
+
+
 def wall_metrics(tr: Trace, wall: Wall, sc: WallScenario, joint: int = 1) -> dict[str, Any]:
     """The metrics of the module docstring from a closed-loop trace."""
-    q = tr.q
-    ct, st = np.cos(q[:, 0]), np.sin(q[:, 0])
-    cp, sp = np.cos(q[:, 1]), np.sin(q[:, 1])
-    p = q[:, 2:3] * np.column_stack([cp * ct, cp * st, sp])
-    dn = [wall.distance_and_normal(x) for x in p]
-    d = np.array([x[0] for x in dn])
-    n = np.array([x[1] for x in dn])
+    d, n = penetration(tr, wall)
     f_push = -np.einsum("ij,ij->i", tr.f_u_base, n)  # measured push into the wall (N)
     f_hand_out = np.einsum("ij,ij->i", tr.f_hand, n)  # true hand force out of the wall (N)
     t = tr.t
@@ -174,12 +181,7 @@ def plot_rules(traces: dict[str, Trace], sc: WallScenario, path: Any) -> None:
     wall = Wall(sc.wall_params())
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for rule, tr in traces.items():
-        q = tr.q
-        p = q[:, 2:3] * np.column_stack([np.cos(q[:, 1]) * np.cos(q[:, 0]),
-                                         np.cos(q[:, 1]) * np.sin(q[:, 0]), np.sin(q[:, 1])])
-        dn = [wall.distance_and_normal(x) for x in p]
-        d = np.array([x[0] for x in dn])
-        n = np.array([x[1] for x in dn])
+        d, n = penetration(tr, wall)
         push = -np.einsum("ij,ij->i", tr.f_u_base, n)
         axes[0].plot(tr.t, -d * 1e3, label=rule, lw=1)
         axes[1].plot(tr.t, push, label=rule, lw=1)

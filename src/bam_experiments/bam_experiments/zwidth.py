@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bam_control.interaction_controller import InteractionController
+from bam_control.kinematics import attitude_times
 from bam_control.params import ControllerParams
 from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
 from bam_driver.sim.params import SimParams, load_sim_params
@@ -225,8 +226,7 @@ def run_trial(
         th, ph, rr = qm
         b = b_post if k + 1 >= k_step else b_pre
         a = -b * rr * qd[1]  # f_ve along e_φ (N)
-        ct, st, cp_, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        f_ve = (-sp * ct * a, -sp * st * a, cp_ * a)
+        f_ve = attitude_times(th, ph, 0.0, 0.0, a)  # a · e_φ
         command = step(dt, qm, qd, fu, f_ve).actuator
         v_true = plant._v[1] * plant._q[2]  # e_φ·ṗ (m/s), true state
         fcmd[k] = b * v_true

@@ -9,6 +9,7 @@ deterministic functions of (t, q, q̇) and their own state; they never read a wa
 from __future__ import annotations
 
 import abc
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -36,17 +37,29 @@ def check_time(t: float) -> float:
 
 
 class VirtualEnvironment(abc.ABC):
-    """A dissipative virtual environment: ``force(t, q, qd)`` → f_ve (N, base frame, shape (3,)).
+    """A dissipative virtual environment: f_ve (N, base frame) from (t, q, q̇).
 
     ``t`` is the time in s since the trial (or node) start, ``q`` = (θ rad, φ rad, r m) and
-    ``qd`` = (θ̇ rad/s, φ̇ rad/s, ṙ m/s). Subclasses set ``kind`` to their registry name.
+    ``qd`` = (θ̇ rad/s, φ̇ rad/s, ṙ m/s). A subclass writes its law once, in :meth:`force_xyz`
+    on plain floats (what the VE node and the batch simulation call every millisecond);
+    :meth:`force` is the checked array form of the same law. Subclasses set ``kind`` to their
+    registry name.
     """
 
     kind: ClassVar[str] = ""
 
     @abc.abstractmethod
+    def force_xyz(self, t: float, q: Sequence[float],
+                  qd: Sequence[float]) -> tuple[float, float, float]:
+        """f_ve (N, ``bam_base``) as three floats, for finite float inputs (not checked)."""
+
     def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
-        """f_ve (N, ``bam_base``) the device should apply on the hand; f_ve · J(q) q̇ ≤ 0."""
+        """f_ve (N, ``bam_base``) the device should apply on the hand; f_ve · J(q) q̇ ≤ 0.
+        Raises ValueError on a non-finite t or a q / qd that is not 3 finite numbers."""
+        tf = check_time(t)
+        qv = as_vec3("q", q).tolist()
+        qdv = as_vec3("qd", qd).tolist()
+        return np.array(self.force_xyz(tf, qv, qdv), dtype=float)
 
     def reset(self) -> None:  # noqa: B027 - optional hook, stateless VEs need nothing
         """Forget any internal state (the built-in VEs are stateless; this is a no-op)."""

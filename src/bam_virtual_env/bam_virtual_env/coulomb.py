@@ -17,10 +17,13 @@ Dissipative: f_ve · ṗ = Σ_i τ_i q̇_i over the rendered axes = −Σ c_i ta
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import jacobian
+from bam_control.kinematics import jacobian_times, lever_arms
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
 from bam_virtual_env.params import CoulombParams
 
@@ -33,30 +36,40 @@ class NonlinearCoulomb(VirtualEnvironment):
     def __init__(self, params: CoulombParams | None = None) -> None:
         self.params = params if params is not None else CoulombParams()
         p = self.params
-        self._amp = np.asarray(p.amplitude, dtype=float)
-        self._off = np.asarray(p.offset, dtype=float)
-        self._omega = 2.0 * np.pi * np.asarray(p.frequency_hz, dtype=float)
-        self._phase = np.asarray(p.phase_rad, dtype=float)
-        self._vscale = np.asarray(p.sign_velocity_scale, dtype=float)
+        self._amp = [float(x) for x in p.amplitude]
+        self._off = [float(x) for x in p.offset]
+        self._omega = [2.0 * math.pi * float(x) for x in p.frequency_hz]
+        self._phase = [float(x) for x in p.phase_rad]
+        self._vscale = [float(x) for x in p.sign_velocity_scale]
+        self._lmin2 = float(p.min_lever_arm_m) ** 2
 
     def coefficients(self, t: float) -> FloatArray:
         """Diagonal of C_ve(t) (N·m, N·m, N), never negative."""
-        tf = check_time(t)
-        c = self._off + self._amp * np.sin(self._omega * tf + self._phase)
-        return np.maximum(c, 0.0)
+        return np.array(self._coefficients(check_time(t)))
+
+    def _coefficients(self, t: float) -> list[float]:
+        return [max(o + a * math.sin(w * t + p0), 0.0)
+                for o, a, w, p0 in zip(self._off, self._amp, self._omega, self._phase,
+                                       strict=True)]
 
     def joint_effort(self, t: float, qd: ArrayLike) -> FloatArray:
         """τ = Jᵀ f_ve = −C_ve(t) tanh(q̇ / v) (N·m, N·m, N), the right side of eq. (14)."""
-        qdv = as_vec3("qd", qd)
-        return -self.coefficients(t) * np.tanh(qdv / self._vscale)
+        return np.array(self._joint_effort(check_time(t), as_vec3("qd", qd).tolist()))
 
-    def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
-        """f_ve = J^{-T} τ (N, base frame); zero on axes whose lever arm is below the minimum."""
-        qv = as_vec3("q", q)
-        tau = self.joint_effort(t, qd)
-        jac = np.asarray(jacobian(qv), dtype=float)
-        s2 = np.sum(jac * jac, axis=0)  # squared lever arms (m², m², 1)
-        ok = s2 >= self.params.min_lever_arm_m**2
-        scale = np.zeros(3)
-        scale[ok] = tau[ok] / s2[ok]
-        return jac @ scale
+    def _joint_effort(self, t: float, qd: Sequence[float]) -> list[float]:
+        c = self._coefficients(t)
+        return [-c[i] * math.tanh(qd[i] / self._vscale[i]) for i in range(3)]
+
+    def force_xyz(self, t: float, q: Sequence[float],
+                  qd: Sequence[float]) -> tuple[float, float, float]:
+        """f_ve = J^{-T} τ = J diag(1/s²) τ (N, base frame); zero on axes whose lever arm s_i is
+        below the minimum."""
+        th, ph, r = q
+        tau = self._joint_effort(t, qd)
+        lmin2 = self._lmin2
+        k = [0.0, 0.0, 0.0]
+        for i, s in enumerate(lever_arms(ph, r)):
+            s2 = s * s
+            if s2 >= lmin2 and tau[i] != 0.0:
+                k[i] = tau[i] / s2
+        return jacobian_times(th, ph, r, k[0], k[1], k[2])

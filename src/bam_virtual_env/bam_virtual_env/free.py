@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import ArrayLike
+from collections.abc import Sequence
 
-from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
+from bam_virtual_env.base import VirtualEnvironment
 from bam_virtual_env.params import FreeParams
 
 
@@ -17,9 +16,7 @@ class Free(VirtualEnvironment):
     def __init__(self, params: FreeParams | None = None) -> None:
         self.params = params if params is not None else FreeParams()
 
-    def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
-        """Zero force (N, base frame); inputs are still validated."""
-        check_time(t)
-        as_vec3("q", q)
-        as_vec3("qd", qd)
-        return np.zeros(3)
+    def force_xyz(self, t: float, q: Sequence[float],
+                  qd: Sequence[float]) -> tuple[float, float, float]:
+        """Zero force (N, base frame)."""
+        return 0.0, 0.0, 0.0

@@ -15,11 +15,13 @@ f_ve · ṗ = −Σ b_i (e_i·ṗ)² ≤ 0. The joint frame has no singularity (
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import attitude, jacobian
-from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
+from bam_control.kinematics import attitude, attitude_times, jacobian_times, lever_arms
+from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3
 from bam_virtual_env.params import ViscousParams
 
 # Columns of A(q) = [e_r | e_θ | e_φ] reordered to joint order [e_θ | e_φ | e_r].
@@ -34,6 +36,8 @@ class ViscousField(VirtualEnvironment):
     def __init__(self, params: ViscousParams | None = None) -> None:
         self.params = params if params is not None else ViscousParams()
         self._b = np.asarray(self.params.damping_ns_per_m, dtype=float)
+        self._bf = tuple(float(x) for x in self.params.damping_ns_per_m)
+        self._joint = self.params.frame == "joint"
 
     def damping_matrix(self, q: ArrayLike) -> FloatArray:
         """B_ve (N·s/m, 3×3, ``bam_base``) at configuration q: E diag(b) Eᵀ."""
@@ -43,9 +47,15 @@ class ViscousField(VirtualEnvironment):
         e = np.asarray(attitude(qv), dtype=float)[:, _JOINT_ORDER]
         return (e * self._b) @ e.T
 
-    def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
-        """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13)."""
-        check_time(t)
-        qv = as_vec3("q", q)
-        pd = np.asarray(jacobian(qv), dtype=float) @ as_vec3("qd", qd)
-        return -(self.damping_matrix(qv) @ pd)
+    def force_xyz(self, t: float, q: Sequence[float],
+                  qd: Sequence[float]) -> tuple[float, float, float]:
+        """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13). Joint frame: ṗ has the components
+        s ⊙ q̇ on (e_θ, e_φ, e_r) (lever arms s), so f_ve = A (−b_r ṙ, −b_θ s_θ θ̇, −b_φ s_φ φ̇)."""
+        th, ph, r = q
+        b0, b1, b2 = self._bf
+        if self._joint:
+            s_yaw, s_pitch, _ = lever_arms(ph, r)
+            return attitude_times(th, ph, -b2 * qd[2], -b0 * (s_yaw * qd[0]),
+                                  -b1 * (s_pitch * qd[1]))
+        vx, vy, vz = jacobian_times(th, ph, r, qd[0], qd[1], qd[2])
+        return -b0 * vx, -b1 * vy, -b2 * vz

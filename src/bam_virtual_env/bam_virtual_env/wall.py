@@ -22,12 +22,13 @@ job (``release_rule`` of bam_control.params); the VE only says which force to re
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import forward, jacobian
-from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
+from bam_control.kinematics import forward, grip_position, jacobian_times
+from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3
 from bam_virtual_env.params import WallParams
 
 
@@ -85,18 +86,18 @@ class Wall(VirtualEnvironment):
 
     def signed_distance(self, q: ArrayLike) -> float:
         """d(p(q)) in m; negative when p is inside the wall."""
-        return self.distance_and_normal(np.asarray(forward(as_vec3("q", q)), dtype=float))[0]
+        return self.distance_and_normal(forward(as_vec3("q", q)))[0]
 
-    def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+    def force_xyz(self, t: float, q: Sequence[float],
+                  qd: Sequence[float]) -> tuple[float, float, float]:
         """f_ve = min(−k d, cap) n while penetrating and not moving out, else 0 (N, base)."""
-        check_time(t)
-        qv = as_vec3("q", q)
-        qdv = as_vec3("qd", qd)
-        d, n = self.distance_and_normal(np.asarray(forward(qv), dtype=float))
+        th, ph, r = q
+        d, n = self.distance_and_normal(np.array(grip_position(th, ph, r)))
         if not d < 0.0:
-            return np.zeros(3)
-        vn = float((np.asarray(jacobian(qv), dtype=float) @ qdv) @ n)
+            return 0.0, 0.0, 0.0
+        vx, vy, vz = jacobian_times(th, ph, r, qd[0], qd[1], qd[2])
+        vn = float(vx * n[0] + vy * n[1] + vz * n[2])
         if vn > 0.0 or not math.isfinite(vn):
-            return np.zeros(3)
+            return 0.0, 0.0, 0.0
         magnitude = min(-self.params.stiffness_n_per_m * d, self.params.max_force_n)
-        return magnitude * n
+        return magnitude * float(n[0]), magnitude * float(n[1]), magnitude * float(n[2])

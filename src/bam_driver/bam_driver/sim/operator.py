@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
+from bam_control.kinematics import grip_position, jacobian_times
 from bam_driver.sim.params import OperatorParams, TrajectoryParams
 
 __all__ = ["Operator", "TargetTrajectory"]
@@ -75,23 +76,9 @@ class TargetTrajectory:
 
     def _cartesian(self, t: float) -> tuple[tuple[float, float, float],
                                             tuple[float, float, float]]:
-        # _joint inlined (same arithmetic): this runs every control period
-        ws, hdf, fbar = self._ws, self._half_df, self._fbar
-        psi = 2.0 * math.pi * (fbar * t - hdf / ws * math.sin(ws * t))
-        a = self.params.amplitude
-        q = list(self.params.centre)
-        qd = [0.0, 0.0, 0.0]
-        ax = self._axis
-        q[ax] += a * math.sin(psi)
-        qd[ax] = a * math.cos(psi) * 2.0 * math.pi * (fbar - hdf * math.cos(ws * t))
-        th, ph, r = q
-        vth, vph, vr = qd
-        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        a, b = r * cp * vth, r * vph
-        pos = (r * cp * ct, r * cp * st, r * sp)
-        vel = (-st * a - sp * ct * b + cp * ct * vr, ct * a - sp * st * b + cp * st * vr,
-               cp * b + sp * vr)
-        return pos, vel
+        """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)."""
+        (th, ph, r), qd = self._joint(t)
+        return grip_position(th, ph, r), jacobian_times(th, ph, r, *qd)
 
     def position(self, t: float) -> NDArray[np.float64]:
         """Target grip position in ``bam_base`` (m) at t (s)."""

@@ -55,6 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_control.kinematics import grip_position, jacobian_times, joint_inertias, jt_times
 from bam_driver.sim.brake import BrakeBank
 from bam_driver.sim.noise import BandLimitedNoise
 from bam_driver.sim.params import PlantParams
@@ -281,6 +282,8 @@ class SimulatedBAM:
         self._step_p: PlantParams | None = None
         self._w_motor = self._w_brakes = self._w_friction = 0.0
         self._w_gravity = self._w_hand = self._w_stops = self._w_num = 0.0
+        self._inertia = (p.yaw_inertia0_kgm2, p.pitch_inertia0_kgm2, p.moving_mass_kg,
+                         p.linear_mass_kg)
         self._ke0 = self.kinetic_energy_J()
         # per-joint constants as plain floats (speed: the substep runs in pure Python)
         self._kb = [float(x) for x in p.brake.kb]
@@ -290,7 +293,6 @@ class SimulatedBAM:
         self._hi = [float(x) for x in p.q_max]
         self._ks = [float(x) for x in p.stop_stiffness]
         self._ds = [float(x) for x in p.stop_damping]
-        self._I0 = (p.yaw_inertia0_kgm2, p.pitch_inertia0_kgm2)
         self._mm = p.moving_mass_kg
         self._ml = p.linear_mass_kg
         self._mg = p.linear_mass_kg * p.gravity_mps2
@@ -315,17 +317,11 @@ class SimulatedBAM:
 
     def mass_matrix(self) -> NDArray[np.float64]:
         """Diagonal mass matrix M(q) (kg·m², kg·m², kg) as a (3, 3) array."""
-        return np.diag(self._masses(self._q[1], self._q[2]))
-
-    def _masses(self, phi: float, r: float) -> tuple[float, float, float]:
-        p = self.params
-        c = math.cos(phi)
-        mr2 = p.moving_mass_kg * r * r
-        return p.yaw_inertia0_kgm2 + mr2 * c * c, p.pitch_inertia0_kgm2 + mr2, p.linear_mass_kg
+        return np.diag(joint_inertias(self._q[1], self._q[2], *self._inertia))
 
     def kinetic_energy_J(self) -> float:
         """Kinetic energy ½ q̇ᵀ M(q) q̇ (J)."""
-        m = self._masses(self._q[1], self._q[2])
+        m = joint_inertias(self._q[1], self._q[2], *self._inertia)
         v = self._v
         return 0.5 * (m[0] * v[0] * v[0] + m[1] * v[1] * v[1] + m[2] * v[2] * v[2])
 
@@ -349,46 +345,36 @@ class SimulatedBAM:
 
     def grip_position(self) -> NDArray[np.float64]:
         """Grip position p(q) = r e_r in ``bam_base`` (m)."""
-        th, ph, r = self._q
-        cp = math.cos(ph)
-        return np.array([r * cp * math.cos(th), r * cp * math.sin(th), r * math.sin(ph)])
+        return np.array(grip_position(*self._q))
 
     def grip_velocity(self) -> NDArray[np.float64]:
         """Grip velocity ṗ = J(q) q̇ in ``bam_base`` (m/s)."""
-        th, ph, r = self._q
-        vth, vph, vr = self._v
-        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        a = r * cp * vth
-        b = r * vph
-        return np.array([
-            -st * a - sp * ct * b + cp * ct * vr,
-            ct * a - sp * st * b + cp * st * vr,
-            cp * b + sp * vr,
-        ])
+        return np.array(jacobian_times(*self._q, *self._v))
 
     # ------------------------------------------------------------------ sensors
     def encoders(self) -> NDArray[np.float64]:
         """Quantized joint positions (rad, rad, m), as the encoders report them."""
-        return self._encoders.read(np.array(self._q))
+        return np.array(self._encoders.read(self._q))
+
+    def encoders_list(self) -> list[float]:
+        """:meth:`encoders` as three floats (the simulated driver's 1 kHz path)."""
+        return self._encoders.read(self._q)
 
     def ft_reading(self) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
         """ATI Mini45 reading: (f_u (3,) N in ``bam_ft_sensor``, torque (3,) N·m, saturated).
 
         f_u = Aᵀ f_hand of the hand force applied during the last step, plus noise,
         quantization and range clipping (see :mod:`bam_driver.sim.sensors`)."""
-        return self._ft.read(self._q[0], self._q[1], np.array(self._fh))
+        force, torque, saturated = self.ft_reading_list()
+        return np.array(force), np.array(torque), saturated
+
+    def ft_reading_list(self) -> tuple[list[float], list[float], bool]:
+        """:meth:`ft_reading` with lists of floats (the simulated driver's 1 kHz path)."""
+        return self._ft.read(self._q[0], self._q[1], *self._fh)
 
     def _grip_pv(self) -> tuple[float, float, float, float, float, float]:
-        """Grip position and velocity as six floats (the fast path of the sim backend; same
-        arithmetic as :meth:`grip_position` / :meth:`grip_velocity`)."""
-        th, ph, r = self._q
-        vth, vph, vr = self._v
-        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        a = r * cp * vth
-        b = r * vph
-        return (r * cp * ct, r * cp * st, r * sp,
-                -st * a - sp * ct * b + cp * ct * vr, ct * a - sp * st * b + cp * st * vr,
-                cp * b + sp * vr)
+        """Grip position and velocity as six floats (the operator model's input)."""
+        return (*grip_position(*self._q), *jacobian_times(*self._q, *self._v))
 
     def _currents_list(self) -> list[float]:
         """:meth:`actuator_currents` as a list of floats (same values)."""
@@ -466,13 +452,11 @@ class SimulatedBAM:
     def _substep(self, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
         th, ph, r = self._q
         vth, vph, vr = self._v
-        ct, st, c, s = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        c, s = math.cos(ph), math.sin(ph)
         mm = self._mm
-        I0th, I0ph = self._I0
+        inertia = self._inertia
         mr2 = mm * r * r
-        Mth = I0th + mr2 * c * c
-        Mph = I0ph + mr2
-        Mr = self._ml
+        Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
         ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
 
         # actuators and noise over this substep
@@ -505,10 +489,7 @@ class SimulatedBAM:
             cj2 = 0.0
 
         # generalized forces without friction: hand (Jᵀ f), gravity along r, motor, ∂T/∂q
-        horiz = ct * fx + st * fy
-        qh0 = r * c * (ct * fy - st * fx)
-        qh1 = r * (c * fz - s * horiz)
-        qh2 = c * horiz + s * fz
+        qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz)
         qg2 = -self._mg * s
         dT1 = -mr2 * c * s * vth * vth
         dT2 = mm * r * (c * c * vth * vth + vph * vph)
@@ -579,10 +560,7 @@ class SimulatedBAM:
         th += d0
         ph += d1
         r += d2
-        c = math.cos(ph)
-        mr2 = mm * r * r
-        Mth = I0th + mr2 * c * c
-        Mph = I0ph + mr2
+        Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
         v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
         ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
         allowed = ke0 + wb + wf + wm + wg + wh + ws

@@ -3,9 +3,14 @@
 - Encoders: positions rounded to whole counts (2π / counts_per_rev rad on yaw and pitch, the
   linear resolution in m on r). Deterministic; no noise.
 - F/T: ``f_u = Aᵀ f_hand`` (ARCHITECTURE.md: the force the hand applies on the grip in
-  ``bam_ft_sensor``; A = [e_r | e_θ | e_φ]), the hand applies no torque, plus white Gaussian noise,
-  quantized to the sensor resolution and clipped to the SI-290-10 ranges with a saturation flag
-  (any component beyond its range). Zero bias (a tared sensor) is assumed.
+  ``bam_ft_sensor``; A = [e_r | e_θ | e_φ], :func:`bam_control.kinematics.attitude_t_times`), the
+  hand applies no torque, plus white Gaussian noise, quantized to the sensor resolution and clipped
+  to the SI-290-10 ranges with a saturation flag (any component beyond its range). Zero bias (a
+  tared sensor) is assumed.
+
+Both work on plain floats (the simulated driver reads them every millisecond); the F/T noise is
+drawn from the sensor's own generator in blocks, which gives the same numbers as drawing six at a
+time.
 """
 
 from __future__ import annotations
@@ -13,45 +18,28 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from bam_control.kinematics import attitude_t_times
 from bam_driver.sim.params import SensorParams
 
-__all__ = ["Encoders", "ForceTorqueSensor", "attitude"]
+__all__ = ["Encoders", "ForceTorqueSensor"]
 
-
-def attitude(theta_rad: float, phi_rad: float) -> NDArray[np.float64]:
-    """A(q) = [e_r | e_θ | e_φ] (sensor frame → base), ARCHITECTURE.md; the paper's A in (10).
-
-    Private copy of ``bam_control.kinematics.attitude`` so that the simulator does not depend on
-    the controller package (test/sim cross-checks both when bam_control is importable).
-    """
-    ct, st, cp, sp = math.cos(theta_rad), math.sin(theta_rad), math.cos(phi_rad), math.sin(phi_rad)
-    return np.array(
-        [
-            [cp * ct, -st, -sp * ct],
-            [cp * st, ct, -sp * st],
-            [sp, 0.0, cp],
-        ]
-    )
+_NOISE_BLOCK = 1024
+"""F/T noise samples (of six channels) drawn at once."""
 
 
 class Encoders:
     """Quantizing joint encoders (yaw, pitch rad; linear m)."""
 
     def __init__(self, params: SensorParams) -> None:
-        self.resolution = np.array(
-            [
-                2.0 * math.pi / params.encoder_counts_per_rev,
-                2.0 * math.pi / params.encoder_counts_per_rev,
-                params.encoder_linear_resolution_m,
-            ]
-        )
+        step = 2.0 * math.pi / params.encoder_counts_per_rev
+        self.resolution = (step, step, params.encoder_linear_resolution_m)
         """Size of one count (rad, rad, m)."""
 
-    def read(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Quantized positions (rad, rad, m) of the true joint positions ``q``."""
-        return np.round(q / self.resolution) * self.resolution
+    def read(self, q: list[float]) -> list[float]:
+        """Quantized positions (rad, rad, m) of the true joint positions ``q`` (three floats)."""
+        r0, r1, r2 = self.resolution
+        return [round(q[0] / r0) * r0, round(q[1] / r1) * r1, round(q[2] / r2) * r2]
 
 
 class ForceTorqueSensor:
@@ -60,21 +48,37 @@ class ForceTorqueSensor:
     def __init__(self, params: SensorParams, rng: np.random.Generator) -> None:
         self.params = params
         self._rng = rng
-        self._frange = np.array(params.ft_force_range_N)
-        self._trange = np.array(params.ft_torque_range_Nm)
+        self._noise: list[float] = []
+        self._i = 0
 
-    def read(
-        self, theta_rad: float, phi_rad: float, f_hand_base_N: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
-        """(force in ``bam_ft_sensor`` (3,) N, torque (3,) N·m, saturated) for the hand force
-        ``f_hand_base_N`` (N, ``bam_base``) at yaw/pitch (rad)."""
+    def _draw6(self) -> int:
+        """Index of the next six noise samples (standard normal) in the current block."""
+        i = self._i
+        if i + 6 > len(self._noise):
+            self._noise = self._rng.standard_normal((_NOISE_BLOCK, 6)).ravel().tolist()
+            i = 0
+        self._i = i + 6
+        return i
+
+    def read(self, theta_rad: float, phi_rad: float, fx_n: float, fy_n: float,
+             fz_n: float) -> tuple[list[float], list[float], bool]:
+        """(force in ``bam_ft_sensor`` [3] N, torque [3] N·m, saturated) for the hand force
+        (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad)."""
         p = self.params
-        f = attitude(theta_rad, phi_rad).T @ f_hand_base_N
-        noise = self._rng.standard_normal(6)
-        f = f + p.ft_force_noise_std_N * noise[:3]
-        t = p.ft_torque_noise_std_Nm * noise[3:]
-        f = np.round(f / p.ft_force_resolution_N) * p.ft_force_resolution_N
-        t = np.round(t / p.ft_torque_resolution_Nm) * p.ft_torque_resolution_Nm
-        saturated = bool(np.any(np.abs(f) > self._frange) or np.any(np.abs(t) > self._trange))
-        return np.clip(f, -self._frange, self._frange), np.clip(t, -self._trange, self._trange), \
-            saturated
+        f0, f1, f2 = attitude_t_times(theta_rad, phi_rad, fx_n, fy_n, fz_n)
+        i = self._draw6()
+        n = self._noise
+        fs, ts = p.ft_force_noise_std_N, p.ft_torque_noise_std_Nm
+        fr, tr = p.ft_force_resolution_N, p.ft_torque_resolution_Nm
+        force = [round((f0 + fs * n[i]) / fr) * fr, round((f1 + fs * n[i + 1]) / fr) * fr,
+                 round((f2 + fs * n[i + 2]) / fr) * fr]
+        torque = [round(ts * n[i + 3] / tr) * tr, round(ts * n[i + 4] / tr) * tr,
+                  round(ts * n[i + 5] / tr) * tr]
+        saturated = False
+        for values, limits in ((force, p.ft_force_range_N), (torque, p.ft_torque_range_Nm)):
+            for k in range(3):
+                if abs(values[k]) > limits[k]:
+                    saturated = True
+                    values[k] = limits[k] if values[k] > 0.0 else -limits[k]
+        return force, torque, saturated
+
