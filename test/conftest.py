@@ -7,7 +7,7 @@
 - ``ros_context``: a test-side rclpy context + node + executor spinning in a background thread.
 - ``ros_domain_id``: the session's domain id (1..100, from the pytest pid).
 
-Tests using ``ros_context`` skip if rclpy cannot be imported; mark them ``@pytest.mark.ros``.
+Tests using ``ros_context`` need rclpy (a missing rclpy fails them); mark them ``@pytest.mark.ros``.
 """
 
 from __future__ import annotations
@@ -73,7 +73,6 @@ def launch(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Launcher]
 @pytest.fixture
 def ros_context() -> Iterator[RosTestContext]:
     """A fresh rclpy context with node ``bam_test_<pid>_<n>``, spun in a background thread."""
-    pytest.importorskip("rclpy", reason="rclpy cannot be imported")
     ctx = RosTestContext()
     try:
         yield ctx

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from bam_control.interaction_controller import InteractionController
 from bam_experiments.closed_loop import run_closed_loop
 from bam_experiments.protocols import _trial_sim, _trial_ve, load_config

@@ -9,8 +9,6 @@ from pathlib import Path
 import pytest
 from ros_helpers import VENV_BIN, wait_for
 
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from bam_experiments.cli import main
 from bam_msgs_py.names import Topics
 

@@ -113,7 +113,9 @@ def test_from_config_runs_the_startup_on_the_first_apply() -> None:
             be.advance(0.001)
             be.read()
         assert fw.od.mode == 10 and be.startup_info["device_type"] == 0x00020192
-        assert be.counters["discarded_at_start"] >= 0
+        # what the device sent during the SDO exchange was dropped, not read as cycle data
+        assert be.counters["discarded_at_start"] > 0
+        assert not be.faults()
     finally:
         be.close()
         for b in fw_buses.values():

@@ -10,8 +10,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 BAM = str(Path(sys.executable).with_name("bam"))
 SEED, DURATION_S = 1, "8"
 

@@ -6,9 +6,6 @@ import dataclasses
 import math
 
 import pytest
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from test_rt_loop import make_loop
 

@@ -10,9 +10,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 import rclpy
 from param_demo_node import NODE_NAME, DemoSettings, Limits
 from rcl_interfaces.msg import ParameterType

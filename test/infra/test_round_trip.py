@@ -6,11 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_helpers import wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from rclpy.qos import ReliabilityPolicy
+from ros_helpers import wait_for
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py import BASE_FRAME, JOINT_NAMES

@@ -6,12 +6,10 @@ from __future__ import annotations
 import threading
 
 import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
 
-rclpy = pytest.importorskip("rclpy")
-
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-
-from bam_msgs_py.run_node import BackgroundSpinner  # noqa: E402
+from bam_msgs_py.run_node import BackgroundSpinner
 
 pytestmark = pytest.mark.ros
 

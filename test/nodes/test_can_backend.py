@@ -24,9 +24,6 @@ from pathlib import Path
 import pytest
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from sensor_msgs.msg import JointState
 
 from bam_driver.can.firmware import control_request, parse_events

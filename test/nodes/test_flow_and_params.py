@@ -5,12 +5,9 @@ from __future__ import annotations
 import time
 
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
-from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py.convert import command_from_msg, stamp_to_ns, wrench_from_msg

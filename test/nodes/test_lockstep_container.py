@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from geometry_msgs.msg import PointStamped
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics
 from ros_helpers import wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
-from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray

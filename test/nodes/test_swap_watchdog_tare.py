@@ -6,12 +6,9 @@ import signal
 import time
 
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
-from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -57,7 +54,6 @@ def test_driver_watchdog_when_controller_dies(launch, ros_context):
     diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
     ctrl._signal(signal.SIGKILL)
     ctrl.popen.wait(10)
-    killed = time.monotonic()
     d = diag.wait("bam_driver: state", lambda v: v["watchdog"] == "stale (safe command)"
                   and int(v["watchdog_trips"]) >= 1)
     assert d["safe"] == "true"
@@ -65,7 +61,11 @@ def test_driver_watchdog_when_controller_dies(launch, ros_context):
     acts.clear()
     wait_for(lambda: acts.latest is not None and abs(acts.latest.effort[3]) < 1e-6,
              what="motor current 0 after the watchdog")
-    assert time.monotonic() - killed < 30.0
+    # and it stays applied: every later cycle is a stale one, with no new trip
+    stale = int(d["stale"])
+    later = diag.wait("bam_driver: state", lambda v: int(v["stale"]) > stale + 500)
+    assert later["watchdog"] == "stale (safe command)"
+    assert int(later["watchdog_trips"]) == int(d["watchdog_trips"])
 
 
 def test_controller_stops_when_driver_stops(launch, ros_context):

@@ -17,13 +17,11 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "nodes"))
-from node_helpers import DRIVER_ARGS, Diagnostics
-from ros_helpers import RosTestContext, wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from node_helpers import DRIVER_ARGS, Diagnostics
+from ros_helpers import RosTestContext, wait_for
 from sensor_msgs.msg import JointState
 
 from bam_driver.passivity_guard import GuardParams
@@ -171,9 +169,11 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
     # the driver kept running, and the graph still controls once the flood is over
     diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
     d = diag.wait("bam_driver: guard", lambda v: int(v["guard_cycles"]) > 1000)
-    assert float(d["tank_level_j"]) >= 0.0 or math.isfinite(float(d["tank_level_j"]))
-    sim = load_sim_params()
     gp = GuardParams()
+    # the tank's accounting survived the NaN/Inf flood: a finite level within its capacity
+    assert math.isfinite(float(d["tank_level_j"]))
+    assert float(d["tank_level_j"]) <= gp.tank_max_j
+    sim = load_sim_params()
     assert _envelope_ok(acts.messages, joints.messages, sim.plant.motor.torque_constant_NmpA,
                         gp, gp.km_m) > 50
 

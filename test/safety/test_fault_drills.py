@@ -16,8 +16,6 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "nodes"))
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import VENV_BIN, wait_for
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py.names import Topics

@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 from ros_helpers import VENV_BIN, wait_for
 
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from bam_experiments.session_bag import BagError, read_session
 from bam_msgs_py.names import Topics
 
