@@ -1,8 +1,10 @@
 """Microbenchmark: µs per InteractionController.step (goal ≤ 20 µs at the 1 kHz loop).
 
-Prints the median over several batches of the controller step, a bare Python loop over the same
-inputs measured in the same run (the machine's speed), and their ratio. Inputs are numpy arrays,
-as the node passes them, and vary so that the controlled, saturated and free branches all run.
+Prints the median over several batches of the controller step (``step``, numpy arrays out, and
+``step_lists``, the path the controller node and the batch loop call), a bare Python loop over
+the same inputs measured in the same run (the machine's speed), and their ratio. Inputs are
+numpy arrays, as the node passes them, and vary so that the controlled, saturated and free
+branches all run.
 
     .venv/bin/python bench/controller_step.py [--batches 7] [--steps 20000]
 """
@@ -35,11 +37,12 @@ def make_inputs(n: int, seed: int = 0) -> list[tuple]:
     return out
 
 
-def bench(batches: int, steps: int) -> dict[str, float]:
-    """Median µs per step of the controller and of a bare loop over the same inputs."""
+def bench(batches: int, steps: int, lists: bool = False) -> dict[str, float]:
+    """Median µs per step of the controller and of a bare loop over the same inputs
+    (``lists``: :meth:`InteractionController.step_lists`, the node's and batch loop's path)."""
     inputs = make_inputs(steps)
     ctrl = InteractionController(ControllerParams())
-    step = ctrl.step
+    step = ctrl.step_lists if lists else ctrl.step
     for args in inputs[:1000]:  # warm up
         step(*args)
     ctl, bare = [], []
@@ -64,11 +67,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=20000)
     args = parser.parse_args(argv)
     r = bench(args.batches, args.steps)
+    fast = bench(args.batches, args.steps, lists=True)
     print(f"controller step: {r['step_us']:.2f} µs median of {args.batches} batches × "
           f"{args.steps} steps (min {r['step_min_us']:.2f} µs; goal ≤ {GOAL_US:.0f} µs)")
+    print(f"controller step_lists (the node's path): {fast['step_us']:.2f} µs median "
+          f"(min {fast['step_min_us']:.2f} µs)")
     print(f"bare Python loop: {r['loop_us'] * 1000:.1f} ns per iteration (same run)")
-    print(f"ratio step / bare loop: {r['ratio']:.0f}")
-    print("OK" if r["step_us"] <= GOAL_US else "SLOWER THAN GOAL")
+    print(f"ratio step / bare loop: {r['ratio']:.0f}; step_lists / bare loop: {fast['ratio']:.0f}")
+    print("OK" if max(r["step_us"], fast["step_us"]) <= GOAL_US else "SLOWER THAN GOAL")
     return 0
 
 

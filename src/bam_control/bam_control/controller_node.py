@@ -253,12 +253,12 @@ class ControllerNode(Node):
         self._last_step_stamp = stamp
         if self.enabled:
             try:
-                out = self.controller.step(dt, q, qd, wrench[1], f_ve)
+                out = self.controller.step_lists(dt, q, qd, wrench[1], f_ve)
             except ValueError as exc:
                 self._reject("step_errors", str(exc))
                 return
             self._last_out = out
-            effort = out.actuator
+            effort = out[0]
         else:
             effort = _ZERO4
         try:
@@ -293,15 +293,15 @@ class ControllerNode(Node):
                 "the driver's watchdog applies its safe command")
 
     def _status(self) -> Any:
-        out = self._last_out
-        free = out.free if out is not None else (False, False, False)
+        out = self._last_out  # a step_lists result: (actuator, u, u_raw, e, free, motor, F)
+        free = out[4] if out is not None else (False, False, False)
         values: dict[str, Any] = {
             "mode": self.params.mode,
             "enabled": self.enabled,
             "stale": self.stale,
             "ve_publishers": self._ve_publishers,
             "free_yaw": free[0], "free_pitch": free[1], "free_linear": free[2],
-            "motor_mode": bool(out.motor_mode) if out is not None else False,
+            "motor_mode": bool(out[5]) if out is not None else False,
             "ramp": self.controller.ramp,
             **self.counts,
             "last_error": self.last_error,

@@ -66,7 +66,7 @@ Implementation notes (each is documented where it is coded):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -82,9 +82,9 @@ __all__ = ["ControllerOutput", "InteractionController"]
 _JOINTS = ("yaw", "pitch", "linear")
 
 
-@dataclass(slots=True)
 class ControllerOutput:
-    """One controller step.
+    """One controller step (the fields of :meth:`InteractionController.step_lists`; the vectors
+    are built as numpy arrays when read).
 
     actuator: (brake_yaw, brake_pitch, brake_linear, motor_linear) shaft torques (N·m); brakes ≥ 0,
       motor signed (+ drives r outward).
@@ -97,13 +97,33 @@ class ControllerOutput:
     f_comp: F_comp of (12) (N along +e_r); 0 in mode "off".
     """
 
-    actuator: NDArray[np.float64]
-    u: NDArray[np.float64]
-    u_raw: NDArray[np.float64]
-    error: NDArray[np.float64]
-    free: tuple[bool, bool, bool]
-    motor_mode: bool
-    f_comp: float
+    __slots__ = ("_actuator", "_error", "_u", "_u_raw", "f_comp", "free", "motor_mode")
+
+    def __init__(self, actuator: Sequence[float], u: Sequence[float], u_raw: Sequence[float],
+                 error: Sequence[float], free: tuple[bool, bool, bool], motor_mode: bool,
+                 f_comp: float) -> None:
+        self._actuator, self._u, self._u_raw, self._error = actuator, u, u_raw, error
+        self.free, self.motor_mode, self.f_comp = free, motor_mode, f_comp
+
+    @property
+    def actuator(self) -> NDArray[np.float64]:
+        """(4,) actuator command (N·m)."""
+        return np.array(self._actuator, dtype=float)
+
+    @property
+    def u(self) -> NDArray[np.float64]:
+        """(3,) applied joint effort (N·m, N·m, N)."""
+        return np.array(self._u, dtype=float)
+
+    @property
+    def u_raw(self) -> NDArray[np.float64]:
+        """(3,) unsaturated (11.b) output."""
+        return np.array(self._u_raw, dtype=float)
+
+    @property
+    def error(self) -> NDArray[np.float64]:
+        """(3,) force error e."""
+        return np.array(self._error, dtype=float)
 
 
 def _vec3(x: ArrayLike, name: str) -> list[float]:
@@ -294,15 +314,14 @@ class InteractionController:
         dt: period (s, > 0); q: (θ rad, φ rad, r m); qd: (rad/s, rad/s, m/s); f_u: ATI force in
         ``bam_ft_sensor`` (N); f_ve: VE force in ``bam_base`` (N) or None (free motion).
         Raises ValueError on non-finite input or dt ≤ 0; the state is then unchanged."""
-        act, u, u_raw, err, free, motor_mode, f_comp = self._step_lists(dt, q, qd, f_u, f_ve)
-        return ControllerOutput(np.array(act), np.array(u), np.array(u_raw), np.array(err), free,
-                                motor_mode, f_comp)
+        return ControllerOutput(*self.step_lists(dt, q, qd, f_u, f_ve))
 
-    def _step_lists(
+    def step_lists(
         self, dt: float, q: ArrayLike, qd: ArrayLike, f_u: ArrayLike, f_ve: ArrayLike | None,
     ) -> tuple[list[float], Any, Any, list[float], tuple[bool, bool, bool], bool, float]:
-        """:meth:`step` returning the ControllerOutput fields as plain lists/tuples (the batch
-        loop's fast path; same values, no arrays)."""
+        """:meth:`step` returning the ControllerOutput fields as plain lists/tuples (actuator,
+        u, u_raw, error, free, motor_mode, f_comp): the same step without arrays, the path of the
+        controller node and the batch loop."""
         th, ph, r = _vec3(q, "q")
         qd_y, qd_p, qd_r = _vec3(qd, "qd")
         fux, fuy, fuz = _vec3(f_u, "f_u")

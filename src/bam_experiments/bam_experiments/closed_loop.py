@@ -109,7 +109,7 @@ def run_closed_loop(
     from bam_control.interaction_controller import InteractionController
 
     fast_ctl = type(controller) is InteractionController
-    step = (controller._step_lists if fast_ctl else controller.step) \
+    step = (controller.step_lists if fast_ctl else controller.step) \
         if controller is not None else None
     cycle = core._cycle_lists
     dt_ns = round(dt * 1e9)
