@@ -20,6 +20,7 @@ from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 
+from bam_msgs_py.param_spec import Bound, check_fields, spec
 from bam_msgs_py.parameters import (
     ParameterBinding,
     ParameterSettingsError,
@@ -71,12 +72,49 @@ def test_declares_types_ranges_descriptions_read_only(make_node):
     assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (1, 5000)
     d = node.describe_parameter("weights")
     assert d.type == ParameterType.PARAMETER_DOUBLE_ARRAY
-    assert "[0.0, 5.0]" in d.additional_constraints and "yaw, pitch" in d.additional_constraints
+    assert d.additional_constraints == "each element in [0, 5]; yaw, pitch, linear"
     assert node.describe_parameter("tags").type == ParameterType.PARAMETER_STRING_ARRAY
     assert node.get_parameter("tags").value == []
     assert node.describe_parameter("mode").additional_constraints == "one of 'viscous', 'wall'"
     assert node.get_parameter("limits.lo").value == -1.0
     assert read_parameters(node, DemoSettings()) == binding.value
+
+
+@dataclass(frozen=True)
+class SpecDemo:
+    """Declared with param_spec.spec: an open end, per-element ranges, a read-only int."""
+
+    kc: float = spec(0.7, "gain", range=(0.0, 1.0), lo_open=True, constraints="below the bound")
+    q: tuple[float, float, float] = spec(
+        (0.0, 0.0, 0.5), "pose", unit="rad, rad, m",
+        range=((-3.0, 3.0), Bound(-1.5, 1.5, lo_open=True, hi_open=True), (0.0, 2.0)))
+    n: int = spec(3, "count", range=(1, 10), read_only=True)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+def test_spec_descriptor_open_end_per_element_ranges_read_only(make_node):
+    node = make_node()
+    binding = ParameterBinding(node, SpecDemo())
+    d = node.describe_parameter("kc")
+    assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (0, 1)
+    assert d.additional_constraints == "in (0, 1]: 0 itself is refused; below the bound"
+    assert not d.read_only and d.description == "gain"
+    [res] = node.set_parameters([Parameter("kc", value=0.0)])  # in ROS's closed range, not ours
+    assert not res.successful and res.reason == "kc: must be in (0, 1], got 0.0"
+    [res] = node.set_parameters([Parameter("kc", value=1.5)])  # rclpy's own range check
+    assert not res.successful and "out of range" in res.reason
+    [res] = node.set_parameters([Parameter("kc", value=1.0)])
+    assert res.successful and binding.value.kc == 1.0
+    d = node.describe_parameter("q")
+    assert not d.floating_point_range and d.description == "pose [rad, rad, m]"
+    assert d.additional_constraints == "element i in [-3, 3] / (-1.5, 1.5) / [0, 2]"
+    [res] = node.set_parameters([Parameter("q", value=[0.0, 1.5, 1.0])])
+    assert not res.successful and res.reason == "q[1]: must be in (-1.5, 1.5), got 1.5"
+    d = node.describe_parameter("n")
+    assert d.read_only and (d.integer_range[0].from_value, d.integer_range[0].to_value) == (1, 10)
+    assert binding.value == SpecDemo(kc=1.0)
 
 
 def test_overrides_replace_defaults_and_ints_widen_to_float(make_node):
@@ -97,7 +135,7 @@ def test_overrides_replace_defaults_and_ints_widen_to_float(make_node):
 def test_invalid_overrides_fail_at_start_up(make_node):
     with pytest.raises(InvalidParameterValueException):  # scalar range: rclpy itself
         bind(make_node([Parameter("gain", value=500.0)]))
-    with pytest.raises(ParameterSettingsError, match=r"weights\[1\].*out of range"):
+    with pytest.raises(ParameterSettingsError, match=r"weights\[1\]: must be in \[0, 5\], got 7"):
         bind(make_node([Parameter("weights", value=[1.0, 7.0, 1.0])]))
     with pytest.raises(ParameterSettingsError, match=r"must be < limits\.hi"):  # __post_init__
         bind(make_node([Parameter("limits.lo", value=0.0), Parameter("limits.hi", value=0.0)]))

@@ -1,30 +1,39 @@
 """ROS 2 parameters from frozen settings dataclasses (declare, read back, validate on set).
 
-A core's settings are a frozen dataclass (validated in ``__post_init__``). A node turns it into
-ROS 2 parameters with one call and gets a validated instance back; a later ``ros2 param set`` is
-checked against the same rules and either rejected (the old value stays) or handed to the node.
+A core's settings are a frozen dataclass whose fields carry their spec
+(:mod:`bam_msgs_py.param_spec`: description, unit, range, read-only, constraints; validated by
+``check_fields`` in ``__post_init__``). A node turns it into ROS 2 parameters with one call and
+gets a validated instance back; a later ``ros2 param set`` is checked against the same spec and
+rules and either rejected (the old value stays) or handed to the node.
 
-Field metadata convention (every key optional)::
+Declaring a field (one line each, see :func:`bam_msgs_py.param_spec.spec`)::
 
     @dataclass(frozen=True)
     class ViscousSettings:
-        damping: float = field(default=20.0, metadata={
-            "description": "Viscous damping b of f = -b·v",   # → ParameterDescriptor.description
-            "unit": "N·s/m",                                  # appended to the description
-            "range": (0.0, 200.0),                            # inclusive; FloatingPointRange /
-            "step": 0.0,                                      #   IntegerRange (0 = continuous)
-            "read_only": False,                               # True: structural, set at start-up
-            "constraints": "must stay below the passivity bound",  # additional_constraints text
-        })
-        axes: tuple[int, ...] = field(default=(0, 1, 2), metadata={"read_only": True})
-        rate_hz: int = field(default=1000, metadata={"range": (1, 5000), "read_only": True})
+        damping: float = spec(20.0, "viscous damping b of f = -b·v", unit="N·s/m",
+                              range=(0.0, 200.0))
+        axes: tuple[int, ...] = spec((0, 1, 2), "rendered axes", range=(0, 2), read_only=True)
+        rate_hz: int = spec(1000, "loop rate", unit="Hz", range=(1, 5000), read_only=True)
+
+        def __post_init__(self) -> None:
+            check_fields(self)
+
+Each parameter's ``ParameterDescriptor`` comes from that spec (:meth:`ParameterSpec.descriptor`):
+``description`` (with the unit in brackets), ``read_only``, a ``FloatingPointRange`` /
+``IntegerRange`` for a numeric scalar, and ``additional_constraints`` for what a ROS range
+cannot say: an open end (``kc`` in (0, 1] publishes the closed range [0, 1] and "0 itself is
+refused"), the range of every element of an array, a Literal's choices, the cross-field rules
+(``constraints``). So ``ros2 param describe /bam_controller kc`` shows the range the validator
+enforces.
 
 Types: ``float`` → DOUBLE, ``int`` → INTEGER, ``bool`` → BOOL, ``str`` / ``Literal[...]`` →
 STRING (or the literal's type), ``tuple[X, ...]`` / ``tuple[X, X, X]`` → X_ARRAY, a nested
 dataclass → its fields under ``name.`` (YAML nesting in a params file means the same). Optional
-fields are not supported (a ROS parameter cannot be None). Ranges are enforced by rclpy for
-scalars and by this module for every element of an array. An integer given for a float parameter
-(``gain: 2`` in YAML, ``-p gain:=2``, ``ros2 param set ... 2``) is accepted as 2.0.
+fields are not supported (a ROS parameter cannot be None). Closed scalar ranges are enforced by
+rclpy; open ends and the elements of arrays by the same spec check here. An integer given for a
+float parameter (``gain: 2`` in YAML, ``-p gain:=2``, ``ros2 param set ... 2``) is accepted as
+2.0. Raw ``field(metadata={...})`` with the keys ``description``, ``unit``, ``range``,
+``lo_open``, ``hi_open``, ``read_only``, ``constraints`` means the same as :func:`spec`.
 
 Usage in a node::
 
@@ -48,8 +57,6 @@ assignment and do not raise.
 from __future__ import annotations
 
 import dataclasses
-import math
-import typing
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Generic, TypeVar
 
@@ -64,6 +71,7 @@ from rclpy.parameter import Parameter
 
 from bam_msgs_py import settings as _settings
 from bam_msgs_py.names import ContractError
+from bam_msgs_py.param_spec import FieldSpec, SpecError, field_specs
 
 T = TypeVar("T")
 
@@ -87,123 +95,78 @@ class ParameterSettingsError(ContractError):
 
 @dataclasses.dataclass(frozen=True)
 class ParameterSpec:
-    """How one dataclass field maps to one ROS parameter."""
+    """How one dataclass field (its :class:`~bam_msgs_py.param_spec.FieldSpec`) maps to one ROS
+    parameter."""
 
-    name: str
-    """Full parameter name (prefix and nested fields joined with ``.``)."""
-    path: tuple[str, ...]
-    """Field names from the top dataclass down to this field."""
+    field: FieldSpec
     type_: Parameter.Type
-    element: type
-    """Python type of the value (of each element for arrays)."""
-    is_array: bool
-    default: Any
-    range: tuple[float, float] | None
-    read_only: bool
-    description: str
-    choices: tuple[Any, ...] | None = None
-    """Allowed values of a Literal field."""
-    constraints: str = ""
-    """Free text from the ``constraints`` metadata key."""
+
+    @property
+    def name(self) -> str:
+        """Full parameter name (prefix and nested fields joined with ``.``)."""
+        return self.field.name
+
+    @property
+    def path(self) -> tuple[str, ...]:
+        """Field names from the top dataclass down to this field."""
+        return self.field.path
+
+    @property
+    def element(self) -> type:
+        """Python type of the value (of each element for arrays)."""
+        return self.field.element
+
+    @property
+    def is_array(self) -> bool:
+        return self.field.is_array
+
+    @property
+    def default(self) -> Any:
+        return self.field.default
+
+    @property
+    def read_only(self) -> bool:
+        return self.field.read_only
+
+    @property
+    def description(self) -> str:
+        """The spec's description with its unit in brackets."""
+        f = self.field
+        return f"{f.description} [{f.unit}]".strip() if f.unit else f.description
 
     def descriptor(self) -> ParameterDescriptor:
-        """The ParameterDescriptor declared for this parameter."""
+        """The ParameterDescriptor declared for this parameter (module docstring)."""
+        f = self.field
         d = ParameterDescriptor()
         d.description = self.description
-        d.read_only = self.read_only
+        d.read_only = f.read_only
         constraints = []
-        if self.range is not None:
-            lo, hi = self.range
+        if not f.is_array and f.bound is not None:
+            b = f.bound
             if self.type_ == Parameter.Type.DOUBLE:
                 d.floating_point_range = [
-                    FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+                    FloatingPointRange(from_value=float(b.lo), to_value=float(b.hi), step=0.0)
                 ]
             elif self.type_ == Parameter.Type.INTEGER:
-                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
-            else:
-                constraints.append(f"every element in [{lo}, {hi}]")
-        if self.choices is not None:
-            constraints.append("one of " + ", ".join(repr(c) for c in self.choices))
-        if self.constraints:
-            constraints.append(self.constraints)
+                d.integer_range = [IntegerRange(from_value=int(b.lo), to_value=int(b.hi), step=0)]
+            if b.is_open:
+                constraints.append(f"in {b.text}: {b.open_note()}")
+        elif f.element_bounds is not None:
+            constraints.append("element i in " + " / ".join(b.text for b in f.element_bounds))
+        elif f.bound is not None:
+            constraints.append(f"each element in {f.bound.text}")
+        if f.choices is not None:
+            constraints.append("one of " + ", ".join(repr(c) for c in f.choices))
+        if f.constraints:
+            constraints.append(f.constraints)
         d.additional_constraints = "; ".join(constraints)
         return d
 
 
-def _element_of(hint: Any, where: str) -> tuple[type, bool, tuple[Any, ...] | None]:
-    """(python element type, is_array, literal choices) of a field's type hint."""
-    origin = typing.get_origin(hint)
-    if hint in _SCALAR:
-        return hint, False, None
-    if origin is typing.Literal:
-        choices = typing.get_args(hint)
-        kinds = {type(c) for c in choices}
-        if len(kinds) != 1 or next(iter(kinds)) not in _SCALAR:
-            raise TypeError(f"{where}: Literal values must share one of str/int/float/bool")
-        return next(iter(kinds)), False, choices
-    if origin is tuple:
-        args = typing.get_args(hint)
-        elems = {args[0]} if len(args) == 2 and args[1] is Ellipsis else set(args)
-        if len(elems) == 1 and next(iter(elems)) in _ARRAY:
-            return next(iter(elems)), True, None
-        raise TypeError(f"{where}: only tuples of one of float/int/bool/str are supported")
-    raise TypeError(f"{where}: type {hint!r} cannot be a ROS parameter")
-
-
 def parameter_specs(cls: type, prefix: str = "") -> list[ParameterSpec]:
     """The parameters a settings dataclass (class or instance) declares, in field order."""
-    instance = cls if not isinstance(cls, type) else None
-    cls = type(cls) if instance is not None else cls
-    if not dataclasses.is_dataclass(cls):
-        raise TypeError(f"{cls!r} is not a dataclass")
-    specs: list[ParameterSpec] = []
-
-    def walk(klass: type, obj: Any, path: tuple[str, ...]) -> None:
-        hints = typing.get_type_hints(klass)
-        for f in dataclasses.fields(klass):
-            if not f.init:
-                continue
-            sub = (*path, f.name)
-            name = ".".join(((prefix,) if prefix else ()) + sub)
-            hint = hints[f.name]
-            if obj is not None:
-                default = getattr(obj, f.name)
-            elif f.default is not dataclasses.MISSING:
-                default = f.default
-            elif f.default_factory is not dataclasses.MISSING:
-                default = f.default_factory()
-            else:
-                raise TypeError(f"{name}: a settings field needs a default")
-            if dataclasses.is_dataclass(hint):
-                walk(hint, default, sub)
-                continue
-            element, is_array, choices = _element_of(hint, name)
-            meta = f.metadata or {}
-            rng = meta.get("range")
-            if rng is not None:
-                lo, hi = rng
-                if not lo <= hi:
-                    raise TypeError(f"{name}: range {rng} has lo > hi")
-            description = str(meta.get("description", ""))
-            if meta.get("unit"):
-                description = f"{description} [{meta['unit']}]".strip()
-            spec = ParameterSpec(
-                name=name,
-                path=sub,
-                type_=(_ARRAY if is_array else _SCALAR)[element],
-                element=element,
-                is_array=is_array,
-                default=_to_python(default, element, is_array),
-                range=None if rng is None else (rng[0], rng[1]),
-                read_only=bool(meta.get("read_only", False)),
-                description=description,
-                choices=choices,
-                constraints=str(meta.get("constraints", "")),
-            )
-            specs.append(spec)
-
-    walk(cls, instance, ())
-    return specs
+    return [ParameterSpec(f, (_ARRAY if f.is_array else _SCALAR)[f.element])
+            for f in field_specs(cls, prefix)]
 
 
 def _to_python(value: Any, element: type, is_array: bool) -> Any:
@@ -216,18 +179,11 @@ def _to_python(value: Any, element: type, is_array: bool) -> Any:
 
 
 def _check_value(spec: ParameterSpec, value: Any) -> str | None:
-    """Why ``value`` is not acceptable for ``spec`` (None if it is)."""
-    items = value if spec.is_array else (value,)
-    for i, v in enumerate(items):
-        where = f"{spec.name}[{i}]" if spec.is_array else spec.name
-        if spec.element is float and not math.isfinite(v):
-            return f"{where}: must be finite, got {v}"
-        if spec.range is not None:
-            lo, hi = spec.range
-            if not lo <= v <= hi:
-                return f"{where}: {v} is out of range [{lo}, {hi}]"
-        if spec.choices is not None and v not in spec.choices:
-            return f"{where}: must be one of {spec.choices}, got {v!r}"
+    """Why ``value`` is not acceptable for ``spec`` (None if it is): the spec's own check."""
+    try:
+        spec.field.check(value, spec.name)
+    except SpecError as exc:
+        return str(exc)
     return None
 
 

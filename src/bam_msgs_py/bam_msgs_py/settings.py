@@ -2,8 +2,9 @@
 
 Cores describe their parameters as frozen dataclasses; this module builds them from nested
 mappings (plain YAML or a ROS 2 params file's ``ros__parameters``), refusing unknown keys and values
-of the wrong shape with an error that names the dotted key. Range checks belong to each dataclass's
-``__post_init__``.
+of the wrong shape with an error that names the dotted key. Each field's type, range and choices
+are its spec (:mod:`bam_msgs_py.param_spec`), checked by ``check_fields`` in the dataclass's
+``__post_init__``, which also holds the rules that involve several fields.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any, TypeVar
 import yaml
 
 from bam_msgs_py.names import ContractError
+from bam_msgs_py.param_spec import SpecError
 
 T = TypeVar("T")
 
@@ -99,7 +101,8 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
         raise SettingsError("; ".join(errors))
     if origin is typing.Literal:
         if value not in typing.get_args(hint):
-            raise SettingsError(f"{key}: must be one of {typing.get_args(hint)}, got {value!r}")
+            choices = ", ".join(map(repr, typing.get_args(hint)))
+            raise SettingsError(f"{key}: must be one of {choices}, got {value!r}")
         return value
     return value
 
@@ -133,6 +136,8 @@ def merge(instance: T, mapping: Mapping[str, Any], prefix: str = "") -> T:
     except (ValueError, TypeError) as exc:
         if isinstance(exc, SettingsError):
             raise
+        if isinstance(exc, SpecError):  # names the field: prefix it to the dotted key
+            raise SettingsError(f"{prefix}.{exc}" if prefix else str(exc)) from exc
         raise SettingsError(f"{prefix or type(instance).__name__}: {exc}") from exc
 
 
