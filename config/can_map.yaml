@@ -12,7 +12,7 @@ channels:                    # python-can Bus(**kwargs) per channel; the lab PC:
   main: {interface: virtual, channel: bam_main, bitrate: 1000000}   # motor, brake board, encoders
   ft: {interface: virtual, channel: bam_ft, bitrate: 1000000}       # ATI Mini45 alone (~30 % of a 1 Mbit/s bus)
 
-faults:
+faults:                           # bam_driver.can.faults.CanFaultLimits (fault thresholds of the CAN backend)
   stall_cycles: 5                 # host loop: more than this many periods between two cycles -> LOOP_STALL fault
   unknown_ids_per_window: 10      # unknown-id frames tolerated per window (counted + rate-limited log); more -> fault
   unknown_window_cycles: 1000     # cycles; window of the unknown-id and bus-error counts

@@ -1,5 +1,7 @@
-# BAM driver (bam_driver.driver_core.DriverParams) — ROS 2 params file, node bam_driver.
-# Every number is also the default of DriverParams (a test checks they agree).
+# BAM driver — ROS 2 params file, node bam_driver: DriverCore's settings
+# (bam_driver.driver_core.DriverParams) and the node's own (bam_driver.node_settings.DriverNodeSettings).
+# Every key is a field of one of them and every value its default (a test checks they agree); all are
+# fixed at start-up (read-only parameters). Ranges and meanings: docs/CONFIG.md.
 # Actuators (brake_yaw, brake_pitch, brake_linear, motor_linear), N*m at the shafts.
 bam_driver:
   ros__parameters:
@@ -28,3 +30,23 @@ bam_driver:
       tank_max_j: 2.0                 # J; energy tank capacity
       tank_initial_j: 0.5             # J; tank level at start
       tank_low_j: 0.5                 # J; below this the compensation is scaled down linearly to 0
+    # Node settings (bam_driver.node_settings.DriverNodeSettings); '' = the default named in the comment.
+    backend: "sim"                        # sim (simulated BAM) | can (the real device, or sim_firmware, over python-can)
+    can_map: ""                           # can: frame map path ('' = config/can_map.yaml)
+    can_interface: ""                     # can: python-can interface of every channel, e.g. socketcan ('' = the map's)
+    can_channel_main: ""                  # can: main bus channel, e.g. can0 ('' = the map's)
+    can_channel_ft: ""                    # can: F/T bus channel, e.g. can1 ('' = the map's)
+    can_stall_cycles: 0                   # cycles; host-loop stall fault (0 = the map's faults.stall_cycles)
+    can_reply_timeout_s: 2.0              # s; can + lockstep: longest wait for a cycle's encoder frame and ATI replies
+    sim_config: ""                        # sim backend: sim.yaml path ('' = config/sim.yaml)
+    seed: 0                               # simulation seed
+    operator_enabled: true                # sim: the operator model pushes the grip (false: device at rest)
+    lockstep: false                       # simulated time on /clock; each step waits for the command answering it
+    lockstep_timeout_s: 0.5               # s; lockstep: longest wait for that command (a timeout is counted)
+    lockstep_max_speed: 0.0               # x real time; lockstep: at most this fast (0 = as fast as the graph answers)
+    lockstep_startup_timeout_s: 60.0      # s; lockstep: longest wait for the first answer (graph coming up)
+    lockstep_wait_subscribers: 1          # lockstep: /bam/joint_states subscriptions to wait for before the first step
+    actuator_state_decimation: 10         # cycles; /bam/actuator_state every this many cycles (100 Hz at 1 kHz)
+    realtime_priority: 0                  # SCHED_FIFO priority of the loop thread (0 = normal scheduling)
+    expected_commander: "bam_controller"  # the one node allowed to publish /bam/command (one-commander rule)
+    command_stamp_tolerance_s: 0.02       # s; commands stamped this much after the newest sample are rejected (future)

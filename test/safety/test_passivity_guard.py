@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bam_driver.driver_core import load_driver_params
 from bam_driver.passivity_guard import GuardParams, PassivityGuard
 from bam_driver.sim.params import load_sim_params
 from bam_driver.sim.plant import SimulatedBAM
@@ -78,12 +79,14 @@ def test_tank_empties_under_sustained_injection_and_scales_compensation_down():
 
 
 def test_invalid_parameters_raise_with_reason():
-    with pytest.raises(ValueError, match="kc_max"):
+    with pytest.raises(ValueError, match=r"kc_max: must be in \[0, 1\], got 1\.2"):
         GuardParams(kc_max=1.2)
-    with pytest.raises(ValueError, match="under-estimate"):
-        GuardParams(dissipation_b_fraction=1.5)
+    with pytest.raises(ValueError, match=r"dissipation_b_fraction: must be in \[0, 1\]"):
+        GuardParams(dissipation_b_fraction=1.5)  # the tank's dissipation is an under-estimate
     with pytest.raises(ValueError, match="tank_initial_j"):
         GuardParams(tank_initial_j=5.0)
+    with pytest.raises(ValueError, match=r"guard\.fc_hat_n: must be in \(0, 500\]"):
+        load_driver_params({"guard": {"fc_hat_n": 0.0}})
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.3])

@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bam_driver.passivity_guard import GuardParams, PassivityGuard
-from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
+from bam_msgs_py.param_spec import check_fields, nested, spec
 
 __all__ = [
     "Backend",
@@ -72,46 +72,40 @@ Vec3 = tuple[float, float, float]
 class DriverParams:
     """Driver settings (``config/driver.yaml``, node ``bam_driver``, ``ros__parameters``).
 
-    Every default equals that file (a test checks it)."""
+    Each field is its spec (:func:`bam_msgs_py.param_spec.spec`); every default equals that file
+    (a test checks it). All are fixed at start-up: DriverCore caches them, so the driver node
+    declares them read-only."""
 
-    rate_hz: float = 1000.0
-    """Control/sampling rate (Hz); ``advance`` gets dt = 1 / rate_hz."""
-    command_timeout_s: float = 0.02
-    """A command older than this is stale (s); then the safe command is applied."""
-    safe_brake_torque_nm: Vec3 = (0.0, 0.0, 0.0)
-    """Brake torques of the safe command (N·m at the shafts, yaw, pitch, linear); 0 = a free
-    passive device (module docstring explains the choice)."""
-    motor_torque_limit_nm: float = 0.13
-    """|motor| above this is a rejected command (N·m, the plant's/controller's clamp)."""
-    brake_max_torque_nm: float = 1.7
-    """A brake command above this is a rejected command (N·m, B15 saturation)."""
-    tare_samples: int = 500
-    """Samples averaged for the F/T bias (0.5 s at 1 kHz)."""
-    tare_max_speed: Vec3 = (0.02, 0.02, 0.01)
-    """Tare is refused while any |joint speed| exceeds this (rad/s, rad/s, m/s)."""
-    velocity_window: int = 15
-    """Samples in the least-squares slope of the velocity estimator (see VelocityEstimator)."""
-    guard: GuardParams = field(default_factory=GuardParams)
-    """The motor's passivity guard and energy tank (``guard.*``; bam_driver.passivity_guard)."""
+    rate_hz: float = spec(1000.0, "control/sampling rate; advance() gets dt = 1 / rate_hz "
+                          "(paper 4.1: 1 kHz)", unit="Hz", range=(1.0, 10000.0), read_only=True)
+    command_timeout_s: float = spec(0.02, "a command older than this is stale: the safe command "
+                                    "is applied", unit="s", range=(0.0, 10.0), lo_open=True,
+                                    read_only=True)
+    safe_brake_torque_nm: Vec3 = spec(
+        (0.0, 0.0, 0.0), "brake torques of the safe command at the shafts (yaw, pitch, linear); "
+        "0 = a free passive device (module docstring explains the choice)", unit="N·m",
+        range=(0.0, 100.0), read_only=True, constraints="each <= brake_max_torque_nm")
+    motor_torque_limit_nm: float = spec(0.13, "|motor| above this is a rejected command (the "
+                                        "plant's/controller's clamp)", unit="N·m",
+                                        range=(0.0, 10.0), lo_open=True, read_only=True)
+    brake_max_torque_nm: float = spec(1.7, "a brake command above this is a rejected command "
+                                      "(B15 saturation)", unit="N·m", range=(0.0, 100.0),
+                                      lo_open=True, read_only=True)
+    tare_samples: int = spec(500, "samples averaged for the F/T bias (0.5 s at 1 kHz)",
+                             range=(1, 1_000_000), read_only=True)
+    tare_max_speed: Vec3 = spec((0.02, 0.02, 0.01), "tare is refused while any |joint speed| "
+                                "exceeds this", unit="rad/s, rad/s, m/s", range=(0.0, 10.0),
+                                read_only=True)
+    velocity_window: int = spec(15, "samples in the least-squares slope of the velocity "
+                                "estimator (see VelocityEstimator)", range=(2, 1000),
+                                read_only=True)
+    guard: GuardParams = nested(GuardParams, "the motor's passivity guard and energy tank "
+                                "(bam_driver.passivity_guard)", read_only=True)
 
     def __post_init__(self) -> None:
-        for name in ("rate_hz", "command_timeout_s", "motor_torque_limit_nm",
-                     "brake_max_torque_nm"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name}: must be finite and > 0, got {v!r}")
-        for name in ("safe_brake_torque_nm", "tare_max_speed"):
-            v = tuple(float(x) for x in getattr(self, name))
-            if len(v) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in v):
-                raise ValueError(f"{name}: expected 3 finite values >= 0, got {v!r}")
-            object.__setattr__(self, name, v)
+        check_fields(self)
         if any(b > self.brake_max_torque_nm for b in self.safe_brake_torque_nm):
             raise ValueError("safe_brake_torque_nm: must not exceed brake_max_torque_nm")
-        if not (isinstance(self.tare_samples, int) and self.tare_samples >= 1):
-            raise ValueError(f"tare_samples: must be an integer >= 1, got {self.tare_samples!r}")
-        if not (isinstance(self.velocity_window, int) and 2 <= self.velocity_window <= 1000):
-            raise ValueError(f"velocity_window: must be an integer in [2, 1000], got "
-                             f"{self.velocity_window!r}")
 
     @property
     def dt_s(self) -> float:
@@ -128,17 +122,12 @@ def load_driver_params(
     source: str | Path | Mapping[str, Any] | None = None, node_name: str = "bam_driver"
 ) -> DriverParams:
     """DriverParams from a ROS 2 params file (default ``config/driver.yaml``) or a flat mapping
-    (the ``ros__parameters`` content). Unknown keys raise :class:`SettingsError`."""
-    if isinstance(source, Mapping):
-        return build(DriverParams, source)
-    if source is None:
-        from bam_msgs_py.config import config_file
+    (the ``ros__parameters`` content). The driver node's own keys in the same section
+    (:class:`bam_driver.node_settings.DriverNodeSettings`) are validated and left out; any other
+    key raises :class:`SettingsError`."""
+    from bam_driver.node_settings import load_driver_config
 
-        source = config_file("driver.yaml")
-    try:
-        return build(DriverParams, ros_parameters(load_yaml(source), node_name))
-    except SettingsError as exc:
-        raise SettingsError(f"{source}: {exc}") from exc
+    return load_driver_config(source, node_name)[0]
 
 
 # --------------------------------------------------------------------------- backend

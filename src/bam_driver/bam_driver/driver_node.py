@@ -51,8 +51,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
@@ -60,13 +59,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from bam_driver.driver_core import (
-    DriverCore,
-    DriverParams,
-    SensorFrame,
-    SimBackend,
-    load_driver_params,
-)
+from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame, SimBackend
+from bam_driver.node_settings import DriverNodeSettings, load_driver_config
 from bam_msgs_py.convert import (
     command_from_msg,
     fill_actuator_state,
@@ -89,79 +83,19 @@ from bam_msgs_py.rt_loop import RtLoop
 from bam_msgs_py.run_node import BackgroundSpinner, ExecStats, clock_ns, run_nodes
 from bam_msgs_py.settings import SettingsError, merge
 
-_RO = {"read_only": True}
 _UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 """What the graph reports as the node name of an endpoint discovered before its node."""
 _RECOVER_CHECKS = 10
 """One-commander recovery: the graph must be right this many checks (20 Hz) in a row."""
 
 
-@dataclass(frozen=True)
-class DriverNodeSettings:
-    """Node-level settings of the driver (structural: fixed at start-up)."""
-
-    backend: Literal["sim", "can"] = field(default="sim", metadata={
-        **_RO, "description": "hardware backend: sim (simulated BAM) or can (the real device, "
-                              "or sim_firmware, over python-can)"})
-    can_map: str = field(default="", metadata={
-        **_RO, "description": "can: frame map path ('' = config/can_map.yaml)"})
-    can_interface: str = field(default="", metadata={
-        **_RO, "description": "can: python-can interface of every channel, e.g. socketcan or "
-                              "remote ('' = the map's)"})
-    can_channel_main: str = field(default="", metadata={
-        **_RO, "description": "can: channel of the main bus, e.g. can0 or ws://127.0.0.1:P/ "
-                              "('' = the map's)"})
-    can_channel_ft: str = field(default="", metadata={
-        **_RO, "description": "can: channel of the F/T bus, e.g. can1 ('' = the map's)"})
-    can_stall_cycles: int = field(default=0, metadata={
-        **_RO, "range": (0, 1_000_000),
-        "description": "can: host-loop stall fault after this many periods (0 = the map's "
-                       "faults.stall_cycles)"})
-    can_reply_timeout_s: float = field(default=2.0, metadata={
-        **_RO, "unit": "s", "range": (0.001, 60.0),
-        "description": "can + lockstep: longest wait for a cycle's encoder frame and ATI "
-                       "replies (sim_firmware --sync-clocked); a timeout is counted"})
-    sim_config: str = field(default="", metadata={
-        **_RO, "description": "sim.yaml path for the sim backend ('' = config/sim.yaml)"})
-    seed: int = field(default=0, metadata={**_RO, "description": "simulation seed"})
-    operator_enabled: bool = field(default=True, metadata={
-        **_RO, "description": "sim: the operator model pushes the grip (false: device at rest)"})
-    lockstep: bool = field(default=False, metadata={
-        **_RO, "description": "simulated time on /clock, each step waits for the answer (sim, "
-                              "or can against sim_firmware --sync-clocked)"})
-    lockstep_timeout_s: float = field(default=0.5, metadata={
-        **_RO, "unit": "s", "range": (0.001, 60.0),
-        "description": "lockstep: longest wait for the command answering a sample"})
-    lockstep_max_speed: float = field(default=0.0, metadata={
-        **_RO, "range": (0.0, 1000.0),
-        "description": "lockstep: at most this many times real time (0 = as fast as the graph "
-                       "answers); a recorder in another process keeps up more easily"})
-    lockstep_startup_timeout_s: float = field(default=60.0, metadata={
-        **_RO, "unit": "s", "range": (0.0, 3600.0),
-        "description": "lockstep: longest wait for the first answer (the graph coming up)"})
-    lockstep_wait_subscribers: int = field(default=1, metadata={
-        **_RO, "range": (0, 100),
-        "description": "lockstep: hold the first sample until this many /bam/joint_states "
-                       "subscriptions are matched (e.g. 2 = controller + a recorder)"})
-    actuator_state_decimation: int = field(default=10, metadata={
-        **_RO, "range": (1, 1000),
-        "description": "publish /bam/actuator_state every this many cycles"})
-    realtime_priority: int = field(default=0, metadata={
-        **_RO, "range": (0, 99), "description": "SCHED_FIFO priority of the loop (0 = normal)"})
-    expected_commander: str = field(default=NodeNames.CONTROLLER, metadata={
-        **_RO, "description": "the one node allowed to publish /bam/command (one commander: "
-                              "any other or a second publisher -> safe state)"})
-    command_stamp_tolerance_s: float = field(default=0.02, metadata={
-        **_RO, "unit": "s", "range": (0.0, 10.0),
-        "description": "a command stamped this much after the newest published sample is "
-                       "from the future and rejected"})
-
-
-def _driver_defaults() -> DriverParams:
+def _file_defaults() -> tuple[DriverParams, DriverNodeSettings]:
+    """Both specs' defaults as ``config/driver.yaml`` gives them (the same as the dataclasses'
+    defaults, a test checks it); the dataclasses' if the file cannot be found or read."""
     try:
-        return load_driver_params()
+        return load_driver_config()
     except (FileNotFoundError, SettingsError):
-        return DriverParams()
+        return DriverParams(), DriverNodeSettings()
 
 
 class _TareServer(Node):
@@ -223,14 +157,14 @@ class DriverNode(Node):
 
     def __init__(self, *, node_name: str = NodeNames.DRIVER, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
-        self._settings = ParameterBinding(self, DriverNodeSettings(),
+        # Both specs are read-only parameters (fixed at start-up: DriverCore caches them).
+        core_defaults, node_defaults = _file_defaults()
+        self._settings = ParameterBinding(self, node_defaults,
                                           validate=lambda m: merge(DriverNodeSettings(), m))
         s = self._settings.value
-        self._startup_params: DriverParams | None = None
-        self._params = ParameterBinding(self, _driver_defaults(),
-                                        validate=self._validate_driver_params)
+        self._params = ParameterBinding(self, core_defaults,
+                                        validate=lambda m: merge(DriverParams(), m))
         p = self._params.value
-        self._startup_params = p
         self.backend = self._make_backend(s)
         self.core = DriverCore(self.backend, p)
         self.lockstep = s.lockstep
@@ -310,14 +244,6 @@ class DriverNode(Node):
         return CanBackend.from_config(s.can_map or None, bus_factory=factory,
                                       fault_overrides=overrides, lockstep=s.lockstep,
                                       reply_timeout_s=s.can_reply_timeout_s)
-
-    # ------------------------------------------------------------------ parameters
-    def _validate_driver_params(self, mapping: Any) -> DriverParams:
-        p = merge(DriverParams(), mapping)
-        if self._startup_params is not None and p != self._startup_params:
-            raise ValueError("driver parameters are fixed at start-up (DriverCore caches them); "
-                             "restart the driver with the new value")
-        return p
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:

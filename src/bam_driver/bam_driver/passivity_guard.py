@@ -34,57 +34,59 @@ Both are stepped with an explicit dt and the measured state; deterministic.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+
+from bam_msgs_py.param_spec import check_fields, spec
 
 __all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
-
-
-def _meta(description: str, unit: str = "") -> dict[str, str]:
-    return {"description": description, "unit": unit}
 
 
 @dataclass(frozen=True)
 class GuardParams:
     """What the driver itself knows about the linear axis (``config/driver.yaml``, ``guard.*``).
 
-    Deliberately separate from the controller's estimates: the guard must hold even when the
-    controller is misconfigured."""
+    Deliberately separate from the controller's estimates (its own copy of the Table I values in
+    the driver's file; a test keeps the two files' defaults equal): the guard must hold even
+    when the controller is misconfigured. Fixed at start-up (read-only parameters)."""
 
-    enabled: bool = field(default=True, metadata=_meta("passivity guard on the motor command"))
-    fc_hat_n: float = field(default=15.81,
-        metadata=_meta("Coulomb friction estimate F̂c (Table I)", "N"))
-    b_hat_nspm: float = field(default=7.59,
-        metadata=_meta("viscous friction estimate B̂ (Table I)", "N·s/m"))
-    alpha_spm: float = field(default=19.72,
-        metadata=_meta("sigmoid constant α of (1) (Table I)", "s/m"))
-    sigma2_n2: float = field(default=5.47, metadata=_meta("residual variance σ² (Table I)", "N²"))
-    kc_max: float = field(default=0.704,
-        metadata=_meta("largest Coulomb gain allowed, the bound (6)"))
-    mass_kg: float = field(default=3.56, metadata=_meta("effective mass of the linear joint", "kg"))
-    gravity_mps2: float = field(default=9.81, metadata=_meta("gravitational acceleration", "m/s²"))
-    km_m: float = field(default=0.002125, metadata=_meta("motor gearing Km: shaft N·m per N", "m"))
-    dissipation_b_fraction: float = field(
-        default=0.8, metadata=_meta("B_low = fraction · B̂: viscous dissipation the tank counts"))
-    tank_max_j: float = field(default=2.0, metadata=_meta("energy tank capacity", "J"))
-    tank_initial_j: float = field(default=0.5, metadata=_meta("energy tank level at start", "J"))
-    tank_low_j: float = field(
-        default=0.5, metadata=_meta("below this level the compensation is scaled down", "J"))
+    enabled: bool = spec(True, "passivity guard on the motor command (off only for tests of "
+                         "the guard itself)", read_only=True)
+    fc_hat_n: float = spec(15.81, "Coulomb friction estimate F̂c of (1) (Table I)", unit="N",
+                           range=(0.0, 500.0), lo_open=True, read_only=True)
+    b_hat_nspm: float = spec(7.59, "viscous friction estimate B̂ of (1) (Table I)",
+                             unit="N·s/m", range=(0.0, 500.0), lo_open=True, read_only=True)
+    alpha_spm: float = spec(19.72, "sigmoid constant α of (1) (Table I)", unit="s/m",
+                            range=(0.0, 1000.0), lo_open=True, read_only=True)
+    sigma2_n2: float = spec(5.47, "residual variance σ² (Table I); the tank credits F̂c − 2σ "
+                            "(the 95 % bound of (6))", unit="N²", range=(0.0, 1e4),
+                            lo_open=True, read_only=True)
+    kc_max: float = spec(0.704, "largest Coulomb gain let through: the passivity bound (6); "
+                         "K_c > 1 runs away", range=(0.0, 1.0), read_only=True)
+    mass_kg: float = spec(3.56, "effective mass of the linear joint + end effector (gravity "
+                          "hold m·g·sin φ (8))", unit="kg", range=(0.0, 100.0), lo_open=True,
+                          read_only=True)
+    gravity_mps2: float = spec(9.81, "gravitational acceleration", unit="m/s²",
+                               range=(0.0, 20.0), lo_open=True, read_only=True)
+    km_m: float = spec(0.002125, "motor gearing Km: shaft N·m per N along r (pulley radius / "
+                       "4:1)", unit="m", range=(0.0, 1.0), lo_open=True, read_only=True)
+    dissipation_b_fraction: float = spec(
+        0.8, "B_low = fraction · B̂: the viscous dissipation the tank counts (an "
+        "under-estimate, so at most 1)", range=(0.0, 1.0), read_only=True)
+    tank_max_j: float = spec(2.0, "energy tank capacity", unit="J", range=(0.0, 1000.0),
+                             lo_open=True, read_only=True)
+    tank_initial_j: float = spec(0.5, "energy tank level at start", unit="J",
+                                 range=(0.0, 1000.0), read_only=True,
+                                 constraints="tank_initial_j <= tank_max_j")
+    tank_low_j: float = spec(0.5, "below this level the friction compensation is scaled down "
+                             "linearly to 0", unit="J", range=(0.0, 1000.0), lo_open=True,
+                             read_only=True, constraints="tank_low_j <= tank_max_j")
 
     def __post_init__(self) -> None:
-        for name in ("fc_hat_n", "b_hat_nspm", "alpha_spm", "sigma2_n2", "mass_kg",
-                     "gravity_mps2", "km_m", "tank_max_j", "tank_low_j"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0.0):
-                raise ValueError(f"guard.{name}: must be finite and > 0, got {v!r}")
-        if not (0.0 <= self.kc_max <= 1.0):
-            raise ValueError(f"guard.kc_max: must be in [0, 1] (K_c > 1 runs away), "
-                             f"got {self.kc_max}")
-        if not (0.0 <= self.dissipation_b_fraction <= 1.0):
-            raise ValueError("guard.dissipation_b_fraction: must be in [0, 1] (an under-estimate)")
-        if not (0.0 <= self.tank_initial_j <= self.tank_max_j):
-            raise ValueError("guard.tank_initial_j: must be in [0, tank_max_j]")
+        check_fields(self)
+        if self.tank_initial_j > self.tank_max_j:
+            raise ValueError("tank_initial_j: must be in [0, tank_max_j]")
         if self.tank_low_j > self.tank_max_j:
-            raise ValueError("guard.tank_low_j: must not exceed tank_max_j")
+            raise ValueError("tank_low_j: must not exceed tank_max_j")
 
     @property
     def f_low_n(self) -> float:

@@ -38,9 +38,10 @@ when :meth:`start` is called (tests of the cyclic frames skip it). A failure rai
 :class:`~bam_driver.can.startup.CanStartupError` from :meth:`start` and latches a sticky
 ``startup`` fault (``reset_faults`` keeps it): safe frames only, never motor output.
 
-Faults (:mod:`bam_driver.can.faults`): :meth:`faults` lists them, :meth:`reset_faults` clears
-them (and sends a CiA 402 fault reset if the drive is in fault). ``counters`` counts frames,
-unknown ids, error frames, lost sequence numbers.
+Faults (:mod:`bam_driver.can.faults`; thresholds: the map's ``faults`` section, validated as
+:class:`~bam_driver.can.faults.CanFaultLimits`, ``fault_limits`` / ``limits``): :meth:`faults`
+lists them, :meth:`reset_faults` clears them (and sends a CiA 402 fault reset if the drive is in
+fault). ``counters`` counts frames, unknown ids, error frames, lost sequence numbers.
 """
 
 from __future__ import annotations
@@ -61,7 +62,14 @@ from bam_driver.can.brake_board import BrakeBoard
 from bam_driver.can.codec import LengthError
 from bam_driver.can.encoders import EncoderBoard
 from bam_driver.can.faulhaber import FaulhaberDrive
-from bam_driver.can.faults import CanFaultError, Fault, FaultCode, FaultLatch, RateLimitedLog
+from bam_driver.can.faults import (
+    CanFaultError,
+    CanFaultLimits,
+    Fault,
+    FaultCode,
+    FaultLatch,
+    RateLimitedLog,
+)
 from bam_driver.can.frame_map import CanMap, load_can_map
 from bam_driver.can.startup import (
     AtiStartupConfig,
@@ -70,6 +78,7 @@ from bam_driver.can.startup import (
     run_startup,
 )
 from bam_driver.driver_core import RawSample
+from bam_msgs_py.settings import build, to_dict
 
 __all__ = ["CAN_ERR_BUSOFF", "BusFactory", "CanBackend", "default_bus_factory", "expand_channel"]
 
@@ -109,11 +118,6 @@ def expand_channel(kwargs: Mapping[str, Any]) -> dict[str, Any]:
     return kw
 
 
-_FAULT_DEFAULTS = {"stall_cycles": 5, "unknown_ids_per_window": 10, "unknown_window_cycles": 1000,
-                   "bus_errors_per_window": 10, "max_rx_frames_per_cycle": 64, "log_every": 1000,
-                   "send_timeout_s": 0.001}
-
-
 class CanBackend:
     """The real device (or the simulated firmware) over CAN; module docstring."""
 
@@ -136,11 +140,8 @@ class CanBackend:
         self._own = own_buses
         self.clock_ns = clock_ns
         self.on_advance = on_advance
-        f = {**_FAULT_DEFAULTS, **cmap.faults}
-        unknown = set(f) - set(_FAULT_DEFAULTS)
-        if unknown:
-            raise ValueError(f"faults: unknown key(s) {sorted(unknown)}")
-        self.limits = f
+        self.fault_limits = build(CanFaultLimits, cmap.faults, prefix="faults")
+        self.limits: dict[str, Any] = to_dict(self.fault_limits)
         self._period_ns = 1e9 / cmap.rate_hz
         self.latch = FaultLatch()
         self.cycle = 0
@@ -162,7 +163,7 @@ class CanBackend:
         for name, h in handlers.items():
             s = fr[name]
             self._rx.setdefault((s.channel, s.id), {})[s.length] = h
-        self._unknown_log = RateLimitedLog(log, int(f["log_every"]))
+        self._unknown_log = RateLimitedLog(log, self.fault_limits.log_every)
         self._unknown_window: list[int] = []
         self._error_window: list[int] = []
         self.counters: dict[str, int] = {"rx_frames": 0, "tx_frames": 0, "unknown_ids": 0,

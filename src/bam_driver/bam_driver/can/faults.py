@@ -14,7 +14,38 @@ import logging
 from dataclasses import dataclass
 from enum import StrEnum
 
-__all__ = ["CanFaultError", "Fault", "FaultCode", "FaultLatch", "RateLimitedLog"]
+from bam_msgs_py.param_spec import check_fields, spec
+
+__all__ = ["CanFaultError", "CanFaultLimits", "Fault", "FaultCode", "FaultLatch",
+           "RateLimitedLog"]
+
+
+@dataclass(frozen=True)
+class CanFaultLimits:
+    """The CAN backend's fault thresholds: the ``faults`` section of ``config/can_map.yaml``
+    (every key there with this default; a test checks it). A map may leave keys out (these
+    defaults apply) but not add unknown ones."""
+
+    stall_cycles: int = spec(5, "host loop: more than this many periods between two cycles -> "
+                             "LOOP_STALL fault (off in lockstep)", unit="cycles",
+                             range=(1, 1_000_000))
+    unknown_ids_per_window: int = spec(10, "unknown-id frames tolerated per window (counted + "
+                                       "rate-limited log); more -> UNKNOWN_ID fault",
+                                       unit="frames", range=(0, 1_000_000))
+    unknown_window_cycles: int = spec(1000, "window of the unknown-id and bus-error counts",
+                                      unit="cycles", range=(1, 1_000_000))
+    bus_errors_per_window: int = spec(10, "error frames tolerated per window; more -> BUS_ERROR "
+                                      "fault (bus-off faults at once)", unit="frames",
+                                      range=(0, 1_000_000))
+    max_rx_frames_per_cycle: int = spec(64, "more frames in one cycle than this -> BABBLE fault",
+                                        unit="frames", range=(1, 10_000_000))
+    log_every: int = spec(1000, "rate limit: log the 1st unknown id and then every "
+                          "log_every-th", range=(1, 1_000_000))
+    send_timeout_s: float = spec(0.001, "python-can send timeout (None would block on a full "
+                                 "virtual queue)", unit="s", range=(0.0, 10.0))
+
+    def __post_init__(self) -> None:
+        check_fields(self)
 
 
 class FaultCode(StrEnum):
