@@ -2,7 +2,9 @@
 
 Every default here equals ``config/ve.yaml`` (one ``bam_ve_<kind>`` section per VE node; a test
 checks it). Build them from a mapping with :func:`bam_msgs_py.settings.build`, which refuses
-unknown keys; range checks live in ``__post_init__`` and raise :class:`ValueError`.
+unknown keys. Each field is its spec (:func:`bam_msgs_py.param_spec.spec`: description, unit,
+range), checked with the cross-field rules in ``__post_init__``; a refusal is a ValueError naming
+the field.
 
 Per-joint vectors are in joint order (yaw θ, pitch φ, linear r); their units differ per entry and
 are given in each field's docstring.
@@ -14,24 +16,15 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+from bam_msgs_py.param_spec import check_fields, spec
+
 Vec3 = tuple[float, float, float]
 
 
-def _check_finite(name: str, values: Vec3) -> None:
-    if not all(math.isfinite(v) for v in values):
-        raise ValueError(f"{name}: every value must be finite, got {values!r}")
-
-
-def _check_nonneg(name: str, values: Vec3) -> None:
-    _check_finite(name, values)
-    if any(v < 0.0 for v in values):
-        raise ValueError(f"{name}: every value must be >= 0, got {values!r}")
-
-
-def _check_pos(name: str, values: Vec3) -> None:
-    _check_finite(name, values)
-    if any(v <= 0.0 for v in values):
-        raise ValueError(f"{name}: every value must be > 0, got {values!r}")
+_POS_M = (-5.0, 5.0)
+"""Positions in bam_base (m): the BAM's workspace is r <= 1.25 m; ±5 m leaves any fixture room."""
+_DIRECTION = (-1000.0, 1000.0)
+"""Components of a direction vector (normalised on use; any non-zero vector is fine)."""
 
 
 @dataclass(frozen=True)
@@ -49,13 +42,14 @@ class ViscousParams:
     With three equal values the two frames give the same force (isotropic damping).
     """
 
-    damping_ns_per_m: Vec3 = (44.0, 44.0, 44.0)
-    frame: Literal["joint", "base"] = "joint"
+    damping_ns_per_m: Vec3 = spec((44.0, 44.0, 44.0), "diagonal of B_ve of (13) along the "
+                                  "frame's three directions (paper Sec. 4.1: 44 N·s/m)",
+                                  unit="N·s/m", range=(0.0, 1e4))
+    frame: Literal["joint", "base"] = spec("joint", '"joint": along (e_θ, e_φ, e_r), so (0, 44, '
+                                           '0) damps pitch only; "base": along bam_base x, y, z')
 
     def __post_init__(self) -> None:
-        _check_nonneg("damping_ns_per_m", self.damping_ns_per_m)
-        if self.frame not in ("joint", "base"):
-            raise ValueError(f"frame: must be 'joint' or 'base', got {self.frame!r}")
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -76,27 +70,30 @@ class CoulombParams:
     so: r → 0 or φ → ±90°), that axis renders zero force instead of an unbounded one.
     """
 
-    amplitude: Vec3 = (2.5, 2.5, 8.0)
-    offset: Vec3 = (3.5, 3.5, 12.0)
-    frequency_hz: Vec3 = (0.2, 0.2, 0.2)
-    phase_rad: Vec3 = (0.0, 0.0, 0.0)
-    sign_velocity_scale: Vec3 = (0.02, 0.02, 0.01)
-    min_lever_arm_m: float = 0.05
+    amplitude: Vec3 = spec((2.5, 2.5, 8.0), "amplitude_i of c_i(t) of (14)",
+                           unit="N·m, N·m, N", range=(-1000.0, 1000.0),
+                           constraints="|amplitude_i| <= offset_i")
+    offset: Vec3 = spec((3.5, 3.5, 12.0), "offset_i of c_i(t) of (14)", unit="N·m, N·m, N",
+                        range=(0.0, 1000.0))
+    frequency_hz: Vec3 = spec((0.2, 0.2, 0.2), "frequency of c_i(t) (Fig. 5: slower than the "
+                              "operator)", unit="Hz", range=(0.0, 100.0))
+    phase_rad: Vec3 = spec((0.0, 0.0, 0.0), "phase of c_i(t)", unit="rad",
+                           range=(-2.0 * math.pi, 2.0 * math.pi))
+    sign_velocity_scale: Vec3 = spec((0.02, 0.02, 0.01), "smooth sign: sign(q̇_i) -> "
+                                     "tanh(q̇_i / scale_i)", unit="rad/s, rad/s, m/s",
+                                     range=(0.0, 10.0), lo_open=True)
+    min_lever_arm_m: float = spec(0.05, "lever arm |J e_i| below which axis i renders zero "
+                                  "force (J singular)", unit="m", range=(0.0, 1.0),
+                                  lo_open=True)
 
     def __post_init__(self) -> None:
-        _check_finite("amplitude", self.amplitude)
-        _check_nonneg("offset", self.offset)
-        _check_nonneg("frequency_hz", self.frequency_hz)
-        _check_finite("phase_rad", self.phase_rad)
-        _check_pos("sign_velocity_scale", self.sign_velocity_scale)
+        check_fields(self)
         for i, (a, c) in enumerate(zip(self.amplitude, self.offset, strict=True)):
             if abs(a) > c:
                 raise ValueError(
                     f"offset[{i}] = {c} must be >= |amplitude[{i}]| = {abs(a)} so that "
                     "C_ve(t) >= 0 (a brake-rendered VE must stay dissipative)"
                 )
-        if not (math.isfinite(self.min_lever_arm_m) and self.min_lever_arm_m > 0.0):
-            raise ValueError(f"min_lever_arm_m: must be > 0, got {self.min_lever_arm_m!r}")
 
 
 @dataclass(frozen=True)
@@ -116,40 +113,38 @@ class WallParams:
     ``max_force_n`` (the BAM resists up to 200 N at 1 m).
     """
 
-    point_m: Vec3 = (0.6, 0.0, 0.0)
-    normal: Vec3 = (-1.0, 0.0, 0.0)
-    stiffness_n_per_m: float = 2000.0
-    max_force_n: float = 200.0
-    shape: Literal["plane", "box", "cylinder"] = "plane"
-    box_min_m: Vec3 = (0.3, -0.5, -0.5)
-    box_max_m: Vec3 = (0.9, 0.5, 0.5)
-    cylinder_point_m: Vec3 = (0.0, 0.0, 0.0)
-    cylinder_axis: Vec3 = (0.0, 0.0, 1.0)
-    cylinder_radius_m: float = 1.0
+    point_m: Vec3 = spec((0.6, 0.0, 0.0), "plane: a point of the plane (bam_base)", unit="m",
+                         range=_POS_M)
+    normal: Vec3 = spec((-1.0, 0.0, 0.0), "plane: outward normal (into free space), "
+                        "normalised on use", range=_DIRECTION, constraints="non-zero")
+    stiffness_n_per_m: float = spec(2000.0, "k of f_ve = −k·d·n", unit="N/m", range=(0.0, 1e6))
+    max_force_n: float = spec(200.0, "cap on |f_ve| (BAM: 200 N maximum resistance at 1 m, "
+                              "Sec. 2)", unit="N", range=(0.0, 1e4))
+    shape: Literal["plane", "box", "cylinder"] = spec(
+        "plane", '"plane" (point_m, normal), "box" (free space inside [box_min_m, box_max_m]) or '
+        '"cylinder" (free space inside cylinder_radius_m about the axis through '
+        "cylinder_point_m along cylinder_axis)")
+    box_min_m: Vec3 = spec((0.3, -0.5, -0.5), "box: corner (bam_base)", unit="m", range=_POS_M,
+                           constraints="box_min_m < box_max_m on every axis")
+    box_max_m: Vec3 = spec((0.9, 0.5, 0.5), "box: opposite corner (bam_base)", unit="m",
+                           range=_POS_M)
+    cylinder_point_m: Vec3 = spec((0.0, 0.0, 0.0), "cylinder: a point of the axis (bam_base)",
+                                  unit="m", range=_POS_M)
+    cylinder_axis: Vec3 = spec((0.0, 0.0, 1.0), "cylinder: axis direction, normalised on use",
+                               range=_DIRECTION, constraints="non-zero")
+    cylinder_radius_m: float = spec(1.0, "cylinder: radius of the free region", unit="m",
+                                    range=(0.0, 5.0), lo_open=True)
 
     def __post_init__(self) -> None:
-        _check_finite("point_m", self.point_m)
-        _check_finite("normal", self.normal)
+        check_fields(self)
         if math.hypot(*self.normal) < 1e-9:
             raise ValueError(f"normal: must be a non-zero vector, got {self.normal!r}")
-        for name in ("stiffness_n_per_m", "max_force_n"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
-        if self.shape not in ("plane", "box", "cylinder"):
-            raise ValueError(f"shape: must be 'plane', 'box' or 'cylinder', got {self.shape!r}")
-        _check_finite("box_min_m", self.box_min_m)
-        _check_finite("box_max_m", self.box_max_m)
         if any(lo >= hi for lo, hi in zip(self.box_min_m, self.box_max_m, strict=True)):
             raise ValueError(f"box_min_m must be < box_max_m on every axis, got "
                              f"{self.box_min_m!r} and {self.box_max_m!r}")
-        _check_finite("cylinder_point_m", self.cylinder_point_m)
-        _check_finite("cylinder_axis", self.cylinder_axis)
         if math.hypot(*self.cylinder_axis) < 1e-9:
             raise ValueError(f"cylinder_axis: must be a non-zero vector, got "
                              f"{self.cylinder_axis!r}")
-        if not (math.isfinite(self.cylinder_radius_m) and self.cylinder_radius_m > 0.0):
-            raise ValueError(f"cylinder_radius_m: must be > 0, got {self.cylinder_radius_m!r}")
 
 
 @dataclass(frozen=True)
