@@ -6,7 +6,9 @@ clock (so ``use_sim_time`` works: under lockstep the dot follows simulated time)
 visualization_msgs/MarkerArray on ``/bam/markers``: the target sphere (id 0) and the user's current
 grip position p(q) from ``/bam/joint_states`` (id 1).
 
-The trajectory comes from the ``trajectory`` section of ``config/sim.yaml`` (or ``sim_config``);
+Node settings: :class:`bam_experiments.task_settings.TaskSettings` (``config/task.yaml``:
+``rate_hz``, ``sim_config``; read-only). The trajectory comes from the ``trajectory`` section of
+``config/sim.yaml`` (or ``sim_config``);
 every field is a parameter (``axis``, ``centre``, ``amplitude``, ``frequency_hz``, ``sweep_to_hz``,
 ``sweep_period_s``) validated by TrajectoryParams. Task time t = node clock − the time of the first
 tick (s).
@@ -15,7 +17,6 @@ tick (s).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 from geometry_msgs.msg import PointStamped
@@ -25,6 +26,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from bam_control.kinematics import forward
 from bam_driver.sim import TargetTrajectory, TrajectoryParams, load_sim_params
+from bam_experiments.task_settings import TaskSettings
 from bam_msgs_py.convert import joint_state_from_msg
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
@@ -32,18 +34,6 @@ from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
 from bam_msgs_py.run_node import run_nodes
 from bam_msgs_py.settings import merge
-
-
-@dataclass(frozen=True)
-class TaskSettings:
-    """Node-level settings of the task node."""
-
-    rate_hz: float = field(default=100.0, metadata={
-        "read_only": True, "unit": "Hz", "range": (1.0, 1000.0),
-        "description": "target publication rate"})
-    sim_config: str = field(default="", metadata={
-        "read_only": True,
-        "description": "sim.yaml giving the trajectory defaults ('' = config/sim.yaml)"})
 
 
 class TaskNode(Node):
