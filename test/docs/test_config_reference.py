@@ -1,27 +1,104 @@
-"""docs/CONFIG.md is generated from the config files and every key there is explained."""
+"""One spec per node: docs/CONFIG.md is generated from the specs, every config file equals its
+spec key by key, the values several files share agree, and every spec field is complete."""
 
 from __future__ import annotations
 
+import dataclasses
+import shutil
+import typing
 from pathlib import Path
 
-from bam_experiments.config_reference import FILES, file_rows, render
+import pytest
+
+from bam_experiments.config_reference import (
+    FILES,
+    NODE_PARAMETERS,
+    file_rows,
+    render,
+    run,
+    shared_mismatches,
+    yaml_mismatches,
+)
 from bam_msgs_py.config import config_dir
+from bam_msgs_py.param_spec import FieldSpec, SpecError, field_specs
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "CONFIG.md"
 
 
+def _all_spec_classes() -> list[type]:
+    """Every settings dataclass of the config files and nodes, nested ones included."""
+    seen: list[type] = []
+    todo = [c for cf in FILES for s in cf.sections for c in s.specs]
+    todo += [c for classes in NODE_PARAMETERS.values() for c in classes]
+    while todo:
+        cls = todo.pop(0)
+        if cls in seen:
+            continue
+        seen.append(cls)
+        hints = typing.get_type_hints(cls)
+        todo += [hints[f.name] for f in dataclasses.fields(cls)
+                 if dataclasses.is_dataclass(hints[f.name])]
+    return seen
+
+
+SPEC_CLASSES = _all_spec_classes()
+
+
 def test_config_reference_is_current():
     assert DOC.read_text(encoding="utf-8") == render(), (
-        "docs/CONFIG.md is stale: run .venv/bin/python -m bam_experiments.config_reference "
-        "> docs/CONFIG.md")
+        "docs/CONFIG.md is stale: run .venv/bin/bam config-doc --out docs/CONFIG.md")
+
+
+def test_check_option_detects_a_stale_file(tmp_path):
+    import argparse
+
+    stale = tmp_path / "CONFIG.md"
+    stale.write_text(render().replace("compensation gain", "gain"), encoding="utf-8")
+    assert run(argparse.Namespace(check=stale, out=None)) == 1
+    assert run(argparse.Namespace(check=None, out=stale)) == 0
+    assert run(argparse.Namespace(check=stale, out=None)) == 0
+
+
+def test_every_config_file_equals_its_specs():
+    assert yaml_mismatches() == []
+
+
+def test_mismatches_are_found(tmp_path):
+    folder = tmp_path / "config"
+    shutil.copytree(config_dir(), folder)
+    ctrl = folder / "controller.yaml"
+    text = ctrl.read_text(encoding="utf-8")
+    ctrl.write_text(text.replace("kc: 0.704", "kc: 0.7").replace("    delta: 3.0", "    delta: 3")
+                    .replace("    alpha: 19.72", "    alpah: 19.72"), encoding="utf-8")
+    drv = folder / "driver.yaml"
+    drv.write_text("\n".join(line for line in drv.read_text(encoding="utf-8").splitlines()
+                             if "lockstep_max_speed" not in line) + "\n", encoding="utf-8")
+    problems = yaml_mismatches(folder)
+    assert any("bam_controller.kc: 0.7 in the file, 0.704 in the spec" in p for p in problems)
+    assert any("bam_controller.delta: 3 in the file" in p for p in problems)  # int, not 3.0
+    assert any("bam_controller.alpah: no spec has this key" in p for p in problems)
+    assert any("bam_controller.alpha: missing" in p for p in problems)
+    assert any("bam_driver.lockstep_max_speed: missing" in p for p in problems)
+    assert len(problems) == 5, problems
+
+
+def test_values_shared_between_files_agree(tmp_path):
+    assert shared_mismatches() == []
+    folder = tmp_path / "config"
+    shutil.copytree(config_dir(), folder)
+    drv = folder / "driver.yaml"
+    drv.write_text(drv.read_text(encoding="utf-8").replace("fc_hat_n: 15.81", "fc_hat_n: 16.0"),
+                   encoding="utf-8")
+    [problem] = shared_mismatches(folder)
+    assert problem.startswith("Table I Coulomb estimate") and "16.0" in problem
 
 
 def test_every_config_key_has_a_comment():
-    for name, _ in FILES:
-        rows = file_rows(config_dir() / name)
-        assert rows, name
+    for cf in FILES:
+        rows = file_rows(config_dir() / cf.name)
+        assert rows, cf.name
         undocumented = [k for k, _v, d in rows if not d]
-        assert not undocumented, f"{name}: keys without a comment: {undocumented}"
+        assert not undocumented, f"{cf.name}: keys without a comment: {undocumented}"
 
 
 def test_parser_reads_nesting_and_comments(tmp_path):
@@ -30,3 +107,50 @@ def test_parser_reads_nesting_and_comments(tmp_path):
                  "    sub:\n      a: 'x # y'  # quoted hash\n")
     assert file_rows(f) == [("node.k", "[1, 2]", "the gain N"),
                             ("node.sub.a", "'x # y'", "quoted hash")]
+
+
+@pytest.mark.parametrize("cls", SPEC_CLASSES, ids=lambda c: c.__name__)
+def test_every_field_is_specified(cls):
+    """Each field has a description, and each numeric one a range (published by the nodes)."""
+    for f in field_specs(cls):
+        assert f.description, f"{cls.__name__}.{f.name}: no description"
+        if f.numeric:
+            assert f.has_range, f"{cls.__name__}.{f.name}: numeric without a range"
+
+
+def _outside(f: FieldSpec, i: int) -> list[tuple[float, str]]:
+    """Values just outside element ``i``'s range (and its open ends), with the bound text."""
+    b = f.bound_of(i)
+    assert b is not None
+    width = max(b.hi - b.lo, 1.0)
+    values = [b.lo - width, b.hi + width] if f.element is float else [b.lo - 1, b.hi + 1]
+    values += [v for v, is_open in ((b.lo, b.lo_open), (b.hi, b.hi_open)) if is_open]
+    return [(int(v) if f.element is int else float(v), b.text) for v in values]
+
+
+@pytest.mark.parametrize("cls", SPEC_CLASSES, ids=lambda c: c.__name__)
+def test_the_spec_validates_construction(cls):
+    """Every bound is enforced at construction (check_fields in __post_init__), refused with
+    the field, the element and the bound; the defaults pass."""
+    default = cls()
+    for f in field_specs(cls):
+        if len(f.path) != 1 or not f.has_range:
+            continue  # nested fields: their own class is in the list
+        n = f.length if f.is_array else 1
+        for i in range(n or 0):
+            where = f"{f.name}[{i}]" if f.is_array else f.name
+            for value, text in _outside(f, i):
+                new = value
+                if f.is_array:
+                    new = list(getattr(default, f.name))
+                    new[i] = value
+                with pytest.raises(SpecError) as err:
+                    dataclasses.replace(default, **{f.name: new})
+                assert str(err.value) == f"{where}: must be in {text}, got {value!r}"
+            b = f.bound_of(i)
+            for end, is_open in ((b.lo, b.lo_open), (b.hi, b.hi_open)):
+                if not is_open:  # a closed end passes the field's own check
+                    value = int(end) if f.element is int else float(end)
+                    if f.is_array:
+                        value = [*f.default[:i], value, *f.default[i + 1:]]
+                    f.check(value)

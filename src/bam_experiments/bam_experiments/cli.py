@@ -16,6 +16,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "bam_experiments.commands.zwidth",
     "bam_experiments.commands.wall",
     "bam_experiments.commands.demo",
+    "bam_experiments.commands.config_doc",
 )
 """Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""
 
