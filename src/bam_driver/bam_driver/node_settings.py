@@ -38,7 +38,7 @@ class DriverNodeSettings:
                                read_only=True)
     can_stall_cycles: int = spec(0, "can: host-loop stall fault after this many periods (0 = "
                                  "the map's faults.stall_cycles)", unit="cycles",
-                                 range=(0, 1_000_000), read_only=True)
+                                 range=(0, 1_000_000_000), read_only=True)
     can_reply_timeout_s: float = spec(2.0, "can + lockstep: longest wait for a cycle's encoder "
                                       "frame and ATI replies (sim_firmware --sync-clocked); a "
                                       "timeout is counted", unit="s", range=(0.001, 60.0),

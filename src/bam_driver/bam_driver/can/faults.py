@@ -27,8 +27,8 @@ class CanFaultLimits:
     defaults apply) but not add unknown ones."""
 
     stall_cycles: int = spec(5, "host loop: more than this many periods between two cycles -> "
-                             "LOOP_STALL fault (off in lockstep)", unit="cycles",
-                             range=(1, 1_000_000))
+                             "LOOP_STALL fault (off in lockstep; 1e9 cycles, 11.6 days at 1 kHz, "
+                             "= effectively off)", unit="cycles", range=(1, 1_000_000_000))
     unknown_ids_per_window: int = spec(10, "unknown-id frames tolerated per window (counted + "
                                        "rate-limited log); more -> UNKNOWN_ID fault",
                                        unit="frames", range=(0, 1_000_000))
