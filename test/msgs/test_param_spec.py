@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -74,6 +75,7 @@ def test_check_normalises_and_refuses_naming_field_element_and_bound() -> None:
     o = Outer(pose=[0, 0, 1], weights=[1, 2])  # type: ignore[arg-type]
     assert o.pose == (0.0, 0.0, 1.0) and isinstance(o.pose[0], float)
     assert o.weights == (1.0, 2.0)
+    assert Outer(pose=np.array([0.0, 0.5, 1.0])).pose == (0.0, 0.5, 1.0)  # type: ignore[arg-type]
     cases = [
         ({"rate_hz": 0}, "rate_hz: must be in [1, 1000], got 0"),
         ({"rate_hz": 1.5}, "rate_hz: expected an integer, got 1.5"),

@@ -258,6 +258,8 @@ class FieldSpec:
         where = name or self.name
         if not self.is_array:
             return self._check_scalar(value, where, self.bound)
+        if not isinstance(value, Sequence) and callable(getattr(value, "tolist", None)):
+            value = value.tolist()  # a numpy array
         if isinstance(value, str | bytes) or not isinstance(value, Sequence):
             raise SpecError(where, f"expected a list, got {value!r}")
         if self.length is not None and len(value) != self.length:
