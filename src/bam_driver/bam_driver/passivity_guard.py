@@ -36,9 +36,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from bam_msgs_py.param_spec import check_fields, spec
-
 from bam_control.friction import compensator, friction_power, gravity_compensation
+from bam_msgs_py.param_spec import check_fields, spec
 
 __all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
 
