@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import trapezoid
 
 from bam_experiments.bag_analysis import analyze_bag, identify_bag, write_report
 from bam_experiments.cli import main
@@ -57,9 +56,11 @@ def test_motor_energy_and_loop_timing(viscous_bag, viscous_traces):
     on = result["segments"][1]
     tr = viscous_traces["on"]
     km = 0.002125
-    p = tr.actuator[:, 3] / km * tr.qd_meas[:, 2]
-    assert on["motor_energy"]["net_J"] == pytest.approx(trapezoid(p, tr.t), rel=1e-6,
-                                                        abs=1e-9)
+    # the command of sample k is applied over the next period: work = Σ F_k (r_{k+1} − r_k)
+    w = tr.actuator[:-1, 3] / km * np.diff(tr.q_meas[:, 2])
+    assert on["motor_energy"]["net_J"] == pytest.approx(float(np.sum(w)), rel=1e-6, abs=1e-9)
+    assert on["motor_energy"]["injected_J"] == pytest.approx(
+        float(np.sum(np.clip(w, 0.0, None))), rel=1e-6, abs=1e-9)
     loop = result["loop_timing"]["bam_driver: loop"]
     assert loop["reports"] >= 8
     assert loop["last"]["period_p50_us"] == 1000.0 and loop["last"]["missed"] == 0.0
@@ -182,3 +183,136 @@ def test_kind_from_the_ve_node_status(viscous_traces, tmp_path):
     result, _ = analyze_session(data, SETTLE)
     assert result["ve"]["kind"] == "coulomb"
     assert result["ve"]["kind_source"] == "/diagnostics (VE node status)"
+
+
+# ------------------------------------------------------------------ passivity audit vs the plant
+
+LAG = 7  # samples: the driver's velocity estimate, (velocity_window 15 − 1) / 2
+
+
+class _PushAlongMotion:
+    """A commander made to inject energy: the motor pushes Kc × the friction model (1) along the
+    measured motion, plus the gravity hold (8); brakes off. Kc above the bound (6) (0.704)
+    cancels more friction than is certainly there; Kc > 1 more than there is on average."""
+
+    def __init__(self, cp, kc: float) -> None:
+        self.cp, self.kc = cp, kc
+
+    def step(self, dt, q, qd, f_u, f_ve):
+        from types import SimpleNamespace
+
+        from bam_control.friction import compensator, gravity_compensation
+
+        p = self.cp
+        force = (gravity_compensation(float(q[1]), p.mass_kg, p.gravity_mps2)
+                 + compensator(float(qd[2]), p.fc_hat, p.b_hat, p.alpha, self.kc))
+        lim = 0.95 * p.motor_torque_limit_nm
+        tau = min(lim, max(-lim, force * p.km_m))
+        return SimpleNamespace(actuator=np.array([0.0, 0.0, 0.0, tau]), u=np.zeros(3),
+                               free=(False, False, False), motor_mode=True)
+
+
+@pytest.fixture(scope="module")
+def audited_sessions(cfg, tmp_path_factory):
+    """name → (trace, analysis result) of 8 s sessions recorded as bags: the paper's viscous
+    trial (linear axis, control on, driver guard on) and a motor made to inject (guard off)."""
+    from bam_control.interaction_controller import InteractionController
+    from bam_driver.driver_core import DriverParams
+    from bam_driver.passivity_guard import GuardParams
+    from bam_experiments.closed_loop import run_closed_loop
+    from bam_experiments.protocols import _trial_sim, _trial_ve
+    from bam_experiments.sim_bag import write_trace_bag
+
+    no_guard = DriverParams(guard=GuardParams(enabled=False))
+    free = _trial_sim(cfg, "friction", "linear")
+    runs = {
+        "viscous": lambda: run_closed_loop(
+            _trial_sim(cfg, "viscous", "linear"), 8.0, 5, ve=_trial_ve(cfg, "viscous", "linear"),
+            controller=InteractionController(cfg.controller.with_changes(mode="on")),
+            energy_every=1),
+        "push_kc1.5": lambda: run_closed_loop(free, 8.0, 5, controller=_PushAlongMotion(
+            cfg.controller, 1.5), driver=no_guard, energy_every=1),
+        "push_kc1.0": lambda: run_closed_loop(free, 8.0, 5, controller=_PushAlongMotion(
+            cfg.controller, 1.0), driver=no_guard, energy_every=1),
+    }
+    out = {}
+    for name, run in runs.items():
+        trace = run()
+        path = tmp_path_factory.mktemp("audit") / name
+        write_trace_bag(trace, path, mode="on")
+        out[name] = (trace, analyze_bag(path, settle_s=1.0)[0])
+    return out
+
+
+def _ledger(trace, row: int) -> dict[str, float]:
+    from bam_experiments.closed_loop import Trace
+
+    return dict(zip(Trace.ENERGY_COLUMNS, trace.energy[row].tolist(), strict=True))
+
+
+@pytest.mark.parametrize("name", ["viscous", "push_kc1.5", "push_kc1.0"])
+def test_audit_sums_match_the_plant_ledger(audited_sessions, name):
+    """The bag's energy figures against the simulated plant's exact bookkeeping: the port's
+    balance within the audit's own tolerance, the motor's work to a few mJ, the friction lower
+    bound below the friction the plant dissipated."""
+    trace, result = audited_sessions[name]
+    a = result["passivity"]
+    port, motor = a["port"], a["motor"]
+    assert port["lag_samples"] == LAG and port["gravity"] == "held"  # φ = 0: no potential
+    start, end = _ledger(trace, 0), _ledger(trace, trace.t.size - 1 - LAG)
+    true_excess = -(end["hand"] - start["hand"]) + (end["kinetic"] - start["kinetic"])
+    assert abs(port["excess_J"] - true_excess) <= port["tolerance_J"], (port, true_excess)
+    assert port["hand_work_J"] == pytest.approx(end["hand"] - start["hand"],
+                                                abs=port["tolerance_J"])
+    last = _ledger(trace, trace.t.size - 1)
+    true_motor = (last["motor"] + last["gravity"]) - (start["motor"] + start["gravity"])
+    assert motor["judged_net_J"] == pytest.approx(true_motor, rel=1e-3, abs=0.02)
+    seg = result["segments"][0]["motor_energy"]  # the one segment: the whole session
+    assert seg["net_J"] == pytest.approx(last["motor"] - start["motor"], rel=1e-3, abs=0.02)
+    assert 0.0 < motor["friction_dissipated_low_J"] < -(last["friction"] - start["friction"])
+
+
+def test_nominal_viscous_session_is_passive(audited_sessions):
+    """The paper's trial: the motor compensates friction (positive net work) and still comes out
+    PASSIVE, because its work stays below the friction dissipated."""
+    _, result = audited_sessions["viscous"]
+    a = result["passivity"]
+    assert a["verdict"] == "PASSIVE" and a["passive"] is True and a["flags"] == []
+    assert a["motor"]["judged_net_J"] > 1.0  # the old audit flagged this
+    assert a["port"]["energy_to_user_J"] < -10.0
+    assert any("no driver guard status" in n for n in a["notes"])
+
+
+def test_motor_made_to_inject_is_flagged(audited_sessions):
+    """Kc = 1.5 with the guard off: the user receives energy (the plant's hand work is negative)
+    and the motor outworks the friction: FLAGGED on both counts. Kc = 1.0: the port balance
+    holds (the user still pushes through the brakes' residual drag) but the motor's work exceeds
+    the friction certainly there: FLAGGED by the motor line."""
+    trace, result = audited_sessions["push_kc1.5"]
+    a = result["passivity"]
+    last = _ledger(trace, trace.t.size - 1)
+    assert last["hand"] < 0.0 < last["motor"] + last["gravity"] + last["friction"]  # truly active
+    assert a["verdict"] == "FLAGGED"
+    assert a["port"]["passive"] is False and a["motor"]["passive"] is False
+    assert any(f.startswith("the user got") for f in a["flags"])
+    _, result = audited_sessions["push_kc1.0"]
+    b = result["passivity"]
+    assert b["verdict"] == "FLAGGED"
+    assert b["port"]["passive"] is True and b["motor"]["passive"] is False
+    assert b["motor"]["judged_net_J"] > b["motor"]["friction_dissipated_low_J"] + 5.0
+
+
+def test_report_has_the_verdict_and_motor_lines(audited_sessions, tmp_path):
+    from bam_experiments.bag_analysis import passivity_lines
+
+    _, result = audited_sessions["viscous"]
+    write_report(result, [], tmp_path)
+    text = (tmp_path / "report.md").read_text()
+    verdict, motor = passivity_lines(result)
+    assert verdict.startswith("Passivity at the user's port: PASSIVE (energy delivered to the "
+                              "user ")
+    assert motor.startswith("Motor: net work ") and " J of friction dissipated" in motor
+    assert f"**{verdict}**" in text and motor in text
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert doc["passivity"]["verdict"] == "PASSIVE"
+    assert {"port", "motor", "guard_check", "flags", "notes", "passive"} <= set(doc["passivity"])

@@ -97,6 +97,6 @@ def test_fault_drills(launch, ros_context, tmp_path):
 
     result, _ = analyze_bag(bag, settle_s=0.5)
     assert result["samples"] > 1000
-    assert result["passivity"]["motor_passive"] in (True, False)
+    assert result["passivity"]["verdict"] in ("PASSIVE", "FLAGGED")
     assert result["guard"] is not None and result["guard"]["guard_cycles"] > 1000
     print(json.dumps({"recording": summary, "passivity": result["passivity"]}, default=str))

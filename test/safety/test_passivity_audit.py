@@ -1,60 +1,229 @@
-"""bam analyze's passivity audit on synthetic sessions (no ROS): verdicts and the energy sums."""
+"""bam analyze's passivity audit on synthetic sessions (no ROS): verdicts and the energy sums.
+
+The sessions are built so that their energy balance is known exactly: the carriage moves along a
+prescribed path, and the hand force and motor torque are what that path needs against a stated
+friction. Ground truth from the simulated plant's ledger is in test/analysis/test_bag_analysis.py.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
-from scipy.integrate import trapezoid
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from bam_experiments.analysis import passivity_audit
-from bam_experiments.bag_analysis import guard_figures, passivity_markdown
+from bam_control.friction import compensator, friction_model
+from bam_driver.passivity_guard import GuardParams
+from bam_experiments.analysis import FrictionBound, ft_noise_n, passivity_audit
+from bam_experiments.bag_analysis import guard_figures, passivity_lines, passivity_markdown
 
-KM, M, G = 0.002125, 3.56, 9.81
+GP = GuardParams()  # the driver's friction estimates (Table I) and the carriage's constants
+KM, M, G = GP.km_m, GP.mass_kg, GP.gravity_mps2
+BOUND = FrictionBound.from_guard(GP)
+KC = GP.kc_max  # 0.704, the bound (6) rounded down
+NOISE = ft_noise_n(0.1, 0.0625)
 
 
-def _session(phi: float = 0.0, n: int = 4001):
+def _session(phi: float = 0.0, n: int = 4001, amp: float = 0.2):
+    """A back-and-forth stroke on r, at rest at both ends (ṙ = amp sin(2π t), t in (0, 4] s)."""
     t = np.arange(1, n + 1) * 1e-3
-    rdot = 0.2 * np.sin(2 * np.pi * t)  # starts and ends (almost) at rest
+    rdot = amp * np.sin(2 * np.pi * t)
     r = 0.5 + np.cumsum(rdot) * 1e-3
     q = np.stack([np.zeros(n), np.full(n, phi), r], axis=1)
     qd = np.stack([np.zeros(n), np.zeros(n), rdot], axis=1)
     return t, q, qd, rdot
 
 
-def test_motor_pushing_along_the_motion_is_flagged() -> None:
+def _audit(t, q, qd, f_u, tau, guard=None, noise=NOISE):
+    return passivity_audit(t, q, qd, f_u, tau, KM, M, G, BOUND, noise, guard)
+
+
+def _model_friction(rdot):
+    """The friction the hand (plus motor) must overcome: model (1) at the Table I estimates."""
+    return friction_model(rdot, GP.fc_hat_n, GP.b_hat_nspm, GP.alpha_spm)
+
+
+def _lines(a) -> str:
+    return "\n".join(passivity_lines({"passivity": a}))
+
+
+def test_compensator_at_the_passivity_bound_is_passive() -> None:
+    """Issue #11 item 5: the motor doing the compensator (2) at the bound (6) (+ the gravity
+    hold) does positive net work, and that is passive: it stays below the friction it cancels.
+    The old audit flagged any net motor work above 0.05 J."""
+    phi = 0.3
+    t, q, qd, rdot = _session(phi)
+    f_comp = compensator(rdot, GP.fc_hat_n, GP.b_hat_nspm, GP.alpha_spm, KC)
+    tau = (f_comp + M * G * math.sin(phi)) * KM
+    f_u = np.zeros((t.size, 3))
+    f_u[:, 0] = _model_friction(rdot) - f_comp  # the hand overcomes the rest of the friction
+    a = _audit(t, q, qd, f_u, tau)
+    m = a["motor"]
+    assert m["nonconservative_net_J"] > 1.0  # the motor did work...
+    assert m["nonconservative_net_J"] <= m["friction_dissipated_low_J"]  # ...below the friction
+    assert m["passive"] and a["port"]["passive"]
+    assert a["passive"] is True and a["verdict"] == "PASSIVE" and a["flags"] == []
+    assert a["port"]["energy_to_user_J"] < 0  # the user put energy in
+    text = _lines(a)
+    assert "Passivity at the user's port: PASSIVE (" in text
+    assert m["gravity"] == "held" and m["judged_net_J"] == m["nonconservative_net_J"]
+    assert f"Motor: net work {m['judged_net_J']:.3f} J beyond the gravity hold against " \
+           f"{m['friction_dissipated_low_J']:.3f} J of friction dissipated" in text
+
+
+@pytest.mark.parametrize("case", ["kc_1", "push_25N"])
+def test_motor_beyond_the_certain_friction_is_flagged_even_when_the_port_balances(case) -> None:
+    """The motor cancelling all of the model's friction (Kc = 1, beyond (6)), or pushing 25 N
+    along the motion (more than the friction the model has at ≤ 0.2 m/s): the hand does no work,
+    the port balance is even, and the motor line FLAGS the session."""
+    t, q, qd, rdot = _session()
+    force = (_model_friction(rdot) if case == "kc_1" else 25.0 * np.sign(rdot))
+    a = _audit(t, q, qd, np.zeros((t.size, 3)), force * KM)
+    m = a["motor"]
+    dr = np.diff(q[:, 2])
+    assert m["nonconservative_net_J"] == pytest.approx(float(np.sum(force[:-1] * dr)), rel=1e-12)
+    lower = float(np.sum(friction_model(rdot[:-1], GP.f_low_n, GP.b_hat_nspm, GP.alpha_spm) * dr))
+    assert m["friction_dissipated_low_J"] == pytest.approx(lower, rel=1e-12)
+    assert a["port"]["passive"] is True
+    assert m["passive"] is False and a["passive"] is False and a["verdict"] == "FLAGGED"
+    assert any("exceeded the" in f and "friction dissipated" in f for f in a["flags"])
+    assert "Passivity at the user's port: FLAGGED: the motor's net work" in _lines(a)
+
+
+def test_user_absorbing_the_motor_energy_is_flagged_at_the_port() -> None:
+    """The motor pushes along the motion and the hand holds back: energy flows to the user."""
     t, q, qd, rdot = _session()
     f_u = np.zeros((t.size, 3))
-    tau = 10.0 * np.sign(rdot) * KM  # 10 N along the motion
-    a = passivity_audit(t, q, qd, f_u, tau, KM, M, G)
-    expect = float(trapezoid(10.0 * np.abs(rdot), t))
-    assert a["net_J"] == pytest.approx(expect, rel=1e-9)
-    assert a["motor_passive"] is False and a["passive"] is False
-    assert any("motor put" in f for f in a["flags"])
-    text = "\n".join(passivity_markdown({"passivity": a, "guard": None}))
-    assert "FLAGGED" in text
+    f_u[:, 0] = -5.0 * np.sign(rdot)  # the hand brakes the carriage: it receives energy
+    a = _audit(t, q, qd, f_u, (_model_friction(rdot) + 5.0 * np.sign(rdot)) * KM)
+    port = a["port"]
+    path = float(np.sum(np.abs(np.diff(q[:, 2]))))
+    assert port["energy_to_user_J"] == pytest.approx(5.0 * path, rel=1e-3)
+    assert port["passive"] is False and a["verdict"] == "FLAGGED"
+    assert any(f.startswith("the user got") for f in a["flags"])
+    assert "Passivity at the user's port: FLAGGED: the user got" in _lines(a)
 
 
-def test_braking_motor_and_hand_pushing_through_friction_is_passive() -> None:
-    t, q, qd, rdot = _session()
-    f_u = np.zeros((t.size, 3))
-    f_u[:, 0] = 5.0 * np.sign(rdot)  # hand pushes along e_r, with the motion: work in
-    tau = -3.0 * np.sign(rdot) * KM
-    a = passivity_audit(t, q, qd, f_u, tau, KM, M, G)
-    assert a["hand_work_J"] == pytest.approx(float(trapezoid(5.0 * np.abs(rdot), t)), rel=1e-6)
-    assert a["energy_to_user_J"] < 0 and a["net_J"] < 0
-    assert a["passive"] is True and a["flags"] == []
-    text = "\n".join(passivity_markdown({"passivity": a, "guard": None}))
-    assert "net ≤ 0 J: PASSIVE" in text
+def test_carriage_lowered_by_gravity_into_the_hand_is_passive() -> None:
+    """φ = 0.5 rad, the carriage goes down 0.5 m with the motor off; the hand holds it back
+    (gravity less friction): the user receives energy, all of it from the fall of the potential
+    energy. The old audit subtracted ΔE with the wrong sign and flagged twice the drop."""
+    phi, n = 0.5, 4001
+    t = np.arange(1, n + 1) * 1e-3
+    rdot = -0.125 * (1.0 - np.cos(2 * np.pi * t / 4.0))  # at rest at both ends, Δr = −0.5 m
+    r = 1.0 + np.cumsum(rdot) * 1e-3
+    q = np.stack([np.zeros(n), np.full(n, phi), r], axis=1)
+    qd = np.stack([np.zeros(n), np.zeros(n), rdot], axis=1)
+    f_u = np.zeros((n, 3))
+    f_u[:, 0] = M * G * math.sin(phi) - 3.0  # 3 N of friction holds the rest
+    a = _audit(t, q, qd, f_u, np.zeros(n))
+    port = a["port"]
+    drop = M * G * math.sin(phi) * (r[0] - r[-1])
+    assert port["potential_change_J"] == pytest.approx(-drop, rel=1e-9)
+    assert port["energy_to_user_J"] == pytest.approx(drop - 3.0 * (r[0] - r[-1]), rel=1e-9)
+    assert port["energy_to_user_J"] > 5.0
+    assert port["excess_J"] == pytest.approx(-3.0 * (r[0] - r[-1]), abs=1e-6)
+    assert a["verdict"] == "PASSIVE"
+    # the motor holding gravity through the same descent does no non-conservative work
+    hold = _audit(t, q, qd, np.zeros((n, 3)), np.full(n, M * G * math.sin(phi) * KM))
+    assert abs(hold["motor"]["nonconservative_net_J"]) < 1e-9
+    assert hold["motor"]["gravity_hold_J"] == pytest.approx(hold["motor"]["net_J"])
+    assert hold["motor"]["passive"] is True
 
 
-def test_gravity_hold_is_not_counted_as_injected() -> None:
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.sampled_from([2001, 20001, 100001]))
+def test_port_tolerance_covers_ft_noise_and_quantization(seed: int, n: int) -> None:
+    """A session whose exact balance is even (the hand lowers the carriage against gravity, no
+    friction) read through an F/T with 0.1 N noise and 1/16 N steps: never flagged, whatever its
+    length; 0.5 J delivered to the user beyond that is."""
+    rng = np.random.default_rng(seed)
     phi = 0.5
-    t, q, qd, _rdot = _session(phi)
-    tau = np.full(t.size, M * G * np.sin(phi) * KM)  # exactly the gravity hold
-    a = passivity_audit(t, q, qd, np.zeros((t.size, 3)), tau, KM, M, G)
-    assert abs(a["net_J"]) < 1e-9
-    assert a["motor"]["gravity_hold_J"] == pytest.approx(a["motor"]["net_J"])
-    assert a["motor_passive"] is True
+    t = np.arange(1, n + 1) * 1e-3
+    dur = t[-1]
+    rdot = -0.1 * (1.0 - np.cos(2 * np.pi * t / dur))
+    r = 1.0 + np.cumsum(rdot) * 1e-3
+    q = np.stack([np.zeros(n), np.full(n, phi), r], axis=1)
+    qd = np.stack([np.zeros(n), np.zeros(n), rdot], axis=1)
+    f_true = np.zeros((n, 3))
+    f_true[:, 0] = M * G * math.sin(phi)
+
+    def read(f):
+        return np.round((f + 0.1 * rng.standard_normal(f.shape)) / 0.0625) * 0.0625
+
+    a = _audit(t, q, qd, read(f_true), np.zeros(n))
+    assert a["port"]["passive"], a["port"]
+    extra = 0.5 / float(r[0] - r[-1])  # N: the hand takes 0.5 J more over the descent
+    f_more = f_true.copy()
+    f_more[:, 0] += extra
+    b = _audit(t, q, qd, read(f_more), np.zeros(n))
+    assert b["port"]["excess_J"] == pytest.approx(0.5, abs=b["port"]["tolerance_J"])
+    assert not b["port"]["passive"] and b["verdict"] == "FLAGGED"
+
+
+def test_port_tolerance_grows_with_session_length() -> None:
+    """The F/T noise term grows as √(Σ|Δp|²), the integration term with the force's variation:
+    ten strokes instead of one give √10 times the noise term."""
+    f_one = np.zeros((4001, 3))
+    one = _audit(*_session()[:3], f_one, None)
+    t, q, qd, _ = _session(n=40001)
+    ten = _audit(t, q, qd, np.zeros((t.size, 3)), None)
+    r1 = one["port"]["tolerance_terms"]["ft_noise_J"]
+    r10 = ten["port"]["tolerance_terms"]["ft_noise_J"]
+    assert r10 == pytest.approx(math.sqrt(10) * r1, rel=0.01)
+    assert one["port"]["tolerance_terms"]["floor_J"] == ten["port"]["tolerance_terms"]["floor_J"]
+    assert ten["motor"] is None and any("no motor command" in n for n in ten["notes"])
+
+
+def test_velocity_lag_is_aligned_in_the_kinetic_energy() -> None:
+    """A session that ends moving, with the velocity estimate late by 7 samples: ΔE uses the
+    estimates that describe the interval's ends, so the balance of a frictionless push is even."""
+    n, lag = 3001, 7
+    t = np.arange(1, n + 1) * 1e-3
+    force = 10.0  # N along +r from the hand, from rest: r̈ = F/m
+    r = 0.5 + 0.5 * force / M * t ** 2
+    v_true = force / M * t
+    v_late = np.concatenate([np.zeros(lag), v_true[:-lag]])
+    q = np.stack([np.zeros(n), np.zeros(n), r], axis=1)
+    qd = np.stack([np.zeros(n), np.zeros(n), v_late], axis=1)
+    f_u = np.zeros((n, 3))
+    f_u[:, 0] = force
+    aligned = passivity_audit(t, q, qd, f_u, None, KM, M, G, BOUND, NOISE, None,
+                              velocity_lag_samples=lag)
+    assert abs(aligned["port"]["excess_J"]) < 0.01
+    unaligned = passivity_audit(t, q, qd, f_u, None, KM, M, G, BOUND, NOISE, None)
+    assert unaligned["port"]["excess_J"] < -0.1  # the late estimate misses kinetic energy
+
+
+def test_guard_tank_figures_in_the_verdict() -> None:
+    """The driver's tank (applied command): net motor work below its credited dissipation is
+    passive (the demo's 15 J against 169 J), above credited + capacity is FLAGGED."""
+    t, q, qd, rdot = _session()
+    f_u = np.zeros((t.size, 3))
+    f_u[:, 0] = _model_friction(rdot)
+    base = {"net_motor_j": 15.0, "credited_j": 169.0, "tank_max_j": 2.0}
+    ok = _audit(t, q, qd, f_u, np.zeros(t.size), guard=base)
+    assert ok["verdict"] == "PASSIVE" and ok["guard_check"]["passive"] is True
+    assert "driver guard (applied command, whole driver run): net 15.000 J against 169.000 J " \
+           "credited" in _lines(ok)
+    bad = _audit(t, q, qd, f_u, np.zeros(t.size), guard={**base, "net_motor_j": 171.5})
+    assert bad["verdict"] == "FLAGGED" and bad["guard_check"]["passive"] is False
+    assert any("driver's tank" in f for f in bad["flags"])
+    none = _audit(t, q, qd, f_u, np.zeros(t.size))
+    assert none["verdict"] == "PASSIVE" and any("no driver guard" in n for n in none["notes"])
+
+
+def test_report_section() -> None:
+    t, q, qd, rdot = _session()
+    f_u = np.zeros((t.size, 3))
+    f_u[:, 0] = _model_friction(rdot)
+    a = _audit(t, q, qd, f_u, np.zeros(t.size))
+    text = "\n".join(passivity_markdown({"passivity": a, "guard": None}))
+    assert "**Passivity at the user's port: PASSIVE (" in text
+    assert "Motor: net work 0.000 J beyond the gravity hold" in text
+    assert "friction dissipated, lower bound (4)-(6)" in text
 
 
 def test_guard_figures_from_diagnostics() -> None:

@@ -15,8 +15,12 @@ matching stamps are aligned to the latest earlier sample), and
 * computes per segment the metrics of :mod:`bam_experiments.analysis` (the batch simulator's
   definitions: a segment's time τ starts one period before its first sample, as a batch trial's
   t = 0 precedes its first sample by one period, and the first ``settle`` seconds are dropped),
-  the motor's energy ∫ (τ_m / Km) ṙ dt from ``/bam/command`` and the loop timing the driver
-  reports on ``/diagnostics``.
+  the motor's work Σ (τ_m / Km) Δr from ``/bam/command`` and the loop timing the driver reports
+  on ``/diagnostics``;
+* audits the whole session's passivity (:func:`bam_experiments.analysis.passivity_audit`): the
+  energy delivered to the user against the decrease of stored energy, and the motor's net work
+  against the friction dissipated (lower bound of (4)-(6) from the driver's ``guard.*``
+  estimates), with the driver guard's own tank figures from ``/diagnostics``.
 
 :func:`write_report` writes ``report.md``, ``metrics.json`` and the Fig. 4 / Fig. 5 analogs.
 No ROS import.
@@ -30,17 +34,19 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from bam_experiments.analysis import (
     AXES,
+    FrictionBound,
     axis_directions,
     base_velocity,
     field_metrics,
     friction_metrics,
+    ft_noise_n,
     motor_energy,
     passivity_audit,
     sensor_to_base,
@@ -51,23 +57,31 @@ from bam_experiments.metrics import free_motion_residual
 from bam_experiments.session_bag import BagError
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
 
+if TYPE_CHECKING:
+    from bam_driver.driver_core import DriverParams
+
 __all__ = ["SessionData", "analyze_bag", "load_session_data", "write_report"]
 
 FloatArray = NDArray[np.float64]
 VE_KINDS = ("viscous", "coulomb", "wall", "free")
 DEFAULTS = {"settle_s": 3.0, "mass_kg": 3.56, "gravity_mps2": 9.81, "km_m": 0.002125,
-            "speed_bins": [0.05, 0.1, 0.2, 0.4, 0.8]}
-"""Fallbacks when neither the bag nor config/ says otherwise (config/sim.yaml, controller.yaml)."""
+            "speed_bins": [0.05, 0.1, 0.2, 0.4, 0.8], "ft_noise_std_n": 0.1016}
+"""Fallbacks when neither the bag nor config/ says otherwise (config/sim.yaml, controller.yaml;
+``ft_noise_std_n``: ft_noise_n(0.1 N noise, 1/16 N resolution))."""
 
 
 def _config_defaults() -> dict[str, Any]:
-    """settle_s, speed_bins from config/sim.yaml and mass/g/Km from config/controller.yaml."""
+    """settle_s, speed_bins and the F/T reading error from config/sim.yaml, mass/g/Km from
+    config/controller.yaml."""
     out = dict(DEFAULTS)
     try:
         from bam_control.params import ControllerParams
-        from bam_driver.sim.params import default_sim_yaml
+        from bam_driver.sim.params import default_sim_yaml, load_sim_params
         from bam_msgs_py.settings import load_yaml
 
+        sensors = load_sim_params(default_sim_yaml()).plant.sensors
+        out["ft_noise_std_n"] = ft_noise_n(sensors.ft_force_noise_std_N,
+                                           sensors.ft_force_resolution_N)
         prot = load_yaml(default_sim_yaml()).get("protocol", {})
         out["settle_s"] = float(prot.get("settle_s", out["settle_s"]))
         out["speed_bins"] = [float(x) for x in prot.get("friction", {}).get(
@@ -345,7 +359,34 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
 
 # ------------------------------------------------------------------ analysis
 
+_GUARD_ESTIMATES = ("fc_hat_n", "b_hat_nspm", "alpha_spm", "sigma2_n2")
 
+
+def driver_params_in_force(params: dict[str, Any]) -> tuple[DriverParams, str]:
+    """config/driver.yaml's DriverParams with the bag's values (``bam.parameters``, node
+    ``bam_driver``) of what the audit needs: ``velocity_window`` (the velocity estimate's lag)
+    and the friction estimates ``guard.fc_hat_n``, ``b_hat_nspm``, ``alpha_spm``, ``sigma2_n2``
+    (the audit's friction bound: the driver's, not the controller's, since the audit judges the
+    controller's commands; :meth:`FrictionBound.from_guard`). Returns (params, where from)."""
+    from bam_driver.driver_core import load_driver_params
+    from bam_msgs_py.settings import SettingsError, merge
+
+    dp, source = load_driver_params(), "config/driver.yaml"
+    values = params.get("bam_driver")
+    if not isinstance(values, dict):
+        return dp, source
+    changes: dict[str, Any] = {}
+    if "velocity_window" in values:
+        changes["velocity_window"] = values["velocity_window"]
+    guard = {k: values[f"guard.{k}"] for k in _GUARD_ESTIMATES if f"guard.{k}" in values}
+    if guard:
+        changes["guard"] = guard
+    if not changes:
+        return dp, source
+    try:
+        return merge(dp, changes), "bag parameters (bam_driver)"
+    except (SettingsError, TypeError, ValueError):
+        return dp, source + " (the bag's bam_driver values were unusable)"
 
 
 def analyze_session(data: SessionData, settle_s: float | None = None,
@@ -376,7 +417,7 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
                                "n_samples": int(seg.stop - seg.start)}
         extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled}
         if data.command is not None:
-            rec["motor_energy"] = motor_energy(tau, data.command[sl, 3], data.qd[sl, 2], km)
+            rec["motor_energy"] = motor_energy(data.q[sl, 2], data.command[sl, 3], km)
             rec["motor_energy"]["km_m"] = km
         if tau.size == 0 or tau[-1] <= settle + 1.0:
             rec["skipped"] = f"shorter than settle {settle} s + 1 s"
@@ -408,17 +449,15 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
         rec["metrics"] = m
         results.append(rec)
         extras.append(extra)
+    guard = guard_figures(data.diagnostics)
+    dp, dp_source = driver_params_in_force(data.parameters)
     audit = passivity_audit(
         (data.stamp_ns - data.stamp_ns[0] + data.period_ns) * 1e-9, data.q, data.qd, data.f_u,
-        None if data.command is None else data.command[:, 3], km, mass, g)
+        None if data.command is None else data.command[:, 3], km, mass, g,
+        FrictionBound.from_guard(dp.guard, f"driver guard estimates, {dp_source}"),
+        float(cfg["ft_noise_std_n"]), guard,
+        velocity_lag_samples=(dp.velocity_window - 1) // 2)
     audit["motor_source"] = "commanded torque (/bam/command), before the driver's guard"
-    guard = guard_figures(data.diagnostics)
-    if guard is None:
-        audit["flags"].append("no driver guard status in /diagnostics")
-    elif guard.get("net_motor_j", 0.0) > audit["tolerance_J"]:
-        audit["flags"].append(f"the driver's tank counted {guard['net_motor_j']:.3f} J net "
-                              "motor work beyond the gravity hold")
-        audit["passive"] = False
     result = {
         "bag": data.path,
         "ve": {"kind": found_kind, "kind_source": kind_how, "parameters": ve_params,
@@ -521,28 +560,70 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def passivity_lines(result: dict[str, Any]) -> list[str]:
+    """The audit's two lines (report and ``bam demo``): the verdict at the user's port, and the
+    motor's net work against the friction dissipated (:func:`passivity_audit`)."""
+    a = result.get("passivity") or {}
+    port = a.get("port")
+    if not a or port is None:
+        return ["Passivity at the user's port: not audited (no samples)."]
+    if a.get("passive"):
+        head = (f"Passivity at the user's port: PASSIVE (energy delivered to the user "
+                f"{port['energy_to_user_J']:.3f} J, decrease of stored energy "
+                f"{port['stored_decrease_J']:.3f} J, tolerance {port['tolerance_J']:.3f} J)")
+    else:
+        head = "Passivity at the user's port: FLAGGED: " + "; ".join(a.get("flags") or [])
+    m = a.get("motor")
+    if m is None:
+        motor = "Motor: not audited (no /bam/command stream)."
+    else:
+        fb = m["friction_bound"]
+        how = ("beyond the gravity hold" if m.get("gravity") != "weight"
+               else "(whole: the carriage ended lower, its weight counted)")
+        motor = (f"Motor: net work {m['judged_net_J']:.3f} J {how} "
+                 f"against {m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower "
+                 f"bound (4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} "
+                 f"N·s/m along the measured ṙ; {fb['source']})")
+        gc = a.get("guard_check")
+        if gc is not None:
+            motor += (f"; driver guard (applied command, whole driver run): net "
+                      f"{gc['net_motor_J']:.3f} J against {gc['credited_J']:.3f} J credited")
+        motor += "."
+    return [head + ".", motor]
+
+
 def passivity_markdown(result: dict[str, Any]) -> list[str]:
     """The report's passivity audit section (lines)."""
     a = result.get("passivity") or {}
     lines = ["## Passivity audit", ""]
     if not a:
         return [*lines, "Not computed."]
-    net = a.get("net_J")
-    verdict = ("net ≤ 0 J: PASSIVE" if a.get("passive")
-               else "FLAGGED: " + "; ".join(a.get("flags") or ["not passive"]))
-    lines.append(f"**{verdict}** (tolerance {_fmt(a.get('tolerance_J'))} J).")
-    lines.append("")
+    verdict, *motor_line = passivity_lines(result)
+    lines += [f"**{verdict}**", "", *motor_line, ""]
+    port = a.get("port") or {}
+    tt = port.get("tolerance_terms") or {}
     m = a.get("motor") or {}
     lines += [
         "| figure | J |", "|---|---|",
-        f"| motor net work beyond the gravity hold ∫ (τ/Km − m g sin φ) ṙ dt | {_fmt(net)} |",
-        f"| motor work injected (positive part, same) | "
-        f"{_fmt(m.get('nonconservative_injected_J'))} |",
-        f"| motor net work ∫ (τ/Km) ṙ dt / injected | {_fmt(m.get('net_J'))} / "
+        f"| hand's work on the grip Σ ½(Q_k + Q_k+1)·Δq (Q = Jᵀ A f_u) | "
+        f"{_fmt(port.get('hand_work_J'))} |",
+        f"| energy delivered to the user E_user = −hand work | "
+        f"{_fmt(port.get('energy_to_user_J'))} |",
+        f"| stored-energy change ΔE: kinetic ½ m Δ(ṙ²), + potential ΔV = Σ m g sin φ Δr when "
+        f"the carriage ended lower | {_fmt(port.get('stored_change_J'))} (kinetic "
+        f"{_fmt(port.get('kinetic_change_J'))}, ΔV {_fmt(port.get('potential_change_J'))}, "
+        f"gravity {port.get('gravity', '–')}) |",
+        f"| E_user − (−ΔE), must be ≤ the tolerance | {_fmt(port.get('excess_J'))} |",
+        f"| port tolerance: floor + F/T noise + integration | {_fmt(port.get('tolerance_J'))} "
+        f"({_fmt(tt.get('floor_J'))} + {_fmt(tt.get('ft_noise_J'))} + "
+        f"{_fmt(tt.get('integration_J'))}) |",
+        f"| motor work Σ (τ/Km) Δr: net / injected | {_fmt(m.get('net_J'))} / "
         f"{_fmt(m.get('injected_J'))} |",
-        f"| hand's work on the grip ∫ (A f_u)·ṗ dt | {_fmt(a.get('hand_work_J'))} |",
-        f"| carriage stored-energy change ΔE | {_fmt(a.get('stored_change_J'))} |",
-        f"| energy to the user −hand work − ΔE | {_fmt(a.get('energy_to_user_J'))} |"]
+        f"| motor work beyond the gravity hold Σ (τ/Km − m g sin φ) Δr: net / injected | "
+        f"{_fmt(m.get('nonconservative_net_J'))} / "
+        f"{_fmt(m.get('nonconservative_injected_J'))} |",
+        f"| friction dissipated, lower bound (4)-(6) Σ F_low(ṙ) Δr | "
+        f"{_fmt(m.get('friction_dissipated_low_J'))} |"]
     g = result.get("guard")
     lines.append("")
     if g:
@@ -553,11 +634,8 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
             f"(lowest {_fmt(g.get('tank_min_level_j'))} J), applied motor work injected "
             f"{_fmt(g.get('injected_j'))} J / net {_fmt(g.get('net_motor_j'))} J, credited "
             f"dissipation {_fmt(g.get('credited_j'))} J.")
-    else:
-        lines.append("No driver guard status in /diagnostics (guard figures unknown).")
-    rest = [f for f in a.get("flags") or [] if a.get("passive")]
-    if rest:
-        lines.append("Notes: " + "; ".join(rest) + ".")
+    if a.get("notes"):
+        lines.append("Notes: " + "; ".join(a["notes"]) + ".")
     return lines
 
 
