@@ -237,3 +237,21 @@ def test_guard_figures_from_diagnostics() -> None:
     assert g["guard_clamped"] == 3 and g["tank_level_j"] == 0.4 and g["tank_min_level_j"] == 0.3
     assert g["reports"] == 2 and g["enabled"] is True
     assert guard_figures([(1, {"x: state": {}})]) is None
+
+
+def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:
+    """A recording that lost samples: the sums bridge the gaps, a note says so, and the
+    integration term of the port tolerance grows (the force across a gap is less known)."""
+    t, q, qd, rdot = _session()
+    f_u = np.zeros((t.size, 3))
+    f_u[:, 0] = _model_friction(rdot)
+    full = _audit(t, q, qd, f_u, np.zeros(t.size))
+    keep = np.ones(t.size, dtype=bool)
+    keep[1000:1400] = False  # 0.4 s lost
+    holed = _audit(t[keep], q[keep], qd[keep], f_u[keep], np.zeros(int(keep.sum())))
+    assert not any("gap(s)" in n for n in full["notes"])
+    assert any(n.startswith("1 gap(s) in the samples (about 400 periods missing)")
+               for n in holed["notes"])
+    terms = "integration_J"
+    assert holed["port"]["tolerance_terms"][terms] > full["port"]["tolerance_terms"][terms]
+    assert holed["verdict"] == "PASSIVE"

@@ -466,6 +466,13 @@ def passivity_audit(t: FloatArray, q: FloatArray, qd: FloatArray, f_u: FloatArra
                 f"the user got {port['energy_to_user_J']:.3f} J, more than the "
                 f"{port['stored_decrease_J']:.3f} J the stored energy fell (excess "
                 f"{port['excess_J']:.3f} J > tolerance {port['tolerance_J']:.3f} J)")
+        dt = np.diff(tt)
+        gaps = dt > 1.5 * float(np.median(dt))
+        if np.any(gaps):
+            lost = int(np.sum(np.round(dt[gaps] / np.median(dt)) - 1))
+            out["notes"].append(f"{int(np.count_nonzero(gaps))} gap(s) in the samples (about "
+                                f"{lost} periods missing): the work sums bridge them, the "
+                                "port's integration term grows with them")
         ends = (port["start_speeds"], port["end_speeds"])
         moving = [name for name, j in (("yaw", 0), ("pitch", 1))
                   if max(abs(ends[0][j]), abs(ends[1][j])) > REST_SPEED]
