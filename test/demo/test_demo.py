@@ -16,8 +16,8 @@ BAM = str(Path(sys.executable).with_name("bam"))
 SEED, DURATION_S = 1, "8"
 
 
-def _demo(out: Path, domain_id: int, *extra: str) -> dict[str, dict]:
-    """Run ``bam demo`` (viscous trial, linear axis); its metrics per controller mode."""
+def _demo(out: Path, domain_id: int, *extra: str) -> tuple[dict[str, dict], str]:
+    """Run ``bam demo`` (viscous trial, linear axis); its metrics per controller mode, stdout."""
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id),
            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     proc = subprocess.run([BAM, "demo", "--out", str(out), "--duration", DURATION_S,
@@ -27,19 +27,20 @@ def _demo(out: Path, domain_id: int, *extra: str) -> dict[str, dict]:
     assert "driver safe state confirmed (motor 0)" in proc.stdout
     assert "recording: complete" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
-    return {s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s}
+    return ({s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s},
+            proc.stdout)
 
 
 @pytest.fixture(scope="module")
-def sim_demo(tmp_path_factory, ros_domain_id) -> tuple[Path, dict[str, dict]]:
+def sim_demo(tmp_path_factory, ros_domain_id) -> tuple[Path, dict[str, dict], str]:
     out = tmp_path_factory.mktemp("demo_sim") / "demo"
-    return out, _demo(out, ros_domain_id)
+    return out, *_demo(out, ros_domain_id)
 
 
 @pytest.mark.ros
 @pytest.mark.slow
 def test_demo_runs_off_then_on_and_stops_cleanly(sim_demo):
-    out, by_mode = sim_demo
+    out, by_mode, _ = sim_demo
     assert set(by_mode) == {"off", "on"}
     # The paper's claim in the graph: interaction control brings the rendered damping to the
     # commanded 44 N·s/m; the open loop is far off on the linear axis (its friction).
@@ -59,8 +60,8 @@ def test_demo_over_can_gives_the_sim_metrics(sim_demo, tmp_path, ros_domain_id):
     every sample over CAN frames (python-can-remote on 127.0.0.1), the driver in lockstep with
     the lab frame map. The metrics equal the sim backend's within noise (the frames quantize
     brake currents and motor torque)."""
-    _, sim = sim_demo
-    can = _demo(tmp_path / "demo_can", ros_domain_id, "--backend", "can")
+    _, sim, _ = sim_demo
+    can, _ = _demo(tmp_path / "demo_can", ros_domain_id, "--backend", "can")
     assert set(can) == set(sim) == {"off", "on"}
     for mode in ("off", "on"):
         a, b = can[mode], sim[mode]
@@ -70,6 +71,23 @@ def test_demo_over_can_gives_the_sim_metrics(sim_demo, tmp_path, ros_domain_id):
         assert abs(a["rms_error"] - b["rms_error"]) <= 0.05 * b["rms_error"], (mode, a, b)
         assert abs(a["itae"] - b["itae"]) <= 0.10 * b["itae"] + 1.0, (mode, a, b)
     assert abs(can["on"]["damping_estimate"] - 44.0) < 0.1 * 44.0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_session_is_passive_at_the_users_port(sim_demo):
+    """Issue #11 item 5: the paper's own trial comes out PASSIVE. The motor compensates friction
+    (positive net work, which the old audit flagged) and stays below the friction dissipated;
+    the demo prints the verdict and the motor line."""
+    out, _, stdout = sim_demo
+    audit = json.loads((out / "metrics.json").read_text())["passivity"]
+    assert audit["verdict"] == "PASSIVE", audit["flags"]
+    motor = audit["motor"]
+    assert 0.0 < motor["judged_net_J"] < motor["friction_dissipated_low_J"]
+    assert audit["port"]["energy_to_user_J"] < 0.0
+    assert audit["guard_check"]["passive"] is True  # the driver's tank agrees
+    assert "Passivity at the user's port: PASSIVE (" in stdout
+    assert "Motor: net work " in stdout and " J of friction dissipated" in stdout
 
 
 def test_demo_refuses_a_too_short_trial(tmp_path):

@@ -11,8 +11,10 @@
 4. Stops the recorder (it stores the nodes' parameters in force in the bag), then the graph
    (SIGINT: every node exits, the driver applies the safe command, motor 0), and checks both.
 5. Analyses the bag (:mod:`bam_experiments.bag_analysis`): per controller mode the damping
-   regression ± SE and R², RMS force error and ITAE; prints the table beside the paper's numbers
-   and writes ``report.md``, ``metrics.json`` and the figures.
+   regression ± SE and R², RMS force error and ITAE; prints the table beside the paper's numbers,
+   then the session's passivity audit (the verdict at the user's port, and the motor's net work
+   against the friction dissipated: :func:`bam_experiments.analysis.passivity_audit`), and writes
+   ``report.md``, ``metrics.json`` and the figures.
 
 ``--backend can`` runs the same trial over CAN frames: ``sim_firmware`` (the simulated device,
 its own process, python-can-remote on 127.0.0.1) with the trial's plant and seed, and the driver
@@ -306,7 +308,7 @@ def _fmt_segment(axis: str, seg: dict[str, Any]) -> str:
 
 def run_demo(opts: DemoOptions) -> int:
     """The whole main job; exit code 0 when every step worked."""
-    from bam_experiments.bag_analysis import analyze_bag, write_report
+    from bam_experiments.bag_analysis import analyze_bag, passivity_lines, write_report
 
     opts.out.mkdir(parents=True, exist_ok=True)
     _, params_path = write_trial_files(opts)
@@ -405,6 +407,9 @@ def run_demo(opts: DemoOptions) -> int:
     print("|---|---|---|---|---|---|")
     for seg in segs:
         print(_fmt_segment(opts.axis, seg))
+    print()
+    for line in passivity_lines(result):
+        print(line)
     print(f"\nwrote {', '.join(str(p) for p in paths)} and the bag {bag}")
     if not {s.get("mode") for s in segs} >= {"off", "on"} and not interrupted:
         problems.append("the bag does not hold both an 'off' and an 'on' segment")
