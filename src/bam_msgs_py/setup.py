@@ -1,6 +1,7 @@
 """ament_python package bam_msgs_py: builds with colcon on the lab PC and installs with pip."""
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
@@ -12,6 +13,19 @@ def _description() -> str:
 
 
 PACKAGE = "bam_msgs_py"
+# The repository's config/ (every default the stack uses), two levels up, as a relative path:
+# setuptools wants data files relative to this folder, where colcon and pip run setup.py.
+CONFIG = "../../config"
+
+
+def _config_files() -> list[str]:
+    """config/*.yaml and *.xml; a build without them would start no node, so it fails here."""
+    files = sorted(glob(f"{CONFIG}/*.yaml") + glob(f"{CONFIG}/*.xml"))
+    if not any(Path(f).name == "controller.yaml" for f in files):
+        raise SystemExit(f"bam_msgs_py: {Path(CONFIG).resolve()} has no controller.yaml; build "
+                         "from a checkout of the whole repository (config/ beside src/)")
+    return files
+
 
 setup(
     name=PACKAGE,
@@ -20,8 +34,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        # config/ is a link to the repository's config folder: every default the stack uses.
-        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.xml"))),
+        (f"share/{PACKAGE}/config", _config_files()),
     ],
     install_requires=['numpy'],
     zip_safe=True,

@@ -43,7 +43,7 @@ from typing import Any
 
 import yaml
 
-from bam_msgs_py.config import config_file
+from bam_msgs_py.config import config_file, executable
 from bam_msgs_py.names import NodeNames
 
 PAPER_VISCOUS = {  # §4.2, Fig. 4: average viscosity (N·s/m) ± SE and R², control off / on
@@ -83,10 +83,6 @@ class DemoOptions:
 
 class DemoInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
     """Ctrl-C / SIGTERM during the run."""
-
-
-def _venv_bin(name: str) -> str:
-    return str(Path(sys.executable).with_name(name))
 
 
 def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
@@ -143,13 +139,13 @@ def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list
     pf = ["--ros-args", "--params-file", str(params_path)]
     if opts.layout == "composed":
         lock = ["--lockstep"] if opts.lockstep else []
-        return [("container", [_venv_bin("container"), "--ve", "viscous", *lock,
-                               "--seed", str(opts.seed), *pf])]
+        return [("container", [executable("bam_experiments", "container"), "--ve", "viscous",
+                               *lock, "--seed", str(opts.seed), *pf])]
     return [
-        ("controller", [_venv_bin("controller"), *pf]),
-        ("viscous", [_venv_bin("viscous"), *pf]),
-        ("task", [_venv_bin("task"), *pf]),
-        ("driver", [_venv_bin("driver"), *pf]),
+        ("controller", [executable("bam_control", "controller"), *pf]),
+        ("viscous", [executable("bam_virtual_env", "viscous"), *pf]),
+        ("task", [executable("bam_experiments", "task"), *pf]),
+        ("driver", [executable("bam_driver", "driver"), *pf]),
     ]
 
 
@@ -331,12 +327,14 @@ def run_demo(opts: DemoOptions) -> int:
                      if opts.lockstep else
                      ["--hold-until-host", "--can-map", str(opts.out / "can_map_loopback.yaml")])
             procs.start("sim_firmware", [
-                _venv_bin("sim_firmware"), "--host", "127.0.0.1", "--port", str(opts.can_port),
-                "--seed", str(opts.seed), "--sim-config", str(opts.out / "trial_sim.yaml"),
-                "--transport", opts.transport, *clock])
+                executable("bam_driver", "sim_firmware"), "--host", "127.0.0.1",
+                "--port", str(opts.can_port), "--seed", str(opts.seed),
+                "--sim-config", str(opts.out / "trial_sim.yaml"), "--transport", opts.transport,
+                *clock])
             _wait_log(procs, "sim_firmware", '"event": "ready"', 30.0)
-        procs.start("recorder", [_venv_bin("recorder"), "--out", str(bag), "--ros-args",
-                                 "-p", f"use_sim_time:={'true' if opts.lockstep else 'false'}"])
+        procs.start("recorder", [executable("bam_experiments", "recorder"), "--out", str(bag),
+                                 "--ros-args", "-p",
+                                 f"use_sim_time:={'true' if opts.lockstep else 'false'}"])
         for name, argv in graph:
             procs.start(name, argv)
         op = _Operator()

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal
 
+from bam_msgs_py.config import config_file
 from bam_msgs_py.settings import SettingsError, build, load_yaml
 
 __all__ = [
@@ -299,8 +300,8 @@ _SECTIONS = ("plant", "operator", "trajectory")
 
 
 def default_sim_yaml() -> Path:
-    """Path of the repository's ``config/sim.yaml`` (for an editable/source checkout)."""
-    return Path(__file__).resolve().parents[4] / "config" / "sim.yaml"
+    """Path of ``sim.yaml`` in the bam config folder (:func:`bam_msgs_py.config.config_file`)."""
+    return config_file("sim.yaml")
 
 
 def load_sim_params(source: str | Path | Mapping[str, Any] | None = None) -> SimParams:
