@@ -4,6 +4,8 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 LOOP   := tools/loopback-only
 PKGS   := bam_msgs_py bam_control bam_driver bam_virtual_env bam_experiments
+# The ROS 2 command line (ros2 run/launch/param/topic/service), vendored: tools/ros2-tools/README.md
+ROS2_TOOLS := $(sort $(wildcard tools/ros2-tools/*.whl))
 STAMP  := $(VENV)/.bam-installed
 PYTEST_ARGS ?=
 
@@ -11,10 +13,12 @@ PYTEST_ARGS ?=
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt $(foreach p,$(PKGS),src/$(p)/setup.py)
+$(STAMP): requirements.txt $(ROS2_TOOLS) $(foreach p,$(PKGS),src/$(p)/setup.py)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	touch $(VENV)/COLCON_IGNORE  # a colcon build of the workspace around this clone skips it
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps $(ROS2_TOOLS)
 	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PKGS),-e src/$(p))
 	touch $@
 
