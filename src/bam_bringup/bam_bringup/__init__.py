@@ -1,0 +1,1 @@
+"""Launch files of the bam stack (``share/bam_bringup/launch``) and their arguments."""

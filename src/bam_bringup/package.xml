@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>bam_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files of the bam stack: the node graph as separate processes or composed in one container.</description>
+  <maintainer email="bam@example.org">bam maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>bam_msgs_py</exec_depend>
+  <exec_depend>bam_control</exec_depend>
+  <exec_depend>bam_driver</exec_depend>
+  <exec_depend>bam_virtual_env</exec_depend>
+  <exec_depend>bam_experiments</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
