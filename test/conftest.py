@@ -6,6 +6,8 @@
   printed when the test failed.
 - ``ros_context``: a test-side rclpy context + node + executor spinning in a background thread.
 - ``ros_domain_id``: the session's domain id (1..100, from the pytest pid).
+- ``colcon_ws``: the repository built with ``colcon build`` in a workspace outside it, once per
+  session, and the lab PC's shell around it (``test/colcon_ws.py``).
 
 Tests using ``ros_context`` skip if rclpy cannot be imported; mark them ``@pytest.mark.ros``.
 """
@@ -54,6 +56,17 @@ def _failed(item: pytest.Item) -> bool:
 @pytest.fixture(scope="session")
 def ros_domain_id() -> int:
     return session_domain_id()
+
+
+@pytest.fixture(scope="session")
+def colcon_ws(tmp_path_factory: pytest.TempPathFactory):
+    """The lab PC's workspace (``colcon_ws.Workspace``), built once for the whole session."""
+    from colcon_ws import build_workspace
+
+    try:
+        return build_workspace(tmp_path_factory.mktemp("labpc"))
+    except (RuntimeError, FileNotFoundError) as exc:
+        pytest.fail(str(exc))
 
 
 @pytest.fixture

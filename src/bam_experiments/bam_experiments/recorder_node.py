@@ -269,6 +269,7 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
     spinner = BackgroundSpinner(rclpy.executors.SingleThreadedExecutor(), "bam_recorder_spin")
     spinner.executor.add_node(node)
     spinner.start()
+    node.get_logger().info("ready")
     start = node.get_clock().now()
     params: dict[str, dict[str, object]] | None = None
     next_report = time.monotonic() + progress_s

@@ -1,0 +1,125 @@
+"""The graph started with ``ros2 launch`` from the colcon workspace, driven with the ROS 2 CLI.
+
+As on the lab PC (see test_ros2_run.py): the session's workspace, ``source install/setup.bash``,
+the real ``ros2`` command line, a current folder outside the repository and the workspace, all
+in the test session's loopback-only namespace and ROS domain.
+
+``ros2 topic hz`` counts what its own single-threaded Python subscriber receives (best effort,
+depth 5): on two cores shared with the five graph processes it misses samples, so its figure is a
+lower bound of the driver's 1 kHz (measured 450-880 Hz here); the test checks the order of
+magnitude (not the 100 Hz topics, not a doubled stream), not the exact rate.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+from ros_helpers import wait_for
+
+from bam_bringup.launch_args import ARGUMENTS
+
+REPO = Path(__file__).resolve().parents[2]
+
+GRAPH_NODES = ("bam_driver", "bam_controller", "bam_ve_viscous", "bam_task")
+HZ_MIN, HZ_MAX = 400.0, 1100.0
+"""Band for ``ros2 topic hz /bam/joint_states`` (module doc): about 1 kHz."""
+
+
+def _ready(proc, nodes=GRAPH_NODES) -> None:
+    for node in nodes:
+        proc.wait_for_output(rf"\[{node}\]: ready")
+
+
+def _ros2(ws, cwd, command: str, until=None):
+    """Run a ``ros2`` command to its end; with ``until``, rerun it while the graph is still being
+    discovered (the output does not match ``until`` yet)."""
+    result = {}
+
+    def attempt():
+        result["proc"] = ws.run(command, cwd=cwd)
+        return until is None or re.search(until, result["proc"].stdout)
+
+    wait_for(attempt, interval=0.5,
+             what=lambda: f"`{command}` to answer; last output:\n{result['proc'].stdout}")
+    return result["proc"]
+
+
+@pytest.mark.slow
+def test_launch_files_show_their_arguments(colcon_ws):
+    cwd = colcon_ws.new_cwd("show_args")
+    for launch_file in ("graph.launch.py", "composed.launch.py"):
+        proc = colcon_ws.run(f"ros2 launch bam_bringup {launch_file} --show-args", cwd=cwd)
+        assert proc.returncode == 0, proc.stdout
+        for arg in ARGUMENTS:
+            assert f"'{arg.name}':" in proc.stdout, (launch_file, arg.name, proc.stdout)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_separate_graph_with_ros2_launch(colcon_ws, launch):
+    cwd = colcon_ws.new_cwd("graph")
+    graph = colcon_ws.start(launch, "ros2 launch bam_bringup graph.launch.py", cwd, name="graph")
+    try:
+        _ready(graph)
+        for exe in ("driver", "controller", "task", "viscous"):
+            assert re.search(rf"\[{exe}-\d+\]: process started", graph.output()), exe
+
+        # Joint states at about 1 kHz.
+        hz = colcon_ws.start(launch, "ros2 topic hz /bam/joint_states", cwd, name="hz")
+        rates = wait_for(lambda: (r := [float(x) for x in
+                                        re.findall(r"average rate: ([\d.]+)", hz.output())])
+                         and len(r) >= 4 and r, what=lambda: hz.describe())
+        hz.stop()
+        print(f"ros2 topic hz /bam/joint_states: {rates} Hz")
+        assert max(rates) >= HZ_MIN and all(r <= HZ_MAX for r in rates), rates
+
+        # Kc above the passivity bound (6) is refused, with the bound as the reason.
+        refused = _ros2(colcon_ws, cwd, "ros2 param set /bam_controller kc 0.9",
+                        until=r"Setting parameter")
+        assert "Setting parameter failed" in refused.stdout, refused.stdout
+        assert "passivity bound" in refused.stdout, refused.stdout
+        kept = _ros2(colcon_ws, cwd, "ros2 param get /bam_controller kc", until=r"value is")
+        value = float(re.search(r"value is: ([\d.]+)", kept.stdout).group(1))
+        config = yaml.safe_load((REPO / "config/controller.yaml").read_text())
+        assert value == config["bam_controller"]["ros__parameters"]["kc"], kept.stdout
+
+        # The driver's tare service answers (refused while the simulated hand moves the arm).
+        answer = _ros2(colcon_ws, cwd, "ros2 service call /bam_driver/tare std_srvs/srv/Trigger")
+        assert answer.returncode == 0, answer.stdout
+        m = re.search(r"Trigger_Response\(success=(True|False), message='([^']+)'\)", answer.stdout)
+        assert m, answer.stdout
+
+        # Ctrl-C: every process of the graph ends cleanly, the driver after its safe command.
+        assert graph.stop() == 0, graph.describe()
+        out = graph.output()
+        for exe in ("driver", "controller", "task", "viscous"):
+            assert re.search(rf"\[{exe}-\d+\]: process has finished cleanly", out), exe
+        assert "safe command applied (motor 0)" in out
+    finally:
+        with contextlib.suppress(Exception):
+            colcon_ws.run("ros2 daemon stop", cwd=cwd)  # started by ros2 param
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
+    cwd = colcon_ws.new_cwd("composed")
+    graph = colcon_ws.start(
+        launch, "ros2 launch bam_bringup composed.launch.py lockstep:=true record:=true "
+        "record_out:=bag", cwd, name="composed")
+    _ready(graph, (*GRAPH_NODES, "bam_recorder"))
+    assert len(re.findall(r"\[(container|recorder)-\d+\]: process started", graph.output())) == 2
+    wait_for(lambda: any(int(n) >= 2000 for n in
+                         re.findall(r"recorded (\d+) messages", graph.output())),
+             what=lambda: graph.describe())
+    assert graph.stop() == 0, graph.describe()
+    out = graph.output()
+    assert re.search(r"\[container-\d+\]: process has finished cleanly", out), out[-3000:]
+    summary = json.loads(re.findall(r'(\{"recording": .*\})\s*$', out, re.M)[-1])["recording"]
+    assert summary["streams"]["/bam/joint_states"]["received"] >= 1000, summary
+    assert list((cwd / "bag").glob("*.mcap")), "no bag in the current folder"
