@@ -13,6 +13,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>canopen-pip</exec_depend>
+  <!-- No rosdep key for python-can-remote (sim_firmware's loopback transport): pip, README "Lab PC (apt ROS 2 Jazzy)" -->
 
   <test_depend>python3-pytest</test_depend>
 

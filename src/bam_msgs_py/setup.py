@@ -36,7 +36,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", _config_files()),
     ],
-    install_requires=['numpy'],
+    install_requires=['numpy', 'pyyaml'],
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",
