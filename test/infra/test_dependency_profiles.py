@@ -1,0 +1,42 @@
+"""The two dependency profiles: requirements.txt (``make test``) and Ubuntu 24.04's versions of
+numpy, scipy, matplotlib and PyYAML (requirements-jazzy.txt, ``make test-jazzy``).
+
+The suite runs in both; this file checks that the second profile pins what Ubuntu 24.04 (ROS 2
+Jazzy's platform) ships and that the running interpreter has the profile it is said to have
+(``$BAM_REQUIREMENTS``, set by ``make test-jazzy``; default requirements.txt).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from importlib.metadata import version
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+UBUNTU_2404 = {"numpy": "1.26.4", "scipy": "1.11.4", "matplotlib": "3.6.3", "pyyaml": "6.0.1"}
+"""python3-numpy, python3-scipy, python3-matplotlib, python3-yaml in Ubuntu 24.04 (noble)."""
+
+
+def pins(path: Path) -> dict[str, str]:
+    """``name==version`` lines of a requirements file (lower-case names, extras dropped)."""
+    found = {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"^([A-Za-z0-9_.-]+)(\[[^\]]*\])?==([^\s;#]+)", line)
+        if m:
+            found[m.group(1).lower()] = m.group(3)
+    return found
+
+
+def test_jazzy_profile_pins_ubuntu_2404_versions():
+    jazzy = pins(REPO / "requirements-jazzy.txt")
+    assert jazzy == UBUNTU_2404
+    # The Makefile replaces these pins of requirements.txt; a name it lacks would be lost.
+    assert set(jazzy) <= set(pins(REPO / "requirements.txt"))
+
+
+def test_the_running_profile_is_installed():
+    profile = REPO / os.environ.get("BAM_REQUIREMENTS", "requirements.txt")
+    wanted = pins(profile)
+    for name in UBUNTU_2404:
+        assert version(name) == wanted[name], f"{name}: {profile.name} pins {wanted[name]}"
