@@ -32,12 +32,12 @@ def main() -> None:
     from rosbags.rosbag2 import Reader
 
     from bam_control.interaction_controller import InteractionController
-    from bam_experiments.bag_arrays import load_bag
     from bam_experiments.cli import main as bam
     from bam_experiments.closed_loop import run_closed_loop
     from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
-    from bam_experiments.session_bag import read_session
     from bam_experiments.sim_bag import write_trace_bag
+    from bam_session.bag_arrays import load_bag
+    from bam_session.session_bag import read_session
 
     tmp = Path(tempfile.mkdtemp(prefix="bam-bench-"))
     bag = args.keep if args.keep is not None else tmp / "session"

@@ -6,7 +6,7 @@ firmware, SYNC-clocked, in four set-ups measured in the same run:
 - ``remote``: ``sim_firmware --sync-clocked`` in its own process, frames over python-can-remote
   (a websocket on 127.0.0.1), the host here;
 - ``socketcand``: ``sim_firmware --sync-clocked --transport socketcand`` in its own process
-  (:mod:`bam_driver.can.socketcand_server`), the host here over python-can's ``socketcand``
+  (:mod:`bam_sim.firmware.socketcand_server`), the host here over python-can's ``socketcand``
   client, once as python-can opens it (Nagle on) and once with ``tcp_tune=True``
   (TCP_NODELAY + TCP_QUICKACK on the client).
 
@@ -33,12 +33,13 @@ from pathlib import Path
 import can
 
 from bam_driver.can.backend import CanBackend
-from bam_driver.can.firmware import SimulatedFirmware
 from bam_driver.can.frame_map import load_can_map
-from bam_driver.can.loopback import free_loopback_ports
-from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
+from bam_driver.driver_core import DriverCore, DriverParams
 from bam_driver.passivity_guard import GuardParams
-from bam_driver.sim.params import load_sim_params
+from bam_sim.backend import SimBackend
+from bam_sim.firmware.device import SimulatedFirmware
+from bam_sim.firmware.loopback import free_loopback_ports
+from bam_sim.params import load_sim_params
 
 CAN_MAP = Path(__file__).resolve().parents[1] / "config" / "can_map.yaml"
 PARAMS = DriverParams(guard=GuardParams(enabled=False))
@@ -105,7 +106,7 @@ def bench_process(cycles: int, transport: str,
     """``sim_firmware --sync-clocked --transport TRANSPORT`` in its own process, the host here:
     :func:`_run`'s numbers and the backend's counters."""
     port = free_loopback_ports(2)
-    fw = subprocess.Popen([sys.executable, "-m", "bam_driver.can.firmware", "--host",
+    fw = subprocess.Popen([sys.executable, "-m", "bam_sim.firmware.cli", "--host",
                            "127.0.0.1", "--port", str(port), "--sync-clocked",
                            "--transport", transport],
                           stdout=subprocess.PIPE, text=True)

@@ -15,9 +15,9 @@ import math
 import time
 from collections.abc import Callable
 
-from bam_driver.sim.operator import Operator, TargetTrajectory
-from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.operator import Operator, TargetTrajectory
+from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
+from bam_sim.plant import SimulatedBAM
 
 DT = 0.001  # s, control period
 

@@ -1,6 +1,6 @@
-# Simulated BAM (bam_driver.sim) and batch experiments: plain YAML, read with
-# bam_driver.sim.params.load_sim_params(). Unknown keys inside these sections are an error.
-# The dataclass defaults in src/bam_driver/bam_driver/sim/params.py equal this file (tested).
+# Simulated BAM (bam_sim) and batch experiments: plain YAML, read with
+# bam_sim.params.load_sim_params(). Unknown keys inside these sections are an error.
+# The dataclass defaults in src/bam_sim/bam_sim/params.py equal this file (tested).
 # Joint order (yaw, pitch, linear); actuator torques at the shafts (docs/ARCHITECTURE.md).
 # "paper" = "Interaction Control for a Brake Actuated Manipulator"; [3] = its BAM dynamics reference.
 

@@ -1,5 +1,5 @@
-# Trajectory task (bam_experiments.task_node) — ROS 2 params file, node bam_task.
-# Its own settings (bam_experiments.task_settings.TaskSettings; a test checks every key and default).
+# Trajectory task (bam_bringup.task_node) — ROS 2 params file, node bam_task.
+# Its own settings (bam_bringup.task_settings.TaskSettings; a test checks every key and default).
 # The trajectory it shows is the `trajectory` section of config/sim.yaml (also parameters of the node).
 bam_task:
   ros__parameters:

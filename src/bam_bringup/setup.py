@@ -23,7 +23,7 @@ setup(
         # `ros2 launch bam_bringup <file>` looks here.
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
-    install_requires=[],
+    install_requires=['pyyaml'],
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",
@@ -32,6 +32,12 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
+            "task = bam_bringup.task_node:main",
+            "container = bam_bringup.container:main",
+        ],
+        "bam.commands": [
+            "config-doc = bam_bringup.commands.config_doc",
+            "demo = bam_bringup.commands.demo",
         ],
     },
 )

@@ -3,12 +3,13 @@
 <package format="3">
   <name>bam_driver</name>
   <version>0.1.0</version>
-  <description>Hardware driver (CAN) and simulated BAM for the Brake Actuated Manipulator.</description>
+  <description>Hardware driver of the Brake Actuated Manipulator: DriverCore (watchdog, validation, velocity, tare, passivity guard), the CAN backend, the driver node; backends by name (bam_sim registers the simulated one).</description>
   <maintainer email="bam@example.org">bam maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>bam_msgs_py</exec_depend>
+  <exec_depend>bam_control</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

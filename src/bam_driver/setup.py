@@ -19,7 +19,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
-    install_requires=['numpy', 'scipy', 'pyyaml', 'python-can', 'canopen', 'python-can-remote'],
+    install_requires=['numpy', 'pyyaml', 'python-can', 'canopen'],
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",
@@ -28,8 +28,10 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "sim_firmware = bam_driver.can.firmware:main",
             "driver = bam_driver.driver_node:main",
+        ],
+        "bam_driver.backends": [
+            "can = bam_driver.can.backend:from_node_settings",
         ],
     },
 )

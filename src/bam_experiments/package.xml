@@ -3,7 +3,7 @@
 <package format="3">
   <name>bam_experiments</name>
   <version>0.1.0</version>
-  <description>Experiments, the trajectory task, analysis and the `bam` command line for the Brake Actuated Manipulator.</description>
+  <description>Experiments on the simulated Brake Actuated Manipulator: the batch closed loop, the paper's protocols, metrics, bag analysis and reports, the `bam` command line.</description>
   <maintainer email="bam@example.org">bam maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,16 +11,15 @@
   <exec_depend>bam_msgs_py</exec_depend>
   <exec_depend>bam_control</exec_depend>
   <exec_depend>bam_driver</exec_depend>
+  <exec_depend>bam_sim</exec_depend>
+  <exec_depend>bam_session</exec_depend>
   <exec_depend>bam_virtual_env</exec_depend>
-  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- No rosdep key for rosbags (bags): pip, README "Lab PC (apt ROS 2 Jazzy)" -->
 

@@ -28,10 +28,16 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            'bam = bam_experiments.cli:main',
-            'recorder = bam_experiments.recorder_node:main',
-            "task = bam_experiments.task_node:main",
-            "container = bam_experiments.container:main",
+            "bam = bam_experiments.cli:main",
+        ],
+        "bam.commands": [
+            "analyze = bam_experiments.commands.analyze",
+            "experiment = bam_experiments.commands.experiment",
+            "identify = bam_experiments.commands.identify",
+            "passivity-bound = bam_experiments.commands.passivity_bound",
+            "reproduce = bam_experiments.commands.reproduce",
+            "wall = bam_experiments.commands.wall",
+            "zwidth = bam_experiments.commands.zwidth",
         ],
     },
 )

@@ -8,8 +8,8 @@ import sys
 import pytest
 
 from bam_experiments.cli import main
-from bam_experiments.session_bag import SessionWriter
 from bam_msgs_py.names import TOPIC_TYPES, Topics
+from bam_session.session_bag import SessionWriter
 
 
 def _joint_states_only(path):

@@ -11,11 +11,12 @@ from typing import Any
 import can
 
 from bam_driver.can.backend import CanBackend
-from bam_driver.can.firmware import SimulatedFirmware
 from bam_driver.can.frame_map import CanMap, load_can_map
-from bam_driver.driver_core import DriverCore, DriverParams, SimBackend
+from bam_driver.driver_core import DriverCore, DriverParams
 from bam_driver.passivity_guard import GuardParams
-from bam_driver.sim.params import load_sim_params
+from bam_sim.backend import SimBackend
+from bam_sim.firmware.device import SimulatedFirmware
+from bam_sim.params import load_sim_params
 
 REPO = Path(__file__).resolve().parents[2]
 CAN_MAP = REPO / "config" / "can_map.yaml"

@@ -10,9 +10,9 @@ import pytest
 from can_rig import CAN_MAP, Rig
 
 from bam_driver.can.backend import CanBackend
-from bam_driver.can.firmware import SimulatedFirmware
 from bam_driver.can.frame_map import load_can_map
 from bam_driver.driver_core import Backend
+from bam_sim.firmware.device import SimulatedFirmware
 
 
 def test_from_config_with_the_map_channels_and_a_factory() -> None:

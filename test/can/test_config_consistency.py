@@ -10,7 +10,7 @@ from can_rig import CAN_MAP
 from bam_driver.can.brake_board import BrakeLut
 from bam_driver.can.frame_map import load_can_map
 from bam_driver.driver_core import load_driver_params
-from bam_driver.sim.params import load_sim_params
+from bam_sim.params import load_sim_params
 
 CMAP = load_can_map(CAN_MAP)
 DRV = load_driver_params()

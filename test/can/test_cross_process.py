@@ -12,9 +12,9 @@ from pathlib import Path
 import can
 import pytest
 
-from bam_driver.can.firmware import control_request, parse_events
 from bam_driver.can.frame_map import load_can_map
-from bam_driver.can.loopback import free_loopback_ports
+from bam_sim.firmware.control import control_request, parse_events
+from bam_sim.firmware.loopback import free_loopback_ports
 
 HERE = Path(__file__).resolve().parent
 CAN_MAP = HERE.parents[1] / "config" / "can_map.yaml"
@@ -26,7 +26,7 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
     wd = int(cmap.devices["brake_board"]["watchdog_cycles"])
     hb_timeout = int(cmap.devices["motor"]["heartbeat_timeout_cycles"])
     port = free_loopback_ports(2)
-    fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
+    fw = launch([sys.executable, "-m", "bam_sim.firmware.cli", "--port", str(port),
                  "--no-operator", "--host", "127.0.0.1"], name="sim_firmware")
     fw.wait_for_output(r'"event": "ready"', timeout=30)
     host = launch.python(HERE / "remote_host.py", str(port), name="host")
@@ -89,14 +89,15 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
     from test_equivalence import MOTOR_LSB_NM, _command
 
     from bam_driver.can.backend import CanBackend
-    from bam_driver.driver_core import DriverCore, SimBackend
-    from bam_driver.sim.params import load_sim_params
+    from bam_driver.driver_core import DriverCore
+    from bam_sim.backend import SimBackend
+    from bam_sim.params import load_sim_params
 
     seed = 3
     cmap = load_can_map(CAN_MAP)
     port = free_loopback_ports(3)
     control_port = port + 2
-    fw = launch([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
+    fw = launch([sys.executable, "-m", "bam_sim.firmware.cli", "--port", str(port),
                  "--host", "127.0.0.1", "--sync-clocked", "--seed", str(seed),
                  "--transport", transport, "--control-port", str(control_port)],
                 name="sim_firmware")

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 from can_rig import NO_GUARD, Rig
 
-from bam_driver.driver_core import DriverCore, SimBackend
-from bam_driver.sim.params import load_sim_params
+from bam_driver.driver_core import DriverCore
+from bam_sim.backend import SimBackend
+from bam_sim.params import load_sim_params
 
 MOTOR_LSB_NM = 7e-5  # 0x6071 per-mille of 70 mN*m (config/can_map.yaml)
 

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import can
 import pytest
 
-from bam_driver.can.socketcand_server import SocketcandServerBus
+from bam_sim.firmware.socketcand_server import SocketcandServerBus
 
 
 @pytest.fixture
@@ -97,7 +97,7 @@ def test_bind_to_non_loopback_is_refused(host: str) -> None:
 
 
 def test_sim_firmware_refuses_non_loopback_host() -> None:
-    from bam_driver.can.firmware import main
+    from bam_sim.firmware.cli import main
 
     with pytest.raises(SystemExit, match="loopback only"):
         main(["--host", "0.0.0.0", "--transport", "socketcand", "--port", "0"])
@@ -224,10 +224,10 @@ def test_clients_can_join_while_the_device_streams(server: SocketcandServerBus) 
 
 def test_sim_firmware_serves_socketcand() -> None:
     """``sim_firmware --transport socketcand``: a python-can client opens the map's channel."""
-    from bam_driver.can.loopback import free_loopback_ports
+    from bam_sim.firmware.loopback import free_loopback_ports
 
     port = free_loopback_ports(2)
-    fw = subprocess.Popen([sys.executable, "-m", "bam_driver.can.firmware", "--port", str(port),
+    fw = subprocess.Popen([sys.executable, "-m", "bam_sim.firmware.cli", "--port", str(port),
                            "--transport", "socketcand", "--no-operator"],
                           stdout=subprocess.PIPE, text=True)
     try:

@@ -18,11 +18,11 @@ from bam_driver.can import sdo
 from bam_driver.can.backend import CanBackend
 from bam_driver.can.faulhaber import Cia402State
 from bam_driver.can.faults import FaultCode
-from bam_driver.can.firmware import SimulatedFirmware
 from bam_driver.can.frame_map import CanMap, CanMapError, load_can_map, parse_can_map
-from bam_driver.can.sim_startup import SimulatedDriveOd
 from bam_driver.can.startup import AtiStartupConfig, CanStartupError, MotorStartupConfig
 from bam_driver.driver_core import DriverCore
+from bam_sim.firmware.configuration import SimulatedDriveOd
+from bam_sim.firmware.device import SimulatedFirmware
 
 LIVE = (0.4, 0.2, 0.1, 143 * 7e-5)  # brakes N*m, motor N*m
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from bam_experiments.config_reference import (
+from bam_bringup.config_reference import (
     FILES,
     NODE_PARAMETERS,
     file_rows,

@@ -11,13 +11,13 @@ from bam_driver.driver_core import (
     DriverCore,
     DriverParams,
     RawSample,
-    SimBackend,
     VelocityEstimator,
     load_driver_params,
 )
 from bam_driver.passivity_guard import GuardParams
-from bam_driver.sim.params import load_sim_params
 from bam_msgs_py.settings import SettingsError
+from bam_sim.backend import SimBackend
+from bam_sim.params import load_sim_params
 
 MS = 1_000_000
 

@@ -86,8 +86,8 @@ def readme_pip_line() -> str:
 
 
 def test_the_parser_sees_lazy_imports():
-    # bam_driver imports can_remote inside a function only (sim_firmware's remote transport).
-    assert "can_remote" in imported_modules(REPO / "src/bam_driver")
+    # bam_sim imports can_remote inside a function only (sim_firmware's remote transport).
+    assert "can_remote" in imported_modules(REPO / "src/bam_sim")
     assert {"launch", "launch_ros"} <= imported_modules(REPO / "src/bam_bringup")
 
 
@@ -119,8 +119,8 @@ def test_recorded_message_packages_are_declared():
     from bam_msgs_py.names import TOPIC_TYPES
 
     msg_packages = {t.split("/")[0] for t in TOPIC_TYPES.values()} | {"rcl_interfaces"}
-    missing = msg_packages - exec_depends(REPO / "src/bam_experiments")
-    assert not missing, f"bam_experiments: exec_depend missing for {sorted(missing)}"
+    missing = msg_packages - exec_depends(REPO / "src/bam_session")
+    assert not missing, f"bam_session: exec_depend missing for {sorted(missing)}"
 
 
 def test_modules_without_a_rosdep_key_are_in_the_readme_pip_line():

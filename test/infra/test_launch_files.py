@@ -71,14 +71,14 @@ def test_every_argument_is_declared_by_both_files():
 
 def test_graph_is_one_process_per_node():
     assert sorted(nodes("graph.launch.py")) == [
-        ("bam_control", "controller"), ("bam_driver", "driver"), ("bam_experiments", "task"),
+        ("bam_bringup", "task"), ("bam_control", "controller"), ("bam_driver", "driver"),
         ("bam_virtual_env", "viscous")]
     assert ("bam_virtual_env", "coulomb") in nodes("graph.launch.py", ve="coulomb")
     assert not [n for n in nodes("graph.launch.py", ve="none") if n[0] == "bam_virtual_env"]
-    assert ("bam_experiments", "recorder") in nodes("graph.launch.py", record="true")
+    assert ("bam_session", "recorder") in nodes("graph.launch.py", record="true")
 
 
 def test_composed_is_the_container():
-    assert nodes("composed.launch.py") == [("bam_experiments", "container")]
+    assert nodes("composed.launch.py") == [("bam_bringup", "container")]
     assert nodes("composed.launch.py", record="true", lockstep="true") == [
-        ("bam_experiments", "container"), ("bam_experiments", "recorder")]
+        ("bam_bringup", "container"), ("bam_session", "recorder")]

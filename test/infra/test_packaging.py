@@ -20,7 +20,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = (
-    "bam_msgs_py", "bam_control", "bam_driver", "bam_virtual_env", "bam_experiments", "bam_bringup",
+    "bam_msgs_py", "bam_control", "bam_driver", "bam_sim", "bam_virtual_env", "bam_session",
+    "bam_experiments", "bam_bringup",
 )
 
 
@@ -89,7 +90,7 @@ def test_the_installed_copy_runs_and_finds_its_config(colcon_ws):
     exe = colcon_ws.install / "bam_experiments/lib/bam_experiments/bam"
     interpreter = exe.read_text().splitlines()[0].removeprefix("#!").strip()
     probe = (
-        "import json, bam_experiments, bam_msgs_py.config as c, bam_driver.sim.params as s;"
+        "import json, bam_experiments, bam_msgs_py.config as c, bam_sim.params as s;"
         "print(json.dumps([bam_experiments.__file__, str(c.config_dir()),"
         " str(s.default_sim_yaml())]))"
     )

@@ -27,6 +27,6 @@ def test_bam_demo_with_ros2_run(colcon_ws):
     assert [s["mode"] for s in metrics["segments"]] == ["off", "on"]
     assert metrics["counts"]["/bam/joint_states"] > 1000
     # The workspace's executables ran (each log starts with its command line), not the venv's.
-    for name, pkg in (("container", "bam_experiments"), ("recorder", "bam_experiments")):
+    for name, pkg in (("container", "bam_bringup"), ("recorder", "bam_session")):
         first = (out / f"{name}.log").read_text().splitlines()[0]
         assert first.startswith(f"$ {colcon_ws.install / pkg / 'lib' / pkg / name} "), first

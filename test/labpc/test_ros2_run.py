@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from bam_driver.can.loopback import free_loopback_ports
+from bam_sim.firmware.loopback import free_loopback_ports
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "infra"))
 from test_packaging import console_scripts
@@ -24,16 +24,16 @@ REPO = Path(__file__).resolve().parents[2]
 # "package/executable": (arguments, the ready lines it must print)
 RUNS: dict[str, tuple[str, tuple[str, ...]]] = {
     "bam_driver/driver": ("", (r"\[bam_driver\]: ready",)),
-    "bam_driver/sim_firmware": ("--port {port}", (r'"event": "ready"',)),
+    "bam_sim/sim_firmware": ("--port {port}", (r'"event": "ready"',)),
     "bam_control/controller": ("", (r"\[bam_controller\]: ready",)),
     "bam_virtual_env/ve": ("--kind wall", (r"\[bam_ve_wall\]: ready",)),
     "bam_virtual_env/viscous": ("", (r"\[bam_ve_viscous\]: ready",)),
     "bam_virtual_env/coulomb": ("", (r"\[bam_ve_coulomb\]: ready",)),
     "bam_virtual_env/wall": ("", (r"\[bam_ve_wall\]: ready",)),
     "bam_virtual_env/free": ("", (r"\[bam_ve_free\]: ready",)),
-    "bam_experiments/task": ("", (r"\[bam_task\]: ready",)),
-    "bam_experiments/recorder": ("--out {tmp}/bag", (r"\[bam_recorder\]: ready",)),
-    "bam_experiments/container": ("", (
+    "bam_bringup/task": ("", (r"\[bam_task\]: ready",)),
+    "bam_session/recorder": ("--out {tmp}/bag", (r"\[bam_recorder\]: ready",)),
+    "bam_bringup/container": ("", (
         r"\[bam_driver\]: ready", r"\[bam_controller\]: ready", r"\[bam_ve_viscous\]: ready",
         r"\[bam_task\]: ready")),
 }

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from bam_driver.sim.params import default_sim_yaml, load_sim_params
 from bam_msgs_py.config import config_dir, config_file, executable, source_config_dir
+from bam_sim.params import default_sim_yaml, load_sim_params
 
 REPO_CONFIG = Path(__file__).resolve().parents[2] / "config"
 

@@ -5,7 +5,7 @@ injected in the firmware (its control channel on 127.0.0.1) is latched by the dr
 sends the safe command every cycle until ``~/reset``.
 
 Assertions are on counts and states (cycles, frames, fault codes), never on wall-clock timing:
-the VM stalls. The real-time tests use :func:`bam_driver.can.loopback.write_loopback_map`'s copy
+the VM stalls. The real-time tests use :func:`bam_sim.firmware.loopback.write_loopback_map`'s copy
 of ``config/can_map.yaml`` on both sides (age, heartbeat and watchdog limits ≥ 1000 cycles,
 host-stall fault off): with the lab-PC limits a 65-170 ms stall of one process latches a fault
 within seconds. The fault-latch test runs in lockstep against the SYNC-clocked firmware with the
@@ -26,11 +26,11 @@ from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import wait_for
 from sensor_msgs.msg import JointState
 
-from bam_driver.can.firmware import control_request, parse_events
 from bam_driver.can.frame_map import load_can_map
-from bam_driver.can.loopback import free_loopback_ports, write_loopback_map
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import SENSOR_QOS
+from bam_sim.firmware.control import control_request, parse_events
+from bam_sim.firmware.loopback import free_loopback_ports, write_loopback_map
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -25,9 +25,9 @@ from ros_helpers import RosTestContext, wait_for
 from sensor_msgs.msg import JointState
 
 from bam_driver.passivity_guard import GuardParams
-from bam_driver.sim import load_sim_params
 from bam_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FT_FRAME, JOINT_NAMES, Topics
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
+from bam_sim import load_sim_params
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 HYP = settings(max_examples=250, deadline=None, database=None, derandomize=True,

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from bam_driver.driver_core import load_driver_params
 from bam_driver.passivity_guard import GuardParams, PassivityGuard
-from bam_driver.sim.params import load_sim_params
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.params import load_sim_params
+from bam_sim.plant import SimulatedBAM
 
 KM = GuardParams().km_m
 finite = st.floats(-1e3, 1e3, allow_nan=False)

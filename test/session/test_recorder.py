@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from ros_helpers import VENV_BIN, wait_for
 
-from bam_experiments.session_bag import BagError, read_session
 from bam_msgs_py.names import Topics
+from bam_session.session_bag import BagError, read_session
 
 TALKER = Path(__file__).parents[1] / "infra" / "joint_state_talker_node.py"
 
@@ -76,8 +76,8 @@ def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from bam_experiments.session_bag import SessionWriter
     from bam_msgs_py.convert import fill_joint_state
+    from bam_session.session_bag import SessionWriter
 
     writer = SessionWriter(tmp_path / "bag")
     msg = JointState()

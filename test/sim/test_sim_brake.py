@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from bam_driver.sim.brake import BrakeBank
-from bam_driver.sim.params import BrakeParams, PlantParams
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.brake import BrakeBank
+from bam_sim.params import BrakeParams, PlantParams
+from bam_sim.plant import SimulatedBAM
 
 
 def test_lag_reaches_63_percent_after_tau() -> None:

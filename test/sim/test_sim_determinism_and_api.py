@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from bam_driver.sim.operator import Operator, TargetTrajectory
-from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.operator import Operator, TargetTrajectory
+from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
+from bam_sim.plant import SimulatedBAM
 
 PARAMS = PlantParams()
 
@@ -87,8 +87,8 @@ def test_substeps_and_time() -> None:
 def test_simulator_does_not_import_rclpy() -> None:
     code = (
         "import sys\n"
-        "import bam_driver.sim, bam_driver.sim.plant, bam_driver.sim.operator\n"
-        "import bam_driver.sim.brake, bam_driver.sim.sensors, bam_driver.sim.noise\n"
+        "import bam_sim, bam_sim.plant, bam_sim.operator\n"
+        "import bam_sim.brake, bam_sim.sensors, bam_sim.noise\n"
         "assert 'rclpy' not in sys.modules, 'rclpy imported'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bam_driver.sim.operator import Operator, TargetTrajectory
-from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.operator import Operator, TargetTrajectory
+from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
+from bam_sim.plant import SimulatedBAM
 
 PARAMS = PlantParams()
 LO, HI = np.array(PARAMS.q_min), np.array(PARAMS.q_max)

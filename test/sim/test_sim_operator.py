@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bam_driver.sim.operator import Operator, TargetTrajectory
-from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.operator import Operator, TargetTrajectory
+from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
+from bam_sim.plant import SimulatedBAM
 
 QUIET = OperatorParams(tremor_std_N=0.0)
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from bam_driver.sim.params import (
+from bam_msgs_py.settings import SettingsError, build, to_dict
+from bam_sim.params import (
     BrakeParams,
     MotorParams,
     OperatorParams,
@@ -19,7 +20,6 @@ from bam_driver.sim.params import (
     default_sim_yaml,
     load_sim_params,
 )
-from bam_msgs_py.settings import SettingsError, build, to_dict
 
 SIM_YAML = Path(__file__).resolve().parents[2] / "config" / "sim.yaml"
 

@@ -9,9 +9,9 @@ import pytest
 
 from bam_control.kinematics import attitude as _attitude
 from bam_control.kinematics import forward, jacobian
-from bam_driver.sim.params import PlantParams, SensorParams
-from bam_driver.sim.plant import SimulatedBAM
-from bam_driver.sim.sensors import ForceTorqueSensor
+from bam_sim.params import PlantParams, SensorParams
+from bam_sim.plant import SimulatedBAM
+from bam_sim.sensors import ForceTorqueSensor
 
 PARAMS = PlantParams()
 

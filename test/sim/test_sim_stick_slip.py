@@ -10,8 +10,8 @@ import pytest
 from scipy.integrate import trapezoid
 
 from bam_control.kinematics import attitude
-from bam_driver.sim.params import PlantParams
-from bam_driver.sim.plant import SimulatedBAM
+from bam_sim.params import PlantParams
+from bam_sim.plant import SimulatedBAM
 
 PARAMS = PlantParams()
 OFF = [0.0, 0.0, 0.0, 0.0]

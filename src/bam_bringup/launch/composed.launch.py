@@ -15,6 +15,12 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from bam_bringup.launch_args import ARGUMENTS, resolve
+from bam_msgs_py.names import Executables
+
+
+def _node(executable: tuple[str, str], **kwargs: object) -> Node:
+    """A Node action for one of ``Executables`` (package, executable)."""
+    return Node(package=executable[0], executable=executable[1], **kwargs)
 
 
 def _container(context: LaunchContext) -> list[Node]:
@@ -22,12 +28,12 @@ def _container(context: LaunchContext) -> list[Node]:
     flags = ["--ve", s.ve, "--seed", str(s.seed), *(["--lockstep"] if s.lockstep else [])]
     nodes = [
         # Each node reads its own section of the params files; `backend` only the driver declares.
-        Node(package="bam_experiments", executable="container", output="screen", arguments=flags,
+        _node(Executables.CONTAINER, output="screen", arguments=flags,
              parameters=[str(s.driver_params), str(s.controller_params), str(s.ve_params),
                          {"backend": s.backend}]),
     ]
     if s.record:
-        nodes.append(Node(package="bam_experiments", executable="recorder", output="screen",
+        nodes.append(_node(Executables.RECORDER, output="screen",
                           arguments=["--out", str(s.record_out)],
                           parameters=[{"use_sim_time": s.lockstep}]))
     return nodes

@@ -15,25 +15,31 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from bam_bringup.launch_args import ARGUMENTS, resolve
+from bam_msgs_py.names import Executables
+
+
+def _node(executable: tuple[str, str], **kwargs: object) -> Node:
+    """A Node action for one of ``Executables`` (package, executable)."""
+    return Node(package=executable[0], executable=executable[1], **kwargs)
 
 
 def _graph(context: LaunchContext) -> list[Node]:
     s = resolve({a.name: LaunchConfiguration(a.name).perform(context) for a in ARGUMENTS})
     sim_time = {"use_sim_time": s.lockstep}
     nodes = [
-        Node(package="bam_driver", executable="driver", output="screen",
+        _node(Executables.DRIVER, output="screen",
              parameters=[str(s.driver_params),
                          {"backend": s.backend, "lockstep": s.lockstep, "seed": s.seed}]),
-        Node(package="bam_control", executable="controller", output="screen",
+        _node(Executables.CONTROLLER, output="screen",
              parameters=[str(s.controller_params), sim_time]),
-        Node(package="bam_experiments", executable="task", output="screen",
+        _node(Executables.TASK, output="screen",
              parameters=[sim_time]),
     ]
     if s.ve != "none":
-        nodes.append(Node(package="bam_virtual_env", executable=s.ve, output="screen",
+        nodes.append(_node(Executables.virtual_env(s.ve), output="screen",
                           parameters=[str(s.ve_params), sim_time]))
     if s.record:
-        nodes.append(Node(package="bam_experiments", executable="recorder", output="screen",
+        nodes.append(_node(Executables.RECORDER, output="screen",
                           arguments=["--out", str(s.record_out)], parameters=[sim_time]))
     return nodes
 

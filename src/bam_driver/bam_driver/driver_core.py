@@ -57,7 +57,6 @@ __all__ = [
     "DriverParams",
     "RawSample",
     "SensorFrame",
-    "SimBackend",
     "TareResult",
     "VelocityEstimator",
     "load_driver_params",
@@ -150,8 +149,8 @@ class RawSample:
 class Backend(Protocol):
     """What DriverCore needs from a device (simulated or the CAN hardware)."""
 
-    def apply(self, command: FloatArray) -> None:
-        """Send the (4,) actuator command (N·m; brakes ≥ 0, motor signed)."""
+    def apply(self, command: list[float]) -> None:
+        """Send the actuator command, four floats (N·m; brakes ≥ 0, motor signed)."""
 
     def advance(self, dt_s: float) -> None:
         """Let ``dt_s`` seconds pass: the simulation integrates physics; hardware: no-op."""
@@ -161,103 +160,6 @@ class Backend(Protocol):
 
     def close(self) -> None:
         """Release the device (actuators off)."""
-
-
-class SimBackend:
-    """Backend over :class:`bam_driver.sim.SimulatedBAM`, with the operator model in the loop.
-
-    Each ``advance(dt)``: the operator's hand force is computed from the true grip state at the
-    present sim time (zero when ``operator_enabled`` is False, so the device rests), then the plant
-    is stepped with the applied command held. ``hand_force_override`` (N, ``bam_base``), when not
-    None, replaces the operator (tests). ``plant``, ``operator``, ``trajectory`` and ``t`` (s) are
-    exposed; ``last_hand_force`` is the hand force of the last step (N, base).
-
-    ``read()`` returns the plant's encoder, F/T and current models (:mod:`bam_driver.sim.sensors`)
-    as lists of floats, the driver's list fast path."""
-
-    def __init__(
-        self,
-        params: Any,
-        seed: int,
-        operator_enabled: bool = True,
-        q0: ArrayLike | None = None,
-    ) -> None:
-        from bam_driver.sim.operator import Operator, TargetTrajectory
-        from bam_driver.sim.plant import SimulatedBAM
-
-        self.params = params
-        self.seed = int(seed)
-        ss_plant, ss_op = np.random.SeedSequence(self.seed).spawn(2)
-        plant_seed = int(ss_plant.generate_state(1)[0])
-        op_seed = int(ss_op.generate_state(1)[0])
-        if q0 is None:
-            q0 = params.trajectory.centre
-        self.plant = SimulatedBAM(params.plant, plant_seed, q0=q0)
-        self.trajectory = TargetTrajectory(params.trajectory)
-        self.operator = Operator(params.operator, self.trajectory, op_seed)
-        self.operator_enabled = bool(operator_enabled)
-        self.hand_force_override: FloatArray | None = None
-        self._hand: FloatArray | tuple[float, float, float] = np.zeros(3)
-        self._cmd: list[float] = [0.0, 0.0, 0.0, 0.0]
-        self._closed = False
-
-    @property
-    def t(self) -> float:
-        """Simulated time (s)."""
-        return self.plant.t
-
-    @property
-    def last_hand_force(self) -> FloatArray:
-        """The hand force of the last step (N, ``bam_base``); built on first access (the batch
-        loop reads the plain floats instead)."""
-        h = self._hand
-        if type(h) is tuple:
-            self._hand = h = np.array(h)
-        return h  # type: ignore[return-value]
-
-    @last_hand_force.setter
-    def last_hand_force(self, value: FloatArray) -> None:
-        self._hand = value
-
-    def _last_hand_list(self) -> list[float]:
-        """:attr:`last_hand_force` as a list of floats (same values, no array built)."""
-        h = self._hand
-        return list(h) if type(h) is tuple else h.tolist()
-
-    def apply(self, command: FloatArray) -> None:
-        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
-        if len(c) != 4:
-            raise ValueError(f"command must have 4 values, got {len(c)}")
-        self._cmd = c
-
-    def advance(self, dt_s: float) -> None:
-        if self._closed:
-            raise RuntimeError("SimBackend is closed")
-        plant = self.plant
-        if self.hand_force_override is not None:
-            f = np.asarray(self.hand_force_override, dtype=float)
-        elif self.operator_enabled:
-            pv = plant._grip_pv()
-            t = plant.t
-            if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
-                fl = self.operator._force_xyz(t, *pv)
-                self._hand = fl  # a tuple of floats; the property makes the array on demand
-                plant.step(dt_s, self._cmd, fl)
-                return
-            f = self.operator.force(t, plant.grip_position(), plant.grip_velocity())
-        else:
-            f = np.zeros(3)
-        self.last_hand_force = f
-        plant.step(dt_s, self._cmd, f)
-
-    def read(self) -> RawSample:
-        plant = self.plant
-        force, torque, saturated = plant.ft_reading_list()
-        return RawSample(plant.encoders_list(), force, torque, saturated, plant._currents_list())
-
-    def close(self) -> None:
-        self._cmd = [0.0, 0.0, 0.0, 0.0]
-        self._closed = True
 
 
 # --------------------------------------------------------------------------- velocity
@@ -400,7 +302,6 @@ class DriverCore:
         self._tare_sum_f = np.zeros(3)
         self._tare_sum_t = np.zeros(3)
         self._last: tuple[list[float], list[float], list[float], list[float], bool] | None = None
-        self._sim = type(backend) is SimBackend  # apply() takes the plain list (no array)
         self._last_speed_ok = True
         self._mlim = p.motor_torque_limit_nm
         self._blim = p.brake_max_torque_nm
@@ -517,8 +418,7 @@ class DriverCore:
         if gst.clamped != before:
             cnt["guard_clamped"] += 1
             cmd = [cmd[0], cmd[1], cmd[2], motor]
-        # SimBackend.apply copies the values; any other backend gets its own array
-        applied = cmd[:] if self._sim else np.array(cmd)
+        applied = cmd[:]  # the backend's own list: it may keep it
         backend = self.backend
         try:
             backend.apply(applied)

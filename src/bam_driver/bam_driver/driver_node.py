@@ -59,7 +59,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame, SimBackend
+from bam_driver.backends import make_backend
+from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame
 from bam_driver.node_settings import DriverNodeSettings, load_driver_config
 from bam_msgs_py.convert import (
     command_from_msg,
@@ -165,7 +166,7 @@ class DriverNode(Node):
         self._params = ParameterBinding(self, core_defaults,
                                         validate=lambda m: merge(DriverParams(), m))
         p = self._params.value
-        self.backend = self._make_backend(s)
+        self.backend = make_backend(s, log=self.get_logger().info)
         self.core = DriverCore(self.backend, p)
         self.lockstep = s.lockstep
         self._period_ns = round(1e9 / p.rate_hz)
@@ -218,33 +219,6 @@ class DriverNode(Node):
                                    f"{'on' if s.operator_enabled else 'off'}, {mode}")
 
     # ------------------------------------------------------------------ backend
-    def _make_backend(self, s: DriverNodeSettings) -> Any:
-        """SimBackend, or CanBackend over the map's buses with the node's channel overrides."""
-        if s.backend == "sim":
-            from bam_driver.sim import load_sim_params
-
-            sim = load_sim_params(s.sim_config or None)
-            return SimBackend(sim, s.seed, operator_enabled=s.operator_enabled)
-        from bam_driver.can.backend import CanBackend, default_bus_factory
-
-        channels = {"main": s.can_channel_main, "ft": s.can_channel_ft}
-
-        def factory(name: str, kwargs: Any) -> Any:
-            kw = dict(kwargs)
-            if s.can_interface:
-                kw["interface"] = s.can_interface
-            if channels.get(name):
-                kw["channel"] = channels[name]
-                if kw["channel"].startswith("socketcand://"):
-                    kw["interface"] = "socketcand"
-            self.get_logger().info(f"CAN channel {name}: {kw}")
-            return default_bus_factory(name, kw)
-
-        overrides = {"stall_cycles": s.can_stall_cycles} if s.can_stall_cycles else None
-        return CanBackend.from_config(s.can_map or None, bus_factory=factory,
-                                      fault_overrides=overrides, lockstep=s.lockstep,
-                                      reply_timeout_s=s.can_reply_timeout_s)
-
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
         """Start the loop thread (called by run_nodes after the executor has the node); a CAN

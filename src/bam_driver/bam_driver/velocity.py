@@ -54,7 +54,7 @@ class VelocityEstimatorLike(Protocol):
 
 
 def encoder_resolution(plant_params: Any) -> tuple[float, float, float]:
-    """Encoder count size (rad, rad, m) of a ``bam_driver.sim.params.PlantParams``."""
+    """Encoder count size (rad, rad, m) of a ``bam_sim.params.PlantParams``."""
     s = plant_params.sensors
     q = 2.0 * math.pi / s.encoder_counts_per_rev
     return (q, q, float(s.encoder_linear_resolution_m))

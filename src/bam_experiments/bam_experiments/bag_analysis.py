@@ -1,7 +1,7 @@
 """Analysis of a recorded session bag: VE kind and axis, controller segments, §4 metrics, report.
 
 :func:`analyze_bag` reads a bag (ours or ``ros2 bag record``'s) with
-:func:`bam_experiments.bag_arrays.load_bag`, aligns the 1 kHz streams on the joint-state header
+:func:`bam_session.bag_arrays.load_bag`, aligns the 1 kHz streams on the joint-state header
 stamps (every stream message carries the stamp of the driver cycle it belongs to; bags without
 matching stamps are aligned to the latest earlier sample), and
 
@@ -51,11 +51,11 @@ from bam_experiments.analysis import (
     passivity_audit,
     sensor_to_base,
 )
-from bam_experiments.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
 from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
-from bam_experiments.session_bag import BagError
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
+from bam_session.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
+from bam_session.session_bag import BagError
 
 if TYPE_CHECKING:
     from bam_driver.driver_core import DriverParams
@@ -76,8 +76,8 @@ def _config_defaults() -> dict[str, Any]:
     out = dict(DEFAULTS)
     try:
         from bam_control.params import ControllerParams
-        from bam_driver.sim.params import default_sim_yaml, load_sim_params
         from bam_msgs_py.settings import load_yaml
+        from bam_sim.params import default_sim_yaml, load_sim_params
 
         sensors = load_sim_params(default_sim_yaml()).plant.sensors
         out["ft_noise_std_n"] = ft_noise_n(sensors.ft_force_noise_std_N,

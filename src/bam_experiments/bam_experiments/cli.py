@@ -1,30 +1,32 @@
-"""The ``bam`` command line."""
+"""The ``bam`` command line.
+
+Its subcommands come from the packages that are installed, like ``ros2``'s verbs: each package
+lists its command modules under the entry-point group ``bam.commands`` in its setup.py
+(``name = package.commands.module``), and each module's ``register(subparsers)`` adds one
+subcommand. bam_experiments brings the batch tools (``experiment``, ``reproduce``, ``identify``,
+``analyze``, ...), bam_session ``record``, bam_bringup ``demo`` and ``config-doc``.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
+from importlib.metadata import entry_points
 
-COMMAND_MODULES: tuple[str, ...] = (
-    "bam_experiments.commands.passivity_bound",
-    "bam_experiments.commands.identify",
-    "bam_experiments.commands.experiment",
-    "bam_experiments.commands.reproduce",
-    "bam_experiments.commands.record",
-    "bam_experiments.commands.analyze",
-    "bam_experiments.commands.zwidth",
-    "bam_experiments.commands.wall",
-    "bam_experiments.commands.demo",
-    "bam_experiments.commands.config_doc",
-)
-"""Modules whose ``register(subparsers)`` adds one subcommand each (append new ones here)."""
+GROUP = "bam.commands"
+"""The entry-point group of the subcommand modules."""
+
+
+def command_modules() -> list[str]:
+    """The installed subcommand modules, ordered by command name."""
+    return [ep.value for ep in sorted(entry_points(group=GROUP), key=lambda ep: ep.name)]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bam", description=__doc__)
+    parser = argparse.ArgumentParser(prog="bam", description=__doc__.split("\n\n")[0])
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for name in COMMAND_MODULES:
+    for name in command_modules():
         importlib.import_module(name).register(subparsers)
     return parser
 

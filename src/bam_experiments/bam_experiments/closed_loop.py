@@ -26,8 +26,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bam_control.kinematics import attitude_times, grip_position, jacobian_times
-from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame, SimBackend
-from bam_driver.sim.params import SimParams
+from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame
+from bam_sim.backend import SimBackend
+from bam_sim.params import SimParams
 
 __all__ = ["Trace", "run_closed_loop"]
 

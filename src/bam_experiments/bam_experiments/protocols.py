@@ -38,7 +38,6 @@ import numpy as np
 from bam_control.friction import friction_model, sigmoid_coulomb
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
-from bam_driver.sim.params import SimParams, TrajectoryParams, default_sim_yaml, load_sim_params
 from bam_experiments.analysis import (
     autocorr_inflation,
     axis_directions,
@@ -47,6 +46,7 @@ from bam_experiments.analysis import (
 )
 from bam_experiments.closed_loop import Trace, run_closed_loop
 from bam_msgs_py.settings import SettingsError, load_yaml, merge
+from bam_sim.params import SimParams, TrajectoryParams, default_sim_yaml, load_sim_params
 
 __all__ = ["EXPERIMENTS", "Config", "TrialResult", "load_config", "run_trial"]
 

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from bam_experiments.closed_loop import Trace
-from bam_experiments.session_bag import RecordingSummary, SessionWriter
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, NodeNames, Topics
+from bam_session.session_bag import RecordingSummary, SessionWriter
 
 __all__ = ["write_trace_bag"]
 

@@ -37,8 +37,8 @@ from numpy.typing import NDArray
 from bam_control.interaction_controller import InteractionController
 from bam_control.kinematics import grip_position
 from bam_control.params import ControllerParams
-from bam_driver.sim.params import SimParams, load_sim_params
 from bam_experiments.closed_loop import Trace, run_closed_loop
+from bam_sim.params import SimParams, load_sim_params
 from bam_virtual_env.params import WallParams
 from bam_virtual_env.wall import Wall
 

@@ -98,3 +98,22 @@ class NodeNames:
     def virtual_env(kind: str) -> str:
         """Node name of a virtual-environment renderer of the given kind."""
         return f"bam_ve_{kind}"
+
+
+class Executables:
+    """Every executable of the stack as (package, executable): what ``ros2 run PACKAGE
+    EXECUTABLE``, launch files and ``bam demo`` start."""
+
+    DRIVER: Final[tuple[str, str]] = ("bam_driver", "driver")
+    CONTROLLER: Final[tuple[str, str]] = ("bam_control", "controller")
+    TASK: Final[tuple[str, str]] = ("bam_bringup", "task")
+    CONTAINER: Final[tuple[str, str]] = ("bam_bringup", "container")
+    RECORDER: Final[tuple[str, str]] = ("bam_session", "recorder")
+    SIM_FIRMWARE: Final[tuple[str, str]] = ("bam_sim", "sim_firmware")
+    BAM: Final[tuple[str, str]] = ("bam_experiments", "bam")
+    """The ``bam`` command line."""
+
+    @staticmethod
+    def virtual_env(kind: str) -> tuple[str, str]:
+        """The renderer of one VE kind (``viscous``, ``coulomb``, ``wall``, ``free``)."""
+        return ("bam_virtual_env", kind)

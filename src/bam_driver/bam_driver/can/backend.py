@@ -486,3 +486,30 @@ class CanBackend:
             if self._own:
                 for b in self.buses.values():
                     b.shutdown()
+
+
+def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) -> CanBackend:
+    """The driver's ``backend: can`` (entry point ``bam_driver.backends``): a CanBackend over the
+    map ``settings.can_map`` ('' = config/can_map.yaml) with the node's bus overrides —
+    ``can_interface`` for every channel, ``can_channel_main`` / ``can_channel_ft`` (a
+    ``socketcand://HOST:PORT/CHANNEL`` channel selects the socketcand interface),
+    ``can_stall_cycles`` (0 = the map's), ``lockstep`` and ``can_reply_timeout_s``. ``log``
+    receives one line per bus opened."""
+    channels = {"main": settings.can_channel_main, "ft": settings.can_channel_ft}
+
+    def factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
+        kw = dict(kwargs)
+        if settings.can_interface:
+            kw["interface"] = settings.can_interface
+        if channels.get(name):
+            kw["channel"] = channels[name]
+            if kw["channel"].startswith("socketcand://"):
+                kw["interface"] = "socketcand"
+        if log is not None:
+            log(f"CAN channel {name}: {kw}")
+        return default_bus_factory(name, kw)
+
+    overrides = {"stall_cycles": settings.can_stall_cycles} if settings.can_stall_cycles else None
+    return CanBackend.from_config(settings.can_map or None, bus_factory=factory,
+                                  fault_overrides=overrides, lockstep=settings.lockstep,
+                                  reply_timeout_s=settings.can_reply_timeout_s)

@@ -34,7 +34,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from bam_experiments.bag_analysis import analyze_bag, write_report
     from bam_experiments.commands.progress import Progress
-    from bam_experiments.session_bag import BagError
+    from bam_session.session_bag import BagError
 
     bar = Progress(f"reading {Path(args.bag).name}")
     try:

@@ -118,7 +118,7 @@ def run_bag(args: argparse.Namespace) -> int:
     """Identification from the linear axis of a session bag."""
     from bam_experiments.bag_analysis import friction_figure, identify_bag
     from bam_experiments.commands.progress import Progress
-    from bam_experiments.session_bag import BagError
+    from bam_session.session_bag import BagError
 
     bar = Progress(f"reading {Path(args.file).name}")
     try:

@@ -16,7 +16,7 @@ listed from the file's own comments (:func:`file_rows`: each key carries its uni
 comment on its line or on the comment lines right above it).
 
 Regenerate with ``bam config-doc --out docs/CONFIG.md`` (or ``python -m
-bam_experiments.config_reference > docs/CONFIG.md``); ``bam config-doc --check docs/CONFIG.md``
+bam_bringup.config_reference > docs/CONFIG.md``); ``bam config-doc --check docs/CONFIG.md``
 exits 1 when the file is stale.
 """
 
@@ -30,15 +30,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bam_bringup.task_settings import TaskSettings
 from bam_control.params import ControllerParams
 from bam_driver.can.faults import CanFaultLimits
 from bam_driver.driver_core import DriverParams
 from bam_driver.node_settings import DriverNodeSettings
-from bam_driver.sim.params import OperatorParams, PlantParams, TrajectoryParams
-from bam_experiments.task_settings import TaskSettings
 from bam_msgs_py.config import config_dir
 from bam_msgs_py.param_spec import FieldSpec, field_specs
 from bam_msgs_py.settings import load_yaml
+from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
 from bam_virtual_env.params import CoulombParams, FreeParams, ViscousParams, WallParams
 
 __all__ = [
@@ -100,7 +100,7 @@ FILES: tuple[ConfigFile, ...] = (
                "default to `sim.yaml` `trajectory`, below)",
                (Section("bam_task", (TaskSettings,)),)),
     ConfigFile("sim.yaml", "the simulated BAM, its operator and the batch protocols (plain YAML, "
-               "`bam_driver.sim.params.load_sim_params`)",
+               "`bam_sim.params.load_sim_params`)",
                (Section("plant", (PlantParams,), ros=False),
                 Section("operator", (OperatorParams,), ros=False),
                 Section("trajectory", (TrajectoryParams,), ros=False)),
@@ -368,7 +368,7 @@ def render(folder: Path | None = None) -> str:
         "# Configuration reference",
         "",
         "Generated from the parameter specs by `bam config-doc --out docs/CONFIG.md` (module "
-        "`bam_experiments.config_reference`; a test keeps it current). Every settings dataclass "
+        "`bam_bringup.config_reference`; a test keeps it current). Every settings dataclass "
         "field is declared once (`bam_msgs_py.param_spec.spec`) with its type, default, unit, "
         "range, read-only flag and description; the same spec validates every value (config "
         "file, `-p`, `ros2 param set`), gives the nodes' ParameterDescriptors "

@@ -1,7 +1,7 @@
 """The task node's own settings (no ROS import): ``config/task.yaml``, node ``bam_task``.
 
 The trajectory itself is not here: the task node shows the ``trajectory`` section of
-``config/sim.yaml`` (:class:`bam_driver.sim.TrajectoryParams`, the same dot the simulated
+``config/sim.yaml`` (:class:`bam_sim.TrajectoryParams`, the same dot the simulated
 operator follows), and declares its fields as parameters next to these.
 """
 

@@ -8,7 +8,7 @@ from typing import Any
 
 def register(subparsers: Any) -> None:
     """Add ``config-doc`` to the ``bam`` subparsers."""
-    from bam_experiments.config_reference import add_arguments
+    from bam_bringup.config_reference import add_arguments
 
     p = subparsers.add_parser(
         "config-doc",
@@ -24,6 +24,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print, write or check the reference (exit 1 if ``--check`` finds it stale)."""
-    from bam_experiments.config_reference import run as run_reference
+    from bam_bringup.config_reference import run as run_reference
 
     return run_reference(args)

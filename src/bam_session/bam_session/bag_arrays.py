@@ -5,7 +5,7 @@ only the wanted topics are read, their serialized messages grouped by byte lengt
 per group walked to find where the stamp and the float64 arrays sit, the group's fixed bytes
 (names, frame id, sequence lengths) checked equal across it, and the numbers taken with one
 ``numpy`` view per field. Messages that do not fit a group's layout fall back to the lenient
-deserializer of :mod:`bam_experiments.session_bag`. Every failure is a :class:`BagError` with
+deserializer of :mod:`bam_session.session_bag`. Every failure is a :class:`BagError` with
 one sentence.
 """
 
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_experiments.session_bag import BagError, _custom_data, deserialize
 from bam_msgs_py.names import TOPIC_TYPES, Topics
+from bam_session.session_bag import BagError, _custom_data, deserialize
 
 __all__ = ["BagArrays", "Stream", "load_bag"]
 

@@ -15,7 +15,7 @@ cyclic tests without a start-up expect) starts the dictionary as the host's star
 factory (mode 0 "no mode": the simulated drive refuses *enable operation*, so no torque until
 the host wrote 0x6060 = 10).
 
-Fault injection (through :class:`bam_driver.can.firmware.SimulatedFirmware`): an abort on a
+Fault injection (through :class:`bam_sim.firmware.device.SimulatedFirmware`): an abort on a
 given index, no answer (timeout), a value override (e.g. 0x6061 or 0x6076), unsupported modes;
 for the ATI a wrong calibration row.
 """

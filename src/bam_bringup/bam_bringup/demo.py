@@ -22,7 +22,7 @@ with ``backend: can`` against it. In lockstep (default) the firmware is SYNC-clo
 plant step per SYNC) and the driver waits for each cycle's replies, with the lab frame map
 unchanged: the trial is the sim backend's, frame by frame. ``--realtime`` runs either backend on
 the wall clock instead (``can``: the firmware's own clock and the relaxed-timing map of
-:mod:`bam_driver.can.loopback`; the loopback transport does not keep 1 kHz on two cores with the
+:mod:`bam_sim.firmware.loopback`; the loopback transport does not keep 1 kHz on two cores with the
 graph beside it, so expect stale-frame faults there).
 
 Ctrl-C at any point stops the run the same clean way (and still analyses what was recorded).
@@ -47,7 +47,7 @@ from typing import Any
 import yaml
 
 from bam_msgs_py.config import config_file, executable
-from bam_msgs_py.names import NodeNames
+from bam_msgs_py.names import Executables, NodeNames
 
 PAPER_VISCOUS = {  # §4.2, Fig. 4: average viscosity (N·s/m) ± SE and R², control off / on
     "pitch": {"off": (33.94, 0.085, 0.92), "on": (45.69, 0.56, 0.98)},
@@ -103,7 +103,7 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
         driver.update({"lockstep_wait_subscribers": wait_for,
                        "lockstep_max_speed": opts.max_speed})
     if opts.backend == "can":
-        from bam_driver.can.loopback import write_loopback_map
+        from bam_sim.firmware.loopback import write_loopback_map
 
         port = opts.can_port
         can_map = (config_file("can_map.yaml") if lock
@@ -142,13 +142,13 @@ def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list
     pf = ["--ros-args", "--params-file", str(params_path)]
     if opts.layout == "composed":
         lock = ["--lockstep"] if opts.lockstep else []
-        return [("container", [executable("bam_experiments", "container"), "--ve", "viscous",
+        return [("container", [executable(*Executables.CONTAINER), "--ve", "viscous",
                                *lock, "--seed", str(opts.seed), *pf])]
     return [
-        ("controller", [executable("bam_control", "controller"), *pf]),
-        ("viscous", [executable("bam_virtual_env", "viscous"), *pf]),
-        ("task", [executable("bam_experiments", "task"), *pf]),
-        ("driver", [executable("bam_driver", "driver"), *pf]),
+        ("controller", [executable(*Executables.CONTROLLER), *pf]),
+        ("viscous", [executable(*Executables.virtual_env("viscous")), *pf]),
+        ("task", [executable(*Executables.TASK), *pf]),
+        ("driver", [executable(*Executables.DRIVER), *pf]),
     ]
 
 
@@ -332,12 +332,12 @@ def run_demo(opts: DemoOptions) -> int:
                      if opts.lockstep else
                      ["--hold-until-host", "--can-map", str(opts.out / "can_map_loopback.yaml")])
             procs.start("sim_firmware", [
-                executable("bam_driver", "sim_firmware"), "--host", "127.0.0.1",
+                executable(*Executables.SIM_FIRMWARE), "--host", "127.0.0.1",
                 "--port", str(opts.can_port), "--seed", str(opts.seed),
                 "--sim-config", str(opts.out / "trial_sim.yaml"), "--transport", opts.transport,
                 *clock])
             _wait_log(procs, "sim_firmware", '"event": "ready"', 30.0)
-        procs.start("recorder", [executable("bam_experiments", "recorder"), "--out", str(bag),
+        procs.start("recorder", [executable(*Executables.RECORDER), "--out", str(bag),
                                  "--ros-args", "-p",
                                  f"use_sim_time:={'true' if opts.lockstep else 'false'}"])
         for name, argv in graph:

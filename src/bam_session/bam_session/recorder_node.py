@@ -1,7 +1,7 @@
 """Session recorder: every bam topic and /diagnostics to an MCAP rosbag2 bag, no silent drops.
 
 Subscriptions are ``raw`` (no deserialization: about half the CPU of a deserializing recorder at
-4 k messages/s) and write straight into :class:`~bam_experiments.session_bag.SessionWriter`, which
+4 k messages/s) and write straight into :class:`~bam_session.session_bag.SessionWriter`, which
 checks the 1 kHz streams for missing, repeated and reordered samples by their header stamps. At the
 end the recorder stores the parameters in force of every bam node it can reach in the bag's
 metadata (``custom_data``) and prints a summary; a bag that is incomplete says so.
@@ -32,10 +32,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_event
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.subscription import Subscription
 
-from bam_experiments.session_bag import RecordingSummary, SessionWriter
 from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames, Topics
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 from bam_msgs_py.run_node import BackgroundSpinner, use_bam_dds_profile
+from bam_session.session_bag import RecordingSummary, SessionWriter
 
 
 def get_message(msgtype: str) -> type:

@@ -1,5 +1,6 @@
 """Simulated firmware: the device side of every frame in the map, with the simulated BAM behind
-it and a fault-injection API (no ROS import).
+it and a fault-injection API (no ROS import). The device model only; it speaks through any
+python-can buses it is given.
 
 Nodes (one :meth:`SimulatedFirmware.step` = one firmware cycle of ``dt`` s):
 
@@ -8,7 +9,7 @@ Nodes (one :meth:`SimulatedFirmware.step` = one firmware cycle of ``dt`` s):
   coil to 0 A after ``devices.brake_board.watchdog_cycles`` cycles without a command (status
   bit 0 set); ``brake_status`` every ``period_cycles`` with measured currents and a sequence;
 - Faulhaber drive: NMT (pre-operational until "start", again after "enter pre-operational"),
-  an expedited SDO server on its object dictionary (:mod:`bam_driver.can.sim_startup`: the
+  an expedited SDO server on its object dictionary (:mod:`bam_sim.firmware.configuration`: the
   host's start-up writes mode 10, heartbeats, cycle period; ``assume_configured=False`` starts
   it unconfigured), CiA 402 state machine driven by the controlword of RPDO1, applied on SYNC
   (transmission type 1), cyclic synchronous torque (enable operation only while 0x6060 = 10),
@@ -20,7 +21,7 @@ Nodes (one :meth:`SimulatedFirmware.step` = one firmware cycle of ``dt`` s):
   counts, status 0x4000 when the simulated sensor saturates (assumed bit; confirm); answers
   READ_MATRIX / READ_COUNTSPERU / serial / firmware requests from the map's calibration.
 
-The plant is a :class:`bam_driver.driver_core.SimBackend` (operator model included), so for the
+The plant is a :class:`bam_sim.backend.SimBackend` (operator model included), so for the
 same seed the readings equal SimBackend's up to the frames' quantization.
 
 Fault injection (each acts on the firmware's outgoing frames or state): :meth:`drop`,
@@ -43,27 +44,13 @@ Two clocks:
   world; the watchdog drills run wall-clocked). Deterministic for a seed however the processes
   are scheduled, which is what makes ``backend: can`` comparable with ``backend: sim``.
 
-Standalone (system tests): ``sim_firmware`` / ``python -m bam_driver.can.firmware`` runs the
-firmware in its own process, one server per channel bound to 127.0.0.1 (:func:`main`;
-``--transport remote``: python-can-remote over ``virtual`` buses, clients
-``interface=remote, channel=ws://127.0.0.1:PORT/``; ``--transport socketcand``:
-:mod:`bam_driver.can.socketcand_server`, clients ``interface=socketcand, host=127.0.0.1,
-port=PORT, channel=<the map's channel>``, about 1.5x the lockstep cycles/s at 37 % less
-firmware CPU: bench/can_lockstep.py), wall-clocked at the map's rate (no catch-up after a
-stall) or SYNC-clocked; its drive starts unconfigured, as after power-up, so the host's SDO
-start-up must set it up.
-With ``--control-port P`` it also serves a JSON-lines control channel on 127.0.0.1:P
-(:func:`serve_control`): ``{"op": "status"}`` (brake setpoints, drive state, motor torque, cycle)
-and ``{"op": "emcy"}``, ``{"op": "saturate", "args": [5]}``, ... (the injection API) from another
-process (:func:`control_request`).
+The firmware in its own process (``sim_firmware``): :mod:`bam_sim.firmware.cli`; its JSON control
+channel (status and the injections from another process): :mod:`bam_sim.firmware.control`.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
-import json
-import sys
 import threading
 import time
 from collections import defaultdict, deque
@@ -73,20 +60,20 @@ from typing import Any
 import can
 
 from bam_driver.can.ati import AtiConfig
-from bam_driver.can.backend import CAN_ERR_BUSOFF, default_bus_factory
+from bam_driver.can.backend import CAN_ERR_BUSOFF
 from bam_driver.can.codec import FrameCodec
 from bam_driver.can.faulhaber import CW_FAULT_RESET, NMT_OPERATIONAL, NMT_PRE_OPERATIONAL, NMT_START
 from bam_driver.can.faulhaber import Cia402State as S
-from bam_driver.can.frame_map import CanMap, load_can_map
-from bam_driver.can.sim_startup import (
+from bam_driver.can.frame_map import CanMap
+from bam_driver.can.startup import NMT_ENTER_PRE_OPERATIONAL
+from bam_sim.firmware.configuration import (
     ATI_REQUESTS,
     CIA402_CST,
     SimulatedAtiCalibration,
     SimulatedDriveOd,
 )
-from bam_driver.can.startup import NMT_ENTER_PRE_OPERATIONAL
 
-__all__ = ["SimulatedFirmware", "main"]
+__all__ = ["SimulatedFirmware"]
 
 _STATUSWORD = {S.SWITCH_ON_DISABLED: 0x0040, S.READY: 0x0031, S.SWITCHED_ON: 0x0033,
                S.ENABLED: 0x0037, S.FAULT: 0x0008}
@@ -106,8 +93,8 @@ class SimulatedFirmware:
                  seed: int = 0, on_event: Callable[[dict[str, Any]], None] | None = None,
                  assume_configured: bool = True) -> None:
         if sim is None:
-            from bam_driver.driver_core import SimBackend
-            from bam_driver.sim.params import load_sim_params
+            from bam_sim.backend import SimBackend
+            from bam_sim.params import load_sim_params
 
             sim = SimBackend(load_sim_params(), seed)
         self.sim = sim
@@ -166,7 +153,7 @@ class SimulatedFirmware:
         """One firmware cycle per SYNC received instead of per wall-clock tick (module doc)."""
         self._sync_samples: deque[Any] = deque(maxlen=_SYNC_FIFO)
         self._polls_waiting = 0
-        # start-up (bam_driver.can.sim_startup): the drive's SDO server, the ATI's calibration
+        # start-up (bam_sim.firmware.configuration): the drive's SDO server, the ATI's calibration
         self.od = SimulatedDriveOd(cmap, assume_configured)
         self.od.dynamic[(0x6041, 0)] = lambda: _STATUSWORD.get(self.state, 0)
         self.od.on_write = self._on_sdo_write
@@ -543,188 +530,3 @@ class SimulatedFirmware:
             stop.set()
             for t in threads:
                 t.join(1.0)
-
-
-INJECTIONS = ("drop", "delay", "duplicate", "corrupt_length", "freeze", "jump", "saturate", "emcy",
-              "stop_heartbeat", "bus_off", "unknown_ids", "babble", "sdo_abort", "sdo_no_answer",
-              "sdo_value", "ati_wrong_row")
-"""Methods of :class:`SimulatedFirmware` the control channel may call."""
-
-
-def status(fw: SimulatedFirmware) -> dict[str, Any]:
-    """The firmware's observable device state (what a test asserts on)."""
-    return {"cycle": fw.cycle, "brake_setpoints_a": list(fw.setpoints_a),
-            "brake_tripped": fw.brake_tripped, "drive_state": str(fw.state),
-            "nmt_state": fw.nmt_state, "target_torque_nm": fw.target_torque_nm,
-            "motor_torque_nm": float(fw.sim.plant.motor_torque_Nm),
-            "last_brake_cmd_cycle": fw.last_brake_cmd_cycle,
-            "last_host_hb_cycle": fw.last_host_hb_cycle, "modes_of_operation": fw.od.mode}
-
-
-def control(fw: SimulatedFirmware, request: Mapping[str, Any]) -> dict[str, Any]:
-    """One control-channel request: ``{"op": "status"}`` or ``{"op": "<injection>", "args": [..],
-    "kwargs": {..}}`` (an :data:`INJECTIONS` method); the answer is ``{"ok": .., ...}``."""
-    op = request.get("op")
-    if op == "status":
-        with fw._lock:
-            return {"ok": True, **status(fw)}
-    if op not in INJECTIONS:
-        return {"ok": False, "error": f"unknown op {op!r} (status, {', '.join(INJECTIONS)})"}
-    try:
-        with fw._lock:
-            getattr(fw, op)(*request.get("args", []), **request.get("kwargs", {}))
-            cyc = fw.cycle
-    except (TypeError, ValueError, KeyError) as exc:
-        return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
-    fw._event("injected", op=op, args=list(request.get("args", [])))
-    return {"ok": True, "cycle": cyc}
-
-
-def serve_control(fw: SimulatedFirmware, host: str, port: int) -> Any:
-    """A line-oriented JSON control channel on ``host:port`` (TCP, loopback only): one request
-    object per line (:func:`control`), one answer line each. Returns the started server."""
-    import socketserver
-
-    _assert_loopback(host)
-
-    class Handler(socketserver.StreamRequestHandler):
-        def handle(self) -> None:
-            for line in self.rfile:
-                try:
-                    req = json.loads(line)
-                    ans = control(fw, req) if isinstance(req, dict) else {
-                        "ok": False, "error": "a request is a JSON object"}
-                except json.JSONDecodeError as exc:
-                    ans = {"ok": False, "error": f"bad JSON: {exc}"}
-                self.wfile.write((json.dumps(ans) + "\n").encode())
-
-    class Server(socketserver.ThreadingTCPServer):
-        daemon_threads = True
-        allow_reuse_address = True
-
-    srv = Server((host, port), Handler)
-    threading.Thread(target=srv.serve_forever, name="sim_firmware_control", daemon=True).start()
-    return srv
-
-
-def parse_events(text: str) -> list[dict[str, Any]]:
-    """The JSON event lines ``sim_firmware`` printed (``{"event": ...}``), in order; other
-    lines and broken JSON are skipped."""
-    out = []
-    for line in text.splitlines():
-        if line.startswith("{"):
-            with contextlib.suppress(json.JSONDecodeError):
-                out.append(json.loads(line))
-    return out
-
-
-def control_request(port: int, request: Mapping[str, Any], host: str = "127.0.0.1",
-                    timeout_s: float = 5.0) -> dict[str, Any]:
-    """Client side of :func:`serve_control`: send one request, return the answer."""
-    import socket
-
-    _assert_loopback(host)
-    with socket.create_connection((host, port), timeout=timeout_s) as sock:
-        sock.sendall((json.dumps(request) + "\n").encode())
-        buf = b""
-        while not buf.endswith(b"\n"):
-            chunk = sock.recv(65536)
-            if not chunk:
-                break
-            buf += chunk
-    return json.loads(buf)
-
-
-def _assert_loopback(host: str) -> None:
-    if host not in ("127.0.0.1", "localhost", "::1"):
-        raise SystemExit(f"refusing to bind {host!r}: loopback only (127.0.0.1)")
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``sim_firmware [--can-map PATH] [--port 54701] [--seed 0] [--cycles N] [--sim-config
-    PATH] [--control-port PORT]``: the simulated device in its own process; channel i of the
-    map is served on 127.0.0.1:(port + i) by ``--transport remote`` (default): a python-can-remote
-    server, clients use ``interface=remote, channel=ws://127.0.0.1:PORT/``; ``--transport
-    socketcand``: a socketcand-protocol server (:mod:`bam_driver.can.socketcand_server`), clients
-    use ``interface=socketcand, host=127.0.0.1, port=PORT, channel=<the map's channel name,
-    e.g. bam_main>``.
-    Prints one JSON line per firmware event and ``{"event": "ready", ...}`` when serving."""
-    ap = argparse.ArgumentParser(prog="sim_firmware", description=main.__doc__)
-    ap.add_argument("--can-map", default=None, help="frame map (default config/can_map.yaml)")
-    ap.add_argument("--host", default="127.0.0.1", help="bind address (loopback only)")
-    ap.add_argument("--port", type=int, default=54701)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
-    ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")
-    ap.add_argument("--sim-config", default=None, help="sim.yaml of the plant (default "
-                    "config/sim.yaml)")
-    ap.add_argument("--hold-until-host", action="store_true",
-                    help="the plant's time (operator, trajectory) starts with the host's first "
-                         "brake command (like a driver-side sim backend)")
-    ap.add_argument("--sync-clocked", action="store_true",
-                    help="one firmware cycle per SYNC received (for the driver's lockstep mode; "
-                         "module docstring)")
-    ap.add_argument("--control-port", type=int, default=None,
-                    help="serve the JSON-lines control channel (status, fault injection) on "
-                         "127.0.0.1:PORT")
-    ap.add_argument("--transport", choices=("remote", "socketcand"), default="remote",
-                    help="how each channel is served: python-can-remote (websocket) or the "
-                         "socketcand protocol (python-can's socketcand client)")
-    a = ap.parse_args(argv)
-    _assert_loopback(a.host)
-
-    from bam_driver.driver_core import SimBackend
-    from bam_driver.sim.params import load_sim_params
-
-    cmap = load_can_map(a.can_map)
-    servers = []
-    buses: dict[str, can.BusABC] = {}
-    ports: dict[str, int] = {}
-    for i, (name, spec) in enumerate(cmap.channels.items()):
-        kw = {"interface": "virtual", "channel": f"{spec.kwargs.get('channel', name)}"}
-        ports[name] = a.port + i
-        if a.transport == "socketcand":
-            from bam_driver.can.socketcand_server import SocketcandServerBus
-
-            buses[name] = SocketcandServerBus(kw["channel"], a.host, ports[name])
-            continue
-        from can_remote.server import RemoteServer
-
-        buses[name] = default_bus_factory(name, kw)
-        srv = RemoteServer(a.host, a.port + i, bustype="virtual", channel=kw["channel"])
-        threading.Thread(target=srv.serve_forever, daemon=True).start()
-        servers.append(srv)
-
-    def emit(ev: dict[str, Any]) -> None:
-        print(json.dumps(ev), flush=True)
-
-    sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
-    fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit, assume_configured=False)
-    fw.hold_until_host = a.hold_until_host
-    fw.sync_clocked = a.sync_clocked
-    if a.control_port is not None:
-        servers.append(serve_control(fw, a.host, a.control_port))
-        ports["control"] = a.control_port
-    emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host,
-          "clock": "sync" if a.sync_clocked else "wall", "transport": a.transport})
-    stop = threading.Event()
-    import signal
-
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        fw.run(stop, a.cycles)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        for srv in servers:
-            srv.shutdown()
-            srv.server_close()
-        for b in buses.values():
-            b.shutdown()
-    emit({"event": "stopped", "cycle": fw.cycle})
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-

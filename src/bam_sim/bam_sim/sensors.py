@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from bam_control.kinematics import attitude_t_times
-from bam_driver.sim.params import SensorParams
+from bam_sim.params import SensorParams
 
 __all__ = ["Encoders", "ForceTorqueSensor"]
 

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
 from bam_control.kinematics import grip_position, jacobian_times
-from bam_driver.sim.params import OperatorParams, TrajectoryParams
+from bam_sim.params import OperatorParams, TrajectoryParams
 
 __all__ = ["Operator", "TargetTrajectory"]
 

@@ -42,9 +42,9 @@ def parse_args(args: Sequence[str]) -> argparse.Namespace:
 
 
 def build_nodes(opts: argparse.Namespace) -> list[Node]:
+    from bam_bringup.task_node import TaskNode
     from bam_control.controller_node import ControllerNode
     from bam_driver.driver_node import DriverNode
-    from bam_experiments.task_node import TaskNode
     from bam_virtual_env.ve_node import VeNode
 
     driver_over = []

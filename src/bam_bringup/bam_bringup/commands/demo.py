@@ -1,4 +1,4 @@
-"""``bam demo``: the main job on the simulated BAM (see :mod:`bam_experiments.demo`)."""
+"""``bam demo``: the main job on the simulated BAM (see :mod:`bam_bringup.demo`)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bam_experiments.demo import DemoOptions, default_out, run_demo
+    from bam_bringup.demo import DemoOptions, default_out, run_demo
 
     if args.duration < 5.0:
         print("bam demo: --duration must be at least 5 s (3 s settle + data)")

@@ -1,12 +1,12 @@
 """ROS 2 node of the trajectory task: the paper's oscillating dot (Sec. 4.1) and RViz markers.
 
-Publishes the target grip position of :class:`bam_driver.sim.TargetTrajectory` as
+Publishes the target grip position of :class:`bam_sim.TargetTrajectory` as
 geometry_msgs/PointStamped on ``/bam/target`` (``bam_base``) at ``rate_hz`` (~100 Hz) on the node
 clock (so ``use_sim_time`` works: under lockstep the dot follows simulated time), and a
 visualization_msgs/MarkerArray on ``/bam/markers``: the target sphere (id 0) and the user's current
 grip position p(q) from ``/bam/joint_states`` (id 1).
 
-Node settings: :class:`bam_experiments.task_settings.TaskSettings` (``config/task.yaml``:
+Node settings: :class:`bam_bringup.task_settings.TaskSettings` (``config/task.yaml``:
 ``rate_hz``, ``sim_config``; read-only). The trajectory comes from the ``trajectory`` section of
 ``config/sim.yaml`` (or ``sim_config``);
 every field is a parameter (``axis``, ``centre``, ``amplitude``, ``frequency_hz``, ``sweep_to_hz``,
@@ -24,9 +24,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
+from bam_bringup.task_settings import TaskSettings
 from bam_control.kinematics import forward
-from bam_driver.sim import TargetTrajectory, TrajectoryParams, load_sim_params
-from bam_experiments.task_settings import TaskSettings
 from bam_msgs_py.convert import joint_state_from_msg
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
@@ -34,6 +33,7 @@ from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
 from bam_msgs_py.run_node import run_nodes
 from bam_msgs_py.settings import merge
+from bam_sim import TargetTrajectory, TrajectoryParams, load_sim_params
 
 
 class TaskNode(Node):

@@ -1,7 +1,7 @@
 """A socketcand-protocol server for one simulated CAN channel on loopback (no kernel CAN needed).
 
 :class:`SocketcandServerBus` is a python-can :class:`can.BusABC` (the device side, what
-:class:`bam_driver.can.firmware.SimulatedFirmware` sends on and receives from) that also serves
+:class:`bam_sim.firmware.device.SimulatedFirmware` sends on and receives from) that also serves
 the channel on ``127.0.0.1:PORT`` to any number of TCP clients speaking the socketcand protocol
 (github.com/linux-can/socketcand, ``doc/protocol.md``; the RAW mode as implemented in
 ``src/state_raw.c``), e.g. python-can's own client::

@@ -56,10 +56,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bam_control.kinematics import grip_position, jacobian_times, joint_inertias, jt_times
-from bam_driver.sim.brake import BrakeBank
-from bam_driver.sim.noise import BandLimitedNoise
-from bam_driver.sim.params import PlantParams
-from bam_driver.sim.sensors import Encoders, ForceTorqueSensor
+from bam_sim.brake import BrakeBank
+from bam_sim.noise import BandLimitedNoise
+from bam_sim.params import PlantParams
+from bam_sim.sensors import Encoders, ForceTorqueSensor
 
 __all__ = ["EnergyLedger", "SimulatedBAM"]
 
@@ -364,7 +364,7 @@ class SimulatedBAM:
         """ATI Mini45 reading: (f_u (3,) N in ``bam_ft_sensor``, torque (3,) N·m, saturated).
 
         f_u = Aᵀ f_hand of the hand force applied during the last step, plus noise,
-        quantization and range clipping (see :mod:`bam_driver.sim.sensors`)."""
+        quantization and range clipping (see :mod:`bam_sim.sensors`)."""
         force, torque, saturated = self.ft_reading_list()
         return np.array(force), np.array(torque), saturated
 

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_driver.sim.params import BrakeParams
+from bam_sim.params import BrakeParams
 
 __all__ = ["BrakeBank"]
 

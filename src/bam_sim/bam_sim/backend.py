@@ -1,0 +1,124 @@
+"""The simulated BAM as a driver backend (no ROS import): :class:`SimBackend` implements
+:class:`bam_driver.driver_core.Backend` over the plant, with the operator model in the loop.
+
+The driver node finds it by name (``backend: sim``) through the ``bam_driver.backends`` entry
+point this package registers (:func:`from_node_settings`); the driver itself never imports the
+simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from bam_driver.driver_core import FloatArray, RawSample
+from bam_sim.operator import Operator, TargetTrajectory
+from bam_sim.params import load_sim_params
+from bam_sim.plant import SimulatedBAM
+
+__all__ = ["SimBackend", "from_node_settings"]
+
+
+class SimBackend:
+    """Backend over :class:`bam_sim.plant.SimulatedBAM`, with the operator model in the loop.
+
+    Each ``advance(dt)``: the operator's hand force is computed from the true grip state at the
+    present sim time (zero when ``operator_enabled`` is False, so the device rests), then the plant
+    is stepped with the applied command held. ``hand_force_override`` (N, ``bam_base``), when not
+    None, replaces the operator (tests). ``plant``, ``operator``, ``trajectory`` and ``t`` (s) are
+    exposed; ``last_hand_force`` is the hand force of the last step (N, base).
+
+    ``read()`` returns the plant's encoder, F/T and current models (:mod:`bam_sim.sensors`)
+    as lists of floats, the driver's list fast path."""
+
+    def __init__(
+        self,
+        params: Any,
+        seed: int,
+        operator_enabled: bool = True,
+        q0: ArrayLike | None = None,
+    ) -> None:
+        self.params = params
+        self.seed = int(seed)
+        ss_plant, ss_op = np.random.SeedSequence(self.seed).spawn(2)
+        plant_seed = int(ss_plant.generate_state(1)[0])
+        op_seed = int(ss_op.generate_state(1)[0])
+        if q0 is None:
+            q0 = params.trajectory.centre
+        self.plant = SimulatedBAM(params.plant, plant_seed, q0=q0)
+        self.trajectory = TargetTrajectory(params.trajectory)
+        self.operator = Operator(params.operator, self.trajectory, op_seed)
+        self.operator_enabled = bool(operator_enabled)
+        self.hand_force_override: FloatArray | None = None
+        self._hand: FloatArray | tuple[float, float, float] = np.zeros(3)
+        self._cmd: list[float] = [0.0, 0.0, 0.0, 0.0]
+        self._closed = False
+
+    @property
+    def t(self) -> float:
+        """Simulated time (s)."""
+        return self.plant.t
+
+    @property
+    def last_hand_force(self) -> FloatArray:
+        """The hand force of the last step (N, ``bam_base``); built on first access (the batch
+        loop reads the plain floats instead)."""
+        h = self._hand
+        if type(h) is tuple:
+            self._hand = h = np.array(h)
+        return h  # type: ignore[return-value]
+
+    @last_hand_force.setter
+    def last_hand_force(self, value: FloatArray) -> None:
+        self._hand = value
+
+    def _last_hand_list(self) -> list[float]:
+        """:attr:`last_hand_force` as a list of floats (same values, no array built)."""
+        h = self._hand
+        return list(h) if type(h) is tuple else h.tolist()
+
+    def apply(self, command: FloatArray) -> None:
+        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if len(c) != 4:
+            raise ValueError(f"command must have 4 values, got {len(c)}")
+        self._cmd = c
+
+    def advance(self, dt_s: float) -> None:
+        if self._closed:
+            raise RuntimeError("SimBackend is closed")
+        plant = self.plant
+        if self.hand_force_override is not None:
+            f = np.asarray(self.hand_force_override, dtype=float)
+        elif self.operator_enabled:
+            pv = plant._grip_pv()
+            t = plant.t
+            if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
+                fl = self.operator._force_xyz(t, *pv)
+                self._hand = fl  # a tuple of floats; the property makes the array on demand
+                plant.step(dt_s, self._cmd, fl)
+                return
+            f = self.operator.force(t, plant.grip_position(), plant.grip_velocity())
+        else:
+            f = np.zeros(3)
+        self.last_hand_force = f
+        plant.step(dt_s, self._cmd, f)
+
+    def read(self) -> RawSample:
+        plant = self.plant
+        force, torque, saturated = plant.ft_reading_list()
+        return RawSample(plant.encoders_list(), force, torque, saturated, plant._currents_list())
+
+    def close(self) -> None:
+        self._cmd = [0.0, 0.0, 0.0, 0.0]
+        self._closed = True
+
+
+def from_node_settings(settings: Any, log: Any = None) -> SimBackend:
+    """The driver's ``backend: sim`` (entry point ``bam_driver.backends``): the simulated BAM of
+    ``settings.sim_config`` ('' = config/sim.yaml) with seed ``settings.seed``; the operator
+    pushes the grip unless ``settings.operator_enabled`` is false."""
+    sim = load_sim_params(settings.sim_config or None)
+    return SimBackend(sim, settings.seed, operator_enabled=settings.operator_enabled)

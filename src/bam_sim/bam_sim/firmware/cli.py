@@ -1,0 +1,121 @@
+"""``sim_firmware`` (``python -m bam_sim.firmware.cli``): the simulated firmware in its own
+process, one server per channel bound to 127.0.0.1.
+
+- ``--transport remote`` (default): python-can-remote over ``virtual`` buses; clients use
+  ``interface=remote, channel=ws://127.0.0.1:PORT/``;
+- ``--transport socketcand``: :mod:`bam_sim.firmware.socketcand_server`; clients use
+  ``interface=socketcand, host=127.0.0.1, port=PORT, channel=<the map's channel>`` (about 1.5x
+  the lockstep cycles/s at 37 % less firmware CPU: bench/can_lockstep.py).
+
+Wall-clocked at the map's rate (no catch-up after a stall) or SYNC-clocked; its drive starts
+unconfigured, as after power-up, so the host's SDO start-up must set it up. With
+``--control-port P`` it also serves the JSON-lines control channel on 127.0.0.1:P
+(:mod:`bam_sim.firmware.control`: status and the injection API from another process).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+from typing import Any
+
+import can
+
+from bam_driver.can.backend import default_bus_factory
+from bam_driver.can.frame_map import load_can_map
+from bam_sim.firmware.control import assert_loopback, serve_control
+from bam_sim.firmware.device import SimulatedFirmware
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``sim_firmware [--can-map PATH] [--port 54701] [--seed 0] [--cycles N] [--sim-config
+    PATH] [--control-port PORT]``: the simulated device in its own process; channel i of the
+    map is served on 127.0.0.1:(port + i) by ``--transport remote`` (default): a python-can-remote
+    server, clients use ``interface=remote, channel=ws://127.0.0.1:PORT/``; ``--transport
+    socketcand``: a socketcand-protocol server (:mod:`bam_sim.firmware.socketcand_server`), clients
+    use ``interface=socketcand, host=127.0.0.1, port=PORT, channel=<the map's channel name,
+    e.g. bam_main>``.
+    Prints one JSON line per firmware event and ``{"event": "ready", ...}`` when serving."""
+    ap = argparse.ArgumentParser(prog="sim_firmware", description=main.__doc__)
+    ap.add_argument("--can-map", default=None, help="frame map (default config/can_map.yaml)")
+    ap.add_argument("--host", default="127.0.0.1", help="bind address (loopback only)")
+    ap.add_argument("--port", type=int, default=54701)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
+    ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")
+    ap.add_argument("--sim-config", default=None, help="sim.yaml of the plant (default "
+                    "config/sim.yaml)")
+    ap.add_argument("--hold-until-host", action="store_true",
+                    help="the plant's time (operator, trajectory) starts with the host's first "
+                         "brake command (like a driver-side sim backend)")
+    ap.add_argument("--sync-clocked", action="store_true",
+                    help="one firmware cycle per SYNC received (for the driver's lockstep mode; "
+                         "module docstring)")
+    ap.add_argument("--control-port", type=int, default=None,
+                    help="serve the JSON-lines control channel (status, fault injection) on "
+                         "127.0.0.1:PORT")
+    ap.add_argument("--transport", choices=("remote", "socketcand"), default="remote",
+                    help="how each channel is served: python-can-remote (websocket) or the "
+                         "socketcand protocol (python-can's socketcand client)")
+    a = ap.parse_args(argv)
+    assert_loopback(a.host)
+
+    from bam_sim.backend import SimBackend
+    from bam_sim.params import load_sim_params
+
+    cmap = load_can_map(a.can_map)
+    servers = []
+    buses: dict[str, can.BusABC] = {}
+    ports: dict[str, int] = {}
+    for i, (name, spec) in enumerate(cmap.channels.items()):
+        kw = {"interface": "virtual", "channel": f"{spec.kwargs.get('channel', name)}"}
+        ports[name] = a.port + i
+        if a.transport == "socketcand":
+            from bam_sim.firmware.socketcand_server import SocketcandServerBus
+
+            buses[name] = SocketcandServerBus(kw["channel"], a.host, ports[name])
+            continue
+        from can_remote.server import RemoteServer
+
+        buses[name] = default_bus_factory(name, kw)
+        srv = RemoteServer(a.host, a.port + i, bustype="virtual", channel=kw["channel"])
+        threading.Thread(target=srv.serve_forever, daemon=True).start()
+        servers.append(srv)
+
+    def emit(ev: dict[str, Any]) -> None:
+        print(json.dumps(ev), flush=True)
+
+    sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
+    fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit, assume_configured=False)
+    fw.hold_until_host = a.hold_until_host
+    fw.sync_clocked = a.sync_clocked
+    if a.control_port is not None:
+        servers.append(serve_control(fw, a.host, a.control_port))
+        ports["control"] = a.control_port
+    emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host,
+          "clock": "sync" if a.sync_clocked else "wall", "transport": a.transport})
+    stop = threading.Event()
+    import signal
+
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        fw.run(stop, a.cycles)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for srv in servers:
+            srv.shutdown()
+            srv.server_close()
+        for b in buses.values():
+            b.shutdown()
+    emit({"event": "stopped", "cycle": fw.cycle})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

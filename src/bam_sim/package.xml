@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>bam_sim</name>
+  <version>0.1.0</version>
+  <description>The simulated BAM (no ROS): plant, MR brakes, motor, sensors, operator model; the driver's sim backend and the simulated CAN firmware (sim_firmware).</description>
+  <maintainer email="bam@example.org">bam maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>bam_msgs_py</exec_depend>
+  <exec_depend>bam_control</exec_depend>
+  <exec_depend>bam_driver</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <!-- No rosdep key for python-can-remote (sim_firmware's websocket transport): pip, README "Lab PC (apt ROS 2 Jazzy)" -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,37 @@
+"""ament_python package bam_sim: builds with colcon on the lab PC and installs with pip."""
+
+from setuptools import find_packages, setup
+
+
+def _description() -> str:
+    """The one-line description, kept in package.xml only."""
+    with open("package.xml", encoding="utf-8") as fh:
+        return fh.read().split("<description>")[1].split("</description>")[0]
+
+
+PACKAGE = "bam_sim"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=['numpy', 'scipy', 'pyyaml', 'python-can', 'python-can-remote'],
+    zip_safe=True,
+    maintainer="bam maintainers",
+    maintainer_email="bam@example.org",
+    description=_description(),
+    license="Apache-2.0",
+    python_requires=">=3.11",
+    entry_points={
+        "console_scripts": [
+            "sim_firmware = bam_sim.firmware.cli:main",
+        ],
+        "bam_driver.backends": [
+            "sim = bam_sim.backend:from_node_settings",
+        ],
+    },
+)
