@@ -44,17 +44,27 @@ def main() -> None:
     try:
         cfg = load_config()
         t0 = time.perf_counter()
-        trace = run_closed_loop(_trial_sim(cfg, "viscous", "pitch"), args.seconds, 0,
-                                ve=_trial_ve(cfg, "viscous", "pitch"),
-                                controller=InteractionController(cfg.controller))
+        trace = run_closed_loop(
+            _trial_sim(cfg, "viscous", "pitch"),
+            args.seconds,
+            0,
+            ve=_trial_ve(cfg, "viscous", "pitch"),
+            controller=InteractionController(cfg.controller),
+        )
         t1 = time.perf_counter()
-        summary = write_trace_bag(trace, bag, mode="on", parameters={
-            "bam_ve_viscous": {"damping_ns_per_m": [0.0, 44.0, 0.0], "frame": "joint"}})
+        summary = write_trace_bag(
+            trace,
+            bag,
+            mode="on",
+            parameters={"bam_ve_viscous": {"damping_ns_per_m": [0.0, 44.0, 0.0], "frame": "joint"}},
+        )
         t2 = time.perf_counter()
         n_msgs = sum(summary.counts.values())
         size = sum(p.stat().st_size for p in bag.iterdir())
-        print(f"bag: {args.seconds:.0f} s, {n_msgs} messages, {size / 1e6:.1f} MB "
-              f"(simulated in {t1 - t0:.1f} s, written in {t2 - t1:.1f} s)")
+        print(
+            f"bag: {args.seconds:.0f} s, {n_msgs} messages, {size / 1e6:.1f} MB "
+            f"(simulated in {t1 - t0:.1f} s, written in {t2 - t1:.1f} s)"
+        )
 
         t0 = time.perf_counter()
         n = 0
@@ -67,22 +77,28 @@ def main() -> None:
         t0 = time.perf_counter()
         load_bag(bag)
         load = time.perf_counter() - t0
-        print(f"load      read + decode the streams     : {load:6.2f} s  "
-              f"({load / base:.1f}x baseline)")
+        print(
+            f"load      read + decode the streams     : {load:6.2f} s  "
+            f"({load / base:.1f}x baseline)"
+        )
 
         t0 = time.perf_counter()
         with contextlib.redirect_stdout(io.StringIO()):
             rc = bam(["analyze", str(bag), "--out", str(tmp / "report"), "--json"])
         full = time.perf_counter() - t0
-        print(f"analyze   bam analyze (report, figures) : {full:6.2f} s  "
-              f"({full / base:.1f}x baseline) exit {rc}  -> "
-              f"{'OK' if full <= 5.0 else 'SLOWER THAN'} the 5 s goal")
+        print(
+            f"analyze   bam analyze (report, figures) : {full:6.2f} s  "
+            f"({full / base:.1f}x baseline) exit {rc}  -> "
+            f"{'OK' if full <= 5.0 else 'SLOWER THAN'} the 5 s goal"
+        )
         if not args.no_reference:
             t0 = time.perf_counter()
             read_session(bag)
             ref = time.perf_counter() - t0
-            print(f"reference read_session (per message)    : {ref:6.2f} s  "
-                  f"({ref / base:.1f}x baseline)")
+            print(
+                f"reference read_session (per message)    : {ref:6.2f} s  "
+                f"({ref / base:.1f}x baseline)"
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -97,32 +97,54 @@ def _remote_bus(port: int, _kw: dict) -> can.BusABC:
 
 
 def _socketcand_bus(port: int, kw: dict, tcp_tune: bool = False) -> can.BusABC:
-    return can.Bus(interface="socketcand", host="127.0.0.1", port=port,
-                   channel=kw["channel"], tcp_tune=tcp_tune)
+    return can.Bus(
+        interface="socketcand",
+        host="127.0.0.1",
+        port=port,
+        channel=kw["channel"],
+        tcp_tune=tcp_tune,
+    )
 
 
-def bench_process(cycles: int, transport: str,
-                  tcp_tune: bool = False) -> tuple[dict[str, float], dict[str, int]]:
+def bench_process(
+    cycles: int, transport: str, tcp_tune: bool = False
+) -> tuple[dict[str, float], dict[str, int]]:
     """``sim_firmware --sync-clocked --transport TRANSPORT`` in its own process, the host here:
     :func:`_run`'s numbers and the backend's counters."""
     port = free_loopback_ports(2)
-    fw = subprocess.Popen([sys.executable, "-m", "bam_sim.firmware.cli", "--host",
-                           "127.0.0.1", "--port", str(port), "--sync-clocked",
-                           "--transport", transport],
-                          stdout=subprocess.PIPE, text=True)
+    fw = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bam_sim.firmware.cli",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--sync-clocked",
+            "--transport",
+            transport,
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = fw.stdout.readline() if fw.stdout else ""
         if '"ready"' not in line:
             raise SystemExit(f"sim_firmware did not start: {line!r}")
         ports = {"main": port, "ft": port + 1}
         if transport == "socketcand":
+
             def factory(n: str, kw: dict) -> can.BusABC:
                 return _socketcand_bus(ports[n], kw, tcp_tune)
         else:
+
             def factory(n: str, kw: dict) -> can.BusABC:
                 return _remote_bus(ports[n], kw)
-        backend = CanBackend.from_config(CAN_MAP, lockstep=True, reply_timeout_s=10.0,
-                                         bus_factory=factory)
+
+        backend = CanBackend.from_config(
+            CAN_MAP, lockstep=True, reply_timeout_s=10.0, bus_factory=factory
+        )
         core = DriverCore(backend, PARAMS)
         try:
             return _run(core, cycles, fw.pid), dict(backend.counters)
@@ -136,34 +158,56 @@ def bench_process(cycles: int, transport: str,
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=3000)
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="run the cross-process set-ups this many times, interleaved, and "
-                         "report the median of each number (the VM is noisy)")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="run the cross-process set-ups this many times, interleaved, and "
+        "report the median of each number (the VM is noisy)",
+    )
     args = ap.parse_args()
     sim = bench_sim(args.cycles)
     virt = bench_virtual(args.cycles)
-    setups = {"remote": ("remote", False), "socketcand": ("socketcand", False),
-              "socketcand_tcp_tune": ("socketcand", True)}
+    setups = {
+        "remote": ("remote", False),
+        "socketcand": ("socketcand", False),
+        "socketcand_tcp_tune": ("socketcand", True),
+    }
     runs: dict[str, list[tuple[dict[str, float], dict[str, int]]]] = {k: [] for k in setups}
     for _ in range(max(1, args.repeat)):
         for key, (transport, tune) in setups.items():
             runs[key].append(bench_process(args.cycles, transport, tcp_tune=tune))
-    procs = {k: ({m: statistics.median(r[m] for r, _ in v) for m in v[0][0]},
-                 {c: max(n[c] for _, n in v) for c in v[0][1]}) for k, v in runs.items()}
-    print(f"lockstep cycles/s over {args.cycles} cycles (1 kHz device: 1000 = real time), "
-          f"cross-process: median of {max(1, args.repeat)}")
-    rows = [("sim (no frames, baseline)", sim, None), ("can, virtual bus, in-process", virt, None),
-            ("can, sim_firmware process, python-can-remote", *procs["remote"]),
-            ("can, sim_firmware process, socketcand", *procs["socketcand"]),
-            ("can, sim_firmware process, socketcand tcp_tune", *procs["socketcand_tcp_tune"])]
+    procs = {
+        k: (
+            {m: statistics.median(r[m] for r, _ in v) for m in v[0][0]},
+            {c: max(n[c] for _, n in v) for c in v[0][1]},
+        )
+        for k, v in runs.items()
+    }
+    print(
+        f"lockstep cycles/s over {args.cycles} cycles (1 kHz device: 1000 = real time), "
+        f"cross-process: median of {max(1, args.repeat)}"
+    )
+    rows = [
+        ("sim (no frames, baseline)", sim, None),
+        ("can, virtual bus, in-process", virt, None),
+        ("can, sim_firmware process, python-can-remote", *procs["remote"]),
+        ("can, sim_firmware process, socketcand", *procs["socketcand"]),
+        ("can, sim_firmware process, socketcand tcp_tune", *procs["socketcand_tcp_tune"]),
+    ]
     for name, res, _ in rows:
         rate = res if isinstance(res, float) else res["rate"]
-        cpu = ("" if isinstance(res, float) else
-               f"  CPU/1000 cycles: firmware {res['fw_cpu']:.3f} s, host {res['host_cpu']:.3f} s")
+        cpu = (
+            ""
+            if isinstance(res, float)
+            else f"  CPU/1000 cycles: firmware {res['fw_cpu']:.3f} s, host {res['host_cpu']:.3f} s"
+        )
         print(f"  {name:<48} {rate:9.0f} /s  {rate / sim:6.3f}x sim  {rate / 1000:6.2f}x RT{cpu}")
     for key, (_, counters) in procs.items():
-        print(f"  {key}: sync_timeouts {counters['sync_timeouts']}, rx {counters['rx_frames']}, "
-              f"tx {counters['tx_frames']} frames")
+        print(
+            f"  {key}: sync_timeouts {counters['sync_timeouts']}, rx {counters['rx_frames']}, "
+            f"tx {counters['tx_frames']} frames"
+        )
     print(json.dumps({"sim": sim, "virtual": virt, **{k: r for k, (r, _) in procs.items()}}))
 
 

@@ -39,8 +39,13 @@ def main() -> None:
             sim, ve = _trial_sim(cfg, exp, axis), _trial_ve(cfg, exp, axis)
 
             def body(sim=sim, ve=ve, mode=mode) -> None:
-                run_closed_loop(sim, args.seconds, 0, ve=ve,
-                                controller=InteractionController(ControllerParams(mode=mode)))
+                run_closed_loop(
+                    sim,
+                    args.seconds,
+                    0,
+                    ve=ve,
+                    controller=InteractionController(ControllerParams(mode=mode)),
+                )
 
             cases.append((f"closed loop {exp} {axis} {mode}", body))
     print(f"control period 1.0 ms, {n} periods per run, best of {args.repeats}")
@@ -50,8 +55,10 @@ def main() -> None:
         runs = [_timed(body) for _ in range(args.repeats)]
         best = min(w for w, _ in runs) / n
         cpu = min(c for _, c in runs) / n
-        print(f"{name:<34}{best * 1e6:>10.2f}{1e-3 / best:>14.1f}{cpu * 1e6:>14.2f}"
-              f"{1e-3 / cpu:>10.1f}")
+        print(
+            f"{name:<34}{best * 1e6:>10.2f}{1e-3 / best:>14.1f}{cpu * 1e6:>14.2f}"
+            f"{1e-3 / cpu:>10.1f}"
+        )
 
 
 def _timed(body) -> tuple[float, float]:

@@ -57,8 +57,12 @@ def bench(batches: int, steps: int, lists: bool = False) -> dict[str, float]:
         bare.append((time.perf_counter() - t0) / steps * 1e6)
     step_us = statistics.median(ctl)
     loop_us = statistics.median(bare)
-    return {"step_us": step_us, "step_min_us": min(ctl), "loop_us": loop_us,
-            "ratio": step_us / loop_us}
+    return {
+        "step_us": step_us,
+        "step_min_us": min(ctl),
+        "loop_us": loop_us,
+        "ratio": step_us / loop_us,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -68,10 +72,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     r = bench(args.batches, args.steps)
     fast = bench(args.batches, args.steps, lists=True)
-    print(f"controller step: {r['step_us']:.2f} µs median of {args.batches} batches × "
-          f"{args.steps} steps (min {r['step_min_us']:.2f} µs; goal ≤ {GOAL_US:.0f} µs)")
-    print(f"controller step_lists (the node's path): {fast['step_us']:.2f} µs median "
-          f"(min {fast['step_min_us']:.2f} µs)")
+    print(
+        f"controller step: {r['step_us']:.2f} µs median of {args.batches} batches × "
+        f"{args.steps} steps (min {r['step_min_us']:.2f} µs; goal ≤ {GOAL_US:.0f} µs)"
+    )
+    print(
+        f"controller step_lists (the node's path): {fast['step_us']:.2f} µs median "
+        f"(min {fast['step_min_us']:.2f} µs)"
+    )
     print(f"bare Python loop: {r['loop_us'] * 1000:.1f} ns per iteration (same run)")
     print(f"ratio step / bare loop: {r['ratio']:.0f}; step_lists / bare loop: {fast['ratio']:.0f}")
     print("OK" if max(r["step_us"], fast["step_us"]) <= GOAL_US else "SLOWER THAN GOAL")

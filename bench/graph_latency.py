@@ -71,11 +71,11 @@ PHASES = ("loop", "echo", "composed", "separate")
 
 # ============================================================ child roles (each its own process)
 
+
 def role_loop(duration: float, prio: int) -> None:
     from bam_msgs_py.rt_loop import RtLoop
 
-    loop = RtLoop(PERIOD_NS, lambda _k, _d: None, name="bare_loop",
-                  realtime_priority=prio or None)
+    loop = RtLoop(PERIOD_NS, lambda _k, _d: None, name="bare_loop", realtime_priority=prio or None)
     loop.start()
     time.sleep(1.0)  # warm-up, as the graph phases have
     c0, m0, t0 = loop.cycles, loop.missed, time.monotonic()
@@ -83,8 +83,18 @@ def role_loop(duration: float, prio: int) -> None:
     c1, m1, t1 = loop.cycles, loop.missed, time.monotonic()
     loop.stop()
     s = loop.stats()
-    print(json.dumps({"cycles": c1 - c0, "missed": m1 - m0, "elapsed": t1 - t0,
-                      "realtime": s.realtime, "jitter_p99_us": s.jitter.p99 * 1e6}), flush=True)
+    print(
+        json.dumps(
+            {
+                "cycles": c1 - c0,
+                "missed": m1 - m0,
+                "elapsed": t1 - t0,
+                "realtime": s.realtime,
+                "jitter_p99_us": s.jitter.p99 * 1e6,
+            }
+        ),
+        flush=True,
+    )
 
 
 def _ros_imports():
@@ -166,9 +176,19 @@ def role_ping(duration: float, prio: int) -> None:
     state["measuring"] = False
     c1, m1, t1 = loop.cycles, loop.missed, time.monotonic()
     loop.stop()
-    print(json.dumps({"sent": state["sent"], "answered": state["answered"],
-                      "cycles": c1 - c0, "missed": m1 - m0, "elapsed": t1 - t0,
-                      "lat_ns": lat}), flush=True)
+    print(
+        json.dumps(
+            {
+                "sent": state["sent"],
+                "answered": state["answered"],
+                "cycles": c1 - c0,
+                "missed": m1 - m0,
+                "elapsed": t1 - t0,
+                "lat_ns": lat,
+            }
+        ),
+        flush=True,
+    )
     executor.shutdown(timeout_sec=1.0)
     node.destroy_node()
     rclpy.try_shutdown()
@@ -208,6 +228,7 @@ def role_monitor() -> None:
 
 # ============================================================ orchestration
 
+
 class Children:
     """Child processes of one phase: own process groups, always ended (SIGINT, then SIGKILL)."""
 
@@ -219,8 +240,15 @@ class Children:
         self.procs: dict[str, subprocess.Popen] = {}
 
     def start(self, name: str, cmd: list[str], stdout=subprocess.DEVNULL) -> subprocess.Popen:
-        p = subprocess.Popen(cmd, cwd=ROOT, env=self.env, stdout=stdout,
-                             stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+        p = subprocess.Popen(
+            cmd,
+            cwd=ROOT,
+            env=self.env,
+            stdout=stdout,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            start_new_session=True,
+        )
         self.procs[name] = p
         return p
 
@@ -252,16 +280,22 @@ def self_cmd(role: str, *extra: str) -> list[str]:
 def run_loop_phase(args: argparse.Namespace) -> dict:
     ch = Children(args.domain)
     try:
-        p = ch.start("loop", self_cmd("loop", "--duration", str(args.duration),
-                                      "--prio", str(args.prio)), stdout=subprocess.PIPE)
+        p = ch.start(
+            "loop",
+            self_cmd("loop", "--duration", str(args.duration), "--prio", str(args.prio)),
+            stdout=subprocess.PIPE,
+        )
         out, _ = p.communicate(timeout=args.duration + 30)
         r = json.loads(out.strip().splitlines()[-1])
     finally:
         ch.stop()
     scheduled = r["cycles"] + r["missed"]
-    return {"rate": r["cycles"] / r["elapsed"], "missed": r["missed"],
-            "missed_frac": r["missed"] / scheduled if scheduled else 0.0,
-            "realtime": r["realtime"]}
+    return {
+        "rate": r["cycles"] / r["elapsed"],
+        "missed": r["missed"],
+        "missed_frac": r["missed"] / scheduled if scheduled else 0.0,
+        "realtime": r["realtime"],
+    }
 
 
 def pct(values: list[float], q: float) -> float:
@@ -274,19 +308,24 @@ def pct(values: list[float], q: float) -> float:
 def windowed(lat_us: list[float]) -> tuple[float, float]:
     """The estimator applied to the driver's snapshots: disjoint 4096-sample windows,
     median of their p50s, mean of their p99s."""
-    chunks = [lat_us[i:i + WINDOW] for i in range(0, len(lat_us) - WINDOW + 1, WINDOW)]
+    chunks = [lat_us[i : i + WINDOW] for i in range(0, len(lat_us) - WINDOW + 1, WINDOW)]
     if not chunks:
         chunks = [lat_us]
-    return (statistics.median(pct(c, 50) for c in chunks),
-            statistics.fmean(pct(c, 99) for c in chunks))
+    return (
+        statistics.median(pct(c, 50) for c in chunks),
+        statistics.fmean(pct(c, 99) for c in chunks),
+    )
 
 
 def run_echo_phase(args: argparse.Namespace) -> dict:
     ch = Children(args.domain + 1, args.prio)
     try:
         ch.start("echo", self_cmd("echo"))
-        p = ch.start("ping", self_cmd("ping", "--duration", str(args.duration),
-                                      "--prio", str(args.prio)), stdout=subprocess.PIPE)
+        p = ch.start(
+            "ping",
+            self_cmd("ping", "--duration", str(args.duration), "--prio", str(args.prio)),
+            stdout=subprocess.PIPE,
+        )
         pids = {n: q.pid for n, q in ch.procs.items()}
         # CPU over the measurement: sample after the warm-up (ping waits for matching + 2 s)
         time.sleep(4.0)
@@ -300,11 +339,18 @@ def run_echo_phase(args: argparse.Namespace) -> dict:
     lat = [x / 1e3 for x in r["lat_ns"]]
     w50, w99 = windowed(lat)
     scheduled = r["cycles"] + r["missed"]
-    return {"rate": r["cycles"] / r["elapsed"], "missed": r["missed"],
-            "missed_frac": r["missed"] / scheduled if scheduled else 0.0,
-            "answered": r["answered"] / max(1, r["sent"]), "ontime": float("nan"),
-            "p50": w50, "p99": w99, "p50_exact": pct(lat, 50), "p99_exact": pct(lat, 99),
-            "cpu": {n: 100.0 * (c1[n] - c0[n]) / CLK_TCK / (t1 - t0) for n in pids}}
+    return {
+        "rate": r["cycles"] / r["elapsed"],
+        "missed": r["missed"],
+        "missed_frac": r["missed"] / scheduled if scheduled else 0.0,
+        "answered": r["answered"] / max(1, r["sent"]),
+        "ontime": float("nan"),
+        "p50": w50,
+        "p99": w99,
+        "p50_exact": pct(lat, 50),
+        "p99_exact": pct(lat, 99),
+        "cpu": {n: 100.0 * (c1[n] - c0[n]) / CLK_TCK / (t1 - t0) for n in pids},
+    }
 
 
 def _f(status: dict, key: str) -> float:
@@ -319,17 +365,31 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
     try:
         mon = ch.start("monitor", self_cmd("monitor"), stdout=subprocess.PIPE)
         if layout == "composed":
-            ch.start("container", [str(BIN / "container"), "--ve", "viscous", "--no-task",
-                                   "--params-file", "config/driver.yaml",
-                                   "--params-file", "config/controller.yaml",
-                                   "--params-file", "config/ve.yaml",
-                                   *(["--ros-args", *prio] if prio else [])])
+            ch.start(
+                "container",
+                [
+                    str(BIN / "container"),
+                    "--ve",
+                    "viscous",
+                    "--no-task",
+                    "--params-file",
+                    "config/driver.yaml",
+                    "--params-file",
+                    "config/controller.yaml",
+                    "--params-file",
+                    "config/ve.yaml",
+                    *(["--ros-args", *prio] if prio else []),
+                ],
+            )
         else:
             ch.start("driver", [str(BIN / "driver"), *drv])
-            ch.start("controller", [str(BIN / "controller"), "--ros-args", "--params-file",
-                                    "config/controller.yaml"])
-            ch.start("viscous", [str(BIN / "viscous"), "--ros-args", "--params-file",
-                                 "config/ve.yaml"])
+            ch.start(
+                "controller",
+                [str(BIN / "controller"), "--ros-args", "--params-file", "config/controller.yaml"],
+            )
+            ch.start(
+                "viscous", [str(BIN / "viscous"), "--ros-args", "--params-file", "config/ve.yaml"]
+            )
         pids = {n: p.pid for n, p in ch.procs.items() if n != "monitor"}
         lines: list[tuple[dict, dict[str, int]]] = []
         ctl: dict[str, str] = {}
@@ -347,8 +407,10 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
                 ticks = {n: cpu_ticks(pid) for n, pid in pids.items()}
                 if start is None:
                     # warm-up: loop running ≥ 3 s and commands flowing (VE matched too)
-                    if (_f(st["bam_driver: loop"], "cycles") >= 3000
-                            and _f(st["bam_driver: state"], "commands") > 1000):
+                    if (
+                        _f(st["bam_driver: loop"], "cycles") >= 3000
+                        and _f(st["bam_driver: state"], "commands") > 1000
+                    ):
                         start = snap["t"]
                         lines.append((snap, ticks))
                     continue
@@ -374,23 +436,32 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
         if snap["t"] >= t_next:
             chosen.append(snap["status"]["bam_driver: state"])
             t_next = snap["t"] + SNAP_GAP_S
-    return {"rate": cycles / dt, "missed": int(missed),
-            "missed_frac": missed / (cycles + missed) if cycles + missed else 0.0,
-            "answered": cmds / cycles, "ontime": (cmds - late) / cycles,
-            "p50": statistics.median(_f(s, "latency_p50_us") for s in chosen),
-            "p99": statistics.fmean(_f(s, "latency_p99_us") for s in chosen),
-            "windows": len(chosen),
-            "exec_p50": _f(L1, "exec_p50_us"), "exec_p99": _f(L1, "exec_p99_us"),
-            "step_p50": float(ctl.get("step_p50_us", "nan")),
-            "realtime": L1.get("realtime_sched_fifo"),
-            "cpu": {n: 100.0 * (k1[n] - k0[n]) / CLK_TCK / dt for n in pids}}
+    return {
+        "rate": cycles / dt,
+        "missed": int(missed),
+        "missed_frac": missed / (cycles + missed) if cycles + missed else 0.0,
+        "answered": cmds / cycles,
+        "ontime": (cmds - late) / cycles,
+        "p50": statistics.median(_f(s, "latency_p50_us") for s in chosen),
+        "p99": statistics.fmean(_f(s, "latency_p99_us") for s in chosen),
+        "windows": len(chosen),
+        "exec_p50": _f(L1, "exec_p50_us"),
+        "exec_p99": _f(L1, "exec_p99_us"),
+        "step_p50": float(ctl.get("step_p50_us", "nan")),
+        "realtime": L1.get("realtime_sched_fifo"),
+        "cpu": {n: 100.0 * (k1[n] - k0[n]) / CLK_TCK / dt for n in pids},
+    }
 
 
 def report(res: dict, args: argparse.Namespace) -> None:
-    print(f"\ngraph_latency: {args.duration:g} s per phase at 1 kHz, "
-          f"realtime_priority {args.prio}, {os.cpu_count()} CPUs")
-    hdr = (f"{'phase':<10} {'rate Hz':>8} {'missed':>8} {'answered':>9} {'on time':>8} "
-           f"{'p50 ms':>7} {'p99 ms':>7}  CPU % of one core")
+    print(
+        f"\ngraph_latency: {args.duration:g} s per phase at 1 kHz, "
+        f"realtime_priority {args.prio}, {os.cpu_count()} CPUs"
+    )
+    hdr = (
+        f"{'phase':<10} {'rate Hz':>8} {'missed':>8} {'answered':>9} {'on time':>8} "
+        f"{'p50 ms':>7} {'p99 ms':>7}  CPU % of one core"
+    )
     print(hdr)
     print("-" * len(hdr))
     for name in PHASES:
@@ -398,26 +469,40 @@ def report(res: dict, args: argparse.Namespace) -> None:
         if r is None:
             continue
         ans = f"{100 * r['answered']:.2f}%" if "answered" in r else "—"
-        ont = (f"{100 * r['ontime']:.2f}%" if r.get("ontime") == r.get("ontime")
-               and "ontime" in r else "—")
+        ont = (
+            f"{100 * r['ontime']:.2f}%"
+            if r.get("ontime") == r.get("ontime") and "ontime" in r
+            else "—"
+        )
         p50 = f"{r['p50'] / 1e3:.3f}" if "p50" in r else "—"
         p99 = f"{r['p99'] / 1e3:.3f}" if "p99" in r else "—"
         cpu = r.get("cpu", {})
-        cpus = (" + ".join(f"{n} {v:.0f}" for n, v in cpu.items())
-                + (f" = {sum(cpu.values()):.0f}" if len(cpu) > 1 else "")) if cpu else "—"
+        cpus = (
+            (
+                " + ".join(f"{n} {v:.0f}" for n, v in cpu.items())
+                + (f" = {sum(cpu.values()):.0f}" if len(cpu) > 1 else "")
+            )
+            if cpu
+            else "—"
+        )
         missed = f"{r['missed']} ({100 * r['missed_frac']:.2f}%)"
-        print(f"{name:<10} {r['rate']:>8.1f} {missed:>8} {ans:>9} {ont:>8} {p50:>7} {p99:>7}  "
-              f"{cpus}")
+        print(
+            f"{name:<10} {r['rate']:>8.1f} {missed:>8} {ans:>9} {ont:>8} {p50:>7} {p99:>7}  {cpus}"
+        )
     e = res.get("echo")
     if e:
-        print(f"echo exact whole-run percentiles: p50 {e['p50_exact'] / 1e3:.3f} ms, "
-              f"p99 {e['p99_exact'] / 1e3:.3f} ms")
+        print(
+            f"echo exact whole-run percentiles: p50 {e['p50_exact'] / 1e3:.3f} ms, "
+            f"p99 {e['p99_exact'] / 1e3:.3f} ms"
+        )
     for name in ("composed", "separate"):
         r = res.get(name)
         if r:
-            print(f"{name}: driver cycle exec p50 {r['exec_p50']:.0f} µs p99 "
-                  f"{r['exec_p99']:.0f} µs, controller step p50 {r['step_p50']:.0f} µs, "
-                  f"SCHED_FIFO {r['realtime']}, {r['windows']} latency windows")
+            print(
+                f"{name}: driver cycle exec p50 {r['exec_p50']:.0f} µs p99 "
+                f"{r['exec_p99']:.0f} µs, controller step p50 {r['step_p50']:.0f} µs, "
+                f"SCHED_FIFO {r['realtime']}, {r['windows']} latency windows"
+            )
     loop = res.get("loop")
     goals: list[tuple[str, float, str, bool]] = []
     for name in ("composed", "separate"):
@@ -427,8 +512,9 @@ def report(res: dict, args: argparse.Namespace) -> None:
             goals.append((f"{name}: driver rate ≥ 0.98× bare loop", ratio, "×", ratio >= 0.98))
     c = res.get("composed")
     if c:
-        goals.append(("composed: 100 % answered", 100 * c["answered"], "%",
-                      c["answered"] >= 0.99995))
+        goals.append(
+            ("composed: 100 % answered", 100 * c["answered"], "%", c["answered"] >= 0.99995)
+        )
         goals.append(("composed: latency p50 ≤ 0.4 ms", c["p50"] / 1e3, "ms", c["p50"] <= 400))
         if e:
             ratio = c["p99"] / e["p99"]
@@ -437,8 +523,7 @@ def report(res: dict, args: argparse.Namespace) -> None:
         goals.append(("composed: whole graph ≤ 60 % of one core", total, "%", total <= 60))
     s = res.get("separate")
     if s:
-        goals.append(("separate: ≥ 99 % answered", 100 * s["answered"], "%",
-                      s["answered"] >= 0.99))
+        goals.append(("separate: ≥ 99 % answered", 100 * s["answered"], "%", s["answered"] >= 0.99))
     if goals:
         print("\ngoals:")
         for text, value, unit, ok in goals:
@@ -449,10 +534,18 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=30.0, help="seconds measured per phase")
     ap.add_argument("--only", default=",".join(PHASES), help="comma-separated phases to run")
-    ap.add_argument("--prio", type=int, default=0,
-                    help="SCHED_FIFO priority for the driver and the baselines' loops (0 = off)")
-    ap.add_argument("--domain", type=int, default=60 + os.getpid() % 30,
-                    help="first ROS_DOMAIN_ID (phases use this .. +3)")
+    ap.add_argument(
+        "--prio",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority for the driver and the baselines' loops (0 = off)",
+    )
+    ap.add_argument(
+        "--domain",
+        type=int,
+        default=60 + os.getpid() % 30,
+        help="first ROS_DOMAIN_ID (phases use this .. +3)",
+    )
     ap.add_argument("--json", default="", help="also write the results to this file")
     ap.add_argument("--role", default="", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -470,9 +563,12 @@ def main() -> int:
         return 0
     phases = [p for p in args.only.split(",") if p]
     res: dict = {}
-    runners = {"loop": run_loop_phase, "echo": run_echo_phase,
-               "composed": lambda a: run_graph_phase(a, "composed"),
-               "separate": lambda a: run_graph_phase(a, "separate")}
+    runners = {
+        "loop": run_loop_phase,
+        "echo": run_echo_phase,
+        "composed": lambda a: run_graph_phase(a, "composed"),
+        "separate": lambda a: run_graph_phase(a, "separate"),
+    }
     for name in PHASES:
         if name in phases:
             print(f"[graph_latency] {name} ...", flush=True)

@@ -55,6 +55,7 @@ def main() -> None:
             step = plant.step
             for _ in range(n):
                 step(DT, cmd, f_hand)
+
         return body
 
     params2 = PlantParams()
@@ -69,11 +70,17 @@ def main() -> None:
 
     rows = [
         ("bare loop (no-op call)", 0, best_us(bare, args.steps, args.repeats)),
-        ("plant.step, default", math.ceil(DT / params2.max_substep_s - 1e-9),
-         best_us(plant_loop(params2), args.steps, args.repeats)),
+        (
+            "plant.step, default",
+            math.ceil(DT / params2.max_substep_s - 1e-9),
+            best_us(plant_loop(params2), args.steps, args.repeats),
+        ),
         ("plant.step, 4 substeps", 4, best_us(plant_loop(params4), args.steps, args.repeats)),
-        ("operator.force + plant.step", math.ceil(DT / params2.max_substep_s - 1e-9),
-         best_us(with_operator, args.steps, args.repeats)),
+        (
+            "operator.force + plant.step",
+            math.ceil(DT / params2.max_substep_s - 1e-9),
+            best_us(with_operator, args.steps, args.repeats),
+        ),
     ]
     print(f"control period {DT * 1e3:.1f} ms, {args.steps} steps, best of {args.repeats}")
     print(f"{'case':32s} {'substeps':>8s} {'us/step':>9s} {'x real time':>12s}")

@@ -28,8 +28,18 @@ from ros_helpers import DEFAULT_TIMEOUT, Launcher, Proc, ros_env
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 COPY_IGNORE = shutil.ignore_patterns(
-    ".git", ".venv*", "build", "install", "log", "out", "__pycache__", "*.egg-info",
-    ".pytest_cache", ".ruff_cache", ".hypothesis", "*.mcap",
+    ".git",
+    ".venv*",
+    "build",
+    "install",
+    "log",
+    "out",
+    "__pycache__",
+    "*.egg-info",
+    ".pytest_cache",
+    ".ruff_cache",
+    ".hypothesis",
+    "*.mcap",
 )
 
 
@@ -45,8 +55,9 @@ class Toolchain:
 def outside_path() -> list[str]:
     """$PATH without the venv's bin folder (the lab PC has no bam console scripts on PATH)."""
     venv = VENV_BIN.resolve()
-    return [p for p in os.environ.get("PATH", "").split(os.pathsep)
-            if p and Path(p).resolve() != venv]
+    return [
+        p for p in os.environ.get("PATH", "").split(os.pathsep) if p and Path(p).resolve() != venv
+    ]
 
 
 def find_toolchain() -> Toolchain:
@@ -95,12 +106,24 @@ class Workspace:
         """argv running ``command`` after ``source install/setup.bash`` (the lab PC's shell)."""
         return ["bash", "-c", f"source {self.setup_bash} && exec {command}"]
 
-    def run(self, command: str, cwd: Path, timeout: float = DEFAULT_TIMEOUT,
-            env: Mapping[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    def run(
+        self,
+        command: str,
+        cwd: Path,
+        timeout: float = DEFAULT_TIMEOUT,
+        env: Mapping[str, str] | None = None,
+    ) -> subprocess.CompletedProcess[str]:
         """Run ``command`` to its end in the lab shell; stdout and stderr together."""
-        return subprocess.run(self.shell(command), cwd=cwd, env={**self.env, **(env or {})},
-                              stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, timeout=timeout)
+        return subprocess.run(
+            self.shell(command),
+            cwd=cwd,
+            env={**self.env, **(env or {})},
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            timeout=timeout,
+        )
 
     def start(self, launch: Launcher, command: str, cwd: Path, name: str) -> Proc:
         """Start ``command`` in the lab shell as a test process (stopped at teardown)."""
@@ -134,14 +157,23 @@ def build_workspace(tmp: Path, timeout: float = 900.0) -> Workspace:
     for exe in (toolchain.ros2, toolchain.colcon):
         (tools_bin / exe.name).symlink_to(exe)
     shutil.copytree(REPO, root / "src" / "bam", ignore=COPY_IGNORE, symlinks=True)
-    ws = Workspace(root=root, toolchain=toolchain, home=home,
-                   env=lab_env(tools_bin, home, toolchain))
+    ws = Workspace(
+        root=root, toolchain=toolchain, home=home, env=lab_env(tools_bin, home, toolchain)
+    )
     t0 = time.monotonic()
-    proc = subprocess.run(["bash", "-c", "exec colcon build"], cwd=root, env=ws.env,
-                          stdin=subprocess.DEVNULL, capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(
+        ["bash", "-c", "exec colcon build"],
+        cwd=root,
+        env=ws.env,
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     if proc.returncode != 0:
-        raise RuntimeError(f"colcon build failed ({toolchain.origin} toolchain):\n"
-                           f"{proc.stdout[-6000:]}\n{proc.stderr[-4000:]}")
+        raise RuntimeError(
+            f"colcon build failed ({toolchain.origin} toolchain):\n"
+            f"{proc.stdout[-6000:]}\n{proc.stderr[-4000:]}"
+        )
     print(f"colcon build ({toolchain.origin} ros2/colcon) took {time.monotonic() - t0:.1f} s")
     return ws

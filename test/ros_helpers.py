@@ -207,9 +207,7 @@ class Launcher:
     def python(self, *args: str | os.PathLike[str], **kwargs: Any) -> Proc:
         """Start ``.venv/bin/python ARGS...``."""
         kwargs.setdefault("name", Path(str(args[0])).stem if args else "python")
-        return self(
-            [sys.executable, *(str(a) for a in args)], **kwargs
-        )
+        return self([sys.executable, *(str(a) for a in args)], **kwargs)
 
     def stop_all(self) -> None:
         for proc in reversed(self.procs):
@@ -317,8 +315,9 @@ class RosTestContext:
         """Wait until a node of that name (without namespace) is in the graph."""
         wait_for(lambda: name in self.node.get_node_names(), timeout, what=f"node {name}")
 
-    def call(self, srv_type: type, service: str, request: Any,
-             timeout: float = DEFAULT_TIMEOUT) -> Any:
+    def call(
+        self, srv_type: type, service: str, request: Any, timeout: float = DEFAULT_TIMEOUT
+    ) -> Any:
         """Call a service and wait for the response (the executor thread does the spinning)."""
         client = self.node.create_client(srv_type, service)
         try:
@@ -331,8 +330,9 @@ class RosTestContext:
         finally:
             self.node.destroy_client(client)
 
-    def get_parameters(self, node_name: str, names: Sequence[str],
-                       timeout: float = DEFAULT_TIMEOUT) -> dict[str, Any]:
+    def get_parameters(
+        self, node_name: str, names: Sequence[str], timeout: float = DEFAULT_TIMEOUT
+    ) -> dict[str, Any]:
         """Values of another node's parameters (via its ``get_parameters`` service)."""
         from rcl_interfaces.srv import GetParameters
         from rclpy.parameter import parameter_value_to_python
@@ -341,8 +341,9 @@ class RosTestContext:
         resp = self.call(GetParameters, f"/{node_name}/get_parameters", req, timeout)
         return {n: parameter_value_to_python(v) for n, v in zip(names, resp.values, strict=True)}
 
-    def set_parameters(self, node_name: str, values: Mapping[str, Any],
-                       timeout: float = DEFAULT_TIMEOUT) -> list[Any]:
+    def set_parameters(
+        self, node_name: str, values: Mapping[str, Any], timeout: float = DEFAULT_TIMEOUT
+    ) -> list[Any]:
         """Set another node's parameters one by one; the SetParametersResult of each."""
         from rcl_interfaces.srv import SetParameters
         from rclpy.parameter import Parameter

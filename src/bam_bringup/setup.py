@@ -23,7 +23,7 @@ setup(
         # `ros2 launch bam_bringup <file>` looks here.
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
-    install_requires=['pyyaml'],
+    install_requires=["pyyaml"],
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",

@@ -19,7 +19,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
-    install_requires=['numpy', 'pyyaml', 'python-can', 'canopen'],
+    install_requires=["numpy", "pyyaml", "python-can", "canopen"],
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",

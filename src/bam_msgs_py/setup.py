@@ -22,8 +22,10 @@ def _config_files() -> list[str]:
     """config/*.yaml and *.xml; a build without them would start no node, so it fails here."""
     files = sorted(glob(f"{CONFIG}/*.yaml") + glob(f"{CONFIG}/*.xml"))
     if not any(Path(f).name == "controller.yaml" for f in files):
-        raise SystemExit(f"bam_msgs_py: {Path(CONFIG).resolve()} has no controller.yaml; build "
-                         "from a checkout of the whole repository (config/ beside src/)")
+        raise SystemExit(
+            f"bam_msgs_py: {Path(CONFIG).resolve()} has no controller.yaml; build "
+            "from a checkout of the whole repository (config/ beside src/)"
+        )
     return files
 
 
@@ -36,7 +38,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", _config_files()),
     ],
-    install_requires=['numpy', 'pyyaml'],
+    install_requires=["numpy", "pyyaml"],
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",
@@ -44,7 +46,6 @@ setup(
     license="Apache-2.0",
     python_requires=">=3.11",
     entry_points={
-        "console_scripts": [
-        ],
+        "console_scripts": [],
     },
 )

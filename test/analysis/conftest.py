@@ -36,8 +36,9 @@ def viscous_traces(cfg):
 def viscous_bag(viscous_traces, tmp_path_factory):
     """One bag: the off trial, then the on trial (controller state in /diagnostics)."""
     path = tmp_path_factory.mktemp("bags") / "viscous"
-    summary = write_trace_bag([(viscous_traces["off"], "off"), (viscous_traces["on"], "on")],
-                              path, parameters=VE_PARAMS)
+    summary = write_trace_bag(
+        [(viscous_traces["off"], "off"), (viscous_traces["on"], "on")], path, parameters=VE_PARAMS
+    )
     assert summary.complete
     return path
 
@@ -51,6 +52,10 @@ def friction_trace(cfg):
 @pytest.fixture(scope="session")
 def friction_bag(friction_trace, tmp_path_factory):
     path = tmp_path_factory.mktemp("bags") / "friction"
-    write_trace_bag(friction_trace, path, mode=None,
-                    parameters={"bam_controller": {"mass_kg": 3.56, "gravity_mps2": 9.81}})
+    write_trace_bag(
+        friction_trace,
+        path,
+        mode=None,
+        parameters={"bam_controller": {"mass_kg": 3.56, "gravity_mps2": 9.81}},
+    )
     return path

@@ -35,10 +35,15 @@ def main(argv: list[str] | None = None) -> int:
 
     rclpy.init(args=sys.argv if argv is None else argv)
     node = rclpy.create_node("bam_test_session_talker")
-    pubs = {t: node.create_publisher(c, t, q) for t, c, q in (
-        (Topics.JOINT_STATES, JointState, SENSOR_QOS), (Topics.WRENCH, WrenchStamped, SENSOR_QOS),
-        (Topics.VE_WRENCH, WrenchStamped, SENSOR_QOS),
-        (Topics.DIAGNOSTICS, DiagnosticArray, STATE_QOS))}
+    pubs = {
+        t: node.create_publisher(c, t, q)
+        for t, c, q in (
+            (Topics.JOINT_STATES, JointState, SENSOR_QOS),
+            (Topics.WRENCH, WrenchStamped, SENSOR_QOS),
+            (Topics.VE_WRENCH, WrenchStamped, SENSOR_QOS),
+            (Topics.DIAGNOSTICS, DiagnosticArray, STATE_QOS),
+        )
+    }
     js, wr, ve, diag = JointState(), WrenchStamped(), WrenchStamped(), DiagnosticArray()
     count = [0]
     period_ns = round(1e9 / opts.rate)
@@ -61,10 +66,13 @@ def main(argv: list[str] | None = None) -> int:
         pubs[Topics.VE_WRENCH].publish(ve)
         if i % every == 0:
             diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-            diag.status = [dict_status("bam_controller: state", {"mode": "on", "enabled": True}),
-                           dict_status("bam_driver: loop", {"period_p50_us": 5000.0,
-                                                            "jitter_p99_us": 80.0,
-                                                            "missed": 0, "cycles": i})]
+            diag.status = [
+                dict_status("bam_controller: state", {"mode": "on", "enabled": True}),
+                dict_status(
+                    "bam_driver: loop",
+                    {"period_p50_us": 5000.0, "jitter_p99_us": 80.0, "missed": 0, "cycles": i},
+                ),
+            ]
             pubs[Topics.DIAGNOSTICS].publish(diag)
         count[0] += 1
         if count[0] == opts.announce:

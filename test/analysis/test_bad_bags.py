@@ -21,8 +21,11 @@ def _joint_states_only(path):
     w = SessionWriter(path, topics={Topics.JOINT_STATES: TOPIC_TYPES[Topics.JOINT_STATES]})
     msg = JointState()
     for k in range(200):
-        w.write(Topics.JOINT_STATES, k * 1_000_000,
-                serialize_message(fill_joint_state(msg, k * 1_000_000, (0, 0, 0.5), (0, 0, 0))))
+        w.write(
+            Topics.JOINT_STATES,
+            k * 1_000_000,
+            serialize_message(fill_joint_state(msg, k * 1_000_000, (0, 0, 0.5), (0, 0, 0))),
+        )
     w.close()
     return path
 
@@ -31,8 +34,13 @@ def _wrong_type(path):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import serialize_message
 
-    w = SessionWriter(path, topics={Topics.JOINT_STATES: "geometry_msgs/msg/WrenchStamped",
-                                    Topics.WRENCH: TOPIC_TYPES[Topics.WRENCH]})
+    w = SessionWriter(
+        path,
+        topics={
+            Topics.JOINT_STATES: "geometry_msgs/msg/WrenchStamped",
+            Topics.WRENCH: TOPIC_TYPES[Topics.WRENCH],
+        },
+    )
     w.write(Topics.JOINT_STATES, 1, serialize_message(WrenchStamped()))
     w.close()
     return path
@@ -46,7 +54,8 @@ def _empty(path):
 def _truncated(path, viscous_bag):
     path.mkdir()
     (path / "metadata.yaml").write_text(
-        (viscous_bag / "metadata.yaml").read_text().replace("viscous.mcap", "truncated.mcap"))
+        (viscous_bag / "metadata.yaml").read_text().replace("viscous.mcap", "truncated.mcap")
+    )
     data = (viscous_bag / "viscous.mcap").read_bytes()
     (path / "truncated.mcap").write_bytes(data[: len(data) // 3])
     return path
@@ -106,8 +115,7 @@ CASES = {
 def test_bad_bag_one_line_exit_2(case, command, tmp_path, viscous_bag, capsys):
     make, expected = CASES[case]
     bag = make(tmp_path / "bag", viscous_bag)
-    args = [command, str(bag)] + (["--out", str(tmp_path / "out")] if command == "analyze"
-                                  else [])
+    args = [command, str(bag)] + (["--out", str(tmp_path / "out")] if command == "analyze" else [])
     assert main(args) == 2
     captured = capsys.readouterr()
     err = captured.err
@@ -118,9 +126,20 @@ def test_bad_bag_one_line_exit_2(case, command, tmp_path, viscous_bag, capsys):
 
 def test_truncated_bag_in_a_fresh_process(tmp_path, viscous_bag):
     bag = _truncated(tmp_path / "bag", viscous_bag)
-    proc = subprocess.run([sys.executable, "-m", "bam_experiments.cli", "analyze", str(bag),
-                           "--out", str(tmp_path / "o")], capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bam_experiments.cli",
+            "analyze",
+            str(bag),
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip() and not ln.startswith("\r")]
     assert len(lines) == 1 and "truncated or corrupt" in lines[0], proc.stderr

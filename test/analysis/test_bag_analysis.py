@@ -15,8 +15,18 @@ from bam_msgs_py.names import Topics
 
 AXIS, SETTLE = "pitch", 1.0  # as in conftest.py (the trial the bags hold)
 
-FIELD_KEYS = ("damping_estimate", "damping_se", "damping_r2", "damping_intercept", "n_samples",
-              "rms_error", "itae", "rms_error_joint", "itae_joint", "rms_velocity")
+FIELD_KEYS = (
+    "damping_estimate",
+    "damping_se",
+    "damping_r2",
+    "damping_intercept",
+    "n_samples",
+    "rms_error",
+    "itae",
+    "rms_error_joint",
+    "itae_joint",
+    "rms_velocity",
+)
 
 
 def test_metrics_equal_the_batch_simulator(viscous_bag, viscous_traces):
@@ -48,7 +58,8 @@ def test_detection_without_parameters(viscous_traces, tmp_path):
     assert len(result["segments"]) == 1 and result["segments"][0]["mode"] is None
     batch, _ = _field_metrics(viscous_traces["on"], AXIS, SETTLE)
     assert result["segments"][0]["metrics"]["damping_estimate"] == pytest.approx(
-        batch["damping_estimate"], rel=1e-9)
+        batch["damping_estimate"], rel=1e-9
+    )
 
 
 def test_motor_energy_and_loop_timing(viscous_bag, viscous_traces):
@@ -60,7 +71,8 @@ def test_motor_energy_and_loop_timing(viscous_bag, viscous_traces):
     w = tr.actuator[:-1, 3] / km * np.diff(tr.q_meas[:, 2])
     assert on["motor_energy"]["net_J"] == pytest.approx(float(np.sum(w)), rel=1e-6, abs=1e-9)
     assert on["motor_energy"]["injected_J"] == pytest.approx(
-        float(np.sum(np.clip(w, 0.0, None))), rel=1e-6, abs=1e-9)
+        float(np.sum(np.clip(w, 0.0, None))), rel=1e-6, abs=1e-9
+    )
     loop = result["loop_timing"]["bam_driver: loop"]
     assert loop["reports"] >= 8
     assert loop["last"]["period_p50_us"] == 1000.0 and loop["last"]["missed"] == 0.0
@@ -69,15 +81,36 @@ def test_motor_energy_and_loop_timing(viscous_bag, viscous_traces):
 
 def test_report_files_and_cli_json(viscous_bag, tmp_path, capsys):
     out = tmp_path / "report"
-    assert main(["analyze", str(viscous_bag), "--out", str(out), "--json",
-                 "--settle", str(SETTLE)]) == 0
+    assert (
+        main(["analyze", str(viscous_bag), "--out", str(out), "--json", "--settle", str(SETTLE)])
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
-    assert set(doc) >= {"bag", "ve", "settle_s", "period_s", "samples", "duration_s",
-                        "segmentation", "segments", "loop_timing", "recording", "counts",
-                        "notes", "figures"}
+    assert set(doc) >= {
+        "bag",
+        "ve",
+        "settle_s",
+        "period_s",
+        "samples",
+        "duration_s",
+        "segmentation",
+        "segments",
+        "loop_timing",
+        "recording",
+        "counts",
+        "notes",
+        "figures",
+    }
     assert set(doc["ve"]) == {"kind", "kind_source", "parameters", "axis", "axis_source"}
-    assert set(doc["segments"][0]) >= {"mode", "enabled", "t_start_s", "duration_s",
-                                       "n_samples", "metrics", "motor_energy"}
+    assert set(doc["segments"][0]) >= {
+        "mode",
+        "enabled",
+        "t_start_s",
+        "duration_s",
+        "n_samples",
+        "metrics",
+        "motor_energy",
+    }
     assert doc["figures"] == ["fig4_force_velocity.png", "fig5_force_tracking.png"]
     for name in ("report.md", "metrics.json", *doc["figures"]):
         assert (out / name).stat().st_size > 0
@@ -105,8 +138,9 @@ def test_independent_reader_counts(viscous_bag, viscous_traces):
     np.testing.assert_array_equal(first.position, viscous_traces["off"].q_meas[0])
 
 
-def test_identify_from_a_bag_recovers_the_plant_friction(friction_bag, friction_trace, cfg,
-                                                          capsys, tmp_path):
+def test_identify_from_a_bag_recovers_the_plant_friction(
+    friction_bag, friction_trace, cfg, capsys, tmp_path
+):
     metrics, _ = identify_bag(friction_bag)
     sim = _trial_sim(cfg, "friction", "linear")
     batch, _ = _friction_metrics(cfg, sim, friction_trace, 0.0)
@@ -117,8 +151,20 @@ def test_identify_from_a_bag_recovers_the_plant_friction(friction_bag, friction_
     assert abs(metrics["b"] - batch["truth_b"]) < 4.0
     assert main(["identify", str(friction_bag), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert {"fc", "fc_sd", "b", "b_sd", "alpha", "alpha_sd", "sigma2", "kc_bound",
-            "cancelled_ratio", "n_samples", "mass_kg", "phi_rad"} <= set(doc)
+    assert {
+        "fc",
+        "fc_sd",
+        "b",
+        "b_sd",
+        "alpha",
+        "alpha_sd",
+        "sigma2",
+        "kc_bound",
+        "cancelled_ratio",
+        "n_samples",
+        "mass_kg",
+        "phi_rad",
+    } <= set(doc)
     assert main(["identify", str(friction_bag), "--out", str(tmp_path / "fig")]) == 0
     text = capsys.readouterr().out
     assert "MODEL PARAMETER ESTIMATES" in text and "Kc bound" in text
@@ -135,8 +181,12 @@ def test_analyze_a_friction_session(friction_bag):
 
 def test_identify_csv_still_works(tmp_path, capsys, friction_trace):
     p = tmp_path / "rec.csv"
-    rows = ["t,r,force"] + [f"{t},{r},{f}" for t, r, f in zip(
-        friction_trace.t, friction_trace.q_meas[:, 2], friction_trace.f_u[:, 0], strict=True)]
+    rows = ["t,r,force"] + [
+        f"{t},{r},{f}"
+        for t, r, f in zip(
+            friction_trace.t, friction_trace.q_meas[:, 2], friction_trace.f_u[:, 0], strict=True
+        )
+    ]
     p.write_text("\n".join(rows) + "\n")
     assert main(["identify", str(p), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["fc"] > 0
@@ -156,10 +206,14 @@ def test_sqlite3_copy_and_mcap_file_path_give_the_same_metrics(viscous_bag, tmp_
 
     store = get_typestore(Stores.ROS2_JAZZY)
     copy = tmp_path / "sqlite"
-    with Reader(viscous_bag) as reader, Writer(copy, version=8,
-                                                storage_plugin=StoragePlugin.SQLITE3) as writer:
-        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
-                 for c in reader.connections}
+    with (
+        Reader(viscous_bag) as reader,
+        Writer(copy, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer,
+    ):
+        conns = {
+            c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
+            for c in reader.connections
+        }
         for conn, ts, raw in reader.messages():
             writer.write(conns[conn.id], ts, raw)
     ref, _ = analyze_bag(viscous_bag, settle_s=SETTLE)
@@ -204,12 +258,17 @@ class _PushAlongMotion:
         from bam_control.friction import compensator, gravity_compensation
 
         p = self.cp
-        force = (gravity_compensation(float(q[1]), p.mass_kg, p.gravity_mps2)
-                 + compensator(float(qd[2]), p.fc_hat, p.b_hat, p.alpha, self.kc))
+        force = gravity_compensation(float(q[1]), p.mass_kg, p.gravity_mps2) + compensator(
+            float(qd[2]), p.fc_hat, p.b_hat, p.alpha, self.kc
+        )
         lim = 0.95 * p.motor_torque_limit_nm
         tau = min(lim, max(-lim, force * p.km_m))
-        return SimpleNamespace(actuator=np.array([0.0, 0.0, 0.0, tau]), u=np.zeros(3),
-                               free=(False, False, False), motor_mode=True)
+        return SimpleNamespace(
+            actuator=np.array([0.0, 0.0, 0.0, tau]),
+            u=np.zeros(3),
+            free=(False, False, False),
+            motor_mode=True,
+        )
 
 
 @pytest.fixture(scope="module")
@@ -227,13 +286,29 @@ def audited_sessions(cfg, tmp_path_factory):
     free = _trial_sim(cfg, "friction", "linear")
     runs = {
         "viscous": lambda: run_closed_loop(
-            _trial_sim(cfg, "viscous", "linear"), 8.0, 5, ve=_trial_ve(cfg, "viscous", "linear"),
+            _trial_sim(cfg, "viscous", "linear"),
+            8.0,
+            5,
+            ve=_trial_ve(cfg, "viscous", "linear"),
             controller=InteractionController(cfg.controller.with_changes(mode="on")),
-            energy_every=1),
-        "push_kc1.5": lambda: run_closed_loop(free, 8.0, 5, controller=_PushAlongMotion(
-            cfg.controller, 1.5), driver=no_guard, energy_every=1),
-        "push_kc1.0": lambda: run_closed_loop(free, 8.0, 5, controller=_PushAlongMotion(
-            cfg.controller, 1.0), driver=no_guard, energy_every=1),
+            energy_every=1,
+        ),
+        "push_kc1.5": lambda: run_closed_loop(
+            free,
+            8.0,
+            5,
+            controller=_PushAlongMotion(cfg.controller, 1.5),
+            driver=no_guard,
+            energy_every=1,
+        ),
+        "push_kc1.0": lambda: run_closed_loop(
+            free,
+            8.0,
+            5,
+            controller=_PushAlongMotion(cfg.controller, 1.0),
+            driver=no_guard,
+            energy_every=1,
+        ),
     }
     out = {}
     for name, run in runs.items():
@@ -262,8 +337,9 @@ def test_audit_sums_match_the_plant_ledger(audited_sessions, name):
     start, end = _ledger(trace, 0), _ledger(trace, trace.t.size - 1 - LAG)
     true_excess = -(end["hand"] - start["hand"]) + (end["kinetic"] - start["kinetic"])
     assert abs(port["excess_J"] - true_excess) <= port["tolerance_J"], (port, true_excess)
-    assert port["hand_work_J"] == pytest.approx(end["hand"] - start["hand"],
-                                                abs=port["tolerance_J"])
+    assert port["hand_work_J"] == pytest.approx(
+        end["hand"] - start["hand"], abs=port["tolerance_J"]
+    )
     last = _ledger(trace, trace.t.size - 1)
     true_motor = (last["motor"] + last["gravity"]) - (start["motor"] + start["gravity"])
     assert motor["judged_net_J"] == pytest.approx(true_motor, rel=1e-3, abs=0.02)
@@ -309,8 +385,9 @@ def test_report_has_the_verdict_and_motor_lines(audited_sessions, tmp_path):
     write_report(result, [], tmp_path)
     text = (tmp_path / "report.md").read_text()
     verdict, motor = passivity_lines(result)
-    assert verdict.startswith("Passivity at the user's port: PASSIVE (energy delivered to the "
-                              "user ")
+    assert verdict.startswith(
+        "Passivity at the user's port: PASSIVE (energy delivered to the user "
+    )
     assert motor.startswith("Motor: net work ") and " J of friction dissipated" in motor
     assert f"**{verdict}**" in text and motor in text
     doc = json.loads((tmp_path / "metrics.json").read_text())

@@ -32,8 +32,10 @@ def test_record_then_analyze(launch, tmp_path, capsys):
     counts = summary["recording"]["counts"]
     assert counts[Topics.JOINT_STATES] >= 200
 
-    assert main(["analyze", str(bag), "--out", str(tmp_path / "report"), "--json",
-                 "--settle", "0.5"]) == 0
+    assert (
+        main(["analyze", str(bag), "--out", str(tmp_path / "report"), "--json", "--settle", "0.5"])
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert doc["ve"]["kind"] == "viscous" and doc["ve"]["axis"] == "pitch"
     assert doc["counts"][Topics.JOINT_STATES] == counts[Topics.JOINT_STATES]

@@ -39,23 +39,36 @@ NO_GUARD = DriverParams(guard=GuardParams(enabled=False))
 class Rig:
     """One host + firmware pair; :meth:`run` steps whole cycles."""
 
-    def __init__(self, seed: int = 0, operator: bool = False, cmap: CanMap | None = None,
-                 sync_clocked: bool = False, **fault_overrides: Any) -> None:
+    def __init__(
+        self,
+        seed: int = 0,
+        operator: bool = False,
+        cmap: CanMap | None = None,
+        sync_clocked: bool = False,
+        **fault_overrides: Any,
+    ) -> None:
         cmap = cmap or load_can_map(CAN_MAP)
         if fault_overrides:
             cmap = replace(cmap, faults={**cmap.faults, **fault_overrides})
         self.cmap = cmap
         tag = uuid.uuid4().hex[:12]
-        self.host_buses = {n: can.Bus(interface="virtual", channel=f"{tag}-{n}")
-                           for n in cmap.channels}
-        self.fw_buses = {n: can.Bus(interface="virtual", channel=f"{tag}-{n}")
-                         for n in cmap.channels}
+        self.host_buses = {
+            n: can.Bus(interface="virtual", channel=f"{tag}-{n}") for n in cmap.channels
+        }
+        self.fw_buses = {
+            n: can.Bus(interface="virtual", channel=f"{tag}-{n}") for n in cmap.channels
+        }
         self.sim = SimBackend(load_sim_params(), seed, operator_enabled=operator)
         self.fw = SimulatedFirmware(cmap, self.fw_buses, sim=self.sim)
         self.fw.sync_clocked = sync_clocked
         self.clock = FakeClock()
-        self.backend = CanBackend(cmap, self.host_buses, clock_ns=self.clock,
-                                  on_advance=self.fw.step, lockstep=sync_clocked)
+        self.backend = CanBackend(
+            cmap,
+            self.host_buses,
+            clock_ns=self.clock,
+            on_advance=self.fw.step,
+            lockstep=sync_clocked,
+        )
         # The motor's passivity guard would reshape the test commands (test/safety covers it).
         self.core = DriverCore(self.backend, NO_GUARD)
         self.frame: Any = None
@@ -76,8 +89,7 @@ class Rig:
             self.step(command)
             if pred(self):
                 return k
-        raise AssertionError(f"not reached within {limit} cycles; faults "
-                             f"{self.backend.faults()}")
+        raise AssertionError(f"not reached within {limit} cycles; faults {self.backend.faults()}")
 
     def close(self) -> None:
         self.core.close()

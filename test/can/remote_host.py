@@ -26,8 +26,9 @@ def main() -> None:
     def factory(name: str, kwargs: Any) -> can.BusABC:
         return can.Bus(interface="remote", channel=f"ws://127.0.0.1:{ports[name]}/")
 
-    backend = CanBackend.from_config(CAN_MAP, bus_factory=factory,
-                                     fault_overrides={"stall_cycles": 10**9})
+    backend = CanBackend.from_config(
+        CAN_MAP, bus_factory=factory, fault_overrides={"stall_cycles": 10**9}
+    )
     core = DriverCore(backend)
     said = False
     nxt = time.monotonic()

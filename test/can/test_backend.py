@@ -78,12 +78,28 @@ def test_socketcand_channel_url_expands_to_python_can_kwargs() -> None:
 
     from bam_driver.can.backend import expand_channel
 
-    kw = expand_channel({"interface": "remote", "channel": "socketcand://127.0.0.1:54721/bam_main",
-                         "bitrate": 1000000})
-    assert kw == {"interface": "socketcand", "host": "127.0.0.1", "port": 54721,
-                  "channel": "bam_main", "bitrate": 1000000}
+    kw = expand_channel(
+        {
+            "interface": "remote",
+            "channel": "socketcand://127.0.0.1:54721/bam_main",
+            "bitrate": 1000000,
+        }
+    )
+    assert kw == {
+        "interface": "socketcand",
+        "host": "127.0.0.1",
+        "port": 54721,
+        "channel": "bam_main",
+        "bitrate": 1000000,
+    }
     assert expand_channel({"interface": "socketcan", "channel": "can0"}) == {
-        "interface": "socketcan", "channel": "can0"}
-    for bad in ("socketcand://127.0.0.1/bam_main", "socketcand://127.0.0.1:5/", "socketcand://:5/x"):
+        "interface": "socketcan",
+        "channel": "can0",
+    }
+    for bad in (
+        "socketcand://127.0.0.1/bam_main",
+        "socketcand://127.0.0.1:5/",
+        "socketcand://:5/x",
+    ):
         with pytest.raises(ValueError, match="socketcand://HOST:PORT/CHANNEL"):
             expand_channel({"channel": bad})

@@ -20,8 +20,11 @@ def test_round_trip(name: str) -> None:
     for _ in range(200):
         vals = []
         for f in spec.fields:
-            lo, hi = f.range if f.range is not None else (
-                TYPES[f.type][2] * f.scale + f.offset, TYPES[f.type][3] * f.scale + f.offset)
+            lo, hi = (
+                f.range
+                if f.range is not None
+                else (TYPES[f.type][2] * f.scale + f.offset, TYPES[f.type][3] * f.scale + f.offset)
+            )
             vals.append(float(rng.uniform(lo, hi)) if lo != hi else lo)
         data = codec.encode(vals)
         assert len(data) == spec.length

@@ -26,8 +26,19 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
     wd = int(cmap.devices["brake_board"]["watchdog_cycles"])
     hb_timeout = int(cmap.devices["motor"]["heartbeat_timeout_cycles"])
     port = free_loopback_ports(2)
-    fw = launch([sys.executable, "-m", "bam_sim.firmware.cli", "--port", str(port),
-                 "--no-operator", "--host", "127.0.0.1"], name="sim_firmware")
+    fw = launch(
+        [
+            sys.executable,
+            "-m",
+            "bam_sim.firmware.cli",
+            "--port",
+            str(port),
+            "--no-operator",
+            "--host",
+            "127.0.0.1",
+        ],
+        name="sim_firmware",
+    )
     fw.wait_for_output(r'"event": "ready"', timeout=30)
     host = launch.python(HERE / "remote_host.py", str(port), name="host")
     host.wait_for_output("HOST RUNNING", timeout=60)
@@ -49,8 +60,9 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
         evs = after_kill()
         brake = [e for e in evs if e["event"] == "brake_watchdog"][-1]
         assert brake["cycle"] - brake["last_command_cycle"] <= wd + 1
-        assert not any(e["event"] == "brake_watchdog_cleared" for e in evs
-                       if e["cycle"] > brake["cycle"])
+        assert not any(
+            e["event"] == "brake_watchdog_cleared" for e in evs if e["cycle"] > brake["cycle"]
+        )
         hb = [e for e in evs if e["event"] == "heartbeat_consumer_timeout"][-1]
         assert hb["cycle"] - hb["last_host_heartbeat_cycle"] <= hb_timeout + 1
         assert any(e["event"] == "drive_fault" and e["emcy"] == "0x8130" for e in evs)
@@ -70,15 +82,17 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
 def _host_bus(transport: str, port: int, kwargs: dict) -> can.BusABC:
     """The host's end of a ``sim_firmware --transport TRANSPORT`` channel on 127.0.0.1:port."""
     if transport == "socketcand":
-        return can.Bus(interface="socketcand", host="127.0.0.1", port=port,
-                       channel=kwargs["channel"])
+        return can.Bus(
+            interface="socketcand", host="127.0.0.1", port=port, channel=kwargs["channel"]
+        )
     return can.Bus(interface="remote", channel=f"ws://127.0.0.1:{port}/")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("transport", ["remote", "socketcand"])
 def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
-        launch, transport: str) -> None:
+    launch, transport: str
+) -> None:
     """``sim_firmware --sync-clocked`` in its own process, the host in this one with the
     backend in lockstep, over python-can-remote or the socketcand protocol (python-can's
     client) on 127.0.0.1 with the lab map (no relaxed timing: in lockstep nothing is late):
@@ -97,15 +111,33 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
     cmap = load_can_map(CAN_MAP)
     port = free_loopback_ports(3)
     control_port = port + 2
-    fw = launch([sys.executable, "-m", "bam_sim.firmware.cli", "--port", str(port),
-                 "--host", "127.0.0.1", "--sync-clocked", "--seed", str(seed),
-                 "--transport", transport, "--control-port", str(control_port)],
-                name="sim_firmware")
+    fw = launch(
+        [
+            sys.executable,
+            "-m",
+            "bam_sim.firmware.cli",
+            "--port",
+            str(port),
+            "--host",
+            "127.0.0.1",
+            "--sync-clocked",
+            "--seed",
+            str(seed),
+            "--transport",
+            transport,
+            "--control-port",
+            str(control_port),
+        ],
+        name="sim_firmware",
+    )
     fw.wait_for_output(r'"event": "ready"', timeout=30)
     ports = {"main": port, "ft": port + 1}
     backend = CanBackend.from_config(
-        CAN_MAP, lockstep=True, reply_timeout_s=10.0,
-        bus_factory=lambda name, kw: _host_bus(transport, ports[name], kw))
+        CAN_MAP,
+        lockstep=True,
+        reply_timeout_s=10.0,
+        bus_factory=lambda name, kw: _host_bus(transport, ports[name], kw),
+    )
     host = DriverCore(backend, NO_GUARD)
     ref = DriverCore(SimBackend(load_sim_params(), seed, operator_enabled=True), NO_GUARD)
     cpu = np.array(cmap.devices["encoders"]["counts_per_unit"])
@@ -129,8 +161,10 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
         host.close()  # its safe command is one more cycle (SYNC)
     # that SYNC may still be in flight (socketcand closes at once): let it land before SIGINT
     deadline = time.monotonic() + 5.0
-    while (control_request(control_port, {"op": "status"})["cycle"] < backend.cycle
-           and time.monotonic() < deadline):
+    while (
+        control_request(control_port, {"op": "status"})["cycle"] < backend.cycle
+        and time.monotonic() < deadline
+    ):
         time.sleep(0.01)
     fw.stop()
     stopped = [e for e in parse_events(fw.output()) if e["event"] == "stopped"]

@@ -38,14 +38,19 @@ def test_same_readings_as_sim_backend(sync_clocked: bool) -> None:
             a = rig.step(cmd)
             b = ref.cycle(rig.clock.ns, cmd)
             assert not a.fault, a.fault
-            worst = np.maximum(worst, [
-                np.max(np.abs(a.position - b.position) * cpu),     # counts
-                np.max(np.abs(a.force - b.force)),                 # N
-                np.max(np.abs(a.torque - b.torque)),               # N*m
-                # brake_status comes every 2nd cycle: this cycle's or the previous one's
-                min(np.max(np.abs(a.currents[:3] - b.currents[:3])),
-                    np.max(np.abs(a.currents[:3] - prev_cur))),    # A
-            ])
+            worst = np.maximum(
+                worst,
+                [
+                    np.max(np.abs(a.position - b.position) * cpu),  # counts
+                    np.max(np.abs(a.force - b.force)),  # N
+                    np.max(np.abs(a.torque - b.torque)),  # N*m
+                    # brake_status comes every 2nd cycle: this cycle's or the previous one's
+                    min(
+                        np.max(np.abs(a.currents[:3] - b.currents[:3])),
+                        np.max(np.abs(a.currents[:3] - prev_cur)),
+                    ),  # A
+                ],
+            )
             prev_cur = b.currents[:3].copy()
             assert abs(a.currents[3] - b.currents[3]) <= 0.5 * MOTOR_LSB_NM / 0.0401 + 1e-9
             assert a.ft_saturated == b.ft_saturated

@@ -37,8 +37,12 @@ CASES: list[tuple[str, Callable[[Rig], Any], FaultCode, int]] = [
     ("drop brake_status", lambda r: r.fw.drop("brake_status", 10), FaultCode.STALE, 6 + 2),
     ("drop tpdo", lambda r: r.fw.drop("motor_tpdo1", 10), FaultCode.STALE, 5 + 1),
     ("drop ati reply0", lambda r: r.fw.drop("ati_reply0", 1), FaultCode.REORDERED, 1),
-    ("drop ati pairs", lambda r: (r.fw.drop("ati_reply0", 10), r.fw.drop("ati_reply1", 10)),
-     FaultCode.STALE, 3 + 1),
+    (
+        "drop ati pairs",
+        lambda r: (r.fw.drop("ati_reply0", 10), r.fw.drop("ati_reply1", 10)),
+        FaultCode.STALE,
+        3 + 1,
+    ),
     ("delay encoders", lambda r: r.fw.delay("encoders", 2), FaultCode.REORDERED, 3),
     ("delay brake_status", lambda r: r.fw.delay("brake_status", 3), FaultCode.REORDERED, 6),
     ("duplicate encoders", lambda r: r.fw.duplicate("encoders"), FaultCode.DUPLICATE, 1),
@@ -51,8 +55,15 @@ CASES: list[tuple[str, Callable[[Rig], Any], FaultCode, int]] = [
     ("freeze encoders", lambda r: r.fw.freeze("encoders", 5), FaultCode.FROZEN, 1),
     ("freeze brake_status", lambda r: r.fw.freeze("brake_status", 5), FaultCode.FROZEN, 2),
     ("jump linear", lambda r: r.fw.jump(2, 5000), FaultCode.OUT_OF_RANGE, 1),
-    ("jump pitch out of range", lambda r: (r.backend.encoders.cfg.position_range.__setitem__(
-        1, (-0.1, 0.1)), r.fw.jump(1, 1900)), FaultCode.OUT_OF_RANGE, 1),
+    (
+        "jump pitch out of range",
+        lambda r: (
+            r.backend.encoders.cfg.position_range.__setitem__(1, (-0.1, 0.1)),
+            r.fw.jump(1, 1900),
+        ),
+        FaultCode.OUT_OF_RANGE,
+        1,
+    ),
     ("saturate", lambda r: r.fw.saturate(1), FaultCode.FT_SATURATED, 1),
     ("emcy", lambda r: r.fw.emcy(0x2310), FaultCode.EMCY, 1),
     ("emcy drive fault", lambda r: r.fw.emcy(0x2310), FaultCode.DRIVE_FAULT, 2),
@@ -65,8 +76,9 @@ CASES: list[tuple[str, Callable[[Rig], Any], FaultCode, int]] = [
 
 
 @pytest.mark.parametrize(("name", "inject", "code", "k"), CASES, ids=[c[0] for c in CASES])
-def test_injected_fault_reaches_state(rig: Rig, name: str, inject: Callable[[Rig], Any],
-                                      code: FaultCode, k: int) -> None:
+def test_injected_fault_reaches_state(
+    rig: Rig, name: str, inject: Callable[[Rig], Any], code: FaultCode, k: int
+) -> None:
     inject(rig)
     n = rig.cycles_until(_has(code), k, LIVE)
     assert n <= k
@@ -108,8 +120,9 @@ def test_send_failure_is_a_fault(rig: Rig) -> None:
 
 def test_dlc_is_ignored_actual_length_counts(rig: Rig) -> None:
     spec = rig.cmap.frame("encoders")
-    msg = can.Message(arbitration_id=spec.id, dlc=7, data=bytes(6), is_extended_id=False,
-                      check=False)
+    msg = can.Message(
+        arbitration_id=spec.id, dlc=7, data=bytes(6), is_extended_id=False, check=False
+    )
     rig.fw_buses["main"].send(msg)
     rig.step(LIVE)
     assert FaultCode.WRONG_LENGTH in rig.backend.latch.codes()
@@ -117,8 +130,9 @@ def test_dlc_is_ignored_actual_length_counts(rig: Rig) -> None:
 
 def test_bus_errors_beyond_rate_are_a_fault(rig: Rig) -> None:
     for _ in range(11):
-        rig.fw_buses["main"].send(can.Message(arbitration_id=0x004, is_error_frame=True,
-                                              data=bytes(8)))
+        rig.fw_buses["main"].send(
+            can.Message(arbitration_id=0x004, is_error_frame=True, data=bytes(8))
+        )
     rig.step(LIVE)
     assert FaultCode.BUS_ERROR in rig.backend.latch.codes()
 

@@ -50,11 +50,14 @@ def test_cob_ids() -> None:
     assert 0x080 in cob and 0x000 in cob
 
 
-
 MUTATIONS = [
     ("not a legal 11-bit", lambda d: _frame(d, "brake_cmd").update(id=0x800)),
-    ("already used", lambda d: d["frames"].append(copy.deepcopy(_frame(d, "brake_cmd"))
-                                                  | {"name": "brake_cmd2"})),
+    (
+        "already used",
+        lambda d: d["frames"].append(
+            copy.deepcopy(_frame(d, "brake_cmd")) | {"name": "brake_cmd2"}
+        ),
+    ),
     ("field widths add up", lambda d: _frame(d, "brake_cmd").update(length=8)),
     ("safe value", lambda d: _frame(d, "brake_cmd")["fields"][0].update(safe=0.9)),
     ("not representable", lambda d: _frame(d, "brake_cmd")["fields"][0].update(range=[0, 9.0])),
@@ -62,9 +65,15 @@ MUTATIONS = [
     ("collides with the CANopen", lambda d: _frame(d, "encoders").update(id=0x77F + 0x000)),
     ("marked canopen", lambda d: _frame(d, "motor_tpdo1").update(id=0x190)),
     ("bus load", lambda d: d.update(max_bus_load=0.5)),
-    ("bus load", lambda d: _frame(d, "brake_status").update(period_cycles=1) or
-     _frame(d, "encoders").update(length=8, fields=_frame(d, "encoders")["fields"] +
-                                  [{"name": "pad", "type": "u8"}])),
+    (
+        "bus load",
+        lambda d: (
+            _frame(d, "brake_status").update(period_cycles=1)
+            or _frame(d, "encoders").update(
+                length=8, fields=_frame(d, "encoders")["fields"] + [{"name": "pad", "type": "u8"}]
+            )
+        ),
+    ),
     ("channel", lambda d: _frame(d, "encoders").update(channel="nope")),
     ("direction", lambda d: _frame(d, "encoders").update(direction="both")),
     ("type must be", lambda d: _frame(d, "encoders")["fields"][0].update(type="u12")),
@@ -75,8 +84,9 @@ MUTATIONS = [
 ]
 
 
-@pytest.mark.parametrize(("message", "mutate"), MUTATIONS,
-                         ids=[f"{m}-{i}" for i, (m, _) in enumerate(MUTATIONS)])
+@pytest.mark.parametrize(
+    ("message", "mutate"), MUTATIONS, ids=[f"{m}-{i}" for i, (m, _) in enumerate(MUTATIONS)]
+)
 def test_loader_errors(doc: dict[str, Any], message: str, mutate: Any) -> None:
     d = copy.deepcopy(doc)
     mutate(d)
@@ -86,21 +96,30 @@ def test_loader_errors(doc: dict[str, Any], message: str, mutate: Any) -> None:
 
 DEVICE_MUTATIONS = [
     (AtiMini45, "base_id", lambda d: d["devices"]["ati"].update(base_id=0x3D)),
-    (AtiMini45, "singular",
-     lambda d: d["devices"]["ati"].update(calibration_matrix=[[0.0] * 6] * 6)),
+    (
+        AtiMini45,
+        "singular",
+        lambda d: d["devices"]["ati"].update(calibration_matrix=[[0.0] * 6] * 6),
+    ),
     (AtiMini45, "6x6", lambda d: d["devices"]["ati"].update(calibration_matrix=[[1.0] * 5] * 6)),
-    (BrakeBoard, "ascending", lambda d: d["devices"]["brake_board"].update(
-        lut_torque_nm=[1.0, 0.5])),
-    (BrakeBoard, "exceeds", lambda d: d["devices"]["brake_board"].update(
-        lut_current_a=[0.0, 0.8])),
+    (
+        BrakeBoard,
+        "ascending",
+        lambda d: d["devices"]["brake_board"].update(lut_torque_nm=[1.0, 0.5]),
+    ),
+    (BrakeBoard, "exceeds", lambda d: d["devices"]["brake_board"].update(lut_current_a=[0.0, 0.8])),
     (FaulhaberDrive, "COB-ID", lambda d: d["devices"]["motor"].update(node_id=2)),
-    (FaulhaberDrive, "CiA 402", lambda d: _frame(d, "motor_tpdo1")["fields"][1].update(
-        type="u16", range=[0.0, 0.2])),
+    (
+        FaulhaberDrive,
+        "CiA 402",
+        lambda d: _frame(d, "motor_tpdo1")["fields"][1].update(type="u16", range=[0.0, 0.2]),
+    ),
 ]
 
 
-@pytest.mark.parametrize(("cls", "message", "mutate"), DEVICE_MUTATIONS,
-                         ids=[m for _, m, _ in DEVICE_MUTATIONS])
+@pytest.mark.parametrize(
+    ("cls", "message", "mutate"), DEVICE_MUTATIONS, ids=[m for _, m, _ in DEVICE_MUTATIONS]
+)
 def test_device_section_errors(doc: dict[str, Any], cls: Any, message: str, mutate: Any) -> None:
     d = copy.deepcopy(doc)
     mutate(d)

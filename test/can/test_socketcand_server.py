@@ -54,8 +54,10 @@ def test_handshake_and_frames_both_ways(server: SocketcandServerBus) -> None:
         bus.send(can.Message(arbitration_id=0x1ABCDEF0, data=bytes(range(8)), is_extended_id=True))
         got = [server.recv(2.0) for _ in range(3)]
         assert [(m.arbitration_id, m.is_extended_id, bytes(m.data), m.dlc) for m in got] == [
-            (0x123, False, b"\x01\xff\x00", 3), (0x080, False, b"", 0),
-            (0x1ABCDEF0, True, bytes(range(8)), 8)]
+            (0x123, False, b"\x01\xff\x00", 3),
+            (0x080, False, b"", 0),
+            (0x1ABCDEF0, True, bytes(range(8)), 8),
+        ]
         assert all(abs(m.timestamp - t0) < 5 for m in got)
 
         server.send(can.Message(arbitration_id=0x181, data=b"\xde\xad", is_extended_id=False))
@@ -64,7 +66,10 @@ def test_handshake_and_frames_both_ways(server: SocketcandServerBus) -> None:
         server.send(can.Message(arbitration_id=0x040, is_error_frame=True, data=bytes(8)))
         rx = [bus.recv(2.0) for _ in range(4)]
         assert [(m.arbitration_id, m.is_extended_id, bytes(m.data)) for m in rx[:3]] == [
-            (0x181, False, b"\xde\xad"), (0x701, False, b""), (0x18FF0001, True, b"\x05")]
+            (0x181, False, b"\xde\xad"),
+            (0x701, False, b""),
+            (0x18FF0001, True, b"\x05"),
+        ]
         assert rx[3].is_error_frame and rx[3].arbitration_id == 0x040  # bus-off class bit
         assert all(abs(m.timestamp - t0) < 5 for m in rx)  # server's wall-clock time
         assert server.recv(0.05) is None  # nothing echoed back to the device
@@ -146,8 +151,9 @@ def test_slow_client_does_not_block_the_device(server: SocketcandServerBus) -> N
         n = 20_000
         t0 = time.monotonic()
         for i in range(n):  # far more than the stuck client's window and pending buffer
-            server.send(can.Message(arbitration_id=0x100 + (i & 0xFF), data=bytes(8),
-                                    is_extended_id=False))
+            server.send(
+                can.Message(arbitration_id=0x100 + (i & 0xFF), data=bytes(8), is_extended_id=False)
+            )
         assert time.monotonic() - t0 < 10.0
         assert server.counters["drops"] > 0
         while live.recv(0.3) is not None:  # what the live one could take of the flood
@@ -173,8 +179,10 @@ def test_protocol_details_with_a_hand_driven_client(server: SocketcandServerBus)
         s.sendall(b"< rawmode >")
         assert s.recv(64) == b"< ok >"
         # malformed sends are dropped (dlc disagrees, dlc > 8, byte > 0xFF), the connection lives
-        s.sendall(b"< send 123 3 1 2 >< send 123 9 0 0 0 0 0 0 0 0 0 >< send 123 1 100 >"
-                  b"< send 7E5 2 AB c >")
+        s.sendall(
+            b"< send 123 3 1 2 >< send 123 9 0 0 0 0 0 0 0 0 0 >< send 123 1 100 >"
+            b"< send 7E5 2 AB c >"
+        )
         m = server.recv(2.0)
         assert (m.arbitration_id, bytes(m.data)) == (0x7E5, b"\xab\x0c")
         assert server.counters["bad_commands"] == 3
@@ -227,9 +235,20 @@ def test_sim_firmware_serves_socketcand() -> None:
     from bam_sim.firmware.loopback import free_loopback_ports
 
     port = free_loopback_ports(2)
-    fw = subprocess.Popen([sys.executable, "-m", "bam_sim.firmware.cli", "--port", str(port),
-                           "--transport", "socketcand", "--no-operator"],
-                          stdout=subprocess.PIPE, text=True)
+    fw = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bam_sim.firmware.cli",
+            "--port",
+            str(port),
+            "--transport",
+            "socketcand",
+            "--no-operator",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = fw.stdout.readline() if fw.stdout else ""
         assert '"ready"' in line and '"transport": "socketcand"' in line, line

@@ -27,16 +27,20 @@ from bam_sim.firmware.device import SimulatedFirmware
 LIVE = (0.4, 0.2, 0.1, 143 * 7e-5)  # brakes N*m, motor N*m
 
 
-def startup_rig(inject: Callable[[SimulatedFirmware], Any] | None = None,
-                cmap: CanMap | None = None, assume_configured: bool = False) -> Rig:
+def startup_rig(
+    inject: Callable[[SimulatedFirmware], Any] | None = None,
+    cmap: CanMap | None = None,
+    assume_configured: bool = False,
+) -> Rig:
     """A Rig whose firmware starts unconfigured and whose backend runs the start-up on its
     first apply (as a ``from_config`` backend does)."""
     r = Rig(seed=0, cmap=cmap)
     r.fw = SimulatedFirmware(r.cmap, r.fw_buses, sim=r.sim, assume_configured=assume_configured)
     if inject is not None:
         inject(r.fw)
-    r.backend = CanBackend(r.cmap, r.host_buses, clock_ns=r.clock, on_advance=r.fw.step,
-                           startup=True)
+    r.backend = CanBackend(
+        r.cmap, r.host_buses, clock_ns=r.clock, on_advance=r.fw.step, startup=True
+    )
     r.core = DriverCore(r.backend, NO_GUARD)
     return r
 
@@ -99,8 +103,9 @@ def test_unconfigured_drive_gives_no_torque_without_the_startup() -> None:
 def test_from_config_runs_the_startup_on_the_first_apply() -> None:
     import can
 
-    be = CanBackend.from_config(CAN_MAP, bus_factory=lambda n, _kw: can.Bus(
-        interface="virtual", channel=f"st-fc-{n}"))
+    be = CanBackend.from_config(
+        CAN_MAP, bus_factory=lambda n, _kw: can.Bus(interface="virtual", channel=f"st-fc-{n}")
+    )
     fw_buses = {n: can.Bus(interface="virtual", channel=f"st-fc-{n}") for n in be.cmap.channels}
     fw = SimulatedFirmware(be.cmap, fw_buses, seed=0, assume_configured=False)
     be.on_advance = fw.step
@@ -125,30 +130,74 @@ def test_from_config_runs_the_startup_on_the_first_apply() -> None:
 # --------------------------------------------------------------------------- failures
 FAILURES: list[tuple[str, Callable[[SimulatedFirmware], Any], str, int | None]] = [
     # (id, injection, message, abort code)
-    ("mode 10 refused", lambda fw: fw.sdo_abort(0x6060, 0x06090030),
-     r"write modes_of_operation 0x6060:00: SDO abort 0x06090030 \(Value range of parameter "
-     r"exceeded\)", 0x06090030),
-    ("mode 10 unsupported", lambda fw: fw.od.supported_modes.discard(10),
-     r"SDO abort 0x06090030", 0x06090030),
-    ("display not 10", lambda fw: fw.sdo_value(0x6061, 0, 8),
-     r"check modes_of_operation_display 0x6061:00 = 8, expected 10: the drive does not run "
-     r"cyclic synchronous torque", None),
-    ("unknown object", lambda fw: fw.sdo_abort(0x1000, 0x06020000),
-     r"read device_type 0x1000:00: SDO abort 0x06020000 \(Object does not exist\)", 0x06020000),
-    ("consumer heartbeat timeout", lambda fw: fw.sdo_no_answer(0x1016),
-     r"write consumer_heartbeat_time 0x1016:01: no SDO response from node 1 within 0.5 s", None),
-    ("drive silent", lambda fw: fw.sdo_no_answer(),
-     r"read device_type 0x1000:00: no SDO response", None),
-    ("sdo response lost", lambda fw: fw.drop("motor_sdo_response", 1),
-     r"read device_type 0x1000:00: no SDO response", None),
-    ("rated torque", lambda fw: fw.sdo_value(0x6076, 0, 50),
-     r"rated torque 0x6076 = 50 mN\*m gives 5e-05 N\*m per mille, the map's motor_rpdo1", None),
-    ("ati row missing", lambda fw: fw.drop("ati_matrix_reply1", 1),
-     r"start-up of ati: READ_MATRIX row 0 \(Fx\): no answer \(ati_matrix_reply1\)", None),
-    ("ati wrong row", lambda fw: fw.ati_wrong_row(2, 0.01, entry=2),
-     r"calibration_matrix row 2 \(Fz\) entry 2 \(sg2\): sensor 0.51, map 0.5", None),
-    ("ati counts", lambda fw: setattr(fw.ati, "counts_per_force", 17.0),
-     r"counts_per_force: sensor 17, map 16", None),
+    (
+        "mode 10 refused",
+        lambda fw: fw.sdo_abort(0x6060, 0x06090030),
+        r"write modes_of_operation 0x6060:00: SDO abort 0x06090030 \(Value range of parameter "
+        r"exceeded\)",
+        0x06090030,
+    ),
+    (
+        "mode 10 unsupported",
+        lambda fw: fw.od.supported_modes.discard(10),
+        r"SDO abort 0x06090030",
+        0x06090030,
+    ),
+    (
+        "display not 10",
+        lambda fw: fw.sdo_value(0x6061, 0, 8),
+        r"check modes_of_operation_display 0x6061:00 = 8, expected 10: the drive does not run "
+        r"cyclic synchronous torque",
+        None,
+    ),
+    (
+        "unknown object",
+        lambda fw: fw.sdo_abort(0x1000, 0x06020000),
+        r"read device_type 0x1000:00: SDO abort 0x06020000 \(Object does not exist\)",
+        0x06020000,
+    ),
+    (
+        "consumer heartbeat timeout",
+        lambda fw: fw.sdo_no_answer(0x1016),
+        r"write consumer_heartbeat_time 0x1016:01: no SDO response from node 1 within 0.5 s",
+        None,
+    ),
+    (
+        "drive silent",
+        lambda fw: fw.sdo_no_answer(),
+        r"read device_type 0x1000:00: no SDO response",
+        None,
+    ),
+    (
+        "sdo response lost",
+        lambda fw: fw.drop("motor_sdo_response", 1),
+        r"read device_type 0x1000:00: no SDO response",
+        None,
+    ),
+    (
+        "rated torque",
+        lambda fw: fw.sdo_value(0x6076, 0, 50),
+        r"rated torque 0x6076 = 50 mN\*m gives 5e-05 N\*m per mille, the map's motor_rpdo1",
+        None,
+    ),
+    (
+        "ati row missing",
+        lambda fw: fw.drop("ati_matrix_reply1", 1),
+        r"start-up of ati: READ_MATRIX row 0 \(Fx\): no answer \(ati_matrix_reply1\)",
+        None,
+    ),
+    (
+        "ati wrong row",
+        lambda fw: fw.ati_wrong_row(2, 0.01, entry=2),
+        r"calibration_matrix row 2 \(Fz\) entry 2 \(sg2\): sensor 0.51, map 0.5",
+        None,
+    ),
+    (
+        "ati counts",
+        lambda fw: setattr(fw.ati, "counts_per_force", 17.0),
+        r"counts_per_force: sensor 17, map 16",
+        None,
+    ),
 ]
 
 
@@ -156,12 +205,14 @@ TRANSIENT = {"sdo response lost", "ati row missing"}
 """Failures from a one-off frame loss: the start-up run again by a reset succeeds."""
 
 
-@pytest.mark.parametrize(("inject", "message", "code", "transient"),
-                         [(*c[1:], c[0] in TRANSIENT) for c in FAILURES],
-                         ids=[c[0] for c in FAILURES])
+@pytest.mark.parametrize(
+    ("inject", "message", "code", "transient"),
+    [(*c[1:], c[0] in TRANSIENT) for c in FAILURES],
+    ids=[c[0] for c in FAILURES],
+)
 def test_startup_failure_is_a_sticky_fault_without_motor_output(
-        inject: Callable[[SimulatedFirmware], Any], message: str, code: int | None,
-        transient: bool) -> None:
+    inject: Callable[[SimulatedFirmware], Any], message: str, code: int | None, transient: bool
+) -> None:
     r = startup_rig(inject)
     try:
         r.run(20, LIVE)
@@ -215,12 +266,16 @@ def test_reset_retries_the_startup_once_the_drive_answers() -> None:
 
 def test_write_to_a_read_only_object_is_refused(doc: dict[str, Any]) -> None:
     doc["devices"]["motor"]["startup_sdo"].append(
-        {"name": "statusword", "index": 0x6041, "type": "u16", "access": "write", "value": 0})
+        {"name": "statusword", "index": 0x6041, "type": "u16", "access": "write", "value": 0}
+    )
     r = startup_rig(cmap=_map(doc))
     try:
         r.run(3, LIVE)
-        with pytest.raises(CanStartupError, match=r"statusword 0x6041:00: SDO abort 0x06010002 "
-                                                  r"\(Attempt to write a read only object\)"):
+        with pytest.raises(
+            CanStartupError,
+            match=r"statusword 0x6041:00: SDO abort 0x06010002 "
+            r"\(Attempt to write a read only object\)",
+        ):
             r.backend.start()
         assert r.sim.plant.motor_torque_Nm == 0.0
     finally:
@@ -235,8 +290,8 @@ def test_simulated_od_aborts() -> None:
         assert rep.kind == "abort"
         return rep.abort_code
 
-    assert code(sdo.upload_request(0x2000, 0)) == 0x06020000          # unknown index
-    assert code(sdo.upload_request(0x1018, 9)) == 0x06090011          # unknown subindex
+    assert code(sdo.upload_request(0x2000, 0)) == 0x06020000  # unknown index
+    assert code(sdo.upload_request(0x1018, 9)) == 0x06090011  # unknown subindex
     assert code(sdo.download_request(0x6041, 0, b"\0\0")) == 0x06010002  # read-only
     assert code(sdo.download_request(0x6060, 0, b"\x0a\0")) == 0x06070010  # wrong length
     assert code(sdo.download_request(0x6060, 0, b"\x63")) == 0x06090030  # mode 99
@@ -274,8 +329,9 @@ def test_calibration_from_the_sensor_without_map_values(doc: dict[str, Any]) -> 
     for k in ("calibration_matrix", "counts_per_force", "counts_per_torque"):
         del host["devices"]["ati"][k]
     r = startup_rig()  # the firmware keeps its own (the map's) calibration
-    r.backend = CanBackend(_map(host), r.host_buses, clock_ns=r.clock, on_advance=r.fw.step,
-                           startup=True)
+    r.backend = CanBackend(
+        _map(host), r.host_buses, clock_ns=r.clock, on_advance=r.fw.step, startup=True
+    )
     assert not r.backend.ati.cfg.calibrated
     r.core = DriverCore(r.backend, NO_GUARD)
     try:
@@ -331,42 +387,72 @@ def _drop_frame(name: str) -> Callable[[dict[str, Any]], None]:
 
 
 STARTUP_MUTATIONS: list[tuple[str, Callable[[dict[str, Any]], Any]]] = [
-    (r"startup_sdo\[0\] \(device_type\): unknown key\(s\) \['colour'\]",
-     lambda d: _step(d, "device_type").update(colour="red")),
-    (r"\(device_type\)\.index: an object index", lambda d: _step(d, "device_type").update(
-        index=0x10000)),
+    (
+        r"startup_sdo\[0\] \(device_type\): unknown key\(s\) \['colour'\]",
+        lambda d: _step(d, "device_type").update(colour="red"),
+    ),
+    (
+        r"\(device_type\)\.index: an object index",
+        lambda d: _step(d, "device_type").update(index=0x10000),
+    ),
     (r"\(vendor_id\)\.subindex: 0..255", lambda d: _step(d, "vendor_id").update(subindex=300)),
     (r"\(device_type\)\.type: one of", lambda d: _step(d, "device_type").update(type="f32")),
-    (r"\(device_type\)\.access: read, write or check",
-     lambda d: _step(d, "device_type").update(access="poke")),
-    (r"\(modes_of_operation\): access write needs a value",
-     lambda d: _step(d, "modes_of_operation").pop("value")),
-    (r"\(modes_of_operation\)\.value: 300 does not fit i8",
-     lambda d: _step(d, "modes_of_operation").update(value=300)),
-    (r"\.value: an integer or one of", lambda d: _step(d, "producer_heartbeat_time").update(
-        value="heartbeat")),
-    (r"\(device_type\): access read takes no value",
-     lambda d: _step(d, "device_type").update(value=1)),
-    (r"use: rated_torque needs access: read", lambda d: _step(d, "rated_torque").update(
-        access="write", value=70)),
-    (r"rated_torque_use: scale needs a startup_sdo entry",
-     lambda d: (d["devices"]["motor"].update(rated_torque_use="scale"),
-                _step(d, "rated_torque").pop("use"))),
-    (r"rated_torque_use: check or scale",
-     lambda d: d["devices"]["motor"].update(rated_torque_use="maybe")),
-    (r"consumer_heartbeat is not a whole number",
-     lambda d: d.update(rate_hz=800.0)),  # 30 cycles = 37.5 ms
+    (
+        r"\(device_type\)\.access: read, write or check",
+        lambda d: _step(d, "device_type").update(access="poke"),
+    ),
+    (
+        r"\(modes_of_operation\): access write needs a value",
+        lambda d: _step(d, "modes_of_operation").pop("value"),
+    ),
+    (
+        r"\(modes_of_operation\)\.value: 300 does not fit i8",
+        lambda d: _step(d, "modes_of_operation").update(value=300),
+    ),
+    (
+        r"\.value: an integer or one of",
+        lambda d: _step(d, "producer_heartbeat_time").update(value="heartbeat"),
+    ),
+    (
+        r"\(device_type\): access read takes no value",
+        lambda d: _step(d, "device_type").update(value=1),
+    ),
+    (
+        r"use: rated_torque needs access: read",
+        lambda d: _step(d, "rated_torque").update(access="write", value=70),
+    ),
+    (
+        r"rated_torque_use: scale needs a startup_sdo entry",
+        lambda d: (
+            d["devices"]["motor"].update(rated_torque_use="scale"),
+            _step(d, "rated_torque").pop("use"),
+        ),
+    ),
+    (
+        r"rated_torque_use: check or scale",
+        lambda d: d["devices"]["motor"].update(rated_torque_use="maybe"),
+    ),
+    (
+        r"consumer_heartbeat is not a whole number",
+        lambda d: d.update(rate_hz=800.0),
+    ),  # 30 cycles = 37.5 ms
     (r"startup_sdo needs frame 'motor_sdo_request'", _drop_frame("motor_sdo_request")),
-    (r"frame 'motor_sdo_response': must be id 0x581",
-     lambda d: next(f for f in d["frames"] if f["name"] == "motor_sdo_response").update(
-         startup=False)),
+    (
+        r"frame 'motor_sdo_response': must be id 0x581",
+        lambda d: next(f for f in d["frames"] if f["name"] == "motor_sdo_response").update(
+            startup=False
+        ),
+    ),
     (r"sdo_timeout_s: must be > 0", lambda d: d["devices"]["motor"].update(sdo_timeout_s=0)),
     (r"startup_sdo: expected a list", lambda d: d["devices"]["motor"].update(startup_sdo={})),
 ]
 
 
-@pytest.mark.parametrize(("message", "mutate"), STARTUP_MUTATIONS,
-                         ids=[f"motor-{i}" for i in range(len(STARTUP_MUTATIONS))])
+@pytest.mark.parametrize(
+    ("message", "mutate"),
+    STARTUP_MUTATIONS,
+    ids=[f"motor-{i}" for i in range(len(STARTUP_MUTATIONS))],
+)
 def test_startup_sdo_validation(doc: dict[str, Any], message: str, mutate: Any) -> None:
     mutate(doc)
     with pytest.raises(CanMapError, match=message):
@@ -374,20 +460,24 @@ def test_startup_sdo_validation(doc: dict[str, Any], message: str, mutate: Any) 
 
 
 ATI_MUTATIONS: list[tuple[str, Callable[[dict[str, Any]], Any]]] = [
-    (r"calibration_source: sensor or config",
-     lambda d: d["devices"]["ati"].update(calibration_source="eeprom")),
+    (
+        r"calibration_source: sensor or config",
+        lambda d: d["devices"]["ati"].update(calibration_source="eeprom"),
+    ),
     (r"needed together", lambda d: d["devices"]["ati"].pop("counts_per_torque")),
     (r"needs frame 'ati_read_countsperu'", _drop_frame("ati_read_countsperu")),
-    (r"frame 'ati_matrix_reply2': must be id 0x3E4",
-     lambda d: next(f for f in d["frames"] if f["name"] == "ati_matrix_reply2").update(
-         id=0x3E6)),
+    (
+        r"frame 'ati_matrix_reply2': must be id 0x3E4",
+        lambda d: next(f for f in d["frames"] if f["name"] == "ati_matrix_reply2").update(id=0x3E6),
+    ),
     (r"needs frame 'ati_firmware_reply'", _drop_frame("ati_firmware_reply")),
     (r"read_timeout_s: must be > 0", lambda d: d["devices"]["ati"].update(read_timeout_s=-1)),
 ]
 
 
-@pytest.mark.parametrize(("message", "mutate"), ATI_MUTATIONS,
-                         ids=[f"ati-{i}" for i in range(len(ATI_MUTATIONS))])
+@pytest.mark.parametrize(
+    ("message", "mutate"), ATI_MUTATIONS, ids=[f"ati-{i}" for i in range(len(ATI_MUTATIONS))]
+)
 def test_ati_startup_validation(doc: dict[str, Any], message: str, mutate: Any) -> None:
     mutate(doc)
     with pytest.raises(CanMapError, match=message):

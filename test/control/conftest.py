@@ -14,8 +14,9 @@ MASS_KG = 3.56
 ENCODER_STEP_M = 2.7e-5  # 2000 counts per turn on an 8.5 mm pulley
 
 
-def recording(seed: int, duration_s: float = 20.0, rate_hz: float = 1000.0
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def recording(
+    seed: int, duration_s: float = 20.0, rate_hz: float = 1000.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t s, quantized r m, user force N): back-and-forth motion at mixed speeds, force from
     m r̈ + (1) + N(0, σ²)."""
     rng = np.random.default_rng(seed)
@@ -24,8 +25,11 @@ def recording(seed: int, duration_s: float = 20.0, rate_hz: float = 1000.0
     r = 0.6 + sum(a * np.sin(2 * np.pi * f * t + p) for a, f, p in parts)
     rd = sum(a * 2 * np.pi * f * np.cos(2 * np.pi * f * t + p) for a, f, p in parts)
     rdd = sum(-a * (2 * np.pi * f) ** 2 * np.sin(2 * np.pi * f * t + p) for a, f, p in parts)
-    force = (MASS_KG * rdd + friction_model(rd, TRUE["fc"], TRUE["b"], TRUE["alpha"])
-             + rng.normal(0.0, np.sqrt(TRUE["sigma2"]), t.size))
+    force = (
+        MASS_KG * rdd
+        + friction_model(rd, TRUE["fc"], TRUE["b"], TRUE["alpha"])
+        + rng.normal(0.0, np.sqrt(TRUE["sigma2"]), t.size)
+    )
     r_q = np.round(r / ENCODER_STEP_M) * ENCODER_STEP_M
     return t, r_q, force
 

@@ -38,8 +38,14 @@ def test_passivity_bound_bad_input() -> None:
 def good_csv(tmp_path: Path, synthetic_recording: Callable) -> Path:
     t, r, force = synthetic_recording(7, duration_s=10.0)
     path = tmp_path / "rec.csv"
-    np.savetxt(path, np.column_stack([t, r, force]), delimiter=",", header="t,r,force",
-               comments="", fmt="%.9g")
+    np.savetxt(
+        path,
+        np.column_stack([t, r, force]),
+        delimiter=",",
+        header="t,r,force",
+        comments="",
+        fmt="%.9g",
+    )
     return path
 
 
@@ -67,10 +73,14 @@ def _write(tmp_path: Path, text: str) -> Path:
         (None, "cannot read"),
         ("t,r\n0,0\n", "missing column"),
         ("t,r,force\n0,0,1\n0.001,abc,2\n", ":3: non-numeric"),
-        ("t,r,force\n" + "".join(f"{0.001 * (i % 50)},{i},{i}\n" for i in range(200)),
-         "strictly increasing"),
-        ("t,r,force\n" + "".join(f"{0.001 * i},{0.01 * i},1\n" for i in range(30)),
-         "too few samples"),
+        (
+            "t,r,force\n" + "".join(f"{0.001 * (i % 50)},{i},{i}\n" for i in range(200)),
+            "strictly increasing",
+        ),
+        (
+            "t,r,force\n" + "".join(f"{0.001 * i},{0.01 * i},1\n" for i in range(30)),
+            "too few samples",
+        ),
         ("", "empty file"),
     ],
 )

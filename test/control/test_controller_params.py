@@ -71,8 +71,10 @@ def test_from_file_refuses_unknown_key(tmp_path: Path) -> None:
         ({"km_m": 0.0}, r"km_m: must be in \(0, 1\]"),
         ({"kb_linear_m": -0.1}, r"kb_linear_m: must be in \(0, 1\]"),
         ({"motor_torque_limit_nm": 0.0}, r"motor_torque_limit_nm: must be in \(0, 10\]"),
-        ({"brake_torque_limit_nm": (1.0, 0.0, 1.0)},
-         r"brake_torque_limit_nm\[1\]: must be in \(0, 100\]"),
+        (
+            {"brake_torque_limit_nm": (1.0, 0.0, 1.0)},
+            r"brake_torque_limit_nm\[1\]: must be in \(0, 100\]",
+        ),
         ({"free_threshold": -1.0}, r"free_threshold: must be in \[0, 1000000000\]"),
         ({"ve_timeout_s": 0.0}, r"ve_timeout_s: must be in \(0, 10\]"),
         ({"sensor_timeout_s": -1.0}, r"sensor_timeout_s: must be in \(0, 10\]"),
@@ -86,8 +88,9 @@ def test_invalid_parameters_raise_with_reason(changes: dict, reason: str) -> Non
     with pytest.raises(ValueError, match=reason):
         dataclasses.replace(ControllerParams(), **changes)
     with pytest.raises(ValueError, match=reason):
-        ControllerParams().with_changes(**{k: list(v) if isinstance(v, tuple) else v
-                                           for k, v in changes.items()})
+        ControllerParams().with_changes(
+            **{k: list(v) if isinstance(v, tuple) else v for k, v in changes.items()}
+        )
 
 
 def test_kc_above_bound_allowed_when_asked() -> None:

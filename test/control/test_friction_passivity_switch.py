@@ -58,10 +58,18 @@ def test_gravity_is_mg_sin_phi_along_r() -> None:
 
 
 def test_linear_axis_total_is_sum_of_12() -> None:
-    total = linear_axis_total(0.1, math.pi / 6, -5.0, fc_hat_n=FC, b_hat_nspm=B, alpha_spm=ALPHA,
-                              kc=0.704, mass_kg=3.56, gravity_mps2=9.81)
-    assert total == pytest.approx(0.704 * FC * paper_sigmoid(0.1) + 0.759 + 17.4618 - 5.0,
-                                  abs=1e-9)
+    total = linear_axis_total(
+        0.1,
+        math.pi / 6,
+        -5.0,
+        fc_hat_n=FC,
+        b_hat_nspm=B,
+        alpha_spm=ALPHA,
+        kc=0.704,
+        mass_kg=3.56,
+        gravity_mps2=9.81,
+    )
+    assert total == pytest.approx(0.704 * FC * paper_sigmoid(0.1) + 0.759 + 17.4618 - 5.0, abs=1e-9)
 
 
 def test_table_one_passivity_bound_and_ratio() -> None:

@@ -13,8 +13,9 @@ from bam_control.passivity import cancelled_ratio, kc_bound
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_recovers_known_parameters_within_3_sd(seed: int, synthetic_recording: Callable,
-                                              friction_truth: dict[str, float]) -> None:
+def test_recovers_known_parameters_within_3_sd(
+    seed: int, synthetic_recording: Callable, friction_truth: dict[str, float]
+) -> None:
     TRUE = friction_truth
     t, r, force = synthetic_recording(seed)
     fit = identify_friction(t, r, force, mass_kg=TRUE["mass_kg"])
@@ -36,8 +37,9 @@ def test_inertia_must_be_subtracted(synthetic_recording: Callable) -> None:
     assert bad.sigma2 > good.sigma2 * 1.5
 
 
-def test_jittered_time_is_resampled(synthetic_recording: Callable,
-                                    friction_truth: dict[str, float]) -> None:
+def test_jittered_time_is_resampled(
+    synthetic_recording: Callable, friction_truth: dict[str, float]
+) -> None:
     TRUE = friction_truth
     t, r, force = synthetic_recording(4, duration_s=10.0)
     rng = np.random.default_rng(0)

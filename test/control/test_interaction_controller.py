@@ -210,15 +210,16 @@ joint = st.sampled_from([0, 1, 2])
 @settings(max_examples=40, deadline=None)
 @given(
     joint,
-    st.floats(5.0, 150.0),        # |VE effort| on the joint
-    st.floats(0.0, 0.95),         # the hand saturates at this fraction of it
-    st.floats(0.0, 3.0),          # sensor noise SD (N)
+    st.floats(5.0, 150.0),  # |VE effort| on the joint
+    st.floats(0.0, 0.95),  # the hand saturates at this fraction of it
+    st.floats(0.0, 3.0),  # sensor noise SD (N)
     st.sampled_from([0.0005, 0.001, 0.004]),
     st.booleans(),
     st.integers(0, 2**31 - 1),
 )
-def test_no_windup_when_user_force_saturates(j: int, mag: float, frac: float, noise: float,
-                                              dt: float, negative: bool, seed: int) -> None:
+def test_no_windup_when_user_force_saturates(
+    j: int, mag: float, frac: float, noise: float, dt: float, negative: bool, seed: int
+) -> None:
     """Stuck in a stiff wall (Sec. 3.2): e stays one-signed for 5000 steps; both integrator states
     must stay bounded (pure integration would reach Kp·Ki·|e|·5 s, i.e. hundreds of N)."""
     rng = np.random.default_rng(seed)
@@ -271,7 +272,9 @@ def test_brake_never_opposes_feed_forward(seed: int, dt: float) -> None:
                 assert abs(out.u[i]) <= (1.0 + P.eta[i]) * abs(tau_ve[i]) + 1e-9
         np.testing.assert_allclose(
             out.actuator[:2],
-            np.minimum(np.abs(out.u[:2]) * P.kb_yaw, P.brake_torque_limit_nm[:2]), atol=1e-12)
+            np.minimum(np.abs(out.u[:2]) * P.kb_yaw, P.brake_torque_limit_nm[:2]),
+            atol=1e-12,
+        )
 
 
 @settings(max_examples=40, deadline=None)

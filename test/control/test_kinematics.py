@@ -38,8 +38,9 @@ def test_forward_hand_values() -> None:
 
 def test_jacobian_hand_values_at_zero() -> None:
     # q = (0, 0, r): e_r = x, e_θ = y, e_φ = z -> J = [r·y | r·z | x]
-    np.testing.assert_allclose(jacobian([0.0, 0.0, 0.5]),
-                               [[0, 0, 1], [0.5, 0, 0], [0, 0.5, 0]], atol=1e-15)
+    np.testing.assert_allclose(
+        jacobian([0.0, 0.0, 0.5]), [[0, 0, 1], [0.5, 0, 0], [0, 0.5, 0]], atol=1e-15
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -47,8 +48,12 @@ def test_jacobian_hand_values_at_zero() -> None:
 def test_jacobian_matches_finite_differences(th: float, ph: float, r: float) -> None:
     q = np.array([th, ph, r])
     h = 1e-6
-    fd = np.column_stack([(forward(q + h * np.eye(3)[k]) - forward(q - h * np.eye(3)[k])) / (2 * h)
-                          for k in range(3)])
+    fd = np.column_stack(
+        [
+            (forward(q + h * np.eye(3)[k]) - forward(q - h * np.eye(3)[k])) / (2 * h)
+            for k in range(3)
+        ]
+    )
     np.testing.assert_allclose(jacobian(q), fd, atol=1e-8)
 
 
@@ -66,8 +71,9 @@ def test_attitude_orthonormal_det_plus_one(th: float, ph: float, r: float) -> No
 
 @settings(max_examples=60, deadline=None)
 @given(angles, pitches, radii, forces, forces, forces)
-def test_products_equal_matrix_products(th: float, ph: float, r: float,
-                                        fx: float, fy: float, fz: float) -> None:
+def test_products_equal_matrix_products(
+    th: float, ph: float, r: float, fx: float, fy: float, fz: float
+) -> None:
     q = [th, ph, r]
     f = np.array([fx, fy, fz])
     j, a = jacobian(q), attitude(q)
@@ -85,9 +91,14 @@ def test_products_on_arrays_equal_the_float_path() -> None:
     n = 50
     th, ph, r = rng.uniform(-3, 3, n), rng.uniform(-1.4, 1.4, n), rng.uniform(0.1, 1.5, n)
     f = rng.normal(0.0, 20.0, (3, n))
-    for fn, args in ((jt_times, (th, ph, r, *f)), (jacobian_times, (th, ph, r, *f)),
-                     (attitude_times, (th, ph, *f)), (attitude_t_times, (th, ph, *f)),
-                     (jt_a_times, (ph, r, *f)), (grip_position, (th, ph, r))):
+    for fn, args in (
+        (jt_times, (th, ph, r, *f)),
+        (jacobian_times, (th, ph, r, *f)),
+        (attitude_times, (th, ph, *f)),
+        (attitude_t_times, (th, ph, *f)),
+        (jt_a_times, (ph, r, *f)),
+        (grip_position, (th, ph, r)),
+    ):
         vec = np.column_stack(fn(*args))
         one = np.array([fn(*(float(x[i]) for x in args)) for i in range(n)])
         assert all(type(v) is float for v in fn(*(float(x[0]) for x in args)))

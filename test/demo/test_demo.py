@@ -16,17 +16,23 @@ SEED, DURATION_S = 1, "8"
 
 def _demo(out: Path, domain_id: int, *extra: str) -> tuple[dict[str, dict], str]:
     """Run ``bam demo`` (viscous trial, linear axis); its metrics per controller mode, stdout."""
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id),
-           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    proc = subprocess.run([BAM, "demo", "--out", str(out), "--duration", DURATION_S,
-                           "--seed", str(SEED), *extra],
-                          capture_output=True, text=True, timeout=420, env=env)
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain_id),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
+    proc = subprocess.run(
+        [BAM, "demo", "--out", str(out), "--duration", DURATION_S, "--seed", str(SEED), *extra],
+        capture_output=True,
+        text=True,
+        timeout=420,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     assert "driver safe state confirmed (motor 0)" in proc.stdout
     assert "recording: complete" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
-    return ({s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s},
-            proc.stdout)
+    return ({s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s}, proc.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -42,8 +48,9 @@ def test_demo_runs_off_then_on_and_stops_cleanly(sim_demo):
     assert set(by_mode) == {"off", "on"}
     # The paper's claim in the graph: interaction control brings the rendered damping to the
     # commanded 44 N·s/m; the open loop is far off on the linear axis (its friction).
-    assert abs(by_mode["on"]["damping_estimate"] - 44.0) < abs(by_mode["off"]["damping_estimate"]
-                                                                - 44.0)
+    assert abs(by_mode["on"]["damping_estimate"] - 44.0) < abs(
+        by_mode["off"]["damping_estimate"] - 44.0
+    )
     assert abs(by_mode["on"]["damping_estimate"] - 44.0) < 0.1 * 44.0
     assert by_mode["on"]["itae"] < by_mode["off"]["itae"]
     for name in ("report.md", "fig4_force_velocity.png", "fig5_force_tracking.png"):
@@ -89,6 +96,10 @@ def test_demo_session_is_passive_at_the_users_port(sim_demo):
 
 
 def test_demo_refuses_a_too_short_trial(tmp_path):
-    proc = subprocess.run([BAM, "demo", "--out", str(tmp_path), "--duration", "1"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [BAM, "demo", "--out", str(tmp_path), "--duration", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and "at least 5 s" in proc.stdout

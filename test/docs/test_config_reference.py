@@ -36,8 +36,11 @@ def _all_spec_classes() -> list[type]:
             continue
         seen.append(cls)
         hints = typing.get_type_hints(cls)
-        todo += [hints[f.name] for f in dataclasses.fields(cls)
-                 if dataclasses.is_dataclass(hints[f.name])]
+        todo += [
+            hints[f.name]
+            for f in dataclasses.fields(cls)
+            if dataclasses.is_dataclass(hints[f.name])
+        ]
     return seen
 
 
@@ -46,7 +49,8 @@ SPEC_CLASSES = _all_spec_classes()
 
 def test_config_reference_is_current():
     assert DOC.read_text(encoding="utf-8") == render(), (
-        "docs/CONFIG.md is stale: run .venv/bin/bam config-doc --out docs/CONFIG.md")
+        "docs/CONFIG.md is stale: run .venv/bin/bam config-doc --out docs/CONFIG.md"
+    )
 
 
 def test_check_option_detects_a_stale_file(tmp_path):
@@ -68,11 +72,22 @@ def test_mismatches_are_found(tmp_path):
     shutil.copytree(config_dir(), folder)
     ctrl = folder / "controller.yaml"
     text = ctrl.read_text(encoding="utf-8")
-    ctrl.write_text(text.replace("kc: 0.704", "kc: 0.7").replace("    delta: 3.0", "    delta: 3")
-                    .replace("    alpha: 19.72", "    alpah: 19.72"), encoding="utf-8")
+    ctrl.write_text(
+        text.replace("kc: 0.704", "kc: 0.7")
+        .replace("    delta: 3.0", "    delta: 3")
+        .replace("    alpha: 19.72", "    alpah: 19.72"),
+        encoding="utf-8",
+    )
     drv = folder / "driver.yaml"
-    drv.write_text("\n".join(line for line in drv.read_text(encoding="utf-8").splitlines()
-                             if "lockstep_max_speed" not in line) + "\n", encoding="utf-8")
+    drv.write_text(
+        "\n".join(
+            line
+            for line in drv.read_text(encoding="utf-8").splitlines()
+            if "lockstep_max_speed" not in line
+        )
+        + "\n",
+        encoding="utf-8",
+    )
     problems = yaml_mismatches(folder)
     assert any("bam_controller.kc: 0.7 in the file, 0.704 in the spec" in p for p in problems)
     assert any("bam_controller.delta: 3 in the file" in p for p in problems)  # int, not 3.0
@@ -87,8 +102,10 @@ def test_values_shared_between_files_agree(tmp_path):
     folder = tmp_path / "config"
     shutil.copytree(config_dir(), folder)
     drv = folder / "driver.yaml"
-    drv.write_text(drv.read_text(encoding="utf-8").replace("fc_hat_n: 15.81", "fc_hat_n: 16.0"),
-                   encoding="utf-8")
+    drv.write_text(
+        drv.read_text(encoding="utf-8").replace("fc_hat_n: 15.81", "fc_hat_n: 16.0"),
+        encoding="utf-8",
+    )
     [problem] = shared_mismatches(folder)
     assert problem.startswith("Table I Coulomb estimate") and "16.0" in problem
 
@@ -103,10 +120,14 @@ def test_every_config_key_has_a_comment():
 
 def test_parser_reads_nesting_and_comments(tmp_path):
     f = tmp_path / "x.yaml"
-    f.write_text("node:\n  ros__parameters:\n    # the gain\n    k: [1, 2]  # N\n"
-                 "    sub:\n      a: 'x # y'  # quoted hash\n")
-    assert file_rows(f) == [("node.k", "[1, 2]", "the gain N"),
-                            ("node.sub.a", "'x # y'", "quoted hash")]
+    f.write_text(
+        "node:\n  ros__parameters:\n    # the gain\n    k: [1, 2]  # N\n"
+        "    sub:\n      a: 'x # y'  # quoted hash\n"
+    )
+    assert file_rows(f) == [
+        ("node.k", "[1, 2]", "the gain N"),
+        ("node.sub.a", "'x # y'", "quoted hash"),
+    ]
 
 
 @pytest.mark.parametrize("cls", SPEC_CLASSES, ids=lambda c: c.__name__)
@@ -152,5 +173,5 @@ def test_the_spec_validates_construction(cls):
                 if not is_open:  # a closed end passes the field's own check
                     value = int(end) if f.element is int else float(end)
                     if f.is_array:
-                        value = [*f.default[:i], value, *f.default[i + 1:]]
+                        value = [*f.default[:i], value, *f.default[i + 1 :]]
                     f.check(value)

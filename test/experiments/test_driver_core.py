@@ -64,8 +64,9 @@ def test_stale_command_safe_within_one_cycle():
     assert core.cycle(22 * MS, None, None).safe
 
 
-@pytest.mark.parametrize("bad", [[-0.1, 0, 0, 0], [0, 0, 0, 0.2], [math.nan, 0, 0, 0],
-                                 [0, 0, 0], [0, 0, 5.0, 0], "abcd"])
+@pytest.mark.parametrize(
+    "bad", [[-0.1, 0, 0, 0], [0, 0, 0, 0.2], [math.nan, 0, 0, 0], [0, 0, 0], [0, 0, 5.0, 0], "abcd"]
+)
 def test_rejection_counted_and_safe(bad):
     core = DriverCore(Stub())
     f = core.cycle(0, bad, 0)
@@ -133,5 +134,3 @@ def test_velocity_estimator_ramp_and_sine():
         if k > 100:  # compare with the velocity at the window centre (documented delay)
             errs.append(v[0] - 0.3 * 2 * math.pi * math.cos(2 * math.pi * (t - est.delay_s)))
     assert np.max(np.abs(errs)) < 2e-3
-
-

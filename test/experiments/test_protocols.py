@@ -56,21 +56,51 @@ def test_friction_identification_recovers_table_I_within_2_sd(cfg):
 
 
 def test_cli_json_keys(capsys):
-    assert main(["experiment", "viscous", "--axis", "pitch", "--control", "off",
-                 "--duration", "4.5", "--json"]) == 0
+    assert (
+        main(
+            [
+                "experiment",
+                "viscous",
+                "--axis",
+                "pitch",
+                "--control",
+                "off",
+                "--duration",
+                "4.5",
+                "--json",
+            ]
+        )
+        == 0
+    )
     d = json.loads(capsys.readouterr().out)
     for k in ("damping_estimate", "damping_se", "damping_r2", "rms_error", "itae"):
         assert isinstance(d[k], float)
     assert main(["experiment", "friction", "--duration", "8", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    for k in ("fc", "fc_sd", "b", "b_sd", "alpha", "alpha_sd", "sigma2", "kc_bound",
-              "cancelled_ratio"):
+    for k in (
+        "fc",
+        "fc_sd",
+        "b",
+        "b_sd",
+        "alpha",
+        "alpha_sd",
+        "sigma2",
+        "kc_bound",
+        "cancelled_ratio",
+    ):
         assert k in d
 
 
-@pytest.mark.parametrize("text", ["plant: {bogus: 1}\n", "wrong_section: {}\n",
-                                  "protocol: {viscous: {nope: 1}}\n", "controller: {kp: 3}\n",
-                                  "ve: {viscous: {frame: moon}}\n"])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "plant: {bogus: 1}\n",
+        "wrong_section: {}\n",
+        "protocol: {viscous: {nope: 1}}\n",
+        "controller: {kp: 3}\n",
+        "ve: {viscous: {frame: moon}}\n",
+    ],
+)
 def test_bad_sim_config_exit_2(tmp_path, capsys, text):
     p = tmp_path / "bad.yaml"
     p.write_text(text)

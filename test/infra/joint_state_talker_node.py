@@ -29,8 +29,9 @@ def main(argv: list[str] | None = None) -> int:
 
     rclpy.init(args=sys.argv if argv is None else argv)
     node = rclpy.create_node("bam_test_talker")
-    pub = node.create_publisher(JointState, Topics.JOINT_STATES,
-                                STREAM_PUB_QOS if opts.reliable else SENSOR_QOS)
+    pub = node.create_publisher(
+        JointState, Topics.JOINT_STATES, STREAM_PUB_QOS if opts.reliable else SENSOR_QOS
+    )
     msg = JointState()
     count = [0]
 

@@ -23,15 +23,22 @@ class Limits:
 
 @dataclass(frozen=True)
 class DemoSettings:
-    gain: float = field(default=2.0, metadata={
-        "description": "stiffness", "unit": "N/m", "range": (0.0, 100.0)})
-    rate_hz: int = field(default=1000, metadata={
-        "description": "loop rate", "range": (1, 5000), "read_only": True})
+    gain: float = field(
+        default=2.0, metadata={"description": "stiffness", "unit": "N/m", "range": (0.0, 100.0)}
+    )
+    rate_hz: int = field(
+        default=1000, metadata={"description": "loop rate", "range": (1, 5000), "read_only": True}
+    )
     enabled: bool = field(default=True, metadata={"description": "output on"})
     mode: Literal["viscous", "wall"] = field(default="viscous", metadata={"description": "VE"})
-    weights: tuple[float, float, float] = field(default=(1.0, 1.0, 1.0), metadata={
-        "description": "per-joint weight", "range": (0.0, 5.0),
-        "constraints": "yaw, pitch, linear"})
+    weights: tuple[float, float, float] = field(
+        default=(1.0, 1.0, 1.0),
+        metadata={
+            "description": "per-joint weight",
+            "range": (0.0, 5.0),
+            "constraints": "yaw, pitch, linear",
+        },
+    )
     tags: tuple[str, ...] = ()
     limits: Limits = Limits()
 
@@ -53,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     node = rclpy.create_node(NODE_NAME)
     try:
         binding = ParameterBinding(
-            node, DemoSettings(),
+            node,
+            DemoSettings(),
             on_change=lambda s: print("CHANGED", json.dumps(to_dict(s)), flush=True),
         )
     except (ParameterSettingsError, rclpy.exceptions.InvalidParameterValueException) as exc:

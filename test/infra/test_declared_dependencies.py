@@ -109,8 +109,10 @@ def test_every_import_is_declared(pkg_root: Path):
             if module not in declared:
                 problems.append(f"{module}: <exec_depend>{module}</exec_depend> missing")
         else:
-            problems.append(f"{module}: unclassified (a ROS package, or add it to THIRD_PARTY "
-                            "with its rosdep key and pip name)")
+            problems.append(
+                f"{module}: unclassified (a ROS package, or add it to THIRD_PARTY "
+                "with its rosdep key and pip name)"
+            )
     assert not problems, f"{pkg_root.name}: " + "; ".join(problems)
 
 
@@ -128,5 +130,5 @@ def test_modules_without_a_rosdep_key_are_in_the_readme_pip_line():
     for module, (key, pip_name) in THIRD_PARTY.items():
         if key is None:
             assert re.search(rf"\b{re.escape(pip_name)}\b", line), (
-                f"{module} has no rosdep key: the README's lab-PC pip line must install "
-                f"{pip_name}")
+                f"{module} has no rosdep key: the README's lab-PC pip line must install {pip_name}"
+            )

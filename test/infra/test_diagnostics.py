@@ -36,8 +36,9 @@ def test_dict_status():
 
 
 def test_checked_status_names_the_problem():
-    s = diag.checked_status("x", {"temp": 80.0, "load": 0.1},
-                            {"temp": (70.0, 90.0), "load": (0.5, 0.9)})
+    s = diag.checked_status(
+        "x", {"temp": 80.0, "load": 0.1}, {"temp": (70.0, 90.0), "load": (0.5, 0.9)}
+    )
     assert s.level == DiagnosticStatus.WARN
     assert "temp=80" in s.message and "load" not in s.message
 
@@ -50,8 +51,16 @@ def test_loop_status_levels_from_missed_rate():
     v = values(ok)
     assert v["cycles"] == "50" and v["missed"] == "0" and v["exec_p50_us"] == "100"
     assert float(v["period_p99_us"]) == pytest.approx(1000.0)
-    for key in ("jitter_p99_us", "jitter_max_us", "exec_max_us", "period_max_us", "missed_rate",
-                "realtime_sched_fifo", "overruns", "window_cycles"):
+    for key in (
+        "jitter_p99_us",
+        "jitter_max_us",
+        "exec_max_us",
+        "period_max_us",
+        "missed_rate",
+        "realtime_sched_fifo",
+        "overruns",
+        "window_cycles",
+    ):
         assert key in v
 
     warn = dataclasses.replace(stats, window_cycles=1000, window_missed=2)

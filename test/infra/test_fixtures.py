@@ -17,8 +17,10 @@ IGNORE = (
 
 
 def test_child_environment_and_log(launch, ros_domain_id):
-    code = ("import os; print(os.environ['ROS_DOMAIN_ID'], "
-            "os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], 'ROS_STATIC_PEERS' in os.environ)")
+    code = (
+        "import os; print(os.environ['ROS_DOMAIN_ID'], "
+        "os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], 'ROS_STATIC_PEERS' in os.environ)"
+    )
     proc = launch([sys.executable, "-c", code], name="env", env={"ROS_STATIC_PEERS": "x"})
     assert proc.wait() == 0
     # Explicit env entries win over the defaults (a test may want static peers on purpose).

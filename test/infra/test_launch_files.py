@@ -26,7 +26,8 @@ def nodes(launch_file: str, **args: str) -> list[tuple[str, str]]:
     context = LaunchContext()
     context.launch_configurations.update(args)
     description = PythonLaunchDescriptionSource(str(LAUNCH / launch_file)).get_launch_description(
-        context)
+        context
+    )
     found = []
     for entity in description.entities:
         if isinstance(entity, DeclareLaunchArgument):
@@ -44,11 +45,17 @@ def test_defaults_are_the_installed_config_files():
     assert s.ve_params == config_file("ve.yaml")
 
 
-@pytest.mark.parametrize(("values", "message"), [
-    ({"ve": "spring"}, "ve"), ({"backend": "serial"}, "backend"), ({"lockstep": "maybe"},
-    "lockstep"), ({"seed": "x"}, "seed"), ({"driver_params": "/no/such.yaml"}, "driver_params"),
-    ({"kp": "3"}, "unknown"),
-])
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"ve": "spring"}, "ve"),
+        ({"backend": "serial"}, "backend"),
+        ({"lockstep": "maybe"}, "lockstep"),
+        ({"seed": "x"}, "seed"),
+        ({"driver_params": "/no/such.yaml"}, "driver_params"),
+        ({"kp": "3"}, "unknown"),
+    ],
+)
 def test_bad_values_are_refused_with_the_argument_named(values, message):
     with pytest.raises(ValueError, match=message):
         resolve(values)
@@ -61,18 +68,35 @@ def test_every_argument_is_declared_by_both_files():
 
     for launch_file in ("graph.launch.py", "composed.launch.py"):
         source = PythonLaunchDescriptionSource(str(LAUNCH / launch_file))
-        declared = {e.name: e.default_value for e in
-                    source.get_launch_description(LaunchContext()).entities
-                    if isinstance(e, DeclareLaunchArgument)}
-        assert set(declared) == {a.name for a in ARGUMENTS} == {
-            "backend", "lockstep", "seed", "ve", "driver_params", "controller_params",
-            "ve_params", "record", "record_out"}, launch_file
+        declared = {
+            e.name: e.default_value
+            for e in source.get_launch_description(LaunchContext()).entities
+            if isinstance(e, DeclareLaunchArgument)
+        }
+        assert (
+            set(declared)
+            == {a.name for a in ARGUMENTS}
+            == {
+                "backend",
+                "lockstep",
+                "seed",
+                "ve",
+                "driver_params",
+                "controller_params",
+                "ve_params",
+                "record",
+                "record_out",
+            }
+        ), launch_file
 
 
 def test_graph_is_one_process_per_node():
     assert sorted(nodes("graph.launch.py")) == [
-        ("bam_bringup", "task"), ("bam_control", "controller"), ("bam_driver", "driver"),
-        ("bam_virtual_env", "viscous")]
+        ("bam_bringup", "task"),
+        ("bam_control", "controller"),
+        ("bam_driver", "driver"),
+        ("bam_virtual_env", "viscous"),
+    ]
     assert ("bam_virtual_env", "coulomb") in nodes("graph.launch.py", ve="coulomb")
     assert not [n for n in nodes("graph.launch.py", ve="none") if n[0] == "bam_virtual_env"]
     assert ("bam_session", "recorder") in nodes("graph.launch.py", record="true")
@@ -81,4 +105,6 @@ def test_graph_is_one_process_per_node():
 def test_composed_is_the_container():
     assert nodes("composed.launch.py") == [("bam_bringup", "container")]
     assert nodes("composed.launch.py", record="true", lockstep="true") == [
-        ("bam_bringup", "container"), ("bam_session", "recorder")]
+        ("bam_bringup", "container"),
+        ("bam_session", "recorder"),
+    ]

@@ -14,7 +14,12 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 ROS_MODULE_SUFFIXES = (
-    "_node.py", "qos.py", "convert.py", "diagnostics.py", "parameters.py", "container.py",
+    "_node.py",
+    "qos.py",
+    "convert.py",
+    "diagnostics.py",
+    "parameters.py",
+    "container.py",
 )
 SKIP_NAMES = ("__main__.py", "setup.py")
 
@@ -59,7 +64,10 @@ def probe(modules: list[str]) -> dict:
     env_python = sys.executable
     proc = subprocess.run(
         [env_python, "-c", PROBE, json.dumps(modules)],
-        capture_output=True, text=True, timeout=300, cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=REPO,
     )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("PROBE_RESULT ")]
     assert lines, f"probe failed (exit {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
@@ -68,11 +76,21 @@ def probe(modules: list[str]) -> dict:
 
 def test_discovery_finds_the_cores_and_skips_ros_modules():
     modules = core_modules()
-    for expected in ("bam_msgs_py", "bam_msgs_py.names", "bam_msgs_py.settings",
-                     "bam_msgs_py.rt_loop", "bam_msgs_py.config", "bam_control"):
+    for expected in (
+        "bam_msgs_py",
+        "bam_msgs_py.names",
+        "bam_msgs_py.settings",
+        "bam_msgs_py.rt_loop",
+        "bam_msgs_py.config",
+        "bam_control",
+    ):
         assert expected in modules
-    for ros_module in ("bam_msgs_py.qos", "bam_msgs_py.convert", "bam_msgs_py.diagnostics",
-                       "bam_msgs_py.parameters"):
+    for ros_module in (
+        "bam_msgs_py.qos",
+        "bam_msgs_py.convert",
+        "bam_msgs_py.diagnostics",
+        "bam_msgs_py.parameters",
+    ):
         assert ros_module not in modules
 
 

@@ -20,8 +20,14 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = (
-    "bam_msgs_py", "bam_control", "bam_driver", "bam_sim", "bam_virtual_env", "bam_session",
-    "bam_experiments", "bam_bringup",
+    "bam_msgs_py",
+    "bam_control",
+    "bam_driver",
+    "bam_sim",
+    "bam_virtual_env",
+    "bam_session",
+    "bam_experiments",
+    "bam_bringup",
 )
 
 
@@ -57,7 +63,8 @@ def test_every_package_is_indexed_with_its_package_xml(colcon_ws):
         assert (site_packages(prefix) / pkg / "__init__.py").is_file()
     config = colcon_ws.install / "bam_msgs_py/share/bam_msgs_py/config"
     assert sorted(p.name for p in config.iterdir()) == sorted(
-        p.name for p in (REPO / "config").iterdir() if p.suffix in (".yaml", ".xml"))
+        p.name for p in (REPO / "config").iterdir() if p.suffix in (".yaml", ".xml")
+    )
     launch = colcon_ws.install / "bam_bringup/share/bam_bringup/launch"
     assert {"graph.launch.py", "composed.launch.py"} <= {p.name for p in launch.iterdir()}
 
@@ -77,8 +84,9 @@ def test_every_console_script_is_where_ros2_run_looks(colcon_ws):
         "import json, sys; from ament_index_python.packages import get_package_prefix as p;"
         "print(json.dumps({k: p(k) for k in sys.argv[1:]}))"
     )
-    out = colcon_ws.run(f"{sys.executable} -c '{probe}' {' '.join(PACKAGES)}",
-                        cwd=colcon_ws.home).stdout
+    out = colcon_ws.run(
+        f"{sys.executable} -c '{probe}' {' '.join(PACKAGES)}", cwd=colcon_ws.home
+    ).stdout
     prefixes = json.loads(out.strip().splitlines()[-1])
     assert prefixes == {k: str(colcon_ws.install / k) for k in PACKAGES}
 

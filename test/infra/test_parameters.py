@@ -58,8 +58,16 @@ def test_declares_types_ranges_descriptions_read_only(make_node):
     node = make_node()
     binding, _ = bind(node)
     assert binding.value == DemoSettings()
-    assert binding.names == ["gain", "rate_hz", "enabled", "mode", "weights", "tags",
-                             "limits.lo", "limits.hi"]
+    assert binding.names == [
+        "gain",
+        "rate_hz",
+        "enabled",
+        "mode",
+        "weights",
+        "tags",
+        "limits.lo",
+        "limits.hi",
+    ]
     d = node.describe_parameter("gain")
     assert d.type == ParameterType.PARAMETER_DOUBLE and not d.read_only
     assert d.description == "stiffness [N/m]"
@@ -83,8 +91,11 @@ class SpecDemo:
 
     kc: float = spec(0.7, "gain", range=(0.0, 1.0), lo_open=True, constraints="below the bound")
     q: tuple[float, float, float] = spec(
-        (0.0, 0.0, 0.5), "pose", unit="rad, rad, m",
-        range=((-3.0, 3.0), Bound(-1.5, 1.5, lo_open=True, hi_open=True), (0.0, 2.0)))
+        (0.0, 0.0, 0.5),
+        "pose",
+        unit="rad, rad, m",
+        range=((-3.0, 3.0), Bound(-1.5, 1.5, lo_open=True, hi_open=True), (0.0, 2.0)),
+    )
     n: int = spec(3, "count", range=(1, 10), read_only=True)
 
     def __post_init__(self) -> None:
@@ -115,13 +126,15 @@ def test_spec_descriptor_open_end_per_element_ranges_read_only(make_node):
 
 
 def test_overrides_replace_defaults_and_ints_widen_to_float(make_node):
-    node = make_node([
-        Parameter("gain", value=5),  # an int for a float field
-        Parameter("weights", value=[1, 2, 3]),
-        Parameter("limits.hi", value=3.5),
-        Parameter("tags", value=["a", "b"]),
-        Parameter("rate_hz", value=500),  # read-only still takes its start-up override
-    ])
+    node = make_node(
+        [
+            Parameter("gain", value=5),  # an int for a float field
+            Parameter("weights", value=[1, 2, 3]),
+            Parameter("limits.hi", value=3.5),
+            Parameter("tags", value=["a", "b"]),
+            Parameter("rate_hz", value=500),  # read-only still takes its start-up override
+        ]
+    )
     binding, _ = bind(node)
     v = binding.value
     assert v.gain == 5.0 and isinstance(v.gain, float)
@@ -148,8 +161,9 @@ def test_accepted_set_updates_value_and_calls_hook(make_node):
     assert binding.value.gain == 3.0 and changes == [binding.value]
     [res] = node.set_parameters([Parameter("gain", value=4)])  # int widened by the pre-set hook
     assert res.successful and binding.value.gain == 4.0 and node.get_parameter("gain").value == 4.0
-    res = node.set_parameters_atomically([Parameter("mode", value="wall"),
-                                          Parameter("limits.lo", value=-2.0)])
+    res = node.set_parameters_atomically(
+        [Parameter("mode", value="wall"), Parameter("limits.lo", value=-2.0)]
+    )
     assert res.successful and binding.value.mode == "wall" and binding.value.limits.lo == -2.0
     assert len(changes) == 3
 
@@ -254,9 +268,16 @@ def test_params_file_overrides_defaults_in_a_real_node(launch, ros_context, tmp_
     params.write_text(PARAMS_YAML)
     proc = launch.python(DEMO_NODE, "--ros-args", "--params-file", params)
     settings = json.loads(proc.wait_for_output(r"SETTINGS (\{.*\})").group(1))
-    expected = to_dict(dataclasses.replace(
-        DemoSettings(), gain=7.0, rate_hz=500, weights=(0.5, 1.5, 2.5), tags=("x",),
-        limits=Limits(-1.0, 4.0)))
+    expected = to_dict(
+        dataclasses.replace(
+            DemoSettings(),
+            gain=7.0,
+            rate_hz=500,
+            weights=(0.5, 1.5, 2.5),
+            tags=("x",),
+            limits=Limits(-1.0, 4.0),
+        )
+    )
     assert settings == expected
     proc.wait_for_output("READY")
 
@@ -276,19 +297,23 @@ def test_params_file_overrides_defaults_in_a_real_node(launch, ros_context, tmp_
     assert ok.successful
     changed = json.loads(proc.wait_for_output(r"CHANGED (\{.*\"gain\": 9\.0.*\})").group(1))
     assert changed["mode"] == "viscous" and changed["rate_hz"] == 500
-    assert ros_context.get_parameters(NODE_NAME, ["gain", "mode"]) == {"gain": 9.0,
-                                                                       "mode": "viscous"}
+    assert ros_context.get_parameters(NODE_NAME, ["gain", "mode"]) == {
+        "gain": 9.0,
+        "mode": "viscous",
+    }
     assert proc.stop() == 0  # SIGINT: a clean exit
 
 
 @pytest.mark.ros
 def test_bad_params_file_stops_the_node_at_start_up(launch, tmp_path):
     params = tmp_path / "bad.yaml"
-    params.write_text(textwrap.dedent(f"""\
+    params.write_text(
+        textwrap.dedent(f"""\
         {NODE_NAME}:
           ros__parameters:
             limits: {{lo: 0.0, hi: 0.0}}
-        """))
+        """)
+    )
     proc = launch.python(DEMO_NODE, "--ros-args", "--params-file", params)
     assert proc.wait() == 3
     assert re.search(r"SETTINGS ERROR: .*limits\.lo \(0\.0\) must be < limits\.hi", proc.output())

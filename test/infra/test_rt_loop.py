@@ -124,8 +124,7 @@ def test_schedule_invariants(exec_times):
         if i:
             k_prev, _, _, end_prev = calls[i - 1]
             # The deadline run is k_prev + 1 if it was not yet past, else the first future one.
-            expected = k_prev + 1 if end_prev <= T0 + (k_prev + 1) * P else \
-                (end_prev - T0) // P + 1
+            expected = k_prev + 1 if end_prev <= T0 + (k_prev + 1) * P else (end_prev - T0) // P + 1
             assert k == expected
             assert start == max(deadline, end_prev)  # no burst: waits for its deadline
             skipped += k - k_prev - 1

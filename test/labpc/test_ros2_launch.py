@@ -44,8 +44,11 @@ def _ros2(ws, cwd, command: str, until=None):
         result["proc"] = ws.run(command, cwd=cwd)
         return until is None or re.search(until, result["proc"].stdout)
 
-    wait_for(attempt, interval=0.5,
-             what=lambda: f"`{command}` to answer; last output:\n{result['proc'].stdout}")
+    wait_for(
+        attempt,
+        interval=0.5,
+        what=lambda: f"`{command}` to answer; last output:\n{result['proc'].stdout}",
+    )
     return result["proc"]
 
 
@@ -71,16 +74,22 @@ def test_separate_graph_with_ros2_launch(colcon_ws, launch):
 
         # Joint states at about 1 kHz.
         hz = colcon_ws.start(launch, "ros2 topic hz /bam/joint_states", cwd, name="hz")
-        rates = wait_for(lambda: (r := [float(x) for x in
-                                        re.findall(r"average rate: ([\d.]+)", hz.output())])
-                         and len(r) >= 4 and r, what=lambda: hz.describe())
+        rates = wait_for(
+            lambda: (
+                (r := [float(x) for x in re.findall(r"average rate: ([\d.]+)", hz.output())])
+                and len(r) >= 4
+                and r
+            ),
+            what=lambda: hz.describe(),
+        )
         hz.stop()
         print(f"ros2 topic hz /bam/joint_states: {rates} Hz")
         assert max(rates) >= HZ_MIN and all(r <= HZ_MAX for r in rates), rates
 
         # Kc above the passivity bound (6) is refused, with the bound as the reason.
-        refused = _ros2(colcon_ws, cwd, "ros2 param set /bam_controller kc 0.9",
-                        until=r"Setting parameter")
+        refused = _ros2(
+            colcon_ws, cwd, "ros2 param set /bam_controller kc 0.9", until=r"Setting parameter"
+        )
         assert "Setting parameter failed" in refused.stdout, refused.stdout
         assert "passivity bound" in refused.stdout, refused.stdout
         kept = _ros2(colcon_ws, cwd, "ros2 param get /bam_controller kc", until=r"value is")
@@ -110,13 +119,17 @@ def test_separate_graph_with_ros2_launch(colcon_ws, launch):
 def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
     cwd = colcon_ws.new_cwd("composed")
     graph = colcon_ws.start(
-        launch, "ros2 launch bam_bringup composed.launch.py lockstep:=true record:=true "
-        "record_out:=bag", cwd, name="composed")
+        launch,
+        "ros2 launch bam_bringup composed.launch.py lockstep:=true record:=true record_out:=bag",
+        cwd,
+        name="composed",
+    )
     _ready(graph, (*GRAPH_NODES, "bam_recorder"))
     assert len(re.findall(r"\[(container|recorder)-\d+\]: process started", graph.output())) == 2
-    wait_for(lambda: any(int(n) >= 2000 for n in
-                         re.findall(r"recorded (\d+) messages", graph.output())),
-             what=lambda: graph.describe())
+    wait_for(
+        lambda: any(int(n) >= 2000 for n in re.findall(r"recorded (\d+) messages", graph.output())),
+        what=lambda: graph.describe(),
+    )
     assert graph.stop() == 0, graph.describe()
     out = graph.output()
     assert re.search(r"\[container-\d+\]: process has finished cleanly", out), out[-3000:]

@@ -33,17 +33,24 @@ RUNS: dict[str, tuple[str, tuple[str, ...]]] = {
     "bam_virtual_env/free": ("", (r"\[bam_ve_free\]: ready",)),
     "bam_bringup/task": ("", (r"\[bam_task\]: ready",)),
     "bam_session/recorder": ("--out {tmp}/bag", (r"\[bam_recorder\]: ready",)),
-    "bam_bringup/container": ("", (
-        r"\[bam_driver\]: ready", r"\[bam_controller\]: ready", r"\[bam_ve_viscous\]: ready",
-        r"\[bam_task\]: ready")),
+    "bam_bringup/container": (
+        "",
+        (
+            r"\[bam_driver\]: ready",
+            r"\[bam_controller\]: ready",
+            r"\[bam_ve_viscous\]: ready",
+            r"\[bam_task\]: ready",
+        ),
+    ),
 }
 ONE_SHOT = {"bam_experiments/bam": ("--help", "usage: bam")}
 """Executables that do their job and exit: (arguments, what the output must contain)."""
 
 
 def all_console_scripts() -> set[str]:
-    return {f"{p.parent.name}/{exe}" for p in REPO.glob("src/*/setup.py")
-            for exe in console_scripts(p)}
+    return {
+        f"{p.parent.name}/{exe}" for p in REPO.glob("src/*/setup.py") for exe in console_scripts(p)
+    }
 
 
 def test_every_console_script_is_checked():

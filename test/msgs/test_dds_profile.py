@@ -25,16 +25,22 @@ def test_profile_shortens_the_lease_and_announces_often_enough() -> None:
     assert [c.tag.split("}")[1] for c in part.find("d:rtps", NS)] == ["builtin"]
 
 
-@pytest.mark.parametrize("env, expect_set", [
-    ({}, True),
-    ({"RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}, True),
-    ({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}, False),
-    ({"FASTRTPS_DEFAULT_PROFILES_FILE": "/lab/own.xml"}, False),
-    ({"FASTDDS_DEFAULT_PROFILES_FILE": "/lab/own.xml"}, False),
-])
+@pytest.mark.parametrize(
+    "env, expect_set",
+    [
+        ({}, True),
+        ({"RMW_IMPLEMENTATION": "rmw_fastrtps_cpp"}, True),
+        ({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}, False),
+        ({"FASTRTPS_DEFAULT_PROFILES_FILE": "/lab/own.xml"}, False),
+        ({"FASTDDS_DEFAULT_PROFILES_FILE": "/lab/own.xml"}, False),
+    ],
+)
 def test_profile_env_respects_the_users_choice(monkeypatch, env, expect_set) -> None:
-    for k in ("RMW_IMPLEMENTATION", "FASTRTPS_DEFAULT_PROFILES_FILE",
-              "FASTDDS_DEFAULT_PROFILES_FILE"):
+    for k in (
+        "RMW_IMPLEMENTATION",
+        "FASTRTPS_DEFAULT_PROFILES_FILE",
+        "FASTDDS_DEFAULT_PROFILES_FILE",
+    ):
         monkeypatch.delenv(k, raising=False)
     for k, v in env.items():
         monkeypatch.setenv(k, v)
@@ -47,4 +53,5 @@ def test_profile_env_respects_the_users_choice(monkeypatch, env, expect_set) -> 
     else:
         assert got is None
         assert os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") == env.get(
-            "FASTRTPS_DEFAULT_PROFILES_FILE")
+            "FASTRTPS_DEFAULT_PROFILES_FILE"
+        )

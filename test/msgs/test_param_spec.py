@@ -34,8 +34,11 @@ class Inner:
 class Outer:
     rate_hz: int = spec(100, "rate", unit="Hz", range=(1, 1000), read_only=True)
     pose: tuple[float, float, float] = spec(
-        (0.0, 0.0, 0.5), "pose", unit="rad, rad, m",
-        range=((-3.0, 3.0), Bound(-1.5, 1.5, lo_open=True, hi_open=True), (0.0, 2.0)))
+        (0.0, 0.0, 0.5),
+        "pose",
+        unit="rad, rad, m",
+        range=((-3.0, 3.0), Bound(-1.5, 1.5, lo_open=True, hi_open=True), (0.0, 2.0)),
+    )
     weights: tuple[float, ...] = spec((1.0,), "weights", range=(0.0, 5.0))
     mode: Literal["a", "b"] = spec("a", "mode")
     name: str = spec("x", "name")

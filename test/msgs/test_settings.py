@@ -33,7 +33,10 @@ def test_defaults_and_nested_override() -> None:
     assert cfg.inner.axes == (1.0, 2.0, 3.0)
     assert cfg.count == 5
     assert to_dict(cfg) == {
-        "name": "x", "count": 5, "enabled": True, "inner": {"gain": 2.0, "axes": [1.0, 2.0, 3.0]}
+        "name": "x",
+        "count": 5,
+        "enabled": True,
+        "inner": {"gain": 2.0, "axes": [1.0, 2.0, 3.0]},
     }
     assert merge(cfg, {"name": "y"}).name == "y"
 

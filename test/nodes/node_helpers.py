@@ -31,9 +31,11 @@ class Diagnostics:
                     return values
         return None
 
-    def wait(self, name: str, predicate: Any = lambda v: True,
-             timeout: float = DEFAULT_TIMEOUT) -> dict[str, str]:
+    def wait(
+        self, name: str, predicate: Any = lambda v: True, timeout: float = DEFAULT_TIMEOUT
+    ) -> dict[str, str]:
         """Wait for a status ``name`` whose values satisfy ``predicate``; return its values."""
+
         def check() -> dict[str, str] | None:
             v = self.latest(name)
             return v if v is not None and predicate(v) else None

@@ -48,21 +48,43 @@ class Device:
         self.port = free_loopback_ports(3)
         self.control_port = self.port + 2
         self.lockstep = lockstep
-        self.can_map = (CAN_MAP_LAB if lockstep
-                        else write_loopback_map(launch.log_dir / "can_map_loopback.yaml"))
-        argv = ["sim_firmware", "--port", str(self.port), "--control-port",
-                str(self.control_port), "--host", "127.0.0.1", "--can-map", str(self.can_map),
-                *(["--sync-clocked"] if lockstep else [])]
+        self.can_map = (
+            CAN_MAP_LAB
+            if lockstep
+            else write_loopback_map(launch.log_dir / "can_map_loopback.yaml")
+        )
+        argv = [
+            "sim_firmware",
+            "--port",
+            str(self.port),
+            "--control-port",
+            str(self.control_port),
+            "--host",
+            "127.0.0.1",
+            "--can-map",
+            str(self.can_map),
+            *(["--sync-clocked"] if lockstep else []),
+        ]
         self.fw = launch([*argv, *([] if operator else ["--no-operator"])], name="sim_firmware")
         self.fw.wait_for_output(r'"event": "ready"', timeout=30)
         self.launch = launch
 
     def driver_args(self) -> list[str]:
-        return [*DRIVER_ARGS, "-p", "backend:=can", "-p", f"can_map:={self.can_map}",
-                "-p", "can_interface:=remote",
-                "-p", f"can_channel_main:=ws://127.0.0.1:{self.port}/",
-                "-p", f"can_channel_ft:=ws://127.0.0.1:{self.port + 1}/",
-                "-p", f"lockstep:={'true' if self.lockstep else 'false'}"]
+        return [
+            *DRIVER_ARGS,
+            "-p",
+            "backend:=can",
+            "-p",
+            f"can_map:={self.can_map}",
+            "-p",
+            "can_interface:=remote",
+            "-p",
+            f"can_channel_main:=ws://127.0.0.1:{self.port}/",
+            "-p",
+            f"can_channel_ft:=ws://127.0.0.1:{self.port + 1}/",
+            "-p",
+            f"lockstep:={'true' if self.lockstep else 'false'}",
+        ]
 
     def start_driver(self):
         self.driver = self.launch(["driver", *self.driver_args()], name="driver")
@@ -91,10 +113,14 @@ def _graph(launch, ros_context, operator: bool = True, lockstep: bool = False):
 
 def _commanding(dev: Device, diag: Diagnostics, commands: int = 1000) -> dict:
     """Wait until the driver is commanding the device over CAN without a fault."""
-    d = diag.wait(STATE, lambda v: int(v["commands"]) > commands
-                  and v["watchdog"] == "commanding", timeout=60)
-    wait_for(lambda: dev.status()["drive_state"] == "operation_enabled", 30,
-             what="drive enabled by the driver's controlword")
+    d = diag.wait(
+        STATE, lambda v: int(v["commands"]) > commands and v["watchdog"] == "commanding", timeout=60
+    )
+    wait_for(
+        lambda: dev.status()["drive_state"] == "operation_enabled",
+        30,
+        what="drive enabled by the driver's controlword",
+    )
     return d
 
 
@@ -112,8 +138,7 @@ def test_can_backend_drives_the_graph(launch, ros_context):
     assert ctl["ve_publishers"] == "1"
     # the simulated operator moves the grip behind the firmware: positions over CAN change
     msgs = joints.wait_for_count(3000, timeout=60)
-    spread = [max(m.position[j] for m in msgs) - min(m.position[j] for m in msgs)
-              for j in range(3)]
+    spread = [max(m.position[j] for m in msgs) - min(m.position[j] for m in msgs) for j in range(3)]
     assert max(spread) > 1e-4, spread
     st = dev.status()
     assert st["last_brake_cmd_cycle"] is not None and not st["brake_tripped"]
@@ -135,8 +160,11 @@ def test_kill_driver_device_reaches_zero(launch, ros_context):
     def kinds() -> set[str]:
         return {e["event"] for e in parse_events(dev.fw.output()[mark:])}
 
-    wait_for(lambda: {"brake_watchdog", "heartbeat_consumer_timeout"} <= kinds(), 30,
-             what="firmware watchdog events after the kill")
+    wait_for(
+        lambda: {"brake_watchdog", "heartbeat_consumer_timeout"} <= kinds(),
+        30,
+        what="firmware watchdog events after the kill",
+    )
     evs = parse_events(dev.fw.output()[mark:])
     brake = [e for e in evs if e["event"] == "brake_watchdog"][-1]
     assert brake["cycle"] - brake["last_command_cycle"] <= wd + 1
@@ -187,8 +215,11 @@ def test_injected_fault_latched_until_reset(launch, ros_context):
     clear = diag.wait(CAN, lambda v: v["faults"] == "0" and int(v["cycle"]) > int(later["cycle"]))
     assert clear["_level"] == 0
     assert clear["sync_timeouts"] == "0"
-    wait_for(lambda: dev.status()["drive_state"] == "operation_enabled", 30,
-             what="drive re-enabled after the reset")
+    wait_for(
+        lambda: dev.status()["drive_state"] == "operation_enabled",
+        30,
+        what="drive re-enabled after the reset",
+    )
     diag.wait(STATE, lambda v: v["fault"] == "" and v["watchdog"] == "commanding")
 
 

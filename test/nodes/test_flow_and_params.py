@@ -41,8 +41,9 @@ def test_flow_commands_answer_samples(launch, ros_context):
     v = wrench_from_msg(ves.latest, BASE_FRAME)
     assert stamp_to_ns(ves.latest.header.stamp) in joint_stamps | set(stamps) or v.stamp_ns > 0
     # the driver sees the commands arrive, fresh, and measures their latency
-    d = diag.wait("bam_driver: state",
-                  lambda v: int(v["commands"]) > 500 and v["watchdog"] == "commanding")
+    d = diag.wait(
+        "bam_driver: state", lambda v: int(v["commands"]) > 500 and v["watchdog"] == "commanding"
+    )
     assert float(d["latency_p50_us"]) > 0.0
     c = diag.wait("bam_controller: state", lambda v: int(v["steps"]) > 500)
     assert c["mode"] == "on" and c["enabled"] == "true" and c["ve_publishers"] == "1"
@@ -93,8 +94,10 @@ def test_enable_disable_gives_zero_commands(launch, ros_context):
     assert resp.success
     cmds.clear()
     cmds.wait_for_count(300)
-    wait_for(lambda: any(any(e != 0.0 for e in m.effort) for m in cmds.messages),
-             what="non-zero commands after re-enable")
+    wait_for(
+        lambda: any(any(e != 0.0 for e in m.effort) for m in cmds.messages),
+        what="non-zero commands after re-enable",
+    )
 
 
 def test_controller_rejects_bad_inputs(launch, ros_context):
@@ -107,8 +110,10 @@ def test_controller_rejects_bad_inputs(launch, ros_context):
     proc.wait_for_output("ready")
     js_pub = ros_context.node.create_publisher(JointState, Topics.JOINT_STATES, SENSOR_QOS)
     wr_pub = ros_context.node.create_publisher(WrenchStamped, Topics.WRENCH, SENSOR_QOS)
-    wait_for(lambda: js_pub.get_subscription_count() >= 1 and wr_pub.get_subscription_count() >= 1,
-             what="controller subscriptions matched")
+    wait_for(
+        lambda: js_pub.get_subscription_count() >= 1 and wr_pub.get_subscription_count() >= 1,
+        what="controller subscriptions matched",
+    )
     js, wr = JointState(), WrenchStamped()
     for i in range(1, 100):
         stamp = i * 1_000_000
@@ -119,8 +124,10 @@ def test_controller_rejects_bad_inputs(launch, ros_context):
         js_pub.publish(js)
         time.sleep(0.004)
     # best effort, depth 1: some samples are dropped on the way; enough of both kinds arrive
-    c = diag.wait("bam_controller: state", lambda v: int(v["rejected_wrench"]) >= 3
-                  and int(v["rejected_joint_state"]) >= 3)
+    c = diag.wait(
+        "bam_controller: state",
+        lambda v: int(v["rejected_wrench"]) >= 3 and int(v["rejected_joint_state"]) >= 3,
+    )
     assert c["_level"] >= 1 and int(c["steps"]) == 0
     assert len(cmds) == 0  # nothing commanded from rejected inputs
     for i in range(100, 160):  # valid inputs: commands again

@@ -25,8 +25,18 @@ def _lockstep_run(launch, ros_context, seed: int) -> dict[int, tuple[float, ...]
     joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS, keep=100_000)
     ctrl = launch(["controller", *CONTROLLER_ARGS, "-p", "use_sim_time:=true"])
     ctrl.wait_for_output("ready")
-    driver = launch(["driver", *DRIVER_ARGS, "-p", "lockstep:=true", "-p", f"seed:={seed}",
-                     "-p", "lockstep_wait_subscribers:=2"])
+    driver = launch(
+        [
+            "driver",
+            *DRIVER_ARGS,
+            "-p",
+            "lockstep:=true",
+            "-p",
+            f"seed:={seed}",
+            "-p",
+            "lockstep_wait_subscribers:=2",
+        ]
+    )
 
     def far_enough() -> bool:
         m = joints.latest
@@ -61,8 +71,20 @@ def test_container_composed_lockstep(launch, ros_context):
     cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
     target = ros_context.subscribe(PointStamped, Topics.TARGET, STATE_QOS)
     markers = ros_context.subscribe(MarkerArray, Topics.MARKERS, STATE_QOS)
-    proc = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "3",
-                   "--params-file", "config/controller.yaml", "--params-file", "config/ve.yaml"])
+    proc = launch(
+        [
+            "container",
+            "--ve",
+            "viscous",
+            "--lockstep",
+            "--seed",
+            "3",
+            "--params-file",
+            "config/controller.yaml",
+            "--params-file",
+            "config/ve.yaml",
+        ]
+    )
     proc.wait_for_output(r"\[bam_driver\]: ready")
     for name in ("bam_driver", "bam_controller", "bam_ve_viscous", "bam_task"):
         ros_context.wait_for_node(name)

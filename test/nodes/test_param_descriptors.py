@@ -34,11 +34,13 @@ _NUMERIC_ARRAY = {Parameter.Type.DOUBLE_ARRAY, Parameter.Type.INTEGER_ARRAY}
 
 def describe(ros_context, node: str) -> dict[str, ParameterDescriptor]:
     """Every parameter of ``node`` (list_parameters) with its descriptor (describe_parameters)."""
-    listed = ros_context.call(ListParameters, f"/{node}/list_parameters",
-                              ListParameters.Request(prefixes=[], depth=0))
+    listed = ros_context.call(
+        ListParameters, f"/{node}/list_parameters", ListParameters.Request(prefixes=[], depth=0)
+    )
     names = list(listed.result.names)
-    resp = ros_context.call(DescribeParameters, f"/{node}/describe_parameters",
-                            DescribeParameters.Request(names=names))
+    resp = ros_context.call(
+        DescribeParameters, f"/{node}/describe_parameters", DescribeParameters.Request(names=names)
+    )
     return dict(zip(names, resp.descriptors, strict=True))
 
 
@@ -55,8 +57,7 @@ def assert_publishes_spec(d: ParameterDescriptor, s: ParameterSpec) -> None:
             assert f"in {f.bound.text}: {f.bound.open_note()}" in d.additional_constraints
     elif s.type_ in _NUMERIC_ARRAY:  # arrays: per-element ranges in the constraints text
         assert not d.floating_point_range and not d.integer_range
-        want = (" / ".join(b.text for b in f.element_bounds) if f.element_bounds
-                else f.bound.text)
+        want = " / ".join(b.text for b in f.element_bounds) if f.element_bounds else f.bound.text
         assert want in d.additional_constraints, f"{s.name}: {d.additional_constraints!r}"
     if f.choices is not None:
         assert "one of " + ", ".join(map(repr, f.choices)) in d.additional_constraints
@@ -92,15 +93,17 @@ def test_kc_range_published_and_enforced(launch, ros_context):
     proc = launch(["controller", *CONTROLLER_ARGS])
     proc.wait_for_output("ready")
     node = "bam_controller"
-    resp = ros_context.call(DescribeParameters, f"/{node}/describe_parameters",
-                            DescribeParameters.Request(names=["kc"]))
+    resp = ros_context.call(
+        DescribeParameters, f"/{node}/describe_parameters", DescribeParameters.Request(names=["kc"])
+    )
     [d] = resp.descriptors
     print(f"describe {node} kc: {d}")  # shown with -s; the report quotes it
     assert d.type == Parameter.Type.DOUBLE.value and not d.read_only
     [rng] = d.floating_point_range
     assert (rng.from_value, rng.to_value, rng.step) == (0.0, 1.0, 0.0)
-    assert d.additional_constraints.startswith("in (0, 1]: 0 itself is refused; at most the "
-                                               "passivity bound (6)")
+    assert d.additional_constraints.startswith(
+        "in (0, 1]: 0 itself is refused; at most the passivity bound (6)"
+    )
     assert d.description.startswith("compensation gain Kc of (2)")
     [zero] = ros_context.set_parameters(node, {"kc": 0.0})  # inside ROS's closed range
     assert not zero.successful and zero.reason == "kc: must be in (0, 1], got 0.0"

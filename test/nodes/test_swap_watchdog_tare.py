@@ -34,8 +34,10 @@ def test_ve_swap_free_motion_in_between(launch, ros_context):
     msgs = cmds.wait_for_count(200)
     # free motion: the controller commands no yaw/pitch brake without a VE
     assert all(m.effort[0] == 0.0 and m.effort[1] == 0.0 for m in msgs[-100:])
-    after = diag.wait("bam_controller: state",
-                      lambda v: int(v["ve_absent_steps"]) > int(before["ve_absent_steps"]) + 200)
+    after = diag.wait(
+        "bam_controller: state",
+        lambda v: int(v["ve_absent_steps"]) > int(before["ve_absent_steps"]) + 200,
+    )
     assert after["free_yaw"] == "true" and after["free_pitch"] == "true"
 
     ves.clear()
@@ -54,13 +56,17 @@ def test_driver_watchdog_when_controller_dies(launch, ros_context):
     diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
     ctrl._signal(signal.SIGKILL)
     ctrl.popen.wait(10)
-    d = diag.wait("bam_driver: state", lambda v: v["watchdog"] == "stale (safe command)"
-                  and int(v["watchdog_trips"]) >= 1)
+    d = diag.wait(
+        "bam_driver: state",
+        lambda v: v["watchdog"] == "stale (safe command)" and int(v["watchdog_trips"]) >= 1,
+    )
     assert d["safe"] == "true"
     # the safe command reaches the device: motor current decays to 0 (3257 current loop, 0.3 ms)
     acts.clear()
-    wait_for(lambda: acts.latest is not None and abs(acts.latest.effort[3]) < 1e-6,
-             what="motor current 0 after the watchdog")
+    wait_for(
+        lambda: acts.latest is not None and abs(acts.latest.effort[3]) < 1e-6,
+        what="motor current 0 after the watchdog",
+    )
     # and it stays applied: every later cycle is a stale one, with no new trip
     stale = int(d["stale"])
     later = diag.wait("bam_driver: state", lambda v: int(v["stale"]) > stale + 500)

@@ -84,8 +84,9 @@ def test_no_chatter_on_noisy_push_near_zero() -> None:
 def test_paper_rule_is_the_default_and_ignores_filter_settings() -> None:
     rng = np.random.default_rng(1)
     a = InteractionController(ControllerParams())
-    b = InteractionController(ControllerParams(release_tau_s=0.3, release_engage_n=9.0,
-                                               release_dwell_s=1.0))
+    b = InteractionController(
+        ControllerParams(release_tau_s=0.3, release_engage_n=9.0, release_dwell_s=1.0)
+    )
     for _ in range(300):
         fu = rng.normal(0.0, 8.0, 3)
         fve = rng.normal(0.0, 20.0, 3)

@@ -9,8 +9,10 @@ from bam_experiments.cli import main
 
 def test_wall_command_compares_rules_and_writes_files(tmp_path, capsys) -> None:
     out = tmp_path / "wall"
-    assert main(["wall", "--rules", "paper", "none", "--duration", "2.5", "--out", str(out),
-                 "--json"]) == 0
+    assert (
+        main(["wall", "--rules", "paper", "none", "--duration", "2.5", "--out", str(out), "--json"])
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert set(doc["metrics"]) == {"paper", "none"}
     paper, none = doc["metrics"]["paper"], doc["metrics"]["none"]

@@ -47,8 +47,9 @@ def test_bad_shape_params() -> None:
     with pytest.raises(ValueError, match="shape"):
         make_ve("wall", {"shape": "sphere"})
     with pytest.raises(ValueError, match="box_min_m"):
-        make_ve("wall", {"shape": "box", "box_min_m": [1.0, 0.0, 0.0],
-                         "box_max_m": [0.5, 1.0, 1.0]})
+        make_ve(
+            "wall", {"shape": "box", "box_min_m": [1.0, 0.0, 0.0], "box_max_m": [0.5, 1.0, 1.0]}
+        )
     with pytest.raises(ValueError, match="cylinder_radius_m"):
         make_ve("wall", {"shape": "cylinder", "cylinder_radius_m": 0.0})
 
@@ -57,8 +58,12 @@ _WALLS = [
     WallParams(),
     WallParams(point_m=(0.0, 0.0, 0.1), normal=(0.3, -0.2, -1.0)),
     WallParams(shape="box", box_min_m=(0.3, -0.4, -0.3), box_max_m=(0.8, 0.4, 0.3)),
-    WallParams(shape="cylinder", cylinder_point_m=(0.1, 0.0, 0.0), cylinder_axis=(0.0, 0.3, 1.0),
-               cylinder_radius_m=0.6),
+    WallParams(
+        shape="cylinder",
+        cylinder_point_m=(0.1, 0.0, 0.0),
+        cylinder_axis=(0.0, 0.3, 1.0),
+        cylinder_radius_m=0.6,
+    ),
 ]
 
 

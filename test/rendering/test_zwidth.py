@@ -78,8 +78,22 @@ def test_short_simulated_trials() -> None:
 
 
 def test_cli_json_shows_the_scheduling_gain(capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["zwidth", "--r", "1.25", "--damping-min", "150", "--damping-max", "400",
-               "--tol", "60", "--duration", "2.5", "--json"])
+    rc = main(
+        [
+            "zwidth",
+            "--r",
+            "1.25",
+            "--damping-min",
+            "150",
+            "--damping-max",
+            "400",
+            "--tol",
+            "60",
+            "--duration",
+            "2.5",
+            "--json",
+        ]
+    )
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
     (row,) = doc["table"]

@@ -30,24 +30,37 @@ from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_sim import load_sim_params
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-HYP = settings(max_examples=250, deadline=None, database=None, derandomize=True,
-               suppress_health_check=list(HealthCheck))
+HYP = settings(
+    max_examples=250,
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=list(HealthCheck),
+)
 
-BAD_FLOATS = st.one_of(st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 1e9]),
-                       st.floats(allow_nan=True, allow_infinity=True))
+BAD_FLOATS = st.one_of(
+    st.sampled_from([math.nan, math.inf, -math.inf, 1e300, -1e300, 1e9]),
+    st.floats(allow_nan=True, allow_infinity=True),
+)
 ANY_FLOATS = st.one_of(BAD_FLOATS, st.floats(-2.0, 2.0))
 # stamp offsets from now (s): None = zero stamp; far past, near past, now, near/far future
 OFFSETS = st.sampled_from([None, -1e5, -5.0, -0.5, 0.0, 0.5, 30.0, 1e6])
-NAMES = st.one_of(st.sampled_from([list(JOINT_NAMES), [], ["yaw", "pitch"],
-                                   ["linear", "pitch", "yaw"], list(ACTUATOR_NAMES)]),
-                  st.lists(st.text(max_size=8), max_size=4))
+NAMES = st.one_of(
+    st.sampled_from(
+        [list(JOINT_NAMES), [], ["yaw", "pitch"], ["linear", "pitch", "yaw"], list(ACTUATOR_NAMES)]
+    ),
+    st.lists(st.text(max_size=8), max_size=4),
+)
 FRAMES = st.sampled_from([FT_FRAME, BASE_FRAME, "", "world", "bam_ft_sensor "])
 BURST = st.integers(1, 8)
 # lists that are mostly well-formed, so the stamp and frame checks behind the contract are hit
-JOINT_VALUES = st.one_of(st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3),
-                         st.lists(ANY_FLOATS, max_size=4))
-WRENCH_VALUES = st.one_of(st.lists(st.floats(-50.0, 50.0), min_size=6, max_size=6),
-                          st.lists(ANY_FLOATS, min_size=6, max_size=6))
+JOINT_VALUES = st.one_of(
+    st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3), st.lists(ANY_FLOATS, max_size=4)
+)
+WRENCH_VALUES = st.one_of(
+    st.lists(st.floats(-50.0, 50.0), min_size=6, max_size=6),
+    st.lists(ANY_FLOATS, min_size=6, max_size=6),
+)
 
 
 def _stamp(msg, node, offset):
@@ -87,16 +100,22 @@ class Sent:
 def _envelope_ok(acts, joints, kt, g: GuardParams, km):
     """Each actuator sample's motor torque is within the guard envelope at its joint state
     (|rdot| + 0.1 m/s margin for the velocity the guard saw one cycle earlier)."""
-    js = {(m.header.stamp.sec, m.header.stamp.nanosec): m for m in joints
-          if list(m.name) == list(JOINT_NAMES) and len(m.velocity) == 3}
+    js = {
+        (m.header.stamp.sec, m.header.stamp.nanosec): m
+        for m in joints
+        if list(m.name) == list(JOINT_NAMES) and len(m.velocity) == 3
+    }
     checked = 0
     for a in acts:
         j = js.get((a.header.stamp.sec, a.header.stamp.nanosec))
         if j is None or not all(math.isfinite(v) for v in (*j.position, *j.velocity)):
             continue
         tau = abs(a.effort[3]) * kt
-        fmax = (g.mass_kg * g.gravity_mps2 * abs(math.sin(j.position[1]))
-                + g.kc_max * g.fc_hat_n + g.b_hat_nspm * (abs(j.velocity[2]) + 0.1))
+        fmax = (
+            g.mass_kg * g.gravity_mps2 * abs(math.sin(j.position[1]))
+            + g.kc_max * g.fc_hat_n
+            + g.b_hat_nspm * (abs(j.velocity[2]) + 0.1)
+        )
         assert tau <= km * fmax + 1e-6, (tau, km * fmax, list(j.position), list(j.velocity))
         checked += 1
     return checked
@@ -109,29 +128,49 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
     joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS, keep=60_000)
     graph = launch(["container", "--ve", "viscous"])
     diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
-    pubs = {t: node.create_publisher(ty, t, STREAM_PUB_QOS) for t, ty in (
-        (Topics.JOINT_STATES, JointState), (Topics.WRENCH, WrenchStamped),
-        (Topics.VE_WRENCH, WrenchStamped), (Topics.TARGET, PointStamped))}
+    pubs = {
+        t: node.create_publisher(ty, t, STREAM_PUB_QOS)
+        for t, ty in (
+            (Topics.JOINT_STATES, JointState),
+            (Topics.WRENCH, WrenchStamped),
+            (Topics.VE_WRENCH, WrenchStamped),
+            (Topics.TARGET, PointStamped),
+        )
+    }
     ros_context.wait_for_publishers(Topics.WRENCH, 2)
     ros_context.wait_for_publishers(Topics.JOINT_STATES, 2)
     time.sleep(1.0)  # the container's subscriptions match the flood publishers
     sent = Sent()
 
     @HYP
-    @given(names=st.one_of(st.just(list(JOINT_NAMES)), NAMES), pos=JOINT_VALUES,
-           vel=JOINT_VALUES, offset=OFFSETS, burst=BURST)
+    @given(
+        names=st.one_of(st.just(list(JOINT_NAMES)), NAMES),
+        pos=JOINT_VALUES,
+        vel=JOINT_VALUES,
+        offset=OFFSETS,
+        burst=BURST,
+    )
     def flood_joint_states(names, pos, vel, offset, burst):
         m = _bad_joint_state(names, pos, vel, offset, node)
-        contract_ok = (names == list(JOINT_NAMES) and len(pos) == 3 and len(vel) == 3
-                       and all(math.isfinite(v) for v in (*pos, *vel)))
+        contract_ok = (
+            names == list(JOINT_NAMES)
+            and len(pos) == 3
+            and len(vel) == 3
+            and all(math.isfinite(v) for v in (*pos, *vel))
+        )
         sent.add("js_contract_ok" if contract_ok else "js_contract_bad", burst)
         for _ in range(burst):
             pubs[Topics.JOINT_STATES].publish(m)
         time.sleep(0.001)
 
     @HYP
-    @given(topic=st.sampled_from([Topics.WRENCH, Topics.VE_WRENCH]), frame=FRAMES,
-           values=WRENCH_VALUES, offset=OFFSETS, burst=BURST)
+    @given(
+        topic=st.sampled_from([Topics.WRENCH, Topics.VE_WRENCH]),
+        frame=FRAMES,
+        values=WRENCH_VALUES,
+        offset=OFFSETS,
+        burst=BURST,
+    )
     def flood_wrenches(topic, frame, values, offset, burst):
         m = _wrench(frame, offset, values, node)
         want = FT_FRAME if topic == Topics.WRENCH else BASE_FRAME
@@ -174,8 +213,12 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
     assert math.isfinite(float(d["tank_level_j"]))
     assert float(d["tank_level_j"]) <= gp.tank_max_j
     sim = load_sim_params()
-    assert _envelope_ok(acts.messages, joints.messages, sim.plant.motor.torque_constant_NmpA,
-                        gp, gp.km_m) > 50
+    assert (
+        _envelope_ok(
+            acts.messages, joints.messages, sim.plant.motor.torque_constant_NmpA, gp, gp.km_m
+        )
+        > 50
+    )
 
 
 def test_hostile_commander_flood_stays_in_the_guard(launch):
@@ -194,18 +237,25 @@ def test_hostile_commander_flood_stays_in_the_guard(launch):
         def on_js(m):
             if list(m.name) == list(JOINT_NAMES):
                 newest["ns"] = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+
         node.create_subscription(JointState, Topics.JOINT_STATES, on_js, SENSOR_QOS)
         wait_for(lambda: newest["ns"] > 0)
 
         @HYP
-        @given(names=st.one_of(st.just(list(ACTUATOR_NAMES)), NAMES),
-               effort=st.one_of(
-                   st.tuples(st.floats(0.0, 2.0), st.floats(0.0, 2.0), st.floats(0.0, 2.0),
-                             st.one_of(BAD_FLOATS, st.floats(-0.2, 0.2), st.just(0.129),
-                                       st.just(-0.129))).map(list),
-                   st.lists(ANY_FLOATS, max_size=5)),
-               offset=st.sampled_from([None, -5.0, -0.001, 0.0, 0.0, 0.0, 0.5, 1e6]),
-               burst=BURST)
+        @given(
+            names=st.one_of(st.just(list(ACTUATOR_NAMES)), NAMES),
+            effort=st.one_of(
+                st.tuples(
+                    st.floats(0.0, 2.0),
+                    st.floats(0.0, 2.0),
+                    st.floats(0.0, 2.0),
+                    st.one_of(BAD_FLOATS, st.floats(-0.2, 0.2), st.just(0.129), st.just(-0.129)),
+                ).map(list),
+                st.lists(ANY_FLOATS, max_size=5),
+            ),
+            offset=st.sampled_from([None, -5.0, -0.001, 0.0, 0.0, 0.0, 0.5, 1e6]),
+            burst=BURST,
+        )
         def flood_commands(names, effort, offset, burst):
             m = JointState()
             m.name, m.effort = names, effort
@@ -235,11 +285,21 @@ def test_hostile_commander_flood_stays_in_the_guard(launch):
         diag.wait("bam_driver: state", lambda v: int(v["rejected"]) > 0)
         # DriverCore's count and the guard's own agree (two statuses: compare the newest of each,
         # waiting until both have caught up with the end of the flood).
-        diag.wait("bam_driver: guard", lambda v: int(v["guard_clamped"]) > 0 and int(
-            v["guard_clamped"]) == int(diag.latest("bam_driver: state")["guard_clamped"]))
+        diag.wait(
+            "bam_driver: guard",
+            lambda v: (
+                int(v["guard_clamped"]) > 0
+                and int(v["guard_clamped"])
+                == int(diag.latest("bam_driver: state")["guard_clamped"])
+            ),
+        )
         sim = load_sim_params()
         gp = GuardParams()
-        assert _envelope_ok(acts.messages, joints.messages,
-                            sim.plant.motor.torque_constant_NmpA, gp, gp.km_m) > 50
+        assert (
+            _envelope_ok(
+                acts.messages, joints.messages, sim.plant.motor.torque_constant_NmpA, gp, gp.km_m
+            )
+            > 50
+        )
     finally:
         ctx.close()

@@ -27,8 +27,10 @@ DRV, CTRL = "bam_driver: state", "bam_controller: state"
 
 def _motor_zero(acts):
     acts.clear()
-    wait_for(lambda: acts.latest is not None and abs(acts.latest.effort[3]) < 1e-6,
-             what="motor current 0")
+    wait_for(
+        lambda: acts.latest is not None and abs(acts.latest.effort[3]) < 1e-6,
+        what="motor current 0",
+    )
 
 
 def _kill(proc, sig=signal.SIGKILL):
@@ -41,8 +43,9 @@ def test_fault_drills(launch, ros_context, tmp_path):
     diag = Diagnostics(ros_context)
     acts = ros_context.subscribe(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
     bag = tmp_path / "drill_bag"
-    rec = launch([str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.5"],
-                 name="recorder")
+    rec = launch(
+        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.5"], name="recorder"
+    )
     rec.wait_for_output("recording")
     ctrl = launch(["controller", *CONTROLLER_ARGS])
     ve = launch(["viscous", *VE_ARGS])
@@ -67,8 +70,7 @@ def test_fault_drills(launch, ros_context, tmp_path):
     # 3. kill the VE: the controller renders free motion, keeps commanding
     steps = int(diag.wait(CTRL, lambda v: True)["ve_absent_steps"])
     _kill(ve)
-    diag.wait(CTRL, lambda v: v["ve_publishers"] == "0"
-              and int(v["ve_absent_steps"]) > steps + 200)
+    diag.wait(CTRL, lambda v: v["ve_publishers"] == "0" and int(v["ve_absent_steps"]) > steps + 200)
     diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
 
     # 4. kill the controller: driver safe, motor 0, WARN says why

@@ -41,8 +41,7 @@ def test_second_publisher_and_wrong_commander_are_refused(launch, ros_context):
     bad = diag.wait(CMD, lambda v: v["refusing"] == "true" and "/rogue_commander" in v["reason"])
     assert bad["_level"] == 2 and "2 publishers" in bad["reason"]
     assert bad["commander_faults"] == "1"
-    diag.wait(STATE, lambda v: v["safe"] == "true"
-              and int(v["commands_refused"]) > 0)
+    diag.wait(STATE, lambda v: v["safe"] == "true" and int(v["commands_refused"]) > 0)
     acts.clear()
     acts.wait_for_count(20)
     assert _motor_currents(acts) == [0.0] * 20  # safe state: motor off while refused
@@ -62,7 +61,8 @@ def test_second_publisher_and_wrong_commander_are_refused(launch, ros_context):
     assert _motor_currents(acts) == [0.0] * 20
     impostor.stop()
     launch(["controller", *CONTROLLER_ARGS])
-    back = diag.wait(CMD, lambda v: v["refusing"] == "false"
-                     and v["publishers"] == "/bam_controller")
+    back = diag.wait(
+        CMD, lambda v: v["refusing"] == "false" and v["publishers"] == "/bam_controller"
+    )
     assert back["commander_recoveries"] == "2" and back["commander_faults"] == "2"
     diag.wait(STATE, lambda v: v["watchdog"] == "commanding")

@@ -69,8 +69,10 @@ def test_compensator_at_the_passivity_bound_is_passive() -> None:
     text = _lines(a)
     assert "Passivity at the user's port: PASSIVE (" in text
     assert m["gravity"] == "held" and m["judged_net_J"] == m["nonconservative_net_J"]
-    assert f"Motor: net work {m['judged_net_J']:.3f} J beyond the gravity hold against " \
-           f"{m['friction_dissipated_low_J']:.3f} J of friction dissipated" in text
+    assert (
+        f"Motor: net work {m['judged_net_J']:.3f} J beyond the gravity hold against "
+        f"{m['friction_dissipated_low_J']:.3f} J of friction dissipated" in text
+    )
 
 
 @pytest.mark.parametrize("case", ["kc_1", "push_25N"])
@@ -79,7 +81,7 @@ def test_motor_beyond_the_certain_friction_is_flagged_even_when_the_port_balance
     along the motion (more than the friction the model has at ≤ 0.2 m/s): the hand does no work,
     the port balance is even, and the motor line FLAGS the session."""
     t, q, qd, rdot = _session()
-    force = (_model_friction(rdot) if case == "kc_1" else 25.0 * np.sign(rdot))
+    force = _model_friction(rdot) if case == "kc_1" else 25.0 * np.sign(rdot)
     a = _audit(t, q, qd, np.zeros((t.size, 3)), force * KM)
     m = a["motor"]
     dr = np.diff(q[:, 2])
@@ -183,15 +185,16 @@ def test_velocity_lag_is_aligned_in_the_kinetic_energy() -> None:
     n, lag = 3001, 7
     t = np.arange(1, n + 1) * 1e-3
     force = 10.0  # N along +r from the hand, from rest: r̈ = F/m
-    r = 0.5 + 0.5 * force / M * t ** 2
+    r = 0.5 + 0.5 * force / M * t**2
     v_true = force / M * t
     v_late = np.concatenate([np.zeros(lag), v_true[:-lag]])
     q = np.stack([np.zeros(n), np.zeros(n), r], axis=1)
     qd = np.stack([np.zeros(n), np.zeros(n), v_late], axis=1)
     f_u = np.zeros((n, 3))
     f_u[:, 0] = force
-    aligned = passivity_audit(t, q, qd, f_u, None, KM, M, G, BOUND, NOISE, None,
-                              velocity_lag_samples=lag)
+    aligned = passivity_audit(
+        t, q, qd, f_u, None, KM, M, G, BOUND, NOISE, None, velocity_lag_samples=lag
+    )
     assert abs(aligned["port"]["excess_J"]) < 0.01
     unaligned = passivity_audit(t, q, qd, f_u, None, KM, M, G, BOUND, NOISE, None)
     assert unaligned["port"]["excess_J"] < -0.1  # the late estimate misses kinetic energy
@@ -206,8 +209,10 @@ def test_guard_tank_figures_in_the_verdict() -> None:
     base = {"net_motor_j": 15.0, "credited_j": 169.0, "tank_max_j": 2.0}
     ok = _audit(t, q, qd, f_u, np.zeros(t.size), guard=base)
     assert ok["verdict"] == "PASSIVE" and ok["guard_check"]["passive"] is True
-    assert "driver guard (applied command, whole driver run): net 15.000 J against 169.000 J " \
-           "credited" in _lines(ok)
+    assert (
+        "driver guard (applied command, whole driver run): net 15.000 J against 169.000 J "
+        "credited" in _lines(ok)
+    )
     bad = _audit(t, q, qd, f_u, np.zeros(t.size), guard={**base, "net_motor_j": 171.5})
     assert bad["verdict"] == "FLAGGED" and bad["guard_check"]["passive"] is False
     assert any("driver's tank" in f for f in bad["flags"])
@@ -227,11 +232,21 @@ def test_report_section() -> None:
 
 
 def test_guard_figures_from_diagnostics() -> None:
-    vals = {"guard_clamped": "3", "tank_limited": "1", "tank_level_j": "0.4",
-            "tank_max_j": "2.0", "injected_j": "0.01", "credited_j": "1.5",
-            "net_motor_j": "-0.2", "guard_cycles": "100", "enabled": "True"}
-    diags = [(1, {"bam_driver: guard": dict(vals, tank_level_j="0.3")}),
-             (2, {"bam_driver: guard": vals, "bam_driver: state": {"cycles": "9"}})]
+    vals = {
+        "guard_clamped": "3",
+        "tank_limited": "1",
+        "tank_level_j": "0.4",
+        "tank_max_j": "2.0",
+        "injected_j": "0.01",
+        "credited_j": "1.5",
+        "net_motor_j": "-0.2",
+        "guard_cycles": "100",
+        "enabled": "True",
+    }
+    diags = [
+        (1, {"bam_driver: guard": dict(vals, tank_level_j="0.3")}),
+        (2, {"bam_driver: guard": vals, "bam_driver: state": {"cycles": "9"}}),
+    ]
     g = guard_figures(diags)
     assert g is not None
     assert g["guard_clamped"] == 3 and g["tank_level_j"] == 0.4 and g["tank_min_level_j"] == 0.3
@@ -250,8 +265,9 @@ def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:
     keep[1000:1400] = False  # 0.4 s lost
     holed = _audit(t[keep], q[keep], qd[keep], f_u[keep], np.zeros(int(keep.sum())))
     assert not any("gap(s)" in n for n in full["notes"])
-    assert any(n.startswith("1 gap(s) in the samples (about 400 periods missing)")
-               for n in holed["notes"])
+    assert any(
+        n.startswith("1 gap(s) in the samples (about 400 periods missing)") for n in holed["notes"]
+    )
     terms = "integration_J"
     assert holed["port"]["tolerance_terms"][terms] > full["port"]["tolerance_terms"][terms]
     assert holed["verdict"] == "PASSIVE"

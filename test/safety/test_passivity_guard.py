@@ -19,8 +19,11 @@ finite = st.floats(-1e3, 1e3, allow_nan=False)
 
 
 @settings(max_examples=300, deadline=None)
-@given(torque=st.floats(-10, 10, allow_nan=False), rdot=st.floats(-2, 2, allow_nan=False),
-       phi=st.floats(-0.7, 0.7, allow_nan=False))
+@given(
+    torque=st.floats(-10, 10, allow_nan=False),
+    rdot=st.floats(-2, 2, allow_nan=False),
+    phi=st.floats(-0.7, 0.7, allow_nan=False),
+)
 def test_output_always_inside_the_envelope(torque, rdot, phi):
     guard = PassivityGuard()
     lo, hi = guard.envelope_n(rdot, phi)
@@ -65,8 +68,9 @@ def test_non_finite_input_gives_zero_torque():
 
 
 def test_tank_empties_under_sustained_injection_and_scales_compensation_down():
-    guard = PassivityGuard(GuardParams(tank_initial_j=0.5, tank_low_j=0.5,
-                                       dissipation_b_fraction=0.0, sigma2_n2=60.0))
+    guard = PassivityGuard(
+        GuardParams(tank_initial_j=0.5, tank_low_j=0.5, dissipation_b_fraction=0.0, sigma2_n2=60.0)
+    )
     # F_low = 15.81 - 2·7.75 < 0.4 N: almost no credit; full compensation drains the tank.
     rdot = 0.3
     for _ in range(5000):

@@ -18,11 +18,13 @@ TALKER = Path(__file__).parents[1] / "infra" / "joint_state_talker_node.py"
 @pytest.mark.ros
 def test_record_and_read_back(launch, tmp_path):
     bag = tmp_path / "bag"
-    rec = launch([str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"],
-                 name="recorder")
+    rec = launch(
+        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"], name="recorder"
+    )
     rec.wait_for_output("recording")
     talker = launch.python(TALKER, "--rate", "200", name="talker")
     talker.wait_for_output("READY")
+
     def recorded() -> int:
         lines = [ln for ln in rec.output().splitlines() if ln.startswith("recorded ")]
         return int(lines[-1].split()[1]) if lines else 0
@@ -58,8 +60,10 @@ def test_record_and_read_back(launch, tmp_path):
 
     with open(bag / "bag.mcap", "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-        positions = [m.position[2] for _s, _c, _m, m in
-                     reader.iter_decoded_messages(topics=[Topics.JOINT_STATES])]
+        positions = [
+            m.position[2]
+            for _s, _c, _m, m in reader.iter_decoded_messages(topics=[Topics.JOINT_STATES])
+        ]
     assert len(positions) == received
 
 
@@ -102,8 +106,9 @@ def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
     import time
 
     bag = tmp_path / "bag"
-    rec = launch([str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"],
-                 name="recorder")
+    rec = launch(
+        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"], name="recorder"
+    )
     rec.wait_for_output("recording")
     talker = launch.python(TALKER, "--rate", "500", "--reliable", name="talker")
     talker.wait_for_output("READY")
@@ -121,8 +126,9 @@ def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
     lag_s = time.monotonic() - stopped_at
     assert rec.wait(60) == 0, rec.output()[-2000:]
     talker.stop()
-    summary = json.loads(next(ln for ln in rec.output().splitlines()
-                              if ln.startswith('{"recording"')))["recording"]
+    summary = json.loads(
+        next(ln for ln in rec.output().splitlines() if ln.startswith('{"recording"'))
+    )["recording"]
     stream = summary["streams"][Topics.JOINT_STATES]
     assert summary["complete"] and stream["missing"] == 0, summary
     session = read_session(bag)

@@ -54,8 +54,9 @@ def test_unactuated_plant_never_gains_energy(frac, qd0, brakes, seed) -> None:
 def test_ledger_closes_with_motor_and_hand_and_dissipative_terms_per_step() -> None:
     rng = np.random.default_rng(3)
     plant = SimulatedBAM(PARAMS, seed=1, q0=[0.2, 0.3, 0.6])
-    traj = TargetTrajectory(TrajectoryParams(axis="linear", centre=(0.2, 0.3, 0.8),
-                                             amplitude=0.4, frequency_hz=0.5))
+    traj = TargetTrajectory(
+        TrajectoryParams(axis="linear", centre=(0.2, 0.3, 0.8), amplitude=0.4, frequency_hz=0.5)
+    )
     op = Operator(OperatorParams(), traj, seed=2)
     prev = plant.energy()
     for k in range(3000):
@@ -90,14 +91,18 @@ def test_pitch_locked_kinetic_plus_gravity_potential_never_increases() -> None:
         assert now <= prev + 1e-9
         prev = now
     assert plant.energy().work_gravity_J == pytest.approx(
-        -m_g * math.sin(phi) * (plant.q[2] - 0.7), rel=1e-9)
+        -m_g * math.sin(phi) * (plant.q[2] - 0.7), rel=1e-9
+    )
 
 
 def test_coriolis_terms_conserve_angular_momentum_and_energy() -> None:
-    frictionless = PlantParams(coulomb_friction=(0.0, 0.0, 0.0),
-                               viscous_friction=(0.0, 0.0, 0.0),
-                               linear_friction_noise_var_N2=0.0, gravity_mps2=0.0,
-                               brake=PARAMS.brake.__class__(residual_drag_Nm=0.0))
+    frictionless = PlantParams(
+        coulomb_friction=(0.0, 0.0, 0.0),
+        viscous_friction=(0.0, 0.0, 0.0),
+        linear_friction_noise_var_N2=0.0,
+        gravity_mps2=0.0,
+        brake=PARAMS.brake.__class__(residual_drag_Nm=0.0),
+    )
     plant = SimulatedBAM(frictionless, seed=0, q0=[-1.0, 0.2, 0.5], qd0=[2.0, 0.0, 0.0])
     ke0 = plant.kinetic_energy_J()
     lz0 = plant.mass_matrix()[0, 0] * plant.qd[0]

@@ -27,9 +27,16 @@ def test_pitch_target_is_an_arc_at_r_076() -> None:
 
 @pytest.mark.parametrize("axis", ["yaw", "pitch", "linear"])
 def test_velocity_is_the_derivative_of_position(axis: str) -> None:
-    traj = TargetTrajectory(TrajectoryParams(axis=axis, centre=(0.3, 0.2, 0.8), amplitude=0.25,
-                                             frequency_hz=0.2, sweep_to_hz=1.0,
-                                             sweep_period_s=8.0))
+    traj = TargetTrajectory(
+        TrajectoryParams(
+            axis=axis,
+            centre=(0.3, 0.2, 0.8),
+            amplitude=0.25,
+            frequency_hz=0.2,
+            sweep_to_hz=1.0,
+            sweep_period_s=8.0,
+        )
+    )
     h = 1e-6
     for t in (0.0, 1.3, 2.7, 4.0, 6.1):
         fd = (traj.position(t + h) - traj.position(t - h)) / (2 * h)
@@ -39,8 +46,9 @@ def test_velocity_is_the_derivative_of_position(axis: str) -> None:
 
 
 def test_frequency_sweep_for_identification() -> None:
-    traj = TargetTrajectory(TrajectoryParams(axis="linear", frequency_hz=0.2, sweep_to_hz=1.0,
-                                             sweep_period_s=10.0))
+    traj = TargetTrajectory(
+        TrajectoryParams(axis="linear", frequency_hz=0.2, sweep_to_hz=1.0, sweep_period_s=10.0)
+    )
     assert traj.frequency_hz(0.0) == pytest.approx(0.2)
     assert traj.frequency_hz(5.0) == pytest.approx(1.0)
     assert traj.frequency_hz(10.0) == pytest.approx(0.2)
@@ -62,8 +70,11 @@ def test_reaction_delay() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(p=st.tuples(*[st.floats(-3.0, 3.0)] * 3), v=st.tuples(*[st.floats(-5.0, 5.0)] * 3),
-       t=st.floats(0.0, 100.0))
+@given(
+    p=st.tuples(*[st.floats(-3.0, 3.0)] * 3),
+    v=st.tuples(*[st.floats(-5.0, 5.0)] * 3),
+    t=st.floats(0.0, 100.0),
+)
 def test_force_is_bounded(p, v, t) -> None:
     op = Operator(OperatorParams(), TargetTrajectory(TrajectoryParams()), seed=3)
     assert np.linalg.norm(op.force(t, p, v)) <= OperatorParams().max_force_N + 1e-9

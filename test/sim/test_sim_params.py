@@ -79,8 +79,14 @@ def test_bad_values_are_refused(mapping: dict) -> None:
 
 
 def test_dataclasses_are_frozen_and_validate_directly() -> None:
-    for cls in (BrakeParams, MotorParams, SensorParams, PlantParams, OperatorParams,
-                TrajectoryParams):
+    for cls in (
+        BrakeParams,
+        MotorParams,
+        SensorParams,
+        PlantParams,
+        OperatorParams,
+        TrajectoryParams,
+    ):
         inst = cls()
         with pytest.raises(dataclasses.FrozenInstanceError):
             inst.__setattr__(dataclasses.fields(inst)[0].name, 1.0)

@@ -37,8 +37,9 @@ def test_ft_reads_the_hand_force_in_the_sensor_frame() -> None:
     expected = _attitude(q0).T @ f_hand
     np.testing.assert_allclose(readings.mean(axis=0), expected, atol=0.03)
     s = PARAMS.sensors
-    np.testing.assert_allclose(readings / s.ft_force_resolution_N,
-                               np.round(readings / s.ft_force_resolution_N), atol=1e-9)
+    np.testing.assert_allclose(
+        readings / s.ft_force_resolution_N, np.round(readings / s.ft_force_resolution_N), atol=1e-9
+    )
     assert readings.std(axis=0) == pytest.approx([s.ft_force_noise_std_N] * 3, rel=0.25)
     _, torque, saturated = plant.ft_reading()
     assert not saturated and np.all(np.abs(torque) < 0.02)
@@ -57,9 +58,10 @@ def test_plant_grip_state_is_the_kinematics() -> None:
 
 
 def test_ft_noise_drawn_in_blocks_is_the_six_at_a_time_stream() -> None:
-    sensor = ForceTorqueSensor(SensorParams(ft_force_resolution_N=1e-12,
-                                            ft_torque_resolution_Nm=1e-12),
-                               np.random.default_rng(5))
+    sensor = ForceTorqueSensor(
+        SensorParams(ft_force_resolution_N=1e-12, ft_torque_resolution_Nm=1e-12),
+        np.random.default_rng(5),
+    )
     reference = np.random.default_rng(5)
     s = sensor.params
     for _ in range(2500):  # more than two blocks
@@ -71,8 +73,13 @@ def test_ft_noise_drawn_in_blocks_is_the_six_at_a_time_stream() -> None:
 
 @pytest.mark.parametrize(
     ("f_sensor", "saturated"),
-    [((280.0, 0.0, 0.0), False), ((300.0, 0.0, 0.0), True), ((0.0, -295.0, 0.0), True),
-     ((0.0, 0.0, 570.0), False), ((0.0, 0.0, 600.0), True)],
+    [
+        ((280.0, 0.0, 0.0), False),
+        ((300.0, 0.0, 0.0), True),
+        ((0.0, -295.0, 0.0), True),
+        ((0.0, 0.0, 570.0), False),
+        ((0.0, 0.0, 600.0), True),
+    ],
 )
 def test_ft_saturation_flag_and_clipping(f_sensor, saturated) -> None:
     q0 = [0.2, -0.1, 0.8]

@@ -27,8 +27,9 @@ def e_r(q: np.ndarray) -> np.ndarray:
 
 def pitch_capacity_Nm(brake_cmd: float) -> float:
     b = PARAMS.brake
-    return (brake_cmd - b.hysteresis_Nm / 2 + b.residual_drag_Nm) / b.kb[1] \
-        + PARAMS.coulomb_friction[1]
+    return (brake_cmd - b.hysteresis_Nm / 2 + b.residual_drag_Nm) / b.kb[
+        1
+    ] + PARAMS.coulomb_friction[1]
 
 
 def test_braked_pitch_below_level_does_not_creep() -> None:
@@ -113,8 +114,11 @@ def test_sliding_linear_joint_stops_without_reversing() -> None:
     # hard-sign (F_c + B v) deceleration would give
     drag = PARAMS.brake.residual_drag_Nm / PARAMS.brake.kb[2]
     vs = np.linspace(1e-3, 0.8, 20001)
-    fric = (PARAMS.coulomb_friction[2] * np.tanh(0.5 * PARAMS.friction_alpha_spm * vs) + drag
-            + PARAMS.viscous_friction[2] * vs)
+    fric = (
+        PARAMS.coulomb_friction[2] * np.tanh(0.5 * PARAMS.friction_alpha_spm * vs)
+        + drag
+        + PARAMS.viscous_friction[2] * vs
+    )
     expected = float(trapezoid(PARAMS.linear_mass_kg / fric, vs))
     assert stop * 0.001 == pytest.approx(expected, rel=0.1)
 
@@ -156,8 +160,11 @@ def _model_1(v: float | np.ndarray) -> float | np.ndarray:
     """Paper (1) with the plant's Table I values, plus the brake's residual drag (N)."""
     p = PARAMS
     drag = p.brake.residual_drag_Nm / p.brake.kb[2]
-    return (p.coulomb_friction[2] * (2.0 / (1.0 + np.exp(-p.friction_alpha_spm * v)) - 1.0)
-            + p.viscous_friction[2] * v + drag)
+    return (
+        p.coulomb_friction[2] * (2.0 / (1.0 + np.exp(-p.friction_alpha_spm * v)) - 1.0)
+        + p.viscous_friction[2] * v
+        + drag
+    )
 
 
 @pytest.mark.parametrize("noisy", [False, True])

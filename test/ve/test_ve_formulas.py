@@ -179,8 +179,14 @@ def test_coulomb_rejects_negative_coefficients() -> None:
 
 def _wall() -> Wall:
     # Plane x = 0.6 m, free space towards the base (n = −x), k = 1000 N/m.
-    return Wall(WallParams(point_m=(0.6, 0.0, 0.0), normal=(-2.0, 0.0, 0.0),
-                           stiffness_n_per_m=1000.0, max_force_n=200.0))
+    return Wall(
+        WallParams(
+            point_m=(0.6, 0.0, 0.0),
+            normal=(-2.0, 0.0, 0.0),
+            stiffness_n_per_m=1000.0,
+            max_force_n=200.0,
+        )
+    )
 
 
 def test_wall_outside_is_zero() -> None:

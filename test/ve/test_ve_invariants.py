@@ -48,8 +48,15 @@ def coulomb_envs(draw: st.DrawFn) -> VirtualEnvironment:
     amp = tuple(draw(st.floats(-1.0, 1.0)) * c for c in off)
     freq = draw(st.tuples(*[st.floats(0.0, 5.0)] * 3))
     scale = draw(st.tuples(*[st.floats(1e-4, 1.0)] * 3))
-    return make_ve("coulomb", {"offset": list(off), "amplitude": list(amp),
-                               "frequency_hz": list(freq), "sign_velocity_scale": list(scale)})
+    return make_ve(
+        "coulomb",
+        {
+            "offset": list(off),
+            "amplitude": list(amp),
+            "frequency_hz": list(freq),
+            "sign_velocity_scale": list(scale),
+        },
+    )
 
 
 @st.composite
@@ -57,8 +64,15 @@ def wall_envs(draw: st.DrawFn) -> VirtualEnvironment:
     point = draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3))
     normal = draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda n: math.hypot(*n) > 0.1))
     k = draw(st.floats(0.0, 1e5))
-    return make_ve("wall", {"point_m": list(point), "normal": list(normal),
-                            "stiffness_n_per_m": k, "max_force_n": 200.0})
+    return make_ve(
+        "wall",
+        {
+            "point_m": list(point),
+            "normal": list(normal),
+            "stiffness_n_per_m": k,
+            "max_force_n": 200.0,
+        },
+    )
 
 
 envs = st.one_of(viscous_envs(), coulomb_envs(), wall_envs(), st.just(make_ve("free")))

@@ -86,29 +86,51 @@ def _spec_names(*classes: type) -> str:
 
 
 FILES: tuple[ConfigFile, ...] = (
-    ConfigFile("controller.yaml", "ROS 2 params file of the controller node",
-               (Section("bam_controller", (ControllerParams,)),)),
-    ConfigFile("driver.yaml", "ROS 2 params file of the driver node: DriverCore's settings and "
-               "the node's own, all read-only (fixed at start-up)",
-               (Section("bam_driver", (DriverParams, DriverNodeSettings)),)),
-    ConfigFile("ve.yaml", "ROS 2 params file, one section per VE node `bam_ve_<kind>`",
-               (Section("bam_ve_viscous", (ViscousParams,)),
-                Section("bam_ve_coulomb", (CoulombParams,)),
-                Section("bam_ve_wall", (WallParams,)),
-                Section("bam_ve_free", (FreeParams,)))),
-    ConfigFile("task.yaml", "ROS 2 params file of the task node (its trajectory parameters "
-               "default to `sim.yaml` `trajectory`, below)",
-               (Section("bam_task", (TaskSettings,)),)),
-    ConfigFile("sim.yaml", "the simulated BAM, its operator and the batch protocols (plain YAML, "
-               "`bam_sim.params.load_sim_params`)",
-               (Section("plant", (PlantParams,), ros=False),
-                Section("operator", (OperatorParams,), ros=False),
-                Section("trajectory", (TrajectoryParams,), ros=False)),
-               others_from_comments=True),
-    ConfigFile("can_map.yaml", "the CAN frame map of the real device "
-               "(`bam_driver.can.frame_map`); its `faults` section is the CAN backend's spec",
-               (Section("faults", (CanFaultLimits,), ros=False),),
-               others_from_comments=True),
+    ConfigFile(
+        "controller.yaml",
+        "ROS 2 params file of the controller node",
+        (Section("bam_controller", (ControllerParams,)),),
+    ),
+    ConfigFile(
+        "driver.yaml",
+        "ROS 2 params file of the driver node: DriverCore's settings and "
+        "the node's own, all read-only (fixed at start-up)",
+        (Section("bam_driver", (DriverParams, DriverNodeSettings)),),
+    ),
+    ConfigFile(
+        "ve.yaml",
+        "ROS 2 params file, one section per VE node `bam_ve_<kind>`",
+        (
+            Section("bam_ve_viscous", (ViscousParams,)),
+            Section("bam_ve_coulomb", (CoulombParams,)),
+            Section("bam_ve_wall", (WallParams,)),
+            Section("bam_ve_free", (FreeParams,)),
+        ),
+    ),
+    ConfigFile(
+        "task.yaml",
+        "ROS 2 params file of the task node (its trajectory parameters "
+        "default to `sim.yaml` `trajectory`, below)",
+        (Section("bam_task", (TaskSettings,)),),
+    ),
+    ConfigFile(
+        "sim.yaml",
+        "the simulated BAM, its operator and the batch protocols (plain YAML, "
+        "`bam_sim.params.load_sim_params`)",
+        (
+            Section("plant", (PlantParams,), ros=False),
+            Section("operator", (OperatorParams,), ros=False),
+            Section("trajectory", (TrajectoryParams,), ros=False),
+        ),
+        others_from_comments=True,
+    ),
+    ConfigFile(
+        "can_map.yaml",
+        "the CAN frame map of the real device "
+        "(`bam_driver.can.frame_map`); its `faults` section is the CAN backend's spec",
+        (Section("faults", (CanFaultLimits,), ros=False),),
+        others_from_comments=True,
+    ),
 )
 """Every config file, and which spec makes which of its sections."""
 
@@ -124,44 +146,98 @@ NODE_PARAMETERS: dict[str, tuple[type, ...]] = {
 """The settings each node declares as ROS parameters (in this order)."""
 
 SHARED: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("Table I Coulomb estimate F̂c (N)",
-     ("controller.yaml:bam_controller.fc_hat", "driver.yaml:bam_driver.guard.fc_hat_n",
-      "sim.yaml:plant.coulomb_friction[2]")),
-    ("Table I viscous estimate B̂ (N·s/m)",
-     ("controller.yaml:bam_controller.b_hat", "driver.yaml:bam_driver.guard.b_hat_nspm",
-      "sim.yaml:plant.viscous_friction[2]")),
-    ("Table I sigmoid slope α (s/m)",
-     ("controller.yaml:bam_controller.alpha", "driver.yaml:bam_driver.guard.alpha_spm",
-      "sim.yaml:plant.friction_alpha_spm")),
-    ("Table I residual variance σ² (N²)",
-     ("controller.yaml:bam_controller.sigma2", "driver.yaml:bam_driver.guard.sigma2_n2",
-      "sim.yaml:plant.linear_friction_noise_var_N2")),
-    ("Kc at the passivity bound (6)",
-     ("controller.yaml:bam_controller.kc", "driver.yaml:bam_driver.guard.kc_max")),
-    ("linear-joint mass m, Sec. 2.2 (kg)",
-     ("controller.yaml:bam_controller.mass_kg", "driver.yaml:bam_driver.guard.mass_kg",
-      "sim.yaml:plant.linear_mass_kg")),
-    ("gravity g (m/s²)",
-     ("controller.yaml:bam_controller.gravity_mps2", "driver.yaml:bam_driver.guard.gravity_mps2",
-      "sim.yaml:plant.gravity_mps2")),
-    ("motor gearing Km (m)",
-     ("controller.yaml:bam_controller.km_m", "driver.yaml:bam_driver.guard.km_m",
-      "sim.yaml:plant.motor.km_m")),
-    ("brake gearing Kb yaw",
-     ("controller.yaml:bam_controller.kb_yaw", "sim.yaml:plant.brake.kb[0]")),
-    ("brake gearing Kb pitch",
-     ("controller.yaml:bam_controller.kb_pitch", "sim.yaml:plant.brake.kb[1]")),
-    ("brake gearing Kb linear (m)",
-     ("controller.yaml:bam_controller.kb_linear_m", "sim.yaml:plant.brake.kb[2]")),
-    ("motor torque limit (N·m)",
-     ("controller.yaml:bam_controller.motor_torque_limit_nm",
-      "driver.yaml:bam_driver.motor_torque_limit_nm", "sim.yaml:plant.motor.torque_limit_Nm")),
-    ("brake saturation (N·m)",
-     ("driver.yaml:bam_driver.brake_max_torque_nm", "sim.yaml:plant.brake.max_torque_Nm")),
+    (
+        "Table I Coulomb estimate F̂c (N)",
+        (
+            "controller.yaml:bam_controller.fc_hat",
+            "driver.yaml:bam_driver.guard.fc_hat_n",
+            "sim.yaml:plant.coulomb_friction[2]",
+        ),
+    ),
+    (
+        "Table I viscous estimate B̂ (N·s/m)",
+        (
+            "controller.yaml:bam_controller.b_hat",
+            "driver.yaml:bam_driver.guard.b_hat_nspm",
+            "sim.yaml:plant.viscous_friction[2]",
+        ),
+    ),
+    (
+        "Table I sigmoid slope α (s/m)",
+        (
+            "controller.yaml:bam_controller.alpha",
+            "driver.yaml:bam_driver.guard.alpha_spm",
+            "sim.yaml:plant.friction_alpha_spm",
+        ),
+    ),
+    (
+        "Table I residual variance σ² (N²)",
+        (
+            "controller.yaml:bam_controller.sigma2",
+            "driver.yaml:bam_driver.guard.sigma2_n2",
+            "sim.yaml:plant.linear_friction_noise_var_N2",
+        ),
+    ),
+    (
+        "Kc at the passivity bound (6)",
+        ("controller.yaml:bam_controller.kc", "driver.yaml:bam_driver.guard.kc_max"),
+    ),
+    (
+        "linear-joint mass m, Sec. 2.2 (kg)",
+        (
+            "controller.yaml:bam_controller.mass_kg",
+            "driver.yaml:bam_driver.guard.mass_kg",
+            "sim.yaml:plant.linear_mass_kg",
+        ),
+    ),
+    (
+        "gravity g (m/s²)",
+        (
+            "controller.yaml:bam_controller.gravity_mps2",
+            "driver.yaml:bam_driver.guard.gravity_mps2",
+            "sim.yaml:plant.gravity_mps2",
+        ),
+    ),
+    (
+        "motor gearing Km (m)",
+        (
+            "controller.yaml:bam_controller.km_m",
+            "driver.yaml:bam_driver.guard.km_m",
+            "sim.yaml:plant.motor.km_m",
+        ),
+    ),
+    (
+        "brake gearing Kb yaw",
+        ("controller.yaml:bam_controller.kb_yaw", "sim.yaml:plant.brake.kb[0]"),
+    ),
+    (
+        "brake gearing Kb pitch",
+        ("controller.yaml:bam_controller.kb_pitch", "sim.yaml:plant.brake.kb[1]"),
+    ),
+    (
+        "brake gearing Kb linear (m)",
+        ("controller.yaml:bam_controller.kb_linear_m", "sim.yaml:plant.brake.kb[2]"),
+    ),
+    (
+        "motor torque limit (N·m)",
+        (
+            "controller.yaml:bam_controller.motor_torque_limit_nm",
+            "driver.yaml:bam_driver.motor_torque_limit_nm",
+            "sim.yaml:plant.motor.torque_limit_Nm",
+        ),
+    ),
+    (
+        "brake saturation (N·m)",
+        ("driver.yaml:bam_driver.brake_max_torque_nm", "sim.yaml:plant.brake.max_torque_Nm"),
+    ),
     ("control rate (Hz)", ("driver.yaml:bam_driver.rate_hz", "can_map.yaml:rate_hz")),
-    ("command / sensor timeout (s)",
-     ("driver.yaml:bam_driver.command_timeout_s",
-      "controller.yaml:bam_controller.sensor_timeout_s")),
+    (
+        "command / sensor timeout (s)",
+        (
+            "driver.yaml:bam_driver.command_timeout_s",
+            "controller.yaml:bam_controller.sensor_timeout_s",
+        ),
+    ),
 )
 """Values that several files state and that must agree. The driver's passivity guard keeps its
 own copy of the Table I estimates on purpose (an independent safety layer: the controller's are
@@ -187,7 +263,7 @@ def _split_comment(rest: str) -> tuple[str, str]:
         elif ch in "]}":
             depth -= 1
         elif ch == "#" and depth == 0:
-            return rest[:i].strip(), rest[i + 1:].strip()
+            return rest[:i].strip(), rest[i + 1 :].strip()
     return rest.strip(), ""
 
 
@@ -214,8 +290,13 @@ def file_rows(path: Path) -> list[tuple[str, str, str]]:
             in_list = indent
             if stack:
                 parents = [k for _, k in stack if k != "ros__parameters"]
-                rows.append((".".join(parents), "(list)", " ".join(pending) or
-                             "a list of entries; see the file's own comments"))
+                rows.append(
+                    (
+                        ".".join(parents),
+                        "(list)",
+                        " ".join(pending) or "a list of entries; see the file's own comments",
+                    )
+                )
             pending = []
             continue
         m = _KEY.match(line)
@@ -264,8 +345,11 @@ def _flatten(mapping: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 def _same(value: Any, default: Any) -> bool:
     """YAML value equals the spec default, with the same types (1.0 is not 1, lists = tuples)."""
     if isinstance(default, tuple):
-        return (isinstance(value, list) and len(value) == len(default)
-                and all(_same(v, d) for v, d in zip(value, default, strict=True)))
+        return (
+            isinstance(value, list)
+            and len(value) == len(default)
+            and all(_same(v, d) for v, d in zip(value, default, strict=True))
+        )
     return type(value) is type(default) and value == default
 
 
@@ -284,11 +368,17 @@ def yaml_mismatches(folder: Path | None = None) -> list[str]:
                 continue
             actual = _flatten(mapping)
             expected = {f.name: f.default for f in sec.fields()}
-            problems += [f"{where}.{k}: missing (default {expected[k]!r})"
-                         for k in expected if k not in actual]
+            problems += [
+                f"{where}.{k}: missing (default {expected[k]!r})"
+                for k in expected
+                if k not in actual
+            ]
             problems += [f"{where}.{k}: no spec has this key" for k in actual if k not in expected]
-            problems += [f"{where}.{k}: {actual[k]!r} in the file, {v!r} in the spec"
-                         for k, v in expected.items() if k in actual and not _same(actual[k], v)]
+            problems += [
+                f"{where}.{k}: {actual[k]!r} in the file, {v!r} in the spec"
+                for k, v in expected.items()
+                if k in actual and not _same(actual[k], v)
+            ]
     return problems
 
 
@@ -337,9 +427,11 @@ def _value(v: Any) -> str:
     return repr(v)
 
 
-_SOURCE = re.compile(r"Table|Sec\.|[Pp]aper|Fig\.|\(\d+(\.[a-z])?\)|\[3\]|assumed|confirm|"
-                     r"design choice|datasheet|hardware\.md|ARCHITECTURE|docstring|Faulhaber|"
-                     r"Placid|B15|ATI|Mini45|3257|1/120")
+_SOURCE = re.compile(
+    r"Table|Sec\.|[Pp]aper|Fig\.|\(\d+(\.[a-z])?\)|\[3\]|assumed|confirm|"
+    r"design choice|datasheet|hardware\.md|ARCHITECTURE|docstring|Faulhaber|"
+    r"Placid|B15|ATI|Mini45|3257|1/120"
+)
 """Words by which a config comment names the source of its value (paper, datasheet, assumed)."""
 
 
@@ -349,15 +441,28 @@ def _source(comment: str) -> str:
 
 
 def _spec_table(sec: Section, comments: Mapping[str, str]) -> list[str]:
-    out = ["| key | type | default | unit | range | ro | description | source (file comment) |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| key | type | default | unit | range | ro | description | source (file comment) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for f in sec.fields():
         description = f.description + (f" (rule: {f.constraints})" if f.constraints else "")
-        out.append("| " + " | ".join([
-            f"`{f.name}`", _cell(f.type_text), f"`{_cell(_value(f.default))}`", _cell(f.unit),
-            _cell(f.range_text), "ro" if f.read_only else "", _cell(description),
-            _cell(_source(comments.get(f"{sec.key}.{f.name}", ""))),
-        ]) + " |")
+        out.append(
+            "| "
+            + " | ".join(
+                [
+                    f"`{f.name}`",
+                    _cell(f.type_text),
+                    f"`{_cell(_value(f.default))}`",
+                    _cell(f.unit),
+                    _cell(f.range_text),
+                    "ro" if f.read_only else "",
+                    _cell(description),
+                    _cell(_source(comments.get(f"{sec.key}.{f.name}", ""))),
+                ]
+            )
+            + " |"
+        )
     return out
 
 
@@ -402,18 +507,28 @@ def render(folder: Path | None = None) -> str:
             out += [*_spec_table(sec, comments), ""]
             covered.append(sec.key)
         if cf.others_from_comments:
-            rest = [r for r in rows if not any(r[0] == c or r[0].startswith(c + ".")
-                                               for c in covered)]
-            out += ["### Other keys (from the file's comments)", "",
-                    "| key | default | meaning |", "|---|---|---|"]
+            rest = [
+                r for r in rows if not any(r[0] == c or r[0].startswith(c + ".") for c in covered)
+            ]
+            out += [
+                "### Other keys (from the file's comments)",
+                "",
+                "| key | default | meaning |",
+                "|---|---|---|",
+            ]
             out += [f"| `{k}` | `{_cell(v)}` | {_cell(d)} |" for k, v, d in rest]
             out.append("")
-    out += ["## Values shared between files", "",
-            "The same quantity in several files (a test keeps them equal). The driver's passivity "
-            "guard keeps its own copy of the Table I estimates on purpose: it is an independent "
-            "safety layer, fixed at start-up in the driver's file, while the controller's copy "
-            "can be changed at runtime; the simulated plant's friction is Table I by design.",
-            "", "| quantity | keys |", "|---|---|"]
+    out += [
+        "## Values shared between files",
+        "",
+        "The same quantity in several files (a test keeps them equal). The driver's passivity "
+        "guard keeps its own copy of the Table I estimates on purpose: it is an independent "
+        "safety layer, fixed at start-up in the driver's file, while the controller's copy "
+        "can be changed at runtime; the simulated plant's friction is Table I by design.",
+        "",
+        "| quantity | keys |",
+        "|---|---|",
+    ]
     out += [f"| {_cell(what)} | {', '.join(f'`{r}`' for r in refs)} |" for what, refs in SHARED]
     out.append("")
     return "\n".join(out)

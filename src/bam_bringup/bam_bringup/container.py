@@ -28,16 +28,28 @@ VE_CHOICES = ("viscous", "coulomb", "wall", "free", "none")
 
 def parse_args(args: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="container", description=__doc__.split("\n")[0])
-    parser.add_argument("--ve", choices=VE_CHOICES, default="viscous",
-                        help="virtual environment to render (none: free motion, no VE node)")
-    parser.add_argument("--lockstep", action="store_true",
-                        help="driver in lockstep (sim time on /clock); other nodes use_sim_time")
+    parser.add_argument(
+        "--ve",
+        choices=VE_CHOICES,
+        default="viscous",
+        help="virtual environment to render (none: free motion, no VE node)",
+    )
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="driver in lockstep (sim time on /clock); other nodes use_sim_time",
+    )
     parser.add_argument("--seed", type=int, default=None, help="simulation seed")
-    parser.add_argument("--no-operator", action="store_true",
-                        help="sim operator off (device at rest)")
+    parser.add_argument(
+        "--no-operator", action="store_true", help="sim operator off (device at rest)"
+    )
     parser.add_argument("--no-task", action="store_true", help="do not start the task node")
-    parser.add_argument("--params-file", action="append", default=[],
-                        help="ROS 2 params file (repeatable), passed through to every node")
+    parser.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        help="ROS 2 params file (repeatable), passed through to every node",
+    )
     return parser.parse_args(list(args))
 
 

@@ -100,21 +100,25 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     lock = opts.lockstep
     driver: dict[str, Any] = {"sim_config": str(sim_path), "seed": opts.seed, "lockstep": lock}
     if lock:
-        driver.update({"lockstep_wait_subscribers": wait_for,
-                       "lockstep_max_speed": opts.max_speed})
+        driver.update({"lockstep_wait_subscribers": wait_for, "lockstep_max_speed": opts.max_speed})
     if opts.backend == "can":
         from bam_sim.firmware.loopback import write_loopback_map
 
         port = opts.can_port
-        can_map = (config_file("can_map.yaml") if lock
-                   else write_loopback_map(opts.out / "can_map_loopback.yaml"))
-        driver.update({"backend": "can", "can_map": str(can_map),
-                       **_can_channels(opts.transport, port)})
+        can_map = (
+            config_file("can_map.yaml")
+            if lock
+            else write_loopback_map(opts.out / "can_map_loopback.yaml")
+        )
+        driver.update(
+            {"backend": "can", "can_map": str(can_map), **_can_channels(opts.transport, port)}
+        )
     params = {
         NodeNames.DRIVER: {"ros__parameters": driver},
         NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": lock}},
-        NodeNames.virtual_env("viscous"): {"ros__parameters": {
-            **{k: v for k, v in trial["ve"].items()}, "use_sim_time": lock}},
+        NodeNames.virtual_env("viscous"): {
+            "ros__parameters": {**{k: v for k, v in trial["ve"].items()}, "use_sim_time": lock}
+        },
         NodeNames.TASK: {"ros__parameters": {"sim_config": str(sim_path), "use_sim_time": lock}},
     }
     params_path = opts.out / "trial_params.yaml"
@@ -128,13 +132,18 @@ def _can_channels(transport: str, port: int) -> dict[str, str]:
         from bam_driver.can.frame_map import load_can_map
 
         names = {n: c.kwargs.get("channel", n) for n, c in load_can_map().channels.items()}
-        return {"can_interface": "socketcand",
-                "can_channel_main": f"socketcand://127.0.0.1:{port}/{names['main']}",
-                "can_channel_ft": f"socketcand://127.0.0.1:{port + 1}/{names['ft']}"}
+        return {
+            "can_interface": "socketcand",
+            "can_channel_main": f"socketcand://127.0.0.1:{port}/{names['main']}",
+            "can_channel_ft": f"socketcand://127.0.0.1:{port + 1}/{names['ft']}",
+        }
     if transport != "remote":
         raise ValueError(f"transport must be remote or socketcand, got {transport!r}")
-    return {"can_interface": "remote", "can_channel_main": f"ws://127.0.0.1:{port}/",
-            "can_channel_ft": f"ws://127.0.0.1:{port + 1}/"}
+    return {
+        "can_interface": "remote",
+        "can_channel_main": f"ws://127.0.0.1:{port}/",
+        "can_channel_ft": f"ws://127.0.0.1:{port + 1}/",
+    }
 
 
 def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list[str]]]:
@@ -142,8 +151,20 @@ def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list
     pf = ["--ros-args", "--params-file", str(params_path)]
     if opts.layout == "composed":
         lock = ["--lockstep"] if opts.lockstep else []
-        return [("container", [executable(*Executables.CONTAINER), "--ve", "viscous",
-                               *lock, "--seed", str(opts.seed), *pf])]
+        return [
+            (
+                "container",
+                [
+                    executable(*Executables.CONTAINER),
+                    "--ve",
+                    "viscous",
+                    *lock,
+                    "--seed",
+                    str(opts.seed),
+                    *pf,
+                ],
+            )
+        ]
     return [
         ("controller", [executable(*Executables.CONTROLLER), *pf]),
         ("viscous", [executable(*Executables.virtual_env("viscous")), *pf]),
@@ -164,16 +185,16 @@ class _Procs:
         log.write(f"$ {shlex.join(argv)}\n".encode())  # which executable ran, first line
         log.flush()
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
-        self.procs[name] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                            start_new_session=True)
+        self.procs[name] = subprocess.Popen(
+            argv, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
+        )
 
     def alive(self, name: str) -> bool:
         return self.procs[name].poll() is None
 
     def stop(self, name: str, grace_s: float = 10.0) -> int:
         proc = self.procs[name]
-        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 5.0),
-                            (signal.SIGKILL, 5.0)):
+        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
             if proc.poll() is not None:
                 break
             proc.send_signal(sig)
@@ -202,8 +223,9 @@ class _Operator:
         self._rclpy = rclpy
         self._Parameter = Parameter
         self.context = rclpy.context.Context()
-        rclpy.init(context=self.context,
-                   signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        rclpy.init(
+            context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
+        )
         self.node = rclpy.create_node("bam_demo", context=self.context)
         self.sim_time_s = 0.0
         self.node.create_subscription(Clock, Topics.CLOCK, self._on_clock, SENSOR_QOS)
@@ -214,12 +236,12 @@ class _Operator:
 
         self._t0_ns: int | None = None
         self._clocked = False
-        self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state,
-                                      STATE_QOS)
+        self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state, STATE_QOS)
         from bam_msgs_py.run_node import BackgroundSpinner
 
-        self._spinner = BackgroundSpinner(SingleThreadedExecutor(context=self.context),
-                                          "bam_demo_spin")
+        self._spinner = BackgroundSpinner(
+            SingleThreadedExecutor(context=self.context), "bam_demo_spin"
+        )
         self._spinner.executor.add_node(self.node)
         self._spinner.start()
 
@@ -238,12 +260,12 @@ class _Operator:
     def set_controller_mode(self, mode: str, timeout_s: float = 30.0) -> None:
         from rcl_interfaces.srv import SetParameters
 
-        client = self.node.create_client(SetParameters,
-                                         f"/{NodeNames.CONTROLLER}/set_parameters")
+        client = self.node.create_client(SetParameters, f"/{NodeNames.CONTROLLER}/set_parameters")
         if not client.wait_for_service(timeout_sec=timeout_s):
             raise RuntimeError("the controller's parameter service did not appear")
         req = SetParameters.Request(
-            parameters=[self._Parameter("mode", value=mode).to_parameter_msg()])
+            parameters=[self._Parameter("mode", value=mode).to_parameter_msg()]
+        )
         future = client.call_async(req)
         deadline = time.monotonic() + timeout_s
         while not future.done():
@@ -260,8 +282,15 @@ class _Operator:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def _wait_sim_time(op: _Operator, until_s: float, procs: _Procs, names: list[str],
-                   stop: threading.Event, deadline: float, label: str) -> None:
+def _wait_sim_time(
+    op: _Operator,
+    until_s: float,
+    procs: _Procs,
+    names: list[str],
+    stop: threading.Event,
+    deadline: float,
+    label: str,
+) -> None:
     last_print = 0.0
     while op.sim_time_s < until_s:
         if stop.is_set():
@@ -275,12 +304,19 @@ def _wait_sim_time(op: _Operator, until_s: float, procs: _Procs, names: list[str
         if now - last_print >= 2.0:
             frac = min(1.0, op.sim_time_s / until_s)
             bar = "#" * int(30 * frac)
-            print(f"\r  {label:<12} [{bar:<30}] {op.sim_time_s:5.1f} / {until_s:.0f} s device "
-                  "time", end="", file=sys.stderr, flush=True)
+            print(
+                f"\r  {label:<12} [{bar:<30}] {op.sim_time_s:5.1f} / {until_s:.0f} s device time",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
             last_print = now
         time.sleep(0.05)
-    print(f"\r  {label:<12} [{'#' * 30}] {until_s:5.1f} / {until_s:.0f} s device time",
-          file=sys.stderr, flush=True)
+    print(
+        f"\r  {label:<12} [{'#' * 30}] {until_s:5.1f} / {until_s:.0f} s device time",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def _wait_log(procs: _Procs, name: str, text: str, timeout_s: float) -> None:
@@ -300,9 +336,11 @@ def _fmt_segment(axis: str, seg: dict[str, Any]) -> str:
         return f"| {mode} | {why} | | | | {paper[0] if paper else '—'} |"
     est, se, r2 = m["damping_estimate"], m["damping_se"], m["damping_r2"]
     itae = m.get("itae_joint") or m.get("itae")
-    return (f"| {mode} | {est:.2f} ± {se:.2f} | {r2:.3f} | {m['rms_error']:.2f} | "
-            f"{itae:.0f} | {paper[0]} ± {paper[1]} (R² {paper[2]}); ITAE "
-            f"{PAPER_ITAE[axis][mode]:.0f} |")
+    return (
+        f"| {mode} | {est:.2f} ± {se:.2f} | {r2:.3f} | {m['rms_error']:.2f} | "
+        f"{itae:.0f} | {paper[0]} ± {paper[1]} (R² {paper[2]}); ITAE "
+        f"{PAPER_ITAE[axis][mode]:.0f} |"
+    )
 
 
 def run_demo(opts: DemoOptions) -> int:
@@ -321,34 +359,61 @@ def run_demo(opts: DemoOptions) -> int:
     problems: list[str] = []
     op: _Operator | None = None
     timing = "lockstep" if opts.lockstep else "real time"
-    print(f"bam demo: viscous field {COMMANDED_DAMPING:.0f} N·s/m on the {opts.axis} axis, "
-          f"control off then on, {opts.duration_s:.0f} s each (device time, {timing}), "
-          f"{opts.layout} graph, backend {opts.backend}, seed {opts.seed}", flush=True)
+    print(
+        f"bam demo: viscous field {COMMANDED_DAMPING:.0f} N·s/m on the {opts.axis} axis, "
+        f"control off then on, {opts.duration_s:.0f} s each (device time, {timing}), "
+        f"{opts.layout} graph, backend {opts.backend}, seed {opts.seed}",
+        flush=True,
+    )
     print(f"  output: {opts.out}", flush=True)
     t_wall = time.monotonic()
     try:
         if opts.backend == "can":
-            clock = (["--sync-clocked", "--can-map", str(config_file("can_map.yaml"))]
-                     if opts.lockstep else
-                     ["--hold-until-host", "--can-map", str(opts.out / "can_map_loopback.yaml")])
-            procs.start("sim_firmware", [
-                executable(*Executables.SIM_FIRMWARE), "--host", "127.0.0.1",
-                "--port", str(opts.can_port), "--seed", str(opts.seed),
-                "--sim-config", str(opts.out / "trial_sim.yaml"), "--transport", opts.transport,
-                *clock])
+            clock = (
+                ["--sync-clocked", "--can-map", str(config_file("can_map.yaml"))]
+                if opts.lockstep
+                else ["--hold-until-host", "--can-map", str(opts.out / "can_map_loopback.yaml")]
+            )
+            procs.start(
+                "sim_firmware",
+                [
+                    executable(*Executables.SIM_FIRMWARE),
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(opts.can_port),
+                    "--seed",
+                    str(opts.seed),
+                    "--sim-config",
+                    str(opts.out / "trial_sim.yaml"),
+                    "--transport",
+                    opts.transport,
+                    *clock,
+                ],
+            )
             _wait_log(procs, "sim_firmware", '"event": "ready"', 30.0)
-        procs.start("recorder", [executable(*Executables.RECORDER), "--out", str(bag),
-                                 "--ros-args", "-p",
-                                 f"use_sim_time:={'true' if opts.lockstep else 'false'}"])
+        procs.start(
+            "recorder",
+            [
+                executable(*Executables.RECORDER),
+                "--out",
+                str(bag),
+                "--ros-args",
+                "-p",
+                f"use_sim_time:={'true' if opts.lockstep else 'false'}",
+            ],
+        )
         for name, argv in graph:
             procs.start(name, argv)
         op = _Operator()
         deadline = time.monotonic() + opts.timeout_s
-        _wait_sim_time(op, opts.duration_s, procs, [*names, "recorder"], stop, deadline,
-                       "control off")
+        _wait_sim_time(
+            op, opts.duration_s, procs, [*names, "recorder"], stop, deadline, "control off"
+        )
         op.set_controller_mode("on")
-        _wait_sim_time(op, 2.0 * opts.duration_s, procs, [*names, "recorder"], stop, deadline,
-                       "control on")
+        _wait_sim_time(
+            op, 2.0 * opts.duration_s, procs, [*names, "recorder"], stop, deadline, "control on"
+        )
     except DemoInterrupted:
         interrupted = True
         print("\n  interrupted: stopping the graph cleanly", file=sys.stderr, flush=True)
@@ -372,8 +437,7 @@ def run_demo(opts: DemoOptions) -> int:
             signal.signal(s, h)
     wall = time.monotonic() - t_wall
 
-    driver_log = procs.log("container" if opts.layout == "composed" else "driver") \
-        if names else ""
+    driver_log = procs.log("container" if opts.layout == "composed" else "driver") if names else ""
     safe = "safe command applied (motor 0)" in driver_log
     for name, code in codes.items():
         if name != "recorder" and code != 0:
@@ -383,16 +447,27 @@ def run_demo(opts: DemoOptions) -> int:
     rec_log = procs.log("recorder") if "recorder" in procs.procs else ""
     summary_line = next((ln for ln in rec_log.splitlines() if ln.startswith('{"recording"')), "")
     recording = json.loads(summary_line)["recording"] if summary_line else None
-    print(f"  graph stopped: {', '.join(f'{n} exit {c}' for n, c in codes.items())}; "
-          f"driver safe state {'confirmed (motor 0)' if safe else 'NOT confirmed'}; "
-          f"{wall:.0f} s wall", flush=True)
+    print(
+        f"  graph stopped: {', '.join(f'{n} exit {c}' for n, c in codes.items())}; "
+        f"driver safe state {'confirmed (motor 0)' if safe else 'NOT confirmed'}; "
+        f"{wall:.0f} s wall",
+        flush=True,
+    )
     if recording is None:
         problems.append("the recorder wrote no summary")
         return _finish(problems, interrupted)
     streams = recording["streams"]
-    print("  recording: " + ("complete" if recording["complete"] else "INCOMPLETE") + "; "
-          + ", ".join(f"{t} {s['received']} (missing {s['missing']})"
-                      for t, s in streams.items() if s["received"]), flush=True)
+    print(
+        "  recording: "
+        + ("complete" if recording["complete"] else "INCOMPLETE")
+        + "; "
+        + ", ".join(
+            f"{t} {s['received']} (missing {s['missing']})"
+            for t, s in streams.items()
+            if s["received"]
+        ),
+        flush=True,
+    )
 
     try:
         result, extras = analyze_bag(bag, axis=opts.axis, kind="viscous")
@@ -402,8 +477,10 @@ def run_demo(opts: DemoOptions) -> int:
         return _finish(problems, interrupted)
     segs = [s for s in result.get("segments", []) if s.get("mode") in ("off", "on")]
     print()
-    print(f"Viscous field, {opts.axis} axis, commanded {COMMANDED_DAMPING:.0f} N·s/m "
-          "(metrics after the settle interval of each segment)")
+    print(
+        f"Viscous field, {opts.axis} axis, commanded {COMMANDED_DAMPING:.0f} N·s/m "
+        "(metrics after the settle interval of each segment)"
+    )
     print("| control | damping (N·s/m) ± SE | R² | RMS error (N) | ITAE | paper |")
     print("|---|---|---|---|---|---|")
     for seg in segs:

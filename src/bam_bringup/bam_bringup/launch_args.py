@@ -34,19 +34,31 @@ class Argument:
 
 
 ARGUMENTS: tuple[Argument, ...] = (
-    Argument("backend", "sim", "driver backend: sim (the simulated BAM) or can (the device over "
-             "CAN frames; interface and channels from driver_params)"),
-    Argument("lockstep", "false", "driver in lockstep, publishing sim time on /clock; the other "
-             "nodes then use_sim_time"),
+    Argument(
+        "backend",
+        "sim",
+        "driver backend: sim (the simulated BAM) or can (the device over "
+        "CAN frames; interface and channels from driver_params)",
+    ),
+    Argument(
+        "lockstep",
+        "false",
+        "driver in lockstep, publishing sim time on /clock; the other nodes then use_sim_time",
+    ),
     Argument("seed", "0", "simulation seed (sim backend)"),
     Argument("ve", "viscous", "virtual environment: viscous, coulomb, wall, free or none"),
     Argument("driver_params", "", "driver params file (empty: driver.yaml of the bam config)"),
-    Argument("controller_params", "",
-             "controller params file (empty: controller.yaml of the bam config)"),
+    Argument(
+        "controller_params", "", "controller params file (empty: controller.yaml of the bam config)"
+    ),
     Argument("ve_params", "", "VE params file (empty: ve.yaml of the bam config)"),
     Argument("record", "false", "also start the session recorder (an MCAP bag)"),
-    Argument("record_out", "", "the recorder's bag folder, which must not exist (empty: "
-             "bam-bag-<UTC> in the current folder)"),
+    Argument(
+        "record_out",
+        "",
+        "the recorder's bag folder, which must not exist (empty: "
+        "bam-bag-<UTC> in the current folder)",
+    ),
 )
 
 
@@ -110,8 +122,9 @@ def resolve(values: Mapping[str, str]) -> LaunchSettings:
         seed=seed,
         ve=_choice("ve", v["ve"], VE_KINDS),
         driver_params=_params_file("driver_params", v["driver_params"], "driver.yaml"),
-        controller_params=_params_file("controller_params", v["controller_params"],
-                                       "controller.yaml"),
+        controller_params=_params_file(
+            "controller_params", v["controller_params"], "controller.yaml"
+        ),
         ve_params=_params_file("ve_params", v["ve_params"], "ve.yaml"),
         record=_bool("record", v["record"]),
         record_out=Path(v["record_out"] or f"bam-bag-{stamp}").expanduser().absolute(),

@@ -41,13 +41,14 @@ class TaskNode(Node):
 
     def __init__(self, *, node_name: str = NodeNames.TASK, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
-        self._settings = ParameterBinding(self, TaskSettings(),
-                                          validate=lambda m: merge(TaskSettings(), m))
+        self._settings = ParameterBinding(
+            self, TaskSettings(), validate=lambda m: merge(TaskSettings(), m)
+        )
         s = self._settings.value
         traj = load_sim_params(s.sim_config or None).trajectory
         self._traj_params = ParameterBinding(
-            self, traj, validate=lambda m: merge(TrajectoryParams(), m),
-            on_change=self._on_traj)
+            self, traj, validate=lambda m: merge(TrajectoryParams(), m), on_change=self._on_traj
+        )
         self.trajectory = TargetTrajectory(self._traj_params.value)
         self._t0_ns: int | None = None
         self._grip: tuple[float, float, float] | None = None
@@ -55,16 +56,21 @@ class TaskNode(Node):
         self._target = PointStamped()
         self._target.header.frame_id = BASE_FRAME
         self._markers = MarkerArray()
-        self._markers.markers = [self._marker(0, "target", (1.0, 0.2, 0.2), 0.04),
-                                 self._marker(1, "grip", (0.2, 0.6, 1.0), 0.03)]
+        self._markers.markers = [
+            self._marker(0, "target", (1.0, 0.2, 0.2), 0.04),
+            self._marker(1, "grip", (0.2, 0.6, 1.0), 0.03),
+        ]
         self._pub_target = self.create_publisher(PointStamped, Topics.TARGET, STATE_QOS)
         self._pub_markers = self.create_publisher(MarkerArray, Topics.MARKERS, STATE_QOS)
-        self.create_subscription(JointState, Topics.JOINT_STATES, self._on_joint_state,
-                                 SENSOR_QOS)
+        self.create_subscription(JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS)
         self.create_timer(1.0 / s.rate_hz, self._tick)
         self._diag = DiagnosticsPublisher(self)
-        self._diag.add(lambda: dict_status(f"{self.get_name()}: state", {
-            "axis": self.trajectory.params.axis, **self.counts}), "state")
+        self._diag.add(
+            lambda: dict_status(
+                f"{self.get_name()}: state", {"axis": self.trajectory.params.axis, **self.counts}
+            ),
+            "state",
+        )
 
     @staticmethod
     def _marker(mid: int, ns: str, rgb: tuple[float, float, float], size: float) -> Marker:

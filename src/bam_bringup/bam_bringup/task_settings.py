@@ -18,10 +18,12 @@ __all__ = ["TaskSettings"]
 class TaskSettings:
     """Node-level settings of the task node (structural: read-only)."""
 
-    rate_hz: float = spec(100.0, "target and marker publication rate", unit="Hz",
-                          range=(1.0, 1000.0), read_only=True)
-    sim_config: str = spec("", "sim.yaml giving the trajectory defaults ('' = config/sim.yaml)",
-                           read_only=True)
+    rate_hz: float = spec(
+        100.0, "target and marker publication rate", unit="Hz", range=(1.0, 1000.0), read_only=True
+    )
+    sim_config: str = spec(
+        "", "sim.yaml giving the trajectory defaults ('' = config/sim.yaml)", read_only=True
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)

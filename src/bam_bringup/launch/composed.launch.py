@@ -28,21 +28,38 @@ def _container(context: LaunchContext) -> list[Node]:
     flags = ["--ve", s.ve, "--seed", str(s.seed), *(["--lockstep"] if s.lockstep else [])]
     nodes = [
         # Each node reads its own section of the params files; `backend` only the driver declares.
-        _node(Executables.CONTAINER, output="screen", arguments=flags,
-             parameters=[str(s.driver_params), str(s.controller_params), str(s.ve_params),
-                         {"backend": s.backend}]),
+        _node(
+            Executables.CONTAINER,
+            output="screen",
+            arguments=flags,
+            parameters=[
+                str(s.driver_params),
+                str(s.controller_params),
+                str(s.ve_params),
+                {"backend": s.backend},
+            ],
+        ),
     ]
     if s.record:
-        nodes.append(_node(Executables.RECORDER, output="screen",
-                          arguments=["--out", str(s.record_out)],
-                          parameters=[{"use_sim_time": s.lockstep}]))
+        nodes.append(
+            _node(
+                Executables.RECORDER,
+                output="screen",
+                arguments=["--out", str(s.record_out)],
+                parameters=[{"use_sim_time": s.lockstep}],
+            )
+        )
     return nodes
 
 
 def generate_launch_description() -> LaunchDescription:
     """The launch arguments, then the container built from their values."""
-    return LaunchDescription([
-        *(DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
-          for a in ARGUMENTS),
-        OpaqueFunction(function=_container),
-    ])
+    return LaunchDescription(
+        [
+            *(
+                DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
+                for a in ARGUMENTS
+            ),
+            OpaqueFunction(function=_container),
+        ]
+    )

@@ -27,27 +27,47 @@ def _graph(context: LaunchContext) -> list[Node]:
     s = resolve({a.name: LaunchConfiguration(a.name).perform(context) for a in ARGUMENTS})
     sim_time = {"use_sim_time": s.lockstep}
     nodes = [
-        _node(Executables.DRIVER, output="screen",
-             parameters=[str(s.driver_params),
-                         {"backend": s.backend, "lockstep": s.lockstep, "seed": s.seed}]),
-        _node(Executables.CONTROLLER, output="screen",
-             parameters=[str(s.controller_params), sim_time]),
-        _node(Executables.TASK, output="screen",
-             parameters=[sim_time]),
+        _node(
+            Executables.DRIVER,
+            output="screen",
+            parameters=[
+                str(s.driver_params),
+                {"backend": s.backend, "lockstep": s.lockstep, "seed": s.seed},
+            ],
+        ),
+        _node(
+            Executables.CONTROLLER, output="screen", parameters=[str(s.controller_params), sim_time]
+        ),
+        _node(Executables.TASK, output="screen", parameters=[sim_time]),
     ]
     if s.ve != "none":
-        nodes.append(_node(Executables.virtual_env(s.ve), output="screen",
-                          parameters=[str(s.ve_params), sim_time]))
+        nodes.append(
+            _node(
+                Executables.virtual_env(s.ve),
+                output="screen",
+                parameters=[str(s.ve_params), sim_time],
+            )
+        )
     if s.record:
-        nodes.append(_node(Executables.RECORDER, output="screen",
-                          arguments=["--out", str(s.record_out)], parameters=[sim_time]))
+        nodes.append(
+            _node(
+                Executables.RECORDER,
+                output="screen",
+                arguments=["--out", str(s.record_out)],
+                parameters=[sim_time],
+            )
+        )
     return nodes
 
 
 def generate_launch_description() -> LaunchDescription:
     """The launch arguments, then the nodes built from their values."""
-    return LaunchDescription([
-        *(DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
-          for a in ARGUMENTS),
-        OpaqueFunction(function=_graph),
-    ])
+    return LaunchDescription(
+        [
+            *(
+                DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
+                for a in ARGUMENTS
+            ),
+            OpaqueFunction(function=_graph),
+        ]
+    )

@@ -61,7 +61,8 @@ class ControllerNode(Node):
     def __init__(self, *, node_name: str = NodeNames.CONTROLLER, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
         self._params = ParameterBinding(
-            self, ControllerParams(),
+            self,
+            ControllerParams(),
             validate=ControllerParams.from_mapping,
             on_change=self._on_params,
         )
@@ -71,10 +72,20 @@ class ControllerNode(Node):
         self._timeout_sensor_ns = round(p.sensor_timeout_s * 1e9)
         self.enabled = True
         self.counts = {
-            "samples": 0, "steps": 0, "steps_complete": 0, "steps_partial": 0,
-            "rejected_joint_state": 0, "rejected_wrench": 0, "rejected_ve": 0,
-            "no_wrench": 0, "ve_absent_steps": 0, "step_errors": 0, "stale_events": 0,
-            "duplicates": 0, "gap_resets": 0, "rejected_stamp_future": 0,
+            "samples": 0,
+            "steps": 0,
+            "steps_complete": 0,
+            "steps_partial": 0,
+            "rejected_joint_state": 0,
+            "rejected_wrench": 0,
+            "rejected_ve": 0,
+            "no_wrench": 0,
+            "ve_absent_steps": 0,
+            "step_errors": 0,
+            "stale_events": 0,
+            "duplicates": 0,
+            "gap_resets": 0,
+            "rejected_stamp_future": 0,
             "rejected_stamp_past": 0,
         }
         self.last_error = ""
@@ -156,12 +167,15 @@ class ControllerNode(Node):
             return
         last = self._last_step_stamp
         pending = self._pending
-        if (last is not None and s.stamp_ns < last) or (pending is not None
-                                                        and s.stamp_ns < pending[0]):
+        if (last is not None and s.stamp_ns < last) or (
+            pending is not None and s.stamp_ns < pending[0]
+        ):
             # older than what was stepped/pending: reordered or replayed; never displaces the
             # pending sample
-            self._reject("rejected_stamp_past", f"joint state stamp {s.stamp_ns} ns is older "
-                         "than the newest sample")
+            self._reject(
+                "rejected_stamp_past",
+                f"joint state stamp {s.stamp_ns} ns is older than the newest sample",
+            )
             return
         self._last_arrival = time.monotonic()  # only valid samples keep the watchdog quiet
         self.counts["samples"] += 1
@@ -208,14 +222,17 @@ class ControllerNode(Node):
         sample by more than sensor_timeout_s (it could only displace a current one)."""
         now = self._now_ns()
         if stamp_ns > now + _FUTURE_TOL_NS:
-            self._reject("rejected_stamp_future",
-                         f"{what} stamped {(stamp_ns - now) * 1e-9:.3f} s in the future")
+            self._reject(
+                "rejected_stamp_future",
+                f"{what} stamped {(stamp_ns - now) * 1e-9:.3f} s in the future",
+            )
             return True
         newest = self._pending[0] if self._pending is not None else self._last_step_stamp
         if newest is not None and stamp_ns < newest - self._timeout_sensor_ns:
-            self._reject("rejected_stamp_past",
-                         f"{what} stamped {(newest - stamp_ns) * 1e-9:.3f} s before the newest "
-                         "sample")
+            self._reject(
+                "rejected_stamp_past",
+                f"{what} stamped {(newest - stamp_ns) * 1e-9:.3f} s before the newest sample",
+            )
             return True
         return False
 
@@ -276,7 +293,8 @@ class ControllerNode(Node):
         n = self.count_publishers(Topics.VE_WRENCH)
         if n != self._ve_publishers:
             self.get_logger().info(
-                f"VE publishers on {Topics.VE_WRENCH}: {n}" + ("" if n else " (free motion)"))
+                f"VE publishers on {Topics.VE_WRENCH}: {n}" + ("" if n else " (free motion)")
+            )
         self._ve_publishers = n
 
     def _watchdog(self) -> None:
@@ -290,7 +308,8 @@ class ControllerNode(Node):
             self._pending = None
             self.get_logger().warning(
                 f"no joint state for {age * 1e3:.0f} ms (> sensor_timeout_s): not commanding; "
-                "the driver's watchdog applies its safe command")
+                "the driver's watchdog applies its safe command"
+            )
 
     def _status(self) -> Any:
         out = self._last_out  # a step_lists result: (actuator, u, u_raw, e, free, motor, F)
@@ -300,7 +319,9 @@ class ControllerNode(Node):
             "enabled": self.enabled,
             "stale": self.stale,
             "ve_publishers": self._ve_publishers,
-            "free_yaw": free[0], "free_pitch": free[1], "free_linear": free[2],
+            "free_yaw": free[0],
+            "free_pitch": free[1],
+            "free_linear": free[2],
             "motor_mode": bool(out[5]) if out is not None else False,
             "ramp": self.controller.ramp,
             **self.counts,
@@ -308,11 +329,20 @@ class ControllerNode(Node):
         }
         values.update(self._exec.snapshot("step"))
         if self.stale:
-            return dict_status(f"{self.get_name()}: state", values, ERROR,
-                               "ERROR: sensor data stale, not commanding")
-        bad = (self.counts["rejected_joint_state"] + self.counts["rejected_wrench"]
-               + self.counts["rejected_ve"] + self.counts["step_errors"]
-               + self.counts["rejected_stamp_future"] + self.counts["rejected_stamp_past"])
+            return dict_status(
+                f"{self.get_name()}: state",
+                values,
+                ERROR,
+                "ERROR: sensor data stale, not commanding",
+            )
+        bad = (
+            self.counts["rejected_joint_state"]
+            + self.counts["rejected_wrench"]
+            + self.counts["rejected_ve"]
+            + self.counts["step_errors"]
+            + self.counts["rejected_stamp_future"]
+            + self.counts["rejected_stamp_past"]
+        )
         level = WARN if bad or not self.enabled else OK
         msg = "disabled" if not self.enabled else (f"{bad} rejected inputs" if bad else "")
         return dict_status(f"{self.get_name()}: state", values, level, msg)

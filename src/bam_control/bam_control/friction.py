@@ -53,9 +53,7 @@ def friction_power(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: f
     return sigmoid_coulomb(speed, fc_hat_n, alpha_spm) * speed + b_hat_nspm * rdot_mps * rdot_mps
 
 
-def compensator(
-    rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float, kc: float
-) -> X:
+def compensator(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float, kc: float) -> X:
     """Friction compensator (2): F̂_tot = Kc F̂ + B̂ ṙ (N), Kc the passivity-bounded gain of (6)
     (dimensionless) applied to the Coulomb sigmoid only (a sigmoid of magnitude Kc·F̂c)."""
     return sigmoid_coulomb(rdot_mps, kc * fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
@@ -73,22 +71,40 @@ def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:
 
 
 def compensation_force(
-    rdot_mps: X, phi_rad: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float, kc: float,
-    mass_kg: float, gravity_mps2: float,
+    rdot_mps: X,
+    phi_rad: X,
+    fc_hat_n: float,
+    b_hat_nspm: float,
+    alpha_spm: float,
+    kc: float,
+    mass_kg: float,
+    gravity_mps2: float,
 ) -> X:
     """Total compensation (8) along +e_r (N): F_comp = F̂_tot(ṙ) + m g sin φ — the compensator (2)
     plus the gravity hold (:func:`gravity_compensation`)."""
-    return (compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc)
-            + gravity_compensation(phi_rad, mass_kg, gravity_mps2))
+    return compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc) + gravity_compensation(
+        phi_rad, mass_kg, gravity_mps2
+    )
 
 
 def linear_axis_total(
-    rdot_mps: X, phi_rad: X, u_r_n: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: float,
-    kc: float, mass_kg: float, gravity_mps2: float,
+    rdot_mps: X,
+    phi_rad: X,
+    u_r_n: X,
+    fc_hat_n: float,
+    b_hat_nspm: float,
+    alpha_spm: float,
+    kc: float,
+    mass_kg: float,
+    gravity_mps2: float,
 ) -> X:
     """Final linear-axis command (12): F_comp = F̂_tot(ṙ) + m g sin φ + u_r (N along +e_r).
 
     (8) from :func:`compensation_force`, u_r the linear row of the interaction controller (11.b)
     (N). The controller's 1 kHz step calls this with plain floats."""
-    return compensation_force(rdot_mps, phi_rad, fc_hat_n, b_hat_nspm, alpha_spm, kc, mass_kg,
-                              gravity_mps2) + u_r_n
+    return (
+        compensation_force(
+            rdot_mps, phi_rad, fc_hat_n, b_hat_nspm, alpha_spm, kc, mass_kg, gravity_mps2
+        )
+        + u_r_n
+    )

@@ -65,8 +65,13 @@ def hybrid_switch(
 
     ``f_comp_n``: F_comp (N) of (8)/(12); ``f_r_n``: user force along r (N); ``delta_n2``: effort
     bound δ (N², ≥ 0); ``km_m``/``kb_m``: gearings (N·m per N, > 0); limits in N·m (> 0)."""
-    for name, v in (("f_comp_n", f_comp_n), ("f_r_n", f_r_n), ("delta_n2", delta_n2),
-                    ("km_m", km_m), ("kb_m", kb_m)):
+    for name, v in (
+        ("f_comp_n", f_comp_n),
+        ("f_r_n", f_r_n),
+        ("delta_n2", delta_n2),
+        ("km_m", km_m),
+        ("kb_m", kb_m),
+    ):
         if not math.isfinite(v):
             raise ValueError(f"hybrid_switch: {name} must be finite, got {v}")
     if delta_n2 < 0.0:
@@ -75,5 +80,6 @@ def hybrid_switch(
         raise ValueError(f"hybrid_switch: gearings must be > 0, got km={km_m}, kb={kb_m}")
     if not (motor_limit_nm > 0.0 and brake_limit_nm > 0.0):
         raise ValueError("hybrid_switch: torque limits must be > 0 N·m")
-    return HybridCommand(*hybrid_switch_fast(f_comp_n, f_r_n, delta_n2, km_m, kb_m,
-                                             motor_limit_nm, brake_limit_nm))
+    return HybridCommand(
+        *hybrid_switch_fast(f_comp_n, f_r_n, delta_n2, km_m, kb_m, motor_limit_nm, brake_limit_nm)
+    )

@@ -108,8 +108,10 @@ def differentiate(
         window += 1  # savgol_filter needs an odd window
     need = window - 1 + MIN_FIT_SAMPLES
     if t.size < need:
-        raise ValueError(f"too few samples: {t.size} (need at least {need} for a {window}-sample "
-                         "differentiation window)")
+        raise ValueError(
+            f"too few samples: {t.size} (need at least {need} for a {window}-sample "
+            "differentiation window)"
+        )
     rd = savgol_filter(r, window, polyorder, deriv=1, delta=dt)
     rdd = savgol_filter(r, window, polyorder, deriv=2, delta=dt)
     return t, rd, rdd, window // 2
@@ -135,8 +137,12 @@ def identify_friction(
     r = _as_1d(r_m, "r")
     if not (t.size == r.size == force.size):
         raise ValueError(f"t, r and force differ in length ({t.size}, {r.size}, {force.size})")
-    for name, v in (("mass_kg", mass_kg), ("phi_rad", phi_rad), ("gravity_mps2", gravity_mps2),
-                    ("window_s", window_s)):
+    for name, v in (
+        ("mass_kg", mass_kg),
+        ("phi_rad", phi_rad),
+        ("gravity_mps2", gravity_mps2),
+        ("window_s", window_s),
+    ):
         if not math.isfinite(v):
             raise ValueError(f"{name} must be finite, got {v}")
     if mass_kg < 0.0 or window_s <= 0.0:
@@ -165,22 +171,30 @@ def identify_friction(
         th = sigmoid_coulomb(v, 1.0, x[2])  # ∂F̂_f/∂F̂c of (1)
         return np.column_stack([th, v, x[0] * 0.5 * v * (1.0 - th * th)])
 
-    sol = least_squares(residual, x0, jac=jac, bounds=([0.0, -np.inf, 1e-6], np.inf),
-                        x_scale="jac")
+    sol = least_squares(residual, x0, jac=jac, bounds=([0.0, -np.inf, 1e-6], np.inf), x_scale="jac")
     fc, b, alpha = (float(x) for x in sol.x)
     res = sol.fun
     sigma2 = float(res @ res) / (n - 3)
     jm = jac(sol.x)
     jtj = jm.T @ jm
     if not np.all(np.isfinite(jtj)) or np.linalg.cond(jtj) > 1e12:
-        raise ValueError("the data do not determine F̂c, B̂ and α (move the axis at several speeds "
-                         "in both directions)")
+        raise ValueError(
+            "the data do not determine F̂c, B̂ and α (move the axis at several speeds "
+            "in both directions)"
+        )
     cov = sigma2 * np.linalg.inv(jtj)
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     if fc <= 0.0:
         raise ValueError("fitted Coulomb friction is 0 N: no passivity bound exists")
     return FrictionFit(
-        fc=fc, fc_sd=float(sd[0]), b=b, b_sd=float(sd[1]), alpha=alpha, alpha_sd=float(sd[2]),
-        sigma2=sigma2, kc_bound=kc_bound(fc, sigma2), cancelled_ratio=cancelled_ratio(fc, sigma2),
+        fc=fc,
+        fc_sd=float(sd[0]),
+        b=b,
+        b_sd=float(sd[1]),
+        alpha=alpha,
+        alpha_sd=float(sd[2]),
+        sigma2=sigma2,
+        kc_bound=kc_bound(fc, sigma2),
+        cancelled_ratio=cancelled_ratio(fc, sigma2),
         n_samples=int(n),
     )

@@ -99,9 +99,16 @@ class ControllerOutput:
 
     __slots__ = ("_actuator", "_error", "_u", "_u_raw", "f_comp", "free", "motor_mode")
 
-    def __init__(self, actuator: Sequence[float], u: Sequence[float], u_raw: Sequence[float],
-                 error: Sequence[float], free: tuple[bool, bool, bool], motor_mode: bool,
-                 f_comp: float) -> None:
+    def __init__(
+        self,
+        actuator: Sequence[float],
+        u: Sequence[float],
+        u_raw: Sequence[float],
+        error: Sequence[float],
+        free: tuple[bool, bool, bool],
+        motor_mode: bool,
+        f_comp: float,
+    ) -> None:
         self._actuator, self._u, self._u_raw, self._error = actuator, u, u_raw, error
         self.free, self.motor_mode, self.f_comp = free, motor_mode, f_comp
 
@@ -142,8 +149,23 @@ class InteractionController:
     (10)-(11), free mode (Sec. 3.2), and friction/gravity compensation with the hybrid
     motor/brake switch on the linear axis (2), (8), (9), (12)."""
 
-    __slots__ = ("_comp", "_dir", "_dwell", "_engaged", "_filtered", "_free", "_gains", "_i",
-                 "_last_e", "_lp", "_p", "_pr", "_ramp", "_s", "_sched")
+    __slots__ = (
+        "_comp",
+        "_dir",
+        "_dwell",
+        "_engaged",
+        "_filtered",
+        "_free",
+        "_gains",
+        "_i",
+        "_last_e",
+        "_lp",
+        "_p",
+        "_pr",
+        "_ramp",
+        "_s",
+        "_sched",
+    )
 
     def __init__(self, params: ControllerParams | None = None) -> None:
         """Controller with ``params`` (default: the paper's values, :class:`ControllerParams`)."""
@@ -180,8 +202,12 @@ class InteractionController:
 
     def _ratio(self, ph: float, r: float) -> tuple[float, float, float]:
         p = self._p
-        i0 = (p.schedule_yaw_inertia0_kgm2, p.schedule_pitch_inertia0_kgm2, p.schedule_mass_kg,
-              p.schedule_mass_kg)
+        i0 = (
+            p.schedule_yaw_inertia0_kgm2,
+            p.schedule_pitch_inertia0_kgm2,
+            p.schedule_mass_kg,
+            p.schedule_mass_kg,
+        )
         ref_y, ref_p, _ = joint_inertias(0.0, p.schedule_ref_radius_m, *i0)
         i_y, i_p, _ = joint_inertias(ph, r, *i0)
         lo, hi = p.schedule_ratio_min, p.schedule_ratio_max
@@ -197,8 +223,10 @@ class InteractionController:
         if not self._sched:
             return self._gains
         rho = self._ratio(ph, r)
-        return tuple((kp * rho[i], kpki * rho[i], kis * max(1.0, rho[i]), eta)
-                     for i, (kp, kpki, kis, eta) in enumerate(self._gains))
+        return tuple(
+            (kp * rho[i], kpki * rho[i], kis * max(1.0, rho[i]), eta)
+            for i, (kp, kpki, kis, eta) in enumerate(self._gains)
+        )
 
     @staticmethod
     def _compensation(p: ControllerParams) -> tuple[float, ...]:
@@ -317,7 +345,12 @@ class InteractionController:
         return ControllerOutput(*self.step_lists(dt, q, qd, f_u, f_ve))
 
     def step_lists(
-        self, dt: float, q: ArrayLike, qd: ArrayLike, f_u: ArrayLike, f_ve: ArrayLike | None,
+        self,
+        dt: float,
+        q: ArrayLike,
+        qd: ArrayLike,
+        f_u: ArrayLike,
+        f_ve: ArrayLike | None,
     ) -> tuple[list[float], Any, Any, list[float], tuple[bool, bool, bool], bool, float]:
         """:meth:`step` returning the ControllerOutput fields as plain lists/tuples (actuator,
         u, u_raw, error, free, motor_mode, f_comp): the same step without arrays, the path of the
@@ -349,8 +382,15 @@ class InteractionController:
             b0 = min(p.kb_yaw * abs(ff[0]), lim[0])
             b1 = min(p.kb_pitch * abs(ff[1]), lim[1])
             b2 = min(p.kb_linear_m * abs(ff[2]), lim[2])
-            return (self._ramped(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False,
-                    0.0)
+            return (
+                self._ramped(dt, b0, b1, b2, 0.0),
+                ff,
+                ff,
+                err,
+                (False, False, False),
+                False,
+                0.0,
+            )
 
         if f_ve is None:
             self._i = [0.0, 0.0, 0.0]
@@ -370,7 +410,8 @@ class InteractionController:
         f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
         lim = p.brake_torque_limit_nm
         motor, b2, motor_mode = hybrid_switch_fast(
-            f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2])
+            f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2]
+        )
         b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
         return (
@@ -384,7 +425,10 @@ class InteractionController:
         )
 
     def _release_step(
-        self, dt: float, ff: tuple[float, float, float], tu: tuple[float, float, float],
+        self,
+        dt: float,
+        ff: tuple[float, float, float],
+        tu: tuple[float, float, float],
         lever: tuple[float, float, float],
     ) -> None:
         """The "filtered" release rule's state machine, one step (module docstring)."""
@@ -412,8 +456,12 @@ class InteractionController:
                 self._dwell[j] = 0.0
 
     def _pi_step(
-        self, dt: float, ff: tuple[float, float, float], tu: tuple[float, float, float],
-        err: list[float], threshold: float,
+        self,
+        dt: float,
+        ff: tuple[float, float, float],
+        tu: tuple[float, float, float],
+        err: list[float],
+        threshold: float,
         gains: tuple[tuple[float, float, float, float], ...] | None = None,
     ) -> tuple[list[float], list[float]]:
         """(10)/(11.a)/(11.b) per joint with free mode and anti-windup (see the module docstring).

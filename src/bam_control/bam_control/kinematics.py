@@ -83,16 +83,20 @@ def _q3(q: ArrayLike) -> tuple[float, float, float]:
 
 def _a(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     """A f = fx e_r + fy e_θ + fz e_φ from the trigonometry of q (the one formula of A)."""
-    return (cp * ct * fx - st * fy - sp * ct * fz,
-            cp * st * fx + ct * fy - sp * st * fz,
-            sp * fx + cp * fz)
+    return (
+        cp * ct * fx - st * fy - sp * ct * fz,
+        cp * st * fx + ct * fy - sp * st * fz,
+        sp * fx + cp * fz,
+    )
 
 
 def _at(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     """Aᵀ f = (e_r·f, e_θ·f, e_φ·f) from the trigonometry of q (the one formula of Aᵀ)."""
-    return (cp * ct * fx + cp * st * fy + sp * fz,
-            -st * fx + ct * fy,
-            -sp * ct * fx - sp * st * fy + cp * fz)
+    return (
+        cp * ct * fx + cp * st * fy + sp * fz,
+        -st * fx + ct * fy,
+        -sp * ct * fx - sp * st * fy + cp * fz,
+    )
 
 
 def attitude_times(theta: X, phi: X, fx: X, fy: X, fz: X) -> Vec3:
@@ -143,8 +147,14 @@ def jt_a_times(phi: X, r: X, fx: X, fy: X, fz: X) -> Vec3:
     return r * _cos_of(phi) * fy, r * fz, fx
 
 
-def joint_inertias(phi: X, r: X, yaw_inertia0_kgm2: float, pitch_inertia0_kgm2: float,
-                   point_mass_kg: float, linear_mass_kg: float) -> Vec3:
+def joint_inertias(
+    phi: X,
+    r: X,
+    yaw_inertia0_kgm2: float,
+    pitch_inertia0_kgm2: float,
+    point_mass_kg: float,
+    linear_mass_kg: float,
+) -> Vec3:
     """Diagonal of the mass matrix M(q) by the parallel-axis theorem (paper Sec. 5), a structure
     plus a point mass m at the grip: (I_θ0 + m r² cos²φ, I_φ0 + m r², m_lin) in (kg·m², kg·m²,
     kg). The simulated plant's dynamics and the controller's gain schedule both use it."""
@@ -176,8 +186,9 @@ def attitude(q: ArrayLike) -> NDArray[np.float64]:
     return np.column_stack([attitude_times(th, ph, *e) for e in _UNIT])
 
 
-def unit_vectors(q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                        NDArray[np.float64]]:
+def unit_vectors(
+    q: ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The spherical unit vectors (e_r, e_θ, e_φ) in ``bam_base`` at q: the columns of A."""
     a = attitude(q)
     return a[:, 0], a[:, 1], a[:, 2]

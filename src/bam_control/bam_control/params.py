@@ -28,8 +28,10 @@ _KC_BOUND_TOL = 5e-4
 (0.704 for an exact 0.70416), so a rounded published value must not be rejected."""
 
 
-_KC_RULE = ("at most the passivity bound (6) 1 - 2σ/F̂c of fc_hat and sigma2 (+0.0005 for the "
-            "paper's rounding), unless allow_kc_above_bound")
+_KC_RULE = (
+    "at most the passivity bound (6) 1 - 2σ/F̂c of fc_hat and sigma2 (+0.0005 for the "
+    "paper's rounding), unless allow_kc_above_bound"
+)
 _FILTERED = '"filtered" release rule: '
 
 
@@ -47,91 +49,196 @@ class ControllerParams:
     """
 
     mode: Literal["on", "off"] = spec(
-        "on", '"on": interaction control (10)-(12) with compensation; "off": the paper\'s open '
-        "loop (Sec. 4.1), brakes at Kb·|Jᵀ f_ve|, motor 0, no compensation")
+        "on",
+        '"on": interaction control (10)-(12) with compensation; "off": the paper\'s open '
+        "loop (Sec. 4.1), brakes at Kb·|Jᵀ f_ve|, motor 0, no compensation",
+    )
     kp: Vec3 = spec((1.0, 1.0, 1.0), "Kp of (10), Table III", range=(0.0, 100.0))
     ki: Vec3 = spec((5.0, 5.0, 10.0), "Ki of (10), Table III", unit="1/s", range=(0.0, 1000.0))
-    kis: Vec3 = spec((6.0, 6.0, 11.0), "Kis of (11.b), Table III", unit="1/s",
-                     range=(0.0, 1e5), constraints="kis >= kp·ki on every joint (Sec. 3.2)")
-    eta: Vec3 = spec((0.25, 0.75, 0.25), "η of (11.a), Table III: band [η, 1+η]·|Jᵀ f_ve|",
-                     range=(0.0, 1.0))
-    delta: float = spec(3.0, "effort bound δ of the hybrid switch (9) (Sec. 2.3)", unit="N²",
-                        range=(0.0, 1e4))
-    kc: float = spec(0.704, "compensation gain Kc of (2); default the passivity bound (6); "
-                     "Kc > 1 runs away (Sec. 2.3)", range=(0.0, 1.0), lo_open=True,
-                     constraints=_KC_RULE)
-    fc_hat: float = spec(15.81, "Coulomb estimate F̂c of (1), Table I", unit="N",
-                         range=(0.0, 500.0), lo_open=True)
-    b_hat: float = spec(7.59, "viscous estimate B̂ of (1), Table I", unit="N·s/m",
-                        range=(0.0, 500.0))
-    alpha: float = spec(19.72, "sigmoid slope α of (1), Table I", unit="s/m",
-                        range=(0.0, 1000.0), lo_open=True)
-    sigma2: float = spec(5.47, "residual variance σ² of F_tot − F̂_tot (4), (6), Table I",
-                         unit="N²", range=(0.0, 1e4))
-    mass_kg: float = spec(3.56, "effective mass m of linear joint + end effector, Sec. 2.2 and "
-                          "(8)", unit="kg", range=(0.0, 100.0), lo_open=True)
+    kis: Vec3 = spec(
+        (6.0, 6.0, 11.0),
+        "Kis of (11.b), Table III",
+        unit="1/s",
+        range=(0.0, 1e5),
+        constraints="kis >= kp·ki on every joint (Sec. 3.2)",
+    )
+    eta: Vec3 = spec(
+        (0.25, 0.75, 0.25), "η of (11.a), Table III: band [η, 1+η]·|Jᵀ f_ve|", range=(0.0, 1.0)
+    )
+    delta: float = spec(
+        3.0, "effort bound δ of the hybrid switch (9) (Sec. 2.3)", unit="N²", range=(0.0, 1e4)
+    )
+    kc: float = spec(
+        0.704,
+        "compensation gain Kc of (2); default the passivity bound (6); Kc > 1 runs away (Sec. 2.3)",
+        range=(0.0, 1.0),
+        lo_open=True,
+        constraints=_KC_RULE,
+    )
+    fc_hat: float = spec(
+        15.81, "Coulomb estimate F̂c of (1), Table I", unit="N", range=(0.0, 500.0), lo_open=True
+    )
+    b_hat: float = spec(
+        7.59, "viscous estimate B̂ of (1), Table I", unit="N·s/m", range=(0.0, 500.0)
+    )
+    alpha: float = spec(
+        19.72, "sigmoid slope α of (1), Table I", unit="s/m", range=(0.0, 1000.0), lo_open=True
+    )
+    sigma2: float = spec(
+        5.47, "residual variance σ² of F_tot − F̂_tot (4), (6), Table I", unit="N²", range=(0.0, 1e4)
+    )
+    mass_kg: float = spec(
+        3.56,
+        "effective mass m of linear joint + end effector, Sec. 2.2 and (8)",
+        unit="kg",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
     gravity_mps2: float = spec(9.81, "g of (8)/(12)", unit="m/s²", range=(0.0, 20.0))
-    kb_yaw: float = spec(1.0 / 120.0, "Kb yaw of (9): brake N·m per joint N·m (cable drive "
-                         "120:1)", unit="N·m/N·m", range=(0.0, 1.0), lo_open=True)
-    kb_pitch: float = spec(1.0 / 120.0, "Kb pitch of (9): brake N·m per joint N·m (cable drive "
-                           "120:1)", unit="N·m/N·m", range=(0.0, 1.0), lo_open=True)
-    kb_linear_m: float = spec(0.0085, "Kb linear of (9.b): brake N·m per belt N (pulley radius)",
-                              unit="m", range=(0.0, 1.0), lo_open=True)
-    km_m: float = spec(0.002125, "Km of (9.a): motor N·m per N (pulley radius / 4:1 gear)",
-                       unit="m", range=(0.0, 1.0), lo_open=True)
-    motor_torque_limit_nm: float = spec(0.13, "motor torque clamp (Faulhaber 3257)", unit="N·m",
-                                        range=(0.0, 10.0), lo_open=True)
-    brake_torque_limit_nm: Vec3 = spec((1.69, 1.69, 1.69), "brake torque clamps yaw, pitch, "
-                                       "linear (Placid B15 ≈ 15 lb·in)", unit="N·m",
-                                       range=(0.0, 100.0), lo_open=True)
-    free_threshold: float = spec(0.0, "free mode on joint i when u_i·(Jᵀ A f_u)_i >= this "
-                                 "(Sec. 3.2: 0; 1e9 = never free)",
-                                 unit="N²·m² (yaw, pitch), N² (linear)", range=(0.0, 1e9))
-    ve_timeout_s: float = spec(0.05, "the node treats f_ve older than this as absent (free "
-                               "motion)", unit="s", range=(0.0, 10.0), lo_open=True)
-    sensor_timeout_s: float = spec(0.02, "the node commands nothing (stale) when sensors are "
-                                   "older than this", unit="s", range=(0.0, 10.0), lo_open=True)
-    allow_kc_above_bound: bool = spec(False, "accept Kc above the passivity bound (6) (paper: "
-                                      "0.9 was usable)")
-    enable_ramp_s: float = spec(0.5, "on enable, brake and motor commands ramp in over this "
-                                "time (0 = step)", unit="s", range=(0.0, 60.0))
+    kb_yaw: float = spec(
+        1.0 / 120.0,
+        "Kb yaw of (9): brake N·m per joint N·m (cable drive 120:1)",
+        unit="N·m/N·m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
+    kb_pitch: float = spec(
+        1.0 / 120.0,
+        "Kb pitch of (9): brake N·m per joint N·m (cable drive 120:1)",
+        unit="N·m/N·m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
+    kb_linear_m: float = spec(
+        0.0085,
+        "Kb linear of (9.b): brake N·m per belt N (pulley radius)",
+        unit="m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
+    km_m: float = spec(
+        0.002125,
+        "Km of (9.a): motor N·m per N (pulley radius / 4:1 gear)",
+        unit="m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
+    motor_torque_limit_nm: float = spec(
+        0.13, "motor torque clamp (Faulhaber 3257)", unit="N·m", range=(0.0, 10.0), lo_open=True
+    )
+    brake_torque_limit_nm: Vec3 = spec(
+        (1.69, 1.69, 1.69),
+        "brake torque clamps yaw, pitch, linear (Placid B15 ≈ 15 lb·in)",
+        unit="N·m",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    free_threshold: float = spec(
+        0.0,
+        "free mode on joint i when u_i·(Jᵀ A f_u)_i >= this (Sec. 3.2: 0; 1e9 = never free)",
+        unit="N²·m² (yaw, pitch), N² (linear)",
+        range=(0.0, 1e9),
+    )
+    ve_timeout_s: float = spec(
+        0.05,
+        "the node treats f_ve older than this as absent (free motion)",
+        unit="s",
+        range=(0.0, 10.0),
+        lo_open=True,
+    )
+    sensor_timeout_s: float = spec(
+        0.02,
+        "the node commands nothing (stale) when sensors are older than this",
+        unit="s",
+        range=(0.0, 10.0),
+        lo_open=True,
+    )
+    allow_kc_above_bound: bool = spec(
+        False, "accept Kc above the passivity bound (6) (paper: 0.9 was usable)"
+    )
+    enable_ramp_s: float = spec(
+        0.5,
+        "on enable, brake and motor commands ramp in over this time (0 = step)",
+        unit="s",
+        range=(0.0, 60.0),
+    )
     release_rule: Literal["paper", "filtered"] = spec(
-        "paper", '"paper": free mode per joint when u_i·(Jᵀ A f_u)_i >= free_threshold '
+        "paper",
+        '"paper": free mode per joint when u_i·(Jᵀ A f_u)_i >= free_threshold '
         '(Sec. 3.2); "filtered": low-pass filtered user force with engage/release hysteresis '
-        "and a dwell time (beyond the paper, see interaction_controller)")
-    release_tau_s: float = spec(0.01, _FILTERED + "time constant of the first-order low-pass "
-                                "on the user force", unit="s", range=(0.0, 10.0))
-    release_engage_n: float = spec(2.0, _FILTERED + "a free joint re-engages when the filtered "
-                                   "force pushing against the VE force rises to this (Cartesian "
-                                   "N along the joint direction)", unit="N",
-                                   range=(-1000.0, 1000.0))
-    release_release_n: float = spec(-0.5, _FILTERED + "an engaged joint releases once the "
-                                    "filtered force has stayed <= this for release_dwell_s "
-                                    "(negative = the user pulls away)", unit="N",
-                                    range=(-1000.0, 1000.0),
-                                    constraints="release_release_n < release_engage_n")
-    release_dwell_s: float = spec(0.01, _FILTERED + "time below release_release_n before the "
-                                  "joint releases", unit="s", range=(0.0, 10.0))
+        "and a dwell time (beyond the paper, see interaction_controller)",
+    )
+    release_tau_s: float = spec(
+        0.01,
+        _FILTERED + "time constant of the first-order low-pass on the user force",
+        unit="s",
+        range=(0.0, 10.0),
+    )
+    release_engage_n: float = spec(
+        2.0,
+        _FILTERED + "a free joint re-engages when the filtered "
+        "force pushing against the VE force rises to this (Cartesian "
+        "N along the joint direction)",
+        unit="N",
+        range=(-1000.0, 1000.0),
+    )
+    release_release_n: float = spec(
+        -0.5,
+        _FILTERED + "an engaged joint releases once the "
+        "filtered force has stayed <= this for release_dwell_s "
+        "(negative = the user pulls away)",
+        unit="N",
+        range=(-1000.0, 1000.0),
+        constraints="release_release_n < release_engage_n",
+    )
+    release_dwell_s: float = spec(
+        0.01,
+        _FILTERED + "time below release_release_n before the joint releases",
+        unit="s",
+        range=(0.0, 10.0),
+    )
     gain_schedule: Literal["none", "inertia"] = spec(
-        "none", '"none": Table III gains everywhere; "inertia": Kp of yaw/pitch scaled by '
-        "I_i(q_ref)/I_i(q), the parallel-axis inertia ratio (beyond the paper, Sec. 5)")
-    schedule_ref_radius_m: float = spec(0.76, "radius r_ref at which the scheduled gains equal "
-                                        "Table III (Fig. 4 trials: 0.76 m)", unit="m",
-                                        range=(0.0, 5.0), lo_open=True)
-    schedule_yaw_inertia0_kgm2: float = spec(0.6, "controller's estimate of the yaw inertia at "
-                                             "r = 0 (scheduling)", unit="kg·m²",
-                                             range=(0.0, 100.0))
-    schedule_pitch_inertia0_kgm2: float = spec(0.5, "controller's estimate of the pitch inertia "
-                                               "at r = 0 (scheduling)", unit="kg·m²",
-                                               range=(0.0, 100.0))
-    schedule_mass_kg: float = spec(3.56, "controller's estimate of the moving point mass at the "
-                                   "grip (parallel-axis term m r², scheduling)", unit="kg",
-                                   range=(0.0, 100.0), lo_open=True)
-    schedule_ratio_min: float = spec(0.2, "lower clamp of the scheduled inertia ratio",
-                                     range=(0.0, 100.0), lo_open=True)
-    schedule_ratio_max: float = spec(1.0, "upper clamp of the scheduled inertia ratio (1 = "
-                                     "never above Table III)", range=(0.0, 100.0), lo_open=True,
-                                     constraints="schedule_ratio_max >= schedule_ratio_min")
+        "none",
+        '"none": Table III gains everywhere; "inertia": Kp of yaw/pitch scaled by '
+        "I_i(q_ref)/I_i(q), the parallel-axis inertia ratio (beyond the paper, Sec. 5)",
+    )
+    schedule_ref_radius_m: float = spec(
+        0.76,
+        "radius r_ref at which the scheduled gains equal Table III (Fig. 4 trials: 0.76 m)",
+        unit="m",
+        range=(0.0, 5.0),
+        lo_open=True,
+    )
+    schedule_yaw_inertia0_kgm2: float = spec(
+        0.6,
+        "controller's estimate of the yaw inertia at r = 0 (scheduling)",
+        unit="kg·m²",
+        range=(0.0, 100.0),
+    )
+    schedule_pitch_inertia0_kgm2: float = spec(
+        0.5,
+        "controller's estimate of the pitch inertia at r = 0 (scheduling)",
+        unit="kg·m²",
+        range=(0.0, 100.0),
+    )
+    schedule_mass_kg: float = spec(
+        3.56,
+        "controller's estimate of the moving point mass at the "
+        "grip (parallel-axis term m r², scheduling)",
+        unit="kg",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    schedule_ratio_min: float = spec(
+        0.2, "lower clamp of the scheduled inertia ratio", range=(0.0, 100.0), lo_open=True
+    )
+    schedule_ratio_max: float = spec(
+        1.0,
+        "upper clamp of the scheduled inertia ratio (1 = never above Table III)",
+        range=(0.0, 100.0),
+        lo_open=True,
+        constraints="schedule_ratio_max >= schedule_ratio_min",
+    )
 
     def __post_init__(self) -> None:
         """Check every field against its spec, then the rules between fields: Kis >= Kp·Ki
@@ -140,23 +247,30 @@ class ControllerParams:
         check_fields(self)
         errors: list[str] = []
         if self.release_release_n >= self.release_engage_n:
-            errors.append(f"release_release_n: must be < release_engage_n (hysteresis), got "
-                          f"{self.release_release_n} >= {self.release_engage_n}")
+            errors.append(
+                f"release_release_n: must be < release_engage_n (hysteresis), got "
+                f"{self.release_release_n} >= {self.release_engage_n}"
+            )
         if self.schedule_ratio_max < self.schedule_ratio_min:
-            errors.append(f"schedule_ratio_max: must be >= schedule_ratio_min, got "
-                          f"{self.schedule_ratio_max} < {self.schedule_ratio_min}")
+            errors.append(
+                f"schedule_ratio_max: must be >= schedule_ratio_min, got "
+                f"{self.schedule_ratio_max} < {self.schedule_ratio_min}"
+            )
         for i, joint in enumerate(("yaw", "pitch", "linear")):
             need = self.kp[i] * self.ki[i]
             if self.kis[i] < need * (1.0 - 1e-12):  # tolerate float rounding of Kp·Ki
-                errors.append(f"kis: {joint} Kis={self.kis[i]} < Kp·Ki={need} (the paper requires "
-                              "Kis >= Kp·Ki, Sec. 3.2)")
+                errors.append(
+                    f"kis: {joint} Kis={self.kis[i]} < Kp·Ki={need} (the paper requires "
+                    "Kis >= Kp·Ki, Sec. 3.2)"
+                )
         if not errors and not self.allow_kc_above_bound:
             bound = self.kc_bound
             if self.kc > bound + _KC_BOUND_TOL:
                 errors.append(
                     f"kc: {self.kc} exceeds the passivity bound (6) 1 - 2σ/F̂c = {bound:.4f} "
                     f"(fc_hat={self.fc_hat} N, sigma2={self.sigma2} N²); set "
-                    "allow_kc_above_bound: true to accept it")
+                    "allow_kc_above_bound: true to accept it"
+                )
         if errors:
             raise ValueError("; ".join(errors))
 
@@ -197,5 +311,7 @@ class ControllerParams:
 
     def to_ros_parameters(self) -> dict[str, Any]:
         """Flat ``{name: value}`` (lists for vectors), as in the ros__parameters section."""
-        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
-                for f in dataclasses.fields(self)}
+        return {
+            f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+            for f in dataclasses.fields(self)
+        }

@@ -37,6 +37,8 @@ def make_backend(settings: Any, log: Callable[[str], None] | None = None) -> Bac
     ep = backends.get(settings.backend)
     if ep is None:
         known = ", ".join(sorted(backends)) or "none"
-        raise ValueError(f"backend {settings.backend!r} is not installed (installed: {known}; "
-                         f"a package registers one under the entry-point group {GROUP})")
+        raise ValueError(
+            f"backend {settings.backend!r} is not installed (installed: {known}; "
+            f"a package registers one under the entry-point group {GROUP})"
+        )
     return ep.load()(settings, log)

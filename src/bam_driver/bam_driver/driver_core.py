@@ -75,31 +75,70 @@ class DriverParams:
     (a test checks it). All are fixed at start-up: DriverCore caches them, so the driver node
     declares them read-only."""
 
-    rate_hz: float = spec(1000.0, "control/sampling rate; advance() gets dt = 1 / rate_hz "
-                          "(paper 4.1: 1 kHz)", unit="Hz", range=(1.0, 10000.0), read_only=True)
-    command_timeout_s: float = spec(0.02, "a command older than this is stale: the safe command "
-                                    "is applied", unit="s", range=(0.0, 10.0), lo_open=True,
-                                    read_only=True)
+    rate_hz: float = spec(
+        1000.0,
+        "control/sampling rate; advance() gets dt = 1 / rate_hz (paper 4.1: 1 kHz)",
+        unit="Hz",
+        range=(1.0, 10000.0),
+        read_only=True,
+    )
+    command_timeout_s: float = spec(
+        0.02,
+        "a command older than this is stale: the safe command is applied",
+        unit="s",
+        range=(0.0, 10.0),
+        lo_open=True,
+        read_only=True,
+    )
     safe_brake_torque_nm: Vec3 = spec(
-        (0.0, 0.0, 0.0), "brake torques of the safe command at the shafts (yaw, pitch, linear); "
-        "0 = a free passive device (module docstring explains the choice)", unit="N·m",
-        range=(0.0, 100.0), read_only=True, constraints="each <= brake_max_torque_nm")
-    motor_torque_limit_nm: float = spec(0.13, "|motor| above this is a rejected command (the "
-                                        "plant's/controller's clamp)", unit="N·m",
-                                        range=(0.0, 10.0), lo_open=True, read_only=True)
-    brake_max_torque_nm: float = spec(1.7, "a brake command above this is a rejected command "
-                                      "(B15 saturation)", unit="N·m", range=(0.0, 100.0),
-                                      lo_open=True, read_only=True)
-    tare_samples: int = spec(500, "samples averaged for the F/T bias (0.5 s at 1 kHz)",
-                             range=(1, 1_000_000), read_only=True)
-    tare_max_speed: Vec3 = spec((0.02, 0.02, 0.01), "tare is refused while any |joint speed| "
-                                "exceeds this", unit="rad/s, rad/s, m/s", range=(0.0, 10.0),
-                                read_only=True)
-    velocity_window: int = spec(15, "samples in the least-squares slope of the velocity "
-                                "estimator (see VelocityEstimator)", range=(2, 1000),
-                                read_only=True)
-    guard: GuardParams = nested(GuardParams, "the motor's passivity guard and energy tank "
-                                "(bam_driver.passivity_guard)", read_only=True)
+        (0.0, 0.0, 0.0),
+        "brake torques of the safe command at the shafts (yaw, pitch, linear); "
+        "0 = a free passive device (module docstring explains the choice)",
+        unit="N·m",
+        range=(0.0, 100.0),
+        read_only=True,
+        constraints="each <= brake_max_torque_nm",
+    )
+    motor_torque_limit_nm: float = spec(
+        0.13,
+        "|motor| above this is a rejected command (the plant's/controller's clamp)",
+        unit="N·m",
+        range=(0.0, 10.0),
+        lo_open=True,
+        read_only=True,
+    )
+    brake_max_torque_nm: float = spec(
+        1.7,
+        "a brake command above this is a rejected command (B15 saturation)",
+        unit="N·m",
+        range=(0.0, 100.0),
+        lo_open=True,
+        read_only=True,
+    )
+    tare_samples: int = spec(
+        500,
+        "samples averaged for the F/T bias (0.5 s at 1 kHz)",
+        range=(1, 1_000_000),
+        read_only=True,
+    )
+    tare_max_speed: Vec3 = spec(
+        (0.02, 0.02, 0.01),
+        "tare is refused while any |joint speed| exceeds this",
+        unit="rad/s, rad/s, m/s",
+        range=(0.0, 10.0),
+        read_only=True,
+    )
+    velocity_window: int = spec(
+        15,
+        "samples in the least-squares slope of the velocity estimator (see VelocityEstimator)",
+        range=(2, 1000),
+        read_only=True,
+    )
+    guard: GuardParams = nested(
+        GuardParams,
+        "the motor's passivity guard and energy tank (bam_driver.passivity_guard)",
+        read_only=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -221,8 +260,8 @@ class VelocityEstimator:
             if k < 2:
                 return np.zeros(self.n)
             # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
-            return self._weights[k] @ buf[i + w - k:i + w]
-        return self._weights[w] @ buf[i:i + w]
+            return self._weights[k] @ buf[i + w - k : i + w]
+        return self._weights[w] @ buf[i : i + w]
 
 
 # --------------------------------------------------------------------------- core
@@ -274,8 +313,17 @@ class TareResult:
         return self.status == "success"
 
 
-_COUNTERS = ("cycles", "stale", "watchdog_trips", "rejected", "faults", "ft_saturated",
-             "tare_success", "tare_refused", "guard_clamped")
+_COUNTERS = (
+    "cycles",
+    "stale",
+    "watchdog_trips",
+    "rejected",
+    "faults",
+    "ft_saturated",
+    "tare_success",
+    "tare_refused",
+    "guard_clamped",
+)
 
 
 class DriverCore:
@@ -379,12 +427,21 @@ class DriverCore:
             return r
         pos, vel, force, torque, cur, sat, applied, safe, fault = r  # type: ignore[misc]
         return SensorFrame(
-            now_ns, np.array(pos), np.array(vel), np.array(force), np.array(torque),
-            np.array(cur), sat, applied if type(applied) is np.ndarray else np.array(applied),
-            safe, fault)
+            now_ns,
+            np.array(pos),
+            np.array(vel),
+            np.array(force),
+            np.array(torque),
+            np.array(cur),
+            sat,
+            applied if type(applied) is np.ndarray else np.array(applied),
+            safe,
+            fault,
+        )
 
-    def _cycle_lists(self, now_ns: int, command: Any, command_stamp_ns: int | None
-                     ) -> SensorFrame | tuple[Any, ...]:
+    def _cycle_lists(
+        self, now_ns: int, command: Any, command_stamp_ns: int | None
+    ) -> SensorFrame | tuple[Any, ...]:
         """:meth:`cycle` with plain lists instead of arrays (the batch loop's fast path):
         (position, velocity, force, torque, currents, ft_saturated, applied, safe, fault) with
         ``applied`` a list for a SimBackend, else the array given to ``apply``; on a fault the
@@ -425,9 +482,16 @@ class DriverCore:
             backend.advance(self._dt)
             raw = backend.read()
             pos, force, torque, cur = raw.position, raw.force, raw.torque, raw.currents
-            if not (type(pos) is list and type(force) is list and type(torque) is list
-                    and type(cur) is list and len(pos) == 3 and len(force) == 3
-                    and len(torque) == 3 and len(cur) == 4):  # else: SimBackend's fast path
+            if not (
+                type(pos) is list
+                and type(force) is list
+                and type(torque) is list
+                and type(cur) is list
+                and len(pos) == 3
+                and len(force) == 3
+                and len(torque) == 3
+                and len(cur) == 4
+            ):  # else: SimBackend's fast path
                 pos = _floats(pos, 3)
                 force = _floats(force, 3)
                 torque = _floats(torque, 3)
@@ -458,8 +522,7 @@ class DriverCore:
         self._last = (pos, ft, tt, cur, sat)
         return pos, vel, ft, tt, cur, sat, applied, safe or bool(self._fault), self._fault
 
-    def _faulted(self, now_ns: int, exc: Exception, applied: FloatArray,
-                 safe: bool) -> SensorFrame:
+    def _faulted(self, now_ns: int, exc: Exception, applied: FloatArray, safe: bool) -> SensorFrame:
         if not self._fault:
             self.counters["faults"] += 1
             self._fault = f"{type(exc).__name__}: {exc}"
@@ -473,14 +536,35 @@ class DriverCore:
         last = self._last
         z3 = np.zeros(3)
         if last is None:
-            return SensorFrame(now_ns, z3, z3.copy(), z3.copy(), z3.copy(), np.zeros(4), False,
-                               applied, True, self._fault)
+            return SensorFrame(
+                now_ns,
+                z3,
+                z3.copy(),
+                z3.copy(),
+                z3.copy(),
+                np.zeros(4),
+                False,
+                applied,
+                True,
+                self._fault,
+            )
         pos, force, torque, cur, sat = last
-        return SensorFrame(now_ns, np.array(pos), z3, np.array(force), np.array(torque),
-                           np.array(cur), sat, applied, True, self._fault)
+        return SensorFrame(
+            now_ns,
+            np.array(pos),
+            z3,
+            np.array(force),
+            np.array(torque),
+            np.array(cur),
+            sat,
+            applied,
+            True,
+            self._fault,
+        )
 
-    def _collect_tare(self, force: list[float], torque: list[float], speed_ok: bool,
-                      saturated: bool) -> None:
+    def _collect_tare(
+        self, force: list[float], torque: list[float], speed_ok: bool, saturated: bool
+    ) -> None:
         if not speed_ok:
             self._refuse_tare("device moved during tare")
             return

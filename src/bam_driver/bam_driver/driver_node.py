@@ -103,16 +103,20 @@ class _TareServer(Node):
     """Helper node serving ``/<driver>/tare`` on its own executor thread (see module doc)."""
 
     def __init__(self, driver: DriverNode) -> None:
-        super().__init__(f"{driver.get_name()}_services", namespace=driver.get_namespace(),
-                         context=driver.context)
+        super().__init__(
+            f"{driver.get_name()}_services",
+            namespace=driver.get_namespace(),
+            context=driver.context,
+        )
         from rclpy.executors import SingleThreadedExecutor
 
         self._driver = driver
         name = f"{driver.get_fully_qualified_name()}/tare"
         self.create_service(Trigger, name, self._on_tare)
         self.create_service(Trigger, f"{driver.get_fully_qualified_name()}/reset", self._on_reset)
-        self._spinner = BackgroundSpinner(SingleThreadedExecutor(context=driver.context),
-                                          "bam_driver_services")
+        self._spinner = BackgroundSpinner(
+            SingleThreadedExecutor(context=driver.context), "bam_driver_services"
+        )
         self._spinner.executor.add_node(self)
         self._spinner.start()
 
@@ -160,11 +164,13 @@ class DriverNode(Node):
         super().__init__(node_name, **node_kwargs)
         # Both specs are read-only parameters (fixed at start-up: DriverCore caches them).
         core_defaults, node_defaults = _file_defaults()
-        self._settings = ParameterBinding(self, node_defaults,
-                                          validate=lambda m: merge(DriverNodeSettings(), m))
+        self._settings = ParameterBinding(
+            self, node_defaults, validate=lambda m: merge(DriverNodeSettings(), m)
+        )
         s = self._settings.value
-        self._params = ParameterBinding(self, core_defaults,
-                                        validate=lambda m: merge(DriverParams(), m))
+        self._params = ParameterBinding(
+            self, core_defaults, validate=lambda m: merge(DriverParams(), m)
+        )
         p = self._params.value
         self.backend = make_backend(s, log=self.get_logger().info)
         self.core = DriverCore(self.backend, p)
@@ -177,8 +183,13 @@ class DriverNode(Node):
         self._published: tuple[int, int] = (-1, 0)  # (sample stamp, steady ns when published)
         self._latency = ExecStats()
         self._now_ns = clock_ns(self.get_clock())
-        self.counts = {"commands": 0, "commands_rejected": 0, "late_commands": 0,
-                       "lockstep_timeouts": 0, "lockstep_steps": 0}
+        self.counts = {
+            "commands": 0,
+            "commands_rejected": 0,
+            "late_commands": 0,
+            "lockstep_timeouts": 0,
+            "lockstep_steps": 0,
+        }
         self.last_error = ""
         self._frame: Any = None
         self._tare_gen = 0
@@ -193,12 +204,17 @@ class DriverNode(Node):
         self._pub_js = self.create_publisher(JointState, Topics.JOINT_STATES, STREAM_PUB_QOS)
         self._pub_wr = self.create_publisher(WrenchStamped, Topics.WRENCH, STREAM_PUB_QOS)
         self._pub_act = self.create_publisher(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
-        self._pub_clk = (self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS)
-                         if self.lockstep else None)
+        self._pub_clk = (
+            self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS) if self.lockstep else None
+        )
         self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS)
         self._init_safety(s, p)
-        self._loop = RtLoop(self._period_ns, self._rt_cycle, name=node_name,
-                            realtime_priority=s.realtime_priority or None)
+        self._loop = RtLoop(
+            self._period_ns,
+            self._rt_cycle,
+            name=node_name,
+            realtime_priority=s.realtime_priority or None,
+        )
         self._lock_thread: threading.Thread | None = None
         self._lock_stop = threading.Event()
         self._lock_start_mono = 0
@@ -212,11 +228,12 @@ class DriverNode(Node):
             self._diag.add(self._can_status, "can")
         mode = "lockstep (sim time on /clock)" if self.lockstep else f"real time {p.rate_hz:g} Hz"
         if s.backend == "can":
-            self.get_logger().info(f"backend can, map {s.can_map or 'config/can_map.yaml'}, "
-                                   f"{mode}")
+            self.get_logger().info(f"backend can, map {s.can_map or 'config/can_map.yaml'}, {mode}")
         else:
-            self.get_logger().info(f"backend sim, seed {s.seed}, operator "
-                                   f"{'on' if s.operator_enabled else 'off'}, {mode}")
+            self.get_logger().info(
+                f"backend sim, seed {s.seed}, operator "
+                f"{'on' if s.operator_enabled else 'off'}, {mode}"
+            )
 
     # ------------------------------------------------------------------ backend
     # ------------------------------------------------------------------ lifecycle
@@ -232,12 +249,15 @@ class DriverNode(Node):
                 self.get_logger().info(f"device start-up done: {info}")
             except Exception as exc:  # CanStartupError: latched in the backend, safe frames
                 self.last_error = f"device start-up failed: {exc}"
-                self.get_logger().error(f"{self.last_error}; only safe frames are sent "
-                                        "(fix the device, then ~/reset runs the start-up again; a "
-                                        "wrong config/can_map.yaml needs a restart)")
+                self.get_logger().error(
+                    f"{self.last_error}; only safe frames are sent "
+                    "(fix the device, then ~/reset runs the start-up again; a "
+                    "wrong config/can_map.yaml needs a restart)"
+                )
         if self.lockstep:
-            self._lock_thread = threading.Thread(target=self._lockstep_run,
-                                                 name="bam_driver_lockstep", daemon=True)
+            self._lock_thread = threading.Thread(
+                target=self._lockstep_run, name="bam_driver_lockstep", daemon=True
+            )
             self._lock_start_mono = time.monotonic_ns()
             self._lock_thread.start()
         else:
@@ -271,10 +291,18 @@ class DriverNode(Node):
         self._identifying = False  # a lone command publisher of still unknown name
         self._good_checks = 0
         self._commanders: list[str] = []
-        self.counts.update({"commands_future": 0, "commands_past": 0, "commands_refused": 0,
-                            "commander_faults": 0, "commander_recoveries": 0})
+        self.counts.update(
+            {
+                "commands_future": 0,
+                "commands_past": 0,
+                "commands_refused": 0,
+                "commander_faults": 0,
+                "commander_recoveries": 0,
+            }
+        )
         self._graph_timer = self.create_timer(
-            0.05, self._check_commanders, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            0.05, self._check_commanders, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
 
     def _check_commanders(self) -> None:
         """Exactly one commander: refuse every command while /bam/command has more than one
@@ -291,8 +319,10 @@ class DriverNode(Node):
         if len(names) > 1:
             why = f"{len(names)} publishers on {Topics.COMMAND}: {', '.join(names)}"
         elif names and not unknown and infos[0].node_name != self._expected_commander:
-            why = (f"command publisher {names[0]} is not the expected commander "
-                   f"{self._expected_commander}")
+            why = (
+                f"command publisher {names[0]} is not the expected commander "
+                f"{self._expected_commander}"
+            )
         if unknown and not self.commander_fault:
             self._identifying = True  # refuse until the name is known
             self._good_checks = 0
@@ -304,8 +334,10 @@ class DriverNode(Node):
                 self.counts["commander_faults"] += 1
                 self._drop_command()
                 self.last_error = f"commands refused: {why}"
-                self.get_logger().error(f"one-commander rule broken: {why}; refusing commands, "
-                                        "safe command applied (motor 0)")
+                self.get_logger().error(
+                    f"one-commander rule broken: {why}; refusing commands, "
+                    "safe command applied (motor 0)"
+                )
                 self.commander_fault = why
                 self._diag.publish_now()
             self.commander_fault = why
@@ -345,13 +377,18 @@ class DriverNode(Node):
         if stamp > pub_stamp + self._stamp_tol_ns:
             # a command answers a published sample: one stamped after the newest is forged
             ahead_s = (stamp - pub_stamp) * 1e-9
-            self._reject_stamp("commands_future", f"command stamped {ahead_s:.3f} s after the "
-                               "newest sample (from the future)")
+            self._reject_stamp(
+                "commands_future",
+                f"command stamped {ahead_s:.3f} s after the newest sample (from the future)",
+            )
             return
         if stamp < pub_stamp - self._past_ns:
             behind_s = (pub_stamp - stamp) * 1e-9
-            self._reject_stamp("commands_past", f"command stamped {behind_s:.3f} s before the "
-                               "newest sample (older than command_timeout_s)")
+            self._reject_stamp(
+                "commands_past",
+                f"command stamped {behind_s:.3f} s before the "
+                "newest sample (older than command_timeout_s)",
+            )
             return
         self.counts["commands"] += 1
         if stamp == pub_stamp:
@@ -427,8 +464,11 @@ class DriverNode(Node):
         takes lists as they are, and no six numpy arrays are built per cycle just to be read
         back): the frame, with lists for the vectors."""
         core = self.core
-        r = (core._cycle_lists(now, None, None) if cmd is None
-             else core._cycle_lists(now, cmd[1], cmd[0]))
+        r = (
+            core._cycle_lists(now, None, None)
+            if cmd is None
+            else core._cycle_lists(now, cmd[1], cmd[0])
+        )
         if type(r) is SensorFrame:  # latched fault: the frame itself
             return r
         pos, vel, force, torque, cur, sat, applied, safe, fault = r  # type: ignore[misc]
@@ -472,9 +512,14 @@ class DriverNode(Node):
             if k == 0:  # start-up: re-publish sample 0 until the graph answers it
                 deadline = time.monotonic() + s.lockstep_startup_timeout_s
                 need = s.lockstep_wait_subscribers
-                while (not stop.is_set() and time.monotonic() < deadline
-                       and not (self._wait_answer(now, 0.1)
-                                and self._pub_js.get_subscription_count() >= need)):
+                while (
+                    not stop.is_set()
+                    and time.monotonic() < deadline
+                    and not (
+                        self._wait_answer(now, 0.1)
+                        and self._pub_js.get_subscription_count() >= need
+                    )
+                ):
                     self._pub_clk.publish(self._clk)  # type: ignore[union-attr]
                     self._publish(frame, 1)
             prev_stamp = now
@@ -489,10 +534,16 @@ class DriverNode(Node):
 
     def _wait_answer(self, stamp: int, timeout_s: float) -> bool:
         with self._cond:
-            return self._cond.wait_for(
-                lambda: self._lock_stop.is_set() or (self._cmd is not None
-                                                     and self._cmd[0] == stamp),
-                timeout_s) and not self._lock_stop.is_set()
+            return (
+                self._cond.wait_for(
+                    lambda: (
+                        self._lock_stop.is_set()
+                        or (self._cmd is not None and self._cmd[0] == stamp)
+                    ),
+                    timeout_s,
+                )
+                and not self._lock_stop.is_set()
+            )
 
     # ------------------------------------------------------------------ diagnostics
     def _loop_status_source(self) -> Any:
@@ -501,18 +552,24 @@ class DriverNode(Node):
             return loop_status(name, self._loop.stats())
         steps = self.counts["lockstep_steps"]
         elapsed = max((time.monotonic_ns() - self._lock_start_mono) * 1e-9, 1e-9)
-        values = {"running": bool(self._lock_thread and self._lock_thread.is_alive()),
-                  "lockstep": True, "cycles": steps,
-                  "timeouts": self.counts["lockstep_timeouts"],
-                  "steps_per_s": steps / elapsed, "sim_time_s": steps * self._period_ns * 1e-9}
+        values = {
+            "running": bool(self._lock_thread and self._lock_thread.is_alive()),
+            "lockstep": True,
+            "cycles": steps,
+            "timeouts": self.counts["lockstep_timeouts"],
+            "steps_per_s": steps / elapsed,
+            "sim_time_s": steps * self._period_ns * 1e-9,
+        }
         level = OK if values["running"] else ERROR
         return dict_status(name, values, level)
 
     def _state_status(self) -> Any:
         core = self.core
         frame = self._frame
-        values: dict[str, Any] = {"backend": self._settings.value.backend,
-                                  "lockstep": self.lockstep}
+        values: dict[str, Any] = {
+            "backend": self._settings.value.backend,
+            "lockstep": self.lockstep,
+        }
         values.update(core.counters)
         values.update(self.counts)
         values["watchdog"] = "stale (safe command)" if frame is None or frame.safe else "commanding"
@@ -525,19 +582,25 @@ class DriverNode(Node):
         if core.fault:
             return dict_status(f"{self.get_name()}: state", values, ERROR, f"fault: {core.fault}")
         if values["safe"]:
-            return dict_status(f"{self.get_name()}: state", values, WARN,
-                               "WARN: no fresh command, safe command applied")
+            return dict_status(
+                f"{self.get_name()}: state",
+                values,
+                WARN,
+                "WARN: no fresh command, safe command applied",
+            )
         return dict_status(f"{self.get_name()}: state", values, OK)
-
 
     def _can_status(self) -> Any:
         """backend can: latched faults (code, source, detail, cycle), the latch's counts per
         code, the backend's frame counters and the drive's CiA 402 state."""
         b = self.backend
         faults = b.faults()
-        values: dict[str, Any] = {"faults": len(faults),
-                                  "fault_codes": ",".join(f.code.value for f in faults),
-                                  "cycle": b.cycle, "drive_state": b.motor.state}
+        values: dict[str, Any] = {
+            "faults": len(faults),
+            "fault_codes": ",".join(f.code.value for f in faults),
+            "cycle": b.cycle,
+            "drive_state": b.motor.state,
+        }
         for i, f in enumerate(faults[:8]):
             values[f"fault_{i}"] = str(f)
         values.update(b.counters)
@@ -547,17 +610,21 @@ class DriverNode(Node):
             return dict_status(name, values, ERROR, f"latched: {faults[0]} (until ~/reset)")
         return dict_status(name, values, OK)
 
-
     def _guard_status(self) -> Any:
         """The passivity guard and energy tank of this session (bags carry them)."""
         g = self.core.guard
         st = g.state
         values: dict[str, Any] = {
-            "enabled": g.params.enabled, "guard_cycles": st.cycles,
-            "guard_clamped": st.clamped, "tank_limited": st.tank_limited,
-            "tank_level_j": st.tank_level_j, "tank_max_j": g.params.tank_max_j,
-            "injected_j": st.injected_j, "credited_j": st.credited_j,
-            "net_motor_j": st.net_motor_j}
+            "enabled": g.params.enabled,
+            "guard_cycles": st.cycles,
+            "guard_clamped": st.clamped,
+            "tank_limited": st.tank_limited,
+            "tank_level_j": st.tank_level_j,
+            "tank_max_j": g.params.tank_max_j,
+            "injected_j": st.injected_j,
+            "credited_j": st.credited_j,
+            "net_motor_j": st.net_motor_j,
+        }
         name = f"{self.get_name()}: guard"
         if not g.params.enabled:
             return dict_status(name, values, WARN, "passivity guard disabled")
@@ -567,15 +634,27 @@ class DriverNode(Node):
 
     def _commander_status(self) -> Any:
         values: dict[str, Any] = {
-            "expected": self._expected_commander, "publishers": ", ".join(self._commanders),
-            "refusing": bool(self.commander_fault), "reason": self.commander_fault,
-            **{k: self.counts[k] for k in ("commander_faults", "commander_recoveries",
-                                           "commands_refused", "commands_future",
-                                           "commands_past", "commands_rejected")}}
+            "expected": self._expected_commander,
+            "publishers": ", ".join(self._commanders),
+            "refusing": bool(self.commander_fault),
+            "reason": self.commander_fault,
+            **{
+                k: self.counts[k]
+                for k in (
+                    "commander_faults",
+                    "commander_recoveries",
+                    "commands_refused",
+                    "commands_future",
+                    "commands_past",
+                    "commands_rejected",
+                )
+            },
+        }
         name = f"{self.get_name()}: commander"
         if self.commander_fault:
-            return dict_status(name, values, ERROR,
-                               f"refusing commands (safe state): {self.commander_fault}")
+            return dict_status(
+                name, values, ERROR, f"refusing commands (safe state): {self.commander_fault}"
+            )
         return dict_status(name, values, OK)
 
 

@@ -27,54 +27,113 @@ class DriverNodeSettings:
     """Node-level settings of the driver (structural: fixed at start-up, read-only)."""
 
     backend: Literal["sim", "can"] = spec(
-        "sim", "hardware backend: sim (simulated BAM) or can (the real device, or sim_firmware, "
-        "over python-can)", read_only=True)
+        "sim",
+        "hardware backend: sim (simulated BAM) or can (the real device, or sim_firmware, "
+        "over python-can)",
+        read_only=True,
+    )
     can_map: str = spec("", "can: frame map path ('' = config/can_map.yaml)", read_only=True)
-    can_interface: str = spec("", "can: python-can interface of every channel, e.g. socketcan "
-                              "or remote ('' = the map's)", read_only=True)
-    can_channel_main: str = spec("", "can: channel of the main bus, e.g. can0 or "
-                                 "ws://127.0.0.1:P/ ('' = the map's)", read_only=True)
-    can_channel_ft: str = spec("", "can: channel of the F/T bus, e.g. can1 ('' = the map's)",
-                               read_only=True)
-    can_stall_cycles: int = spec(0, "can: host-loop stall fault after this many periods (0 = "
-                                 "the map's faults.stall_cycles)", unit="cycles",
-                                 range=(0, 1_000_000_000), read_only=True)
-    can_reply_timeout_s: float = spec(2.0, "can + lockstep: longest wait for a cycle's encoder "
-                                      "frame and ATI replies (sim_firmware --sync-clocked); a "
-                                      "timeout is counted", unit="s", range=(0.001, 60.0),
-                                      read_only=True)
-    sim_config: str = spec("", "sim.yaml path for the sim backend ('' = config/sim.yaml)",
-                           read_only=True)
-    seed: int = spec(0, "simulation seed (numpy default_rng)", range=(0, 2**32 - 1),
-                     read_only=True)
-    operator_enabled: bool = spec(True, "sim: the operator model pushes the grip (false: device "
-                                  "at rest)", read_only=True)
-    lockstep: bool = spec(False, "simulated time on /clock, each step waits for the answer "
-                          "(sim, or can against sim_firmware --sync-clocked)", read_only=True)
-    lockstep_timeout_s: float = spec(0.5, "lockstep: longest wait for the command answering a "
-                                     "sample", unit="s", range=(0.001, 60.0), read_only=True)
-    lockstep_max_speed: float = spec(0.0, "lockstep: at most this many times real time (0 = as "
-                                     "fast as the graph answers); a recorder in another process "
-                                     "keeps up more easily", unit="× real time",
-                                     range=(0.0, 1000.0), read_only=True)
-    lockstep_startup_timeout_s: float = spec(60.0, "lockstep: longest wait for the first answer "
-                                             "(the graph coming up)", unit="s",
-                                             range=(0.0, 3600.0), read_only=True)
-    lockstep_wait_subscribers: int = spec(1, "lockstep: hold the first sample until this many "
-                                          "/bam/joint_states subscriptions are matched (e.g. 2 = "
-                                          "controller + a recorder)", range=(0, 100),
-                                          read_only=True)
-    actuator_state_decimation: int = spec(10, "publish /bam/actuator_state every this many "
-                                          "cycles", unit="cycles", range=(1, 1000),
-                                          read_only=True)
-    realtime_priority: int = spec(0, "SCHED_FIFO priority of the loop thread (0 = normal "
-                                  "scheduling)", range=(0, 99), read_only=True)
-    expected_commander: str = spec(NodeNames.CONTROLLER, "the one node allowed to publish "
-                                   "/bam/command (one commander: any other or a second "
-                                   "publisher -> safe state)", read_only=True)
-    command_stamp_tolerance_s: float = spec(0.02, "a command stamped this much after the newest "
-                                            "published sample is from the future and rejected",
-                                            unit="s", range=(0.0, 10.0), read_only=True)
+    can_interface: str = spec(
+        "",
+        "can: python-can interface of every channel, e.g. socketcan or remote ('' = the map's)",
+        read_only=True,
+    )
+    can_channel_main: str = spec(
+        "",
+        "can: channel of the main bus, e.g. can0 or ws://127.0.0.1:P/ ('' = the map's)",
+        read_only=True,
+    )
+    can_channel_ft: str = spec(
+        "", "can: channel of the F/T bus, e.g. can1 ('' = the map's)", read_only=True
+    )
+    can_stall_cycles: int = spec(
+        0,
+        "can: host-loop stall fault after this many periods (0 = the map's faults.stall_cycles)",
+        unit="cycles",
+        range=(0, 1_000_000_000),
+        read_only=True,
+    )
+    can_reply_timeout_s: float = spec(
+        2.0,
+        "can + lockstep: longest wait for a cycle's encoder "
+        "frame and ATI replies (sim_firmware --sync-clocked); a "
+        "timeout is counted",
+        unit="s",
+        range=(0.001, 60.0),
+        read_only=True,
+    )
+    sim_config: str = spec(
+        "", "sim.yaml path for the sim backend ('' = config/sim.yaml)", read_only=True
+    )
+    seed: int = spec(0, "simulation seed (numpy default_rng)", range=(0, 2**32 - 1), read_only=True)
+    operator_enabled: bool = spec(
+        True, "sim: the operator model pushes the grip (false: device at rest)", read_only=True
+    )
+    lockstep: bool = spec(
+        False,
+        "simulated time on /clock, each step waits for the answer "
+        "(sim, or can against sim_firmware --sync-clocked)",
+        read_only=True,
+    )
+    lockstep_timeout_s: float = spec(
+        0.5,
+        "lockstep: longest wait for the command answering a sample",
+        unit="s",
+        range=(0.001, 60.0),
+        read_only=True,
+    )
+    lockstep_max_speed: float = spec(
+        0.0,
+        "lockstep: at most this many times real time (0 = as "
+        "fast as the graph answers); a recorder in another process "
+        "keeps up more easily",
+        unit="× real time",
+        range=(0.0, 1000.0),
+        read_only=True,
+    )
+    lockstep_startup_timeout_s: float = spec(
+        60.0,
+        "lockstep: longest wait for the first answer (the graph coming up)",
+        unit="s",
+        range=(0.0, 3600.0),
+        read_only=True,
+    )
+    lockstep_wait_subscribers: int = spec(
+        1,
+        "lockstep: hold the first sample until this many "
+        "/bam/joint_states subscriptions are matched (e.g. 2 = "
+        "controller + a recorder)",
+        range=(0, 100),
+        read_only=True,
+    )
+    actuator_state_decimation: int = spec(
+        10,
+        "publish /bam/actuator_state every this many cycles",
+        unit="cycles",
+        range=(1, 1000),
+        read_only=True,
+    )
+    realtime_priority: int = spec(
+        0,
+        "SCHED_FIFO priority of the loop thread (0 = normal scheduling)",
+        range=(0, 99),
+        read_only=True,
+    )
+    expected_commander: str = spec(
+        NodeNames.CONTROLLER,
+        "the one node allowed to publish "
+        "/bam/command (one commander: any other or a second "
+        "publisher -> safe state)",
+        read_only=True,
+    )
+    command_stamp_tolerance_s: float = spec(
+        0.02,
+        "a command stamped this much after the newest "
+        "published sample is from the future and rejected",
+        unit="s",
+        range=(0.0, 10.0),
+        read_only=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -88,8 +147,10 @@ def split_driver_section(section: Mapping[str, Any]) -> tuple[dict[str, Any], di
     unknown = [k for k in section if k not in core and k not in node]
     if unknown:
         raise SettingsError(f"unknown key '{unknown[0]}' (known: {', '.join(sorted(core | node))})")
-    return ({k: v for k, v in section.items() if k in core},
-            {k: v for k, v in section.items() if k in node})
+    return (
+        {k: v for k, v in section.items() if k in core},
+        {k: v for k, v in section.items() if k in node},
+    )
 
 
 def load_driver_config(

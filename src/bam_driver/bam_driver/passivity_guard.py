@@ -50,37 +50,100 @@ class GuardParams:
     the driver's file; a test keeps the two files' defaults equal): the guard must hold even
     when the controller is misconfigured. Fixed at start-up (read-only parameters)."""
 
-    enabled: bool = spec(True, "passivity guard on the motor command (off only for tests of "
-                         "the guard itself)", read_only=True)
-    fc_hat_n: float = spec(15.81, "Coulomb friction estimate F̂c of (1) (Table I)", unit="N",
-                           range=(0.0, 500.0), lo_open=True, read_only=True)
-    b_hat_nspm: float = spec(7.59, "viscous friction estimate B̂ of (1) (Table I)",
-                             unit="N·s/m", range=(0.0, 500.0), lo_open=True, read_only=True)
-    alpha_spm: float = spec(19.72, "sigmoid constant α of (1) (Table I)", unit="s/m",
-                            range=(0.0, 1000.0), lo_open=True, read_only=True)
-    sigma2_n2: float = spec(5.47, "residual variance σ² (Table I); the tank credits F̂c − 2σ "
-                            "(the 95 % bound of (6))", unit="N²", range=(0.0, 1e4),
-                            lo_open=True, read_only=True)
-    kc_max: float = spec(0.704, "largest Coulomb gain let through: the passivity bound (6); "
-                         "K_c > 1 runs away", range=(0.0, 1.0), read_only=True)
-    mass_kg: float = spec(3.56, "effective mass of the linear joint + end effector (gravity "
-                          "hold m·g·sin φ (8))", unit="kg", range=(0.0, 100.0), lo_open=True,
-                          read_only=True)
-    gravity_mps2: float = spec(9.81, "gravitational acceleration", unit="m/s²",
-                               range=(0.0, 20.0), lo_open=True, read_only=True)
-    km_m: float = spec(0.002125, "motor gearing Km: shaft N·m per N along r (pulley radius / "
-                       "4:1)", unit="m", range=(0.0, 1.0), lo_open=True, read_only=True)
+    enabled: bool = spec(
+        True,
+        "passivity guard on the motor command (off only for tests of the guard itself)",
+        read_only=True,
+    )
+    fc_hat_n: float = spec(
+        15.81,
+        "Coulomb friction estimate F̂c of (1) (Table I)",
+        unit="N",
+        range=(0.0, 500.0),
+        lo_open=True,
+        read_only=True,
+    )
+    b_hat_nspm: float = spec(
+        7.59,
+        "viscous friction estimate B̂ of (1) (Table I)",
+        unit="N·s/m",
+        range=(0.0, 500.0),
+        lo_open=True,
+        read_only=True,
+    )
+    alpha_spm: float = spec(
+        19.72,
+        "sigmoid constant α of (1) (Table I)",
+        unit="s/m",
+        range=(0.0, 1000.0),
+        lo_open=True,
+        read_only=True,
+    )
+    sigma2_n2: float = spec(
+        5.47,
+        "residual variance σ² (Table I); the tank credits F̂c − 2σ (the 95 % bound of (6))",
+        unit="N²",
+        range=(0.0, 1e4),
+        lo_open=True,
+        read_only=True,
+    )
+    kc_max: float = spec(
+        0.704,
+        "largest Coulomb gain let through: the passivity bound (6); K_c > 1 runs away",
+        range=(0.0, 1.0),
+        read_only=True,
+    )
+    mass_kg: float = spec(
+        3.56,
+        "effective mass of the linear joint + end effector (gravity hold m·g·sin φ (8))",
+        unit="kg",
+        range=(0.0, 100.0),
+        lo_open=True,
+        read_only=True,
+    )
+    gravity_mps2: float = spec(
+        9.81,
+        "gravitational acceleration",
+        unit="m/s²",
+        range=(0.0, 20.0),
+        lo_open=True,
+        read_only=True,
+    )
+    km_m: float = spec(
+        0.002125,
+        "motor gearing Km: shaft N·m per N along r (pulley radius / 4:1)",
+        unit="m",
+        range=(0.0, 1.0),
+        lo_open=True,
+        read_only=True,
+    )
     dissipation_b_fraction: float = spec(
-        0.8, "B_low = fraction · B̂: the viscous dissipation the tank counts (an "
-        "under-estimate, so at most 1)", range=(0.0, 1.0), read_only=True)
-    tank_max_j: float = spec(2.0, "energy tank capacity", unit="J", range=(0.0, 1000.0),
-                             lo_open=True, read_only=True)
-    tank_initial_j: float = spec(0.5, "energy tank level at start", unit="J",
-                                 range=(0.0, 1000.0), read_only=True,
-                                 constraints="tank_initial_j <= tank_max_j")
-    tank_low_j: float = spec(0.5, "below this level the friction compensation is scaled down "
-                             "linearly to 0", unit="J", range=(0.0, 1000.0), lo_open=True,
-                             read_only=True, constraints="tank_low_j <= tank_max_j")
+        0.8,
+        "B_low = fraction · B̂: the viscous dissipation the tank counts (an "
+        "under-estimate, so at most 1)",
+        range=(0.0, 1.0),
+        read_only=True,
+    )
+    tank_max_j: float = spec(
+        2.0, "energy tank capacity", unit="J", range=(0.0, 1000.0), lo_open=True, read_only=True
+    )
+    tank_initial_j: float = spec(
+        0.5,
+        "energy tank level at start",
+        unit="J",
+        range=(0.0, 1000.0),
+        read_only=True,
+        constraints="tank_initial_j <= tank_max_j",
+    )
+    tank_low_j: float = spec(
+        0.5,
+        "below this level the friction compensation is scaled down linearly to 0",
+        unit="J",
+        range=(0.0, 1000.0),
+        lo_open=True,
+        read_only=True,
+        constraints="tank_low_j <= tank_max_j",
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -131,8 +194,9 @@ class EnergyTank:
         level = self.state.tank_level_j
         return 1.0 if level >= self._low else max(0.0, level / self._low)
 
-    def update(self, dt_s: float, motor_force_n: float, gravity_force_n: float,
-               rdot_mps: float) -> None:
+    def update(
+        self, dt_s: float, motor_force_n: float, gravity_force_n: float, rdot_mps: float
+    ) -> None:
         """Account one period: the motor force that was applied, the gravity hold, measured ṙ.
 
         Charged with the certain dissipation D = F̂_f(ṙ)·ṙ of model (1) at (F_low, B_low)
@@ -179,8 +243,7 @@ class PassivityGuard:
         the tank."""
         return self._envelope(self.gravity_force_n(phi_rad), rdot_mps)
 
-    def filter(self, dt_s: float, motor_torque_nm: float, rdot_mps: float,
-               phi_rad: float) -> float:
+    def filter(self, dt_s: float, motor_torque_nm: float, rdot_mps: float, phi_rad: float) -> float:
         """The motor torque (N·m) to apply: the command clamped into the envelope; accounts the
         applied force in the energy tank. Non-finite input gives 0 N·m."""
         st = self.state
@@ -188,8 +251,9 @@ class PassivityGuard:
         p = self._p
         if not p.enabled:
             return motor_torque_nm
-        if not (math.isfinite(motor_torque_nm) and math.isfinite(rdot_mps)
-                and math.isfinite(phi_rad)):
+        if not (
+            math.isfinite(motor_torque_nm) and math.isfinite(rdot_mps) and math.isfinite(phi_rad)
+        ):
             st.clamped += 1
             return 0.0
         force = motor_torque_nm / p.km_m

@@ -73,8 +73,9 @@ class DeadbandEstimator:
     """Least-squares slope (the driver's estimator) with a dead band of ``deadband_counts``
     encoder counts per window around zero velocity (module docstring)."""
 
-    def __init__(self, window: int, dt_s: float, resolution: Sequence[float],
-                 deadband_counts: float = 1.0) -> None:
+    def __init__(
+        self, window: int, dt_s: float, resolution: Sequence[float], deadband_counts: float = 1.0
+    ) -> None:
         from bam_driver.driver_core import VelocityEstimator
 
         dt_s, res = _check(dt_s, resolution)
@@ -96,8 +97,9 @@ class DeadbandEstimator:
 class FoawEstimator:
     """First-order adaptive windowing, end-fit (module docstring)."""
 
-    def __init__(self, window_max: int, dt_s: float, resolution: Sequence[float],
-                 fit_counts: float = 1.0) -> None:
+    def __init__(
+        self, window_max: int, dt_s: float, resolution: Sequence[float], fit_counts: float = 1.0
+    ) -> None:
         dt_s, res = _check(dt_s, resolution)
         if not (isinstance(window_max, int) and 2 <= window_max <= 500):
             raise ValueError(f"window_max must be an integer in [2, 500], got {window_max!r}")
@@ -138,7 +140,7 @@ class FoawEstimator:
         if c < 2:
             return np.zeros(self.n)
         # newest first: y[0] = y_k, y[j] = y_{k-j}
-        hist = self._buf[i + m - c + 1:i + m + 1][::-1]
+        hist = self._buf[i + m - c + 1 : i + m + 1][::-1]
         d = hist[0] - hist  # d[j] = y_k − y_{k−j}, (c, n)
         ratio = self._ratio[:c, :c]
         mask = self._mask[:c, :c]
@@ -152,8 +154,13 @@ class FoawEstimator:
 
 
 def make_velocity_estimator(
-    kind: str, dt_s: float, resolution: Sequence[float], window: int = 15,
-    deadband_counts: float = 1.0, foaw_window_max: int = 30, foaw_fit_counts: float = 1.0,
+    kind: str,
+    dt_s: float,
+    resolution: Sequence[float],
+    window: int = 15,
+    deadband_counts: float = 1.0,
+    foaw_window_max: int = 30,
+    foaw_fit_counts: float = 1.0,
 ) -> VelocityEstimatorLike:
     """An estimator of ``kind`` (:data:`ESTIMATORS`); ``window`` is the least-squares window of
     "ls" and "deadband" (the driver's ``velocity_window``)."""

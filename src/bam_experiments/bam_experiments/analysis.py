@@ -36,9 +36,20 @@ from bam_experiments.metrics import damping_regression, free_motion_residual, it
 if TYPE_CHECKING:
     from bam_driver.passivity_guard import GuardParams
 
-__all__ = ["AXES", "FrictionBound", "autocorr_inflation", "axis_directions", "base_velocity",
-           "field_metrics", "friction_metrics", "ft_noise_n", "lever_arm", "motor_energy",
-           "passivity_audit", "sensor_to_base"]
+__all__ = [
+    "AXES",
+    "FrictionBound",
+    "autocorr_inflation",
+    "axis_directions",
+    "base_velocity",
+    "field_metrics",
+    "friction_metrics",
+    "ft_noise_n",
+    "lever_arm",
+    "motor_energy",
+    "passivity_audit",
+    "sensor_to_base",
+]
 
 FloatArray = NDArray[np.float64]
 AXES = ("yaw", "pitch", "linear")
@@ -73,8 +84,7 @@ def sensor_to_base(q: FloatArray, f_u: FloatArray) -> FloatArray:
 
 def base_velocity(q: FloatArray, qd: FloatArray) -> FloatArray:
     """ṗ = J(q) q̇ per sample (N, 3), m/s in ``bam_base``."""
-    return np.stack(jacobian_times(q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2]),
-                    axis=1)
+    return np.stack(jacobian_times(q[:, 0], q[:, 1], q[:, 2], qd[:, 0], qd[:, 1], qd[:, 2]), axis=1)
 
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -104,10 +114,16 @@ def field_metrics(
     if int(np.count_nonzero(m)) < 3:
         raise ValueError(f"fewer than 3 samples after the settle interval of {settle} s")
     qm = np.asarray(q, dtype=float)[m]
-    fub = (sensor_to_base(qm, np.asarray(f_u, dtype=float)[m]) if f_u_base is None
-           else np.asarray(f_u_base, dtype=float)[m])
-    pdm = (base_velocity(qm, np.asarray(qd, dtype=float)[m]) if pd is None
-           else np.asarray(pd, dtype=float)[m])
+    fub = (
+        sensor_to_base(qm, np.asarray(f_u, dtype=float)[m])
+        if f_u_base is None
+        else np.asarray(f_u_base, dtype=float)[m]
+    )
+    pdm = (
+        base_velocity(qm, np.asarray(qd, dtype=float)[m])
+        if pd is None
+        else np.asarray(pd, dtype=float)[m]
+    )
     e_dir = axis_directions(qm, axis)
     fit = damping_regression(pdm, fub, e_dir)
     desired = -_dot(np.asarray(f_ve, dtype=float)[m], e_dir)
@@ -118,18 +134,27 @@ def field_metrics(
     velocity = _dot(pdm, e_dir)
     free_j = None if free is None else np.asarray(free, dtype=bool)[m, j]
     metrics = {
-        "damping_estimate": fit.estimate, "damping_se": fit.se, "damping_r2": fit.r2,
-        "damping_intercept": fit.intercept, "n_samples": fit.n,
+        "damping_estimate": fit.estimate,
+        "damping_se": fit.se,
+        "damping_r2": fit.r2,
+        "damping_intercept": fit.intercept,
+        "n_samples": fit.n,
         "rms_error": rms_error(desired, measured),
         "itae": itae(tm, desired, measured, t0=float(tm[0])),
         "rms_error_joint": rms_error(desired * lever, measured * lever),
         "itae_joint": itae(tm, desired * lever, measured * lever, t0=float(tm[0])),
         "joint_unit": "N" if axis == "linear" else "N·m",
         "free_fraction": None if free_j is None else float(np.mean(free_j)),
-        "rms_velocity": float(np.sqrt(np.mean(velocity ** 2))),
+        "rms_velocity": float(np.sqrt(np.mean(velocity**2))),
     }
-    extra = {"velocity": velocity, "desired": desired, "measured": measured, "t": tm,
-             "free": free_j, "fit": fit}
+    extra = {
+        "velocity": velocity,
+        "desired": desired,
+        "measured": measured,
+        "t": tm,
+        "free": free_j,
+        "fit": fit,
+    }
     return metrics, extra
 
 
@@ -161,8 +186,9 @@ def friction_metrics(
     m = t >= settle - 1e-9  # 1 ns slack: stamps (ns) and k·dt (s) may differ in the last bit
     tm, rm, fm = t[m], np.asarray(r, dtype=float)[m], np.asarray(fx, dtype=float)[m]
     phi_mean = float(np.mean(np.asarray(phi, dtype=float)[m])) if tm.size else 0.0
-    fit = identify_friction(tm, rm, fm, mass_kg=mass_kg, phi_rad=phi_mean,
-                            gravity_mps2=gravity_mps2)
+    fit = identify_friction(
+        tm, rm, fm, mass_kg=mass_kg, phi_rad=phi_mean, gravity_mps2=gravity_mps2
+    )
     grid, rd, rdd, half = differentiate(tm, rm)
     if grid.shape != tm.shape or not np.array_equal(grid, tm):
         fm = np.interp(grid, tm, fm)
@@ -189,10 +215,12 @@ def friction_metrics(
         rest_fraction=float(np.mean(~moving)),
         sd_inflation=infl,
         phi_rad=phi_mean,
-        residual_edges=bins, residual_pos=[_nan_none(x) for x in res.positive],
+        residual_edges=bins,
+        residual_pos=[_nan_none(x) for x in res.positive],
         residual_neg=[_nan_none(x) for x in res.negative],
         max_speed=float(np.max(np.abs(rd[sl]))),
-        motor_fraction=None if motor_mode is None
+        motor_fraction=None
+        if motor_mode is None
         else float(np.mean(np.asarray(motor_mode, dtype=bool)[m])),
     )
     extra = {"velocity": rd[sl], "friction": ffric, "fit": fit, "t": grid[sl]}
@@ -206,7 +234,7 @@ def autocorr_inflation(res: FloatArray, max_lag: int = 2000) -> float:
     x = res - np.mean(res)
     n = x.size
     spec = np.fft.rfft(x, 2 * n)
-    acf = np.fft.irfft(spec * np.conj(spec))[:min(max_lag, n - 1) + 1]
+    acf = np.fft.irfft(spec * np.conj(spec))[: min(max_lag, n - 1) + 1]
     rho = acf / acf[0]
     tau = 1.0
     for k in range(1, rho.size):
@@ -240,8 +268,11 @@ def motor_energy(r_m: FloatArray, motor_torque_nm: FloatArray, km_m: float) -> d
     if r.size < 2:
         return {"net_J": 0.0, "injected_J": 0.0, "absorbed_J": 0.0}
     w = np.asarray(motor_torque_nm, dtype=float)[:-1] / km_m * np.diff(r)
-    return {"net_J": float(np.sum(w)), "injected_J": float(np.sum(np.clip(w, 0.0, None))),
-            "absorbed_J": float(np.sum(np.clip(w, None, 0.0)))}
+    return {
+        "net_J": float(np.sum(w)),
+        "injected_J": float(np.sum(np.clip(w, 0.0, None))),
+        "absorbed_J": float(np.sum(np.clip(w, None, 0.0))),
+    }
 
 
 @dataclass(frozen=True)
@@ -268,15 +299,17 @@ class FrictionBound:
         controller's: the audit checks the controller's commands, so it must not take the
         friction it is allowed to cancel from the controller. ``GuardParams.f_low_n`` is
         F̂c − 2σ."""
-        return cls(params.f_low_n, params.b_hat_nspm, params.alpha_spm,
-                   source or "driver guard estimates")
+        return cls(
+            params.f_low_n, params.b_hat_nspm, params.alpha_spm, source or "driver guard estimates"
+        )
 
     def force_n(self, rdot_mps: FloatArray) -> FloatArray:
         """The bound's friction force (N, the sign of ṙ) at ``rdot_mps`` (m/s)."""
         from bam_control.friction import friction_model
 
-        return friction_model(np.asarray(rdot_mps, dtype=float), self.fc_low_n, self.b_nspm,
-                              self.alpha_spm)
+        return friction_model(
+            np.asarray(rdot_mps, dtype=float), self.fc_low_n, self.b_nspm, self.alpha_spm
+        )
 
 
 PASSIVITY_TOLERANCE_J = 0.05
@@ -300,17 +333,25 @@ def ft_noise_n(noise_std_n: float, resolution_n: float) -> float:
     """Standard deviation (N) of one F/T force component's reading error: white noise
     ``noise_std_n`` plus quantization to ``resolution_n`` (uniform, resolution²/12; the noise,
     larger than the step, dithers it so the two errors are independent)."""
-    return math.sqrt(noise_std_n ** 2 + resolution_n ** 2 / 12.0)
+    return math.sqrt(noise_std_n**2 + resolution_n**2 / 12.0)
 
 
-def _port(q: FloatArray, qd: FloatArray, f_u: FloatArray, mass_kg: float, gravity_mps2: float,
-          noise_n: float, floor_j: float, lag: int) -> dict[str, Any]:
+def _port(
+    q: FloatArray,
+    qd: FloatArray,
+    f_u: FloatArray,
+    mass_kg: float,
+    gravity_mps2: float,
+    noise_n: float,
+    floor_j: float,
+    lag: int,
+) -> dict[str, Any]:
     """The audit at the user's port (see :func:`passivity_audit`)."""
     lag = lag if 0 <= lag <= q.shape[0] - 2 else 0
     # the velocity estimate of sample k + lag is the velocity at sample k: the interval ends
     # ``lag`` samples before the last one, its end speeds are those ``lag`` samples later
     v0, v1 = qd[lag], qd[-1]
-    q, f_u = q[:q.shape[0] - lag], f_u[:f_u.shape[0] - lag]
+    q, f_u = q[: q.shape[0] - lag], f_u[: f_u.shape[0] - lag]
     ph, r = q[:, 1], q[:, 2]
     # Jᵀ A f_u, the hand's generalized force: A = [e_r | e_θ | e_φ], J = [r cos φ e_θ | r e_φ | e_r]
     gen = np.stack([r * np.cos(ph) * f_u[:, 1], r * f_u[:, 2], f_u[:, 0]], axis=1)
@@ -325,25 +366,46 @@ def _port(q: FloatArray, qd: FloatArray, f_u: FloatArray, mass_kg: float, gravit
     kinetic = 0.5 * mass_kg * float(v1[2] ** 2 - v0[2] ** 2)
     # gravity acts along r only (the balancer cancels the pitch torque: plant.py): its potential
     # changes by m g sin φ dr, = m g Δ(r sin φ) at constant φ
-    potential = float(np.sum(mass_kg * gravity_mps2 * 0.5 * (np.sin(ph[1:]) + np.sin(ph[:-1]))
-                             * dq[:, 2]))
+    potential = float(
+        np.sum(mass_kg * gravity_mps2 * 0.5 * (np.sin(ph[1:]) + np.sin(ph[:-1])) * dq[:, 2])
+    )
     held = potential >= 0.0  # the accounting of gravity (passivity_audit's docstring)
     stored = kinetic + (0.0 if held else potential)
     to_user = -hand
     excess = to_user + stored  # E_user − (−ΔE)
-    return {"hand_work_J": hand, "energy_to_user_J": to_user, "kinetic_change_J": kinetic,
-            "potential_change_J": potential, "gravity": "held" if held else "weight",
-            "stored_change_J": stored,
-            "stored_decrease_J": -stored, "excess_J": excess, "tolerance_J": tol,
-            "tolerance_terms": {"floor_J": floor_j, "ft_noise_J": noise_j,
-                                "integration_J": integration_j},
-            "lag_samples": lag, "start_speeds": v0.tolist(), "end_speeds": v1.tolist(),
-            "passive": bool(excess <= tol)}
+    return {
+        "hand_work_J": hand,
+        "energy_to_user_J": to_user,
+        "kinetic_change_J": kinetic,
+        "potential_change_J": potential,
+        "gravity": "held" if held else "weight",
+        "stored_change_J": stored,
+        "stored_decrease_J": -stored,
+        "excess_J": excess,
+        "tolerance_J": tol,
+        "tolerance_terms": {
+            "floor_J": floor_j,
+            "ft_noise_J": noise_j,
+            "integration_J": integration_j,
+        },
+        "lag_samples": lag,
+        "start_speeds": v0.tolist(),
+        "end_speeds": v1.tolist(),
+        "passive": bool(excess <= tol),
+    }
 
 
-def _motor(q: FloatArray, qd: FloatArray, tau: FloatArray, km_m: float, mass_kg: float,
-           gravity_mps2: float, friction: FrictionBound, floor_j: float,
-           held: bool) -> dict[str, Any]:
+def _motor(
+    q: FloatArray,
+    qd: FloatArray,
+    tau: FloatArray,
+    km_m: float,
+    mass_kg: float,
+    gravity_mps2: float,
+    friction: FrictionBound,
+    floor_j: float,
+    held: bool,
+) -> dict[str, Any]:
     """The motor's line of the audit (see :func:`passivity_audit`)."""
     phi, r, rdot = q[:, 1], q[:, 2], qd[:, 2]
     dr = np.diff(r)
@@ -356,22 +418,41 @@ def _motor(q: FloatArray, qd: FloatArray, tau: FloatArray, km_m: float, mass_kg:
     dissipated = float(np.sum(friction.force_n(rdot[:-1]) * dr))
     nc = float(np.sum(w_nc))
     net = nc if held else out["net_J"]
-    out.update(gravity_hold_J=float(np.sum(hold)), nonconservative_net_J=nc,
-               nonconservative_injected_J=float(np.sum(np.clip(w_nc, 0.0, None))),
-               gravity="held" if held else "weight", judged_net_J=net,
-               friction_dissipated_low_J=dissipated, margin_J=dissipated - net,
-               tolerance_J=floor_j,
-               friction_bound={"fc_low_n": friction.fc_low_n, "b_nspm": friction.b_nspm,
-                               "alpha_spm": friction.alpha_spm, "source": friction.source},
-               passive=bool(net <= dissipated + floor_j))
+    out.update(
+        gravity_hold_J=float(np.sum(hold)),
+        nonconservative_net_J=nc,
+        nonconservative_injected_J=float(np.sum(np.clip(w_nc, 0.0, None))),
+        gravity="held" if held else "weight",
+        judged_net_J=net,
+        friction_dissipated_low_J=dissipated,
+        margin_J=dissipated - net,
+        tolerance_J=floor_j,
+        friction_bound={
+            "fc_low_n": friction.fc_low_n,
+            "b_nspm": friction.b_nspm,
+            "alpha_spm": friction.alpha_spm,
+            "source": friction.source,
+        },
+        passive=bool(net <= dissipated + floor_j),
+    )
     return out
 
 
-def passivity_audit(t: FloatArray, q: FloatArray, qd: FloatArray, f_u: FloatArray,
-                    motor_torque_nm: FloatArray | None, km_m: float, mass_kg: float,
-                    gravity_mps2: float, friction: FrictionBound, ft_noise_std_n: float,
-                    guard: Mapping[str, Any] | None = None, velocity_lag_samples: int = 0,
-                    floor_j: float = PASSIVITY_TOLERANCE_J) -> dict[str, Any]:
+def passivity_audit(
+    t: FloatArray,
+    q: FloatArray,
+    qd: FloatArray,
+    f_u: FloatArray,
+    motor_torque_nm: FloatArray | None,
+    km_m: float,
+    mass_kg: float,
+    gravity_mps2: float,
+    friction: FrictionBound,
+    ft_noise_std_n: float,
+    guard: Mapping[str, Any] | None = None,
+    velocity_lag_samples: int = 0,
+    floor_j: float = PASSIVITY_TOLERANCE_J,
+) -> dict[str, Any]:
     """Passivity of a session at the user's port, and the motor's work against friction (J).
 
     Samples: ``t`` (s), measured ``q``/``qd`` (θ, φ, r), tared F/T ``f_u`` (N, sensor frame),
@@ -438,60 +519,95 @@ def passivity_audit(t: FloatArray, q: FloatArray, qd: FloatArray, f_u: FloatArra
     tt = np.asarray(t, dtype=float)
     qq = np.asarray(q, dtype=float)
     vv = np.asarray(qd, dtype=float)
-    out: dict[str, Any] = {"flags": [], "notes": [], "duration_s": 0.0, "port": None,
-                           "motor": None, "guard_check": None}
+    out: dict[str, Any] = {
+        "flags": [],
+        "notes": [],
+        "duration_s": 0.0,
+        "port": None,
+        "motor": None,
+        "guard_check": None,
+    }
     if tt.size < 2:
         out["notes"].append("fewer than 2 samples: nothing to audit")
     else:
         out["duration_s"] = float(tt[-1] - tt[0])
-        port = _port(qq, vv, np.asarray(f_u, dtype=float), mass_kg, gravity_mps2,
-                     ft_noise_std_n, floor_j, velocity_lag_samples)
+        port = _port(
+            qq,
+            vv,
+            np.asarray(f_u, dtype=float),
+            mass_kg,
+            gravity_mps2,
+            ft_noise_std_n,
+            floor_j,
+            velocity_lag_samples,
+        )
         out["port"] = port
         if not port["passive"]:
             out["flags"].append(
                 f"the user got {port['energy_to_user_J']:.3f} J, more than the "
                 f"{port['stored_decrease_J']:.3f} J the stored energy fell (excess "
-                f"{port['excess_J']:.3f} J > tolerance {port['tolerance_J']:.3f} J)")
+                f"{port['excess_J']:.3f} J > tolerance {port['tolerance_J']:.3f} J)"
+            )
         dt = np.diff(tt)
         gaps = dt > 1.5 * float(np.median(dt))
         if np.any(gaps):
             lost = int(np.sum(np.round(dt[gaps] / np.median(dt)) - 1))
-            out["notes"].append(f"{int(np.count_nonzero(gaps))} gap(s) in the samples (about "
-                                f"{lost} periods missing): the work sums bridge them, the "
-                                "port's integration term grows with them")
+            out["notes"].append(
+                f"{int(np.count_nonzero(gaps))} gap(s) in the samples (about "
+                f"{lost} periods missing): the work sums bridge them, the "
+                "port's integration term grows with them"
+            )
         ends = (port["start_speeds"], port["end_speeds"])
-        moving = [name for name, j in (("yaw", 0), ("pitch", 1))
-                  if max(abs(ends[0][j]), abs(ends[1][j])) > REST_SPEED]
+        moving = [
+            name
+            for name, j in (("yaw", 0), ("pitch", 1))
+            if max(abs(ends[0][j]), abs(ends[1][j])) > REST_SPEED
+        ]
         if moving:
-            out["notes"].append(f"{' and '.join(moving)} not at rest at the start or end: their "
-                                "kinetic energy (inertia not in the bag) is not in ΔE")
+            out["notes"].append(
+                f"{' and '.join(moving)} not at rest at the start or end: their "
+                "kinetic energy (inertia not in the bag) is not in ΔE"
+            )
     if motor_torque_nm is None:
         out["notes"].append("no motor command stream: motor work not audited")
     elif tt.size >= 2:
         held = out["port"]["gravity"] == "held"
-        m = _motor(qq, vv, np.asarray(motor_torque_nm, dtype=float), km_m, mass_kg,
-                   gravity_mps2, friction, floor_j, held)
+        m = _motor(
+            qq,
+            vv,
+            np.asarray(motor_torque_nm, dtype=float),
+            km_m,
+            mass_kg,
+            gravity_mps2,
+            friction,
+            floor_j,
+            held,
+        )
         out["motor"] = m
         if not m["passive"]:
             out["flags"].append(
                 f"the motor's net work {m['judged_net_J']:.3f} J "
                 f"{'beyond the gravity hold' if held else '(whole: the carriage ended lower)'} "
                 f"exceeded the {m['friction_dissipated_low_J']:.3f} J of friction "
-                f"dissipated (lower bound (4)-(6), tolerance {floor_j} J)")
+                f"dissipated (lower bound (4)-(6), tolerance {floor_j} J)"
+            )
     if guard is None:
         out["notes"].append("no driver guard status in /diagnostics (guard figures unknown)")
-    elif all(isinstance(guard.get(k), float) for k in ("net_motor_j", "credited_j",
-                                                         "tank_max_j")):
+    elif all(isinstance(guard.get(k), float) for k in ("net_motor_j", "credited_j", "tank_max_j")):
         allowance = guard["credited_j"] + guard["tank_max_j"] + floor_j
         ok = bool(guard["net_motor_j"] <= allowance)
-        out["guard_check"] = {"net_motor_J": guard["net_motor_j"],
-                              "credited_J": guard["credited_j"], "allowance_J": allowance,
-                              "passive": ok}
+        out["guard_check"] = {
+            "net_motor_J": guard["net_motor_j"],
+            "credited_J": guard["credited_j"],
+            "allowance_J": allowance,
+            "passive": ok,
+        }
         if not ok:
             out["flags"].append(
                 f"the driver's tank counted {guard['net_motor_j']:.3f} J net motor work beyond "
                 f"the gravity hold, more than its {guard['credited_j']:.3f} J credited friction "
-                f"dissipation + {guard['tank_max_j']:.3f} J capacity")
+                f"dissipation + {guard['tank_max_j']:.3f} J capacity"
+            )
     out["passive"] = not out["flags"]
     out["verdict"] = "PASSIVE" if out["passive"] else "FLAGGED"
     return out

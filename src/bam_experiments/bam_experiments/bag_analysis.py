@@ -64,8 +64,14 @@ __all__ = ["SessionData", "analyze_bag", "load_session_data", "write_report"]
 
 FloatArray = NDArray[np.float64]
 VE_KINDS = ("viscous", "coulomb", "wall", "free")
-DEFAULTS = {"settle_s": 3.0, "mass_kg": 3.56, "gravity_mps2": 9.81, "km_m": 0.002125,
-            "speed_bins": [0.05, 0.1, 0.2, 0.4, 0.8], "ft_noise_std_n": 0.1016}
+DEFAULTS = {
+    "settle_s": 3.0,
+    "mass_kg": 3.56,
+    "gravity_mps2": 9.81,
+    "km_m": 0.002125,
+    "speed_bins": [0.05, 0.1, 0.2, 0.4, 0.8],
+    "ft_noise_std_n": 0.1016,
+}
 """Fallbacks when neither the bag nor config/ says otherwise (config/sim.yaml, controller.yaml;
 ``ft_noise_std_n``: ft_noise_n(0.1 N noise, 1/16 N resolution))."""
 
@@ -80,12 +86,14 @@ def _config_defaults() -> dict[str, Any]:
         from bam_sim.params import default_sim_yaml, load_sim_params
 
         sensors = load_sim_params(default_sim_yaml()).plant.sensors
-        out["ft_noise_std_n"] = ft_noise_n(sensors.ft_force_noise_std_N,
-                                           sensors.ft_force_resolution_N)
+        out["ft_noise_std_n"] = ft_noise_n(
+            sensors.ft_force_noise_std_N, sensors.ft_force_resolution_N
+        )
         prot = load_yaml(default_sim_yaml()).get("protocol", {})
         out["settle_s"] = float(prot.get("settle_s", out["settle_s"]))
-        out["speed_bins"] = [float(x) for x in prot.get("friction", {}).get(
-            "speed_bins", out["speed_bins"])]
+        out["speed_bins"] = [
+            float(x) for x in prot.get("friction", {}).get("speed_bins", out["speed_bins"])
+        ]
         cp = ControllerParams.default_file()
         out.update(mass_kg=cp.mass_kg, gravity_mps2=cp.gravity_mps2, km_m=cp.km_m)
     except Exception:
@@ -127,18 +135,24 @@ def _align(base: NDArray[np.int64], s: Stream, period_ns: int) -> tuple[np.ndarr
     return order[ic], valid & (base - st[ic] <= 2 * period_ns)
 
 
-def load_session_data(path: str | Path, need_wrench: bool = True,
-                      progress: Callable[[float], None] | None = None) -> SessionData:
+def load_session_data(
+    path: str | Path, need_wrench: bool = True, progress: Callable[[float], None] | None = None
+) -> SessionData:
     """Read and align a bag; BagError (one sentence) for anything that is not a bam session."""
     required = (Topics.JOINT_STATES, Topics.WRENCH) if need_wrench else (Topics.JOINT_STATES,)
     bag: BagArrays = load_bag(path, required=required, progress=progress)
     js = bag.streams[Topics.JOINT_STATES]
-    if js.names[:3] != JOINT_NAMES or js.fields["position"].shape[1] != 3 \
-            or js.fields["velocity"].shape[1] != 3:
-        raise BagError(f"{path}: {Topics.JOINT_STATES} is not a bam joint state (names "
-                       f"{list(js.names)}, {js.fields['position'].shape[1]} positions, "
-                       f"{js.fields['velocity'].shape[1]} velocities; expected "
-                       f"{list(JOINT_NAMES)} with 3 each)")
+    if (
+        js.names[:3] != JOINT_NAMES
+        or js.fields["position"].shape[1] != 3
+        or js.fields["velocity"].shape[1] != 3
+    ):
+        raise BagError(
+            f"{path}: {Topics.JOINT_STATES} is not a bam joint state (names "
+            f"{list(js.names)}, {js.fields['position'].shape[1]} positions, "
+            f"{js.fields['velocity'].shape[1]} velocities; expected "
+            f"{list(JOINT_NAMES)} with 3 each)"
+        )
     stamps, first = np.unique(js.stamp_ns, return_index=True)
     if stamps.size < 3:
         raise BagError(f"{path}: only {stamps.size} joint-state samples")
@@ -149,8 +163,11 @@ def load_session_data(path: str | Path, need_wrench: bool = True,
     qd = js.fields["velocity"][first]
     keep = np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(qd), axis=1)
     cols: dict[str, FloatArray | None] = {}
-    for topic, fname, width in ((Topics.WRENCH, "force", 3), (Topics.VE_WRENCH, "force", 3),
-                                (Topics.COMMAND, "effort", len(ACTUATOR_NAMES))):
+    for topic, fname, width in (
+        (Topics.WRENCH, "force", 3),
+        (Topics.VE_WRENCH, "force", 3),
+        (Topics.COMMAND, "effort", len(ACTUATOR_NAMES)),
+    ):
         s = stream_or_none(bag, topic)
         if s is None or s.fields.get(fname) is None or s.fields[fname].shape[1] != width:
             if topic == Topics.WRENCH and need_wrench:
@@ -168,13 +185,14 @@ def load_session_data(path: str | Path, need_wrench: bool = True,
         vals[~ok] = 0.0 if topic != Topics.VE_WRENCH else np.nan
         cols[topic] = vals
     if np.count_nonzero(keep) < 3:
-        raise BagError(f"{path}: joint states and F/T readings do not line up "
-                       "(no common stamps)")
+        raise BagError(f"{path}: joint states and F/T readings do not line up (no common stamps)")
     dropped = int(js.stamp_ns.size - np.count_nonzero(keep))
     notes = []
     if dropped:
-        notes.append(f"{dropped} joint-state samples without a matching F/T sample or with a "
-                     "repeated stamp were left out")
+        notes.append(
+            f"{dropped} joint-state samples without a matching F/T sample or with a "
+            "repeated stamp were left out"
+        )
     f_ve = cols[Topics.VE_WRENCH]
     if f_ve is not None:
         f_ve = f_ve[keep]
@@ -184,14 +202,25 @@ def load_session_data(path: str | Path, need_wrench: bool = True,
             f_ve[bad] = 0.0
     params = custom_json(bag, "bam.parameters")
     return SessionData(
-        path=str(path), stamp_ns=stamps[keep], period_ns=period, q=q[keep], qd=qd[keep],
-        f_u=(cols[Topics.WRENCH][keep] if cols.get(Topics.WRENCH) is not None  # type: ignore[index]
-             else np.zeros((int(np.count_nonzero(keep)), 3))),
+        path=str(path),
+        stamp_ns=stamps[keep],
+        period_ns=period,
+        q=q[keep],
+        qd=qd[keep],
+        f_u=(
+            cols[Topics.WRENCH][keep]
+            if cols.get(Topics.WRENCH) is not None  # type: ignore[index]
+            else np.zeros((int(np.count_nonzero(keep)), 3))
+        ),
         f_ve=f_ve,
         command=None if cols[Topics.COMMAND] is None else cols[Topics.COMMAND][keep],
-        diagnostics=bag.diagnostics, parameters=dict(params),
-        recording=dict(custom_json(bag, "bam.recording")), counts=bag.counts, dropped=dropped,
-        notes=notes)
+        diagnostics=bag.diagnostics,
+        parameters=dict(params),
+        recording=dict(custom_json(bag, "bam.recording")),
+        counts=bag.counts,
+        dropped=dropped,
+        notes=notes,
+    )
 
 
 # ------------------------------------------------------------------ detection
@@ -210,11 +239,15 @@ def detect_ve(data: SessionData) -> tuple[str, str, dict[str, Any]]:
     """(kind, how it was found, the VE node's parameters)."""
     nodes = [n for n in data.parameters if isinstance(n, str) and n.startswith("bam_ve_")]
     if len(nodes) == 1:
-        kind = nodes[0][len("bam_ve_"):]
+        kind = nodes[0][len("bam_ve_") :]
         p = data.parameters[nodes[0]]
         return kind, f"bag parameters ({nodes[0]})", p if isinstance(p, dict) else {}
-    kinds = {v["kind"] for _st, statuses in data.diagnostics for name, v in statuses.items()
-             if name.startswith("bam_ve_") and "kind" in v}
+    kinds = {
+        v["kind"]
+        for _st, statuses in data.diagnostics
+        for name, v in statuses.items()
+        if name.startswith("bam_ve_") and "kind" in v
+    }
     if len(kinds) == 1:
         return kinds.pop(), "/diagnostics (VE node status)", {}
     f = data.f_ve
@@ -235,21 +268,27 @@ def detect_ve(data: SessionData) -> tuple[str, str, dict[str, Any]]:
 def detect_axis(data: SessionData) -> tuple[str, str]:
     """(axis, how): along the VE force if any, else the axis with the most motion."""
     if data.f_ve is not None and np.any(np.abs(data.f_ve) > 1e-9):
-        rms = {a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", data.f_ve,
-                                                  axis_directions(data.q, a)) ** 2)))
-               for a in AXES}
+        rms = {
+            a: float(
+                np.sqrt(np.mean(np.einsum("ij,ij->i", data.f_ve, axis_directions(data.q, a)) ** 2))
+            )
+            for a in AXES
+        }
         return max(rms, key=rms.get), "direction of the VE force"  # type: ignore[arg-type]
     pd = base_velocity(data.q, data.qd)
-    rms = {a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", pd, axis_directions(data.q, a)) ** 2)))
-           for a in AXES}
+    rms = {
+        a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", pd, axis_directions(data.q, a)) ** 2)))
+        for a in AXES
+    }
     return max(rms, key=rms.get), "axis with the most motion"  # type: ignore[arg-type]
 
 
 # ------------------------------------------------------------------ segments
 
 
-def _controller_states(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> list[
-        tuple[int, str, bool]]:
+def _controller_states(
+    diags: list[tuple[int, dict[str, dict[str, str]]]],
+) -> list[tuple[int, str, bool]]:
     """(stamp ns, mode, enabled) from statuses with a ``mode`` value (controller first)."""
     out = []
     for stamp, statuses in diags:
@@ -321,8 +360,17 @@ def loop_timing(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str,
 
 # ------------------------------------------------------------------ passivity guard
 
-_GUARD_KEYS = ("guard_clamped", "tank_limited", "tank_level_j", "tank_max_j", "injected_j",
-               "credited_j", "net_motor_j", "guard_cycles", "enabled")
+_GUARD_KEYS = (
+    "guard_clamped",
+    "tank_limited",
+    "tank_level_j",
+    "tank_max_j",
+    "injected_j",
+    "credited_j",
+    "net_motor_j",
+    "guard_cycles",
+    "enabled",
+)
 
 
 def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str, Any] | None:
@@ -342,8 +390,11 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
                 if v is None:
                     continue
                 try:
-                    rec[k] = int(v) if k in ("guard_clamped", "tank_limited", "guard_cycles") \
+                    rec[k] = (
+                        int(v)
+                        if k in ("guard_clamped", "tank_limited", "guard_cycles")
                         else float(v)
+                    )
                 except ValueError:
                     rec[k] = v.strip().lower() in ("true", "1")
             lvl = rec.get("tank_level_j")
@@ -389,9 +440,12 @@ def driver_params_in_force(params: dict[str, Any]) -> tuple[DriverParams, str]:
         return dp, source + " (the bag's bam_driver values were unusable)"
 
 
-def analyze_session(data: SessionData, settle_s: float | None = None,
-                    axis: str | None = None, kind: str | None = None) -> tuple[dict[str, Any],
-                                                                              list[dict]]:
+def analyze_session(
+    data: SessionData,
+    settle_s: float | None = None,
+    axis: str | None = None,
+    kind: str | None = None,
+) -> tuple[dict[str, Any], list[dict]]:
     """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures)."""
     cfg = _config_defaults()
     settle = float(cfg["settle_s"] if settle_s is None else settle_s)
@@ -410,11 +464,13 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
     for seg in segs:
         sl = slice(seg.start, seg.stop)
         tau = (data.stamp_ns[sl] - data.stamp_ns[seg.start] + data.period_ns) * 1e-9
-        rec: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled,
-                               "t_start_s": float((data.stamp_ns[seg.start] - data.stamp_ns[0])
-                                                  * 1e-9),
-                               "duration_s": float(tau[-1]) if tau.size else 0.0,
-                               "n_samples": int(seg.stop - seg.start)}
+        rec: dict[str, Any] = {
+            "mode": seg.mode,
+            "enabled": seg.enabled,
+            "t_start_s": float((data.stamp_ns[seg.start] - data.stamp_ns[0]) * 1e-9),
+            "duration_s": float(tau[-1]) if tau.size else 0.0,
+            "n_samples": int(seg.stop - seg.start),
+        }
         extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled}
         if data.command is not None:
             rec["motor_energy"] = motor_energy(data.q[sl, 2], data.command[sl, 3], km)
@@ -427,21 +483,32 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
         try:
             if found_kind == "free" or data.f_ve is None:
                 if found_axis == "linear":
-                    m, ex = friction_metrics(tau, data.q[sl, 2], data.f_u[sl, 0],
-                                             data.q[sl, 1], settle, mass, g, cfg["speed_bins"])
+                    m, ex = friction_metrics(
+                        tau,
+                        data.q[sl, 2],
+                        data.f_u[sl, 0],
+                        data.q[sl, 1],
+                        settle,
+                        mass,
+                        g,
+                        cfg["speed_bins"],
+                    )
                     extra["friction"] = ex
                 else:
                     w = tau >= settle - 1e-9
                     e_dir = axis_directions(data.q[sl][w], found_axis)
                     v = np.einsum("ij,ij->i", base_velocity(data.q[sl][w], data.qd[sl][w]), e_dir)
-                    f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]),
-                                  e_dir)
+                    f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]), e_dir)
                     res = free_motion_residual(v, f, cfg["speed_bins"])
-                    m = {"residual_edges": cfg["speed_bins"], "residual_pos": res.positive.tolist(),
-                         "residual_neg": res.negative.tolist()}
+                    m = {
+                        "residual_edges": cfg["speed_bins"],
+                        "residual_pos": res.positive.tolist(),
+                        "residual_neg": res.negative.tolist(),
+                    }
             else:
-                m, ex = field_metrics(tau, data.q[sl], data.qd[sl], data.f_u[sl],
-                                      data.f_ve[sl], found_axis, settle)
+                m, ex = field_metrics(
+                    tau, data.q[sl], data.qd[sl], data.f_u[sl], data.f_ve[sl], found_axis, settle
+                )
                 extra["field"] = ex
         except ValueError as exc:
             rec["skipped"] = " ".join(str(exc).split())
@@ -452,16 +519,29 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
     guard = guard_figures(data.diagnostics)
     dp, dp_source = driver_params_in_force(data.parameters)
     audit = passivity_audit(
-        (data.stamp_ns - data.stamp_ns[0] + data.period_ns) * 1e-9, data.q, data.qd, data.f_u,
-        None if data.command is None else data.command[:, 3], km, mass, g,
+        (data.stamp_ns - data.stamp_ns[0] + data.period_ns) * 1e-9,
+        data.q,
+        data.qd,
+        data.f_u,
+        None if data.command is None else data.command[:, 3],
+        km,
+        mass,
+        g,
         FrictionBound.from_guard(dp.guard, f"driver guard estimates, {dp_source}"),
-        float(cfg["ft_noise_std_n"]), guard,
-        velocity_lag_samples=(dp.velocity_window - 1) // 2)
+        float(cfg["ft_noise_std_n"]),
+        guard,
+        velocity_lag_samples=(dp.velocity_window - 1) // 2,
+    )
     audit["motor_source"] = "commanded torque (/bam/command), before the driver's guard"
     result = {
         "bag": data.path,
-        "ve": {"kind": found_kind, "kind_source": kind_how, "parameters": ve_params,
-               "axis": found_axis, "axis_source": axis_how},
+        "ve": {
+            "kind": found_kind,
+            "kind_source": kind_how,
+            "parameters": ve_params,
+            "axis": found_axis,
+            "axis_source": axis_how,
+        },
         "settle_s": settle,
         "period_s": period_s,
         "samples": int(data.stamp_ns.size),
@@ -473,16 +553,19 @@ def analyze_session(data: SessionData, settle_s: float | None = None,
         "guard": guard,
         "recording": data.recording,
         "counts": data.counts,
-        "notes": list(data.notes) + ([] if data.command is not None else
-                                     ["no /bam/command: motor energy not computed"]),
+        "notes": list(data.notes)
+        + ([] if data.command is not None else ["no /bam/command: motor energy not computed"]),
     }
     return json_ready(result), extras
 
 
-def analyze_bag(path: str | Path, settle_s: float | None = None, axis: str | None = None,
-                kind: str | None = None,
-                progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any],
-                                                                          list[dict]]:
+def analyze_bag(
+    path: str | Path,
+    settle_s: float | None = None,
+    axis: str | None = None,
+    kind: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> tuple[dict[str, Any], list[dict]]:
     """:func:`load_session_data` + :func:`analyze_session`."""
     data = load_session_data(path, progress=progress)
     return analyze_session(data, settle_s, axis, kind)
@@ -502,44 +585,62 @@ def _fmt(x: Any, spec: str = ".4g") -> str:
 def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
     """The human report of :func:`analyze_session`'s result."""
     ve = result["ve"]
-    lines = [f"# bam analyze — {result['bag']}", "",
-             f"{result['samples']} samples over {result['duration_s']:.2f} s (period "
-             f"{1e3 * result['period_s']:.3f} ms). VE **{ve['kind']}** ({ve['kind_source']}), "
-             f"axis **{ve['axis']}** ({ve['axis_source']}). {result['segmentation']}; first "
-             f"{result['settle_s']} s of every segment discarded.", ""]
+    lines = [
+        f"# bam analyze — {result['bag']}",
+        "",
+        f"{result['samples']} samples over {result['duration_s']:.2f} s (period "
+        f"{1e3 * result['period_s']:.3f} ms). VE **{ve['kind']}** ({ve['kind_source']}), "
+        f"axis **{ve['axis']}** ({ve['axis_source']}). {result['segmentation']}; first "
+        f"{result['settle_s']} s of every segment discarded.",
+        "",
+    ]
     rec = result.get("recording") or {}
     if rec:
-        lines += [f"Recording: {'complete' if rec.get('complete') else 'INCOMPLETE'} "
-                  f"(recorder's stream check).", ""]
-    lines += ["## Segments", "",
-              "| # | mode | enabled | start (s) | duration (s) | B̂ ± SE (N·s/m) | R² | RMS error "
-              "| ITAE | RMS (joint) | ITAE (joint) | motor energy net / injected (J) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"Recording: {'complete' if rec.get('complete') else 'INCOMPLETE'} "
+            f"(recorder's stream check).",
+            "",
+        ]
+    lines += [
+        "## Segments",
+        "",
+        "| # | mode | enabled | start (s) | duration (s) | B̂ ± SE (N·s/m) | R² | RMS error "
+        "| ITAE | RMS (joint) | ITAE (joint) | motor energy net / injected (J) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for i, s in enumerate(result["segments"]):
         m = s.get("metrics") or {}
         en = s.get("motor_energy") or {}
-        fit = (f"{_fmt(m.get('damping_estimate'), '.2f')} ± {_fmt(m.get('damping_se'), '.3f')}"
-               if "damping_estimate" in m else "–")
+        fit = (
+            f"{_fmt(m.get('damping_estimate'), '.2f')} ± {_fmt(m.get('damping_se'), '.3f')}"
+            if "damping_estimate" in m
+            else "–"
+        )
         lines.append(
             f"| {i} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | {s['t_start_s']:.2f} | "
             f"{s['duration_s']:.2f} | {fit} | {_fmt(m.get('damping_r2'), '.3f')} | "
             f"{_fmt(m.get('rms_error'))} | {_fmt(m.get('itae'))} | "
             f"{_fmt(m.get('rms_error_joint'))} {m.get('joint_unit', '')} | "
             f"{_fmt(m.get('itae_joint'))} | {_fmt(en.get('net_J'))} / "
-            f"{_fmt(en.get('injected_J'))} |")
+            f"{_fmt(en.get('injected_J'))} |"
+        )
     for i, s in enumerate(result["segments"]):
         m = s.get("metrics") or {}
         if "skipped" in s:
             lines.append(f"\nSegment {i}: not analysed ({s['skipped']}).")
         if "fc" in m:
-            lines.append(f"\nSegment {i} friction (1): F̂c {m['fc']:.2f} ± {m['fc_sd']:.2f} N, "
-                         f"B̂ {m['b']:.2f} ± {m['b_sd']:.2f} N·s/m, α {m['alpha']:.1f} ± "
-                         f"{m['alpha_sd']:.1f} s/m, σ² {m['sigma2']:.2f} N², Kc bound "
-                         f"{m['kc_bound']:.3f}.")
+            lines.append(
+                f"\nSegment {i} friction (1): F̂c {m['fc']:.2f} ± {m['fc_sd']:.2f} N, "
+                f"B̂ {m['b']:.2f} ± {m['b_sd']:.2f} N·s/m, α {m['alpha']:.1f} ± "
+                f"{m['alpha_sd']:.1f} s/m, σ² {m['sigma2']:.2f} N², Kc bound "
+                f"{m['kc_bound']:.3f}."
+            )
         if "residual_pos" in m:
-            lines.append(f"\nSegment {i} free-motion residual (mean |force|, N) per speed bin "
-                         f"{m['residual_edges']} m/s: + {_list(m['residual_pos'])}, − "
-                         f"{_list(m['residual_neg'])}.")
+            lines.append(
+                f"\nSegment {i} free-motion residual (mean |force|, N) per speed bin "
+                f"{m['residual_edges']} m/s: + {_list(m['residual_pos'])}, − "
+                f"{_list(m['residual_neg'])}."
+            )
     lines += ["", *passivity_markdown(result), "", "## Loop timing (/diagnostics)", ""]
     timing = result.get("loop_timing") or {}
     if not timing:
@@ -552,7 +653,8 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
             f"{_fmt(last.get('jitter_p50_us'))}/{_fmt(last.get('jitter_p99_us'))} µs, exec "
             f"p50/p99 {_fmt(last.get('exec_p50_us'))}/{_fmt(last.get('exec_p99_us'))} µs, "
             f"missed {_fmt(last.get('missed'))} of {_fmt(last.get('cycles'))} cycles "
-            f"(worst p99 jitter {_fmt(t['worst'].get('jitter_p99_us'))} µs)")
+            f"(worst p99 jitter {_fmt(t['worst'].get('jitter_p99_us'))} µs)"
+        )
     if result.get("notes"):
         lines += ["", "## Notes", ""] + [f"- {n}" for n in result["notes"]]
     if figures:
@@ -568,9 +670,11 @@ def passivity_lines(result: dict[str, Any]) -> list[str]:
     if not a or port is None:
         return ["Passivity at the user's port: not audited (no samples)."]
     if a.get("passive"):
-        head = (f"Passivity at the user's port: PASSIVE (energy delivered to the user "
-                f"{port['energy_to_user_J']:.3f} J, decrease of stored energy "
-                f"{port['stored_decrease_J']:.3f} J, tolerance {port['tolerance_J']:.3f} J)")
+        head = (
+            f"Passivity at the user's port: PASSIVE (energy delivered to the user "
+            f"{port['energy_to_user_J']:.3f} J, decrease of stored energy "
+            f"{port['stored_decrease_J']:.3f} J, tolerance {port['tolerance_J']:.3f} J)"
+        )
     else:
         head = "Passivity at the user's port: FLAGGED: " + "; ".join(a.get("flags") or [])
     m = a.get("motor")
@@ -578,16 +682,23 @@ def passivity_lines(result: dict[str, Any]) -> list[str]:
         motor = "Motor: not audited (no /bam/command stream)."
     else:
         fb = m["friction_bound"]
-        how = ("beyond the gravity hold" if m.get("gravity") != "weight"
-               else "(whole: the carriage ended lower, its weight counted)")
-        motor = (f"Motor: net work {m['judged_net_J']:.3f} J {how} "
-                 f"against {m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower "
-                 f"bound (4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} "
-                 f"N·s/m along the measured ṙ; {fb['source']})")
+        how = (
+            "beyond the gravity hold"
+            if m.get("gravity") != "weight"
+            else "(whole: the carriage ended lower, its weight counted)"
+        )
+        motor = (
+            f"Motor: net work {m['judged_net_J']:.3f} J {how} "
+            f"against {m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower "
+            f"bound (4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} "
+            f"N·s/m along the measured ṙ; {fb['source']})"
+        )
         gc = a.get("guard_check")
         if gc is not None:
-            motor += (f"; driver guard (applied command, whole driver run): net "
-                      f"{gc['net_motor_J']:.3f} J against {gc['credited_J']:.3f} J credited")
+            motor += (
+                f"; driver guard (applied command, whole driver run): net "
+                f"{gc['net_motor_J']:.3f} J against {gc['credited_J']:.3f} J credited"
+            )
         motor += "."
     return [head + ".", motor]
 
@@ -604,7 +715,8 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
     tt = port.get("tolerance_terms") or {}
     m = a.get("motor") or {}
     lines += [
-        "| figure | J |", "|---|---|",
+        "| figure | J |",
+        "|---|---|",
         f"| hand's work on the grip Σ ½(Q_k + Q_k+1)·Δq (Q = Jᵀ A f_u) | "
         f"{_fmt(port.get('hand_work_J'))} |",
         f"| energy delivered to the user E_user = −hand work | "
@@ -623,7 +735,8 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
         f"{_fmt(m.get('nonconservative_net_J'))} / "
         f"{_fmt(m.get('nonconservative_injected_J'))} |",
         f"| friction dissipated, lower bound (4)-(6) Σ F_low(ṙ) Δr | "
-        f"{_fmt(m.get('friction_dissipated_low_J'))} |"]
+        f"{_fmt(m.get('friction_dissipated_low_J'))} |",
+    ]
     g = result.get("guard")
     lines.append("")
     if g:
@@ -633,7 +746,8 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
             f"was low), tank {_fmt(g.get('tank_level_j'))} J of {_fmt(g.get('tank_max_j'))} J "
             f"(lowest {_fmt(g.get('tank_min_level_j'))} J), applied motor work injected "
             f"{_fmt(g.get('injected_j'))} J / net {_fmt(g.get('net_motor_j'))} J, credited "
-            f"dissipation {_fmt(g.get('credited_j'))} J.")
+            f"dissipation {_fmt(g.get('credited_j'))} J."
+        )
     if a.get("notes"):
         lines.append("Notes: " + "; ".join(a["notes"]) + ".")
     return lines
@@ -666,9 +780,13 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
             k = max(1, v.size // 4000)
             ax.plot(v[::k], f[::k], ".", ms=1, color=col, alpha=0.4)
             vv = np.linspace(v.min(), v.max(), 10)
-            ax.plot(vv, fit.estimate * vv + fit.intercept, color=col,
-                    label=f"segment {i} (control {mode or '?'}): {fit.estimate:.1f} ± "
-                          f"{fit.se:.2f} N·s/m, R² {fit.r2:.2f}")
+            ax.plot(
+                vv,
+                fit.estimate * vv + fit.intercept,
+                color=col,
+                label=f"segment {i} (control {mode or '?'}): {fit.estimate:.1f} ± "
+                f"{fit.se:.2f} N·s/m, R² {fit.r2:.2f}",
+            )
         damping = (result["ve"].get("parameters") or {}).get("damping_ns_per_m")
         if isinstance(damping, list) and len(damping) == 3:
             b = float(damping[{"yaw": 0, "pitch": 1, "linear": 2}[axis]])
@@ -688,19 +806,36 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
             mode = extras[i]["mode"]
             k = max(1, ex["t"].size // 15000)  # ≤ 15 k points per line: fast, same picture
             t = ex["t"][::k] + t0
-            ax.plot(t, ex["desired"][::k], "k:", lw=1,
-                    label="desired" if i == fields[0][0] else None)
-            ax.plot(t, ex["measured"][::k], color=_COLOURS.get(mode, "tab:green"), lw=0.8,
-                    label=f"measured, control {mode or '?'}")
+            ax.plot(
+                t, ex["desired"][::k], "k:", lw=1, label="desired" if i == fields[0][0] else None
+            )
+            ax.plot(
+                t,
+                ex["measured"][::k],
+                color=_COLOURS.get(mode, "tab:green"),
+                lw=0.8,
+                label=f"measured, control {mode or '?'}",
+            )
             if ex.get("free") is not None:
-                ax.fill_between(t, 0, 1, where=ex["free"][::k], color="0.85",
-                                transform=ax.get_xaxis_transform(),
-                                label="free mode" if i == fields[0][0] else None)
+                ax.fill_between(
+                    t,
+                    0,
+                    1,
+                    where=ex["free"][::k],
+                    color="0.85",
+                    transform=ax.get_xaxis_transform(),
+                    label="free mode" if i == fields[0][0] else None,
+                )
         ax.set_xlabel("t (s, from the first sample)")
         ax.set_ylabel(f"force along {axis} (N)")
-        ax.set_title("Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force"
-                     + ("" if any(ex.get("free") is not None for _, ex in fields)
-                        else " (free-mode intervals not in the bag)"))
+        ax.set_title(
+            "Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force"
+            + (
+                ""
+                if any(ex.get("free") is not None for _, ex in fields)
+                else " (free-mode intervals not in the bag)"
+            )
+        )
         ax.legend(fontsize=7, loc="upper right")
         fig.tight_layout()
         fig.savefig(out / "fig5_force_tracking.png", dpi=110)
@@ -723,9 +858,12 @@ def write_report(result: dict[str, Any], extras: list[dict], out: str | Path) ->
 # ------------------------------------------------------------------ identification
 
 
-def identify_bag(path: str | Path, mass_kg: float | None = None, settle_s: float = 0.0,
-                 progress: Callable[[float], None] | None = None) -> tuple[dict[str, Any],
-                                                                           dict[str, Any]]:
+def identify_bag(
+    path: str | Path,
+    mass_kg: float | None = None,
+    settle_s: float = 0.0,
+    progress: Callable[[float], None] | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Friction identification (1) from the linear axis of a bag (Sec. 2.2, Table I).
 
     t from the joint-state header stamps, r the encoder position, force the tared F/T x (the
@@ -734,14 +872,17 @@ def identify_bag(path: str | Path, mass_kg: float | None = None, settle_s: float
     FrictionFit fields, residuals, φ, mass; arrays for Fig. 2)."""
     data = load_session_data(path, progress=progress)
     cfg = _config_defaults()
-    mass = float(mass_kg if mass_kg is not None else _param(data.parameters, "mass_kg",
-                                                            cfg["mass_kg"]))
+    mass = float(
+        mass_kg if mass_kg is not None else _param(data.parameters, "mass_kg", cfg["mass_kg"])
+    )
     g = float(_param(data.parameters, "gravity_mps2", cfg["gravity_mps2"]))
     t = (data.stamp_ns - data.stamp_ns[0]) * 1e-9
-    metrics, extra = friction_metrics(t, data.q[:, 2], data.f_u[:, 0], data.q[:, 1], settle_s,
-                                      mass, g, cfg["speed_bins"])
-    metrics.update(mass_kg=mass, gravity_mps2=g, bag=str(path),
-                   kc_in_force=_param(data.parameters, "kc", None))
+    metrics, extra = friction_metrics(
+        t, data.q[:, 2], data.f_u[:, 0], data.q[:, 1], settle_s, mass, g, cfg["speed_bins"]
+    )
+    metrics.update(
+        mass_kg=mass, gravity_mps2=g, bag=str(path), kc_in_force=_param(data.parameters, "kc", None)
+    )
     return json_ready(metrics), extra
 
 
@@ -763,12 +904,20 @@ def friction_figure(metrics: dict[str, Any], extra: dict[str, Any], out: Path) -
     vv = np.linspace(float(v.min()), float(v.max()), 400)
     fm = friction_model(vv, fit.fc, fit.b, fit.alpha)
     band = 1.96 * math.sqrt(fit.sigma2)
-    ax.plot(vv, fm, "k-", label=f"fit (1): F̂c {fit.fc:.2f} N, B̂ {fit.b:.2f} N·s/m, "
-                                f"α {fit.alpha:.1f} s/m")
+    ax.plot(
+        vv,
+        fm,
+        "k-",
+        label=f"fit (1): F̂c {fit.fc:.2f} N, B̂ {fit.b:.2f} N·s/m, α {fit.alpha:.1f} s/m",
+    )
     ax.plot(vv, fm + band, "k:", label="95 % band (±1.96 σ)")
     ax.plot(vv, fm - band, "k:")
-    ax.plot(vv, compensator(vv, fit.fc, fit.b, fit.alpha, fit.kc_bound), color="tab:blue",
-            label=f"compensator (2), Kc = bound {fit.kc_bound:.3f}")
+    ax.plot(
+        vv,
+        compensator(vv, fit.fc, fit.b, fit.alpha, fit.kc_bound),
+        color="tab:blue",
+        label=f"compensator (2), Kc = bound {fit.kc_bound:.3f}",
+    )
     ax.set_xlabel("ṙ (m/s)")
     ax.set_ylabel("friction (N)")
     ax.set_title("Fig. 2 analog: linear-axis friction")

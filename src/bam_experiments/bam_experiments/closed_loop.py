@@ -70,8 +70,16 @@ class Trace:
     has_ve: bool
     counters: dict[str, int] = field(default_factory=dict)
 
-    ENERGY_COLUMNS = ("kinetic", "motor", "brakes", "friction", "gravity", "hand", "end_stops",
-                      "numerical")
+    ENERGY_COLUMNS = (
+        "kinetic",
+        "motor",
+        "brakes",
+        "friction",
+        "gravity",
+        "hand",
+        "end_stops",
+        "numerical",
+    )
 
     def window(self, t_start: float) -> NDArray[np.bool_]:
         """Boolean mask of rows with t ≥ t_start (s), e.g. after the settling interval."""
@@ -110,17 +118,50 @@ def run_closed_loop(
     from bam_control.interaction_controller import InteractionController
 
     fast_ctl = type(controller) is InteractionController
-    step = (controller.step_lists if fast_ctl else controller.step) \
-        if controller is not None else None
+    step = (
+        (controller.step_lists if fast_ctl else controller.step) if controller is not None else None
+    )
     cycle = core._cycle_lists
     dt_ns = round(dt * 1e9)
 
     rows_t: list[float] = []
-    cols: dict[str, list[Any]] = {k: [] for k in (
-        "q", "qd", "q_meas", "qd_meas", "f_u", "f_u_base", "f_ve", "p", "pd", "f_hand", "u",
-        "actuator", "applied", "free", "motor_mode")}
-    (c_q, c_qd, c_qm, c_qdm, c_fu, c_fub, c_fve, c_p, c_pd, c_fh, c_u, c_act, c_app, c_free,
-     c_mm) = cols.values()
+    cols: dict[str, list[Any]] = {
+        k: []
+        for k in (
+            "q",
+            "qd",
+            "q_meas",
+            "qd_meas",
+            "f_u",
+            "f_u_base",
+            "f_ve",
+            "p",
+            "pd",
+            "f_hand",
+            "u",
+            "actuator",
+            "applied",
+            "free",
+            "motor_mode",
+        )
+    }
+    (
+        c_q,
+        c_qd,
+        c_qm,
+        c_qdm,
+        c_fu,
+        c_fub,
+        c_fve,
+        c_p,
+        c_pd,
+        c_fh,
+        c_u,
+        c_act,
+        c_app,
+        c_free,
+        c_mm,
+    ) = cols.values()
     en_t: list[float] = []
     en: list[list[float]] = []
     command: FloatArray | None = np.zeros(4)
@@ -176,8 +217,18 @@ def run_closed_loop(
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()
             en_t.append(t)
-            en.append([e.kinetic_J, e.work_motor_J, e.work_brakes_J, e.work_friction_J,
-                       e.work_gravity_J, e.work_hand_J, e.work_end_stops_J, e.work_numerical_J])
+            en.append(
+                [
+                    e.kinetic_J,
+                    e.work_motor_J,
+                    e.work_brakes_J,
+                    e.work_friction_J,
+                    e.work_gravity_J,
+                    e.work_hand_J,
+                    e.work_end_stops_J,
+                    e.work_numerical_J,
+                ]
+            )
         if progress is not None and k % tick == 0:
             progress(k / n)
     if progress is not None:
@@ -187,9 +238,24 @@ def run_closed_loop(
         return np.array(x, dtype=dtype)
 
     return Trace(
-        t=arr(rows_t), q=arr(c_q), qd=arr(c_qd), q_meas=arr(c_qm), qd_meas=arr(c_qdm),
-        f_u=arr(c_fu), f_u_base=arr(c_fub), f_ve=arr(c_fve), p=arr(c_p), pd=arr(c_pd),
-        f_hand=arr(c_fh), u=arr(c_u), actuator=arr(c_act), applied=arr(c_app),
-        free=arr(c_free, bool), motor_mode=arr(c_mm, bool),
-        energy_t=arr(en_t), energy=arr(en), has_ve=has_ve, counters=dict(core.counters),
+        t=arr(rows_t),
+        q=arr(c_q),
+        qd=arr(c_qd),
+        q_meas=arr(c_qm),
+        qd_meas=arr(c_qdm),
+        f_u=arr(c_fu),
+        f_u_base=arr(c_fub),
+        f_ve=arr(c_fve),
+        p=arr(c_p),
+        pd=arr(c_pd),
+        f_hand=arr(c_fh),
+        u=arr(c_u),
+        actuator=arr(c_act),
+        applied=arr(c_app),
+        free=arr(c_free, bool),
+        motor_mode=arr(c_mm, bool),
+        energy_t=arr(en_t),
+        energy=arr(en),
+        has_ve=has_ve,
+        counters=dict(core.counters),
     )

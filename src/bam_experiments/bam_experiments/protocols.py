@@ -84,8 +84,9 @@ class Config:
     controller: ControllerParams
 
 
-def load_config(override: str | Path | Mapping[str, Any] | None = None,
-                base: str | Path | None = None) -> Config:
+def load_config(
+    override: str | Path | Mapping[str, Any] | None = None, base: str | Path | None = None
+) -> Config:
     """``config/sim.yaml`` (or ``base``) with ``override`` (a YAML file or mapping of any subset
     of plant, operator, trajectory, ve, controller, protocol) applied. Unknown keys anywhere raise
     :class:`SettingsError` naming the dotted key."""
@@ -96,12 +97,12 @@ def load_config(override: str | Path | Mapping[str, Any] | None = None,
         ov = dict(override) if isinstance(override, Mapping) else load_yaml(override)
         for name in ov:
             if name not in OVERRIDE_SECTIONS:
-                raise SettingsError(f"unknown section '{name}' (known: "
-                                    f"{', '.join(OVERRIDE_SECTIONS)})")
+                raise SettingsError(
+                    f"unknown section '{name}' (known: {', '.join(OVERRIDE_SECTIONS)})"
+                )
         for name in ("plant", "operator", "trajectory", "protocol"):
             if name in ov:
-                doc[name] = _deep_merge(doc.get(name, {}), ov[name], name,
-                                        free=name != "protocol")
+                doc[name] = _deep_merge(doc.get(name, {}), ov[name], name, free=name != "protocol")
         for name in ("ve", "controller"):
             if name in ov:
                 if not isinstance(ov[name], Mapping):
@@ -112,8 +113,13 @@ def load_config(override: str | Path | Mapping[str, Any] | None = None,
         if k not in ("viscous", "coulomb"):
             raise SettingsError(f"unknown key 've.{k}' (known: coulomb, viscous)")
     controller = ControllerParams.default_file().with_changes(**doc["controller"])
-    cfg = Config(sim=sim, trajectory=dict(doc.get("trajectory", {})),
-                 protocol=dict(doc["protocol"]), ve=dict(doc["ve"]), controller=controller)
+    cfg = Config(
+        sim=sim,
+        trajectory=dict(doc.get("trajectory", {})),
+        protocol=dict(doc["protocol"]),
+        ve=dict(doc["ve"]),
+        controller=controller,
+    )
     for exp in EXPERIMENTS:  # fail early on a bad trial trajectory/VE, not mid-reproduce
         for axis in ("pitch", "linear"):
             if exp == "friction" and axis == "pitch":
@@ -138,8 +144,7 @@ def _trial_sim(cfg: Config, experiment: str, axis: str) -> SimParams:
 def _trial_ve(cfg: Config, experiment: str, axis: str) -> Any:
     from bam_virtual_env.registry import make_ve
 
-    mapping = {**_trial_section(cfg, experiment, axis).get("ve", {}),
-               **cfg.ve.get(experiment, {})}
+    mapping = {**_trial_section(cfg, experiment, axis).get("ve", {}), **cfg.ve.get(experiment, {})}
     return make_ve(experiment, mapping)
 
 
@@ -178,18 +183,31 @@ def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -
     p = sim.plant
     drag = p.brake.residual_drag_Nm / p.brake.kb[2]
     fc, b, alpha = p.coulomb_friction[2], p.viscous_friction[2], p.friction_alpha_spm
-    out = {"fc": fc + drag, "fc_plant_only": fc, "brake_drag_n": drag, "b": b, "alpha": alpha,
-           "sigma2": p.linear_friction_noise_var_N2}
+    out = {
+        "fc": fc + drag,
+        "fc_plant_only": fc,
+        "brake_drag_n": drag,
+        "b": b,
+        "alpha": alpha,
+        "sigma2": p.linear_friction_noise_var_N2,
+    }
     if velocities is not None:
         from scipy.optimize import least_squares
 
         v = np.asarray(velocities, dtype=float)
         shape = sigmoid_coulomb(v, 1.0, alpha)
         mean = friction_model(v, fc, b, alpha) + drag * np.sign(v)
-        sol = least_squares(lambda x: friction_model(v, x[0], x[1], x[2]) - mean,
-                            np.array([fc + drag, b, alpha]), x_scale="jac")
-        out.update(fc_fit=float(sol.x[0]), b_fit=float(sol.x[1]), alpha_fit=float(sol.x[2]),
-                   sigma2_fit=float(p.linear_friction_noise_var_N2 * np.mean(shape * shape)))
+        sol = least_squares(
+            lambda x: friction_model(v, x[0], x[1], x[2]) - mean,
+            np.array([fc + drag, b, alpha]),
+            x_scale="jac",
+        )
+        out.update(
+            fc_fit=float(sol.x[0]),
+            b_fit=float(sol.x[1]),
+            alpha_fit=float(sol.x[2]),
+            sigma2_fit=float(p.linear_friction_noise_var_N2 * np.mean(shape * shape)),
+        )
     return out
 
 
@@ -221,43 +239,77 @@ def run_trial(
         raise ValueError(f"duration {duration} s must exceed settle_s + 1 s = {settle + 1.0} s")
     sim = _trial_sim(cfg, experiment, axis)
     if experiment == "friction":
-        controller = InteractionController(cfg.controller.with_changes(mode="on")) \
-            if control == "on" else None
-        trace = run_closed_loop(sim, duration, seed, ve=None, controller=controller,
-                                progress=progress)
+        controller = (
+            InteractionController(cfg.controller.with_changes(mode="on"))
+            if control == "on"
+            else None
+        )
+        trace = run_closed_loop(
+            sim, duration, seed, ve=None, controller=controller, progress=progress
+        )
         metrics, extra = _friction_metrics(cfg, sim, trace, settle)
     else:
         ve = _trial_ve(cfg, experiment, axis)
         controller = InteractionController(cfg.controller.with_changes(mode=control))
-        trace = run_closed_loop(sim, duration, seed, ve=ve, controller=controller,
-                                progress=progress)
+        trace = run_closed_loop(
+            sim, duration, seed, ve=ve, controller=controller, progress=progress
+        )
         metrics, extra = _field_metrics(trace, axis, settle)
-    metrics.update(experiment=experiment, axis=axis, control=control, seed=int(seed),
-                   duration_s=duration, settle_s=settle, counters=trace.counters)
+    metrics.update(
+        experiment=experiment,
+        axis=axis,
+        control=control,
+        seed=int(seed),
+        duration_s=duration,
+        settle_s=settle,
+        counters=trace.counters,
+    )
     return TrialResult(experiment, axis, control, metrics, trace, settle, extra)
 
 
-def _field_metrics(trace: Trace, axis: str, settle: float) -> tuple[dict[str, Any],
-                                                                     dict[str, Any]]:
+def _field_metrics(trace: Trace, axis: str, settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
     """analysis.field_metrics on the trace (one definition with bag analysis)."""
-    return field_metrics(trace.t, trace.q_meas, trace.qd_meas, trace.f_u, trace.f_ve, axis,
-                         settle, free=trace.free, f_u_base=trace.f_u_base, pd=trace.pd)
+    return field_metrics(
+        trace.t,
+        trace.q_meas,
+        trace.qd_meas,
+        trace.f_u,
+        trace.f_ve,
+        axis,
+        settle,
+        free=trace.free,
+        f_u_base=trace.f_u_base,
+        pd=trace.pd,
+    )
 
 
-def _friction_metrics(cfg: Config, sim: SimParams, trace: Trace,
-                      settle: float) -> tuple[dict[str, Any], dict[str, Any]]:
+def _friction_metrics(
+    cfg: Config, sim: SimParams, trace: Trace, settle: float
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """analysis.friction_metrics on the trace plus the simulated truth."""
     bins = [float(x) for x in cfg.protocol["friction"]["speed_bins"]]
-    metrics, extra = friction_metrics(trace.t, trace.q_meas[:, 2], trace.f_u[:, 0],
-                                      trace.q_meas[:, 1], settle, cfg.controller.mass_kg,
-                                      cfg.controller.gravity_mps2, bins,
-                                      motor_mode=trace.motor_mode)
+    metrics, extra = friction_metrics(
+        trace.t,
+        trace.q_meas[:, 2],
+        trace.f_u[:, 0],
+        trace.q_meas[:, 1],
+        settle,
+        cfg.controller.mass_kg,
+        cfg.controller.gravity_mps2,
+        bins,
+        motor_mode=trace.motor_mode,
+    )
     truth = plant_friction_truth(sim, trace.qd[trace.window(settle), 2])
     metrics.update(
-        truth_fc=truth["fc"], truth_fc_plant_only=truth["fc_plant_only"],
-        truth_brake_drag_n=truth["brake_drag_n"], truth_b=truth["b"],
-        truth_alpha=truth["alpha"], truth_sigma2=truth["sigma2"],
-        truth_fc_fit=truth["fc_fit"], truth_b_fit=truth["b_fit"],
-        truth_alpha_fit=truth["alpha_fit"], truth_sigma2_fit=truth["sigma2_fit"],
+        truth_fc=truth["fc"],
+        truth_fc_plant_only=truth["fc_plant_only"],
+        truth_brake_drag_n=truth["brake_drag_n"],
+        truth_b=truth["b"],
+        truth_alpha=truth["alpha"],
+        truth_sigma2=truth["sigma2"],
+        truth_fc_fit=truth["fc_fit"],
+        truth_b_fit=truth["b_fit"],
+        truth_alpha_fit=truth["alpha_fit"],
+        truth_sigma2_fit=truth["sigma2_fit"],
     )
     return metrics, extra

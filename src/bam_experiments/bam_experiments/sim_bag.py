@@ -29,12 +29,26 @@ T0_NS = 1_700_000_000_000_000_000
 
 
 def _loop_values(seconds: int, period_us: float) -> dict[str, Any]:
-    return {"running": True, "realtime_sched_fifo": False, "period_target_us": period_us,
-            "cycles": seconds * 1000, "missed": 0, "overruns": 0, "window_cycles": 1000,
-            "window_missed": 0, "missed_rate": 0.0, "period_p50_us": period_us,
-            "period_p99_us": period_us + 40.0, "period_max_us": period_us + 90.0,
-            "jitter_p50_us": 12.0, "jitter_p99_us": 45.0, "jitter_max_us": 95.0,
-            "exec_p50_us": 80.0, "exec_p99_us": 140.0, "exec_max_us": 300.0}
+    return {
+        "running": True,
+        "realtime_sched_fifo": False,
+        "period_target_us": period_us,
+        "cycles": seconds * 1000,
+        "missed": 0,
+        "overruns": 0,
+        "window_cycles": 1000,
+        "window_missed": 0,
+        "missed_rate": 0.0,
+        "period_p50_us": period_us,
+        "period_p99_us": period_us + 40.0,
+        "period_max_us": period_us + 90.0,
+        "jitter_p50_us": 12.0,
+        "jitter_p99_us": 45.0,
+        "jitter_max_us": 95.0,
+        "exec_p50_us": 80.0,
+        "exec_p99_us": 140.0,
+        "exec_max_us": 300.0,
+    }
 
 
 def write_trace_bag(
@@ -62,39 +76,58 @@ def write_trace_bag(
     from bam_msgs_py.diagnostics import dict_status
 
     parts = trace if isinstance(trace, list) else [(trace, mode)]
-    custom = {"bam.parameters": json.dumps(dict(parameters or {}), default=str),
-              "bam.source": "bam_experiments.sim_bag (batch closed loop)"}
+    custom = {
+        "bam.parameters": json.dumps(dict(parameters or {}), default=str),
+        "bam.source": "bam_experiments.sim_bag (batch closed loop)",
+    }
     writer = SessionWriter(path, custom_data=custom)
-    js, wr, ve, cmd, diag = JointState(), WrenchStamped(), WrenchStamped(), JointState(), \
-        DiagnosticArray()
+    js, wr, ve, cmd, diag = (
+        JointState(),
+        WrenchStamped(),
+        WrenchStamped(),
+        JointState(),
+        DiagnosticArray(),
+    )
     total = sum(p.t.size for p, _ in parts)
     tick = max(1, total // 100)
     done = 0
     offset_ns = t0_ns
     for part, part_mode in parts:
         stamps = offset_ns + np.round(part.t * 1e9).astype(np.int64)
-        q, qd, fu, fve, act = (x.tolist() for x in (part.q_meas, part.qd_meas, part.f_u,
-                                                    part.f_ve, part.actuator))
+        q, qd, fu, fve, act = (
+            x.tolist() for x in (part.q_meas, part.qd_meas, part.f_u, part.f_ve, part.actuator)
+        )
         brake = np.maximum(part.actuator[:, :3], 0.0).tolist()
         next_diag = float(part.t[0])
         for k in range(part.t.size):
             s = int(stamps[k])
             recv = s + 150_000  # 0.15 ms transport latency
-            writer.write(Topics.JOINT_STATES, recv, serialize_message(
-                fill_joint_state(js, s, q[k], qd[k])))
-            writer.write(Topics.WRENCH, recv, serialize_message(
-                fill_wrench(wr, s, FT_FRAME, fu[k])))
+            writer.write(
+                Topics.JOINT_STATES, recv, serialize_message(fill_joint_state(js, s, q[k], qd[k]))
+            )
+            writer.write(
+                Topics.WRENCH, recv, serialize_message(fill_wrench(wr, s, FT_FRAME, fu[k]))
+            )
             if part.has_ve:
-                writer.write(Topics.VE_WRENCH, recv + 50_000, serialize_message(
-                    fill_wrench(ve, s, BASE_FRAME, fve[k])))
-            writer.write(Topics.COMMAND, recv + 100_000, serialize_message(
-                fill_command(cmd, s, [*brake[k], act[k][3]])))
+                writer.write(
+                    Topics.VE_WRENCH,
+                    recv + 50_000,
+                    serialize_message(fill_wrench(ve, s, BASE_FRAME, fve[k])),
+                )
+            writer.write(
+                Topics.COMMAND,
+                recv + 100_000,
+                serialize_message(fill_command(cmd, s, [*brake[k], act[k][3]])),
+            )
             if with_diagnostics and part.t[k] >= next_diag:
                 seconds = int((s - t0_ns) // 1_000_000_000)
                 status = [dict_status(f"{NodeNames.DRIVER}: loop", _loop_values(seconds, 1000.0))]
                 if part_mode is not None:
-                    status.append(dict_status(f"{NodeNames.CONTROLLER}: state",
-                                              {"mode": part_mode, "enabled": True}))
+                    status.append(
+                        dict_status(
+                            f"{NodeNames.CONTROLLER}: state", {"mode": part_mode, "enabled": True}
+                        )
+                    )
                 diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(s, 1_000_000_000)
                 diag.status = status
                 writer.write(Topics.DIAGNOSTICS, recv + 200_000, serialize_message(diag))

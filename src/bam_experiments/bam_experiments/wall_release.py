@@ -44,8 +44,7 @@ from bam_virtual_env.wall import Wall
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["RULES", "WallScenario", "compare_rules", "plot_rules", "run_wall_trial",
-           "wall_metrics"]
+__all__ = ["RULES", "WallScenario", "compare_rules", "plot_rules", "run_wall_trial", "wall_metrics"]
 
 RULES = ("paper", "filtered", "none")
 
@@ -65,14 +64,20 @@ class WallScenario:
 
     def wall_params(self) -> WallParams:
         z = self.r_m * math.sin(self.wall_pitch_rad)
-        return WallParams(point_m=(0.0, 0.0, z), normal=(0.0, 0.0, -1.0),
-                          stiffness_n_per_m=self.stiffness_n_per_m)
+        return WallParams(
+            point_m=(0.0, 0.0, z), normal=(0.0, 0.0, -1.0), stiffness_n_per_m=self.stiffness_n_per_m
+        )
 
 
 def _sim(base: SimParams, sc: WallScenario) -> SimParams:
-    tr = dataclasses.replace(base.trajectory, axis="pitch", centre=(0.0, 0.0, sc.r_m),
-                             amplitude=sc.amplitude_rad, frequency_hz=sc.frequency_hz,
-                             sweep_to_hz=sc.frequency_hz)
+    tr = dataclasses.replace(
+        base.trajectory,
+        axis="pitch",
+        centre=(0.0, 0.0, sc.r_m),
+        amplitude=sc.amplitude_rad,
+        frequency_hz=sc.frequency_hz,
+        sweep_to_hz=sc.frequency_hz,
+    )
     return dataclasses.replace(base, trajectory=tr)
 
 
@@ -136,7 +141,9 @@ def wall_metrics(tr: Trace, wall: Wall, sc: WallScenario, joint: int = 1) -> dic
 
 
 def run_wall_trial(
-    rule: str, sc: WallScenario | None = None, sim: SimParams | None = None,
+    rule: str,
+    sc: WallScenario | None = None,
+    sim: SimParams | None = None,
     controller_params: ControllerParams | None = None,
 ) -> tuple[dict[str, Any], Trace]:
     """Simulate the scenario with release rule ``rule`` (:data:`RULES`); (metrics, trace)."""
@@ -150,14 +157,18 @@ def run_wall_trial(
         cp = cp.with_changes(release_rule=rule)
     wall = Wall(sc.wall_params())
     base = sim if sim is not None else load_sim_params()
-    tr = run_closed_loop(_sim(base, sc), sc.duration_s, sc.seed, ve=wall,
-                         controller=InteractionController(cp))
+    tr = run_closed_loop(
+        _sim(base, sc), sc.duration_s, sc.seed, ve=wall, controller=InteractionController(cp)
+    )
     return wall_metrics(tr, wall, sc), tr
 
 
-def compare_rules(sc: WallScenario | None = None, rules: tuple[str, ...] = RULES,
-                  sim: SimParams | None = None,
-                  progress: Any = None) -> tuple[dict[str, dict[str, Any]], dict[str, Trace]]:
+def compare_rules(
+    sc: WallScenario | None = None,
+    rules: tuple[str, ...] = RULES,
+    sim: SimParams | None = None,
+    progress: Any = None,
+) -> tuple[dict[str, dict[str, Any]], dict[str, Trace]]:
     """Every release rule on the same wall and operator (same seed); (metrics, traces) by rule.
     ``progress(fraction)`` is called after each rule."""
     sc = sc if sc is not None else WallScenario()
@@ -192,8 +203,9 @@ def plot_rules(traces: dict[str, Trace], sc: WallScenario, path: Any) -> None:
     axes[2].set_ylabel("pitch free mode")
     axes[2].set_xlabel("t (s)")
     axes[0].legend(loc="upper right", fontsize=8)
-    fig.suptitle(f"Brake-rendered wall at φ = {sc.wall_pitch_rad:g} rad, r = {sc.r_m:g} m: "
-                 "release rules")
+    fig.suptitle(
+        f"Brake-rendered wall at φ = {sc.wall_pitch_rad:g} rad, r = {sc.r_m:g} m: release rules"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -102,21 +102,31 @@ class ZWidthConfig:
 
     def __post_init__(self) -> None:
         if not self.radii_m or not all(0.25 <= r <= 1.25 for r in self.radii_m):
-            raise ValueError(f"radii_m: each r must lie in the plant's range [0.25, 1.25] m, got "
-                             f"{self.radii_m!r}")
+            raise ValueError(
+                f"radii_m: each r must lie in the plant's range [0.25, 1.25] m, got "
+                f"{self.radii_m!r}"
+            )
         if not 0.0 < self.damping_min < self.damping_max:
             raise ValueError("need 0 < damping_min < damping_max")
         if not 0.0 <= self.damping_pre < self.damping_min:
             raise ValueError("need 0 <= damping_pre < damping_min")
         if self.tol_ns_per_m <= 0.0:
             raise ValueError("tol_ns_per_m must be > 0")
-        if not 0.0 < self.t_step_s < self.t_step_s + self.late_start_s + self.block_s \
-                <= self.duration_s:
+        if (
+            not 0.0
+            < self.t_step_s
+            < self.t_step_s + self.late_start_s + self.block_s
+            <= self.duration_s
+        ):
             raise ValueError("need t_step_s + late_start_s + block_s <= duration_s")
 
 
 def oscillation_metrics(
-    t: FloatArray, err: FloatArray, f_cmd: FloatArray, t_step: float, cfg: ZWidthConfig,
+    t: FloatArray,
+    err: FloatArray,
+    f_cmd: FloatArray,
+    t_step: float,
+    cfg: ZWidthConfig,
 ) -> dict[str, float | bool]:
     """The criterion of the module docstring on sampled signals (t in s, uniform; err and f_cmd
     in N). Returns level_n, threshold_n, early_n (first block after the step), decay_ratio,
@@ -132,12 +142,14 @@ def oscillation_metrics(
     hp = sosfiltfilt(sos, err)
     nb = max(1, round(cfg.block_s / dt))
     i0 = int(np.searchsorted(t, t_step + cfg.late_start_s))
-    blocks = [math.sqrt(float(np.mean(hp[i:i + nb] ** 2))) for i in range(i0, len(t) - nb + 1, nb)]
+    blocks = [
+        math.sqrt(float(np.mean(hp[i : i + nb] ** 2))) for i in range(i0, len(t) - nb + 1, nb)
+    ]
     if not blocks:
         raise ValueError("the late window is shorter than one block")
     level = float(np.median(blocks))
     j0 = int(np.searchsorted(t, t_step))
-    early = math.sqrt(float(np.mean(hp[j0:j0 + nb] ** 2)))
+    early = math.sqrt(float(np.mean(hp[j0 : j0 + nb] ** 2)))
     force_rms = math.sqrt(float(np.mean(f_cmd[i0:] ** 2)))
     threshold = max(cfg.osc_abs_n, cfg.osc_rel * force_rms)
     w = hp[j0:]
@@ -177,16 +189,26 @@ class ZTrial:
 
 def _sim_for(base: SimParams, r: float, cfg: ZWidthConfig) -> SimParams:
     tr = dataclasses.replace(
-        base.trajectory, axis="pitch", centre=(0.0, 0.0, float(r)),
-        amplitude=cfg.amplitude_m / float(r), frequency_hz=cfg.frequency_hz,
-        sweep_to_hz=cfg.frequency_hz)
+        base.trajectory,
+        axis="pitch",
+        centre=(0.0, 0.0, float(r)),
+        amplitude=cfg.amplitude_m / float(r),
+        frequency_hz=cfg.frequency_hz,
+        sweep_to_hz=cfg.frequency_hz,
+    )
     return dataclasses.replace(base, trajectory=tr)
 
 
 def run_trial(
-    r: float, damping: float, cfg: ZWidthConfig | None = None, *, schedule: str = "none",
-    estimator: str = "ls", sim: SimParams | None = None,
-    controller_params: ControllerParams | None = None, driver: DriverParams | None = None,
+    r: float,
+    damping: float,
+    cfg: ZWidthConfig | None = None,
+    *,
+    schedule: str = "none",
+    estimator: str = "ls",
+    sim: SimParams | None = None,
+    controller_params: ControllerParams | None = None,
+    driver: DriverParams | None = None,
     keep_signals: bool = False,
 ) -> ZTrial:
     """Simulate one step-in-damping trial at radius ``r`` (m) with damping ``damping`` (N·s/m)
@@ -198,12 +220,13 @@ def run_trial(
     base = sim if sim is not None else load_sim_params()
     simp = _sim_for(base, r, cfg)
     dp = driver if driver is not None else DriverParams()
-    cp = (controller_params if controller_params is not None else ControllerParams())
+    cp = controller_params if controller_params is not None else ControllerParams()
     cp = cp.with_changes(gain_schedule=schedule)
     backend = SimBackend(simp, cfg.seed)
     core = DriverCore(backend, dp)
-    est = make_velocity_estimator(estimator, dp.dt_s, encoder_resolution(simp.plant),
-                                  window=dp.velocity_window)
+    est = make_velocity_estimator(
+        estimator, dp.dt_s, encoder_resolution(simp.plant), window=dp.velocity_window
+    )
     ctrl = InteractionController(cp)
     plant = backend.plant
     dt = dp.dt_s
@@ -254,13 +277,21 @@ class ZWidthResult:
     trials: list[ZTrial] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"r_m": self.r_m, "schedule": self.schedule, "estimator": self.estimator,
-                "zwidth_ns_per_m": self.zwidth, "censored": self.censored,
-                "trials": [{"damping": tr.damping, **tr.metrics} for tr in self.trials]}
+        return {
+            "r_m": self.r_m,
+            "schedule": self.schedule,
+            "estimator": self.estimator,
+            "zwidth_ns_per_m": self.zwidth,
+            "censored": self.censored,
+            "trials": [{"damping": tr.damping, **tr.metrics} for tr in self.trials],
+        }
 
 
 def zwidth_search(
-    trial: Callable[[float], ZTrial], lo: float, hi: float, tol: float,
+    trial: Callable[[float], ZTrial],
+    lo: float,
+    hi: float,
+    tol: float,
 ) -> tuple[float, str, list[ZTrial]]:
     """Bisection for the largest stable damping in [lo, hi] (module docstring)."""
     trials: list[ZTrial] = []
@@ -284,8 +315,10 @@ def zwidth_search(
 
 
 def zwidth(
-    cfg: ZWidthConfig | None = None, schedules: Sequence[str] = SCHEDULES,
-    estimators: Sequence[str] = ("ls",), sim: SimParams | None = None,
+    cfg: ZWidthConfig | None = None,
+    schedules: Sequence[str] = SCHEDULES,
+    estimators: Sequence[str] = ("ls",),
+    sim: SimParams | None = None,
     controller_params: ControllerParams | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[list[ZWidthResult], float]:
@@ -297,21 +330,33 @@ def zwidth(
     for est in estimators:
         for sched in schedules:
             for r in cfg.radii_m:
-                def one(b: float, r: float = r, sched: str = sched, est: str = est) -> ZTrial:
-                    return run_trial(r, b, cfg, schedule=sched, estimator=est, sim=base,
-                                     controller_params=controller_params)
 
-                z, cens, trials = zwidth_search(one, cfg.damping_min, cfg.damping_max,
-                                                cfg.tol_ns_per_m)
+                def one(b: float, r: float = r, sched: str = sched, est: str = est) -> ZTrial:
+                    return run_trial(
+                        r,
+                        b,
+                        cfg,
+                        schedule=sched,
+                        estimator=est,
+                        sim=base,
+                        controller_params=controller_params,
+                    )
+
+                z, cens, trials = zwidth_search(
+                    one, cfg.damping_min, cfg.damping_max, cfg.tol_ns_per_m
+                )
                 out.append(ZWidthResult(r, sched, est, z, cens, trials))
                 if progress is not None:
-                    progress(f"r={r:.2f} m schedule={sched} estimator={est}: z-width {z:.0f} "
-                             f"N·s/m{' (' + cens + ')' if cens else ''}, {len(trials)} trials")
+                    progress(
+                        f"r={r:.2f} m schedule={sched} estimator={est}: z-width {z:.0f} "
+                        f"N·s/m{' (' + cens + ')' if cens else ''}, {len(trials)} trials"
+                    )
     return out, time.perf_counter() - t0
 
 
-def plot(results: Sequence[ZWidthResult], cfg: ZWidthConfig, path: Any,
-         examples: Sequence[ZTrial] = ()) -> None:
+def plot(
+    results: Sequence[ZWidthResult], cfg: ZWidthConfig, path: Any, examples: Sequence[ZTrial] = ()
+) -> None:
     """Z-width vs r per variant (left) and force-error traces of ``examples`` (right)."""
     import matplotlib
 
@@ -322,10 +367,15 @@ def plot(results: Sequence[ZWidthResult], cfg: ZWidthConfig, path: Any,
     ax = axes[0]
     variants = sorted({(r.schedule, r.estimator) for r in results})
     for sched, est in variants:
-        rows = sorted((x for x in results if (x.schedule, x.estimator) == (sched, est)),
-                      key=lambda x: x.r_m)
-        ax.plot([x.r_m for x in rows], [x.zwidth for x in rows], "o-",
-                label=f"schedule={sched}, estimator={est}")
+        rows = sorted(
+            (x for x in results if (x.schedule, x.estimator) == (sched, est)), key=lambda x: x.r_m
+        )
+        ax.plot(
+            [x.r_m for x in rows],
+            [x.zwidth for x in rows],
+            "o-",
+            label=f"schedule={sched}, estimator={est}",
+        )
     ax.plot([1.25], [122.0], "k*", ms=12, label="paper (real device): 122 N·s/m")
     ax.axhline(180.0, color="grey", ls=":", lw=1, label="goal 180 N·s/m")
     ax.set_xlabel("r (m)")
@@ -337,9 +387,13 @@ def plot(results: Sequence[ZWidthResult], cfg: ZWidthConfig, path: Any,
     for tr in examples:
         if tr.t is None or tr.err is None:
             continue
-        ax.plot(tr.t, tr.err, lw=0.8,
-                label=f"r={tr.r_m} m, b={tr.damping:.0f}, {tr.schedule}/{tr.estimator}: "
-                      f"level {tr.metrics['level_n']:.1f} N")
+        ax.plot(
+            tr.t,
+            tr.err,
+            lw=0.8,
+            label=f"r={tr.r_m} m, b={tr.damping:.0f}, {tr.schedule}/{tr.estimator}: "
+            f"level {tr.metrics['level_n']:.1f} N",
+        )
     ax.axvline(cfg.t_step_s, color="k", ls="--", lw=0.8)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("force error b·v − f_u (N)")

@@ -138,9 +138,7 @@ def command_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
     """
     _check_names(msg.name, ACTUATOR_NAMES, "command")
     if len(msg.effort) != len(ACTUATOR_NAMES):
-        raise ContractError(
-            f"command: need {len(ACTUATOR_NAMES)} efforts, got {len(msg.effort)}"
-        )
+        raise ContractError(f"command: need {len(ACTUATOR_NAMES)} efforts, got {len(msg.effort)}")
     effort = _finite(msg.effort, "command effort")
     b = effort.tolist()
     if b[0] < 0.0 or b[1] < 0.0 or b[2] < 0.0:
@@ -148,8 +146,9 @@ def command_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
     return stamp_to_ns(msg.header.stamp), effort
 
 
-def _fill_per_actuator(msg: JointState, stamp_ns: int, values: array.array,
-                       what: str) -> JointState:
+def _fill_per_actuator(
+    msg: JointState, stamp_ns: int, values: array.array, what: str
+) -> JointState:
     if len(values) != len(ACTUATOR_NAMES):
         raise ContractError(f"{what}: need {len(ACTUATOR_NAMES)} values, got ({len(values)},)")
     ns_to_stamp(stamp_ns, msg.header.stamp)
@@ -181,8 +180,9 @@ def actuator_state_from_msg(msg: JointState) -> tuple[int, np.ndarray]:
 
 def fill_actuator_state(msg: JointState, stamp_ns: int, current_a: Sequence[float]) -> JointState:
     """Write a ``/bam/actuator_state`` message: measured coil currents (A) in ``effort``."""
-    return _fill_per_actuator(msg, stamp_ns, _finite_floats(current_a, "actuator current"),
-                              "actuator currents")
+    return _fill_per_actuator(
+        msg, stamp_ns, _finite_floats(current_a, "actuator current"), "actuator currents"
+    )
 
 
 def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
@@ -197,8 +197,14 @@ def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
     fx, fy, fz = force.tolist()
     tx, ty, tz = torque.tolist()
     isfinite = math.isfinite  # six plain-float checks: ~0.3 µs against ~4 µs for np.all twice
-    if not (isfinite(fx) and isfinite(fy) and isfinite(fz)
-            and isfinite(tx) and isfinite(ty) and isfinite(tz)):
+    if not (
+        isfinite(fx)
+        and isfinite(fy)
+        and isfinite(fz)
+        and isfinite(tx)
+        and isfinite(ty)
+        and isfinite(tz)
+    ):
         raise ContractError(
             f"wrench: non-finite values force={force.tolist()} torque={torque.tolist()}"
         )
@@ -219,8 +225,14 @@ def fill_wrench(
     tx, ty, tz = torque
     fx, fy, fz, tx, ty, tz = float(fx), float(fy), float(fz), float(tx), float(ty), float(tz)
     isfinite = math.isfinite
-    if not (isfinite(fx) and isfinite(fy) and isfinite(fz)
-            and isfinite(tx) and isfinite(ty) and isfinite(tz)):
+    if not (
+        isfinite(fx)
+        and isfinite(fy)
+        and isfinite(fz)
+        and isfinite(tx)
+        and isfinite(ty)
+        and isfinite(tz)
+    ):
         raise ContractError("wrench: non-finite values")
     ns_to_stamp(stamp_ns, msg.header.stamp)
     msg.header.frame_id = frame_id

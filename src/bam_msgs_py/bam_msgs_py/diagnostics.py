@@ -113,8 +113,9 @@ def checked_status(
         levels.append(lvl)
         if lvl != OK:
             limit = error if lvl == ERROR and error is not None else warn
-            problems.append(f"{key}={value:.6g} (>= {limit:.6g})" if limit is not None
-                            else f"{key}={value}")
+            problems.append(
+                f"{key}={value:.6g} (>= {limit:.6g})" if limit is not None else f"{key}={value}"
+            )
     level = worst(levels)
     message = level_name(level) + (": " + ", ".join(problems) if problems else "")
     return dict_status(name, values, level, message, hardware_id)
@@ -213,8 +214,12 @@ class DiagnosticsPublisher:
                 result = source()
             except Exception as exc:  # a broken source is reported, never fatal
                 out.append(
-                    dict_status(f"{self._node.get_name()}: {label}", {"error": repr(exc)}, ERROR,
-                                f"ERROR: status source failed: {exc}")
+                    dict_status(
+                        f"{self._node.get_name()}: {label}",
+                        {"error": repr(exc)},
+                        ERROR,
+                        f"ERROR: status source failed: {exc}",
+                    )
                 )
                 continue
             if result is None:

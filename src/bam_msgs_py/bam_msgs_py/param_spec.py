@@ -100,8 +100,10 @@ class Bound:
     @property
     def text(self) -> str:
         """``(0, 1]``-style notation."""
-        return (f"{'(' if self.lo_open else '['}{fmt_number(self.lo)}, "
-                f"{fmt_number(self.hi)}{')' if self.hi_open else ']'}")
+        return (
+            f"{'(' if self.lo_open else '['}{fmt_number(self.lo)}, "
+            f"{fmt_number(self.hi)}{')' if self.hi_open else ']'}"
+        )
 
     @property
     def is_open(self) -> bool:
@@ -127,8 +129,11 @@ def _bound(arg: Any, lo_open: bool, hi_open: bool) -> Bound:
 
 
 def _is_pair(arg: Any) -> bool:
-    return (isinstance(arg, tuple | list) and len(arg) == 2
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in arg))
+    return (
+        isinstance(arg, tuple | list)
+        and len(arg) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in arg)
+    )
 
 
 def _bounds(meta: Mapping[str, Any], where: str) -> tuple[Bound | None, tuple[Bound, ...] | None]:
@@ -144,8 +149,9 @@ def _bounds(meta: Mapping[str, Any], where: str) -> tuple[Bound | None, tuple[Bo
     except TypeError as exc:
         raise TypeError(f"{where}: {exc}") from None
     except ValueError:
-        raise TypeError(f"{where}: range {rng!r} is not (lo, hi) nor one (lo, hi) per element") \
-            from None
+        raise TypeError(
+            f"{where}: range {rng!r} is not (lo, hi) nor one (lo, hi) per element"
+        ) from None
 
 
 def spec(
@@ -264,8 +270,9 @@ class FieldSpec:
             raise SpecError(where, f"expected a list, got {value!r}")
         if self.length is not None and len(value) != self.length:
             raise SpecError(where, f"expected {self.length} values, got {len(value)}")
-        return tuple(self._check_scalar(v, f"{where}[{i}]", self.bound_of(i))
-                     for i, v in enumerate(value))
+        return tuple(
+            self._check_scalar(v, f"{where}[{i}]", self.bound_of(i)) for i, v in enumerate(value)
+        )
 
     def _check_scalar(self, v: Any, where: str, bound: Bound | None) -> Any:
         if self.element is float:
@@ -283,8 +290,9 @@ class FieldSpec:
         elif not isinstance(v, str):
             raise SpecError(where, f"expected a string, got {v!r}")
         if self.choices is not None and v not in self.choices:
-            raise SpecError(where, f"must be one of {', '.join(map(repr, self.choices))}, "
-                                   f"got {v!r}")
+            raise SpecError(
+                where, f"must be one of {', '.join(map(repr, self.choices))}, got {v!r}"
+            )
         if bound is not None and not bound.contains(v):
             raise SpecError(where, f"must be in {bound.text}, got {v!r}")
         return v
@@ -343,14 +351,17 @@ def _field_default(f: dataclasses.Field[Any], where: str) -> Any:
     raise TypeError(f"{where}: a settings field needs a default")
 
 
-def _make_spec(f: dataclasses.Field[Any], hint: Any, name: str, path: tuple[str, ...],
-               default: Any) -> FieldSpec:
+def _make_spec(
+    f: dataclasses.Field[Any], hint: Any, name: str, path: tuple[str, ...], default: Any
+) -> FieldSpec:
     element, is_array, length, choices = _element_of(hint, name)
     meta = f.metadata or {}
     bound, per = _bounds(meta, name)
     if per is not None and (not is_array or length is None or len(per) != length):
-        raise TypeError(f"{name}: {len(per)} per-element ranges for a field that has "
-                        f"{length if is_array else 'no'} elements")
+        raise TypeError(
+            f"{name}: {len(per)} per-element ranges for a field that has "
+            f"{length if is_array else 'no'} elements"
+        )
     for b in (bound, *(per or ())):
         if b is not None and element is int and b.is_open:
             raise TypeError(f"{name}: an integer range must be closed, got {b.text}")
@@ -361,11 +372,20 @@ def _make_spec(f: dataclasses.Field[Any], hint: Any, name: str, path: tuple[str,
     elif element is float and isinstance(default, int) and not isinstance(default, bool):
         default = float(default)
     return FieldSpec(
-        name=name, path=path, element=element, is_array=is_array, length=length,
-        default=default, bound=bound, element_bounds=per,
+        name=name,
+        path=path,
+        element=element,
+        is_array=is_array,
+        length=length,
+        default=default,
+        bound=bound,
+        element_bounds=per,
         read_only=bool(meta.get("read_only", False)),
-        description=str(meta.get("description", "")), unit=str(meta.get("unit", "")),
-        choices=choices, constraints=str(meta.get("constraints", "")))
+        description=str(meta.get("description", "")),
+        unit=str(meta.get("unit", "")),
+        choices=choices,
+        constraints=str(meta.get("constraints", "")),
+    )
 
 
 def field_specs(cls: Any, prefix: str = "") -> list[FieldSpec]:

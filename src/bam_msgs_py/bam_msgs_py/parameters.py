@@ -165,8 +165,10 @@ class ParameterSpec:
 
 def parameter_specs(cls: type, prefix: str = "") -> list[ParameterSpec]:
     """The parameters a settings dataclass (class or instance) declares, in field order."""
-    return [ParameterSpec(f, (_ARRAY if f.is_array else _SCALAR)[f.element])
-            for f in field_specs(cls, prefix)]
+    return [
+        ParameterSpec(f, (_ARRAY if f.is_array else _SCALAR)[f.element])
+        for f in field_specs(cls, prefix)
+    ]
 
 
 def _to_python(value: Any, element: type, is_array: bool) -> Any:
@@ -249,8 +251,9 @@ def read_parameters(
     Raises :class:`ParameterSettingsError` when a value is out of range or ``validate`` refuses.
     """
     specs = parameter_specs(defaults, prefix)
-    values = {s.name: _to_python(node.get_parameter(s.name).value, s.element, s.is_array)
-              for s in specs}
+    values = {
+        s.name: _to_python(node.get_parameter(s.name).value, s.element, s.is_array) for s in specs
+    }
     return _build(specs, values, validate or _default_validate(defaults))
 
 
@@ -324,9 +327,7 @@ class ParameterBinding(Generic[T]):
     # -- callbacks (run in the executor thread serving the parameter service)
 
     def _pre_set(self, params: list[Parameter]) -> list[Parameter]:
-        return [
-            _widen(self._by_name[p.name], p) if p.name in self._by_name else p for p in params
-        ]
+        return [_widen(self._by_name[p.name], p) if p.name in self._by_name else p for p in params]
 
     def _candidate(self, params: Sequence[Parameter]) -> dict[str, Any] | None:
         mine = [p for p in params if p.name in self._by_name]

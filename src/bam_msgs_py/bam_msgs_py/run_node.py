@@ -61,8 +61,10 @@ def apply_rt_priority_from_env() -> bool:
         print(f"{RT_PRIORITY_ENV}={raw!r} is not an integer: ignored", file=sys.stderr)
         return False
     if not 1 <= prio <= 99 or not try_realtime(prio):
-        print(f"{RT_PRIORITY_ENV}={prio}: SCHED_FIFO not permitted here, normal scheduling",
-              file=sys.stderr)
+        print(
+            f"{RT_PRIORITY_ENV}={prio}: SCHED_FIFO not permitted here, normal scheduling",
+            file=sys.stderr,
+        )
         return False
     return True
 
@@ -244,10 +246,17 @@ class ExecStats:
         np = self._np
         n = min(self._n, self._buf.size)
         if n == 0:
-            return {f"{prefix}_p50_us": 0.0, f"{prefix}_p99_us": 0.0,
-                    f"{prefix}_max_us": 0.0, f"{prefix}_mean_us": 0.0}
+            return {
+                f"{prefix}_p50_us": 0.0,
+                f"{prefix}_p99_us": 0.0,
+                f"{prefix}_max_us": 0.0,
+                f"{prefix}_mean_us": 0.0,
+            }
         v = self._buf[:n]
         p50, p99 = np.percentile(v, (50.0, 99.0))
-        return {f"{prefix}_p50_us": float(p50) / 1e3, f"{prefix}_p99_us": float(p99) / 1e3,
-                f"{prefix}_max_us": float(v.max()) / 1e3,
-                f"{prefix}_mean_us": float(v.mean()) / 1e3}
+        return {
+            f"{prefix}_p50_us": float(p50) / 1e3,
+            f"{prefix}_p99_us": float(p99) / 1e3,
+            f"{prefix}_max_us": float(v.max()) / 1e3,
+            f"{prefix}_mean_us": float(v.mean()) / 1e3,
+        }

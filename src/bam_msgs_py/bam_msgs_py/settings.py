@@ -143,6 +143,7 @@ def merge(instance: T, mapping: Mapping[str, Any], prefix: str = "") -> T:
 
 def to_dict(instance: Any) -> dict[str, Any]:
     """A dataclass as plain nested dicts and lists (for YAML/JSON dumps and ROS parameters)."""
+
     def plain(v: Any) -> Any:
         if dataclasses.is_dataclass(v):
             return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}

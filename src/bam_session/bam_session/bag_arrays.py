@@ -66,14 +66,15 @@ def _align(pos: int, n: int) -> int:
     return pos + (-pos % n)
 
 
-def _layout(body: bytes, msgtype: str) -> tuple[dict[str, tuple[int, int]], tuple[str, ...],
-                                                str, list[tuple[int, int]]]:
+def _layout(
+    body: bytes, msgtype: str
+) -> tuple[dict[str, tuple[int, int]], tuple[str, ...], str, list[tuple[int, int]]]:
     """Field → (byte offset in the body, number of doubles); names; frame id; the byte ranges
     that define the layout (string and sequence lengths, strings). Padding bytes are not in
     them: Fast-CDR leaves them uninitialised. Raises struct.error/ValueError on a bad message."""
     fixed: list[tuple[int, int]] = []
     (n,) = _U32.unpack_from(body, 8)
-    frame = bytes(body[12:12 + n - 1]).decode("utf-8", "replace") if n else ""
+    frame = bytes(body[12 : 12 + n - 1]).decode("utf-8", "replace") if n else ""
     fixed.append((8, 12 + n))
     pos = 12 + n
     out: dict[str, tuple[int, int]] = {}
@@ -86,7 +87,7 @@ def _layout(body: bytes, msgtype: str) -> tuple[dict[str, tuple[int, int]], tupl
         for _ in range(count):
             pos = _align(pos, 4)
             (n,) = _U32.unpack_from(body, pos)
-            names.append(bytes(body[pos + 4:pos + 3 + n]).decode("utf-8", "replace"))
+            names.append(bytes(body[pos + 4 : pos + 3 + n]).decode("utf-8", "replace"))
             fixed.append((pos, pos + 4 + n))
             pos += 4 + n
         for name in ("position", "velocity", "effort"):
@@ -112,15 +113,16 @@ def _layout(body: bytes, msgtype: str) -> tuple[dict[str, tuple[int, int]], tupl
 
 def _from_messages(msgs: list, msgtype: str) -> dict[str, FloatArray]:
     if msgtype == "sensor_msgs/msg/JointState":
-        return {k: np.array([list(getattr(m, k)) for m in msgs], dtype=float)
-                for k in ("position", "velocity", "effort")}
+        return {
+            k: np.array([list(getattr(m, k)) for m in msgs], dtype=float)
+            for k in ("position", "velocity", "effort")
+        }
     f = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z] for m in msgs])
     tq = np.array([[m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z] for m in msgs])
     return {"force": f.reshape(-1, 3), "torque": tq.reshape(-1, 3)}
 
 
-def _decode_stream(topic: str, msgtype: str, raws: list[bytes],
-                   recv: list[int]) -> Stream:
+def _decode_stream(topic: str, msgtype: str, raws: list[bytes], recv: list[int]) -> Stream:
     """Vectorized decode of one topic's serialized messages (see the module docstring)."""
     n = len(raws)
     lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=n)
@@ -145,7 +147,7 @@ def _decode_stream(topic: str, msgtype: str, raws: list[bytes],
         fixed = np.zeros(int(length), dtype=bool)
         fixed[:4] = True
         for a, b in ranges:
-            fixed[4 + a:4 + b] = True
+            fixed[4 + a : 4 + b] = True
         same = np.all(block[:, fixed] == block[0, fixed], axis=1)
         good = idx[same]
         block = block[same]
@@ -155,7 +157,7 @@ def _decode_stream(topic: str, msgtype: str, raws: list[bytes],
         nsec = block[:, 8:12].copy().view("<u4").ravel().astype(np.int64)
         stamp[good] = sec * 1_000_000_000 + nsec
         for name, (off, cnt) in layout.items():
-            vals = block[:, 4 + off:4 + off + 8 * cnt].copy().view("<f8").reshape(good.size, cnt)
+            vals = block[:, 4 + off : 4 + off + 8 * cnt].copy().view("<f8").reshape(good.size, cnt)
             arr = fields.get(name)
             if arr is None or arr.shape[1] != cnt:
                 if arr is not None and arr.shape[1] != cnt:
@@ -168,8 +170,10 @@ def _decode_stream(topic: str, msgtype: str, raws: list[bytes],
     rest = np.flatnonzero(~ok)
     if rest.size:
         msgs = [deserialize(raws[int(i)], msgtype) for i in rest]
-        st = np.array([int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
-                       for m in msgs], dtype=np.int64)
+        st = np.array(
+            [int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec) for m in msgs],
+            dtype=np.int64,
+        )
         stamp[rest] = st
         for name, vals in _from_messages(msgs, msgtype).items():
             arr = fields.get(name)
@@ -198,8 +202,10 @@ def open_reader(path: Path):
         if path.suffix not in (".mcap", ".db3"):
             raise BagError(f"{path}: not a rosbag2 bag (expected a bag folder, .mcap or .db3)")
         if not (path.parent / "metadata.yaml").is_file():
-            raise BagError(f"{path}: no metadata.yaml beside it; pass the bag folder "
-                           "(ros2 bag reindex can recreate a lost metadata.yaml)")
+            raise BagError(
+                f"{path}: no metadata.yaml beside it; pass the bag folder "
+                "(ros2 bag reindex can recreate a lost metadata.yaml)"
+            )
         target = path.parent
     elif not (path / "metadata.yaml").is_file():
         raise BagError(f"{path}: not a rosbag2 bag folder (no metadata.yaml)")
@@ -209,8 +215,10 @@ def open_reader(path: Path):
     except Exception as exc:  # rosbags raises several types for unreadable bags
         msg = " ".join(str(exc).split()) or type(exc).__name__
         if any(w in msg.lower() for w in ("magic", "truncat", "unexpected end", "too short")):
-            raise BagError(f"{path}: truncated or corrupt ({msg}; an interrupted MCAP recording "
-                           "can be repaired with `mcap recover`)") from exc
+            raise BagError(
+                f"{path}: truncated or corrupt ({msg}; an interrupted MCAP recording "
+                "can be repaired with `mcap recover`)"
+            ) from exc
         raise BagError(f"{path}: not a readable rosbag2 bag ({msg})") from exc
     return reader
 
@@ -237,13 +245,20 @@ def load_bag(
             counts[c.topic] += int(getattr(c, "msgcount", 0) or 0)
         for topic in required:
             if topic not in types:
-                raise BagError(f"{path}: topic {topic} is missing "
-                               f"(bag has: {', '.join(sorted(types)) or 'no topics'})")
+                raise BagError(
+                    f"{path}: topic {topic} is missing "
+                    f"(bag has: {', '.join(sorted(types)) or 'no topics'})"
+                )
             if types[topic] != TOPIC_TYPES[topic]:
-                raise BagError(f"{path}: {topic} has type {types[topic]}, "
-                               f"expected {TOPIC_TYPES[topic]}")
-        use = [c for c in conns if (c.topic in wanted_topics or c.topic == Topics.DIAGNOSTICS)
-               and c.msgtype == TOPIC_TYPES.get(c.topic)]
+                raise BagError(
+                    f"{path}: {topic} has type {types[topic]}, expected {TOPIC_TYPES[topic]}"
+                )
+        use = [
+            c
+            for c in conns
+            if (c.topic in wanted_topics or c.topic == Topics.DIAGNOSTICS)
+            and c.msgtype == TOPIC_TYPES.get(c.topic)
+        ]
         raws: dict[str, list[bytes]] = {c.topic: [] for c in use}
         recv: dict[str, list[int]] = {c.topic: [] for c in use}
         total = max(1, sum(int(getattr(c, "msgcount", 0) or 0) for c in use))

@@ -57,7 +57,8 @@ class RecorderNode(Node):
     def __init__(self, out: Path, **kwargs: object) -> None:
         super().__init__(NodeNames.RECORDER, **kwargs)
         self._writer = SessionWriter(
-            out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE})
+            out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE}
+        )
         self._events: dict[str, dict[str, object]] = {}
         self._missed_first: int | None = None
         self._lock = threading.Lock()
@@ -72,8 +73,8 @@ class RecorderNode(Node):
         # /parameter_events: recorded as it is, and folded into the parameters in force (so a
         # session carries them even when the graph is gone before the recorder stops).
         self._subs[PARAMETER_EVENTS] = self.create_subscription(
-            ParameterEvent, PARAMETER_EVENTS, self._on_parameter_event,
-            qos_profile_parameter_events)
+            ParameterEvent, PARAMETER_EVENTS, self._on_parameter_event, qos_profile_parameter_events
+        )
         self._best_effort: set[str] = set()
         self._param_clients: dict[str, object] = {}
         self._helper: Node | None = None
@@ -85,8 +86,9 @@ class RecorderNode(Node):
         with self._lock:
             if self._closed:
                 return
-            self._writer.write(PARAMETER_EVENTS, self.get_clock().now().nanoseconds,
-                               serialize_message(event))
+            self._writer.write(
+                PARAMETER_EVENTS, self.get_clock().now().nanoseconds, serialize_message(event)
+            )
         node = event.node.lstrip("/")
         values = self._events.setdefault(node, {})
         for p in (*event.new_parameters, *event.changed_parameters):
@@ -96,12 +98,16 @@ class RecorderNode(Node):
 
     def parameters_from_events(self) -> dict[str, dict[str, object]]:
         """Node → {parameter: value} as declared and changed on /parameter_events so far."""
-        return {n: dict(v) for n, v in self._events.items()
-                if n in PARAMETER_NODES or n.startswith("bam_ve_")}
+        return {
+            n: dict(v)
+            for n, v in self._events.items()
+            if n in PARAMETER_NODES or n.startswith("bam_ve_")
+        }
 
     def _subscribe(self, topic: str, qos: QoSProfile) -> Subscription:
-        return self.create_subscription(get_message(TOPIC_TYPES[topic]), topic,
-                                        self._callback(topic), qos, raw=True)
+        return self.create_subscription(
+            get_message(TOPIC_TYPES[topic]), topic, self._callback(topic), qos, raw=True
+        )
 
     def _adapt_qos(self) -> None:
         """Like ``ros2 bag record``: a reliable subscription does not match a best-effort
@@ -113,14 +119,16 @@ class RecorderNode(Node):
             infos = self.get_publishers_info_by_topic(topic)
             if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
                 old = self._subs[topic]
-                qos = QoSProfile(depth=old.qos_profile.depth,
-                                 reliability=ReliabilityPolicy.BEST_EFFORT)
+                qos = QoSProfile(
+                    depth=old.qos_profile.depth, reliability=ReliabilityPolicy.BEST_EFFORT
+                )
                 self._subs[topic] = self._subscribe(topic, qos)
                 self.destroy_subscription(old)
                 self._best_effort.add(topic)
                 self.get_logger().warning(
                     f"{topic} has a best-effort publisher: recording it best effort "
-                    "(samples lost in transport are counted as missing)")
+                    "(samples lost in transport are counted as missing)"
+                )
 
     def _callback(self, topic: str):
         clock = self.get_clock()
@@ -155,8 +163,13 @@ class RecorderNode(Node):
         self._cut_ns = time.time_ns()  # DDS source timestamps are system time
         while time.monotonic() - t0 < timeout_s:
             now = time.monotonic()
-            pending = [t for t in STREAM_TOPICS if t not in self._caught_up and t in self._seen
-                       and now - max(self._seen[t], t0) < idle_s]
+            pending = [
+                t
+                for t in STREAM_TOPICS
+                if t not in self._caught_up
+                and t in self._seen
+                and now - max(self._seen[t], t0) < idle_s
+            ]
             if not pending:
                 break
             time.sleep(0.02)
@@ -189,8 +202,9 @@ class RecorderNode(Node):
         wanted = [n for n in names if n in PARAMETER_NODES or n.startswith("bam_ve_")]
         found: dict[str, dict[str, object]] = {}
         for node in sorted(wanted):
-            listed = self._call(ListParameters, f"/{node}/list_parameters",
-                                ListParameters.Request(), timeout_s)
+            listed = self._call(
+                ListParameters, f"/{node}/list_parameters", ListParameters.Request(), timeout_s
+            )
             if listed is None:
                 continue
             req = GetParameters.Request(names=list(listed.result.names))
@@ -219,11 +233,10 @@ class RecorderNode(Node):
 
     def _param_helper(self) -> Node:
         if self._helper is None:
-            self._helper = rclpy.create_node(f"{NodeNames.RECORDER}_params",
-                                             context=self.context)
+            self._helper = rclpy.create_node(f"{NodeNames.RECORDER}_params", context=self.context)
             self._helper_spin = BackgroundSpinner(
-                rclpy.executors.SingleThreadedExecutor(context=self.context),
-                "bam_recorder_params")
+                rclpy.executors.SingleThreadedExecutor(context=self.context), "bam_recorder_params"
+            )
             self._helper_spin.executor.add_node(self._helper)
             self._helper_spin.start()
         return self._helper
@@ -250,8 +263,9 @@ class RecorderNode(Node):
             return self._writer.close()
 
 
-def record(out: Path, duration_s: float | None, args: list[str] | None = None,
-           progress_s: float = 2.0) -> int:
+def record(
+    out: Path, duration_s: float | None, args: list[str] | None = None, progress_s: float = 2.0
+) -> int:
     """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary.
 
     Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far."""
@@ -308,13 +322,14 @@ def record(out: Path, duration_s: float | None, args: list[str] | None = None,
 def main(argv: list[str] | None = None) -> int:
     """``recorder --out DIR [--duration S] [--ros-args ...]``: exit 1 when the bag is incomplete."""
     argv = sys.argv[1:] if argv is None else argv
-    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    ros_args = argv[argv.index("--ros-args") :] if "--ros-args" in argv else []
     own = argv[: len(argv) - len(ros_args)]
     parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True, help="bag folder (must not exist)")
     parser.add_argument("--duration", type=float, default=None, help="seconds (node clock)")
-    parser.add_argument("--progress", type=float, default=2.0,
-                        help="seconds between progress lines (wall clock)")
+    parser.add_argument(
+        "--progress", type=float, default=2.0, help="seconds between progress lines (wall clock)"
+    )
     opts = parser.parse_args(own)
     return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress)
 

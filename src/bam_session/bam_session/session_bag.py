@@ -97,8 +97,9 @@ class RecordingSummary:
     @property
     def complete(self) -> bool:
         """True when no stream lost, repeated or reordered a sample."""
-        return all(s.missing == 0 and s.duplicates == 0 and s.reordered == 0
-                   for s in self.streams.values())
+        return all(
+            s.missing == 0 and s.duplicates == 0 and s.reordered == 0 for s in self.streams.values()
+        )
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready form."""
@@ -108,8 +109,12 @@ class RecordingSummary:
             "driver_skipped": self.driver_skipped,
             "counts": dict(self.counts),
             "streams": {
-                k: {"received": s.received, "missing": s.missing, "duplicates": s.duplicates,
-                    "reordered": s.reordered}
+                k: {
+                    "received": s.received,
+                    "missing": s.missing,
+                    "duplicates": s.duplicates,
+                    "reordered": s.reordered,
+                }
                 for k, s in self.streams.items()
             },
         }
@@ -118,8 +123,10 @@ class RecordingSummary:
         """One human line per stream."""
         lines = [f"bag {self.path}: {'complete' if self.complete else 'INCOMPLETE'}"]
         if self.driver_skipped:
-            lines.append(f"  (the driver skipped {self.driver_skipped} cycles itself: missed "
-                         "deadlines, never published; the rest of 'missing' was lost in transport)")
+            lines.append(
+                f"  (the driver skipped {self.driver_skipped} cycles itself: missed "
+                "deadlines, never published; the rest of 'missing' was lost in transport)"
+            )
         for topic, s in self.streams.items():
             lines.append(
                 f"  {topic}: {s.received} received, {s.missing} missing, "
@@ -154,8 +161,11 @@ class SessionWriter:
             topic: self._writer.add_connection(topic, msgtype, typestore=_TYPESTORE)
             for topic, msgtype in topics.items()
         }
-        self.summary = RecordingSummary(str(self.path), {t: 0 for t in topics},
-                                        {t: StreamCheck() for t in topics if t in STREAM_TOPICS})
+        self.summary = RecordingSummary(
+            str(self.path),
+            {t: 0 for t in topics},
+            {t: StreamCheck() for t in topics if t in STREAM_TOPICS},
+        )
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(key, value)
         self._closed = False
@@ -232,11 +242,16 @@ def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATE
             if topic not in by_topic:
                 raise BagError(f"{path}: topic {topic} is missing (has: {sorted(by_topic)})")
             if by_topic[topic].msgtype != TOPIC_TYPES[topic]:
-                raise BagError(f"{path}: {topic} has type {by_topic[topic].msgtype}, "
-                               f"expected {TOPIC_TYPES[topic]}")
+                raise BagError(
+                    f"{path}: {topic} has type {by_topic[topic].msgtype}, "
+                    f"expected {TOPIC_TYPES[topic]}"
+                )
         rows: dict[str, list] = {t: [] for t in TOPIC_TYPES}
-        wanted = [c for c in reader.connections if c.topic in TOPIC_TYPES
-                  and c.msgtype == TOPIC_TYPES[c.topic]]
+        wanted = [
+            c
+            for c in reader.connections
+            if c.topic in TOPIC_TYPES and c.msgtype == TOPIC_TYPES[c.topic]
+        ]
         try:
             for conn, ts, raw in reader.messages(connections=wanted):
                 rows[conn.topic].append((ts, deserialize(raw, conn.msgtype)))
@@ -252,6 +267,7 @@ def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATE
 
     js = [m for _, m in rows[Topics.JOINT_STATES] if tuple(m.name) == JOINT_NAMES]
     t0 = _stamp(js[0])
+
     def ts_of(ms: list) -> np.ndarray:
         return np.array([(_stamp(m) - t0) * 1e-9 for m in ms])
 
@@ -260,8 +276,9 @@ def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATE
     cmd = [m for _, m in rows[Topics.COMMAND] if tuple(m.name) == ACTUATOR_NAMES]
     diags = []
     for ts, m in rows[Topics.DIAGNOSTICS]:
-        diags.append(((ts - t0) * 1e-9, {s.name: {kv.key: kv.value for kv in s.values}
-                                         for s in m.status}))
+        diags.append(
+            ((ts - t0) * 1e-9, {s.name: {kv.key: kv.value for kv in s.values} for s in m.status})
+        )
 
     def vec(ms: list) -> np.ndarray:
         if not ms:

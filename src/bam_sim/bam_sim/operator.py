@@ -74,8 +74,7 @@ class TargetTrajectory:
         """Target joint velocity (rad/s, rad/s, m/s) at t (s)."""
         return np.array(self._joint(t)[1])
 
-    def _cartesian(self, t: float) -> tuple[tuple[float, float, float],
-                                            tuple[float, float, float]]:
+    def _cartesian(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)."""
         (th, ph, r), qd = self._joint(t)
         return grip_position(th, ph, r), jacobian_times(th, ph, r, *qd)
@@ -100,7 +99,8 @@ class Operator:
         self._a = a
         self._b = params.tremor_std_N * math.sqrt(1.0 - a * a)
         self._tremor: list[list[float]] = (
-            params.tremor_std_N * self._rng.standard_normal((1, 3))).tolist()
+            params.tremor_std_N * self._rng.standard_normal((1, 3))
+        ).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
         k = max(0, math.floor(t / self.params.tremor_sample_s))
@@ -124,8 +124,9 @@ class Operator:
             raise ValueError("t, p_grip and v_grip must be finite")
         return np.array(self._force_xyz(t, px, py, pz, vx, vy, vz))
 
-    def _force_xyz(self, t: float, px: float, py: float, pz: float, vx: float, vy: float,
-                   vz: float) -> tuple[float, float, float]:
+    def _force_xyz(
+        self, t: float, px: float, py: float, pz: float, vx: float, vy: float, vz: float
+    ) -> tuple[float, float, float]:
         """:meth:`force` on plain, finite floats (the sim backend's fast path)."""
         p = self.params
         (xx, xy, xz), (ux, uy, uz) = self.trajectory._cartesian(t - p.reaction_delay_s)

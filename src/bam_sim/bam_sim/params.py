@@ -56,24 +56,47 @@ class BrakeParams:
     N·m per joint N·m for yaw/pitch, N·m per N on the linear belt).
     """
 
-    max_torque_Nm: float = spec(1.7, "saturation; 200 N at 1 m (paper 2.1) = 200 N·m · 1/120 ≈ "
-                                "1.67 N·m; B15 = 15 lb·in", unit="N·m", range=(0.0, 100.0),
-                                lo_open=True)
-    time_constant_s: float = spec(0.020, "first-order lag from command to torque (paper "
-                                  "section 3: 15-25 ms)", unit="s", range=(0.015, 0.025))
-    hysteresis_Nm: float = spec(0.034, "full width of the play (backlash) hysteresis between "
-                                "rising and falling command", unit="N·m", range=(0.0, 100.0),
-                                constraints="< max_torque_Nm")
-    residual_drag_Nm: float = spec(0.005, "torque at zero command, always present "
-                                   "(remanence/particle drag)", unit="N·m", range=(0.0, 100.0),
-                                   constraints="< max_torque_Nm")
-    torque_per_amp_NmpA: float = spec(4.0, "coil torque per ampere, for the reported coil "
-                                      "current only", unit="N·m/A", range=(0.0, 1000.0),
-                                      lo_open=True)
+    max_torque_Nm: float = spec(
+        1.7,
+        "saturation; 200 N at 1 m (paper 2.1) = 200 N·m · 1/120 ≈ 1.67 N·m; B15 = 15 lb·in",
+        unit="N·m",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    time_constant_s: float = spec(
+        0.020,
+        "first-order lag from command to torque (paper section 3: 15-25 ms)",
+        unit="s",
+        range=(0.015, 0.025),
+    )
+    hysteresis_Nm: float = spec(
+        0.034,
+        "full width of the play (backlash) hysteresis between rising and falling command",
+        unit="N·m",
+        range=(0.0, 100.0),
+        constraints="< max_torque_Nm",
+    )
+    residual_drag_Nm: float = spec(
+        0.005,
+        "torque at zero command, always present (remanence/particle drag)",
+        unit="N·m",
+        range=(0.0, 100.0),
+        constraints="< max_torque_Nm",
+    )
+    torque_per_amp_NmpA: float = spec(
+        4.0,
+        "coil torque per ampere, for the reported coil current only",
+        unit="N·m/A",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
     kb: tuple[float, float, float] = spec(
-        (1.0 / 120.0, 1.0 / 120.0, 0.0085), "gearings Kb (ARCHITECTURE.md): yaw, pitch N·m per "
-        "joint N·m; linear N·m per N", unit="N·m/N·m, N·m/N·m, m", range=(0.0, 1.0),
-        lo_open=True)
+        (1.0 / 120.0, 1.0 / 120.0, 0.0085),
+        "gearings Kb (ARCHITECTURE.md): yaw, pitch N·m per joint N·m; linear N·m per N",
+        unit="N·m/N·m, N·m/N·m, m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -87,15 +110,33 @@ class BrakeParams:
 class MotorParams:
     """Faulhaber 3257-like DC motor on the linear axis (torque at the motor shaft, N·m)."""
 
-    km_m: float = spec(0.002125, "Km (ARCHITECTURE.md): motor N·m per N along r (pulley radius "
-                       "/ 4:1 gear)", unit="m", range=(0.0, 1.0), lo_open=True)
-    torque_limit_Nm: float = spec(0.13, "shaft torque limit; ±61 N along r through Km",
-                                  unit="N·m", range=(0.0, 10.0), lo_open=True)
-    torque_constant_NmpA: float = spec(0.0401, "kt for the reported current; 3257 024CR-like, "
-                                       "assumed", unit="N·m/A", range=(0.0, 10.0), lo_open=True)
-    electrical_time_constant_s: float = spec(0.0003, "first-order lag of the current loop "
-                                             "(0 = instantaneous; a 'short' lag)", unit="s",
-                                             range=(0.0, 0.01))
+    km_m: float = spec(
+        0.002125,
+        "Km (ARCHITECTURE.md): motor N·m per N along r (pulley radius / 4:1 gear)",
+        unit="m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
+    torque_limit_Nm: float = spec(
+        0.13,
+        "shaft torque limit; ±61 N along r through Km",
+        unit="N·m",
+        range=(0.0, 10.0),
+        lo_open=True,
+    )
+    torque_constant_NmpA: float = spec(
+        0.0401,
+        "kt for the reported current; 3257 024CR-like, assumed",
+        unit="N·m/A",
+        range=(0.0, 10.0),
+        lo_open=True,
+    )
+    electrical_time_constant_s: float = spec(
+        0.0003,
+        "first-order lag of the current loop (0 = instantaneous; a 'short' lag)",
+        unit="s",
+        range=(0.0, 0.01),
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -105,25 +146,41 @@ class MotorParams:
 class SensorParams:
     """Encoders and the ATI Mini45 (SI-290-10) at the grip."""
 
-    encoder_counts_per_rev: int = spec(65536, "joint-side counts per revolution of yaw and "
-                                       "pitch (2^16 → 9.59e-5 rad)", unit="counts/rev",
-                                       range=(2, 2**31))
-    encoder_linear_resolution_m: float = spec(5.0e-6, "linear encoder resolution", unit="m",
-                                              range=(0.0, 0.01), lo_open=True)
+    encoder_counts_per_rev: int = spec(
+        65536,
+        "joint-side counts per revolution of yaw and pitch (2^16 → 9.59e-5 rad)",
+        unit="counts/rev",
+        range=(2, 2**31),
+    )
+    encoder_linear_resolution_m: float = spec(
+        5.0e-6, "linear encoder resolution", unit="m", range=(0.0, 0.01), lo_open=True
+    )
     ft_force_range_N: tuple[float, float, float] = spec(
-        (290.0, 290.0, 580.0), "Mini45 SI-290-10 force ranges Fx, Fy, Fz (±)", unit="N",
-        range=(0.0, 1e4), lo_open=True)
+        (290.0, 290.0, 580.0),
+        "Mini45 SI-290-10 force ranges Fx, Fy, Fz (±)",
+        unit="N",
+        range=(0.0, 1e4),
+        lo_open=True,
+    )
     ft_torque_range_Nm: tuple[float, float, float] = spec(
-        (10.0, 10.0, 10.0), "Mini45 SI-290-10 torque ranges Tx, Ty, Tz (±)", unit="N·m",
-        range=(0.0, 1000.0), lo_open=True)
-    ft_force_resolution_N: float = spec(0.0625, "force quantization, 1/16 N", unit="N",
-                                        range=(0.0, 10.0), lo_open=True)
-    ft_torque_resolution_Nm: float = spec(0.002, "torque quantization", unit="N·m",
-                                          range=(0.0, 10.0), lo_open=True)
-    ft_force_noise_std_N: float = spec(0.1, "Gaussian white noise per force component (std)",
-                                       unit="N", range=(0.0, 100.0))
-    ft_torque_noise_std_Nm: float = spec(0.002, "Gaussian white noise per torque component "
-                                         "(std)", unit="N·m", range=(0.0, 10.0))
+        (10.0, 10.0, 10.0),
+        "Mini45 SI-290-10 torque ranges Tx, Ty, Tz (±)",
+        unit="N·m",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
+    ft_force_resolution_N: float = spec(
+        0.0625, "force quantization, 1/16 N", unit="N", range=(0.0, 10.0), lo_open=True
+    )
+    ft_torque_resolution_Nm: float = spec(
+        0.002, "torque quantization", unit="N·m", range=(0.0, 10.0), lo_open=True
+    )
+    ft_force_noise_std_N: float = spec(
+        0.1, "Gaussian white noise per force component (std)", unit="N", range=(0.0, 100.0)
+    )
+    ft_torque_noise_std_Nm: float = spec(
+        0.002, "Gaussian white noise per torque component (std)", unit="N·m", range=(0.0, 10.0)
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -137,54 +194,116 @@ class PlantParams:
     ``M(q) = diag(yaw_inertia0 + m_mv (r cos φ)², pitch_inertia0 + m_mv r², linear_mass)``.
     """
 
-    linear_mass_kg: float = spec(3.56, "effective mass of the linear joint plus end effector "
-                                 "(paper 2.2, from [3]); also the mass whose weight acts along r "
-                                 "(−m g sin φ)", unit="kg", range=(0.0, 100.0), lo_open=True)
-    moving_mass_kg: float = spec(3.56, "point mass at the grip that makes the revolute inertia "
-                                 "grow with r", unit="kg", range=(0.0, 100.0))
-    yaw_inertia0_kgm2: float = spec(0.60, "yaw inertia at r = 0: structure, cable drum, "
-                                    "reflected brake rotor", unit="kg·m²", range=(0.0, 100.0),
-                                    lo_open=True)
-    pitch_inertia0_kgm2: float = spec(0.50, "pitch inertia at r = 0, including the balancing "
-                                      "spring mechanism", unit="kg·m²", range=(0.0, 100.0),
-                                      lo_open=True)
+    linear_mass_kg: float = spec(
+        3.56,
+        "effective mass of the linear joint plus end effector "
+        "(paper 2.2, from [3]); also the mass whose weight acts along r "
+        "(−m g sin φ)",
+        unit="kg",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    moving_mass_kg: float = spec(
+        3.56,
+        "point mass at the grip that makes the revolute inertia grow with r",
+        unit="kg",
+        range=(0.0, 100.0),
+    )
+    yaw_inertia0_kgm2: float = spec(
+        0.60,
+        "yaw inertia at r = 0: structure, cable drum, reflected brake rotor",
+        unit="kg·m²",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    pitch_inertia0_kgm2: float = spec(
+        0.50,
+        "pitch inertia at r = 0, including the balancing spring mechanism",
+        unit="kg·m²",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
     coulomb_friction: tuple[float, float, float] = spec(
-        (0.8, 0.8, 15.81), 'Coulomb friction; linear from Table I, revolute "<2 N·m" (paper 2.1)',
-        unit="N·m, N·m, N", range=(Bound(0.0, 2.0, hi_open=True), Bound(0.0, 2.0, hi_open=True),
-                                   (0.0, 500.0)))
+        (0.8, 0.8, 15.81),
+        'Coulomb friction; linear from Table I, revolute "<2 N·m" (paper 2.1)',
+        unit="N·m, N·m, N",
+        range=(Bound(0.0, 2.0, hi_open=True), Bound(0.0, 2.0, hi_open=True), (0.0, 500.0)),
+    )
     viscous_friction: tuple[float, float, float] = spec(
-        (0.05, 0.05, 7.59), "viscous friction; linear from Table I",
-        unit="N·m·s/rad, N·m·s/rad, N·s/m", range=(0.0, 1000.0))
-    friction_alpha_spm: float = spec(19.72, "shape α of the linear axis' sliding Coulomb term "
-                                     "F_c (2/(1+e^{−α|v|}) − 1) of model (1) (Table I); the "
-                                     "revolute axes keep a hard-sign Coulomb term", unit="s/m",
-                                     range=(0.0, 1000.0), lo_open=True)
-    linear_friction_noise_var_N2: float = spec(5.47, "stationary variance of the linear "
-                                               "friction-magnitude noise w (Table I)", unit="N²",
-                                               range=(0.0, 1e4))
-    linear_friction_noise_cutoff_hz: float = spec(5.0, "cut-off of the first-order low-pass "
-                                                  "that band-limits w", unit="Hz",
-                                                  range=(0.0, 1000.0), lo_open=True)
-    gravity_mps2: float = spec(G_MPS2, "gravity; pitch gravity is balanced by the spring "
-                               "mechanism (paper 2.3)", unit="m/s²", range=(0.0, 20.0))
-    q_min: tuple[float, float, float] = spec((-1.5708, -0.70, 0.25), "lower workspace limits",
-                                             unit="rad, rad, m", range=_JOINTS,
-                                             constraints="q_min < q_max")
-    q_max: tuple[float, float, float] = spec((1.5708, 0.70, 1.25), "upper workspace limits; "
-                                             "r_max = 1.25 m (paper Fig. 6)", unit="rad, rad, m",
-                                             range=_JOINTS)
-    q0: tuple[float, float, float] = spec((0.0, 0.0, 0.76), "default initial configuration; "
-                                          "r = 0.76 m as in Fig. 4", unit="rad, rad, m",
-                                          range=_JOINTS, constraints="q_min <= q0 <= q_max")
+        (0.05, 0.05, 7.59),
+        "viscous friction; linear from Table I",
+        unit="N·m·s/rad, N·m·s/rad, N·s/m",
+        range=(0.0, 1000.0),
+    )
+    friction_alpha_spm: float = spec(
+        19.72,
+        "shape α of the linear axis' sliding Coulomb term "
+        "F_c (2/(1+e^{−α|v|}) − 1) of model (1) (Table I); the "
+        "revolute axes keep a hard-sign Coulomb term",
+        unit="s/m",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
+    linear_friction_noise_var_N2: float = spec(
+        5.47,
+        "stationary variance of the linear friction-magnitude noise w (Table I)",
+        unit="N²",
+        range=(0.0, 1e4),
+    )
+    linear_friction_noise_cutoff_hz: float = spec(
+        5.0,
+        "cut-off of the first-order low-pass that band-limits w",
+        unit="Hz",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
+    gravity_mps2: float = spec(
+        G_MPS2,
+        "gravity; pitch gravity is balanced by the spring mechanism (paper 2.3)",
+        unit="m/s²",
+        range=(0.0, 20.0),
+    )
+    q_min: tuple[float, float, float] = spec(
+        (-1.5708, -0.70, 0.25),
+        "lower workspace limits",
+        unit="rad, rad, m",
+        range=_JOINTS,
+        constraints="q_min < q_max",
+    )
+    q_max: tuple[float, float, float] = spec(
+        (1.5708, 0.70, 1.25),
+        "upper workspace limits; r_max = 1.25 m (paper Fig. 6)",
+        unit="rad, rad, m",
+        range=_JOINTS,
+    )
+    q0: tuple[float, float, float] = spec(
+        (0.0, 0.0, 0.76),
+        "default initial configuration; r = 0.76 m as in Fig. 4",
+        unit="rad, rad, m",
+        range=_JOINTS,
+        constraints="q_min <= q0 <= q_max",
+    )
     stop_stiffness: tuple[float, float, float] = spec(
-        (20000.0, 20000.0, 50000.0), "end-stop stiffness", unit="N·m/rad, N·m/rad, N/m",
-        range=(0.0, 1e7), lo_open=True)
+        (20000.0, 20000.0, 50000.0),
+        "end-stop stiffness",
+        unit="N·m/rad, N·m/rad, N/m",
+        range=(0.0, 1e7),
+        lo_open=True,
+    )
     stop_damping: tuple[float, float, float] = spec(
-        (400.0, 400.0, 500.0), "end-stop damping", unit="N·m·s/rad, N·m·s/rad, N·s/m",
-        range=(0.0, 1e5))
-    max_substep_s: float = spec(0.0005, "longest physics substep; a 1 ms control step is split "
-                                "into ceil(1 ms / this): physics runs at >= 1 kHz", unit="s",
-                                range=(0.0, 0.001), lo_open=True)
+        (400.0, 400.0, 500.0),
+        "end-stop damping",
+        unit="N·m·s/rad, N·m·s/rad, N·s/m",
+        range=(0.0, 1e5),
+    )
+    max_substep_s: float = spec(
+        0.0005,
+        "longest physics substep; a 1 ms control step is split "
+        "into ceil(1 ms / this): physics runs at >= 1 kHz",
+        unit="s",
+        range=(0.0, 0.001),
+        lo_open=True,
+    )
     brake: BrakeParams = nested(BrakeParams, "the B15 brakes")
     motor: MotorParams = nested(MotorParams, "the linear-axis motor")
     sensors: SensorParams = nested(SensorParams, "encoders and the F/T sensor")
@@ -193,8 +312,9 @@ class PlantParams:
         check_fields(self)
         if not all(lo < hi for lo, hi in zip(self.q_min, self.q_max, strict=True)):
             raise ValueError(f"q_min must be below q_max: {self.q_min} vs {self.q_max}")
-        if not all(lo <= v <= hi for lo, v, hi in zip(self.q_min, self.q0, self.q_max,
-                                                      strict=True)):
+        if not all(
+            lo <= v <= hi for lo, v, hi in zip(self.q_min, self.q0, self.q_max, strict=True)
+        ):
             raise ValueError(f"q0 {self.q0} must lie inside the workspace")
 
 
@@ -207,19 +327,35 @@ class TrajectoryParams:
     (the friction-identification protocol's "back and forth at varying speeds", paper 2.2).
     """
 
-    axis: Literal["yaw", "pitch", "linear"] = spec("pitch", "joint along which the dot "
-                                                   "oscillates (paper 4.1)")
-    centre: tuple[float, float, float] = spec((0.0, 0.0, 0.76), "centre configuration; r = "
-                                              "0.76 m for the pitch trials (Fig. 4)",
-                                              unit="rad, rad, m", range=_JOINTS)
-    amplitude: float = spec(0.30, "amplitude (rad for yaw/pitch, m for linear)",
-                            unit="rad or m", range=(0.0, _PI))
-    frequency_hz: float = spec(0.3, "oscillation frequency, the sweep's start", unit="Hz",
-                               range=(0.0, 100.0), lo_open=True)
-    sweep_to_hz: float = spec(0.3, "sweep end frequency; equal to frequency_hz for a pure "
-                              "sinusoid", unit="Hz", range=(0.0, 100.0), lo_open=True)
-    sweep_period_s: float = spec(20.0, "period of the raised-cosine frequency sweep f0 → f1 → "
-                                 "f0", unit="s", range=(0.0, 1e4), lo_open=True)
+    axis: Literal["yaw", "pitch", "linear"] = spec(
+        "pitch", "joint along which the dot oscillates (paper 4.1)"
+    )
+    centre: tuple[float, float, float] = spec(
+        (0.0, 0.0, 0.76),
+        "centre configuration; r = 0.76 m for the pitch trials (Fig. 4)",
+        unit="rad, rad, m",
+        range=_JOINTS,
+    )
+    amplitude: float = spec(
+        0.30, "amplitude (rad for yaw/pitch, m for linear)", unit="rad or m", range=(0.0, _PI)
+    )
+    frequency_hz: float = spec(
+        0.3, "oscillation frequency, the sweep's start", unit="Hz", range=(0.0, 100.0), lo_open=True
+    )
+    sweep_to_hz: float = spec(
+        0.3,
+        "sweep end frequency; equal to frequency_hz for a pure sinusoid",
+        unit="Hz",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    sweep_period_s: float = spec(
+        20.0,
+        "period of the raised-cosine frequency sweep f0 → f1 → f0",
+        unit="s",
+        range=(0.0, 1e4),
+        lo_open=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -229,21 +365,44 @@ class TrajectoryParams:
 class OperatorParams:
     """The human hand: a bounded Cartesian spring-damper about a delayed view of the target."""
 
-    stiffness_Npm: float = spec(400.0, "arm stiffness about the equilibrium point", unit="N/m",
-                                range=(0.0, 1e5))
-    damping_Nspm: float = spec(40.0, "arm damping relative to the equilibrium point's "
-                               "velocity", unit="N·s/m", range=(0.0, 1e4))
-    reaction_delay_s: float = spec(0.12, "visual reaction delay: the equilibrium point follows "
-                                   "the target delayed by this", unit="s", range=(0.0, 1.0))
-    max_force_N: float = spec(60.0, "bound on the norm of the hand force", unit="N",
-                              range=(0.0, 1000.0), lo_open=True)
-    tremor_std_N: float = spec(0.3, "stationary std of the band-limited tremor per Cartesian "
-                               "axis", unit="N", range=(0.0, 100.0))
-    tremor_cutoff_hz: float = spec(10.0, "cut-off of the first-order low-pass that shapes the "
-                                   "tremor", unit="Hz", range=(0.0, 1000.0), lo_open=True)
-    tremor_sample_s: float = spec(0.001, "grid on which the tremor is generated; the tremor is "
-                                  "a function of t only", unit="s", range=(0.0, 1.0),
-                                  lo_open=True)
+    stiffness_Npm: float = spec(
+        400.0, "arm stiffness about the equilibrium point", unit="N/m", range=(0.0, 1e5)
+    )
+    damping_Nspm: float = spec(
+        40.0,
+        "arm damping relative to the equilibrium point's velocity",
+        unit="N·s/m",
+        range=(0.0, 1e4),
+    )
+    reaction_delay_s: float = spec(
+        0.12,
+        "visual reaction delay: the equilibrium point follows the target delayed by this",
+        unit="s",
+        range=(0.0, 1.0),
+    )
+    max_force_N: float = spec(
+        60.0, "bound on the norm of the hand force", unit="N", range=(0.0, 1000.0), lo_open=True
+    )
+    tremor_std_N: float = spec(
+        0.3,
+        "stationary std of the band-limited tremor per Cartesian axis",
+        unit="N",
+        range=(0.0, 100.0),
+    )
+    tremor_cutoff_hz: float = spec(
+        10.0,
+        "cut-off of the first-order low-pass that shapes the tremor",
+        unit="Hz",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
+    tremor_sample_s: float = spec(
+        0.001,
+        "grid on which the tremor is generated; the tremor is a function of t only",
+        unit="s",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)

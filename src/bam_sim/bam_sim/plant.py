@@ -89,9 +89,15 @@ class EnergyLedger:
     @property
     def total_work_J(self) -> float:
         """Sum of all works (J)."""
-        return (self.work_motor_J + self.work_brakes_J + self.work_friction_J
-                + self.work_gravity_J + self.work_hand_J + self.work_end_stops_J
-                + self.work_numerical_J)
+        return (
+            self.work_motor_J
+            + self.work_brakes_J
+            + self.work_friction_J
+            + self.work_gravity_J
+            + self.work_hand_J
+            + self.work_end_stops_J
+            + self.work_numerical_J
+        )
 
     @property
     def residual_J(self) -> float:
@@ -118,7 +124,13 @@ joint sticks if the impulse is within the static capacity."""
 
 
 def _karnopp_sigmoid(
-    imp: float, K: float, h: float, Cs: float, Cb: float, a: float, v_prev: float,
+    imp: float,
+    K: float,
+    h: float,
+    Cs: float,
+    Cb: float,
+    a: float,
+    v_prev: float,
 ) -> tuple[float, float, float]:
     """Linear-axis substep with model (1): velocity, Coulomb force, brake force (signed).
 
@@ -159,8 +171,19 @@ def _karnopp_sigmoid(
 
 
 def _solve_linear(
-    M: float, imp: float, h: float, b: float, Cs: float, Cb: float, a: float, v_prev: float,
-    q: float, lo: float, hi: float, k: float, d: float,
+    M: float,
+    imp: float,
+    h: float,
+    b: float,
+    Cs: float,
+    Cb: float,
+    a: float,
+    v_prev: float,
+    q: float,
+    lo: float,
+    hi: float,
+    k: float,
+    d: float,
 ) -> tuple[float, float, float, float]:
     """The linear joint's implicit substep: (v', Coulomb force, brake force, end-stop force)."""
     K = M + h * b
@@ -186,8 +209,16 @@ def _solve_linear(
 
 
 def _solve_joint(
-    M: float, imp: float, h: float, b: float, C: float, q: float, lo: float, hi: float,
-    k: float, d: float,
+    M: float,
+    imp: float,
+    h: float,
+    b: float,
+    C: float,
+    q: float,
+    lo: float,
+    hi: float,
+    k: float,
+    d: float,
 ) -> tuple[float, float, float]:
     """One joint's implicit substep: (v', Coulomb force, end-stop force)."""
     K = M + h * b
@@ -267,7 +298,8 @@ class SimulatedBAM:
         self._t = 0.0
         ss_fric, ss_sensor = np.random.SeedSequence(int(seed)).spawn(2)
         self._noise = BandLimitedNoise(
-            math.sqrt(p.linear_friction_noise_var_N2), p.linear_friction_noise_cutoff_hz,
+            math.sqrt(p.linear_friction_noise_var_N2),
+            p.linear_friction_noise_cutoff_hz,
             np.random.default_rng(ss_fric),
         )
         self._brakes = BrakeBank(p.brake)
@@ -282,8 +314,12 @@ class SimulatedBAM:
         self._step_p: PlantParams | None = None
         self._w_motor = self._w_brakes = self._w_friction = 0.0
         self._w_gravity = self._w_hand = self._w_stops = self._w_num = 0.0
-        self._inertia = (p.yaw_inertia0_kgm2, p.pitch_inertia0_kgm2, p.moving_mass_kg,
-                         p.linear_mass_kg)
+        self._inertia = (
+            p.yaw_inertia0_kgm2,
+            p.pitch_inertia0_kgm2,
+            p.moving_mass_kg,
+            p.linear_mass_kg,
+        )
         self._ke0 = self.kinetic_energy_J()
         # per-joint constants as plain floats (speed: the substep runs in pure Python)
         self._kb = [float(x) for x in p.brake.kb]
@@ -336,11 +372,16 @@ class SimulatedBAM:
     def energy(self) -> EnergyLedger:
         """Snapshot of the energy ledger (J)."""
         return EnergyLedger(
-            kinetic_J=self.kinetic_energy_J(), kinetic0_J=self._ke0,
-            work_motor_J=self._w_motor, work_brakes_J=self._w_brakes,
-            work_friction_J=self._w_friction, work_gravity_J=self._w_gravity,
-            work_hand_J=self._w_hand, work_end_stops_J=self._w_stops,
-            work_numerical_J=self._w_num, stop_potential_J=self.stop_potential_J(),
+            kinetic_J=self.kinetic_energy_J(),
+            kinetic0_J=self._ke0,
+            work_motor_J=self._w_motor,
+            work_brakes_J=self._w_brakes,
+            work_friction_J=self._w_friction,
+            work_gravity_J=self._w_gravity,
+            work_hand_J=self._w_hand,
+            work_end_stops_J=self._w_stops,
+            work_numerical_J=self._w_num,
+            stop_potential_J=self.stop_potential_J(),
         )
 
     def grip_position(self) -> NDArray[np.float64]:
@@ -380,8 +421,12 @@ class SimulatedBAM:
         """:meth:`actuator_currents` as a list of floats (same values)."""
         tpa = self.params.brake.torque_per_amp_NmpA
         c = self._brakes._command
-        return [c[0] / tpa, c[1] / tpa, c[2] / tpa,
-                self._motor_tau / self.params.motor.torque_constant_NmpA]
+        return [
+            c[0] / tpa,
+            c[1] / tpa,
+            c[2] / tpa,
+            self._motor_tau / self.params.motor.torque_constant_NmpA,
+        ]
 
     def actuator_currents(self) -> NDArray[np.float64]:
         """(4,) A: brake coil currents (yaw, pitch, linear) and the motor current τ/kt."""
@@ -405,8 +450,12 @@ class SimulatedBAM:
         return self._noise.value
 
     # ------------------------------------------------------------------ stepping
-    def step(self, dt: float, actuator_cmd: Sequence[float] | ArrayLike,
-             f_hand_base: Sequence[float] | ArrayLike) -> None:
+    def step(
+        self,
+        dt: float,
+        actuator_cmd: Sequence[float] | ArrayLike,
+        f_hand_base: Sequence[float] | ArrayLike,
+    ) -> None:
         """Advance the true state by ``dt`` (s) with zero-order-hold inputs.
 
         Raises ValueError on a non-finite or non-positive ``dt``, a malformed or non-finite
@@ -414,7 +463,8 @@ class SimulatedBAM:
         The motor command is saturated at ``motor.torque_limit_Nm`` and brake commands at
         ``brake.max_torque_Nm`` (device limits)."""
         if not (type(dt) is float and 0.0 < dt < math.inf) and not (
-                isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
+            isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0
+        ):
             raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
         cmd = None
         if type(actuator_cmd) is list and len(actuator_cmd) == 4:  # _vec's fast path, inlined
@@ -527,8 +577,9 @@ class SimulatedBAM:
         s2 = 0.0
         qn = r + h * v2
         if qn < lo[2] or qn > hi[2]:
-            v2, f2, fb2, s2 = _solve_linear(Mr, imp, h, b[2], cj2, cb2, self._half_alpha, vr, r,
-                                            lo[2], hi[2], ks[2], ds[2])
+            v2, f2, fb2, s2 = _solve_linear(
+                Mr, imp, h, b[2], cj2, cb2, self._half_alpha, vr, r, lo[2], hi[2], ks[2], ds[2]
+            )
 
         # works = force · displacement (h v')
         d0, d1, d2 = h * v0, h * v1, h * v2

@@ -60,8 +60,9 @@ class ForceTorqueSensor:
         self._i = i + 6
         return i
 
-    def read(self, theta_rad: float, phi_rad: float, fx_n: float, fy_n: float,
-             fz_n: float) -> tuple[list[float], list[float], bool]:
+    def read(
+        self, theta_rad: float, phi_rad: float, fx_n: float, fy_n: float, fz_n: float
+    ) -> tuple[list[float], list[float], bool]:
         """(force in ``bam_ft_sensor`` [3] N, torque [3] N·m, saturated) for the hand force
         (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad)."""
         p = self.params
@@ -70,10 +71,16 @@ class ForceTorqueSensor:
         n = self._noise
         fs, ts = p.ft_force_noise_std_N, p.ft_torque_noise_std_Nm
         fr, tr = p.ft_force_resolution_N, p.ft_torque_resolution_Nm
-        force = [round((f0 + fs * n[i]) / fr) * fr, round((f1 + fs * n[i + 1]) / fr) * fr,
-                 round((f2 + fs * n[i + 2]) / fr) * fr]
-        torque = [round(ts * n[i + 3] / tr) * tr, round(ts * n[i + 4] / tr) * tr,
-                  round(ts * n[i + 5] / tr) * tr]
+        force = [
+            round((f0 + fs * n[i]) / fr) * fr,
+            round((f1 + fs * n[i + 1]) / fr) * fr,
+            round((f2 + fs * n[i + 2]) / fr) * fr,
+        ]
+        torque = [
+            round(ts * n[i + 3] / tr) * tr,
+            round(ts * n[i + 4] / tr) * tr,
+            round(ts * n[i + 5] / tr) * tr,
+        ]
         saturated = False
         for values, limits in ((force, p.ft_force_range_N), (torque, p.ft_torque_range_Nm)):
             for k in range(3):
@@ -81,4 +88,3 @@ class ForceTorqueSensor:
                     saturated = True
                     values[k] = limits[k] if values[k] > 0.0 else -limits[k]
         return force, torque, saturated
-

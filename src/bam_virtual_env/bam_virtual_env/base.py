@@ -49,8 +49,9 @@ class VirtualEnvironment(abc.ABC):
     kind: ClassVar[str] = ""
 
     @abc.abstractmethod
-    def force_xyz(self, t: float, q: Sequence[float],
-                  qd: Sequence[float]) -> tuple[float, float, float]:
+    def force_xyz(
+        self, t: float, q: Sequence[float], qd: Sequence[float]
+    ) -> tuple[float, float, float]:
         """f_ve (N, ``bam_base``) as three floats, for finite float inputs (not checked)."""
 
     def force(self, t: float, q: ArrayLike, qd: ArrayLike) -> FloatArray:

@@ -48,9 +48,10 @@ class NonlinearCoulomb(VirtualEnvironment):
         return np.array(self._coefficients(check_time(t)))
 
     def _coefficients(self, t: float) -> list[float]:
-        return [max(o + a * math.sin(w * t + p0), 0.0)
-                for o, a, w, p0 in zip(self._off, self._amp, self._omega, self._phase,
-                                       strict=True)]
+        return [
+            max(o + a * math.sin(w * t + p0), 0.0)
+            for o, a, w, p0 in zip(self._off, self._amp, self._omega, self._phase, strict=True)
+        ]
 
     def joint_effort(self, t: float, qd: ArrayLike) -> FloatArray:
         """τ = Jᵀ f_ve = −C_ve(t) tanh(q̇ / v) (N·m, N·m, N), the right side of eq. (14)."""
@@ -60,8 +61,9 @@ class NonlinearCoulomb(VirtualEnvironment):
         c = self._coefficients(t)
         return [-c[i] * math.tanh(qd[i] / self._vscale[i]) for i in range(3)]
 
-    def force_xyz(self, t: float, q: Sequence[float],
-                  qd: Sequence[float]) -> tuple[float, float, float]:
+    def force_xyz(
+        self, t: float, q: Sequence[float], qd: Sequence[float]
+    ) -> tuple[float, float, float]:
         """f_ve = J^{-T} τ = J diag(1/s²) τ (N, base frame); zero on axes whose lever arm s_i is
         below the minimum."""
         th, ph, r = q

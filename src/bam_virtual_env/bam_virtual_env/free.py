@@ -16,7 +16,8 @@ class Free(VirtualEnvironment):
     def __init__(self, params: FreeParams | None = None) -> None:
         self.params = params if params is not None else FreeParams()
 
-    def force_xyz(self, t: float, q: Sequence[float],
-                  qd: Sequence[float]) -> tuple[float, float, float]:
+    def force_xyz(
+        self, t: float, q: Sequence[float], qd: Sequence[float]
+    ) -> tuple[float, float, float]:
         """Zero force (N, base frame)."""
         return 0.0, 0.0, 0.0

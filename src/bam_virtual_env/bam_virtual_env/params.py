@@ -42,11 +42,17 @@ class ViscousParams:
     With three equal values the two frames give the same force (isotropic damping).
     """
 
-    damping_ns_per_m: Vec3 = spec((44.0, 44.0, 44.0), "diagonal of B_ve of (13) along the "
-                                  "frame's three directions (paper Sec. 4.1: 44 N·s/m)",
-                                  unit="N·s/m", range=(0.0, 1e4))
-    frame: Literal["joint", "base"] = spec("joint", '"joint": along (e_θ, e_φ, e_r), so (0, 44, '
-                                           '0) damps pitch only; "base": along bam_base x, y, z')
+    damping_ns_per_m: Vec3 = spec(
+        (44.0, 44.0, 44.0),
+        "diagonal of B_ve of (13) along the frame's three directions (paper Sec. 4.1: 44 N·s/m)",
+        unit="N·s/m",
+        range=(0.0, 1e4),
+    )
+    frame: Literal["joint", "base"] = spec(
+        "joint",
+        '"joint": along (e_θ, e_φ, e_r), so (0, 44, '
+        '0) damps pitch only; "base": along bam_base x, y, z',
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -70,21 +76,39 @@ class CoulombParams:
     so: r → 0 or φ → ±90°), that axis renders zero force instead of an unbounded one.
     """
 
-    amplitude: Vec3 = spec((2.5, 2.5, 8.0), "amplitude_i of c_i(t) of (14)",
-                           unit="N·m, N·m, N", range=(-1000.0, 1000.0),
-                           constraints="|amplitude_i| <= offset_i")
-    offset: Vec3 = spec((3.5, 3.5, 12.0), "offset_i of c_i(t) of (14)", unit="N·m, N·m, N",
-                        range=(0.0, 1000.0))
-    frequency_hz: Vec3 = spec((0.2, 0.2, 0.2), "frequency of c_i(t) (Fig. 5: slower than the "
-                              "operator)", unit="Hz", range=(0.0, 100.0))
-    phase_rad: Vec3 = spec((0.0, 0.0, 0.0), "phase of c_i(t)", unit="rad",
-                           range=(-2.0 * math.pi, 2.0 * math.pi))
-    sign_velocity_scale: Vec3 = spec((0.02, 0.02, 0.01), "smooth sign: sign(q̇_i) -> "
-                                     "tanh(q̇_i / scale_i)", unit="rad/s, rad/s, m/s",
-                                     range=(0.0, 10.0), lo_open=True)
-    min_lever_arm_m: float = spec(0.05, "lever arm |J e_i| below which axis i renders zero "
-                                  "force (J singular)", unit="m", range=(0.0, 1.0),
-                                  lo_open=True)
+    amplitude: Vec3 = spec(
+        (2.5, 2.5, 8.0),
+        "amplitude_i of c_i(t) of (14)",
+        unit="N·m, N·m, N",
+        range=(-1000.0, 1000.0),
+        constraints="|amplitude_i| <= offset_i",
+    )
+    offset: Vec3 = spec(
+        (3.5, 3.5, 12.0), "offset_i of c_i(t) of (14)", unit="N·m, N·m, N", range=(0.0, 1000.0)
+    )
+    frequency_hz: Vec3 = spec(
+        (0.2, 0.2, 0.2),
+        "frequency of c_i(t) (Fig. 5: slower than the operator)",
+        unit="Hz",
+        range=(0.0, 100.0),
+    )
+    phase_rad: Vec3 = spec(
+        (0.0, 0.0, 0.0), "phase of c_i(t)", unit="rad", range=(-2.0 * math.pi, 2.0 * math.pi)
+    )
+    sign_velocity_scale: Vec3 = spec(
+        (0.02, 0.02, 0.01),
+        "smooth sign: sign(q̇_i) -> tanh(q̇_i / scale_i)",
+        unit="rad/s, rad/s, m/s",
+        range=(0.0, 10.0),
+        lo_open=True,
+    )
+    min_lever_arm_m: float = spec(
+        0.05,
+        "lever arm |J e_i| below which axis i renders zero force (J singular)",
+        unit="m",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -113,38 +137,64 @@ class WallParams:
     ``max_force_n`` (the BAM resists up to 200 N at 1 m).
     """
 
-    point_m: Vec3 = spec((0.6, 0.0, 0.0), "plane: a point of the plane (bam_base)", unit="m",
-                         range=_POS_M)
-    normal: Vec3 = spec((-1.0, 0.0, 0.0), "plane: outward normal (into free space), "
-                        "normalised on use", range=_DIRECTION, constraints="non-zero")
+    point_m: Vec3 = spec(
+        (0.6, 0.0, 0.0), "plane: a point of the plane (bam_base)", unit="m", range=_POS_M
+    )
+    normal: Vec3 = spec(
+        (-1.0, 0.0, 0.0),
+        "plane: outward normal (into free space), normalised on use",
+        range=_DIRECTION,
+        constraints="non-zero",
+    )
     stiffness_n_per_m: float = spec(2000.0, "k of f_ve = −k·d·n", unit="N/m", range=(0.0, 1e6))
-    max_force_n: float = spec(200.0, "cap on |f_ve| (BAM: 200 N maximum resistance at 1 m, "
-                              "Sec. 2)", unit="N", range=(0.0, 1e4))
+    max_force_n: float = spec(
+        200.0,
+        "cap on |f_ve| (BAM: 200 N maximum resistance at 1 m, Sec. 2)",
+        unit="N",
+        range=(0.0, 1e4),
+    )
     shape: Literal["plane", "box", "cylinder"] = spec(
-        "plane", '"plane" (point_m, normal), "box" (free space inside [box_min_m, box_max_m]) or '
+        "plane",
+        '"plane" (point_m, normal), "box" (free space inside [box_min_m, box_max_m]) or '
         '"cylinder" (free space inside cylinder_radius_m about the axis through '
-        "cylinder_point_m along cylinder_axis)")
-    box_min_m: Vec3 = spec((0.3, -0.5, -0.5), "box: corner (bam_base)", unit="m", range=_POS_M,
-                           constraints="box_min_m < box_max_m on every axis")
-    box_max_m: Vec3 = spec((0.9, 0.5, 0.5), "box: opposite corner (bam_base)", unit="m",
-                           range=_POS_M)
-    cylinder_point_m: Vec3 = spec((0.0, 0.0, 0.0), "cylinder: a point of the axis (bam_base)",
-                                  unit="m", range=_POS_M)
-    cylinder_axis: Vec3 = spec((0.0, 0.0, 1.0), "cylinder: axis direction, normalised on use",
-                               range=_DIRECTION, constraints="non-zero")
-    cylinder_radius_m: float = spec(1.0, "cylinder: radius of the free region", unit="m",
-                                    range=(0.0, 5.0), lo_open=True)
+        "cylinder_point_m along cylinder_axis)",
+    )
+    box_min_m: Vec3 = spec(
+        (0.3, -0.5, -0.5),
+        "box: corner (bam_base)",
+        unit="m",
+        range=_POS_M,
+        constraints="box_min_m < box_max_m on every axis",
+    )
+    box_max_m: Vec3 = spec(
+        (0.9, 0.5, 0.5), "box: opposite corner (bam_base)", unit="m", range=_POS_M
+    )
+    cylinder_point_m: Vec3 = spec(
+        (0.0, 0.0, 0.0), "cylinder: a point of the axis (bam_base)", unit="m", range=_POS_M
+    )
+    cylinder_axis: Vec3 = spec(
+        (0.0, 0.0, 1.0),
+        "cylinder: axis direction, normalised on use",
+        range=_DIRECTION,
+        constraints="non-zero",
+    )
+    cylinder_radius_m: float = spec(
+        1.0, "cylinder: radius of the free region", unit="m", range=(0.0, 5.0), lo_open=True
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
         if math.hypot(*self.normal) < 1e-9:
             raise ValueError(f"normal: must be a non-zero vector, got {self.normal!r}")
         if any(lo >= hi for lo, hi in zip(self.box_min_m, self.box_max_m, strict=True)):
-            raise ValueError(f"box_min_m must be < box_max_m on every axis, got "
-                             f"{self.box_min_m!r} and {self.box_max_m!r}")
+            raise ValueError(
+                f"box_min_m must be < box_max_m on every axis, got "
+                f"{self.box_min_m!r} and {self.box_max_m!r}"
+            )
         if math.hypot(*self.cylinder_axis) < 1e-9:
-            raise ValueError(f"cylinder_axis: must be a non-zero vector, got "
-                             f"{self.cylinder_axis!r}")
+            raise ValueError(
+                f"cylinder_axis: must be a non-zero vector, got {self.cylinder_axis!r}"
+            )
 
 
 @dataclass(frozen=True)

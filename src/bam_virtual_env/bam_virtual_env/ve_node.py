@@ -52,27 +52,35 @@ class VeNode(Node):
 
     def __init__(self, kind: str, *, node_name: str | None = None, **node_kwargs: Any) -> None:
         if kind not in KINDS:
-            raise ValueError(f"unknown virtual environment kind {kind!r}; "
-                             f"known: {', '.join(KINDS)}")
+            raise ValueError(
+                f"unknown virtual environment kind {kind!r}; known: {', '.join(KINDS)}"
+            )
         super().__init__(node_name or NodeNames.virtual_env(kind), **node_kwargs)
         self.kind = kind
         self._params = ParameterBinding(
-            self, _defaults(kind),
+            self,
+            _defaults(kind),
             validate=lambda m: make_params(kind, m),
             on_change=self._on_params,
         )
         self._ve = make_ve(kind, to_dict(self._params.value))
         self._msg = WrenchStamped()
         self._t0_ns: int | None = None
-        self.counts = {"samples": 0, "published": 0, "rejected": 0, "rejected_stamp": 0,
-                       "param_changes": 0}
+        self.counts = {
+            "samples": 0,
+            "published": 0,
+            "rejected": 0,
+            "rejected_stamp": 0,
+            "param_changes": 0,
+        }
         self._newest_ns = -1
         self.last_error = ""
         self._exec = ExecStats()
         self._now_ns = clock_ns(self.get_clock())
         self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, STREAM_PUB_QOS)
         self._sub = self.create_subscription(
-            JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS)
+            JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS
+        )
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(self._status, "state")
 
@@ -103,8 +111,10 @@ class VeNode(Node):
             # from the future (would also set a wrong VE time origin) or older than the newest
             # sample (replayed / reordered): no f_ve for it
             self.counts["rejected_stamp"] += 1
-            self._reject(f"joint state stamp {sample.stamp_ns} ns: "
-                         + ("in the future" if sample.stamp_ns > now else "older than the newest"))
+            self._reject(
+                f"joint state stamp {sample.stamp_ns} ns: "
+                + ("in the future" if sample.stamp_ns > now else "older than the newest")
+            )
             return
         self._newest_ns = sample.stamp_ns
         if self._t0_ns is None:

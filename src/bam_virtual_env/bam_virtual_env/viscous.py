@@ -47,15 +47,17 @@ class ViscousField(VirtualEnvironment):
         e = np.asarray(attitude(qv), dtype=float)[:, _JOINT_ORDER]
         return (e * self._b) @ e.T
 
-    def force_xyz(self, t: float, q: Sequence[float],
-                  qd: Sequence[float]) -> tuple[float, float, float]:
+    def force_xyz(
+        self, t: float, q: Sequence[float], qd: Sequence[float]
+    ) -> tuple[float, float, float]:
         """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13). Joint frame: ṗ has the components
         s ⊙ q̇ on (e_θ, e_φ, e_r) (lever arms s), so f_ve = A (−b_r ṙ, −b_θ s_θ θ̇, −b_φ s_φ φ̇)."""
         th, ph, r = q
         b0, b1, b2 = self._bf
         if self._joint:
             s_yaw, s_pitch, _ = lever_arms(ph, r)
-            return attitude_times(th, ph, -b2 * qd[2], -b0 * (s_yaw * qd[0]),
-                                  -b1 * (s_pitch * qd[1]))
+            return attitude_times(
+                th, ph, -b2 * qd[2], -b0 * (s_yaw * qd[0]), -b1 * (s_pitch * qd[1])
+            )
         vx, vy, vz = jacobian_times(th, ph, r, qd[0], qd[1], qd[2])
         return -b0 * vx, -b1 * vy, -b2 * vz

@@ -88,8 +88,9 @@ class Wall(VirtualEnvironment):
         """d(p(q)) in m; negative when p is inside the wall."""
         return self.distance_and_normal(forward(as_vec3("q", q)))[0]
 
-    def force_xyz(self, t: float, q: Sequence[float],
-                  qd: Sequence[float]) -> tuple[float, float, float]:
+    def force_xyz(
+        self, t: float, q: Sequence[float], qd: Sequence[float]
+    ) -> tuple[float, float, float]:
         """f_ve = min(−k d, cap) n while penetrating and not moving out, else 0 (N, base)."""
         th, ph, r = q
         d, n = self.distance_and_normal(np.array(grip_position(th, ph, r)))

@@ -14,9 +14,9 @@ def register(subparsers: Any) -> None:
         "config-doc",
         help="print, write (--out) or check (--check) docs/CONFIG.md from the parameter specs",
         description="The configuration reference: every key of config/*.yaml with its type, "
-                    "default, unit, range, read-only flag and description (from the settings "
-                    "dataclasses' specs) and the file's own source comment. Regenerate with "
-                    "`bam config-doc --out docs/CONFIG.md`.",
+        "default, unit, range, read-only flag and description (from the settings "
+        "dataclasses' specs) and the file's own source comment. Regenerate with "
+        "`bam config-doc --out docs/CONFIG.md`.",
     )
     add_arguments(p)
     p.set_defaults(func=run)

@@ -10,31 +10,61 @@ from typing import Any
 def register(subparsers: Any) -> None:
     """Add ``demo`` to the ``bam`` subparsers."""
     p = subparsers.add_parser(
-        "demo", help="run the whole graph on the simulated BAM: viscous trial, control off/on",
+        "demo",
+        help="run the whole graph on the simulated BAM: viscous trial, control off/on",
         description="Start the recorder and the node graph (lockstep sim), run the paper's "
-                    "viscous trial with control off then on, stop cleanly (motor 0), analyse "
-                    "the bag, print the metrics and write report.md, metrics.json, figures.")
+        "viscous trial with control off then on, stop cleanly (motor 0), analyse "
+        "the bag, print the metrics and write report.md, metrics.json, figures.",
+    )
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<UTC>)")
-    p.add_argument("--axis", choices=("linear", "pitch"), default="linear",
-                   help="the axis of the trial (default linear)")
-    p.add_argument("--duration", type=float, default=20.0,
-                   help="seconds of device time per phase (default 20)")
+    p.add_argument(
+        "--axis",
+        choices=("linear", "pitch"),
+        default="linear",
+        help="the axis of the trial (default linear)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=20.0, help="seconds of device time per phase (default 20)"
+    )
     p.add_argument("--seed", type=int, default=0, help="simulation seed")
-    p.add_argument("--max-speed", type=float, default=1.0,
-                   help="lockstep at most this many times real time (0 = unlimited; default 1)")
-    p.add_argument("--layout", choices=("composed", "separate"), default="composed",
-                   help="one container process (default) or one process per node")
-    p.add_argument("--backend", choices=("sim", "can"), default="sim",
-                   help="sim (default) or can: sim_firmware in its own process over CAN frames "
-                        "(python-can-remote on 127.0.0.1), SYNC-clocked in lockstep")
-    p.add_argument("--realtime", action="store_true",
-                   help="real time instead of lockstep (with --backend can: the firmware on "
-                        "the wall clock, relaxed frame ages)")
-    p.add_argument("--transport", choices=("remote", "socketcand"), default="remote",
-                   help="backend can: sim_firmware's loopback transport (default remote: "
-                        "python-can-remote; socketcand is lighter)")
-    p.add_argument("--can-port", type=int, default=54721,
-                   help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)")
+    p.add_argument(
+        "--max-speed",
+        type=float,
+        default=1.0,
+        help="lockstep at most this many times real time (0 = unlimited; default 1)",
+    )
+    p.add_argument(
+        "--layout",
+        choices=("composed", "separate"),
+        default="composed",
+        help="one container process (default) or one process per node",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("sim", "can"),
+        default="sim",
+        help="sim (default) or can: sim_firmware in its own process over CAN frames "
+        "(python-can-remote on 127.0.0.1), SYNC-clocked in lockstep",
+    )
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="real time instead of lockstep (with --backend can: the firmware on "
+        "the wall clock, relaxed frame ages)",
+    )
+    p.add_argument(
+        "--transport",
+        choices=("remote", "socketcand"),
+        default="remote",
+        help="backend can: sim_firmware's loopback transport (default remote: "
+        "python-can-remote; socketcand is lighter)",
+    )
+    p.add_argument(
+        "--can-port",
+        type=int,
+        default=54721,
+        help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)",
+    )
     p.set_defaults(func=run)
 
 
@@ -44,8 +74,17 @@ def run(args: argparse.Namespace) -> int:
     if args.duration < 5.0:
         print("bam demo: --duration must be at least 5 s (3 s settle + data)")
         return 2
-    return run_demo(DemoOptions(out=args.out or default_out(), axis=args.axis,
-                                duration_s=args.duration, seed=args.seed, layout=args.layout,
-                                max_speed=args.max_speed, backend=args.backend,
-                                realtime=args.realtime, can_port=args.can_port,
-                                transport=args.transport))
+    return run_demo(
+        DemoOptions(
+            out=args.out or default_out(),
+            axis=args.axis,
+            duration_s=args.duration,
+            seed=args.seed,
+            layout=args.layout,
+            max_speed=args.max_speed,
+            backend=args.backend,
+            realtime=args.realtime,
+            can_port=args.can_port,
+            transport=args.transport,
+        )
+    )

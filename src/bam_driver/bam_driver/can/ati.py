@@ -30,11 +30,18 @@ from bam_driver.can.devices import AgeCheck, Report
 from bam_driver.can.faults import FaultCode
 from bam_driver.can.frame_map import CanMap, CanMapError
 
-__all__ = ["OP_READ_COUNTSPERU", "OP_READ_FIRMWARE", "OP_READ_MATRIX", "OP_READ_SERIAL",
-           "OP_READ_SG", "AtiConfig", "AtiMini45"]
+__all__ = [
+    "OP_READ_COUNTSPERU",
+    "OP_READ_FIRMWARE",
+    "OP_READ_MATRIX",
+    "OP_READ_SERIAL",
+    "OP_READ_SG",
+    "AtiConfig",
+    "AtiMini45",
+]
 
 OP_READ_SG = 0x0
-OP_READ_MATRIX = 0x2          # replies on opcodes 0x2, 0x3, 0x4 (gauges 0-1, 2-3, 4-5)
+OP_READ_MATRIX = 0x2  # replies on opcodes 0x2, 0x3, 0x4 (gauges 0-1, 2-3, 4-5)
 OP_READ_SERIAL = 0x5
 OP_READ_COUNTSPERU = 0x7
 OP_READ_FIRMWARE = 0xF
@@ -49,14 +56,18 @@ class AtiConfig:
     def __init__(self, d: Mapping[str, Any]) -> None:
         self.calibration_source = d.get("calibration_source", "sensor")
         if self.calibration_source not in ("sensor", "config"):
-            raise CanMapError(f"devices.ati.calibration_source: sensor or config, got "
-                              f"{self.calibration_source!r}")
-        given = [k for k in ("calibration_matrix", "counts_per_force", "counts_per_torque")
-                 if k in d]
+            raise CanMapError(
+                f"devices.ati.calibration_source: sensor or config, got {self.calibration_source!r}"
+            )
+        given = [
+            k for k in ("calibration_matrix", "counts_per_force", "counts_per_torque") if k in d
+        ]
         if (self.calibration_source == "config" and len(given) < 3) or 0 < len(given) < 3:
-            raise CanMapError("devices.ati: calibration_matrix, counts_per_force and "
-                              "counts_per_torque are needed together (all three, or none with "
-                              "calibration_source: sensor)")
+            raise CanMapError(
+                "devices.ati: calibration_matrix, counts_per_force and "
+                "counts_per_torque are needed together (all three, or none with "
+                "calibration_source: sensor)"
+            )
         try:
             self.base_id = int(d["base_id"])
             self.saturation_counts = int(d["saturation_counts"])
@@ -83,22 +94,31 @@ class AtiConfig:
             self.set_calibration(m, cf, ct, "devices.ati")
             self.map_calibration = (self.matrix.copy(), cf, ct)
 
-    def set_calibration(self, matrix: Any, counts_per_force: float, counts_per_torque: float,
-                        where: str = "ATI calibration") -> None:
+    def set_calibration(
+        self,
+        matrix: Any,
+        counts_per_force: float,
+        counts_per_torque: float,
+        where: str = "ATI calibration",
+    ) -> None:
         """Install a calibration (6×6 finite invertible matrix, counts/N, counts/(N·m) > 0)."""
         m = np.asarray(matrix, dtype=float)
         if m.shape != (6, 6) or not np.all(np.isfinite(m)):
-            raise CanMapError(f"{where}.calibration_matrix: expected 6x6 finite, got shape "
-                              f"{m.shape}")
+            raise CanMapError(
+                f"{where}.calibration_matrix: expected 6x6 finite, got shape {m.shape}"
+            )
         if abs(np.linalg.det(m)) < 1e-12:
             raise CanMapError(f"{where}.calibration_matrix: singular")
         if not (counts_per_force > 0 and counts_per_torque > 0):
             raise CanMapError(f"{where}: counts per unit must be > 0")
         self.matrix = m
-        self.counts_per_force, self.counts_per_torque = float(counts_per_force), \
-            float(counts_per_torque)
-        self.scale = np.array([1.0 / self.counts_per_force] * 3
-                              + [1.0 / self.counts_per_torque] * 3)
+        self.counts_per_force, self.counts_per_torque = (
+            float(counts_per_force),
+            float(counts_per_torque),
+        )
+        self.scale = np.array(
+            [1.0 / self.counts_per_force] * 3 + [1.0 / self.counts_per_torque] * 3
+        )
         self.calibrated = True
 
     def wrench(self, gauges: Sequence[float]) -> np.ndarray:
@@ -121,8 +141,10 @@ class AtiMini45:
         base = self.cfg.base_id << 4
         for spec, op in ((self.poll_spec, 0), (self.r0_spec, 0), (self.r1_spec, 1)):
             if spec.id != base | op:
-                raise CanMapError(f"frame '{spec.name}': id 0x{spec.id:03X} != (base_id << 4) | "
-                                  f"{op} = 0x{base | op:03X}")
+                raise CanMapError(
+                    f"frame '{spec.name}': id 0x{spec.id:03X} != (base_id << 4) | "
+                    f"{op} = 0x{base | op:03X}"
+                )
         self.r0 = FrameCodec(self.r0_spec)
         self.r1 = FrameCodec(self.r1_spec)
         self._report = report
@@ -166,8 +188,11 @@ class AtiMini45:
             return
         self.outstanding -= 1
         if not self.cfg.calibrated:
-            self._report(FaultCode.STARTUP, "ati", "no calibration (calibration_source: sensor "
-                         "and the start-up read did not run)")
+            self._report(
+                FaultCode.STARTUP,
+                "ati",
+                "no calibration (calibration_source: sensor and the start-up read did not run)",
+            )
             return
         sg1, sg3, sg5 = raw1
         g = (sg0, sg1, sg2, sg3, sg4, sg5)
@@ -184,5 +209,8 @@ class AtiMini45:
 
     def check(self, cycle: int) -> None:
         if self.age.stale(cycle):
-            self._report(FaultCode.STALE, "ati", f"no reply pair for "
-                         f"{cycle - self.age.last_cycle} cycles (max {self.age.max_age})")
+            self._report(
+                FaultCode.STALE,
+                "ati",
+                f"no reply pair for {cycle - self.age.last_cycle} cycles (max {self.age.max_age})",
+            )

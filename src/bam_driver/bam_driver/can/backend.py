@@ -113,8 +113,9 @@ def expand_channel(kwargs: Mapping[str, Any]) -> dict[str, Any]:
         url = urlsplit(ch)
         if not url.hostname or url.port is None or not url.path.strip("/"):
             raise ValueError(f"channel {ch!r}: expected socketcand://HOST:PORT/CHANNEL")
-        kw.update(interface="socketcand", host=url.hostname, port=url.port,
-                  channel=url.path.strip("/"))
+        kw.update(
+            interface="socketcand", host=url.hostname, port=url.port, channel=url.path.strip("/")
+        )
     return kw
 
 
@@ -151,13 +152,20 @@ class CanBackend:
         self.ati = AtiMini45(cmap, rep)
         self.motor = FaulhaberDrive(cmap, rep)
         fr = cmap.frames
-        self._tx = {n: (fr[n].channel, fr[n].id) for n in
-                    ("sync", "motor_rpdo1", "brake_cmd", "ati_poll", "host_heartbeat", "nmt")}
+        self._tx = {
+            n: (fr[n].channel, fr[n].id)
+            for n in ("sync", "motor_rpdo1", "brake_cmd", "ati_poll", "host_heartbeat", "nmt")
+        }
         self._rx: dict[tuple[str, int], dict[int, Callable[[bytes, int], None]]] = {}
-        handlers = {"encoders": self.encoders.on_frame, "brake_status": self.brakes.on_frame,
-                    "ati_reply0": self.ati.on_reply0, "ati_reply1": self.ati.on_reply1,
-                    "motor_tpdo1": self.motor.on_tpdo, "motor_heartbeat": self.motor.on_heartbeat,
-                    "motor_emcy": self.motor.on_emcy}
+        handlers = {
+            "encoders": self.encoders.on_frame,
+            "brake_status": self.brakes.on_frame,
+            "ati_reply0": self.ati.on_reply0,
+            "ati_reply1": self.ati.on_reply1,
+            "motor_tpdo1": self.motor.on_tpdo,
+            "motor_heartbeat": self.motor.on_heartbeat,
+            "motor_emcy": self.motor.on_emcy,
+        }
         self._enc_handler = handlers["encoders"]
         self._ati_handler = handlers["ati_reply1"]
         for name, h in handlers.items():
@@ -166,9 +174,16 @@ class CanBackend:
         self._unknown_log = RateLimitedLog(log, self.fault_limits.log_every)
         self._unknown_window: list[int] = []
         self._error_window: list[int] = []
-        self.counters: dict[str, int] = {"rx_frames": 0, "tx_frames": 0, "unknown_ids": 0,
-                                         "error_frames": 0, "wrong_length": 0, "send_failures": 0,
-                                         "stalls": 0, "discarded_at_start": 0}
+        self.counters: dict[str, int] = {
+            "rx_frames": 0,
+            "tx_frames": 0,
+            "unknown_ids": 0,
+            "error_frames": 0,
+            "wrong_length": 0,
+            "send_failures": 0,
+            "stalls": 0,
+            "discarded_at_start": 0,
+        }
         self.counters["sync_timeouts"] = 0
         self.lockstep = bool(lockstep)
         self._arrived_enc = 0  # lockstep: encoder frames / ATI second replies received
@@ -221,8 +236,16 @@ class CanBackend:
             for b in buses.values():
                 b.shutdown()
             raise
-        return cls(cmap, buses, clock_ns=clock_ns, on_advance=on_advance, own_buses=True,
-                   lockstep=lockstep, reply_timeout_s=reply_timeout_s, startup=startup)
+        return cls(
+            cmap,
+            buses,
+            clock_ns=clock_ns,
+            on_advance=on_advance,
+            own_buses=True,
+            lockstep=lockstep,
+            reply_timeout_s=reply_timeout_s,
+            startup=startup,
+        )
 
     # ------------------------------------------------------------------ faults
     def _report(self, code: FaultCode, source: str, detail: str) -> None:
@@ -332,9 +355,11 @@ class CanBackend:
             gap = (now - self._last_apply_ns) / self._period_ns
             if gap > self.limits["stall_cycles"]:
                 self.counters["stalls"] += 1
-                self._report(FaultCode.LOOP_STALL, "host",
-                             f"{gap:.1f} cycles since the last one (max "
-                             f"{self.limits['stall_cycles']})")
+                self._report(
+                    FaultCode.LOOP_STALL,
+                    "host",
+                    f"{gap:.1f} cycles since the last one (max {self.limits['stall_cycles']})",
+                )
         self._last_apply_ns = now
         live = not self.latch
         if self.motor.need_nmt_start:
@@ -374,17 +399,24 @@ class CanBackend:
             n += self._await_replies(cyc)
         self.counters["rx_frames"] += n
         if n > self.limits["max_rx_frames_per_cycle"]:
-            self._report(FaultCode.BABBLE, "bus", f"{n} frames in one cycle (max "
-                         f"{self.limits['max_rx_frames_per_cycle']})")
+            self._report(
+                FaultCode.BABBLE,
+                "bus",
+                f"{n} frames in one cycle (max {self.limits['max_rx_frames_per_cycle']})",
+            )
         self.encoders.check(cyc)
         self.brakes.check(cyc)
         self.ati.check(cyc)
         self.motor.check(cyc)
         if self.latch:
             raise CanFaultError(self.latch.active)
-        return RawSample(list(self.encoders.position), list(self.ati.force),
-                         list(self.ati.torque), self.ati.saturated,
-                         [*self.brakes.currents, self.motor.current_a])
+        return RawSample(
+            list(self.encoders.position),
+            list(self.ati.force),
+            list(self.ati.torque),
+            self.ati.saturated,
+            [*self.brakes.currents, self.motor.current_a],
+        )
 
     def _drain(self, ch: str, bus: can.BusABC, cyc: int, first_timeout_s: float = 0.0) -> int:
         """Dispatch what ``bus`` has (the first receive may wait ``first_timeout_s``); count."""
@@ -413,9 +445,14 @@ class CanBackend:
         deadline = time.monotonic() + (0.0 if self._silent else self.reply_timeout_s)
         n = 0
         while True:
-            missing = [ch for ch, got, want in ((enc_ch, self._arrived_enc, self.cycle),
-                                                (ati_ch, self._arrived_ati, self._polls_sent))
-                       if got < want]
+            missing = [
+                ch
+                for ch, got, want in (
+                    (enc_ch, self._arrived_enc, self.cycle),
+                    (ati_ch, self._arrived_ati, self._polls_sent),
+                )
+                if got < want
+            ]
             if not missing:
                 self._silent = False
                 return n
@@ -423,9 +460,12 @@ class CanBackend:
             if left <= 0.0:
                 if not self._silent:
                     self.counters["sync_timeouts"] += 1
-                    log.warning("lockstep: no full reply to cycle %d within %.3f s; not "
-                                "waiting again until the device answers", cyc,
-                                self.reply_timeout_s)
+                    log.warning(
+                        "lockstep: no full reply to cycle %d within %.3f s; not "
+                        "waiting again until the device answers",
+                        cyc,
+                        self.reply_timeout_s,
+                    )
                 self._silent = True
                 return n
             n += self._drain(missing[0], self.buses[missing[0]], cyc, min(left, 0.005))
@@ -446,24 +486,35 @@ class CanBackend:
             if msg.arbitration_id & CAN_ERR_BUSOFF:
                 self._report(FaultCode.BUS_OFF, ch, f"error frame 0x{msg.arbitration_id:X}")
             elif self._window(self._error_window, cyc) > self.limits["bus_errors_per_window"]:
-                self._report(FaultCode.BUS_ERROR, ch, f"{len(self._error_window)} error frames "
-                             f"in {self.limits['unknown_window_cycles']} cycles")
+                self._report(
+                    FaultCode.BUS_ERROR,
+                    ch,
+                    f"{len(self._error_window)} error frames "
+                    f"in {self.limits['unknown_window_cycles']} cycles",
+                )
             return
         by_len = self._rx.get((ch, msg.arbitration_id)) if not msg.is_extended_id else None
         if by_len is None:
             self.counters["unknown_ids"] += 1
             self._unknown_log.event("unknown CAN id 0x%X on %s", msg.arbitration_id, ch)
             if self._window(self._unknown_window, cyc) > self.limits["unknown_ids_per_window"]:
-                self._report(FaultCode.UNKNOWN_ID, ch, f"{len(self._unknown_window)} unknown-id "
-                             f"frames in {self.limits['unknown_window_cycles']} cycles (last "
-                             f"0x{msg.arbitration_id:X})")
+                self._report(
+                    FaultCode.UNKNOWN_ID,
+                    ch,
+                    f"{len(self._unknown_window)} unknown-id "
+                    f"frames in {self.limits['unknown_window_cycles']} cycles (last "
+                    f"0x{msg.arbitration_id:X})",
+                )
             return
         data = bytes(msg.data)  # the actual length, never msg.dlc
         handler = by_len.get(len(data))
         if handler is None:
             self.counters["wrong_length"] += 1
-            self._report(FaultCode.WRONG_LENGTH, f"0x{msg.arbitration_id:03X}",
-                         f"{len(data)} data bytes (dlc {msg.dlc}); the map has {sorted(by_len)}")
+            self._report(
+                FaultCode.WRONG_LENGTH,
+                f"0x{msg.arbitration_id:03X}",
+                f"{len(data)} data bytes (dlc {msg.dlc}); the map has {sorted(by_len)}",
+            )
             return
         if handler == self._enc_handler:
             self._arrived_enc += 1
@@ -510,6 +561,10 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
         return default_bus_factory(name, kw)
 
     overrides = {"stall_cycles": settings.can_stall_cycles} if settings.can_stall_cycles else None
-    return CanBackend.from_config(settings.can_map or None, bus_factory=factory,
-                                  fault_overrides=overrides, lockstep=settings.lockstep,
-                                  reply_timeout_s=settings.can_reply_timeout_s)
+    return CanBackend.from_config(
+        settings.can_map or None,
+        bus_factory=factory,
+        fault_overrides=overrides,
+        lockstep=settings.lockstep,
+        reply_timeout_s=settings.can_reply_timeout_s,
+    )

@@ -39,8 +39,9 @@ class BrakeLut:
             raise CanMapError(f"devices.brake_board: {exc!r}") from None
         t, c = self.torque_nm, self.current_a
         if t.ndim != 1 or t.shape != c.shape or len(t) < 2:
-            raise CanMapError("devices.brake_board: lut_torque_nm and lut_current_a need the "
-                              "same length >= 2")
+            raise CanMapError(
+                "devices.brake_board: lut_torque_nm and lut_current_a need the same length >= 2"
+            )
         if np.any(np.diff(t) <= 0) or np.any(np.diff(c) < 0) or t[0] < 0 or c[0] < 0:
             raise CanMapError("devices.brake_board: the LUT must be ascending and >= 0")
         self._t, self._c = t.tolist(), c.tolist()
@@ -66,8 +67,10 @@ class BrakeBoard:
         self.lut = BrakeLut(d)
         hi = min(f.range[1] for f in self.cmd_spec.fields[:3] if f.range is not None)
         if self.lut.current_a[-1] > hi + 1e-12:
-            raise CanMapError(f"devices.brake_board: LUT current {self.lut.current_a[-1]} A "
-                              f"exceeds the brake_cmd range {hi} A")
+            raise CanMapError(
+                f"devices.brake_board: LUT current {self.lut.current_a[-1]} A "
+                f"exceeds the brake_cmd range {hi} A"
+            )
         self.safe_currents = self.cmd_codec.safe_values()[:3]
         self._report = report
         self._seq_out = 0
@@ -106,6 +109,8 @@ class BrakeBoard:
 
     def check(self, cycle: int) -> None:
         if self.age.stale(cycle):
-            self._report(FaultCode.STALE, "brake_status",
-                         f"no frame for {cycle - self.age.last_cycle} cycles "
-                         f"(max {self.age.max_age})")
+            self._report(
+                FaultCode.STALE,
+                "brake_status",
+                f"no frame for {cycle - self.age.last_cycle} cycles (max {self.age.max_age})",
+            )

@@ -53,8 +53,9 @@ class FrameCodec:
             except KeyError as exc:
                 raise CodecError(f"{self.spec.name}: missing field {exc}") from None
         if len(values) != len(self._names):
-            raise CodecError(f"{self.spec.name}: {len(values)} values for "
-                             f"{len(self._names)} fields")
+            raise CodecError(
+                f"{self.spec.name}: {len(values)} values for {len(self._names)} fields"
+            )
         raw: list[float | int] = []
         for i, v in enumerate(values):
             v = float(v)
@@ -68,8 +69,9 @@ class FrameCodec:
                 lo, hi = self._lims[i]
                 ri = round(r)
                 if not lo <= ri <= hi:
-                    raise CodecError(f"{self.spec.name}.{self._names[i]} = {v} does not fit "
-                                     f"its raw type")
+                    raise CodecError(
+                        f"{self.spec.name}.{self._names[i]} = {v} does not fit its raw type"
+                    )
                 raw.append(ri)
             else:
                 raw.append(r)
@@ -85,8 +87,10 @@ class FrameCodec:
     def decode_raw(self, data: bytes | bytearray) -> tuple[int | float, ...]:
         """Raw field values; :class:`LengthError` when ``len(data)`` differs from the map."""
         if len(data) != self.spec.length:
-            raise LengthError(f"{self.spec.name} (0x{self.spec.id:03X}): {len(data)} data bytes, "
-                              f"the map says {self.spec.length}")
+            raise LengthError(
+                f"{self.spec.name} (0x{self.spec.id:03X}): {len(data)} data bytes, "
+                f"the map says {self.spec.length}"
+            )
         return self._st.unpack(bytes(data))
 
     def decode(self, data: bytes | bytearray) -> list[float]:
@@ -102,8 +106,11 @@ class FrameCodec:
         """Names of the value-role fields whose physical value lies outside their range."""
         bad = []
         for f, v in zip(self.spec.fields, values, strict=True):
-            if f.role == "value" and f.range is not None and not (
-                    f.range[0] - 1e-9 <= v <= f.range[1] + 1e-9):
+            if (
+                f.role == "value"
+                and f.range is not None
+                and not (f.range[0] - 1e-9 <= v <= f.range[1] + 1e-9)
+            ):
                 bad.append(f"{f.name}={v:g} {f.unit} outside [{f.range[0]:g}, {f.range[1]:g}]")
         return bad
 

@@ -84,19 +84,24 @@ class EncoderBoard:
             counts = [unwrap16(r, p) for r, p in zip(raw, self._counts, strict=True)]
             for i, (n, p) in enumerate(zip(counts, self._counts, strict=True)):
                 if abs(n - p) > c.max_step_counts:
-                    self._report(FaultCode.OUT_OF_RANGE, "encoders",
-                                 f"joint {i} jumped {n - p} counts in one frame "
-                                 f"(max {c.max_step_counts})")
+                    self._report(
+                        FaultCode.OUT_OF_RANGE,
+                        "encoders",
+                        f"joint {i} jumped {n - p} counts in one frame (max {c.max_step_counts})",
+                    )
         self._counts = counts
         pos = [n / k for n, k in zip(counts, c.counts_per_unit, strict=True)]
         for i, (p, (lo, hi)) in enumerate(zip(pos, c.position_range, strict=True)):
             if not lo <= p <= hi:
-                self._report(FaultCode.OUT_OF_RANGE, "encoders",
-                             f"joint {i} at {p:.5g} outside [{lo}, {hi}]")
+                self._report(
+                    FaultCode.OUT_OF_RANGE, "encoders", f"joint {i} at {p:.5g} outside [{lo}, {hi}]"
+                )
         self.position = pos
 
     def check(self, cycle: int) -> None:
         if self.age.stale(cycle):
-            self._report(FaultCode.STALE, "encoders",
-                         f"no frame for {cycle - self.age.last_cycle} cycles "
-                         f"(max {self.age.max_age})")
+            self._report(
+                FaultCode.STALE,
+                "encoders",
+                f"no frame for {cycle - self.age.last_cycle} cycles (max {self.age.max_age})",
+            )

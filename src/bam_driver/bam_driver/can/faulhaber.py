@@ -35,8 +35,17 @@ from bam_driver.can.devices import AgeCheck, Report
 from bam_driver.can.faults import FaultCode
 from bam_driver.can.frame_map import CanMap, CanMapError
 
-__all__ = ["CW_DISABLE_VOLTAGE", "CW_ENABLE", "CW_FAULT_RESET", "CW_SHUTDOWN", "CW_SWITCH_ON",
-           "Cia402State", "FaulhaberDrive", "cia402_od", "cia402_state"]
+__all__ = [
+    "CW_DISABLE_VOLTAGE",
+    "CW_ENABLE",
+    "CW_FAULT_RESET",
+    "CW_SHUTDOWN",
+    "CW_SWITCH_ON",
+    "Cia402State",
+    "FaulhaberDrive",
+    "cia402_od",
+    "cia402_state",
+]
 
 CW_DISABLE_VOLTAGE, CW_SHUTDOWN, CW_SWITCH_ON = 0x00, 0x06, 0x07
 CW_ENABLE, CW_FAULT_RESET = 0x0F, 0x80
@@ -76,11 +85,13 @@ def cia402_state(sw: int) -> str:
 def cia402_od() -> ObjectDictionary:
     """The CiA 402 objects the PDOs map, as a canopen ObjectDictionary."""
     od = ObjectDictionary()
-    for name, index, dtype in (("controlword", 0x6040, UNSIGNED16),
-                               ("statusword", 0x6041, UNSIGNED16),
-                               ("modes_of_operation", 0x6060, INTEGER8),
-                               ("target_torque", 0x6071, INTEGER16),
-                               ("torque_actual", 0x6077, INTEGER16)):
+    for name, index, dtype in (
+        ("controlword", 0x6040, UNSIGNED16),
+        ("statusword", 0x6041, UNSIGNED16),
+        ("modes_of_operation", 0x6060, INTEGER8),
+        ("target_torque", 0x6071, INTEGER16),
+        ("torque_actual", 0x6077, INTEGER16),
+    ):
         v = ODVariable(name, index, 0)
         v.data_type = dtype
         od.add_object(v)
@@ -101,19 +112,29 @@ class FaulhaberDrive:
         except (KeyError, TypeError, ValueError) as exc:
             raise CanMapError(f"devices.motor: {exc!r}") from None
         n = self.node_id
-        checks = {"motor_rpdo1": 0x200 + n, "motor_tpdo1": 0x180 + n, "motor_emcy": 0x080 + n,
-                  "motor_heartbeat": 0x700 + n, "host_heartbeat": 0x700 + self.host_node_id,
-                  "sync": 0x080, "nmt": 0x000}
+        checks = {
+            "motor_rpdo1": 0x200 + n,
+            "motor_tpdo1": 0x180 + n,
+            "motor_emcy": 0x080 + n,
+            "motor_heartbeat": 0x700 + n,
+            "host_heartbeat": 0x700 + self.host_node_id,
+            "sync": 0x080,
+            "nmt": 0x000,
+        }
         for name, cob in checks.items():
             if cmap.frame(name).id != cob:
-                raise CanMapError(f"frame '{name}': id 0x{cmap.frame(name).id:03X} must be the "
-                                  f"COB-ID 0x{cob:03X} of node {n}")
+                raise CanMapError(
+                    f"frame '{name}': id 0x{cmap.frame(name).id:03X} must be the "
+                    f"COB-ID 0x{cob:03X} of node {n}"
+                )
         od = cia402_od()
         for name in ("motor_rpdo1", "motor_tpdo1"):
             for f in cmap.frame(name).fields:
                 if f.od and (f.od not in od or od[f.od].data_type != _TYPES.get(f.type)):
-                    raise CanMapError(f"frame '{name}' field '{f.name}': type {f.type} does not "
-                                      f"match CiA 402 object 0x{f.od:04X}")
+                    raise CanMapError(
+                        f"frame '{name}' field '{f.name}': type {f.type} does not "
+                        f"match CiA 402 object 0x{f.od:04X}"
+                    )
         self.rpdo = FrameCodec(cmap.frame("motor_rpdo1"))
         self.tpdo = FrameCodec(cmap.frame("motor_tpdo1"))
         self.emcy = FrameCodec(cmap.frame("motor_emcy"))
@@ -188,17 +209,24 @@ class FaulhaberDrive:
             return  # "error reset / no error"
         err = EmcyError(int(code), int(register), bytes(data[3:]), 0.0)
         self.last_emcy = err
-        self._report(FaultCode.EMCY, "motor", f"0x{code:04X} {err.get_desc()} "
-                     f"(register 0x{register:02X})")
+        self._report(
+            FaultCode.EMCY, "motor", f"0x{code:04X} {err.get_desc()} (register 0x{register:02X})"
+        )
 
     def check(self, cycle: int) -> None:
         if self.pdo_age.stale(cycle):
-            self._report(FaultCode.STALE, "motor_tpdo1",
-                         f"no TPDO1 for {cycle - self.pdo_age.last_cycle} cycles")
+            self._report(
+                FaultCode.STALE,
+                "motor_tpdo1",
+                f"no TPDO1 for {cycle - self.pdo_age.last_cycle} cycles",
+            )
         if self.hb_age.stale(cycle):
-            self._report(FaultCode.HEARTBEAT_LOST, "motor",
-                         f"no heartbeat for {cycle - self.hb_age.last_cycle} cycles "
-                         f"(timeout {self.hb_timeout})")
+            self._report(
+                FaultCode.HEARTBEAT_LOST,
+                "motor",
+                f"no heartbeat for {cycle - self.hb_age.last_cycle} cycles "
+                f"(timeout {self.hb_timeout})",
+            )
 
     @property
     def current_a(self) -> float:

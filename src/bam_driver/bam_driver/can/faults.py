@@ -16,8 +16,7 @@ from enum import StrEnum
 
 from bam_msgs_py.param_spec import check_fields, spec
 
-__all__ = ["CanFaultError", "CanFaultLimits", "Fault", "FaultCode", "FaultLatch",
-           "RateLimitedLog"]
+__all__ = ["CanFaultError", "CanFaultLimits", "Fault", "FaultCode", "FaultLatch", "RateLimitedLog"]
 
 
 @dataclass(frozen=True)
@@ -26,23 +25,45 @@ class CanFaultLimits:
     (every key there with this default; a test checks it). A map may leave keys out (these
     defaults apply) but not add unknown ones."""
 
-    stall_cycles: int = spec(5, "host loop: more than this many periods between two cycles -> "
-                             "LOOP_STALL fault (off in lockstep; 1e9 cycles, 11.6 days at 1 kHz, "
-                             "= effectively off)", unit="cycles", range=(1, 1_000_000_000))
-    unknown_ids_per_window: int = spec(10, "unknown-id frames tolerated per window (counted + "
-                                       "rate-limited log); more -> UNKNOWN_ID fault",
-                                       unit="frames", range=(0, 1_000_000))
-    unknown_window_cycles: int = spec(1000, "window of the unknown-id and bus-error counts",
-                                      unit="cycles", range=(1, 1_000_000))
-    bus_errors_per_window: int = spec(10, "error frames tolerated per window; more -> BUS_ERROR "
-                                      "fault (bus-off faults at once)", unit="frames",
-                                      range=(0, 1_000_000))
-    max_rx_frames_per_cycle: int = spec(64, "more frames in one cycle than this -> BABBLE fault",
-                                        unit="frames", range=(1, 10_000_000))
-    log_every: int = spec(1000, "rate limit: log the 1st unknown id and then every "
-                          "log_every-th", range=(1, 1_000_000))
-    send_timeout_s: float = spec(0.001, "python-can send timeout (None would block on a full "
-                                 "virtual queue)", unit="s", range=(0.0, 10.0))
+    stall_cycles: int = spec(
+        5,
+        "host loop: more than this many periods between two cycles -> "
+        "LOOP_STALL fault (off in lockstep; 1e9 cycles, 11.6 days at 1 kHz, "
+        "= effectively off)",
+        unit="cycles",
+        range=(1, 1_000_000_000),
+    )
+    unknown_ids_per_window: int = spec(
+        10,
+        "unknown-id frames tolerated per window (counted + "
+        "rate-limited log); more -> UNKNOWN_ID fault",
+        unit="frames",
+        range=(0, 1_000_000),
+    )
+    unknown_window_cycles: int = spec(
+        1000, "window of the unknown-id and bus-error counts", unit="cycles", range=(1, 1_000_000)
+    )
+    bus_errors_per_window: int = spec(
+        10,
+        "error frames tolerated per window; more -> BUS_ERROR fault (bus-off faults at once)",
+        unit="frames",
+        range=(0, 1_000_000),
+    )
+    max_rx_frames_per_cycle: int = spec(
+        64,
+        "more frames in one cycle than this -> BABBLE fault",
+        unit="frames",
+        range=(1, 10_000_000),
+    )
+    log_every: int = spec(
+        1000, "rate limit: log the 1st unknown id and then every log_every-th", range=(1, 1_000_000)
+    )
+    send_timeout_s: float = spec(
+        0.001,
+        "python-can send timeout (None would block on a full virtual queue)",
+        unit="s",
+        range=(0.0, 10.0),
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -51,26 +72,26 @@ class CanFaultLimits:
 class FaultCode(StrEnum):
     """What went wrong (the ``/diagnostics`` key)."""
 
-    WRONG_LENGTH = "wrong_length"          # len(data) differs from the map (dlc ignored)
-    UNKNOWN_ID = "unknown_id"              # more unknown-id frames than tolerated per window
-    STALE = "stale"                        # no fresh rx frame for more than max_age_cycles
-    FROZEN = "frozen"                      # sequence counter stopped while frames keep coming
-    REORDERED = "reordered"                # sequence went backwards / half-pair out of order
-    DUPLICATE = "duplicate"                # the same sequence twice in one cycle / extra reply
-    OUT_OF_RANGE = "out_of_range"          # a decoded value outside its range, or a jump
-    FT_SATURATED = "ft_saturated"          # a gauge near full scale
-    FT_STATUS = "ft_status"                # ATI status word != 0
-    DEVICE_STATUS = "device_status"        # brake board status bits other than "watchdog"
-    BUS_ERROR = "bus_error"                # error frames beyond the tolerated rate
-    BUS_OFF = "bus_off"                    # controller bus-off
-    HEARTBEAT_LOST = "heartbeat_lost"      # CANopen heartbeat of the drive missing
-    EMCY = "emcy"                          # CANopen emergency message with an error code
-    DRIVE_FAULT = "drive_fault"            # CiA 402 statusword reports "fault"
-    SEND_FAILED = "send_failed"            # python-can send raised
-    LOOP_STALL = "loop_stall"              # the host loop stalled for more than stall_cycles
-    BABBLE = "babble"                      # more frames per cycle than possible on a sane bus
-    STARTUP = "startup"                    # start-up configuration failed (SDO abort/timeout,
-                                           # wrong calibration): sticky, reset_faults keeps it
+    WRONG_LENGTH = "wrong_length"  # len(data) differs from the map (dlc ignored)
+    UNKNOWN_ID = "unknown_id"  # more unknown-id frames than tolerated per window
+    STALE = "stale"  # no fresh rx frame for more than max_age_cycles
+    FROZEN = "frozen"  # sequence counter stopped while frames keep coming
+    REORDERED = "reordered"  # sequence went backwards / half-pair out of order
+    DUPLICATE = "duplicate"  # the same sequence twice in one cycle / extra reply
+    OUT_OF_RANGE = "out_of_range"  # a decoded value outside its range, or a jump
+    FT_SATURATED = "ft_saturated"  # a gauge near full scale
+    FT_STATUS = "ft_status"  # ATI status word != 0
+    DEVICE_STATUS = "device_status"  # brake board status bits other than "watchdog"
+    BUS_ERROR = "bus_error"  # error frames beyond the tolerated rate
+    BUS_OFF = "bus_off"  # controller bus-off
+    HEARTBEAT_LOST = "heartbeat_lost"  # CANopen heartbeat of the drive missing
+    EMCY = "emcy"  # CANopen emergency message with an error code
+    DRIVE_FAULT = "drive_fault"  # CiA 402 statusword reports "fault"
+    SEND_FAILED = "send_failed"  # python-can send raised
+    LOOP_STALL = "loop_stall"  # the host loop stalled for more than stall_cycles
+    BABBLE = "babble"  # more frames per cycle than possible on a sane bus
+    STARTUP = "startup"  # start-up configuration failed (SDO abort/timeout,
+    # wrong calibration): sticky, reset_faults keeps it
 
 
 @dataclass(frozen=True, slots=True)

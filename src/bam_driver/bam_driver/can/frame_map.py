@@ -51,9 +51,12 @@ __all__ = [
 
 TYPES: dict[str, tuple[str, int, float, float]] = {
     # name: (struct code, bytes, raw min, raw max)
-    "u8": ("B", 1, 0, 0xFF), "i8": ("b", 1, -0x80, 0x7F),
-    "u16": ("H", 2, 0, 0xFFFF), "i16": ("h", 2, -0x8000, 0x7FFF),
-    "u32": ("I", 4, 0, 0xFFFFFFFF), "i32": ("i", 4, -0x80000000, 0x7FFFFFFF),
+    "u8": ("B", 1, 0, 0xFF),
+    "i8": ("b", 1, -0x80, 0x7F),
+    "u16": ("H", 2, 0, 0xFFFF),
+    "i16": ("h", 2, -0x8000, 0x7FFF),
+    "u32": ("I", 4, 0, 0xFFFFFFFF),
+    "i32": ("i", 4, -0x80000000, 0x7FFFFFFF),
     "f32": ("f", 4, -3.4e38, 3.4e38),
 }
 Role = Literal["value", "sequence", "status"]
@@ -106,7 +109,8 @@ class FrameSpec:
     def struct_format(self) -> str:
         """``struct`` format of the payload (byte order prefix + one code per field)."""
         return ("<" if self.byte_order == "little" else ">") + "".join(
-            TYPES[f.type][0] for f in self.fields)
+            TYPES[f.type][0] for f in self.fields
+        )
 
     @property
     def key(self) -> tuple[str, int, str, int]:
@@ -160,18 +164,31 @@ def frame_bits_worst_case(n_bytes: int) -> int:
 
 def bus_load(cmap: CanMap, channel: str) -> float:
     """Estimated worst-case load of ``channel`` at ``cmap.rate_hz`` (fraction, 1.0 = full)."""
-    bits_per_s = sum(frame_bits_worst_case(f.length) * cmap.rate_hz / f.period_cycles
-                     for f in cmap.frames.values()
-                     if f.channel == channel and f.period_cycles > 0 and not f.startup)
+    bits_per_s = sum(
+        frame_bits_worst_case(f.length) * cmap.rate_hz / f.period_cycles
+        for f in cmap.frames.values()
+        if f.channel == channel and f.period_cycles > 0 and not f.startup
+    )
     return bits_per_s / cmap.channels[channel].bitrate_bps
 
 
 def canopen_cob_ids(node_ids: tuple[int, ...] | list[int]) -> dict[int, str]:
     """COB-IDs of the CiA 301 predefined connection set for ``node_ids`` (id → description)."""
     out = {0x000: "NMT", 0x080: "SYNC", 0x100: "TIME"}
-    funcs = {0x080: "EMCY", 0x180: "TPDO1", 0x200: "RPDO1", 0x280: "TPDO2", 0x300: "RPDO2",
-             0x380: "TPDO3", 0x400: "RPDO3", 0x480: "TPDO4", 0x500: "RPDO4", 0x580: "SDO tx",
-             0x600: "SDO rx", 0x700: "heartbeat"}
+    funcs = {
+        0x080: "EMCY",
+        0x180: "TPDO1",
+        0x200: "RPDO1",
+        0x280: "TPDO2",
+        0x300: "RPDO2",
+        0x380: "TPDO3",
+        0x400: "RPDO3",
+        0x480: "TPDO4",
+        0x500: "RPDO4",
+        0x580: "SDO tx",
+        0x600: "SDO rx",
+        0x700: "heartbeat",
+    }
     for n in node_ids:
         for base, what in funcs.items():
             out[base + n] = f"{what} of node {n}"
@@ -192,8 +209,19 @@ def _int(v: Any, where: str, lo: int = 0, hi: int | None = None) -> int:
 
 
 _FIELD_KEYS = {"name", "type", "scale", "offset", "unit", "range", "safe", "role", "od"}
-_FRAME_KEYS = {"name", "id", "channel", "direction", "length", "fields", "byte_order",
-               "period_cycles", "max_age_cycles", "canopen", "startup"}
+_FRAME_KEYS = {
+    "name",
+    "id",
+    "channel",
+    "direction",
+    "length",
+    "fields",
+    "byte_order",
+    "period_cycles",
+    "max_age_cycles",
+    "canopen",
+    "startup",
+}
 
 
 def _field(d: Any, where: str) -> FieldSpec:
@@ -224,8 +252,10 @@ def _field(d: Any, where: str) -> FieldSpec:
             raise CanMapError(f"{where}.range: lo > hi: {rng}")
         tol = abs(scale) * 1e-6
         if rng[0] < rep[0] - tol or rng[1] > rep[1] + tol:
-            raise CanMapError(f"{where}.range {rng} is not representable by {typ} with scale "
-                              f"{scale}, offset {offset} (representable {rep})")
+            raise CanMapError(
+                f"{where}.range {rng} is not representable by {typ} with scale "
+                f"{scale}, offset {offset} (representable {rep})"
+            )
     safe = d.get("safe")
     if safe is not None:
         safe = _num(safe, f"{where}.safe")
@@ -282,16 +312,25 @@ def _frame(d: Any, i: int, channels: Mapping[str, ChannelSpec]) -> FrameSpec:
     if not isinstance(startup, bool):
         raise CanMapError(f"{where}.startup: expected true/false")
     if startup and (period != 0 or max_age != 0):
-        raise CanMapError(f"{where}: a start-up frame is not cyclic: period_cycles and "
-                          f"max_age_cycles must be 0")
-    return FrameSpec(name, fid, ch, direction, length, fields, order, period, max_age, canopen,
-                     startup)
+        raise CanMapError(
+            f"{where}: a start-up frame is not cyclic: period_cycles and max_age_cycles must be 0"
+        )
+    return FrameSpec(
+        name, fid, ch, direction, length, fields, order, period, max_age, canopen, startup
+    )
 
 
 def parse_can_map(doc: Mapping[str, Any], source: str = "") -> CanMap:
     """A validated :class:`CanMap` from the parsed YAML document (module docstring)."""
-    known = {"rate_hz", "max_bus_load", "canopen_node_ids", "channels", "frames", "devices",
-             "faults"}
+    known = {
+        "rate_hz",
+        "max_bus_load",
+        "canopen_node_ids",
+        "channels",
+        "frames",
+        "devices",
+        "faults",
+    }
     unknown = set(doc) - known
     if unknown:
         raise CanMapError(f"unknown top-level key(s) {sorted(unknown)} (known: {sorted(known)})")
@@ -322,24 +361,39 @@ def parse_can_map(doc: Mapping[str, Any], source: str = "") -> CanMap:
         if f.name in frames:
             raise CanMapError(f"frame '{f.name}': name used twice")
         if f.key in keys:
-            raise CanMapError(f"frame '{f.name}': (channel, id, direction, length) = "
-                              f"({f.channel}, 0x{f.id:03X}, {f.direction}, {f.length}) is already "
-                              f"used by frame '{keys[f.key]}'")
+            raise CanMapError(
+                f"frame '{f.name}': (channel, id, direction, length) = "
+                f"({f.channel}, 0x{f.id:03X}, {f.direction}, {f.length}) is already "
+                f"used by frame '{keys[f.key]}'"
+            )
         if f.canopen and f.id not in cob:
-            raise CanMapError(f"frame '{f.name}': marked canopen but 0x{f.id:03X} is not a COB-ID "
-                              f"of the nodes in use {list(node_ids)}")
+            raise CanMapError(
+                f"frame '{f.name}': marked canopen but 0x{f.id:03X} is not a COB-ID "
+                f"of the nodes in use {list(node_ids)}"
+            )
         if not f.canopen and f.id in cob:
-            raise CanMapError(f"frame '{f.name}': id 0x{f.id:03X} collides with the CANopen "
-                              f"COB-ID {cob[f.id]}")
+            raise CanMapError(
+                f"frame '{f.name}': id 0x{f.id:03X} collides with the CANopen COB-ID {cob[f.id]}"
+            )
         keys[f.key] = f.name
         frames[f.name] = f
-    cmap = CanMap(rate, max_load, node_ids, channels, frames, dict(doc.get("devices") or {}),
-                  dict(doc.get("faults") or {}), source)
+    cmap = CanMap(
+        rate,
+        max_load,
+        node_ids,
+        channels,
+        frames,
+        dict(doc.get("devices") or {}),
+        dict(doc.get("faults") or {}),
+        source,
+    )
     for ch in channels:
         load = bus_load(cmap, ch)
         if load > max_load:
-            raise CanMapError(f"channel '{ch}': estimated worst-case bus load {100 * load:.1f} % "
-                              f"at {rate:g} Hz exceeds {100 * max_load:.0f} %")
+            raise CanMapError(
+                f"channel '{ch}': estimated worst-case bus load {100 * load:.1f} % "
+                f"at {rate:g} Hz exceeds {100 * max_load:.0f} %"
+            )
     return cmap
 
 
@@ -353,4 +407,3 @@ def load_can_map(path: str | Path | None = None) -> CanMap:
         return parse_can_map(load_yaml(path), str(path))
     except CanMapError as exc:
         raise CanMapError(f"{path}: {exc}") from exc
-

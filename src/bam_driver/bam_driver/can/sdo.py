@@ -38,15 +38,31 @@ from canopen.sdo.constants import (
 )
 from canopen.sdo.exceptions import SdoAbortedError
 
-__all__ = ["ABORT_TIMED_OUT", "SDO_TYPES", "SdoError", "SdoReply", "abort_frame",
-           "abort_meaning", "decode_request", "decode_response", "download_request",
-           "download_response", "pack_value", "unpack_value", "upload_request",
-           "upload_response"]
+__all__ = [
+    "ABORT_TIMED_OUT",
+    "SDO_TYPES",
+    "SdoError",
+    "SdoReply",
+    "abort_frame",
+    "abort_meaning",
+    "decode_request",
+    "decode_response",
+    "download_request",
+    "download_response",
+    "pack_value",
+    "unpack_value",
+    "upload_request",
+    "upload_response",
+]
 
 SDO_TYPES: dict[str, tuple[str, int]] = {
     # CiA 301 basic data types: name -> (struct code, bytes)
-    "u8": ("B", 1), "i8": ("b", 1), "u16": ("H", 2), "i16": ("h", 2),
-    "u32": ("I", 4), "i32": ("i", 4),
+    "u8": ("B", 1),
+    "i8": ("b", 1),
+    "u16": ("H", 2),
+    "i16": ("h", 2),
+    "u32": ("I", 4),
+    "i32": ("i", 4),
 }
 _DATA = struct.Struct("<4s")
 _ABORT = struct.Struct("<I")
@@ -61,12 +77,16 @@ class SdoError(RuntimeError):
     """An SDO transfer failed: ``abort_code`` (None for a timeout/protocol error) and its
     CiA 301 ``meaning``; the message names the object (index:subindex) and what was done."""
 
-    def __init__(self, what: str, index: int, subindex: int, abort_code: int | None = None,
-                 detail: str = "") -> None:
+    def __init__(
+        self, what: str, index: int, subindex: int, abort_code: int | None = None, detail: str = ""
+    ) -> None:
         self.index, self.subindex, self.abort_code = index, subindex, abort_code
         self.meaning = abort_meaning(abort_code) if abort_code is not None else detail
-        code = f"SDO abort 0x{abort_code:08X} ({self.meaning})" if abort_code is not None \
+        code = (
+            f"SDO abort 0x{abort_code:08X} ({self.meaning})"
+            if abort_code is not None
             else self.meaning
+        )
         super().__init__(f"{what} 0x{index:04X}:{subindex:02X}: {code}")
 
 
@@ -111,8 +131,9 @@ class SdoReply:
 
     __slots__ = ("abort_code", "data", "index", "kind", "subindex")
 
-    def __init__(self, kind: str, index: int, subindex: int, data: bytes = b"",
-                 abort_code: int = 0) -> None:
+    def __init__(
+        self, kind: str, index: int, subindex: int, data: bytes = b"", abort_code: int = 0
+    ) -> None:
         self.kind, self.index, self.subindex = kind, index, subindex
         self.data, self.abort_code = data, abort_code
 
@@ -130,10 +151,12 @@ def decode_response(frame: bytes) -> SdoReply:
         return SdoReply("download", index, subindex)
     if scs == RESPONSE_UPLOAD:
         if not cmd & EXPEDITED:
-            raise ValueError(f"segmented SDO upload of 0x{index:04X}:{subindex:02X} "
-                             f"(only expedited transfers are supported)")
+            raise ValueError(
+                f"segmented SDO upload of 0x{index:04X}:{subindex:02X} "
+                f"(only expedited transfers are supported)"
+            )
         n = 4 - ((cmd >> 2) & 0x3) if cmd & SIZE_SPECIFIED else 4
-        return SdoReply("upload", index, subindex, data=bytes(frame[4:4 + n]))
+        return SdoReply("upload", index, subindex, data=bytes(frame[4 : 4 + n]))
     raise ValueError(f"unexpected SDO command specifier 0x{cmd:02X}")
 
 
@@ -147,7 +170,7 @@ def decode_request(frame: bytes) -> tuple[str, int, int, bytes]:
         return "upload", index, subindex, b""
     if ccs == REQUEST_DOWNLOAD and cmd & EXPEDITED:
         n = 4 - ((cmd >> 2) & 0x3) if cmd & SIZE_SPECIFIED else 4
-        return "download", index, subindex, bytes(frame[4:4 + n])
+        return "download", index, subindex, bytes(frame[4 : 4 + n])
     if ccs == REQUEST_ABORTED:
         return "abort", index, subindex, b""
     return "unsupported", index, subindex, b""

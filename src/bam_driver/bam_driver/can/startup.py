@@ -56,8 +56,15 @@ from bam_driver.can.ati import (
 from bam_driver.can.codec import FrameCodec
 from bam_driver.can.frame_map import CanMap, CanMapError, FrameSpec
 
-__all__ = ["DERIVED_VALUES", "AtiStartupConfig", "CanStartupError", "MotorStartupConfig",
-           "SdoStep", "StartupLink", "run_startup"]
+__all__ = [
+    "DERIVED_VALUES",
+    "AtiStartupConfig",
+    "CanStartupError",
+    "MotorStartupConfig",
+    "SdoStep",
+    "StartupLink",
+    "run_startup",
+]
 
 log = logging.getLogger("bam_driver.can.startup")
 T = TypeVar("T")
@@ -103,17 +110,22 @@ class SdoStep:
 _STEP_KEYS = {"name", "index", "subindex", "type", "access", "value", "why", "use", "verify"}
 
 
-def _check_frame(cmap: CanMap, name: str, fid: int, direction: str, length: int,
-                 what: str) -> FrameSpec:
+def _check_frame(
+    cmap: CanMap, name: str, fid: int, direction: str, length: int, what: str
+) -> FrameSpec:
     try:
         spec = cmap.frame(name)
     except KeyError:
-        raise CanMapError(f"{what} needs frame '{name}' (id 0x{fid:03X}, {direction}, "
-                          f"{length} bytes, startup: true)") from None
+        raise CanMapError(
+            f"{what} needs frame '{name}' (id 0x{fid:03X}, {direction}, "
+            f"{length} bytes, startup: true)"
+        ) from None
     if (spec.id, spec.direction, spec.length) != (fid, direction, length) or not spec.startup:
-        raise CanMapError(f"frame '{name}': must be id 0x{fid:03X}, {direction}, {length} bytes, "
-                          f"startup: true (got 0x{spec.id:03X}, {spec.direction}, "
-                          f"{spec.length} bytes, startup: {spec.startup})")
+        raise CanMapError(
+            f"frame '{name}': must be id 0x{fid:03X}, {direction}, {length} bytes, "
+            f"startup: true (got 0x{spec.id:03X}, {spec.direction}, "
+            f"{spec.length} bytes, startup: {spec.startup})"
+        )
     return spec
 
 
@@ -135,8 +147,9 @@ class MotorStartupConfig:
         if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
             raise CanMapError(f"{where}.sdo_timeout_s: must be > 0 s")
         if self.rated_torque_use not in ("check", "scale"):
-            raise CanMapError(f"{where}.rated_torque_use: check or scale, got "
-                              f"{self.rated_torque_use!r}")
+            raise CanMapError(
+                f"{where}.rated_torque_use: check or scale, got {self.rated_torque_use!r}"
+            )
         if not 0 <= self.rated_torque_tolerance < 1:
             raise CanMapError(f"{where}.rated_torque_tolerance: must be in [0, 1)")
         ms_per_cycle = 1000.0 / cmap.rate_hz
@@ -160,15 +173,19 @@ class MotorStartupConfig:
         if len(rated) > 1:
             raise CanMapError(f"{where}.startup_sdo: use: rated_torque on more than one entry")
         if self.rated_torque_use == "scale" and not rated:
-            raise CanMapError(f"{where}.rated_torque_use: scale needs a startup_sdo entry with "
-                              f"use: rated_torque (0x6076)")
+            raise CanMapError(
+                f"{where}.rated_torque_use: scale needs a startup_sdo entry with "
+                f"use: rated_torque (0x6076)"
+            )
         self.request = self.response = None
         if self.steps:
             n = self.node_id
-            self.request = _check_frame(cmap, "motor_sdo_request", 0x600 + n, "tx", 8,
-                                        f"{where}.startup_sdo")
-            self.response = _check_frame(cmap, "motor_sdo_response", 0x580 + n, "rx", 8,
-                                         f"{where}.startup_sdo")
+            self.request = _check_frame(
+                cmap, "motor_sdo_request", 0x600 + n, "tx", 8, f"{where}.startup_sdo"
+            )
+            self.response = _check_frame(
+                cmap, "motor_sdo_response", 0x580 + n, "rx", 8, f"{where}.startup_sdo"
+            )
         self.nmt_id = cmap.frame("nmt").id
         self.nmt_channel = cmap.frame("nmt").channel
 
@@ -181,8 +198,9 @@ class MotorStartupConfig:
             where = f"{where} ({e['name']})"
         unknown = set(e) - _STEP_KEYS
         if unknown:
-            raise CanMapError(f"{where}: unknown key(s) {sorted(unknown)} (known: "
-                              f"{sorted(_STEP_KEYS)})")
+            raise CanMapError(
+                f"{where}: unknown key(s) {sorted(unknown)} (known: {sorted(_STEP_KEYS)})"
+            )
         name = e.get("name")
         if not isinstance(name, str) or not name:
             raise CanMapError(f"{where}: entry needs a name")
@@ -193,8 +211,9 @@ class MotorStartupConfig:
             raise CanMapError(f"{where}.subindex: 0..255, got {sub!r}")
         typ = e.get("type")
         if typ not in sdo.SDO_TYPES:
-            raise CanMapError(f"{where}.type: one of {sorted(sdo.SDO_TYPES)} (expedited SDO), "
-                              f"got {typ!r}")
+            raise CanMapError(
+                f"{where}.type: one of {sorted(sdo.SDO_TYPES)} (expedited SDO), got {typ!r}"
+            )
         access = e.get("access")
         if access not in ("read", "write", "check"):
             raise CanMapError(f"{where}.access: read, write or check, got {access!r}")
@@ -218,12 +237,15 @@ class MotorStartupConfig:
                 raise CanMapError(f"{where}: access {access} needs a value")
             if isinstance(value, str):
                 if value not in derived:
-                    raise CanMapError(f"{where}.value: an integer or one of "
-                                      f"{list(DERIVED_VALUES)}, got {value!r}")
+                    raise CanMapError(
+                        f"{where}.value: an integer or one of {list(DERIVED_VALUES)}, got {value!r}"
+                    )
                 v = derived[value]
                 if v is None or abs(v - round(v)) > 1e-9:
-                    raise CanMapError(f"{where}.value: {value} is not a whole number of its "
-                                      f"unit at this rate_hz / heartbeat ({v!r})")
+                    raise CanMapError(
+                        f"{where}.value: {value} is not a whole number of its "
+                        f"unit at this rate_hz / heartbeat ({v!r})"
+                    )
                 value = round(v)
             elif isinstance(value, bool) or not isinstance(value, int):
                 raise CanMapError(f"{where}.value: expected an integer, got {value!r}")
@@ -253,22 +275,24 @@ class AtiStartupConfig:
         self.optional: list[tuple[str, str]] = []
         if not self.enabled:
             return
-        need = [("ati_read_matrix", OP_READ_MATRIX, "tx", 1),
-                ("ati_matrix_reply0", OP_READ_MATRIX, "rx", 8),
-                ("ati_matrix_reply1", OP_READ_MATRIX + 1, "rx", 8),
-                ("ati_matrix_reply2", OP_READ_MATRIX + 2, "rx", 8),
-                ("ati_read_countsperu", OP_READ_COUNTSPERU, "tx", 0),
-                ("ati_countsperu_reply", OP_READ_COUNTSPERU, "rx", 8)]
+        need = [
+            ("ati_read_matrix", OP_READ_MATRIX, "tx", 1),
+            ("ati_matrix_reply0", OP_READ_MATRIX, "rx", 8),
+            ("ati_matrix_reply1", OP_READ_MATRIX + 1, "rx", 8),
+            ("ati_matrix_reply2", OP_READ_MATRIX + 2, "rx", 8),
+            ("ati_read_countsperu", OP_READ_COUNTSPERU, "tx", 0),
+            ("ati_countsperu_reply", OP_READ_COUNTSPERU, "rx", 8),
+        ]
         for name, op, direction, length in need:
             spec = _check_frame(cmap, name, base | op, direction, length, what)
             self.codec[name] = FrameCodec(spec)
-        for req, rep, op, length in (("ati_read_serial", "ati_serial_reply", OP_READ_SERIAL, 8),
-                                     ("ati_read_firmware", "ati_firmware_reply",
-                                      OP_READ_FIRMWARE, 4)):
+        for req, rep, op, length in (
+            ("ati_read_serial", "ati_serial_reply", OP_READ_SERIAL, 8),
+            ("ati_read_firmware", "ati_firmware_reply", OP_READ_FIRMWARE, 4),
+        ):
             if req in cmap.frames or rep in cmap.frames:
                 self.codec[req] = FrameCodec(_check_frame(cmap, req, base | op, "tx", 0, what))
-                self.codec[rep] = FrameCodec(_check_frame(cmap, rep, base | op, "rx", length,
-                                                          what))
+                self.codec[rep] = FrameCodec(_check_frame(cmap, rep, base | op, "rx", length, what))
                 self.optional.append((req, rep))
         self.channel = self.codec["ati_read_matrix"].spec.channel
 
@@ -280,8 +304,13 @@ class StartupLink:
     ``on_advance(dt_s)`` (in-process firmware) is called with ``period_s`` whenever a receive
     finds nothing; frames that do not match are discarded and counted in ``discarded``."""
 
-    def __init__(self, buses: Mapping[str, can.BusABC], send_timeout_s: float,
-                 period_s: float, on_advance: Callable[[float], None] | None = None) -> None:
+    def __init__(
+        self,
+        buses: Mapping[str, can.BusABC],
+        send_timeout_s: float,
+        period_s: float,
+        on_advance: Callable[[float], None] | None = None,
+    ) -> None:
         self.buses = buses
         self.send_timeout_s = send_timeout_s
         self.period_s = period_s
@@ -293,11 +322,13 @@ class StartupLink:
         try:
             self.buses[channel].send(msg, timeout=max(self.send_timeout_s, 0.01))
         except (can.CanError, OSError) as exc:
-            raise CanStartupError(device, f"send 0x{fid:03X} on {channel} failed: "
-                                  f"{type(exc).__name__}: {exc}") from None
+            raise CanStartupError(
+                device, f"send 0x{fid:03X} on {channel} failed: {type(exc).__name__}: {exc}"
+            ) from None
 
-    def wait(self, channel: str, match: Callable[[can.Message], T | None],
-             timeout_s: float) -> T | None:
+    def wait(
+        self, channel: str, match: Callable[[can.Message], T | None], timeout_s: float
+    ) -> T | None:
         """The first non-None ``match(msg)`` of a frame on ``channel``, or None after
         ``timeout_s`` (simulated periods with ``on_advance``, else wall time)."""
         bus = self.buses[channel]
@@ -351,18 +382,29 @@ class _SdoClient:
         rep = self.link.wait(self.resp.channel, match, self.cfg.timeout_s)
         if rep is None:
             # CiA 301: the client aborts the transfer it gives up on
-            self.link.send(ch, self.req.id, sdo.abort_frame(step.index, step.subindex,
-                                                            sdo.ABORT_TIMED_OUT), "motor")
-            raise CanStartupError("motor", f"{what} {step.where}: no SDO response from node "
-                                  f"{self.cfg.node_id} within {self.cfg.timeout_s:g} s")
+            self.link.send(
+                ch,
+                self.req.id,
+                sdo.abort_frame(step.index, step.subindex, sdo.ABORT_TIMED_OUT),
+                "motor",
+            )
+            raise CanStartupError(
+                "motor",
+                f"{what} {step.where}: no SDO response from node "
+                f"{self.cfg.node_id} within {self.cfg.timeout_s:g} s",
+            )
         if rep.kind == "abort":
-            raise CanStartupError("motor", f"{what} {step.where}: SDO abort "
-                                  f"0x{rep.abort_code:08X} ({sdo.abort_meaning(rep.abort_code)})",
-                                  abort_code=rep.abort_code)
+            raise CanStartupError(
+                "motor",
+                f"{what} {step.where}: SDO abort "
+                f"0x{rep.abort_code:08X} ({sdo.abort_meaning(rep.abort_code)})",
+                abort_code=rep.abort_code,
+            )
         expected = "upload" if what == "read" else "download"
         if rep.kind != expected:
-            raise CanStartupError("motor", f"{what} {step.where}: answered with a {rep.kind} "
-                                  f"response")
+            raise CanStartupError(
+                "motor", f"{what} {step.where}: answered with a {rep.kind} response"
+            )
         return rep
 
     def read(self, step: SdoStep) -> int:
@@ -371,16 +413,19 @@ class _SdoClient:
 
     def write(self, step: SdoStep) -> None:
         assert step.value is not None
-        self._transfer("write", step, sdo.download_request(
-            step.index, step.subindex, sdo.pack_value(step.value, step.type)))
+        self._transfer(
+            "write",
+            step,
+            sdo.download_request(step.index, step.subindex, sdo.pack_value(step.value, step.type)),
+        )
 
 
-def _motor_startup(backend: Any, link: StartupLink, cfg: MotorStartupConfig,
-                   info: dict[str, Any]) -> None:
+def _motor_startup(
+    backend: Any, link: StartupLink, cfg: MotorStartupConfig, info: dict[str, Any]
+) -> None:
     if not cfg.steps:
         return
-    link.send(cfg.nmt_channel, cfg.nmt_id, bytes([NMT_ENTER_PRE_OPERATIONAL, cfg.node_id]),
-              "motor")
+    link.send(cfg.nmt_channel, cfg.nmt_id, bytes([NMT_ENTER_PRE_OPERATIONAL, cfg.node_id]), "motor")
     client = _SdoClient(link, cfg)
     for step in cfg.steps:
         if step.access == "write":
@@ -389,16 +434,18 @@ def _motor_startup(backend: Any, link: StartupLink, cfg: MotorStartupConfig,
             if step.verify:
                 got = client.read(step)
                 if got != step.value:
-                    raise CanStartupError("motor", f"{step.where} reads {got} after writing "
-                                          f"{step.value}")
+                    raise CanStartupError(
+                        "motor", f"{step.where} reads {got} after writing {step.value}"
+                    )
             info[step.name] = step.value
             continue
         got = client.read(step)
         info[step.name] = got
         if step.access == "check" and got != step.value:
             why = f": {step.why}" if step.why else ""
-            raise CanStartupError("motor", f"check {step.where} = {got}, expected "
-                                  f"{step.value}{why}")
+            raise CanStartupError(
+                "motor", f"check {step.where} = {got}, expected {step.value}{why}"
+            )
         log.info("motor: %s = %d (0x%08X)", step.where, got, got & 0xFFFFFFFF)
         if step.use == "rated_torque":
             _rated_torque(backend, cfg, got)
@@ -417,28 +464,43 @@ def _rated_torque(backend: Any, cfg: MotorStartupConfig, rated_mnm: int) -> None
         if cfg.rated_torque_use == "check":
             if abs(drive_scale - f.scale) > cfg.rated_torque_tolerance * abs(f.scale):
                 raise CanStartupError(
-                    "motor", f"rated torque 0x6076 = {rated_mnm} mN*m gives {drive_scale:g} "
+                    "motor",
+                    f"rated torque 0x6076 = {rated_mnm} mN*m gives {drive_scale:g} "
                     f"N*m per mille, the map's {name}.{f.name} scale is {f.scale:g} (tolerance "
                     f"{cfg.rated_torque_tolerance:g}): fix the map's scale or set "
-                    f"rated_torque_use: scale")
+                    f"rated_torque_use: scale",
+                )
             continue
         new_f = replace(f, scale=drive_scale)
         if f.range is not None and max(abs(f.range[0]), abs(f.range[1])) > 0x7FFF * drive_scale:
-            raise CanStartupError("motor", f"{name}.{f.name} range {f.range} N*m is not "
-                                  f"representable with 0x6076 = {rated_mnm} mN*m")
-        spec = replace(codec.spec, fields=tuple(new_f if x is f else x
-                                                for x in codec.spec.fields))
+            raise CanStartupError(
+                "motor",
+                f"{name}.{f.name} range {f.range} N*m is not "
+                f"representable with 0x6076 = {rated_mnm} mN*m",
+            )
+        spec = replace(codec.spec, fields=tuple(new_f if x is f else x for x in codec.spec.fields))
         if name == "motor_rpdo1":
             motor.rpdo = FrameCodec(spec)
         else:
             motor.tpdo = FrameCodec(spec)
-        log.info("motor: %s.%s scale %g N*m per mille from 0x6076 = %d mN*m", name, f.name,
-                 drive_scale, rated_mnm)
+        log.info(
+            "motor: %s.%s scale %g N*m per mille from 0x6076 = %d mN*m",
+            name,
+            f.name,
+            drive_scale,
+            rated_mnm,
+        )
 
 
 # --------------------------------------------------------------------------- ATI
-def _ati_request(link: StartupLink, cfg: AtiStartupConfig, req: str, data: bytes,
-                 replies: Sequence[str], what: str) -> dict[str, tuple[Any, ...]]:
+def _ati_request(
+    link: StartupLink,
+    cfg: AtiStartupConfig,
+    req: str,
+    data: bytes,
+    replies: Sequence[str],
+    what: str,
+) -> dict[str, tuple[Any, ...]]:
     """Send ``req`` and collect one frame of each reply in ``replies`` (any order)."""
     specs = {cfg.codec[r].spec.id: r for r in replies}
     got: dict[str, tuple[Any, ...]] = {}
@@ -454,19 +516,22 @@ def _ati_request(link: StartupLink, cfg: AtiStartupConfig, req: str, data: bytes
 
     if link.wait(cfg.channel, match, cfg.timeout_s) is None:
         missing = [r for r in replies if r not in got]
-        raise CanStartupError("ati", f"{what}: no answer ({', '.join(missing)}) within "
-                              f"{cfg.timeout_s:g} s")
+        raise CanStartupError(
+            "ati", f"{what}: no answer ({', '.join(missing)}) within {cfg.timeout_s:g} s"
+        )
     return got
 
 
-def read_ati_calibration(link: StartupLink, cfg: AtiStartupConfig,
-                         info: dict[str, Any]) -> tuple[np.ndarray, float, float]:
+def read_ati_calibration(
+    link: StartupLink, cfg: AtiStartupConfig, info: dict[str, Any]
+) -> tuple[np.ndarray, float, float]:
     """Serial / firmware (logged), READ_MATRIX rows, READ_COUNTSPERU from the sensor."""
     for req, rep in cfg.optional:
         (vals,) = _ati_request(link, cfg, req, b"", [rep], req).values()
         if rep == "ati_serial_reply":
-            info["ati_serial"] = bytes(int(v) for v in vals).rstrip(b"\0 ").decode(
-                "ascii", "replace")
+            info["ati_serial"] = (
+                bytes(int(v) for v in vals).rstrip(b"\0 ").decode("ascii", "replace")
+            )
             log.info("ati: serial number %s", info["ati_serial"])
         else:
             info["ati_firmware"] = f"{vals[0]}.{vals[1]}.{vals[2]}"
@@ -474,15 +539,21 @@ def read_ati_calibration(link: StartupLink, cfg: AtiStartupConfig,
     matrix = np.zeros((6, 6))
     replies = ["ati_matrix_reply0", "ati_matrix_reply1", "ati_matrix_reply2"]
     for row in range(6):
-        got = _ati_request(link, cfg, "ati_read_matrix", bytes([row]), replies,
-                           f"READ_MATRIX row {row} ({ATI_ROWS[row]})")
+        got = _ati_request(
+            link,
+            cfg,
+            "ati_read_matrix",
+            bytes([row]),
+            replies,
+            f"READ_MATRIX row {row} ({ATI_ROWS[row]})",
+        )
         matrix[row] = [*got[replies[0]], *got[replies[1]], *got[replies[2]]]
-    got = _ati_request(link, cfg, "ati_read_countsperu", b"", ["ati_countsperu_reply"],
-                       "READ_COUNTSPERU")
+    got = _ati_request(
+        link, cfg, "ati_read_countsperu", b"", ["ati_countsperu_reply"], "READ_COUNTSPERU"
+    )
     cpf, cpt = (float(x) for x in got["ati_countsperu_reply"])
     info["ati_counts_per_force"], info["ati_counts_per_torque"] = cpf, cpt
-    log.info("ati: calibration read from the sensor (counts per force %g, per torque %g)",
-             cpf, cpt)
+    log.info("ati: calibration read from the sensor (counts per force %g, per torque %g)", cpf, cpt)
     return matrix, cpf, cpt
 
 
@@ -497,24 +568,34 @@ def cross_check_calibration(cfg: AtiConfig, matrix: np.ndarray, cpf: float, cpt:
         for c in range(6):
             if abs(matrix[r, c] - m_map[r, c]) > tol * ref:
                 raise CanStartupError(
-                    "ati", f"calibration_matrix row {r} ({ATI_ROWS[r]}) entry {c} (sg{c}): "
+                    "ati",
+                    f"calibration_matrix row {r} ({ATI_ROWS[r]}) entry {c} (sg{c}): "
                     f"sensor {matrix[r, c]:.7g}, map {m_map[r, c]:.7g} (tolerance {tol:g} of "
                     f"{ref:.7g}): a wrong calibration is a wrong force; fix the map or "
-                    f"remove its calibration")
-    for what, got, want in (("counts_per_force", cpf, cpf_map),
-                            ("counts_per_torque", cpt, cpt_map)):
+                    f"remove its calibration",
+                )
+    for what, got, want in (
+        ("counts_per_force", cpf, cpf_map),
+        ("counts_per_torque", cpt, cpt_map),
+    ):
         if abs(got - want) > tol * abs(want):
-            raise CanStartupError("ati", f"{what}: sensor {got:g}, map {want:g} (tolerance "
-                                  f"{tol:g})")
+            raise CanStartupError(
+                "ati", f"{what}: sensor {got:g}, map {want:g} (tolerance {tol:g})"
+            )
 
 
 # --------------------------------------------------------------------------- entry point
-def run_startup(backend: Any, motor_cfg: MotorStartupConfig,
-                ati_cfg: AtiStartupConfig) -> dict[str, Any]:
+def run_startup(
+    backend: Any, motor_cfg: MotorStartupConfig, ati_cfg: AtiStartupConfig
+) -> dict[str, Any]:
     """The whole start-up (module docstring) on ``backend``'s buses; returns what was read
     (by entry name) and raises :class:`CanStartupError` on any failure."""
-    link = StartupLink(backend.buses, float(backend.limits["send_timeout_s"]),
-                       1.0 / backend.cmap.rate_hz, backend.on_advance)
+    link = StartupLink(
+        backend.buses,
+        float(backend.limits["send_timeout_s"]),
+        1.0 / backend.cmap.rate_hz,
+        backend.on_advance,
+    )
     info: dict[str, Any] = {}
     try:
         _motor_startup(backend, link, motor_cfg, info)

@@ -14,19 +14,28 @@ from bam_experiments.commands.experiment import error
 def register(subparsers: Any) -> None:
     """Add ``analyze`` to the ``bam`` subparsers."""
     p = subparsers.add_parser(
-        "analyze", help="analyse a session bag (VE, axis, §4 metrics, loop timing, figures)",
+        "analyze",
+        help="analyse a session bag (VE, axis, §4 metrics, loop timing, figures)",
         description="Detect the VE kind and the tested axis, split by controller mode, compute "
-                    "the damping regression, RMS error, ITAE, free-motion residual, motor energy "
-                    "and loop timing; write report.md, metrics.json and Fig. 4/5 analogs.")
+        "the damping regression, RMS error, ITAE, free-motion residual, motor energy "
+        "and loop timing; write report.md, metrics.json and Fig. 4/5 analogs.",
+    )
     p.add_argument("bag", help="rosbag2 folder (or its .mcap/.db3 file)")
-    p.add_argument("--out", default=None,
-                   help="output folder (default out/analysis-<bag name>)")
+    p.add_argument("--out", default=None, help="output folder (default out/analysis-<bag name>)")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
-    p.add_argument("--settle", type=float, default=None,
-                   help="seconds discarded at the start of each segment (default: "
-                        "config/sim.yaml protocol.settle_s)")
-    p.add_argument("--axis", choices=("yaw", "pitch", "linear"), default=None,
-                   help="tested axis (default: detected)")
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=None,
+        help="seconds discarded at the start of each segment (default: "
+        "config/sim.yaml protocol.settle_s)",
+    )
+    p.add_argument(
+        "--axis",
+        choices=("yaw", "pitch", "linear"),
+        default=None,
+        help="tested axis (default: detected)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=run)
 
@@ -38,8 +47,7 @@ def run(args: argparse.Namespace) -> int:
 
     bar = Progress(f"reading {Path(args.bag).name}")
     try:
-        result, extras = analyze_bag(args.bag, settle_s=args.settle, axis=args.axis,
-                                     progress=bar)
+        result, extras = analyze_bag(args.bag, settle_s=args.settle, axis=args.axis, progress=bar)
     except (BagError, ValueError, OSError) as exc:
         bar.done()
         return error(str(exc), "bam analyze")

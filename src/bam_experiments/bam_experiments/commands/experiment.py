@@ -14,21 +14,27 @@ from bam_experiments.protocols import EXPERIMENTS
 def register(subparsers: Any) -> None:
     """Add ``experiment`` to the ``bam`` subparsers."""
     p = subparsers.add_parser(
-        "experiment", help="run one validation trial (paper Sec. 2.2, 4) in simulation",
-        description="Closed-loop batch trial: plant + operator + VE + controller at 1 kHz.")
+        "experiment",
+        help="run one validation trial (paper Sec. 2.2, 4) in simulation",
+        description="Closed-loop batch trial: plant + operator + VE + controller at 1 kHz.",
+    )
     p.add_argument("experiment", choices=EXPERIMENTS)
-    p.add_argument("--axis", choices=("pitch", "linear"), default=None,
-                   help="tested axis (friction: linear only; default pitch, friction linear)")
+    p.add_argument(
+        "--axis",
+        choices=("pitch", "linear"),
+        default=None,
+        help="tested axis (friction: linear only; default pitch, friction linear)",
+    )
     p.add_argument("--control", choices=("on", "off"), default="on")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--sim-config", default=None,
-                   help="YAML overriding any of plant, operator, trajectory, ve, controller, "
-                        "protocol")
+    p.add_argument(
+        "--sim-config",
+        default=None,
+        help="YAML overriding any of plant, operator, trajectory, ve, controller, protocol",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
-
-
 
 
 def error(msg: str, prog: str = "bam experiment") -> int:

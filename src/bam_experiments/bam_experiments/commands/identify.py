@@ -29,15 +29,26 @@ def register(subparsers: Any) -> None:
         "identify",
         help="fit the friction model (1) to a CSV of t (s), r (m), force (N)",
         description="Non-linear least squares fit of (1) to linear-axis samples after subtracting "
-                    "m·r̈ (paper Sec. 2.2); prints a Table I-style table with the Kc bound (6).",
+        "m·r̈ (paper Sec. 2.2); prints a Table I-style table with the Kc bound (6).",
     )
-    p.add_argument("file", help="CSV with a header and columns t (s), r (m), force (N, user force "
-                                "along the linear axis), or a session bag (folder/.mcap/.db3)")
-    p.add_argument("--mass", type=float, default=None,
-                   help="effective mass m (kg); default 3.56 (a bag: its controller mass_kg)")
+    p.add_argument(
+        "file",
+        help="CSV with a header and columns t (s), r (m), force (N, user force "
+        "along the linear axis), or a session bag (folder/.mcap/.db3)",
+    )
+    p.add_argument(
+        "--mass",
+        type=float,
+        default=None,
+        help="effective mass m (kg); default 3.56 (a bag: its controller mass_kg)",
+    )
     p.add_argument("--out", default=None, help="bag only: folder for fig2_friction.png")
-    p.add_argument("--settle", type=float, default=0.0,
-                   help="bag only: seconds dropped at the start (default 0)")
+    p.add_argument(
+        "--settle",
+        type=float,
+        default=0.0,
+        help="bag only: seconds dropped at the start (default 0)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -59,8 +70,9 @@ def read_csv(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         names = [h.strip() for h in header]
         missing = [c for c in REQUIRED_COLUMNS if c not in names]
         if missing:
-            raise InputError(f"{path}: missing column(s) {', '.join(missing)} "
-                             f"(header: {', '.join(names)})")
+            raise InputError(
+                f"{path}: missing column(s) {', '.join(missing)} (header: {', '.join(names)})"
+            )
         idx = [names.index(c) for c in REQUIRED_COLUMNS]
         rows: list[tuple[float, float, float]] = []
         try:
@@ -103,8 +115,7 @@ def run(args: argparse.Namespace) -> int:
         t, r, force = read_csv(args.file)
         from bam_control.identification import identify_friction  # scipy: only when needed
 
-        fit = identify_friction(t, r, force,
-                                mass_kg=3.56 if args.mass is None else args.mass)
+        fit = identify_friction(t, r, force, mass_kg=3.56 if args.mass is None else args.mass)
     except ValueError as exc:
         return _fail(exc)
     if args.json:
@@ -135,8 +146,10 @@ def run_bag(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(metrics))
         return 0
-    print(f"bag {args.file}: linear axis, {metrics['n_samples']} samples, m = "
-          f"{metrics['mass_kg']} kg, φ = {math.degrees(metrics['phi_rad']):.1f}°")
+    print(
+        f"bag {args.file}: linear axis, {metrics['n_samples']} samples, m = "
+        f"{metrics['mass_kg']} kg, φ = {math.degrees(metrics['phi_rad']):.1f}°"
+    )
     print_table(extra["fit"])
     if args.out:
         print(f"wrote {metrics['figure']}")

@@ -16,7 +16,7 @@ def register(subparsers: Any) -> None:
         "passivity-bound",
         help="Kc bound (6) and cancelled friction proportion from F̂c and σ²",
         description="Eq. (6): Kc <= 1 - 2σ/F̂c, and the proportion (F̂c - 2σ)/(F̂c + 2σ) of "
-                    "friction cancelled (paper Sec. 2.3). Table I: --fc 15.81 --sigma2 5.47.",
+        "friction cancelled (paper Sec. 2.3). Table I: --fc 15.81 --sigma2 5.47.",
     )
     p.add_argument("--fc", type=float, required=True, help="Coulomb friction estimate F̂c (N)")
     p.add_argument("--sigma2", type=float, required=True, help="residual variance σ² (N²)")
@@ -33,8 +33,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"bam passivity-bound: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({"fc": args.fc, "sigma2": args.sigma2, "kc_bound": bound,
-                          "cancelled_ratio": ratio}))
+        print(
+            json.dumps(
+                {"fc": args.fc, "sigma2": args.sigma2, "kc_bound": bound, "cancelled_ratio": ratio}
+            )
+        )
     else:
         print(f"F̂c = {args.fc} N, σ² = {args.sigma2} N²")
         print(f"Kc bound (6), 1 - 2σ/F̂c:                 {bound:.4f}")

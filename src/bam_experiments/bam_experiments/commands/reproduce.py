@@ -13,28 +13,59 @@ from bam_experiments.commands.experiment import error
 from bam_experiments.jsonable import json_ready
 
 PAPER = {
-    "table1": {"fc": 15.81, "fc_sd": 0.05, "b": 7.59, "b_sd": 0.04, "alpha": 19.72,
-               "alpha_sd": 0.20, "sigma2": 5.47, "kc_bound": 0.704, "cancelled_ratio": 0.54},
-    "table2": {"fc": 5.75, "fc_sd": 0.06, "b": 0.0013, "b_sd": 0.10, "alpha": 13.83,
-               "alpha_sd": 0.29},
-    "viscous": {("pitch", "off"): (33.94, 0.085, 0.92), ("pitch", "on"): (45.69, 0.56, 0.98),
-                ("linear", "off"): (49.33, 0.24, 0.83), ("linear", "on"): (44.77, 0.081, 0.98)},
-    "coulomb_rms": {("pitch", "off"): 3.93, ("pitch", "on"): 2.07, ("linear", "off"): 8.15,
-                    ("linear", "on"): 3.94},
-    "itae": {("viscous", "pitch", "on"): 456, ("viscous", "pitch", "off"): 2160,
-             ("coulomb", "pitch", "on"): 620, ("coulomb", "pitch", "off"): 1900,
-             ("viscous", "linear", "on"): 436, ("viscous", "linear", "off"): 2630,
-             ("coulomb", "linear", "on"): 1180, ("coulomb", "linear", "off"): 3940},
+    "table1": {
+        "fc": 15.81,
+        "fc_sd": 0.05,
+        "b": 7.59,
+        "b_sd": 0.04,
+        "alpha": 19.72,
+        "alpha_sd": 0.20,
+        "sigma2": 5.47,
+        "kc_bound": 0.704,
+        "cancelled_ratio": 0.54,
+    },
+    "table2": {
+        "fc": 5.75,
+        "fc_sd": 0.06,
+        "b": 0.0013,
+        "b_sd": 0.10,
+        "alpha": 13.83,
+        "alpha_sd": 0.29,
+    },
+    "viscous": {
+        ("pitch", "off"): (33.94, 0.085, 0.92),
+        ("pitch", "on"): (45.69, 0.56, 0.98),
+        ("linear", "off"): (49.33, 0.24, 0.83),
+        ("linear", "on"): (44.77, 0.081, 0.98),
+    },
+    "coulomb_rms": {
+        ("pitch", "off"): 3.93,
+        ("pitch", "on"): 2.07,
+        ("linear", "off"): 8.15,
+        ("linear", "on"): 3.94,
+    },
+    "itae": {
+        ("viscous", "pitch", "on"): 456,
+        ("viscous", "pitch", "off"): 2160,
+        ("coulomb", "pitch", "on"): 620,
+        ("coulomb", "pitch", "off"): 1900,
+        ("viscous", "linear", "on"): 436,
+        ("viscous", "linear", "off"): 2630,
+        ("coulomb", "linear", "on"): 1180,
+        ("coulomb", "linear", "off"): 3940,
+    },
 }
 
 TRIALS = [("friction", "linear", "off"), ("friction", "linear", "on")] + [
-    (e, a, c) for e in ("viscous", "coulomb") for a in ("pitch", "linear") for c in ("off", "on")]
+    (e, a, c) for e in ("viscous", "coulomb") for a in ("pitch", "linear") for c in ("off", "on")
+]
 
 
 def register(subparsers: Any) -> None:
     """Add ``reproduce`` to the ``bam`` subparsers."""
-    p = subparsers.add_parser("reproduce", help="run the whole validation protocol in simulation",
-                              description=__doc__)
+    p = subparsers.add_parser(
+        "reproduce", help="run the whole validation protocol in simulation", description=__doc__
+    )
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="shorter trials (protocol.quick_factor)")
@@ -76,13 +107,22 @@ def run(args: argparse.Namespace) -> int:
         label = f"{exp} {axis} {control}"
         w = durations[exp]
         results[(exp, axis, control)] = run_trial(
-            cfg, exp, axis, control, args.seed, durations[exp],
-            progress=lambda f, label=label, w=w: bar.show(label, f, w))
+            cfg,
+            exp,
+            axis,
+            control,
+            args.seed,
+            durations[exp],
+            progress=lambda f, label=label, w=w: bar.show(label, f, w),
+        )
         bar.done += w
     sys.stderr.write("\n")
     metrics = {f"{e}/{a}/{c}": json_ready(r.metrics) for (e, a, c), r in results.items()}
-    metrics["_meta"] = {"seed": args.seed, "quick": args.quick,
-                        "wall_s": time.perf_counter() - bar.t0}
+    metrics["_meta"] = {
+        "seed": args.seed,
+        "quick": args.quick,
+        "wall_s": time.perf_counter() - bar.t0,
+    }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
     (out / "report.md").write_text(_report(results, args), encoding="utf-8")
     _figures(results, cfg, out)
@@ -151,31 +191,50 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         for c in ("off", "on"):
             m = r[("viscous", axis, c)]
             pb, pse, pr2 = PAPER["viscous"][(axis, c)]
-            lines.append(f"| {axis} | {c} | {m['damping_estimate']:.2f} ± {m['damping_se']:.3f}"
-                         f" | {m['damping_r2']:.3f} | {pb} ± {pse} | {pr2} | "
-                         f"{m['rms_error']:.2f} |")
-    lines += ["", "## §4.2 — non-linear Coulomb field (Fig. 5): RMS force error", "",
-              "| axis | off (ours) | on (ours) | drop | paper off | paper on | paper drop |",
-              "|---|---|---|---|---|---|---|"]
+            lines.append(
+                f"| {axis} | {c} | {m['damping_estimate']:.2f} ± {m['damping_se']:.3f}"
+                f" | {m['damping_r2']:.3f} | {pb} ± {pse} | {pr2} | "
+                f"{m['rms_error']:.2f} |"
+            )
+    lines += [
+        "",
+        "## §4.2 — non-linear Coulomb field (Fig. 5): RMS force error",
+        "",
+        "| axis | off (ours) | on (ours) | drop | paper off | paper on | paper drop |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for axis in ("pitch", "linear"):
         off, on = (r[("coulomb", axis, c)]["rms_error_joint"] for c in ("off", "on"))
         po, pn = PAPER["coulomb_rms"][(axis, "off")], PAPER["coulomb_rms"][(axis, "on")]
         unit = r[("coulomb", axis, "on")]["joint_unit"]
-        lines.append(f"| {axis} ({unit}) | {off:.2f} | {on:.2f} | {_drop(off, on)} | {po} | "
-                     f"{pn} | {_drop(po, pn)} |")
-    lines += ["", "## Table IV — ITAE (joint units: N·m·s² pitch, N·s² linear)", "",
-              "| VE | axis | on (ours) | off (ours) | drop | paper on | paper off | paper drop |",
-              "|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {axis} ({unit}) | {off:.2f} | {on:.2f} | {_drop(off, on)} | {po} | "
+            f"{pn} | {_drop(po, pn)} |"
+        )
+    lines += [
+        "",
+        "## Table IV — ITAE (joint units: N·m·s² pitch, N·s² linear)",
+        "",
+        "| VE | axis | on (ours) | off (ours) | drop | paper on | paper off | paper drop |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for exp in ("viscous", "coulomb"):
         for axis in ("pitch", "linear"):
             on, off = (r[(exp, axis, c)]["itae_joint"] for c in ("on", "off"))
             pn, po = PAPER["itae"][(exp, axis, "on")], PAPER["itae"][(exp, axis, "off")]
-            lines.append(f"| {exp} | {axis} | {on:.0f} | {off:.0f} | {_drop(off, on)} | {pn} | "
-                         f"{po} | {_drop(po, pn)} |")
-    lines += ["", "ITAE grows with the trial length (∝ T²); ours integrate over "
-              f"{r[('viscous', 'pitch', 'on')]['duration_s'] - f0['settle_s']:.0f} s after "
-              "settling; the paper's trial lengths are not given, so compare the drops.", "",
-              "Figures: fig2_friction.png, fig4_viscous.png, fig5_coulomb.png.", ""]
+            lines.append(
+                f"| {exp} | {axis} | {on:.0f} | {off:.0f} | {_drop(off, on)} | {pn} | "
+                f"{po} | {_drop(po, pn)} |"
+            )
+    lines += [
+        "",
+        "ITAE grows with the trial length (∝ T²); ours integrate over "
+        f"{r[('viscous', 'pitch', 'on')]['duration_s'] - f0['settle_s']:.0f} s after "
+        "settling; the paper's trial lengths are not given, so compare the drops.",
+        "",
+        "Figures: fig2_friction.png, fig4_viscous.png, fig5_coulomb.png.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -195,8 +254,10 @@ def _figures(results: dict, cfg: Any, out: Path) -> None:
     # Fig. 2
     fig, axs = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     cp = cfg.controller
-    for ax, c, title in ((axs[0], "off", "A) no compensation"),
-                         (axs[1], "on", f"B) Kc = {cp.kc:.3f}")):
+    for ax, c, title in (
+        (axs[0], "off", "A) no compensation"),
+        (axs[1], "on", f"B) Kc = {cp.kc:.3f}"),
+    ):
         ex = results[("friction", "linear", c)].extra
         v, f, fit = ex["velocity"], ex["friction"], ex["fit"]
         k = max(1, v.size // 4000)
@@ -207,8 +268,12 @@ def _figures(results: dict, cfg: Any, out: Path) -> None:
         s2 = 2 * np.sqrt(fit.sigma2)
         ax.plot(vv, fm + s2, "k:", vv, fm - s2, "k:")
         if c == "off":
-            ax.plot(vv, compensator(vv, cp.fc_hat, cp.b_hat, cp.alpha, cp.kc), color="0.35",
-                    label=f"compensator Kc = {cp.kc}")
+            ax.plot(
+                vv,
+                compensator(vv, cp.fc_hat, cp.b_hat, cp.alpha, cp.kc),
+                color="0.35",
+                label=f"compensator Kc = {cp.kc}",
+            )
         ax.set_title(title)
         ax.set_xlabel("ṙ (m/s)")
         ax.legend(fontsize=7)
@@ -225,8 +290,12 @@ def _figures(results: dict, cfg: Any, out: Path) -> None:
             k = max(1, v.size // 3000)
             ax.plot(v[::k], f[::k], ".", ms=1, color=col, alpha=0.4)
             vv = np.linspace(v.min(), v.max(), 10)
-            ax.plot(vv, fit.estimate * vv + fit.intercept, color=col,
-                    label=f"control {c}: {fit.estimate:.1f} N·s/m, R² {fit.r2:.2f}")
+            ax.plot(
+                vv,
+                fit.estimate * vv + fit.intercept,
+                color=col,
+                label=f"control {c}: {fit.estimate:.1f} N·s/m, R² {fit.r2:.2f}",
+            )
         ax.plot(vv, 44 * vv, "k--", label="44 N·s/m")
         ax.set_title(f"{axis} axis")
         ax.set_xlabel("velocity (m/s)")
@@ -245,8 +314,15 @@ def _figures(results: dict, cfg: Any, out: Path) -> None:
         ax.plot(off["t"], off["measured"], color="tab:red", lw=0.7, label="control off")
         ax.plot(on["t"], on["measured"], color="tab:blue", lw=0.9, label="control on")
         fr = on["free"].astype(float)
-        ax.fill_between(on["t"], 0, 1, where=fr > 0, color="0.85",
-                        transform=ax.get_xaxis_transform(), label="free mode (on)")
+        ax.fill_between(
+            on["t"],
+            0,
+            1,
+            where=fr > 0,
+            color="0.85",
+            transform=ax.get_xaxis_transform(),
+            label="free mode (on)",
+        )
         if axis == "linear":
             ax.axhline(fc, color="0.4", lw=0.8)
             ax.axhline(-fc, color="0.4", lw=0.8)

@@ -19,20 +19,29 @@ def default_out() -> Path:
 
 def register(subparsers: Any) -> None:
     """Add ``record`` to the ``bam`` subparsers."""
-    p = subparsers.add_parser("record", help="record a session (all /bam/* topics, /diagnostics)",
-                              description=__doc__.splitlines()[0])
-    p.add_argument("--out", type=Path, default=None,
-                   help="bag folder, must not exist (default out/session-<UTC stamp>)")
-    p.add_argument("--duration", type=float, default=None,
-                   help="seconds (node clock); default: until Ctrl-C")
+    p = subparsers.add_parser(
+        "record",
+        help="record a session (all /bam/* topics, /diagnostics)",
+        description=__doc__.splitlines()[0],
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="bag folder, must not exist (default out/session-<UTC stamp>)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=None, help="seconds (node clock); default: until Ctrl-C"
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else default_out()
     if out.exists():
-        print(f"bam record: error: {out} exists already; bags are never overwritten",
-              file=sys.stderr)
+        print(
+            f"bam record: error: {out} exists already; bags are never overwritten", file=sys.stderr
+        )
         return 2
     if args.duration is not None and not args.duration > 0.0:
         print("bam record: error: --duration must be > 0", file=sys.stderr)

@@ -47,20 +47,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
     ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")
-    ap.add_argument("--sim-config", default=None, help="sim.yaml of the plant (default "
-                    "config/sim.yaml)")
-    ap.add_argument("--hold-until-host", action="store_true",
-                    help="the plant's time (operator, trajectory) starts with the host's first "
-                         "brake command (like a driver-side sim backend)")
-    ap.add_argument("--sync-clocked", action="store_true",
-                    help="one firmware cycle per SYNC received (for the driver's lockstep mode; "
-                         "module docstring)")
-    ap.add_argument("--control-port", type=int, default=None,
-                    help="serve the JSON-lines control channel (status, fault injection) on "
-                         "127.0.0.1:PORT")
-    ap.add_argument("--transport", choices=("remote", "socketcand"), default="remote",
-                    help="how each channel is served: python-can-remote (websocket) or the "
-                         "socketcand protocol (python-can's socketcand client)")
+    ap.add_argument(
+        "--sim-config", default=None, help="sim.yaml of the plant (default config/sim.yaml)"
+    )
+    ap.add_argument(
+        "--hold-until-host",
+        action="store_true",
+        help="the plant's time (operator, trajectory) starts with the host's first "
+        "brake command (like a driver-side sim backend)",
+    )
+    ap.add_argument(
+        "--sync-clocked",
+        action="store_true",
+        help="one firmware cycle per SYNC received (for the driver's lockstep mode; "
+        "module docstring)",
+    )
+    ap.add_argument(
+        "--control-port",
+        type=int,
+        default=None,
+        help="serve the JSON-lines control channel (status, fault injection) on 127.0.0.1:PORT",
+    )
+    ap.add_argument(
+        "--transport",
+        choices=("remote", "socketcand"),
+        default="remote",
+        help="how each channel is served: python-can-remote (websocket) or the "
+        "socketcand protocol (python-can's socketcand client)",
+    )
     a = ap.parse_args(argv)
     assert_loopback(a.host)
 
@@ -96,8 +110,16 @@ def main(argv: list[str] | None = None) -> int:
     if a.control_port is not None:
         servers.append(serve_control(fw, a.host, a.control_port))
         ports["control"] = a.control_port
-    emit({"event": "ready", "cycle": 0, "ports": ports, "host": a.host,
-          "clock": "sync" if a.sync_clocked else "wall", "transport": a.transport})
+    emit(
+        {
+            "event": "ready",
+            "cycle": 0,
+            "ports": ports,
+            "host": a.host,
+            "clock": "sync" if a.sync_clocked else "wall",
+            "transport": a.transport,
+        }
+    )
     stop = threading.Event()
     import signal
 
@@ -118,4 +140,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-

@@ -58,15 +58,15 @@ class SimulatedDriveOd:
         on = assume_configured
         # (index, subindex) -> [type, writable, value]
         self.entries: dict[tuple[int, int], list[Any]] = {
-            (0x1000, 0): ["u32", False, 0x00020192],          # CiA 402, servo drive
+            (0x1000, 0): ["u32", False, 0x00020192],  # CiA 402, servo drive
             (0x1001, 0): ["u8", False, 0],
             (0x1006, 0): ["u32", True, round(1e6 / cmap.rate_hz) if on else 0],
             (0x1016, 0): ["u8", False, 1],
             (0x1016, 1): ["u32", True, (int(m["host_node_id"]) << 16) | hb if on else 0],
             (0x1017, 0): ["u16", True, producer],
             (0x1018, 0): ["u8", False, 4],
-            (0x1018, 1): ["u32", False, 0x00000147],          # vendor id (Faulhaber; confirm)
-            (0x1018, 2): ["u32", False, 5004],                # product code (simulated MC 5004)
+            (0x1018, 1): ["u32", False, 0x00000147],  # vendor id (Faulhaber; confirm)
+            (0x1018, 2): ["u32", False, 5004],  # product code (simulated MC 5004)
             (0x1018, 3): ["u32", False, 0x00010000],
             (0x1018, 4): ["u32", False, 1],
             (0x6007, 0): ["i16", True, 1 if on else 0],
@@ -81,7 +81,8 @@ class SimulatedDriveOd:
         self.supported_modes = {0, 1, 3, 8, 9, CIA402_CST}
         """Values 0x6060 accepts (CiA 402: 1 pp, 3 pv, 8 csp, 9 csv, 10 cst)."""
         self.dynamic: dict[tuple[int, int], Callable[[], int]] = {
-            (0x6061, 0): lambda: int(self.entries[(0x6060, 0)][2])}
+            (0x6061, 0): lambda: int(self.entries[(0x6060, 0)][2])
+        }
         """Objects computed on read (the firmware adds the statusword, torque actual)."""
         self.on_write: Callable[[int, int, int], None] | None = None
         self.aborts: dict[int, int] = {}
@@ -133,8 +134,9 @@ class SimulatedDriveOd:
         if kind == "unsupported":
             return ABORT_COMMAND
         if (index, sub) not in self.entries:
-            return ABORT_NOT_IN_OD if all(k[0] != index for k in self.entries) \
-                else ABORT_NO_SUBINDEX
+            return (
+                ABORT_NOT_IN_OD if all(k[0] != index for k in self.entries) else ABORT_NO_SUBINDEX
+            )
         typ, writable, _ = self.entries[(index, sub)]
         if kind == "download":
             if not writable:
@@ -149,12 +151,15 @@ class SimulatedDriveOd:
 class SimulatedAtiCalibration:
     """The ATI's answers to the start-up requests, from its :class:`AtiConfig`."""
 
-    def __init__(self, cfg: AtiConfig, serial: str = "FT-SIM45", firmware: tuple[int, int, int]
-                 = (2, 1, 42)) -> None:
+    def __init__(
+        self, cfg: AtiConfig, serial: str = "FT-SIM45", firmware: tuple[int, int, int] = (2, 1, 42)
+    ) -> None:
         if not cfg.calibrated:
-            raise ValueError("the simulated ATI needs its calibration in the map "
-                             "(devices.ati.calibration_matrix, counts_per_force, "
-                             "counts_per_torque: its certificate)")
+            raise ValueError(
+                "the simulated ATI needs its calibration in the map "
+                "(devices.ati.calibration_matrix, counts_per_force, "
+                "counts_per_torque: its certificate)"
+            )
         self.cfg = cfg
         self.serial = serial
         self.firmware = firmware
@@ -168,11 +173,19 @@ class SimulatedAtiCalibration:
             if row > 5:
                 return []
             r = self.cfg.matrix[row] + self.row_offsets[row]
-            return [(f"ati_matrix_reply{k}", struct.pack(">ff", r[2 * k], r[2 * k + 1]))
-                    for k in range(3)]
+            return [
+                (f"ati_matrix_reply{k}", struct.pack(">ff", r[2 * k], r[2 * k + 1]))
+                for k in range(3)
+            ]
         if name == "ati_read_countsperu":
-            return [("ati_countsperu_reply", struct.pack(
-                ">II", round(self.cfg.counts_per_force), round(self.cfg.counts_per_torque)))]
+            return [
+                (
+                    "ati_countsperu_reply",
+                    struct.pack(
+                        ">II", round(self.cfg.counts_per_force), round(self.cfg.counts_per_torque)
+                    ),
+                )
+            ]
         if name == "ati_read_serial":
             return [("ati_serial_reply", self.serial.encode("ascii")[:8].ljust(8, b"\0"))]
         if name == "ati_read_firmware":

@@ -18,24 +18,52 @@ from typing import Any
 
 from bam_sim.firmware.device import SimulatedFirmware
 
-__all__ = ["INJECTIONS", "assert_loopback", "control", "control_request", "parse_events",
-           "serve_control", "status"]
+__all__ = [
+    "INJECTIONS",
+    "assert_loopback",
+    "control",
+    "control_request",
+    "parse_events",
+    "serve_control",
+    "status",
+]
 
 
-INJECTIONS = ("drop", "delay", "duplicate", "corrupt_length", "freeze", "jump", "saturate", "emcy",
-              "stop_heartbeat", "bus_off", "unknown_ids", "babble", "sdo_abort", "sdo_no_answer",
-              "sdo_value", "ati_wrong_row")
+INJECTIONS = (
+    "drop",
+    "delay",
+    "duplicate",
+    "corrupt_length",
+    "freeze",
+    "jump",
+    "saturate",
+    "emcy",
+    "stop_heartbeat",
+    "bus_off",
+    "unknown_ids",
+    "babble",
+    "sdo_abort",
+    "sdo_no_answer",
+    "sdo_value",
+    "ati_wrong_row",
+)
 """Methods of :class:`SimulatedFirmware` the control channel may call."""
 
 
 def status(fw: SimulatedFirmware) -> dict[str, Any]:
     """The firmware's observable device state (what a test asserts on)."""
-    return {"cycle": fw.cycle, "brake_setpoints_a": list(fw.setpoints_a),
-            "brake_tripped": fw.brake_tripped, "drive_state": str(fw.state),
-            "nmt_state": fw.nmt_state, "target_torque_nm": fw.target_torque_nm,
-            "motor_torque_nm": float(fw.sim.plant.motor_torque_Nm),
-            "last_brake_cmd_cycle": fw.last_brake_cmd_cycle,
-            "last_host_hb_cycle": fw.last_host_hb_cycle, "modes_of_operation": fw.od.mode}
+    return {
+        "cycle": fw.cycle,
+        "brake_setpoints_a": list(fw.setpoints_a),
+        "brake_tripped": fw.brake_tripped,
+        "drive_state": str(fw.state),
+        "nmt_state": fw.nmt_state,
+        "target_torque_nm": fw.target_torque_nm,
+        "motor_torque_nm": float(fw.sim.plant.motor_torque_Nm),
+        "last_brake_cmd_cycle": fw.last_brake_cmd_cycle,
+        "last_host_hb_cycle": fw.last_host_hb_cycle,
+        "modes_of_operation": fw.od.mode,
+    }
 
 
 def control(fw: SimulatedFirmware, request: Mapping[str, Any]) -> dict[str, Any]:
@@ -69,8 +97,11 @@ def serve_control(fw: SimulatedFirmware, host: str, port: int) -> Any:
             for line in self.rfile:
                 try:
                     req = json.loads(line)
-                    ans = control(fw, req) if isinstance(req, dict) else {
-                        "ok": False, "error": "a request is a JSON object"}
+                    ans = (
+                        control(fw, req)
+                        if isinstance(req, dict)
+                        else {"ok": False, "error": "a request is a JSON object"}
+                    )
                 except json.JSONDecodeError as exc:
                     ans = {"ok": False, "error": f"bad JSON: {exc}"}
                 self.wfile.write((json.dumps(ans) + "\n").encode())
@@ -95,8 +126,9 @@ def parse_events(text: str) -> list[dict[str, Any]]:
     return out
 
 
-def control_request(port: int, request: Mapping[str, Any], host: str = "127.0.0.1",
-                    timeout_s: float = 5.0) -> dict[str, Any]:
+def control_request(
+    port: int, request: Mapping[str, Any], host: str = "127.0.0.1", timeout_s: float = 5.0
+) -> dict[str, Any]:
     """Client side of :func:`serve_control`: send one request, return the answer."""
     import socket
 

@@ -75,8 +75,13 @@ from bam_sim.firmware.configuration import (
 
 __all__ = ["SimulatedFirmware"]
 
-_STATUSWORD = {S.SWITCH_ON_DISABLED: 0x0040, S.READY: 0x0031, S.SWITCHED_ON: 0x0033,
-               S.ENABLED: 0x0037, S.FAULT: 0x0008}
+_STATUSWORD = {
+    S.SWITCH_ON_DISABLED: 0x0040,
+    S.READY: 0x0031,
+    S.SWITCHED_ON: 0x0033,
+    S.ENABLED: 0x0037,
+    S.FAULT: 0x0008,
+}
 EMCY_HEARTBEAT = 0x8130
 _SYNC_FIFO = 16
 """SYNC-clocked: samples kept for polls that have not arrived yet (and polls for SYNCs)."""
@@ -89,9 +94,15 @@ class SimulatedFirmware:
     ``sim``: the plant (a SimBackend); default ``SimBackend(load_sim_params(), seed)``.
     ``on_event(dict)`` receives watchdog/heartbeat events (also kept in :attr:`events`)."""
 
-    def __init__(self, cmap: CanMap, buses: Mapping[str, can.BusABC], sim: Any = None,
-                 seed: int = 0, on_event: Callable[[dict[str, Any]], None] | None = None,
-                 assume_configured: bool = True) -> None:
+    def __init__(
+        self,
+        cmap: CanMap,
+        buses: Mapping[str, can.BusABC],
+        sim: Any = None,
+        seed: int = 0,
+        on_event: Callable[[dict[str, Any]], None] | None = None,
+        assume_configured: bool = True,
+    ) -> None:
         if sim is None:
             from bam_sim.backend import SimBackend
             from bam_sim.params import load_sim_params
@@ -199,16 +210,22 @@ class SimulatedFirmware:
     def bus_off(self, channel: str = "main") -> None:
         """The firmware's controller on ``channel`` goes bus-off: one error frame, then silence."""
         self._bus_off.add(channel)
-        err = can.Message(arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True, dlc=8,
-                          data=bytes(8), is_extended_id=False)
+        err = can.Message(
+            arbitration_id=CAN_ERR_BUSOFF,
+            is_error_frame=True,
+            dlc=8,
+            data=bytes(8),
+            is_extended_id=False,
+        )
         self.buses[channel].send(err, timeout=0.1)
 
     def unknown_ids(self, n: int = 1, fid: int = 0x7E5, channel: str = "main") -> None:
         """Send ``n`` frames with an id that is not in the map."""
         self._unknown += [(channel, fid)] * n
 
-    def babble(self, channel: str = "main", frames_per_cycle: int = 200, cycles: int = 1,
-               fid: int = 0x001) -> None:
+    def babble(
+        self, channel: str = "main", frames_per_cycle: int = 200, cycles: int = 1, fid: int = 0x001
+    ) -> None:
         """Flood ``channel`` with high-priority frames (a babbling node)."""
         self._babble[channel] = (frames_per_cycle, cycles)
         self._babble_id = fid
@@ -262,8 +279,12 @@ class SimulatedFirmware:
         self._last_sent[name] = msg
         if name in self._corrupt:
             length, count = self._corrupt[name]
-            msg = can.Message(arbitration_id=spec.id, dlc=spec.length, is_extended_id=False,
-                              data=(bytes(data) + bytes(8))[:length])
+            msg = can.Message(
+                arbitration_id=spec.id,
+                dlc=spec.length,
+                is_extended_id=False,
+                data=(bytes(data) + bytes(8))[:length],
+            )
             if count <= 1:
                 del self._corrupt[name]
             else:
@@ -372,8 +393,9 @@ class SimulatedFirmware:
             self.state = S.READY
         elif cw & 0x0F == 0x07 and st in (S.READY, S.SWITCHED_ON, S.ENABLED):
             self.state = S.SWITCHED_ON
-        elif (cw & 0x0F == 0x0F and st in (S.SWITCHED_ON, S.ENABLED)
-              and self.od.mode == CIA402_CST):  # no torque unless configured for CST
+        elif (
+            cw & 0x0F == 0x0F and st in (S.SWITCHED_ON, S.ENABLED) and self.od.mode == CIA402_CST
+        ):  # no torque unless configured for CST
             self.state = S.ENABLED
 
     # ------------------------------------------------------------------ cycle
@@ -408,14 +430,14 @@ class SimulatedFirmware:
             self._controlword(cw)
             self.target_torque_nm = tq
         hb = self.last_host_hb_cycle
-        if (operational and hb is not None and cyc - hb > self.hb_timeout
-                and self.state != S.FAULT):
+        if operational and hb is not None and cyc - hb > self.hb_timeout and self.state != S.FAULT:
             self._event("heartbeat_consumer_timeout", last_host_heartbeat_cycle=hb)
             self._enter_fault(EMCY_HEARTBEAT, 0x11)
         motor = self.target_torque_nm if (self.state == S.ENABLED and operational) else 0.0
         tpa = self.torque_per_amp
-        self.sim.apply([self.setpoints_a[0] * tpa, self.setpoints_a[1] * tpa,
-                        self.setpoints_a[2] * tpa, motor])
+        self.sim.apply(
+            [self.setpoints_a[0] * tpa, self.setpoints_a[1] * tpa, self.setpoints_a[2] * tpa, motor]
+        )
         if not (self.hold_until_host and self.last_brake_cmd_cycle is None):
             self.sim.advance(dt_s)
         raw = self.sim.read()
@@ -434,23 +456,30 @@ class SimulatedFirmware:
         if self._sync and operational:
             tq_lim = fr["motor_tpdo1"].fields[1].range or (-1.0, 1.0)
             tq = min(max(self.sim.plant.motor_torque_Nm, tq_lim[0]), tq_lim[1])
-            self._out("motor_tpdo1", self.codec["motor_tpdo1"].encode(
-                [_STATUSWORD.get(self.state, 0), tq]))
+            self._out(
+                "motor_tpdo1",
+                self.codec["motor_tpdo1"].encode([_STATUSWORD.get(self.state, 0), tq]),
+            )
         pos = list(raw.position)
-        counts = [(round(p * k) + j) & 0xFFFF
-                  for p, k, j in zip(pos, self.enc_cpu, self._jump, strict=True)]
+        counts = [
+            (round(p * k) + j) & 0xFFFF
+            for p, k, j in zip(pos, self.enc_cpu, self._jump, strict=True)
+        ]
         self._enc_seq = (self._enc_seq + 1) & 0xFF
         self._out("encoders", self.codec["encoders"].encode_raw([*counts, self._enc_seq]))
         if cyc % max(1, fr["brake_status"].period_cycles) == 0:
             self._brake_seq = (self._brake_seq + 1) & 0xFF
             cur = [min(max(c, 0.0), 0.6) for c in list(raw.currents)[:3]]
-            self._out("brake_status", self.codec["brake_status"].encode(
-                [*cur, self._brake_seq, 1 if self.brake_tripped else 0]))
+            self._out(
+                "brake_status",
+                self.codec["brake_status"].encode(
+                    [*cur, self._brake_seq, 1 if self.brake_tripped else 0]
+                ),
+            )
         for _ in range(self._polls):
             self._ati_reply(raw)
         if (cyc % self.hb_period == 0) and not self._hb_stopped:
-            self._out("motor_heartbeat", self.codec["motor_heartbeat"].encode_raw(
-                [self.nmt_state]))
+            self._out("motor_heartbeat", self.codec["motor_heartbeat"].encode_raw([self.nmt_state]))
         due = [h for h in self._held if h[0] <= cyc]
         self._held = [h for h in self._held if h[0] > cyc]
         for _, ch, msg in due:
@@ -460,8 +489,12 @@ class SimulatedFirmware:
         self._unknown = []
         for ch, (n, left) in list(self._babble.items()):
             for _ in range(n):
-                self._send(ch, can.Message(arbitration_id=self._babble_id, data=bytes(8),
-                                           is_extended_id=False))
+                self._send(
+                    ch,
+                    can.Message(
+                        arbitration_id=self._babble_id, data=bytes(8), is_extended_id=False
+                    ),
+                )
             if left <= 1:
                 del self._babble[ch]
             else:
@@ -473,8 +506,10 @@ class SimulatedFirmware:
             self._saturate -= 1
             g = [32767] * 6
         else:
-            g = [int(min(max(round(x), -32768), 32767))
-                 for x in self.ati.gauges([*raw.force, *raw.torque])]
+            g = [
+                int(min(max(round(x), -32768), 32767))
+                for x in self.ati.gauges([*raw.force, *raw.torque])
+            ]
         self._out("ati_reply0", self.codec["ati_reply0"].encode_raw([status, g[0], g[2], g[4]]))
         self._out("ati_reply1", self.codec["ati_reply1"].encode_raw([g[1], g[3], g[5]]))
 
@@ -496,7 +531,6 @@ class SimulatedFirmware:
             elif delay < -period:
                 nxt = time.monotonic()  # stalled: continue without catching up
 
-
     def _run_sync_clocked(self, stop: threading.Event, max_cycles: int | None) -> None:
         """One reader thread per bus feeds one queue; frames are handled in arrival order."""
         import queue
@@ -514,8 +548,10 @@ class SimulatedFirmware:
                 if msg is not None:
                     q.put((ch, msg))
 
-        threads = [threading.Thread(target=reader, args=(ch, bus), name=f"fw_rx_{ch}",
-                                    daemon=True) for ch, bus in self.buses.items()]
+        threads = [
+            threading.Thread(target=reader, args=(ch, bus), name=f"fw_rx_{ch}", daemon=True)
+            for ch, bus in self.buses.items()
+        ]
         for t in threads:
             t.start()
         try:

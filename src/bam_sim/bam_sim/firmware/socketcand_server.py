@@ -99,19 +99,32 @@ class SocketcandServerBus(can.BusABC):
     client's frames after it entered RAW mode. :attr:`counters`: clients, dropped_clients,
     rx_frames (from clients), tx_frames (from the device), drops, bad_commands, unsupported."""
 
-    def __init__(self, channel: str = "can0", host: str = "127.0.0.1", port: int = 29536,
-                 max_pending_bytes: int = 256 * 1024, sndbuf_bytes: int = 64 * 1024,
-                 hold_s: float = 0.2,
-                 can_filters: can.typechecking.CanFilters | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(
+        self,
+        channel: str = "can0",
+        host: str = "127.0.0.1",
+        port: int = 29536,
+        max_pending_bytes: int = 256 * 1024,
+        sndbuf_bytes: int = 64 * 1024,
+        hold_s: float = 0.2,
+        can_filters: can.typechecking.CanFilters | None = None,
+        **kwargs: Any,
+    ) -> None:
         if host not in LOOPBACK_HOSTS:
             raise ValueError(f"refusing to bind {host!r}: loopback only (127.0.0.1)")
         self.channel = str(channel)
         self.max_pending_bytes = int(max_pending_bytes)
         self.sndbuf_bytes = int(sndbuf_bytes)
         self.hold_s = float(hold_s)
-        self.counters = {"clients": 0, "dropped_clients": 0, "rx_frames": 0, "tx_frames": 0,
-                         "drops": 0, "bad_commands": 0, "unsupported": 0}
+        self.counters = {
+            "clients": 0,
+            "dropped_clients": 0,
+            "rx_frames": 0,
+            "tx_frames": 0,
+            "drops": 0,
+            "bad_commands": 0,
+            "unsupported": 0,
+        }
         family = socket.AF_INET6 if host == "::1" else socket.AF_INET
         self._listener = socket.socket(family, socket.SOCK_STREAM)
         try:
@@ -136,8 +149,9 @@ class SocketcandServerBus(can.BusABC):
         self._sel.register(self._wake_r, selectors.EVENT_READ, None)
         self._stop = False
         super().__init__(channel=self.channel, can_filters=can_filters, **kwargs)
-        self._thread = threading.Thread(target=self._serve, name=f"socketcand_{self.channel}",
-                                        daemon=True)
+        self._thread = threading.Thread(
+            target=self._serve, name=f"socketcand_{self.channel}", daemon=True
+        )
         self._thread.start()
 
     # ------------------------------------------------------------------ BusABC
@@ -248,8 +262,13 @@ class SocketcandServerBus(can.BusABC):
         with contextlib.suppress(OSError):
             c.sock.close()
         self.counters["dropped_clients"] += 1
-        log.info("socketcand %s: client %s dropped (%s; %d frames dropped for it)",
-                 self.channel, c.addr, why, c.drops)
+        log.info(
+            "socketcand %s: client %s dropped (%s; %d frames dropped for it)",
+            self.channel,
+            c.addr,
+            why,
+            c.drops,
+        )
 
     # ------------------------------------------------------------------ selector thread
     def _serve(self) -> None:
@@ -330,8 +349,8 @@ class SocketcandServerBus(can.BusABC):
                         self._drop(c, "unterminated command")
                 break
             start = buf.rfind(b"<", 0, end)
-            tokens = bytes(buf[start + 1:end]).split() if start >= 0 else None
-            del buf[:end + 1]
+            tokens = bytes(buf[start + 1 : end]).split() if start >= 0 else None
+            del buf[: end + 1]
             if not tokens:
                 self.counters["bad_commands"] += 1
                 continue
@@ -385,8 +404,15 @@ class SocketcandServerBus(can.BusABC):
             log.debug("socketcand %s: syntax error in send command %r", self.channel, tok)
             return
         ts = time.time()
-        msg = can.Message(timestamp=ts, arbitration_id=can_id, is_extended_id=ext, dlc=dlc,
-                          data=data, is_rx=True, channel=self.channel)
+        msg = can.Message(
+            timestamp=ts,
+            arbitration_id=can_id,
+            is_extended_id=ext,
+            dlc=dlc,
+            data=data,
+            is_rx=True,
+            channel=self.channel,
+        )
         self.counters["rx_frames"] += 1
         self._rx.put(msg)
         if len(self._clients) > 1:
@@ -401,7 +427,9 @@ def _format(msg: can.Message, ts: float) -> bytes | None:
         return f"< error {msg.arbitration_id & _EFF_MASK:03X} {ts:.6f} >".encode("ascii")
     if msg.is_remote_frame or msg.is_fd:
         return None
-    cid = (f"{msg.arbitration_id & _EFF_MASK:08X}" if msg.is_extended_id
-           else f"{msg.arbitration_id & 0x7FF:03X}")
+    cid = (
+        f"{msg.arbitration_id & _EFF_MASK:08X}"
+        if msg.is_extended_id
+        else f"{msg.arbitration_id & 0x7FF:03X}"
+    )
     return f"< frame {cid} {ts:.6f} {bytes(msg.data[:8]).hex().upper()} >".encode("ascii")
-
