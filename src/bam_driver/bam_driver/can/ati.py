@@ -71,6 +71,7 @@ class AtiConfig:
             raise CanMapError("devices.ati.calibration_tolerance: must be in [0, 1)")
         self.calibrated = False
         self.matrix = np.eye(6)
+        self._inverse = np.eye(6)
         self.counts_per_force = self.counts_per_torque = 1.0
         self.scale = np.ones(6)
         self.map_calibration: tuple[np.ndarray, float, float] | None = None
@@ -95,6 +96,7 @@ class AtiConfig:
         if not (counts_per_force > 0 and counts_per_torque > 0):
             raise CanMapError(f"{where}: counts per unit must be > 0")
         self.matrix = m
+        self._inverse = np.linalg.inv(m)  # once: no LAPACK call per simulated sensor reading
         self.counts_per_force, self.counts_per_torque = float(counts_per_force), \
             float(counts_per_torque)
         self.scale = np.array([1.0 / self.counts_per_force] * 3
@@ -106,8 +108,13 @@ class AtiConfig:
         return (self.matrix @ np.asarray(gauges, dtype=float)) * self.scale
 
     def gauges(self, wrench: Sequence[float]) -> np.ndarray:
-        """Inverse of :meth:`wrench` (float gauge counts), for the simulated sensor."""
-        return np.linalg.solve(self.matrix, np.asarray(wrench, dtype=float) / self.scale)
+        """Inverse of :meth:`wrench` (float gauge counts), for the simulated sensor.
+
+        A product with the inverse computed at calibration, not ``np.linalg.solve`` per call:
+        numpy 1.26's OpenBLAS (Ubuntu 24.04's numpy) runs that LAPACK solve on a thread pool
+        whose spinning threads, once per 1 kHz cycle in ``sim_firmware``, starve the graph on
+        two cores (controller stale events, `make test-jazzy`)."""
+        return self._inverse @ (np.asarray(wrench, dtype=float) / self.scale)
 
 
 class AtiMini45:
