@@ -97,6 +97,19 @@ def test_separate_graph_with_ros2_launch(colcon_ws, launch):
         config = yaml.safe_load((REPO / "config/controller.yaml").read_text())
         assert value == config["bam_controller"]["ros__parameters"]["kc"], kept.stdout
 
+        # The descriptors carry the spec's range and read-only flag (bam_msgs_py.param_spec).
+        described = _ros2(
+            colcon_ws, cwd, "ros2 param describe /bam_controller kc", until=r"Parameter name"
+        )
+        assert re.search(r"Min value: 0\.0\s+Max value: 1\.0", described.stdout), described.stdout
+        assert "passivity bound" in described.stdout, described.stdout
+        assert "Read only: true" not in described.stdout, described.stdout
+        structural = _ros2(
+            colcon_ws, cwd, "ros2 param describe /bam_driver backend", until=r"Parameter name"
+        )
+        assert "Read only: true" in structural.stdout, structural.stdout
+        print(f"ros2 param describe /bam_controller kc:\n{described.stdout}")
+
         # The driver's tare service answers (refused while the simulated hand moves the arm).
         answer = _ros2(colcon_ws, cwd, "ros2 service call /bam_driver/tare std_srvs/srv/Trigger")
         assert answer.returncode == 0, answer.stdout
