@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_control.friction import friction_model
-from bam_control.kinematics import attitude_times, jacobian_times, lever_arms
+from bam_control.friction import friction_model, gravity_compensation
+from bam_control.kinematics import attitude_times, jacobian_times, jt_a_times, lever_arms
 from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
 
 if TYPE_CHECKING:
@@ -353,22 +353,22 @@ def _port(
     v0, v1 = qd[lag], qd[-1]
     q, f_u = q[: q.shape[0] - lag], f_u[: f_u.shape[0] - lag]
     ph, r = q[:, 1], q[:, 2]
-    # Jᵀ A f_u, the hand's generalized force: A = [e_r | e_θ | e_φ], J = [r cos φ e_θ | r e_φ | e_r]
-    gen = np.stack([r * np.cos(ph) * f_u[:, 1], r * f_u[:, 2], f_u[:, 0]], axis=1)
+    # Jᵀ A f_u, the hand's generalized force (joint efforts)
+    gen = np.stack(jt_a_times(ph, r, f_u[:, 0], f_u[:, 1], f_u[:, 2]), axis=1)
     dq = np.diff(q, axis=0)
     hand = float(np.sum(0.5 * (gen[1:] + gen[:-1]) * dq))
     left = float(np.sum(gen[:-1] * dq))
     rm, pm = 0.5 * (r[1:] + r[:-1]), 0.5 * (ph[1:] + ph[:-1])
-    dp2 = dq[:, 2] ** 2 + (rm * np.cos(pm) * dq[:, 0]) ** 2 + (rm * dq[:, 1]) ** 2
+    # |J dq|² at the midpoint: the grip's squared path element (J's columns are orthogonal)
+    dp2 = np.sum((np.stack(lever_arms(pm, rm), axis=1) * dq) ** 2, axis=1)
     noise_j = NOISE_SIGMAS * noise_n * math.sqrt(float(np.sum(dp2)))
     integration_j = abs(hand - left)
     tol = floor_j + noise_j + integration_j
     kinetic = 0.5 * mass_kg * float(v1[2] ** 2 - v0[2] ** 2)
     # gravity acts along r only (the balancer cancels the pitch torque: plant.py): its potential
     # changes by m g sin φ dr, = m g Δ(r sin φ) at constant φ
-    potential = float(
-        np.sum(mass_kg * gravity_mps2 * 0.5 * (np.sin(ph[1:]) + np.sin(ph[:-1])) * dq[:, 2])
-    )
+    weight = gravity_compensation(ph, mass_kg, gravity_mps2)  # m g sin φ, the hold of (8)
+    potential = float(np.sum(0.5 * (weight[1:] + weight[:-1]) * dq[:, 2]))
     held = potential >= 0.0  # the accounting of gravity (passivity_audit's docstring)
     stored = kinetic + (0.0 if held else potential)
     to_user = -hand
@@ -410,7 +410,7 @@ def _motor(
     phi, r, rdot = q[:, 1], q[:, 2], qd[:, 2]
     dr = np.diff(r)
     out: dict[str, Any] = motor_energy(r, tau, km_m)
-    hold = mass_kg * gravity_mps2 * np.sin(phi[:-1]) * dr
+    hold = gravity_compensation(phi[:-1], mass_kg, gravity_mps2) * dr
     w_nc = tau[:-1] / km_m * dr - hold
     # friction at the sample's measured ṙ over the period that sample's command was held: the
     # same pairing as the motor's work, so the compensator (2) at the bound (6), which is this
