@@ -305,8 +305,6 @@ class FrictionBound:
 
     def force_n(self, rdot_mps: FloatArray) -> FloatArray:
         """The bound's friction force (N, the sign of ṙ) at ``rdot_mps`` (m/s)."""
-        from bam_control.friction import friction_model
-
         return friction_model(
             np.asarray(rdot_mps, dtype=float), self.fc_low_n, self.b_nspm, self.alpha_spm
         )
