@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -100,3 +102,16 @@ def test_wrench_round_trip_and_frame_check() -> None:
     msg.wrench.force.y = math.inf
     with pytest.raises(ContractError, match="non-finite"):
         convert.wrench_from_msg(msg, FT_FRAME)
+
+
+def test_readme_spells_the_names_a_commander_needs() -> None:
+    # Writing a commander or a VE from the README alone: its field table uses the contract's
+    # names, in the contract's order, and the frames.
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    rows = {
+        m.group(1): m.group(2)
+        for m in re.finditer(r"^\| `(/bam/[a-z_/]+)` \| (`[^|]+)\|", readme, re.M)
+    }
+    assert re.findall(r"`([a-z_]+)`", rows["/bam/joint_states"]) == list(JOINT_NAMES)
+    assert re.findall(r"`([a-z_]+)`", rows["/bam/command"]) == list(ACTUATOR_NAMES)
+    assert f"`{FT_FRAME}`" in readme and f"`{BASE_FRAME}`" in readme
