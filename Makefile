@@ -15,7 +15,7 @@ STAMP_JAZZY := $(VENV_JAZZY)/.bam-installed
 PYTEST_JAZZY_ARGS ?= $(PYTEST_ARGS)
 SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
-.PHONY: setup test demo lint bench clean setup-jazzy test-jazzy
+.PHONY: setup test unit demo lint bench clean setup-jazzy test-jazzy
 
 # $(call install_venv,VENV,REQUIREMENTS): that venv with those pins, the ROS 2 CLI wheels, and
 # the packages of src/ in editable mode.
@@ -36,6 +36,11 @@ $(STAMP): requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
 
 test: $(STAMP)
 	$(LOOP) $(PY) -m pytest $(PYTEST_ARGS)
+
+# The ROS-free in-process tests (no `ros` or `slow` marker), with rclpy made unimportable in the
+# test process and its children: about 40 s on 2 cores (test/unit_run.py).
+unit: $(STAMP)
+	$(LOOP) $(PY) -m pytest --unit $(PYTEST_ARGS)
 
 setup-jazzy: $(STAMP_JAZZY)
 

@@ -9,13 +9,17 @@
 - ``colcon_ws``: the repository built with ``colcon build`` in a workspace outside it, once per
   session, and the lab PC's shell around it (``test/colcon_ws.py``).
 
-Tests using ``ros_context`` need rclpy (a missing rclpy fails them); mark them ``@pytest.mark.ros``.
+Tests that use rclpy (``ros_context``, node processes, rclpy imported by the test module) are
+marked ``@pytest.mark.ros``; a missing rclpy fails them. ``--unit`` (``make unit``) runs the rest
+with rclpy blocked (``test/unit_run.py``).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import sys
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -24,13 +28,21 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from ros_helpers import Launcher, RosTestContext, session_domain_id
+from unit_run import UNIT_EXCLUDED, block_rclpy, module_marks
 
 _REPORTS = pytest.StashKey[dict]()
+_UNIT_DIR = pytest.StashKey[Path]()
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--unit",
+        action="store_true",
+        help="the ROS-free in-process tests only, with rclpy blocked (make unit; test/unit_run.py)",
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "ros: starts real rclpy processes (loopback only)")
-    config.addinivalue_line("markers", "slow: takes more than a few seconds")
     # rosidl's type-description code imports lark, which imports deprecated sre_* modules.
     config.addinivalue_line(
         "filterwarnings", "ignore:module 'sre_.*' is deprecated:DeprecationWarning"
@@ -39,6 +51,42 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROS_DOMAIN_ID"] = str(session_domain_id())
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_STATIC_PEERS", None)
+    if config.getoption("--unit"):
+        if "rclpy" in sys.modules:
+            raise pytest.UsageError("--unit: rclpy was imported before the run started")
+        blocked = block_rclpy(Path(tempfile.mkdtemp(prefix="bam-unit-")))
+        config.stash[_UNIT_DIR] = blocked
+        sys.path.insert(0, str(blocked))
+        os.environ["PYTHONPATH"] = os.pathsep.join(
+            p for p in (str(blocked), os.environ.get("PYTHONPATH")) if p
+        )
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    blocked = config.stash.get(_UNIT_DIR, None)
+    if blocked is not None:
+        shutil.rmtree(blocked, ignore_errors=True)
+
+
+def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool | None:
+    """--unit: test modules marked ``ros`` or ``slow`` as a whole are not imported at all."""
+    if not config.getoption("--unit") or collection_path.suffix != ".py":
+        return None
+    if not collection_path.name.startswith("test_"):
+        return None
+    return bool(module_marks(collection_path) & set(UNIT_EXCLUDED)) or None
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """--unit: leave out the tests marked ``ros`` or ``slow``."""
+    if not config.getoption("--unit"):
+        return
+    keep, drop = [], []
+    for item in items:
+        (drop if any(item.get_closest_marker(m) for m in UNIT_EXCLUDED) else keep).append(item)
+    if drop:
+        config.hook.pytest_deselected(items=drop)
+        items[:] = keep
 
 
 @pytest.hookimpl(wrapper=True)
@@ -59,8 +107,10 @@ def ros_domain_id() -> int:
 
 
 @pytest.fixture(scope="session")
-def colcon_ws(tmp_path_factory: pytest.TempPathFactory):
+def colcon_ws(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
     """The lab PC's workspace (``colcon_ws.Workspace``), built once for the whole session."""
+    if request.config.getoption("--unit"):
+        pytest.fail("--unit builds nothing: mark a test that needs colcon_ws @pytest.mark.slow")
     from colcon_ws import build_workspace
 
     try:

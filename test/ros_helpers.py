@@ -2,7 +2,7 @@
 
 The fixtures in ``test/conftest.py`` wrap these (``launch``, ``ros_context``); tests import the
 plain functions from here (``from ros_helpers import wait_for``). Nothing here imports rclpy at
-module import time, so collecting tests works where rclpy is missing (ROS tests then skip).
+module import time (the unit run, test/unit_run.py, blocks rclpy).
 
 This VM stalls 65-170 ms at random and DDS discovery takes a second or two, so every wait has a
 generous timeout (scaled by ``$BAM_TEST_TIMEOUT_SCALE``) and tests assert on counts, states and

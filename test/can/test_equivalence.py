@@ -22,6 +22,7 @@ def _command(i: int) -> list[float]:
     return [*brakes, motor]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sync_clocked", [False, True], ids=["wall-clocked", "sync-clocked"])
 def test_same_readings_as_sim_backend(sync_clocked: bool) -> None:
     """Wall-clocked firmware stepped between apply and read, or SYNC-clocked firmware with the

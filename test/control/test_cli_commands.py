@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 BAM = Path(sys.executable).parent / "bam"
 KEYS = {"fc", "fc_sd", "b", "b_sd", "alpha", "alpha_sd", "sigma2", "kc_bound", "cancelled_ratio"}
 

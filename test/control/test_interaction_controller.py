@@ -207,6 +207,7 @@ def test_reset_zeroes_state() -> None:
 joint = st.sampled_from([0, 1, 2])
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(
     joint,
@@ -247,6 +248,7 @@ def test_no_windup_when_user_force_saturates(
     assert i_state[j] * s_state[j] >= 0.0
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.sampled_from([0.001, 0.002]))
 def test_brake_never_opposes_feed_forward(seed: int, dt: float) -> None:

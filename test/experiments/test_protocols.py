@@ -15,6 +15,7 @@ def cfg():
     return load_config()
 
 
+@pytest.mark.slow
 def test_determinism(cfg):
     a = run_trial(cfg, "viscous", "pitch", "on", 1, duration_s=4.5).metrics
     b = run_trial(cfg, "viscous", "pitch", "on", 1, duration_s=4.5).metrics
@@ -23,6 +24,7 @@ def test_determinism(cfg):
     assert a["damping_estimate"] != c["damping_estimate"]
 
 
+@pytest.mark.slow
 def test_viscous_control_on_closer_to_44(cfg):
     off = run_trial(cfg, "viscous", "linear", "off", 0, duration_s=8.0).metrics
     on = run_trial(cfg, "viscous", "linear", "on", 0, duration_s=8.0).metrics
@@ -30,6 +32,7 @@ def test_viscous_control_on_closer_to_44(cfg):
     assert on["itae"] < off["itae"]
 
 
+@pytest.mark.slow
 def test_friction_identification_recovers_plant(cfg):
     m = run_trial(cfg, "friction", "linear", "off", 0, duration_s=15.0).metrics
     assert abs(m["fc"] - m["truth_fc"]) < 1.0  # N (truth includes the brake's residual drag)
@@ -38,6 +41,7 @@ def test_friction_identification_recovers_plant(cfg):
     assert on["fc"] < 0.7 * m["fc"]
 
 
+@pytest.mark.slow
 def test_friction_identification_recovers_table_I_within_2_sd(cfg):
     """Protocol (a) (60 s, actuators off) through identify_friction recovers the plant's model
     (1) within 2 SD (autocorrelation-corrected SDs; truth = the (1) that best fits the plant's
@@ -55,6 +59,7 @@ def test_friction_identification_recovers_table_I_within_2_sd(cfg):
     assert 0.0 < m["rest_fraction"] < 0.15
 
 
+@pytest.mark.slow
 def test_cli_json_keys(capsys):
     assert (
         main(

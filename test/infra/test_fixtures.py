@@ -16,6 +16,7 @@ IGNORE = (
 )
 
 
+@pytest.mark.slow
 def test_child_environment_and_log(launch, ros_domain_id):
     code = (
         "import os; print(os.environ['ROS_DOMAIN_ID'], "
@@ -28,6 +29,7 @@ def test_child_environment_and_log(launch, ros_domain_id):
     assert ros_domain_id == session_domain_id() and 1 <= ros_domain_id <= 100
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("ignored", "expected"),
     [
@@ -49,6 +51,7 @@ def test_wait_for():
         wait_for(lambda: False, timeout=0.2, what="nothing")
 
 
+@pytest.mark.slow
 def test_wait_for_output_fails_fast_when_the_process_died(launch):
     proc = launch([sys.executable, "-c", "print('bye')"])
     with pytest.raises(AssertionError, match="exited with 0"):

@@ -15,10 +15,11 @@ from bam_msgs_py.convert import joint_state_from_msg
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import SENSOR_QOS
 
+pytestmark = pytest.mark.ros  # the module imports rclpy
+
 TALKER = Path(__file__).with_name("joint_state_talker_node.py")
 
 
-@pytest.mark.ros
 def test_joint_state_round_trip(launch, ros_context, ros_domain_id):
     got = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS)
     proc = launch.python(TALKER, "--rate", "100")

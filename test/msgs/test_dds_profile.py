@@ -9,6 +9,8 @@ import pytest
 from bam_msgs_py.config import config_file
 from bam_msgs_py.run_node import DDS_PROFILE_FILE, use_bam_dds_profile
 
+pytestmark = pytest.mark.ros  # the module imports rclpy (through run_node)
+
 NS = {"d": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 

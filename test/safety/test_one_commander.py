@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "nodes"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "graph"))
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics
 from sensor_msgs.msg import JointState
 

@@ -2,7 +2,8 @@
 
 The sessions are built so that their energy balance is known exactly: the carriage moves along a
 prescribed path, and the hand force and motor torque are what that path needs against a stated
-friction. Ground truth from the simulated plant's ledger is in test/analysis/test_bag_analysis.py.
+friction. Ground truth from the simulated plant's ledger is in
+test/experiments/test_bag_analysis.py.
 """
 
 from __future__ import annotations

@@ -76,6 +76,7 @@ def test_bad_bags_fail_with_one_clear_error(tmp_path):
         read_session(tmp_path / "junk")
 
 
+@pytest.mark.ros  # rclpy serializes the messages
 def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState

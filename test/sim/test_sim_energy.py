@@ -25,6 +25,7 @@ def mechanical(plant: SimulatedBAM) -> float:
     return e.kinetic_J + e.stop_potential_J - e.work_gravity_J
 
 
+@pytest.mark.slow
 @settings(max_examples=80, deadline=None)
 @given(
     frac=st.tuples(*[st.floats(0.0, 1.0)] * 3),

@@ -69,6 +69,7 @@ def test_reaction_delay() -> None:
         np.testing.assert_allclose(f, 0.0, atol=1e-12)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(
     p=st.tuples(*[st.floats(-3.0, 3.0)] * 3),

@@ -26,6 +26,8 @@ from bam_msgs_py.parameters import (
 )
 from bam_msgs_py.settings import to_dict
 
+pytestmark = pytest.mark.ros  # the module imports rclpy
+
 DEMO_NODE = Path(__file__).with_name("param_demo_node.py")
 
 
@@ -262,7 +264,6 @@ PARAMS_YAML = f"""\
 """
 
 
-@pytest.mark.ros
 def test_params_file_overrides_defaults_in_a_real_node(launch, ros_context, tmp_path):
     params = tmp_path / "demo.yaml"
     params.write_text(PARAMS_YAML)
@@ -304,7 +305,6 @@ def test_params_file_overrides_defaults_in_a_real_node(launch, ros_context, tmp_
     assert proc.stop() == 0  # SIGINT: a clean exit
 
 
-@pytest.mark.ros
 def test_bad_params_file_stops_the_node_at_start_up(launch, tmp_path):
     params = tmp_path / "bad.yaml"
     params.write_text(

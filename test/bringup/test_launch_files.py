@@ -14,6 +14,8 @@ import pytest
 from bam_bringup.launch_args import ARGUMENTS, resolve
 from bam_msgs_py.config import config_file
 
+pytestmark = pytest.mark.ros  # the launch files import launch_ros, which imports rclpy
+
 LAUNCH = Path(__file__).resolve().parents[2] / "src/bam_bringup/launch"
 
 

@@ -13,6 +13,8 @@ from bam_msgs_py import diagnostics as diag
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import STATE_QOS
 
+pytestmark = pytest.mark.ros  # the module imports rclpy
+
 
 def values(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
@@ -79,7 +81,6 @@ def test_loop_status_of_stopped_loop_is_error():
     assert s.level == DiagnosticStatus.ERROR and "not running" in s.message
 
 
-@pytest.mark.ros
 def test_publisher_publishes_registered_sources(ros_context):
     node = ros_context.node
     got = ros_context.subscribe(DiagnosticArray, Topics.DIAGNOSTICS, STATE_QOS)

@@ -77,6 +77,7 @@ def test_short_simulated_trials() -> None:
     assert hi.oscillating and hi.t is not None and 5.0 < hi.metrics["peak_hz"] < 30.0
 
 
+@pytest.mark.slow
 def test_cli_json_shows_the_scheduling_gain(capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(
         [

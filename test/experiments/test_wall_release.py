@@ -3,7 +3,11 @@ chatters less on a light, noisy contact (short simulated runs)."""
 
 from __future__ import annotations
 
+import pytest
+
 from bam_experiments.wall_release import WallScenario, run_wall_trial
+
+pytestmark = pytest.mark.slow
 
 
 def test_firm_push_releases_with_both_rules() -> None:

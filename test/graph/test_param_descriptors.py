@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import pytest
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS
-
-pytest.importorskip("rclpy", reason="rclpy cannot be imported")
-
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import DescribeParameters, ListParameters
 from rclpy.parameter import Parameter

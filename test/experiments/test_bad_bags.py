@@ -11,6 +11,9 @@ from bam_experiments.cli import main
 from bam_msgs_py.names import TOPIC_TYPES, Topics
 from bam_session.session_bag import SessionWriter
 
+# The bags are written like the recorder writes them: rclpy serializes the messages.
+pytestmark = pytest.mark.ros
+
 
 def _joint_states_only(path):
     from rclpy.serialization import serialize_message

@@ -13,6 +13,9 @@ from bam_experiments.cli import main
 from bam_experiments.protocols import _field_metrics, _friction_metrics, _trial_sim
 from bam_msgs_py.names import Topics
 
+# The bags are written like the recorder writes them: rclpy serializes the messages.
+pytestmark = pytest.mark.ros
+
 AXIS, SETTLE = "pitch", 1.0  # as in conftest.py (the trial the bags hold)
 
 FIELD_KEYS = (

@@ -95,6 +95,7 @@ def test_demo_session_is_passive_at_the_users_port(sim_demo):
     assert "Motor: net work " in stdout and " J of friction dissipated" in stdout
 
 
+@pytest.mark.slow
 def test_demo_refuses_a_too_short_trial(tmp_path):
     proc = subprocess.run(
         [BAM, "demo", "--out", str(tmp_path), "--duration", "1"],

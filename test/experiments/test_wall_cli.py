@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from bam_experiments.cli import main
+
+pytestmark = pytest.mark.slow
 
 
 def test_wall_command_compares_rules_and_writes_files(tmp_path, capsys) -> None:

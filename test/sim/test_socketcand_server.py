@@ -208,6 +208,7 @@ def test_unknown_bus_is_refused(server: SocketcandServerBus) -> None:
         can.Bus(interface="socketcand", host="127.0.0.1", port=server.port, channel="vcan9")
 
 
+@pytest.mark.slow
 def test_clients_can_join_while_the_device_streams(server: SocketcandServerBus) -> None:
     """python-can's client compares one recv with ``< ok >`` after ``< rawmode >``: frames
     streamed meanwhile must not be glued to it (the server holds them for a new client)."""
@@ -230,6 +231,7 @@ def test_clients_can_join_while_the_device_streams(server: SocketcandServerBus) 
         t.join(2.0)
 
 
+@pytest.mark.slow
 def test_sim_firmware_serves_socketcand() -> None:
     """``sim_firmware --transport socketcand``: a python-can client opens the map's channel."""
     from bam_sim.firmware.loopback import free_loopback_ports
