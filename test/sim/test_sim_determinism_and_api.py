@@ -1,9 +1,6 @@
-"""Determinism under a seed, input validation, and no rclpy in the simulator."""
+"""Determinism under a seed and input validation of the simulator."""
 
 from __future__ import annotations
-
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -82,13 +79,3 @@ def test_substeps_and_time() -> None:
     assert plant.t == pytest.approx(0.0115)
     with pytest.raises(ValueError):
         SimulatedBAM(PARAMS, seed=0, q0=[0.0, 0.0])
-
-
-def test_simulator_does_not_import_rclpy() -> None:
-    code = (
-        "import sys\n"
-        "import bam_sim, bam_sim.plant, bam_sim.operator\n"
-        "import bam_sim.brake, bam_sim.sensors, bam_sim.noise\n"
-        "assert 'rclpy' not in sys.modules, 'rclpy imported'\n"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True)

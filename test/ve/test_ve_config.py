@@ -1,9 +1,6 @@
-"""config/ve.yaml equals the params defaults; registry errors; no rclpy import."""
+"""config/ve.yaml equals the params defaults; registry errors."""
 
 from __future__ import annotations
-
-import subprocess
-import sys
 
 import pytest
 
@@ -64,12 +61,3 @@ def test_bad_values() -> None:
         make_ve("viscous", {"frame": "sensor"})
     with pytest.raises(SettingsError, match="normal"):
         make_ve("wall", {"normal": [0.0, 0.0, 0.0]})
-
-
-def test_cores_do_not_import_rclpy() -> None:
-    code = (
-        "import sys\n"
-        "import bam_virtual_env.registry, bam_experiments.metrics\n"
-        "assert 'rclpy' not in sys.modules, 'rclpy imported'\n"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True)

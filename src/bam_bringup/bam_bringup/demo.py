@@ -42,12 +42,15 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from bam_msgs_py.config import config_file, executable
 from bam_msgs_py.names import Executables, NodeNames
+
+if TYPE_CHECKING:
+    from bam_bringup.demo_operator import DemoOperator
 
 PAPER_VISCOUS = {  # §4.2, Fig. 4: average viscosity (N·s/m) ± SE and R², control off / on
     "pitch": {"off": (33.94, 0.085, 0.92), "on": (45.69, 0.56, 0.98)},
@@ -208,82 +211,8 @@ class _Procs:
         return (self.log_dir / f"{name}.log").read_text(encoding="utf-8", errors="replace")
 
 
-class _Operator:
-    """The demo's own small rclpy node: follows sim time, switches the controller's mode."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.parameter import Parameter
-        from rosgraph_msgs.msg import Clock
-
-        from bam_msgs_py.names import Topics
-        from bam_msgs_py.qos import SENSOR_QOS
-
-        self._rclpy = rclpy
-        self._Parameter = Parameter
-        self.context = rclpy.context.Context()
-        rclpy.init(
-            context=self.context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
-        )
-        self.node = rclpy.create_node("bam_demo", context=self.context)
-        self.sim_time_s = 0.0
-        self.node.create_subscription(Clock, Topics.CLOCK, self._on_clock, SENSOR_QOS)
-        # real time (no /clock): device time = actuator-state stamps since the first one
-        from sensor_msgs.msg import JointState
-
-        from bam_msgs_py.qos import STATE_QOS
-
-        self._t0_ns: int | None = None
-        self._clocked = False
-        self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state, STATE_QOS)
-        from bam_msgs_py.run_node import BackgroundSpinner
-
-        self._spinner = BackgroundSpinner(
-            SingleThreadedExecutor(context=self.context), "bam_demo_spin"
-        )
-        self._spinner.executor.add_node(self.node)
-        self._spinner.start()
-
-    def _on_clock(self, msg: Any) -> None:
-        self._clocked = True
-        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
-
-    def _on_state(self, msg: Any) -> None:
-        if self._clocked:
-            return  # lockstep: /clock is the device time
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self._t0_ns is None:
-            self._t0_ns = ns
-        self.sim_time_s = max(self.sim_time_s, (ns - self._t0_ns) * 1e-9)
-
-    def set_controller_mode(self, mode: str, timeout_s: float = 30.0) -> None:
-        from rcl_interfaces.srv import SetParameters
-
-        client = self.node.create_client(SetParameters, f"/{NodeNames.CONTROLLER}/set_parameters")
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise RuntimeError("the controller's parameter service did not appear")
-        req = SetParameters.Request(
-            parameters=[self._Parameter("mode", value=mode).to_parameter_msg()]
-        )
-        future = client.call_async(req)
-        deadline = time.monotonic() + timeout_s
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise RuntimeError("the controller did not answer the mode change")
-            time.sleep(0.01)
-        result = future.result().results[0]
-        if not result.successful:
-            raise RuntimeError(f"the controller refused mode {mode}: {result.reason}")
-
-    def close(self) -> None:
-        self._spinner.stop()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
-
-
 def _wait_sim_time(
-    op: _Operator,
+    op: DemoOperator,
     until_s: float,
     procs: _Procs,
     names: list[str],
@@ -357,7 +286,7 @@ def run_demo(opts: DemoOptions) -> int:
     names = [n for n, _ in graph]
     interrupted = False
     problems: list[str] = []
-    op: _Operator | None = None
+    op: DemoOperator | None = None
     timing = "lockstep" if opts.lockstep else "real time"
     print(
         f"bam demo: viscous field {COMMANDED_DAMPING:.0f} N·s/m on the {opts.axis} axis, "
@@ -405,7 +334,9 @@ def run_demo(opts: DemoOptions) -> int:
         )
         for name, argv in graph:
             procs.start(name, argv)
-        op = _Operator()
+        from bam_bringup.demo_operator import DemoOperator  # rclpy: only once the graph runs
+
+        op = DemoOperator()
         deadline = time.monotonic() + opts.timeout_s
         _wait_sim_time(
             op, opts.duration_s, procs, [*names, "recorder"], stop, deadline, "control off"
