@@ -37,6 +37,7 @@ import math
 from dataclasses import dataclass
 
 from bam_control.friction import compensator, friction_power, gravity_compensation
+from bam_control.passivity import confidence_half_width
 from bam_msgs_py.param_spec import check_fields, spec
 
 __all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
@@ -155,7 +156,7 @@ class GuardParams:
     @property
     def f_low_n(self) -> float:
         """Certain Coulomb friction F̂c − 2σ (N), never below 0 (the 95 % bound of (6))."""
-        return max(0.0, self.fc_hat_n - 2.0 * math.sqrt(self.sigma2_n2))
+        return max(0.0, self.fc_hat_n - confidence_half_width(self.sigma2_n2))
 
 
 @dataclass

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from bam_experiments.analysis import (
     AXES,
+    JOINT_INDEX,
     FrictionBound,
     axis_directions,
     base_velocity,
@@ -50,6 +51,16 @@ from bam_experiments.analysis import (
     motor_energy,
     passivity_audit,
     sensor_to_base,
+)
+from bam_experiments.figures import (
+    Compensator,
+    FieldPanel,
+    FieldSeries,
+    FrictionPanel,
+    fig2_friction,
+    fig4_force_velocity,
+    fig5_force_tracking,
+    mode_colour,
 )
 from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
@@ -757,91 +768,35 @@ def _list(xs: list) -> str:
     return "[" + ", ".join("–" if x is None else f"{x:.2f}" for x in xs) + "]"
 
 
-_COLOURS = {"on": "tab:blue", "off": "tab:red", None: "tab:green"}
-
-
 def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list[str]:
-    """Fig. 4 analog (force vs velocity + regression lines) and Fig. 5 analog (desired vs
-    measured force, free-mode intervals shaded when known); returns the file names."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names: list[str] = []
+    """Figs. 4 and 5 of the session's VE segments (:mod:`bam_experiments.figures`), one series
+    per segment; none without a VE field. Returns the file names."""
     fields = [(i, e["field"]) for i, e in enumerate(extras) if "field" in e]
-    axis = result["ve"]["axis"]
-    if fields:
-        fig, ax = plt.subplots(figsize=(6, 4.5))
-        for i, ex in fields:
-            mode = extras[i]["mode"]
-            col = _COLOURS.get(mode, "tab:green")
-            v, f, fit = ex["velocity"], ex["measured"], ex["fit"]
-            k = max(1, v.size // 4000)
-            ax.plot(v[::k], f[::k], ".", ms=1, color=col, alpha=0.4)
-            vv = np.linspace(v.min(), v.max(), 10)
-            ax.plot(
-                vv,
-                fit.estimate * vv + fit.intercept,
-                color=col,
-                label=f"segment {i} (control {mode or '?'}): {fit.estimate:.1f} ± "
-                f"{fit.se:.2f} N·s/m, R² {fit.r2:.2f}",
-            )
-        damping = (result["ve"].get("parameters") or {}).get("damping_ns_per_m")
-        if isinstance(damping, list) and len(damping) == 3:
-            b = float(damping[{"yaw": 0, "pitch": 1, "linear": 2}[axis]])
-            vv = np.linspace(*ax.get_xlim(), 10)
-            ax.plot(vv, b * vv, "k--", label=f"commanded {b:g} N·s/m")
-        ax.set_xlabel(f"velocity along {axis} direction (m/s)")
-        ax.set_ylabel("user force along the axis (N)")
-        ax.set_title(f"Fig. 4 analog: {result['ve']['kind']} VE, {axis} axis")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "fig4_force_velocity.png", dpi=110)
-        plt.close(fig)
-        names.append("fig4_force_velocity.png")
-        fig, ax = plt.subplots(figsize=(10, 4))
-        t_off = [result["segments"][i]["t_start_s"] - result["period_s"] for i, _ in fields]
-        for (i, ex), t0 in zip(fields, t_off, strict=True):
-            mode = extras[i]["mode"]
-            k = max(1, ex["t"].size // 15000)  # ≤ 15 k points per line: fast, same picture
-            t = ex["t"][::k] + t0
-            ax.plot(
-                t, ex["desired"][::k], "k:", lw=1, label="desired" if i == fields[0][0] else None
-            )
-            ax.plot(
-                t,
-                ex["measured"][::k],
-                color=_COLOURS.get(mode, "tab:green"),
-                lw=0.8,
-                label=f"measured, control {mode or '?'}",
-            )
-            if ex.get("free") is not None:
-                ax.fill_between(
-                    t,
-                    0,
-                    1,
-                    where=ex["free"][::k],
-                    color="0.85",
-                    transform=ax.get_xaxis_transform(),
-                    label="free mode" if i == fields[0][0] else None,
-                )
-        ax.set_xlabel("t (s, from the first sample)")
-        ax.set_ylabel(f"force along {axis} (N)")
-        ax.set_title(
-            "Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force"
-            + (
-                ""
-                if any(ex.get("free") is not None for _, ex in fields)
-                else " (free-mode intervals not in the bag)"
-            )
+    if not fields:
+        return []
+    axis, kind = result["ve"]["axis"], result["ve"]["kind"]
+    series = [
+        FieldSeries(
+            f"segment {i} (control {extras[i]['mode'] or '?'})",
+            mode_colour(extras[i]["mode"]),
+            ex,
+            result["segments"][i]["t_start_s"] - result["period_s"],
         )
-        ax.legend(fontsize=7, loc="upper right")
-        fig.tight_layout()
-        fig.savefig(out / "fig5_force_tracking.png", dpi=110)
-        plt.close(fig)
-        names.append("fig5_force_tracking.png")
-    return names
+        for i, ex in fields
+    ]
+    damping = (result["ve"].get("parameters") or {}).get("damping_ns_per_m")
+    commanded = (
+        float(damping[JOINT_INDEX[axis]])
+        if isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
+        else None
+    )
+    fig4 = fig4_force_velocity(
+        [FieldPanel(f"Fig. 4 analog: {kind} VE, {axis} axis", axis, series, commanded)], out
+    )
+    fig5 = fig5_force_tracking(
+        [FieldPanel("Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force", axis, series)], out
+    )
+    return [fig4.name, fig5.name]
 
 
 def write_report(result: dict[str, Any], extras: list[dict], out: str | Path) -> list[Path]:
@@ -887,43 +842,25 @@ def identify_bag(
 
 
 def friction_figure(metrics: dict[str, Any], extra: dict[str, Any], out: Path) -> Path:
-    """Fig. 2 analog: friction data, fit (1) with its 95 % band (±1.96 σ), and the compensator
-    (2) at Kc = the bound (6)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from bam_control.friction import compensator, friction_model
-
-    out.mkdir(parents=True, exist_ok=True)
-    v, f, fit = extra["velocity"], extra["friction"], extra["fit"]
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    k = max(1, v.size // 5000)
-    ax.plot(v[::k], f[::k], ".", ms=1, color="0.7", label="data (F/T x − m r̈ − m g sin φ)")
-    vv = np.linspace(float(v.min()), float(v.max()), 400)
-    fm = friction_model(vv, fit.fc, fit.b, fit.alpha)
-    band = 1.96 * math.sqrt(fit.sigma2)
-    ax.plot(
-        vv,
-        fm,
-        "k-",
-        label=f"fit (1): F̂c {fit.fc:.2f} N, B̂ {fit.b:.2f} N·s/m, α {fit.alpha:.1f} s/m",
+    """Fig. 2 analog of :func:`identify_bag`'s result: the friction data, the fit (1) with its
+    95 % band and the compensator (2) at Kc = the bound (6)."""
+    fit = extra["fit"]
+    return fig2_friction(
+        [
+            FrictionPanel(
+                "Fig. 2 analog: linear-axis friction",
+                extra["velocity"],
+                extra["friction"],
+                fit,
+                "data (F/T x − m r̈ − m g sin φ)",
+                Compensator(
+                    fit.fc,
+                    fit.b,
+                    fit.alpha,
+                    fit.kc_bound,
+                    f"compensator (2), Kc = bound {fit.kc_bound:.3f}",
+                ),
+            )
+        ],
+        out,
     )
-    ax.plot(vv, fm + band, "k:", label="95 % band (±1.96 σ)")
-    ax.plot(vv, fm - band, "k:")
-    ax.plot(
-        vv,
-        compensator(vv, fit.fc, fit.b, fit.alpha, fit.kc_bound),
-        color="tab:blue",
-        label=f"compensator (2), Kc = bound {fit.kc_bound:.3f}",
-    )
-    ax.set_xlabel("ṙ (m/s)")
-    ax.set_ylabel("friction (N)")
-    ax.set_title("Fig. 2 analog: linear-axis friction")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = out / "fig2_friction.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

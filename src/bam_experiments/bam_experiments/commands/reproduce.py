@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from bam_experiments.commands.experiment import error
+from bam_experiments.figures import FIG2, FIG4, FIG5
 from bam_experiments.jsonable import json_ready
 
 PAPER = {
@@ -232,7 +233,7 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         f"{r[('viscous', 'pitch', 'on')]['duration_s'] - f0['settle_s']:.0f} s after "
         "settling; the paper's trial lengths are not given, so compare the drops.",
         "",
-        "Figures: fig2_friction.png, fig4_viscous.png, fig5_coulomb.png.",
+        f"Figures: {FIG2}, {FIG4} (viscous trials), {FIG5} (Coulomb trials).",
         "",
     ]
     return "\n".join(lines)
@@ -243,92 +244,44 @@ def _fmt(xs: list) -> str:
 
 
 def _figures(results: dict, cfg: Any, out: Path) -> None:
-    import matplotlib
+    """Figs. 2, 4, 5 of the batch trials (:mod:`bam_experiments.figures`)."""
+    from bam_experiments.analysis import JOINT_INDEX
+    from bam_experiments.figures import (
+        Compensator,
+        FieldPanel,
+        FieldSeries,
+        FrictionPanel,
+        fig2_friction,
+        fig4_force_velocity,
+        fig5_force_tracking,
+        mode_colour,
+    )
+    from bam_experiments.protocols import _trial_ve
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    from bam_control.friction import compensator, friction_model
-
-    # Fig. 2
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     cp = cfg.controller
-    for ax, c, title in (
-        (axs[0], "off", "A) no compensation"),
-        (axs[1], "on", f"B) Kc = {cp.kc:.3f}"),
-    ):
+
+    def friction(c: str, title: str, comp: Compensator | None = None) -> FrictionPanel:
         ex = results[("friction", "linear", c)].extra
-        v, f, fit = ex["velocity"], ex["friction"], ex["fit"]
-        k = max(1, v.size // 4000)
-        ax.plot(v[::k], f[::k], ".", ms=1, color="0.7", label="simulated data")
-        vv = np.linspace(v.min(), v.max(), 400)
-        fm = friction_model(vv, fit.fc, fit.b, fit.alpha)
-        ax.plot(vv, fm, "k-", label="fit (1)")
-        s2 = 2 * np.sqrt(fit.sigma2)
-        ax.plot(vv, fm + s2, "k:", vv, fm - s2, "k:")
-        if c == "off":
-            ax.plot(
-                vv,
-                compensator(vv, cp.fc_hat, cp.b_hat, cp.alpha, cp.kc),
-                color="0.35",
-                label=f"compensator Kc = {cp.kc}",
-            )
-        ax.set_title(title)
-        ax.set_xlabel("ṙ (m/s)")
-        ax.legend(fontsize=7)
-    axs[0].set_ylabel("friction (N)")
-    fig.tight_layout()
-    fig.savefig(out / "fig2_friction.png", dpi=120)
-    plt.close(fig)
-    # Fig. 4
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    for ax, axis in zip(axs, ("pitch", "linear"), strict=True):
-        for c, col in (("off", "tab:red"), ("on", "tab:blue")):
-            ex = results[("viscous", axis, c)].extra
-            v, f, fit = ex["velocity"], ex["measured"], ex["fit"]
-            k = max(1, v.size // 3000)
-            ax.plot(v[::k], f[::k], ".", ms=1, color=col, alpha=0.4)
-            vv = np.linspace(v.min(), v.max(), 10)
-            ax.plot(
-                vv,
-                fit.estimate * vv + fit.intercept,
-                color=col,
-                label=f"control {c}: {fit.estimate:.1f} N·s/m, R² {fit.r2:.2f}",
-            )
-        ax.plot(vv, 44 * vv, "k--", label="44 N·s/m")
-        ax.set_title(f"{axis} axis")
-        ax.set_xlabel("velocity (m/s)")
-        ax.set_ylabel("user force (N)")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "fig4_viscous.png", dpi=120)
-    plt.close(fig)
-    # Fig. 5
-    fig, axs = plt.subplots(2, 1, figsize=(10, 6))
-    fc = cfg.controller.fc_hat
-    for ax, axis in zip(axs, ("pitch", "linear"), strict=True):
-        on = results[("coulomb", axis, "on")].extra
-        off = results[("coulomb", axis, "off")].extra
-        ax.plot(on["t"], on["desired"], "k:", lw=1, label="desired")
-        ax.plot(off["t"], off["measured"], color="tab:red", lw=0.7, label="control off")
-        ax.plot(on["t"], on["measured"], color="tab:blue", lw=0.9, label="control on")
-        fr = on["free"].astype(float)
-        ax.fill_between(
-            on["t"],
-            0,
-            1,
-            where=fr > 0,
-            color="0.85",
-            transform=ax.get_xaxis_transform(),
-            label="free mode (on)",
+        return FrictionPanel(
+            title, ex["velocity"], ex["friction"], ex["fit"], "simulated data", comp
         )
-        if axis == "linear":
-            ax.axhline(fc, color="0.4", lw=0.8)
-            ax.axhline(-fc, color="0.4", lw=0.8)
-        ax.set_ylabel(f"{axis} force along axis (N)")
-        ax.legend(fontsize=7, loc="upper right")
-    axs[1].set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(out / "fig5_coulomb.png", dpi=120)
-    plt.close(fig)
+
+    def field(exp: str, axis: str, **kw: Any) -> FieldPanel:
+        series = [
+            FieldSeries(f"control {c}", mode_colour(c), results[(exp, axis, c)].extra)
+            for c in ("off", "on")
+        ]
+        return FieldPanel(f"{exp} field, {axis} axis", axis, series, **kw)
+
+    def commanded_nspm(axis: str) -> float:
+        return float(_trial_ve(cfg, "viscous", axis).params.damping_ns_per_m[JOINT_INDEX[axis]])
+
+    comp = Compensator(cp.fc_hat, cp.b_hat, cp.alpha, cp.kc, f"compensator (2), Kc = {cp.kc}")
+    fig2_friction(
+        [friction("off", "A) no compensation", comp), friction("on", f"B) Kc = {cp.kc:.3f}")], out
+    )
+    axes = ("pitch", "linear")
+    fig4_force_velocity([field("viscous", a, commanded_nspm=commanded_nspm(a)) for a in axes], out)
+    fig5_force_tracking(
+        [field("coulomb", "pitch"), field("coulomb", "linear", coulomb_n=cp.fc_hat)], out
+    )
