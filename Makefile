@@ -64,6 +64,7 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
 bench: $(STAMP)
 	for b in bench/*.py; do $(LOOP) $(PY) $$b || exit 1; done

@@ -11,7 +11,8 @@ table and every module of every package under ``src/`` (launch files aside) and 
 - bam_driver imports bam_sim nowhere: the simulation reaches the driver as the ``sim`` backend of
   the entry-point group ``bam_driver.backends``;
 - in a fresh interpreter every module imports, the cores without loading rclpy, the whole of
-  bam_driver without loading bam_sim.
+  bam_driver without loading bam_sim;
+- ``make lint``'s type checker (pyproject.toml ``[tool.mypy]``) covers exactly the cores.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import json
 import re
 import subprocess
 import sys
+import tomllib
 from dataclasses import dataclass
 from graphlib import CycleError, TopologicalSorter
 from importlib.metadata import entry_points
@@ -202,6 +204,21 @@ def test_the_checks_see_lazy_relative_and_type_checking_imports():
     ]
     assert BY_NAME["bam_msgs_py.qos"].shell and BY_NAME["bam_control.controller_node"].shell
     assert not BY_NAME["bam_msgs_py.rt_loop"].shell
+
+
+def test_mypy_checks_every_core_and_follows_no_shell():
+    cfg = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mypy"]
+    assert set(cfg["files"]) == {f"src/{p}/{p}" for p in TABLE}
+    excluded = {
+        m.name
+        for m in MODULES
+        if any(re.search(rx, m.path.relative_to(REPO).as_posix()) for rx in cfg["exclude"])
+    }
+    assert excluded == {m.name for m in MODULES if m.shell}
+    skipped = {
+        name for o in cfg["overrides"] if o.get("follow_imports") == "skip" for name in o["module"]
+    }
+    assert skipped == excluded
 
 
 # Runs in a fresh interpreter: import the modules phase by phase; after each phase, note which

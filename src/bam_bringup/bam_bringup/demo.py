@@ -265,10 +265,13 @@ def _fmt_segment(axis: str, seg: dict[str, Any]) -> str:
         return f"| {mode} | {why} | | | | {paper[0] if paper else '—'} |"
     est, se, r2 = m["damping_estimate"], m["damping_se"], m["damping_r2"]
     itae = m.get("itae_joint") or m.get("itae")
+    ref = (
+        "—"
+        if paper is None
+        else f"{paper[0]} ± {paper[1]} (R² {paper[2]}); ITAE {PAPER_ITAE[axis][mode]:.0f}"
+    )
     return (
-        f"| {mode} | {est:.2f} ± {se:.2f} | {r2:.3f} | {m['rms_error']:.2f} | "
-        f"{itae:.0f} | {paper[0]} ± {paper[1]} (R² {paper[2]}); ITAE "
-        f"{PAPER_ITAE[axis][mode]:.0f} |"
+        f"| {mode} | {est:.2f} ± {se:.2f} | {r2:.3f} | {m['rms_error']:.2f} | {itae:.0f} | {ref} |"
     )
 
 

@@ -137,14 +137,14 @@ def identify_friction(
     r = _as_1d(r_m, "r")
     if not (t.size == r.size == force.size):
         raise ValueError(f"t, r and force differ in length ({t.size}, {r.size}, {force.size})")
-    for name, v in (
+    for name, value in (
         ("mass_kg", mass_kg),
         ("phi_rad", phi_rad),
         ("gravity_mps2", gravity_mps2),
         ("window_s", window_s),
     ):
-        if not math.isfinite(v):
-            raise ValueError(f"{name} must be finite, got {v}")
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value}")
     if mass_kg < 0.0 or window_s <= 0.0:
         raise ValueError("mass_kg must be >= 0 and window_s > 0")
     grid, rd, rdd, half = differentiate(t, r, window_s)

@@ -133,12 +133,13 @@ class ControllerOutput:
         return np.array(self._error, dtype=float)
 
 
-def _vec3(x: ArrayLike, name: str) -> list[float]:
-    """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple)."""
+def _vec3(x: Any, name: str) -> list[float]:
+    """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple);
+    ValueError for anything else."""
     if type(x) is np.ndarray:
         x = x.tolist()
     try:
-        a, b, c = x  # type: ignore[misc]
+        a, b, c = x
         return [float(a), float(b), float(c)]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must have 3 finite numbers, got {x!r}") from None

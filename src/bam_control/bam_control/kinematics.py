@@ -99,7 +99,7 @@ def _at(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     )
 
 
-def attitude_times(theta: X, phi: X, fx: X, fy: X, fz: X) -> Vec3:
+def attitude_times(theta: X, phi: X, fx: X | float, fy: X | float, fz: X | float) -> Vec3:
     """A(q) f = fx e_r + fy e_θ + fz e_φ: a vector from the F/T sensor frame ``bam_ft_sensor``
     (x along the arm, y azimuthal, z elevation) in ``bam_base`` — the A f_u of (10)."""
     return _a(*_trig(theta, phi), fx, fy, fz)

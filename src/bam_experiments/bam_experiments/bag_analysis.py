@@ -212,19 +212,16 @@ def load_session_data(
             notes.append(f"{int(np.count_nonzero(bad))} samples without a VE force (taken as 0)")
             f_ve[bad] = 0.0
     params = custom_json(bag, "bam.parameters")
+    wrench, command = cols.get(Topics.WRENCH), cols.get(Topics.COMMAND)
     return SessionData(
         path=str(path),
         stamp_ns=stamps[keep],
         period_ns=period,
         q=q[keep],
         qd=qd[keep],
-        f_u=(
-            cols[Topics.WRENCH][keep]
-            if cols.get(Topics.WRENCH) is not None  # type: ignore[index]
-            else np.zeros((int(np.count_nonzero(keep)), 3))
-        ),
+        f_u=np.zeros((int(np.count_nonzero(keep)), 3)) if wrench is None else wrench[keep],
         f_ve=f_ve,
-        command=None if cols[Topics.COMMAND] is None else cols[Topics.COMMAND][keep],
+        command=None if command is None else command[keep],
         diagnostics=bag.diagnostics,
         parameters=dict(params),
         recording=dict(custom_json(bag, "bam.recording")),

@@ -181,7 +181,8 @@ def fig4_force_velocity(panels: Sequence[FieldPanel], out: Path) -> Path:
                 label=f"{s.label}: {fit.estimate:.1f} ± {fit.se:.2f} N·s/m, R² {fit.r2:.2f}",
             )
         if p.commanded_nspm is not None:
-            vv = np.linspace(*ax.get_xlim(), 10)
+            lo, hi = ax.get_xlim()
+            vv = np.linspace(lo, hi, 10)
             ax.plot(vv, p.commanded_nspm * vv, "k--", label=f"commanded {p.commanded_nspm:g} N·s/m")
         ax.set_title(p.title)
         ax.set_xlabel(f"velocity along the {p.axis} direction (m/s)")

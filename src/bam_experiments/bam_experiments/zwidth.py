@@ -256,7 +256,7 @@ def run_trial(
         fcmd[k] = b * v_true
         fmeas[k] = fu[2]  # f_u·e_φ: the sensor's z axis is e_φ
         err[k] = fcmd[k] - fmeas[k]
-    t = (np.arange(n) + 1) * dt
+    t = np.arange(1, n + 1, dtype=np.float64) * dt
     m = oscillation_metrics(t, err, fcmd, cfg.t_step_s, cfg)
     if keep_signals:
         return ZTrial(float(r), b_post, schedule, estimator, m, t, err, fcmd, fmeas)

@@ -355,7 +355,7 @@ def _make_spec(
     f: dataclasses.Field[Any], hint: Any, name: str, path: tuple[str, ...], default: Any
 ) -> FieldSpec:
     element, is_array, length, choices = _element_of(hint, name)
-    meta = f.metadata or {}
+    meta: Mapping[str, Any] = f.metadata
     bound, per = _bounds(meta, name)
     if per is not None and (not is_array or length is None or len(per) != length):
         raise TypeError(
@@ -405,7 +405,7 @@ def field_specs(cls: Any, prefix: str = "") -> list[FieldSpec]:
             sub = (*path, f.name)
             name = ".".join(((prefix,) if prefix else ()) + sub)
             default = getattr(obj, f.name) if obj is not None else _field_default(f, name)
-            ro = read_only or bool((f.metadata or {}).get("read_only", False))
+            ro = read_only or bool(f.metadata.get("read_only", False))
             if dataclasses.is_dataclass(hints[f.name]):
                 walk(hints[f.name], default, sub, ro)
                 continue

@@ -15,14 +15,21 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import yaml
 
 from bam_msgs_py.names import ContractError
 from bam_msgs_py.param_spec import SpecError
 
-T = TypeVar("T")
+
+class _Dataclass(Protocol):
+    """Any dataclass instance (what :func:`dataclasses.is_dataclass` checks)."""
+
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+
+T = TypeVar("T", bound=_Dataclass)
 
 
 class SettingsError(ContractError):
@@ -54,7 +61,7 @@ def ros_parameters(document: Mapping[str, Any], node_name: str) -> dict[str, Any
 
 def _coerce(value: Any, hint: Any, key: str) -> Any:
     origin = typing.get_origin(hint)
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         if not isinstance(value, Mapping):
             raise SettingsError(f"{key}: expected a mapping, got {value!r}")
         return build(hint, value, prefix=key)
@@ -112,7 +119,7 @@ def build(cls: type[T], mapping: Mapping[str, Any], prefix: str = "") -> T:
 
     Unknown keys raise :class:`SettingsError`; so do values that do not fit the field's type.
     """
-    return merge(cls(), mapping, prefix)  # type: ignore[call-arg]
+    return merge(cls(), mapping, prefix)
 
 
 def merge(instance: T, mapping: Mapping[str, Any], prefix: str = "") -> T:
@@ -127,7 +134,8 @@ def merge(instance: T, mapping: Mapping[str, Any], prefix: str = "") -> T:
         if name not in fields:
             raise SettingsError(f"unknown key '{key}' (known: {', '.join(sorted(fields))})")
         current = getattr(instance, name)
-        if dataclasses.is_dataclass(current) and isinstance(value, Mapping):
+        nested = dataclasses.is_dataclass(current) and not isinstance(current, type)
+        if nested and isinstance(value, Mapping):
             changes[name] = merge(current, value, key)
         else:
             changes[name] = _coerce(value, hints[name], key)

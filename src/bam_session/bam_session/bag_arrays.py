@@ -67,7 +67,7 @@ def _align(pos: int, n: int) -> int:
 
 
 def _layout(
-    body: bytes, msgtype: str
+    body: bytes | memoryview, msgtype: str
 ) -> tuple[dict[str, tuple[int, int]], tuple[str, ...], str, list[tuple[int, int]]]:
     """Field → (byte offset in the body, number of doubles); names; frame id; the byte ranges
     that define the layout (string and sequence lengths, strings). Padding bytes are not in

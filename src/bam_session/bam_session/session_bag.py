@@ -13,6 +13,7 @@ import struct
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -30,8 +31,8 @@ class BagError(RuntimeError):
     """A bag that cannot be read as a bam session (missing, foreign, truncated, empty)."""
 
 
-def deserialize(raw: bytes | memoryview, msgtype: str) -> object:
-    """Deserialize CDR like rclpy does.
+def deserialize(raw: bytes | memoryview, msgtype: str) -> Any:
+    """Deserialize CDR like rclpy does: a rosbags message dataclass of ``msgtype``.
 
     Fast-CDR (and so rclpy and ``ros2 bag record``) aligns an empty trailing sequence of doubles,
     leaving up to 7 padding bytes that ``rosbags``' strict size check rejects; we decode with the

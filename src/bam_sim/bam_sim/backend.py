@@ -9,6 +9,7 @@ simulation.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -67,9 +68,9 @@ class SimBackend:
         """The hand force of the last step (N, ``bam_base``); built on first access (the batch
         loop reads the plain floats instead)."""
         h = self._hand
-        if type(h) is tuple:
+        if isinstance(h, tuple):
             self._hand = h = np.array(h)
-        return h  # type: ignore[return-value]
+        return h
 
     @last_hand_force.setter
     def last_hand_force(self, value: FloatArray) -> None:
@@ -78,9 +79,9 @@ class SimBackend:
     def _last_hand_list(self) -> list[float]:
         """:attr:`last_hand_force` as a list of floats (same values, no array built)."""
         h = self._hand
-        return list(h) if type(h) is tuple else h.tolist()
+        return list(h) if isinstance(h, tuple) else h.tolist()
 
-    def apply(self, command: FloatArray) -> None:
+    def apply(self, command: FloatArray | Sequence[float]) -> None:
         c = command.tolist() if isinstance(command, np.ndarray) else list(command)
         if len(c) != 4:
             raise ValueError(f"command must have 4 values, got {len(c)}")

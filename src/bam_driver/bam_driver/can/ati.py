@@ -149,7 +149,7 @@ class AtiMini45:
         self.r1 = FrameCodec(self.r1_spec)
         self._report = report
         self.age = AgeCheck(max(self.r0_spec.max_age_cycles, self.r1_spec.max_age_cycles))
-        self._pending: tuple[tuple[int, ...], int] | None = None
+        self._pending: tuple[tuple[int | float, ...], int] | None = None
         self._last_r1: tuple[bytes, int] | None = None
         self.outstanding = 0
         self.force: list[float] = [0.0, 0.0, 0.0]

@@ -82,12 +82,13 @@ class EncoderBoard:
             counts = [unwrap16(r, h) for r, h in zip(raw, home, strict=True)]
         else:
             counts = [unwrap16(r, p) for r, p in zip(raw, self._counts, strict=True)]
-            for i, (n, p) in enumerate(zip(counts, self._counts, strict=True)):
-                if abs(n - p) > c.max_step_counts:
+            for i, (n, last) in enumerate(zip(counts, self._counts, strict=True)):
+                if abs(n - last) > c.max_step_counts:
                     self._report(
                         FaultCode.OUT_OF_RANGE,
                         "encoders",
-                        f"joint {i} jumped {n - p} counts in one frame (max {c.max_step_counts})",
+                        f"joint {i} jumped {n - last} counts in one frame "
+                        f"(max {c.max_step_counts})",
                     )
         self._counts = counts
         pos = [n / k for n, k in zip(counts, c.counts_per_unit, strict=True)]

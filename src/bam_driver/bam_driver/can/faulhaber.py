@@ -130,7 +130,10 @@ class FaulhaberDrive:
         od = cia402_od()
         for name in ("motor_rpdo1", "motor_tpdo1"):
             for f in cmap.frame(name).fields:
-                if f.od and (f.od not in od or od[f.od].data_type != _TYPES.get(f.type)):
+                obj = od[f.od] if f.od and f.od in od else None
+                if f.od and not (
+                    isinstance(obj, ODVariable) and obj.data_type == _TYPES.get(f.type)
+                ):
                     raise CanMapError(
                         f"frame '{name}' field '{f.name}': type {f.type} does not "
                         f"match CiA 402 object 0x{f.od:04X}"

@@ -284,7 +284,7 @@ def _frame(d: Any, i: int, channels: Mapping[str, ChannelSpec]) -> FrameSpec:
     if isinstance(fid, bool) or not isinstance(fid, int) or not 0 <= fid <= 0x7FF:
         raise CanMapError(f"{where}: id {fid!r} is not a legal 11-bit identifier (0..0x7FF)")
     ch = d.get("channel")
-    if ch not in channels:
+    if not isinstance(ch, str) or ch not in channels:
         raise CanMapError(f"{where}: channel {ch!r} is not one of {sorted(channels)}")
     direction = d.get("direction")
     if direction not in ("tx", "rx"):
