@@ -14,7 +14,7 @@ from bam_control.friction import (
     linear_axis_total,
     sigmoid_coulomb,
 )
-from bam_control.hybrid_switch import hybrid_switch, hybrid_switch_fast
+from bam_control.hybrid_switch import HybridSwitch
 from bam_control.passivity import cancelled_ratio, kc_bound
 
 FC, B, ALPHA, S2 = 15.81, 7.59, 19.72, 5.47
@@ -93,30 +93,33 @@ def test_passivity_rejects_bad_inputs() -> None:
 
 
 def test_hybrid_switch_motor_and_brake() -> None:
+    switch = HybridSwitch(3.0, 0.002125, 0.0085)
     # F_comp = 10 N, F_r = 2 N: product 20 >= 3 -> motor Km·F_comp = 0.02125 N·m
-    cmd = hybrid_switch(10.0, 2.0, 3.0, 0.002125, 0.0085)
-    assert cmd.motor_mode and cmd.brake_nm == 0.0
-    assert cmd.motor_nm == pytest.approx(0.02125)
+    motor, brake, motor_mode = switch(10.0, 2.0)
+    assert motor_mode and brake == 0.0
+    assert motor == pytest.approx(0.02125)
     # F_r = 0.2 N: product 2 < 3 -> brake Kb·|F_comp| = 0.085 N·m
-    cmd = hybrid_switch(10.0, 0.2, 3.0, 0.002125, 0.0085)
-    assert not cmd.motor_mode and cmd.motor_nm == 0.0
-    assert cmd.brake_nm == pytest.approx(0.085)
+    motor, brake, motor_mode = switch(10.0, 0.2)
+    assert not motor_mode and motor == 0.0
+    assert brake == pytest.approx(0.085)
     # resistive compensation (opposite signs) -> brake with |F_comp|
-    cmd = hybrid_switch(-20.0, 5.0, 3.0, 0.002125, 0.0085)
-    assert cmd.brake_nm == pytest.approx(0.17) and cmd.motor_nm == 0.0
+    motor, brake, _ = switch(-20.0, 5.0)
+    assert brake == pytest.approx(0.17) and motor == 0.0
     # exactly δ -> motor (9.a uses >=)
-    assert hybrid_switch(3.0, 1.0, 3.0, 0.002125, 0.0085).motor_mode
+    assert switch(3.0, 1.0)[2]
     # negative motor torque allowed (drives r inward)
-    assert hybrid_switch(-10.0, -1.0, 3.0, 0.002125, 0.0085).motor_nm == pytest.approx(-0.02125)
+    assert switch(-10.0, -1.0)[0] == pytest.approx(-0.02125)
 
 
 def test_hybrid_switch_clamps_and_validates() -> None:
-    assert hybrid_switch_fast(1000.0, 5.0, 3.0, 0.002125, 0.0085, 0.13)[0] == 0.13
-    assert hybrid_switch_fast(-1000.0, -5.0, 3.0, 0.002125, 0.0085, 0.13)[0] == -0.13
-    assert hybrid_switch_fast(-1000.0, 5.0, 3.0, 0.002125, 0.0085, 0.13, 1.69)[1] == 1.69
+    assert HybridSwitch(3.0, 0.002125, 0.0085, 0.13)(1000.0, 5.0)[0] == 0.13
+    assert HybridSwitch(3.0, 0.002125, 0.0085, 0.13)(-1000.0, -5.0)[0] == -0.13
+    assert HybridSwitch(3.0, 0.002125, 0.0085, 0.13, 1.69)(-1000.0, 5.0)[1] == 1.69
     with pytest.raises(ValueError, match="delta"):
-        hybrid_switch(1.0, 1.0, -1.0, 0.002125, 0.0085)
+        HybridSwitch(-1.0, 0.002125, 0.0085)
     with pytest.raises(ValueError, match="finite"):
-        hybrid_switch(float("nan"), 1.0, 3.0, 0.002125, 0.0085)
+        HybridSwitch(float("nan"), 0.002125, 0.0085)
     with pytest.raises(ValueError, match="gearings"):
-        hybrid_switch(1.0, 1.0, 3.0, 0.0, 0.0085)
+        HybridSwitch(3.0, 0.0, 0.0085)
+    with pytest.raises(ValueError, match="limits"):
+        HybridSwitch(3.0, 0.002125, 0.0085, 0.0)

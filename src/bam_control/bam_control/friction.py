@@ -18,7 +18,6 @@ from typing import TypeVar
 import numpy as np
 
 __all__ = [
-    "compensation_force",
     "compensator",
     "friction_model",
     "friction_power",
@@ -70,23 +69,6 @@ def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:
     return mass_kg * gravity_mps2 * sin(phi_rad)
 
 
-def compensation_force(
-    rdot_mps: X,
-    phi_rad: X,
-    fc_hat_n: float,
-    b_hat_nspm: float,
-    alpha_spm: float,
-    kc: float,
-    mass_kg: float,
-    gravity_mps2: float,
-) -> X:
-    """Total compensation (8) along +e_r (N): F_comp = F̂_tot(ṙ) + m g sin φ — the compensator (2)
-    plus the gravity hold (:func:`gravity_compensation`)."""
-    return compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc) + gravity_compensation(
-        phi_rad, mass_kg, gravity_mps2
-    )
-
-
 def linear_axis_total(
     rdot_mps: X,
     phi_rad: X,
@@ -100,11 +82,11 @@ def linear_axis_total(
 ) -> X:
     """Final linear-axis command (12): F_comp = F̂_tot(ṙ) + m g sin φ + u_r (N along +e_r).
 
-    (8) from :func:`compensation_force`, u_r the linear row of the interaction controller (11.b)
-    (N). The controller's 1 kHz step calls this with plain floats."""
+    The total compensation (8) — the compensator (2) plus the gravity hold
+    (:func:`gravity_compensation`) — is this with u_r = 0; u_r is the linear row of the
+    interaction controller (11.b) (N). The controller's 1 kHz step calls this with plain floats."""
     return (
-        compensation_force(
-            rdot_mps, phi_rad, fc_hat_n, b_hat_nspm, alpha_spm, kc, mass_kg, gravity_mps2
-        )
+        compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc)
+        + gravity_compensation(phi_rad, mass_kg, gravity_mps2)
         + u_r_n
     )

@@ -14,72 +14,43 @@ a magnitude (a brake can only resist motion, docs/ARCHITECTURE.md "Actuators"), 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from dataclasses import dataclass
 
-__all__ = ["HybridCommand", "hybrid_switch", "hybrid_switch_fast"]
-
-
-class HybridCommand(NamedTuple):
-    """Result of (9): motor torque (N·m, signed, + drives r outward), brake torque (N·m, ≥ 0)."""
-
-    motor_nm: float
-    brake_nm: float
-    motor_mode: bool
+__all__ = ["HybridSwitch"]
 
 
-def hybrid_switch_fast(
-    f_comp_n: float,
-    f_r_n: float,
-    delta_n2: float,
-    km_m: float,
-    kb_m: float,
-    motor_limit_nm: float = math.inf,
-    brake_limit_nm: float = math.inf,
-) -> tuple[float, float, bool]:
-    """Eq. (9) on plain floats: (motor N·m, brake N·m, motor_mode). Motor torque Km·F_comp clamped
-    to ±motor_limit_nm; brake torque Kb·|F_comp| clamped to brake_limit_nm. Km, Kb in N·m per N
-    (= pulley radius, m)."""
-    if f_comp_n * f_r_n >= delta_n2:
-        tau = km_m * f_comp_n
-        if tau > motor_limit_nm:
-            tau = motor_limit_nm
-        elif tau < -motor_limit_nm:
-            tau = -motor_limit_nm
-        return tau, 0.0, True
-    tau_b = kb_m * abs(f_comp_n)
-    if tau_b > brake_limit_nm:
-        tau_b = brake_limit_nm
-    return 0.0, tau_b, False
+@dataclass(frozen=True, slots=True)
+class HybridSwitch:
+    """Eq. (9) with its constants, checked once: effort bound δ (N², ≥ 0), gearings Km, Kb (N·m
+    per N = pulley radius, m, > 0), motor and brake torque limits (N·m, > 0). Calling it with
+    F_comp (N) of (8)/(12) and the user's force F_r (N) along r, both finite, gives
+    (motor N·m, brake N·m, motor_mode): Km·F_comp clamped to ±motor_limit_nm when
+    F_comp·F_r ≥ δ, else Kb·|F_comp| clamped to brake_limit_nm."""
 
+    delta_n2: float
+    km_m: float
+    kb_m: float
+    motor_limit_nm: float = math.inf
+    brake_limit_nm: float = math.inf
 
-def hybrid_switch(
-    f_comp_n: float,
-    f_r_n: float,
-    delta_n2: float,
-    km_m: float,
-    kb_m: float,
-    motor_limit_nm: float = math.inf,
-    brake_limit_nm: float = math.inf,
-) -> HybridCommand:
-    """Eq. (9): choose motor (F_comp·F_r ≥ δ) or brake (F_comp·F_r < δ) for the linear axis.
+    def __post_init__(self) -> None:
+        for name in ("delta_n2", "km_m", "kb_m"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"hybrid switch: {name} must be finite, got {getattr(self, name)}")
+        if self.delta_n2 < 0.0:
+            raise ValueError(f"hybrid switch: delta_n2 must be >= 0 N², got {self.delta_n2}")
+        if self.km_m <= 0.0 or self.kb_m <= 0.0:
+            raise ValueError(
+                f"hybrid switch: gearings must be > 0, got km={self.km_m}, kb={self.kb_m}"
+            )
+        if not (self.motor_limit_nm > 0.0 and self.brake_limit_nm > 0.0):
+            raise ValueError("hybrid switch: torque limits must be > 0 N·m")
 
-    ``f_comp_n``: F_comp (N) of (8)/(12); ``f_r_n``: user force along r (N); ``delta_n2``: effort
-    bound δ (N², ≥ 0); ``km_m``/``kb_m``: gearings (N·m per N, > 0); limits in N·m (> 0)."""
-    for name, v in (
-        ("f_comp_n", f_comp_n),
-        ("f_r_n", f_r_n),
-        ("delta_n2", delta_n2),
-        ("km_m", km_m),
-        ("kb_m", kb_m),
-    ):
-        if not math.isfinite(v):
-            raise ValueError(f"hybrid_switch: {name} must be finite, got {v}")
-    if delta_n2 < 0.0:
-        raise ValueError(f"hybrid_switch: delta_n2 must be >= 0 N², got {delta_n2}")
-    if km_m <= 0.0 or kb_m <= 0.0:
-        raise ValueError(f"hybrid_switch: gearings must be > 0, got km={km_m}, kb={kb_m}")
-    if not (motor_limit_nm > 0.0 and brake_limit_nm > 0.0):
-        raise ValueError("hybrid_switch: torque limits must be > 0 N·m")
-    return HybridCommand(
-        *hybrid_switch_fast(f_comp_n, f_r_n, delta_n2, km_m, kb_m, motor_limit_nm, brake_limit_nm)
-    )
+    def __call__(self, f_comp_n: float, f_r_n: float) -> tuple[float, float, bool]:
+        """(motor N·m, signed, + drives r outward; brake N·m, ≥ 0; motor_mode) of (9)."""
+        if f_comp_n * f_r_n >= self.delta_n2:
+            tau = self.km_m * f_comp_n
+            lim = self.motor_limit_nm
+            return (lim if tau > lim else -lim if tau < -lim else tau), 0.0, True
+        tau_b = self.kb_m * abs(f_comp_n)
+        return 0.0, (tau_b if tau_b < self.brake_limit_nm else self.brake_limit_nm), False

@@ -73,7 +73,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bam_control.friction import linear_axis_total
-from bam_control.hybrid_switch import hybrid_switch_fast
+from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, lever_arms
 from bam_control.params import ControllerParams
 
@@ -133,6 +133,19 @@ class ControllerOutput:
         return np.array(self._error, dtype=float)
 
 
+def _add_unwinding(target: list[float], other: list[float], i: int, inc: float) -> None:
+    """Add ``inc`` to ``target[i]``, first unwinding ``other[i]`` while it has the opposite sign
+    (I_i into S_i or S_i into I_i): the two integrators of a joint keep I·S ≥ 0."""
+    o = other[i]
+    if o * inc < 0.0:
+        if abs(inc) <= abs(o):
+            other[i] = o + inc
+            return
+        inc += o
+        other[i] = 0.0
+    target[i] += inc
+
+
 def _vec3(x: Any, name: str) -> list[float]:
     """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple);
     ValueError for anything else."""
@@ -166,6 +179,7 @@ class InteractionController:
         "_ramp",
         "_s",
         "_sched",
+        "_switch",
     )
 
     def __init__(self, params: ControllerParams | None = None) -> None:
@@ -173,6 +187,7 @@ class InteractionController:
         self._p = params if params is not None else ControllerParams()
         self._gains = self._gain_table(self._p)
         self._comp = self._compensation(self._p)
+        self._switch = self._hybrid_switch(self._p)
         self._i = [0.0, 0.0, 0.0]
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
@@ -235,6 +250,13 @@ class InteractionController:
         return (p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2)
 
     @staticmethod
+    def _hybrid_switch(p: ControllerParams) -> HybridSwitch:
+        """(9) of the linear axis with the parameters' δ, gearings and torque limits."""
+        return HybridSwitch(
+            p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, p.brake_torque_limit_nm[2]
+        )
+
+    @staticmethod
     def _gain_table(p: ControllerParams) -> tuple[tuple[float, float, float, float], ...]:
         return tuple((p.kp[i], p.kp[i] * p.ki[i], p.kis[i], p.eta[i]) for i in range(3))
 
@@ -295,6 +317,7 @@ class InteractionController:
         self._p = params
         self._gains = self._gain_table(params)
         self._comp = self._compensation(params)
+        self._switch = self._hybrid_switch(params)
         self._filtered = params.release_rule == "filtered"
         self._sched = params.gain_schedule == "inertia"
         if params.mode != old.mode:
@@ -306,29 +329,7 @@ class InteractionController:
         for i in range(3):
             delta = (kp_old[i] - kp_new[i]) * self._last_e[i]
             if delta != 0.0 and not self._free[i]:
-                self._add_i(i, delta)
-
-    def _add_i(self, i: int, inc: float) -> None:
-        """Add ``inc`` to I_i, first unwinding S_i if it has the opposite sign (keeps I·S ≥ 0)."""
-        s = self._s[i]
-        if s * inc < 0.0:
-            if abs(inc) <= abs(s):
-                self._s[i] = s + inc
-                return
-            inc += s
-            self._s[i] = 0.0
-        self._i[i] += inc
-
-    def _add_s(self, i: int, inc: float) -> None:
-        """Add ``inc`` to S_i, first unwinding I_i if it has the opposite sign (keeps I·S ≥ 0)."""
-        a = self._i[i]
-        if a * inc < 0.0:
-            if abs(inc) <= abs(a):
-                self._i[i] = a + inc
-                return
-            inc += a
-            self._i[i] = 0.0
-        self._s[i] += inc
+                _add_unwinding(self._i, self._s, i, delta)
 
     def step(
         self,
@@ -410,9 +411,7 @@ class InteractionController:
         # Linear axis: (2) + (8) + (12), then (9).
         f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
         lim = p.brake_torque_limit_nm
-        motor, b2, motor_mode = hybrid_switch_fast(
-            f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2]
-        )
+        motor, b2, motor_mode = self._switch(f_comp, fux)
         b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
         return (
@@ -527,10 +526,10 @@ class InteractionController:
                 elif abs(inc_i) > abs(u):
                     inc_i = -u
             if inc_i != 0.0:
-                self._add_i(j, inc_i)
+                _add_unwinding(self._i, self._s, j, inc_i)
             if not inside:
                 g = kis * dt
-                self._add_s(j, (g if g < 1.0 else 1.0) * (f - u))
+                _add_unwinding(self._s, self._i, j, (g if g < 1.0 else 1.0) * (f - u))
         return u_app, u_raw
 
     def _raise_bad_input(
