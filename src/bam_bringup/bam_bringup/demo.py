@@ -105,7 +105,7 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     if lock:
         driver.update({"lockstep_wait_subscribers": wait_for, "lockstep_max_speed": opts.max_speed})
     if opts.backend == "can":
-        from bam_sim.firmware.loopback import write_loopback_map
+        from bam_sim.firmware.loopback import driver_channels, write_loopback_map
 
         port = opts.can_port
         can_map = (
@@ -114,7 +114,7 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
             else write_loopback_map(opts.out / "can_map_loopback.yaml")
         )
         driver.update(
-            {"backend": "can", "can_map": str(can_map), **_can_channels(opts.transport, port)}
+            {"backend": "can", "can_map": str(can_map), **driver_channels(opts.transport, port)}
         )
     params = {
         NodeNames.DRIVER: {"ros__parameters": driver},
@@ -127,26 +127,6 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     params_path = opts.out / "trial_params.yaml"
     params_path.write_text(yaml.safe_dump(params, sort_keys=False), encoding="utf-8")
     return sim_path, params_path
-
-
-def _can_channels(transport: str, port: int) -> dict[str, str]:
-    """The driver's channel parameters for ``sim_firmware --transport T --port P``."""
-    if transport == "socketcand":
-        from bam_driver.can.frame_map import load_can_map
-
-        names = {n: c.kwargs.get("channel", n) for n, c in load_can_map().channels.items()}
-        return {
-            "can_interface": "socketcand",
-            "can_channel_main": f"socketcand://127.0.0.1:{port}/{names['main']}",
-            "can_channel_ft": f"socketcand://127.0.0.1:{port + 1}/{names['ft']}",
-        }
-    if transport != "remote":
-        raise ValueError(f"transport must be remote or socketcand, got {transport!r}")
-    return {
-        "can_interface": "remote",
-        "can_channel_main": f"ws://127.0.0.1:{port}/",
-        "can_channel_ft": f"ws://127.0.0.1:{port + 1}/",
-    }
 
 
 def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list[str]]]:

@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from bam_sim.firmware.loopback import add_transport_argument
+
 
 def register(subparsers: Any) -> None:
     """Add ``demo`` to the ``bam`` subparsers."""
@@ -52,11 +54,9 @@ def register(subparsers: Any) -> None:
         help="real time instead of lockstep (with --backend can: the firmware on "
         "the wall clock, relaxed frame ages)",
     )
-    p.add_argument(
-        "--transport",
-        choices=("remote", "socketcand"),
-        default="remote",
-        help="backend can: sim_firmware's loopback transport (default remote: "
+    add_transport_argument(
+        p,
+        "backend can: sim_firmware's loopback transport (default remote: "
         "python-can-remote; socketcand is lighter)",
     )
     p.add_argument(

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands.experiment import error
+from bam_experiments.commands import error
 
 
 def register(subparsers: Any) -> None:

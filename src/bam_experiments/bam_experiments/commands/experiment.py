@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any
 
+from bam_experiments.commands import error
 from bam_experiments.jsonable import json_ready
 from bam_experiments.protocols import EXPERIMENTS
 
@@ -37,12 +37,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def error(msg: str, prog: str = "bam experiment") -> int:
-    """One line on stderr, exit code 2."""
-    print(f"{prog}: error: {' '.join(str(msg).split())}", file=sys.stderr)
-    return 2
-
-
 def run(args: argparse.Namespace) -> int:
     from bam_experiments.protocols import load_config, run_trial
 
@@ -51,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         cfg = load_config(args.sim_config)
         res = run_trial(cfg, args.experiment, axis, args.control, args.seed, args.duration)
     except (ValueError, OSError) as exc:
-        return error(str(exc))
+        return error(str(exc), "bam experiment")
     m = json_ready(res.metrics)
     if args.json:
         print(json.dumps(m))

@@ -9,12 +9,13 @@ import argparse
 import csv
 import json
 import math
-import sys
 import unicodedata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bam_experiments.commands import error
 
 REQUIRED_COLUMNS = ("t", "r", "force")
 
@@ -101,12 +102,6 @@ def is_bag(path: str) -> bool:
     return p.is_dir() or p.suffix in (".mcap", ".db3") or (not p.exists() and p.suffix != ".csv")
 
 
-def _fail(exc: Exception) -> int:
-    msg = " ".join(str(exc).split())
-    print(f"bam identify: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def run(args: argparse.Namespace) -> int:
     """Fit and print; exit 2 with one line on stderr for a malformed file (paper eq. 1, 6)."""
     if is_bag(args.file):
@@ -117,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
 
         fit = identify_friction(t, r, force, mass_kg=3.56 if args.mass is None else args.mass)
     except ValueError as exc:
-        return _fail(exc)
+        return error(str(exc), "bam identify")
     if args.json:
         print(json.dumps(fit.as_dict()))
         return 0
@@ -136,13 +131,13 @@ def run_bag(args: argparse.Namespace) -> int:
         metrics, extra = identify_bag(args.file, args.mass, args.settle, progress=bar)
     except (BagError, ValueError, OSError) as exc:
         bar.done()
-        return _fail(exc)
+        return error(str(exc), "bam identify")
     bar.done()
     if args.out:
         try:
             metrics["figure"] = str(friction_figure(metrics, extra, Path(args.out)))
         except OSError as exc:
-            return _fail(exc)
+            return error(str(exc), "bam identify")
     if args.json:
         print(json.dumps(metrics))
         return 0

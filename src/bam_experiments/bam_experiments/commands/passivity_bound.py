@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any
 
 from bam_control.passivity import cancelled_ratio, kc_bound
+from bam_experiments.commands import error
 
 
 def register(subparsers: Any) -> None:
@@ -30,8 +30,7 @@ def run(args: argparse.Namespace) -> int:
         bound = kc_bound(args.fc, args.sigma2)
         ratio = cancelled_ratio(args.fc, args.sigma2)
     except ValueError as exc:
-        print(f"bam passivity-bound: error: {exc}", file=sys.stderr)
-        return 2
+        return error(str(exc), "bam passivity-bound")
     if args.json:
         print(
             json.dumps(

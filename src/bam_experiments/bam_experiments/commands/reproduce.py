@@ -245,43 +245,36 @@ def _fmt(xs: list) -> str:
 
 def _figures(results: dict, cfg: Any, out: Path) -> None:
     """Figs. 2, 4, 5 of the batch trials (:mod:`bam_experiments.figures`)."""
+    from bam_experiments import figures as fg
     from bam_experiments.analysis import JOINT_INDEX
-    from bam_experiments.figures import (
-        Compensator,
-        FieldPanel,
-        FieldSeries,
-        FrictionPanel,
-        fig2_friction,
-        fig4_force_velocity,
-        fig5_force_tracking,
-        mode_colour,
-    )
     from bam_experiments.protocols import _trial_ve
 
     cp = cfg.controller
 
-    def friction(c: str, title: str, comp: Compensator | None = None) -> FrictionPanel:
+    def friction(c: str, title: str, comp: fg.Compensator | None = None) -> fg.FrictionPanel:
         ex = results[("friction", "linear", c)].extra
-        return FrictionPanel(
+        return fg.FrictionPanel(
             title, ex["velocity"], ex["friction"], ex["fit"], "simulated data", comp
         )
 
-    def field(exp: str, axis: str, **kw: Any) -> FieldPanel:
+    def field(exp: str, axis: str, **kw: Any) -> fg.FieldPanel:
         series = [
-            FieldSeries(f"control {c}", mode_colour(c), results[(exp, axis, c)].extra)
+            fg.FieldSeries(f"control {c}", fg.mode_colour(c), results[(exp, axis, c)].extra)
             for c in ("off", "on")
         ]
-        return FieldPanel(f"{exp} field, {axis} axis", axis, series, **kw)
+        return fg.FieldPanel(f"{exp} field, {axis} axis", axis, series, **kw)
 
     def commanded_nspm(axis: str) -> float:
         return float(_trial_ve(cfg, "viscous", axis).params.damping_ns_per_m[JOINT_INDEX[axis]])
 
-    comp = Compensator(cp.fc_hat, cp.b_hat, cp.alpha, cp.kc, f"compensator (2), Kc = {cp.kc}")
-    fig2_friction(
+    comp = fg.Compensator(cp.fc_hat, cp.b_hat, cp.alpha, cp.kc, f"compensator (2), Kc = {cp.kc}")
+    fg.fig2_friction(
         [friction("off", "A) no compensation", comp), friction("on", f"B) Kc = {cp.kc:.3f}")], out
     )
     axes = ("pitch", "linear")
-    fig4_force_velocity([field("viscous", a, commanded_nspm=commanded_nspm(a)) for a in axes], out)
-    fig5_force_tracking(
+    fg.fig4_force_velocity(
+        [field("viscous", a, commanded_nspm=commanded_nspm(a)) for a in axes], out
+    )
+    fg.fig5_force_tracking(
         [field("coulomb", "pitch"), field("coulomb", "linear", coulomb_n=cp.fc_hat)], out
     )

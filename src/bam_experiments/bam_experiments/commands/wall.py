@@ -7,10 +7,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
-from pathlib import Path
 from typing import Any
 
+from bam_experiments.commands import add_trial_options, error
 from bam_experiments.jsonable import json_ready
 
 COLUMNS = (
@@ -54,12 +53,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--frequency", type=float, default=0.3, help="target frequency (Hz)")
     p.add_argument("--stiffness", type=float, default=2000.0, help="wall stiffness (N/m)")
-    p.add_argument("--duration", type=float, default=7.0, help="trial length (s)")
-    p.add_argument("--seed", type=int, default=3)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument(
-        "--out", type=Path, default=None, help="directory for wall.json, wall.md and wall.png"
-    )
+    add_trial_options(p, 7.0, 3, "wall.json, wall.md and wall.png")
     p.set_defaults(func=run)
 
 
@@ -104,8 +98,7 @@ def run(args: argparse.Namespace) -> int:
                 "0 < --amplitude < 1 rad, --frequency > 0"
             )
     except ValueError as exc:
-        print(f"bam wall: error: {exc}", file=sys.stderr)
-        return 2
+        return error(str(exc), "bam wall")
     bar = None if args.json else Progress(f"{len(args.rules)} rules")
     metrics, traces = compare_rules(sc, tuple(args.rules), progress=bar)
     if bar is not None:

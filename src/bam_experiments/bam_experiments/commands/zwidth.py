@@ -6,10 +6,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 from typing import Any
 
 from bam_driver.velocity import ESTIMATORS
+from bam_experiments.commands import add_trial_options, error
 from bam_experiments.jsonable import json_ready
 
 
@@ -48,12 +48,7 @@ def register(subparsers: Any) -> None:
         default=["none", "inertia"],
         help="gain schedules to compare",
     )
-    p.add_argument("--duration", type=float, default=3.5, help="trial length (s)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument(
-        "--out", type=Path, default=None, help="directory for zwidth.json and zwidth.png"
-    )
+    add_trial_options(p, 3.5, 1, "zwidth.json and zwidth.png")
     p.set_defaults(func=run)
 
 
@@ -70,8 +65,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
         )
     except ValueError as exc:
-        print(f"bam zwidth: error: {exc}", file=sys.stderr)
-        return 2
+        return error(str(exc), "bam zwidth")
     quiet = args.json
     results, runtime = zwidth(
         cfg,

@@ -27,6 +27,7 @@ from bam_driver.can.backend import default_bus_factory
 from bam_driver.can.frame_map import load_can_map
 from bam_sim.firmware.control import assert_loopback, serve_control
 from bam_sim.firmware.device import SimulatedFirmware
+from bam_sim.firmware.loopback import add_transport_argument
 
 __all__ = ["main"]
 
@@ -68,11 +69,9 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="serve the JSON-lines control channel (status, fault injection) on 127.0.0.1:PORT",
     )
-    ap.add_argument(
-        "--transport",
-        choices=("remote", "socketcand"),
-        default="remote",
-        help="how each channel is served: python-can-remote (websocket) or the "
+    add_transport_argument(
+        ap,
+        "how each channel is served: python-can-remote (websocket) or the "
         "socketcand protocol (python-can's socketcand client)",
     )
     a = ap.parse_args(argv)

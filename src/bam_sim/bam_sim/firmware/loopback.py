@@ -26,7 +26,41 @@ import yaml
 
 from bam_driver.can.frame_map import load_can_map
 
-__all__ = ["free_loopback_ports", "write_loopback_map"]
+__all__ = [
+    "TRANSPORTS",
+    "add_transport_argument",
+    "driver_channels",
+    "free_loopback_ports",
+    "write_loopback_map",
+]
+
+TRANSPORTS = ("remote", "socketcand")
+"""How ``sim_firmware`` serves each channel on 127.0.0.1:(port + i): python-can-remote (a
+websocket; the default) or the socketcand protocol (python-can's socketcand client)."""
+
+
+def add_transport_argument(parser: Any, help: str) -> None:
+    """The ``--transport`` option (one of :data:`TRANSPORTS`, default remote) of ``parser``."""
+    parser.add_argument("--transport", choices=TRANSPORTS, default=TRANSPORTS[0], help=help)
+
+
+def driver_channels(transport: str, port: int) -> dict[str, str]:
+    """The driver's channel parameters (``can_interface``, ``can_channel_main``,
+    ``can_channel_ft``) for ``sim_firmware --transport TRANSPORT --port PORT``."""
+    if transport == "socketcand":
+        names = {n: c.kwargs.get("channel", n) for n, c in load_can_map().channels.items()}
+        return {
+            "can_interface": "socketcand",
+            "can_channel_main": f"socketcand://127.0.0.1:{port}/{names['main']}",
+            "can_channel_ft": f"socketcand://127.0.0.1:{port + 1}/{names['ft']}",
+        }
+    if transport != "remote":
+        raise ValueError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
+    return {
+        "can_interface": "remote",
+        "can_channel_main": f"ws://127.0.0.1:{port}/",
+        "can_channel_ft": f"ws://127.0.0.1:{port + 1}/",
+    }
 
 
 def write_loopback_map(
