@@ -9,57 +9,30 @@ Driver, controller, the VE and task share one rclpy context and one executor, as
 component container is not used). Arguments: :mod:`bam_bringup.launch_args`.
 """
 
-from launch import LaunchContext, LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration
+from launch import LaunchDescription
 from launch_ros.actions import Node
 
-from bam_bringup.launch_args import ARGUMENTS, resolve
+from bam_bringup.launch_args import LaunchSettings
+from bam_bringup.launch_nodes import description, node, recorder
 from bam_msgs_py.names import Executables
 
 
-def _node(executable: tuple[str, str], **kwargs: object) -> Node:
-    """A Node action for one of ``Executables`` (package, executable)."""
-    return Node(package=executable[0], executable=executable[1], **kwargs)
-
-
-def _container(context: LaunchContext) -> list[Node]:
-    s = resolve({a.name: LaunchConfiguration(a.name).perform(context) for a in ARGUMENTS})
+def _container(s: LaunchSettings) -> list[Node]:
     flags = ["--ve", s.ve, "--seed", str(s.seed), *(["--lockstep"] if s.lockstep else [])]
-    nodes = [
-        # Each node reads its own section of the params files; `backend` only the driver declares.
-        _node(
-            Executables.CONTAINER,
-            output="screen",
-            arguments=flags,
-            parameters=[
-                str(s.driver_params),
-                str(s.controller_params),
-                str(s.ve_params),
-                {"backend": s.backend},
-            ],
-        ),
-    ]
-    if s.record:
-        nodes.append(
-            _node(
-                Executables.RECORDER,
-                output="screen",
-                arguments=["--out", str(s.record_out)],
-                parameters=[{"use_sim_time": s.lockstep}],
-            )
-        )
-    return nodes
+    # Each node reads its own section of the params files; `backend` only the driver declares.
+    container = node(
+        Executables.CONTAINER,
+        arguments=flags,
+        parameters=[
+            str(s.driver_params),
+            str(s.controller_params),
+            str(s.ve_params),
+            {"backend": s.backend},
+        ],
+    )
+    return [container, *recorder(s)]
 
 
 def generate_launch_description() -> LaunchDescription:
-    """The launch arguments, then the container built from their values."""
-    return LaunchDescription(
-        [
-            *(
-                DeclareLaunchArgument(a.name, default_value=a.default, description=a.description)
-                for a in ARGUMENTS
-            ),
-            OpaqueFunction(function=_container),
-        ]
-    )
+    """The launch arguments, then the container (and the recorder) built from their values."""
+    return description(_container)

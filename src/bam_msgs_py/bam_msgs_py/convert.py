@@ -185,6 +185,12 @@ def fill_actuator_state(msg: JointState, stamp_ns: int, current_a: Sequence[floa
     )
 
 
+def _all_finite(*values: float) -> bool:
+    """Every value finite: plain-float checks (six take ~0.3 µs, np.all twice ~4 µs)."""
+    isfinite = math.isfinite
+    return all(isfinite(v) for v in values)
+
+
 def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
     """Validate a WrenchStamped against its expected frame id and return its arrays."""
     if msg.header.frame_id != expected_frame:
@@ -196,15 +202,7 @@ def wrench_from_msg(msg: WrenchStamped, expected_frame: str) -> WrenchSample:
     torque = np.array([t.x, t.y, t.z], dtype=float)
     fx, fy, fz = force.tolist()
     tx, ty, tz = torque.tolist()
-    isfinite = math.isfinite  # six plain-float checks: ~0.3 µs against ~4 µs for np.all twice
-    if not (
-        isfinite(fx)
-        and isfinite(fy)
-        and isfinite(fz)
-        and isfinite(tx)
-        and isfinite(ty)
-        and isfinite(tz)
-    ):
+    if not _all_finite(fx, fy, fz, tx, ty, tz):
         raise ContractError(
             f"wrench: non-finite values force={force.tolist()} torque={torque.tolist()}"
         )
@@ -224,15 +222,7 @@ def fill_wrench(
     fx, fy, fz = force
     tx, ty, tz = torque
     fx, fy, fz, tx, ty, tz = float(fx), float(fy), float(fz), float(tx), float(ty), float(tz)
-    isfinite = math.isfinite
-    if not (
-        isfinite(fx)
-        and isfinite(fy)
-        and isfinite(fz)
-        and isfinite(tx)
-        and isfinite(ty)
-        and isfinite(tz)
-    ):
+    if not _all_finite(fx, fy, fz, tx, ty, tz):
         raise ContractError("wrench: non-finite values")
     ns_to_stamp(stamp_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
