@@ -1,12 +1,16 @@
-"""The test fixtures themselves: child environment, log capture, stop escalation, wait_for."""
+"""The test fixtures themselves: child environment, log capture, stop escalation, wait_for, and
+the unit run's rclpy block (test/unit_run.py)."""
 
 from __future__ import annotations
 
+import os
 import signal
+import subprocess
 import sys
 
 import pytest
 from ros_helpers import session_domain_id, wait_for
+from unit_run import BLOCKED_MESSAGE, block_rclpy, module_marks
 
 IGNORE = (
     "import signal, sys, time\n"
@@ -56,3 +60,23 @@ def test_wait_for_output_fails_fast_when_the_process_died(launch):
     proc = launch([sys.executable, "-c", "print('bye')"])
     with pytest.raises(AssertionError, match="exited with 0"):
         proc.wait_for_output("never printed")
+
+
+def test_unit_run_blocks_rclpy_in_child_processes(tmp_path):
+    blocked = block_rclpy(tmp_path)
+    env = {**os.environ, "PYTHONPATH": str(blocked)}
+    proc = subprocess.run(
+        [sys.executable, "-c", "import rclpy"], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert proc.returncode != 0 and BLOCKED_MESSAGE in proc.stderr
+
+
+def test_unit_run_reads_module_marks_without_importing(tmp_path):
+    path = tmp_path / "test_x.py"
+    path.write_text(
+        "import pytest\nimport rclpy\npytestmark = [pytest.mark.ros, pytest.mark.slow]\n",
+        encoding="utf-8",
+    )
+    assert module_marks(path) == {"ros", "slow"}
+    path.write_text("import pytest\n\n@pytest.mark.ros\ndef test_a(): ...\n", encoding="utf-8")
+    assert module_marks(path) == set()
