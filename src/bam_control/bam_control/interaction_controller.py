@@ -67,19 +67,36 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bam_control.friction import linear_axis_total
-from bam_control.hybrid_switch import hybrid_switch_fast
+from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, lever_arms
 from bam_control.params import ControllerParams
 
 __all__ = ["ControllerOutput", "InteractionController"]
 
 _JOINTS = ("yaw", "pitch", "linear")
+
+
+class _AsArray:
+    """A read-only attribute: the list stored under ``_<name>``, as a new float array."""
+
+    def __init__(self, doc: str) -> None:
+        self.__doc__ = doc
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._slot = "_" + name
+
+    @overload
+    def __get__(self, obj: None, objtype: type) -> _AsArray: ...
+    @overload
+    def __get__(self, obj: object, objtype: type | None = None) -> NDArray[np.float64]: ...
+    def __get__(self, obj: object, objtype: type | None = None) -> Any:
+        return self if obj is None else np.array(getattr(obj, self._slot), dtype=float)
 
 
 class ControllerOutput:
@@ -112,33 +129,32 @@ class ControllerOutput:
         self._actuator, self._u, self._u_raw, self._error = actuator, u, u_raw, error
         self.free, self.motor_mode, self.f_comp = free, motor_mode, f_comp
 
-    @property
-    def actuator(self) -> NDArray[np.float64]:
-        """(4,) actuator command (N·m)."""
-        return np.array(self._actuator, dtype=float)
-
-    @property
-    def u(self) -> NDArray[np.float64]:
-        """(3,) applied joint effort (N·m, N·m, N)."""
-        return np.array(self._u, dtype=float)
-
-    @property
-    def u_raw(self) -> NDArray[np.float64]:
-        """(3,) unsaturated (11.b) output."""
-        return np.array(self._u_raw, dtype=float)
-
-    @property
-    def error(self) -> NDArray[np.float64]:
-        """(3,) force error e."""
-        return np.array(self._error, dtype=float)
+    actuator = _AsArray("(4,) actuator command (N·m).")
+    u = _AsArray("(3,) applied joint effort (N·m, N·m, N).")
+    u_raw = _AsArray("(3,) unsaturated (11.b) output.")
+    error = _AsArray("(3,) force error e.")
 
 
-def _vec3(x: ArrayLike, name: str) -> list[float]:
-    """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple)."""
+def _add_unwinding(target: list[float], other: list[float], i: int, inc: float) -> None:
+    """Add ``inc`` to ``target[i]``, first unwinding ``other[i]`` while it has the opposite sign
+    (I_i into S_i or S_i into I_i): the two integrators of a joint keep I·S ≥ 0."""
+    o = other[i]
+    if o * inc < 0.0:
+        if abs(inc) <= abs(o):
+            other[i] = o + inc
+            return
+        inc += o
+        other[i] = 0.0
+    target[i] += inc
+
+
+def _vec3(x: Any, name: str) -> list[float]:
+    """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple);
+    ValueError for anything else."""
     if type(x) is np.ndarray:
         x = x.tolist()
     try:
-        a, b, c = x  # type: ignore[misc]
+        a, b, c = x
         return [float(a), float(b), float(c)]
     except (TypeError, ValueError):
         raise ValueError(f"{name} must have 3 finite numbers, got {x!r}") from None
@@ -165,6 +181,7 @@ class InteractionController:
         "_ramp",
         "_s",
         "_sched",
+        "_switch",
     )
 
     def __init__(self, params: ControllerParams | None = None) -> None:
@@ -172,6 +189,7 @@ class InteractionController:
         self._p = params if params is not None else ControllerParams()
         self._gains = self._gain_table(self._p)
         self._comp = self._compensation(self._p)
+        self._switch = self._hybrid_switch(self._p)
         self._i = [0.0, 0.0, 0.0]
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
@@ -234,6 +252,13 @@ class InteractionController:
         return (p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2)
 
     @staticmethod
+    def _hybrid_switch(p: ControllerParams) -> HybridSwitch:
+        """(9) of the linear axis with the parameters' δ, gearings and torque limits."""
+        return HybridSwitch(
+            p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, p.brake_torque_limit_nm[2]
+        )
+
+    @staticmethod
     def _gain_table(p: ControllerParams) -> tuple[tuple[float, float, float, float], ...]:
         return tuple((p.kp[i], p.kp[i] * p.ki[i], p.kis[i], p.eta[i]) for i in range(3))
 
@@ -294,6 +319,7 @@ class InteractionController:
         self._p = params
         self._gains = self._gain_table(params)
         self._comp = self._compensation(params)
+        self._switch = self._hybrid_switch(params)
         self._filtered = params.release_rule == "filtered"
         self._sched = params.gain_schedule == "inertia"
         if params.mode != old.mode:
@@ -305,29 +331,7 @@ class InteractionController:
         for i in range(3):
             delta = (kp_old[i] - kp_new[i]) * self._last_e[i]
             if delta != 0.0 and not self._free[i]:
-                self._add_i(i, delta)
-
-    def _add_i(self, i: int, inc: float) -> None:
-        """Add ``inc`` to I_i, first unwinding S_i if it has the opposite sign (keeps I·S ≥ 0)."""
-        s = self._s[i]
-        if s * inc < 0.0:
-            if abs(inc) <= abs(s):
-                self._s[i] = s + inc
-                return
-            inc += s
-            self._s[i] = 0.0
-        self._i[i] += inc
-
-    def _add_s(self, i: int, inc: float) -> None:
-        """Add ``inc`` to S_i, first unwinding I_i if it has the opposite sign (keeps I·S ≥ 0)."""
-        a = self._i[i]
-        if a * inc < 0.0:
-            if abs(inc) <= abs(a):
-                self._i[i] = a + inc
-                return
-            inc += a
-            self._i[i] = 0.0
-        self._s[i] += inc
+                _add_unwinding(self._i, self._s, i, delta)
 
     def step(
         self,
@@ -409,9 +413,7 @@ class InteractionController:
         # Linear axis: (2) + (8) + (12), then (9).
         f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
         lim = p.brake_torque_limit_nm
-        motor, b2, motor_mode = hybrid_switch_fast(
-            f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2]
-        )
+        motor, b2, motor_mode = self._switch(f_comp, fux)
         b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
         return (
@@ -526,10 +528,10 @@ class InteractionController:
                 elif abs(inc_i) > abs(u):
                     inc_i = -u
             if inc_i != 0.0:
-                self._add_i(j, inc_i)
+                _add_unwinding(self._i, self._s, j, inc_i)
             if not inside:
                 g = kis * dt
-                self._add_s(j, (g if g < 1.0 else 1.0) * (f - u))
+                _add_unwinding(self._s, self._i, j, (g if g < 1.0 else 1.0) * (f - u))
         return u_app, u_raw
 
     def _raise_bad_input(
