@@ -39,10 +39,11 @@ from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
 from bam_msgs_py.convert import fill_command, joint_state_from_msg, wrench_from_msg
 from bam_msgs_py.diagnostics import ERROR, OK, WARN, DiagnosticsPublisher, dict_status
+from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
-from bam_msgs_py.run_node import ExecStats, clock_ns, run_nodes
+from bam_msgs_py.run_node import clock_ns, run_nodes
 
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 _DT_NOMINAL_S = 0.001

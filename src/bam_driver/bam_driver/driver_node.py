@@ -77,11 +77,12 @@ from bam_msgs_py.diagnostics import (
     dict_status,
     loop_status,
 )
+from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.rt_loop import RtLoop
-from bam_msgs_py.run_node import BackgroundSpinner, ExecStats, clock_ns, run_nodes
+from bam_msgs_py.run_node import BackgroundSpinner, clock_ns, run_nodes
 from bam_msgs_py.settings import SettingsError, merge
 
 _UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"

@@ -1,6 +1,7 @@
 """diagnostic_msgs/DiagnosticStatus builders and a 1 Hz ``/diagnostics`` publisher for bam nodes.
 
-Building a status (:func:`loop_status`, :func:`dict_status`) needs only ``diagnostic_msgs``; the
+Building a status (:func:`loop_status`, :func:`dict_status`, :func:`health_status` from a core's
+plain :class:`~bam_msgs_py.health.Health`) needs only ``diagnostic_msgs``; the
 publisher (:class:`DiagnosticsPublisher`) needs an rclpy node. Levels come from thresholds where
 larger is worse (:func:`level_for`); a status takes the worst level of its checks. Every status has
 ``hardware_id = "bam"`` and a name ``"<node>: <component>"`` by convention.
@@ -20,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from bam_msgs_py import health
 from bam_msgs_py.names import Topics
 from bam_msgs_py.rt_loop import LoopStats
 
@@ -93,6 +95,11 @@ def dict_status(
     status.hardware_id = hardware_id
     status.values = [KeyValue(key=str(k), value=_fmt(v)) for k, v in values.items()]
     return status
+
+
+def health_status(name: str, h: health.Health, hardware_id: str = HARDWARE_ID) -> DiagnosticStatus:
+    """The DiagnosticStatus ``name`` of a core's :class:`~bam_msgs_py.health.Health`."""
+    return dict_status(name, h.values, bytes((h.level,)), h.message, hardware_id)
 
 
 def checked_status(

@@ -77,6 +77,11 @@ STREAM_TOPICS: Final[tuple[str, ...]] = (
 )
 """The 1 kHz streams: one message per driver cycle, each stamped with the cycle's sensor stamp."""
 
+FUTURE_STAMP_TOLERANCE_NS: Final[int] = 250_000_000
+"""An input stamped more than this after the receiving node clock's now is from the future:
+rejected and counted (the driver stamps with the same clock, or with the sim time every node reads
+on ``/clock``), so a forged far-future stamp cannot make every later real sample look old."""
+
 
 class Services:
     """Service names, relative to the node that offers them (``~/``)."""

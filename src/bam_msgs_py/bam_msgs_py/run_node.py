@@ -225,38 +225,3 @@ def clock_ns(clock: Any) -> Callable[[], int]:
             return handle.get_now().nanoseconds
 
     return now_ns
-
-
-class ExecStats:
-    """Execution times (ns) of a callback in a preallocated ring; percentiles on demand (µs)."""
-
-    def __init__(self, window: int = 4096) -> None:
-        import numpy as np
-
-        self._np = np
-        self._buf = np.zeros(int(window), dtype=np.int64)
-        self._n = 0
-
-    def record(self, ns: int) -> None:
-        self._buf[self._n % self._buf.size] = ns
-        self._n += 1
-
-    def snapshot(self, prefix: str = "exec") -> dict[str, float]:
-        """``{prefix}_p50_us``, ``_p99_us``, ``_max_us``, ``_mean_us`` (µs) over the window."""
-        np = self._np
-        n = min(self._n, self._buf.size)
-        if n == 0:
-            return {
-                f"{prefix}_p50_us": 0.0,
-                f"{prefix}_p99_us": 0.0,
-                f"{prefix}_max_us": 0.0,
-                f"{prefix}_mean_us": 0.0,
-            }
-        v = self._buf[:n]
-        p50, p99 = np.percentile(v, (50.0, 99.0))
-        return {
-            f"{prefix}_p50_us": float(p50) / 1e3,
-            f"{prefix}_p99_us": float(p99) / 1e3,
-            f"{prefix}_max_us": float(v.max()) / 1e3,
-            f"{prefix}_mean_us": float(v.mean()) / 1e3,
-        }

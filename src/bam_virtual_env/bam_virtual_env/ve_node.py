@@ -28,10 +28,11 @@ from sensor_msgs.msg import JointState
 
 from bam_msgs_py.convert import fill_wrench, joint_state_from_msg
 from bam_msgs_py.diagnostics import OK, WARN, DiagnosticsPublisher, dict_status
+from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
-from bam_msgs_py.run_node import ExecStats, clock_ns, run_nodes
+from bam_msgs_py.run_node import clock_ns, run_nodes
 from bam_msgs_py.settings import SettingsError, to_dict
 from bam_virtual_env.registry import KINDS, PARAMS, load_ve_params, make_params, make_ve
 
