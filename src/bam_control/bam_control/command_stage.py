@@ -1,0 +1,193 @@
+"""The controller node's body without ROS: inputs → :class:`SampleAssembler` →
+:class:`InteractionController` → the efforts of ``/bam/command`` (no ROS import).
+
+:class:`CommandStage` holds every decision of the controller node (``bam_control.controller_node``
+only parses messages, calls it and publishes what it returns):
+
+- inputs go through the :class:`~bam_control.sample_assembler.SampleAssembler` (stamp matching,
+  rejections, gap reset, dt); each step it hands out gives one command ``(stamp, effort,
+  complete)`` stamped with the joint sample's stamp;
+- enabled: the controller's actuator command; disabled: all-zero efforts (still one per
+  sample). Re-enabling resets the integrators and starts the enable ramp; a parameter change
+  that switches the mode starts the ramp too (no bump);
+- a step the controller refuses (``ValueError``) is counted (``step_errors``), no command;
+- the stale-sensor watchdog (:class:`~bam_control.sample_assembler.SensorWatchdog`, steady
+  clock): stale → the pending sample is dropped and nothing is commanded until the next sample;
+- :meth:`CommandStage.health` is the ``<node>: state`` diagnostics status.
+
+Log lines go to ``log`` (the node's rclpy logger; ``warning`` of a rejected input is throttled to
+one a second).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from bam_control.interaction_controller import InteractionController
+from bam_control.params import ControllerParams
+from bam_control.sample_assembler import Assembly, SampleAssembler, SensorWatchdog
+from bam_msgs_py.health import ERROR, OK, WARN, ExecStats, Health, Log
+from bam_msgs_py.names import Topics
+
+__all__ = ["Command", "CommandStage"]
+
+_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+_BAD_INPUTS = (
+    "rejected_joint_state",
+    "rejected_wrench",
+    "rejected_ve",
+    "step_errors",
+    "rejected_stamp_future",
+    "rejected_stamp_past",
+)
+"""Counters of inputs that did not give a command: any of them makes the status WARN."""
+
+Command = tuple[int, Any, bool]
+"""(stamp ns of the joint sample, the four efforts N·m, whether its input set was complete)."""
+
+
+class CommandStage:
+    """Sample assembly, the controller step and the node's switches (module docstring)."""
+
+    def __init__(self, params: ControllerParams, log: Log) -> None:
+        self.controller = InteractionController(params)
+        self.assembler = SampleAssembler(params.sensor_timeout_s, params.ve_timeout_s)
+        self.watchdog = SensorWatchdog(params.sensor_timeout_s)
+        self.enabled = True
+        self.ve_publishers = 0
+        self.counts = dict.fromkeys(
+            ("steps", "steps_complete", "steps_partial", *_BAD_INPUTS[:4]), 0
+        )
+        self.last_error = ""
+        self.exec = ExecStats()
+        self._log = log
+        self._last_out: Any = None  # the last step_lists result
+
+    # ------------------------------------------------------------------ switches
+    def set_params(self, params: ControllerParams) -> bool:
+        """Apply validated parameters (no jump in u); True if the mode changed (the enable ramp
+        starts, and the status should go out at once)."""
+        old_mode = self.controller.params.mode
+        self.controller.set_params(params)
+        self.assembler.set_timeouts(params.sensor_timeout_s, params.ve_timeout_s)
+        self.watchdog.timeout_s = params.sensor_timeout_s
+        self._log.info("controller parameters changed")
+        if params.mode == old_mode:
+            return False
+        self.controller.start_ramp()
+        return True
+
+    def set_enabled(self, want: bool) -> str:
+        """``~/enable``: on a disabled → enabled edge reset the integrators and ramp in; the
+        answer's message."""
+        if want and not self.enabled:
+            self.controller.reset()
+            self.controller.start_ramp()
+        self.enabled = want
+        message = "enabled" if want else "disabled: all-zero commands"
+        self._log.info(message)
+        return message
+
+    def set_ve_publishers(self, n: int) -> None:
+        """The number of ``/bam/ve/wrench`` publishers in the graph (0: free motion)."""
+        if n != self.ve_publishers:
+            self._log.info(
+                f"VE publishers on {Topics.VE_WRENCH}: {n}" + ("" if n else " (free motion)")
+            )
+        self.ve_publishers = n
+        self.assembler.ve_expected = n > 0
+
+    # ------------------------------------------------------------------ inputs
+    def reject(self, counter: str, why: str) -> None:
+        """Count and log an input the node could not even parse (``rejected_*``)."""
+        self.counts[counter] += 1
+        self._note(counter, why)
+
+    def joint_state(
+        self, stamp_ns: int, position: Any, velocity: Any, now_ns: int, steady_s: float
+    ) -> list[Command]:
+        """A joint sample at node time ``now_ns`` and steady time ``steady_s``: the commands."""
+        a = self.assembler.joint_state(stamp_ns, position, velocity, now_ns)
+        if not a.rejected and self.watchdog.arrived(steady_s):
+            self._log.info("sensor data back: resuming control")
+        return self._commands(a)
+
+    def wrench(self, stamp_ns: int, force: Any, now_ns: int) -> list[Command]:
+        """A wrench f_u (N, ``bam_ft_sensor``): the commands."""
+        return self._commands(self.assembler.wrench(stamp_ns, force, now_ns))
+
+    def ve_force(self, stamp_ns: int, force: Any, now_ns: int) -> list[Command]:
+        """A VE force f_ve (N, ``bam_base``): the commands."""
+        return self._commands(self.assembler.ve_force(stamp_ns, force, now_ns))
+
+    def check_stale(self, steady_s: float) -> None:
+        """The periodic sensor watchdog at steady time ``steady_s``."""
+        age = self.watchdog.check(steady_s)
+        if age is not None:
+            self.assembler.drop_pending()
+            self._log.warning(
+                f"no joint state for {age * 1e3:.0f} ms (> sensor_timeout_s): not commanding; "
+                "the driver's watchdog applies its safe command"
+            )
+
+    def sent(self, command: Command) -> None:
+        """The node published ``command``."""
+        self.counts["steps"] += 1
+        self.counts["steps_complete" if command[2] else "steps_partial"] += 1
+
+    def _note(self, counter: str, why: str) -> None:
+        self.last_error = why
+        self._log.warning(f"{counter}: {why}", throttle_duration_sec=1.0)
+
+    def _commands(self, a: Assembly) -> list[Command]:
+        if a.rejected:
+            self._note(a.rejected, a.why)
+            return []
+        if a.reset:  # a gap in sample time: the integrators hold a stale history
+            self.controller.reset()
+        out: list[Command] = []
+        for step in a.steps:
+            if not self.enabled:
+                out.append((step.stamp_ns, _ZERO4, step.complete))
+                continue
+            t0 = time.perf_counter_ns()
+            try:
+                r = self.controller.step_lists(
+                    step.dt_s, step.position, step.velocity, step.force, step.ve_force
+                )
+            except ValueError as exc:
+                self.reject("step_errors", str(exc))
+                continue
+            self.exec.record(time.perf_counter_ns() - t0)
+            self._last_out = r
+            out.append((step.stamp_ns, r[0], step.complete))
+        return out
+
+    # ------------------------------------------------------------------ status
+    def health(self, mode: str) -> Health:
+        """The node's state status (``mode`` "on"/"off" as the bag analysis reads it)."""
+        out = self._last_out  # (actuator, u, u_raw, e, free, motor_mode, F)
+        free = out[4] if out is not None else (False, False, False)
+        counts = {**self.counts, **self.assembler.counts}
+        counts["stale_events"] = self.watchdog.stale_events
+        values: dict[str, Any] = {
+            "mode": mode,
+            "enabled": self.enabled,
+            "stale": self.watchdog.stale,
+            "ve_publishers": self.ve_publishers,
+            "free_yaw": free[0],
+            "free_pitch": free[1],
+            "free_linear": free[2],
+            "motor_mode": bool(out[5]) if out is not None else False,
+            "ramp": self.controller.ramp,
+            **counts,
+            "last_error": self.last_error,
+            **self.exec.snapshot("step"),
+        }
+        if self.watchdog.stale:
+            return Health(values, ERROR, "ERROR: sensor data stale, not commanding")
+        bad = sum(counts[k] for k in _BAD_INPUTS)
+        level = WARN if bad or not self.enabled else OK
+        msg = "disabled" if not self.enabled else (f"{bad} rejected inputs" if bad else "")
+        return Health(values, level, msg)

@@ -1,0 +1,273 @@
+"""Which sample the interaction controller steps, and with what (no ROS import).
+
+The driver publishes the wrench and the joint state of one cycle with the same stamp S; a VE
+node answers the joint state with f_ve stamped S. :class:`SampleAssembler` gets these inputs one
+by one (the controller node from its subscriptions, the batch loop
+:func:`bam_experiments.closed_loop.run_closed_loop` in the driver's publish order) and says what
+to step:
+
+- **Same-sample assembly** (mode ``same_sample``): sample S is stepped as soon as its set is
+  complete (joint state + wrench, + f_ve while a VE publishes: :attr:`SampleAssembler.ve_expected`),
+  or, if it is not, when the next joint-state sample arrives ("use what is there": the newest
+  wrench, and f_ve only if it is at most ``ve_timeout_s`` older than S, else None = free
+  motion). A wrench more than ``sensor_timeout_s`` away from S gives no step (``no_wrench``).
+  Each stamp is stepped at most once (``duplicates``). Another mode changes only
+  :meth:`SampleAssembler._complete` (when a set is complete) and :meth:`SampleAssembler._ve_for`
+  (which f_ve a step gets).
+- **Stamp checks**: an input stamped more than
+  :data:`~bam_msgs_py.names.FUTURE_STAMP_TOLERANCE_NS` after the node clock's now is from the
+  future (``rejected_stamp_future``); one older than the newest joint sample by more than
+  ``sensor_timeout_s``, and a joint state older than the newest one (reordered, replayed), is
+  ``rejected_stamp_past``. A rejected joint state never displaces the pending one.
+- **Gap reset**: a joint sample more than ``sensor_timeout_s`` (sample time, not wall time, so a
+  lockstep run stays reproducible through machine stalls) after the last stepped one asks for
+  the integrators to be reset first (``gap_resets``).
+- **dt**: the stamp difference to the last stepped sample, at most :data:`DT_MAX_S`; the first
+  step gets ``first_dt_s``.
+
+:class:`SensorWatchdog` is the controller's stale-sensor check on a steady clock.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+from bam_msgs_py.names import FUTURE_STAMP_TOLERANCE_NS
+
+__all__ = [
+    "ASSEMBLY_MODES",
+    "DT_FIRST_S",
+    "DT_MAX_S",
+    "Assembly",
+    "SampleAssembler",
+    "SensorWatchdog",
+    "Step",
+]
+
+ASSEMBLY_MODES = ("same_sample",)
+"""The assembly policies (module docstring)."""
+DT_FIRST_S = 0.001
+"""dt of the first step (s): the driver's default period (no earlier sample to take it from)."""
+DT_MAX_S = 0.05
+"""A step after a longer gap integrates at most this long (s): a stall must not kick the
+integrators."""
+
+
+class Step(NamedTuple):
+    """One controller step: the joint sample ``stamp_ns`` (q rad/m, qd rad/s, m/s), the wrench
+    force f_u (N, ``bam_ft_sensor``), f_ve (N, ``bam_base``) or None (free motion), the period
+    ``dt_s`` (s) and whether the set was ``complete`` (else the next sample forced it)."""
+
+    stamp_ns: int
+    dt_s: float
+    position: Any
+    velocity: Any
+    force: Any
+    ve_force: Any
+    complete: bool
+
+
+class Assembly(NamedTuple):
+    """What one input gives: reset the integrators first (``reset``), then step ``steps`` in
+    order; or the input is rejected: ``rejected`` names its counter, ``why`` says why."""
+
+    steps: tuple[Step, ...] = ()
+    reset: bool = False
+    rejected: str = ""
+    why: str = ""
+
+
+_NOTHING = Assembly()
+
+
+class SampleAssembler:
+    """Stamp matching of joint state, wrench and f_ve into controller steps (module docstring).
+
+    ``counts``: ``samples`` (accepted joint states), ``duplicates``, ``no_wrench``,
+    ``ve_absent_steps``, ``gap_resets``, ``rejected_stamp_future``, ``rejected_stamp_past``."""
+
+    def __init__(
+        self,
+        sensor_timeout_s: float,
+        ve_timeout_s: float,
+        *,
+        first_dt_s: float = DT_FIRST_S,
+        mode: str = "same_sample",
+    ) -> None:
+        if mode not in ASSEMBLY_MODES:
+            raise ValueError(f"assembly mode must be one of {ASSEMBLY_MODES}, got {mode!r}")
+        self.mode = mode
+        self.first_dt_s = float(first_dt_s)
+        self.set_timeouts(sensor_timeout_s, ve_timeout_s)
+        self.ve_expected = False
+        """True while a VE publishes f_ve (the node's graph query; the batch loop's VE)."""
+        self.counts = dict.fromkeys(
+            (
+                "samples",
+                "duplicates",
+                "no_wrench",
+                "ve_absent_steps",
+                "gap_resets",
+                "rejected_stamp_future",
+                "rejected_stamp_past",
+            ),
+            0,
+        )
+        self._pending: tuple[int, Any, Any] | None = None  # joint sample not yet stepped
+        self._wrench: tuple[int, Any] | None = None  # newest wrench (stamp, force)
+        self._ve: tuple[int, Any] | None = None  # newest f_ve (stamp, force)
+        self._last: int | None = None  # stamp of the last step
+
+    def set_timeouts(self, sensor_timeout_s: float, ve_timeout_s: float) -> None:
+        """New ``sensor_timeout_s`` and ``ve_timeout_s`` (s), e.g. on a parameter change."""
+        self._sensor_ns = round(sensor_timeout_s * 1e9)
+        self._ve_ns = round(ve_timeout_s * 1e9)
+
+    @property
+    def last_step_ns(self) -> int | None:
+        """Stamp of the last step (None before the first)."""
+        return self._last
+
+    def drop_pending(self) -> None:
+        """Forget the joint sample not yet stepped (the sensors went stale)."""
+        self._pending = None
+
+    # ------------------------------------------------------------------ inputs
+    def joint_state(self, stamp_ns: int, position: Any, velocity: Any, now_ns: int) -> Assembly:
+        """A joint sample (q, qd) stamped ``stamp_ns``, received at node time ``now_ns``."""
+        last = self._last
+        pending = self._pending
+        if self._bad_stamp(stamp_ns, now_ns, pending, last):
+            return self._reject_stamp(stamp_ns, now_ns, "joint state")
+        if (last is not None and stamp_ns < last) or (
+            pending is not None and stamp_ns < pending[0]
+        ):
+            return self._reject(
+                "rejected_stamp_past",
+                f"joint state stamp {stamp_ns} ns is older than the newest sample",
+            )
+        self.counts["samples"] += 1
+        reset = last is not None and stamp_ns - last > self._sensor_ns
+        if reset:
+            self.counts["gap_resets"] += 1
+        steps: tuple[Step, ...] = ()
+        if pending is not None and pending[0] < stamp_ns:
+            steps = self._step(pending, False)  # a newer sample: use what is there
+        self._pending = pending = (stamp_ns, position, velocity)
+        if self._complete(stamp_ns):
+            steps += self._step(pending, True)
+        return Assembly(steps, reset) if steps or reset else _NOTHING
+
+    def wrench(self, stamp_ns: int, force: Any, now_ns: int) -> Assembly:
+        """The F/T force f_u (N, ``bam_ft_sensor``) stamped ``stamp_ns``."""
+        pending = self._pending
+        if self._bad_stamp(stamp_ns, now_ns, pending, self._last):
+            return self._reject_stamp(stamp_ns, now_ns, "wrench")
+        self._wrench = (stamp_ns, force)
+        if pending is None or not self._complete(pending[0]):
+            return _NOTHING
+        return Assembly(self._step(pending, True))
+
+    def ve_force(self, stamp_ns: int, force: Any, now_ns: int) -> Assembly:
+        """The VE force f_ve (N, ``bam_base``) stamped ``stamp_ns``."""
+        pending = self._pending
+        if self._bad_stamp(stamp_ns, now_ns, pending, self._last):
+            return self._reject_stamp(stamp_ns, now_ns, "VE wrench")
+        self._ve = (stamp_ns, force)
+        if pending is None or not self._complete(pending[0]):
+            return _NOTHING
+        return Assembly(self._step(pending, True))
+
+    # ------------------------------------------------------------------ decisions
+    def _bad_stamp(
+        self, stamp_ns: int, now_ns: int, pending: tuple[int, Any, Any] | None, last: int | None
+    ) -> bool:
+        """An input stamped in the future, or older than the newest joint sample by more than
+        sensor_timeout_s (it could only displace a current one)."""
+        if stamp_ns > now_ns + FUTURE_STAMP_TOLERANCE_NS:
+            return True
+        newest = pending[0] if pending is not None else last
+        return newest is not None and stamp_ns < newest - self._sensor_ns
+
+    def _reject_stamp(self, stamp_ns: int, now_ns: int, what: str) -> Assembly:
+        """The rejection :meth:`_bad_stamp` found, counted and said."""
+        if stamp_ns > now_ns + FUTURE_STAMP_TOLERANCE_NS:
+            return self._reject(
+                "rejected_stamp_future",
+                f"{what} stamped {(stamp_ns - now_ns) * 1e-9:.3f} s in the future",
+            )
+        newest = self._pending[0] if self._pending is not None else self._last
+        return self._reject(
+            "rejected_stamp_past",
+            f"{what} stamped {(newest - stamp_ns) * 1e-9:.3f} s before the newest sample",
+        )
+
+    def _reject(self, counter: str, why: str) -> Assembly:
+        self.counts[counter] += 1
+        return Assembly(rejected=counter, why=why)
+
+    def _complete(self, stamp_ns: int) -> bool:
+        """Same-sample mode: the wrench, and f_ve while a VE publishes, of that very stamp."""
+        wrench = self._wrench
+        if wrench is None or wrench[0] != stamp_ns:
+            return False
+        ve = self._ve
+        return not self.ve_expected or (ve is not None and ve[0] == stamp_ns)
+
+    def _ve_for(self, stamp_ns: int) -> Any:
+        """The f_ve a step of ``stamp_ns`` gets: the newest, if a VE publishes and it is at most
+        ``ve_timeout_s`` older than the sample; else None (free motion)."""
+        ve = self._ve
+        if ve is not None and self.ve_expected and 0 <= stamp_ns - ve[0] <= self._ve_ns:
+            return ve[1]
+        return None
+
+    def _step(self, pending: tuple[int, Any, Any], complete: bool) -> tuple[Step, ...]:
+        self._pending = None
+        stamp, q, qd = pending
+        last = self._last
+        if last is not None and stamp <= last:
+            self.counts["duplicates"] += 1
+            return ()
+        wrench = self._wrench
+        if wrench is None or abs(stamp - wrench[0]) > self._sensor_ns:
+            self.counts["no_wrench"] += 1
+            return ()
+        f_ve = self._ve_for(stamp)
+        if f_ve is None:
+            self.counts["ve_absent_steps"] += 1
+        dt = self.first_dt_s if last is None else min((stamp - last) * 1e-9, DT_MAX_S)
+        self._last = stamp
+        return (Step(stamp, dt, q, qd, wrench[1], f_ve, complete),)
+
+
+class SensorWatchdog:
+    """Stale sensors: no accepted joint state for more than ``timeout_s`` on a steady clock (s).
+
+    Armed by the first sample. ``stale_events`` counts the fresh → stale edges."""
+
+    def __init__(self, timeout_s: float) -> None:
+        self.timeout_s = float(timeout_s)
+        self.stale = False
+        self.stale_events = 0
+        self._last: float | None = None
+
+    def arrived(self, t_s: float) -> bool:
+        """A valid joint sample at steady time ``t_s``; True if it ends a stale period."""
+        self._last = t_s
+        if self.stale:
+            self.stale = False
+            return True
+        return False
+
+    def check(self, t_s: float) -> float | None:
+        """The periodic check at steady time ``t_s``: the sample age (s) when the sensors have
+        just gone stale, else None."""
+        if self._last is None or self.stale:
+            return None
+        age = t_s - self._last
+        if age > self.timeout_s:
+            self.stale = True
+            self.stale_events += 1
+            return age
+        return None

@@ -1,0 +1,171 @@
+"""CommandStage: the controller node's decisions without ROS (enable, ramp, watchdog, errors,
+status), on a fake clock and a recording logger."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bam_control.command_stage import CommandStage
+from bam_control.interaction_controller import InteractionController
+from bam_control.params import ControllerParams
+from bam_msgs_py.health import ERROR, OK, WARN
+
+MS = 1_000_000
+Q = [0.0, 0.2, 0.7]
+QD = [0.0, 0.0, 0.1]
+FU = [5.0, 0.0, 1.0]
+FVE = [0.0, 0.0, -3.0]
+
+
+class Log:
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, message: str, **kwargs: object) -> None:
+        self.lines.append(("info", message))
+
+    def warning(self, message: str, **kwargs: object) -> None:
+        self.lines.append(("warning", message))
+
+
+def stage(**changes: object) -> tuple[CommandStage, Log]:
+    log = Log()
+    s = CommandStage(ControllerParams().with_changes(**changes), log)
+    s.set_ve_publishers(1)
+    return s, log
+
+
+def sample(s: CommandStage, stamp: int, steady: float | None = None, q=Q):
+    """One complete sample; the commands it gives."""
+    steady = stamp * 1e-9 if steady is None else steady
+    out = [*s.wrench(stamp, FU, stamp), *s.joint_state(stamp, q, QD, stamp, steady)]
+    return out + s.ve_force(stamp, FVE, stamp)
+
+
+def test_commands_are_the_controllers_steps_stamped_with_the_sample():
+    s, _ = stage()
+    ref = InteractionController(s.controller.params)
+    for k in range(1, 6):
+        (cmd,) = sample(s, k * MS)
+        stamp, effort, complete = cmd
+        expected = ref.step_lists(0.001, Q, QD, FU, FVE)[0]
+        assert stamp == k * MS and complete and effort == expected
+        s.sent(cmd)
+    assert s.counts["steps"] == 5 and s.counts["steps_complete"] == 5
+
+
+def test_disabled_sends_zeros_and_reenable_resets_and_ramps():
+    s, log = stage()
+    for k in range(1, 50):
+        sample(s, k * MS)
+    assert any(v != 0.0 for v in s.controller.integrators[0] + s.controller.integrators[1])
+    assert s.set_enabled(False) == "disabled: all-zero commands"
+    (cmd,) = sample(s, 50 * MS)
+    assert cmd[1] == (0.0, 0.0, 0.0, 0.0)
+    assert s.set_enabled(True) == "enabled"
+    assert s.controller.integrators == ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert s.controller.ramp == 0.0
+    assert ("info", "enabled") in log.lines
+    # enabling while enabled does not reset
+    sample(s, 51 * MS)
+    ramp = s.controller.ramp
+    s.set_enabled(True)
+    assert s.controller.ramp == ramp
+
+
+def test_a_mode_change_ramps_in_and_says_so():
+    s, log = stage()
+    sample(s, MS)
+    assert not s.set_params(s.controller.params.with_changes(kp=(1.0, 1.0, 1.0)))
+    assert s.controller.ramp == 1.0
+    assert s.set_params(s.controller.params.with_changes(mode="off"))
+    assert s.controller.ramp == 0.0 and s.health("off").values["mode"] == "off"
+    assert ("info", "controller parameters changed") in log.lines
+
+
+def test_new_timeouts_reach_the_assembler_and_the_watchdog():
+    s, _ = stage()
+    s.set_params(s.controller.params.with_changes(sensor_timeout_s=0.5))
+    assert s.watchdog.timeout_s == 0.5
+    sample(s, MS)
+    # 100 ms later: within the new sensor_timeout_s, so no gap reset
+    sample(s, 101 * MS)
+    assert s.assembler.counts["gap_resets"] == 0
+
+
+def test_a_gap_resets_the_integrators_before_stepping():
+    s, _ = stage()
+    for k in range(1, 30):
+        sample(s, k * MS)
+    ref = InteractionController(s.controller.params)  # fresh integrators
+    (cmd,) = sample(s, 100 * MS)
+    assert cmd[1] == ref.step_lists(0.05, Q, QD, FU, FVE)[0]
+    assert s.assembler.counts["gap_resets"] == 1
+
+
+def test_a_refused_step_is_counted_and_sends_nothing():
+    s, log = stage()
+    assert sample(s, MS, q=[0.0, math.nan, 0.7]) == []
+    assert s.counts["step_errors"] == 1 and s.counts["steps"] == 0
+    assert log.lines[-1][0] == "warning" and log.lines[-1][1].startswith("step_errors")
+    assert s.health("on").level == WARN
+
+
+def test_rejected_inputs_are_counted_logged_and_make_the_status_warn():
+    s, log = stage()
+    assert s.health("on").level == OK
+    s.reject("rejected_wrench", "wrench: frame_id 'x' != expected 'bam_ft_sensor'")
+    assert s.wrench(10**12, FU, 0) == []  # from the future
+    h = s.health("on")
+    assert h.level == WARN and h.message == "2 rejected inputs"
+    assert h.values["rejected_wrench"] == 1 and h.values["rejected_stamp_future"] == 1
+    assert "future" in h.values["last_error"]
+    assert [level for level, _ in log.lines[-2:]] == ["warning", "warning"]
+
+
+def test_stale_sensors_drop_the_pending_sample_and_make_the_status_error():
+    s, log = stage()
+    s.check_stale(0.0)
+    assert not s.watchdog.stale  # no sample yet: nothing to be stale
+    sample(s, MS, steady=1.0)
+    s.wrench(2 * MS, FU, 2 * MS)
+    assert s.joint_state(2 * MS, Q, QD, 2 * MS, 1.001) == []  # pending, waits for f_ve
+    s.check_stale(1.5)
+    assert s.watchdog.stale and s.watchdog.stale_events == 1
+    assert log.lines[-1][0] == "warning" and "no joint state for 499 ms" in log.lines[-1][1]
+    assert s.ve_force(2 * MS, FVE, 2 * MS) == []  # the pending sample was dropped
+    h = s.health("on")
+    assert h.level == ERROR and h.values["stale"] is True and h.values["stale_events"] == 1
+    sample(s, 3 * MS, steady=1.6)
+    assert not s.watchdog.stale and ("info", "sensor data back: resuming control") in log.lines
+
+
+def test_ve_publishers_set_whether_f_ve_is_awaited():
+    s, log = stage()
+    s.set_ve_publishers(0)
+    s.wrench(MS, FU, MS)
+    (cmd,) = s.joint_state(MS, Q, QD, MS, 0.0)
+    assert cmd[2] is True and s.assembler.counts["ve_absent_steps"] == 1
+    assert log.lines[-1] == ("info", "VE publishers on /bam/ve/wrench: 0 (free motion)")
+    n = len(log.lines)
+    s.set_ve_publishers(0)  # no change: nothing said
+    assert len(log.lines) == n
+
+
+def test_health_values():
+    s, _ = stage()
+    sample(s, MS)
+    v = s.health("on").values
+    for key in ("mode", "enabled", "ve_publishers", "free_yaw", "motor_mode", "ramp", "samples"):
+        assert key in v
+    assert v["samples"] == 1 and v["step_p50_us"] > 0.0
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_disabled_status_warns(enabled):
+    s, _ = stage()
+    s.set_enabled(enabled)
+    h = s.health("on")
+    assert (h.level, h.message) == ((OK, "") if enabled else (WARN, "disabled"))
