@@ -7,6 +7,7 @@ bam_driver:
   ros__parameters:
     rate_hz: 1000.0                       # Hz; control/sampling rate (paper 4.1: 1 kHz)
     command_timeout_s: 0.02               # s; older commands are stale -> safe command (= controller sensor_timeout_s)
+    command_stamp_tolerance_s: 0.02       # s; commands stamped this much after the newest sample are rejected (future)
     safe_brake_torque_nm: [0.0, 0.0, 0.0] # N*m; brakes when commands stop: 0 = free passive device (driver_core docstring)
     motor_torque_limit_nm: 0.13           # N*m; |motor| above this -> rejected command (Faulhaber 3257 clamp)
     brake_max_torque_nm: 1.7              # N*m; brake command above this -> rejected (Placid B15 saturation)
@@ -49,4 +50,3 @@ bam_driver:
     actuator_state_decimation: 10         # cycles; /bam/actuator_state every this many cycles (100 Hz at 1 kHz)
     realtime_priority: 0                  # SCHED_FIFO priority of the loop thread (0 = normal scheduling)
     expected_commander: "bam_controller"  # the one node allowed to publish /bam/command (one-commander rule)
-    command_stamp_tolerance_s: 0.02       # s; commands stamped this much after the newest sample are rejected (future)

@@ -28,6 +28,11 @@ or header stamp; ``None`` means "received now"). The command is used while
 ``−timeout ≤ age ≤ timeout``; otherwise (and when no command was ever given) the safe command is
 applied in that very cycle, ``stale`` counts it and ``watchdog_trips`` counts fresh→stale edges.
 
+Command-stamp gate (:meth:`DriverCore.admit_command`, when a command arrives): a command answers
+a published sample, so one stamped more than ``command_stamp_tolerance_s`` after the newest
+published sample is forged ("from the future") and one stamped more than ``command_timeout_s``
+before it is stale on arrival; both are refused and counted in ``command_counts``.
+
 Validation (never raises): shape (4,), all finite, brakes in [0, brake_max_torque_nm], |motor| ≤
 motor_torque_limit_nm. A bad command is counted in ``rejected`` and replaced by the safe command.
 
@@ -64,6 +69,10 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 Vec3 = tuple[float, float, float]
+CycleLists = tuple[
+    list[float], list[float], list[float], list[float], list[float], bool, list[float], bool, str
+]
+"""What :meth:`DriverCore.cycle_lists` returns (the SensorFrame fields after the stamp)."""
 
 
 # --------------------------------------------------------------------------- parameters
@@ -88,6 +97,14 @@ class DriverParams:
         unit="s",
         range=(0.0, 10.0),
         lo_open=True,
+        read_only=True,
+    )
+    command_stamp_tolerance_s: float = spec(
+        0.02,
+        "a command stamped this much after the newest published sample is from the future and "
+        "rejected (the command-stamp gate, DriverCore.admit_command)",
+        unit="s",
+        range=(0.0, 10.0),
         read_only=True,
     )
     safe_brake_torque_nm: Vec3 = spec(
@@ -357,6 +374,12 @@ class DriverCore:
         self.guard = PassivityGuard(p.guard)
         self._g_rdot = 0.0
         self._g_phi = 0.0
+        self._tol_ns = round(p.command_stamp_tolerance_s * 1e9)
+        self.command_counts: dict[str, int] = dict.fromkeys(
+            ("commands", "late_commands", "commands_future", "commands_past"), 0
+        )
+        """The command-stamp gate's counts: admitted (of which answering an older sample than
+        the newest) and refused as from the future / as too old."""
 
     # ------------------------------------------------------------------ status
     @property
@@ -373,6 +396,23 @@ class DriverCore:
     def bias(self) -> tuple[FloatArray, FloatArray]:
         """Present tare bias (force N, torque N·m), sensor frame."""
         return self._bias_f.copy(), self._bias_t.copy()
+
+    def start_backend(self) -> tuple[bool, str]:
+        """Run the backend's start-up configuration before the first cycle, if it has one
+        (``start()``; CanBackend: the drive over SDO, the ATI calibration): (failed, what to
+        log; "" when there is none). A failure never raises: the backend keeps it latched (only
+        safe frames are sent) until :meth:`reset_faults` runs the start-up again."""
+        start = getattr(self.backend, "start", None)
+        if not callable(start):
+            return False, ""
+        try:
+            info = start()
+        except Exception as exc:  # CanStartupError: latched in the backend, safe frames
+            return True, (
+                f"device start-up failed: {exc}; only safe frames are sent (fix the device, "
+                "then ~/reset runs the start-up again; a wrong config/can_map.yaml needs a restart)"
+            )
+        return False, f"device start-up done: {info}"
 
     def reset_faults(self) -> None:
         """Clear a latched fault (and the velocity history, which may hold the bad data), and the
@@ -395,6 +435,29 @@ class DriverCore:
         self._tare_n = 0
         self._tare_sum_f = np.zeros(3)
         self._tare_sum_t = np.zeros(3)
+
+    def admit_command(self, stamp_ns: int, newest_ns: int) -> str:
+        """The command-stamp gate (module docstring) for a command stamped ``stamp_ns`` arriving
+        while ``newest_ns`` is the stamp of the newest sample published (-1: none yet): "" if it
+        may be used, else why it is refused (counted, never raises)."""
+        newest = newest_ns
+        cnt = self.command_counts
+        if stamp_ns > newest + self._tol_ns:
+            cnt["commands_future"] += 1
+            return (
+                f"command stamped {(stamp_ns - newest) * 1e-9:.3f} s after the newest sample "
+                "(from the future)"
+            )
+        if stamp_ns < newest - self._timeout_ns:
+            cnt["commands_past"] += 1
+            return (
+                f"command stamped {(newest - stamp_ns) * 1e-9:.3f} s before the newest sample "
+                "(older than command_timeout_s)"
+            )
+        cnt["commands"] += 1
+        if stamp_ns < newest:
+            cnt["late_commands"] += 1
+        return ""
 
     def _refuse_tare(self, why: str) -> None:
         self._tare = TareResult("refused", message=why)
@@ -422,10 +485,9 @@ class DriverCore:
     ) -> SensorFrame:
         """One control period: pick the command (fresh and valid, else safe), apply it, advance
         the backend by 1/rate_hz, read, estimate velocity, subtract the tare bias."""
-        r = self._cycle_lists(now_ns, command, command_stamp_ns)
-        if type(r) is SensorFrame:
-            return r
-        pos, vel, force, torque, cur, sat, applied, safe, fault = r  # type: ignore[misc]
+        pos, vel, force, torque, cur, sat, applied, safe, fault = self.cycle_lists(
+            now_ns, command, command_stamp_ns
+        )
         return SensorFrame(
             now_ns,
             np.array(pos),
@@ -434,18 +496,18 @@ class DriverCore:
             np.array(torque),
             np.array(cur),
             sat,
-            applied if type(applied) is np.ndarray else np.array(applied),
+            np.array(applied),
             safe,
             fault,
         )
 
-    def _cycle_lists(
-        self, now_ns: int, command: Any, command_stamp_ns: int | None
-    ) -> SensorFrame | tuple[Any, ...]:
-        """:meth:`cycle` with plain lists instead of arrays (the batch loop's fast path):
-        (position, velocity, force, torque, currents, ft_saturated, applied, safe, fault) with
-        ``applied`` a list for a SimBackend, else the array given to ``apply``; on a fault the
-        SensorFrame itself."""
+    def cycle_lists(self, now_ns: int, command: Any, command_stamp_ns: int | None) -> CycleLists:
+        """:meth:`cycle` with plain lists instead of arrays, the fast path of the driver node and
+        the batch loop (no arrays built per cycle just to be read back): the
+        :class:`SensorFrame` fields after ``stamp_ns`` as the tuple (position, velocity, force,
+        torque, currents, ft_saturated, applied, safe, fault), every vector a list of floats;
+        ``SensorFrame(now_ns, *lists)`` is the frame with lists. Treat the lists as read-only
+        (the backend's and this core's own)."""
         cnt = self.counters
         cnt["cycles"] += 1
         safe = True
@@ -500,9 +562,7 @@ class DriverCore:
             if total - total != 0.0:
                 raise ValueError("backend sample is not finite")
         except Exception as exc:  # any backend failure latches a fault
-            if type(applied) is not np.ndarray:
-                applied = np.array(applied)
-            return self._faulted(now_ns, exc, applied, safe)
+            return self._faulted(exc, applied, safe)
 
         vel = self._vel.update(pos).tolist()
         v0, v1, v2 = vel
@@ -522,7 +582,7 @@ class DriverCore:
         self._last = (pos, ft, tt, cur, sat)
         return pos, vel, ft, tt, cur, sat, applied, safe or bool(self._fault), self._fault
 
-    def _faulted(self, now_ns: int, exc: Exception, applied: FloatArray, safe: bool) -> SensorFrame:
+    def _faulted(self, exc: Exception, applied: list[float], safe: bool) -> CycleLists:
         if not self._fault:
             self.counters["faults"] += 1
             self._fault = f"{type(exc).__name__}: {exc}"
@@ -531,36 +591,14 @@ class DriverCore:
         if not safe:
             # best effort: the fault must not leave a live command on the device
             with contextlib.suppress(Exception):
-                self.backend.apply(self._safe.copy())
-            applied = self._safe.copy()
+                self.backend.apply(self._safe_list[:])
+            applied = self._safe_list[:]
+        z3 = [0.0, 0.0, 0.0]
         last = self._last
-        z3 = np.zeros(3)
         if last is None:
-            return SensorFrame(
-                now_ns,
-                z3,
-                z3.copy(),
-                z3.copy(),
-                z3.copy(),
-                np.zeros(4),
-                False,
-                applied,
-                True,
-                self._fault,
-            )
+            return z3, z3[:], z3[:], z3[:], [0.0] * 4, False, applied, True, self._fault
         pos, force, torque, cur, sat = last
-        return SensorFrame(
-            now_ns,
-            np.array(pos),
-            z3,
-            np.array(force),
-            np.array(torque),
-            np.array(cur),
-            sat,
-            applied,
-            True,
-            self._fault,
-        )
+        return pos[:], z3, force[:], torque[:], cur[:], sat, applied, True, self._fault
 
     def _collect_tare(
         self, force: list[float], torque: list[float], speed_ok: bool, saturated: bool

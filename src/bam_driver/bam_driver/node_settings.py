@@ -19,7 +19,13 @@ from bam_msgs_py.names import NodeNames
 from bam_msgs_py.param_spec import check_fields, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
 
-__all__ = ["DriverNodeSettings", "load_driver_config", "split_driver_section"]
+__all__ = [
+    "DriverNodeSettings",
+    "describe",
+    "driver_defaults",
+    "load_driver_config",
+    "split_driver_section",
+]
 
 
 @dataclass(frozen=True)
@@ -126,14 +132,6 @@ class DriverNodeSettings:
         "publisher -> safe state)",
         read_only=True,
     )
-    command_stamp_tolerance_s: float = spec(
-        0.02,
-        "a command stamped this much after the newest "
-        "published sample is from the future and rejected",
-        unit="s",
-        range=(0.0, 10.0),
-        read_only=True,
-    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -170,3 +168,21 @@ def load_driver_config(
         return build(DriverParams, core), build(DriverNodeSettings, node)
     except SettingsError as exc:
         raise SettingsError(f"{source}: {exc}") from exc
+
+
+def driver_defaults() -> tuple[DriverParams, DriverNodeSettings]:
+    """Both specs' defaults as ``config/driver.yaml`` gives them (the same as the dataclasses'
+    defaults, a test checks it); the dataclasses' if the file cannot be found or read."""
+    try:
+        return load_driver_config()
+    except (FileNotFoundError, SettingsError):
+        return DriverParams(), DriverNodeSettings()
+
+
+def describe(settings: DriverNodeSettings, params: DriverParams) -> str:
+    """The driver node's start-up line: backend, its source, and the timing mode."""
+    s = settings
+    mode = "lockstep (sim time on /clock)" if s.lockstep else f"real time {params.rate_hz:g} Hz"
+    if s.backend == "can":
+        return f"backend can, map {s.can_map or 'config/can_map.yaml'}, {mode}"
+    return f"backend sim, seed {s.seed}, operator {'on' if s.operator_enabled else 'off'}, {mode}"

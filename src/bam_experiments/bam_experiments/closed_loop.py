@@ -1,16 +1,22 @@
 """Closed-loop batch simulation: plant + operator + VE + controller in lockstep at 1 kHz (no ROS).
 
-Every control period (dt = 1 / DriverParams.rate_hz) of :func:`run_closed_loop`::
+Every control period (dt = 1 / DriverParams.rate_hz) of :func:`run_closed_loop` is one step of a
+single-commander lockstep graph, through the same cores and policies as the live one::
 
     frame = core.cycle(now, command, stamp)          # DriverCore over SimBackend: apply the last
                                                      # command, step physics, read, estimate q̇
     f_ve  = ve.force(t, frame.position, frame.velocity)    # or None (no VE: free motion)
-    out   = controller.step(dt, frame.position, frame.velocity, frame.force, f_ve)
-    command = out.actuator                           # applied in the next cycle
+    step  = assembler: wrench, joint state, f_ve     # SampleAssembler, the driver's publish order
+    out   = controller.step(step.dt_s, step.position, step.velocity, step.force, step.ve_force)
+    core.admit_command(step.stamp_ns, now)           # DriverCore's command-stamp gate
+    command, stamp = out.actuator, step.stamp_ns     # applied in the next cycle
 
 The batch run therefore uses exactly the sensor pipeline of the ROS driver (DriverCore: quantized
-encoders → least-squares velocity, tared F/T, command watchdog/validation). ``controller=None``
-means "nothing commanded": the actuators stay off (the passive device of the Table I trial).
+encoders → least-squares velocity, tared F/T, command watchdog/validation) and the controller
+node's sample assembly (:class:`bam_control.sample_assembler.SampleAssembler`: stamp match, dt).
+``controller=None`` means "nothing commanded": all-zero efforts, as a disabled controller node
+sends (the passive device of the Table I trial). A sample the assembler would not step once, or
+a command the gate refuses, cannot happen in lockstep: it raises RuntimeError.
 
 Speed: the VE is evaluated through its float form ``VirtualEnvironment.force_xyz`` (the law the
 VE node renders), the controller and the driver core through their list fast paths.
@@ -26,7 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bam_control.kinematics import attitude_times, grip_position, jacobian_times
-from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame
+from bam_control.sample_assembler import SampleAssembler
+from bam_driver.driver_core import DriverCore, DriverParams
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams
 
@@ -116,13 +123,20 @@ def run_closed_loop(
     # InteractionController and DriverCore over a SimBackend: their list fast paths (the same
     # values as step() / cycle(), without building and unpacking arrays every period)
     from bam_control.interaction_controller import InteractionController
+    from bam_control.params import ControllerParams
 
     fast_ctl = type(controller) is InteractionController
     step = (
         (controller.step_lists if fast_ctl else controller.step) if controller is not None else None
     )
-    cycle = core._cycle_lists
+    cycle = core.cycle_lists
+    admit = core.admit_command
     dt_ns = round(dt * 1e9)
+    # The controller node's timeouts (a lockstep run never comes near them: same-sample sets).
+    cp = controller.params if fast_ctl else ControllerParams()
+    asm = SampleAssembler(cp.sensor_timeout_s, cp.ve_timeout_s, first_dt_s=dt)
+    asm.ve_expected = has_ve
+    on_wrench, on_joint_state, on_ve = asm.wrench, asm.joint_state, asm.ve_force
 
     rows_t: list[float] = []
     cols: dict[str, list[Any]] = {
@@ -133,10 +147,7 @@ def run_closed_loop(
             "q_meas",
             "qd_meas",
             "f_u",
-            "f_u_base",
             "f_ve",
-            "p",
-            "pd",
             "f_hand",
             "u",
             "actuator",
@@ -151,10 +162,7 @@ def run_closed_loop(
         c_qm,
         c_qdm,
         c_fu,
-        c_fub,
         c_fve,
-        c_p,
-        c_pd,
         c_fh,
         c_u,
         c_act,
@@ -164,56 +172,57 @@ def run_closed_loop(
     ) = cols.values()
     en_t: list[float] = []
     en: list[list[float]] = []
-    command: FloatArray | None = np.zeros(4)
+    command: Any = np.zeros(4)
     stamp = 0
     zero3 = (0.0, 0.0, 0.0)
     zero4 = np.zeros(4)
+    zero4_list = zero4.tolist()
     free_none = (False, False, False)
     tick = max(1, n // 100)
     for k in range(n):
         now = k * dt_ns
-        r = cycle(now, command, stamp)
-        if type(r) is SensorFrame:  # latched fault: the frame itself
-            qm = r.position.tolist()
-            qdm = r.velocity.tolist()
-            fu = r.force.tolist()
-            applied = r.applied_command
-        else:
-            qm, qdm, fu, _, _, _, applied, _, _ = r
+        qm, qdm, fu, _, _, _, applied, _, _ = cycle(now, command, stamp)
         t = (k + 1) * dt
         f_ve = ve_fn(t, qm, qdm) if ve_fn is not None else None
+        on_wrench(now, fu, now)
+        a = on_joint_state(now, qm, qdm, now)
+        if has_ve:
+            a = on_ve(now, f_ve, now)
+        if len(a.steps) != 1 or a.reset:
+            raise RuntimeError(f"sample {now} ns did not assemble into one step: {a}")
+        s = a.steps[0]
         if fast_ctl:
-            act, u, _, _, free, mm, _ = step(dt, qm, qdm, fu, f_ve)
-            command = act
+            act, u, _, _, free, mm, _ = step(s.dt_s, s.position, s.velocity, s.force, s.ve_force)
+            c_act.append(act)  # a fresh list every step
             c_u.append(u)
             c_free.append(free)
             c_mm.append(mm)
         elif step is not None:
-            out = step(dt, qm, qdm, fu, f_ve)
-            command = out.actuator
+            out = step(s.dt_s, s.position, s.velocity, s.force, s.ve_force)
+            act = out.actuator
+            c_act.append(act.tolist() if isinstance(act, np.ndarray) else list(act))
             c_u.append(out.u.tolist())
             c_free.append(out.free)
             c_mm.append(out.motor_mode)
         else:
-            command = zero4
+            act = zero4
+            c_act.append(zero4_list)
             c_u.append(zero3)
             c_free.append(free_none)
             c_mm.append(False)
-        stamp = now
-        th, ph, r = qm
+        refused = admit(s.stamp_ns, now)  # the sample just published
+        if refused:
+            raise RuntimeError(f"the command-stamp gate refused the command of {now} ns: {refused}")
+        command, stamp = act, s.stamp_ns
         rows_t.append(t)
         c_q.append(plant._q)  # a fresh list per substep, never mutated
         c_qd.append(plant._v)
         c_qm.append(qm)
         c_qdm.append(qdm)
         c_fu.append(fu)
-        c_fub.append(attitude_times(th, ph, fu[0], fu[1], fu[2]))
         c_fve.append(f_ve if f_ve is not None else zero3)
-        c_p.append(grip_position(th, ph, r))
-        c_pd.append(jacobian_times(th, ph, r, qdm[0], qdm[1], qdm[2]))
         c_fh.append(backend._last_hand_list())
-        c_act.append(command.tolist() if isinstance(command, np.ndarray) else list(command))
-        c_app.append(applied.tolist() if type(applied) is np.ndarray else applied)
+        c_app.append(applied)
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()
             en_t.append(t)
@@ -237,17 +246,19 @@ def run_closed_loop(
     def arr(x: list[Any], dtype: Any = float) -> Any:
         return np.array(x, dtype=dtype)
 
+    q_meas, qd_meas, f_u = arr(c_qm), arr(c_qdm), arr(c_fu)
+    th, ph, r = q_meas.T  # the kinematics of the measured state, over all rows at once
     return Trace(
         t=arr(rows_t),
         q=arr(c_q),
         qd=arr(c_qd),
-        q_meas=arr(c_qm),
-        qd_meas=arr(c_qdm),
-        f_u=arr(c_fu),
-        f_u_base=arr(c_fub),
+        q_meas=q_meas,
+        qd_meas=qd_meas,
+        f_u=f_u,
+        f_u_base=np.column_stack(attitude_times(th, ph, *f_u.T)),
         f_ve=arr(c_fve),
-        p=arr(c_p),
-        pd=arr(c_pd),
+        p=np.column_stack(grip_position(th, ph, r)),
+        pd=np.column_stack(jacobian_times(th, ph, r, *qd_meas.T)),
         f_hand=arr(c_fh),
         u=arr(c_u),
         actuator=arr(c_act),

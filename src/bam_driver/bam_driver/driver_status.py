@@ -1,0 +1,83 @@
+"""The driver's ``/diagnostics`` statuses as plain values (no ROS import).
+
+Each function returns a :class:`bam_msgs_py.health.Health`; the driver node names it
+``<node>: state``, ``guard`` or ``can`` and publishes it (the loop status comes from
+``bam_msgs_py.diagnostics.loop_status`` in real time, from
+:meth:`bam_driver.lockstep.LockstepScheduler.health` in lockstep; the commander status from
+:meth:`bam_driver.commander_policy.CommanderPolicy.health`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from bam_driver.driver_core import DriverCore
+from bam_driver.passivity_guard import PassivityGuard
+from bam_msgs_py.health import ERROR, OK, WARN, Health
+
+__all__ = ["can_health", "guard_health", "state_health"]
+
+
+def state_health(core: DriverCore, safe: bool | None, values: Mapping[str, Any]) -> Health:
+    """The driver's state: ``values`` (the node's: backend, lockstep, counts, last error,
+    latency) with DriverCore's counters, the command-stamp gate's counts, the watchdog (``safe``
+    of the last frame, None before the first), the latched fault and the tare. ERROR while a
+    fault is latched, WARN while the safe command is applied."""
+    core_values = {**core.counters, **core.command_counts}
+    out: dict[str, Any] = {**core_values, **values}
+    stale = safe is None or safe
+    tare = core.tare_result
+    out.update(
+        watchdog="stale (safe command)" if stale else "commanding",
+        safe=bool(stale),
+        fault=core.fault,
+        tare="none" if tare is None else tare.status,
+    )
+    if core.fault:
+        return Health(out, ERROR, f"fault: {core.fault}")
+    if stale:
+        return Health(out, WARN, "WARN: no fresh command, safe command applied")
+    return Health(out, OK)
+
+
+def guard_health(guard: PassivityGuard) -> Health:
+    """The passivity guard and energy tank of this session (bags carry them): WARN while the
+    guard is disabled or has clamped a motor command."""
+    st = guard.state
+    values: dict[str, Any] = {
+        "enabled": guard.params.enabled,
+        "guard_cycles": st.cycles,
+        "guard_clamped": st.clamped,
+        "tank_limited": st.tank_limited,
+        "tank_level_j": st.tank_level_j,
+        "tank_max_j": guard.params.tank_max_j,
+        "injected_j": st.injected_j,
+        "credited_j": st.credited_j,
+        "net_motor_j": st.net_motor_j,
+    }
+    if not guard.params.enabled:
+        return Health(values, WARN, "passivity guard disabled")
+    if st.clamped:
+        return Health(values, WARN, f"{st.clamped} motor commands clamped")
+    return Health(values, OK)
+
+
+def can_health(backend: Any) -> Health:
+    """backend can (a :class:`bam_driver.can.backend.CanBackend`): latched faults (code, source,
+    detail, cycle), the latch's counts per code, the frame counters and the drive's CiA 402
+    state; ERROR while a fault is latched (until ``~/reset``)."""
+    faults = backend.faults()
+    values: dict[str, Any] = {
+        "faults": len(faults),
+        "fault_codes": ",".join(f.code.value for f in faults),
+        "cycle": backend.cycle,
+        "drive_state": backend.motor.state,
+    }
+    for i, f in enumerate(faults[:8]):
+        values[f"fault_{i}"] = str(f)
+    values.update(backend.counters)
+    values.update({f"latched_{k}": v for k, v in backend.latch.counts.items()})
+    if faults:
+        return Health(values, ERROR, f"latched: {faults[0]} (until ~/reset)")
+    return Health(values, OK)

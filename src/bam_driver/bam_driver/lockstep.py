@@ -1,0 +1,171 @@
+"""The driver's lockstep schedule: simulated time that advances as fast as the graph answers
+(no ROS import).
+
+Step k has the stamp ``(k + 1) · period`` (sim time, > 0). Before step k + 1 the scheduler waits
+for the command answering sample k (its stamp) for at most ``timeout_s``; a timeout is counted
+and the step runs anyway (DriverCore then gets the newest command there is, and its watchdog
+decides between it and the safe command). Start-up: sample 0 is re-published until it is
+answered and ``wait_subscribers`` subscriptions of ``/bam/joint_states`` are matched, for at most
+``startup_timeout_s``, so a run starts only once the graph (and e.g. a recorder) is up. With
+``max_speed`` > 0 the steps are paced to at most that many times real time from step 1 on. The
+run does not depend on machine stalls: the same seed gives the same joint-state sequence.
+
+The waiting and the clock are injected (``wait_answer``, ``subscribers``, ``stop``, ``clock_ns``),
+so a test drives :meth:`LockstepScheduler.run` deterministically on a fake clock. In the driver
+node ``wait_answer`` is :meth:`CommandSlot.wait_for`, the slot the command subscription fills.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+from bam_msgs_py.health import ERROR, OK, Health
+
+__all__ = ["CommandSlot", "LockstepScheduler", "StopEvent"]
+
+
+class StopEvent(Protocol):
+    """What the scheduler needs of a ``threading.Event``."""
+
+    def is_set(self) -> bool: ...
+
+    def wait(self, timeout: float | None = None) -> bool: ...
+
+
+class CommandSlot:
+    """The newest admitted command ``(stamp_ns, effort)`` (None: none), handed from the command
+    subscription to the loop thread by one attribute assignment (:attr:`command`). With
+    ``notify`` (lockstep) a condition also wakes :meth:`wait_for`; without, :meth:`put` takes no
+    lock (real time: the loop only reads the newest)."""
+
+    def __init__(self, stop: StopEvent, notify: bool) -> None:
+        self.command: tuple[int, Any] | None = None
+        self._stop = stop
+        self._cond = threading.Condition() if notify else None
+
+    def put(self, command: tuple[int, Any] | None) -> None:
+        """Replace the command (None drops it: the core's watchdog then applies the safe one)."""
+        cond = self._cond
+        if cond is None:
+            self.command = command
+            return
+        with cond:
+            self.command = command
+            cond.notify_all()
+
+    def wait_for(self, stamp_ns: int, timeout_s: float) -> bool:
+        """Wait (``notify`` only) until the command is stamped ``stamp_ns``, at most
+        ``timeout_s``; False on a timeout or once ``stop`` is set."""
+        cond = self._cond
+        if cond is None:
+            raise RuntimeError("CommandSlot.wait_for needs notify=True")
+        stop = self._stop
+        with cond:
+
+            def answered() -> bool:
+                cmd = self.command
+                return stop.is_set() or (cmd is not None and cmd[0] == stamp_ns)
+
+            return cond.wait_for(answered, timeout_s) and not stop.is_set()
+
+    def wake(self) -> None:
+        """Wake every waiter (after ``stop`` was set)."""
+        if self._cond is not None:
+            with self._cond:
+                self._cond.notify_all()
+
+
+class LockstepScheduler:
+    """Runs the lockstep steps (module docstring). ``wait_answer(stamp_ns, timeout_s)`` returns
+    True once the command answering ``stamp_ns`` is in (False on a timeout or a stop);
+    ``subscribers()`` is the number of matched ``/bam/joint_states`` subscriptions."""
+
+    def __init__(
+        self,
+        period_ns: int,
+        *,
+        timeout_s: float,
+        startup_timeout_s: float,
+        wait_subscribers: int,
+        max_speed: float,
+        wait_answer: Callable[[int, float], bool],
+        subscribers: Callable[[], int],
+        stop: StopEvent,
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
+        self.period_ns = int(period_ns)
+        self.timeout_s = float(timeout_s)
+        self.startup_timeout_ns = round(startup_timeout_s * 1e9)
+        self.wait_subscribers = int(wait_subscribers)
+        self.max_speed = float(max_speed)
+        self._wait_answer = wait_answer
+        self._subscribers = subscribers
+        self._stop = stop
+        self._clock = clock_ns
+        self.steps = 0
+        self.timeouts = 0
+        self.running = False
+        self.started_ns: int | None = None
+
+    def stamp(self, k: int) -> int:
+        """The sim-time stamp of step ``k`` (ns)."""
+        return (k + 1) * self.period_ns
+
+    def run(self, step: Callable[[int, int], None], republish: Callable[[], None]) -> None:
+        """Run until ``stop`` is set: ``step(k, stamp_ns)`` does step k (cycle, publish);
+        ``republish()`` sends sample 0 again during the start-up hold."""
+        stop = self._stop
+        clock = self._clock
+        self.started_ns = clock()
+        self.running = True
+        try:
+            k = 0
+            t0 = 0
+            prev: int | None = None
+            while not stop.is_set():
+                now = self.stamp(k)
+                if prev is not None and not self._wait_answer(prev, self.timeout_s):
+                    if stop.is_set():
+                        return
+                    self.timeouts += 1
+                step(k, now)
+                if k == 0:
+                    self._hold_start(now, republish)
+                prev = now
+                k += 1
+                self.steps = k
+                if self.max_speed > 0.0:
+                    if k == 1:
+                        t0 = clock()
+                    ahead = t0 + int(k * self.period_ns / self.max_speed) - clock()
+                    if ahead > 0:
+                        stop.wait(ahead * 1e-9)
+        finally:
+            self.running = False
+
+    def _hold_start(self, stamp: int, republish: Callable[[], None]) -> None:
+        """Re-publish sample 0 until it is answered and enough subscribers are matched."""
+        deadline = self._clock() + self.startup_timeout_ns
+        while (
+            not self._stop.is_set()
+            and self._clock() < deadline
+            and not (self._wait_answer(stamp, 0.1) and self._subscribers() >= self.wait_subscribers)
+        ):
+            republish()
+
+    def health(self) -> Health:
+        """The ``<driver>: loop`` status in lockstep: steps, timeouts, steps per second (wall
+        clock since the start) and the sim time reached."""
+        elapsed = 0 if self.started_ns is None else self._clock() - self.started_ns
+        values = {
+            "running": self.running,
+            "lockstep": True,
+            "cycles": self.steps,
+            "timeouts": self.timeouts,
+            "steps_per_s": self.steps / max(elapsed * 1e-9, 1e-9),
+            "sim_time_s": self.steps * self.period_ns * 1e-9,
+        }
+        return Health(values, OK if self.running else ERROR)
