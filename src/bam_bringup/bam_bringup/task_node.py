@@ -10,8 +10,8 @@ Node settings: :class:`bam_bringup.task_settings.TaskSettings` (``config/task.ya
 ``rate_hz``, ``sim_config``; read-only). The trajectory comes from the ``trajectory`` section of
 ``config/sim.yaml`` (or ``sim_config``);
 every field is a parameter (``axis``, ``centre``, ``amplitude``, ``frequency_hz``, ``sweep_to_hz``,
-``sweep_period_s``) validated by TrajectoryParams. Task time t = node clock − the time of the first
-tick (s).
+``sweep_period_s``) validated by TrajectoryParams. Target time and grip:
+:class:`bam_bringup.task.TaskState` (task time t = node clock − the time of the first tick, s).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
+from bam_bringup.task import TaskState
 from bam_bringup.task_settings import TaskSettings
-from bam_control.kinematics import forward
 from bam_msgs_py.convert import joint_state_from_msg
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
@@ -49,10 +49,7 @@ class TaskNode(Node):
         self._traj_params = ParameterBinding(
             self, traj, validate=lambda m: merge(TrajectoryParams(), m), on_change=self._on_traj
         )
-        self.trajectory = TargetTrajectory(self._traj_params.value)
-        self._t0_ns: int | None = None
-        self._grip: tuple[float, float, float] | None = None
-        self.counts = {"ticks": 0, "joint_states": 0, "rejected": 0}
+        self.task = TaskState(TargetTrajectory(self._traj_params.value))
         self._target = PointStamped()
         self._target.header.frame_id = BASE_FRAME
         self._markers = MarkerArray()
@@ -66,10 +63,7 @@ class TaskNode(Node):
         self.create_timer(1.0 / s.rate_hz, self._tick)
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
-            lambda: dict_status(
-                f"{self.get_name()}: state", {"axis": self.trajectory.params.axis, **self.counts}
-            ),
-            "state",
+            lambda: health_status(f"{self.get_name()}: state", self.task.health()), "state"
         )
 
     @staticmethod
@@ -85,28 +79,19 @@ class TaskNode(Node):
         return m
 
     def _on_traj(self, params: TrajectoryParams) -> None:
-        self.trajectory = TargetTrajectory(params)
+        self.task.trajectory = TargetTrajectory(params)
 
     def _on_joint_state(self, msg: JointState) -> None:
-        # The 1 kHz stream is only sampled: keep the latest position, markers go out at rate_hz.
         try:
             q = joint_state_from_msg(msg).position
         except ContractError:
-            self.counts["rejected"] += 1
+            self.task.rejected()
             return
-        self.counts["joint_states"] += 1
-        p = forward(q)
-        self._grip = (float(p[0]), float(p[1]), float(p[2]))
-
-    def target_time(self, now_ns: int) -> float:
-        if self._t0_ns is None:
-            self._t0_ns = now_ns
-        return (now_ns - self._t0_ns) * 1e-9
+        self.task.joint_state(q)
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        t = self.target_time(now.nanoseconds)
-        x, y, z = (float(v) for v in self.trajectory.position(t))
+        x, y, z = self.task.tick(now.nanoseconds)
         stamp = now.to_msg()
         self._target.header.stamp = stamp
         pt = self._target.point
@@ -115,14 +100,13 @@ class TaskNode(Node):
         target, grip = self._markers.markers
         target.header.stamp = stamp
         target.pose.position.x, target.pose.position.y, target.pose.position.z = x, y, z
-        if self._grip is not None:
+        if self.task.grip is not None:
             grip.header.stamp = stamp
-            grip.pose.position.x, grip.pose.position.y, grip.pose.position.z = self._grip
+            grip.pose.position.x, grip.pose.position.y, grip.pose.position.z = self.task.grip
             grip.action = Marker.ADD
         else:
             grip.action = Marker.DELETE
         self._pub_markers.publish(self._markers)
-        self.counts["ticks"] += 1
 
 
 def main(argv: Sequence[str] | None = None) -> int:

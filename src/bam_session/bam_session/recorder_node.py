@@ -35,6 +35,7 @@ from rclpy.subscription import Subscription
 from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames, Topics
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 from bam_msgs_py.run_node import BackgroundSpinner, use_bam_dds_profile
+from bam_session.recording import DriverMissed, ParameterLedger, SessionCut, recorded_node
 from bam_session.session_bag import RecordingSummary, SessionWriter
 
 
@@ -47,9 +48,6 @@ def get_message(msgtype: str) -> type:
 PARAMETER_EVENTS = "/parameter_events"
 PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 
-PARAMETER_NODES = (NodeNames.DRIVER, NodeNames.CONTROLLER, NodeNames.TASK)
-"""Nodes whose parameters go into the bag (plus every running ``bam_ve_*`` node)."""
-
 
 class RecorderNode(Node):
     """Record the bam topics to ``out`` (an MCAP rosbag2 folder that must not exist yet)."""
@@ -59,13 +57,11 @@ class RecorderNode(Node):
         self._writer = SessionWriter(
             out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE}
         )
-        self._events: dict[str, dict[str, object]] = {}
-        self._missed_first: int | None = None
+        self.ledger = ParameterLedger()
+        self._missed = DriverMissed()
         self._lock = threading.Lock()
         self._closed = False
-        self._cut_ns: int | None = None
-        self._caught_up: set[str] = set()
-        self._seen: dict[str, float] = {}
+        self._cut = SessionCut(STREAM_TOPICS)
         self._subs = {
             topic: self._subscribe(topic, RECORDER_QOS if topic in STREAM_TOPICS else STATE_QOS)
             for topic in TOPIC_TYPES
@@ -89,20 +85,14 @@ class RecorderNode(Node):
             self._writer.write(
                 PARAMETER_EVENTS, self.get_clock().now().nanoseconds, serialize_message(event)
             )
-        node = event.node.lstrip("/")
-        values = self._events.setdefault(node, {})
-        for p in (*event.new_parameters, *event.changed_parameters):
-            values[p.name] = parameter_value_to_python(p.value)
-        for p in event.deleted_parameters:
-            values.pop(p.name, None)
-
-    def parameters_from_events(self) -> dict[str, dict[str, object]]:
-        """Node → {parameter: value} as declared and changed on /parameter_events so far."""
-        return {
-            n: dict(v)
-            for n, v in self._events.items()
-            if n in PARAMETER_NODES or n.startswith("bam_ve_")
-        }
+        self.ledger.event(
+            event.node,
+            [
+                (p.name, parameter_value_to_python(p.value))
+                for p in (*event.new_parameters, *event.changed_parameters)
+            ],
+            [p.name for p in event.deleted_parameters],
+        )
 
     def _subscribe(self, topic: str, qos: QoSProfile) -> Subscription:
         return self.create_subscription(
@@ -134,14 +124,11 @@ class RecorderNode(Node):
         clock = self.get_clock()
         writer = self._writer
         track_driver = topic == Topics.DIAGNOSTICS
-        seen = self._seen
+        arrived = self._cut.arrived
 
         def on_message(data: bytes, info: dict) -> None:
-            seen[topic] = time.monotonic()
-            cut = self._cut_ns
-            if cut is not None and info.get("source_timestamp", 0) > cut:
-                self._caught_up.add(topic)  # sent after the stop request: not this session's
-                return
+            if not arrived(topic, info.get("source_timestamp", 0)):
+                return  # sent after the stop request: not this session's
             with self._lock:
                 if not self._closed:
                     writer.write(topic, clock.now().nanoseconds, data)
@@ -151,46 +138,25 @@ class RecorderNode(Node):
         return on_message
 
     def drain(self, timeout_s: float = 20.0, idle_s: float = 1.0) -> float:
-        """End the session at *now* (wall clock) and keep recording what was sent before it.
-
-        Under load the recorder can lag the 1 kHz streams by seconds (its reliable queues hold
-        them, :data:`~bam_msgs_py.qos.RECORDER_QOS`); stopping at once would cut that backlog
-        off. Every stream counts as drained once a sample sent after the cut arrives (its
-        DDS source timestamp), or when none of it has arrived for ``idle_s`` since the later of
-        its last sample and the cut (its publisher is gone), or it never had one. Returns the
-        seconds it took (at most ``timeout_s``)."""
-        t0 = time.monotonic()
-        self._cut_ns = time.time_ns()  # DDS source timestamps are system time
-        while time.monotonic() - t0 < timeout_s:
-            now = time.monotonic()
-            pending = [
-                t
-                for t in STREAM_TOPICS
-                if t not in self._caught_up
-                and t in self._seen
-                and now - max(self._seen[t], t0) < idle_s
-            ]
-            if not pending:
-                break
-            time.sleep(0.02)
+        """End the session at *now* (wall clock: DDS source timestamps are system time) and keep
+        recording what was sent before it until every stream is drained
+        (:class:`~bam_session.recording.SessionCut`), at most ``timeout_s``; then write no more.
+        Returns the seconds it took."""
+        took = self._cut.drain(time.time_ns(), timeout_s, idle_s)
         self.stop_recording()
-        return time.monotonic() - t0
+        return took
 
     def _track_driver_missed(self, data: bytes) -> None:
-        """Follow the driver's missed-deadline count (1 Hz) so the summary can tell cycles the
-        driver never ran from samples lost on the way."""
+        """Follow the driver's missed-deadline count (:class:`~bam_session.recording.
+        DriverMissed`)."""
         try:
             msg = deserialize_message(data, DiagnosticArray)
         except Exception:  # a foreign or broken status is simply not used
             return
         for status in msg.status:
-            if status.name == f"{NodeNames.DRIVER}: loop":
-                values = {kv.key: kv.value for kv in status.values}
-                if values.get("missed", "").isdigit():
-                    missed = int(values["missed"])
-                    if self._missed_first is None:
-                        self._missed_first = missed
-                    self._writer.summary.driver_skipped = missed - self._missed_first
+            skipped = self._missed.status(status.name, {kv.key: kv.value for kv in status.values})
+            if skipped is not None:
+                self._writer.summary.driver_skipped = skipped
 
     def message_count(self) -> int:
         """Messages written so far."""
@@ -199,7 +165,7 @@ class RecorderNode(Node):
     def collect_parameters(self, timeout_s: float = 2.0) -> dict[str, dict[str, object]]:
         """Parameters in force of the bam nodes in the graph (node name → {name: value})."""
         names = {n for n, _ns in self.get_node_names_and_namespaces()}
-        wanted = [n for n in names if n in PARAMETER_NODES or n.startswith("bam_ve_")]
+        wanted = [n for n in names if recorded_node(n)]
         found: dict[str, dict[str, object]] = {}
         for node in sorted(wanted):
             listed = self._call(
@@ -302,11 +268,7 @@ def record(
         drained_s = node.drain()
         if drained_s > 0.5:
             print(f"recorder: caught up with {drained_s:.1f} s of queued samples", flush=True)
-        # Parameters in force: every declaration and change seen on /parameter_events, then what
-        # the nodes still running answer now (the newest values win).
-        params = node.parameters_from_events()
-        for name, values in node.collect_parameters(timeout_s=1.0).items():
-            params.setdefault(name, {}).update(values)
+        params = node.ledger.in_force(node.collect_parameters(timeout_s=1.0))
     finally:
         # The bag is finished and its summary printed before anything of rclpy is torn down.
         summary = node.close(params)

@@ -14,7 +14,7 @@ from typing import Any
 
 from bam_msgs_py import config as bam_config
 from bam_msgs_py.names import NodeNames
-from bam_msgs_py.settings import build, load_yaml, ros_parameters
+from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
 from bam_virtual_env.base import VirtualEnvironment
 from bam_virtual_env.coulomb import NonlinearCoulomb
 from bam_virtual_env.free import Free
@@ -63,3 +63,12 @@ def load_ve_params(kind: str, path: str | Path | None = None) -> dict[str, Any]:
     _check_kind(kind)
     document = load_yaml(path if path is not None else bam_config.config_file("ve.yaml"))
     return ros_parameters(document, NodeNames.virtual_env(kind))
+
+
+def ve_defaults(kind: str) -> Any:
+    """The VE node's defaults: ``kind``'s params from ``config/ve.yaml``, or its dataclass
+    defaults if the file (or its section) cannot be found or read."""
+    try:
+        return make_params(kind, load_ve_params(kind))
+    except (FileNotFoundError, SettingsError):
+        return PARAMS[kind]()

@@ -1,0 +1,141 @@
+"""The session recorder's bookkeeping without ROS: where a session ends, which parameters it
+keeps, and how many cycles the driver skipped itself (no ROS import).
+
+- :class:`SessionCut`: the session ends at a cut (wall clock). Under load the recorder can lag
+  the 1 kHz streams by seconds (its reliable queues hold them), so it keeps recording what was
+  sent before the cut: a stream is drained once a sample sent after the cut arrives (its DDS
+  source timestamp; that sample is not the session's), or when none of it has arrived for
+  ``idle_s`` since the later of its last sample and the cut (its publisher is gone), or it never
+  had one.
+- :class:`ParameterLedger`: the parameters in force of the bam nodes (:func:`recorded_node`):
+  every declaration and change seen on ``/parameter_events``, then what the nodes still running
+  answer at the end (the newest values win).
+- :class:`DriverMissed`: the driver's missed-deadline count from its ``loop`` status (1 Hz), so
+  the summary can tell cycles the driver never ran from samples lost on the way.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any
+
+from bam_msgs_py.names import STREAM_TOPICS, NodeNames
+
+__all__ = [
+    "PARAMETER_NODES",
+    "DriverMissed",
+    "ParameterLedger",
+    "SessionCut",
+    "recorded_node",
+]
+
+PARAMETER_NODES = (NodeNames.DRIVER, NodeNames.CONTROLLER, NodeNames.TASK)
+"""Nodes whose parameters go into the bag (plus every running ``bam_ve_*`` node)."""
+
+
+def recorded_node(name: str) -> bool:
+    """Whether the parameters of node ``name`` (no leading slash) go into the bag."""
+    return name in PARAMETER_NODES or name.startswith(NodeNames.virtual_env(""))
+
+
+class SessionCut:
+    """Which message belongs to the session, and when the streams are drained (module doc).
+
+    ``clock`` (s, steady) and ``sleep`` are injected for tests."""
+
+    def __init__(
+        self,
+        streams: Iterable[str] = STREAM_TOPICS,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], object] = time.sleep,
+    ) -> None:
+        self.streams = tuple(streams)
+        self.cut_ns: int | None = None
+        """The cut on the DDS source-timestamp clock (system time, ns); None while recording."""
+        self.caught_up: set[str] = set()
+        self._seen: dict[str, float] = {}
+        self._clock = clock
+        self._sleep = sleep
+
+    def arrived(self, topic: str, source_ns: int) -> bool:
+        """A message of ``topic`` sent at ``source_ns`` arrived: True if it is the session's
+        (write it), False if it was sent after the cut."""
+        self._seen[topic] = self._clock()
+        cut = self.cut_ns
+        if cut is not None and source_ns > cut:
+            self.caught_up.add(topic)
+            return False
+        return True
+
+    def pending(self, since_s: float, idle_s: float) -> list[str]:
+        """The streams not drained yet, for a cut at steady time ``since_s``."""
+        now = self._clock()
+        seen = self._seen
+        return [
+            t
+            for t in self.streams
+            if t not in self.caught_up and t in seen and now - max(seen[t], since_s) < idle_s
+        ]
+
+    def drain(self, cut_ns: int, timeout_s: float, idle_s: float, poll_s: float = 0.02) -> float:
+        """Cut the session at ``cut_ns`` (system time) and wait until every stream is drained,
+        at most ``timeout_s``; the seconds it took."""
+        t0 = self._clock()
+        self.cut_ns = cut_ns
+        while self._clock() - t0 < timeout_s and self.pending(t0, idle_s):
+            self._sleep(poll_s)
+        return self._clock() - t0
+
+
+class ParameterLedger:
+    """The parameters in force of the recorded nodes (module docstring)."""
+
+    def __init__(self) -> None:
+        self._events: dict[str, dict[str, object]] = {}
+
+    def event(
+        self, node: str, changed: Iterable[tuple[str, object]], deleted: Iterable[str]
+    ) -> None:
+        """One ``/parameter_events`` message of ``node``: new and changed (name, value) pairs,
+        deleted names."""
+        values = self._events.setdefault(node.lstrip("/"), {})
+        for name, value in changed:
+            values[name] = value
+        for name in deleted:
+            values.pop(name, None)
+
+    def from_events(self) -> dict[str, dict[str, object]]:
+        """Node → {parameter: value} of the recorded nodes, as the events declared and changed
+        them so far."""
+        return {n: dict(v) for n, v in self._events.items() if recorded_node(n)}
+
+    def in_force(
+        self, answered: Mapping[str, Mapping[str, object]]
+    ) -> dict[str, dict[str, object]]:
+        """The events' values updated by what the running nodes ``answered`` now."""
+        params = self.from_events()
+        for name, values in answered.items():
+            params.setdefault(name, {}).update(values)
+        return params
+
+
+class DriverMissed:
+    """The cycles the driver skipped since the recording started, from its loop status."""
+
+    STATUS = f"{NodeNames.DRIVER}: loop"
+
+    def __init__(self) -> None:
+        self._first: int | None = None
+
+    def status(self, name: str, values: Mapping[str, Any]) -> int | None:
+        """One status of ``/diagnostics``: the skipped cycles so far if it is the driver's loop
+        status with a ``missed`` count, else None."""
+        missed = values.get("missed", "")
+        if name != self.STATUS or not str(missed).isdigit():
+            return None
+        count = int(missed)
+        if self._first is None:
+            self._first = count
+        return count - self._first
