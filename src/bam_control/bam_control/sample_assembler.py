@@ -160,23 +160,17 @@ class SampleAssembler:
 
     def wrench(self, stamp_ns: int, force: Any, now_ns: int) -> Assembly:
         """The F/T force f_u (N, ``bam_ft_sensor``) stamped ``stamp_ns``."""
-        pending = self._pending
-        if self._bad_stamp(stamp_ns, now_ns, pending, self._last):
+        if self._bad_stamp(stamp_ns, now_ns, self._pending, self._last):
             return self._reject_stamp(stamp_ns, now_ns, "wrench")
         self._wrench = (stamp_ns, force)
-        if pending is None or not self._complete(pending[0]):
-            return _NOTHING
-        return Assembly(self._step(pending, True))
+        return self._step_if_complete()
 
     def ve_force(self, stamp_ns: int, force: Any, now_ns: int) -> Assembly:
         """The VE force f_ve (N, ``bam_base``) stamped ``stamp_ns``."""
-        pending = self._pending
-        if self._bad_stamp(stamp_ns, now_ns, pending, self._last):
+        if self._bad_stamp(stamp_ns, now_ns, self._pending, self._last):
             return self._reject_stamp(stamp_ns, now_ns, "VE wrench")
         self._ve = (stamp_ns, force)
-        if pending is None or not self._complete(pending[0]):
-            return _NOTHING
-        return Assembly(self._step(pending, True))
+        return self._step_if_complete()
 
     # ------------------------------------------------------------------ decisions
     def _bad_stamp(
@@ -205,6 +199,13 @@ class SampleAssembler:
     def _reject(self, counter: str, why: str) -> Assembly:
         self.counts[counter] += 1
         return Assembly(rejected=counter, why=why)
+
+    def _step_if_complete(self) -> Assembly:
+        """The pending sample's step once its set is complete (after a wrench or an f_ve)."""
+        pending = self._pending
+        if pending is None or not self._complete(pending[0]):
+            return _NOTHING
+        return Assembly(self._step(pending, True))
 
     def _complete(self, stamp_ns: int) -> bool:
         """Same-sample mode: the wrench, and f_ve while a VE publishes, of that very stamp."""
