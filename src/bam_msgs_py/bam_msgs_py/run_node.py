@@ -194,7 +194,7 @@ class BackgroundSpinner:
         return self._stop.is_set()
 
     def _run(self) -> None:
-        context = self.executor._context  # type: ignore[attr-defined]
+        context = self.executor.context  # type: ignore[attr-defined]
         while not self._stop.is_set() and context.ok():
             try:
                 self.executor.spin_once(timeout_sec=self._slice_s)  # type: ignore[attr-defined]
