@@ -4,6 +4,7 @@ status), on a fake clock and a recording logger."""
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -52,7 +53,7 @@ def test_commands_are_the_controllers_steps_stamped_with_the_sample():
         stamp, effort, complete = cmd
         expected = ref.step_lists(0.001, Q, QD, FU, FVE)[0]
         assert stamp == k * MS and complete and effort == expected
-        s.sent(cmd)
+        s.sent(cmd, time.perf_counter_ns())
     assert s.counts["steps"] == 5 and s.counts["steps_complete"] == 5
 
 
@@ -156,7 +157,9 @@ def test_ve_publishers_set_whether_f_ve_is_awaited():
 
 def test_health_values():
     s, _ = stage()
-    sample(s, MS)
+    t0 = time.perf_counter_ns()
+    (cmd,) = sample(s, MS)
+    s.sent(cmd, t0)
     v = s.health("on").values
     for key in ("mode", "enabled", "ve_publishers", "free_yaw", "motor_mode", "ramp", "samples"):
         assert key in v

@@ -13,7 +13,8 @@ only parses messages, calls it and publishes what it returns):
 - a step the controller refuses (``ValueError``) is counted (``step_errors``), no command;
 - the stale-sensor watchdog (:class:`~bam_control.sample_assembler.SensorWatchdog`, steady
   clock): stale → the pending sample is dropped and nothing is commanded until the next sample;
-- :meth:`CommandStage.health` is the ``<node>: state`` diagnostics status.
+- :meth:`CommandStage.health` is the ``<node>: state`` diagnostics status (``step_*_us``: the
+  time from an input to the command it gave, published; :meth:`CommandStage.sent`).
 
 Log lines go to ``log`` (the node's rclpy logger; ``warning`` of a rejected input is throttled to
 one a second).
@@ -131,8 +132,10 @@ class CommandStage:
                 "the driver's watchdog applies its safe command"
             )
 
-    def sent(self, command: Command) -> None:
-        """The node published ``command``."""
+    def sent(self, command: Command, t_input_ns: int) -> None:
+        """The node published ``command`` for an input it began to handle at ``t_input_ns``
+        (``time.perf_counter_ns``): counted, and the time to it kept for the status."""
+        self.exec.record(time.perf_counter_ns() - t_input_ns)
         self.counts["steps"] += 1
         self.counts["steps_complete" if command[2] else "steps_partial"] += 1
 
@@ -151,7 +154,6 @@ class CommandStage:
             if not self.enabled:
                 out.append((step.stamp_ns, _ZERO4, step.complete))
                 continue
-            t0 = time.perf_counter_ns()
             try:
                 r = self.controller.step_lists(
                     step.dt_s, step.position, step.velocity, step.force, step.ve_force
@@ -159,7 +161,6 @@ class CommandStage:
             except ValueError as exc:
                 self.reject("step_errors", str(exc))
                 continue
-            self.exec.record(time.perf_counter_ns() - t0)
             self._last_out = r
             out.append((step.stamp_ns, r[0], step.complete))
         return out

@@ -108,10 +108,10 @@ class ControllerNode(Node):
         except ContractError as exc:
             self.stage.reject("rejected_joint_state", str(exc))
             return
+        t0 = time.perf_counter_ns()
+        now = self._now_ns()
         self._send(
-            self.stage.joint_state(
-                s.stamp_ns, s.position, s.velocity, self._now_ns(), time.monotonic()
-            )
+            self.stage.joint_state(s.stamp_ns, s.position, s.velocity, now, time.monotonic()), t0
         )
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
@@ -120,7 +120,8 @@ class ControllerNode(Node):
         except ContractError as exc:
             self.stage.reject("rejected_wrench", str(exc))
             return
-        self._send(self.stage.wrench(w.stamp_ns, w.force, self._now_ns()))
+        t0 = time.perf_counter_ns()
+        self._send(self.stage.wrench(w.stamp_ns, w.force, self._now_ns()), t0)
 
     def _on_ve(self, msg: WrenchStamped) -> None:
         try:
@@ -128,9 +129,11 @@ class ControllerNode(Node):
         except ContractError as exc:
             self.stage.reject("rejected_ve", str(exc))
             return
-        self._send(self.stage.ve_force(w.stamp_ns, w.force, self._now_ns()))
+        t0 = time.perf_counter_ns()
+        self._send(self.stage.ve_force(w.stamp_ns, w.force, self._now_ns()), t0)
 
-    def _send(self, commands: list[Command]) -> None:
+    def _send(self, commands: list[Command], t0: int) -> None:
+        """Publish the commands an input gave (its handling began at ``t0``, perf counter)."""
         for command in commands:
             try:
                 fill_command(self._msg, command[0], command[1])
@@ -138,7 +141,7 @@ class ControllerNode(Node):
                 self.stage.reject("step_errors", f"command not sendable: {exc}")
                 continue
             self._pub.publish(self._msg)
-            self.stage.sent(command)
+            self.stage.sent(command, t0)
 
     def _watchdog(self) -> None:
         self.stage.set_ve_publishers(self.count_publishers(Topics.VE_WRENCH))
