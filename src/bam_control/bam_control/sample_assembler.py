@@ -78,6 +78,7 @@ class Assembly(NamedTuple):
 
 
 _NOTHING = Assembly()
+_new = tuple.__new__  # a NamedTuple built from a tuple without its Python-level __new__ (2x faster)
 
 
 class SampleAssembler:
@@ -156,7 +157,7 @@ class SampleAssembler:
         self._pending = pending = (stamp_ns, position, velocity)
         if self._complete(stamp_ns):
             steps += self._step(pending, True)
-        return Assembly(steps, reset) if steps or reset else _NOTHING
+        return _new(Assembly, (steps, reset, "", "")) if steps or reset else _NOTHING
 
     def wrench(self, stamp_ns: int, force: Any, now_ns: int) -> Assembly:
         """The F/T force f_u (N, ``bam_ft_sensor``) stamped ``stamp_ns``."""
@@ -205,7 +206,7 @@ class SampleAssembler:
         pending = self._pending
         if pending is None or not self._complete(pending[0]):
             return _NOTHING
-        return Assembly(self._step(pending, True))
+        return _new(Assembly, (self._step(pending, True), False, "", ""))
 
     def _complete(self, stamp_ns: int) -> bool:
         """Same-sample mode: the wrench, and f_ve while a VE publishes, of that very stamp."""
@@ -239,7 +240,7 @@ class SampleAssembler:
             self.counts["ve_absent_steps"] += 1
         dt = self.first_dt_s if last is None else min((stamp - last) * 1e-9, DT_MAX_S)
         self._last = stamp
-        return (Step(stamp, dt, q, qd, wrench[1], f_ve, complete),)
+        return (_new(Step, (stamp, dt, q, qd, wrench[1], f_ve, complete)),)
 
 
 class SensorWatchdog:

@@ -269,7 +269,8 @@ class VelocityEstimator:
         w = self._w
         i = self._i
         buf = self._buf
-        buf[i] = buf[i + w] = position
+        buf[i] = position
+        buf[i + w] = buf[i]  # a row copy: cheaper than converting ``position`` twice
         self._i = i = (i + 1) % w
         if self._count < w:
             self._count += 1
@@ -277,8 +278,8 @@ class VelocityEstimator:
             if k < 2:
                 return np.zeros(self.n)
             # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
-            return self._weights[k] @ buf[i + w - k : i + w]
-        return self._weights[w] @ buf[i : i + w]
+            return np.dot(self._weights[k], buf[i + w - k : i + w])
+        return np.dot(self._weights[w], buf[i : i + w])  # np.dot: the same gemv as @, faster
 
 
 # --------------------------------------------------------------------------- core
@@ -466,7 +467,10 @@ class DriverCore:
     # ------------------------------------------------------------------ cycle
     def _valid(self, command: Any) -> list[float] | None:
         try:
-            c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+            if type(command) is list:
+                c = command  # only read here
+            else:
+                c = command.tolist() if isinstance(command, np.ndarray) else list(command)
             if len(c) != 4:
                 return None
             b0, b1, b2, m = c

@@ -188,17 +188,18 @@ def run_closed_loop(
         a = on_joint_state(now, qm, qdm, now)
         if has_ve:
             a = on_ve(now, f_ve, now)
-        if len(a.steps) != 1 or a.reset:
+        steps = a.steps
+        if len(steps) != 1 or a.reset:
             raise RuntimeError(f"sample {now} ns did not assemble into one step: {a}")
-        s = a.steps[0]
+        s_stamp, s_dt, s_q, s_qd, s_fu, s_fve, _ = steps[0]
         if fast_ctl:
-            act, u, _, _, free, mm, _ = step(s.dt_s, s.position, s.velocity, s.force, s.ve_force)
+            act, u, _, _, free, mm, _ = step(s_dt, s_q, s_qd, s_fu, s_fve)
             c_act.append(act)  # a fresh list every step
             c_u.append(u)
             c_free.append(free)
             c_mm.append(mm)
         elif step is not None:
-            out = step(s.dt_s, s.position, s.velocity, s.force, s.ve_force)
+            out = step(s_dt, s_q, s_qd, s_fu, s_fve)
             act = out.actuator
             c_act.append(act.tolist() if isinstance(act, np.ndarray) else list(act))
             c_u.append(out.u.tolist())
@@ -210,10 +211,10 @@ def run_closed_loop(
             c_u.append(zero3)
             c_free.append(free_none)
             c_mm.append(False)
-        refused = admit(s.stamp_ns, now)  # the sample just published
+        refused = admit(s_stamp, now)  # the sample just published
         if refused:
             raise RuntimeError(f"the command-stamp gate refused the command of {now} ns: {refused}")
-        command, stamp = act, s.stamp_ns
+        command, stamp = act, s_stamp
         rows_t.append(t)
         c_q.append(plant._q)  # a fresh list per substep, never mutated
         c_qd.append(plant._v)
