@@ -126,10 +126,12 @@ class DriverNode(Node):
         name = self.get_name()
         self._diag.add(self._loop_status, "loop")
         self._diag.add(lambda: health_status(f"{name}: state", self._state()), "state")
-        self._diag.add(lambda: health_status(f"{name}: guard", guard_health(self.core.guard)))
-        self._diag.add(lambda: health_status(f"{name}: commander", self._commander()))
+        self._diag.add(
+            lambda: health_status(f"{name}: guard", guard_health(self.core.guard)), "guard"
+        )
+        self._diag.add(lambda: health_status(f"{name}: commander", self._commander()), "commander")
         if s.backend == "can":
-            self._diag.add(lambda: health_status(f"{name}: can", can_health(self.backend)))
+            self._diag.add(lambda: health_status(f"{name}: can", can_health(self.backend)), "can")
         self.get_logger().info(describe(s, p))
 
     # ------------------------------------------------------------------ lifecycle
