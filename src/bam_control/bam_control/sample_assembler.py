@@ -192,9 +192,9 @@ class SampleAssembler:
                 f"{what} stamped {(stamp_ns - now_ns) * 1e-9:.3f} s in the future",
             )
         newest = self._pending[0] if self._pending is not None else self._last
+        behind_s = (newest - stamp_ns) * 1e-9 if newest is not None else 0.0
         return self._reject(
-            "rejected_stamp_past",
-            f"{what} stamped {(newest - stamp_ns) * 1e-9:.3f} s before the newest sample",
+            "rejected_stamp_past", f"{what} stamped {behind_s:.3f} s before the newest sample"
         )
 
     def _reject(self, counter: str, why: str) -> Assembly:

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Protocol, runtime_checkable
@@ -191,14 +191,15 @@ class RawSample:
     """One raw reading of the device.
 
     position: encoder positions (rad, rad, m), quantized to counts; force: f_u (N, sensor frame);
-    torque: F/T torque (N·m); ft_saturated: any F/T channel beyond its range; currents: (4,) A
-    (brake coils yaw, pitch, linear; motor)."""
+    torque: F/T torque (N·m); ft_saturated: any F/T channel beyond its range; currents: four A
+    (brake coils yaw, pitch, linear; motor). Backends give lists of floats (DriverCore's 1 kHz
+    path takes them as they are); any other sequence or array is converted and checked."""
 
-    position: FloatArray
-    force: FloatArray
-    torque: FloatArray
+    position: Sequence[float]
+    force: Sequence[float]
+    torque: Sequence[float]
     ft_saturated: bool
-    currents: FloatArray
+    currents: Sequence[float]
 
 
 @runtime_checkable
@@ -286,7 +287,7 @@ class VelocityEstimator:
 def _floats(x: Any, n: int) -> list[float]:
     """``x`` (ndarray or sequence) as n plain floats; ValueError on a wrong length/type."""
     if type(x) is list and len(x) == n:
-        return x  # SimBackend's fast path: already plain floats (finiteness checked by caller)
+        return x  # the backends' lists, as they are (finiteness checked by the caller)
     v = x.tolist() if isinstance(x, np.ndarray) else list(x)
     if len(v) != n:
         raise ValueError(f"backend sample has {len(v)} values where {n} are expected")
@@ -547,21 +548,10 @@ class DriverCore:
             backend.apply(applied)
             backend.advance(self._dt)
             raw = backend.read()
-            pos, force, torque, cur = raw.position, raw.force, raw.torque, raw.currents
-            if not (
-                type(pos) is list
-                and type(force) is list
-                and type(torque) is list
-                and type(cur) is list
-                and len(pos) == 3
-                and len(force) == 3
-                and len(torque) == 3
-                and len(cur) == 4
-            ):  # else: SimBackend's fast path
-                pos = _floats(pos, 3)
-                force = _floats(force, 3)
-                torque = _floats(torque, 3)
-                cur = _floats(cur, 4)
+            pos = _floats(raw.position, 3)
+            force = _floats(raw.force, 3)
+            torque = _floats(raw.torque, 3)
+            cur = _floats(raw.currents, 4)
             total = sum(pos) + sum(force) + sum(torque) + sum(cur)
             if total - total != 0.0:
                 raise ValueError("backend sample is not finite")
@@ -627,6 +617,6 @@ class DriverCore:
     def close(self) -> None:
         """Apply the safe command and close the backend (errors are swallowed)."""
         with contextlib.suppress(Exception):
-            self.backend.apply(self._safe.copy())
+            self.backend.apply(self._safe_list[:])
         with contextlib.suppress(Exception):
             self.backend.close()

@@ -126,7 +126,7 @@ def run_closed_loop(
     from bam_control.params import ControllerParams
 
     fast_ctl = type(controller) is InteractionController
-    step = (
+    step: Any = (  # step_lists or the step() of another controller type
         (controller.step_lists if fast_ctl else controller.step) if controller is not None else None
     )
     cycle = core.cycle_lists
