@@ -1,0 +1,73 @@
+"""The recorder's ROS-free bookkeeping (bam_session.recording): the session cut, the parameter
+ledger, the driver's missed cycles."""
+
+from __future__ import annotations
+
+import pytest
+
+from bam_msgs_py.names import STREAM_TOPICS, Topics
+from bam_session.recording import (
+    DriverMissed,
+    ParameterLedger,
+    SessionCut,
+    recorded_node,
+)
+
+MS = 1_000_000
+
+
+# --------------------------------------------------------------------------- recording
+def test_session_cut_keeps_what_was_sent_before_the_cut():
+    t = [0.0]
+    cut = SessionCut(clock=lambda: t[0], sleep=lambda s: t.__setitem__(0, t[0] + s))
+    js, wr = STREAM_TOPICS[0], STREAM_TOPICS[1]
+    assert cut.arrived(js, 5) and cut.arrived(wr, 5)  # no cut yet: the session's
+    cut.cut_ns = 100
+    assert cut.arrived(js, 99)  # sent before the cut: still the session's
+    assert not cut.arrived(js, 101)  # sent after: drained
+    assert cut.pending(0.0, idle_s=1.0) == [wr]
+    t[0] = 1.5  # the wrench publisher fell silent for longer than idle_s
+    assert cut.pending(0.0, idle_s=1.0) == []
+
+
+def test_session_cut_drain_waits_for_the_streams_or_the_timeout():
+    t = [10.0]
+    cut = SessionCut(clock=lambda: t[0], sleep=lambda s: t.__setitem__(0, t[0] + s))
+    cut.arrived(Topics.JOINT_STATES, 1)
+    took = cut.drain(50, timeout_s=20.0, idle_s=1.0)  # silent after the cut: idle_s
+    assert cut.cut_ns == 50 and took == pytest.approx(1.0, abs=0.03)
+    # a stream that keeps arriving with old samples holds the drain up to the timeout
+    t2 = [0.0]
+    cut2 = SessionCut(clock=lambda: t2[0])
+
+    def sleep(s: float) -> None:
+        t2[0] += s
+        cut2.arrived(Topics.COMMAND, 10)  # sent before the cut, still queued
+
+    cut2._sleep = sleep
+    cut2.arrived(Topics.COMMAND, 10)
+    assert cut2.drain(50, timeout_s=2.0, idle_s=1.0) == pytest.approx(2.0, abs=0.03)
+
+
+def test_parameter_ledger_folds_events_and_keeps_the_recorded_nodes():
+    led = ParameterLedger()
+    led.event("/bam_controller", [("kp", [1.0]), ("mode", "on")], [])
+    led.event("/bam_controller", [("mode", "off")], ["kp"])
+    led.event("/bam_ve_viscous", [("damping_ns_per_m", [0, 44, 0])], [])
+    led.event("/someone_else", [("x", 1)], [])
+    assert led.from_events() == {
+        "bam_controller": {"mode": "off"},
+        "bam_ve_viscous": {"damping_ns_per_m": [0, 44, 0]},
+    }
+    merged = led.in_force({"bam_controller": {"mode": "on", "kis": [2.0]}, "bam_driver": {"a": 1}})
+    assert merged["bam_controller"] == {"mode": "on", "kis": [2.0]}
+    assert merged["bam_driver"] == {"a": 1}
+    assert recorded_node("bam_task") and not recorded_node("bam_recorder")
+
+
+def test_driver_missed_counts_from_the_first_status_seen():
+    m = DriverMissed()
+    assert m.status("bam_controller: state", {"missed": "3"}) is None
+    assert m.status(DriverMissed.STATUS, {"missed": "n/a"}) is None
+    assert m.status(DriverMissed.STATUS, {"missed": "12"}) == 0
+    assert m.status(DriverMissed.STATUS, {"missed": "15"}) == 3
