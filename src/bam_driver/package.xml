@@ -17,6 +17,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-can</exec_depend>
   <exec_depend>canopen-pip</exec_depend>
   <!-- No rosdep key for python-can-remote (sim_firmware's loopback transport): pip, README "Lab PC (apt ROS 2 Jazzy)" -->

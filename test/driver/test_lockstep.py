@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from bam_driver.lockstep import CommandSlot, LockstepScheduler
+from bam_driver.lockstep import CommandSlot, LockstepScheduler, RecorderGate
 
 MS = 1_000_000
 
@@ -192,3 +192,124 @@ def test_a_real_time_slot_takes_no_lock_and_cannot_be_waited_on():
     slot.wake()
     with pytest.raises(RuntimeError):
         slot.wait_for(1, 0.01)
+
+
+# ---------------------------------------------------------------- RecorderGate (backpressure)
+class GateClock:
+    """A fake steady clock that advances ``tick_ns`` per reading and may call ``on_tick`` (the
+    recorder catching up, in the same thread: the gate's condition lock is reentrant)."""
+
+    def __init__(self, tick_ns: int = 10 * MS, on_tick=None) -> None:
+        self.t = 0
+        self.tick_ns = tick_ns
+        self.on_tick = on_tick
+
+    def __call__(self) -> int:
+        self.t += self.tick_ns
+        if self.on_tick is not None:
+            self.on_tick(self.t)
+        return self.t
+
+
+def _gate(window_s=1.0, stall_s=5.0, clock=None, stop=None):
+    return RecorderGate(
+        window_s, stall_s, stop or threading.Event(), clock_ns=clock or GateClock(), poll_s=1e-4
+    )
+
+
+def test_the_gate_holds_nothing_without_a_recorder_or_inside_the_window():
+    gate = _gate()
+    gate.hold(10_000 * MS)  # no recorder has reported
+    gate.progress(9_000 * MS)
+    gate.hold(10_000 * MS)  # exactly the window behind: goes
+    assert gate.holds == 0 and gate.lag_ns(10_000 * MS) == 1_000 * MS
+    off = _gate(window_s=0.0)
+    off.progress(0)
+    off.hold(10_000 * MS)
+    assert off.holds == 0
+
+
+def test_a_step_too_far_ahead_waits_until_the_recorder_catches_up():
+    progress = {"ns": 1_000 * MS}
+
+    def recorder_writes(t: int) -> None:  # 100 ms of samples written per 10 ms of wall time
+        progress["ns"] += 100 * MS
+        gate.progress(progress["ns"])
+
+    gate = _gate(clock=GateClock(on_tick=recorder_writes))
+    gate.progress(1_000 * MS)
+    gate.hold(3_000 * MS)  # 2 s ahead: held until the recorder is within 1 s
+    assert gate.holds == 1 and gate.stalls == 0
+    assert 3_000 * MS - gate.recorded_ns <= 1_000 * MS
+    assert gate.recorded_ns >= 2_000 * MS
+    v = gate.health(3_000 * MS)
+    assert v["recorder_paced"] is True and v["recorder_holds"] == 1 and v["recorder_held_s"] > 0
+
+
+def test_a_stalled_recorder_is_let_go_after_stall_s_and_paces_again_once_it_reports():
+    clock = GateClock(tick_ns=1_000 * MS)  # 1 s per reading, the recorder never advances
+    gate = _gate(stall_s=5.0, clock=clock)
+    gate.progress(0)
+    t0 = clock.t
+    gate.hold(3_000 * MS)
+    assert gate.stalls == 1 and gate.recorded_ns is None
+    assert clock.t - t0 >= 5_000 * MS
+    gate.hold(4_000 * MS)  # let go: no more waiting
+    assert gate.holds == 1
+    gate.progress(4_000 * MS)  # it reports again: it paces again
+    assert gate.health(4_500 * MS)["recorder_paced"] is True
+
+
+def test_a_recorder_that_stopped_recording_holds_nothing():
+    gate = _gate()
+    gate.progress(0)
+    gate.progress(RecorderGate.DONE)
+    gate.hold(10**12)
+    assert gate.holds == 0 and gate.lag_ns(10**12) == 0
+    assert gate.health(10**12)["recorder_paced"] is False
+
+
+def test_a_stop_ends_a_hold():
+    stop = threading.Event()
+    gate = _gate(clock=GateClock(on_tick=lambda t: stop.set() if t > 50 * MS else None), stop=stop)
+    gate.progress(0)
+    gate.hold(5_000 * MS)
+    assert stop.is_set() and gate.stalls == 0 and gate.holds == 1
+
+
+def test_a_real_recorder_thread_releases_the_hold():
+    gate = RecorderGate(1.0, 30.0, threading.Event(), poll_s=0.01)
+    gate.progress(0)
+
+    def recorder() -> None:
+        for ns in range(0, 2_001 * MS, 100 * MS):
+            gate.progress(ns)
+
+    t = threading.Thread(target=recorder)
+    t.start()
+    gate.hold(3_000 * MS)
+    t.join()
+    assert gate.recorded_ns >= 2_000 * MS and gate.stalls == 0
+
+
+def test_the_scheduler_never_steps_more_than_the_window_ahead_of_a_recorder():
+    w = World(stop_after=400)
+    recorded = {"ns": 0}
+    ahead: list[int] = []
+
+    def slow_recorder(t: int) -> None:  # writes 1 ms of samples per 2 ms of wall time
+        recorded["ns"] = min(recorded["ns"] + MS // 2, (len(w.steps)) * MS)
+        gate.progress(recorded["ns"])
+
+    gate = RecorderGate(0.05, 5.0, w, clock_ns=GateClock(tick_ns=MS, on_tick=slow_recorder))
+    gate.progress(0)
+    s = w.scheduler(gate=gate)
+
+    def step(k: int, stamp: int) -> None:
+        ahead.append(stamp - gate.recorded_ns)
+        w.step(k, stamp)
+
+    s.run(step, w.republish)
+    assert len(w.steps) == 400 and gate.holds > 0
+    assert max(ahead) <= 50 * MS
+    assert s.health().values["recorder_holds"] == gate.holds

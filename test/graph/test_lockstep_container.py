@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PointStamped
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics
-from ros_helpers import wait_for
+from ros_helpers import VENV_BIN, wait_for
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
@@ -112,3 +112,56 @@ def test_container_real_time_no_ve(launch, ros_context):
     d = diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
     assert d["lockstep"] == "false"
     assert proc.stop() == 0
+
+
+def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
+    launch, ros_context, tmp_path
+):
+    """The composed graph in lockstep, as fast as it answers, with a recorder in its own process
+    that is frozen (SIGSTOP) for 4 s (less than the 5 s participant lease of
+    config/fastdds_profile.xml: a longer freeze makes DDS drop the recorder as dead). Without the
+    gate the driver runs on (measured: 8.8 s ahead after an 8 s freeze, beyond the streams' 5 s
+    repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (1 s)
+    ahead of the recorder's /bam/recorder/progress: the bag is complete, and the driver's loop
+    status counts the holds. At the stop the recorder lets the driver go."""
+    import json
+    import signal
+    import time
+
+    diag = Diagnostics(ros_context)
+    bag = tmp_path / "bag"
+    rec = launch(
+        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"], name="recorder"
+    )
+    rec.wait_for_output("ready")
+    graph = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "2"])
+
+    def recorded() -> int:
+        lines = [ln for ln in rec.output().splitlines() if ln.startswith("recorded ")]
+        return int(lines[-1].split()[1]) if lines else 0
+
+    wait_for(lambda: recorded() >= 4000, 120.0, 0.1, lambda: rec.tail())
+    diag.wait("bam_driver: loop", lambda v: v.get("recorder_paced") == "true")
+    rec._signal(signal.SIGSTOP)
+    time.sleep(4.0)
+    frozen = diag.latest("bam_driver: loop")
+    rec._signal(signal.SIGCONT)
+    # while frozen, the driver waited at most the window (1 s) ahead of what the recorder had
+    assert frozen["recorder_paced"] == "true" and int(frozen["recorder_stalls"]) == 0, frozen
+    assert float(frozen["recorder_lag_s"]) <= 1.01 and int(frozen["recorder_holds"]) > 0, frozen
+    after = recorded()
+    wait_for(lambda: recorded() >= after + 4000, 120.0, 0.1, lambda: rec.tail())
+    rec._signal(signal.SIGINT)
+    assert rec.wait(60) == 0, rec.output()[-2000:]
+    summary = json.loads(
+        next(ln for ln in rec.output().splitlines() if ln.startswith('{"recording"'))
+    )["recording"]
+    assert summary["complete"], summary
+    for topic in (Topics.JOINT_STATES, Topics.WRENCH, Topics.COMMAND):
+        assert summary["streams"][topic]["missing"] == 0, summary
+    loop = diag.wait("bam_driver: loop", lambda v: v.get("recorder_paced") == "false")
+    assert int(loop["recorder_holds"]) > 0 and int(loop["recorder_stalls"]) == 0, loop
+    # the recorder is gone: the driver runs on by itself
+    steps = int(loop["cycles"])
+    diag.wait("bam_driver: loop", lambda v: int(v["cycles"]) > steps + 2000)
+    assert graph.stop() == 0

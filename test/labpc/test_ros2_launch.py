@@ -140,7 +140,7 @@ def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
     _ready(graph, (*GRAPH_NODES, "bam_recorder"))
     assert len(re.findall(r"\[(container|recorder)-\d+\]: process started", graph.output())) == 2
     wait_for(
-        lambda: any(int(n) >= 2000 for n in re.findall(r"recorded (\d+) messages", graph.output())),
+        lambda: any(int(n) >= 5000 for n in re.findall(r"recorded (\d+) messages", graph.output())),
         what=lambda: graph.describe(),
     )
     assert graph.stop() == 0, graph.describe()

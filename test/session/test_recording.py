@@ -11,6 +11,7 @@ from bam_session.recording import (
     ParameterLedger,
     SessionCut,
     recorded_node,
+    recorded_through,
 )
 
 MS = 1_000_000
@@ -71,3 +72,13 @@ def test_driver_missed_counts_from_the_first_status_seen():
     assert m.status(DriverMissed.STATUS, {"missed": "n/a"}) is None
     assert m.status(DriverMissed.STATUS, {"missed": "12"}) == 0
     assert m.status(DriverMissed.STATUS, {"missed": "15"}) == 3
+
+
+def test_recorded_through_is_the_slowest_live_stream():
+    stamps = {"/a": 5_000, "/b": 3_000, "/c": None, "/gone": 1_000}
+    arrival = {"/a": 10.0, "/b": 9.8, "/gone": 7.0}
+    # /c never arrived, /gone stopped arriving 3 s ago: the slowest live stream is /b
+    assert recorded_through(stamps, arrival, now_s=10.0, live_s=1.0) == 3_000
+    assert recorded_through(stamps, arrival, now_s=10.0, live_s=5.0) == 1_000
+    assert recorded_through(stamps, arrival, now_s=20.0, live_s=1.0) is None
+    assert recorded_through({}, {}, now_s=0.0) is None

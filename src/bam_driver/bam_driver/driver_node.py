@@ -31,6 +31,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -41,7 +42,7 @@ from bam_driver.commander_policy import CommanderPolicy
 from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame
 from bam_driver.driver_status import can_health, guard_health, state_health
 from bam_driver.handshake import CoreRequests
-from bam_driver.lockstep import CommandSlot, LockstepScheduler
+from bam_driver.lockstep import CommandSlot, LockstepScheduler, RecorderGate
 from bam_driver.node_settings import DriverNodeSettings, describe, driver_defaults
 from bam_driver.services_node import DriverServices
 from bam_msgs_py.convert import (
@@ -50,6 +51,7 @@ from bam_msgs_py.convert import (
     fill_joint_state,
     fill_wrench,
     ns_to_stamp,
+    stamp_to_ns,
 )
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, loop_status
 from bam_msgs_py.health import ExecStats
@@ -101,6 +103,16 @@ class DriverNode(Node):
             self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS) if self.lockstep else None
         )
         self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS)
+        self.gate = RecorderGate(
+            s.lockstep_recorder_window_s, s.lockstep_recorder_stall_s, self._stop
+        )
+        if self.lockstep:
+            self.create_subscription(
+                Time,
+                Topics.RECORDER_PROGRESS,
+                lambda t: self.gate.progress(stamp_to_ns(t)),
+                STATE_QOS,
+            )
         from rclpy.clock import Clock as RosClock
         from rclpy.clock import ClockType
 
@@ -119,6 +131,7 @@ class DriverNode(Node):
             wait_answer=self.slot.wait_for,
             subscribers=self._pub_js.get_subscription_count,
             stop=self._stop,
+            gate=self.gate,
         )
         self._lock_thread: threading.Thread | None = None
         self._helper = DriverServices(self, self.requests)
@@ -161,6 +174,7 @@ class DriverNode(Node):
         self._closed = True
         self._stop.set()
         self.slot.wake()
+        self.gate.wake()
         if self._lock_thread is not None:
             self._lock_thread.join(5.0)
         self._loop.stop()

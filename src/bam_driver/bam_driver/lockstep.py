@@ -10,6 +10,15 @@ answered and ``wait_subscribers`` subscriptions of ``/bam/joint_states`` are mat
 ``max_speed`` > 0 the steps are paced to at most that many times real time from step 1 on. The
 run does not depend on machine stalls: the same seed gives the same joint-state sequence.
 
+A recorder in another process is never outrun (:class:`RecorderGate`): once it reports
+the newest sample it has written on every stream (``/bam/recorder/progress``), step k waits while
+that is more than ``window`` behind it. The streams' writers keep 5 s of samples for a reliable
+reader (``bam_msgs_py.qos.STREAM_HISTORY_DEPTH``), so with a window inside that a lockstep
+recording loses no sample however slow the recorder gets (a loaded machine, a stall). A recorder
+that reports no progress for ``stall_s`` is no longer waited for (counted); one that stops
+recording says so (progress :data:`RecorderGate.DONE`). Real time never waits: the gate is a
+lockstep part only.
+
 The waiting and the clock are injected (``wait_answer``, ``subscribers``, ``stop``, ``clock_ns``),
 so a test drives :meth:`LockstepScheduler.run` deterministically on a fake clock. In the driver
 node ``wait_answer`` is :meth:`CommandSlot.wait_for`, the slot the command subscription fills.
@@ -23,8 +32,9 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from bam_msgs_py.health import ERROR, OK, Health
+from bam_msgs_py.names import RECORDING_DONE_STAMP_NS
 
-__all__ = ["CommandSlot", "LockstepScheduler", "StopEvent"]
+__all__ = ["CommandSlot", "LockstepScheduler", "RecorderGate", "StopEvent"]
 
 
 class StopEvent(Protocol):
@@ -78,10 +88,101 @@ class CommandSlot:
                 self._cond.notify_all()
 
 
+class RecorderGate:
+    """Lockstep backpressure from a recorder (module docstring).
+
+    :meth:`progress` is called with the recorder's newest sample stamp written on every stream
+    (ns; :data:`DONE` once it records no more); :meth:`hold` (the loop thread, before a step)
+    returns at once while the recorder is at most ``window_s`` behind the step's stamp, else
+    waits for it. A recorder that reports no progress for ``stall_s`` while the gate holds is
+    let go (``stalls`` + 1) until it reports again. ``window_s`` 0 turns the gate off."""
+
+    DONE = RECORDING_DONE_STAMP_NS
+    """Progress of a recorder that records no more (no step is held for it)."""
+
+    def __init__(
+        self,
+        window_s: float,
+        stall_s: float,
+        stop: StopEvent,
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        poll_s: float = 0.05,
+    ) -> None:
+        self.window_ns = round(window_s * 1e9)
+        self.stall_ns = round(stall_s * 1e9)
+        self._stop = stop
+        self._clock = clock_ns
+        self._poll_s = poll_s
+        self._cond = threading.Condition()
+        self.recorded_ns: int | None = None
+        """The recorder's progress (None: no recorder has reported, or it was let go)."""
+        self.holds = 0
+        """Steps that waited (or wait now) for the recorder."""
+        self.held_ns = 0
+        """Time spent waiting (ns, ``clock_ns``)."""
+        self.stalls = 0
+        """Times a recorder was let go after ``stall_s`` without progress."""
+
+    def progress(self, recorded_ns: int) -> None:
+        """The recorder has written every stream up to the sample stamped ``recorded_ns``."""
+        with self._cond:
+            self.recorded_ns = int(recorded_ns)
+            self._cond.notify_all()
+
+    def lag_ns(self, stamp_ns: int) -> int:
+        """How far the recorder is behind ``stamp_ns`` (0 when none reports or it is ahead)."""
+        rec = self.recorded_ns
+        return 0 if rec is None or rec == self.DONE else max(0, stamp_ns - rec)
+
+    def hold(self, stamp_ns: int) -> None:
+        """Before the step stamped ``stamp_ns``: wait while the recorder is more than the window
+        behind it (or until ``stop``, or a stall)."""
+        rec = self.recorded_ns
+        if self.window_ns <= 0 or rec is None or stamp_ns - rec <= self.window_ns:
+            return
+        self.holds += 1
+        clock = self._clock
+        t0 = clock()
+        last_progress = t0
+        stop = self._stop
+        with self._cond:
+            while not stop.is_set():
+                rec = self.recorded_ns
+                if rec is None or stamp_ns - rec <= self.window_ns:
+                    break
+                before = rec
+                self._cond.wait(self._poll_s)
+                now = clock()
+                if self.recorded_ns != before:
+                    last_progress = now
+                elif now - last_progress >= self.stall_ns:
+                    self.stalls += 1
+                    self.recorded_ns = None  # let go until it reports again
+                    break
+        self.held_ns += clock() - t0
+
+    def wake(self) -> None:
+        """Wake a waiting :meth:`hold` (after ``stop`` was set)."""
+        with self._cond:
+            self._cond.notify_all()
+
+    def health(self, stamp_ns: int) -> dict[str, object]:
+        """Values for the loop status: whether a recorder paces the run, and the waits."""
+        rec = self.recorded_ns
+        return {
+            "recorder_paced": rec is not None and rec != self.DONE,
+            "recorder_lag_s": self.lag_ns(stamp_ns) * 1e-9,
+            "recorder_holds": self.holds,
+            "recorder_held_s": self.held_ns * 1e-9,
+            "recorder_stalls": self.stalls,
+        }
+
+
 class LockstepScheduler:
     """Runs the lockstep steps (module docstring). ``wait_answer(stamp_ns, timeout_s)`` returns
     True once the command answering ``stamp_ns`` is in (False on a timeout or a stop);
-    ``subscribers()`` is the number of matched ``/bam/joint_states`` subscriptions."""
+    ``subscribers()`` is the number of matched ``/bam/joint_states`` subscriptions; ``gate``
+    (:meth:`RecorderGate.hold`) is asked before each step whether a recorder holds it."""
 
     def __init__(
         self,
@@ -95,6 +196,7 @@ class LockstepScheduler:
         subscribers: Callable[[], int],
         stop: StopEvent,
         clock_ns: Callable[[], int] = time.monotonic_ns,
+        gate: RecorderGate | None = None,
     ) -> None:
         self.period_ns = int(period_ns)
         self.timeout_s = float(timeout_s)
@@ -105,6 +207,7 @@ class LockstepScheduler:
         self._subscribers = subscribers
         self._stop = stop
         self._clock = clock_ns
+        self.gate = gate
         self.steps = 0
         self.timeouts = 0
         self.running = False
@@ -119,6 +222,7 @@ class LockstepScheduler:
         ``republish()`` sends sample 0 again during the start-up hold."""
         stop = self._stop
         clock = self._clock
+        hold = None if self.gate is None else self.gate.hold
         self.started_ns = clock()
         self.running = True
         try:
@@ -131,6 +235,10 @@ class LockstepScheduler:
                     if stop.is_set():
                         return
                     self.timeouts += 1
+                if hold is not None:
+                    hold(now)
+                    if stop.is_set():
+                        return
                 step(k, now)
                 if k == 0:
                     self._hold_start(now, republish)
@@ -160,7 +268,7 @@ class LockstepScheduler:
         """The ``<driver>: loop`` status in lockstep: steps, timeouts, steps per second (wall
         clock since the start) and the sim time reached."""
         elapsed = 0 if self.started_ns is None else self._clock() - self.started_ns
-        values = {
+        values: dict[str, object] = {
             "running": self.running,
             "lockstep": True,
             "cycles": self.steps,
@@ -168,4 +276,6 @@ class LockstepScheduler:
             "steps_per_s": self.steps / max(elapsed * 1e-9, 1e-9),
             "sim_time_s": self.steps * self.period_ns * 1e-9,
         }
+        if self.gate is not None:
+            values.update(self.gate.health(self.stamp(self.steps)))
         return Health(values, OK if self.running else ERROR)

@@ -112,6 +112,23 @@ class DriverNodeSettings:
         range=(0, 100),
         read_only=True,
     )
+    lockstep_recorder_window_s: float = spec(
+        1.0,
+        "lockstep: never run more than this far ahead of a recorder's written samples "
+        "(/bam/recorder/progress; inside the streams' 5 s repair history, so a lockstep "
+        "recording loses no sample); 0 = never wait for a recorder",
+        unit="s (sim time)",
+        range=(0.0, 4.0),
+        read_only=True,
+    )
+    lockstep_recorder_stall_s: float = spec(
+        10.0,
+        "lockstep: a recorder without progress for this long is no longer waited for "
+        "(counted in the loop status as recorder_stalls)",
+        unit="s",
+        range=(0.1, 600.0),
+        read_only=True,
+    )
     actuator_state_decimation: int = spec(
         10,
         "publish /bam/actuator_state every this many cycles",

@@ -55,7 +55,15 @@ class Topics:
     """visualization_msgs/MarkerArray: target and grip position for RViz."""
     DIAGNOSTICS: Final[str] = "/diagnostics"
     CLOCK: Final[str] = "/clock"
+    RECORDER_PROGRESS: Final[str] = "/bam/recorder/progress"
+    """builtin_interfaces/Time: the newest sample stamp a recorder has written on every live
+    stream (a lockstep driver never runs more than ``lockstep_recorder_window_s`` ahead of it);
+    :data:`RECORDING_DONE_STAMP_NS` once it records no more. Not part of a session's bag."""
 
+
+RECORDING_DONE_STAMP_NS: Final[int] = (2**31 - 1) * 1_000_000_000
+"""The progress (``Topics.RECORDER_PROGRESS``, ns; the largest builtin_interfaces/Time seconds) of
+a recorder that records no more: no step is ever held for it."""
 
 TOPIC_TYPES: Final[dict[str, str]] = {
     Topics.JOINT_STATES: "sensor_msgs/msg/JointState",

@@ -23,19 +23,33 @@ import time
 from pathlib import Path
 
 import rclpy
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
-from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.subscription import Subscription
 
-from bam_msgs_py.names import STREAM_TOPICS, TOPIC_TYPES, NodeNames, Topics
+from bam_msgs_py.convert import ns_to_stamp
+from bam_msgs_py.names import (
+    RECORDING_DONE_STAMP_NS,
+    STREAM_TOPICS,
+    TOPIC_TYPES,
+    NodeNames,
+    Topics,
+)
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 from bam_msgs_py.run_node import BackgroundSpinner, use_bam_dds_profile
-from bam_session.recording import DriverMissed, ParameterLedger, SessionCut, recorded_node
+from bam_session.parameter_client import ParameterCollector
+from bam_session.recording import (
+    DriverMissed,
+    ParameterLedger,
+    SessionCut,
+    recorded_node,
+    recorded_through,
+)
 from bam_session.session_bag import RecordingSummary, SessionWriter
 
 
@@ -72,10 +86,11 @@ class RecorderNode(Node):
             ParameterEvent, PARAMETER_EVENTS, self._on_parameter_event, qos_profile_parameter_events
         )
         self._best_effort: set[str] = set()
-        self._param_clients: dict[str, object] = {}
-        self._helper: Node | None = None
-        self._helper_spin: BackgroundSpinner | None = None
+        self._params = ParameterCollector(f"{NodeNames.RECORDER}_params", self.context)
+        self._progress = Time()
+        self._pub_progress = self.create_publisher(Time, Topics.RECORDER_PROGRESS, STATE_QOS)
         self.create_timer(0.5, self._adapt_qos)
+        self.create_timer(0.05, self._report_progress)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
@@ -165,60 +180,31 @@ class RecorderNode(Node):
     def collect_parameters(self, timeout_s: float = 2.0) -> dict[str, dict[str, object]]:
         """Parameters in force of the bam nodes in the graph (node name → {name: value})."""
         names = {n for n, _ns in self.get_node_names_and_namespaces()}
-        wanted = [n for n in names if recorded_node(n)]
-        found: dict[str, dict[str, object]] = {}
-        for node in sorted(wanted):
-            listed = self._call(
-                ListParameters, f"/{node}/list_parameters", ListParameters.Request(), timeout_s
-            )
-            if listed is None:
-                continue
-            req = GetParameters.Request(names=list(listed.result.names))
-            got = self._call(GetParameters, f"/{node}/get_parameters", req, timeout_s)
-            if got is None:
-                continue
-            found[node] = {
-                n: parameter_value_to_python(v) for n, v in zip(req.names, got.values, strict=True)
-            }
-        return found
-
-    def _call(self, srv_type: type, name: str, request: object, timeout_s: float) -> object:
-        # Service clients live on a helper node with its own executor thread, and are kept (never
-        # destroyed while spinning): the recording subscriptions' executor is never disturbed.
-        helper = self._param_helper()
-        client = self._param_clients.get(name)
-        if client is None:
-            client = self._param_clients[name] = helper.create_client(srv_type, name)
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            return None
-        future = client.call_async(request)
-        deadline = time.monotonic() + timeout_s
-        while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        return future.result() if future.done() else None
-
-    def _param_helper(self) -> Node:
-        if self._helper is None:
-            self._helper = rclpy.create_node(f"{NodeNames.RECORDER}_params", context=self.context)
-            self._helper_spin = BackgroundSpinner(
-                rclpy.executors.SingleThreadedExecutor(context=self.context), "bam_recorder_params"
-            )
-            self._helper_spin.executor.add_node(self._helper)
-            self._helper_spin.start()
-        return self._helper
+        return self._params.collect([n for n in names if recorded_node(n)], timeout_s)
 
     def destroy_node(self) -> None:
-        """Also stop the parameter helper (its thread joined first)."""
-        if self._helper is not None and self._helper_spin is not None:
-            self._helper_spin.stop()
-            self._helper.destroy_node()
-            self._helper = None
+        """Also stop the parameter helper."""
+        self._params.close()
         super().destroy_node()
 
     def stop_recording(self) -> None:
-        """Write no more messages (the bag stays open for its metadata)."""
+        """Write no more messages (the bag stays open for its metadata); a lockstep driver
+        no longer waits for this recorder."""
         with self._lock:
             self._closed = True
+        self._pub_progress.publish(ns_to_stamp(RECORDING_DONE_STAMP_NS))
+
+    def _report_progress(self) -> None:
+        """Publish the newest sample written on every live stream (lockstep backpressure)."""
+        if self._closed:
+            return
+        through = recorded_through(
+            {t: c.last_stamp_ns for t, c in self._writer.summary.streams.items()},
+            self._cut.last_arrival,
+            time.monotonic(),
+        )
+        if through is not None:
+            self._pub_progress.publish(ns_to_stamp(through, self._progress))
 
     def close(self, parameters: dict[str, dict[str, object]] | None = None) -> RecordingSummary:
         """Stop writing, store the parameters in the metadata, and finish the bag."""

@@ -12,6 +12,8 @@ keeps, and how many cycles the driver skipped itself (no ROS import).
   answer at the end (the newest values win).
 - :class:`DriverMissed`: the driver's missed-deadline count from its ``loop`` status (1 Hz), so
   the summary can tell cycles the driver never ran from samples lost on the way.
+- :func:`recorded_through`: the recorder's progress, the newest sample stamp written on every
+  live stream, which a lockstep driver paces itself on (``bam_driver.lockstep.RecorderGate``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ __all__ = [
     "ParameterLedger",
     "SessionCut",
     "recorded_node",
+    "recorded_through",
 ]
 
 PARAMETER_NODES = (NodeNames.DRIVER, NodeNames.CONTROLLER, NodeNames.TASK)
@@ -55,14 +58,15 @@ class SessionCut:
         self.cut_ns: int | None = None
         """The cut on the DDS source-timestamp clock (system time, ns); None while recording."""
         self.caught_up: set[str] = set()
-        self._seen: dict[str, float] = {}
+        self.last_arrival: dict[str, float] = {}
+        """Steady time (s) of each topic's last message."""
         self._clock = clock
         self._sleep = sleep
 
     def arrived(self, topic: str, source_ns: int) -> bool:
         """A message of ``topic`` sent at ``source_ns`` arrived: True if it is the session's
         (write it), False if it was sent after the cut."""
-        self._seen[topic] = self._clock()
+        self.last_arrival[topic] = self._clock()
         cut = self.cut_ns
         if cut is not None and source_ns > cut:
             self.caught_up.add(topic)
@@ -72,7 +76,7 @@ class SessionCut:
     def pending(self, since_s: float, idle_s: float) -> list[str]:
         """The streams not drained yet, for a cut at steady time ``since_s``."""
         now = self._clock()
-        seen = self._seen
+        seen = self.last_arrival
         return [
             t
             for t in self.streams
@@ -87,6 +91,24 @@ class SessionCut:
         while self._clock() - t0 < timeout_s and self.pending(t0, idle_s):
             self._sleep(poll_s)
         return self._clock() - t0
+
+
+def recorded_through(
+    last_stamps: Mapping[str, int | None],
+    last_arrival_s: Mapping[str, float],
+    now_s: float,
+    live_s: float = 1.0,
+) -> int | None:
+    """The newest sample stamp (ns) up to which every live stream is written: the smallest of
+    the streams' last header stamps (``last_stamps``), over the streams that had a message in the
+    last ``live_s`` (``last_arrival_s``, steady s; a stream whose publisher is gone no longer
+    counts). None while no stream is live."""
+    live = [
+        stamp
+        for topic, stamp in last_stamps.items()
+        if stamp is not None and now_s - last_arrival_s.get(topic, -float("inf")) <= live_s
+    ]
+    return min(live) if live else None
 
 
 class ParameterLedger:
