@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 
 from bam_msgs_py.convert import command_from_msg, stamp_to_ns, wrench_from_msg
 from bam_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, Topics
-from bam_msgs_py.qos import SENSOR_QOS
+from bam_msgs_py.qos import RECORDER_QOS, SENSOR_QOS
 
 pytestmark = pytest.mark.ros
 
@@ -20,7 +20,9 @@ pytestmark = pytest.mark.ros
 def test_flow_commands_answer_samples(launch, ros_context):
     diag = Diagnostics(ros_context)
     cmds = ros_context.subscribe(JointState, Topics.COMMAND, SENSOR_QOS)
-    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS)
+    # the test's own joint states reliable and deep (a recorder's QoS): it sees every sample,
+    # however loaded the machine, so every command's stamp must be one of them
+    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, RECORDER_QOS, keep=100_000)
     ves = ros_context.subscribe(WrenchStamped, Topics.VE_WRENCH, SENSOR_QOS)
     launch(["controller", *CONTROLLER_ARGS])
     launch(["viscous", *VE_ARGS])
@@ -29,14 +31,15 @@ def test_flow_commands_answer_samples(launch, ros_context):
     n_cmds = len(cmds.wait_for_count(200))
     ves.wait_for_count(50)
     cmds.wait_for_count(n_cmds + 100)  # commands that answer samples this test surely saw
-    joint_stamps = {stamp_to_ns(m.header.stamp) for m in joints.messages}
     got = cmds.messages
     for m in got[-100:]:
         _stamp, effort = command_from_msg(m)  # validates names, lengths, brake signs
         assert tuple(m.name) == ACTUATOR_NAMES and effort.shape == (4,)
     # every command is stamped with a driver sample's stamp
     stamps = [stamp_to_ns(m.header.stamp) for m in got[-100:]]
-    assert len(set(stamps) & joint_stamps) >= 50
+    wait_for(lambda: stamp_to_ns(joints.latest.header.stamp) >= max(stamps), what="the samples")
+    joint_stamps = {stamp_to_ns(m.header.stamp) for m in joints.messages}
+    assert set(stamps) <= joint_stamps, sorted(set(stamps) - joint_stamps)[:5]
     assert stamps == sorted(stamps)
     v = wrench_from_msg(ves.latest, BASE_FRAME)
     assert stamp_to_ns(ves.latest.header.stamp) in joint_stamps | set(stamps) or v.stamp_ns > 0
