@@ -28,8 +28,7 @@ devices:
     position_range: [[-1.65, 1.65], [-0.78, 0.78], [0.20, 1.30]]  # rad, rad, m; outside -> OUT_OF_RANGE (workspace + margin)
     max_step_counts: 2000         # counts per cycle; larger |delta| (yaw 0.19 rad/ms, linear 10 m/s) -> OUT_OF_RANGE (jump)
   brake_board:
-    lut_torque_nm: [0.0, 1.7]     # N*m at the brake shaft; torque -> coil current look-up table (paper sec. 3), ascending
-    lut_current_a: [0.0, 0.425]   # A; B15 coil (confirm rated current / torque curve); linear 4 N*m/A = sim torque_per_amp
+    # (the torque -> coil current table is the driver's: config/driver.yaml brake_lut, used by every backend)
     watchdog_cycles: 20           # board cycles without a brake_cmd -> all coils 0 A (the board's own watchdog)
   ati:
     base_id: 0x3E                 # Net CAN OEM base id (default 0x20 collides with RPDOs of nodes 1-15): confirm / set with opcode 0xD

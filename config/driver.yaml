@@ -50,3 +50,10 @@ bam_driver:
     realtime_priority: 0                  # SCHED_FIFO priority of the loop thread (0 = normal scheduling)
     expected_commander: "bam_controller"  # the one node allowed to publish /bam/command (one-commander rule)
     command_stamp_tolerance_s: 0.02       # s; commands stamped this much after the newest sample are rejected (future)
+    # The brakes' torque -> coil current table (bam_driver.brake_lut), used the same way by every backend
+    # (sim: before the simulated brakes; can: the brake board's brake_cmd). Measured on a slowly rising
+    # current sweep after conditioning cycles (docs/REAL_DEVICE.md "Brake table"); here by `bam brake-lut --write`
+    # on the simulated B15 (config/sim.yaml plant.brake). Torques at the brake shaft, ascending.
+    brake_lut:
+      torque_nm: [0.0143, 0.0255, 0.1044, 0.2228, 0.3452, 0.4659, 0.5839, 0.6982, 0.8088, 0.9147, 1.0157, 1.1115, 1.202, 1.2872, 1.3667, 1.4408, 1.5098, 1.5734, 1.6323, 1.6862, 1.7334] # N*m; table torques (first = the drag at 0 A)
+      current_a: [0.0, 0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.175, 0.2, 0.225, 0.25, 0.275, 0.3, 0.325, 0.35, 0.375, 0.4, 0.425, 0.45, 0.475, 0.5] # A; coil currents for them

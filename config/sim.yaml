@@ -9,24 +9,32 @@ plant:
   moving_mass_kg: 3.56                # kg; point mass at the grip for the revolute parallel-axis term (assumed = linear mass; confirm)
   yaw_inertia0_kgm2: 0.6              # kg·m²; yaw inertia at r = 0 (assumed; confirm from [3])
   pitch_inertia0_kgm2: 0.5            # kg·m²; pitch inertia at r = 0 incl. balancer (assumed; confirm from [3])
-  coulomb_friction: [0.8, 0.8, 15.81] # N·m, N·m, N; linear = Table I F_c; revolute "<2 N·m" (paper 2.1; 0.8 assumed)
+  coulomb_friction: [1.99, 1.99, 15.81] # N·m, N·m, N; linear = Table I F_c; revolute "<2 N·m" (paper 2.1): fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
   viscous_friction: [0.05, 0.05, 7.59] # N·m·s/rad, N·m·s/rad, N·s/m; linear = Table I B; revolute assumed
   friction_alpha_spm: 19.72           # s/m; linear sliding friction shape α of model (1), F_c(2/(1+e^(-α|v|))-1) (Table I)
   linear_friction_noise_var_N2: 5.47  # N²; stationary variance of friction-magnitude noise w (Table I residual variance)
   linear_friction_noise_cutoff_hz: 5.0 # Hz; first-order low-pass band-limiting w (assumed; confirm)
-  gravity_mps2: 9.81                  # m/s²; acts along r as -m g sin(pitch); pitch balanced by springs (paper 2.3)
+  gravity_mps2: 9.81                  # m/s²; acts along r as -m g sin(pitch); pitch balanced by springs (paper 2.3) up to V_b below
+  pitch_balance_moment_kgm: -0.0145   # kg·m; mu0 of the balancer residual V_b = g (mu0 + mu1 r) sin(phi) + kappa phi²/2 (bam_sim.plant); fitted to the control-off trials (bam calibrate, seed 0)
+  pitch_balance_mass_kg: 0.18         # kg; mu1 of V_b: part of the moving mass the balancer misses (assumed: 5 % of 3.56 kg)
+  pitch_balance_stiffness_Nmprad: -2.64 # N·m/rad; kappa of V_b; fitted to the control-off trials (bam calibrate, seed 0)
   q_min: [-1.5708, -0.7, 0.25]        # rad, rad, m; lower end stops (assumed; confirm on the device)
   q_max: [1.5708, 0.7, 1.25]          # rad, rad, m; upper end stops; r_max 1.25 m (paper Fig. 6), angles assumed
   q0: [0.0, 0.0, 0.76]                # rad, rad, m; initial configuration (r = 0.76 m as in paper Fig. 4)
   stop_stiffness: [20000.0, 20000.0, 50000.0] # N·m/rad, N·m/rad, N/m; end-stop springs (assumed)
   stop_damping: [400.0, 400.0, 500.0] # N·m·s/rad, N·m·s/rad, N·s/m; end-stop dampers (assumed)
   max_substep_s: 0.0005               # s; longest physics substep: 2 substeps per 1 ms control step (design choice)
-  brake:
-    max_torque_Nm: 1.7                # N·m at brake shaft; B15 = 15 lb·in; 200 N at 1 m / 120 (paper 2.1)
+  brake:                              # truth of current -> torque (bam_sim.brake); the driver's table is config/driver.yaml brake_lut
+    rated_current_A: 0.5              # A; amplifier output limit, setpoints above are clamped (= brake_cmd range; confirm rated coil current)
+    torque_per_amp_NmpA: 5.0          # N·m/A; slope of the linear region (assumed B15 curve; confirm with the lab's sweep)
+    threshold_current_A: 0.02         # A; little torque below it, particles must chain (assumed; confirm)
+    knee_width_A: 0.01                # A; width of the smooth threshold (assumed)
+    saturation_torque_Nm: 2.2         # N·m; asymptote; 1.7 N·m (B15 15 lb·in, paper 2.1: 200 N at 1 m) reached near 0.48 A (assumed)
+    hysteresis_A: 0.02                # A; major-loop width in current, rising vs falling (hardware.md: hysteresis; size assumed)
+    hysteresis_plays: 3               # play operators of the Prandtl-Ishlinskii hysteresis (design choice)
     time_constant_s: 0.02             # s; first-order lag, allowed 0.015-0.025 (paper 3: 15-25 ms)
-    hysteresis_Nm: 0.034              # N·m; play-operator width rising vs falling, 2 % of max (assumed; confirm)
-    residual_drag_Nm: 0.005           # N·m; drag at zero current (assumed; confirm)
-    torque_per_amp_NmpA: 4.0          # N·m/A; coil torque per amp, reporting only (assumed; confirm rated current)
+    residual_drag_Nm: 0.005           # N·m; drag at zero current (hardware.md: some drag; size assumed)
+    torque_scale: [0.569, 0.569, 0.0819] # per unit yaw, pitch, linear: torque relative to the unit the table was measured on; fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
     kb: [0.008333333333333333, 0.008333333333333333, 0.0085] # brake N·m per joint N·m (1/120) / per N (m) (ARCHITECTURE.md; confirm)
   motor:
     km_m: 0.002125                    # m; motor N·m per N along r (ARCHITECTURE.md; confirm)
@@ -71,18 +79,18 @@ protocol:
     trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.1, sweep_to_hz: 0.6, sweep_period_s: 20.0}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
     speed_bins: [0.05, 0.1, 0.2, 0.4, 0.8]  # m/s; free-motion residual bins
   viscous:                            # paper 4.1/4.2, Fig. 4: 44 N*s/m Cartesian viscosity on one axis
-    duration_s: 30.0                  # s
+    duration_s: 37.8                  # s; settle_s + 34.8 s analysed: the length the paper's Coulomb RMS and ITAE imply (bam_experiments.paper)
+    pitch:                            # dot: 0.3 m of arc at r = 0.76 m (Fig. 4), 0.3 Hz: peak grip speed ~0.6 m/s, Fig. 4's velocity range
+      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.395, frequency_hz: 0.3, sweep_to_hz: 0.3}  # target dot (TrajectoryParams keys; overrides the trajectory section)
+      ve: {damping_ns_per_m: [0.0, 44.0, 0.0], frame: joint}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m)
+    linear:                           # dot: the same 0.3 m at 0.3 Hz along r
+      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}  # target dot (TrajectoryParams keys; overrides the trajectory section)
+      ve: {damping_ns_per_m: [0.0, 0.0, 44.0], frame: joint}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m)
+  coulomb:                            # paper 4.2, Fig. 5: C_ve(t) sinusoidal at 0.2 Hz, the operator tracks the dot "at a different frequency" (0.3 Hz)
+    duration_s: 37.8                  # s; as viscous
     pitch:
-      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
-      ve: {damping_ns_per_m: [0.0, 44.0, 0.0], frame: joint}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
+      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.395, frequency_hz: 0.3, sweep_to_hz: 0.3}  # the viscous trial's dot
+      ve: {amplitude: [0.0, 2.5, 0.0], offset: [0.0, 3.5, 0.0], frequency_hz: [0.2, 0.2, 0.2]}  # N*m; C_ve 1-6 N*m at 0.2 Hz (levels assumed: the paper gives none)
     linear:
-      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
-      ve: {damping_ns_per_m: [0.0, 0.0, 44.0], frame: joint}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
-  coulomb:                            # paper 4.2, Fig. 5: C_ve(t) at 0.2 Hz, operator at another frequency
-    duration_s: 30.0                  # s
-    pitch:
-      trajectory: {axis: pitch, centre: [0.0, 0.0, 0.76], amplitude: 0.3, frequency_hz: 0.45, sweep_to_hz: 0.45}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
-      ve: {amplitude: [0.0, 2.5, 0.0], offset: [0.0, 3.5, 0.0], frequency_hz: [0.2, 0.2, 0.2]}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
-    linear:
-      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.45, sweep_to_hz: 0.45}  # target dot (TrajectoryParams keys; overrides the trajectory section; assumed)
-      ve: {amplitude: [0.0, 0.0, 8.0], offset: [0.0, 0.0, 12.0], frequency_hz: [0.2, 0.2, 0.2]}  # VE parameters (config/ve.yaml keys); paper 4.1 (44 N*s/m), Fig. 5 ranges
+      trajectory: {axis: linear, centre: [0.0, 0.0, 0.75], amplitude: 0.3, frequency_hz: 0.3, sweep_to_hz: 0.3}  # the viscous trial's dot
+      ve: {amplitude: [0.0, 0.0, 8.0], offset: [0.0, 0.0, 15.81], frequency_hz: [0.2, 0.2, 0.2]}  # N; C_ve centred on the friction envelope F^c (Fig. 5's lines: "tracked even inside the friction envelope"), amplitude assumed

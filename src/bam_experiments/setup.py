@@ -32,6 +32,8 @@ setup(
         ],
         "bam.commands": [
             "analyze = bam_experiments.commands.analyze",
+            "brake-lut = bam_experiments.commands.brake_lut",
+            "calibrate = bam_experiments.commands.calibrate",
             "experiment = bam_experiments.commands.experiment",
             "identify = bam_experiments.commands.identify",
             "passivity-bound = bam_experiments.commands.passivity_bound",

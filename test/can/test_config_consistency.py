@@ -7,9 +7,11 @@ import math
 import pytest
 from can_rig import CAN_MAP
 
-from bam_driver.can.brake_board import BrakeLut
+from bam_driver.brake_lut import BrakeLut
 from bam_driver.can.frame_map import load_can_map
 from bam_driver.driver_core import load_driver_params
+from bam_driver.node_settings import load_driver_config
+from bam_sim.brake_lut import measure_lut
 from bam_sim.params import load_sim_params
 
 CMAP = load_can_map(CAN_MAP)
@@ -26,11 +28,19 @@ def test_motor_limit_fits_the_rpdo() -> None:
     assert -lo >= DRV.motor_torque_limit_nm and hi >= DRV.motor_torque_limit_nm
 
 
-def test_brake_lut_covers_the_brake_range() -> None:
-    lut = BrakeLut(CMAP.devices["brake_board"])
-    assert lut.torque_nm[-1] >= DRV.brake_max_torque_nm
-    # the shipped LUT is the simulated coil's torque per amp (so sim and CAN agree)
-    assert lut.current(1.0) == pytest.approx(1.0 / SIM.plant.brake.torque_per_amp_NmpA)
+def test_brake_lut_covers_the_brake_range_and_fits_the_frame() -> None:
+    lut = BrakeLut(load_driver_config()[1].brake_lut)
+    assert lut.max_torque_nm >= DRV.brake_max_torque_nm
+    _lo, hi = CMAP.frame("brake_cmd").fields[1].range
+    assert lut.max_current_a <= hi
+
+
+def test_the_shipped_brake_lut_is_the_one_measured_on_the_simulated_brake() -> None:
+    """config/driver.yaml brake_lut = `bam brake-lut` on config/sim.yaml's brake (4 decimals)."""
+    shipped = load_driver_config()[1].brake_lut
+    measured = measure_lut(SIM.plant.brake).table
+    assert shipped.current_a == pytest.approx(measured.current_a, abs=1e-4)
+    assert shipped.torque_nm == pytest.approx(measured.torque_nm, abs=1e-4)
 
 
 def test_encoder_resolution_equals_the_simulated_encoders() -> None:

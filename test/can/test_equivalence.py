@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from can_rig import NO_GUARD, Rig
 
+from bam_driver.brake_lut import BrakeLutParams
 from bam_driver.driver_core import DriverCore
 from bam_sim.backend import SimBackend
 from bam_sim.params import load_sim_params
@@ -14,10 +15,14 @@ from bam_sim.params import load_sim_params
 MOTOR_LSB_NM = 7e-5  # 0x6071 per-mille of 70 mN*m (config/can_map.yaml)
 
 
+_TABLE = BrakeLutParams().torque_nm
+
+
 def _command(i: int) -> list[float]:
-    """Brake torques on the 0.4 mN*m LUT grid, motor on the per-mille grid (exact in frames);
-    the motor only after the CiA 402 enable sequence (a few cycles)."""
-    brakes = [0.4 if (i // 400) % 2 else 0.0, 0.2, 0.1 if i > 1500 else 0.0]
+    """Brake torques at entries of the driver's table (their currents, 25 mA steps, are exact in
+    the 0.1 mA frames), motor on the per-mille grid; the motor only after the CiA 402 enable
+    sequence (a few cycles)."""
+    brakes = [_TABLE[4] if (i // 400) % 2 else 0.0, _TABLE[2], _TABLE[1] if i > 1500 else 0.0]
     motor = (143 if (i // 300) % 2 else -286) * MOTOR_LSB_NM if i > 20 else 0.0
     return [*brakes, motor]
 

@@ -10,6 +10,7 @@ import can
 import pytest
 from can_rig import Rig
 
+from bam_driver.brake_lut import BrakeLut
 from bam_driver.can.faulhaber import Cia402State
 from bam_driver.can.faults import CanFaultError, FaultCode
 
@@ -22,7 +23,8 @@ def rig() -> Iterator[Rig]:
     r.run(30, LIVE)  # NMT start + CiA 402 enable sequence + filled checks
     assert not r.core.fault, r.backend.faults()
     assert r.fw.state == Cia402State.ENABLED
-    assert r.fw.setpoints_a == pytest.approx([0.1, 0.05, 0.025])
+    # the driver's table turned the torques into currents (0.1 mA frame LSB)
+    assert r.fw.setpoints_a == pytest.approx([BrakeLut().current(t) for t in LIVE[:3]], abs=0.5e-4)
     yield r
     r.close()
 
@@ -146,7 +148,9 @@ def test_read_raises_while_latched_and_reset_recovers(rig: Rig) -> None:
     rig.core.reset_faults()
     rig.run(3, LIVE)
     assert not rig.core.fault and not rig.backend.faults()
-    assert rig.fw.setpoints_a == pytest.approx([0.1, 0.05, 0.025])
+    assert rig.fw.setpoints_a == pytest.approx(
+        [BrakeLut().current(t) for t in LIVE[:3]], abs=0.5e-4
+    )
 
 
 def test_emcy_reset_reenables_the_drive(rig: Rig) -> None:

@@ -104,10 +104,9 @@ DEVICE_MUTATIONS = [
     (AtiMini45, "6x6", lambda d: d["devices"]["ati"].update(calibration_matrix=[[1.0] * 5] * 6)),
     (
         BrakeBoard,
-        "ascending",
-        lambda d: d["devices"]["brake_board"].update(lut_torque_nm=[1.0, 0.5]),
+        "exceeds",
+        lambda d: _frame(d, "brake_cmd")["fields"][2].update(range=[0.0, 0.3]),
     ),
-    (BrakeBoard, "exceeds", lambda d: d["devices"]["brake_board"].update(lut_current_a=[0.0, 0.8])),
     (FaulhaberDrive, "COB-ID", lambda d: d["devices"]["motor"].update(node_id=2)),
     (
         FaulhaberDrive,

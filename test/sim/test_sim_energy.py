@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -19,17 +20,18 @@ TOL = 1e-9  # J
 
 
 def mechanical(plant: SimulatedBAM) -> float:
-    """KE + end-stop potential − work of gravity: non-increasing for an unactuated, untouched
-    plant (gravity+balancer is not a potential field, so its work stands in for the potential)."""
+    """KE + end-stop potential − work of gravity − work of the balancer residual: non-increasing
+    for an unactuated, untouched plant (the ideal gravity+balancer field is not a potential, so
+    its work stands in for the potential; the residual's work is −ΔV_b up to O(h))."""
     e = plant.energy()
-    return e.kinetic_J + e.stop_potential_J - e.work_gravity_J
+    return e.kinetic_J + e.stop_potential_J - e.work_gravity_J - e.work_balance_J
 
 
 @settings(max_examples=80, deadline=None)
 @given(
     frac=st.tuples(*[st.floats(0.0, 1.0)] * 3),
     qd0=st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-2.5, 2.5)),
-    brakes=st.tuples(*[st.floats(0.0, 0.3)] * 3),
+    brakes=st.tuples(*[st.floats(0.0, 0.1)] * 3),  # coil currents (A)
     seed=st.integers(0, 2**31),
 )
 def test_unactuated_plant_never_gains_energy(frac, qd0, brakes, seed) -> None:
@@ -62,7 +64,7 @@ def test_ledger_closes_with_motor_and_hand_and_dissipative_terms_per_step() -> N
     for k in range(3000):
         f = op.force(plant.t, plant.grip_position(), plant.grip_velocity())
         if k % 50 == 0:
-            cmd = [*rng.uniform(0.0, 0.4, 3), rng.uniform(-0.13, 0.13)]
+            cmd = [*rng.uniform(0.0, 0.1, 3), rng.uniform(-0.13, 0.13)]
         plant.step(0.001, cmd, f)
         e = plant.energy()
         assert e.work_brakes_J <= prev.work_brakes_J + 1e-12
@@ -77,7 +79,10 @@ def test_ledger_closes_with_motor_and_hand_and_dissipative_terms_per_step() -> N
 
 def test_pitch_locked_kinetic_plus_gravity_potential_never_increases() -> None:
     phi = 0.45
-    plant = SimulatedBAM(PARAMS, seed=5, q0=[0.0, phi, 0.7], qd0=[0.0, 0.0, 1.5])
+    balanced = dataclasses.replace(
+        PARAMS, pitch_balance_moment_kgm=0.0, pitch_balance_mass_kg=0.0
+    )  # a perfect balancer: no pitch torque, no radial pull of its own
+    plant = SimulatedBAM(balanced, seed=5, q0=[0.0, phi, 0.7], qd0=[0.0, 0.0, 1.5])
     m_g = PARAMS.linear_mass_kg * PARAMS.gravity_mps2
 
     def energy() -> float:
@@ -85,7 +90,7 @@ def test_pitch_locked_kinetic_plus_gravity_potential_never_increases() -> None:
 
     prev = energy()
     for _ in range(1500):
-        plant.step(0.001, [0.0, 1.7, 0.0, 0.0], [0.0, 0.0, 0.0])
+        plant.step(0.001, [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, 0.0])  # pitch brake at 0.5 A
         assert plant.q[1] == phi  # the balanced pitch axis has no gravity torque to move it
         now = energy()
         assert now <= prev + 1e-9
@@ -141,3 +146,37 @@ def test_pushing_into_the_stop_is_held_without_creep_or_pull() -> None:
     left = plant.q[2] - PARAMS.q_max[2]
     assert left < pen
     assert left * PARAMS.stop_stiffness[2] < PARAMS.coulomb_friction[2] + 4 * math.sqrt(5.47)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    mu0=st.floats(-1.0, 1.0),
+    mu1=st.floats(-1.0, 1.0),
+    kappa=st.floats(-20.0, 20.0),
+    phi0=st.floats(-0.6, 0.6),
+    qd0=st.tuples(st.floats(-1.0, 1.0), st.floats(-2.0, 2.0), st.floats(-1.0, 1.0)),
+)
+def test_balancer_residual_is_a_potential(mu0, mu1, kappa, phi0, qd0) -> None:
+    """Frictionless and unbraked, the residual V_b conserves KE + V_b (+ the radial weight's
+    work): its work is −ΔV_b up to the explicit force's O(h) error, never a net gain beyond it."""
+    frictionless = dataclasses.replace(
+        PARAMS,
+        coulomb_friction=(0.0, 0.0, 0.0),
+        viscous_friction=(0.0, 0.0, 0.0),
+        linear_friction_noise_var_N2=0.0,
+        pitch_balance_moment_kgm=mu0,
+        pitch_balance_mass_kg=mu1,
+        pitch_balance_stiffness_Nmprad=kappa,
+        brake=dataclasses.replace(PARAMS.brake, residual_drag_Nm=0.0),
+    )
+    plant = SimulatedBAM(frictionless, seed=0, q0=[0.0, phi0, 0.7], qd0=qd0)
+    path = 0.0
+    for _ in range(500):
+        q = plant.q
+        plant.step(0.001, [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        path += float(np.abs(plant.q - q).sum())
+        e = plant.energy()
+        # the force is explicit (start of each substep): error ≤ ½ |∂²V_b| Δq per substep
+        bound = 0.5 * (abs(kappa) + 9.81 * (abs(mu0) + 2.0 * abs(mu1)) + 1.0) * path * 1e-3
+        assert abs(e.work_balance_J + e.balance_potential_J) <= bound + 1e-9
+        assert abs(e.residual_J) < 1e-9

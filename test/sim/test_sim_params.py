@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from bam_msgs_py.settings import SettingsError, build, to_dict
+from bam_sim.brake import BrakeBank
 from bam_sim.params import (
     BrakeParams,
     MotorParams,
@@ -91,11 +92,16 @@ def test_dataclasses_are_frozen_and_validate_directly() -> None:
         with pytest.raises(dataclasses.FrozenInstanceError):
             inst.__setattr__(dataclasses.fields(inst)[0].name, 1.0)
     with pytest.raises(ValueError):
-        BrakeParams(max_torque_Nm=float("nan"))
+        BrakeParams(saturation_torque_Nm=float("nan"))
 
 
 def test_brake_saturation_matches_200_N_at_1_m() -> None:
-    b = BrakeParams()
-    # paper 2.1: 200 N maximum resistance at one metre, through the 1/120 cable drive
-    assert b.max_torque_Nm / b.kb[1] == pytest.approx(200.0, rel=0.03)
-    assert b.max_torque_Nm / b.kb[2] == pytest.approx(200.0, rel=0.03)
+    b = BrakeParams(torque_scale=(1.0, 1.0, 1.0))
+    # paper 2.1: 200 N maximum resistance at one metre, through the 1/120 cable drive: the nominal
+    # brake (torque_scale 1) reaches 1.7 N·m (B15, 15 lb·in) at its rated current
+    bank = BrakeBank(b)
+    bank.set_current(b.rated_current_A, 0.0, 0.0)
+    for _ in range(500):
+        rated = bank.advance(0.001)[0]
+    assert rated / b.kb[1] == pytest.approx(200.0, rel=0.05)
+    assert rated / b.kb[2] == pytest.approx(200.0, rel=0.05)

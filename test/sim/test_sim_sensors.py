@@ -94,11 +94,11 @@ def test_ft_saturation_flag_and_clipping(f_sensor, saturated) -> None:
 def test_actuator_currents() -> None:
     plant = SimulatedBAM(PARAMS, seed=0)
     for _ in range(20):
-        plant.step(0.001, [0.4, 0.8, 5.0, 0.1], [0.0, 0.0, 0.0])
+        plant.step(0.001, [0.1, 0.2, 5.0, 0.1], [0.0, 0.0, 0.0])  # coil currents (A)
     i = plant.actuator_currents()
     assert i.shape == (4,)
-    k = PARAMS.brake.torque_per_amp_NmpA
-    np.testing.assert_allclose(i[:3], [0.4 / k, 0.8 / k, PARAMS.brake.max_torque_Nm / k])
+    # the amplifier regulates the setpoint, clamped to its rated current
+    np.testing.assert_allclose(i[:3], [0.1, 0.2, PARAMS.brake.rated_current_A])
     assert i[3] == pytest.approx(0.1 / PARAMS.motor.torque_constant_NmpA, rel=1e-6)
     plant.step(0.001, [0.0, 0.0, 0.0, -1.0], [0.0, 0.0, 0.0])
     assert plant.actuator_currents()[3] < 0.0

@@ -3,6 +3,7 @@ and brakes only ever oppose the motion."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,6 +15,17 @@ from bam_sim.params import PlantParams
 from bam_sim.plant import SimulatedBAM
 
 PARAMS = PlantParams()
+BALANCED = dataclasses.replace(
+    PARAMS,
+    pitch_balance_moment_kgm=0.0,
+    pitch_balance_mass_kg=0.0,
+    pitch_balance_stiffness_Nmprad=0.0,
+)
+"""The plant with a perfect pitch balancer (no pitch torque from gravity)."""
+NOMINAL = dataclasses.replace(
+    BALANCED, brake=dataclasses.replace(PARAMS.brake, torque_scale=(1.0, 1.0, 1.0))
+)
+"""... and with brakes of the unit the driver's table was measured on."""
 OFF = [0.0, 0.0, 0.0, 0.0]
 
 
@@ -25,20 +37,18 @@ def e_r(q: np.ndarray) -> np.ndarray:
     return attitude(q)[:, 0]
 
 
-def pitch_capacity_Nm(brake_cmd: float) -> float:
-    b = PARAMS.brake
-    return (brake_cmd - b.hysteresis_Nm / 2 + b.residual_drag_Nm) / b.kb[
-        1
-    ] + PARAMS.coulomb_friction[1]
+def pitch_capacity_Nm(plant: SimulatedBAM) -> float:
+    """The pitch joint's static holding torque now: its brake capacity through Kb + friction."""
+    return plant.brake_capacities_Nm()[1] / PARAMS.brake.kb[1] + PARAMS.coulomb_friction[1]
 
 
 def test_braked_pitch_below_level_does_not_creep() -> None:
-    plant = SimulatedBAM(PARAMS, seed=0)
-    cmd = [0.0, 1.0, 0.0, 0.0]
+    plant = SimulatedBAM(BALANCED, seed=0)
+    cmd = [0.0, 0.25, 0.0, 0.0]  # 0.25 A
     for _ in range(300):  # let the brake engage
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
     r = plant.q[2]
-    force = 0.9 * pitch_capacity_Nm(1.0) / r  # N along e_φ: 90 % of the holding torque
+    force = 0.9 * pitch_capacity_Nm(plant) / r  # N along e_φ: 90 % of the holding torque
     enc0 = plant.encoders()
     for _ in range(3000):
         plant.step(0.001, cmd, force * e_phi(plant.q))
@@ -47,11 +57,11 @@ def test_braked_pitch_below_level_does_not_creep() -> None:
 
 
 def test_braked_pitch_above_level_moves() -> None:
-    plant = SimulatedBAM(PARAMS, seed=0)
-    cmd = [0.0, 1.0, 0.0, 0.0]
+    plant = SimulatedBAM(BALANCED, seed=0)
+    cmd = [0.0, 0.25, 0.0, 0.0]
     for _ in range(300):
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
-    force = 1.2 * pitch_capacity_Nm(1.0) / plant.q[2]
+    force = 1.2 * pitch_capacity_Nm(plant) / plant.q[2]
     phi0 = plant.q[1]
     for _ in range(200):
         plant.step(0.001, cmd, force * e_phi(plant.q))
@@ -60,16 +70,18 @@ def test_braked_pitch_above_level_moves() -> None:
 
 
 def test_linear_axis_held_by_friction_and_brake_then_slips() -> None:
-    plant = SimulatedBAM(PARAMS, seed=4)
-    cmd = [2.0, 2.0, 0.3, 0.0]  # revolute axes locked, linear brake ≈ 35 N + 15.81 N friction
+    plant = SimulatedBAM(NOMINAL, seed=4)
+    cmd = [0.5, 0.5, 0.05, 0.0]  # revolute axes locked; linear brake at 50 mA + 15.81 N friction
     for _ in range(300):
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
     r0 = plant.q[2]
+    hold = plant.brake_capacities_Nm()[2] / PARAMS.brake.kb[2] + PARAMS.coulomb_friction[2]
+    assert 20.0 < hold < 60.0
     for _ in range(3000):
-        plant.step(0.001, cmd, 30.0 * e_r(plant.q))
+        plant.step(0.001, cmd, 0.6 * hold * e_r(plant.q))
     assert plant.q[2] == r0
     for _ in range(300):
-        plant.step(0.001, cmd, 80.0 * e_r(plant.q))
+        plant.step(0.001, cmd, 2.0 * hold * e_r(plant.q))
     assert plant.q[2] > r0 + 0.01
 
 
@@ -124,14 +136,14 @@ def test_sliding_linear_joint_stops_without_reversing() -> None:
 
 
 def test_gravity_pulls_the_carriage_down_when_the_arm_points_up() -> None:
-    plant = SimulatedBAM(PARAMS, seed=3, q0=[0.0, 0.69, 0.9])
+    plant = SimulatedBAM(BALANCED, seed=3, q0=[0.0, 0.69, 0.9])
     for _ in range(1500):
         plant.step(0.001, OFF, [0.0, 0.0, 0.0])
     assert plant.q[2] < 0.85
     assert plant.q[1] == 0.69  # the spring mechanism balances pitch: no pitch torque
     assert plant.energy().work_gravity_J > 0.0
     # pointing down, the carriage slides outward
-    plant = SimulatedBAM(PARAMS, seed=3, q0=[0.0, -0.69, 0.6])
+    plant = SimulatedBAM(BALANCED, seed=3, q0=[0.0, -0.69, 0.6])
     for _ in range(1500):
         plant.step(0.001, OFF, [0.0, 0.0, 0.0])
     assert plant.q[2] > 0.65
@@ -147,10 +159,11 @@ def test_motor_drives_r_outward_for_positive_torque_and_saturates() -> None:
         plant.step(0.001, [0.0, 0.0, 0.0, -5.0], [0.0, 0.0, 0.0])
     assert plant.q[2] < 0.76
     assert plant.motor_torque_Nm == pytest.approx(-0.13)
-    # 0.13 N·m / 2.125 mm = 61 N along r; below friction + 0.3 N·m linear brake it holds
-    plant = SimulatedBAM(PARAMS, seed=0)
+    # 0.13 N·m / 2.125 mm = 61 N along r; below friction + the linear brake at 0.5 A it holds
+    plant = SimulatedBAM(NOMINAL, seed=0)
     for _ in range(300):  # engage the brake first (20 ms lag)
         plant.step(0.001, [0.0, 0.0, 0.5, 0.0], [0.0, 0.0, 0.0])
+    assert plant.brake_capacities_Nm()[2] / PARAMS.brake.kb[2] + PARAMS.coulomb_friction[2] > 61.0
     for _ in range(500):
         plant.step(0.001, [0.0, 0.0, 0.5, 0.13], [0.0, 0.0, 0.0])
     assert plant.q[2] == 0.76
@@ -173,7 +186,7 @@ def test_steady_sliding_friction_follows_model_1(noisy: bool) -> None:
     the static capacity F_c + drag would not break it loose): at the terminal speed the push
     equals the mean sliding friction, which must be (1) (+ drag), sigmoid zero crossing
     included."""
-    params = PARAMS if noisy else PlantParams(linear_friction_noise_var_N2=0.0)
+    params = BALANCED if noisy else dataclasses.replace(BALANCED, linear_friction_noise_var_N2=0.0)
     for k, v_target in enumerate((0.02, 0.05, 0.1, 0.2, 0.4)):
         push = float(_model_1(v_target))
         plant = SimulatedBAM(params, seed=20 + k, q0=[0.0, 0.0, 0.3], qd0=[0.0, 0.0, v_target])

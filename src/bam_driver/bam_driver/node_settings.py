@@ -14,9 +14,10 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
+from bam_driver.brake_lut import BrakeLutParams
 from bam_driver.driver_core import DriverParams
 from bam_msgs_py.names import NodeNames
-from bam_msgs_py.param_spec import check_fields, spec
+from bam_msgs_py.param_spec import check_fields, nested, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
 
 __all__ = ["DriverNodeSettings", "load_driver_config", "split_driver_section"]
@@ -132,6 +133,11 @@ class DriverNodeSettings:
         "published sample is from the future and rejected",
         unit="s",
         range=(0.0, 10.0),
+        read_only=True,
+    )
+    brake_lut: BrakeLutParams = nested(
+        BrakeLutParams,
+        "the brakes' torque -> coil current table every backend uses (bam_driver.brake_lut)",
         read_only=True,
     )
 

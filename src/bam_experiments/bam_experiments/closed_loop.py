@@ -47,7 +47,9 @@ class Trace:
     effort), actuator (4,) command computed at that row (applied during the next period);
     applied (4,) the command the driver applied during the period that ended at t; free (3,) bool,
     motor_mode bool; energy_t and energy (rows every ``energy_every`` periods: kinetic, motor,
-    brakes, friction, gravity, hand, end stops, numerical, in J); counters of the DriverCore."""
+    brakes, friction, gravity, hand, end stops, numerical, balance (the pitch balancer residual's
+    work), potential (its potential change + the end stops' stored energy), in J); counters of the
+    DriverCore."""
 
     t: FloatArray
     q: FloatArray
@@ -79,6 +81,8 @@ class Trace:
         "hand",
         "end_stops",
         "numerical",
+        "balance",
+        "potential",
     )
 
     def window(self, t_start: float) -> NDArray[np.bool_]:
@@ -227,6 +231,8 @@ def run_closed_loop(
                     e.work_hand_J,
                     e.work_end_stops_J,
                     e.work_numerical_J,
+                    e.work_balance_J,
+                    e.balance_potential_J + e.stop_potential_J,
                 ]
             )
         if progress is not None and k % tick == 0:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.driver_core import FloatArray, RawSample
 from bam_sim.operator import Operator, TargetTrajectory
 from bam_sim.params import load_sim_params
@@ -24,6 +25,13 @@ __all__ = ["SimBackend", "from_node_settings"]
 
 class SimBackend:
     """Backend over :class:`bam_sim.plant.SimulatedBAM`, with the operator model in the loop.
+
+    ``apply(command)`` takes the driver's command (brake shaft torques N·m, motor N·m) and turns
+    the brake torques into coil currents through the driver's table ``brake_lut``
+    (:mod:`bam_driver.brake_lut`, ``config/driver.yaml``; default its defaults), exactly as the CAN
+    backend fills ``brake_cmd``; the plant's brakes take those currents (their current → torque
+    truth is ``config/sim.yaml``). :meth:`apply_currents` is the brake board's path (the simulated
+    firmware receives currents).
 
     Each ``advance(dt)``: the operator's hand force is computed from the true grip state at the
     present sim time (zero when ``operator_enabled`` is False, so the device rests), then the plant
@@ -40,8 +48,10 @@ class SimBackend:
         seed: int,
         operator_enabled: bool = True,
         q0: ArrayLike | None = None,
+        brake_lut: BrakeLutParams | None = None,
     ) -> None:
         self.params = params
+        self.lut = BrakeLut(brake_lut)
         self.seed = int(seed)
         ss_plant, ss_op = np.random.SeedSequence(self.seed).spawn(2)
         plant_seed = int(ss_plant.generate_state(1)[0])
@@ -84,7 +94,13 @@ class SimBackend:
         c = command.tolist() if isinstance(command, np.ndarray) else list(command)
         if len(c) != 4:
             raise ValueError(f"command must have 4 values, got {len(c)}")
-        self._cmd = c
+        cur = self.lut.current
+        self._cmd = [cur(c[0]), cur(c[1]), cur(c[2]), c[3]]
+
+    def apply_currents(self, brake_currents_a: list[float], motor_nm: float) -> None:
+        """Drive the brake coils with ``brake_currents_a`` (three A ≥ 0) and the motor with
+        ``motor_nm`` (N·m): the simulated brake board's path (no table)."""
+        self._cmd = [*brake_currents_a, motor_nm]
 
     def advance(self, dt_s: float) -> None:
         if self._closed:
@@ -118,7 +134,13 @@ class SimBackend:
 
 def from_node_settings(settings: Any, log: Any = None) -> SimBackend:
     """The driver's ``backend: sim`` (entry point ``bam_driver.backends``): the simulated BAM of
-    ``settings.sim_config`` ('' = config/sim.yaml) with seed ``settings.seed``; the operator
-    pushes the grip unless ``settings.operator_enabled`` is false."""
+    ``settings.sim_config`` ('' = config/sim.yaml) with seed ``settings.seed`` and the driver's
+    brake table ``settings.brake_lut``; the operator pushes the grip unless
+    ``settings.operator_enabled`` is false."""
     sim = load_sim_params(settings.sim_config or None)
-    return SimBackend(sim, settings.seed, operator_enabled=settings.operator_enabled)
+    return SimBackend(
+        sim,
+        settings.seed,
+        operator_enabled=settings.operator_enabled,
+        brake_lut=settings.brake_lut,
+    )

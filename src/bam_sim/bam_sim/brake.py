@@ -1,18 +1,43 @@
-"""Magnetic-particle ("MR") brake model: programmable friction that can only dissipate.
+"""Magnetic-particle ("MR") brake model: coil current in, friction-torque capacity out.
 
-Paper section 3: the B15 brakes are not linear in current, show hysteresis and respond in
-~15-25 ms. The model per brake, all torques at the brake shaft (N·m):
+This is the simulator's *truth* of the three Placid B15 brakes (``config/sim.yaml``
+``plant.brake``). The driver never sees it: it turns commanded torques into coil currents through
+its own look-up table (:mod:`bam_driver.brake_lut`, ``config/driver.yaml`` ``brake_lut``), which
+a lab measures on a slowly rising current sweep (:func:`bam_sim.brake_lut.measure_lut`) — right
+on average, wrong by the hysteresis, by each unit's deviation and by drift.
 
-1. saturation: ``c = min(command, max_torque)`` (commands are validated ≥ 0 by the plant);
-2. hysteresis: a play (backlash) operator of full width ``h``,
-   ``y ← clip(y, max(c − h/2, 2c − max_torque), c + h/2)``, then ``0 ≤ y ≤ max_torque``. A rising
-   command gives a torque h/2 below it, a falling one h/2 above it (remanence: h/2 after release),
-   so rising and falling curves differ by h; the loop closes at saturation (full command gives
-   full torque). The operator is rate independent and therefore evaluated once per command;
-3. lag: first-order, exactly discretized, ``L ← L + (y − L)(1 − exp(−Δt/τ))``;
-4. capacity: ``min(residual_drag + L, max_torque)`` — the torque the brake holds at rest and
-   applies against the velocity when slipping. The sign is decided by the plant's friction
-   solver, never here.
+Paper section 3: "MR brakes do not have a pure linear relationship between input current and
+output torque. They exhibit hysteresis and have a slow mechanical response time (~15-25 ms)";
+hardware.md: the B15 is a magnetic-particle brake, torque roughly proportional to coil current,
+hysteresis between rising and falling current, some drag at zero current. Per brake, all torques
+at the brake shaft (N·m), currents in A:
+
+1. **amplifier**: the current-regulated amplifier clamps the setpoint to
+   ``[0, rated_current_A]``; that is the coil current reported on ``/bam/actuator_state``
+   (the coil's electrical time constant, ~1 ms, is neglected beside the magnetic lag);
+2. **magnetic hysteresis** on the current, a Prandtl–Ishlinskii operator: the magnetizing
+   current ``x = (1/N) Σ_k y_k`` of N play (backlash) operators of half-widths
+   ``r_k = k·h/(N+1)``, ``y_k ← clip(y_k, i − r_k, i + r_k)``, ``y_k ≥ 0``, with
+   ``h = hysteresis_A`` and ``N = hysteresis_plays``. On a major loop the rising and falling
+   branches are ``h`` apart in current; the remanence after a peak grows with the peak (small
+   minor loops have little), so the branch a lab measures after cycling to rated current is
+   not the one a small command sees. The operator is rate independent (evaluated once per
+   command);
+3. **static curve** (threshold, linear region, saturation)::
+
+       s(x)   = w ln(1 + e^{(x − i_th)/w}) − w ln(1 + e^{−i_th/w})    (smooth threshold, s(0) = 0)
+       T*(x)  = σ (T_sat − drag) tanh(k s(x) / (T_sat − drag))
+
+   with i_th = ``threshold_current_A`` (little torque below it: the particles must chain),
+   w = ``knee_width_A``, k = ``torque_per_amp_NmpA`` (the slope of the linear region),
+   T_sat = ``saturation_torque_Nm`` (the asymptote) and σ = ``torque_scale`` of this unit
+   (unit-to-unit variation and drift: σ = 1 is the brake the table was measured on);
+4. **lag**: first order, exactly discretized, ``L ← L + (T* − L)(1 − e^{−Δt/τ})``,
+   τ = ``time_constant_s`` (15-25 ms);
+5. **capacity** ``drag + L`` (≥ 0): the torque the brake holds at rest and applies against the
+   slip when slipping. Hysteresis and lag act on this *capacity* only; the plant's friction
+   solver gives it the sign that opposes the relative motion, so the brake only ever
+   dissipates.
 """
 
 from __future__ import annotations
@@ -24,52 +49,87 @@ from numpy.typing import NDArray
 
 from bam_sim.params import BrakeParams
 
-__all__ = ["BrakeBank"]
+__all__ = ["BrakeBank", "static_torque_Nm"]
+
+
+def static_torque_Nm(params: BrakeParams, x_a: float, scale: float = 1.0) -> float:
+    """The static curve T*(x) (N·m, without the drag) of magnetizing current ``x_a`` (A) for a
+    unit of torque scale ``scale`` (step 3 of the module docstring)."""
+    w, th = params.knee_width_A, params.threshold_current_A
+    span = params.saturation_torque_Nm - params.residual_drag_Nm
+    return _curve(x_a - th, w, _softplus(-th, w), scale * span, params.torque_per_amp_NmpA / span)
+
+
+def _softplus(z: float, w: float) -> float:
+    """w ln(1 + e^{z/w}) without overflow."""
+    u = z / w
+    return z + w * math.log1p(math.exp(-u)) if u > 0.0 else w * math.log1p(math.exp(u))
+
+
+def _curve(z: float, w: float, s0: float, span: float, k_span: float) -> float:
+    """span · tanh(k_span · (softplus_w(z) − s0)): the static curve with z = x − i_th."""
+    return span * math.tanh(k_span * (_softplus(z, w) - s0))
 
 
 class BrakeBank:
-    """The three brakes (yaw, pitch, linear), stepped with an explicit Δt (s)."""
+    """The three brakes (yaw, pitch, linear) driven by coil currents (A), stepped with an
+    explicit Δt (s). :meth:`set_current` (once per command) runs steps 1-3, :meth:`advance`
+    (per physics substep) the lag; the plant inlines :meth:`advance` on its fast path."""
 
     def __init__(self, params: BrakeParams) -> None:
         self.params = params
-        self._half_width = 0.5 * params.hysteresis_Nm
-        self._max = params.max_torque_Nm
+        n = params.hysteresis_plays
+        self._radii = [k * params.hysteresis_A / (n + 1) for k in range(1, n + 1)]
+        self._inv_n = 1.0 / n
+        self._imax = params.rated_current_A
         self._drag = params.residual_drag_Nm
         self._tau = params.time_constant_s
-        self._command = [0.0, 0.0, 0.0]  # saturated command c (N·m)
-        self._play = [0.0, 0.0, 0.0]  # hysteresis output y (N·m)
-        self._level = [0.0, 0.0, 0.0]  # lagged torque L (N·m)
+        self._w = params.knee_width_A
+        self._s0 = _softplus(-params.threshold_current_A, self._w)
+        span = params.saturation_torque_Nm - params.residual_drag_Nm
+        self._spans = [float(s) * span for s in params.torque_scale]
+        self._k_span = params.torque_per_amp_NmpA / span
         self._alpha_h = -1.0
         self._alpha = 0.0
+        self.reset()
 
     def reset(self) -> None:
-        """All brakes released, no remanence."""
-        self._command = [0.0, 0.0, 0.0]
-        self._play = [0.0, 0.0, 0.0]
-        self._level = [0.0, 0.0, 0.0]
+        """All coils at 0 A, demagnetized (no remanence), no torque."""
+        self._current = [0.0, 0.0, 0.0]  # amplifier output (A)
+        self._plays = [[0.0] * len(self._radii) for _ in range(3)]  # play outputs y_k (A)
+        self._target = [0.0, 0.0, 0.0]  # T*(x) (N·m) the lag tends to
+        self._level = [0.0, 0.0, 0.0]  # lagged torque L (N·m)
 
-    def set_command(self, cmd_yaw_Nm: float, cmd_pitch_Nm: float, cmd_linear_Nm: float) -> None:
-        """Apply new commanded torques (N·m, ≥ 0, already validated): saturation and hysteresis."""
-        hw, mx = self._half_width, self._max
-        play = self._play
-        c0 = cmd_yaw_Nm if cmd_yaw_Nm < mx else mx
-        c1 = cmd_pitch_Nm if cmd_pitch_Nm < mx else mx
-        c2 = cmd_linear_Nm if cmd_linear_Nm < mx else mx
-        self._command = [c0, c1, c2]
-        # play operator per brake (unrolled for speed); the loop closes at saturation
-        for i, c in ((0, c0), (1, c1), (2, c2)):
-            y = play[i]
-            lower = c - hw
-            sat = 2.0 * c - mx
-            if sat > lower:
-                lower = sat
-            if y < lower:
-                y = lower
-            elif y > c + hw:
-                y = c + hw
-            if y < 0.0:
-                y = 0.0
-            play[i] = y if y < mx else mx
+    def set_current(self, i_yaw_A: float, i_pitch_A: float, i_linear_A: float) -> None:
+        """New current setpoints (A, ≥ 0, validated by the plant): amplifier clamp, hysteresis
+        and the static curve (steps 1-3)."""
+        imax, radii, inv_n = self._imax, self._radii, self._inv_n
+        w, s0, ks = self._w, self._s0, self._k_span
+        th = self.params.threshold_current_A
+        cur, target = self._current, self._target
+        for j, i in enumerate((i_yaw_A, i_pitch_A, i_linear_A)):
+            if i > imax:
+                i = imax
+            if i == cur[j]:
+                continue  # rate independent: an unchanged current changes nothing
+            cur[j] = i
+            ys = self._plays[j]
+            x = 0.0
+            for k, r in enumerate(radii):
+                y = ys[k]
+                if y < i - r:
+                    y = i - r
+                elif y > i + r:
+                    y = i + r
+                if y < 0.0:
+                    y = 0.0
+                ys[k] = y
+                x += y
+            target[j] = _curve(x * inv_n - th, w, s0, self._spans[j], ks)
+
+    def magnetizing_currents_A(self) -> tuple[float, float, float]:
+        """The hysteresis operator's outputs x (A) per brake."""
+        return tuple(sum(ys) * self._inv_n for ys in self._plays)  # type: ignore[return-value]
 
     def advance(self, dt_s: float) -> tuple[float, float, float]:
         """Advance the lag by ``dt_s`` (s); return the three capacities (N·m, brake shaft)."""
@@ -77,22 +137,17 @@ class BrakeBank:
             self._alpha_h = dt_s
             self._alpha = 1.0 - math.exp(-dt_s / self._tau)
         a = self._alpha
-        lv, py = self._level, self._play
-        lv[0] += (py[0] - lv[0]) * a
-        lv[1] += (py[1] - lv[1]) * a
-        lv[2] += (py[2] - lv[2]) * a
-        d, mx = self._drag, self._max
-        return min(d + lv[0], mx), min(d + lv[1], mx), min(d + lv[2], mx)
+        lv, tg = self._level, self._target
+        lv[0] += (tg[0] - lv[0]) * a
+        lv[1] += (tg[1] - lv[1]) * a
+        lv[2] += (tg[2] - lv[2]) * a
+        d = self._drag
+        return d + lv[0], d + lv[1], d + lv[2]
 
     def capacities_Nm(self) -> NDArray[np.float64]:
         """Friction capacities of the three brakes at their shafts (N·m), shape (3,)."""
-        return np.array([min(self._drag + lv, self._max) for lv in self._level])
-
-    def commands_Nm(self) -> NDArray[np.float64]:
-        """The saturated commands the coil amplifiers regulate to (N·m), shape (3,)."""
-        return np.array(self._command)
+        return np.array([self._drag + lv for lv in self._level])
 
     def coil_currents_A(self) -> NDArray[np.float64]:
-        """Coil currents (A): the current-regulated amplifier follows the saturated command
-        through the assumed torque-per-amp (the magnetic lag and hysteresis are downstream)."""
-        return np.array(self._command) / self.params.torque_per_amp_NmpA
+        """Coil currents (A) the amplifiers regulate to (clamped setpoints), shape (3,)."""
+        return np.array(self._current)

@@ -50,44 +50,79 @@ _JOINTS = (_YAW, _PITCH, _R)
 
 @dataclass(frozen=True)
 class BrakeParams:
-    """Placid Industries B15 magnetic-particle ("MR") brakes, one model for all three joints.
+    """Placid Industries B15 magnetic-particle ("MR") brakes: the simulator's truth of current →
+    torque (:mod:`bam_sim.brake`: amplifier clamp, Prandtl–Ishlinskii hysteresis on the current,
+    static curve with threshold and saturation, first-order lag, drag).
 
-    Torques are at the brake shaft (N·m). The joint effort is ``torque / kb`` (ARCHITECTURE.md:
-    N·m per joint N·m for yaw/pitch, N·m per N on the linear belt).
+    Torques are at the brake shaft (N·m), currents in A. The joint effort is ``torque / kb``
+    (ARCHITECTURE.md: N·m per joint N·m for yaw/pitch, N·m per N on the linear belt). The
+    driver's torque → current table is not here: ``config/driver.yaml`` ``brake_lut``.
     """
 
-    max_torque_Nm: float = spec(
-        1.7,
-        "saturation; 200 N at 1 m (paper 2.1) = 200 N·m · 1/120 ≈ 1.67 N·m; B15 = 15 lb·in",
-        unit="N·m",
+    rated_current_A: float = spec(
+        0.5,
+        "amplifier output limit: setpoints above are clamped (brake_cmd range 0-0.5 A)",
+        unit="A",
         range=(0.0, 100.0),
         lo_open=True,
     )
+    torque_per_amp_NmpA: float = spec(
+        5.0,
+        "slope k of the static curve's linear region",
+        unit="N·m/A",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
+    threshold_current_A: float = spec(
+        0.02,
+        "threshold i_th of the static curve: little torque below it (particles must chain)",
+        unit="A",
+        range=(0.0, 100.0),
+    )
+    knee_width_A: float = spec(
+        0.01,
+        "width w of the smooth threshold (softplus) of the static curve",
+        unit="A",
+        range=(0.0, 100.0),
+        lo_open=True,
+    )
+    saturation_torque_Nm: float = spec(
+        2.2,
+        "asymptote T_sat of the static curve (magnetic saturation); 1.7 N·m (B15 = 15 lb·in, "
+        "200 N at 1 m, paper 2.1) is reached near 0.48 A",
+        unit="N·m",
+        range=(0.0, 100.0),
+        lo_open=True,
+        constraints="> residual_drag_Nm",
+    )
+    hysteresis_A: float = spec(
+        0.02,
+        "full width h in current between the rising and falling branches of a major loop",
+        unit="A",
+        range=(0.0, 100.0),
+    )
+    hysteresis_plays: int = spec(
+        3,
+        "number N of play operators of the Prandtl–Ishlinskii hysteresis (half-widths k·h/(N+1))",
+        range=(1, 20),
+    )
     time_constant_s: float = spec(
         0.020,
-        "first-order lag from command to torque (paper section 3: 15-25 ms)",
+        "first-order lag from magnetizing current to torque (paper section 3: 15-25 ms)",
         unit="s",
         range=(0.015, 0.025),
     )
-    hysteresis_Nm: float = spec(
-        0.034,
-        "full width of the play (backlash) hysteresis between rising and falling command",
-        unit="N·m",
-        range=(0.0, 100.0),
-        constraints="< max_torque_Nm",
-    )
     residual_drag_Nm: float = spec(
         0.005,
-        "torque at zero command, always present (remanence/particle drag)",
+        "torque at zero current, always present (particle drag)",
         unit="N·m",
         range=(0.0, 100.0),
-        constraints="< max_torque_Nm",
     )
-    torque_per_amp_NmpA: float = spec(
-        4.0,
-        "coil torque per ampere, for the reported coil current only",
-        unit="N·m/A",
-        range=(0.0, 1000.0),
+    torque_scale: tuple[float, float, float] = spec(
+        (0.569, 0.569, 0.0819),
+        "per unit (yaw, pitch, linear): its current-dependent torque relative to the brake "
+        "the driver's table was measured on (unit-to-unit variation and drift)",
+        range=(0.0, 10.0),
         lo_open=True,
     )
     kb: tuple[float, float, float] = spec(
@@ -100,10 +135,8 @@ class BrakeParams:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.hysteresis_Nm >= self.max_torque_Nm:
-            raise ValueError("hysteresis_Nm must be smaller than max_torque_Nm")
-        if self.residual_drag_Nm >= self.max_torque_Nm:
-            raise ValueError("residual_drag_Nm must be smaller than max_torque_Nm")
+        if self.residual_drag_Nm >= self.saturation_torque_Nm:
+            raise ValueError("residual_drag_Nm must be smaller than saturation_torque_Nm")
 
 
 @dataclass(frozen=True)
@@ -224,8 +257,9 @@ class PlantParams:
         lo_open=True,
     )
     coulomb_friction: tuple[float, float, float] = spec(
-        (0.8, 0.8, 15.81),
-        'Coulomb friction; linear from Table I, revolute "<2 N·m" (paper 2.1)',
+        (1.99, 1.99, 15.81),
+        'Coulomb friction; linear from Table I, revolute "<2 N·m" (paper 2.1; fitted by bam '
+        "calibrate)",
         unit="N·m, N·m, N",
         range=(Bound(0.0, 2.0, hi_open=True), Bound(0.0, 2.0, hi_open=True), (0.0, 500.0)),
     )
@@ -259,9 +293,28 @@ class PlantParams:
     )
     gravity_mps2: float = spec(
         G_MPS2,
-        "gravity; pitch gravity is balanced by the spring mechanism (paper 2.3)",
+        "gravity; pitch gravity is balanced by the spring mechanism (paper 2.3) up to the "
+        "residual V_b below",
         unit="m/s²",
         range=(0.0, 20.0),
+    )
+    pitch_balance_moment_kgm: float = spec(
+        -0.0145,
+        "μ0 of the balancer residual V_b = g (μ0 + μ1 r) sin φ + ½ κ φ²: unbalanced mass moment",
+        unit="kg·m",
+        range=(-10.0, 10.0),
+    )
+    pitch_balance_mass_kg: float = spec(
+        0.18,
+        "μ1 of V_b: the part of the moving mass the r-coupled balancer misses",
+        unit="kg",
+        range=(-10.0, 10.0),
+    )
+    pitch_balance_stiffness_Nmprad: float = spec(
+        -2.64,
+        "κ of V_b: stiffness error of the balancer springs about φ = 0",
+        unit="N·m/rad",
+        range=(-100.0, 100.0),
     )
     q_min: tuple[float, float, float] = spec(
         (-1.5708, -0.70, 0.25),

@@ -9,13 +9,25 @@ the grip (parallel-axis theorem, paper section 5)::
 
 Coriolis/centrifugal terms are **included**, in momentum form (Lagrange): p_i = M_i(q) q̇_i,
 ṗ_i = ∂T/∂q_i + Q_i, with ∂T/∂φ = −m_mv r² cos φ sin φ θ̇², ∂T/∂r = m_mv r (cos²φ θ̇² + φ̇²).
-Generalized forces Q: hand (Jᵀ f_hand), gravity along r only (−m_lin g sin φ; the spring mechanism
-balances the pitch axis, paper 2.3, so there is no net pitch gravity torque), motor (τ/Km along r),
-joint friction, brakes (capacity/Kb) and end stops.
+Generalized forces Q: hand (Jᵀ f_hand), gravity along r (−m_lin g sin φ), the residual of the
+pitch spring balancer (below), motor (τ/Km along r), joint friction, brakes (capacity/Kb) and end
+stops.
 
-Because the pitch balancer cancels the pitch torque but not the radial weight, the net "gravity"
-field (0, 0, −m g sin φ) is not the gradient of a potential; the ledger therefore records the work
-of gravity, not a potential (with φ fixed the work equals −Δ(m g r sin φ)).
+Gravity and the pitch balancer (paper 2.3: "a spring loaded mechanism counteracts gravity along the
+pitch axis irrespective of r"; 4.2: the pitch axis' open-loop error is larger "due to the effects
+of gravity"). An ideal balancer would cancel the pitch torque for every r but not the radial weight,
+so the ideal field (0, 0, −m g sin φ) is not the gradient of a potential; the ledger records its
+work (with φ fixed the work equals −Δ(m g r sin φ)). The springs do not balance perfectly: the
+residual is the conservative potential
+
+    V_b(φ, r) = g (μ0 + μ1 r) sin φ + ½ κ φ²
+
+(μ0 = ``pitch_balance_moment_kgm``: unbalanced mass moment; μ1 = ``pitch_balance_mass_kg``: the
+part of the moving mass the r-coupled balancer misses; κ = ``pitch_balance_stiffness_Nmprad``:
+the springs' stiffness error about φ = 0), acting with Q_φ = −∂V_b/∂φ = −g (μ0 + μ1 r) cos φ − κ φ
+and Q_r = −∂V_b/∂r = −g μ1 sin φ (a balancer coupled to r to work irrespective of r also pulls
+along r when it is off). Its work is ``work_balance_J`` and, being conservative, equals
+−ΔV_b up to the O(h) error of the explicit force (``balance_potential_J``).
 
 Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms control step)
 -------------------------------------------------------------------------------------------
@@ -69,7 +81,8 @@ class EnergyLedger:
     """Energy bookkeeping since construction (J). Works are done *on* the arm.
 
     Identity (exact up to rounding): ``kinetic_J − kinetic0_J = work_motor_J + work_brakes_J +
-    work_friction_J + work_gravity_J + work_hand_J + work_end_stops_J + work_numerical_J``.
+    work_friction_J + work_gravity_J + work_balance_J + work_hand_J + work_end_stops_J +
+    work_numerical_J``.
     Passivity: work_brakes_J ≤ 0, work_friction_J ≤ 0, work_numerical_J ≤ 0 and
     work_end_stops_J ≤ −stop_potential_J at all times.
     """
@@ -80,11 +93,15 @@ class EnergyLedger:
     work_brakes_J: float
     work_friction_J: float
     work_gravity_J: float
+    work_balance_J: float
+    """Work of the pitch balancer's residual potential V_b (≈ −ΔV_b)."""
     work_hand_J: float
     work_end_stops_J: float
     work_numerical_J: float
     stop_potential_J: float
     """Energy stored in the end-stop springs now (J)."""
+    balance_potential_J: float
+    """V_b(q) − V_b(q0): the balancer residual's potential relative to the start (J)."""
 
     @property
     def total_work_J(self) -> float:
@@ -94,6 +111,7 @@ class EnergyLedger:
             + self.work_brakes_J
             + self.work_friction_J
             + self.work_gravity_J
+            + self.work_balance_J
             + self.work_hand_J
             + self.work_end_stops_J
             + self.work_numerical_J
@@ -275,12 +293,13 @@ class SimulatedBAM:
     """The simulated Brake Actuated Manipulator (true state, actuators, sensors, energy ledger).
 
     ``step(dt, actuator_cmd, f_hand_base)`` advances by ``dt`` seconds with internal substeps.
-    ``actuator_cmd`` = (brake_yaw, brake_pitch, brake_linear ≥ 0 N·m, motor N·m signed) at the
-    actuator shafts (ARCHITECTURE.md); ``f_hand_base`` is the hand's force on the grip (N,
-    ``bam_base``), held constant over the step. Deterministic for a given ``seed`` (separate
-    streams for the friction noise and the F/T noise, so reading sensors never changes the
-    physics). ``q0`` (rad, rad, m; default ``params.q0``) and ``qd0`` (rad/s, rad/s, m/s; default
-    0) set the initial state.
+    ``actuator_cmd`` = (brake coil currents yaw, pitch, linear ≥ 0 A; motor shaft torque N·m
+    signed): the brakes are driven by current (:mod:`bam_sim.brake`: the truth of current →
+    torque), the motor by its torque loop (ARCHITECTURE.md); ``f_hand_base`` is the hand's
+    force on the grip (N, ``bam_base``), held constant over the step. Deterministic for a given
+    ``seed`` (separate streams for the friction noise and the F/T noise, so reading sensors
+    never changes the physics). ``q0`` (rad, rad, m; default ``params.q0``) and ``qd0``
+    (rad/s, rad/s, m/s; default 0) set the initial state.
     """
 
     def __init__(
@@ -314,6 +333,7 @@ class SimulatedBAM:
         self._step_p: PlantParams | None = None
         self._w_motor = self._w_brakes = self._w_friction = 0.0
         self._w_gravity = self._w_hand = self._w_stops = self._w_num = 0.0
+        self._w_balance = 0.0
         self._inertia = (
             p.yaw_inertia0_kgm2,
             p.pitch_inertia0_kgm2,
@@ -332,6 +352,10 @@ class SimulatedBAM:
         self._mm = p.moving_mass_kg
         self._ml = p.linear_mass_kg
         self._mg = p.linear_mass_kg * p.gravity_mps2
+        self._gmu0 = p.gravity_mps2 * p.pitch_balance_moment_kgm
+        self._gmu1 = p.gravity_mps2 * p.pitch_balance_mass_kg
+        self._kappa = p.pitch_balance_stiffness_Nmprad
+        self._vb0 = self.balance_potential_abs_J()
         self._km = p.motor.km_m
         self._half_alpha = 0.5 * p.friction_alpha_spm
 
@@ -369,6 +393,11 @@ class SimulatedBAM:
             e += 0.5 * self._ks[i] * pen * pen
         return e
 
+    def balance_potential_abs_J(self) -> float:
+        """V_b(q) of the pitch balancer's residual (J; module docstring)."""
+        ph, r = self._q[1], self._q[2]
+        return (self._gmu0 + self._gmu1 * r) * math.sin(ph) + 0.5 * self._kappa * ph * ph
+
     def energy(self) -> EnergyLedger:
         """Snapshot of the energy ledger (J)."""
         return EnergyLedger(
@@ -378,10 +407,12 @@ class SimulatedBAM:
             work_brakes_J=self._w_brakes,
             work_friction_J=self._w_friction,
             work_gravity_J=self._w_gravity,
+            work_balance_J=self._w_balance,
             work_hand_J=self._w_hand,
             work_end_stops_J=self._w_stops,
             work_numerical_J=self._w_num,
             stop_potential_J=self.stop_potential_J(),
+            balance_potential_J=self.balance_potential_abs_J() - self._vb0,
         )
 
     def grip_position(self) -> NDArray[np.float64]:
@@ -419,14 +450,8 @@ class SimulatedBAM:
 
     def _currents_list(self) -> list[float]:
         """:meth:`actuator_currents` as a list of floats (same values)."""
-        tpa = self.params.brake.torque_per_amp_NmpA
-        c = self._brakes._command
-        return [
-            c[0] / tpa,
-            c[1] / tpa,
-            c[2] / tpa,
-            self._motor_tau / self.params.motor.torque_constant_NmpA,
-        ]
+        c = self._brakes._current
+        return [c[0], c[1], c[2], self._motor_tau / self.params.motor.torque_constant_NmpA]
 
     def actuator_currents(self) -> NDArray[np.float64]:
         """(4,) A: brake coil currents (yaw, pitch, linear) and the motor current τ/kt."""
@@ -459,9 +484,9 @@ class SimulatedBAM:
         """Advance the true state by ``dt`` (s) with zero-order-hold inputs.
 
         Raises ValueError on a non-finite or non-positive ``dt``, a malformed or non-finite
-        command or hand force, or a negative brake command (brakes take magnitudes, N·m ≥ 0).
-        The motor command is saturated at ``motor.torque_limit_Nm`` and brake commands at
-        ``brake.max_torque_Nm`` (device limits)."""
+        command or hand force, or a negative brake current (A ≥ 0). The motor command is
+        saturated at ``motor.torque_limit_Nm`` and brake currents at ``brake.rated_current_A``
+        (device limits)."""
         if not (type(dt) is float and 0.0 < dt < math.inf) and not (
             isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0
         ):
@@ -479,10 +504,10 @@ class SimulatedBAM:
         if cmd is None:
             cmd = _vec(actuator_cmd, 4, "actuator_cmd")
         if cmd[0] < 0.0 or cmd[1] < 0.0 or cmd[2] < 0.0:
-            raise ValueError(f"brake commands must be >= 0 N·m, got {cmd[:3]}")
+            raise ValueError(f"brake currents must be >= 0 A, got {cmd[:3]}")
         fh = _vec(f_hand_base, 3, "f_hand_base")
         self._fh = fh
-        self._brakes.set_command(cmd[0], cmd[1], cmd[2])
+        self._brakes.set_current(cmd[0], cmd[1], cmd[2])
         lim = self.params.motor.torque_limit_Nm
         tau_cmd = min(max(cmd[3], -lim), lim)
         if dt == self._step_dt and self.params is self._step_p:  # cached for this dt
@@ -515,12 +540,12 @@ class SimulatedBAM:
         br = self._brakes
         if h == br._alpha_h:  # BrakeBank.advance inlined (same arithmetic) once h is cached
             a = br._alpha
-            lv, py = br._level, br._play
-            lv[0] += (py[0] - lv[0]) * a
-            lv[1] += (py[1] - lv[1]) * a
-            lv[2] += (py[2] - lv[2]) * a
-            d, mx = br._drag, br._max
-            k0, k1, k2 = min(d + lv[0], mx), min(d + lv[1], mx), min(d + lv[2], mx)
+            lv, tg = br._level, br._target
+            lv[0] += (tg[0] - lv[0]) * a
+            lv[1] += (tg[1] - lv[1]) * a
+            lv[2] += (tg[2] - lv[2]) * a
+            d = br._drag
+            k0, k1, k2 = d + lv[0], d + lv[1], d + lv[2]
         else:
             k0, k1, k2 = br.advance(h)
         kb = self._kb
@@ -538,9 +563,12 @@ class SimulatedBAM:
         if cj2 < 0.0:
             cj2 = 0.0
 
-        # generalized forces without friction: hand (Jᵀ f), gravity along r, motor, ∂T/∂q
+        # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
+        # residual −∇V_b, motor, ∂T/∂q
         qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz)
         qg2 = -self._mg * s
+        qb1 = -(self._gmu0 + self._gmu1 * r) * c - self._kappa * ph
+        qb2 = -self._gmu1 * s
         dT1 = -mr2 * c * s * vth * vth
         dT2 = mm * r * (c * c * vth * vth + vph * vph)
 
@@ -560,7 +588,7 @@ class SimulatedBAM:
         qn = th + h * v0
         if qn < lo[0] or qn > hi[0]:
             v0, f0, s0 = _solve_joint(Mth, imp, h, b[0], C0, th, lo[0], hi[0], ks[0], ds[0])
-        imp = Mph * vph + h * (qh1 + dT1)
+        imp = Mph * vph + h * (qh1 + qb1 + dT1)
         hc = h * C1
         if imp > hc:
             v1, f1 = (imp - hc) / (Mph + h * b[1]), -C1
@@ -572,7 +600,7 @@ class SimulatedBAM:
         qn = ph + h * v1
         if qn < lo[1] or qn > hi[1]:
             v1, f1, s1 = _solve_joint(Mph, imp, h, b[1], C1, ph, lo[1], hi[1], ks[1], ds[1])
-        imp = Mr * vr + h * (qh2 + qg2 + f_motor + dT2)
+        imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
         v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b[2], h, cj2, cb2, self._half_alpha, vr)
         s2 = 0.0
         qn = r + h * v2
@@ -597,12 +625,14 @@ class SimulatedBAM:
             wf += (f2 - b[2] * v2) * d2
         wm = f_motor * d2
         wg = qg2 * d2
+        wbal = qb1 * d1 + qb2 * d2
         wh = qh0 * d0 + qh1 * d1 + qh2 * d2
         ws = s0 * d0 + s1 * d1 + s2 * d2
         self._w_brakes += wb
         self._w_friction += wf
         self._w_motor += wm
         self._w_gravity += wg
+        self._w_balance += wbal
         self._w_hand += wh
         self._w_stops += ws
 
@@ -614,7 +644,7 @@ class SimulatedBAM:
         Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
         v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
         ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
-        allowed = ke0 + wb + wf + wm + wg + wh + ws
+        allowed = ke0 + wb + wf + wm + wg + wbal + wh + ws
         if ke1 > allowed:
             scale = math.sqrt(allowed / ke1) if allowed > 0.0 else 0.0
             v0 *= scale

@@ -57,6 +57,7 @@ import can
 import numpy as np
 from numpy.typing import NDArray
 
+from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.can.ati import AtiMini45
 from bam_driver.can.brake_board import BrakeBoard
 from bam_driver.can.codec import LengthError
@@ -132,6 +133,7 @@ class CanBackend:
         lockstep: bool = False,
         reply_timeout_s: float = 1.0,
         startup: bool = False,
+        brake_lut: BrakeLutParams | None = None,
     ) -> None:
         missing = set(cmap.channels) - set(buses)
         if missing:
@@ -148,7 +150,7 @@ class CanBackend:
         self.cycle = 0
         rep = self._report
         self.encoders = EncoderBoard(cmap, rep)
-        self.brakes = BrakeBoard(cmap, rep)
+        self.brakes = BrakeBoard(cmap, rep, BrakeLut(brake_lut))
         self.ati = AtiMini45(cmap, rep)
         self.motor = FaulhaberDrive(cmap, rep)
         fr = cmap.frames
@@ -215,13 +217,15 @@ class CanBackend:
         lockstep: bool = False,
         reply_timeout_s: float = 1.0,
         startup: bool = True,
+        brake_lut: BrakeLutParams | None = None,
     ) -> CanBackend:
         """Load and validate the frame map (default ``config/can_map.yaml``), open one bus per
         channel with ``bus_factory(name, kwargs)`` (default :func:`default_bus_factory`:
         ``can.Bus(**kwargs)``), and build the backend. The buses are closed by :meth:`close`.
         ``fault_overrides`` replaces keys of the map's ``faults`` section; ``lockstep`` and
         ``reply_timeout_s`` (s): module docstring; ``startup``: run :meth:`start` on the first
-        ``apply`` (default; False only for tests without a device)."""
+        ``apply`` (default; False only for tests without a device); ``brake_lut``: the driver's
+        torque → current table (:mod:`bam_driver.brake_lut`; default ``config/driver.yaml``'s)."""
         cmap = load_can_map(can_map_path)
         if fault_overrides:
             from dataclasses import replace
@@ -245,6 +249,7 @@ class CanBackend:
             lockstep=lockstep,
             reply_timeout_s=reply_timeout_s,
             startup=startup,
+            brake_lut=brake_lut,
         )
 
     # ------------------------------------------------------------------ faults
@@ -567,4 +572,5 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
         fault_overrides=overrides,
         lockstep=settings.lockstep,
         reply_timeout_s=settings.can_reply_timeout_s,
+        brake_lut=settings.brake_lut,
     )

@@ -2,10 +2,9 @@
 magnetic-particle brakes, with its own command watchdog.
 
 Host → board ``brake_cmd``: coil current setpoints (A) and a sequence counter. The setpoint of
-each brake comes from its commanded shaft torque (N·m) through the torque → current look-up
-table ``devices.brake_board.lut_torque_nm`` / ``lut_current_a`` (linear interpolation, clamped;
-the paper's open-loop rendering uses such a LUT, section 3; B15 torque is roughly proportional
-to current with hysteresis — confirm the curve and the rated current). Board → host
+each brake comes from its commanded shaft torque (N·m) through the driver's torque → current
+look-up table (:class:`bam_driver.brake_lut.BrakeLut`, ``config/driver.yaml`` ``brake_lut``: the
+one every backend uses; the paper's open-loop rendering uses such a LUT, section 4.1). Board → host
 ``brake_status``: measured coil currents (A), sequence counter, status (bit 0: the board's
 watchdog tripped — informational; any other bit is a board fault). The board drops every coil
 to 0 A when no ``brake_cmd`` arrived for ``watchdog_cycles`` of its own cycles.
@@ -13,62 +12,33 @@ to 0 A when no ``brake_cmd`` arrived for ``watchdog_cycles`` of its own cycles.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
 
-import numpy as np
-
+from bam_driver.brake_lut import BrakeLut
 from bam_driver.can.codec import FrameCodec
 from bam_driver.can.devices import AgeCheck, Report, SequenceCheck
 from bam_driver.can.faults import FaultCode
 from bam_driver.can.frame_map import CanMap, CanMapError
 
-__all__ = ["BrakeBoard", "BrakeLut"]
+__all__ = ["BrakeBoard"]
 
 STATUS_WATCHDOG = 0x01
 
 
-class BrakeLut:
-    """Torque (N·m, brake shaft) ↔ coil current (A), piecewise linear, both ascending."""
-
-    def __init__(self, d: Mapping[str, Any]) -> None:
-        try:
-            self.torque_nm = np.asarray(d["lut_torque_nm"], dtype=float)
-            self.current_a = np.asarray(d["lut_current_a"], dtype=float)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise CanMapError(f"devices.brake_board: {exc!r}") from None
-        t, c = self.torque_nm, self.current_a
-        if t.ndim != 1 or t.shape != c.shape or len(t) < 2:
-            raise CanMapError(
-                "devices.brake_board: lut_torque_nm and lut_current_a need the same length >= 2"
-            )
-        if np.any(np.diff(t) <= 0) or np.any(np.diff(c) < 0) or t[0] < 0 or c[0] < 0:
-            raise CanMapError("devices.brake_board: the LUT must be ascending and >= 0")
-        self._t, self._c = t.tolist(), c.tolist()
-
-    def current(self, torque_nm: float) -> float:
-        """Coil current (A) for a shaft torque (N·m), clamped to the table."""
-        return float(np.interp(torque_nm, self._t, self._c))
-
-    def torque(self, current_a: float) -> float:
-        """Inverse (N·m for A), for reporting."""
-        return float(np.interp(current_a, self._c, self._t))
-
-
 class BrakeBoard:
-    """Host side: :meth:`command_payload` for ``brake_cmd``, :attr:`currents` (A) measured."""
+    """Host side: :meth:`command_payload` for ``brake_cmd``, :attr:`currents` (A) measured.
+    ``lut``: the driver's brake table (default: ``config/driver.yaml``'s defaults)."""
 
-    def __init__(self, cmap: CanMap, report: Report) -> None:
+    def __init__(self, cmap: CanMap, report: Report, lut: BrakeLut | None = None) -> None:
         self.cmd_spec = cmap.frame("brake_cmd")
         self.status_spec = cmap.frame("brake_status")
         self.cmd_codec = FrameCodec(self.cmd_spec)
         self.status_codec = FrameCodec(self.status_spec)
-        d = cmap.devices.get("brake_board", {})
-        self.lut = BrakeLut(d)
+        self.lut = lut if lut is not None else BrakeLut()
         hi = min(f.range[1] for f in self.cmd_spec.fields[:3] if f.range is not None)
-        if self.lut.current_a[-1] > hi + 1e-12:
+        if self.lut.max_current_a > hi + 1e-12:
             raise CanMapError(
-                f"devices.brake_board: LUT current {self.lut.current_a[-1]} A "
+                f"brake_lut: largest current {self.lut.max_current_a} A "
                 f"exceeds the brake_cmd range {hi} A"
             )
         self.safe_currents = self.cmd_codec.safe_values()[:3]
@@ -87,7 +57,7 @@ class BrakeBoard:
         if torques_nm is None:
             cur = list(self.safe_currents)
         else:
-            cur = [self.lut.current(max(0.0, t)) for t in torques_nm]
+            cur = [self.lut.current(t) for t in torques_nm]
         self._seq_out = (self._seq_out + 1) & 0xFF
         return self.cmd_codec.encode([*cur, self._seq_out])
 

@@ -4,8 +4,8 @@ python-can buses it is given.
 
 Nodes (one :meth:`SimulatedFirmware.step` = one firmware cycle of ``dt`` s):
 
-- brake board: ``brake_cmd`` → coil currents (A) → brake torques through the plant's coil
-  model (torque = current · ``plant.brake.torque_per_amp_NmpA``); its own watchdog drops every
+- brake board: ``brake_cmd`` → coil currents (A) → the simulated brakes, whose current → torque
+  truth is ``plant.brake`` (:mod:`bam_sim.brake`); its own watchdog drops every
   coil to 0 A after ``devices.brake_board.watchdog_cycles`` cycles without a command (status
   bit 0 set); ``brake_status`` every ``period_cycles`` with measured currents and a sequence;
 - Faulhaber drive: NMT (pre-operational until "start", again after "enter pre-operational"),
@@ -125,7 +125,6 @@ class SimulatedFirmware:
         self.node_id = int(m["node_id"])
         self.hb_period = int(m["heartbeat_period_cycles"])
         self.hb_timeout = int(m["heartbeat_timeout_cycles"])
-        self.torque_per_amp = float(sim.params.plant.brake.torque_per_amp_NmpA)
         # brake board
         self.setpoints_a = [0.0, 0.0, 0.0]
         self.last_brake_cmd_cycle: int | None = None
@@ -434,10 +433,7 @@ class SimulatedFirmware:
             self._event("heartbeat_consumer_timeout", last_host_heartbeat_cycle=hb)
             self._enter_fault(EMCY_HEARTBEAT, 0x11)
         motor = self.target_torque_nm if (self.state == S.ENABLED and operational) else 0.0
-        tpa = self.torque_per_amp
-        self.sim.apply(
-            [self.setpoints_a[0] * tpa, self.setpoints_a[1] * tpa, self.setpoints_a[2] * tpa, motor]
-        )
+        self.sim.apply_currents(list(self.setpoints_a), motor)
         if not (self.hold_until_host and self.last_brake_cmd_cycle is None):
             self.sim.advance(dt_s)
         raw = self.sim.read()
