@@ -5,9 +5,9 @@
 bam_controller:
   ros__parameters:
     mode: "on"                  # "on": control (10)-(12) + compensation; "off": open loop, Sec. 4.1
-    kp: [1.0, 1.0, 1.0]         # Kp of (10), Table III, dimensionless
-    ki: [5.0, 5.0, 10.0]        # Ki of (10), Table III, 1/s
-    kis: [6.0, 6.0, 11.0]       # Kis of (11.b), Table III, 1/s; must be >= Kp*Ki (Sec. 3.2)
+    kp: [3.0, 3.0, 3.0]         # Kp of (10), dimensionless; Table III: [1, 1, 1] (retuned on the calibrated brakes, README)
+    ki: [10.0, 10.0, 10.0]      # Ki of (10), 1/s; Table III: [5, 5, 10]
+    kis: [31.0, 31.0, 31.0]     # Kis of (11.b), 1/s; must be >= Kp*Ki (Sec. 3.2); Table III: [6, 6, 11]
     eta: [0.25, 0.75, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
     delta: 3.0                  # effort bound delta of (9), N^2 (Sec. 2.3)
     kc: 0.704                   # compensation gain Kc of (2), dimensionless; passivity bound (6)
@@ -34,6 +34,15 @@ bam_controller:
     release_engage_n: 2.0       # filtered: re-engage when the filtered push against f_ve reaches this, N
     release_release_n: -0.5     # filtered: release after it stays <= this for the dwell (negative = pull), N
     release_dwell_s: 0.01       # filtered: dwell time below the release threshold before release, s
+    free_speed_mps: 100.0       # free mode only below this Cartesian joint speed, m/s (100 = always: the paper)
+    # Brake-gain observer (beyond the paper): learns the fraction of the table torque each brake renders.
+    brake_gain_tau_s: [0.0, 0.0, 0.25]  # per joint: time constant of the observer, s (0 = off: the driver's table taken as right)
+    brake_gain_min_speed_mps: 0.05  # learn only while the joint moves faster than this, m/s
+    brake_gain_floor_n: 5.0     # force floor of the observer's normalized step, N
+    brake_gain_range: [0.1, 2.0]  # clamp of the estimates (min, max)
+    # Inertia feed-forward (beyond the paper, Sec. 5): tau_ff = tau_ve + g*M(q)*qdd, resistance only.
+    inertia_ff_gain: 0.0        # fraction of the arm's inertia M(q)*qdd in the feed-forward (0 = the paper's (10))
+    derivative_filter_hz: 15.0  # bandwidth of the differentiator giving qdd, Hz
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))
     schedule_ref_radius_m: 0.76 # r_ref where scheduled gains equal Table III (Fig. 4 radius), m

@@ -16,8 +16,15 @@ CONFIG = Path(__file__).resolve().parents[2] / "config" / "controller.yaml"
 
 def test_paper_defaults() -> None:
     p = ControllerParams()
-    assert p.kp == (1.0, 1.0, 1.0) and p.ki == (5.0, 5.0, 10.0)
-    assert p.kis == (6.0, 6.0, 11.0) and p.eta == (0.25, 0.75, 0.25)
+    paper = ControllerParams.paper()
+    assert paper.kp == (1.0, 1.0, 1.0) and paper.ki == (5.0, 5.0, 10.0)
+    assert paper.kis == (6.0, 6.0, 11.0) and paper.eta == (0.25, 0.75, 0.25)
+    assert paper.release_rule == "paper" and paper.brake_gain_tau_s == (0.0, 0.0, 0.0)
+    assert paper.inertia_ff_gain == 0.0 and paper.free_speed_mps == 100.0
+    # ours differs from the paper's only in the retuned PI gains and the linear brake observer
+    differ = {f.name for f in dataclasses.fields(p) if getattr(p, f.name) != getattr(paper, f.name)}
+    assert differ == {"kp", "ki", "kis", "brake_gain_tau_s"}
+    assert p.eta == paper.eta
     assert (p.fc_hat, p.b_hat, p.alpha, p.sigma2, p.mass_kg) == (15.81, 7.59, 19.72, 5.47, 3.56)
     assert p.delta == 3.0 and p.free_threshold == 0.0 and p.mode == "on"
     assert p.kc == 0.704 and round(p.kc_bound, 3) == p.kc
@@ -86,9 +93,9 @@ def test_from_file_refuses_unknown_key(tmp_path: Path) -> None:
 )
 def test_invalid_parameters_raise_with_reason(changes: dict, reason: str) -> None:
     with pytest.raises(ValueError, match=reason):
-        dataclasses.replace(ControllerParams(), **changes)
+        dataclasses.replace(ControllerParams.paper(), **changes)
     with pytest.raises(ValueError, match=reason):
-        ControllerParams().with_changes(
+        ControllerParams.paper().with_changes(
             **{k: list(v) if isinstance(v, tuple) else v for k, v in changes.items()}
         )
 
@@ -102,7 +109,7 @@ def test_kc_above_bound_allowed_when_asked() -> None:
 
 
 def test_with_changes_returns_validated_copy_and_keeps_old() -> None:
-    p = ControllerParams()
+    p = ControllerParams.paper()
     q = p.with_changes(kp=[0.5, 1.0, 1.0], delta=2)
     assert q.kp == (0.5, 1.0, 1.0) and q.delta == 2.0 and isinstance(q.delta, float)
     assert p.kp == (1.0, 1.0, 1.0)

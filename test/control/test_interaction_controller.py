@@ -15,7 +15,8 @@ from bam_control.interaction_controller import ControllerOutput, InteractionCont
 from bam_control.kinematics import attitude, jacobian
 from bam_control.params import ControllerParams
 
-P = ControllerParams()
+P = ControllerParams.paper()
+"""The paper's controller (Table III): the hand-computed values below are of its laws."""
 Q0 = np.array([0.0, 0.0, 0.5])  # e_r = x, e_θ = y, e_φ = z: Jᵀf = (0.5 f_y, 0.5 f_z, f_x)
 ZERO = np.zeros(3)
 DT = 0.001

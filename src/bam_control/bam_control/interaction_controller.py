@@ -59,6 +59,49 @@ Implementation notes (each is documented where it is coded):
   so the gains equal Table III at r_ref and fall as 1/I where the arm is extended (the paper: "Kp
   below unity helps"). Kp changes smoothly with q, and the integrators hold contributions, so u
   stays continuous.
+* **Free-mode speed gate** (``free_speed_mps``, beyond the paper). Either release rule may free a
+  joint only while its Cartesian speed |q̇_i|·s_i is at most ``free_speed_mps`` (default 100 m/s:
+  always, the paper). A brake can only resist motion: while the joint moves it cannot hold the user
+  inside a constraint, so the 'stuck' wall the free mode is for (Sec. 3.2) exists only at rest.
+  While the user decelerates a moving joint (pulls back before the reversal) the paper's test
+  (u_i·τ_u,i ≥ 0) fires and drops the brake exactly when more brake would render the VE: the arm's
+  inertia, which a brake can take out while decelerating (Sec. 4.2: "the MR brakes are not
+  effective for inertial compensation"), is then felt by the user, and the integrators restart
+  from 0. With the gate the brake keeps rendering through the deceleration.
+* **Brake-gain observer** (``brake_gain_tau_s`` > 0 per joint, beyond the paper). The driver's
+  table maps torque to current for the brake it was measured on; this brake may render only a
+  fraction g_i of it (unit spread, drift, hysteresis on average). An additive integrator cannot
+  hold a gain error: the correction flips sign with τ_ve at every reversal and Ki must rebuild
+  it. The observer keeps one estimate ĝ_i per joint and commands b_i/ĝ_i from the table, b_i the
+  brake effort the controller means to render (|u_i| after the band (11.a), which still bounds
+  it; on the linear axis |F_comp| in brake mode (9.b)). While the joint's brake is commanded
+  (b_i > 0), the joint is engaged and moves faster than ``brake_gain_min_speed_mps``,
+
+      ln ĝ_i ← ln ĝ_i − (Δt / T_g) · clip( e_i·sign(τ_ve,i)·b_i / (b_i² + (s_i·F_floor)²), −1, 1 )
+
+  (T_g = ``brake_gain_tau_s``, F_floor = ``brake_gain_floor_n``: a normalized LMS step with the
+  brake effort as regressor), clamped to ``brake_gain_range``: a persistent force error in the
+  direction "too little brake" lowers ĝ_i (more current for the same effort). A gain error grows
+  with the brake effort; the arm's inertia, friction and tremor do not, so they are weighted down
+  where the brake does little and average out over a stroke. Where friction, hysteresis and
+  inertia dominate the force error at the brake's low levels (the revolute axes of the calibrated
+  plant) the premise fails and the observer is better off (the defaults: linear axis only).
+  Brakes only dissipate whatever their command, so the observer cannot make the device active;
+  the linear axis' motor command is untouched (the passivity guard and (6) bound it as before).
+  ĝ is a property of the brake: it survives free mode, :meth:`InteractionController.reset` and
+  mode changes (``reset_brake_gains`` forgets it).
+* **Inertia feed-forward** (``inertia_ff_gain``; beyond the paper, Sec. 5: "a model based
+  observer for feedback will reduce controller action"). The feed-forward of (10) becomes
+  ``τ_ff = τ_ve + g_I·M̂(q) q̈`` with M̂ the parallel-axis inertias of the controller's estimates
+  (``schedule_*_inertia0_kgm2``, ``schedule_mass_kg``, ``mass_kg``) and q̈ from a critically damped
+  state-variable differentiator of bandwidth ``derivative_filter_hz`` on the measured q̇. The
+  user's force on the grip is the rendered resistance plus the arm's inertia M q̈: to make it τ_ve
+  the brake must render τ_ve + M q̈ — more while the user decelerates the arm (Sec. 4.2: "the
+  deceleration phase ... when the MR brakes are not effective for inertial compensation"), less
+  while he accelerates it (down to nothing: a brake cannot push). Only the resistance part is
+  used: τ_ff is taken in τ_ve's direction and never beyond 0 (no assist from a brake), and the
+  band (11.a) is built around it: [η, 1+η]·|τ_ff|. With g_I = 0 (the default) τ_ff = τ_ve, the
+  paper's (10).
 * **Mode "off"**: the paper's open loop (Sec. 4.1): brake_i = Kb_i·|τ_ve,i|, motor 0, no
   compensation, no integrators.
 """
@@ -133,6 +176,23 @@ class ControllerOutput:
         return np.array(self._error, dtype=float)
 
 
+def _differentiate(
+    state: list[list[float]] | None, x: Sequence[float], dt: float, cutoff_hz: float
+) -> list[list[float]]:
+    """One step of a critically damped state-variable differentiator per element of ``x``:
+    x1'' = ω² (x − x1) − 2ω x1' with ω = 2π·cutoff_hz; returns the states [[x1, x1'], ...],
+    x1' ≈ dx/dt delayed by ≈ 2/ω. ``state`` None starts at rest on ``x``."""
+    if state is None:
+        return [[float(v), 0.0] for v in x]
+    w = 2.0 * math.pi * cutoff_hz
+    k1, k2 = w * w * dt, 2.0 * w * dt
+    for j, v in enumerate(x):
+        s = state[j]
+        s[1] += k1 * (v - s[0]) - k2 * s[1]
+        s[0] += dt * s[1]
+    return state
+
+
 def _vec3(x: ArrayLike, name: str) -> list[float]:
     """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple)."""
     if type(x) is np.ndarray:
@@ -152,10 +212,12 @@ class InteractionController:
     __slots__ = (
         "_comp",
         "_dir",
+        "_dq",
         "_dwell",
         "_engaged",
         "_filtered",
         "_free",
+        "_gain_est",
         "_gains",
         "_i",
         "_last_e",
@@ -180,7 +242,18 @@ class InteractionController:
         self._pr = (0.0, self._p.schedule_ref_radius_m)
         self._filtered = self._p.release_rule == "filtered"
         self._sched = self._p.gain_schedule == "inertia"
+        self._gain_est = [1.0, 1.0, 1.0]
+        self._dq: list[list[float]] | None = None  # differentiator states of q̇ (x1, x2)
         self._reset_release()
+
+    @property
+    def brake_gains(self) -> tuple[float, float, float]:
+        """The brake-gain observer's estimates ĝ per joint (1 = the table is right)."""
+        return tuple(self._gain_est)  # type: ignore[return-value]
+
+    def reset_brake_gains(self) -> None:
+        """Forget the brake-gain estimates (back to the table: ĝ = 1)."""
+        self._gain_est = [1.0, 1.0, 1.0]
 
     def _reset_release(self) -> None:
         self._lp = [0.0, 0.0, 0.0]
@@ -259,6 +332,7 @@ class InteractionController:
         self._s = [0.0, 0.0, 0.0]
         self._free = [False, False, False]
         self._last_e = [0.0, 0.0, 0.0]
+        self._dq = None
         self._reset_release()
 
     def start_ramp(self) -> None:
@@ -402,18 +476,31 @@ class InteractionController:
             u_raw = [0.0, 0.0, 0.0]
         else:
             gains = self._gains_at(ph, r) if self._sched else self._gains
+            lever = lever_arms(ph, r)
             if self._filtered:
-                self._release_step(dt, ff, tu, lever_arms(ph, r))
-            u_app, u_raw = self._pi_step(dt, ff, tu, err, p.free_threshold, gains)
+                self._release_step(dt, ff, tu, lever)
+            speed = (abs(qd_y) * lever[0], abs(qd_p) * lever[1], abs(qd_r))
+            fwd = (
+                self._feed_forward(dt, ff, (qd_y, qd_p, qd_r), ph, r)
+                if p.inertia_ff_gain > 0.0
+                else ff
+            )
+            u_app, u_raw = self._pi_step(dt, fwd, tu, err, p.free_threshold, gains, speed)
+            observe = any(t > 0.0 for t in p.brake_gain_tau_s)
 
-        # Linear axis: (2) + (8) + (12), then (9).
+        # Linear axis: (2) + (8) + (12), then (9); the brake-gain observer's ĝ divides the
+        # brake torques asked from the driver's table (1 when off).
         f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
         lim = p.brake_torque_limit_nm
+        g0, g1, g2 = self._gain_est
         motor, b2, motor_mode = hybrid_switch_fast(
-            f_comp, fux, p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2]
+            f_comp, fux, p.delta, p.km_m, p.kb_linear_m / g2, p.motor_torque_limit_nm, lim[2]
         )
-        b0 = min(p.kb_yaw * abs(u_app[0]), lim[0])
-        b1 = min(p.kb_pitch * abs(u_app[1]), lim[1])
+        if f_ve is not None and observe:
+            effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
+            self._observe_gain(dt, ff, err, effort, speed, lever)
+        b0 = min(p.kb_yaw * abs(u_app[0]) / g0, lim[0])
+        b1 = min(p.kb_pitch * abs(u_app[1]) / g1, lim[1])
         return (
             self._ramped(dt, b0, b1, b2, motor),
             u_app,
@@ -423,6 +510,61 @@ class InteractionController:
             motor_mode,
             f_comp,
         )
+
+    def _feed_forward(
+        self,
+        dt: float,
+        ff: tuple[float, float, float],
+        qd: tuple[float, float, float],
+        ph: float,
+        r: float,
+    ) -> list[float]:
+        """τ_ff of the inertia feed-forward (module docstring), per joint."""
+        p = self._p
+        self._dq = _differentiate(self._dq, qd, dt, p.derivative_filter_hz)
+        inertia = joint_inertias(
+            ph,
+            r,
+            p.schedule_yaw_inertia0_kgm2,
+            p.schedule_pitch_inertia0_kgm2,
+            p.schedule_mass_kg,
+            p.mass_kg,
+        )
+        g = p.inertia_ff_gain
+        out = [0.0, 0.0, 0.0]
+        for j in range(3):
+            f = ff[j]
+            if f == 0.0:
+                continue
+            a = f + g * inertia[j] * self._dq[j][1]
+            out[j] = a if a * f > 0.0 else 0.0  # resistance only: a brake cannot push
+        return out
+
+    def _observe_gain(
+        self,
+        dt: float,
+        ff: tuple[float, float, float],
+        err: list[float],
+        effort: tuple[float, float, float],
+        speed: tuple[float, float, float],
+        lever: tuple[float, float, float],
+    ) -> None:
+        """One step of the brake-gain observer (module docstring); ``effort``: the brake efforts
+        b_i meant to be rendered (joint units)."""
+        p = self._p
+        lo_g, hi_g = p.brake_gain_range
+        for j in range(3):
+            f, b, tau = ff[j], effort[j], p.brake_gain_tau_s[j]
+            if tau <= 0.0 or f == 0.0 or b <= 0.0 or self._free[j]:
+                continue
+            if speed[j] < p.brake_gain_min_speed_mps:
+                continue
+            k = dt / tau
+            floor = lever[j] * p.brake_gain_floor_n
+            rel = (err[j] if f > 0.0 else -err[j]) * b / (b * b + floor * floor)
+            rel = -1.0 if rel < -1.0 else (1.0 if rel > 1.0 else rel)
+            g = self._gain_est[j] * math.exp(-k * rel)
+            self._gain_est[j] = lo_g if g < lo_g else (hi_g if g > hi_g else g)
 
     def _release_step(
         self,
@@ -463,9 +605,11 @@ class InteractionController:
         err: list[float],
         threshold: float,
         gains: tuple[tuple[float, float, float, float], ...] | None = None,
+        speed: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ) -> tuple[list[float], list[float]]:
         """(10)/(11.a)/(11.b) per joint with free mode and anti-windup (see the module docstring).
-        Returns (applied u, raw u); updates the integrator states for the next step."""
+        ``speed``: Cartesian joint speeds (m/s) for the free-mode gate. Returns (applied u,
+        raw u); updates the integrator states for the next step."""
         u_app = [0.0, 0.0, 0.0]
         u_raw = [0.0, 0.0, 0.0]
         istate, sstate, free = self._i, self._s, self._free
@@ -473,13 +617,14 @@ class InteractionController:
             gains = self._gains
         filtered = self._filtered
         engaged = self._engaged
+        gate = self._p.free_speed_mps
         for j in range(3):
             kp, kpki, kis, eta = gains[j]
             f = ff[j]
             e = err[j]
             u = f + kp * e + istate[j] + sstate[j]
             u_raw[j] = u
-            if (not engaged[j]) if filtered else (u * tu[j] >= threshold):
+            if speed[j] <= gate and ((not engaged[j]) if filtered else (u * tu[j] >= threshold)):
                 # Free mode (Sec. 3.2): control off on this joint, integrals reset.
                 free[j] = True
                 istate[j] = 0.0

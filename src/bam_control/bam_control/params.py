@@ -1,7 +1,10 @@
 """Validated parameters of the interaction controller (no ROS import).
 
-Defaults are the paper's: Table III gains, Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the
-passivity bound (6), m = 3.56 kg (Sec. 2.2). They must equal ``config/controller.yaml`` (node
+Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
+(6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, Ki 10,
+Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11) and the brake-gain observer on the linear
+axis, retuned on the calibrated simulated brakes (README, "The paper, reproduced"); the paper's
+values stay a config change away. They must equal ``config/controller.yaml`` (node
 ``bam_controller``, ``ros__parameters``); a test checks it. Field names are the flat ROS parameter
 names of that file.
 """
@@ -19,7 +22,7 @@ from bam_msgs_py.names import NodeNames
 from bam_msgs_py.param_spec import check_fields, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml, merge, ros_parameters
 
-__all__ = ["ControllerParams", "SettingsError"]
+__all__ = ["PAPER_CONTROLLER", "ControllerParams", "SettingsError"]
 
 Vec3 = tuple[float, float, float]
 
@@ -33,6 +36,21 @@ _KC_RULE = (
     "paper's rounding), unless allow_kc_above_bound"
 )
 _FILTERED = '"filtered" release rule: '
+
+
+PAPER_CONTROLLER: dict[str, Any] = {
+    "kp": (1.0, 1.0, 1.0),
+    "ki": (5.0, 5.0, 10.0),
+    "kis": (6.0, 6.0, 11.0),
+    "eta": (0.25, 0.75, 0.25),
+    "release_rule": "paper",
+    "free_speed_mps": 100.0,
+    "brake_gain_tau_s": (0.0, 0.0, 0.0),
+    "inertia_ff_gain": 0.0,
+    "gain_schedule": "none",
+}
+"""The fields in which the paper's controller (Table III, Sec. 3.2) differs from ours or could:
+:meth:`ControllerParams.paper`."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,11 +71,20 @@ class ControllerParams:
         '"on": interaction control (10)-(12) with compensation; "off": the paper\'s open '
         "loop (Sec. 4.1), brakes at Kb·|Jᵀ f_ve|, motor 0, no compensation",
     )
-    kp: Vec3 = spec((1.0, 1.0, 1.0), "Kp of (10), Table III", range=(0.0, 100.0))
-    ki: Vec3 = spec((5.0, 5.0, 10.0), "Ki of (10), Table III", unit="1/s", range=(0.0, 1000.0))
+    kp: Vec3 = spec(
+        (3.0, 3.0, 3.0),
+        "Kp of (10); Table III has 1, 1, 1 (retuned for the calibrated brakes, README)",
+        range=(0.0, 100.0),
+    )
+    ki: Vec3 = spec(
+        (10.0, 10.0, 10.0),
+        "Ki of (10); Table III has 5, 5, 10",
+        unit="1/s",
+        range=(0.0, 1000.0),
+    )
     kis: Vec3 = spec(
-        (6.0, 6.0, 11.0),
-        "Kis of (11.b), Table III",
+        (31.0, 31.0, 31.0),
+        "Kis of (11.b); Table III has 6, 6, 11",
         unit="1/s",
         range=(0.0, 1e5),
         constraints="kis >= kp·ki on every joint (Sec. 3.2)",
@@ -197,6 +224,51 @@ class ControllerParams:
         unit="s",
         range=(0.0, 10.0),
     )
+    free_speed_mps: float = spec(
+        100.0,
+        "free mode (either release rule) only while the joint's Cartesian speed |q̇_i|·s_i is at "
+        "most this (beyond the paper; 100 = at any speed, the paper's Sec. 3.2)",
+        unit="m/s",
+        range=(0.0, 100.0),
+    )
+    brake_gain_tau_s: Vec3 = spec(
+        (0.0, 0.0, 0.25),
+        "per joint: time constant of the brake-gain observer that learns the fraction of the "
+        "table torque the brake renders (beyond the paper; 0 = off: the table is taken as right)",
+        unit="s",
+        range=(0.0, 1000.0),
+    )
+    brake_gain_min_speed_mps: float = spec(
+        0.05,
+        "brake-gain observer: learn only while the joint moves faster than this (Cartesian)",
+        unit="m/s",
+        range=(0.0, 10.0),
+    )
+    brake_gain_floor_n: float = spec(
+        5.0,
+        "brake-gain observer: force floor of its normalized step (no division by ~0)",
+        unit="N",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
+    brake_gain_range: tuple[float, float] = spec(
+        (0.1, 2.0),
+        "brake-gain observer: clamp of the estimates ĝ (min, max)",
+        range=(0.01, 100.0),
+        constraints="min < max",
+    )
+    inertia_ff_gain: float = spec(
+        0.0,
+        "fraction of the arm's inertia M̂(q) q̈ added to the feed-forward (beyond the paper, "
+        "Sec. 5's model-based observer; 0 = the paper's (10))",
+        range=(0.0, 2.0),
+    )
+    derivative_filter_hz: float = spec(
+        15.0,
+        "bandwidth of the state-variable differentiator giving q̈ (inertia feed-forward)",
+        unit="Hz",
+        range=(0.1, 500.0),
+    )
     gain_schedule: Literal["none", "inertia"] = spec(
         "none",
         '"none": Table III gains everywhere; "inertia": Kp of yaw/pitch scaled by '
@@ -251,6 +323,8 @@ class ControllerParams:
                 f"release_release_n: must be < release_engage_n (hysteresis), got "
                 f"{self.release_release_n} >= {self.release_engage_n}"
             )
+        if self.brake_gain_range[0] >= self.brake_gain_range[1]:
+            errors.append(f"brake_gain_range: min must be < max, got {self.brake_gain_range}")
         if self.schedule_ratio_max < self.schedule_ratio_min:
             errors.append(
                 f"schedule_ratio_max: must be >= schedule_ratio_min, got "
@@ -285,6 +359,13 @@ class ControllerParams:
         Raises :class:`SettingsError` (a ValueError) naming the key; ``self`` is unchanged, so a
         node can reject a bad runtime parameter change and keep the old value."""
         return merge(self, changes)
+
+    @classmethod
+    def paper(cls, **changes: Any) -> ControllerParams:
+        """The paper's controller: Table III gains and η, its free-mode rule at every speed, no
+        brake-gain observer, no inertia feed-forward, no gain schedule (the defaults otherwise);
+        ``changes`` on top (validated)."""
+        return cls(**{**PAPER_CONTROLLER, **changes})
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> ControllerParams:
