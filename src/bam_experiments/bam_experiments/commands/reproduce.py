@@ -11,50 +11,16 @@ from typing import Any
 
 from bam_experiments.commands.experiment import error
 from bam_experiments.jsonable import json_ready
-
-PAPER = {
-    "table1": {
-        "fc": 15.81,
-        "fc_sd": 0.05,
-        "b": 7.59,
-        "b_sd": 0.04,
-        "alpha": 19.72,
-        "alpha_sd": 0.20,
-        "sigma2": 5.47,
-        "kc_bound": 0.704,
-        "cancelled_ratio": 0.54,
-    },
-    "table2": {
-        "fc": 5.75,
-        "fc_sd": 0.06,
-        "b": 0.0013,
-        "b_sd": 0.10,
-        "alpha": 13.83,
-        "alpha_sd": 0.29,
-    },
-    "viscous": {
-        ("pitch", "off"): (33.94, 0.085, 0.92),
-        ("pitch", "on"): (45.69, 0.56, 0.98),
-        ("linear", "off"): (49.33, 0.24, 0.83),
-        ("linear", "on"): (44.77, 0.081, 0.98),
-    },
-    "coulomb_rms": {
-        ("pitch", "off"): 3.93,
-        ("pitch", "on"): 2.07,
-        ("linear", "off"): 8.15,
-        ("linear", "on"): 3.94,
-    },
-    "itae": {
-        ("viscous", "pitch", "on"): 456,
-        ("viscous", "pitch", "off"): 2160,
-        ("coulomb", "pitch", "on"): 620,
-        ("coulomb", "pitch", "off"): 1900,
-        ("viscous", "linear", "on"): 436,
-        ("viscous", "linear", "off"): 2630,
-        ("coulomb", "linear", "on"): 1180,
-        ("coulomb", "linear", "off"): 3940,
-    },
-}
+from bam_experiments.paper import (
+    ANALYSED_S,
+    COULOMB_RMS,
+    ITAE,
+    OFF_TARGETS,
+    TABLE1,
+    TABLE2,
+    TOLERANCES,
+    VISCOUS,
+)
 
 TRIALS = [("friction", "linear", "off"), ("friction", "linear", "on")] + [
     (e, a, c) for e in ("viscous", "coulomb") for a in ("pitch", "linear") for c in ("off", "on")
@@ -124,8 +90,10 @@ def run(args: argparse.Namespace) -> int:
         "wall_s": time.perf_counter() - bar.t0,
     }
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n", encoding="utf-8")
-    (out / "report.md").write_text(_report(results, args), encoding="utf-8")
+    report = _report(results, args)
+    (out / "report.md").write_text(report, encoding="utf-8")
     _figures(results, cfg, out)
+    print(report)
     print(f"wrote {out / 'report.md'}, {out / 'metrics.json'} and 3 figures")
     return 0
 
@@ -134,16 +102,172 @@ def _drop(off: float, on: float) -> str:
     return f"{100.0 * (off - on) / off:.0f} %" if off else "n/a"
 
 
+GOALS = {
+    "slope_within": 0.01,
+    "r2_min": 0.98,
+    "coulomb_rms_drop": 0.50,
+    "itae_drop": {"viscous": 0.79, "coulomb": 0.67},
+}
+"""Issue #14's control-on goals: viscous slope within 1 % of 44 N·s/m and R² ≥ 0.98 on both axes,
+Coulomb RMS drop ≥ 50 %, ITAE drop ≥ 79 % (viscous) and ≥ 67 % (Coulomb) on both axes (the
+paper's own drops)."""
+
+_METRIC = {
+    "slope": "damping_estimate",
+    "r2": "damping_r2",
+    "rms": "rms_error_joint",
+    "itae": "itae_joint",
+}
+
+
+def _within(name: str, ours: float, paper: float, scale: float = 1.0) -> bool:
+    kind, tol = TOLERANCES[name]
+    paper = paper * scale
+    return abs(ours - paper) <= (tol * abs(paper) if kind == "relative" else tol)
+
+
+def goal_rows(r: dict, itae_scale: float) -> list[tuple[str, str, bool]]:
+    """(goal, ours, met) rows: the calibrated control-off numbers within their tolerances
+    (bam_experiments.paper.TOLERANCES; ITAE scaled by ``itae_scale`` = (analysed / 34.8 s)²) and
+    the control-on goals (:data:`GOALS`)."""
+    rows: list[tuple[str, str, bool]] = []
+    for (exp, axis), targets in OFF_TARGETS.items():
+        m = r[(exp, axis, "off")]
+        for name, paper in targets.items():
+            ours = float(m[_METRIC[name]])
+            scale = itae_scale if name == "itae" else 1.0
+            kind, tol = TOLERANCES[name]
+            band = f"±{100 * tol:.0f} %" if kind == "relative" else f"±{tol}"
+            rows.append(
+                (
+                    f"off {exp} {axis} {name} within {band} of {paper * scale:.4g}",
+                    f"{ours:.4g}",
+                    _within(name, ours, paper, scale),
+                )
+            )
+    for axis in ("pitch", "linear"):
+        m = r[("viscous", axis, "on")]
+        slope, r2 = float(m["damping_estimate"]), float(m["damping_r2"])
+        rows.append(
+            (
+                f"on viscous {axis} slope within 1 % of 44 N·s/m",
+                f"{slope:.2f}",
+                abs(slope - 44.0) <= GOALS["slope_within"] * 44.0,
+            )
+        )
+        rows.append((f"on viscous {axis} R² ≥ 0.98", f"{r2:.3f}", r2 >= GOALS["r2_min"]))
+    for axis in ("pitch", "linear"):
+        off, on = (float(r[("coulomb", axis, c)]["rms_error_joint"]) for c in ("off", "on"))
+        drop = (off - on) / off
+        rows.append(
+            (
+                f"Coulomb {axis} RMS drop ≥ 50 %",
+                f"{100 * drop:.0f} %",
+                drop >= GOALS["coulomb_rms_drop"],
+            )
+        )
+    for exp in ("viscous", "coulomb"):
+        need = GOALS["itae_drop"][exp]
+        for axis in ("pitch", "linear"):
+            off, on = (float(r[(exp, axis, c)]["itae_joint"]) for c in ("off", "on"))
+            drop = (off - on) / off
+            rows.append(
+                (
+                    f"{exp} {axis} ITAE drop ≥ {100 * need:.0f} %",
+                    f"{100 * drop:.0f} %",
+                    drop >= need,
+                )
+            )
+    return rows
+
+
+def side_by_side(r: dict, itae_scale: float) -> list[str]:
+    """The main table: ours beside the paper's for every number of §4.2 and Table IV, control off
+    and on (markdown lines)."""
+    lines = [
+        "| quantity | control off: ours | paper | control on: ours | paper |",
+        "|---|---|---|---|---|",
+    ]
+    for axis in ("pitch", "linear"):
+        cells = []
+        for c in ("off", "on"):
+            m = r[("viscous", axis, c)]
+            pb, pse, pr2 = VISCOUS[(axis, c)]
+            cells += [
+                f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f} (R² {m['damping_r2']:.3f})",
+                f"{pb} ± {pse} (R² {pr2})",
+            ]
+        lines.append(f"| viscous 44 N·s/m, {axis}: slope (N·s/m) | " + " | ".join(cells) + " |")
+    for axis, unit in (("pitch", "N·m"), ("linear", "N")):
+        cells = []
+        for c in ("off", "on"):
+            cells += [
+                f"{r[('coulomb', axis, c)]['rms_error_joint']:.2f}",
+                f"{COULOMB_RMS[(axis, c)]}",
+            ]
+        lines.append(f"| Coulomb, {axis}: RMS error ({unit}) | " + " | ".join(cells) + " |")
+    for exp in ("viscous", "coulomb"):
+        for axis in ("pitch", "linear"):
+            cells = []
+            for c in ("off", "on"):
+                cells += [
+                    f"{r[(exp, axis, c)]['itae_joint']:.0f}",
+                    f"{ITAE[(exp, axis, c)] * itae_scale:.0f}",
+                ]
+            lines.append(f"| Table IV ITAE, {exp} {axis} | " + " | ".join(cells) + " |")
+    for exp, what in (
+        ("coulomb", "rms_error_joint"),
+        ("viscous", "itae_joint"),
+        ("coulomb", "itae_joint"),
+    ):
+        for axis in ("pitch", "linear"):
+            off, on = (float(r[(exp, axis, c)][what]) for c in ("off", "on"))
+            if what == "rms_error_joint":
+                po, pn = COULOMB_RMS[(axis, "off")], COULOMB_RMS[(axis, "on")]
+                label = f"Coulomb {axis} RMS drop"
+            else:
+                po, pn = ITAE[(exp, axis, "off")], ITAE[(exp, axis, "on")]
+                label = f"{exp} {axis} ITAE drop"
+            lines.append(f"| {label} | | | {_drop(off, on)} | {_drop(po, pn)} |")
+    for axis in ("pitch", "linear"):
+        cells = [
+            f"{100 * (r[(e, axis, 'on')].get('free_fraction') or 0.0):.0f} %"
+            for e in ("viscous", "coulomb")
+        ]
+        lines.append(
+            f"| free mode, control on, {axis}: viscous / Coulomb | | | {' / '.join(cells)} | |"
+        )
+    return lines
+
+
 def _report(results: dict, args: argparse.Namespace) -> str:
     r = {k: v.metrics for k, v in results.items()}
     f0, f1 = r[("friction", "linear", "off")], r[("friction", "linear", "on")]
-    t1, t2 = PAPER["table1"], PAPER["table2"]
+    t1, t2 = TABLE1, TABLE2
+    analysed = r[("viscous", "pitch", "on")]["duration_s"] - f0["settle_s"]
+    itae_scale = (analysed / ANALYSED_S) ** 2
+    goals = goal_rows(r, itae_scale)
     lines = [
         "# bam reproduce — simulated validation protocol",
         "",
         f"seed {args.seed}{', quick' if args.quick else ''}; settle interval "
         f"{f0['settle_s']} s discarded; every number is from the simulated BAM "
-        "(config/sim.yaml), the paper's beside it.",
+        "(config/sim.yaml, calibrated on the control-off trials only: `bam calibrate`), "
+        "the paper's beside it.",
+        "",
+        "## §4.2 and Table IV, control off and on",
+        "",
+        *side_by_side(r, itae_scale),
+        "",
+        f"ITAE grows with the trial length (∝ T²): ours integrate over {analysed:.1f} s after "
+        f"settling; the paper's values are shown scaled to that length from the {ANALYSED_S} s its "
+        "Coulomb RMS and ITAE imply (bam_experiments.paper).",
+        "",
+        "## Goals (issue #14)",
+        "",
+        "| goal | ours | met |",
+        "|---|---|---|",
+        *[f"| {g} | {o} | {'yes' if ok else 'NO'} |" for g, o, ok in goals],
         "",
         "## Table I — friction, no compensation (linear axis)",
         "",
@@ -181,56 +305,6 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         f"(mean |f_u,x|, N) per speed bin {f1['residual_edges']} m/s: off +"
         f"{_fmt(f0['residual_pos'])} / −{_fmt(f0['residual_neg'])}; on +"
         f"{_fmt(f1['residual_pos'])} / −{_fmt(f1['residual_neg'])}.",
-        "",
-        "## §4.2 — viscous field 44 N·s/m (Fig. 4)",
-        "",
-        "| axis | control | ours B̂ve ± SE (N·s/m) | ours R² | paper | paper R² | ours RMS (N) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for axis in ("pitch", "linear"):
-        for c in ("off", "on"):
-            m = r[("viscous", axis, c)]
-            pb, pse, pr2 = PAPER["viscous"][(axis, c)]
-            lines.append(
-                f"| {axis} | {c} | {m['damping_estimate']:.2f} ± {m['damping_se']:.3f}"
-                f" | {m['damping_r2']:.3f} | {pb} ± {pse} | {pr2} | "
-                f"{m['rms_error']:.2f} |"
-            )
-    lines += [
-        "",
-        "## §4.2 — non-linear Coulomb field (Fig. 5): RMS force error",
-        "",
-        "| axis | off (ours) | on (ours) | drop | paper off | paper on | paper drop |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for axis in ("pitch", "linear"):
-        off, on = (r[("coulomb", axis, c)]["rms_error_joint"] for c in ("off", "on"))
-        po, pn = PAPER["coulomb_rms"][(axis, "off")], PAPER["coulomb_rms"][(axis, "on")]
-        unit = r[("coulomb", axis, "on")]["joint_unit"]
-        lines.append(
-            f"| {axis} ({unit}) | {off:.2f} | {on:.2f} | {_drop(off, on)} | {po} | "
-            f"{pn} | {_drop(po, pn)} |"
-        )
-    lines += [
-        "",
-        "## Table IV — ITAE (joint units: N·m·s² pitch, N·s² linear)",
-        "",
-        "| VE | axis | on (ours) | off (ours) | drop | paper on | paper off | paper drop |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for exp in ("viscous", "coulomb"):
-        for axis in ("pitch", "linear"):
-            on, off = (r[(exp, axis, c)]["itae_joint"] for c in ("on", "off"))
-            pn, po = PAPER["itae"][(exp, axis, "on")], PAPER["itae"][(exp, axis, "off")]
-            lines.append(
-                f"| {exp} | {axis} | {on:.0f} | {off:.0f} | {_drop(off, on)} | {pn} | "
-                f"{po} | {_drop(po, pn)} |"
-            )
-    lines += [
-        "",
-        "ITAE grows with the trial length (∝ T²); ours integrate over "
-        f"{r[('viscous', 'pitch', 'on')]['duration_s'] - f0['settle_s']:.0f} s after "
-        "settling; the paper's trial lengths are not given, so compare the drops.",
         "",
         "Figures: fig2_friction.png, fig4_viscous.png, fig5_coulomb.png.",
         "",
