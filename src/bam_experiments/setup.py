@@ -38,6 +38,7 @@ setup(
             "identify = bam_experiments.commands.identify",
             "passivity-bound = bam_experiments.commands.passivity_bound",
             "reproduce = bam_experiments.commands.reproduce",
+            "sweep = bam_experiments.commands.sweep",
             "wall = bam_experiments.commands.wall",
             "zwidth = bam_experiments.commands.zwidth",
         ],
