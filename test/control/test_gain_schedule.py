@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
 
-P = ControllerParams(gain_schedule="inertia")
+P = ControllerParams.paper(gain_schedule="inertia")  # Table III, scheduled
 
 
 def _inertia_ratio(i0: float, m: float, r_ref: float, lever: float) -> float:
@@ -33,7 +33,7 @@ def test_formula() -> None:
 
 
 def test_none_is_table_three() -> None:
-    c = InteractionController(ControllerParams())
+    c = InteractionController(ControllerParams.paper())
     g = c.scheduled_gains((0.0, 0.0, 1.25))
     assert [x[0] for x in g] == [1.0, 1.0, 1.0]
     assert [x[1] for x in g] == [5.0, 5.0, 10.0]
@@ -55,7 +55,7 @@ def test_scheduled_equals_fixed_gains_at_that_radius() -> None:
     q = (0.1, 0.2, 1.1)
     sched = InteractionController(P)
     rho = sched.inertia_ratio(q)
-    fixed = InteractionController(ControllerParams(kp=rho))
+    fixed = InteractionController(ControllerParams.paper(kp=rho))
     rng = np.random.default_rng(2)
     for _ in range(300):
         fu, fve, qd = rng.normal(0, 8, 3), rng.normal(0, 20, 3), rng.normal(0, 0.2, 3)
