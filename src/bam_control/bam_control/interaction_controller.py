@@ -604,7 +604,7 @@ class InteractionController:
     def _pi_step(
         self,
         dt: float,
-        ff: tuple[float, float, float],
+        ff: Sequence[float],
         tu: tuple[float, float, float],
         err: list[float],
         threshold: float,

@@ -123,6 +123,7 @@ QUICK_GRID: tuple[Cell, ...] = tuple(
 
 def _changed(obj: Any, name: str, how: str, value: float) -> Any:
     old = getattr(obj, name)
+    new: Any
     if how == "=":
         new = value
     elif isinstance(old, tuple):
