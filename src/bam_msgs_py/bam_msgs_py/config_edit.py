@@ -33,8 +33,10 @@ def flow(value: Any) -> str:
         if not math.isfinite(value):
             raise ValueError(f"cannot write a non-finite value {value!r}")
         return repr(value)
-    if isinstance(value, int | str):
-        return str(value) if not isinstance(value, str) else yaml.safe_dump(value).strip()
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):  # quoted by PyYAML only where YAML needs it
+        return yaml.safe_dump([value], default_flow_style=True, width=10**6).strip()[1:-1]
     if isinstance(value, Sequence):
         return "[" + ", ".join(flow(v) for v in value) + "]"
     raise TypeError(f"cannot write {type(value).__name__} as a YAML flow value")
