@@ -2,12 +2,12 @@
 calibrated one, control off against control on, cell by cell.
 
 A *cell* is the calibrated plant (``config/sim.yaml``) with one deviation (:data:`GRID`):
-friction ±30 %, brake lag 15/25 ms, hysteresis ×0.5/×2, LUT drift ±15 % (every brake renders
-that much more or less than its table), moving mass +25 %, F/T noise ×2, operator stiffness
-×0.5/×2 and reaction delay 80/200 ms. In each cell the viscous and Coulomb trials run on both
-axes with control off and on (8 trials); per (field, axis) control on must beat control off on
-the RMS force error, the ITAE and — viscous — the damping error |B̂ − 44 N·s/m|, and every trial
-must be passive at the user's port.
+friction ±30 % (revolute capped below the paper's 2 N·m), brake lag 15/25 ms, hysteresis
+×0.5/×2, LUT drift ±15 % (every brake renders that much more or less than its table), moving
+mass +25 %, F/T noise ×2, operator stiffness ×0.5/×2 and reaction delay 80/200 ms. In each cell
+the viscous and Coulomb trials run on both axes with control off and on (8 trials); per (field,
+axis) control on must beat control off on the RMS force error, the ITAE and — viscous — the
+damping error |B̂ − 44 N·s/m|, and every trial must be passive at the user's port.
 
 Passivity at the user's port, from the plant's exact energy ledger (bam_sim.plant): the energy
 the device gives the user, −W_hand, must never exceed the decrease of what it stores (kinetic
@@ -56,8 +56,13 @@ class Cell:
 
     label: str
     group: str
-    changes: tuple[tuple[str, str, str, float], ...] = ()
-    """(section, field, "×" or "=", value); a "×" on a tuple field scales every element."""
+    changes: tuple[tuple[str, str, str, Any], ...] = ()
+    """(section, field, how, value) in order: "×" scales (every element of a tuple field), "="
+    sets, "min" caps a tuple field element by element (value: a tuple)."""
+
+
+_REVOLUTE_CAP = (1.99, 1.99, 500.0)
+"""Revolute Coulomb friction stays below the paper's 2 N·m (section 2.1) in a +30 % cell."""
 
 
 def _cells() -> tuple[Cell, ...]:
@@ -67,7 +72,11 @@ def _cells() -> tuple[Cell, ...]:
             Cell(
                 f"friction ×{f}",
                 "friction",
-                (("plant", "coulomb_friction", "×", f), ("plant", "viscous_friction", "×", f)),
+                (
+                    ("plant", "coulomb_friction", "×", f),
+                    ("plant", "coulomb_friction", "min", _REVOLUTE_CAP),
+                    ("plant", "viscous_friction", "×", f),
+                ),
             )
         )
     for tau in (0.015, 0.025):
@@ -121,32 +130,36 @@ QUICK_GRID: tuple[Cell, ...] = tuple(
 """Three cells for ``bam sweep --quick`` (the tests)."""
 
 
-def _changed(obj: Any, name: str, how: str, value: float) -> Any:
-    old = getattr(obj, name)
-    new: Any
+def _new_value(old: Any, how: str, value: Any) -> Any:
     if how == "=":
-        new = value
-    elif isinstance(old, tuple):
-        new = tuple(v * value for v in old)
-    else:
-        new = old * value
-    return dataclasses.replace(obj, **{name: new})
+        return value
+    if how == "min":
+        return tuple(min(o, c) for o, c in zip(old, value, strict=True))
+    if isinstance(old, tuple):
+        return tuple(v * value for v in old)
+    return old * value
 
 
 def apply_cell(cfg: Any, cell: Cell) -> Any:
-    """``cfg`` (a protocols.Config) with ``cell``'s deviation applied."""
+    """``cfg`` (a protocols.Config) with ``cell``'s deviation applied (every change of a field
+    first, then one validated replace per settings object)."""
     plant, operator = cfg.sim.plant, cfg.sim.operator
+    objects = {
+        "plant": plant,
+        "brake": plant.brake,
+        "sensors": plant.sensors,
+        "operator": operator,
+    }
+    new: dict[str, dict[str, Any]] = {k: {} for k in objects}
     for section, name, how, value in cell.changes:
-        if section == "plant":
-            plant = _changed(plant, name, how, value)
-        elif section == "brake":
-            plant = dataclasses.replace(plant, brake=_changed(plant.brake, name, how, value))
-        elif section == "sensors":
-            plant = dataclasses.replace(plant, sensors=_changed(plant.sensors, name, how, value))
-        elif section == "operator":
-            operator = _changed(operator, name, how, value)
-        else:
+        if section not in objects:
             raise ValueError(f"unknown section {section!r} in cell {cell.label!r}")
+        fields = new[section]
+        fields[name] = _new_value(fields.get(name, getattr(objects[section], name)), how, value)
+    brake = dataclasses.replace(plant.brake, **new["brake"])
+    sensors = dataclasses.replace(plant.sensors, **new["sensors"])
+    plant = dataclasses.replace(plant, brake=brake, sensors=sensors, **new["plant"])
+    operator = dataclasses.replace(operator, **new["operator"])
     sim = dataclasses.replace(cfg.sim, plant=plant, operator=operator)
     return dataclasses.replace(cfg, sim=sim)
 
@@ -316,7 +329,9 @@ def write_outputs(result: SweepResult, out: Path) -> dict[str, Path]:
     lines.append("")
     paths["md"].write_text("\n".join(lines), encoding="utf-8")
 
-    fig, ax = plt.subplots(figsize=(1.0 + 0.75 * len(crits), 0.9 + 0.4 * len(result.cells)))
+    fig, ax = plt.subplots(
+        figsize=(1.0 + 0.75 * len(crits), 2.4 + 0.4 * len(result.cells)), layout="constrained"
+    )
     data = np.log2(np.clip(ratios, 1e-3, 1e3))
     lim = max(1.0, float(np.max(np.abs(data))))
     im = ax.imshow(data, cmap="RdYlGn_r", vmin=-lim, vmax=lim, aspect="auto")
@@ -331,7 +346,6 @@ def write_outputs(result: SweepResult, out: Path) -> dict[str, Path]:
     ax.set_yticks(range(len(result.cells)), labels, fontsize=8)
     ax.set_title("control on / control off (log scale; < 1 = control on better)", fontsize=9)
     fig.colorbar(im, ax=ax, label="log2(on / off)")
-    fig.tight_layout()
     fig.savefig(paths["png"], dpi=120)
     plt.close(fig)
     return paths
