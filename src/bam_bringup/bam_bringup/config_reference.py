@@ -226,10 +226,6 @@ SHARED: tuple[tuple[str, tuple[str, ...]], ...] = (
             "sim.yaml:plant.motor.torque_limit_Nm",
         ),
     ),
-    (
-        "brake saturation (N·m)",
-        ("driver.yaml:bam_driver.brake_max_torque_nm", "sim.yaml:plant.brake.max_torque_Nm"),
-    ),
     ("control rate (Hz)", ("driver.yaml:bam_driver.rate_hz", "can_map.yaml:rate_hz")),
     (
         "command / sensor timeout (s)",
