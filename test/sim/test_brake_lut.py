@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from bam_driver.brake_lut import BrakeLut, BrakeLutParams
+from bam_driver.node_settings import load_driver_config
+from bam_msgs_py.settings import SettingsError
 from bam_sim.backend import SimBackend
 from bam_sim.brake_lut import lut_errors, measure_lut
 from bam_sim.params import BrakeParams, SimParams
@@ -77,3 +79,11 @@ def test_sim_backend_turns_torques_into_currents_through_the_table() -> None:
     be.apply_currents([0.2, 0.0, 0.1], 0.0)  # the brake board's path: currents as they are
     be.advance(0.001)
     assert be.read().currents[:3] == pytest.approx([0.2, 0.0, 0.1])
+
+
+def test_a_table_below_the_brake_limit_is_refused_at_load() -> None:
+    low = {"brake_max_torque_nm": 1.7, "brake_lut": {"torque_nm": [0.0, 1.0], "current_a": [0, 1]}}
+    with pytest.raises(SettingsError, match="below brake_max_torque_nm"):
+        load_driver_config(low)
+    params, settings = load_driver_config({**low, "brake_max_torque_nm": 1.0})
+    assert settings.brake_lut.torque_nm[-1] >= params.brake_max_torque_nm

@@ -161,19 +161,32 @@ def load_driver_config(
     source: str | Path | Mapping[str, Any] | None = None, node_name: str = NodeNames.DRIVER
 ) -> tuple[DriverParams, DriverNodeSettings]:
     """Both specs from a ROS 2 params file (default ``config/driver.yaml``) or a flat mapping
-    (the ``ros__parameters`` content). Unknown keys and refused values raise SettingsError."""
+    (the ``ros__parameters`` content). Unknown keys and refused values raise SettingsError, and so
+    does a brake table whose largest torque is below ``brake_max_torque_nm`` (an accepted brake
+    command beyond the table would saturate silently)."""
     if isinstance(source, Mapping):
-        core, node = split_driver_section(source)
-        return build(DriverParams, core), build(DriverNodeSettings, node)
+        return _checked(*split_driver_section(source))
     if source is None:
         from bam_msgs_py.config import config_file
 
         source = config_file("driver.yaml")
     try:
-        core, node = split_driver_section(ros_parameters(load_yaml(source), node_name))
-        return build(DriverParams, core), build(DriverNodeSettings, node)
+        return _checked(*split_driver_section(ros_parameters(load_yaml(source), node_name)))
     except SettingsError as exc:
         raise SettingsError(f"{source}: {exc}") from exc
+
+
+def _checked(
+    core: Mapping[str, Any], node: Mapping[str, Any]
+) -> tuple[DriverParams, DriverNodeSettings]:
+    params, settings = build(DriverParams, core), build(DriverNodeSettings, node)
+    top = settings.brake_lut.torque_nm[-1]
+    if top < params.brake_max_torque_nm:
+        raise SettingsError(
+            f"brake_lut: its largest torque {top:g} N·m is below brake_max_torque_nm "
+            f"{params.brake_max_torque_nm:g} N·m"
+        )
+    return params, settings
 
 
 def driver_defaults() -> tuple[DriverParams, DriverNodeSettings]:
