@@ -122,6 +122,7 @@ def run_closed_loop(
     backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
     core = DriverCore(backend, dp)
     plant = backend.plant
+    q_list, qd_list, hand_list = plant.q_list, plant.qd_list, backend.last_hand_list
     ve_fn = ve.force_xyz if ve is not None else None
     has_ve = ve_fn is not None
     # InteractionController and DriverCore over a SimBackend: their list fast paths (the same
@@ -220,13 +221,13 @@ def run_closed_loop(
             raise RuntimeError(f"the command-stamp gate refused the command of {now} ns: {refused}")
         command, stamp = act, s_stamp
         rows_t.append(t)
-        c_q.append(plant._q)  # a fresh list per substep, never mutated
-        c_qd.append(plant._v)
+        c_q.append(q_list())  # fresh lists every step, never mutated
+        c_qd.append(qd_list())
         c_qm.append(qm)
         c_qdm.append(qdm)
         c_fu.append(fu)
         c_fve.append(f_ve if f_ve is not None else zero3)
-        c_fh.append(backend._last_hand_list())
+        c_fh.append(hand_list())
         c_app.append(applied)
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()

@@ -252,7 +252,7 @@ def run_trial(
         a = -b * rr * qd[1]  # f_ve along e_φ (N)
         f_ve = attitude_times(th, ph, 0.0, 0.0, a)  # a · e_φ
         command = step(dt, qm, qd, fu, f_ve).actuator
-        v_true = plant._v[1] * plant._q[2]  # e_φ·ṗ (m/s), true state
+        v_true = plant.qd_list()[1] * plant.q_list()[2]  # e_φ·ṗ (m/s), true state
         fcmd[k] = b * v_true
         fmeas[k] = fu[2]  # f_u·e_φ: the sensor's z axis is e_φ
         err[k] = fcmd[k] - fmeas[k]

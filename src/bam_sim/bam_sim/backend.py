@@ -86,7 +86,7 @@ class SimBackend:
     def last_hand_force(self, value: FloatArray) -> None:
         self._hand = value
 
-    def _last_hand_list(self) -> list[float]:
+    def last_hand_list(self) -> list[float]:
         """:attr:`last_hand_force` as a list of floats (same values, no array built)."""
         h = self._hand
         return list(h) if isinstance(h, tuple) else h.tolist()

@@ -74,7 +74,8 @@ def _curve(z: float, w: float, s0: float, span: float, k_span: float) -> float:
 class BrakeBank:
     """The three brakes (yaw, pitch, linear) driven by coil currents (A), stepped with an
     explicit Δt (s). :meth:`set_current` (once per command) runs steps 1-3, :meth:`advance`
-    (per physics substep) the lag; the plant inlines :meth:`advance` on its fast path."""
+    (per physics substep) the lag; the plant runs :meth:`advance`'s arithmetic on its own
+    locals over a control step (:meth:`lag_factor`, ``levels`` and ``targets``)."""
 
     def __init__(self, params: BrakeParams) -> None:
         self.params = params
@@ -95,10 +96,12 @@ class BrakeBank:
 
     def reset(self) -> None:
         """All coils at 0 A, demagnetized (no remanence), no torque."""
-        self._current = [0.0, 0.0, 0.0]  # amplifier output (A)
+        # Public lists, read-only outside the bank except levels_Nm, which the plant steps on its
+        # locals with advance()'s arithmetic and writes back.
+        self.currents_A = [0.0, 0.0, 0.0]  # amplifier outputs, the clamped setpoints (A)
         self._plays = [[0.0] * len(self._radii) for _ in range(3)]  # play outputs y_k (A)
-        self._target = [0.0, 0.0, 0.0]  # T*(x) (N·m) the lag tends to
-        self._level = [0.0, 0.0, 0.0]  # lagged torque L (N·m)
+        self.targets_Nm = [0.0, 0.0, 0.0]  # T*(x) the lags tend to (N·m)
+        self.levels_Nm = [0.0, 0.0, 0.0]  # lagged torques L, capacity = drag + L (N·m)
 
     def set_current(self, i_yaw_A: float, i_pitch_A: float, i_linear_A: float) -> None:
         """New current setpoints (A, ≥ 0, validated by the plant): amplifier clamp, hysteresis
@@ -106,7 +109,7 @@ class BrakeBank:
         imax, radii, inv_n = self._imax, self._radii, self._inv_n
         w, s0, ks = self._w, self._s0, self._k_span
         th = self.params.threshold_current_A
-        cur, target = self._current, self._target
+        cur, target = self.currents_A, self.targets_Nm
         for j, i in enumerate((i_yaw_A, i_pitch_A, i_linear_A)):
             if i > imax:
                 i = imax
@@ -131,13 +134,18 @@ class BrakeBank:
         """The hysteresis operator's outputs x (A) per brake."""
         return tuple(sum(ys) * self._inv_n for ys in self._plays)  # type: ignore[return-value]
 
-    def advance(self, dt_s: float) -> tuple[float, float, float]:
-        """Advance the lag by ``dt_s`` (s); return the three capacities (N·m, brake shaft)."""
+    def lag_factor(self, dt_s: float) -> float:
+        """1 − e^{−Δt/τ}: the fraction of the way to T* the lag covers in ``dt_s`` (s) (step 4;
+        cached for the last Δt)."""
         if dt_s != self._alpha_h:
             self._alpha_h = dt_s
             self._alpha = 1.0 - math.exp(-dt_s / self._tau)
-        a = self._alpha
-        lv, tg = self._level, self._target
+        return self._alpha
+
+    def advance(self, dt_s: float) -> tuple[float, float, float]:
+        """Advance the lag by ``dt_s`` (s); return the three capacities (N·m, brake shaft)."""
+        a = self.lag_factor(dt_s)
+        lv, tg = self.levels_Nm, self.targets_Nm
         lv[0] += (tg[0] - lv[0]) * a
         lv[1] += (tg[1] - lv[1]) * a
         lv[2] += (tg[2] - lv[2]) * a
@@ -146,8 +154,8 @@ class BrakeBank:
 
     def capacities_Nm(self) -> NDArray[np.float64]:
         """Friction capacities of the three brakes at their shafts (N·m), shape (3,)."""
-        return np.array([self._drag + lv for lv in self._level])
+        return np.array([self._drag + lv for lv in self.levels_Nm])
 
     def coil_currents_A(self) -> NDArray[np.float64]:
         """Coil currents (A) the amplifiers regulate to (clamped setpoints), shape (3,)."""
-        return np.array(self._current)
+        return np.array(self.currents_A)

@@ -370,6 +370,16 @@ class SimulatedBAM:
         """True joint velocities (rad/s, rad/s, m/s)."""
         return np.array(self._v)
 
+    def q_list(self) -> list[float]:
+        """:attr:`q` as a list of three floats (the batch loop's path): a fresh list after every
+        :meth:`step`, never changed by the plant afterwards, so it may be kept (read-only)."""
+        return self._q
+
+    def qd_list(self) -> list[float]:
+        """:attr:`qd` as a list of three floats, fresh after every :meth:`step` (as
+        :meth:`q_list`)."""
+        return self._v
+
     @property
     def t(self) -> float:
         """Simulated time since construction (s)."""
@@ -450,7 +460,7 @@ class SimulatedBAM:
 
     def _currents_list(self) -> list[float]:
         """:meth:`actuator_currents` as a list of floats (same values)."""
-        c = self._brakes._current
+        c = self._brakes.currents_A
         return [c[0], c[1], c[2], self._motor_tau / self.params.motor.torque_constant_NmpA]
 
     def actuator_currents(self) -> NDArray[np.float64]:
@@ -520,137 +530,150 @@ class SimulatedBAM:
             self._motor_h = h
             te = self.params.motor.electrical_time_constant_s
             self._motor_alpha = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
-        for _ in range(n):
-            self._substep(h, fh[0], fh[1], fh[2], tau_cmd)
+        self._substeps(n, h, fh[0], fh[1], fh[2], tau_cmd)
         self._t += dt
 
-    def _substep(self, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
+    def _substeps(self, n: int, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
+        """``n`` physics substeps of ``h`` s (module docstring, steps 1-4) with the hand force
+        (``fx``, ``fy``, ``fz``) N and the motor command ``tau_cmd`` N·m held. The state, the
+        actuators' lags, the noise and the works live in locals for the ``n`` substeps and are
+        stored once at the end (the 1 kHz batch path runs in pure Python)."""
         th, ph, r = self._q
         vth, vph, vr = self._v
-        c, s = math.cos(ph), math.sin(ph)
         mm = self._mm
         inertia = self._inertia
-        mr2 = mm * r * r
-        Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
-        ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
-
-        # actuators and noise over this substep
-        self._motor_tau += (tau_cmd - self._motor_tau) * self._motor_alpha
-        f_motor = self._motor_tau / self._km
+        kb0, kb1, kb2 = self._kb
+        fc0, fc1, fc2 = self._fc
+        b0, b1, b2 = self._b
+        lo, hi, ks, ds = self._lo, self._hi, self._ks, self._ds
+        mg, gmu0, gmu1, kappa = self._mg, self._gmu0, self._gmu1, self._kappa
+        km, half_alpha = self._km, self._half_alpha
+        motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
         br = self._brakes
-        if h == br._alpha_h:  # BrakeBank.advance inlined (same arithmetic) once h is cached
-            a = br._alpha
-            lv, tg = br._level, br._target
-            lv[0] += (tg[0] - lv[0]) * a
-            lv[1] += (tg[1] - lv[1]) * a
-            lv[2] += (tg[2] - lv[2]) * a
-            d = br._drag
-            k0, k1, k2 = d + lv[0], d + lv[1], d + lv[2]
-        else:
-            k0, k1, k2 = br.advance(h)
-        kb = self._kb
-        cb0 = k0 / kb[0]
-        cb1 = k1 / kb[1]
-        cb2 = k2 / kb[2]
+        lag = br.lag_factor(h)
+        lv = br.levels_Nm
+        l0, l1, l2 = lv
+        t0, t1, t2 = br.targets_Nm
+        drag = br.params.residual_drag_Nm
         nz = self._noise
-        if h == nz._dt and nz._idx < len(nz._buf):  # BandLimitedNoise.advance inlined
-            w = nz.value = nz._a * nz.value + nz._b * nz._buf[nz._idx]
-            nz._idx += 1
-        else:
-            w = nz.advance(h)
-        fc = self._fc
-        cj2 = fc[2] + w
-        if cj2 < 0.0:
-            cj2 = 0.0
-
-        # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
-        # residual −∇V_b, motor, ∂T/∂q
-        qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz)
-        qg2 = -self._mg * s
-        qb1 = -(self._gmu0 + self._gmu1 * r) * c - self._kappa * ph
-        qb2 = -self._gmu1 * s
-        dT1 = -mr2 * c * s * vth * vth
-        dT2 = mm * r * (c * c * vth * vth + vph * vph)
-
-        b, lo, hi, ks, ds = self._b, self._lo, self._hi, self._ks, self._ds
-        C0 = fc[0] + cb0
-        C1 = fc[1] + cb1
-        # revolute joints: _solve_joint, inlined for the common no-contact case (same arithmetic)
-        imp = Mth * vth + h * qh0
-        hc = h * C0
-        if imp > hc:
-            v0, f0 = (imp - hc) / (Mth + h * b[0]), -C0
-        elif imp < -hc:
-            v0, f0 = (imp + hc) / (Mth + h * b[0]), C0
-        else:
-            v0, f0 = 0.0, -imp / h
-        s0 = 0.0
-        qn = th + h * v0
-        if qn < lo[0] or qn > hi[0]:
-            v0, f0, s0 = _solve_joint(Mth, imp, h, b[0], C0, th, lo[0], hi[0], ks[0], ds[0])
-        imp = Mph * vph + h * (qh1 + qb1 + dT1)
-        hc = h * C1
-        if imp > hc:
-            v1, f1 = (imp - hc) / (Mph + h * b[1]), -C1
-        elif imp < -hc:
-            v1, f1 = (imp + hc) / (Mph + h * b[1]), C1
-        else:
-            v1, f1 = 0.0, -imp / h
-        s1 = 0.0
-        qn = ph + h * v1
-        if qn < lo[1] or qn > hi[1]:
-            v1, f1, s1 = _solve_joint(Mph, imp, h, b[1], C1, ph, lo[1], hi[1], ks[1], ds[1])
-        imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
-        v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b[2], h, cj2, cb2, self._half_alpha, vr)
-        s2 = 0.0
-        qn = r + h * v2
-        if qn < lo[2] or qn > hi[2]:
-            v2, f2, fb2, s2 = _solve_linear(
-                Mr, imp, h, b[2], cj2, cb2, self._half_alpha, vr, r, lo[2], hi[2], ks[2], ds[2]
-            )
-
-        # works = force · displacement (h v')
-        d0, d1, d2 = h * v0, h * v1, h * v2
-        wb = wf = 0.0
-        if d0 != 0.0:
-            share = cb0 / C0 if C0 > 0.0 else 0.0
-            wb += f0 * share * d0
-            wf += (f0 * (1.0 - share) - b[0] * v0) * d0
-        if d1 != 0.0:
-            share = cb1 / C1 if C1 > 0.0 else 0.0
-            wb += f1 * share * d1
-            wf += (f1 * (1.0 - share) - b[1] * v1) * d1
-        if d2 != 0.0:
-            wb += fb2 * d2
-            wf += (f2 - b[2] * v2) * d2
-        wm = f_motor * d2
-        wg = qg2 * d2
-        wbal = qb1 * d1 + qb2 * d2
-        wh = qh0 * d0 + qh1 * d1 + qh2 * d2
-        ws = s0 * d0 + s1 * d1 + s2 * d2
-        self._w_brakes += wb
-        self._w_friction += wf
-        self._w_motor += wm
-        self._w_gravity += wg
-        self._w_balance += wbal
-        self._w_hand += wh
-        self._w_stops += ws
-
-        # drift, keeping the momenta p = M(q_old) v'
-        p0, p1, p2 = Mth * v0, Mph * v1, Mr * v2
-        th += d0
-        ph += d1
-        r += d2
+        w_brakes, w_friction, w_motor = self._w_brakes, self._w_friction, self._w_motor
+        w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
+        w_stops, w_num = self._w_stops, self._w_num
         Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
-        v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
-        ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
-        allowed = ke0 + wb + wf + wm + wg + wbal + wh + ws
-        if ke1 > allowed:
-            scale = math.sqrt(allowed / ke1) if allowed > 0.0 else 0.0
-            v0 *= scale
-            v1 *= scale
-            v2 *= scale
-            ke1 = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
-        self._w_num += ke1 - allowed
+        cos, sin = math.cos, math.sin
+        for _ in range(n):
+            c, s = cos(ph), sin(ph)
+            mr2 = mm * r * r
+            ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
+
+            # actuators and noise over this substep
+            motor_tau += (tau_cmd - motor_tau) * motor_alpha
+            f_motor = motor_tau / km
+            l0 += (t0 - l0) * lag  # the brakes' lag (BrakeBank.advance, same arithmetic)
+            l1 += (t1 - l1) * lag
+            l2 += (t2 - l2) * lag
+            cb0 = (drag + l0) / kb0
+            cb1 = (drag + l1) / kb1
+            cb2 = (drag + l2) / kb2
+            w = nz.advance(h)
+            cj2 = fc2 + w
+            if cj2 < 0.0:
+                cj2 = 0.0
+
+            # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
+            # residual −∇V_b, motor, ∂T/∂q
+            qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz)
+            qg2 = -mg * s
+            qb1 = -(gmu0 + gmu1 * r) * c - kappa * ph
+            qb2 = -gmu1 * s
+            dT1 = -mr2 * c * s * vth * vth
+            dT2 = mm * r * (c * c * vth * vth + vph * vph)
+
+            C0 = fc0 + cb0
+            C1 = fc1 + cb1
+            # revolute joints: _solve_joint, inlined for the common no-contact case (same
+            # arithmetic)
+            imp = Mth * vth + h * qh0
+            hc = h * C0
+            if imp > hc:
+                v0, f0 = (imp - hc) / (Mth + h * b0), -C0
+            elif imp < -hc:
+                v0, f0 = (imp + hc) / (Mth + h * b0), C0
+            else:
+                v0, f0 = 0.0, -imp / h
+            s0 = 0.0
+            qn = th + h * v0
+            if qn < lo[0] or qn > hi[0]:
+                v0, f0, s0 = _solve_joint(Mth, imp, h, b0, C0, th, lo[0], hi[0], ks[0], ds[0])
+            imp = Mph * vph + h * (qh1 + qb1 + dT1)
+            hc = h * C1
+            if imp > hc:
+                v1, f1 = (imp - hc) / (Mph + h * b1), -C1
+            elif imp < -hc:
+                v1, f1 = (imp + hc) / (Mph + h * b1), C1
+            else:
+                v1, f1 = 0.0, -imp / h
+            s1 = 0.0
+            qn = ph + h * v1
+            if qn < lo[1] or qn > hi[1]:
+                v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo[1], hi[1], ks[1], ds[1])
+            imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
+            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b2, h, cj2, cb2, half_alpha, vr)
+            s2 = 0.0
+            qn = r + h * v2
+            if qn < lo[2] or qn > hi[2]:
+                v2, f2, fb2, s2 = _solve_linear(
+                    Mr, imp, h, b2, cj2, cb2, half_alpha, vr, r, lo[2], hi[2], ks[2], ds[2]
+                )
+
+            # works = force · displacement (h v')
+            d0, d1, d2 = h * v0, h * v1, h * v2
+            wb = wf = 0.0
+            if d0 != 0.0:
+                share = cb0 / C0 if C0 > 0.0 else 0.0
+                wb += f0 * share * d0
+                wf += (f0 * (1.0 - share) - b0 * v0) * d0
+            if d1 != 0.0:
+                share = cb1 / C1 if C1 > 0.0 else 0.0
+                wb += f1 * share * d1
+                wf += (f1 * (1.0 - share) - b1 * v1) * d1
+            if d2 != 0.0:
+                wb += fb2 * d2
+                wf += (f2 - b2 * v2) * d2
+            wm = f_motor * d2
+            wg = qg2 * d2
+            wbal = qb1 * d1 + qb2 * d2
+            wh = qh0 * d0 + qh1 * d1 + qh2 * d2
+            ws = s0 * d0 + s1 * d1 + s2 * d2
+            w_brakes += wb
+            w_friction += wf
+            w_motor += wm
+            w_gravity += wg
+            w_balance += wbal
+            w_hand += wh
+            w_stops += ws
+
+            # drift, keeping the momenta p = M(q_old) v'
+            p0, p1, p2 = Mth * v0, Mph * v1, Mr * v2
+            th += d0
+            ph += d1
+            r += d2
+            Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
+            v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
+            ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
+            allowed = ke0 + wb + wf + wm + wg + wbal + wh + ws
+            if ke1 > allowed:
+                scale = math.sqrt(allowed / ke1) if allowed > 0.0 else 0.0
+                v0 *= scale
+                v1 *= scale
+                v2 *= scale
+                ke1 = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
+            w_num += ke1 - allowed
+            vth, vph, vr = v0, v1, v2
         self._q = [th, ph, r]
-        self._v = [v0, v1, v2]
+        self._v = [vth, vph, vr]
+        self._motor_tau = motor_tau
+        lv[0], lv[1], lv[2] = l0, l1, l2
+        self._w_brakes, self._w_friction, self._w_motor = w_brakes, w_friction, w_motor
+        self._w_gravity, self._w_balance, self._w_hand = w_gravity, w_balance, w_hand
+        self._w_stops, self._w_num = w_stops, w_num
