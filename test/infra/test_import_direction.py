@@ -219,6 +219,8 @@ def test_mypy_checks_every_core_and_follows_no_shell():
         name for o in cfg["overrides"] if o.get("follow_imports") == "skip" for name in o["module"]
     }
     assert skipped == excluded
+    unchecked = [name for o in cfg["overrides"] if o.get("ignore_errors") for name in o["module"]]
+    assert unchecked == [], f"cores whose type errors mypy ignores: {unchecked}"
 
 
 # Runs in a fresh interpreter: import the modules phase by phase; after each phase, note which

@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 import time
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 from bam_experiments.commands.experiment import error
 from bam_experiments.figures import FIG2, FIG4, FIG5
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
             control,
             args.seed,
             durations[exp],
-            progress=lambda f, label=label, w=w: bar.show(label, f, w),
+            progress=partial(_show, bar, label, w),
         )
         bar.done += w
     sys.stderr.write("\n")
@@ -99,11 +100,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _show(bar: _Bar, label: str, weight: float, frac: float) -> None:
+    bar.show(label, frac, weight)
+
+
 def _drop(off: float, on: float) -> str:
     return f"{100.0 * (off - on) / off:.0f} %" if off else "n/a"
 
 
-GOALS = {
+class Goals(TypedDict):
+    """The control-on goals' thresholds (fractions)."""
+
+    slope_within: float
+    r2_min: float
+    coulomb_rms_drop: float
+    itae_drop: dict[str, float]
+
+
+GOALS: Goals = {
     "slope_within": 0.01,
     "r2_min": 0.98,
     "coulomb_rms_drop": 0.50,
