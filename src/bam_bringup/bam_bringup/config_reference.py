@@ -36,6 +36,7 @@ from bam_driver.can.faults import CanFaultLimits
 from bam_driver.driver_core import DriverParams
 from bam_driver.node_settings import DriverNodeSettings
 from bam_msgs_py.config import config_dir
+from bam_msgs_py.config_edit import split_comment
 from bam_msgs_py.param_spec import FieldSpec, field_specs
 from bam_msgs_py.settings import load_yaml
 from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
@@ -246,23 +247,6 @@ keeps the shipped values equal instead of one file referring to another."""
 _KEY = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_/*][\w/*.-]*):(?P<rest>.*)$")
 
 
-def _split_comment(rest: str) -> tuple[str, str]:
-    """(value, comment) of what follows ``key:``; a '#' inside brackets or quotes stays."""
-    depth, quote = 0, ""
-    for i, ch in enumerate(rest):
-        if quote:
-            quote = "" if ch == quote else quote
-        elif ch in "'\"":
-            quote = ch
-        elif ch in "[{":
-            depth += 1
-        elif ch in "]}":
-            depth -= 1
-        elif ch == "#" and depth == 0:
-            return rest[:i].strip(), rest[i + 1 :].strip()
-    return rest.strip(), ""
-
-
 def file_rows(path: Path) -> list[tuple[str, str, str]]:
     """(dotted key, value, description) for every scalar or inline-list key of one file, from
     its comments (``ros__parameters`` levels are left out of the key)."""
@@ -303,7 +287,8 @@ def file_rows(path: Path) -> list[tuple[str, str, str]]:
             pending = []  # the comment block before the first key is the file's header
         while stack and stack[-1][0] >= indent:
             stack.pop()
-        value, comment = _split_comment(m["rest"])
+        value, comment, _ = split_comment(m["rest"])
+        value = value.strip()
         key = m["key"]
         if value in ("", "|", ">"):
             stack.append((indent, key))

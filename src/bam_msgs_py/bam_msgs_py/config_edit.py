@@ -20,7 +20,7 @@ import yaml
 
 from bam_msgs_py.settings import SettingsError
 
-__all__ = ["flow", "set_values"]
+__all__ = ["flow", "set_values", "split_comment"]
 
 _KEY = re.compile(r"^(?P<indent>\s*)(?P<key>[A-Za-z_][\w.-]*):(?P<rest>.*)$")
 
@@ -42,9 +42,10 @@ def flow(value: Any) -> str:
     raise TypeError(f"cannot write {type(value).__name__} as a YAML flow value")
 
 
-def _split_comment(rest: str) -> tuple[str, str, int]:
+def split_comment(rest: str) -> tuple[str, str, int]:
     """(value text, comment text without '#', index of the '#' in ``rest`` or -1) of what
-    follows ``key:`` on a line."""
+    follows ``key:`` on a line: a '#' starts a comment only outside brackets and quotes and after
+    whitespace (YAML)."""
     depth = 0
     quote = ""
     for i, ch in enumerate(rest):
@@ -85,7 +86,7 @@ def set_values(
         stack.append((indent, m["key"]))
         if dotted not in values:
             continue
-        value_text, comment, hash_at = _split_comment(m["rest"])
+        value_text, comment, hash_at = split_comment(m["rest"])
         if not value_text.strip():
             raise SettingsError(f"{p}: '{dotted}' is a section, not a value")
         comment = comments.get(dotted, comment)

@@ -203,33 +203,44 @@ def side_by_side(r: dict, itae_scale: float) -> list[str]:
         "| quantity | control off: ours | paper | control on: ours | paper |",
         "|---|---|---|---|---|",
     ]
+
+    on_off = ("off", "on")
+
+    def row(label: str, ours: list[str], paper: list[str]) -> str:
+        """One table line: ours and the paper's, control off then on."""
+        cells = [ours[0], paper[0], ours[1], paper[1]]
+        return f"| {label} | " + " | ".join(cells) + " |"
+
     for axis in ("pitch", "linear"):
-        cells = []
-        for c in ("off", "on"):
-            m = r[("viscous", axis, c)]
-            pb, pse, pr2 = VISCOUS[(axis, c)]
-            cells += [
-                f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f} (R² {m['damping_r2']:.3f})",
-                f"{pb} ± {pse} (R² {pr2})",
-            ]
-        lines.append(f"| viscous 44 N·s/m, {axis}: slope (N·s/m) | " + " | ".join(cells) + " |")
+        ms = [r[("viscous", axis, c)] for c in on_off]
+        lines.append(
+            row(
+                f"viscous 44 N·s/m, {axis}: slope (N·s/m)",
+                [
+                    f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f} "
+                    f"(R² {m['damping_r2']:.3f})"
+                    for m in ms
+                ],
+                ["{} ± {} (R² {})".format(*VISCOUS[(axis, c)]) for c in on_off],
+            )
+        )
     for axis, unit in (("pitch", "N·m"), ("linear", "N")):
-        cells = []
-        for c in ("off", "on"):
-            cells += [
-                f"{r[('coulomb', axis, c)]['rms_error_joint']:.2f}",
-                f"{COULOMB_RMS[(axis, c)]}",
-            ]
-        lines.append(f"| Coulomb, {axis}: RMS error ({unit}) | " + " | ".join(cells) + " |")
+        lines.append(
+            row(
+                f"Coulomb, {axis}: RMS error ({unit})",
+                [f"{r[('coulomb', axis, c)]['rms_error_joint']:.2f}" for c in on_off],
+                [f"{COULOMB_RMS[(axis, c)]}" for c in on_off],
+            )
+        )
     for exp in ("viscous", "coulomb"):
         for axis in ("pitch", "linear"):
-            cells = []
-            for c in ("off", "on"):
-                cells += [
-                    f"{r[(exp, axis, c)]['itae_joint']:.0f}",
-                    f"{ITAE[(exp, axis, c)] * itae_scale:.0f}",
-                ]
-            lines.append(f"| Table IV ITAE, {exp} {axis} | " + " | ".join(cells) + " |")
+            lines.append(
+                row(
+                    f"Table IV ITAE, {exp} {axis}",
+                    [f"{r[(exp, axis, c)]['itae_joint']:.0f}" for c in on_off],
+                    [f"{ITAE[(exp, axis, c)] * itae_scale:.0f}" for c in on_off],
+                )
+            )
     for exp, what in (
         ("coulomb", "rms_error_joint"),
         ("viscous", "itae_joint"),
