@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bam_sim.backend import SimBackend
+from bam_sim.brake import BrakeBank
 from bam_sim.operator import Operator, TargetTrajectory
-from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
+from bam_sim.params import OperatorParams, PlantParams, SimParams, TrajectoryParams
 from bam_sim.plant import SimulatedBAM
 
 PARAMS = PlantParams()
@@ -79,3 +81,39 @@ def test_substeps_and_time() -> None:
     assert plant.t == pytest.approx(0.0115)
     with pytest.raises(ValueError):
         SimulatedBAM(PARAMS, seed=0, q0=[0.0, 0.0])
+
+
+def test_list_accessors_are_the_state_and_stay_as_they_were() -> None:
+    plant = SimulatedBAM(PARAMS, seed=4, qd0=[0.1, -0.2, 0.3])
+    kept = []
+    for _ in range(50):
+        plant.step(0.001, [0.05, 0.05, 0.05, 0.0], [1.0, -2.0, 3.0])
+        q, qd = plant.q_list(), plant.qd_list()
+        assert q == plant.q.tolist() and qd == plant.qd.tolist()
+        kept.append((q, list(q), qd, list(qd)))
+    # a list handed out is never changed by later steps (the batch loop keeps them as rows)
+    assert all(a == b and c == d for a, b, c, d in kept)
+    assert kept[0][0] != kept[-1][0]
+
+
+def test_plant_steps_the_brake_lag_as_the_bank_does() -> None:
+    plant = SimulatedBAM(PARAMS, seed=0)
+    bank = BrakeBank(PARAMS.brake)
+    for k in range(40):
+        i = 0.3 if k < 20 else 0.1
+        plant.step(0.001, [i, i / 2, i / 3, 0.0], [0.0, 0.0, 0.0])
+        bank.set_current(i, i / 2, i / 3)
+        for _ in range(2):  # the default 2 substeps of 0.5 ms
+            expected = bank.advance(0.0005)
+        assert plant.brake_capacities_Nm().tolist() == list(expected)
+    assert bank.lag_factor(0.0005) == pytest.approx(
+        1.0 - np.exp(-0.0005 / PARAMS.brake.time_constant_s)
+    )
+
+
+def test_backend_last_hand_list_is_the_hand_force_of_the_last_step() -> None:
+    be = SimBackend(SimParams(), seed=1)
+    for _ in range(5):
+        be.advance(0.001)
+        hand = be.last_hand_list()
+        assert hand == be.last_hand_force.tolist() and any(hand)
