@@ -50,6 +50,10 @@ class ForceTorqueSensor:
         self._rng = rng
         self._noise: list[float] = []
         self._i = 0
+        # the 1 kHz path's constants as plain floats
+        self._std = (params.ft_force_noise_std_N, params.ft_torque_noise_std_Nm)
+        self._res = (params.ft_force_resolution_N, params.ft_torque_resolution_Nm)
+        self._range = (*params.ft_force_range_N, *params.ft_torque_range_Nm)
 
     def _draw6(self) -> int:
         """Index of the next six noise samples (standard normal) in the current block."""
@@ -65,12 +69,11 @@ class ForceTorqueSensor:
     ) -> tuple[list[float], list[float], bool]:
         """(force in ``bam_ft_sensor`` [3] N, torque [3] N·m, saturated) for the hand force
         (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad)."""
-        p = self.params
         f0, f1, f2 = attitude_t_times(theta_rad, phi_rad, fx_n, fy_n, fz_n)
         i = self._draw6()
         n = self._noise
-        fs, ts = p.ft_force_noise_std_N, p.ft_torque_noise_std_Nm
-        fr, tr = p.ft_force_resolution_N, p.ft_torque_resolution_Nm
+        fs, ts = self._std
+        fr, tr = self._res
         force = [
             round((f0 + fs * n[i]) / fr) * fr,
             round((f1 + fs * n[i + 1]) / fr) * fr,
@@ -81,10 +84,19 @@ class ForceTorqueSensor:
             round(ts * n[i + 4] / tr) * tr,
             round(ts * n[i + 5] / tr) * tr,
         ]
-        saturated = False
-        for values, limits in ((force, p.ft_force_range_N), (torque, p.ft_torque_range_Nm)):
-            for k in range(3):
-                if abs(values[k]) > limits[k]:
-                    saturated = True
-                    values[k] = limits[k] if values[k] > 0.0 else -limits[k]
+        lim = self._range
+        saturated = (
+            abs(force[0]) > lim[0]
+            or abs(force[1]) > lim[1]
+            or abs(force[2]) > lim[2]
+            or abs(torque[0]) > lim[3]
+            or abs(torque[1]) > lim[4]
+            or abs(torque[2]) > lim[5]
+        )
+        if saturated:  # clip every component to its range
+            for values, base in ((force, 0), (torque, 3)):
+                for k in range(3):
+                    top = lim[base + k]
+                    if abs(values[k]) > top:
+                        values[k] = top if values[k] > 0.0 else -top
         return force, torque, saturated
