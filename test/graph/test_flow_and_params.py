@@ -10,6 +10,7 @@ from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import wait_for
 from sensor_msgs.msg import JointState
 
+from bam_control.params import ControllerParams
 from bam_msgs_py.convert import command_from_msg, stamp_to_ns, wrench_from_msg
 from bam_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, Topics
 from bam_msgs_py.qos import SENSOR_QOS
@@ -66,7 +67,9 @@ def test_controller_parameters_validated(launch, ros_context):
     [neg] = ros_context.set_parameters(node, {"kp": [-1.0, 1.0, 1.0]})
     assert not neg.successful and "kp" in neg.reason
     values = ros_context.get_parameters(node, ["kc", "kp"])
-    assert values["kc"] == pytest.approx(0.704) and list(values["kp"]) == [1.0, 1.0, 1.0]
+    # the refused sets left the file's values (config/controller.yaml = ControllerParams())
+    assert values["kc"] == pytest.approx(0.704)
+    assert list(values["kp"]) == list(ControllerParams().kp)
 
     [ok] = ros_context.set_parameters(node, {"kc": 0.6})
     assert ok.successful, ok.reason
