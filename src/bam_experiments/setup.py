@@ -32,10 +32,13 @@ setup(
         ],
         "bam.commands": [
             "analyze = bam_experiments.commands.analyze",
+            "brake-lut = bam_experiments.commands.brake_lut",
+            "calibrate = bam_experiments.commands.calibrate",
             "experiment = bam_experiments.commands.experiment",
             "identify = bam_experiments.commands.identify",
             "passivity-bound = bam_experiments.commands.passivity_bound",
             "reproduce = bam_experiments.commands.reproduce",
+            "sweep = bam_experiments.commands.sweep",
             "wall = bam_experiments.commands.wall",
             "zwidth = bam_experiments.commands.zwidth",
         ],

@@ -14,9 +14,10 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
+from bam_driver.brake_lut import BrakeLutParams
 from bam_driver.driver_core import DriverParams
 from bam_msgs_py.names import NodeNames
-from bam_msgs_py.param_spec import check_fields, spec
+from bam_msgs_py.param_spec import check_fields, nested, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
 
 __all__ = [
@@ -149,6 +150,11 @@ class DriverNodeSettings:
         "publisher -> safe state)",
         read_only=True,
     )
+    brake_lut: BrakeLutParams = nested(
+        BrakeLutParams,
+        "the brakes' torque -> coil current table every backend uses (bam_driver.brake_lut)",
+        read_only=True,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -172,19 +178,32 @@ def load_driver_config(
     source: str | Path | Mapping[str, Any] | None = None, node_name: str = NodeNames.DRIVER
 ) -> tuple[DriverParams, DriverNodeSettings]:
     """Both specs from a ROS 2 params file (default ``config/driver.yaml``) or a flat mapping
-    (the ``ros__parameters`` content). Unknown keys and refused values raise SettingsError."""
+    (the ``ros__parameters`` content). Unknown keys and refused values raise SettingsError, and so
+    does a brake table whose largest torque is below ``brake_max_torque_nm`` (an accepted brake
+    command beyond the table would saturate silently)."""
     if isinstance(source, Mapping):
-        core, node = split_driver_section(source)
-        return build(DriverParams, core), build(DriverNodeSettings, node)
+        return _checked(*split_driver_section(source))
     if source is None:
         from bam_msgs_py.config import config_file
 
         source = config_file("driver.yaml")
     try:
-        core, node = split_driver_section(ros_parameters(load_yaml(source), node_name))
-        return build(DriverParams, core), build(DriverNodeSettings, node)
+        return _checked(*split_driver_section(ros_parameters(load_yaml(source), node_name)))
     except SettingsError as exc:
         raise SettingsError(f"{source}: {exc}") from exc
+
+
+def _checked(
+    core: Mapping[str, Any], node: Mapping[str, Any]
+) -> tuple[DriverParams, DriverNodeSettings]:
+    params, settings = build(DriverParams, core), build(DriverNodeSettings, node)
+    top = settings.brake_lut.torque_nm[-1]
+    if top < params.brake_max_torque_nm:
+        raise SettingsError(
+            f"brake_lut: its largest torque {top:g} N·m is below brake_max_torque_nm "
+            f"{params.brake_max_torque_nm:g} N·m"
+        )
+    return params, settings
 
 
 def driver_defaults() -> tuple[DriverParams, DriverNodeSettings]:

@@ -54,7 +54,9 @@ class Trace:
     effort), actuator (4,) command computed at that row (applied during the next period);
     applied (4,) the command the driver applied during the period that ended at t; free (3,) bool,
     motor_mode bool; energy_t and energy (rows every ``energy_every`` periods: kinetic, motor,
-    brakes, friction, gravity, hand, end stops, numerical, in J); counters of the DriverCore."""
+    brakes, friction, gravity, hand, end stops, numerical, balance (the pitch balancer residual's
+    work), potential (its potential change + the end stops' stored energy), in J); counters of the
+    DriverCore."""
 
     t: FloatArray
     q: FloatArray
@@ -86,6 +88,8 @@ class Trace:
         "hand",
         "end_stops",
         "numerical",
+        "balance",
+        "potential",
     )
 
     def window(self, t_start: float) -> NDArray[np.bool_]:
@@ -118,6 +122,7 @@ def run_closed_loop(
     backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
     core = DriverCore(backend, dp)
     plant = backend.plant
+    q_list, qd_list, hand_list = plant.q_list, plant.qd_list, backend.last_hand_list
     ve_fn = ve.force_xyz if ve is not None else None
     has_ve = ve_fn is not None
     # InteractionController and DriverCore over a SimBackend: their list fast paths (the same
@@ -216,13 +221,13 @@ def run_closed_loop(
             raise RuntimeError(f"the command-stamp gate refused the command of {now} ns: {refused}")
         command, stamp = act, s_stamp
         rows_t.append(t)
-        c_q.append(plant._q)  # a fresh list per substep, never mutated
-        c_qd.append(plant._v)
+        c_q.append(q_list())  # fresh lists every step, never mutated
+        c_qd.append(qd_list())
         c_qm.append(qm)
         c_qdm.append(qdm)
         c_fu.append(fu)
         c_fve.append(f_ve if f_ve is not None else zero3)
-        c_fh.append(backend._last_hand_list())
+        c_fh.append(hand_list())
         c_app.append(applied)
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()
@@ -237,6 +242,8 @@ def run_closed_loop(
                     e.work_hand_J,
                     e.work_end_stops_J,
                     e.work_numerical_J,
+                    e.work_balance_J,
+                    e.balance_potential_J + e.stop_potential_J,
                 ]
             )
         if progress is not None and k % tick == 0:
