@@ -25,6 +25,7 @@ bam_controller:
     brake_torque_limit_nm: [1.69, 1.69, 1.69]  # brake torque clamps, N*m (Placid B15, 15 lb*in)
     free_threshold: 0.0         # free mode when u_i*(J^T A f_u)_i >= this, Sec. 3.2; N^2*m^2 / N^2
     ve_timeout_s: 0.05          # f_ve older than this counts as absent (free motion), s
+    assembly: "auto"            # "auto" | "same_sample" | "newest_ve": auto = same_sample in lockstep, newest_ve in real time
     sensor_timeout_s: 0.02      # joint/wrench data older than this -> safe command, s
     allow_kc_above_bound: false # accept kc above the passivity bound (6)
     enable_ramp_s: 0.5          # on enable, brake and motor commands ramp in (smoothstep) over this, s; 0 = step

@@ -32,6 +32,8 @@ class Log:
 
 
 def stage(**changes: object) -> tuple[CommandStage, Log]:
+    """A stage with a VE publishing; same-sample sets unless ``assembly`` says otherwise."""
+    changes.setdefault("assembly", "same_sample")
     log = Log()
     s = CommandStage(ControllerParams().with_changes(**changes), log)
     s.set_ve_publishers(1)
@@ -172,3 +174,25 @@ def test_disabled_status_warns(enabled):
     s.set_enabled(enabled)
     h = s.health("on")
     assert (h.level, h.message) == ((OK, "") if enabled else (WARN, "disabled"))
+
+
+def test_assembly_auto_is_same_sample_on_sim_time_newest_ve_in_real_time():
+    """The policy resolves from the node's time source; the status says the mode in use and the
+    age of the f_ve the steps used."""
+    rt, _ = stage(assembly="auto")
+    lock = CommandStage(ControllerParams(), Log(), sim_time=True)
+    lock.set_ve_publishers(1)
+    assert (rt.assembler.mode, lock.assembler.mode) == ("newest_ve", "same_sample")
+    for s in (rt, lock):
+        sample(s, MS)
+        # sample 2 without its f_ve: real time steps it at once, lockstep waits
+        out = [*s.wrench(2 * MS, FU, 2 * MS), *s.joint_state(2 * MS, Q, QD, 2 * MS, 0.002)]
+        assert len(out) == (1 if s is rt else 0)
+    assert rt.health("on").values["assembly"] == "newest_ve"
+    assert rt.health("on").values["ve_age_p50_us"] == 1000.0
+    assert lock.health("on").values["ve_age_p99_us"] == 0.0
+    # an explicit mode wins over the time source, also as a runtime change
+    lock.set_params(ControllerParams().with_changes(assembly="newest_ve"))
+    assert lock.assembler.mode == "newest_ve"
+    rt.set_params(ControllerParams().with_changes(assembly="auto"))
+    assert rt.assembler.mode == "newest_ve"

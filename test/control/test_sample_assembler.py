@@ -9,11 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bam_control.params import ControllerParams
 from bam_control.sample_assembler import (
+    ASSEMBLY_POLICIES,
     DT_FIRST_S,
     DT_MAX_S,
     SampleAssembler,
     SensorWatchdog,
+    assembly_mode,
 )
 from bam_msgs_py.names import FUTURE_STAMP_TOLERANCE_NS
 
@@ -24,8 +27,8 @@ FU = [1.0, 2.0, 3.0]
 FVE = [0.0, -4.0, 0.0]
 
 
-def assembler(ve: bool = True) -> SampleAssembler:
-    a = SampleAssembler(0.02, 0.05)  # the controller's default sensor_timeout_s, ve_timeout_s
+def assembler(ve: bool = True, mode: str = "same_sample") -> SampleAssembler:
+    a = SampleAssembler(0.02, 0.05, mode=mode)  # the controller's default timeouts
     a.ve_expected = ve
     return a
 
@@ -191,6 +194,92 @@ def test_unknown_mode_is_refused():
         SampleAssembler(0.02, 0.05, mode="whatever")
 
 
+# ------------------------------------------------------------------ the real-time policy
+
+
+def test_auto_policy_is_same_sample_on_sim_time_and_newest_ve_in_real_time():
+    assert assembly_mode("auto", sim_time=True) == "same_sample"
+    assert assembly_mode("auto", sim_time=False) == "newest_ve"
+    for mode in ("same_sample", "newest_ve"):
+        assert assembly_mode(mode, sim_time=True) == assembly_mode(mode, sim_time=False) == mode
+    with pytest.raises(ValueError, match="assembly policy"):
+        assembly_mode("fastest", sim_time=False)
+    # the controller parameter offers exactly these policies, default auto
+    assert ControllerParams().assembly == "auto"
+    for policy in ASSEMBLY_POLICIES:
+        assert ControllerParams().with_changes(assembly=policy).assembly == policy
+    with pytest.raises(ValueError, match="assembly"):
+        ControllerParams().with_changes(assembly="fastest")
+
+
+def test_newest_ve_steps_on_joint_state_and_wrench_with_the_previous_f_ve():
+    a = assembler(mode="newest_ve")
+    # the very first sample: no f_ve yet, stepped at once in free motion
+    (s,) = feed(a, 10 * MS, ve=False)
+    assert s.complete and s.ve_force is None
+    assert a.ve_force(10 * MS, FVE, 10 * MS).steps == ()  # its f_ve comes too late: no 2nd step
+    # sample 11 gets f_ve of 10 (1 ms old) and does not wait for its own
+    a.wrench(11 * MS, FU, 11 * MS)
+    (s,) = a.joint_state(11 * MS, Q, QD, 11 * MS).steps
+    assert (s.stamp_ns, s.complete, s.ve_force) == (11 * MS, True, FVE)
+    assert a.counts["ve_absent_steps"] == 1
+    # either arrival order of joint state and wrench
+    a.ve_force(11 * MS, [1.0, 1.0, 1.0], 11 * MS)
+    assert a.joint_state(12 * MS, Q, QD, 12 * MS).steps == ()
+    (s,) = a.wrench(12 * MS, FU, 12 * MS).steps
+    assert s.stamp_ns == 12 * MS and s.ve_force == [1.0, 1.0, 1.0]
+    snap = a.ve_age.snapshot("ve_age")
+    assert snap["ve_age_p50_us"] == 1000.0 and snap["ve_age_max_us"] == 1000.0
+
+
+def test_newest_ve_uses_an_f_ve_of_the_same_sample_when_it_is_already_in():
+    a = assembler(mode="newest_ve")
+    a.ve_force(5 * MS, FVE, 5 * MS)
+    a.joint_state(5 * MS, Q, QD, 5 * MS)
+    (s,) = a.wrench(5 * MS, FU, 5 * MS).steps
+    assert s.ve_force == FVE and a.ve_age.snapshot("age")["age_max_us"] == 0.0
+
+
+def test_newest_ve_treats_an_f_ve_older_than_ve_timeout_as_absent():
+    a = assembler(mode="newest_ve")
+    a.ve_force(10 * MS, FVE, 10 * MS)
+    feed(a, 10 * MS, ve=False)
+    (s,) = feed(a, 60 * MS, ve=False)  # exactly ve_timeout_s: still used
+    assert s.ve_force == FVE
+    (s,) = feed(a, 61 * MS, ve=False)
+    assert s.ve_force is None and a.counts["ve_absent_steps"] == 1
+    # newer than the sample (it answers one not seen here): not used either
+    b = assembler(mode="newest_ve")
+    b.ve_force(20 * MS, FVE, 20 * MS)
+    (s,) = feed(b, 19 * MS, ve=False)
+    assert s.ve_force is None
+
+
+def test_same_sample_steps_only_with_the_f_ve_of_its_own_stamp():
+    a = assembler()
+    feed(a, 10 * MS)
+    a.wrench(11 * MS, FU, 11 * MS)
+    assert a.joint_state(11 * MS, Q, QD, 11 * MS).steps == ()  # waits for f_ve of 11
+    (s,) = a.ve_force(11 * MS, FVE, 11 * MS).steps
+    assert s.stamp_ns == 11 * MS and s.complete
+    assert a.ve_age.snapshot("age")["age_max_us"] == 0.0
+
+
+def test_the_mode_can_change_between_inputs():
+    a = assembler()
+    feed(a, 10 * MS)
+    a.set_mode("newest_ve")
+    (s,) = feed(a, 11 * MS, ve=False)
+    assert s.stamp_ns == 11 * MS and s.ve_force == FVE
+    a.set_mode("same_sample")
+    a.wrench(12 * MS, FU, 12 * MS)
+    assert a.joint_state(12 * MS, Q, QD, 12 * MS).steps == ()
+    with pytest.raises(ValueError, match="assembly mode"):
+        a.set_mode("auto")  # a policy, not a mode
+    assert a.mode == "same_sample"
+
+
+@pytest.mark.parametrize("mode", ["same_sample", "newest_ve"])
 @settings(max_examples=60, deadline=None)
 @given(
     st.lists(
@@ -202,10 +291,11 @@ def test_unknown_mode_is_refused():
         max_size=60,
     )
 )
-def test_invariants_under_any_input_sequence(events):
-    """Whatever arrives: steps have strictly increasing stamps, a positive dt at most DT_MAX_S,
-    their wrench within sensor_timeout_s, and an f_ve never newer than the sample."""
-    a = assembler()
+def test_invariants_under_any_input_sequence(mode, events):
+    """Whatever arrives, in either mode: steps have strictly increasing stamps, a positive dt at
+    most DT_MAX_S, their wrench within sensor_timeout_s, and an f_ve never newer than the
+    sample nor older than ve_timeout_s."""
+    a = assembler(mode=mode)
     stepped: list[int] = []
     inputs: dict[str, dict[int, list[float]]] = {"wrench": {}, "ve": {}}
     for kind, stamp_ms, delay in events:

@@ -5,7 +5,9 @@
 only parses messages, calls it and publishes what it returns):
 
 - inputs go through the :class:`~bam_control.sample_assembler.SampleAssembler` (stamp matching,
-  rejections, gap reset, dt); each step it hands out gives one command ``(stamp, effort,
+  rejections, gap reset, dt) in the mode the parameter ``assembly`` gives
+  (:func:`~bam_control.sample_assembler.assembly_mode`: ``auto`` = ``same_sample`` on simulated
+  time, ``newest_ve`` in real time); each step it hands out gives one command ``(stamp, effort,
   complete)`` stamped with the joint sample's stamp;
 - enabled: the controller's actuator command; disabled: all-zero efforts (still one per
   sample). Re-enabling resets the integrators and starts the enable ramp; a parameter change
@@ -13,8 +15,10 @@ only parses messages, calls it and publishes what it returns):
 - a step the controller refuses (``ValueError``) is counted (``step_errors``), no command;
 - the stale-sensor watchdog (:class:`~bam_control.sample_assembler.SensorWatchdog`, steady
   clock): stale → the pending sample is dropped and nothing is commanded until the next sample;
-- :meth:`CommandStage.health` is the ``<node>: state`` diagnostics status (``step_*_us``: the
-  time from an input to the command it gave, published; :meth:`CommandStage.sent`).
+- :meth:`CommandStage.health` is the ``<node>: state`` diagnostics status (``assembly``: the mode
+  in use; ``step_*_us``: the time from an input to the command it gave, published,
+  :meth:`CommandStage.sent`; ``ve_age_*_us``: the age of the f_ve the steps used, sample stamp
+  minus f_ve stamp).
 
 Log lines go to ``log`` (the node's rclpy logger; ``warning`` of a rejected input is throttled to
 one a second).
@@ -27,7 +31,12 @@ from typing import Any
 
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
-from bam_control.sample_assembler import Assembly, SampleAssembler, SensorWatchdog
+from bam_control.sample_assembler import (
+    Assembly,
+    SampleAssembler,
+    SensorWatchdog,
+    assembly_mode,
+)
 from bam_msgs_py.health import ERROR, OK, WARN, ExecStats, Health, Log
 from bam_msgs_py.names import Topics
 
@@ -51,9 +60,16 @@ Command = tuple[int, Any, bool]
 class CommandStage:
     """Sample assembly, the controller step and the node's switches (module docstring)."""
 
-    def __init__(self, params: ControllerParams, log: Log) -> None:
+    def __init__(self, params: ControllerParams, log: Log, *, sim_time: bool = False) -> None:
+        """``sim_time``: the node runs on simulated time (lockstep; ``assembly: auto`` then
+        assembles same-sample sets)."""
         self.controller = InteractionController(params)
-        self.assembler = SampleAssembler(params.sensor_timeout_s, params.ve_timeout_s)
+        self.sim_time = sim_time
+        self.assembler = SampleAssembler(
+            params.sensor_timeout_s,
+            params.ve_timeout_s,
+            mode=assembly_mode(params.assembly, sim_time),
+        )
         self.watchdog = SensorWatchdog(params.sensor_timeout_s)
         self.enabled = True
         self.ve_publishers = 0
@@ -72,6 +88,7 @@ class CommandStage:
         old_mode = self.controller.params.mode
         self.controller.set_params(params)
         self.assembler.set_timeouts(params.sensor_timeout_s, params.ve_timeout_s)
+        self.assembler.set_mode(assembly_mode(params.assembly, self.sim_time))
         self.watchdog.timeout_s = params.sensor_timeout_s
         self._log.info("controller parameters changed")
         if params.mode == old_mode:
@@ -174,6 +191,7 @@ class CommandStage:
         counts["stale_events"] = self.watchdog.stale_events
         values: dict[str, Any] = {
             "mode": mode,
+            "assembly": self.assembler.mode,
             "enabled": self.enabled,
             "stale": self.watchdog.stale,
             "ve_publishers": self.ve_publishers,
@@ -185,6 +203,7 @@ class CommandStage:
             **counts,
             "last_error": self.last_error,
             **self.exec.snapshot("step"),
+            **self.assembler.ve_age.snapshot("ve_age"),
         }
         if self.watchdog.stale:
             return Health(values, ERROR, "ERROR: sensor data stale, not commanding")

@@ -9,8 +9,13 @@ Inputs (best effort, depth 1): ``/bam/joint_states`` (q, q̇), ``/bam/wrench`` (
 the joint-state sample's stamp, so the driver can match the answer to its sample.
 
 Assembly by stamp (:mod:`bam_control.sample_assembler`): the driver publishes the wrench and the
-joint state of one cycle with the same stamp S, a VE node answers with f_ve stamped S; the node
-steps for S once the set is complete, or with what is there when the next sample arrives. Each
+joint state of one cycle with the same stamp S, a VE node answers with f_ve stamped S. The
+parameter ``assembly`` says what a step waits for: ``same_sample`` steps S once the set is
+complete (f_ve of S included), or with what is there when the next sample arrives;
+``newest_ve`` steps S once its joint state and wrench are in, with the newest f_ve (at most
+``ve_timeout_s`` old); ``auto`` (default) is ``same_sample`` under ``use_sim_time`` (lockstep)
+and ``newest_ve`` in real time. ``/diagnostics`` says the mode (``assembly``) and the age of the
+f_ve used (``ve_age_p50_us``, ``ve_age_p99_us``). Each
 stamp is stepped at most once; inputs stamped in the future or too far in the past are rejected
 and counted; a gap in sample time longer than ``sensor_timeout_s`` resets the integrators first.
 
@@ -57,7 +62,8 @@ class ControllerNode(Node):
             validate=ControllerParams.from_mapping,
             on_change=self._on_params,
         )
-        self.stage = CommandStage(self._params.value, self.get_logger())
+        sim_time = bool(self.get_parameter("use_sim_time").value)
+        self.stage = CommandStage(self._params.value, self.get_logger(), sim_time=sim_time)
         self.controller = self.stage.controller
         self._now_ns = clock_ns(self.get_clock())
         self._msg = JointState()

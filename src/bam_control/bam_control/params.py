@@ -146,6 +146,13 @@ class ControllerParams:
         range=(0.0, 10.0),
         lo_open=True,
     )
+    assembly: Literal["auto", "same_sample", "newest_ve"] = spec(
+        "auto",
+        'which inputs a step waits for: "same_sample": the joint state, wrench and f_ve of one '
+        'sample (reproducible); "newest_ve": joint state and wrench, with the newest f_ve at '
+        'most ve_timeout_s old (no wait for the VE: real time); "auto": same_sample on '
+        "simulated time (lockstep), newest_ve in real time (bam_control.sample_assembler)",
+    )
     sensor_timeout_s: float = spec(
         0.02,
         "the node commands nothing (stale) when sensors are older than this",

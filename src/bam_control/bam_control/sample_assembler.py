@@ -11,9 +11,19 @@ to step:
   or, if it is not, when the next joint-state sample arrives ("use what is there": the newest
   wrench, and f_ve only if it is at most ``ve_timeout_s`` older than S, else None = free
   motion). A wrench more than ``sensor_timeout_s`` away from S gives no step (``no_wrench``).
-  Each stamp is stepped at most once (``duplicates``). Another mode changes only
-  :meth:`SampleAssembler._complete` (when a set is complete) and :meth:`SampleAssembler._ve_for`
-  (which f_ve a step gets).
+  Each stamp is stepped at most once (``duplicates``). Reproducible: what is stepped depends
+  only on the stamps, never on arrival times, so a lockstep run gives the same steps every time.
+- **Newest-VE assembly** (mode ``newest_ve``, the real-time policy): sample S is stepped as soon
+  as its joint state and wrench are in, with the newest f_ve there is, if it is at most
+  ``ve_timeout_s`` older than S (else None = free motion). In real time the same-sample wait
+  puts three serial transport hops (driver → VE → controller → driver) into every cycle; here
+  the VE answers in parallel and its force is used one sample later (1 ms at 1 kHz), far inside
+  what haptic rendering tolerates, its age bounded by ``ve_timeout_s``. Which f_ve a step gets
+  then depends on arrival times: not for lockstep runs.
+- **Policy** (:func:`assembly_mode`): the controller parameter ``assembly`` names a mode, or is
+  ``auto``: ``same_sample`` on simulated time (lockstep), ``newest_ve`` in real time.
+- **VE-force age** (:attr:`SampleAssembler.ve_age`): S minus the stamp of the f_ve a step used,
+  kept for the status (p50/p99, µs); 0 for a same-sample set.
 - **Stamp checks**: an input stamped more than
   :data:`~bam_msgs_py.names.FUTURE_STAMP_TOLERANCE_NS` after the node clock's now is from the
   future (``rejected_stamp_future``); one older than the newest joint sample by more than
@@ -32,25 +42,42 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import FUTURE_STAMP_TOLERANCE_NS
 
 __all__ = [
     "ASSEMBLY_MODES",
+    "ASSEMBLY_POLICIES",
     "DT_FIRST_S",
     "DT_MAX_S",
     "Assembly",
     "SampleAssembler",
     "SensorWatchdog",
     "Step",
+    "assembly_mode",
 ]
 
-ASSEMBLY_MODES = ("same_sample",)
-"""The assembly policies (module docstring)."""
+ASSEMBLY_MODES = ("same_sample", "newest_ve")
+"""The assembly modes (module docstring)."""
+ASSEMBLY_POLICIES = ("auto", *ASSEMBLY_MODES)
+"""The values of the controller parameter ``assembly``: a mode, or ``auto``
+(:func:`assembly_mode`)."""
 DT_FIRST_S = 0.001
 """dt of the first step (s): the driver's default period (no earlier sample to take it from)."""
 DT_MAX_S = 0.05
 """A step after a longer gap integrates at most this long (s): a stall must not kick the
 integrators."""
+
+
+def assembly_mode(policy: str, sim_time: bool) -> str:
+    """The assembly mode of the policy ``policy`` (:data:`ASSEMBLY_POLICIES`): ``auto`` is
+    ``same_sample`` on simulated time (``sim_time``: lockstep, reproducible) and ``newest_ve`` in
+    real time (no wait for the VE); a mode is itself. ValueError for anything else."""
+    if policy == "auto":
+        return "same_sample" if sim_time else "newest_ve"
+    if policy not in ASSEMBLY_MODES:
+        raise ValueError(f"assembly policy must be one of {ASSEMBLY_POLICIES}, got {policy!r}")
+    return policy
 
 
 class Step(NamedTuple):
@@ -85,7 +112,8 @@ class SampleAssembler:
     """Stamp matching of joint state, wrench and f_ve into controller steps (module docstring).
 
     ``counts``: ``samples`` (accepted joint states), ``duplicates``, ``no_wrench``,
-    ``ve_absent_steps``, ``gap_resets``, ``rejected_stamp_future``, ``rejected_stamp_past``."""
+    ``ve_absent_steps``, ``gap_resets``, ``rejected_stamp_future``, ``rejected_stamp_past``;
+    ``ve_age``: the age (ns) of the f_ve of each step that had one."""
 
     def __init__(
         self,
@@ -95,9 +123,7 @@ class SampleAssembler:
         first_dt_s: float = DT_FIRST_S,
         mode: str = "same_sample",
     ) -> None:
-        if mode not in ASSEMBLY_MODES:
-            raise ValueError(f"assembly mode must be one of {ASSEMBLY_MODES}, got {mode!r}")
-        self.mode = mode
+        self.set_mode(mode)
         self.first_dt_s = float(first_dt_s)
         self.set_timeouts(sensor_timeout_s, ve_timeout_s)
         self.ve_expected = False
@@ -118,6 +144,15 @@ class SampleAssembler:
         self._wrench: tuple[int, Any] | None = None  # newest wrench (stamp, force)
         self._ve: tuple[int, Any] | None = None  # newest f_ve (stamp, force)
         self._last: int | None = None  # stamp of the last step
+        self.ve_age = ExecStats()
+
+    def set_mode(self, mode: str) -> None:
+        """Assemble by ``mode`` (:data:`ASSEMBLY_MODES`) from the next input on; ValueError for an
+        unknown one."""
+        if mode not in ASSEMBLY_MODES:
+            raise ValueError(f"assembly mode must be one of {ASSEMBLY_MODES}, got {mode!r}")
+        self.mode = mode
+        self._wait_ve = mode == "same_sample"
 
     def set_timeouts(self, sensor_timeout_s: float, ve_timeout_s: float) -> None:
         """New ``sensor_timeout_s`` and ``ve_timeout_s`` (s), e.g. on a parameter change."""
@@ -209,19 +244,26 @@ class SampleAssembler:
         return _new(Assembly, (self._step(pending, True), False, "", ""))
 
     def _complete(self, stamp_ns: int) -> bool:
-        """Same-sample mode: the wrench, and f_ve while a VE publishes, of that very stamp."""
+        """The wrench of that very stamp is in, and (same-sample mode, while a VE publishes) the
+        f_ve of that stamp too."""
         wrench = self._wrench
         if wrench is None or wrench[0] != stamp_ns:
             return False
+        if not (self._wait_ve and self.ve_expected):
+            return True
         ve = self._ve
-        return not self.ve_expected or (ve is not None and ve[0] == stamp_ns)
+        return ve is not None and ve[0] == stamp_ns
 
     def _ve_for(self, stamp_ns: int) -> Any:
         """The f_ve a step of ``stamp_ns`` gets: the newest, if a VE publishes and it is at most
-        ``ve_timeout_s`` older than the sample; else None (free motion)."""
+        ``ve_timeout_s`` older than the sample (its age kept in :attr:`ve_age`); else None (free
+        motion)."""
         ve = self._ve
-        if ve is not None and self.ve_expected and 0 <= stamp_ns - ve[0] <= self._ve_ns:
-            return ve[1]
+        if ve is not None and self.ve_expected:
+            age = stamp_ns - ve[0]
+            if 0 <= age <= self._ve_ns:
+                self.ve_age.record(age)
+                return ve[1]
         return None
 
     def _step(self, pending: tuple[int, Any, Any], complete: bool) -> tuple[Step, ...]:
