@@ -3,7 +3,7 @@
     tools/loopback-only .venv/bin/python bench/graph_latency.py [--duration 30] [--only PHASES]
                                                                 [--prio 80]
 
-Four phases run one after the other in this one invocation, each for ``--duration`` seconds of
+Five phases run one after the other in this one invocation, each for ``--duration`` seconds of
 measurement after a warm-up, each on its own ROS_DOMAIN_ID (nothing of one phase can talk to the
 next):
 
@@ -15,7 +15,16 @@ next):
    threading as the driver (publish from the loop thread, receive on the executor).
 3. ``composed``: ``container --ve viscous --no-task`` (driver + controller + viscous VE in one
    process on one EventsExecutor; the task node is left out so both layouts run the same nodes).
-4. ``separate``: ``driver``, ``controller`` and ``viscous``, one process each.
+4. ``separate``: ``driver``, ``controller`` and ``viscous``, one process each (as ``ros2 run``
+   starts them on the lab PC).
+5. ``separate+recorder``: the same with the session ``recorder`` (reliable raw subscriptions to
+   every bam topic, MCAP bag in a temporary folder) beside them, as ``make demo`` runs it but in
+   real time. The recorder is stopped first (SIGINT, it drains and prints its summary), then the
+   graph.
+
+Every graph phase runs the controller with its default ``assembly: auto``, which in real time is
+``newest_ve`` (:mod:`bam_control.sample_assembler`); ``--assembly same_sample`` measures the
+same-sample wait instead.
 
 Where the figures come from (the most faithful source for each):
 
@@ -38,11 +47,19 @@ Where the figures come from (the most faithful source for each):
   ``BAM_RT_PRIORITY=P-10`` (whole process, see ``bam_msgs_py.run_node``) for every graph process;
   the baselines get the same (their loop thread at P, the rest at P-10), so ratios stay fair.
 - CPU: user+sys ticks of each process from ``/proc/<pid>/stat`` between the same two snapshots,
-  as a percentage of one core.
+  as a percentage of one core (the graph's total leaves the recorder out; it is shown apart).
+- VE-force age: the controller's ``ve_age_p50_us``/``ve_age_p99_us`` (sample stamp minus the
+  stamp of the f_ve its step used), median / mean over the same disjoint snapshots.
+- Recording: the recorder's own summary (``{"recording": ...}``): per stream the samples
+  missing by their stamps, which include the cycles the driver skipped itself (never published)
+  and, on the command and VE streams, samples never answered. What the recording itself lost is
+  judged from the bag (:func:`recording_lost`): the joint states the driver published between
+  its first and last recorded loop status (its ``cycles`` counter) against those in the bag.
 
 The bench stops by itself: every phase has a start-up timeout, every child is started in its own
 process group and is sent SIGINT, then SIGKILL if it has not ended within a few seconds; nothing
-is left behind, even on Ctrl-C or an error. Goals (issue 4) are printed met / NOT met at the end.
+is left behind, even on Ctrl-C or an error. Goals (issues 4 and 13) are printed met / NOT met at
+the end.
 """
 
 from __future__ import annotations
@@ -51,13 +68,18 @@ import argparse
 import contextlib
 import json
 import os
+import shutil
 import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
+
+from bam_control.sample_assembler import ASSEMBLY_POLICIES
+from bam_msgs_py.names import NodeNames, Topics
 
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
@@ -66,7 +88,10 @@ WINDOW = 4096
 SNAP_GAP_S = 4.1  # > 4096 samples at 1 kHz: disjoint latency windows
 STARTUP_TIMEOUT_S = 30.0
 CLK_TCK = os.sysconf("SC_CLK_TCK")
-PHASES = ("loop", "echo", "composed", "separate")
+PHASES = ("loop", "echo", "composed", "separate", "separate+recorder")
+GRAPH_PHASES = PHASES[2:]
+DRIVER_STREAMS = (Topics.JOINT_STATES, Topics.WRENCH)  # one message per driver cycle
+RECORDER_STOP_S = 45.0  # drain (≤ 20 s) + parameters + bag close
 
 
 # ============================================================ child roles (each its own process)
@@ -195,7 +220,8 @@ def role_ping(duration: float, prio: int) -> None:
 
 
 def role_monitor() -> None:
-    """Print one JSON line per /diagnostics array that holds a bam_driver status."""
+    """Print one JSON line per /diagnostics array with a bam_driver or bam_controller status:
+    the newest status of every such name so far."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     from bam_msgs_py.qos import STATE_QOS
@@ -207,13 +233,16 @@ def role_monitor() -> None:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("bench_monitor")
 
+    latest: dict[str, dict[str, str]] = {}  # the newest status of each name, whichever node
+
     def on_diag(arr: DiagnosticArray) -> None:
-        out: dict[str, dict[str, str]] = {}
+        fresh = False
         for st in arr.status:
             if st.name.startswith(("bam_driver: ", "bam_controller: ")):
-                out[st.name] = {kv.key: kv.value for kv in st.values}
-        if out:
-            print(json.dumps({"t": time.monotonic(), "status": out}), flush=True)
+                latest[st.name] = {kv.key: kv.value for kv in st.values}
+                fresh = True
+        if fresh:
+            print(json.dumps({"t": time.monotonic(), "status": latest}), flush=True)
 
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, STATE_QOS)
     executor = EventsExecutor()
@@ -357,11 +386,39 @@ def _f(status: dict, key: str) -> float:
     return float(status[key])
 
 
+def _median_of(snaps: list[dict], key: str) -> float:
+    vals = [float(s[key]) for s in snaps if key in s]
+    return statistics.median(vals) if vals else float("nan")
+
+
+def _mean_of(snaps: list[dict], key: str) -> float:
+    vals = [float(s[key]) for s in snaps if key in s]
+    return statistics.fmean(vals) if vals else float("nan")
+
+
+def _stop_recorder(p: subprocess.Popen) -> dict:
+    """SIGINT the recorder, wait for it to drain and close the bag: its summary."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(p.pid, signal.SIGINT)
+    try:
+        out, _ = p.communicate(timeout=RECORDER_STOP_S)
+    except subprocess.TimeoutExpired:
+        return {"error": f"recorder did not end within {RECORDER_STOP_S:g} s"}
+    for line in reversed(out.strip().splitlines()):
+        if line.startswith('{"recording"'):
+            return json.loads(line)["recording"]
+    return {"error": f"no summary from the recorder (exit {p.returncode})"}
+
+
 def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
-    domain = args.domain + (2 if layout == "composed" else 3)
+    domain = args.domain + 2 + GRAPH_PHASES.index(layout)
     ch = Children(domain, args.prio)
     prio = ["-p", f"realtime_priority:={args.prio}"] if args.prio else []
     drv = ["--ros-args", "--params-file", "config/driver.yaml", *prio]
+    ctl_args = ["-p", f"{NodeNames.CONTROLLER}:assembly:={args.assembly}"]
+    recorder = None
+    summary: dict = {}
+    out = Path(tempfile.mkdtemp(prefix="graph_latency_")) / "bag"
     try:
         mon = ch.start("monitor", self_cmd("monitor"), stdout=subprocess.PIPE)
         if layout == "composed":
@@ -378,21 +435,34 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
                     "config/controller.yaml",
                     "--params-file",
                     "config/ve.yaml",
-                    *(["--ros-args", *prio] if prio else []),
+                    "--ros-args",
+                    *prio,
+                    *ctl_args,
                 ],
             )
         else:
+            if layout == "separate+recorder":
+                recorder = ch.start(
+                    "recorder",
+                    [str(BIN / "recorder"), "--out", str(out), "--progress", "3600"],
+                    stdout=subprocess.PIPE,
+                )
             ch.start("driver", [str(BIN / "driver"), *drv])
             ch.start(
                 "controller",
-                [str(BIN / "controller"), "--ros-args", "--params-file", "config/controller.yaml"],
+                [
+                    str(BIN / "controller"),
+                    "--ros-args",
+                    "--params-file",
+                    "config/controller.yaml",
+                    *ctl_args,
+                ],
             )
             ch.start(
                 "viscous", [str(BIN / "viscous"), "--ros-args", "--params-file", "config/ve.yaml"]
             )
         pids = {n: p.pid for n, p in ch.procs.items() if n != "monitor"}
         lines: list[tuple[dict, dict[str, int]]] = []
-        ctl: dict[str, str] = {}
         alarm = threading.Timer(STARTUP_TIMEOUT_S + args.duration + 15, mon.kill)
         alarm.start()  # bounded even if /diagnostics never comes
         try:
@@ -400,8 +470,6 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
             for line in mon.stdout:  # type: ignore[union-attr]
                 snap = json.loads(line)
                 st = snap["status"]
-                if start is not None and "bam_controller: state" in st:
-                    ctl = st["bam_controller: state"]
                 if "bam_driver: loop" not in st or "bam_driver: state" not in st:
                     continue
                 ticks = {n: cpu_ticks(pid) for n, pid in pids.items()}
@@ -421,8 +489,12 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
             alarm.cancel()
         if start is None or len(lines) < 2:
             raise RuntimeError(f"{layout}: no driver diagnostics within the timeout")
+        if recorder is not None:
+            summary = _stop_recorder(recorder)
     finally:
         ch.stop()
+        check = recording_lost(out) if recorder is not None and "error" not in summary else {}
+        shutil.rmtree(out.parent, ignore_errors=True)
     (s0, k0), (s1, k1) = lines[0], lines[-1]
     dt = s1["t"] - s0["t"]
     L0, L1 = s0["status"]["bam_driver: loop"], s1["status"]["bam_driver: loop"]
@@ -431,12 +503,15 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
     missed = _f(L1, "missed") - _f(L0, "missed")
     cmds = _f(S1, "commands") - _f(S0, "commands")
     late = _f(S1, "late_commands") - _f(S0, "late_commands")
-    chosen, t_next = [], s0["t"] + SNAP_GAP_S
+    chosen, ctl_chosen, t_next = [], [], s0["t"] + SNAP_GAP_S
     for snap, _ in lines[1:]:
         if snap["t"] >= t_next:
             chosen.append(snap["status"]["bam_driver: state"])
+            ctl_chosen.append(snap["status"].get("bam_controller: state", {}))
             t_next = snap["t"] + SNAP_GAP_S
-    return {
+    ctl = s1["status"].get("bam_controller: state", {})
+    cpu = {n: 100.0 * (k1[n] - k0[n]) / CLK_TCK / dt for n in pids}
+    res = {
         "rate": cycles / dt,
         "missed": int(missed),
         "missed_frac": missed / (cycles + missed) if cycles + missed else 0.0,
@@ -448,18 +523,112 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
         "exec_p50": _f(L1, "exec_p50_us"),
         "exec_p99": _f(L1, "exec_p99_us"),
         "step_p50": float(ctl.get("step_p50_us", "nan")),
+        "assembly": ctl.get("assembly", "?"),
+        "ve_age_p50": _median_of(ctl_chosen, "ve_age_p50_us"),
+        "ve_age_p99": _mean_of(ctl_chosen, "ve_age_p99_us"),
         "realtime": L1.get("realtime_sched_fifo"),
-        "cpu": {n: 100.0 * (k1[n] - k0[n]) / CLK_TCK / dt for n in pids},
+        "cpu": {n: v for n, v in cpu.items() if n != "recorder"},
     }
+    if recorder is not None:
+        res["cpu_recorder"] = cpu.get("recorder", float("nan"))
+        res["recording"] = summary
+        res["bag_check"] = check
+    return res
+
+
+def recording_lost(bag: Path) -> dict:
+    """What the recording lost of the driver's samples, from the bag itself: between the first
+    and the last driver loop status in it (header stamps t_a, t_b: the node clock, as the
+    samples' stamps), the driver published ``cycles(t_b) − cycles(t_a)`` joint states; the bag
+    holds those stamped in (t_a, t_b]. Exact up to the one cycle in flight at each status
+    (``tolerance``)."""
+    from bam_session.bag_arrays import open_reader
+    from bam_session.session_bag import deserialize, header_stamp_ns
+
+    loop = f"{NodeNames.DRIVER}: loop"
+    statuses: list[tuple[int, int]] = []  # (header stamp ns, cumulative cycles)
+    stamps: list[int] = []
+    reader = open_reader(bag)
+    try:
+        conns = [c for c in reader.connections if c.topic in (Topics.DIAGNOSTICS, *DRIVER_STREAMS)]
+        for conn, _t, raw in reader.messages(connections=conns):
+            if conn.topic == Topics.JOINT_STATES:
+                stamps.append(header_stamp_ns(raw))
+            elif conn.topic == Topics.DIAGNOSTICS:
+                arr = deserialize(raw, conn.msgtype)
+                for st in arr.status:
+                    if st.name == loop:
+                        cycles = {kv.key: kv.value for kv in st.values}.get("cycles")
+                        if cycles is not None:
+                            stamp = arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec
+                            statuses.append((stamp, int(cycles)))
+    finally:
+        reader.close()
+    if len(statuses) < 2:
+        return {"error": "fewer than two driver loop statuses in the bag"}
+    (t_a, c_a), (t_b, c_b) = min(statuses), max(statuses)
+    held = sum(1 for t in stamps if t_a < t <= t_b)
+    return {"published": c_b - c_a, "recorded": held, "lost": c_b - c_a - held, "tolerance": 2}
+
+
+def goals_of(res: dict) -> list[tuple[str, float, str, bool]]:
+    """Every goal of issue 13 the results can judge: (text, value, unit, met)."""
+    goals: list[tuple[str, float, str, bool]] = []
+    loop, e = res.get("loop"), res.get("echo")
+
+    def add(text: str, value: float, unit: str, ok: bool) -> None:
+        goals.append((text, value, unit, ok))
+
+    for name in GRAPH_PHASES:
+        r = res.get(name)
+        if r and loop:
+            ratio = r["rate"] / loop["rate"]
+            add(f"{name}: driver rate ≥ 0.98× bare loop", ratio, "×", ratio >= 0.98)
+    for name, answered, ontime, p50_ratio, p99_ratio, cpu_max in (
+        ("composed", 0.999, 0.995, 1.3, None, 55.0),
+        ("separate", 0.995, 0.98, 1.5, 1.5, 90.0),
+    ):
+        r = res.get(name)
+        if not r:
+            continue
+        add(
+            f"{name}: ≥ {100 * answered:g} % answered",
+            100 * r["answered"],
+            "%",
+            r["answered"] >= answered,
+        )
+        add(f"{name}: ≥ {100 * ontime:g} % on time", 100 * r["ontime"], "%", r["ontime"] >= ontime)
+        if e:
+            ratio = r["p50"] / e["p50"]
+            add(f"{name}: p50 ≤ {p50_ratio:g}× bare echo p50", ratio, "×", ratio <= p50_ratio)
+            if p99_ratio is not None:
+                ratio = r["p99"] / e["p99"]
+                add(f"{name}: p99 ≤ {p99_ratio:g}× bare echo p99", ratio, "×", ratio <= p99_ratio)
+        total = sum(r["cpu"].values())
+        add(f"{name}: graph ≤ {cpu_max:g} % of one core", total, "%", total <= cpu_max)
+    r = res.get("separate+recorder")
+    if r:
+        add(
+            "separate+recorder: ≤ 1 % of cycles skipped",
+            100 * r["missed_frac"],
+            "%",
+            r["missed_frac"] <= 0.01,
+        )
+        check = r["bag_check"]
+        lost = check.get("lost", float("nan"))
+        tol = check.get("tolerance", 0)
+        add(f"separate+recorder: recording lost 0 (±{tol}) samples", lost, "", abs(lost) <= tol)
+    return goals
 
 
 def report(res: dict, args: argparse.Namespace) -> None:
     print(
         f"\ngraph_latency: {args.duration:g} s per phase at 1 kHz, "
-        f"realtime_priority {args.prio}, {os.cpu_count()} CPUs"
+        f"realtime_priority {args.prio}, {os.cpu_count()} CPUs, controller assembly "
+        f"{args.assembly}"
     )
     hdr = (
-        f"{'phase':<10} {'rate Hz':>8} {'missed':>8} {'answered':>9} {'on time':>8} "
+        f"{'phase':<17} {'rate Hz':>8} {'missed':>13} {'answered':>9} {'on time':>8} "
         f"{'p50 ms':>7} {'p99 ms':>7}  CPU % of one core"
     )
     print(hdr)
@@ -485,9 +654,11 @@ def report(res: dict, args: argparse.Namespace) -> None:
             if cpu
             else "—"
         )
+        if "cpu_recorder" in r:
+            cpus += f" (+ recorder {r['cpu_recorder']:.0f})"
         missed = f"{r['missed']} ({100 * r['missed_frac']:.2f}%)"
         print(
-            f"{name:<10} {r['rate']:>8.1f} {missed:>8} {ans:>9} {ont:>8} {p50:>7} {p99:>7}  {cpus}"
+            f"{name:<17} {r['rate']:>8.1f} {missed:>13} {ans:>9} {ont:>8} {p50:>7} {p99:>7}  {cpus}"
         )
     e = res.get("echo")
     if e:
@@ -495,39 +666,45 @@ def report(res: dict, args: argparse.Namespace) -> None:
             f"echo exact whole-run percentiles: p50 {e['p50_exact'] / 1e3:.3f} ms, "
             f"p99 {e['p99_exact'] / 1e3:.3f} ms"
         )
-    for name in ("composed", "separate"):
+    for name in GRAPH_PHASES:
         r = res.get(name)
         if r:
             print(
                 f"{name}: driver cycle exec p50 {r['exec_p50']:.0f} µs p99 "
                 f"{r['exec_p99']:.0f} µs, controller step p50 {r['step_p50']:.0f} µs, "
-                f"SCHED_FIFO {r['realtime']}, {r['windows']} latency windows"
+                f"assembly {r['assembly']}, VE-force age p50 {r['ve_age_p50'] / 1e3:.2f} ms "
+                f"p99 {r['ve_age_p99'] / 1e3:.2f} ms, SCHED_FIFO {r['realtime']}, "
+                f"{r['windows']} latency windows"
             )
-    loop = res.get("loop")
-    goals: list[tuple[str, float, str, bool]] = []
-    for name in ("composed", "separate"):
-        r = res.get(name)
-        if r and loop:
-            ratio = r["rate"] / loop["rate"]
-            goals.append((f"{name}: driver rate ≥ 0.98× bare loop", ratio, "×", ratio >= 0.98))
-    c = res.get("composed")
-    if c:
-        goals.append(
-            ("composed: 100 % answered", 100 * c["answered"], "%", c["answered"] >= 0.99995)
-        )
-        goals.append(("composed: latency p50 ≤ 0.4 ms", c["p50"] / 1e3, "ms", c["p50"] <= 400))
-        if e:
-            ratio = c["p99"] / e["p99"]
-            goals.append(("composed: p99 ≤ 1.2× bare echo p99", ratio, "×", ratio <= 1.2))
-        total = sum(c["cpu"].values())
-        goals.append(("composed: whole graph ≤ 60 % of one core", total, "%", total <= 60))
-    s = res.get("separate")
-    if s:
-        goals.append(("separate: ≥ 99 % answered", 100 * s["answered"], "%", s["answered"] >= 0.99))
+    r = res.get("separate+recorder")
+    if r:
+        rec, check = r["recording"], r["bag_check"]
+        if "error" in rec:
+            print(f"recording: {rec['error']}")
+        else:
+            print(
+                f"recording (recorder's summary, by stamps; the driver skipped "
+                f"{rec['driver_skipped']} cycles while it recorded): "
+                f"{'complete' if rec['complete'] else 'INCOMPLETE'}"
+            )
+            for topic, st in rec["streams"].items():
+                print(
+                    f"  {topic}: {st['received']} received, {st['missing']} missing, "
+                    f"{st['duplicates']} duplicate, {st['reordered']} reordered"
+                )
+        if "error" in check:
+            print(f"bag check: {check['error']}")
+        elif check:
+            print(
+                f"bag check: the driver published {check['published']} joint states between "
+                f"its first and last recorded loop status, the bag holds {check['recorded']}: "
+                f"lost {check['lost']} (±{check['tolerance']})"
+            )
+    goals = goals_of(res)
     if goals:
         print("\ngoals:")
         for text, value, unit, ok in goals:
-            print(f"  {'met    ' if ok else 'NOT met'}  {text:<44} {value:8.3f} {unit}")
+            print(f"  {'met    ' if ok else 'NOT met'}  {text:<48} {value:8.3f} {unit}")
 
 
 def main() -> int:
@@ -544,7 +721,13 @@ def main() -> int:
         "--domain",
         type=int,
         default=60 + os.getpid() % 30,
-        help="first ROS_DOMAIN_ID (phases use this .. +3)",
+        help="first ROS_DOMAIN_ID (phases use this .. +4)",
+    )
+    ap.add_argument(
+        "--assembly",
+        default="auto",
+        choices=ASSEMBLY_POLICIES,
+        help="the controller's assembly parameter in the graph phases (default auto)",
     )
     ap.add_argument("--json", default="", help="also write the results to this file")
     ap.add_argument("--role", default="", help=argparse.SUPPRESS)
@@ -566,8 +749,7 @@ def main() -> int:
     runners = {
         "loop": run_loop_phase,
         "echo": run_echo_phase,
-        "composed": lambda a: run_graph_phase(a, "composed"),
-        "separate": lambda a: run_graph_phase(a, "separate"),
+        **{name: (lambda a, n=name: run_graph_phase(a, n)) for name in GRAPH_PHASES},
     }
     for name in PHASES:
         if name in phases:
