@@ -6,7 +6,9 @@ the messages, passes them on with the node clock's now, and publishes the comman
 
 Inputs (best effort, depth 1): ``/bam/joint_states`` (q, q̇), ``/bam/wrench`` (f_u in
 ``bam_ft_sensor``), ``/bam/ve/wrench`` (f_ve in ``bam_base``). Output: ``/bam/command`` stamped with
-the joint-state sample's stamp, so the driver can match the answer to its sample.
+the joint-state sample's stamp, so the driver can match the answer to its sample. All four are
+received raw and published as bytes, through the CDR converters of :mod:`bam_msgs_py.convert`
+(the same checks as the message converters, no message objects per sample).
 
 Assembly by stamp (:mod:`bam_control.sample_assembler`): the driver publishes the wrench and the
 joint state of one cycle with the same stamp S, a VE node answers with f_ve stamped S. The
@@ -43,7 +45,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from bam_control.command_stage import Command, CommandStage
 from bam_control.params import ControllerParams
-from bam_msgs_py.convert import fill_command, joint_state_from_msg, wrench_from_msg
+from bam_msgs_py.convert import command_cdr, joint_state_from_cdr, wrench_from_cdr
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
@@ -66,11 +68,13 @@ class ControllerNode(Node):
         self.stage = CommandStage(self._params.value, self.get_logger(), sim_time=sim_time)
         self.controller = self.stage.controller
         self._now_ns = clock_ns(self.get_clock())
-        self._msg = JointState()
         self._pub = self.create_publisher(JointState, Topics.COMMAND, STREAM_PUB_QOS)
-        self.create_subscription(JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS)
-        self.create_subscription(WrenchStamped, Topics.WRENCH, self._on_wrench, SENSOR_QOS)
-        self.create_subscription(WrenchStamped, Topics.VE_WRENCH, self._on_ve, SENSOR_QOS)
+        for msg_type, topic, callback in (
+            (JointState, Topics.JOINT_STATES, self._on_joint_state),
+            (WrenchStamped, Topics.WRENCH, self._on_wrench),
+            (WrenchStamped, Topics.VE_WRENCH, self._on_ve),
+        ):
+            self.create_subscription(msg_type, topic, callback, SENSOR_QOS, raw=True)
         self.create_service(SetBool, "~/enable", self._srv_enable)
         self.create_service(Trigger, "~/reset", self._srv_reset)
         # graph query (VE publisher present?) and the stale-sensor check: 20 Hz, steady clock
@@ -108,45 +112,43 @@ class ControllerNode(Node):
         return resp
 
     # ------------------------------------------------------------------ inputs
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes) -> None:
         try:
-            s = joint_state_from_msg(msg)
+            stamp, q, qd = joint_state_from_cdr(data)
         except ContractError as exc:
             self.stage.reject("rejected_joint_state", str(exc))
             return
         t0 = time.perf_counter_ns()
         now = self._now_ns()
-        self._send(
-            self.stage.joint_state(s.stamp_ns, s.position, s.velocity, now, time.monotonic()), t0
-        )
+        self._send(self.stage.joint_state(stamp, q, qd, now, time.monotonic()), t0)
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, data: bytes) -> None:
         try:
-            w = wrench_from_msg(msg, FT_FRAME)
+            stamp, force, _ = wrench_from_cdr(data, FT_FRAME)
         except ContractError as exc:
             self.stage.reject("rejected_wrench", str(exc))
             return
         t0 = time.perf_counter_ns()
-        self._send(self.stage.wrench(w.stamp_ns, w.force, self._now_ns()), t0)
+        self._send(self.stage.wrench(stamp, force, self._now_ns()), t0)
 
-    def _on_ve(self, msg: WrenchStamped) -> None:
+    def _on_ve(self, data: bytes) -> None:
         try:
-            w = wrench_from_msg(msg, BASE_FRAME)
+            stamp, force, _ = wrench_from_cdr(data, BASE_FRAME)
         except ContractError as exc:
             self.stage.reject("rejected_ve", str(exc))
             return
         t0 = time.perf_counter_ns()
-        self._send(self.stage.ve_force(w.stamp_ns, w.force, self._now_ns()), t0)
+        self._send(self.stage.ve_force(stamp, force, self._now_ns()), t0)
 
     def _send(self, commands: list[Command], t0: int) -> None:
         """Publish the commands an input gave (its handling began at ``t0``, perf counter)."""
         for command in commands:
             try:
-                fill_command(self._msg, command[0], command[1])
+                data = command_cdr(command[0], command[1])
             except ContractError as exc:
                 self.stage.reject("step_errors", f"command not sendable: {exc}")
                 continue
-            self._pub.publish(self._msg)
+            self._pub.publish(data)
             self.stage.sent(command, t0)
 
     def _watchdog(self) -> None:

@@ -3,7 +3,8 @@
 Each cycle serves the tare/reset requests (:class:`~bam_driver.handshake.CoreRequests`), runs
 ``DriverCore.cycle_lists`` with the newest command (watchdog, validation, backend step, velocity,
 tare), then publishes ``/bam/wrench`` (``bam_ft_sensor``) and ``/bam/joint_states`` stamped with
-the cycle time, and every ``actuator_state_decimation``-th cycle ``/bam/actuator_state``. A
+the cycle time (as CDR bytes: :mod:`bam_msgs_py.convert`), and every
+``actuator_state_decimation``-th cycle ``/bam/actuator_state``. A
 command is taken only through the one-commander rule (:class:`~bam_driver.commander_policy.
 CommanderPolicy`, graph check at 20 Hz, steady clock) and DriverCore's command-stamp gate.
 Diagnostics at 1 Hz (:mod:`bam_driver.driver_status`): loop, state (with the command latency:
@@ -45,11 +46,11 @@ from bam_driver.lockstep import CommandSlot, LockstepScheduler
 from bam_driver.node_settings import DriverNodeSettings, describe, driver_defaults
 from bam_driver.services_node import DriverServices
 from bam_msgs_py.convert import (
-    command_from_msg,
+    command_from_cdr,
     fill_actuator_state,
-    fill_joint_state,
-    fill_wrench,
+    joint_state_cdr,
     ns_to_stamp,
+    wrench_cdr,
 )
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, loop_status
 from bam_msgs_py.health import ExecStats
@@ -91,8 +92,8 @@ class DriverNode(Node):
         self.last_error = ""
         self._frame: SensorFrame | None = None
         self._closed = False
-        # messages reused every cycle
-        self._js, self._wr, self._act = JointState(), WrenchStamped(), JointState()
+        # wrench and joint state go out as CDR bytes (bam_msgs_py.convert); messages reused
+        self._act = JointState()
         self._clk = Clock()
         self._pub_js = self.create_publisher(JointState, Topics.JOINT_STATES, STREAM_PUB_QOS)
         self._pub_wr = self.create_publisher(WrenchStamped, Topics.WRENCH, STREAM_PUB_QOS)
@@ -100,7 +101,7 @@ class DriverNode(Node):
         self._pub_clk = (
             self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS) if self.lockstep else None
         )
-        self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS)
+        self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS, raw=True)
         from rclpy.clock import Clock as RosClock
         from rclpy.clock import ClockType
 
@@ -188,11 +189,11 @@ class DriverNode(Node):
             self.get_logger().info("one commander again: accepting commands")
             self._diag.publish_now()
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, data: bytes) -> None:
         if not self.commander.admits():
             return
         try:
-            stamp, effort = command_from_msg(msg)
+            stamp, effort = command_from_cdr(data)
         except ContractError as exc:
             self.commands_rejected += 1
             self._warn_rejected(str(exc))
@@ -230,11 +231,11 @@ class DriverNode(Node):
         if self._pub_clk is not None:  # lockstep: the sim time first
             ns_to_stamp(stamp, self._clk.clock)
             self._pub_clk.publish(self._clk)
-        fill_wrench(self._wr, stamp, FT_FRAME, frame.force, frame.torque)
-        fill_joint_state(self._js, stamp, frame.position, frame.velocity)
+        wrench = wrench_cdr(stamp, FT_FRAME, frame.force, frame.torque)
+        joint_state = joint_state_cdr(stamp, frame.position, frame.velocity)
         self._published = (stamp, time.monotonic_ns())
-        self._pub_wr.publish(self._wr)
-        self._pub_js.publish(self._js)
+        self._pub_wr.publish(wrench)
+        self._pub_js.publish(joint_state)
         if k % self._decim == 0:
             fill_actuator_state(self._act, stamp, frame.currents)
             self._pub_act.publish(self._act)

@@ -7,11 +7,12 @@
 one rebuilds the VE between two samples.
 
 Event-driven: each valid joint-state sample gives one f_ve (N, ``bam_base``) stamped with the
-sample's stamp (one reused message), so the controller can match it by stamp. The decisions are
-:class:`bam_virtual_env.renderer.VeRenderer`'s: the VE time is the sample stamp minus the first
-sample's stamp (s), deterministic under sim time; a bad sample (names, lengths, non-finite, a
-stamp from the future or older than the newest) or a VE error is counted, logged at most once per
-second, and gives no output. Diagnostics at 1 Hz: kind, counts, execution time.
+sample's stamp, so the controller can match it by stamp (received raw and published as bytes,
+through the CDR converters of :mod:`bam_msgs_py.convert`: no message objects per sample). The
+decisions are :class:`bam_virtual_env.renderer.VeRenderer`'s: the VE time is the sample stamp
+minus the first sample's stamp (s), deterministic under sim time; a bad sample (names, lengths,
+non-finite, a stamp from the future or older than the newest) or a VE error is counted, logged at
+most once per second, and gives no output. Diagnostics at 1 Hz: kind, counts, execution time.
 
 Executables: ``viscous``, ``coulomb``, ``wall``, ``free`` (one per kind), or ``ve --kind KIND``.
 """
@@ -27,7 +28,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from bam_msgs_py.convert import fill_wrench, joint_state_from_msg
+from bam_msgs_py.convert import joint_state_from_cdr, wrench_cdr
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
@@ -51,11 +52,10 @@ class VeNode(Node):
         self.renderer = VeRenderer(
             kind, make_ve(kind, to_dict(self._params.value)), self.get_logger()
         )
-        self._msg = WrenchStamped()
         self._now_ns = clock_ns(self.get_clock())
         self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, STREAM_PUB_QOS)
         self._sub = self.create_subscription(
-            JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS
+            JointState, Topics.JOINT_STATES, self._on_joint_state, SENSOR_QOS, raw=True
         )
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
@@ -70,22 +70,22 @@ class VeNode(Node):
         self.renderer.set_ve(make_ve(self.kind, to_dict(params)))  # validated: swap atomically
         self.get_logger().info(f"parameters changed: {to_dict(params)}")
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes) -> None:
         t_start = time.perf_counter_ns()
         try:
-            sample = joint_state_from_msg(msg)
+            stamp, q, qd = joint_state_from_cdr(data)
         except ContractError as exc:
             self.renderer.malformed(str(exc))
             return
-        f = self.renderer.render(sample.stamp_ns, sample.position, sample.velocity, self._now_ns())
+        f = self.renderer.render(stamp, q, qd, self._now_ns())
         if f is None:
             return
         try:
-            fill_wrench(self._msg, sample.stamp_ns, BASE_FRAME, f)
+            out = wrench_cdr(stamp, BASE_FRAME, f)
         except ContractError as exc:
             self.renderer.reject(f"VE {self.kind}: {exc}")
             return
-        self._pub.publish(self._msg)
+        self._pub.publish(out)
         self.renderer.published(t_start)
 
 
