@@ -48,6 +48,9 @@ def test_flow_commands_answer_samples(launch, ros_context):
     c = diag.wait("bam_controller: state", lambda v: int(v["steps"]) > 500)
     assert c["mode"] == "on" and c["enabled"] == "true" and c["ve_publishers"] == "1"
     assert int(c["steps_complete"]) > int(c["steps_partial"])
+    # real time: assembly auto steps with the newest f_ve, never older than ve_timeout_s (50 ms)
+    assert c["assembly"] == "newest_ve"
+    assert 0.0 <= float(c["ve_age_p50_us"]) <= float(c["ve_age_max_us"]) <= 50_000.0
     loop = diag.wait("bam_driver: loop", lambda v: int(v["cycles"]) > 1000)
     assert loop["running"] == "true"
 

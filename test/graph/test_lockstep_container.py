@@ -99,6 +99,8 @@ def test_container_composed_lockstep(launch, ros_context):
     assert loop["lockstep"] == "true"
     c = diag.wait("bam_controller: state", lambda v: int(v["steps"]) > 500)
     assert c["ve_publishers"] == "1"
+    # lockstep (sim time): assembly auto waits for the same-sample f_ve, so none is older
+    assert c["assembly"] == "same_sample" and float(c["ve_age_max_us"]) == 0.0
     assert proc.stop() == 0
 
 

@@ -301,7 +301,7 @@ class WrenchLayout(_Layout):
         t = self._unpacked(data)
         if t is None:
             return None
-        return (t[1] * _NS + t[2], *t[-6:])  # type: ignore[return-value]
+        return (t[1] * _NS + t[2], *t[-6:])
 
 
 # ------------------------------------------------------------------ any message
