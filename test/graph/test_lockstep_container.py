@@ -13,7 +13,7 @@ from visualization_msgs.msg import MarkerArray
 
 from bam_msgs_py.convert import joint_state_from_msg, stamp_to_ns
 from bam_msgs_py.names import Topics
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.qos import RECORDER_QOS, SENSOR_QOS, STATE_QOS
 
 pytestmark = pytest.mark.ros
 
@@ -22,7 +22,9 @@ N_SAMPLES = 1500
 
 
 def _lockstep_run(launch, ros_context, seed: int) -> dict[int, tuple[float, ...]]:
-    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS, keep=100_000)
+    # reliable and deep (the driver's stream history repairs what a loaded machine drops), so
+    # both runs are compared at (nearly) every stamp
+    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, RECORDER_QOS, keep=100_000)
     ctrl = launch(["controller", *CONTROLLER_ARGS, "-p", "use_sim_time:=true"])
     ctrl.wait_for_output("ready")
     driver = launch(
@@ -57,8 +59,7 @@ def test_lockstep_runs_are_reproducible(launch, ros_context):
     first = _lockstep_run(launch, ros_context, seed=7)
     second = _lockstep_run(launch, ros_context, seed=7)
     common = sorted(set(first) & set(second))
-    # best effort depth 1: the test's own subscriber may drop samples, never the graph's answers
-    assert len(common) >= N_SAMPLES // 4, (len(first), len(second), len(common))
+    assert len(common) >= N_SAMPLES * 9 // 10, (len(first), len(second), len(common))
     a = np.array([first[s] for s in common])
     b = np.array([second[s] for s in common])
     assert np.array_equal(a, b)  # bitwise identical at every common stamp
