@@ -35,6 +35,8 @@ from bam_msgs_py.cdr import (
 )
 from bam_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FT_FRAME, JOINT_NAMES, ContractError
 
+pytestmark = pytest.mark.ros  # rclpy's serialization is the reference
+
 NS = 1_000_000_000
 stamps = st.integers(0, (2**31 - 1) * NS + NS - 1)
 texts = st.text(
