@@ -396,3 +396,16 @@ def test_report_has_the_verdict_and_motor_lines(audited_sessions, tmp_path):
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert doc["passivity"]["verdict"] == "PASSIVE"
     assert {"port", "motor", "guard_check", "flags", "notes", "passive"} <= set(doc["passivity"])
+
+
+def test_a_window_analyses_the_first_seconds_of_each_segment(viscous_bag, viscous_traces):
+    """``window_s`` (the demo: its nominal trial length) cuts every segment to its first seconds:
+    same starts, fewer samples, a smaller ITAE (a time-weighted integral)."""
+    full, _ = analyze_bag(viscous_bag, settle_s=SETTLE)
+    window = full["segments"][0]["duration_s"] - 1.0
+    result, _ = analyze_bag(viscous_bag, settle_s=SETTLE, window_s=window)
+    for seg, whole in zip(result["segments"], full["segments"], strict=True):
+        assert seg["t_start_s"] == whole["t_start_s"]
+        assert seg["n_samples"] == min(whole["n_samples"], round(window / result["period_s"]))
+        assert seg["duration_s"] == pytest.approx(min(window, whole["duration_s"]), abs=1e-9)
+    assert result["segments"][0]["metrics"]["itae"] < full["segments"][0]["metrics"]["itae"]

@@ -58,6 +58,8 @@ PAPER_VISCOUS = {  # §4.2, Fig. 4: average viscosity (N·s/m) ± SE and R², co
 }
 PAPER_ITAE = {"pitch": {"on": 456.0, "off": 2160.0}, "linear": {"on": 436.0, "off": 2630.0}}
 COMMANDED_DAMPING = 44.0
+SWITCH_MARGIN_S = 0.5
+"""Device time (s) control on runs beyond duration_s after the switch (/clock lag)."""
 
 
 @dataclass
@@ -325,8 +327,18 @@ def run_demo(opts: DemoOptions) -> int:
             op, opts.duration_s, procs, [*names, "recorder"], stop, deadline, "control off"
         )
         op.set_controller_mode("on")
+        # The switch landed at about now (device time; the operator's /clock may trail it by a
+        # few samples, hence the margin): control on runs a whole duration_s from it, and each
+        # segment is analysed over its first duration_s (analyze_bag's window), so the metrics
+        # do not depend on how late the switch landed.
         _wait_sim_time(
-            op, 2.0 * opts.duration_s, procs, [*names, "recorder"], stop, deadline, "control on"
+            op,
+            op.sim_time_s + opts.duration_s + SWITCH_MARGIN_S,
+            procs,
+            [*names, "recorder"],
+            stop,
+            deadline,
+            "control on",
         )
     except DemoInterrupted:
         interrupted = True
@@ -384,7 +396,7 @@ def run_demo(opts: DemoOptions) -> int:
     )
 
     try:
-        result, extras = analyze_bag(bag, axis=opts.axis, kind="viscous")
+        result, extras = analyze_bag(bag, axis=opts.axis, kind="viscous", window_s=opts.duration_s)
         paths = write_report(result, extras, opts.out)
     except Exception as exc:  # the analysis must say what went wrong, not crash the demo
         problems.append(f"analysis failed: {exc}")

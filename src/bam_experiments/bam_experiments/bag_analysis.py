@@ -453,8 +453,12 @@ def analyze_session(
     settle_s: float | None = None,
     axis: str | None = None,
     kind: str | None = None,
+    window_s: float | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
-    """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures)."""
+    """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures).
+
+    ``window_s``: analyse only the first ``window_s`` seconds of each segment (None: all of it),
+    so that trials of a nominal length compare however late a switch landed."""
     cfg = _config_defaults()
     settle = float(cfg["settle_s"] if settle_s is None else settle_s)
     found_kind, kind_how, ve_params = detect_ve(data)
@@ -470,14 +474,17 @@ def analyze_session(
     period_s = data.period_ns * 1e-9
     results, extras = [], []
     for seg in segs:
-        sl = slice(seg.start, seg.stop)
+        stop = seg.stop
+        if window_s is not None:
+            stop = min(stop, seg.start + round(window_s / period_s))
+        sl = slice(seg.start, stop)
         tau = (data.stamp_ns[sl] - data.stamp_ns[seg.start] + data.period_ns) * 1e-9
         rec: dict[str, Any] = {
             "mode": seg.mode,
             "enabled": seg.enabled,
             "t_start_s": float((data.stamp_ns[seg.start] - data.stamp_ns[0]) * 1e-9),
             "duration_s": float(tau[-1]) if tau.size else 0.0,
-            "n_samples": int(seg.stop - seg.start),
+            "n_samples": int(stop - seg.start),
         }
         extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled}
         if data.command is not None:
@@ -573,10 +580,11 @@ def analyze_bag(
     axis: str | None = None,
     kind: str | None = None,
     progress: Callable[[float], None] | None = None,
+    window_s: float | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
     """:func:`load_session_data` + :func:`analyze_session`."""
     data = load_session_data(path, progress=progress)
-    return analyze_session(data, settle_s, axis, kind)
+    return analyze_session(data, settle_s, axis, kind, window_s)
 
 
 # ------------------------------------------------------------------ report
