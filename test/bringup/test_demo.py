@@ -29,8 +29,11 @@ def _demo(out: Path, domain_id: int, *extra: str) -> tuple[dict[str, dict], str]
         env=env,
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    assert "driver safe state confirmed (motor 0)" in proc.stdout
-    assert "recording: complete" in proc.stdout
+    # The report lines, not the progress bars, so that a failure shows what went wrong.
+    report = "\n".join(ln for ln in proc.stdout.splitlines() if not ln.startswith("\r"))
+    report = "\n".join(ln.rsplit("\r", 1)[-1] for ln in report.splitlines())
+    assert "driver safe state confirmed (motor 0)" in proc.stdout, report + proc.stderr[-3000:]
+    assert "recording: complete" in proc.stdout, report + proc.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     return ({s["mode"]: s["metrics"] for s in metrics["segments"] if "metrics" in s}, proc.stdout)
 

@@ -139,3 +139,37 @@ def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
     last = round(session.joint_t[-1] / 1e-3)
     assert last - first + 1 == stream["received"]
     assert stream["received"] >= 300 + 0.8 * 500 * lag_s, (stream, lag_s)
+
+
+@pytest.mark.ros
+def test_progress_is_said_again_after_the_streams_stop(launch, ros_context, tmp_path):
+    """The recorder's /bam/recorder/progress (what a lockstep driver paces itself on) goes on
+    after the last stream message, at its last stamp: a driver that missed one progress message
+    while it waited must not wait for one nobody would send (the stream counts as not live 1 s
+    after its last message)."""
+    import time
+
+    from builtin_interfaces.msg import Time
+
+    from bam_msgs_py.qos import STATE_QOS
+
+    progress = ros_context.subscribe(Time, Topics.RECORDER_PROGRESS, STATE_QOS)
+    rec = launch(
+        [str(VENV_BIN / "recorder"), "--out", str(tmp_path / "bag"), "--progress", "0.2"],
+        name="recorder",
+    )
+    rec.wait_for_output("recording")
+    talker = launch.python(TALKER, "--rate", "200", "--reliable", name="talker")
+    talker.wait_for_output("READY")
+    progress.wait_for_count(5)
+    talker.stop()
+    published = int(talker.output().split("published")[-1].split()[0])
+    # the talker's stamp of its last sample (SIGINT may land between its publish and its count)
+    last_ns = {(published - 1) * 1_000_000 + 1, published * 1_000_000 + 1}
+    time.sleep(1.2)  # past the 1 s a stream counts as live
+    progress.clear()
+    time.sleep(2.0)
+    said = [m.sec * 1_000_000_000 + m.nanosec for m in progress.messages]
+    assert len(said) >= 10, said  # every 50 ms, about 40 in 2 s on a quiet machine
+    assert len(set(said)) == 1 and said[0] in last_ns, (said[:5], last_ns)
+    rec.stop()

@@ -76,6 +76,7 @@ class RecorderNode(Node):
         self._lock = threading.Lock()
         self._closed = False
         self._cut = SessionCut(STREAM_TOPICS)
+        self._handlers = {topic: self._callback(topic) for topic in TOPIC_TYPES}
         self._subs = {
             topic: self._subscribe(topic, RECORDER_QOS if topic in STREAM_TOPICS else STATE_QOS)
             for topic in TOPIC_TYPES
@@ -88,6 +89,10 @@ class RecorderNode(Node):
         self._best_effort: set[str] = set()
         self._params = ParameterCollector(f"{NodeNames.RECORDER}_params", self.context)
         self._progress = Time()
+        self._through: int | None = None  # the newest progress published (ns)
+        self.taken_unwoken = 0
+        """Stream messages the progress timer found in their readers with no callback pending
+        (:meth:`_take_pending`)."""
         self._pub_progress = self.create_publisher(Time, Topics.RECORDER_PROGRESS, STATE_QOS)
         self.create_timer(0.5, self._adapt_qos)
         self.create_timer(0.05, self._report_progress)
@@ -110,9 +115,41 @@ class RecorderNode(Node):
         )
 
     def _subscribe(self, topic: str, qos: QoSProfile) -> Subscription:
+        on_message = self._handlers[topic]
+        if topic not in STREAM_TOPICS:
+            return self.create_subscription(
+                get_message(TOPIC_TYPES[topic]), topic, on_message, qos, raw=True
+            )
+
+        def on_stream(data: bytes, info: dict) -> None:
+            on_message(data, info)
+            self._take_pending(topic)
+
         return self.create_subscription(
-            get_message(TOPIC_TYPES[topic]), topic, self._callback(topic), qos, raw=True
+            get_message(TOPIC_TYPES[topic]), topic, on_stream, qos, raw=True
         )
+
+    def _take_pending(self, topic: str) -> int:
+        """Take every message of the 1 kHz stream ``topic`` that is already in its reader, and
+        write it (the executor's own take, done here; the same thread, so in order).
+
+        rclpy's wait set over rmw_fastrtps misses wake-ups of a busy subscription: measured in
+        the lockstep demo, the recorder sat idle in ``rmw_wait`` for 10 s while samples it had
+        not been woken for were in its readers, and the driver waited for its progress (296
+        messages in one run were only found this way). Called after each stream message and
+        on the progress timer (which counts what it finds in :attr:`taken_unwoken`); the number
+        of messages taken."""
+        sub = self._subs[topic]
+        on_message = self._handlers[topic]
+        taken = 0
+        while True:
+            with sub.handle:
+                got = sub.handle.take_message(sub.msg_type, sub.raw)
+            if got is None:
+                break
+            on_message(*got)
+            taken += 1
+        return taken
 
     def _adapt_qos(self) -> None:
         """Like ``ros2 bag record``: a reliable subscription does not match a best-effort
@@ -198,13 +235,19 @@ class RecorderNode(Node):
         """Publish the newest sample written on every live stream (lockstep backpressure)."""
         if self._closed:
             return
+        for topic in STREAM_TOPICS:
+            self.taken_unwoken += self._take_pending(topic)
         through = recorded_through(
             {t: c.last_stamp_ns for t, c in self._writer.summary.streams.items()},
             self._cut.last_arrival,
             time.monotonic(),
         )
         if through is not None:
-            self._pub_progress.publish(ns_to_stamp(through, self._progress))
+            self._through = through if self._through is None else max(self._through, through)
+        # Said again while no stream is live: a lockstep driver that missed the last one would
+        # otherwise wait for a progress nobody sends (progress never goes back).
+        if self._through is not None:
+            self._pub_progress.publish(ns_to_stamp(self._through, self._progress))
 
     def close(self, parameters: dict[str, dict[str, object]] | None = None) -> RecordingSummary:
         """Stop writing, store the parameters in the metadata, and finish the bag."""
@@ -254,6 +297,12 @@ def record(
         drained_s = node.drain()
         if drained_s > 0.5:
             print(f"recorder: caught up with {drained_s:.1f} s of queued samples", flush=True)
+        if node.taken_unwoken:
+            print(
+                f"recorder: {node.taken_unwoken} stream messages were found by the progress timer "
+                "(the executor had not been woken for them)",
+                flush=True,
+            )
         params = node.ledger.in_force(node.collect_parameters(timeout_s=1.0))
     finally:
         # The bag is finished and its summary printed before anything of rclpy is torn down.
