@@ -4,6 +4,7 @@ hold and the pacing, on a fake clock (no threads except where the slot's waiting
 from __future__ import annotations
 
 import threading
+from itertools import pairwise
 
 import pytest
 
@@ -129,6 +130,37 @@ def test_max_speed_paces_from_step_1_on():
     assert w.slept and all(x > 0 for x in w.slept)
     # step 5 starts no earlier than 4 paced periods (2 ms each) after step 1's start
     assert w.t - t_first >= 4 * 2 * MS
+
+
+def test_a_paced_run_that_fell_behind_goes_on_at_the_pace_without_a_burst():
+    """After a long hold (here: step 3 takes 1 s, like a wait for the recorder) a run paced at 1x
+    does not catch up at full speed: it restarts its pace, and the steps after the hold are
+    again one period apart (a burst of catch-up steps is what overran the recorder)."""
+    w = World(stop_after=12)
+    s = w.scheduler(max_speed=1.0)
+    starts: list[int] = []
+
+    def step(k: int, stamp: int) -> None:
+        starts.append(w.t)
+        w.step(k, stamp)
+        if k == 3:
+            w.t += 1_000_000_000
+
+    s.run(step, w.republish)
+    assert s.pace_restarts == 1
+    gaps = [b - a for a, b in pairwise(starts[4:])]
+    assert all(g >= MS for g in gaps), gaps  # paced again: no step sooner than 1 ms after the last
+    # a short lag (below PACE_SLACK_STEPS steps) is caught up as before: no restart
+    w = World(stop_after=12)
+    s = w.scheduler(max_speed=1.0)
+
+    def short_lag(k: int, stamp: int) -> None:
+        w.step(k, stamp)
+        if k == 3:
+            w.t += 5 * MS
+
+    s.run(short_lag, w.republish)
+    assert s.pace_restarts == 0
 
 
 def test_a_stop_during_the_wait_ends_the_run_without_a_timeout():

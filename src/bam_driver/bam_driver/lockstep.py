@@ -7,8 +7,11 @@ and the step runs anyway (DriverCore then gets the newest command there is, and 
 decides between it and the safe command). Start-up: sample 0 is re-published until it is
 answered and ``wait_subscribers`` subscriptions of ``/bam/joint_states`` are matched, for at most
 ``startup_timeout_s``, so a run starts only once the graph (and e.g. a recorder) is up. With
-``max_speed`` > 0 the steps are paced to at most that many times real time from step 1 on. The
-run does not depend on machine stalls: the same seed gives the same joint-state sequence.
+``max_speed`` > 0 the steps are paced to at most that many times real time from step 1 on; a run
+that fell behind that pace by more than :data:`PACE_SLACK_STEPS` steps (a hold for the recorder,
+a slow answer, a machine stall) goes on at the pace from where it is instead of catching up in a
+burst (a burst of thousands of samples at full speed is what overran a recorder). The run does
+not depend on machine stalls: the same seed gives the same joint-state sequence.
 
 A recorder in another process is never outrun (:class:`RecorderGate`): once it reports
 the newest sample it has written on every stream (``/bam/recorder/progress``), step k waits while
@@ -34,7 +37,11 @@ from typing import Any, Protocol
 from bam_msgs_py.health import ERROR, OK, Health
 from bam_msgs_py.names import RECORDING_DONE_STAMP_NS
 
-__all__ = ["CommandSlot", "LockstepScheduler", "RecorderGate", "StopEvent"]
+__all__ = ["PACE_SLACK_STEPS", "CommandSlot", "LockstepScheduler", "RecorderGate", "StopEvent"]
+
+PACE_SLACK_STEPS = 20
+"""Steps a paced run (``max_speed`` > 0) may fall behind its pace and still catch up (20 ms at
+1x: the VM's short stalls); further behind, the pace restarts from the present step."""
 
 
 class StopEvent(Protocol):
@@ -210,6 +217,8 @@ class LockstepScheduler:
         self.gate = gate
         self.steps = 0
         self.timeouts = 0
+        self.pace_restarts = 0
+        """Times a paced run fell behind by more than PACE_SLACK_STEPS and restarted its pace."""
         self.running = False
         self.started_ns: int | None = None
 
@@ -227,7 +236,7 @@ class LockstepScheduler:
         self.running = True
         try:
             k = 0
-            t0 = 0
+            t0 = k0 = 0
             prev: int | None = None
             while not stop.is_set():
                 now = self.stamp(k)
@@ -246,11 +255,15 @@ class LockstepScheduler:
                 k += 1
                 self.steps = k
                 if self.max_speed > 0.0:
+                    paced_ns = self.period_ns / self.max_speed  # wall ns per step
                     if k == 1:
-                        t0 = clock()
-                    ahead = t0 + int(k * self.period_ns / self.max_speed) - clock()
+                        t0, k0 = clock(), 1
+                    ahead = t0 + int((k - k0) * paced_ns) - clock()
                     if ahead > 0:
                         stop.wait(ahead * 1e-9)
+                    elif ahead < -PACE_SLACK_STEPS * paced_ns:
+                        t0, k0 = clock(), k  # behind the pace: go on from here, no burst
+                        self.pace_restarts += 1
         finally:
             self.running = False
 
@@ -273,6 +286,7 @@ class LockstepScheduler:
             "lockstep": True,
             "cycles": self.steps,
             "timeouts": self.timeouts,
+            "pace_restarts": self.pace_restarts,
             "steps_per_s": self.steps / max(elapsed * 1e-9, 1e-9),
             "sim_time_s": self.steps * self.period_ns * 1e-9,
         }
