@@ -145,6 +145,21 @@ def test_stale_sensors_drop_the_pending_sample_and_make_the_status_error():
     assert not s.watchdog.stale and ("info", "sensor data back: resuming control") in log.lines
 
 
+def test_on_sim_time_a_long_wait_keeps_the_pending_sample():
+    """Lockstep: the driver may be held (for a recorder) with sample 2 pending here; seconds of
+    steady time later its f_ve still completes it, and it is commanded (the driver waits for
+    exactly that command)."""
+    s = CommandStage(ControllerParams(), Log(), sim_time=True)
+    s.set_ve_publishers(1)
+    sample(s, MS, steady=1.0)
+    s.wrench(2 * MS, FU, 2 * MS)
+    assert s.joint_state(2 * MS, Q, QD, 2 * MS, 1.001) == []  # pending, waits for f_ve
+    s.check_stale(11.0)
+    assert not s.watchdog.stale
+    (cmd,) = s.ve_force(2 * MS, FVE, 2 * MS)
+    assert cmd[0] == 2 * MS and cmd[2] is True
+
+
 def test_ve_publishers_set_whether_f_ve_is_awaited():
     s, log = stage()
     s.set_ve_publishers(0)

@@ -14,7 +14,11 @@ only parses messages, calls it and publishes what it returns):
   that switches the mode starts the ramp too (no bump);
 - a step the controller refuses (``ValueError``) is counted (``step_errors``), no command;
 - the stale-sensor watchdog (:class:`~bam_control.sample_assembler.SensorWatchdog`, steady
-  clock): stale → the pending sample is dropped and nothing is commanded until the next sample;
+  clock): stale → the pending sample is dropped and nothing is commanded until the next sample.
+  Not on simulated time: there the device's time stands still while no sample comes (a lockstep
+  driver waiting for a recorder, a paused replay), the pending sample is exactly the one the
+  driver waits for, and dropping it lost its command (measured: one missing ``/bam/command`` in
+  a demo bag whose driver had been held for the recorder);
 - :meth:`CommandStage.health` is the ``<node>: state`` diagnostics status (``assembly``: the mode
   in use; ``step_*_us``: the time from an input to the command it gave, published,
   :meth:`CommandStage.sent`; ``ve_age_*_us``: the age of the f_ve the steps used, sample stamp
@@ -140,7 +144,10 @@ class CommandStage:
         return self._commands(self.assembler.ve_force(stamp_ns, force, now_ns))
 
     def check_stale(self, steady_s: float) -> None:
-        """The periodic sensor watchdog at steady time ``steady_s``."""
+        """The periodic sensor watchdog at steady time ``steady_s`` (real time only: module
+        docstring)."""
+        if self.sim_time:
+            return
         age = self.watchdog.check(steady_s)
         if age is not None:
             self.assembler.drop_pending()

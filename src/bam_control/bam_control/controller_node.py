@@ -23,7 +23,9 @@ and counted; a gap in sample time longer than ``sensor_timeout_s`` resets the in
 
 Watchdog. When no joint state has arrived for ``sensor_timeout_s`` (steady clock) the node is
 ``stale``: it sends nothing (the driver's command watchdog applies its safe command) and says so
-in its diagnostics and log; the next sample resumes control.
+in its diagnostics and log; the next sample resumes control. Real time only: on simulated time
+(lockstep) the device's time stands still while no sample comes, and the pending sample is the
+one the driver waits for (:mod:`bam_control.command_stage`).
 
 Services: ``~/enable`` (std_srvs/SetBool; disabled → all-zero commands, still one per sample;
 re-enable resets the integrators and starts the enable ramp) and ``~/reset`` (std_srvs/Trigger).
