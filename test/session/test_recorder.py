@@ -86,14 +86,22 @@ def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
 
     writer = SessionWriter(tmp_path / "bag")
     msg = JointState()
-    for k in (0, 1, 2, 5, 5, 4, 6):
-        fill_joint_state(msg, k * 1_000_000, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0))
+    # sample 0 sent twice as it is (the lockstep start-up hold), 5 twice with other contents
+    for k, r in ((0, 0.5), (0, 0.5), (1, 0.5), (2, 0.5), (5, 0.5), (5, 0.6), (4, 0.5), (6, 0.5)):
+        fill_joint_state(msg, k * 1_000_000, (0.0, 0.0, r), (0.0, 0.0, 0.0))
         writer.write(Topics.JOINT_STATES, k * 1_000_000, serialize_message(msg))
     summary = writer.close()
     check = summary.streams[Topics.JOINT_STATES]
     assert (check.received, check.missing, check.duplicates, check.reordered) == (7, 2, 1, 1)
+    assert check.resent == 1 and summary.counts[Topics.JOINT_STATES] == 7  # stored once
     assert not summary.complete
-    assert "INCOMPLETE" in summary.describe()
+    assert "INCOMPLETE" in summary.describe() and "1 exact re-sends" in summary.describe()
+    # a re-send alone leaves a bag complete
+    writer = SessionWriter(tmp_path / "bag2")
+    for k in (0, 0, 1):
+        fill_joint_state(msg, k * 1_000_000, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0))
+        writer.write(Topics.JOINT_STATES, k * 1_000_000, serialize_message(msg))
+    assert writer.close().complete
     with pytest.raises(BagError, match="never overwritten"):
         SessionWriter(tmp_path / "bag")
 

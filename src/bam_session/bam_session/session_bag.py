@@ -67,21 +67,33 @@ class StreamCheck:
     missing: int = 0
     duplicates: int = 0
     reordered: int = 0
+    resent: int = 0
+    """Exact re-sends of the previous message (same stamp, same bytes), not stored: the lockstep
+    driver sends sample 0 again until the graph answers it."""
     last_stamp_ns: int | None = None
+    last_data: bytes | None = field(default=None, repr=False)
 
-    def add(self, stamp_ns: int, period_ns: int) -> None:
-        """Account for one message with header stamp ``stamp_ns``."""
-        self.received += 1
+    def add(self, stamp_ns: int, period_ns: int, data: bytes | None = None) -> bool:
+        """Account for one message with header stamp ``stamp_ns`` (and serialized ``data``, if
+        given); False for an exact re-send of the previous message (counted in :attr:`resent`
+        only: the bag needs it once)."""
         last = self.last_stamp_ns
+        if data is not None:
+            if stamp_ns == last and data == self.last_data:
+                self.resent += 1
+                return False
+            self.last_data = data
+        self.received += 1
         if last is not None:
             if stamp_ns == last:
                 self.duplicates += 1
-                return
+                return True
             if stamp_ns < last:
                 self.reordered += 1
-                return
+                return True
             self.missing += max(0, round((stamp_ns - last) / period_ns) - 1)
         self.last_stamp_ns = stamp_ns
+        return True
 
 
 @dataclass
@@ -115,6 +127,7 @@ class RecordingSummary:
                     "missing": s.missing,
                     "duplicates": s.duplicates,
                     "reordered": s.reordered,
+                    "resent": s.resent,
                 }
                 for k, s in self.streams.items()
             },
@@ -132,6 +145,7 @@ class RecordingSummary:
             lines.append(
                 f"  {topic}: {s.received} received, {s.missing} missing, "
                 f"{s.duplicates} duplicate, {s.reordered} reordered"
+                + (f" ({s.resent} exact re-sends not stored)" if s.resent else "")
             )
         for topic, n in self.counts.items():
             if topic not in self.streams:
@@ -176,12 +190,13 @@ class SessionWriter:
         self._writer.set_custom_data(key, value)
 
     def write(self, topic: str, receive_ns: int, data: bytes | memoryview) -> None:
-        """Store one serialized message received at ``receive_ns`` (bag time)."""
+        """Store one serialized message received at ``receive_ns`` (bag time); an exact re-send
+        of a stream's previous message is counted (:attr:`StreamCheck.resent`), not stored."""
+        check = self.summary.streams.get(topic)
+        if check is not None and not check.add(header_stamp_ns(data), self._period_ns, bytes(data)):
+            return
         self._writer.write(self._connections[topic], receive_ns, data)
         self.summary.counts[topic] += 1
-        check = self.summary.streams.get(topic)
-        if check is not None:
-            check.add(header_stamp_ns(data), self._period_ns)
 
     def close(self) -> RecordingSummary:
         """Finish the bag (idempotent) and return its summary; the summary goes into metadata."""
