@@ -35,7 +35,7 @@ bam_controller:
     release_engage_n: 2.0       # filtered: re-engage when the filtered push against f_ve reaches this, N
     release_release_n: -0.5     # filtered: release after it stays <= this for the dwell (negative = pull), N
     release_dwell_s: 0.01       # filtered: dwell time below the release threshold before release, s
-    free_speed_mps: 100.0       # free mode only below this Cartesian joint speed, m/s (100 = always: the paper)
+    free_speed_mps: 0.05        # free mode held off while the joint decelerates faster than this Cartesian speed, m/s (100 = never: the paper)
     # Brake-gain observer (beyond the paper): learns the fraction of the table torque each brake renders.
     brake_gain_tau_s: [0.0, 0.0, 0.25]  # per joint: time constant of the observer, s (0 = off: the driver's table taken as right)
     brake_gain_min_speed_mps: 0.05  # learn only while the joint moves faster than this, m/s
@@ -44,6 +44,10 @@ bam_controller:
     # Inertia feed-forward (beyond the paper, Sec. 5): tau_ff = tau_ve + g*M(q)*qdd, resistance only.
     inertia_ff_gain: 0.0        # fraction of the arm's inertia M(q)*qdd in the feed-forward (0 = the paper's (10))
     derivative_filter_hz: 15.0  # bandwidth of the differentiator giving qdd, Hz
+    # Deceleration band (beyond the paper, Sec. 4.2): the upper edge of (11.a) while decelerating is (1+eta)(|tau_ve| + g*M(q)|qdd|).
+    decel_band_gain: [1.0, 1.0, 0.0]  # per joint g (0 = the paper's band)
+    # Hysteresis compensation (beyond the paper, Sec. 3): inverse play on each brake command.
+    brake_hysteresis_nm: [0.025, 0.025, 0.0]  # per brake: half-width w at the brake shaft, N*m (0 = off)
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))
     schedule_ref_radius_m: 0.76 # r_ref where scheduled gains equal Table III (Fig. 4 radius), m

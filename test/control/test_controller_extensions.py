@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bam_control.interaction_controller import InteractionController
-from bam_control.kinematics import joint_inertias
+from bam_control.kinematics import joint_inertias, jt_times
 from bam_control.params import ControllerParams
 
 R = 0.76
@@ -17,21 +17,27 @@ Q = (0.0, 0.0, R)  # e_r = x, e_θ = y, e_φ = z
 DT = 0.001
 
 
-def _pitch_pull(c: InteractionController, speed_rad_s: float, steps: int = 5):
-    """Pitch moving +, the VE resists (f_ve −z), the user pulls back (f_u −z): u·τ_u > 0."""
+def _pitch_pull(c: InteractionController, speed_rad_s: float, accel: float = 0.0, steps: int = 300):
+    """Pitch moving + at ``speed_rad_s`` changing at ``accel`` rad/s², the VE resists (f_ve −z),
+    the user pulls back (f_u −z): u·τ_u > 0, the paper's free-mode test fires."""
     out = None
-    for _ in range(steps):
-        out = c.step(DT, Q, (0.0, speed_rad_s, 0.0), (0.0, 0.0, -3.0), (0.0, 0.0, -10.0))
+    for k in range(steps):
+        v = speed_rad_s + accel * (k - steps + 1) * DT  # reaches speed_rad_s at the last step
+        out = c.step(DT, Q, (0.0, v, 0.0), (0.0, 0.0, -3.0), (0.0, 0.0, -10.0))
     return out
 
 
-def test_free_mode_only_near_rest_with_the_gate() -> None:
+def test_free_mode_held_off_only_while_decelerating_with_the_gate() -> None:
     paper = InteractionController(ControllerParams.paper())
-    gated = InteractionController(ControllerParams.paper(free_speed_mps=0.05))
-    assert _pitch_pull(paper, 0.4).free[1]  # the paper's sign test frees a moving joint
-    moving = _pitch_pull(gated, 0.4)  # 0.3 m/s at the grip: above the gate
-    assert not moving.free[1] and moving.actuator[1] > 0.0  # the brake keeps decelerating it
-    assert _pitch_pull(gated, 0.02).free[1]  # 0.015 m/s: near rest, the paper's rule applies
+    gated = ControllerParams.paper(free_speed_mps=0.05)
+    assert _pitch_pull(paper, 0.4, accel=-1.0).free[1]  # the paper's test frees a moving joint
+    slowing = _pitch_pull(InteractionController(gated), 0.4, accel=-1.0)  # 0.3 m/s, decelerating
+    assert not slowing.free[1] and slowing.actuator[1] > 0.0  # the brake keeps decelerating it
+    # not decelerating (steady or speeding up): the paper's rule, brake released
+    assert _pitch_pull(InteractionController(gated), 0.4).free[1]
+    assert _pitch_pull(InteractionController(gated), 0.4, accel=1.0).free[1]
+    # 0.015 m/s at the grip, decelerating: near rest, the paper's rule applies
+    assert _pitch_pull(InteractionController(gated), 0.02, accel=-0.05).free[1]
 
 
 def _linear_too_little_brake(c: InteractionController, steps: int):
@@ -112,3 +118,90 @@ def test_inertia_feed_forward_brakes_more_decelerating_and_never_pushes() -> Non
     # accelerating hard: the inertia exceeds the VE force, the brake lets go (0, never a push)
     hard = _pitch_stroke(InteractionController(ff), 100.0, steps=60)
     assert hard.actuator[1] == 0.0 and hard.u[1] == 0.0
+
+
+def _pitch_weak_brake(c: InteractionController, accel: float, steps: int = 300):
+    """Pitch at 0.5 rad/s changing at ``accel`` rad/s², the VE asks 10 N·m of resistance and the
+    user gives only 2 N·m: the force error asks for more brake, u runs to the band's upper edge."""
+    out = None
+    for k in range(steps):
+        v = 0.5 + accel * k * DT
+        out = c.step(DT, Q, (0.0, v, 0.0), (0.0, 0.0, 2.0 / R), (0.0, 0.0, -10.0 / R))
+    return out
+
+
+def test_deceleration_band_raises_the_upper_edge_by_the_inertia_only_while_decelerating() -> None:
+    p = ControllerParams.paper(decel_band_gain=(0.0, 1.0, 0.0))
+    eta = p.eta[1]
+    inertia = joint_inertias(
+        0.0,
+        R,
+        p.schedule_yaw_inertia0_kgm2,
+        p.schedule_pitch_inertia0_kgm2,
+        p.schedule_mass_kg,
+        1.0,
+    )[1]
+    for accel in (-1.0, 0.0, 1.0):
+        base = _pitch_weak_brake(InteractionController(ControllerParams.paper()), accel)
+        out = _pitch_weak_brake(InteractionController(p), accel)
+        assert abs(base.u[1]) == pytest.approx((1.0 + eta) * 10.0)  # the paper's edge (11.a)
+        if accel < 0.0:  # decelerating at 1 rad/s²: (1+η)(|τ_ve| + M̂|q̈|), q̈ settled
+            assert abs(out.u[1]) == pytest.approx((1.0 + eta) * (10.0 + inertia), rel=0.02)
+        else:  # steady or accelerating: the paper's band
+            assert out.u[1] == pytest.approx(base.u[1])
+        assert out.u[1] * base.u[1] > 0.0  # resistance, the VE's sign
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    push=st.floats(-60.0, 60.0),
+    ve=st.floats(-60.0, 60.0),
+    v0=st.floats(-1.0, 1.0),
+    accel=st.floats(-20.0, 20.0),
+    gain=st.floats(0.0, 5.0),
+)
+def test_deceleration_band_keeps_u_inside_its_band_and_brakes_within_limits(
+    push, ve, v0, accel, gain
+) -> None:
+    p = ControllerParams.paper(decel_band_gain=(gain, gain, gain))
+    c = InteractionController(p)
+    tau = jt_times(*Q, ve, ve, ve)  # τ_ve = Jᵀ f_ve at Q
+    inertia = joint_inertias(
+        0.0,
+        R,
+        p.schedule_yaw_inertia0_kgm2,
+        p.schedule_pitch_inertia0_kgm2,
+        p.schedule_mass_kg,
+        p.mass_kg,
+    )
+    for k in range(200):
+        v = v0 + accel * k * DT
+        out = c.step(DT, Q, (v, v, v), (push, push, push), (ve, ve, ve))
+        for j in (0, 1):  # revolute rows: u is the brake effort (linear: u_r enters (12))
+            # resistance only (the VE's sign) and below the widest edge the band can have
+            assert out.u[j] * tau[j] >= 0.0
+            edge = (1.0 + p.eta[j]) * (abs(tau[j]) + gain * inertia[j] * abs(accel))
+            assert abs(out.u[j]) <= edge * (1.0 + 1e-9) + 1e-9
+        assert all(
+            0.0 <= b <= lim
+            for b, lim in zip(out.actuator[:3], p.brake_torque_limit_nm, strict=True)
+        )
+
+
+def test_hysteresis_inverse_adds_w_rising_and_takes_it_falling() -> None:
+    w = 0.025
+    p = ControllerParams.paper(brake_hysteresis_nm=(0.0, w, 0.0))
+    comp, ref = InteractionController(p), InteractionController(ControllerParams.paper())
+
+    def brake(c: InteractionController, ve_nm: float) -> float:
+        out = c.step(DT, Q, (0.0, 0.5, 0.0), (0.0, 0.0, ve_nm / R), (0.0, 0.0, -ve_nm / R))
+        return float(out.actuator[1])  # the user gives exactly the VE force: u = τ_ve
+
+    for level in np.linspace(5.0, 20.0, 50):  # rising
+        a, b = brake(comp, level), brake(ref, level)
+        assert a == pytest.approx(b + w)
+    for level in np.linspace(20.0, 5.0, 50)[5:]:  # falling, past the turn
+        a, b = brake(comp, level), brake(ref, level)
+        assert a == pytest.approx(b - w)
+    comp.reset()  # the compensator belongs to the brake: it survives a reset (still falling)
+    assert brake(comp, 5.0) == pytest.approx(brake(ref, 5.0) - w)

@@ -59,15 +59,34 @@ Implementation notes (each is documented where it is coded):
   so the gains equal Table III at r_ref and fall as 1/I where the arm is extended (the paper: "Kp
   below unity helps"). Kp changes smoothly with q, and the integrators hold contributions, so u
   stays continuous.
-* **Free-mode speed gate** (``free_speed_mps``, beyond the paper). Either release rule may free a
-  joint only while its Cartesian speed |q̇_i|·s_i is at most ``free_speed_mps`` (default 100 m/s:
-  always, the paper). A brake can only resist motion: while the joint moves it cannot hold the user
-  inside a constraint, so the 'stuck' wall the free mode is for (Sec. 3.2) exists only at rest.
-  While the user decelerates a moving joint (pulls back before the reversal) the paper's test
-  (u_i·τ_u,i ≥ 0) fires and drops the brake exactly when more brake would render the VE: the arm's
-  inertia, which a brake can take out while decelerating (Sec. 4.2: "the MR brakes are not
-  effective for inertial compensation"), is then felt by the user, and the integrators restart
-  from 0. With the gate the brake keeps rendering through the deceleration.
+* **Free-mode gate while decelerating** (``free_speed_mps``, beyond the paper). Either release
+  rule may free a joint only while it is not decelerating (q̇_i·q̈_i ≥ 0, q̈ from the differentiator
+  of the inertia feed-forward) or while its Cartesian speed |q̇_i|·s_i is at most
+  ``free_speed_mps`` (100 m/s: always, the paper). A brake can only resist motion: while the joint
+  moves it cannot hold the user inside a constraint, so the 'stuck' wall the free mode is for
+  (Sec. 3.2) exists only at rest. While the user decelerates a moving joint (pulls back before the
+  reversal) the paper's test (u_i·τ_u,i ≥ 0) fires and drops the brake exactly when more brake
+  would render the VE: the arm's inertia, which a brake can take out while decelerating (Sec.
+  4.2: "the MR brakes are not effective for inertial compensation"), is then felt by the user,
+  and the integrators restart from 0. With the gate the brake keeps rendering through the
+  deceleration. While the joint accelerates (the user pushes it out of a reversal harder than the
+  VE asks, which no brake can lighten) the paper's rule stays as it is: brake 0, integrators
+  reset.
+* **Deceleration band** (``decel_band_gain`` g_D per joint, beyond the paper, Sec. 4.2). While a
+  joint decelerates, the force the brake must render is the VE's plus the arm's momentum being
+  taken out: |τ_ve,i| + M̂_i|q̈_i| (M̂ and q̈ as in the inertia feed-forward). The upper edge of
+  the band (11.a) is taken of that force: (1+η)(|τ_ve,i| + g_D·M̂_i|q̈_i|); the lower edge and
+  the feed-forward stay the paper's. So the PI may brake harder than (1+η)|τ_ve| while the user
+  slows the arm — with the table's brake rendering a fraction of its torque, the paper's edge
+  caps the rendered force at about |τ_ve| there — and nothing changes while it accelerates or
+  moves steadily. More brake only dissipates more: passive whatever g_D.
+* **Hysteresis compensation** (``brake_hysteresis_nm`` w per brake, beyond the paper, Sec. 3). The
+  brake torques asked from the driver's table go through an inverse play of half-width w
+  (:class:`bam_control.brake_hysteresis.InversePlay`): w more while the asked torque rises, w less
+  while it falls (the table is measured rising), so the force loop does not have to wind through
+  the brake's backlash with its integrator at every turn of the command. It acts after the
+  brake-gain observer and before the enable ramp; 0 = off. Like ĝ it belongs to the brake: it
+  survives :meth:`InteractionController.reset`.
 * **Brake-gain observer** (``brake_gain_tau_s`` > 0 per joint, beyond the paper). The driver's
   table maps torque to current for the brake it was measured on; this brake may render only a
   fraction g_i of it (unit spread, drift, hysteresis on average). An additive integrator cannot
@@ -115,14 +134,16 @@ from typing import Any, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_control.brake_hysteresis import InversePlay
 from bam_control.friction import linear_axis_total
 from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, lever_arms
-from bam_control.params import ControllerParams
+from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
 
 __all__ = ["ControllerOutput", "InteractionController"]
 
 _JOINTS = ("yaw", "pitch", "linear")
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 class _AsArray:
@@ -195,6 +216,17 @@ def _differentiate(
     return state
 
 
+def _deceleration_efforts(
+    qd: Sequence[float], inertia_qdd: Sequence[float]
+) -> tuple[float, float, float]:
+    """|M̂ q̈| per joint while it decelerates (q̇·q̈ < 0), else 0 (N·m, N·m, N): the effort the
+    brake must add to the VE's to take the arm's momentum out (module docstring, "Deceleration
+    band")."""
+    return tuple(  # type: ignore[return-value]
+        abs(m) if m * v < 0.0 else 0.0 for v, m in zip(qd, inertia_qdd, strict=True)
+    )
+
+
 def _add_unwinding(target: list[float], other: list[float], i: int, inc: float) -> None:
     """Add ``inc`` to ``target[i]``, first unwinding ``other[i]`` while it has the opposite sign
     (I_i into S_i or S_i into I_i): the two integrators of a joint keep I·S ≥ 0."""
@@ -235,10 +267,13 @@ class InteractionController:
         "_free",
         "_gain_est",
         "_gains",
+        "_hyst",
         "_i",
         "_last_e",
         "_lp",
+        "_need_qdd",
         "_p",
+        "_plays",
         "_pr",
         "_ramp",
         "_s",
@@ -260,7 +295,10 @@ class InteractionController:
         self._pr = (0.0, self._p.schedule_ref_radius_m)
         self._filtered = self._p.release_rule == "filtered"
         self._sched = self._p.gain_schedule == "inertia"
+        self._need_qdd = self._needs_acceleration(self._p)
         self._gain_est = [1.0, 1.0, 1.0]
+        self._plays = self._inverse_plays(self._p)
+        self._hyst = any(w > 0.0 for w in self._p.brake_hysteresis_nm)
         self._dq: list[list[float]] | None = None  # differentiator states of q̇ (x1, x2)
         self._reset_release()
 
@@ -323,6 +361,22 @@ class InteractionController:
     def _compensation(p: ControllerParams) -> tuple[float, ...]:
         """The estimates of (2)/(8) in :func:`linear_axis_total`'s order (F̂c, B̂, α, Kc, m, g)."""
         return (p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2)
+
+    @staticmethod
+    def _inverse_plays(p: ControllerParams) -> tuple[InversePlay, InversePlay, InversePlay]:
+        """The brakes' hysteresis compensators (yaw, pitch, linear)."""
+        w, lim = p.brake_hysteresis_nm, p.brake_torque_limit_nm
+        return InversePlay(w[0], lim[0]), InversePlay(w[1], lim[1]), InversePlay(w[2], lim[2])
+
+    @staticmethod
+    def _needs_acceleration(p: ControllerParams) -> bool:
+        """Whether a step needs q̈: the inertia feed-forward, the deceleration band or the
+        free-mode gate is on."""
+        return (
+            p.inertia_ff_gain > 0.0
+            or any(g > 0.0 for g in p.decel_band_gain)
+            or p.free_speed_mps < FREE_SPEED_ALWAYS
+        )
 
     @staticmethod
     def _hybrid_switch(p: ControllerParams) -> HybridSwitch:
@@ -396,6 +450,10 @@ class InteractionController:
         self._switch = self._hybrid_switch(params)
         self._filtered = params.release_rule == "filtered"
         self._sched = params.gain_schedule == "inertia"
+        self._need_qdd = self._needs_acceleration(params)
+        if params.brake_hysteresis_nm != old.brake_hysteresis_nm:
+            self._plays = self._inverse_plays(params)
+            self._hyst = any(w > 0.0 for w in params.brake_hysteresis_nm)
         if params.mode != old.mode:
             self.reset()
             return
@@ -484,12 +542,15 @@ class InteractionController:
             if self._filtered:
                 self._release_step(dt, ff, tu, lever)
             speed = (abs(qd_y) * lever[0], abs(qd_p) * lever[1], abs(qd_r))
-            fwd = (
-                self._feed_forward(dt, ff, (qd_y, qd_p, qd_r), ph, r)
-                if p.inertia_ff_gain > 0.0
-                else ff
-            )
-            u_app, u_raw = self._pi_step(dt, fwd, tu, err, p.free_threshold, gains, speed)
+            fwd: Sequence[float] = ff
+            decel = _ZERO3
+            if self._need_qdd:
+                qd3 = (qd_y, qd_p, qd_r)
+                inertia_qdd = self._inertia_times_qdd(dt, qd3, ph, r)
+                if p.inertia_ff_gain > 0.0:
+                    fwd = self._feed_forward(ff, inertia_qdd)
+                decel = _deceleration_efforts(qd3, inertia_qdd)
+            u_app, u_raw = self._pi_step(dt, fwd, tu, err, p.free_threshold, gains, speed, decel)
             observe = any(t > 0.0 for t in p.brake_gain_tau_s)
 
         # Linear axis: (2) + (8) + (12), then (9); the brake-gain observer's ĝ divides the
@@ -505,6 +566,9 @@ class InteractionController:
             self._observe_gain(dt, ff, err, effort, speed, lever)
         b0 = min(p.kb_yaw * abs(u_app[0]) / g0, lim[0])
         b1 = min(p.kb_pitch * abs(u_app[1]) / g1, lim[1])
+        if self._hyst:
+            h0, h1, h2 = self._plays
+            b0, b1, b2 = h0(b0), h1(b1), h2(b2)
         return (
             self._ramped(dt, b0, b1, b2, motor),
             u_app,
@@ -515,15 +579,11 @@ class InteractionController:
             f_comp,
         )
 
-    def _feed_forward(
-        self,
-        dt: float,
-        ff: tuple[float, float, float],
-        qd: tuple[float, float, float],
-        ph: float,
-        r: float,
+    def _inertia_times_qdd(
+        self, dt: float, qd: tuple[float, float, float], ph: float, r: float
     ) -> list[float]:
-        """τ_ff of the inertia feed-forward (module docstring), per joint."""
+        """M̂(q) q̈ per joint (N·m, N·m, N): the controller's parallel-axis inertias times q̈ from
+        the state-variable differentiator on the measured q̇ (module docstring)."""
         p = self._p
         self._dq = _differentiate(self._dq, qd, dt, p.derivative_filter_hz)
         inertia = joint_inertias(
@@ -534,13 +594,19 @@ class InteractionController:
             p.schedule_mass_kg,
             p.mass_kg,
         )
-        g = p.inertia_ff_gain
+        return [inertia[j] * self._dq[j][1] for j in range(3)]
+
+    def _feed_forward(
+        self, ff: tuple[float, float, float], inertia_qdd: list[float]
+    ) -> list[float]:
+        """τ_ff of the inertia feed-forward (module docstring), per joint."""
+        g = self._p.inertia_ff_gain
         out = [0.0, 0.0, 0.0]
         for j in range(3):
             f = ff[j]
             if f == 0.0:
                 continue
-            a = f + g * inertia[j] * self._dq[j][1]
+            a = f + g * inertia_qdd[j]
             out[j] = a if a * f > 0.0 else 0.0  # resistance only: a brake cannot push
         return out
 
@@ -610,6 +676,7 @@ class InteractionController:
         threshold: float,
         gains: tuple[tuple[float, float, float, float], ...] | None = None,
         speed: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        decel: Sequence[float] = _ZERO3,
     ) -> tuple[list[float], list[float]]:
         """(10)/(11.a)/(11.b) per joint with free mode and anti-windup (see the module docstring).
         ``speed``: Cartesian joint speeds (m/s) for the free-mode gate. Returns (applied u,
@@ -622,13 +689,16 @@ class InteractionController:
         filtered = self._filtered
         engaged = self._engaged
         gate = self._p.free_speed_mps
+        room_d = self._p.decel_band_gain
         for j in range(3):
             kp, kpki, kis, eta = gains[j]
             f = ff[j]
             e = err[j]
             u = f + kp * e + istate[j] + sstate[j]
             u_raw[j] = u
-            if speed[j] <= gate and ((not engaged[j]) if filtered else (u * tu[j] >= threshold)):
+            if (speed[j] <= gate or decel[j] == 0.0) and (
+                (not engaged[j]) if filtered else (u * tu[j] >= threshold)
+            ):
                 # Free mode (Sec. 3.2): control off on this joint, integrals reset.
                 free[j] = True
                 istate[j] = 0.0
@@ -640,7 +710,7 @@ class InteractionController:
                 sgn = 1.0 if f > 0.0 else -1.0
                 a = f * sgn
                 lo = eta * a
-                hi = a + lo
+                hi = a + lo + (1.0 + eta) * room_d[j] * decel[j]
                 s = u * sgn  # projection on the feed-forward direction
                 # Brake command: band (11.a) as a saturation; opposite sign -> 0.
                 if s <= 0.0:

@@ -2,8 +2,10 @@
 
 Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
 (6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, Ki 10,
-Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11) and the brake-gain observer on the linear
-axis, retuned on the calibrated simulated brakes (README, "The paper, reproduced"); the paper's
+Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
+axis, and on the revolute brakes the deceleration band, the free-mode gate while decelerating and
+the hysteresis compensation, chosen on the calibrated simulated brakes (README, "The paper,
+reproduced"); the paper's
 values stay a config change away. They must equal ``config/controller.yaml`` (node
 ``bam_controller``, ``ros__parameters``); a test checks it. Field names are the flat ROS parameter
 names of that file.
@@ -22,7 +24,7 @@ from bam_msgs_py.names import NodeNames
 from bam_msgs_py.param_spec import check_fields, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml, merge, ros_parameters
 
-__all__ = ["PAPER_CONTROLLER", "ControllerParams", "SettingsError"]
+__all__ = ["FREE_SPEED_ALWAYS", "PAPER_CONTROLLER", "ControllerParams", "SettingsError"]
 
 Vec3 = tuple[float, float, float]
 
@@ -38,14 +40,19 @@ _KC_RULE = (
 _FILTERED = '"filtered" release rule: '
 
 
+FREE_SPEED_ALWAYS = 100.0
+"""``free_speed_mps`` at this value (its maximum) never holds free mode off: the paper's rule."""
+
 PAPER_CONTROLLER: dict[str, Any] = {
     "kp": (1.0, 1.0, 1.0),
     "ki": (5.0, 5.0, 10.0),
     "kis": (6.0, 6.0, 11.0),
     "eta": (0.25, 0.75, 0.25),
     "release_rule": "paper",
-    "free_speed_mps": 100.0,
+    "free_speed_mps": FREE_SPEED_ALWAYS,
     "brake_gain_tau_s": (0.0, 0.0, 0.0),
+    "brake_hysteresis_nm": (0.0, 0.0, 0.0),
+    "decel_band_gain": (0.0, 0.0, 0.0),
     "inertia_ff_gain": 0.0,
     "gain_schedule": "none",
 }
@@ -232,11 +239,12 @@ class ControllerParams:
         range=(0.0, 10.0),
     )
     free_speed_mps: float = spec(
-        100.0,
-        "free mode (either release rule) only while the joint's Cartesian speed |q̇_i|·s_i is at "
-        "most this (beyond the paper; 100 = at any speed, the paper's Sec. 3.2)",
+        0.05,
+        "free mode (either release rule) is held off while the joint decelerates faster than "
+        "this Cartesian speed |q̇_i|·s_i (beyond the paper; 100 = never held off, the paper's "
+        "Sec. 3.2)",
         unit="m/s",
-        range=(0.0, 100.0),
+        range=(0.0, FREE_SPEED_ALWAYS),
     )
     brake_gain_tau_s: Vec3 = spec(
         (0.0, 0.0, 0.25),
@@ -270,9 +278,25 @@ class ControllerParams:
         "Sec. 5's model-based observer; 0 = the paper's (10))",
         range=(0.0, 2.0),
     )
+    brake_hysteresis_nm: Vec3 = spec(
+        (0.025, 0.025, 0.0),
+        "per brake: half-width w of the inverse play that compensates the brake's magnetic "
+        "hysteresis on its command, torque at the brake shaft in table units (beyond the paper, "
+        "Sec. 3: the brakes 'exhibit hysteresis'; bam_control.brake_hysteresis; 0 = off)",
+        unit="N·m",
+        range=(0.0, 1.0),
+    )
+    decel_band_gain: Vec3 = spec(
+        (1.0, 1.0, 0.0),
+        "per joint: fraction of the arm's inertia effort M̂(q)|q̈| added to the force the upper "
+        "edge of the dynamic saturation (11.a) is taken of while the joint decelerates (beyond "
+        "the paper, Sec. 4.2; 0 = the paper's band)",
+        range=(0.0, 5.0),
+    )
     derivative_filter_hz: float = spec(
         15.0,
-        "bandwidth of the state-variable differentiator giving q̈ (inertia feed-forward)",
+        "bandwidth of the state-variable differentiator giving q̈ (inertia feed-forward, "
+        "deceleration band)",
         unit="Hz",
         range=(0.1, 500.0),
     )
