@@ -120,18 +120,19 @@ def test_inertia_feed_forward_brakes_more_decelerating_and_never_pushes() -> Non
     assert hard.actuator[1] == 0.0 and hard.u[1] == 0.0
 
 
-def _pitch_weak_brake(c: InteractionController, accel: float, steps: int = 300):
-    """Pitch at 0.5 rad/s changing at ``accel`` rad/s², the VE asks 10 N·m of resistance and the
-    user gives only 2 N·m: the force error asks for more brake, u runs to the band's upper edge."""
+def _pitch_stroke_pushing(c: InteractionController, accel: float, push_nm: float, steps: int):
+    """Pitch at 1 rad/s changing at ``accel`` rad/s², the VE asks 10 N·m of resistance and the
+    user pushes ``push_nm`` along the motion: too little (< 10) drives u to the band's upper
+    edge, too much (> 10, not enough for free mode) to its lower edge."""
     out = None
     for k in range(steps):
-        v = 0.5 + accel * k * DT
-        out = c.step(DT, Q, (0.0, v, 0.0), (0.0, 0.0, 2.0 / R), (0.0, 0.0, -10.0 / R))
+        v = 1.0 + accel * k * DT
+        out = c.step(DT, Q, (0.0, v, 0.0), (0.0, 0.0, push_nm / R), (0.0, 0.0, -10.0 / R))
     return out
 
 
-def test_deceleration_band_raises_the_upper_edge_by_the_inertia_only_while_decelerating() -> None:
-    p = ControllerParams.paper(decel_band_gain=(0.0, 1.0, 0.0))
+def test_inertia_band_widens_the_band_on_the_side_the_inertia_acts() -> None:
+    p = ControllerParams.paper(inertia_band_gain=(0.0, 1.0, 0.0))
     eta = p.eta[1]
     inertia = joint_inertias(
         0.0,
@@ -141,15 +142,25 @@ def test_deceleration_band_raises_the_upper_edge_by_the_inertia_only_while_decel
         p.schedule_mass_kg,
         1.0,
     )[1]
+    paper = ControllerParams.paper()
     for accel in (-1.0, 0.0, 1.0):
-        base = _pitch_weak_brake(InteractionController(ControllerParams.paper()), accel)
-        out = _pitch_weak_brake(InteractionController(p), accel)
+        # too little push: the upper edge
+        base = _pitch_stroke_pushing(InteractionController(paper), accel, 2.0, 300)
+        out = _pitch_stroke_pushing(InteractionController(p), accel, 2.0, 300)
         assert abs(base.u[1]) == pytest.approx((1.0 + eta) * 10.0)  # the paper's edge (11.a)
         if accel < 0.0:  # decelerating at 1 rad/s²: (1+η)(|τ_ve| + M̂|q̈|), q̈ settled
             assert abs(out.u[1]) == pytest.approx((1.0 + eta) * (10.0 + inertia), rel=0.02)
-        else:  # steady or accelerating: the paper's band
+        else:
             assert out.u[1] == pytest.approx(base.u[1])
-        assert out.u[1] * base.u[1] > 0.0  # resistance, the VE's sign
+        # too much push: the lower edge
+        base = _pitch_stroke_pushing(InteractionController(paper), accel, 12.0, 600)
+        out = _pitch_stroke_pushing(InteractionController(p), accel, 12.0, 600)
+        assert abs(base.u[1]) == pytest.approx(eta * 10.0)  # the paper's edge (11.a)
+        if accel > 0.0:  # accelerating at 1 rad/s²: η(|τ_ve| − M̂|q̈|)
+            assert abs(out.u[1]) == pytest.approx(eta * (10.0 - inertia), rel=0.02)
+        else:
+            assert out.u[1] == pytest.approx(base.u[1])
+        assert out.u[1] * base.u[1] > 0.0 and not out.free[1]  # resistance, the VE's sign
 
 
 @settings(max_examples=40, deadline=None)
@@ -160,10 +171,10 @@ def test_deceleration_band_raises_the_upper_edge_by_the_inertia_only_while_decel
     accel=st.floats(-20.0, 20.0),
     gain=st.floats(0.0, 5.0),
 )
-def test_deceleration_band_keeps_u_inside_its_band_and_brakes_within_limits(
+def test_inertia_band_keeps_u_inside_its_widest_band_and_brakes_within_limits(
     push, ve, v0, accel, gain
 ) -> None:
-    p = ControllerParams.paper(decel_band_gain=(gain, gain, gain))
+    p = ControllerParams.paper(inertia_band_gain=(gain, gain, gain))
     c = InteractionController(p)
     tau = jt_times(*Q, ve, ve, ve)  # τ_ve = Jᵀ f_ve at Q
     inertia = joint_inertias(

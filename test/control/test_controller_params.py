@@ -21,7 +21,7 @@ def test_paper_defaults() -> None:
     assert paper.kis == (6.0, 6.0, 11.0) and paper.eta == (0.25, 0.75, 0.25)
     assert paper.release_rule == "paper" and paper.brake_gain_tau_s == (0.0, 0.0, 0.0)
     assert paper.inertia_ff_gain == 0.0 and paper.free_speed_mps == 100.0
-    assert paper.decel_band_gain == paper.brake_hysteresis_nm == (0.0, 0.0, 0.0)
+    assert paper.inertia_band_gain == paper.brake_hysteresis_nm == (0.0, 0.0, 0.0)
     # ours differs from the paper's in the retuned PI gains, the linear brake observer and, on
     # the revolute brakes, the deceleration band, the free-mode gate and the hysteresis inverse
     differ = {f.name for f in dataclasses.fields(p) if getattr(p, f.name) != getattr(paper, f.name)}
@@ -31,7 +31,7 @@ def test_paper_defaults() -> None:
         "kis",
         "brake_gain_tau_s",
         "free_speed_mps",
-        "decel_band_gain",
+        "inertia_band_gain",
         "brake_hysteresis_nm",
     }
     assert p.eta == paper.eta

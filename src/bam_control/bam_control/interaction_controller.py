@@ -61,7 +61,7 @@ Implementation notes (each is documented where it is coded):
   stays continuous.
 * **Free-mode gate while decelerating** (``free_speed_mps``, beyond the paper). Either release
   rule may free a joint only while it is not decelerating (q̇_i·q̈_i ≥ 0, q̈ from the differentiator
-  of the inertia feed-forward) or while its Cartesian speed |q̇_i|·s_i is at most
+  of the inertia feed-forward; "Inertia band") or while its Cartesian speed |q̇_i|·s_i is at most
   ``free_speed_mps`` (100 m/s: always, the paper). A brake can only resist motion: while the joint
   moves it cannot hold the user inside a constraint, so the 'stuck' wall the free mode is for
   (Sec. 3.2) exists only at rest. While the user decelerates a moving joint (pulls back before the
@@ -72,14 +72,16 @@ Implementation notes (each is documented where it is coded):
   deceleration. While the joint accelerates (the user pushes it out of a reversal harder than the
   VE asks, which no brake can lighten) the paper's rule stays as it is: brake 0, integrators
   reset.
-* **Deceleration band** (``decel_band_gain`` g_D per joint, beyond the paper, Sec. 4.2). While a
-  joint decelerates, the force the brake must render is the VE's plus the arm's momentum being
-  taken out: |τ_ve,i| + M̂_i|q̈_i| (M̂ and q̈ as in the inertia feed-forward). The upper edge of
-  the band (11.a) is taken of that force: (1+η)(|τ_ve,i| + g_D·M̂_i|q̈_i|); the lower edge and
-  the feed-forward stay the paper's. So the PI may brake harder than (1+η)|τ_ve| while the user
-  slows the arm — with the table's brake rendering a fraction of its torque, the paper's edge
-  caps the rendered force at about |τ_ve| there — and nothing changes while it accelerates or
-  moves steadily. More brake only dissipates more: passive whatever g_D.
+* **Inertia band** (``inertia_band_gain`` g per joint, beyond the paper, Sec. 4.2). The user's
+  push on the grip is the brake's resistance plus the arm's inertia M q̈, so the force the brake
+  must render is |τ_ve,i| + M̂_i|q̈_i| while the joint decelerates (the arm's momentum to take out)
+  and |τ_ve,i| − M̂_i|q̈_i| while it accelerates (the push already holds the inertia); M̂ and q̈ as
+  in the inertia feed-forward. The band (11.a) is widened on that side, the feed-forward staying
+  the paper's: decelerating, its upper edge is (1+η)(|τ_ve,i| + g·M̂_i|q̈_i|); accelerating, its
+  lower edge is η·max(0, |τ_ve,i| − g·M̂_i|q̈_i|). So the PI may brake harder than (1+η)|τ_ve|
+  while the user slows the arm — with the table's brake rendering a fraction of its torque, the
+  paper's edge caps the rendered force at about |τ_ve| there — and less than η|τ_ve| while he
+  pushes it out of a reversal. The brake only dissipates, whatever g: passive.
 * **Hysteresis compensation** (``brake_hysteresis_nm`` w per brake, beyond the paper, Sec. 3). The
   brake torques asked from the driver's table go through an inverse play of half-width w
   (:class:`bam_control.brake_hysteresis.InversePlay`): w more while the asked torque rises, w less
@@ -216,14 +218,14 @@ def _differentiate(
     return state
 
 
-def _deceleration_efforts(
+def _inertia_efforts(
     qd: Sequence[float], inertia_qdd: Sequence[float]
 ) -> tuple[float, float, float]:
-    """|M̂ q̈| per joint while it decelerates (q̇·q̈ < 0), else 0 (N·m, N·m, N): the effort the
-    brake must add to the VE's to take the arm's momentum out (module docstring, "Deceleration
-    band")."""
+    """The arm's inertia effort per joint, signed on the brake's side (N·m, N·m, N): +|M̂ q̈|
+    while the joint decelerates (q̇·q̈ < 0: the brake must add it to the VE's force), −|M̂ q̈|
+    while it accelerates (the user's push already holds it); module docstring, "Inertia band"."""
     return tuple(  # type: ignore[return-value]
-        abs(m) if m * v < 0.0 else 0.0 for v, m in zip(qd, inertia_qdd, strict=True)
+        abs(m) if m * v < 0.0 else -abs(m) for v, m in zip(qd, inertia_qdd, strict=True)
     )
 
 
@@ -370,11 +372,11 @@ class InteractionController:
 
     @staticmethod
     def _needs_acceleration(p: ControllerParams) -> bool:
-        """Whether a step needs q̈: the inertia feed-forward, the deceleration band or the
+        """Whether a step needs q̈: the inertia feed-forward, the inertia band or the
         free-mode gate is on."""
         return (
             p.inertia_ff_gain > 0.0
-            or any(g > 0.0 for g in p.decel_band_gain)
+            or any(g > 0.0 for g in p.inertia_band_gain)
             or p.free_speed_mps < FREE_SPEED_ALWAYS
         )
 
@@ -543,14 +545,16 @@ class InteractionController:
                 self._release_step(dt, ff, tu, lever)
             speed = (abs(qd_y) * lever[0], abs(qd_p) * lever[1], abs(qd_r))
             fwd: Sequence[float] = ff
-            decel = _ZERO3
+            inertia_eff = _ZERO3
             if self._need_qdd:
                 qd3 = (qd_y, qd_p, qd_r)
                 inertia_qdd = self._inertia_times_qdd(dt, qd3, ph, r)
                 if p.inertia_ff_gain > 0.0:
                     fwd = self._feed_forward(ff, inertia_qdd)
-                decel = _deceleration_efforts(qd3, inertia_qdd)
-            u_app, u_raw = self._pi_step(dt, fwd, tu, err, p.free_threshold, gains, speed, decel)
+                inertia_eff = _inertia_efforts(qd3, inertia_qdd)
+            u_app, u_raw = self._pi_step(
+                dt, fwd, tu, err, p.free_threshold, gains, speed, inertia_eff
+            )
             observe = any(t > 0.0 for t in p.brake_gain_tau_s)
 
         # Linear axis: (2) + (8) + (12), then (9); the brake-gain observer's ĝ divides the
@@ -676,7 +680,7 @@ class InteractionController:
         threshold: float,
         gains: tuple[tuple[float, float, float, float], ...] | None = None,
         speed: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        decel: Sequence[float] = _ZERO3,
+        inertia_eff: Sequence[float] = _ZERO3,
     ) -> tuple[list[float], list[float]]:
         """(10)/(11.a)/(11.b) per joint with free mode and anti-windup (see the module docstring).
         ``speed``: Cartesian joint speeds (m/s) for the free-mode gate. Returns (applied u,
@@ -689,14 +693,14 @@ class InteractionController:
         filtered = self._filtered
         engaged = self._engaged
         gate = self._p.free_speed_mps
-        room_d = self._p.decel_band_gain
+        band_g = self._p.inertia_band_gain
         for j in range(3):
             kp, kpki, kis, eta = gains[j]
             f = ff[j]
             e = err[j]
             u = f + kp * e + istate[j] + sstate[j]
             u_raw[j] = u
-            if (speed[j] <= gate or decel[j] == 0.0) and (
+            if (speed[j] <= gate or inertia_eff[j] <= 0.0) and (
                 (not engaged[j]) if filtered else (u * tu[j] >= threshold)
             ):
                 # Free mode (Sec. 3.2): control off on this joint, integrals reset.
@@ -710,7 +714,12 @@ class InteractionController:
                 sgn = 1.0 if f > 0.0 else -1.0
                 a = f * sgn
                 lo = eta * a
-                hi = a + lo + (1.0 + eta) * room_d[j] * decel[j]
+                hi = a + lo
+                widen = band_g[j] * inertia_eff[j]  # inertia band (module docstring)
+                if widen > 0.0:
+                    hi += (1.0 + eta) * widen
+                elif widen < 0.0:
+                    lo = eta * (a + widen) if a + widen > 0.0 else 0.0
                 s = u * sgn  # projection on the feed-forward direction
                 # Brake command: band (11.a) as a saturation; opposite sign -> 0.
                 if s <= 0.0:

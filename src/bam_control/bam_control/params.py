@@ -3,7 +3,7 @@
 Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
 (6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, Ki 10,
 Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
-axis, and on the revolute brakes the deceleration band, the free-mode gate while decelerating and
+axis, and on the revolute brakes the inertia band, the free-mode gate while decelerating and
 the hysteresis compensation, chosen on the calibrated simulated brakes (README, "The paper,
 reproduced"); the paper's
 values stay a config change away. They must equal ``config/controller.yaml`` (node
@@ -52,7 +52,7 @@ PAPER_CONTROLLER: dict[str, Any] = {
     "free_speed_mps": FREE_SPEED_ALWAYS,
     "brake_gain_tau_s": (0.0, 0.0, 0.0),
     "brake_hysteresis_nm": (0.0, 0.0, 0.0),
-    "decel_band_gain": (0.0, 0.0, 0.0),
+    "inertia_band_gain": (0.0, 0.0, 0.0),
     "inertia_ff_gain": 0.0,
     "gain_schedule": "none",
 }
@@ -286,17 +286,18 @@ class ControllerParams:
         unit="N·m",
         range=(0.0, 1.0),
     )
-    decel_band_gain: Vec3 = spec(
+    inertia_band_gain: Vec3 = spec(
         (1.0, 1.0, 0.0),
-        "per joint: fraction of the arm's inertia effort M̂(q)|q̈| added to the force the upper "
-        "edge of the dynamic saturation (11.a) is taken of while the joint decelerates (beyond "
-        "the paper, Sec. 4.2; 0 = the paper's band)",
+        "per joint: fraction g of the arm's inertia effort M̂(q)|q̈| by which the dynamic "
+        "saturation (11.a) is widened: upper edge (1+η)(|τ_ve| + g M̂|q̈|) while the joint "
+        "decelerates, lower edge η·max(0, |τ_ve| − g M̂|q̈|) while it accelerates (beyond the "
+        "paper, Sec. 4.2; 0 = the paper's band)",
         range=(0.0, 5.0),
     )
     derivative_filter_hz: float = spec(
         15.0,
         "bandwidth of the state-variable differentiator giving q̈ (inertia feed-forward, "
-        "deceleration band)",
+        "inertia band, free-mode gate)",
         unit="Hz",
         range=(0.1, 500.0),
     )
