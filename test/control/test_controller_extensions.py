@@ -17,6 +17,18 @@ Q = (0.0, 0.0, R)  # e_r = x, e_θ = y, e_φ = z
 DT = 0.001
 
 
+def _inertias(p: ControllerParams) -> tuple[float, float, float]:
+    """The controller's parallel-axis inertias M̂ at Q (kg·m², kg·m², kg)."""
+    return joint_inertias(
+        0.0,
+        R,
+        p.schedule_yaw_inertia0_kgm2,
+        p.schedule_pitch_inertia0_kgm2,
+        p.schedule_mass_kg,
+        p.mass_kg,
+    )
+
+
 def _pitch_pull(c: InteractionController, speed_rad_s: float, accel: float = 0.0, steps: int = 300):
     """Pitch moving + at ``speed_rad_s`` changing at ``accel`` rad/s², the VE resists (f_ve −z),
     the user pulls back (f_u −z): u·τ_u > 0, the paper's free-mode test fires."""
@@ -101,14 +113,7 @@ def _pitch_stroke(c: InteractionController, accel: float, steps: int = 300):
 def test_inertia_feed_forward_brakes_more_decelerating_and_never_pushes() -> None:
     paper = ControllerParams.paper()
     ff = ControllerParams.paper(inertia_ff_gain=1.0)
-    inertia = joint_inertias(
-        0.0,
-        R,
-        ff.schedule_yaw_inertia0_kgm2,
-        ff.schedule_pitch_inertia0_kgm2,
-        ff.schedule_mass_kg,
-        ff.mass_kg,
-    )[1]
+    inertia = _inertias(ff)[1]
     slow_down = _pitch_stroke(InteractionController(ff), -1.0)
     base = _pitch_stroke(InteractionController(paper), -1.0)
     # decelerating at 1 rad/s²: the feed-forward adds ≈ M q̈ of resistance (the differentiator
@@ -134,14 +139,7 @@ def _pitch_stroke_pushing(c: InteractionController, accel: float, push_nm: float
 def test_inertia_band_widens_the_band_on_the_side_the_inertia_acts() -> None:
     p = ControllerParams.paper(inertia_band_gain=(0.0, 1.0, 0.0))
     eta = p.eta[1]
-    inertia = joint_inertias(
-        0.0,
-        R,
-        p.schedule_yaw_inertia0_kgm2,
-        p.schedule_pitch_inertia0_kgm2,
-        p.schedule_mass_kg,
-        1.0,
-    )[1]
+    inertia = _inertias(p)[1]
     paper = ControllerParams.paper()
     for accel in (-1.0, 0.0, 1.0):
         # too little push: the upper edge
@@ -177,14 +175,7 @@ def test_inertia_band_keeps_u_inside_its_widest_band_and_brakes_within_limits(
     p = ControllerParams.paper(inertia_band_gain=(gain, gain, gain))
     c = InteractionController(p)
     tau = jt_times(*Q, ve, ve, ve)  # τ_ve = Jᵀ f_ve at Q
-    inertia = joint_inertias(
-        0.0,
-        R,
-        p.schedule_yaw_inertia0_kgm2,
-        p.schedule_pitch_inertia0_kgm2,
-        p.schedule_mass_kg,
-        p.mass_kg,
-    )
+    inertia = _inertias(p)
     for k in range(200):
         v = v0 + accel * k * DT
         out = c.step(DT, Q, (v, v, v), (push, push, push), (ve, ve, ve))
