@@ -46,7 +46,7 @@ bam_controller:
     derivative_filter_hz: 15.0  # bandwidth of the differentiator giving qdd, Hz
     # Inertia band (beyond the paper, Sec. 4.2): (11.a) widened by the arm's inertia effort M(q)|qdd|:
     # upper edge (1+eta)(|tau_ve| + g*M|qdd|) decelerating, lower edge eta*max(0, |tau_ve| - g*M|qdd|) accelerating.
-    inertia_band_gain: [1.0, 1.0, 0.0]  # per joint g (0 = the paper's band)
+    inertia_band_gain: [1.0, 1.0, 1.0]  # per joint g (0 = the paper's band)
     # Hysteresis compensation (beyond the paper, Sec. 3): inverse play on each brake command.
     brake_hysteresis_nm: [0.025, 0.025, 0.0]  # per brake: half-width w at the brake shaft, N*m (0 = off)
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).

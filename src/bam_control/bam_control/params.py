@@ -3,12 +3,11 @@
 Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
 (6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, Ki 10,
 Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
-axis, and on the revolute brakes the inertia band, the free-mode gate while decelerating and
-the hysteresis compensation, chosen on the calibrated simulated brakes (README, "The paper,
-reproduced"); the paper's
-values stay a config change away. They must equal ``config/controller.yaml`` (node
-``bam_controller``, ``ros__parameters``); a test checks it. Field names are the flat ROS parameter
-names of that file.
+axis, the inertia band and the free-mode gate while decelerating, and the hysteresis compensation
+on the revolute brakes, chosen on the calibrated simulated brakes (README, "The paper,
+reproduced"); the paper's values stay a config change away (:meth:`ControllerParams.paper`). They
+must equal ``config/controller.yaml`` (node ``bam_controller``, ``ros__parameters``); a test checks
+it. Field names are the flat ROS parameter names of that file.
 """
 
 from __future__ import annotations
@@ -287,7 +286,7 @@ class ControllerParams:
         range=(0.0, 1.0),
     )
     inertia_band_gain: Vec3 = spec(
-        (1.0, 1.0, 0.0),
+        (1.0, 1.0, 1.0),
         "per joint: fraction g of the arm's inertia effort M̂(q)|q̈| by which the dynamic "
         "saturation (11.a) is widened: upper edge (1+η)(|τ_ve| + g M̂|q̈|) while the joint "
         "decelerates, lower edge η·max(0, |τ_ve| − g M̂|q̈|) while it accelerates (beyond the "
