@@ -224,8 +224,12 @@ def _inertia_efforts(
     """The arm's inertia effort per joint, signed on the brake's side (N·m, N·m, N): +|M̂ q̈|
     while the joint decelerates (q̇·q̈ < 0: the brake must add it to the VE's force), −|M̂ q̈|
     while it accelerates (the user's push already holds it); module docstring, "Inertia band"."""
-    return tuple(  # type: ignore[return-value]
-        abs(m) if m * v < 0.0 else -abs(m) for v, m in zip(qd, inertia_qdd, strict=True)
+    m0, m1, m2 = inertia_qdd  # written out: this runs every 1 kHz step
+    a0, a1, a2 = abs(m0), abs(m1), abs(m2)
+    return (
+        a0 if m0 * qd[0] < 0.0 else -a0,
+        a1 if m1 * qd[1] < 0.0 else -a1,
+        a2 if m2 * qd[2] < 0.0 else -a2,
     )
 
 
@@ -598,7 +602,8 @@ class InteractionController:
             p.schedule_mass_kg,
             p.mass_kg,
         )
-        return [inertia[j] * self._dq[j][1] for j in range(3)]
+        d0, d1, d2 = self._dq
+        return [inertia[0] * d0[1], inertia[1] * d1[1], inertia[2] * d2[1]]
 
     def _feed_forward(
         self, ff: tuple[float, float, float], inertia_qdd: list[float]
