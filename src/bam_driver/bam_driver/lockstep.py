@@ -237,6 +237,7 @@ class LockstepScheduler:
         try:
             k = 0
             t0 = k0 = 0
+            paced_ns = self.period_ns / self.max_speed if self.max_speed > 0.0 else 0.0
             prev: int | None = None
             while not stop.is_set():
                 now = self.stamp(k)
@@ -254,8 +255,7 @@ class LockstepScheduler:
                 prev = now
                 k += 1
                 self.steps = k
-                if self.max_speed > 0.0:
-                    paced_ns = self.period_ns / self.max_speed  # wall ns per step
+                if paced_ns:  # wall ns per step (max_speed > 0)
                     if k == 1:
                         t0, k0 = clock(), 1
                     ahead = t0 + int((k - k0) * paced_ns) - clock()
