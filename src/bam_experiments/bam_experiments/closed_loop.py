@@ -143,6 +143,9 @@ def run_closed_loop(
     asm.ve_expected = has_ve
     on_wrench, on_joint_state, on_ve = asm.wrench, asm.joint_state, asm.ve_force
 
+    # The recorded columns as flat lists of numbers, one extend per step (turned into (n, k) arrays
+    # at the end): no row objects are kept, so the garbage collector has nothing to traverse
+    # and the final conversion is one pass over plain floats.
     rows_t: list[float] = []
     cols: dict[str, list[Any]] = {
         k: []
@@ -158,7 +161,6 @@ def run_closed_loop(
             "actuator",
             "applied",
             "free",
-            "motor_mode",
         )
     }
     (
@@ -173,10 +175,10 @@ def run_closed_loop(
         c_act,
         c_app,
         c_free,
-        c_mm,
-    ) = cols.values()
+    ) = (c.extend for c in cols.values())
+    c_mm: list[bool] = []
     en_t: list[float] = []
-    en: list[list[float]] = []
+    en: list[float] = []  # flat, len(Trace.ENERGY_COLUMNS) per row
     command: Any = np.zeros(4)
     stamp = 0
     zero3 = (0.0, 0.0, 0.0)
@@ -199,41 +201,41 @@ def run_closed_loop(
         s_stamp, s_dt, s_q, s_qd, s_fu, s_fve, _ = steps[0]
         if fast_ctl:
             act, u, _, _, free, mm, _ = step(s_dt, s_q, s_qd, s_fu, s_fve)
-            c_act.append(act)  # a fresh list every step
-            c_u.append(u)
-            c_free.append(free)
+            c_act(act)  # a fresh list every step
+            c_u(u)
+            c_free(free)
             c_mm.append(mm)
         elif step is not None:
             out = step(s_dt, s_q, s_qd, s_fu, s_fve)
             act = out.actuator
-            c_act.append(act.tolist() if isinstance(act, np.ndarray) else list(act))
-            c_u.append(out.u.tolist())
-            c_free.append(out.free)
+            c_act(act.tolist() if isinstance(act, np.ndarray) else list(act))
+            c_u(out.u.tolist())
+            c_free(out.free)
             c_mm.append(out.motor_mode)
         else:
             act = zero4
-            c_act.append(zero4_list)
-            c_u.append(zero3)
-            c_free.append(free_none)
+            c_act(zero4_list)
+            c_u(zero3)
+            c_free(free_none)
             c_mm.append(False)
         refused = admit(s_stamp, now)  # the sample just published
         if refused:
             raise RuntimeError(f"the command-stamp gate refused the command of {now} ns: {refused}")
         command, stamp = act, s_stamp
         rows_t.append(t)
-        c_q.append(q_list())  # fresh lists every step, never mutated
-        c_qd.append(qd_list())
-        c_qm.append(qm)
-        c_qdm.append(qdm)
-        c_fu.append(fu)
-        c_fve.append(f_ve if f_ve is not None else zero3)
-        c_fh.append(hand_list())
-        c_app.append(applied)
+        c_q(q_list())
+        c_qd(qd_list())
+        c_qm(qm)
+        c_qdm(qdm)
+        c_fu(fu)
+        c_fve(f_ve if f_ve is not None else zero3)
+        c_fh(hand_list())
+        c_app(applied)
         if k % energy_every == 0 or k == n - 1:
             e = plant.energy()
             en_t.append(t)
-            en.append(
-                [
+            en.extend(
+                (
                     e.kinetic_J,
                     e.work_motor_J,
                     e.work_brakes_J,
@@ -244,37 +246,38 @@ def run_closed_loop(
                     e.work_numerical_J,
                     e.work_balance_J,
                     e.balance_potential_J + e.stop_potential_J,
-                ]
+                )
             )
         if progress is not None and k % tick == 0:
             progress(k / n)
     if progress is not None:
         progress(1.0)
 
-    def arr(x: list[Any], dtype: Any = float) -> Any:
-        return np.array(x, dtype=dtype)
+    def arr(name: str, width: int = 3, dtype: Any = float) -> Any:
+        """The flat column ``name`` as an (n, width) array."""
+        return np.array(cols[name], dtype=dtype).reshape(n, width)
 
-    q_meas, qd_meas, f_u = arr(c_qm), arr(c_qdm), arr(c_fu)
+    q_meas, qd_meas, f_u = arr("q_meas"), arr("qd_meas"), arr("f_u")
     th, ph, r = q_meas.T  # the kinematics of the measured state, over all rows at once
     return Trace(
-        t=arr(rows_t),
-        q=arr(c_q),
-        qd=arr(c_qd),
+        t=np.array(rows_t, dtype=float),
+        q=arr("q"),
+        qd=arr("qd"),
         q_meas=q_meas,
         qd_meas=qd_meas,
         f_u=f_u,
         f_u_base=np.column_stack(attitude_times(th, ph, *f_u.T)),
-        f_ve=arr(c_fve),
+        f_ve=arr("f_ve"),
         p=np.column_stack(grip_position(th, ph, r)),
         pd=np.column_stack(jacobian_times(th, ph, r, *qd_meas.T)),
-        f_hand=arr(c_fh),
-        u=arr(c_u),
-        actuator=arr(c_act),
-        applied=arr(c_app),
-        free=arr(c_free, bool),
-        motor_mode=arr(c_mm, bool),
-        energy_t=arr(en_t),
-        energy=arr(en),
+        f_hand=arr("f_hand"),
+        u=arr("u"),
+        actuator=arr("actuator", 4),
+        applied=arr("applied", 4),
+        free=arr("free", 3, bool),
+        motor_mode=np.array(c_mm, dtype=bool),
+        energy_t=np.array(en_t, dtype=float),
+        energy=np.array(en, dtype=float).reshape(len(en_t), len(Trace.ENERGY_COLUMNS)),
         has_ve=has_ve,
         counters=dict(core.counters),
     )

@@ -98,18 +98,19 @@ class Operator:
         a = math.exp(-2.0 * math.pi * params.tremor_cutoff_hz * params.tremor_sample_s)
         self._a = a
         self._b = params.tremor_std_N * math.sqrt(1.0 - a * a)
-        self._tremor: list[list[float]] = (
-            params.tremor_std_N * self._rng.standard_normal((1, 3))
+        # the tremor samples, flat: (x, y, z) of grid point k at [3k, 3k + 3)
+        self._tremor: list[float] = (
+            params.tremor_std_N * self._rng.standard_normal(3)
         ).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
-        k = max(0, math.floor(t / self.params.tremor_sample_s))
+        k = 3 * max(0, math.floor(t / self.params.tremor_sample_s))
         while k >= len(self._tremor):
             xi = self._rng.standard_normal((_CHUNK, 3))
-            zi = (self._a * np.array(self._tremor[-1]))[None, :]
+            zi = (self._a * np.array(self._tremor[-3:]))[None, :]
             chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
-            self._tremor.extend(chunk.tolist())
-        return self._tremor[k]
+            self._tremor.extend(chunk.ravel().tolist())
+        return self._tremor[k : k + 3]
 
     def tremor(self, t: float) -> NDArray[np.float64]:
         """Tremor force (N, ``bam_base``) at t (s): zero-order hold on the tremor grid."""
