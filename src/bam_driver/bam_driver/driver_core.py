@@ -186,14 +186,16 @@ def load_driver_params(
 
 
 # --------------------------------------------------------------------------- backend
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class RawSample:
     """One raw reading of the device.
 
     position: encoder positions (rad, rad, m), quantized to counts; force: f_u (N, sensor frame);
     torque: F/T torque (N·m); ft_saturated: any F/T channel beyond its range; currents: four A
     (brake coils yaw, pitch, linear; motor). Backends give lists of floats (DriverCore's 1 kHz
-    path takes them as they are); any other sequence or array is converted and checked."""
+    path takes them as they are); any other sequence or array is converted and checked. Not
+    frozen only because a frozen dataclass costs ~1 µs more to build at 1 kHz; treat it as
+    read-only."""
 
     position: Sequence[float]
     force: Sequence[float]
@@ -244,6 +246,11 @@ class VelocityEstimator:
         self.n = n
         self._weights = [self._slope_weights(k) for k in range(self.window + 1)]
         self._buf = np.zeros((2 * self.window, n))
+        # Views made once (the 1 kHz path indexes them instead of slicing every sample): the rows
+        # of the doubled ring, and the full windows buf[i : i + window].
+        self._rows = list(self._buf)
+        self._windows = [self._buf[i : i + self.window] for i in range(self.window)]
+        self._full = self._weights[self.window]
         self._i = 0
         self._count = 0
 
@@ -269,9 +276,14 @@ class VelocityEstimator:
         """Add one sample (n,) and return the velocity estimate (n,)."""
         w = self._w
         i = self._i
-        buf = self._buf
-        buf[i] = position
-        buf[i + w] = buf[i]  # a row copy: cheaper than converting ``position`` twice
+        row, twin = self._rows[i], self._rows[i + w]
+        if type(position) is list and len(position) == 3 == self.n:
+            # three scalar stores per row: cheaper than converting the list for a row store
+            row[0], row[1], row[2] = position
+            twin[0], twin[1], twin[2] = position
+        else:
+            row[:] = position
+            twin[:] = row
         self._i = i = (i + 1) % w
         if self._count < w:
             self._count += 1
@@ -279,8 +291,9 @@ class VelocityEstimator:
             if k < 2:
                 return np.zeros(self.n)
             # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
-            return np.dot(self._weights[k], buf[i + w - k : i + w])
-        return np.dot(self._weights[w], buf[i : i + w])  # np.dot: the same gemv as @, faster
+            return np.dot(self._weights[k], self._buf[i + w - k : i + w])
+        # ndarray.dot: the same product as np.dot / @ (one gemv), without the dispatch
+        return self._full.dot(self._windows[i])
 
 
 # --------------------------------------------------------------------------- core
@@ -548,10 +561,19 @@ class DriverCore:
             backend.apply(applied)
             backend.advance(self._dt)
             raw = backend.read()
-            pos = _floats(raw.position, 3)
-            force = _floats(raw.force, 3)
-            torque = _floats(raw.torque, 3)
-            cur = _floats(raw.currents, 4)
+            pos, force, torque, cur = raw.position, raw.force, raw.torque, raw.currents
+            if not (  # the backends' lists, as they are; anything else through _floats
+                type(pos) is list
+                and type(force) is list
+                and type(torque) is list
+                and type(cur) is list
+                and len(pos) == len(force) == len(torque) == 3
+                and len(cur) == 4
+            ):
+                pos = _floats(pos, 3)
+                force = _floats(force, 3)
+                torque = _floats(torque, 3)
+                cur = _floats(cur, 4)
             total = sum(pos) + sum(force) + sum(torque) + sum(cur)
             if total - total != 0.0:
                 raise ValueError("backend sample is not finite")
