@@ -18,10 +18,12 @@ need no trigonometry beyond cos φ.
 Jᵀ A f and p(q) are built from them and the lever arms s = (r cos φ, r, 1) (J = A · [columns
 scaled by s, permuted]). Given plain floats they compute with :mod:`math` (the 1 kHz path: a
 fraction of a µs, where a numpy 3×3 product costs several µs); given numpy arrays of samples they
-compute elementwise with numpy (analysis of a whole trace). Every other module — controller,
-guard, simulated plant and sensors, VEs, batch simulation, analysis — calls these. The 3×3
-matrices :func:`jacobian` and :func:`attitude` are built from the same products (their columns are
-the images of the unit vectors), so there is no second copy of the formulas.
+compute elementwise with numpy (analysis of a whole trace). A caller that evaluates several
+products at one configuration passes its trigonometry :func:`trig` once as ``cs`` (the simulated
+plant, sensors and operator at 1 kHz); the result is the same as without it. Every other module
+— controller, guard, simulated plant and sensors, VEs, batch simulation, analysis — calls these.
+The 3×3 matrices :func:`jacobian` and :func:`attitude` are built from the same products (their
+columns are the images of the unit vectors), so there is no second copy of the formulas.
 """
 
 from __future__ import annotations
@@ -44,20 +46,24 @@ __all__ = [
     "jt_a_times",
     "jt_times",
     "lever_arms",
+    "trig",
     "unit_vectors",
 ]
 
 X = TypeVar("X", float, NDArray[np.float64])
 Vec3 = tuple[Any, Any, Any]
+Trig = tuple[Any, Any, Any, Any]
+"""(cos θ, sin θ, cos φ, sin φ) of a configuration, :func:`trig`."""
 
 
 _cos, _sin = math.cos, math.sin
 
 
-def _trig(theta: Any, phi: Any) -> tuple[Any, Any, Any, Any]:
+def trig(theta: Any, phi: Any) -> Trig:
     """(cos θ, sin θ, cos φ, sin φ): :mod:`math` for plain numbers (the 1 kHz path), numpy when an
     angle is an array of samples. Only the angles go through a library function; the other
-    arguments enter by arithmetic, which broadcasts either way."""
+    arguments enter by arithmetic, which broadcasts either way. The products below take it as
+    ``cs`` when the caller has it already (same result as without)."""
     if type(theta) is float and type(phi) is float:
         return _cos(theta), _sin(theta), _cos(phi), _sin(phi)
     if isinstance(theta, np.ndarray) or isinstance(phi, np.ndarray):
@@ -99,22 +105,27 @@ def _at(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     )
 
 
-def attitude_times(theta: X, phi: X, fx: X | float, fy: X | float, fz: X | float) -> Vec3:
+def attitude_times(
+    theta: X, phi: X, fx: X | float, fy: X | float, fz: X | float, cs: Trig | None = None
+) -> Vec3:
     """A(q) f = fx e_r + fy e_θ + fz e_φ: a vector from the F/T sensor frame ``bam_ft_sensor``
     (x along the arm, y azimuthal, z elevation) in ``bam_base`` — the A f_u of (10)."""
-    return _a(*_trig(theta, phi), fx, fy, fz)
+    ct, st, cp, sp = trig(theta, phi) if cs is None else cs
+    return _a(ct, st, cp, sp, fx, fy, fz)
 
 
-def attitude_t_times(theta: X, phi: X, fx: X, fy: X, fz: X) -> Vec3:
+def attitude_t_times(theta: X, phi: X, fx: X, fy: X, fz: X, cs: Trig | None = None) -> Vec3:
     """Aᵀ(q) f = (e_r·f, e_θ·f, e_φ·f): a base-frame vector in the sensor frame (A is orthonormal,
     Aᵀ = A⁻¹); e.g. the reading f_u = Aᵀ f_hand of the simulated F/T sensor."""
-    return _at(*_trig(theta, phi), fx, fy, fz)
+    ct, st, cp, sp = trig(theta, phi) if cs is None else cs
+    return _at(ct, st, cp, sp, fx, fy, fz)
 
 
-def grip_position(theta: X, phi: X, r: X) -> Vec3:
+def grip_position(theta: X, phi: X, r: X, cs: Trig | None = None) -> Vec3:
     """Grip position p(q) = r · e_r = A (r, 0, 0) in ``bam_base`` (m): the forward kinematics
     behind J in (10). ``theta``, ``phi`` (rad), ``r`` (m): floats, or arrays of samples."""
-    return _a(*_trig(theta, phi), r, 0.0, 0.0)
+    ct, st, cp, sp = trig(theta, phi) if cs is None else cs
+    return _a(ct, st, cp, sp, r, 0.0, 0.0)
 
 
 def lever_arms(phi: X, r: X) -> Vec3:
@@ -124,18 +135,20 @@ def lever_arms(phi: X, r: X) -> Vec3:
     return r * _cos_of(phi), r, one
 
 
-def jacobian_times(theta: X, phi: X, r: X, k_yaw: X, k_pitch: X, k_linear: X) -> Vec3:
+def jacobian_times(
+    theta: X, phi: X, r: X, k_yaw: X, k_pitch: X, k_linear: X, cs: Trig | None = None
+) -> Vec3:
     """J(q) k in ``bam_base``: ṗ = J q̇ (m/s) for joint velocities k = q̇ (rad/s, rad/s, m/s), or
     the Cartesian vector of any joint-space vector. J = [r cos φ e_θ | r e_φ | e_r], so
     J k = A (k_r, r cos φ k_θ, r k_φ)."""
-    ct, st, cp, sp = _trig(theta, phi)
+    ct, st, cp, sp = trig(theta, phi) if cs is None else cs
     return _a(ct, st, cp, sp, k_linear, r * cp * k_yaw, r * k_pitch)
 
 
-def jt_times(theta: X, phi: X, r: X, fx: X, fy: X, fz: X) -> Vec3:
+def jt_times(theta: X, phi: X, r: X, fx: X, fy: X, fz: X, cs: Trig | None = None) -> Vec3:
     """Jᵀ f: the joint efforts (N·m yaw, N·m pitch, N linear) of a base-frame force f (N) — the
     feed-forward term Jᵀ f_ve of (10)/(11.b): (r cos φ e_θ·f, r e_φ·f, e_r·f) from Aᵀ f."""
-    ct, st, cp, sp = _trig(theta, phi)
+    ct, st, cp, sp = trig(theta, phi) if cs is None else cs
     f_r, f_theta, f_phi = _at(ct, st, cp, sp, fx, fy, fz)
     return r * cp * f_theta, r * f_phi, f_r
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
-from bam_control.kinematics import grip_position, jacobian_times
+from bam_control.kinematics import grip_position, jacobian_times, trig
 from bam_sim.params import OperatorParams, TrajectoryParams
 
 __all__ = ["Operator", "TargetTrajectory"]
@@ -76,8 +76,9 @@ class TargetTrajectory:
 
     def _cartesian(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)."""
-        (th, ph, r), qd = self._joint(t)
-        return grip_position(th, ph, r), jacobian_times(th, ph, r, *qd)
+        (th, ph, r), (vth, vph, vr) = self._joint(t)
+        cs = trig(th, ph)
+        return grip_position(th, ph, r, cs), jacobian_times(th, ph, r, vth, vph, vr, cs)
 
     def position(self, t: float) -> NDArray[np.float64]:
         """Target grip position in ``bam_base`` (m) at t (s)."""
@@ -99,9 +100,7 @@ class Operator:
         self._a = a
         self._b = params.tremor_std_N * math.sqrt(1.0 - a * a)
         # the tremor samples, flat: (x, y, z) of grid point k at [3k, 3k + 3)
-        self._tremor: list[float] = (
-            params.tremor_std_N * self._rng.standard_normal(3)
-        ).tolist()
+        self._tremor: list[float] = (params.tremor_std_N * self._rng.standard_normal(3)).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
         k = 3 * max(0, math.floor(t / self.params.tremor_sample_s))

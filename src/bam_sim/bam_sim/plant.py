@@ -67,7 +67,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bam_control.kinematics import grip_position, jacobian_times, joint_inertias, jt_times
+from bam_control.kinematics import (
+    Trig,
+    grip_position,
+    jacobian_times,
+    joint_inertias,
+    jt_times,
+    trig,
+)
 from bam_sim.brake import BrakeBank
 from bam_sim.noise import BandLimitedNoise
 from bam_sim.params import PlantParams
@@ -313,6 +320,7 @@ class SimulatedBAM:
         p = params
         q_init = _vec(p.q0 if q0 is None else q0, 3, "q0")
         self._q: list[float] = q_init
+        self._cs: Trig = trig(q_init[0], q_init[1])  # the trigonometry of _q, kept with it
         self._v: list[float] = [0.0, 0.0, 0.0] if qd0 is None else _vec(qd0, 3, "qd0")
         self._t = 0.0
         ss_fric, ss_sensor = np.random.SeedSequence(int(seed)).spawn(2)
@@ -324,7 +332,7 @@ class SimulatedBAM:
         self._brakes = BrakeBank(p.brake)
         self._encoders = Encoders(p.sensors)
         self._ft = ForceTorqueSensor(p.sensors, np.random.default_rng(ss_sensor))
-        self._fh = [0.0, 0.0, 0.0]
+        self._fh = (0.0, 0.0, 0.0)
         self._motor_tau = 0.0  # actual motor shaft torque (N·m) after the electrical lag
         self._motor_h = -1.0
         self._motor_alpha = 1.0
@@ -452,11 +460,15 @@ class SimulatedBAM:
 
     def ft_reading_list(self) -> tuple[list[float], list[float], bool]:
         """:meth:`ft_reading` with lists of floats (the simulated driver's 1 kHz path)."""
-        return self._ft.read(self._q[0], self._q[1], *self._fh)
+        fx, fy, fz = self._fh
+        return self._ft.read(self._q[0], self._q[1], fx, fy, fz, self._cs)
 
     def _grip_pv(self) -> tuple[float, float, float, float, float, float]:
         """Grip position and velocity as six floats (the operator model's input)."""
-        return (*grip_position(*self._q), *jacobian_times(*self._q, *self._v))
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        cs = self._cs
+        return (*grip_position(th, ph, r, cs), *jacobian_times(th, ph, r, vth, vph, vr, cs))
 
     def _currents_list(self) -> list[float]:
         """:meth:`actuator_currents` as a list of floats (same values)."""
@@ -501,25 +513,29 @@ class SimulatedBAM:
             isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0
         ):
             raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
-        cmd = None
-        if type(actuator_cmd) is list and len(actuator_cmd) == 4:  # _vec's fast path, inlined
-            try:
-                cmd = [float(v) for v in actuator_cmd]
-            except (TypeError, ValueError):
-                cmd = None
-            if cmd is not None:
-                tot = cmd[0] + cmd[1] + cmd[2] + cmd[3]
-                if tot - tot != 0.0:
-                    cmd = None
-        if cmd is None:
-            cmd = _vec(actuator_cmd, 4, "actuator_cmd")
-        if cmd[0] < 0.0 or cmd[1] < 0.0 or cmd[2] < 0.0:
-            raise ValueError(f"brake currents must be >= 0 A, got {cmd[:3]}")
-        fh = _vec(f_hand_base, 3, "f_hand_base")
-        self._fh = fh
-        self._brakes.set_current(cmd[0], cmd[1], cmd[2])
+        # fast paths (the batch loop's lists and tuples of floats), else _vec converts and checks
+        ok = False
+        if type(actuator_cmd) is list and len(actuator_cmd) == 4:
+            c0, c1, c2, c3 = actuator_cmd
+            if type(c0) is float and type(c1) is float and type(c2) is float and type(c3) is float:
+                tot = c0 + c1 + c2 + c3
+                ok = tot - tot == 0.0
+        if not ok:
+            c0, c1, c2, c3 = _vec(actuator_cmd, 4, "actuator_cmd")
+        if c0 < 0.0 or c1 < 0.0 or c2 < 0.0:
+            raise ValueError(f"brake currents must be >= 0 A, got {[c0, c1, c2]}")
+        ok = False
+        if (type(f_hand_base) is tuple or type(f_hand_base) is list) and len(f_hand_base) == 3:
+            fx, fy, fz = f_hand_base
+            if type(fx) is float and type(fy) is float and type(fz) is float:
+                tot = fx + fy + fz
+                ok = tot - tot == 0.0
+        if not ok:
+            fx, fy, fz = _vec(f_hand_base, 3, "f_hand_base")
+        self._fh = (fx, fy, fz)
+        self._brakes.set_current(c0, c1, c2)
         lim = self.params.motor.torque_limit_Nm
-        tau_cmd = min(max(cmd[3], -lim), lim)
+        tau_cmd = min(max(c3, -lim), lim)
         if dt == self._step_dt and self.params is self._step_p:  # cached for this dt
             n, h = self._step_nh
         else:
@@ -530,7 +546,7 @@ class SimulatedBAM:
             self._motor_h = h
             te = self.params.motor.electrical_time_constant_s
             self._motor_alpha = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
-        self._substeps(n, h, fh[0], fh[1], fh[2], tau_cmd)
+        self._substeps(n, h, fx, fy, fz, tau_cmd)
         self._t += dt
 
     def _substeps(self, n: int, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
@@ -560,9 +576,9 @@ class SimulatedBAM:
         w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
         w_stops, w_num = self._w_stops, self._w_num
         Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
-        cos, sin = math.cos, math.sin
+        cs = self._cs  # trig(th, ph) of the state at the start of each substep
         for _ in range(n):
-            c, s = cos(ph), sin(ph)
+            c, s = cs[2], cs[3]
             mr2 = mm * r * r
             ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
 
@@ -582,7 +598,7 @@ class SimulatedBAM:
 
             # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
             # residual −∇V_b, motor, ∂T/∂q
-            qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz)
+            qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz, cs)
             qg2 = -mg * s
             qb1 = -(gmu0 + gmu1 * r) * c - kappa * ph
             qb2 = -gmu1 * s
@@ -658,6 +674,7 @@ class SimulatedBAM:
             th += d0
             ph += d1
             r += d2
+            cs = trig(th, ph)
             Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
             v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
             ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
@@ -671,6 +688,7 @@ class SimulatedBAM:
             w_num += ke1 - allowed
             vth, vph, vr = v0, v1, v2
         self._q = [th, ph, r]
+        self._cs = cs
         self._v = [vth, vph, vr]
         self._motor_tau = motor_tau
         lv[0], lv[1], lv[2] = l0, l1, l2

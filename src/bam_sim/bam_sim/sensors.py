@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from bam_control.kinematics import attitude_t_times
+from bam_control.kinematics import Trig, attitude_t_times
 from bam_sim.params import SensorParams
 
 __all__ = ["Encoders", "ForceTorqueSensor"]
@@ -65,11 +65,18 @@ class ForceTorqueSensor:
         return i
 
     def read(
-        self, theta_rad: float, phi_rad: float, fx_n: float, fy_n: float, fz_n: float
+        self,
+        theta_rad: float,
+        phi_rad: float,
+        fx_n: float,
+        fy_n: float,
+        fz_n: float,
+        cs: Trig | None = None,
     ) -> tuple[list[float], list[float], bool]:
         """(force in ``bam_ft_sensor`` [3] N, torque [3] N·m, saturated) for the hand force
-        (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad)."""
-        f0, f1, f2 = attitude_t_times(theta_rad, phi_rad, fx_n, fy_n, fz_n)
+        (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad); ``cs``: their
+        :func:`~bam_control.kinematics.trig` when the caller has it."""
+        f0, f1, f2 = attitude_t_times(theta_rad, phi_rad, fx_n, fy_n, fz_n, cs)
         i = self._draw6()
         n = self._noise
         fs, ts = self._std
