@@ -278,6 +278,7 @@ class InteractionController:
         "_last_e",
         "_lp",
         "_need_qdd",
+        "_observe",
         "_p",
         "_plays",
         "_pr",
@@ -302,6 +303,7 @@ class InteractionController:
         self._filtered = self._p.release_rule == "filtered"
         self._sched = self._p.gain_schedule == "inertia"
         self._need_qdd = self._needs_acceleration(self._p)
+        self._observe = self._observes(self._p)
         self._gain_est = [1.0, 1.0, 1.0]
         self._plays = self._inverse_plays(self._p)
         self._hyst = any(w > 0.0 for w in self._p.brake_hysteresis_nm)
@@ -385,6 +387,11 @@ class InteractionController:
         )
 
     @staticmethod
+    def _observes(p: ControllerParams) -> bool:
+        """Whether the brake-gain observer runs on any joint."""
+        return any(t > 0.0 for t in p.brake_gain_tau_s)
+
+    @staticmethod
     def _hybrid_switch(p: ControllerParams) -> HybridSwitch:
         """(9) of the linear axis with the parameters' δ, gearings and torque limits."""
         return HybridSwitch(
@@ -435,7 +442,9 @@ class InteractionController:
         r = self._ramp
         if r >= 1.0:
             return [b0, b1, b2, motor]
-        r = min(1.0, r + dt / self._p.enable_ramp_s)
+        r += dt / self._p.enable_ramp_s
+        if r > 1.0:  # min(1.0, r)
+            r = 1.0
         self._ramp = r
         g = r * r * (3.0 - 2.0 * r)
         return [g * b0, g * b1, g * b2, g * motor]
@@ -457,6 +466,7 @@ class InteractionController:
         self._filtered = params.release_rule == "filtered"
         self._sched = params.gain_schedule == "inertia"
         self._need_qdd = self._needs_acceleration(params)
+        self._observe = self._observes(params)
         if params.brake_hysteresis_nm != old.brake_hysteresis_nm:
             self._plays = self._inverse_plays(params)
             self._hyst = any(w > 0.0 for w in params.brake_hysteresis_nm)
@@ -520,10 +530,13 @@ class InteractionController:
             # Open loop (Sec. 4.1): the VE effort straight to the brakes, nothing else.
             self.reset()
             self._last_e = err
-            lim = p.brake_torque_limit_nm
-            b0 = min(p.kb_yaw * abs(ff[0]), lim[0])
-            b1 = min(p.kb_pitch * abs(ff[1]), lim[1])
-            b2 = min(p.kb_linear_m * abs(ff[2]), lim[2])
+            l0, l1, l2 = p.brake_torque_limit_nm
+            b0 = p.kb_yaw * abs(ff[0])  # each min(b, limit)
+            b0 = l0 if l0 < b0 else b0
+            b1 = p.kb_pitch * abs(ff[1])
+            b1 = l1 if l1 < b1 else b1
+            b2 = p.kb_linear_m * abs(ff[2])
+            b2 = l2 if l2 < b2 else b2
             return (
                 self._ramped(dt, b0, b1, b2, 0.0),
                 ff,
@@ -559,21 +572,23 @@ class InteractionController:
             u_app, u_raw = self._pi_step(
                 dt, fwd, tu, err, p.free_threshold, gains, speed, inertia_eff
             )
-            observe = any(t > 0.0 for t in p.brake_gain_tau_s)
 
         # Linear axis: (2) + (8) + (12), then (9); the brake-gain observer's ĝ divides the
         # brake torques asked from the driver's table (1 when off).
         f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
-        lim = p.brake_torque_limit_nm
+        l0, l1, l2 = p.brake_torque_limit_nm
         g0, g1, g2 = self._gain_est
         motor, b2, motor_mode = self._switch(f_comp, fux)
         if g2 != 1.0:
-            b2 = min(b2 / g2, lim[2])
-        if f_ve is not None and observe:
+            b2 /= g2
+            b2 = l2 if l2 < b2 else b2  # min(b2, limit), as below
+        if f_ve is not None and self._observe:
             effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
             self._observe_gain(dt, ff, err, effort, speed, lever)
-        b0 = min(p.kb_yaw * abs(u_app[0]) / g0, lim[0])
-        b1 = min(p.kb_pitch * abs(u_app[1]) / g1, lim[1])
+        b0 = p.kb_yaw * abs(u_app[0]) / g0
+        b0 = l0 if l0 < b0 else b0
+        b1 = p.kb_pitch * abs(u_app[1]) / g1
+        b1 = l1 if l1 < b1 else b1
         if self._hyst:
             h0, h1, h2 = self._plays
             b0, b1, b2 = h0(b0), h1(b1), h2(b2)

@@ -132,7 +132,7 @@ def lever_arms(phi: X, r: X) -> Vec3:
     """Lever arms s = (r cos φ, r, 1) (m per rad, m per rad, 1): the column norms of J, so that
     JᵀJ = diag(s²) and a joint effort τ_i is the Cartesian force τ_i / s_i along its direction."""
     one = 1.0 if type(r) is float or not isinstance(r, np.ndarray) else np.ones_like(r)
-    return r * _cos_of(phi), r, one
+    return r * (_cos(phi) if type(phi) is float else _cos_of(phi)), r, one
 
 
 def jacobian_times(
@@ -157,7 +157,7 @@ def jt_a_times(phi: X, r: X, fx: X, fy: X, fz: X) -> Vec3:
     """Jᵀ A f for a sensor-frame force f (N): the user's joint efforts in (10)/(11.b) and in the
     free-mode test of Sec. 3.2. Jᵀ A = [[0, r cos φ, 0], [0, 0, r], [1, 0, 0]], so the result is
     (r cos φ · f_y, r · f_z, f_x) in (N·m, N·m, N)."""
-    return r * _cos_of(phi) * fy, r * fz, fx
+    return r * (_cos(phi) if type(phi) is float else _cos_of(phi)) * fy, r * fz, fx
 
 
 def joint_inertias(
@@ -171,7 +171,7 @@ def joint_inertias(
     """Diagonal of the mass matrix M(q) by the parallel-axis theorem (paper Sec. 5), a structure
     plus a point mass m at the grip: (I_θ0 + m r² cos²φ, I_φ0 + m r², m_lin) in (kg·m², kg·m²,
     kg). The simulated plant's dynamics and the controller's gain schedule both use it."""
-    c = _cos_of(phi)
+    c = _cos(phi) if type(phi) is float else _cos_of(phi)
     mr2 = point_mass_kg * r * r
     return yaw_inertia0_kgm2 + mr2 * c * c, pitch_inertia0_kgm2 + mr2, linear_mass_kg
 

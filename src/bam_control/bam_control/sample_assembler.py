@@ -280,7 +280,12 @@ class SampleAssembler:
         f_ve = self._ve_for(stamp)
         if f_ve is None:
             self.counts["ve_absent_steps"] += 1
-        dt = self.first_dt_s if last is None else min((stamp - last) * 1e-9, DT_MAX_S)
+        if last is None:
+            dt = self.first_dt_s
+        else:  # min(gap, DT_MAX_S)
+            dt = (stamp - last) * 1e-9
+            if dt > DT_MAX_S:
+                dt = DT_MAX_S
         self._last = stamp
         return (_new(Step, (stamp, dt, q, qd, wrench[1], f_ve, complete)),)
 

@@ -28,7 +28,9 @@ driver, after the command is received and before it reaches the motor:
    only the gravity hold remains and the brake dissipates). The tank starts full only to
    ``initial_level_j``.
 
-Both are stepped with an explicit dt and the measured state; deterministic.
+Both are stepped with an explicit dt and the measured state; deterministic. On this 1 kHz path
+``b if b < a else a`` stands for min(a, b) and ``b if b > a else a`` for max(a, b): the same
+values, without the builtins' call overhead.
 """
 
 from __future__ import annotations
@@ -193,7 +195,10 @@ class EnergyTank:
         """Factor in [0, 1] on the friction part of the envelope: 1 while the tank is above its
         low level, falling linearly to 0 when it is empty."""
         level = self.state.tank_level_j
-        return 1.0 if level >= self._low else max(0.0, level / self._low)
+        if level >= self._low:
+            return 1.0
+        x = level / self._low
+        return x if x > 0.0 else 0.0
 
     def update(
         self, dt_s: float, motor_force_n: float, gravity_force_n: float, rdot_mps: float
@@ -210,7 +215,8 @@ class EnergyTank:
         if power > 0.0:
             st.injected_j += power * dt_s
         st.credited_j += dissipation * dt_s
-        st.tank_level_j = min(self._max, st.tank_level_j + (dissipation - power) * dt_s)
+        level = st.tank_level_j + (dissipation - power) * dt_s
+        st.tank_level_j = level if level < self._max else self._max
 
 
 class PassivityGuard:
@@ -236,7 +242,9 @@ class PassivityGuard:
         p = self._p
         s = compensator(rdot_mps, p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.kc_max)
         s *= self._tank.scale()
-        return (min(0.0, gravity_n + min(0.0, s)), max(0.0, gravity_n + max(0.0, s)))
+        lo = gravity_n + (s if s < 0.0 else 0.0)
+        hi = gravity_n + (s if s > 0.0 else 0.0)
+        return (lo if lo < 0.0 else 0.0, hi if hi > 0.0 else 0.0)
 
     def envelope_n(self, rdot_mps: float, phi_rad: float) -> tuple[float, float]:
         """(lowest, highest) motor force along +r (N) allowed now; 0 is always inside: the gravity

@@ -92,7 +92,10 @@ class SimBackend:
         return list(h) if isinstance(h, tuple) else h.tolist()
 
     def apply(self, command: FloatArray | Sequence[float]) -> None:
-        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if type(command) is list:
+            c = command  # only read
+        else:
+            c = command.tolist() if isinstance(command, np.ndarray) else list(command)
         if len(c) != 4:
             raise ValueError(f"command must have 4 values, got {len(c)}")
         cur = self.lut.current

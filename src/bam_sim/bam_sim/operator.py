@@ -103,7 +103,8 @@ class Operator:
         self._tremor: list[float] = (params.tremor_std_N * self._rng.standard_normal(3)).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
-        k = 3 * max(0, math.floor(t / self.params.tremor_sample_s))
+        k = math.floor(t / self.params.tremor_sample_s)
+        k = 3 * k if k > 0 else 0
         while k >= len(self._tremor):
             xi = self._rng.standard_normal((_CHUNK, 3))
             zi = (self._a * np.array(self._tremor[-3:]))[None, :]

@@ -535,7 +535,9 @@ class SimulatedBAM:
         self._fh = (fx, fy, fz)
         self._brakes.set_current(c0, c1, c2)
         lim = self.params.motor.torque_limit_Nm
-        tau_cmd = min(max(c3, -lim), lim)
+        tau_cmd = -lim if -lim > c3 else c3  # min(max(c3, -lim), lim) without the builtins
+        if lim < tau_cmd:
+            tau_cmd = lim
         if dt == self._step_dt and self.params is self._step_p:  # cached for this dt
             n, h = self._step_nh
         else:

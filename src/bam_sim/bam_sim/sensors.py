@@ -55,15 +55,6 @@ class ForceTorqueSensor:
         self._res = (params.ft_force_resolution_N, params.ft_torque_resolution_Nm)
         self._range = (*params.ft_force_range_N, *params.ft_torque_range_Nm)
 
-    def _draw6(self) -> int:
-        """Index of the next six noise samples (standard normal) in the current block."""
-        i = self._i
-        if i + 6 > len(self._noise):
-            self._noise = self._rng.standard_normal((_NOISE_BLOCK, 6)).ravel().tolist()
-            i = 0
-        self._i = i + 6
-        return i
-
     def read(
         self,
         theta_rad: float,
@@ -77,8 +68,12 @@ class ForceTorqueSensor:
         (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad); ``cs``: their
         :func:`~bam_control.kinematics.trig` when the caller has it."""
         f0, f1, f2 = attitude_t_times(theta_rad, phi_rad, fx_n, fy_n, fz_n, cs)
-        i = self._draw6()
+        i = self._i  # the next six noise samples (standard normal) of the current block
         n = self._noise
+        if i + 6 > len(n):
+            self._noise = n = self._rng.standard_normal((_NOISE_BLOCK, 6)).ravel().tolist()
+            i = 0
+        self._i = i + 6
         fs, ts = self._std
         fr, tr = self._res
         force = [
