@@ -139,7 +139,7 @@ from numpy.typing import ArrayLike, NDArray
 from bam_control.brake_hysteresis import InversePlay
 from bam_control.friction import linear_axis_total
 from bam_control.hybrid_switch import HybridSwitch
-from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, lever_arms
+from bam_control.kinematics import Trig, joint_inertias, jt_a_times, jt_times, lever_arms, trig
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
 
 __all__ = ["ControllerOutput", "InteractionController"]
@@ -211,8 +211,7 @@ def _differentiate(
         return [[float(v), 0.0] for v in x]
     w = 2.0 * math.pi * cutoff_hz
     k1, k2 = w * w * dt, 2.0 * w * dt
-    for j, v in enumerate(x):
-        s = state[j]
+    for s, v in zip(state, x, strict=True):
         s[1] += k1 * (v - s[0]) - k2 * s[1]
         s[0] += dt * s[1]
     return state
@@ -520,8 +519,9 @@ class InteractionController:
             self._raise_bad_input(dt, q, qd, f_u, f_ve)
         p = self._p
 
-        ff = jt_times(th, ph, r, fvx, fvy, fvz)  # τ_ve = Jᵀ f_ve, feed-forward of (10)
-        tu = jt_a_times(ph, r, fux, fuy, fuz)  # τ_u = Jᵀ A f_u, the user's joint efforts
+        cs = trig(th, ph)  # shared by the kinematics of this q
+        ff = jt_times(th, ph, r, fvx, fvy, fvz, cs)  # τ_ve = Jᵀ f_ve, feed-forward of (10)
+        tu = jt_a_times(ph, r, fux, fuy, fuz, cs)  # τ_u = Jᵀ A f_u, the user's joint efforts
         err = [ff[0] + tu[0], ff[1] + tu[1], ff[2] + tu[2]]
         self._last_e = err
         self._pr = (ph, r)
@@ -557,7 +557,7 @@ class InteractionController:
             u_raw = [0.0, 0.0, 0.0]
         else:
             gains = self._gains_at(ph, r) if self._sched else self._gains
-            lever = lever_arms(ph, r)
+            lever = lever_arms(ph, r, cs)
             if self._filtered:
                 self._release_step(dt, ff, tu, lever)
             speed = (abs(qd_y) * lever[0], abs(qd_p) * lever[1], abs(qd_r))
@@ -565,7 +565,7 @@ class InteractionController:
             inertia_eff = _ZERO3
             if self._need_qdd:
                 qd3 = (qd_y, qd_p, qd_r)
-                inertia_qdd = self._inertia_times_qdd(dt, qd3, ph, r)
+                inertia_qdd = self._inertia_times_qdd(dt, qd3, ph, r, cs)
                 if p.inertia_ff_gain > 0.0:
                     fwd = self._feed_forward(ff, inertia_qdd)
                 inertia_eff = _inertia_efforts(qd3, inertia_qdd)
@@ -589,9 +589,14 @@ class InteractionController:
         b0 = l0 if l0 < b0 else b0
         b1 = p.kb_pitch * abs(u_app[1]) / g1
         b1 = l1 if l1 < b1 else b1
-        if self._hyst:
+        if self._hyst:  # a play of width 0 is the identity on [0, limit]: not called
             h0, h1, h2 = self._plays
-            b0, b1, b2 = h0(b0), h1(b1), h2(b2)
+            if h0.width_nm > 0.0:
+                b0 = h0(b0)
+            if h1.width_nm > 0.0:
+                b1 = h1(b1)
+            if h2.width_nm > 0.0:
+                b2 = h2(b2)
         return (
             self._ramped(dt, b0, b1, b2, motor),
             u_app,
@@ -603,10 +608,11 @@ class InteractionController:
         )
 
     def _inertia_times_qdd(
-        self, dt: float, qd: tuple[float, float, float], ph: float, r: float
+        self, dt: float, qd: tuple[float, float, float], ph: float, r: float, cs: Trig
     ) -> list[float]:
         """M̂(q) q̈ per joint (N·m, N·m, N): the controller's parallel-axis inertias times q̈ from
-        the state-variable differentiator on the measured q̇ (module docstring)."""
+        the state-variable differentiator on the measured q̇ (module docstring); ``cs``: the
+        :func:`~bam_control.kinematics.trig` of q."""
         p = self._p
         self._dq = _differentiate(self._dq, qd, dt, p.derivative_filter_hz)
         inertia = joint_inertias(
@@ -616,6 +622,7 @@ class InteractionController:
             p.schedule_pitch_inertia0_kgm2,
             p.schedule_mass_kg,
             p.mass_kg,
+            cs,
         )
         d0, d1, d2 = self._dq
         return [inertia[0] * d0[1], inertia[1] * d1[1], inertia[2] * d2[1]]

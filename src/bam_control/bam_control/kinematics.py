@@ -72,7 +72,8 @@ def trig(theta: Any, phi: Any) -> Trig:
 
 
 def _cos_of(phi: Any) -> Any:
-    """cos φ with :mod:`math` for a number, numpy for an array."""
+    """cos φ with :mod:`math` for a number, numpy for an array (the callers take cos φ from
+    their ``cs`` or, for a float, from :mod:`math` first, without this call)."""
     if type(phi) is float or not isinstance(phi, np.ndarray):
         return _cos(phi)
     return np.cos(phi)
@@ -128,11 +129,12 @@ def grip_position(theta: X, phi: X, r: X, cs: Trig | None = None) -> Vec3:
     return _a(ct, st, cp, sp, r, 0.0, 0.0)
 
 
-def lever_arms(phi: X, r: X) -> Vec3:
+def lever_arms(phi: X, r: X, cs: Trig | None = None) -> Vec3:
     """Lever arms s = (r cos φ, r, 1) (m per rad, m per rad, 1): the column norms of J, so that
     JᵀJ = diag(s²) and a joint effort τ_i is the Cartesian force τ_i / s_i along its direction."""
     one = 1.0 if type(r) is float or not isinstance(r, np.ndarray) else np.ones_like(r)
-    return r * (_cos(phi) if type(phi) is float else _cos_of(phi)), r, one
+    c = cs[2] if cs is not None else _cos(phi) if type(phi) is float else _cos_of(phi)
+    return r * c, r, one
 
 
 def jacobian_times(
@@ -153,11 +155,12 @@ def jt_times(theta: X, phi: X, r: X, fx: X, fy: X, fz: X, cs: Trig | None = None
     return r * cp * f_theta, r * f_phi, f_r
 
 
-def jt_a_times(phi: X, r: X, fx: X, fy: X, fz: X) -> Vec3:
+def jt_a_times(phi: X, r: X, fx: X, fy: X, fz: X, cs: Trig | None = None) -> Vec3:
     """Jᵀ A f for a sensor-frame force f (N): the user's joint efforts in (10)/(11.b) and in the
     free-mode test of Sec. 3.2. Jᵀ A = [[0, r cos φ, 0], [0, 0, r], [1, 0, 0]], so the result is
     (r cos φ · f_y, r · f_z, f_x) in (N·m, N·m, N)."""
-    return r * (_cos(phi) if type(phi) is float else _cos_of(phi)) * fy, r * fz, fx
+    c = cs[2] if cs is not None else _cos(phi) if type(phi) is float else _cos_of(phi)
+    return r * c * fy, r * fz, fx
 
 
 def joint_inertias(
@@ -167,11 +170,12 @@ def joint_inertias(
     pitch_inertia0_kgm2: float,
     point_mass_kg: float,
     linear_mass_kg: float,
+    cs: Trig | None = None,
 ) -> Vec3:
     """Diagonal of the mass matrix M(q) by the parallel-axis theorem (paper Sec. 5), a structure
     plus a point mass m at the grip: (I_θ0 + m r² cos²φ, I_φ0 + m r², m_lin) in (kg·m², kg·m²,
     kg). The simulated plant's dynamics and the controller's gain schedule both use it."""
-    c = _cos(phi) if type(phi) is float else _cos_of(phi)
+    c = cs[2] if cs is not None else _cos(phi) if type(phi) is float else _cos_of(phi)
     mr2 = point_mass_kg * r * r
     return yaw_inertia0_kgm2 + mr2 * c * c, pitch_inertia0_kgm2 + mr2, linear_mass_kg
 

@@ -114,7 +114,7 @@ class SimBackend:
             f = np.asarray(self.hand_force_override, dtype=float)
         elif self.operator_enabled:
             pv = plant._grip_pv()
-            t = plant.t
+            t = plant._t
             if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
                 fl = self.operator._force_xyz(t, *pv)
                 self._hand = fl  # a tuple of floats; the property makes the array on demand

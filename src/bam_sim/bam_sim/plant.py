@@ -169,17 +169,19 @@ def _karnopp_sigmoid(
     hst = h * (Cs + Cb)
     if big <= hst and (v_prev * imp <= 0.0 or -STICK_VELOCITY_MPS < v_prev < STICK_VELOCITY_MPS):
         return 0.0, -imp / h, 0.0
-    hcs = h * Cs
+    hcs, hcb = h * Cs, h * Cb
+    hcsa = hcs * a
     # g(u) = K u + h Cs tanh(a u) + h Cb − |imp| is increasing and concave: Newton from this
     # start (where g ≤ 0) rises monotonically to the root.
     u = (big - hst) / K
     if u < 0.0:
         u = 0.0
-    if big > h * Cb:
+    if big > hcb:
+        tanh = math.tanh
         for _ in range(30):
-            th = math.tanh(a * u)
-            g = K * u + hcs * th + h * Cb - big
-            du = -g / (K + hcs * a * (1.0 - th * th))
+            th = tanh(a * u)
+            g = K * u + hcs * th + hcb - big
+            du = -g / (K + hcsa * (1.0 - th * th))
             u += du
             if du < 1e-15 * (1.0 + u):
                 break
@@ -559,7 +561,6 @@ class SimulatedBAM:
         th, ph, r = self._q
         vth, vph, vr = self._v
         mm = self._mm
-        inertia = self._inertia
         kb0, kb1, kb2 = self._kb
         fc0, fc1, fc2 = self._fc
         b0, b1, b2 = self._b
@@ -577,8 +578,9 @@ class SimulatedBAM:
         w_brakes, w_friction, w_motor = self._w_brakes, self._w_friction, self._w_motor
         w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
         w_stops, w_num = self._w_stops, self._w_num
-        Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
+        i0, i1, i2, i3 = self._inertia
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
+        Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
             c, s = cs[2], cs[3]
             mr2 = mm * r * r
@@ -677,7 +679,7 @@ class SimulatedBAM:
             ph += d1
             r += d2
             cs = trig(th, ph)
-            Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
+            Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
             v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
             ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
             allowed = ke0 + wb + wf + wm + wg + wbal + wh + ws

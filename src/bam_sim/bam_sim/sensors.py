@@ -74,26 +74,24 @@ class ForceTorqueSensor:
             self._noise = n = self._rng.standard_normal((_NOISE_BLOCK, 6)).ravel().tolist()
             i = 0
         self._i = i + 6
+        n0, n1, n2, n3, n4, n5 = n[i : i + 6]
         fs, ts = self._std
         fr, tr = self._res
-        force = [
-            round((f0 + fs * n[i]) / fr) * fr,
-            round((f1 + fs * n[i + 1]) / fr) * fr,
-            round((f2 + fs * n[i + 2]) / fr) * fr,
-        ]
-        torque = [
-            round(ts * n[i + 3] / tr) * tr,
-            round(ts * n[i + 4] / tr) * tr,
-            round(ts * n[i + 5] / tr) * tr,
-        ]
+        a0 = round((f0 + fs * n0) / fr) * fr
+        a1 = round((f1 + fs * n1) / fr) * fr
+        a2 = round((f2 + fs * n2) / fr) * fr
+        m0 = round(ts * n3 / tr) * tr
+        m1 = round(ts * n4 / tr) * tr
+        m2 = round(ts * n5 / tr) * tr
+        force, torque = [a0, a1, a2], [m0, m1, m2]
         lim = self._range
         saturated = (
-            abs(force[0]) > lim[0]
-            or abs(force[1]) > lim[1]
-            or abs(force[2]) > lim[2]
-            or abs(torque[0]) > lim[3]
-            or abs(torque[1]) > lim[4]
-            or abs(torque[2]) > lim[5]
+            abs(a0) > lim[0]
+            or abs(a1) > lim[1]
+            or abs(a2) > lim[2]
+            or abs(m0) > lim[3]
+            or abs(m1) > lim[4]
+            or abs(m2) > lim[5]
         )
         if saturated:  # clip every component to its range
             for values, base in ((force, 0), (torque, 3)):

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import jacobian_times, lever_arms
+from bam_control.kinematics import jacobian_times, lever_arms, trig
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
 from bam_virtual_env.params import CoulombParams
 
@@ -69,9 +69,10 @@ class NonlinearCoulomb(VirtualEnvironment):
         th, ph, r = q
         tau = self._joint_effort(t, qd)
         lmin2 = self._lmin2
+        cs = trig(th, ph)
         k = [0.0, 0.0, 0.0]
-        for i, s in enumerate(lever_arms(ph, r)):
+        for i, s in enumerate(lever_arms(ph, r, cs)):
             s2 = s * s
             if s2 >= lmin2 and tau[i] != 0.0:
                 k[i] = tau[i] / s2
-        return jacobian_times(th, ph, r, k[0], k[1], k[2])
+        return jacobian_times(th, ph, r, k[0], k[1], k[2], cs)

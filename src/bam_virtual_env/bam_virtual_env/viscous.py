@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import attitude, attitude_times, jacobian_times, lever_arms
+from bam_control.kinematics import attitude, attitude_times, jacobian_times, lever_arms, trig
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3
 from bam_virtual_env.params import ViscousParams
 
@@ -55,9 +55,10 @@ class ViscousField(VirtualEnvironment):
         th, ph, r = q
         b0, b1, b2 = self._bf
         if self._joint:
-            s_yaw, s_pitch, _ = lever_arms(ph, r)
+            cs = trig(th, ph)
+            s_yaw, s_pitch, _ = lever_arms(ph, r, cs)
             return attitude_times(
-                th, ph, -b2 * qd[2], -b0 * (s_yaw * qd[0]), -b1 * (s_pitch * qd[1])
+                th, ph, -b2 * qd[2], -b0 * (s_yaw * qd[0]), -b1 * (s_pitch * qd[1]), cs
             )
         vx, vy, vz = jacobian_times(th, ph, r, qd[0], qd[1], qd[2])
         return -b0 * vx, -b1 * vy, -b2 * vz
