@@ -276,6 +276,7 @@ class InteractionController:
         "_i",
         "_last_e",
         "_lp",
+        "_m_hat",
         "_need_qdd",
         "_observe",
         "_p",
@@ -303,6 +304,7 @@ class InteractionController:
         self._sched = self._p.gain_schedule == "inertia"
         self._need_qdd = self._needs_acceleration(self._p)
         self._observe = self._observes(self._p)
+        self._m_hat = self._inertia_estimates(self._p)
         self._gain_est = [1.0, 1.0, 1.0]
         self._plays = self._inverse_plays(self._p)
         self._hyst = any(w > 0.0 for w in self._p.brake_hysteresis_nm)
@@ -386,9 +388,19 @@ class InteractionController:
         )
 
     @staticmethod
-    def _observes(p: ControllerParams) -> bool:
-        """Whether the brake-gain observer runs on any joint."""
-        return any(t > 0.0 for t in p.brake_gain_tau_s)
+    def _inertia_estimates(p: ControllerParams) -> tuple[float, float, float, float]:
+        """The estimates of :func:`joint_inertias` for M̂(q) (I_θ0, I_φ0, m, m_lin)."""
+        return (
+            p.schedule_yaw_inertia0_kgm2,
+            p.schedule_pitch_inertia0_kgm2,
+            p.schedule_mass_kg,
+            p.mass_kg,
+        )
+
+    @staticmethod
+    def _observes(p: ControllerParams) -> tuple[int, ...]:
+        """The joints the brake-gain observer runs on (T_g > 0; none: it is off)."""
+        return tuple(j for j, t in enumerate(p.brake_gain_tau_s) if t > 0.0)
 
     @staticmethod
     def _hybrid_switch(p: ControllerParams) -> HybridSwitch:
@@ -466,6 +478,7 @@ class InteractionController:
         self._sched = params.gain_schedule == "inertia"
         self._need_qdd = self._needs_acceleration(params)
         self._observe = self._observes(params)
+        self._m_hat = self._inertia_estimates(params)
         if params.brake_hysteresis_nm != old.brake_hysteresis_nm:
             self._plays = self._inverse_plays(params)
             self._hyst = any(w > 0.0 for w in params.brake_hysteresis_nm)
@@ -613,17 +626,8 @@ class InteractionController:
         """M̂(q) q̈ per joint (N·m, N·m, N): the controller's parallel-axis inertias times q̈ from
         the state-variable differentiator on the measured q̇ (module docstring); ``cs``: the
         :func:`~bam_control.kinematics.trig` of q."""
-        p = self._p
-        self._dq = _differentiate(self._dq, qd, dt, p.derivative_filter_hz)
-        inertia = joint_inertias(
-            ph,
-            r,
-            p.schedule_yaw_inertia0_kgm2,
-            p.schedule_pitch_inertia0_kgm2,
-            p.schedule_mass_kg,
-            p.mass_kg,
-            cs,
-        )
+        self._dq = _differentiate(self._dq, qd, dt, self._p.derivative_filter_hz)
+        inertia = joint_inertias(ph, r, *self._m_hat, cs)
         d0, d1, d2 = self._dq
         return [inertia[0] * d0[1], inertia[1] * d1[1], inertia[2] * d2[1]]
 
@@ -654,9 +658,9 @@ class InteractionController:
         b_i meant to be rendered (joint units)."""
         p = self._p
         lo_g, hi_g = p.brake_gain_range
-        for j in range(3):
+        for j in self._observe:  # the joints with T_g > 0
             f, b, tau = ff[j], effort[j], p.brake_gain_tau_s[j]
-            if tau <= 0.0 or f == 0.0 or b <= 0.0 or self._free[j]:
+            if f == 0.0 or b <= 0.0 or self._free[j]:
                 continue
             if speed[j] < p.brake_gain_min_speed_mps:
                 continue

@@ -109,26 +109,30 @@ class BrakeBank:
         imax, radii, inv_n = self._imax, self._radii, self._inv_n
         w, s0, ks = self._w, self._s0, self._k_span
         th = self.params.threshold_current_A
-        cur, target = self.currents_A, self.targets_Nm
+        cur, target, plays = self.currents_A, self.targets_Nm, self._plays
+        plays_k = range(len(radii))
         for j, i in enumerate((i_yaw_A, i_pitch_A, i_linear_A)):
             if i > imax:
                 i = imax
-            if i == cur[j]:
-                continue  # rate independent: an unchanged current changes nothing
-            cur[j] = i
-            ys = self._plays[j]
-            x = 0.0
-            for k, r in enumerate(radii):
-                y = ys[k]
-                if y < i - r:
-                    y = i - r
-                elif y > i + r:
-                    y = i + r
-                if y < 0.0:
-                    y = 0.0
-                ys[k] = y
-                x += y
-            target[j] = _curve(x * inv_n - th, w, s0, self._spans[j], ks)
+            if i != cur[j]:  # rate independent: an unchanged current changes nothing
+                cur[j] = i
+                ys = plays[j]
+                x = 0.0
+                for k in plays_k:
+                    r = radii[k]
+                    y = ys[k]
+                    lo = i - r
+                    if y < lo:
+                        y = lo
+                    else:
+                        hi = i + r
+                        if y > hi:
+                            y = hi
+                    if y < 0.0:
+                        y = 0.0
+                    ys[k] = y
+                    x += y
+                target[j] = _curve(x * inv_n - th, w, s0, self._spans[j], ks)
 
     def magnetizing_currents_A(self) -> tuple[float, float, float]:
         """The hysteresis operator's outputs x (A) per brake."""
