@@ -42,16 +42,19 @@ class ExecStats:
     """Execution times (ns) of a callback in a preallocated ring; percentiles on demand (µs)."""
 
     def __init__(self, window: int = 4096) -> None:
-        self._buf = np.zeros(int(window), dtype=np.int64)
+        # a list, not an array: a store into a list is several times cheaper than into an int64
+        # array, and record() runs every cycle on the 1 kHz paths
+        self._size = int(window)
+        self._buf: list[int] = [0] * self._size
         self._n = 0
 
     def record(self, ns: int) -> None:
-        self._buf[self._n % self._buf.size] = ns
+        self._buf[self._n % self._size] = ns
         self._n += 1
 
     def snapshot(self, prefix: str = "exec") -> dict[str, float]:
         """``{prefix}_p50_us``, ``_p99_us``, ``_max_us``, ``_mean_us`` (µs) over the window."""
-        n = min(self._n, self._buf.size)
+        n = min(self._n, self._size)
         if n == 0:
             return {
                 f"{prefix}_p50_us": 0.0,
@@ -59,7 +62,7 @@ class ExecStats:
                 f"{prefix}_max_us": 0.0,
                 f"{prefix}_mean_us": 0.0,
             }
-        v = self._buf[:n]
+        v = np.array(self._buf[:n], dtype=np.int64)
         p50, p99 = np.percentile(v, (50.0, 99.0))
         return {
             f"{prefix}_p50_us": float(p50) / 1e3,
