@@ -245,14 +245,14 @@ def _add_unwinding(target: list[float], other: list[float], i: int, inc: float) 
     target[i] += inc
 
 
-def _vec3(x: Any, name: str) -> list[float]:
+def _vec3(x: Any, name: str) -> tuple[float, float, float]:
     """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple);
     ValueError for anything else."""
     if type(x) is np.ndarray:
         x = x.tolist()
     try:
         a, b, c = x
-        return [float(a), float(b), float(c)]
+        return float(a), float(b), float(c)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must have 3 finite numbers, got {x!r}") from None
 

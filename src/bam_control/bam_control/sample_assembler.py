@@ -254,18 +254,6 @@ class SampleAssembler:
         ve = self._ve
         return ve is not None and ve[0] == stamp_ns
 
-    def _ve_for(self, stamp_ns: int) -> Any:
-        """The f_ve a step of ``stamp_ns`` gets: the newest, if a VE publishes and it is at most
-        ``ve_timeout_s`` older than the sample (its age kept in :attr:`ve_age`); else None (free
-        motion)."""
-        ve = self._ve
-        if ve is not None and self.ve_expected:
-            age = stamp_ns - ve[0]
-            if 0 <= age <= self._ve_ns:
-                self.ve_age.record(age)
-                return ve[1]
-        return None
-
     def _step(self, pending: tuple[int, Any, Any], complete: bool) -> tuple[Step, ...]:
         self._pending = None
         stamp, q, qd = pending
@@ -277,7 +265,15 @@ class SampleAssembler:
         if wrench is None or abs(stamp - wrench[0]) > self._sensor_ns:
             self.counts["no_wrench"] += 1
             return ()
-        f_ve = self._ve_for(stamp)
+        # The f_ve of the step: the newest, if a VE publishes and it is at most ve_timeout_s
+        # older than the sample (its age kept in ve_age); else None (free motion).
+        f_ve = None
+        ve = self._ve
+        if ve is not None and self.ve_expected:
+            age = stamp - ve[0]
+            if 0 <= age <= self._ve_ns:
+                self.ve_age.record(age)
+                f_ve = ve[1]
         if f_ve is None:
             self.counts["ve_absent_steps"] += 1
         if last is None:

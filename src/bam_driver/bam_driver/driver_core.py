@@ -374,6 +374,7 @@ class DriverCore:
         self._bias_t = np.zeros(3)
         self._bias_f_l = [0.0, 0.0, 0.0]
         self._bias_t_l = [0.0, 0.0, 0.0]
+        self._tared = False  # a bias was measured (else it is zero)
         self.counters: dict[str, int] = dict.fromkeys(_COUNTERS, 0)
         self._fault = ""
         self._was_fresh = False
@@ -592,9 +593,12 @@ class DriverCore:
             cnt["ft_saturated"] += 1
         if self._tare is not None and self._tare.status == "collecting":
             self._collect_tare(force, torque, speed_ok, sat)
-        bf, bt = self._bias_f_l, self._bias_t_l
-        ft = [force[0] - bf[0], force[1] - bf[1], force[2] - bf[2]]
-        tt = [torque[0] - bt[0], torque[1] - bt[1], torque[2] - bt[2]]
+        if self._tared:
+            bf, bt = self._bias_f_l, self._bias_t_l
+            ft = [force[0] - bf[0], force[1] - bf[1], force[2] - bf[2]]
+            tt = [torque[0] - bt[0], torque[1] - bt[1], torque[2] - bt[2]]
+        else:  # no bias yet: x − 0.0 is x, bit for bit (−0.0 and NaN too)
+            ft, tt = force, torque
         self._last = (pos, ft, tt, cur, sat)
         return pos, vel, ft, tt, cur, sat, applied, safe or bool(self._fault), self._fault
 
@@ -633,6 +637,7 @@ class DriverCore:
             self._bias_t = self._tare_sum_t / self._tare_n
             self._bias_f_l = self._bias_f.tolist()
             self._bias_t_l = self._bias_t.tolist()
+            self._tared = True
             self._tare = TareResult("success", self._bias_f.copy(), self._bias_t.copy())
             self.counters["tare_success"] += 1
 

@@ -408,9 +408,14 @@ class SimulatedBAM:
     def stop_potential_J(self) -> float:
         """Energy stored in the end-stop springs (J)."""
         e = 0.0
-        for i in range(3):
-            pen = max(self._lo[i] - self._q[i], self._q[i] - self._hi[i], 0.0)
-            e += 0.5 * self._ks[i] * pen * pen
+        for q, lo, hi, k in zip(self._q, self._lo, self._hi, self._ks, strict=True):
+            pen = lo - q  # max(lo − q, q − hi, 0), without the builtin
+            above = q - hi
+            if above > pen:
+                pen = above
+            if pen < 0.0:
+                pen = 0.0
+            e += 0.5 * k * pen * pen
         return e
 
     def balance_potential_abs_J(self) -> float:
@@ -564,7 +569,9 @@ class SimulatedBAM:
         kb0, kb1, kb2 = self._kb
         fc0, fc1, fc2 = self._fc
         b0, b1, b2 = self._b
-        lo, hi, ks, ds = self._lo, self._hi, self._ks, self._ds
+        lo0, lo1, lo2 = self._lo
+        hi0, hi1, hi2 = self._hi
+        ks, ds = self._ks, self._ds
         mg, gmu0, gmu1, kappa = self._mg, self._gmu0, self._gmu1, self._kappa
         km, half_alpha = self._km, self._half_alpha
         motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
@@ -582,7 +589,7 @@ class SimulatedBAM:
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
         Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
-            c, s = cs[2], cs[3]
+            _, _, c, s = cs
             mr2 = mm * r * r
             ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
 
@@ -623,8 +630,8 @@ class SimulatedBAM:
                 v0, f0 = 0.0, -imp / h
             s0 = 0.0
             qn = th + h * v0
-            if qn < lo[0] or qn > hi[0]:
-                v0, f0, s0 = _solve_joint(Mth, imp, h, b0, C0, th, lo[0], hi[0], ks[0], ds[0])
+            if qn < lo0 or qn > hi0:
+                v0, f0, s0 = _solve_joint(Mth, imp, h, b0, C0, th, lo0, hi0, ks[0], ds[0])
             imp = Mph * vph + h * (qh1 + qb1 + dT1)
             hc = h * C1
             if imp > hc:
@@ -635,15 +642,15 @@ class SimulatedBAM:
                 v1, f1 = 0.0, -imp / h
             s1 = 0.0
             qn = ph + h * v1
-            if qn < lo[1] or qn > hi[1]:
-                v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo[1], hi[1], ks[1], ds[1])
+            if qn < lo1 or qn > hi1:
+                v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo1, hi1, ks[1], ds[1])
             imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
             v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b2, h, cj2, cb2, half_alpha, vr)
             s2 = 0.0
             qn = r + h * v2
-            if qn < lo[2] or qn > hi[2]:
+            if qn < lo2 or qn > hi2:
                 v2, f2, fb2, s2 = _solve_linear(
-                    Mr, imp, h, b2, cj2, cb2, half_alpha, vr, r, lo[2], hi[2], ks[2], ds[2]
+                    Mr, imp, h, b2, cj2, cb2, half_alpha, vr, r, lo2, hi2, ks[2], ds[2]
                 )
 
             # works = force · displacement (h v')
