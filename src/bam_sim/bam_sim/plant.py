@@ -586,6 +586,8 @@ class SimulatedBAM:
         w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
         w_stops, w_num = self._w_stops, self._w_num
         i0, i1, i2, i3 = self._inertia
+        hb0, hb1, hb2 = h * b0, h * b1, h * b2  # the same products in every substep
+        nmg, ngmu1 = -mg, -gmu1
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
         Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
@@ -610,9 +612,9 @@ class SimulatedBAM:
             # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
             # residual −∇V_b, motor, ∂T/∂q
             qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz, cs)
-            qg2 = -mg * s
+            qg2 = nmg * s
             qb1 = -(gmu0 + gmu1 * r) * c - kappa * ph
-            qb2 = -gmu1 * s
+            qb2 = ngmu1 * s
             dT1 = -mr2 * c * s * vth * vth
             dT2 = mm * r * (c * c * vth * vth + vph * vph)
 
@@ -623,9 +625,9 @@ class SimulatedBAM:
             imp = Mth * vth + h * qh0
             hc = h * C0
             if imp > hc:
-                v0, f0 = (imp - hc) / (Mth + h * b0), -C0
+                v0, f0 = (imp - hc) / (Mth + hb0), -C0
             elif imp < -hc:
-                v0, f0 = (imp + hc) / (Mth + h * b0), C0
+                v0, f0 = (imp + hc) / (Mth + hb0), C0
             else:
                 v0, f0 = 0.0, -imp / h
             s0 = 0.0
@@ -635,9 +637,9 @@ class SimulatedBAM:
             imp = Mph * vph + h * (qh1 + qb1 + dT1)
             hc = h * C1
             if imp > hc:
-                v1, f1 = (imp - hc) / (Mph + h * b1), -C1
+                v1, f1 = (imp - hc) / (Mph + hb1), -C1
             elif imp < -hc:
-                v1, f1 = (imp + hc) / (Mph + h * b1), C1
+                v1, f1 = (imp + hc) / (Mph + hb1), C1
             else:
                 v1, f1 = 0.0, -imp / h
             s1 = 0.0
@@ -645,7 +647,7 @@ class SimulatedBAM:
             if qn < lo1 or qn > hi1:
                 v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo1, hi1, ks[1], ds[1])
             imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
-            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b2, h, cj2, cb2, half_alpha, vr)
+            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + hb2, h, cj2, cb2, half_alpha, vr)
             s2 = 0.0
             qn = r + h * v2
             if qn < lo2 or qn > hi2:
