@@ -211,7 +211,8 @@ def _differentiate(
         return [[float(v), 0.0] for v in x]
     w = 2.0 * math.pi * cutoff_hz
     k1, k2 = w * w * dt, 2.0 * w * dt
-    for s, v in zip(state, x, strict=True):
+    for j, v in enumerate(x):
+        s = state[j]
         s[1] += k1 * (v - s[0]) - k2 * s[1]
         s[0] += dt * s[1]
     return state
@@ -588,7 +589,8 @@ class InteractionController:
 
         # Linear axis: (2) + (8) + (12), then (9); the brake-gain observer's ĝ divides the
         # brake torques asked from the driver's table (1 when off).
-        f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
+        fc, b, alpha, kc, m, g = self._comp  # positional: a starred call is not specialized
+        f_comp = linear_axis_total(qd_r, ph, u_app[2], fc, b, alpha, kc, m, g)
         l0, l1, l2 = p.brake_torque_limit_nm
         g0, g1, g2 = self._gain_est
         motor, b2, motor_mode = self._switch(f_comp, fux)
@@ -627,7 +629,8 @@ class InteractionController:
         the state-variable differentiator on the measured q̇ (module docstring); ``cs``: the
         :func:`~bam_control.kinematics.trig` of q."""
         self._dq = _differentiate(self._dq, qd, dt, self._p.derivative_filter_hz)
-        inertia = joint_inertias(ph, r, *self._m_hat, cs)
+        i0, i1, m, m_lin = self._m_hat
+        inertia = joint_inertias(ph, r, i0, i1, m, m_lin, cs)
         d0, d1, d2 = self._dq
         return [inertia[0] * d0[1], inertia[1] * d1[1], inertia[2] * d2[1]]
 

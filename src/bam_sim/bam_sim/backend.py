@@ -116,7 +116,8 @@ class SimBackend:
             pv = plant._grip_pv()
             t = plant._t
             if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
-                fl = self.operator._force_xyz(t, *pv)
+                px, py, pz, vx, vy, vz = pv
+                fl = self.operator._force_xyz(t, px, py, pz, vx, vy, vz)
                 self._hand = fl  # a tuple of floats; the property makes the array on demand
                 plant.step(dt_s, self._cmd, fl)
                 return
