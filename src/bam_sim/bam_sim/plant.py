@@ -442,11 +442,14 @@ class SimulatedBAM:
 
     def grip_position(self) -> NDArray[np.float64]:
         """Grip position p(q) = r e_r in ``bam_base`` (m)."""
-        return np.array(grip_position(*self._q))
+        th, ph, r = self._q
+        return np.array(grip_position(th, ph, r, self._cs))
 
     def grip_velocity(self) -> NDArray[np.float64]:
         """Grip velocity ṗ = J(q) q̇ in ``bam_base`` (m/s)."""
-        return np.array(jacobian_times(*self._q, *self._v))
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        return np.array(jacobian_times(th, ph, r, vth, vph, vr, self._cs))
 
     # ------------------------------------------------------------------ sensors
     def encoders(self) -> NDArray[np.float64]:
