@@ -37,6 +37,16 @@ def test_commands_stay_in_range_and_zero_stays_zero(desired: list[float], width:
 
 
 @settings(max_examples=60, deadline=None)
+@given(desired=st.lists(st.floats(0.0, LIMIT, allow_nan=False), min_size=1, max_size=200))
+def test_a_play_of_width_zero_is_the_identity_on_its_range(desired: list[float]) -> None:
+    """What lets the controller skip the zero-width plays: on [0, limit] the command is the
+    desired torque itself, bit for bit, whatever came before."""
+    inv = InversePlay(0.0, LIMIT)
+    for b in desired:
+        assert inv(b).hex() == b.hex()
+
+
+@settings(max_examples=60, deadline=None)
 @given(desired=st.lists(st.floats(W, LIMIT - W, allow_nan=False), min_size=1, max_size=200))
 def test_the_play_of_the_commands_follows_the_desired_torque_within_the_turn_margin(
     desired: list[float],

@@ -21,6 +21,7 @@ from bam_control.kinematics import (
     jt_a_times,
     jt_times,
     lever_arms,
+    trig,
     unit_vectors,
 )
 
@@ -84,6 +85,27 @@ def test_products_equal_matrix_products(
     np.testing.assert_allclose(attitude_t_times(th, ph, fx, fy, fz), a.T @ f, atol=1e-9)
     # the lever arms are J's column norms
     np.testing.assert_allclose(np.abs(lever_arms(ph, r)), np.linalg.norm(j, axis=0), atol=1e-12)
+
+
+@settings(max_examples=100, deadline=None)
+@given(angles, pitches, radii, forces, forces, forces)
+def test_the_shared_trig_gives_the_same_bits(
+    th: float, ph: float, r: float, fx: float, fy: float, fz: float
+) -> None:
+    """cs = trig(θ, φ) passed to a product changes nothing, bit for bit (the 1 kHz paths share
+    one evaluation per configuration)."""
+    cs = trig(th, ph)
+    for fn, args in (
+        (jt_times, (th, ph, r, fx, fy, fz)),
+        (jacobian_times, (th, ph, r, fx, fy, fz)),
+        (attitude_times, (th, ph, fx, fy, fz)),
+        (attitude_t_times, (th, ph, fx, fy, fz)),
+        (jt_a_times, (ph, r, fx, fy, fz)),
+        (grip_position, (th, ph, r)),
+        (lever_arms, (ph, r)),
+        (joint_inertias, (ph, r, 0.6, 0.5, 3.0, 3.56)),
+    ):
+        assert [x.hex() for x in fn(*args, cs)] == [x.hex() for x in fn(*args)], fn.__name__
 
 
 def test_products_on_arrays_equal_the_float_path() -> None:

@@ -120,6 +120,26 @@ def test_tare_success_at_rest_and_refused_while_moving():
     assert core2.tare_result.status == "refused"
 
 
+def test_velocity_estimator_list_path_is_the_array_path_and_the_window_slope():
+    """The 1 kHz path (a list of three floats: scalar stores, prebuilt views) gives the bits of
+    the array path, and the full-window estimate is np.dot of the slope weights with the last
+    ``window`` samples in time order (to rounding: another buffer may take another kernel
+    path)."""
+    rng = np.random.default_rng(5)
+    a, b = VelocityEstimator(15, 0.001), VelocityEstimator(15, 0.001)
+    w = a._slope_weights(15)
+    hist: list[list[float]] = []
+    for _ in range(60):
+        pos = (np.round(rng.normal(0.0, 1.0, 3) / 1e-4) * 1e-4).tolist()
+        hist.append(pos)
+        va, vb = a.update(pos), b.update(np.array(pos))
+        assert va.tobytes() == vb.tobytes()
+        if len(hist) >= 15:
+            np.testing.assert_allclose(va, np.dot(w, np.array(hist[-15:])), rtol=1e-12, atol=1e-9)
+    a.reset()
+    assert a.update([1.0, 2.0, 3.0]).tolist() == [0.0, 0.0, 0.0]
+
+
 def test_velocity_estimator_ramp_and_sine():
     dt, q = 0.001, 5e-6
     est = VelocityEstimator(15, dt, n=1)
