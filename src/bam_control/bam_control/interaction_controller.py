@@ -139,7 +139,7 @@ from numpy.typing import ArrayLike, NDArray
 from bam_control.brake_hysteresis import InversePlay
 from bam_control.friction import linear_axis_total
 from bam_control.hybrid_switch import HybridSwitch
-from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, lever_arms
+from bam_control.kinematics import Trig, joint_inertias, jt_a_times, jt_times, lever_arms, trig
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
 
 __all__ = ["ControllerOutput", "InteractionController"]
@@ -246,14 +246,14 @@ def _add_unwinding(target: list[float], other: list[float], i: int, inc: float) 
     target[i] += inc
 
 
-def _vec3(x: Any, name: str) -> list[float]:
+def _vec3(x: Any, name: str) -> tuple[float, float, float]:
     """Three plain floats from a numpy array or a sequence (fast path for ndarray/list/tuple);
     ValueError for anything else."""
     if type(x) is np.ndarray:
         x = x.tolist()
     try:
         a, b, c = x
-        return [float(a), float(b), float(c)]
+        return float(a), float(b), float(c)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must have 3 finite numbers, got {x!r}") from None
 
@@ -277,7 +277,9 @@ class InteractionController:
         "_i",
         "_last_e",
         "_lp",
+        "_m_hat",
         "_need_qdd",
+        "_observe",
         "_p",
         "_plays",
         "_pr",
@@ -302,6 +304,8 @@ class InteractionController:
         self._filtered = self._p.release_rule == "filtered"
         self._sched = self._p.gain_schedule == "inertia"
         self._need_qdd = self._needs_acceleration(self._p)
+        self._observe = self._observes(self._p)
+        self._m_hat = self._inertia_estimates(self._p)
         self._gain_est = [1.0, 1.0, 1.0]
         self._plays = self._inverse_plays(self._p)
         self._hyst = any(w > 0.0 for w in self._p.brake_hysteresis_nm)
@@ -385,6 +389,21 @@ class InteractionController:
         )
 
     @staticmethod
+    def _inertia_estimates(p: ControllerParams) -> tuple[float, float, float, float]:
+        """The estimates of :func:`joint_inertias` for M̂(q) (I_θ0, I_φ0, m, m_lin)."""
+        return (
+            p.schedule_yaw_inertia0_kgm2,
+            p.schedule_pitch_inertia0_kgm2,
+            p.schedule_mass_kg,
+            p.mass_kg,
+        )
+
+    @staticmethod
+    def _observes(p: ControllerParams) -> tuple[int, ...]:
+        """The joints the brake-gain observer runs on (T_g > 0; none: it is off)."""
+        return tuple(j for j, t in enumerate(p.brake_gain_tau_s) if t > 0.0)
+
+    @staticmethod
     def _hybrid_switch(p: ControllerParams) -> HybridSwitch:
         """(9) of the linear axis with the parameters' δ, gearings and torque limits."""
         return HybridSwitch(
@@ -435,7 +454,9 @@ class InteractionController:
         r = self._ramp
         if r >= 1.0:
             return [b0, b1, b2, motor]
-        r = min(1.0, r + dt / self._p.enable_ramp_s)
+        r += dt / self._p.enable_ramp_s
+        if r > 1.0:  # min(1.0, r)
+            r = 1.0
         self._ramp = r
         g = r * r * (3.0 - 2.0 * r)
         return [g * b0, g * b1, g * b2, g * motor]
@@ -457,6 +478,8 @@ class InteractionController:
         self._filtered = params.release_rule == "filtered"
         self._sched = params.gain_schedule == "inertia"
         self._need_qdd = self._needs_acceleration(params)
+        self._observe = self._observes(params)
+        self._m_hat = self._inertia_estimates(params)
         if params.brake_hysteresis_nm != old.brake_hysteresis_nm:
             self._plays = self._inverse_plays(params)
             self._hyst = any(w > 0.0 for w in params.brake_hysteresis_nm)
@@ -510,8 +533,9 @@ class InteractionController:
             self._raise_bad_input(dt, q, qd, f_u, f_ve)
         p = self._p
 
-        ff = jt_times(th, ph, r, fvx, fvy, fvz)  # τ_ve = Jᵀ f_ve, feed-forward of (10)
-        tu = jt_a_times(ph, r, fux, fuy, fuz)  # τ_u = Jᵀ A f_u, the user's joint efforts
+        cs = trig(th, ph)  # shared by the kinematics of this q
+        ff = jt_times(th, ph, r, fvx, fvy, fvz, cs)  # τ_ve = Jᵀ f_ve, feed-forward of (10)
+        tu = jt_a_times(ph, r, fux, fuy, fuz, cs)  # τ_u = Jᵀ A f_u, the user's joint efforts
         err = [ff[0] + tu[0], ff[1] + tu[1], ff[2] + tu[2]]
         self._last_e = err
         self._pr = (ph, r)
@@ -520,10 +544,13 @@ class InteractionController:
             # Open loop (Sec. 4.1): the VE effort straight to the brakes, nothing else.
             self.reset()
             self._last_e = err
-            lim = p.brake_torque_limit_nm
-            b0 = min(p.kb_yaw * abs(ff[0]), lim[0])
-            b1 = min(p.kb_pitch * abs(ff[1]), lim[1])
-            b2 = min(p.kb_linear_m * abs(ff[2]), lim[2])
+            l0, l1, l2 = p.brake_torque_limit_nm
+            b0 = p.kb_yaw * abs(ff[0])  # each min(b, limit)
+            b0 = l0 if l0 < b0 else b0
+            b1 = p.kb_pitch * abs(ff[1])
+            b1 = l1 if l1 < b1 else b1
+            b2 = p.kb_linear_m * abs(ff[2])
+            b2 = l2 if l2 < b2 else b2
             return (
                 self._ramped(dt, b0, b1, b2, 0.0),
                 ff,
@@ -544,7 +571,7 @@ class InteractionController:
             u_raw = [0.0, 0.0, 0.0]
         else:
             gains = self._gains_at(ph, r) if self._sched else self._gains
-            lever = lever_arms(ph, r)
+            lever = lever_arms(ph, r, cs)
             if self._filtered:
                 self._release_step(dt, ff, tu, lever)
             speed = (abs(qd_y) * lever[0], abs(qd_p) * lever[1], abs(qd_r))
@@ -552,31 +579,39 @@ class InteractionController:
             inertia_eff = _ZERO3
             if self._need_qdd:
                 qd3 = (qd_y, qd_p, qd_r)
-                inertia_qdd = self._inertia_times_qdd(dt, qd3, ph, r)
+                inertia_qdd = self._inertia_times_qdd(dt, qd3, ph, r, cs)
                 if p.inertia_ff_gain > 0.0:
                     fwd = self._feed_forward(ff, inertia_qdd)
                 inertia_eff = _inertia_efforts(qd3, inertia_qdd)
             u_app, u_raw = self._pi_step(
                 dt, fwd, tu, err, p.free_threshold, gains, speed, inertia_eff
             )
-            observe = any(t > 0.0 for t in p.brake_gain_tau_s)
 
         # Linear axis: (2) + (8) + (12), then (9); the brake-gain observer's ĝ divides the
         # brake torques asked from the driver's table (1 when off).
-        f_comp = linear_axis_total(qd_r, ph, u_app[2], *self._comp)
-        lim = p.brake_torque_limit_nm
+        fc, b, alpha, kc, m, g = self._comp  # positional: a starred call is not specialized
+        f_comp = linear_axis_total(qd_r, ph, u_app[2], fc, b, alpha, kc, m, g)
+        l0, l1, l2 = p.brake_torque_limit_nm
         g0, g1, g2 = self._gain_est
         motor, b2, motor_mode = self._switch(f_comp, fux)
         if g2 != 1.0:
-            b2 = min(b2 / g2, lim[2])
-        if f_ve is not None and observe:
+            b2 /= g2
+            b2 = l2 if l2 < b2 else b2  # min(b2, limit), as below
+        if f_ve is not None and self._observe:
             effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
             self._observe_gain(dt, ff, err, effort, speed, lever)
-        b0 = min(p.kb_yaw * abs(u_app[0]) / g0, lim[0])
-        b1 = min(p.kb_pitch * abs(u_app[1]) / g1, lim[1])
-        if self._hyst:
+        b0 = p.kb_yaw * abs(u_app[0]) / g0
+        b0 = l0 if l0 < b0 else b0
+        b1 = p.kb_pitch * abs(u_app[1]) / g1
+        b1 = l1 if l1 < b1 else b1
+        if self._hyst:  # a play of width 0 is the identity on [0, limit]: not called
             h0, h1, h2 = self._plays
-            b0, b1, b2 = h0(b0), h1(b1), h2(b2)
+            if h0.width_nm > 0.0:
+                b0 = h0(b0)
+            if h1.width_nm > 0.0:
+                b1 = h1(b1)
+            if h2.width_nm > 0.0:
+                b2 = h2(b2)
         return (
             self._ramped(dt, b0, b1, b2, motor),
             u_app,
@@ -588,20 +623,14 @@ class InteractionController:
         )
 
     def _inertia_times_qdd(
-        self, dt: float, qd: tuple[float, float, float], ph: float, r: float
+        self, dt: float, qd: tuple[float, float, float], ph: float, r: float, cs: Trig
     ) -> list[float]:
         """M̂(q) q̈ per joint (N·m, N·m, N): the controller's parallel-axis inertias times q̈ from
-        the state-variable differentiator on the measured q̇ (module docstring)."""
-        p = self._p
-        self._dq = _differentiate(self._dq, qd, dt, p.derivative_filter_hz)
-        inertia = joint_inertias(
-            ph,
-            r,
-            p.schedule_yaw_inertia0_kgm2,
-            p.schedule_pitch_inertia0_kgm2,
-            p.schedule_mass_kg,
-            p.mass_kg,
-        )
+        the state-variable differentiator on the measured q̇ (module docstring); ``cs``: the
+        :func:`~bam_control.kinematics.trig` of q."""
+        self._dq = _differentiate(self._dq, qd, dt, self._p.derivative_filter_hz)
+        i0, i1, m, m_lin = self._m_hat
+        inertia = joint_inertias(ph, r, i0, i1, m, m_lin, cs)
         d0, d1, d2 = self._dq
         return [inertia[0] * d0[1], inertia[1] * d1[1], inertia[2] * d2[1]]
 
@@ -632,9 +661,9 @@ class InteractionController:
         b_i meant to be rendered (joint units)."""
         p = self._p
         lo_g, hi_g = p.brake_gain_range
-        for j in range(3):
+        for j in self._observe:  # the joints with T_g > 0
             f, b, tau = ff[j], effort[j], p.brake_gain_tau_s[j]
-            if tau <= 0.0 or f == 0.0 or b <= 0.0 or self._free[j]:
+            if f == 0.0 or b <= 0.0 or self._free[j]:
                 continue
             if speed[j] < p.brake_gain_min_speed_mps:
                 continue

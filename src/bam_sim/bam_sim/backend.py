@@ -92,7 +92,10 @@ class SimBackend:
         return list(h) if isinstance(h, tuple) else h.tolist()
 
     def apply(self, command: FloatArray | Sequence[float]) -> None:
-        c = command.tolist() if isinstance(command, np.ndarray) else list(command)
+        if type(command) is list:
+            c = command  # only read
+        else:
+            c = command.tolist() if isinstance(command, np.ndarray) else list(command)
         if len(c) != 4:
             raise ValueError(f"command must have 4 values, got {len(c)}")
         cur = self.lut.current
@@ -111,9 +114,10 @@ class SimBackend:
             f = np.asarray(self.hand_force_override, dtype=float)
         elif self.operator_enabled:
             pv = plant._grip_pv()
-            t = plant.t
+            t = plant._t
             if math.isfinite(t + sum(pv)):  # fast path: plain floats, no array round trips
-                fl = self.operator._force_xyz(t, *pv)
+                px, py, pz, vx, vy, vz = pv
+                fl = self.operator._force_xyz(t, px, py, pz, vx, vy, vz)
                 self._hand = fl  # a tuple of floats; the property makes the array on demand
                 plant.step(dt_s, self._cmd, fl)
                 return

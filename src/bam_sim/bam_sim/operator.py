@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
-from bam_control.kinematics import grip_position, jacobian_times
+from bam_control.kinematics import grip_position, jacobian_times, trig
 from bam_sim.params import OperatorParams, TrajectoryParams
 
 __all__ = ["Operator", "TargetTrajectory"]
@@ -76,8 +76,9 @@ class TargetTrajectory:
 
     def _cartesian(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)."""
-        (th, ph, r), qd = self._joint(t)
-        return grip_position(th, ph, r), jacobian_times(th, ph, r, *qd)
+        (th, ph, r), (vth, vph, vr) = self._joint(t)
+        cs = trig(th, ph)
+        return grip_position(th, ph, r, cs), jacobian_times(th, ph, r, vth, vph, vr, cs)
 
     def position(self, t: float) -> NDArray[np.float64]:
         """Target grip position in ``bam_base`` (m) at t (s)."""
@@ -98,18 +99,18 @@ class Operator:
         a = math.exp(-2.0 * math.pi * params.tremor_cutoff_hz * params.tremor_sample_s)
         self._a = a
         self._b = params.tremor_std_N * math.sqrt(1.0 - a * a)
-        self._tremor: list[list[float]] = (
-            params.tremor_std_N * self._rng.standard_normal((1, 3))
-        ).tolist()
+        # the tremor samples, flat: (x, y, z) of grid point k at [3k, 3k + 3)
+        self._tremor: list[float] = (params.tremor_std_N * self._rng.standard_normal(3)).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
-        k = max(0, math.floor(t / self.params.tremor_sample_s))
+        k = math.floor(t / self.params.tremor_sample_s)
+        k = 3 * k if k > 0 else 0
         while k >= len(self._tremor):
             xi = self._rng.standard_normal((_CHUNK, 3))
-            zi = (self._a * np.array(self._tremor[-1]))[None, :]
+            zi = (self._a * np.array(self._tremor[-3:]))[None, :]
             chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
-            self._tremor.extend(chunk.tolist())
-        return self._tremor[k]
+            self._tremor.extend(chunk.ravel().tolist())
+        return self._tremor[k : k + 3]
 
     def tremor(self, t: float) -> NDArray[np.float64]:
         """Tremor force (N, ``bam_base``) at t (s): zero-order hold on the tremor grid."""

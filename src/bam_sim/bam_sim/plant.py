@@ -67,7 +67,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bam_control.kinematics import grip_position, jacobian_times, joint_inertias, jt_times
+from bam_control.kinematics import (
+    Trig,
+    grip_position,
+    jacobian_times,
+    joint_inertias,
+    jt_times,
+    trig,
+)
 from bam_sim.brake import BrakeBank
 from bam_sim.noise import BandLimitedNoise
 from bam_sim.params import PlantParams
@@ -162,17 +169,19 @@ def _karnopp_sigmoid(
     hst = h * (Cs + Cb)
     if big <= hst and (v_prev * imp <= 0.0 or -STICK_VELOCITY_MPS < v_prev < STICK_VELOCITY_MPS):
         return 0.0, -imp / h, 0.0
-    hcs = h * Cs
+    hcs, hcb = h * Cs, h * Cb
+    hcsa = hcs * a
     # g(u) = K u + h Cs tanh(a u) + h Cb − |imp| is increasing and concave: Newton from this
     # start (where g ≤ 0) rises monotonically to the root.
     u = (big - hst) / K
     if u < 0.0:
         u = 0.0
-    if big > h * Cb:
+    if big > hcb:
+        tanh = math.tanh
         for _ in range(30):
-            th = math.tanh(a * u)
-            g = K * u + hcs * th + h * Cb - big
-            du = -g / (K + hcs * a * (1.0 - th * th))
+            th = tanh(a * u)
+            g = K * u + hcs * th + hcb - big
+            du = -g / (K + hcsa * (1.0 - th * th))
             u += du
             if du < 1e-15 * (1.0 + u):
                 break
@@ -313,6 +322,7 @@ class SimulatedBAM:
         p = params
         q_init = _vec(p.q0 if q0 is None else q0, 3, "q0")
         self._q: list[float] = q_init
+        self._cs: Trig = trig(q_init[0], q_init[1])  # the trigonometry of _q, kept with it
         self._v: list[float] = [0.0, 0.0, 0.0] if qd0 is None else _vec(qd0, 3, "qd0")
         self._t = 0.0
         ss_fric, ss_sensor = np.random.SeedSequence(int(seed)).spawn(2)
@@ -324,7 +334,7 @@ class SimulatedBAM:
         self._brakes = BrakeBank(p.brake)
         self._encoders = Encoders(p.sensors)
         self._ft = ForceTorqueSensor(p.sensors, np.random.default_rng(ss_sensor))
-        self._fh = [0.0, 0.0, 0.0]
+        self._fh = (0.0, 0.0, 0.0)
         self._motor_tau = 0.0  # actual motor shaft torque (N·m) after the electrical lag
         self._motor_h = -1.0
         self._motor_alpha = 1.0
@@ -398,9 +408,14 @@ class SimulatedBAM:
     def stop_potential_J(self) -> float:
         """Energy stored in the end-stop springs (J)."""
         e = 0.0
-        for i in range(3):
-            pen = max(self._lo[i] - self._q[i], self._q[i] - self._hi[i], 0.0)
-            e += 0.5 * self._ks[i] * pen * pen
+        for q, lo, hi, k in zip(self._q, self._lo, self._hi, self._ks, strict=True):
+            pen = lo - q  # max(lo − q, q − hi, 0), without the builtin
+            above = q - hi
+            if above > pen:
+                pen = above
+            if pen < 0.0:
+                pen = 0.0
+            e += 0.5 * k * pen * pen
         return e
 
     def balance_potential_abs_J(self) -> float:
@@ -427,11 +442,14 @@ class SimulatedBAM:
 
     def grip_position(self) -> NDArray[np.float64]:
         """Grip position p(q) = r e_r in ``bam_base`` (m)."""
-        return np.array(grip_position(*self._q))
+        th, ph, r = self._q
+        return np.array(grip_position(th, ph, r, self._cs))
 
     def grip_velocity(self) -> NDArray[np.float64]:
         """Grip velocity ṗ = J(q) q̇ in ``bam_base`` (m/s)."""
-        return np.array(jacobian_times(*self._q, *self._v))
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        return np.array(jacobian_times(th, ph, r, vth, vph, vr, self._cs))
 
     # ------------------------------------------------------------------ sensors
     def encoders(self) -> NDArray[np.float64]:
@@ -452,11 +470,15 @@ class SimulatedBAM:
 
     def ft_reading_list(self) -> tuple[list[float], list[float], bool]:
         """:meth:`ft_reading` with lists of floats (the simulated driver's 1 kHz path)."""
-        return self._ft.read(self._q[0], self._q[1], *self._fh)
+        fx, fy, fz = self._fh
+        return self._ft.read(self._q[0], self._q[1], fx, fy, fz, self._cs)
 
     def _grip_pv(self) -> tuple[float, float, float, float, float, float]:
         """Grip position and velocity as six floats (the operator model's input)."""
-        return (*grip_position(*self._q), *jacobian_times(*self._q, *self._v))
+        th, ph, r = self._q
+        vth, vph, vr = self._v
+        cs = self._cs
+        return (*grip_position(th, ph, r, cs), *jacobian_times(th, ph, r, vth, vph, vr, cs))
 
     def _currents_list(self) -> list[float]:
         """:meth:`actuator_currents` as a list of floats (same values)."""
@@ -501,25 +523,31 @@ class SimulatedBAM:
             isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0
         ):
             raise ValueError(f"dt must be finite and > 0 s, got {dt!r}")
-        cmd = None
-        if type(actuator_cmd) is list and len(actuator_cmd) == 4:  # _vec's fast path, inlined
-            try:
-                cmd = [float(v) for v in actuator_cmd]
-            except (TypeError, ValueError):
-                cmd = None
-            if cmd is not None:
-                tot = cmd[0] + cmd[1] + cmd[2] + cmd[3]
-                if tot - tot != 0.0:
-                    cmd = None
-        if cmd is None:
-            cmd = _vec(actuator_cmd, 4, "actuator_cmd")
-        if cmd[0] < 0.0 or cmd[1] < 0.0 or cmd[2] < 0.0:
-            raise ValueError(f"brake currents must be >= 0 A, got {cmd[:3]}")
-        fh = _vec(f_hand_base, 3, "f_hand_base")
-        self._fh = fh
-        self._brakes.set_current(cmd[0], cmd[1], cmd[2])
+        # fast paths (the batch loop's lists and tuples of floats), else _vec converts and checks
+        ok = False
+        if type(actuator_cmd) is list and len(actuator_cmd) == 4:
+            c0, c1, c2, c3 = actuator_cmd
+            if type(c0) is float and type(c1) is float and type(c2) is float and type(c3) is float:
+                tot = c0 + c1 + c2 + c3
+                ok = tot - tot == 0.0
+        if not ok:
+            c0, c1, c2, c3 = _vec(actuator_cmd, 4, "actuator_cmd")
+        if c0 < 0.0 or c1 < 0.0 or c2 < 0.0:
+            raise ValueError(f"brake currents must be >= 0 A, got {[c0, c1, c2]}")
+        ok = False
+        if (type(f_hand_base) is tuple or type(f_hand_base) is list) and len(f_hand_base) == 3:
+            fx, fy, fz = f_hand_base
+            if type(fx) is float and type(fy) is float and type(fz) is float:
+                tot = fx + fy + fz
+                ok = tot - tot == 0.0
+        if not ok:
+            fx, fy, fz = _vec(f_hand_base, 3, "f_hand_base")
+        self._fh = (fx, fy, fz)
+        self._brakes.set_current(c0, c1, c2)
         lim = self.params.motor.torque_limit_Nm
-        tau_cmd = min(max(cmd[3], -lim), lim)
+        tau_cmd = -lim if -lim > c3 else c3  # min(max(c3, -lim), lim) without the builtins
+        if lim < tau_cmd:
+            tau_cmd = lim
         if dt == self._step_dt and self.params is self._step_p:  # cached for this dt
             n, h = self._step_nh
         else:
@@ -530,7 +558,7 @@ class SimulatedBAM:
             self._motor_h = h
             te = self.params.motor.electrical_time_constant_s
             self._motor_alpha = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
-        self._substeps(n, h, fh[0], fh[1], fh[2], tau_cmd)
+        self._substeps(n, h, fx, fy, fz, tau_cmd)
         self._t += dt
 
     def _substeps(self, n: int, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
@@ -541,11 +569,12 @@ class SimulatedBAM:
         th, ph, r = self._q
         vth, vph, vr = self._v
         mm = self._mm
-        inertia = self._inertia
         kb0, kb1, kb2 = self._kb
         fc0, fc1, fc2 = self._fc
         b0, b1, b2 = self._b
-        lo, hi, ks, ds = self._lo, self._hi, self._ks, self._ds
+        lo0, lo1, lo2 = self._lo
+        hi0, hi1, hi2 = self._hi
+        ks, ds = self._ks, self._ds
         mg, gmu0, gmu1, kappa = self._mg, self._gmu0, self._gmu1, self._kappa
         km, half_alpha = self._km, self._half_alpha
         motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
@@ -559,10 +588,13 @@ class SimulatedBAM:
         w_brakes, w_friction, w_motor = self._w_brakes, self._w_friction, self._w_motor
         w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
         w_stops, w_num = self._w_stops, self._w_num
-        Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
-        cos, sin = math.cos, math.sin
+        i0, i1, i2, i3 = self._inertia
+        hb0, hb1, hb2 = h * b0, h * b1, h * b2  # the same products in every substep
+        nmg, ngmu1 = -mg, -gmu1
+        cs = self._cs  # trig(th, ph) of the state at the start of each substep
+        Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
-            c, s = cos(ph), sin(ph)
+            _, _, c, s = cs
             mr2 = mm * r * r
             ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
 
@@ -582,10 +614,10 @@ class SimulatedBAM:
 
             # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
             # residual −∇V_b, motor, ∂T/∂q
-            qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz)
-            qg2 = -mg * s
+            qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz, cs)
+            qg2 = nmg * s
             qb1 = -(gmu0 + gmu1 * r) * c - kappa * ph
-            qb2 = -gmu1 * s
+            qb2 = ngmu1 * s
             dT1 = -mr2 * c * s * vth * vth
             dT2 = mm * r * (c * c * vth * vth + vph * vph)
 
@@ -596,34 +628,34 @@ class SimulatedBAM:
             imp = Mth * vth + h * qh0
             hc = h * C0
             if imp > hc:
-                v0, f0 = (imp - hc) / (Mth + h * b0), -C0
+                v0, f0 = (imp - hc) / (Mth + hb0), -C0
             elif imp < -hc:
-                v0, f0 = (imp + hc) / (Mth + h * b0), C0
+                v0, f0 = (imp + hc) / (Mth + hb0), C0
             else:
                 v0, f0 = 0.0, -imp / h
             s0 = 0.0
             qn = th + h * v0
-            if qn < lo[0] or qn > hi[0]:
-                v0, f0, s0 = _solve_joint(Mth, imp, h, b0, C0, th, lo[0], hi[0], ks[0], ds[0])
+            if qn < lo0 or qn > hi0:
+                v0, f0, s0 = _solve_joint(Mth, imp, h, b0, C0, th, lo0, hi0, ks[0], ds[0])
             imp = Mph * vph + h * (qh1 + qb1 + dT1)
             hc = h * C1
             if imp > hc:
-                v1, f1 = (imp - hc) / (Mph + h * b1), -C1
+                v1, f1 = (imp - hc) / (Mph + hb1), -C1
             elif imp < -hc:
-                v1, f1 = (imp + hc) / (Mph + h * b1), C1
+                v1, f1 = (imp + hc) / (Mph + hb1), C1
             else:
                 v1, f1 = 0.0, -imp / h
             s1 = 0.0
             qn = ph + h * v1
-            if qn < lo[1] or qn > hi[1]:
-                v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo[1], hi[1], ks[1], ds[1])
+            if qn < lo1 or qn > hi1:
+                v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo1, hi1, ks[1], ds[1])
             imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
-            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b2, h, cj2, cb2, half_alpha, vr)
+            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + hb2, h, cj2, cb2, half_alpha, vr)
             s2 = 0.0
             qn = r + h * v2
-            if qn < lo[2] or qn > hi[2]:
+            if qn < lo2 or qn > hi2:
                 v2, f2, fb2, s2 = _solve_linear(
-                    Mr, imp, h, b2, cj2, cb2, half_alpha, vr, r, lo[2], hi[2], ks[2], ds[2]
+                    Mr, imp, h, b2, cj2, cb2, half_alpha, vr, r, lo2, hi2, ks[2], ds[2]
                 )
 
             # works = force · displacement (h v')
@@ -658,7 +690,8 @@ class SimulatedBAM:
             th += d0
             ph += d1
             r += d2
-            Mth, Mph, Mr = joint_inertias(ph, r, *inertia)
+            cs = trig(th, ph)
+            Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
             v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
             ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
             allowed = ke0 + wb + wf + wm + wg + wbal + wh + ws
@@ -671,6 +704,7 @@ class SimulatedBAM:
             w_num += ke1 - allowed
             vth, vph, vr = v0, v1, v2
         self._q = [th, ph, r]
+        self._cs = cs
         self._v = [vth, vph, vr]
         self._motor_tau = motor_tau
         lv[0], lv[1], lv[2] = l0, l1, l2
