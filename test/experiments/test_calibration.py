@@ -51,10 +51,14 @@ def test_values_map_onto_the_plant_and_back() -> None:
         "pitch_balance_moment_kgm": 0.05,
         "pitch_balance_stiffness_Nmprad": 1.5,
         "revolute_coulomb_Nm": 1.2,
+        "linear_static_friction_ratio": 0.4,
+        "linear_friction_noise_var_N2": 2.5,
     }
     plant = cal.with_values(cfg, values).sim.plant
     assert plant.brake.torque_scale == (0.7, 0.7, 0.3)
     assert plant.coulomb_friction == (1.2, 1.2, cfg.sim.plant.coulomb_friction[2])
+    assert plant.linear_static_friction_ratio == 0.4
+    assert plant.linear_friction_noise_var_N2 == 2.5
     assert cal.current_values(plant) == values
     assert {p.name for p in cal.PARAMETERS} == set(values)
     # only the fitted fields change
@@ -115,7 +119,7 @@ def test_a_short_fit_runs_control_off_only_and_never_gets_worse(monkeypatch) -> 
     assert controls and set(controls) == {"off"}  # nothing is fitted on control-on data
     for p in cal.PARAMETERS:
         assert p.lo <= res.values[p.name] <= p.hi
-    assert len(res.rows()) == 10 and res.evaluations > 2
+    assert len(res.rows()) == 11 and res.evaluations > 2
     assert set(res.before) == set(OFF_TARGETS)
     cost = [
         sum(cal.residual(r["metric"], r[k], r["paper"]) ** 2 for r in res.rows())

@@ -4,12 +4,12 @@ goals judged right (synthetic metrics, no simulation)."""
 from __future__ import annotations
 
 from bam_experiments.commands.reproduce import GOALS, goal_rows, side_by_side
-from bam_experiments.paper import COULOMB_RMS, ITAE, VISCOUS
+from bam_experiments.paper import COULOMB_RMS, ITAE, TABLE1, VISCOUS
 
 
 def _metrics(scale_on: float) -> dict:
     """Metrics equal to the paper's (control off) and the paper's times ``scale_on`` (on)."""
-    r = {}
+    r: dict = {("friction", "linear", "off"): {"sigma2": TABLE1["sigma2"]}}
     for exp in ("viscous", "coulomb"):
         for axis in ("pitch", "linear"):
             for c in ("off", "on"):
@@ -29,7 +29,7 @@ def _metrics(scale_on: float) -> dict:
 def test_the_paper_itself_meets_the_control_off_rows_and_the_slope_goals() -> None:
     rows = goal_rows(_metrics(1.0), itae_scale=1.0)
     off = [ok for g, _, ok in rows if g.startswith("off ")]
-    assert len(off) == 10 and all(off)
+    assert len(off) == 11 and all(off)
     slopes = [ok for g, _, ok in rows if "slope within 1 %" in g]
     assert slopes == [True, True]
     # the paper's own drops: 79 %/83 % viscous ITAE, 47 %/52 % Coulomb RMS

@@ -75,7 +75,10 @@ def test_linear_axis_held_by_friction_and_brake_then_slips() -> None:
     for _ in range(300):
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
     r0 = plant.q[2]
-    hold = plant.brake_capacities_Nm()[2] / PARAMS.brake.kb[2] + PARAMS.coulomb_friction[2]
+    hold = (
+        plant.brake_capacities_Nm()[2] / PARAMS.brake.kb[2]
+        + PARAMS.linear_static_friction_ratio * PARAMS.coulomb_friction[2]
+    )
     assert 20.0 < hold < 60.0
     for _ in range(3000):
         plant.step(0.001, cmd, 0.6 * hold * e_r(plant.q))
@@ -83,6 +86,24 @@ def test_linear_axis_held_by_friction_and_brake_then_slips() -> None:
     for _ in range(300):
         plant.step(0.001, cmd, 2.0 * hold * e_r(plant.q))
     assert plant.q[2] > r0 + 0.01
+
+
+@pytest.mark.parametrize("ratio", [0.0, 0.5, 1.0])
+def test_linear_breakaway_is_the_static_ratio_of_coulomb_friction(ratio: float) -> None:
+    """At rest the linear joint holds s·F_c + drag (s = linear_static_friction_ratio): a push
+    just below it sticks exactly, one just above it moves the joint, with the push's sign."""
+    params = dataclasses.replace(
+        BALANCED, linear_static_friction_ratio=ratio, linear_friction_noise_var_N2=0.0
+    )
+    for factor, moves in ((0.95, False), (1.05, True)):
+        plant = SimulatedBAM(params, seed=3)
+        drag = plant.brake_capacities_Nm()[2] / params.brake.kb[2]  # the brake at 0 A
+        breakaway = ratio * params.coulomb_friction[2] + drag
+        r0 = plant.q[2]
+        for _ in range(500):
+            plant.step(0.001, OFF, factor * breakaway * e_r(plant.q))
+            assert plant.qd[2] >= 0.0
+        assert bool(plant.q[2] > r0) == moves, (ratio, factor)  # stuck: exactly r0
 
 
 def test_friction_alone_never_propels_a_resting_joint() -> None:
@@ -97,13 +118,13 @@ def test_friction_alone_never_propels_a_resting_joint() -> None:
     assert np.var(noise) == pytest.approx(PARAMS.linear_friction_noise_var_N2, rel=0.8)
 
 
-def test_friction_noise_has_the_table_I_variance() -> None:
+def test_friction_noise_has_its_configured_variance() -> None:
     plant = SimulatedBAM(PARAMS, seed=7)
     samples = []
     for _ in range(60000):
         plant._noise.advance(0.001)
         samples.append(plant._noise.value)
-    assert np.var(samples) == pytest.approx(5.47, rel=0.15)
+    assert np.var(samples) == pytest.approx(PARAMS.linear_friction_noise_var_N2, rel=0.15)
     x = np.asarray(samples)
     # band-limited: lag-1 ms correlation ≈ exp(-2π f_c Δt)
     rho = np.corrcoef(x[:-1], x[1:])[0, 1]

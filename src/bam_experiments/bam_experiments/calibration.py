@@ -10,13 +10,22 @@ What is fitted, and why these (each is uncertain: no datasheet or paper value pi
 * ``pitch_balance_moment_kgm`` and ``pitch_balance_stiffness_Nmprad``: the pitch spring balancer's
   residual V_b (paper 4.2: the pitch open-loop error is larger "due to the effects of gravity";
   nothing says by how much);
-* ``revolute_coulomb_Nm`` (``plant.coulomb_friction`` yaw = pitch): the paper only says "<2 N·m".
+* ``revolute_coulomb_Nm`` (``plant.coulomb_friction`` yaw = pitch): the paper only says "<2 N·m";
+* ``linear_static_friction_ratio`` (``plant.linear_static_friction_ratio``): the linear joint's
+  breakaway force at a reversal, as a fraction of F_c + w. Model (1) has no friction at rest, so
+  the paper gives none; it shows in the friction trial (paper 2.2, brakes off, no control) as the
+  residual variance σ² of the model-(1) fit (Table I: 5.47 N²), since samples at rest carry the
+  whole push the joint resists;
+* ``linear_friction_noise_var_N2`` (``plant.linear_friction_noise_var_N2``): the variance of the
+  friction noise w. Table I's σ² is the residual variance of the model-(1) fit, which holds the
+  samples at rest too (and w acts through the sigmoid), so it is a target, not the noise's own
+  variance.
 
 Everything else keeps its source (paper, datasheet, or an assumption stated in config/sim.yaml):
-Table I friction on r (reproduced by the friction trial, so not free), the trial conditions
-(``protocol``), the operator model, the brake curve's shape. Each axis' parameters only act on that
-axis' trials, so the two groups are fitted separately (pitch: 4 parameters on the viscous and
-Coulomb pitch trials; linear: 1 on the linear ones).
+Table I friction on r (F̂c, B̂, α: reproduced by the friction trial, so not free), the trial
+conditions (``protocol``), the operator model, the brake curve's shape. Each axis' parameters only
+act on that axis' trials, so the two groups are fitted separately (pitch: 4 parameters on the
+viscous and Coulomb pitch trials; linear: 3 on the viscous, Coulomb and friction trials of r).
 
 The fit: :func:`scipy.optimize.least_squares` (trust region, bounds) on the residuals
 ``(ours − paper) / tolerance`` of :data:`bam_experiments.paper.OFF_TARGETS` (tolerances
@@ -40,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from bam_experiments.paper import ANALYSED_S, OFF_TARGETS, TOLERANCES
+from bam_experiments.paper import ANALYSED_S, OFF_TARGETS, TABLE1, TOLERANCES
 
 __all__ = [
     "PARAMETERS",
@@ -59,6 +68,7 @@ METRIC_KEYS = {
     "r2": "damping_r2",
     "rms": "rms_error_joint",
     "itae": "itae_joint",
+    "sigma2": "sigma2",
 }
 """Target name → key of the trial metrics (bam_experiments.analysis.field_metrics)."""
 
@@ -110,6 +120,22 @@ PARAMETERS: tuple[FitParameter, ...] = (
         'revolute joint friction, "<2 N·m" (paper 2.1)',
     ),
     FitParameter(
+        "linear_static_friction_ratio",
+        "linear",
+        0.0,
+        1.0,
+        "plant.linear_static_friction_ratio",
+        "linear joint's breakaway force at rest / (F_c + w): model (1) gives none (Table I σ²)",
+    ),
+    FitParameter(
+        "linear_friction_noise_var_N2",
+        "linear",
+        0.0,
+        2.0 * TABLE1["sigma2"],
+        "plant.linear_friction_noise_var_N2",
+        "variance of the friction noise w (Table I σ² = 5.47 N² is the fit's, not w's)",
+    ),
+    FitParameter(
         "torque_scale_linear",
         "linear",
         0.05,
@@ -130,6 +156,8 @@ def current_values(plant: Any) -> dict[str, float]:
         "pitch_balance_moment_kgm": float(plant.pitch_balance_moment_kgm),
         "pitch_balance_stiffness_Nmprad": float(plant.pitch_balance_stiffness_Nmprad),
         "revolute_coulomb_Nm": float(fc[1]),
+        "linear_static_friction_ratio": float(plant.linear_static_friction_ratio),
+        "linear_friction_noise_var_N2": float(plant.linear_friction_noise_var_N2),
     }
 
 
@@ -152,17 +180,24 @@ def plant_override(values: Mapping[str, float], plant: Any) -> dict[str, Any]:
         ],
         "pitch_balance_moment_kgm": v["pitch_balance_moment_kgm"],
         "pitch_balance_stiffness_Nmprad": v["pitch_balance_stiffness_Nmprad"],
+        "linear_static_friction_ratio": v["linear_static_friction_ratio"],
+        "linear_friction_noise_var_N2": v["linear_friction_noise_var_N2"],
     }
 
 
 def _trial_metrics(task: tuple[Any, str, str, int, float]) -> dict[str, float]:
     """Worker: one control-off trial of a loaded Config → its calibrated metrics (module-level
-    for pickling; the Config travels whole, so files edited meanwhile change nothing)."""
+    for pickling; the Config travels whole, so files edited meanwhile change nothing).
+    ``duration`` is the field trials' length; the friction trial runs its own protocol length
+    scaled by the same factor."""
     from bam_experiments.protocols import run_trial
 
     cfg, experiment, axis, seed, duration = task
+    if experiment == "friction":
+        prot = cfg.protocol
+        duration *= float(prot["friction"]["duration_s"]) / float(prot["viscous"]["duration_s"])
     r = run_trial(cfg, experiment, axis, "off", seed, duration)
-    return {name: float(r.metrics[key]) for name, key in METRIC_KEYS.items()}
+    return {name: float(r.metrics[key]) for name, key in METRIC_KEYS.items() if key in r.metrics}
 
 
 def with_values(cfg: Any, values: Mapping[str, float]) -> Any:
@@ -389,6 +424,8 @@ def write_sim_yaml(result: CalibrationResult, path: str | Path, plant: Any) -> d
         "plant.coulomb_friction": ov["coulomb_friction"],
         "plant.pitch_balance_moment_kgm": ov["pitch_balance_moment_kgm"],
         "plant.pitch_balance_stiffness_Nmprad": ov["pitch_balance_stiffness_Nmprad"],
+        "plant.linear_static_friction_ratio": ov["linear_static_friction_ratio"],
+        "plant.linear_friction_noise_var_N2": ov["linear_friction_noise_var_N2"],
     }
     comments = {
         "plant.brake.torque_scale": "per unit yaw, pitch, linear: torque relative to the unit "
@@ -398,6 +435,10 @@ def write_sim_yaml(result: CalibrationResult, path: str | Path, plant: Any) -> d
         "plant.pitch_balance_moment_kgm": "kg·m; mu0 of the balancer residual V_b = g (mu0 + "
         f"mu1 r) sin(phi) + kappa phi²/2 (bam_sim.plant); {src}",
         "plant.pitch_balance_stiffness_Nmprad": f"N·m/rad; kappa of V_b; {src}",
+        "plant.linear_static_friction_ratio": "1; breakaway capacity at rest s·(F_c + w) + "
+        f"brake, model (1) has none at v = 0: {src}, Table I σ²",
+        "plant.linear_friction_noise_var_N2": "N²; stationary variance of friction-magnitude "
+        f"noise w; {src} (Table I σ² 5.47 is the fit's residual variance)",
     }
     set_values(path, values, comments)
     return values

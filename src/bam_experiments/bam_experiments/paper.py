@@ -112,6 +112,7 @@ OFF_TARGETS: dict[tuple[str, str], dict[str, float]] = {
         "rms": COULOMB_RMS[("linear", "off")],
         "itae": ITAE[("coulomb", "linear", "off")],
     },
+    ("friction", "linear"): {"sigma2": TABLE1["sigma2"]},
 }
 """The control-off rows ``bam calibrate`` fits, per (field, axis)."""
 
@@ -120,6 +121,7 @@ TOLERANCES: dict[str, tuple[str, float]] = {
     "rms": ("relative", 0.10),
     "r2": ("absolute", 0.05),
     "itae": ("relative", 0.25),
+    "sigma2": ("relative", 0.10),
 }
 """How close a calibrated control-off number must land (issue #14): slope and RMS ±10 %,
-R² ±0.05, ITAE ±25 %."""
+R² ±0.05, ITAE ±25 %; Table I's σ² (the friction trial, brakes off) ±10 %."""

@@ -119,7 +119,7 @@ class BrakeParams:
         range=(0.0, 100.0),
     )
     torque_scale: tuple[float, float, float] = spec(
-        (0.569, 0.569, 0.0819),
+        (0.568, 0.568, 0.0758),
         "per unit (yaw, pitch, linear): its current-dependent torque relative to the brake "
         "the driver's table was measured on (unit-to-unit variation and drift)",
         range=(0.0, 10.0),
@@ -278,9 +278,18 @@ class PlantParams:
         range=(0.0, 1000.0),
         lo_open=True,
     )
+    linear_static_friction_ratio: float = spec(
+        0.904,
+        "breakaway (static) capacity of the linear joint's Coulomb friction at rest, as a "
+        "fraction s of F_c + w: a joint at rest sticks while |push| ≤ s (F_c + w) + brake "
+        "(model (1) itself has no friction at v = 0; fitted by bam calibrate to Table I σ²)",
+        unit="1",
+        range=(0.0, 1.0),
+    )
     linear_friction_noise_var_N2: float = spec(
-        5.47,
-        "stationary variance of the linear friction-magnitude noise w (Table I)",
+        3.85,
+        "stationary variance of the linear friction-magnitude noise w (fitted by bam calibrate "
+        "to Table I σ², the model-(1) fit's residual variance)",
         unit="N²",
         range=(0.0, 1e4),
     )
@@ -299,7 +308,7 @@ class PlantParams:
         range=(0.0, 20.0),
     )
     pitch_balance_moment_kgm: float = spec(
-        -0.0145,
+        -0.0168,
         "μ0 of the balancer residual V_b = g (μ0 + μ1 r) sin φ + ½ κ φ²: unbalanced mass moment",
         unit="kg·m",
         range=(-10.0, 10.0),
@@ -311,7 +320,7 @@ class PlantParams:
         range=(-10.0, 10.0),
     )
     pitch_balance_stiffness_Nmprad: float = spec(
-        -2.64,
+        -2.63,
         "κ of V_b: stiffness error of the balancer springs about φ = 0",
         unit="N·m/rad",
         range=(-100.0, 100.0),

@@ -40,8 +40,10 @@ Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms 
    Table I): the *sliding* Coulomb term is ``(F_c + w)·(2/(1+e^{−α|v'|}) − 1) = (F_c + w)
    tanh(α|v'|/2)`` evaluated implicitly at the new velocity (unique root, sign of P kept), plus
    the brake (with its residual drag, a hard-sign term); the *static* capacity of the Karnopp
-   stick test (joint inside the ±1 mm/s dead band, or whose velocity would reverse) stays
-   F_c + w + brake, so a joint pushed below it never creeps. Revolute axes: hard-sign Coulomb.
+   stick test (joint inside the ±1 mm/s dead band, or whose velocity would reverse) is
+   s·(F_c + w) + brake with s = ``linear_static_friction_ratio`` (the breakaway force at a
+   reversal; model (1) itself gives no friction at rest), so a joint pushed below it never
+   creeps. Revolute axes: hard-sign Coulomb.
 2. End stops: spring on the penetration at the end of the substep (implicit), damper only when the
    joint was already in contact; the contact force may push, never pull (complementarity by
    monotonicity). Stops never inject energy: cumulative stop work ≤ −stop potential.
@@ -149,17 +151,19 @@ def _karnopp_sigmoid(
     Cb: float,
     a: float,
     v_prev: float,
+    s: float,
 ) -> tuple[float, float, float]:
     """Linear-axis substep with model (1): velocity, Coulomb force, brake force (signed).
 
     Sliding (implicit in v'): friction ``Cs·tanh(a|v'|) + Cb`` against the motion, with
     a = α/2 (``2/(1+e^{−α|v|}) − 1 = tanh(α|v|/2)``), Cs = F_c + w, Cb the brake (+ drag)
-    capacity. Static capacity ``Cs + Cb`` (Karnopp): a joint in the dead band, or whose velocity
-    would reverse, sticks exactly when friction can absorb the impulse. The sliding root u of
+    capacity. Static capacity ``s·Cs + Cb`` (Karnopp; s the static friction ratio, 0–1): a joint
+    in the dead band, or whose velocity would reverse, sticks exactly when friction can absorb the
+    impulse. The sliding root u of
     ``K u + h (Cs tanh(a u) + Cb) = |imp|`` is unique and keeps the sign of ``imp``, so friction
     never propels nor reverses the joint."""
     big = imp if imp >= 0.0 else -imp
-    hst = h * (Cs + Cb)
+    hst = h * (s * Cs + Cb)
     if big <= hst and (v_prev * imp <= 0.0 or -STICK_VELOCITY_MPS < v_prev < STICK_VELOCITY_MPS):
         return 0.0, -imp / h, 0.0
     hcs = h * Cs
@@ -197,6 +201,7 @@ def _solve_linear(
     Cb: float,
     a: float,
     v_prev: float,
+    s: float,
     q: float,
     lo: float,
     hi: float,
@@ -205,13 +210,13 @@ def _solve_linear(
 ) -> tuple[float, float, float, float]:
     """The linear joint's implicit substep: (v', Coulomb force, brake force, end-stop force)."""
     K = M + h * b
-    v, fc, fb = _karnopp_sigmoid(imp, K, h, Cs, Cb, a, v_prev)
+    v, fc, fb = _karnopp_sigmoid(imp, K, h, Cs, Cb, a, v_prev, s)
     qn = q + h * v
     if qn < lo:
         pen = lo - q
         F0 = k * pen
         D = k * h + d if pen > 0.0 else k * h
-        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev)
+        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev, s)
         fs = F0 - D * vb
         if fs >= 0.0:
             return vb, fcb, fbb, fs
@@ -219,7 +224,7 @@ def _solve_linear(
         pen = q - hi
         F0 = -k * pen
         D = k * h + d if pen > 0.0 else k * h
-        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev)
+        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev, s)
         fs = F0 - D * vb
         if fs <= 0.0:
             return vb, fcb, fbb, fs
@@ -358,6 +363,7 @@ class SimulatedBAM:
         self._vb0 = self.balance_potential_abs_J()
         self._km = p.motor.km_m
         self._half_alpha = 0.5 * p.friction_alpha_spm
+        self._static_ratio = p.linear_static_friction_ratio
 
     # ------------------------------------------------------------------ state
     @property
@@ -547,7 +553,7 @@ class SimulatedBAM:
         b0, b1, b2 = self._b
         lo, hi, ks, ds = self._lo, self._hi, self._ks, self._ds
         mg, gmu0, gmu1, kappa = self._mg, self._gmu0, self._gmu1, self._kappa
-        km, half_alpha = self._km, self._half_alpha
+        km, half_alpha, static_ratio = self._km, self._half_alpha, self._static_ratio
         motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
         br = self._brakes
         lag = br.lag_factor(h)
@@ -618,12 +624,27 @@ class SimulatedBAM:
             if qn < lo[1] or qn > hi[1]:
                 v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo[1], hi[1], ks[1], ds[1])
             imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
-            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + h * b2, h, cj2, cb2, half_alpha, vr)
+            v2, f2, fb2 = _karnopp_sigmoid(
+                imp, Mr + h * b2, h, cj2, cb2, half_alpha, vr, static_ratio
+            )
             s2 = 0.0
             qn = r + h * v2
             if qn < lo[2] or qn > hi[2]:
                 v2, f2, fb2, s2 = _solve_linear(
-                    Mr, imp, h, b2, cj2, cb2, half_alpha, vr, r, lo[2], hi[2], ks[2], ds[2]
+                    Mr,
+                    imp,
+                    h,
+                    b2,
+                    cj2,
+                    cb2,
+                    half_alpha,
+                    vr,
+                    static_ratio,
+                    r,
+                    lo[2],
+                    hi[2],
+                    ks[2],
+                    ds[2],
                 )
 
             # works = force · displacement (h v')

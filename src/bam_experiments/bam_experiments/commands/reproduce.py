@@ -10,6 +10,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, TypedDict
 
+from bam_experiments.calibration import METRIC_KEYS
 from bam_experiments.commands.experiment import error
 from bam_experiments.figures import FIG2, FIG4, FIG5
 from bam_experiments.jsonable import json_ready
@@ -127,13 +128,6 @@ GOALS: Goals = {
 Coulomb RMS drop ≥ 50 %, ITAE drop ≥ 79 % (viscous) and ≥ 67 % (Coulomb) on both axes (the
 paper's own drops); drops are compared in whole percent, as they are stated."""
 
-_METRIC = {
-    "slope": "damping_estimate",
-    "r2": "damping_r2",
-    "rms": "rms_error_joint",
-    "itae": "itae_joint",
-}
-
 
 def _within(name: str, ours: float, paper: float, scale: float = 1.0) -> bool:
     kind, tol = TOLERANCES[name]
@@ -149,7 +143,7 @@ def goal_rows(r: dict, itae_scale: float) -> list[tuple[str, str, bool]]:
     for (exp, axis), targets in OFF_TARGETS.items():
         m = r[(exp, axis, "off")]
         for name, paper in targets.items():
-            ours = float(m[_METRIC[name]])
+            ours = float(m[METRIC_KEYS[name]])
             scale = itae_scale if name == "itae" else 1.0
             kind, tol = TOLERANCES[name]
             band = f"±{100 * tol:.0f} %" if kind == "relative" else f"±{tol}"
