@@ -12,8 +12,8 @@ plant:
   coulomb_friction: [1.99, 1.99, 15.81] # N·m, N·m, N; linear = Table I F_c; revolute "<2 N·m" (paper 2.1): fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
   viscous_friction: [0.05, 0.05, 7.59] # N·m·s/rad, N·m·s/rad, N·s/m; linear = Table I B; revolute assumed
   friction_alpha_spm: 19.72           # s/m; linear sliding friction shape α of model (1), F_c(2/(1+e^(-α|v|))-1) (Table I)
-  linear_static_friction_ratio: 0.904 # 1; breakaway capacity at rest s·(F_c + w) + brake, model (1) has none at v = 0: fitted to the control-off trials (bam calibrate, seed 0), Table I σ²
-  linear_friction_noise_var_N2: 3.85  # N²; stationary variance of friction-magnitude noise w; fitted to the control-off trials (bam calibrate, seed 0) (Table I σ² 5.47 is the fit's residual variance)
+  linear_static_friction_ratio: 0.798 # 1; breakaway capacity at rest s·(F_c + w) + brake, model (1) has none at v = 0: fitted to the control-off trials (bam calibrate, seed 0), Table I σ²
+  linear_friction_noise_var_N2: 5.47  # N²; stationary variance of friction-magnitude noise w (Table I residual variance)
   linear_friction_noise_cutoff_hz: 5.0 # Hz; first-order low-pass band-limiting w (assumed; confirm)
   gravity_mps2: 9.81                  # m/s²; acts along r as -m g sin(pitch); pitch balanced by springs (paper 2.3) up to V_b below
   pitch_balance_moment_kgm: -0.0168   # kg·m; mu0 of the balancer residual V_b = g (mu0 + mu1 r) sin(phi) + kappa phi²/2 (bam_sim.plant); fitted to the control-off trials (bam calibrate, seed 0)
@@ -35,7 +35,7 @@ plant:
     hysteresis_plays: 3               # play operators of the Prandtl-Ishlinskii hysteresis (design choice)
     time_constant_s: 0.02             # s; first-order lag, allowed 0.015-0.025 (paper 3: 15-25 ms)
     residual_drag_Nm: 0.005           # N·m; drag at zero current (hardware.md: some drag; size assumed)
-    torque_scale: [0.568, 0.568, 0.0758] # per unit yaw, pitch, linear: torque relative to the unit the table was measured on; fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
+    torque_scale: [0.568, 0.568, 0.0761] # per unit yaw, pitch, linear: torque relative to the unit the table was measured on; fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
     kb: [0.008333333333333333, 0.008333333333333333, 0.0085] # brake N·m per joint N·m (1/120) / per N (m) (ARCHITECTURE.md; confirm)
   motor:
     km_m: 0.002125                    # m; motor N·m per N along r (ARCHITECTURE.md; confirm)

@@ -52,13 +52,11 @@ def test_values_map_onto_the_plant_and_back() -> None:
         "pitch_balance_stiffness_Nmprad": 1.5,
         "revolute_coulomb_Nm": 1.2,
         "linear_static_friction_ratio": 0.4,
-        "linear_friction_noise_var_N2": 2.5,
     }
     plant = cal.with_values(cfg, values).sim.plant
     assert plant.brake.torque_scale == (0.7, 0.7, 0.3)
     assert plant.coulomb_friction == (1.2, 1.2, cfg.sim.plant.coulomb_friction[2])
     assert plant.linear_static_friction_ratio == 0.4
-    assert plant.linear_friction_noise_var_N2 == 2.5
     assert cal.current_values(plant) == values
     assert {p.name for p in cal.PARAMETERS} == set(values)
     # only the fitted fields change

@@ -118,13 +118,13 @@ def test_friction_alone_never_propels_a_resting_joint() -> None:
     assert np.var(noise) == pytest.approx(PARAMS.linear_friction_noise_var_N2, rel=0.8)
 
 
-def test_friction_noise_has_its_configured_variance() -> None:
+def test_friction_noise_has_the_table_I_variance() -> None:
     plant = SimulatedBAM(PARAMS, seed=7)
     samples = []
     for _ in range(60000):
         plant._noise.advance(0.001)
         samples.append(plant._noise.value)
-    assert np.var(samples) == pytest.approx(PARAMS.linear_friction_noise_var_N2, rel=0.15)
+    assert np.var(samples) == pytest.approx(5.47, rel=0.15)
     x = np.asarray(samples)
     # band-limited: lag-1 ms correlation ≈ exp(-2π f_c Δt)
     rho = np.corrcoef(x[:-1], x[1:])[0, 1]

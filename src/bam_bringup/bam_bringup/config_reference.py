@@ -176,6 +176,7 @@ SHARED: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "controller.yaml:bam_controller.sigma2",
             "driver.yaml:bam_driver.guard.sigma2_n2",
+            "sim.yaml:plant.linear_friction_noise_var_N2",
         ),
     ),
     (

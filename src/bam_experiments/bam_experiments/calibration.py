@@ -15,17 +15,16 @@ What is fitted, and why these (each is uncertain: no datasheet or paper value pi
   breakaway force at a reversal, as a fraction of F_c + w. Model (1) has no friction at rest, so
   the paper gives none; it shows in the friction trial (paper 2.2, brakes off, no control) as the
   residual variance σ² of the model-(1) fit (Table I: 5.47 N²), since samples at rest carry the
-  whole push the joint resists;
-* ``linear_friction_noise_var_N2`` (``plant.linear_friction_noise_var_N2``): the variance of the
-  friction noise w. Table I's σ² is the residual variance of the model-(1) fit, which holds the
-  samples at rest too (and w acts through the sigmoid), so it is a target, not the noise's own
-  variance.
+  whole push the joint resists. The friction noise w keeps the paper's variance σ² ("the
+  variance, σ², of the process noise", paper 2.2): freed as well, it trades off against the
+  breakaway ratio along one valley of the same σ² (a fit with both ran w's variance to 0 and the
+  ratio to 1), so the control-off rows cannot tell the two apart.
 
 Everything else keeps its source (paper, datasheet, or an assumption stated in config/sim.yaml):
 Table I friction on r (F̂c, B̂, α: reproduced by the friction trial, so not free), the trial
 conditions (``protocol``), the operator model, the brake curve's shape. Each axis' parameters only
 act on that axis' trials, so the two groups are fitted separately (pitch: 4 parameters on the
-viscous and Coulomb pitch trials; linear: 3 on the viscous, Coulomb and friction trials of r).
+viscous and Coulomb pitch trials; linear: 2 on the viscous, Coulomb and friction trials of r).
 
 The fit: :func:`scipy.optimize.least_squares` (trust region, bounds) on the residuals
 ``(ours − paper) / tolerance`` of :data:`bam_experiments.paper.OFF_TARGETS` (tolerances
@@ -49,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from bam_experiments.paper import ANALYSED_S, OFF_TARGETS, TABLE1, TOLERANCES
+from bam_experiments.paper import ANALYSED_S, OFF_TARGETS, TOLERANCES
 
 __all__ = [
     "PARAMETERS",
@@ -128,14 +127,6 @@ PARAMETERS: tuple[FitParameter, ...] = (
         "linear joint's breakaway force at rest / (F_c + w): model (1) gives none (Table I σ²)",
     ),
     FitParameter(
-        "linear_friction_noise_var_N2",
-        "linear",
-        0.0,
-        2.0 * TABLE1["sigma2"],
-        "plant.linear_friction_noise_var_N2",
-        "variance of the friction noise w (Table I σ² = 5.47 N² is the fit's, not w's)",
-    ),
-    FitParameter(
         "torque_scale_linear",
         "linear",
         0.05,
@@ -157,7 +148,6 @@ def current_values(plant: Any) -> dict[str, float]:
         "pitch_balance_stiffness_Nmprad": float(plant.pitch_balance_stiffness_Nmprad),
         "revolute_coulomb_Nm": float(fc[1]),
         "linear_static_friction_ratio": float(plant.linear_static_friction_ratio),
-        "linear_friction_noise_var_N2": float(plant.linear_friction_noise_var_N2),
     }
 
 
@@ -181,7 +171,6 @@ def plant_override(values: Mapping[str, float], plant: Any) -> dict[str, Any]:
         "pitch_balance_moment_kgm": v["pitch_balance_moment_kgm"],
         "pitch_balance_stiffness_Nmprad": v["pitch_balance_stiffness_Nmprad"],
         "linear_static_friction_ratio": v["linear_static_friction_ratio"],
-        "linear_friction_noise_var_N2": v["linear_friction_noise_var_N2"],
     }
 
 
@@ -425,7 +414,6 @@ def write_sim_yaml(result: CalibrationResult, path: str | Path, plant: Any) -> d
         "plant.pitch_balance_moment_kgm": ov["pitch_balance_moment_kgm"],
         "plant.pitch_balance_stiffness_Nmprad": ov["pitch_balance_stiffness_Nmprad"],
         "plant.linear_static_friction_ratio": ov["linear_static_friction_ratio"],
-        "plant.linear_friction_noise_var_N2": ov["linear_friction_noise_var_N2"],
     }
     comments = {
         "plant.brake.torque_scale": "per unit yaw, pitch, linear: torque relative to the unit "
@@ -437,8 +425,6 @@ def write_sim_yaml(result: CalibrationResult, path: str | Path, plant: Any) -> d
         "plant.pitch_balance_stiffness_Nmprad": f"N·m/rad; kappa of V_b; {src}",
         "plant.linear_static_friction_ratio": "1; breakaway capacity at rest s·(F_c + w) + "
         f"brake, model (1) has none at v = 0: {src}, Table I σ²",
-        "plant.linear_friction_noise_var_N2": "N²; stationary variance of friction-magnitude "
-        f"noise w; {src} (Table I σ² 5.47 is the fit's residual variance)",
     }
     set_values(path, values, comments)
     return values

@@ -119,7 +119,7 @@ class BrakeParams:
         range=(0.0, 100.0),
     )
     torque_scale: tuple[float, float, float] = spec(
-        (0.568, 0.568, 0.0758),
+        (0.568, 0.568, 0.0761),
         "per unit (yaw, pitch, linear): its current-dependent torque relative to the brake "
         "the driver's table was measured on (unit-to-unit variation and drift)",
         range=(0.0, 10.0),
@@ -279,7 +279,7 @@ class PlantParams:
         lo_open=True,
     )
     linear_static_friction_ratio: float = spec(
-        0.904,
+        0.798,
         "breakaway (static) capacity of the linear joint's Coulomb friction at rest, as a "
         "fraction s of F_c + w: a joint at rest sticks while |push| ≤ s (F_c + w) + brake "
         "(model (1) itself has no friction at v = 0; fitted by bam calibrate to Table I σ²)",
@@ -287,9 +287,8 @@ class PlantParams:
         range=(0.0, 1.0),
     )
     linear_friction_noise_var_N2: float = spec(
-        3.85,
-        "stationary variance of the linear friction-magnitude noise w (fitted by bam calibrate "
-        "to Table I σ², the model-(1) fit's residual variance)",
+        5.47,
+        "stationary variance of the linear friction-magnitude noise w (Table I)",
         unit="N²",
         range=(0.0, 1e4),
     )
