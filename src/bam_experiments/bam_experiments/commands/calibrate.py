@@ -1,9 +1,10 @@
 """``bam calibrate``: fit the uncertain plant parameters to the paper's control-off trials.
 
-Runs only control-off trials (viscous and Coulomb, pitch and linear; the paper's section 4.2 and
-Table IV "off" numbers) and fits the parameters of :mod:`bam_experiments.calibration` by least
-squares, in parallel worker processes; prints the fitted values and every calibrated number beside
-the paper's with its tolerance; ``--write`` puts the values into config/sim.yaml with their source.
+Runs only control-off trials (viscous and Coulomb, pitch and linear: the paper's section 4.2 and
+Table IV "off" numbers; the friction trial of r: Table I's σ²) and fits the parameters of
+:mod:`bam_experiments.calibration` by least squares, in parallel worker processes; prints the
+fitted values and every calibrated number beside the paper's with its tolerance; ``--write`` puts
+the values into config/sim.yaml with their source.
 Deterministic for a seed. ``--quick``: short trials and two iterations (the test's smoke run).
 """
 
