@@ -266,7 +266,7 @@ class PassivityGuard:
             st.clamped += 1
             return 0.0
         force = motor_torque_nm / p.km_m
-        fg = gravity_compensation(phi_rad, p.mass_kg, p.gravity_mps2)  # gravity_force_n
+        fg = self.gravity_force_n(phi_rad)
         lo, hi = self._envelope(fg, rdot_mps)
         if force < lo or force > hi:
             st.clamped += 1
