@@ -15,6 +15,11 @@ bam_controller:
     b_hat: 7.59                 # viscous estimate B^ of (1), Table I, N*s/m
     alpha: 19.72                # sigmoid slope alpha of (1), Table I, s/m
     sigma2: 5.47                # residual variance sigma^2 of (4)/(6), Table I, N^2
+    # Static-friction assist at rest (beyond the paper): the motor lends static_gain*fs_hat to the user's push along r.
+    fs_hat: 12.25               # breakaway force Fs^ at rest, identified at the friction trial's reversals (bam reproduce, control off), N; 0 = off (the paper)
+    static_gain: 0.71           # K_s of the assist; at most the identified bound 1 - 2*sigma_s/Fs^ (0.715, seed 0)
+    static_speed_mps: 0.01      # the assist fades out linearly by this linear speed, m/s
+    static_band_n: 2.0          # user push along r that gets the whole assist, N
     mass_kg: 3.56               # effective linear-joint mass m, Sec. 2.2 and (8), kg
     gravity_mps2: 9.81          # g of (8)/(12), m/s^2
     kb_yaw: 0.008333333333333333    # Kb yaw of (9)/brakes: brake N*m per joint N*m (1/120) (confirm)

@@ -24,6 +24,10 @@ bam_driver:
       alpha_spm: 19.72                # s/m; sigmoid constant of (1), Table I
       sigma2_n2: 5.47                 # N^2; residual variance, Table I (tank credits Fc - 2*sigma)
       kc_max: 0.704                   # largest Coulomb gain let through: the passivity bound (6)
+      fs_hat_n: 12.25                 # N; breakaway force at rest, identified at the friction trial's reversals (0 = no static assist)
+      static_gain_max: 0.71           # largest static-friction assist gain let through (bound 1 - 2*sigma_s/Fs^)
+      static_speed_mps: 0.01          # m/s; the static assist allowed fades out linearly by this speed
+      static_band_n: 2.0              # N; user push along r (tared F/T x) lent the whole static assist
       mass_kg: 3.56                   # kg; linear joint + end effector (gravity hold m*g*sin(phi))
       gravity_mps2: 9.81              # m/s^2
       km_m: 0.002125                  # m; motor N*m per N along r (pulley radius / 4:1) (confirm)

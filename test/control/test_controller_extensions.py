@@ -207,3 +207,34 @@ def test_hysteresis_inverse_adds_w_rising_and_takes_it_falling() -> None:
         assert a == pytest.approx(b - w)
     comp.reset()  # the compensator belongs to the brake: it survives a reset (still falling)
     assert brake(comp, 5.0) == pytest.approx(brake(ref, 5.0) - w)
+
+
+def _at_rest_push(c: InteractionController, push_n: float, rdot: float = 0.0, ve: bool = True):
+    """r at ``rdot`` (at rest by default), the user pushes ``push_n`` along r, a viscous-like VE
+    that asks nothing at that speed (or no VE)."""
+    f_ve = (0.0, 0.0, 0.0) if ve else None
+    return c.step(DT, Q, (0.0, 0.0, rdot), (push_n, 0.0, 0.0), f_ve)
+
+
+def test_static_friction_assist_lends_the_motor_to_a_push_at_rest() -> None:
+    p = ControllerParams(enable_ramp_s=0.0)
+    full = p.static_gain * p.fs_hat
+    for ve in (True, False):  # with a VE (free mode or not) and in free motion alike
+        out = _at_rest_push(InteractionController(p), 6.0, ve=ve)
+        assert out.motor_mode and out.f_comp == pytest.approx(full)
+        assert out.actuator[3] == pytest.approx(min(p.km_m * full, p.motor_torque_limit_nm))
+        pull = _at_rest_push(InteractionController(p), -6.0, ve=ve)
+        assert pull.motor_mode and pull.f_comp == pytest.approx(-full)
+    # a light push gets its share; sliding at v_s or faster, nothing
+    light = _at_rest_push(InteractionController(p), 0.5 * p.static_band_n)
+    assert light.f_comp == pytest.approx(0.5 * full)
+    half = _at_rest_push(InteractionController(p), 6.0, rdot=0.5 * p.static_speed_mps)
+    sliding = _at_rest_push(InteractionController(p), 6.0, rdot=p.static_speed_mps)
+    comp = InteractionController(p).step(DT, Q, (0, 0, p.static_speed_mps), (0, 0, 0), (0, 0, 0))
+    assert sliding.f_comp == pytest.approx(comp.f_comp)  # only (2): the assist has faded out
+    assert half.f_comp > sliding.f_comp
+    # off: fs_hat = 0 (the paper) and the open loop
+    assert _at_rest_push(InteractionController(p.with_changes(fs_hat=0.0)), 6.0).f_comp == 0.0
+    assert ControllerParams.paper().fs_hat == 0.0
+    off = _at_rest_push(InteractionController(p.with_changes(mode="off")), 6.0)
+    assert off.actuator[3] == 0.0

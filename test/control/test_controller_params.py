@@ -23,7 +23,8 @@ def test_paper_defaults() -> None:
     assert paper.inertia_ff_gain == 0.0 and paper.free_speed_mps == 100.0
     assert paper.inertia_band_gain == paper.brake_hysteresis_nm == (0.0, 0.0, 0.0)
     # ours differs from the paper's in the retuned PI gains, the linear brake observer and, on
-    # the revolute brakes, the deceleration band, the free-mode gate and the hysteresis inverse
+    # the revolute brakes, the deceleration band, the free-mode gate and the hysteresis inverse,
+    # and the static-friction assist on the linear axis
     differ = {f.name for f in dataclasses.fields(p) if getattr(p, f.name) != getattr(paper, f.name)}
     assert differ == {
         "kp",
@@ -33,6 +34,7 @@ def test_paper_defaults() -> None:
         "free_speed_mps",
         "inertia_band_gain",
         "brake_hysteresis_nm",
+        "fs_hat",
     }
     assert p.eta == paper.eta
     assert (p.fc_hat, p.b_hat, p.alpha, p.sigma2, p.mass_kg) == (15.81, 7.59, 19.72, 5.47, 3.56)

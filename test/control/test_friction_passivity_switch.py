@@ -13,6 +13,7 @@ from bam_control.friction import (
     gravity_compensation,
     linear_axis_total,
     sigmoid_coulomb,
+    static_friction_assist,
 )
 from bam_control.hybrid_switch import HybridSwitch
 from bam_control.passivity import cancelled_ratio, kc_bound
@@ -123,3 +124,23 @@ def test_hybrid_switch_clamps_and_validates() -> None:
         HybridSwitch(3.0, 0.0, 0.0085)
     with pytest.raises(ValueError, match="limits"):
         HybridSwitch(3.0, 0.002125, 0.0085, 0.0)
+
+
+def test_static_friction_assist_follows_the_push_at_rest_and_fades_with_speed() -> None:
+    fs, k, vs, band = 12.25, 0.71, 0.01, 2.0
+    assert static_friction_assist(0.0, 5.0, fs, k, vs, band) == pytest.approx(k * fs)
+    assert static_friction_assist(0.0, -5.0, fs, k, vs, band) == pytest.approx(-k * fs)
+    assert static_friction_assist(0.0, 1.0, fs, k, vs, band) == pytest.approx(0.5 * k * fs)
+    assert static_friction_assist(0.0, 0.0, fs, k, vs, band) == 0.0  # no push, no motor
+    # fades linearly with |ṙ| whichever way the carriage slides, gone at v_s
+    assert static_friction_assist(0.005, 5.0, fs, k, vs, band) == pytest.approx(0.5 * k * fs)
+    assert static_friction_assist(-0.005, 5.0, fs, k, vs, band) == pytest.approx(0.5 * k * fs)
+    assert static_friction_assist(0.01, 5.0, fs, k, vs, band) == 0.0
+    assert static_friction_assist(-0.3, 5.0, fs, k, vs, band) == 0.0
+    # off: no breakaway estimate or no gain
+    assert static_friction_assist(0.0, 5.0, 0.0, k, vs, band) == 0.0
+    assert static_friction_assist(0.0, 5.0, fs, 0.0, vs, band) == 0.0
+    for push in np.linspace(-50.0, 50.0, 41):
+        for v in np.linspace(-0.02, 0.02, 9):
+            a = static_friction_assist(float(v), float(push), fs, k, vs, band)
+            assert abs(a) <= k * fs + 1e-12 and a * push >= 0.0  # bounded, never against it

@@ -8,7 +8,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from bam_control.identification import identify_friction
+from bam_control.identification import identify_breakaway, identify_friction
 from bam_control.passivity import cancelled_ratio, kc_bound
 
 
@@ -64,3 +64,50 @@ def test_errors_are_clear(synthetic_recording: Callable) -> None:
         identify_friction(t, r, force[:-1])
     with pytest.raises(ValueError, match="did not move"):
         identify_friction(t, np.zeros_like(r), force)
+
+
+def _stick_slip(breakaways: np.ndarray, phi: float = 0.0) -> tuple[np.ndarray, ...]:
+    """(t, r, force) at 1 kHz: per stroke, 150 ms at rest while the push ramps up to that
+    stroke's breakaway force (+ the gravity hold m g sin φ), then 0.8 s of sliding at half that
+    push; strokes alternate in direction."""
+    hold = 3.56 * 9.81 * math.sin(phi)
+    t_all, r_all, f_all = [], [], []
+    t0, r0 = 0.0, 0.6
+    for k, fs in enumerate(breakaways):
+        d = 1.0 if k % 2 == 0 else -1.0
+        rest = np.arange(150) * 1e-3
+        move = np.arange(800) * 1e-3
+        v = d * 0.2 * np.sin(np.pi * move / 0.8)
+        r_move = r0 + np.concatenate([[0.0], np.cumsum(v[:-1]) * 1e-3])
+        t_all += [t0 + rest, t0 + 0.15 + move]
+        r_all += [np.full(rest.size, r0), r_move]
+        f_all += [d * fs * rest / rest[-1] + hold, np.full(move.size, d * 0.5 * fs) + hold]
+        t0 += 0.95
+        r0 = float(r_move[-1] + v[-1] * 1e-3)
+    return np.concatenate(t_all), np.concatenate(r_all), np.concatenate(f_all)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3])
+def test_breakaway_is_the_median_push_at_which_the_carriage_leaves_rest(phi: float) -> None:
+    rng = np.random.default_rng(4)
+    true = 12.0 + 1.5 * rng.standard_normal(15)
+    t, r, force = _stick_slip(true, phi)
+    fit = identify_breakaway(t, r, force, phi_rad=phi)
+    assert fit.n_reversals == 14  # the first stroke starts the recording: no rest before it
+    peaks = true[1:]
+    assert fit.fs == pytest.approx(float(np.median(peaks)), abs=0.15)
+    assert fit.fs_sd == pytest.approx(float(np.std(peaks, ddof=1)), rel=0.1)
+    assert fit.gain_bound == pytest.approx(1.0 - 2.0 * fit.fs_sd / fit.fs)
+
+
+def test_breakaway_needs_reversals_and_valid_input(synthetic_recording: Callable) -> None:
+    t, r, force = _stick_slip(np.array([12.0, 12.0]))
+    with pytest.raises(ValueError, match="reversals at rest"):
+        identify_breakaway(t, r, force)
+    t, r, force = synthetic_recording(1)  # smooth motion: it never rests for 20 ms
+    with pytest.raises(ValueError, match="reversals at rest"):
+        identify_breakaway(t, r, force)
+    with pytest.raises(ValueError, match="differ in length"):
+        identify_breakaway(t, r[:-1], force)
+    with pytest.raises(ValueError, match="rest_speed_mps"):
+        identify_breakaway(t, r, force, rest_speed_mps=0.0)

@@ -154,3 +154,31 @@ def test_velocity_estimator_ramp_and_sine():
         if k > 100:  # compare with the velocity at the window centre (documented delay)
             errs.append(v[0] - 0.3 * 2 * math.pi * math.cos(2 * math.pi * (t - est.delay_s)))
     assert np.max(np.abs(errs)) < 2e-3
+
+
+def test_guard_lends_the_static_assist_only_to_a_tared_push():
+    """The push the guard lends the static assist to is the driver's own F/T x: the simulated
+    sensor has no bias (``ft_tared``); another backend's reading counts only after a tare."""
+    cmd = [0.0, 0.0, 0.0, 0.13]  # the motor's limit outward, at rest
+    sim = DriverCore(SimBackend(load_sim_params(), 3, operator_enabled=False))
+    sim.backend.hand_force_override = np.array([6.0, 0.0, 0.0])  # the hand pushes out along r
+    first = sim.cycle(0, cmd, 0)  # the guard has not read a push yet: the gravity hold only (0)
+    f = sim.cycle(MS, cmd, MS)  # lent from the push read in the cycle before
+    g = GuardParams()
+    assert first.applied_command[3] == 0.0
+    assert f.force[0] > g.static_band_n
+    assert f.applied_command[3] == pytest.approx(g.km_m * g.static_gain_max * g.fs_hat_n)
+    stub = Stub()
+    stub.force = [6.0, 0.0, 0.0]
+    core = DriverCore(stub, DriverParams(tare_samples=10))
+    for k in range(3):
+        f = core.cycle(k * MS, cmd, k * MS)
+    assert f.applied_command[3] == 0.0  # untared: a bias would read as a push
+    core.request_tare()
+    for k in range(3, 15):
+        core.cycle(k * MS, cmd, k * MS)
+    assert core.tare_result.success
+    stub.force = [6.0 + 6.0, 0.0, 0.0]  # after the tare the hand pushes 6 N
+    for k in range(15, 18):
+        f = core.cycle(k * MS, cmd, k * MS)
+    assert f.applied_command[3] == pytest.approx(g.km_m * g.static_gain_max * g.fs_hat_n)

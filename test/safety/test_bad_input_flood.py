@@ -99,7 +99,8 @@ class Sent:
 
 def _envelope_ok(acts, joints, kt, g: GuardParams, km):
     """Each actuator sample's motor torque is within the guard envelope at its joint state
-    (|rdot| + 0.1 m/s margin for the velocity the guard saw one cycle earlier)."""
+    (|rdot| + 0.1 m/s margin for the velocity the guard saw one cycle earlier; the static assist
+    counted whatever the speed, since the push it follows is not on these topics)."""
     js = {
         (m.header.stamp.sec, m.header.stamp.nanosec): m
         for m in joints
@@ -114,6 +115,7 @@ def _envelope_ok(acts, joints, kt, g: GuardParams, km):
         fmax = (
             g.mass_kg * g.gravity_mps2 * abs(math.sin(j.position[1]))
             + g.kc_max * g.fc_hat_n
+            + g.static_gain_max * g.fs_hat_n  # the static assist, near rest (a bound here)
             + g.b_hat_nspm * (abs(j.velocity[2]) + 0.1)
         )
         assert tau <= km * fmax + 1e-6, (tau, km * fmax, list(j.position), list(j.velocity))

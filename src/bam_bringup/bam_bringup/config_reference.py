@@ -184,6 +184,31 @@ SHARED: tuple[tuple[str, tuple[str, ...]], ...] = (
         ("controller.yaml:bam_controller.kc", "driver.yaml:bam_driver.guard.kc_max"),
     ),
     (
+        "breakaway force at rest F̂s (N)",
+        ("controller.yaml:bam_controller.fs_hat", "driver.yaml:bam_driver.guard.fs_hat_n"),
+    ),
+    (
+        "static-friction assist gain K_s",
+        (
+            "controller.yaml:bam_controller.static_gain",
+            "driver.yaml:bam_driver.guard.static_gain_max",
+        ),
+    ),
+    (
+        "static-friction assist fade-out speed (m/s)",
+        (
+            "controller.yaml:bam_controller.static_speed_mps",
+            "driver.yaml:bam_driver.guard.static_speed_mps",
+        ),
+    ),
+    (
+        "static-friction assist force band (N)",
+        (
+            "controller.yaml:bam_controller.static_band_n",
+            "driver.yaml:bam_driver.guard.static_band_n",
+        ),
+    ),
+    (
         "linear-joint mass m, Sec. 2.2 (kg)",
         (
             "controller.yaml:bam_controller.mass_kg",

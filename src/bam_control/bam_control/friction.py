@@ -24,6 +24,7 @@ __all__ = [
     "gravity_compensation",
     "linear_axis_total",
     "sigmoid_coulomb",
+    "static_friction_assist",
 ]
 
 X = TypeVar("X", float, np.ndarray)
@@ -56,6 +57,45 @@ def compensator(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: floa
     """Friction compensator (2): F̂_tot = Kc F̂ + B̂ ṙ (N), Kc the passivity-bounded gain of (6)
     (dimensionless) applied to the Coulomb sigmoid only (a sigmoid of magnitude Kc·F̂c)."""
     return sigmoid_coulomb(rdot_mps, kc * fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
+
+
+def static_friction_assist(
+    rdot_mps: float,
+    push_n: float,
+    fs_hat_n: float,
+    gain: float,
+    speed_mps: float,
+    band_n: float,
+) -> float:
+    """Static-friction (breakaway) compensation at rest, beyond the paper (N along +e_r).
+
+    Model (1) has no friction at ṙ = 0, so the compensator (2) gives nothing while the carriage
+    sticks at a reversal, and the user has to push up to the breakaway force F_s before it moves.
+    This term lends the motor to that push, in its direction, by at most K_s·F̂s:
+
+        F_st = K_s F̂s · clamp(F_r / F_band, −1, 1) · max(0, 1 − |ṙ| / v_s)
+
+    ``push_n`` F_r: the user's force along +e_r (N, the F/T's x); ``fs_hat_n`` F̂s: the breakaway
+    force identified at the reversals of the friction trial
+    (:func:`bam_control.identification.identify_breakaway`, N; 0 = off, the paper); ``gain``
+    K_s: at most the bound 1 − 2σ_s/F̂s, (6) read for the breakaway force with σ_s its spread;
+    ``speed_mps`` v_s: the term fades out linearly by this speed (m/s); ``band_n`` F_band: the
+    push that gets the whole of it (N).
+
+    Passive: at rest the motor does no work (P = F·ṙ = 0). It can move the carriage only
+    together with a user who pushes the same way, since K_s·F̂s stays below the breakaway force
+    (with 95 % confidence); once the carriage slides faster than v_s the term is gone, and the
+    power it puts in below v_s is at most K_s·F̂s·v_s. The driver's guard allows exactly this
+    envelope (:class:`bam_driver.passivity_guard.PassivityGuard`) and its energy tank accounts the
+    work."""
+    if fs_hat_n <= 0.0 or gain <= 0.0:
+        return 0.0
+    fade = 1.0 - abs(rdot_mps) / speed_mps
+    if fade <= 0.0:
+        return 0.0
+    x = push_n / band_n
+    x = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+    return gain * fs_hat_n * x * fade
 
 
 def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:

@@ -34,7 +34,13 @@ from scipy.signal import savgol_filter
 from bam_control.friction import friction_model, gravity_compensation, sigmoid_coulomb
 from bam_control.passivity import cancelled_ratio, kc_bound
 
-__all__ = ["FrictionFit", "differentiate", "identify_friction"]
+__all__ = [
+    "BreakawayFit",
+    "FrictionFit",
+    "differentiate",
+    "identify_breakaway",
+    "identify_friction",
+]
 
 MIN_FIT_SAMPLES = 20
 """Fewest samples left after trimming the ends (3 parameters; fewer says nothing)."""
@@ -197,4 +203,88 @@ def identify_friction(
         kc_bound=kc_bound(fc, sigma2),
         cancelled_ratio=cancelled_ratio(fc, sigma2),
         n_samples=int(n),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class BreakawayFit:
+    """Breakaway force of the linear joint at rest (beyond the paper's Table I, which has none:
+    model (1) is 0 at ṙ = 0)."""
+
+    fs: float
+    """F̂s: median over the reversals of the largest push in the direction of departure (N)."""
+    fs_sd: float
+    """σ_s: the spread of that push from reversal to reversal (N, sample SD)."""
+    gain_bound: float
+    """1 − 2σ_s/F̂s, never below 0: the largest static-assist gain that stays below the
+    breakaway force with 95 % confidence ((6) read for F_s)."""
+    n_reversals: int
+
+
+def identify_breakaway(
+    t_s: ArrayLike,
+    r_m: ArrayLike,
+    force_n: ArrayLike,
+    phi_rad: float = 0.0,
+    mass_kg: float = 3.56,
+    gravity_mps2: float = 9.81,
+    rest_speed_mps: float = 0.005,
+    min_rest_s: float = 0.02,
+    window_s: float = 0.051,
+) -> BreakawayFit:
+    """The force it takes to set the resting carriage moving, from the same trial as (1).
+
+    Input as :func:`identify_friction` (friction trial, brakes off, no control). A reversal is
+    a stretch of at least ``min_rest_s`` (s) with |ṙ| < ``rest_speed_mps`` (m/s, ṙ from
+    :func:`differentiate`) that ends with motion; its breakaway force is the largest user force
+    along the direction of that motion within the stretch, less the gravity hold m g sin φ of
+    (8) (at rest r̈ ≈ 0). Returns their median and spread. Raises ValueError for bad input or
+    fewer than 3 reversals."""
+    t = _as_1d(t_s, "t")
+    force = _as_1d(force_n, "force")
+    r = _as_1d(r_m, "r")
+    if not (t.size == r.size == force.size):
+        raise ValueError(f"t, r and force differ in length ({t.size}, {r.size}, {force.size})")
+    for name, value in (
+        ("phi_rad", phi_rad),
+        ("mass_kg", mass_kg),
+        ("gravity_mps2", gravity_mps2),
+        ("rest_speed_mps", rest_speed_mps),
+        ("min_rest_s", min_rest_s),
+    ):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value}")
+    if rest_speed_mps <= 0.0 or min_rest_s <= 0.0:
+        raise ValueError("rest_speed_mps and min_rest_s must be > 0")
+    grid, rd, _rdd, half = differentiate(t, r, window_s)
+    if grid.shape != t.shape or not np.array_equal(grid, t):
+        force = np.interp(grid, t, force)
+    sl = slice(half, grid.size - half)
+    v = rd[sl]
+    push = force[sl] - gravity_compensation(phi_rad, mass_kg, gravity_mps2)
+    dt = float(np.median(np.diff(grid)))
+    rest = np.abs(v) < rest_speed_mps
+    edges = np.diff(rest.astype(np.int8))
+    starts = np.flatnonzero(edges == 1) + 1
+    ends = np.flatnonzero(edges == -1) + 1
+    peaks = []
+    for start in starts:
+        later = ends[ends > start]
+        if later.size == 0:
+            break
+        end = int(later[0])
+        if (end - start) * dt < min_rest_s - 1e-12:
+            continue
+        direction = 1.0 if v[end] > 0.0 else -1.0
+        peaks.append(float(np.max(direction * push[start:end])))
+    if len(peaks) < 3:
+        raise ValueError(
+            f"found {len(peaks)} reversals at rest (need 3): drive the axis back and forth"
+        )
+    arr = np.asarray(peaks)
+    fs = float(np.median(arr))
+    sd = float(np.std(arr, ddof=1))
+    bound = 1.0 - 2.0 * sd / fs if fs > 0.0 else 0.0
+    return BreakawayFit(
+        fs=fs, fs_sd=sd, gain_bound=bound if bound > 0.0 else 0.0, n_reversals=len(peaks)
     )

@@ -123,6 +123,14 @@ Implementation notes (each is documented where it is coded):
   used: τ_ff is taken in τ_ve's direction and never beyond 0 (no assist from a brake), and the
   band (11.a) is built around it: [η, 1+η]·|τ_ff|. With g_I = 0 (the default) τ_ff = τ_ve, the
   paper's (10).
+* **Static-friction assist** (``fs_hat`` F̂s > 0, beyond the paper). Model (1), and so the
+  compensator (2), is 0 at ṙ = 0: at each reversal the carriage sticks until the user has pushed
+  up to its breakaway force, while the VE asks next to nothing. The linear axis' F_comp gets
+  F_st = K_s F̂s·clamp(F_r/F_band, −1, 1)·max(0, 1 − |ṙ|/v_s)
+  (:func:`bam_control.friction.static_friction_assist`; F_r the user's force along r, the F/T's
+  x), so the motor lends itself to the push while the carriage is at rest, fading out as it
+  slides. It is part of the friction compensation: kept in free mode and with no VE, not in
+  mode "off". The driver's guard lets exactly this envelope through, and its tank accounts it.
 * **Mode "off"**: the paper's open loop (Sec. 4.1): brake_i = Kb_i·|τ_ve,i|, motor 0, no
   compensation, no integrators.
 """
@@ -137,7 +145,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bam_control.brake_hysteresis import InversePlay
-from bam_control.friction import linear_axis_total
+from bam_control.friction import linear_axis_total, static_friction_assist
 from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import Trig, joint_inertias, jt_a_times, jt_times, lever_arms, trig
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
@@ -591,6 +599,10 @@ class InteractionController:
         # brake torques asked from the driver's table (1 when off).
         fc, b, alpha, kc, m, g = self._comp  # positional: a starred call is not specialized
         f_comp = linear_axis_total(qd_r, ph, u_app[2], fc, b, alpha, kc, m, g)
+        if p.fs_hat > 0.0:
+            f_comp += static_friction_assist(
+                qd_r, fux, p.fs_hat, p.static_gain, p.static_speed_mps, p.static_band_n
+            )
         l0, l1, l2 = p.brake_torque_limit_nm
         g0, g1, g2 = self._gain_est
         motor, b2, motor_mode = self._switch(f_comp, fux)

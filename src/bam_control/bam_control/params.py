@@ -3,11 +3,12 @@
 Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
 (6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, Ki 10,
 Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
-axis, the inertia band and the free-mode gate while decelerating, and the hysteresis compensation
-on the revolute brakes, chosen on the calibrated simulated brakes (README, "The paper,
-reproduced"); the paper's values stay a config change away (:meth:`ControllerParams.paper`). They
-must equal ``config/controller.yaml`` (node ``bam_controller``, ``ros__parameters``); a test checks
-it. Field names are the flat ROS parameter names of that file.
+axis, the inertia band and the free-mode gate while decelerating, the hysteresis compensation
+on the revolute brakes and the static-friction assist on the linear axis, chosen on the
+calibrated simulated brakes (README, "The paper, reproduced"); the paper's values stay a config
+change away (:meth:`ControllerParams.paper`). They must equal ``config/controller.yaml`` (node
+``bam_controller``, ``ros__parameters``); a test checks it. Field names are the flat ROS
+parameter names of that file.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ PAPER_CONTROLLER: dict[str, Any] = {
     "inertia_band_gain": (0.0, 0.0, 0.0),
     "inertia_ff_gain": 0.0,
     "gain_schedule": "none",
+    "fs_hat": 0.0,
 }
 """The fields in which the paper's controller (Table III, Sec. 3.2) differs from ours or could:
 :meth:`ControllerParams.paper`."""
@@ -119,6 +121,35 @@ class ControllerParams:
     )
     sigma2: float = spec(
         5.47, "residual variance σ² of F_tot − F̂_tot (4), (6), Table I", unit="N²", range=(0.0, 1e4)
+    )
+    fs_hat: float = spec(
+        12.25,
+        "breakaway force F̂s of the linear joint at rest (beyond the paper: model (1) is 0 at "
+        "ṙ = 0), identified at the reversals of the friction trial "
+        "(bam_control.identification.identify_breakaway); 0 = no static-friction assist, the paper",
+        unit="N",
+        range=(0.0, 500.0),
+    )
+    static_gain: float = spec(
+        0.71,
+        "gain K_s of the static-friction assist K_s·F̂s (bam_control.friction."
+        "static_friction_assist); at most the identified bound 1 − 2σ_s/F̂s",
+        range=(0.0, 1.0),
+    )
+    static_speed_mps: float = spec(
+        0.01,
+        "the static-friction assist fades out linearly by this linear speed |ṙ|",
+        unit="m/s",
+        range=(0.0, 1.0),
+        lo_open=True,
+    )
+    static_band_n: float = spec(
+        2.0,
+        "user push along r that gets the whole static-friction assist (a smaller one gets its "
+        "share)",
+        unit="N",
+        range=(0.0, 100.0),
+        lo_open=True,
     )
     mass_kg: float = spec(
         3.56,

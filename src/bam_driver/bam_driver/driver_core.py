@@ -206,7 +206,11 @@ class RawSample:
 
 @runtime_checkable
 class Backend(Protocol):
-    """What DriverCore needs from a device (simulated or the CAN hardware)."""
+    """What DriverCore needs from a device (simulated or the CAN hardware).
+
+    Optional attribute ``ft_tared`` (bool, default False): the backend's F/T readings carry no
+    bias (the simulated sensor). Otherwise the reading counts as tared only after a tare; the
+    passivity guard's static-friction assist needs a tared reading."""
 
     def apply(self, command: list[float]) -> None:
         """Send the actuator command, four floats (N·m; brakes ≥ 0, motor signed)."""
@@ -390,6 +394,8 @@ class DriverCore:
         self.guard = PassivityGuard(p.guard)
         self._g_rdot = 0.0
         self._g_phi = 0.0
+        self._g_push = 0.0  # the user's force along r for the guard's static assist (N)
+        self._ft_tared = bool(getattr(backend, "ft_tared", False))
         self._tol_ns = round(p.command_stamp_tolerance_s * 1e9)
         self.command_counts: dict[str, int] = dict.fromkeys(
             ("commands", "late_commands", "commands_future", "commands_past"), 0
@@ -552,7 +558,7 @@ class DriverCore:
         guard = self.guard
         gst = guard.state
         before = gst.clamped
-        motor = guard.filter(self._dt, cmd[3], self._g_rdot, self._g_phi)
+        motor = guard.filter(self._dt, cmd[3], self._g_rdot, self._g_phi, self._g_push)
         if gst.clamped != before:
             cnt["guard_clamped"] += 1
             cmd = [cmd[0], cmd[1], cmd[2], motor]
@@ -599,6 +605,9 @@ class DriverCore:
             tt = [torque[0] - bt[0], torque[1] - bt[1], torque[2] - bt[2]]
         else:  # no bias yet: x − 0.0 is x, bit for bit (−0.0 and NaN too)
             ft, tt = force, torque
+        # The guard lends the static assist only to a push it measures itself on a tared,
+        # unsaturated sensor: an untared bias would read as a push.
+        self._g_push = ft[0] if (self._tared or self._ft_tared) and not sat else 0.0
         self._last = (pos, ft, tt, cur, sat)
         return pos, vel, ft, tt, cur, sat, applied, safe or bool(self._fault), self._fault
 

@@ -12,11 +12,19 @@ driver, after the command is received and before it reaches the motor:
    * cancel friction along the measured motion, by at most the compensator (2) at the bound:
      ``s(ṙ) = Kc_max·F̂c·tanh(α ṙ / 2) + B̂·ṙ`` (the sigmoid of (1) written with tanh).
 
-   So ``F_m`` must lie between 0 and the envelope ``[F_g + min(0, s), F_g + max(0, s)]``, i.e.
-   in ``[min(0, F_g + min(0, s)), max(0, F_g + max(0, s))]``: less compensation, down to a
+   * lend itself to the user's push at rest, against the static friction that model (1) does
+     not have: at most the static-friction assist ``a = K_s,max·F̂s·clamp(F_r/F_band, −1, 1)·
+     max(0, 1 − |ṙ|/v_s)`` (:func:`bam_control.friction.static_friction_assist`), in the
+     direction of the user's force F_r along r that the driver itself measures (tared F/T x; 0
+     while the sensor is not tared or saturated). With F̂s = 0 there is none.
+
+   With ``s' = s + a`` (friction part) ``F_m`` must lie between 0 and the envelope
+   ``[F_g + min(0, s'), F_g + max(0, s')]``, i.e. in
+   ``[min(0, F_g + min(0, s')), max(0, F_g + max(0, s'))]``: less compensation, down to a
    motor that is off, is always allowed (the guard only ever reduces a command, it never makes
-   one); more than the gravity hold plus friction along the motion is not. At rest that leaves
-   at most the gravity hold. Anything outside is clamped to the nearest edge and counted.
+   one); more than the gravity hold plus friction along the motion and the assist along the
+   user's push is not. At rest without a push that leaves at most the gravity hold. Anything
+   outside is clamped to the nearest edge and counted.
 
 2. **Energy tank** (:class:`EnergyTank`, after Franken et al. and Hannaford & Ryu's time-domain
    passivity observer). The motor's non-conservative power into the mechanism is
@@ -24,7 +32,8 @@ driver, after the command is received and before it reaches the motor:
    deliberately under-estimated from the identification: ``D = F_low·|tanh(α ṙ/2)|·|ṙ| +
    B_low·ṙ²`` with ``F_low = F̂c − 2σ`` (the 95 % lower bound of the paper's passivity analysis
    (5)-(6)) and ``B_low`` below B̂. ``E ← min(E_max, E + (D − P)·dt)``. While E is below
-   ``low_level_j`` the friction part of the envelope is scaled by ``E / low_level_j`` (down to 0:
+   ``low_level_j`` the friction part of the envelope (the assist too) is scaled by
+   ``E / low_level_j`` (down to 0:
    only the gravity hold remains and the brake dissipates). The tank starts full only to
    ``initial_level_j``.
 
@@ -38,7 +47,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from bam_control.friction import compensator, friction_power, gravity_compensation
+from bam_control.friction import (
+    compensator,
+    friction_power,
+    gravity_compensation,
+    static_friction_assist,
+)
 from bam_control.passivity import confidence_half_width
 from bam_msgs_py.param_spec import check_fields, spec
 
@@ -94,6 +108,36 @@ class GuardParams:
         0.704,
         "largest Coulomb gain let through: the passivity bound (6); K_c > 1 runs away",
         range=(0.0, 1.0),
+        read_only=True,
+    )
+    fs_hat_n: float = spec(
+        12.25,
+        "breakaway force F̂s at rest (bam_control.identification.identify_breakaway); the "
+        "envelope lends the user's push at most static_gain_max·F̂s at rest (0 = never)",
+        unit="N",
+        range=(0.0, 500.0),
+        read_only=True,
+    )
+    static_gain_max: float = spec(
+        0.71,
+        "largest static-friction assist gain K_s let through (the bound 1 − 2σ_s/F̂s)",
+        range=(0.0, 1.0),
+        read_only=True,
+    )
+    static_speed_mps: float = spec(
+        0.01,
+        "the static-friction assist allowed fades out linearly by this speed |ṙ|",
+        unit="m/s",
+        range=(0.0, 1.0),
+        lo_open=True,
+        read_only=True,
+    )
+    static_band_n: float = spec(
+        2.0,
+        "user push along r that is lent the whole static-friction assist",
+        unit="N",
+        range=(0.0, 100.0),
+        lo_open=True,
         read_only=True,
     )
     mass_kg: float = spec(
@@ -238,36 +282,54 @@ class PassivityGuard:
         """Gravity hold along r (8): m·g·sin φ (N)."""
         return gravity_compensation(phi_rad, self._p.mass_kg, self._p.gravity_mps2)
 
-    def _envelope(self, gravity_n: float, rdot_mps: float) -> tuple[float, float]:
+    def _envelope(self, gravity_n: float, rdot_mps: float, push_n: float) -> tuple[float, float]:
         p = self._p
         s = compensator(rdot_mps, p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.kc_max)
+        if p.fs_hat_n > 0.0:
+            s += static_friction_assist(
+                rdot_mps, push_n, p.fs_hat_n, p.static_gain_max, p.static_speed_mps, p.static_band_n
+            )
         s *= self._tank.scale()
         lo = gravity_n + (s if s < 0.0 else 0.0)
         hi = gravity_n + (s if s > 0.0 else 0.0)
         return (lo if lo < 0.0 else 0.0, hi if hi > 0.0 else 0.0)
 
-    def envelope_n(self, rdot_mps: float, phi_rad: float) -> tuple[float, float]:
+    def envelope_n(
+        self, rdot_mps: float, phi_rad: float, push_n: float = 0.0
+    ) -> tuple[float, float]:
         """(lowest, highest) motor force along +r (N) allowed now; 0 is always inside: the gravity
-        hold (8) plus the compensator (2) at Kc_max along the motion, its friction part scaled by
-        the tank."""
-        return self._envelope(self.gravity_force_n(phi_rad), rdot_mps)
+        hold (8) plus the compensator (2) at Kc_max along the motion and the static-friction
+        assist along the user's push ``push_n`` (N along +r), the friction part scaled by the
+        tank."""
+        return self._envelope(self.gravity_force_n(phi_rad), rdot_mps, push_n)
 
-    def filter(self, dt_s: float, motor_torque_nm: float, rdot_mps: float, phi_rad: float) -> float:
+    def filter(
+        self,
+        dt_s: float,
+        motor_torque_nm: float,
+        rdot_mps: float,
+        phi_rad: float,
+        push_n: float = 0.0,
+    ) -> float:
         """The motor torque (N·m) to apply: the command clamped into the envelope; accounts the
-        applied force in the energy tank. Non-finite input gives 0 N·m."""
+        applied force in the energy tank. ``push_n``: the user's force along +r (N) as the
+        driver measured it (tared F/T x), 0 when not known. Non-finite input gives 0 N·m."""
         st = self.state
         st.cycles += 1
         p = self._p
         if not p.enabled:
             return motor_torque_nm
         if not (
-            math.isfinite(motor_torque_nm) and math.isfinite(rdot_mps) and math.isfinite(phi_rad)
+            math.isfinite(motor_torque_nm)
+            and math.isfinite(rdot_mps)
+            and math.isfinite(phi_rad)
+            and math.isfinite(push_n)
         ):
             st.clamped += 1
             return 0.0
         force = motor_torque_nm / p.km_m
         fg = self.gravity_force_n(phi_rad)
-        lo, hi = self._envelope(fg, rdot_mps)
+        lo, hi = self._envelope(fg, rdot_mps, push_n)
         if force < lo or force > hi:
             st.clamped += 1
             if self._tank.scale() < 1.0:

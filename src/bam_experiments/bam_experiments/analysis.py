@@ -178,9 +178,10 @@ def friction_metrics(
     ``t`` (s), encoder ``r`` (m), tared F/T x ``fx`` (N, the user's force along +e_r), pitch
     ``phi`` (rad, per sample; its mean over the window is the constant φ of the gravity term);
     samples with t ≥ ``settle`` are used. ``motor_mode`` (N,) bool when known. Returns (metrics:
-    the FrictionFit fields + residual_edges/pos/neg, max_speed, motor_fraction; arrays: velocity,
-    friction, fit)."""
-    from bam_control.identification import differentiate, identify_friction
+    the FrictionFit fields + residual_edges/pos/neg, max_speed, motor_fraction, and the
+    breakaway force at rest ``fs``/``fs_sd``/``fs_gain_bound``/``fs_reversals`` (None when the
+    trial has fewer than 3 reversals at rest); arrays: velocity, friction, fit)."""
+    from bam_control.identification import differentiate, identify_breakaway, identify_friction
 
     t = np.asarray(t, dtype=float)
     m = t >= settle - 1e-9  # 1 ns slack: stamps (ns) and k·dt (s) may differ in the last bit
@@ -223,6 +224,20 @@ def friction_metrics(
         if motor_mode is None
         else float(np.mean(np.asarray(motor_mode, dtype=bool)[m])),
     )
+    try:
+        brk = identify_breakaway(
+            tm,
+            rm,
+            np.asarray(fx, dtype=float)[m],
+            phi_rad=phi_mean,
+            mass_kg=mass_kg,
+            gravity_mps2=gravity_mps2,
+        )
+        metrics.update(
+            fs=brk.fs, fs_sd=brk.fs_sd, fs_gain_bound=brk.gain_bound, fs_reversals=brk.n_reversals
+        )
+    except ValueError:  # too few reversals at rest (e.g. with the static assist on)
+        metrics.update(fs=None, fs_sd=None, fs_gain_bound=None, fs_reversals=None)
     extra = {"velocity": rd[sl], "friction": ffric, "fit": fit, "t": grid[sl]}
     return metrics, extra
 

@@ -179,7 +179,9 @@ def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -
     * with ``velocities`` (the trial's true r speeds): ``fc_fit``, ``b_fit``, ``alpha_fit`` = (1)
       fitted by least squares to the plant's noise-free mean friction at those speeds (the values
       a perfect identification would return for this trial), and ``sigma2_fit`` = var w ·
-      mean(tanh²(α v/2)) (the noise multiplies the Coulomb term, so it fades near v = 0)."""
+      mean(tanh²(α v/2)) (the noise multiplies the Coulomb term, so it fades near v = 0);
+    * ``fs`` = s·F_c + drag: the mean breakaway force at rest (the stick capacity
+      s·(F_c + w) + drag of ``plant.linear_static_friction_ratio`` s)."""
     p = sim.plant
     drag = p.brake.residual_drag_Nm / p.brake.kb[2]
     fc, b, alpha = p.coulomb_friction[2], p.viscous_friction[2], p.friction_alpha_spm
@@ -190,6 +192,7 @@ def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -
         "b": b,
         "alpha": alpha,
         "sigma2": p.linear_friction_noise_var_N2,
+        "fs": p.linear_static_friction_ratio * fc + drag,
     }
     if velocities is not None:
         from scipy.optimize import least_squares
@@ -311,5 +314,6 @@ def _friction_metrics(
         truth_b_fit=truth["b_fit"],
         truth_alpha_fit=truth["alpha_fit"],
         truth_sigma2_fit=truth["sigma2_fit"],
+        truth_fs=truth["fs"],
     )
     return metrics, extra

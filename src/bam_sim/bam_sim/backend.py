@@ -41,7 +41,10 @@ class SimBackend:
     exposed; ``last_hand_force`` is the hand force of the last step (N, base).
 
     ``read()`` returns the plant's encoder, F/T and current models (:mod:`bam_sim.sensors`)
-    as lists of floats, the driver's list fast path."""
+    as lists of floats, the driver's list fast path. The simulated F/T has no bias:
+    ``ft_tared`` is True (:class:`bam_driver.driver_core.Backend`)."""
+
+    ft_tared = True
 
     def __init__(
         self,

@@ -260,6 +260,18 @@ def side_by_side(r: dict, itae_scale: float) -> list[str]:
     return lines
 
 
+def _breakaway_row(f0: dict[str, Any]) -> list[str]:
+    """Table I's extra rows: the breakaway force at rest (beyond the paper, which has none) that
+    the static-friction assist is set from, and its gain bound."""
+    if f0.get("fs") is None:
+        return []
+    return [
+        f"| F̂s breakaway at rest (N), beyond the paper | {f0['fs']:.2f} | {f0['fs_sd']:.2f} | | | "
+        f"{f0['truth_fs']:.2f} (= s·F_c + drag) |",
+        f"| static gain bound 1 − 2σ_s/F̂s | {f0['fs_gain_bound']:.3f} | | | | |",
+    ]
+
+
 def _report(results: dict, args: argparse.Namespace) -> str:
     r = {k: v.metrics for k, v in results.items()}
     f0, f1 = r[("friction", "linear", "off")], r[("friction", "linear", "on")]
@@ -303,6 +315,7 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         f"| σ² (N²) | {f0['sigma2']:.2f} | | {t1['sigma2']} | | {f0['truth_sigma2']} (noise w) |",
         f"| Kc bound (6) | {f0['kc_bound']:.3f} | | {t1['kc_bound']} | | |",
         f"| cancelled ratio | {f0['cancelled_ratio']:.2f} | | {t1['cancelled_ratio']} | | |",
+        *_breakaway_row(f0),
         "",
         f"F̂c − truth = {(f0['fc'] - f0['truth_fc']):+.2f} N = "
         f"{(f0['fc'] - f0['truth_fc']) / f0['fc_sd']:+.1f} SD; "
