@@ -34,7 +34,7 @@ bam_driver:
       dissipation_b_fraction: 0.8     # the tank credits this fraction of B*rdot^2 (an under-estimate)
       tank_max_j: 2.0                 # J; energy tank capacity
       tank_initial_j: 0.5             # J; tank level at start
-      tank_low_j: 0.5                 # J; below this the compensation is scaled down linearly to 0
+      tank_low_j: 0.25                # J; below this the compensation is scaled down linearly to 0 (below the initial level: a full start is not a soft landing)
     # Node settings (bam_driver.node_settings.DriverNodeSettings); '' = the default named in the comment.
     backend: "sim"                        # sim (simulated BAM) | can (the real device, or sim_firmware, over python-can)
     can_map: ""                           # can: frame map path ('' = config/can_map.yaml)

@@ -171,3 +171,14 @@ def test_a_phantom_push_cannot_run_the_plant_beyond_the_tank():
     assert abs(moved) < 0.1  # 4.1 cm of creep in 5 s where the static friction dips (seed 5)
     _gained, moved_free = run(guarded=False)
     assert moved_free > 0.3
+
+
+def test_a_rounding_error_past_the_edge_is_put_back_but_not_counted():
+    guard = PassivityGuard()
+    rdot, phi = 0.2, 0.1
+    _lo, hi = guard.envelope_n(rdot, phi)
+    out = guard.filter(1e-3, KM * (hi + 1e-12), rdot, phi) / KM
+    assert out == pytest.approx(hi, abs=1e-12) and out <= hi + 1e-15
+    assert guard.state.clamped == 0
+    guard.filter(1e-3, KM * (hi + 1e-6), rdot, phi)
+    assert guard.state.clamped == 1

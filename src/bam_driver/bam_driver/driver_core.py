@@ -561,6 +561,7 @@ class DriverCore:
         motor = guard.filter(self._dt, cmd[3], self._g_rdot, self._g_phi, self._g_push)
         if gst.clamped != before:
             cnt["guard_clamped"] += 1
+        if motor != cmd[3]:  # clamped (or a rounding error put back on the envelope's edge)
             cmd = [cmd[0], cmd[1], cmd[2], motor]
         applied = cmd[:]  # the backend's own list: it may keep it
         backend = self.backend

@@ -58,6 +58,10 @@ from bam_msgs_py.param_spec import check_fields, spec
 
 __all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
 
+_ROUNDING_N = 1e-9
+"""A command this close outside the envelope (N) is a rounding error of the same sum computed in
+another order (the controller's F_comp against the guard's edge): clamped, not counted."""
+
 
 @dataclass(frozen=True)
 class GuardParams:
@@ -183,7 +187,7 @@ class GuardParams:
         constraints="tank_initial_j <= tank_max_j",
     )
     tank_low_j: float = spec(
-        0.5,
+        0.25,
         "below this level the friction compensation is scaled down linearly to 0",
         unit="J",
         range=(0.0, 1000.0),
@@ -331,9 +335,12 @@ class PassivityGuard:
         fg = self.gravity_force_n(phi_rad)
         lo, hi = self._envelope(fg, rdot_mps, push_n)
         if force < lo or force > hi:
-            st.clamped += 1
-            if self._tank.scale() < 1.0:
-                st.tank_limited += 1
+            # A command at the edge, computed by the controller in another order, can be out by
+            # a rounding error: put back on the edge, not counted as a clamp.
+            if force < lo - _ROUNDING_N or force > hi + _ROUNDING_N:
+                st.clamped += 1
+                if self._tank.scale() < 1.0:
+                    st.tank_limited += 1
             force = lo if force < lo else hi
         self._tank.update(dt_s, force, fg, rdot_mps)
         return force * p.km_m
