@@ -43,6 +43,7 @@ bam_driver:
     can_channel_ft: ""                    # can: F/T bus channel, e.g. can1 ('' = the map's)
     can_stall_cycles: 0                   # cycles; host-loop stall fault (0 = the map's faults.stall_cycles)
     can_reply_timeout_s: 2.0              # s; can + lockstep: longest wait for a cycle's encoder frame and ATI replies
+    can_ft_bias_free: false               # can: the F/T reads with no bias (sim_firmware only; the real ATI needs ~/tare before the static assist)
     sim_config: ""                        # sim backend: sim.yaml path ('' = config/sim.yaml)
     seed: 0                               # simulation seed
     operator_enabled: true                # sim: the operator model pushes the grip (false: device at rest)

@@ -174,6 +174,10 @@ def test_guard_lends_the_static_assist_only_to_a_tared_push():
     for k in range(3):
         f = core.cycle(k * MS, cmd, k * MS)
     assert f.applied_command[3] == 0.0  # untared: a bias would read as a push
+    from bam_driver.can.backend import CanBackend
+    from bam_driver.node_settings import DriverNodeSettings
+
+    assert CanBackend.ft_tared is False and DriverNodeSettings().can_ft_bias_free is False
     core.request_tare()
     for k in range(3, 15):
         core.cycle(k * MS, cmd, k * MS)

@@ -116,7 +116,13 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
             else write_loopback_map(opts.out / "can_map_loopback.yaml")
         )
         driver.update(
-            {"backend": "can", "can_map": str(can_map), **driver_channels(opts.transport, port)}
+            {
+                "backend": "can",
+                "can_map": str(can_map),
+                # sim_firmware's F/T has no bias, as the sim backend's: no tare before the trial
+                "can_ft_bias_free": True,
+                **driver_channels(opts.transport, port),
+            }
         )
     params = {
         NodeNames.DRIVER: {"ros__parameters": driver},

@@ -69,6 +69,13 @@ class DriverNodeSettings:
         range=(0.001, 60.0),
         read_only=True,
     )
+    can_ft_bias_free: bool = spec(
+        False,
+        "can: the F/T readings carry no bias (sim_firmware's simulated sensor), so they count as "
+        "tared: the passivity guard lends its static-friction assist without a ~/tare (never on "
+        "the real device: its ATI must be tared)",
+        read_only=True,
+    )
     sim_config: str = spec(
         "", "sim.yaml path for the sim backend ('' = config/sim.yaml)", read_only=True
     )

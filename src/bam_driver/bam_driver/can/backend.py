@@ -121,7 +121,13 @@ def expand_channel(kwargs: Mapping[str, Any]) -> dict[str, Any]:
 
 
 class CanBackend:
-    """The real device (or the simulated firmware) over CAN; module docstring."""
+    """The real device (or the simulated firmware) over CAN; module docstring.
+
+    ``ft_tared`` (:class:`bam_driver.driver_core.Backend`): False, the ATI's readings carry a
+    bias until the driver's ~/tare; True only for sim_firmware's bias-free sensor (node setting
+    ``can_ft_bias_free``)."""
+
+    ft_tared = False
 
     def __init__(
         self,
@@ -549,8 +555,9 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
     map ``settings.can_map`` ('' = config/can_map.yaml) with the node's bus overrides —
     ``can_interface`` for every channel, ``can_channel_main`` / ``can_channel_ft`` (a
     ``socketcand://HOST:PORT/CHANNEL`` channel selects the socketcand interface),
-    ``can_stall_cycles`` (0 = the map's), ``lockstep`` and ``can_reply_timeout_s``. ``log``
-    receives one line per bus opened."""
+    ``can_stall_cycles`` (0 = the map's), ``lockstep`` and ``can_reply_timeout_s``;
+    ``can_ft_bias_free`` sets :attr:`CanBackend.ft_tared`. ``log`` receives one line per bus
+    opened."""
     channels = {"main": settings.can_channel_main, "ft": settings.can_channel_ft}
 
     def factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
@@ -566,7 +573,7 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
         return default_bus_factory(name, kw)
 
     overrides = {"stall_cycles": settings.can_stall_cycles} if settings.can_stall_cycles else None
-    return CanBackend.from_config(
+    backend = CanBackend.from_config(
         settings.can_map or None,
         bus_factory=factory,
         fault_overrides=overrides,
@@ -574,3 +581,5 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
         reply_timeout_s=settings.can_reply_timeout_s,
         brake_lut=settings.brake_lut,
     )
+    backend.ft_tared = bool(settings.can_ft_bias_free)
+    return backend
