@@ -174,7 +174,14 @@ def test_kill_driver_device_reaches_zero(launch, ros_context):
     st = dev.status()
     assert st["brake_setpoints_a"] == [0.0, 0.0, 0.0] and st["brake_tripped"]
     assert st["drive_state"] == "fault"
-    assert st["target_torque_nm"] == 0.0 and st["motor_torque_nm"] == pytest.approx(0.0, abs=1e-9)
+    assert st["target_torque_nm"] == 0.0
+    # The actual torque follows the drive's current loop (first-order, 0.3 ms) down from whatever
+    # the last command was: read a few cycles after the fault it can still be 1e-6 N·m.
+    wait_for(
+        lambda: abs(dev.status()["motor_torque_nm"]) <= 1e-9,
+        10,
+        what=lambda: f"motor torque decaying to 0 after the fault: {dev.status()}",
+    )
 
 
 def test_injected_fault_latched_until_reset(launch, ros_context):
