@@ -47,19 +47,26 @@ class NonlinearCoulomb(VirtualEnvironment):
         """Diagonal of C_ve(t) (N·m, N·m, N), never negative."""
         return np.array(self._coefficients(check_time(t)))
 
-    def _coefficients(self, t: float) -> list[float]:
-        return [
-            max(o + a * math.sin(w * t + p0), 0.0)
-            for o, a, w, p0 in zip(self._off, self._amp, self._omega, self._phase, strict=True)
-        ]
+    def _coefficients(self, t: float) -> tuple[float, float, float]:
+        # written out per axis (1 kHz path); ``0.0 if c < 0.0 else c`` is max(c, 0.0), bit for bit
+        o0, o1, o2 = self._off
+        a0, a1, a2 = self._amp
+        w0, w1, w2 = self._omega
+        p0, p1, p2 = self._phase
+        c0 = o0 + a0 * math.sin(w0 * t + p0)
+        c1 = o1 + a1 * math.sin(w1 * t + p1)
+        c2 = o2 + a2 * math.sin(w2 * t + p2)
+        return (0.0 if c0 < 0.0 else c0, 0.0 if c1 < 0.0 else c1, 0.0 if c2 < 0.0 else c2)
 
     def joint_effort(self, t: float, qd: ArrayLike) -> FloatArray:
         """τ = Jᵀ f_ve = −C_ve(t) tanh(q̇ / v) (N·m, N·m, N), the right side of eq. (14)."""
         return np.array(self._joint_effort(check_time(t), as_vec3("qd", qd).tolist()))
 
-    def _joint_effort(self, t: float, qd: Sequence[float]) -> list[float]:
-        c = self._coefficients(t)
-        return [-c[i] * math.tanh(qd[i] / self._vscale[i]) for i in range(3)]
+    def _joint_effort(self, t: float, qd: Sequence[float]) -> tuple[float, float, float]:
+        c0, c1, c2 = self._coefficients(t)
+        v0, v1, v2 = self._vscale
+        tanh = math.tanh
+        return (-c0 * tanh(qd[0] / v0), -c1 * tanh(qd[1] / v1), -c2 * tanh(qd[2] / v2))
 
     def force_xyz(
         self, t: float, q: Sequence[float], qd: Sequence[float]
@@ -67,12 +74,13 @@ class NonlinearCoulomb(VirtualEnvironment):
         """f_ve = J^{-T} τ = J diag(1/s²) τ (N, base frame); zero on axes whose lever arm s_i is
         below the minimum."""
         th, ph, r = q
-        tau = self._joint_effort(t, qd)
+        t0, t1, t2 = self._joint_effort(t, qd)
         lmin2 = self._lmin2
         cs = trig(th, ph)
-        k = [0.0, 0.0, 0.0]
-        for i, s in enumerate(lever_arms(ph, r, cs)):
-            s2 = s * s
-            if s2 >= lmin2 and tau[i] != 0.0:
-                k[i] = tau[i] / s2
-        return jacobian_times(th, ph, r, k[0], k[1], k[2], cs)
+        s0, s1, s2 = lever_arms(ph, r, cs)
+        # k_i = τ_i / s_i², 0 where the lever arm is below the minimum (or τ_i = 0)
+        sq0, sq1, sq2 = s0 * s0, s1 * s1, s2 * s2
+        k0 = t0 / sq0 if sq0 >= lmin2 and t0 != 0.0 else 0.0
+        k1 = t1 / sq1 if sq1 >= lmin2 and t1 != 0.0 else 0.0
+        k2 = t2 / sq2 if sq2 >= lmin2 and t2 != 0.0 else 0.0
+        return jacobian_times(th, ph, r, k0, k1, k2, cs)
