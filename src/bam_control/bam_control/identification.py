@@ -123,6 +123,28 @@ def differentiate(
     return t, rd, rdd, window // 2
 
 
+def _trial(
+    t_s: ArrayLike, r_m: ArrayLike, force_n: ArrayLike, window_s: float, **scalars: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, slice]:
+    """The checked samples of a friction trial, differentiated: (grid, ṙ, r̈, force on the grid,
+    the slice without the filter's ends). ``scalars`` must be finite; ``mass_kg`` ≥ 0 and
+    ``window_s`` > 0. Raises ValueError naming the culprit."""
+    t = _as_1d(t_s, "t")
+    force = _as_1d(force_n, "force")
+    r = _as_1d(r_m, "r")
+    if not (t.size == r.size == force.size):
+        raise ValueError(f"t, r and force differ in length ({t.size}, {r.size}, {force.size})")
+    for name, value in (*scalars.items(), ("window_s", window_s)):
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value}")
+    if scalars.get("mass_kg", 0.0) < 0.0 or window_s <= 0.0:
+        raise ValueError("mass_kg must be >= 0 and window_s > 0")
+    grid, rd, rdd, half = differentiate(t, r, window_s)
+    if grid.shape != t.shape or not np.array_equal(grid, t):
+        force = np.interp(grid, t, force)
+    return grid, rd, rdd, force, slice(half, grid.size - half)
+
+
 def identify_friction(
     t_s: ArrayLike,
     r_m: ArrayLike,
@@ -138,25 +160,9 @@ def identify_friction(
     effective mass m whose inertial term m r̈ is subtracted, ``phi_rad`` the (constant) pitch during
     the trial (gravity term m g sin φ of (8) is subtracted). Raises ValueError for too few samples,
     non-monotonic time, mismatched lengths or non-finite data."""
-    t = _as_1d(t_s, "t")
-    force = _as_1d(force_n, "force")
-    r = _as_1d(r_m, "r")
-    if not (t.size == r.size == force.size):
-        raise ValueError(f"t, r and force differ in length ({t.size}, {r.size}, {force.size})")
-    for name, value in (
-        ("mass_kg", mass_kg),
-        ("phi_rad", phi_rad),
-        ("gravity_mps2", gravity_mps2),
-        ("window_s", window_s),
-    ):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {value}")
-    if mass_kg < 0.0 or window_s <= 0.0:
-        raise ValueError("mass_kg must be >= 0 and window_s > 0")
-    grid, rd, rdd, half = differentiate(t, r, window_s)
-    if grid.shape != t.shape or not np.array_equal(grid, t):
-        force = np.interp(grid, t, force)
-    sl = slice(half, grid.size - half)
+    _grid, rd, rdd, force, sl = _trial(
+        t_s, r_m, force_n, window_s, mass_kg=mass_kg, phi_rad=phi_rad, gravity_mps2=gravity_mps2
+    )
     v = rd[sl]
     f_fric = force[sl] - mass_kg * rdd[sl] - gravity_compensation(phi_rad, mass_kg, gravity_mps2)
     n = v.size
@@ -240,26 +246,19 @@ def identify_breakaway(
     along the direction of that motion within the stretch, less the gravity hold m g sin φ of
     (8) (at rest r̈ ≈ 0). Returns their median and spread. Raises ValueError for bad input or
     fewer than 3 reversals."""
-    t = _as_1d(t_s, "t")
-    force = _as_1d(force_n, "force")
-    r = _as_1d(r_m, "r")
-    if not (t.size == r.size == force.size):
-        raise ValueError(f"t, r and force differ in length ({t.size}, {r.size}, {force.size})")
-    for name, value in (
-        ("phi_rad", phi_rad),
-        ("mass_kg", mass_kg),
-        ("gravity_mps2", gravity_mps2),
-        ("rest_speed_mps", rest_speed_mps),
-        ("min_rest_s", min_rest_s),
-    ):
-        if not math.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {value}")
+    grid, rd, _rdd, force, sl = _trial(
+        t_s,
+        r_m,
+        force_n,
+        window_s,
+        mass_kg=mass_kg,
+        phi_rad=phi_rad,
+        gravity_mps2=gravity_mps2,
+        rest_speed_mps=rest_speed_mps,
+        min_rest_s=min_rest_s,
+    )
     if rest_speed_mps <= 0.0 or min_rest_s <= 0.0:
         raise ValueError("rest_speed_mps and min_rest_s must be > 0")
-    grid, rd, _rdd, half = differentiate(t, r, window_s)
-    if grid.shape != t.shape or not np.array_equal(grid, t):
-        force = np.interp(grid, t, force)
-    sl = slice(half, grid.size - half)
     v = rd[sl]
     push = force[sl] - gravity_compensation(phi_rad, mass_kg, gravity_mps2)
     dt = float(np.median(np.diff(grid)))
