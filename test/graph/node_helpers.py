@@ -32,12 +32,20 @@ class Diagnostics:
         return None
 
     def wait(
-        self, name: str, predicate: Any = lambda v: True, timeout: float = DEFAULT_TIMEOUT
+        self,
+        name: str,
+        predicate: Any = lambda v: True,
+        timeout: float = DEFAULT_TIMEOUT,
+        also: tuple[str, ...] = (),
     ) -> dict[str, str]:
-        """Wait for a status ``name`` whose values satisfy ``predicate``; return its values."""
+        """Wait for a status ``name`` whose values satisfy ``predicate``; return its values. A
+        timeout names the latest values of ``name`` and of the statuses ``also``."""
 
         def check() -> dict[str, str] | None:
             v = self.latest(name)
             return v if v is not None and predicate(v) else None
 
-        return wait_for(check, timeout, 0.1, lambda: f"status {name!r}: {self.latest(name)}")
+        def detail() -> str:
+            return "; ".join(f"status {n!r}: {self.latest(n)}" for n in (name, *also))
+
+        return wait_for(check, timeout, 0.1, detail)

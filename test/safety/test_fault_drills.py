@@ -60,7 +60,9 @@ def test_fault_drills(launch, ros_context, tmp_path):
     diag.wait(DRV, lambda v: v["safe"] == "true" and int(v["watchdog_trips"]) > trips)
     _motor_zero(acts)
     ctrl._signal(signal.SIGCONT)
-    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+    # (once, under a loaded CI run, the driver never saw a command again: the controller's
+    # status goes into the message should it time out)
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding", also=(CTRL,))
 
     # 2. kill the task: nothing else changes
     _kill(task)
