@@ -246,6 +246,8 @@ def identify_breakaway(
     along the direction of that motion within the stretch, less the gravity hold m g sin φ of
     (8) (at rest r̈ ≈ 0). Returns their median and spread. Raises ValueError for bad input or
     fewer than 3 reversals."""
+    if not (rest_speed_mps > 0.0 and min_rest_s > 0.0):
+        raise ValueError("rest_speed_mps and min_rest_s must be > 0")
     grid, rd, _rdd, force, sl = _trial(
         t_s,
         r_m,
@@ -257,8 +259,6 @@ def identify_breakaway(
         rest_speed_mps=rest_speed_mps,
         min_rest_s=min_rest_s,
     )
-    if rest_speed_mps <= 0.0 or min_rest_s <= 0.0:
-        raise ValueError("rest_speed_mps and min_rest_s must be > 0")
     v = rd[sl]
     push = force[sl] - gravity_compensation(phi_rad, mass_kg, gravity_mps2)
     dt = float(np.median(np.diff(grid)))

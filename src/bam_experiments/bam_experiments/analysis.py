@@ -191,12 +191,12 @@ def friction_metrics(
         tm, rm, fm, mass_kg=mass_kg, phi_rad=phi_mean, gravity_mps2=gravity_mps2
     )
     grid, rd, rdd, half = differentiate(tm, rm)
-    if grid.shape != tm.shape or not np.array_equal(grid, tm):
-        fm = np.interp(grid, tm, fm)
+    same_grid = grid.shape == tm.shape and np.array_equal(grid, tm)
+    fgrid = fm if same_grid else np.interp(grid, tm, fm)
     sl = slice(half, grid.size - half)
-    ffric = fm[sl] - mass_kg * rdd[sl] - mass_kg * gravity_mps2 * math.sin(phi_mean)
+    ffric = fgrid[sl] - mass_kg * rdd[sl] - mass_kg * gravity_mps2 * math.sin(phi_mean)
     bins = [float(x) for x in speed_bins]
-    res = free_motion_residual(rd[sl], fm[sl], bins)
+    res = free_motion_residual(rd[sl], fgrid[sl], bins)
     metrics = fit.as_dict()
     # identify_friction's SDs assume independent residuals; the friction noise is band-limited,
     # so consecutive 1 kHz residuals are strongly correlated. Report SDs inflated by the residual
@@ -228,7 +228,7 @@ def friction_metrics(
         brk = identify_breakaway(
             tm,
             rm,
-            np.asarray(fx, dtype=float)[m],
+            fm,
             phi_rad=phi_mean,
             mass_kg=mass_kg,
             gravity_mps2=gravity_mps2,
