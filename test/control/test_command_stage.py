@@ -52,11 +52,36 @@ def test_commands_are_the_controllers_steps_stamped_with_the_sample():
     ref = InteractionController(s.controller.params)
     for k in range(1, 6):
         (cmd,) = sample(s, k * MS)
-        stamp, effort, complete = cmd
+        stamp, effort, kind = cmd
         expected = ref.step_lists(0.001, Q, QD, FU, FVE)[0]
-        assert stamp == k * MS and complete and effort == expected
+        assert stamp == k * MS and kind == "steps_complete" and effort == expected
         s.sent(cmd, time.perf_counter_ns())
     assert s.counts["steps"] == 5 and s.counts["steps_complete"] == 5
+
+
+def test_a_resent_sample_gets_its_command_again_without_a_second_step():
+    """The lockstep driver's start-up hold sends sample 0 again until its answer is in; the
+    driver may have refused the first one (its commander rule before discovery named us)."""
+    s, _ = stage()
+    (first,) = sample(s, 1 * MS)
+    s.sent(first, time.perf_counter_ns())
+    integrators = s.controller.integrators
+    for _ in range(3):  # the re-sends: joint state and wrench of the same stamp, and its f_ve
+        again = sample(s, 1 * MS)
+        assert again == [(first[0], first[1], "answers_resent")]
+        s.sent(again[0], time.perf_counter_ns())
+    assert s.controller.integrators == integrators  # not stepped again
+    assert s.counts["steps"] == 1 and s.counts["answers_resent"] == 3
+    assert s.assembler.counts["duplicates"] == 3
+    (nxt,) = sample(s, 2 * MS)  # the run goes on
+    assert nxt[0] == 2 * MS and nxt[2] == "steps_complete"
+
+
+def test_a_resent_sample_whose_step_was_refused_gets_nothing():
+    s, _ = stage()
+    assert sample(s, 1 * MS, q=[math.nan] * 3) == []
+    assert s.counts["step_errors"] == 1
+    assert sample(s, 1 * MS) == []  # its step gave no command: nothing to send again
 
 
 def test_disabled_sends_zeros_and_reenable_resets_and_ramps():
@@ -157,7 +182,7 @@ def test_on_sim_time_a_long_wait_keeps_the_pending_sample():
     s.check_stale(11.0)
     assert not s.watchdog.stale
     (cmd,) = s.ve_force(2 * MS, FVE, 2 * MS)
-    assert cmd[0] == 2 * MS and cmd[2] is True
+    assert cmd[0] == 2 * MS and cmd[2] == "steps_complete"
 
 
 def test_ve_publishers_set_whether_f_ve_is_awaited():
@@ -165,7 +190,7 @@ def test_ve_publishers_set_whether_f_ve_is_awaited():
     s.set_ve_publishers(0)
     s.wrench(MS, FU, MS)
     (cmd,) = s.joint_state(MS, Q, QD, MS, 0.0)
-    assert cmd[2] is True and s.assembler.counts["ve_absent_steps"] == 1
+    assert cmd[2] == "steps_complete" and s.assembler.counts["ve_absent_steps"] == 1
     assert log.lines[-1] == ("info", "VE publishers on /bam/ve/wrench: 0 (free motion)")
     n = len(log.lines)
     s.set_ve_publishers(0)  # no change: nothing said

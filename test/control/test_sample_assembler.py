@@ -159,9 +159,11 @@ def test_a_stamp_is_stepped_at_most_once():
     a = assembler(ve=False)
     feed(a, 10 * MS, ve=False)
     a.wrench(10 * MS, FU, 10 * MS)
-    # the same joint sample again: its set is complete, but it was stepped already
-    assert a.joint_state(10 * MS, Q, QD, 10 * MS).steps == ()
-    assert a.counts["duplicates"] == 1
+    # the same joint sample again (re-sent): not stepped again, its answer asked for again
+    r = a.joint_state(10 * MS, Q, QD, 10 * MS)
+    assert r.steps == () and r.repeat and not r.rejected
+    assert a.counts["duplicates"] == 1 and a.counts["samples"] == 1
+    assert not a.wrench(10 * MS, FU, 10 * MS).steps
     a.wrench(11 * MS, FU, 11 * MS)
     (s,) = a.joint_state(11 * MS, Q, QD, 11 * MS).steps
     assert s.stamp_ns == 11 * MS and a.counts["duplicates"] == 1

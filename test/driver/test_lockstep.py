@@ -345,3 +345,46 @@ def test_the_scheduler_never_steps_more_than_the_window_ahead_of_a_recorder():
     assert len(w.steps) == 400 and gate.holds > 0
     assert max(ahead) <= 50 * MS
     assert s.health().values["recorder_holds"] == gate.holds
+
+
+def test_a_refused_first_answer_is_answered_again_and_the_run_starts():
+    """CI once held a lockstep run at sample 0 for its whole start-up timeout: the controller's
+    first answer came before discovery had named its node, the one-commander rule refused it, and
+    the controller did not answer the re-sent sample 0 (stepped already). The cores of the three
+    parties (scheduler, commander rule, controller stage), on the fake clock: the re-sent sample
+    gets the same command again, which is admitted once the graph names the commander."""
+    from bam_control.command_stage import CommandStage
+    from bam_control.params import ControllerParams
+    from bam_driver.commander_policy import UNKNOWN_NODE_NAME, CommanderPolicy
+
+    class Log:
+        def info(self, message: str, **kw: object) -> None: ...
+
+        def warning(self, message: str, **kw: object) -> None: ...
+
+    controller = CommandStage(ControllerParams(), Log(), sim_time=True)
+    controller.set_ve_publishers(0)
+    policy = CommanderPolicy("bam_controller")
+    policy.check([("/", UNKNOWN_NODE_NAME)])  # discovery has the endpoint, not its node yet
+    slot: list[tuple[int, object]] = []
+    published: list[int] = []
+
+    def publish(stamp: int) -> None:  # the driver's samples → the controller → its commands
+        published.append(stamp)
+        q, qd = [0.0, 0.2, 0.7], [0.0, 0.0, 0.0]
+        out = controller.wrench(stamp, [1.0, 0.0, 0.0], stamp)
+        out += controller.joint_state(stamp, q, qd, stamp, stamp * 1e-9)
+        for command in out:
+            controller.sent(command, 0)
+            if policy.admits():
+                slot[:] = [(command[0], command[1])]
+        policy.check([("/", "bam_controller")])  # the next graph check names it
+
+    w = World(answers=lambda stamp: bool(slot) and slot[0][0] == stamp, stop_after=5)
+    s = w.scheduler()
+    s.run(lambda k, stamp: (w.step(k, stamp), publish(stamp)), lambda: publish(MS))
+    assert [stamp for _, stamp in w.steps] == [k * MS for k in range(1, 6)]
+    assert s.timeouts == 0 and w.t - 1_000 * MS < 1_000 * MS  # started at once, not at 60 s
+    assert published[:2] == [MS, MS]  # sample 0 once more
+    assert policy.counts["commands_refused"] == 1
+    assert controller.counts["answers_resent"] == 1 and controller.counts["steps"] == 5

@@ -8,7 +8,10 @@ only parses messages, calls it and publishes what it returns):
   rejections, gap reset, dt) in the mode the parameter ``assembly`` gives
   (:func:`~bam_control.sample_assembler.assembly_mode`: ``auto`` = ``same_sample`` on simulated
   time, ``newest_ve`` in real time); each step it hands out gives one command ``(stamp, effort,
-  complete)`` stamped with the joint sample's stamp;
+  kind)`` stamped with the joint sample's stamp;
+- a re-sent joint sample of the last stepped stamp (the lockstep driver's start-up hold) gets
+  that step's command again, not a second step (``answers_resent``): the driver may have
+  refused the first one (its one-commander rule while discovery had not named us yet);
 - enabled: the controller's actuator command; disabled: all-zero efforts (still one per
   sample). Re-enabling resets the integrators and starts the enable ramp; a parameter change
   that switches the mode starts the ramp too (no bump);
@@ -57,8 +60,12 @@ _BAD_INPUTS = (
 )
 """Counters of inputs that did not give a command: any of them makes the status WARN."""
 
-Command = tuple[int, Any, bool]
-"""(stamp ns of the joint sample, the four efforts N·m, whether its input set was complete)."""
+Command = tuple[int, Any, str]
+"""(stamp ns of the joint sample, the four efforts N·m, kind): kind is the counter it adds to
+when sent: ``steps_complete`` (its input set was complete), ``steps_partial`` (the next sample
+forced the step) or ``answers_resent`` (the command of the last step again, no step)."""
+
+_KIND = ("steps_partial", "steps_complete")
 
 
 class CommandStage:
@@ -78,12 +85,13 @@ class CommandStage:
         self.enabled = True
         self.ve_publishers = 0
         self.counts = dict.fromkeys(
-            ("steps", "steps_complete", "steps_partial", *_BAD_INPUTS[:4]), 0
+            ("steps", "steps_complete", "steps_partial", "answers_resent", *_BAD_INPUTS[:4]), 0
         )
         self.last_error = ""
         self.exec = ExecStats()
         self._log = log
         self._last_out: Any = None  # the last step_lists result
+        self._answer: Command | None = None  # the last step's command (for a re-sent sample)
 
     # ------------------------------------------------------------------ switches
     def set_params(self, params: ControllerParams) -> bool:
@@ -159,9 +167,12 @@ class CommandStage:
     def sent(self, command: Command, t_input_ns: int) -> None:
         """The node published ``command`` for an input it began to handle at ``t_input_ns``
         (``time.perf_counter_ns``): counted, and the time to it kept for the status."""
+        kind = command[2]
+        self.counts[kind] += 1
+        if kind == "answers_resent":
+            return
         self.exec.record(time.perf_counter_ns() - t_input_ns)
         self.counts["steps"] += 1
-        self.counts["steps_complete" if command[2] else "steps_partial"] += 1
 
     def _note(self, counter: str, why: str) -> None:
         self.last_error = why
@@ -171,12 +182,17 @@ class CommandStage:
         if a.rejected:
             self._note(a.rejected, a.why)
             return []
+        if a.repeat:
+            answer = self._answer
+            if answer is None or answer[0] != self.assembler.last_step_ns:
+                return []  # that step gave no command (refused): nothing to send again
+            return [(answer[0], answer[1], "answers_resent")]
         if a.reset:  # a gap in sample time: the integrators hold a stale history
             self.controller.reset()
         out: list[Command] = []
         for step in a.steps:
             if not self.enabled:
-                out.append((step.stamp_ns, _ZERO4, step.complete))
+                out.append((step.stamp_ns, _ZERO4, _KIND[step.complete]))
                 continue
             try:
                 r = self.controller.step_lists(
@@ -186,7 +202,9 @@ class CommandStage:
                 self.reject("step_errors", str(exc))
                 continue
             self._last_out = r
-            out.append((step.stamp_ns, r[0], step.complete))
+            out.append((step.stamp_ns, r[0], _KIND[step.complete]))
+        if out:
+            self._answer = out[-1]
         return out
 
     # ------------------------------------------------------------------ status

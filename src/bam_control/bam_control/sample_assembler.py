@@ -11,8 +11,14 @@ to step:
   or, if it is not, when the next joint-state sample arrives ("use what is there": the newest
   wrench, and f_ve only if it is at most ``ve_timeout_s`` older than S, else None = free
   motion). A wrench more than ``sensor_timeout_s`` away from S gives no step (``no_wrench``).
-  Each stamp is stepped at most once (``duplicates``). Reproducible: what is stepped depends
-  only on the stamps, never on arrival times, so a lockstep run gives the same steps every time.
+  Each stamp is stepped at most once. Reproducible: what is stepped depends only on the
+  stamps, never on arrival times, so a lockstep run gives the same steps every time.
+- **Re-sent sample**: the joint state of the last stepped stamp again (the lockstep driver sends
+  sample 0 again until its answer is in, e.g. while it refused a first answer from a commander
+  whose name discovery had not delivered yet) is not stepped again but asks for the answer
+  again (:attr:`Assembly.repeat`, ``duplicates``): without that, the driver would wait for an
+  answer that never comes (seen once in CI: a lockstep run held at sample 0 for its 60 s
+  start-up timeout).
 - **Newest-VE assembly** (mode ``newest_ve``, the real-time policy): sample S is stepped as soon
   as its joint state and wrench are in, with the newest f_ve there is, if it is at most
   ``ve_timeout_s`` older than S (else None = free motion). In real time the same-sample wait
@@ -96,24 +102,27 @@ class Step(NamedTuple):
 
 class Assembly(NamedTuple):
     """What one input gives: reset the integrators first (``reset``), then step ``steps`` in
-    order; or the input is rejected: ``rejected`` names its counter, ``why`` says why."""
+    order; or the input is rejected: ``rejected`` names its counter, ``why`` says why; or it
+    re-sent the last stepped sample (``repeat``: send that step's command again)."""
 
     steps: tuple[Step, ...] = ()
     reset: bool = False
     rejected: str = ""
     why: str = ""
+    repeat: bool = False
 
 
 _NOTHING = Assembly()
+_REPEAT = Assembly(repeat=True)
 _new = tuple.__new__  # a NamedTuple built from a tuple without its Python-level __new__ (2x faster)
 
 
 class SampleAssembler:
     """Stamp matching of joint state, wrench and f_ve into controller steps (module docstring).
 
-    ``counts``: ``samples`` (accepted joint states), ``duplicates``, ``no_wrench``,
-    ``ve_absent_steps``, ``gap_resets``, ``rejected_stamp_future``, ``rejected_stamp_past``;
-    ``ve_age``: the age (ns) of the f_ve of each step that had one."""
+    ``counts``: ``samples`` (accepted joint states), ``duplicates`` (re-sent samples),
+    ``no_wrench``, ``ve_absent_steps``, ``gap_resets``, ``rejected_stamp_future``,
+    ``rejected_stamp_past``; ``ve_age``: the age (ns) of the f_ve of each step that had one."""
 
     def __init__(
         self,
@@ -175,6 +184,9 @@ class SampleAssembler:
         pending = self._pending
         if self._bad_stamp(stamp_ns, now_ns, pending, last):
             return self._reject_stamp(stamp_ns, now_ns, "joint state")
+        if stamp_ns == last and pending is None:  # re-sent: answer it again, step it not
+            self.counts["duplicates"] += 1
+            return _REPEAT
         if (last is not None and stamp_ns < last) or (
             pending is not None and stamp_ns < pending[0]
         ):
@@ -192,7 +204,7 @@ class SampleAssembler:
         self._pending = pending = (stamp_ns, position, velocity)
         if self._complete(stamp_ns):
             steps += self._step(pending, True)
-        return _new(Assembly, (steps, reset, "", "")) if steps or reset else _NOTHING
+        return _new(Assembly, (steps, reset, "", "", False)) if steps or reset else _NOTHING
 
     def wrench(self, stamp_ns: int, force: Any, now_ns: int) -> Assembly:
         """The F/T force f_u (N, ``bam_ft_sensor``) stamped ``stamp_ns``."""
@@ -241,7 +253,7 @@ class SampleAssembler:
         pending = self._pending
         if pending is None or not self._complete(pending[0]):
             return _NOTHING
-        return _new(Assembly, (self._step(pending, True), False, "", ""))
+        return _new(Assembly, (self._step(pending, True), False, "", "", False))
 
     def _complete(self, stamp_ns: int) -> bool:
         """The wrench of that very stamp is in, and (same-sample mode, while a VE publishes) the
@@ -258,9 +270,6 @@ class SampleAssembler:
         self._pending = None
         stamp, q, qd = pending
         last = self._last
-        if last is not None and stamp <= last:
-            self.counts["duplicates"] += 1
-            return ()
         wrench = self._wrench
         if wrench is None or abs(stamp - wrench[0]) > self._sensor_ns:
             self.counts["no_wrench"] += 1

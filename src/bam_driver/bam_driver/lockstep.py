@@ -5,7 +5,9 @@ Step k has the stamp ``(k + 1) · period`` (sim time, > 0). Before step k + 1 th
 for the command answering sample k (its stamp) for at most ``timeout_s``; a timeout is counted
 and the step runs anyway (DriverCore then gets the newest command there is, and its watchdog
 decides between it and the safe command). Start-up: sample 0 is re-published until it is
-answered and ``wait_subscribers`` subscriptions of ``/bam/joint_states`` are matched, for at most
+answered (the controller answers a re-sent sample again, so a first answer the one-commander
+rule refused is not the end of it: :mod:`bam_control.sample_assembler`) and
+``wait_subscribers`` subscriptions of ``/bam/joint_states`` are matched, for at most
 ``startup_timeout_s``, so a run starts only once the graph (and e.g. a recorder) is up. With
 ``max_speed`` > 0 the steps are paced to at most that many times real time from step 1 on; a run
 that fell behind that pace by more than :data:`PACE_SLACK_STEPS` steps (a hold for the recorder,
