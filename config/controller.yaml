@@ -5,9 +5,9 @@
 bam_controller:
   ros__parameters:
     mode: "on"                  # "on": control (10)-(12) + compensation; "off": open loop, Sec. 4.1
-    kp: [3.0, 3.0, 3.0]         # Kp of (10), dimensionless; Table III: [1, 1, 1] (retuned on the calibrated brakes, README)
+    kp: [3.0, 3.0, 5.0]         # Kp of (10), dimensionless; Table III: [1, 1, 1] (retuned on the calibrated brakes, README)
     ki: [10.0, 10.0, 10.0]      # Ki of (10), 1/s; Table III: [5, 5, 10]
-    kis: [31.0, 31.0, 31.0]     # Kis of (11.b), 1/s; must be >= Kp*Ki (Sec. 3.2); Table III: [6, 6, 11]
+    kis: [31.0, 31.0, 51.0]     # Kis of (11.b), 1/s; must be >= Kp*Ki (Sec. 3.2); Table III: [6, 6, 11]
     eta: [0.25, 0.75, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
     delta: 3.0                  # effort bound delta of (9), N^2 (Sec. 2.3)
     kc: 0.704                   # compensation gain Kc of (2), dimensionless; passivity bound (6)

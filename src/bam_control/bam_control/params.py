@@ -1,8 +1,8 @@
 """Validated parameters of the interaction controller (no ROS import).
 
 Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
-(6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, Ki 10,
-Kis 31 on every joint; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
+(6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, 3, 5,
+Ki 10, Kis 31, 31, 51; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
 axis, the inertia band and the free-mode gate while decelerating, the hysteresis compensation
 on the revolute brakes and the static-friction assist on the linear axis, chosen on the
 calibrated simulated brakes (README, "The paper, reproduced"); the paper's values stay a config
@@ -80,7 +80,7 @@ class ControllerParams:
         "loop (Sec. 4.1), brakes at Kb·|Jᵀ f_ve|, motor 0, no compensation",
     )
     kp: Vec3 = spec(
-        (3.0, 3.0, 3.0),
+        (3.0, 3.0, 5.0),
         "Kp of (10); Table III has 1, 1, 1 (retuned for the calibrated brakes, README)",
         range=(0.0, 100.0),
     )
@@ -91,7 +91,7 @@ class ControllerParams:
         range=(0.0, 1000.0),
     )
     kis: Vec3 = spec(
-        (31.0, 31.0, 31.0),
+        (31.0, 31.0, 51.0),
         "Kis of (11.b); Table III has 6, 6, 11",
         unit="1/s",
         range=(0.0, 1e5),
