@@ -38,7 +38,7 @@ test: $(STAMP)
 	$(LOOP) $(PY) -m pytest $(PYTEST_ARGS)
 
 # The ROS-free in-process tests (no `ros` or `slow` marker), with rclpy made unimportable in the
-# test process and its children: about 40 s on 2 cores (test/unit_run.py).
+# test process and its children: about 1 min on 2 cores (test/unit_run.py).
 unit: $(STAMP)
 	$(LOOP) $(PY) -m pytest --unit $(PYTEST_ARGS)
 
