@@ -7,6 +7,7 @@ import math
 import time
 
 import pytest
+from recording_log import RecordingLog
 
 from bam_control.command_stage import CommandStage
 from bam_control.interaction_controller import InteractionController
@@ -20,21 +21,10 @@ FU = [5.0, 0.0, 1.0]
 FVE = [0.0, 0.0, -3.0]
 
 
-class Log:
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str]] = []
-
-    def info(self, message: str, **kwargs: object) -> None:
-        self.lines.append(("info", message))
-
-    def warning(self, message: str, **kwargs: object) -> None:
-        self.lines.append(("warning", message))
-
-
-def stage(**changes: object) -> tuple[CommandStage, Log]:
+def stage(**changes: object) -> tuple[CommandStage, RecordingLog]:
     """A stage with a VE publishing; same-sample sets unless ``assembly`` says otherwise."""
     changes.setdefault("assembly", "same_sample")
-    log = Log()
+    log = RecordingLog()
     s = CommandStage(ControllerParams().with_changes(**changes), log)
     s.set_ve_publishers(1)
     return s, log
@@ -174,7 +164,7 @@ def test_on_sim_time_a_long_wait_keeps_the_pending_sample():
     """Lockstep: the driver may be held (for a recorder) with sample 2 pending here; seconds of
     steady time later its f_ve still completes it, and it is commanded (the driver waits for
     exactly that command)."""
-    s = CommandStage(ControllerParams(), Log(), sim_time=True)
+    s = CommandStage(ControllerParams(), RecordingLog(), sim_time=True)
     s.set_ve_publishers(1)
     sample(s, MS, steady=1.0)
     s.wrench(2 * MS, FU, 2 * MS)
@@ -220,7 +210,7 @@ def test_assembly_auto_is_same_sample_on_sim_time_newest_ve_in_real_time():
     """The policy resolves from the node's time source; the status says the mode in use and the
     age of the f_ve the steps used."""
     rt, _ = stage(assembly="auto")
-    lock = CommandStage(ControllerParams(), Log(), sim_time=True)
+    lock = CommandStage(ControllerParams(), RecordingLog(), sim_time=True)
     lock.set_ve_publishers(1)
     assert (rt.assembler.mode, lock.assembler.mode) == ("newest_ve", "same_sample")
     for s in (rt, lock):

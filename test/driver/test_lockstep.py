@@ -353,16 +353,13 @@ def test_a_refused_first_answer_is_answered_again_and_the_run_starts():
     the controller did not answer the re-sent sample 0 (stepped already). The cores of the three
     parties (scheduler, commander rule, controller stage), on the fake clock: the re-sent sample
     gets the same command again, which is admitted once the graph names the commander."""
+    from recording_log import RecordingLog
+
     from bam_control.command_stage import CommandStage
     from bam_control.params import ControllerParams
     from bam_driver.commander_policy import UNKNOWN_NODE_NAME, CommanderPolicy
 
-    class Log:
-        def info(self, message: str, **kw: object) -> None: ...
-
-        def warning(self, message: str, **kw: object) -> None: ...
-
-    controller = CommandStage(ControllerParams(), Log(), sim_time=True)
+    controller = CommandStage(ControllerParams(), RecordingLog(), sim_time=True)
     controller.set_ve_publishers(0)
     policy = CommanderPolicy("bam_controller")
     policy.check([("/", UNKNOWN_NODE_NAME)])  # discovery has the endpoint, not its node yet

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from recording_log import RecordingLog
 
 from bam_msgs_py.health import OK, WARN
 from bam_msgs_py.names import FUTURE_STAMP_TOLERANCE_NS
@@ -15,20 +16,9 @@ from bam_virtual_env.renderer import VeRenderer
 MS = 1_000_000
 
 
-class Log:
-    def __init__(self) -> None:
-        self.warnings: list[str] = []
-
-    def info(self, message: str, **kwargs: object) -> None:
-        pass
-
-    def warning(self, message: str, **kwargs: object) -> None:
-        self.warnings.append(message)
-
-
 # --------------------------------------------------------------------------- VeRenderer
-def renderer(kind: str = "viscous") -> tuple[VeRenderer, Log]:
-    log = Log()
+def renderer(kind: str = "viscous") -> tuple[VeRenderer, RecordingLog]:
+    log = RecordingLog()
     return VeRenderer(kind, make_ve(kind, {"damping_ns_per_m": [0.0, 0.0, 44.0]}), log), log
 
 
@@ -46,7 +36,7 @@ def test_renderer_time_origin_is_the_first_accepted_sample():
         def force(self, t, q, qd):
             return [t, 0.0, 0.0]
 
-    r = VeRenderer("free", Clockwork(), Log())
+    r = VeRenderer("free", Clockwork(), RecordingLog())
     assert r.render(FUTURE_STAMP_TOLERANCE_NS + 2 * MS, [0.0] * 3, [0.0] * 3, MS) is None
     assert r.render(10 * MS, [0.0] * 3, [0.0] * 3, 10 * MS) == [0.0, 0.0, 0.0]
     assert r.render(35 * MS, [0.0] * 3, [0.0] * 3, 35 * MS)[0] == pytest.approx(0.025)
