@@ -106,4 +106,6 @@ def test_demo_refuses_a_too_short_trial(tmp_path):
         text=True,
         timeout=60,
     )
-    assert proc.returncode == 2 and "at least 5 s" in proc.stdout
+    assert proc.returncode == 2 and proc.stdout == "", proc.stdout
+    assert proc.stderr.count("\n") == 1 and "at least 5 s" in proc.stderr, proc.stderr
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())  # nothing started

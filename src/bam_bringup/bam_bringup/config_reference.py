@@ -566,7 +566,12 @@ def run(args: Any) -> int:
             return 1
         return 0
     if args.out is not None:
-        args.out.write_text(text, encoding="utf-8")
+        try:
+            args.out.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            from bam_experiments.commands import error
+
+            return error(f"cannot write {args.out}: {exc.strerror or exc}", "bam config-doc")
         return 0
     sys.stdout.write(text)
     return 0

@@ -14,6 +14,8 @@ import importlib
 import sys
 from importlib.metadata import entry_points
 
+from bam_experiments.commands import OneLineParser
+
 GROUP = "bam.commands"
 """The entry-point group of the subcommand modules."""
 
@@ -24,7 +26,9 @@ def command_modules() -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bam", description=__doc__.split("\n\n")[0])
+    """The ``bam`` parser: one subparser per installed command module; bad input is one line
+    (:class:`bam_experiments.commands.OneLineParser`)."""
+    parser = OneLineParser(prog="bam", description=__doc__.split("\n\n")[0])
     subparsers = parser.add_subparsers(dest="command", required=True)
     for name in command_modules():
         importlib.import_module(name).register(subparsers)

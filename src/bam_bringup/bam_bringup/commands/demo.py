@@ -3,10 +3,23 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
+from bam_experiments.commands import BAG_ANALYSIS_BYTES_PER_PERIOD, Duration, out_dir
 from bam_sim.firmware.loopback import add_transport_argument
+
+MIN_DURATION_S = 5.0
+"""The shortest phase (s of device time): the 3 s settle and some data."""
+
+PHASE_DURATION = Duration(
+    BAG_ANALYSIS_BYTES_PER_PERIOD,
+    "the analysis of the demo's bag (both phases)",
+    copies=2,
+    minimum_s=MIN_DURATION_S,
+    minimum_why="3 s settle + data",
+)
+"""``--duration`` of ``bam demo``: per phase (control off, then on), both in the one bag that
+the analysis reads at the end."""
 
 
 def register(subparsers: Any) -> None:
@@ -18,7 +31,12 @@ def register(subparsers: Any) -> None:
         "viscous trial with control off then on, stop cleanly (motor 0), analyse "
         "the bag, print the metrics and write report.md, metrics.json, figures.",
     )
-    p.add_argument("--out", type=Path, default=None, help="output folder (default out/demo-<UTC>)")
+    p.add_argument(
+        "--out",
+        type=out_dir,
+        default=None,
+        help="output folder (default out/demo-<UTC>)",
+    )
     p.add_argument(
         "--axis",
         choices=("linear", "pitch"),
@@ -26,7 +44,10 @@ def register(subparsers: Any) -> None:
         help="the axis of the trial (default linear)",
     )
     p.add_argument(
-        "--duration", type=float, default=20.0, help="seconds of device time per phase (default 20)"
+        "--duration",
+        type=PHASE_DURATION,
+        default=20.0,
+        help="seconds of device time per phase (default 20, at least 5)",
     )
     p.add_argument("--seed", type=int, default=0, help="simulation seed")
     p.add_argument(
@@ -70,13 +91,14 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from bam_bringup.demo import DemoOptions, default_out, run_demo
+    from bam_experiments.commands import checked_out_dir
 
-    if args.duration < 5.0:
-        print("bam demo: --duration must be at least 5 s (3 s settle + data)")
-        return 2
+    out = args.out or checked_out_dir(default_out(), "bam demo")
+    if isinstance(out, int):
+        return out
     return run_demo(
         DemoOptions(
-            out=args.out or default_out(),
+            out=out,
             axis=args.axis,
             duration_s=args.duration,
             seed=args.seed,

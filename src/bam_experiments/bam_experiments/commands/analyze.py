@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import error
+from bam_experiments.commands import checked_out_dir, error, out_dir
 
 
 def register(subparsers: Any) -> None:
@@ -21,7 +21,9 @@ def register(subparsers: Any) -> None:
         "and loop timing; write report.md, metrics.json and Fig. 4/5 analogs.",
     )
     p.add_argument("bag", help="rosbag2 folder (or its .mcap/.db3 file)")
-    p.add_argument("--out", default=None, help="output folder (default out/analysis-<bag name>)")
+    p.add_argument(
+        "--out", type=out_dir, default=None, help="output folder (default out/analysis-<bag name>)"
+    )
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.add_argument(
         "--settle",
@@ -45,6 +47,11 @@ def run(args: argparse.Namespace) -> int:
     from bam_experiments.commands.progress import Progress
     from bam_session.session_bag import BagError
 
+    out = args.out or checked_out_dir(
+        Path("out") / f"analysis-{Path(args.bag).stem}", "bam analyze"
+    )
+    if isinstance(out, int):
+        return out
     bar = Progress(f"reading {Path(args.bag).name}")
     try:
         result, extras = analyze_bag(args.bag, settle_s=args.settle, axis=args.axis, progress=bar)
@@ -53,7 +60,6 @@ def run(args: argparse.Namespace) -> int:
         return error(str(exc), "bam analyze")
     finally:
         bar.done()
-    out = Path(args.out) if args.out else Path("out") / f"analysis-{Path(args.bag).stem}"
     try:
         if args.no_figures:
             extras = []

@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands.experiment import error
+from bam_experiments.commands import error
 
 
 def register(subparsers: Any) -> None:

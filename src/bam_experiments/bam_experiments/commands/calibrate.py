@@ -16,7 +16,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands.experiment import error
+from bam_experiments.commands import error, workers
 from bam_experiments.jsonable import json_ready
 
 
@@ -30,7 +30,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
+        "--workers",
+        type=workers,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: cores)",
     )
     p.add_argument("--iterations", type=int, default=12, help="least-squares evaluations per axis")
     p.add_argument("--quick", action="store_true", help="short trials, 2 iterations (smoke run)")

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from bam_experiments.commands import error
+from bam_experiments.commands import BATCH_TRIAL, error
 from bam_experiments.jsonable import json_ready
 from bam_experiments.protocols import EXPERIMENTS
 
@@ -26,7 +26,7 @@ def register(subparsers: Any) -> None:
         help="tested axis (friction: linear only; default pitch, friction linear)",
     )
     p.add_argument("--control", choices=("on", "off"), default="on")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    p.add_argument("--duration", type=BATCH_TRIAL, default=None, help="simulated seconds")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--sim-config",

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from bam_experiments.commands import error
+from bam_experiments.commands import error, out_dir
 
 REQUIRED_COLUMNS = ("t", "r", "force")
 
@@ -43,7 +43,9 @@ def register(subparsers: Any) -> None:
         default=None,
         help="effective mass m (kg); default 3.56 (a bag: its controller mass_kg)",
     )
-    p.add_argument("--out", default=None, help="bag only: folder for fig2_friction.png")
+    p.add_argument(
+        "--out", type=out_dir, default=None, help="bag only: folder for fig2_friction.png"
+    )
     p.add_argument(
         "--settle",
         type=float,

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, TypedDict
 
 from bam_experiments.calibration import METRIC_KEYS
-from bam_experiments.commands.experiment import error
+from bam_experiments.commands import error, out_dir
 from bam_experiments.figures import FIG2, FIG4, FIG5
 from bam_experiments.jsonable import json_ready
 from bam_experiments.paper import (
@@ -35,7 +35,9 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "reproduce", help="run the whole validation protocol in simulation", description=__doc__
     )
-    p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
+    p.add_argument(
+        "--out", type=out_dir, default="out/reproduce", help="output folder (default out/reproduce)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="shorter trials (protocol.quick_factor)")
     p.add_argument("--sim-config", default=None, help="YAML overriding config/sim.yaml sections")

@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands.experiment import error
+from bam_experiments.commands import BATCH_TRIAL, error, out_dir, workers
 
 
 def register(subparsers: Any) -> None:
@@ -28,13 +28,21 @@ def register(subparsers: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--out", default="out/sweep", help="output folder (default out/sweep)")
+    p.add_argument(
+        "--out", type=out_dir, default="out/sweep", help="output folder (default out/sweep)"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="worker processes (default: cores)"
+        "--workers",
+        type=workers,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: cores)",
     )
     p.add_argument(
-        "--duration", type=float, default=None, help="trial length (s; default the protocol's)"
+        "--duration",
+        type=BATCH_TRIAL,
+        default=None,
+        help="trial length (s; default the protocol's)",
     )
     p.add_argument("--quick", action="store_true", help="three cells, 8 s trials")
     p.add_argument("--sim-config", default=None, help="YAML overriding config/sim.yaml sections")
@@ -46,6 +54,11 @@ def run(args: argparse.Namespace) -> int:
     from bam_experiments.protocols import load_config
     from bam_experiments.sweep import GRID, QUICK_GRID, run_sweep, write_outputs
 
+    if args.duration is not None:
+        try:  # one trial in each worker at a time
+            BATCH_TRIAL.check(args.duration, parallel=args.workers)
+        except argparse.ArgumentTypeError as exc:
+            return error(f"argument --duration: {exc}", "bam sweep")
     try:
         cfg = load_config(args.sim_config)
     except (ValueError, OSError) as exc:
