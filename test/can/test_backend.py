@@ -68,6 +68,43 @@ def test_unknown_ids_are_logged_rate_limited(caplog: pytest.LogCaptureFixture) -
         r.close()
 
 
+def test_a_bus_that_cannot_be_opened_is_one_line_and_closes_the_others() -> None:
+    import errno
+
+    from bam_driver.can.backend import CanBusError
+    from bam_msgs_py.names import StartupError
+
+    opened: list[can.BusABC] = []
+
+    def factory(name: str, kwargs: Any) -> can.BusABC:
+        if name == "ft":
+            raise OSError(errno.ENODEV, "No such device")
+        opened.append(can.Bus(interface="virtual", channel=f"open-{name}"))
+        return opened[-1]
+
+    with pytest.raises(CanBusError) as info:
+        CanBackend.from_config(CAN_MAP, bus_factory=factory)
+    assert isinstance(info.value, StartupError) and info.value.channel == "ft"
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(
+        "cannot open CAN channel ft (interface virtual, channel bam_ft): [Errno 19] No such device;"
+    ), message
+    assert "ip link set can0 up" in message  # what to do about it
+    assert opened and opened[0]._is_shutdown  # the main bus is not left open
+
+
+def test_the_driver_names_the_bus_with_its_overrides() -> None:
+    from bam_driver.can.backend import CanBusError, from_node_settings
+    from bam_driver.node_settings import DriverNodeSettings
+
+    settings = DriverNodeSettings(
+        backend="can", can_map=str(CAN_MAP), can_interface="no_such_interface"
+    )
+    with pytest.raises(CanBusError, match=r"channel main \(interface no_such_interface, channel "):
+        from_node_settings(settings)
+
+
 def test_missing_bus_is_refused() -> None:
     with pytest.raises(ValueError, match="no bus"):
         CanBackend(load_can_map(CAN_MAP), {})

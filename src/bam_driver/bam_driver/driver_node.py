@@ -60,7 +60,7 @@ from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.rt_loop import RtLoop
-from bam_msgs_py.run_node import clock_ns, run_nodes
+from bam_msgs_py.run_node import clock_ns, run_nodes, startup_of
 from bam_msgs_py.settings import merge
 
 
@@ -70,16 +70,20 @@ class DriverNode(Node):
     def __init__(self, *, node_name: str = NodeNames.DRIVER, **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
         # Both specs are read-only parameters (fixed at start-up: DriverCore caches them).
-        core_defaults, node_defaults = driver_defaults()
-        self._settings = ParameterBinding(
-            self, node_defaults, validate=lambda m: merge(DriverNodeSettings(), m)
-        )
-        s = self._settings.value
-        self._params = ParameterBinding(
-            self, core_defaults, validate=lambda m: merge(DriverParams(), m)
-        )
-        p = self._params.value
-        self.backend = make_backend(s, log=self.get_logger().info)
+        # A refused setting or a backend that cannot be opened (a CAN bus): the process logs
+        # "cannot start: <why>" as this node and exits 2 (run_nodes); with no backend there is
+        # nothing to send a safe command through, and the device's own watchdogs hold it.
+        with startup_of(self):
+            core_defaults, node_defaults = driver_defaults()
+            self._settings = ParameterBinding(
+                self, node_defaults, validate=lambda m: merge(DriverNodeSettings(), m)
+            )
+            s = self._settings.value
+            self._params = ParameterBinding(
+                self, core_defaults, validate=lambda m: merge(DriverParams(), m)
+            )
+            p = self._params.value
+            self.backend = make_backend(s, log=self.get_logger().info)
         self.core = DriverCore(self.backend, p)
         self.requests = CoreRequests(self.core)
         self.commander = CommanderPolicy(s.expected_commander)

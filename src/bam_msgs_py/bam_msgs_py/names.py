@@ -17,6 +17,16 @@ class ContractError(ValueError):
     """A message or value that breaks the bam contract (names, length, frame, finiteness, range)."""
 
 
+class StartupError(RuntimeError):
+    """A node that cannot start: a device or file it needs cannot be opened. The message is one
+    line naming what and why; ``node`` names the node (its logger), if known.
+    :func:`bam_msgs_py.run_node.run_nodes` logs it as one ERROR line and exits 2."""
+
+    def __init__(self, message: str, node: str | None = None) -> None:
+        super().__init__(message)
+        self.node = node
+
+
 JOINT_NAMES: Final[tuple[str, str, str]] = ("yaw", "pitch", "linear")
 N_JOINTS: Final[int] = 3
 YAW, PITCH, LINEAR = 0, 1, 2

@@ -15,6 +15,11 @@ and the main thread spins in slices of ``spin_until_future_complete(never, timeo
 (if it has one; e.g. the driver stops its loop and sends the safe command) runs before the node
 is destroyed, and the process exits 0.
 
+A node that cannot start (:data:`STARTUP_ERRORS`: a refused setting or parameter, a config file
+or device that cannot be opened, :class:`~bam_msgs_py.names.StartupError`) logs one ERROR line,
+``cannot start: <why>``, and the process exits 2, before anything is spun: no traceback, no
+output. Any other exception is a bug and keeps its traceback.
+
 DDS profile: :func:`use_bam_dds_profile` (called before ``rclpy.init()``) points Fast DDS at
 ``config/fastdds_profile.xml`` (a 5 s participant lease instead of 20 s, so a killed node's
 endpoints leave the graph quickly) unless the environment names a profile file already or another
@@ -29,23 +34,63 @@ not permitted it is skipped with a warning; unset or 0 leaves the scheduling as 
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.experimental import EventsExecutor
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from bam_msgs_py.names import ContractError, StartupError
+from bam_msgs_py.param_spec import SpecError
+
 SPIN_SLICE_S = 0.2
 """Longest time the main thread stays in the executor before it looks at the stop flag (s)."""
 RT_PRIORITY_ENV = "BAM_RT_PRIORITY"
+STARTUP_EXIT_CODE = 2
+"""Exit code of a node process that could not start (module doc)."""
+STARTUP_ERRORS: tuple[type[BaseException], ...] = (
+    StartupError,
+    ContractError,  # settings, parameters, CAN map: SettingsError, ParameterSettingsError, ...
+    SpecError,
+    ParameterException,  # rclpy refused a value (out of its descriptor's range)
+    OSError,  # a file or device that cannot be opened
+)
+"""What makes :func:`run_nodes` report "cannot start" in one line and exit 2 (module doc)."""
+
+
+def startup_failure(exc: BaseException, program: str) -> str:
+    """The one line a node that cannot start logs (``cannot start: <why>``), through the rclpy
+    logger of the node (``exc.node``) or else of ``program``; the line."""
+    why = " ".join(str(exc).split()) or type(exc).__name__
+    if isinstance(exc, OSError) and not isinstance(exc, StartupError) and exc.filename:
+        why = f"{exc.filename}: {exc.strerror or why}"
+    line = f"cannot start: {why}"
+    get_logger(getattr(exc, "node", None) or program).error(line)
+    return line
+
+
+@contextlib.contextmanager
+def startup_of(node: Node) -> Iterator[None]:
+    """Name ``node`` as the one that cannot start in a :data:`STARTUP_ERRORS` raised inside
+    (its ``node`` attribute: :func:`startup_failure` logs with that node's logger)."""
+    try:
+        yield
+    except STARTUP_ERRORS as exc:
+        if getattr(exc, "node", None) is None:
+            with contextlib.suppress(AttributeError):
+                exc.node = node.get_name()  # type: ignore[union-attr]
+        raise
 
 
 def apply_rt_priority_from_env() -> bool:
@@ -125,8 +170,9 @@ def run_nodes(
     """Init rclpy with ``argv`` (default ``sys.argv``), build the nodes, spin, clean up; exit code.
 
     ``build`` receives the arguments left after removing the ROS ones (``argv[1:]``) and returns
-    the nodes to add to the one executor. A ``SystemExit`` or exception from ``build`` shuts rclpy
-    down and propagates (argparse errors exit 2, bad settings raise).
+    the nodes to add to the one executor. A ``SystemExit`` from ``build`` shuts rclpy down and
+    propagates (argparse errors exit 2); one of :data:`STARTUP_ERRORS` is logged in one line and
+    the exit code is 2 (module doc); any other exception propagates.
     """
     args = list(sys.argv if argv is None else argv)
     stop = StopFlag()
@@ -138,7 +184,11 @@ def run_nodes(
     executor = None
     try:
         user_args = rclpy.utilities.remove_ros_args(args)[1:]
-        nodes = list(build(user_args))
+        try:
+            nodes = list(build(user_args))
+        except STARTUP_ERRORS as exc:
+            startup_failure(exc, os.path.basename(args[0]) if args else "bam")
+            return STARTUP_EXIT_CODE
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)

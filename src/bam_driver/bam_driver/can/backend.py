@@ -47,6 +47,7 @@ fault). ``counters`` counts frames, unknown ids, error frames, lost sequence num
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import time
 from collections.abc import Callable, Mapping
@@ -79,9 +80,17 @@ from bam_driver.can.startup import (
     run_startup,
 )
 from bam_driver.driver_core import RawSample
+from bam_msgs_py.names import StartupError
 from bam_msgs_py.settings import build, to_dict
 
-__all__ = ["CAN_ERR_BUSOFF", "BusFactory", "CanBackend", "default_bus_factory", "expand_channel"]
+__all__ = [
+    "CAN_ERR_BUSOFF",
+    "BusFactory",
+    "CanBackend",
+    "CanBusError",
+    "default_bus_factory",
+    "expand_channel",
+]
 
 log = logging.getLogger("bam_driver.can")
 
@@ -90,6 +99,34 @@ BusFactory = Callable[[str, Mapping[str, Any]], can.BusABC]
 
 CAN_ERR_BUSOFF = 0x040
 """Linux SocketCAN error class bit "bus off" in an error frame's id (linux/can/error.h)."""
+
+
+_BUS_HINTS = {
+    errno.EAFNOSUPPORT: "no SocketCAN here: this kernel (modprobe can_raw) or network namespace "
+    "(a loopback-only one has no CAN device) cannot open CAN sockets",
+    errno.ENODEV: "no such CAN interface: see `ip -details link show`, bring it up with "
+    "`ip link set can0 up type can bitrate 1000000`",
+    errno.ENETDOWN: "the CAN interface is down: `ip link set can0 up type can bitrate 1000000`",
+    errno.ECONNREFUSED: "nothing listens there (is sim_firmware running, in the same network "
+    "namespace?)",
+}
+
+
+class CanBusError(StartupError):
+    """A CAN channel of the map that cannot be opened (:meth:`CanBackend.from_config`): the
+    channel, its interface and channel string, and why, in one line. The driver cannot start
+    without its buses: no frame, not even the safe one, can reach the device, whose own
+    watchdogs hold it (brake board to 0 A, the drive faulted)."""
+
+    def __init__(self, name: str, kwargs: Mapping[str, Any], exc: BaseException) -> None:
+        code = getattr(exc, "errno", None)
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        hint = _BUS_HINTS.get(code) if isinstance(code, int) else None
+        where = f"interface {kwargs.get('interface')!s}, channel {kwargs.get('channel')!s}"
+        super().__init__(
+            f"cannot open CAN channel {name} ({where}): {reason}" + (f"; {hint}" if hint else "")
+        )
+        self.channel = name
 
 
 def default_bus_factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
@@ -228,6 +265,8 @@ class CanBackend:
         """Load and validate the frame map (default ``config/can_map.yaml``), open one bus per
         channel with ``bus_factory(name, kwargs)`` (default :func:`default_bus_factory`:
         ``can.Bus(**kwargs)``), and build the backend. The buses are closed by :meth:`close`.
+        A channel that cannot be opened raises :class:`CanBusError` (one line: which channel,
+        its interface and channel, why), after closing the ones already open.
         ``fault_overrides`` replaces keys of the map's ``faults`` section; ``lockstep`` and
         ``reply_timeout_s`` (s): module docstring; ``startup``: run :meth:`start` on the first
         ``apply`` (default; False only for tests without a device); ``brake_lut``: the driver's
@@ -239,13 +278,18 @@ class CanBackend:
             cmap = replace(cmap, faults={**cmap.faults, **fault_overrides})
         factory = bus_factory or default_bus_factory
         buses: dict[str, can.BusABC] = {}
+        name: str = ""
+        kwargs: Mapping[str, Any] = {}
         try:
             for name, spec in cmap.channels.items():
-                buses[name] = factory(name, spec.kwargs)
-        except Exception:
+                kwargs = spec.kwargs
+                buses[name] = factory(name, kwargs)
+        except Exception as exc:  # python-can: OSError, CanError, ImportError, ValueError, ...
             for b in buses.values():
                 b.shutdown()
-            raise
+            if isinstance(exc, CanBusError):
+                raise
+            raise CanBusError(name, kwargs, exc) from exc
         return cls(
             cmap,
             buses,
@@ -557,7 +601,7 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
     ``socketcand://HOST:PORT/CHANNEL`` channel selects the socketcand interface),
     ``can_stall_cycles`` (0 = the map's), ``lockstep`` and ``can_reply_timeout_s``;
     ``can_ft_bias_free`` sets :attr:`CanBackend.ft_tared`. ``log`` receives one line per bus
-    opened."""
+    opened. A bus that cannot be opened raises :class:`CanBusError`."""
     channels = {"main": settings.can_channel_main, "ft": settings.can_channel_ft}
 
     def factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
@@ -570,7 +614,10 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
                 kw["interface"] = "socketcand"
         if log is not None:
             log(f"CAN channel {name}: {kw}")
-        return default_bus_factory(name, kw)
+        try:
+            return default_bus_factory(name, kw)
+        except Exception as exc:  # named with the node's overrides, not the map's values
+            raise CanBusError(name, kw, exc) from exc
 
     overrides = {"stall_cycles": settings.can_stall_cycles} if settings.can_stall_cycles else None
     backend = CanBackend.from_config(
