@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
   <exec_depend>bam_msgs_py</exec_depend>
   <exec_depend>bam_control</exec_depend>
   <exec_depend>bam_driver</exec_depend>

@@ -39,5 +39,7 @@ setup(
             "config-doc = bam_bringup.commands.config_doc",
             "demo = bam_bringup.commands.demo",
         ],
+        # `ros2 launch` without a sourced workspace: one line, exit 2 (bam_bringup.launch_check)
+        "ros2launch.option": ["bam_ament_index = bam_bringup.launch_check:AmentIndexCheck"],
     },
 )

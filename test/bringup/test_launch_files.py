@@ -7,6 +7,10 @@ test/labpc/ starts them for real from a colcon workspace.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -110,3 +114,77 @@ def test_composed_is_the_container():
         ("bam_bringup", "container"),
         ("bam_session", "recorder"),
     ]
+
+
+# ----------------------------------------------------------------- without an ament index
+
+
+def _ros2_launch(*args: str, ament_prefix_path: str | None) -> subprocess.CompletedProcess[str]:
+    """The venv's real ``ros2 launch`` (the vendored CLI) with or without an ament index, from a
+    folder outside the repository."""
+    env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "PYTHONPATH")}
+    if ament_prefix_path is not None:
+        env["AMENT_PREFIX_PATH"] = ament_prefix_path
+    return subprocess.run(
+        [str(Path(sys.executable).with_name("ros2")), "launch", *args],
+        env=env,
+        cwd=tempfile.gettempdir(),
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("bam_bringup", "graph.launch.py"),
+        ("bam_bringup", "composed.launch.py", "ve:=coulomb"),
+        ("bam_bringup", "graph.launch.py", "--show-args"),
+        (str(LAUNCH / "graph.launch.py"),),
+    ],
+    ids=["graph", "composed", "show-args", "file"],
+)
+def test_ros2_launch_without_a_workspace_is_one_line_and_exit_2(args):
+    """Issue #19: from the venv with no workspace sourced this was ros2launch's traceback
+    ("OSError: Environment variable 'AMENT_PREFIX_PATH' is not set or empty")."""
+    proc = _ros2_launch(*args, ament_prefix_path=None)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stdout == "", proc.stdout
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith("ros2 launch: error: AMENT_PREFIX_PATH is not set"), proc.stderr
+    assert "source install/setup.bash" in proc.stderr and ".venv/bin/container" in proc.stderr
+
+
+@pytest.mark.slow
+def test_with_an_ament_index_the_check_stays_out_of_the_way(tmp_path):
+    # An index without bam_bringup (the venv's own ROS packages): ros2launch's own one-line
+    # answer, not ours.
+    proc = _ros2_launch("bam_bringup", "graph.launch.py", ament_prefix_path=sys.prefix)
+    assert "Package 'bam_bringup' not found" in proc.stderr, proc.stderr
+    assert "AMENT_PREFIX_PATH is not set" not in proc.stderr
+    # Another project's launch file of plain processes needs no index: it runs.
+    plain = tmp_path / "plain.launch.py"
+    plain.write_text(
+        "from launch import LaunchDescription\n"
+        "from launch.actions import ExecuteProcess\n"
+        "def generate_launch_description():\n"
+        "    echo = ExecuteProcess(cmd=['echo', 'plain-ran'], output='screen')\n"
+        "    return LaunchDescription([echo])\n"
+    )
+    proc = _ros2_launch(str(plain), ament_prefix_path=None)
+    assert proc.returncode == 0 and "plain-ran" in proc.stdout + proc.stderr, proc.stderr
+
+
+def test_which_arguments_need_an_index(tmp_path):
+    from bam_bringup.launch_check import is_bam_launch_file, needs_index
+
+    assert needs_index("bam_bringup")  # a package: always
+    assert needs_index(str(LAUNCH / "graph.launch.py")) and is_bam_launch_file(
+        str(LAUNCH / "composed.launch.py")
+    )
+    other = tmp_path / "mine.launch.py"
+    other.write_text("")
+    assert not needs_index(str(other))
