@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from bam_bringup.launch_args import ARGUMENTS, resolve
+from bam_bringup.launch_args import ARGUMENTS, CAN_ARGUMENTS, resolve
 from bam_msgs_py.config import config_file
 
 pytestmark = pytest.mark.ros  # the launch files import launch_ros, which imports rclpy
@@ -60,11 +60,37 @@ def test_defaults_are_the_installed_config_files():
         ({"seed": "x"}, "seed"),
         ({"driver_params": "/no/such.yaml"}, "driver_params"),
         ({"kp": "3"}, "unknown"),
+        ({"can_interface": "socketcan"}, "can_interface:='socketcan': only with backend:=can"),
+        ({"backend": "can", "can_interface": "sockcan"}, "not a python-can interface"),
+        ({"backend": "can", "can_channel_main": "can 0"}, "can_channel_main"),
+        ({"backend": "can", "can_channel_ft": "socketcand://h/ft"}, "can_channel_ft"),
+        ({"backend": "can", "can_map": "/no/such_map.yaml"}, "can_map:='/no/such_map.yaml'"),
     ],
 )
 def test_bad_values_are_refused_with_the_argument_named(values, message):
     with pytest.raises(ValueError, match=message):
         resolve(values)
+
+
+def test_can_arguments_are_the_drivers_settings():
+    from bam_driver.node_settings import DriverNodeSettings
+
+    # The same names as the driver's node settings, so they can be handed over as they are.
+    assert set(CAN_ARGUMENTS) <= set(DriverNodeSettings.__dataclass_fields__)
+    s = resolve({"backend": "can", "can_interface": "socketcan", "can_channel_main": "can0"})
+    # Only what was given: can_channel_ft and can_map stay the params file's (the map's).
+    assert s.driver_parameters() == {
+        "backend": "can",
+        "lockstep": False,
+        "seed": 0,
+        "can_interface": "socketcan",
+        "can_channel_main": "can0",
+    }
+    lab_map = config_file("can_map.yaml")
+    s = resolve({"backend": "can", "can_map": str(lab_map), "can_channel_ft": "can1"})
+    assert s.driver_parameters()["can_map"] == str(lab_map.resolve())
+    assert s.driver_parameters()["can_channel_ft"] == "can1"
+    assert resolve({}).driver_parameters() == {"backend": "sim", "lockstep": False, "seed": 0}
 
 
 def test_every_argument_is_declared_by_both_files():
@@ -92,6 +118,10 @@ def test_every_argument_is_declared_by_both_files():
                 "ve_params",
                 "record",
                 "record_out",
+                "can_interface",
+                "can_channel_main",
+                "can_channel_ft",
+                "can_map",
             }
         ), launch_file
 

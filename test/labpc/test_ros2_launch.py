@@ -149,3 +149,31 @@ def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
     summary = json.loads(re.findall(r'(\{"recording": .*\})\s*$', out, re.M)[-1])["recording"]
     assert summary["streams"]["/bam/joint_states"]["received"] >= 1000, summary
     assert list((cwd / "bag").glob("*.mcap")), "no bag in the current folder"
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("launch_file", "process"), [("graph.launch.py", "driver"), ("composed.launch.py", "container")]
+)
+def test_can_arguments_reach_the_driver(colcon_ws, launch, launch_file, process):
+    """The lab PC's bring-up line without a params file of one's own, where no CAN device exists
+    (the test's loopback-only namespace): the driver names exactly the interface and channel of
+    the command line, in one line, and its process ends with exit code 2."""
+    cwd = colcon_ws.new_cwd(f"can_{process}")
+    graph = colcon_ws.start(
+        launch,
+        f"ros2 launch bam_bringup {launch_file} backend:=can can_interface:=socketcan "
+        "can_channel_main:=can0 can_channel_ft:=can1 ve:=none",
+        cwd,
+        name=f"can_{process}",
+    )
+    graph.wait_for_output(
+        r"\[bam_driver\]: cannot start: cannot open CAN channel main "
+        r"\(interface socketcan, channel can0\): \[Errno \d+\]"
+    )
+    graph.wait_for_output(rf"\[ERROR\] \[{process}-\d+\]: process has died \[pid \d+, exit code 2")
+    out = graph.output()
+    assert "Traceback" not in out, out[-3000:]
+    assert len(re.findall(r"\[bam_driver\]: cannot start", out)) == 1, out[-3000:]
+    graph.stop()

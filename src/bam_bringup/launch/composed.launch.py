@@ -3,6 +3,7 @@
     ros2 launch bam_bringup composed.launch.py [ve:=viscous|coulomb|wall|free|none]
         [backend:=sim|can] [lockstep:=false] [seed:=0] [driver_params:=FILE]
         [controller_params:=FILE] [ve_params:=FILE] [record:=false] [record_out:=DIR]
+        [can_interface:=socketcan] [can_channel_main:=can0] [can_channel_ft:=can1] [can_map:=FILE]
 
 Driver, controller, the VE and task share one rclpy context and one executor, as in
 ``bam demo``. The container is started as an executable (composable-node loading into a
@@ -19,16 +20,13 @@ from bam_msgs_py.names import Executables
 
 def _container(s: LaunchSettings) -> list[Node]:
     flags = ["--ve", s.ve, "--seed", str(s.seed), *(["--lockstep"] if s.lockstep else [])]
-    # Each node reads its own section of the params files; `backend` only the driver declares.
+    # Each node reads its own section of the params files; `backend` and the CAN settings only
+    # the driver declares (lockstep and seed: the container's flags).
+    driver = {k: v for k, v in s.driver_parameters().items() if k not in ("lockstep", "seed")}
     container = node(
         Executables.CONTAINER,
         arguments=flags,
-        parameters=[
-            str(s.driver_params),
-            str(s.controller_params),
-            str(s.ve_params),
-            {"backend": s.backend},
-        ],
+        parameters=[str(s.driver_params), str(s.controller_params), str(s.ve_params), driver],
     )
     return [container, *recorder(s)]
 

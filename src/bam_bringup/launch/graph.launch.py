@@ -3,6 +3,7 @@
     ros2 launch bam_bringup graph.launch.py [ve:=viscous|coulomb|wall|free|none] [backend:=sim|can]
         [lockstep:=false] [seed:=0] [driver_params:=FILE] [controller_params:=FILE]
         [ve_params:=FILE] [record:=false] [record_out:=DIR]
+        [can_interface:=socketcan] [can_channel_main:=can0] [can_channel_ft:=can1] [can_map:=FILE]
 
 ``ros2 launch bam_bringup graph.launch.py --show-args`` describes each argument
 (:mod:`bam_bringup.launch_args`). Topic names are the nodes' own (``bam_msgs_py.names``): nothing
@@ -20,13 +21,7 @@ from bam_msgs_py.names import Executables
 def _graph(s: LaunchSettings) -> list[Node]:
     sim_time = {"use_sim_time": s.lockstep}
     nodes = [
-        node(
-            Executables.DRIVER,
-            parameters=[
-                str(s.driver_params),
-                {"backend": s.backend, "lockstep": s.lockstep, "seed": s.seed},
-            ],
-        ),
+        node(Executables.DRIVER, parameters=[str(s.driver_params), s.driver_parameters()]),
         node(Executables.CONTROLLER, parameters=[str(s.controller_params), sim_time]),
         node(Executables.TASK, parameters=[sim_time]),
     ]

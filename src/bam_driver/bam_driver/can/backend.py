@@ -90,6 +90,7 @@ __all__ = [
     "CanBusError",
     "default_bus_factory",
     "expand_channel",
+    "known_interfaces",
 ]
 
 log = logging.getLogger("bam_driver.can")
@@ -127,6 +128,12 @@ class CanBusError(StartupError):
             f"cannot open CAN channel {name} ({where}): {reason}" + (f"; {hint}" if hint else "")
         )
         self.channel = name
+
+
+def known_interfaces() -> tuple[str, ...]:
+    """The python-can interface names of this installation (``can.interfaces.VALID_INTERFACES``),
+    sorted: what a ``can_interface`` setting may name."""
+    return tuple(sorted(can.interfaces.VALID_INTERFACES))
 
 
 def default_bus_factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
