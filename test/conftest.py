@@ -9,6 +9,11 @@
 - ``colcon_ws``: the repository built with ``colcon build`` in a workspace outside it, once per
   session, and the lab PC's shell around it (``test/colcon_ws.py``).
 
+Nothing the session started outlives it: every child inherits the variable :data:`SESSION_MARK`,
+and at the end of the session whatever still carries it (a ``ros2 daemon`` that a ``ros2`` CLI
+command of a test started in the background) is ended (``ros_helpers.marked_processes``), as
+``tools/loopback-only`` does for the whole run.
+
 Tests that use rclpy (``ros_context``, node processes, rclpy imported by the test module) are
 marked ``@pytest.mark.ros``; a missing rclpy fails them. ``--unit`` (``make unit``) runs the rest
 with rclpy blocked (``test/unit_run.py``).
@@ -27,9 +32,18 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ros_helpers import Launcher, RosTestContext, session_domain_id
+from ros_helpers import (
+    Launcher,
+    RosTestContext,
+    end_processes,
+    marked_processes,
+    process_command,
+    session_domain_id,
+)
 from unit_run import UNIT_EXCLUDED, block_rclpy, module_marks
 
+SESSION_MARK = f"BAM_TEST_SESSION_{os.getpid()}"
+"""The environment variable every process of this test session inherits (module doc)."""
 _REPORTS = pytest.StashKey[dict]()
 _UNIT_DIR = pytest.StashKey[Path]()
 
@@ -51,6 +65,7 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROS_DOMAIN_ID"] = str(session_domain_id())
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_STATIC_PEERS", None)
+    os.environ[SESSION_MARK] = "1"
     if config.getoption("--unit"):
         if "rclpy" in sys.modules:
             raise pytest.UsageError("--unit: rclpy was imported before the run started")
@@ -63,6 +78,10 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
+    left = marked_processes(SESSION_MARK)
+    what = "; ".join(process_command(pid) for pid in left)
+    if end_processes(left):
+        sys.stderr.write(f"test session: ended {len(left)} process(es) it left running: {what}\n")
     blocked = config.stash.get(_UNIT_DIR, None)
     if blocked is not None:
         shutil.rmtree(blocked, ignore_errors=True)

@@ -86,6 +86,67 @@ def wait_for(
 # --------------------------------------------------------------------------- processes
 
 
+def marked_processes(mark: str) -> list[int]:
+    """Pids of the processes of this network namespace (this one aside) whose environment holds
+    the variable ``mark``: what a process that set it before starting children started, however
+    far down (a daemonized ``ros2 daemon`` too). Only this namespace's processes are read."""
+    me, needle = os.getpid(), f"{mark}=".encode()
+    try:
+        netns = os.stat("/proc/self/ns/net").st_ino
+    except OSError:
+        return []
+    found = []
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit() or int(entry.name) == me:
+            continue
+        try:
+            if os.stat(f"{entry.path}/ns/net").st_ino != netns:
+                continue
+            environ = Path(entry.path, "environ").read_bytes()
+        except OSError:  # gone, or not ours to read
+            continue
+        if any(v.startswith(needle) for v in environ.split(b"\0")):
+            found.append(int(entry.name))
+    return found
+
+
+def process_command(pid: int, words: int = 4) -> str:
+    """The first ``words`` words of a process's command line ('' if it is gone)."""
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return ""
+    return " ".join(a.decode(errors="replace") for a in argv[:words] if a)
+
+
+def end_processes(pids: Sequence[int], grace_s: float = 5.0) -> list[int]:
+    """SIGTERM to ``pids``, SIGKILL to those still there after ``grace_s``; the pids that were
+    running."""
+    running = []
+    for pid in pids:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signal.SIGTERM)
+            running.append(pid)
+    deadline = time.monotonic() + grace_s
+    left = list(running)
+    while left and time.monotonic() < deadline:
+        time.sleep(0.05)
+        left = [p for p in left if _running(p)]
+    for pid in left:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signal.SIGKILL)
+    return running
+
+
+def _running(pid: int) -> bool:
+    """True while ``pid`` exists and is not a zombie."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    return not re.search(r"^State:\s+Z", status, re.M)
+
+
 class Proc:
     """A launched child process with its combined stdout/stderr in a log file."""
 
