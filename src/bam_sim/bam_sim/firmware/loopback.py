@@ -14,7 +14,10 @@ least ``cycles`` (default 1000 = 1 s at 1 kHz: gaps of 300-750 cycles were measu
 1 kHz Python processes start on two cores), the per-cycle frame limit to ``cycles`` times its
 value, and the host-stall fault to ``stall_cycles``. Frames, codecs, ids and every other
 check are unchanged. Both sides must use the same file (``sim_firmware --can-map`` and the
-driver's ``can_map``). Never for the lab PC.
+driver's ``can_map``). Never for the lab PC. From the shell (docs/REAL_DEVICE.md,
+"Rehearsal without hardware")::
+
+    .venv/bin/python -m bam_sim.firmware.loopback out/can_map_loopback.yaml [--source MAP]
 """
 
 from __future__ import annotations
@@ -121,3 +124,29 @@ def free_loopback_ports(n: int = 2, attempts: int = 100) -> int:
             for sock in socks:
                 sock.close()
     raise RuntimeError(f"no {n} consecutive free ports on 127.0.0.1")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m bam_sim.firmware.loopback OUT [--source MAP] [--cycles N]``: write the relaxed
+    map (:func:`write_loopback_map`) and print its path; exit 2 with one line if it cannot."""
+    import argparse
+    import sys
+
+    parser = argparse.ArgumentParser(
+        prog="python -m bam_sim.firmware.loopback", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument("out", type=Path, help="the relaxed map to write (its folder is made)")
+    parser.add_argument("--source", type=Path, default=None, help="default config/can_map.yaml")
+    parser.add_argument("--cycles", type=int, default=1000, help="lowest age/watchdog limit")
+    args = parser.parse_args(argv)
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        print(write_loopback_map(args.out, args.source, cycles=args.cycles))
+    except (OSError, ValueError) as exc:
+        print(f"{parser.prog}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
