@@ -110,6 +110,16 @@ def marked_processes(mark: str) -> list[int]:
     return found
 
 
+def child_processes(pid: int) -> list[int]:
+    """The child processes of ``pid`` (those of every thread)."""
+    kids: list[int] = []
+    with contextlib.suppress(OSError):
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            with contextlib.suppress(OSError):
+                kids += [int(k) for k in (task / "children").read_text().split()]
+    return kids
+
+
 def process_command(pid: int, words: int = 4) -> str:
     """The first ``words`` words of a process's command line ('' if it is gone)."""
     try:
@@ -131,15 +141,15 @@ def end_processes(pids: Sequence[int], grace_s: float = 5.0) -> list[int]:
     left = list(running)
     while left and time.monotonic() < deadline:
         time.sleep(0.05)
-        left = [p for p in left if _running(p)]
+        left = [p for p in left if process_running(p)]
     for pid in left:
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.kill(pid, signal.SIGKILL)
     return running
 
 
-def _running(pid: int) -> bool:
-    """True while ``pid`` exists and is not a zombie."""
+def process_running(pid: int) -> bool:
+    """True while ``pid`` exists and is not a zombie (ended, not yet reaped)."""
     try:
         status = Path(f"/proc/{pid}/status").read_text()
     except OSError:

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
+import signal
 from pathlib import Path
 
 import pytest
 import yaml
-from ros_helpers import wait_for
+from ros_helpers import child_processes, process_command, process_running, wait_for
 
 from bam_bringup.launch_args import ARGUMENTS
 
@@ -177,3 +179,42 @@ def test_can_arguments_reach_the_driver(colcon_ws, launch, launch_file, process)
     assert "Traceback" not in out, out[-3000:]
     assert len(re.findall(r"\[bam_driver\]: cannot start", out)) == 1, out[-3000:]
     graph.stop()
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("launch_file", "sig"),
+    [("graph.launch.py", signal.SIGTERM), ("composed.launch.py", signal.SIGKILL)],
+    ids=["graph-SIGTERM", "composed-SIGKILL"],
+)
+def test_ending_ros2_launch_stops_every_node(colcon_ws, launch, launch_file, sig):
+    """Issue #19: SIGTERM to ``ros2 launch`` left the driver, controller, VE and task running
+    (PPID 1; launch on SIGTERM only cancels itself, ros2/launch#666). Now each node asks for
+    SIGTERM when its parent ends, so however the launch process ends (SIGTERM, even SIGKILL)
+    every node stops cleanly: the driver applies its safe command and the recorder closes its
+    bag. Their screen went with launch; the ROS log files keep their last lines."""
+    cwd = colcon_ws.new_cwd(f"end_{launch_file}_{sig.name}")
+    graph = colcon_ws.start(
+        launch,
+        f"ros2 launch bam_bringup {launch_file} record:=true record_out:=bag",
+        cwd,
+        name=f"end_{sig.name}",
+    )
+    _ready(graph, (*GRAPH_NODES, "bam_recorder"))
+    graph.wait_for_output(r"recorded [1-9]\d* messages")
+    nodes = {pid: process_command(pid, 2) for pid in child_processes(graph.pid)}
+    assert len(nodes) == (5 if launch_file == "graph.launch.py" else 2), nodes
+    os.kill(graph.pid, sig)  # the launch process alone, not its process group
+    graph.wait()
+    wait_for(
+        lambda: not any(process_running(pid) for pid in nodes),
+        what=lambda: (
+            "every node to end; still running: "
+            + str({p: c for p, c in nodes.items() if process_running(p)})
+        ),
+    )
+    driver = next(p for p, c in nodes.items() if re.search(r"/(driver|container)$", c))
+    log = next((colcon_ws.home / "ros_log").glob(f"python_{driver}_*.log")).read_text()
+    assert "stopped: safe command applied (motor 0), backend closed" in log, log[-3000:]
+    assert (cwd / "bag" / "metadata.yaml").is_file(), list((cwd / "bag").iterdir())

@@ -6,6 +6,7 @@ motor 0 where required, and the bag is readable and says what was lost."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import time
@@ -15,7 +16,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "graph"))
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
-from ros_helpers import VENV_BIN, wait_for
+from ros_helpers import VENV_BIN, child_processes, process_running, wait_for
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py.names import Topics
@@ -102,3 +103,47 @@ def test_fault_drills(launch, ros_context, tmp_path):
     assert result["passivity"]["verdict"] in ("PASSIVE", "FLAGGED")
     assert result["guard"] is not None and result["guard"]["guard_cycles"] > 1000
     print(json.dumps({"recording": summary, "passivity": result["passivity"]}, default=str))
+
+
+def _ppid(pid: int) -> int:
+    status = Path(f"/proc/{pid}/status").read_text()
+    return int(next(ln.split()[1] for ln in status.splitlines() if ln.startswith("PPid:")))
+
+
+def test_an_orphaned_graph_stops_safely_on_its_watchdogs(launch, ros_context):
+    """The graph started by a parent that is then killed (a launcher of a lab's own ended with
+    SIGTERM, as upstream ros2 launch leaves its processes: ros2/launch#666), so every node runs
+    on, orphaned: its watchdogs still hold. The controller killed: the driver goes safe, motor
+    0; the driver stopped with SIGTERM: safe command on its way out."""
+    diag = Diagnostics(ros_context)
+    acts = ros_context.subscribe(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
+    bin_ = VENV_BIN
+    parent = launch(
+        [
+            "bash",
+            "-c",
+            f"{bin_ / 'controller'} {' '.join(CONTROLLER_ARGS)} & "
+            f"{bin_ / 'viscous'} {' '.join(VE_ARGS)} & "
+            f"{bin_ / 'driver'} {' '.join(DRIVER_ARGS)} & wait",
+        ],
+        name="graph_parent",
+    )
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
+    nodes = {}
+    for pid in child_processes(parent.pid):
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")[1].decode()
+        nodes[Path(cmd).name] = pid
+    assert set(nodes) == {"controller", "viscous", "driver"}, nodes
+    os.kill(parent.pid, signal.SIGKILL)  # the parent alone: its children are orphaned
+    parent.popen.wait(10)
+    wait_for(lambda: all(_ppid(p) != parent.pid for p in nodes.values()), what="reparenting")
+    diag.wait(DRV, lambda v: v["watchdog"] == "commanding")  # orphaned, still commanding
+
+    os.kill(nodes["controller"], signal.SIGKILL)
+    d = diag.wait(DRV, lambda v: v["watchdog"] == "stale (safe command)")
+    assert d["_level"] == 1 and "safe command" in d["_message"]
+    _motor_zero(acts)
+
+    os.kill(nodes["driver"], signal.SIGTERM)
+    wait_for(lambda: not process_running(nodes["driver"]), what="the driver to end")
+    assert "stopped: safe command applied (motor 0), backend closed" in parent.output()

@@ -8,6 +8,8 @@
 ``ros2 launch bam_bringup graph.launch.py --show-args`` describes each argument
 (:mod:`bam_bringup.launch_args`). Topic names are the nodes' own (``bam_msgs_py.names``): nothing
 is remapped. SIGINT (Ctrl-C) stops every process cleanly; the driver applies its safe command.
+Ended otherwise (SIGTERM, SIGKILL) launch leaves its processes running; bam's nodes then stop by
+themselves (:mod:`bam_bringup.launch_nodes`).
 """
 
 from launch import LaunchDescription

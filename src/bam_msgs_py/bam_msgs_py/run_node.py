@@ -20,6 +20,13 @@ or device that cannot be opened, :class:`~bam_msgs_py.names.StartupError`) logs 
 ``cannot start: <why>``, and the process exits 2, before anything is spun: no traceback, no
 output. Any other exception is a bug and keeps its traceback.
 
+Started by ``ros2 launch`` (bam's launch files set :data:`LAUNCHER_ENV` to the launch process's
+pid): :func:`stop_with_launcher` makes the kernel send this process SIGTERM when its parent
+ends, so the nodes stop cleanly (the driver applies its safe command) even when ``ros2 launch``
+itself was ended with SIGTERM or SIGKILL; launch on SIGTERM only cancels itself and leaves its
+processes running (ros2/launch#666). Their screen output has gone with the launch process; the
+ROS log files (``$ROS_LOG_DIR``, ``~/.ros/log``) keep it.
+
 DDS profile: :func:`use_bam_dds_profile` (called before ``rclpy.init()``) points Fast DDS at
 ``config/fastdds_profile.xml`` (a 5 s participant lease instead of 20 s, so a killed node's
 endpoints leave the graph quickly) unless the environment names a profile file already or another
@@ -35,6 +42,7 @@ not permitted it is skipped with a warning; unset or 0 leaves the scheduling as 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import gc
 import os
 import signal
@@ -57,6 +65,10 @@ from bam_msgs_py.param_spec import SpecError
 SPIN_SLICE_S = 0.2
 """Longest time the main thread stays in the executor before it looks at the stop flag (s)."""
 RT_PRIORITY_ENV = "BAM_RT_PRIORITY"
+LAUNCHER_ENV = "BAM_STOP_WITH_PID"
+"""The environment variable bam's launch files set to the ``ros2 launch`` process's pid (module
+doc, :func:`stop_with_launcher`)."""
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 STARTUP_EXIT_CODE = 2
 """Exit code of a node process that could not start (module doc)."""
 STARTUP_ERRORS: tuple[type[BaseException], ...] = (
@@ -138,6 +150,51 @@ def use_bam_dds_profile() -> str | None:
     return str(path)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def stop_with_launcher(stop: Callable[[], None]) -> int | None:
+    """If :data:`LAUNCHER_ENV` names the launcher's pid (taken out of the environment: this
+    process's children do not inherit it), ask the kernel for SIGTERM when the parent ends
+    (``PR_SET_PDEATHSIG``; the signal handlers must be installed already) and call ``stop``
+    now if the launcher has ended before that; the launcher's pid, or None (no launcher, not
+    Linux)."""
+    raw = os.environ.pop(LAUNCHER_ENV, "")
+    if not raw.strip().isdigit():
+        return None
+    pid = int(raw)
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
+            return None
+    except (OSError, AttributeError):
+        return None
+    if not _pid_alive(pid):  # ended between our fork and the prctl: nobody will signal us
+        stop()
+    return pid
+
+
+def quiet_if_orphaned(launcher: int | None) -> bool:
+    """When the launcher ``launcher`` has ended, point stdout and stderr at /dev/null: they were
+    pipes to it, and a write to them would fail (the ROS log file still gets every log line);
+    True if it did."""
+    if launcher is None or _pid_alive(launcher):
+        return False
+    with contextlib.suppress(OSError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        for fd in (1, 2):
+            os.dup2(devnull, fd)
+        os.close(devnull)
+    return True
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM (or by code: ``flag.set()``); the spin loop ends when set."""
 
@@ -177,6 +234,7 @@ def run_nodes(
     args = list(sys.argv if argv is None else argv)
     stop = StopFlag()
     stop.install()
+    launcher = stop_with_launcher(lambda: stop.set(signal.SIGTERM))
     apply_rt_priority_from_env()
     use_bam_dds_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -202,6 +260,7 @@ def run_nodes(
             node.get_logger().info("ready")
         spin_until_stopped(executor, stop)
     finally:
+        quiet_if_orphaned(launcher)
         for node in reversed(nodes):
             close = getattr(node, "close", None)
             if callable(close):

@@ -41,7 +41,12 @@ from bam_msgs_py.names import (
     Topics,
 )
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
-from bam_msgs_py.run_node import BackgroundSpinner, use_bam_dds_profile
+from bam_msgs_py.run_node import (
+    BackgroundSpinner,
+    quiet_if_orphaned,
+    stop_with_launcher,
+    use_bam_dds_profile,
+)
 from bam_session.parameter_client import ParameterCollector
 from bam_session.recording import (
     DriverMissed,
@@ -275,6 +280,7 @@ def record(
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
+    launcher = stop_with_launcher(stop.set)  # ros2 launch gone: SIGTERM, the bag is closed
     spinner = BackgroundSpinner(rclpy.executors.SingleThreadedExecutor(), "bam_recorder_spin")
     spinner.executor.add_node(node)
     spinner.start()
@@ -306,6 +312,7 @@ def record(
         params = node.ledger.in_force(node.collect_parameters(timeout_s=1.0))
     finally:
         # The bag is finished and its summary printed before anything of rclpy is torn down.
+        quiet_if_orphaned(launcher)
         summary = node.close(params)
         print(summary.describe())
         print(json.dumps({"recording": summary.as_dict()}), flush=True)
