@@ -93,9 +93,12 @@ def test_demo_session_is_passive_at_the_users_port(sim_demo):
     motor = audit["motor"]
     assert 0.0 < motor["judged_net_J"] < motor["friction_dissipated_low_J"]
     assert audit["port"]["energy_to_user_J"] < 0.0
-    assert audit["guard_check"]["passive"] is True  # the driver's tank agrees
+    tank = audit["tank"]  # the driver's tank agrees, on its own line
+    assert tank["ok"] is True and tank["lowest_J"] >= 0.0, tank
     assert "Passivity at the user's port: PASSIVE (" in stdout
-    assert "Motor: net work " in stdout and " J of friction dissipated" in stdout
+    assert "Motor: within the friction it cancels: net work " in stdout
+    assert " J of friction dissipated" in stdout
+    assert "Driver tank (applied command, whole driver run): lowest " in stdout
 
 
 @pytest.mark.slow

@@ -364,9 +364,10 @@ def test_nominal_viscous_session_is_passive(audited_sessions):
 
 def test_motor_made_to_inject_is_flagged(audited_sessions):
     """Kc = 1.5 with the guard off: the user receives energy (the plant's hand work is negative)
-    and the motor outworks the friction: FLAGGED on both counts. Kc = 1.0: the port balance
-    holds (the user still pushes through the brakes' residual drag) but the motor's work exceeds
-    the friction certainly there: FLAGGED by the motor line."""
+    and the motor outworks the friction: FLAGGED at the port, EXCEEDED on the motor line. Kc =
+    1.0: the port balance holds (the user still pushes through the brakes' residual drag) but
+    the motor's work exceeds the friction certainly there: the motor line says so, the port's
+    verdict stays the port's, and the session is not passive."""
     trace, result = audited_sessions["push_kc1.5"]
     a = result["passivity"]
     last = _ledger(trace, trace.t.size - 1)
@@ -376,7 +377,7 @@ def test_motor_made_to_inject_is_flagged(audited_sessions):
     assert any(f.startswith("the user got") for f in a["flags"])
     _, result = audited_sessions["push_kc1.0"]
     b = result["passivity"]
-    assert b["verdict"] == "FLAGGED"
+    assert b["verdict"] == "PASSIVE" and b["session_passive"] is False
     assert b["port"]["passive"] is True and b["motor"]["passive"] is False
     assert b["motor"]["judged_net_J"] > b["motor"]["friction_dissipated_low_J"] + 5.0
 
@@ -387,15 +388,18 @@ def test_report_has_the_verdict_and_motor_lines(audited_sessions, tmp_path):
     _, result = audited_sessions["viscous"]
     write_report(result, [], tmp_path)
     text = (tmp_path / "report.md").read_text()
-    verdict, motor = passivity_lines(result)
+    verdict, motor = passivity_lines(result)  # no guard status in a batch trace's bag
     assert verdict.startswith(
         "Passivity at the user's port: PASSIVE (energy delivered to the user "
     )
-    assert motor.startswith("Motor: net work ") and " J of friction dissipated" in motor
+    assert motor.startswith("Motor: within the friction it cancels: net work ")
+    assert " J of friction dissipated" in motor
     assert f"**{verdict}**" in text and motor in text
     doc = json.loads((tmp_path / "metrics.json").read_text())
     assert doc["passivity"]["verdict"] == "PASSIVE"
-    assert {"port", "motor", "guard_check", "flags", "notes", "passive"} <= set(doc["passivity"])
+    assert {"port", "motor", "tank", "flags", "notes", "passive", "session_passive"} <= set(
+        doc["passivity"]
+    )
 
 
 def test_a_window_analyses_the_first_seconds_of_each_segment(viscous_bag, viscous_traces):

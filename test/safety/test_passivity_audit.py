@@ -69,10 +69,11 @@ def test_compensator_at_the_passivity_bound_is_passive() -> None:
     assert a["port"]["energy_to_user_J"] < 0  # the user put energy in
     text = _lines(a)
     assert "Passivity at the user's port: PASSIVE (" in text
-    assert m["gravity"] == "held" and m["judged_net_J"] == m["nonconservative_net_J"]
+    assert m["judged_net_J"] == m["nonconservative_net_J"]
     assert (
-        f"Motor: net work {m['judged_net_J']:.3f} J beyond the gravity hold against "
-        f"{m['friction_dissipated_low_J']:.3f} J of friction dissipated" in text
+        f"Motor: within the friction it cancels: net work {m['judged_net_J']:.3f} J beyond the "
+        f"gravity hold against {m['friction_dissipated_low_J']:.3f} J of friction dissipated"
+        in text
     )
 
 
@@ -80,7 +81,8 @@ def test_compensator_at_the_passivity_bound_is_passive() -> None:
 def test_motor_beyond_the_certain_friction_is_flagged_even_when_the_port_balances(case) -> None:
     """The motor cancelling all of the model's friction (Kc = 1, beyond (6)), or pushing 25 N
     along the motion (more than the friction the model has at ≤ 0.2 m/s): the hand does no work,
-    the port balance is even, and the motor line FLAGS the session."""
+    the port balance is even (its verdict PASSIVE: it belongs to the port), and the motor line
+    says EXCEEDED; the session as a whole is not passive."""
     t, q, qd, rdot = _session()
     force = _model_friction(rdot) if case == "kc_1" else 25.0 * np.sign(rdot)
     a = _audit(t, q, qd, np.zeros((t.size, 3)), force * KM)
@@ -89,10 +91,12 @@ def test_motor_beyond_the_certain_friction_is_flagged_even_when_the_port_balance
     assert m["nonconservative_net_J"] == pytest.approx(float(np.sum(force[:-1] * dr)), rel=1e-12)
     lower = float(np.sum(friction_model(rdot[:-1], GP.f_low_n, GP.b_hat_nspm, GP.alpha_spm) * dr))
     assert m["friction_dissipated_low_J"] == pytest.approx(lower, rel=1e-12)
-    assert a["port"]["passive"] is True
-    assert m["passive"] is False and a["passive"] is False and a["verdict"] == "FLAGGED"
-    assert any("exceeded the" in f and "friction dissipated" in f for f in a["flags"])
-    assert "Passivity at the user's port: FLAGGED: the motor's net work" in _lines(a)
+    assert a["port"]["passive"] is True and a["verdict"] == "PASSIVE" and a["flags"] == []
+    assert m["passive"] is False and a["session_passive"] is False
+    assert "exceeded the" in m["flag"] and "friction dissipated" in m["flag"]
+    text = _lines(a)
+    assert "Passivity at the user's port: PASSIVE (" in text
+    assert "Motor: EXCEEDED: net work " in text
 
 
 def test_user_absorbing_the_motor_energy_is_flagged_at_the_port() -> None:
@@ -134,6 +138,33 @@ def test_carriage_lowered_by_gravity_into_the_hand_is_passive() -> None:
     assert abs(hold["motor"]["nonconservative_net_J"]) < 1e-9
     assert hold["motor"]["gravity_hold_J"] == pytest.approx(hold["motor"]["net_J"])
     assert hold["motor"]["passive"] is True
+
+
+@pytest.mark.parametrize("share", [0.0, 0.5])
+def test_gravity_work_with_the_motor_off_or_short_of_the_hold_is_not_the_motors(share) -> None:
+    """Issue #19: the carriage slides back and forth at φ = 0.4 rad while the brake (not the
+    motor) shares its hold. The motor off, or holding half the weight, does no work beyond the
+    hold it provides, whichever way the carriage goes; the old ``τ/Km − m g sin φ`` charged the
+    motor with gravity's work on every descent."""
+    phi = 0.4
+    t, q, qd, _ = _session(phi)
+    tau = np.full(t.size, share * M * G * math.sin(phi) * KM)
+    a = _audit(t, q, qd, np.zeros((t.size, 3)), tau)
+    m = a["motor"]
+    assert m["nonconservative_net_J"] == 0.0 and m["nonconservative_injected_J"] == 0.0
+    assert m["gravity_hold_J"] == pytest.approx(m["net_J"], abs=1e-12)
+    assert m["passive"] is True
+
+
+def test_a_motor_force_outside_the_hold_band_is_the_motors_own() -> None:
+    """φ = 0.4 rad, the motor pushes 2 N along the motion: outward (ṙ > 0) that lies inside the
+    band [0, m g sin φ] of the hold and counts as holding; inward it is beyond the band, and all
+    of its work there is the motor's."""
+    t, q, qd, rdot = _session(0.4)
+    m = _audit(t, q, qd, np.zeros((t.size, 3)), 2.0 * np.sign(rdot) * KM)["motor"]
+    dr, inward = np.diff(q[:, 2]), rdot[:-1] < 0
+    assert m["nonconservative_net_J"] == pytest.approx(float(np.sum(-2.0 * dr[inward])), rel=1e-9)
+    assert m["gravity_hold_J"] == pytest.approx(float(np.sum(2.0 * dr[~inward])), rel=1e-9)
 
 
 @settings(max_examples=20, deadline=None)
@@ -201,24 +232,41 @@ def test_velocity_lag_is_aligned_in_the_kinetic_energy() -> None:
     assert unaligned["port"]["excess_J"] < -0.1  # the late estimate misses kinetic energy
 
 
-def test_guard_tank_figures_in_the_verdict() -> None:
-    """The driver's tank (applied command): net motor work below its credited dissipation is
-    passive (the demo's 15 J against 169 J), above credited + capacity is FLAGGED."""
+def test_guard_tank_figures_on_their_own_line() -> None:
+    """Issue #19: the driver's tank (applied command) has its own line, not a say in the port's
+    verdict: its lowest level, what its clamps cost, and a finding when its net motor work
+    exceeds the credited dissipation plus the initial level, or the guard was off."""
     t, q, qd, rdot = _session()
     f_u = np.zeros((t.size, 3))
     f_u[:, 0] = _model_friction(rdot)
-    base = {"net_motor_j": 15.0, "credited_j": 169.0, "tank_max_j": 2.0}
+    base = {
+        "net_motor_j": 15.0,
+        "credited_j": 169.0,
+        "tank_max_j": 2.0,
+        "tank_initial_j": 0.5,
+        "tank_level_j": 1.2,
+        "tank_min_j": 0.31,
+        "guard_clamped": 4,
+        "tank_limited": 3,
+        "withheld_j": 0.012,
+    }
     ok = _audit(t, q, qd, f_u, np.zeros(t.size), guard=base)
-    assert ok["verdict"] == "PASSIVE" and ok["guard_check"]["passive"] is True
+    assert ok["verdict"] == "PASSIVE" and ok["tank"]["ok"] is True
+    text = _lines(ok)
     assert (
-        "driver guard (applied command, whole driver run): net 15.000 J against 169.000 J "
-        "credited" in _lines(ok)
+        "Driver tank (applied command, whole driver run): lowest 0.310 J, end 1.200 J of "
+        "2.000 J; 4 commands clamped, 3 of them by the tank, 0.012 J of compensation withheld; "
+        "net 15.000 J beyond the hold against 169.000 J credited." in text
     )
     bad = _audit(t, q, qd, f_u, np.zeros(t.size), guard={**base, "net_motor_j": 171.5})
-    assert bad["verdict"] == "FLAGGED" and bad["guard_check"]["passive"] is False
-    assert any("driver's tank" in f for f in bad["flags"])
+    assert bad["verdict"] == "PASSIVE" and bad["flags"] == []  # the port's verdict is the port's
+    assert bad["tank"]["ok"] is False and "exceeded" in bad["tank"]["findings"][0]
+    assert "Driver tank (applied command, whole driver run): FINDING: " in _lines(bad)
+    off = _audit(t, q, qd, f_u, np.zeros(t.size), guard={**base, "enabled": False})
+    assert off["tank"]["ok"] is False and "DISABLED" in off["tank"]["findings"][0]
     none = _audit(t, q, qd, f_u, np.zeros(t.size))
-    assert none["verdict"] == "PASSIVE" and any("no driver guard" in n for n in none["notes"])
+    assert none["verdict"] == "PASSIVE" and none["tank"] is None
+    assert any("no driver guard" in n for n in none["notes"])
 
 
 def test_report_section() -> None:
@@ -228,7 +276,7 @@ def test_report_section() -> None:
     a = _audit(t, q, qd, f_u, np.zeros(t.size))
     text = "\n".join(passivity_markdown({"passivity": a, "guard": None}))
     assert "**Passivity at the user's port: PASSIVE (" in text
-    assert "Motor: net work 0.000 J beyond the gravity hold" in text
+    assert "Motor: within the friction it cancels: net work 0.000 J beyond the gravity hold" in text
     assert "friction dissipated, lower bound (4)-(6)" in text
 
 
@@ -241,6 +289,8 @@ def test_guard_figures_from_diagnostics() -> None:
         "injected_j": "0.01",
         "credited_j": "1.5",
         "net_motor_j": "-0.2",
+        "tank_min_j": "0.25",
+        "withheld_j": "0.001",
         "guard_cycles": "100",
         "enabled": "True",
     }
@@ -252,6 +302,10 @@ def test_guard_figures_from_diagnostics() -> None:
     assert g is not None
     assert g["guard_clamped"] == 3 and g["tank_level_j"] == 0.4 and g["tank_min_level_j"] == 0.3
     assert g["reports"] == 2 and g["enabled"] is True
+    assert g["tank_min_j"] == 0.25 and g["withheld_j"] == 0.001
+    # a guard disabled in any report is reported disabled
+    later = [*diags, (3, {"bam_driver: guard": dict(vals, enabled="False")}), (4, diags[1][1])]
+    assert guard_figures(later)["enabled"] is False
     assert guard_figures([(1, {"x: state": {}})]) is None
 
 

@@ -23,6 +23,7 @@ __all__ = [
     "friction_power",
     "gravity_compensation",
     "linear_axis_total",
+    "motor_force_beyond_hold",
     "sigmoid_coulomb",
     "static_friction_assist",
 ]
@@ -107,6 +108,34 @@ def gravity_compensation(phi_rad: X, mass_kg: float, gravity_mps2: float) -> X:
     it therefore needs +m g sin φ (N). ``phi_rad``: pitch φ (rad) above the horizontal."""
     sin = math.sin if type(phi_rad) is float or not isinstance(phi_rad, np.ndarray) else np.sin
     return mass_kg * gravity_mps2 * sin(phi_rad)
+
+
+def motor_force_beyond_hold(motor_force_n: X, hold_n: X) -> X:
+    """The part of a motor force F_m (N along +e_r) beyond the gravity hold it provides (N).
+
+    ``hold_n`` h = m g sin φ, the hold (8) (:func:`gravity_compensation`). A motor force between
+    0 and h holds (part of) the carriage's weight: its work is an exchange with the potential
+    energy of the carriage, as a counterweight's would be. Only what lies outside that band is
+    the motor's own, non-conservative push (friction compensation along the motion, the
+    static-friction assist, anything a faulty controller adds):
+
+        F_m − clamp(F_m, min(0, h), max(0, h))
+
+    Gravity's own work is not in it: with the motor off (F_m = 0) the result is 0 however the
+    carriage slides, which ``F_m − h`` (the weight's work charged to the motor whenever the
+    brake, not the motor, held the carriage) was not. The driver's energy tank and the passivity
+    audit both account the motor with this one definition."""
+    if isinstance(motor_force_n, np.ndarray) or isinstance(hold_n, np.ndarray):
+        return motor_force_n - np.clip(
+            motor_force_n, np.minimum(hold_n, 0.0), np.maximum(hold_n, 0.0)
+        )
+    if hold_n >= 0.0:
+        if motor_force_n > hold_n:
+            return motor_force_n - hold_n
+        return motor_force_n if motor_force_n < 0.0 else 0.0
+    if motor_force_n < hold_n:
+        return motor_force_n - hold_n
+    return motor_force_n if motor_force_n > 0.0 else 0.0
 
 
 def linear_axis_total(

@@ -43,7 +43,9 @@ def state_health(core: DriverCore, safe: bool | None, values: Mapping[str, Any])
 
 def guard_health(guard: PassivityGuard) -> Health:
     """The passivity guard and energy tank of this session (bags carry them): WARN while the
-    guard is disabled or has clamped a motor command."""
+    guard is disabled or has clamped a motor command. ``tank_min_j`` is the lowest level the
+    tank has reached; ``withheld_j`` the compensation work its clamps withheld; ``motor_work_j``
+    the motor's whole work (hold included), ``net_motor_j`` its work beyond the hold."""
     st = guard.state
     values: dict[str, Any] = {
         "enabled": guard.params.enabled,
@@ -51,10 +53,14 @@ def guard_health(guard: PassivityGuard) -> Health:
         "guard_clamped": st.clamped,
         "tank_limited": st.tank_limited,
         "tank_level_j": st.tank_level_j,
+        "tank_min_j": min(st.tank_min_j, st.tank_level_j),
+        "tank_initial_j": guard.params.tank_initial_j,
         "tank_max_j": guard.params.tank_max_j,
+        "motor_work_j": st.motor_work_j,
         "injected_j": st.injected_j,
         "credited_j": st.credited_j,
         "net_motor_j": st.net_motor_j,
+        "withheld_j": st.withheld_j,
     }
     if not guard.params.enabled:
         return Health(values, WARN, "passivity guard disabled")

@@ -28,14 +28,23 @@ driver, after the command is received and before it reaches the motor:
 
 2. **Energy tank** (:class:`EnergyTank`, after Franken et al. and Hannaford & Ryu's time-domain
    passivity observer). The motor's non-conservative power into the mechanism is
-   ``P = (F_m − F_g)·ṙ``. The tank is charged only by the friction dissipation that is *certain*,
+   ``P = e(F_m)·ṙ`` with ``e`` the part of the motor force beyond the gravity hold it provides
+   (:func:`bam_control.friction.motor_force_beyond_hold`: ``F_m − clamp(F_m, min(0, F_g),
+   max(0, F_g))``). A motor force between 0 and ``F_g`` holds (part of) the carriage's weight, a
+   counterweight's exchange with the potential energy; gravity's own work, while the brake or
+   friction holds the carriage and the motor is off, is not the motor's and is not charged.
+   The tank is charged only by the friction dissipation that is *certain*,
    deliberately under-estimated from the identification: ``D = F_low·|tanh(α ṙ/2)|·|ṙ| +
    B_low·ṙ²`` with ``F_low = F̂c − 2σ`` (the 95 % lower bound of the paper's passivity analysis
    (5)-(6)) and ``B_low`` below B̂. ``E ← min(E_max, E + (D − P)·dt)``. While E is below
    ``low_level_j`` the friction part of the envelope (the assist too) is scaled by
-   ``E / low_level_j`` (down to 0:
-   only the gravity hold remains and the brake dissipates). The tank starts full only to
-   ``initial_level_j``.
+   ``E / low_level_j`` (down to 0: only the gravity hold remains and the brake dissipates).
+   The tank starts full only to ``initial_level_j``.
+
+   **E never falls below 0, by construction.** Before a command leaves, the guard caps its
+   power beyond the hold at what the tank holds plus this period's certain dissipation,
+   ``P·dt ≤ E + D·dt``, with the same ṙ the tank then accounts: the energy is refused before it
+   leaves, not counted after. At E = 0 only the gravity band is left, which draws nothing.
 
 Both are stepped with an explicit dt and the measured state; deterministic. On this 1 kHz path
 ``b if b < a else a`` stands for min(a, b) and ``b if b > a else a`` for max(a, b): the same
@@ -51,6 +60,7 @@ from bam_control.friction import (
     compensator,
     friction_power,
     gravity_compensation,
+    motor_force_beyond_hold,
     static_friction_assist,
 )
 from bam_control.passivity import confidence_half_width
@@ -216,13 +226,22 @@ class GuardState:
     cycles: int = 0
     clamped: int = 0
     tank_limited: int = 0
+    """Clamps made while the tank limited the envelope (below its low level, or at its cap)."""
     tank_level_j: float = 0.0
+    tank_min_j: float = math.inf
+    """The lowest level the tank reached (J; ``inf`` before the first accounted period)."""
+    motor_work_j: float = 0.0
+    """∫ F_m·ṙ dt: the motor's whole work on the carriage at the measured ṙ (J), hold included."""
     injected_j: float = 0.0
-    """∫ max(P, 0) dt: non-conservative energy the motor put in (J)."""
+    """∫ max(P, 0) dt: non-conservative energy the motor put in beyond the hold (J)."""
     net_motor_j: float = 0.0
-    """∫ P dt: net non-conservative motor work (J); negative when the motor brakes."""
+    """∫ P dt: net non-conservative motor work beyond the hold (J); negative when the motor
+    brakes."""
     credited_j: float = 0.0
     """∫ D dt: certain friction dissipation the tank was charged with (J)."""
+    withheld_j: float = 0.0
+    """∫ max(0, (F_cmd − F_applied)·ṙ) dt over the tank-limited clamps: the compensation work
+    along the motion the tank withheld from the controller (J)."""
 
 
 class EnergyTank:
@@ -248,23 +267,47 @@ class EnergyTank:
         x = level / self._low
         return x if x > 0.0 else 0.0
 
+    def dissipation_w(self, rdot_mps: float) -> float:
+        """The certain friction dissipation D (W) at ṙ: model (1) at (F_low, B_low)
+        (:func:`bam_control.friction.friction_power`)."""
+        return friction_power(rdot_mps, self._f_low, self._b_low, self._alpha)
+
+    def budget_j(self, dt_s: float, rdot_mps: float) -> float:
+        """The most energy (J) the motor may put in beyond the hold over the next period: what
+        the tank holds plus that period's certain dissipation, ``E + D·dt`` (≥ 0)."""
+        level = self.state.tank_level_j
+        return (level if level > 0.0 else 0.0) + self.dissipation_w(rdot_mps) * dt_s
+
     def update(
-        self, dt_s: float, motor_force_n: float, gravity_force_n: float, rdot_mps: float
+        self,
+        dt_s: float,
+        motor_force_n: float,
+        gravity_force_n: float,
+        rdot_mps: float,
+        floor: bool = True,
     ) -> None:
         """Account one period: the motor force that was applied, the gravity hold, measured ṙ.
 
-        Charged with the certain dissipation D = F̂_f(ṙ)·ṙ of model (1) at (F_low, B_low)
-        (:func:`bam_control.friction.friction_power`), drained by the motor's power beyond the
-        gravity hold."""
+        Charged with the certain dissipation D (:meth:`dissipation_w`), drained by the motor's
+        power beyond the hold it provides (:func:`~bam_control.friction.motor_force_beyond_hold`).
+        The guard has capped that power at :meth:`budget_j` before the command left, so the
+        level stays ≥ 0 up to rounding, which ``floor`` puts back at 0; an unguarded account
+        (``floor=False``: the guard disabled) shows how far below 0 the motor drew."""
         st = self.state
-        power = (motor_force_n - gravity_force_n) * rdot_mps
-        dissipation = friction_power(rdot_mps, self._f_low, self._b_low, self._alpha)
+        power = motor_force_beyond_hold(motor_force_n, gravity_force_n) * rdot_mps
+        dissipation = self.dissipation_w(rdot_mps)
+        st.motor_work_j += motor_force_n * rdot_mps * dt_s
         st.net_motor_j += power * dt_s
         if power > 0.0:
             st.injected_j += power * dt_s
         st.credited_j += dissipation * dt_s
         level = st.tank_level_j + (dissipation - power) * dt_s
-        st.tank_level_j = level if level < self._max else self._max
+        if floor and level < 0.0:
+            level = 0.0
+        level = level if level < self._max else self._max
+        st.tank_level_j = level
+        if level < st.tank_min_j:
+            st.tank_min_j = level
 
 
 class PassivityGuard:
@@ -315,32 +358,56 @@ class PassivityGuard:
         phi_rad: float,
         push_n: float = 0.0,
     ) -> float:
-        """The motor torque (N·m) to apply: the command clamped into the envelope; accounts the
-        applied force in the energy tank. ``push_n``: the user's force along +r (N) as the
-        driver measured it (tared F/T x), 0 when not known. Non-finite input gives 0 N·m."""
+        """The motor torque (N·m) to apply: the command clamped into the envelope and capped at
+        what the tank holds; accounts the applied force in the energy tank. ``push_n``: the
+        user's force along +r (N) as the driver measured it (tared F/T x), 0 when not known.
+        Non-finite input gives 0 N·m. Disabled, the command passes unchanged and is still
+        accounted (the tank then says what the unguarded motor drew, below 0 too)."""
         st = self.state
         st.cycles += 1
         p = self._p
-        if not p.enabled:
-            return motor_torque_nm
-        if not (
+        finite = (
             math.isfinite(motor_torque_nm)
             and math.isfinite(rdot_mps)
             and math.isfinite(phi_rad)
             and math.isfinite(push_n)
-        ):
+        )
+        if not p.enabled:
+            if finite:
+                fg = self.gravity_force_n(phi_rad)
+                self._tank.update(dt_s, motor_torque_nm / p.km_m, fg, rdot_mps, floor=False)
+            return motor_torque_nm
+        if not finite:
             st.clamped += 1
             return 0.0
-        force = motor_torque_nm / p.km_m
+        tank = self._tank
+        asked = force = motor_torque_nm / p.km_m
         fg = self.gravity_force_n(phi_rad)
         lo, hi = self._envelope(fg, rdot_mps, push_n)
+        limited = False
         if force < lo or force > hi:
             # A command at the edge, computed by the controller in another order, can be out by
             # a rounding error: put back on the edge, not counted as a clamp.
             if force < lo - _ROUNDING_N or force > hi + _ROUNDING_N:
                 st.clamped += 1
-                if self._tank.scale() < 1.0:
+                if tank.scale() < 1.0:
                     st.tank_limited += 1
+                    limited = True
             force = lo if force < lo else hi
-        self._tank.update(dt_s, force, fg, rdot_mps)
+        # The tank's cap, before the energy leaves: P·dt ≤ E + D·dt at the ṙ it accounts.
+        excess = motor_force_beyond_hold(force, fg)
+        energy = excess * rdot_mps * dt_s
+        if energy > 0.0:
+            budget = tank.budget_j(dt_s, rdot_mps)
+            if energy > budget:
+                force -= excess * (1.0 - budget / energy)
+                if not limited:
+                    st.clamped += 1
+                    st.tank_limited += 1
+                    limited = True
+        if limited:
+            withheld = (asked - force) * rdot_mps * dt_s
+            if withheld > 0.0:
+                st.withheld_j += withheld
+        tank.update(dt_s, force, fg, rdot_mps)
         return force * p.km_m

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_control.friction import friction_model, gravity_compensation
+from bam_control.friction import friction_model, gravity_compensation, motor_force_beyond_hold
 from bam_control.kinematics import attitude_times, jacobian_times, jt_a_times, lever_arms
 from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
 
@@ -417,25 +417,23 @@ def _motor(
     gravity_mps2: float,
     friction: FrictionBound,
     floor_j: float,
-    held: bool,
 ) -> dict[str, Any]:
     """The motor's line of the audit (see :func:`passivity_audit`)."""
     phi, r, rdot = q[:, 1], q[:, 2], qd[:, 2]
     dr = np.diff(r)
     out: dict[str, Any] = motor_energy(r, tau, km_m)
-    hold = gravity_compensation(phi[:-1], mass_kg, gravity_mps2) * dr
-    w_nc = tau[:-1] / km_m * dr - hold
+    force = tau[:-1] / km_m
+    beyond = motor_force_beyond_hold(force, gravity_compensation(phi[:-1], mass_kg, gravity_mps2))
+    w_nc = beyond * dr
     # friction at the sample's measured ṙ over the period that sample's command was held: the
     # same pairing as the motor's work, so the compensator (2) at the bound (6), which is this
     # force, does this work at most, period by period
     dissipated = float(np.sum(friction.force_n(rdot[:-1]) * dr))
-    nc = float(np.sum(w_nc))
-    net = nc if held else out["net_J"]
+    net = float(np.sum(w_nc))
     out.update(
-        gravity_hold_J=float(np.sum(hold)),
-        nonconservative_net_J=nc,
+        gravity_hold_J=float(np.sum((force - beyond) * dr)),
+        nonconservative_net_J=net,
         nonconservative_injected_J=float(np.sum(np.clip(w_nc, 0.0, None))),
-        gravity="held" if held else "weight",
         judged_net_J=net,
         friction_dissipated_low_J=dissipated,
         margin_J=dissipated - net,
@@ -449,6 +447,48 @@ def _motor(
         passive=bool(net <= dissipated + floor_j),
     )
     return out
+
+
+def _tank(guard: Mapping[str, Any], floor_j: float) -> dict[str, Any] | None:
+    """The driver tank's line of the audit (see :func:`passivity_audit`); None when the guard
+    figures lack the energy account."""
+    if not all(
+        isinstance(guard.get(k), float) for k in ("net_motor_j", "credited_j", "tank_max_j")
+    ):
+        return None
+    initial = guard.get("tank_initial_j")
+    # Without the initial level in the status (older bags), the capacity bounds what it lent.
+    lent = initial if isinstance(initial, float) else guard["tank_max_j"]
+    allowance = guard["credited_j"] + lent + floor_j
+    lowest = guard.get("tank_min_j", guard.get("tank_min_level_j"))
+    enabled = guard.get("enabled", True) is not False
+    findings = []
+    if not enabled:
+        findings.append("the passivity guard was DISABLED: no envelope, no tank cap")
+    if isinstance(lowest, float) and lowest < -1e-9:
+        findings.append(f"the tank fell to {lowest:.3f} J, below 0")
+    if guard["net_motor_j"] > allowance:
+        findings.append(
+            f"its net motor work beyond the gravity hold {guard['net_motor_j']:.3f} J exceeded "
+            f"its {guard['credited_j']:.3f} J credited friction dissipation + {lent:.3f} J "
+            "initial level"
+        )
+    return {
+        "enabled": enabled,
+        "lowest_J": lowest,
+        "level_J": guard.get("tank_level_j"),
+        "capacity_J": guard["tank_max_j"],
+        "initial_J": initial,
+        "clamped": guard.get("guard_clamped"),
+        "tank_limited": guard.get("tank_limited"),
+        "withheld_J": guard.get("withheld_j"),
+        "motor_work_J": guard.get("motor_work_j"),
+        "net_motor_J": guard["net_motor_j"],
+        "credited_J": guard["credited_j"],
+        "allowance_J": allowance,
+        "findings": findings,
+        "ok": not findings,
+    }
 
 
 def passivity_audit(
@@ -486,14 +526,11 @@ def passivity_audit(
       revolute inertias are not in the bag, so their kinetic energy is not counted: exact for a
       session whose revolute joints are at rest at both ends (sessions start at rest; a note
       says when a revolute joint is moving at either end).
-    * Gravity has two consistent accountings, used on both lines alike. *held*: the gravity hold
-      (8) cancels the weight, the carriage is the point mass of (5) (E kinetic only; the motor's
-      work counted beyond the hold). *weight*: E kinetic + potential, the motor's work counted
-      whole. They differ by ΔV on both lines. The audit takes *held* when the potential rose
-      (ΔV ≥ 0: the hold, not the user, lifted the carriage) and *weight* when it fell (the motor
-      off, gravity gave the user the drop), so neither accounting's false alarm is raised; a
-      motor pumping energy through its hold (holding on the way up, letting go on the way down)
-      still does net work beyond the hold. At φ = 0 (the linear trials) ΔV = 0.
+    * Gravity at the port: *held* (the gravity hold (8) cancels the weight, the carriage is the
+      point mass of (5): E kinetic only) or *weight* (E kinetic + potential). The audit takes
+      *held* when the potential rose (ΔV ≥ 0: the hold, not the user, lifted the carriage) and
+      *weight* when it fell (gravity gave the drop), so neither accounting's false alarm is
+      raised. At φ = 0 (the linear trials) ΔV = 0.
     * ``qd`` lags the encoders: the interval ends ``velocity_lag_samples`` before the last
       sample, and its end speeds are the estimates that many samples later (those of its ends).
     * Tolerance = ``floor_j`` (:data:`PASSIVITY_TOLERANCE_J`) + ``NOISE_SIGMAS · σ_F ·
@@ -504,31 +541,37 @@ def passivity_audit(
       each this far from the trapezoid: grows with the session length and the force's rate of
       change). A fixed slack would be too loose for a short session and too tight for a long one.
 
-    **Motor line**: its net work beyond the gravity hold (8), ``W_m = Σ (τ_k/Km − m g sin φ_k)
-    Δr_k`` (the hold only exchanges potential energy, as the driver's tank counts it; under
-    *weight* its whole work Σ (τ_k/Km) Δr_k), against the friction certainly dissipated over the
-    same periods, ``D = Σ F_low(ṙ_k) Δr_k`` (:class:`FrictionBound` at the measured ṙ).
+    **Motor line**, its own verdict: the motor's net work beyond the gravity hold it provides,
+    ``W_m = Σ e(τ_k/Km, m g sin φ_k) Δr_k`` with ``e`` :func:`bam_control.friction.
+    motor_force_beyond_hold` (a motor force between 0 and the hold is a counterweight's exchange
+    with the carriage's potential energy; with the motor off, gravity's work is not the motor's:
+    the driver's tank counts the motor the same way), against the friction certainly dissipated
+    over the same periods, ``D = Σ F_low(ṙ_k) Δr_k`` (:class:`FrictionBound` at the measured ṙ).
     Compensating friction needs motor work; (5)-(6) keep it below the friction it cancels:
     ``W_m ≤ D + floor_j`` (both sums pair the same samples, and the compensator (2) at the bound
-    is F_low itself, so only rounding needs slack). A motor whose work exceeds D is FLAGGED even
+    is F_low itself, so only rounding needs slack). A motor whose work exceeds D is EXCEEDED even
     when the port balance hides it (the user's own work through the brakes outweighing it).
 
-    **Guard**: the driver's tank (the *applied* command, over the driver's whole run): its net
-    motor work must not exceed its credited dissipation (F̂c − 2σ, 0.8 B̂) plus the tank's
-    capacity (the most it can have lent) plus ``floor_j``.
+    **Tank line**, the driver guard's state (the *applied* command, over the driver's whole
+    run), not a verdict on the port: its lowest level (never below 0 while the guard is on), the
+    commands it clamped and the compensation work it withheld; a finding when the guard was
+    disabled, the level fell below 0, or the net motor work exceeded the credited dissipation
+    (F̂c − 2σ, 0.8 B̂) plus the initial level plus ``floor_j``.
 
-    Returns (JSON-ready): ``verdict`` "PASSIVE" / "FLAGGED" and ``passive`` (bool, the same);
-    ``flags`` (why FLAGGED), ``notes``; ``duration_s``; ``port`` (None under 2 samples):
+    Returns (JSON-ready): ``verdict`` "PASSIVE" / "FLAGGED" and ``passive`` (bool, the same):
+    the port's; ``flags`` (why the port is FLAGGED); ``session_passive``: the port passive and the
+    motor within its friction; ``notes``; ``duration_s``; ``port`` (None under 2 samples):
     hand_work_J, energy_to_user_J, kinetic_change_J, potential_change_J (ΔV), gravity ("held" /
     "weight"), stored_change_J (ΔE: kinetic, + ΔV under "weight"), stored_decrease_J (−ΔE),
     excess_J (E_user + ΔE), tolerance_J, tolerance_terms {floor_J, ft_noise_J, integration_J},
     lag_samples, start_speeds, end_speeds (q̇ at the interval's ends), passive; ``motor`` (None
-    without a command stream): net_J / injected_J / absorbed_J (:func:`motor_energy`),
-    gravity_hold_J, nonconservative_net_J / nonconservative_injected_J (beyond the hold),
-    gravity, judged_net_J (W_m of that accounting), friction_dissipated_low_J (D), margin_J
-    (D − W_m), tolerance_J, friction_bound {fc_low_n, b_nspm, alpha_spm, source}, passive;
-    ``guard_check`` (None without guard figures): net_motor_J, credited_J, allowance_J,
-    passive."""
+    without a command stream): net_J / injected_J / absorbed_J (:func:`motor_energy`, the whole
+    work), gravity_hold_J (the work inside the hold band), nonconservative_net_J /
+    nonconservative_injected_J (beyond the hold), judged_net_J (W_m), friction_dissipated_low_J
+    (D), margin_J (D − W_m), tolerance_J, friction_bound {fc_low_n, b_nspm, alpha_spm, source},
+    passive, flag (why not, or None); ``tank`` (None without guard figures): enabled, lowest_J,
+    level_J, capacity_J, initial_J, clamped, tank_limited, withheld_J, motor_work_J,
+    net_motor_J, credited_J, allowance_J, findings, ok."""
     tt = np.asarray(t, dtype=float)
     qq = np.asarray(q, dtype=float)
     vv = np.asarray(qd, dtype=float)
@@ -538,7 +581,7 @@ def passivity_audit(
         "duration_s": 0.0,
         "port": None,
         "motor": None,
-        "guard_check": None,
+        "tank": None,
     }
     if tt.size < 2:
         out["notes"].append("fewer than 2 samples: nothing to audit")
@@ -584,7 +627,6 @@ def passivity_audit(
     if motor_torque_nm is None:
         out["notes"].append("no motor command stream: motor work not audited")
     elif tt.size >= 2:
-        held = out["port"]["gravity"] == "held"
         m = _motor(
             qq,
             vv,
@@ -594,33 +636,22 @@ def passivity_audit(
             gravity_mps2,
             friction,
             floor_j,
-            held,
+        )
+        m["flag"] = (
+            None
+            if m["passive"]
+            else (
+                f"the motor's net work {m['judged_net_J']:.3f} J beyond the gravity hold "
+                f"exceeded the {m['friction_dissipated_low_J']:.3f} J of friction dissipated "
+                f"(lower bound (4)-(6), tolerance {floor_j} J)"
+            )
         )
         out["motor"] = m
-        if not m["passive"]:
-            out["flags"].append(
-                f"the motor's net work {m['judged_net_J']:.3f} J "
-                f"{'beyond the gravity hold' if held else '(whole: the carriage ended lower)'} "
-                f"exceeded the {m['friction_dissipated_low_J']:.3f} J of friction "
-                f"dissipated (lower bound (4)-(6), tolerance {floor_j} J)"
-            )
     if guard is None:
         out["notes"].append("no driver guard status in /diagnostics (guard figures unknown)")
-    elif all(isinstance(guard.get(k), float) for k in ("net_motor_j", "credited_j", "tank_max_j")):
-        allowance = guard["credited_j"] + guard["tank_max_j"] + floor_j
-        ok = bool(guard["net_motor_j"] <= allowance)
-        out["guard_check"] = {
-            "net_motor_J": guard["net_motor_j"],
-            "credited_J": guard["credited_j"],
-            "allowance_J": allowance,
-            "passive": ok,
-        }
-        if not ok:
-            out["flags"].append(
-                f"the driver's tank counted {guard['net_motor_j']:.3f} J net motor work beyond "
-                f"the gravity hold, more than its {guard['credited_j']:.3f} J credited friction "
-                f"dissipation + {guard['tank_max_j']:.3f} J capacity"
-            )
+    else:
+        out["tank"] = _tank(guard, floor_j)
     out["passive"] = not out["flags"]
     out["verdict"] = "PASSIVE" if out["passive"] else "FLAGGED"
+    out["session_passive"] = out["passive"] and (out["motor"] is None or out["motor"]["passive"])
     return out

@@ -372,10 +372,14 @@ _GUARD_KEYS = (
     "guard_clamped",
     "tank_limited",
     "tank_level_j",
+    "tank_min_j",
+    "tank_initial_j",
     "tank_max_j",
+    "motor_work_j",
     "injected_j",
     "credited_j",
     "net_motor_j",
+    "withheld_j",
     "guard_cycles",
     "enabled",
 )
@@ -383,10 +387,13 @@ _GUARD_KEYS = (
 
 def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str, Any] | None:
     """The driver's passivity guard / energy tank as its last ``<driver>: guard`` status said
-    (cumulative over the driver's life), with the lowest tank level seen; None without one."""
+    (cumulative over the driver's life), with the lowest tank level any status reported
+    (``tank_min_level_j``; the driver's own ``tank_min_j`` sees every cycle, where it has one)
+    and whether the guard was disabled in any of them (``enabled`` False); None without one."""
     last: dict[str, Any] | None = None
     low = math.inf
     reports = 0
+    disabled = False
     for _stamp, statuses in diags:
         for name, values in statuses.items():
             if not name.endswith(": guard") or "guard_clamped" not in values:
@@ -408,11 +415,14 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
             lvl = rec.get("tank_level_j")
             if isinstance(lvl, float) and math.isfinite(lvl):
                 low = min(low, lvl)
+            disabled = disabled or rec.get("enabled") is False
             last = rec
     if last is None:
         return None
     last["reports"] = reports
     last["tank_min_level_j"] = low if math.isfinite(low) else None
+    if disabled:
+        last["enabled"] = False
     return last
 
 
@@ -679,8 +689,10 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
 
 
 def passivity_lines(result: dict[str, Any]) -> list[str]:
-    """The audit's two lines (report and ``bam demo``): the verdict at the user's port, and the
-    motor's net work against the friction dissipated (:func:`passivity_audit`)."""
+    """The audit's lines (report and ``bam demo``), each about one thing
+    (:func:`passivity_audit`): the verdict at the user's port; the motor's net work beyond the
+    gravity hold against the friction dissipated; the driver tank's state and what its clamps
+    cost."""
     a = result.get("passivity") or {}
     port = a.get("port")
     if not a or port is None:
@@ -693,30 +705,39 @@ def passivity_lines(result: dict[str, Any]) -> list[str]:
         )
     else:
         head = "Passivity at the user's port: FLAGGED: " + "; ".join(a.get("flags") or [])
+    lines = [head + "."]
     m = a.get("motor")
     if m is None:
-        motor = "Motor: not audited (no /bam/command stream)."
+        lines.append("Motor: not audited (no /bam/command stream).")
     else:
         fb = m["friction_bound"]
-        how = (
-            "beyond the gravity hold"
-            if m.get("gravity") != "weight"
-            else "(whole: the carriage ended lower, its weight counted)"
+        lines.append(
+            f"Motor: {'within the friction it cancels' if m['passive'] else 'EXCEEDED'}: net "
+            f"work {m['judged_net_J']:.3f} J beyond the gravity hold against "
+            f"{m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower bound "
+            f"(4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} N·s/m along "
+            f"the measured ṙ; {fb['source']})."
         )
-        motor = (
-            f"Motor: net work {m['judged_net_J']:.3f} J {how} "
-            f"against {m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower "
-            f"bound (4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} "
-            f"N·s/m along the measured ṙ; {fb['source']})"
+    tk = a.get("tank")
+    if tk is not None:
+        clamped = tk.get("clamped")
+        withheld = tk.get("withheld_J")
+        lowest = tk.get("lowest_J")
+        cost = f"{clamped} commands clamped, {tk.get('tank_limited')} of them by the tank" + (
+            f", {withheld:.3f} J of compensation withheld" if isinstance(withheld, float) else ""
         )
-        gc = a.get("guard_check")
-        if gc is not None:
-            motor += (
-                f"; driver guard (applied command, whole driver run): net "
-                f"{gc['net_motor_J']:.3f} J against {gc['credited_J']:.3f} J credited"
-            )
-        motor += "."
-    return [head + ".", motor]
+        state = (
+            f"lowest {lowest:.3f} J, end {tk['level_J']:.3f} J of {tk['capacity_J']:.3f} J"
+            if isinstance(lowest, float) and isinstance(tk.get("level_J"), float)
+            else f"capacity {tk['capacity_J']:.3f} J"
+        )
+        word = "" if tk["ok"] else "FINDING: " + "; ".join(tk["findings"]) + ". "
+        lines.append(
+            f"Driver tank (applied command, whole driver run): {word}{state}; {cost}; net "
+            f"{tk['net_motor_J']:.3f} J beyond the hold against {tk['credited_J']:.3f} J "
+            "credited."
+        )
+    return lines
 
 
 def passivity_markdown(result: dict[str, Any]) -> list[str]:
@@ -725,8 +746,10 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
     lines = ["## Passivity audit", ""]
     if not a:
         return [*lines, "Not computed."]
-    verdict, *motor_line = passivity_lines(result)
-    lines += [f"**{verdict}**", "", *motor_line, ""]
+    verdict, *others = passivity_lines(result)
+    lines += [f"**{verdict}**", ""]
+    for line in others:
+        lines += [line, ""]
     port = a.get("port") or {}
     tt = port.get("tolerance_terms") or {}
     m = a.get("motor") or {}
@@ -747,23 +770,14 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
         f"{_fmt(tt.get('integration_J'))}) |",
         f"| motor work Σ (τ/Km) Δr: net / injected | {_fmt(m.get('net_J'))} / "
         f"{_fmt(m.get('injected_J'))} |",
-        f"| motor work beyond the gravity hold Σ (τ/Km − m g sin φ) Δr: net / injected | "
+        f"| motor work beyond the gravity hold it provides Σ e(τ/Km, m g sin φ) Δr: net / "
+        f"injected | "
         f"{_fmt(m.get('nonconservative_net_J'))} / "
         f"{_fmt(m.get('nonconservative_injected_J'))} |",
         f"| friction dissipated, lower bound (4)-(6) Σ F_low(ṙ) Δr | "
         f"{_fmt(m.get('friction_dissipated_low_J'))} |",
     ]
-    g = result.get("guard")
     lines.append("")
-    if g:
-        lines.append(
-            f"Driver guard ({g.get('status')}, {g.get('reports')} reports, cumulative): "
-            f"{g.get('guard_clamped')} commands clamped ({g.get('tank_limited')} while the tank "
-            f"was low), tank {_fmt(g.get('tank_level_j'))} J of {_fmt(g.get('tank_max_j'))} J "
-            f"(lowest {_fmt(g.get('tank_min_level_j'))} J), applied motor work injected "
-            f"{_fmt(g.get('injected_j'))} J / net {_fmt(g.get('net_motor_j'))} J, credited "
-            f"dissipation {_fmt(g.get('credited_j'))} J."
-        )
     if a.get("notes"):
         lines.append("Notes: " + "; ".join(a["notes"]) + ".")
     return lines

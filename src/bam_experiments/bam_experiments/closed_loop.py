@@ -25,7 +25,7 @@ VE node renders), the controller and the driver core through their list fast pat
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from bam_control.kinematics import attitude_times, grip_position, jacobian_times
 from bam_control.sample_assembler import SampleAssembler
 from bam_driver.driver_core import DriverCore, DriverParams
+from bam_driver.passivity_guard import GuardState
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams
 
@@ -78,6 +79,8 @@ class Trace:
     energy: FloatArray
     has_ve: bool
     counters: dict[str, int] = field(default_factory=dict)
+    guard: GuardState | None = None
+    """The driver's passivity guard at the end of the run: its counters and energy account."""
 
     ENERGY_COLUMNS = (
         "kinetic",
@@ -280,4 +283,5 @@ def run_closed_loop(
         energy=np.array(en, dtype=float).reshape(len(en_t), len(Trace.ENERGY_COLUMNS)),
         has_ve=has_ve,
         counters=dict(core.counters),
+        guard=replace(core.guard.state),
     )

@@ -182,6 +182,7 @@ def _trial(task: tuple[Any, str, str, str, int, float | None]) -> dict[str, floa
     cfg, experiment, axis, control, seed, duration = task
     r = run_trial(cfg, experiment, axis, control, seed, duration)
     m = r.metrics
+    g = r.trace.guard
     return {
         "rms": float(m["rms_error_joint"]),
         "itae": float(m["itae_joint"]),
@@ -190,6 +191,9 @@ def _trial(task: tuple[Any, str, str, str, int, float | None]) -> dict[str, floa
         "r2": float(m["damping_r2"]),
         "free_fraction": float(m.get("free_fraction") or 0.0),
         "port_excess_J": port_excess_J(r.trace.energy),
+        "tank_min_J": float(g.tank_min_j) if g is not None else float("nan"),
+        "tank_clamps": float(g.tank_limited) if g is not None else float("nan"),
+        "tank_withheld_J": float(g.withheld_j) if g is not None else float("nan"),
     }
 
 
@@ -220,6 +224,15 @@ class SweepResult:
         """Every trial of cell ``i`` passive at the user's port."""
         return all(v["port_excess_J"] <= PASSIVE_TOL_J for v in self.metrics[i].values())
 
+    def tank(self, i: int) -> tuple[float, int]:
+        """Cell ``i``'s driver tank over its trials: the lowest level (J; never below 0) and the
+        commands the tank clamped (its soft landing below ``tank_low_j`` or its cap)."""
+        trials = self.metrics[i].values()
+        return (
+            min(v["tank_min_J"] for v in trials),
+            int(sum(v["tank_clamps"] for v in trials)),
+        )
+
     def failures(self) -> list[tuple[str, str, float, str]]:
         """(cell, criterion, ratio, cause) where control on is not better than off."""
         out = []
@@ -238,6 +251,9 @@ class SweepResult:
                 out.append(
                     (cell.label, "passive at the port", worst, "motor work exceeded dissipation")
                 )
+            low, _ = self.tank(i)
+            if low < 0.0:
+                out.append((cell.label, "tank never below 0", low, "the driver tank overdrew"))
         return out
 
 
@@ -296,6 +312,8 @@ def write_outputs(result: SweepResult, out: Path) -> dict[str, Path]:
                 "group": cell.group,
                 "ratios": dict(zip(crits, ratios[i].tolist(), strict=True)),
                 "passive": result.passive(i),
+                "tank_lowest_J": result.tank(i)[0],
+                "tank_clamps": result.tank(i)[1],
                 "trials": {"/".join(k): v for k, v in result.metrics[i].items()},
             }
             for i, cell in enumerate(result.cells)
@@ -311,17 +329,19 @@ def write_outputs(result: SweepResult, out: Path) -> dict[str, Path]:
         f"# bam sweep — control on / control off per plant deviation (seed {result.seed})",
         "",
         "Each number is the ratio control on / control off of the criterion (< 1: control on is "
-        "better); passive: every trial of the cell passive at the user's port.",
+        "better); passive: every trial of the cell passive at the user's port; tank: the "
+        "driver tank's lowest level over the cell's trials (J) and the commands it clamped.",
         "",
-        "| cell | " + " | ".join(crits) + " | passive |",
-        "|---|" + "---|" * (len(crits) + 1),
+        "| cell | " + " | ".join(crits) + " | passive | tank lowest (J) | tank clamps |",
+        "|---|" + "---|" * (len(crits) + 3),
     ]
     for i, cell in enumerate(result.cells):
         cells = [f"{v:.2f}" if v < 1.0 else f"**{v:.2f}**" for v in ratios[i]]
+        low, clamps = result.tank(i)
         lines.append(
             f"| {cell.label} | "
             + " | ".join(cells)
-            + f" | {'yes' if result.passive(i) else 'NO'} |"
+            + f" | {'yes' if result.passive(i) else 'NO'} | {low:.3f} | {clamps} |"
         )
     fails = result.failures()
     lines += ["", f"Cells where control on is not better than off: {len(fails)}", ""]
