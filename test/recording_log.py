@@ -20,3 +20,6 @@ class RecordingLog:
 
     def warning(self, message: str, **kwargs: object) -> None:
         self.lines.append(("warning", message))
+
+    def error(self, message: str, **kwargs: object) -> None:
+        self.lines.append(("error", message))

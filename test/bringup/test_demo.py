@@ -99,6 +99,7 @@ def test_demo_session_is_passive_at_the_users_port(sim_demo):
     assert "Motor: within the friction it cancels: net work " in stdout
     assert " J of friction dissipated" in stdout
     assert "Driver tank (applied command, whole driver run): lowest " in stdout
+    assert "Protections: all in force" in stdout
 
 
 @pytest.mark.slow

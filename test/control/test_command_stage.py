@@ -100,7 +100,11 @@ def test_a_mode_change_ramps_in_and_says_so():
     assert s.controller.ramp == 1.0
     assert s.set_params(s.controller.params.with_changes(mode="off"))
     assert s.controller.ramp == 0.0 and s.health("off").values["mode"] == "off"
-    assert ("info", "controller parameters changed") in log.lines
+    # the log names what changed, old and new values
+    assert ("info", "controller parameters changed: kp (3.0, 3.0, 5.0) -> (1.0, 1.0, 1.0)") in (
+        log.lines
+    ) or any(m.startswith("controller parameters changed: kp ") for _, m in log.lines)
+    assert ("info", "controller parameters changed: mode 'on' -> 'off'") in log.lines
 
 
 def test_new_timeouts_reach_the_assembler_and_the_watchdog():

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import re
 import time
 
 import pytest
 from geometry_msgs.msg import WrenchStamped
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
-from ros_helpers import wait_for
+from ros_helpers import VENV_BIN, wait_for
 from sensor_msgs.msg import JointState
 
 from bam_control.params import ControllerParams
@@ -83,8 +84,75 @@ def test_controller_parameters_validated(launch, ros_context):
     assert ok2.successful, ok2.reason
     values = ros_context.get_parameters(node, ["kc", "ki"])
     assert values["kc"] == pytest.approx(0.6) and list(values["ki"]) == [4.0, 5.0, 10.0]
-    proc.wait_for_output("controller parameters changed")
+    proc.wait_for_output(re.escape("controller parameters changed: kc 0.704 -> 0.6"))
+    # lifting the bound (6) is a design decision of the session, not a runtime switch
+    [lift] = ros_context.set_parameters(node, {"allow_kc_above_bound": True})
+    assert not lift.successful and "read-only" in lift.reason.lower()
+    assert (
+        ros_context.get_parameters(node, ["allow_kc_above_bound"])["allow_kc_above_bound"] is False
+    )
     assert proc.stop() == 0
+
+
+def test_weakened_protections_are_loud_and_on_diagnostics(launch, ros_context, tmp_path):
+    """Issue #19: a protection switched off or a bound lifted at start-up is an ERROR / WARN
+    line naming it and its consequence, a ``<node>: protections`` status for as long as it
+    lasts, and so in the session's bag, whose passivity audit reports it."""
+    diag = Diagnostics(ros_context)
+    bag = tmp_path / "weakened_bag"
+    rec = launch(
+        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.5"], name="recorder"
+    )
+    rec.wait_for_output("recording")
+    ctl = launch(
+        [
+            "controller",
+            *CONTROLLER_ARGS,
+            "-p",
+            "allow_kc_above_bound:=true",
+            "-p",
+            "kc:=0.95",
+        ]
+    )
+    drv = launch(["driver", *DRIVER_ARGS, "-p", "guard.enabled:=false"])
+    ctl.wait_for_output(
+        re.escape("passivity bound (6) on kc weakened (allow_kc_above_bound, kc = 0.95")
+    )
+    drv.wait_for_output(
+        re.escape("passivity guard weakened (guard.enabled = false): motor commands")
+    )
+    assert "[ERROR]" in next(
+        ln for ln in drv.output().splitlines() if "passivity guard weakened" in ln
+    )
+    assert "[WARN]" in next(
+        ln for ln in ctl.output().splitlines() if "passivity bound (6) on kc weakened" in ln
+    )
+    c = diag.wait("bam_controller: protections", lambda v: v["weakened"] == "1")
+    assert c["_level"] == 1 and "kc = 0.95" in c["weakened_0"]
+    d = diag.wait("bam_driver: protections", lambda v: v["weakened"] == "1")
+    assert d["_level"] == 2 and "guard.enabled = false" in d["weakened_0"]
+    g = diag.wait("bam_driver: guard", lambda v: v["enabled"] == "false")
+    assert g["_level"] == 1  # WARN: passivity guard disabled
+    # back within the bound at runtime: said in the log, and the status clears
+    [ok] = ros_context.set_parameters("bam_controller", {"kc": 0.7})
+    assert ok.successful, ok.reason
+    c = diag.wait("bam_controller: protections", lambda v: "within it for now" in v["weakened_0"])
+    assert c["_level"] == 1  # allow_kc_above_bound itself stays a lifted check
+    ctl.wait_for_output(re.escape("controller parameters changed: kc 0.95 -> 0.7"))
+    diag.wait("bam_driver: state", lambda v: int(v["cycles"]) > 2000)
+    assert rec.stop() in (0, 1)
+    from bam_experiments.bag_analysis import analyze_bag, passivity_lines
+
+    result, _ = analyze_bag(bag, settle_s=0.5)
+    found = {(w["node"], w["text"].split(" weakened ")[0]) for w in result["protections"]}
+    assert {
+        ("bam_driver", "passivity guard"),
+        ("bam_controller", "passivity bound (6) on kc"),
+    } <= found, result["protections"]
+    assert result["passivity"]["tank"]["enabled"] is False
+    text = "\n".join(passivity_lines(result))
+    assert "Protections WEAKENED during the session" in text
+    assert "the passivity guard was DISABLED" in text
 
 
 def test_enable_disable_gives_zero_commands(launch, ros_context):

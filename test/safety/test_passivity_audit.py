@@ -326,3 +326,34 @@ def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:
     terms = "integration_J"
     assert holed["port"]["tolerance_terms"][terms] > full["port"]["tolerance_terms"][terms]
     assert holed["verdict"] == "PASSIVE"
+
+
+def test_weakened_protections_from_the_sessions_diagnostics() -> None:
+    """Issue #19: the bag's ``<node>: protections`` statuses say which protection was weakened,
+    by whom and for how many of its reports; the audit's lines carry them."""
+    from bam_experiments.bag_analysis import protection_events
+
+    ok = {"weakened": "0"}
+    kc = {"weakened": "1", "weakened_0": "passivity bound (6) on kc weakened (...): ..."}
+    guard = {"weakened": "1", "weakened_0": "passivity guard weakened (guard.enabled = false)"}
+    diags = [
+        (1, {"bam_controller: protections": ok, "bam_driver: protections": guard}),
+        (2, {"bam_controller: protections": kc, "bam_driver: protections": guard}),
+        (3, {"bam_controller: protections": kc}),
+        (4, {"bam_controller: protections": ok, "bam_driver: state": {}}),
+    ]
+    events = protection_events(diags)
+    assert [(e["node"], e["reports"], e["of"]) for e in events] == [
+        ("bam_driver", 2, 2),
+        ("bam_controller", 2, 4),
+    ]
+    assert events[1]["first_ns"] == 2 and events[1]["last_ns"] == 3
+    assert protection_events([(1, {"bam_controller: protections": ok})]) == []
+    assert protection_events([(1, {"bam_driver: state": {}})]) is None
+    t, q, qd, _ = _session()
+    a = _audit(t, q, qd, np.zeros((t.size, 3)), None)
+    text = "\n".join(passivity_lines({"passivity": a, "protections": events}))
+    assert "Protections WEAKENED during the session" in text
+    assert "bam_driver: passivity guard weakened (guard.enabled = false) (in 2 of its 2" in text
+    clean = "\n".join(passivity_lines({"passivity": a, "protections": []}))
+    assert "Protections: all in force" in clean

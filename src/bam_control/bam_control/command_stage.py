@@ -97,12 +97,18 @@ class CommandStage:
     def set_params(self, params: ControllerParams) -> bool:
         """Apply validated parameters (no jump in u); True if the mode changed (the enable ramp
         starts, and the status should go out at once)."""
-        old_mode = self.controller.params.mode
+        old = self.controller.params
+        old_mode = old.mode
         self.controller.set_params(params)
         self.assembler.set_timeouts(params.sensor_timeout_s, params.ve_timeout_s)
         self.assembler.set_mode(assembly_mode(params.assembly, self.sim_time))
         self.watchdog.timeout_s = params.sensor_timeout_s
-        self._log.info("controller parameters changed")
+        changed = [
+            f"{k} {getattr(old, k)!r} -> {getattr(params, k)!r}"
+            for k in old.to_ros_parameters()
+            if getattr(old, k) != getattr(params, k)
+        ]
+        self._log.info("controller parameters changed: " + (", ".join(changed) or "none"))
         if params.mode == old_mode:
             return False
         self.controller.start_ramp()

@@ -51,6 +51,8 @@ from bam_msgs_py.convert import command_cdr, joint_state_from_cdr, wrench_from_c
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
+from bam_msgs_py.protections import COMPONENT as PROTECTIONS
+from bam_msgs_py.protections import ProtectionLog, protections_health
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
 from bam_msgs_py.run_node import clock_ns, run_nodes
 
@@ -90,6 +92,14 @@ class ControllerNode(Node):
             lambda: health_status(f"{self.get_name()}: state", self.stage.health(self.params.mode)),
             "state",
         )
+        self.protections = ProtectionLog(self.get_logger())
+        self.protections.update(self.params.weakenings())
+        self._diag.add(
+            lambda: health_status(
+                f"{self.get_name()}: {PROTECTIONS}", protections_health(self.protections.active)
+            ),
+            PROTECTIONS,
+        )
 
     # ------------------------------------------------------------------ parameters / services
     @property
@@ -97,9 +107,12 @@ class ControllerNode(Node):
         return self._params.value
 
     def _on_params(self, p: ControllerParams) -> None:
-        if self.stage.set_params(p):
+        mode_changed = self.stage.set_params(p)
+        weakened_changed = self.protections.update(p.weakenings())
+        if mode_changed or weakened_changed:
             # A new mode comes on like an enable (ramped in, no bump), and /diagnostics says so at
-            # once, so a recording's segments start where the mode really changed.
+            # once, so a recording's segments start where the mode really changed; a protection
+            # weakened or restored is in the bag from that moment too.
             self._diag.publish_now()
 
     def _srv_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:

@@ -19,19 +19,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from bam_control.passivity import kc_bound
+from bam_control.passivity import KC_BOUND_TOL, kc_bound
 from bam_msgs_py.names import NodeNames
 from bam_msgs_py.param_spec import check_fields, spec
+from bam_msgs_py.protections import Weakening
 from bam_msgs_py.settings import SettingsError, build, load_yaml, merge, ros_parameters
 
 __all__ = ["FREE_SPEED_ALWAYS", "PAPER_CONTROLLER", "ControllerParams", "SettingsError"]
 
 Vec3 = tuple[float, float, float]
-
-_KC_BOUND_TOL = 5e-4
-"""Kc may exceed the computed bound by this much: the paper quotes the bound to 3 decimals
-(0.704 for an exact 0.70416), so a rounded published value must not be rejected."""
-
 
 _KC_RULE = (
     "at most the passivity bound (6) 1 - 2σ/F̂c of fc_hat and sigma2 (+0.0005 for the "
@@ -225,7 +221,10 @@ class ControllerParams:
         lo_open=True,
     )
     allow_kc_above_bound: bool = spec(
-        False, "accept Kc above the passivity bound (6) (paper: 0.9 was usable)"
+        False,
+        "accept Kc above the passivity bound (6) (paper: 0.9 was usable); at start-up only: "
+        "a design decision of the session, said loudly and recorded, never a runtime switch",
+        read_only=True,
     )
     enable_ramp_s: float = spec(
         0.5,
@@ -401,7 +400,7 @@ class ControllerParams:
                 )
         if not errors and not self.allow_kc_above_bound:
             bound = self.kc_bound
-            if self.kc > bound + _KC_BOUND_TOL:
+            if self.kc > bound + KC_BOUND_TOL:
                 errors.append(
                     f"kc: {self.kc} exceeds the passivity bound (6) 1 - 2σ/F̂c = {bound:.4f} "
                     f"(fc_hat={self.fc_hat} N, sigma2={self.sigma2} N²); set "
@@ -414,6 +413,40 @@ class ControllerParams:
     def kc_bound(self) -> float:
         """Passivity bound (6) of the friction estimates: 1 − 2σ/F̂c (dimensionless)."""
         return kc_bound(self.fc_hat, self.sigma2)
+
+    def weakenings(self) -> list[Weakening]:
+        """The protections these settings weaken (:mod:`bam_msgs_py.protections`): the bound (6)
+        on Kc lifted (and exceeded), the enable ramp off."""
+        out = []
+        bound = self.kc_bound
+        if self.kc > bound + KC_BOUND_TOL:
+            out.append(
+                Weakening(
+                    "passivity bound (6) on kc",
+                    f"allow_kc_above_bound, kc = {self.kc:g} > 1 − 2σ/F̂c = {bound:.4f}",
+                    "the compensator may cancel more friction than is certainly there (the "
+                    "paper: marginal stability above the bound, runaway above 1); the driver's "
+                    "guard still clamps the motor to its own guard.kc_max",
+                )
+            )
+        elif self.allow_kc_above_bound:
+            out.append(
+                Weakening(
+                    "passivity bound (6) on kc",
+                    "allow_kc_above_bound = true",
+                    f"kc is not checked against the bound {bound:.4f} for this session (kc = "
+                    f"{self.kc:g}, within it for now)",
+                )
+            )
+        if self.enable_ramp_s == 0.0:
+            out.append(
+                Weakening(
+                    "enable ramp",
+                    "enable_ramp_s = 0",
+                    "compensation and force feedback step in on enable and on a mode change",
+                )
+            )
+        return out
 
     def with_changes(self, **changes: Any) -> ControllerParams:
         """A validated copy with ``changes`` applied (ROS parameter names; lists become tuples).

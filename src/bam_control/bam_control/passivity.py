@@ -14,13 +14,25 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["CONFIDENCE_SIGMAS", "cancelled_ratio", "confidence_half_width", "kc_bound"]
+__all__ = [
+    "CONFIDENCE_SIGMAS",
+    "KC_BOUND_TOL",
+    "cancelled_ratio",
+    "confidence_half_width",
+    "kc_bound",
+]
 
 CONFIDENCE_SIGMAS = 2.0
 """Half-width of the 95 % confidence interval of the friction, in σ. The paper takes 2σ (Sec. 2.3:
 "limited by the 95 percent confidence interval then |F_c + w| ≥ F̂c − 2σ"), and its Fig. 2 draws
 the "95 % confidence bounds" of the same fit; one value serves both, so the band a figure shows is
 the band (6) is derived from (the normal quantile 1.96 differs by 2 %)."""
+
+
+KC_BOUND_TOL = 5e-4
+"""Kc may exceed the computed bound (6) by this much: the paper quotes the bound to 3 decimals
+(0.704 for an exact 0.70416), so a rounded published value is within it (the controller's check
+and the weakened-protection reports of controller and guard all use this)."""
 
 
 def confidence_half_width(sigma2_n2: float) -> float:

@@ -58,6 +58,8 @@ from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, loop_st
 from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
+from bam_msgs_py.protections import COMPONENT as PROTECTIONS
+from bam_msgs_py.protections import ProtectionLog, protections_health
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.rt_loop import RtLoop
 from bam_msgs_py.run_node import clock_ns, run_nodes
@@ -144,6 +146,15 @@ class DriverNode(Node):
             lambda: health_status(f"{name}: guard", guard_health(self.core.guard)), "guard"
         )
         self._diag.add(lambda: health_status(f"{name}: commander", self._commander()), "commander")
+        # Read-only settings: a weakened protection lasts the driver's life; said once, loudly.
+        self.protections = ProtectionLog(self.get_logger())
+        self.protections.update(p.guard.weakenings())
+        self._diag.add(
+            lambda: health_status(
+                f"{name}: {PROTECTIONS}", protections_health(self.protections.active)
+            ),
+            PROTECTIONS,
+        )
         if s.backend == "can":
             self._diag.add(lambda: health_status(f"{name}: can", can_health(self.backend)), "can")
         self.get_logger().info(describe(s, p))

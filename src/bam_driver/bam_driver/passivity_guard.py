@@ -63,8 +63,10 @@ from bam_control.friction import (
     motor_force_beyond_hold,
     static_friction_assist,
 )
-from bam_control.passivity import confidence_half_width
+from bam_control.passivity import KC_BOUND_TOL, confidence_half_width, kc_bound
+from bam_msgs_py.health import ERROR
 from bam_msgs_py.param_spec import check_fields, spec
+from bam_msgs_py.protections import Weakening
 
 __all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
 
@@ -217,6 +219,33 @@ class GuardParams:
     def f_low_n(self) -> float:
         """Certain Coulomb friction F̂c − 2σ (N), never below 0 (the 95 % bound of (6))."""
         return max(0.0, self.fc_hat_n - confidence_half_width(self.sigma2_n2))
+
+    def weakenings(self) -> list[Weakening]:
+        """The protections these settings weaken (:mod:`bam_msgs_py.protections`): the guard
+        disabled (ERROR), its Kc above the passivity bound (6) of its own estimates (WARN)."""
+        out = []
+        if not self.enabled:
+            out.append(
+                Weakening(
+                    "passivity guard",
+                    "guard.enabled = false",
+                    "motor commands reach the motor unclamped and the energy tank caps nothing: "
+                    "a wrong or hostile controller can make the device active (only for tests "
+                    "of the guard itself)",
+                    ERROR,
+                )
+            )
+        bound = kc_bound(self.fc_hat_n, self.sigma2_n2)
+        if self.kc_max > bound + KC_BOUND_TOL:
+            out.append(
+                Weakening(
+                    "passivity bound (6) in the guard",
+                    f"guard.kc_max = {self.kc_max:g} > 1 − 2σ/F̂c = {bound:.4f}",
+                    "the motor may cancel more Coulomb friction than is certainly there; only "
+                    "the energy tank still bounds what it puts in",
+                )
+            )
+        return out
 
 
 @dataclass

@@ -65,6 +65,7 @@ from bam_experiments.figures import (
 from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
+from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_session.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
 from bam_session.session_bag import BagError
 
@@ -431,6 +432,39 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
 _GUARD_ESTIMATES = ("fc_hat_n", "b_hat_nspm", "alpha_spm", "sigma2_n2")
 
 
+def protection_events(
+    diags: list[tuple[int, dict[str, dict[str, str]]]],
+) -> list[dict[str, Any]] | None:
+    """The weakened protections the session's own ``<node>: protections`` statuses reported
+    (:mod:`bam_msgs_py.protections`), one entry per node and weakening, in the order first seen:
+    ``node``, ``text``, ``reports`` (how many of that node's statuses carried it), ``of`` (that
+    node's statuses), ``first_ns`` / ``last_ns`` (the statuses' stamps). Empty when every
+    protection was in force; None when the bag has no such status (a recording older than it)."""
+    suffix = f": {PROTECTIONS}"
+    totals: dict[str, int] = {}
+    found: dict[tuple[str, str], dict[str, Any]] = {}
+    for stamp, statuses in diags:
+        for name, values in statuses.items():
+            if not name.endswith(suffix):
+                continue
+            node = name[: -len(suffix)]
+            totals[node] = totals.get(node, 0) + 1
+            for key, text in values.items():
+                if not key.startswith("weakened_"):
+                    continue
+                rec = found.setdefault(
+                    (node, text), {"node": node, "text": text, "reports": 0, "first_ns": stamp}
+                )
+                rec["reports"] += 1
+                rec["last_ns"] = stamp
+    if not totals:
+        return None
+    out = list(found.values())
+    for rec in out:
+        rec["of"] = totals[rec["node"]]
+    return out
+
+
 def driver_params_in_force(params: dict[str, Any]) -> tuple[DriverParams, str]:
     """config/driver.yaml's DriverParams with the bag's values (``bam.parameters``, node
     ``bam_driver``) of what the audit needs: ``velocity_window`` (the velocity estimate's lag)
@@ -575,6 +609,7 @@ def analyze_session(
         "segments": results,
         "loop_timing": loop_timing(data.diagnostics),
         "passivity": audit,
+        "protections": protection_events(data.diagnostics),
         "guard": guard,
         "recording": data.recording,
         "counts": data.counts,
@@ -691,8 +726,9 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
 def passivity_lines(result: dict[str, Any]) -> list[str]:
     """The audit's lines (report and ``bam demo``), each about one thing
     (:func:`passivity_audit`): the verdict at the user's port; the motor's net work beyond the
-    gravity hold against the friction dissipated; the driver tank's state and what its clamps
-    cost."""
+    gravity hold against the friction dissipated; the protections weakened during the session
+    (:func:`protection_events`; none when the bag has no protections status); the driver tank's
+    state and what its clamps cost."""
     a = result.get("passivity") or {}
     port = a.get("port")
     if not a or port is None:
@@ -718,6 +754,18 @@ def passivity_lines(result: dict[str, Any]) -> list[str]:
             f"(4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} N·s/m along "
             f"the measured ṙ; {fb['source']})."
         )
+    weakened = result.get("protections")
+    if weakened:
+        lines.append(
+            "Protections WEAKENED during the session (the nodes' own /diagnostics): "
+            + "; ".join(
+                f"{w['node']}: {w['text']} (in {w['reports']} of its {w['of']} reports)"
+                for w in weakened
+            )
+            + "."
+        )
+    elif weakened is not None:
+        lines.append("Protections: all in force (every node's protections status).")
     tk = a.get("tank")
     if tk is not None:
         clamped = tk.get("clamped")

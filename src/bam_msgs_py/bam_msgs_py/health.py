@@ -37,6 +37,8 @@ class Log(Protocol):
 
     def warning(self, message: str, **kwargs: Any) -> Any: ...
 
+    def error(self, message: str, **kwargs: Any) -> Any: ...
+
 
 class ExecStats:
     """Execution times (ns) of a callback in a preallocated ring; percentiles on demand (µs)."""
