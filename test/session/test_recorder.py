@@ -65,6 +65,37 @@ def test_record_and_read_back(launch, tmp_path):
             for _s, _c, _m, m in reader.iter_decoded_messages(topics=[Topics.JOINT_STATES])
         ]
     assert len(positions) == received
+    # The recorder's default: zstd chunk compression, which the MCAP summary names per chunk.
+    with open(bag / "bag.mcap", "rb") as fh:
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    assert chunks and {c.compression for c in chunks} == {"zstd"}
+
+
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_session_writer_compressions_keep_every_message(tmp_path, compression):
+    """Both compressions: every message back through rosbags and through the mcap library,
+    byte for byte; the chunks say which compression they carry. An unknown one is refused."""
+    from mcap.reader import make_reader
+    from rosbags.rosbag2 import Reader
+
+    from bam_session.session_bag import SessionWriter
+
+    bag = tmp_path / "bag"
+    w = SessionWriter(bag, compression=compression)
+    payloads = [bytes([i % 251]) * (64 + i % 7) for i in range(5000)]
+    for i, data in enumerate(payloads):
+        w.write(Topics.ACTUATOR_STATE, 1_000_000 * (i + 1), data)
+    w.close()
+    with Reader(bag) as reader:
+        assert [bytes(raw) for _c, _t, raw in reader.messages()] == payloads
+    with open(bag / "bag.mcap", "rb") as fh:
+        got = [m.data for _s, _c, m in make_reader(fh).iter_messages()]
+        fh.seek(0)
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    assert got == payloads
+    assert {c.compression for c in chunks} == {"zstd" if compression == "zstd" else ""}
+    with pytest.raises(BagError, match="compression must be one of zstd, none"):
+        SessionWriter(tmp_path / "other", compression="lz4")
 
 
 def test_bad_bags_fail_with_one_clear_error(tmp_path):

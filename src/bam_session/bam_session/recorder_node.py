@@ -50,7 +50,7 @@ from bam_session.recording import (
     recorded_node,
     recorded_through,
 )
-from bam_session.session_bag import RecordingSummary, SessionWriter
+from bam_session.session_bag import COMPRESSIONS, RecordingSummary, SessionWriter
 
 
 def get_message(msgtype: str) -> type:
@@ -66,10 +66,12 @@ PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 class RecorderNode(Node):
     """Record the bam topics to ``out`` (an MCAP rosbag2 folder that must not exist yet)."""
 
-    def __init__(self, out: Path, **kwargs: object) -> None:
+    def __init__(self, out: Path, compression: str = "zstd", **kwargs: object) -> None:
         super().__init__(NodeNames.RECORDER, **kwargs)
         self._writer = SessionWriter(
-            out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE}
+            out,
+            topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE},
+            compression=compression,
         )
         self.ledger = ParameterLedger()
         self._missed = DriverMissed()
@@ -259,15 +261,21 @@ class RecorderNode(Node):
 
 
 def record(
-    out: Path, duration_s: float | None, args: list[str] | None = None, progress_s: float = 2.0
+    out: Path,
+    duration_s: float | None,
+    args: list[str] | None = None,
+    progress_s: float = 2.0,
+    compression: str = "zstd",
 ) -> int:
     """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary.
 
-    Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far."""
+    Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far.
+    ``compression``: the bag's MCAP chunk compression (:data:`~bam_session.session_bag.
+    COMPRESSIONS`)."""
     use_bam_dds_profile()
     rclpy.init(args=args)
     try:
-        node = RecorderNode(out)
+        node = RecorderNode(out, compression)
     except Exception as exc:
         print(f"recorder: {exc}", file=sys.stderr)
         rclpy.shutdown()
@@ -327,8 +335,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--progress", type=float, default=2.0, help="seconds between progress lines (wall clock)"
     )
+    parser.add_argument(
+        "--compression",
+        choices=COMPRESSIONS,
+        default="zstd",
+        help="MCAP chunk compression (default zstd: about 4x smaller, +0.4 %% of a core)",
+    )
     opts = parser.parse_args(own)
-    return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress)
+    return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress, opts.compression)
 
 
 if __name__ == "__main__":

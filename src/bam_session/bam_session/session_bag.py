@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import yaml
 from rosbags.rosbag2 import Reader, Writer
-from rosbags.rosbag2.enums import StoragePlugin
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.typesys import Stores, get_typestore
 
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, STREAM_TOPICS, TOPIC_TYPES, Topics
@@ -153,10 +153,18 @@ class RecordingSummary:
         return "\n".join(lines)
 
 
+COMPRESSIONS = ("zstd", "none")
+"""The bag compressions :class:`SessionWriter` writes (MCAP chunk compression)."""
+
+
 class SessionWriter:
     """Write serialized messages of the bam topics to an MCAP rosbag2 folder.
 
     ``custom_data`` (str → str) lands in the bag's metadata: the parameters in force, the seed.
+    ``compression``: :data:`COMPRESSIONS` — ``"zstd"`` (default) compresses each MCAP chunk
+    (1 MiB) with zstd, the MCAP format's own chunk compression, which every MCAP reader (``ros2
+    bag``, rosbags, the ``mcap`` library, Foxglove) opens; ``"none"`` writes chunks as they are.
+    ``bench/recorder_compression.py`` measures what it costs.
     """
 
     def __init__(
@@ -165,12 +173,19 @@ class SessionWriter:
         topics: Mapping[str, str] = TOPIC_TYPES,
         period_ns: int = 1_000_000,
         custom_data: Mapping[str, str] | None = None,
+        compression: str = "zstd",
     ) -> None:
         self.path = Path(path)
+        if compression not in COMPRESSIONS:
+            raise BagError(
+                f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}"
+            )
         if self.path.exists():
             raise BagError(f"{self.path} exists already; bags are never overwritten")
         self._period_ns = period_ns
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression == "zstd":
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         self._connections = {
             topic: self._writer.add_connection(topic, msgtype, typestore=_TYPESTORE)
