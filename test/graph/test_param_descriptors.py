@@ -76,6 +76,8 @@ def test_every_parameter_publishes_its_spec(launch, ros_context, node):
         assert structural == specs
     elif node == "bam_task":
         assert {s.name for s in structural} == {"rate_hz", "sim_config"}
+    elif node == "bam_controller":  # lifting the bound (6) is a start-up decision (README)
+        assert {s.name for s in structural} == {"allow_kc_above_bound"}
     else:
         assert structural == []
     if structural:  # a set of a structural parameter is refused, the value stays
