@@ -40,9 +40,16 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         action="store_true",
         help="the ROS-free in-process tests only, with rclpy blocked (make unit; test/unit_run.py)",
     )
+    parser.addoption(
+        "--integration",
+        action="store_true",
+        help="the rest: only the tests marked ros or slow (make test's second stage)",
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
+    if config.getoption("--unit") and config.getoption("--integration"):
+        raise pytest.UsageError("--unit and --integration select complementary tests: pick one")
     # rosidl's type-description code imports lark, which imports deprecated sre_* modules.
     config.addinivalue_line(
         "filterwarnings", "ignore:module 'sre_.*' is deprecated:DeprecationWarning"
@@ -78,12 +85,14 @@ def pytest_ignore_collect(collection_path: Path, config: pytest.Config) -> bool 
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """--unit: leave out the tests marked ``ros`` or ``slow``."""
-    if not config.getoption("--unit"):
+    """--unit: leave out the tests marked ``ros`` or ``slow``; --integration: keep only those."""
+    unit, integration = config.getoption("--unit"), config.getoption("--integration")
+    if not (unit or integration):
         return
     keep, drop = [], []
     for item in items:
-        (drop if any(item.get_closest_marker(m) for m in UNIT_EXCLUDED) else keep).append(item)
+        marked = any(item.get_closest_marker(m) for m in UNIT_EXCLUDED)
+        (keep if marked == integration else drop).append(item)
     if drop:
         config.hook.pytest_deselected(items=drop)
         items[:] = keep

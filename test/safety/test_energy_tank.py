@@ -84,7 +84,8 @@ def test_a_motor_inside_the_hold_band_costs_the_tank_nothing(steps) -> None:
         before = guard.state.tank_level_j
         guard.filter(DT, torque, rdot, phi)
         assert guard.state.tank_level_j >= before
-    assert guard.state.clamped == 0 and guard.state.net_motor_j == 0.0
+    # (a force exactly at the hold, through τ/Km and back, can land an ulp beyond it)
+    assert guard.state.clamped == 0 and abs(guard.state.net_motor_j) < 1e-12
 
 
 @pytest.mark.parametrize("low_j", [0.25, 1e-6])
