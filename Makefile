@@ -15,7 +15,17 @@ STAMP_JAZZY := $(VENV_JAZZY)/.bam-installed
 PYTEST_JAZZY_ARGS ?= $(PYTEST_ARGS)
 SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
-.PHONY: setup test unit demo lint bench clean setup-jazzy test-jazzy
+.PHONY: setup test test-main unit demo lint bench clean setup-jazzy test-jazzy
+
+# The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
+UNIT_JOBS ?= 2
+# What `make test` runs on Ubuntu 24.04's library versions (.venv-jazzy) and not a second time on
+# requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
+# matplotlib and PyYAML (bags, analysis, figures) and the lab-PC paths themselves (the colcon
+# workspace, `ros2 run`, `ros2 launch`: the lab PC runs them on exactly these versions).
+JAZZY_ONLY  := test/labpc test/infra/test_packaging.py
+JAZZY_TESTS := test/experiments/test_bag_analysis.py test/experiments/test_bad_bags.py \
+               test/experiments/test_figures.py test/session $(JAZZY_ONLY)
 
 # $(call install_venv,VENV,REQUIREMENTS): that venv with those pins, the ROS 2 CLI wheels, and
 # the packages of src/ in editable mode.
@@ -34,13 +44,24 @@ $(STAMP): requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
 	$(call install_venv,$(VENV),requirements.txt)
 	touch $@
 
+# The whole suite, fast signal first: the unit tests (about a minute), then the ROS and slow
+# tests, then the Ubuntu 24.04 profile (test-jazzy). With PYTEST_ARGS (a selection) only that
+# selection, in .venv.
+ifeq ($(strip $(PYTEST_ARGS)),)
+test: test-main test-jazzy
+else
 test: $(STAMP)
 	$(LOOP) $(PY) -m pytest $(PYTEST_ARGS)
+endif
+
+test-main: $(STAMP)
+	$(LOOP) $(PY) -m pytest --unit -n $(UNIT_JOBS)
+	$(LOOP) $(PY) -m pytest --integration $(foreach t,$(JAZZY_ONLY),--ignore=$(t))
 
 # The ROS-free in-process tests (no `ros` or `slow` marker), with rclpy made unimportable in the
 # test process and its children: about 1 min on 2 cores (test/unit_run.py).
 unit: $(STAMP)
-	$(LOOP) $(PY) -m pytest --unit $(PYTEST_ARGS)
+	$(LOOP) $(PY) -m pytest --unit -n $(UNIT_JOBS) $(PYTEST_ARGS)
 
 setup-jazzy: $(STAMP_JAZZY)
 
@@ -56,7 +77,8 @@ $(STAMP_JAZZY): $(VENV_JAZZY)/requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
 	touch $@
 
 test-jazzy: $(STAMP_JAZZY)
-	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest $(PYTEST_JAZZY_ARGS)
+	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest --unit -n $(UNIT_JOBS) $(PYTEST_JAZZY_ARGS)
+	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest --integration $(JAZZY_TESTS) $(PYTEST_JAZZY_ARGS)
 
 demo: $(STAMP)
 	$(LOOP) $(VENV)/bin/bam demo
