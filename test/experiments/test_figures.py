@@ -109,6 +109,62 @@ def test_field_figures_one_line_per_series(drawn: list[Any], tmp_path: Path) -> 
     assert sum(ln.get_linestyle() == "-" and ln.get_color() == "0.4" for ln in top.get_lines()) == 2
     assert "free-mode" not in top.get_title()  # one series knows its free mode
     assert figures.mode_colour(None) == "tab:green"
+    assert figures.mode_colour("disabled") == "tab:gray"
+    # the lines ±F̂c say what they are; the legend sits beside the data, not on it
+    envelope = [ln.get_label() for ln in top.get_lines() if ln.get_color() == "0.4"]
+    assert envelope[0] == "±F̂c = 15 N (friction envelope, Table I)"
+    assert envelope[1].startswith("_")  # one entry for the pair
+    legend = top.get_legend()
+    x0, _ = legend.get_bbox_to_anchor().transformed(top.transAxes.inverted()).p0
+    assert x0 > 1.0  # anchored right of the axes
+    assert "±F̂c = 15 N (friction envelope, Table I)" in [t.get_text() for t in legend.get_texts()]
+
+
+def test_fig5_is_in_joint_units(drawn: list[Any], tmp_path: Path) -> None:
+    """Pitch in N·m, as the paper and every table: the joint arrays of field_metrics are drawn."""
+    a = _field(0, 44.0, False)
+    a.update(desired_joint=a["desired"] * 0.76, measured_joint=a["measured"] * 0.76)
+    a["joint_unit"] = "N·m"
+    panel = figures.FieldPanel("P", "pitch", [figures.FieldSeries("on", "tab:blue", a)])
+    figures.fig5_force_tracking([panel], tmp_path)
+    (ax,) = drawn[0].get_axes()
+    assert ax.get_ylabel() == "torque about pitch (N·m)"
+    measured = next(ln for ln in ax.get_lines() if ln.get_label().startswith("measured"))
+    np.testing.assert_allclose(
+        measured.get_ydata(), a["measured_joint"][: measured.get_ydata().size]
+    )
+
+
+def test_fig5_of_a_long_session_shows_windows(drawn: list[Any], tmp_path: Path) -> None:
+    """A 12-minute session is not drawn as a solid block: each segment shows the first
+    FIG5_WINDOW_S of its analysed window, in a subplot of its own when they lie far apart, and
+    the title says so."""
+    rng = np.random.default_rng(0)
+    t = np.arange(3.0, 360.0, 0.001)
+    v = 0.3 * np.sin(2 * np.pi * 0.3 * t)
+    arrays = {
+        "t": t,
+        "velocity": v,
+        "desired": 44.0 * v,
+        "measured": 44.0 * v + rng.normal(0.0, 0.5, t.size),
+        "free": None,
+        "fit": DampingFit(44.0, 0.1, 0.99, 0.0, t.size),
+    }
+    series = [
+        figures.FieldSeries("segment 0 (control off)", "tab:red", arrays, 0.0),
+        figures.FieldSeries("segment 1 (control on)", "tab:blue", arrays, 360.0),
+    ]
+    figures.fig5_force_tracking([figures.FieldPanel("P", "linear", series)], tmp_path)
+    left, right = drawn[0].get_axes()
+    assert (
+        f"first {figures.FIG5_WINDOW_S:g} s of each segment's analysed window" in left.get_title()
+    )
+    for ax, offset in ((left, 0.0), (right, 360.0)):
+        (measured,) = [ln for ln in ax.get_lines() if ln.get_label().startswith("measured")]
+        x = measured.get_xdata()
+        assert x[0] == pytest.approx(3.0 + offset)
+        assert x[-1] - x[0] <= figures.FIG5_WINDOW_S
+        assert x.size <= 2 * figures._FIG5_POINTS  # decimated too
 
 
 def test_reproduce_draws_the_three_figures_from_its_trials(tmp_path: Path) -> None:

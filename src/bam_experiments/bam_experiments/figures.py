@@ -27,6 +27,7 @@ __all__ = [
     "FIG2",
     "FIG4",
     "FIG5",
+    "FIG5_WINDOW_S",
     "Compensator",
     "FieldPanel",
     "FieldSeries",
@@ -48,11 +49,12 @@ _DPI = 120
 _FIG2_POINTS = 5000  # at most this many dots per series: fast to draw, the same picture
 _FIG4_POINTS = 4000
 _FIG5_POINTS = 15000
-_COLOURS = {"on": "tab:blue", "off": "tab:red"}
+_COLOURS = {"on": "tab:blue", "off": "tab:red", "disabled": "tab:gray"}
 
 
 def mode_colour(mode: str | None) -> str:
-    """The colour of a controller mode in every figure: on blue, off red, unknown green."""
+    """The colour of a segment's control in every figure (:func:`bam_experiments.bag_analysis.
+    control_label`): on blue, off red, disabled grey, unknown green."""
     return _COLOURS.get(mode or "", "tab:green")
 
 
@@ -116,7 +118,7 @@ def _save(fig: Any, out: Path, name: str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     path = out / name
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=_DPI, bbox_inches="tight")  # legends beside the axes are kept
     _pyplot().close(fig)
     return path
 
@@ -164,8 +166,10 @@ def fig2_friction(panels: Sequence[FrictionPanel], out: Path) -> Path:
 
 
 def fig4_force_velocity(panels: Sequence[FieldPanel], out: Path) -> Path:
-    """Fig. 4: per panel the user force against the velocity along the axis, each series' damping
-    regression (estimate ± SE, R²) and the commanded damping. Writes ``out/`` :data:`FIG4`."""
+    """Fig. 4: per panel the user force against the velocity along the axis direction, both
+    Cartesian (N, m/s) on every axis, as §4.2 defines the rendered damping (N·s/m), each series'
+    damping regression (estimate ± SE, R²) and the commanded damping; legends below the plots.
+    Writes ``out/`` :data:`FIG4`."""
     plt = _pyplot()
     fig, axs = plt.subplots(1, len(panels), figsize=(5 * len(panels) + 1, 4.5), squeeze=False)
     for ax, p in zip(axs[0], panels, strict=True):
@@ -186,41 +190,99 @@ def fig4_force_velocity(panels: Sequence[FieldPanel], out: Path) -> Path:
             ax.plot(vv, p.commanded_nspm * vv, "k--", label=f"commanded {p.commanded_nspm:g} N·s/m")
         ax.set_title(p.title)
         ax.set_xlabel(f"velocity along the {p.axis} direction (m/s)")
-        ax.set_ylabel("user force along the axis (N)")
-        ax.legend(fontsize=7)
+        ax.set_ylabel("user force along the axis (N, Cartesian as in §4.2)")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), borderaxespad=0.0)
     return _save(fig, out, FIG4)
 
 
+FIG5_WINDOW_S = 40.0
+"""Fig. 5 draws at most this many seconds of each series (the start of its analysed window):
+a 0.3 Hz trial is a dozen cycles, readable; a 12-minute session at full length is a solid block
+of colour. The panel's title says when a series was cut."""
+FIG5_SPAN_S = 120.0
+"""Series whose drawn windows span more than this (s) on one time axis get a subplot each."""
+
+_JOINT_WORD = {"yaw": "torque about yaw", "pitch": "torque about pitch", "linear": "force along r"}
+
+
+def _fig5_arrays(a: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, str]:
+    """(desired, measured, unit) of a series in the axis' joint unit when the arrays have it."""
+    if "desired_joint" in a:
+        return a["desired_joint"], a["measured_joint"], str(a.get("joint_unit", "N"))
+    return a["desired"], a["measured"], "N"
+
+
+def _fig5_window(s: FieldSeries) -> tuple[np.ndarray, bool]:
+    """Indices of the series drawn (its first :data:`FIG5_WINDOW_S`, decimated to at most
+    ``_FIG5_POINTS``) and whether it was cut."""
+    t = np.asarray(s.arrays["t"], dtype=float)
+    n = int(np.searchsorted(t, t[0] + FIG5_WINDOW_S, side="right")) if t.size else 0
+    return np.arange(0, n, _step(n, _FIG5_POINTS)), n < t.size
+
+
 def fig5_force_tracking(panels: Sequence[FieldPanel], out: Path) -> Path:
-    """Fig. 5: per panel (one above the other) the desired force −f_ve and the measured A f_u
-    along the axis over time, the free-mode intervals shaded where known, ±F̂c when given.
-    Writes ``out/`` :data:`FIG5`."""
+    """Fig. 5: per panel (one above the other) the desired −f_ve and the measured A f_u about or
+    along the joint over time (N·m pitch and yaw, N linear: the paper's units), the free-mode
+    intervals shaded where known, the lines ±F̂c (the friction envelope) when given; legends
+    beside the plot, off the data. Each series is drawn over at most the first
+    :data:`FIG5_WINDOW_S` of its analysed window, said in the title when it was cut; series
+    whose windows lie far apart (:data:`FIG5_SPAN_S`) get a subplot each. Writes ``out/``
+    :data:`FIG5`."""
     plt = _pyplot()
-    fig, axs = plt.subplots(len(panels), 1, figsize=(10, 1 + 3 * len(panels)), squeeze=False)
-    for ax, p in zip(axs[:, 0], panels, strict=True):
-        free_known = False
-        for i, s in enumerate(p.series):
-            a = s.arrays
-            k = _step(a["t"].size, _FIG5_POINTS)
-            t = a["t"][::k] + s.t_offset_s
-            ax.plot(t, a["desired"][::k], "k:", lw=1, label="desired (−f_ve)" if i == 0 else None)
-            ax.plot(t, a["measured"][::k], color=s.colour, lw=0.8, label=f"measured, {s.label}")
-            if a.get("free") is not None:
-                ax.fill_between(
-                    t,
-                    0,
-                    1,
-                    where=a["free"][::k],
-                    color="0.85",
-                    transform=ax.get_xaxis_transform(),
-                    label="free mode" if not free_known else None,
-                )
-                free_known = True
-        if p.coulomb_n is not None:
-            for sign in (1.0, -1.0):
-                ax.axhline(sign * p.coulomb_n, color="0.4", lw=0.8)
-        ax.set_title(p.title + ("" if free_known else " (free-mode intervals not known)"))
-        ax.set_ylabel(f"force along {p.axis} (N)")
-        ax.legend(fontsize=7, loc="upper right")
-    axs[-1, 0].set_xlabel("t (s)")
+    drawn = [[(s, *_fig5_window(s)) for s in p.series] for p in panels]
+    layout = []
+    for rows in drawn:
+        starts = [s.arrays["t"][i[0]] + s.t_offset_s for s, i, _ in rows if i.size]
+        ends = [s.arrays["t"][i[-1]] + s.t_offset_s for s, i, _ in rows if i.size]
+        apart = bool(starts) and max(ends) - min(starts) > FIG5_SPAN_S
+        layout.append([[r] for r in rows] if apart else [rows])
+    cols = max(len(groups) for groups in layout)
+    fig, axs = plt.subplots(
+        len(panels), cols, figsize=(10 + 2 * (cols - 1), 1 + 3 * len(panels)), squeeze=False
+    )
+    for row, (p, groups) in enumerate(zip(panels, layout, strict=True)):
+        cut = any(c for _, _, c in (r for g in groups for r in g))
+        unit = "N"
+        for col in range(cols):
+            ax = axs[row, col]
+            if col >= len(groups):
+                ax.set_visible(False)
+                continue
+            free_known = False
+            for i, (s, idx, _) in enumerate(groups[col]):
+                a = s.arrays
+                desired, measured, unit = _fig5_arrays(a)
+                t = np.asarray(a["t"])[idx] + s.t_offset_s
+                ax.plot(t, desired[idx], "k:", lw=1, label="desired (−f_ve)" if i == 0 else None)
+                ax.plot(t, measured[idx], color=s.colour, lw=0.8, label=f"measured, {s.label}")
+                if a.get("free") is not None:
+                    ax.fill_between(
+                        t,
+                        0,
+                        1,
+                        where=np.asarray(a["free"])[idx],
+                        color="0.85",
+                        transform=ax.get_xaxis_transform(),
+                        label="free mode" if not free_known else None,
+                    )
+                    free_known = True
+            if p.coulomb_n is not None:
+                for sign in (1.0, -1.0):
+                    ax.axhline(
+                        sign * p.coulomb_n,
+                        color="0.4",
+                        lw=0.8,
+                        label=f"±F̂c = {p.coulomb_n:g} {unit} (friction envelope, Table I)"
+                        if sign > 0
+                        else None,
+                    )
+            title = p.title if col == 0 else ""
+            if col == 0 and not free_known:
+                title += " (free-mode intervals not known)"
+            if col == 0 and cut:
+                title += f"\nfirst {FIG5_WINDOW_S:g} s of each segment's analysed window shown"
+            ax.set_title(title, fontsize=9)
+            ax.set_ylabel(f"{_JOINT_WORD.get(p.axis, 'force along ' + p.axis)} ({unit})")
+            ax.set_xlabel("t (s)")
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return _save(fig, out, FIG5)
