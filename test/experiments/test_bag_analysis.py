@@ -398,14 +398,90 @@ def test_report_has_the_verdict_and_motor_lines(audited_sessions, tmp_path):
     assert {"port", "motor", "guard_check", "flags", "notes", "passive"} <= set(doc["passivity"])
 
 
-def test_a_window_analyses_the_first_seconds_of_each_segment(viscous_bag, viscous_traces):
-    """``window_s`` (the demo: its nominal trial length) cuts every segment to its first seconds:
-    same starts, fewer samples, a smaller ITAE (a time-weighted integral)."""
-    full, _ = analyze_bag(viscous_bag, settle_s=SETTLE)
-    window = full["segments"][0]["duration_s"] - 1.0
-    result, _ = analyze_bag(viscous_bag, settle_s=SETTLE, window_s=window)
-    for seg, whole in zip(result["segments"], full["segments"], strict=True):
-        assert seg["t_start_s"] == whole["t_start_s"]
-        assert seg["n_samples"] == min(whole["n_samples"], round(window / result["period_s"]))
-        assert seg["duration_s"] == pytest.approx(min(window, whole["duration_s"]), abs=1e-9)
-    assert result["segments"][0]["metrics"]["itae"] < full["segments"][0]["metrics"]["itae"]
+# ------------------------------------------------------------------ one analysed window
+
+
+@pytest.fixture(scope="module")
+def demo_like_bag(cfg, tmp_path_factory):
+    """The demo's session from the batch simulator: the linear viscous trial, control off for
+    6 s, then on for 6 s, then 5 s disabled (all-zero commands), as the recorder would write it;
+    with the traces."""
+    from bam_control.interaction_controller import InteractionController
+    from bam_experiments.closed_loop import run_closed_loop
+    from bam_experiments.protocols import _trial_sim, _trial_ve
+    from bam_experiments.sim_bag import write_trace_bag
+
+    sim, ve = _trial_sim(cfg, "viscous", "linear"), _trial_ve(cfg, "viscous", "linear")
+    traces = {
+        mode: run_closed_loop(
+            sim,
+            6.0,
+            3,
+            ve=ve,
+            controller=InteractionController(cfg.controller.with_changes(mode=mode)),
+        )
+        for mode in ("off", "on")
+    }
+    path = tmp_path_factory.mktemp("demo_like") / "bag"
+    parts = [(traces["off"], "off"), (traces["on"], "on"), (traces["on"], "on", False)]
+    write_trace_bag(
+        parts, path, parameters={"bam_ve_viscous": {"damping_ns_per_m": [0.0, 0.0, 44.0]}}
+    )
+    return path, traces
+
+
+def test_demo_and_analyze_print_the_same_table(demo_like_bag, tmp_path, capsys):
+    """Issue #19: one analysed window. ``bam demo``'s analysis of its bag and ``bam analyze`` on
+    the same bag print the same table, line for line (to the printed digit)."""
+    from bam_bringup.demo import analyse_bag
+    from bam_experiments.bag_analysis import metrics_table
+
+    bag, traces = demo_like_bag
+    result, lines, _ = analyse_bag(bag, tmp_path / "demo")
+    table = metrics_table(result)
+    assert len(table) == 9 and lines[: len(table)] == table
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "analyze")]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    start = printed.index(table[0])
+    assert printed[start : start + len(table)] == table
+    # the window is every segment from the settle interval to its end: the batch trial's metrics
+    rows = {ln.split(" | ")[1]: ln for ln in table if ln.startswith("| ")}
+    for mode in ("off", "on"):
+        batch, _ = _field_metrics(traces[mode], "linear", result["settle_s"])
+        assert f" {batch['analysed_s']:.1f} | {batch['damping_estimate']:.2f} ± " in rows[mode]
+        assert f" | {batch['itae_paper_length']:.0f} | " in rows[mode]
+    assert "RMS error (N) | ITAE (N·s², on 34.8 s)" in table[2]
+    assert rows["disabled"].endswith("| — |")  # all-zero commands: no paper number beside it
+
+
+def test_segments_start_where_the_mode_took_effect(demo_like_bag):
+    """The controller says from which sample its mode holds (``mode_since_ns``): a session is
+    split there and each segment's window is measured from it, so neither a first sample the
+    recorder missed nor a status published late moves the window."""
+    from bam_experiments.bag_analysis import analyze_session, load_session_data
+
+    bag, _ = demo_like_bag
+    data = load_session_data(bag)
+    ref, _ = analyze_session(data)
+    assert [s["control"] for s in ref["segments"]] == ["off", "on", "disabled"]
+    assert [s["n_samples"] for s in ref["segments"]] == [6000, 6000, 6000]
+    assert [s["t_start_s"] for s in ref["segments"]] == pytest.approx([0.0, 6.0, 12.0])
+
+    late = load_session_data(bag)  # every status published 0.4 s after its sample
+    late.diagnostics = [(st + 400_000_000, v) for st, v in late.diagnostics]
+    missed = load_session_data(bag)  # the recorder missed the first 2 samples
+    for name in ("stamp_ns", "q", "qd", "f_u", "f_ve", "command"):
+        setattr(missed, name, getattr(missed, name)[2:])
+    for data in (late, missed):
+        result, _ = analyze_session(data)
+        for seg, want in zip(result["segments"], ref["segments"], strict=True):
+            assert seg["metrics"] == want["metrics"]
+    assert ref["segmentation"].endswith("(mode_since_ns)")
+
+    # without since stamps the statuses' header stamps split it: the late statuses move it
+    for _, statuses in late.diagnostics:
+        for v in statuses.values():
+            v.pop("mode_since_ns", None)
+    result, _ = analyze_session(late)
+    assert result["segments"][1]["n_samples"] == 6000 and result["segments"][0]["n_samples"] == 6400
+    assert result["segments"][0]["metrics"] != ref["segments"][0]["metrics"]

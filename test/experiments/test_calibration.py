@@ -7,6 +7,7 @@ import shutil
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -35,12 +36,21 @@ def test_residual_is_in_units_of_the_tolerance() -> None:
     assert abs(cal.residual("rms", 3.93 * 1.11, 3.93)) > 1.0  # RMS ±10 %
 
 
-def test_itae_targets_scale_with_the_square_of_the_length() -> None:
-    t = cal._targets(ANALYSED_S / 2)
-    assert t[("viscous", "pitch")]["itae"] == pytest.approx(
-        OFF_TARGETS[("viscous", "pitch")]["itae"] / 4
-    )
-    assert t[("viscous", "pitch")]["slope"] == OFF_TARGETS[("viscous", "pitch")]["slope"]
+def test_itae_is_fitted_on_the_papers_trial_length() -> None:
+    """The targets are the paper's numbers as printed; ours is the trial's ITAE on the paper's
+    trial length, so a calibration on shorter trials compares like with like."""
+    from bam_experiments.analysis import field_metrics
+
+    assert cal.METRIC_KEYS["itae"] == "itae_paper_length"
+    t = np.arange(1, 17401) * 0.001  # a 17.4 s trial: settle 0, T = 17.399 s
+    q = np.tile([0.0, 0.0, 0.75], (t.size, 1))
+    qd = np.tile([0.0, 0.0, 0.3], (t.size, 1)) * np.sign(np.sin(t))[:, None]
+    f_u = np.zeros((t.size, 3))
+    f_ve = np.zeros((t.size, 3))
+    f_ve[:, 0] = -2.0  # a constant error of 2 N along r (e_r = base x at θ = φ = 0)
+    m, _ = field_metrics(t, q, qd, f_u, f_ve, "linear", 0.0)
+    assert m["itae_joint"] == pytest.approx(2.0 * m["analysed_s"] ** 2 / 2)
+    assert m["itae_paper_length"] == pytest.approx(2.0 * ANALYSED_S**2 / 2)
 
 
 def test_values_map_onto_the_plant_and_back() -> None:

@@ -20,14 +20,14 @@ def _metrics(scale_on: float) -> dict:
                     "damping_se": se,
                     "damping_r2": r2,
                     "rms_error_joint": COULOMB_RMS[(axis, c)] * k,
-                    "itae_joint": ITAE[(exp, axis, c)] * k,
+                    "itae_paper_length": ITAE[(exp, axis, c)] * k,
                     "free_fraction": 0.1,
                 }
     return r
 
 
 def test_the_paper_itself_meets_the_control_off_rows_and_the_slope_goals() -> None:
-    rows = goal_rows(_metrics(1.0), itae_scale=1.0)
+    rows = goal_rows(_metrics(1.0))
     off = [ok for g, _, ok in rows if g.startswith("off ")]
     assert len(off) == 11 and all(off)
     slopes = [ok for g, _, ok in rows if "slope within 1 %" in g]
@@ -40,12 +40,12 @@ def test_the_paper_itself_meets_the_control_off_rows_and_the_slope_goals() -> No
 
 
 def test_worse_control_on_fails_the_drops() -> None:
-    judged = {g: ok for g, _, ok in goal_rows(_metrics(3.0), itae_scale=1.0)}
+    judged = {g: ok for g, _, ok in goal_rows(_metrics(3.0))}
     assert not any(ok for g, ok in judged.items() if "drop" in g)
 
 
 def test_side_by_side_has_every_number() -> None:
-    text = "\n".join(side_by_side(_metrics(1.0), itae_scale=1.0))
+    text = "\n".join(side_by_side(_metrics(1.0)))
     for value in (*ITAE.values(), *COULOMB_RMS.values()):
         assert f"{value}" in text
     for slope, se, r2 in VISCOUS.values():

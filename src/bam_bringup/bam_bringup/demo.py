@@ -52,11 +52,6 @@ from bam_msgs_py.names import Executables, NodeNames
 if TYPE_CHECKING:
     from bam_bringup.demo_operator import DemoOperator
 
-PAPER_VISCOUS = {  # §4.2, Fig. 4: average viscosity (N·s/m) ± SE and R², control off / on
-    "pitch": {"off": (33.94, 0.085, 0.92), "on": (45.69, 0.56, 0.98)},
-    "linear": {"off": (49.33, 0.24, 0.83), "on": (44.77, 0.081, 0.98)},
-}
-PAPER_ITAE = {"pitch": {"on": 456.0, "off": 2160.0}, "linear": {"on": 436.0, "off": 2630.0}}
 COMMANDED_DAMPING = 44.0
 SWITCH_MARGIN_S = 0.5
 """Device time (s) control on runs beyond duration_s after the switch (/clock lag)."""
@@ -244,29 +239,8 @@ def _wait_log(procs: _Procs, name: str, text: str, timeout_s: float) -> None:
         time.sleep(0.1)
 
 
-def _fmt_segment(axis: str, seg: dict[str, Any]) -> str:
-    mode = seg.get("mode") or "?"
-    paper = PAPER_VISCOUS[axis].get(mode)
-    m = seg.get("metrics") or {}
-    if "skipped" in seg or "damping_estimate" not in m:
-        why = seg.get("skipped", "no metrics")
-        return f"| {mode} | {why} | | | | {paper[0] if paper else '—'} |"
-    est, se, r2 = m["damping_estimate"], m["damping_se"], m["damping_r2"]
-    itae = m.get("itae_joint") or m.get("itae")
-    ref = (
-        "—"
-        if paper is None
-        else f"{paper[0]} ± {paper[1]} (R² {paper[2]}); ITAE {PAPER_ITAE[axis][mode]:.0f}"
-    )
-    return (
-        f"| {mode} | {est:.2f} ± {se:.2f} | {r2:.3f} | {m['rms_error']:.2f} | {itae:.0f} | {ref} |"
-    )
-
-
 def run_demo(opts: DemoOptions) -> int:
     """The whole main job; exit code 0 when every step worked."""
-    from bam_experiments.bag_analysis import analyze_bag, passivity_lines, write_report
-
     opts.out.mkdir(parents=True, exist_ok=True)
     _, params_path = write_trial_files(opts)
     bag = opts.out / "bag"
@@ -402,28 +376,41 @@ def run_demo(opts: DemoOptions) -> int:
     )
 
     try:
-        result, extras = analyze_bag(bag, axis=opts.axis, kind="viscous", window_s=opts.duration_s)
-        paths = write_report(result, extras, opts.out)
+        result, lines, paths = analyse_bag(bag, opts.out)
     except Exception as exc:  # the analysis must say what went wrong, not crash the demo
         problems.append(f"analysis failed: {exc}")
         return _finish(problems, interrupted)
-    segs = [s for s in result.get("segments", []) if s.get("mode") in ("off", "on")]
     print()
-    print(
-        f"Viscous field, {opts.axis} axis, commanded {COMMANDED_DAMPING:.0f} N·s/m "
-        "(metrics after the settle interval of each segment)"
-    )
-    print("| control | damping (N·s/m) ± SE | R² | RMS error (N) | ITAE | paper |")
-    print("|---|---|---|---|---|---|")
-    for seg in segs:
-        print(_fmt_segment(opts.axis, seg))
-    print()
-    for line in passivity_lines(result):
+    for line in lines:
         print(line)
     print(f"\nwrote {', '.join(str(p) for p in paths)} and the bag {bag}")
-    if not {s.get("mode") for s in segs} >= {"off", "on"} and not interrupted:
+    ve = result["ve"]
+    if (ve["kind"], ve["axis"]) != ("viscous", opts.axis):
+        problems.append(
+            f"the bag reads as a {ve['kind']} field on the {ve['axis']} axis "
+            f"({ve['kind_source']}; {ve['axis_source']}), not the viscous {opts.axis} trial run"
+        )
+    controls = {s.get("control") for s in result.get("segments", [])}
+    if not controls >= {"off", "on"} and not interrupted:
         problems.append("the bag does not hold both an 'off' and an 'on' segment")
     return _finish(problems, interrupted)
+
+
+def analyse_bag(bag: Path, out: Path) -> tuple[dict[str, Any], list[str], list[Path]]:
+    """Step 5: the bag analysed exactly as ``bam analyze BAG`` does (VE and axis detected from
+    the bag, every segment over the one analysed window), its report written to ``out``; returns
+    (result, the lines the demo prints: the metrics beside the paper's, the table of ``bam
+    analyze``'s report line for line, then the passivity audit, and the paths written)."""
+    from bam_experiments.bag_analysis import (
+        analyze_bag,
+        metrics_table,
+        passivity_lines,
+        write_report,
+    )
+
+    result, extras = analyze_bag(bag)
+    paths = write_report(result, extras, out)
+    return result, [*metrics_table(result), "", *passivity_lines(result)], paths
 
 
 def _finish(problems: list[str], interrupted: bool) -> int:

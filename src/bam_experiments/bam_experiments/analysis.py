@@ -5,15 +5,18 @@ Both :mod:`bam_experiments.protocols` (batch trials) and :mod:`bam_experiments.b
 simulator's numbers. No ROS import.
 
 Inputs, one row per control period: ``t`` (s, strictly increasing; the trial starts at t = 0, so
-the window kept is t ≥ ``settle``), ``q`` the measured joint state (θ, φ, r) and ``qd`` its
-velocity estimate, ``f_u`` the tared F/T reading (N, ``bam_ft_sensor``), ``f_ve`` the VE force
-(N, ``bam_base``). ``axis`` is the tested axis ("pitch", "linear"; "yaw" too for bags).
+the window kept is t ≥ ``settle``: :class:`AnalysisWindow`), ``q`` the measured joint state
+(θ, φ, r) and ``qd`` its velocity estimate, ``f_u`` the tared F/T reading (N,
+``bam_ft_sensor``), ``f_ve`` the VE force (N, ``bam_base``). ``axis`` is the tested axis
+("pitch", "linear"; "yaw" too for bags).
 
 Definitions (protocols.py's module docstring):
 
 * damping regression of A f_u on ṗ = J q̇, both projected on the axis direction at each sample;
 * force error e = (−f_ve − A f_u) · axis: RMS and ITAE with t0 = start of the kept window, also in
-  joint units (× lever arm: r for pitch, r cos φ for yaw, 1 for linear);
+  joint units (× lever arm: r for pitch, r cos φ for yaw, 1 for linear: N·m about a revolute
+  joint, N along r — the paper's units, in which every table reports them), and the ITAE on the
+  paper's trial length (:func:`bam_experiments.paper.itae_on_paper_length`);
 * free-motion residual: mean |f_u,x| per speed bin on the Savitzky-Golay velocity of r;
 * passivity audit (§2.3, (3)-(6)): energy delivered to the user against the decrease of stored
   energy, and the motor's work against the friction it cancels (:func:`passivity_audit`).
@@ -32,12 +35,14 @@ from numpy.typing import NDArray
 from bam_control.friction import friction_model, gravity_compensation
 from bam_control.kinematics import attitude_times, jacobian_times, jt_a_times, lever_arms
 from bam_experiments.metrics import damping_regression, free_motion_residual, itae, rms_error
+from bam_experiments.paper import itae_on_paper_length
 
 if TYPE_CHECKING:
     from bam_driver.passivity_guard import GuardParams
 
 __all__ = [
     "AXES",
+    "AnalysisWindow",
     "FrictionBound",
     "autocorr_inflation",
     "axis_directions",
@@ -54,6 +59,38 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 AXES = ("yaw", "pitch", "linear")
 JOINT_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
+JOINT_UNIT = {"yaw": "N·m", "pitch": "N·m", "linear": "N"}
+"""The unit of a force error about / along each joint (the paper's: N·m pitch, N linear)."""
+
+
+@dataclass(frozen=True)
+class AnalysisWindow:
+    """The analysed window of a trial or of a recorded segment: one definition for every tool
+    (``bam demo``, ``bam analyze``, ``bam reproduce``, ``bam experiment``, ``bam calibrate``,
+    ``bam sweep``).
+
+    Time t runs from the start of the trial or segment: t = 0 one period before its first
+    sample (a batch trial's first sample is t = dt; a recorded segment starts where its
+    controller mode took effect, :func:`bam_experiments.bag_analysis.segments`). The first
+    ``settle_s`` seconds are dropped (the operator catches the dot, the integrators settle) and
+    the window runs to the end of the trial or segment, however long: its length
+    :meth:`length_s` is what :func:`bam_experiments.paper.itae_on_paper_length` scales the ITAE
+    from."""
+
+    settle_s: float
+
+    SLACK_S = 1e-9
+    """Stamps (ns) and k·dt (s) may differ in the last bit: a sample 1 ns early is kept."""
+
+    def mask(self, t: FloatArray) -> NDArray[np.bool_]:
+        """Which samples of ``t`` (s since the start) are analysed."""
+        return np.asarray(t, dtype=float) >= self.settle_s - self.SLACK_S
+
+    @staticmethod
+    def length_s(t_kept: FloatArray) -> float:
+        """The window's length T (s): from its first sample to its last, the span the ITAE
+        integrates over."""
+        return float(t_kept[-1] - t_kept[0]) if len(t_kept) else 0.0
 
 
 def _check_axis(axis: str) -> None:
@@ -107,10 +144,17 @@ def field_metrics(
 
     ``free`` (N, 3) bool per-joint free-mode flags when known (the batch trace has them; a bag
     usually not → ``free_fraction`` None). ``f_u_base``/``pd`` may be passed when already computed
-    (A f_u and J q̇); otherwise they are computed here. Returns (JSON-ready metrics, arrays for
-    figures: velocity, desired, measured, t, free, fit)."""
+    (A f_u and J q̇); otherwise they are computed here.
+
+    Errors: ``rms_error`` / ``itae`` along the axis direction in Cartesian terms (N, N·s²);
+    ``rms_error_joint`` / ``itae_joint`` about or along the joint (``joint_unit``: N·m, N·m·s²
+    for pitch and yaw; N, N·s² linear), the paper's units, which every table reports;
+    ``itae_paper_length`` the joint ITAE on the paper's trial length
+    (:func:`bam_experiments.paper.itae_on_paper_length`) from the window's ``analysed_s``.
+    Returns (JSON-ready metrics, arrays for figures: velocity, desired, measured (N along the
+    axis), desired_joint, measured_joint (``joint_unit``), t, free, fit)."""
     t = np.asarray(t, dtype=float)
-    m = t >= settle - 1e-9  # 1 ns slack: stamps (ns) and k·dt (s) may differ in the last bit
+    m = AnalysisWindow(settle).mask(t)
     if int(np.count_nonzero(m)) < 3:
         raise ValueError(f"fewer than 3 samples after the settle interval of {settle} s")
     qm = np.asarray(q, dtype=float)[m]
@@ -133,6 +177,8 @@ def field_metrics(
     j = JOINT_INDEX[axis]
     velocity = _dot(pdm, e_dir)
     free_j = None if free is None else np.asarray(free, dtype=bool)[m, j]
+    itae_joint = itae(tm, desired * lever, measured * lever, t0=float(tm[0]))
+    analysed = AnalysisWindow.length_s(tm)
     metrics = {
         "damping_estimate": fit.estimate,
         "damping_se": fit.se,
@@ -142,8 +188,10 @@ def field_metrics(
         "rms_error": rms_error(desired, measured),
         "itae": itae(tm, desired, measured, t0=float(tm[0])),
         "rms_error_joint": rms_error(desired * lever, measured * lever),
-        "itae_joint": itae(tm, desired * lever, measured * lever, t0=float(tm[0])),
-        "joint_unit": "N" if axis == "linear" else "N·m",
+        "itae_joint": itae_joint,
+        "itae_paper_length": itae_on_paper_length(float(itae_joint), analysed),
+        "analysed_s": analysed,
+        "joint_unit": JOINT_UNIT[axis],
         "free_fraction": None if free_j is None else float(np.mean(free_j)),
         "rms_velocity": float(np.sqrt(np.mean(velocity**2))),
     }
@@ -151,6 +199,9 @@ def field_metrics(
         "velocity": velocity,
         "desired": desired,
         "measured": measured,
+        "desired_joint": desired * lever,
+        "measured_joint": measured * lever,
+        "joint_unit": JOINT_UNIT[axis],
         "t": tm,
         "free": free_j,
         "fit": fit,
@@ -184,7 +235,7 @@ def friction_metrics(
     from bam_control.identification import differentiate, identify_breakaway, identify_friction
 
     t = np.asarray(t, dtype=float)
-    m = t >= settle - 1e-9  # 1 ns slack: stamps (ns) and k·dt (s) may differ in the last bit
+    m = AnalysisWindow(settle).mask(t)
     tm, rm, fm = t[m], np.asarray(r, dtype=float)[m], np.asarray(fx, dtype=float)[m]
     phi_mean = float(np.mean(np.asarray(phi, dtype=float)[m])) if tm.size else 0.0
     fit = identify_friction(

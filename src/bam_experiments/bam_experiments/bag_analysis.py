@@ -12,9 +12,12 @@ matching stamps are aligned to the latest earlier sample), and
 * splits the session by controller state: ``/diagnostics`` statuses carrying a ``mode`` value
   (and ``enabled``) change segment where they change; without such statuses the whole bag is one
   segment;
-* computes per segment the metrics of :mod:`bam_experiments.analysis` (the batch simulator's
-  definitions: a segment's time τ starts one period before its first sample, as a batch trial's
-  t = 0 precedes its first sample by one period, and the first ``settle`` seconds are dropped),
+* computes per segment the metrics of :mod:`bam_experiments.analysis` over the one analysed
+  window of every tool (:class:`~bam_experiments.analysis.AnalysisWindow`: a segment's time τ
+  starts one period before the sample its controller state took effect at, as a batch trial's
+  t = 0 precedes its first sample by one period; the first ``settle`` seconds are dropped; the
+  window runs to the segment's end), and prints them beside the paper's
+  (:func:`metrics_table`: the lines ``bam demo`` prints too),
   the motor's work Σ (τ_m / Km) Δr from ``/bam/command`` and the loop timing the driver reports
   on ``/diagnostics``;
 * audits the whole session's passivity (:func:`bam_experiments.analysis.passivity_audit`): the
@@ -42,6 +45,8 @@ from numpy.typing import NDArray
 from bam_experiments.analysis import (
     AXES,
     JOINT_INDEX,
+    JOINT_UNIT,
+    AnalysisWindow,
     FrictionBound,
     axis_directions,
     base_velocity,
@@ -64,6 +69,7 @@ from bam_experiments.figures import (
 )
 from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
+from bam_experiments.paper import ANALYSED_S, COULOMB_RMS, ITAE, VISCOUS
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
 from bam_session.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
 from bam_session.session_bag import BagError
@@ -71,7 +77,14 @@ from bam_session.session_bag import BagError
 if TYPE_CHECKING:
     from bam_driver.driver_core import DriverParams
 
-__all__ = ["SessionData", "analyze_bag", "load_session_data", "write_report"]
+__all__ = [
+    "SessionData",
+    "analyze_bag",
+    "control_label",
+    "load_session_data",
+    "metrics_table",
+    "write_report",
+]
 
 FloatArray = NDArray[np.float64]
 VE_KINDS = ("viscous", "coulomb", "wall", "free")
@@ -294,10 +307,26 @@ def detect_axis(data: SessionData) -> tuple[str, str]:
 # ------------------------------------------------------------------ segments
 
 
+SINCE_KEY = "mode_since_ns"
+"""The controller status' value: the stamp (ns) of the first sample stepped in its ``mode`` and
+``enabled`` state (:meth:`bam_control.command_stage.CommandStage.health`)."""
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """One controller status: its header stamp (ns), mode, enabled, and the sample stamp from
+    which that state held (ns; None in bags of controllers that do not say)."""
+
+    stamp_ns: int
+    mode: str
+    enabled: bool
+    since_ns: int | None
+
+
 def _controller_states(
     diags: list[tuple[int, dict[str, dict[str, str]]]],
-) -> list[tuple[int, str, bool]]:
-    """(stamp ns, mode, enabled) from statuses with a ``mode`` value (controller first)."""
+) -> list[ControllerState]:
+    """The statuses with a ``mode`` value (controller first), by header stamp."""
     out = []
     for stamp, statuses in diags:
         cands = [(name, v) for name, v in statuses.items() if "mode" in v]
@@ -306,38 +335,88 @@ def _controller_states(
         cands.sort(key=lambda nv: "controller" not in nv[0])
         values = cands[0][1]
         enabled = values.get("enabled", "true").strip().lower() not in ("false", "0", "no", "off")
-        out.append((stamp, values["mode"].strip().lower(), enabled))
-    out.sort(key=lambda x: x[0])
+        try:
+            since: int | None = int(values[SINCE_KEY])
+        except (KeyError, ValueError):
+            since = None
+        out.append(ControllerState(stamp, values["mode"].strip().lower(), enabled, since))
+    out.sort(key=lambda x: x.stamp_ns)
     return out
+
+
+def control_label(mode: str | None, enabled: bool | None) -> str:
+    """What a segment was: ``on`` / ``off`` (the controller's mode, enabled), ``disabled``
+    (all-zero commands whatever the mode), ``unknown`` (no controller state)."""
+    if enabled is False:
+        return "disabled"
+    return mode if mode in ("on", "off") else "unknown"
 
 
 @dataclass
 class Segment:
-    """Samples [start, stop) of one controller state."""
+    """Samples [start, stop) of one controller state; its time runs from ``origin_ns`` (one
+    period before the stamp its state took effect at: :class:`~bam_experiments.analysis.
+    AnalysisWindow`)."""
 
     start: int
     stop: int
     mode: str | None
     enabled: bool | None
+    origin_ns: int
+
+    @property
+    def control(self) -> str:
+        """:func:`control_label` of the segment."""
+        return control_label(self.mode, self.enabled)
 
 
 def segments(data: SessionData) -> tuple[list[Segment], str]:
-    """Split by controller state; (segments, how)."""
+    """Split by controller state; (segments, how).
+
+    A controller that says from which sample stamp its state holds (``mode_since_ns``) splits
+    the session exactly there, and each segment starts one period before that sample, whatever
+    the recorder kept and whenever the status was published. Older bags split at the statuses'
+    header stamps, each segment starting one period before its first sample."""
     states = _controller_states(data.diagnostics)
     n = data.stamp_ns.size
+    period = data.period_ns
+    first = int(data.stamp_ns[0]) - period
     if not states:
-        return [Segment(0, n, None, None)], "no controller state in /diagnostics: one segment"
-    st = np.array([s[0] for s in states], dtype=np.int64)
-    which = np.clip(np.searchsorted(st, data.stamp_ns, side="right") - 1, 0, None)
-    labels = [(states[i][1], states[i][2]) for i in range(len(states))]
-    codes = np.array([labels.index(labels[i]) for i in range(len(labels))])[which]
-    cuts = np.flatnonzero(np.diff(codes)) + 1
-    bounds = [0, *cuts.tolist(), n]
+        return [
+            Segment(0, n, None, None, first)
+        ], "no controller state in /diagnostics: one segment"
+    exact = [st for st in states if st.since_ns is not None]
+    marks: dict[int, tuple[str, bool]] = {}
+    if exact:
+        for st in exact:  # by header stamp: the newest word on a since stamp wins
+            marks[int(st.since_ns)] = (st.mode, st.enabled)  # type: ignore[arg-type]
+        how = (
+            "controller mode/enabled from /diagnostics, each from the sample it took effect "
+            f"at ({SINCE_KEY})"
+        )
+    else:
+        for st in states:
+            marks[st.stamp_ns] = (st.mode, st.enabled)
+        how = "controller mode/enabled from /diagnostics (at the statuses' stamps)"
+    at = np.array(sorted(marks), dtype=np.int64)
+    labels = [marks[int(a)] for a in at]
+    which = np.clip(np.searchsorted(at, data.stamp_ns, side="right") - 1, 0, None)
+    # consecutive marks with the same state are one segment (from the first of them)
+    run_start = [0]
+    for i in range(1, len(labels)):
+        run_start.append(run_start[-1] if labels[i] == labels[i - 1] else i)
+    runs = np.array(run_start)[which]
+    cuts = np.flatnonzero(np.diff(runs)) + 1
     segs = []
-    for a, b in itertools.pairwise(bounds):
-        mode, enabled = labels[int(codes[a])]
-        segs.append(Segment(a, b, mode, enabled))
-    return segs, "controller mode/enabled from /diagnostics"
+    for a, b in itertools.pairwise([0, *cuts.tolist(), n]):
+        mark = int(runs[a])
+        mode, enabled = labels[mark]
+        if exact:
+            origin = min(int(at[mark]), int(data.stamp_ns[a])) - period
+        else:
+            origin = int(data.stamp_ns[a]) - period
+        segs.append(Segment(a, b, mode, enabled, origin))
+    return segs, how
 
 
 # ------------------------------------------------------------------ loop timing
@@ -453,12 +532,12 @@ def analyze_session(
     settle_s: float | None = None,
     axis: str | None = None,
     kind: str | None = None,
-    window_s: float | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
     """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures).
 
-    ``window_s``: analyse only the first ``window_s`` seconds of each segment (None: all of it),
-    so that trials of a nominal length compare however late a switch landed."""
+    Every segment is analysed over the one window of every tool
+    (:class:`~bam_experiments.analysis.AnalysisWindow`): from ``settle_s`` after its start to
+    its end."""
     cfg = _config_defaults()
     settle = float(cfg["settle_s"] if settle_s is None else settle_s)
     found_kind, kind_how, ve_params = detect_ve(data)
@@ -472,21 +551,22 @@ def analyze_session(
     mass = float(_param(data.parameters, "mass_kg", cfg["mass_kg"]))
     g = float(_param(data.parameters, "gravity_mps2", cfg["gravity_mps2"]))
     period_s = data.period_ns * 1e-9
+    window = AnalysisWindow(settle)
+    session_origin = int(data.stamp_ns[0]) - data.period_ns
     results, extras = [], []
     for seg in segs:
         stop = seg.stop
-        if window_s is not None:
-            stop = min(stop, seg.start + round(window_s / period_s))
         sl = slice(seg.start, stop)
-        tau = (data.stamp_ns[sl] - data.stamp_ns[seg.start] + data.period_ns) * 1e-9
+        tau = ((data.stamp_ns[sl] - seg.origin_ns) * 1e-9).astype(np.float64)
         rec: dict[str, Any] = {
             "mode": seg.mode,
             "enabled": seg.enabled,
-            "t_start_s": float((data.stamp_ns[seg.start] - data.stamp_ns[0]) * 1e-9),
+            "control": seg.control,
+            "t_start_s": float((seg.origin_ns - session_origin) * 1e-9),
             "duration_s": float(tau[-1]) if tau.size else 0.0,
             "n_samples": int(stop - seg.start),
         }
-        extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled}
+        extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled, "control": seg.control}
         if data.command is not None:
             rec["motor_energy"] = motor_energy(data.q[sl, 2], data.command[sl, 3], km)
             rec["motor_energy"]["km_m"] = km
@@ -510,7 +590,7 @@ def analyze_session(
                     )
                     extra["friction"] = ex
                 else:
-                    w = tau >= settle - 1e-9
+                    w = window.mask(tau)
                     e_dir = axis_directions(data.q[sl][w], found_axis)
                     v = np.einsum("ij,ij->i", base_velocity(data.q[sl][w], data.qd[sl][w]), e_dir)
                     f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]), e_dir)
@@ -580,11 +660,10 @@ def analyze_bag(
     axis: str | None = None,
     kind: str | None = None,
     progress: Callable[[float], None] | None = None,
-    window_s: float | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
     """:func:`load_session_data` + :func:`analyze_session`."""
     data = load_session_data(path, progress=progress)
-    return analyze_session(data, settle_s, axis, kind, window_s)
+    return analyze_session(data, settle_s, axis, kind)
 
 
 # ------------------------------------------------------------------ report
@@ -596,6 +675,72 @@ def _fmt(x: Any, spec: str = ".4g") -> str:
     if isinstance(x, float):
         return format(x, spec)
     return str(x)
+
+
+def _paper_cell(kind: str, axis: str, control: str) -> str:
+    """The paper's numbers for a segment of ``kind`` on ``axis`` with ``control`` (§4.2, Table
+    IV), or "—" where it has none."""
+    if control not in ("on", "off") or kind not in ("viscous", "coulomb"):
+        return "—"
+    itae = ITAE.get((kind, axis, control))
+    if itae is None:
+        return "—"
+    if kind == "viscous":
+        slope, se, r2 = VISCOUS[(axis, control)]
+        return f"{slope} ± {se} (R² {r2}); ITAE {itae:.0f}"
+    return f"RMS {COULOMB_RMS[(axis, control)]}; ITAE {itae:.0f}"
+
+
+def metrics_table(result: dict[str, Any]) -> list[str]:
+    """The §4 metrics of every VE segment beside the paper's (markdown lines; none for a
+    session without a VE field): the damping regression (N·s/m, Cartesian along the axis, as
+    §4.2), RMS error and ITAE in the axis' joint unit (N·m pitch and yaw, N linear: the paper's),
+    ITAE on the paper's trial length (:func:`bam_experiments.paper.itae_on_paper_length`), and
+    the paper's own numbers for the segment's field, axis and control. ``bam demo`` prints these
+    lines and ``bam analyze``'s report holds them: one table of the same bag, the same digits."""
+    ve = result["ve"]
+    kind, axis = ve["kind"], ve["axis"]
+    segs = result["segments"]
+    if kind in ("free",) or not any(
+        "rms_error_joint" in (s.get("metrics") or {}) or "skipped" in s for s in segs
+    ):
+        return []
+    unit = JOINT_UNIT.get(axis, "N")
+    damping = (ve.get("parameters") or {}).get("damping_ns_per_m")
+    commanded = (
+        f" ({damping[JOINT_INDEX[axis]]:g} N·s/m commanded)"
+        if kind == "viscous" and isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
+        else ""
+    )
+    lines = [
+        f"{kind.capitalize()} field{commanded}, {axis} axis; each segment from "
+        f"{result['settle_s']:g} s after its start to its end:",
+        "",
+        f"| # | control | analysed (s) | damping (N·s/m) ± SE | R² | RMS error ({unit}) | "
+        f"ITAE ({unit}·s², on {ANALYSED_S:g} s) | paper |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for i, s in enumerate(segs):
+        m = s.get("metrics") or {}
+        control = s.get("control") or control_label(s.get("mode"), s.get("enabled"))
+        paper = _paper_cell(kind, axis, control)
+        if "rms_error_joint" not in m:
+            why = s.get("skipped", "no field metrics")
+            lines.append(f"| {i} | {control} | | {why} | | | | {paper} |")
+            continue
+        viscous = kind == "viscous"  # the regression of §4.2 means a damping only there
+        fit = f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f}" if viscous else "–"
+        r2 = f"{m['damping_r2']:.3f}" if viscous else "–"
+        lines.append(
+            f"| {i} | {control} | {m['analysed_s']:.1f} | {fit} | {r2} | "
+            f"{m['rms_error_joint']:.2f} | {m['itae_paper_length']:.0f} | {paper} |"
+        )
+    lines += [
+        "",
+        f"ITAE on the paper's trial length: ours × ({ANALYSED_S:g} s / analysed)² (ITAE grows "
+        f"as T²; the {ANALYSED_S:g} s its Coulomb RMS and ITAE imply, bam_experiments.paper).",
+    ]
+    return lines
 
 
 def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
@@ -620,26 +765,20 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
     lines += [
         "## Segments",
         "",
-        "| # | mode | enabled | start (s) | duration (s) | B̂ ± SE (N·s/m) | R² | RMS error "
-        "| ITAE | RMS (joint) | ITAE (joint) | motor energy net / injected (J) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| # | control | mode | enabled | start (s) | duration (s) | samples "
+        "| motor energy net / injected (J) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for i, s in enumerate(result["segments"]):
-        m = s.get("metrics") or {}
         en = s.get("motor_energy") or {}
-        fit = (
-            f"{_fmt(m.get('damping_estimate'), '.2f')} ± {_fmt(m.get('damping_se'), '.3f')}"
-            if "damping_estimate" in m
-            else "–"
-        )
         lines.append(
-            f"| {i} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | {s['t_start_s']:.2f} | "
-            f"{s['duration_s']:.2f} | {fit} | {_fmt(m.get('damping_r2'), '.3f')} | "
-            f"{_fmt(m.get('rms_error'))} | {_fmt(m.get('itae'))} | "
-            f"{_fmt(m.get('rms_error_joint'))} {m.get('joint_unit', '')} | "
-            f"{_fmt(m.get('itae_joint'))} | {_fmt(en.get('net_J'))} / "
-            f"{_fmt(en.get('injected_J'))} |"
+            f"| {i} | {s.get('control', '–')} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | "
+            f"{s['t_start_s']:.3f} | {s['duration_s']:.3f} | {s['n_samples']} | "
+            f"{_fmt(en.get('net_J'))} / {_fmt(en.get('injected_J'))} |"
         )
+    table = metrics_table(result)
+    if table:
+        lines += ["", "## §4 metrics beside the paper", "", *table]
     for i, s in enumerate(result["segments"]):
         m = s.get("metrics") or {}
         if "skipped" in s:
@@ -773,6 +912,11 @@ def _list(xs: list) -> str:
     return "[" + ", ".join("–" if x is None else f"{x:.2f}" for x in xs) + "]"
 
 
+def _control_text(control: str) -> str:
+    """A segment's control in a legend: "control on", "control off", "disabled", "unknown"."""
+    return f"control {control}" if control in ("on", "off") else control
+
+
 def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list[str]:
     """Figs. 4 and 5 of the session's VE segments (:mod:`bam_experiments.figures`), one series
     per segment; none without a VE field. Returns the file names."""
@@ -782,10 +926,10 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
     axis, kind = result["ve"]["axis"], result["ve"]["kind"]
     series = [
         FieldSeries(
-            f"segment {i} (control {extras[i]['mode'] or '?'})",
-            mode_colour(extras[i]["mode"]),
+            f"segment {i} ({_control_text(extras[i]['control'])})",
+            mode_colour(extras[i]["control"]),
             ex,
-            result["segments"][i]["t_start_s"] - result["period_s"],
+            result["segments"][i]["t_start_s"],
         )
         for i, ex in fields
     ]

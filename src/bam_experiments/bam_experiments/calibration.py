@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from bam_experiments.paper import ANALYSED_S, OFF_TARGETS, TOLERANCES
+from bam_experiments.paper import OFF_TARGETS, TOLERANCES
 
 __all__ = [
     "PARAMETERS",
@@ -66,7 +66,7 @@ METRIC_KEYS = {
     "slope": "damping_estimate",
     "r2": "damping_r2",
     "rms": "rms_error_joint",
-    "itae": "itae_joint",
+    "itae": "itae_paper_length",
     "sigma2": "sigma2",
 }
 """Target name → key of the trial metrics (bam_experiments.analysis.field_metrics)."""
@@ -195,15 +195,6 @@ def with_values(cfg: Any, values: Mapping[str, float]) -> Any:
 
     plant = merge(cfg.sim.plant, plant_override(values, cfg.sim.plant))
     return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, plant=plant))
-
-
-def _targets(analysed_s: float) -> dict[Trial, dict[str, float]]:
-    """:data:`OFF_TARGETS` with ITAE scaled to ``analysed_s`` seconds (ITAE ∝ T²)."""
-    k = (analysed_s / ANALYSED_S) ** 2
-    return {
-        trial: {name: v * k if name == "itae" else v for name, v in row.items()}
-        for trial, row in OFF_TARGETS.items()
-    }
 
 
 def residual(name: str, ours: float, paper: float) -> float:
@@ -362,10 +353,10 @@ def calibrate(
 
     t0 = time.perf_counter()
     cfg = load_config(base)
-    settle = float(cfg.protocol["settle_s"])
     if duration_s is None:
         duration_s = float(cfg.protocol["viscous"]["duration_s"])
-    targets = _targets(duration_s - settle)
+    # the paper's numbers as printed: our ITAE is taken on its trial length (METRIC_KEYS)
+    targets = {trial: dict(row) for trial, row in OFF_TARGETS.items()}
     start = current_values(cfg.sim.plant)
     values = dict(start)
     all_trials = list(targets)

@@ -9,6 +9,12 @@ T², and for a stationary error ITAE ≈ E|e| T²/2 with E|e| = √(2/π)·RMS f
 two control-off Coulomb trials give RMS and ITAE both: T = √(2·ITAE / (√(2/π)·RMS)) is 34.8 s for
 pitch (3.93 N·m, 1900) and 34.8 s for linear (8.15 N, 3940) — the same, so we take
 :data:`ANALYSED_S` = 34.8 s of analysed data per trial (after our settling interval).
+
+ITAE beside the paper's. Trials of different lengths cannot be compared by their ITAE, so every
+table with a "paper" column (``bam demo``, ``bam analyze``, ``bam reproduce``, ``bam
+calibrate``) reports ours on the paper's trial length: :func:`itae_on_paper_length` scales an
+ITAE measured over T seconds by (34.8 s / T)², exact for a stationary error, and 1 when T is
+34.8 s (``bam reproduce``'s trials: ``protocol.*.duration_s`` = settle + 34.8 s).
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ __all__ = [
     "TOLERANCES",
     "VISCOUS",
     "analysed_seconds",
+    "itae_on_paper_length",
 ]
 
 TABLE1 = {
@@ -92,6 +99,16 @@ def analysed_seconds() -> float:
 
 ANALYSED_S = round(analysed_seconds(), 1)
 """34.8 s: see the module docstring."""
+
+
+def itae_on_paper_length(itae: float, analysed_s: float) -> float:
+    """An ITAE (error unit · s²) integrated over ``analysed_s`` seconds, on the paper's trial
+    length :data:`ANALYSED_S`: × (ANALYSED_S / analysed_s)² (module docstring). ValueError for a
+    window that is not > 0 s."""
+    if not analysed_s > 0.0:
+        raise ValueError(f"analysed_s must be > 0 s, got {analysed_s}")
+    return float(itae) * (ANALYSED_S / float(analysed_s)) ** 2
+
 
 OFF_TARGETS: dict[tuple[str, str], dict[str, float]] = {
     ("viscous", "pitch"): {

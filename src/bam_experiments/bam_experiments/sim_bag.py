@@ -51,8 +51,12 @@ def _loop_values(seconds: int, period_us: float) -> dict[str, Any]:
     }
 
 
+Part = tuple[Trace, str | None] | tuple[Trace, str | None, bool]
+"""A part of a bag: (trace, controller mode[, enabled (default True)])."""
+
+
 def write_trace_bag(
-    trace: Trace | list[tuple[Trace, str | None]],
+    trace: Trace | list[Part],
     path: str | Path,
     mode: str | None = None,
     parameters: Mapping[str, Mapping[str, Any]] | None = None,
@@ -62,11 +66,12 @@ def write_trace_bag(
 ) -> RecordingSummary:
     """Write ``trace`` to a new MCAP bag at ``path``; header stamps = t0_ns + trace.t.
 
-    ``trace`` may be a list of (trace, mode) parts, written one after the other (part k's
-    stamps continue one period after part k−1's last). ``mode`` ("on"/"off"/None) is what the
-    controller reports in ``/diagnostics`` (None: no controller status); a part's first sample
-    comes with a status, then one every second. ``parameters`` (node → {name: value}) go into the
-    metadata as ``bam.parameters`` like the recorder's."""
+    ``trace`` may be a list of (trace, mode[, enabled]) parts, written one after the other (part
+    k's stamps continue one period after part k−1's last). ``mode`` ("on"/"off"/None) and
+    ``enabled`` (default True) are what the controller reports in ``/diagnostics`` (None: no
+    controller status), with ``mode_since_ns`` the part's first stamp as the controller node says
+    it; a part's first sample comes with a status, then one every second. ``parameters`` (node →
+    {name: value}) go into the metadata as ``bam.parameters`` like the recorder's."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import serialize_message
@@ -75,7 +80,10 @@ def write_trace_bag(
     from bam_msgs_py.convert import fill_command, fill_joint_state, fill_wrench
     from bam_msgs_py.diagnostics import dict_status
 
-    parts = trace if isinstance(trace, list) else [(trace, mode)]
+    parts = [
+        (p[0], p[1], bool(p[2]) if len(p) > 2 else True)  # type: ignore[misc]
+        for p in (trace if isinstance(trace, list) else [(trace, mode)])
+    ]
     custom = {
         "bam.parameters": json.dumps(dict(parameters or {}), default=str),
         "bam.source": "bam_experiments.sim_bag (batch closed loop)",
@@ -88,11 +96,11 @@ def write_trace_bag(
         JointState(),
         DiagnosticArray(),
     )
-    total = sum(p.t.size for p, _ in parts)
+    total = sum(p.t.size for p, _, _ in parts)
     tick = max(1, total // 100)
     done = 0
     offset_ns = t0_ns
-    for part, part_mode in parts:
+    for part, part_mode, enabled in parts:
         stamps = offset_ns + np.round(part.t * 1e9).astype(np.int64)
         q, qd, fu, fve, act = (
             x.tolist() for x in (part.q_meas, part.qd_meas, part.f_u, part.f_ve, part.actuator)
@@ -123,11 +131,8 @@ def write_trace_bag(
                 seconds = int((s - t0_ns) // 1_000_000_000)
                 status = [dict_status(f"{NodeNames.DRIVER}: loop", _loop_values(seconds, 1000.0))]
                 if part_mode is not None:
-                    status.append(
-                        dict_status(
-                            f"{NodeNames.CONTROLLER}: state", {"mode": part_mode, "enabled": True}
-                        )
-                    )
+                    values = {"mode": part_mode, "enabled": enabled, "mode_since_ns": stamps[0]}
+                    status.append(dict_status(f"{NodeNames.CONTROLLER}: state", values))
                 diag.header.stamp.sec, diag.header.stamp.nanosec = divmod(s, 1_000_000_000)
                 diag.status = status
                 writer.write(Topics.DIAGNOSTICS, recv + 200_000, serialize_message(diag))

@@ -118,6 +118,8 @@ class Goals(TypedDict):
     itae_drop: dict[str, float]
 
 
+_ITAE_UNIT = {"pitch": "N·m·s²", "linear": "N·s²"}
+
 GOALS: Goals = {
     "slope_within": 0.01,
     "r2_min": 0.98,
@@ -129,29 +131,27 @@ Coulomb RMS drop ≥ 50 %, ITAE drop ≥ 79 % (viscous) and ≥ 67 % (Coulomb) o
 paper's own drops); drops are compared in whole percent, as they are stated."""
 
 
-def _within(name: str, ours: float, paper: float, scale: float = 1.0) -> bool:
+def _within(name: str, ours: float, paper: float) -> bool:
     kind, tol = TOLERANCES[name]
-    paper = paper * scale
     return abs(ours - paper) <= (tol * abs(paper) if kind == "relative" else tol)
 
 
-def goal_rows(r: dict, itae_scale: float) -> list[tuple[str, str, bool]]:
+def goal_rows(r: dict) -> list[tuple[str, str, bool]]:
     """(goal, ours, met) rows: the calibrated control-off numbers within their tolerances
-    (bam_experiments.paper.TOLERANCES; ITAE scaled by ``itae_scale`` = (analysed / 34.8 s)²) and
-    the control-on goals (:data:`GOALS`)."""
+    (bam_experiments.paper.TOLERANCES; our ITAE on the paper's trial length,
+    ``itae_paper_length``) and the control-on goals (:data:`GOALS`)."""
     rows: list[tuple[str, str, bool]] = []
     for (exp, axis), targets in OFF_TARGETS.items():
         m = r[(exp, axis, "off")]
         for name, paper in targets.items():
             ours = float(m[METRIC_KEYS[name]])
-            scale = itae_scale if name == "itae" else 1.0
             kind, tol = TOLERANCES[name]
             band = f"±{100 * tol:.0f} %" if kind == "relative" else f"±{tol}"
             rows.append(
                 (
-                    f"off {exp} {axis} {name} within {band} of {paper * scale:.4g}",
+                    f"off {exp} {axis} {name} within {band} of {paper:.4g}",
                     f"{ours:.4g}",
-                    _within(name, ours, paper, scale),
+                    _within(name, ours, paper),
                 )
             )
     for axis in ("pitch", "linear"):
@@ -178,7 +178,7 @@ def goal_rows(r: dict, itae_scale: float) -> list[tuple[str, str, bool]]:
     for exp in ("viscous", "coulomb"):
         need = GOALS["itae_drop"][exp]
         for axis in ("pitch", "linear"):
-            off, on = (float(r[(exp, axis, c)]["itae_joint"]) for c in ("off", "on"))
+            off, on = (float(r[(exp, axis, c)]["itae_paper_length"]) for c in ("off", "on"))
             drop = (off - on) / off
             rows.append(
                 (
@@ -190,9 +190,10 @@ def goal_rows(r: dict, itae_scale: float) -> list[tuple[str, str, bool]]:
     return rows
 
 
-def side_by_side(r: dict, itae_scale: float) -> list[str]:
+def side_by_side(r: dict) -> list[str]:
     """The main table: ours beside the paper's for every number of §4.2 and Table IV, control off
-    and on (markdown lines)."""
+    and on (markdown lines); RMS and ITAE in joint units (N·m pitch, N linear), our ITAE on the
+    paper's trial length (``itae_paper_length``)."""
     lines = [
         "| quantity | control off: ours | paper | control on: ours | paper |",
         "|---|---|---|---|---|",
@@ -230,15 +231,15 @@ def side_by_side(r: dict, itae_scale: float) -> list[str]:
         for axis in ("pitch", "linear"):
             lines.append(
                 row(
-                    f"Table IV ITAE, {exp} {axis}",
-                    [f"{r[(exp, axis, c)]['itae_joint']:.0f}" for c in on_off],
-                    [f"{ITAE[(exp, axis, c)] * itae_scale:.0f}" for c in on_off],
+                    f"Table IV ITAE, {exp} {axis} ({_ITAE_UNIT[axis]}, on {ANALYSED_S:g} s)",
+                    [f"{r[(exp, axis, c)]['itae_paper_length']:.0f}" for c in on_off],
+                    [f"{ITAE[(exp, axis, c)]:.0f}" for c in on_off],
                 )
             )
     for exp, what in (
         ("coulomb", "rms_error_joint"),
-        ("viscous", "itae_joint"),
-        ("coulomb", "itae_joint"),
+        ("viscous", "itae_paper_length"),
+        ("coulomb", "itae_paper_length"),
     ):
         for axis in ("pitch", "linear"):
             off, on = (float(r[(exp, axis, c)][what]) for c in ("off", "on"))
@@ -276,9 +277,8 @@ def _report(results: dict, args: argparse.Namespace) -> str:
     r = {k: v.metrics for k, v in results.items()}
     f0, f1 = r[("friction", "linear", "off")], r[("friction", "linear", "on")]
     t1, t2 = TABLE1, TABLE2
-    analysed = r[("viscous", "pitch", "on")]["duration_s"] - f0["settle_s"]
-    itae_scale = (analysed / ANALYSED_S) ** 2
-    goals = goal_rows(r, itae_scale)
+    analysed = r[("viscous", "pitch", "on")]["analysed_s"]
+    goals = goal_rows(r)
     lines = [
         "# bam reproduce — simulated validation protocol",
         "",
@@ -289,11 +289,12 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         "",
         "## §4.2 and Table IV, control off and on",
         "",
-        *side_by_side(r, itae_scale),
+        *side_by_side(r),
         "",
-        f"ITAE grows with the trial length (∝ T²): ours integrate over {analysed:.1f} s after "
-        f"settling; the paper's values are shown scaled to that length from the {ANALYSED_S} s its "
-        "Coulomb RMS and ITAE imply (bam_experiments.paper).",
+        f"ITAE grows with the trial length (∝ T²), so ours is reported on the paper's trial "
+        f"length, the {ANALYSED_S:g} s its Coulomb RMS and ITAE imply (bam_experiments.paper): "
+        f"ours integrate over {analysed:.1f} s after settling, × ({ANALYSED_S:g} s / "
+        f"{analysed:.1f} s)² = {(ANALYSED_S / analysed) ** 2:.3g}.",
         "",
         "## Goals (issue #14)",
         "",
