@@ -51,7 +51,9 @@ bam_driver:
     lockstep_timeout_s: 0.5               # s; lockstep: longest wait for that command (a timeout is counted)
     lockstep_max_speed: 0.0               # x real time; lockstep: at most this fast (0 = as fast as the graph answers)
     lockstep_startup_timeout_s: 60.0      # s; lockstep: longest wait for the first answer (graph coming up)
+    lockstep_end_s: 0.0                   # s sim time; lockstep: the last sample is the first stamped at or after this; then the driver holds (0 = no end)
     lockstep_wait_subscribers: 1          # lockstep: /bam/joint_states subscriptions to wait for before the first step
+    lockstep_wait_recorder: false         # lockstep: hold the first sample until a recorder has written it on every stream (/bam/recorder/progress)
     lockstep_recorder_window_s: 1.0       # s sim time; lockstep: at most this far ahead of a recorder's progress (0 = never wait)
     lockstep_recorder_stall_s: 10.0       # s; lockstep: a recorder without progress this long is no longer waited for
     actuator_state_decimation: 10         # cycles; /bam/actuator_state every this many cycles (100 Hz at 1 kHz)

@@ -103,7 +103,8 @@ def test_start_up_holds_sample_0_until_answered_and_subscribed():
     w = World(subscribers=1)
     s = w.scheduler(wait_subscribers=2, startup_timeout_s=1.0)
     s.run(w.step, w.republish)
-    assert w.republished == pytest.approx(1.0 / 0.1e-3, rel=0.01)  # 0.1 ms per answered wait
+    # re-sent every RESEND_S once answered (+ 0.1 ms per answered wait), not in a busy loop
+    assert w.republished == pytest.approx(1.0 / (s.RESEND_S + 0.1e-3), rel=0.02)
     assert len(w.steps) == 5
 
 
@@ -176,6 +177,38 @@ def test_a_stop_during_the_wait_ends_the_run_without_a_timeout():
     s = w.scheduler()
     s.run(w.step, w.republish)
     assert s.timeouts == 0 and len(w.steps) == 2
+
+
+def test_start_up_holds_sample_0_until_ready():
+    """``ready``: e.g. a recorder that has not written sample 0 on every stream yet; the hold
+    re-sends sample 0 until it has."""
+    asked: list[int] = []
+
+    def ready(stamp: int) -> bool:
+        asked.append(stamp)
+        return len(asked) > 4
+
+    w = World()
+    w.scheduler(ready=ready).run(w.step, w.republish)
+    assert w.republished == 4 and set(asked) == {MS}
+    assert len(w.steps) == 5
+
+
+def test_a_run_with_an_end_holds_its_last_sample_once_answered():
+    """``end_ns``: the first sample stamped at or after it is the last; its answer is waited
+    for, ``on_end`` is called once, and the run holds until stopped (no further step)."""
+    w = World(stop_after=10_000)
+    ended: list[int] = []
+
+    def on_end() -> None:
+        ended.append(len(w.steps))
+        w._stop = True  # the demo stops the graph once the run ended
+
+    s = w.scheduler(end_ns=round(4.5 * MS), on_end=on_end)
+    s.run(w.step, w.republish)
+    assert [stamp for _, stamp in w.steps] == [MS, 2 * MS, 3 * MS, 4 * MS, 5 * MS]
+    assert ended == [5] and s.ended and w.waits[-1] == (5 * MS, 0.5)
+    assert s.health().values["ended"] is True
 
 
 def test_health():

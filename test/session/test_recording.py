@@ -8,6 +8,7 @@ import pytest
 from bam_msgs_py.names import STREAM_TOPICS, Topics
 from bam_session.recording import (
     DriverMissed,
+    FirstProgress,
     ParameterLedger,
     SessionCut,
     recorded_node,
@@ -82,3 +83,23 @@ def test_recorded_through_is_the_slowest_live_stream():
     assert recorded_through(stamps, arrival, now_s=10.0, live_s=5.0) == 1_000
     assert recorded_through(stamps, arrival, now_s=20.0, live_s=1.0) is None
     assert recorded_through({}, {}, now_s=0.0) is None
+
+
+def test_until_the_first_progress_every_expected_stream_must_have_its_first_sample():
+    """A reader that matched late (/c has a publisher, no message yet): nothing is recorded
+    through, so a lockstep driver keeps re-sending its first sample until /c has it too."""
+    stamps = {"/a": 1_000, "/b": 1_000, "/c": None}
+    arrival = {"/a": 10.0, "/b": 10.0}
+    assert recorded_through(stamps, arrival, now_s=10.0, expected=["/a", "/c"]) is None
+    assert recorded_through(stamps, arrival, now_s=10.0, expected=["/a", "/b"]) == 1_000
+    stamps["/c"], arrival["/c"] = 1_000, 10.0
+    assert recorded_through(stamps, arrival, now_s=10.0, expected=["/a", "/c"]) == 1_000
+
+
+def test_the_first_progress_waits_until_every_first_sample_has_been_in_for_settle_s():
+    first = FirstProgress(settle_s=0.5)
+    assert not first.ready(True, 10.0)  # complete now: wait settle_s
+    assert not first.ready(True, 10.4)
+    assert not first.ready(False, 10.45)  # a publisher discovered late, its sample missing
+    assert not first.ready(True, 10.6)  # complete again: the settle starts over
+    assert first.ready(True, 11.1)

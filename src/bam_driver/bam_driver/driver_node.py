@@ -13,7 +13,11 @@ sample published → answering command received, steady clock), guard, commander
 Parameter ``lockstep``: false (default) runs :class:`bam_msgs_py.rt_loop.RtLoop` in a dedicated
 thread at ``rate_hz`` (stamps: the node clock); true runs simulated time on ``/clock`` scheduled
 by :class:`~bam_driver.lockstep.LockstepScheduler` (backend ``sim``, or ``can`` against
-``sim_firmware --sync-clocked``; a real device's physics does not wait for the host).
+``sim_firmware --sync-clocked``; a real device's physics does not wait for the host). In
+lockstep the start-up hold also waits for a recorder (``lockstep_wait_recorder``, or one matched
+on ``/bam/recorder/progress``) to have sample 0 on every stream, and ``lockstep_end_s`` ends the
+run at a device-time instant (the statuses are published once more when its last sample is
+answered; then the driver holds).
 
 Services ``~/tare`` (averages ``tare_samples`` F/T samples at rest; refused at once while
 moving) and ``~/reset`` (clears the latched faults, also the backend's; says whether the fault
@@ -107,13 +111,17 @@ class DriverNode(Node):
         self.gate = RecorderGate(
             s.lockstep_recorder_window_s, s.lockstep_recorder_stall_s, self._stop
         )
-        if self.lockstep:
+        self._progress_sub = (
             self.create_subscription(
                 Time,
                 Topics.RECORDER_PROGRESS,
                 lambda t: self.gate.progress(stamp_to_ns(t)),
                 STATE_QOS,
             )
+            if self.lockstep
+            else None
+        )
+        self._wait_recorder = s.lockstep_wait_recorder
         from rclpy.clock import Clock as RosClock
         from rclpy.clock import ClockType
 
@@ -133,6 +141,9 @@ class DriverNode(Node):
             subscribers=self._pub_js.get_subscription_count,
             stop=self._stop,
             gate=self.gate,
+            ready=self._recorder_has,
+            end_ns=round(s.lockstep_end_s * 1e9),
+            on_end=self._on_end,
         )
         self._lock_thread: threading.Thread | None = None
         self._helper = DriverServices(self, self.requests)
@@ -256,6 +267,26 @@ class DriverNode(Node):
 
     def _rt_cycle(self, k: int, _deadline_ns: int) -> None:
         self._cycle(self._now_ns(), k)
+
+    def _recorder_has(self, stamp_ns: int) -> bool:
+        """The lockstep start-up hold: a recorder has written the sample stamped ``stamp_ns``
+        on every stream it expects (its progress), or none is waited for
+        (``lockstep_wait_recorder`` false) and none is matched on ``/bam/recorder/progress``."""
+        rec = self.gate.recorded_ns
+        if rec is not None and rec >= stamp_ns:
+            return True
+        sub = self._progress_sub
+        return not self._wait_recorder and (sub is None or sub.get_publisher_count() == 0)
+
+    def _on_end(self) -> None:
+        """The lockstep run's last sample is answered (``lockstep_end_s``): the statuses go out
+        once more, so a recording holds the run's final counts."""
+        self.get_logger().info(
+            f"lockstep: last sample (device time "
+            f"{self.scheduler.stamp(self.scheduler.steps - 1) * 1e-9:.3f} s) answered; "
+            "holding until stopped"
+        )
+        self._diag.publish_now()
 
     def _lockstep_run(self) -> None:
         try:

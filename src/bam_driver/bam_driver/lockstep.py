@@ -7,8 +7,14 @@ and the step runs anyway (DriverCore then gets the newest command there is, and 
 decides between it and the safe command). Start-up: sample 0 is re-published until it is
 answered (the controller answers a re-sent sample again, so a first answer the one-commander
 rule refused is not the end of it: :mod:`bam_control.sample_assembler`) and
-``wait_subscribers`` subscriptions of ``/bam/joint_states`` are matched, for at most
-``startup_timeout_s``, so a run starts only once the graph (and e.g. a recorder) is up. With
+``wait_subscribers`` subscriptions of ``/bam/joint_states`` are matched and ``ready(stamp)``
+says so (the driver node: a recorder, if one reports progress, has written sample 0 on every
+stream it expects, so a recording holds the run's first sample however late the recorder's
+readers matched), for at most ``startup_timeout_s``, so a run starts only once the graph (and
+e.g. a recorder) is up. With ``end_ns`` > 0 the run ends at a device-time instant: the first
+sample stamped at or after it is the last; once it is answered (or timed out) the scheduler
+calls ``on_end()`` and holds until ``stop`` (the device's time stands still), so two runs of a
+seed hold the same samples whenever they are stopped. With
 ``max_speed`` > 0 the steps are paced to at most that many times real time from step 1 on; a run
 that fell behind that pace by more than :data:`PACE_SLACK_STEPS` steps (a hold for the recorder,
 a slow answer, a machine stall) goes on at the pace from where it is instead of catching up in a
@@ -193,6 +199,10 @@ class LockstepScheduler:
     ``subscribers()`` is the number of matched ``/bam/joint_states`` subscriptions; ``gate``
     (:meth:`RecorderGate.hold`) is asked before each step whether a recorder holds it."""
 
+    RESEND_S = 0.02
+    """Start-up hold: the pause (s) between re-sends of an answered sample 0 while the graph or
+    a recorder is not there yet."""
+
     def __init__(
         self,
         period_ns: int,
@@ -206,6 +216,9 @@ class LockstepScheduler:
         stop: StopEvent,
         clock_ns: Callable[[], int] = time.monotonic_ns,
         gate: RecorderGate | None = None,
+        ready: Callable[[int], bool] | None = None,
+        end_ns: int = 0,
+        on_end: Callable[[], None] | None = None,
     ) -> None:
         self.period_ns = int(period_ns)
         self.timeout_s = float(timeout_s)
@@ -217,6 +230,12 @@ class LockstepScheduler:
         self._stop = stop
         self._clock = clock_ns
         self.gate = gate
+        self._ready = ready
+        self.end_ns = int(end_ns)
+        """The run's last sample is the first stamped at or after this (ns; 0: no end)."""
+        self._on_end = on_end
+        self.ended = False
+        """The last sample (``end_ns``) was stepped and answered: the run holds."""
         self.steps = 0
         self.timeouts = 0
         self.pace_restarts = 0
@@ -247,6 +266,9 @@ class LockstepScheduler:
                     if stop.is_set():
                         return
                     self.timeouts += 1
+                if self.end_ns and prev is not None and prev >= self.end_ns:
+                    self._hold_end()
+                    return
                 if hold is not None:
                     hold(now)
                     if stop.is_set():
@@ -270,14 +292,29 @@ class LockstepScheduler:
             self.running = False
 
     def _hold_start(self, stamp: int, republish: Callable[[], None]) -> None:
-        """Re-publish sample 0 until it is answered and enough subscribers are matched."""
+        """Re-publish sample 0 until it is answered, enough subscribers are matched and
+        ``ready`` (module docstring)."""
         deadline = self._clock() + self.startup_timeout_ns
-        while (
-            not self._stop.is_set()
-            and self._clock() < deadline
-            and not (self._wait_answer(stamp, 0.1) and self._subscribers() >= self.wait_subscribers)
-        ):
+        ready = self._ready
+        stop = self._stop
+        while not stop.is_set() and self._clock() < deadline:
+            if not self._wait_answer(stamp, 0.1):
+                republish()
+                continue
+            if self._subscribers() >= self.wait_subscribers and (ready is None or ready(stamp)):
+                return
+            # answered; the graph or a recorder is not there yet: re-send at a polite rate (a
+            # busy loop of re-sends starves the executors that are to tell us they are there)
+            stop.wait(self.RESEND_S)
             republish()
+
+    def _hold_end(self) -> None:
+        """The last sample is stepped and answered: say so, then hold until ``stop``."""
+        self.ended = True
+        if self._on_end is not None:
+            self._on_end()
+        while not self._stop.wait(0.5):
+            pass
 
     def health(self) -> Health:
         """The ``<driver>: loop`` status in lockstep: steps, timeouts, steps per second (wall
@@ -291,7 +328,8 @@ class LockstepScheduler:
             "pace_restarts": self.pace_restarts,
             "steps_per_s": self.steps / max(elapsed * 1e-9, 1e-9),
             "sim_time_s": self.steps * self.period_ns * 1e-9,
+            "ended": self.ended,
         }
         if self.gate is not None:
             values.update(self.gate.health(self.stamp(self.steps)))
-        return Health(values, OK if self.running else ERROR)
+        return Health(values, OK if self.running else ERROR, "ended: holding" if self.ended else "")

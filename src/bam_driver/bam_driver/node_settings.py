@@ -112,12 +112,28 @@ class DriverNodeSettings:
         range=(0.0, 3600.0),
         read_only=True,
     )
+    lockstep_end_s: float = spec(
+        0.0,
+        "lockstep: the run's last sample is the first stamped at or after this device time; "
+        "the driver then holds it (the device's time stands still) until stopped, so a run "
+        "ends at the same sample whenever it is stopped (0 = no end)",
+        unit="s (sim time)",
+        range=(0.0, 1e6),
+        read_only=True,
+    )
     lockstep_wait_subscribers: int = spec(
         1,
         "lockstep: hold the first sample until this many "
         "/bam/joint_states subscriptions are matched (e.g. 2 = "
         "controller + a recorder)",
         range=(0, 100),
+        read_only=True,
+    )
+    lockstep_wait_recorder: bool = spec(
+        False,
+        "lockstep: hold the first sample until a recorder says it has written it on every "
+        "stream (/bam/recorder/progress), so a recording starts with the run's first sample; "
+        "false: wait so only for a recorder already matched",
         read_only=True,
     )
     lockstep_recorder_window_s: float = spec(

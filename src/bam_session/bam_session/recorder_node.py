@@ -26,6 +26,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
@@ -45,6 +46,7 @@ from bam_msgs_py.run_node import BackgroundSpinner, use_bam_dds_profile
 from bam_session.parameter_client import ParameterCollector
 from bam_session.recording import (
     DriverMissed,
+    FirstProgress,
     ParameterLedger,
     SessionCut,
     recorded_node,
@@ -90,12 +92,17 @@ class RecorderNode(Node):
         self._params = ParameterCollector(f"{NodeNames.RECORDER}_params", self.context)
         self._progress = Time()
         self._through: int | None = None  # the newest progress published (ns)
+        self._first = FirstProgress()
         self.taken_unwoken = 0
         """Stream messages the progress timer found in their readers with no callback pending
         (:meth:`_take_pending`)."""
         self._pub_progress = self.create_publisher(Time, Topics.RECORDER_PROGRESS, STATE_QOS)
-        self.create_timer(0.5, self._adapt_qos)
-        self.create_timer(0.05, self._report_progress)
+        # Steady clock: on sim time a lockstep driver that holds (for this recorder, or its
+        # first sample until this recorder has it) stops the clock, and a progress timer on it
+        # would never say the progress that releases the driver.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.5, self._adapt_qos, clock=steady)
+        self.create_timer(0.05, self._report_progress, clock=steady)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
@@ -237,11 +244,23 @@ class RecorderNode(Node):
             return
         for topic in STREAM_TOPICS:
             self.taken_unwoken += self._take_pending(topic)
+        # Until the first progress, every stream with a matched publisher must have its first
+        # sample written, for FirstProgress.settle_s: a lockstep driver holds its first sample
+        # until then (it re-sends it, and the graph answers it again), so a reader that matched
+        # late, or a publisher matched a moment later, still records it.
+        first = self._through is None
+        expected = (
+            [t for t in STREAM_TOPICS if self._subs[t].get_publisher_count() > 0] if first else ()
+        )
+        now = time.monotonic()
         through = recorded_through(
             {t: c.last_stamp_ns for t, c in self._writer.summary.streams.items()},
             self._cut.last_arrival,
-            time.monotonic(),
+            now,
+            expected=expected,
         )
+        if first and not self._first.ready(through is not None, now):
+            return
         if through is not None:
             self._through = through if self._through is None else max(self._through, through)
         # Said again while no stream is live: a lockstep driver that missed the last one would

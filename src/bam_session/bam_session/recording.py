@@ -13,7 +13,8 @@ keeps, and how many cycles the driver skipped itself (no ROS import).
 - :class:`DriverMissed`: the driver's missed-deadline count from its ``loop`` status (1 Hz), so
   the summary can tell cycles the driver never ran from samples lost on the way.
 - :func:`recorded_through`: the recorder's progress, the newest sample stamp written on every
-  live stream, which a lockstep driver paces itself on (``bam_driver.lockstep.RecorderGate``).
+  live stream, which a lockstep driver paces itself on (``bam_driver.lockstep.RecorderGate``)
+  and holds its first sample for (:class:`FirstProgress`: when the first progress may go out).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from bam_msgs_py.names import STREAM_TOPICS, NodeNames
 __all__ = [
     "PARAMETER_NODES",
     "DriverMissed",
+    "FirstProgress",
     "ParameterLedger",
     "SessionCut",
     "recorded_node",
@@ -93,16 +95,44 @@ class SessionCut:
         return self._clock() - t0
 
 
+class FirstProgress:
+    """When the recorder may say its first progress (steady s): once every stream with a
+    publisher has its first sample written (:func:`recorded_through`'s ``expected``), and that
+    has held for ``settle_s``. A lockstep driver holds its first sample until that progress and
+    re-sends it meanwhile, so a publisher this recorder discovers a moment later (the graph's
+    endpoints are announced one by one) still gets its first sample recorded."""
+
+    def __init__(self, settle_s: float = 1.0) -> None:
+        self.settle_s = settle_s
+        self._since: float | None = None
+
+    def ready(self, complete: bool, now_s: float) -> bool:
+        """``complete``: every expected stream has its first sample now; whether the first
+        progress may go out."""
+        if not complete:
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = now_s
+        return now_s - self._since >= self.settle_s
+
+
 def recorded_through(
     last_stamps: Mapping[str, int | None],
     last_arrival_s: Mapping[str, float],
     now_s: float,
     live_s: float = 1.0,
+    expected: Iterable[str] = (),
 ) -> int | None:
     """The newest sample stamp (ns) up to which every live stream is written: the smallest of
     the streams' last header stamps (``last_stamps``), over the streams that had a message in the
     last ``live_s`` (``last_arrival_s``, steady s; a stream whose publisher is gone no longer
-    counts). None while no stream is live."""
+    counts). None while no stream is live, or while a stream of ``expected`` has no message yet
+    (the recorder names the streams that have a publisher until its first progress: a reader
+    that matched late has not written the first sample, and a lockstep driver holds that sample
+    until the progress says it is written)."""
+    if any(last_stamps.get(t) is None for t in expected):
+        return None
     live = [
         stamp
         for topic, stamp in last_stamps.items()
