@@ -93,14 +93,67 @@ def test_disabled_sends_zeros_and_reenable_resets_and_ramps():
     assert s.controller.ramp == ramp
 
 
-def test_a_mode_change_ramps_in_and_says_so():
-    s, log = stage()
+def test_a_mode_change_takes_effect_at_the_next_sample_and_ramps_in():
+    switched: list[str] = []
+    log = RecordingLog()
+    s = CommandStage(
+        ControllerParams().with_changes(assembly="same_sample"),
+        log,
+        on_switch=lambda: switched.append(f"{s.mode} {s.health().values['mode_since_ns']}"),
+    )
+    s.set_ve_publishers(1)
     sample(s, MS)
+    assert s.health().values["mode_since_ns"] == MS  # the first sample stepped
     assert not s.set_params(s.controller.params.with_changes(kp=(1.0, 1.0, 1.0)))
     assert s.controller.ramp == 1.0
-    assert s.set_params(s.controller.params.with_changes(mode="off"))
-    assert s.controller.ramp == 0.0 and s.health("off").values["mode"] == "off"
+    assert s.set_params(s.params.with_changes(mode="off"))
+    assert s.mode == "on" and s.health().values["mode_pending"] == "off" and not switched
+    assert s.controller.params.kp == (1.0, 1.0, 1.0)  # the other parameters apply at once
+    sample(s, 2 * MS)
+    assert switched == [f"off {2 * MS}"] and s.controller.ramp < 0.1  # the status said it
+    v = s.health().values
+    assert v["mode"] == "off" and v["mode_pending"] == "" and v["mode_since_ns"] == 2 * MS
     assert ("info", "controller parameters changed") in log.lines
+
+
+def _effort(commands):
+    (cmd,) = commands
+    return cmd[1]
+
+
+def test_a_switch_scheduled_ahead_lands_on_the_first_sample_after_its_device_time():
+    """``mode_switch_after_s``: the switch is asked whenever (here at once, 5 ms ahead) and
+    lands on one sample, the first stamped after it; the old mode is stepped until then."""
+    s, _ = stage(mode="off")
+    ref_off = InteractionController(s.controller.params)
+    assert s.set_params(s.params.with_changes(mode="on", mode_switch_after_s=0.005))
+    for k in range(1, 6):
+        assert _effort(sample(s, k * MS)) == ref_off.step_lists(0.001, Q, QD, FU, FVE)[0]
+        assert s.mode == "off" and s.health().values["mode_since_ns"] == MS
+    ref_on = InteractionController(s.params)  # fresh integrators, ramp from 0
+    ref_on.start_ramp()
+    for k in range(6, 9):
+        assert _effort(sample(s, k * MS)) == ref_on.step_lists(0.001, Q, QD, FU, FVE)[0]
+    assert s.mode == "on" and s.health().values["mode_since_ns"] == 6 * MS
+    # asking for the stepped mode again cancels a pending switch
+    assert s.set_params(s.params.with_changes(mode="off", mode_switch_after_s=1.0))
+    assert not s.set_params(s.params.with_changes(mode="on"))
+    sample(s, 1001 * MS)
+    assert s.mode == "on" and s.health().values["mode_since_ns"] == 6 * MS
+
+
+def test_mode_since_follows_the_enable_state():
+    s, _ = stage()
+    sample(s, MS)
+    s.set_enabled(False)
+    sample(s, 2 * MS)
+    assert s.health().values["mode_since_ns"] == 2 * MS
+    s.set_enabled(False)  # no change: no new segment
+    sample(s, 3 * MS)
+    assert s.health().values["mode_since_ns"] == 2 * MS
+    s.set_enabled(True)
+    sample(s, 4 * MS)
+    assert s.health().values["mode_since_ns"] == 4 * MS
 
 
 def test_new_timeouts_reach_the_assembler_and_the_watchdog():
@@ -128,15 +181,15 @@ def test_a_refused_step_is_counted_and_sends_nothing():
     assert sample(s, MS, q=[0.0, math.nan, 0.7]) == []
     assert s.counts["step_errors"] == 1 and s.counts["steps"] == 0
     assert log.lines[-1][0] == "warning" and log.lines[-1][1].startswith("step_errors")
-    assert s.health("on").level == WARN
+    assert s.health().level == WARN
 
 
 def test_rejected_inputs_are_counted_logged_and_make_the_status_warn():
     s, log = stage()
-    assert s.health("on").level == OK
+    assert s.health().level == OK
     s.reject("rejected_wrench", "wrench: frame_id 'x' != expected 'bam_ft_sensor'")
     assert s.wrench(10**12, FU, 0) == []  # from the future
-    h = s.health("on")
+    h = s.health()
     assert h.level == WARN and h.message == "2 rejected inputs"
     assert h.values["rejected_wrench"] == 1 and h.values["rejected_stamp_future"] == 1
     assert "future" in h.values["last_error"]
@@ -154,7 +207,7 @@ def test_stale_sensors_drop_the_pending_sample_and_make_the_status_error():
     assert s.watchdog.stale and s.watchdog.stale_events == 1
     assert log.lines[-1][0] == "warning" and "no joint state for 499 ms" in log.lines[-1][1]
     assert s.ve_force(2 * MS, FVE, 2 * MS) == []  # the pending sample was dropped
-    h = s.health("on")
+    h = s.health()
     assert h.level == ERROR and h.values["stale"] is True and h.values["stale_events"] == 1
     sample(s, 3 * MS, steady=1.6)
     assert not s.watchdog.stale and ("info", "sensor data back: resuming control") in log.lines
@@ -192,7 +245,7 @@ def test_health_values():
     t0 = time.perf_counter_ns()
     (cmd,) = sample(s, MS)
     s.sent(cmd, t0)
-    v = s.health("on").values
+    v = s.health().values
     for key in ("mode", "enabled", "ve_publishers", "free_yaw", "motor_mode", "ramp", "samples"):
         assert key in v
     assert v["samples"] == 1 and v["step_p50_us"] > 0.0
@@ -202,7 +255,7 @@ def test_health_values():
 def test_disabled_status_warns(enabled):
     s, _ = stage()
     s.set_enabled(enabled)
-    h = s.health("on")
+    h = s.health()
     assert (h.level, h.message) == ((OK, "") if enabled else (WARN, "disabled"))
 
 
@@ -218,9 +271,9 @@ def test_assembly_auto_is_same_sample_on_sim_time_newest_ve_in_real_time():
         # sample 2 without its f_ve: real time steps it at once, lockstep waits
         out = [*s.wrench(2 * MS, FU, 2 * MS), *s.joint_state(2 * MS, Q, QD, 2 * MS, 0.002)]
         assert len(out) == (1 if s is rt else 0)
-    assert rt.health("on").values["assembly"] == "newest_ve"
-    assert rt.health("on").values["ve_age_p50_us"] == 1000.0
-    assert lock.health("on").values["ve_age_p99_us"] == 0.0
+    assert rt.health().values["assembly"] == "newest_ve"
+    assert rt.health().values["ve_age_p50_us"] == 1000.0
+    assert lock.health().values["ve_age_p99_us"] == 0.0
     # an explicit mode wins over the time source, also as a runtime change
     lock.set_params(ControllerParams().with_changes(assembly="newest_ve"))
     assert lock.assembler.mode == "newest_ve"

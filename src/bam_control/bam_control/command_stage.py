@@ -13,8 +13,15 @@ only parses messages, calls it and publishes what it returns):
   that step's command again, not a second step (``answers_resent``): the driver may have
   refused the first one (its one-commander rule while discovery had not named us yet);
 - enabled: the controller's actuator command; disabled: all-zero efforts (still one per
-  sample). Re-enabling resets the integrators and starts the enable ramp; a parameter change
-  that switches the mode starts the ramp too (no bump);
+  sample). Re-enabling resets the integrators and starts the enable ramp;
+- a parameter change that switches the mode takes effect at a sample: the first one stamped
+  after ``mode_switch_after_s`` (device time; 0 or a time passed: the next sample), whenever the
+  change was asked, so a switch scheduled ahead lands on the same sample in every lockstep run
+  of a seed. Until then the other parameters apply and the old mode is stepped; at that sample
+  the integrators reset and the enable ramp starts (no bump), and ``on_switch`` is called (the
+  node publishes its status at once). The status says the mode stepped, the stamp of the first
+  sample stepped in that mode and enable state (``mode_since_ns``: where a recording's segment
+  starts) and a pending switch (``mode_pending``);
 - a step the controller refuses (``ValueError``) is counted (``step_errors``), no command;
 - the stale-sensor watchdog (:class:`~bam_control.sample_assembler.SensorWatchdog`, steady
   clock): stale → the pending sample is dropped and nothing is commanded until the next sample.
@@ -34,6 +41,7 @@ one a second).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 from bam_control.interaction_controller import InteractionController
@@ -71,10 +79,26 @@ _KIND = ("steps_partial", "steps_complete")
 class CommandStage:
     """Sample assembly, the controller step and the node's switches (module docstring)."""
 
-    def __init__(self, params: ControllerParams, log: Log, *, sim_time: bool = False) -> None:
+    def __init__(
+        self,
+        params: ControllerParams,
+        log: Log,
+        *,
+        sim_time: bool = False,
+        on_switch: Callable[[], None] | None = None,
+    ) -> None:
         """``sim_time``: the node runs on simulated time (lockstep; ``assembly: auto`` then
-        assembles same-sample sets)."""
+        assembles same-sample sets). ``on_switch()``: called at the sample a mode change takes
+        effect (module docstring)."""
         self.controller = InteractionController(params)
+        self.params = params
+        """The parameters in force; ``params.mode`` is the mode asked for, :attr:`mode` the
+        one stepped (they differ while a switch is pending)."""
+        self.mode_since_ns: int | None = None
+        """Stamp (ns) of the first sample stepped in the present mode and enable state."""
+        self._since_due = True
+        self._switch_after_ns: int | None = None  # a pending mode change: after this stamp
+        self._on_switch = on_switch
         self.sim_time = sim_time
         self.assembler = SampleAssembler(
             params.sensor_timeout_s,
@@ -94,19 +118,45 @@ class CommandStage:
         self._answer: Command | None = None  # the last step's command (for a re-sent sample)
 
     # ------------------------------------------------------------------ switches
+    @property
+    def mode(self) -> str:
+        """The mode stepped ("on"/"off")."""
+        return self.controller.params.mode
+
     def set_params(self, params: ControllerParams) -> bool:
-        """Apply validated parameters (no jump in u); True if the mode changed (the enable ramp
-        starts, and the status should go out at once)."""
-        old_mode = self.controller.params.mode
-        self.controller.set_params(params)
+        """Apply validated parameters (no jump in u); a change of mode is scheduled for the
+        first sample stamped after ``params.mode_switch_after_s`` (module docstring). True if a
+        mode change is pending (asking for the mode stepped cancels one)."""
+        self.params = params
+        stepped = self.mode
+        self.controller.set_params(
+            params if params.mode == stepped else params.with_changes(mode=stepped)
+        )
         self.assembler.set_timeouts(params.sensor_timeout_s, params.ve_timeout_s)
         self.assembler.set_mode(assembly_mode(params.assembly, self.sim_time))
         self.watchdog.timeout_s = params.sensor_timeout_s
         self._log.info("controller parameters changed")
-        if params.mode == old_mode:
+        if params.mode == stepped:
+            self._switch_after_ns = None
             return False
-        self.controller.start_ramp()
+        self._switch_after_ns = round(params.mode_switch_after_s * 1e9)
+        when = (
+            f"after device time {params.mode_switch_after_s:.6f} s"
+            if params.mode_switch_after_s > 0.0
+            else "from the next sample"
+        )
+        self._log.info(f"mode {params.mode} {when}")
         return True
+
+    def _switch_mode(self, stamp_ns: int) -> None:
+        """The pending mode change takes effect at the sample stamped ``stamp_ns``."""
+        self._switch_after_ns = None
+        self.controller.set_params(self.params)  # the mode changes: the integrators reset
+        self.controller.start_ramp()
+        self.mode_since_ns, self._since_due = stamp_ns, False
+        self._log.info(f"mode {self.mode} from the sample stamped {stamp_ns} ns")
+        if self._on_switch is not None:
+            self._on_switch()
 
     def set_enabled(self, want: bool) -> str:
         """``~/enable``: on a disabled → enabled edge reset the integrators and ramp in; the
@@ -114,6 +164,8 @@ class CommandStage:
         if want and not self.enabled:
             self.controller.reset()
             self.controller.start_ramp()
+        if want != self.enabled:
+            self._since_due = True
         self.enabled = want
         message = "enabled" if want else "disabled: all-zero commands"
         self._log.info(message)
@@ -191,6 +243,11 @@ class CommandStage:
             self.controller.reset()
         out: list[Command] = []
         for step in a.steps:
+            after = self._switch_after_ns
+            if after is not None and step.stamp_ns > after:
+                self._switch_mode(step.stamp_ns)
+            if self._since_due:
+                self.mode_since_ns, self._since_due = step.stamp_ns, False
             if not self.enabled:
                 out.append((step.stamp_ns, _ZERO4, _KIND[step.complete]))
                 continue
@@ -208,14 +265,17 @@ class CommandStage:
         return out
 
     # ------------------------------------------------------------------ status
-    def health(self, mode: str) -> Health:
-        """The node's state status (``mode`` "on"/"off" as the bag analysis reads it)."""
+    def health(self) -> Health:
+        """The node's state status: ``mode`` (stepped, "on"/"off"), ``enabled`` and
+        ``mode_since_ns`` as the bag analysis reads them (``bam_experiments.bag_analysis.
+        segments``), ``mode_pending`` ("" or the mode asked for, not yet stepped)."""
         out = self._last_out  # (actuator, u, u_raw, e, free, motor_mode, F)
         free = out[4] if out is not None else (False, False, False)
         counts = {**self.counts, **self.assembler.counts}
         counts["stale_events"] = self.watchdog.stale_events
         values: dict[str, Any] = {
-            "mode": mode,
+            "mode": self.mode,
+            "mode_pending": self.params.mode if self._switch_after_ns is not None else "",
             "assembly": self.assembler.mode,
             "enabled": self.enabled,
             "stale": self.watchdog.stale,
@@ -230,6 +290,8 @@ class CommandStage:
             **self.exec.snapshot("step"),
             **self.assembler.ve_age.snapshot("ve_age"),
         }
+        if self.mode_since_ns is not None:
+            values["mode_since_ns"] = self.mode_since_ns
         if self.watchdog.stale:
             return Health(values, ERROR, "ERROR: sensor data stale, not commanding")
         bad = sum(counts[k] for k in _BAD_INPUTS)

@@ -31,7 +31,9 @@ Services: ``~/enable`` (std_srvs/SetBool; disabled → all-zero commands, still 
 re-enable resets the integrators and starts the enable ramp) and ``~/reset`` (std_srvs/Trigger).
 Every :class:`ControllerParams` field is a ROS parameter (descriptors from its metadata); a set is
 validated by ControllerParams (an invalid value is rejected with the reason, the old value stays)
-and applied with ``InteractionController.set_params`` (no jump in u).
+and applied with ``InteractionController.set_params`` (no jump in u); a change of ``mode`` takes
+effect at the first sample stamped after ``mode_switch_after_s`` (set both in one request to
+schedule a switch at a device-time instant: ``bam demo`` does).
 """
 
 from __future__ import annotations
@@ -67,7 +69,12 @@ class ControllerNode(Node):
             on_change=self._on_params,
         )
         sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.stage = CommandStage(self._params.value, self.get_logger(), sim_time=sim_time)
+        self.stage = CommandStage(
+            self._params.value,
+            self.get_logger(),
+            sim_time=sim_time,
+            on_switch=lambda: self._diag.publish_now(),
+        )
         self.controller = self.stage.controller
         self._now_ns = clock_ns(self.get_clock())
         self._pub = self.create_publisher(JointState, Topics.COMMAND, STREAM_PUB_QOS)
@@ -87,7 +94,7 @@ class ControllerNode(Node):
         self.stage.set_ve_publishers(self.count_publishers(Topics.VE_WRENCH))
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
-            lambda: health_status(f"{self.get_name()}: state", self.stage.health(self.params.mode)),
+            lambda: health_status(f"{self.get_name()}: state", self.stage.health()),
             "state",
         )
 
@@ -97,10 +104,10 @@ class ControllerNode(Node):
         return self._params.value
 
     def _on_params(self, p: ControllerParams) -> None:
-        if self.stage.set_params(p):
-            # A new mode comes on like an enable (ramped in, no bump), and /diagnostics says so at
-            # once, so a recording's segments start where the mode really changed.
-            self._diag.publish_now()
+        # A new mode comes on at the first sample stamped after mode_switch_after_s, like an
+        # enable (ramped in, no bump); the stage then calls on_switch: /diagnostics says so at
+        # once, with the sample it took effect at (mode_since_ns).
+        self.stage.set_params(p)
 
     def _srv_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
         resp.message = self.stage.set_enabled(bool(req.data))

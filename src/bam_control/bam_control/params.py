@@ -79,6 +79,14 @@ class ControllerParams:
         '"on": interaction control (10)-(12) with compensation; "off": the paper\'s open '
         "loop (Sec. 4.1), brakes at Kb·|Jᵀ f_ve|, motor 0, no compensation",
     )
+    mode_switch_after_s: float = spec(
+        0.0,
+        "a change of mode takes effect at the first sample stamped after this device time "
+        "(the samples' clock: sim time in lockstep, ROS time in real time), so a switch "
+        "scheduled ahead lands on one sample whenever it was asked; 0 = the next sample",
+        unit="s",
+        range=(0.0, 1e10),
+    )
     kp: Vec3 = spec(
         (3.0, 3.0, 5.0),
         "Kp of (10); Table III has 1, 1, 1 (retuned for the calibrated brakes, README)",
