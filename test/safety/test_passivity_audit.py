@@ -253,6 +253,9 @@ def test_guard_figures_from_diagnostics() -> None:
     assert g["guard_clamped"] == 3 and g["tank_level_j"] == 0.4 and g["tank_min_level_j"] == 0.3
     assert g["reports"] == 2 and g["enabled"] is True
     assert guard_figures([(1, {"x: state": {}})]) is None
+    # a guard that tracks its own minimum over every cycle: that one, not the statuses' lowest
+    diags[1][1]["bam_driver: guard"] = dict(vals, tank_min_level_j="0.125")
+    assert guard_figures(diags)["tank_min_level_j"] == 0.125  # type: ignore[index]
 
 
 def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:

@@ -51,6 +51,7 @@ def guard_health(guard: PassivityGuard) -> Health:
         "guard_clamped": st.clamped,
         "tank_limited": st.tank_limited,
         "tank_level_j": st.tank_level_j,
+        "tank_min_level_j": st.tank_min_level_j,
         "tank_max_j": guard.params.tank_max_j,
         "injected_j": st.injected_j,
         "credited_j": st.credited_j,

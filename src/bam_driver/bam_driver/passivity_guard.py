@@ -217,6 +217,8 @@ class GuardState:
     clamped: int = 0
     tank_limited: int = 0
     tank_level_j: float = 0.0
+    tank_min_level_j: float = 0.0
+    """The lowest tank level of the session (J), every cycle counted."""
     injected_j: float = 0.0
     """∫ max(P, 0) dt: non-conservative energy the motor put in (J)."""
     net_motor_j: float = 0.0
@@ -237,7 +239,7 @@ class EnergyTank:
         self._max = params.tank_max_j
         self._low = params.tank_low_j
         self.state = state
-        state.tank_level_j = params.tank_initial_j
+        state.tank_level_j = state.tank_min_level_j = params.tank_initial_j
 
     def scale(self) -> float:
         """Factor in [0, 1] on the friction part of the envelope: 1 while the tank is above its
@@ -265,6 +267,8 @@ class EnergyTank:
         st.credited_j += dissipation * dt_s
         level = st.tank_level_j + (dissipation - power) * dt_s
         st.tank_level_j = level if level < self._max else self._max
+        if level < st.tank_min_level_j:
+            st.tank_min_level_j = level
 
 
 class PassivityGuard:

@@ -451,6 +451,7 @@ _GUARD_KEYS = (
     "guard_clamped",
     "tank_limited",
     "tank_level_j",
+    "tank_min_level_j",
     "tank_max_j",
     "injected_j",
     "credited_j",
@@ -462,7 +463,8 @@ _GUARD_KEYS = (
 
 def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str, Any] | None:
     """The driver's passivity guard / energy tank as its last ``<driver>: guard`` status said
-    (cumulative over the driver's life), with the lowest tank level seen; None without one."""
+    (cumulative over the driver's life), with the lowest tank level: the guard's own over every
+    cycle (``tank_min_level_j``), else the lowest its statuses showed; None without one."""
     last: dict[str, Any] | None = None
     low = math.inf
     reports = 0
@@ -491,7 +493,8 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
     if last is None:
         return None
     last["reports"] = reports
-    last["tank_min_level_j"] = low if math.isfinite(low) else None
+    if not isinstance(last.get("tank_min_level_j"), float):
+        last["tank_min_level_j"] = low if math.isfinite(low) else None
     return last
 
 
