@@ -61,6 +61,64 @@ def test_demo_runs_off_then_on_and_stops_cleanly(sim_demo):
     assert (out / "bag" / "metadata.yaml").is_file()
 
 
+def _deterministic(doc: dict) -> dict:
+    """metrics.json without what the wall clock decides (issue #19: two lockstep runs of a seed
+    give the same metrics, wall times aside): the output paths; the loop timing; the number of
+    /diagnostics messages and of guard reports (the driver's statuses go out on the wall clock);
+    how often the driver re-sent its first sample while the graph came up; and the state topics
+    the recorder catches from whenever its reader matched (/parameter_events, the first
+    /bam/actuator_state: neither is re-sent)."""
+    doc = json.loads(json.dumps(doc))
+    doc.pop("bag")
+    doc.pop("loop_timing")
+    doc["guard"].pop("reports")
+    rec = doc["recording"]
+    rec.pop("path")
+    for counts in (doc["counts"], rec["counts"]):
+        for topic in ("/diagnostics", "/parameter_events", "/bam/actuator_state"):
+            counts.pop(topic, None)
+    for stream in rec["streams"].values():
+        stream.pop("resent")
+    return doc
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_two_lockstep_demos_of_a_seed_give_the_same_metrics(sim_demo, tmp_path, ros_domain_id):
+    """The switch is scheduled for a device-time instant and the lockstep run ends at one:
+    the same seed gives the same segments, metrics, passivity audit and guard figures."""
+    out, by_mode, _ = sim_demo
+    again, _ = _demo(tmp_path / "again", ros_domain_id)
+    assert again == by_mode
+    first = json.loads((out / "metrics.json").read_text())
+    second = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    assert _deterministic(first) == _deterministic(second)
+    segs = first["segments"]
+    assert [s["control"] for s in segs] == ["off", "on"]
+    assert [s["t_start_s"] for s in segs] == pytest.approx([0.0, float(DURATION_S)])
+    assert [s["n_samples"] for s in segs] == [8000, 8000]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_prints_the_table_of_bam_analyze_on_its_bag(sim_demo, tmp_path):
+    """One analysed window: ``bam analyze`` on the demo's bag prints the demo's table, digit
+    for digit."""
+    out, _, stdout = sim_demo
+    proc = subprocess.run(
+        [BAM, "analyze", str(out / "bag"), "--out", str(tmp_path / "a")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    table = [ln for ln in stdout.splitlines() if ln.startswith("|")]
+    assert len(table) == 4 and "| ITAE (N·s², on 34.8 s) | paper |" in table[0]
+    analyzed = proc.stdout.splitlines()
+    start = analyzed.index(table[0])
+    assert analyzed[start : start + 4] == table
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_demo_over_can_gives_the_sim_metrics(sim_demo, tmp_path, ros_domain_id):

@@ -6,12 +6,18 @@
 2. Starts the session recorder (its own process, MCAP bag) and the graph — driver (sim backend,
    lockstep: reproducible and immune to machine stalls), controller, viscous VE and task — composed
    in one process (``container``) or as separate processes (``--layout separate``).
-3. Runs the trial with control off for ``--duration`` seconds of device time, switches the
-   controller to mode ``on`` through its parameter service, runs as long again.
+3. Runs the trial with control off for ``--duration`` seconds of device time and as long again
+   with control on: the switch is scheduled through the controller's parameter service at the
+   start (``mode: on`` after ``mode_switch_after_s`` = ``--duration``), so it lands on the first
+   sample stamped after that device time, and in lockstep the driver ends the run at twice it
+   (``lockstep_end_s``): two lockstep runs of a seed record the same samples and give the same
+   metrics.
 4. Stops the recorder (it stores the nodes' parameters in force in the bag), then the graph
    (SIGINT: every node exits, the driver applies the safe command, motor 0), and checks both.
-5. Analyses the bag (:mod:`bam_experiments.bag_analysis`): per controller mode the damping
-   regression ± SE and R², RMS force error and ITAE; prints the table beside the paper's numbers,
+5. Analyses the bag as ``bam analyze`` does (:mod:`bam_experiments.bag_analysis`, the one
+   analysed window): per controller mode the damping regression ± SE and R², RMS force error
+   and ITAE (joint units, ITAE on the paper's trial length); prints ``bam analyze``'s table
+   beside the paper's numbers,
    then the session's passivity audit (the verdict at the user's port, and the motor's net work
    against the friction dissipated: :func:`bam_experiments.analysis.passivity_audit`), and writes
    ``report.md``, ``metrics.json`` and the figures.
@@ -53,8 +59,8 @@ if TYPE_CHECKING:
     from bam_bringup.demo_operator import DemoOperator
 
 COMMANDED_DAMPING = 44.0
-SWITCH_MARGIN_S = 0.5
-"""Device time (s) control on runs beyond duration_s after the switch (/clock lag)."""
+END_TIMEOUT_S = 30.0
+"""Wall time (s) the demo waits for the lockstep driver's word that its last sample is in."""
 
 
 @dataclass
@@ -100,7 +106,15 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
     lock = opts.lockstep
     driver: dict[str, Any] = {"sim_config": str(sim_path), "seed": opts.seed, "lockstep": lock}
     if lock:
-        driver.update({"lockstep_wait_subscribers": wait_for, "lockstep_max_speed": opts.max_speed})
+        # the run ends at a device-time instant: two runs of a seed hold the same samples
+        driver.update(
+            {
+                "lockstep_wait_subscribers": wait_for,
+                "lockstep_max_speed": opts.max_speed,
+                "lockstep_end_s": 2.0 * opts.duration_s,
+                "lockstep_wait_recorder": True,  # the bag starts with the run's first sample
+            }
+        )
     if opts.backend == "can":
         from bam_sim.firmware.loopback import driver_channels, write_loopback_map
 
@@ -303,23 +317,24 @@ def run_demo(opts: DemoOptions) -> int:
 
         op = DemoOperator()
         deadline = time.monotonic() + opts.timeout_s
-        _wait_sim_time(
-            op, opts.duration_s, procs, [*names, "recorder"], stop, deadline, "control off"
+        # The switch is scheduled now, ahead of its device time: the controller steps the first
+        # sample stamped after duration_s in mode on, whenever this request arrived.
+        op.schedule_controller_mode(
+            "on", op.device_stamp_s(opts.duration_s, opts.lockstep, opts.timeout_s)
         )
-        op.set_controller_mode("on")
-        # The switch landed at about now (device time; the operator's /clock may trail it by a
-        # few samples, hence the margin): control on runs a whole duration_s from it, and each
-        # segment is analysed over its first duration_s (analyze_bag's window), so the metrics
-        # do not depend on how late the switch landed.
-        _wait_sim_time(
-            op,
-            op.sim_time_s + opts.duration_s + SWITCH_MARGIN_S,
-            procs,
-            [*names, "recorder"],
-            stop,
-            deadline,
-            "control on",
-        )
+        if op.sim_time_s >= opts.duration_s:
+            raise RuntimeError("the mode switch was scheduled after its device time")
+        watched = [*names, "recorder"]
+        _wait_sim_time(op, opts.duration_s, procs, watched, stop, deadline, "control off")
+        _wait_sim_time(op, 2.0 * opts.duration_s, procs, watched, stop, deadline, "control on")
+        if opts.lockstep:  # the driver's statuses of its last sample, then the recorder stops
+            end = time.monotonic() + END_TIMEOUT_S
+            while not op.driver_ended and time.monotonic() < min(end, deadline):
+                if stop.is_set():
+                    raise DemoInterrupted
+                time.sleep(0.05)
+            if not op.driver_ended:
+                raise RuntimeError("the lockstep driver did not report the end of its run")
     except DemoInterrupted:
         interrupted = True
         print("\n  interrupted: stopping the graph cleanly", file=sys.stderr, flush=True)
