@@ -485,3 +485,70 @@ def test_segments_start_where_the_mode_took_effect(demo_like_bag):
     result, _ = analyze_session(late)
     assert result["segments"][1]["n_samples"] == 6000 and result["segments"][0]["n_samples"] == 6400
     assert result["segments"][0]["metrics"] != ref["segments"][0]["metrics"]
+
+
+# ------------------------------------------------------------------ bam identify: friction trials
+
+
+def test_identify_refuses_a_bag_that_is_not_a_friction_trial(demo_like_bag, capsys):
+    """Issue #19: a viscous field with control toggling is not Table I's trial. bam identify
+    refuses it in one line naming every reason (exit 2); --force fits it under a warning."""
+    bag, _ = demo_like_bag
+    assert main(["identify", str(bag)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith("bam identify: error: ") and "is not a friction trial" in line
+    for why in ("a VE force on /bam/ve/wrench", "the controller in mode on", "brakes commanded"):
+        assert why in line, why
+    assert main(["identify", str(bag), "--force", "--json"]) == 0
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert doc["fc"] > 0 and len(doc["friction_trial"]["problems"]) >= 3
+    assert "WARNING: not a friction trial, fitted anyway (--force)" in captured.err
+
+
+def test_identify_accepts_the_friction_trial_and_says_what_it_cannot_see(
+    friction_trace, tmp_path, capsys
+):
+    """The Table I trial passes the check; a copy without its /bam/command stream still does,
+    with a warning that the brakes and the motor were not seen."""
+    from rosbags.rosbag2 import Reader, Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    from bam_experiments.sim_bag import write_trace_bag
+
+    path = tmp_path / "friction"
+    write_trace_bag(friction_trace, path, mode="off")
+    metrics, _ = identify_bag(path)
+    assert metrics["friction_trial"] == {"problems": [], "unverified": []}
+    store = get_typestore(Stores.ROS2_JAZZY)
+    copy = tmp_path / "no_command"
+    with (
+        Reader(path) as reader,
+        Writer(copy, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer,
+    ):
+        conns = {
+            c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
+            for c in reader.connections
+            if c.topic != Topics.COMMAND
+        }
+        for conn, ts, raw in reader.messages():
+            if conn.id in conns:
+                writer.write(conns[conn.id], ts, raw)
+    assert main(["identify", str(copy), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["friction_trial"]["problems"] == []
+    assert "warning: no /bam/command: brakes and motor not seen" in captured.err
+
+
+def test_a_friction_trial_needs_a_range_of_speeds(friction_bag):
+    """The carriage held nearly still (a tenth of the trial's speeds): too narrow a range."""
+    from bam_experiments.bag_analysis import friction_trial_check, load_session_data
+
+    data = load_session_data(friction_bag)
+    assert friction_trial_check(data, 0.0, [0.05, 0.1, 0.2, 0.4, 0.8]).ok
+    data.qd = data.qd * 0.1
+    (why,) = friction_trial_check(data, 0.0, [0.05, 0.1, 0.2, 0.4, 0.8]).problems
+    assert why.startswith("too narrow a range of speeds")

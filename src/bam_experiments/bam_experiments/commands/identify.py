@@ -1,7 +1,14 @@
 """``bam identify FILE.csv|BAG``: fit the friction model (1) to a linear-axis recording (Table I).
 
 A CSV file (columns t, r, force) or a session bag (folder, .mcap or .db3: t from the joint-state
-stamps, encoder r, tared F/T x); with ``--out DIR`` a Fig. 2-style plot is written for a bag."""
+stamps, encoder r, tared F/T x); with ``--out DIR`` a Fig. 2-style plot is written for a bag.
+
+A bag must hold a friction trial (Sec. 2.2: brakes and motor commanded off, no VE force, the
+controller never in mode on, a range of speeds:
+:func:`bam_experiments.bag_analysis.friction_trial_check`); anything else is refused with the
+reasons (exit 2), or fitted anyway with ``--force`` under a warning that names them. What the bag
+cannot show (no ``/bam/command``, no controller state) is said as a warning. A CSV is the
+user's word that it is one."""
 
 from __future__ import annotations
 
@@ -9,6 +16,7 @@ import argparse
 import csv
 import json
 import math
+import sys
 import unicodedata
 from pathlib import Path
 from typing import Any
@@ -49,6 +57,11 @@ def register(subparsers: Any) -> None:
         type=float,
         default=0.0,
         help="bag only: seconds dropped at the start (default 0)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="bag only: fit a bag that is not a friction trial anyway (warned, with the reasons)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -133,6 +146,22 @@ def run_bag(args: argparse.Namespace) -> int:
         bar.done()
         return error(str(exc), "bam identify")
     bar.done()
+    trial = metrics["friction_trial"]
+    if trial["problems"]:
+        why = "; ".join(trial["problems"])
+        if not args.force:
+            return error(
+                f"{args.file} is not a friction trial (Sec. 2.2: brakes and control off, no "
+                f"VE, a range of speeds): {why}; --force fits it anyway",
+                "bam identify",
+            )
+        print(
+            f"bam identify: WARNING: not a friction trial, fitted anyway (--force): {why}. "
+            "The estimates are not Table I's.",
+            file=sys.stderr,
+        )
+    for note in trial["unverified"]:
+        print(f"bam identify: warning: {note}", file=sys.stderr)
     if args.out:
         try:
             metrics["figure"] = str(friction_figure(metrics, extra, Path(args.out)))
