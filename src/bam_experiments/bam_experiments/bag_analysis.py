@@ -945,8 +945,10 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
     fig4 = fig4_force_velocity(
         [FieldPanel(f"Fig. 4 analog: {kind} VE, {axis} axis", axis, series, commanded)], out
     )
+    what = "force along r" if axis == "linear" else f"torque about {axis}"
     fig5 = fig5_force_tracking(
-        [FieldPanel("Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force", axis, series)], out
+        [FieldPanel(f"Fig. 5 analog: desired (−f_ve) vs measured (A f_u), {what}", axis, series)],
+        out,
     )
     return [fig4.name, fig5.name]
 
