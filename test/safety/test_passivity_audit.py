@@ -307,6 +307,9 @@ def test_guard_figures_from_diagnostics() -> None:
     later = [*diags, (3, {"bam_driver: guard": dict(vals, enabled="False")}), (4, diags[1][1])]
     assert guard_figures(later)["enabled"] is False
     assert guard_figures([(1, {"x: state": {}})]) is None
+    # a guard that tracks its own minimum over every cycle: that one, not the statuses' lowest
+    diags[1][1]["bam_driver: guard"] = dict(vals, tank_min_level_j="0.125")
+    assert guard_figures(diags)["tank_min_level_j"] == 0.125  # type: ignore[index]
 
 
 def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:

@@ -53,7 +53,7 @@ def guard_health(guard: PassivityGuard) -> Health:
         "guard_clamped": st.clamped,
         "tank_limited": st.tank_limited,
         "tank_level_j": st.tank_level_j,
-        "tank_min_j": min(st.tank_min_j, st.tank_level_j),
+        "tank_min_j": st.tank_min_j,
         "tank_initial_j": guard.params.tank_initial_j,
         "tank_max_j": guard.params.tank_max_j,
         "motor_work_j": st.motor_work_j,

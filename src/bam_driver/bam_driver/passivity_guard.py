@@ -257,8 +257,8 @@ class GuardState:
     tank_limited: int = 0
     """Clamps made while the tank limited the envelope (below its low level, or at its cap)."""
     tank_level_j: float = 0.0
-    tank_min_j: float = math.inf
-    """The lowest level the tank reached (J; ``inf`` before the first accounted period)."""
+    tank_min_j: float = 0.0
+    """The lowest level the tank reached (J), every cycle counted (its initial level at start)."""
     motor_work_j: float = 0.0
     """∫ F_m·ṙ dt: the motor's whole work on the carriage at the measured ṙ (J), hold included."""
     injected_j: float = 0.0
@@ -285,7 +285,7 @@ class EnergyTank:
         self._max = params.tank_max_j
         self._low = params.tank_low_j
         self.state = state
-        state.tank_level_j = params.tank_initial_j
+        state.tank_level_j = state.tank_min_j = params.tank_initial_j
 
     def scale(self) -> float:
         """Factor in [0, 1] on the friction part of the envelope: 1 while the tank is above its
