@@ -103,15 +103,15 @@ def test_tank_empties_under_sustained_injection_and_scales_compensation_down():
     for _ in range(5000):
         guard.filter(1e-3, 0.13, rdot, 0.0)
     assert guard.state.tank_level_j < 0.05
-    assert guard.state.tank_min_level_j == guard.state.tank_level_j  # every cycle counted
+    assert guard.state.tank_min_j == guard.state.tank_level_j  # every cycle counted
     _lo, hi = guard.envelope_n(rdot, 0.0)
     assert hi < 0.2 * guard.params.kc_max * guard.params.fc_hat_n
     assert guard.state.tank_limited > 0
     assert guard.state.injected_j <= 0.5 + guard.state.credited_j + 1e-6
-    low = guard.state.tank_min_level_j
+    low = guard.state.tank_min_j
     for _ in range(2000):  # moving with the motor off: the tank is charged again
         guard.filter(1e-3, 0.0, rdot, 0.0)
-    assert guard.state.tank_level_j > low + 0.001 and guard.state.tank_min_level_j == low
+    assert guard.state.tank_level_j > low + 0.001 and guard.state.tank_min_j == low
 
 
 def test_invalid_parameters_raise_with_reason():

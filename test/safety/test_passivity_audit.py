@@ -289,7 +289,6 @@ def test_guard_figures_from_diagnostics() -> None:
         "injected_j": "0.01",
         "credited_j": "1.5",
         "net_motor_j": "-0.2",
-        "tank_min_j": "0.25",
         "withheld_j": "0.001",
         "guard_cycles": "100",
         "enabled": "True",
@@ -302,14 +301,15 @@ def test_guard_figures_from_diagnostics() -> None:
     assert g is not None
     assert g["guard_clamped"] == 3 and g["tank_level_j"] == 0.4 and g["tank_min_level_j"] == 0.3
     assert g["reports"] == 2 and g["enabled"] is True
-    assert g["tank_min_j"] == 0.25 and g["withheld_j"] == 0.001
+    assert g["withheld_j"] == 0.001
     # a guard disabled in any report is reported disabled
     later = [*diags, (3, {"bam_driver: guard": dict(vals, enabled="False")}), (4, diags[1][1])]
     assert guard_figures(later)["enabled"] is False
     assert guard_figures([(1, {"x: state": {}})]) is None
     # a guard that tracks its own minimum over every cycle: that one, not the statuses' lowest
-    diags[1][1]["bam_driver: guard"] = dict(vals, tank_min_level_j="0.125")
-    assert guard_figures(diags)["tank_min_level_j"] == 0.125  # type: ignore[index]
+    diags[1][1]["bam_driver: guard"] = dict(vals, tank_min_j="0.125")
+    own = guard_figures(diags)
+    assert own["tank_min_j"] == 0.125 and own["tank_min_level_j"] == 0.125  # type: ignore[index]
 
 
 def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:
