@@ -31,7 +31,9 @@ Services: ``~/enable`` (std_srvs/SetBool; disabled → all-zero commands, still 
 re-enable resets the integrators and starts the enable ramp) and ``~/reset`` (std_srvs/Trigger).
 Every :class:`ControllerParams` field is a ROS parameter (descriptors from its metadata); a set is
 validated by ControllerParams (an invalid value is rejected with the reason, the old value stays)
-and applied with ``InteractionController.set_params`` (no jump in u).
+and applied with ``InteractionController.set_params`` (no jump in u); a change of ``mode`` takes
+effect at the first sample stamped after ``mode_switch_after_s`` (set both in one request to
+schedule a switch at a device-time instant: ``bam demo`` does).
 """
 
 from __future__ import annotations
@@ -51,6 +53,8 @@ from bam_msgs_py.convert import command_cdr, joint_state_from_cdr, wrench_from_c
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
+from bam_msgs_py.protections import COMPONENT as PROTECTIONS
+from bam_msgs_py.protections import ProtectionLog, protections_health
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
 from bam_msgs_py.run_node import clock_ns, run_nodes
 
@@ -67,7 +71,12 @@ class ControllerNode(Node):
             on_change=self._on_params,
         )
         sim_time = bool(self.get_parameter("use_sim_time").value)
-        self.stage = CommandStage(self._params.value, self.get_logger(), sim_time=sim_time)
+        self.stage = CommandStage(
+            self._params.value,
+            self.get_logger(),
+            sim_time=sim_time,
+            on_switch=lambda: self._diag.publish_now(),
+        )
         self.controller = self.stage.controller
         self._now_ns = clock_ns(self.get_clock())
         self._pub = self.create_publisher(JointState, Topics.COMMAND, STREAM_PUB_QOS)
@@ -87,8 +96,16 @@ class ControllerNode(Node):
         self.stage.set_ve_publishers(self.count_publishers(Topics.VE_WRENCH))
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
-            lambda: health_status(f"{self.get_name()}: state", self.stage.health(self.params.mode)),
+            lambda: health_status(f"{self.get_name()}: state", self.stage.health()),
             "state",
+        )
+        self.protections = ProtectionLog(self.get_logger())
+        self.protections.update(self.params.weakenings())
+        self._diag.add(
+            lambda: health_status(
+                f"{self.get_name()}: {PROTECTIONS}", protections_health(self.protections.active)
+            ),
+            PROTECTIONS,
         )
 
     # ------------------------------------------------------------------ parameters / services
@@ -97,9 +114,12 @@ class ControllerNode(Node):
         return self._params.value
 
     def _on_params(self, p: ControllerParams) -> None:
-        if self.stage.set_params(p):
-            # A new mode comes on like an enable (ramped in, no bump), and /diagnostics says so at
-            # once, so a recording's segments start where the mode really changed.
+        # A new mode comes on at the first sample stamped after mode_switch_after_s, like an
+        # enable (ramped in, no bump); the stage then calls on_switch: /diagnostics says so at
+        # once, with the sample it took effect at (mode_since_ns). A protection weakened or
+        # restored is on /diagnostics, so in the bag, from that moment too.
+        self.stage.set_params(p)
+        if self.protections.update(p.weakenings()):
             self._diag.publish_now()
 
     def _srv_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:

@@ -12,9 +12,12 @@ matching stamps are aligned to the latest earlier sample), and
 * splits the session by controller state: ``/diagnostics`` statuses carrying a ``mode`` value
   (and ``enabled``) change segment where they change; without such statuses the whole bag is one
   segment;
-* computes per segment the metrics of :mod:`bam_experiments.analysis` (the batch simulator's
-  definitions: a segment's time τ starts one period before its first sample, as a batch trial's
-  t = 0 precedes its first sample by one period, and the first ``settle`` seconds are dropped),
+* computes per segment the metrics of :mod:`bam_experiments.analysis` over the one analysed
+  window of every tool (:class:`~bam_experiments.analysis.AnalysisWindow`: a segment's time τ
+  starts one period before the sample its controller state took effect at, as a batch trial's
+  t = 0 precedes its first sample by one period; the first ``settle`` seconds are dropped; the
+  window runs to the segment's end), and prints them beside the paper's
+  (:func:`metrics_table`: the lines ``bam demo`` prints too),
   the motor's work Σ (τ_m / Km) Δr from ``/bam/command`` and the loop timing the driver reports
   on ``/diagnostics``;
 * audits the whole session's passivity (:func:`bam_experiments.analysis.passivity_audit`): the
@@ -42,6 +45,8 @@ from numpy.typing import NDArray
 from bam_experiments.analysis import (
     AXES,
     JOINT_INDEX,
+    JOINT_UNIT,
+    AnalysisWindow,
     FrictionBound,
     axis_directions,
     base_velocity,
@@ -64,14 +69,23 @@ from bam_experiments.figures import (
 )
 from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
+from bam_experiments.paper import ANALYSED_S, COULOMB_RMS, ITAE, VISCOUS
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
+from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_session.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
 from bam_session.session_bag import BagError
 
 if TYPE_CHECKING:
     from bam_driver.driver_core import DriverParams
 
-__all__ = ["SessionData", "analyze_bag", "load_session_data", "write_report"]
+__all__ = [
+    "SessionData",
+    "analyze_bag",
+    "control_label",
+    "load_session_data",
+    "metrics_table",
+    "write_report",
+]
 
 FloatArray = NDArray[np.float64]
 VE_KINDS = ("viscous", "coulomb", "wall", "free")
@@ -294,10 +308,26 @@ def detect_axis(data: SessionData) -> tuple[str, str]:
 # ------------------------------------------------------------------ segments
 
 
+SINCE_KEY = "mode_since_ns"
+"""The controller status' value: the stamp (ns) of the first sample stepped in its ``mode`` and
+``enabled`` state (:meth:`bam_control.command_stage.CommandStage.health`)."""
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """One controller status: its header stamp (ns), mode, enabled, and the sample stamp from
+    which that state held (ns; None in bags of controllers that do not say)."""
+
+    stamp_ns: int
+    mode: str
+    enabled: bool
+    since_ns: int | None
+
+
 def _controller_states(
     diags: list[tuple[int, dict[str, dict[str, str]]]],
-) -> list[tuple[int, str, bool]]:
-    """(stamp ns, mode, enabled) from statuses with a ``mode`` value (controller first)."""
+) -> list[ControllerState]:
+    """The statuses with a ``mode`` value (controller first), by header stamp."""
     out = []
     for stamp, statuses in diags:
         cands = [(name, v) for name, v in statuses.items() if "mode" in v]
@@ -306,38 +336,88 @@ def _controller_states(
         cands.sort(key=lambda nv: "controller" not in nv[0])
         values = cands[0][1]
         enabled = values.get("enabled", "true").strip().lower() not in ("false", "0", "no", "off")
-        out.append((stamp, values["mode"].strip().lower(), enabled))
-    out.sort(key=lambda x: x[0])
+        try:
+            since: int | None = int(values[SINCE_KEY])
+        except (KeyError, ValueError):
+            since = None
+        out.append(ControllerState(stamp, values["mode"].strip().lower(), enabled, since))
+    out.sort(key=lambda x: x.stamp_ns)
     return out
+
+
+def control_label(mode: str | None, enabled: bool | None) -> str:
+    """What a segment was: ``on`` / ``off`` (the controller's mode, enabled), ``disabled``
+    (all-zero commands whatever the mode), ``unknown`` (no controller state)."""
+    if enabled is False:
+        return "disabled"
+    return mode if mode in ("on", "off") else "unknown"
 
 
 @dataclass
 class Segment:
-    """Samples [start, stop) of one controller state."""
+    """Samples [start, stop) of one controller state; its time runs from ``origin_ns`` (one
+    period before the stamp its state took effect at: :class:`~bam_experiments.analysis.
+    AnalysisWindow`)."""
 
     start: int
     stop: int
     mode: str | None
     enabled: bool | None
+    origin_ns: int
+
+    @property
+    def control(self) -> str:
+        """:func:`control_label` of the segment."""
+        return control_label(self.mode, self.enabled)
 
 
 def segments(data: SessionData) -> tuple[list[Segment], str]:
-    """Split by controller state; (segments, how)."""
+    """Split by controller state; (segments, how).
+
+    A controller that says from which sample stamp its state holds (``mode_since_ns``) splits
+    the session exactly there, and each segment starts one period before that sample, whatever
+    the recorder kept and whenever the status was published. Older bags split at the statuses'
+    header stamps, each segment starting one period before its first sample."""
     states = _controller_states(data.diagnostics)
     n = data.stamp_ns.size
+    period = data.period_ns
+    first = int(data.stamp_ns[0]) - period
     if not states:
-        return [Segment(0, n, None, None)], "no controller state in /diagnostics: one segment"
-    st = np.array([s[0] for s in states], dtype=np.int64)
-    which = np.clip(np.searchsorted(st, data.stamp_ns, side="right") - 1, 0, None)
-    labels = [(states[i][1], states[i][2]) for i in range(len(states))]
-    codes = np.array([labels.index(labels[i]) for i in range(len(labels))])[which]
-    cuts = np.flatnonzero(np.diff(codes)) + 1
-    bounds = [0, *cuts.tolist(), n]
+        return [
+            Segment(0, n, None, None, first)
+        ], "no controller state in /diagnostics: one segment"
+    exact = [st for st in states if st.since_ns is not None]
+    marks: dict[int, tuple[str, bool]] = {}
+    if exact:
+        for st in exact:  # by header stamp: the newest word on a since stamp wins
+            marks[int(st.since_ns)] = (st.mode, st.enabled)  # type: ignore[arg-type]
+        how = (
+            "controller mode/enabled from /diagnostics, each from the sample it took effect "
+            f"at ({SINCE_KEY})"
+        )
+    else:
+        for st in states:
+            marks[st.stamp_ns] = (st.mode, st.enabled)
+        how = "controller mode/enabled from /diagnostics (at the statuses' stamps)"
+    at = np.array(sorted(marks), dtype=np.int64)
+    labels = [marks[int(a)] for a in at]
+    which = np.clip(np.searchsorted(at, data.stamp_ns, side="right") - 1, 0, None)
+    # consecutive marks with the same state are one segment (from the first of them)
+    run_start = [0]
+    for i in range(1, len(labels)):
+        run_start.append(run_start[-1] if labels[i] == labels[i - 1] else i)
+    runs = np.array(run_start)[which]
+    cuts = np.flatnonzero(np.diff(runs)) + 1
     segs = []
-    for a, b in itertools.pairwise(bounds):
-        mode, enabled = labels[int(codes[a])]
-        segs.append(Segment(a, b, mode, enabled))
-    return segs, "controller mode/enabled from /diagnostics"
+    for a, b in itertools.pairwise([0, *cuts.tolist(), n]):
+        mark = int(runs[a])
+        mode, enabled = labels[mark]
+        if exact:
+            origin = min(int(at[mark]), int(data.stamp_ns[a])) - period
+        else:
+            origin = int(data.stamp_ns[a]) - period
+        segs.append(Segment(a, b, mode, enabled, origin))
+    return segs, how
 
 
 # ------------------------------------------------------------------ loop timing
@@ -372,10 +452,14 @@ _GUARD_KEYS = (
     "guard_clamped",
     "tank_limited",
     "tank_level_j",
+    "tank_min_j",
+    "tank_initial_j",
     "tank_max_j",
+    "motor_work_j",
     "injected_j",
     "credited_j",
     "net_motor_j",
+    "withheld_j",
     "guard_cycles",
     "enabled",
 )
@@ -383,10 +467,13 @@ _GUARD_KEYS = (
 
 def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[str, Any] | None:
     """The driver's passivity guard / energy tank as its last ``<driver>: guard`` status said
-    (cumulative over the driver's life), with the lowest tank level seen; None without one."""
+    (cumulative over the driver's life), with the lowest tank level (``tank_min_level_j``): the
+    guard's own over every cycle (``tank_min_j``), else the lowest its statuses showed; and
+    whether the guard was disabled in any of them (``enabled`` False); None without one."""
     last: dict[str, Any] | None = None
     low = math.inf
     reports = 0
+    disabled = False
     for _stamp, statuses in diags:
         for name, values in statuses.items():
             if not name.endswith(": guard") or "guard_clamped" not in values:
@@ -408,17 +495,56 @@ def guard_figures(diags: list[tuple[int, dict[str, dict[str, str]]]]) -> dict[st
             lvl = rec.get("tank_level_j")
             if isinstance(lvl, float) and math.isfinite(lvl):
                 low = min(low, lvl)
+            disabled = disabled or rec.get("enabled") is False
             last = rec
     if last is None:
         return None
     last["reports"] = reports
-    last["tank_min_level_j"] = low if math.isfinite(low) else None
+    own = last.get("tank_min_j")
+    last["tank_min_level_j"] = (
+        own if isinstance(own, float) else (low if math.isfinite(low) else None)
+    )
+    if disabled:
+        last["enabled"] = False
     return last
 
 
 # ------------------------------------------------------------------ analysis
 
 _GUARD_ESTIMATES = ("fc_hat_n", "b_hat_nspm", "alpha_spm", "sigma2_n2")
+
+
+def protection_events(
+    diags: list[tuple[int, dict[str, dict[str, str]]]],
+) -> list[dict[str, Any]] | None:
+    """The weakened protections the session's own ``<node>: protections`` statuses reported
+    (:mod:`bam_msgs_py.protections`), one entry per node and weakening, in the order first seen:
+    ``node``, ``text``, ``reports`` (how many of that node's statuses carried it), ``of`` (that
+    node's statuses), ``first_ns`` / ``last_ns`` (the statuses' stamps). Empty when every
+    protection was in force; None when the bag has no such status (a recording older than it)."""
+    suffix = f": {PROTECTIONS}"
+    totals: dict[str, int] = {}
+    found: dict[tuple[str, str], dict[str, Any]] = {}
+    for stamp, statuses in diags:
+        for name, values in statuses.items():
+            if not name.endswith(suffix):
+                continue
+            node = name[: -len(suffix)]
+            totals[node] = totals.get(node, 0) + 1
+            for key, text in values.items():
+                if not key.startswith("weakened_"):
+                    continue
+                rec = found.setdefault(
+                    (node, text), {"node": node, "text": text, "reports": 0, "first_ns": stamp}
+                )
+                rec["reports"] += 1
+                rec["last_ns"] = stamp
+    if not totals:
+        return None
+    out = list(found.values())
+    for rec in out:
+        rec["of"] = totals[rec["node"]]
+    return out
 
 
 def driver_params_in_force(params: dict[str, Any]) -> tuple[DriverParams, str]:
@@ -453,12 +579,12 @@ def analyze_session(
     settle_s: float | None = None,
     axis: str | None = None,
     kind: str | None = None,
-    window_s: float | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
     """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures).
 
-    ``window_s``: analyse only the first ``window_s`` seconds of each segment (None: all of it),
-    so that trials of a nominal length compare however late a switch landed."""
+    Every segment is analysed over the one window of every tool
+    (:class:`~bam_experiments.analysis.AnalysisWindow`): from ``settle_s`` after its start to
+    its end."""
     cfg = _config_defaults()
     settle = float(cfg["settle_s"] if settle_s is None else settle_s)
     found_kind, kind_how, ve_params = detect_ve(data)
@@ -472,21 +598,22 @@ def analyze_session(
     mass = float(_param(data.parameters, "mass_kg", cfg["mass_kg"]))
     g = float(_param(data.parameters, "gravity_mps2", cfg["gravity_mps2"]))
     period_s = data.period_ns * 1e-9
+    window = AnalysisWindow(settle)
+    session_origin = int(data.stamp_ns[0]) - data.period_ns
     results, extras = [], []
     for seg in segs:
         stop = seg.stop
-        if window_s is not None:
-            stop = min(stop, seg.start + round(window_s / period_s))
         sl = slice(seg.start, stop)
-        tau = (data.stamp_ns[sl] - data.stamp_ns[seg.start] + data.period_ns) * 1e-9
+        tau = ((data.stamp_ns[sl] - seg.origin_ns) * 1e-9).astype(np.float64)
         rec: dict[str, Any] = {
             "mode": seg.mode,
             "enabled": seg.enabled,
-            "t_start_s": float((data.stamp_ns[seg.start] - data.stamp_ns[0]) * 1e-9),
+            "control": seg.control,
+            "t_start_s": float((seg.origin_ns - session_origin) * 1e-9),
             "duration_s": float(tau[-1]) if tau.size else 0.0,
             "n_samples": int(stop - seg.start),
         }
-        extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled}
+        extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled, "control": seg.control}
         if data.command is not None:
             rec["motor_energy"] = motor_energy(data.q[sl, 2], data.command[sl, 3], km)
             rec["motor_energy"]["km_m"] = km
@@ -510,7 +637,7 @@ def analyze_session(
                     )
                     extra["friction"] = ex
                 else:
-                    w = tau >= settle - 1e-9
+                    w = window.mask(tau)
                     e_dir = axis_directions(data.q[sl][w], found_axis)
                     v = np.einsum("ij,ij->i", base_velocity(data.q[sl][w], data.qd[sl][w]), e_dir)
                     f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]), e_dir)
@@ -565,6 +692,7 @@ def analyze_session(
         "segments": results,
         "loop_timing": loop_timing(data.diagnostics),
         "passivity": audit,
+        "protections": protection_events(data.diagnostics),
         "guard": guard,
         "recording": data.recording,
         "counts": data.counts,
@@ -580,11 +708,10 @@ def analyze_bag(
     axis: str | None = None,
     kind: str | None = None,
     progress: Callable[[float], None] | None = None,
-    window_s: float | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
     """:func:`load_session_data` + :func:`analyze_session`."""
     data = load_session_data(path, progress=progress)
-    return analyze_session(data, settle_s, axis, kind, window_s)
+    return analyze_session(data, settle_s, axis, kind)
 
 
 # ------------------------------------------------------------------ report
@@ -596,6 +723,72 @@ def _fmt(x: Any, spec: str = ".4g") -> str:
     if isinstance(x, float):
         return format(x, spec)
     return str(x)
+
+
+def _paper_cell(kind: str, axis: str, control: str) -> str:
+    """The paper's numbers for a segment of ``kind`` on ``axis`` with ``control`` (§4.2, Table
+    IV), or "—" where it has none."""
+    if control not in ("on", "off") or kind not in ("viscous", "coulomb"):
+        return "—"
+    itae = ITAE.get((kind, axis, control))
+    if itae is None:
+        return "—"
+    if kind == "viscous":
+        slope, se, r2 = VISCOUS[(axis, control)]
+        return f"{slope} ± {se} (R² {r2}); ITAE {itae:.0f}"
+    return f"RMS {COULOMB_RMS[(axis, control)]}; ITAE {itae:.0f}"
+
+
+def metrics_table(result: dict[str, Any]) -> list[str]:
+    """The §4 metrics of every VE segment beside the paper's (markdown lines; none for a
+    session without a VE field): the damping regression (N·s/m, Cartesian along the axis, as
+    §4.2), RMS error and ITAE in the axis' joint unit (N·m pitch and yaw, N linear: the paper's),
+    ITAE on the paper's trial length (:func:`bam_experiments.paper.itae_on_paper_length`), and
+    the paper's own numbers for the segment's field, axis and control. ``bam demo`` prints these
+    lines and ``bam analyze``'s report holds them: one table of the same bag, the same digits."""
+    ve = result["ve"]
+    kind, axis = ve["kind"], ve["axis"]
+    segs = result["segments"]
+    if kind in ("free",) or not any(
+        "rms_error_joint" in (s.get("metrics") or {}) or "skipped" in s for s in segs
+    ):
+        return []
+    unit = JOINT_UNIT.get(axis, "N")
+    damping = (ve.get("parameters") or {}).get("damping_ns_per_m")
+    commanded = (
+        f" ({damping[JOINT_INDEX[axis]]:g} N·s/m commanded)"
+        if kind == "viscous" and isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
+        else ""
+    )
+    lines = [
+        f"{kind.capitalize()} field{commanded}, {axis} axis; each segment from "
+        f"{result['settle_s']:g} s after its start to its end:",
+        "",
+        f"| # | control | analysed (s) | damping (N·s/m) ± SE | R² | RMS error ({unit}) | "
+        f"ITAE ({unit}·s², on {ANALYSED_S:g} s) | paper |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for i, s in enumerate(segs):
+        m = s.get("metrics") or {}
+        control = s.get("control") or control_label(s.get("mode"), s.get("enabled"))
+        paper = _paper_cell(kind, axis, control)
+        if "rms_error_joint" not in m:
+            why = s.get("skipped", "no field metrics")
+            lines.append(f"| {i} | {control} | | {why} | | | | {paper} |")
+            continue
+        viscous = kind == "viscous"  # the regression of §4.2 means a damping only there
+        fit = f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f}" if viscous else "–"
+        r2 = f"{m['damping_r2']:.3f}" if viscous else "–"
+        lines.append(
+            f"| {i} | {control} | {m['analysed_s']:.1f} | {fit} | {r2} | "
+            f"{m['rms_error_joint']:.2f} | {m['itae_paper_length']:.0f} | {paper} |"
+        )
+    lines += [
+        "",
+        f"ITAE on the paper's trial length: ours × ({ANALYSED_S:g} s / analysed)² (ITAE grows "
+        f"as T²; the {ANALYSED_S:g} s its Coulomb RMS and ITAE imply, bam_experiments.paper).",
+    ]
+    return lines
 
 
 def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
@@ -620,26 +813,20 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
     lines += [
         "## Segments",
         "",
-        "| # | mode | enabled | start (s) | duration (s) | B̂ ± SE (N·s/m) | R² | RMS error "
-        "| ITAE | RMS (joint) | ITAE (joint) | motor energy net / injected (J) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| # | control | mode | enabled | start (s) | duration (s) | samples "
+        "| motor energy net / injected (J) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for i, s in enumerate(result["segments"]):
-        m = s.get("metrics") or {}
         en = s.get("motor_energy") or {}
-        fit = (
-            f"{_fmt(m.get('damping_estimate'), '.2f')} ± {_fmt(m.get('damping_se'), '.3f')}"
-            if "damping_estimate" in m
-            else "–"
-        )
         lines.append(
-            f"| {i} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | {s['t_start_s']:.2f} | "
-            f"{s['duration_s']:.2f} | {fit} | {_fmt(m.get('damping_r2'), '.3f')} | "
-            f"{_fmt(m.get('rms_error'))} | {_fmt(m.get('itae'))} | "
-            f"{_fmt(m.get('rms_error_joint'))} {m.get('joint_unit', '')} | "
-            f"{_fmt(m.get('itae_joint'))} | {_fmt(en.get('net_J'))} / "
-            f"{_fmt(en.get('injected_J'))} |"
+            f"| {i} | {s.get('control', '–')} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | "
+            f"{s['t_start_s']:.3f} | {s['duration_s']:.3f} | {s['n_samples']} | "
+            f"{_fmt(en.get('net_J'))} / {_fmt(en.get('injected_J'))} |"
         )
+    table = metrics_table(result)
+    if table:
+        lines += ["", "## §4 metrics beside the paper", "", *table]
     for i, s in enumerate(result["segments"]):
         m = s.get("metrics") or {}
         if "skipped" in s:
@@ -679,8 +866,11 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
 
 
 def passivity_lines(result: dict[str, Any]) -> list[str]:
-    """The audit's two lines (report and ``bam demo``): the verdict at the user's port, and the
-    motor's net work against the friction dissipated (:func:`passivity_audit`)."""
+    """The audit's lines (report and ``bam demo``), each about one thing
+    (:func:`passivity_audit`): the verdict at the user's port; the motor's net work beyond the
+    gravity hold against the friction dissipated; the protections weakened during the session
+    (:func:`protection_events`; none when the bag has no protections status); the driver tank's
+    state and what its clamps cost."""
     a = result.get("passivity") or {}
     port = a.get("port")
     if not a or port is None:
@@ -693,30 +883,51 @@ def passivity_lines(result: dict[str, Any]) -> list[str]:
         )
     else:
         head = "Passivity at the user's port: FLAGGED: " + "; ".join(a.get("flags") or [])
+    lines = [head + "."]
     m = a.get("motor")
     if m is None:
-        motor = "Motor: not audited (no /bam/command stream)."
+        lines.append("Motor: not audited (no /bam/command stream).")
     else:
         fb = m["friction_bound"]
-        how = (
-            "beyond the gravity hold"
-            if m.get("gravity") != "weight"
-            else "(whole: the carriage ended lower, its weight counted)"
+        lines.append(
+            f"Motor: {'within the friction it cancels' if m['passive'] else 'EXCEEDED'}: net "
+            f"work {m['judged_net_J']:.3f} J beyond the gravity hold against "
+            f"{m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower bound "
+            f"(4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} N·s/m along "
+            f"the measured ṙ; {fb['source']})."
         )
-        motor = (
-            f"Motor: net work {m['judged_net_J']:.3f} J {how} "
-            f"against {m['friction_dissipated_low_J']:.3f} J of friction dissipated (lower "
-            f"bound (4)-(6): F̂c − 2σ = {fb['fc_low_n']:.2f} N, B̂ = {fb['b_nspm']:.2f} "
-            f"N·s/m along the measured ṙ; {fb['source']})"
-        )
-        gc = a.get("guard_check")
-        if gc is not None:
-            motor += (
-                f"; driver guard (applied command, whole driver run): net "
-                f"{gc['net_motor_J']:.3f} J against {gc['credited_J']:.3f} J credited"
+    weakened = result.get("protections")
+    if weakened:
+        lines.append(
+            "Protections WEAKENED during the session (the nodes' own /diagnostics): "
+            + "; ".join(
+                f"{w['node']}: {w['text']} (in {w['reports']} of its {w['of']} reports)"
+                for w in weakened
             )
-        motor += "."
-    return [head + ".", motor]
+            + "."
+        )
+    elif weakened is not None:
+        lines.append("Protections: all in force (every node's protections status).")
+    tk = a.get("tank")
+    if tk is not None:
+        clamped = tk.get("clamped")
+        withheld = tk.get("withheld_J")
+        lowest = tk.get("lowest_J")
+        cost = f"{clamped} commands clamped, {tk.get('tank_limited')} of them by the tank" + (
+            f", {withheld:.3f} J of compensation withheld" if isinstance(withheld, float) else ""
+        )
+        state = (
+            f"lowest {lowest:.3f} J, end {tk['level_J']:.3f} J of {tk['capacity_J']:.3f} J"
+            if isinstance(lowest, float) and isinstance(tk.get("level_J"), float)
+            else f"capacity {tk['capacity_J']:.3f} J"
+        )
+        word = "" if tk["ok"] else "FINDING: " + "; ".join(tk["findings"]) + ". "
+        lines.append(
+            f"Driver tank (applied command, whole driver run): {word}{state}; {cost}; net "
+            f"{tk['net_motor_J']:.3f} J beyond the hold against {tk['credited_J']:.3f} J "
+            "credited."
+        )
+    return lines
 
 
 def passivity_markdown(result: dict[str, Any]) -> list[str]:
@@ -725,8 +936,10 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
     lines = ["## Passivity audit", ""]
     if not a:
         return [*lines, "Not computed."]
-    verdict, *motor_line = passivity_lines(result)
-    lines += [f"**{verdict}**", "", *motor_line, ""]
+    verdict, *others = passivity_lines(result)
+    lines += [f"**{verdict}**", ""]
+    for line in others:
+        lines += [line, ""]
     port = a.get("port") or {}
     tt = port.get("tolerance_terms") or {}
     m = a.get("motor") or {}
@@ -747,23 +960,14 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
         f"{_fmt(tt.get('integration_J'))}) |",
         f"| motor work Σ (τ/Km) Δr: net / injected | {_fmt(m.get('net_J'))} / "
         f"{_fmt(m.get('injected_J'))} |",
-        f"| motor work beyond the gravity hold Σ (τ/Km − m g sin φ) Δr: net / injected | "
+        f"| motor work beyond the gravity hold it provides Σ e(τ/Km, m g sin φ) Δr: net / "
+        f"injected | "
         f"{_fmt(m.get('nonconservative_net_J'))} / "
         f"{_fmt(m.get('nonconservative_injected_J'))} |",
         f"| friction dissipated, lower bound (4)-(6) Σ F_low(ṙ) Δr | "
         f"{_fmt(m.get('friction_dissipated_low_J'))} |",
     ]
-    g = result.get("guard")
     lines.append("")
-    if g:
-        lines.append(
-            f"Driver guard ({g.get('status')}, {g.get('reports')} reports, cumulative): "
-            f"{g.get('guard_clamped')} commands clamped ({g.get('tank_limited')} while the tank "
-            f"was low), tank {_fmt(g.get('tank_level_j'))} J of {_fmt(g.get('tank_max_j'))} J "
-            f"(lowest {_fmt(g.get('tank_min_level_j'))} J), applied motor work injected "
-            f"{_fmt(g.get('injected_j'))} J / net {_fmt(g.get('net_motor_j'))} J, credited "
-            f"dissipation {_fmt(g.get('credited_j'))} J."
-        )
     if a.get("notes"):
         lines.append("Notes: " + "; ".join(a["notes"]) + ".")
     return lines
@@ -771,6 +975,11 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
 
 def _list(xs: list) -> str:
     return "[" + ", ".join("–" if x is None else f"{x:.2f}" for x in xs) + "]"
+
+
+def _control_text(control: str) -> str:
+    """A segment's control in a legend: "control on", "control off", "disabled", "unknown"."""
+    return f"control {control}" if control in ("on", "off") else control
 
 
 def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list[str]:
@@ -782,10 +991,10 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
     axis, kind = result["ve"]["axis"], result["ve"]["kind"]
     series = [
         FieldSeries(
-            f"segment {i} (control {extras[i]['mode'] or '?'})",
-            mode_colour(extras[i]["mode"]),
+            f"segment {i} ({_control_text(extras[i]['control'])})",
+            mode_colour(extras[i]["control"]),
             ex,
-            result["segments"][i]["t_start_s"] - result["period_s"],
+            result["segments"][i]["t_start_s"],
         )
         for i, ex in fields
     ]
@@ -798,8 +1007,10 @@ def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list
     fig4 = fig4_force_velocity(
         [FieldPanel(f"Fig. 4 analog: {kind} VE, {axis} axis", axis, series, commanded)], out
     )
+    what = "force along r" if axis == "linear" else f"torque about {axis}"
     fig5 = fig5_force_tracking(
-        [FieldPanel("Fig. 5 analog: desired (−f_ve) vs measured (A f_u) force", axis, series)], out
+        [FieldPanel(f"Fig. 5 analog: desired (−f_ve) vs measured (A f_u), {what}", axis, series)],
+        out,
     )
     return [fig4.name, fig5.name]
 
@@ -818,6 +1029,73 @@ def write_report(result: dict[str, Any], extras: list[dict], out: str | Path) ->
 # ------------------------------------------------------------------ identification
 
 
+@dataclass(frozen=True)
+class FrictionTrialCheck:
+    """Whether a session is a friction trial of Sec. 2.2 / Table I (:func:`friction_trial_check`):
+    ``problems`` say why not (each one sentence), ``unverified`` what the bag cannot show."""
+
+    problems: tuple[str, ...]
+    unverified: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+FRICTION_TRIAL_LIMITS = {
+    "ve_max_n": 0.01,
+    "brake_max_nm": 1e-3,
+    "motor_max_nm": 1e-4,
+    "min_bins": 3,
+    "min_bin_samples": 200,
+}
+"""What :func:`friction_trial_check` allows: |f_ve| ≤ 0.01 N (no VE), brake shaft torques ≤ 1 mN·m
+and motor ≤ 0.1 mN·m commanded (off), and speeds in at least 3 of the speed bins
+(``protocol.friction.speed_bins``) with ≥ 200 samples each (a range of speeds for (1))."""
+
+
+def friction_trial_check(
+    data: SessionData, settle_s: float, speed_bins: list[float]
+) -> FrictionTrialCheck:
+    """Is the session (after ``settle_s``) a friction trial: brakes and motor commanded off, no VE
+    force, the controller never in mode on (enabled), and the carriage moved at a range of
+    speeds (|ṙ| over ``speed_bins``, m/s)? The limits: :data:`FRICTION_TRIAL_LIMITS`."""
+    lim = FRICTION_TRIAL_LIMITS
+    t = (data.stamp_ns - data.stamp_ns[0]) * 1e-9  # as identify_bag's fit
+    kept = AnalysisWindow(settle_s).mask(t)
+    problems: list[str] = []
+    unverified: list[str] = []
+    if data.f_ve is not None and np.any(kept):
+        peak = float(np.max(np.abs(data.f_ve[kept])))
+        if peak > lim["ve_max_n"]:
+            problems.append(f"a VE force on {Topics.VE_WRENCH} (up to {peak:.3g} N)")
+    states = _controller_states(data.diagnostics)
+    on = sum(1 for st in states if st.mode == "on" and st.enabled)
+    if on:
+        problems.append(f"the controller in mode on ({on} of {len(states)} statuses)")
+    if data.command is None:
+        unverified.append(f"no {Topics.COMMAND}: brakes and motor not seen")
+        if not states:
+            unverified.append("no controller state in /diagnostics: its mode not seen")
+    elif np.any(kept):
+        brakes = float(np.max(np.abs(data.command[kept, :3])))
+        motor = float(np.max(np.abs(data.command[kept, 3])))
+        if brakes > lim["brake_max_nm"]:
+            problems.append(f"brakes commanded (up to {brakes:.3g} N·m)")
+        if motor > lim["motor_max_nm"]:
+            problems.append(f"the motor commanded (up to {motor:.3g} N·m)")
+    speed = np.abs(data.qd[kept, 2])
+    edges = [float(x) for x in speed_bins]
+    counts = np.histogram(speed, bins=edges)[0] if speed.size else np.zeros(len(edges) - 1)
+    filled = int(np.count_nonzero(counts >= lim["min_bin_samples"]))
+    if filled < lim["min_bins"]:
+        problems.append(
+            f"too narrow a range of speeds: {filled} of the speed bins {edges} m/s hold "
+            f"{lim['min_bin_samples']} samples or more (at least {lim['min_bins']} needed)"
+        )
+    return FrictionTrialCheck(tuple(problems), tuple(unverified))
+
+
 def identify_bag(
     path: str | Path,
     mass_kg: float | None = None,
@@ -829,9 +1107,12 @@ def identify_bag(
     t from the joint-state header stamps, r the encoder position, force the tared F/T x (the
     user's force along +e_r), φ the mean pitch; the mass is ``mass_kg`` or the bag's controller
     parameter (else config). Samples before ``settle_s`` are dropped. Returns (metrics: the
-    FrictionFit fields, residuals, φ, mass; arrays for Fig. 2)."""
+    FrictionFit fields, residuals, φ, mass, and ``friction_trial``: :func:`friction_trial_check`'s
+    problems and what it could not verify; arrays for Fig. 2). The caller decides what a session
+    that is not a friction trial means (``bam identify`` refuses it)."""
     data = load_session_data(path, progress=progress)
     cfg = _config_defaults()
+    check = friction_trial_check(data, settle_s, cfg["speed_bins"])
     mass = float(
         mass_kg if mass_kg is not None else _param(data.parameters, "mass_kg", cfg["mass_kg"])
     )
@@ -841,7 +1122,11 @@ def identify_bag(
         t, data.q[:, 2], data.f_u[:, 0], data.q[:, 1], settle_s, mass, g, cfg["speed_bins"]
     )
     metrics.update(
-        mass_kg=mass, gravity_mps2=g, bag=str(path), kc_in_force=_param(data.parameters, "kc", None)
+        mass_kg=mass,
+        gravity_mps2=g,
+        bag=str(path),
+        kc_in_force=_param(data.parameters, "kc", None),
+        friction_trial={"problems": list(check.problems), "unverified": list(check.unverified)},
     )
     return json_ready(metrics), extra
 

@@ -26,6 +26,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
@@ -50,12 +51,13 @@ from bam_msgs_py.run_node import (
 from bam_session.parameter_client import ParameterCollector
 from bam_session.recording import (
     DriverMissed,
+    FirstProgress,
     ParameterLedger,
     SessionCut,
     recorded_node,
     recorded_through,
 )
-from bam_session.session_bag import RecordingSummary, SessionWriter
+from bam_session.session_bag import COMPRESSIONS, RecordingSummary, SessionWriter
 
 
 def get_message(msgtype: str) -> type:
@@ -71,10 +73,12 @@ PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 class RecorderNode(Node):
     """Record the bam topics to ``out`` (an MCAP rosbag2 folder that must not exist yet)."""
 
-    def __init__(self, out: Path, **kwargs: object) -> None:
+    def __init__(self, out: Path, compression: str = "zstd", **kwargs: object) -> None:
         super().__init__(NodeNames.RECORDER, **kwargs)
         self._writer = SessionWriter(
-            out, topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE}
+            out,
+            topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE},
+            compression=compression,
         )
         self.ledger = ParameterLedger()
         self._missed = DriverMissed()
@@ -95,12 +99,17 @@ class RecorderNode(Node):
         self._params = ParameterCollector(f"{NodeNames.RECORDER}_params", self.context)
         self._progress = Time()
         self._through: int | None = None  # the newest progress published (ns)
+        self._first = FirstProgress()
         self.taken_unwoken = 0
         """Stream messages the progress timer found in their readers with no callback pending
         (:meth:`_take_pending`)."""
         self._pub_progress = self.create_publisher(Time, Topics.RECORDER_PROGRESS, STATE_QOS)
-        self.create_timer(0.5, self._adapt_qos)
-        self.create_timer(0.05, self._report_progress)
+        # Steady clock: on sim time a lockstep driver that holds (for this recorder, or its
+        # first sample until this recorder has it) stops the clock, and a progress timer on it
+        # would never say the progress that releases the driver.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.5, self._adapt_qos, clock=steady)
+        self.create_timer(0.05, self._report_progress, clock=steady)
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
@@ -242,11 +251,23 @@ class RecorderNode(Node):
             return
         for topic in STREAM_TOPICS:
             self.taken_unwoken += self._take_pending(topic)
+        # Until the first progress, every stream with a matched publisher must have its first
+        # sample written, for FirstProgress.settle_s: a lockstep driver holds its first sample
+        # until then (it re-sends it, and the graph answers it again), so a reader that matched
+        # late, or a publisher matched a moment later, still records it.
+        first = self._through is None
+        expected = (
+            [t for t in STREAM_TOPICS if self._subs[t].get_publisher_count() > 0] if first else ()
+        )
+        now = time.monotonic()
         through = recorded_through(
             {t: c.last_stamp_ns for t, c in self._writer.summary.streams.items()},
             self._cut.last_arrival,
-            time.monotonic(),
+            now,
+            expected=expected,
         )
+        if first and not self._first.ready(through is not None, now):
+            return
         if through is not None:
             self._through = through if self._through is None else max(self._through, through)
         # Said again while no stream is live: a lockstep driver that missed the last one would
@@ -264,15 +285,21 @@ class RecorderNode(Node):
 
 
 def record(
-    out: Path, duration_s: float | None, args: list[str] | None = None, progress_s: float = 2.0
+    out: Path,
+    duration_s: float | None,
+    args: list[str] | None = None,
+    progress_s: float = 2.0,
+    compression: str = "zstd",
 ) -> int:
     """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary.
 
-    Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far."""
+    Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far.
+    ``compression``: the bag's MCAP chunk compression (:data:`~bam_session.session_bag.
+    COMPRESSIONS`)."""
     use_bam_dds_profile()
     rclpy.init(args=args)
     try:
-        node = RecorderNode(out)
+        node = RecorderNode(out, compression)
     except Exception as exc:
         print(f"recorder: {exc}", file=sys.stderr)
         rclpy.shutdown()
@@ -334,8 +361,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--progress", type=float, default=2.0, help="seconds between progress lines (wall clock)"
     )
+    parser.add_argument(
+        "--compression",
+        choices=COMPRESSIONS,
+        default="zstd",
+        help="MCAP chunk compression (default zstd: about 4x smaller, +0.4 %% of a core)",
+    )
     opts = parser.parse_args(own)
-    return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress)
+    return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress, opts.compression)
 
 
 if __name__ == "__main__":
