@@ -146,3 +146,15 @@ def test_config_doc_that_cannot_write_is_one_line(capsys):
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1, err
     assert err.startswith("bam config-doc: error: cannot write /proc/x/CONFIG.md: "), err
+
+
+def test_the_demo_time_limit_holds_the_longest_accepted_duration():
+    """A duration the bound accepts must not be cut off by the demo's wall-time limit (it was a
+    fixed 600 s: a --duration of 400 s at real time took 800 s)."""
+    from bam_bringup.commands.demo import PHASE_DURATION
+    from bam_bringup.demo import DemoOptions
+
+    longest = PHASE_DURATION.bound_s()
+    assert DemoOptions(out=Path("x"), duration_s=longest).time_limit_s > 2 * longest
+    assert DemoOptions(out=Path("x"), duration_s=20.0).time_limit_s >= 600.0
+    assert DemoOptions(out=Path("x"), timeout_s=5.0).time_limit_s == 5.0

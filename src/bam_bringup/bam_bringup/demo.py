@@ -61,6 +61,10 @@ if TYPE_CHECKING:
 COMMANDED_DAMPING = 44.0
 END_TIMEOUT_S = 30.0
 """Wall time (s) the demo waits for the lockstep driver's word that its last sample is in."""
+TIMEOUT_BASE_S = 600.0
+"""Wall time (s) a run may take beyond its device time at :data:`SLOWEST_SPEED`."""
+SLOWEST_SPEED = 0.1
+"""A run slower than this fraction of real time counts as hung (its time-out)."""
 
 
 @dataclass
@@ -75,7 +79,8 @@ class DemoOptions:
     max_speed: float = 1.0
     """Lockstep at most this many times real time (0: as fast as the graph answers). Real time
     leaves the recorder, a separate process, room to keep every sample on a busy machine."""
-    timeout_s: float = 600.0
+    timeout_s: float | None = None
+    """Wall-time limit of the trial (s); None: :meth:`time_limit_s` from the duration."""
     backend: str = "sim"
     """sim (the driver simulates the BAM) or can (sim_firmware in its own process, over CAN)."""
     realtime: bool = False
@@ -88,6 +93,14 @@ class DemoOptions:
     @property
     def lockstep(self) -> bool:
         return not self.realtime
+
+    @property
+    def time_limit_s(self) -> float:
+        """The trial's wall-time limit (s): ``timeout_s``, or :data:`TIMEOUT_BASE_S` plus both
+        phases' device time at :data:`SLOWEST_SPEED` (a long ``--duration`` is not cut off)."""
+        if self.timeout_s is not None:
+            return self.timeout_s
+        return TIMEOUT_BASE_S + 2.0 * self.duration_s / SLOWEST_SPEED
 
 
 class DemoInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
@@ -316,11 +329,11 @@ def run_demo(opts: DemoOptions) -> int:
         from bam_bringup.demo_operator import DemoOperator  # rclpy: only once the graph runs
 
         op = DemoOperator()
-        deadline = time.monotonic() + opts.timeout_s
+        deadline = time.monotonic() + opts.time_limit_s
         # The switch is scheduled now, ahead of its device time: the controller steps the first
         # sample stamped after duration_s in mode on, whenever this request arrived.
         op.schedule_controller_mode(
-            "on", op.device_stamp_s(opts.duration_s, opts.lockstep, opts.timeout_s)
+            "on", op.device_stamp_s(opts.duration_s, opts.lockstep, opts.time_limit_s)
         )
         if op.sim_time_s >= opts.duration_s:
             raise RuntimeError("the mode switch was scheduled after its device time")
