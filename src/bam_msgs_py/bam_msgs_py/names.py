@@ -65,6 +65,9 @@ class Topics:
     """visualization_msgs/MarkerArray: target and grip position for RViz."""
     DIAGNOSTICS: Final[str] = "/diagnostics"
     CLOCK: Final[str] = "/clock"
+    STUDY_TRIAL: Final[str] = "/bam/study/trial"
+    """diagnostic_msgs/DiagnosticArray: a study's trial marks (start, end, abort) and conditions
+    (:mod:`bam_msgs_py.study_marks`), stamped with the device time of the event."""
     RECORDER_PROGRESS: Final[str] = "/bam/recorder/progress"
     """builtin_interfaces/Time: the newest sample stamp a recorder has written on every live
     stream (a lockstep driver never runs more than ``lockstep_recorder_window_s`` ahead of it);
@@ -84,6 +87,7 @@ TOPIC_TYPES: Final[dict[str, str]] = {
     Topics.TARGET: "geometry_msgs/msg/PointStamped",
     Topics.MARKERS: "visualization_msgs/msg/MarkerArray",
     Topics.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+    Topics.STUDY_TRIAL: "diagnostic_msgs/msg/DiagnosticArray",
 }
 """Every topic a session consists of, with its ROS type (what a recorder subscribes to)."""
 
