@@ -47,7 +47,7 @@ def test_malformed_marks_name_the_key() -> None:
         TrialMark.from_values({**values, "index": "two"})
     with pytest.raises(ValueError, match="event must be one of start, end, abort"):
         _mark(event="pause")
-    with pytest.raises(ValueError, match="index 12 outside 0..11"):
+    with pytest.raises(ValueError, match=r"index 12 outside 0\.\.11"):
         _mark(index=12)
 
 
