@@ -5,3 +5,4 @@ bam_task:
   ros__parameters:
     rate_hz: 100.0                    # Hz; /bam/target and /bam/markers publication rate
     sim_config: ""                    # sim.yaml giving the trajectory defaults ('' = config/sim.yaml)
+    switch_after_s: 0.0               # s; a trajectory change holds from this device time, if still ahead (0: from now)

@@ -5,6 +5,7 @@
 
 bam_ve_viscous:
   ros__parameters:
+    time_origin_s: -1.0              # s; device time VE time runs from (-1: the first sample)
     # Paper eq. (13), Cartesian viscosity f_ve = -B_ve pdot, pdot = J(q) qdot.
     # Diagonal of B_ve in N*s/m; paper Sec. 4.1: 44 N*s/m (0.25 lb*s/in).
     damping_ns_per_m: [44.0, 44.0, 44.0]
@@ -14,6 +15,7 @@ bam_ve_viscous:
 
 bam_ve_coulomb:
   ros__parameters:
+    time_origin_s: -1.0              # s; device time VE time runs from (-1: the first sample)
     # Paper eq. (14), J^T f_ve = -C_ve(t) sign(qdot), C_ve diagonal and sinusoidal in time:
     # c_i(t) = offset_i + amplitude_i * sin(2 pi frequency_hz_i t + phase_rad_i)
     # Units per entry [N*m, N*m, N]; offset >= |amplitude| keeps C_ve >= 0.
@@ -30,6 +32,7 @@ bam_ve_coulomb:
 
 bam_ve_wall:
   ros__parameters:
+    time_origin_s: -1.0              # s; device time VE time runs from (-1: the first sample)
     # Brake-rendered plane wall: f_ve = -k d n while penetrating (d = (p - point).n < 0) and not
     # moving out (pdot.n <= 0); zero otherwise (brakes only resist).
     point_m: [0.6, 0.0, 0.0]          # a point of the plane, m, bam_base
@@ -47,5 +50,6 @@ bam_ve_wall:
     cylinder_radius_m: 1.0            # radius of the free region, m
 
 bam_ve_free:
-  # Free motion, f_ve = 0: no parameters.
-  ros__parameters: {}
+  # Free motion, f_ve = 0: no parameters of its own.
+  ros__parameters:
+    time_origin_s: -1.0              # s; device time VE time runs from (-1: the first sample)

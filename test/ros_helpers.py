@@ -424,6 +424,19 @@ class RosTestContext:
         )
         return list(self.call(SetParameters, f"/{node_name}/set_parameters", req, timeout).results)
 
+    def set_parameters_atomically(
+        self, node_name: str, values: Mapping[str, Any], timeout: float = DEFAULT_TIMEOUT
+    ) -> Any:
+        """Set another node's parameters in one request, all or none; its SetParametersResult."""
+        from rcl_interfaces.srv import SetParametersAtomically
+        from rclpy.parameter import Parameter
+
+        req = SetParametersAtomically.Request(
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        )
+        srv = f"/{node_name}/set_parameters_atomically"
+        return self.call(SetParametersAtomically, srv, req, timeout).result
+
     def close(self) -> None:
         import rclpy
 

@@ -42,6 +42,23 @@ def test_renderer_time_origin_is_the_first_accepted_sample():
     assert r.render(35 * MS, [0.0] * 3, [0.0] * 3, 35 * MS)[0] == pytest.approx(0.025)
 
 
+def test_renderer_time_origin_given_as_a_device_time():
+    """A study sets the VE's time origin to its trial's start: VE time runs from there (negative
+    before it), whatever sample came first; None goes back to the first sample."""
+
+    class Clockwork:
+        def force(self, t, q, qd):
+            return [t, 0.0, 0.0]
+
+    r = VeRenderer("free", Clockwork(), RecordingLog())
+    r.render(10 * MS, [0.0] * 3, [0.0] * 3, 10 * MS)
+    r.set_time_origin(50 * MS)
+    assert r.render(40 * MS, [0.0] * 3, [0.0] * 3, 40 * MS)[0] == pytest.approx(-0.010)
+    assert r.render(75 * MS, [0.0] * 3, [0.0] * 3, 75 * MS)[0] == pytest.approx(0.025)
+    r.set_time_origin(None)
+    assert r.render(80 * MS, [0.0] * 3, [0.0] * 3, 80 * MS)[0] == pytest.approx(0.070)
+
+
 def test_renderer_rejects_future_and_replayed_samples():
     r, log = renderer()
     assert r.render(10 * MS + FUTURE_STAMP_TOLERANCE_NS + 1, [0.0] * 3, [0.0] * 3, 10 * MS) is None

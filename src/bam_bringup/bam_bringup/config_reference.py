@@ -40,7 +40,13 @@ from bam_msgs_py.config_edit import split_comment
 from bam_msgs_py.param_spec import FieldSpec, field_specs
 from bam_msgs_py.settings import load_yaml
 from bam_sim.params import OperatorParams, PlantParams, TrajectoryParams
-from bam_virtual_env.params import CoulombParams, FreeParams, ViscousParams, WallParams
+from bam_virtual_env.params import (
+    CoulombParams,
+    FreeParams,
+    VeNodeSettings,
+    ViscousParams,
+    WallParams,
+)
 
 __all__ = [
     "FILES",
@@ -102,10 +108,10 @@ FILES: tuple[ConfigFile, ...] = (
         "ve.yaml",
         "ROS 2 params file, one section per VE node `bam_ve_<kind>`",
         (
-            Section("bam_ve_viscous", (ViscousParams,)),
-            Section("bam_ve_coulomb", (CoulombParams,)),
-            Section("bam_ve_wall", (WallParams,)),
-            Section("bam_ve_free", (FreeParams,)),
+            Section("bam_ve_viscous", (VeNodeSettings, ViscousParams)),
+            Section("bam_ve_coulomb", (VeNodeSettings, CoulombParams)),
+            Section("bam_ve_wall", (VeNodeSettings, WallParams)),
+            Section("bam_ve_free", (VeNodeSettings, FreeParams)),
         ),
     ),
     ConfigFile(
@@ -138,10 +144,10 @@ FILES: tuple[ConfigFile, ...] = (
 NODE_PARAMETERS: dict[str, tuple[type, ...]] = {
     "bam_driver": (DriverNodeSettings, DriverParams),
     "bam_controller": (ControllerParams,),
-    "bam_ve_viscous": (ViscousParams,),
-    "bam_ve_coulomb": (CoulombParams,),
-    "bam_ve_wall": (WallParams,),
-    "bam_ve_free": (FreeParams,),
+    "bam_ve_viscous": (VeNodeSettings, ViscousParams),
+    "bam_ve_coulomb": (VeNodeSettings, CoulombParams),
+    "bam_ve_wall": (VeNodeSettings, WallParams),
+    "bam_ve_free": (VeNodeSettings, FreeParams),
     "bam_task": (TaskSettings, TrajectoryParams),
 }
 """The settings each node declares as ROS parameters (in this order)."""

@@ -1,18 +1,21 @@
 """The trajectory task's state without ROS: the target dot and the user's grip (no ROS import).
 
-:class:`TaskState` gives the target grip position of a :class:`bam_sim.TargetTrajectory` at a
-node-clock time (task time t = now − the time of the first tick, s; under lockstep the dot
-follows simulated time) and keeps the user's latest grip position p(q) from the joint states
-(the 1 kHz stream is only sampled: the task node publishes at its own rate).
+:class:`TaskState` gives the target grip position of the trajectories in force
+(:class:`bam_sim.TrajectorySchedule`) at a node-clock time: the first trajectory's time runs
+from the first tick (under lockstep the dot follows simulated time), a later one's from the
+device time it was switched at (:meth:`TaskState.switch`, :mod:`bam_msgs_py.target_switch`).
+It keeps the user's latest grip position p(q) from the joint states (the 1 kHz stream is only
+sampled: the task node publishes at its own rate).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from bam_control.kinematics import grip_position
 from bam_msgs_py.health import Health
-from bam_sim import TargetTrajectory
+from bam_sim import TargetTrajectory, TrajectorySchedule
 
 __all__ = ["TaskState"]
 
@@ -20,25 +23,42 @@ Point = tuple[float, float, float]
 
 
 class TaskState:
-    """Target and grip of the task node (module docstring); ``trajectory`` may be swapped."""
+    """Target and grip of the task node (module docstring)."""
 
     def __init__(self, trajectory: TargetTrajectory) -> None:
-        self.trajectory = trajectory
+        self._first = trajectory
+        self.schedule: TrajectorySchedule | None = None
+        """The trajectories in force by task time (s from the first tick); None before it."""
+        self._t0_ns = 0
         self.grip: Point | None = None
         """The latest grip position p(q) (m, ``bam_base``); None before the first joint state."""
-        self.counts = {"ticks": 0, "joint_states": 0, "rejected": 0}
-        self._t0_ns: int | None = None
+        self.counts = {"ticks": 0, "joint_states": 0, "rejected": 0, "switches": 0}
 
-    def target_time(self, now_ns: int) -> float:
-        """Task time (s) at node time ``now_ns``: 0 at the first call."""
-        if self._t0_ns is None:
-            self._t0_ns = now_ns
-        return (now_ns - self._t0_ns) * 1e-9
+    @property
+    def trajectory(self) -> TargetTrajectory:
+        """The latest trajectory scheduled."""
+        return self._first if self.schedule is None else self.schedule.at(math.inf)[0]
+
+    def switch(self, trajectory: TargetTrajectory, now_ns: int, after_ns: int = 0) -> int:
+        """Show ``trajectory`` from ``after_ns`` (device time, ns) on if that is still ahead of
+        ``now_ns``, else from ``now_ns``; its phase starts there. Returns the device time it
+        holds from (what the task node publishes in its :class:`~bam_msgs_py.target_switch.
+        TargetSwitch`)."""
+        from_ns = after_ns if after_ns > now_ns else now_ns
+        self.counts["switches"] += 1
+        if self.schedule is None:  # before the first tick: it replaces the first trajectory
+            self._first = trajectory
+            return from_ns
+        self.schedule.switch(trajectory, (from_ns - self._t0_ns) * 1e-9)
+        return from_ns
 
     def tick(self, now_ns: int) -> Point:
         """The target position (m, ``bam_base``) to publish at node time ``now_ns``."""
         self.counts["ticks"] += 1
-        x, y, z = (float(v) for v in self.trajectory.position(self.target_time(now_ns)))
+        if self.schedule is None:  # task time 0 at the first tick (in s from there)
+            self._t0_ns = now_ns
+            self.schedule = TrajectorySchedule(self._first)
+        x, y, z = (float(v) for v in self.schedule.position((now_ns - self._t0_ns) * 1e-9))
         return x, y, z
 
     def joint_state(self, q: Any) -> None:

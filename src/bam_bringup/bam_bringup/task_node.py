@@ -12,6 +12,12 @@ Node settings: :class:`bam_bringup.task_settings.TaskSettings` (``config/task.ya
 every field is a parameter (``axis``, ``centre``, ``amplitude``, ``frequency_hz``, ``sweep_to_hz``,
 ``sweep_period_s``) validated by TrajectoryParams. Target time and grip:
 :class:`bam_bringup.task.TaskState` (task time t = node clock − the time of the first tick, s).
+
+A change of the trajectory holds from the device time ``switch_after_s`` on, when that is still
+ahead (set both in one request: a study changes the dot between trials at a device-time
+instant), else from now; its phase starts there. The node then publishes the new trajectory
+and that instant on ``/bam/target/trajectory`` (:class:`bam_msgs_py.target_switch.TargetSwitch`,
+latched): on the simulated BAM the simulated operator follows the dot from the same sample.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -26,13 +33,15 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from bam_bringup.task import TaskState
 from bam_bringup.task_settings import TaskSettings
-from bam_msgs_py.convert import joint_state_from_msg
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
+from bam_msgs_py.convert import joint_state_from_msg, ns_to_stamp
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status, health_status
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, SWITCH_QOS
 from bam_msgs_py.run_node import run_nodes
-from bam_msgs_py.settings import merge
+from bam_msgs_py.settings import merge, to_dict
+from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
+from bam_msgs_py.target_switch import TargetSwitch
 from bam_sim import TargetTrajectory, TrajectoryParams, load_sim_params
 
 
@@ -50,6 +59,9 @@ class TaskNode(Node):
             self, traj, validate=lambda m: merge(TrajectoryParams(), m), on_change=self._on_traj
         )
         self.task = TaskState(TargetTrajectory(self._traj_params.value))
+        self._pub_switch = self.create_publisher(
+            DiagnosticArray, Topics.TARGET_TRAJECTORY, SWITCH_QOS
+        )
         self._target = PointStamped()
         self._target.header.frame_id = BASE_FRAME
         self._markers = MarkerArray()
@@ -79,7 +91,18 @@ class TaskNode(Node):
         return m
 
     def _on_traj(self, params: TrajectoryParams) -> None:
-        self.task.trajectory = TargetTrajectory(params)
+        # rclpy has stored every parameter of the request by now: switch_after_s of the same set
+        after_s = float(self.get_parameter("switch_after_s").value)
+        now_ns = self.get_clock().now().nanoseconds
+        from_ns = self.task.switch(TargetTrajectory(params), now_ns, round(after_s * 1e9))
+        switch = TargetSwitch(from_ns, to_dict(params))
+        msg = DiagnosticArray()
+        msg.header.stamp = ns_to_stamp(from_ns, msg.header.stamp)
+        msg.status = [dict_status(SWITCH_STATUS, switch.to_values())]
+        self._pub_switch.publish(msg)
+        self.get_logger().info(
+            f"trajectory: {params.axis} dot from device time {from_ns * 1e-9:.3f} s"
+        )
 
     def _on_joint_state(self, msg: JointState) -> None:
         try:

@@ -33,10 +33,12 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -64,10 +66,12 @@ from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_msgs_py.protections import ProtectionLog, protections_health
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS, SWITCH_QOS
 from bam_msgs_py.rt_loop import RtLoop
 from bam_msgs_py.run_node import clock_ns, run_nodes, startup_of
 from bam_msgs_py.settings import merge
+from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
+from bam_msgs_py.target_switch import TargetSwitch
 
 
 class DriverNode(Node):
@@ -114,6 +118,13 @@ class DriverNode(Node):
             self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS) if self.lockstep else None
         )
         self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS, raw=True)
+        # A backend whose world follows the dot (the sim backend's simulated operator) hears
+        # when the task node changes it; the loop thread hands each change over between cycles.
+        self._follow: deque[tuple[dict[str, Any], int]] = deque()
+        if callable(getattr(self.backend, "follow_target", None)):
+            self.create_subscription(
+                DiagnosticArray, Topics.TARGET_TRAJECTORY, self._on_target_switch, SWITCH_QOS
+            )
         self.gate = RecorderGate(
             s.lockstep_recorder_window_s, s.lockstep_recorder_stall_s, self._stop
         )
@@ -247,6 +258,17 @@ class DriverNode(Node):
             self._latency.record(time.monotonic_ns() - pub_mono)
         self.slot.put((stamp, effort))
 
+    def _on_target_switch(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name != SWITCH_STATUS:
+                continue
+            try:
+                switch = TargetSwitch.from_values({kv.key: kv.value for kv in status.values})
+            except ValueError as exc:
+                self.get_logger().warning(f"ignored a target switch: {exc}")
+                continue
+            self._follow.append((dict(switch.trajectory), switch.from_ns))
+
     def _warn_rejected(self, why: str) -> None:
         self.last_error = why
         self.get_logger().warning(f"rejected command: {why}", throttle_duration_sec=1.0)
@@ -256,6 +278,12 @@ class DriverNode(Node):
         """Tare/reset requests, one DriverCore cycle (its list path) with the newest command,
         then the samples stamped ``now``."""
         self.requests.between_cycles()
+        while self._follow:
+            trajectory, from_ns = self._follow.popleft()
+            try:
+                self.get_logger().info(self.backend.follow_target(trajectory, from_ns, now))
+            except ValueError as exc:
+                self.get_logger().warning(f"ignored a target switch: {exc}")
         cmd = self.slot.command
         core = self.core
         r = (

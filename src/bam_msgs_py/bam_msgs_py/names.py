@@ -61,6 +61,9 @@ class Topics:
     """sensor_msgs/JointState named by ACTUATOR_NAMES: measured coil current (A) in ``effort``."""
     TARGET: Final[str] = "/bam/target"
     """geometry_msgs/PointStamped in BASE_FRAME: the trajectory-task target (m)."""
+    TARGET_TRAJECTORY: Final[str] = "/bam/target/trajectory"
+    """diagnostic_msgs/DiagnosticArray: the dot's trajectory from a device-time instant on,
+    published by the task node when it changes (:mod:`bam_msgs_py.target_switch`); latched."""
     MARKERS: Final[str] = "/bam/markers"
     """visualization_msgs/MarkerArray: target and grip position for RViz."""
     DIAGNOSTICS: Final[str] = "/diagnostics"
@@ -88,6 +91,7 @@ TOPIC_TYPES: Final[dict[str, str]] = {
     Topics.MARKERS: "visualization_msgs/msg/MarkerArray",
     Topics.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     Topics.STUDY_TRIAL: "diagnostic_msgs/msg/DiagnosticArray",
+    Topics.TARGET_TRAJECTORY: "diagnostic_msgs/msg/DiagnosticArray",
 }
 """Every topic a session consists of, with its ROS type (what a recorder subscribes to)."""
 

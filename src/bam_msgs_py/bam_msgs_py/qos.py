@@ -52,6 +52,15 @@ LATCHED_QOS = QoSProfile(
 )
 """Once-published facts a late joiner must still get (e.g. the parameters of a session)."""
 
+SWITCH_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""Scheduled changes (the dot's trajectory from a device-time instant): reliable, and latched
+for the last ten, so a follower that joins late still learns what holds."""
+
 RECORDER_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=STREAM_HISTORY_DEPTH,

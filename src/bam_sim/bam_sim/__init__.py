@@ -5,7 +5,7 @@ for every default with its unit and source. :mod:`bam_sim.backend` is the driver
 sim``; :mod:`bam_sim.firmware` plays the real device over CAN frames (``sim_firmware``).
 """
 
-from bam_sim.operator import Operator, TargetTrajectory
+from bam_sim.operator import Operator, TargetTrajectory, TrajectorySchedule
 from bam_sim.params import (
     BrakeParams,
     MotorParams,
@@ -30,5 +30,6 @@ __all__ = [
     "SimulatedBAM",
     "TargetTrajectory",
     "TrajectoryParams",
+    "TrajectorySchedule",
     "load_sim_params",
 ]

@@ -9,7 +9,7 @@ simulation.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -17,8 +17,9 @@ from numpy.typing import ArrayLike
 
 from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.driver_core import FloatArray, RawSample
-from bam_sim.operator import Operator, TargetTrajectory
-from bam_sim.params import load_sim_params
+from bam_msgs_py.settings import merge
+from bam_sim.operator import Operator, TargetTrajectory, TrajectorySchedule
+from bam_sim.params import TrajectoryParams, load_sim_params
 from bam_sim.plant import SimulatedBAM
 
 __all__ = ["SimBackend", "from_node_settings"]
@@ -63,7 +64,7 @@ class SimBackend:
         if q0 is None:
             q0 = params.trajectory.centre
         self.plant = SimulatedBAM(params.plant, plant_seed, q0=q0)
-        self.trajectory = TargetTrajectory(params.trajectory)
+        self.trajectory = TrajectorySchedule(TargetTrajectory(params.trajectory))
         self.operator = Operator(params.operator, self.trajectory, op_seed)
         self.operator_enabled = bool(operator_enabled)
         self.hand_force_override: FloatArray | None = None
@@ -129,6 +130,21 @@ class SimBackend:
             f = np.zeros(3)
         self.last_hand_force = f
         plant.step(dt_s, self._cmd, f)
+
+    def follow_target(self, trajectory: Mapping[str, Any], from_ns: int, now_ns: int) -> str:
+        """The dot changed (:mod:`bam_msgs_py.target_switch`): the simulated operator follows
+        ``trajectory`` (``TrajectoryParams`` fields; validated) from the device time ``from_ns``
+        on, given at the cycle stamped ``now_ns``; the plant's time of that instant is its time
+        now plus the difference. A switch already due starts at once. Returns a line for the
+        log; ValueError for a trajectory TrajectoryParams refuses."""
+        params = merge(TrajectoryParams(), dict(trajectory))
+        from_t = self.t + (from_ns - now_ns) * 1e-9
+        late = from_t < self.t
+        self.trajectory.switch(TargetTrajectory(params), max(from_t, self.t))
+        return (
+            f"simulated operator follows the {params.axis} dot from device time "
+            f"{from_ns * 1e-9:.3f} s" + (" (late: from now)" if late else "")
+        )
 
     def read(self) -> RawSample:
         plant = self.plant

@@ -28,7 +28,7 @@ from scipy.signal import lfilter
 from bam_control.kinematics import grip_position, jacobian_times, trig
 from bam_sim.params import OperatorParams, TrajectoryParams
 
-__all__ = ["Operator", "TargetTrajectory"]
+__all__ = ["Operator", "TargetTrajectory", "TrajectorySchedule"]
 
 _AXIS_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
 _CHUNK = 4096
@@ -89,10 +89,82 @@ class TargetTrajectory:
         return np.array(self._cartesian(t)[1])
 
 
+class TrajectorySchedule:
+    """Trajectories in force from given times on (s): each holds from its ``from_s`` to the next
+    one's, in its own time ``t − from_s`` (its phase starts at its switch), like the dot a study
+    changes between trials (:mod:`bam_msgs_py.target_switch`). With one entry from 0 it is that
+    trajectory, value for value. Same interface as :class:`TargetTrajectory`."""
+
+    def __init__(self, first: TargetTrajectory, from_s: float = 0.0) -> None:
+        self._entries: list[tuple[float, TargetTrajectory]] = [(float(from_s), first)]
+
+    @property
+    def params(self) -> TrajectoryParams:
+        """The parameters of the latest trajectory scheduled."""
+        return self._entries[-1][1].params
+
+    @property
+    def switches(self) -> list[float]:
+        """The times (s) from which each trajectory holds, in order."""
+        return [f for f, _ in self._entries]
+
+    def switch(self, trajectory: TargetTrajectory, from_s: float) -> None:
+        """Follow ``trajectory`` from ``from_s`` (s) on; a later switch already scheduled at or
+        after it is dropped (the newest request wins)."""
+        kept = [(f, tr) for f, tr in self._entries if f < from_s]
+        self._entries = (
+            [*kept, (float(from_s), trajectory)] if kept else [(float(from_s), trajectory)]
+        )
+
+    def at(self, t: float) -> tuple[TargetTrajectory, float]:
+        """The trajectory in force at ``t`` (s) and its own time there (s); before the first
+        switch, the first one."""
+        entries = self._entries
+        if len(entries) == 1:
+            f, tr = entries[0]
+            return tr, t - f
+        chosen = entries[0]
+        for e in entries:
+            if e[0] <= t:
+                chosen = e
+            else:
+                break
+        return chosen[1], t - chosen[0]
+
+    def _cartesian(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        tr, lt = self.at(t)
+        return tr._cartesian(lt)
+
+    def joint_position(self, t: float) -> NDArray[np.float64]:
+        """Target configuration (rad, rad, m) at t (s)."""
+        tr, lt = self.at(t)
+        return tr.joint_position(lt)
+
+    def joint_velocity(self, t: float) -> NDArray[np.float64]:
+        """Target joint velocity (rad/s, rad/s, m/s) at t (s)."""
+        tr, lt = self.at(t)
+        return tr.joint_velocity(lt)
+
+    def position(self, t: float) -> NDArray[np.float64]:
+        """Target grip position in ``bam_base`` (m) at t (s)."""
+        tr, lt = self.at(t)
+        return tr.position(lt)
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """Target grip velocity in ``bam_base`` (m/s) at t (s)."""
+        tr, lt = self.at(t)
+        return tr.velocity(lt)
+
+
 class Operator:
     """Human hand pushing at the grip: ``force(t, p_grip, v_grip) -> f_hand_base`` (N)."""
 
-    def __init__(self, params: OperatorParams, trajectory: TargetTrajectory, seed: int) -> None:
+    def __init__(
+        self,
+        params: OperatorParams,
+        trajectory: TargetTrajectory | TrajectorySchedule,
+        seed: int,
+    ) -> None:
         self.params = params
         self.trajectory = trajectory
         self._rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])

@@ -28,6 +28,22 @@ _DIRECTION = (-1000.0, 1000.0)
 
 
 @dataclass(frozen=True)
+class VeNodeSettings:
+    """The VE node's own settings, beside its VE's parameters (every ``bam_ve_<kind>``)."""
+
+    time_origin_s: float = spec(
+        -1.0,
+        "device time from which the VE's time runs (a study's trial start: its C_ve(t) phase "
+        "starts there); -1: from the first sample the node renders",
+        unit="s",
+        range=(-1.0, 1e10),
+    )
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
 class ViscousParams:
     """Viscous field, paper eq. (13) read as Cartesian viscosity: f_ve = −B_ve ṗ, ṗ = J(q) q̇.
 

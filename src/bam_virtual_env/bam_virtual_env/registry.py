@@ -9,6 +9,7 @@ keys and ill-typed values raise :class:`bam_msgs_py.settings.SettingsError`, a V
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,13 @@ from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters
 from bam_virtual_env.base import VirtualEnvironment
 from bam_virtual_env.coulomb import NonlinearCoulomb
 from bam_virtual_env.free import Free
-from bam_virtual_env.params import CoulombParams, FreeParams, ViscousParams, WallParams
+from bam_virtual_env.params import (
+    CoulombParams,
+    FreeParams,
+    VeNodeSettings,
+    ViscousParams,
+    WallParams,
+)
 from bam_virtual_env.viscous import ViscousField
 from bam_virtual_env.wall import Wall
 
@@ -59,10 +66,14 @@ def make_ve(kind: str, params_mapping: Mapping[str, Any] | None = None) -> Virtu
 
 
 def load_ve_params(kind: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The ``bam_ve_<kind>: ros__parameters:`` mapping of ``path`` (default ``config/ve.yaml``)."""
+    """The VE's parameters in the ``bam_ve_<kind>: ros__parameters:`` mapping of ``path``
+    (default ``config/ve.yaml``): the section without the node's own settings
+    (:class:`~bam_virtual_env.params.VeNodeSettings`)."""
     _check_kind(kind)
     document = load_yaml(path if path is not None else bam_config.config_file("ve.yaml"))
-    return ros_parameters(document, NodeNames.virtual_env(kind))
+    section = ros_parameters(document, NodeNames.virtual_env(kind))
+    node = {f.name for f in fields(VeNodeSettings)}
+    return {k: v for k, v in section.items() if k not in node}
 
 
 def ve_defaults(kind: str) -> Any:

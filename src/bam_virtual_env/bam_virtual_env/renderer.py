@@ -6,8 +6,9 @@ returns f_ve (N, ``bam_base``) for it, or None:
 - a sample stamped more than :data:`~bam_msgs_py.names.FUTURE_STAMP_TOLERANCE_NS` after now
   (from the future: it would also set a wrong VE time origin) or older than the newest sample
   (replayed, reordered) gets no f_ve (``rejected_stamp``, also ``rejected``);
-- the VE time is the sample stamp minus the first accepted sample's stamp (s), deterministic
-  under sim time;
+- the VE time is the sample stamp minus the time origin (s): the first accepted sample's stamp,
+  or the device time :meth:`VeRenderer.set_time_origin` gave (a study's trial start);
+  deterministic under sim time;
 - a VE error (``ValueError``) is ``rejected``, no f_ve.
 
 :meth:`VeRenderer.health` is the node's ``state`` status (WARN once any sample was rejected).
@@ -38,7 +39,13 @@ class VeRenderer:
         self.exec = ExecStats()
         self._log = log
         self._t0_ns: int | None = None
+        self._origin_ns: int | None = None
         self._newest_ns = -1
+
+    def set_time_origin(self, origin_ns: int | None) -> None:
+        """VE time runs from ``origin_ns`` (device time, ns) on; None: from the first sample
+        rendered (the default)."""
+        self._origin_ns = origin_ns
 
     def set_ve(self, ve: VirtualEnvironment) -> None:
         """A VE rebuilt from changed (validated) parameters, used from the next sample on."""
@@ -69,8 +76,9 @@ class VeRenderer:
         self._newest_ns = stamp_ns
         if self._t0_ns is None:
             self._t0_ns = stamp_ns
+        origin = self._t0_ns if self._origin_ns is None else self._origin_ns
         try:
-            return self.ve.force((stamp_ns - self._t0_ns) * 1e-9, position, velocity)
+            return self.ve.force((stamp_ns - origin) * 1e-9, position, velocity)
         except ValueError as exc:
             self.reject(f"VE {self.kind}: {exc}")
             return None

@@ -34,7 +34,8 @@ from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
 from bam_msgs_py.run_node import clock_ns, run_nodes
-from bam_msgs_py.settings import to_dict
+from bam_msgs_py.settings import merge, to_dict
+from bam_virtual_env.params import VeNodeSettings
 from bam_virtual_env.registry import KINDS, make_params, make_ve, ve_defaults
 from bam_virtual_env.renderer import VeRenderer
 
@@ -46,12 +47,19 @@ class VeNode(Node):
         defaults = ve_defaults(kind)  # ValueError for an unknown kind, before any node exists
         super().__init__(node_name or NodeNames.virtual_env(kind), **node_kwargs)
         self.kind = kind
+        self._settings = ParameterBinding(
+            self,
+            VeNodeSettings(),
+            validate=lambda m: merge(VeNodeSettings(), m),
+            on_change=self._on_settings,
+        )
         self._params = ParameterBinding(
             self, defaults, validate=lambda m: make_params(kind, m), on_change=self._on_params
         )
         self.renderer = VeRenderer(
             kind, make_ve(kind, to_dict(self._params.value)), self.get_logger()
         )
+        self._on_settings(self._settings.value)
         self._now_ns = clock_ns(self.get_clock())
         self._pub = self.create_publisher(WrenchStamped, Topics.VE_WRENCH, STREAM_PUB_QOS)
         self._sub = self.create_subscription(
@@ -65,6 +73,10 @@ class VeNode(Node):
     @property
     def params(self) -> Any:
         return self._params.value
+
+    def _on_settings(self, settings: VeNodeSettings) -> None:
+        origin = settings.time_origin_s
+        self.renderer.set_time_origin(None if origin < 0.0 else round(origin * 1e9))
 
     def _on_params(self, params: Any) -> None:
         self.renderer.set_ve(make_ve(self.kind, to_dict(params)))  # validated: swap atomically
