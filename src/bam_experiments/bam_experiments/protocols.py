@@ -45,10 +45,18 @@ from bam_experiments.analysis import (
     friction_metrics,
 )
 from bam_experiments.closed_loop import Trace, run_closed_loop
-from bam_msgs_py.settings import SettingsError, load_yaml, merge
+from bam_msgs_py.settings import SettingsError, load_yaml, merge, to_dict
 from bam_sim.params import SimParams, TrajectoryParams, default_sim_yaml, load_sim_params
 
-__all__ = ["EXPERIMENTS", "Config", "TrialResult", "load_config", "run_trial"]
+__all__ = [
+    "EXPERIMENTS",
+    "Config",
+    "TrialResult",
+    "TrialSetup",
+    "load_config",
+    "run_trial",
+    "trial_setup",
+]
 
 EXPERIMENTS = ("friction", "viscous", "coulomb")
 OVERRIDE_SECTIONS = ("plant", "operator", "trajectory", "ve", "controller", "protocol")
@@ -146,6 +154,40 @@ def _trial_ve(cfg: Config, experiment: str, axis: str) -> Any:
 
     mapping = {**_trial_section(cfg, experiment, axis).get("ve", {}), **cfg.ve.get(experiment, {})}
     return make_ve(experiment, mapping)
+
+
+@dataclass(frozen=True)
+class TrialSetup:
+    """What one protocol trial shows the user, for a runner on the live graph (``bam study``):
+    the VE (kind, parameters; none for the friction trial), the dot's trajectory
+    (TrajectoryParams fields), its duration and settle interval (s)."""
+
+    ve_kind: str | None
+    ve_params: dict[str, Any]
+    trajectory: dict[str, Any]
+    duration_s: float
+    settle_s: float
+
+
+def trial_setup(cfg: Config, experiment: str, axis: str) -> TrialSetup:
+    """The protocol's trial ``experiment`` on ``axis`` as :func:`run_trial` runs it."""
+    if experiment not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {experiment!r} (known: {', '.join(EXPERIMENTS)})")
+    if experiment == "friction" and axis != "linear":
+        raise ValueError("friction identification is done on the linear axis (paper 2.2)")
+    traj = _trial_sim(cfg, experiment, axis).trajectory
+    ve_params = (
+        {}
+        if experiment == "friction"
+        else {**_trial_section(cfg, experiment, axis).get("ve", {}), **cfg.ve.get(experiment, {})}
+    )
+    return TrialSetup(
+        ve_kind=None if experiment == "friction" else experiment,
+        ve_params=ve_params,
+        trajectory=to_dict(traj),
+        duration_s=float(cfg.protocol[experiment]["duration_s"]),
+        settle_s=float(cfg.protocol["settle_s"]),
+    )
 
 
 @dataclass
