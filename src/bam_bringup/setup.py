@@ -38,6 +38,7 @@ setup(
         "bam.commands": [
             "config-doc = bam_bringup.commands.config_doc",
             "demo = bam_bringup.commands.demo",
+            "study = bam_bringup.commands.study",
         ],
         # `ros2 launch` without a sourced workspace: one line, exit 2 (bam_bringup.launch_check)
         "ros2launch.option": ["bam_ament_index = bam_bringup.launch_check:AmentIndexCheck"],

@@ -39,10 +39,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
-import os
-import shlex
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -52,6 +49,7 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from bam_bringup.processes import ChildProcesses
 from bam_msgs_py.config import config_file, executable
 from bam_msgs_py.names import Executables, NodeNames
 
@@ -186,45 +184,10 @@ def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list
     ]
 
 
-class _Procs:
-    """Child processes with their logs in the output folder; stopped with SIGINT, then harder."""
-
-    def __init__(self, log_dir: Path) -> None:
-        self.log_dir = log_dir
-        self.procs: dict[str, subprocess.Popen[bytes]] = {}
-
-    def start(self, name: str, argv: list[str]) -> None:
-        log = open(self.log_dir / f"{name}.log", "wb")  # noqa: SIM115 - lives with the process
-        log.write(f"$ {shlex.join(argv)}\n".encode())  # which executable ran, first line
-        log.flush()
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
-        self.procs[name] = subprocess.Popen(
-            argv, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
-        )
-
-    def alive(self, name: str) -> bool:
-        return self.procs[name].poll() is None
-
-    def stop(self, name: str, grace_s: float = 10.0) -> int:
-        proc = self.procs[name]
-        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-            if proc.poll() is not None:
-                break
-            proc.send_signal(sig)
-            try:
-                proc.wait(wait_s)
-            except subprocess.TimeoutExpired:
-                continue
-        return proc.wait()
-
-    def log(self, name: str) -> str:
-        return (self.log_dir / f"{name}.log").read_text(encoding="utf-8", errors="replace")
-
-
 def _wait_sim_time(
     op: DemoOperator,
     until_s: float,
-    procs: _Procs,
+    procs: ChildProcesses,
     names: list[str],
     stop: threading.Event,
     deadline: float,
@@ -258,7 +221,7 @@ def _wait_sim_time(
     )
 
 
-def _wait_log(procs: _Procs, name: str, text: str, timeout_s: float) -> None:
+def _wait_log(procs: ChildProcesses, name: str, text: str, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
     while text not in procs.log(name):
         if not procs.alive(name) or time.monotonic() > deadline:
@@ -271,7 +234,7 @@ def run_demo(opts: DemoOptions) -> int:
     opts.out.mkdir(parents=True, exist_ok=True)
     _, params_path = write_trial_files(opts)
     bag = opts.out / "bag"
-    procs = _Procs(opts.out)
+    procs = ChildProcesses(opts.out)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     graph = graph_commands(opts, params_path)

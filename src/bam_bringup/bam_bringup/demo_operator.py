@@ -1,7 +1,10 @@
-"""The demo's own small rclpy node (a ROS shell of :mod:`bam_bringup.demo`): it follows the
-device time, schedules the controller's mode switch through its parameter service (the
-controller applies it at a device-time instant: ``mode_switch_after_s``) and sees the lockstep
-driver end its run (its loop status says ``ended``)."""
+"""The small rclpy node of ``bam demo`` and ``bam study`` (a ROS shell of :mod:`bam_bringup.demo`
+and :mod:`bam_bringup.study_runner`): it follows the device time, sets parameters through the
+nodes' parameter services (the controller applies a mode change at a device-time instant:
+``mode_switch_after_s``; the task node a new dot: ``switch_after_s``), calls their services,
+publishes a study's trial marks (:mod:`bam_msgs_py.study_marks`), keeps the latest of every
+``/diagnostics`` status and sees the lockstep driver end its run (its loop status says
+``ended``)."""
 
 from __future__ import annotations
 
@@ -17,20 +20,30 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from bam_msgs_py.convert import ns_to_stamp
+from bam_msgs_py.diagnostics import dict_status
 from bam_msgs_py.names import NodeNames, Topics
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
 from bam_msgs_py.run_node import BackgroundSpinner
+from bam_msgs_py.study_marks import STATUS_NAME as MARK_STATUS
+from bam_msgs_py.study_marks import TrialMark
 
 
 class DemoOperator:
     """Node ``bam_demo`` in its own context, spun in a background thread. ``sim_time_s`` is the
     device time (s): ``/clock`` in lockstep, else the actuator-state stamps since the first one."""
 
-    def __init__(self) -> None:
+    def __init__(self, name: str = "bam_demo") -> None:
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("bam_demo", context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
         self.sim_time_s = 0.0
+        self.stamp_ns: int | None = None
+        """The newest device time seen (ns, the samples' clock): ``/clock`` in lockstep, the
+        actuator-state stamps in real time; None before the first."""
+        self.statuses: dict[str, dict[str, str]] = {}
+        """The latest values of every ``/diagnostics`` status, by name."""
+        self._marks = self.node.create_publisher(DiagnosticArray, Topics.STUDY_TRIAL, STATE_QOS)
         self.driver_ended = False
         """The lockstep driver has answered its last sample (``lockstep_end_s``) and holds."""
         self._t0_ns: int | None = None
@@ -49,6 +62,7 @@ class DemoOperator:
     def _on_clock(self, msg: Any) -> None:
         self._clocked = True
         self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.stamp_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
 
     def _on_state(self, msg: Any) -> None:
         if self._clocked:
@@ -56,14 +70,15 @@ class DemoOperator:
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self._t0_ns is None:
             self._t0_ns = ns
+        self.stamp_ns = max(self.stamp_ns or ns, ns)
         self.sim_time_s = max(self.sim_time_s, (ns - self._t0_ns) * 1e-9)
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:
-            if status.name == f"{NodeNames.DRIVER}: loop":
-                values = {kv.key: kv.value for kv in status.values}
-                if values.get("ended") == "true":
-                    self.driver_ended = True
+            values = {kv.key: kv.value for kv in status.values}
+            self.statuses[status.name] = values
+            if status.name == f"{NodeNames.DRIVER}: loop" and values.get("ended") == "true":
+                self.driver_ended = True
 
     def device_stamp_s(
         self, device_time_s: float, lockstep: bool, timeout_s: float = 30.0
@@ -84,26 +99,67 @@ class DemoOperator:
         """Set the controller's ``mode`` to take effect at the first sample stamped after
         ``after_s`` (``mode_switch_after_s``, one atomic set); RuntimeError if it does not
         answer in ``timeout_s`` or refuses (with its reason)."""
-        client = self.node.create_client(
-            SetParametersAtomically, f"/{NodeNames.CONTROLLER}/set_parameters_atomically"
+        self.set_parameters(
+            NodeNames.CONTROLLER,
+            {"mode_switch_after_s": float(after_s), "mode": mode},
+            timeout_s,
         )
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise RuntimeError("the controller's parameter service did not appear")
+
+    def _call(self, srv_type: Any, name: str, request: Any, timeout_s: float) -> Any:
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise RuntimeError(f"the service {name} did not appear")
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout_s
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"{name} did not answer in {timeout_s:g} s")
+                time.sleep(0.01)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_parameters(
+        self, node_name: str, values: dict[str, Any], timeout_s: float = 30.0
+    ) -> None:
+        """Set ``values`` on ``node_name`` in one atomic request; RuntimeError if it does not
+        answer in ``timeout_s`` or refuses (with its reason)."""
         req = SetParametersAtomically.Request(
-            parameters=[
-                Parameter("mode_switch_after_s", value=float(after_s)).to_parameter_msg(),
-                Parameter("mode", value=mode).to_parameter_msg(),
-            ]
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         )
-        future = client.call_async(req)
-        deadline = time.monotonic() + timeout_s
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise RuntimeError("the controller did not answer the mode change")
-            time.sleep(0.01)
-        result = future.result().result
+        result = self._call(
+            SetParametersAtomically, f"/{node_name}/set_parameters_atomically", req, timeout_s
+        ).result
         if not result.successful:
-            raise RuntimeError(f"the controller refused mode {mode}: {result.reason}")
+            raise RuntimeError(f"{node_name} refused {sorted(values)}: {result.reason}")
+
+    def trigger(self, service: str, timeout_s: float = 30.0) -> str:
+        """Call the std_srvs/Trigger ``service``; its message (RuntimeError if it failed)."""
+        from std_srvs.srv import Trigger
+
+        resp = self._call(Trigger, service, Trigger.Request(), timeout_s)
+        if not resp.success:
+            raise RuntimeError(f"{service}: {resp.message}")
+        return str(resp.message)
+
+    def publish_mark(self, mark: TrialMark) -> None:
+        """A study's trial mark on ``/bam/study/trial``, stamped with its device time."""
+        msg = DiagnosticArray()
+        msg.header.stamp = ns_to_stamp(mark.stamp_ns, msg.header.stamp)
+        msg.status = [dict_status(MARK_STATUS, mark.to_values())]
+        self._marks.publish(msg)
+
+    def wait_for(self, predicate: Any, what: str, timeout_s: float, stop: Any = None) -> None:
+        """Poll ``predicate()`` until true; RuntimeError naming ``what`` after ``timeout_s`` (s
+        of wall time), or InterruptedError when ``stop`` (an Event) is set."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if stop is not None and stop.is_set():
+                raise InterruptedError(what)
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
+            time.sleep(0.02)
 
     def close(self) -> None:
         """Stop the spinner, destroy the node, shut the context down."""
