@@ -221,8 +221,13 @@ class _Runner:
         self.op.wait_for(settled, f"the graph to settle for {t.label}", SETTLE_TIMEOUT_S, self.stop)
         if self._last_end_ns is not None:
             until = self._last_end_ns + round(self.study.pause_s * 1e9)
+
+            def paused() -> bool:
+                self._check()
+                return self._now_ns() >= until
+
             self.op.wait_for(
-                lambda: self._check() or self._now_ns() >= until,
+                paused,
                 "the pause between trials",
                 SETTLE_TIMEOUT_S + self.study.pause_s / SLOWEST_SPEED,
                 self.stop,
