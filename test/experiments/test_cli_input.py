@@ -158,3 +158,24 @@ def test_the_demo_time_limit_holds_the_longest_accepted_duration():
     assert DemoOptions(out=Path("x"), duration_s=longest).time_limit_s > 2 * longest
     assert DemoOptions(out=Path("x"), duration_s=20.0).time_limit_s >= 600.0
     assert DemoOptions(out=Path("x"), timeout_s=5.0).time_limit_s == 5.0
+
+
+def test_the_progress_bar_draws_on_a_terminal_only() -> None:
+    """A log or a pipe gets the command's own lines: no progress bar however slow the work, so
+    an error stays one line on a loaded machine (seen in CI: a slow read drew the bar before
+    bam identify's one-line refusal)."""
+    import io
+
+    from bam_experiments.commands.progress import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    pipe, tty = io.StringIO(), Tty()
+    for stream in (pipe, tty):
+        bar = Progress("reading", delay_s=0.0, stream=stream)
+        bar(0.5)
+        bar.done()
+    assert pipe.getvalue() == ""
+    assert "50% reading" in tty.getvalue() and tty.getvalue().endswith("\n")

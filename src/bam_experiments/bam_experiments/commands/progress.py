@@ -1,5 +1,6 @@
-"""A plain-text progress bar on stderr for the bam commands (shown only on a terminal or when
-the work takes longer than a second)."""
+"""A plain-text progress bar on stderr for the bam commands: shown only on a terminal and when
+the work takes longer than a second, so a log or a pipe gets the command's own lines only (an
+error stays one line however slow the machine)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ import time
 class Progress:
     """``bar(fraction)`` redraws ``[#####-----]  40% label`` on stderr; :meth:`done` ends it.
 
-    Nothing is drawn during the first ``delay_s`` seconds, so quick runs stay silent."""
+    Nothing is drawn during the first ``delay_s`` seconds, so quick runs stay silent, and nothing
+    at all when the stream is not a terminal."""
 
     def __init__(self, label: str, delay_s: float = 1.0, stream=None) -> None:
         self.label = label
@@ -19,10 +21,12 @@ class Progress:
         self.stream = stream if stream is not None else sys.stderr
         self._last = -1
         self._drawn = False
+        isatty = getattr(self.stream, "isatty", None)
+        self._tty = bool(isatty()) if callable(isatty) else False
 
     def __call__(self, fraction: float) -> None:
         elapsed = time.perf_counter() - self.t0
-        if elapsed < self.delay_s:
+        if not self._tty or elapsed < self.delay_s:
             return
         pct = max(0, min(100, int(100 * fraction)))
         if pct == self._last:
