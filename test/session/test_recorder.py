@@ -40,10 +40,14 @@ def test_record_and_read_back(launch, tmp_path):
     assert 100 <= received <= published
     # The talker numbers its samples consecutively (1 ms stamps): whatever a loaded machine made
     # the best-effort subscription lose must be counted as missing, and the bag must say so.
+    # It publishes every stamp, so whatever is missing was published and lost (its sequence
+    # numbers say so), and only that makes the bag incomplete and the recorder exit 1.
     stream = summary["recording"]["streams"][Topics.JOINT_STATES]
     session_span = None  # filled below from the bag itself
     complete = summary["recording"]["complete"]
-    assert complete == (stream["missing"] == 0 and stream["duplicates"] == 0)
+    assert summary["recording"]["sequence_numbers"] is True
+    assert stream["lost"] == stream["missing"] and stream["duplicates"] == 0
+    assert complete == (stream["lost"] == 0)
     assert rec.wait() == (0 if complete else 1)
 
     session = read_session(bag)
@@ -123,10 +127,15 @@ def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
         writer.write(Topics.JOINT_STATES, k * 1_000_000, serialize_message(msg))
     summary = writer.close()
     check = summary.streams[Topics.JOINT_STATES]
-    assert (check.received, check.missing, check.duplicates, check.reordered) == (7, 2, 1, 1)
+    # 3 and 4 missing at 5; 4 came late (reordered) and fills its place: 1 missing
+    assert (check.received, check.missing, check.duplicates, check.reordered) == (7, 1, 1, 1)
     assert check.resent == 1 and summary.counts[Topics.JOINT_STATES] == 7  # stored once
-    assert not summary.complete
-    assert "INCOMPLETE" in summary.describe() and "1 exact re-sends" in summary.describe()
+    # no sequence numbers and no wrench stream to compare with: nothing is known lost, so the
+    # gap reads as a cycle the driver skipped and the bag as complete; said, not failed
+    assert summary.complete
+    text = summary.describe()
+    assert "1 missing (1 skipped by the driver (never published)), 1 duplicate, 1 reordered" in text
+    assert "1 exact re-sends" in text
     # a re-send alone leaves a bag complete
     writer = SessionWriter(tmp_path / "bag2")
     for k in (0, 0, 1):

@@ -2,9 +2,14 @@
 
 Subscriptions are ``raw`` (no deserialization: about half the CPU of a deserializing recorder at
 4 k messages/s) and write straight into :class:`~bam_session.session_bag.SessionWriter`, which
-checks the 1 kHz streams for missing, repeated and reordered samples by their header stamps. At the
-end the recorder stores the parameters in force of every bam node it can reach in the bag's
-metadata (``custom_data``) and prints a summary; a bag that is incomplete says so.
+checks the 1 kHz streams for missing, repeated and reordered samples by their header stamps and
+for lost ones by each publisher's publication sequence numbers (rclpy's message info); the
+recorder also notes when a stream had no publisher (a VE swap). Every missing sample gets its
+cause (:mod:`bam_session.stream_gaps`): lost in transport or recording, skipped by the driver,
+planned (no publisher), not answered. At the end the recorder stores the parameters in force of
+every bam node it can reach in the bag's metadata (``custom_data``) and prints a summary; a bag
+that lost published samples says INCOMPLETE, and only then the recorder exits 1 (``ros2 launch``
+reports any non-zero exit as "process has died"); a stop by SIGINT / SIGTERM is exit 0 otherwise.
 
 Run it in its own process, never in the 1 kHz container::
 
@@ -53,6 +58,7 @@ from bam_session.recording import (
     DriverMissed,
     FirstProgress,
     ParameterLedger,
+    PublisherPresence,
     SessionCut,
     recorded_node,
     recorded_through,
@@ -82,6 +88,7 @@ class RecorderNode(Node):
         )
         self.ledger = ParameterLedger()
         self._missed = DriverMissed()
+        self._presence = PublisherPresence()
         self._lock = threading.Lock()
         self._closed = False
         self._cut = SessionCut(STREAM_TOPICS)
@@ -168,7 +175,11 @@ class RecorderNode(Node):
     def _adapt_qos(self) -> None:
         """Like ``ros2 bag record``: a reliable subscription does not match a best-effort
         publisher, so a topic with one gets a best-effort subscription instead (said once; its
-        losses then show in the stream check)."""
+        losses then show in the stream check). Also notes which streams have no publisher now
+        (:class:`~bam_session.recording.PublisherPresence`: a VE swap's gap is planned)."""
+        now = self.get_clock().now().nanoseconds
+        for topic in STREAM_TOPICS:
+            self._presence.seen(topic, now, self._subs[topic].get_publisher_count())
         for topic in TOPIC_TYPES:
             if topic in self._best_effort:
                 continue
@@ -197,7 +208,12 @@ class RecorderNode(Node):
                 return  # sent after the stop request: not this session's
             with self._lock:
                 if not self._closed:
-                    writer.write(topic, clock.now().nanoseconds, data)
+                    writer.write(
+                        topic,
+                        clock.now().nanoseconds,
+                        data,
+                        info.get("publication_sequence_number"),
+                    )
             if track_driver:
                 self._track_driver_missed(data)
 
@@ -279,6 +295,7 @@ class RecorderNode(Node):
         """Stop writing, store the parameters in the metadata, and finish the bag."""
         with self._lock:
             self._closed = True
+            self._writer.summary.absent = self._presence.absent()
             if parameters:
                 self._writer.set_custom_data("bam.parameters", json.dumps(parameters, default=str))
             return self._writer.close()
@@ -351,7 +368,8 @@ def record(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``recorder --out DIR [--duration S] [--ros-args ...]``: exit 1 when the bag is incomplete."""
+    """``recorder --out DIR [--duration S] [--ros-args ...]``: exit 1 when the bag lost published
+    samples (INCOMPLETE), else 0."""
     argv = sys.argv[1:] if argv is None else argv
     ros_args = argv[argv.index("--ros-args") :] if "--ros-args" in argv else []
     own = argv[: len(argv) - len(ros_args)]

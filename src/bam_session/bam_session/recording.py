@@ -12,6 +12,9 @@ keeps, and how many cycles the driver skipped itself (no ROS import).
   answer at the end (the newest values win).
 - :class:`DriverMissed`: the driver's missed-deadline count from its ``loop`` status (1 Hz), so
   the summary can tell cycles the driver never ran from samples lost on the way.
+- :class:`PublisherPresence`: when each stream had no publisher (the graph, sampled), so a gap
+  while none was there (a VE swap) is told apart from samples lost
+  (:mod:`bam_session.stream_gaps`).
 - :func:`recorded_through`: the recorder's progress, the newest sample stamp written on every
   live stream, which a lockstep driver paces itself on (``bam_driver.lockstep.RecorderGate``)
   and holds its first sample for (:class:`FirstProgress`: when the first progress may go out).
@@ -30,6 +33,7 @@ __all__ = [
     "DriverMissed",
     "FirstProgress",
     "ParameterLedger",
+    "PublisherPresence",
     "SessionCut",
     "recorded_node",
     "recorded_through",
@@ -191,3 +195,32 @@ class DriverMissed:
         if self._first is None:
             self._first = count
         return count - self._first
+
+
+class PublisherPresence:
+    """When each topic had no publisher, from the publisher counts the recorder samples (every
+    0.5 s) on its clock (ns: device time in lockstep, system time in real time, as the stamps).
+    An interval runs from the first sample that saw none to the next that saw one."""
+
+    END_NS = 2**63 - 1
+    """The end of an interval still open when the recording stops."""
+
+    def __init__(self) -> None:
+        self._open: dict[str, int] = {}
+        self._intervals: dict[str, list[tuple[int, int]]] = {}
+
+    def seen(self, topic: str, now_ns: int, publishers: int) -> None:
+        """``topic`` had ``publishers`` publishers at ``now_ns``."""
+        start = self._open.get(topic)
+        if publishers <= 0 and start is None:
+            self._open[topic] = now_ns
+        elif publishers > 0 and start is not None:
+            self._intervals.setdefault(topic, []).append((start, now_ns))
+            del self._open[topic]
+
+    def absent(self) -> dict[str, list[tuple[int, int]]]:
+        """Per topic, the intervals (ns) without a publisher, oldest first."""
+        out = {t: list(v) for t, v in self._intervals.items()}
+        for topic, start in self._open.items():
+            out.setdefault(topic, []).append((start, self.END_NS))
+        return out

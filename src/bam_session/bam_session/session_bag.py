@@ -22,6 +22,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlu
 from rosbags.typesys import Stores, get_typestore
 
 from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, STREAM_TOPICS, TOPIC_TYPES, Topics
+from bam_session.stream_gaps import CAUSES, Gap, GapCounter, SequenceLanes, StreamGaps, classify
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _STAMP = struct.Struct("<iI")
@@ -61,22 +62,48 @@ def header_stamp_ns(cdr: bytes | memoryview) -> int:
 
 @dataclass
 class StreamCheck:
-    """Completeness of one 1 kHz stream, judged from its header stamps."""
+    """Completeness of one 1 kHz stream: its gaps by header stamps
+    (:class:`~bam_session.stream_gaps.GapCounter`: every stream message carries the stamp of the
+    driver cycle it belongs to) and what its publishers lost by their publication sequence
+    numbers (:class:`~bam_session.stream_gaps.SequenceLanes`), when the middleware gives them."""
 
     received: int = 0
-    missing: int = 0
     duplicates: int = 0
+    """Messages with the stamp of the one before, other contents (a second publisher, a re-send
+    that changed)."""
     reordered: int = 0
+    """Messages older than the newest (each fills the gap that holds it, if any)."""
     resent: int = 0
     """Exact re-sends of the previous message (same stamp, same bytes), not stored: the lockstep
     driver sends sample 0 again until the graph answers it."""
     last_stamp_ns: int | None = None
+    first_stamp_ns: int | None = None
     last_data: bytes | None = field(default=None, repr=False)
+    counter: GapCounter | None = field(default=None, repr=False)
+    writers: SequenceLanes = field(default_factory=SequenceLanes, repr=False)
+    sequenced: int = 0
+    """Messages that came with a publication sequence number."""
 
-    def add(self, stamp_ns: int, period_ns: int, data: bytes | None = None) -> bool:
-        """Account for one message with header stamp ``stamp_ns`` (and serialized ``data``, if
-        given); False for an exact re-send of the previous message (counted in :attr:`resent`
-        only: the bag needs it once)."""
+    @property
+    def missing(self) -> int:
+        """Samples missing between the first and the newest stamp (jitter-robust)."""
+        return 0 if self.counter is None else self.counter.missing
+
+    def add(
+        self,
+        stamp_ns: int,
+        period_ns: int,
+        data: bytes | None = None,
+        seq: int | None = None,
+    ) -> bool:
+        """Account for one message with header stamp ``stamp_ns`` (and serialized ``data``, its
+        publication sequence number ``seq``, if given); False for an exact re-send of the
+        previous message (counted in :attr:`resent` only: the bag needs it once)."""
+        if self.counter is None:
+            self.counter = GapCounter(period_ns)
+        if seq is not None:
+            self.sequenced += 1
+            self.writers.add(int(seq), stamp_ns)
         last = self.last_stamp_ns
         if data is not None:
             if stamp_ns == last and data == self.last_data:
@@ -84,73 +111,169 @@ class StreamCheck:
                 return False
             self.last_data = data
         self.received += 1
+        if self.first_stamp_ns is None or stamp_ns < self.first_stamp_ns:
+            self.first_stamp_ns = stamp_ns
         if last is not None:
             if stamp_ns == last:
                 self.duplicates += 1
                 return True
             if stamp_ns < last:
                 self.reordered += 1
+                self.counter.fill(stamp_ns)
                 return True
-            self.missing += max(0, round((stamp_ns - last) / period_ns) - 1)
+        self.counter.add(stamp_ns)
         self.last_stamp_ns = stamp_ns
         return True
+
+    def stream_gaps(self, absent: list[tuple[int, int]] | None = None) -> StreamGaps:
+        """The evidence for :func:`~bam_session.stream_gaps.classify` (not yet classified)."""
+        gaps = [] if self.counter is None else self.counter.gaps()
+        return StreamGaps(gaps, list(self.writers.lost_at), absent or [], list(self.writers.starts))
+
+
+def _twin_lost(gaps: list[Gap], twin: list[Gap], span: tuple[int, int]) -> list[tuple[int, int]]:
+    """Without sequence numbers: the samples of a driver stream's gaps that its twin stream has
+    (the twin, recorded over ``span`` (first, last stamp, ns), has no gap of the same cycles
+    there), as ``lost_at``."""
+    out = []
+    for g in gaps:
+        if not span[0] <= g.after_ns < g.before_ns <= span[1]:
+            continue
+        both = sum(
+            t.missing for t in twin if t.after_ns >= g.after_ns and t.before_ns <= g.before_ns
+        )
+        if g.missing > both:
+            out.append((g.before_ns, g.missing - both))
+    return out
 
 
 @dataclass
 class RecordingSummary:
-    """What a recording holds, and whether any 1 kHz stream lost samples."""
+    """What a recording holds, and what each 1 kHz stream misses and why
+    (:mod:`bam_session.stream_gaps`): only samples that were published and are not in the bag
+    (``lost``) make it incomplete; cycles the driver skipped, a planned gap (no VE publisher
+    during a swap) and samples a node did not answer are reported, not failures."""
 
     path: str
     counts: dict[str, int] = field(default_factory=dict)
     streams: dict[str, StreamCheck] = field(default_factory=dict)
     driver_skipped: int | None = None
-    """Cycles the driver itself skipped (missed deadlines, from its /diagnostics) while recording:
-    stamps that were never published, so not lost by the recording. None when unknown."""
+    """Cycles the driver itself reported skipped (missed deadlines, its loop status) while
+    recording: a cross-check of the gaps the stamps attribute to it. None when unknown."""
+    absent: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
+    """Per stream, intervals (ns, the recorder's clock) in which it had no publisher."""
+
+    @property
+    def sequence_numbers(self) -> bool:
+        """Whether the middleware numbered the stream messages (then ``lost`` is exact)."""
+        return any(s.sequenced for s in self.streams.values())
+
+    def gaps(self) -> dict[str, StreamGaps]:
+        """Every stream's gaps with their causes (:func:`~bam_session.stream_gaps.classify`).
+        Without sequence numbers a driver stream's gap is lost where its twin has the samples."""
+        out = {t: s.stream_gaps(self.absent.get(t)) for t, s in self.streams.items()}
+        if not self.sequence_numbers:
+            pair = [self.streams.get(t) for t in (Topics.JOINT_STATES, Topics.WRENCH)]
+            spans = [
+                (c.first_stamp_ns, c.last_stamp_ns)
+                for c in pair
+                if c is not None and c.first_stamp_ns is not None and c.last_stamp_ns is not None
+            ]
+            if len(spans) == 2:
+                js, wr = out[Topics.JOINT_STATES], out[Topics.WRENCH]
+                js.lost_at = _twin_lost(js.gaps, wr.gaps, spans[1])
+                wr.lost_at = _twin_lost(wr.gaps, js.gaps, spans[0])
+        classify(out)
+        return out
+
+    def totals(self) -> dict[str, dict[str, int]]:
+        """Per stream: missing samples in all and per cause."""
+        return {t: g.totals() for t, g in self.gaps().items()}
+
+    @property
+    def lost(self) -> int:
+        """Samples published but missing from the bag, over every stream."""
+        return sum(t["lost"] for t in self.totals().values())
 
     @property
     def complete(self) -> bool:
-        """True when no stream lost, repeated or reordered a sample."""
-        return all(
-            s.missing == 0 and s.duplicates == 0 and s.reordered == 0 for s in self.streams.values()
-        )
+        """True when nothing published is missing from the bag (module docstring)."""
+        return self.lost == 0
 
     def as_dict(self) -> dict[str, object]:
-        """JSON-ready form."""
+        """JSON-ready form (the bag's ``bam.recording`` metadata): per stream its counts, its
+        missing samples per cause, and its largest gaps (at most 20) and losses (at most 1000)."""
+        gaps = self.gaps()
+        totals = {k: g.totals() for k, g in gaps.items()}
+        lost = sum(t["lost"] for t in totals.values())
+        streams: dict[str, object] = {}
+        for k, s in self.streams.items():
+            g = gaps[k]
+            biggest = sorted(g.gaps, key=lambda x: -x.missing)[:20]
+            streams[k] = {
+                "received": s.received,
+                **totals[k],
+                "duplicates": s.duplicates,
+                "reordered": s.reordered,
+                "resent": s.resent,
+                "writers": s.writers.writers,
+                "largest_gaps": [x.as_dict() for x in sorted(biggest, key=lambda x: x.after_ns)],
+                "lost_at": [list(x) for x in s.writers.lost_at[:1000]],
+            }
         return {
             "path": self.path,
-            "complete": self.complete,
+            "complete": lost == 0,
+            "lost": lost,
+            "sequence_numbers": self.sequence_numbers,
             "driver_skipped": self.driver_skipped,
             "counts": dict(self.counts),
-            "streams": {
-                k: {
-                    "received": s.received,
-                    "missing": s.missing,
-                    "duplicates": s.duplicates,
-                    "reordered": s.reordered,
-                    "resent": s.resent,
-                }
-                for k, s in self.streams.items()
-            },
+            "streams": streams,
         }
 
     def describe(self) -> str:
-        """One human line per stream."""
-        lines = [f"bag {self.path}: {'complete' if self.complete else 'INCOMPLETE'}"]
+        """One human line per stream: what it misses, and why."""
+        totals = self.totals()
+        lost = sum(t["lost"] for t in totals.values())
+        head = (
+            "complete (nothing published is missing)"
+            if lost == 0
+            else f"INCOMPLETE ({lost} published samples are not in the bag)"
+        )
+        lines = [f"bag {self.path}: {head}"]
+        if not self.sequence_numbers:
+            lines.append(
+                "  (no publication sequence numbers from the middleware: losses judged from the "
+                "driver's two streams only)"
+            )
         if self.driver_skipped:
             lines.append(
-                f"  (the driver skipped {self.driver_skipped} cycles itself: missed "
-                "deadlines, never published; the rest of 'missing' was lost in transport)"
+                f"  (the driver reports {self.driver_skipped} cycles it skipped itself while "
+                "recording: missed deadlines, never published)"
             )
         for topic, s in self.streams.items():
+            t = totals[topic]
+            why = ", ".join(f"{t[c]} {CAUSE_TEXT[c]}" for c in CAUSES if t[c])
             lines.append(
-                f"  {topic}: {s.received} received, {s.missing} missing, "
-                f"{s.duplicates} duplicate, {s.reordered} reordered"
+                f"  {topic}: {s.received} received, {t['missing']} missing"
+                + (f" ({why})" if why else "")
+                + (f", {s.duplicates} duplicate" if s.duplicates else "")
+                + (f", {s.reordered} reordered" if s.reordered else "")
+                + (f", {s.writers.writers} publishers" if s.writers.writers > 1 else "")
                 + (f" ({s.resent} exact re-sends not stored)" if s.resent else "")
             )
         for topic, n in self.counts.items():
             if topic not in self.streams:
                 lines.append(f"  {topic}: {n} messages")
         return "\n".join(lines)
+
+
+CAUSE_TEXT = {
+    "lost": "lost in transport or recording",
+    "driver_skipped": "skipped by the driver (never published)",
+    "planned": "planned (no publisher)",
+    "not_answered": "not answered by their publisher",
+}
+"""How the summaries name each cause of :data:`bam_session.stream_gaps.CAUSES`."""
 
 
 COMPRESSIONS = ("zstd", "none")
@@ -204,11 +327,16 @@ class SessionWriter:
         """Add one metadata entry (before :meth:`close`)."""
         self._writer.set_custom_data(key, value)
 
-    def write(self, topic: str, receive_ns: int, data: bytes | memoryview) -> None:
-        """Store one serialized message received at ``receive_ns`` (bag time); an exact re-send
-        of a stream's previous message is counted (:attr:`StreamCheck.resent`), not stored."""
+    def write(
+        self, topic: str, receive_ns: int, data: bytes | memoryview, seq: int | None = None
+    ) -> None:
+        """Store one serialized message received at ``receive_ns`` (bag time), ``seq`` its
+        publication sequence number if known; an exact re-send of a stream's previous message is
+        counted (:attr:`StreamCheck.resent`), not stored."""
         check = self.summary.streams.get(topic)
-        if check is not None and not check.add(header_stamp_ns(data), self._period_ns, bytes(data)):
+        if check is not None and not check.add(
+            header_stamp_ns(data), self._period_ns, bytes(data), seq
+        ):
             return
         self._writer.write(self._connections[topic], receive_ns, data)
         self.summary.counts[topic] += 1
