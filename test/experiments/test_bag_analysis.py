@@ -239,7 +239,7 @@ def test_kind_from_the_ve_node_status(viscous_traces, tmp_path):
     data.diagnostics.append((int(data.stamp_ns[0]), {"bam_ve_coulomb: state": {"kind": "coulomb"}}))
     result, _ = analyze_session(data, SETTLE)
     assert result["ve"]["kind"] == "coulomb"
-    assert result["ve"]["kind_source"] == "/diagnostics (VE node status)"
+    assert result["ve"]["kind_source"] == "/diagnostics (bam_ve_coulomb status)"
 
 
 # ------------------------------------------------------------------ passivity audit vs the plant
@@ -474,13 +474,13 @@ def test_segments_start_where_the_mode_took_effect(demo_like_bag):
     late = load_session_data(bag)  # every status published 0.4 s after its sample
     late.diagnostics = [(st + 400_000_000, v) for st, v in late.diagnostics]
     missed = load_session_data(bag)  # the recorder missed the first 2 samples
-    for name in ("stamp_ns", "q", "qd", "f_u", "f_ve", "command"):
+    for name in ("stamp_ns", "q", "qd", "f_u", "f_ve", "command", "ve_present", "ve_held"):
         setattr(missed, name, getattr(missed, name)[2:])
     for data in (late, missed):
         result, _ = analyze_session(data)
         for seg, want in zip(result["segments"], ref["segments"], strict=True):
             assert seg["metrics"] == want["metrics"]
-    assert ref["segmentation"].endswith("(mode_since_ns)")
+    assert "(mode_since_ns)" in ref["segmentation"]
 
     # without since stamps the statuses' header stamps split it: the late statuses move it
     for _, statuses in late.diagnostics:

@@ -34,7 +34,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -70,15 +70,35 @@ from bam_experiments.figures import (
 from bam_experiments.jsonable import json_ready
 from bam_experiments.metrics import free_motion_residual
 from bam_experiments.paper import ANALYSED_S, COULOMB_RMS, ITAE, VISCOUS
-from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, Topics
+from bam_experiments.segmentation import (
+    STATUS_PERIOD_S,
+    ControllerState,
+    Evidence,
+    Segment,
+    control_label,
+    controller_states,
+    segment_session,
+    ve_statuses,
+)
+from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, NodeNames, Topics
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
-from bam_session.bag_arrays import BagArrays, Stream, custom_json, load_bag, stream_or_none
-from bam_session.session_bag import BagError
+from bam_session.bag_arrays import (
+    BagArrays,
+    ParameterChange,
+    Stream,
+    custom_json,
+    load_bag,
+    stream_or_none,
+)
+from bam_session.session_bag import CAUSE_TEXT, BagError
+from bam_session.stream_gaps import CAUSES, StreamGaps, classify, find_gaps, lost_from_twin
 
 if TYPE_CHECKING:
     from bam_driver.driver_core import DriverParams
 
 __all__ = [
+    "ControllerState",
+    "Segment",
     "SessionData",
     "analyze_bag",
     "control_label",
@@ -145,6 +165,19 @@ class SessionData:
     dropped: int = 0
     """Joint-state samples without a matching F/T sample (or duplicated stamps), left out."""
     notes: list[str] = field(default_factory=list)
+    ve_present: NDArray[np.bool_] | None = None
+    """Per sample: the bag has the VE's force of its stamp (else ``f_ve`` holds the VE's last
+    force up to :data:`VE_HOLD_S`, as the controller does, or is 0)."""
+    ve_held: NDArray[np.bool_] | None = None
+    """Per sample: ``f_ve`` is the VE's (its own or held); False: no VE force (0)."""
+    study_marks: list[tuple[int, dict[str, str]]] = field(default_factory=list)
+    parameter_events: list[ParameterChange] = field(default_factory=list)
+    streams: dict[str, Any] = field(default_factory=dict)
+    """Per stream: received, missing and why (:func:`stream_losses`), left out."""
+
+
+VE_HOLD_S = 0.05
+"""A VE force older than this is absent: the controller's ``ve_timeout_s`` (config)."""
 
 
 def _align(base: NDArray[np.int64], s: Stream, period_ns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -160,43 +193,216 @@ def _align(base: NDArray[np.int64], s: Stream, period_ns: int) -> tuple[np.ndarr
     return order[ic], valid & (base - st[ic] <= 2 * period_ns)
 
 
+def _subset(s: Stream, keep: NDArray[np.bool_]) -> Stream:
+    """The messages ``keep`` of a stream."""
+    return Stream(
+        s.topic,
+        s.msgtype,
+        s.stamp_ns[keep],
+        s.recv_ns[keep],
+        {k: v[keep] for k, v in s.fields.items()},
+        s.names,
+        s.frame_id,
+        None,
+    )
+
+
+def controller_commands(cmd: Stream, js_stamps: NDArray[np.int64]) -> tuple[Stream, dict[str, int]]:
+    """The controller's answers among ``/bam/command``'s messages: one command of the bam shape
+    per joint-state stamp (the controller answers every sample it steps with its stamp; the
+    first received wins). The rest is left out and counted: ``shape`` (other names or lengths:
+    a foreign publisher's), ``unanswered`` (stamped like no joint-state sample), ``second`` (a
+    second answer to a sample). A second publisher on the topic never takes the stream away."""
+    valid = np.ones(cmd.stamp_ns.size, dtype=bool) if cmd.valid is None else cmd.valid.copy()
+    left = {"shape": int(cmd.stamp_ns.size - np.count_nonzero(valid))}
+    js_sorted = np.sort(js_stamps)
+    pos = np.clip(np.searchsorted(js_sorted, cmd.stamp_ns), 0, max(js_sorted.size - 1, 0))
+    answers = valid & (js_sorted[pos] == cmd.stamp_ns) if js_sorted.size else valid & False
+    left["unanswered"] = int(np.count_nonzero(valid & ~answers))
+    order = np.argsort(cmd.recv_ns, kind="stable")
+    first = np.zeros(cmd.stamp_ns.size, dtype=bool)
+    cand = order[answers[order]]
+    _u, at = np.unique(cmd.stamp_ns[cand], return_index=True)
+    first[cand[at]] = True
+    left["second"] = int(np.count_nonzero(answers & ~first))
+    return _subset(cmd, first), left
+
+
+def _left_out_note(topic: str, left: Mapping[str, int]) -> str | None:
+    """One sentence on what the analysis left out of a stream."""
+    parts = []
+    if left.get("shape"):
+        parts.append(f"{left['shape']} of another shape (names, lengths: not a bam message)")
+    if left.get("unanswered"):
+        parts.append(f"{left['unanswered']} stamped like no joint-state sample")
+    if left.get("second"):
+        parts.append(f"{left['second']} second answers to a sample")
+    if left.get("undecodable"):
+        parts.append(f"{left['undecodable']} that could not be deserialized")
+    if not parts:
+        return None
+    total = sum(int(v) for v in left.values())
+    who = (
+        " (another publisher's: the controller's answers were kept)"
+        if topic == Topics.COMMAND and (left.get("unanswered") or left.get("second"))
+        else ""
+    )
+    return f"left out {total} {topic} messages{who}: " + ", ".join(parts)
+
+
+def stream_losses(
+    stamps: Mapping[str, NDArray[np.int64]],
+    period_ns: int,
+    diagnostics: list[tuple[int, dict[str, dict[str, str]]]],
+    recording: Mapping[str, Any],
+) -> dict[str, dict[str, Any]]:
+    """Every stream's missing samples and why (:mod:`bam_session.stream_gaps`), from the bag
+    alone: ``stamps`` the kept messages' sorted unique stamps per stream. Lost: the recorder's
+    publication-sequence evidence (``bam.recording``'s ``lost_at``) when the bag has it, else,
+    for the driver's streams, what the twin stream holds inside a gap. No publisher (planned):
+    the recorder's view (``absent``), else the nodes' statuses (:func:`_absent_from_statuses`).
+    Per stream: ``received``, ``missing`` and one count per cause, ``largest_gaps``."""
+    rec_streams = recording.get("streams") if isinstance(recording, Mapping) else None
+    rec_streams = rec_streams if isinstance(rec_streams, Mapping) else {}
+    evidence: dict[str, StreamGaps] = {}
+    absent_diag = _absent_from_statuses(diagnostics)
+    for topic, st in stamps.items():
+        gaps = find_gaps(st, period_ns)
+        got = rec_streams.get(topic)
+        rec: Mapping[str, Any] = got if isinstance(got, Mapping) else {}
+        lost_at = [
+            (int(x[0]), int(x[1]))
+            for x in (rec.get("lost_at") or [])
+            if isinstance(x, list | tuple) and len(x) == 2
+        ]
+        absent = [
+            (int(x[0]), int(x[1]))
+            for x in (rec.get("absent") or [])
+            if isinstance(x, list | tuple) and len(x) == 2
+        ] + absent_diag.get(topic, [])
+        evidence[topic] = StreamGaps(gaps, lost_at, absent)
+    if not rec_streams.get(Topics.JOINT_STATES, {}).get("lost_at") and not recording.get(
+        "sequence_numbers"
+    ):
+        js, wr = stamps.get(Topics.JOINT_STATES), stamps.get(Topics.WRENCH)
+        if js is not None and wr is not None:
+            evidence[Topics.JOINT_STATES].lost_at = lost_from_twin(
+                evidence[Topics.JOINT_STATES].gaps, wr
+            )
+            evidence[Topics.WRENCH].lost_at = lost_from_twin(evidence[Topics.WRENCH].gaps, js)
+    classify(evidence)
+    t0 = int(stamps[Topics.JOINT_STATES][0]) if Topics.JOINT_STATES in stamps else 0
+    out: dict[str, dict[str, Any]] = {}
+    for topic, sg in evidence.items():
+        biggest = sorted(sg.gaps, key=lambda g: -g.missing)[:10]
+        out[topic] = {
+            "received": int(stamps[topic].size),
+            **sg.totals(),
+            "largest_gaps": [g.as_dict(t0) for g in sorted(biggest, key=lambda g: g.after_ns)],
+        }
+    return out
+
+
+def _absent_from_statuses(
+    diagnostics: list[tuple[int, dict[str, dict[str, str]]]],
+) -> dict[str, list[tuple[int, int]]]:
+    """When the bag's statuses say a stream had no publisher: for ``/bam/ve/wrench`` the
+    controller's ``ve_publishers`` 0, a stretch of more than 1.5 s without any VE node status
+    (they report every second), and a VE node giving way to another (a swap); for
+    ``/bam/command``, a stretch of more than 1.5 s without a controller status."""
+    ve: list[tuple[int, int]] = []
+    ctl: list[int] = []
+    for stamp, statuses in diagnostics:
+        for name, values in statuses.items():
+            if name == f"{NodeNames.CONTROLLER}: state":
+                ctl.append(stamp)
+                if values.get("ve_publishers") == "0":
+                    ve.append((stamp - 1, stamp + 1))
+    sts = ve_statuses(diagnostics)
+    for (ta, na, _ka), (tb, nb, _kb) in itertools.pairwise(sts):
+        if nb != na or (tb - ta) > 1.5 * STATUS_PERIOD_S * 1e9:
+            ve.append((ta, tb))
+    cmd = [(a, b) for a, b in itertools.pairwise(ctl) if (b - a) > 1.5 * STATUS_PERIOD_S * 1e9]
+    return {Topics.VE_WRENCH: ve, Topics.COMMAND: cmd}
+
+
+def stream_period_ns(
+    stamps: NDArray[np.int64], diagnostics: list[tuple[int, dict[str, dict[str, str]]]]
+) -> int:
+    """The driver's period (ns): its loop status' ``period_target_us`` when the bag has one, else
+    the typical interval between the joint-state stamps that are not gaps (the median of those
+    under 1.5 × the 10th percentile: a driver that skipped many cycles makes the plain median
+    a multiple of its period)."""
+    for _stamp, statuses in diagnostics:
+        values = statuses.get(f"{NodeNames.DRIVER}: loop") or {}
+        try:
+            target = float(values["period_target_us"])
+        except (KeyError, ValueError):
+            continue
+        if math.isfinite(target) and target > 0.0:
+            return round(target * 1e3)
+    d = np.diff(stamps)
+    d = d[d > 0]
+    if d.size == 0:
+        return 0
+    low = float(np.percentile(d, 10))
+    return int(np.median(d[d <= 1.5 * low]))
+
+
 def load_session_data(
     path: str | Path, need_wrench: bool = True, progress: Callable[[float], None] | None = None
 ) -> SessionData:
-    """Read and align a bag; BagError (one sentence) for anything that is not a bam session."""
+    """Read and align a bag; BagError (one sentence) for anything that is not a bam session.
+
+    Messages of the wrong shape are left out and counted; of ``/bam/command`` only the
+    controller's answers are kept (:func:`controller_commands`)."""
     required = (Topics.JOINT_STATES, Topics.WRENCH) if need_wrench else (Topics.JOINT_STATES,)
     bag: BagArrays = load_bag(path, required=required, progress=progress)
     js = bag.streams[Topics.JOINT_STATES]
-    if (
-        js.names[:3] != JOINT_NAMES
-        or js.fields["position"].shape[1] != 3
-        or js.fields["velocity"].shape[1] != 3
-    ):
+    if js.valid is not None and not np.any(js.valid):
         raise BagError(
-            f"{path}: {Topics.JOINT_STATES} is not a bam joint state (names "
-            f"{list(js.names)}, {js.fields['position'].shape[1]} positions, "
-            f"{js.fields['velocity'].shape[1]} velocities; expected "
-            f"{list(JOINT_NAMES)} with 3 each)"
+            f"{path}: {Topics.JOINT_STATES} is not a bam joint state (no message has the names "
+            f"{list(JOINT_NAMES)} with 3 positions and 3 velocities)"
         )
+    left: dict[str, dict[str, int]] = {}
+    if js.invalid:
+        left[Topics.JOINT_STATES] = {"shape": js.invalid}
+        js = _subset(js, js.valid)  # type: ignore[arg-type]
     stamps, first = np.unique(js.stamp_ns, return_index=True)
     if stamps.size < 3:
         raise BagError(f"{path}: only {stamps.size} joint-state samples")
-    period = int(np.median(np.diff(stamps)))
+    period = stream_period_ns(stamps, bag.diagnostics)
     if period <= 0:
         raise BagError(f"{path}: joint-state stamps do not advance")
     q = js.fields["position"][first]
     qd = js.fields["velocity"][first]
     keep = np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(qd), axis=1)
     cols: dict[str, FloatArray | None] = {}
+    kept_stamps: dict[str, NDArray[np.int64]] = {Topics.JOINT_STATES: stamps}
+    ve_ok: NDArray[np.bool_] | None = None
     for topic, fname, width in (
         (Topics.WRENCH, "force", 3),
         (Topics.VE_WRENCH, "force", 3),
         (Topics.COMMAND, "effort", len(ACTUATOR_NAMES)),
     ):
         s = stream_or_none(bag, topic)
+        if s is not None and s.invalid:
+            left.setdefault(topic, {})["shape"] = s.invalid
+        if s is not None and topic == Topics.COMMAND:
+            s, extra = controller_commands(s, stamps)
+            for k, v in extra.items():
+                if v and k != "shape":
+                    left.setdefault(topic, {})[k] = v
+        elif s is not None and s.valid is not None:
+            s = _subset(s, s.valid)
         if s is None or s.fields.get(fname) is None or s.fields[fname].shape[1] != width:
             if topic == Topics.WRENCH and need_wrench:
                 raise BagError(f"{path}: {topic} has no usable force samples")
+            cols[topic] = None
+            continue
+        if s.stamp_ns.size:
+            kept_stamps[topic] = np.unique(s.stamp_ns)
+        if not s.stamp_ns.size:
             cols[topic] = None
             continue
         idx, ok = _align(stamps, s, period)
@@ -207,8 +413,12 @@ def load_session_data(
         elif not np.any(ok):
             cols[topic] = None
             continue
+        if topic == Topics.VE_WRENCH:
+            ve_ok = ok.copy()
         vals[~ok] = 0.0 if topic != Topics.VE_WRENCH else np.nan
         cols[topic] = vals
+    for topic, n_bad in bag.undecodable.items():
+        left.setdefault(topic, {})["undecodable"] = n_bad
     if np.count_nonzero(keep) < 3:
         raise BagError(f"{path}: joint states and F/T readings do not line up (no common stamps)")
     dropped = int(js.stamp_ns.size - np.count_nonzero(keep))
@@ -218,15 +428,31 @@ def load_session_data(
             f"{dropped} joint-state samples without a matching F/T sample or with a "
             "repeated stamp were left out"
         )
+    for topic, counts in left.items():
+        note = _left_out_note(topic, counts)
+        if note:
+            notes.append(note)
     f_ve = cols[Topics.VE_WRENCH]
-    if f_ve is not None:
-        f_ve = f_ve[keep]
-        bad = ~np.all(np.isfinite(f_ve), axis=1)
-        if np.any(bad):
-            notes.append(f"{int(np.count_nonzero(bad))} samples without a VE force (taken as 0)")
-            f_ve[bad] = 0.0
+    ve_present = ve_held = None
+    if f_ve is not None and ve_ok is not None:
+        f_ve, ve_present = f_ve[keep], ve_ok[keep]
+        ve_held = _hold_ve(f_ve, ve_present, stamps[keep], VE_HOLD_S)
+        held = int(np.count_nonzero(ve_held & ~ve_present))
+        none = int(np.count_nonzero(~ve_held))
+        if held:
+            notes.append(
+                f"{held} samples without their VE force: the VE's last force held (at most "
+                f"{1e3 * VE_HOLD_S:g} ms, as the controller does)"
+            )
+        if none and np.any(ve_present):
+            notes.append(f"{none} samples without a VE force (taken as 0; free motion)")
     params = custom_json(bag, "bam.parameters")
+    recording = dict(custom_json(bag, "bam.recording"))
     wrench, command = cols.get(Topics.WRENCH), cols.get(Topics.COMMAND)
+    streams = stream_losses(kept_stamps, period, bag.diagnostics, recording)
+    for topic, counts in left.items():
+        if topic in streams:
+            streams[topic]["left_out"] = dict(counts)
     return SessionData(
         path=str(path),
         stamp_ns=stamps[keep],
@@ -238,11 +464,37 @@ def load_session_data(
         command=None if command is None else command[keep],
         diagnostics=bag.diagnostics,
         parameters=dict(params),
-        recording=dict(custom_json(bag, "bam.recording")),
+        recording=recording,
         counts=bag.counts,
         dropped=dropped,
         notes=notes,
+        ve_present=ve_present,
+        ve_held=ve_held,
+        study_marks=list(bag.study_marks),
+        parameter_events=list(bag.parameter_events),
+        streams=streams,
     )
+
+
+def _hold_ve(
+    f_ve: FloatArray, present: NDArray[np.bool_], stamps: NDArray[np.int64], hold_s: float
+) -> NDArray[np.bool_]:
+    """Fill ``f_ve``'s rows without a VE force (in place) with the VE's last one when it is at
+    most ``hold_s`` old, else 0; which rows have a VE force now."""
+    idx = np.flatnonzero(present)
+    held = present.copy()
+    if idx.size == 0:
+        f_ve[:] = 0.0
+        return held
+    last = np.searchsorted(idx, np.arange(present.size), side="right") - 1
+    ok = last >= 0
+    src = idx[np.clip(last, 0, None)]
+    young = ok & ((stamps - stamps[src]) <= round(hold_s * 1e9))
+    fill = ~present & young
+    f_ve[fill] = f_ve[src[fill]]
+    held |= fill
+    f_ve[~held] = 0.0
+    return held
 
 
 # ------------------------------------------------------------------ detection
@@ -257,166 +509,66 @@ def _param(params: dict[str, Any], name: str, default: Any) -> Any:
     return default
 
 
-def detect_ve(data: SessionData) -> tuple[str, str, dict[str, Any]]:
-    """(kind, how it was found, the VE node's parameters)."""
-    nodes = [n for n in data.parameters if isinstance(n, str) and n.startswith("bam_ve_")]
-    if len(nodes) == 1:
-        kind = nodes[0][len("bam_ve_") :]
-        p = data.parameters[nodes[0]]
-        return kind, f"bag parameters ({nodes[0]})", p if isinstance(p, dict) else {}
-    kinds = {
-        v["kind"]
-        for _st, statuses in data.diagnostics
-        for name, v in statuses.items()
-        if name.startswith("bam_ve_") and "kind" in v
-    }
-    if len(kinds) == 1:
-        return kinds.pop(), "/diagnostics (VE node status)", {}
-    f = data.f_ve
-    if f is None or not np.any(np.abs(f) > 1e-9):
-        return "free", "no VE force in /bam/ve/wrench", {}
-    pd = base_velocity(data.q, data.qd)
-    x, y = pd.ravel(), f.ravel()
+def classify_ve_force(q: FloatArray, qd: FloatArray, f_ve: FloatArray | None) -> tuple[str, str]:
+    """(kind, how) from the VE force alone: none or zero → free, linear in velocity (R² > 0.99)
+    → viscous, else coulomb."""
+    if f_ve is None or not np.any(np.abs(f_ve) > 1e-9):
+        return "free", "no VE force in /bam/ve/wrench"
+    pd = base_velocity(q, qd)
+    x, y = pd.ravel(), f_ve.ravel()
     denom = float(np.dot(x, x))
     if denom > 0.0:
         b = -float(np.dot(x, y)) / denom
         resid = y + b * x
         r2 = 1.0 - float(np.dot(resid, resid)) / max(float(np.dot(y, y)), 1e-300)
         if b > 0.0 and r2 > 0.99:
-            return "viscous", f"/bam/ve/wrench linear in velocity (R² {r2:.3f})", {}
-    return "coulomb", "/bam/ve/wrench not linear in velocity", {}
+            return "viscous", f"/bam/ve/wrench linear in velocity (R² {r2:.3f})"
+    return "coulomb", "/bam/ve/wrench not linear in velocity"
 
 
-def detect_axis(data: SessionData) -> tuple[str, str]:
+def axis_of(q: FloatArray, qd: FloatArray, f_ve: FloatArray | None) -> tuple[str, str]:
     """(axis, how): along the VE force if any, else the axis with the most motion."""
-    if data.f_ve is not None and np.any(np.abs(data.f_ve) > 1e-9):
+    if f_ve is not None and np.any(np.abs(f_ve) > 1e-9):
         rms = {
-            a: float(
-                np.sqrt(np.mean(np.einsum("ij,ij->i", data.f_ve, axis_directions(data.q, a)) ** 2))
-            )
+            a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", f_ve, axis_directions(q, a)) ** 2)))
             for a in AXES
         }
         return max(rms, key=rms.get), "direction of the VE force"  # type: ignore[arg-type]
-    pd = base_velocity(data.q, data.qd)
+    pd = base_velocity(q, qd)
     rms = {
-        a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", pd, axis_directions(data.q, a)) ** 2)))
+        a: float(np.sqrt(np.mean(np.einsum("ij,ij->i", pd, axis_directions(q, a)) ** 2)))
         for a in AXES
     }
     return max(rms, key=rms.get), "axis with the most motion"  # type: ignore[arg-type]
 
 
+def detect_axis(data: SessionData) -> tuple[str, str]:
+    """(axis, how) of the whole session (:func:`axis_of`)."""
+    return axis_of(data.q, data.qd, data.f_ve)
+
+
 # ------------------------------------------------------------------ segments
 
 
-SINCE_KEY = "mode_since_ns"
-"""The controller status' value: the stamp (ns) of the first sample stepped in its ``mode`` and
-``enabled`` state (:meth:`bam_control.command_stage.CommandStage.health`)."""
-
-
-@dataclass(frozen=True)
-class ControllerState:
-    """One controller status: its header stamp (ns), mode, enabled, and the sample stamp from
-    which that state held (ns; None in bags of controllers that do not say)."""
-
-    stamp_ns: int
-    mode: str
-    enabled: bool
-    since_ns: int | None
-
-
-def _controller_states(
-    diags: list[tuple[int, dict[str, dict[str, str]]]],
-) -> list[ControllerState]:
-    """The statuses with a ``mode`` value (controller first), by header stamp."""
-    out = []
-    for stamp, statuses in diags:
-        cands = [(name, v) for name, v in statuses.items() if "mode" in v]
-        if not cands:
-            continue
-        cands.sort(key=lambda nv: "controller" not in nv[0])
-        values = cands[0][1]
-        enabled = values.get("enabled", "true").strip().lower() not in ("false", "0", "no", "off")
-        try:
-            since: int | None = int(values[SINCE_KEY])
-        except (KeyError, ValueError):
-            since = None
-        out.append(ControllerState(stamp, values["mode"].strip().lower(), enabled, since))
-    out.sort(key=lambda x: x.stamp_ns)
-    return out
-
-
-def control_label(mode: str | None, enabled: bool | None) -> str:
-    """What a segment was: ``on`` / ``off`` (the controller's mode, enabled), ``disabled``
-    (all-zero commands whatever the mode), ``unknown`` (no controller state)."""
-    if enabled is False:
-        return "disabled"
-    return mode if mode in ("on", "off") else "unknown"
-
-
-@dataclass
-class Segment:
-    """Samples [start, stop) of one controller state; its time runs from ``origin_ns`` (one
-    period before the stamp its state took effect at: :class:`~bam_experiments.analysis.
-    AnalysisWindow`)."""
-
-    start: int
-    stop: int
-    mode: str | None
-    enabled: bool | None
-    origin_ns: int
-
-    @property
-    def control(self) -> str:
-        """:func:`control_label` of the segment."""
-        return control_label(self.mode, self.enabled)
+def evidence(data: SessionData) -> Evidence:
+    """What :func:`bam_experiments.segmentation.segment_session` reads of a session."""
+    return Evidence(
+        data.stamp_ns,
+        data.period_ns,
+        data.diagnostics,
+        data.ve_present,
+        data.parameter_events,
+        data.study_marks,
+        data.parameters,
+    )
 
 
 def segments(data: SessionData) -> tuple[list[Segment], str]:
-    """Split by controller state; (segments, how).
-
-    A controller that says from which sample stamp its state holds (``mode_since_ns``) splits
-    the session exactly there, and each segment starts one period before that sample, whatever
-    the recorder kept and whenever the status was published. Older bags split at the statuses'
-    header stamps, each segment starting one period before its first sample."""
-    states = _controller_states(data.diagnostics)
-    n = data.stamp_ns.size
-    period = data.period_ns
-    first = int(data.stamp_ns[0]) - period
-    if not states:
-        return [
-            Segment(0, n, None, None, first)
-        ], "no controller state in /diagnostics: one segment"
-    exact = [st for st in states if st.since_ns is not None]
-    marks: dict[int, tuple[str, bool]] = {}
-    if exact:
-        for st in exact:  # by header stamp: the newest word on a since stamp wins
-            marks[int(st.since_ns)] = (st.mode, st.enabled)  # type: ignore[arg-type]
-        how = (
-            "controller mode/enabled from /diagnostics, each from the sample it took effect "
-            f"at ({SINCE_KEY})"
-        )
-    else:
-        for st in states:
-            marks[st.stamp_ns] = (st.mode, st.enabled)
-        how = "controller mode/enabled from /diagnostics (at the statuses' stamps)"
-    at = np.array(sorted(marks), dtype=np.int64)
-    labels = [marks[int(a)] for a in at]
-    which = np.clip(np.searchsorted(at, data.stamp_ns, side="right") - 1, 0, None)
-    # consecutive marks with the same state are one segment (from the first of them)
-    run_start = [0]
-    for i in range(1, len(labels)):
-        run_start.append(run_start[-1] if labels[i] == labels[i - 1] else i)
-    runs = np.array(run_start)[which]
-    cuts = np.flatnonzero(np.diff(runs)) + 1
-    segs = []
-    for a, b in itertools.pairwise([0, *cuts.tolist(), n]):
-        mark = int(runs[a])
-        mode, enabled = labels[mark]
-        if exact:
-            origin = min(int(at[mark]), int(data.stamp_ns[a])) - period
-        else:
-            origin = int(data.stamp_ns[a]) - period
-        segs.append(Segment(a, b, mode, enabled, origin))
+    """The session's ordered segments and how they were found
+    (:func:`bam_experiments.segmentation.segment_session`: trials of a study; else wherever
+    the VE publishing, its parameters, the controller's mode/enabled state or its parameters
+    change)."""
+    segs, how, _notes = segment_session(evidence(data))
     return segs, how
 
 
@@ -574,6 +726,170 @@ def driver_params_in_force(params: dict[str, Any]) -> tuple[DriverParams, str]:
         return dp, source + " (the bag's bam_driver values were unusable)"
 
 
+def _segment_metrics(
+    data: SessionData,
+    sl: slice,
+    tau: FloatArray,
+    kind: str,
+    axis: str,
+    settle: float,
+    cfg: dict[str, Any],
+    mass: float,
+    g: float,
+) -> tuple[dict[str, Any], dict[str, Any], int]:
+    """The §4 / §2.2 metrics of one segment (ValueError when it cannot be analysed), the
+    arrays for figures, and how many samples were left out for want of a VE force."""
+    extra: dict[str, Any] = {}
+    if kind == "free" or data.f_ve is None:
+        if axis == "linear":
+            m, ex = friction_metrics(
+                tau,
+                data.q[sl, 2],
+                data.f_u[sl, 0],
+                data.q[sl, 1],
+                settle,
+                mass,
+                g,
+                cfg["speed_bins"],
+            )
+            extra["friction"] = ex
+            return m, extra, 0
+        w = AnalysisWindow(settle).mask(tau)
+        e_dir = axis_directions(data.q[sl][w], axis)
+        v = np.einsum("ij,ij->i", base_velocity(data.q[sl][w], data.qd[sl][w]), e_dir)
+        f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]), e_dir)
+        res = free_motion_residual(v, f, cfg["speed_bins"])
+        m = {
+            "residual_edges": cfg["speed_bins"],
+            "residual_pos": res.positive.tolist(),
+            "residual_neg": res.negative.tolist(),
+        }
+        return m, extra, 0
+    has = np.ones(tau.size, dtype=bool) if data.ve_held is None else data.ve_held[sl]
+    m, ex = field_metrics(
+        tau[has],
+        data.q[sl][has],
+        data.qd[sl][has],
+        data.f_u[sl][has],
+        data.f_ve[sl][has],
+        axis,
+        settle,
+    )
+    extra["field"] = ex
+    return m, extra, int(tau.size - np.count_nonzero(has))
+
+
+TANK_NOTE = (
+    "driver tank: whole session only (the guard's figures are cumulative over the driver's run)"
+)
+
+
+def _segment_audit(
+    data: SessionData,
+    sl: slice,
+    km: float,
+    mass: float,
+    g: float,
+    bound: FrictionBound,
+    noise_n: float,
+    lag: int,
+) -> dict[str, Any]:
+    """:func:`passivity_audit` of one segment's samples: the port and the motor; the tank stays
+    whole-session (:data:`TANK_NOTE`)."""
+    stamps = data.stamp_ns[sl]
+    audit = passivity_audit(
+        (stamps - stamps[0] + data.period_ns) * 1e-9,
+        data.q[sl],
+        data.qd[sl],
+        data.f_u[sl],
+        None if data.command is None else data.command[sl, 3],
+        km,
+        mass,
+        g,
+        bound,
+        noise_n,
+        None,
+        velocity_lag_samples=lag,
+    )
+    audit["notes"] = [n for n in audit["notes"] if "driver guard status" not in n] + [TANK_NOTE]
+    return audit
+
+
+def _session_ve(results: list[dict[str, Any]], axis: str, axis_how: str) -> dict[str, Any]:
+    """The session's VE: the one kind of its VE segments, ``free`` without any, ``mixed``
+    (each segment has its own) with several."""
+    fields = [(i, r["ve"]) for i, r in enumerate(results) if r["ve"]["kind"] != "free"]
+    kinds = list(dict.fromkeys(v["kind"] for _i, v in fields))
+    if len(kinds) == 1:
+        first = fields[0][1]
+        sources = {v["kind_source"] for _i, v in fields}
+        source = first["kind_source"] if len(sources) == 1 else "; ".join(sorted(sources))
+        kind, params = kinds[0], first["parameters"]
+    elif not kinds:
+        kind = "free"
+        source = results[0]["ve"]["kind_source"] if results else "no samples"
+        params = {}
+    else:
+        kind, params = "mixed", {}
+        source = "per segment: " + ", ".join(
+            f"{k} ({', '.join(str(i) for i, v in fields if v['kind'] == k)})" for k in kinds
+        )
+    return {
+        "kind": kind,
+        "kind_source": source,
+        "parameters": params,
+        "axis": axis,
+        "axis_source": axis_how,
+    }
+
+
+CONDITION_METRICS = ("damping_estimate", "damping_r2", "rms_error_joint", "itae_paper_length")
+"""What :func:`condition_summary` averages over a condition's repetitions."""
+
+
+def condition_summary(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A study's conditions, control on and off side by side: per condition (its name without
+    the control, VE, axis) and control, the mean ± SD (sample SD, n − 1; None for one
+    repetition) over the repetitions of :data:`CONDITION_METRICS`, and which segments (trials)
+    they are; aborted or unanalysed trials are listed, not averaged."""
+    groups: dict[tuple[str, str, str], dict[str, Any]] = {}
+    for i, r in enumerate(results):
+        t = r.get("trial")
+        if not t:
+            continue
+        control = str(t.get("control"))
+        parts = [p for p in str(t.get("condition")).split("/") if p != control]
+        name = "/".join(parts) or str(t.get("condition"))
+        key = (name, r["ve"]["kind"], r["ve"]["axis"])
+        grp = groups.setdefault(
+            key,
+            {"condition": name, "ve_kind": key[1], "axis": key[2], "controls": {}},
+        )
+        slot = grp["controls"].setdefault(control, {"trials": [], "excluded": [], "conditions": []})
+        if str(t.get("condition")) not in slot["conditions"]:
+            slot["conditions"].append(str(t.get("condition")))
+        usable = not t.get("aborted") and "skipped" not in r and r.get("metrics")
+        slot["trials" if usable else "excluded"].append(i)
+    out = []
+    for grp in groups.values():
+        for slot in grp["controls"].values():
+            for name in CONDITION_METRICS:
+                xs = [
+                    float(results[i]["metrics"][name])
+                    for i in slot["trials"]
+                    if isinstance(results[i]["metrics"].get(name), int | float)
+                    and math.isfinite(float(results[i]["metrics"][name]))
+                ]
+                slot[name] = {
+                    "n": len(xs),
+                    "mean": float(np.mean(xs)) if xs else None,
+                    "sd": float(np.std(xs, ddof=1)) if len(xs) > 1 else None,
+                }
+        grp.update({c: grp["controls"][c] for c in ("off", "on") if c in grp["controls"]})
+        out.append(grp)
+    return out
+
+
 def analyze_session(
     data: SessionData,
     settle_s: float | None = None,
@@ -582,76 +898,94 @@ def analyze_session(
 ) -> tuple[dict[str, Any], list[dict]]:
     """Metrics of an aligned session: (JSON-ready result, per-segment arrays for figures).
 
-    Every segment is analysed over the one window of every tool
-    (:class:`~bam_experiments.analysis.AnalysisWindow`): from ``settle_s`` after its start to
-    its end."""
+    The session is cut into its ordered segments (:func:`bam_experiments.segmentation.
+    segment_session`); each segment gets its own VE (kind, how it was known, parameters, axis),
+    its metrics over the one window of every tool (:class:`~bam_experiments.analysis.
+    AnalysisWindow`: from its settle interval, a trial's own or ``settle_s``, to its end), its
+    motor energy and its passivity audit (port and motor; the driver tank's line is the whole
+    session's). A study's bag adds ``conditions`` (:func:`condition_summary`). ``settle_s``,
+    ``axis`` and ``kind`` given override what the bag says for every segment."""
     cfg = _config_defaults()
-    settle = float(cfg["settle_s"] if settle_s is None else settle_s)
-    found_kind, kind_how, ve_params = detect_ve(data)
-    if kind is not None:
-        found_kind, kind_how = kind, "given"
-    found_axis, axis_how = detect_axis(data)
-    if axis is not None:
-        found_axis, axis_how = axis, "given"
-    segs, seg_how = segments(data)
+    settle_default = float(cfg["settle_s"] if settle_s is None else settle_s)
+    segs, seg_how, seg_notes = segment_session(evidence(data))
+    session_axis, session_axis_how = (axis, "given") if axis is not None else detect_axis(data)
     km = float(_param(data.parameters, "km_m", cfg["km_m"]))
     mass = float(_param(data.parameters, "mass_kg", cfg["mass_kg"]))
     g = float(_param(data.parameters, "gravity_mps2", cfg["gravity_mps2"]))
+    dp, dp_source = driver_params_in_force(data.parameters)
+    bound = FrictionBound.from_guard(dp.guard, f"driver guard estimates, {dp_source}")
+    noise_n = float(cfg["ft_noise_std_n"])
+    lag = (dp.velocity_window - 1) // 2
     period_s = data.period_ns * 1e-9
-    window = AnalysisWindow(settle)
     session_origin = int(data.stamp_ns[0]) - data.period_ns
     results, extras = [], []
     for seg in segs:
-        stop = seg.stop
-        sl = slice(seg.start, stop)
+        sl = slice(seg.start, seg.stop)
         tau = ((data.stamp_ns[sl] - seg.origin_ns) * 1e-9).astype(np.float64)
+        settle = settle_default if settle_s is not None or seg.settle_s is None else seg.settle_s
+        f_seg = None if data.f_ve is None else data.f_ve[sl]
+        if kind is not None:
+            k, k_how = kind, "given"
+        elif seg.ve_kind is not None:
+            k, k_how = seg.ve_kind, seg.ve_source
+        else:
+            k, k_how = classify_ve_force(data.q[sl], data.qd[sl], f_seg)
+        if axis is not None:
+            a, a_how = axis, "given"
+        elif seg.axis is not None:
+            a, a_how = seg.axis, "study trial mark"
+        elif k != "free" and f_seg is not None and np.any(np.abs(f_seg) > 1e-9):
+            a, a_how = axis_of(data.q[sl], data.qd[sl], f_seg)
+        else:
+            a, a_how = session_axis, f"{session_axis_how} (whole session)"
         rec: dict[str, Any] = {
             "mode": seg.mode,
             "enabled": seg.enabled,
             "control": seg.control,
             "t_start_s": float((seg.origin_ns - session_origin) * 1e-9),
             "duration_s": float(tau[-1]) if tau.size else 0.0,
-            "n_samples": int(stop - seg.start),
+            "n_samples": int(seg.stop - seg.start),
+            "settle_s": settle,
+            "ve": {
+                "kind": k,
+                "kind_source": k_how,
+                "node": seg.ve_node,
+                "parameters": seg.ve_params,
+                "parameters_source": seg.ve_params_source,
+                "axis": a,
+                "axis_source": a_how,
+            },
+            "starts": seg.starts,
         }
-        extra: dict[str, Any] = {"mode": seg.mode, "enabled": seg.enabled, "control": seg.control}
+        if seg.trial is not None:
+            rec["trial"] = seg.trial
+        if seg.controller_changes:
+            rec["controller_changes"] = seg.controller_changes
+        if seg.notes:
+            rec["notes"] = list(seg.notes)
+        extra: dict[str, Any] = {
+            "mode": seg.mode,
+            "enabled": seg.enabled,
+            "control": seg.control,
+            "kind": k,
+            "axis": a,
+        }
         if data.command is not None:
             rec["motor_energy"] = motor_energy(data.q[sl, 2], data.command[sl, 3], km)
             rec["motor_energy"]["km_m"] = km
+        if tau.size >= 2:
+            rec["passivity"] = _segment_audit(data, sl, km, mass, g, bound, noise_n, lag)
         if tau.size == 0 or tau[-1] <= settle + 1.0:
             rec["skipped"] = f"shorter than settle {settle} s + 1 s"
+            rec["metrics"] = {}
             results.append(rec)
             extras.append(extra)
             continue
         try:
-            if found_kind == "free" or data.f_ve is None:
-                if found_axis == "linear":
-                    m, ex = friction_metrics(
-                        tau,
-                        data.q[sl, 2],
-                        data.f_u[sl, 0],
-                        data.q[sl, 1],
-                        settle,
-                        mass,
-                        g,
-                        cfg["speed_bins"],
-                    )
-                    extra["friction"] = ex
-                else:
-                    w = window.mask(tau)
-                    e_dir = axis_directions(data.q[sl][w], found_axis)
-                    v = np.einsum("ij,ij->i", base_velocity(data.q[sl][w], data.qd[sl][w]), e_dir)
-                    f = np.einsum("ij,ij->i", sensor_to_base(data.q[sl][w], data.f_u[sl][w]), e_dir)
-                    res = free_motion_residual(v, f, cfg["speed_bins"])
-                    m = {
-                        "residual_edges": cfg["speed_bins"],
-                        "residual_pos": res.positive.tolist(),
-                        "residual_neg": res.negative.tolist(),
-                    }
-            else:
-                m, ex = field_metrics(
-                    tau, data.q[sl], data.qd[sl], data.f_u[sl], data.f_ve[sl], found_axis, settle
-                )
-                extra["field"] = ex
+            m, more, excluded = _segment_metrics(data, sl, tau, k, a, settle, cfg, mass, g)
+            extra.update(more)
+            if excluded:
+                rec["excluded_no_ve"] = excluded
         except ValueError as exc:
             rec["skipped"] = " ".join(str(exc).split())
             m = {}
@@ -659,7 +993,6 @@ def analyze_session(
         results.append(rec)
         extras.append(extra)
     guard = guard_figures(data.diagnostics)
-    dp, dp_source = driver_params_in_force(data.parameters)
     audit = passivity_audit(
         (data.stamp_ns - data.stamp_ns[0] + data.period_ns) * 1e-9,
         data.q,
@@ -669,22 +1002,18 @@ def analyze_session(
         km,
         mass,
         g,
-        FrictionBound.from_guard(dp.guard, f"driver guard estimates, {dp_source}"),
-        float(cfg["ft_noise_std_n"]),
+        bound,
+        noise_n,
         guard,
-        velocity_lag_samples=(dp.velocity_window - 1) // 2,
+        velocity_lag_samples=lag,
     )
     audit["motor_source"] = "commanded torque (/bam/command), before the driver's guard"
+    streams = data.streams
+    lost = sum(int(s.get("lost", 0)) for s in streams.values())
     result = {
         "bag": data.path,
-        "ve": {
-            "kind": found_kind,
-            "kind_source": kind_how,
-            "parameters": ve_params,
-            "axis": found_axis,
-            "axis_source": axis_how,
-        },
-        "settle_s": settle,
+        "ve": _session_ve(results, session_axis, session_axis_how),
+        "settle_s": settle_default,
         "period_s": period_s,
         "samples": int(data.stamp_ns.size),
         "duration_s": float((data.stamp_ns[-1] - data.stamp_ns[0]) * 1e-9 + period_s),
@@ -695,10 +1024,15 @@ def analyze_session(
         "protections": protection_events(data.diagnostics),
         "guard": guard,
         "recording": data.recording,
+        "streams": streams,
+        "complete": lost == 0,
         "counts": data.counts,
         "notes": list(data.notes)
+        + seg_notes
         + ([] if data.command is not None else ["no /bam/command: motor energy not computed"]),
     }
+    if any("trial" in r for r in results):
+        result["conditions"] = condition_summary(results)
     return json_ready(result), extras
 
 
@@ -739,56 +1073,167 @@ def _paper_cell(kind: str, axis: str, control: str) -> str:
     return f"RMS {COULOMB_RMS[(axis, control)]}; ITAE {itae:.0f}"
 
 
+def _groups(result: dict[str, Any]) -> list[tuple[str, str, list[int]]]:
+    """The segments by (VE kind, axis), in order of first appearance: (kind, axis, indices)."""
+    out: dict[tuple[str, str], list[int]] = {}
+    for i, s in enumerate(result["segments"]):
+        ve = s.get("ve") or result["ve"]
+        out.setdefault((ve["kind"], ve["axis"]), []).append(i)
+    return [(k, a, idx) for (k, a), idx in out.items()]
+
+
 def metrics_table(result: dict[str, Any]) -> list[str]:
     """The §4 metrics of every VE segment beside the paper's (markdown lines; none for a
-    session without a VE field): the damping regression (N·s/m, Cartesian along the axis, as
-    §4.2), RMS error and ITAE in the axis' joint unit (N·m pitch and yaw, N linear: the paper's),
-    ITAE on the paper's trial length (:func:`bam_experiments.paper.itae_on_paper_length`), and
-    the paper's own numbers for the segment's field, axis and control. ``bam demo`` prints these
-    lines and ``bam analyze``'s report holds them: one table of the same bag, the same digits."""
-    ve = result["ve"]
-    kind, axis = ve["kind"], ve["axis"]
+    session without a VE field), one table per VE kind and axis, segments numbered as in the
+    session: the damping regression (N·s/m, Cartesian along the axis, as §4.2), RMS error and
+    ITAE in the axis' joint unit (N·m pitch and yaw, N linear: the paper's), ITAE on the
+    paper's trial length (:func:`bam_experiments.paper.itae_on_paper_length`), and the paper's
+    own numbers for the segment's field, axis and control. ``bam demo`` prints these lines and
+    ``bam analyze``'s report holds them: one table of the same bag, the same digits."""
     segs = result["segments"]
-    if kind in ("free",) or not any(
-        "rms_error_joint" in (s.get("metrics") or {}) or "skipped" in s for s in segs
-    ):
-        return []
-    unit = JOINT_UNIT.get(axis, "N")
-    damping = (ve.get("parameters") or {}).get("damping_ns_per_m")
-    commanded = (
-        f" ({damping[JOINT_INDEX[axis]]:g} N·s/m commanded)"
-        if kind == "viscous" and isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
-        else ""
-    )
-    lines = [
-        f"{kind.capitalize()} field{commanded}, {axis} axis; each segment from "
-        f"{result['settle_s']:g} s after its start to its end:",
-        "",
-        f"| # | control | analysed (s) | damping (N·s/m) ± SE | R² | RMS error ({unit}) | "
-        f"ITAE ({unit}·s², on {ANALYSED_S:g} s) | paper |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for i, s in enumerate(segs):
-        m = s.get("metrics") or {}
-        control = s.get("control") or control_label(s.get("mode"), s.get("enabled"))
-        paper = _paper_cell(kind, axis, control)
-        if "rms_error_joint" not in m:
-            why = s.get("skipped", "no field metrics")
-            lines.append(f"| {i} | {control} | | {why} | | | | {paper} |")
+    lines: list[str] = []
+    for kind, axis, idx in _groups(result):
+        if kind == "free" or not any(
+            "rms_error_joint" in (segs[i].get("metrics") or {}) or "skipped" in segs[i] for i in idx
+        ):
             continue
-        viscous = kind == "viscous"  # the regression of §4.2 means a damping only there
-        fit = f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f}" if viscous else "–"
-        r2 = f"{m['damping_r2']:.3f}" if viscous else "–"
-        lines.append(
-            f"| {i} | {control} | {m['analysed_s']:.1f} | {fit} | {r2} | "
-            f"{m['rms_error_joint']:.2f} | {m['itae_paper_length']:.0f} | {paper} |"
+        unit = JOINT_UNIT.get(axis, "N")
+        ve = segs[idx[0]].get("ve") or result["ve"]
+        damping = (ve.get("parameters") or {}).get("damping_ns_per_m")
+        commanded = (
+            f" ({damping[JOINT_INDEX[axis]]:g} N·s/m commanded)"
+            if kind == "viscous" and isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
+            else ""
         )
-    lines += [
-        "",
-        f"ITAE on the paper's trial length: ours × ({ANALYSED_S:g} s / analysed)² (ITAE grows "
-        f"as T²; the {ANALYSED_S:g} s its Coulomb RMS and ITAE imply, bam_experiments.paper).",
-    ]
+        settles = {segs[i].get("settle_s", result["settle_s"]) for i in idx}
+        settle = f"{settles.pop():g} s" if len(settles) == 1 else "its settle interval"
+        if lines:
+            lines.append("")
+        lines += [
+            f"{kind.capitalize()} field{commanded}, {axis} axis; each segment from "
+            f"{settle} after its start to its end:",
+            "",
+            f"| # | control | analysed (s) | damping (N·s/m) ± SE | R² | RMS error ({unit}) | "
+            f"ITAE ({unit}·s², on {ANALYSED_S:g} s) | paper |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for i in idx:
+            s = segs[i]
+            m = s.get("metrics") or {}
+            control = s.get("control") or control_label(s.get("mode"), s.get("enabled"))
+            paper = _paper_cell(kind, axis, control)
+            if "rms_error_joint" not in m:
+                why = s.get("skipped", "no field metrics")
+                lines.append(f"| {i} | {control} | | {why} | | | | {paper} |")
+                continue
+            viscous = kind == "viscous"  # the regression of §4.2 means a damping only there
+            fit = f"{m['damping_estimate']:.2f} ± {m['damping_se']:.2f}" if viscous else "–"
+            r2 = f"{m['damping_r2']:.3f}" if viscous else "–"
+            lines.append(
+                f"| {i} | {control} | {m['analysed_s']:.1f} | {fit} | {r2} | "
+                f"{m['rms_error_joint']:.2f} | {m['itae_paper_length']:.0f} | {paper} |"
+            )
+    if lines:
+        lines += [
+            "",
+            f"ITAE on the paper's trial length: ours × ({ANALYSED_S:g} s / analysed)² (ITAE "
+            f"grows as T²; the {ANALYSED_S:g} s its Coulomb RMS and ITAE imply, "
+            "bam_experiments.paper).",
+        ]
     return lines
+
+
+def _mean_sd(cell: Mapping[str, Any] | None, spec: str) -> str:
+    if not cell or cell.get("mean") is None:
+        return "–"
+    sd = cell.get("sd")
+    return (
+        f"{cell['mean']:{spec}} ± {sd:{spec}} (n {cell['n']})"
+        if sd is not None
+        else f"{cell['mean']:{spec}} (n {cell['n']})"
+    )
+
+
+def conditions_table(result: dict[str, Any]) -> list[str]:
+    """A study's conditions, control off and on side by side: mean ± SD over the repetitions
+    (:func:`condition_summary`); none for a session without trials."""
+    conds = result.get("conditions") or []
+    if not conds:
+        return []
+    lines = [
+        "| condition | VE, axis | metric | off: mean ± SD (n) | on: mean ± SD (n) |",
+        "|---|---|---|---|---|",
+    ]
+    names = {
+        "damping_estimate": ("damping (N·s/m)", ".2f"),
+        "damping_r2": ("R²", ".3f"),
+        "rms_error_joint": ("RMS error", ".2f"),
+        "itae_paper_length": (f"ITAE (on {ANALYSED_S:g} s)", ".0f"),
+    }
+    for c in conds:
+        for key in CONDITION_METRICS:
+            if key.startswith("damping") and c["ve_kind"] != "viscous":
+                continue
+            label, spec = names[key]
+            if key == "rms_error_joint":
+                label += f" ({JOINT_UNIT.get(c['axis'], 'N')})"
+            lines.append(
+                f"| {c['condition']} | {c['ve_kind']}, {c['axis']} | {label} | "
+                f"{_mean_sd((c.get('off') or {}).get(key), spec)} | "
+                f"{_mean_sd((c.get('on') or {}).get(key), spec)} |"
+            )
+    excluded = [
+        (c["condition"], ctl, slot["excluded"])
+        for c in conds
+        for ctl, slot in c["controls"].items()
+        if slot["excluded"]
+    ]
+    for name, ctl, idx in excluded:
+        lines.append(
+            f"\nNot averaged ({name}, control {ctl}): segments {', '.join(map(str, idx))} "
+            "(aborted or not analysed)."
+        )
+    return lines
+
+
+def streams_lines(result: dict[str, Any]) -> list[str]:
+    """What each stream misses and why (:func:`stream_losses`), one line each, and where the
+    published samples were lost."""
+    streams = result.get("streams") or {}
+    if not streams:
+        return []
+    lost = sum(int(s.get("lost", 0)) for s in streams.values())
+    rec = result.get("recording") or {}
+    head = (
+        "Streams: complete: nothing published is missing from the bag"
+        if lost == 0
+        else f"Streams: INCOMPLETE: {lost} published samples are not in the bag"
+    )
+    if "complete" in rec:
+        head += f" (recorder: {'complete' if rec['complete'] else 'INCOMPLETE'})"
+    lines = [head + "."]
+    for topic, s in streams.items():
+        why = ", ".join(f"{s[c]} {CAUSE_TEXT[c]}" for c in CAUSES if s.get(c))
+        where = [
+            f"{g['at_s']:.3f} s ({g['missing']})"
+            for g in s.get("largest_gaps") or []
+            if (g.get("causes") or {}).get("lost")
+        ]
+        lines.append(
+            f"- {topic}: {s['received']} kept, {s['missing']} missing"
+            + (f" ({why})" if why else "")
+            + (f"; lost at {', '.join(where)}" if where else "")
+        )
+    return lines
+
+
+def _verdict(a: Mapping[str, Any] | None) -> str:
+    """A segment's audit in a cell: the port's verdict / the motor line's."""
+    if not a or a.get("port") is None:
+        return "–"
+    motor = a.get("motor")
+    m = "–" if motor is None else ("within" if motor["passive"] else "EXCEEDED")
+    return f"{a['verdict']} / {m}"
 
 
 def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
@@ -799,34 +1244,54 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
         "",
         f"{result['samples']} samples over {result['duration_s']:.2f} s (period "
         f"{1e3 * result['period_s']:.3f} ms). VE **{ve['kind']}** ({ve['kind_source']}), "
-        f"axis **{ve['axis']}** ({ve['axis_source']}). {result['segmentation']}; first "
-        f"{result['settle_s']} s of every segment discarded.",
+        f"axis **{ve['axis']}** ({ve['axis_source']}). {result['segmentation']}; the first "
+        f"{result['settle_s']} s of every segment discarded (a trial: its own settle interval).",
         "",
     ]
-    rec = result.get("recording") or {}
-    if rec:
-        lines += [
-            f"Recording: {'complete' if rec.get('complete') else 'INCOMPLETE'} "
-            f"(recorder's stream check).",
-            "",
-        ]
+    streams = streams_lines(result)
+    if streams:
+        lines += [*streams, ""]
     lines += [
         "## Segments",
         "",
-        "| # | control | mode | enabled | start (s) | duration (s) | samples "
-        "| motor energy net / injected (J) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| # | control | VE | mode | enabled | start (s) | duration (s) | samples "
+        "| motor energy net / injected (J) | passivity: port / motor | starts |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for i, s in enumerate(result["segments"]):
         en = s.get("motor_energy") or {}
+        sve = s.get("ve") or ve
         lines.append(
-            f"| {i} | {s.get('control', '–')} | {_fmt(s['mode'])} | {_fmt(s['enabled'])} | "
-            f"{s['t_start_s']:.3f} | {s['duration_s']:.3f} | {s['n_samples']} | "
-            f"{_fmt(en.get('net_J'))} / {_fmt(en.get('injected_J'))} |"
+            f"| {i} | {s.get('control', '–')} | {sve['kind']} | {_fmt(s['mode'])} | "
+            f"{_fmt(s['enabled'])} | {s['t_start_s']:.3f} | {s['duration_s']:.3f} | "
+            f"{s['n_samples']} | {_fmt(en.get('net_J'))} / {_fmt(en.get('injected_J'))} | "
+            f"{_verdict(s.get('passivity'))} | {'; '.join(s.get('starts') or []) or '–'} |"
         )
+    for i, s in enumerate(result["segments"]):
+        sve = s.get("ve") or ve
+        extra = [f"VE {sve['kind']} ({sve['kind_source']})"]
+        if sve.get("parameters"):
+            extra.append(f"parameters {json.dumps(sve['parameters'], sort_keys=True)}")
+        extra.append(f"axis {sve['axis']} ({sve['axis_source']})")
+        if s.get("trial"):
+            t = s["trial"]
+            extra.append(
+                f"trial {t['index']} of {t['of']}: {t['condition']}, repetition "
+                f"{t['repetition']}" + (" (ABORTED)" if t.get("aborted") else "")
+            )
+        if s.get("controller_changes"):
+            changes = json.dumps(s["controller_changes"], sort_keys=True)
+            extra.append(f"controller parameters changed: {changes}")
+        if s.get("excluded_no_ve"):
+            extra.append(f"{s['excluded_no_ve']} samples without a VE force not analysed")
+        extra += list(s.get("notes") or [])
+        lines.append(f"\nSegment {i}: " + "; ".join(extra) + ".")
     table = metrics_table(result)
     if table:
         lines += ["", "## §4 metrics beside the paper", "", *table]
+    conds = conditions_table(result)
+    if conds:
+        lines += ["", "## Conditions (mean ± SD over the repetitions)", "", *conds]
     for i, s in enumerate(result["segments"]):
         m = s.get("metrics") or {}
         if "skipped" in s:
@@ -970,6 +1435,29 @@ def passivity_markdown(result: dict[str, Any]) -> list[str]:
     lines.append("")
     if a.get("notes"):
         lines.append("Notes: " + "; ".join(a["notes"]) + ".")
+    segs = [(i, s.get("passivity")) for i, s in enumerate(result.get("segments") or [])]
+    segs = [(i, x) for i, x in segs if x and x.get("port")]
+    if len(segs) > 1:
+        lines += [
+            "",
+            "Per segment (its own samples: the port and the motor; the driver tank's figures "
+            "are cumulative, so its line is the whole session's):",
+            "",
+            "| # | port | E_user − (−ΔE) / tolerance (J) | motor | net beyond the hold / "
+            "friction dissipated (J) |",
+            "|---|---|---|---|---|",
+        ]
+        for i, x in segs:
+            port, motor = x["port"], x.get("motor")
+            lines.append(
+                f"| {i} | {x['verdict']} | {port['excess_J']:.3f} / {port['tolerance_J']:.3f} | "
+                + (
+                    "– | – |"
+                    if motor is None
+                    else f"{'within' if motor['passive'] else 'EXCEEDED'} | "
+                    f"{motor['judged_net_J']:.3f} / {motor['friction_dissipated_low_J']:.3f} |"
+                )
+            )
     return lines
 
 
@@ -983,35 +1471,46 @@ def _control_text(control: str) -> str:
 
 
 def write_figures(result: dict[str, Any], extras: list[dict], out: Path) -> list[str]:
-    """Figs. 4 and 5 of the session's VE segments (:mod:`bam_experiments.figures`), one series
-    per segment; none without a VE field. Returns the file names."""
-    fields = [(i, e["field"]) for i, e in enumerate(extras) if "field" in e]
-    if not fields:
-        return []
-    axis, kind = result["ve"]["axis"], result["ve"]["kind"]
-    series = [
-        FieldSeries(
-            f"segment {i} ({_control_text(extras[i]['control'])})",
-            mode_colour(extras[i]["control"]),
-            ex,
-            result["segments"][i]["t_start_s"],
+    """Figs. 4 and 5 of the session's VE segments (:mod:`bam_experiments.figures`): one panel
+    per VE kind and axis, one series per segment; none without a VE field. Returns the file
+    names."""
+    segs = result["segments"]
+    panels4, panels5 = [], []
+    for kind, axis, idx in _groups(result):
+        fields = [(i, extras[i]["field"]) for i in idx if i < len(extras) and "field" in extras[i]]
+        if not fields:
+            continue
+        series = [
+            FieldSeries(
+                f"segment {i} ({_control_text(extras[i]['control'])})",
+                mode_colour(extras[i]["control"]),
+                ex,
+                segs[i]["t_start_s"],
+            )
+            for i, ex in fields
+        ]
+        ve = segs[fields[0][0]].get("ve") or result["ve"]
+        damping = (ve.get("parameters") or {}).get("damping_ns_per_m")
+        commanded = (
+            float(damping[JOINT_INDEX[axis]])
+            if kind == "viscous" and isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
+            else None
         )
-        for i, ex in fields
-    ]
-    damping = (result["ve"].get("parameters") or {}).get("damping_ns_per_m")
-    commanded = (
-        float(damping[JOINT_INDEX[axis]])
-        if isinstance(damping, list) and len(damping) == len(JOINT_INDEX)
-        else None
-    )
-    fig4 = fig4_force_velocity(
-        [FieldPanel(f"Fig. 4 analog: {kind} VE, {axis} axis", axis, series, commanded)], out
-    )
-    what = "force along r" if axis == "linear" else f"torque about {axis}"
-    fig5 = fig5_force_tracking(
-        [FieldPanel(f"Fig. 5 analog: desired (−f_ve) vs measured (A f_u), {what}", axis, series)],
-        out,
-    )
+        what = "force along r" if axis == "linear" else f"torque about {axis}"
+        panels4.append(
+            FieldPanel(f"Fig. 4 analog: {kind} VE, {axis} axis", axis, series, commanded)
+        )
+        panels5.append(
+            FieldPanel(
+                f"Fig. 5 analog: {kind} VE, desired (−f_ve) vs measured (A f_u), {what}",
+                axis,
+                series,
+            )
+        )
+    if not panels4:
+        return []
+    fig4 = fig4_force_velocity(panels4, out)
+    fig5 = fig5_force_tracking(panels5, out)
     return [fig4.name, fig5.name]
 
 
@@ -1069,7 +1568,7 @@ def friction_trial_check(
         peak = float(np.max(np.abs(data.f_ve[kept])))
         if peak > lim["ve_max_n"]:
             problems.append(f"a VE force on {Topics.VE_WRENCH} (up to {peak:.3g} N)")
-    states = _controller_states(data.diagnostics)
+    states = controller_states(data.diagnostics)
     on = sum(1 for st in states if st.mode == "on" and st.enabled)
     if on:
         problems.append(f"the controller in mode on ({on} of {len(states)} statuses)")

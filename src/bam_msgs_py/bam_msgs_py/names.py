@@ -68,6 +68,9 @@ class Topics:
     STUDY_TRIAL: Final[str] = "/bam/study/trial"
     """diagnostic_msgs/DiagnosticArray: a study's trial marks (start, end, abort) and conditions
     (:mod:`bam_msgs_py.study_marks`), stamped with the device time of the event."""
+    PARAMETER_EVENTS: Final[str] = "/parameter_events"
+    """rcl_interfaces/ParameterEvent (:data:`PARAMETER_EVENT_TYPE`): every node's parameter
+    declarations and changes; the recorder records it beside :data:`TOPIC_TYPES`."""
     RECORDER_PROGRESS: Final[str] = "/bam/recorder/progress"
     """builtin_interfaces/Time: the newest sample stamp a recorder has written on every live
     stream (a lockstep driver never runs more than ``lockstep_recorder_window_s`` ahead of it);
@@ -90,6 +93,9 @@ TOPIC_TYPES: Final[dict[str, str]] = {
     Topics.STUDY_TRIAL: "diagnostic_msgs/msg/DiagnosticArray",
 }
 """Every topic a session consists of, with its ROS type (what a recorder subscribes to)."""
+
+PARAMETER_EVENT_TYPE: Final[str] = "rcl_interfaces/msg/ParameterEvent"
+"""The type of :attr:`Topics.PARAMETER_EVENTS`."""
 
 STREAM_TOPICS: Final[tuple[str, ...]] = (
     Topics.JOINT_STATES,

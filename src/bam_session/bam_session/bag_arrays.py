@@ -15,14 +15,16 @@ import struct
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_msgs_py.names import TOPIC_TYPES, Topics
+from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, PARAMETER_EVENT_TYPE, TOPIC_TYPES, Topics
+from bam_msgs_py.study_marks import STATUS_NAME as TRIAL_STATUS
 from bam_session.session_bag import BagError, _custom_data, deserialize
 
-__all__ = ["BagArrays", "Stream", "load_bag"]
+__all__ = ["EXPECTED_LAYOUTS", "BagArrays", "ParameterChange", "Stream", "load_bag"]
 
 FloatArray = NDArray[np.float64]
 _U32 = struct.Struct("<I")
@@ -43,6 +45,29 @@ class Stream:
     fields: dict[str, FloatArray]
     names: tuple[str, ...] = ()
     frame_id: str = ""
+    valid: NDArray[np.bool_] | None = None
+    """Which messages have the stream's shape (:data:`EXPECTED_LAYOUTS`, else the most common
+    one): only those fill ``fields`` (the others' rows are NaN). None: all."""
+
+    @property
+    def invalid(self) -> int:
+        """Messages of another shape (left out of ``fields``)."""
+        return 0 if self.valid is None else int(self.valid.size - np.count_nonzero(self.valid))
+
+
+@dataclass(frozen=True)
+class ParameterChange:
+    """One ``/parameter_events`` message: ``node`` (no leading slash) declared ``new`` and
+    changed ``changed`` parameters (name → value) and deleted ``deleted``, at ``stamp_ns`` (the
+    event's own stamp: the node's clock when it changed, device time in lockstep) received at
+    ``recv_ns`` (bag time)."""
+
+    stamp_ns: int
+    recv_ns: int
+    node: str
+    new: dict[str, Any]
+    changed: dict[str, Any]
+    deleted: tuple[str, ...] = ()
 
 
 @dataclass
@@ -57,6 +82,13 @@ class BagArrays:
     counts: dict[str, int] = field(default_factory=dict)
     """Messages per topic in the bag (every topic, also those not decoded)."""
     types: dict[str, str] = field(default_factory=dict)
+    study_marks: list[tuple[int, dict[str, str]]] = field(default_factory=list)
+    """(header stamp ns, key/values) of every ``bam_study: trial`` status on
+    ``/bam/study/trial`` (:mod:`bam_msgs_py.study_marks`), in bag order."""
+    parameter_events: list[ParameterChange] = field(default_factory=list)
+    """``/parameter_events``, when the bag has them (bam's recorder records them)."""
+    undecodable: dict[str, int] = field(default_factory=dict)
+    """Messages per topic that could not be deserialized at all (skipped)."""
 
 
 # ------------------------------------------------------------------ CDR layout of one message
@@ -122,16 +154,30 @@ def _from_messages(msgs: list, msgtype: str) -> dict[str, FloatArray]:
     return {"force": f.reshape(-1, 3), "torque": tq.reshape(-1, 3)}
 
 
-def _decode_stream(topic: str, msgtype: str, raws: list[bytes], recv: list[int]) -> Stream:
-    """Vectorized decode of one topic's serialized messages (see the module docstring)."""
+Layout = tuple[tuple[str, ...], tuple[tuple[str, int], ...]]
+"""A message's shape: its JointState names (empty for a wrench) and (field, count) pairs."""
+
+EXPECTED_LAYOUTS: dict[str, Layout] = {
+    Topics.JOINT_STATES: (JOINT_NAMES, (("position", 3), ("velocity", 3), ("effort", 0))),
+    Topics.COMMAND: (ACTUATOR_NAMES, (("position", 0), ("velocity", 0), ("effort", 4))),
+}
+"""The shape a bam message of these streams has (names in order, field lengths): anything else
+on the topic (a foreign publisher's message, a message of the wrong shape) is not valid. The
+other streams (wrenches) have one shape only."""
+
+
+def _decode_stream(
+    topic: str, msgtype: str, raws: list[bytes], recv: list[int], expected: Layout | None = None
+) -> Stream:
+    """Vectorized decode of one topic's serialized messages (see the module docstring). Every
+    message's shape is noted; ``fields`` hold the messages of the ``expected`` shape (else the
+    most common one), :attr:`Stream.valid` says which those are."""
     n = len(raws)
     lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=n)
     stamp = np.zeros(n, dtype=np.int64)
-    fields: dict[str, FloatArray] = {}
     ok = np.zeros(n, dtype=bool)
-    names: tuple[str, ...] = ()
     frame = ""
-    first = True
+    parts: list[tuple[NDArray[np.intp], Layout, dict[str, FloatArray]]] = []
     for length in np.unique(lengths):
         idx = np.flatnonzero(lengths == length)
         sample = raws[int(idx[0])]
@@ -156,36 +202,73 @@ def _decode_stream(topic: str, msgtype: str, raws: list[bytes], recv: list[int])
         sec = block[:, 4:8].copy().view("<i4").ravel().astype(np.int64)
         nsec = block[:, 8:12].copy().view("<u4").ravel().astype(np.int64)
         stamp[good] = sec * 1_000_000_000 + nsec
-        for name, (off, cnt) in layout.items():
-            vals = block[:, 4 + off : 4 + off + 8 * cnt].copy().view("<f8").reshape(good.size, cnt)
-            arr = fields.get(name)
-            if arr is None or arr.shape[1] != cnt:
-                if arr is not None and arr.shape[1] != cnt:
-                    continue  # a second layout with other sizes: per-message path below
-                arr = fields[name] = np.full((n, cnt), np.nan)
-            arr[good] = vals
+        vals = {
+            name: block[:, 4 + off : 4 + off + 8 * cnt].copy().view("<f8").reshape(good.size, cnt)
+            for name, (off, cnt) in layout.items()
+        }
+        shape = (nm, tuple((name, cnt) for name, (_off, cnt) in layout.items()))
+        parts.append((good, shape, vals))
         ok[good] = True
-        if first:
-            names, frame, first = nm, fr, False
+        if not frame:
+            frame = fr
     rest = np.flatnonzero(~ok)
     if rest.size:
-        msgs = [deserialize(raws[int(i)], msgtype) for i in rest]
-        st = np.array(
-            [int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec) for m in msgs],
-            dtype=np.int64,
-        )
-        stamp[rest] = st
-        for name, vals in _from_messages(msgs, msgtype).items():
-            arr = fields.get(name)
-            if arr is None:
-                arr = fields[name] = np.full((n, vals.shape[1] if vals.ndim == 2 else 0), np.nan)
-            if vals.ndim == 2 and vals.shape[1] == arr.shape[1]:
-                arr[rest] = vals
-        if first:
-            m0 = msgs[0]
-            names = tuple(getattr(m0, "name", ()))
-            frame = m0.header.frame_id
-    return Stream(topic, msgtype, stamp, np.asarray(recv, dtype=np.int64), fields, names, frame)
+        msgs, kept = [], []
+        for i in rest.tolist():
+            try:
+                msgs.append(deserialize(raws[i], msgtype))
+                kept.append(i)
+            except BagError:
+                continue  # not even a message of its type: counted as invalid below
+        for i, m in zip(kept, msgs, strict=True):
+            stamp[i] = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
+            vals = _from_messages([m], msgtype)
+            names = tuple(getattr(m, "name", ()))
+            shape = (names, tuple((k, v.shape[1]) for k, v in vals.items()))
+            parts.append((np.array([i], dtype=np.intp), shape, vals))
+            if not frame:
+                frame = m.header.frame_id
+    weight: dict[Layout, int] = {}
+    for idx, shape, _v in parts:
+        weight[shape] = weight.get(shape, 0) + idx.size
+    target = expected if expected is not None else max(weight, key=weight.__getitem__, default=None)
+    valid = np.zeros(n, dtype=bool)
+    fields: dict[str, FloatArray] = {}
+    if target is not None:
+        fields = {name: np.full((n, cnt), np.nan) for name, cnt in target[1]}
+        for idx, shape, vals in parts:
+            if shape != target:
+                continue
+            valid[idx] = True
+            for name, arr in vals.items():
+                fields[name][idx] = arr
+    names = target[0] if target is not None and valid.any() else ()
+    return Stream(
+        topic, msgtype, stamp, np.asarray(recv, dtype=np.int64), fields, names, frame, valid
+    )
+
+
+def _python_value(value: Any) -> Any:
+    """A rcl_interfaces/ParameterValue (rosbags message) as a Python value."""
+    attr = {
+        1: "bool_value",
+        2: "integer_value",
+        3: "double_value",
+        4: "string_value",
+        5: "byte_array_value",
+        6: "bool_array_value",
+        7: "integer_array_value",
+        8: "double_array_value",
+        9: "string_array_value",
+    }.get(int(value.type))
+    if attr is None:
+        return None
+    v = getattr(value, attr)
+    return (
+        v.tolist()
+        if isinstance(v, np.ndarray)
+        else (list(v) if attr.endswith("array_value") else v)
+    )
 
 
 # ------------------------------------------------------------------ the bag
@@ -229,13 +312,21 @@ def load_bag(
     optional: Iterable[str] = (Topics.WRENCH, Topics.VE_WRENCH, Topics.COMMAND),
     progress: Callable[[float], None] | None = None,
 ) -> BagArrays:
-    """Read the ``required`` and ``optional`` stream topics and /diagnostics of a bag.
+    """Read the ``required`` and ``optional`` stream topics, ``/diagnostics``, the study's trial
+    marks and ``/parameter_events`` of a bag.
 
     A required topic that is missing, has a foreign type or no messages raises BagError; an
-    optional topic with a foreign type is ignored (absent from ``streams``)."""
+    optional topic with a foreign type is ignored (absent from ``streams``). A message that
+    cannot be deserialized, or of another shape than its stream's (:attr:`Stream.valid`), is
+    skipped and counted, never fatal."""
     path = Path(path)
     required = tuple(required)
     wanted_topics = set(required) | set(optional)
+    extra = {
+        Topics.DIAGNOSTICS: TOPIC_TYPES[Topics.DIAGNOSTICS],
+        Topics.STUDY_TRIAL: TOPIC_TYPES[Topics.STUDY_TRIAL],
+        Topics.PARAMETER_EVENTS: PARAMETER_EVENT_TYPE,
+    }
     reader = open_reader(path)
     try:
         conns = list(reader.connections)
@@ -256,8 +347,8 @@ def load_bag(
         use = [
             c
             for c in conns
-            if (c.topic in wanted_topics or c.topic == Topics.DIAGNOSTICS)
-            and c.msgtype == TOPIC_TYPES.get(c.topic)
+            if (c.topic in wanted_topics and c.msgtype == TOPIC_TYPES.get(c.topic))
+            or extra.get(c.topic) == c.msgtype
         ]
         raws: dict[str, list[bytes]] = {c.topic: [] for c in use}
         recv: dict[str, list[int]] = {c.topic: [] for c in use}
@@ -283,19 +374,65 @@ def load_bag(
             raise BagError(f"{path}: topic {topic} has no messages")
     streams: dict[str, Stream] = {}
     for i, (topic, rs) in enumerate(raws.items()):
-        if topic == Topics.DIAGNOSTICS or not rs:
+        if topic in extra or not rs:
             continue
-        streams[topic] = _decode_stream(topic, types[topic], rs, recv[topic])
+        streams[topic] = _decode_stream(
+            topic, types[topic], rs, recv[topic], EXPECTED_LAYOUTS.get(topic)
+        )
         if progress is not None:
             progress(0.8 + 0.15 * (i + 1) / len(raws))
-    diags: list[tuple[int, dict[str, dict[str, str]]]] = []
-    for raw in raws.get(Topics.DIAGNOSTICS, []):
-        m = deserialize(raw, TOPIC_TYPES[Topics.DIAGNOSTICS])
-        st = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
-        diags.append((st, {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}))
+    undecodable: dict[str, int] = {}
+
+    def arrays(topic: str) -> list[tuple[int, dict[str, dict[str, str]]]]:
+        out = []
+        for raw in raws.get(topic, []):
+            try:
+                m = deserialize(raw, TOPIC_TYPES[topic])
+            except BagError:
+                undecodable[topic] = undecodable.get(topic, 0) + 1
+                continue
+            st = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
+            out.append((st, {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}))
+        return out
+
+    diags = arrays(Topics.DIAGNOSTICS)
+    marks = [
+        (st, statuses[TRIAL_STATUS])
+        for st, statuses in arrays(Topics.STUDY_TRIAL)
+        if TRIAL_STATUS in statuses
+    ]
+    events = []
+    for raw, ts in zip(
+        raws.get(Topics.PARAMETER_EVENTS, []), recv.get(Topics.PARAMETER_EVENTS, []), strict=True
+    ):
+        try:
+            m = deserialize(raw, PARAMETER_EVENT_TYPE)
+        except BagError:
+            undecodable[Topics.PARAMETER_EVENTS] = undecodable.get(Topics.PARAMETER_EVENTS, 0) + 1
+            continue
+        events.append(
+            ParameterChange(
+                int(m.stamp.sec) * 1_000_000_000 + int(m.stamp.nanosec),
+                int(ts),
+                str(m.node).lstrip("/"),
+                {p.name: _python_value(p.value) for p in m.new_parameters},
+                {p.name: _python_value(p.value) for p in m.changed_parameters},
+                tuple(p.name for p in m.deleted_parameters),
+            )
+        )
     if progress is not None:
         progress(1.0)
-    return BagArrays(str(path), streams, diags, _custom_data(path), counts, types)
+    return BagArrays(
+        str(path),
+        streams,
+        diags,
+        _custom_data(path),
+        counts,
+        types,
+        marks,
+        events,
+        undecodable,
+    )
 
 
 def stream_or_none(bag: BagArrays, topic: str) -> Stream | None:

@@ -40,6 +40,7 @@ from rclpy.subscription import Subscription
 
 from bam_msgs_py.convert import ns_to_stamp
 from bam_msgs_py.names import (
+    PARAMETER_EVENT_TYPE,
     RECORDING_DONE_STAMP_NS,
     STREAM_TOPICS,
     TOPIC_TYPES,
@@ -72,8 +73,7 @@ def get_message(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-PARAMETER_EVENTS = "/parameter_events"
-PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
+PARAMETER_EVENTS = Topics.PARAMETER_EVENTS
 
 
 class RecorderNode(Node):
