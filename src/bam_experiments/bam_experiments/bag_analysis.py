@@ -181,14 +181,17 @@ VE_HOLD_S = 0.05
 
 
 def _align(base: NDArray[np.int64], s: Stream, period_ns: int) -> tuple[np.ndarray, np.ndarray]:
-    """Indices into ``s`` for each base stamp and a validity mask (exact stamp, else ZOH)."""
+    """Indices into ``s`` for each base stamp and a validity mask: the sample of the same stamp
+    when the stream is stamped like the base (at least 90 % of its messages carry a base stamp:
+    every bam stream, however many samples it misses), else the latest earlier one within two
+    periods (ZOH: a foreign stamping)."""
     order = np.argsort(s.stamp_ns, kind="stable")
     st = s.stamp_ns[order]
     i = np.searchsorted(st, base, side="right") - 1
     valid = i >= 0
     ic = np.clip(i, 0, None)
     exact = valid & (st[ic] == base)
-    if np.count_nonzero(exact) >= 0.9 * base.size:
+    if np.count_nonzero(np.isin(st, base)) >= 0.9 * st.size:
         return order[ic], exact
     return order[ic], valid & (base - st[ic] <= 2 * period_ns)
 
@@ -214,7 +217,7 @@ def controller_commands(cmd: Stream, js_stamps: NDArray[np.int64]) -> tuple[Stre
     a foreign publisher's), ``unanswered`` (stamped like no joint-state sample), ``second`` (a
     second answer to a sample). A second publisher on the topic never takes the stream away."""
     valid = np.ones(cmd.stamp_ns.size, dtype=bool) if cmd.valid is None else cmd.valid.copy()
-    left = {"shape": int(cmd.stamp_ns.size - np.count_nonzero(valid))}
+    left = {"shape": cmd.invalid}
     js_sorted = np.sort(js_stamps)
     pos = np.clip(np.searchsorted(js_sorted, cmd.stamp_ns), 0, max(js_sorted.size - 1, 0))
     answers = valid & (js_sorted[pos] == cmd.stamp_ns) if js_sorted.size else valid & False
@@ -234,7 +237,7 @@ def _left_out_note(topic: str, left: Mapping[str, int]) -> str | None:
     if left.get("shape"):
         parts.append(f"{left['shape']} of another shape (names, lengths: not a bam message)")
     if left.get("unanswered"):
-        parts.append(f"{left['unanswered']} stamped like no joint-state sample")
+        parts.append(f"{left['unanswered']} stamped like no sample of the driver")
     if left.get("second"):
         parts.append(f"{left['second']} second answers to a sample")
     if left.get("undecodable"):
@@ -365,8 +368,8 @@ def load_session_data(
             f"{list(JOINT_NAMES)} with 3 positions and 3 velocities)"
         )
     left: dict[str, dict[str, int]] = {}
-    if js.invalid:
-        left[Topics.JOINT_STATES] = {"shape": js.invalid}
+    if js.invalid or js.undecodable:
+        left[Topics.JOINT_STATES] = {"shape": js.invalid, "undecodable": js.undecodable}
         js = _subset(js, js.valid)  # type: ignore[arg-type]
     stamps, first = np.unique(js.stamp_ns, return_index=True)
     if stamps.size < 3:
@@ -388,8 +391,14 @@ def load_session_data(
         s = stream_or_none(bag, topic)
         if s is not None and s.invalid:
             left.setdefault(topic, {})["shape"] = s.invalid
+        if s is not None and s.undecodable:
+            left.setdefault(topic, {})["undecodable"] = s.undecodable
         if s is not None and topic == Topics.COMMAND:
-            s, extra = controller_commands(s, stamps)
+            driver = stamps
+            wr = bag.streams.get(Topics.WRENCH)
+            if wr is not None and wr.stamp_ns.size:
+                driver = np.union1d(stamps, wr.stamp_ns)
+            s, extra = controller_commands(s, driver)
             for k, v in extra.items():
                 if v and k != "shape":
                     left.setdefault(topic, {})[k] = v

@@ -527,25 +527,32 @@ def _change_segments(ev: Evidence) -> tuple[list[Segment], str, list[str]]:
 def _params_at(
     node: str, t_ns: int, events: Sequence[ParameterChange], bag: Mapping[str, Any]
 ) -> tuple[dict[str, Any], str]:
-    """The parameters of ``node`` in force at ``t_ns``: its declarations and its changes before
-    it (``/parameter_events``), else the bag metadata's (the values at the end)."""
-    mine = [e for e in events if e.node == node]
-    if mine:
-        out: dict[str, Any] = {}
-        for e in mine:
-            if e.new:
-                out.update(e.new)
-            if e.changed and e.stamp_ns < t_ns:
-                out.update(e.changed)
-            for name in e.deleted:
-                out.pop(name, None)
-        for name in [k for k in out if _ros_internal(k)]:
-            del out[name]
-        return out, "/parameter_events"
-    values = bag.get(node)
-    if isinstance(values, dict):
-        return dict(values), "bag parameters"
-    return {}, ""
+    """The parameters of ``node`` in force at ``t_ns``: the bag metadata's (the values in force
+    at the end), each replaced by what ``/parameter_events`` says held at ``t_ns`` (its
+    declaration, or its newest change before ``t_ns``); a value whose only events are changes
+    after ``t_ns`` is not known then and left out. Without metadata: the events alone."""
+    final = bag.get(node)
+    out: dict[str, Any] = dict(final) if isinstance(final, dict) else {}
+    known: dict[str, Any] = {}
+    later: set[str] = set()
+    for e in events:
+        if e.node != node:
+            continue
+        known.update(e.new)
+        if e.stamp_ns < t_ns:
+            known.update(e.changed)
+        else:
+            later.update(e.changed)
+        for name in e.deleted:
+            known.pop(name, None)
+    for name in later - set(known):
+        out.pop(name, None)
+    out.update(known)
+    for name in [k for k in out if _ros_internal(k)]:
+        del out[name]
+    if isinstance(final, dict):
+        return out, "bag parameters (values at the end) and /parameter_events (changes)"
+    return out, "/parameter_events" if known else ""
 
 
 def _ros_internal(name: str) -> bool:

@@ -48,11 +48,15 @@ class Stream:
     valid: NDArray[np.bool_] | None = None
     """Which messages have the stream's shape (:data:`EXPECTED_LAYOUTS`, else the most common
     one): only those fill ``fields`` (the others' rows are NaN). None: all."""
+    undecodable: int = 0
+    """Messages that could not be deserialized at all (not valid either)."""
 
     @property
     def invalid(self) -> int:
-        """Messages of another shape (left out of ``fields``)."""
-        return 0 if self.valid is None else int(self.valid.size - np.count_nonzero(self.valid))
+        """Messages of another shape (left out of ``fields``; the undecodable ones not counted)."""
+        if self.valid is None:
+            return 0
+        return int(self.valid.size - np.count_nonzero(self.valid)) - self.undecodable
 
 
 @dataclass(frozen=True)
@@ -177,6 +181,7 @@ def _decode_stream(
     stamp = np.zeros(n, dtype=np.int64)
     ok = np.zeros(n, dtype=bool)
     frame = ""
+    bad = 0
     parts: list[tuple[NDArray[np.intp], Layout, dict[str, FloatArray]]] = []
     for length in np.unique(lengths):
         idx = np.flatnonzero(lengths == length)
@@ -219,7 +224,7 @@ def _decode_stream(
                 msgs.append(deserialize(raws[i], msgtype))
                 kept.append(i)
             except BagError:
-                continue  # not even a message of its type: counted as invalid below
+                bad += 1  # not even a message of its type: not valid, counted
         for i, m in zip(kept, msgs, strict=True):
             stamp[i] = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
             vals = _from_messages([m], msgtype)
@@ -244,7 +249,7 @@ def _decode_stream(
                 fields[name][idx] = arr
     names = target[0] if target is not None and valid.any() else ()
     return Stream(
-        topic, msgtype, stamp, np.asarray(recv, dtype=np.int64), fields, names, frame, valid
+        topic, msgtype, stamp, np.asarray(recv, dtype=np.int64), fields, names, frame, valid, bad
     )
 
 
@@ -406,7 +411,7 @@ def load_bag(
         raws.get(Topics.PARAMETER_EVENTS, []), recv.get(Topics.PARAMETER_EVENTS, []), strict=True
     ):
         try:
-            m = deserialize(raw, PARAMETER_EVENT_TYPE)
+            m = deserialize(raw, PARAMETER_EVENT_TYPE, any_tail=True)
         except BagError:
             undecodable[Topics.PARAMETER_EVENTS] = undecodable.get(Topics.PARAMETER_EVENTS, 0) + 1
             continue

@@ -32,12 +32,14 @@ class BagError(RuntimeError):
     """A bag that cannot be read as a bam session (missing, foreign, truncated, empty)."""
 
 
-def deserialize(raw: bytes | memoryview, msgtype: str) -> Any:
+def deserialize(raw: bytes | memoryview, msgtype: str, any_tail: bool = False) -> Any:
     """Deserialize CDR like rclpy does: a rosbags message dataclass of ``msgtype``.
 
     Fast-CDR (and so rclpy and ``ros2 bag record``) aligns an empty trailing sequence of doubles,
     leaving up to 7 padding bytes that ``rosbags``' strict size check rejects; we decode with the
-    same generated deserializer and accept trailing padding.
+    same generated deserializer and accept trailing padding. ``any_tail``: accept any number of
+    bytes after the message (a ParameterEvent: each empty sequence inside its parameters' values
+    is aligned the same way, which rosbags' size count leaves out, so they add up).
     """
     if len(raw) < 4 or bytes(raw[:2]) not in {b"\x00\x00", b"\x00\x01"}:
         raise BagError(f"{msgtype}: invalid or unsupported CDR encapsulation")
@@ -47,7 +49,7 @@ def deserialize(raw: bytes | memoryview, msgtype: str) -> Any:
         message, pos = func(raw[4:], 0, msgdef.cls, _TYPESTORE)
     except (struct.error, UnicodeDecodeError, ValueError) as exc:
         raise BagError(f"{msgtype}: cannot deserialize ({exc})") from exc
-    if 4 + pos + 8 < len(raw):
+    if not any_tail and 4 + pos + 8 < len(raw):
         raise BagError(f"{msgtype}: {len(raw) - 4 - pos} bytes left over after the message")
     return message
 
@@ -202,7 +204,9 @@ class RecordingSummary:
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready form (the bag's ``bam.recording`` metadata): per stream its counts, its
-        missing samples per cause, and its largest gaps (at most 20) and losses (at most 1000)."""
+        missing samples per cause, its largest gaps (at most 20), its losses (``lost_at``: stamp
+        after the loss, count; at most 1000) and the intervals without a publisher that cover a
+        gap (``absent``, ns; at most 1000): the evidence the bag analysis weighs again."""
         gaps = self.gaps()
         totals = {k: g.totals() for k, g in gaps.items()}
         lost = sum(t["lost"] for t in totals.values())
@@ -219,6 +223,11 @@ class RecordingSummary:
                 "writers": s.writers.writers,
                 "largest_gaps": [x.as_dict() for x in sorted(biggest, key=lambda x: x.after_ns)],
                 "lost_at": [list(x) for x in s.writers.lost_at[:1000]],
+                "absent": [
+                    list(x)
+                    for x in g.absent
+                    if any(x[0] < gap.before_ns and x[1] > gap.after_ns for gap in g.gaps)
+                ][:1000],
             }
         return {
             "path": self.path,
