@@ -150,3 +150,27 @@ def test_only_lost_samples_make_a_recording_incomplete():
     assert "INCOMPLETE (1 published samples are not in the bag)" in summary.describe()
     doc = summary.as_dict()
     assert doc["streams"][Topics.JOINT_STATES]["lost_at"] == [[9 * MS, 1]]  # type: ignore[index]
+
+
+def test_a_second_publisher_at_the_same_time_is_kept_out_of_the_count():
+    """A foreign commander stamping far in the future, beside the controller: its messages are
+    counted apart (``others``), the controller's stream has no gap and nothing is lost. One
+    publisher after the other (a VE swap) is one stream: its gap is counted, and planned."""
+    summary = RecordingSummary("bag", streams={Topics.COMMAND: StreamCheck()})
+    cmd = summary.streams[Topics.COMMAND]
+    foreign = 0
+    for k in range(2000):
+        cmd.add(k * MS, MS, seq=k + 1, recv_ns=k * MS + 100)
+        if k % 50 == 0:
+            foreign += 1
+            cmd.add((10_000 + k) * MS, MS, seq=foreign, recv_ns=k * MS + 200)
+    assert (cmd.missing, cmd.others, cmd.reordered, cmd.writers.writers) == (0, 40, 0, 2)
+    assert summary.complete and "40 from a second one at the same time" in summary.describe()
+    summary = RecordingSummary("bag", streams={Topics.VE_WRENCH: StreamCheck()})
+    ve = summary.streams[Topics.VE_WRENCH]
+    for k in range(100):
+        ve.add(k * MS, MS, seq=k + 1, recv_ns=k * MS)
+    for k in range(1600, 1700):  # the next VE node, 1.5 s later
+        ve.add(k * MS, MS, seq=k - 1599, recv_ns=k * MS)
+    assert (ve.missing, ve.others) == (1500, 0)
+    assert summary.totals()[Topics.VE_WRENCH]["planned"] == 1500

@@ -85,6 +85,15 @@ class StreamCheck:
     writers: SequenceLanes = field(default_factory=SequenceLanes, repr=False)
     sequenced: int = 0
     """Messages that came with a publication sequence number."""
+    others: int = 0
+    """Messages of a second publisher while the stream's main one was publishing (a foreign
+    commander): stored, but kept out of the gap count, duplicates and reordering."""
+    _lane_counts: dict[int, int] = field(default_factory=dict, repr=False)
+    _lane_seen: dict[int, int] = field(default_factory=dict, repr=False)
+
+    ALIVE_NS = 500_000_000
+    """The stream's main publisher counts as publishing until this long (receive time) after
+    its last message."""
 
     @property
     def missing(self) -> int:
@@ -97,15 +106,21 @@ class StreamCheck:
         period_ns: int,
         data: bytes | None = None,
         seq: int | None = None,
+        recv_ns: int | None = None,
     ) -> bool:
         """Account for one message with header stamp ``stamp_ns`` (and serialized ``data``, its
-        publication sequence number ``seq``, if given); False for an exact re-send of the
-        previous message (counted in :attr:`resent` only: the bag needs it once)."""
+        publication sequence number ``seq``, if given, received at ``recv_ns``); False for an
+        exact re-send of the previous message (counted in :attr:`resent` only: the bag needs it
+        once). With ``recv_ns``, a second publisher's message while the main one publishes
+        counts in :attr:`others` only."""
         if self.counter is None:
             self.counter = GapCounter(period_ns)
         if seq is not None:
             self.sequenced += 1
             self.writers.add(int(seq), stamp_ns)
+            if recv_ns is not None and self._other(self.writers.lane, recv_ns):
+                self.others += 1
+                return True
         last = self.last_stamp_ns
         if data is not None:
             if stamp_ns == last and data == self.last_data:
@@ -126,6 +141,16 @@ class StreamCheck:
         self.counter.add(stamp_ns)
         self.last_stamp_ns = stamp_ns
         return True
+
+    def _other(self, lane: int, recv_ns: int) -> bool:
+        """Count a message of ``lane`` received at ``recv_ns``; True if it is a second
+        publisher's while the main one (the lane with the most messages) publishes: concurrent
+        writers are not one stream (one after the other, as in a VE swap, they are)."""
+        self._lane_counts[lane] = self._lane_counts.get(lane, 0) + 1
+        main = max(self._lane_counts, key=self._lane_counts.__getitem__)
+        seen = self._lane_seen.get(main)
+        self._lane_seen[lane] = recv_ns
+        return lane != main and seen is not None and recv_ns - seen <= self.ALIVE_NS
 
     def stream_gaps(self, absent: list[tuple[int, int]] | None = None) -> StreamGaps:
         """The evidence for :func:`~bam_session.stream_gaps.classify` (not yet classified)."""
@@ -221,6 +246,7 @@ class RecordingSummary:
                 "reordered": s.reordered,
                 "resent": s.resent,
                 "writers": s.writers.writers,
+                "others": s.others,
                 "largest_gaps": [x.as_dict() for x in sorted(biggest, key=lambda x: x.after_ns)],
                 "lost_at": [list(x) for x in s.writers.lost_at[:1000]],
                 "absent": [
@@ -268,6 +294,7 @@ class RecordingSummary:
                 + (f", {s.duplicates} duplicate" if s.duplicates else "")
                 + (f", {s.reordered} reordered" if s.reordered else "")
                 + (f", {s.writers.writers} publishers" if s.writers.writers > 1 else "")
+                + (f" ({s.others} from a second one at the same time)" if s.others else "")
                 + (f" ({s.resent} exact re-sends not stored)" if s.resent else "")
             )
         for topic, n in self.counts.items():
@@ -344,7 +371,7 @@ class SessionWriter:
         counted (:attr:`StreamCheck.resent`), not stored."""
         check = self.summary.streams.get(topic)
         if check is not None and not check.add(
-            header_stamp_ns(data), self._period_ns, bytes(data), seq
+            header_stamp_ns(data), self._period_ns, bytes(data), seq, receive_ns
         ):
             return
         self._writer.write(self._connections[topic], receive_ns, data)

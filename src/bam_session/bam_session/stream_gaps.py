@@ -222,7 +222,11 @@ class SequenceLanes:
     MAX_LANES = 8
 
     def __init__(self) -> None:
-        self._last: list[int] = []
+        self._last: dict[int, int] = {}  # lane id → its last number
+        self._used: dict[int, int] = {}  # lane id → when it last got a message
+        self._clock = 0
+        self.lane = -1
+        """The lane (a stable id: 0, 1, ... in order of appearance) of the last message."""
         self.lost = 0
         self.lost_at: list[tuple[int, int]] = []
         """(stamp of the message after the jump (ns), messages lost before it)."""
@@ -232,22 +236,27 @@ class SequenceLanes:
 
     def add(self, seq: int, stamp_ns: int) -> int:
         """A message numbered ``seq`` stamped ``stamp_ns``: the messages of its writer lost
-        just before it."""
-        lanes = self._last
-        best = -1
-        for i, last in enumerate(lanes):
-            if last < seq and (best < 0 or last > lanes[best]):
-                best = i
-        if best < 0 or seq - lanes[best] > self.MAX_JUMP:
+        just before it (its lane: :attr:`lane`)."""
+        self._clock += 1
+        best, best_last = -1, -1
+        for lane, last in self._last.items():
+            if best_last < last < seq:
+                best, best_last = lane, last
+        if best < 0 or seq - best_last > self.MAX_JUMP:
             if self.writers:
                 self.starts.append(stamp_ns)
+            self.lane = self.writers
             self.writers += 1
-            lanes.append(seq)
-            if len(lanes) > self.MAX_LANES:
-                lanes.pop(0)
+            self._last[self.lane] = seq
+            self._used[self.lane] = self._clock
+            if len(self._last) > self.MAX_LANES:  # forget the lane unused the longest
+                old = min(self._used, key=self._used.__getitem__)
+                del self._last[old], self._used[old]
             return 0
-        jump = seq - lanes[best] - 1
-        lanes[best] = seq
+        self.lane = best
+        self._used[best] = self._clock
+        jump = seq - best_last - 1
+        self._last[best] = seq
         if jump:
             self.lost += jump
             self.lost_at.append((stamp_ns, jump))
