@@ -90,6 +90,7 @@ class StreamCheck:
     commander): stored, but kept out of the gap count, duplicates and reordering."""
     _lane_counts: dict[int, int] = field(default_factory=dict, repr=False)
     _lane_seen: dict[int, int] = field(default_factory=dict, repr=False)
+    _main: int = field(default=-1, repr=False)
 
     ALIVE_NS = 500_000_000
     """The stream's main publisher counts as publishing until this long (receive time) after
@@ -146,8 +147,11 @@ class StreamCheck:
         """Count a message of ``lane`` received at ``recv_ns``; True if it is a second
         publisher's while the main one (the lane with the most messages) publishes: concurrent
         writers are not one stream (one after the other, as in a VE swap, they are)."""
-        self._lane_counts[lane] = self._lane_counts.get(lane, 0) + 1
-        main = max(self._lane_counts, key=self._lane_counts.__getitem__)
+        counts = self._lane_counts
+        counts[lane] = counts.get(lane, 0) + 1
+        main = self._main
+        if main < 0 or counts[lane] > counts[main]:
+            main = self._main = lane
         seen = self._lane_seen.get(main)
         self._lane_seen[lane] = recv_ns
         return lane != main and seen is not None and recv_ns - seen <= self.ALIVE_NS

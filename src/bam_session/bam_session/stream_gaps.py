@@ -238,6 +238,11 @@ class SequenceLanes:
         """A message numbered ``seq`` stamped ``stamp_ns``: the messages of its writer lost
         just before it (its lane: :attr:`lane`)."""
         self._clock += 1
+        lane = self.lane
+        if lane >= 0 and self._last.get(lane) == seq - 1:  # the same writer, nothing lost
+            self._last[lane] = seq
+            self._used[lane] = self._clock
+            return 0
         best, best_last = -1, -1
         for lane, last in self._last.items():
             if best_last < last < seq:
