@@ -148,6 +148,7 @@ def test_only_lost_samples_make_a_recording_incomplete():
     js.add(9 * MS, MS, seq=9)  # message 8 (cycle 8) published, never arrived
     assert not summary.complete and summary.lost == 1
     assert "INCOMPLETE (1 published samples are not in the bag)" in summary.describe()
+    assert "    lost at 0.009 s (1) (after the first sample)" in summary.describe()
     doc = summary.as_dict()
     assert doc["streams"][Topics.JOINT_STATES]["lost_at"] == [[9 * MS, 1]]  # type: ignore[index]
 

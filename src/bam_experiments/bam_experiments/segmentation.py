@@ -31,6 +31,7 @@ sample: :class:`bam_experiments.analysis.AnalysisWindow` analyses it from ``sett
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -192,12 +193,18 @@ def segment_session(ev: Evidence) -> tuple[list[Segment], str, list[str]]:
 
 
 def _parse_marks(raw: Sequence[tuple[int, Mapping[str, str]]]) -> tuple[list[TrialMark], list[str]]:
+    """The readable marks (an end or abort mark without ``end_ns`` gets its header stamp, the
+    device time of the event) and a note on the others."""
     marks, bad = [], []
-    for _stamp, values in raw:
+    for stamp, values in raw:
         try:
-            marks.append(TrialMark.from_values(values))
+            m = TrialMark.from_values(values)
         except ValueError as exc:
             bad.append(str(exc))
+            continue
+        if m.event != "start" and m.end_ns < 0:
+            m = dataclasses.replace(m, end_ns=int(stamp))
+        marks.append(m)
     notes = (
         [f"{len(bad)} trial marks could not be read and were left out (first: {bad[0]})"]
         if bad

@@ -301,6 +301,20 @@ class RecordingSummary:
                 + (f" ({s.others} from a second one at the same time)" if s.others else "")
                 + (f" ({s.resent} exact re-sends not stored)" if s.resent else "")
             )
+            if t["lost"]:
+                t0 = min(
+                    (c.first_stamp_ns for c in self.streams.values() if c.first_stamp_ns),
+                    default=0,
+                )
+                where = ", ".join(
+                    f"{(stamp - t0) * 1e-9:.3f} s ({n})" for stamp, n in s.writers.lost_at[:5]
+                )
+                more = len(s.writers.lost_at) - 5
+                lines.append(
+                    f"    lost at {where}"
+                    + (f" and {more} more places" if more > 0 else "")
+                    + " (after the first sample)"
+                )
         for topic, n in self.counts.items():
             if topic not in self.streams:
                 lines.append(f"  {topic}: {n} messages")

@@ -1,0 +1,83 @@
+"""The segmentation core on plain evidence (bam_experiments.segmentation; no ROS, no bags)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bam_experiments.segmentation import Evidence, segment_session
+from bam_msgs_py.study_marks import TrialMark
+from bam_session.bag_arrays import ParameterChange
+
+MS = 1_000_000
+T0 = 1_000 * 1_000 * MS
+
+
+def _stamps(n: int) -> np.ndarray:
+    return T0 + MS * np.arange(1, n + 1, dtype=np.int64)
+
+
+def _statuses(stamps, every_ms, name, values, start=0, stop=None):
+    stop = stamps.size if stop is None else stop
+    return [(int(stamps[k]), {name: dict(values)}) for k in range(start, stop, every_ms)]
+
+
+def test_a_swap_without_a_gap_is_cut_between_the_two_nodes():
+    """The Coulomb node started before the viscous one stopped answering, the stream never
+    absent for a second: the cut is at the largest absence between the last viscous status and
+    the first Coulomb one."""
+    s = _stamps(10_000)
+    present = np.ones(s.size, dtype=bool)
+    present[5200:5400] = False  # 0.2 s: not a segment of its own
+    diags = _statuses(s, 1000, "bam_ve_viscous: state", {"kind": "viscous"}, 0, 5000)
+    diags += _statuses(s, 1000, "bam_ve_coulomb: state", {"kind": "coulomb"}, 5500)
+    segs, _how, notes = segment_session(Evidence(s, MS, sorted(diags), present))
+    assert [(g.start, g.stop, g.ve_kind) for g in segs] == [
+        (0, 5400, "viscous"),
+        (5400, 10_000, "coulomb"),
+    ]
+    assert segs[1].origin_ns == int(s[5400]) - MS and notes == []
+
+
+def test_two_ve_nodes_at_once_are_said_not_split():
+    s = _stamps(4000)
+    diags = _statuses(s, 1000, "bam_ve_viscous: state", {"kind": "viscous"})
+    diags += _statuses(s, 1000, "bam_ve_wall: state", {"kind": "wall"}, 500)
+    segs, _how, notes = segment_session(Evidence(s, MS, sorted(diags), np.ones(4000, bool)))
+    assert len(segs) == 1 and segs[0].ve_kind is None
+    assert "published at the same time" in notes[0]
+
+
+def test_parameter_changes_cut_at_the_first_sample_after_them():
+    s = _stamps(6000)
+    diags = _statuses(s, 1000, "bam_ve_viscous: state", {"kind": "viscous"})
+    events = [
+        ParameterChange(T0, T0, "bam_ve_viscous", {"damping_ns_per_m": [0.0, 44.0, 0.0]}, {}),
+        ParameterChange(int(s[1999]) + 10, 0, "bam_ve_viscous", {}, {"damping_ns_per_m": [1.0]}),
+        ParameterChange(int(s[3999]) + 10, 0, "bam_controller", {}, {"mode": "on"}),
+        ParameterChange(int(s[4499]) + 10, 0, "bam_controller", {}, {"kc": 0.5, "mode": "on"}),
+    ]
+    segs, _how, _n = segment_session(
+        Evidence(s, MS, diags, np.ones(6000, bool), events, bag_parameters={})
+    )
+    assert [g.start for g in segs] == [0, 2000, 4500]  # a mode change alone cuts nothing
+    assert [g.ve_params["damping_ns_per_m"] for g in segs] == [[0.0, 44.0, 0.0], [1.0], [1.0]]
+    assert segs[2].controller_changes == {"kc": 0.5}
+
+
+def test_an_abort_without_an_end_stamp_ends_at_its_own_stamp():
+    s = _stamps(5000)
+    base = dict(
+        study="s", session="p", index=0, of=2, condition="viscous/pitch/on", repetition=0,
+        axis="pitch", control="on", ve_kind="viscous", settle_s=1.0, duration_s=4.0,
+        start_ns=int(s[100]),
+    )  # fmt: skip
+    marks = [
+        (int(s[100]), TrialMark(event="start", **base).to_values()),
+        (int(s[2999]), TrialMark(event="abort", **base).to_values()),
+    ]
+    segs, how, notes = segment_session(Evidence(s, MS, marks=marks))
+    (seg,) = segs
+    assert (seg.start, seg.stop, seg.settle_s) == (100, 3000, 1.0)
+    assert seg.trial is not None and seg.trial["aborted"] and seg.trial["end"] == "abort"
+    assert how == "study trials from the trial marks (1 trials)"
+    assert any("in no segment" in n for n in notes)
