@@ -391,10 +391,13 @@ def run_study(study: Study, opts: StudyOptions) -> int:
 
 
 def analyse(study: Study, opts: StudyOptions, progress: Progress) -> int:
-    """The study's bags analysed per trial; writes ``trials.json`` (0, or 1 if a bag could not
-    be analysed)."""
-    from bam_experiments.bag_analysis import analyze_bag
+    """The study's bags analysed as ``bam analyze`` does (each bag's report in
+    ``<bag>-report/``), then per condition: ``metrics.json`` with ``bam reproduce``'s keys and
+    ``report.md`` (:func:`bam_experiments.study.study_metrics`, :func:`~bam_experiments.study.
+    study_report`). 0, or 1 if a bag could not be analysed."""
+    from bam_experiments.bag_analysis import analyze_bag, write_report
     from bam_experiments.jsonable import json_ready
+    from bam_experiments.study import study_metrics, study_report
 
     results = []
     code = 0
@@ -403,13 +406,18 @@ def analyse(study: Study, opts: StudyOptions, progress: Progress) -> int:
         if not (bag / "metadata.yaml").is_file():
             continue
         try:
-            result, _ = analyze_bag(bag)
+            result, extras = analyze_bag(bag)
+            write_report(result, extras, opts.out / f"{name}-report")
         except Exception as exc:  # one bag's failure must not hide the others
             print(f"bam study: {bag}: analysis failed: {exc}", file=sys.stderr)
             code = 1
             continue
-        results.append({"bag": name, "result": result})
-    (opts.out / "trials.json").write_text(
-        json.dumps(json_ready(results), indent=1) + "\n", encoding="utf-8"
+        results.append(result)
+    metrics = study_metrics(study, results, opts.seed)
+    (opts.out / "metrics.json").write_text(
+        json.dumps(json_ready(metrics), indent=1) + "\n", encoding="utf-8"
     )
+    report = study_report(study, metrics, progress)
+    (opts.out / "report.md").write_text(report, encoding="utf-8")
+    print(f"\n{report}\nwrote {opts.out / 'report.md'} and {opts.out / 'metrics.json'}")
     return code
