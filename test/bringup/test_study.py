@@ -87,13 +87,30 @@ def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(tmp_path, ros_domai
     assert "trial 2/2 coulomb pitch on" in proc.stderr
 
 
+TWELVE = """
+study: {name: twelve, session: P05, repetitions: 3, order: randomized, order_seed: 5, pause_s: 0.2}
+graph: {backend: sim, lockstep: true, layout: composed}
+conditions:
+  - {protocol: viscous, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
+  - {protocol: viscous, axis: linear, control: "on", duration_s: 2.5, settle_s: 1.0}
+  - {protocol: coulomb, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
+  - {protocol: coulomb, axis: linear, control: "on", duration_s: 2.5, settle_s: 1.0}
+"""
+
+
 @pytest.mark.ros
 @pytest.mark.slow
-def test_ctrl_c_stops_safely_and_resume_continues_from_the_unfinished_trial(
+def test_a_randomized_12_trial_study_resumes_after_ctrl_c_and_reports_mean_and_sd(
     tmp_path, ros_domain_id
 ):
-    study = tmp_path / "two.yaml"
-    study.write_text(TWO, encoding="utf-8")
+    """Issue #20: 4 conditions × 3 repetitions in a seeded random order; Ctrl-C in trial 5 stops
+    the device safely (that trial aborted, 4 done), --resume runs trials 5-12 into a second bag
+    in the planned order, and the report has every condition's mean ± SD over its 3."""
+    from bam_experiments.study import load_study, plan
+
+    study = tmp_path / "twelve.yaml"
+    study.write_text(TWELVE, encoding="utf-8")
+    order = [(t.condition.name, t.repetition) for t in plan(load_study(study))]
     out = tmp_path / "run"
     env = _env(ros_domain_id)
     proc = subprocess.Popen(
@@ -103,38 +120,56 @@ def test_ctrl_c_stops_safely_and_resume_continues_from_the_unfinished_trial(
         text=True,
         env=env,
     )
-    deadline = time.monotonic() + 180
     progress = out / "progress.json"
-    log = out / "container.log"
-    while time.monotonic() < deadline:  # interrupt in the second trial, once it has started
-        if log.is_file() and "follows the pitch dot" in log.read_text():
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:  # interrupt once trial 5 is under way
+        state = json.loads(progress.read_text()) if progress.is_file() else {"done": []}
+        if len(state["done"]) == 4:
             break
-        time.sleep(0.2)
-    time.sleep(1.5)
+        time.sleep(0.1)
+    log = out / "container.log"
+    marks_before = log.read_text().count("simulated operator follows")
+    wait_for_started = time.monotonic() + 60
+    while log.read_text().count("simulated operator follows") == marks_before:
+        assert time.monotonic() < wait_for_started, "trial 5 did not start"
+        time.sleep(0.1)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stdout[-2000:] + stderr[-2000:]
     assert "resume with: bam study" in stdout
     state = json.loads(progress.read_text())
-    assert state["done"] == [0] and state["aborted"] == [1]
-    marks = _marks(out / "bag-1")
-    assert [m["event"] for m in marks] == ["start", "end", "start", "abort"]
-    assert "safe command applied (motor 0)" in (out / "container.log").read_text()
+    assert state["done"] == [0, 1, 2, 3] and state["aborted"] == [4]
+    assert [tuple(o) for o in state["order"]] == order
+    assert [m["event"] for m in _marks(out / "bag-1")][-2:] == ["start", "abort"]
+    assert "safe command applied (motor 0)" in log.read_text()
     again = subprocess.run(
         [BAM, "study", str(study), "--out", str(out), "--resume", "--max-speed", "0"],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=400,
         env=env,
     )
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    assert "from trial 5" in again.stdout
     state = json.loads(progress.read_text())
-    assert state["done"] == [0, 1] and state["bags"] == ["bag-1", "bag-2"]
-    assert [(m["event"], m["index"]) for m in _marks(out / "bag-2")] == [
-        ("start", "1"),
-        ("end", "1"),
-    ]
-    assert "from trial 2" in again.stdout
+    assert state["done"] == list(range(12)) and state["bags"] == ["bag-1", "bag-2"]
+    marks = _marks(out / "bag-2")
+    starts = [(m["condition"], int(m["repetition"])) for m in marks if m["event"] == "start"]
+    assert starts == order[4:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in (
+        "viscous/linear/off",
+        "viscous/linear/on",
+        "coulomb/linear/off",
+        "coulomb/linear/on",
+    ):
+        entry = metrics[key]
+        assert entry["n"] == 3 and len(entry["repetitions"]) == 3, (key, entry["excluded"])
+        assert entry["sd"]["rms_error_joint"] is not None and entry["rms_error_joint"] > 0.0
+    report = (out / "report.md").read_text()
+    assert "## viscous/linear" in report and " ± " in report
+    assert "done 12, aborted 1" in report
 
 
 @pytest.mark.parametrize(

@@ -117,8 +117,9 @@ def test_container_real_time_no_ve(launch, ros_context):
     assert proc.stop() == 0
 
 
+@pytest.mark.parametrize("recorder_sim_time", [False, True], ids=["recorder_wall", "recorder_sim"])
 def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
-    launch, ros_context, tmp_path
+    launch, ros_context, tmp_path, recorder_sim_time
 ):
     """The composed graph in lockstep, as fast as it answers, with a recorder in its own process
     that is frozen (SIGSTOP) for 4 s (less than the 5 s participant lease of
@@ -126,15 +127,24 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     gate the driver runs on (measured: 8.8 s ahead after an 8 s freeze, beyond the streams' 5 s
     repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (1 s)
     ahead of the recorder's /bam/recorder/progress: the bag is complete, and the driver's loop
-    status counts the holds. At the stop the recorder lets the driver go."""
+    status counts the holds. At the stop the recorder lets the driver go.
+
+    ``recorder_sim`` runs the recorder on sim time, as ``bam demo`` and ``bam study`` do (issue
+    #20's rare lockstep stall: one demo in eight stalled for 10 s). A held driver stops sim
+    time; a recorder whose progress timer ran on that clock never said the progress that
+    releases the driver, which then waited out ``lockstep_recorder_stall_s`` (10 s,
+    ``recorder_stalls`` 1) whenever a loaded machine made the recorder lag a window behind. Its
+    timers run on the steady clock now: no stall."""
     import json
     import signal
     import time
 
     diag = Diagnostics(ros_context)
     bag = tmp_path / "bag"
+    sim = ["--ros-args", "-p", "use_sim_time:=true"] if recorder_sim_time else []
     rec = launch(
-        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"], name="recorder"
+        [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2", *sim],
+        name="recorder",
     )
     rec.wait_for_output("ready")
     graph = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "2"])

@@ -75,6 +75,8 @@ class StudyOptions:
     no_wait: bool = False
     max_speed: float = 1.0
     """Lockstep at most this many times real time (0: as fast as the graph answers)."""
+    sim_config: str | None = None
+    """A YAML overriding config/sim.yaml sections (the plant, operator and protocol)."""
 
 
 class StudyInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
@@ -83,10 +85,14 @@ class StudyInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
 
 def graph_files(study: Study, opts: StudyOptions, first: Condition) -> Path:
     """The graph's ROS params file in ``opts.out`` (driver, controller, task; the VEs get theirs
-    per trial): the simulated BAM of ``config/sim.yaml`` whose dot starts as the first trial's,
-    the controller in mode off. Returns its path."""
-    base = yaml.safe_load(config_file("sim.yaml").read_text(encoding="utf-8"))
-    sim = {k: base[k] for k in ("plant", "operator")}
+    per trial): the simulated BAM of ``config/sim.yaml`` with ``--sim-config`` over it (the
+    plant and operator of the study's protocol, as ``bam reproduce`` runs them) whose dot
+    starts as the first trial's, the controller in mode off. Returns its path."""
+    from bam_experiments.protocols import load_config
+    from bam_msgs_py.settings import to_dict
+
+    cfg = load_config(opts.sim_config)
+    sim = {"plant": to_dict(cfg.sim.plant), "operator": to_dict(cfg.sim.operator)}
     sim["trajectory"] = dict(first.trajectory)
     sim_path = opts.out / "study_sim.yaml"
     sim_path.write_text(yaml.safe_dump(sim, sort_keys=False), encoding="utf-8")

@@ -84,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 no_wait=args.no_wait,
                 max_speed=args.max_speed,
+                sim_config=args.sim_config,
             ),
         )
     except StudyError as exc:
