@@ -6,6 +6,7 @@ bam_controller:
   ros__parameters:
     mode: "on"                  # "on": control (10)-(12) + compensation; "off": open loop, Sec. 4.1
     mode_switch_after_s: 0.0    # s device time; a change of mode takes effect at the first sample stamped after it (0 = the next)
+    restart_after_s: 0.0        # s device time; the state starts over as at start-up at the first sample stamped after it (0 = never)
     kp: [3.0, 3.0, 5.0]         # Kp of (10), dimensionless; Table III: [1, 1, 1] (retuned on the calibrated brakes, README)
     ki: [10.0, 10.0, 10.0]      # Ki of (10), 1/s; Table III: [5, 5, 10]
     kis: [31.0, 31.0, 51.0]     # Kis of (11.b), 1/s; must be >= Kp*Ki (Sec. 3.2); Table III: [6, 6, 11]

@@ -281,3 +281,26 @@ def test_assembly_auto_is_same_sample_on_sim_time_newest_ve_in_real_time():
     assert lock.assembler.mode == "newest_ve"
     rt.set_params(ControllerParams().with_changes(assembly="auto"))
     assert rt.assembler.mode == "newest_ve"
+
+
+def test_a_scheduled_restart_starts_the_state_over_at_its_sample():
+    """A study's trial start (``restart_after_s``): at the first sample stamped after it the
+    controller's dynamic state is as at start-up — integrators, brake-gain estimates, ... — and
+    the enable ramp ramps in: its command is a fresh, ramping controller's first one. The samples
+    before it step on the old state."""
+    s, log = stage(brake_gain_tau_s=(0.05, 0.05, 0.05))
+    for k in range(1, 40):
+        sample(s, k * MS)
+    s.set_params(s.params.with_changes(restart_after_s=0.0405))
+
+    def fresh_first() -> list[float]:
+        fresh = InteractionController(s.controller.params)
+        fresh.start_ramp()
+        return list(fresh.step_lists(1e-3, list(Q), list(QD), list(FU), list(FVE))[0])
+
+    (before,) = sample(s, 40 * MS)
+    assert list(before[1]) != pytest.approx(fresh_first())  # stamped before the instant
+    (after,) = sample(s, 41 * MS)
+    assert ("info", f"restarted from the sample stamped {41 * MS} ns") in log.lines
+    assert list(after[1]) == pytest.approx(fresh_first())
+    assert s.controller.ramp < 1.0 and s.controller.brake_gains == (1.0, 1.0, 1.0)

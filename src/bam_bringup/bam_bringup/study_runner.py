@@ -17,8 +17,9 @@ The study file and its order are :mod:`bam_experiments.study`'s. The runner:
    - schedules the trial at a device-time instant T a little ahead: the VE's time origin
      (``time_origin_s``), the dot (the task node's trajectory with ``switch_after_s``: the
      simulated operator follows it from the same sample), the controller's parameters and mode
-     (``mode_switch_after_s``; its integrators reset first), all set through the nodes'
-     parameter services in one request each;
+     (``mode_switch_after_s``) and a restart of its dynamic state as at start-up
+     (``restart_after_s``: integrators, brake-gain estimates, ...; a batch trial's fresh
+     controller), all set through the nodes' parameter services in one request each;
    - marks the trial in the bag (:class:`bam_msgs_py.study_marks.TrialMark` on
      ``/bam/study/trial``: start at T, end at T + duration, or abort) and shows its progress
      ("trial 3/12 coulomb pitch on: 14/38 s");
@@ -247,10 +248,17 @@ class _Runner:
             op.set_parameters(NodeNames.virtual_env(c.ve_kind), {"time_origin_s": at_s})
         op.set_parameters(NodeNames.TASK, {**c.trajectory, "switch_after_s": at_s})
         restore = {k: self.baseline[k] for k in self._overridden - set(c.controller)}
-        op.trigger(f"/{NodeNames.CONTROLLER}/reset")
+        # the trial starts as a fresh controller would (the batch trial's): its dynamic state
+        # (integrators, brake-gain estimates, ...) starts over at T, with the trial's mode
         op.set_parameters(
             NodeNames.CONTROLLER,
-            {**restore, **c.controller, "mode": c.control, "mode_switch_after_s": at_s},
+            {
+                **restore,
+                **c.controller,
+                "mode": c.control,
+                "mode_switch_after_s": at_s,
+                "restart_after_s": at_s,
+            },
         )
         self._overridden = set(c.controller)
         if self._now_ns() >= start_ns:

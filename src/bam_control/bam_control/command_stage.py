@@ -98,6 +98,7 @@ class CommandStage:
         """Stamp (ns) of the first sample stepped in the present mode and enable state."""
         self._since_due = True
         self._switch_after_ns: int | None = None  # a pending mode change: after this stamp
+        self._restart_after_ns: int | None = None  # a pending restart: after this stamp
         self._on_switch = on_switch
         self.sim_time = sim_time
         self.assembler = SampleAssembler(
@@ -143,6 +144,15 @@ class CommandStage:
             if getattr(old, k) != getattr(params, k)
         ]
         self._log.info("controller parameters changed: " + (", ".join(changed) or "none"))
+        if params.restart_after_s != old.restart_after_s:
+            self._restart_after_ns = (
+                round(params.restart_after_s * 1e9) if params.restart_after_s > 0.0 else None
+            )
+            if self._restart_after_ns is not None:
+                self._log.info(
+                    f"restart (state as at start-up) after device time "
+                    f"{params.restart_after_s:.6f} s"
+                )
         if params.mode == stepped:
             self._switch_after_ns = None
             return False
@@ -250,6 +260,12 @@ class CommandStage:
             self.controller.reset()
         out: list[Command] = []
         for step in a.steps:
+            restart = self._restart_after_ns
+            if restart is not None and step.stamp_ns > restart:
+                self._restart_after_ns = None
+                self.controller.restart()
+                self.controller.start_ramp()
+                self._log.info(f"restarted from the sample stamped {step.stamp_ns} ns")
             after = self._switch_after_ns
             if after is not None and step.stamp_ns > after:
                 self._switch_mode(step.stamp_ns)

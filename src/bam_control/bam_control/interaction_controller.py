@@ -447,6 +447,15 @@ class InteractionController:
         self._dq = None
         self._reset_release()
 
+    def restart(self) -> None:
+        """The dynamic state as at start-up (a study's trial start, ``restart_after_s``):
+        :meth:`reset`, the brake-gain estimates (ĝ = 1), the inverse plays and the gain
+        schedule's last radius; the enable ramp is the caller's (:meth:`start_ramp`)."""
+        self.reset()
+        self.reset_brake_gains()
+        self._plays = self._inverse_plays(self._p)
+        self._pr = (0.0, self._p.schedule_ref_radius_m)
+
     def start_ramp(self) -> None:
         """Ramp brake and motor commands in from 0 over ``enable_ramp_s`` (call on enable): no
         bump is felt when compensation and force feedback come on. The integrators run as usual;

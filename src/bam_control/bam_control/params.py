@@ -83,6 +83,15 @@ class ControllerParams:
         unit="s",
         range=(0.0, 1e10),
     )
+    restart_after_s: float = spec(
+        0.0,
+        "the controller's dynamic state starts over as at start-up (integrators, free-mode "
+        "flags, release filter, brake-gain estimates, inverse plays; the enable ramp ramps in) "
+        "at the first sample stamped after this device time, if still ahead: a study's trial "
+        "start; 0 = never",
+        unit="s",
+        range=(0.0, 1e10),
+    )
     kp: Vec3 = spec(
         (3.0, 3.0, 5.0),
         "Kp of (10); Table III has 1, 1, 1 (retuned for the calibrated brakes, README)",
