@@ -125,7 +125,7 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     that is frozen (SIGSTOP) for 4 s (less than the 5 s participant lease of
     config/fastdds_profile.xml: a longer freeze makes DDS drop the recorder as dead). Without the
     gate the driver runs on (measured: 8.8 s ahead after an 8 s freeze, beyond the streams' 5 s
-    repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (1 s)
+    repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (0.2 s here)
     ahead of the recorder's /bam/recorder/progress: the bag is complete, and the driver's loop
     status counts the holds. At the stop the recorder lets the driver go.
 
@@ -147,7 +147,10 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
         name="recorder",
     )
     rec.wait_for_output("ready")
-    graph = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "2"])
+    # a window of 0.2 s: the driver reaches it within the freeze even on a loaded machine (at 1 s
+    # it once ran only 0.6 s of device time in the 4 s, and no hold was seen)
+    window = ["--ros-args", "-p", "lockstep_recorder_window_s:=0.2"]
+    graph = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "2", *window])
 
     def recorded() -> int:
         lines = [ln for ln in rec.output().splitlines() if ln.startswith("recorded ")]
@@ -169,7 +172,7 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     rec._signal(signal.SIGCONT)
     for frozen in seen:
         assert frozen["recorder_paced"] == "true" and int(frozen["recorder_stalls"]) == 0, frozen
-        assert float(frozen["recorder_lag_s"]) <= 1.01, frozen
+        assert float(frozen["recorder_lag_s"]) <= 0.21, frozen
     assert any(int(v["recorder_holds"]) > 0 for v in seen), seen
     after = recorded()
     wait_for(lambda: recorded() >= after + 4000, 120.0, 0.1, lambda: rec.tail())
