@@ -125,8 +125,8 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     that is frozen (SIGSTOP) for 4 s (less than the 5 s participant lease of
     config/fastdds_profile.xml: a longer freeze makes DDS drop the recorder as dead). Without the
     gate the driver runs on (measured: 8.8 s ahead after an 8 s freeze, beyond the streams' 5 s
-    repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (0.2 s here)
-    ahead of the recorder's /bam/recorder/progress: the bag is complete, and the driver's loop
+    repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (0.2 s
+    here) ahead of the recorder's /bam/recorder/progress: the bag is complete, and the driver's loop
     status counts the holds. At the stop the recorder lets the driver go.
 
     ``recorder_sim`` runs the recorder on sim time, as ``bam demo`` and ``bam study`` do (issue
