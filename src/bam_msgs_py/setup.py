@@ -37,6 +37,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", _config_files()),
+        (f"share/{PACKAGE}/config/studies", sorted(glob(f"{CONFIG}/studies/*.yaml"))),
     ],
     install_requires=["numpy", "pyyaml"],
     zip_safe=True,

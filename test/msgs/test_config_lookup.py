@@ -8,6 +8,7 @@ them as ``source install/setup.bash`` would.
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import sys
 from pathlib import Path
@@ -27,9 +28,7 @@ def _prefix(root: Path, package: str, config: bool = False, exe: str | None = No
     (index / package).write_text("")
     if config:
         cfg = root / "share" / package / "config"
-        cfg.mkdir(parents=True)
-        for f in REPO_CONFIG.iterdir():
-            (cfg / f.name).write_bytes(f.read_bytes())
+        shutil.copytree(REPO_CONFIG, cfg)
     if exe:
         path = root / "lib" / package / exe
         path.parent.mkdir(parents=True, exist_ok=True)
