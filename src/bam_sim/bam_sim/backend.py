@@ -61,6 +61,8 @@ class SimBackend:
         ss_plant, ss_op = np.random.SeedSequence(self.seed).spawn(2)
         plant_seed = int(ss_plant.generate_state(1)[0])
         op_seed = int(ss_op.generate_state(1)[0])
+        self._seeds = (plant_seed, op_seed)
+        self._pending: list[tuple[TrajectoryParams, float]] = []  # dot switches not yet due
         if q0 is None:
             q0 = params.trajectory.centre
         self.plant = SimulatedBAM(params.plant, plant_seed, q0=q0)
@@ -114,6 +116,8 @@ class SimBackend:
         if self._closed:
             raise RuntimeError("SimBackend is closed")
         plant = self.plant
+        if self._pending and plant._t > self._pending[0][1] + 1e-9:
+            self._start_trial(self._pending.pop(0)[0], plant._t)
         if self.hand_force_override is not None:
             f = np.asarray(self.hand_force_override, dtype=float)
         elif self.operator_enabled:
@@ -132,19 +136,31 @@ class SimBackend:
         plant.step(dt_s, self._cmd, f)
 
     def follow_target(self, trajectory: Mapping[str, Any], from_ns: int, now_ns: int) -> str:
-        """The dot changed (:mod:`bam_msgs_py.target_switch`): the simulated operator follows
-        ``trajectory`` (``TrajectoryParams`` fields; validated) from the device time ``from_ns``
-        on, given at the cycle stamped ``now_ns``; the plant's time of that instant is its time
-        now plus the difference. A switch already due starts at once. Returns a line for the
-        log; ValueError for a trajectory TrajectoryParams refuses."""
+        """The dot changed (:mod:`bam_msgs_py.target_switch`): from the first sample stamped after
+        the device time ``from_ns`` (given at the cycle stamped ``now_ns``) the simulated
+        operator follows ``trajectory`` (``TrajectoryParams`` fields; validated), its time zero
+        there, and the simulated world's random processes — the friction noise w, the F/T noise,
+        the tremor — start over from this backend's seed: a study's trial meets the operator and
+        the noise a batch trial of the same seed meets from its t = 0, whatever ran before it
+        (the plant's state and the brakes go on). A switch already due starts at the next step.
+        Returns a line for the log; ValueError for a trajectory TrajectoryParams refuses."""
         params = merge(TrajectoryParams(), dict(trajectory))
         from_t = self.t + (from_ns - now_ns) * 1e-9
         late = from_t < self.t
-        self.trajectory.switch(TargetTrajectory(params), max(from_t, self.t))
+        self._pending = [p for p in self._pending if p[1] < from_t]  # the newest plan wins
+        self._pending.append((params, max(from_t, self.t - 1.0)))
         return (
             f"simulated operator follows the {params.axis} dot from device time "
             f"{from_ns * 1e-9:.3f} s" + (" (late: from now)" if late else "")
         )
+
+    def _start_trial(self, params: TrajectoryParams, t: float) -> None:
+        """A pending switch is due at plant time ``t`` (s): the new dot from there, the random
+        streams from the seed again (:meth:`follow_target`)."""
+        self.trajectory.switch(TargetTrajectory(params), t)
+        plant_seed, op_seed = self._seeds
+        self.plant.reseed(plant_seed)
+        self.operator.reseed(op_seed, t)
 
     def read(self) -> RawSample:
         plant = self.plant

@@ -167,14 +167,24 @@ class Operator:
     ) -> None:
         self.params = params
         self.trajectory = trajectory
-        self._rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])
         a = math.exp(-2.0 * math.pi * params.tremor_cutoff_hz * params.tremor_sample_s)
         self._a = a
         self._b = params.tremor_std_N * math.sqrt(1.0 - a * a)
+        self.reseed(seed)
+
+    def reseed(self, seed: int, t0_s: float = 0.0) -> None:
+        """Restart the tremor from ``seed`` with its time grid from ``t0_s`` (s) on, as a new
+        operator's from t = 0 (a study's trial start: :meth:`bam_sim.backend.SimBackend.
+        follow_target`)."""
+        self._rng = np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(1)[0])
+        self._t0 = float(t0_s)
         # the tremor samples, flat: (x, y, z) of grid point k at [3k, 3k + 3)
-        self._tremor: list[float] = (params.tremor_std_N * self._rng.standard_normal(3)).tolist()
+        self._tremor: list[float] = (
+            self.params.tremor_std_N * self._rng.standard_normal(3)
+        ).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
+        t = t - self._t0
         k = math.floor(t / self.params.tremor_sample_s)
         k = 3 * k if k > 0 else 0
         while k >= len(self._tremor):

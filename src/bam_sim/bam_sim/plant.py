@@ -330,15 +330,9 @@ class SimulatedBAM:
         self._cs: Trig = trig(q_init[0], q_init[1])  # the trigonometry of _q, kept with it
         self._v: list[float] = [0.0, 0.0, 0.0] if qd0 is None else _vec(qd0, 3, "qd0")
         self._t = 0.0
-        ss_fric, ss_sensor = np.random.SeedSequence(int(seed)).spawn(2)
-        self._noise = BandLimitedNoise(
-            math.sqrt(p.linear_friction_noise_var_N2),
-            p.linear_friction_noise_cutoff_hz,
-            np.random.default_rng(ss_fric),
-        )
+        self.reseed(seed)
         self._brakes = BrakeBank(p.brake)
         self._encoders = Encoders(p.sensors)
-        self._ft = ForceTorqueSensor(p.sensors, np.random.default_rng(ss_sensor))
         self._fh = (0.0, 0.0, 0.0)
         self._motor_tau = 0.0  # actual motor shaft torque (N·m) after the electrical lag
         self._motor_h = -1.0
@@ -404,6 +398,20 @@ class SimulatedBAM:
     def mass_matrix(self) -> NDArray[np.float64]:
         """Diagonal mass matrix M(q) (kg·m², kg·m², kg) as a (3, 3) array."""
         return np.diag(joint_inertias(self._q[1], self._q[2], *self._inertia))
+
+    def reseed(self, seed: int) -> None:
+        """Restart the random streams from ``seed`` as at construction: the friction noise w (its
+        state too) and the F/T noise. The state, the brakes and the ledger go on. A study's
+        trial then meets the noise a batch trial of the same seed meets from its t = 0
+        (:meth:`bam_sim.backend.SimBackend.follow_target`)."""
+        p = self.params
+        ss_fric, ss_sensor = np.random.SeedSequence(int(seed)).spawn(2)
+        self._noise = BandLimitedNoise(
+            math.sqrt(p.linear_friction_noise_var_N2),
+            p.linear_friction_noise_cutoff_hz,
+            np.random.default_rng(ss_fric),
+        )
+        self._ft = ForceTorqueSensor(p.sensors, np.random.default_rng(ss_sensor))
 
     def kinetic_energy_J(self) -> float:
         """Kinetic energy ½ q̇ᵀ M(q) q̇ (J)."""
