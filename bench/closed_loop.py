@@ -4,13 +4,15 @@ Prints µs per control period and the real-time factor (1 ms / time per period) 
 (same iteration count, a no-op call) and the closed loop with the viscous and Coulomb fields,
 measured in the same run. Goal (issue #14): >= 25x real time per core.
 
-    .venv/bin/python bench/closed_loop.py [--seconds S] [--repeats R]
+    .venv/bin/python bench/closed_loop.py [--seconds S] [--repeats R] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
@@ -22,6 +24,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
     args = ap.parse_args()
     cfg = load_config()
     n = round(args.seconds * 1000)
@@ -51,6 +54,7 @@ def main() -> None:
     print(f"control period 1.0 ms, {n} periods per run, best of {args.repeats}")
     print("wall = perf_counter; cpu = process_time (less sensitive to other load on the host)")
     print(f"{'case':<34}{'us/step':>10}{'x real time':>14}{'cpu us/step':>14}{'x (cpu)':>10}")
+    results = {}
     for name, body in cases:
         runs = [_timed(body) for _ in range(args.repeats)]
         best = min(w for w, _ in runs) / n
@@ -59,6 +63,10 @@ def main() -> None:
             f"{name:<34}{best * 1e6:>10.2f}{1e-3 / best:>14.1f}{cpu * 1e6:>14.2f}"
             f"{1e-3 / cpu:>10.1f}"
         )
+        results[name] = {"wall_us": best * 1e6, "cpu_us": cpu * 1e6}
+    if args.json is not None:
+        doc = {"seconds": args.seconds, "repeats": args.repeats, "cases": results}
+        args.json.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
 
 
 def _timed(body) -> tuple[float, float]:

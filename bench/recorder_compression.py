@@ -8,12 +8,13 @@ process CPU time per second of session (the recorder's write path at 1 kHz, as a
 core), bag size and rate (MB/s, GB per hour), and that two independent readers (rosbags and the
 ``mcap`` library) count every message. The baseline is ``none`` in the same run.
 
-    .venv/bin/python bench/recorder_compression.py [--seconds 60] [--repeats 3]
+    .venv/bin/python bench/recorder_compression.py [--seconds 60] [--repeats 3] [--json FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import statistics
 import tempfile
@@ -40,6 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="session length (s)")
     ap.add_argument("--repeats", type=int, default=3, help="writes per compression")
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
     args = ap.parse_args()
 
     from rosbags.rosbag2 import Reader
@@ -89,6 +91,7 @@ def main() -> None:
                 if k < args.repeats - 1:
                     shutil.rmtree(bag)
         base = statistics.median(cpu["none"])
+        results = {}
         for comp in COMPRESSIONS:
             med = statistics.median(cpu[comp])
             rate = sizes[comp] / args.seconds
@@ -99,6 +102,10 @@ def main() -> None:
                 f"{sizes[comp] / 1e6:.1f} MB = {rate / 1e6:.3f} MB/s, "
                 f"{rate * 3600 / 1e9:.2f} GB/h ({sizes['none'] / sizes[comp]:.1f}x smaller)"
             )
+            results[comp] = {"cpu_s": med, "bytes": sizes[comp]}
+        if args.json is not None:
+            doc = {"seconds": args.seconds, "messages": len(msgs), "compressions": results}
+            args.json.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
