@@ -15,7 +15,7 @@ STAMP_JAZZY := $(VENV_JAZZY)/.bam-installed
 PYTEST_JAZZY_ARGS ?= $(PYTEST_ARGS)
 SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
-.PHONY: setup test test-main unit demo lint bench clean setup-jazzy test-jazzy
+.PHONY: setup test test-main unit demo lint bench docs docs-check clean setup-jazzy test-jazzy
 
 # The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
 UNIT_JOBS ?= 2
@@ -90,6 +90,17 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	for b in bench/*.py; do $(LOOP) $(PY) $$b || exit 1; done
+
+# The README's measured numbers (tools/docs_numbers.py): `docs` re-runs the commands that measure
+# them and rewrites docs/numbers.json, the README's blocks and docs/figures/sweep.*; `docs-check`
+# re-runs them and names each stale block (exit 1). Slow, so not part of `test` (which checks
+# that the README renders from docs/numbers.json). ONLY=reproduce,zwidth: those sources only.
+ONLY ?=
+docs: $(STAMP)
+	$(LOOP) $(PY) tools/docs_numbers.py update $(if $(ONLY),--only $(ONLY))
+
+docs-check: $(STAMP)
+	$(LOOP) $(PY) tools/docs_numbers.py check $(if $(ONLY),--only $(ONLY))
 
 clean:
 	rm -rf $(VENV) $(VENV_JAZZY) build install log out .pytest_cache .ruff_cache .hypothesis
