@@ -35,6 +35,7 @@ it; ``check`` lists it with the date it was last measured.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as dt
 import difflib
 import fnmatch
@@ -48,6 +49,7 @@ import string
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -60,6 +62,8 @@ NUMBERS = ROOT / "docs" / "numbers.json"
 LOOPBACK_ONLY = ROOT / "tools" / "loopback-only"
 META_KEYS = frozenset({"@date", "@commit", "@load"})
 """Keys of a source's record (not measured values) that templates may name too."""
+WIDTH = 100
+"""The README's line length (a wrapped block's)."""
 OUT = "DIR"
 """In a source's command: the fresh temporary folder the run writes into."""
 
@@ -201,6 +205,8 @@ class Block:
     """Markers around a few words inside a line; else on lines of their own around lines."""
     source: str = ""
     """A string template's ``{.key}`` fields name this source's values."""
+    wrap: bool = False
+    """A multi-line block whose text is one paragraph, filled to :data:`WIDTH` columns."""
 
 
 class Values:
@@ -271,7 +277,18 @@ def render_block(block: Block, values: Values) -> str:
     text = text.strip("\n")
     if block.inline and "\n" in text:
         raise NumbersError(f"inline block {block.name!r} rendered more than one line")
+    if block.wrap:
+        glued = _UNIT.sub(lambda m: m.group(1) + "\xa0" + m.group(2), " ".join(text.split()))
+        glued = _SIGN.sub(lambda m: m.group(1) + "\xa0", glued)
+        text = textwrap.fill(glued, WIDTH, break_long_words=False, break_on_hyphens=False)
+        text = text.replace("\xa0", " ")
     return text
+
+
+_UNIT = re.compile(r"(\d|~) (%|N|s|ms|Hz|min|J|N·s/m|N·m|N²|s/m|µs)(?=[\s),;.:]|$)")
+"""A number and its unit, which a wrapped line keeps together."""
+_SIGN = re.compile(r"(≥|≤|<|>|±|×|→) (?=[\d~])")
+"""A sign and the number after it, kept together too."""
 
 
 # ------------------------------------------------------------------------- README regions
@@ -314,6 +331,15 @@ def regions(text: str) -> list[Region]:
         line_end = text.find("\n", start_m.end())
         same_line = "\n" not in text[start_m.end() : m.start()]
         if same_line:
+            if text[line_start : start_m.start()].strip() == "" and (
+                text[m.end() : line_end if line_end >= 0 else len(text)].strip() != ""
+                or text[start_m.end() : m.start()].strip() != ""
+            ):
+                raise NumbersError(
+                    f"{where}: inline block {name!r} starts a line: a line that starts with "
+                    "'<!--' ends the paragraph and is shown as raw HTML (CommonMark's HTML "
+                    "block); put a word before it on its line"
+                )
             out.append(Region(name, start_m.end(), m.start(), True))
         else:
             own_start = text[line_start : start_m.start()].strip() == "" and (
@@ -611,6 +637,16 @@ ABOUT = (
 )
 
 
+def _rewrite_readme(registry: Registry) -> None:
+    """The README's blocks rendered from the numbers file (NumbersError if one cannot be)."""
+    text = README.read_text(encoding="utf-8")
+    registry.check_readme(text)
+    rendered = registry.render_all(committed_values(load_numbers()))
+    new_text = rewrite(text, {k: t for k, (t, _) in rendered.items()})
+    if new_text != text:
+        README.write_text(new_text, encoding="utf-8")
+
+
 def cmd_update(registry: Registry, only: str | None) -> int:
     doc = load_numbers()
     sources = dict(doc.get("sources", {}))
@@ -633,22 +669,20 @@ def cmd_update(registry: Registry, only: str | None) -> int:
             "artifacts": {p: a["sha256"] for p, a in artifacts.items()},
             "values": values,
         }
-        # Saved after every source: a later failure keeps what was measured.
+        # Saved after every source, the README with it (once every block can be rendered): a
+        # later failure keeps what was measured, and a later source (make unit) sees the two
+        # agree.
         write_numbers(
             {"about": ABOUT, "sources": {k: sources[k] for k in registry.sources if k in sources}}
         )
+        with contextlib.suppress(NumbersError):
+            _rewrite_readme(registry)
         _say(
             f"[{src.name}] {values['wall_s']:.0f} s, {_load_note(meta)}; "
             f"{len(changed)} value(s) changed" + (f": {', '.join(changed[:8])}" if changed else "")
         )
-    text = README.read_text(encoding="utf-8")
-    registry.check_readme(text)
-    rendered = registry.render_all(committed_values(load_numbers()))
-    new_text = rewrite(text, {k: t for k, (t, _) in rendered.items()})
-    if new_text != text:
-        README.write_text(new_text, encoding="utf-8")
-    readme = "rewritten" if new_text != text else "unchanged"
-    _say(f"wrote {NUMBERS.relative_to(ROOT)}; README.md {readme}")
+    _rewrite_readme(registry)
+    _say(f"wrote {NUMBERS.relative_to(ROOT)} and README.md")
     if failed:
         _say(f"FAILED: {', '.join(failed)} (their values are the ones measured before)")
         return 1
@@ -1216,7 +1250,15 @@ def _no_assist(v: Values) -> str:
         "reproduce-no-assist",
         with_=_Row(v, "reproduce"),
     )
-    return text + ("; pitch, which has no motor, does not change." if same("pitch") else ".")
+    if same("pitch"):
+        return text + "; pitch, which has no motor, does not change."
+    return text + v.fmt(
+        "; pitch, which has no motor, changes only slightly, through the linear joint (ITAE "
+        "viscous / Coulomb {.viscous_pitch_on_itae:.0f} / {.coulomb_pitch_on_itae:.0f} against "
+        "{with_[viscous_pitch_on_itae]:.0f} / {with_[coulomb_pitch_on_itae]:.0f}).",
+        "reproduce-no-assist",
+        with_=_Row(v, "reproduce"),
+    )
 
 
 class _Row:
@@ -1366,7 +1408,7 @@ def _docs_time(v: Values) -> str:
     return f"~{total / 60.0:.0f} min on the 2-core VM"
 
 
-BLOCKS = [
+BLOCKS = [  # in the README's order
     Block("quick-start", _quick_start),
     Block(
         "demo-output",
@@ -1385,9 +1427,9 @@ BLOCKS = [
         inline=True,
     ),
     Block("demo-audit", "```\n{demo.audit}\n```"),
-    Block("docs-time", _docs_time, inline=True),
     Block("make-unit-time", "{make-unit.wall_s:~.0f} s", inline=True),
     Block("test-times", _test_times, inline=True),
+    Block("docs-time", _docs_time, inline=True),
     Block(
         "record-compression",
         "{bench-recorder.zstd_mb_per_s:.2f} MB/s, {bench-recorder.zstd_gb_per_h:.2f} GB per hour "
@@ -1397,7 +1439,7 @@ BLOCKS = [
         inline=True,
     ),
     Block("graph-latency", GRAPH_TABLE, source="bench-graph-latency"),
-    Block("graph-latency-notes", _graph_after, inline=True),
+    Block("graph-latency-notes", _graph_after, wrap=True),
     Block(
         "can-lockstep",
         "seed 1, 8 s per phase: control off {demo-can.off_slope:.2f} ± {demo-can.off_se:.2f} "
@@ -1421,7 +1463,7 @@ BLOCKS = [
     Block("calibrate-time", "{calibrate.wall_min:~.0f} min on the 2 cores", inline=True),
     Block("reproduce-time", "{reproduce.wall_s:~.0f} s", inline=True),
     Block("reproduce-table", REPRODUCE_TABLE),
-    Block("reproduce-goals", _goals),
+    Block("reproduce-goals", _goals, wrap=True),
     Block(
         "full-breakaway",
         "with breakaway at the full F_c + w the friction trial's σ² comes out "
@@ -1441,9 +1483,9 @@ BLOCKS = [
         inline=True,
     ),
     Block("assist-bound", "{reproduce.friction_off_fs_gain_bound:.3f}", inline=True),
-    Block("assist-without", _no_assist, inline=True),
-    Block("sweep", _sweep, inline=True),
-    Block("sweep-quick", _sweep_quick, inline=True),
+    Block("assist-without", _no_assist, wrap=True),
+    Block("sweep", _sweep, wrap=True),
+    Block("sweep-quick", _sweep_quick, wrap=True),
     Block(
         "batch-speed",
         "{.rt_min:~.1f} to {.rt_max:~.1f}× real time per core ({.cpu_us_min:~.0f} to "
@@ -1453,31 +1495,32 @@ BLOCKS = [
     ),
     Block(
         "zwidth",
-        "`bam zwidth` finds {zwidth.none_1p25:.0f} N·s/m at r = 1.25 m without gain scheduling "
-        "and {zwidth.inertia_1p25:.0f} N·s/m with it (paper: 122 N·s/m on the real device); at r "
-        "= 0.5 / 0.75 / 1.0 m {zwidth.none_0p5:.0f} / {zwidth.none_0p75:.0f} / "
-        "{zwidth.none_1:.0f} without and {zwidth.inertia_0p5:.0f} / {zwidth.inertia_0p75:.0f} / "
-        "{zwidth.inertia_1:.0f} with it ({zwidth.trials} trials, {zwidth.wall_s:~.0f} s)",
-        inline=True,
+        "`bam zwidth` finds {.none_1p25:.0f} N·s/m at r = 1.25 m without gain scheduling and "
+        "{.inertia_1p25:.0f} N·s/m with it (paper: 122 N·s/m on the real device); at r = 0.5 / "
+        "0.75 / 1.0 m {.none_0p5:.0f} / {.none_0p75:.0f} / {.none_1:.0f} without and "
+        "{.inertia_0p5:.0f} / {.inertia_0p75:.0f} / {.inertia_1:.0f} with it ({.trials} trials, "
+        "{.wall_s:~.0f} s).",
+        source="zwidth",
+        wrap=True,
     ),
     Block(
         "wall",
-        "firm pushes (peak {wall.paper_peak_n:.0f} N) release after {wall.paper_release_ms:.0f} ms "
-        "/ {wall.paper_release_n:.1f} N of pull with the paper's free mode and "
+        "`bam wall` (seed 3, wall at φ = 0.1 rad, r = 0.76 m, 2000 N/m, 7 s): firm pushes (peak "
+        "{wall.paper_peak_n:.0f} N) release after {wall.paper_release_ms:.0f} ms / "
+        "{wall.paper_release_n:.1f} N of pull with the paper's free mode and "
         "{wall.filtered_release_ms:.0f} ms / {wall.filtered_release_n:.1f} N with the filtered "
         "rule, which switches {wall.filtered_switches_per_s:.1f} times per second of contact "
         "against the paper's {wall.paper_switches_per_s:.1f}; without free mode the user has to "
-        "pull {wall.none_release_n:.1f} N for {wall.none_release_ms:.0f} ms to leave",
-        inline=True,
-    ),
-    Block(
-        "wall-light",
-        "peak {wall-light.paper_peak_n:.1f} N) the paper's rule releases in "
+        "pull {wall.none_release_n:.1f} N for {wall.none_release_ms:.0f} ms to leave (the 'stuck' "
+        "wall). The static-friction assist acts on r, which has a small share of the wall's "
+        "normal, so it hardly moves the release (commit 5f38ec2 has a comparison on five seeds). "
+        "On a light contact (`--amplitude 0.115 --duration 4`, peak "
+        "{wall-light.paper_peak_n:.1f} N) the paper's rule releases in "
         "{wall-light.paper_release_ms:.0f} ms and the filtered rule in "
         "{wall-light.filtered_release_ms:.0f} ms, which chatters "
         "{wall-light.filtered_switches_per_s:.1f} against {wall-light.paper_switches_per_s:.1f} "
-        "switches/s",
-        inline=True,
+        "switches/s.",
+        wrap=True,
     ),
 ]
 

@@ -208,7 +208,8 @@ def test_the_checks_see_lazy_relative_and_type_checking_imports():
 
 def test_mypy_checks_every_core_and_follows_no_shell():
     cfg = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mypy"]
-    assert set(cfg["files"]) == {f"src/{p}/{p}" for p in TABLE}
+    # Every package's folder, and the one typed script outside them (stdlib only).
+    assert set(cfg["files"]) == {f"src/{p}/{p}" for p in TABLE} | {"tools/docs_numbers.py"}
     excluded = {
         m.name
         for m in MODULES
