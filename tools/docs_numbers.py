@@ -718,7 +718,7 @@ def cmd_check(registry: Registry, only: str | None) -> int:
         old = block_text(text, found[name])
         if new != old and used & set(fresh):
             stale += 1
-            cmds = "; ".join(f"`{registry.sources[s].command}`" for s in sorted(used))
+            cmds = "; ".join(f"`{registry.sources[s].command}`" for s in sorted(used & set(fresh)))
             _say(f"\nREADME block {name!r} is stale (from {cmds}):")
             _say(_diff(old, new, f"block {name}").rstrip("\n"))
     for name, meta in metas.items():
@@ -738,15 +738,18 @@ def cmd_check(registry: Registry, only: str | None) -> int:
                         )
                     ).rstrip("\n")
                 )
-    not_run = [s for s in registry.sources.values() if s.name not in {c.name for c in chosen}]
+    ran = {c.name for c in chosen}
+    skipped = [s.name for s in registry.sources.values() if s.name not in ran and not s.manual]
     _say("")
-    for s in not_run:
-        rec = doc.get("sources", {}).get(s.name, {})
-        why = "manual" if s.manual else "not selected"
-        _say(
-            f"not re-run ({why}): {s.name} (`{s.command}`), last measured "
-            f"{rec.get('date', 'never')} at {str(rec.get('commit', '-'))[:10]}"
-        )
+    if skipped:
+        _say(f"not re-run (not selected): {', '.join(skipped)}")
+    for s in registry.sources.values():
+        if s.manual and s.name not in ran:
+            rec = doc.get("sources", {}).get(s.name, {})
+            _say(
+                f"not re-run (manual: ONLY={s.name}): `{s.command}`, last measured "
+                f"{rec.get('date', 'never')} at {str(rec.get('commit', '-'))[:10]}"
+            )
     total = time.perf_counter() - t0
     if failed or stale:
         _say(
