@@ -1140,7 +1140,12 @@ SOURCES = [
         "python bench/recorder_compression.py --json DIR/recorder.json",
         _recorder,
         "the recorder's bag size and CPU with and without zstd",
-        approx={"extra_core_pct": Tol(plus_minus=1.0)},
+        # The zstd bag's size moves by about 0.01 % from run to run; the uncompressed one's not.
+        approx={
+            "zstd_*": Tol(factor=1.05),
+            "smaller": Tol(factor=1.05),
+            "extra_core_pct": Tol(plus_minus=1.0),
+        },
     ),
     Source("make-unit", "make unit", _wall_only, "the ROS-free unit tests (2 workers)"),
     Source(
@@ -1435,11 +1440,11 @@ BLOCKS = [  # in the README's order
     Block("docs-time", _docs_time, inline=True),
     Block(
         "record-compression",
-        "{bench-recorder.zstd_mb_per_s:.2f} MB/s, {bench-recorder.zstd_gb_per_h:.2f} GB per hour "
-        "of 1 kHz session instead of {bench-recorder.none_mb_per_s:.2f} MB/s, "
-        "{bench-recorder.none_gb_per_h:.1f} GB/h ({bench-recorder.smaller:.1f}× smaller), for "
-        "{bench-recorder.extra_core_pct:~.1f} % more of a core",
+        "{.zstd_mb_per_s:~.2f} MB/s, {.zstd_gb_per_h:~.2f} GB per hour of 1 kHz session instead "
+        "of {.none_mb_per_s:.2f} MB/s, {.none_gb_per_h:.1f} GB/h ({.smaller:~.1f}× smaller), for "
+        "{.extra_core_pct:~.1f} % more of a core",
         inline=True,
+        source="bench-recorder",
     ),
     Block("graph-latency", GRAPH_TABLE, source="bench-graph-latency"),
     Block("graph-latency-notes", _graph_after, wrap=True),
