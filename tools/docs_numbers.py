@@ -444,32 +444,40 @@ def compare(
     committed: Mapping[str, Mapping[str, Any]],
     fresh: Mapping[str, Mapping[str, Any]],
 ) -> Comparison:
+    """What ``fresh`` (re-run sources) changes against ``committed``. An exact value moves when it
+    differs; an approximate one when it leaves its tolerance, and then every approximate value of
+    that source is taken from the re-run (the figures of one run belong together: a table of
+    real-time figures is not mixed from two runs). ``wall_min`` moves with ``wall_s``."""
     merged = {k: dict(v) for k, v in committed.items()}
     moved: dict[str, list[str]] = {}
     for name, new in fresh.items():
         src, old = registry.sources[name], committed.get(name, {})
         row = merged.setdefault(name, {})
         notes = []
-        for key in sorted((set(old) | set(new)) - META_KEYS):
+        timing_moved = False
+        for key in sorted((set(old) | set(new)) - META_KEYS - set(DERIVED)):
             if key not in new:
                 notes.append(f"{key}: no longer measured (was {old[key]!r})")
                 row.pop(key, None)
-                continue
-            if key not in old:
+            elif key not in old:
                 notes.append(f"{key}: new value {new[key]!r}")
                 row[key] = new[key]
-                continue
-            tol = src.tolerance(key)
-            if tol is not None:
+            elif (tol := src.tolerance(key)) is not None:
                 if not tol.accepts(float(old[key]), float(new[key])):
                     notes.append(f"{key}: {old[key]:.4g} → {new[key]:.4g}, outside {tol}")
-                    row[key] = new[key]
+                    timing_moved = True
             elif new[key] != old[key]:
                 notes.append(f"{key}: {_short(old[key])} → {_short(new[key])}")
                 row[key] = new[key]
+        if timing_moved:
+            row.update({k: v for k, v in new.items() if src.tolerance(k) is not None})
         if notes:
             moved[name] = notes
     return Comparison(merged, moved)
+
+
+DERIVED = {"wall_min": "wall_s"}
+"""Values computed from another one, which they follow in :func:`compare`."""
 
 
 def _short(value: Any) -> str:
@@ -960,18 +968,15 @@ def _graph_latency(run: Run) -> dict[str, Any]:
         ("separate+recorder", "withrec"),
     ):
         r = res[phase]
+        # Not the on-time share, the p99 latencies or the skipped cycles: runs minutes apart
+        # differ by tens of points and several times (README: the bench prints them).
         out |= {
             f"{key}_answered_pct": 100.0 * r["answered"],
             f"{key}_p50_ms": r["p50"] / 1e3,
-            f"{key}_p99_ms": r["p99"] / 1e3,
             f"{key}_cpu_pct": sum(r["cpu"].values()),
         }
         if phase != "echo":
-            out |= {
-                f"{key}_rate": r["rate"],
-                f"{key}_ontime_pct": 100.0 * r["ontime"],
-                f"{key}_ve_age_p99_ms": r["ve_age_p99"] / 1e3,
-            }
+            out[f"{key}_rate"] = r["rate"]
     rec = res["separate+recorder"]
     out["recorder_process_cpu_pct"] = rec["cpu_recorder"]
     check = rec["bag_check"]
@@ -1027,16 +1032,16 @@ def _quick_start(v: Values) -> str:
 
 
 def _test_times(v: Values) -> str:
-    unit = v.fmt("`make unit` takes {make-unit.wall_s:~.0f} s ({make-unit.@date}); ")
+    unit = v.fmt("How long: `make unit` takes {make-unit.wall_s:~.0f} s ({make-unit.@date}); ")
     if v("make-test.hand_timed"):
         return unit + v.fmt(
             "the whole `make test` took {make-test.wall_min:~.1f} min when it was last timed, by "
             "hand ({make-test.@date}, commit {make-test.@commit}), before it also ran the Ubuntu "
-            "24.04 profile: it takes longer now (`make docs ONLY=make-test` measures it)"
+            "24.04 profile: it takes longer now (`make docs ONLY=make-test` measures it)."
         )
     return unit + v.fmt(
         "the whole `make test` {make-test.wall_min:~.1f} min ({make-test.@date}, commit "
-        "{make-test.@commit})"
+        "{make-test.@commit})."
     )
 
 
@@ -1366,14 +1371,13 @@ def _sweep_quick(v: Values) -> str:
     )
 
 
-def _graph_row(label: str, key: str, rate: bool = True, ontime: bool = True) -> str:
+def _graph_row(label: str, key: str, rate: bool = True) -> str:
     """One row of the graph-latency table (fields of the block's source)."""
     timing = key != "loop"
     cells = [
         f"{{.{key}_rate:~.0f}} Hz" if rate else "",
         f"{{.{key}_answered_pct:~.1f}} %" if timing else "",
-        f"{{.{key}_ontime_pct:~.1f}} %" if ontime else "",
-        f"{{.{key}_p50_ms:~.2f}} / {{.{key}_p99_ms:~.2f}} ms" if timing else "",
+        f"{{.{key}_p50_ms:~.2f}} ms" if timing else "",
         f"{{.{key}_cpu_pct:~.0f}}" if timing else "",
     ]
     return f"| {label} | " + " | ".join(cells) + " |"
@@ -1381,10 +1385,10 @@ def _graph_row(label: str, key: str, rate: bool = True, ontime: bool = True) -> 
 
 GRAPH_TABLE = "\n".join(
     [
-        "| phase | rate | answered | on time | latency p50 / p99 | CPU (% of a core) |",
-        "|---|---|---|---|---|---|",
-        _graph_row("bare loop", "loop", ontime=False),
-        _graph_row("echo", "echo", rate=False, ontime=False),
+        "| phase | driver rate | commands answered | latency p50 | CPU (% of a core) |",
+        "|---|---|---|---|---|",
+        _graph_row("bare loop", "loop"),
+        _graph_row("echo", "echo", rate=False),
         _graph_row("composed", "composed"),
         _graph_row("separate", "separate"),
         _graph_row("separate + recorder", "withrec").removesuffix(" |")
@@ -1401,12 +1405,10 @@ def _graph_after(v: Values) -> str:
     )
     return (
         v.fmt(
-            "(one run, {.@date}, load average {.@load:.1f} on the 2 cores.) The VE-force age is "
-            "one period at p50 and up to {.separate_ve_age_p99_ms:~.1f} ms at p99; ",
-            "bench-graph-latency",
+            "(One run, {.@date}, load average {.@load:.1f} on the 2 cores; ", "bench-graph-latency"
         )
         + lost
-        + "."
+        + ".)"
     )
 
 
@@ -1436,7 +1438,7 @@ BLOCKS = [  # in the README's order
     ),
     Block("demo-audit", "```\n{demo.audit}\n```"),
     Block("make-unit-time", "{make-unit.wall_s:~.0f} s", inline=True),
-    Block("test-times", _test_times, inline=True),
+    Block("test-times", _test_times, wrap=True),
     Block("docs-time", _docs_time, inline=True),
     Block(
         "record-compression",

@@ -150,9 +150,13 @@ def test_a_rerun_is_stale_where_an_exact_value_changes_or_a_timing_leaves_its_to
     committed = {"toy": {"n": 1, "wall_s": 20.0, "rate": 100.0, "@date": "2026-01-01"}}
     same = dn.compare(reg, committed, {"toy": {"n": 1, "wall_s": 50.0, "rate": 190.0}})
     assert same.moved == {} and same.merged["toy"]["wall_s"] == 20.0  # within ×3 and ×2: kept
-    moved = dn.compare(reg, committed, {"toy": {"n": 2, "wall_s": 70.0, "rate": 100.0}})
-    assert moved.merged["toy"] == {"n": 2, "wall_s": 70.0, "rate": 100.0, "@date": "2026-01-01"}
+    moved = dn.compare(reg, committed, {"toy": {"n": 2, "wall_s": 70.0, "rate": 150.0}})
+    # A timing outside its tolerance: every approximate value of that run is taken with it.
+    assert moved.merged["toy"] == {"n": 2, "wall_s": 70.0, "rate": 150.0, "@date": "2026-01-01"}
     assert [m.split(":")[0] for m in moved.moved["toy"]] == ["n", "wall_s"]
+    minutes = {"toy": {"wall_s": 11.0, "wall_min": 0.18}}
+    ok = dn.compare(reg, minutes, {"toy": {"wall_s": 32.0, "wall_min": 0.54}})
+    assert ok.moved == {} and ok.merged == minutes  # wall_min follows wall_s (×2.9), not ×3.0
 
 
 def test_tolerances():
