@@ -179,3 +179,25 @@ def test_the_progress_bar_draws_on_a_terminal_only() -> None:
         bar.done()
     assert pipe.getvalue() == ""
     assert "50% reading" in tty.getvalue() and tty.getvalue().endswith("\n")
+
+
+def test_progress_lines_redraw_on_a_terminal_and_are_sparse_lines_in_a_log() -> None:
+    """A study's or demo's progress: in place on a terminal, whole lines at most every
+    ``log_every_s`` in a log (no carriage returns), the last line always."""
+    import io
+
+    from bam_experiments.commands.progress import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    pipe, tty = io.StringIO(), Tty()
+    for stream in (pipe, tty):
+        shown = Progress("trial", stream=stream)
+        for k in range(5):
+            shown.text(f"  trial 1/2: {k}/5 s", log_every_s=3600.0)
+        shown.finish("  trial 1/2: 5/5 s")
+    assert pipe.getvalue() == "  trial 1/2: 0/5 s\n  trial 1/2: 5/5 s\n"
+    assert "\r" not in pipe.getvalue()
+    assert tty.getvalue().count("\r") == 6 and tty.getvalue().endswith("5/5 s\n")

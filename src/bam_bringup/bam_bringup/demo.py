@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from bam_bringup.processes import ChildProcesses
+from bam_experiments.commands.progress import Progress as ProgressBar
 from bam_msgs_py.config import config_file, executable
 from bam_msgs_py.names import Executables, NodeNames
 
@@ -194,6 +195,7 @@ def _wait_sim_time(
     label: str,
 ) -> None:
     last_print = 0.0
+    shown = ProgressBar(label)
     while op.sim_time_s < until_s:
         if stop.is_set():
             raise DemoInterrupted
@@ -206,19 +208,12 @@ def _wait_sim_time(
         if now - last_print >= 2.0:
             frac = min(1.0, op.sim_time_s / until_s)
             bar = "#" * int(30 * frac)
-            print(
-                f"\r  {label:<12} [{bar:<30}] {op.sim_time_s:5.1f} / {until_s:.0f} s device time",
-                end="",
-                file=sys.stderr,
-                flush=True,
+            shown.text(
+                f"  {label:<12} [{bar:<30}] {op.sim_time_s:5.1f} / {until_s:.0f} s device time"
             )
             last_print = now
         time.sleep(0.05)
-    print(
-        f"\r  {label:<12} [{'#' * 30}] {until_s:5.1f} / {until_s:.0f} s device time",
-        file=sys.stderr,
-        flush=True,
-    )
+    shown.finish(f"  {label:<12} [{'#' * 30}] {until_s:5.1f} / {until_s:.0f} s device time")
 
 
 def _wait_log(procs: ChildProcesses, name: str, text: str, timeout_s: float) -> None:

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from bam_bringup.processes import ChildProcesses
+from bam_experiments.commands.progress import Progress as ProgressBar
 from bam_experiments.study import Condition, PlannedTrial, Progress, Study, plan
 from bam_msgs_py.config import config_file, executable
 from bam_msgs_py.names import Executables, NodeNames
@@ -298,6 +299,7 @@ class _Runner:
         total = t.condition.duration_s
         deadline = time.monotonic() + 60.0 + (total + LEAD_S) / SLOWEST_SPEED
         last = 0.0
+        shown = ProgressBar(t.label)
         while True:
             self._check()
             now = self._now_ns()
@@ -307,10 +309,10 @@ class _Runner:
             if time.monotonic() > deadline:
                 raise RuntimeError(f"{t.label} took longer than its time-out")
             if time.monotonic() - last >= 1.0:
-                print(f"\r  {t.label}: {done:4.0f}/{total:.0f} s", end="", file=sys.stderr)
+                shown.text(f"  {t.label}: {done:4.0f}/{total:.0f} s")
                 last = time.monotonic()
             time.sleep(0.05)
-        print(f"\r  {t.label}: {total:4.0f}/{total:.0f} s", file=sys.stderr, flush=True)
+        shown.finish(f"  {t.label}: {total:4.0f}/{total:.0f} s")
 
     def abort(self) -> None:
         """Mark the trial under way as aborted (its samples stay in the bag)."""

@@ -21,6 +21,8 @@ class Progress:
         self.stream = stream if stream is not None else sys.stderr
         self._last = -1
         self._drawn = False
+        self._width = 0
+        self._logged = -float("inf")
         isatty = getattr(self.stream, "isatty", None)
         self._tty = bool(isatty()) if callable(isatty) else False
 
@@ -36,6 +38,32 @@ class Progress:
         self.stream.write(f"\r[{bar}] {pct:3d}% {self.label} {elapsed:5.1f} s")
         self.stream.flush()
         self._drawn = True
+
+    def text(self, line: str, log_every_s: float = 10.0) -> None:
+        """Show a free-form progress ``line``: on a terminal redrawn in place (at once); on a log
+        or a pipe as a line of its own, at most every ``log_every_s`` seconds, so a long run's log
+        says how far it got without a carriage return per second."""
+        now = time.perf_counter()
+        if self._tty:
+            self.stream.write(f"\r{line:<{max(len(line), self._width)}}")
+            self._width = len(line)
+            self.stream.flush()
+            self._drawn = True
+        elif now - self._logged >= log_every_s:
+            self.stream.write(line + "\n")
+            self.stream.flush()
+            self._logged = now
+
+    def finish(self, line: str) -> None:
+        """The last ``line`` of the run, always shown, ending the redrawn one."""
+        if self._tty:
+            self.stream.write(f"\r{line:<{max(len(line), self._width)}}\n")
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+        self._drawn = False
+        self._width = 0
+        self._logged = -float("inf")
 
     def done(self) -> None:
         """Finish the line (only if something was drawn)."""
