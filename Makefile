@@ -19,6 +19,10 @@ SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
 # The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
 UNIT_JOBS ?= 2
+# The ROS and slow tests too, a test module (and the colcon workspace's tests) per worker: each
+# test has its own ROS domain (test/ros_helpers.py: session_domain_id) and loopback ports.
+INTEGRATION_JOBS ?= 2
+XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup
 # What `make test` runs on Ubuntu 24.04's library versions (.venv-jazzy) and not a second time on
 # requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
 # matplotlib and PyYAML (bags, analysis, figures) and the lab-PC paths themselves (the colcon
@@ -56,7 +60,7 @@ endif
 
 test-main: $(STAMP)
 	$(LOOP) $(PY) -m pytest --unit -n $(UNIT_JOBS)
-	$(LOOP) $(PY) -m pytest --integration $(foreach t,$(JAZZY_ONLY),--ignore=$(t))
+	$(LOOP) $(PY) -m pytest --integration $(XDIST_INTEGRATION) $(foreach t,$(JAZZY_ONLY),--ignore=$(t))
 
 # The ROS-free in-process tests (no `ros` or `slow` marker), with rclpy made unimportable in the
 # test process and its children: about 1 min on 2 cores (test/unit_run.py).
@@ -78,7 +82,7 @@ $(STAMP_JAZZY): $(VENV_JAZZY)/requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
 
 test-jazzy: $(STAMP_JAZZY)
 	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest --unit -n $(UNIT_JOBS) $(PYTEST_JAZZY_ARGS)
-	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest --integration $(JAZZY_TESTS) $(PYTEST_JAZZY_ARGS)
+	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest --integration $(XDIST_INTEGRATION) $(JAZZY_TESTS) $(PYTEST_JAZZY_ARGS)
 
 demo: $(STAMP)
 	$(LOOP) $(VENV)/bin/bam demo

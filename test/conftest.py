@@ -115,6 +115,12 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     if drop:
         config.hook.pytest_deselected(items=drop)
         items[:] = keep
+    # pytest-xdist with --dist loadgroup (make test): a module's tests stay on one worker (its
+    # module fixtures, such as a demo run, run once), and every test of the colcon workspace on
+    # the same one (it is built once per worker process).
+    for item in items:
+        group = "colcon_ws" if "colcon_ws" in getattr(item, "fixturenames", ()) else item.nodeid
+        item.add_marker(pytest.mark.xdist_group(group.split("::", 1)[0]))
 
 
 @pytest.hookimpl(wrapper=True)

@@ -38,11 +38,16 @@ def session_domain_id(pid: int | None = None) -> int:
     """The ROS_DOMAIN_ID of this test session: 1..100 from the pytest process id.
 
     ``$BAM_TEST_DOMAIN_ID`` overrides it. Parallel sessions get different ids (unless their pids
-    collide modulo 100), so their nodes do not see each other even over shared memory.
+    collide modulo 100), so their nodes do not see each other even over shared memory. A
+    pytest-xdist worker N of a session takes the id N + 1 places after its session's (the
+    workers of one session never share a domain, nor with their controller).
     """
     env = os.environ.get("BAM_TEST_DOMAIN_ID")
     if env:
         return int(env)
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if pid is None and worker.startswith("gw") and worker[2:].isdigit():
+        return 1 + (os.getppid() + 1 + int(worker[2:])) % 100
     return 1 + (os.getpid() if pid is None else pid) % 100
 
 

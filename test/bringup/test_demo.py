@@ -127,7 +127,10 @@ def test_demo_over_can_gives_the_sim_metrics(sim_demo, tmp_path, ros_domain_id):
     the lab frame map. The metrics equal the sim backend's within noise (the frames quantize
     brake currents and motor torque)."""
     _, sim, _ = sim_demo
-    can, _ = _demo(tmp_path / "demo_can", ros_domain_id, "--backend", "can")
+    from bam_sim.firmware.loopback import free_loopback_ports
+
+    port = str(free_loopback_ports(2))  # not the default: a parallel session may hold it
+    can, _ = _demo(tmp_path / "demo_can", ros_domain_id, "--backend", "can", "--can-port", port)
     assert set(can) == set(sim) == {"off", "on"}
     for mode in ("off", "on"):
         a, b = can[mode], sim[mode]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime as dt
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,17 @@ def register(subparsers: Any) -> None:
         help="lockstep at most this many times real time (0 = unlimited; default 1)",
     )
     p.add_argument("--sim-config", default=None, help="YAML overriding config/sim.yaml sections")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="run the graph on the wall clock, not in lockstep (overrides graph.lockstep)",
+    )
+    p.add_argument(
+        "--layout",
+        choices=("composed", "separate"),
+        default=None,
+        help="driver, controller and task in one process or in three (overrides graph.layout)",
+    )
     p.set_defaults(func=run)
 
 
@@ -61,6 +73,10 @@ def run(args: argparse.Namespace) -> int:
         study = load_study(args.study, session=args.session, sim_config=args.sim_config)
     except StudyError as exc:
         return error(str(exc), "bam study")
+    if args.realtime:
+        study = dataclasses.replace(study, lockstep=False)
+    if args.layout is not None:
+        study = dataclasses.replace(study, layout=args.layout)
     if args.resume and args.out is None:
         return error("--resume needs --out (the folder of the run to continue)", "bam study")
     if not args.resume and args.out is not None and (args.out / "progress.json").exists():
