@@ -54,6 +54,9 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from bam_experiments.analysis import JOINT_UNIT
+from bam_experiments.paper import ANALYSED_S
+
 __all__ = [
     "ORDERS",
     "Condition",
@@ -559,8 +562,8 @@ def study_metrics(
 _REPORT_METRICS = (
     ("damping_estimate", "damping (N·s/m)", ".2f"),
     ("damping_r2", "R²", ".3f"),
-    ("rms_error_joint", "RMS error (N·m pitch, N linear)", ".2f"),
-    ("itae_paper_length", "ITAE (on the paper's 34.8 s)", ".0f"),
+    ("rms_error_joint", "RMS error ({unit})", ".2f"),
+    ("itae_paper_length", "ITAE ({unit}·s², on the paper's {paper_s:g} s)", ".0f"),
     ("fc", "F̂c (N)", ".2f"),
     ("b", "B̂ (N·s/m)", ".2f"),
     ("alpha", "α (s/m)", ".2f"),
@@ -598,7 +601,8 @@ def study_report(study: Study, metrics: Mapping[str, Any], progress: Progress) -
     for cond in study.conditions:
         base = cond.key.rsplit("/", 1)[0]
         pairs.setdefault((base, cond.axis), {})[cond.control] = metrics.get(cond.key, {})
-    for (base, _axis), by_control in pairs.items():
+    for (base, axis), by_control in pairs.items():
+        unit = JOINT_UNIT.get(axis, "N")  # the paper's unit of the axis: N·m pitch, N linear
         shown = [
             (k, label, fmt)
             for k, label, fmt in _REPORT_METRICS
@@ -609,6 +613,6 @@ def study_report(study: Study, metrics: Mapping[str, Any], progress: Progress) -
         lines.append("| n | " + " | ".join(str(e.get("n", 0)) for e in by_control.values()) + " |")
         for k, label, fmt in shown:
             cells = " | ".join(_cell(e, k, fmt) for e in by_control.values())
-            lines.append(f"| {label} | {cells} |")
+            lines.append(f"| {label.format(unit=unit, paper_s=ANALYSED_S)} | {cells} |")
         lines.append("")
     return "\n".join(lines)
