@@ -151,3 +151,28 @@ def test_progress_resumes_only_the_same_study_session_and_order(tmp_path) -> Non
         Progress.load(tmp_path / "nowhere", study, trials)
     prog.done = list(range(12))
     assert prog.next_index() is None
+
+
+def test_the_study_report_gives_each_axis_its_own_unit() -> None:
+    """report.md: pitch RMS and ITAE in N·m, linear in N (the paper's units, issue #19), the
+    mean ± SD of each condition with control off and on side by side."""
+    from bam_experiments.study import Progress, load_study, plan, study_report
+
+    study = load_study(REPO / "config/studies/paper.yaml")
+    trials = plan(study)
+    progress = Progress.start(study, trials)
+    metrics = {
+        c.key: {
+            "n": 2,
+            "rms_error_joint": 2.0,
+            "itae_paper_length": 600.0,
+            "sd": {"rms_error_joint": 0.5},
+        }
+        for c in study.conditions
+    }
+    report = study_report(study, metrics, progress)
+    pitch = report.split("## viscous/pitch")[1].split("##")[0]
+    linear = report.split("## viscous/linear")[1].split("##")[0]
+    assert "| RMS error (N·m) | 2.00 ± 0.50 | 2.00 ± 0.50 |" in pitch
+    assert "ITAE (N·m·s², on the paper's 34.8 s)" in pitch
+    assert "| RMS error (N) |" in linear and "N·m" not in linear
