@@ -60,6 +60,8 @@ LEAD_S = 0.5
 """Device time (s) between scheduling a trial and its first sample: every node has the request
 by then (they answer their parameter services within a few ms; a lockstep driver at one times
 real time leaves them 0.5 s of wall time)."""
+SCHEDULE_ATTEMPTS = 4
+"""How often a trial is scheduled again, each time twice as far ahead, before the run fails."""
 SETTLE_TIMEOUT_S = 60.0
 """Wall time (s) a VE swap may take until the graph is settled."""
 SLOWEST_SPEED = 0.1
@@ -242,9 +244,31 @@ class _Runner:
             )
 
     def _schedule(self, t: PlannedTrial) -> int:
+        """Schedule ``t`` at a device-time instant ahead (:data:`LEAD_S`, doubled after each
+        attempt whose instant had passed before every node had the request: a loaded machine
+        in real time; each attempt overrides the last, so the trial starts at the last one's
+        instant and what ran before it is part of the pause). Returns the instant (ns)."""
+        lead_s = LEAD_S
+        for _attempt in range(SCHEDULE_ATTEMPTS):
+            start_ns = self._now_ns() + round(lead_s * 1e9)
+            self._request(t, start_ns * 1e-9)
+            if self._now_ns() < start_ns:
+                return start_ns
+            print(
+                f"\n  {t.label}: the nodes had the request only after its instant "
+                f"({lead_s:g} s ahead); scheduling it {2 * lead_s:g} s ahead",
+                file=sys.stderr,
+                flush=True,
+            )
+            lead_s *= 2.0
+        raise RuntimeError(
+            f"{t.label}: scheduled {SCHEDULE_ATTEMPTS} times, each instant had passed when the "
+            "nodes had the request (a slow machine: lower --max-speed)"
+        )
+
+    def _request(self, t: PlannedTrial, at_s: float) -> None:
+        """Ask every node to start ``t`` at device time ``at_s`` (s)."""
         c, op = t.condition, self.op
-        start_ns = self._now_ns() + round(LEAD_S * 1e9)
-        at_s = start_ns * 1e-9
         if c.ve_kind is not None:
             op.set_parameters(NodeNames.virtual_env(c.ve_kind), {"time_origin_s": at_s})
         op.set_parameters(NodeNames.TASK, {**c.trajectory, "switch_after_s": at_s})
@@ -262,12 +286,6 @@ class _Runner:
             },
         )
         self._overridden = set(c.controller)
-        if self._now_ns() >= start_ns:
-            raise RuntimeError(
-                f"{t.label}: scheduled at device time {at_s:.3f} s, which had passed when the "
-                "nodes had the request (a slow machine: lower --max-speed)"
-            )
-        return start_ns
 
     def _wait_operator(self, t: PlannedTrial) -> None:
         if not self.study.waits_for_operator(self.opts.no_wait):
