@@ -36,6 +36,7 @@ into a new bag. Every process runs in the caller's network namespace: start it t
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import threading
@@ -81,6 +82,9 @@ class StudyOptions:
     """Lockstep at most this many times real time (0: as fast as the graph answers)."""
     sim_config: str | None = None
     """A YAML overriding config/sim.yaml sections (the plant, operator and protocol)."""
+    prio: int = 0
+    """Real time: SCHED_FIFO ``prio`` for the driver's loop thread and ``prio`` − 10 for every
+    process it starts (``BAM_RT_PRIORITY``), where the machine grants it; 0: normal scheduling."""
 
 
 class StudyInterrupted(Exception):  # noqa: N818 - not an error: Ctrl-C
@@ -113,6 +117,8 @@ def graph_files(study: Study, opts: StudyOptions, first: Condition) -> Path:
         )
     if study.backend == "can":
         driver.update({"backend": "can"})
+    if opts.prio > 0:
+        driver["realtime_priority"] = opts.prio
     params = {
         NodeNames.DRIVER: {"ros__parameters": driver},
         NodeNames.CONTROLLER: {"ros__parameters": {"mode": "off", "use_sim_time": lock}},
@@ -362,6 +368,10 @@ def run_study(study: Study, opts: StudyOptions) -> int:
     progress.bags.append(bag.name)
     progress.save(opts.out)
     procs = ChildProcesses(opts.out)
+    if opts.prio > 0:  # inherited by every process the run starts
+        from bam_msgs_py.run_node import RT_PRIORITY_ENV  # rclpy: only for a run
+
+        os.environ[RT_PRIORITY_ENV] = str(opts.prio - 10)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     first = next(t for t in trials if t.index not in progress.done)

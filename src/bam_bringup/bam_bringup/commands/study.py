@@ -61,6 +61,13 @@ def register(subparsers: Any) -> None:
         default=None,
         help="driver, controller and task in one process or in three (overrides graph.layout)",
     )
+    p.add_argument(
+        "--prio",
+        type=int,
+        default=0,
+        help="SCHED_FIFO priority of the driver's loop thread (every other process: PRIO - 10) "
+        "where the machine grants it (default 0: normal scheduling)",
+    )
     p.set_defaults(func=run)
 
 
@@ -88,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or checked_out_dir(Path("out") / f"study-{stamp}", "bam study")
     if isinstance(out, int):
         return out
+    if not (args.prio == 0 or 11 <= args.prio <= 99):
+        return error(f"--prio must be 0 or 11..99, got {args.prio}", "bam study")
     if not args.max_speed >= 0.0:
         return error(f"--max-speed must be >= 0, got {args.max_speed}", "bam study")
     try:
@@ -101,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
                 no_wait=args.no_wait,
                 max_speed=args.max_speed,
                 sim_config=args.sim_config,
+                prio=args.prio,
             ),
         )
     except StudyError as exc:
