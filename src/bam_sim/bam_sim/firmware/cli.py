@@ -16,6 +16,7 @@ unconfigured, as after power-up, so the host's SDO start-up must set it up. With
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import sys
 import threading
@@ -30,6 +31,50 @@ from bam_sim.firmware.device import SimulatedFirmware
 from bam_sim.firmware.loopback import add_transport_argument
 
 __all__ = ["main"]
+
+
+_DISCONNECTED = (BrokenPipeError, ConnectionResetError, ConnectionAbortedError)
+"""What a python-can-remote client that went away (the driver stopped) raises in the server."""
+
+
+def _is_disconnect(exc: BaseException | None) -> bool:
+    """``exc`` (or what it was raised from) says the client's connection is gone."""
+    while exc is not None:
+        if isinstance(exc, _DISCONNECTED) or (
+            isinstance(exc, OSError) and exc.errno == errno.ENOTCONN
+        ):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _remote_server(host: str, port: int, channel: str) -> Any:
+    """A python-can-remote server of one channel on ``host:port`` whose client going away (the
+    driver stopped first) is a one-line event, not a traceback from its request thread."""
+    from can_remote.server import RemoteServer
+
+    class Server(RemoteServer):
+        def handle_error(self, request: Any, client_address: Any) -> None:
+            if _is_disconnect(sys.exc_info()[1]):
+                print(json.dumps({"event": "client gone", "port": port}), flush=True)
+                return
+            super().handle_error(request, client_address)
+
+    return Server(host, port, bustype="virtual", channel=channel)
+
+
+def _quiet_disconnects(emit: Any) -> None:
+    """A server thread that ends on a vanished client (python-can-remote's sender thread) emits
+    one event; any other thread exception keeps Python's report."""
+    default = threading.excepthook
+
+    def hook(args: threading.ExceptHookArgs) -> None:
+        if _is_disconnect(args.exc_value):
+            emit({"event": "client gone", "thread": getattr(args.thread, "name", "")})
+            return
+        default(args)
+
+    threading.excepthook = hook
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,15 +137,15 @@ def main(argv: list[str] | None = None) -> int:
 
             buses[name] = SocketcandServerBus(kw["channel"], a.host, ports[name])
             continue
-        from can_remote.server import RemoteServer
-
         buses[name] = default_bus_factory(name, kw)
-        srv = RemoteServer(a.host, a.port + i, bustype="virtual", channel=kw["channel"])
+        srv = _remote_server(a.host, a.port + i, kw["channel"])
         threading.Thread(target=srv.serve_forever, daemon=True).start()
         servers.append(srv)
 
     def emit(ev: dict[str, Any]) -> None:
         print(json.dumps(ev), flush=True)
+
+    _quiet_disconnects(emit)
 
     sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
     fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit, assume_configured=False)
