@@ -62,9 +62,17 @@ def test_every_package_is_indexed_with_its_package_xml(colcon_ws):
         assert (prefix / "share" / pkg / "package.xml").is_file()
         assert (site_packages(prefix) / pkg / "__init__.py").is_file()
     config = colcon_ws.install / "bam_msgs_py/share/bam_msgs_py/config"
-    assert sorted(p.name for p in config.iterdir()) == sorted(
-        p.name for p in (REPO / "config").iterdir() if p.suffix in (".yaml", ".xml")
-    )
+
+    # every config file and the example studies (config/studies/*.yaml), nothing else
+    def files(root: Path) -> list[str]:
+        return sorted(
+            str(p.relative_to(root))
+            for p in root.rglob("*")
+            if p.is_file() and p.suffix in (".yaml", ".xml")
+        )
+
+    assert files(config) == files(REPO / "config")
+    assert "studies/paper.yaml" in files(config)
     launch = colcon_ws.install / "bam_bringup/share/bam_bringup/launch"
     assert {"graph.launch.py", "composed.launch.py"} <= {p.name for p in launch.iterdir()}
 
