@@ -22,7 +22,19 @@ def _demo(out: Path, domain_id: int, *extra: str) -> tuple[dict[str, dict], str]
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
     }
     proc = subprocess.run(
-        [BAM, "demo", "--out", str(out), "--duration", DURATION_S, "--seed", str(SEED), *extra],
+        [
+            BAM,
+            "demo",
+            "--out",
+            str(out),
+            "--duration",
+            DURATION_S,
+            "--seed",
+            str(SEED),
+            "--max-speed",
+            "0",
+            *extra,
+        ],
         capture_output=True,
         text=True,
         timeout=420,
@@ -67,7 +79,10 @@ def _deterministic(doc: dict) -> dict:
     /diagnostics messages and of guard reports (the driver's statuses go out on the wall clock);
     how often the driver re-sent its first sample while the graph came up; and the state topics
     the recorder catches from whenever its reader matched (/parameter_events, the first
-    /bam/actuator_state: neither is re-sent)."""
+    /bam/actuator_state: neither is re-sent); and the task node's display streams (/bam/target,
+    /bam/markers at 100 Hz: a timer on the device clock fires once per clock jump, so a run
+    faster than the node, or a stalled VM catching up, draws fewer dots: 1600 against 1595
+    seen; the simulated operator follows the dot inside the driver, not these messages)."""
     doc = json.loads(json.dumps(doc))
     doc.pop("bag")
     doc.pop("loop_timing")
@@ -75,7 +90,13 @@ def _deterministic(doc: dict) -> dict:
     rec = doc["recording"]
     rec.pop("path")
     for counts in (doc["counts"], rec["counts"]):
-        for topic in ("/diagnostics", "/parameter_events", "/bam/actuator_state"):
+        for topic in (
+            "/diagnostics",
+            "/parameter_events",
+            "/bam/actuator_state",
+            "/bam/target",
+            "/bam/markers",
+        ):
             counts.pop(topic, None)
     for stream in rec["streams"].values():
         stream.pop("resent")

@@ -18,7 +18,9 @@ import pytest
 @pytest.mark.slow
 def test_bam_demo_with_ros2_run(colcon_ws):
     cwd = colcon_ws.new_cwd("demo")
-    proc = colcon_ws.run("ros2 run bam_experiments bam demo --duration 5", cwd=cwd, timeout=300)
+    proc = colcon_ws.run(
+        "ros2 run bam_experiments bam demo --duration 5 --max-speed 0", cwd=cwd, timeout=300
+    )
     assert proc.returncode == 0, proc.stdout[-6000:]
     assert re.search(r"graph stopped: .*container exit 0", proc.stdout), proc.stdout[-3000:]
     (out,) = sorted((cwd / "out").glob("demo-*"))
