@@ -4,10 +4,10 @@ traceback (the driver stopped before the firmware: the REAL_DEVICE.md rehearsal'
 from __future__ import annotations
 
 import errno
-import io
 import json
 import threading
-from contextlib import redirect_stdout
+
+import pytest
 
 from bam_sim.firmware import cli
 
@@ -43,15 +43,47 @@ def test_a_server_thread_ending_on_a_vanished_client_emits_one_event() -> None:
         threading.excepthook = default
 
 
-def test_the_server_reports_a_vanished_client_as_a_line() -> None:
-    server = cli._remote_server("127.0.0.1", 0, "test_disconnect")
-    out = io.StringIO()
+def test_the_server_reports_a_vanished_client_as_an_event() -> None:
+    events: list[dict] = []
+    server = cli._remote_server("127.0.0.1", 0, "test_disconnect", events.append)
     try:
-        with redirect_stdout(out):
-            try:
-                raise BrokenPipeError(errno.EPIPE, "Broken pipe")
-            except BrokenPipeError:
-                server.handle_error(None, ("127.0.0.1", 1))
+        try:
+            raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+        except BrokenPipeError:
+            server.handle_error(None, ("127.0.0.1", 1))
     finally:
         server.server_close()
-    assert json.loads(out.getvalue())["event"] == "client gone"
+    assert events == [{"event": "client gone", "port": 0}]
+
+
+@pytest.mark.slow
+def test_every_firmware_event_line_carries_its_cycle() -> None:
+    """The tests and tools that read sim_firmware's events filter them by cycle."""
+    import subprocess
+    import sys
+
+    from bam_sim.firmware.loopback import free_loopback_ports
+
+    port = str(free_loopback_ports(2))
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bam_sim.firmware.cli",
+            "--port",
+            port,
+            "--cycles",
+            "5",
+            "--no-operator",
+            "--host",
+            "127.0.0.1",
+            "--transport",
+            "socketcand",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    events = [json.loads(ln) for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    assert events and all("cycle" in e for e in events), events

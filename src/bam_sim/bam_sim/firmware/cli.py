@@ -48,15 +48,15 @@ def _is_disconnect(exc: BaseException | None) -> bool:
     return False
 
 
-def _remote_server(host: str, port: int, channel: str) -> Any:
+def _remote_server(host: str, port: int, channel: str, emit: Any) -> Any:
     """A python-can-remote server of one channel on ``host:port`` whose client going away (the
-    driver stopped first) is a one-line event, not a traceback from its request thread."""
+    driver stopped first) is one ``emit``-ted event, not a traceback from its request thread."""
     from can_remote.server import RemoteServer
 
     class Server(RemoteServer):
         def handle_error(self, request: Any, client_address: Any) -> None:
             if _is_disconnect(sys.exc_info()[1]):
-                print(json.dumps({"event": "client gone", "port": port}), flush=True)
+                emit({"event": "client gone", "port": port})
                 return
             super().handle_error(request, client_address)
 
@@ -125,6 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     from bam_sim.backend import SimBackend
     from bam_sim.params import load_sim_params
 
+    fw: SimulatedFirmware | None = None
+
+    def emit(ev: dict[str, Any]) -> None:
+        """One JSON line on stdout, stamped with the firmware's cycle (0 before it runs)."""
+        print(json.dumps({"event": ev["event"], "cycle": fw.cycle if fw else 0, **ev}), flush=True)
+
+    _quiet_disconnects(emit)
     cmap = load_can_map(a.can_map)
     servers = []
     buses: dict[str, can.BusABC] = {}
@@ -138,14 +145,9 @@ def main(argv: list[str] | None = None) -> int:
             buses[name] = SocketcandServerBus(kw["channel"], a.host, ports[name])
             continue
         buses[name] = default_bus_factory(name, kw)
-        srv = _remote_server(a.host, a.port + i, kw["channel"])
+        srv = _remote_server(a.host, a.port + i, kw["channel"], emit)
         threading.Thread(target=srv.serve_forever, daemon=True).start()
         servers.append(srv)
-
-    def emit(ev: dict[str, Any]) -> None:
-        print(json.dumps(ev), flush=True)
-
-    _quiet_disconnects(emit)
 
     sim = SimBackend(load_sim_params(a.sim_config), a.seed, operator_enabled=not a.no_operator)
     fw = SimulatedFirmware(cmap, buses, sim=sim, on_event=emit, assume_configured=False)
