@@ -27,9 +27,8 @@ XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup
 # requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
 # matplotlib and PyYAML (bags, analysis, figures) and the lab-PC paths themselves (the colcon
 # workspace, `ros2 run`, `ros2 launch`: the lab PC runs them on exactly these versions).
-JAZZY_ONLY  := test/labpc test/infra/test_packaging.py
 JAZZY_TESTS := test/experiments/test_bag_analysis.py test/experiments/test_bad_bags.py \
-               test/experiments/test_figures.py test/session $(JAZZY_ONLY)
+               test/experiments/test_figures.py test/session test/labpc test/infra/test_packaging.py
 
 # $(call install_venv,VENV,REQUIREMENTS): that venv with those pins, the ROS 2 CLI wheels, and
 # the packages of src/ in editable mode.
@@ -60,7 +59,7 @@ endif
 
 test-main: $(STAMP)
 	$(LOOP) $(PY) -m pytest --unit -n $(UNIT_JOBS)
-	$(LOOP) $(PY) -m pytest --integration $(XDIST_INTEGRATION) $(foreach t,$(JAZZY_ONLY),--ignore=$(t))
+	$(LOOP) $(PY) -m pytest --integration $(XDIST_INTEGRATION) $(foreach t,$(JAZZY_TESTS),--ignore=$(t))
 
 # The ROS-free in-process tests (no `ros` or `slow` marker), with rclpy made unimportable in the
 # test process and its children: about 1 min on 2 cores (test/unit_run.py).
