@@ -28,6 +28,9 @@ from bam_msgs_py.run_node import BackgroundSpinner
 from bam_msgs_py.study_marks import STATUS_NAME as MARK_STATUS
 from bam_msgs_py.study_marks import TrialMark
 
+RESEND_AFTER_S = 2.0
+"""Wall time (s) after which an unanswered parameter request is sent again (then 4, 8, ... s)."""
+
 
 class DemoOperator:
     """Node ``bam_demo`` in its own context, spun in a background thread. ``sim_time_s`` is the
@@ -105,18 +108,40 @@ class DemoOperator:
             timeout_s,
         )
 
-    def _call(self, srv_type: Any, name: str, request: Any, timeout_s: float) -> Any:
+    def _call(
+        self,
+        srv_type: Any,
+        name: str,
+        request: Any,
+        timeout_s: float,
+        resend_after_s: float | None = None,
+    ) -> Any:
+        """Call ``name`` once and wait for its answer; with ``resend_after_s`` (an idempotent
+        request only) send it again each time that long passes unanswered, the wait doubling,
+        and take the first answer. A fresh client can lose its first request or its answer:
+        the service is "ready" once the request's path is matched, and the answer's path may
+        not be yet, or the match is a server that just exited (a VE node swapped for one of
+        the same name)."""
         client = self.node.create_client(srv_type, name)
         try:
             if not client.wait_for_service(timeout_sec=timeout_s):
                 raise RuntimeError(f"the service {name} did not appear")
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout_s
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"{name} did not answer in {timeout_s:g} s")
+            futures = [client.call_async(request)]
+            now = time.monotonic()
+            deadline = now + timeout_s
+            wait_s = resend_after_s
+            resend_at = now + wait_s if wait_s is not None else None
+            while not any(f.done() for f in futures):
+                now = time.monotonic()
+                if now > deadline:
+                    sent = f" (sent {len(futures)} times)" if len(futures) > 1 else ""
+                    raise RuntimeError(f"{name} did not answer in {timeout_s:g} s{sent}")
+                if resend_at is not None and wait_s is not None and now > resend_at:
+                    futures.append(client.call_async(request))
+                    wait_s *= 2.0
+                    resend_at = now + wait_s
                 time.sleep(0.01)
-            return future.result()
+            return next(f for f in futures if f.done()).result()
         finally:
             self.node.destroy_client(client)
 
@@ -129,7 +154,11 @@ class DemoOperator:
             parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         )
         result = self._call(
-            SetParametersAtomically, f"/{node_name}/set_parameters_atomically", req, timeout_s
+            SetParametersAtomically,
+            f"/{node_name}/set_parameters_atomically",
+            req,
+            timeout_s,
+            resend_after_s=RESEND_AFTER_S,  # setting the same values twice is harmless
         ).result
         if not result.successful:
             raise RuntimeError(f"{node_name} refused {sorted(values)}: {result.reason}")
