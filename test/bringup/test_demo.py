@@ -79,13 +79,16 @@ def _deterministic(doc: dict) -> dict:
     /diagnostics messages and of guard reports (the driver's statuses go out on the wall clock);
     how often the driver re-sent its first sample while the graph came up; and the state topics
     the recorder catches from whenever its reader matched (/parameter_events, the first
-    /bam/actuator_state: neither is re-sent); and the task node's display streams (/bam/target,
-    /bam/markers at 100 Hz: a timer on the device clock fires once per clock jump, so a run
-    faster than the node, or a stalled VM catching up, draws fewer dots: 1600 against 1595
-    seen; the simulated operator follows the dot inside the driver, not these messages)."""
+    /bam/actuator_state: neither is re-sent), and so the segmentation's note of the evidence it
+    found ("/parameter_events: none in the bag" or not); and the task node's display streams
+    (/bam/target, /bam/markers at 100 Hz: a timer on the device clock fires once per clock
+    jump, so a run faster than the node, or a stalled VM catching up, draws fewer dots: 1600
+    against 1595 seen; the simulated operator follows the dot inside the driver, not these
+    messages)."""
     doc = json.loads(json.dumps(doc))
     doc.pop("bag")
     doc.pop("loop_timing")
+    doc.pop("segmentation")
     doc["guard"].pop("reports")
     rec = doc["recording"]
     rec.pop("path")
