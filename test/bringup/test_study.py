@@ -10,9 +10,12 @@ import signal
 import subprocess
 import sys
 import time
+import uuid
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from ros_helpers import end_processes, marked_processes
 
 BAM = str(Path(sys.executable).with_name("bam"))
 
@@ -25,12 +28,19 @@ conditions:
 """
 
 
-def _env(domain_id: int) -> dict[str, str]:
-    return {
+@pytest.fixture
+def study_env(ros_domain_id: int) -> Iterator[dict[str, str]]:
+    """The environment of a ``bam study`` run, marked so that whatever it started and left
+    running when the test failed (the graph's processes are in sessions of their own) is ended
+    with the test, not left publishing into the next tests of this worker's ROS domain."""
+    mark = f"BAM_TEST_STUDY_{os.getpid()}_{uuid.uuid4().hex[:8]}"
+    yield {
         **os.environ,
-        "ROS_DOMAIN_ID": str(domain_id),
+        "ROS_DOMAIN_ID": str(ros_domain_id),
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        mark: "1",
     }
+    end_processes(marked_processes(mark))
 
 
 def _marks(bag: Path) -> list[dict[str, str]]:
@@ -51,7 +61,7 @@ def _marks(bag: Path) -> list[dict[str, str]]:
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(tmp_path, ros_domain_id):
+def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(tmp_path, study_env):
     study = tmp_path / "two.yaml"
     study.write_text(TWO, encoding="utf-8")
     out = tmp_path / "run"
@@ -60,7 +70,7 @@ def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(tmp_path, ros_domai
         capture_output=True,
         text=True,
         timeout=300,
-        env=_env(ros_domain_id),
+        env=study_env,
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     progress = json.loads((out / "progress.json").read_text())
@@ -101,7 +111,7 @@ conditions:
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_randomized_12_trial_study_resumes_after_ctrl_c_and_reports_mean_and_sd(
-    tmp_path, ros_domain_id
+    tmp_path, study_env
 ):
     """Issue #20: 4 conditions × 3 repetitions in a seeded random order; Ctrl-C in trial 5 stops
     the device safely (that trial aborted, 4 done), --resume runs trials 5-12 into a second bag
@@ -112,7 +122,7 @@ def test_a_randomized_12_trial_study_resumes_after_ctrl_c_and_reports_mean_and_s
     study.write_text(TWELVE, encoding="utf-8")
     order = [(t.condition.name, t.repetition) for t in plan(load_study(study))]
     out = tmp_path / "run"
-    env = _env(ros_domain_id)
+    env = study_env
     proc = subprocess.Popen(
         [BAM, "study", str(study), "--out", str(out), "--max-speed", "1"],
         stdout=subprocess.PIPE,
