@@ -176,3 +176,16 @@ def test_the_study_report_gives_each_axis_its_own_unit() -> None:
     assert "| RMS error (N·m) | 2.00 ± 0.50 | 2.00 ± 0.50 |" in pitch
     assert "ITAE (N·m·s², on the paper's 34.8 s)" in pitch
     assert "| RMS error (N) |" in linear and "N·m" not in linear
+
+
+def test_progress_is_saved_atomically(tmp_path: Path) -> None:
+    """progress.json is renamed into place: a reader never sees a half-written file."""
+    from bam_experiments.study import Progress, load_study, plan
+
+    study = load_study(REPO / "config/studies/paper.yaml")
+    trials = plan(study)
+    progress = Progress.start(study, trials)
+    progress.done.append(0)
+    progress.save(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == [Progress.FILE]
+    assert Progress.load(tmp_path, study, trials).done == [0]

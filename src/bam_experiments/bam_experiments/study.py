@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import random
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -469,7 +470,11 @@ class Progress:
         return next((i for i in range(len(self.order)) if i not in self.done), None)
 
     def save(self, folder: Path) -> None:
-        (folder / self.FILE).write_text(json.dumps(asdict(self), indent=1) + "\n", encoding="utf-8")
+        """Write ``progress.json`` atomically (a temporary file renamed over it): a reader, or a
+        ``--resume`` after a crash mid-write, sees the old state or the new, never half of one."""
+        tmp = folder / f".{self.FILE}.tmp"
+        tmp.write_text(json.dumps(asdict(self), indent=1) + "\n", encoding="utf-8")
+        os.replace(tmp, folder / self.FILE)
 
 
 # ------------------------------------------------------------------ results
