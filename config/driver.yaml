@@ -58,6 +58,7 @@ bam_driver:
     lockstep_recorder_stall_s: 10.0       # s; lockstep: a recorder without progress this long is no longer waited for
     actuator_state_decimation: 10         # cycles; /bam/actuator_state every this many cycles (100 Hz at 1 kHz)
     realtime_priority: 0                  # SCHED_FIFO priority of the loop thread (0 = normal scheduling)
+    autostart: true                       # managed node: configure + activate at start (false: wait for `ros2 lifecycle set` or the launch files' events)
     expected_commander: "bam_controller"  # the one node allowed to publish /bam/command (one-commander rule)
     # The brakes' torque -> coil current table (bam_driver.brake_lut), used the same way by every backend
     # (sim: before the simulated brakes; can: the brake board's brake_cmd). Measured on a slowly rising

@@ -101,6 +101,7 @@ def _deterministic(doc: dict) -> dict:
             "/bam/markers",
         ):
             counts.pop(topic, None)
+            counts.pop(topic.lstrip("/"), None)  # the recorder's keys: the contract's names
     for stream in rec["streams"].values():
         stream.pop("resent")
     return doc

@@ -236,7 +236,7 @@ def test_ve_publishers_set_whether_f_ve_is_awaited():
     s.wrench(MS, FU, MS)
     (cmd,) = s.joint_state(MS, Q, QD, MS, 0.0)
     assert cmd[2] == "steps_complete" and s.assembler.counts["ve_absent_steps"] == 1
-    assert log.lines[-1] == ("info", "VE publishers on /bam/ve/wrench: 0 (free motion)")
+    assert log.lines[-1] == ("info", "VE publishers on bam/ve/wrench: 0 (free motion)")
     n = len(log.lines)
     s.set_ve_publishers(0)  # no change: nothing said
     assert len(log.lines) == n

@@ -35,7 +35,7 @@ def test_a_second_publisher_is_a_fault_until_the_graph_is_right_long_enough():
 def test_a_glitch_restarts_the_recovery_count():
     p = CommanderPolicy("bam_controller", recover_checks=3)
     p.check([ROGUE])
-    assert p.fault == "command publisher /rogue is not the expected commander bam_controller"
+    assert p.fault == "command publisher /rogue is not the expected commander /bam_controller"
     p.check([CTRL])
     p.check([CTRL])
     p.check([CTRL, ROGUE])  # the rogue is back for one check
@@ -60,9 +60,25 @@ def test_an_unknown_name_does_not_count_towards_recovery():
 
 
 def test_namespaces_are_part_of_the_names():
-    p = CommanderPolicy("bam_controller")
+    p = CommanderPolicy("bam_controller", namespace="lab")
     assert p.check([("/lab/", "bam_controller")]) == ""
     assert p.publishers == ["/lab/bam_controller"]
+
+
+def test_the_expected_commander_of_another_namespace_is_a_rogue():
+    """Two graphs in one domain (namespaces left and right): the right controller publishing on
+    the left's command topic is refused by the left driver."""
+    p = CommanderPolicy("bam_controller", namespace="/left")
+    assert p.check([("/right", "bam_controller")]) == "fault"
+    assert p.fault == (
+        "command publisher /right/bam_controller is not the expected commander "
+        "/left/bam_controller"
+    )
+    q = CommanderPolicy("bam_controller", namespace="/left")
+    assert q.check([("/left", "bam_controller")]) == ""
+    r = CommanderPolicy("bam_controller", namespace="/left", recover_checks=1)
+    r.check([("/left", "bam_controller"), ("/", "rogue")])
+    assert r.fault.startswith("2 publishers on /left/bam/command:")
 
 
 def test_health():

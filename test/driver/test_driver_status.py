@@ -45,7 +45,7 @@ def test_state_levels_follow_the_watchdog_and_the_fault():
     dev.fail = True
     core.cycle_lists(0, None, None)
     h = state_health(core, True, {})
-    assert h.level == ERROR and h.message == "fault: RuntimeError: bus off"
+    assert h.level == ERROR and h.message.startswith("fault: RuntimeError: bus off (active;")
 
 
 def test_guard_levels():

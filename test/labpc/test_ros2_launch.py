@@ -179,7 +179,7 @@ def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
     assert re.search(r"\[container-\d+\]: process has finished cleanly", out), out[-3000:]
     assert re.search(r"\[recorder-\d+\]: process has finished cleanly", out), out[-3000:]
     summary = json.loads(re.findall(r'(\{"recording": .*\})\s*$', out, re.M)[-1])["recording"]
-    assert summary["streams"]["/bam/joint_states"]["received"] >= 1000, summary
+    assert summary["streams"]["bam/joint_states"]["received"] >= 1000, summary
     assert list((cwd / "bag").glob("*.mcap")), "no bag in the current folder"
 
 

@@ -21,7 +21,10 @@ def test_names_and_order() -> None:
     assert (BASE_FRAME, FT_FRAME) == ("bam_base", "bam_ft_sensor")
     topics = [v for k, v in vars(Topics).items() if k.isupper()]
     assert len(topics) == len(set(topics))
-    assert all(t.startswith("/") for t in topics)
+    # the device's topics are relative (resolved in the node's namespace); the ROS-wide ones global
+    glob = {Topics.DIAGNOSTICS, Topics.CLOCK, Topics.PARAMETER_EVENTS}
+    assert glob == {"/diagnostics", "/clock", "/parameter_events"}
+    assert all(t.startswith("bam/") for t in topics if t not in glob)
     assert NodeNames.virtual_env("viscous") == "bam_ve_viscous"
 
 

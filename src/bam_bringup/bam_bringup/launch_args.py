@@ -27,6 +27,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from bam_msgs_py.config import config_file
+from bam_msgs_py.names import ContractError, namespace_of
 
 BACKENDS = ("sim", "can")
 CAN_ARGUMENTS = ("can_interface", "can_channel_main", "can_channel_ft", "can_map")
@@ -88,6 +89,24 @@ ARGUMENTS: tuple[Argument, ...] = (
         "backend can: frame map file (empty: driver_params' can_map, '' there = can_map.yaml "
         "of the bam config)",
     ),
+    Argument(
+        "namespace",
+        "",
+        "the graph's namespace, e.g. left: every node and its topics move under it "
+        "(/left/bam/joint_states), so several devices share a ROS domain (empty: the root, "
+        "/bam/...)",
+    ),
+    Argument(
+        "autostart",
+        "true",
+        "configure and activate the managed driver (lifecycle events); false: it waits "
+        "unconfigured for `ros2 lifecycle set`",
+    ),
+    Argument(
+        "rviz",
+        "false",
+        "also start RViz with bam_description's config (if rviz2 is installed)",
+    ),
     Argument("record", "false", "also start the session recorder (an MCAP bag)"),
     Argument(
         "record_out",
@@ -115,10 +134,14 @@ class LaunchSettings:
     can_channel_main: str = ""
     can_channel_ft: str = ""
     can_map: Path | None = None
+    namespace: str = "/"
+    autostart: bool = True
+    rviz: bool = False
 
     def driver_parameters(self) -> dict[str, object]:
         """What the launch files give the driver beyond its params file: ``backend``,
-        ``lockstep``, ``seed`` and the CAN arguments that were given."""
+        ``lockstep``, ``seed`` and the CAN arguments that were given (``autostart``: the
+        launch file's, which drives the lifecycle itself)."""
         params: dict[str, object] = {
             "backend": self.backend,
             "lockstep": self.lockstep,
@@ -229,4 +252,14 @@ def resolve(values: Mapping[str, str]) -> LaunchSettings:
         can_channel_main=_can_channel("can_channel_main", v["can_channel_main"]),
         can_channel_ft=_can_channel("can_channel_ft", v["can_channel_ft"]),
         can_map=_given_file("can_map", v["can_map"]),
+        namespace=_namespace(v["namespace"]),
+        autostart=_bool("autostart", v["autostart"]),
+        rviz=_bool("rviz", v["rviz"]),
     )
+
+
+def _namespace(raw: str) -> str:
+    try:
+        return namespace_of(raw)
+    except ContractError as exc:
+        raise ValueError(f"launch argument namespace:={raw!r}: {exc}") from None

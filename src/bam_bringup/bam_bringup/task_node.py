@@ -34,7 +34,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from bam_bringup.task import TaskState
 from bam_bringup.task_settings import TaskSettings
 from bam_msgs_py.convert import joint_state_from_msg, ns_to_stamp
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status, health_status
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status, health_status, status_label
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, SWITCH_QOS
@@ -75,7 +75,7 @@ class TaskNode(Node):
         self.create_timer(1.0 / s.rate_hz, self._tick)
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
-            lambda: health_status(f"{self.get_name()}: state", self.task.health()), "state"
+            lambda: health_status(f"{status_label(self)}: state", self.task.health()), "state"
         )
 
     @staticmethod

@@ -7,28 +7,31 @@
 
 Driver, controller, the VE and task share one rclpy context and one executor, as in
 ``bam demo``. The container is started as an executable (composable-node loading into a
-component container is not used). Arguments: :mod:`bam_bringup.launch_args`.
+component container is not used). Arguments: :mod:`bam_bringup.launch_args`. The container's
+driver drives its own lifecycle (its ``autostart`` parameter, set from the launch argument):
+there is no lifecycle node action for a process of several nodes.
 """
 
 from launch import LaunchDescription
-from launch_ros.actions import Node
 
 from bam_bringup.launch_args import LaunchSettings
-from bam_bringup.launch_nodes import description, node, recorder
+from bam_bringup.launch_nodes import description, node, recorder, visualisation
 from bam_msgs_py.names import Executables
 
 
-def _container(s: LaunchSettings) -> list[Node]:
+def _container(s: LaunchSettings) -> list[object]:
     flags = ["--ve", s.ve, "--seed", str(s.seed), *(["--lockstep"] if s.lockstep else [])]
     # Each node reads its own section of the params files; `backend` and the CAN settings only
     # the driver declares (lockstep and seed: the container's flags).
     driver = {k: v for k, v in s.driver_parameters().items() if k not in ("lockstep", "seed")}
+    driver["autostart"] = s.autostart
     container = node(
         Executables.CONTAINER,
+        s,
         arguments=flags,
         parameters=[str(s.driver_params), str(s.controller_params), str(s.ve_params), driver],
     )
-    return [container, *recorder(s)]
+    return [container, *recorder(s), *visualisation(s)]
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -1,35 +1,40 @@
 """The bam graph as separate processes: driver, controller, one VE, task, optionally the recorder.
 
     ros2 launch bam_bringup graph.launch.py [ve:=viscous|coulomb|wall|free|none] [backend:=sim|can]
-        [lockstep:=false] [seed:=0] [driver_params:=FILE] [controller_params:=FILE]
-        [ve_params:=FILE] [record:=false] [record_out:=DIR]
-        [can_interface:=socketcan] [can_channel_main:=can0] [can_channel_ft:=can1] [can_map:=FILE]
+        [lockstep:=false] [seed:=0] [namespace:=NS] [autostart:=true] [rviz:=false]
+        [driver_params:=FILE] [controller_params:=FILE] [ve_params:=FILE] [record:=false]
+        [record_out:=DIR] [can_interface:=socketcan] [can_channel_main:=can0]
+        [can_channel_ft:=can1] [can_map:=FILE]
 
 ``ros2 launch bam_bringup graph.launch.py --show-args`` describes each argument
-(:mod:`bam_bringup.launch_args`). Topic names are the nodes' own (``bam_msgs_py.names``): nothing
-is remapped. SIGINT (Ctrl-C) stops every process cleanly; the driver applies its safe command.
+(:mod:`bam_bringup.launch_args`). Topic names are the nodes' own (``bam_msgs_py.names``),
+relative, so ``namespace:=left`` moves the whole graph under ``/left``. The driver is a managed
+node, configured and activated by launch events unless ``autostart:=false``
+(:func:`bam_bringup.launch_nodes.driver`); ``robot_state_publisher`` joins when installed.
+SIGINT (Ctrl-C) stops every process cleanly; the driver applies its safe command.
 Ended otherwise (SIGTERM, SIGKILL) launch leaves its processes running; bam's nodes then stop by
 themselves (:mod:`bam_bringup.launch_nodes`).
 """
 
 from launch import LaunchDescription
-from launch_ros.actions import Node
 
 from bam_bringup.launch_args import LaunchSettings
-from bam_bringup.launch_nodes import description, node, recorder
+from bam_bringup.launch_nodes import description, driver, node, recorder, visualisation
 from bam_msgs_py.names import Executables
 
 
-def _graph(s: LaunchSettings) -> list[Node]:
+def _graph(s: LaunchSettings) -> list[object]:
     sim_time = {"use_sim_time": s.lockstep}
     nodes = [
-        node(Executables.DRIVER, parameters=[str(s.driver_params), s.driver_parameters()]),
-        node(Executables.CONTROLLER, parameters=[str(s.controller_params), sim_time]),
-        node(Executables.TASK, parameters=[sim_time]),
+        *driver(s, [str(s.driver_params), s.driver_parameters()]),
+        node(Executables.CONTROLLER, s, parameters=[str(s.controller_params), sim_time]),
+        node(Executables.TASK, s, parameters=[sim_time]),
     ]
     if s.ve != "none":
-        nodes.append(node(Executables.virtual_env(s.ve), parameters=[str(s.ve_params), sim_time]))
-    return [*nodes, *recorder(s)]
+        nodes.append(
+            node(Executables.virtual_env(s.ve), s, parameters=[str(s.ve_params), sim_time])
+        )
+    return [*nodes, *recorder(s), *visualisation(s)]
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -50,7 +50,7 @@ from std_srvs.srv import SetBool, Trigger
 from bam_control.command_stage import Command, CommandStage
 from bam_control.params import ControllerParams
 from bam_msgs_py.convert import command_cdr, joint_state_from_cdr, wrench_from_cdr
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, status_label
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
@@ -96,14 +96,14 @@ class ControllerNode(Node):
         self.stage.set_ve_publishers(self.count_publishers(Topics.VE_WRENCH))
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
-            lambda: health_status(f"{self.get_name()}: state", self.stage.health()),
+            lambda: health_status(f"{status_label(self)}: state", self.stage.health()),
             "state",
         )
         self.protections = ProtectionLog(self.get_logger())
         self.protections.update(self.params.weakenings())
         self._diag.add(
             lambda: health_status(
-                f"{self.get_name()}: {PROTECTIONS}", protections_health(self.protections.active)
+                f"{status_label(self)}: {PROTECTIONS}", protections_health(self.protections.active)
             ),
             PROTECTIONS,
         )

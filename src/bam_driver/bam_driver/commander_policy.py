@@ -1,7 +1,9 @@
 """The one-commander rule of the driver (no ROS import).
 
-Exactly one node may publish ``/bam/command``: ``expected_commander``. :class:`CommanderPolicy`
-is fed, at every graph check (the driver node: 20 Hz, steady clock), the publishers of that topic
+Exactly one node may publish ``/bam/command``: ``expected_commander``, in the driver's own
+namespace (a node of that name in another graph's namespace is a rogue too).
+:class:`CommanderPolicy` is fed, at every graph check (the driver node: 20 Hz, steady clock),
+the publishers of that topic
 as (namespace, node name) pairs, and decides whether commands are refused:
 
 - more than one publisher, or one from another node: a **fault** (``commander_faults``; the
@@ -19,7 +21,7 @@ from collections.abc import Sequence
 from typing import Any, Literal
 
 from bam_msgs_py.health import ERROR, OK, Health
-from bam_msgs_py.names import Topics
+from bam_msgs_py.names import Topics, namespace_of, resolve
 
 __all__ = ["RECOVER_CHECKS", "UNKNOWN_NODE_NAME", "CommanderPolicy"]
 
@@ -35,8 +37,11 @@ class CommanderPolicy:
     """The one-commander rule (module docstring); ``fault`` says why commands are refused
     ("" = the graph is right)."""
 
-    def __init__(self, expected: str, recover_checks: int = RECOVER_CHECKS) -> None:
+    def __init__(
+        self, expected: str, recover_checks: int = RECOVER_CHECKS, namespace: str = "/"
+    ) -> None:
         self.expected = expected
+        self.namespace = namespace_of(namespace)
         self.recover_checks = int(recover_checks)
         self.fault = ""
         self.publishers: list[str] = []
@@ -68,9 +73,20 @@ class CommanderPolicy:
         unknown = len(publishers) == 1 and publishers[0][1] == UNKNOWN_NODE_NAME
         why = ""
         if len(names) > 1:
-            why = f"{len(names)} publishers on {Topics.COMMAND}: {', '.join(names)}"
-        elif names and not unknown and publishers[0][1] != self.expected:
-            why = f"command publisher {names[0]} is not the expected commander {self.expected}"
+            topic = resolve(Topics.COMMAND, self.namespace)
+            why = f"{len(names)} publishers on {topic}: {', '.join(names)}"
+        elif (
+            names
+            and not unknown
+            and (
+                publishers[0][1] != self.expected
+                or namespace_of(publishers[0][0]) != self.namespace
+            )
+        ):
+            why = (
+                f"command publisher {names[0]} is not the expected commander "
+                f"{resolve(self.expected, self.namespace)}"
+            )
         if unknown and not self.fault:
             self._identifying = True  # refuse until the name is known
             self._good = 0

@@ -25,8 +25,29 @@ is gone one cycle later), std_srvs/Trigger, on the helper node
 :class:`~bam_driver.services_node.DriverServices`. Backend (parameter ``backend``):
 :mod:`bam_driver.backends`.
 
-Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): stop the
-loop, apply the safe command (motor 0) to the backend, close it.
+**A managed (lifecycle) node** (``rclpy.lifecycle``; ``ros2 lifecycle get/set /bam_driver``):
+
+- *unconfigured*: parameters declared and validated (a refused value: the process says why and
+  exits 2, before any state), no backend;
+- *configure*: the backend opened and its devices checked (CAN: the start-up configuration);
+  the loop starts: samples are published, the safe command applied every cycle;
+- *activate*: commands accepted (a command held from before is dropped);
+- *deactivate*: **the software stop**: the safe command (motor 0, brakes at their safe torque)
+  from the next cycle on, commands refused (counted: ``commands_refused_inactive``); the samples
+  keep coming, so a recording shows the stop;
+- *cleanup* / *shutdown*: the loop stopped, the safe command applied, the backend closed.
+
+A latched fault (a backend exception, a non-finite sample, a failed device start-up) is the
+lifecycle's error path: the driver runs its own transition out of active (or inactive), which
+ends in ErrorProcessing and then *unconfigured*, the fault named in ``<driver>: state``
+(ERROR). There the backend stays open and the loop sends the safe command every cycle (a
+closed bus would leave a CAN device to its own watchdogs); ``configure`` is the reset (the
+backend's start-up runs again; ``~/reset`` does configure and activate in one call). With
+``autostart`` (default true: ``ros2 run``) the node configures and activates itself at start;
+the launch files set it false and drive the transitions with launch_ros lifecycle events.
+
+Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): the
+shutdown transition: stop the loop, apply the safe command (motor 0) to the backend, close it.
 """
 
 from __future__ import annotations
@@ -40,7 +61,8 @@ from typing import Any
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
+from lifecycle_msgs.msg import State as LifecycleStateMsg
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -60,9 +82,9 @@ from bam_msgs_py.convert import (
     stamp_to_ns,
     wrench_cdr,
 )
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, loop_status
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, loop_status, status_label
 from bam_msgs_py.health import ExecStats
-from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, StartupError, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_msgs_py.protections import ProtectionLog, protections_health
@@ -73,8 +95,15 @@ from bam_msgs_py.settings import merge
 from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
 from bam_msgs_py.target_switch import TargetSwitch
 
+_STATE_LABELS = {
+    LifecycleStateMsg.PRIMARY_STATE_UNCONFIGURED: "unconfigured",
+    LifecycleStateMsg.PRIMARY_STATE_INACTIVE: "inactive",
+    LifecycleStateMsg.PRIMARY_STATE_ACTIVE: "active",
+    LifecycleStateMsg.PRIMARY_STATE_FINALIZED: "finalized",
+}
 
-class DriverNode(Node):
+
+class DriverNode(LifecycleNode):
     """The BAM driver node (module docstring)."""
 
     def __init__(self, *, node_name: str = NodeNames.DRIVER, **node_kwargs: Any) -> None:
@@ -93,10 +122,23 @@ class DriverNode(Node):
                 self, core_defaults, validate=lambda m: merge(DriverParams(), m)
             )
             p = self._params.value
-            self.backend = make_backend(s, log=self.get_logger().info)
-        self.core = DriverCore(self.backend, p)
-        self.requests = CoreRequests(self.core)
-        self.commander = CommanderPolicy(s.expected_commander)
+        self._autostart = s.autostart
+        self._open_error = ""  # why the last configure could not open the backend
+        self.backend: Any = None  # opened by configure
+        self.core: DriverCore | None = None
+        self.requests: CoreRequests | None = None
+        self._active = False  # commands reach the backend (lifecycle active)
+        self._hold = False  # unconfigured after a fault: backend open, loop sending safe commands
+        self.commands_refused_inactive = 0
+        self._mark_pending: bool | None = None  # a transition's first cycle is still to come
+        self._mark_cycles = 0  # the driver's cycle count at that transition
+        self.lifecycle_since_ns = 0
+        """Stamp of the first sample in the present commanding state (active or not)."""
+        self.last_stop_cycles = -1
+        """Cycles from the last deactivate to the first safe command applied (≤ 1)."""
+        self.last_stop_motor_nm = float("nan")
+        """The motor command that first cycle applied (N·m; 0 = the safe command)."""
+        self.commander = CommanderPolicy(s.expected_commander, namespace=self.get_namespace())
         self.lockstep = s.lockstep
         self._decim = s.actuator_state_decimation
         self._stop = threading.Event()
@@ -121,7 +163,7 @@ class DriverNode(Node):
         # A backend whose world follows the dot (the sim backend's simulated operator) hears
         # when the task node changes it; the loop thread hands each change over between cycles.
         self._follow: deque[tuple[dict[str, Any], int]] = deque()
-        if callable(getattr(self.backend, "follow_target", None)):
+        if s.backend == "sim":  # the sim backend's world follows the dot
             self.create_subscription(
                 DiagnosticArray, Topics.TARGET_TRAJECTORY, self._on_target_switch, SWITCH_QOS
             )
@@ -144,11 +186,76 @@ class DriverNode(Node):
 
         steady = RosClock(clock_type=ClockType.STEADY_TIME)
         self._graph_timer = self.create_timer(0.05, self._check_commanders, clock=steady)
-        period_ns = round(1e9 / p.rate_hz)
-        self._loop = RtLoop(
-            period_ns, self._rt_cycle, name=node_name, realtime_priority=s.realtime_priority or None
+        self._loop, self.scheduler = self._make_loops()
+        self._lock_thread: threading.Thread | None = None
+        self._helper = DriverServices(self, self)
+        self._diag = DiagnosticsPublisher(self)
+        name = status_label(self)
+        self._diag.add(self._loop_status, "loop")
+        self._diag.add(lambda: health_status(f"{name}: state", self._state()), "state")
+        self._diag.add(
+            lambda: (
+                None
+                if self.core is None
+                else health_status(f"{name}: guard", guard_health(self.core.guard))
+            ),
+            "guard",
         )
-        self.scheduler = LockstepScheduler(
+        self._diag.add(lambda: health_status(f"{name}: commander", self._commander()), "commander")
+        # Read-only settings: a weakened protection lasts the driver's life; said once, loudly.
+        self.protections = ProtectionLog(self.get_logger())
+        self.protections.update(p.guard.weakenings())
+        self._diag.add(
+            lambda: health_status(
+                f"{name}: {PROTECTIONS}", protections_health(self.protections.active)
+            ),
+            PROTECTIONS,
+        )
+        if s.backend == "can":
+            self._diag.add(
+                lambda: (
+                    None
+                    if self.backend is None
+                    else health_status(f"{name}: can", can_health(self.backend))
+                ),
+                "can",
+            )
+        self.get_logger().info(describe(s, p))
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def lifecycle_state(self) -> str:
+        """The lifecycle's current state label (``unconfigured``, ``configuring``, ...)."""
+        return str(self._state_machine.current_state[1])
+
+    def start(self) -> None:
+        """Called by run_nodes once the executor has the node: with ``autostart`` configure and
+        activate (a configure that fails says why and leaves the node unconfigured, as any
+        lifecycle manager's would)."""
+        if not self._autostart:
+            self.get_logger().info(
+                "unconfigured; waiting for a lifecycle manager "
+                "(ros2 lifecycle set <driver> configure, then activate)"
+            )
+            return
+        self.trigger_configure()
+        if self._open_error:  # asked to come up and cannot: the process says why, exits 2
+            raise StartupError(self._open_error)
+        if self.lifecycle_state == "inactive":
+            self.trigger_activate()
+
+    def _make_loops(self) -> tuple[RtLoop, LockstepScheduler]:
+        """A fresh real-time loop and lockstep scheduler (each configure: a stopped RtLoop is
+        not restarted)."""
+        s, p = self._settings.value, self._params.value
+        period_ns = round(1e9 / p.rate_hz)
+        loop = RtLoop(
+            period_ns,
+            self._rt_cycle,
+            name=self.get_name(),
+            realtime_priority=s.realtime_priority or None,
+        )
+        scheduler = LockstepScheduler(
             period_ns,
             timeout_s=s.lockstep_timeout_s,
             startup_timeout_s=s.lockstep_startup_timeout_s,
@@ -162,41 +269,146 @@ class DriverNode(Node):
             end_ns=round(s.lockstep_end_s * 1e9),
             on_end=self._on_end,
         )
-        self._lock_thread: threading.Thread | None = None
-        self._helper = DriverServices(self, self.requests)
-        self._diag = DiagnosticsPublisher(self)
-        name = self.get_name()
-        self._diag.add(self._loop_status, "loop")
-        self._diag.add(lambda: health_status(f"{name}: state", self._state()), "state")
-        self._diag.add(
-            lambda: health_status(f"{name}: guard", guard_health(self.core.guard)), "guard"
-        )
-        self._diag.add(lambda: health_status(f"{name}: commander", self._commander()), "commander")
-        # Read-only settings: a weakened protection lasts the driver's life; said once, loudly.
-        self.protections = ProtectionLog(self.get_logger())
-        self.protections.update(p.guard.weakenings())
-        self._diag.add(
-            lambda: health_status(
-                f"{name}: {PROTECTIONS}", protections_health(self.protections.active)
-            ),
-            PROTECTIONS,
-        )
-        if s.backend == "can":
-            self._diag.add(lambda: health_status(f"{name}: can", can_health(self.backend)), "can")
-        self.get_logger().info(describe(s, p))
+        return loop, scheduler
 
-    # ------------------------------------------------------------------ lifecycle
-    def start(self) -> None:
-        """Start the loop thread (called by run_nodes after the executor has the node); a CAN
-        backend first runs its start-up configuration (SDO, ATI calibration), so the loop's
-        first cycle is an ordinary one. A start-up failure is logged and stays latched: the loop
-        runs and sends only the safe frames, and ``/diagnostics`` says why."""
+    def _transition(self, what: str, body: Any) -> TransitionCallbackReturn:
+        """Run a transition's body; an exception is logged with its reason (rclpy would turn
+        it into a silent ERROR) and returned as ERROR."""
+        try:
+            result = body()
+        except Exception as exc:
+            self.last_error = f"{what} failed: {exc}"
+            self.get_logger().error(self.last_error)
+            return TransitionCallbackReturn.ERROR
+        self._diag.publish_now()  # every state change is on /diagnostics at once
+        return result
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the backend, check its devices, start the loop (safe command every cycle); after
+        a fault (the backend still open) reset it: the backend's start-up runs again."""
+        return self._transition("configure", self._configure)
+
+    def _configure(self) -> TransitionCallbackReturn:
+        if self._hold:
+            ok, why = self._reset_in_place()
+            if not ok:
+                self.get_logger().error(f"configure: the fault is not cleared: {why}")
+                return TransitionCallbackReturn.FAILURE
+            self._hold = False
+            self.get_logger().info(f"configured: fault reset ({why})")
+            return TransitionCallbackReturn.SUCCESS
+        self._open_error = ""
+        try:
+            self.backend = make_backend(self._settings.value, log=self.get_logger().info)
+        except Exception as exc:  # a bus or file that cannot be opened
+            self._open_error = " ".join(str(exc).split()) or type(exc).__name__
+            self.last_error = f"configure failed: {self._open_error}"
+            if not self._autostart:  # a lifecycle manager's configure: stay, say how to retry
+                self.get_logger().error(
+                    f"{self.last_error}; unconfigured (retry: ros2 lifecycle set "
+                    f"{self.get_fully_qualified_name()} configure)"
+                )
+            return TransitionCallbackReturn.FAILURE
+        self.core = DriverCore(self.backend, self._params.value)
+        self.requests = CoreRequests(self.core)
+        self._stop.clear()
+        self._closed = False
+        self._loop, self.scheduler = self._make_loops()
         failed, text = self.core.start_backend()
-        if failed:
+        self._start_loop()
+        if failed:  # latched in the backend: the loop sends only the safe frames
             self.last_error = text
-            self.get_logger().error(text)
-        elif text:
+            self.get_logger().error(f"configure: device start-up failed: {text}")
+            self._hold = True
+            return TransitionCallbackReturn.FAILURE
+        if text:
             self.get_logger().info(text)
+        self.get_logger().info(
+            "configured: backend open, safe command applied; activate to command"
+        )
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Accept commands (none held from before); refused while a fault is latched."""
+
+        def body() -> TransitionCallbackReturn:
+            assert self.core is not None
+            if self.core.fault:
+                self.get_logger().error(
+                    f"activate refused: fault latched ({self.core.fault}); configure resets it"
+                )
+                return TransitionCallbackReturn.FAILURE
+            self.slot.put(None)
+            self._mark(True)
+            self.get_logger().info("active: accepting commands")
+            return TransitionCallbackReturn.SUCCESS
+
+        return self._transition("activate", body)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The software stop: the safe command from the next cycle on, commands refused. With a
+        fault latched this ends in the error path (ErrorProcessing, then unconfigured)."""
+
+        def body() -> TransitionCallbackReturn:
+            self._mark(False)
+            self.slot.put(None)
+            if self.core is not None and self.core.fault:
+                return TransitionCallbackReturn.ERROR
+            self.get_logger().warning(
+                "inactive (software stop): safe command applied (motor 0), commands refused; "
+                "activate resumes"
+            )
+            return TransitionCallbackReturn.SUCCESS
+
+        return self._transition("deactivate", body)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop the loop, apply the safe command, close the backend (a latched fault: the error
+        path instead, the backend kept open)."""
+
+        def body() -> TransitionCallbackReturn:
+            if self.core is not None and self.core.fault:
+                return TransitionCallbackReturn.ERROR
+            self._teardown()
+            return TransitionCallbackReturn.SUCCESS
+
+        return self._transition("cleanup", body)
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop the loop, apply the safe command, close the backend."""
+
+        def body() -> TransitionCallbackReturn:
+            self._active = False
+            self._hold = False
+            self._teardown()
+            return TransitionCallbackReturn.SUCCESS
+
+        return self._transition("shutdown", body)
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The error path (a latched fault): the safe command every cycle, the backend kept open,
+        then unconfigured; configure resets the fault."""
+        self._active = False
+        self.slot.put(None)
+        if self.core is not None:
+            self._hold = True
+            self.get_logger().error(
+                f"fault latched ({self.core.fault or self.last_error}): unconfigured, safe "
+                "command applied every cycle; configure (or ~/reset) resets it"
+            )
+        else:
+            self.get_logger().error(f"error: unconfigured ({self.last_error})")
+        self._diag.publish_now()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _mark(self, active: bool) -> None:
+        """Commands on or off from the next cycle on; that cycle's stamp becomes
+        ``lifecycle_since_ns`` (the bag's evidence of the stop: segmentation cuts there)."""
+        self._mark_cycles = 0 if self.core is None else self.core.counters["cycles"]
+        self._mark_pending = active
+        self._active = active
+
+    def _start_loop(self) -> None:
         if self.lockstep:
             self._lock_thread = threading.Thread(
                 target=self._lockstep_run, name="bam_driver_lockstep", daemon=True
@@ -205,26 +417,78 @@ class DriverNode(Node):
         else:
             self._loop.start()
 
-    def close(self) -> None:
-        """Stop the loop, apply the safe command (motor 0), close the backend. Idempotent."""
-        if self._closed:
-            return
-        self._closed = True
+    def _teardown(self) -> None:
+        """Stop the loop, apply the safe command (motor 0), close the backend (if open)."""
+        self._active = False
         self._stop.set()
         self.slot.wake()
         self.gate.wake()
         if self._lock_thread is not None:
             self._lock_thread.join(5.0)
+            self._lock_thread = None
         self._loop.stop()
-        self.core.close()  # DriverCore: safe command to the backend, then close it
+        if self.core is not None:
+            self.core.close()  # DriverCore: safe command to the backend, then close it
+            self.get_logger().info("safe command applied (motor 0), backend closed")
+        self.core = None
+        self.requests = None
+        self.backend = None
+        self._frame = None
+
+    def _watch_fault(self) -> None:
+        """A fault latched by the loop takes the lifecycle's error path (module doc)."""
+        core = self.core
+        if core is None or not core.fault or self._hold:
+            return
+        state = self.lifecycle_state
+        if state == "active":
+            self.trigger_deactivate()
+        elif state == "inactive":
+            self.trigger_cleanup()
+
+    # ------------------------------------------------------------------ services
+    def answer_tare(self, give_up: Any, **wait: Any) -> tuple[bool, str]:
+        """``~/tare`` (the loop serves it between two cycles; refused without a loop)."""
+        requests = self.requests
+        if requests is None:
+            return False, f"refused: the driver is {self.lifecycle_state} (configure it first)"
+        return requests.answer_tare(give_up, **wait)
+
+    def answer_reset(self, give_up: Any, **wait: Any) -> tuple[bool, str]:
+        """``~/reset``: after a fault, configure (the fault reset) and activate; else clear what
+        the core latched in place."""
+        if self._hold:
+            self.trigger_configure()
+            if self.lifecycle_state != "inactive":
+                return False, f"fault not cleared: {self.last_error or self.lifecycle_state}"
+            self.trigger_activate()
+            return self.lifecycle_state == "active", f"fault reset; {self.lifecycle_state}"
+        if self.requests is None:
+            return False, f"nothing to reset: the driver is {self.lifecycle_state}"
+        return self.requests.answer_reset(give_up, **wait)
+
+    def _reset_in_place(self) -> tuple[bool, str]:
+        assert self.requests is not None
+        return self.requests.answer_reset(lambda: self._closed)
+
+    def close(self) -> None:
+        """The shutdown transition (if not finalized yet), then the service helper. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.lifecycle_state != "finalized":
+            self.trigger_shutdown()
+        if self.core is not None:  # a shutdown that did not run its callback
+            self._teardown()
         self._helper.close()
         self._helper.destroy_node()
-        self.get_logger().info("stopped: safe command applied (motor 0), backend closed")
+        self.get_logger().info("stopped: finalized")
 
     # ------------------------------------------------------------------ command input
     def _check_commanders(self) -> None:
         """The one-commander rule (:class:`~bam_driver.commander_policy.CommanderPolicy`) on
         the graph's ``/bam/command`` publishers, 20 Hz on the steady clock."""
+        self._watch_fault()
         infos = self.get_publishers_info_by_topic(Topics.COMMAND)
         event = self.commander.check([(i.node_namespace, i.node_name) for i in infos])
         if event == "fault":
@@ -249,13 +513,19 @@ class DriverNode(Node):
             self.commands_rejected += 1
             self._warn_rejected(str(exc))
             return
+        core = self.core
+        if core is None:  # unconfigured: no loop to hand it to
+            self.commands_refused_inactive += 1
+            return
         pub_stamp, pub_mono = self._published
-        why = self.core.admit_command(stamp, pub_stamp)
+        why = core.admit_command(stamp, pub_stamp)
         if why:
             self._warn_rejected(why)
             return
         if stamp == pub_stamp:
             self._latency.record(time.monotonic_ns() - pub_mono)
+        if not self._active:  # held for lockstep's answer check, never applied (_cycle)
+            self.commands_refused_inactive += 1
         self.slot.put((stamp, effort))
 
     def _on_target_switch(self, msg: DiagnosticArray) -> None:
@@ -277,21 +547,30 @@ class DriverNode(Node):
     def _cycle(self, now: int, k: int) -> None:
         """Tare/reset requests, one DriverCore cycle (its list path) with the newest command,
         then the samples stamped ``now``."""
-        self.requests.between_cycles()
+        core = self.core
+        requests = self.requests
+        if core is None or requests is None:
+            return
+        requests.between_cycles()
         while self._follow:
             trajectory, from_ns = self._follow.popleft()
             try:
                 self.get_logger().info(self.backend.follow_target(trajectory, from_ns, now))
             except ValueError as exc:
                 self.get_logger().warning(f"ignored a target switch: {exc}")
-        cmd = self.slot.command
-        core = self.core
+        cmd = self.slot.command if self._active else None  # inactive: the safe command
         r = (
             core.cycle_lists(now, None, None)
             if cmd is None
             else core.cycle_lists(now, cmd[1], cmd[0])
         )
         self._frame = frame = SensorFrame(now, *r)
+        if self._mark_pending is not None:
+            self.lifecycle_since_ns = now
+            if not self._mark_pending:
+                self.last_stop_cycles = core.counters["cycles"] - self._mark_cycles
+                self.last_stop_motor_nm = float(r[6][3])
+            self._mark_pending = None
         self._publish(frame, k)
 
     def _publish(self, frame: SensorFrame, k: int) -> None:
@@ -343,7 +622,7 @@ class DriverNode(Node):
 
     # ------------------------------------------------------------------ diagnostics
     def _loop_status(self) -> Any:
-        name = f"{self.get_name()}: loop"
+        name = f"{status_label(self)}: loop"
         if self.lockstep:
             return health_status(name, self.scheduler.health())
         return loop_status(name, self._loop.stats())
@@ -354,6 +633,10 @@ class DriverNode(Node):
             self.core,
             None if frame is None else bool(frame.safe),
             {
+                "commands_refused_inactive": self.commands_refused_inactive,
+                "lifecycle_since_ns": self.lifecycle_since_ns,
+                "last_stop_cycles": self.last_stop_cycles,
+                "last_stop_motor_nm": self.last_stop_motor_nm,
                 "backend": self._settings.value.backend,
                 "lockstep": self.lockstep,
                 "commands_rejected": self.commands_rejected,
@@ -363,10 +646,12 @@ class DriverNode(Node):
                 "last_error": self.last_error,
                 **self._latency.snapshot("latency"),
             },
+            lifecycle=self.lifecycle_state,
         )
 
     def _commander(self) -> Any:
-        return self.commander.health(self.core.command_counts, self.commands_rejected)
+        counts = {} if self.core is None else self.core.command_counts
+        return self.commander.health(counts, self.commands_rejected)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -19,13 +19,31 @@ from bam_msgs_py.health import ERROR, OK, WARN, Health
 __all__ = ["can_health", "guard_health", "state_health"]
 
 
-def state_health(core: DriverCore, safe: bool | None, values: Mapping[str, Any]) -> Health:
-    """The driver's state: ``values`` (the node's: backend, lockstep, counts, last error,
-    latency) with DriverCore's counters, the command-stamp gate's counts, the watchdog (``safe``
-    of the last frame, None before the first), the latched fault and the tare. ERROR while a
-    fault is latched, WARN while the safe command is applied."""
+LIFECYCLE_MESSAGES = {
+    "inactive": "WARN: inactive (software stop): safe command applied, commands refused",
+    "unconfigured": "WARN: unconfigured: backend closed, nothing commanded",
+    "finalized": "WARN: finalized: backend closed",
+}
+"""The ``<driver>: state`` message of each lifecycle state but active (a latched fault's wins)."""
+
+
+def state_health(
+    core: DriverCore | None,
+    safe: bool | None,
+    values: Mapping[str, Any],
+    lifecycle: str = "active",
+) -> Health:
+    """The driver's state: its ``lifecycle`` state (``unconfigured``, ``inactive``, ``active``,
+    ``finalized``), ``values`` (the node's: backend, lockstep, counts, last error, latency) with
+    DriverCore's counters, the command-stamp gate's counts, the watchdog (``safe`` of the last
+    frame, None before the first), the latched fault and the tare. ERROR while a fault is
+    latched (the driver is then unconfigured, its backend kept open for the safe command, until a
+    configure resets it), WARN while not active or while the safe command is applied."""
+    if core is None:
+        out0 = {**values, "lifecycle": lifecycle, "safe": True, "fault": ""}
+        return Health(out0, WARN, LIFECYCLE_MESSAGES.get(lifecycle, f"WARN: {lifecycle}"))
     core_values = {**core.counters, **core.command_counts}
-    out: dict[str, Any] = {**core_values, **values}
+    out: dict[str, Any] = {**core_values, **values, "lifecycle": lifecycle}
     stale = safe is None or safe
     tare = core.tare_result
     out.update(
@@ -35,7 +53,14 @@ def state_health(core: DriverCore, safe: bool | None, values: Mapping[str, Any])
         tare="none" if tare is None else tare.status,
     )
     if core.fault:
-        return Health(out, ERROR, f"fault: {core.fault}")
+        return Health(
+            out,
+            ERROR,
+            f"fault: {core.fault} ({lifecycle}; safe command applied until a configure, "
+            "or ~/reset, resets it)",
+        )
+    if lifecycle != "active":
+        return Health(out, WARN, LIFECYCLE_MESSAGES.get(lifecycle, f"WARN: {lifecycle}"))
     if stale:
         return Health(out, WARN, "WARN: no fresh command, safe command applied")
     return Health(out, OK)

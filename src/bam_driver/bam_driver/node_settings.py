@@ -166,6 +166,13 @@ class DriverNodeSettings:
         range=(0, 99),
         read_only=True,
     )
+    autostart: bool = spec(
+        True,
+        "managed node: configure and activate by itself at start (ros2 run); false: wait in "
+        "unconfigured for a lifecycle manager (the launch files set it false and configure and "
+        "activate through launch events, launch argument autostart)",
+        read_only=True,
+    )
     expected_commander: str = spec(
         NodeNames.CONTROLLER,
         "the one node allowed to publish "

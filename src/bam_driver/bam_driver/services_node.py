@@ -10,22 +10,30 @@ answer on the driver's own executor is not possible.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from bam_driver.handshake import CoreRequests
 from bam_msgs_py.run_node import BackgroundSpinner
 
-__all__ = ["DriverServices"]
+__all__ = ["Answers", "DriverServices"]
+
+
+class Answers(Protocol):
+    """What answers the services (the driver node: :class:`~bam_driver.handshake.CoreRequests`
+    while configured, the lifecycle's reset after a fault)."""
+
+    def answer_tare(self, give_up: Callable[[], bool], **wait: Any) -> tuple[bool, str]: ...
+
+    def answer_reset(self, give_up: Callable[[], bool], **wait: Any) -> tuple[bool, str]: ...
 
 
 class DriverServices(Node):
     """The helper node of ``driver`` (module docstring); :meth:`close` joins its thread."""
 
-    def __init__(self, driver: Node, requests: CoreRequests) -> None:
+    def __init__(self, driver: Node, requests: Answers) -> None:
         super().__init__(
             f"{driver.get_name()}_services",
             namespace=driver.get_namespace(),

@@ -353,14 +353,18 @@ def stream_period_ns(
 
 
 def load_session_data(
-    path: str | Path, need_wrench: bool = True, progress: Callable[[float], None] | None = None
+    path: str | Path,
+    need_wrench: bool = True,
+    progress: Callable[[float], None] | None = None,
+    namespace: str | None = None,
 ) -> SessionData:
-    """Read and align a bag; BagError (one sentence) for anything that is not a bam session.
+    """Read and align a bag (the graph of ``namespace``; None: the one it holds); BagError (one
+    sentence) for anything that is not a bam session.
 
     Messages of the wrong shape are left out and counted; of ``/bam/command`` only the
     controller's answers are kept (:func:`controller_commands`)."""
     required = (Topics.JOINT_STATES, Topics.WRENCH) if need_wrench else (Topics.JOINT_STATES,)
-    bag: BagArrays = load_bag(path, required=required, progress=progress)
+    bag: BagArrays = load_bag(path, required=required, progress=progress, namespace=namespace)
     js = bag.streams[Topics.JOINT_STATES]
     if js.valid is not None and not np.any(js.valid):
         raise BagError(
@@ -979,7 +983,13 @@ def analyze_session(
             "kind": k,
             "axis": a,
         }
-        if data.command is not None:
+        if seg.driver is not None:
+            rec["driver"] = seg.driver
+        if data.command is not None and seg.control == "stopped":
+            rec.setdefault("notes", []).append(
+                "driver stopped (software stop): the safe command was applied, not /bam/command"
+            )
+        elif data.command is not None:
             rec["motor_energy"] = motor_energy(data.q[sl, 2], data.command[sl, 3], km)
             rec["motor_energy"]["km_m"] = km
         if tau.size >= 2:
@@ -1051,9 +1061,10 @@ def analyze_bag(
     axis: str | None = None,
     kind: str | None = None,
     progress: Callable[[float], None] | None = None,
+    namespace: str | None = None,
 ) -> tuple[dict[str, Any], list[dict]]:
     """:func:`load_session_data` + :func:`analyze_session`."""
-    data = load_session_data(path, progress=progress)
+    data = load_session_data(path, progress=progress, namespace=namespace)
     return analyze_session(data, settle_s, axis, kind)
 
 

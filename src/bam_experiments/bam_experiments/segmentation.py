@@ -22,7 +22,11 @@
   - *the controller's mode and enabled state*: its status' ``mode``, ``enabled`` and
     ``mode_since_ns`` (the first sample of that state; bags without it: the statuses' stamps);
   - *the controller's parameters*: its ``/parameter_events`` changes other than ``mode`` and
-    ``mode_switch_after_s`` (those take effect at ``mode_since_ns``).
+    ``mode_switch_after_s`` (those take effect at ``mode_since_ns``);
+  - *the driver's lifecycle*: a software stop (``ros2 lifecycle set /bam_driver deactivate``)
+    and the activate that resumes, from the driver's status ``lifecycle`` and
+    ``lifecycle_since_ns`` (the first sample of that state); a stopped segment's control is
+    ``stopped`` (the safe command was applied, whatever the controller asked).
 
 A segment's time starts one period before its first sample (one period before the sample its
 controller state took effect at, when that cut it), as a batch trial's t = 0 precedes its first
@@ -51,6 +55,7 @@ __all__ = [
     "Segment",
     "control_label",
     "controller_states",
+    "driver_states",
     "segment_session",
     "ve_statuses",
 ]
@@ -106,9 +111,35 @@ def controller_states(diags: Diagnostics) -> list[ControllerState]:
     return out
 
 
-def control_label(mode: str | None, enabled: bool | None) -> str:
-    """What a segment was: ``on`` / ``off`` (the controller's mode, enabled), ``disabled``
-    (all-zero commands whatever the mode), ``unknown`` (no controller state)."""
+def driver_states(diags: Diagnostics) -> list[tuple[int, str]]:
+    """(first sample stamp ns, lifecycle state) of each commanding state the driver's status
+    reports (``<driver>: state``'s ``lifecycle`` and ``lifecycle_since_ns``; a status without
+    the since stamp counts from its own stamp), in order; consecutive repeats dropped."""
+    out: list[tuple[int, str]] = []
+    for stamp, statuses in diags:
+        values = statuses.get(f"{NodeNames.DRIVER}{_STATE}")
+        if not values or "lifecycle" not in values:
+            continue
+        state = values["lifecycle"].strip().lower()
+        try:
+            since = int(values.get("lifecycle_since_ns", "0")) or int(stamp)
+        except ValueError:
+            since = int(stamp)
+        out.append((since, state))
+    out.sort()
+    kept: list[tuple[int, str]] = []
+    for since, state in out:
+        if not kept or kept[-1][1] != state:
+            kept.append((since, state))
+    return kept
+
+
+def control_label(mode: str | None, enabled: bool | None, driver: str | None = None) -> str:
+    """What a segment was: ``stopped`` (the driver not active: the safe command), ``on`` /
+    ``off`` (the controller's mode, enabled), ``disabled`` (all-zero commands whatever the
+    mode), ``unknown`` (no controller state)."""
+    if driver not in (None, "active"):
+        return "stopped"
     if enabled is False:
         return "disabled"
     return mode if mode in ("on", "off") else "unknown"
@@ -154,11 +185,13 @@ class Segment:
     """Controller parameters changed during the session (before this segment or at its start),
     with the values in force."""
     notes: list[str] = field(default_factory=list)
+    driver: str | None = None
+    """The driver's lifecycle state in the segment (None: the bag does not say)."""
 
     @property
     def control(self) -> str:
         """:func:`control_label` of the segment."""
-        return control_label(self.mode, self.enabled)
+        return control_label(self.mode, self.enabled, self.driver)
 
 
 @dataclass(frozen=True)
@@ -436,6 +469,22 @@ def _change_segments(ev: Evidence) -> tuple[list[Segment], str, list[str]]:
         c.controller = True
         c.why.append(f"controller {control_label(mode, enabled)}")
 
+    # the driver's lifecycle: software stops
+    lifecycle = driver_states(ev.diagnostics)
+    driver_at = np.array([a for a, _ in lifecycle], dtype=np.int64)
+    driver_of = (
+        np.clip(np.searchsorted(driver_at, stamps, side="right") - 1, 0, None)
+        if lifecycle
+        else np.zeros(n, dtype=np.int64)
+    )
+    for i in (np.flatnonzero(np.diff(driver_of)) + 1).tolist():
+        state = lifecycle[int(driver_of[i])][1]
+        cuts.setdefault(i, _Cut()).why.append(
+            "driver active (commands resumed)"
+            if state == "active"
+            else f"driver {state} (software stop: safe command)"
+        )
+
     # VE: runs, their nodes and kinds
     statuses = ve_statuses(ev.diagnostics)
     ve_nodes_in_metadata = [k for k in ev.bag_parameters if str(k).startswith(_VE_PREFIX)]
@@ -501,6 +550,8 @@ def _change_segments(ev: Evidence) -> tuple[list[Segment], str, list[str]]:
         else:
             origin = int(stamps[a]) - period
         seg = Segment(a, b, mode, enabled, origin, starts=list(cuts[a].why))
+        if lifecycle:
+            seg.driver = lifecycle[int(driver_of[a])][1]
         k = int(ve_of[a])
         if k < 0:
             seg.ve_kind, seg.ve_source = "free", "no /bam/ve/wrench samples (no VE publishing)"

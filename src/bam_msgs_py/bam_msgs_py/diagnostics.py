@@ -9,8 +9,8 @@ larger is worse (:func:`level_for`); a status takes the worst level of its check
 Usage in a node::
 
     self._diag = DiagnosticsPublisher(self)                       # publishes every 1 s
-    self._diag.add(lambda: loop_status(f"{self.get_name()}: loop", self._loop.stats()))
-    self._diag.add(lambda: dict_status(f"{self.get_name()}: state", {"mode": self._mode}))
+    self._diag.add(lambda: loop_status(f"{status_label(self)}: loop", self._loop.stats()))
+    self._diag.add(lambda: dict_status(f"{status_label(self)}: state", {"mode": self._mode}))
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from bam_msgs_py import health
-from bam_msgs_py.names import Topics
+from bam_msgs_py.names import Topics, node_label
 from bam_msgs_py.rt_loop import LoopStats
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -189,6 +189,13 @@ def loop_status(
     return status
 
 
+def status_label(node: Node) -> str:
+    """The node part of its status names (``bam_driver``; ``left/bam_driver`` in namespace
+    ``/left``): ``/diagnostics`` is global, so each status names its node's namespace
+    (:func:`bam_msgs_py.names.node_label`)."""
+    return node_label(node.get_namespace(), node.get_name())
+
+
 class DiagnosticsPublisher:
     """Publishes one DiagnosticArray on ``/diagnostics`` every ``period_s`` from registered sources.
 
@@ -222,7 +229,7 @@ class DiagnosticsPublisher:
             except Exception as exc:  # a broken source is reported, never fatal
                 out.append(
                     dict_status(
-                        f"{self._node.get_name()}: {label}",
+                        f"{status_label(self._node)}: {label}",
                         {"error": repr(exc)},
                         ERROR,
                         f"ERROR: status source failed: {exc}",

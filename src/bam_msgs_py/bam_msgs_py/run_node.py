@@ -250,10 +250,15 @@ def run_nodes(
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
-        for node in nodes:
-            start = getattr(node, "start", None)
-            if callable(start):
-                start()
+        try:
+            for node in nodes:
+                start = getattr(node, "start", None)
+                if callable(start):
+                    with startup_of(node):
+                        start()
+        except STARTUP_ERRORS as exc:  # e.g. the driver's autostart: its backend cannot open
+            startup_failure(exc, os.path.basename(args[0]) if args else "bam")
+            return STARTUP_EXIT_CODE
         gc.collect()
         gc.freeze()  # start-up garbage is never scanned again: shorter gen-2 collections
         for node in nodes:

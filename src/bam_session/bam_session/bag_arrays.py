@@ -20,7 +20,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, PARAMETER_EVENT_TYPE, TOPIC_TYPES, Topics
+from bam_msgs_py.names import (
+    ACTUATOR_NAMES,
+    JOINT_NAMES,
+    PARAMETER_EVENT_TYPE,
+    TOPIC_TYPES,
+    ContractError,
+    Topics,
+    bag_topic_keys,
+    label_in,
+    resolve,
+)
 from bam_msgs_py.study_marks import STATUS_NAME as TRIAL_STATUS
 from bam_session.session_bag import BagError, _custom_data, deserialize
 
@@ -316,9 +326,12 @@ def load_bag(
     required: Iterable[str] = (Topics.JOINT_STATES,),
     optional: Iterable[str] = (Topics.WRENCH, Topics.VE_WRENCH, Topics.COMMAND),
     progress: Callable[[float], None] | None = None,
+    namespace: str | None = None,
 ) -> BagArrays:
     """Read the ``required`` and ``optional`` stream topics, ``/diagnostics``, the study's trial
-    marks and ``/parameter_events`` of a bag.
+    marks and ``/parameter_events`` of a bag: of the graph in ``namespace`` (None: the one graph
+    the bag holds, :func:`bam_msgs_py.names.bag_topic_keys`); the statuses and parameter events
+    of other namespaces' nodes are left out.
 
     A required topic that is missing, has a foreign type or no messages raises BagError; an
     optional topic with a foreign type is ignored (absent from ``streams``). A message that
@@ -334,16 +347,21 @@ def load_bag(
     }
     reader = open_reader(path)
     try:
-        conns = list(reader.connections)
-        types = {c.topic: c.msgtype for c in conns}
-        counts = {c.topic: 0 for c in conns}
-        for c in conns:
+        all_conns = list(reader.connections)
+        try:
+            ns, keys = bag_topic_keys({c.topic for c in all_conns}, namespace)
+        except ContractError as exc:
+            raise BagError(f"{path}: {exc}") from exc
+        conns = [c for c in all_conns if c.topic in keys]
+        types = {keys[c.topic]: c.msgtype for c in conns}
+        counts = {c.topic: 0 for c in all_conns}  # the bag's names, as `ros2 bag info` shows
+        for c in all_conns:
             counts[c.topic] += int(getattr(c, "msgcount", 0) or 0)
         for topic in required:
             if topic not in types:
                 raise BagError(
-                    f"{path}: topic {topic} is missing "
-                    f"(bag has: {', '.join(sorted(types)) or 'no topics'})"
+                    f"{path}: topic {resolve(topic, ns)} is missing (bag has: "
+                    f"{', '.join(sorted(c.topic for c in all_conns)) or 'no topics'})"
                 )
             if types[topic] != TOPIC_TYPES[topic]:
                 raise BagError(
@@ -352,18 +370,18 @@ def load_bag(
         use = [
             c
             for c in conns
-            if (c.topic in wanted_topics and c.msgtype == TOPIC_TYPES.get(c.topic))
-            or extra.get(c.topic) == c.msgtype
+            if (keys[c.topic] in wanted_topics and c.msgtype == TOPIC_TYPES.get(keys[c.topic]))
+            or extra.get(keys[c.topic]) == c.msgtype
         ]
-        raws: dict[str, list[bytes]] = {c.topic: [] for c in use}
-        recv: dict[str, list[int]] = {c.topic: [] for c in use}
+        raws: dict[str, list[bytes]] = {keys[c.topic]: [] for c in use}
+        recv: dict[str, list[int]] = {keys[c.topic]: [] for c in use}
         total = max(1, sum(int(getattr(c, "msgcount", 0) or 0) for c in use))
         tick = max(1, total // 50)
         k = 0
         try:
             for conn, ts, raw in reader.messages(connections=use):
-                raws[conn.topic].append(raw)
-                recv[conn.topic].append(ts)
+                raws[keys[conn.topic]].append(raw)
+                recv[keys[conn.topic]].append(ts)
                 k += 1
                 if progress is not None and k % tick == 0:
                     progress(min(0.8, 0.8 * k / total))
@@ -388,7 +406,9 @@ def load_bag(
             progress(0.8 + 0.15 * (i + 1) / len(raws))
     undecodable: dict[str, int] = {}
 
-    def arrays(topic: str) -> list[tuple[int, dict[str, dict[str, str]]]]:
+    def arrays(topic: str, mine: bool = False) -> list[tuple[int, dict[str, dict[str, str]]]]:
+        """Each message's statuses; ``mine``: only those of this namespace's nodes (named
+        without it; a message with none of them is left out)."""
         out = []
         for raw in raws.get(topic, []):
             try:
@@ -397,10 +417,13 @@ def load_bag(
                 undecodable[topic] = undecodable.get(topic, 0) + 1
                 continue
             st = int(m.header.stamp.sec) * 1_000_000_000 + int(m.header.stamp.nanosec)
-            out.append((st, {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}))
+            named = [(label_in(s.name, ns) if mine else s.name, s) for s in m.status]
+            statuses = {n: {kv.key: kv.value for kv in s.values} for n, s in named if n is not None}
+            if statuses or not mine:
+                out.append((st, statuses))
         return out
 
-    diags = arrays(Topics.DIAGNOSTICS)
+    diags = arrays(Topics.DIAGNOSTICS, mine=True)
     marks = [
         (st, statuses[TRIAL_STATUS])
         for st, statuses in arrays(Topics.STUDY_TRIAL)
@@ -415,11 +438,14 @@ def load_bag(
         except BagError:
             undecodable[Topics.PARAMETER_EVENTS] = undecodable.get(Topics.PARAMETER_EVENTS, 0) + 1
             continue
+        node = label_in(str(m.node), ns)
+        if node is None:  # a node of another namespace's graph
+            continue
         events.append(
             ParameterChange(
                 int(m.stamp.sec) * 1_000_000_000 + int(m.stamp.nanosec),
                 int(ts),
-                str(m.node).lstrip("/"),
+                node,
                 {p.name: _python_value(p.value) for p in m.new_parameters},
                 {p.name: _python_value(p.value) for p in m.changed_parameters},
                 tuple(p.name for p in m.deleted_parameters),

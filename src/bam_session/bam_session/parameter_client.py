@@ -16,6 +16,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 
+from bam_msgs_py.names import resolve
 from bam_msgs_py.run_node import BackgroundSpinner
 
 __all__ = ["ParameterCollector"]
@@ -31,17 +32,21 @@ class ParameterCollector:
         self._spin: BackgroundSpinner | None = None
         self._clients: dict[str, object] = {}
 
-    def collect(self, nodes: Iterable[str], timeout_s: float) -> dict[str, dict[str, object]]:
-        """Node name (no leading slash) → {parameter: value} of those that answer in time."""
+    def collect(
+        self, nodes: Iterable[str], timeout_s: float, namespace: str = "/"
+    ) -> dict[str, dict[str, object]]:
+        """Node name (no leading slash) → {parameter: value} of the nodes of ``namespace`` that
+        answer in time."""
         found: dict[str, dict[str, object]] = {}
         for node in sorted(nodes):
+            base = resolve(node, namespace)
             listed = self._call(
-                ListParameters, f"/{node}/list_parameters", ListParameters.Request(), timeout_s
+                ListParameters, f"{base}/list_parameters", ListParameters.Request(), timeout_s
             )
             if listed is None:
                 continue
             req = GetParameters.Request(names=list(listed.result.names))  # type: ignore[attr-defined]
-            got = self._call(GetParameters, f"/{node}/get_parameters", req, timeout_s)
+            got = self._call(GetParameters, f"{base}/get_parameters", req, timeout_s)
             if got is None:
                 continue
             values = got.values  # type: ignore[attr-defined]

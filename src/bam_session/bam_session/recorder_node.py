@@ -46,6 +46,8 @@ from bam_msgs_py.names import (
     TOPIC_TYPES,
     NodeNames,
     Topics,
+    label_in,
+    namespace_of,
 )
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 from bam_msgs_py.run_node import (
@@ -85,6 +87,7 @@ class RecorderNode(Node):
             out,
             topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE},
             compression=compression,
+            namespace=self.get_namespace(),
         )
         self.ledger = ParameterLedger()
         self._missed = DriverMissed()
@@ -126,8 +129,11 @@ class RecorderNode(Node):
             self._writer.write(
                 PARAMETER_EVENTS, self.get_clock().now().nanoseconds, serialize_message(event)
             )
+        node = label_in(event.node, self.get_namespace())
+        if node is None:  # another namespace's graph: in the bag, not in this session's ledger
+            return
         self.ledger.event(
-            event.node,
+            node,
             [
                 (p.name, parameter_value_to_python(p.value))
                 for p in (*event.new_parameters, *event.changed_parameters)
@@ -246,8 +252,9 @@ class RecorderNode(Node):
 
     def collect_parameters(self, timeout_s: float = 2.0) -> dict[str, dict[str, object]]:
         """Parameters in force of the bam nodes in the graph (node name → {name: value})."""
-        names = {n for n, _ns in self.get_node_names_and_namespaces()}
-        return self._params.collect([n for n in names if recorded_node(n)], timeout_s)
+        mine = namespace_of(self.get_namespace())
+        names = {n for n, ns in self.get_node_names_and_namespaces() if namespace_of(ns) == mine}
+        return self._params.collect([n for n in names if recorded_node(n)], timeout_s, mine)
 
     def destroy_node(self) -> None:
         """Also stop the parameter helper."""

@@ -21,7 +21,18 @@ from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.typesys import Stores, get_typestore
 
-from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, STREAM_TOPICS, TOPIC_TYPES, Topics
+from bam_msgs_py.names import (
+    ACTUATOR_NAMES,
+    JOINT_NAMES,
+    STREAM_TOPICS,
+    TOPIC_TYPES,
+    ContractError,
+    Topics,
+    bag_topic_keys,
+    label_in,
+    namespace_of,
+    resolve,
+)
 from bam_session.stream_gaps import CAUSES, Gap, GapCounter, SequenceLanes, StreamGaps, classify
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -193,6 +204,9 @@ class RecordingSummary:
     recording: a cross-check of the gaps the stamps attribute to it. None when unknown."""
     absent: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
     """Per stream, intervals (ns, the recorder's clock) in which it had no publisher."""
+    namespace: str = "/"
+    """The graph's namespace (the streams are keyed by their :class:`~bam_msgs_py.names.Topics`
+    names; :meth:`describe` names them resolved)."""
 
     @property
     def sequence_numbers(self) -> bool:
@@ -261,6 +275,7 @@ class RecordingSummary:
             }
         return {
             "path": self.path,
+            "namespace": self.namespace,
             "complete": lost == 0,
             "lost": lost,
             "sequence_numbers": self.sequence_numbers,
@@ -293,7 +308,8 @@ class RecordingSummary:
             t = totals[topic]
             why = ", ".join(f"{t[c]} {CAUSE_TEXT[c]}" for c in CAUSES if t[c])
             lines.append(
-                f"  {topic}: {s.received} received, {t['missing']} missing"
+                f"  {resolve(topic, self.namespace)}: {s.received} received, "
+                f"{t['missing']} missing"
                 + (f" ({why})" if why else "")
                 + (f", {s.duplicates} duplicate" if s.duplicates else "")
                 + (f", {s.reordered} reordered" if s.reordered else "")
@@ -317,7 +333,7 @@ class RecordingSummary:
                 )
         for topic, n in self.counts.items():
             if topic not in self.streams:
-                lines.append(f"  {topic}: {n} messages")
+                lines.append(f"  {resolve(topic, self.namespace)}: {n} messages")
         return "\n".join(lines)
 
 
@@ -341,7 +357,9 @@ class SessionWriter:
     ``compression``: :data:`COMPRESSIONS` — ``"zstd"`` (default) compresses each MCAP chunk
     (1 MiB) with zstd, the MCAP format's own chunk compression, which every MCAP reader (``ros2
     bag``, rosbags, the ``mcap`` library, Foxglove) opens; ``"none"`` writes chunks as they are.
-    ``bench/recorder_compression.py`` measures what it costs.
+    ``bench/recorder_compression.py`` measures what it costs. ``namespace``: the graph's; the bag
+    holds the topics' resolved names (``/left/bam/joint_states``, as ``ros2 bag record`` writes
+    them), while :meth:`write` takes the :class:`~bam_msgs_py.names.Topics` names.
     """
 
     def __init__(
@@ -351,6 +369,7 @@ class SessionWriter:
         period_ns: int = 1_000_000,
         custom_data: Mapping[str, str] | None = None,
         compression: str = "zstd",
+        namespace: str = "/",
     ) -> None:
         self.path = Path(path)
         if compression not in COMPRESSIONS:
@@ -365,13 +384,16 @@ class SessionWriter:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         self._connections = {
-            topic: self._writer.add_connection(topic, msgtype, typestore=_TYPESTORE)
+            topic: self._writer.add_connection(
+                resolve(topic, namespace), msgtype, typestore=_TYPESTORE
+            )
             for topic, msgtype in topics.items()
         }
         self.summary = RecordingSummary(
             str(self.path),
             {t: 0 for t in topics},
             {t: StreamCheck() for t in topics if t in STREAM_TOPICS},
+            namespace=namespace_of(namespace),
         )
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(key, value)
@@ -436,8 +458,14 @@ def _custom_data(path: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
 
 
-def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATES,)) -> Session:
-    """Read a bam bag (ours or ``ros2 bag record``'s, MCAP or sqlite3) into a :class:`Session`.
+def read_session(
+    path: str | Path,
+    required: Iterable[str] = (Topics.JOINT_STATES,),
+    namespace: str | None = None,
+) -> Session:
+    """Read a bam bag (ours or ``ros2 bag record``'s, MCAP or sqlite3) into a :class:`Session`:
+    the graph in ``namespace`` (None: the one graph it holds; :func:`bam_msgs_py.names.
+    bag_topic_keys`), with the statuses of that graph's nodes only.
 
     Raises :class:`BagError` with one clear sentence for a missing, foreign, empty or truncated bag.
     """
@@ -450,10 +478,17 @@ def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATE
     except Exception as exc:  # rosbags raises several types for unreadable bags
         raise BagError(f"{path}: not a readable rosbag2 bag ({exc})") from exc
     try:
-        by_topic = {c.topic: c for c in reader.connections}
+        try:
+            ns, keys = bag_topic_keys({c.topic for c in reader.connections}, namespace)
+        except ContractError as exc:
+            raise BagError(f"{path}: {exc}") from exc
+        by_topic = {keys[c.topic]: c for c in reader.connections if c.topic in keys}
         for topic in required:
             if topic not in by_topic:
-                raise BagError(f"{path}: topic {topic} is missing (has: {sorted(by_topic)})")
+                raise BagError(
+                    f"{path}: topic {resolve(topic, ns)} is missing "
+                    f"(has: {sorted(c.topic for c in reader.connections)})"
+                )
             if by_topic[topic].msgtype != TOPIC_TYPES[topic]:
                 raise BagError(
                     f"{path}: {topic} has type {by_topic[topic].msgtype}, "
@@ -463,11 +498,11 @@ def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATE
         wanted = [
             c
             for c in reader.connections
-            if c.topic in TOPIC_TYPES and c.msgtype == TOPIC_TYPES[c.topic]
+            if keys.get(c.topic) in TOPIC_TYPES and c.msgtype == TOPIC_TYPES[keys[c.topic]]
         ]
         try:
             for conn, ts, raw in reader.messages(connections=wanted):
-                rows[conn.topic].append((ts, deserialize(raw, conn.msgtype)))
+                rows[keys[conn.topic]].append((ts, deserialize(raw, conn.msgtype)))
         except BagError:
             raise
         except Exception as exc:
@@ -489,9 +524,10 @@ def read_session(path: str | Path, required: Iterable[str] = (Topics.JOINT_STATE
     cmd = [m for _, m in rows[Topics.COMMAND] if tuple(m.name) == ACTUATOR_NAMES]
     diags = []
     for ts, m in rows[Topics.DIAGNOSTICS]:
-        diags.append(
-            ((ts - t0) * 1e-9, {s.name: {kv.key: kv.value for kv in s.values} for s in m.status})
-        )
+        named = [(label_in(s.name, ns), s) for s in m.status]
+        statuses = {n: {kv.key: kv.value for kv in s.values} for n, s in named if n is not None}
+        if statuses:
+            diags.append(((ts - t0) * 1e-9, statuses))
 
     def vec(ms: list) -> np.ndarray:
         if not ms:

@@ -29,7 +29,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py.convert import joint_state_from_cdr, wrench_cdr
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status
+from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, status_label
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
@@ -67,7 +67,7 @@ class VeNode(Node):
         )
         self._diag = DiagnosticsPublisher(self)
         self._diag.add(
-            lambda: health_status(f"{self.get_name()}: state", self.renderer.health()), "state"
+            lambda: health_status(f"{status_label(self)}: state", self.renderer.health()), "state"
         )
 
     @property

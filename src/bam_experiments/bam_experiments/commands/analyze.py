@@ -38,6 +38,12 @@ def register(subparsers: Any) -> None:
         default=None,
         help="tested axis (default: detected)",
     )
+    p.add_argument(
+        "--namespace",
+        default=None,
+        help="the graph to analyse in a bag of several (namespace:=left graphs recorded "
+        "together; default: the one graph the bag holds)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=run)
 
@@ -54,7 +60,9 @@ def run(args: argparse.Namespace) -> int:
         return out
     bar = Progress(f"reading {Path(args.bag).name}")
     try:
-        result, extras = analyze_bag(args.bag, settle_s=args.settle, axis=args.axis, progress=bar)
+        result, extras = analyze_bag(
+            args.bag, settle_s=args.settle, axis=args.axis, progress=bar, namespace=args.namespace
+        )
     except (BagError, ValueError, OSError) as exc:
         bar.done()
         return error(str(exc), "bam analyze")
