@@ -3,7 +3,7 @@ PYTHON ?= python3.11
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 LOOP   := tools/loopback-only
-PKGS   := bam_msgs_py bam_control bam_driver bam_sim bam_virtual_env bam_session bam_experiments bam_bringup
+PKGS   := bam_msgs_py bam_control bam_driver bam_sim bam_virtual_env bam_session bam_experiments bam_bringup bam_description
 # The ROS 2 command line (ros2 run/launch/param/topic/service), vendored: tools/ros2-tools/README.md
 ROS2_TOOLS := $(sort $(wildcard tools/ros2-tools/*.whl))
 STAMP  := $(VENV)/.bam-installed

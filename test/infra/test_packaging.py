@@ -28,6 +28,7 @@ PACKAGES = (
     "bam_session",
     "bam_experiments",
     "bam_bringup",
+    "bam_description",
 )
 
 

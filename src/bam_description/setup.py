@@ -1,0 +1,36 @@
+"""ament_python package bam_description: builds with colcon on the lab PC and installs with pip."""
+
+from setuptools import find_packages, setup
+
+
+def _description() -> str:
+    """The one-line description, kept in package.xml only."""
+    with open("package.xml", encoding="utf-8") as fh:
+        return fh.read().split("<description>")[1].split("</description>")[0]
+
+
+PACKAGE = "bam_description"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        # The URDF has no file: it is generated from config/sim.yaml (bam_description.urdf).
+        (f"share/{PACKAGE}/rviz", ["rviz/bam.rviz"]),
+    ],
+    install_requires=[],
+    zip_safe=True,
+    maintainer="bam maintainers",
+    maintainer_email="bam@example.org",
+    description=_description(),
+    license="Apache-2.0",
+    python_requires=">=3.11",
+    entry_points={
+        "console_scripts": [
+            "urdf = bam_description.urdf:main",
+        ],
+    },
+)
