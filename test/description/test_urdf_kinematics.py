@@ -5,7 +5,8 @@ bam's code: yourdfpy (its forward kinematics of ``bam_ft_sensor``) and pinocchio
 kinematics and the frame Jacobian, expressed in ``bam_base`` axes). For random q inside the joint
 limits both must give p(q) = r e_r (:func:`~bam_control.kinematics.forward`), the attitude
 A(q) = [e_r | e_θ | e_φ] (:func:`~bam_control.kinematics.attitude`) and, pinocchio's linear
-Jacobian, J(q) (:func:`~bam_control.kinematics.jacobian`), to 1e-9. The joints, frames and limits
+Jacobian, J(q) (:func:`~bam_control.kinematics.jacobian`), to 1e-9 (yourdfpy: 1e-8). The joints,
+frames and limits
 are the contract's (:mod:`bam_msgs_py.names`) and the plant's end stops (config/sim.yaml).
 """
 
@@ -106,8 +107,9 @@ def test_rviz_config_shows_the_robot_markers_and_ve_force():
 def test_yourdfpy_forward_kinematics_is_p_and_a(q):
     YOURDF.update_cfg(q)
     t = YOURDF.get_transform(frame_to=FT_FRAME, frame_from=BASE_FRAME)
-    np.testing.assert_allclose(t[:3, 3], forward(q), rtol=0, atol=TOL)
-    np.testing.assert_allclose(t[:3, :3], attitude(q), rtol=0, atol=TOL)
+    # 1e-8: yourdfpy drops angles near 1e-9 rad (seen: φ = 1e-9 gave z = 0 at r = 1.25 m)
+    np.testing.assert_allclose(t[:3, 3], forward(q), rtol=0, atol=10 * TOL)
+    np.testing.assert_allclose(t[:3, :3], attitude(q), rtol=0, atol=10 * TOL)
 
 
 @settings(max_examples=300, deadline=None)

@@ -43,7 +43,10 @@ RUNS: dict[str, tuple[str, tuple[str, ...]]] = {
         ),
     ),
 }
-ONE_SHOT = {"bam_experiments/bam": ("--help", "usage: bam")}
+ONE_SHOT = {
+    "bam_experiments/bam": ("--help", "usage: bam"),
+    "bam_description/urdf": ("--help", "usage: urdf"),
+}
 """Executables that do their job and exit: (arguments, what the output must contain)."""
 
 
