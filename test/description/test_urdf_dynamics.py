@@ -127,7 +127,9 @@ def test_gravity_along_r_is_the_plants_and_the_controllers(q):
     g = pin.computeGeneralizedGravity(MODEL, MODEL.createData(), q)
     phi, r = q[1], q[2]
     m, grav = PLANT.moving_mass_kg, PLANT.gravity_mps2
-    np.testing.assert_allclose(g, [0.0, m * grav * r * np.cos(phi), m * grav * np.sin(phi)], atol=1e-12)
+    np.testing.assert_allclose(
+        g, [0.0, m * grav * r * np.cos(phi), m * grav * np.sin(phi)], atol=1e-12
+    )
     rate = momentum_rate(rigid_only(PLANT, grav), q, np.zeros(3))
     assert abs(rate[2] + g[2]) <= 1e-9 * max(1.0, abs(g[2]))
     hold = gravity_compensation(float(phi), CONTROLLER.mass_kg, CONTROLLER.gravity_mps2)
