@@ -18,6 +18,9 @@
   <exec_depend>bam_sim</exec_depend>
   <exec_depend>bam_session</exec_depend>
   <exec_depend>bam_experiments</exec_depend>
+  <exec_depend>bam_description</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>

@@ -16,6 +16,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 UBUNTU_2404 = {"numpy": "1.26.4", "scipy": "1.11.4", "matplotlib": "3.6.3", "pyyaml": "6.0.1"}
 """python3-numpy, python3-scipy, python3-matplotlib, python3-yaml in Ubuntu 24.04 (noble)."""
+BUILT_FOR_NUMPY_1 = {"pin": "2.7.0"}
+"""Test-only packages whose newest wheels need numpy 2: the profile takes the newest release
+built for numpy 1 (pinocchio 2.7.0 is what the URDF checks run on beside apt's numpy)."""
 
 
 def pins(path: Path) -> dict[str, str]:
@@ -30,7 +33,7 @@ def pins(path: Path) -> dict[str, str]:
 
 def test_jazzy_profile_pins_ubuntu_2404_versions():
     jazzy = pins(REPO / "requirements-jazzy.txt")
-    assert jazzy == UBUNTU_2404
+    assert jazzy == {**UBUNTU_2404, **BUILT_FOR_NUMPY_1}
     # The Makefile replaces these pins of requirements.txt; a name it lacks would be lost.
     assert set(jazzy) <= set(pins(REPO / "requirements.txt"))
 
