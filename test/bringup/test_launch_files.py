@@ -28,6 +28,7 @@ def nodes(launch_file: str, **args: str) -> list[tuple[str, str]]:
     from launch import LaunchContext
     from launch.actions import DeclareLaunchArgument, OpaqueFunction
     from launch.launch_description_sources import PythonLaunchDescriptionSource
+    from launch_ros.actions import Node
 
     context = LaunchContext()
     context.launch_configurations.update(args)
@@ -39,8 +40,32 @@ def nodes(launch_file: str, **args: str) -> list[tuple[str, str]]:
         if isinstance(entity, DeclareLaunchArgument):
             entity.visit(context)  # sets the default of an argument not given
         elif isinstance(entity, OpaqueFunction):
-            found += [(n.node_package, n.node_executable) for n in entity.visit(context)]
+            found += [
+                (n.node_package, n.node_executable)
+                for n in entity.visit(context)
+                if isinstance(n, Node)  # not the lifecycle events and log lines
+            ]
     return found
+
+
+def test_the_driver_is_managed_and_autostarted_by_events():
+    """graph.launch.py: the driver is a LifecycleNode with its own autostart off, configured when
+    its process starts and activated only after that configure (not after a later deactivate);
+    autostart:=false leaves it waiting; namespace:= moves every node."""
+    from launch.actions import EmitEvent, RegisterEventHandler
+    from launch_ros.actions import LifecycleNode
+
+    from bam_bringup.launch_nodes import driver
+
+    entities = driver(resolve({"namespace": "left"}), [])
+    (action,) = [e for e in entities if isinstance(e, LifecycleNode)]
+    given = [{k[0].text: v for k, v in p.items()} for p in action._Node__parameters]
+    assert {"autostart": False} in given
+    assert action._Node__node_namespace == "/left"
+    assert len([e for e in entities if isinstance(e, RegisterEventHandler)]) == 1  # activate
+    assert len([e for e in entities if isinstance(e, EmitEvent)]) == 1  # configure
+    waiting = driver(resolve({"autostart": "false"}), [])
+    assert not [e for e in waiting if isinstance(e, (EmitEvent, RegisterEventHandler))]
 
 
 def test_defaults_are_the_installed_config_files():
@@ -113,6 +138,9 @@ def test_every_argument_is_declared_by_both_files():
                 "lockstep",
                 "seed",
                 "ve",
+                "namespace",
+                "autostart",
+                "rviz",
                 "driver_params",
                 "controller_params",
                 "ve_params",

@@ -304,3 +304,16 @@ def test_a_scheduled_restart_starts_the_state_over_at_its_sample():
     assert ("info", f"restarted from the sample stamped {41 * MS} ns") in log.lines
     assert list(after[1]) == pytest.approx(fresh_first())
     assert s.controller.ramp < 1.0 and s.controller.brake_gains == (1.0, 1.0, 1.0)
+
+
+def test_the_driver_resuming_resets_the_integrators_and_ramps_in():
+    """While the managed driver was stopped its safe command ruled, not these commands: the PI
+    wound up against an unbraked device, so its state is not carried into the resumed commands."""
+    s, log = stage()
+    for k in range(1, 50):
+        sample(s, k * MS)
+    assert any(v != 0.0 for v in s.controller.integrators[0] + s.controller.integrators[1])
+    assert s.driver_resumed() == "driver active again: integrators reset, ramping in"
+    assert s.controller.integrators == ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert s.controller.ramp == 0.0 and s.enabled
+    assert ("info", "driver active again: integrators reset, ramping in") in log.lines

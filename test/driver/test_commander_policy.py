@@ -71,8 +71,7 @@ def test_the_expected_commander_of_another_namespace_is_a_rogue():
     p = CommanderPolicy("bam_controller", namespace="/left")
     assert p.check([("/right", "bam_controller")]) == "fault"
     assert p.fault == (
-        "command publisher /right/bam_controller is not the expected commander "
-        "/left/bam_controller"
+        "command publisher /right/bam_controller is not the expected commander /left/bam_controller"
     )
     q = CommanderPolicy("bam_controller", namespace="/left")
     assert q.check([("/left", "bam_controller")]) == ""

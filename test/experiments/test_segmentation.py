@@ -81,3 +81,26 @@ def test_an_abort_without_an_end_stamp_ends_at_its_own_stamp():
     assert seg.trial is not None and seg.trial["aborted"] and seg.trial["end"] == "abort"
     assert how == "study trials from the trial marks (1 trials)"
     assert any("in no segment" in n for n in notes)
+
+
+def test_a_software_stop_of_the_driver_is_a_segment_of_its_own():
+    """``ros2 lifecycle set /bam_driver deactivate`` then ``activate``: the driver's status says
+    its commanding state and the first sample of it; the stop is a ``stopped`` segment whatever
+    the controller's mode, cut at those samples exactly."""
+    s = _stamps(9000)
+    ctl = _statuses(s, 1000, "bam_controller: state", {"mode": "on", "enabled": "true"})
+
+    def driver(state, since, start, stop=None):
+        values = {"lifecycle": state, "lifecycle_since_ns": str(int(s[since]))}
+        return _statuses(s, 1000, "bam_driver: state", values, start, stop)
+
+    diags = ctl + driver("active", 0, 0, 3000) + driver("inactive", 3210, 3500, 6000)
+    diags += driver("active", 6432, 6500)
+    segs, _how, _notes = segment_session(Evidence(s, MS, sorted(diags, key=lambda d: d[0])))
+    assert [(g.start, g.stop, g.control, g.driver) for g in segs] == [
+        (0, 3210, "on", "active"),
+        (3210, 6432, "stopped", "inactive"),
+        (6432, 9000, "on", "active"),
+    ]
+    assert segs[1].starts == ["driver inactive (software stop: safe command)"]
+    assert segs[2].starts == ["driver active (commands resumed)"]

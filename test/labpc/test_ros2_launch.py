@@ -191,7 +191,8 @@ def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
 def test_can_arguments_reach_the_driver(colcon_ws, launch, launch_file, process):
     """The lab PC's bring-up line without a params file of one's own, where no CAN device exists
     (the test's loopback-only namespace): the driver names exactly the interface and channel of
-    the command line, in one line, and its process ends with exit code 2."""
+    the command line, in one line; the container (autostart) ends with exit code 2, the managed
+    driver of graph.launch.py stays unconfigured (a lifecycle manager's configure failed)."""
     cwd = colcon_ws.new_cwd(f"can_{process}")
     graph = colcon_ws.start(
         launch,
@@ -200,14 +201,20 @@ def test_can_arguments_reach_the_driver(colcon_ws, launch, launch_file, process)
         cwd,
         name=f"can_{process}",
     )
-    graph.wait_for_output(
-        r"\[bam_driver\]: cannot start: cannot open CAN channel main "
-        r"\(interface socketcan, channel can0\): \[Errno \d+\]"
-    )
-    graph.wait_for_output(rf"\[ERROR\] \[{process}-\d+\]: process has died \[pid \d+, exit code 2")
+    why = r"cannot open CAN channel main \(interface socketcan, channel can0\): \[Errno \d+\]"
+    if process == "container":  # autostart in the process: asked to come up, it cannot
+        graph.wait_for_output(rf"\[bam_driver\]: cannot start: {why}")
+        graph.wait_for_output(
+            rf"\[ERROR\] \[{process}-\d+\]: process has died \[pid \d+, exit code 2"
+        )
+        said = r"\[bam_driver\]: cannot start"
+    else:  # the managed driver: the launch's configure fails, the node waits unconfigured
+        graph.wait_for_output(rf"\[bam_driver\]: configure failed: {why}.*; unconfigured \(retry")
+        graph.wait_for_output(r"Failed to make transition 'configure' for LifecycleNode")
+        said = r"\[bam_driver\]: configure failed"
     out = graph.output()
     assert "Traceback" not in out, out[-3000:]
-    assert len(re.findall(r"\[bam_driver\]: cannot start", out)) == 1, out[-3000:]
+    assert len(re.findall(said, out)) == 1, out[-3000:]
     graph.stop()
 
 

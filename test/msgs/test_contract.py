@@ -24,7 +24,7 @@ def test_names_and_order() -> None:
     # the device's topics are relative (resolved in the node's namespace); the ROS-wide ones global
     glob = {Topics.DIAGNOSTICS, Topics.CLOCK, Topics.PARAMETER_EVENTS}
     assert glob == {"/diagnostics", "/clock", "/parameter_events"}
-    assert all(t.startswith("bam/") for t in topics if t not in glob)
+    assert all(t.startswith(("bam/", "bam_driver/")) for t in topics if t not in glob)
     assert NodeNames.virtual_env("viscous") == "bam_ve_viscous"
 
 

@@ -115,7 +115,7 @@ def visualisation(s: LaunchSettings) -> list[Action]:
     def installed(package: str) -> bool:
         try:
             get_package_share_directory(package)
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError):  # OSError: no ament index at all
             return False
         return True
 

@@ -1,7 +1,8 @@
 """The bam graph composed in one process (the ``container`` executable), optionally the recorder.
 
     ros2 launch bam_bringup composed.launch.py [ve:=viscous|coulomb|wall|free|none]
-        [backend:=sim|can] [lockstep:=false] [seed:=0] [driver_params:=FILE]
+        [backend:=sim|can] [lockstep:=false] [seed:=0] [namespace:=NS] [autostart:=true]
+        [rviz:=false] [driver_params:=FILE]
         [controller_params:=FILE] [ve_params:=FILE] [record:=false] [record_out:=DIR]
         [can_interface:=socketcan] [can_channel_main:=can0] [can_channel_ft:=can1] [can_map:=FILE]
 

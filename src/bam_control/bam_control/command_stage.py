@@ -188,6 +188,17 @@ class CommandStage:
         self._log.info(message)
         return message
 
+    def driver_resumed(self) -> str:
+        """The managed driver is active again (after its software stop or a fault reset): while
+        it applied the safe command the PI integrated against a device that did not brake, so
+        the integrators are reset and the command ramps in, as on a re-enable. The message."""
+        self.controller.reset()
+        self.controller.start_ramp()
+        self._since_due = True
+        message = "driver active again: integrators reset, ramping in"
+        self._log.info(message)
+        return message
+
     def set_ve_publishers(self, n: int) -> None:
         """The number of ``/bam/ve/wrench`` publishers in the graph (0: free motion)."""
         if n != self.ve_publishers:

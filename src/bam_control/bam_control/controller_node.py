@@ -43,6 +43,8 @@ from collections.abc import Sequence
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
+from lifecycle_msgs.msg import State as LifecycleStateMsg
+from lifecycle_msgs.msg import TransitionEvent
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -55,7 +57,7 @@ from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, To
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_msgs_py.protections import ProtectionLog, protections_health
-from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_msgs_py.run_node import clock_ns, run_nodes
 
 
@@ -86,6 +88,9 @@ class ControllerNode(Node):
             (WrenchStamped, Topics.VE_WRENCH, self._on_ve),
         ):
             self.create_subscription(msg_type, topic, callback, SENSOR_QOS, raw=True)
+        self.create_subscription(
+            TransitionEvent, Topics.DRIVER_TRANSITIONS, self._on_driver_transition, STATE_QOS
+        )
         self.create_service(SetBool, "~/enable", self._srv_enable)
         self.create_service(Trigger, "~/reset", self._srv_reset)
         # graph query (VE publisher present?) and the stale-sensor check: 20 Hz, steady clock
@@ -121,6 +126,11 @@ class ControllerNode(Node):
         self.stage.set_params(p)
         if self.protections.update(p.weakenings()):
             self._diag.publish_now()
+
+    def _on_driver_transition(self, event: TransitionEvent) -> None:
+        """The driver became active (configure → activate, or activate after a stop)."""
+        if event.goal_state.id == LifecycleStateMsg.PRIMARY_STATE_ACTIVE:
+            self.stage.driver_resumed()
 
     def _srv_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
         resp.message = self.stage.set_enabled(bool(req.data))

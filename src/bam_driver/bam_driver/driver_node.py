@@ -228,6 +228,17 @@ class DriverNode(LifecycleNode):
         """The lifecycle's current state label (``unconfigured``, ``configuring``, ...)."""
         return str(self._state_machine.current_state[1])
 
+    @property
+    def commanding_state(self) -> str:
+        """The primary state as far as the device is concerned (what ``<driver>: state`` says,
+        also while a transition runs): ``active`` (commands applied), ``inactive`` (loop
+        running, safe command), ``unconfigured`` (no backend, or the fault hold), ``finalized``."""
+        if self._active:
+            return "active"
+        if self.core is None or self._hold:
+            return "finalized" if self.lifecycle_state == "finalized" else "unconfigured"
+        return "inactive"
+
     def start(self) -> None:
         """Called by run_nodes once the executor has the node: with ``autostart`` configure and
         activate (a configure that fails says why and leaves the node unconfigured, as any
@@ -646,7 +657,7 @@ class DriverNode(LifecycleNode):
                 "last_error": self.last_error,
                 **self._latency.snapshot("latency"),
             },
-            lifecycle=self.lifecycle_state,
+            lifecycle=self.commanding_state,
         )
 
     def _commander(self) -> Any:

@@ -84,6 +84,11 @@ class Topics:
     PARAMETER_EVENTS: Final[str] = "/parameter_events"
     """rcl_interfaces/ParameterEvent (:data:`PARAMETER_EVENT_TYPE`): every node's parameter
     declarations and changes; the recorder records it beside :data:`TOPIC_TYPES`."""
+    DRIVER_TRANSITIONS: Final[str] = "bam_driver/transition_event"
+    """lifecycle_msgs/TransitionEvent: the managed driver's state changes (what
+    ``rclpy.lifecycle`` publishes on ``~/transition_event`` of the node named
+    :attr:`NodeNames.DRIVER`); the controller resets its integrators when the driver is active
+    again. Not part of a session's bag (the driver's status carries its lifecycle state)."""
     RECORDER_PROGRESS: Final[str] = "bam/recorder/progress"
     """builtin_interfaces/Time: the newest sample stamp a recorder has written on every live
     stream (a lockstep driver never runs more than ``lockstep_recorder_window_s`` ahead of it);
@@ -131,12 +136,15 @@ def namespace_of(namespace: str) -> str:
     Raises ContractError for a name ROS would refuse (tokens of letters, digits and ``_``, not
     starting with a digit)."""
     ns = "/" + namespace.strip("/")
-    for token in ns.strip("/").split("/"):
-        if (token and not (token[0].isalpha() or token[0] == "_")) or not all(
-            c.isalnum() or c == "_" for c in token
+    tokens = ns.strip("/").split("/") if ns != "/" else []
+    for token in tokens:
+        if not (
+            token
+            and (token[0].isalpha() or token[0] == "_")
+            and all(c.isascii() and (c.isalnum() or c == "_") for c in token)
         ):
             raise ContractError(
-                f"namespace {namespace!r}: each part must be letters, digits and _ "
+                f"namespace {namespace!r}: each part must be ASCII letters, digits and _ "
                 "(not starting with a digit)"
             )
     return ns
