@@ -111,12 +111,19 @@ def _deterministic(doc: dict) -> dict:
 @pytest.mark.slow
 def test_two_lockstep_demos_of_a_seed_give_the_same_metrics(sim_demo, tmp_path, ros_domain_id):
     """The switch is scheduled for a device-time instant and the lockstep run ends at one:
-    the same seed gives the same segments, metrics, passivity audit and guard figures."""
+    the same seed gives the same segments, metrics, passivity audit and guard figures, in the
+    root namespace and under ``--namespace left``."""
     out, by_mode, _ = sim_demo
-    again, _ = _demo(tmp_path / "again", ros_domain_id)
+    # The second one in a namespace: the graph under /left is the same graph (its bag holds the
+    # /left/bam/... names, the analysis finds the one graph).
+    again, _ = _demo(tmp_path / "again", ros_domain_id, "--namespace", "left")
     assert again == by_mode
     first = json.loads((out / "metrics.json").read_text())
     second = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    assert "/left/bam/joint_states" in second["counts"], second["counts"]
+    assert second["recording"].pop("namespace") == "/left"
+    first["recording"].pop("namespace")
+    second["counts"] = {k.removeprefix("/left"): v for k, v in second["counts"].items()}
     assert _deterministic(first) == _deterministic(second)
     segs = first["segments"]
     assert [s["control"] for s in segs] == ["off", "on"]

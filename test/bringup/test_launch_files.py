@@ -246,3 +246,21 @@ def test_which_arguments_need_an_index(tmp_path):
     other = tmp_path / "mine.launch.py"
     other.write_text("")
     assert not needs_index(str(other))
+
+
+def test_params_files_are_keyed_into_the_namespace(tmp_path):
+    """ROS matches a params file's node key against the fully qualified name: under
+    namespace:=left a file keyed ``bam_controller`` would not apply (measured: a task node in
+    /left kept its default rate_hz). The launch files give each node a copy keyed
+    ``/left/bam_controller``; in the root the file itself."""
+    import yaml
+
+    from bam_bringup.launch_nodes import params_file
+
+    s = resolve({"namespace": "left"})
+    out = Path(params_file(s, s.controller_params))
+    doc = yaml.safe_load(out.read_text(encoding="utf-8"))
+    original = yaml.safe_load(s.controller_params.read_text(encoding="utf-8"))
+    assert doc == {f"/left/{k}": v for k, v in original.items()}
+    root = resolve({})
+    assert params_file(root, root.controller_params) == str(root.controller_params)

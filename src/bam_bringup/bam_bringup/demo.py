@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from bam_bringup.processes import ChildProcesses
+from bam_bringup.processes import ChildProcesses, keyed_params, namespace_args
 from bam_experiments.commands.progress import Progress as ProgressBar
 from bam_msgs_py.config import config_file, executable
 from bam_msgs_py.names import Executables, NodeNames
@@ -88,6 +88,8 @@ class DemoOptions:
     """backend can: sim_firmware's ports (main, ft) on 127.0.0.1."""
     transport: str = "remote"
     """backend can: sim_firmware's loopback transport, remote (python-can-remote) or socketcand."""
+    namespace: str = "/"
+    """The graph's namespace (``--namespace``): every process's nodes, topics and ``/clock``."""
 
     @property
     def lockstep(self) -> bool:
@@ -154,13 +156,14 @@ def write_trial_files(opts: DemoOptions) -> tuple[Path, Path]:
         NodeNames.TASK: {"ros__parameters": {"sim_config": str(sim_path), "use_sim_time": lock}},
     }
     params_path = opts.out / "trial_params.yaml"
+    params = keyed_params(params, opts.namespace)
     params_path.write_text(yaml.safe_dump(params, sort_keys=False), encoding="utf-8")
     return sim_path, params_path
 
 
 def graph_commands(opts: DemoOptions, params_path: Path) -> list[tuple[str, list[str]]]:
     """(name, argv) of the graph's processes for the chosen layout."""
-    pf = ["--ros-args", "--params-file", str(params_path)]
+    pf = ["--ros-args", "--params-file", str(params_path), *namespace_args(opts.namespace)]
     if opts.layout == "composed":
         lock = ["--lockstep"] if opts.lockstep else []
         return [
@@ -280,13 +283,14 @@ def run_demo(opts: DemoOptions) -> int:
                 "--ros-args",
                 "-p",
                 f"use_sim_time:={'true' if opts.lockstep else 'false'}",
+                *namespace_args(opts.namespace),
             ],
         )
         for name, argv in graph:
             procs.start(name, argv)
         from bam_bringup.demo_operator import DemoOperator  # rclpy: only once the graph runs
 
-        op = DemoOperator()
+        op = DemoOperator(namespace=opts.namespace)
         deadline = time.monotonic() + opts.time_limit_s
         # The switch is scheduled now, ahead of its device time: the controller steps the first
         # sample stamped after duration_s in mode on, whenever this request arrived.

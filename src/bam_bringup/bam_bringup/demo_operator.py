@@ -22,7 +22,7 @@ from sensor_msgs.msg import JointState
 
 from bam_msgs_py.convert import ns_to_stamp
 from bam_msgs_py.diagnostics import dict_status
-from bam_msgs_py.names import NodeNames, Topics
+from bam_msgs_py.names import NodeNames, Topics, label_in, namespace_of, resolve
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
 from bam_msgs_py.run_node import BackgroundSpinner
 from bam_msgs_py.study_marks import STATUS_NAME as MARK_STATUS
@@ -36,22 +36,29 @@ class DemoOperator:
     """Node ``bam_demo`` in its own context, spun in a background thread. ``sim_time_s`` is the
     device time (s): ``/clock`` in lockstep, else the actuator-state stamps since the first one."""
 
-    def __init__(self, name: str = "bam_demo") -> None:
+    def __init__(self, name: str = "bam_demo", namespace: str = "/") -> None:
+        self.namespace = namespace_of(namespace)
+        """The graph's namespace: its topics, its nodes' services, its nodes' statuses."""
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, namespace=self.namespace, context=self.context)
+        if self.namespace != "/":  # the graph's device time is on its own /clock
+            self._clock_topic = resolve(Topics.CLOCK.lstrip("/"), self.namespace)
+        else:
+            self._clock_topic = Topics.CLOCK
         self.sim_time_s = 0.0
         self.stamp_ns: int | None = None
         """The newest device time seen (ns, the samples' clock): ``/clock`` in lockstep, the
         actuator-state stamps in real time; None before the first."""
         self.statuses: dict[str, dict[str, str]] = {}
-        """The latest values of every ``/diagnostics`` status, by name."""
+        """The latest values of every ``/diagnostics`` status of the graph's nodes, by name
+        (without the namespace: ``bam_driver: loop``)."""
         self._marks = self.node.create_publisher(DiagnosticArray, Topics.STUDY_TRIAL, STATE_QOS)
         self.driver_ended = False
         """The lockstep driver has answered its last sample (``lockstep_end_s``) and holds."""
         self._t0_ns: int | None = None
         self._clocked = False
-        self.node.create_subscription(Clock, Topics.CLOCK, self._on_clock, SENSOR_QOS)
+        self.node.create_subscription(Clock, self._clock_topic, self._on_clock, SENSOR_QOS)
         self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state, STATE_QOS)
         self.node.create_subscription(
             DiagnosticArray, Topics.DIAGNOSTICS, self._on_diagnostics, STATE_QOS
@@ -78,9 +85,12 @@ class DemoOperator:
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:
+            name = label_in(status.name, self.namespace)
+            if name is None:  # another graph's node
+                continue
             values = {kv.key: kv.value for kv in status.values}
-            self.statuses[status.name] = values
-            if status.name == f"{NodeNames.DRIVER}: loop" and values.get("ended") == "true":
+            self.statuses[name] = values
+            if name == f"{NodeNames.DRIVER}: loop" and values.get("ended") == "true":
                 self.driver_ended = True
 
     def device_stamp_s(
@@ -155,7 +165,7 @@ class DemoOperator:
         )
         result = self._call(
             SetParametersAtomically,
-            f"/{node_name}/set_parameters_atomically",
+            f"{resolve(node_name, self.namespace)}/set_parameters_atomically",
             req,
             timeout_s,
             resend_after_s=RESEND_AFTER_S,  # setting the same values twice is harmless

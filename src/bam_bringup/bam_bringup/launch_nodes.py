@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from pathlib import Path
 
 from launch import LaunchContext, LaunchDescription
 from launch.actions import (
@@ -56,6 +57,29 @@ def node(executable: tuple[str, str], s: LaunchSettings | None = None, **kwargs:
         **_namespaced(s),
         **kwargs,
     )
+
+
+def params_file(s: LaunchSettings, path: Path) -> str:
+    """The params file to give a node of the graph: ``path`` itself in the root namespace; else
+    a copy whose node keys (``bam_controller:``) are put in the namespace (``/left/
+    bam_controller:``): ROS matches a params file's key against the node's fully qualified
+    name, so a file keyed for the root would silently not apply under ``namespace:=left``."""
+    if s.namespace == "/":
+        return str(path)
+    import tempfile
+
+    import yaml
+
+    doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    keyed = {
+        (k if str(k).startswith("/") else resolve_topic(str(k), s.namespace)): v
+        for k, v in doc.items()
+    }
+    folder = Path(tempfile.gettempdir()) / f"bam-launch-{os.getpid()}"
+    folder.mkdir(exist_ok=True)
+    out = folder / f"{s.namespace.strip('/').replace('/', '_')}-{path.name}"
+    out.write_text(yaml.safe_dump(keyed, sort_keys=False), encoding="utf-8")
+    return str(out)
 
 
 def _namespaced(s: LaunchSettings | None) -> dict[str, object]:

@@ -45,3 +45,25 @@ class ChildProcesses:
 
     def log(self, name: str) -> str:
         return (self.log_dir / f"{name}.log").read_text(encoding="utf-8", errors="replace")
+
+
+def namespace_args(namespace: str) -> list[str]:
+    """The ``--ros-args`` rules that put a bam process's nodes in ``namespace`` (every bam name
+    is relative, so its topics follow) and its ``/clock`` with them, as the launch files do; none
+    for the root."""
+    from bam_msgs_py.names import namespace_of
+
+    ns = namespace_of(namespace)
+    if ns == "/":
+        return []
+    return ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
+
+
+def keyed_params(params: dict[str, object], namespace: str) -> dict[str, object]:
+    """A params file's mapping with its node keys in ``namespace`` (ROS matches the key against
+    the node's fully qualified name)."""
+    from bam_msgs_py.names import namespace_of, resolve
+
+    if namespace_of(namespace) == "/":
+        return params
+    return {resolve(k, namespace): v for k, v in params.items()}

@@ -47,7 +47,7 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from bam_bringup.processes import ChildProcesses
+from bam_bringup.processes import ChildProcesses, keyed_params, namespace_args
 from bam_experiments.commands.progress import Progress as ProgressBar
 from bam_experiments.study import Condition, PlannedTrial, Progress, Study, plan
 from bam_msgs_py.config import config_file, executable
@@ -82,6 +82,9 @@ class StudyOptions:
     """Lockstep at most this many times real time (0: as fast as the graph answers)."""
     sim_config: str | None = None
     """A YAML overriding config/sim.yaml sections (the plant, operator and protocol)."""
+    namespace: str = "/"
+    """The graph's namespace (``--namespace``): the processes it starts, the operator, and the
+    graph ``--attach`` joins."""
     prio: int = 0
     """Real time: SCHED_FIFO ``prio`` for the driver's loop thread and ``prio`` − 10 for every
     process it starts (``BAM_RT_PRIORITY``), where the machine grants it; 0: normal scheduling."""
@@ -125,13 +128,14 @@ def graph_files(study: Study, opts: StudyOptions, first: Condition) -> Path:
         NodeNames.TASK: {"ros__parameters": {"sim_config": str(sim_path), "use_sim_time": lock}},
     }
     path = opts.out / "study_params.yaml"
+    params = keyed_params(params, opts.namespace)
     path.write_text(yaml.safe_dump(params, sort_keys=False), encoding="utf-8")
     return path
 
 
 def graph_commands(study: Study, opts: StudyOptions, params: Path) -> list[tuple[str, list[str]]]:
     """(name, argv) of the graph's processes (no VE: the trials bring theirs)."""
-    pf = ["--ros-args", "--params-file", str(params)]
+    pf = ["--ros-args", "--params-file", str(params), *namespace_args(opts.namespace)]
     if study.layout == "composed":
         lock = ["--lockstep"] if study.lockstep else []
         argv = [executable(*Executables.CONTAINER), "--ve", "none", *lock, "--seed", str(opts.seed)]
@@ -143,10 +147,11 @@ def graph_commands(study: Study, opts: StudyOptions, params: Path) -> list[tuple
     ]
 
 
-def ve_command(cond: Condition, lockstep: bool) -> list[str]:
+def ve_command(cond: Condition, lockstep: bool, namespace: str = "/") -> list[str]:
     """``<kind> --ros-args -p ...``: the trial's VE node process with its parameters."""
     assert cond.ve_kind is not None
     args = [executable(*Executables.virtual_env(cond.ve_kind)), "--ros-args"]
+    args += namespace_args(namespace)
     args += ["--params-file", str(config_file("ve.yaml"))]
     for k, v in {**cond.ve_params, "use_sim_time": lockstep}.items():
         args += ["-p", f"{k}:={json.dumps(v) if not isinstance(v, str) else v}"]
@@ -220,7 +225,7 @@ class _Runner:
             self._ve = None
         if c.ve_kind is not None:
             self._ve = f"ve-{t.index + 1:02d}-{c.ve_kind}"
-            self.procs.start(self._ve, ve_command(c, self.study.lockstep))
+            self.procs.start(self._ve, ve_command(c, self.study.lockstep, self.opts.namespace))
         want = 0 if c.ve_kind is None else 1
         vename = None if c.ve_kind is None else f"{NodeNames.virtual_env(c.ve_kind)}: state"
 
@@ -388,7 +393,8 @@ def run_study(study: Study, opts: StudyOptions) -> int:
     runner: _Runner | None = None
     codes: dict[str, int] = {}
     try:
-        rec = [executable(*Executables.RECORDER), "--out", str(bag), "--ros-args", "-p"]
+        rec = [executable(*Executables.RECORDER), "--out", str(bag), "--ros-args"]
+        rec += [*namespace_args(opts.namespace), "-p"]
         procs.start("recorder", [*rec, f"use_sim_time:={'true' if study.lockstep else 'false'}"])
         if not opts.attach:
             params = graph_files(study, opts, first.condition)
@@ -397,7 +403,7 @@ def run_study(study: Study, opts: StudyOptions) -> int:
                 names.append(name)
         from bam_bringup.demo_operator import DemoOperator  # rclpy: only once the graph runs
 
-        op = DemoOperator("bam_study")
+        op = DemoOperator("bam_study", namespace=opts.namespace)
         runner = _Runner(study, opts, op, procs, [*names, "recorder"], stop, progress)
         runner.run(trials)
     except (StudyInterrupted, InterruptedError):

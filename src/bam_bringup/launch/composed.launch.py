@@ -16,7 +16,7 @@ there is no lifecycle node action for a process of several nodes.
 from launch import LaunchDescription
 
 from bam_bringup.launch_args import LaunchSettings
-from bam_bringup.launch_nodes import description, node, recorder, visualisation
+from bam_bringup.launch_nodes import description, node, params_file, recorder, visualisation
 from bam_msgs_py.names import Executables
 
 
@@ -30,7 +30,10 @@ def _container(s: LaunchSettings) -> list[object]:
         Executables.CONTAINER,
         s,
         arguments=flags,
-        parameters=[str(s.driver_params), str(s.controller_params), str(s.ve_params), driver],
+        parameters=[
+            *(params_file(s, f) for f in (s.driver_params, s.controller_params, s.ve_params)),
+            driver,
+        ],
     )
     return [container, *recorder(s), *visualisation(s)]
 

@@ -19,20 +19,31 @@ themselves (:mod:`bam_bringup.launch_nodes`).
 from launch import LaunchDescription
 
 from bam_bringup.launch_args import LaunchSettings
-from bam_bringup.launch_nodes import description, driver, node, recorder, visualisation
+from bam_bringup.launch_nodes import (
+    description,
+    driver,
+    node,
+    params_file,
+    recorder,
+    visualisation,
+)
 from bam_msgs_py.names import Executables
 
 
 def _graph(s: LaunchSettings) -> list[object]:
     sim_time = {"use_sim_time": s.lockstep}
     nodes = [
-        *driver(s, [str(s.driver_params), s.driver_parameters()]),
-        node(Executables.CONTROLLER, s, parameters=[str(s.controller_params), sim_time]),
+        *driver(s, [params_file(s, s.driver_params), s.driver_parameters()]),
+        node(Executables.CONTROLLER, s, parameters=[params_file(s, s.controller_params), sim_time]),
         node(Executables.TASK, s, parameters=[sim_time]),
     ]
     if s.ve != "none":
         nodes.append(
-            node(Executables.virtual_env(s.ve), s, parameters=[str(s.ve_params), sim_time])
+            node(
+                Executables.virtual_env(s.ve),
+                s,
+                parameters=[params_file(s, s.ve_params), sim_time],
+            )
         )
     return [*nodes, *recorder(s), *visualisation(s)]
 

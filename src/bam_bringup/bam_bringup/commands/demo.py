@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from bam_experiments.commands import BAG_ANALYSIS_BYTES_PER_PERIOD, Duration, out_dir
+from bam_experiments.commands import (
+    BAG_ANALYSIS_BYTES_PER_PERIOD,
+    Duration,
+    namespace_arg,
+    out_dir,
+)
 from bam_sim.firmware.loopback import add_transport_argument
 
 MIN_DURATION_S = 5.0
@@ -86,6 +91,13 @@ def register(subparsers: Any) -> None:
         default=54721,
         help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)",
     )
+    p.add_argument(
+        "--namespace",
+        type=namespace_arg,
+        default="/",
+        help="run the graph under this ROS namespace (e.g. left: /left/bam/...), beside another "
+        "graph in the same domain (default: the root)",
+    )
     p.set_defaults(func=run)
 
 
@@ -108,5 +120,6 @@ def run(args: argparse.Namespace) -> int:
             realtime=args.realtime,
             can_port=args.can_port,
             transport=args.transport,
+            namespace=args.namespace,
         )
     )

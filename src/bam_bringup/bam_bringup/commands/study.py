@@ -8,7 +8,7 @@ import datetime as dt
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import error, out_dir
+from bam_experiments.commands import error, namespace_arg, out_dir
 
 
 def register(subparsers: Any) -> None:
@@ -68,6 +68,13 @@ def register(subparsers: Any) -> None:
         help="SCHED_FIFO priority of the driver's loop thread (every other process: PRIO - 10) "
         "where the machine grants it (default 0: normal scheduling)",
     )
+    p.add_argument(
+        "--namespace",
+        type=namespace_arg,
+        default="/",
+        help="run the graph under this ROS namespace (e.g. left: /left/bam/...), beside another "
+        "graph in the same domain (default: the root)",
+    )
     p.set_defaults(func=run)
 
 
@@ -111,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
                 max_speed=args.max_speed,
                 sim_config=args.sim_config,
                 prio=args.prio,
+                namespace=args.namespace,
             ),
         )
     except StudyError as exc:

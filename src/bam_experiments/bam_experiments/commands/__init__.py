@@ -183,3 +183,14 @@ def add_trial_options(parser: Any, duration_s: float, seed: int, outputs: str) -
     parser.add_argument("--seed", type=int, default=seed, help="simulation seed")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--out", type=out_dir, default=None, help=f"directory for {outputs}")
+
+
+def namespace_arg(text: str) -> str:
+    """argparse type of ``--namespace``: the absolute ROS namespace (``left`` → ``/left``), or
+    the one-line reason ROS would refuse it."""
+    from bam_msgs_py.names import ContractError, namespace_of
+
+    try:
+        return namespace_of(text)
+    except ContractError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

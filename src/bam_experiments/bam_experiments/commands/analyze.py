@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import checked_out_dir, error, out_dir
+from bam_experiments.commands import checked_out_dir, error, namespace_arg, out_dir
 
 
 def register(subparsers: Any) -> None:
@@ -40,6 +40,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--namespace",
+        type=namespace_arg,
         default=None,
         help="the graph to analyse in a bag of several (namespace:=left graphs recorded "
         "together; default: the one graph the bag holds)",
