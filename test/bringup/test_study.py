@@ -47,12 +47,12 @@ def _marks(bag: Path) -> list[dict[str, str]]:
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
-    from bam_msgs_py.names import Topics
+    from bam_msgs_py.names import Topics, resolve
 
     ts = get_typestore(Stores.ROS2_JAZZY)
     out = []
     with Reader(bag) as reader:
-        cons = [c for c in reader.connections if c.topic == Topics.STUDY_TRIAL]
+        cons = [c for c in reader.connections if c.topic == resolve(Topics.STUDY_TRIAL)]
         for c, _t, raw in reader.messages(connections=cons):
             msg = ts.deserialize_cdr(raw, c.msgtype)
             out.append({kv.key: kv.value for kv in msg.status[0].values})

@@ -10,6 +10,7 @@ from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import StoragePlugin
 from rosbags.typesys import Stores, get_typestore
 
+from bam_msgs_py.names import bag_topic_keys, resolve
 from bam_session.session_bag import header_stamp_ns
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -33,13 +34,15 @@ def rewrite_bag(
     """``src`` rewritten to ``dst`` (``storage`` "sqlite3", rosbag2 version 8, as ``ros2 bag
     record`` leaves it, or "mcap"), without bam's metadata (no custom data); messages for which
     ``drop(topic, header stamp or None)`` is true left out, ``add`` (topic, type, bag time,
-    serialized message) put in, in time order."""
+    serialized message) put in, in time order. Topics are the contract's names
+    (:class:`~bam_msgs_py.names.Topics`), resolved in the bag's one graph's namespace."""
     plugin = StoragePlugin.SQLITE3 if storage == "sqlite3" else StoragePlugin.MCAP
-    extra = sorted(add, key=lambda x: x[2])
     with (
         Reader(src) as reader,
         Writer(dst, version=8 if storage == "sqlite3" else 9, storage_plugin=plugin) as writer,
     ):
+        ns, keys = bag_topic_keys({c.topic for c in reader.connections})
+        extra = sorted(((resolve(t, ns), *rest) for t, *rest in add), key=lambda x: x[2])
         conns = {}
         for c in reader.connections:
             conns[c.topic] = writer.add_connection(c.topic, c.msgtype, typestore=STORE)
@@ -51,7 +54,7 @@ def rewrite_bag(
             while k < len(extra) and extra[k][2] <= ts:
                 writer.write(conns[extra[k][0]], extra[k][2], extra[k][3])
                 k += 1
-            if drop is not None and drop(conn.topic, _stamp(raw)):
+            if drop is not None and drop(keys.get(conn.topic, conn.topic), _stamp(raw)):
                 continue
             writer.write(conns[conn.topic], ts, raw)
         for topic, _type, t, raw in extra[k:]:

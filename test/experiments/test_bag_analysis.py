@@ -11,7 +11,7 @@ import pytest
 from bam_experiments.bag_analysis import analyze_bag, identify_bag, write_report
 from bam_experiments.cli import main
 from bam_experiments.protocols import _field_metrics, _friction_metrics, _trial_sim
-from bam_msgs_py.names import Topics
+from bam_msgs_py.names import Topics, resolve
 
 # The bags are written like the recorder writes them: rclpy serializes the messages.
 pytestmark = pytest.mark.ros
@@ -132,10 +132,10 @@ def test_independent_reader_counts(viscous_bag, viscous_traces):
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         for _s, channel, _m, msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            if first is None and channel.topic == Topics.JOINT_STATES:
+            if first is None and channel.topic == resolve(Topics.JOINT_STATES):
                 first = msg
     for topic in (Topics.JOINT_STATES, Topics.WRENCH, Topics.VE_WRENCH, Topics.COMMAND):
-        assert counts[topic] == n, topic
+        assert counts[resolve(topic)] == n, topic
     assert counts[Topics.DIAGNOSTICS] >= 8
     assert list(first.name) == ["yaw", "pitch", "linear"]
     np.testing.assert_array_equal(first.position, viscous_traces["off"].q_meas[0])
@@ -536,7 +536,7 @@ def test_identify_accepts_the_friction_trial_and_says_what_it_cannot_see(
         conns = {
             c.id: writer.add_connection(c.topic, c.msgtype, typestore=store)
             for c in reader.connections
-            if c.topic != Topics.COMMAND
+            if c.topic != resolve(Topics.COMMAND)
         }
         for conn, ts, raw in reader.messages():
             if conn.id in conns:

@@ -104,3 +104,33 @@ def test_a_software_stop_of_the_driver_is_a_segment_of_its_own():
     ]
     assert segs[1].starts == ["driver inactive (software stop: safe command)"]
     assert segs[2].starts == ["driver active (commands resumed)"]
+
+
+def test_the_driver_start_up_is_not_a_stop():
+    """The samples between configure and the first activate (the safe command, a few ms) are
+    said in a note, not cut into a segment of their own."""
+    s = _stamps(3000)
+    ctl = _statuses(s, 1000, "bam_controller: state", {"mode": "on", "enabled": "true"})
+    start = [(int(s[0]), {"bam_driver: state": {"lifecycle": "inactive"}})]
+    active = {"lifecycle": "active", "lifecycle_since_ns": str(int(s[12]))}
+    diags = ctl + start + _statuses(s, 1000, "bam_driver: state", active, 20)
+    segs, _how, notes = segment_session(Evidence(s, MS, sorted(diags, key=lambda d: d[0])))
+    assert [(g.start, g.stop, g.control) for g in segs] == [(0, 3000, "on")]
+    assert notes == [
+        "the first 12 samples precede the driver's activation (start-up: the safe command); "
+        "counted in the first segment"
+    ]
+
+
+def test_a_start_up_status_stamped_after_the_first_active_sample_is_no_stop():
+    """Measured under load: the configure-time status (no since stamp: its node-clock stamp)
+    came 0.9 ms after the first sample, which the activate's since stamp names. Statuses are
+    taken in the order published, not sorted against the samples' stamps."""
+    s = _stamps(3000)
+    ctl = _statuses(s, 1000, "bam_controller: state", {"mode": "on", "enabled": "true"})
+    start = [(int(s[0]) + 900_000, {"bam_driver: state": {"lifecycle": "inactive"}})]
+    active = {"lifecycle": "active", "lifecycle_since_ns": str(int(s[0]))}
+    diags = ctl + start + _statuses(s, 1000, "bam_driver: state", active, 7)
+    segs, _how, notes = segment_session(Evidence(s, MS, sorted(diags, key=lambda d: d[0])))
+    assert [(g.start, g.stop, g.control, g.driver) for g in segs] == [(0, 3000, "on", "active")]
+    assert notes == []

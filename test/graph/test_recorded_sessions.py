@@ -46,7 +46,7 @@ def test_a_recorded_ve_swap_is_analysed_per_ve(launch, ros_context, tmp_path):
     segs = result["segments"]
     fields = [s for s in segs if s["ve"]["kind"] != "free"]
     assert [s["ve"]["kind"] for s in fields] == ["viscous", "coulomb"], [
-        (s["ve"], s["starts"], s["n_samples"]) for s in segs
+        (s["ve"]["kind"], s["control"], s["starts"], s["n_samples"]) for s in segs
     ]
     assert fields[0]["ve"]["kind_source"] == "/diagnostics (bam_ve_viscous status)"
     assert fields[1]["ve"]["kind_source"] == "/diagnostics (bam_ve_coulomb status)"

@@ -54,7 +54,7 @@ def test_second_publisher_and_wrong_commander_are_refused(launch, ros_context):
     ctrl.stop()
     impostor = launch.python(ROGUE, "impostor")
     bad = diag.wait(CMD, lambda v: v["refusing"] == "true" and v["publishers"] == "/impostor")
-    assert "not the expected commander bam_controller" in bad["reason"]
+    assert "not the expected commander /bam_controller" in bad["reason"]
     assert bad["commander_faults"] == "2"
     acts.clear()
     acts.wait_for_count(20)

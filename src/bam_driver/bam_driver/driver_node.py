@@ -44,7 +44,9 @@ ends in ErrorProcessing and then *unconfigured*, the fault named in ``<driver>: 
 closed bus would leave a CAN device to its own watchdogs); ``configure`` is the reset (the
 backend's start-up runs again; ``~/reset`` does configure and activate in one call). With
 ``autostart`` (default true: ``ros2 run``) the node configures and activates itself at start;
-the launch files set it false and drive the transitions with launch_ros lifecycle events.
+the launch files set it false and drive the transitions with launch_ros lifecycle events. In
+lockstep the first step also waits for the first activate, so the device time starts with the
+first command that is applied, whenever the activate came (a run stays reproducible).
 
 Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): the
 shutdown transition: stop the loop, apply the safe command (motor 0) to the backend, close it.
@@ -90,7 +92,7 @@ from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_msgs_py.protections import ProtectionLog, protections_health
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS, SWITCH_QOS
 from bam_msgs_py.rt_loop import RtLoop
-from bam_msgs_py.run_node import clock_ns, run_nodes, startup_of
+from bam_msgs_py.run_node import STARTUP_ERRORS, clock_ns, run_nodes, startup_of
 from bam_msgs_py.settings import merge
 from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
 from bam_msgs_py.target_switch import TargetSwitch
@@ -124,6 +126,7 @@ class DriverNode(LifecycleNode):
             p = self._params.value
         self._autostart = s.autostart
         self._open_error = ""  # why the last configure could not open the backend
+        self._open_exc: BaseException | None = None
         self.backend: Any = None  # opened by configure
         self.core: DriverCore | None = None
         self.requests: CoreRequests | None = None
@@ -131,6 +134,7 @@ class DriverNode(LifecycleNode):
         self._hold = False  # unconfigured after a fault: backend open, loop sending safe commands
         self.commands_refused_inactive = 0
         self._mark_pending: bool | None = None  # a transition's first cycle is still to come
+        self._ever_active = False  # lockstep: the first step waits for the first activate
         self._mark_cycles = 0  # the driver's cycle count at that transition
         self.lifecycle_since_ns = 0
         """Stamp of the first sample in the present commanding state (active or not)."""
@@ -250,8 +254,8 @@ class DriverNode(LifecycleNode):
             )
             return
         self.trigger_configure()
-        if self._open_error:  # asked to come up and cannot: the process says why, exits 2
-            raise StartupError(self._open_error)
+        if self._open_exc is not None:  # asked to come up and cannot: one line, exit 2
+            raise self._open_exc
         if self.lifecycle_state == "inactive":
             self.trigger_activate()
 
@@ -309,9 +313,11 @@ class DriverNode(LifecycleNode):
             self.get_logger().info(f"configured: fault reset ({why})")
             return TransitionCallbackReturn.SUCCESS
         self._open_error = ""
+        self._open_exc = None
         try:
             self.backend = make_backend(self._settings.value, log=self.get_logger().info)
         except Exception as exc:  # a bus or file that cannot be opened
+            self._open_exc = exc if isinstance(exc, STARTUP_ERRORS) else StartupError(str(exc))
             self._open_error = " ".join(str(exc).split()) or type(exc).__name__
             self.last_error = f"configure failed: {self._open_error}"
             if not self._autostart:  # a lifecycle manager's configure: stay, say how to retry
@@ -418,6 +424,7 @@ class DriverNode(LifecycleNode):
         self._mark_cycles = 0 if self.core is None else self.core.counters["cycles"]
         self._mark_pending = active
         self._active = active
+        self._ever_active = self._ever_active or active
 
     def _start_loop(self) -> None:
         if self.lockstep:
@@ -440,7 +447,8 @@ class DriverNode(LifecycleNode):
         self._loop.stop()
         if self.core is not None:
             self.core.close()  # DriverCore: safe command to the backend, then close it
-            self.get_logger().info("safe command applied (motor 0), backend closed")
+            what = "stopped" if self._closed else "cleaned up"
+            self.get_logger().info(f"{what}: safe command applied (motor 0), backend closed")
         self.core = None
         self.requests = None
         self.backend = None
@@ -493,7 +501,6 @@ class DriverNode(LifecycleNode):
             self._teardown()
         self._helper.close()
         self._helper.destroy_node()
-        self.get_logger().info("stopped: finalized")
 
     # ------------------------------------------------------------------ command input
     def _check_commanders(self) -> None:
@@ -605,6 +612,8 @@ class DriverNode(LifecycleNode):
         """The lockstep start-up hold: a recorder has written the sample stamped ``stamp_ns``
         on every stream it expects (its progress), or none is waited for
         (``lockstep_wait_recorder`` false) and none is matched on ``/bam/recorder/progress``."""
+        if not self._ever_active:  # the first step waits for the first activate (module doc)
+            return False
         rec = self.gate.recorded_ns
         if rec is not None and rec >= stamp_ns:
             return True

@@ -80,7 +80,7 @@ from bam_experiments.segmentation import (
     segment_session,
     ve_statuses,
 )
-from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, NodeNames, Topics
+from bam_msgs_py.names import ACTUATOR_NAMES, JOINT_NAMES, NodeNames, Topics, resolve
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_session.bag_arrays import (
     BagArrays,
@@ -174,6 +174,12 @@ class SessionData:
     parameter_events: list[ParameterChange] = field(default_factory=list)
     streams: dict[str, Any] = field(default_factory=dict)
     """Per stream: received, missing and why (:func:`stream_losses`), left out."""
+    namespace: str = "/"
+    """The graph's namespace in the bag (the topics' names in messages: :meth:`topic`)."""
+
+    def topic(self, name: str) -> str:
+        """A contract topic as the bag names it (``/bam/command``; ``/left/bam/command``)."""
+        return resolve(name, self.namespace)
 
 
 VE_HOLD_S = 0.05
@@ -231,7 +237,7 @@ def controller_commands(cmd: Stream, js_stamps: NDArray[np.int64]) -> tuple[Stre
     return _subset(cmd, first), left
 
 
-def _left_out_note(topic: str, left: Mapping[str, int]) -> str | None:
+def _left_out_note(topic: str, left: Mapping[str, int], namespace: str = "/") -> str | None:
     """One sentence on what the analysis left out of a stream."""
     parts = []
     if left.get("shape"):
@@ -250,7 +256,7 @@ def _left_out_note(topic: str, left: Mapping[str, int]) -> str | None:
         if topic == Topics.COMMAND and (left.get("unanswered") or left.get("second"))
         else ""
     )
-    return f"left out {total} {topic} messages{who}: " + ", ".join(parts)
+    return f"left out {total} {resolve(topic, namespace)} messages{who}: " + ", ".join(parts)
 
 
 def stream_losses(
@@ -368,7 +374,8 @@ def load_session_data(
     js = bag.streams[Topics.JOINT_STATES]
     if js.valid is not None and not np.any(js.valid):
         raise BagError(
-            f"{path}: {Topics.JOINT_STATES} is not a bam joint state (no message has the names "
+            f"{path}: {resolve(Topics.JOINT_STATES, bag.namespace)} is not a bam joint state "
+            "(no message has the names "
             f"{list(JOINT_NAMES)} with 3 positions and 3 velocities)"
         )
     left: dict[str, dict[str, int]] = {}
@@ -410,7 +417,9 @@ def load_session_data(
             s = _subset(s, s.valid)
         if s is None or s.fields.get(fname) is None or s.fields[fname].shape[1] != width:
             if topic == Topics.WRENCH and need_wrench:
-                raise BagError(f"{path}: {topic} has no usable force samples")
+                raise BagError(
+                    f"{path}: {resolve(topic, bag.namespace)} has no usable force samples"
+                )
             cols[topic] = None
             continue
         if s.stamp_ns.size:
@@ -442,7 +451,7 @@ def load_session_data(
             "repeated stamp were left out"
         )
     for topic, counts in left.items():
-        note = _left_out_note(topic, counts)
+        note = _left_out_note(topic, counts, bag.namespace)
         if note:
             notes.append(note)
     f_ve = cols[Topics.VE_WRENCH]
@@ -478,6 +487,7 @@ def load_session_data(
         diagnostics=bag.diagnostics,
         parameters=dict(params),
         recording=recording,
+        namespace=bag.namespace,
         counts=bag.counts,
         dropped=dropped,
         notes=notes,
@@ -1587,13 +1597,13 @@ def friction_trial_check(
     if data.f_ve is not None and np.any(kept):
         peak = float(np.max(np.abs(data.f_ve[kept])))
         if peak > lim["ve_max_n"]:
-            problems.append(f"a VE force on {Topics.VE_WRENCH} (up to {peak:.3g} N)")
+            problems.append(f"a VE force on {data.topic(Topics.VE_WRENCH)} (up to {peak:.3g} N)")
     states = controller_states(data.diagnostics)
     on = sum(1 for st in states if st.mode == "on" and st.enabled)
     if on:
         problems.append(f"the controller in mode on ({on} of {len(states)} statuses)")
     if data.command is None:
-        unverified.append(f"no {Topics.COMMAND}: brakes and motor not seen")
+        unverified.append(f"no {data.topic(Topics.COMMAND)}: brakes and motor not seen")
         if not states:
             unverified.append("no controller state in /diagnostics: its mode not seen")
     elif np.any(kept):

@@ -24,7 +24,8 @@
   - *the controller's parameters*: its ``/parameter_events`` changes other than ``mode`` and
     ``mode_switch_after_s`` (those take effect at ``mode_since_ns``);
   - *the driver's lifecycle*: a software stop (``ros2 lifecycle set /bam_driver deactivate``)
-    and the activate that resumes, from the driver's status ``lifecycle`` and
+    and the activate that resumes (not its start-up: the samples before the first activate
+    belong to the first segment, with a note), from the driver's status ``lifecycle`` and
     ``lifecycle_since_ns`` (the first sample of that state); a stopped segment's control is
     ``stopped`` (the safe command was applied, whatever the controller asked).
 
@@ -114,24 +115,27 @@ def controller_states(diags: Diagnostics) -> list[ControllerState]:
 def driver_states(diags: Diagnostics) -> list[tuple[int, str]]:
     """(first sample stamp ns, lifecycle state) of each commanding state the driver's status
     reports (``<driver>: state``'s ``lifecycle`` and ``lifecycle_since_ns``; a status without
-    the since stamp counts from its own stamp), in order; consecutive repeats dropped."""
-    out: list[tuple[int, str]] = []
-    for stamp, statuses in diags:
+    the since stamp counts from its own stamp), in the order the statuses were published (a
+    since stamp is a sample's, a status stamp the node clock's: they are not ordered against
+    each other), consecutive repeats dropped, the stamps made non-decreasing."""
+    kept: list[tuple[int, str, bool]] = []
+    for stamp, statuses in sorted(diags, key=lambda d: d[0]):
         values = statuses.get(f"{NodeNames.DRIVER}{_STATE}")
         if not values or "lifecycle" not in values:
             continue
         state = values["lifecycle"].strip().lower()
+        if kept and kept[-1][1] == state:
+            continue
         try:
-            since = int(values.get("lifecycle_since_ns", "0")) or int(stamp)
+            since = int(values.get("lifecycle_since_ns", "0"))
         except ValueError:
-            since = int(stamp)
-        out.append((since, state))
-    out.sort()
-    kept: list[tuple[int, str]] = []
-    for since, state in out:
-        if not kept or kept[-1][1] != state:
-            kept.append((since, state))
-    return kept
+            since = 0
+        exact = since > 0
+        at = since if exact else int(stamp)
+        if kept and kept[-1][2]:  # after an exact since: never before it
+            at = max(at, kept[-1][0])
+        kept.append((at, state, exact))
+    return [(at, state) for at, state, _ in kept]
 
 
 def control_label(mode: str | None, enabled: bool | None, driver: str | None = None) -> str:
@@ -469,8 +473,22 @@ def _change_segments(ev: Evidence) -> tuple[list[Segment], str, list[str]]:
         c.controller = True
         c.why.append(f"controller {control_label(mode, enabled)}")
 
-    # the driver's lifecycle: software stops
+    # the driver's lifecycle: software stops (its start-up, configure to the first activate, is
+    # not one: those first samples are said in a note of the first segment)
     lifecycle = driver_states(ev.diagnostics)
+    first_active = next((i for i, (_, st) in enumerate(lifecycle) if st == "active"), None)
+    if first_active is not None and first_active > 0:
+        lifecycle = lifecycle[first_active:]
+        before = int(np.count_nonzero(stamps < lifecycle[0][0]))
+        if before:
+            notes.append(
+                f"the first {before} samples precede the driver's activation (start-up: the "
+                "safe command); counted in the first segment"
+            )
+        lifecycle[0] = (int(stamps[0]) if n else lifecycle[0][0], "active")
+    if lifecycle:  # cut positions in order (a status stamp may lag the samples it follows)
+        at = np.maximum.accumulate(np.array([a for a, _ in lifecycle], dtype=np.int64))
+        lifecycle = [(int(a), st) for a, (_, st) in zip(at, lifecycle, strict=True)]
     driver_at = np.array([a for a, _ in lifecycle], dtype=np.int64)
     driver_of = (
         np.clip(np.searchsorted(driver_at, stamps, side="right") - 1, 0, None)

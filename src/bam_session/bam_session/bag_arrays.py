@@ -103,6 +103,8 @@ class BagArrays:
     """``/parameter_events``, when the bag has them (bam's recorder records them)."""
     undecodable: dict[str, int] = field(default_factory=dict)
     """Messages per topic that could not be deserialized at all (skipped)."""
+    namespace: str = "/"
+    """The graph's namespace in the bag (``streams`` are keyed by the contract's names)."""
 
 
 # ------------------------------------------------------------------ CDR layout of one message
@@ -463,6 +465,7 @@ def load_bag(
         marks,
         events,
         undecodable,
+        ns,
     )
 
 
