@@ -134,3 +134,23 @@ def test_a_start_up_status_stamped_after_the_first_active_sample_is_no_stop():
     segs, _how, notes = segment_session(Evidence(s, MS, sorted(diags, key=lambda d: d[0])))
     assert [(g.start, g.stop, g.control, g.driver) for g in segs] == [(0, 3000, "on", "active")]
     assert notes == []
+
+
+def test_the_status_at_a_transition_is_placed_by_the_next_ones_since_stamp():
+    """The driver publishes its status at the transition, before the cycle that first applies the
+    new state (its since stamp still unknown: 0); the next status names that sample."""
+    s = _stamps(9000)
+    ctl = _statuses(s, 1000, "bam_controller: state", {"mode": "on", "enabled": "true"})
+
+    def st(k, state, since):
+        values = {"lifecycle": state, "lifecycle_since_ns": str(int(s[since]) if since else 0)}
+        return (int(s[k]), {"bam_driver: state": values})
+
+    diags = [*ctl, st(0, "active", 1), st(1000, "active", 1), st(3000, "inactive", 0)]
+    diags += [st(3500, "inactive", 3001), st(6000, "active", 0), st(6400, "active", 6002)]
+    segs, _how, _notes = segment_session(Evidence(s, MS, sorted(diags, key=lambda d: d[0])))
+    assert [(g.start, g.stop, g.control) for g in segs] == [
+        (0, 3001, "on"),
+        (3001, 6002, "stopped"),
+        (6002, 9000, "on"),
+    ]

@@ -80,6 +80,8 @@ def test_software_stop_through_ros2_lifecycle(colcon_ws, launch):
         log = graph.output()
         assert "inactive (software stop): safe command applied (motor 0)" in log
         assert "active: accepting commands" in log
+        # the controller's PI integrated against an unbraked device meanwhile: reset once
+        assert log.count("[bam_controller]: driver active again: integrators reset") == 1, log
 
         # The bag: the driver's state says the stop took one cycle and applied motor 0, and
         # that commands were refused meanwhile.

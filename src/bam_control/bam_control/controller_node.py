@@ -88,6 +88,7 @@ class ControllerNode(Node):
             (WrenchStamped, Topics.VE_WRENCH, self._on_ve),
         ):
             self.create_subscription(msg_type, topic, callback, SENSOR_QOS, raw=True)
+        self._driver_stopped = False  # the driver was stopped since its first activate
         self.create_subscription(
             TransitionEvent, Topics.DRIVER_TRANSITIONS, self._on_driver_transition, STATE_QOS
         )
@@ -128,8 +129,20 @@ class ControllerNode(Node):
             self._diag.publish_now()
 
     def _on_driver_transition(self, event: TransitionEvent) -> None:
-        """The driver became active (configure → activate, or activate after a stop)."""
-        if event.goal_state.id == LifecycleStateMsg.PRIMARY_STATE_ACTIVE:
+        """The driver active again after a stop (deactivate, or a fault's error path): reset and
+        ramp in. Its first activate is not a resume (nothing wound up; and in lockstep a reset
+        at whichever sample the event happens to arrive would make a run irreproducible)."""
+        goal = event.goal_state.id
+        if goal in (
+            LifecycleStateMsg.PRIMARY_STATE_INACTIVE,
+            LifecycleStateMsg.PRIMARY_STATE_UNCONFIGURED,
+        ) and event.start_state.id in (
+            LifecycleStateMsg.TRANSITION_STATE_DEACTIVATING,
+            LifecycleStateMsg.TRANSITION_STATE_ERRORPROCESSING,
+        ):
+            self._driver_stopped = True
+        elif goal == LifecycleStateMsg.PRIMARY_STATE_ACTIVE and self._driver_stopped:
+            self._driver_stopped = False
             self.stage.driver_resumed()
 
     def _srv_enable(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:

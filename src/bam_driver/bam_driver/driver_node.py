@@ -422,6 +422,7 @@ class DriverNode(LifecycleNode):
         """Commands on or off from the next cycle on; that cycle's stamp becomes
         ``lifecycle_since_ns`` (the bag's evidence of the stop: segmentation cuts there)."""
         self._mark_cycles = 0 if self.core is None else self.core.counters["cycles"]
+        self.lifecycle_since_ns = 0  # not known until that cycle (the status says so meanwhile)
         self._mark_pending = active
         self._active = active
         self._ever_active = self._ever_active or active

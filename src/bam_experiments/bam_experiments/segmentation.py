@@ -124,13 +124,16 @@ def driver_states(diags: Diagnostics) -> list[tuple[int, str]]:
         if not values or "lifecycle" not in values:
             continue
         state = values["lifecycle"].strip().lower()
-        if kept and kept[-1][1] == state:
-            continue
         try:
             since = int(values.get("lifecycle_since_ns", "0"))
         except ValueError:
             since = 0
         exact = since > 0
+        if kept and kept[-1][1] == state:
+            if exact and not kept[-1][2]:  # the status at the transition did not know it yet
+                before = kept[-2][0] if len(kept) > 1 and kept[-2][2] else since
+                kept[-1] = (max(since, before), state, True)
+            continue
         at = since if exact else int(stamp)
         if kept and kept[-1][2]:  # after an exact since: never before it
             at = max(at, kept[-1][0])
