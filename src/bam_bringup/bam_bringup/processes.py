@@ -8,8 +8,11 @@ import shlex
 import signal
 import subprocess
 from pathlib import Path
+from typing import TypeVar
 
-__all__ = ["ChildProcesses"]
+V = TypeVar("V")
+
+__all__ = ["ChildProcesses", "keyed_params", "namespace_args"]
 
 
 class ChildProcesses:
@@ -59,7 +62,7 @@ def namespace_args(namespace: str) -> list[str]:
     return ["-r", f"__ns:={ns}", "-r", f"/clock:={ns}/clock"]
 
 
-def keyed_params(params: dict[str, object], namespace: str) -> dict[str, object]:
+def keyed_params(params: dict[str, V], namespace: str) -> dict[str, V]:
     """A params file's mapping with its node keys in ``namespace`` (ROS matches the key against
     the node's fully qualified name)."""
     from bam_msgs_py.names import namespace_of, resolve
