@@ -881,8 +881,10 @@ def _demo_segments(run: Run) -> dict[str, Any]:
             f"{c}_analysed_s": x["analysed_s"],
             f"{c}_itae_factor": x["itae_paper_length"] / x["itae_joint"],
         }
+    from bam_msgs_py.names import Topics  # the recording's streams: the contract's names
+
     streams = m["recording"]["streams"]
-    out["samples"] = streams["/bam/joint_states"]["received"]
+    out["samples"] = streams[Topics.JOINT_STATES]["received"]
     out["missing"] = sum(s["missing"] for s in streams.values())
     return out
 

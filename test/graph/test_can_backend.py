@@ -198,6 +198,9 @@ def test_injected_fault_latched_until_reset(launch, ros_context):
     assert c["_level"] == 2 and "0x2310" in c["_message"] + c.get("fault_0", "")
     first = diag.wait(STATE, lambda v: v["fault"] != "")
     assert first["_level"] == 2 and first["safe"].lower() == "true"
+    # the lifecycle's error path: unconfigured, the backend kept open for the safe frames
+    held = diag.wait(STATE, lambda v: v["lifecycle"] == "unconfigured", timeout=30)
+    assert held["_level"] == 2 and held["fault"] != "" and "configure" in held["_message"], held
     # latched: many cycles later the fault is still there and the device still gets the safe
     # command (safe brake currents 0 A; controlword 0x07: the drive is not re-enabled)
     cycles0 = int(c["cycle"])
@@ -227,7 +230,10 @@ def test_injected_fault_latched_until_reset(launch, ros_context):
         30,
         what="drive re-enabled after the reset",
     )
-    diag.wait(STATE, lambda v: v["fault"] == "" and v["watchdog"] == "commanding")
+    diag.wait(
+        STATE,
+        lambda v: v["fault"] == "" and v["watchdog"] == "commanding" and v["lifecycle"] == "active",
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover
