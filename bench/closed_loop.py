@@ -2,7 +2,7 @@
 
 Prints µs per control period and the real-time factor (1 ms / time per period) for a bare loop
 (same iteration count, a no-op call) and the closed loop with the viscous and Coulomb fields,
-measured in the same run. Goal (issue #14): >= 25x real time per core.
+measured in the same run. Goal: >= 25x real time per core.
 
     .venv/bin/python bench/closed_loop.py [--seconds S] [--repeats R] [--json FILE]
 """

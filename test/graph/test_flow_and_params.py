@@ -43,8 +43,10 @@ def test_flow_commands_answer_samples(launch, ros_context):
     joint_stamps = {stamp_to_ns(m.header.stamp) for m in joints.messages}
     assert set(stamps) <= joint_stamps, sorted(set(stamps) - joint_stamps)[:5]
     assert stamps == sorted(stamps)
+    # the VE's force is stamped with a driver sample's stamp (the sample it answers)
     v = wrench_from_msg(ves.latest, BASE_FRAME)
-    assert stamp_to_ns(ves.latest.header.stamp) in joint_stamps | set(stamps) or v.stamp_ns > 0
+    wait_for(lambda: stamp_to_ns(joints.latest.header.stamp) >= v.stamp_ns, what="its sample")
+    assert v.stamp_ns in {stamp_to_ns(m.header.stamp) for m in joints.messages}, v.stamp_ns
     # the driver sees the commands arrive, fresh, and measures their latency
     d = diag.wait(
         "bam_driver: state", lambda v: int(v["commands"]) > 500 and v["watchdog"] == "commanding"

@@ -128,7 +128,7 @@ GOALS: Goals = {
     "coulomb_rms_drop": 0.50,
     "itae_drop": {"viscous": 0.79, "coulomb": 0.67},
 }
-"""Issue #14's control-on goals: viscous slope within 1 % of 44 N·s/m and R² ≥ 0.98 on both axes,
+"""The control-on goals of the reproduction: viscous slope within 1 % of 44 N·s/m and R² ≥ 0.98 on both axes,
 Coulomb RMS drop ≥ 50 %, ITAE drop ≥ 79 % (viscous) and ≥ 67 % (Coulomb) on both axes (the
 paper's own drops); drops are compared in whole percent, as they are stated."""
 
@@ -298,7 +298,7 @@ def _report(results: dict, args: argparse.Namespace) -> str:
         f"ours integrate over {analysed:.1f} s after settling, × ({ANALYSED_S:g} s / "
         f"{analysed:.1f} s)² = {(ANALYSED_S / analysed) ** 2:.3g}.",
         "",
-        "## Goals (issue #14)",
+        "## Goals of the reproduction",
         "",
         "| goal | ours | met |",
         "|---|---|---|",
