@@ -140,5 +140,5 @@ TOLERANCES: dict[str, tuple[str, float]] = {
     "itae": ("relative", 0.25),
     "sigma2": ("relative", 0.10),
 }
-"""How close a calibrated control-off number must land (the calibration's acceptance): slope and RMS ±10 %,
-R² ±0.05, ITAE ±25 %; Table I's σ² (the friction trial, brakes off) ±10 %."""
+"""How close a calibrated control-off number must land (the calibration's acceptance): slope and
+RMS ±10 %, R² ±0.05, ITAE ±25 %; Table I's σ² (the friction trial, brakes off) ±10 %."""
