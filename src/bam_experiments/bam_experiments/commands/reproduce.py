@@ -129,8 +129,8 @@ GOALS: Goals = {
     "itae_drop": {"viscous": 0.79, "coulomb": 0.67},
 }
 """The control-on goals of the reproduction: viscous slope within 1 % of 44 N·s/m and R² ≥ 0.98
-on both axes, Coulomb RMS drop ≥ 50 %, ITAE drop ≥ 79 % (viscous) and ≥ 67 % (Coulomb) on both axes (the
-paper's own drops); drops are compared in whole percent, as they are stated."""
+on both axes, Coulomb RMS drop ≥ 50 %, ITAE drop ≥ 79 % (viscous) and ≥ 67 % (Coulomb) on both
+axes (the paper's own drops); drops are compared in whole percent, as they are stated."""
 
 
 def _within(name: str, ours: float, paper: float) -> bool:
