@@ -264,3 +264,41 @@ def test_params_files_are_keyed_into_the_namespace(tmp_path):
     assert doc == {f"/left/{k}": v for k, v in original.items()}
     root = resolve({})
     assert params_file(root, root.controller_params) == str(root.controller_params)
+
+
+def test_robot_state_publisher_and_rviz_join_when_installed(tmp_path, monkeypatch):
+    """With robot_state_publisher and rviz2 in the ament index (the lab PC's apt), the launch
+    files start robot_state_publisher with bam_description's URDF on the driver's joint states
+    (frames prefixed with the namespace) and, on rviz:=true, RViz with its config; without them
+    they say so and start nothing."""
+    from launch.actions import LogInfo
+    from launch_ros.actions import Node
+
+    from bam_bringup.launch_nodes import visualisation
+
+    index = tmp_path / "share/ament_index/resource_index/packages"
+    index.mkdir(parents=True)
+    for package in ("robot_state_publisher", "rviz2"):
+        (index / package).write_text("")
+        (tmp_path / "share" / package).mkdir()
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path))
+    rsp, rviz = visualisation(resolve({"namespace": "left", "rviz": "true"}))
+    assert isinstance(rsp, Node) and isinstance(rviz, Node)
+    assert (rsp.node_package, rsp.node_executable) == (
+        "robot_state_publisher",
+        "robot_state_publisher",
+    )
+    import yaml
+
+    (params,) = rsp._Node__parameters
+    # launch_ros keeps each value as YAML text, which the node gets loaded
+    given = {k[0].text: yaml.safe_load("".join(t.text for t in v)) for k, v in params.items()}
+    assert given["frame_prefix"] == "left/"
+    urdf = given["robot_description"]
+    assert '<joint name="linear"' in urdf and 'link="bam_ft_sensor"' in urdf
+    remap = [(a[0].text, b[0].text) for a, b in rsp._Node__remappings]
+    assert remap == [("joint_states", "bam/joint_states")]
+    assert (rviz.node_package, rviz.node_executable) == ("rviz2", "rviz2")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(tmp_path / "nothing"))
+    (said,) = visualisation(resolve({}))
+    assert isinstance(said, LogInfo)
