@@ -84,8 +84,11 @@ def _deterministic(doc: dict) -> dict:
     (/bam/target, /bam/markers at 100 Hz: a timer on the device clock fires once per clock
     jump, so a run faster than the node, or a stalled VM catching up, draws fewer dots: 1600
     against 1595 seen; the simulated operator follows the dot inside the driver, not these
-    messages)."""
+    messages); and the note that the first sample preceded the driver's activation, which is
+    there only when the recorder's /diagnostics reader matched before the driver's configure-time
+    status (the sample itself, its safe command and every metric are the same)."""
     doc = json.loads(json.dumps(doc))
+    doc["notes"] = [n for n in doc["notes"] if "precede the driver's activation" not in n]
     doc.pop("bag")
     doc.pop("loop_timing")
     doc.pop("segmentation")

@@ -96,6 +96,11 @@ def test_software_stop_through_ros2_lifecycle(colcon_ws, launch):
         assert int(last["last_stop_cycles"]) == 1, last
         assert float(last["last_stop_motor_nm"]) == 0.0, last
         assert int(last["commands_refused_inactive"]) > 500, last
+        print(
+            "driver state: "
+            + json.dumps({k: last[k] for k in ("last_stop_cycles", "last_stop_motor_nm")})
+            + f", commands refused while inactive: {last['commands_refused_inactive']}"
+        )
 
         # bam analyze: the stop is a segment of its own, between two commanded ones.
         report = colcon_ws.run(
