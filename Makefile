@@ -22,7 +22,7 @@ UNIT_JOBS ?= 2
 # The ROS and slow tests too, a test module (and the colcon workspace's tests) per worker: each
 # test has its own ROS domain (test/ros_helpers.py: session_domain_id) and loopback ports.
 INTEGRATION_JOBS ?= 2
-XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup
+XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup --durations=12
 # What `make test` runs on Ubuntu 24.04's library versions (.venv-jazzy) and not a second time on
 # requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
 # matplotlib and PyYAML (bags, analysis, figures) and the lab-PC paths themselves (the colcon
