@@ -35,6 +35,8 @@ HZ_MIN, HZ_MAX = 400.0, 1100.0
 def _ready(proc, nodes=GRAPH_NODES) -> None:
     for node in nodes:
         proc.wait_for_output(rf"\[{node}\]: ready")
+    if "bam_driver" in nodes:  # the launch's lifecycle events: configured, then activated
+        proc.wait_for_output(r"\[bam_driver\]: active: accepting commands")
 
 
 def _ros2(ws, cwd, command: str, until=None):
@@ -210,8 +212,8 @@ def test_can_arguments_reach_the_driver(colcon_ws, launch, launch_file, process)
         said = r"\[bam_driver\]: cannot start"
     else:  # the managed driver: the launch's configure fails, the node waits unconfigured
         graph.wait_for_output(rf"\[bam_driver\]: configure failed: {why}.*; unconfigured \(retry")
-        graph.wait_for_output(r"Failed to make transition 'configure' for LifecycleNode")
         said = r"\[bam_driver\]: configure failed"
+        assert "process has died" not in graph.output()  # it waits, unconfigured
     out = graph.output()
     assert "Traceback" not in out, out[-3000:]
     assert len(re.findall(said, out)) == 1, out[-3000:]

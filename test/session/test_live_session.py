@@ -10,7 +10,7 @@ import pytest
 from ros_helpers import VENV_BIN, wait_for
 
 from bam_experiments.cli import main
-from bam_msgs_py.names import Topics
+from bam_msgs_py.names import Topics, resolve
 
 TALKER = Path(__file__).with_name("session_talker_node.py")
 
@@ -38,7 +38,7 @@ def test_record_then_analyze(launch, tmp_path, capsys):
     )
     doc = json.loads(capsys.readouterr().out)
     assert doc["ve"]["kind"] == "viscous" and doc["ve"]["axis"] == "pitch"
-    assert doc["counts"][Topics.JOINT_STATES] == counts[Topics.JOINT_STATES]
+    assert doc["counts"][resolve(Topics.JOINT_STATES)] == counts[Topics.JOINT_STATES]
     segs = doc["segments"]
     assert [s["mode"] for s in segs] == ["on"]
     # every joint state whose F/T sample was also received is analysed

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from ros_helpers import VENV_BIN, wait_for
 
-from bam_msgs_py.names import Topics
+from bam_msgs_py.names import Topics, resolve
 from bam_session.session_bag import BagError, read_session
 
 TALKER = Path(__file__).parents[1] / "infra" / "joint_state_talker_node.py"
@@ -66,7 +66,7 @@ def test_record_and_read_back(launch, tmp_path):
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         positions = [
             m.position[2]
-            for _s, _c, _m, m in reader.iter_decoded_messages(topics=[Topics.JOINT_STATES])
+            for _s, _c, _m, m in reader.iter_decoded_messages(topics=[resolve(Topics.JOINT_STATES)])
         ]
     assert len(positions) == received
     # The recorder's default: zstd chunk compression, which the MCAP summary names per chunk.

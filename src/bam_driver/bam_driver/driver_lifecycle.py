@@ -228,6 +228,8 @@ class ManagedDriver(LifecycleNode):
         def body() -> TransitionCallbackReturn:
             self._active = False
             self._hold = False
+            if self.core is None:
+                self.get_logger().info("stopped: unconfigured, no backend was open")
             self._teardown()
             return TransitionCallbackReturn.SUCCESS
 

@@ -34,10 +34,13 @@ class DriverServices(Node):
     """The helper node of ``driver`` (module docstring); :meth:`close` joins its thread."""
 
     def __init__(self, driver: Node, requests: Answers) -> None:
+        # Not the process's global arguments: ros2 launch names a lifecycle node with
+        # ``-r __node:=bam_driver``, which would rename this helper too (two nodes of one name).
         super().__init__(
             f"{driver.get_name()}_services",
             namespace=driver.get_namespace(),
             context=driver.context,
+            use_global_arguments=False,
         )
         name = driver.get_fully_qualified_name()
         for service, answer in (

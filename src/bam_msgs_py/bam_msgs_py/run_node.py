@@ -278,6 +278,11 @@ def run_nodes(
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+        # Cleaned up: a late second SIGINT/SIGTERM (ros2 launch forwards Ctrl-C after the
+        # terminal's own reached us) must not kill the exiting interpreter ("process has died
+        # ... exit code -2" where it had finished cleanly).
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
     return 0
 
 

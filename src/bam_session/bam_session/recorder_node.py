@@ -199,7 +199,8 @@ class RecorderNode(Node):
                 self.destroy_subscription(old)
                 self._best_effort.add(topic)
                 self.get_logger().warning(
-                    f"{topic} has a best-effort publisher: recording it best effort "
+                    f"{self.resolve_topic_name(topic)} has a best-effort publisher: recording "
+                    "it best effort "
                     "(samples lost in transport are counted as missing)"
                 )
 
