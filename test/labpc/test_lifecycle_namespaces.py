@@ -123,7 +123,8 @@ def test_software_stop_through_ros2_lifecycle(colcon_ws, launch):
         assert 0 < k < len(segs) - 1, controls
         assert segs[k + 1]["driver"] == "active", segs[k + 1]
         assert any("commands resumed" in why for why in segs[k + 1]["starts"]), segs[k + 1]
-        assert 6.0 <= stop["duration_s"] <= 60.0, stop
+        # 8000 recorded messages at most ~4.3 k/s (four 1 kHz streams and the slow ones): ≥ 1.8 s
+        assert 1.5 <= stop["duration_s"] <= 60.0, stop
         print(f"segments: {[(s['control'], round(s['duration_s'], 2)) for s in segs]}")
     finally:
         with contextlib.suppress(Exception):
