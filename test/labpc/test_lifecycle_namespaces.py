@@ -5,7 +5,8 @@ session's loopback-only namespace and ROS domain).
 - ``ros2 lifecycle get /bam_driver`` says active after ``ros2 launch``; ``ros2 lifecycle set
   /bam_driver deactivate`` in the middle of a recorded trial is the software stop (the safe
   command from the next cycle on, commands refused), ``activate`` resumes; the bag shows the stop
-  and ``bam analyze`` reports it as a segment of its own.
+  and ``bam analyze`` reports it as a segment of its own. The session is recorded in real time
+  and ended with Ctrl-C: the bag is complete and every process finishes cleanly.
 - Two graphs, ``namespace:=left`` and ``namespace:=right``, on the simulated BAM in one domain:
   each streams at about 1 kHz on its own topics, neither driver sees the other's controller, and
   a hostile command publisher on ``/left/bam/command`` is refused by the left driver only.
@@ -78,6 +79,15 @@ def test_software_stop_through_ros2_lifecycle(colcon_ws, launch):
         wait_for(lambda: _recorded(graph) >= at_resume + 6000, what=graph.describe)
         assert graph.stop() == 0, graph.describe()
         log = graph.output()
+        # A real-time session with a stop in it, ended with Ctrl-C: the driver skips cycles on a
+        # loaded machine and the VE's answers come and go; neither is a loss. The bag is
+        # complete (nothing published is missing), the recorder finishes cleanly (exit 0) and
+        # launch reports no "process has died".
+        summary = json.loads(re.findall(r'(\{"recording": .*\})\s*$', log, re.M)[-1])
+        summary = summary["recording"]
+        assert summary["complete"] and summary["lost"] == 0, summary
+        assert re.search(r"\[recorder-\d+\]: process has finished cleanly", log), log[-3000:]
+        assert "process has died" not in log, log[-3000:]
         assert "inactive (software stop): safe command applied (motor 0)" in log
         assert "active: accepting commands" in log
         # the controller's PI integrated against an unbraked device meanwhile: reset once

@@ -133,35 +133,6 @@ def test_separate_graph_with_ros2_launch(colcon_ws, launch):
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_a_real_time_session_with_the_recorder_ends_cleanly(colcon_ws, launch):
-    """Issue #20: ``ros2 launch bam_bringup graph.launch.py record:=true`` in real time, ended
-    with Ctrl-C. The driver skips cycles on a loaded machine and the VE's answers come and go;
-    neither is a loss: the bag is complete unless published samples are missing, and the
-    recorder finishes cleanly (exit 0), so launch prints no "process has died"."""
-    cwd = colcon_ws.new_cwd("recorded")
-    graph = colcon_ws.start(
-        launch,
-        "ros2 launch bam_bringup graph.launch.py record:=true record_out:=bag",
-        cwd,
-        name="recorded",
-    )
-    _ready(graph, (*GRAPH_NODES, "bam_recorder"))
-    wait_for(
-        lambda: any(int(n) >= 8000 for n in re.findall(r"recorded (\d+) messages", graph.output())),
-        what=lambda: graph.describe(),
-    )
-    assert graph.stop() == 0, graph.describe()
-    out = graph.output()
-    summary = json.loads(re.findall(r'(\{"recording": .*\})\s*$', out, re.M)[-1])["recording"]
-    assert summary["complete"] and summary["lost"] == 0, summary
-    assert re.search(r"\[recorder-\d+\]: process has finished cleanly", out), out[-3000:]
-    assert "process has died" not in out, out[-3000:]
-    keys = ("received", "missing", "lost", "driver_skipped", "planned", "not_answered")
-    print(json.dumps({t: {k: s[k] for k in keys} for t, s in summary["streams"].items()}))
-
-
-@pytest.mark.ros
-@pytest.mark.slow
 def test_composed_graph_with_recorder_in_lockstep(colcon_ws, launch):
     cwd = colcon_ws.new_cwd("composed")
     graph = colcon_ws.start(
