@@ -15,6 +15,7 @@ builds the workspace once for the packaging tests and the lab-PC tests.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -23,7 +24,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ros_helpers import DEFAULT_TIMEOUT, Launcher, Proc, ros_env
+from ros_helpers import DEFAULT_TIMEOUT, Launcher, Proc, ros_env, wait_for
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -124,6 +125,24 @@ class Workspace:
             text=True,
             timeout=timeout,
         )
+
+    def run_until(
+        self, command: str, cwd: Path, until: str | None = None
+    ) -> subprocess.CompletedProcess[str]:
+        """Run a ``ros2`` command to its end; with ``until`` (a regular expression), run it again
+        while its output does not match yet (the graph is still being discovered)."""
+        result: dict[str, subprocess.CompletedProcess[str]] = {}
+
+        def attempt() -> bool:
+            result["proc"] = self.run(command, cwd=cwd)
+            return until is None or re.search(until, result["proc"].stdout) is not None
+
+        wait_for(
+            attempt,
+            interval=0.5,
+            what=lambda: f"`{command}` to answer; last output:\n{result['proc'].stdout}",
+        )
+        return result["proc"]
 
     def start(self, launch: Launcher, command: str, cwd: Path, name: str) -> Proc:
         """Start ``command`` in the lab shell as a test process (stopped at teardown)."""

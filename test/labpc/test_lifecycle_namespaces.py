@@ -36,18 +36,6 @@ def _ready(proc, nodes=GRAPH_NODES, namespace: str = "") -> None:
         proc.wait_for_output(rf"\[{re.escape(prefix + node)}\]: ready")
 
 
-def _ros2(ws, cwd, command: str, until: str):
-    """Run ``command`` until its output matches ``until`` (the graph may still be discovered)."""
-    got = {}
-
-    def attempt():
-        got["p"] = ws.run(command, cwd=cwd)
-        return re.search(until, got["p"].stdout)
-
-    wait_for(attempt, interval=0.5, what=lambda: f"`{command}`; last output:\n{got['p'].stdout}")
-    return got["p"].stdout
-
-
 def _recorded(proc) -> int:
     return max((int(n) for n in re.findall(r"recorded (\d+) messages", proc.output())), default=0)
 
@@ -64,16 +52,20 @@ def test_software_stop_through_ros2_lifecycle(colcon_ws, launch):
     )
     try:
         _ready(graph, (*GRAPH_NODES, "bam_recorder"))
-        _ros2(colcon_ws, cwd, "ros2 lifecycle get /bam_driver", r"active \[3\]")
-        nodes = _ros2(colcon_ws, cwd, "ros2 lifecycle nodes", r"/bam_driver")
+        colcon_ws.run_until("ros2 lifecycle get /bam_driver", cwd, r"active \[3\]")
+        nodes = colcon_ws.run_until("ros2 lifecycle nodes", cwd, r"/bam_driver").stdout
         assert nodes.split() == ["/bam_driver"], nodes  # the one managed node (README)
         wait_for(lambda: _recorded(graph) >= 6000, what=graph.describe)
-        out = _ros2(colcon_ws, cwd, "ros2 lifecycle set /bam_driver deactivate", r"Transition")
+        out = colcon_ws.run_until(
+            "ros2 lifecycle set /bam_driver deactivate", cwd, r"Transition"
+        ).stdout
         assert "Transitioning successful" in out, out
-        _ros2(colcon_ws, cwd, "ros2 lifecycle get /bam_driver", r"inactive \[2\]")
+        colcon_ws.run_until("ros2 lifecycle get /bam_driver", cwd, r"inactive \[2\]")
         at_stop = _recorded(graph)
         wait_for(lambda: _recorded(graph) >= at_stop + 8000, what=graph.describe)
-        out = _ros2(colcon_ws, cwd, "ros2 lifecycle set /bam_driver activate", r"Transition")
+        out = colcon_ws.run_until(
+            "ros2 lifecycle set /bam_driver activate", cwd, r"Transition"
+        ).stdout
         assert "Transitioning successful" in out, out
         at_resume = _recorded(graph)
         wait_for(lambda: _recorded(graph) >= at_resume + 6000, what=graph.describe)
@@ -155,8 +147,8 @@ def test_two_namespaced_graphs_share_a_domain(colcon_ws, launch):
         for ns, proc in graphs.items():
             _ready(proc, namespace=ns)
         for ns in graphs:
-            _ros2(colcon_ws, cwd, f"ros2 lifecycle get /{ns}/bam_driver", r"active \[3\]")
-        topics = _ros2(colcon_ws, cwd, "ros2 topic list", r"/right/bam/joint_states")
+            colcon_ws.run_until(f"ros2 lifecycle get /{ns}/bam_driver", cwd, r"active \[3\]")
+        topics = colcon_ws.run_until("ros2 topic list", cwd, r"/right/bam/joint_states").stdout
         assert "/left/bam/joint_states" in topics.split(), topics
         assert "/bam/joint_states" not in topics.split(), topics  # nothing left in the root
 

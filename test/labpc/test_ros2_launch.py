@@ -39,23 +39,6 @@ def _ready(proc, nodes=GRAPH_NODES) -> None:
         proc.wait_for_output(r"\[bam_driver\]: active: accepting commands")
 
 
-def _ros2(ws, cwd, command: str, until=None):
-    """Run a ``ros2`` command to its end; with ``until``, rerun it while the graph is still being
-    discovered (the output does not match ``until`` yet)."""
-    result = {}
-
-    def attempt():
-        result["proc"] = ws.run(command, cwd=cwd)
-        return until is None or re.search(until, result["proc"].stdout)
-
-    wait_for(
-        attempt,
-        interval=0.5,
-        what=lambda: f"`{command}` to answer; last output:\n{result['proc'].stdout}",
-    )
-    return result["proc"]
-
-
 @pytest.mark.slow
 def test_launch_files_show_their_arguments(colcon_ws):
     cwd = colcon_ws.new_cwd("show_args")
@@ -91,31 +74,31 @@ def test_separate_graph_with_ros2_launch(colcon_ws, launch):
         assert max(rates) >= HZ_MIN and all(r <= HZ_MAX for r in rates), rates
 
         # Kc above the passivity bound (6) is refused, with the bound as the reason.
-        refused = _ros2(
-            colcon_ws, cwd, "ros2 param set /bam_controller kc 0.9", until=r"Setting parameter"
+        refused = colcon_ws.run_until(
+            "ros2 param set /bam_controller kc 0.9", cwd, until=r"Setting parameter"
         )
         assert "Setting parameter failed" in refused.stdout, refused.stdout
         assert "passivity bound" in refused.stdout, refused.stdout
-        kept = _ros2(colcon_ws, cwd, "ros2 param get /bam_controller kc", until=r"value is")
+        kept = colcon_ws.run_until("ros2 param get /bam_controller kc", cwd, until=r"value is")
         value = float(re.search(r"value is: ([\d.]+)", kept.stdout).group(1))
         config = yaml.safe_load((REPO / "config/controller.yaml").read_text())
         assert value == config["bam_controller"]["ros__parameters"]["kc"], kept.stdout
 
         # The descriptors carry the spec's range and read-only flag (bam_msgs_py.param_spec).
-        described = _ros2(
-            colcon_ws, cwd, "ros2 param describe /bam_controller kc", until=r"Parameter name"
+        described = colcon_ws.run_until(
+            "ros2 param describe /bam_controller kc", cwd, until=r"Parameter name"
         )
         assert re.search(r"Min value: 0\.0\s+Max value: 1\.0", described.stdout), described.stdout
         assert "passivity bound" in described.stdout, described.stdout
         assert "Read only: true" not in described.stdout, described.stdout
-        structural = _ros2(
-            colcon_ws, cwd, "ros2 param describe /bam_driver backend", until=r"Parameter name"
+        structural = colcon_ws.run_until(
+            "ros2 param describe /bam_driver backend", cwd, until=r"Parameter name"
         )
         assert "Read only: true" in structural.stdout, structural.stdout
         print(f"ros2 param describe /bam_controller kc:\n{described.stdout}")
 
         # The driver's tare service answers (refused while the simulated hand moves the arm).
-        answer = _ros2(colcon_ws, cwd, "ros2 service call /bam_driver/tare std_srvs/srv/Trigger")
+        answer = colcon_ws.run_until("ros2 service call /bam_driver/tare std_srvs/srv/Trigger", cwd)
         assert answer.returncode == 0, answer.stdout
         m = re.search(r"Trigger_Response\(success=(True|False), message='([^']+)'\)", answer.stdout)
         assert m, answer.stdout

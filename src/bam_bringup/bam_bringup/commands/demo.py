@@ -8,7 +8,7 @@ from typing import Any
 from bam_experiments.commands import (
     BAG_ANALYSIS_BYTES_PER_PERIOD,
     Duration,
-    namespace_arg,
+    add_namespace_argument,
     out_dir,
 )
 from bam_sim.firmware.loopback import add_transport_argument
@@ -91,13 +91,7 @@ def register(subparsers: Any) -> None:
         default=54721,
         help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)",
     )
-    p.add_argument(
-        "--namespace",
-        type=namespace_arg,
-        default="/",
-        help="run the graph under this ROS namespace (e.g. left: /left/bam/...), beside another "
-        "graph in the same domain (default: the root)",
-    )
+    add_namespace_argument(p)
     p.set_defaults(func=run)
 
 

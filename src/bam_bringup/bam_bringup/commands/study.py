@@ -8,7 +8,7 @@ import datetime as dt
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import error, namespace_arg, out_dir
+from bam_experiments.commands import add_namespace_argument, error, out_dir
 
 
 def register(subparsers: Any) -> None:
@@ -68,13 +68,7 @@ def register(subparsers: Any) -> None:
         help="SCHED_FIFO priority of the driver's loop thread (every other process: PRIO - 10) "
         "where the machine grants it (default 0: normal scheduling)",
     )
-    p.add_argument(
-        "--namespace",
-        type=namespace_arg,
-        default="/",
-        help="run the graph under this ROS namespace (e.g. left: /left/bam/...), beside another "
-        "graph in the same domain (default: the root)",
-    )
+    add_namespace_argument(p)
     p.set_defaults(func=run)
 
 

@@ -194,3 +194,15 @@ def namespace_arg(text: str) -> str:
         return namespace_of(text)
     except ContractError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_namespace_argument(parser: argparse.ArgumentParser) -> None:
+    """``--namespace``: the graph a command runs (``bam demo``, ``bam study``) under a ROS
+    namespace, beside another graph in the same domain (default: the root)."""
+    parser.add_argument(
+        "--namespace",
+        type=namespace_arg,
+        default="/",
+        help="run the graph under this ROS namespace (e.g. left: /left/bam/...), beside another "
+        "graph in the same domain (default: the root)",
+    )
