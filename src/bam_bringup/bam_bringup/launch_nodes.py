@@ -70,11 +70,10 @@ def params_file(s: LaunchSettings, path: Path) -> str:
 
     import yaml
 
+    from bam_bringup.processes import keyed_params
+
     doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    keyed = {
-        (k if str(k).startswith("/") else resolve_topic(str(k), s.namespace)): v
-        for k, v in doc.items()
-    }
+    keyed = keyed_params({str(k): v for k, v in doc.items()}, s.namespace)
     folder = Path(tempfile.gettempdir()) / f"bam-launch-{os.getpid()}"
     folder.mkdir(exist_ok=True)
     out = folder / f"{s.namespace.strip('/').replace('/', '_')}-{path.name}"
