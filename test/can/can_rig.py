@@ -12,7 +12,8 @@ import can
 
 from bam_driver.can.backend import CanBackend
 from bam_driver.can.frame_map import CanMap, load_can_map
-from bam_driver.driver_core import DriverCore, DriverParams
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_params import DriverParams
 from bam_driver.passivity_guard import GuardParams
 from bam_sim.backend import SimBackend
 from bam_sim.firmware.device import SimulatedFirmware

@@ -9,9 +9,9 @@ import can
 import pytest
 from can_rig import CAN_MAP, Rig
 
+from bam_driver.backends import Backend
 from bam_driver.can.backend import CanBackend
 from bam_driver.can.frame_map import load_can_map
-from bam_driver.driver_core import Backend
 from bam_sim.firmware.device import SimulatedFirmware
 
 

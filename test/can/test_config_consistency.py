@@ -9,7 +9,7 @@ from can_rig import CAN_MAP
 
 from bam_driver.brake_lut import BrakeLut
 from bam_driver.can.frame_map import load_can_map
-from bam_driver.driver_core import load_driver_params
+from bam_driver.driver_params import load_driver_params
 from bam_driver.node_settings import load_driver_config
 from bam_sim.brake_lut import measure_lut
 from bam_sim.params import load_sim_params

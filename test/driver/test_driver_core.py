@@ -7,14 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from bam_driver.driver_core import (
-    DriverCore,
-    DriverParams,
-    RawSample,
-    VelocityEstimator,
-    load_driver_params,
-)
+from bam_driver.backends import RawSample
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_params import DriverParams, load_driver_params
 from bam_driver.passivity_guard import GuardParams
+from bam_driver.velocity import VelocityEstimator
 from bam_msgs_py.settings import SettingsError
 from bam_sim.backend import SimBackend
 from bam_sim.params import load_sim_params

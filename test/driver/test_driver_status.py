@@ -7,7 +7,9 @@ from types import SimpleNamespace
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from bam_driver.driver_core import DriverCore, DriverParams, RawSample
+from bam_driver.backends import RawSample
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_params import DriverParams
 from bam_driver.driver_status import can_health, guard_health, state_health
 from bam_driver.passivity_guard import GuardParams
 from bam_msgs_py.diagnostics import health_status

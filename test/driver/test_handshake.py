@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bam_driver.driver_core import DriverCore, DriverParams, RawSample
+from bam_driver.backends import RawSample
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_params import DriverParams
 from bam_driver.handshake import CoreRequests, Handshake
 from bam_driver.passivity_guard import GuardParams
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bam_driver.driver_core import load_driver_params
+from bam_driver.driver_params import load_driver_params
 from bam_driver.passivity_guard import GuardParams, PassivityGuard
 from bam_sim.params import load_sim_params
 from bam_sim.plant import SimulatedBAM

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bam_driver.driver_core import DriverCore, DriverParams, RawSample, SensorFrame
+from bam_driver.backends import RawSample
+from bam_driver.driver_core import DriverCore, SensorFrame
+from bam_driver.driver_params import DriverParams
 from bam_driver.passivity_guard import GuardParams
 from bam_sim.backend import SimBackend
 from bam_sim.params import load_sim_params

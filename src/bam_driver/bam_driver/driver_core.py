@@ -1,5 +1,7 @@
-"""The BAM driver's ROS-free core: backend abstraction, command watchdog, validation, velocity
-estimation, F/T tare and fault latching (no rclpy import; the ROS driver node wraps this).
+"""The BAM driver's ROS-free core over a backend: command watchdog, validation, velocity
+estimation, F/T tare and fault latching (no rclpy import; the ROS driver node wraps this). The
+backend interface is :mod:`bam_driver.backends`, the settings :mod:`bam_driver.driver_params`,
+the velocity estimator :class:`bam_driver.velocity.VelocityEstimator`.
 
 One :meth:`DriverCore.cycle` per control period (``DriverParams.rate_hz``, 1 kHz)::
 
@@ -44,260 +46,31 @@ command (best effort), returns the last good measurement with ``safe=True`` and 
 from __future__ import annotations
 
 import contextlib
-import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal, Protocol, runtime_checkable
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bam_driver.passivity_guard import GuardParams, PassivityGuard
-from bam_msgs_py.param_spec import check_fields, nested, spec
+from bam_driver.backends import Backend, RawSample
+from bam_driver.driver_params import DriverParams
+from bam_driver.passivity_guard import PassivityGuard
+from bam_driver.velocity import VelocityEstimator
 
 __all__ = [
-    "Backend",
     "DriverCore",
+    # bam_sim.backend and bam_bringup.config_reference still import these from here
     "DriverParams",
     "RawSample",
     "SensorFrame",
     "TareResult",
-    "VelocityEstimator",
-    "load_driver_params",
 ]
 
 FloatArray = NDArray[np.float64]
-Vec3 = tuple[float, float, float]
 CycleLists = tuple[
     list[float], list[float], list[float], list[float], list[float], bool, list[float], bool, str
 ]
 """What :meth:`DriverCore.cycle_lists` returns (the SensorFrame fields after the stamp)."""
-
-
-# --------------------------------------------------------------------------- parameters
-@dataclass(frozen=True)
-class DriverParams:
-    """Driver settings (``config/driver.yaml``, node ``bam_driver``, ``ros__parameters``).
-
-    Each field is its spec (:func:`bam_msgs_py.param_spec.spec`); every default equals that file
-    (a test checks it). All are fixed at start-up: DriverCore caches them, so the driver node
-    declares them read-only."""
-
-    rate_hz: float = spec(
-        1000.0,
-        "control/sampling rate; advance() gets dt = 1 / rate_hz (paper 4.1: 1 kHz)",
-        unit="Hz",
-        range=(1.0, 10000.0),
-        read_only=True,
-    )
-    command_timeout_s: float = spec(
-        0.02,
-        "a command older than this is stale: the safe command is applied",
-        unit="s",
-        range=(0.0, 10.0),
-        lo_open=True,
-        read_only=True,
-    )
-    command_stamp_tolerance_s: float = spec(
-        0.02,
-        "a command stamped this much after the newest published sample is from the future and "
-        "rejected (the command-stamp gate, DriverCore.admit_command)",
-        unit="s",
-        range=(0.0, 10.0),
-        read_only=True,
-    )
-    safe_brake_torque_nm: Vec3 = spec(
-        (0.0, 0.0, 0.0),
-        "brake torques of the safe command at the shafts (yaw, pitch, linear); "
-        "0 = a free passive device (module docstring explains the choice)",
-        unit="N·m",
-        range=(0.0, 100.0),
-        read_only=True,
-        constraints="each <= brake_max_torque_nm",
-    )
-    motor_torque_limit_nm: float = spec(
-        0.13,
-        "|motor| above this is a rejected command (the plant's/controller's clamp)",
-        unit="N·m",
-        range=(0.0, 10.0),
-        lo_open=True,
-        read_only=True,
-    )
-    brake_max_torque_nm: float = spec(
-        1.7,
-        "a brake command above this is a rejected command (B15 saturation)",
-        unit="N·m",
-        range=(0.0, 100.0),
-        lo_open=True,
-        read_only=True,
-    )
-    tare_samples: int = spec(
-        500,
-        "samples averaged for the F/T bias (0.5 s at 1 kHz)",
-        range=(1, 1_000_000),
-        read_only=True,
-    )
-    tare_max_speed: Vec3 = spec(
-        (0.02, 0.02, 0.01),
-        "tare is refused while any |joint speed| exceeds this",
-        unit="rad/s, rad/s, m/s",
-        range=(0.0, 10.0),
-        read_only=True,
-    )
-    velocity_window: int = spec(
-        15,
-        "samples in the least-squares slope of the velocity estimator (see VelocityEstimator)",
-        range=(2, 1000),
-        read_only=True,
-    )
-    guard: GuardParams = nested(
-        GuardParams,
-        "the motor's passivity guard and energy tank (bam_driver.passivity_guard)",
-        read_only=True,
-    )
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-        if any(b > self.brake_max_torque_nm for b in self.safe_brake_torque_nm):
-            raise ValueError("safe_brake_torque_nm: must not exceed brake_max_torque_nm")
-
-    @property
-    def dt_s(self) -> float:
-        """Control period (s)."""
-        return 1.0 / self.rate_hz
-
-    @property
-    def safe_command(self) -> FloatArray:
-        """(4,) safe actuator command: brakes at ``safe_brake_torque_nm``, motor 0 (N·m)."""
-        return np.array([*self.safe_brake_torque_nm, 0.0])
-
-
-def load_driver_params(
-    source: str | Path | Mapping[str, Any] | None = None, node_name: str = "bam_driver"
-) -> DriverParams:
-    """DriverParams from a ROS 2 params file (default ``config/driver.yaml``) or a flat mapping
-    (the ``ros__parameters`` content). The driver node's own keys in the same section
-    (:class:`bam_driver.node_settings.DriverNodeSettings`) are validated and left out; any other
-    key raises :class:`SettingsError`."""
-    from bam_driver.node_settings import load_driver_config
-
-    return load_driver_config(source, node_name)[0]
-
-
-# --------------------------------------------------------------------------- backend
-@dataclass(slots=True)
-class RawSample:
-    """One raw reading of the device.
-
-    position: encoder positions (rad, rad, m), quantized to counts; force: f_u (N, sensor frame);
-    torque: F/T torque (N·m); ft_saturated: any F/T channel beyond its range; currents: four A
-    (brake coils yaw, pitch, linear; motor). Backends give lists of floats (DriverCore's 1 kHz
-    path takes them as they are); any other sequence or array is converted and checked. Not
-    frozen only because a frozen dataclass costs ~1 µs more to build at 1 kHz; treat it as
-    read-only."""
-
-    position: Sequence[float]
-    force: Sequence[float]
-    torque: Sequence[float]
-    ft_saturated: bool
-    currents: Sequence[float]
-
-
-@runtime_checkable
-class Backend(Protocol):
-    """What DriverCore needs from a device (simulated or the CAN hardware).
-
-    Optional attribute ``ft_tared`` (bool, default False): the backend's F/T readings carry no
-    bias (the simulated sensor). Otherwise the reading counts as tared only after a tare; the
-    passivity guard's static-friction assist needs a tared reading."""
-
-    def apply(self, command: list[float]) -> None:
-        """Send the actuator command, four floats (N·m; brakes ≥ 0, motor signed)."""
-
-    def advance(self, dt_s: float) -> None:
-        """Let ``dt_s`` seconds pass: the simulation integrates physics; hardware: no-op."""
-
-    def read(self) -> RawSample:
-        """The latest sensor sample."""
-
-    def close(self) -> None:
-        """Release the device (actuators off)."""
-
-
-# --------------------------------------------------------------------------- velocity
-class VelocityEstimator:
-    """Joint velocity from quantized encoder positions: least-squares slope over a sliding window.
-
-    The estimate is the slope of the straight line fitted (OLS) to the last ``window`` samples
-    spaced ``dt_s``: exact for constant velocity, and for smooth motion it equals the velocity at
-    the window's centre, i.e. a pure delay of (window − 1)/2 · dt (7 ms for 15 samples at 1 kHz).
-    As a filter it is an FIR low-pass with its first zero at rate/window (≈ 67 Hz for 15 at
-    1 kHz; −3 dB near 0.44·rate/window ≈ 30 Hz). Quantization noise (uniform, step q) gives a
-    velocity std of q/√12 · √(12 / (N (N² − 1))) / dt: for q = 9.59e-5 rad and N = 15 about
-    1.7e-3 rad/s (1.3 mm/s at r = 0.76 m, 0.06 N of 44 N·s/m), for q = 5 µm about 9e-5 m/s.
-    Until the window is full the slope of the samples seen so far is used (0 for the first).
-    Deterministic: a fixed-weight dot product, no recursion, so no round-off drift.
-    """
-
-    def __init__(self, window: int, dt_s: float, n: int = 3) -> None:
-        if window < 2:
-            raise ValueError("window must be >= 2")
-        if not (math.isfinite(dt_s) and dt_s > 0.0):
-            raise ValueError("dt_s must be finite and > 0")
-        self.window = self._w = int(window)
-        self.dt_s = float(dt_s)
-        self.n = n
-        self._weights = [self._slope_weights(k) for k in range(self.window + 1)]
-        self._buf = np.zeros((2 * self.window, n))
-        # Views made once (the 1 kHz path indexes them instead of slicing every sample): the rows
-        # of the doubled ring, and the full windows buf[i : i + window].
-        self._rows = list(self._buf)
-        self._windows = [self._buf[i : i + self.window] for i in range(self.window)]
-        self._full = self._weights[self.window]
-        self._i = 0
-        self._count = 0
-
-    def _slope_weights(self, k: int) -> FloatArray:
-        if k < 2:
-            return np.zeros(max(k, 1))
-        idx = np.arange(k, dtype=float)
-        c = idx - idx.mean()
-        return c / (c @ c) / self.dt_s
-
-    @property
-    def delay_s(self) -> float:
-        """Group delay of the full-window estimate (s)."""
-        return 0.5 * (self.window - 1) * self.dt_s
-
-    def reset(self) -> None:
-        """Forget the history."""
-        self._buf[:] = 0.0
-        self._i = 0
-        self._count = 0
-
-    def update(self, position: ArrayLike) -> FloatArray:
-        """Add one sample (n,) and return the velocity estimate (n,)."""
-        w = self._w
-        i = self._i
-        row, twin = self._rows[i], self._rows[i + w]
-        if type(position) is list and len(position) == 3 == self.n:
-            # three scalar stores per row: cheaper than converting the list for a row store
-            row[0], row[1], row[2] = position
-            twin[0], twin[1], twin[2] = position
-        else:
-            row[:] = position
-            twin[:] = row
-        self._i = i = (i + 1) % w
-        if self._count < w:
-            self._count += 1
-            k = self._count
-            if k < 2:
-                return np.zeros(self.n)
-            # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
-            return np.dot(self._weights[k], self._buf[i + w - k : i + w])
-        # ndarray.dot: the same product as np.dot / @ (one gemv), without the dispatch
-        return self._full.dot(self._windows[i])
 
 
 # --------------------------------------------------------------------------- core

@@ -47,8 +47,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from bam_driver.commander_policy import CommanderPolicy
-from bam_driver.driver_core import DriverCore, DriverParams, SensorFrame
+from bam_driver.driver_core import DriverCore, SensorFrame
 from bam_driver.driver_lifecycle import ManagedDriver
+from bam_driver.driver_params import DriverParams
 from bam_driver.driver_status import can_health, guard_health, state_health
 from bam_driver.handshake import CoreRequests
 from bam_driver.lockstep import CommandSlot, RecorderGate

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from bam_driver.brake_lut import BrakeLutParams
-from bam_driver.driver_core import DriverParams
+from bam_driver.driver_params import DriverParams
 from bam_msgs_py.names import NodeNames
 from bam_msgs_py.param_spec import check_fields, nested, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml, ros_parameters

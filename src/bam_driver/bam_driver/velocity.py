@@ -1,6 +1,6 @@
 """Alternative joint-velocity estimators for quantized encoders (no ROS import).
 
-Same interface as :class:`bam_driver.driver_core.VelocityEstimator` (the driver's least-squares
+Same interface as :class:`VelocityEstimator` (the driver's least-squares
 slope, kind ``"ls"``): ``update(position) -> velocity`` (both (n,) arrays, rad or m and rad/s or
 m/s) once per period, ``reset()``. They are selectable in the batch tools (``bam zwidth
 --estimator``); the driver itself still uses its least-squares estimator.
@@ -34,6 +34,7 @@ __all__ = [
     "ESTIMATORS",
     "DeadbandEstimator",
     "FoawEstimator",
+    "VelocityEstimator",
     "VelocityEstimatorLike",
     "encoder_resolution",
     "make_velocity_estimator",
@@ -60,6 +61,80 @@ def encoder_resolution(plant_params: Any) -> tuple[float, float, float]:
     return (q, q, float(s.encoder_linear_resolution_m))
 
 
+class VelocityEstimator:
+    """Joint velocity from quantized encoder positions: least-squares slope over a sliding window.
+
+    The estimate is the slope of the straight line fitted (OLS) to the last ``window`` samples
+    spaced ``dt_s``: exact for constant velocity, and for smooth motion it equals the velocity at
+    the window's centre, i.e. a pure delay of (window − 1)/2 · dt (7 ms for 15 samples at 1 kHz).
+    As a filter it is an FIR low-pass with its first zero at rate/window (≈ 67 Hz for 15 at
+    1 kHz; −3 dB near 0.44·rate/window ≈ 30 Hz). Quantization noise (uniform, step q) gives a
+    velocity std of q/√12 · √(12 / (N (N² − 1))) / dt: for q = 9.59e-5 rad and N = 15 about
+    1.7e-3 rad/s (1.3 mm/s at r = 0.76 m, 0.06 N of 44 N·s/m), for q = 5 µm about 9e-5 m/s.
+    Until the window is full the slope of the samples seen so far is used (0 for the first).
+    Deterministic: a fixed-weight dot product, no recursion, so no round-off drift.
+    """
+
+    def __init__(self, window: int, dt_s: float, n: int = 3) -> None:
+        if window < 2:
+            raise ValueError("window must be >= 2")
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise ValueError("dt_s must be finite and > 0")
+        self.window = self._w = int(window)
+        self.dt_s = float(dt_s)
+        self.n = n
+        self._weights = [self._slope_weights(k) for k in range(self.window + 1)]
+        self._buf = np.zeros((2 * self.window, n))
+        # Views made once (the 1 kHz path indexes them instead of slicing every sample): the rows
+        # of the doubled ring, and the full windows buf[i : i + window].
+        self._rows = list(self._buf)
+        self._windows = [self._buf[i : i + self.window] for i in range(self.window)]
+        self._full = self._weights[self.window]
+        self._i = 0
+        self._count = 0
+
+    def _slope_weights(self, k: int) -> FloatArray:
+        if k < 2:
+            return np.zeros(max(k, 1))
+        idx = np.arange(k, dtype=float)
+        c = idx - idx.mean()
+        return c / (c @ c) / self.dt_s
+
+    @property
+    def delay_s(self) -> float:
+        """Group delay of the full-window estimate (s)."""
+        return 0.5 * (self.window - 1) * self.dt_s
+
+    def reset(self) -> None:
+        """Forget the history."""
+        self._buf[:] = 0.0
+        self._i = 0
+        self._count = 0
+
+    def update(self, position: ArrayLike) -> FloatArray:
+        """Add one sample (n,) and return the velocity estimate (n,)."""
+        w = self._w
+        i = self._i
+        row, twin = self._rows[i], self._rows[i + w]
+        if type(position) is list and len(position) == 3 == self.n:
+            # three scalar stores per row: cheaper than converting the list for a row store
+            row[0], row[1], row[2] = position
+            twin[0], twin[1], twin[2] = position
+        else:
+            row[:] = position
+            twin[:] = row
+        self._i = i = (i + 1) % w
+        if self._count < w:
+            self._count += 1
+            k = self._count
+            if k < 2:
+                return np.zeros(self.n)
+            # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
+            return np.dot(self._weights[k], self._buf[i + w - k : i + w])
+        # ndarray.dot: the same product as np.dot / @ (one gemv), without the dispatch
+        return self._full.dot(self._windows[i])
+
+
 def _check(dt_s: float, resolution: Sequence[float]) -> tuple[float, list[float]]:
     if not (math.isfinite(dt_s) and dt_s > 0.0):
         raise ValueError(f"dt_s must be finite and > 0, got {dt_s!r}")
@@ -76,8 +151,6 @@ class DeadbandEstimator:
     def __init__(
         self, window: int, dt_s: float, resolution: Sequence[float], deadband_counts: float = 1.0
     ) -> None:
-        from bam_driver.driver_core import VelocityEstimator
-
         dt_s, res = _check(dt_s, resolution)
         if not (math.isfinite(deadband_counts) and deadband_counts >= 0.0):
             raise ValueError(f"deadband_counts must be >= 0, got {deadband_counts!r}")
@@ -164,8 +237,6 @@ def make_velocity_estimator(
 ) -> VelocityEstimatorLike:
     """An estimator of ``kind`` (:data:`ESTIMATORS`); ``window`` is the least-squares window of
     "ls" and "deadband" (the driver's ``velocity_window``)."""
-    from bam_driver.driver_core import VelocityEstimator
-
     if kind == "ls":
         return VelocityEstimator(window, dt_s, n=len(resolution))
     if kind == "deadband":

@@ -33,7 +33,8 @@ from numpy.typing import NDArray
 
 from bam_control.kinematics import attitude_times, grip_position, jacobian_times
 from bam_control.sample_assembler import SampleAssembler
-from bam_driver.driver_core import DriverCore, DriverParams
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_params import DriverParams
 from bam_driver.passivity_guard import GuardState
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams

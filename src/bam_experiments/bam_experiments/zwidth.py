@@ -48,7 +48,8 @@ from numpy.typing import NDArray
 from bam_control.interaction_controller import InteractionController
 from bam_control.kinematics import attitude_times
 from bam_control.params import ControllerParams
-from bam_driver.driver_core import DriverCore, DriverParams
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_params import DriverParams
 from bam_driver.velocity import encoder_resolution, make_velocity_estimator
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams, load_sim_params

@@ -58,6 +58,7 @@ import can
 import numpy as np
 from numpy.typing import NDArray
 
+from bam_driver.backends import RawSample
 from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.can.ati import AtiMini45
 from bam_driver.can.brake_board import BrakeBoard
@@ -79,7 +80,6 @@ from bam_driver.can.startup import (
     MotorStartupConfig,
     run_startup,
 )
-from bam_driver.driver_core import RawSample
 from bam_msgs_py.names import StartupError
 from bam_msgs_py.settings import build, to_dict
 

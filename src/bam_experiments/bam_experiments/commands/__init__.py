@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from bam_driver.driver_core import DriverParams
+from bam_driver.driver_params import DriverParams
 
 TRACE_BYTES_PER_PERIOD = 1600.0
 """Memory a batch trial (:func:`bam_experiments.closed_loop.run_closed_loop` and its metrics)
