@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from bam_experiments.bag_analysis import analyze_bag, identify_bag, write_report
+from bam_experiments.bag_analysis import analyze_bag, write_report
 from bam_experiments.cli import main
+from bam_experiments.friction_trial import identify_bag
 from bam_experiments.protocols import _field_metrics, _friction_metrics, _trial_sim
 from bam_msgs_py.names import Topics, resolve
 
@@ -230,8 +231,9 @@ def test_sqlite3_copy_and_mcap_file_path_give_the_same_metrics(viscous_bag, tmp_
 
 
 def test_kind_from_the_ve_node_status(viscous_traces, tmp_path):
-    from bam_experiments.bag_analysis import analyze_session, load_session_data
+    from bam_experiments.bag_analysis import analyze_session
     from bam_experiments.sim_bag import write_trace_bag
+    from bam_session.session_data import load_session_data
 
     path = tmp_path / "bag"
     write_trace_bag(viscous_traces["on"], path, mode="on")
@@ -279,7 +281,7 @@ def audited_sessions(cfg, tmp_path_factory):
     """name → (trace, analysis result) of 8 s sessions recorded as bags: the paper's viscous
     trial (linear axis, control on, driver guard on) and a motor made to inject (guard off)."""
     from bam_control.interaction_controller import InteractionController
-    from bam_driver.driver_core import DriverParams
+    from bam_driver.driver_params import DriverParams
     from bam_driver.passivity_guard import GuardParams
     from bam_experiments.closed_loop import run_closed_loop
     from bam_experiments.protocols import _trial_sim, _trial_ve
@@ -383,7 +385,7 @@ def test_motor_made_to_inject_is_flagged(audited_sessions):
 
 
 def test_report_has_the_verdict_and_motor_lines(audited_sessions, tmp_path):
-    from bam_experiments.bag_analysis import passivity_lines
+    from bam_experiments.session_report import passivity_lines
 
     _, result = audited_sessions["viscous"]
     write_report(result, [], tmp_path)
@@ -438,7 +440,7 @@ def test_demo_and_analyze_print_the_same_table(demo_like_bag, tmp_path, capsys):
     """Issue #19: one analysed window. ``bam demo``'s analysis of its bag and ``bam analyze`` on
     the same bag print the same table, line for line (to the printed digit)."""
     from bam_bringup.demo import analyse_bag
-    from bam_experiments.bag_analysis import metrics_table
+    from bam_experiments.session_report import metrics_table
 
     bag, traces = demo_like_bag
     result, lines, _ = analyse_bag(bag, tmp_path / "demo")
@@ -462,7 +464,8 @@ def test_segments_start_where_the_mode_took_effect(demo_like_bag):
     """The controller says from which sample its mode holds (``mode_since_ns``): a session is
     split there and each segment's window is measured from it, so neither a first sample the
     recorder missed nor a status published late moves the window."""
-    from bam_experiments.bag_analysis import analyze_session, load_session_data
+    from bam_experiments.bag_analysis import analyze_session
+    from bam_session.session_data import load_session_data
 
     bag, _ = demo_like_bag
     data = load_session_data(bag)
@@ -549,7 +552,8 @@ def test_identify_accepts_the_friction_trial_and_says_what_it_cannot_see(
 
 def test_a_friction_trial_needs_a_range_of_speeds(friction_bag):
     """The carriage held nearly still (a tenth of the trial's speeds): too narrow a range."""
-    from bam_experiments.bag_analysis import friction_trial_check, load_session_data
+    from bam_experiments.friction_trial import friction_trial_check
+    from bam_session.session_data import load_session_data
 
     data = load_session_data(friction_bag)
     assert friction_trial_check(data, 0.0, [0.05, 0.1, 0.2, 0.4, 0.8]).ok

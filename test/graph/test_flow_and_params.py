@@ -143,7 +143,8 @@ def test_weakened_protections_are_loud_and_on_diagnostics(launch, ros_context, t
     ctl.wait_for_output(re.escape("controller parameters changed: kc 0.95 -> 0.7"))
     diag.wait("bam_driver: state", lambda v: int(v["cycles"]) > 2000)
     assert rec.stop() in (0, 1)
-    from bam_experiments.bag_analysis import analyze_bag, passivity_lines
+    from bam_experiments.bag_analysis import analyze_bag
+    from bam_experiments.session_report import passivity_lines
 
     result, _ = analyze_bag(bag, settle_s=0.5)
     found = {(w["node"], w["text"].split(" weakened ")[0]) for w in result["protections"]}

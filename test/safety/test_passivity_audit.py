@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 from bam_control.friction import compensator, friction_model
 from bam_driver.passivity_guard import GuardParams
 from bam_experiments.analysis import FrictionBound, ft_noise_n, passivity_audit
-from bam_experiments.bag_analysis import guard_figures, passivity_lines, passivity_markdown
+from bam_experiments.session_report import passivity_lines, passivity_markdown
+from bam_session.node_statuses import guard_figures
 
 GP = GuardParams()  # the driver's friction estimates (Table I) and the carriage's constants
 KM, M, G = GP.km_m, GP.mass_kg, GP.gravity_mps2
@@ -334,7 +335,7 @@ def test_missing_samples_are_noted_and_widen_the_tolerance() -> None:
 def test_weakened_protections_from_the_sessions_diagnostics() -> None:
     """Issue #19: the bag's ``<node>: protections`` statuses say which protection was weakened,
     by whom and for how many of its reports; the audit's lines carry them."""
-    from bam_experiments.bag_analysis import protection_events
+    from bam_session.node_statuses import protection_events
 
     ok = {"weakened": "0"}
     kc = {"weakened": "1", "weakened_0": "passivity bound (6) on kc weakened (...): ..."}

@@ -48,17 +48,21 @@ from numpy.typing import NDArray
 from bam_msgs_py.names import NodeNames
 from bam_msgs_py.study_marks import TrialMark
 from bam_session.bag_arrays import ParameterChange
+from bam_session.node_statuses import (
+    SINCE_KEY,
+    STATUS_PERIOD_S,
+    Diagnostics,
+    controller_states,
+    driver_states,
+    ve_statuses,
+)
 
 __all__ = [
     "MIN_VE_GAP_S",
-    "ControllerState",
     "Evidence",
     "Segment",
     "control_label",
-    "controller_states",
-    "driver_states",
     "segment_session",
-    "ve_statuses",
 ]
 
 MIN_VE_GAP_S = 1.0
@@ -66,79 +70,10 @@ MIN_VE_GAP_S = 1.0
 one takes longer than this to be discovered and answer). Shorter ones stay inside the segment
 (the VE missed samples; the analysis holds its last force for them, as the controller does)."""
 
-STATUS_PERIOD_S = 1.0
-"""The nodes publish their statuses at 1 Hz."""
+_VE_PREFIX = NodeNames.virtual_env("")
 
 MODE_PARAMETERS = ("mode", "mode_switch_after_s")
 """Controller parameters whose change takes effect at ``mode_since_ns``, not at the event."""
-
-SINCE_KEY = "mode_since_ns"
-"""The controller status' value: the stamp (ns) of the first sample stepped in its ``mode`` and
-``enabled`` state (:meth:`bam_control.command_stage.CommandStage.health`)."""
-
-_VE_PREFIX = NodeNames.virtual_env("")
-_STATE = ": state"
-
-Diagnostics = Sequence[tuple[int, Mapping[str, Mapping[str, str]]]]
-
-
-@dataclass(frozen=True)
-class ControllerState:
-    """One controller status: its header stamp (ns), mode, enabled, and the sample stamp from
-    which that state held (ns; None in bags of controllers that do not say)."""
-
-    stamp_ns: int
-    mode: str
-    enabled: bool
-    since_ns: int | None
-
-
-def controller_states(diags: Diagnostics) -> list[ControllerState]:
-    """The statuses with a ``mode`` value (controller first), by header stamp."""
-    out = []
-    for stamp, statuses in diags:
-        cands = [(name, v) for name, v in statuses.items() if "mode" in v]
-        if not cands:
-            continue
-        cands.sort(key=lambda nv: "controller" not in nv[0])
-        values = cands[0][1]
-        enabled = values.get("enabled", "true").strip().lower() not in ("false", "0", "no", "off")
-        try:
-            since: int | None = int(values[SINCE_KEY])
-        except (KeyError, ValueError):
-            since = None
-        out.append(ControllerState(stamp, values["mode"].strip().lower(), enabled, since))
-    out.sort(key=lambda x: x.stamp_ns)
-    return out
-
-
-def driver_states(diags: Diagnostics) -> list[tuple[int, str]]:
-    """(first sample stamp ns, lifecycle state) of each commanding state the driver's status
-    reports (``<driver>: state``'s ``lifecycle`` and ``lifecycle_since_ns``; a status without
-    the since stamp counts from its own stamp), in the order the statuses were published (a
-    since stamp is a sample's, a status stamp the node clock's: they are not ordered against
-    each other), consecutive repeats dropped, the stamps made non-decreasing."""
-    kept: list[tuple[int, str, bool]] = []
-    for stamp, statuses in sorted(diags, key=lambda d: d[0]):
-        values = statuses.get(f"{NodeNames.DRIVER}{_STATE}")
-        if not values or "lifecycle" not in values:
-            continue
-        state = values["lifecycle"].strip().lower()
-        try:
-            since = int(values.get("lifecycle_since_ns", "0"))
-        except ValueError:
-            since = 0
-        exact = since > 0
-        if kept and kept[-1][1] == state:
-            if exact and not kept[-1][2]:  # the status at the transition did not know it yet
-                before = kept[-2][0] if len(kept) > 1 and kept[-2][2] else since
-                kept[-1] = (max(since, before), state, True)
-            continue
-        at = since if exact else int(stamp)
-        if kept and kept[-1][2]:  # after an exact since: never before it
-            at = max(at, kept[-1][0])
-        kept.append((at, state, exact))
-    return [(at, state) for at, state, _ in kept]
 
 
 def control_label(mode: str | None, enabled: bool | None, driver: str | None = None) -> str:
@@ -150,18 +85,6 @@ def control_label(mode: str | None, enabled: bool | None, driver: str | None = N
     if enabled is False:
         return "disabled"
     return mode if mode in ("on", "off") else "unknown"
-
-
-def ve_statuses(diags: Diagnostics) -> list[tuple[int, str, str]]:
-    """(stamp ns, node, kind) of every VE node status (``bam_ve_<kind>: state``), by stamp."""
-    out = []
-    for stamp, statuses in diags:
-        for name, values in statuses.items():
-            if name.startswith(_VE_PREFIX) and name.endswith(_STATE):
-                node = name[: -len(_STATE)]
-                out.append((stamp, node, str(values.get("kind") or node[len(_VE_PREFIX) :])))
-    out.sort(key=lambda x: x[0])
-    return out
 
 
 @dataclass

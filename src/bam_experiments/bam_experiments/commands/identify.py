@@ -5,7 +5,7 @@ stamps, encoder r, tared F/T x); with ``--out DIR`` a Fig. 2-style plot is writt
 
 A bag must hold a friction trial (Sec. 2.2: brakes and motor commanded off, no VE force, the
 controller never in mode on, a range of speeds:
-:func:`bam_experiments.bag_analysis.friction_trial_check`); anything else is refused with the
+:func:`bam_experiments.friction_trial.friction_trial_check`); anything else is refused with the
 reasons (exit 2), or fitted anyway with ``--force`` under a warning that names them. What the bag
 cannot show (no ``/bam/command``, no controller state) is said as a warning. A CSV is the
 user's word that it is one."""
@@ -137,8 +137,9 @@ def run(args: argparse.Namespace) -> int:
 
 def run_bag(args: argparse.Namespace) -> int:
     """Identification from the linear axis of a session bag."""
-    from bam_experiments.bag_analysis import friction_figure, identify_bag
     from bam_experiments.commands.progress import Progress
+    from bam_experiments.friction_trial import identify_bag
+    from bam_experiments.session_figures import friction_figure
     from bam_session.session_bag import BagError
 
     bar = Progress(f"reading {Path(args.file).name}")
