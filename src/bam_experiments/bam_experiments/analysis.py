@@ -20,6 +20,9 @@ Definitions (protocols.py's module docstring):
 * free-motion residual: mean |f_u,x| per speed bin on the Savitzky-Golay velocity of r;
 * passivity audit (§2.3, (3)-(6)): energy delivered to the user against the decrease of stored
   energy, and the motor's work against the friction it cancels (:func:`passivity_audit`).
+
+Over 500 lines because the field and friction metrics and the passivity audit share the one
+analysed window, the joint units and the sensor/base conversions every caller must agree on.
 """
 
 from __future__ import annotations
@@ -71,7 +74,7 @@ class AnalysisWindow:
 
     Time t runs from the start of the trial or segment: t = 0 one period before its first
     sample (a batch trial's first sample is t = dt; a recorded segment starts where its
-    controller mode took effect, :func:`bam_experiments.bag_analysis.segments`). The first
+    controller mode took effect, :func:`bam_experiments.segmentation.segment_session`). The first
     ``settle_s`` seconds are dropped (the operator catches the dot, the integrators settle) and
     the window runs to the end of the trial or segment, however long: its length
     :meth:`length_s` is what :func:`bam_experiments.paper.itae_on_paper_length` scales the ITAE
@@ -563,7 +566,7 @@ def passivity_audit(
     commanded motor torque (N·m) or None; ``km_m`` (m), the carriage's ``mass_kg`` and
     ``gravity_mps2``; ``friction`` the lower bound of (4)-(6); ``ft_noise_std_n`` one F/T force
     component's reading error (N, :func:`ft_noise_n`); ``guard`` the driver guard's figures
-    (:func:`bam_experiments.bag_analysis.guard_figures`) or None; ``velocity_lag_samples`` the
+    (:func:`bam_session.node_statuses.guard_figures`) or None; ``velocity_lag_samples`` the
     delay of the ``qd`` estimate (the driver's least-squares slope: (window − 1)/2 periods).
 
     **Verdict at the user's port**, (3) with the device's stored energy E: the energy delivered

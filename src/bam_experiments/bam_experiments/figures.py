@@ -53,7 +53,7 @@ _COLOURS = {"on": "tab:blue", "off": "tab:red", "disabled": "tab:gray"}
 
 
 def mode_colour(mode: str | None) -> str:
-    """The colour of a segment's control in every figure (:func:`bam_experiments.bag_analysis.
+    """The colour of a segment's control in every figure (:func:`bam_experiments.segmentation.
     control_label`): on blue, off red, disabled grey, unknown green."""
     return _COLOURS.get(mode or "", "tab:green")
 

@@ -32,6 +32,10 @@
 A segment's time starts one period before its first sample (one period before the sample its
 controller state took effect at, when that cut it), as a batch trial's t = 0 precedes its first
 sample: :class:`bam_experiments.analysis.AnalysisWindow` analyses it from ``settle_s`` to its end.
+
+Over 500 lines because the two segmentations (by trial marks, by changes) are one algorithm
+sharing their cuts, VE runs and parameter bookkeeping; the statuses it reads are
+:mod:`bam_session.node_statuses`.
 """
 
 from __future__ import annotations

@@ -42,6 +42,9 @@ in even repetitions and on in odd ones (counterbalanced); ``latin_square`` order
 row r of a balanced (Williams) Latin square over the conditions, its rows permuted under
 ``order_seed``. :class:`Progress` records which trials ran, so ``--resume`` continues from the
 first unfinished one.
+
+Over 500 lines because the study file's checks, its orderings, the progress of a run and its
+per-condition results are one schema (the trial marks and the report read the same fields).
 """
 
 from __future__ import annotations

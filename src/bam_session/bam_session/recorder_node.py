@@ -18,7 +18,6 @@ Run it in its own process, never in the 1 kHz container::
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import json
 import signal
@@ -57,16 +56,9 @@ from bam_msgs_py.run_node import (
     use_bam_dds_profile,
 )
 from bam_session.parameter_client import ParameterCollector
-from bam_session.recording import (
-    DriverMissed,
-    FirstProgress,
-    ParameterLedger,
-    PublisherPresence,
-    SessionCut,
-    recorded_node,
-    recorded_through,
-)
-from bam_session.session_bag import COMPRESSIONS, RecordingSummary, SessionWriter
+from bam_session.recorder_core import RecordingSink, end_lines, recorder_options, wait_for_end
+from bam_session.recording import recorded_node
+from bam_session.session_bag import RecordingSummary, SessionWriter
 
 
 def get_message(msgtype: str) -> type:
@@ -83,18 +75,14 @@ class RecorderNode(Node):
 
     def __init__(self, out: Path, compression: str = "zstd", **kwargs: object) -> None:
         super().__init__(NodeNames.RECORDER, **kwargs)
-        self._writer = SessionWriter(
+        writer = SessionWriter(
             out,
             topics={**TOPIC_TYPES, PARAMETER_EVENTS: PARAMETER_EVENT_TYPE},
             compression=compression,
             namespace=self.get_namespace(),
         )
-        self.ledger = ParameterLedger()
-        self._missed = DriverMissed()
-        self._presence = PublisherPresence()
-        self._lock = threading.Lock()
-        self._closed = False
-        self._cut = SessionCut(STREAM_TOPICS)
+        self._sink = RecordingSink(writer, STREAM_TOPICS)
+        self.ledger = self._sink.ledger
         self._handlers = {topic: self._callback(topic) for topic in TOPIC_TYPES}
         self._subs = {
             topic: self._subscribe(topic, RECORDER_QOS if topic in STREAM_TOPICS else STATE_QOS)
@@ -108,8 +96,6 @@ class RecorderNode(Node):
         self._best_effort: set[str] = set()
         self._params = ParameterCollector(f"{NodeNames.RECORDER}_params", self.context)
         self._progress = Time()
-        self._through: int | None = None  # the newest progress published (ns)
-        self._first = FirstProgress()
         self.taken_unwoken = 0
         """Stream messages the progress timer found in their readers with no callback pending
         (:meth:`_take_pending`)."""
@@ -123,12 +109,9 @@ class RecorderNode(Node):
         self.get_logger().info(f"recording {len(self._subs)} topics to {out}")
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
-        with self._lock:
-            if self._closed:
-                return
-            self._writer.write(
-                PARAMETER_EVENTS, self.get_clock().now().nanoseconds, serialize_message(event)
-            )
+        now_ns = self.get_clock().now().nanoseconds
+        if not self._sink.write(PARAMETER_EVENTS, now_ns, serialize_message(event)):
+            return
         node = label_in(event.node, self.get_namespace())
         if node is None:  # another namespace's graph: in the bag, not in this session's ledger
             return
@@ -143,17 +126,14 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str, qos: QoSProfile) -> Subscription:
         on_message = self._handlers[topic]
-        if topic not in STREAM_TOPICS:
-            return self.create_subscription(
-                get_message(TOPIC_TYPES[topic]), topic, on_message, qos, raw=True
-            )
 
         def on_stream(data: bytes, info: dict) -> None:
             on_message(data, info)
             self._take_pending(topic)
 
+        callback = on_stream if topic in STREAM_TOPICS else on_message
         return self.create_subscription(
-            get_message(TOPIC_TYPES[topic]), topic, on_stream, qos, raw=True
+            get_message(TOPIC_TYPES[topic]), topic, callback, qos, raw=True
         )
 
     def _take_pending(self, topic: str) -> int:
@@ -185,7 +165,7 @@ class RecorderNode(Node):
         (:class:`~bam_session.recording.PublisherPresence`: a VE swap's gap is planned)."""
         now = self.get_clock().now().nanoseconds
         for topic in STREAM_TOPICS:
-            self._presence.seen(topic, now, self._subs[topic].get_publisher_count())
+            self._sink.presence.seen(topic, now, self._subs[topic].get_publisher_count())
         for topic in TOPIC_TYPES:
             if topic in self._best_effort:
                 continue
@@ -206,21 +186,12 @@ class RecorderNode(Node):
 
     def _callback(self, topic: str):
         clock = self.get_clock()
-        writer = self._writer
+        message = self._sink.message
         track_driver = topic == Topics.DIAGNOSTICS
-        arrived = self._cut.arrived
 
         def on_message(data: bytes, info: dict) -> None:
-            if not arrived(topic, info.get("source_timestamp", 0)):
-                return  # sent after the stop request: not this session's
-            with self._lock:
-                if not self._closed:
-                    writer.write(
-                        topic,
-                        clock.now().nanoseconds,
-                        data,
-                        info.get("publication_sequence_number"),
-                    )
+            if not message(topic, clock.now().nanoseconds, data, info):
+                return  # sent after the stop request (not this session's), or stopped
             if track_driver:
                 self._track_driver_missed(data)
 
@@ -231,7 +202,7 @@ class RecorderNode(Node):
         recording what was sent before it until every stream is drained
         (:class:`~bam_session.recording.SessionCut`), at most ``timeout_s``; then write no more.
         Returns the seconds it took."""
-        took = self._cut.drain(time.time_ns(), timeout_s, idle_s)
+        took = self._sink.drain(time.time_ns(), timeout_s, idle_s)
         self.stop_recording()
         return took
 
@@ -243,13 +214,11 @@ class RecorderNode(Node):
         except Exception:  # a foreign or broken status is simply not used
             return
         for status in msg.status:
-            skipped = self._missed.status(status.name, {kv.key: kv.value for kv in status.values})
-            if skipped is not None:
-                self._writer.summary.driver_skipped = skipped
+            self._sink.driver_status(status.name, {kv.key: kv.value for kv in status.values})
 
     def message_count(self) -> int:
         """Messages written so far."""
-        return sum(self._writer.summary.counts.values())
+        return self._sink.message_count()
 
     def collect_parameters(self, timeout_s: float = 2.0) -> dict[str, dict[str, object]]:
         """Parameters in force of the bam nodes in the graph (node name → {name: value})."""
@@ -265,48 +234,31 @@ class RecorderNode(Node):
     def stop_recording(self) -> None:
         """Write no more messages (the bag stays open for its metadata); a lockstep driver
         no longer waits for this recorder."""
-        with self._lock:
-            self._closed = True
+        self._sink.stop()
         self._pub_progress.publish(ns_to_stamp(RECORDING_DONE_STAMP_NS))
 
     def _report_progress(self) -> None:
         """Publish the newest sample written on every live stream (lockstep backpressure)."""
-        if self._closed:
+        if self._sink.closed:
             return
         for topic in STREAM_TOPICS:
             self.taken_unwoken += self._take_pending(topic)
         # Until the first progress, every stream with a matched publisher must have its first
-        # sample written, for FirstProgress.settle_s: a lockstep driver holds its first sample
-        # until then (it re-sends it, and the graph answers it again), so a reader that matched
-        # late, or a publisher matched a moment later, still records it.
-        first = self._through is None
+        # sample written (ProgressRule): a lockstep driver holds its first sample until then (it
+        # re-sends it, and the graph answers it again), so a reader that matched late, or a
+        # publisher matched a moment later, still records it.
         expected = (
-            [t for t in STREAM_TOPICS if self._subs[t].get_publisher_count() > 0] if first else ()
+            [t for t in STREAM_TOPICS if self._subs[t].get_publisher_count() > 0]
+            if self._sink.progress.awaiting_first
+            else []
         )
-        now = time.monotonic()
-        through = recorded_through(
-            {t: c.last_stamp_ns for t, c in self._writer.summary.streams.items()},
-            self._cut.last_arrival,
-            now,
-            expected=expected,
-        )
-        if first and not self._first.ready(through is not None, now):
-            return
+        through = self._sink.progress_now(time.monotonic(), expected)
         if through is not None:
-            self._through = through if self._through is None else max(self._through, through)
-        # Said again while no stream is live: a lockstep driver that missed the last one would
-        # otherwise wait for a progress nobody sends (progress never goes back).
-        if self._through is not None:
-            self._pub_progress.publish(ns_to_stamp(self._through, self._progress))
+            self._pub_progress.publish(ns_to_stamp(through, self._progress))
 
     def close(self, parameters: dict[str, dict[str, object]] | None = None) -> RecordingSummary:
         """Stop writing, store the parameters in the metadata, and finish the bag."""
-        with self._lock:
-            self._closed = True
-            self._writer.summary.absent = self._presence.absent()
-            if parameters:
-                self._writer.set_custom_data("bam.parameters", json.dumps(parameters, default=str))
-            return self._writer.close()
+        return self._sink.close(parameters)
 
 
 def record(
@@ -339,28 +291,19 @@ def record(
     node.get_logger().info("ready")
     start = node.get_clock().now()
     params: dict[str, dict[str, object]] | None = None
-    next_report = time.monotonic() + progress_s
     try:
-        while not stop.is_set():
-            if time.monotonic() >= next_report:
-                print(f"recorded {node.message_count()} messages", flush=True)
-                next_report += progress_s
-            if duration_s is not None:
-                elapsed = (node.get_clock().now() - start).nanoseconds * 1e-9
-                if elapsed >= duration_s:
-                    break
-            stop.wait(0.05)
+        wait_for_end(
+            stop,
+            lambda: (node.get_clock().now() - start).nanoseconds * 1e-9,
+            duration_s,
+            progress_s,
+            node.message_count,
+            lambda line: print(line, flush=True),
+        )
         # the session ends here (what was sent before now is still recorded: drain); asking for
         # parameters afterwards must not add to it
-        drained_s = node.drain()
-        if drained_s > 0.5:
-            print(f"recorder: caught up with {drained_s:.1f} s of queued samples", flush=True)
-        if node.taken_unwoken:
-            print(
-                f"recorder: {node.taken_unwoken} stream messages were found by the progress timer "
-                "(the executor had not been woken for them)",
-                flush=True,
-            )
+        for line in end_lines(node.drain(), node.taken_unwoken):
+            print(line, flush=True)
         params = node.ledger.in_force(node.collect_parameters(timeout_s=1.0))
     finally:
         # The bag is finished and its summary printed before anything of rclpy is torn down.
@@ -379,21 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     """``recorder --out DIR [--duration S] [--ros-args ...]``: exit 1 when the bag lost published
     samples (INCOMPLETE), else 0."""
     argv = sys.argv[1:] if argv is None else argv
-    ros_args = argv[argv.index("--ros-args") :] if "--ros-args" in argv else []
-    own = argv[: len(argv) - len(ros_args)]
-    parser = argparse.ArgumentParser(prog="recorder", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, required=True, help="bag folder (must not exist)")
-    parser.add_argument("--duration", type=float, default=None, help="seconds (node clock)")
-    parser.add_argument(
-        "--progress", type=float, default=2.0, help="seconds between progress lines (wall clock)"
-    )
-    parser.add_argument(
-        "--compression",
-        choices=COMPRESSIONS,
-        default="zstd",
-        help="MCAP chunk compression (default zstd: about 4x smaller, +0.4 %% of a core)",
-    )
-    opts = parser.parse_args(own)
+    opts, ros_args = recorder_options(argv, __doc__.splitlines()[0])
     return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress, opts.compression)
 
 

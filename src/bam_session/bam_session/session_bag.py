@@ -4,6 +4,9 @@
 for completeness from their header stamps (every stream message carries the stamp of the driver
 cycle it belongs to), so a recording that lost samples says so. :func:`read_session` turns a bag
 written by us or by ``ros2 bag record`` into plain arrays for the metrics.
+
+Over 500 lines because the writer's per-stream checks and the summary they feed are one
+record of a recording, read back by the same module's reader.
 """
 
 from __future__ import annotations

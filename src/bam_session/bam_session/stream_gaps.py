@@ -4,7 +4,7 @@ Every stream message carries the stamp of the driver cycle it belongs to (``/bam
 and ``/bam/wrench`` from the driver; ``/bam/ve/wrench`` and ``/bam/command`` answer a joint-state
 sample with its stamp), so a stream's gaps are where stamps are missing. One definition for the
 recorder's summary (:class:`bam_session.session_bag.StreamCheck`) and for the bag analysis
-(``bam_experiments.bag_analysis``).
+(:mod:`bam_session.session_data`).
 
 **Counting** (:class:`GapCounter`, :func:`find_gaps`). In real time the driver stamps each sample
 with its clock's *now*, not with the deadline (``bam_msgs_py.rt_loop``: a cycle may start up to
