@@ -1,6 +1,7 @@
 # Interaction controller (bam_control) — ROS 2 params file, node bam_controller.
 # Paper: "Interaction Control for a Brake Actuated Manipulator". Every number below is also the
-# default of bam_control.params.ControllerParams (a test checks they agree).
+# default of bam_control.params.ControllerParams (a test checks they agree); the device's values are
+# not here but in config/device.yaml (the device description), which those defaults read.
 # Joint vectors are (yaw, pitch, linear).
 bam_controller:
   ros__parameters:
@@ -13,23 +14,16 @@ bam_controller:
     eta: [0.25, 0.75, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
     delta: 3.0                  # effort bound delta of (9), N^2 (Sec. 2.3)
     kc: 0.704                   # compensation gain Kc of (2), dimensionless; passivity bound (6)
-    fc_hat: 15.81               # Coulomb estimate Fc^ of (1), Table I, N
-    b_hat: 7.59                 # viscous estimate B^ of (1), Table I, N*s/m
-    alpha: 19.72                # sigmoid slope alpha of (1), Table I, s/m
-    sigma2: 5.47                # residual variance sigma^2 of (4)/(6), Table I, N^2
+    # The device's values (Table I estimates fc_hat, b_hat, alpha, sigma2; mass_kg, schedule_mass_kg;
+    # kb_yaw, kb_pitch, kb_linear_m, km_m; motor_torque_limit_nm, brake_torque_limit_nm) default to
+    # config/device.yaml, the device description: not restated here (a -p or ros2 param set still overrides).
+
     # Static-friction assist at rest (beyond the paper): the motor lends static_gain*fs_hat to the user's push along r.
     fs_hat: 12.25               # breakaway force Fs^ at rest, identified at the friction trial's reversals (bam reproduce, control off), N; 0 = off (the paper)
     static_gain: 0.71           # K_s of the assist; at most the identified bound 1 - 2*sigma_s/Fs^ (0.715, seed 0)
     static_speed_mps: 0.01      # the assist fades out linearly by this linear speed, m/s
     static_band_n: 2.0          # user push along r that gets the whole assist, N
-    mass_kg: 3.56               # effective linear-joint mass m, Sec. 2.2 and (8), kg
     gravity_mps2: 9.81          # g of (8)/(12), m/s^2
-    kb_yaw: 0.008333333333333333    # Kb yaw of (9)/brakes: brake N*m per joint N*m (1/120) (confirm)
-    kb_pitch: 0.008333333333333333  # Kb pitch: brake N*m per joint N*m (1/120) (confirm)
-    kb_linear_m: 0.0085         # Kb linear of (9.b): brake N*m per belt N (pulley radius), m (confirm)
-    km_m: 0.002125              # Km of (9.a): motor N*m per N (pulley radius / 4:1), m (confirm)
-    motor_torque_limit_nm: 0.13 # motor torque clamp, N*m (Faulhaber 3257)
-    brake_torque_limit_nm: [1.69, 1.69, 1.69]  # brake torque clamps, N*m (Placid B15, 15 lb*in)
     free_threshold: 0.0         # free mode when u_i*(J^T A f_u)_i >= this, Sec. 3.2; N^2*m^2 / N^2
     ve_timeout_s: 0.05          # f_ve older than this counts as absent (free motion), s
     assembly: "auto"            # "auto" | "same_sample" | "newest_ve": auto = same_sample in lockstep, newest_ve in real time
@@ -61,6 +55,5 @@ bam_controller:
     schedule_ref_radius_m: 0.76 # r_ref where scheduled gains equal Table III (Fig. 4 radius), m
     schedule_yaw_inertia0_kgm2: 0.6   # controller's yaw inertia estimate at r = 0, kg*m^2 (assumed)
     schedule_pitch_inertia0_kgm2: 0.5 # controller's pitch inertia estimate at r = 0, kg*m^2 (assumed)
-    schedule_mass_kg: 3.56      # controller's moving-mass estimate for the m r^2 term, kg (Sec. 2.2)
     schedule_ratio_min: 0.2     # clamp of the inertia ratio, lower
     schedule_ratio_max: 1.0     # clamp of the inertia ratio, upper (1 = never above Table III)

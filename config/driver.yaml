@@ -1,7 +1,8 @@
 # BAM driver — ROS 2 params file, node bam_driver: DriverCore's settings
 # (bam_driver.driver_core.DriverParams) and the node's own (bam_driver.node_settings.DriverNodeSettings).
 # Every key is a field of one of them and every value its default (a test checks they agree); all are
-# fixed at start-up (read-only parameters). Ranges and meanings: docs/CONFIG.md.
+# fixed at start-up (read-only parameters). Ranges and meanings: docs/CONFIG.md. Not restated here:
+# motor_torque_limit_nm (the device description, config/device.yaml) and guard.* (config/guard.yaml).
 # Actuators (brake_yaw, brake_pitch, brake_linear, motor_linear), N*m at the shafts.
 bam_driver:
   ros__parameters:
@@ -9,32 +10,13 @@ bam_driver:
     command_timeout_s: 0.02               # s; older commands are stale -> safe command (= controller sensor_timeout_s)
     command_stamp_tolerance_s: 0.02       # s; commands stamped this much after the newest sample are rejected (future)
     safe_brake_torque_nm: [0.0, 0.0, 0.0] # N*m; brakes when commands stop: 0 = free passive device (driver_core docstring)
-    motor_torque_limit_nm: 0.13           # N*m; |motor| above this -> rejected command (Faulhaber 3257 clamp)
     brake_max_torque_nm: 1.7              # N*m; brake command above this -> rejected (Placid B15 saturation)
     tare_samples: 500                     # samples averaged for the F/T bias (0.5 s at 1 kHz)
     tare_max_speed: [0.02, 0.02, 0.01]    # rad/s, rad/s, m/s; tare refused while any joint is faster
     velocity_window: 15                   # samples; least-squares slope window (7 ms delay, ~30 Hz -3 dB at 1 kHz)
-    # Passivity guard on the motor (bam_driver.passivity_guard), independent of the controller:
-    # the motor may only hold gravity and cancel friction along the motion, at most Kc_max*Fc + B*|rdot|;
-    # an energy tank charged by under-estimated friction dissipation scales compensation down when empty.
-    guard:
-      enabled: true                   # off only for tests of the guard itself
-      fc_hat_n: 15.81                 # N; Coulomb estimate, Table I
-      b_hat_nspm: 7.59                # N*s/m; viscous estimate, Table I
-      alpha_spm: 19.72                # s/m; sigmoid constant of (1), Table I
-      sigma2_n2: 5.47                 # N^2; residual variance, Table I (tank credits Fc - 2*sigma)
-      kc_max: 0.704                   # largest Coulomb gain let through: the passivity bound (6)
-      fs_hat_n: 12.25                 # N; breakaway force at rest, identified at the friction trial's reversals (0 = no static assist)
-      static_gain_max: 0.71           # largest static-friction assist gain let through (bound 1 - 2*sigma_s/Fs^)
-      static_speed_mps: 0.01          # m/s; the static assist allowed fades out linearly by this speed
-      static_band_n: 2.0              # N; user push along r (tared F/T x) lent the whole static assist
-      mass_kg: 3.56                   # kg; linear joint + end effector (gravity hold m*g*sin(phi))
-      gravity_mps2: 9.81              # m/s^2
-      km_m: 0.002125                  # m; motor N*m per N along r (pulley radius / 4:1) (confirm)
-      dissipation_b_fraction: 0.8     # the tank credits this fraction of B*rdot^2 (an under-estimate)
-      tank_max_j: 2.0                 # J; energy tank capacity
-      tank_initial_j: 0.5             # J; tank level at start
-      tank_low_j: 0.25                # J; below this the compensation is scaled down linearly to 0 (below the initial level: a full start is not a soft landing)
+    # The passivity guard's settings (guard.*) are in config/guard.yaml, its own independent copy,
+    # read once at start-up; the read-only parameters guard.* override them (-p guard.kc_max:=0.6).
+
     # Node settings (bam_driver.node_settings.DriverNodeSettings); '' = the default named in the comment.
     backend: "sim"                        # sim (simulated BAM) | can (the real device, or sim_firmware, over python-can)
     can_map: ""                           # can: frame map path ('' = config/can_map.yaml)

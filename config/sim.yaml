@@ -3,6 +3,9 @@
 # The dataclass defaults in src/bam_sim/bam_sim/params.py equal this file (tested).
 # Joint order (yaw, pitch, linear); actuator torques at the shafts (docs/ARCHITECTURE.md).
 # "paper" = "Interaction Control for a Brake Actuated Manipulator"; [3] = its BAM dynamics reference.
+# `plant` is the simulated device's TRUTH (what the simulator is), not the lab's estimates of its
+# device (config/device.yaml, the device description the controller reads): equal today by design
+# (Table I, Sec. 2.2), kept apart so a wrong estimate can be run against a right plant.
 
 plant:
   linear_mass_kg: 3.56                # kg; effective mass of linear joint + end effector (paper 2.2, from [3])
@@ -17,7 +20,7 @@ plant:
   linear_friction_noise_cutoff_hz: 5.0 # Hz; first-order low-pass band-limiting w (assumed; confirm)
   gravity_mps2: 9.81                  # m/s²; acts along r as -m g sin(pitch); pitch balanced by springs (paper 2.3) up to V_b below
   pitch_balance_moment_kgm: -0.0168   # kg·m; mu0 of the balancer residual V_b = g (mu0 + mu1 r) sin(phi) + kappa phi²/2 (bam_sim.plant); fitted to the control-off trials (bam calibrate, seed 0)
-  pitch_balance_mass_kg: 0.18         # kg; mu1 of V_b: part of the moving mass the balancer misses (assumed: 5 % of 3.56 kg)
+  pitch_balance_mass_kg: 0.18         # kg; mu1 of V_b: part of the moving mass the balancer misses (assumed: 5 % of the moving mass)
   pitch_balance_stiffness_Nmprad: -2.63 # N·m/rad; kappa of V_b; fitted to the control-off trials (bam calibrate, seed 0)
   q_min: [-1.5708, -0.7, 0.25]        # rad, rad, m; lower end stops (assumed; confirm on the device)
   q_max: [1.5708, 0.7, 1.25]          # rad, rad, m; upper end stops; r_max 1.25 m (paper Fig. 6), angles assumed

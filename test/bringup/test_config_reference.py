@@ -1,5 +1,6 @@
 """One spec per node: docs/CONFIG.md is generated from the specs, every config file equals its
-spec key by key, the values several files share agree, and every spec field is complete."""
+spec key by key, no file restates a value another file holds, and every spec field is
+complete."""
 
 from __future__ import annotations
 
@@ -10,15 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from bam_bringup.config_reference import (
-    FILES,
-    NODE_PARAMETERS,
-    file_rows,
-    render,
-    run,
-    shared_mismatches,
-    yaml_mismatches,
-)
+from bam_bringup.config_lint import file_rows, yaml_mismatches
+from bam_bringup.config_reference import run
+from bam_bringup.config_registry import FILES, NODE_PARAMETERS
+from bam_bringup.config_render import render
 from bam_msgs_py.config import config_dir
 from bam_msgs_py.param_spec import FieldSpec, SpecError, field_specs
 
@@ -75,7 +71,7 @@ def test_mismatches_are_found(tmp_path):
     ctrl.write_text(
         text.replace("kc: 0.704", "kc: 0.7")
         .replace("    delta: 3.0", "    delta: 3")
-        .replace("    alpha: 19.72", "    alpah: 19.72"),
+        .replace("    gravity_mps2: 9.81", "    gravity_mps: 9.81"),
         encoding="utf-8",
     )
     drv = folder / "driver.yaml"
@@ -91,23 +87,62 @@ def test_mismatches_are_found(tmp_path):
     problems = yaml_mismatches(folder)
     assert any("bam_controller.kc: 0.7 in the file, 0.704 in the spec" in p for p in problems)
     assert any("bam_controller.delta: 3 in the file" in p for p in problems)  # int, not 3.0
-    assert any("bam_controller.alpah: no spec has this key" in p for p in problems)
-    assert any("bam_controller.alpha: missing" in p for p in problems)
+    assert any("bam_controller.gravity_mps: no spec has this key" in p for p in problems)
+    assert any("bam_controller.gravity_mps2: missing" in p for p in problems)
     assert any("bam_driver.lockstep_max_speed: missing" in p for p in problems)
     assert len(problems) == 5, problems
 
 
-def test_values_shared_between_files_agree(tmp_path):
-    assert shared_mismatches() == []
+def test_a_value_of_another_file_is_not_restated(tmp_path):
+    """The device's values and the guard's live in their own files: a controller.yaml or
+    driver.yaml that states one again is refused, and so is a device description the spec
+    defaults do not follow (a default no longer read from it)."""
     folder = tmp_path / "config"
     shutil.copytree(config_dir(), folder)
-    drv = folder / "driver.yaml"
-    drv.write_text(
-        drv.read_text(encoding="utf-8").replace("fc_hat_n: 15.81", "fc_hat_n: 16.0"),
+    ctrl = folder / "controller.yaml"
+    ctrl.write_text(
+        ctrl.read_text(encoding="utf-8").replace(
+            "    kc: 0.704", "    fc_hat: 15.81\n    kc: 0.704"
+        ),
         encoding="utf-8",
     )
-    [problem] = shared_mismatches(folder)
-    assert problem.startswith("Table I Coulomb estimate") and "16.0" in problem
+    drv = folder / "driver.yaml"
+    drv.write_text(
+        drv.read_text(encoding="utf-8").replace(
+            "    rate_hz:", "    guard:\n      kc_max: 0.704\n    rate_hz:"
+        ),
+        encoding="utf-8",
+    )
+    dev = folder / "device.yaml"
+    dev.write_text(
+        dev.read_text(encoding="utf-8").replace("km_m: 0.002125", "km_m: 0.0025"),
+        encoding="utf-8",
+    )
+    problems = yaml_mismatches(folder)
+    assert any(
+        "bam_controller.fc_hat: stated here, but its one source is device.yaml:fc_hat_n" in p
+        for p in problems
+    ), problems
+    assert any(
+        "bam_driver.guard.kc_max: stated here, but its one source is guard.yaml" in p
+        for p in problems
+    ), problems
+    assert any(
+        "bam_controller.km_m: spec default 0.002125, but device.yaml:km_m is 0.0025" in p
+        for p in problems
+    ), problems
+    assert len(problems) == 3, problems
+
+
+def test_a_broken_device_description_is_a_mismatch(tmp_path):
+    folder = tmp_path / "config"
+    shutil.copytree(config_dir(), folder)
+    dev = folder / "device.yaml"
+    dev.write_text(
+        dev.read_text(encoding="utf-8").replace("sigma2_n2:", "sigma_n2:"), encoding="utf-8"
+    )
+    [problem] = yaml_mismatches(folder)
+    assert "unknown key(s) sigma_n2" in problem and "missing key(s) sigma2_n2" in problem
 
 
 def test_every_config_key_has_a_comment():

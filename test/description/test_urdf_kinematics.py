@@ -28,6 +28,8 @@ from hypothesis import strategies as st
 from bam_control.kinematics import attitude, forward, jacobian
 from bam_description import build_urdf, robot_description, rviz_config
 from bam_description.urdf import joint_effort_limits
+from bam_msgs_py.config import config_dir
+from bam_msgs_py.device import device_description
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, JOINT_NAMES
 from bam_sim.params import load_sim_params
 
@@ -59,13 +61,19 @@ def test_joints_frames_and_limits_are_the_contracts():
     np.testing.assert_array_equal(MODEL.effortLimit, joint_effort_limits(PLANT))
 
 
-def test_urdf_follows_the_sim_config(tmp_path):
-    """Another sim config, another URDF: the numbers are read, not copied."""
+def test_urdf_follows_the_sim_config_and_the_device_description(tmp_path):
+    """Another sim config or device description, another URDF: the numbers are read, not
+    copied; the masses are the device's (device.yaml), not the simulated plant's."""
     path = tmp_path / "sim.yaml"
     path.write_text("plant:\n  moving_mass_kg: 2.5\n  q_max: [1.0, 0.5, 1.1]\n")
-    model = pin.buildModelFromXML(robot_description(path))
-    assert model.inertias[MODEL.getJointId("linear")].mass == 2.5
+    device = tmp_path / "device.yaml"
+    text = (config_dir() / "device.yaml").read_text(encoding="utf-8")
+    device.write_text(text.replace("moving_mass_kg: 3.56", "moving_mass_kg: 2.75"))
+    model = pin.buildModelFromXML(robot_description(path, device))
+    assert model.inertias[MODEL.getJointId("linear")].mass == 2.75
     np.testing.assert_array_equal(model.upperPositionLimit, [1.0, 0.5, 1.1])
+    model = pin.buildModelFromXML(robot_description(path))
+    assert model.inertias[MODEL.getJointId("linear")].mass == device_description().moving_mass_kg
 
 
 def test_no_rigid_body_for_too_small_a_yaw_inertia():

@@ -9,7 +9,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import DescribeParameters, ListParameters
 from rclpy.parameter import Parameter
 
-from bam_bringup.config_reference import NODE_PARAMETERS
+from bam_bringup.config_registry import NODE_PARAMETERS
 from bam_msgs_py.parameters import ParameterSpec, parameter_specs
 
 pytestmark = pytest.mark.ros

@@ -33,6 +33,7 @@ from scipy.signal import savgol_filter
 
 from bam_control.friction import friction_model, gravity_compensation, sigmoid_coulomb
 from bam_control.passivity import cancelled_ratio, kc_bound
+from bam_msgs_py.device import device_description
 
 __all__ = [
     "BreakawayFit",
@@ -123,6 +124,11 @@ def differentiate(
     return t, rd, rdd, window // 2
 
 
+def _device_mass(mass_kg: float | None) -> float:
+    """``mass_kg`` (kg), or the device description's effective linear mass m when None."""
+    return device_description().linear_mass_kg if mass_kg is None else mass_kg
+
+
 def _trial(
     t_s: ArrayLike, r_m: ArrayLike, force_n: ArrayLike, window_s: float, **scalars: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, slice]:
@@ -149,7 +155,7 @@ def identify_friction(
     t_s: ArrayLike,
     r_m: ArrayLike,
     force_n: ArrayLike,
-    mass_kg: float = 3.56,
+    mass_kg: float | None = None,
     phi_rad: float = 0.0,
     gravity_mps2: float = 9.81,
     window_s: float = 0.051,
@@ -157,9 +163,11 @@ def identify_friction(
     """Fit (1) to linear-axis samples by non-linear least squares (Sec. 2.2, Table I).
 
     ``t_s`` time (s), ``r_m`` position (m), ``force_n`` user force along +e_r (N), ``mass_kg`` the
-    effective mass m whose inertial term m r̈ is subtracted, ``phi_rad`` the (constant) pitch during
+    effective mass m whose inertial term m r̈ is subtracted (None: the device description's
+    ``linear_mass_kg``, :mod:`bam_msgs_py.device`), ``phi_rad`` the (constant) pitch during
     the trial (gravity term m g sin φ of (8) is subtracted). Raises ValueError for too few samples,
     non-monotonic time, mismatched lengths or non-finite data."""
+    mass_kg = _device_mass(mass_kg)
     _grid, rd, rdd, force, sl = _trial(
         t_s, r_m, force_n, window_s, mass_kg=mass_kg, phi_rad=phi_rad, gravity_mps2=gravity_mps2
     )
@@ -232,7 +240,7 @@ def identify_breakaway(
     r_m: ArrayLike,
     force_n: ArrayLike,
     phi_rad: float = 0.0,
-    mass_kg: float = 3.56,
+    mass_kg: float | None = None,
     gravity_mps2: float = 9.81,
     rest_speed_mps: float = 0.005,
     min_rest_s: float = 0.02,
@@ -248,6 +256,7 @@ def identify_breakaway(
     fewer than 3 reversals."""
     if not (rest_speed_mps > 0.0 and min_rest_s > 0.0):
         raise ValueError("rest_speed_mps and min_rest_s must be > 0")
+    mass_kg = _device_mass(mass_kg)
     grid, rd, _rdd, force, sl = _trial(
         t_s,
         r_m,

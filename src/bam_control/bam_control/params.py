@@ -1,13 +1,16 @@
 """Validated parameters of the interaction controller (no ROS import).
 
-Defaults are the paper's — Table I friction estimates, δ = 3 (Sec. 2.3), Kc at the passivity bound
-(6), m = 3.56 kg (Sec. 2.2), η of Table III, its release rule — except the PI gains (Kp 3, 3, 5,
+Defaults are the paper's — δ = 3 (Sec. 2.3), Kc at the passivity bound (6), η of Table III, its
+release rule — except the PI gains (Kp 3, 3, 5,
 Ki 10, Kis 31, 31, 51; Table III: 1/1/1, 5/5/10, 6/6/11), the brake-gain observer on the linear
 axis, the inertia band and the free-mode gate while decelerating, the hysteresis compensation
 on the revolute brakes and the static-friction assist on the linear axis, chosen on the
 calibrated simulated brakes (README, "The paper, reproduced"); the paper's values stay a config
-change away (:meth:`ControllerParams.paper`). They must equal ``config/controller.yaml`` (node
-``bam_controller``, ``ros__parameters``); a test checks it. Field names are the flat ROS
+change away (:meth:`ControllerParams.paper`). The device's values — the Table I friction
+estimates, the masses, gearings and torque clamps — default to the device description
+(``config/device.yaml``, :func:`bam_msgs_py.device.device_description`), which
+``config/controller.yaml`` does not restate; every other default equals that file (node
+``bam_controller``, ``ros__parameters``); a test checks both. Field names are the flat ROS
 parameter names of that file.
 """
 
@@ -19,7 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from bam_control.paper_tables import TABLE3
 from bam_control.passivity import KC_BOUND_TOL, kc_bound
+from bam_msgs_py.device import device_description
 from bam_msgs_py.names import NodeNames
 from bam_msgs_py.param_spec import check_fields, spec
 from bam_msgs_py.protections import Weakening
@@ -34,16 +39,14 @@ _KC_RULE = (
     "paper's rounding), unless allow_kc_above_bound"
 )
 _FILTERED = '"filtered" release rule: '
+_DEVICE = device_description()
 
 
 FREE_SPEED_ALWAYS = 100.0
 """``free_speed_mps`` at this value (its maximum) never holds free mode off: the paper's rule."""
 
 PAPER_CONTROLLER: dict[str, Any] = {
-    "kp": (1.0, 1.0, 1.0),
-    "ki": (5.0, 5.0, 10.0),
-    "kis": (6.0, 6.0, 11.0),
-    "eta": (0.25, 0.75, 0.25),
+    **TABLE3,
     "release_rule": "paper",
     "free_speed_mps": FREE_SPEED_ALWAYS,
     "brake_gain_tau_s": (0.0, 0.0, 0.0),
@@ -124,16 +127,27 @@ class ControllerParams:
         constraints=_KC_RULE,
     )
     fc_hat: float = spec(
-        15.81, "Coulomb estimate F̂c of (1), Table I", unit="N", range=(0.0, 500.0), lo_open=True
+        _DEVICE.fc_hat_n,
+        "Coulomb estimate F̂c of (1), Table I",
+        unit="N",
+        range=(0.0, 500.0),
+        lo_open=True,
     )
     b_hat: float = spec(
-        7.59, "viscous estimate B̂ of (1), Table I", unit="N·s/m", range=(0.0, 500.0)
+        _DEVICE.b_hat_nspm, "viscous estimate B̂ of (1), Table I", unit="N·s/m", range=(0.0, 500.0)
     )
     alpha: float = spec(
-        19.72, "sigmoid slope α of (1), Table I", unit="s/m", range=(0.0, 1000.0), lo_open=True
+        _DEVICE.alpha_spm,
+        "sigmoid slope α of (1), Table I",
+        unit="s/m",
+        range=(0.0, 1000.0),
+        lo_open=True,
     )
     sigma2: float = spec(
-        5.47, "residual variance σ² of F_tot − F̂_tot (4), (6), Table I", unit="N²", range=(0.0, 1e4)
+        _DEVICE.sigma2_n2,
+        "residual variance σ² of F_tot − F̂_tot (4), (6), Table I",
+        unit="N²",
+        range=(0.0, 1e4),
     )
     fs_hat: float = spec(
         12.25,
@@ -165,7 +179,7 @@ class ControllerParams:
         lo_open=True,
     )
     mass_kg: float = spec(
-        3.56,
+        _DEVICE.linear_mass_kg,
         "effective mass m of linear joint + end effector, Sec. 2.2 and (8)",
         unit="kg",
         range=(0.0, 100.0),
@@ -173,38 +187,42 @@ class ControllerParams:
     )
     gravity_mps2: float = spec(9.81, "g of (8)/(12)", unit="m/s²", range=(0.0, 20.0))
     kb_yaw: float = spec(
-        1.0 / 120.0,
+        _DEVICE.kb_yaw,
         "Kb yaw of (9): brake N·m per joint N·m (cable drive 120:1)",
         unit="N·m/N·m",
         range=(0.0, 1.0),
         lo_open=True,
     )
     kb_pitch: float = spec(
-        1.0 / 120.0,
+        _DEVICE.kb_pitch,
         "Kb pitch of (9): brake N·m per joint N·m (cable drive 120:1)",
         unit="N·m/N·m",
         range=(0.0, 1.0),
         lo_open=True,
     )
     kb_linear_m: float = spec(
-        0.0085,
+        _DEVICE.kb_linear_m,
         "Kb linear of (9.b): brake N·m per belt N (pulley radius)",
         unit="m",
         range=(0.0, 1.0),
         lo_open=True,
     )
     km_m: float = spec(
-        0.002125,
+        _DEVICE.km_m,
         "Km of (9.a): motor N·m per N (pulley radius / 4:1 gear)",
         unit="m",
         range=(0.0, 1.0),
         lo_open=True,
     )
     motor_torque_limit_nm: float = spec(
-        0.13, "motor torque clamp (Faulhaber 3257)", unit="N·m", range=(0.0, 10.0), lo_open=True
+        _DEVICE.motor_torque_limit_nm,
+        "motor torque clamp (Faulhaber 3257)",
+        unit="N·m",
+        range=(0.0, 10.0),
+        lo_open=True,
     )
     brake_torque_limit_nm: Vec3 = spec(
-        (1.69, 1.69, 1.69),
+        _DEVICE.brake_torque_limit_nm,
         "brake torque clamps yaw, pitch, linear (Placid B15 ≈ 15 lb·in)",
         unit="N·m",
         range=(0.0, 100.0),
@@ -372,7 +390,7 @@ class ControllerParams:
         range=(0.0, 100.0),
     )
     schedule_mass_kg: float = spec(
-        3.56,
+        _DEVICE.moving_mass_kg,
         "controller's estimate of the moving point mass at the "
         "grip (parallel-axis term m r², scheduling)",
         unit="kg",

@@ -6,8 +6,8 @@ With the true friction modelled as F_tot = F̂c sign(ṙ) + B̂ ṙ + w, w ~ N(0
     Kc ≤ 1 − 2σ / F̂c                                   (6)
 
 and the proportion of friction that is guaranteed to be cancelled, (F̂c − 2σ) / (F̂c + 2σ).
-Table I (F̂c = 15.81 N, σ² = 5.47 N²): bound 1 − 2·√5.47/15.81 = 0.7042 (the paper's 0.704) and
-proportion 0.5433 (the paper's 0.54).
+Table I's F̂c and σ² (:data:`bam_control.paper_tables.TABLE1`) give the bound 0.7042 (the
+paper's 0.704) and the proportion 0.5433 (the paper's 0.54).
 """
 
 from __future__ import annotations

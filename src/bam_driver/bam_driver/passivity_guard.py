@@ -53,8 +53,10 @@ values, without the builtins' call overhead.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from bam_control.friction import (
     compensator,
@@ -64,11 +66,38 @@ from bam_control.friction import (
     static_friction_assist,
 )
 from bam_control.passivity import KC_BOUND_TOL, confidence_half_width, kc_bound
+from bam_msgs_py.config import config_file
 from bam_msgs_py.health import ERROR
 from bam_msgs_py.param_spec import check_fields, spec
 from bam_msgs_py.protections import Weakening
+from bam_msgs_py.settings import SettingsError, load_yaml
 
-__all__ = ["EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
+__all__ = ["GUARD_FILE", "EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
+
+GUARD_FILE = "guard.yaml"
+"""The guard's own file in the config folder (section ``guard``): the defaults of
+:class:`GuardParams`, read once per process, when this module is first imported (the driver's
+start)."""
+
+
+def _guard_file() -> dict[str, Any]:
+    """The ``guard`` section of :data:`GUARD_FILE` (:func:`bam_msgs_py.config.config_file`)."""
+    path = config_file(GUARD_FILE)
+    section = load_yaml(path).get("guard")
+    if not isinstance(section, dict):
+        raise SettingsError(f"{path}: no 'guard:' section")
+    return section
+
+
+_FILE = _guard_file()
+
+
+def _default(key: str) -> Any:
+    """The guard file's value of ``key`` (SettingsError naming the file when it lacks it)."""
+    if key not in _FILE:
+        raise SettingsError(f"{GUARD_FILE}: guard.{key} missing")
+    return _FILE[key]
+
 
 _ROUNDING_N = 1e-9
 """A command this close outside the envelope (N) is a rounding error of the same sum computed in
@@ -77,19 +106,21 @@ another order (the controller's F_comp against the guard's edge): clamped, not c
 
 @dataclass(frozen=True)
 class GuardParams:
-    """What the driver itself knows about the linear axis (``config/driver.yaml``, ``guard.*``).
+    """What the driver itself knows about the linear axis: the defaults are ``config/guard.yaml``
+    (:data:`GUARD_FILE`), the driver's read-only parameters ``guard.*`` override them.
 
-    Deliberately separate from the controller's estimates (its own copy of the Table I values in
-    the driver's file; a test keeps the two files' defaults equal): the guard must hold even
-    when the controller is misconfigured. Fixed at start-up (read-only parameters)."""
+    Deliberately separate from the controller's estimates and from the device description
+    (``config/device.yaml``): its own copy of the Table I values, never read from the
+    controller at run time, so the guard holds even when the controller or an identification
+    is wrong. Fixed at start-up (read-only parameters)."""
 
     enabled: bool = spec(
-        True,
+        _default("enabled"),
         "passivity guard on the motor command (off only for tests of the guard itself)",
         read_only=True,
     )
     fc_hat_n: float = spec(
-        15.81,
+        _default("fc_hat_n"),
         "Coulomb friction estimate F̂c of (1) (Table I)",
         unit="N",
         range=(0.0, 500.0),
@@ -97,7 +128,7 @@ class GuardParams:
         read_only=True,
     )
     b_hat_nspm: float = spec(
-        7.59,
+        _default("b_hat_nspm"),
         "viscous friction estimate B̂ of (1) (Table I)",
         unit="N·s/m",
         range=(0.0, 500.0),
@@ -105,7 +136,7 @@ class GuardParams:
         read_only=True,
     )
     alpha_spm: float = spec(
-        19.72,
+        _default("alpha_spm"),
         "sigmoid constant α of (1) (Table I)",
         unit="s/m",
         range=(0.0, 1000.0),
@@ -113,7 +144,7 @@ class GuardParams:
         read_only=True,
     )
     sigma2_n2: float = spec(
-        5.47,
+        _default("sigma2_n2"),
         "residual variance σ² (Table I); the tank credits F̂c − 2σ (the 95 % bound of (6))",
         unit="N²",
         range=(0.0, 1e4),
@@ -121,13 +152,13 @@ class GuardParams:
         read_only=True,
     )
     kc_max: float = spec(
-        0.704,
+        _default("kc_max"),
         "largest Coulomb gain let through: the passivity bound (6); K_c > 1 runs away",
         range=(0.0, 1.0),
         read_only=True,
     )
     fs_hat_n: float = spec(
-        12.25,
+        _default("fs_hat_n"),
         "breakaway force F̂s at rest (bam_control.identification.identify_breakaway); the "
         "envelope lends the user's push at most static_gain_max·F̂s at rest (0 = never)",
         unit="N",
@@ -135,13 +166,13 @@ class GuardParams:
         read_only=True,
     )
     static_gain_max: float = spec(
-        0.71,
+        _default("static_gain_max"),
         "largest static-friction assist gain K_s let through (the bound 1 − 2σ_s/F̂s)",
         range=(0.0, 1.0),
         read_only=True,
     )
     static_speed_mps: float = spec(
-        0.01,
+        _default("static_speed_mps"),
         "the static-friction assist allowed fades out linearly by this speed |ṙ|",
         unit="m/s",
         range=(0.0, 1.0),
@@ -149,7 +180,7 @@ class GuardParams:
         read_only=True,
     )
     static_band_n: float = spec(
-        2.0,
+        _default("static_band_n"),
         "user push along r that is lent the whole static-friction assist",
         unit="N",
         range=(0.0, 100.0),
@@ -157,7 +188,7 @@ class GuardParams:
         read_only=True,
     )
     mass_kg: float = spec(
-        3.56,
+        _default("mass_kg"),
         "effective mass of the linear joint + end effector (gravity hold m·g·sin φ (8))",
         unit="kg",
         range=(0.0, 100.0),
@@ -165,7 +196,7 @@ class GuardParams:
         read_only=True,
     )
     gravity_mps2: float = spec(
-        9.81,
+        _default("gravity_mps2"),
         "gravitational acceleration",
         unit="m/s²",
         range=(0.0, 20.0),
@@ -173,7 +204,7 @@ class GuardParams:
         read_only=True,
     )
     km_m: float = spec(
-        0.002125,
+        _default("km_m"),
         "motor gearing Km: shaft N·m per N along r (pulley radius / 4:1)",
         unit="m",
         range=(0.0, 1.0),
@@ -181,17 +212,22 @@ class GuardParams:
         read_only=True,
     )
     dissipation_b_fraction: float = spec(
-        0.8,
+        _default("dissipation_b_fraction"),
         "B_low = fraction · B̂: the viscous dissipation the tank counts (an "
         "under-estimate, so at most 1)",
         range=(0.0, 1.0),
         read_only=True,
     )
     tank_max_j: float = spec(
-        2.0, "energy tank capacity", unit="J", range=(0.0, 1000.0), lo_open=True, read_only=True
+        _default("tank_max_j"),
+        "energy tank capacity",
+        unit="J",
+        range=(0.0, 1000.0),
+        lo_open=True,
+        read_only=True,
     )
     tank_initial_j: float = spec(
-        0.5,
+        _default("tank_initial_j"),
         "energy tank level at start",
         unit="J",
         range=(0.0, 1000.0),
@@ -199,7 +235,7 @@ class GuardParams:
         constraints="tank_initial_j <= tank_max_j",
     )
     tank_low_j: float = spec(
-        0.25,
+        _default("tank_low_j"),
         "below this level the friction compensation is scaled down linearly to 0",
         unit="J",
         range=(0.0, 1000.0),
@@ -246,6 +282,11 @@ class GuardParams:
                 )
             )
         return out
+
+
+_UNKNOWN = sorted(set(_FILE) - {f.name for f in dataclasses.fields(GuardParams)})
+if _UNKNOWN:
+    raise SettingsError(f"{GUARD_FILE}: unknown key(s) guard.{', guard.'.join(_UNKNOWN)}")
 
 
 @dataclass

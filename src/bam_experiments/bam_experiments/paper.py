@@ -1,8 +1,8 @@
-"""The paper's numbers (Tables I, II, IV and section 4.2) and the trial length they imply.
+"""The trial length the paper's numbers imply, and the control-off rows ``bam calibrate`` fits.
 
-"Interaction Control for a Brake Actuated Manipulator": every value here is quoted from it, so
-``bam reproduce`` (the report beside the paper), ``bam calibrate`` (the control-off rows it fits)
-and ``bam sweep`` read one copy.
+The numbers themselves (Tables I-IV, section 4.2) are quoted once, in
+:mod:`bam_control.paper_tables`; the batch tools (``bam reproduce``: the report beside the
+paper, ``bam calibrate``, ``bam sweep``) read them through this module.
 
 Trial length. The paper does not say how long a trial lasted, but ITAE = ∫ (t − t0)|e| dt grows as
 T², and for a stationary error ITAE ≈ E|e| T²/2 with E|e| = √(2/π)·RMS for Gaussian errors. The
@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 
+from bam_control.paper_tables import COULOMB_RMS, ITAE, TABLE1, TABLE2, VISCOUS
+
 __all__ = [
     "ANALYSED_S",
     "COULOMB_RMS",
@@ -33,57 +35,6 @@ __all__ = [
     "analysed_seconds",
     "itae_on_paper_length",
 ]
-
-TABLE1 = {
-    "fc": 15.81,
-    "fc_sd": 0.05,
-    "b": 7.59,
-    "b_sd": 0.04,
-    "alpha": 19.72,
-    "alpha_sd": 0.20,
-    "sigma2": 5.47,
-    "kc_bound": 0.704,
-    "cancelled_ratio": 0.54,
-}
-"""Table I (friction without compensation) and the bound (6) with its cancelled ratio."""
-
-TABLE2 = {
-    "fc": 5.75,
-    "fc_sd": 0.06,
-    "b": 0.0013,
-    "b_sd": 0.10,
-    "alpha": 13.83,
-    "alpha_sd": 0.29,
-}
-"""Table II (friction with compensation at Kc = 0.704)."""
-
-VISCOUS = {
-    ("pitch", "off"): (33.94, 0.085, 0.92),
-    ("pitch", "on"): (45.69, 0.56, 0.98),
-    ("linear", "off"): (49.33, 0.24, 0.83),
-    ("linear", "on"): (44.77, 0.081, 0.98),
-}
-"""Section 4.2, Fig. 4: viscous 44 N·s/m, (slope N·s/m, its SE, R²) per (axis, control)."""
-
-COULOMB_RMS = {
-    ("pitch", "off"): 3.93,
-    ("pitch", "on"): 2.07,
-    ("linear", "off"): 8.15,
-    ("linear", "on"): 3.94,
-}
-"""Section 4.2, Fig. 5: RMS force error of the non-linear Coulomb trials (N·m pitch, N linear)."""
-
-ITAE = {
-    ("viscous", "pitch", "on"): 456,
-    ("viscous", "pitch", "off"): 2160,
-    ("coulomb", "pitch", "on"): 620,
-    ("coulomb", "pitch", "off"): 1900,
-    ("viscous", "linear", "on"): 436,
-    ("viscous", "linear", "off"): 2630,
-    ("coulomb", "linear", "on"): 1180,
-    ("coulomb", "linear", "off"): 3940,
-}
-"""Table IV: ITAE (N·m·s² pitch, N·s² linear) per (field, axis, control)."""
 
 
 def analysed_seconds() -> float:

@@ -6,7 +6,8 @@ Trials (settings: the ``protocol`` section of ``config/sim.yaml``; every key ove
   following a frequency sweep. ``control="off"``: actuators off (brakes 0, no compensation) →
   identify (1) = Table I. ``control="on"``: the controller with no VE (friction + gravity
   compensation (2)/(8)/(9) only, Kc at the passivity bound 0.704) → identify = Table II.
-  The identification input is (t, encoder r, tared F/T x) and m = controller mass (3.56 kg).
+  The identification input is (t, encoder r, tared F/T x) and m = the controller's mass
+  ``mass_kg`` (the device description's ``linear_mass_kg``, config/device.yaml).
 * **viscous** (Fig. 4): 44 N·s/m Cartesian viscosity along e_φ (pitch, r = 0.76 m) or e_r
   (linear); control "off" = the paper's open loop (controller mode "off"), "on" = (10)-(12).
 * **coulomb** (Fig. 5): eq. (14) with C_ve(t) sinusoidal at 0.2 Hz on the tested axis only while

@@ -8,8 +8,11 @@ checked with the cross-field rules in ``__post_init__``. Every default here equa
 unknown keys with :class:`bam_msgs_py.settings.SettingsError`.
 
 Paper: "Interaction Control for a Brake Actuated Manipulator" (sections 2-4); its Table I gives
-the linear-axis friction, section 2.2 the effective mass 3.56 kg, section 2.1 the B15 brakes and the
-200 N resistance at 1 m, section 3 the brakes' 15-25 ms response.
+the linear-axis friction, section 2.2 the effective mass, section 2.1 the B15 brakes and the
+200 N resistance at 1 m, section 3 the brakes' 15-25 ms response; the defaults quote Table I and
+the mass from :mod:`bam_control.paper_tables`. These are the simulated plant's *truth*, kept apart
+from the lab's estimates of its device (``config/device.yaml``, :mod:`bam_msgs_py.device`) even
+where they are equal.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from bam_control.paper_tables import LINEAR_MASS_KG, TABLE1
 from bam_msgs_py.config import config_file
 from bam_msgs_py.param_spec import Bound, check_fields, nested, spec
 from bam_msgs_py.settings import SettingsError, build, load_yaml
@@ -228,7 +232,7 @@ class PlantParams:
     """
 
     linear_mass_kg: float = spec(
-        3.56,
+        LINEAR_MASS_KG,
         "effective mass of the linear joint plus end effector "
         "(paper 2.2, from [3]); also the mass whose weight acts along r "
         "(−m g sin φ)",
@@ -237,7 +241,7 @@ class PlantParams:
         lo_open=True,
     )
     moving_mass_kg: float = spec(
-        3.56,
+        LINEAR_MASS_KG,
         "point mass at the grip that makes the revolute inertia grow with r",
         unit="kg",
         range=(0.0, 100.0),
@@ -257,20 +261,20 @@ class PlantParams:
         lo_open=True,
     )
     coulomb_friction: tuple[float, float, float] = spec(
-        (1.99, 1.99, 15.81),
+        (1.99, 1.99, TABLE1["fc"]),
         'Coulomb friction; linear from Table I, revolute "<2 N·m" (paper 2.1; fitted by bam '
         "calibrate)",
         unit="N·m, N·m, N",
         range=(Bound(0.0, 2.0, hi_open=True), Bound(0.0, 2.0, hi_open=True), (0.0, 500.0)),
     )
     viscous_friction: tuple[float, float, float] = spec(
-        (0.05, 0.05, 7.59),
+        (0.05, 0.05, TABLE1["b"]),
         "viscous friction; linear from Table I",
         unit="N·m·s/rad, N·m·s/rad, N·s/m",
         range=(0.0, 1000.0),
     )
     friction_alpha_spm: float = spec(
-        19.72,
+        TABLE1["alpha"],
         "shape α of the linear axis' sliding Coulomb term "
         "F_c (2/(1+e^{−α|v|}) − 1) of model (1) (Table I); the "
         "revolute axes keep a hard-sign Coulomb term",
@@ -287,7 +291,7 @@ class PlantParams:
         range=(0.0, 1.0),
     )
     linear_friction_noise_var_N2: float = spec(
-        5.47,
+        TABLE1["sigma2"],
         "stationary variance of the linear friction-magnitude noise w (Table I)",
         unit="N²",
         range=(0.0, 1e4),

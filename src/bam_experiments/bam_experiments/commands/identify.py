@@ -8,7 +8,14 @@ controller never in mode on, a range of speeds:
 :func:`bam_experiments.friction_trial.friction_trial_check`); anything else is refused with the
 reasons (exit 2), or fitted anyway with ``--force`` under a warning that names them. What the bag
 cannot show (no ``/bam/command``, no controller state) is said as a warning. A CSV is the
-user's word that it is one."""
+user's word that it is one.
+
+``--write [PATH]`` puts the estimates (F̂c, B̂, α, σ², to 4 significant digits like Table I) into
+the device description (default ``config/device.yaml`` of the config folder,
+:mod:`bam_msgs_py.device`), changing those four values and nothing else of the file (its
+comments and layout stay: :func:`bam_msgs_py.config_edit.set_values`); the controller's defaults
+read them from there. The driver's passivity guard keeps its own copy (``config/guard.yaml``),
+which is never written here."""
 
 from __future__ import annotations
 
@@ -49,7 +56,17 @@ def register(subparsers: Any) -> None:
         "--mass",
         type=float,
         default=None,
-        help="effective mass m (kg); default 3.56 (a bag: its controller mass_kg)",
+        help="effective mass m (kg); default the device description's linear_mass_kg "
+        "(config/device.yaml; a bag: its controller mass_kg)",
+    )
+    p.add_argument(
+        "--write",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="PATH",
+        help="write the identified F̂c, B̂, α, σ² into the device description PATH (default: "
+        "config/device.yaml of the config folder), keeping its comments",
     )
     p.add_argument(
         "--out", type=out_dir, default=None, help="bag only: folder for fig2_friction.png"
@@ -125,14 +142,14 @@ def run(args: argparse.Namespace) -> int:
         t, r, force = read_csv(args.file)
         from bam_control.identification import identify_friction  # scipy: only when needed
 
-        fit = identify_friction(t, r, force, mass_kg=3.56 if args.mass is None else args.mass)
+        fit = identify_friction(t, r, force, mass_kg=args.mass)
     except ValueError as exc:
         return error(str(exc), "bam identify")
     if args.json:
         print(json.dumps(fit.as_dict()))
-        return 0
-    print_table(fit)
-    return 0
+    else:
+        print_table(fit)
+    return write_if_asked(args, fit)
 
 
 def run_bag(args: argparse.Namespace) -> int:
@@ -172,7 +189,7 @@ def run_bag(args: argparse.Namespace) -> int:
             return error(str(exc), "bam identify")
     if args.json:
         print(json.dumps(metrics))
-        return 0
+        return write_if_asked(args, extra["fit"])
     print(
         f"bag {args.file}: linear axis, {metrics['n_samples']} samples, m = "
         f"{metrics['mass_kg']} kg, φ = {math.degrees(metrics['phi_rad']):.1f}°"
@@ -180,6 +197,62 @@ def run_bag(args: argparse.Namespace) -> int:
     print_table(extra["fit"])
     if args.out:
         print(f"wrote {metrics['figure']}")
+    return write_if_asked(args, extra["fit"])
+
+
+def table1_values(fit: Any) -> dict[str, float]:
+    """The device description's Table I keys for a FrictionFit, to 4 significant digits (the
+    paper's precision, Table I)."""
+    return {
+        key: float(f"{value:.4g}")
+        for key, value in (
+            ("fc_hat_n", fit.fc),
+            ("b_hat_nspm", fit.b),
+            ("alpha_spm", fit.alpha),
+            ("sigma2_n2", fit.sigma2),
+        )
+    }
+
+
+def write_device(path: str | Path, fit: Any) -> dict[str, float]:
+    """Write ``fit``'s Table I estimates into the device description ``path`` in place (its
+    comments and layout kept) and check that the file still loads; the values written. Raises
+    SettingsError (a ValueError) when the file lacks a key or the values are refused (the file
+    is then left as it was)."""
+    from bam_msgs_py.config_edit import set_values
+    from bam_msgs_py.device import load_device
+
+    values = table1_values(fit)
+    before = Path(path).read_text(encoding="utf-8")
+    set_values(path, values)
+    try:
+        load_device(path)
+    except ValueError:
+        Path(path).write_text(before, encoding="utf-8")
+        raise
+    return values
+
+
+def write_if_asked(args: argparse.Namespace, fit: Any) -> int:
+    """``--write [PATH]``: the estimates into the device description (module docstring)."""
+    if args.write is None:
+        return 0
+    from bam_control.passivity import kc_bound
+    from bam_msgs_py.config import config_file
+    from bam_msgs_py.device import DEVICE_FILE
+
+    try:
+        path = Path(args.write) if args.write else config_file(DEVICE_FILE)
+        values = write_device(path, fit)
+    except (OSError, ValueError) as exc:
+        return error(f"cannot write the device description: {exc}", "bam identify")
+    bound = kc_bound(values["fc_hat_n"], values["sigma2_n2"])
+    print(
+        f"wrote {', '.join(f'{k} = {v:g}' for k, v in values.items())} to {path}; their "
+        f"passivity bound (6) is Kc <= {bound:.3f} (the controller's kc must not exceed it); "
+        "config/guard.yaml, the passivity guard's own copy, is unchanged",
+        file=sys.stderr if args.json else sys.stdout,
+    )
     return 0
 
 

@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any
 
+from bam_control.paper_tables import TABLE1
 from bam_control.passivity import cancelled_ratio, kc_bound
 from bam_experiments.commands import error
 
@@ -16,7 +17,8 @@ def register(subparsers: Any) -> None:
         "passivity-bound",
         help="Kc bound (6) and cancelled friction proportion from F̂c and σ²",
         description="Eq. (6): Kc <= 1 - 2σ/F̂c, and the proportion (F̂c - 2σ)/(F̂c + 2σ) of "
-        "friction cancelled (paper Sec. 2.3). Table I: --fc 15.81 --sigma2 5.47.",
+        f"friction cancelled (paper Sec. 2.3). Table I: --fc {TABLE1['fc']:g} "
+        f"--sigma2 {TABLE1['sigma2']:g}.",
     )
     p.add_argument("--fc", type=float, required=True, help="Coulomb friction estimate F̂c (N)")
     p.add_argument("--sigma2", type=float, required=True, help="residual variance σ² (N²)")
