@@ -1,11 +1,11 @@
-"""The BAM's URDF, generated from the device description and the simulator's parameters (no ROS).
+"""The BAM's URDF, from the device description and the simulator's parameters (no ROS import).
 
 The masses of the device come from the device description (``config/device.yaml``,
 :class:`bam_msgs_py.device.DeviceDescription`: ``moving_mass_kg``, ``linear_mass_kg``); every
 other number of the model (inertias at r = 0, end stops, actuator capacities) from
 :class:`bam_sim.params.PlantParams` (``config/sim.yaml``, where the simulated plant's truth
-lives), which the device description does not hold; nothing is copied here. The kinematic tree is the
-contract of ``docs/ARCHITECTURE.md`` ("Coordinates"; :mod:`bam_control.kinematics`)::
+lives), which the device description does not hold; nothing is copied here. The kinematic
+tree is the contract of ``docs/ARCHITECTURE.md`` ("Coordinates"; :mod:`bam_control.kinematics`)::
 
     bam_base --yaw (revolute, +z)--> bam_yaw_link --pitch (revolute, −y)--> bam_pitch_link
              --linear (prismatic, +x)--> bam_linear_link --(fixed)--> bam_ft_sensor
