@@ -2,7 +2,7 @@
 # (bam_driver.driver_core.DriverParams) and the node's own (bam_driver.node_settings.DriverNodeSettings).
 # Every key is a field of one of them and every value its default (a test checks they agree); all are
 # fixed at start-up (read-only parameters). Ranges and meanings: docs/CONFIG.md. Not restated here:
-# motor_torque_limit_nm (the device description, config/device.yaml) and guard.* (config/guard.yaml).
+# guard.* (the passivity guard's own file, config/guard.yaml).
 # Actuators (brake_yaw, brake_pitch, brake_linear, motor_linear), N*m at the shafts.
 bam_driver:
   ros__parameters:
@@ -10,6 +10,7 @@ bam_driver:
     command_timeout_s: 0.02               # s; older commands are stale -> safe command (= controller sensor_timeout_s)
     command_stamp_tolerance_s: 0.02       # s; commands stamped this much after the newest sample are rejected (future)
     safe_brake_torque_nm: [0.0, 0.0, 0.0] # N*m; brakes when commands stop: 0 = free passive device (driver_core docstring)
+    motor_torque_limit_nm: 0.13           # N*m; |motor| above this -> rejected command (Faulhaber 3257 clamp; the driver's own limit, like its guard)
     brake_max_torque_nm: 1.7              # N*m; brake command above this -> rejected (Placid B15 saturation)
     tare_samples: 500                     # samples averaged for the F/T bias (0.5 s at 1 kHz)
     tare_max_speed: [0.02, 0.02, 0.01]    # rad/s, rad/s, m/s; tare refused while any joint is faster

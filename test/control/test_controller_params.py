@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from bam_bringup.config_registry import CONTROLLER_FROM_DEVICE
 from bam_control.params import ControllerParams, SettingsError
 from bam_msgs_py.settings import load_yaml, ros_parameters
 
@@ -48,8 +49,11 @@ def test_paper_defaults() -> None:
 def test_config_file_equals_dataclass_defaults() -> None:
     section = ros_parameters(load_yaml(CONFIG), "bam_controller")
     defaults = ControllerParams().to_ros_parameters()
-    assert set(section) == set(defaults), "controller.yaml keys differ from ControllerParams fields"
+    device = set(CONTROLLER_FROM_DEVICE)  # their one source is config/device.yaml
+    assert set(section) == set(defaults) - device, "controller.yaml keys differ from the fields"
     for key, value in defaults.items():
+        if key in device:
+            continue
         assert section[key] == value, f"{key}: yaml {section[key]!r} != default {value!r}"
         assert type(section[key]) is type(value), f"{key}: yaml type differs (write 1.0, not 1)"
     assert ControllerParams.from_ros_params_file(CONFIG) == ControllerParams()

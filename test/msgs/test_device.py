@@ -1,6 +1,5 @@
 """The device description (config/device.yaml, bam_msgs_py.device): one file, every key of
-DeviceDescription and no other, each value checked; the controller's and the driver's defaults
-are its values."""
+DeviceDescription and no other, each value checked; the controller's defaults are its values."""
 
 from __future__ import annotations
 
@@ -10,7 +9,6 @@ from pathlib import Path
 import pytest
 
 from bam_control.params import ControllerParams
-from bam_driver.driver_core import DriverParams
 from bam_msgs_py.config import config_dir, config_file
 from bam_msgs_py.device import DEVICE_FILE, DeviceDescription, device_description, load_device
 from bam_msgs_py.settings import SettingsError, load_yaml
@@ -36,7 +34,7 @@ def test_the_shipped_file_is_every_field_once() -> None:
 
 
 def test_controller_and_driver_defaults_are_the_device_description() -> None:
-    d, c, drv = device_description(), ControllerParams(), DriverParams()
+    d, c = device_description(), ControllerParams()
     assert (c.fc_hat, c.b_hat, c.alpha, c.sigma2) == (
         d.fc_hat_n,
         d.b_hat_nspm,
@@ -50,7 +48,7 @@ def test_controller_and_driver_defaults_are_the_device_description() -> None:
         d.kb_linear_m,
         d.km_m,
     )
-    assert c.motor_torque_limit_nm == drv.motor_torque_limit_nm == d.motor_torque_limit_nm
+    assert c.motor_torque_limit_nm == d.motor_torque_limit_nm
     assert c.brake_torque_limit_nm == d.brake_torque_limit_nm
 
 

@@ -107,18 +107,17 @@ CONTROLLER_FROM_DEVICE = _device(
 )
 """The controller's parameters whose defaults are the device description's values."""
 
-DRIVER_ELSEWHERE = MappingProxyType(
-    {**_device(("motor_torque_limit_nm", "motor_torque_limit_nm")), "guard.": GUARD_FILE}
-)
-"""The driver's parameters whose defaults another file holds: its motor limit (the device
-description) and its passivity guard (the guard's own file)."""
+DRIVER_ELSEWHERE = MappingProxyType({"guard.": GUARD_FILE})
+"""The driver's parameters whose defaults another file holds: its passivity guard's (the
+guard's own file). Its command limits (``motor_torque_limit_nm``, ``brake_max_torque_nm``) are
+its own, a check independent of the controller's clamps like the guard."""
 
 FILES: tuple[ConfigFile, ...] = (
     ConfigFile(
         DEVICE_FILE,
         "the device description (`bam_msgs_py.device.DeviceDescription`, plain YAML): what the "
         "lab knows of its BAM, the one source of these values. The controller's defaults "
-        "(marked `device.yaml` below), the driver's motor limit, identification, the batch "
+        "(marked `device.yaml` below), identification, the batch "
         "tools and the URDF's masses read it; `bam identify --write` writes the Table I "
         "estimates into it. The simulated plant's truth (`sim.yaml` `plant`) and the passivity "
         "guard's copy (`guard.yaml`) are kept apart on purpose, even where equal",
@@ -134,8 +133,7 @@ FILES: tuple[ConfigFile, ...] = (
     ConfigFile(
         "driver.yaml",
         "ROS 2 params file of the driver node: DriverCore's settings and "
-        "the node's own, all read-only (fixed at start-up); `guard.*` and the motor limit "
-        "default to `guard.yaml` and `device.yaml`",
+        "the node's own, all read-only (fixed at start-up); `guard.*` default to `guard.yaml`",
         (Section("bam_driver", (DriverParams, DriverNodeSettings), elsewhere=DRIVER_ELSEWHERE),),
     ),
     ConfigFile(

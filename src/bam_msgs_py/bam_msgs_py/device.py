@@ -3,9 +3,9 @@
 One source for the values several parts of the stack need about the *real* device (no ROS
 import): the identified friction estimates of model (1) (Table I: F̂c, B̂, α, σ²), the masses,
 the gearings of (9) and the actuators' torque capacities. The controller's defaults
-(:class:`bam_control.params.ControllerParams`), the driver's motor limit, identification and the
-batch tools (``bam identify``, ``bam analyze``) and the URDF's masses (``bam_description``) take
-them from here; ``bam identify --write`` writes newly identified estimates into the file.
+(:class:`bam_control.params.ControllerParams`), identification and the batch tools (``bam
+identify``, ``bam analyze``) and the URDF's masses (``bam_description``) take them from here;
+``bam identify --write`` writes newly identified estimates into the file.
 
 Two copies are kept apart on purpose and never read from here:
 
