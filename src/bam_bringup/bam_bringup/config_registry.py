@@ -23,7 +23,7 @@ from types import MappingProxyType
 from bam_bringup.task_settings import TaskSettings
 from bam_control.params import ControllerParams
 from bam_driver.can.faults import CanFaultLimits
-from bam_driver.driver_core import DriverParams
+from bam_driver.driver_params import DriverParams
 from bam_driver.node_settings import DriverNodeSettings
 from bam_driver.passivity_guard import GUARD_FILE, GuardParams
 from bam_msgs_py.device import DEVICE_FILE

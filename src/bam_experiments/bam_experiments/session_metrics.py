@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bam_control.paper_tables import LINEAR_MASS_KG
 from bam_experiments.analysis import (
     AXES,
     AnalysisWindow,
@@ -64,7 +65,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 DEFAULTS = {
     "settle_s": 3.0,
-    "mass_kg": 3.56,
+    "mass_kg": LINEAR_MASS_KG,
     "gravity_mps2": 9.81,
     "km_m": 0.002125,
     "speed_bins": [0.05, 0.1, 0.2, 0.4, 0.8],
