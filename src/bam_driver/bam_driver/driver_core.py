@@ -52,16 +52,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bam_driver.backends import Backend, RawSample
+from bam_driver.backends import Backend
 from bam_driver.driver_params import DriverParams
 from bam_driver.passivity_guard import PassivityGuard
 from bam_driver.velocity import VelocityEstimator
 
 __all__ = [
     "DriverCore",
-    # bam_sim.backend and bam_bringup.config_reference still import these from here
-    "DriverParams",
-    "RawSample",
     "SensorFrame",
     "TareResult",
 ]

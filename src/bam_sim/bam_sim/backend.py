@@ -13,14 +13,16 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
+from bam_driver.backends import RawSample
 from bam_driver.brake_lut import BrakeLut, BrakeLutParams
-from bam_driver.driver_core import FloatArray, RawSample
 from bam_msgs_py.settings import merge
 from bam_sim.operator import Operator, TargetTrajectory, TrajectorySchedule
 from bam_sim.params import TrajectoryParams, load_sim_params
 from bam_sim.plant import SimulatedBAM
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["SimBackend", "from_node_settings"]
 
