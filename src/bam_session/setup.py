@@ -28,7 +28,7 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "recorder = bam_session.recorder_node:main",
+            "recorder = bam_session.record_command:main",
         ],
         "bam.commands": [
             "record = bam_session.commands.record",

@@ -8,7 +8,8 @@
   :class:`~bam_session.recording.FirstProgress`); progress never goes back;
 * :func:`wait_for_end`: the main thread's loop until the duration (node clock) or a stop, with
   a progress line every ``progress_s`` (wall clock); :func:`end_lines` what the recorder says
-  after draining; :func:`recorder_options` its command line.
+  after draining; :func:`recorder_options` its command line (the three run by
+  :mod:`bam_session.record_command`).
 
 No ROS import: the node hands in bytes, stamps and clocks.
 """

@@ -7,26 +7,17 @@ for lost ones by each publisher's publication sequence numbers (rclpy's message 
 recorder also notes when a stream had no publisher (a VE swap). Every missing sample gets its
 cause (:mod:`bam_session.stream_gaps`): lost in transport or recording, skipped by the driver,
 planned (no publisher), not answered. At the end the recorder stores the parameters in force of
-every bam node it can reach in the bag's metadata (``custom_data``) and prints a summary; a bag
-that lost published samples says INCOMPLETE, and only then the recorder exits 1 (``ros2 launch``
-reports any non-zero exit as "process has died"); a stop by SIGINT / SIGTERM is exit 0 otherwise.
-
-Run it in its own process, never in the 1 kHz container::
-
-    tools/loopback-only .venv/bin/recorder --out out/session --duration 30
+every bam node it can reach in the bag's metadata (``custom_data``); a bag that lost published
+samples says INCOMPLETE. The process around it (``recorder``, ``bam record``):
+:mod:`bam_session.record_command`.
 """
 
 from __future__ import annotations
 
 import importlib
-import json
-import signal
-import sys
-import threading
 import time
 from pathlib import Path
 
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
@@ -49,14 +40,8 @@ from bam_msgs_py.names import (
     namespace_of,
 )
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
-from bam_msgs_py.run_node import (
-    BackgroundSpinner,
-    quiet_if_orphaned,
-    stop_with_launcher,
-    use_bam_dds_profile,
-)
 from bam_session.parameter_client import ParameterCollector
-from bam_session.recorder_core import RecordingSink, end_lines, recorder_options, wait_for_end
+from bam_session.recorder_core import RecordingSink
 from bam_session.recording import recorded_node
 from bam_session.session_bag import RecordingSummary, SessionWriter
 
@@ -259,72 +244,3 @@ class RecorderNode(Node):
     def close(self, parameters: dict[str, dict[str, object]] | None = None) -> RecordingSummary:
         """Stop writing, store the parameters in the metadata, and finish the bag."""
         return self._sink.close(parameters)
-
-
-def record(
-    out: Path,
-    duration_s: float | None,
-    args: list[str] | None = None,
-    progress_s: float = 2.0,
-    compression: str = "zstd",
-) -> int:
-    """Record until ``duration_s`` (node clock) elapses or SIGINT/SIGTERM; print the summary.
-
-    Every ``progress_s`` (wall clock) one line says how many messages are in the bag so far.
-    ``compression``: the bag's MCAP chunk compression (:data:`~bam_session.session_bag.
-    COMPRESSIONS`)."""
-    use_bam_dds_profile()
-    rclpy.init(args=args)
-    try:
-        node = RecorderNode(out, compression)
-    except Exception as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
-        rclpy.shutdown()
-        return 2
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    launcher = stop_with_launcher(stop.set)  # ros2 launch gone: SIGTERM, the bag is closed
-    spinner = BackgroundSpinner(rclpy.executors.SingleThreadedExecutor(), "bam_recorder_spin")
-    spinner.executor.add_node(node)
-    spinner.start()
-    node.get_logger().info("ready")
-    start = node.get_clock().now()
-    params: dict[str, dict[str, object]] | None = None
-    try:
-        wait_for_end(
-            stop,
-            lambda: (node.get_clock().now() - start).nanoseconds * 1e-9,
-            duration_s,
-            progress_s,
-            node.message_count,
-            lambda line: print(line, flush=True),
-        )
-        # the session ends here (what was sent before now is still recorded: drain); asking for
-        # parameters afterwards must not add to it
-        for line in end_lines(node.drain(), node.taken_unwoken):
-            print(line, flush=True)
-        params = node.ledger.in_force(node.collect_parameters(timeout_s=1.0))
-    finally:
-        # The bag is finished and its summary printed before anything of rclpy is torn down.
-        quiet_if_orphaned(launcher)
-        summary = node.close(params)
-        print(summary.describe())
-        print(json.dumps({"recording": summary.as_dict()}), flush=True)
-        if not spinner.stop():
-            print("recorder: executor thread did not end", file=sys.stderr)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0 if summary.complete else 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``recorder --out DIR [--duration S] [--ros-args ...]``: exit 1 when the bag lost published
-    samples (INCOMPLETE), else 0."""
-    argv = sys.argv[1:] if argv is None else argv
-    opts, ros_args = recorder_options(argv, __doc__.splitlines()[0])
-    return record(opts.out, opts.duration, ["recorder", *ros_args], opts.progress, opts.compression)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,6 @@
 """``bam record``: record every bam topic and /diagnostics to an MCAP rosbag2 bag.
 
-Runs :mod:`bam_session.recorder_node` in this process (its own process, never inside the
+Runs :mod:`bam_session.record_command` in this process (its own process, never inside the
 1 kHz container); exit 1 when the bag is incomplete, 2 when it cannot start."""
 
 from __future__ import annotations
@@ -53,6 +53,6 @@ def run(args: argparse.Namespace) -> int:
         print("bam record: error: --duration must be > 0", file=sys.stderr)
         return 2
     out.parent.mkdir(parents=True, exist_ok=True)
-    from bam_session.recorder_node import record
+    from bam_session.record_command import record
 
     return record(out, args.duration, ["bam-record"], compression=args.compression)
