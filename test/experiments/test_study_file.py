@@ -156,7 +156,8 @@ def test_progress_resumes_only_the_same_study_session_and_order(tmp_path) -> Non
 def test_the_study_report_gives_each_axis_its_own_unit() -> None:
     """report.md: pitch RMS and ITAE in N·m, linear in N (the paper's units, issue #19), the
     mean ± SD of each condition with control off and on side by side."""
-    from bam_experiments.study import Progress, load_study, plan, study_report
+    from bam_experiments.study import Progress, load_study, plan
+    from bam_experiments.study_results import study_report
 
     study = load_study(REPO / "config/studies/paper.yaml")
     trials = plan(study)

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from bam_control.friction import compensator, friction_model
 from bam_driver.passivity_guard import GuardParams
-from bam_experiments.analysis import FrictionBound, ft_noise_n, passivity_audit
+from bam_experiments.passivity_audit import FrictionBound, ft_noise_n, passivity_audit
 from bam_experiments.session_report import passivity_lines, passivity_markdown
 from bam_session.node_statuses import guard_figures
 

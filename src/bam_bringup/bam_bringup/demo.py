@@ -19,8 +19,8 @@
    and ITAE (joint units, ITAE on the paper's trial length); prints ``bam analyze``'s table
    beside the paper's numbers,
    then the session's passivity audit (the verdict at the user's port, and the motor's net work
-   against the friction dissipated: :func:`bam_experiments.analysis.passivity_audit`), and writes
-   ``report.md``, ``metrics.json`` and the figures.
+   against the friction dissipated: :func:`bam_experiments.passivity_audit.passivity_audit`),
+   and writes ``report.md``, ``metrics.json`` and the figures.
 
 ``--backend can`` runs the same trial over CAN frames: ``sim_firmware`` (the simulated device,
 its own process, python-can-remote on 127.0.0.1) with the trial's plant and seed, and the driver

@@ -443,11 +443,11 @@ def run_study(study: Study, opts: StudyOptions) -> int:
 def analyse(study: Study, opts: StudyOptions, progress: Progress) -> int:
     """The study's bags analysed as ``bam analyze`` does (each bag's report in
     ``<bag>-report/``), then per condition: ``metrics.json`` with ``bam reproduce``'s keys and
-    ``report.md`` (:func:`bam_experiments.study.study_metrics`, :func:`~bam_experiments.study.
-    study_report`). 0, or 1 if a bag could not be analysed."""
+    ``report.md`` (:func:`bam_experiments.study_results.study_metrics`,
+    :func:`~bam_experiments.study_results.study_report`). 0, or 1 if a bag could not be analysed."""
     from bam_experiments.bag_analysis import analyze_bag, write_report
     from bam_experiments.jsonable import json_ready
-    from bam_experiments.study import study_metrics, study_report
+    from bam_experiments.study_results import study_metrics, study_report
 
     results = []
     code = 0

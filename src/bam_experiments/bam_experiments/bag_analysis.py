@@ -17,10 +17,10 @@ and :func:`analyze_session`
   window runs to the segment's end; :mod:`bam_experiments.session_metrics`), the motor's work
   Σ (τ_m / Km) Δr from ``/bam/command`` and the loop timing the driver reports on
   ``/diagnostics`` (:mod:`bam_session.node_statuses`);
-* audits the whole session's passivity (:func:`bam_experiments.analysis.passivity_audit`): the
-  energy delivered to the user against the decrease of stored energy, and the motor's net work
-  against the friction dissipated (lower bound of (4)-(6) from the driver's ``guard.*``
-  estimates), with the driver guard's own tank figures from ``/diagnostics``.
+* audits the whole session's passivity (:func:`bam_experiments.passivity_audit.
+  passivity_audit`): the energy delivered to the user against the decrease of stored energy, and
+  the motor's net work against the friction dissipated (lower bound of (4)-(6) from the driver's
+  ``guard.*`` estimates), with the driver guard's own tank figures from ``/diagnostics``.
 
 :func:`write_report` writes ``report.md`` (:mod:`bam_experiments.session_report`),
 ``metrics.json`` and the Fig. 4 / Fig. 5 analogs (:mod:`bam_experiments.session_figures`).
@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from bam_experiments.analysis import FrictionBound, motor_energy, passivity_audit
 from bam_experiments.jsonable import json_ready
+from bam_experiments.passivity_audit import FrictionBound, motor_energy, passivity_audit
 from bam_experiments.segmentation import Evidence, segment_session
 from bam_experiments.session_figures import write_figures
 from bam_experiments.session_metrics import (

@@ -29,16 +29,14 @@ from numpy.typing import NDArray
 from bam_experiments.analysis import (
     AXES,
     AnalysisWindow,
-    FrictionBound,
     axis_directions,
     base_velocity,
     field_metrics,
     friction_metrics,
-    ft_noise_n,
-    passivity_audit,
     sensor_to_base,
 )
 from bam_experiments.metrics import free_motion_residual
+from bam_experiments.passivity_audit import FrictionBound, ft_noise_n, passivity_audit
 from bam_session.session_data import SessionData
 
 if TYPE_CHECKING:
@@ -255,8 +253,8 @@ def segment_audit(
     noise_n: float,
     lag: int,
 ) -> dict[str, Any]:
-    """:func:`~bam_experiments.analysis.passivity_audit` of one segment's samples: the port and
-    the motor; the tank stays whole-session (:data:`TANK_NOTE`)."""
+    """:func:`~bam_experiments.passivity_audit.passivity_audit` of one segment's samples: the
+    port and the motor; the tank stays whole-session (:data:`TANK_NOTE`)."""
     stamps = data.stamp_ns[sl]
     audit = passivity_audit(
         (stamps - stamps[0] + data.period_ns) * 1e-9,

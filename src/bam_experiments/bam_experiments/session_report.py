@@ -303,7 +303,7 @@ def report_markdown(result: dict[str, Any], figures: list[str]) -> str:
 
 def passivity_lines(result: dict[str, Any]) -> list[str]:
     """The audit's lines (report and ``bam demo``), each about one thing
-    (:func:`bam_experiments.analysis.passivity_audit`): the verdict at the user's port; the
+    (:func:`bam_experiments.passivity_audit.passivity_audit`): the verdict at the user's port; the
     motor's net work beyond the gravity hold against the friction dissipated; the protections
     weakened during the session (:func:`bam_session.node_statuses.protection_events`; none when
     the bag has no protections status); the driver tank's state and what its clamps cost."""
