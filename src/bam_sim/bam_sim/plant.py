@@ -78,6 +78,7 @@ from bam_control.kinematics import (
     trig,
 )
 from bam_sim.brake import BrakeBank
+from bam_sim.joint_friction import solve_linear_joint, solve_revolute_joint
 from bam_sim.noise import BandLimitedNoise
 from bam_sim.params import PlantParams
 from bam_sim.sensors import Encoders, ForceTorqueSensor
@@ -130,149 +131,6 @@ class EnergyLedger:
     def residual_J(self) -> float:
         """ΔKE − Σ works (J); zero up to floating-point rounding."""
         return self.kinetic_J - self.kinetic0_J - self.total_work_J
-
-
-def _karnopp(imp: float, K: float, h: float, C: float) -> tuple[float, float]:
-    """Velocity after one substep and the applied Coulomb force (signed).
-
-    imp: impulse M v + h F without Coulomb friction (N·s); K: M plus the implicit h·damping terms;
-    C ≥ 0: Coulomb capacity. Sticks exactly when friction can absorb the impulse."""
-    hc = h * C
-    if imp > hc:
-        return (imp - hc) / K, -C
-    if imp < -hc:
-        return (imp + hc) / K, C
-    return 0.0, -imp / h
-
-
-STICK_VELOCITY_MPS = 1e-3
-"""Karnopp dead band of the linear axis (m/s): inside it (or when the velocity would reverse) the
-joint sticks if the impulse is within the static capacity."""
-
-
-def _karnopp_sigmoid(
-    imp: float,
-    K: float,
-    h: float,
-    Cs: float,
-    Cb: float,
-    a: float,
-    v_prev: float,
-    s: float,
-) -> tuple[float, float, float]:
-    """Linear-axis substep with model (1): velocity, Coulomb force, brake force (signed).
-
-    Sliding (implicit in v'): friction ``Cs·tanh(a|v'|) + Cb`` against the motion, with
-    a = α/2 (``2/(1+e^{−α|v|}) − 1 = tanh(α|v|/2)``), Cs = F_c + w, Cb the brake (+ drag)
-    capacity. Static capacity ``s·Cs + Cb`` (Karnopp; s the static friction ratio, 0–1): a joint
-    in the dead band, or whose velocity would reverse, sticks exactly when friction can absorb the
-    impulse. The sliding root u of
-    ``K u + h (Cs tanh(a u) + Cb) = |imp|`` is unique and keeps the sign of ``imp``, so friction
-    never propels nor reverses the joint."""
-    big = imp if imp >= 0.0 else -imp
-    hst = h * (s * Cs + Cb)
-    if big <= hst and (v_prev * imp <= 0.0 or -STICK_VELOCITY_MPS < v_prev < STICK_VELOCITY_MPS):
-        return 0.0, -imp / h, 0.0
-    hcs, hcb = h * Cs, h * Cb
-    hcsa = hcs * a
-    # g(u) = K u + h Cs tanh(a u) + h Cb − |imp| is increasing and concave: Newton from this
-    # start (where g ≤ 0) rises monotonically to the root.
-    u = (big - hst) / K
-    if u < 0.0:
-        u = 0.0
-    if big > hcb:
-        tanh = math.tanh
-        for _ in range(30):
-            th = tanh(a * u)
-            g = K * u + hcs * th + hcb - big
-            du = -g / (K + hcsa * (1.0 - th * th))
-            u += du
-            if du < 1e-15 * (1.0 + u):
-                break
-        if u < 0.0:
-            u = 0.0
-    else:
-        u = 0.0
-    if u < STICK_VELOCITY_MPS and big <= hst:
-        return 0.0, -imp / h, 0.0
-    fcoul = Cs * math.tanh(a * u)
-    if imp > 0.0:
-        return u, -fcoul, -Cb
-    return -u, fcoul, Cb
-
-
-def _solve_linear(
-    M: float,
-    imp: float,
-    h: float,
-    b: float,
-    Cs: float,
-    Cb: float,
-    a: float,
-    v_prev: float,
-    s: float,
-    q: float,
-    lo: float,
-    hi: float,
-    k: float,
-    d: float,
-) -> tuple[float, float, float, float]:
-    """The linear joint's implicit substep: (v', Coulomb force, brake force, end-stop force)."""
-    K = M + h * b
-    v, fc, fb = _karnopp_sigmoid(imp, K, h, Cs, Cb, a, v_prev, s)
-    qn = q + h * v
-    if qn < lo:
-        pen = lo - q
-        F0 = k * pen
-        D = k * h + d if pen > 0.0 else k * h
-        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev, s)
-        fs = F0 - D * vb
-        if fs >= 0.0:
-            return vb, fcb, fbb, fs
-    elif qn > hi:
-        pen = q - hi
-        F0 = -k * pen
-        D = k * h + d if pen > 0.0 else k * h
-        vb, fcb, fbb = _karnopp_sigmoid(imp + h * F0, K + h * D, h, Cs, Cb, a, v_prev, s)
-        fs = F0 - D * vb
-        if fs <= 0.0:
-            return vb, fcb, fbb, fs
-    return v, fc, fb, 0.0
-
-
-def _solve_joint(
-    M: float,
-    imp: float,
-    h: float,
-    b: float,
-    C: float,
-    q: float,
-    lo: float,
-    hi: float,
-    k: float,
-    d: float,
-) -> tuple[float, float, float]:
-    """One joint's implicit substep: (v', Coulomb force, end-stop force)."""
-    K = M + h * b
-    v, fc = _karnopp(imp, K, h, C)
-    qn = q + h * v
-    if qn < lo:
-        pen = lo - q
-        F0 = k * pen
-        D = k * h + d if pen > 0.0 else k * h
-        vb, fcb = _karnopp(imp + h * F0, K + h * D, h, C)
-        fs = F0 - D * vb
-        if fs >= 0.0:
-            return vb, fcb, fs
-    elif qn > hi:
-        pen = q - hi
-        F0 = -k * pen
-        D = k * h + d if pen > 0.0 else k * h
-        vb, fcb = _karnopp(imp + h * F0, K + h * D, h, C)
-        fs = F0 - D * vb
-        if fs <= 0.0:
-            return vb, fcb, fs
-    return v, fc, 0.0
 
 
 def _vec(x: ArrayLike, n: int, name: str) -> list[float]:
@@ -579,131 +437,106 @@ class SimulatedBAM:
         """``n`` physics substeps of ``h`` s (module docstring, steps 1-4) with the hand force
         (``fx``, ``fy``, ``fz``) N and the motor command ``tau_cmd`` N·m held. The state, the
         actuators' lags, the noise and the works live in locals for the ``n`` substeps and are
-        stored once at the end (the 1 kHz batch path runs in pure Python)."""
+        stored once at the end (the 1 kHz batch path runs in pure Python). Suffixes 0, 1, 2 are
+        the joints yaw, pitch, linear."""
         th, ph, r = self._q
         vth, vph, vr = self._v
-        mm = self._mm
+        m_grip = self._mm
         kb0, kb1, kb2 = self._kb
-        fc0, fc1, fc2 = self._fc
+        fc0, fc1, fc_lin = self._fc
         b0, b1, b2 = self._b
         lo0, lo1, lo2 = self._lo
         hi0, hi1, hi2 = self._hi
-        ks, ds = self._ks, self._ds
+        k0, k1, k2 = self._ks
+        d0, d1, d2 = self._ds
         mg, gmu0, gmu1, kappa = self._mg, self._gmu0, self._gmu1, self._kappa
         km, half_alpha, static_ratio = self._km, self._half_alpha, self._static_ratio
         motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
-        br = self._brakes
-        lag = br.lag_factor(h)
-        lv = br.levels_Nm
-        l0, l1, l2 = lv
-        t0, t1, t2 = br.targets_Nm
-        drag = br.params.residual_drag_Nm
-        nz = self._noise
+        brakes = self._brakes
+        brake_lag = brakes.lag_factor(h)
+        levels = brakes.levels_Nm
+        lv0, lv1, lv2 = levels
+        tg0, tg1, tg2 = brakes.targets_Nm
+        drag = brakes.params.residual_drag_Nm
+        noise = self._noise
         w_brakes, w_friction, w_motor = self._w_brakes, self._w_friction, self._w_motor
         w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
         w_stops, w_num = self._w_stops, self._w_num
         i0, i1, i2, i3 = self._inertia
-        hb0, hb1, hb2 = h * b0, h * b1, h * b2  # the same products in every substep
-        nmg, ngmu1 = -mg, -gmu1
+        neg_mg, neg_gmu1 = -mg, -gmu1
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
         Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
-            _, _, c, s = cs
-            mr2 = mm * r * r
-            ke0 = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
+            _, _, cos_ph, sin_ph = cs
+            ke_start = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
 
             # actuators and noise over this substep
             motor_tau += (tau_cmd - motor_tau) * motor_alpha
             f_motor = motor_tau / km
-            l0 += (t0 - l0) * lag  # the brakes' lag (BrakeBank.advance, same arithmetic)
-            l1 += (t1 - l1) * lag
-            l2 += (t2 - l2) * lag
-            cb0 = (drag + l0) / kb0
-            cb1 = (drag + l1) / kb1
-            cb2 = (drag + l2) / kb2
-            w = nz.advance(h)
-            cj2 = fc2 + w
-            if cj2 < 0.0:
-                cj2 = 0.0
+            lv0 += (tg0 - lv0) * brake_lag  # the brakes' lag (BrakeBank.advance, same arithmetic)
+            lv1 += (tg1 - lv1) * brake_lag
+            lv2 += (tg2 - lv2) * brake_lag
+            brake0 = (drag + lv0) / kb0  # brake capacities in joint units (N·m, N·m, N)
+            brake1 = (drag + lv1) / kb1
+            brake2 = (drag + lv2) / kb2
+            coulomb_lin = fc_lin + noise.advance(h)  # F_c + w, clipped: friction only opposes
+            if coulomb_lin < 0.0:
+                coulomb_lin = 0.0
 
             # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
             # residual −∇V_b, motor, ∂T/∂q
-            qh0, qh1, qh2 = jt_times(th, ph, r, fx, fy, fz, cs)
-            qg2 = nmg * s
-            qb1 = -(gmu0 + gmu1 * r) * c - kappa * ph
-            qb2 = ngmu1 * s
-            dT1 = -mr2 * c * s * vth * vth
-            dT2 = mm * r * (c * c * vth * vth + vph * vph)
+            hand0, hand1, hand2 = jt_times(th, ph, r, fx, fy, fz, cs)
+            grav2 = neg_mg * sin_ph
+            bal1 = -(gmu0 + gmu1 * r) * cos_ph - kappa * ph
+            bal2 = neg_gmu1 * sin_ph
+            dT1 = -(m_grip * r * r) * cos_ph * sin_ph * vth * vth
+            dT2 = m_grip * r * (cos_ph * cos_ph * vth * vth + vph * vph)
 
-            C0 = fc0 + cb0
-            C1 = fc1 + cb1
-            # revolute joints: _solve_joint, inlined for the common no-contact case (same
-            # arithmetic)
-            imp = Mth * vth + h * qh0
-            hc = h * C0
-            if imp > hc:
-                v0, f0 = (imp - hc) / (Mth + hb0), -C0
-            elif imp < -hc:
-                v0, f0 = (imp + hc) / (Mth + hb0), C0
-            else:
-                v0, f0 = 0.0, -imp / h
-            s0 = 0.0
-            qn = th + h * v0
-            if qn < lo0 or qn > hi0:
-                v0, f0, s0 = _solve_joint(Mth, imp, h, b0, C0, th, lo0, hi0, ks[0], ds[0])
-            imp = Mph * vph + h * (qh1 + qb1 + dT1)
-            hc = h * C1
-            if imp > hc:
-                v1, f1 = (imp - hc) / (Mph + hb1), -C1
-            elif imp < -hc:
-                v1, f1 = (imp + hc) / (Mph + hb1), C1
-            else:
-                v1, f1 = 0.0, -imp / h
-            s1 = 0.0
-            qn = ph + h * v1
-            if qn < lo1 or qn > hi1:
-                v1, f1, s1 = _solve_joint(Mph, imp, h, b1, C1, ph, lo1, hi1, ks[1], ds[1])
-            imp = Mr * vr + h * (qh2 + qg2 + qb2 + f_motor + dT2)
-            v2, f2, fb2 = _karnopp_sigmoid(imp, Mr + hb2, h, cj2, cb2, half_alpha, vr, static_ratio)
-            s2 = 0.0
-            qn = r + h * v2
-            if qn < lo2 or qn > hi2:
-                v2, f2, fb2, s2 = _solve_linear(
-                    Mr,
-                    imp,
-                    h,
-                    b2,
-                    cj2,
-                    cb2,
-                    half_alpha,
-                    vr,
-                    static_ratio,
-                    r,
-                    lo2,
-                    hi2,
-                    ks[2],
-                    ds[2],
-                )
+            # implicit friction, brakes and end stops per joint (bam_sim.joint_friction)
+            cap0 = fc0 + brake0
+            cap1 = fc1 + brake1
+            v0, f0, stop0 = solve_revolute_joint(
+                Mth, Mth * vth + h * hand0, h, b0, cap0, th, lo0, hi0, k0, d0
+            )
+            v1, f1, stop1 = solve_revolute_joint(
+                Mph, Mph * vph + h * (hand1 + bal1 + dT1), h, b1, cap1, ph, lo1, hi1, k1, d1
+            )
+            v2, f2, fb2, stop2 = solve_linear_joint(
+                Mr,
+                Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2),
+                h,
+                b2,
+                coulomb_lin,
+                brake2,
+                half_alpha,
+                vr,
+                static_ratio,
+                r,
+                lo2,
+                hi2,
+                k2,
+                d2,
+            )
 
-            # works = force · displacement (h v')
-            d0, d1, d2 = h * v0, h * v1, h * v2
+            # works = force · displacement (h v'); a revolute brake's share of the capacity
+            dq0, dq1, dq2 = h * v0, h * v1, h * v2
             wb = wf = 0.0
-            if d0 != 0.0:
-                share = cb0 / C0 if C0 > 0.0 else 0.0
-                wb += f0 * share * d0
-                wf += (f0 * (1.0 - share) - b0 * v0) * d0
-            if d1 != 0.0:
-                share = cb1 / C1 if C1 > 0.0 else 0.0
-                wb += f1 * share * d1
-                wf += (f1 * (1.0 - share) - b1 * v1) * d1
-            if d2 != 0.0:
-                wb += fb2 * d2
-                wf += (f2 - b2 * v2) * d2
-            wm = f_motor * d2
-            wg = qg2 * d2
-            wbal = qb1 * d1 + qb2 * d2
-            wh = qh0 * d0 + qh1 * d1 + qh2 * d2
-            ws = s0 * d0 + s1 * d1 + s2 * d2
+            if dq0 != 0.0:
+                share = brake0 / cap0 if cap0 > 0.0 else 0.0
+                wb += f0 * share * dq0
+                wf += (f0 * (1.0 - share) - b0 * v0) * dq0
+            if dq1 != 0.0:
+                share = brake1 / cap1 if cap1 > 0.0 else 0.0
+                wb += f1 * share * dq1
+                wf += (f1 * (1.0 - share) - b1 * v1) * dq1
+            if dq2 != 0.0:
+                wb += fb2 * dq2
+                wf += (f2 - b2 * v2) * dq2
+            wm = f_motor * dq2
+            wg = grav2 * dq2
+            wbal = bal1 * dq1 + bal2 * dq2
+            wh = hand0 * dq0 + hand1 * dq1 + hand2 * dq2
+            ws = stop0 * dq0 + stop1 * dq1 + stop2 * dq2
             w_brakes += wb
             w_friction += wf
             w_motor += wm
@@ -714,27 +547,27 @@ class SimulatedBAM:
 
             # drift, keeping the momenta p = M(q_old) v'
             p0, p1, p2 = Mth * v0, Mph * v1, Mr * v2
-            th += d0
-            ph += d1
-            r += d2
+            th += dq0
+            ph += dq1
+            r += dq2
             cs = trig(th, ph)
             Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
             v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
-            ke1 = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
-            allowed = ke0 + wb + wf + wm + wg + wbal + wh + ws
-            if ke1 > allowed:
-                scale = math.sqrt(allowed / ke1) if allowed > 0.0 else 0.0
+            ke_end = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
+            allowed = ke_start + wb + wf + wm + wg + wbal + wh + ws
+            if ke_end > allowed:  # the energy cap (module docstring, step 4)
+                scale = math.sqrt(allowed / ke_end) if allowed > 0.0 else 0.0
                 v0 *= scale
                 v1 *= scale
                 v2 *= scale
-                ke1 = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
-            w_num += ke1 - allowed
+                ke_end = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
+            w_num += ke_end - allowed
             vth, vph, vr = v0, v1, v2
         self._q = [th, ph, r]
         self._cs = cs
         self._v = [vth, vph, vr]
         self._motor_tau = motor_tau
-        lv[0], lv[1], lv[2] = l0, l1, l2
+        levels[0], levels[1], levels[2] = lv0, lv1, lv2
         self._w_brakes, self._w_friction, self._w_motor = w_brakes, w_friction, w_motor
         self._w_gravity, self._w_balance, self._w_hand = w_gravity, w_balance, w_hand
         self._w_stops, self._w_num = w_stops, w_num
