@@ -178,33 +178,63 @@ def revolute_karnopp(P: float, K: float, h: float, C: float) -> tuple[float, flo
     return (P + h * f) / K, f
 
 
-def sliding_speed(P_abs: float, K: float, h: float, Cs: float, Cb: float, a: float) -> float:
-    """The root u ≥ 0 of ``K u + h (Cs tanh(a u) + Cb) = |P|`` by bisection (increasing in u);
-    0 when the constant part h Cb already absorbs |P|."""
+def sliding_speed_exact(P_abs: float, K: float, h: float, Cs: float, Cb: float, a: float) -> float:
+    """The root u ≥ 0 of ``g(u) = K u + h (Cs tanh(a u) + Cb) − |P|`` by bisection to the last
+    bit (g is increasing); 0 when the constant part h Cb already absorbs |P|."""
     if P_abs <= h * Cb:
         return 0.0
-    lo, hi = 0.0, P_abs / K  # g(lo) < 0 ≤ g(hi)
+    lo, hi = 0.0, P_abs / K  # g(lo) < 0 <= g(hi)
     while True:
         mid = 0.5 * (lo + hi)
         if not lo < mid < hi:
-            break
+            return hi
         if K * mid + h * (Cs * math.tanh(a * mid) + Cb) < P_abs:
             lo = mid
         else:
             hi = mid
-    return hi
+
+
+def sliding_speed_newton(
+    P_abs: float, K: float, h: float, Cs: float, Cb: float, a: float, s: float
+) -> float:
+    """The plant's documented approximation of the same root (:func:`bam_sim.joint_friction.
+    linear_karnopp`): Newton's method from ``max((|P| − h (s Cs + Cb))/K, 0)``, ending at the
+    first step that does not rise by 1e-15 (1 + u) (at most 30 steps), clipped at 0."""
+    if P_abs <= h * Cb:
+        return 0.0
+    u = max((P_abs - h * (s * Cs + Cb)) / K, 0.0)
+    for _ in range(30):
+        g = K * u + h * (Cs * math.tanh(a * u) + Cb) - P_abs
+        dg = K + h * Cs * a / math.cosh(a * u) ** 2
+        step = -g / dg
+        u += step
+        if step < 1e-15 * (1.0 + u):
+            break
+    return max(u, 0.0)
 
 
 def linear_karnopp(
-    P: float, K: float, h: float, Cs: float, Cb: float, a: float, v_prev: float, s: float
+    P: float,
+    K: float,
+    h: float,
+    Cs: float,
+    Cb: float,
+    a: float,
+    v_prev: float,
+    s: float,
+    exact_root: bool = False,
 ) -> tuple[float, float, float]:
-    """Model (1) with Karnopp's stick test: (v', Coulomb force, brake force)."""
+    """Model (1) with Karnopp's stick test: (v', Coulomb force, brake force); the sliding speed
+    by the plant's Newton rule or, with ``exact_root``, to the last bit."""
     static = h * (s * Cs + Cb)
     reverses = v_prev * P <= 0.0
     in_band = abs(v_prev) < STICK_BAND_MPS
     if abs(P) <= static and (reverses or in_band):
         return 0.0, -P / h, 0.0
-    u = sliding_speed(abs(P), K, h, Cs, Cb, a)
+    if exact_root:
+        u = sliding_speed_exact(abs(P), K, h, Cs, Cb, a)
+    else:
+        u = sliding_speed_newton(abs(P), K, h, Cs, Cb, a, s)
     if u < STICK_BAND_MPS and abs(P) <= static:
         return 0.0, -P / h, 0.0
     sign = 1.0 if P > 0.0 else -1.0
@@ -272,8 +302,10 @@ class ReferencePlant:
         seed: int,
         q0: Array | None = None,
         qd0: Array | None = None,
+        exact_root: bool = False,
     ) -> None:
         self.p = p
+        self.exact_root = exact_root
         self.q = np.array(p.q0 if q0 is None else q0, dtype=float)
         self.v = np.zeros(3) if qd0 is None else np.array(qd0, dtype=float)
         self.brakes = ReferenceBrakes(p.brake)
@@ -325,7 +357,9 @@ class ReferencePlant:
         solves: list[FreeSolve] = [
             lambda Pi, K: revolute_karnopp(Pi, K, h, coulomb[0] + brake[0]),
             lambda Pi, K: revolute_karnopp(Pi, K, h, coulomb[1] + brake[1]),
-            lambda Pi, K: linear_karnopp(Pi, K, h, Cs, brake[2], a_half, float(v[2]), s),
+            lambda Pi, K: linear_karnopp(
+                Pi, K, h, Cs, brake[2], a_half, float(v[2]), s, self.exact_root
+            ),
         ]
         res = []
         for i in range(3):
