@@ -37,7 +37,8 @@ STICK_BAND_MPS = 1e-3
 
 Array = NDArray[np.float64]
 FreeSolve = Callable[[float, float], tuple[float, ...]]
-"""A joint's friction solve without end stop: (impulse P, K = M + h b) -> (v', f_coulomb[, f_brake])."""
+"""A joint's friction solve without end stop: (impulse P, K = M + h b) -> (v', f_coulomb[,
+f_brake])."""
 
 
 # --------------------------------------------------------------------------- kinematics
@@ -86,7 +87,8 @@ def balancer_potential(p: PlantParams, q: Array) -> float:
     _, phi, r = q
     g = p.gravity_mps2
     mu0, mu1 = p.pitch_balance_moment_kgm, p.pitch_balance_mass_kg
-    return float(g * (mu0 + mu1 * r) * np.sin(phi) + 0.5 * p.pitch_balance_stiffness_Nmprad * phi**2)
+    kappa = p.pitch_balance_stiffness_Nmprad
+    return float(g * (mu0 + mu1 * r) * np.sin(phi) + 0.5 * kappa * phi**2)
 
 
 def balancer_force(p: PlantParams, q: Array) -> Array:

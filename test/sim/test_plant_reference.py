@@ -179,10 +179,10 @@ def test_default_plant_under_a_sustained_push_agrees(seed, push, brake) -> None:
     ref = ReferencePlant(params, seed=seed)
     f_hand = [120.0 * push, 0.0, 0.0]
     cmd = [0.0, 0.0, brake, 0.05]
-    for k in range(300):
+    for k in range(1, 301):
         fast.step(0.001, cmd, f_hand)
         ref.step(0.001, np.array(cmd), np.array(f_hand))
-    compare(fast, ref, 300)
+        compare(fast, ref, k)
 
 
 # --------------------------------------------------------------------------- joint level

@@ -5,6 +5,7 @@ for every default with its unit and source. :mod:`bam_sim.backend` is the driver
 sim``; :mod:`bam_sim.firmware` plays the real device over CAN frames (``sim_firmware``).
 """
 
+from bam_sim.energy_ledger import EnergyLedger
 from bam_sim.operator import Operator, TargetTrajectory, TrajectorySchedule
 from bam_sim.params import (
     BrakeParams,
@@ -16,7 +17,7 @@ from bam_sim.params import (
     TrajectoryParams,
     load_sim_params,
 )
-from bam_sim.plant import EnergyLedger, SimulatedBAM
+from bam_sim.plant import SimulatedBAM
 
 __all__ = [
     "BrakeParams",

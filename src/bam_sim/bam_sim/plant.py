@@ -31,22 +31,15 @@ along r when it is off). Its work is ``work_balance_J`` and, being conservative,
 
 Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms control step)
 -------------------------------------------------------------------------------------------
-1. Non-friction impulse per joint ``P = M v + h (∂T/∂q + Q_hand + Q_grav + Q_motor)`` at the
-   substep's start. Viscous friction and the end-stop spring/damper are implicit (in the
-   denominator). Coulomb friction + brake + noise form one capacity C ≥ 0 (Karnopp /
-   time-stepping scheme): if |P| ≤ h C the joint sticks exactly (v = 0, no creep); otherwise
-   friction acts at full capacity against sign(P) and ``v' = (P ∓ h C)/(M + h b + ...)`` keeps
-   the sign of P — friction can stop a joint but never reverse it. Linear axis (paper model (1),
-   Table I): the *sliding* Coulomb term is ``(F_c + w)·(2/(1+e^{−α|v'|}) − 1) = (F_c + w)
-   tanh(α|v'|/2)`` evaluated implicitly at the new velocity (unique root, sign of P kept), plus
-   the brake (with its residual drag, a hard-sign term); the *static* capacity of the Karnopp
-   stick test (joint inside the ±1 mm/s dead band, or whose velocity would reverse) is
-   s·(F_c + w) + brake with s = ``linear_static_friction_ratio`` (the breakaway force at a
-   reversal; model (1) itself gives no friction at rest), so a joint pushed below it never
-   creeps. Revolute axes: hard-sign Coulomb.
-2. End stops: spring on the penetration at the end of the substep (implicit), damper only when the
-   joint was already in contact; the contact force may push, never pull (complementarity by
-   monotonicity). Stops never inject energy: cumulative stop work ≤ −stop potential.
+1. Non-friction impulse per joint ``P = M v + h (∂T/∂q + Q_hand + Q_grav + Q_balance + Q_motor)``
+   at the substep's start; then each joint's implicit friction, brake and end-stop solve
+   (:mod:`bam_sim.joint_friction`): viscous friction and the stop's spring/damper implicit,
+   Coulomb friction + brake (+ noise) a capacity with Karnopp's stick test, so friction can stop
+   a joint but never reverse it; the linear axis' sliding Coulomb term is model (1) (Table I)
+   at the new velocity, with a static capacity at rest; the revolute axes' hard-sign Coulomb.
+2. End stops: spring on the penetration at the end of the substep, damper only when the joint
+   was already in contact; the contact force may push, never pull. Stops never inject energy:
+   cumulative stop work ≤ −stop potential.
 3. Drift ``q ← q + h v'``; momenta are kept, so ``v ← M(q_old) v' / M(q_new)`` (angular momentum
    of the cyclic yaw coordinate is conserved exactly).
 4. Works are force × displacement (h v') per substep, so friction, brake and viscous work are ≤ 0
@@ -64,7 +57,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -78,59 +70,13 @@ from bam_control.kinematics import (
     trig,
 )
 from bam_sim.brake import BrakeBank
+from bam_sim.energy_ledger import EnergyLedger
 from bam_sim.joint_friction import solve_linear_joint, solve_revolute_joint
 from bam_sim.noise import BandLimitedNoise
 from bam_sim.params import PlantParams
 from bam_sim.sensors import Encoders, ForceTorqueSensor
 
-__all__ = ["EnergyLedger", "SimulatedBAM"]
-
-
-@dataclass(frozen=True)
-class EnergyLedger:
-    """Energy bookkeeping since construction (J). Works are done *on* the arm.
-
-    Identity (exact up to rounding): ``kinetic_J − kinetic0_J = work_motor_J + work_brakes_J +
-    work_friction_J + work_gravity_J + work_balance_J + work_hand_J + work_end_stops_J +
-    work_numerical_J``.
-    Passivity: work_brakes_J ≤ 0, work_friction_J ≤ 0, work_numerical_J ≤ 0 and
-    work_end_stops_J ≤ −stop_potential_J at all times.
-    """
-
-    kinetic_J: float
-    kinetic0_J: float
-    work_motor_J: float
-    work_brakes_J: float
-    work_friction_J: float
-    work_gravity_J: float
-    work_balance_J: float
-    """Work of the pitch balancer's residual potential V_b (≈ −ΔV_b)."""
-    work_hand_J: float
-    work_end_stops_J: float
-    work_numerical_J: float
-    stop_potential_J: float
-    """Energy stored in the end-stop springs now (J)."""
-    balance_potential_J: float
-    """V_b(q) − V_b(q0): the balancer residual's potential relative to the start (J)."""
-
-    @property
-    def total_work_J(self) -> float:
-        """Sum of all works (J)."""
-        return (
-            self.work_motor_J
-            + self.work_brakes_J
-            + self.work_friction_J
-            + self.work_gravity_J
-            + self.work_balance_J
-            + self.work_hand_J
-            + self.work_end_stops_J
-            + self.work_numerical_J
-        )
-
-    @property
-    def residual_J(self) -> float:
-        """ΔKE − Σ works (J); zero up to floating-point rounding."""
-        return self.kinetic_J - self.kinetic0_J - self.total_work_J
+__all__ = ["SimulatedBAM"]
 
 
 def _vec(x: ArrayLike, n: int, name: str) -> list[float]:
@@ -501,9 +447,10 @@ class SimulatedBAM:
             v1, f1, stop1 = solve_revolute_joint(
                 Mph, Mph * vph + h * (hand1 + bal1 + dT1), h, b1, cap1, ph, lo1, hi1, k1, d1
             )
+            imp2 = Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2)
             v2, f2, fb2, stop2 = solve_linear_joint(
                 Mr,
-                Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2),
+                imp2,
                 h,
                 b2,
                 coulomb_lin,
