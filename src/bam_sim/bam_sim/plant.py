@@ -48,6 +48,11 @@ Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms 
    error would ever *raise* T above T₀ + ΣW, the velocities are scaled down to match, so
    work_numerical_J ≤ 0 always and the plant can never gain energy.
 
+Layout: the joints' solve is :mod:`bam_sim.joint_friction`, the ledger's type
+:mod:`bam_sim.energy_ledger`; this module (~540 lines) keeps the state, the actuators, the sensors
+and the substep loop together because the loop runs on locals in one method (the 1 kHz batch
+path is pure Python; calls per joint and substep cost ~5 % of a step, ``bench/plant_step.py``).
+
 Noise: the linear Coulomb friction magnitude is F_c + w, with w band-limited (first-order low-pass
 white noise) of stationary variance 5.47 N² (Table I), clipped so the capacity stays ≥ 0:
 friction can only oppose motion.
@@ -71,7 +76,7 @@ from bam_control.kinematics import (
 )
 from bam_sim.brake import BrakeBank
 from bam_sim.energy_ledger import EnergyLedger
-from bam_sim.joint_friction import solve_linear_joint, solve_revolute_joint
+from bam_sim.joint_friction import linear_karnopp, solve_linear_joint, solve_revolute_joint
 from bam_sim.noise import BandLimitedNoise
 from bam_sim.params import PlantParams
 from bam_sim.sensors import Encoders, ForceTorqueSensor
@@ -410,6 +415,7 @@ class SimulatedBAM:
         w_stops, w_num = self._w_stops, self._w_num
         i0, i1, i2, i3 = self._inertia
         neg_mg, neg_gmu1 = -mg, -gmu1
+        hb0, hb1, hb2 = h * b0, h * b1, h * b2  # the same products in every substep
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
         Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
@@ -438,32 +444,47 @@ class SimulatedBAM:
             dT1 = -(m_grip * r * r) * cos_ph * sin_ph * vth * vth
             dT2 = m_grip * r * (cos_ph * cos_ph * vth * vth + vph * vph)
 
-            # implicit friction, brakes and end stops per joint (bam_sim.joint_friction)
+            # implicit friction, brakes and end stops per joint (bam_sim.joint_friction). Yaw and
+            # pitch: revolute_karnopp's free solve inlined (the same arithmetic; the calls cost
+            # ~5 % of a step, bench/plant_step.py), solve_revolute_joint only when the free step
+            # would end beyond a limit; test/sim/test_plant_reference.py covers both copies
             cap0 = fc0 + brake0
+            imp0 = Mth * vth + h * hand0
+            hc = h * cap0
+            if imp0 > hc:
+                v0, f0 = (imp0 - hc) / (Mth + hb0), -cap0
+            elif imp0 < -hc:
+                v0, f0 = (imp0 + hc) / (Mth + hb0), cap0
+            else:
+                v0, f0 = 0.0, -imp0 / h
+            stop0 = 0.0
+            q_end = th + h * v0
+            if q_end < lo0 or q_end > hi0:
+                v0, f0, stop0 = solve_revolute_joint(Mth, imp0, h, b0, cap0, th, lo0, hi0, k0, d0)
             cap1 = fc1 + brake1
-            v0, f0, stop0 = solve_revolute_joint(
-                Mth, Mth * vth + h * hand0, h, b0, cap0, th, lo0, hi0, k0, d0
-            )
-            v1, f1, stop1 = solve_revolute_joint(
-                Mph, Mph * vph + h * (hand1 + bal1 + dT1), h, b1, cap1, ph, lo1, hi1, k1, d1
-            )
+            imp1 = Mph * vph + h * (hand1 + bal1 + dT1)
+            hc = h * cap1
+            if imp1 > hc:
+                v1, f1 = (imp1 - hc) / (Mph + hb1), -cap1
+            elif imp1 < -hc:
+                v1, f1 = (imp1 + hc) / (Mph + hb1), cap1
+            else:
+                v1, f1 = 0.0, -imp1 / h
+            stop1 = 0.0
+            q_end = ph + h * v1
+            if q_end < lo1 or q_end > hi1:
+                v1, f1, stop1 = solve_revolute_joint(Mph, imp1, h, b1, cap1, ph, lo1, hi1, k1, d1)
             imp2 = Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2)
-            v2, f2, fb2, stop2 = solve_linear_joint(
-                Mr,
-                imp2,
-                h,
-                b2,
-                coulomb_lin,
-                brake2,
-                half_alpha,
-                vr,
-                static_ratio,
-                r,
-                lo2,
-                hi2,
-                k2,
-                d2,
+            v2, f2, fb2 = linear_karnopp(
+                imp2, Mr + hb2, h, coulomb_lin, brake2, half_alpha, vr, static_ratio
             )
+            stop2 = 0.0
+            q_end = r + h * v2
+            if q_end < lo2 or q_end > hi2:
+                v2, f2, fb2, stop2 = solve_linear_joint(
+                    Mr, imp2, h, b2, coulomb_lin, brake2, half_alpha, vr, static_ratio, r, lo2,
+                    hi2, k2, d2,
+                )  # fmt: skip
 
             # works = force · displacement (h v'); a revolute brake's share of the capacity
             dq0, dq1, dq2 = h * v0, h * v1, h * v2
