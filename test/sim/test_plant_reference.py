@@ -4,9 +4,11 @@ against the plain reference of ``reference_plant.py`` on random trajectories.
 Tolerance: 1e-12 relative (to the larger of 1 and the compared vector's magnitude, in SI units),
 not bit-exact, because the reference evaluates the same physics in another order: M(q), Jᵀ f
 and the impulse as numpy matrix products, the brakes' static curve with ``logaddexp``, Newton's
-derivative as sech² instead of 1 − tanh². Each of these differs by rounding (~1e-16 relative);
-the stick/slip and end-stop decisions are continuous at their thresholds (Karnopp's v' tends to
-0 there), so rounding does not grow into a different trajectory. The one approximation of the
+derivative as sech² instead of 1 − tanh². Each of these differs by rounding (~1e-16 relative;
+the largest difference seen is ~4e-14 in SI units); the stick/slip and end-stop decisions are
+continuous at their thresholds (Karnopp's v' tends to 0 there), so rounding does not grow into a
+different trajectory, except at the linear axis' dead-band edges (a 1 mm/s jump), which a random
+state meets within rounding with negligible probability. The one approximation of the
 fast code, the Newton stopping rule of model (1)'s sliding root, is modelled by the reference
 (``exact_root=False``) and bounded against the exact root in its own test below.
 """
@@ -282,7 +284,7 @@ def test_the_defaults_meet_the_newton_shortfall_and_it_is_small() -> None:
     assert 0.0 < u_star - v < 1e-7 * u_star
 
 
-def test_reference_trajectory_is_deterministic_and_params_replace_cleanly() -> None:
+def test_the_reference_draws_the_seeded_noise_stream() -> None:
     """The reference draws the plant's noise stream: same seed, same trajectory; another seed,
     another (the comparison above would otherwise pass for a noise-free plant only)."""
     params = dataclasses.replace(PlantParams(), linear_friction_noise_cutoff_hz=50.0)
