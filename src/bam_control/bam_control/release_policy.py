@@ -1,0 +1,80 @@
+"""Release policies: when a joint's brake lets go (free mode, Sec. 3.2) — no ROS import.
+
+* ``"paper"``: the paper's test u_i·τ_u,i ≥ threshold (:func:`bam_control.force_tracking.step`);
+* ``"filtered"`` (beyond the paper): :class:`FilteredRelease`, a per-joint state machine on the
+  low-pass filtered user force against the VE, with engage/release hysteresis and a dwell;
+* the free-mode gate (beyond the paper, :func:`may_release`): either rule may free a joint only
+  while it is not decelerating or slower than ``free_speed_mps``.
+
+docs/CONTROLLER.md, "Filtered release" and "Free-mode gate".
+"""
+
+from __future__ import annotations
+
+from bam_control.params import ControllerParams
+
+__all__ = ["FilteredRelease", "may_release"]
+
+Vec3 = tuple[float, float, float]
+
+
+def may_release(speed_mps: float, inertia_effort: float, gate_mps: float) -> bool:
+    """The free-mode gate: a joint may be freed while its Cartesian speed |q̇_i|·s_i (m/s) is at
+    most ``gate_mps`` or it is not decelerating (``inertia_effort`` ≤ 0, the signed effort of
+    :func:`bam_control.feed_forward.inertia_efforts`)."""
+    return speed_mps <= gate_mps or inertia_effort <= 0.0
+
+
+class FilteredRelease:
+    """The "filtered" rule's state per joint: g_i = −sign(τ_ve,i)·τ_u,i / s_i (N along the joint
+    direction, > 0 while the user pushes into the VE; s the lever arms; the last non-zero sign of
+    τ_ve is kept, 0 before any) through a first-order low-pass of ``release_tau_s``; an engaged
+    joint releases once the filtered g has stayed ≤ ``release_release_n`` for
+    ``release_dwell_s``, a free joint re-engages when it rises to ``release_engage_n``."""
+
+    __slots__ = ("_direction", "_dwell_s", "_params", "dwell", "engaged", "filtered")
+
+    def __init__(self, params: ControllerParams) -> None:
+        self.configure(params)
+        self.reset()
+
+    def configure(self, params: ControllerParams) -> None:
+        """Take ``params``' filter, thresholds and dwell; the state stays."""
+        self._params = (params.release_tau_s, params.release_release_n, params.release_engage_n)
+        self._dwell_s = params.release_dwell_s
+
+    def reset(self) -> None:
+        """Filter at 0, no direction yet, every joint engaged."""
+        self.filtered = [0.0, 0.0, 0.0]
+        """The low-passed user force against the VE per joint (N)."""
+        self._direction = [0.0, 0.0, 0.0]
+        self.dwell = [0.0, 0.0, 0.0]
+        """Time spent at or below the release force (s)."""
+        self.engaged = [True, True, True]
+        """Control on per joint (False = free)."""
+
+    def step(self, dt: float, feed_forward: Vec3, user: Vec3, lever: Vec3) -> None:
+        """One period ``dt`` (s) with τ_ve, τ_u (N·m, N·m, N) and the lever arms (m, m, 1)."""
+        tau, lo, hi = self._params
+        dwell = self._dwell_s
+        a = dt / (tau + dt)
+        direction, lp, dwelt, engaged = self._direction, self.filtered, self.dwell, self.engaged
+        for j in range(3):
+            f = feed_forward[j]
+            if f != 0.0:
+                direction[j] = 1.0 if f > 0.0 else -1.0
+            s = abs(lever[j])
+            g = -direction[j] * user[j] / s if s > 1e-9 else 0.0
+            y = lp[j] + a * (g - lp[j])
+            lp[j] = y
+            if engaged[j]:
+                if y <= lo:
+                    dwelt[j] += dt
+                    if dwelt[j] >= dwell - 1e-12:
+                        engaged[j] = False
+                        dwelt[j] = 0.0
+                else:
+                    dwelt[j] = 0.0
+            elif y >= hi:
+                engaged[j] = True
+                dwelt[j] = 0.0
