@@ -86,22 +86,23 @@ class BrakeHysteresis:
     ``brake_torque_limit_nm`` (yaw, pitch, linear); a play of width 0 is the identity on
     [0, limit] and is skipped."""
 
-    __slots__ = ("active", "plays")
+    __slots__ = ("_calls", "active", "plays")
 
     def __init__(self, params: ControllerParams) -> None:
         w, lim = params.brake_hysteresis_nm, params.brake_torque_limit_nm
         self.plays = tuple(InversePlay(w[j], lim[j]) for j in range(3))
+        self._calls = tuple(play.__call__ if play.width_nm > 0.0 else None for play in self.plays)
         self.active = any(x > 0.0 for x in w)
         """False when every width is 0 (the map is the identity)."""
 
-    def __call__(self, b0: float, b1: float, b2: float) -> Vec3:
+    def apply(self, b0: float, b1: float, b2: float) -> Vec3:
         """The commands for the desired brake torques (N·m at the brake shafts)."""
-        h0, h1, h2 = self.plays
-        if h0.width_nm > 0.0:
+        h0, h1, h2 = self._calls  # the plays' bound __call__: cheaper than calling the play
+        if h0 is not None:
             b0 = h0(b0)
-        if h1.width_nm > 0.0:
+        if h1 is not None:
             b1 = h1(b1)
-        if h2.width_nm > 0.0:
+        if h2 is not None:
             b2 = h2(b2)
         return b0, b1, b2
 
@@ -127,7 +128,7 @@ class EnableRamp:
         """Ramp in from 0 (no ramp when ``enable_ramp_s`` is 0)."""
         self.progress = 0.0 if self.duration_s > 0.0 else 1.0
 
-    def __call__(self, dt: float, b0: float, b1: float, b2: float, motor: float) -> list[float]:
+    def apply(self, dt: float, b0: float, b1: float, b2: float, motor: float) -> list[float]:
         """(brake yaw, pitch, linear, motor) scaled after one more period ``dt`` (s)."""
         r = self.progress
         if r >= 1.0:

@@ -6,7 +6,7 @@ inertia ratio (Sec. 5). docs/CONTROLLER.md, "Inertia band" and "Gain schedule".
 
 from __future__ import annotations
 
-from bam_control.force_tracking import JointGains
+from bam_control.force_tracking import Band, JointGains
 from bam_control.kinematics import joint_inertias
 from bam_control.params import ControllerParams
 
@@ -26,13 +26,14 @@ def gain_table(params: ControllerParams) -> Gains:
     )
 
 
-def inertia_band(
-    lower: float, upper: float, magnitude: float, eta: float, widen: float
-) -> tuple[float, float]:
-    """The band (11.a) (``lower``, ``upper``) = (η|τ_ve|, (1+η)|τ_ve|) widened by ``widen`` =
-    g·(signed inertia effort) (:func:`bam_control.feed_forward.inertia_efforts`; N·m or N):
-    decelerating (> 0) the upper edge becomes (1+η)(|τ_ve| + widen), accelerating (< 0) the
-    lower edge η·max(0, |τ_ve| + widen). ``magnitude``: |τ_ve|."""
+def inertia_band(magnitude: float, eta: float, widen: float) -> Band:
+    """The band (11.a) (η|τ_ve|, (1+η)|τ_ve|) of :func:`~bam_control.force_tracking.paper_band`
+    widened by ``widen`` w = g·(signed inertia effort) (g: ``inertia_band_gain``, the effort of
+    :func:`bam_control.feed_forward.inertia_efforts`; N·m or N): decelerating (w > 0) the upper
+    edge becomes (1+η)(|τ_ve| + w), accelerating (w < 0) the lower edge η·max(0, |τ_ve| + w).
+    ``magnitude``: |τ_ve|."""
+    lower = eta * magnitude
+    upper = magnitude + lower
     if widen > 0.0:
         upper += (1.0 + eta) * widen
     elif widen < 0.0:

@@ -48,23 +48,26 @@ class InertiaEstimate:
         """Forget the filter state."""
         self._filter = None
 
-    def __call__(self, dt: float, qd: Vec3, phi: float, r: float, cs: Trig) -> list[float]:
+    def update(self, dt: float, qd: Vec3, phi: float, r: float, cs: Trig) -> list[float]:
         """M̂(q) q̈ after one filter step on ``qd`` (rad/s, rad/s, m/s) over ``dt`` (s); ``cs``:
         the :func:`~bam_control.kinematics.trig` of q."""
         states = self._filter
         if states is None:
             states = self._filter = [[float(v), 0.0] for v in qd]
+            s0, s1, s2 = states
         else:
             w = self._omega
             k1, k2 = w * w * dt, 2.0 * w * dt
-            for j, v in enumerate(qd):
-                s = states[j]
-                s[1] += k1 * (v - s[0]) - k2 * s[1]
-                s[0] += dt * s[1]
+            s0, s1, s2 = states  # written out per joint: this runs every 1 kHz step
+            s0[1] += k1 * (qd[0] - s0[0]) - k2 * s0[1]
+            s0[0] += dt * s0[1]
+            s1[1] += k1 * (qd[1] - s1[0]) - k2 * s1[1]
+            s1[0] += dt * s1[1]
+            s2[1] += k1 * (qd[2] - s2[0]) - k2 * s2[1]
+            s2[0] += dt * s2[1]
         i0, i1, m, m_lin = self._estimates
         inertia = joint_inertias(phi, r, i0, i1, m, m_lin, cs)
-        d0, d1, d2 = states
-        return [inertia[0] * d0[1], inertia[1] * d1[1], inertia[2] * d2[1]]
+        return [inertia[0] * s0[1], inertia[1] * s1[1], inertia[2] * s2[1]]
 
 
 def inertia_efforts(qd: Sequence[float], inertia_qdd: Sequence[float]) -> Vec3:

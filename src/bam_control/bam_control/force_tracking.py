@@ -22,10 +22,10 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 __all__ = [
+    "Band",
     "ForceTrackingOutput",
     "ForceTrackingState",
     "JointGains",
-    "JointUpdate",
     "add_unwinding",
     "paper_band",
     "step",
@@ -48,18 +48,15 @@ class JointGains(NamedTuple):
     """η of (11.a) (dimensionless)."""
 
 
-class JointUpdate(NamedTuple):
-    """One joint's :func:`track` result."""
-
-    u_applied: float
-    """The brake's share of u after the band (11.a) (N·m or N)."""
-    integral: float
-    """I after the step (N·m or N)."""
-    saturation: float
-    """S after the step (N·m or N)."""
+Gains = tuple[JointGains, JointGains, JointGains]
+"""Yaw, pitch, linear."""
 
 
-def paper_band(magnitude: float, eta: float) -> tuple[float, float]:
+Band = tuple[float, float]
+"""(lower, upper) edge of the band (11.a) on s = u·sign(τ_ve) (N·m or N)."""
+
+
+def paper_band(magnitude: float, eta: float) -> Band:
     """The band (11.a) on s = u·sign(τ_ve): (η|τ_ve|, (1+η)|τ_ve|); ``magnitude`` |τ_ve|."""
     lower = eta * magnitude
     return lower, magnitude + lower
@@ -88,11 +85,13 @@ def track(
     lower: float,
     upper: float,
     dt: float,
-) -> JointUpdate:
-    """One engaged joint's step of (11): ``u`` the unsaturated (11.b) output, saturated to the
-    band [``lower``, ``upper``] on s = u·sign(τ_ve) (0 when s ≤ 0: a brake cannot push), then
-    I += Kp·Ki·e·dt (conditional: this increment alone never takes u across an edge) and, outside
-    the band, S += min(1, Kis·dt)·(τ_ve − u) (11.a). With τ_ve = 0 the band is {0}. ``dt`` (s)."""
+) -> Vec3:
+    """One engaged joint's step of (11), returning (u applied, I, S) (N·m or N).
+
+    ``u``, the unsaturated (11.b) output, is saturated to the band [``lower``, ``upper``] on
+    s = u·sign(τ_ve) (0 when s ≤ 0: a brake cannot push); then I += Kp·Ki·e·dt (conditional:
+    this increment alone never takes u across an edge) and, outside the band,
+    S += min(1, Kis·dt)·(τ_ve − u) (11.a). With τ_ve = 0 the band is {0}. ``dt`` (s)."""
     inc_i = kp_ki * error * dt
     f = feed_forward
     if f != 0.0:
@@ -133,7 +132,7 @@ def track(
         g = kis * dt  # at most 1: no overshoot past τ_ve for a coarse dt
         inc_s = (g if g < 1.0 else 1.0) * (f - u)
         saturation, integral = add_unwinding(saturation, integral, inc_s)
-    return JointUpdate(u_app, integral, saturation)
+    return u_app, integral, saturation  # a plain tuple: 3 per 1 kHz step (bench)
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,7 +160,7 @@ def step(
     state: ForceTrackingState,
     feed_forward: Vec3,
     user: Vec3,
-    gains: tuple[JointGains, JointGains, JointGains],
+    gains: Gains,
     dt: float,
     free_threshold: float = 0.0,
 ) -> tuple[ForceTrackingState, ForceTrackingOutput]:

@@ -63,6 +63,11 @@ class StepResult(NamedTuple):
     """F_comp of (12) (N along +e_r); 0 in mode "off"."""
 
 
+_result = tuple.__new__
+"""``_result(StepResult, fields)``: a StepResult without the generated ``__new__``'s call
+(bench/controller_step.py: about a third of the construction)."""
+
+
 class _AsArray:
     """A read-only attribute: the list stored under ``_<name>``, as a new float array."""
 
@@ -123,6 +128,7 @@ class InteractionController:
     __slots__ = (
         "_band_gain",
         "_compensation",
+        "_filtered",
         "_free",
         "_gains",
         "_hysteresis",
@@ -162,11 +168,12 @@ class InteractionController:
         """The constants of ``p`` and the stages it selects; the dynamic state stays."""
         self._p = p
         self._gains = gain_table(p)
+        self._filtered = p.release_rule == "filtered"
         self._schedule = GainSchedule(p, self._gains) if p.gain_schedule == "inertia" else None
         self._compensation = (p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2)
-        self._switch = HybridSwitch(
+        self._switch = HybridSwitch(  # (9), called bound: cheaper than calling the switch
             p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, p.brake_torque_limit_nm[2]
-        )
+        ).__call__
         self._band_gain = p.inertia_band_gain if any(g > 0.0 for g in p.inertia_band_gain) else None
         self._needs_acceleration = (
             p.inertia_ff_gain > 0.0
@@ -327,7 +334,7 @@ class InteractionController:
             self._integral = [0.0, 0.0, 0.0]
             self._saturation = [0.0, 0.0, 0.0]
             self._free = [True, True, True]
-            if p.release_rule == "filtered":
+            if self._filtered:
                 self._release.reset()
             u_app: Sequence[float] = _ZERO3
             u_raw: Sequence[float] = _ZERO3
@@ -359,16 +366,12 @@ class InteractionController:
         b1 = p.kb_pitch * abs(u_app[1]) / g1
         b1 = l1 if l1 < b1 else b1
         if self._hysteresis.active:
-            b0, b1, b2 = self._hysteresis(b0, b1, b2)
+            b0, b1, b2 = self._hysteresis.apply(b0, b1, b2)
         free = self._free
-        return StepResult(
-            self._ramp(dt, b0, b1, b2, motor),
-            u_app,
-            u_raw,
-            err,
-            (free[0], free[1], free[2]),
-            motor_mode,
-            f_comp,
+        actuator = self._ramp.apply(dt, b0, b1, b2, motor)
+        return _result(
+            StepResult,
+            (actuator, u_app, u_raw, err, (free[0], free[1], free[2]), motor_mode, f_comp),
         )
 
     def _open_loop(self, dt: float, ff: Vec3, err: list[float]) -> StepResult:
@@ -384,7 +387,7 @@ class InteractionController:
         b2 = p.kb_linear_m * abs(ff[2])
         b2 = l2 if l2 < b2 else b2
         return StepResult(
-            self._ramp(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False, 0.0
+            self._ramp.apply(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False, 0.0
         )
 
     def _track(
@@ -405,35 +408,37 @@ class InteractionController:
         Returns (applied u, raw u); updates I, S and the free flags."""
         p = self._p
         gains = self._schedule.gains_at(ph, r) if self._schedule is not None else self._gains
-        filtered = p.release_rule == "filtered"
+        filtered = self._filtered
         if filtered:
             self._release.step(dt, ff, tu, lever)
         engaged = self._release.engaged
         fwd: Sequence[float] = ff
         inertia_eff: Sequence[float] = _ZERO3
         if self._needs_acceleration:
-            inertia_qdd = self._inertia(dt, qd, ph, r, cs)
+            inertia_qdd = self._inertia.update(dt, qd, ph, r, cs)
             if p.inertia_ff_gain > 0.0:
                 fwd = inertia_feed_forward(ff, inertia_qdd, p.inertia_ff_gain)
             inertia_eff = inertia_efforts(qd, inertia_qdd)
         gate, threshold, band_gain = p.free_speed_mps, p.free_threshold, self._band_gain
         integral, saturation, free = self._integral, self._saturation, self._free
+        releasable = may_release(speed, inertia_eff, gate)
         u_app, u_raw = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         for j in range(3):
             kp, kp_ki, kis, eta = gains[j]
             f, e = fwd[j], err[j]
             u = f + kp * e + integral[j] + saturation[j]  # (11.b)
             u_raw[j] = u
-            if may_release(speed[j], inertia_eff[j], gate) and (
+            if releasable[j] and (
                 (not engaged[j]) if filtered else (u * tu[j] >= threshold)
             ):  # free mode (Sec. 3.2): control off on this joint, integrals reset
                 free[j], integral[j], saturation[j] = True, 0.0, 0.0
                 continue
             free[j] = False
-            a = abs(f)
-            lower, upper = paper_band(a, eta)  # (11.a)
-            if band_gain is not None:
-                lower, upper = inertia_band(lower, upper, a, eta, band_gain[j] * inertia_eff[j])
+            lower, upper = (  # (11.a), or widened by the arm's inertia
+                paper_band(abs(f), eta)
+                if band_gain is None
+                else inertia_band(abs(f), eta, band_gain[j] * inertia_eff[j])
+            )
             u_app[j], integral[j], saturation[j] = track(
                 u, f, e, integral[j], saturation[j], kp_ki, kis, lower, upper, dt
             )

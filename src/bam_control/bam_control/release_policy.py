@@ -11,6 +11,8 @@ docs/CONTROLLER.md, "Filtered release" and "Free-mode gate".
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from bam_control.params import ControllerParams
 
 __all__ = ["FilteredRelease", "may_release"]
@@ -18,11 +20,17 @@ __all__ = ["FilteredRelease", "may_release"]
 Vec3 = tuple[float, float, float]
 
 
-def may_release(speed_mps: float, inertia_effort: float, gate_mps: float) -> bool:
-    """The free-mode gate: a joint may be freed while its Cartesian speed |q̇_i|·s_i (m/s) is at
-    most ``gate_mps`` or it is not decelerating (``inertia_effort`` ≤ 0, the signed effort of
-    :func:`bam_control.feed_forward.inertia_efforts`)."""
-    return speed_mps <= gate_mps or inertia_effort <= 0.0
+def may_release(
+    speed_mps: Vec3, inertia_effort: Sequence[float], gate_mps: float
+) -> tuple[bool, bool, bool]:
+    """The free-mode gate per joint: a joint may be freed while its Cartesian speed |q̇_i|·s_i
+    (m/s) is at most ``gate_mps`` or it is not decelerating (``inertia_effort`` ≤ 0, the signed
+    effort of :func:`bam_control.feed_forward.inertia_efforts`)."""
+    return (
+        speed_mps[0] <= gate_mps or inertia_effort[0] <= 0.0,
+        speed_mps[1] <= gate_mps or inertia_effort[1] <= 0.0,
+        speed_mps[2] <= gate_mps or inertia_effort[2] <= 0.0,
+    )
 
 
 class FilteredRelease:
