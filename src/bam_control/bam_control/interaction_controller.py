@@ -187,6 +187,24 @@ class InteractionController:
 
     # ------------------------------------------------------------------ state
     @property
+    def stages(self) -> tuple[str, ...]:
+        """The stages beyond the paper that run (docs/CONTROLLER.md's names); none with
+        ``ControllerParams.paper()`` (the enable ramp only while it ramps)."""
+        p = self._p
+        selected = (
+            ("inertia feed-forward", p.inertia_ff_gain > 0.0),
+            ("static-friction assist", p.fs_hat > 0.0 and p.static_gain > 0.0),
+            ("inertia band", self._band_gain is not None),
+            ("gain schedule", self._schedule is not None),
+            ("filtered release", self._filtered),
+            ("free-mode gate", p.free_speed_mps < FREE_SPEED_ALWAYS),
+            ("brake-gain observer", bool(self._observer.joints)),
+            ("hysteresis compensation", self._hysteresis.active),
+            ("enable ramp", self._ramp.progress < 1.0),
+        )
+        return tuple(name for name, on in selected if on)
+
+    @property
     def params(self) -> ControllerParams:
         """The active parameters."""
         return self._p
