@@ -109,9 +109,14 @@ class ReferenceController:
             brakes = np.minimum(kb * np.abs(tau_ve), limits)
             act = self._ramped(dt, np.append(brakes, 0.0))
             return dict(
-                actuator=act, u=tau_ve, u_raw=tau_ve, error=e, free=(False,) * 3,
-                motor_mode=False, f_comp=0.0,
-            )  # fmt: skip
+                actuator=act,
+                u=tau_ve,
+                u_raw=tau_ve,
+                error=e,
+                free=(False,) * 3,
+                motor_mode=False,
+                f_comp=0.0,
+            )
 
         u_app, u_raw = np.zeros(3), np.zeros(3)
         lever = np.array([r * np.cos(ph), r, 1.0])
@@ -127,15 +132,21 @@ class ReferenceController:
         # (12) with the compensator (2) and the gravity hold (8), plus the static assist
         rdot, f_r = qd[2], f_u[0]
         sigmoid = 2.0 / (1.0 + np.exp(-p.alpha * rdot)) - 1.0  # (1)
-        f_comp = p.kc * p.fc_hat * sigmoid + p.b_hat * rdot + p.mass_kg * p.gravity_mps2 * np.sin(ph)
+        f_comp = (
+            p.kc * p.fc_hat * sigmoid + p.b_hat * rdot + p.mass_kg * p.gravity_mps2 * np.sin(ph)
+        )
         f_comp += u_app[2]
         if p.fs_hat > 0.0 and p.static_gain > 0.0:
             push = np.clip(f_r / p.static_band_n, -1.0, 1.0)
-            f_comp += p.static_gain * p.fs_hat * push * max(0.0, 1.0 - abs(rdot) / p.static_speed_mps)
+            f_comp += (
+                p.static_gain * p.fs_hat * push * max(0.0, 1.0 - abs(rdot) / p.static_speed_mps)
+            )
         # (9)
         motor_mode = bool(f_comp * f_r >= p.delta)
         if motor_mode:
-            motor = float(np.clip(p.km_m * f_comp, -p.motor_torque_limit_nm, p.motor_torque_limit_nm))
+            motor = float(
+                np.clip(p.km_m * f_comp, -p.motor_torque_limit_nm, p.motor_torque_limit_nm)
+            )
             brake_lin = 0.0
         else:
             motor, brake_lin = 0.0, min(p.kb_linear_m * abs(f_comp), limits[2])
@@ -149,11 +160,16 @@ class ReferenceController:
         brakes = np.array([self._play(j, brakes[j], limits[j]) for j in range(3)])
         act = self._ramped(dt, np.append(brakes, motor))
         return dict(
-            actuator=act, u=u_app, u_raw=u_raw, error=e, free=tuple(bool(x) for x in s.free),
-            motor_mode=motor_mode, f_comp=float(f_comp),
-        )  # fmt: skip
+            actuator=act,
+            u=u_app,
+            u_raw=u_raw,
+            error=e,
+            free=tuple(bool(x) for x in s.free),
+            motor_mode=motor_mode,
+            f_comp=float(f_comp),
+        )
 
-    def _law(self, dt, ph, r, qd, tau_ve, tau_u, e, speed, lever):  # noqa: ANN001, ANN202
+    def _law(self, dt, ph, r, qd, tau_ve, tau_u, e, speed, lever):
         """(10)/(11) per joint with the gains, feed-forward, release and band stages."""
         p, s = self.p, self.s
         kp, ki, kis = np.array(p.kp), np.array(p.ki), np.array(p.kis)
@@ -196,7 +212,11 @@ class ReferenceController:
             f = tau_ff[j]
             u = f + kp[j] * e[j] + s.integral[j] + s.saturation[j]  # (11.b)
             u_raw[j] = u
-            rule = (not s.engaged[j]) if p.release_rule == "filtered" else u * tau_u[j] >= p.free_threshold
+            rule = (
+                (not s.engaged[j])
+                if p.release_rule == "filtered"
+                else u * tau_u[j] >= p.free_threshold
+            )
             gate = speed[j] <= p.free_speed_mps or decelerating_effort[j] <= 0.0
             if rule and gate:  # free mode
                 s.free[j] = True
@@ -231,7 +251,7 @@ class ReferenceController:
                 add_unwinding(s.saturation, s.integral, j, min(1.0, kis[j] * dt) * (f - u))
         return u_app, u_raw
 
-    def _release(self, dt, tau_ve, tau_u, lever) -> None:  # noqa: ANN001
+    def _release(self, dt, tau_ve, tau_u, lever) -> None:
         """The filtered release rule's state machine."""
         p, s = self.p, self.s
         s.release_sign = np.where(tau_ve != 0.0, np.sign(tau_ve), s.release_sign)
@@ -249,7 +269,7 @@ class ReferenceController:
             elif s.release_y[j] >= p.release_engage_n:
                 s.engaged[j], s.release_dwell[j] = True, 0.0
 
-    def _observe(self, dt, tau_ve, e, effort, speed, lever) -> None:  # noqa: ANN001
+    def _observe(self, dt, tau_ve, e, effort, speed, lever) -> None:
         """The brake-gain observer's update."""
         p, s = self.p, self.s
         lo, hi = p.brake_gain_range

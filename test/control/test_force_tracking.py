@@ -4,6 +4,7 @@ law (10)/(11) with the free mode, plus (12) and (9); invariants of the law (hypo
 from __future__ import annotations
 
 import numpy as np
+from controller_trajectories import trajectory
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -14,8 +15,6 @@ from bam_control.hybrid_switch import HybridSwitch
 from bam_control.interaction_controller import InteractionController
 from bam_control.kinematics import jt_a_times, jt_times
 from bam_control.params import ControllerParams
-
-from controller_trajectories import trajectory
 
 STAGES = (
     "inertia feed-forward",
@@ -40,7 +39,7 @@ def test_paper_params_run_no_stage_and_the_defaults_run_theirs() -> None:
     assert ramping.stages == ("enable ramp",)
 
 
-def _paper_step(p: ControllerParams, state, dt, q, qd, f_u, f_ve):  # noqa: ANN001, ANN202
+def _paper_step(p: ControllerParams, state, dt, q, qd, f_u, f_ve):
     """The bare law + (12) + (9) + Kb, as docs/CONTROLLER.md's "One period" says for no stage."""
     th, ph, r = q
     ff = jt_times(th, ph, r, *(f_ve if f_ve is not None else (0.0, 0.0, 0.0)))
@@ -70,11 +69,13 @@ def _paper_step(p: ControllerParams, state, dt, q, qd, f_u, f_ve):  # noqa: ANN0
     extra_kis=st.floats(0.0, 100.0),
     eta=st.floats(0.0, 1.0),
 )
-def test_paper_params_are_the_bare_law_bit_for_bit(seed, dt, kp, ki, extra_kis, eta) -> None:  # noqa: ANN001
+def test_paper_params_are_the_bare_law_bit_for_bit(seed, dt, kp, ki, extra_kis, eta) -> None:
     p = ControllerParams.paper(
-        kp=(kp, 1.0, kp), ki=(ki, 5.0, ki), kis=(kp * ki + extra_kis, 6.0, kp * ki + extra_kis),
+        kp=(kp, 1.0, kp),
+        ki=(ki, 5.0, ki),
+        kis=(kp * ki + extra_kis, 6.0, kp * ki + extra_kis),
         eta=(eta, 0.75, eta),
-    )  # fmt: skip
+    )
     ctrl = InteractionController(p)
     state = force_tracking.ForceTrackingState()
     for q, qd, f_u, f_ve in trajectory(seed, 150, dt):
@@ -101,7 +102,9 @@ def test_track_keeps_the_brake_in_the_band_and_the_integrators_sign_consistent(
 ) -> None:
     saturation = abs(integral) * 0.5 * (1.0 if integral >= 0.0 else -1.0)  # I·S ≥ 0 before
     lo, hi = force_tracking.paper_band(abs(f), eta)
-    u_app, i_new, s_new = force_tracking.track(u, f, e, integral, saturation, kp_ki, kis, lo, hi, 0.001)
+    u_app, i_new, s_new = force_tracking.track(
+        u, f, e, integral, saturation, kp_ki, kis, lo, hi, 0.001
+    )
     if f == 0.0:
         assert u_app == 0.0
     else:

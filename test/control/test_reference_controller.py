@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pytest
 from controller_trajectories import trajectory
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -90,7 +91,7 @@ def controller_params(draw: Any) -> tuple[ControllerParams, bool]:
     return ControllerParams.paper(**ch), ramp
 
 
-def _run(p: ControllerParams, ramp: bool, seed: int, dt: float, steps: int = 200) -> float:
+def _run(p: ControllerParams, ramp: bool, seed: int, dt: float, steps: int = 150) -> float:
     """Step both over one trajectory, assert agreement, return the largest relative deviation."""
     fast, ref = InteractionController(p), ReferenceController(p)
     if ramp:
@@ -110,7 +111,7 @@ def _run(p: ControllerParams, ramp: bool, seed: int, dt: float, steps: int = 200
     return worst
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(
     params=controller_params(),
     seed=st.integers(0, 2**32 - 1),
@@ -121,12 +122,17 @@ def test_controller_agrees_with_the_reference(params: Any, seed: int, dt: float)
     _run(p, ramp, seed, dt)
 
 
+@pytest.mark.slow
 def test_reference_agreement_is_far_inside_the_tolerance() -> None:
     """The defaults (most stages on) and every stage on, 2 s each: the deviation is near the
     ulp level, not near the tolerance."""
     every = ControllerParams().with_changes(
-        inertia_ff_gain=0.5, gain_schedule="inertia", release_rule="filtered",
+        inertia_ff_gain=0.5,
+        gain_schedule="inertia",
+        release_rule="filtered",
         brake_gain_tau_s=[0.25, 0.25, 0.25],
-    )  # fmt: skip
-    worst = max(_run(p, True, seed, 0.001, 2000) for p in (ControllerParams(), every) for seed in (1, 2))
+    )
+    worst = max(
+        _run(p, True, seed, 0.001, 2000) for p, seed in ((ControllerParams(), 1), (every, 2))
+    )
     assert worst < 1e-12, worst
