@@ -1,6 +1,6 @@
 """The stages beyond the paper as plain functions and objects (docs/CONTROLLER.md): each one's
 own law, apart from the controller (their effect inside it: test_controller_extensions,
-test_release_rule, test_gain_schedule, test/safety/test_enable_ramp)."""
+test_release_rule (and the free-mode gate), test_gain_schedule, test/safety/test_enable_ramp)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ from bam_control.feed_forward import InertiaEstimate, inertia_efforts, inertia_f
 from bam_control.force_tracking import paper_band
 from bam_control.kinematics import joint_inertias, trig
 from bam_control.params import ControllerParams
-from bam_control.release_policy import may_release
 
 P = ControllerParams()
 
@@ -57,11 +56,6 @@ def test_inertia_estimate_converges_to_the_inertia_times_a_constant_acceleration
     assert out == pytest.approx([m[j] * accel[j] for j in range(3)], rel=1e-6)
     est.reset()  # the first step after a reset starts at rest: q̈ = 0
     assert est.update(dt, (1.0, 1.0, 1.0), phi, r, cs) == [0.0, 0.0, 0.0]
-
-
-def test_the_gate_holds_free_mode_off_only_while_decelerating_fast() -> None:
-    assert may_release((0.3, 0.01, 0.3), (1.0, 1.0, -1.0), 0.05) == (False, True, True)
-    assert may_release((1e3, 1e3, 1e3), (1.0, 1.0, 1.0), 0.05) == (False, False, False)
 
 
 @settings(max_examples=50, deadline=None)

@@ -34,7 +34,7 @@ from bam_control.friction import linear_axis_total, static_friction_assist
 from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import Trig, jt_a_times, jt_times, lever_arms, trig
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
-from bam_control.release_policy import FilteredRelease, may_release
+from bam_control.release_policy import FilteredRelease
 
 __all__ = ["ControllerOutput", "InteractionController", "StepResult"]
 
@@ -429,7 +429,6 @@ class InteractionController:
         filtered = self._filtered
         if filtered:
             self._release.step(dt, ff, tu, lever)
-        engaged = self._release.engaged
         fwd: Sequence[float] = ff
         inertia_eff: Sequence[float] = _ZERO3
         if self._needs_acceleration:
@@ -439,15 +438,15 @@ class InteractionController:
             inertia_eff = inertia_efforts(qd, inertia_qdd)
         gate, threshold, band_gain = p.free_speed_mps, p.free_threshold, self._band_gain
         integral, saturation, free = self._integral, self._saturation, self._free
-        releasable = may_release(speed, inertia_eff, gate)
         u_app, u_raw = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         for j in range(3):
             kp, kp_ki, kis, eta = gains[j]
             f, e = fwd[j], err[j]
             u = f + kp * e + integral[j] + saturation[j]  # (11.b)
             u_raw[j] = u
-            if releasable[j] and (
-                (not engaged[j]) if filtered else (u * tu[j] >= threshold)
+            # the free-mode gate (slow, or not decelerating) and the release rule
+            if (speed[j] <= gate or inertia_eff[j] <= 0.0) and (
+                (not self._release.engaged[j]) if filtered else (u * tu[j] >= threshold)
             ):  # free mode (Sec. 3.2): control off on this joint, integrals reset
                 free[j], integral[j], saturation[j] = True, 0.0, 0.0
                 continue

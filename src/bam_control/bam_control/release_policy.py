@@ -3,34 +3,21 @@
 * ``"paper"``: the paper's test u_i·τ_u,i ≥ threshold (:func:`bam_control.force_tracking.step`);
 * ``"filtered"`` (beyond the paper): :class:`FilteredRelease`, a per-joint state machine on the
   low-pass filtered user force against the VE, with engage/release hysteresis and a dwell;
-* the free-mode gate (beyond the paper, :func:`may_release`): either rule may free a joint only
-  while it is not decelerating or slower than ``free_speed_mps``.
+* the free-mode gate (beyond the paper, ``free_speed_mps``): either rule may free a joint only
+  while its Cartesian speed is at most ``free_speed_mps`` or it is not decelerating (the signed
+  effort of :func:`bam_control.feed_forward.inertia_efforts` ≤ 0); one comparison per joint,
+  written in the controller's release decision.
 
 docs/CONTROLLER.md, "Filtered release" and "Free-mode gate".
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 from bam_control.params import ControllerParams
 
-__all__ = ["FilteredRelease", "may_release"]
+__all__ = ["FilteredRelease"]
 
 Vec3 = tuple[float, float, float]
-
-
-def may_release(
-    speed_mps: Vec3, inertia_effort: Sequence[float], gate_mps: float
-) -> tuple[bool, bool, bool]:
-    """The free-mode gate per joint: a joint may be freed while its Cartesian speed |q̇_i|·s_i
-    (m/s) is at most ``gate_mps`` or it is not decelerating (``inertia_effort`` ≤ 0, the signed
-    effort of :func:`bam_control.feed_forward.inertia_efforts`)."""
-    return (
-        speed_mps[0] <= gate_mps or inertia_effort[0] <= 0.0,
-        speed_mps[1] <= gate_mps or inertia_effort[1] <= 0.0,
-        speed_mps[2] <= gate_mps or inertia_effort[2] <= 0.0,
-    )
 
 
 class FilteredRelease:
