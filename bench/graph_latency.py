@@ -58,8 +58,9 @@ Where the figures come from (the most faithful source for each):
 
 The bench stops by itself: every phase has a start-up timeout, every child is started in its own
 process group and is sent SIGINT, then SIGKILL if it has not ended within a few seconds; nothing
-is left behind, even on Ctrl-C or an error. Goals (issues 4 and 13) are printed met / NOT met at
-the end.
+is left behind, even on Ctrl-C or an error. The latency goals (:func:`goals_of`: driver rate,
+answered and on-time shares, p50/p99 against the bare echo, CPU, the recorder's skipped cycles
+and lost samples) are printed met / NOT met at the end.
 """
 
 from __future__ import annotations
@@ -572,7 +573,7 @@ def recording_lost(bag: Path) -> dict:
 
 
 def goals_of(res: dict) -> list[tuple[str, float, str, bool]]:
-    """Every goal of issue 13 the results can judge: (text, value, unit, met)."""
+    """Every latency goal the results can judge: (text, value, unit, met)."""
     goals: list[tuple[str, float, str, bool]] = []
     loop, e = res.get("loop"), res.get("echo")
 

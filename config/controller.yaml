@@ -14,12 +14,12 @@ bam_controller:
     eta: [0.25, 0.75, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
     delta: 3.0                  # effort bound delta of (9), N^2 (Sec. 2.3)
     kc: 0.704                   # compensation gain Kc of (2), dimensionless; passivity bound (6)
-    # The device's values (Table I estimates fc_hat, b_hat, alpha, sigma2; mass_kg, schedule_mass_kg;
+    # The device's values (Table I estimates fc_hat_n, b_hat_nspm, alpha_spm, sigma2_n2; mass_kg, schedule_mass_kg;
     # kb_yaw, kb_pitch, kb_linear_m, km_m; motor_torque_limit_nm, brake_torque_limit_nm) default to
     # config/device.yaml, the device description: not restated here (a -p or ros2 param set still overrides).
 
-    # Static-friction assist at rest (beyond the paper): the motor lends static_gain*fs_hat to the user's push along r.
-    fs_hat: 12.25               # breakaway force Fs^ at rest, identified at the friction trial's reversals (bam reproduce, control off), N; 0 = off (the paper)
+    # Static-friction assist at rest (beyond the paper): the motor lends static_gain*fs_hat_n to the user's push along r.
+    fs_hat_n: 12.25             # breakaway force Fs^ at rest, identified at the friction trial's reversals (bam reproduce, control off), N; 0 = off (the paper)
     static_gain: 0.71           # K_s of the assist; at most the identified bound 1 - 2*sigma_s/Fs^ (0.715, seed 0)
     static_speed_mps: 0.01      # the assist fades out linearly by this linear speed, m/s
     static_band_n: 2.0          # user push along r that gets the whole assist, N

@@ -1,6 +1,6 @@
 # BAM device description: what the lab knows of its device, the one source of these values
 # (bam_msgs_py.device.DeviceDescription). The controller's defaults (bam_control.params:
-# fc_hat, b_hat, alpha, sigma2, mass_kg, schedule_mass_kg, the gearings and torque clamps),
+# fc_hat_n, b_hat_nspm, alpha_spm, sigma2_n2, mass_kg, schedule_mass_kg, the gearings and torque clamps),
 # identification and the batch tools, and the URDF's masses read it; no other file restates them. `bam identify --write` puts newly identified Table I estimates here.
 # Not here: the simulated plant's true parameters (config/sim.yaml `plant`, the simulator's truth,
 # equal to these today by design) and the driver's passivity guard's own copy (config/guard.yaml,

@@ -33,27 +33,27 @@ plant:
     torque_per_amp_NmpA: 5.0          # N·m/A; slope of the linear region (assumed B15 curve; confirm with the lab's sweep)
     threshold_current_A: 0.02         # A; little torque below it, particles must chain (assumed; confirm)
     knee_width_A: 0.01                # A; width of the smooth threshold (assumed)
-    saturation_torque_Nm: 2.2         # N·m; asymptote; 1.7 N·m (B15 15 lb·in, paper 2.1: 200 N at 1 m) reached near 0.48 A (assumed)
+    saturation_torque_nm: 2.2         # N·m; asymptote; 1.7 N·m (B15 15 lb·in, paper 2.1: 200 N at 1 m) reached near 0.48 A (assumed)
     hysteresis_A: 0.02                # A; major-loop width in current, rising vs falling (hardware.md: hysteresis; size assumed)
     hysteresis_plays: 3               # play operators of the Prandtl-Ishlinskii hysteresis (design choice)
     time_constant_s: 0.02             # s; first-order lag, allowed 0.015-0.025 (paper 3: 15-25 ms)
-    residual_drag_Nm: 0.005           # N·m; drag at zero current (hardware.md: some drag; size assumed)
+    residual_drag_nm: 0.005           # N·m; drag at zero current (hardware.md: some drag; size assumed)
     torque_scale: [0.568, 0.568, 0.0761] # per unit yaw, pitch, linear: torque relative to the unit the table was measured on; fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
     kb: [0.008333333333333333, 0.008333333333333333, 0.0085] # brake N·m per joint N·m (1/120) / per N (m) (ARCHITECTURE.md; confirm)
   motor:
     km_m: 0.002125                    # m; motor N·m per N along r (ARCHITECTURE.md; confirm)
-    torque_limit_Nm: 0.13             # N·m at motor shaft (assumed 3257 limit; confirm)
+    torque_limit_nm: 0.13             # N·m at motor shaft (assumed 3257 limit; confirm)
     torque_constant_NmpA: 0.0401      # N·m/A; Faulhaber 3257 024CR-like kt (assumed; confirm)
     electrical_time_constant_s: 0.0003 # s; current-loop lag (assumed; confirm)
   sensors:
     encoder_counts_per_rev: 65536     # counts/rev joint side: 9.59e-5 rad (assumed; confirm)
     encoder_linear_resolution_m: 5.0e-06 # m per count on r (assumed; confirm)
     ft_force_range_N: [290.0, 290.0, 580.0] # ± N; ATI Mini45 SI-290-10 (hardware.md)
-    ft_torque_range_Nm: [10.0, 10.0, 10.0]  # ± N·m; ATI Mini45 SI-290-10 (hardware.md)
+    ft_torque_range_nm: [10.0, 10.0, 10.0]  # ± N·m; ATI Mini45 SI-290-10 (hardware.md)
     ft_force_resolution_N: 0.0625     # N; 1/16 N quantization (assumed; confirm from certificate)
-    ft_torque_resolution_Nm: 0.002    # N·m; quantization (assumed; confirm from certificate)
+    ft_torque_resolution_nm: 0.002    # N·m; quantization (assumed; confirm from certificate)
     ft_force_noise_std_N: 0.1         # N; white noise std per force component (assumed)
-    ft_torque_noise_std_Nm: 0.002     # N·m; white noise std per torque component (assumed)
+    ft_torque_noise_std_nm: 0.002     # N·m; white noise std per torque component (assumed)
 
 operator:
   stiffness_Npm: 400.0                # N/m; hand/arm stiffness about the equilibrium point (assumed; human arm range)

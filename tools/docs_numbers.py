@@ -1080,8 +1080,8 @@ SOURCES = [
         "reproduce-no-assist",
         "bam reproduce --seed 0 --sim-config DIR/no_assist.yaml --out DIR",
         _reproduce,
-        "the protocol without the static-friction assist (fs_hat 0: the paper's compensator)",
-        files={"no_assist.yaml": "controller:\n  fs_hat: 0.0\n"},
+        "the protocol without the static-friction assist (fs_hat_n 0: the paper's compensator)",
+        files={"no_assist.yaml": "controller:\n  fs_hat_n: 0.0\n"},
     ),
     Source(
         "friction-full-breakaway",
@@ -1254,8 +1254,8 @@ def _no_assist(v: Values) -> str:
         )
 
     text = v.fmt(
-        "Without it (`controller: {{fs_hat: 0}}` in a `--sim-config`, the paper's compensator) the "
-        "linear viscous trial has R² {.viscous_linear_on_r2:.3f} and ITAE "
+        "Without it (`controller: {{fs_hat_n: 0}}` in a `--sim-config`, the paper's compensator) "
+        "the linear viscous trial has R² {.viscous_linear_on_r2:.3f} and ITAE "
         "{.viscous_linear_on_itae:.0f} (with it: {with_[viscous_linear_on_r2]:.3f} / "
         "{with_[viscous_linear_on_itae]:.0f}), the linear Coulomb trial RMS "
         "{.coulomb_linear_on_rms:.2f} N and ITAE {.coulomb_linear_on_itae:.0f} "

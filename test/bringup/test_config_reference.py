@@ -102,7 +102,7 @@ def test_a_value_of_another_file_is_not_restated(tmp_path):
     ctrl = folder / "controller.yaml"
     ctrl.write_text(
         ctrl.read_text(encoding="utf-8").replace(
-            "    kc: 0.704", "    fc_hat: 15.81\n    kc: 0.704"
+            "    kc: 0.704", "    fc_hat_n: 15.81\n    kc: 0.704"
         ),
         encoding="utf-8",
     )
@@ -120,7 +120,7 @@ def test_a_value_of_another_file_is_not_restated(tmp_path):
     )
     problems = yaml_mismatches(folder)
     assert any(
-        "bam_controller.fc_hat: stated here, but its one source is device.yaml:fc_hat_n" in p
+        "bam_controller.fc_hat_n: stated here, but its one source is device.yaml:fc_hat_n" in p
         for p in problems
     ), problems
     assert any(

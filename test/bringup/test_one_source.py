@@ -58,7 +58,7 @@ _PROBE = (
     "from bam_control.params import ControllerParams\n"
     "from bam_driver.passivity_guard import GuardParams\n"
     "c, g = ControllerParams(), GuardParams()\n"
-    "print(json.dumps([c.fc_hat, c.mass_kg, g.fc_hat_n, g.mass_kg, g.kc_max]))\n"
+    "print(json.dumps([c.fc_hat_n, c.mass_kg, g.fc_hat_n, g.mass_kg, g.kc_max]))\n"
 )
 
 

@@ -11,7 +11,7 @@ from bam_driver.brake_lut import BrakeLut
 from bam_driver.can.frame_map import load_can_map
 from bam_driver.driver_params import load_driver_params
 from bam_driver.node_settings import load_driver_config
-from bam_sim.brake_lut import measure_lut
+from bam_sim.brake_dynamometer import measure_lut
 from bam_sim.params import load_sim_params
 
 CMAP = load_can_map(CAN_MAP)
@@ -54,4 +54,4 @@ def test_ati_counts_equal_the_simulated_resolution() -> None:
     a = CMAP.devices["ati"]
     s = SIM.plant.sensors
     assert 1.0 / a["counts_per_force"] == pytest.approx(s.ft_force_resolution_N)
-    assert 1.0 / a["counts_per_torque"] == pytest.approx(s.ft_torque_resolution_Nm)
+    assert 1.0 / a["counts_per_torque"] == pytest.approx(s.ft_torque_resolution_nm)

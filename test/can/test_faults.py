@@ -184,6 +184,6 @@ def test_firmware_watchdogs_count_firmware_cycles() -> None:
         hb = ev["heartbeat_consumer_timeout"]
         assert hb["cycle"] - hb["last_host_heartbeat_cycle"] == 30 + 1
         assert r.fw.state == Cia402State.FAULT and r.fw.target_torque_nm == 0.0
-        assert r.sim.plant.motor_torque_Nm == pytest.approx(0.0, abs=1e-9)
+        assert r.sim.plant.motor_torque_nm == pytest.approx(0.0, abs=1e-9)
     finally:
         r.close()

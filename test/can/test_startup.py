@@ -81,7 +81,7 @@ def test_startup_configures_the_drive_and_reads_the_calibration() -> None:
         assert (cfg.counts_per_force, cfg.counts_per_torque) == (16.0, 500.0)
         assert r.fw.state == Cia402State.ENABLED
         assert r.fw.target_torque_nm == pytest.approx(LIVE[3])
-        assert r.sim.plant.motor_torque_Nm != 0.0
+        assert r.sim.plant.motor_torque_nm != 0.0
     finally:
         r.close()
 
@@ -95,7 +95,7 @@ def test_unconfigured_drive_gives_no_torque_without_the_startup() -> None:
         assert r.fw.od.mode == 0
         assert r.fw.state == Cia402State.SWITCHED_ON  # enable operation refused: not mode 10
         assert r.backend.motor.state == Cia402State.SWITCHED_ON  # so the host sends 0 N*m
-        assert r.sim.plant.motor_torque_Nm == 0.0
+        assert r.sim.plant.motor_torque_nm == 0.0
     finally:
         r.close()
 
@@ -226,7 +226,7 @@ def test_startup_failure_is_a_sticky_fault_without_motor_output(
         assert exc.value.abort_code == code
         # never motor output: the drive is not enabled and no torque reaches the plant
         assert r.fw.state != Cia402State.ENABLED
-        assert r.sim.plant.motor_torque_Nm == 0.0
+        assert r.sim.plant.motor_torque_nm == 0.0
         assert r.fw.target_torque_nm == 0.0
         # a reset runs the start-up again: a persisting cause keeps the fault (no output); a
         # one-off loss (the two drop cases) is gone, so the retry succeeds and the fault clears
@@ -238,7 +238,7 @@ def test_startup_failure_is_a_sticky_fault_without_motor_output(
             assert r.backend.startup_error is None
         else:
             assert FaultCode.STARTUP in r.backend.latch.codes()
-            assert r.sim.plant.motor_torque_Nm == 0.0
+            assert r.sim.plant.motor_torque_nm == 0.0
     finally:
         r.close()
 
@@ -251,7 +251,7 @@ def test_reset_retries_the_startup_once_the_drive_answers() -> None:
     try:
         r.run(20, LIVE)
         assert FaultCode.STARTUP in r.backend.latch.codes()
-        assert r.fw.od.mode != 10 and r.sim.plant.motor_torque_Nm == 0.0
+        assert r.fw.od.mode != 10 and r.sim.plant.motor_torque_nm == 0.0
         r.fw.od.silent_all = False  # the drive comes up
         r.backend.reset_faults()
         r.core.reset_faults()
@@ -277,7 +277,7 @@ def test_write_to_a_read_only_object_is_refused(doc: dict[str, Any]) -> None:
             r"\(Attempt to write a read only object\)",
         ):
             r.backend.start()
-        assert r.sim.plant.motor_torque_Nm == 0.0
+        assert r.sim.plant.motor_torque_nm == 0.0
     finally:
         r.close()
 

@@ -131,15 +131,17 @@ class ReferenceController:
 
         # (12) with the compensator (2) and the gravity hold (8), plus the static assist
         rdot, f_r = qd[2], f_u[0]
-        sigmoid = 2.0 / (1.0 + np.exp(-p.alpha * rdot)) - 1.0  # (1)
+        sigmoid = 2.0 / (1.0 + np.exp(-p.alpha_spm * rdot)) - 1.0  # (1)
         f_comp = (
-            p.kc * p.fc_hat * sigmoid + p.b_hat * rdot + p.mass_kg * p.gravity_mps2 * np.sin(ph)
+            p.kc * p.fc_hat_n * sigmoid
+            + p.b_hat_nspm * rdot
+            + p.mass_kg * p.gravity_mps2 * np.sin(ph)
         )
         f_comp += u_app[2]
-        if p.fs_hat > 0.0 and p.static_gain > 0.0:
+        if p.fs_hat_n > 0.0 and p.static_gain > 0.0:
             push = np.clip(f_r / p.static_band_n, -1.0, 1.0)
             f_comp += (
-                p.static_gain * p.fs_hat * push * max(0.0, 1.0 - abs(rdot) / p.static_speed_mps)
+                p.static_gain * p.fs_hat_n * push * max(0.0, 1.0 - abs(rdot) / p.static_speed_mps)
             )
         # (9)
         motor_mode = bool(f_comp * f_r >= p.delta)

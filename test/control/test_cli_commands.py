@@ -33,7 +33,9 @@ def test_passivity_bound_table_one() -> None:
 def test_passivity_bound_bad_input() -> None:
     out = bam("passivity-bound", "--fc", "0", "--sigma2", "5.47")
     assert out.returncode == 2
-    assert out.stderr.count("\n") == 1 and "fc_hat" in out.stderr and "Traceback" not in out.stderr
+    assert (
+        out.stderr.count("\n") == 1 and "fc_hat_n" in out.stderr and "Traceback" not in out.stderr
+    )
 
 
 @pytest.fixture

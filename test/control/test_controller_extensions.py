@@ -218,7 +218,7 @@ def _at_rest_push(c: InteractionController, push_n: float, rdot: float = 0.0, ve
 
 def test_static_friction_assist_lends_the_motor_to_a_push_at_rest() -> None:
     p = ControllerParams(enable_ramp_s=0.0)
-    full = p.static_gain * p.fs_hat
+    full = p.static_gain * p.fs_hat_n
     for ve in (True, False):  # with a VE (free mode or not) and in free motion alike
         out = _at_rest_push(InteractionController(p), 6.0, ve=ve)
         assert out.motor_mode and out.f_comp == pytest.approx(full)
@@ -233,8 +233,8 @@ def test_static_friction_assist_lends_the_motor_to_a_push_at_rest() -> None:
     comp = InteractionController(p).step(DT, Q, (0, 0, p.static_speed_mps), (0, 0, 0), (0, 0, 0))
     assert sliding.f_comp == pytest.approx(comp.f_comp)  # only (2): the assist has faded out
     assert half.f_comp > sliding.f_comp
-    # off: fs_hat = 0 (the paper) and the open loop
-    assert _at_rest_push(InteractionController(p.with_changes(fs_hat=0.0)), 6.0).f_comp == 0.0
-    assert ControllerParams.paper().fs_hat == 0.0
+    # off: fs_hat_n = 0 (the paper) and the open loop
+    assert _at_rest_push(InteractionController(p.with_changes(fs_hat_n=0.0)), 6.0).f_comp == 0.0
+    assert ControllerParams.paper().fs_hat_n == 0.0
     off = _at_rest_push(InteractionController(p.with_changes(mode="off")), 6.0)
     assert off.actuator[3] == 0.0

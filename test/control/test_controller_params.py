@@ -35,10 +35,16 @@ def test_paper_defaults() -> None:
         "free_speed_mps",
         "inertia_band_gain",
         "brake_hysteresis_nm",
-        "fs_hat",
+        "fs_hat_n",
     }
     assert p.eta == paper.eta
-    assert (p.fc_hat, p.b_hat, p.alpha, p.sigma2, p.mass_kg) == (15.81, 7.59, 19.72, 5.47, 3.56)
+    assert (p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.sigma2_n2, p.mass_kg) == (
+        15.81,
+        7.59,
+        19.72,
+        5.47,
+        3.56,
+    )
     assert p.delta == 3.0 and p.free_threshold == 0.0 and p.mode == "on"
     assert p.kc == 0.704 and round(p.kc_bound, 3) == p.kc
     assert p.kb_yaw == p.kb_pitch == 1.0 / 120.0
@@ -84,13 +90,13 @@ def test_from_file_refuses_unknown_key(tmp_path: Path) -> None:
         ({"kis": (6.0, 6.0, 9.0)}, r"kis: linear Kis=9.0 < Kp·Ki=10.0"),
         ({"kp": (2.0, 1.0, 1.0)}, r"kis: yaw Kis=6.0 < Kp·Ki=10.0"),
         ({"delta": -1.0}, r"delta: must be in \[0, 10000\]"),
-        ({"fc_hat": float("nan")}, "fc_hat: must be finite"),
+        ({"fc_hat_n": float("nan")}, "fc_hat_n: must be finite"),
         ({"kp": (1.0, float("inf"), 1.0)}, r"kp\[1\]: must be finite"),
-        ({"fc_hat": 0.0}, r"fc_hat: must be in \(0, 500\]"),
-        ({"alpha": -1.0}, r"alpha: must be in \(0, 1000\]"),
+        ({"fc_hat_n": 0.0}, r"fc_hat_n: must be in \(0, 500\]"),
+        ({"alpha_spm": -1.0}, r"alpha_spm: must be in \(0, 1000\]"),
         ({"mass_kg": 0.0}, r"mass_kg: must be in \(0, 100\]"),
-        ({"sigma2": -1.0}, r"sigma2: must be in \[0, 10000\]"),
-        ({"b_hat": -1.0}, r"b_hat: must be in \[0, 500\]"),
+        ({"sigma2_n2": -1.0}, r"sigma2_n2: must be in \[0, 10000\]"),
+        ({"b_hat_nspm": -1.0}, r"b_hat_nspm: must be in \[0, 500\]"),
         ({"km_m": 0.0}, r"km_m: must be in \(0, 1\]"),
         ({"kb_linear_m": -0.1}, r"kb_linear_m: must be in \(0, 1\]"),
         ({"motor_torque_limit_nm": 0.0}, r"motor_torque_limit_nm: must be in \(0, 10\]"),
@@ -120,7 +126,7 @@ def test_kc_above_bound_allowed_when_asked() -> None:
     p = ControllerParams(kc=0.9, allow_kc_above_bound=True)
     assert p.kc == 0.9
     # the bound follows the estimates: a better fit (smaller σ²) admits a larger Kc
-    assert ControllerParams(kc=0.9, sigma2=0.5).kc == 0.9
+    assert ControllerParams(kc=0.9, sigma2_n2=0.5).kc == 0.9
     assert ControllerParams(kc=1 - 2 * math.sqrt(5.47) / 15.81).kc > 0.704
 
 

@@ -50,7 +50,7 @@ def _paper_step(p: ControllerParams, state, dt, q, qd, f_u, f_ve):
         state, out = force_tracking.step(state, ff, tu, gain_table(p), dt, p.free_threshold)
         u, free = out.u, out.free
     f_comp = linear_axis_total(
-        qd[2], ph, u[2], p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2
+        qd[2], ph, u[2], p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.kc, p.mass_kg, p.gravity_mps2
     )
     lim = p.brake_torque_limit_nm
     switch = HybridSwitch(p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, lim[2])

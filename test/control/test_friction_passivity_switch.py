@@ -84,11 +84,11 @@ def test_table_one_passivity_bound_and_ratio() -> None:
 
 
 def test_passivity_rejects_bad_inputs() -> None:
-    with pytest.raises(ValueError, match="fc_hat"):
+    with pytest.raises(ValueError, match="fc_hat_n"):
         kc_bound(0.0, 1.0)
     with pytest.raises(ValueError, match="sigma2"):
         kc_bound(10.0, -1.0)
-    with pytest.raises(ValueError, match="fc_hat"):
+    with pytest.raises(ValueError, match="fc_hat_n"):
         cancelled_ratio(float("nan"), 1.0)
     assert kc_bound(10.0, 0.0) == 1.0
 

@@ -51,7 +51,7 @@ def controller_params(draw: Any) -> tuple[ControllerParams, bool]:
         ch["inertia_ff_gain"] = draw(st.floats(0.01, 2.0))
     if draw(on):
         ch.update(
-            fs_hat=draw(st.floats(1.0, 20.0)),
+            fs_hat_n=draw(st.floats(1.0, 20.0)),
             static_gain=draw(st.floats(0.0, 1.0)),
             static_speed_mps=draw(st.floats(0.001, 0.1)),
             static_band_n=draw(st.floats(0.5, 5.0)),

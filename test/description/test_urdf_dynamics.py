@@ -65,7 +65,7 @@ def rigid_only(p: PlantParams, gravity_mps2: float) -> PlantParams:
         pitch_balance_mass_kg=0.0,
         pitch_balance_stiffness_Nmprad=0.0,
         gravity_mps2=gravity_mps2,
-        brake=replace(p.brake, residual_drag_Nm=0.0),
+        brake=replace(p.brake, residual_drag_nm=0.0),
     )
 
 

@@ -264,7 +264,7 @@ class _PushAlongMotion:
 
         p = self.cp
         force = gravity_compensation(float(q[1]), p.mass_kg, p.gravity_mps2) + compensator(
-            float(qd[2]), p.fc_hat, p.b_hat, p.alpha, self.kc
+            float(qd[2]), p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, self.kc
         )
         lim = 0.95 * p.motor_torque_limit_nm
         tau = min(lim, max(-lim, force * p.km_m))

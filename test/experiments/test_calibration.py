@@ -60,7 +60,7 @@ def test_values_map_onto_the_plant_and_back() -> None:
         "torque_scale_linear": 0.3,
         "pitch_balance_moment_kgm": 0.05,
         "pitch_balance_stiffness_Nmprad": 1.5,
-        "revolute_coulomb_Nm": 1.2,
+        "revolute_coulomb_nm": 1.2,
         "linear_static_friction_ratio": 0.4,
     }
     plant = cal.with_values(cfg, values).sim.plant
@@ -81,7 +81,7 @@ def test_write_sim_yaml_changes_the_values_and_their_source_only(tmp_path: Path)
     values = {
         **cal.current_values(cfg.sim.plant),
         "torque_scale_linear": 0.123456,
-        "revolute_coulomb_Nm": 1.5,
+        "revolute_coulomb_nm": 1.5,
     }
     res = cal.CalibrationResult(values, values, {}, {}, {}, seed=4, duration_s=37.8)
     cal.write_sim_yaml(res, path, cfg.sim.plant)

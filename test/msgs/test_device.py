@@ -35,7 +35,7 @@ def test_the_shipped_file_is_every_field_once() -> None:
 
 def test_controller_and_driver_defaults_are_the_device_description() -> None:
     d, c = device_description(), ControllerParams()
-    assert (c.fc_hat, c.b_hat, c.alpha, c.sigma2) == (
+    assert (c.fc_hat_n, c.b_hat_nspm, c.alpha_spm, c.sigma2_n2) == (
         d.fc_hat_n,
         d.b_hat_nspm,
         d.alpha_spm,

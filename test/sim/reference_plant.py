@@ -121,7 +121,7 @@ def brake_static_curve(b: BrakeParams, x: float, scale: float) -> float:
     """T*(x) = σ (T_sat − drag) tanh(k s(x) / (T_sat − drag)), s the smooth threshold (N·m)."""
     w, i_th = b.knee_width_A, b.threshold_current_A
     s = w * np.logaddexp(0.0, (x - i_th) / w) - w * np.logaddexp(0.0, -i_th / w)
-    span = b.saturation_torque_Nm - b.residual_drag_Nm
+    span = b.saturation_torque_nm - b.residual_drag_nm
     return float(scale * span * np.tanh(b.torque_per_amp_NmpA * s / span))
 
 
@@ -131,13 +131,13 @@ class ReferenceBrakes:
 
     params: BrakeParams
     plays: Array = field(init=False)
-    targets_Nm: Array = field(init=False)
-    levels_Nm: Array = field(init=False)
+    targets_nm: Array = field(init=False)
+    levels_nm: Array = field(init=False)
 
     def __post_init__(self) -> None:
         self.plays = np.zeros((3, self.params.hysteresis_plays))
-        self.targets_Nm = np.zeros(3)
-        self.levels_Nm = np.zeros(3)
+        self.targets_nm = np.zeros(3)
+        self.levels_nm = np.zeros(3)
 
     def set_current(self, currents_A: Array) -> None:
         b = self.params
@@ -145,17 +145,17 @@ class ReferenceBrakes:
         radii = b.hysteresis_A * np.arange(1, n + 1) / (n + 1)
         for j, i in enumerate(np.minimum(currents_A, b.rated_current_A)):
             self.plays[j] = np.maximum(np.clip(self.plays[j], i - radii, i + radii), 0.0)
-            self.targets_Nm[j] = brake_static_curve(
+            self.targets_nm[j] = brake_static_curve(
                 b, float(np.mean(self.plays[j])), b.torque_scale[j]
             )
 
     def advance(self, h: float) -> None:
         lag = 1.0 - math.exp(-h / self.params.time_constant_s)
-        self.levels_Nm = self.levels_Nm + (self.targets_Nm - self.levels_Nm) * lag
+        self.levels_nm = self.levels_nm + (self.targets_nm - self.levels_nm) * lag
 
-    def capacities_Nm(self) -> Array:
+    def capacities_nm(self) -> Array:
         """drag + L at the brake shafts (N·m)."""
-        return self.params.residual_drag_Nm + self.levels_Nm
+        return self.params.residual_drag_nm + self.levels_nm
 
 
 # --------------------------------------------------------------------------- joint solves
@@ -311,7 +311,7 @@ class ReferencePlant:
         self.q = np.array(p.q0 if q0 is None else q0, dtype=float)
         self.v = np.zeros(3) if qd0 is None else np.array(qd0, dtype=float)
         self.brakes = ReferenceBrakes(p.brake)
-        self.motor_tau_Nm = 0.0
+        self.motor_tau_nm = 0.0
         self.works = Works()
         self.kinetic0_J = kinetic_energy(p, self.q, self.v)
         self.balance0_J = balancer_potential(p, self.q)
@@ -324,7 +324,7 @@ class ReferencePlant:
         n = max(1, math.ceil(dt / p.max_substep_s - 1e-9))
         h = dt / n
         self.brakes.set_current(np.asarray(cmd[:3], dtype=float))
-        lim = p.motor.torque_limit_Nm
+        lim = p.motor.torque_limit_nm
         tau_cmd = float(np.clip(cmd[3], -lim, lim))
         for _ in range(n):
             self.substep(h, np.asarray(f_hand, dtype=float), tau_cmd)
@@ -334,10 +334,10 @@ class ReferencePlant:
         # 1. actuators and noise over this substep
         te = p.motor.electrical_time_constant_s
         motor_lag = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
-        self.motor_tau_Nm += (tau_cmd - self.motor_tau_Nm) * motor_lag
-        f_motor = self.motor_tau_Nm / p.motor.km_m
+        self.motor_tau_nm += (tau_cmd - self.motor_tau_nm) * motor_lag
+        f_motor = self.motor_tau_nm / p.motor.km_m
         self.brakes.advance(h)
-        brake = self.brakes.capacities_Nm() / np.array(p.brake.kb)  # joint units
+        brake = self.brakes.capacities_nm() / np.array(p.brake.kb)  # joint units
         a = math.exp(-2.0 * math.pi * p.linear_friction_noise_cutoff_hz * h)
         xi = float(self._rng.standard_normal())
         self.noise_N = a * self.noise_N + self.noise_std_N * math.sqrt(1.0 - a * a) * xi

@@ -1,5 +1,5 @@
 """The driver's brake table (bam_driver.brake_lut) and its measurement on the simulated brake
-(bam_sim.brake_lut): what every backend uses to turn torques into currents."""
+(bam_sim.brake_dynamometer): what every backend uses to turn torques into currents."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.node_settings import load_driver_config
 from bam_msgs_py.settings import SettingsError
 from bam_sim.backend import SimBackend
-from bam_sim.brake_lut import lut_errors, measure_lut
+from bam_sim.brake_dynamometer import lut_errors, measure_lut
 from bam_sim.params import BrakeParams, SimParams
 
 TABLE = BrakeLutParams((0.01, 0.11, 1.01), (0.0, 0.1, 0.5))
@@ -52,7 +52,7 @@ def test_measured_table_is_the_conditioned_rising_branch() -> None:
     assert all(b > a for a, b in itertools.pairwise(t))
     assert c[0] == 0.0 and c[-1] == pytest.approx(brake.rated_current_A)
     # after conditioning the brake keeps a remanence at 0 A: the first entry is above the drag
-    assert t[0] > brake.residual_drag_Nm
+    assert t[0] > brake.residual_drag_nm
     # the table renders right on a rising command, too strong on a falling one (hysteresis)
     errs = lut_errors(brake, m.table)
     assert errs["rising_mean"] == pytest.approx(1.0, abs=0.03)

@@ -67,15 +67,15 @@ def plant_params(draw: st.DrawFn) -> PlantParams:
         torque_per_amp_NmpA=draw(fl(0.5, 20.0)),
         threshold_current_A=draw(fl(0.0, 0.1)),
         knee_width_A=draw(fl(0.001, 0.05)),
-        saturation_torque_Nm=draw(fl(0.5, 5.0)),
+        saturation_torque_nm=draw(fl(0.5, 5.0)),
         hysteresis_A=draw(fl(0.0, 0.1)),
         hysteresis_plays=draw(st.integers(1, 6)),
         time_constant_s=draw(fl(0.015, 0.025)),
-        residual_drag_Nm=draw(fl(0.0, 0.05)),
+        residual_drag_nm=draw(fl(0.0, 0.05)),
         torque_scale=tuple(draw(fl(0.05, 2.0)) for _ in range(3)),  # type: ignore[arg-type]
     )
     motor = MotorParams(
-        torque_limit_Nm=draw(fl(0.01, 0.5)),
+        torque_limit_nm=draw(fl(0.01, 0.5)),
         electrical_time_constant_s=draw(st.sampled_from([0.0, 0.0003]) | fl(0.0, 0.01)),
     )
     return PlantParams(
@@ -111,8 +111,8 @@ step_inputs = st.tuples(
 def compare(fast: SimulatedBAM, ref: ReferencePlant, k: int) -> None:
     close(fast.q, ref.q, f"q after step {k}")
     close(fast.qd, ref.v, f"qd after step {k}")
-    close(fast.motor_torque_Nm, ref.motor_tau_Nm, "motor torque")
-    close(fast.brake_capacities_Nm(), ref.brakes.capacities_Nm(), "brake capacities")
+    close(fast.motor_torque_nm, ref.motor_tau_nm, "motor torque")
+    close(fast.brake_capacities_nm(), ref.brakes.capacities_nm(), "brake capacities")
     close(fast.friction_noise_N, ref.noise_N, "friction noise w")
     e, w = fast.energy(), ref.works
     works_fast = [

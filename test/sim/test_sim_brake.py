@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bam_sim.brake import BrakeBank, static_torque_Nm
+from bam_sim.brake import BrakeBank, static_torque_nm
 from bam_sim.params import BrakeParams, PlantParams
 from bam_sim.plant import SimulatedBAM
 
@@ -29,27 +29,27 @@ def settle(bank: BrakeBank, current: float, steps: int = 500) -> float:
 
 
 def test_static_curve_threshold_linear_region_and_saturation() -> None:
-    t = [static_torque_Nm(P, x) for x in np.linspace(0.0, P.rated_current_A, 200)]
+    t = [static_torque_nm(P, x) for x in np.linspace(0.0, P.rated_current_A, 200)]
     assert t[0] == 0.0
     assert all(b > a for a, b in itertools.pairwise(t))  # strictly increasing
     # below the threshold little torque, above it the slope k, then saturation
     k = P.torque_per_amp_NmpA
-    assert static_torque_Nm(P, P.threshold_current_A) < 0.5 * k * P.threshold_current_A
-    mid = [static_torque_Nm(P, x) for x in (0.08, 0.09)]
+    assert static_torque_nm(P, P.threshold_current_A) < 0.5 * k * P.threshold_current_A
+    mid = [static_torque_nm(P, x) for x in (0.08, 0.09)]
     assert (mid[1] - mid[0]) / 0.01 == pytest.approx(k, rel=0.1)
-    top = [static_torque_Nm(P, x) for x in (0.49, 0.5)]
+    top = [static_torque_nm(P, x) for x in (0.49, 0.5)]
     assert (top[1] - top[0]) / 0.01 < 0.5 * k
-    assert static_torque_Nm(P, 100.0) == pytest.approx(P.saturation_torque_Nm - P.residual_drag_Nm)
-    assert static_torque_Nm(P, 0.2, scale=0.5) == pytest.approx(0.5 * static_torque_Nm(P, 0.2))
+    assert static_torque_nm(P, 100.0) == pytest.approx(P.saturation_torque_nm - P.residual_drag_nm)
+    assert static_torque_nm(P, 0.2, scale=0.5) == pytest.approx(0.5 * static_torque_nm(P, 0.2))
 
 
 def test_lag_reaches_63_percent_after_tau() -> None:
     bank = BrakeBank(P)
     bank.set_current(0.3, 0.3, 0.3)
-    final = P.residual_drag_Nm + static_torque_Nm(P, bank.magnetizing_currents_A()[0])
+    final = P.residual_drag_nm + static_torque_nm(P, bank.magnetizing_currents_A()[0])
     for _ in range(round(P.time_constant_s / 1e-4)):
         cap = bank.advance(1e-4)[0]
-    frac = (cap - P.residual_drag_Nm) / (final - P.residual_drag_Nm)
+    frac = (cap - P.residual_drag_nm) / (final - P.residual_drag_nm)
     assert frac == pytest.approx(1.0 - math.exp(-1.0), abs=0.01)
 
 
@@ -73,10 +73,10 @@ def test_remanence_grows_with_the_peak_current() -> None:
         bank = BrakeBank(P)
         settle(bank, peak, 10)
         remanence.append(settle(bank, 0.0))
-    assert remanence[0] == pytest.approx(P.residual_drag_Nm)  # a tiny peak leaves nothing
+    assert remanence[0] == pytest.approx(P.residual_drag_nm)  # a tiny peak leaves nothing
     assert all(b > a for a, b in itertools.pairwise(remanence))
     assert remanence[-1] == pytest.approx(
-        P.residual_drag_Nm + static_torque_Nm(P, P.hysteresis_A / 2), rel=1e-6
+        P.residual_drag_nm + static_torque_nm(P, P.hysteresis_A / 2), rel=1e-6
     )
 
 
@@ -95,13 +95,13 @@ def test_amplifier_clamps_and_reports_the_coil_current() -> None:
 def test_capacity_stays_between_drag_and_the_unit_saturation(currents, scale, hyst) -> None:
     p = BrakeParams(torque_scale=scale, hysteresis_A=hyst)
     bank = BrakeBank(p)
-    top = [p.residual_drag_Nm + s * (p.saturation_torque_Nm - p.residual_drag_Nm) for s in scale]
+    top = [p.residual_drag_nm + s * (p.saturation_torque_nm - p.residual_drag_nm) for s in scale]
     for c in currents:
         bank.set_current(*c)
         for _ in range(5):
             caps = bank.advance(0.002)
             for cap, hi in zip(caps, top, strict=True):
-                assert p.residual_drag_Nm <= cap <= hi + 1e-12
+                assert p.residual_drag_nm <= cap <= hi + 1e-12
 
 
 @settings(max_examples=40, deadline=None)

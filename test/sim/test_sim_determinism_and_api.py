@@ -105,7 +105,7 @@ def test_plant_steps_the_brake_lag_as_the_bank_does() -> None:
         bank.set_current(i, i / 2, i / 3)
         for _ in range(2):  # the default 2 substeps of 0.5 ms
             expected = bank.advance(0.0005)
-        assert plant.brake_capacities_Nm().tolist() == list(expected)
+        assert plant.brake_capacities_nm().tolist() == list(expected)
     assert bank.lag_factor(0.0005) == pytest.approx(
         1.0 - np.exp(-0.0005 / PARAMS.brake.time_constant_s)
     )

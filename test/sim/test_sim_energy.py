@@ -107,7 +107,7 @@ def test_coriolis_terms_conserve_angular_momentum_and_energy() -> None:
         viscous_friction=(0.0, 0.0, 0.0),
         linear_friction_noise_var_N2=0.0,
         gravity_mps2=0.0,
-        brake=PARAMS.brake.__class__(residual_drag_Nm=0.0),
+        brake=PARAMS.brake.__class__(residual_drag_nm=0.0),
     )
     plant = SimulatedBAM(frictionless, seed=0, q0=[-1.0, 0.2, 0.5], qd0=[2.0, 0.0, 0.0])
     ke0 = plant.kinetic_energy_J()
@@ -168,7 +168,7 @@ def test_balancer_residual_is_a_potential(mu0, mu1, kappa, phi0, qd0) -> None:
         pitch_balance_moment_kgm=mu0,
         pitch_balance_mass_kg=mu1,
         pitch_balance_stiffness_Nmprad=kappa,
-        brake=dataclasses.replace(PARAMS.brake, residual_drag_Nm=0.0),
+        brake=dataclasses.replace(PARAMS.brake, residual_drag_nm=0.0),
     )
     plant = SimulatedBAM(frictionless, seed=0, q0=[0.0, phi0, 0.7], qd0=qd0)
     path = 0.0

@@ -67,7 +67,7 @@ def test_other_top_level_sections_are_left_to_their_owners() -> None:
         {"plant": {"coulomb_friction": [2.5, 0.8, 15.81]}},  # revolute friction < 2 N·m
         {"plant": {"q0": [0.0, 0.0, 2.0]}},
         {"plant": {"max_substep_s": 0.002}},
-        {"plant": {"motor": {"torque_limit_Nm": 0.0}}},
+        {"plant": {"motor": {"torque_limit_nm": 0.0}}},
         {"plant": {"sensors": {"ft_force_range_N": [1.0, 1.0, -1.0]}}},
         {"operator": {"max_force_N": 0.0}},
         {"trajectory": {"axis": "roll"}},
@@ -92,7 +92,7 @@ def test_dataclasses_are_frozen_and_validate_directly() -> None:
         with pytest.raises(dataclasses.FrozenInstanceError):
             inst.__setattr__(dataclasses.fields(inst)[0].name, 1.0)
     with pytest.raises(ValueError):
-        BrakeParams(saturation_torque_Nm=float("nan"))
+        BrakeParams(saturation_torque_nm=float("nan"))
 
 
 def test_brake_saturation_matches_200_N_at_1_m() -> None:

@@ -59,7 +59,7 @@ def test_plant_grip_state_is_the_kinematics() -> None:
 
 def test_ft_noise_drawn_in_blocks_is_the_six_at_a_time_stream() -> None:
     sensor = ForceTorqueSensor(
-        SensorParams(ft_force_resolution_N=1e-12, ft_torque_resolution_Nm=1e-12),
+        SensorParams(ft_force_resolution_N=1e-12, ft_torque_resolution_nm=1e-12),
         np.random.default_rng(5),
     )
     reference = np.random.default_rng(5)
@@ -68,7 +68,7 @@ def test_ft_noise_drawn_in_blocks_is_the_six_at_a_time_stream() -> None:
         force, torque, _ = sensor.read(0.0, 0.0, 0.0, 0.0, 0.0)
         n = reference.standard_normal(6)
         np.testing.assert_allclose(force, s.ft_force_noise_std_N * n[:3], atol=1e-11)
-        np.testing.assert_allclose(torque, s.ft_torque_noise_std_Nm * n[3:], atol=1e-11)
+        np.testing.assert_allclose(torque, s.ft_torque_noise_std_nm * n[3:], atol=1e-11)
 
 
 @pytest.mark.parametrize(

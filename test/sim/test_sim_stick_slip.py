@@ -37,9 +37,9 @@ def e_r(q: np.ndarray) -> np.ndarray:
     return attitude(q)[:, 0]
 
 
-def pitch_capacity_Nm(plant: SimulatedBAM) -> float:
+def pitch_capacity_nm(plant: SimulatedBAM) -> float:
     """The pitch joint's static holding torque now: its brake capacity through Kb + friction."""
-    return plant.brake_capacities_Nm()[1] / PARAMS.brake.kb[1] + PARAMS.coulomb_friction[1]
+    return plant.brake_capacities_nm()[1] / PARAMS.brake.kb[1] + PARAMS.coulomb_friction[1]
 
 
 def test_braked_pitch_below_level_does_not_creep() -> None:
@@ -48,7 +48,7 @@ def test_braked_pitch_below_level_does_not_creep() -> None:
     for _ in range(300):  # let the brake engage
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
     r = plant.q[2]
-    force = 0.9 * pitch_capacity_Nm(plant) / r  # N along e_φ: 90 % of the holding torque
+    force = 0.9 * pitch_capacity_nm(plant) / r  # N along e_φ: 90 % of the holding torque
     enc0 = plant.encoders()
     for _ in range(3000):
         plant.step(0.001, cmd, force * e_phi(plant.q))
@@ -61,7 +61,7 @@ def test_braked_pitch_above_level_moves() -> None:
     cmd = [0.0, 0.25, 0.0, 0.0]
     for _ in range(300):
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
-    force = 1.2 * pitch_capacity_Nm(plant) / plant.q[2]
+    force = 1.2 * pitch_capacity_nm(plant) / plant.q[2]
     phi0 = plant.q[1]
     for _ in range(200):
         plant.step(0.001, cmd, force * e_phi(plant.q))
@@ -76,7 +76,7 @@ def test_linear_axis_held_by_friction_and_brake_then_slips() -> None:
         plant.step(0.001, cmd, [0.0, 0.0, 0.0])
     r0 = plant.q[2]
     hold = (
-        plant.brake_capacities_Nm()[2] / PARAMS.brake.kb[2]
+        plant.brake_capacities_nm()[2] / PARAMS.brake.kb[2]
         + PARAMS.linear_static_friction_ratio * PARAMS.coulomb_friction[2]
     )
     assert 20.0 < hold < 60.0
@@ -97,7 +97,7 @@ def test_linear_breakaway_is_the_static_ratio_of_coulomb_friction(ratio: float) 
     )
     for factor, moves in ((0.95, False), (1.05, True)):
         plant = SimulatedBAM(params, seed=3)
-        drag = plant.brake_capacities_Nm()[2] / params.brake.kb[2]  # the brake at 0 A
+        drag = plant.brake_capacities_nm()[2] / params.brake.kb[2]  # the brake at 0 A
         breakaway = ratio * params.coulomb_friction[2] + drag
         r0 = plant.q[2]
         for _ in range(500):
@@ -145,7 +145,7 @@ def test_sliding_linear_joint_stops_without_reversing() -> None:
     # stop time = ∫ m dv / F(v) with F = model (1) + the brake's residual drag (a hard-sign
     # Coulomb term): the sigmoid makes friction fade near v = 0, so the tail is longer than a
     # hard-sign (F_c + B v) deceleration would give
-    drag = PARAMS.brake.residual_drag_Nm / PARAMS.brake.kb[2]
+    drag = PARAMS.brake.residual_drag_nm / PARAMS.brake.kb[2]
     vs = np.linspace(1e-3, 0.8, 20001)
     fric = (
         PARAMS.coulomb_friction[2] * np.tanh(0.5 * PARAMS.friction_alpha_spm * vs)
@@ -179,12 +179,12 @@ def test_motor_drives_r_outward_for_positive_torque_and_saturates() -> None:
     for _ in range(300):
         plant.step(0.001, [0.0, 0.0, 0.0, -5.0], [0.0, 0.0, 0.0])
     assert plant.q[2] < 0.76
-    assert plant.motor_torque_Nm == pytest.approx(-0.13)
+    assert plant.motor_torque_nm == pytest.approx(-0.13)
     # 0.13 N·m / 2.125 mm = 61 N along r; below friction + the linear brake at 0.5 A it holds
     plant = SimulatedBAM(NOMINAL, seed=0)
     for _ in range(300):  # engage the brake first (20 ms lag)
         plant.step(0.001, [0.0, 0.0, 0.5, 0.0], [0.0, 0.0, 0.0])
-    assert plant.brake_capacities_Nm()[2] / PARAMS.brake.kb[2] + PARAMS.coulomb_friction[2] > 61.0
+    assert plant.brake_capacities_nm()[2] / PARAMS.brake.kb[2] + PARAMS.coulomb_friction[2] > 61.0
     for _ in range(500):
         plant.step(0.001, [0.0, 0.0, 0.5, 0.13], [0.0, 0.0, 0.0])
     assert plant.q[2] == 0.76
@@ -193,7 +193,7 @@ def test_motor_drives_r_outward_for_positive_torque_and_saturates() -> None:
 def _model_1(v: float | np.ndarray) -> float | np.ndarray:
     """Paper (1) with the plant's Table I values, plus the brake's residual drag (N)."""
     p = PARAMS
-    drag = p.brake.residual_drag_Nm / p.brake.kb[2]
+    drag = p.brake.residual_drag_nm / p.brake.kb[2]
     return (
         p.coulomb_friction[2] * (2.0 / (1.0 + np.exp(-p.friction_alpha_spm * v)) - 1.0)
         + p.viscous_friction[2] * v

@@ -92,10 +92,10 @@ def _device(*pairs: tuple[str, str]) -> Mapping[str, str]:
 
 
 CONTROLLER_FROM_DEVICE = _device(
-    ("fc_hat", "fc_hat_n"),
-    ("b_hat", "b_hat_nspm"),
-    ("alpha", "alpha_spm"),
-    ("sigma2", "sigma2_n2"),
+    ("fc_hat_n", "fc_hat_n"),
+    ("b_hat_nspm", "b_hat_nspm"),
+    ("alpha_spm", "alpha_spm"),
+    ("sigma2_n2", "sigma2_n2"),
     ("mass_kg", "linear_mass_kg"),
     ("schedule_mass_kg", "moving_mass_kg"),
     ("kb_yaw", "kb_yaw"),

@@ -170,7 +170,14 @@ class InteractionController:
         self._gains = gain_table(p)
         self._filtered = p.release_rule == "filtered"
         self._schedule = GainSchedule(p, self._gains) if p.gain_schedule == "inertia" else None
-        self._compensation = (p.fc_hat, p.b_hat, p.alpha, p.kc, p.mass_kg, p.gravity_mps2)
+        self._compensation = (
+            p.fc_hat_n,
+            p.b_hat_nspm,
+            p.alpha_spm,
+            p.kc,
+            p.mass_kg,
+            p.gravity_mps2,
+        )
         self._switch = HybridSwitch(  # (9), called bound: cheaper than calling the switch
             p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, p.brake_torque_limit_nm[2]
         ).__call__
@@ -193,7 +200,7 @@ class InteractionController:
         p = self._p
         selected = (
             ("inertia feed-forward", p.inertia_ff_gain > 0.0),
-            ("static-friction assist", p.fs_hat > 0.0 and p.static_gain > 0.0),
+            ("static-friction assist", p.fs_hat_n > 0.0 and p.static_gain > 0.0),
             ("inertia band", self._band_gain is not None),
             ("gain schedule", self._schedule is not None),
             ("filtered release", self._filtered),
@@ -364,9 +371,9 @@ class InteractionController:
         # Linear axis: (2) + (8) + (12), the static-friction assist, then (9).
         fc, b, alpha, kc, m, g = self._compensation  # positional: a starred call is not specialized
         f_comp = linear_axis_total(qd_r, ph, u_app[2], fc, b, alpha, kc, m, g)
-        if p.fs_hat > 0.0:
+        if p.fs_hat_n > 0.0:
             f_comp += static_friction_assist(
-                qd_r, fux, p.fs_hat, p.static_gain, p.static_speed_mps, p.static_band_n
+                qd_r, fux, p.fs_hat_n, p.static_gain, p.static_speed_mps, p.static_band_n
             )
         motor, b2, motor_mode = self._switch(f_comp, fux)
         # Actuator maps: the brake-gain estimates ĝ of this step divide the table torques ...

@@ -35,7 +35,7 @@ __all__ = ["FREE_SPEED_ALWAYS", "PAPER_CONTROLLER", "ControllerParams", "Setting
 Vec3 = tuple[float, float, float]
 
 _KC_RULE = (
-    "at most the passivity bound (6) 1 - 2σ/F̂c of fc_hat and sigma2 (+0.0005 for the "
+    "at most the passivity bound (6) 1 - 2σ/F̂c of fc_hat_n and sigma2_n2 (+0.0005 for the "
     "paper's rounding), unless allow_kc_above_bound"
 )
 _FILTERED = '"filtered" release rule: '
@@ -54,7 +54,7 @@ PAPER_CONTROLLER: dict[str, Any] = {
     "inertia_band_gain": (0.0, 0.0, 0.0),
     "inertia_ff_gain": 0.0,
     "gain_schedule": "none",
-    "fs_hat": 0.0,
+    "fs_hat_n": 0.0,
 }
 """The fields in which the paper's controller (Table III, Sec. 3.2) differs from ours or could:
 :meth:`ControllerParams.paper`."""
@@ -126,30 +126,30 @@ class ControllerParams:
         lo_open=True,
         constraints=_KC_RULE,
     )
-    fc_hat: float = spec(
+    fc_hat_n: float = spec(
         _DEVICE.fc_hat_n,
         "Coulomb estimate F̂c of (1), Table I",
         unit="N",
         range=(0.0, 500.0),
         lo_open=True,
     )
-    b_hat: float = spec(
+    b_hat_nspm: float = spec(
         _DEVICE.b_hat_nspm, "viscous estimate B̂ of (1), Table I", unit="N·s/m", range=(0.0, 500.0)
     )
-    alpha: float = spec(
+    alpha_spm: float = spec(
         _DEVICE.alpha_spm,
         "sigmoid slope α of (1), Table I",
         unit="s/m",
         range=(0.0, 1000.0),
         lo_open=True,
     )
-    sigma2: float = spec(
+    sigma2_n2: float = spec(
         _DEVICE.sigma2_n2,
         "residual variance σ² of F_tot − F̂_tot (4), (6), Table I",
         unit="N²",
         range=(0.0, 1e4),
     )
-    fs_hat: float = spec(
+    fs_hat_n: float = spec(
         12.25,
         "breakaway force F̂s of the linear joint at rest (beyond the paper: model (1) is 0 at "
         "ṙ = 0), identified at the reversals of the friction trial "
@@ -438,7 +438,7 @@ class ControllerParams:
             if self.kc > bound + KC_BOUND_TOL:
                 errors.append(
                     f"kc: {self.kc} exceeds the passivity bound (6) 1 - 2σ/F̂c = {bound:.4f} "
-                    f"(fc_hat={self.fc_hat} N, sigma2={self.sigma2} N²); set "
+                    f"(fc_hat_n={self.fc_hat_n} N, sigma2_n2={self.sigma2_n2} N²); set "
                     "allow_kc_above_bound: true to accept it"
                 )
         if errors:
@@ -447,7 +447,7 @@ class ControllerParams:
     @property
     def kc_bound(self) -> float:
         """Passivity bound (6) of the friction estimates: 1 − 2σ/F̂c (dimensionless)."""
-        return kc_bound(self.fc_hat, self.sigma2)
+        return kc_bound(self.fc_hat_n, self.sigma2_n2)
 
     def weakenings(self) -> list[Weakening]:
         """The protections these settings weaken (:mod:`bam_msgs_py.protections`): the bound (6)

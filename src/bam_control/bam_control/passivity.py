@@ -46,7 +46,9 @@ def confidence_half_width(sigma2_n2: float) -> float:
 
 def _half_width(fc_hat_n: float, sigma2_n2: float) -> float:
     if not (math.isfinite(fc_hat_n) and fc_hat_n > 0.0):
-        raise ValueError(f"fc_hat must be a finite Coulomb friction estimate > 0 N, got {fc_hat_n}")
+        raise ValueError(
+            f"fc_hat_n must be a finite Coulomb friction estimate > 0 N, got {fc_hat_n}"
+        )
     return confidence_half_width(sigma2_n2)
 
 

@@ -91,8 +91,8 @@ def joint_effort_limits(p: PlantParams) -> tuple[float, float, float]:
     torque × its ``torque_scale`` / Kb at the joint, and on the linear axis the larger of that and
     the motor's torque limit / Km (ARCHITECTURE.md "Actuators": joint effort = shaft torque / K)."""
     b = p.brake
-    brakes = [b.saturation_torque_Nm * s / kb for s, kb in zip(b.torque_scale, b.kb, strict=True)]
-    motor = p.motor.torque_limit_Nm / p.motor.km_m
+    brakes = [b.saturation_torque_nm * s / kb for s, kb in zip(b.torque_scale, b.kb, strict=True)]
+    motor = p.motor.torque_limit_nm / p.motor.km_m
     return brakes[0], brakes[1], max(brakes[2], motor)
 
 

@@ -4,7 +4,7 @@ The paper renders open loop "using a look up table to drive the MR brakes" (sect
 controllers command brake *torques* on ``/bam/command`` (the contract), the brakes take *currents*.
 This table is the driver's knowledge of the B15 brakes, measured once on the bench (a slowly rising
 current sweep, torque logged at constant slip: docs/REAL_DEVICE.md; on the simulated brake
-:func:`bam_sim.brake_lut.measure_lut`), so it is right on average but not for the brake's
+:func:`bam_sim.brake_dynamometer.measure_lut`), so it is right on average but not for the brake's
 hysteresis, its unit-to-unit spread or its drift. Every backend turns torques into currents through
 it the same way: the sim backend before the simulated brake (whose current → torque truth lives in
 ``config/sim.yaml``), the CAN backend into the brake board's ``brake_cmd`` setpoints.

@@ -10,7 +10,7 @@ What is fitted, and why these (each is uncertain: no datasheet or paper value pi
 * ``pitch_balance_moment_kgm`` and ``pitch_balance_stiffness_Nmprad``: the pitch spring balancer's
   residual V_b (paper 4.2: the pitch open-loop error is larger "due to the effects of gravity";
   nothing says by how much);
-* ``revolute_coulomb_Nm`` (``plant.coulomb_friction`` yaw = pitch): the paper only says "<2 N·m";
+* ``revolute_coulomb_nm`` (``plant.coulomb_friction`` yaw = pitch): the paper only says "<2 N·m";
 * ``linear_static_friction_ratio`` (``plant.linear_static_friction_ratio``): the linear joint's
   breakaway force at a reversal, as a fraction of F_c + w. Model (1) has no friction at rest, so
   the paper gives none; it shows in the friction trial (paper 2.2, brakes off, no control) as the
@@ -111,7 +111,7 @@ PARAMETERS: tuple[FitParameter, ...] = (
         "stiffness error of the balancer springs",
     ),
     FitParameter(
-        "revolute_coulomb_Nm",
+        "revolute_coulomb_nm",
         "pitch",
         0.0,
         1.99,
@@ -146,7 +146,7 @@ def current_values(plant: Any) -> dict[str, float]:
         "torque_scale_linear": float(ts[2]),
         "pitch_balance_moment_kgm": float(plant.pitch_balance_moment_kgm),
         "pitch_balance_stiffness_Nmprad": float(plant.pitch_balance_stiffness_Nmprad),
-        "revolute_coulomb_Nm": float(fc[1]),
+        "revolute_coulomb_nm": float(fc[1]),
         "linear_static_friction_ratio": float(plant.linear_static_friction_ratio),
     }
 
@@ -164,8 +164,8 @@ def plant_override(values: Mapping[str, float], plant: Any) -> dict[str, Any]:
             ]
         },
         "coulomb_friction": [
-            v["revolute_coulomb_Nm"],
-            v["revolute_coulomb_Nm"],
+            v["revolute_coulomb_nm"],
+            v["revolute_coulomb_nm"],
             float(plant.coulomb_friction[2]),
         ],
         "pitch_balance_moment_kgm": v["pitch_balance_moment_kgm"],

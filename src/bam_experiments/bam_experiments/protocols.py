@@ -226,7 +226,7 @@ def plant_friction_truth(sim: SimParams, velocities: np.ndarray | None = None) -
     * ``fs`` = s·F_c + drag: the mean breakaway force at rest (the stick capacity
       s·(F_c + w) + drag of ``plant.linear_static_friction_ratio`` s)."""
     p = sim.plant
-    drag = p.brake.residual_drag_Nm / p.brake.kb[2]
+    drag = p.brake.residual_drag_nm / p.brake.kb[2]
     fc, b, alpha = p.coulomb_friction[2], p.viscous_friction[2], p.friction_alpha_spm
     out = {
         "fc": fc + drag,

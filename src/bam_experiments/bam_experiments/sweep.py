@@ -102,7 +102,7 @@ def _cells() -> tuple[Cell, ...]:
             "ft_noise",
             (
                 ("sensors", "ft_force_noise_std_N", "×", 2.0),
-                ("sensors", "ft_torque_noise_std_Nm", "×", 2.0),
+                ("sensors", "ft_torque_noise_std_nm", "×", 2.0),
             ),
         )
     )

@@ -3,8 +3,8 @@
 This is the simulator's *truth* of the three Placid B15 brakes (``config/sim.yaml``
 ``plant.brake``). The driver never sees it: it turns commanded torques into coil currents through
 its own look-up table (:mod:`bam_driver.brake_lut`, ``config/driver.yaml`` ``brake_lut``), which
-a lab measures on a slowly rising current sweep (:func:`bam_sim.brake_lut.measure_lut`) — right
-on average, wrong by the hysteresis, by each unit's deviation and by drift.
+a lab measures on a slowly rising current sweep (:func:`bam_sim.brake_dynamometer.measure_lut`)
+— right on average, wrong by the hysteresis, by each unit's deviation and by drift.
 
 Paper section 3: "MR brakes do not have a pure linear relationship between input current and
 output torque. They exhibit hysteresis and have a slow mechanical response time (~15-25 ms)";
@@ -30,7 +30,7 @@ at the brake shaft (N·m), currents in A:
 
    with i_th = ``threshold_current_A`` (little torque below it: the particles must chain),
    w = ``knee_width_A``, k = ``torque_per_amp_NmpA`` (the slope of the linear region),
-   T_sat = ``saturation_torque_Nm`` (the asymptote) and σ = ``torque_scale`` of this unit
+   T_sat = ``saturation_torque_nm`` (the asymptote) and σ = ``torque_scale`` of this unit
    (unit-to-unit variation and drift: σ = 1 is the brake the table was measured on);
 4. **lag**: first order, exactly discretized, ``L ← L + (T* − L)(1 − e^{−Δt/τ})``,
    τ = ``time_constant_s`` (15-25 ms);
@@ -49,14 +49,14 @@ from numpy.typing import NDArray
 
 from bam_sim.params import BrakeParams
 
-__all__ = ["BrakeBank", "static_torque_Nm"]
+__all__ = ["BrakeBank", "static_torque_nm"]
 
 
-def static_torque_Nm(params: BrakeParams, x_a: float, scale: float = 1.0) -> float:
+def static_torque_nm(params: BrakeParams, x_a: float, scale: float = 1.0) -> float:
     """The static curve T*(x) (N·m, without the drag) of magnetizing current ``x_a`` (A) for a
     unit of torque scale ``scale`` (step 3 of the module docstring)."""
     w, th = params.knee_width_A, params.threshold_current_A
-    span = params.saturation_torque_Nm - params.residual_drag_Nm
+    span = params.saturation_torque_nm - params.residual_drag_nm
     return _curve(x_a - th, w, _softplus(-th, w), scale * span, params.torque_per_amp_NmpA / span)
 
 
@@ -83,11 +83,11 @@ class BrakeBank:
         self._radii = [k * params.hysteresis_A / (n + 1) for k in range(1, n + 1)]
         self._inv_n = 1.0 / n
         self._imax = params.rated_current_A
-        self._drag = params.residual_drag_Nm
+        self._drag = params.residual_drag_nm
         self._tau = params.time_constant_s
         self._w = params.knee_width_A
         self._s0 = _softplus(-params.threshold_current_A, self._w)
-        span = params.saturation_torque_Nm - params.residual_drag_Nm
+        span = params.saturation_torque_nm - params.residual_drag_nm
         self._spans = [float(s) * span for s in params.torque_scale]
         self._k_span = params.torque_per_amp_NmpA / span
         self._alpha_h = -1.0
@@ -96,12 +96,12 @@ class BrakeBank:
 
     def reset(self) -> None:
         """All coils at 0 A, demagnetized (no remanence), no torque."""
-        # Public lists, read-only outside the bank except levels_Nm, which the plant steps on its
+        # Public lists, read-only outside the bank except levels_nm, which the plant steps on its
         # locals with advance()'s arithmetic and writes back.
         self.currents_A = [0.0, 0.0, 0.0]  # amplifier outputs, the clamped setpoints (A)
         self._plays = [[0.0] * len(self._radii) for _ in range(3)]  # play outputs y_k (A)
-        self.targets_Nm = [0.0, 0.0, 0.0]  # T*(x) the lags tend to (N·m)
-        self.levels_Nm = [0.0, 0.0, 0.0]  # lagged torques L, capacity = drag + L (N·m)
+        self.targets_nm = [0.0, 0.0, 0.0]  # T*(x) the lags tend to (N·m)
+        self.levels_nm = [0.0, 0.0, 0.0]  # lagged torques L, capacity = drag + L (N·m)
 
     def set_current(self, i_yaw_A: float, i_pitch_A: float, i_linear_A: float) -> None:
         """New current setpoints (A, ≥ 0, validated by the plant): amplifier clamp, hysteresis
@@ -109,7 +109,7 @@ class BrakeBank:
         imax, radii, inv_n = self._imax, self._radii, self._inv_n
         w, s0, ks = self._w, self._s0, self._k_span
         th = self.params.threshold_current_A
-        cur, target, plays = self.currents_A, self.targets_Nm, self._plays
+        cur, target, plays = self.currents_A, self.targets_nm, self._plays
         plays_k = range(len(radii))
         for j, i in enumerate((i_yaw_A, i_pitch_A, i_linear_A)):
             if i > imax:
@@ -149,16 +149,16 @@ class BrakeBank:
     def advance(self, dt_s: float) -> tuple[float, float, float]:
         """Advance the lag by ``dt_s`` (s); return the three capacities (N·m, brake shaft)."""
         a = self.lag_factor(dt_s)
-        lv, tg = self.levels_Nm, self.targets_Nm
+        lv, tg = self.levels_nm, self.targets_nm
         lv[0] += (tg[0] - lv[0]) * a
         lv[1] += (tg[1] - lv[1]) * a
         lv[2] += (tg[2] - lv[2]) * a
         d = self._drag
         return d + lv[0], d + lv[1], d + lv[2]
 
-    def capacities_Nm(self) -> NDArray[np.float64]:
+    def capacities_nm(self) -> NDArray[np.float64]:
         """Friction capacities of the three brakes at their shafts (N·m), shape (3,)."""
-        return np.array([self._drag + lv for lv in self.levels_Nm])
+        return np.array([self._drag + lv for lv in self.levels_nm])
 
     def coil_currents_A(self) -> NDArray[np.float64]:
         """Coil currents (A) the amplifiers regulate to (clamped setpoints), shape (3,)."""

@@ -44,11 +44,11 @@ def revolute_karnopp(imp: float, K: float, h: float, C: float) -> tuple[float, f
     The joint sticks exactly (v' = 0, force −imp/h) when friction can absorb the impulse, else
     it slides with the full capacity against the impulse, ``v' = (imp ∓ h C)/K``: friction stops
     a joint but never reverses it."""
-    hc = h * C
-    if imp > hc:
-        return (imp - hc) / K, -C
-    if imp < -hc:
-        return (imp + hc) / K, C
+    cap_impulse = h * C
+    if imp > cap_impulse:
+        return (imp - cap_impulse) / K, -C
+    if imp < -cap_impulse:
+        return (imp + cap_impulse) / K, C
     return 0.0, -imp / h
 
 

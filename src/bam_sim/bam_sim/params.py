@@ -90,14 +90,14 @@ class BrakeParams:
         range=(0.0, 100.0),
         lo_open=True,
     )
-    saturation_torque_Nm: float = spec(
+    saturation_torque_nm: float = spec(
         2.2,
         "asymptote T_sat of the static curve (magnetic saturation); 1.7 N·m (B15 = 15 lb·in, "
         "200 N at 1 m, paper 2.1) is reached near 0.48 A",
         unit="N·m",
         range=(0.0, 100.0),
         lo_open=True,
-        constraints="> residual_drag_Nm",
+        constraints="> residual_drag_nm",
     )
     hysteresis_A: float = spec(
         0.02,
@@ -116,7 +116,7 @@ class BrakeParams:
         unit="s",
         range=(0.015, 0.025),
     )
-    residual_drag_Nm: float = spec(
+    residual_drag_nm: float = spec(
         0.005,
         "torque at zero current, always present (particle drag)",
         unit="N·m",
@@ -139,8 +139,8 @@ class BrakeParams:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.residual_drag_Nm >= self.saturation_torque_Nm:
-            raise ValueError("residual_drag_Nm must be smaller than saturation_torque_Nm")
+        if self.residual_drag_nm >= self.saturation_torque_nm:
+            raise ValueError("residual_drag_nm must be smaller than saturation_torque_nm")
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ class MotorParams:
         range=(0.0, 1.0),
         lo_open=True,
     )
-    torque_limit_Nm: float = spec(
+    torque_limit_nm: float = spec(
         0.13,
         "shaft torque limit; ±61 N along r through Km",
         unit="N·m",
@@ -199,7 +199,7 @@ class SensorParams:
         range=(0.0, 1e4),
         lo_open=True,
     )
-    ft_torque_range_Nm: tuple[float, float, float] = spec(
+    ft_torque_range_nm: tuple[float, float, float] = spec(
         (10.0, 10.0, 10.0),
         "Mini45 SI-290-10 torque ranges Tx, Ty, Tz (±)",
         unit="N·m",
@@ -209,13 +209,13 @@ class SensorParams:
     ft_force_resolution_N: float = spec(
         0.0625, "force quantization, 1/16 N", unit="N", range=(0.0, 10.0), lo_open=True
     )
-    ft_torque_resolution_Nm: float = spec(
+    ft_torque_resolution_nm: float = spec(
         0.002, "torque quantization", unit="N·m", range=(0.0, 10.0), lo_open=True
     )
     ft_force_noise_std_N: float = spec(
         0.1, "Gaussian white noise per force component (std)", unit="N", range=(0.0, 100.0)
     )
-    ft_torque_noise_std_Nm: float = spec(
+    ft_torque_noise_std_nm: float = spec(
         0.002, "Gaussian white noise per torque component (std)", unit="N·m", range=(0.0, 10.0)
     )
 

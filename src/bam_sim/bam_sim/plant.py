@@ -315,12 +315,12 @@ class SimulatedBAM:
         out[3] = self._motor_tau / self.params.motor.torque_constant_NmpA
         return out
 
-    def brake_capacities_Nm(self) -> NDArray[np.float64]:
+    def brake_capacities_nm(self) -> NDArray[np.float64]:
         """Present brake friction capacities at the brake shafts (N·m), (3,)."""
-        return self._brakes.capacities_Nm()
+        return self._brakes.capacities_nm()
 
     @property
-    def motor_torque_Nm(self) -> float:
+    def motor_torque_nm(self) -> float:
         """Actual motor shaft torque after saturation and the electrical lag (N·m)."""
         return self._motor_tau
 
@@ -340,7 +340,7 @@ class SimulatedBAM:
 
         Raises ValueError on a non-finite or non-positive ``dt``, a malformed or non-finite
         command or hand force, or a negative brake current (A ≥ 0). The motor command is
-        saturated at ``motor.torque_limit_Nm`` and brake currents at ``brake.rated_current_A``
+        saturated at ``motor.torque_limit_nm`` and brake currents at ``brake.rated_current_A``
         (device limits)."""
         if not (type(dt) is float and 0.0 < dt < math.inf) and not (
             isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0
@@ -367,7 +367,7 @@ class SimulatedBAM:
             fx, fy, fz = _vec(f_hand_base, 3, "f_hand_base")
         self._fh = (fx, fy, fz)
         self._brakes.set_current(c0, c1, c2)
-        lim = self.params.motor.torque_limit_Nm
+        lim = self.params.motor.torque_limit_nm
         tau_cmd = -lim if -lim > c3 else c3  # min(max(c3, -lim), lim) without the builtins
         if lim < tau_cmd:
             tau_cmd = lim
@@ -405,17 +405,18 @@ class SimulatedBAM:
         motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
         brakes = self._brakes
         brake_lag = brakes.lag_factor(h)
-        levels = brakes.levels_Nm
+        levels = brakes.levels_nm
         lv0, lv1, lv2 = levels
-        tg0, tg1, tg2 = brakes.targets_Nm
-        drag = brakes.params.residual_drag_Nm
+        tg0, tg1, tg2 = brakes.targets_nm
+        drag = brakes.params.residual_drag_nm
         noise = self._noise
         w_brakes, w_friction, w_motor = self._w_brakes, self._w_friction, self._w_motor
         w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
         w_stops, w_num = self._w_stops, self._w_num
         i0, i1, i2, i3 = self._inertia
         neg_mg, neg_gmu1 = -mg, -gmu1
-        hb0, hb1, hb2 = h * b0, h * b1, h * b2  # the same products in every substep
+        # h·b: the viscous impulse per unit speed, the same in every substep
+        viscous_h0, viscous_h1, viscous_h2 = h * b0, h * b1, h * b2
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
         Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
@@ -450,11 +451,11 @@ class SimulatedBAM:
             # would end beyond a limit; test/sim/test_plant_reference.py covers both copies
             cap0 = fc0 + brake0
             imp0 = Mth * vth + h * hand0
-            hc = h * cap0
-            if imp0 > hc:
-                v0, f0 = (imp0 - hc) / (Mth + hb0), -cap0
-            elif imp0 < -hc:
-                v0, f0 = (imp0 + hc) / (Mth + hb0), cap0
+            cap_impulse = h * cap0
+            if imp0 > cap_impulse:
+                v0, f0 = (imp0 - cap_impulse) / (Mth + viscous_h0), -cap0
+            elif imp0 < -cap_impulse:
+                v0, f0 = (imp0 + cap_impulse) / (Mth + viscous_h0), cap0
             else:
                 v0, f0 = 0.0, -imp0 / h
             stop0 = 0.0
@@ -463,11 +464,11 @@ class SimulatedBAM:
                 v0, f0, stop0 = solve_revolute_joint(Mth, imp0, h, b0, cap0, th, lo0, hi0, k0, d0)
             cap1 = fc1 + brake1
             imp1 = Mph * vph + h * (hand1 + bal1 + dT1)
-            hc = h * cap1
-            if imp1 > hc:
-                v1, f1 = (imp1 - hc) / (Mph + hb1), -cap1
-            elif imp1 < -hc:
-                v1, f1 = (imp1 + hc) / (Mph + hb1), cap1
+            cap_impulse = h * cap1
+            if imp1 > cap_impulse:
+                v1, f1 = (imp1 - cap_impulse) / (Mph + viscous_h1), -cap1
+            elif imp1 < -cap_impulse:
+                v1, f1 = (imp1 + cap_impulse) / (Mph + viscous_h1), cap1
             else:
                 v1, f1 = 0.0, -imp1 / h
             stop1 = 0.0
@@ -476,7 +477,7 @@ class SimulatedBAM:
                 v1, f1, stop1 = solve_revolute_joint(Mph, imp1, h, b1, cap1, ph, lo1, hi1, k1, d1)
             imp2 = Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2)
             v2, f2, fb2 = linear_karnopp(
-                imp2, Mr + hb2, h, coulomb_lin, brake2, half_alpha, vr, static_ratio
+                imp2, Mr + viscous_h2, h, coulomb_lin, brake2, half_alpha, vr, static_ratio
             )
             stop2 = 0.0
             q_end = r + h * v2

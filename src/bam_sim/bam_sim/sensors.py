@@ -51,9 +51,9 @@ class ForceTorqueSensor:
         self._noise: list[float] = []
         self._i = 0
         # the 1 kHz path's constants as plain floats
-        self._std = (params.ft_force_noise_std_N, params.ft_torque_noise_std_Nm)
-        self._res = (params.ft_force_resolution_N, params.ft_torque_resolution_Nm)
-        self._range = (*params.ft_force_range_N, *params.ft_torque_range_Nm)
+        self._std = (params.ft_force_noise_std_N, params.ft_torque_noise_std_nm)
+        self._res = (params.ft_force_resolution_N, params.ft_torque_resolution_nm)
+        self._range = (*params.ft_force_range_N, *params.ft_torque_range_nm)
 
     def read(
         self,

@@ -1,9 +1,9 @@
 """``bam brake-lut``: measure the driver's brake table on the simulated B15, as a lab would.
 
 A slowly rising current sweep after conditioning cycles on the brake of ``config/sim.yaml``
-(:func:`bam_sim.brake_lut.measure_lut`); prints the table and how it renders (rising, falling,
-small minor loops); ``--write`` puts it into ``config/driver.yaml`` ``brake_lut`` (the one table
-every driver backend uses). On the real device the same procedure runs on a dynamometer:
+(:func:`bam_sim.brake_dynamometer.measure_lut`); prints the table and how it renders (rising,
+falling, small minor loops); ``--write`` puts it into ``config/driver.yaml`` ``brake_lut`` (the
+one table every driver backend uses). On the real device the same procedure runs on a dynamometer:
 docs/REAL_DEVICE.md, "Brake table".
 """
 
@@ -44,7 +44,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from bam_msgs_py.config import config_file
     from bam_msgs_py.config_edit import set_values
-    from bam_sim.brake_lut import lut_errors, measure_lut
+    from bam_sim.brake_dynamometer import lut_errors, measure_lut
     from bam_sim.params import load_sim_params
 
     try:

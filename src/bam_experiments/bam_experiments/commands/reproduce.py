@@ -376,7 +376,9 @@ def _figures(results: dict, cfg: Any, out: Path) -> None:
     def commanded_nspm(axis: str) -> float:
         return float(_trial_ve(cfg, "viscous", axis).params.damping_ns_per_m[JOINT_INDEX[axis]])
 
-    comp = fg.Compensator(cp.fc_hat, cp.b_hat, cp.alpha, cp.kc, f"compensator (2), Kc = {cp.kc}")
+    comp = fg.Compensator(
+        cp.fc_hat_n, cp.b_hat_nspm, cp.alpha_spm, cp.kc, f"compensator (2), Kc = {cp.kc}"
+    )
     fg.fig2_friction(
         [friction("off", "A) no compensation", comp), friction("on", f"B) Kc = {cp.kc:.3f}")], out
     )
@@ -385,5 +387,5 @@ def _figures(results: dict, cfg: Any, out: Path) -> None:
         [field("viscous", a, commanded_nspm=commanded_nspm(a)) for a in axes], out
     )
     fg.fig5_force_tracking(
-        [field("coulomb", "pitch"), field("coulomb", "linear", coulomb_n=cp.fc_hat)], out
+        [field("coulomb", "pitch"), field("coulomb", "linear", coulomb_n=cp.fc_hat_n)], out
     )

@@ -59,7 +59,7 @@ def status(fw: SimulatedFirmware) -> dict[str, Any]:
         "drive_state": str(fw.state),
         "nmt_state": fw.nmt_state,
         "target_torque_nm": fw.target_torque_nm,
-        "motor_torque_nm": float(fw.sim.plant.motor_torque_Nm),
+        "motor_torque_nm": float(fw.sim.plant.motor_torque_nm),
         "last_brake_cmd_cycle": fw.last_brake_cmd_cycle,
         "last_host_hb_cycle": fw.last_host_hb_cycle,
         "modes_of_operation": fw.od.mode,

@@ -451,7 +451,7 @@ class SimulatedFirmware:
         fr = self.cmap.frames
         if self._sync and operational:
             tq_lim = fr["motor_tpdo1"].fields[1].range or (-1.0, 1.0)
-            tq = min(max(self.sim.plant.motor_torque_Nm, tq_lim[0]), tq_lim[1])
+            tq = min(max(self.sim.plant.motor_torque_nm, tq_lim[0]), tq_lim[1])
             self._out(
                 "motor_tpdo1",
                 self.codec["motor_tpdo1"].encode([_STATUSWORD.get(self.state, 0), tq]),
