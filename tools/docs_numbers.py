@@ -856,7 +856,7 @@ def _reproduce(run: Run) -> dict[str, Any]:
         **{f"friction_on_{k}": f1[k] for k in ("fc", "b", "alpha")},
         "goals": [
             {"goal": g, "ours": o, "met": ok == "yes"}
-            for g, o, ok in _md_rows(run.stdout, "## Goals (issue #14)")
+            for g, o, ok in _md_rows(run.stdout, "## Goals of the reproduction")
         ],
     }
 
