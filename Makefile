@@ -20,7 +20,7 @@ SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 # The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
 UNIT_JOBS ?= 2
 # The ROS and slow tests too, a test module (and the colcon workspace's tests) per worker: each
-# test has its own ROS domain (test/ros_helpers.py: session_domain_id) and loopback ports.
+# test has its own ROS domain (test/support/ros_helpers.py: session_domain_id) and loopback ports.
 INTEGRATION_JOBS ?= 2
 XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup --durations=12
 # What `make test` runs on Ubuntu 24.04's library versions (.venv-jazzy) and not a second time on
@@ -62,7 +62,7 @@ test-main: $(STAMP)
 	$(LOOP) $(PY) -m pytest --integration $(XDIST_INTEGRATION) $(foreach t,$(JAZZY_TESTS),--ignore=$(t))
 
 # The ROS-free in-process tests (no `ros` or `slow` marker), with rclpy made unimportable in the
-# test process and its children: about 1 min on 2 cores (test/unit_run.py).
+# test process and its children: about 1 min on 2 cores (test/support/unit_run.py).
 unit: $(STAMP)
 	$(LOOP) $(PY) -m pytest --unit -n $(UNIT_JOBS) $(PYTEST_ARGS)
 

@@ -58,8 +58,8 @@ Where the figures come from (the most faithful source for each):
 
 The bench stops by itself: every phase has a start-up timeout, every child is started in its own
 process group and is sent SIGINT, then SIGKILL if it has not ended within a few seconds; nothing
-is left behind, even on Ctrl-C or an error. Goals (issues 4 and 13) are printed met / NOT met at
-the end.
+is left behind, even on Ctrl-C or an error. Goals (the README's
+performance targets) are printed met / NOT met at the end.
 """
 
 from __future__ import annotations
@@ -76,8 +76,10 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
+from bam_bringup.processes import Child, ChildProcesses
 from bam_control.sample_assembler import ASSEMBLY_POLICIES
 from bam_msgs_py.names import NodeNames, Topics
 
@@ -258,42 +260,29 @@ def role_monitor() -> None:
 # ============================================================ orchestration
 
 
-class Children:
-    """Child processes of one phase: own process groups, always ended (SIGINT, then SIGKILL)."""
-
-    def __init__(self, domain: int, prio: int = 0) -> None:
-        self.env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1"}
-        self.env.pop("BAM_RT_PRIORITY", None)
-        if prio:  # whole process (executor, DDS threads) SCHED_FIFO just below the loop thread
-            self.env["BAM_RT_PRIORITY"] = str(max(1, prio - 10))
-        self.procs: dict[str, subprocess.Popen] = {}
-
-    def start(self, name: str, cmd: list[str], stdout=subprocess.DEVNULL) -> subprocess.Popen:
-        p = subprocess.Popen(
-            cmd,
-            cwd=ROOT,
-            env=self.env,
-            stdout=stdout,
-            stderr=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
-        self.procs[name] = p
-        return p
-
-    def stop(self) -> None:
-        for p in self.procs.values():
-            if p.poll() is None:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(p.pid, signal.SIGINT)
-        deadline = time.monotonic() + 8.0
-        for p in self.procs.values():
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                p.wait(max(0.1, deadline - time.monotonic()))
-            if p.poll() is None:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(p.pid, signal.SIGKILL)
-                p.wait(5.0)
+@contextlib.contextmanager
+def phase_children(domain: int, prio: int = 0) -> Iterator[ChildProcesses]:
+    """The child processes of one phase (:class:`bam_bringup.processes.ChildProcesses`: own
+    process groups, logs in a temporary folder), always stopped together at the end (SIGINT, then
+    harder); when the phase fails, the tail of each one's log is printed."""
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+    env.pop("BAM_RT_PRIORITY", None)
+    if prio:  # whole process (executor, DDS threads) SCHED_FIFO just below the loop thread
+        env["BAM_RT_PRIORITY"] = str(max(1, prio - 10))
+    logs = Path(tempfile.mkdtemp(prefix="graph_latency_logs_"))
+    ch = ChildProcesses(logs, env, cwd=ROOT)
+    failed = False
+    try:
+        yield ch
+    except BaseException:
+        failed = True
+        raise
+    finally:
+        ch.stop_all(grace_s=8.0)
+        if failed:
+            for name, child in ch.procs.items():
+                print(f"----- {name} (exit {child.returncode}):\n{child.tail(40)}", file=sys.stderr)
+        shutil.rmtree(logs, ignore_errors=True)
 
 
 def cpu_ticks(pid: int) -> int:
@@ -307,17 +296,14 @@ def self_cmd(role: str, *extra: str) -> list[str]:
 
 
 def run_loop_phase(args: argparse.Namespace) -> dict:
-    ch = Children(args.domain)
-    try:
+    with phase_children(args.domain) as ch:
         p = ch.start(
             "loop",
             self_cmd("loop", "--duration", str(args.duration), "--prio", str(args.prio)),
             stdout=subprocess.PIPE,
         )
-        out, _ = p.communicate(timeout=args.duration + 30)
+        out, _ = p.popen.communicate(timeout=args.duration + 30)
         r = json.loads(out.strip().splitlines()[-1])
-    finally:
-        ch.stop()
     scheduled = r["cycles"] + r["missed"]
     return {
         "rate": r["cycles"] / r["elapsed"],
@@ -347,8 +333,7 @@ def windowed(lat_us: list[float]) -> tuple[float, float]:
 
 
 def run_echo_phase(args: argparse.Namespace) -> dict:
-    ch = Children(args.domain + 1, args.prio)
-    try:
+    with phase_children(args.domain + 1, args.prio) as ch:
         ch.start("echo", self_cmd("echo"))
         p = ch.start(
             "ping",
@@ -361,10 +346,8 @@ def run_echo_phase(args: argparse.Namespace) -> dict:
         t0, c0 = time.monotonic(), {n: cpu_ticks(pid) for n, pid in pids.items()}
         time.sleep(max(0.0, args.duration - 4.0))
         t1, c1 = time.monotonic(), {n: cpu_ticks(pid) for n, pid in pids.items()}
-        out, _ = p.communicate(timeout=args.duration + STARTUP_TIMEOUT_S + 10)
+        out, _ = p.popen.communicate(timeout=args.duration + STARTUP_TIMEOUT_S + 10)
         r = json.loads(out.strip().splitlines()[-1])
-    finally:
-        ch.stop()
     lat = [x / 1e3 for x in r["lat_ns"]]
     w50, w99 = windowed(lat)
     scheduled = r["cycles"] + r["missed"]
@@ -396,12 +379,11 @@ def _mean_of(snaps: list[dict], key: str) -> float:
     return statistics.fmean(vals) if vals else float("nan")
 
 
-def _stop_recorder(p: subprocess.Popen) -> dict:
+def _stop_recorder(p: Child) -> dict:
     """SIGINT the recorder, wait for it to drain and close the bag: its summary."""
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(p.pid, signal.SIGINT)
+    p.signal(signal.SIGINT)
     try:
-        out, _ = p.communicate(timeout=RECORDER_STOP_S)
+        out, _ = p.popen.communicate(timeout=RECORDER_STOP_S)
     except subprocess.TimeoutExpired:
         return {"error": f"recorder did not end within {RECORDER_STOP_S:g} s"}
     for line in reversed(out.strip().splitlines()):
@@ -412,7 +394,6 @@ def _stop_recorder(p: subprocess.Popen) -> dict:
 
 def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
     domain = args.domain + 2 + GRAPH_PHASES.index(layout)
-    ch = Children(domain, args.prio)
     prio = ["-p", f"realtime_priority:={args.prio}"] if args.prio else []
     drv = ["--ros-args", "--params-file", "config/driver.yaml", *prio]
     ctl_args = ["-p", f"{NodeNames.CONTROLLER}:assembly:={args.assembly}"]
@@ -420,80 +401,81 @@ def run_graph_phase(args: argparse.Namespace, layout: str) -> dict:
     summary: dict = {}
     out = Path(tempfile.mkdtemp(prefix="graph_latency_")) / "bag"
     try:
-        mon = ch.start("monitor", self_cmd("monitor"), stdout=subprocess.PIPE)
-        if layout == "composed":
-            ch.start(
-                "container",
-                [
-                    str(BIN / "container"),
-                    "--ve",
-                    "viscous",
-                    "--no-task",
-                    "--params-file",
-                    "config/driver.yaml",
-                    "--params-file",
-                    "config/controller.yaml",
-                    "--params-file",
-                    "config/ve.yaml",
-                    "--ros-args",
-                    *prio,
-                    *ctl_args,
-                ],
-            )
-        else:
-            if layout == "separate+recorder":
-                recorder = ch.start(
-                    "recorder",
-                    [str(BIN / "recorder"), "--out", str(out), "--progress", "3600"],
-                    stdout=subprocess.PIPE,
+        with phase_children(domain, args.prio) as ch:
+            mon = ch.start("monitor", self_cmd("monitor"), stdout=subprocess.PIPE)
+            if layout == "composed":
+                ch.start(
+                    "container",
+                    [
+                        str(BIN / "container"),
+                        "--ve",
+                        "viscous",
+                        "--no-task",
+                        "--params-file",
+                        "config/driver.yaml",
+                        "--params-file",
+                        "config/controller.yaml",
+                        "--params-file",
+                        "config/ve.yaml",
+                        "--ros-args",
+                        *prio,
+                        *ctl_args,
+                    ],
                 )
-            ch.start("driver", [str(BIN / "driver"), *drv])
-            ch.start(
-                "controller",
-                [
-                    str(BIN / "controller"),
-                    "--ros-args",
-                    "--params-file",
-                    "config/controller.yaml",
-                    *ctl_args,
-                ],
-            )
-            ch.start(
-                "viscous", [str(BIN / "viscous"), "--ros-args", "--params-file", "config/ve.yaml"]
-            )
-        pids = {n: p.pid for n, p in ch.procs.items() if n != "monitor"}
-        lines: list[tuple[dict, dict[str, int]]] = []
-        alarm = threading.Timer(STARTUP_TIMEOUT_S + args.duration + 15, mon.kill)
-        alarm.start()  # bounded even if /diagnostics never comes
-        try:
-            start = None
-            for line in mon.stdout:  # type: ignore[union-attr]
-                snap = json.loads(line)
-                st = snap["status"]
-                if "bam_driver: loop" not in st or "bam_driver: state" not in st:
-                    continue
-                ticks = {n: cpu_ticks(pid) for n, pid in pids.items()}
-                if start is None:
-                    # warm-up: loop running ≥ 3 s and commands flowing (VE matched too)
-                    if (
-                        _f(st["bam_driver: loop"], "cycles") >= 3000
-                        and _f(st["bam_driver: state"], "commands") > 1000
-                    ):
-                        start = snap["t"]
-                        lines.append((snap, ticks))
-                    continue
-                lines.append((snap, ticks))
-                if snap["t"] >= start + args.duration:
-                    break
-        finally:
-            alarm.cancel()
-        if start is None or len(lines) < 2:
-            raise RuntimeError(f"{layout}: no driver diagnostics within the timeout")
-        if recorder is not None:
-            summary = _stop_recorder(recorder)
-    finally:
-        ch.stop()
+            else:
+                if layout == "separate+recorder":
+                    recorder = ch.start(
+                        "recorder",
+                        [str(BIN / "recorder"), "--out", str(out), "--progress", "3600"],
+                        stdout=subprocess.PIPE,
+                    )
+                ch.start("driver", [str(BIN / "driver"), *drv])
+                ch.start(
+                    "controller",
+                    [
+                        str(BIN / "controller"),
+                        "--ros-args",
+                        "--params-file",
+                        "config/controller.yaml",
+                        *ctl_args,
+                    ],
+                )
+                ch.start(
+                    "viscous",
+                    [str(BIN / "viscous"), "--ros-args", "--params-file", "config/ve.yaml"],
+                )
+            pids = {n: p.pid for n, p in ch.procs.items() if n != "monitor"}
+            lines: list[tuple[dict, dict[str, int]]] = []
+            alarm = threading.Timer(STARTUP_TIMEOUT_S + args.duration + 15, mon.popen.kill)
+            alarm.start()  # bounded even if /diagnostics never comes
+            try:
+                start = None
+                for line in mon.stdout:  # type: ignore[union-attr]
+                    snap = json.loads(line)
+                    st = snap["status"]
+                    if "bam_driver: loop" not in st or "bam_driver: state" not in st:
+                        continue
+                    ticks = {n: cpu_ticks(pid) for n, pid in pids.items()}
+                    if start is None:
+                        # warm-up: loop running ≥ 3 s and commands flowing (VE matched too)
+                        if (
+                            _f(st["bam_driver: loop"], "cycles") >= 3000
+                            and _f(st["bam_driver: state"], "commands") > 1000
+                        ):
+                            start = snap["t"]
+                            lines.append((snap, ticks))
+                        continue
+                    lines.append((snap, ticks))
+                    if snap["t"] >= start + args.duration:
+                        break
+            finally:
+                alarm.cancel()
+            if start is None or len(lines) < 2:
+                raise RuntimeError(f"{layout}: no driver diagnostics within the timeout")
+            if recorder is not None:
+                summary = _stop_recorder(recorder)
         check = recording_lost(out) if recorder is not None and "error" not in summary else {}
+    finally:
         shutil.rmtree(out.parent, ignore_errors=True)
     (s0, k0), (s1, k1) = lines[0], lines[-1]
     dt = s1["t"] - s0["t"]

@@ -1,4 +1,4 @@
-"""Fixtures for every bam test (see ``test/ros_helpers.py`` for the helpers behind them).
+"""Fixtures for every bam test (see ``test/support/ros_helpers.py`` for the helpers behind them).
 
 - ``launch``: start real processes (node executables, ``python script.py``); each one gets
   ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, the session's ROS_DOMAIN_ID, its own process group
@@ -7,7 +7,7 @@
 - ``ros_context``: a test-side rclpy context + node + executor spinning in a background thread.
 - ``ros_domain_id``: the session's domain id (1..100, from the pytest pid).
 - ``colcon_ws``: the repository built with ``colcon build`` in a workspace outside it, once per
-  session, and the lab PC's shell around it (``test/colcon_ws.py``).
+  session, and the lab PC's shell around it (``test/support/colcon_ws.py``).
 
 Nothing the session started outlives it: every child inherits the variable :data:`SESSION_MARK`,
 and at the end of the session whatever still carries it (a ``ros2 daemon`` that a ``ros2`` CLI
@@ -16,7 +16,7 @@ command of a test started in the background) is ended (``ros_helpers.marked_proc
 
 Tests that use rclpy (``ros_context``, node processes, rclpy imported by the test module) are
 marked ``@pytest.mark.ros``; a missing rclpy fails them. ``--unit`` (``make unit``) runs the rest
-with rclpy blocked (``test/unit_run.py``).
+with rclpy blocked (``test/support/unit_run.py``).
 """
 
 from __future__ import annotations
@@ -29,10 +29,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 from ros_helpers import (
+    SUPPORT,
     Launcher,
     RosTestContext,
     end_processes,
@@ -40,7 +38,7 @@ from ros_helpers import (
     process_command,
     session_domain_id,
 )
-from unit_run import UNIT_EXCLUDED, block_rclpy, module_marks
+from unit_run import UNIT_EXCLUDED, RclpyBlocker, block_rclpy, module_marks
 
 SESSION_MARK = f"BAM_TEST_SESSION_{os.getpid()}"
 """The environment variable every process of this test session inherits (module doc)."""
@@ -52,7 +50,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption(
         "--unit",
         action="store_true",
-        help="the ROS-free in-process tests only, with rclpy blocked (make unit; test/unit_run.py)",
+        help="the ROS-free in-process tests, rclpy blocked (make unit; test/support/unit_run.py)",
     )
     parser.addoption(
         "--integration",
@@ -73,12 +71,18 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.pop("ROS_STATIC_PEERS", None)
     os.environ[SESSION_MARK] = "1"
+    # The support modules (pyproject's pythonpath for this process): the children's too, such as
+    # a node script of test/support run with ``python -m``.
+    path = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    os.environ["PYTHONPATH"] = os.pathsep.join(
+        [str(SUPPORT), *(p for p in path if p != str(SUPPORT))]
+    )
     if config.getoption("--unit"):
         if "rclpy" in sys.modules:
             raise pytest.UsageError("--unit: rclpy was imported before the run started")
         blocked = block_rclpy(Path(tempfile.mkdtemp(prefix="bam-unit-")))
         config.stash[_UNIT_DIR] = blocked
-        sys.path.insert(0, str(blocked))
+        sys.meta_path.insert(0, RclpyBlocker())
         os.environ["PYTHONPATH"] = os.pathsep.join(
             p for p in (str(blocked), os.environ.get("PYTHONPATH")) if p
         )

@@ -158,7 +158,7 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
 
     wait_for(lambda: recorded() >= 4000, 120.0, 0.1, lambda: rec.tail())
     diag.wait("bam_driver: loop", lambda v: v.get("recorder_paced") == "true")
-    rec._signal(signal.SIGSTOP)
+    rec.signal(signal.SIGSTOP)
     # while frozen, the driver waits at most the window (1 s) ahead of what the recorder had:
     # every loop status of the freeze says so, and one of them counts the hold (each status is
     # read as it comes: one snapshot at the end was once a status from before the hold, CI)
@@ -169,14 +169,14 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
         if frozen is not None and (not seen or frozen != seen[-1]):
             seen.append(frozen)
         time.sleep(0.05)
-    rec._signal(signal.SIGCONT)
+    rec.signal(signal.SIGCONT)
     for frozen in seen:
         assert frozen["recorder_paced"] == "true" and int(frozen["recorder_stalls"]) == 0, frozen
         assert float(frozen["recorder_lag_s"]) <= 0.21, frozen
     assert any(int(v["recorder_holds"]) > 0 for v in seen), seen
     after = recorded()
     wait_for(lambda: recorded() >= after + 4000, 120.0, 0.1, lambda: rec.tail())
-    rec._signal(signal.SIGINT)
+    rec.signal(signal.SIGINT)
     assert rec.wait(60) == 0, rec.output()[-2000:]
     summary = json.loads(
         next(ln for ln in rec.output().splitlines() if ln.startswith('{"recording"'))

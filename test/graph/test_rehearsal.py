@@ -16,13 +16,13 @@ import sys
 from pathlib import Path
 
 import pytest
-from ros_helpers import DEFAULT_TIMEOUT, VENV_BIN
+from ros_helpers import DEFAULT_TIMEOUT, SUPPORT, VENV_BIN
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 REPO = Path(__file__).resolve().parents[2]
 DOC = REPO / "docs" / "REAL_DEVICE.md"
-PROBE = Path(__file__).resolve().parent / "rehearsal_probe.py"
+PROBE = SUPPORT / "rehearsal_probe.py"
 
 
 def rehearsal_lines() -> tuple[list[str], list[str]]:

@@ -54,7 +54,7 @@ def test_driver_watchdog_when_controller_dies(launch, ros_context):
     ctrl = launch(["controller", *CONTROLLER_ARGS])
     launch(["driver", *DRIVER_ARGS])
     diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
-    ctrl._signal(signal.SIGKILL)
+    ctrl.signal(signal.SIGKILL)
     ctrl.popen.wait(10)
     d = diag.wait(
         "bam_driver: state",

@@ -1,5 +1,5 @@
 """The test fixtures themselves: child environment, log capture, stop escalation, wait_for, and
-the unit run's rclpy block (test/unit_run.py)."""
+the unit run's rclpy block (test/support/unit_run.py)."""
 
 from __future__ import annotations
 

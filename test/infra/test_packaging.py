@@ -1,7 +1,7 @@
 """Packaging proof: ``colcon build`` of the repository gives what ``ros2 run <pkg> <exe>`` looks up.
 
 The session's workspace (fixture ``colcon_ws``: the repository copied into ``ws/src/bam`` and
-built with ``colcon build`` from ``ws/``, test/colcon_ws.py) is checked for each package found
+built with ``colcon build`` from ``ws/``, test/support/colcon_ws.py) is checked for each package
 under src/: the ament index marker, ``share/<pkg>/package.xml``, the Python package, and each
 ``console_scripts`` entry of its setup.py (read from the file, so executables added later are
 checked) as an executable under ``lib/<pkg>/``. Then the installed copy is what runs, and it
@@ -10,13 +10,13 @@ finds its config in ``share/bam_msgs_py/config``. test/labpc/ starts the executa
 
 from __future__ import annotations
 
-import ast
 import json
 import os
 import sys
 from pathlib import Path
 
 import pytest
+from colcon_ws import console_scripts
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = (
@@ -30,15 +30,6 @@ PACKAGES = (
     "bam_bringup",
     "bam_description",
 )
-
-
-def console_scripts(setup_py: Path) -> list[str]:
-    """Executable names of the ``console_scripts`` entry points in a setup.py (parsed, not run)."""
-    for node in ast.walk(ast.parse(setup_py.read_text())):
-        if isinstance(node, ast.keyword) and node.arg == "entry_points":
-            entry_points = ast.literal_eval(node.value)
-            return [s.split("=")[0].strip() for s in entry_points.get("console_scripts", [])]
-    return []
 
 
 def test_console_scripts_parser():

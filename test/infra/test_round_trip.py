@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from rclpy.qos import ReliabilityPolicy
@@ -17,12 +15,10 @@ from bam_msgs_py.qos import SENSOR_QOS
 
 pytestmark = pytest.mark.ros  # the module imports rclpy
 
-TALKER = Path(__file__).with_name("joint_state_talker_node.py")
-
 
 def test_joint_state_round_trip(launch, ros_context, ros_domain_id):
     got = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS)
-    proc = launch.python(TALKER, "--rate", "100")
+    proc = launch.talker("joint_states", "--rate", "100")
     proc.wait_for_output("READY")
     ros_context.wait_for_publishers(Topics.JOINT_STATES)
 

@@ -9,15 +9,12 @@ line, then SIGINT (Ctrl-C) must end it with exit 0: nodes log ``ready`` after st
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
+from colcon_ws import console_scripts
 
 from bam_sim.firmware.loopback import free_loopback_ports
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "infra"))
-from test_packaging import console_scripts
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -10,13 +10,9 @@ the motor current on /bam/actuator_state stays inside the passivity guard's enve
 from __future__ import annotations
 
 import math
-import sys
 import time
-from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "graph"))
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st

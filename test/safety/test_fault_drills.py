@@ -8,13 +8,10 @@ from __future__ import annotations
 import json
 import os
 import signal
-import sys
 import time
 from pathlib import Path
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "graph"))
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, VE_ARGS, Diagnostics
 from ros_helpers import VENV_BIN, child_processes, process_running, wait_for
 from sensor_msgs.msg import JointState
@@ -35,7 +32,7 @@ def _motor_zero(acts):
 
 
 def _kill(proc, sig=signal.SIGKILL):
-    proc._signal(sig)
+    proc.signal(sig)
     if sig in (signal.SIGKILL, signal.SIGTERM):
         proc.popen.wait(15)
 
@@ -57,10 +54,10 @@ def test_fault_drills(launch, ros_context, tmp_path):
 
     # 1. stall the controller: driver watchdog -> safe command, motor 0; resumes on SIGCONT
     trips = int(diag.wait(DRV, lambda v: "watchdog_trips" in v)["watchdog_trips"])
-    ctrl._signal(signal.SIGSTOP)
+    ctrl.signal(signal.SIGSTOP)
     diag.wait(DRV, lambda v: v["safe"] == "true" and int(v["watchdog_trips"]) > trips)
     _motor_zero(acts)
-    ctrl._signal(signal.SIGCONT)
+    ctrl.signal(signal.SIGCONT)
     # (once, under a loaded CI run, the driver never saw a command again: the controller's
     # status goes into the message should it time out)
     diag.wait(DRV, lambda v: v["watchdog"] == "commanding", also=(CTRL,))

@@ -3,12 +3,7 @@ state (motor 0), /diagnostics says why, and it recovers when the graph is right 
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "graph"))
 from node_helpers import CONTROLLER_ARGS, DRIVER_ARGS, Diagnostics
 from sensor_msgs.msg import JointState
 
@@ -16,7 +11,6 @@ from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import STATE_QOS
 
 pytestmark = pytest.mark.ros
-ROGUE = Path(__file__).with_name("rogue_commander_node.py")
 CMD = "bam_driver: commander"
 STATE = "bam_driver: state"
 
@@ -36,7 +30,7 @@ def test_second_publisher_and_wrong_commander_are_refused(launch, ros_context):
     diag.wait(STATE, lambda v: v["watchdog"] == "commanding")
 
     # 1. a second publisher (rogue node) while the controller runs
-    rogue = launch.python(ROGUE, "rogue_commander")
+    rogue = launch.talker("commander", "--name", "rogue_commander")
     # (until discovery has its node name the rogue shows as _NODE_NAME_UNKNOWN_: refused too)
     bad = diag.wait(CMD, lambda v: v["refusing"] == "true" and "/rogue_commander" in v["reason"])
     assert bad["_level"] == 2 and "2 publishers" in bad["reason"]
@@ -52,7 +46,7 @@ def test_second_publisher_and_wrong_commander_are_refused(launch, ros_context):
 
     # 2. one publisher, but not the expected commander
     ctrl.stop()
-    impostor = launch.python(ROGUE, "impostor")
+    impostor = launch.talker("commander", "--name", "impostor")
     bad = diag.wait(CMD, lambda v: v["refusing"] == "true" and v["publishers"] == "/impostor")
     assert "not the expected commander /bam_controller" in bad["reason"]
     assert bad["commander_faults"] == "2"

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import time
-from pathlib import Path
 
 import pytest
 from ros_helpers import VENV_BIN, wait_for
@@ -12,15 +11,13 @@ from ros_helpers import VENV_BIN, wait_for
 from bam_experiments.cli import main
 from bam_msgs_py.names import Topics, resolve
 
-TALKER = Path(__file__).with_name("session_talker_node.py")
-
 
 @pytest.mark.ros
 def test_record_then_analyze(launch, tmp_path, capsys):
     bag = tmp_path / "session"
     rec = launch([str(VENV_BIN / "bam"), "record", "--out", str(bag)], name="bam-record")
     rec.wait_for_output("recording")
-    talker = launch.python(TALKER, "--rate", "200", name="talker")
+    talker = launch.talker("session", "--rate", "200", name="talker")
     talker.wait_for_output("READY")
     wait_for(lambda: (bag / "session.mcap").exists(), what="the bag file")
     talker.wait_for_output("PUBLISHED 600")  # 3 s of stamps; counts, not wall-clock time

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,8 +10,6 @@ from ros_helpers import VENV_BIN, wait_for
 
 from bam_msgs_py.names import Topics, resolve
 from bam_session.session_bag import BagError, read_session
-
-TALKER = Path(__file__).parents[1] / "infra" / "joint_state_talker_node.py"
 
 
 @pytest.mark.ros
@@ -22,7 +19,7 @@ def test_record_and_read_back(launch, tmp_path):
         [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"], name="recorder"
     )
     rec.wait_for_output("recording")
-    talker = launch.python(TALKER, "--rate", "200", name="talker")
+    talker = launch.talker("joint_states", "--rate", "200", name="talker")
     talker.wait_for_output("READY")
 
     def recorded() -> int:
@@ -159,7 +156,7 @@ def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
         [str(VENV_BIN / "recorder"), "--out", str(bag), "--progress", "0.2"], name="recorder"
     )
     rec.wait_for_output("recording")
-    talker = launch.python(TALKER, "--rate", "500", "--reliable", name="talker")
+    talker = launch.talker("joint_states", "--rate", "500", "--reliable", name="talker")
     talker.wait_for_output("READY")
 
     def recorded() -> int:
@@ -167,11 +164,11 @@ def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
         return int(lines[-1].split()[1]) if lines else 0
 
     wait_for(lambda: recorded() >= 300, what="a few hundred samples in the bag")
-    rec._signal(signal.SIGSTOP)
+    rec.signal(signal.SIGSTOP)
     stopped_at = time.monotonic()
     time.sleep(2.0)
-    rec._signal(signal.SIGCONT)
-    rec._signal(signal.SIGINT)  # the stop, with ~1000 samples still queued
+    rec.signal(signal.SIGCONT)
+    rec.signal(signal.SIGINT)  # the stop, with ~1000 samples still queued
     lag_s = time.monotonic() - stopped_at
     assert rec.wait(60) == 0, rec.output()[-2000:]
     talker.stop()
@@ -207,7 +204,7 @@ def test_progress_is_said_again_after_the_streams_stop(launch, ros_context, tmp_
         name="recorder",
     )
     rec.wait_for_output("recording")
-    talker = launch.python(TALKER, "--rate", "200", "--reliable", name="talker")
+    talker = launch.talker("joint_states", "--rate", "200", "--reliable", name="talker")
     talker.wait_for_output("READY")
     progress.wait_for_count(5)
     talker.stop()

@@ -14,6 +14,7 @@ builds the workspace once for the packaging tests and the lab-PC tests.
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import shutil
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from ros_helpers import DEFAULT_TIMEOUT, Launcher, Proc, ros_env, wait_for
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 COPY_IGNORE = shutil.ignore_patterns(
     ".git",
@@ -147,6 +148,15 @@ class Workspace:
     def start(self, launch: Launcher, command: str, cwd: Path, name: str) -> Proc:
         """Start ``command`` in the lab shell as a test process (stopped at teardown)."""
         return launch(self.shell(command), name=name, env=self.env, cwd=cwd)
+
+
+def console_scripts(setup_py: Path) -> list[str]:
+    """Executable names of the ``console_scripts`` entry points in a setup.py (parsed, not run)."""
+    for node in ast.walk(ast.parse(setup_py.read_text())):
+        if isinstance(node, ast.keyword) and node.arg == "entry_points":
+            entry_points = ast.literal_eval(node.value)
+            return [s.split("=")[0].strip() for s in entry_points.get("console_scripts", [])]
+    return []
 
 
 def lab_env(tools_bin: Path, home: Path, toolchain: Toolchain) -> dict[str, str]:

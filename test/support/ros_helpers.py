@@ -2,7 +2,7 @@
 
 The fixtures in ``test/conftest.py`` wrap these (``launch``, ``ros_context``); tests import the
 plain functions from here (``from ros_helpers import wait_for``). Nothing here imports rclpy at
-module import time (the unit run, test/unit_run.py, blocks rclpy).
+module import time (the unit run, test/support/unit_run.py, blocks rclpy).
 
 This VM stalls 65-170 ms at random and DDS discovery takes a second or two, so every wait has a
 generous timeout (scaled by ``$BAM_TEST_TIMEOUT_SCALE``) and tests assert on counts, states and
@@ -24,7 +24,12 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-REPO = Path(__file__).resolve().parents[1]
+from bam_bringup.processes import Child, stop_children
+
+REPO = Path(__file__).resolve().parents[2]
+SUPPORT = Path(__file__).resolve().parent
+"""This folder (``test/support``): on ``sys.path`` (pyproject's pythonpath) and on every child's
+``$PYTHONPATH`` (test/conftest.py)."""
 VENV_BIN = Path(sys.executable).parent
 """The folder of the running interpreter: ``.venv/bin`` (console scripts live here too)."""
 TIMEOUT_SCALE = float(os.environ.get("BAM_TEST_TIMEOUT_SCALE", "1"))
@@ -162,36 +167,9 @@ def process_running(pid: int) -> bool:
     return not re.search(r"^State:\s+Z", status, re.M)
 
 
-class Proc:
-    """A launched child process with its combined stdout/stderr in a log file."""
-
-    def __init__(self, popen: subprocess.Popen, name: str, log_path: Path, cmd: Sequence[str]):
-        self.popen = popen
-        self.name = name
-        self.log_path = log_path
-        self.cmd = list(cmd)
-
-    @property
-    def pid(self) -> int:
-        return self.popen.pid
-
-    @property
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    @property
-    def returncode(self) -> int | None:
-        return self.popen.poll()
-
-    def output(self) -> str:
-        """Everything the process wrote so far."""
-        try:
-            return self.log_path.read_text(errors="replace")
-        except FileNotFoundError:
-            return ""
-
-    def tail(self, lines: int = 60) -> str:
-        return "\n".join(self.output().splitlines()[-lines:])
+class Proc(Child):
+    """A launched child process (:class:`bam_bringup.processes.Child`: its own process group,
+    stdout and stderr in a log file), with the tests' patient waits."""
 
     def describe(self) -> str:
         state = "running" if self.alive else f"exited with {self.returncode}"
@@ -216,26 +194,10 @@ class Proc:
         except subprocess.TimeoutExpired as exc:
             raise AssertionError(f"still running after {timeout} s: {self.describe()}") from exc
 
-    def _signal(self, sig: int) -> None:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.popen.pid, sig)  # its own session: reaches its children too
-
     def stop(self, sigint_s: float = 10.0, sigterm_s: float = 5.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL (to the process group); the exit code."""
-        for sig, grace in ((signal.SIGINT, sigint_s), (signal.SIGTERM, sigterm_s)):
-            if not self.alive:
-                break
-            self._signal(sig)
-            try:
-                self.popen.wait(grace * TIMEOUT_SCALE)
-            except subprocess.TimeoutExpired:
-                continue
-        if self.alive:
-            self._signal(signal.SIGKILL)
-            self.popen.wait(10)
-        else:
-            self._signal(signal.SIGKILL)  # leftover grandchildren, if any
-        return self.popen.returncode
+        """SIGINT, then SIGTERM, then SIGKILL (to the process group; graces scaled by
+        ``$BAM_TEST_TIMEOUT_SCALE``); the exit code."""
+        return super().stop(sigint_s * TIMEOUT_SCALE, sigterm_s * TIMEOUT_SCALE)
 
 
 class Launcher:
@@ -266,17 +228,14 @@ class Launcher:
         label = name or Path(argv[0]).name
         safe = re.sub(r"[^\w.-]", "_", label)
         log_path = self.log_dir / f"{next(self._counter):02d}_{safe}.log"
-        with open(log_path, "wb") as log:
-            popen = subprocess.Popen(
-                argv,
-                stdin=subprocess.DEVNULL,
-                stdout=log,
-                stderr=subprocess.STDOUT,
-                env=ros_env(env),
-                cwd=str(cwd) if cwd is not None else str(REPO),
-                start_new_session=True,
-            )
-        proc = Proc(popen, label, log_path, argv)
+        proc = Proc(
+            label,
+            argv,
+            log_path,
+            env=ros_env(env),
+            cwd=REPO if cwd is None else cwd,
+            header=False,
+        )
         self.procs.append(proc)
         return proc
 
@@ -285,9 +244,14 @@ class Launcher:
         kwargs.setdefault("name", Path(str(args[0])).stem if args else "python")
         return self([sys.executable, *(str(a) for a in args)], **kwargs)
 
+    def talker(self, kind: str, *args: str, **kwargs: Any) -> Proc:
+        """Start the test publisher ``kind`` of ``test/support/talkers.py`` with ``args``."""
+        kwargs.setdefault("name", kind)
+        return self.python("-m", "talkers", kind, *args, **kwargs)
+
     def stop_all(self) -> None:
-        for proc in reversed(self.procs):
-            proc.stop()
+        """Stop every process still running, together (SIGINT, SIGTERM, SIGKILL)."""
+        stop_children(self.procs, 10.0 * TIMEOUT_SCALE, 5.0 * TIMEOUT_SCALE)
 
 
 # --------------------------------------------------------------------------- test-side node

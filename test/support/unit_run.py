@@ -3,7 +3,8 @@
 A unit run leaves out every test marked ``ros`` (uses rclpy: a context in this process or node
 processes) or ``slow`` (more than about a second: long simulations, other processes, builds), and
 proves that what is left needs no ROS: ``rclpy`` is made unimportable, in this process and in
-every child (a package of that name that raises ImportError, first on ``sys.path`` and on
+every child (in this process an import hook, :class:`RclpyBlocker`, first on
+``sys.meta_path``; in the children a package of that name that raises ImportError, first on
 ``$PYTHONPATH``), and the ``colcon_ws`` fixture refuses to build. So an unmarked test that uses
 rclpy fails the unit run instead of passing unnoticed. Test modules marked ``ros`` or ``slow`` as a
 whole (``pytestmark``) are not even imported; any other test module must import without rclpy.
@@ -12,14 +13,17 @@ whole (``pytestmark``) are not even imported; any other test module must import 
 from __future__ import annotations
 
 import ast
+import importlib.abc
+from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 
 UNIT_EXCLUDED = ("ros", "slow")
 """Markers a unit run leaves out."""
 
 BLOCKED_MESSAGE = (
     "rclpy is blocked in the unit run (make unit / pytest --unit): a test that uses rclpy must "
-    "be marked @pytest.mark.ros (test/unit_run.py)"
+    "be marked @pytest.mark.ros (test/support/unit_run.py)"
 )
 
 
@@ -43,8 +47,20 @@ def module_marks(path: Path) -> set[str]:
 
 def block_rclpy(folder: Path) -> Path:
     """Write a package ``rclpy`` into ``folder`` whose import raises ImportError; returns
-    ``folder`` (put it first on ``sys.path`` and ``$PYTHONPATH``)."""
+    ``folder`` (put it first on the children's ``$PYTHONPATH``)."""
     pkg = folder / "rclpy"
     pkg.mkdir(parents=True, exist_ok=True)
     (pkg / "__init__.py").write_text(f"raise ImportError({BLOCKED_MESSAGE!r})\n", encoding="utf-8")
     return folder
+
+
+class RclpyBlocker(importlib.abc.MetaPathFinder):
+    """An import hook (first on ``sys.meta_path``) under which ``import rclpy`` raises
+    ImportError with :data:`BLOCKED_MESSAGE`."""
+
+    def find_spec(
+        self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None
+    ) -> None:
+        if fullname == "rclpy" or fullname.startswith("rclpy."):
+            raise ImportError(BLOCKED_MESSAGE)
+        return None

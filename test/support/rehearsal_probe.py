@@ -6,10 +6,6 @@ from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # node_helpers
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # ros_helpers
 
 from node_helpers import Diagnostics
 from ros_helpers import DEFAULT_TIMEOUT, RosTestContext
