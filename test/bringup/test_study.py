@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from ros_helpers import end_processes, marked_processes
+from ros_helpers import end_processes, marked_processes, wait_for
 
 BAM = str(Path(sys.executable).with_name("bam"))
 
@@ -131,19 +131,22 @@ def test_a_randomized_12_trial_study_resumes_after_ctrl_c_and_reports_mean_and_s
         env=env,
     )
     progress = out / "progress.json"
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline:  # interrupt once trial 5 is under way
-        state = json.loads(progress.read_text()) if progress.is_file() else {"done": []}
-        if len(state["done"]) == 4:
-            break
-        time.sleep(0.1)
+    # interrupt once trial 5 is under way
+    wait_for(
+        lambda: progress.is_file() and len(json.loads(progress.read_text())["done"]) == 4,
+        240,
+        0.1,
+        "four trials done",
+    )
     log = out / "container.log"
     marks_before = log.read_text().count("simulated operator follows")
-    wait_for_started = time.monotonic() + 60
-    while log.read_text().count("simulated operator follows") == marks_before:
-        assert time.monotonic() < wait_for_started, "trial 5 did not start"
-        time.sleep(0.1)
-    time.sleep(1.0)
+    wait_for(
+        lambda: log.read_text().count("simulated operator follows") > marks_before,
+        60,
+        0.1,
+        "trial 5's start",
+    )
+    time.sleep(1.0)  # let time pass: the interrupt comes in the middle of trial 5
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stdout[-2000:] + stderr[-2000:]

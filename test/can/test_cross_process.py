@@ -11,6 +11,7 @@ from pathlib import Path
 
 import can
 import pytest
+from ros_helpers import wait_for
 
 from bam_driver.can.frame_map import load_can_map
 from bam_sim.firmware.control import control_request, parse_events
@@ -51,12 +52,15 @@ def test_kill_host_device_watchdogs_reach_zero(launch) -> None:
         def after_kill() -> list[dict]:
             return parse_events(fw.output()[mark:])
 
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            kinds = [e["event"] for e in after_kill()]
-            if "brake_watchdog" in kinds and "heartbeat_consumer_timeout" in kinds:
-                break
-            time.sleep(0.05)
+        wait_for(
+            lambda: (
+                {"brake_watchdog", "heartbeat_consumer_timeout"}
+                <= {e["event"] for e in after_kill()}
+            ),
+            30,
+            0.05,
+            lambda: f"both watchdogs in the firmware's events: {after_kill()}",
+        )
         evs = after_kill()
         brake = [e for e in evs if e["event"] == "brake_watchdog"][-1]
         assert brake["cycle"] - brake["last_command_cycle"] <= wd + 1
@@ -160,12 +164,12 @@ def test_sync_clocked_firmware_in_its_own_process_reads_like_sim_backend(
     finally:
         host.close()  # its safe command is one more cycle (SYNC)
     # that SYNC may still be in flight (socketcand closes at once): let it land before SIGINT
-    deadline = time.monotonic() + 5.0
-    while (
-        control_request(control_port, {"op": "status"})["cycle"] < backend.cycle
-        and time.monotonic() < deadline
-    ):
-        time.sleep(0.01)
+    wait_for(
+        lambda: control_request(control_port, {"op": "status"})["cycle"] >= backend.cycle,
+        5.0,
+        0.01,
+        "the host's last SYNC at the firmware",
+    )
     fw.stop()
     stopped = [e for e in parse_events(fw.output()) if e["event"] == "stopped"]
     assert stopped and stopped[-1]["cycle"] == backend.cycle  # one firmware cycle per SYNC

@@ -21,11 +21,6 @@ from bam_driver.can.frame_map import (
 )
 
 
-@pytest.fixture(scope="module")
-def doc() -> dict[str, Any]:
-    return yaml.safe_load(CAN_MAP.read_text())
-
-
 def _frame(d: dict[str, Any], name: str) -> dict[str, Any]:
     return next(f for f in d["frames"] if f["name"] == name)
 

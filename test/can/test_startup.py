@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-import yaml
 from can_rig import CAN_MAP, NO_GUARD, Rig
 
 from bam_driver.can import sdo
@@ -43,11 +42,6 @@ def startup_rig(
     )
     r.core = DriverCore(r.backend, NO_GUARD)
     return r
-
-
-@pytest.fixture
-def doc() -> dict[str, Any]:
-    return yaml.safe_load(CAN_MAP.read_text())
 
 
 def _map(d: dict[str, Any]) -> CanMap:

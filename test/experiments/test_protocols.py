@@ -10,11 +10,6 @@ from bam_experiments.cli import main
 from bam_experiments.protocols import load_config, run_trial
 
 
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
-
-
 @pytest.mark.slow
 def test_determinism(cfg):
     a = run_trial(cfg, "viscous", "pitch", "on", 1, duration_s=4.5).metrics

@@ -11,7 +11,6 @@ import pytest
 
 from bam_experiments.cli import main
 from bam_experiments.closed_loop import Trace
-from bam_experiments.protocols import load_config
 from bam_experiments.sweep import (
     GRID,
     QUICK_GRID,
@@ -21,11 +20,6 @@ from bam_experiments.sweep import (
     run_sweep,
     write_outputs,
 )
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
 
 
 def _cell(label: str) -> Cell:

@@ -206,7 +206,7 @@ def test_injected_fault_latched_until_reset(launch, ros_context):
     cycles0 = int(c["cycle"])
     later = diag.wait(CAN, lambda v: int(v["cycle"]) > cycles0 + 2000, timeout=60)
     assert "emcy" in later["fault_codes"].split(",")
-    for _ in range(5):
+    for _ in range(5):  # let time pass: five looks, 50 ms apart
         st = dev.status()
         assert st["brake_setpoints_a"] == [0.0, 0.0, 0.0], st
         assert st["target_torque_nm"] == 0.0 and st["drive_state"] != "operation_enabled", st
@@ -215,13 +215,13 @@ def test_injected_fault_latched_until_reset(launch, ros_context):
     assert s2["fault"] != "" and s2["safe"].lower() == "true"
     # ~/reset: the drive gets a fault reset; a second request may be needed while its
     # statusword still says fault for a cycle or two
-    resp = None
-    for _ in range(10):
-        resp = ros_context.call(Trigger, "/bam_driver/reset", Trigger.Request())
-        if resp.success:
-            break
-        time.sleep(0.2)
-    assert resp is not None and resp.success, resp
+    answers = []
+
+    def reset_done() -> bool:
+        answers.append(ros_context.call(Trigger, "/bam_driver/reset", Trigger.Request()))
+        return answers[-1].success
+
+    wait_for(reset_done, interval=0.2, what=lambda: f"a successful reset: {answers[-3:]}")
     clear = diag.wait(CAN, lambda v: v["faults"] == "0" and int(v["cycle"]) > int(later["cycle"]))
     assert clear["_level"] == 0
     assert clear["sync_timeouts"] == "0"

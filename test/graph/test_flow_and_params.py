@@ -201,7 +201,7 @@ def test_controller_rejects_bad_inputs(launch, ros_context):
         fill_joint_state(js, stamp, (0.0, 0.0, 0.76), (0.0, 0.0, 0.0))
         js.velocity = [float("nan"), 0.0, 0.0] if i % 2 else js.velocity  # non-finite half
         js_pub.publish(js)
-        time.sleep(0.004)
+        time.sleep(0.004)  # pacing: about 250 samples/s, as a driver would
     # best effort, depth 1: some samples are dropped on the way; enough of both kinds arrive
     c = diag.wait(
         "bam_controller: state",
@@ -215,5 +215,5 @@ def test_controller_rejects_bad_inputs(launch, ros_context):
         wr_pub.publish(wr)
         fill_joint_state(js, stamp, (0.0, 0.0, 0.76), (0.0, 0.0, 0.0))
         js_pub.publish(js)
-        time.sleep(0.004)
+        time.sleep(0.004)  # pacing, as above
     cmds.wait_for_count(5)

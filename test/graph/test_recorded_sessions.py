@@ -89,7 +89,7 @@ def test_a_second_commander_is_left_out_not_the_stream(launch, ros_context, tmp_
     wait_for(lambda: pub.get_subscription_count() >= 2, what="the driver and the recorder")
     for _ in range(30):  # 3 s at 10 Hz, as ros2 topic pub
         pub.publish(JointState())
-        time.sleep(0.1)
+        time.sleep(0.1)  # pacing: 10 Hz
     diag.wait("bam_driver: commander", lambda v: int(v.get("commander_faults", "0")) >= 1)
     ros_context.node.destroy_publisher(pub)
     diag.wait("bam_driver: commander", lambda v: int(v.get("commander_recoveries", "0")) >= 1)

@@ -12,6 +12,7 @@ from ros_helpers import wait_for
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from bam_driver.driver_core import DriverParams
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
 
@@ -84,6 +85,7 @@ def test_controller_stops_when_driver_stops(launch, ros_context):
     assert "safe command applied" in driver.output()
     c = diag.wait("bam_controller: state", lambda v: v["stale"] == "true")
     assert int(c["stale_events"]) >= 1 and c["_level"] == 2  # ERROR
+    # let time pass: what was on the way arrives, then a window in which nothing may come
     time.sleep(0.3)
     n = len(cmds)
     time.sleep(0.5)
@@ -98,8 +100,17 @@ def test_tare_at_rest_and_refused_while_moving(launch, ros_context):
     assert "tare done" in resp.message
     assert rest.stop() == 0
 
+    joints = ros_context.subscribe(JointState, Topics.JOINT_STATES, SENSOR_QOS, keep=1)
     moving = launch(["driver", *DRIVER_ARGS, "-p", "operator_enabled:=true"])
     moving.wait_for_output("ready")
-    time.sleep(1.0)  # the operator drags the free device along the target
+    # the operator drags the free device along the target: a joint faster than the tare allows
+    vmax = DriverParams().tare_max_speed
+    wait_for(
+        lambda: (
+            joints.latest is not None
+            and any(abs(v) > 2 * m for v, m in zip(joints.latest.velocity, vmax, strict=True))
+        ),
+        what=lambda: f"a moving device (latest {joints.latest})",
+    )
     resp = ros_context.call(Trigger, "/bam_driver/tare", Trigger.Request())
     assert not resp.success and "moving" in resp.message, resp.message

@@ -137,7 +137,10 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
     }
     ros_context.wait_for_publishers(Topics.WRENCH, 2)
     ros_context.wait_for_publishers(Topics.JOINT_STATES, 2)
-    time.sleep(1.0)  # the container's subscriptions match the flood publishers
+    wait_for(
+        lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()),
+        what="the container's subscriptions matching the flood publishers",
+    )
     sent = Sent()
 
     @HYP
@@ -159,7 +162,7 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
         sent.add("js_contract_ok" if contract_ok else "js_contract_bad", burst)
         for _ in range(burst):
             pubs[Topics.JOINT_STATES].publish(m)
-        time.sleep(0.001)
+        time.sleep(0.001)  # pacing: the container keeps up with the flood
 
     @HYP
     @given(
@@ -176,7 +179,7 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
         sent.add(f"{topic}_{'bad' if bad else 'ok'}", burst)
         for _ in range(burst):
             pubs[topic].publish(m)
-        time.sleep(0.001)
+        time.sleep(0.001)  # pacing, as above
 
     @HYP
     @given(frame=FRAMES, xyz=st.lists(ANY_FLOATS, min_size=3, max_size=3), offset=OFFSETS)
@@ -191,17 +194,19 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
     flood_joint_states()
     flood_wrenches()
     flood_targets()
-    time.sleep(2.5)  # the next 1 Hz diagnostics carry the counts
-    assert graph.alive, graph.describe()
-    c = diag.wait("bam_controller: state", lambda v: int(v["rejected_joint_state"]) > 0)
-    ve = diag.wait("bam_ve_viscous: state", lambda v: int(v["rejected"]) > 0)
+    # the next 1 Hz diagnostics carry the counts
+    counted = ("rejected_joint_state", "rejected_wrench", "rejected_ve")
+    stamps = ("rejected_stamp_future", "rejected_stamp_past")
+    c = diag.wait("bam_controller: state", lambda v: all(int(v[k]) > 0 for k in counted + stamps))
+    diag.wait(
+        "bam_ve_viscous: state", lambda v: int(v["rejected"]) > 0 and int(v["rejected_stamp"]) > 0
+    )
     task = diag.wait("bam_task: state", lambda v: int(v["rejected"]) > 0)
+    assert graph.alive, graph.describe()
     # every kind of bad input was seen and counted, and never more than was sent
     assert 0 < int(c["rejected_joint_state"]) <= sent.n["js_contract_bad"]
     assert 0 < int(c["rejected_wrench"]) <= sent.n[f"{Topics.WRENCH}_bad"]
     assert 0 < int(c["rejected_ve"]) <= sent.n[f"{Topics.VE_WRENCH}_bad"]
-    assert int(c["rejected_stamp_future"]) > 0 and int(c["rejected_stamp_past"]) > 0
-    assert int(ve["rejected"]) > 0 and int(ve["rejected_stamp"]) > 0
     assert 0 < int(task["rejected"]) <= sent.n["js_contract_bad"]
     # the driver kept running, and the graph still controls once the flood is over
     diag.wait("bam_driver: state", lambda v: v["watchdog"] == "commanding")
@@ -264,7 +269,7 @@ def test_hostile_commander_flood_stays_in_the_guard(launch):
                 m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
             for _ in range(burst):
                 pub.publish(m)
-            time.sleep(0.002)
+            time.sleep(0.002)  # pacing: the driver keeps up with the flood
 
         flood_commands()
         # Whatever hypothesis drew, the two stamp rejections are exercised every run.
@@ -274,11 +279,16 @@ def test_hostile_commander_flood_stays_in_the_guard(launch):
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
             for _ in range(20):
                 pub.publish(m)
-                time.sleep(0.002)
-        time.sleep(2.5)
+                time.sleep(0.002)  # pacing
+        v = diag.wait(
+            "bam_driver: commander",
+            lambda v: (
+                int(v["commands_rejected"]) > 0
+                and int(v["commands_future"]) > 0
+                and int(v["commands_past"]) > 0
+            ),
+        )
         assert drv.alive, drv.describe()
-        v = diag.wait("bam_driver: commander", lambda v: int(v["commands_rejected"]) > 0)
-        assert int(v["commands_future"]) > 0 and int(v["commands_past"]) > 0
         assert v["refusing"] == "false"  # the one expected commander: content checks only
         diag.wait("bam_driver: state", lambda v: int(v["rejected"]) > 0)
         # DriverCore's count and the guard's own agree (two statuses: compare the newest of each,

@@ -64,7 +64,7 @@ def test_fault_drills(launch, ros_context, tmp_path):
 
     # 2. kill the task: nothing else changes
     _kill(task)
-    time.sleep(1.5)
+    time.sleep(1.5)  # let time pass: the graph runs on without the task
     diag.wait(DRV, lambda v: v["watchdog"] == "commanding")
 
     # 3. kill the VE: the controller renders free motion, keeps commanding
