@@ -554,7 +554,7 @@ def recording_lost(bag: Path) -> dict:
 
 
 def goals_of(res: dict) -> list[tuple[str, float, str, bool]]:
-    """Every goal of issue 13 the results can judge: (text, value, unit, met)."""
+    """Every performance goal the results can judge: (text, value, unit, met)."""
     goals: list[tuple[str, float, str, bool]] = []
     loop, e = res.get("loop"), res.get("echo")
 

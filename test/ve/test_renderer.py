@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 from recording_log import RecordingLog
+from ros_helpers import REPO
 
+from bam_msgs_py.config import CONFIG_ENV
 from bam_msgs_py.health import OK, WARN
 from bam_msgs_py.names import FUTURE_STAMP_TOLERANCE_NS
 from bam_virtual_env.registry import make_ve, ve_defaults
@@ -86,7 +88,16 @@ def test_renderer_counts_ve_errors_malformed_samples_and_swaps():
     assert r.counts["published"] == 1
 
 
-def test_ve_defaults_come_from_the_config_and_unknown_kinds_are_refused():
-    assert ve_defaults("viscous").damping_ns_per_m is not None
+def test_ve_defaults_come_from_the_config_and_unknown_kinds_are_refused(tmp_path, monkeypatch):
+    # the shipped config equals the dataclass defaults: a config folder whose ve.yaml differs
+    # shows which one ve_defaults read
+    shipped = (REPO / "config" / "ve.yaml").read_text(encoding="utf-8")
+    changed = shipped.replace("damping_ns_per_m: [44.0, 44.0, 44.0]", "damping_ns_per_m: [1, 2, 3]")
+    assert changed != shipped
+    for f in (REPO / "config").glob("*.yaml"):
+        (tmp_path / f.name).write_text(f.read_text(encoding="utf-8"), encoding="utf-8")
+    (tmp_path / "ve.yaml").write_text(changed, encoding="utf-8")
+    monkeypatch.setenv(CONFIG_ENV, str(tmp_path))
+    assert tuple(ve_defaults("viscous").damping_ns_per_m) == (1.0, 2.0, 3.0)
     with pytest.raises(ValueError, match="unknown virtual environment kind"):
         ve_defaults("jelly")
