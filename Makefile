@@ -75,9 +75,16 @@ $(VENV_JAZZY)/requirements.txt: requirements.txt requirements-jazzy.txt
 	  /^[A-Za-z]/ && (tolower($$1) in pin) { print pin[tolower($$1)]; next } { print }' \
 	  requirements-jazzy.txt requirements.txt > $@
 
+# Under a lock: .ci/run sets this venv up in the background while the fast stage runs; the
+# jazzy stage of `make test` waits on the lock, then finds the stamp up to date.
+ifeq ($(JAZZY_LOCKED),1)
 $(STAMP_JAZZY): $(VENV_JAZZY)/requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
 	$(call install_venv,$(VENV_JAZZY),$(VENV_JAZZY)/requirements.txt)
 	touch $@
+else
+$(STAMP_JAZZY): $(VENV_JAZZY)/requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
+	flock $(VENV_JAZZY)/.setup.lock $(MAKE) --no-print-directory JAZZY_LOCKED=1 $@
+endif
 
 test-jazzy: $(STAMP_JAZZY)
 	BAM_REQUIREMENTS=requirements-jazzy.txt $(LOOP) $(VENV_JAZZY)/bin/python -m pytest --unit -n $(UNIT_JOBS) $(PYTEST_JAZZY_ARGS)

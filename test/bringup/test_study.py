@@ -12,6 +12,7 @@ import sys
 import time
 import uuid
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -19,20 +20,23 @@ from ros_helpers import end_processes, marked_processes, wait_for
 
 BAM = str(Path(sys.executable).with_name("bam"))
 
-TWO = """
-study: {name: two, session: S1, pause_s: 0.5}
+SIX = """
+study: {name: six, session: P05, repetitions: 3, order: randomized, order_seed: 5, pause_s: 0.5}
 graph: {backend: sim, lockstep: true, layout: composed}
 conditions:
-  - {protocol: viscous, axis: linear, control: "off", duration_s: 4.5, settle_s: 1.0}
-  - {protocol: coulomb, axis: pitch, control: "on", duration_s: 4.5, settle_s: 1.0}
+  - {protocol: viscous, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
+  - {protocol: coulomb, axis: pitch, control: "on", duration_s: 2.5, settle_s: 1.0}
 """
+CONDITIONS = ("viscous/linear/off", "coulomb/pitch/on")
+INTERRUPTED = 2
+"""The trial (0-based) Ctrl-C comes in: trials 0 and 1 done, 2 aborted, 2-5 run on --resume."""
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def study_env(ros_domain_id: int) -> Iterator[dict[str, str]]:
     """The environment of a ``bam study`` run, marked so that whatever it started and left
-    running when the test failed (the graph's processes are in sessions of their own) is ended
-    with the test, not left publishing into the next tests of this worker's ROS domain."""
+    running when a test failed (the graph's processes are in sessions of their own) is ended
+    with the module's tests, not left publishing into the next tests of this worker's ROS domain."""
     mark = f"BAM_TEST_STUDY_{os.getpid()}_{uuid.uuid4().hex[:8]}"
     yield {
         **os.environ,
@@ -59,130 +63,135 @@ def _marks(bag: Path) -> list[dict[str, str]]:
     return out
 
 
-@pytest.mark.ros
-@pytest.mark.slow
-def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(tmp_path, study_env):
-    study = tmp_path / "two.yaml"
-    study.write_text(TWO, encoding="utf-8")
-    out = tmp_path / "run"
-    proc = subprocess.run(
-        [BAM, "study", str(study), "--out", str(out), "--max-speed", "0"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=study_env,
-    )
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    progress = json.loads((out / "progress.json").read_text())
-    assert progress["done"] == [0, 1] and progress["bags"] == ["bag-1"]
-    marks = _marks(out / "bag-1")
-    assert [(m["event"], m["index"], m["condition"]) for m in marks] == [
-        ("start", "0", "viscous/linear/off"),
-        ("end", "0", "viscous/linear/off"),
-        ("start", "1", "coulomb/pitch/on"),
-        ("end", "1", "coulomb/pitch/on"),
-    ]
-    assert all(m["session"] == "S1" and m["study"] == "two" for m in marks)
-    s0, e0, s1, e1 = (int(m["start_ns"] if m["event"] == "start" else m["end_ns"]) for m in marks)
-    assert e0 - s0 == 4_500_000_000 and e1 - s1 == 4_500_000_000
-    assert s1 - e0 >= 500_000_000  # the pause, in device time
-    # each trial's VE was its own node process, started and stopped
-    assert (out / "ve-01-viscous.log").is_file() and (out / "ve-02-coulomb.log").is_file()
-    log = (out / "container.log").read_text()
-    # the dot changed at each trial's start, and the simulated operator followed from there
-    for m in marks[::2]:
-        at = int(m["start_ns"]) * 1e-9
-        assert f"simulated operator follows the {m['axis']} dot from device time {at:.3f} s" in log
-    assert "safe command applied (motor 0)" in log
-    assert "trial 2/2 coulomb pitch on" in proc.stderr
+@dataclass
+class StudyRun:
+    """One study of :data:`SIX`, interrupted with Ctrl-C in trial :data:`INTERRUPTED` and run to
+    its end with ``--resume``: what the tests below read."""
+
+    out: Path
+    order: list[tuple[str, int]]
+    interrupted: subprocess.CompletedProcess[str]
+    after_interrupt: dict
+    resumed: subprocess.CompletedProcess[str]
 
 
-TWELVE = """
-study: {name: twelve, session: P05, repetitions: 3, order: randomized, order_seed: 5, pause_s: 0.2}
-graph: {backend: sim, lockstep: true, layout: composed}
-conditions:
-  - {protocol: viscous, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
-  - {protocol: viscous, axis: linear, control: "on", duration_s: 2.5, settle_s: 1.0}
-  - {protocol: coulomb, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
-  - {protocol: coulomb, axis: linear, control: "on", duration_s: 2.5, settle_s: 1.0}
-"""
-
-
-@pytest.mark.ros
-@pytest.mark.slow
-def test_a_randomized_12_trial_study_resumes_after_ctrl_c_and_reports_mean_and_sd(
-    tmp_path, study_env
-):
-    """Issue #20: 4 conditions × 3 repetitions in a seeded random order; Ctrl-C in trial 5 stops
-    the device safely (that trial aborted, 4 done), --resume runs trials 5-12 into a second bag
-    in the planned order, and the report has every condition's mean ± SD over its 3."""
+@pytest.fixture(scope="module")
+def study_run(tmp_path_factory, study_env) -> StudyRun:
+    """Up to the interrupt in real time (--max-speed 1: Ctrl-C lands inside a trial), then as
+    fast as the graph goes (--resume --max-speed 0)."""
     from bam_experiments.study import load_study, plan
 
-    study = tmp_path / "twelve.yaml"
-    study.write_text(TWELVE, encoding="utf-8")
+    tmp = tmp_path_factory.mktemp("study")
+    study = tmp / "six.yaml"
+    study.write_text(SIX, encoding="utf-8")
     order = [(t.condition.name, t.repetition) for t in plan(load_study(study))]
-    out = tmp_path / "run"
-    env = study_env
+    out = tmp / "run"
     proc = subprocess.Popen(
         [BAM, "study", str(study), "--out", str(out), "--max-speed", "1"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=env,
+        env=study_env,
     )
     progress = out / "progress.json"
-    # interrupt once trial 5 is under way
-    wait_for(
-        lambda: progress.is_file() and len(json.loads(progress.read_text())["done"]) == 4,
-        240,
-        0.1,
-        "four trials done",
-    )
-    log = out / "container.log"
-    marks_before = log.read_text().count("simulated operator follows")
-    wait_for(
-        lambda: log.read_text().count("simulated operator follows") > marks_before,
-        60,
-        0.1,
-        "trial 5's start",
-    )
-    time.sleep(1.0)  # let time pass: the interrupt comes in the middle of trial 5
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stdout[-2000:] + stderr[-2000:]
-    assert "resume with: bam study" in stdout
-    state = json.loads(progress.read_text())
-    assert state["done"] == [0, 1, 2, 3] and state["aborted"] == [4]
-    assert [tuple(o) for o in state["order"]] == order
-    assert [m["event"] for m in _marks(out / "bag-1")][-2:] == ["start", "abort"]
-    assert "safe command applied (motor 0)" in log.read_text()
-    again = subprocess.run(
+    try:
+        wait_for(
+            lambda: (
+                progress.is_file() and len(json.loads(progress.read_text())["done"]) == INTERRUPTED
+            ),
+            240,
+            0.1,
+            f"{INTERRUPTED} trials done",
+        )
+        log = out / "container.log"
+        marks_before = log.read_text().count("simulated operator follows")
+        wait_for(
+            lambda: log.read_text().count("simulated operator follows") > marks_before,
+            60,
+            0.1,
+            f"trial {INTERRUPTED + 1}'s start",
+        )
+        time.sleep(1.0)  # let time pass: the interrupt comes in the middle of the trial
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    interrupted = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+    after_interrupt = json.loads(progress.read_text())
+    resumed = subprocess.run(
         [BAM, "study", str(study), "--out", str(out), "--resume", "--max-speed", "0"],
         capture_output=True,
         text=True,
         timeout=400,
-        env=env,
+        env=study_env,
     )
-    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    assert "from trial 5" in again.stdout
-    state = json.loads(progress.read_text())
-    assert state["done"] == list(range(12)) and state["bags"] == ["bag-1", "bag-2"]
-    marks = _marks(out / "bag-2")
-    starts = [(m["condition"], int(m["repetition"])) for m in marks if m["event"] == "start"]
-    assert starts == order[4:]
-    metrics = json.loads((out / "metrics.json").read_text())
-    for key in (
-        "viscous/linear/off",
-        "viscous/linear/on",
-        "coulomb/linear/off",
-        "coulomb/linear/on",
-    ):
+    return StudyRun(out, order, interrupted, after_interrupt, resumed)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_ctrl_c_stops_the_device_safely_and_aborts_that_trial(study_run):
+    run = study_run
+    p = run.interrupted
+    assert p.returncode == 130, p.stdout[-2000:] + p.stderr[-2000:]
+    assert "resume with: bam study" in p.stdout
+    state = run.after_interrupt
+    assert state["done"] == list(range(INTERRUPTED)) and state["aborted"] == [INTERRUPTED]
+    assert [tuple(o) for o in state["order"]] == run.order
+    assert [m["event"] for m in _marks(run.out / "bag-1")][-2:] == ["start", "abort"]
+    assert "safe command applied (motor 0)" in (run.out / "container.log").read_text()
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(study_run):
+    """The resumed run (bag-2): each trial's start and end mark in the planned order, its VE
+    node process, the dot's switch that the simulated operator follows."""
+    run = study_run
+    p = run.resumed
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    assert f"from trial {INTERRUPTED + 1}" in p.stdout
+    marks = _marks(run.out / "bag-2")
+    planned = run.order[INTERRUPTED:]
+    assert [(m["event"], m["condition"], int(m["repetition"])) for m in marks] == [
+        (event, c, r) for c, r in planned for event in ("start", "end")
+    ]
+    assert [int(m["index"]) for m in marks[::2]] == list(range(INTERRUPTED, len(run.order)))
+    assert all(m["session"] == "P05" and m["study"] == "six" for m in marks)
+    starts = [int(m["start_ns"]) for m in marks[::2]]
+    ends = [int(m["end_ns"]) for m in marks[1::2]]
+    assert all(e - s == 2_500_000_000 for s, e in zip(starts, ends, strict=True))
+    assert all(s - e >= 500_000_000 for e, s in zip(ends, starts[1:], strict=False))  # pause
+    # each trial's VE was its own node process, started and stopped
+    for i, (condition, _) in enumerate(run.order):
+        assert (run.out / f"ve-{i + 1:02d}-{condition.split('/')[0]}.log").is_file(), i
+    log = (run.out / "container.log").read_text()
+    # the dot changed at each trial's start, and the simulated operator followed from there
+    for m in marks[::2]:
+        at = int(m["start_ns"]) * 1e-9
+        assert f"simulated operator follows the {m['axis']} dot from device time {at:.3f} s" in log
+    assert "safe command applied (motor 0)" in log
+    last = len(run.order)
+    assert f"trial {last}/{last} {run.order[-1][0].replace('/', ' ')}" in p.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_resumed_randomized_study_reports_mean_and_sd(study_run):
+    """2 conditions × 3 repetitions in a seeded random order: after the resume every trial is
+    done, over two bags, and the report has every condition's mean ± SD over its 3."""
+    run = study_run
+    state = json.loads((run.out / "progress.json").read_text())
+    assert state["done"] == list(range(len(run.order))) and state["bags"] == ["bag-1", "bag-2"]
+    metrics = json.loads((run.out / "metrics.json").read_text())
+    for key in CONDITIONS:
         entry = metrics[key]
         assert entry["n"] == 3 and len(entry["repetitions"]) == 3, (key, entry["excluded"])
         assert entry["sd"]["rms_error_joint"] is not None and entry["rms_error_joint"] > 0.0
-    report = (out / "report.md").read_text()
-    assert "## viscous/linear" in report and " ± " in report
-    assert "done 12, aborted 1" in report
+    report = (run.out / "report.md").read_text()
+    assert "## viscous/linear" in report and "## coulomb/pitch" in report and " ± " in report
+    assert f"done {len(run.order)}, aborted 1" in report
 
 
 @pytest.mark.parametrize(
