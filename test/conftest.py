@@ -15,7 +15,9 @@ command of a test started in the background) is ended (``ros_helpers.marked_proc
 ``tools/loopback-only`` does for the whole run.
 
 Tests that use rclpy (``ros_context``, node processes, rclpy imported by the test module) are
-marked ``@pytest.mark.ros``; a missing rclpy fails them. ``--unit`` (``make unit``) runs the rest
+marked ``@pytest.mark.ros``; a missing rclpy fails them. Tests that take more than about a second
+on the CI machine's 2 cores (a long simulation, a ``bam`` run, a build: the time decides, not the
+means) are marked ``@pytest.mark.slow`` (test/README.md). ``--unit`` (``make unit``) runs the rest
 with rclpy blocked (``test/support/unit_run.py``).
 """
 

@@ -12,8 +12,8 @@ STUDY = """
 study: {name: labpc, session: S1, pause_s: 0.5}
 graph: {backend: sim, lockstep: true, layout: composed}
 conditions:
-  - {protocol: viscous, axis: linear, control: "off", duration_s: 4.0, settle_s: 1.0}
-  - {protocol: viscous, axis: linear, control: "on", duration_s: 4.0, settle_s: 1.0}
+  - {protocol: viscous, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
+  - {protocol: viscous, axis: linear, control: "on", duration_s: 2.5, settle_s: 1.0}
 """
 
 

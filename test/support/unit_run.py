@@ -1,11 +1,11 @@
 """``make unit`` (``pytest --unit``): the ROS-free, in-process tests, in well under a minute.
 
 A unit run leaves out every test marked ``ros`` (uses rclpy: a context in this process or node
-processes) or ``slow`` (more than about a second: long simulations, other processes, builds), and
-proves that what is left needs no ROS: ``rclpy`` is made unimportable, in this process and in
-every child (in this process an import hook, :class:`RclpyBlocker`, first on
-``sys.meta_path``; in the children a package of that name that raises ImportError, first on
-``$PYTHONPATH``), and the ``colcon_ws`` fixture refuses to build. So an unmarked test that uses
+processes) or ``slow`` (more than about a second on 2 cores: a long simulation, a bam run, a
+build; test/README.md), and proves that what is left needs no ROS: ``rclpy`` is made
+unimportable in this process (an import hook, :class:`RclpyBlocker`, first on ``sys.meta_path``)
+and in every child (a package of that name that raises ImportError, first on ``$PYTHONPATH``),
+and the ``colcon_ws`` fixture refuses to build. So an unmarked test that uses
 rclpy fails the unit run instead of passing unnoticed. Test modules marked ``ros`` or ``slow`` as a
 whole (``pytestmark``) are not even imported; any other test module must import without rclpy.
 """
