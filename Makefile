@@ -25,10 +25,12 @@ INTEGRATION_JOBS ?= 2
 XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup --durations=12
 # What `make test` runs on Ubuntu 24.04's library versions (.venv-jazzy) and not a second time on
 # requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
-# matplotlib and PyYAML (bags, analysis, figures) and the lab-PC paths themselves (the colcon
-# workspace, `ros2 run`, `ros2 launch`: the lab PC runs them on exactly these versions).
+# matplotlib and PyYAML (bags, analysis, figures, the brake measurement) and the lab-PC paths
+# themselves (the colcon workspace, `ros2 run`, `ros2 launch`: the lab PC runs them on exactly
+# these versions).
 JAZZY_TESTS := test/experiments/test_bag_analysis.py test/experiments/test_bad_bags.py \
-               test/experiments/test_figures.py test/session test/labpc test/infra/test_packaging.py
+               test/experiments/test_figures.py test/can/test_config_consistency.py test/session \
+               test/labpc test/infra/test_packaging.py
 
 # $(call install_venv,VENV,REQUIREMENTS): that venv with those pins, the ROS 2 CLI wheels, and
 # the packages of src/ in editable mode.

@@ -194,6 +194,7 @@ def test_a_resumed_randomized_study_reports_mean_and_sd(study_run):
     assert f"done {len(run.order)}, aborted 1" in report
 
 
+@pytest.mark.slow  # a bam run each
 @pytest.mark.parametrize(
     ("study", "message"),
     [

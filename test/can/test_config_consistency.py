@@ -35,6 +35,7 @@ def test_brake_lut_covers_the_brake_range_and_fits_the_frame() -> None:
     assert lut.max_current_a <= hi
 
 
+@pytest.mark.slow  # a measurement on the simulated brake: seconds
 def test_the_shipped_brake_lut_is_the_one_measured_on_the_simulated_brake() -> None:
     """config/driver.yaml brake_lut = `bam brake-lut` on config/sim.yaml's brake (4 decimals)."""
     shipped = load_driver_config()[1].brake_lut

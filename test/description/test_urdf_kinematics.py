@@ -73,6 +73,7 @@ def test_no_rigid_body_for_too_small_a_yaw_inertia():
         build_urdf(replace(PLANT, yaw_inertia0_kgm2=0.2, pitch_inertia0_kgm2=0.5))
 
 
+@pytest.mark.slow  # the urdf script in a process of its own: seconds
 def test_urdf_script_prints_the_description(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "bam_description.urdf"], capture_output=True, text=True, check=True

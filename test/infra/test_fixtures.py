@@ -4,12 +4,13 @@ the unit run's rclpy block (test/support/unit_run.py)."""
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
 
 import pytest
-from ros_helpers import session_domain_id, wait_for
+from ros_helpers import process_running, session_domain_id, wait_for
 from unit_run import BLOCKED_MESSAGE, block_rclpy, module_marks
 
 IGNORE = (
@@ -80,3 +81,37 @@ def test_unit_run_reads_module_marks_without_importing(tmp_path):
     assert module_marks(path) == {"ros", "slow"}
     path.write_text("import pytest\n\n@pytest.mark.ros\ndef test_a(): ...\n", encoding="utf-8")
     assert module_marks(path) == set()
+
+
+GRANDPARENT = (
+    "import subprocess, sys, time\n"
+    "ignore = 'import signal, time; [signal.signal(s, signal.SIG_IGN) for s in "
+    '(signal.SIGINT, signal.SIGTERM)]; print("ignoring", flush=True); time.sleep(600)\'\n'
+    "p = subprocess.Popen([sys.executable, '-c', ignore])\n"
+    "print(p.pid, flush=True)\n"
+    "time.sleep(600)\n"
+)
+
+
+@pytest.mark.slow  # a second of grace, child processes
+def test_children_stop_together_and_take_their_group_with_them(tmp_path):
+    """bam_bringup.processes (the one launcher of the tests, the bench, bam demo and bam study):
+    the log starts with the command line, stop_all escalates per child, and what a child started
+    in its process group is killed once the child ended."""
+    from bam_bringup.processes import ChildProcesses
+
+    procs = ChildProcesses(tmp_path)
+    stubborn = procs.start("stubborn", [sys.executable, "-c", IGNORE, "SIGINT"])
+    parent = procs.start("parent", [sys.executable, "-c", GRANDPARENT])
+    wait_for(
+        lambda: (
+            "up" in stubborn.output().splitlines()
+            and "ignoring" in parent.output().splitlines()
+            and any(ln.isdigit() for ln in parent.output().splitlines())
+        )
+    )
+    grandchild = next(int(ln) for ln in parent.output().splitlines() if ln.isdigit())
+    assert procs.stop_all(grace_s=0.5) == {"stubborn": -signal.SIGTERM, "parent": -signal.SIGINT}
+    argv = [sys.executable, "-c", IGNORE, "SIGINT"]
+    assert procs.log("stubborn").startswith(f"$ {shlex.join(argv)}\nup\n")
+    wait_for(lambda: not process_running(grandchild), timeout=5, what="the grandchild's end")

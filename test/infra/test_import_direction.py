@@ -260,6 +260,7 @@ def probe(*phases: list[str]) -> list[set[str]]:
     return [set(x) for x in result["loaded"]]
 
 
+@pytest.mark.slow  # imports every core in a fresh interpreter: seconds
 def test_every_core_imports_without_rclpy():
     (loaded,) = probe([m.name for m in MODULES if not m.shell])
     assert "rclpy" not in loaded, "importing the cores loaded rclpy"
