@@ -137,9 +137,12 @@ def test_flood_every_topic_graph_survives_and_counts(launch, ros_context):
     }
     ros_context.wait_for_publishers(Topics.WRENCH, 2)
     ros_context.wait_for_publishers(Topics.JOINT_STATES, 2)
+    # the container's subscriptions match the flood publishers (/bam/joint_states: the test
+    # node's own subscription besides; /bam/target has none: the task node publishes it)
+    least = {Topics.JOINT_STATES: 2, Topics.WRENCH: 1, Topics.VE_WRENCH: 1}
     wait_for(
-        lambda: all(p.get_subscription_count() >= 1 for p in pubs.values()),
-        what="the container's subscriptions matching the flood publishers",
+        lambda: all(pubs[t].get_subscription_count() >= n for t, n in least.items()),
+        what=lambda: f"subscriptions {[(t, pubs[t].get_subscription_count()) for t in least]}",
     )
     sent = Sent()
 
