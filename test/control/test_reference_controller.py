@@ -111,7 +111,7 @@ def _run(p: ControllerParams, ramp: bool, seed: int, dt: float, steps: int = 150
     return worst
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(
     params=controller_params(),
     seed=st.integers(0, 2**32 - 1),

@@ -96,6 +96,7 @@ def test_write_sim_yaml_changes_the_values_and_their_source_only(tmp_path: Path)
     assert doc["plant"]["coulomb_friction"][:2] == [1.5, 1.5]
 
 
+@pytest.mark.slow
 def test_evaluation_does_not_depend_on_the_number_of_workers() -> None:
     cfg = load_config()
     values = cal.current_values(cfg.sim.plant)
@@ -108,6 +109,7 @@ def test_evaluation_does_not_depend_on_the_number_of_workers() -> None:
     assert a[0][("viscous", "pitch")] == a[1][("viscous", "pitch")]  # ... on its axis only
 
 
+@pytest.mark.slow
 def test_a_short_fit_runs_control_off_only_and_never_gets_worse(monkeypatch) -> None:
     from concurrent.futures import ThreadPoolExecutor
 

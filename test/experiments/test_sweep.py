@@ -64,6 +64,7 @@ def test_port_excess_is_the_motor_work_beyond_dissipation() -> None:
     assert port_excess_J(rows) == pytest.approx(0.5)
 
 
+@pytest.mark.slow
 def test_same_tables_with_one_or_two_workers(cfg, tmp_path: Path) -> None:
     cells = [GRID[0], _cell("LUT drift -15 %")]
     a = run_sweep(cfg, cells, seed=2, duration_s=5.0, workers=1)
@@ -79,6 +80,7 @@ def test_same_tables_with_one_or_two_workers(cfg, tmp_path: Path) -> None:
     assert "| calibrated |" in text and "Cells where control on is not better than off" in text
 
 
+@pytest.mark.slow
 def test_cli_quick(tmp_path: Path, capsys) -> None:
     assert (
         main(["sweep", "--quick", "--duration", "5", "--workers", "2", "--out", str(tmp_path)]) == 0

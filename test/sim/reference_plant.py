@@ -196,6 +196,11 @@ def sliding_speed_exact(P_abs: float, K: float, h: float, Cs: float, Cb: float, 
             hi = mid
 
 
+def _sech(x: float) -> float:
+    """sech x = 1 / cosh x, 0 where cosh x overflows a float (|x| > 710; sech x < 1e-308)."""
+    return 0.0 if abs(x) > 700.0 else 1.0 / math.cosh(x)
+
+
 def sliding_speed_newton(
     P_abs: float, K: float, h: float, Cs: float, Cb: float, a: float, s: float
 ) -> float:
@@ -207,7 +212,7 @@ def sliding_speed_newton(
     u = max((P_abs - h * (s * Cs + Cb)) / K, 0.0)
     for _ in range(30):
         g = K * u + h * (Cs * math.tanh(a * u) + Cb) - P_abs
-        dg = K + h * Cs * a / math.cosh(a * u) ** 2
+        dg = K + h * Cs * a * _sech(a * u) ** 2
         step = -g / dg
         u += step
         if step < 1e-15 * (1.0 + u):

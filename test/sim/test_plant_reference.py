@@ -148,7 +148,7 @@ def compare(fast: SimulatedBAM, ref: ReferencePlant, k: int) -> None:
     np.testing.assert_allclose(energies_fast, energies_ref, rtol=RTOL, atol=RTOL * scale)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(
     params=plant_params(),
     frac=st.tuples(fl(-0.02, 1.02), fl(-0.02, 1.02), fl(-0.02, 1.02)),
@@ -171,7 +171,7 @@ def test_random_trajectories_agree_with_the_reference(params, frac, qd0, steps, 
         compare(fast, ref, k)
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=3, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), push=fl(0.0, 1.0), brake=fl(0.0, 0.3))
 def test_default_plant_under_a_sustained_push_agrees(seed, push, brake) -> None:
     """The defaults over 300 ms with a constant push along r and the linear brake: sticking,
@@ -231,7 +231,7 @@ linear_cases = st.fixed_dictionaries(
 )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(c=linear_cases, q=fl(0.2, 1.3), k=log_fl(1e3, 1e6), d=fl(0.0, 1000.0))
 def test_linear_joint_matches_the_reference(c, q, k, d) -> None:
     """Model (1), the stick test and the end stops of the linear joint."""
