@@ -391,12 +391,8 @@ def analyse_bag(bag: Path, out: Path) -> tuple[dict[str, Any], list[str], list[P
     the bag, every segment over the one analysed window), its report written to ``out``; returns
     (result, the lines the demo prints: the metrics beside the paper's, the table of ``bam
     analyze``'s report line for line, then the passivity audit, and the paths written)."""
-    from bam_experiments.bag_analysis import (
-        analyze_bag,
-        metrics_table,
-        passivity_lines,
-        write_report,
-    )
+    from bam_experiments.bag_analysis import analyze_bag, write_report
+    from bam_experiments.session_report import metrics_table, passivity_lines
 
     result, extras = analyze_bag(bag)
     paths = write_report(result, extras, out)

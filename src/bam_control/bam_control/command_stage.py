@@ -301,8 +301,8 @@ class CommandStage:
     # ------------------------------------------------------------------ status
     def health(self) -> Health:
         """The node's state status: ``mode`` (stepped, "on"/"off"), ``enabled`` and
-        ``mode_since_ns`` as the bag analysis reads them (``bam_experiments.bag_analysis.
-        segments``), ``mode_pending`` ("" or the mode asked for, not yet stepped)."""
+        ``mode_since_ns`` as the bag analysis reads them (``bam_session.node_statuses.
+        controller_states``), ``mode_pending`` ("" or the mode asked for, not yet stepped)."""
         out = self._last_out  # (actuator, u, u_raw, e, free, motor_mode, F)
         free = out[4] if out is not None else (False, False, False)
         counts = {**self.counts, **self.assembler.counts}

@@ -271,7 +271,7 @@ class ControllerParams:
         "paper",
         '"paper": free mode per joint when u_i·(Jᵀ A f_u)_i >= free_threshold '
         '(Sec. 3.2); "filtered": low-pass filtered user force with engage/release hysteresis '
-        "and a dwell time (beyond the paper, see interaction_controller)",
+        "and a dwell time (beyond the paper, docs/CONTROLLER.md)",
     )
     release_tau_s: float = spec(
         0.01,

@@ -52,16 +52,13 @@ from bam_experiments.session_metrics import (
     segment_metrics,
     session_ve,
 )
-from bam_experiments.session_report import metrics_table, passivity_lines, report_markdown
+from bam_experiments.session_report import report_markdown
 from bam_session.node_statuses import guard_figures, loop_timing, protection_events
 from bam_session.session_data import SessionData, load_session_data
 
 __all__ = [
     "analyze_bag",
     "analyze_session",
-    # bam_bringup.demo prints the report's tables from here (analyze_bag, then these lines)
-    "metrics_table",
-    "passivity_lines",
     "write_report",
 ]
 

@@ -8,7 +8,7 @@ pulls away. The loop is :func:`bam_experiments.closed_loop.run_closed_loop` (Dri
 driver's sensors); the controller's ``release_rule`` is the variable:
 
 * ``paper``: free mode per joint when u_i·(Jᵀ A f_u)_i ≥ 0 (Sec. 3.2);
-* ``filtered``: low-pass, hysteresis, dwell (bam_control.interaction_controller);
+* ``filtered``: low-pass, hysteresis, dwell (bam_control.release_policy);
 * ``none``: no free mode (free_threshold = 1e9) — the 'stuck' wall of Sec. 3.2, for reference.
 
 Metrics (:func:`wall_metrics`; d and the contact from the true state, forces from the F/T):

@@ -11,7 +11,7 @@ from its settings (``GuardParams.weakenings()``, ``ControllerParams.weakenings()
   WARN or ERROR for as long as one lasts, OK with ``weakened 0`` otherwise. Every bag records
   ``/diagnostics``, so the session's own recording says when each protection was weakened;
   the passivity audit of ``bam analyze`` reports it
-  (:func:`bam_experiments.bag_analysis.protection_events`).
+  (:func:`bam_session.node_statuses.protection_events`).
 
 The status keys: ``weakened`` (how many), and per weakening ``weakened_<i>`` (its text) — the
 contract the bag analysis reads.
