@@ -11,7 +11,6 @@ import pytest
 
 from bam_experiments.cli import main
 from bam_experiments.closed_loop import Trace
-from bam_experiments.protocols import load_config
 from bam_experiments.sweep import (
     GRID,
     QUICK_GRID,
@@ -21,11 +20,6 @@ from bam_experiments.sweep import (
     run_sweep,
     write_outputs,
 )
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config()
 
 
 def _cell(label: str) -> Cell:
@@ -70,6 +64,7 @@ def test_port_excess_is_the_motor_work_beyond_dissipation() -> None:
     assert port_excess_J(rows) == pytest.approx(0.5)
 
 
+@pytest.mark.slow
 def test_same_tables_with_one_or_two_workers(cfg, tmp_path: Path) -> None:
     cells = [GRID[0], _cell("LUT drift -15 %")]
     a = run_sweep(cfg, cells, seed=2, duration_s=5.0, workers=1)
@@ -85,6 +80,7 @@ def test_same_tables_with_one_or_two_workers(cfg, tmp_path: Path) -> None:
     assert "| calibrated |" in text and "Cells where control on is not better than off" in text
 
 
+@pytest.mark.slow
 def test_cli_quick(tmp_path: Path, capsys) -> None:
     assert (
         main(["sweep", "--quick", "--duration", "5", "--workers", "2", "--out", str(tmp_path)]) == 0
