@@ -415,8 +415,7 @@ class SimulatedBAM:
         w_stops, w_num = self._w_stops, self._w_num
         i0, i1, i2, i3 = self._inertia
         neg_mg, neg_gmu1 = -mg, -gmu1
-        # h·b: the viscous impulse per unit speed, the same in every substep
-        viscous_h0, viscous_h1, viscous_h2 = h * b0, h * b1, h * b2
+        viscous_h0, viscous_h1, viscous_h2 = h * b0, h * b1, h * b2  # h·b in every substep
         cs = self._cs  # trig(th, ph) of the state at the start of each substep
         Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
         for _ in range(n):
