@@ -71,7 +71,7 @@ def test_unknown_ids_are_logged_rate_limited(caplog: pytest.LogCaptureFixture) -
 def test_a_bus_that_cannot_be_opened_is_one_line_and_closes_the_others() -> None:
     import errno
 
-    from bam_driver.can.backend import CanBusError
+    from bam_driver.can.buses import CanBusError
     from bam_msgs_py.names import StartupError
 
     opened: list[can.BusABC] = []
@@ -95,7 +95,8 @@ def test_a_bus_that_cannot_be_opened_is_one_line_and_closes_the_others() -> None
 
 
 def test_the_driver_names_the_bus_with_its_overrides() -> None:
-    from bam_driver.can.backend import CanBusError, from_node_settings
+    from bam_driver.can.backend import from_node_settings
+    from bam_driver.can.buses import CanBusError
     from bam_driver.node_settings import DriverNodeSettings
 
     settings = DriverNodeSettings(
@@ -113,7 +114,7 @@ def test_missing_bus_is_refused() -> None:
 def test_socketcand_channel_url_expands_to_python_can_kwargs() -> None:
     import pytest
 
-    from bam_driver.can.backend import expand_channel
+    from bam_driver.can.buses import expand_channel
 
     kw = expand_channel(
         {

@@ -18,7 +18,8 @@ from bam_driver.can.backend import CanBackend
 from bam_driver.can.faulhaber import Cia402State
 from bam_driver.can.faults import FaultCode
 from bam_driver.can.frame_map import CanMap, CanMapError, load_can_map, parse_can_map
-from bam_driver.can.startup import AtiStartupConfig, CanStartupError, MotorStartupConfig
+from bam_driver.can.startup import CanStartupError
+from bam_driver.can.startup_config import AtiStartupConfig, MotorStartupConfig
 from bam_driver.driver_core import DriverCore
 from bam_sim.firmware.configuration import SimulatedDriveOd
 from bam_sim.firmware.device import SimulatedFirmware

@@ -190,7 +190,7 @@ def _params_file(name: str, raw: str, default_file: str) -> Path:
 def _can_interface(raw: str) -> str:
     if not raw:
         return ""
-    from bam_driver.can.backend import known_interfaces
+    from bam_driver.can.buses import known_interfaces
 
     known = known_interfaces()
     if raw not in known:
@@ -205,7 +205,7 @@ def _can_channel(name: str, raw: str) -> str:
     if raw != raw.strip() or any(c.isspace() for c in raw):
         raise ValueError(f"launch argument {name}:={raw!r}: a channel has no spaces")
     if raw.startswith("socketcand://"):
-        from bam_driver.can.backend import expand_channel
+        from bam_driver.can.buses import expand_channel
 
         try:
             expand_channel({"channel": raw})

@@ -50,7 +50,7 @@ __all__ = ["ManagedDriver"]
 class ManagedDriver(LifecycleNode):
     """The lifecycle of the BAM driver (module docstring). The subclass provides the loop's
     parts (``_settings``, ``_params``, ``slot``, ``gate``, ``_stop``, ``_diag``, ``_helper``,
-    ``_rt_cycle``, ``_lockstep_run``, ``_recorder_has``, ``_on_end``, ``_pub_js``) and sets the
+    ``_rt_cycle``, ``_lockstep_run``, ``_recorder_has``, ``_on_end``, ``streams``) and sets the
     state below in its ``__init__`` before anything can transition."""
 
     backend: Any
@@ -108,7 +108,7 @@ class ManagedDriver(LifecycleNode):
             wait_subscribers=s.lockstep_wait_subscribers,
             max_speed=s.lockstep_max_speed,
             wait_answer=self.slot.wait_for,
-            subscribers=self._pub_js.get_subscription_count,
+            subscribers=self.streams.joint_states.get_subscription_count,
             stop=self._stop,
             gate=self.gate,
             ready=self._recorder_has,

@@ -2,13 +2,13 @@
 
 Each cycle serves the tare/reset requests (:class:`~bam_driver.handshake.CoreRequests`), runs
 ``DriverCore.cycle_lists`` with the newest command (watchdog, validation, backend step, velocity,
-tare), then publishes ``/bam/wrench`` (``bam_ft_sensor``) and ``/bam/joint_states`` stamped with
-the cycle time (as CDR bytes: :mod:`bam_msgs_py.convert`), and every
-``actuator_state_decimation``-th cycle ``/bam/actuator_state``. A
+tare), then publishes the samples (:mod:`bam_driver.driver_streams`: ``/bam/wrench``,
+``/bam/joint_states``, every ``actuator_state_decimation``-th cycle ``/bam/actuator_state``). A
 command is taken only through the one-commander rule (:class:`~bam_driver.commander_policy.
 CommanderPolicy`, graph check at 20 Hz, steady clock) and DriverCore's command-stamp gate.
-Diagnostics at 1 Hz (:mod:`bam_driver.driver_status`): loop, state (with the command latency:
-sample published → answering command received, steady clock), guard, commander, can.
+Diagnostics at 1 Hz (:mod:`bam_driver.driver_diagnostics`): loop, state (with the command
+latency: sample published → answering command received, steady clock), guard, commander,
+protections, can.
 
 Parameter ``lockstep``: false (default) runs :class:`bam_msgs_py.rt_loop.RtLoop` in a dedicated
 thread at ``rate_hz`` (stamps: the node clock); true runs simulated time on ``/clock`` scheduled
@@ -42,34 +42,24 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from bam_driver.commander_policy import CommanderPolicy
 from bam_driver.driver_core import DriverCore, SensorFrame
+from bam_driver.driver_diagnostics import driver_diagnostics
 from bam_driver.driver_lifecycle import ManagedDriver
 from bam_driver.driver_params import DriverParams
-from bam_driver.driver_status import can_health, guard_health, state_health
+from bam_driver.driver_streams import SampleStreams
 from bam_driver.handshake import CoreRequests
 from bam_driver.lockstep import CommandSlot, RecorderGate
 from bam_driver.node_settings import DriverNodeSettings, describe, driver_defaults
 from bam_driver.services_node import DriverServices
-from bam_msgs_py.convert import (
-    command_from_cdr,
-    fill_actuator_state,
-    joint_state_cdr,
-    ns_to_stamp,
-    stamp_to_ns,
-    wrench_cdr,
-)
-from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, loop_status, status_label
+from bam_msgs_py.convert import command_from_cdr, stamp_to_ns
 from bam_msgs_py.health import ExecStats
-from bam_msgs_py.names import FT_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.names import ContractError, NodeNames, Topics
 from bam_msgs_py.parameters import ParameterBinding
-from bam_msgs_py.protections import COMPONENT as PROTECTIONS
-from bam_msgs_py.protections import ProtectionLog, protections_health
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS, SWITCH_QOS
+from bam_msgs_py.protections import ProtectionLog
+from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, SWITCH_QOS
 from bam_msgs_py.run_node import clock_ns, run_nodes, startup_of
 from bam_msgs_py.settings import merge
 from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
@@ -115,24 +105,16 @@ class DriverNode(ManagedDriver):
         """The motor command that first cycle applied (N·m; 0 = the safe command)."""
         self.commander = CommanderPolicy(s.expected_commander, namespace=self.get_namespace())
         self.lockstep = s.lockstep
-        self._decim = s.actuator_state_decimation
         self._stop = threading.Event()
         self.slot = CommandSlot(self._stop, notify=self.lockstep)
-        self._published: tuple[int, int] = (-1, 0)  # (sample stamp, steady ns when published)
         self._latency = ExecStats()
         self._now_ns = clock_ns(self.get_clock())
         self.commands_rejected = 0  # /bam/command messages that break the contract
         self.last_error = ""
         self._frame: SensorFrame | None = None
         self._closed = False
-        # wrench and joint state go out as CDR bytes (bam_msgs_py.convert); messages reused
-        self._act = JointState()
-        self._clk = Clock()
-        self._pub_js = self.create_publisher(JointState, Topics.JOINT_STATES, STREAM_PUB_QOS)
-        self._pub_wr = self.create_publisher(WrenchStamped, Topics.WRENCH, STREAM_PUB_QOS)
-        self._pub_act = self.create_publisher(JointState, Topics.ACTUATOR_STATE, STATE_QOS)
-        self._pub_clk = (
-            self.create_publisher(Clock, Topics.CLOCK, SENSOR_QOS) if self.lockstep else None
+        self.streams = SampleStreams(
+            self, decimation=s.actuator_state_decimation, lockstep=self.lockstep
         )
         self.create_subscription(JointState, Topics.COMMAND, self._on_command, SENSOR_QOS, raw=True)
         # A backend whose world follows the dot (the sim backend's simulated operator) hears
@@ -164,37 +146,10 @@ class DriverNode(ManagedDriver):
         self._loop, self.scheduler = self._make_loops()
         self._lock_thread: threading.Thread | None = None
         self._helper = DriverServices(self, self)
-        self._diag = DiagnosticsPublisher(self)
-        name = status_label(self)
-        self._diag.add(self._loop_status, "loop")
-        self._diag.add(lambda: health_status(f"{name}: state", self._state()), "state")
-        self._diag.add(
-            lambda: (
-                None
-                if self.core is None
-                else health_status(f"{name}: guard", guard_health(self.core.guard))
-            ),
-            "guard",
-        )
-        self._diag.add(lambda: health_status(f"{name}: commander", self._commander()), "commander")
         # Read-only settings: a weakened protection lasts the driver's life; said once, loudly.
         self.protections = ProtectionLog(self.get_logger())
         self.protections.update(p.guard.weakenings())
-        self._diag.add(
-            lambda: health_status(
-                f"{name}: {PROTECTIONS}", protections_health(self.protections.active)
-            ),
-            PROTECTIONS,
-        )
-        if s.backend == "can":
-            self._diag.add(
-                lambda: (
-                    None
-                    if self.backend is None
-                    else health_status(f"{name}: can", can_health(self.backend))
-                ),
-                "can",
-            )
+        self._diag = driver_diagnostics(self)
         self.get_logger().info(describe(s, p))
 
     # ------------------------------------------------------------------ command input
@@ -230,7 +185,7 @@ class DriverNode(ManagedDriver):
         if core is None:  # unconfigured: no loop to hand it to
             self.commands_refused_inactive += 1
             return
-        pub_stamp, pub_mono = self._published
+        pub_stamp, pub_mono = self.streams.published
         why = core.admit_command(stamp, pub_stamp)
         if why:
             self._warn_rejected(why)
@@ -284,21 +239,7 @@ class DriverNode(ManagedDriver):
                 self.last_stop_cycles = core.counters["cycles"] - self._mark_cycles
                 self.last_stop_motor_nm = float(r[6][3])
             self._mark_pending = None
-        self._publish(frame, k)
-
-    def _publish(self, frame: SensorFrame, k: int) -> None:
-        stamp = frame.stamp_ns
-        if self._pub_clk is not None:  # lockstep: the sim time first
-            ns_to_stamp(stamp, self._clk.clock)
-            self._pub_clk.publish(self._clk)
-        wrench = wrench_cdr(stamp, FT_FRAME, frame.force, frame.torque)
-        joint_state = joint_state_cdr(stamp, frame.position, frame.velocity)
-        self._published = (stamp, time.monotonic_ns())
-        self._pub_wr.publish(wrench)
-        self._pub_js.publish(joint_state)
-        if k % self._decim == 0:
-            fill_actuator_state(self._act, stamp, frame.currents)
-            self._pub_act.publish(self._act)
+        self.streams.publish(frame, k)
 
     def _rt_cycle(self, k: int, _deadline_ns: int) -> None:
         self._cycle(self._now_ns(), k)
@@ -329,44 +270,11 @@ class DriverNode(ManagedDriver):
         try:
             self.scheduler.run(
                 lambda k, now: self._cycle(now, k),
-                lambda: self._publish(self._frame, 1),  # type: ignore[arg-type]
+                lambda: self.streams.publish(self._frame, 1),  # type: ignore[arg-type]
             )
         except Exception as exc:  # report; the node keeps serving diagnostics
             self.last_error = f"lockstep loop failed: {exc!r}"
             self.get_logger().error(self.last_error)
-
-    # ------------------------------------------------------------------ diagnostics
-    def _loop_status(self) -> Any:
-        name = f"{status_label(self)}: loop"
-        if self.lockstep:
-            return health_status(name, self.scheduler.health())
-        return loop_status(name, self._loop.stats())
-
-    def _state(self) -> Any:
-        frame = self._frame
-        return state_health(
-            self.core,
-            None if frame is None else bool(frame.safe),
-            {
-                "commands_refused_inactive": self.commands_refused_inactive,
-                "lifecycle_since_ns": self.lifecycle_since_ns,
-                "last_stop_cycles": self.last_stop_cycles,
-                "last_stop_motor_nm": self.last_stop_motor_nm,
-                "backend": self._settings.value.backend,
-                "lockstep": self.lockstep,
-                "commands_rejected": self.commands_rejected,
-                "lockstep_timeouts": self.scheduler.timeouts,
-                "lockstep_steps": self.scheduler.steps,
-                **self.commander.counts,
-                "last_error": self.last_error,
-                **self._latency.snapshot("latency"),
-            },
-            lifecycle=self.commanding_state,
-        )
-
-    def _commander(self) -> Any:
-        counts = {} if self.core is None else self.core.command_counts
-        return self.commander.health(counts, self.commands_rejected)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -5,7 +5,9 @@ and the simulated firmware that speaks the same frames.
 - :mod:`.codec` — pack/unpack one frame (actual data length checked, never the dlc);
 - :mod:`.encoders`, :mod:`.ati`, :mod:`.brake_board`, :mod:`.faulhaber` — host-side devices;
 - :mod:`.backend` — :class:`~bam_driver.can.backend.CanBackend` (DriverCore ``Backend``);
-- :mod:`.startup` — start-up configuration (drive by SDO, :mod:`.sdo`; ATI calibration read);
+  :mod:`.buses` — opening the map's buses;
+- :mod:`.startup` — start-up configuration (drive by SDO, :mod:`.sdo`; ATI calibration read),
+  its settings validated in :mod:`.startup_config`;
 - :mod:`.faults` — fault codes and latch; :mod:`.firmware` — simulated firmware, ``sim_firmware``
   (its start-up side: :mod:`.sim_startup`).
 

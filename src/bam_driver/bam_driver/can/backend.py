@@ -42,12 +42,18 @@ Faults (:mod:`bam_driver.can.faults`; thresholds: the map's ``faults`` section, 
 :class:`~bam_driver.can.faults.CanFaultLimits`, ``fault_limits`` / ``limits``): :meth:`faults`
 lists them, :meth:`reset_faults` clears them (and sends a CiA 402 fault reset if the drive is in
 fault). ``counters`` counts frames, unknown ids, error frames, lost sequence numbers.
+
+The buses are opened by :mod:`bam_driver.can.buses`; the start-up's SDO and ATI sequence is
+:mod:`bam_driver.can.startup` (its validated settings: :mod:`bam_driver.can.startup_config`).
+Over 500 lines because :class:`CanBackend` is one cycle over one shared state: ``apply``,
+``read``'s drain, dispatch and lockstep reply wait, the fault latch and the start-up hooks all
+read and write the same per-cycle counters, devices and latch; what stands apart (opening the
+buses, the start-up sequence and its settings) lives in the modules above.
 """
 
 from __future__ import annotations
 
 import contextlib
-import errno
 import logging
 import time
 from collections.abc import Callable, Mapping
@@ -62,6 +68,13 @@ from bam_driver.backends import RawSample
 from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.can.ati import AtiMini45
 from bam_driver.can.brake_board import BrakeBoard
+from bam_driver.can.buses import (
+    CAN_ERR_BUSOFF,
+    BusFactory,
+    default_bus_factory,
+    open_buses,
+    override_bus_factory,
+)
 from bam_driver.can.codec import LengthError
 from bam_driver.can.encoders import EncoderBoard
 from bam_driver.can.faulhaber import FaulhaberDrive
@@ -74,94 +87,13 @@ from bam_driver.can.faults import (
     RateLimitedLog,
 )
 from bam_driver.can.frame_map import CanMap, load_can_map
-from bam_driver.can.startup import (
-    AtiStartupConfig,
-    CanStartupError,
-    MotorStartupConfig,
-    run_startup,
-)
-from bam_msgs_py.names import StartupError
+from bam_driver.can.startup import CanStartupError, run_startup
+from bam_driver.can.startup_config import AtiStartupConfig, MotorStartupConfig
 from bam_msgs_py.settings import build, to_dict
 
-__all__ = [
-    "CAN_ERR_BUSOFF",
-    "BusFactory",
-    "CanBackend",
-    "CanBusError",
-    "default_bus_factory",
-    "expand_channel",
-    "known_interfaces",
-]
+__all__ = ["CanBackend", "from_node_settings"]
 
 log = logging.getLogger("bam_driver.can")
-
-BusFactory = Callable[[str, Mapping[str, Any]], can.BusABC]
-"""``factory(channel_name, bus_kwargs) -> can.BusABC`` (kwargs from the map's ``channels``)."""
-
-CAN_ERR_BUSOFF = 0x040
-"""Linux SocketCAN error class bit "bus off" in an error frame's id (linux/can/error.h)."""
-
-
-_BUS_HINTS = {
-    errno.EAFNOSUPPORT: "no SocketCAN here: this kernel (modprobe can_raw) or network namespace "
-    "(a loopback-only one has no CAN device) cannot open CAN sockets",
-    errno.ENODEV: "no such CAN interface: see `ip -details link show`, bring it up with "
-    "`ip link set can0 up type can bitrate 1000000`",
-    errno.ENETDOWN: "the CAN interface is down: `ip link set can0 up type can bitrate 1000000`",
-    errno.ECONNREFUSED: "nothing listens there (is sim_firmware running, in the same network "
-    "namespace?)",
-}
-
-
-class CanBusError(StartupError):
-    """A CAN channel of the map that cannot be opened (:meth:`CanBackend.from_config`): the
-    channel, its interface and channel string, and why, in one line. The driver cannot start
-    without its buses: no frame, not even the safe one, can reach the device, whose own
-    watchdogs hold it (brake board to 0 A, the drive faulted)."""
-
-    def __init__(self, name: str, kwargs: Mapping[str, Any], exc: BaseException) -> None:
-        code = getattr(exc, "errno", None)
-        reason = " ".join(str(exc).split()) or type(exc).__name__
-        hint = _BUS_HINTS.get(code) if isinstance(code, int) else None
-        where = f"interface {kwargs.get('interface')!s}, channel {kwargs.get('channel')!s}"
-        super().__init__(
-            f"cannot open CAN channel {name} ({where}): {reason}" + (f"; {hint}" if hint else "")
-        )
-        self.channel = name
-
-
-def known_interfaces() -> tuple[str, ...]:
-    """The python-can interface names of this installation (``can.interfaces.VALID_INTERFACES``),
-    sorted: what a ``can_interface`` setting may name."""
-    return tuple(sorted(can.interfaces.VALID_INTERFACES))
-
-
-def default_bus_factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
-    """``can.Bus(**kwargs)`` after :func:`expand_channel`; ``bitrate`` is dropped for
-    ``virtual``/``remote``/``socketcand`` (no bit timing on those)."""
-    kw = expand_channel(kwargs)
-    if kw.get("interface") in ("virtual", "remote", "socketcand"):
-        kw.pop("bitrate", None)
-    return can.Bus(**kw)
-
-
-def expand_channel(kwargs: Mapping[str, Any]) -> dict[str, Any]:
-    """Bus kwargs with a ``socketcand://HOST:PORT/CHANNEL`` channel expanded into python-can's
-    socketcand kwargs (``interface=socketcand, host, port, channel``), so one channel string
-    (the driver's ``can_channel_*`` parameters) can name a socketcand server, e.g.
-    ``sim_firmware --transport socketcand`` on 127.0.0.1. Other channels are left as they are."""
-    kw = dict(kwargs)
-    ch = kw.get("channel")
-    if isinstance(ch, str) and ch.startswith("socketcand://"):
-        from urllib.parse import urlsplit
-
-        url = urlsplit(ch)
-        if not url.hostname or url.port is None or not url.path.strip("/"):
-            raise ValueError(f"channel {ch!r}: expected socketcand://HOST:PORT/CHANNEL")
-        kw.update(
-            interface="socketcand", host=url.hostname, port=url.port, channel=url.path.strip("/")
-        )
-    return kw
 
 
 class CanBackend:
@@ -272,8 +204,9 @@ class CanBackend:
         """Load and validate the frame map (default ``config/can_map.yaml``), open one bus per
         channel with ``bus_factory(name, kwargs)`` (default :func:`default_bus_factory`:
         ``can.Bus(**kwargs)``), and build the backend. The buses are closed by :meth:`close`.
-        A channel that cannot be opened raises :class:`CanBusError` (one line: which channel,
-        its interface and channel, why), after closing the ones already open.
+        A channel that cannot be opened raises :class:`~bam_driver.can.buses.CanBusError` (one
+        line: which channel, its interface and channel, why), after closing the ones already
+        open (:func:`~bam_driver.can.buses.open_buses`).
         ``fault_overrides`` replaces keys of the map's ``faults`` section; ``lockstep`` and
         ``reply_timeout_s`` (s): module docstring; ``startup``: run :meth:`start` on the first
         ``apply`` (default; False only for tests without a device); ``brake_lut``: the driver's
@@ -283,23 +216,9 @@ class CanBackend:
             from dataclasses import replace
 
             cmap = replace(cmap, faults={**cmap.faults, **fault_overrides})
-        factory = bus_factory or default_bus_factory
-        buses: dict[str, can.BusABC] = {}
-        name: str = ""
-        kwargs: Mapping[str, Any] = {}
-        try:
-            for name, spec in cmap.channels.items():
-                kwargs = spec.kwargs
-                buses[name] = factory(name, kwargs)
-        except Exception as exc:  # python-can: OSError, CanError, ImportError, ValueError, ...
-            for b in buses.values():
-                b.shutdown()
-            if isinstance(exc, CanBusError):
-                raise
-            raise CanBusError(name, kwargs, exc) from exc
         return cls(
             cmap,
-            buses,
+            open_buses(cmap, bus_factory or default_bus_factory),
             clock_ns=clock_ns,
             on_advance=on_advance,
             own_buses=True,
@@ -608,24 +527,12 @@ def from_node_settings(settings: Any, log: Callable[[str], None] | None = None) 
     ``socketcand://HOST:PORT/CHANNEL`` channel selects the socketcand interface),
     ``can_stall_cycles`` (0 = the map's), ``lockstep`` and ``can_reply_timeout_s``;
     ``can_ft_bias_free`` sets :attr:`CanBackend.ft_tared`. ``log`` receives one line per bus
-    opened. A bus that cannot be opened raises :class:`CanBusError`."""
-    channels = {"main": settings.can_channel_main, "ft": settings.can_channel_ft}
-
-    def factory(name: str, kwargs: Mapping[str, Any]) -> can.BusABC:
-        kw = dict(kwargs)
-        if settings.can_interface:
-            kw["interface"] = settings.can_interface
-        if channels.get(name):
-            kw["channel"] = channels[name]
-            if kw["channel"].startswith("socketcand://"):
-                kw["interface"] = "socketcand"
-        if log is not None:
-            log(f"CAN channel {name}: {kw}")
-        try:
-            return default_bus_factory(name, kw)
-        except Exception as exc:  # named with the node's overrides, not the map's values
-            raise CanBusError(name, kw, exc) from exc
-
+    opened. A bus that cannot be opened raises :class:`~bam_driver.can.buses.CanBusError`."""
+    factory = override_bus_factory(
+        settings.can_interface,
+        {"main": settings.can_channel_main, "ft": settings.can_channel_ft},
+        log,
+    )
     overrides = {"stall_cycles": settings.can_stall_cycles} if settings.can_stall_cycles else None
     backend = CanBackend.from_config(
         settings.can_map or None,

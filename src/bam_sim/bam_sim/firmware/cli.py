@@ -24,7 +24,7 @@ from typing import Any
 
 import can
 
-from bam_driver.can.backend import default_bus_factory
+from bam_driver.can.buses import default_bus_factory
 from bam_driver.can.frame_map import load_can_map
 from bam_sim.firmware.control import assert_loopback, serve_control
 from bam_sim.firmware.device import SimulatedFirmware

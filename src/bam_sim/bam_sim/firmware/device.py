@@ -46,6 +46,12 @@ Two clocks:
 
 The firmware in its own process (``sim_firmware``): :mod:`bam_sim.firmware.cli`; its JSON control
 channel (status and the injections from another process): :mod:`bam_sim.firmware.control`.
+
+Over 500 lines because :class:`SimulatedFirmware` is one device model over one state: the four
+nodes' frame handling, the two clocks' cycle and the fault injections all act on the same
+outgoing-frame queues, watchdog counters and plant; the parts that stand apart (the drive's
+object dictionary and the ATI calibration: :mod:`bam_sim.firmware.configuration`; the
+transports; the CLI; the control channel) are modules of their own.
 """
 
 from __future__ import annotations
@@ -60,7 +66,7 @@ from typing import Any
 import can
 
 from bam_driver.can.ati import AtiConfig
-from bam_driver.can.backend import CAN_ERR_BUSOFF
+from bam_driver.can.buses import CAN_ERR_BUSOFF
 from bam_driver.can.codec import FrameCodec
 from bam_driver.can.faulhaber import CW_FAULT_RESET, NMT_OPERATIONAL, NMT_PRE_OPERATIONAL, NMT_START
 from bam_driver.can.faulhaber import Cia402State as S
