@@ -44,7 +44,8 @@ Where the figures come from (the most faithful source for each):
   estimator over consecutive 4096-sample windows, so the ratio compares like with like; the
   echo's exact whole-run percentiles are printed too.
 - ``--prio P``: the driver's ``realtime_priority`` (SCHED_FIFO loop thread) and
-  ``BAM_RT_PRIORITY=P-10`` (whole process, see ``bam_msgs_py.run_node``) for every graph process;
+  ``BAM_RT_PRIORITY=P-10`` (whole process, see ``bam_msgs_py.node_process``) for every graph
+  process;
   the baselines get the same (their loop thread at P, the rest at P-10), so ratios stay fair.
 - CPU: user+sys ticks of each process from ``/proc/<pid>/stat`` between the same two snapshots,
   as a percentage of one core (the graph's total leaves the recorder out; it is shown apart).
@@ -138,8 +139,8 @@ def role_echo() -> None:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
+    from bam_msgs_py.node_process import run_nodes
     from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
-    from bam_msgs_py.run_node import run_nodes
 
     class Echo(Node):
         def __init__(self) -> None:
@@ -155,9 +156,9 @@ def role_ping(duration: float, prio: int) -> None:
 
     rclpy, EventsExecutor, SignalHandlerOptions, Future, JointState = _ros_imports()
     from bam_msgs_py.convert import fill_joint_state, ns_to_stamp
+    from bam_msgs_py.node_process import apply_rt_priority_from_env
     from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
     from bam_msgs_py.rt_loop import RtLoop
-    from bam_msgs_py.run_node import apply_rt_priority_from_env
 
     apply_rt_priority_from_env()  # as run_nodes does for the nodes
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)

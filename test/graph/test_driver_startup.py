@@ -3,7 +3,7 @@ cannot be opened (``backend:=can can_interface:=socketcan`` where no SocketCAN e
 session's loopback-only namespace has no CAN device), a map file that does not exist, a refused
 parameter. Nothing is spun and nothing published: with no bus no frame, not even the safe one,
 reaches the device, whose own watchdogs hold it; the process exit tells ``ros2 launch`` or a
-supervisor. The other nodes start the same way (``bam_msgs_py.run_node.run_nodes``)."""
+supervisor. The other nodes start the same way (``bam_msgs_py.node_process.run_nodes``)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ As on the lab PC: the session's workspace (``colcon_ws``: the repository in ``ws
 with ``colcon build``), ``source install/setup.bash``, the real ``ros2`` command line, a current
 folder outside the repository and the workspace. Each command waits for the executable's ready
 line, then SIGINT (Ctrl-C) must end it with exit 0: nodes log ``ready`` after start-up
-(``bam_msgs_py.run_node``), ``sim_firmware`` prints its ``"event": "ready"`` JSON line.
+(``bam_msgs_py.node_process``), ``sim_firmware`` prints its ``"event": "ready"`` JSON line.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from bam_msgs_py.run_node import BackgroundSpinner
+from bam_msgs_py.node_process import BackgroundSpinner
 
 pytestmark = pytest.mark.ros
 

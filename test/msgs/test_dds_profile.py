@@ -1,4 +1,4 @@
-"""The Fast DDS profile every bam node process uses (bam_msgs_py.run_node.use_bam_dds_profile)."""
+"""The Fast DDS profile every bam node process uses (node_process.use_bam_dds_profile)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from bam_msgs_py.config import config_file
-from bam_msgs_py.run_node import DDS_PROFILE_FILE, use_bam_dds_profile
+from bam_msgs_py.node_process import DDS_PROFILE_FILE, use_bam_dds_profile
 
-pytestmark = pytest.mark.ros  # the module imports rclpy (through run_node)
+pytestmark = pytest.mark.ros  # the module imports rclpy (through node_process)
 
 NS = {"d": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 

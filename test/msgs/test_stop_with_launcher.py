@@ -1,4 +1,4 @@
-"""``bam_msgs_py.run_node.stop_with_launcher``: a node process started by bam's launch files
+"""``bam_msgs_py.node_process.stop_with_launcher``: a node process started by bam's launch files
 stops when its parent ends, however it ends (issue #19: ``ros2 launch`` on SIGTERM leaves its
 processes running). The real thing, through ``ros2 launch``: test/labpc/test_ros2_launch.py."""
 
@@ -14,13 +14,13 @@ import textwrap
 import pytest
 from ros_helpers import wait_for
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]  # run_node imports rclpy; other processes
+pytestmark = [pytest.mark.ros, pytest.mark.slow]  # node_process imports rclpy; other processes
 
 CHILD = textwrap.dedent(
     """
     import os, signal, sys, time
     from pathlib import Path
-    from bam_msgs_py.run_node import LAUNCHER_ENV, stop_with_launcher
+    from bam_msgs_py.node_process import LAUNCHER_ENV, stop_with_launcher
     out = Path(sys.argv[1])
     signal.signal(signal.SIGTERM, lambda *_: (out.write_text("SIGTERM"), sys.exit(0)))
     pid = stop_with_launcher(lambda: (out.write_text("stopped at once"), sys.exit(0)))

@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from bam_bringup.composition import compose, split_argv
-from bam_msgs_py.run_node import run_nodes
+from bam_msgs_py.node_process import run_nodes
 
 
 def build_nodes(opts: argparse.Namespace) -> list[Node]:

@@ -23,8 +23,8 @@ from sensor_msgs.msg import JointState
 from bam_msgs_py.convert import ns_to_stamp
 from bam_msgs_py.diagnostics import dict_status
 from bam_msgs_py.names import NodeNames, Topics, label_in, namespace_of, resolve
+from bam_msgs_py.node_process import BackgroundSpinner
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
-from bam_msgs_py.run_node import BackgroundSpinner
 from bam_msgs_py.study_marks import STATUS_NAME as MARK_STATUS
 from bam_msgs_py.study_marks import TrialMark
 

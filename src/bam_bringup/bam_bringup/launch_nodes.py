@@ -5,7 +5,7 @@ executable, the optional recorder, and the description that declares the argumen
 SIGINT (Ctrl-C) to ``ros2 launch`` stops every node (launch sends SIGINT, then SIGTERM). SIGTERM
 or SIGKILL to it would leave them running, orphaned (launch on SIGTERM only cancels itself:
 ros2/launch#666); so each node is told the launch process's pid and asks the kernel for SIGTERM
-when its parent ends (:func:`bam_msgs_py.run_node.stop_with_launcher`): the graph stops as
+when its parent ends (:func:`bam_msgs_py.node_process.stop_with_launcher`): the graph stops as
 cleanly as on Ctrl-C, the driver applying its safe command.
 
 Every node runs in the ``namespace`` argument's namespace (its topics resolve there: bam's names
@@ -39,7 +39,7 @@ from lifecycle_msgs.msg import Transition
 from bam_bringup.launch_args import ARGUMENTS, LaunchSettings, resolve
 from bam_msgs_py.names import Executables, NodeNames, Topics
 from bam_msgs_py.names import resolve as resolve_topic
-from bam_msgs_py.run_node import LAUNCHER_ENV
+from bam_msgs_py.node_process import LAUNCHER_ENV
 
 Action = object  # a launch action or substitution-free entity
 
@@ -47,7 +47,8 @@ Action = object  # a launch action or substitution-free entity
 def node(executable: tuple[str, str], s: LaunchSettings | None = None, **kwargs: object) -> Node:
     """A Node action for one of ``Executables`` (package, executable), its output on screen, in
     the graph's namespace (``s``), stopping when the launch process ends, however it ends
-    (:data:`LAUNCHER_ENV` = this process's pid: :func:`bam_msgs_py.run_node.stop_with_launcher`).
+    (:data:`LAUNCHER_ENV` = this process's pid:
+    :func:`bam_msgs_py.node_process.stop_with_launcher`).
     """
     return Node(
         package=executable[0],

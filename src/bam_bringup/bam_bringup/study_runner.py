@@ -374,7 +374,7 @@ def run_study(study: Study, opts: StudyOptions) -> int:
     progress.save(opts.out)
     procs = ChildProcesses(opts.out)
     if opts.prio > 0:  # inherited by every process the run starts
-        from bam_msgs_py.run_node import RT_PRIORITY_ENV  # rclpy: only for a run
+        from bam_msgs_py.node_process import RT_PRIORITY_ENV  # rclpy: only for a run
 
         os.environ[RT_PRIORITY_ENV] = str(opts.prio - 10)
     stop = threading.Event()

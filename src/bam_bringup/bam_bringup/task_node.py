@@ -36,9 +36,9 @@ from bam_bringup.task_settings import TaskSettings
 from bam_msgs_py.convert import joint_state_from_msg, ns_to_stamp
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, dict_status, health_status, status_label
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.node_process import run_nodes
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, SWITCH_QOS
-from bam_msgs_py.run_node import run_nodes
 from bam_msgs_py.settings import merge, to_dict
 from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
 from bam_msgs_py.target_switch import TargetSwitch

@@ -54,11 +54,11 @@ from bam_control.params import ControllerParams
 from bam_msgs_py.convert import command_cdr, joint_state_from_cdr, wrench_from_cdr
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, status_label
 from bam_msgs_py.names import BASE_FRAME, FT_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.node_process import clock_ns, run_nodes
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.protections import COMPONENT as PROTECTIONS
 from bam_msgs_py.protections import ProtectionLog, protections_health
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
-from bam_msgs_py.run_node import clock_ns, run_nodes
 
 
 class ControllerNode(Node):

@@ -12,6 +12,11 @@ estimates, the masses, gearings and torque clamps — default to the device desc
 ``config/controller.yaml`` does not restate; every other default equals that file (node
 ``bam_controller``, ``ros__parameters``); a test checks both. Field names are the flat ROS
 parameter names of that file.
+
+Over 500 lines because it is the one spec of the controller's ~60 parameters (default, unit,
+range, description: the validation, the ROS descriptors and docs/CONFIG.md all come from it),
+and the cross-field rules that only hold together; the stages that read them are in their own
+modules (docs/CONTROLLER.md).
 """
 
 from __future__ import annotations

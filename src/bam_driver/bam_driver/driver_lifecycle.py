@@ -41,8 +41,8 @@ from bam_driver.driver_core import DriverCore
 from bam_driver.handshake import CoreRequests
 from bam_driver.lockstep import LockstepScheduler
 from bam_msgs_py.names import StartupError
+from bam_msgs_py.node_process import STARTUP_ERRORS
 from bam_msgs_py.rt_loop import RtLoop
-from bam_msgs_py.run_node import STARTUP_ERRORS
 
 __all__ = ["ManagedDriver"]
 

@@ -28,7 +28,7 @@ is gone one cycle later), std_srvs/Trigger, on the helper node
 The lifecycle (a managed node; configure, activate, the software stop, the fault's error path):
 :mod:`bam_driver.driver_lifecycle`.
 
-Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.run_node.run_nodes`, or :meth:`close`): the
+Shutdown (SIGINT/SIGTERM via :func:`bam_msgs_py.node_process.run_nodes`, or :meth:`close`): the
 shutdown transition: stop the loop, apply the safe command (motor 0) to the backend, close it.
 """
 
@@ -57,10 +57,10 @@ from bam_driver.services_node import DriverServices
 from bam_msgs_py.convert import command_from_cdr, stamp_to_ns
 from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import ContractError, NodeNames, Topics
+from bam_msgs_py.node_process import clock_ns, run_nodes, startup_of
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.protections import ProtectionLog
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, SWITCH_QOS
-from bam_msgs_py.run_node import clock_ns, run_nodes, startup_of
 from bam_msgs_py.settings import merge
 from bam_msgs_py.target_switch import STATUS_NAME as SWITCH_STATUS
 from bam_msgs_py.target_switch import TargetSwitch

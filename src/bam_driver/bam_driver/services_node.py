@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from bam_msgs_py.run_node import BackgroundSpinner
+from bam_msgs_py.node_process import BackgroundSpinner
 
 __all__ = ["Answers", "DriverServices"]
 

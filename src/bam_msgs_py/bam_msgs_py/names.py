@@ -21,7 +21,7 @@ class ContractError(ValueError):
 class StartupError(RuntimeError):
     """A node that cannot start: a device or file it needs cannot be opened. The message is one
     line naming what and why; ``node`` names the node (its logger), if known.
-    :func:`bam_msgs_py.run_node.run_nodes` logs it as one ERROR line and exits 2."""
+    :func:`bam_msgs_py.node_process.run_nodes` logs it as one ERROR line and exits 2."""
 
     def __init__(self, message: str, node: str | None = None) -> None:
         super().__init__(message)

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 
 from bam_msgs_py.names import resolve
-from bam_msgs_py.run_node import BackgroundSpinner
+from bam_msgs_py.node_process import BackgroundSpinner
 
 __all__ = ["ParameterCollector"]
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import rclpy
 import rclpy.executors
 
-from bam_msgs_py.run_node import (
+from bam_msgs_py.node_process import (
     BackgroundSpinner,
     quiet_if_orphaned,
     stop_with_launcher,

@@ -13,6 +13,9 @@ the linear-axis friction, section 2.2 the effective mass, section 2.1 the B15 br
 the mass from :mod:`bam_control.paper_tables`. These are the simulated plant's *truth*, kept apart
 from the lab's estimates of its device (``config/device.yaml``, :mod:`bam_msgs_py.device`) even
 where they are equal.
+
+Over 500 lines because it is the one spec of every plant, sensor and operator parameter of
+``config/sim.yaml`` (default, unit, range, description), with their cross-field rules.
 """
 
 from __future__ import annotations

@@ -49,8 +49,8 @@ Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms 
    work_numerical_J ≤ 0 always and the plant can never gain energy.
 
 Layout: the joints' solve is :mod:`bam_sim.joint_friction`, the ledger's type
-:mod:`bam_sim.energy_ledger`; this module (~540 lines) keeps the state, the actuators, the sensors
-and the substep loop together because the loop runs on locals in one method (the 1 kHz batch
+:mod:`bam_sim.energy_ledger`. Over 500 lines because this module keeps the state, the actuators,
+the sensors and the substep loop together: the loop runs on locals in one method (the 1 kHz batch
 path is pure Python; calls per joint and substep cost ~5 % of a step, ``bench/plant_step.py``).
 
 Noise: the linear Coulomb friction magnitude is F_c + w, with w band-limited (first-order low-pass

@@ -31,9 +31,9 @@ from sensor_msgs.msg import JointState
 from bam_msgs_py.convert import joint_state_from_cdr, wrench_cdr
 from bam_msgs_py.diagnostics import DiagnosticsPublisher, health_status, status_label
 from bam_msgs_py.names import BASE_FRAME, ContractError, NodeNames, Topics
+from bam_msgs_py.node_process import clock_ns, run_nodes
 from bam_msgs_py.parameters import ParameterBinding
 from bam_msgs_py.qos import SENSOR_QOS, STREAM_PUB_QOS
-from bam_msgs_py.run_node import clock_ns, run_nodes
 from bam_msgs_py.settings import merge, to_dict
 from bam_virtual_env.params import VeNodeSettings
 from bam_virtual_env.registry import KINDS, make_params, make_ve, ve_defaults
