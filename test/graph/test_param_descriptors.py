@@ -32,11 +32,17 @@ _NUMERIC_ARRAY = {Parameter.Type.DOUBLE_ARRAY, Parameter.Type.INTEGER_ARRAY}
 def describe(ros_context, node: str) -> dict[str, ParameterDescriptor]:
     """Every parameter of ``node`` (list_parameters) with its descriptor (describe_parameters)."""
     listed = ros_context.call(
-        ListParameters, f"/{node}/list_parameters", ListParameters.Request(prefixes=[], depth=0)
+        ListParameters,
+        f"/{node}/list_parameters",
+        ListParameters.Request(prefixes=[], depth=0),
+        resend_s=5.0,
     )
     names = list(listed.result.names)
     resp = ros_context.call(
-        DescribeParameters, f"/{node}/describe_parameters", DescribeParameters.Request(names=names)
+        DescribeParameters,
+        f"/{node}/describe_parameters",
+        DescribeParameters.Request(names=names),
+        resend_s=5.0,
     )
     return dict(zip(names, resp.descriptors, strict=True))
 
@@ -93,7 +99,10 @@ def test_kc_range_published_and_enforced(launch, ros_context):
     proc.wait_for_output("ready")
     node = "bam_controller"
     resp = ros_context.call(
-        DescribeParameters, f"/{node}/describe_parameters", DescribeParameters.Request(names=["kc"])
+        DescribeParameters,
+        f"/{node}/describe_parameters",
+        DescribeParameters.Request(names=["kc"]),
+        resend_s=5.0,
     )
     [d] = resp.descriptors
     print(f"describe {node} kc: {d}")  # shown with -s; the report quotes it

@@ -356,14 +356,36 @@ class RosTestContext:
         wait_for(lambda: name in self.node.get_node_names(), timeout, what=f"node {name}")
 
     def call(
-        self, srv_type: type, service: str, request: Any, timeout: float = DEFAULT_TIMEOUT
+        self,
+        srv_type: type,
+        service: str,
+        request: Any,
+        timeout: float = DEFAULT_TIMEOUT,
+        resend_s: float | None = None,
     ) -> Any:
-        """Call a service and wait for the response (the executor thread does the spinning)."""
+        """Call a service and wait for the response (the executor thread does the spinning).
+
+        ``resend_s``, for a read-only service only: the request is sent again when no response
+        came within that time. Fast DDS drops a response that the server sends before it has
+        matched the client's response reader ("failed to send response (timeout)" in the
+        server's log), although the client already sees the service as ready; on a loaded host
+        that window is long enough to lose the one request.
+        """
         client = self.node.create_client(srv_type, service)
         try:
             wait_for(client.service_is_ready, timeout, 0.05, f"service {service}")
+            deadline = time.monotonic() + timeout
             future = client.call_async(request)
-            wait_for(future.done, timeout, 0.01, f"response of {service}")
+            while resend_s is not None and time.monotonic() < deadline - resend_s:
+                resend_at = time.monotonic() + resend_s
+                while not future.done() and time.monotonic() < resend_at:
+                    time.sleep(0.01)
+                if future.done():
+                    break
+                future = client.call_async(request)
+            wait_for(
+                future.done, max(deadline - time.monotonic(), 0.0), 0.01, f"response of {service}"
+            )
             if future.exception() is not None:
                 raise future.exception()
             return future.result()
@@ -378,7 +400,7 @@ class RosTestContext:
         from rclpy.parameter import parameter_value_to_python
 
         req = GetParameters.Request(names=list(names))
-        resp = self.call(GetParameters, f"/{node_name}/get_parameters", req, timeout)
+        resp = self.call(GetParameters, f"/{node_name}/get_parameters", req, timeout, resend_s=5.0)
         return {n: parameter_value_to_python(v) for n, v in zip(names, resp.values, strict=True)}
 
     def set_parameters(
