@@ -11,6 +11,8 @@ on a loaded host): CPU µs per trial-period and the agreement with today's numbe
 4. (b) vectorised plant substep + paper law at N = 1, 8, 15, 120, 1000 trials, per trial-period.
 """
 
+# ruff: noqa: E501, B023  (prototype: long table lines; lambdas called in their loop turn)
+
 from __future__ import annotations
 
 import argparse
@@ -27,15 +29,16 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import compiled_controller  # noqa: E402
-import compiled_plant  # noqa: E402
-import vector_engine  # noqa: E402
-from bam_control.band_modifiers import gain_table  # noqa: E402
-from bam_control.interaction_controller import InteractionController  # noqa: E402
-from bam_control.params import ControllerParams  # noqa: E402
-from bam_experiments import closed_loop  # noqa: E402
-from bam_experiments.protocols import _trial_sim, _trial_ve, load_config  # noqa: E402
-from bam_sim.backend import SimBackend  # noqa: E402
+import compiled_controller
+import compiled_plant
+import vector_engine
+
+from bam_control.band_modifiers import gain_table
+from bam_control.interaction_controller import InteractionController
+from bam_control.params import ControllerParams
+from bam_experiments import closed_loop
+from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
+from bam_sim.backend import SimBackend
 
 
 def cpu(fn: Any, repeats: int = 3) -> float:
@@ -68,7 +71,9 @@ class Recorder:
                 step = plant.step
 
                 def recorded(dt: float, cmd: Any, fh: Any) -> None:
-                    rec.steps.append((dt, list(cmd) if type(cmd) is list else np.array(cmd).tolist(), tuple(fh)))
+                    rec.steps.append(
+                        (dt, list(cmd) if type(cmd) is list else np.array(cmd).tolist(), tuple(fh))
+                    )
                     step(dt, cmd, fh)
 
                 plant.step = recorded
@@ -100,7 +105,7 @@ def plant_state(p: Any) -> list[float]:
             e.work_brakes_J, e.work_friction_J, e.work_hand_J, e.work_numerical_J]  # fmt: skip
 
 
-def main() -> None:  # noqa: PLR0915
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--json", type=Path, default=None)
@@ -113,7 +118,9 @@ def main() -> None:  # noqa: PLR0915
 
     def loop(params: ControllerParams, kernel: Any = None) -> Any:
         with Recorder(kernel):
-            return closed_loop.run_closed_loop(sim, args.seconds, 0, ve=ve, controller=InteractionController(params))
+            return closed_loop.run_closed_loop(
+                sim, args.seconds, 0, ve=ve, controller=InteractionController(params)
+            )
 
     # 1. today's closed loop, and recordings
     default, paper = ControllerParams(mode="on"), ControllerParams.paper()
@@ -130,10 +137,16 @@ def main() -> None:  # noqa: PLR0915
 
     InteractionController.step_lists = spy  # type: ignore[method-assign]
     with rec:
-        ref_trace = closed_loop.run_closed_loop(sim, args.seconds, 0, ve=ve, controller=InteractionController(paper))
+        ref_trace = closed_loop.run_closed_loop(
+            sim, args.seconds, 0, ve=ve, controller=InteractionController(paper)
+        )
     InteractionController.step_lists = orig  # type: ignore[method-assign]
-    print(f"closed loop today, default 'on': {t_loop * 1e6:8.2f} µs/period ({1e-3 / t_loop:.1f}x rt)")
-    print(f"closed loop today, paper law    : {t_loop_paper * 1e6:8.2f} µs/period ({1e-3 / t_loop_paper:.1f}x rt)")
+    print(
+        f"closed loop today, default 'on': {t_loop * 1e6:8.2f} µs/period ({1e-3 / t_loop:.1f}x rt)"
+    )
+    print(
+        f"closed loop today, paper law    : {t_loop_paper * 1e6:8.2f} µs/period ({1e-3 / t_loop_paper:.1f}x rt)"
+    )
     fig["loop_default_us"], fig["loop_paper_us"] = t_loop * 1e6, t_loop_paper * 1e6
 
     # 2. plant alone
@@ -148,7 +161,9 @@ def main() -> None:  # noqa: PLR0915
             if keep is not None:
                 keep.append(plant_state(p))
 
-    compiled_plant.substeps(2, 5e-4, np.zeros(23), np.ones(38), 0.0, 0.0, 0.0, 0.0, np.zeros(64), 0.5, 0.5, 0.5)
+    compiled_plant.substeps(
+        2, 5e-4, np.zeros(23), np.ones(38), 0.0, 0.0, 0.0, 0.0, np.zeros(64), 0.5, 0.5, 0.5
+    )
     t_plant = cpu(replay) / n
     t_plant_nb = cpu(lambda: replay(compiled_plant.substeps)) / n
     t_plant_py = cpu(lambda: replay(compiled_plant.substeps_py), 1) / n
@@ -160,17 +175,24 @@ def main() -> None:  # noqa: PLR0915
     replay(compiled_plant.substeps_py, py_states)
     same_nb = ref_states == nb_states
     same_py = ref_states == py_states
-    sub_share = 1.0 - t_plant_nb / t_plant  # lower bound of the substeps' share of step()
-    print(f"plant.step today                : {t_plant * 1e6:8.2f} µs/period ({100 * t_plant / t_loop_paper:.0f} % of the paper loop)")
-    print(f"plant.step (a) numba substeps   : {t_plant_nb * 1e6:8.2f} µs/period, states {'identical' if same_nb else 'DIFFER'}")
-    print(f"plant.step (a) fallback (py)    : {t_plant_py * 1e6:8.2f} µs/period, states {'identical' if same_py else 'DIFFER'}")
+    print(
+        f"plant.step today                : {t_plant * 1e6:8.2f} µs/period ({100 * t_plant / t_loop_paper:.0f} % of the paper loop)"
+    )
+    print(
+        f"plant.step (a) numba substeps   : {t_plant_nb * 1e6:8.2f} µs/period, states {'identical' if same_nb else 'DIFFER'}"
+    )
+    print(
+        f"plant.step (a) fallback (py)    : {t_plant_py * 1e6:8.2f} µs/period, states {'identical' if same_py else 'DIFFER'}"
+    )
     fig.update(plant_us=t_plant * 1e6, plant_numba_us=t_plant_nb * 1e6, plant_fallback_us=t_plant_py * 1e6,
                plant_numba_identical=same_nb, plant_fallback_identical=same_py)  # fmt: skip
     tr_nb = loop(paper, compiled_plant.substeps)
     ident = trace_diff(ref_trace, tr_nb)
     t_loop_nb = cpu(lambda: loop(paper, compiled_plant.substeps)) / n
     t_loop_nb_def = cpu(lambda: loop(default, compiled_plant.substeps)) / n
-    print(f"closed loop, (a) numba plant    : {t_loop_nb * 1e6:8.2f} µs/period (paper law), trace {ident}")
+    print(
+        f"closed loop, (a) numba plant    : {t_loop_nb * 1e6:8.2f} µs/period (paper law), trace {ident}"
+    )
     print(f"closed loop, (a) numba plant    : {t_loop_nb_def * 1e6:8.2f} µs/period (default 'on')")
     fig.update(loop_numba_plant_paper_us=t_loop_nb * 1e6, loop_numba_plant_default_us=t_loop_nb_def * 1e6,
                loop_numba_plant_trace=ident)  # fmt: skip
@@ -199,8 +221,12 @@ def main() -> None:  # noqa: PLR0915
     ctl_kernel(False, got_py)
     want = [o for _, o in ctl_rec]
     c_same_nb, c_same_py = want == got_nb, want == got_py
-    print(f"controller today (paper law)    : {t_ctl * 1e6:8.2f} µs/period ({100 * t_ctl / t_loop_paper:.0f} % of the paper loop)")
-    print(f"controller (a) numba            : {t_ctl_nb * 1e6:8.2f} µs/period, actuator {'identical' if c_same_nb else 'DIFFERS'}; fallback {'identical' if c_same_py else 'DIFFERS'}")
+    print(
+        f"controller today (paper law)    : {t_ctl * 1e6:8.2f} µs/period ({100 * t_ctl / t_loop_paper:.0f} % of the paper loop)"
+    )
+    print(
+        f"controller (a) numba            : {t_ctl_nb * 1e6:8.2f} µs/period, actuator {'identical' if c_same_nb else 'DIFFERS'}; fallback {'identical' if c_same_py else 'DIFFERS'}"
+    )
     fig.update(ctl_us=t_ctl * 1e6, ctl_numba_us=t_ctl_nb * 1e6, ctl_numba_identical=c_same_nb,
                ctl_fallback_identical=c_same_py)  # fmt: skip
 
@@ -250,10 +276,14 @@ def main() -> None:  # noqa: PLR0915
         cmds = np.array([c for _, c, _ in steps])
         fhs = np.array([f for _, _, f in steps])
         tgs = np.array(seq_targets)
-        ctl_in = [(a[0], *(np.array(x, dtype=float)[:, None] * one for x in a[1:])) for a, _ in ctl_rec]
+        ctl_in = [
+            (a[0], *(np.array(x, dtype=float)[:, None] * one for x in a[1:])) for a, _ in ctl_rec
+        ]
         states: list[Any] = []
 
-        def run_vec(keep: bool = False, N: int = N, C: Any = C, G: Any = G, ctl_in: Any = ctl_in) -> None:
+        def run_vec(
+            keep: bool = False, N: int = N, C: Any = C, G: Any = G, ctl_in: Any = ctl_in
+        ) -> None:
             one = np.ones(N)
             S = {k: v * one for k, v in zip(
                 ("th", "ph", "r", "vth", "vph", "vr"), (*p0._q, *p0._v), strict=True)}  # fmt: skip
@@ -283,7 +313,10 @@ def main() -> None:  # noqa: PLR0915
         rows.append((N, t, exact, rel))
         print(f"(b) vectorised N={N:5d}          : {t * 1e6:8.2f} µs/trial-period (plant+paper law; today {1e6 * (t_plant + t_ctl):.2f}), "
               f"trial 0 {'identical' if exact else f'max rel. error {rel:.2e}'}")  # fmt: skip
-    fig["vector"] = [{"N": N, "us_per_trial_period": t * 1e6, "identical": e, "max_rel_error": r} for N, t, e, r in rows]
+    fig["vector"] = [
+        {"N": N, "us_per_trial_period": t * 1e6, "identical": e, "max_rel_error": r}
+        for N, t, e, r in rows
+    ]
     fig["today_plant_plus_ctl_us"] = 1e6 * (t_plant + t_ctl)
     if args.json is not None:
         args.json.write_text(json.dumps(fig, indent=1) + "\n", encoding="utf-8")

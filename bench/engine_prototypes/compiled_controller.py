@@ -53,7 +53,7 @@ def _make_kernel(jit: bool) -> Any:
     at = compile_with(kinematics._at, jit)
     cos, sin, tanh = math.cos, math.sin, math.tanh
 
-    def law(dt, q, qd, fu, fve, gains, k, state, out):  # noqa: PLR0913
+    def law(dt, q, qd, fu, fve, gains, k, state, out):
         """state: I(3), S(3); out: actuator(4), u(3), free(3), motor_mode, f_comp."""
         th, ph, r = q[0], q[1], q[2]
         ct, st, cp, sp = cos(th), sin(th), cos(ph), sin(ph)
@@ -92,7 +92,7 @@ def _make_kernel(jit: bool) -> Any:
             b2 = tb if tb < blim else blim
             motor = 0.0
             mm = 0.0
-        l0, l1, l2 = k[12], k[13], k[14]
+        l0, l1 = k[12], k[13]
         b0 = k[15] * abs(ua[0]) / 1.0
         b0 = l0 if l0 < b0 else b0
         b1 = k[16] * abs(ua[1]) / 1.0
@@ -135,5 +135,7 @@ class PaperLaw:
     def step(self, dt: float, q: Any, qd: Any, fu: Any, fve: Any) -> list[float]:
         """One period from lists of floats; returns the actuator command (4,) as a list."""
         self._q[:], self._qd[:], self._fu[:], self._fve[:] = q, qd, fu, fve
-        self._law(dt, self._q, self._qd, self._fu, self._fve, self.gains, self.k, self.state, self.out)
+        self._law(
+            dt, self._q, self._qd, self._fu, self._fve, self.gains, self.k, self.state, self.out
+        )
         return self.out[:4].tolist()

@@ -22,6 +22,7 @@ import math
 from typing import Any
 
 import numpy as np
+from compiled_controller import compile_with
 
 from bam_control.kinematics import _at
 from bam_sim.joint_friction import (
@@ -30,7 +31,6 @@ from bam_sim.joint_friction import (
     solve_linear_joint,
     solve_revolute_joint,
 )
-from compiled_controller import compile_with
 
 try:
     import numba
@@ -59,15 +59,33 @@ def _make_kernel(jit: bool) -> Any:
     slj = _jit(solve_linear_joint, jit, linear_karnopp=lk)
     cos, sin, sqrt = math.cos, math.sin, math.sqrt
 
-    def substeps(n, h, st, c, fx, fy, fz, tau_cmd, xi, noise_a, noise_b, brake_lag):  # noqa: PLR0913, PLR0915
+    def substeps(n, h, st, c, fx, fy, fz, tau_cmd, xi, noise_a, noise_b, brake_lag):
         th, ph, r, vth, vph, vr = st[0], st[1], st[2], st[3], st[4], st[5]
         motor_tau, lv0, lv1, lv2, w = st[6], st[7], st[8], st[9], st[10]
         w_brakes, w_friction, w_motor, w_gravity = st[11], st[12], st[13], st[14]
         w_balance, w_hand, w_stops, w_num = st[15], st[16], st[17], st[18]
         m_grip, kb0, kb1, kb2, fc0, fc1, fc_lin = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
-        b0, b1, b2, lo0, lo1, lo2, hi0, hi1, hi2 = c[7], c[8], c[9], c[10], c[11], c[12], c[13], c[14], c[15]
+        b0, b1, b2, lo0, lo1, lo2, hi0, hi1, hi2 = (
+            c[7],
+            c[8],
+            c[9],
+            c[10],
+            c[11],
+            c[12],
+            c[13],
+            c[14],
+            c[15],
+        )
         k0, k1, k2, d0, d1, d2 = c[16], c[17], c[18], c[19], c[20], c[21]
-        mg, gmu0, gmu1, kappa, km, half_alpha, static_ratio = c[22], c[23], c[24], c[25], c[26], c[27], c[28]
+        mg, gmu0, gmu1, kappa, km, half_alpha, static_ratio = (
+            c[22],
+            c[23],
+            c[24],
+            c[25],
+            c[26],
+            c[27],
+            c[28],
+        )
         motor_alpha, drag = c[29], c[30]
         tg0, tg1, tg2 = c[31], c[32], c[33]
         i0, i1, i2, i3 = c[34], c[35], c[36], c[37]

@@ -7,6 +7,8 @@ cProfile inflates every Python call by a similar amount, so the shares (not the 
 this reports; the engines' benchmark (compare_engines.py) measures the real costs.
 """
 
+# ruff: noqa: E501  (prototype: long table lines; lambdas called in their loop turn)
+
 from __future__ import annotations
 
 import argparse
@@ -19,11 +21,17 @@ from bam_experiments.closed_loop import run_closed_loop
 from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
 
 GROUPS = (  # first match on the file path wins
-    ("plant substeps (bam_sim.plant._substeps, joint_friction, noise)", ("joint_friction", "noise.py")),
-    ("plant step (checks, brake hysteresis/curve, sensors)", ("bam_sim/plant", "brake.py", "sensors.py")),
+    (
+        "plant substeps (bam_sim.plant._substeps, joint_friction, noise)",
+        ("joint_friction", "noise.py"),
+    ),
+    (
+        "plant step (checks, brake hysteresis/curve, sensors)",
+        ("bam_sim/plant", "brake.py", "sensors.py"),
+    ),
     ("operator (bam_sim.operator, backend)", ("operator.py", "backend.py")),
     ("driver core (estimator, guard, gate)", ("bam_driver/",)),
-    ("controller (interaction_controller + stages)", ("bam_control/", )),
+    ("controller (interaction_controller + stages)", ("bam_control/",)),
     ("VE (bam_virtual_env)", ("bam_virtual_env",)),
     ("closed loop itself + recording", ("closed_loop.py",)),
 )
@@ -38,7 +46,13 @@ def main() -> None:
         sim, ve = _trial_sim(cfg, exp, axis), _trial_ve(cfg, exp, axis)
         prof = cProfile.Profile()
         prof.enable()
-        run_closed_loop(sim, args.seconds, 0, ve=ve, controller=InteractionController(ControllerParams(mode="on")))
+        run_closed_loop(
+            sim,
+            args.seconds,
+            0,
+            ve=ve,
+            controller=InteractionController(ControllerParams(mode="on")),
+        )
         prof.disable()
         stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
         shares: dict[str, float] = {}
@@ -47,7 +61,11 @@ def main() -> None:
             total += tt
             name = "other (numpy, builtins)"
             for label, keys in GROUPS:
-                if label.startswith("plant substeps") and path.endswith("bam_sim/plant.py") and func == "_substeps":
+                if (
+                    label.startswith("plant substeps")
+                    and path.endswith("bam_sim/plant.py")
+                    and func == "_substeps"
+                ):
                     name = label
                     break
                 if any(k in path for k in keys):

@@ -13,6 +13,8 @@ solves (joint_friction's four functions), ``force_tracking.track`` and ``add_unw
 switch (9), the energy cap. Trials that end early would be masked out (not prototyped).
 """
 
+# ruff: noqa: E501, B023, E741  (prototype: long table lines; lambdas called in their loop turn)
+
 from __future__ import annotations
 
 from typing import Any
@@ -21,7 +23,7 @@ import numpy as np
 
 from bam_control.force_tracking import paper_band
 from bam_control.friction import linear_axis_total
-from bam_control.kinematics import jt_a_times, jt_times, joint_inertias, trig
+from bam_control.kinematics import joint_inertias, jt_a_times, jt_times, trig
 from bam_sim.joint_friction import STICK_VELOCITY_MPS
 
 A = Any  # an (N,) float64 array
@@ -100,7 +102,11 @@ def plant_substeps(n: int, h: float, S: dict[str, A], C: dict[str, A], u: dict[s
         lv0 = lv0 + (tg0 - lv0) * lag
         lv1 = lv1 + (tg1 - lv1) * lag
         lv2 = lv2 + (tg2 - lv2) * lag
-        brake0, brake1, brake2 = (drag + lv0) / C["kb0"], (drag + lv1) / C["kb1"], (drag + lv2) / C["kb2"]
+        brake0, brake1, brake2 = (
+            (drag + lv0) / C["kb0"],
+            (drag + lv1) / C["kb1"],
+            (drag + lv2) / C["kb2"],
+        )
         w = na * w + nb * xi[s]
         coulomb_lin = np.maximum(C["fc_lin"] + w, 0.0)
         hand0, hand1, hand2 = jt_times(th, ph, r, fx, fy, fz, cs)
@@ -186,7 +192,9 @@ def _unwind(target: A, other: A, inc: A) -> tuple[A, A]:
     return W(opp & small, target, target + inc2), W(opp, W(small, other + inc, 0.0), other)
 
 
-def _track(u: A, f: A, e: A, I: A, S: A, kp_ki: A, kis: A, lower: A, upper: A, dt: float) -> tuple[A, A, A]:
+def _track(
+    u: A, f: A, e: A, I: A, S: A, kp_ki: A, kis: A, lower: A, upper: A, dt: float
+) -> tuple[A, A, A]:
     """force_tracking.track over arrays."""
     inc_i = kp_ki * e * dt
     nz = f != 0.0
@@ -226,7 +234,9 @@ def paper_law(dt: float, q: A, qd: A, fu: A, fve: A, g: dict[str, A], st: dict[s
         u = f + g["kp"][j] * e + st["I"][j] + st["S"][j]
         free = u * tu[j] >= g["threshold"]
         lower, upper = paper_band(np.abs(f), g["eta"][j])
-        a, i_new, s_new = _track(u, f, e, st["I"][j], st["S"][j], g["kp_ki"][j], g["kis"][j], lower, upper, dt)
+        a, i_new, s_new = _track(
+            u, f, e, st["I"][j], st["S"][j], g["kp_ki"][j], g["kis"][j], lower, upper, dt
+        )
         ua.append(W(free, 0.0, a))
         st["I"][j] = W(free, 0.0, i_new)
         st["S"][j] = W(free, 0.0, s_new)
