@@ -43,12 +43,19 @@ from bam_sim.backend import SimBackend
 
 def cpu(fn: Any, repeats: int = 3) -> float:
     """Best CPU seconds of ``repeats`` calls."""
-    best = math.inf
+    return cpu_many({"": fn}, repeats)[""]
+
+
+def cpu_many(fns: dict[str, Any], repeats: int = 3) -> dict[str, float]:
+    """Best CPU seconds of each of ``fns`` over ``repeats`` rounds, the calls interleaved (a
+    round calls each once), so that a change of the host's load hits all of them alike."""
+    best = dict.fromkeys(fns, math.inf)
     for _ in range(repeats):
-        c0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - c0)
-    return max(best, 1e-9)
+        for name, fn in fns.items():
+            c0 = time.process_time()
+            fn()
+            best[name] = min(best[name], time.process_time() - c0)
+    return {k: max(v, 1e-9) for k, v in best.items()}
 
 
 class Recorder:
@@ -108,6 +115,7 @@ def plant_state(p: Any) -> list[float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
     cfg = load_config()
@@ -117,6 +125,10 @@ def main() -> None:
     fig: dict[str, Any] = {"seconds": args.seconds, "case": f"{exp} {axis}"}
 
     def loop(params: ControllerParams, kernel: Any = None) -> Any:
+        if kernel is None:  # today's engine, unpatched
+            return closed_loop.run_closed_loop(
+                sim, args.seconds, 0, ve=ve, controller=InteractionController(params)
+            )
         with Recorder(kernel):
             return closed_loop.run_closed_loop(
                 sim, args.seconds, 0, ve=ve, controller=InteractionController(params)
@@ -124,8 +136,18 @@ def main() -> None:
 
     # 1. today's closed loop, and recordings
     default, paper = ControllerParams(mode="on"), ControllerParams.paper()
-    t_loop = cpu(lambda: loop(default)) / n
-    t_loop_paper = cpu(lambda: loop(paper)) / n
+    loop(paper, compiled_plant.substeps)  # compile outside the timing
+    tl = cpu_many(
+        {
+            "default": lambda: loop(default),
+            "paper": lambda: loop(paper),
+            "nb_paper": lambda: loop(paper, compiled_plant.substeps),
+            "nb_default": lambda: loop(default, compiled_plant.substeps),
+        },
+        args.repeats,
+    )
+    t_loop, t_loop_paper = tl["default"] / n, tl["paper"] / n
+    t_loop_nb, t_loop_nb_def = tl["nb_paper"] / n, tl["nb_default"] / n
     rec = Recorder()
     ctl_rec: list[Any] = []
     orig = InteractionController.step_lists
@@ -164,8 +186,8 @@ def main() -> None:
     compiled_plant.substeps(
         2, 5e-4, np.zeros(23), np.ones(38), 0.0, 0.0, 0.0, 0.0, np.zeros(64), 0.5, 0.5, 0.5
     )
-    t_plant = cpu(replay) / n
-    t_plant_nb = cpu(lambda: replay(compiled_plant.substeps)) / n
+    tp = cpu_many({"today": replay, "nb": lambda: replay(compiled_plant.substeps)}, args.repeats)
+    t_plant, t_plant_nb = tp["today"] / n, tp["nb"] / n
     t_plant_py = cpu(lambda: replay(compiled_plant.substeps_py), 1) / n
     ref_states: list[Any] = []
     nb_states: list[Any] = []
@@ -188,8 +210,6 @@ def main() -> None:
                plant_numba_identical=same_nb, plant_fallback_identical=same_py)  # fmt: skip
     tr_nb = loop(paper, compiled_plant.substeps)
     ident = trace_diff(ref_trace, tr_nb)
-    t_loop_nb = cpu(lambda: loop(paper, compiled_plant.substeps)) / n
-    t_loop_nb_def = cpu(lambda: loop(default, compiled_plant.substeps)) / n
     print(
         f"closed loop, (a) numba plant    : {t_loop_nb * 1e6:8.2f} µs/period (paper law), trace {ident}"
     )
@@ -213,19 +233,37 @@ def main() -> None:
             if keep is not None:
                 keep.append(out)
 
-    t_ctl = cpu(ctl_today) / n
-    t_ctl_nb = cpu(lambda: ctl_kernel(True)) / n
+    tc = cpu_many({"today": ctl_today, "nb": lambda: ctl_kernel(True)}, args.repeats)
+    t_ctl, t_ctl_nb = tc["today"] / n, tc["nb"] / n
     got_nb: list[Any] = []
     got_py: list[Any] = []
     ctl_kernel(True, got_nb)
     ctl_kernel(False, got_py)
     want = [o for _, o in ctl_rec]
     c_same_nb, c_same_py = want == got_nb, want == got_py
+    law_c = compiled_controller.PaperLaw(paper)
+    arr = [np.array([a[i] for a, _ in ctl_rec], dtype=float) for i in range(5)]
+    acts = np.zeros((n, 4))
+
+    def ctl_compiled() -> None:
+        compiled_controller.replay(
+            compiled_controller.kernel(True), n, arr[0], arr[1], arr[2], arr[3], arr[4],
+            law_c.gains, law_c.k, np.zeros(6), np.zeros(12), acts,
+        )  # fmt: skip
+
+    ctl_compiled()
+    t_ctl_loop = cpu(ctl_compiled, args.repeats) / n
+    same_ctl_loop = acts.tolist() == want
+    fig.update(ctl_numba_loop_us=t_ctl_loop * 1e6, ctl_numba_loop_identical=same_ctl_loop)
     print(
         f"controller today (paper law)    : {t_ctl * 1e6:8.2f} µs/period ({100 * t_ctl / t_loop_paper:.0f} % of the paper loop)"
     )
     print(
         f"controller (a) numba            : {t_ctl_nb * 1e6:8.2f} µs/period, actuator {'identical' if c_same_nb else 'DIFFERS'}; fallback {'identical' if c_same_py else 'DIFFERS'}"
+    )
+    print(
+        f"controller (a) numba, period loop compiled too: {t_ctl_loop * 1e6:8.3f} µs/period "
+        f"(arithmetic only), actuator {'identical' if same_ctl_loop else 'DIFFERS'}"
     )
     fig.update(ctl_us=t_ctl * 1e6, ctl_numba_us=t_ctl_nb * 1e6, ctl_numba_identical=c_same_nb,
                ctl_fallback_identical=c_same_py)  # fmt: skip
@@ -251,6 +289,32 @@ def main() -> None:
     b_n = p0._noise.std * math.sqrt(1.0 - a_n * a_n)
     lims = p0.params.motor.torque_limit_Nm
     gt = gain_table(paper)
+    cmds = np.array([c for _, c, _ in steps])
+    fhs = np.array([f for _, _, f in steps])
+    tgs = np.array(seq_targets)
+    taus = np.clip(cmds[:, 3], -lims, lims)
+
+    # (a) with the period loop compiled too: the plant's arithmetic alone, no crossing per period
+    st0, c0 = compiled_plant.pack(p0)
+    te = p0.params.motor.electrical_time_constant_s
+    c0[29] = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
+    lag = p0._brakes.lag_factor(h)
+    out = np.zeros((n, 23))
+
+    def replay_compiled() -> None:
+        compiled_plant.replay(
+            n, nsub, h, st0.copy(), c0.copy(), fhs, taus, tgs, xi_all, a_n, b_n, lag, out
+        )
+
+    replay_compiled()
+    t_rep = cpu(replay_compiled, args.repeats) / n
+    cols = [*range(11), 11, 12, 16, 18]
+    same_rep = bool(np.array_equal(out[:, cols], np.array(ref_states)))
+    print(
+        f"plant substeps, (a) numba, period loop compiled too: {t_rep * 1e6:8.3f} µs/period "
+        f"(arithmetic only; today's step {t_plant * 1e6:.2f}), states {'identical' if same_rep else 'DIFFER'}"
+    )
+    fig.update(plant_numba_loop_us=t_rep * 1e6, plant_numba_loop_identical=same_rep)
     rows = []
     for N in (1, 8, 15, 120, 1000):
         one = np.ones(N)
@@ -273,9 +337,6 @@ def main() -> None:
              "mlim": paper.motor_torque_limit_nm * one, "blim": paper.brake_torque_limit_nm[2] * one,
              "kb_yaw": paper.kb_yaw * one, "kb_pitch": paper.kb_pitch * one,
              "l0": paper.brake_torque_limit_nm[0] * one, "l1": paper.brake_torque_limit_nm[1] * one}  # fmt: skip
-        cmds = np.array([c for _, c, _ in steps])
-        fhs = np.array([f for _, _, f in steps])
-        tgs = np.array(seq_targets)
         ctl_in = [
             (a[0], *(np.array(x, dtype=float)[:, None] * one for x in a[1:])) for a, _ in ctl_rec
         ]
@@ -309,13 +370,20 @@ def main() -> None:
         scale = np.maximum(np.abs(ref).max(axis=0), 1e-300)
         rel = float(np.max(np.abs(got - ref) / scale))
         exact = bool(np.array_equal(got, ref))
-        t = cpu(run_vec, 1 if N >= 120 else 2) / (n * N)
-        rows.append((N, t, exact, rel))
-        print(f"(b) vectorised N={N:5d}          : {t * 1e6:8.2f} µs/trial-period (plant+paper law; today {1e6 * (t_plant + t_ctl):.2f}), "
+        tv = cpu_many({"vec": run_vec, "today": lambda: (replay(), ctl_today())}, 2)
+        t, t_today = tv["vec"] / (n * N), tv["today"] / n
+        rows.append((N, t, exact, rel, t_today))
+        print(f"(b) vectorised N={N:5d}          : {t * 1e6:8.2f} µs/trial-period (plant+paper law; today {1e6 * t_today:.2f}: x{t_today / t:.2f}), "
               f"trial 0 {'identical' if exact else f'max rel. error {rel:.2e}'}")  # fmt: skip
     fig["vector"] = [
-        {"N": N, "us_per_trial_period": t * 1e6, "identical": e, "max_rel_error": r}
-        for N, t, e, r in rows
+        {
+            "N": N,
+            "us_per_trial_period": t * 1e6,
+            "today_us": td * 1e6,
+            "identical": e,
+            "max_rel_error": r,
+        }
+        for N, t, e, r, td in rows
     ]
     fig["today_plant_plus_ctl_us"] = 1e6 * (t_plant + t_ctl)
     if args.json is not None:

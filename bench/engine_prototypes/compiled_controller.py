@@ -139,3 +139,15 @@ class PaperLaw:
             dt, self._q, self._qd, self._fu, self._fve, self.gains, self.k, self.state, self.out
         )
         return self.out[:4].tolist()
+
+
+def _replay(law, n, dt, q, qd, fu, fve, gains, k, state, out, act):
+    """``n`` periods of ``law`` inside compiled code on recorded inputs ((n, 3) each); the
+    actuator command of each period into ``act`` (n, 4)."""
+    for i in range(n):
+        law(dt[i], q[i], qd[i], fu[i], fve[i], gains, k, state, out)
+        act[i, :] = out[:4]
+
+
+replay = numba.njit(_replay) if HAVE_NUMBA else _replay
+"""The period loop compiled too (numba; ``law`` = ``kernel(True)``): the law's arithmetic alone."""

@@ -260,3 +260,40 @@ def install(plant: Any, kernel: Any = substeps) -> None:
         ) = v[11:19]  # fmt: skip
 
     plant._substeps = _substeps
+
+
+def _replay(n, nsub, h, st, c, fh, tau, tg, xi, noise_a, noise_b, brake_lag, out):
+    """``n`` periods of the kernel inside compiled code (no crossing per period): the plant's
+    arithmetic alone, on recorded inputs (hand force (n, 3), motor command (n,), brake targets
+    (n, 3), normals (n, nsub)); the state after each period into ``out`` (n, 23)."""
+    for k in range(n):
+        c[31], c[32], c[33] = tg[k, 0], tg[k, 1], tg[k, 2]
+        substeps(
+            nsub, h, st, c, fh[k, 0], fh[k, 1], fh[k, 2], tau[k], xi[k], noise_a, noise_b, brake_lag
+        )
+        out[k, :] = st
+
+
+replay = numba.njit(_replay) if HAVE_NUMBA else _replay
+"""The whole period loop compiled (numba) — what a one-call-per-trial engine would cost for the
+plant's substeps."""
+
+
+def pack(plant: Any) -> tuple[Any, Any]:
+    """(STATE, CONST) arrays of a plant, as :func:`install`'s wrapper fills them."""
+    p = plant
+    st, c = np.zeros(23), np.zeros(38)
+    c[0] = p._mm
+    c[1:4], c[4:7], c[7:10] = p._kb, p._fc, p._b
+    c[10:13], c[13:16], c[16:19], c[19:22] = p._lo, p._hi, p._ks, p._ds
+    c[22:29] = (p._mg, p._gmu0, p._gmu1, p._kappa, p._km, p._half_alpha, p._static_ratio)
+    c[34:38] = p._inertia
+    c[30] = p._brakes.params.residual_drag_Nm
+    st[0:3], st[3:6], st[6], st[7:10], st[10] = (
+        p._q,
+        p._v,
+        p._motor_tau,
+        p._brakes.levels_Nm,
+        p._noise.value,
+    )
+    return st, c
