@@ -43,7 +43,7 @@ def compile_with(fn: Any, jit: bool, **deps: Any) -> Any:
         return fn
     g = {**fn.__globals__, **deps}
     clone = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
-    return numba.njit(cache=False)(clone)
+    return numba.njit(cache=True)(clone)
 
 
 def _make_kernel(jit: bool) -> Any:
@@ -101,7 +101,7 @@ def _make_kernel(jit: bool) -> Any:
         out[4], out[5], out[6] = ua[0], ua[1], ua[2]
         out[10], out[11] = mm, f_comp
 
-    return law if not (jit and HAVE_NUMBA) else numba.njit(law)
+    return law if not (jit and HAVE_NUMBA) else numba.njit(cache=True)(law)
 
 
 _KERNELS: dict[bool, Any] = {}
@@ -149,5 +149,5 @@ def _replay(law, n, dt, q, qd, fu, fve, gains, k, state, out, act):
         act[i, :] = out[:4]
 
 
-replay = numba.njit(_replay) if HAVE_NUMBA else _replay
+replay = numba.njit(cache=True)(_replay) if HAVE_NUMBA else _replay
 """The period loop compiled too (numba; ``law`` = ``kernel(True)``): the law's arithmetic alone."""

@@ -274,7 +274,7 @@ def _replay(n, nsub, h, st, c, fh, tau, tg, xi, noise_a, noise_b, brake_lag, out
         out[k, :] = st
 
 
-replay = numba.njit(_replay) if HAVE_NUMBA else _replay
+replay = numba.njit(cache=True)(_replay) if HAVE_NUMBA else _replay
 """The whole period loop compiled (numba) — what a one-call-per-trial engine would cost for the
 plant's substeps."""
 
