@@ -20,6 +20,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
     install_requires=["numpy", "scipy", "matplotlib", "pyyaml", "rosbags"],
+    # bam sweep / bam calibrate --executor dask-local | dask://HOST:PORT (bam_experiments.executors)
+    extras_require={"dask": ["dask[distributed]"]},
     zip_safe=True,
     maintainer="bam maintainers",
     maintainer_email="bam@example.org",

@@ -113,6 +113,7 @@ def test_evaluation_does_not_depend_on_the_number_of_workers() -> None:
 def test_a_short_fit_runs_control_off_only_and_never_gets_worse(monkeypatch) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
+    import bam_experiments.executors as executors
     import bam_experiments.protocols as protocols
 
     controls = []
@@ -124,7 +125,7 @@ def test_a_short_fit_runs_control_off_only_and_never_gets_worse(monkeypatch) -> 
 
     monkeypatch.setattr(protocols, "run_trial", spy)
     # in-process, so the spy sees every trial: a thread pool stands in for the processes
-    monkeypatch.setattr(cal, "ProcessPoolExecutor", ThreadPoolExecutor)
+    monkeypatch.setattr(executors, "ProcessPoolExecutor", ThreadPoolExecutor)
     res = cal.calibrate(seed=0, duration_s=6.0, workers=2, max_nfev=1)
     assert controls and set(controls) == {"off"}  # nothing is fitted on control-on data
     for p in cal.PARAMETERS:

@@ -39,6 +39,14 @@ THIRD_PARTY: dict[str, tuple[str | None, str]] = {
 python3-yaml, python3-matplotlib, python3-can and canopen-pip exist; rosbags, python-can-remote
 and mcap have no key there."""
 
+OPTIONAL: dict[str, tuple[str, str]] = {
+    # module: (the extra of setup.py's extras_require that installs it, its pip requirement)
+    "distributed": ("dask", "dask[distributed]"),
+}
+"""Modules only an optional feature imports, lazily, with a clear error when missing (Dask:
+``bam sweep/calibrate --executor dask...``, bam_experiments.executors): not in
+``install_requires`` nor package.xml, but in an ``extras_require`` of the package."""
+
 
 def packages() -> list[Path]:
     return sorted(p.parent for p in REPO.glob("src/*/package.xml"))
@@ -70,6 +78,14 @@ def install_requires(pkg_root: Path) -> set[str]:
     return set()
 
 
+def extras_require(pkg_root: Path) -> dict[str, list[str]]:
+    """The ``extras_require`` mapping of setup.py (parsed, not run)."""
+    for node in ast.walk(ast.parse((pkg_root / "setup.py").read_text(encoding="utf-8"))):
+        if isinstance(node, ast.keyword) and node.arg == "extras_require":
+            return dict(ast.literal_eval(node.value))
+    return {}
+
+
 def is_ros_package(name: str) -> bool:
     """True if ``name`` is a ROS package of the ament index this interpreter runs with."""
     marker = Path(sys.prefix) / "share/ament_index/resource_index/packages" / name
@@ -99,7 +115,11 @@ def test_every_import_is_declared(pkg_root: Path):
     for module in sorted(imported_modules(pkg_root)):
         if module == pkg_root.name:
             continue
-        if module in THIRD_PARTY:
+        if module in OPTIONAL:
+            extra, requirement = OPTIONAL[module]
+            if requirement not in extras_require(pkg_root).get(extra, []):
+                problems.append(f"{module}: extras_require {extra!r} lacks {requirement!r}")
+        elif module in THIRD_PARTY:
             key, pip_name = THIRD_PARTY[module]
             if key is not None and key not in declared:
                 problems.append(f"{module}: <exec_depend>{key}</exec_depend> missing")

@@ -30,9 +30,10 @@ The fit: :func:`scipy.optimize.least_squares` (trust region, bounds) on the resi
 ``(ours − paper) / tolerance`` of :data:`bam_experiments.paper.OFF_TARGETS` (tolerances
 :data:`bam_experiments.paper.TOLERANCES`), control off only — nothing here ever runs a control-on
 trial. The Jacobian is a forward difference of ``diff_step`` of each parameter's range, its
-trials run in parallel worker processes. Every trial uses the same ``seed``, so the objective is a
-deterministic function of the parameters and the calibration reproduces exactly for a seed (the
-number of workers does not change any number).
+trials run in parallel worker processes or on a Dask cluster (bam_experiments.executors). Every
+trial uses the same ``seed``, so the objective is a deterministic function of the parameters and
+the calibration reproduces exactly for a seed (neither the executor nor the number of workers
+changes any number).
 """
 
 from __future__ import annotations
@@ -41,13 +42,14 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from bam_experiments.executors import PROCESSES, open_executor
 from bam_experiments.paper import OFF_TARGETS, TOLERANCES
 
 __all__ = [
@@ -343,10 +345,12 @@ def calibrate(
     diff_step: float = 0.05,
     base: Mapping[str, Any] | None = None,
     progress: Callable[[float], None] | None = None,
+    executor: str = PROCESSES,
 ) -> CalibrationResult:
     """Fit :data:`PARAMETERS` to the control-off rows (module docstring). ``duration_s``: trial
     length (default the protocol's); ``max_nfev``: least-squares iterations per axis group;
-    ``diff_step``: forward-difference step as a fraction of each parameter's range."""
+    ``diff_step``: forward-difference step as a fraction of each parameter's range;
+    ``executor``: where the trials run (bam_experiments.executors, ``workers`` processes)."""
     from scipy.optimize import least_squares
 
     from bam_experiments.protocols import load_config
@@ -365,7 +369,7 @@ def calibrate(
     )
     result = CalibrationResult(values, start, {}, {}, targets, seed, duration_s)
 
-    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+    with open_executor(executor, workers) as pool:
         run = _Runner(cfg, seed, duration_s, pool, budget, progress)
         result.before = run([values], all_trials)[0]
         for axis in ("pitch", "linear"):

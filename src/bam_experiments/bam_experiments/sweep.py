@@ -18,8 +18,9 @@ more than brakes and friction take out. :func:`port_excess_J` is the largest val
 over the trial; a cell is passive when every trial's excess is ≤ :data:`PASSIVE_TOL_J`.
 
 Every trial runs with the same seed (common random numbers: cells differ only by their
-deviation), in worker processes; results are kept by index, so the tables do not depend on the
-number of workers or on which finishes first.
+deviation), in worker processes or on a Dask cluster (bam_experiments.executors); results are
+kept by index, so the tables do not depend on the executor, the number of workers or on which
+finishes first.
 """
 
 from __future__ import annotations
@@ -27,12 +28,14 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from bam_experiments.executors import PROCESSES, open_executor
 
 __all__ = [
     "GRID",
@@ -207,6 +210,7 @@ class SweepResult:
     duration_s: float | None
     wall_s: float
     workers: int
+    executor: str = PROCESSES
 
     def comparisons(self, i: int) -> dict[str, float]:
         """Cell ``i``'s on/off ratios per criterion (``"rms coulomb pitch"``, ...; < 1: control
@@ -264,9 +268,10 @@ def run_sweep(
     duration_s: float | None = None,
     workers: int = 2,
     progress: Callable[[float], None] | None = None,
+    executor: str = PROCESSES,
 ) -> SweepResult:
     """Run the sweep (module docstring) on ``cfg`` (a protocols.Config: the calibrated plant
-    and the controller under test)."""
+    and the controller under test), its trials on ``executor`` (bam_experiments.executors)."""
     t0 = time.perf_counter()
     tasks, keys = [], []
     for i, cell in enumerate(cells):
@@ -276,14 +281,15 @@ def run_sweep(
                 tasks.append((c, e, a, ctl, seed, duration_s))
                 keys.append((i, (e, a, ctl)))
     metrics: list[dict[tuple[str, str, str], dict[str, float]]] = [{} for _ in cells]
-    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+    with open_executor(executor, workers) as pool:
         futures = {pool.submit(_trial, t): k for t, k in zip(tasks, keys, strict=True)}
         for done, fut in enumerate(as_completed(futures), start=1):
             i, key = futures[fut]
             metrics[i][key] = fut.result()
             if progress is not None:
                 progress(done / len(tasks))
-    return SweepResult(list(cells), metrics, seed, duration_s, time.perf_counter() - t0, workers)
+    wall_s = time.perf_counter() - t0
+    return SweepResult(list(cells), metrics, seed, duration_s, wall_s, workers, executor)
 
 
 def write_outputs(result: SweepResult, out: Path) -> dict[str, Path]:
@@ -305,6 +311,7 @@ def write_outputs(result: SweepResult, out: Path) -> dict[str, Path]:
         "duration_s": result.duration_s,
         "wall_s": result.wall_s,
         "workers": result.workers,
+        "executor": result.executor,
         "criteria": crits,
         "cells": [
             {

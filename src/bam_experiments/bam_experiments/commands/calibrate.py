@@ -2,7 +2,8 @@
 
 Runs only control-off trials (viscous and Coulomb, pitch and linear: the paper's section 4.2 and
 Table IV "off" numbers; the friction trial of r: Table I's σ²) and fits the parameters of
-:mod:`bam_experiments.calibration` by least squares, in parallel worker processes; prints the
+:mod:`bam_experiments.calibration` by least squares, in parallel worker processes (or on a Dask
+cluster: ``--executor``, :mod:`bam_experiments.executors`); prints the
 fitted values and every calibrated number beside the paper's with its tolerance; ``--write`` puts
 the values into config/sim.yaml with their source.
 Deterministic for a seed. ``--quick``: short trials and two iterations (the test's smoke run).
@@ -17,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from bam_experiments.commands import error, workers
+from bam_experiments.executors import add_executor_argument
 from bam_experiments.jsonable import json_ready
 
 
@@ -35,6 +37,7 @@ def register(subparsers: Any) -> None:
         default=os.cpu_count() or 1,
         help="worker processes (default: cores)",
     )
+    add_executor_argument(p)
     p.add_argument("--iterations", type=int, default=12, help="least-squares evaluations per axis")
     p.add_argument("--quick", action="store_true", help="short trials, 2 iterations (smoke run)")
     p.add_argument("--sim-config", default=None, help="YAML overriding config/sim.yaml sections")
@@ -73,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
             max_nfev=2 if args.quick else args.iterations,
             base=base,
             progress=bar,
+            executor=args.executor,
         )
         bar.done()
     except (ValueError, OSError) as exc:

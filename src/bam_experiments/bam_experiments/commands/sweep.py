@@ -6,7 +6,15 @@ Each cell of :data:`bam_experiments.sweep.GRID` is the calibrated plant with one
 run on both axes with control off and on, in parallel worker processes. Writes DIR/sweep.md and
 sweep.json (on/off ratios of RMS, ITAE and damping error, passivity at the user's port) and the
 heat map DIR/sweep.png; lists every cell where control on is not better than off. Deterministic
-for a seed whatever the number of workers. ``--quick``: three cells, short trials (the tests).
+for a seed whatever the executor and the number of workers. ``--quick``: three cells, short
+trials (the tests).
+
+``--monte-carlo N``: instead of the grid, N random plants drawn under ``--seed``, each with every
+deviation at once within the grid's ranges (:mod:`bam_experiments.monte_carlo`); writes DIR/mc.md
+and mc.json (per criterion the fraction of plants where control on beats off, the worst plants
+and their deviations, the port excess of every plant). ``--executor``: local processes (default),
+a Dask cluster on 127.0.0.1 for this run, or a running Dask scheduler
+(:mod:`bam_experiments.executors`).
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from bam_experiments.commands import BATCH_TRIAL, error, out_dir, workers
+from bam_experiments.executors import add_executor_argument
 
 
 def register(subparsers: Any) -> None:
@@ -44,9 +53,31 @@ def register(subparsers: Any) -> None:
         default=None,
         help="trial length (s; default the protocol's)",
     )
+    add_executor_argument(p)
     p.add_argument("--quick", action="store_true", help="three cells, 8 s trials")
+    p.add_argument(
+        "--monte-carlo",
+        type=plant_count,
+        default=None,
+        metavar="N",
+        help="N random plants, every deviation at once within the grid's ranges, instead of the "
+        "grid (mc.md, mc.json; --quick: 8 s trials)",
+    )
     p.add_argument("--sim-config", default=None, help="YAML overriding config/sim.yaml sections")
     p.set_defaults(func=run)
+
+
+def plant_count(raw: str) -> int:
+    """The argparse type of ``--monte-carlo``: a whole number of plants ≥ 1."""
+    try:
+        value = int(raw)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of plants, got {raw!r}"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value}: at least 1 plant is needed")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as exc:
         return error(str(exc), "bam sweep")
     duration = args.duration if args.duration is not None else (8.0 if args.quick else None)
+    if args.monte_carlo is not None:
+        return _monte_carlo(args, cfg, duration)
     bar = Progress("bam sweep")
     try:
         result = run_sweep(
@@ -73,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
             duration_s=duration,
             workers=args.workers,
             progress=bar,
+            executor=args.executor,
         )
     except ValueError as exc:
         bar.done()
@@ -81,7 +115,49 @@ def run(args: argparse.Namespace) -> int:
     paths = write_outputs(result, Path(args.out))
     sys.stdout.write(paths["md"].read_text(encoding="utf-8"))
     print(
-        f"{len(result.cells)} cells × 8 trials in {result.wall_s:.0f} s on {result.workers} "
-        f"worker(s); wrote {paths['md']}, {paths['json']} and {paths['png']}"
+        f"{len(result.cells)} cells × 8 trials in {result.wall_s:.0f} s on {_where(result)}; "
+        f"wrote {paths['md']}, {paths['json']} and {paths['png']}"
+    )
+    return 0
+
+
+def _where(result: Any) -> str:
+    """Where a sweep's trials ran, for its closing line."""
+    from bam_experiments.executors import PROCESSES
+
+    if result.executor == PROCESSES:
+        return f"{result.workers} worker(s)"
+    if result.executor.startswith("dask://"):
+        return result.executor
+    return f"{result.executor} ({result.workers} worker(s))"
+
+
+def _monte_carlo(args: argparse.Namespace, cfg: Any, duration: float | None) -> int:
+    from bam_experiments import monte_carlo
+    from bam_experiments.commands.progress import Progress
+
+    if args.seed < 0:
+        return error(f"--monte-carlo needs a seed ≥ 0 (got {args.seed})", "bam sweep")
+    bar = Progress("bam sweep --monte-carlo")
+    try:
+        result = monte_carlo.run_monte_carlo(
+            cfg,
+            args.monte_carlo,
+            seed=args.seed,
+            duration_s=duration,
+            workers=args.workers,
+            progress=bar,
+            executor=args.executor,
+        )
+    except ValueError as exc:
+        bar.done()
+        return error(str(exc), "bam sweep")
+    bar.done()
+    paths = monte_carlo.write_outputs(result, Path(args.out))
+    sys.stdout.write(paths["md"].read_text(encoding="utf-8"))
+    sw = result.sweep
+    print(
+        f"{len(sw.cells)} random plants × 8 trials in {sw.wall_s:.0f} s on {_where(sw)}; "
+        f"wrote {paths['md']} and {paths['json']}"
     )
     return 0
