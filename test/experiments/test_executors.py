@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from bam_experiments import calibration as cal
+from bam_experiments.cli import main
 from bam_experiments.executors import DASK_PACKAGE, executor_spec, open_executor
 from bam_experiments.sweep import QUICK_GRID, run_sweep
 
@@ -77,3 +78,36 @@ def test_a_running_scheduler_gives_the_calibration_evaluations_of_local_processe
             remote = cal.evaluate(sets, trials, 3, 5.0, pool, cfg)
     assert remote == local
     assert local[0][("coulomb", "linear")] != local[1][("coulomb", "linear")]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["sweep", "--executor", "dask"], "argument --executor: 'dask': expected processes"),
+        (["calibrate", "--executor", "tcp://h:1"], "dask://HOST:PORT"),
+        (["sweep", "--monte-carlo", "0"], "argument --monte-carlo: 0: at least 1 plant"),
+        (["sweep", "--monte-carlo", "many"], "expected a whole number of plants"),
+    ],
+)
+def test_bad_executor_or_plant_count_is_one_line_and_exit_2(argv, needle, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and needle in err, err
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["sweep", "--quick", "--executor", "dask-local"], "pip install 'dask[distributed]'"),
+        (["sweep", "--monte-carlo", "2", "--seed", "-1"], "needs a seed ≥ 0 (got -1)"),
+    ],
+)
+def test_missing_dask_or_a_negative_seed_is_refused_before_any_trial(
+    argv, needle, monkeypatch, capsys
+) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bam sweep: error: ") and needle in err, err
