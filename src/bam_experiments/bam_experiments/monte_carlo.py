@@ -192,7 +192,8 @@ def _correlation(x: Sequence[float], y: Sequence[float]) -> float | None:
 
 
 def summarize(result: MonteCarloResult) -> dict[str, Any]:
-    """The report (module docstring) as one JSON-ready mapping."""
+    """The report (module docstring) as one mapping (json_ready makes it JSON: ratios of an
+    off trial without error are inf)."""
     sw = result.sweep
     n = len(result.cells)
     ratios = [sw.comparisons(i) for i in range(n)]
