@@ -3,11 +3,10 @@ deviation of the sweep at once, control off against control on.
 
 The ranges are the sweep's own (:func:`deviation_ranges` of :data:`bam_experiments.sweep.GRID`):
 per group of cells, each change's values over the group's cells, a factor ``"×"`` range also
-holding the nominal ×1 (so friction ×0.7..×1.3 with the revolute cap below 2 N·m, brake lag
-15..25 ms, hysteresis ×0.5..×2, LUT drift ×0.85..×1.15, mass ×1..×1.25, F/T noise ×1..×2, operator
-stiffness ×0.5..×2, reaction delay 80..200 ms). A value ``"="`` range is the cells' own (their
-nominal is the plant's, which the grid does not hold); a ``"min"`` cap is kept as the cells have
-it. Widen a group's cells and its range follows.
+holding the nominal ×1 (friction ×0.7..×1.3 with the revolute cap below 2 N·m and a mass ×1..×1.25
+from the grid of this writing; mc.md lists the ranges of a run). A value ``"="`` range is the
+cells' own (their nominal is the plant's, which the grid does not hold); a ``"min"`` cap is kept
+as the cells have it. Widen a group's cells and its range follows.
 
 Plant k of seed S draws one number u ~ U[0, 1) per group from its own generator
 (``numpy.random.default_rng([S, k])``: plant k is the same whatever N) and puts every change of
