@@ -55,14 +55,15 @@ MODULES = {
     ],
     "bam_driver": ["driver_core", "velocity", "passivity_guard"],
     "bam_virtual_env": ["base", "coulomb", "viscous", "free", "wall"],
-    "bam_experiments": ["closed_loop"],
 }
 """The compiled modules, per package. Left interpreted on purpose: ``bam_control.friction`` (its
 value-restricted TypeVar, float or array, does not type-check under mypyc) and
 ``bam_driver.backends`` (``@runtime_checkable`` refuses a compiled Protocol) and
 ``bam_driver.brake_lut`` (a compiled dataclass's annotations are plain runtime types, ``tuple``
 for ``tuple[float, ...]``: the parameter specs, :func:`bam_msgs_py.param_spec.check_fields`,
-refuse them; scalar fields, as ``GuardParams``', are unaffected)."""
+refuse them; scalar fields, as ``GuardParams``', are unaffected) and ``bam_experiments.closed_loop``
+(its loop calls the compiled cores through bound methods, so compiling it gains little, and the
+``Trace`` dataclass's class constant would become a field)."""
 
 
 def sources() -> list[Path]:

@@ -41,7 +41,8 @@ def test_the_stamp_follows_every_compiled_source(tmp_path: Path, monkeypatch) ->
         dst.write_bytes(p.read_bytes())
     monkeypatch.setattr(build, "ROOT", tmp_path)
     before = build.sources_digest()
-    last = copy / "bam_experiments" / "bam_experiments" / "closed_loop.py"
+    last = build.sources()[-1]  # in the copy now
+    assert last.is_relative_to(copy)
     last.write_bytes(last.read_bytes() + b"\n")
     assert build.sources_digest() != before
 

@@ -352,7 +352,8 @@ class DriverCore:
                 force = _floats(force, 3)
                 torque = _floats(torque, 3)
                 cur = _floats(cur, 4)
-            total = sum(pos) + sum(force) + sum(torque) + sum(cur)
+            # start 0.0: a float sum for mypyc too (type(x) is list narrows to list[Any])
+            total = sum(pos, 0.0) + sum(force, 0.0) + sum(torque, 0.0) + sum(cur, 0.0)
             if total - total != 0.0:
                 raise ValueError("backend sample is not finite")
         except Exception as exc:  # any backend failure latches a fault

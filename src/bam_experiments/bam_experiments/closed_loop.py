@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,7 +83,7 @@ class Trace:
     guard: GuardState | None = None
     """The driver's passivity guard at the end of the run: its counters and energy account."""
 
-    ENERGY_COLUMNS: ClassVar[tuple[str, ...]] = (
+    ENERGY_COLUMNS = (
         "kinetic",
         "motor",
         "brakes",
