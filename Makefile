@@ -15,8 +15,7 @@ STAMP_JAZZY := $(VENV_JAZZY)/.bam-installed
 PYTEST_JAZZY_ARGS ?= $(PYTEST_ARGS)
 SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
-.PHONY: setup test test-main unit demo lint bench docs docs-check clean setup-jazzy test-jazzy \
-        compiled interpreted
+.PHONY: setup test test-main unit demo lint bench docs docs-check clean setup-jazzy test-jazzy
 
 # The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
 UNIT_JOBS ?= 2
@@ -101,15 +100,6 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
 
-# The optional compiled engine (tools/mypyc_build.py): the closed loop's per-period modules built
-# with mypyc into extension modules beside their sources (a C compiler and Python.h needed);
-# `interpreted` removes them. Same numbers either way (test/sim/test_compiled_engine.py).
-compiled: $(STAMP)
-	$(PY) tools/mypyc_build.py build
-
-interpreted:
-	$(PYTHON) tools/mypyc_build.py clean
-
 bench: $(STAMP)
 	for b in bench/*.py; do $(LOOP) $(PY) $$b || exit 1; done
 
@@ -124,5 +114,5 @@ docs: $(STAMP)
 docs-check: $(STAMP)
 	$(LOOP) $(PY) tools/docs_numbers.py check $(if $(ONLY),--only $(ONLY))
 
-clean: interpreted
+clean:
 	rm -rf $(VENV) $(VENV_JAZZY) build install log out .pytest_cache .ruff_cache .hypothesis

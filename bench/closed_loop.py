@@ -2,7 +2,9 @@
 
 Prints µs per control period and the real-time factor (1 ms / time per period) for a bare loop
 (same iteration count, a no-op call) and the closed loop with the viscous and Coulomb fields,
-measured in the same run. Goal: >= 25x real time per core.
+measured in the same run. Goal: >= 25x real time per core. Runs the engine that is there (the
+mypyc-compiled one while tools/mypyc_build.py has built it, and says which); bench/compiled_loop.py
+runs both.
 
     .venv/bin/python bench/closed_loop.py [--seconds S] [--repeats R] [--json FILE]
 """
@@ -14,6 +16,7 @@ import json
 import time
 from pathlib import Path
 
+import bam_sim.plant
 from bam_control.interaction_controller import InteractionController
 from bam_control.params import ControllerParams
 from bam_experiments.closed_loop import run_closed_loop
@@ -51,7 +54,9 @@ def main() -> None:
                 )
 
             cases.append((f"closed loop {exp} {axis} {mode}", body))
+    compiled = not str(bam_sim.plant.__file__).endswith(".py")
     print(f"control period 1.0 ms, {n} periods per run, best of {args.repeats}")
+    print(f"engine: {'compiled (mypyc, tools/mypyc_build.py)' if compiled else 'interpreted'}")
     print("wall = perf_counter; cpu = process_time (less sensitive to other load on the host)")
     print(f"{'case':<34}{'us/step':>10}{'x real time':>14}{'cpu us/step':>14}{'x (cpu)':>10}")
     results = {}
@@ -65,7 +70,12 @@ def main() -> None:
         )
         results[name] = {"wall_us": best * 1e6, "cpu_us": cpu * 1e6}
     if args.json is not None:
-        doc = {"seconds": args.seconds, "repeats": args.repeats, "cases": results}
+        doc = {
+            "seconds": args.seconds,
+            "repeats": args.repeats,
+            "compiled": compiled,
+            "cases": results,
+        }
         args.json.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
 
 

@@ -2,14 +2,19 @@
 
 The cases of bench/closed_loop.py (viscous pitch and Coulomb linear, controller off and on) in
 two engines: the interpreted one (tools/interpreted.py hides the extension modules) and the
-compiled one (the mypyc extension modules ``make compiled`` builds in place, tools/mypyc_build.py).
-Each engine runs in its own child process, the two alternating round by round (best of
+per-period modules compiled by mypyc as they are (tools/mypyc_build.py; built in place for the
+run when they are not there, a minute or two of gcc, and removed again unless ``--keep``). Each
+engine runs in its own child process, the two alternating round by round (best of
 ``--repeats``), so both meet the same load on the host. Prints µs per control period (CPU time
 of the process: less sensitive to other load), the real-time factor, the ratio interpreted /
-compiled, and whether the two Traces are bit-identical (every array, the counters, the guard).
-Without the extension modules the "compiled" child is interpreted too, and says so.
+compiled, and whether the two Traces are bit-identical (every array, the counters, the guard);
+exit status 1 when they differ.
 
-    .venv/bin/python bench/compiled_loop.py [--seconds S] [--repeats R] [--json FILE]
+Measured (2-core VM under load, 2 s, best of 3): interpreted 84-97 µs, compiled 69-81 µs per
+period, ×1.2, every Trace bit-identical: below the ×2 that would pay for a second build path,
+so the project runs interpreted (the measurement is kept to re-check after a refactor).
+
+    .venv/bin/python bench/compiled_loop.py [--seconds S] [--repeats R] [--keep] [--json FILE]
 """
 
 from __future__ import annotations
@@ -73,11 +78,26 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=4.0, help="simulated seconds per run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", type=Path, default=None, help="also write the figures to this file")
+    ap.add_argument("--keep", action="store_true", help="keep the extension modules it built")
     ap.add_argument("--child", choices=("interpreted", "compiled"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         child(args.child, args.seconds)
         return
+    build = [sys.executable, str(ROOT / "tools" / "mypyc_build.py")]
+    subprocess.run([*build, "check"], check=True)  # stale extension modules: rebuild first
+    built = subprocess.run([*build, "exists"], check=False).returncode != 0
+    if built:
+        print("building the compiled engine (tools/mypyc_build.py build) ...", flush=True)
+        subprocess.run([*build, "build"], check=True, cwd=ROOT, capture_output=True)
+    try:
+        measure(args)
+    finally:
+        if built and not args.keep:
+            subprocess.run([*build, "clean"], check=True)
+
+
+def measure(args: argparse.Namespace) -> None:
     rounds: dict[str, list[dict[str, Any]]] = {"interpreted": [], "compiled": []}
     for _ in range(args.repeats):
         for engine in rounds:

@@ -1,7 +1,7 @@
-"""Run a script or module with the pure-Python engine even where ``make compiled`` built one.
+"""Run a script or module interpreted even while tools/mypyc_build.py's extension modules exist.
 
-``make compiled`` (tools/mypyc_build.py) puts mypyc extension modules beside the sources in
-``src/*/*/``; Python imports an extension module before the ``.py`` of the same name. Under this
+tools/mypyc_build.py puts mypyc extension modules beside the sources in ``src/*/*/``; Python
+imports an extension module before the ``.py`` of the same name. Under this
 runner the finders of the folders under ``src/`` see only ``.py`` files, so every module of the
 project is the interpreted one (the fallback: the same numbers, bit for bit)::
 

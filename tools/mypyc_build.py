@@ -1,19 +1,16 @@
-"""The optional compiled engine: the closed loop's per-period modules built with mypyc, in place.
+"""The closed loop's per-period modules compiled with mypyc, in place: bench/compiled_loop.py's
+compiled engine (a measurement: the project runs interpreted, the gain is about ×1.2).
 
-``make compiled`` runs ``build``: mypyc compiles :data:`MODULES` (the typed sources as they are,
-one implementation) into extension modules beside the ``.py`` files in ``src/*/*/`` (one shared
-library ``bam_sim/_compiled__mypyc*.so`` and a small shim per module); Python then imports them
-instead of the ``.py`` files. ``make interpreted`` runs ``clean``: the extension modules go and
-the same sources run interpreted, with the same numbers bit for bit
-(test/sim/test_compiled_engine.py, bench/compiled_loop.py). Nothing needs the compiled engine:
-without a compiler (the lab PC's colcon workspace) nothing is built and everything runs
-interpreted.
+``build`` compiles :data:`MODULES` (the typed sources as they are) into extension modules beside
+the ``.py`` files in ``src/*/*/`` (one shared library ``bam_sim/_compiled__mypyc*.so`` and a shim
+per module), which Python then imports instead of the ``.py`` files; ``clean`` removes them.
+tools/interpreted.py runs the sources interpreted even while they are there. The build writes
+the SHA-256 of the sources it compiled to :data:`STAMP`; ``check`` (and
+test/sim/test_compiled_engine.py) fails while extension modules are present but a source changed
+since, since the stale extension would shadow the edited ``.py``. ``MYPYC_OPT_LEVEL`` (default
+3) sets gcc's -O level.
 
-The build writes the SHA-256 of the sources it compiled to :data:`STAMP`; ``check`` (and the unit
-test) fails when extension modules are present but a source changed since, since the stale
-extension would shadow the edited ``.py``.
-
-    .venv/bin/python tools/mypyc_build.py build | clean | check | list
+    .venv/bin/python tools/mypyc_build.py build | clean | check | exists | list
 """
 
 from __future__ import annotations
@@ -106,6 +103,7 @@ def build() -> None:
             "--quiet",
             "build_ext",
             "--inplace",
+            "--force",  # the C files are the same at every opt level: rebuild anyway
             "--build-temp",
             str(BUILD / "temp"),
             "--build-lib",
@@ -130,7 +128,7 @@ def stale() -> str:
     if not STAMP.exists():
         return f"extension modules in src/ but no {STAMP.relative_to(ROOT)}"
     if STAMP.read_text(encoding="utf-8").strip() != sources_digest():
-        return "a compiled module's source changed since `make compiled`"
+        return "a compiled module's source changed since the build"
     return ""
 
 
@@ -143,8 +141,10 @@ def main(argv: list[str]) -> int:
     elif cmd == "check":
         why = stale()
         if why:
-            print(f"{why}: run `make compiled` again, or `make interpreted`", file=sys.stderr)
+            print(f"{why}: run `tools/mypyc_build.py build` again, or `clean`", file=sys.stderr)
             return 1
+    elif cmd == "exists":
+        return 0 if extensions() else 1
     elif cmd == "list":
         print("\n".join(f"{pkg}.{m}" for pkg, mods in MODULES.items() for m in mods))
     else:

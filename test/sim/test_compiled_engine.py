@@ -1,19 +1,14 @@
-"""The optional compiled engine (tools/mypyc_build.py, ``make compiled``): the closed loop built
-with mypyc gives the Traces of the interpreted sources bit for bit, and a stale build (a source
-edited since) is caught instead of shadowing the edited ``.py``."""
+"""The mypyc build of bench/compiled_loop.py (tools/mypyc_build.py): extension modules left in
+``src/`` by a build (``--keep``, an interrupted run) must match their sources, else the stale
+extension would shadow the edited ``.py``. (The bench itself checks that the compiled and the
+interpreted closed loops give bit-identical Traces.)"""
 
 from __future__ import annotations
 
 import importlib.util
-import json
-import subprocess
-import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2]
-BENCH = ROOT / "bench" / "compiled_loop.py"
 
 
 def _load(name: str) -> object:
@@ -29,7 +24,7 @@ build = _load("mypyc_build")
 
 def test_the_extension_modules_match_their_sources() -> None:
     """No compiled module is older than its source (or none is built at all)."""
-    assert build.stale() == "", f"{build.stale()}: run `make compiled` or `make interpreted`"
+    assert build.stale() == "", f"{build.stale()}: rebuild, or `tools/mypyc_build.py clean`"
 
 
 def test_the_stamp_follows_every_compiled_source(tmp_path: Path, monkeypatch) -> None:
@@ -45,22 +40,3 @@ def test_the_stamp_follows_every_compiled_source(tmp_path: Path, monkeypatch) ->
     assert last.is_relative_to(copy)
     last.write_bytes(last.read_bytes() + b"\n")
     assert build.sources_digest() != before
-
-
-def _run(engine: str) -> dict:
-    cmd = [sys.executable, str(BENCH), "--child", engine, "--seconds", "0.3"]
-    res = subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=ROOT)
-    return json.loads(res.stdout.splitlines()[-1])
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(not build.extensions(), reason="no compiled engine: `make compiled` builds it")
-def test_compiled_and_interpreted_closed_loops_give_identical_traces() -> None:
-    """Viscous pitch and Coulomb linear, controller on and off: every array of the Trace, the
-    counters and the guard, the same bits in both engines (each in its own process)."""
-    compiled, interpreted = _run("compiled"), _run("interpreted")
-    assert compiled.pop("compiled") is True
-    assert interpreted.pop("compiled") is False
-    assert len(compiled) == 4
-    for case, fig in compiled.items():
-        assert fig["digest"] == interpreted[case]["digest"], case

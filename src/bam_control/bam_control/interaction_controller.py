@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -68,6 +68,23 @@ _result = tuple.__new__
 (bench/controller_step.py: about a third of the construction)."""
 
 
+class _AsArray:
+    """A read-only attribute: the list stored under ``_<name>``, as a new float array."""
+
+    def __init__(self, doc: str) -> None:
+        self.__doc__ = doc
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._slot = "_" + name
+
+    @overload
+    def __get__(self, obj: None, objtype: type) -> _AsArray: ...
+    @overload
+    def __get__(self, obj: object, objtype: type | None = None) -> NDArray[np.float64]: ...
+    def __get__(self, obj: object, objtype: type | None = None) -> Any:
+        return self if obj is None else np.array(getattr(obj, self._slot), dtype=float)
+
+
 class ControllerOutput:
     """One controller step (:class:`StepResult`'s fields, the vectors built as numpy arrays when
     read)."""
@@ -87,25 +104,10 @@ class ControllerOutput:
         self._actuator, self._u, self._u_raw, self._error = actuator, u, u_raw, error
         self.free, self.motor_mode, self.f_comp = free, motor_mode, f_comp
 
-    @property
-    def actuator(self) -> NDArray[np.float64]:
-        """(4,) actuator command (N·m), a new array."""
-        return np.array(self._actuator, dtype=float)
-
-    @property
-    def u(self) -> NDArray[np.float64]:
-        """(3,) applied joint effort (N·m, N·m, N), a new array."""
-        return np.array(self._u, dtype=float)
-
-    @property
-    def u_raw(self) -> NDArray[np.float64]:
-        """(3,) unsaturated (11.b) output, a new array."""
-        return np.array(self._u_raw, dtype=float)
-
-    @property
-    def error(self) -> NDArray[np.float64]:
-        """(3,) force error e, a new array."""
-        return np.array(self._error, dtype=float)
+    actuator = _AsArray("(4,) actuator command (N·m).")
+    u = _AsArray("(3,) applied joint effort (N·m, N·m, N).")
+    u_raw = _AsArray("(3,) unsaturated (11.b) output.")
+    error = _AsArray("(3,) force error e.")
 
 
 def _vec3(x: Any, name: str) -> Vec3:
