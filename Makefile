@@ -19,10 +19,11 @@ SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
 # The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
 UNIT_JOBS ?= 2
-# The ROS and slow tests too, a test module (and the colcon workspace's tests) per worker: each
-# test has its own ROS domain (test/support/ros_helpers.py: session_domain_id) and loopback ports.
+# The ROS and slow tests too, a test module per worker (the modules marked `long` handed out
+# first, in the order test/conftest.py gives them): each test has its own ROS domain
+# (test/support/ros_helpers.py: session_domain_id) and loopback ports.
 INTEGRATION_JOBS ?= 2
-XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup --durations=12
+XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup --no-loadscope-reorder --durations=12
 # What `make test` runs on Ubuntu 24.04's library versions (.venv-jazzy) and not a second time on
 # requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
 # matplotlib and PyYAML (bags, analysis, figures, the brake measurement) and the lab-PC paths

@@ -122,11 +122,21 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         config.hook.pytest_deselected(items=drop)
         items[:] = keep
     # pytest-xdist with --dist loadgroup (make test): a module's tests stay on one worker (its
-    # module fixtures, such as a demo run, run once), and every test of the colcon workspace on
-    # the same one (it is built once per worker process).
+    # module fixtures, such as a demo run, run once; a worker that runs a lab-PC module builds
+    # the colcon workspace once for its process). The modules marked `long` are handed out
+    # first, then the others, each lot by its number of tests (make test: --no-loadscope-reorder
+    # keeps this order): the last modules are short ones, and the workers finish together instead
+    # of one starting a 20 s module while the other runs out of work.
+    groups: dict[str, list[pytest.Item]] = {}
     for item in items:
-        group = "colcon_ws" if "colcon_ws" in getattr(item, "fixturenames", ()) else item.nodeid
-        item.add_marker(pytest.mark.xdist_group(group.split("::", 1)[0]))
+        module = item.nodeid.split("::", 1)[0]
+        item.add_marker(pytest.mark.xdist_group(module))
+        groups.setdefault(module, []).append(item)
+    order = sorted(
+        groups.values(),
+        key=lambda group: (not any(i.get_closest_marker("long") for i in group), -len(group)),
+    )
+    items[:] = [item for group in order for item in group]
 
 
 @pytest.hookimpl(wrapper=True)

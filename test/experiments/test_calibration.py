@@ -15,6 +15,8 @@ from bam_experiments import calibration as cal
 from bam_experiments.paper import ANALYSED_S, COULOMB_RMS, ITAE, OFF_TARGETS, analysed_seconds
 from bam_experiments.protocols import load_config
 
+pytestmark = pytest.mark.long  # make test starts this module first (test/conftest.py)
+
 SIM_YAML = Path(__file__).resolve().parents[2] / "config" / "sim.yaml"
 
 

@@ -21,6 +21,8 @@ from bam_experiments.sweep import (
     write_outputs,
 )
 
+pytestmark = pytest.mark.long  # make test starts this module first (test/conftest.py)
+
 
 def _cell(label: str) -> Cell:
     return next(c for c in GRID if c.label == label)

@@ -32,7 +32,7 @@ from bam_msgs_py.qos import SENSOR_QOS
 from bam_sim.firmware.control import control_request, parse_events
 from bam_sim.firmware.loopback import free_loopback_ports, write_loopback_map
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.long]
 
 STATE, CAN = "bam_driver: state", "bam_driver: can"
 CAN_MAP_LAB = Path(__file__).resolve().parents[2] / "config" / "can_map.yaml"

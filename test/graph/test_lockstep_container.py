@@ -15,7 +15,7 @@ from bam_msgs_py.convert import joint_state_from_msg, stamp_to_ns
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import RECORDER_QOS, SENSOR_QOS, STATE_QOS
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.long]
 
 N_SAMPLES = 1500
 """Simulated samples (1.5 s at 1 kHz) compared between two lockstep runs."""

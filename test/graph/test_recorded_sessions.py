@@ -15,7 +15,7 @@ from ros_helpers import VENV_BIN, wait_for
 from bam_experiments.bag_analysis import analyze_bag
 from bam_msgs_py.names import Topics
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.long]
 
 SAMPLES = 3000
 """f_ve samples each VE publishes before the swap and before the stop (counts, not time)."""

@@ -13,6 +13,8 @@ import re
 
 import pytest
 
+pytestmark = pytest.mark.long  # make test starts this module first (test/conftest.py)
+
 
 @pytest.mark.ros
 @pytest.mark.slow

@@ -8,6 +8,8 @@ import json
 
 import pytest
 
+pytestmark = pytest.mark.long  # make test starts this module first (test/conftest.py)
+
 STUDY = """
 study: {name: labpc, session: S1, pause_s: 0.5}
 graph: {backend: sim, lockstep: true, layout: composed}

@@ -23,6 +23,8 @@ from ros_helpers import wait_for
 
 from bam_session.bag_arrays import load_bag
 
+pytestmark = pytest.mark.long  # make test starts this module first (test/conftest.py)
+
 GRAPH_NODES = ("bam_driver", "bam_controller", "bam_ve_viscous", "bam_task")
 HZ_MIN_TWO_GRAPHS, HZ_MAX = 250.0, 1100.0
 """``ros2 topic hz`` of one graph's joint states while two graphs (ten processes) share the two

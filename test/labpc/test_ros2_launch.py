@@ -25,6 +25,8 @@ from ros_helpers import child_processes, process_command, process_running, wait_
 
 from bam_bringup.launch_args import ARGUMENTS
 
+pytestmark = pytest.mark.long  # make test starts this module first (test/conftest.py)
+
 REPO = Path(__file__).resolve().parents[2]
 
 GRAPH_NODES = ("bam_driver", "bam_controller", "bam_ve_viscous", "bam_task")

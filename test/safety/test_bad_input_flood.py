@@ -25,7 +25,7 @@ from bam_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FT_FRAME, JOINT_NAMES,
 from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS, STREAM_PUB_QOS
 from bam_sim import load_sim_params
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.long]
 HYP = settings(
     max_examples=250,
     deadline=None,

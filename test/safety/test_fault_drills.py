@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from bam_msgs_py.names import Topics
 from bam_msgs_py.qos import STATE_QOS
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.long]
 DRV, CTRL = "bam_driver: state", "bam_controller: state"
 
 
