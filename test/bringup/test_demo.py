@@ -10,8 +10,11 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.long  # three bam demo runs (test/conftest.py)
+
 BAM = str(Path(sys.executable).with_name("bam"))
-SEED, DURATION_S = 1, "8"
+SEED, DURATION_S = 1, "5"
+"""5 s per phase: the shortest ``bam demo`` accepts (3 s settle, 2 s analysed at 1 kHz)."""
 
 
 def _demo(out: Path, domain_id: int, *extra: str) -> tuple[dict[str, dict], str]:
@@ -131,7 +134,7 @@ def test_two_lockstep_demos_of_a_seed_give_the_same_metrics(sim_demo, tmp_path, 
     segs = first["segments"]
     assert [s["control"] for s in segs] == ["off", "on"]
     assert [s["t_start_s"] for s in segs] == pytest.approx([0.0, float(DURATION_S)])
-    assert [s["n_samples"] for s in segs] == [8000, 8000]
+    assert [s["n_samples"] for s in segs] == [1000 * int(DURATION_S)] * 2  # 1 kHz
 
 
 @pytest.mark.ros
