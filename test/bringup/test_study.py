@@ -18,10 +18,12 @@ from pathlib import Path
 import pytest
 from ros_helpers import end_processes, marked_processes, wait_for
 
+pytestmark = pytest.mark.long  # the study_run fixture: two bam study runs (test/conftest.py)
+
 BAM = str(Path(sys.executable).with_name("bam"))
 
-SIX = """
-study: {name: six, session: P05, repetitions: 3, order: randomized, order_seed: 5, pause_s: 0.5}
+FOUR = """
+study: {name: four, session: P05, repetitions: 2, order: randomized, order_seed: 5, pause_s: 0.5}
 graph: {backend: sim, lockstep: true, layout: composed}
 conditions:
   - {protocol: viscous, axis: linear, control: "off", duration_s: 2.5, settle_s: 1.0}
@@ -29,7 +31,9 @@ conditions:
 """
 CONDITIONS = ("viscous/linear/off", "coulomb/pitch/on")
 INTERRUPTED = 2
-"""The trial (0-based) Ctrl-C comes in: trials 0 and 1 done, 2 aborted, 2-5 run on --resume."""
+"""The trial (0-based) Ctrl-C comes in: trials 0 and 1 done, 2 aborted, 2-3 run on --resume.
+Order seed 5 plans viscous, coulomb, coulomb, viscous: each condition has a repetition in each
+bag, and the coulomb one of bag-2 is the aborted trial's re-run."""
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +69,7 @@ def _marks(bag: Path) -> list[dict[str, str]]:
 
 @dataclass
 class StudyRun:
-    """One study of :data:`SIX`, interrupted with Ctrl-C in trial :data:`INTERRUPTED` and run to
+    """One study of :data:`FOUR`, interrupted with Ctrl-C in trial :data:`INTERRUPTED` and run to
     its end with ``--resume``: what the tests below read."""
 
     out: Path
@@ -82,8 +86,8 @@ def study_run(tmp_path_factory, study_env) -> StudyRun:
     from bam_experiments.study import load_study, plan
 
     tmp = tmp_path_factory.mktemp("study")
-    study = tmp / "six.yaml"
-    study.write_text(SIX, encoding="utf-8")
+    study = tmp / "four.yaml"
+    study.write_text(FOUR, encoding="utf-8")
     order = [(t.condition.name, t.repetition) for t in plan(load_study(study))]
     out = tmp / "run"
     proc = subprocess.Popen(
@@ -158,7 +162,7 @@ def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(study_run):
         (event, c, r) for c, r in planned for event in ("start", "end")
     ]
     assert [int(m["index"]) for m in marks[::2]] == list(range(INTERRUPTED, len(run.order)))
-    assert all(m["session"] == "P05" and m["study"] == "six" for m in marks)
+    assert all(m["session"] == "P05" and m["study"] == "four" for m in marks)
     starts = [int(m["start_ns"]) for m in marks[::2]]
     ends = [int(m["end_ns"]) for m in marks[1::2]]
     assert all(e - s == 2_500_000_000 for s, e in zip(starts, ends, strict=True))
@@ -179,16 +183,19 @@ def test_a_study_swaps_its_ves_as_nodes_and_marks_its_trials(study_run):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_resumed_randomized_study_reports_mean_and_sd(study_run):
-    """2 conditions × 3 repetitions in a seeded random order: after the resume every trial is
-    done, over two bags, and the report has every condition's mean ± SD over its 3."""
+    """2 conditions × 2 repetitions in a seeded random order: after the resume every trial is
+    done, over two bags, and the report has every condition's mean ± SD over its 2 (the aborted
+    trial counted would make 3; its re-run missed, 1 and no SD)."""
     run = study_run
     state = json.loads((run.out / "progress.json").read_text())
     assert state["done"] == list(range(len(run.order))) and state["bags"] == ["bag-1", "bag-2"]
     metrics = json.loads((run.out / "metrics.json").read_text())
     for key in CONDITIONS:
         entry = metrics[key]
-        assert entry["n"] == 3 and len(entry["repetitions"]) == 3, (key, entry["excluded"])
+        assert entry["n"] == 2 and len(entry["repetitions"]) == 2, (key, entry["excluded"])
         assert entry["sd"]["rms_error_joint"] is not None and entry["rms_error_joint"] > 0.0
+        trials = [r["trial"] for r in entry["repetitions"]]
+        assert min(trials) < INTERRUPTED <= max(trials), (key, trials)  # one from each bag
     report = (run.out / "report.md").read_text()
     assert "## viscous/linear" in report and "## coulomb/pitch" in report and " ± " in report
     assert f"done {len(run.order)}, aborted 1" in report
