@@ -37,6 +37,7 @@ setup(
             "experiment = bam_experiments.commands.experiment",
             "identify = bam_experiments.commands.identify",
             "passivity-bound = bam_experiments.commands.passivity_bound",
+            "pitchmap = bam_experiments.commands.pitchmap",
             "reproduce = bam_experiments.commands.reproduce",
             "sweep = bam_experiments.commands.sweep",
             "wall = bam_experiments.commands.wall",
