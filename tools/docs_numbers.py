@@ -925,6 +925,30 @@ def _sweep_cells(run: Run) -> dict[str, Any]:
     }
 
 
+def _pitchmap(run: Run) -> dict[str, Any]:
+    doc = run.json("pitchmap.json")
+    points = [
+        {
+            "label": p["label"],
+            "group": p["group"],
+            "overrides": p["overrides"],
+            "values": p["values"],
+            "met": sum(p["met"].values()),
+            "all_met": p["all_met"],
+            "shortfall_pp": p["shortfall_pp"],
+            "off_all_within": p["off_all_within"],
+            "off_outside": [k for k, ok in p["off_within_tolerance"].items() if not ok],
+        }
+        for p in doc["points"]
+    ]
+    return {
+        "points": points,
+        "calibrated": doc["calibrated"],
+        "duration_s": doc["duration_s"],
+        "workers": doc["workers"],
+    }
+
+
 def _zwidth(run: Run) -> dict[str, Any]:
     doc = run.json_stdout()
     out: dict[str, Any] = {"trials": doc["trials"], "radii": [r["r_m"] for r in doc["table"]]}
@@ -1100,6 +1124,20 @@ SOURCES = [
             Artifact("sweep.md", "docs/figures/sweep.md"),
             Artifact("sweep.png", "docs/figures/sweep.png", checked=False),
         ),
+    ),
+    Source(
+        "pitchmap",
+        "bam pitchmap --seed 0 --workers 2 --out DIR",
+        _pitchmap,
+        "the pitch goals over the unstated assumptions, 55 points × 4 trials (also "
+        "docs/figures/pitchmap.md and its figures; `make docs ONLY=pitchmap`)",
+        artifacts=(
+            Artifact("pitchmap.md", "docs/figures/pitchmap.md"),
+            Artifact("pitchmap.png", "docs/figures/pitchmap.png", checked=False),
+            Artifact("pitchmap_slices.png", "docs/figures/pitchmap_slices.png", checked=False),
+        ),
+        manual=True,
+        timeout_s=3600.0,
     ),
     Source(
         "sweep-quick",
@@ -1334,6 +1372,69 @@ def _sweep(v: Values) -> str:
     )
 
 
+_PITCH_GOALS = (
+    ("r2", "Viscous R²", 0.98),
+    ("viscous_itae_drop", "Viscous ITAE drop", 0.79),
+    ("coulomb_rms_drop", "Coulomb RMS drop", 0.50),
+    ("coulomb_itae_drop", "Coulomb ITAE drop", 0.67),
+)
+
+
+def _pitch_values(p: Mapping[str, Any]) -> str:
+    """A map point's control-on values as prose: R², then the drops in whole percent."""
+    v = p["values"]
+    return (
+        f"R² {v['r2']:.3f}, drops {100 * v['viscous_itae_drop']:.0f} / "
+        f"{100 * v['coulomb_rms_drop']:.0f} / {100 * v['coulomb_itae_drop']:.0f} %"
+    )
+
+
+def _pitchmap_block(v: Values) -> str:
+    points = v("pitchmap.points")
+    cal = next(p for p in points if p["group"] == "calibrated")
+    head = v.fmt(
+        "`bam pitchmap --seed 0 --workers 2` ({n} points × 4 pitch trials of the protocol's "
+        "length, {pitchmap.wall_min:~.0f} min on the loaded 2 cores). Values are given as R², "
+        "then the viscous ITAE / Coulomb RMS / Coulomb ITAE drops (goals 0.98 and 79 / 50 / "
+        "67 %). ",
+        n=len(points),
+    )
+    out = [head + f"Calibrated point: {_pitch_values(cal)}, {cal['met']} of 5 goals met."]
+    full = [p for p in points if p["all_met"]]
+    if full:
+        out.append(
+            "Every goal is met at "
+            + _and([f"{p['label']} ({_pitch_values(p)})" for p in full])
+            + "."
+        )
+    else:
+        best = min(points, key=lambda p: p["shortfall_pp"])
+        out.append(
+            f"No point meets every goal; the closest is {best['label']} ({_pitch_values(best)}; "
+            f"{best['met']} of 5 met, the worst {best['shortfall_pp']:.0f} points short)."
+        )
+    for key, name, goal in _PITCH_GOALS:
+        # the drops are compared in whole percent, as bam reproduce states them
+        margin = 0.0 if key == "r2" else 0.005
+        ok = [p for p in points if p["values"][key] >= goal - margin]
+        best = max(points, key=lambda p: p["values"][key])
+        val = best["values"][key]
+        shown = f"{val:.3f}" if key == "r2" else f"{100 * val:.0f} %"
+        reach = (
+            f"reached at {len(ok)} point(s), e.g. " + _and([p["label"] for p in ok[:4]])
+            if ok
+            else "reached at no point"
+        )
+        out.append(f"{name}: {reach}; best {shown} ({best['label']}).")
+    inside = [p for p in points if p["off_all_within"]]
+    out.append(
+        f"The control-off rows stay within their tolerances of the paper's at {len(inside)} of "
+        f"{len(points)} points (calibrated on the assumptions of config/sim.yaml, they move with "
+        "every assumption)."
+    )
+    return " ".join(out)
+
+
 def _criterion(name: str) -> str:
     """A sweep criterion as prose: ``damping_error viscous linear`` → ``damping error viscous
     linear``."""
@@ -1498,6 +1599,7 @@ BLOCKS = [  # in the README's order
     Block("assist-without", _no_assist, wrap=True),
     Block("sweep", _sweep, wrap=True),
     Block("sweep-quick", _sweep_quick, wrap=True),
+    Block("pitchmap", _pitchmap_block, wrap=True),
     Block(
         "batch-speed",
         "{.rt_min:~.1f} to {.rt_max:~.1f}× real time per core ({.cpu_us_min:~.0f} to "
