@@ -1597,9 +1597,9 @@ BLOCKS = [  # in the README's order
     ),
     Block("assist-bound", "{reproduce.friction_off_fs_gain_bound:.3f}", inline=True),
     Block("assist-without", _no_assist, wrap=True),
+    Block("pitchmap", _pitchmap_block, wrap=True),
     Block("sweep", _sweep, wrap=True),
     Block("sweep-quick", _sweep_quick, wrap=True),
-    Block("pitchmap", _pitchmap_block, wrap=True),
     Block(
         "batch-speed",
         "{.rt_min:~.1f} to {.rt_max:~.1f}× real time per core ({.cpu_us_min:~.0f} to "
