@@ -22,8 +22,8 @@ from bam_experiments.pitch_goals import (
     check_overrides,
     point_goals,
     run_pitch_map,
-    write_outputs,
 )
+from bam_experiments.pitch_map_outputs import write_outputs
 from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
 from bam_sim.params import default_sim_yaml, load_sim_params
 

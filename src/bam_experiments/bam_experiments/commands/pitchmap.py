@@ -75,11 +75,10 @@ def run(args: argparse.Namespace) -> int:
         QUICK_GRID,
         MapPoint,
         check_overrides,
-        report_lines,
         run_pitch_map,
-        write_outputs,
     )
     from bam_experiments.pitch_goals import _label as label
+    from bam_experiments.pitch_map_outputs import report_lines, write_outputs
     from bam_experiments.protocols import load_config
 
     prog = "bam pitchmap"
