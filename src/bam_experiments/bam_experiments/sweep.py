@@ -2,8 +2,8 @@
 calibrated one, control off against control on, cell by cell.
 
 A *cell* is the calibrated plant (``config/sim.yaml``) with one deviation (:data:`GRID`):
-friction ±30 % (revolute capped below the paper's 2 N·m), brake lag 15/25 ms, hysteresis
-×0.5/×2, LUT drift ±15 % (every brake renders that much more or less than its table), moving
+friction ±30 % (revolute capped below the paper's 2 N·m), brake lag 15/25/30 ms, hysteresis
+×0.5/×2/×3, LUT drift ±15 % (every brake renders that much more or less than its table), moving
 mass +25 %, F/T noise ×2, operator stiffness ×0.5/×2 and reaction delay 80/200 ms. In each cell
 the viscous and Coulomb trials run on both axes with control off and on (8 trials); per (field,
 axis) control on must beat control off on the RMS force error, the ITAE and — viscous — the
@@ -79,11 +79,11 @@ def _cells() -> tuple[Cell, ...]:
                 ),
             )
         )
-    for tau in (0.015, 0.025):
+    for tau in (0.015, 0.025, 0.03):
         out.append(
             Cell(f"brake lag {1000 * tau:.0f} ms", "lag", (("brake", "time_constant_s", "=", tau),))
         )
-    for f in (0.5, 2.0):
+    for f in (0.5, 2.0, 3.0):
         out.append(Cell(f"hysteresis ×{f}", "hysteresis", (("brake", "hysteresis_A", "×", f),)))
     for f in (0.85, 1.15):
         out.append(
