@@ -36,7 +36,7 @@ plant:
     saturation_torque_nm: 2.2         # N·m; asymptote; 1.7 N·m (B15 15 lb·in, paper 2.1: 200 N at 1 m) reached near 0.48 A (assumed)
     hysteresis_A: 0.02                # A; major-loop width in current, rising vs falling (hardware.md: hysteresis; size assumed)
     hysteresis_plays: 3               # play operators of the Prandtl-Ishlinskii hysteresis (design choice)
-    time_constant_s: 0.02             # s; first-order lag, allowed 0.015-0.025 (paper 3: 15-25 ms)
+    time_constant_s: 0.02             # s; first-order lag, allowed 0.015-0.03 (paper 3: 15-25 ms)
     residual_drag_nm: 0.005           # N·m; drag at zero current (hardware.md: some drag; size assumed)
     torque_scale: [0.568, 0.568, 0.0761] # per unit yaw, pitch, linear: torque relative to the unit the table was measured on; fitted to the control-off trials (bam calibrate, seed 0), yaw = pitch
     kb: [0.008333333333333333, 0.008333333333333333, 0.0085] # brake N·m per joint N·m (1/120) / per N (m) (ARCHITECTURE.md; confirm)

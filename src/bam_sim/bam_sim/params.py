@@ -115,9 +115,10 @@ class BrakeParams:
     )
     time_constant_s: float = spec(
         0.020,
-        "first-order lag from magnetizing current to torque (paper section 3: 15-25 ms)",
+        "first-order lag from magnetizing current to torque (paper section 3: 15-25 ms; up to "
+        "30 ms for the robustness sweep's stress cell)",
         unit="s",
-        range=(0.015, 0.025),
+        range=(0.015, 0.03),
     )
     residual_drag_nm: float = spec(
         0.005,
