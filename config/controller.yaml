@@ -50,6 +50,11 @@ bam_controller:
     inertia_band_gain: [1.0, 1.0, 1.0]  # per joint g (0 = the paper's band)
     # Hysteresis compensation (beyond the paper, Sec. 3): inverse play on each brake command.
     brake_hysteresis_nm: [0.025, 0.025, 0.0]  # per brake: half-width w at the brake shaft, N*m (0 = off)
+    # Open-loop fallback (beyond the paper): a brake that renders more than asked blends towards Kb*|tau_ve|.
+    fallback_tau_s: [0.0, 0.0, 0.0]  # per joint: time constant of the brake-rendering residual, s (0 = off: the paper)
+    fallback_onset: 0.5         # residual at which the blend towards the open loop starts
+    fallback_full: 1.0          # residual at which the command is the open loop's
+    fallback_floor_n: 5.0       # force floor of the residual's normalization, N
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))
     schedule_ref_radius_m: 0.76 # r_ref where scheduled gains equal Table III (Fig. 4 radius), m

@@ -10,8 +10,8 @@ m g sin φ + u_r (12) split by (9) into motor or brake (:mod:`bam_control.fricti
   (:func:`bam_control.friction.static_friction_assist`);
 * band: inertia band, gain schedule (:mod:`bam_control.band_modifiers`);
 * release: filtered release, free-mode gate (:mod:`bam_control.release_policy`);
-* actuator maps: brake-gain observer, hysteresis compensation, enable ramp
-  (:mod:`bam_control.actuator_maps`).
+* actuator maps: brake-gain observer, hysteresis compensation, open-loop fallback, enable ramp
+  (:mod:`bam_control.actuator_maps`, :mod:`bam_control.open_loop_fallback`).
 
 Mode "off" is the paper's open loop (Sec. 4.1); ``f_ve`` None is free motion. What each stage
 fixes and the numbers that justified it: docs/CONTROLLER.md.
@@ -33,6 +33,7 @@ from bam_control.force_tracking import JointGains, add_unwinding, paper_band, tr
 from bam_control.friction import linear_axis_total, static_friction_assist
 from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import Trig, jt_a_times, jt_times, lever_arms, trig
+from bam_control.open_loop_fallback import OpenLoopFallback
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
 from bam_control.release_policy import FilteredRelease
 
@@ -128,11 +129,13 @@ class InteractionController:
     __slots__ = (
         "_band_gain",
         "_compensation",
+        "_fallback",
         "_filtered",
         "_free",
         "_gains",
         "_hysteresis",
         "_inertia",
+        "_inertia_effort",
         "_integral",
         "_last_error",
         "_last_phi_r",
@@ -154,6 +157,8 @@ class InteractionController:
         self._observer = BrakeGainObserver(p)
         self._hysteresis = BrakeHysteresis(p)
         self._ramp = EnableRamp(p)
+        self._fallback = OpenLoopFallback(p)
+        self._inertia_effort: Sequence[float] = _ZERO3
         self._configure(p)
         self._integral = [0.0, 0.0, 0.0]
         """I = ∫Kp·Ki·e dζ per joint (N·m, N·m, N)."""
@@ -186,11 +191,13 @@ class InteractionController:
             p.inertia_ff_gain > 0.0
             or self._band_gain is not None
             or p.free_speed_mps < FREE_SPEED_ALWAYS
+            or any(t > 0.0 for t in p.fallback_tau_s)
         )
         self._inertia.configure(p)
         self._release.configure(p)
         self._observer.configure(p)
         self._ramp.configure(p)
+        self._fallback.configure(p)
 
     # ------------------------------------------------------------------ state
     @property
@@ -207,6 +214,7 @@ class InteractionController:
             ("free-mode gate", p.free_speed_mps < FREE_SPEED_ALWAYS),
             ("brake-gain observer", bool(self._observer.joints)),
             ("hysteresis compensation", self._hysteresis.active),
+            ("open-loop fallback", bool(self._fallback.joints)),
             ("enable ramp", self._ramp.progress < 1.0),
         )
         return tuple(name for name, on in selected if on)
@@ -233,6 +241,13 @@ class InteractionController:
         """The brake-gain observer's estimates ĝ per joint (1 = the table is right)."""
         g = self._observer.estimates
         return g[0], g[1], g[2]
+
+    @property
+    def fallback_weights(self) -> Vec3:
+        """The open-loop fallback's weights w per joint (0 = the closed loop's command, 1 = the
+        open loop's)."""
+        w = self._fallback.weights
+        return w[0], w[1], w[2]
 
     def reset_brake_gains(self) -> None:
         """Forget the brake-gain estimates (back to the table: ĝ = 1)."""
@@ -272,10 +287,12 @@ class InteractionController:
 
     def restart(self) -> None:
         """The dynamic state as at start-up (a study's trial start, ``restart_after_s``):
-        :meth:`reset`, the brake-gain estimates (ĝ = 1), the inverse plays and the gain
-        schedule's last radius; the enable ramp is the caller's (:meth:`start_ramp`)."""
+        :meth:`reset`, the brake-gain estimates (ĝ = 1), the open-loop fallback's residuals, the
+        inverse plays and the gain schedule's last radius; the enable ramp is the caller's
+        (:meth:`start_ramp`)."""
         self.reset()
         self.reset_brake_gains()
+        self._fallback.reset()
         self._hysteresis = BrakeHysteresis(self._p)
         self._last_phi_r = (0.0, self._p.schedule_ref_radius_m)
 
@@ -393,6 +410,11 @@ class InteractionController:
         if self._hysteresis.active:
             b0, b1, b2 = self._hysteresis.apply(b0, b1, b2)
         free = self._free
+        fallback = self._fallback
+        if fallback.joints and f_ve is not None:  # this step's weights, then this step's residual
+            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], self._open_loop_brakes(ff))
+            effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
+            fallback.observe(dt, ff, err, effort, self._inertia_effort, lever, free)
         actuator = self._ramp.apply(dt, b0, b1, b2, motor)
         return _result(
             StepResult,
@@ -401,9 +423,16 @@ class InteractionController:
 
     def _open_loop(self, dt: float, ff: Vec3, err: list[float]) -> StepResult:
         """Mode "off" (Sec. 4.1): brake_i = Kb_i·|τ_ve,i| within the limits, nothing else."""
-        p = self._p
         self.reset()
         self._last_error = err
+        b0, b1, b2 = self._open_loop_brakes(ff)
+        return StepResult(
+            self._ramp.apply(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False, 0.0
+        )
+
+    def _open_loop_brakes(self, ff: Vec3) -> Vec3:
+        """The open loop's brake torques Kb_i·|τ_ve,i|, each within its limit (N·m)."""
+        p = self._p
         l0, l1, l2 = p.brake_torque_limit_nm
         b0 = p.kb_yaw * abs(ff[0])  # each min(b, limit)
         b0 = l0 if l0 < b0 else b0
@@ -411,9 +440,7 @@ class InteractionController:
         b1 = l1 if l1 < b1 else b1
         b2 = p.kb_linear_m * abs(ff[2])
         b2 = l2 if l2 < b2 else b2
-        return StepResult(
-            self._ramp.apply(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False, 0.0
-        )
+        return b0, b1, b2
 
     def _track(
         self,
@@ -443,6 +470,7 @@ class InteractionController:
             if p.inertia_ff_gain > 0.0:
                 fwd = inertia_feed_forward(ff, inertia_qdd, p.inertia_ff_gain)
             inertia_eff = inertia_efforts(qd, inertia_qdd)
+        self._inertia_effort = inertia_eff
         gate, threshold, band_gain = p.free_speed_mps, p.free_threshold, self._band_gain
         integral, saturation, free = self._integral, self._saturation, self._free
         u_app, u_raw = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]

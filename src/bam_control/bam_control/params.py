@@ -56,6 +56,7 @@ PAPER_CONTROLLER: dict[str, Any] = {
     "free_speed_mps": FREE_SPEED_ALWAYS,
     "brake_gain_tau_s": (0.0, 0.0, 0.0),
     "brake_hysteresis_nm": (0.0, 0.0, 0.0),
+    "fallback_tau_s": (0.0, 0.0, 0.0),
     "inertia_band_gain": (0.0, 0.0, 0.0),
     "inertia_ff_gain": 0.0,
     "gain_schedule": "none",
@@ -341,6 +342,34 @@ class ControllerParams:
         range=(0.01, 100.0),
         constraints="min < max",
     )
+    fallback_tau_s: Vec3 = spec(
+        (0.0, 0.0, 0.0),
+        "per joint: time constant of the open-loop fallback's brake-rendering residual, the "
+        "low-passed excess of the resistance rendered over the one asked relative to the VE's; "
+        "past fallback_onset the command blends towards the open loop's Kb·|Jᵀ f_ve| (beyond "
+        "the paper, bam_control.open_loop_fallback; 0 = off, the paper)",
+        unit="s",
+        range=(0.0, 100.0),
+    )
+    fallback_onset: float = spec(
+        0.5,
+        "open-loop fallback: residual at which the blend towards the open loop starts",
+        range=(0.0, 100.0),
+    )
+    fallback_full: float = spec(
+        1.0,
+        "open-loop fallback: residual at which the command is the open loop's",
+        range=(0.0, 100.0),
+        lo_open=True,
+        constraints="fallback_full > fallback_onset",
+    )
+    fallback_floor_n: float = spec(
+        5.0,
+        "open-loop fallback: force floor of the residual's normalization (no division by ~0)",
+        unit="N",
+        range=(0.0, 1000.0),
+        lo_open=True,
+    )
     inertia_ff_gain: float = spec(
         0.0,
         "fraction of the arm's inertia M̂(q) q̈ added to the feed-forward (beyond the paper, "
@@ -426,6 +455,11 @@ class ControllerParams:
             )
         if self.brake_gain_range[0] >= self.brake_gain_range[1]:
             errors.append(f"brake_gain_range: min must be < max, got {self.brake_gain_range}")
+        if self.fallback_full <= self.fallback_onset:
+            errors.append(
+                f"fallback_full: must be > fallback_onset, got {self.fallback_full} <= "
+                f"{self.fallback_onset}"
+            )
         if self.schedule_ratio_max < self.schedule_ratio_min:
             errors.append(
                 f"schedule_ratio_max: must be >= schedule_ratio_min, got "
