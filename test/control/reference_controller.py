@@ -61,6 +61,7 @@ class ReferenceState:
     play_d: np.ndarray = field(default_factory=lambda: np.ones(3))
     play_extreme: np.ndarray = field(default_factory=lambda: np.zeros(3))
     ramp: float = 1.0
+    fallback_r: np.ndarray = field(default_factory=lambda: np.zeros(3))  # open-loop fallback R
 
 
 class ReferenceController:
@@ -69,6 +70,8 @@ class ReferenceController:
     def __init__(self, params: ControllerParams) -> None:
         self.p = params
         self.s = ReferenceState()
+        on = np.array(params.fallback_tau_s) > 0.0
+        self.s.fallback_r = np.where(on, params.fallback_full, 0.0)  # w = 1 until it renders
 
     def reset(self) -> None:
         """Integrators, free flags, differentiator and release filter (not ĝ, plays, ramp)."""
@@ -121,6 +124,7 @@ class ReferenceController:
         u_app, u_raw = np.zeros(3), np.zeros(3)
         lever = np.array([r * np.cos(ph), r, 1.0])
         speed = np.abs(qd) * lever
+        self.inertia_effort = np.zeros(3)
         if f_ve is None:  # free motion
             s.integral, s.saturation = np.zeros(3), np.zeros(3)
             s.free = np.ones(3, dtype=bool)
@@ -160,6 +164,9 @@ class ReferenceController:
             effort = np.array([abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp)])
             self._observe(dt, tau_ve, e, effort, speed, lever)
         brakes = np.array([self._play(j, brakes[j], limits[j]) for j in range(3)])
+        if f_ve is not None and any(t > 0.0 for t in p.fallback_tau_s):
+            effort = np.array([abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp)])
+            brakes, motor = self._fall_back(dt, tau_ve, e, effort, lever, brakes, motor, kb, limits)
         act = self._ramped(dt, np.append(brakes, motor))
         return dict(
             actuator=act,
@@ -190,6 +197,7 @@ class ReferenceController:
             p.inertia_ff_gain > 0.0
             or any(x > 0.0 for x in p.inertia_band_gain)
             or p.free_speed_mps < 100.0
+            or any(t > 0.0 for t in p.fallback_tau_s)
         )
         m_qdd = np.zeros(3)
         decelerating_effort = np.zeros(3)  # +|M̂q̈| decelerating, −|M̂q̈| otherwise
@@ -204,6 +212,7 @@ class ReferenceController:
                 s.filter_x = np.array([x1, x2])
             m_qdd = inertias(ph, r, *est, p.mass_kg) * s.filter_x[1]
             decelerating_effort = np.where(m_qdd * qd < 0.0, np.abs(m_qdd), -np.abs(m_qdd))
+        self.inertia_effort = decelerating_effort
         tau_ff = tau_ve.copy()
         if p.inertia_ff_gain > 0.0:
             with_inertia = tau_ve + p.inertia_ff_gain * m_qdd
@@ -299,3 +308,32 @@ class ReferenceController:
         elif b > s.play_extreme[j] + eps:
             s.play_d[j], s.play_extreme[j] = 1.0, b
         return 0.0 if b <= 0.0 else float(np.clip(b + w * s.play_d[j], 0.0, limit))
+
+    def _fallback_weights(self) -> np.ndarray:
+        p = self.p
+        w = (self.s.fallback_r - p.fallback_onset) / (p.fallback_full - p.fallback_onset)
+        return np.where(np.array(p.fallback_tau_s) > 0.0, np.clip(w, 0.0, 1.0), 0.0)
+
+    def _fall_back(self, dt, tau_ve, e, effort, lever, brakes, motor, kb, limits):
+        """The open-loop fallback: this step's weights blend the commands, then the residual
+        learns from this step."""
+        p, s = self.p, self.s
+        w = self._fallback_weights()
+        open_loop = np.minimum(kb * np.abs(tau_ve), limits)
+        blended = np.clip(
+            (1.0 - w) * brakes + w * open_loop,
+            np.minimum(brakes, open_loop),
+            np.maximum(brakes, open_loop),
+        )
+        brakes = np.where(w > 0.0, blended, brakes)
+        motor = motor * (1.0 - w[2])
+        for j in range(3):
+            tau = p.fallback_tau_s[j]
+            asked = effort[j] + w[j] * (abs(tau_ve[j]) - effort[j])
+            if tau <= 0.0 or tau_ve[j] == 0.0 or asked <= 0.0 or s.free[j]:
+                continue
+            felt = abs(tau_ve[j]) - e[j] * np.sign(tau_ve[j])
+            excess = felt + self.inertia_effort[j] - asked
+            rho = max(0.0, excess) / (abs(tau_ve[j]) + lever[j] * p.fallback_floor_n)
+            s.fallback_r[j] += dt / (tau + dt) * (rho - s.fallback_r[j])
+        return brakes, motor

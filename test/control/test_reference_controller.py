@@ -85,6 +85,14 @@ def controller_params(draw: Any) -> tuple[ControllerParams, bool]:
         )
     if draw(on):
         ch["brake_hysteresis_nm"] = _vec(draw, 0.0, 0.1)
+    if draw(on):
+        onset = draw(st.floats(0.0, 1.0))
+        ch.update(
+            fallback_tau_s=tuple(draw(st.sampled_from([0.0, 0.01, 0.2, 1.0])) for _ in "ypl"),
+            fallback_onset=onset,
+            fallback_full=onset + draw(st.floats(0.05, 1.0)),
+            fallback_floor_n=draw(st.floats(1.0, 10.0)),
+        )
     ramp = draw(on)
     if ramp:
         ch["enable_ramp_s"] = draw(st.floats(0.01, 0.2))
@@ -131,6 +139,9 @@ def test_reference_agreement_is_far_inside_the_tolerance() -> None:
         gain_schedule="inertia",
         release_rule="filtered",
         brake_gain_tau_s=[0.25, 0.25, 0.25],
+        fallback_tau_s=[0.2, 0.2, 0.2],
+        fallback_onset=0.1,
+        fallback_full=0.3,
     )
     worst = max(
         _run(p, True, seed, 0.001, 2000) for p, seed in ((ControllerParams(), 1), (every, 2))

@@ -1,0 +1,119 @@
+"""The open-loop fallback (bam_control.open_loop_fallback): its residual and weight, the blend's
+invariants, and the stage inside the controller (docs/CONTROLLER.md, "Open-loop fallback")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bam_control.interaction_controller import InteractionController
+from bam_control.kinematics import attitude
+from bam_control.open_loop_fallback import OpenLoopFallback
+from bam_control.params import ControllerParams
+
+DT = 0.001
+ON = ControllerParams().with_changes(
+    fallback_tau_s=[0.1, 0.1, 0.1], fallback_onset=0.3, fallback_full=0.6
+)
+LEVER = (0.76, 0.76, 1.0)
+ENGAGED = [False, False, False]
+
+
+def _observe(f: OpenLoopFallback, steps: int, felt_minus_asked: float) -> None:
+    """Each joint resists τ_ve = −10 (N·m, N) with the loop asking b = 12; the user feels
+    b + ``felt_minus_asked`` (no inertia)."""
+    tau_ve, b = -10.0, 12.0
+    for _ in range(steps):
+        asked = [b + w * (10.0 - b) for w in f.weights]
+        error = [tau_ve + (a + felt_minus_asked) for a in asked]  # e = τ_ve + τ_u, felt = −τ_u
+        f.observe(DT, (tau_ve,) * 3, error, (b, b, b), (0.0, 0.0, 0.0), LEVER, ENGAGED)
+
+
+def test_a_new_brake_starts_at_the_open_loop_and_earns_the_closed_loop() -> None:
+    f = OpenLoopFallback(ON)
+    assert f.weights == [1.0, 1.0, 1.0] and f.residuals == [0.6, 0.6, 0.6]
+    _observe(f, 2000, 0.0)  # renders what it is asked: R decays to 0, w to 0
+    assert f.weights == [0.0, 0.0, 0.0] and max(f.residuals) < 1e-6
+    _observe(f, 2000, 8.0)  # now 8 more than asked: ρ = 8 / (10 + l·5) ≥ 0.53
+    assert all(w > 0.7 for w in f.weights[:2]) and f.weights[2] > 0.5
+
+
+def test_off_is_the_paper_and_the_blend_the_identity() -> None:
+    off = OpenLoopFallback(ControllerParams())
+    assert off.joints == () and off.weights == [0.0, 0.0, 0.0]
+    assert off.blend([0.3, 0.2, 0.1, -0.4], (0.9, 0.9, 0.9)) == [0.3, 0.2, 0.1, -0.4]
+    c = InteractionController(ControllerParams.paper())
+    assert "open-loop fallback" not in c.stages
+    assert "open-loop fallback" in InteractionController(ON).stages
+
+
+def test_the_controller_starts_on_mode_off_commands_and_restart_goes_back_there() -> None:
+    q, qd, f_u, f_ve = (0.1, 0.2, 0.8), (0.3, -0.2, 0.1), (4.0, -2.0, 3.0), (-6.0, 5.0, -4.0)
+    on = InteractionController(ON)
+    off = InteractionController(ON.with_changes(mode="off"))
+    first = on.step_lists(DT, q, qd, f_u, f_ve)
+    assert first.actuator == off.step_lists(DT, q, qd, f_u, f_ve).actuator  # w = 1: off exactly
+    assert first.actuator[3] == 0.0  # the motor scaled to 0
+    held = (-attitude(q).T @ np.array(f_ve)).tolist()  # the hand feels exactly the VE: e = 0
+    for _ in range(3000):
+        on.step_lists(DT, q, (0.0, 0.0, 0.0), held, f_ve)
+    weights = on.fallback_weights  # linear: |F_comp| holds gravity too, its residual is not 0
+    assert weights[:2] == (0.0, 0.0)
+    on.reset()  # the weights belong to the brake: a reset keeps them
+    assert on.fallback_weights == weights
+    on.restart()
+    assert on.fallback_weights == (1.0, 1.0, 1.0)
+
+
+def test_fallback_parameters_are_checked() -> None:
+    with pytest.raises(ValueError, match="fallback_full"):
+        ControllerParams(fallback_onset=0.6, fallback_full=0.6)
+    with pytest.raises(ValueError, match="fallback_tau_s"):
+        ControllerParams(fallback_tau_s=(-1.0, 0.0, 0.0))
+
+
+LIMIT = 1.7
+command = st.floats(0.0, LIMIT)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    brakes=st.tuples(command, command, command),
+    open_loop=st.tuples(command, command, command),
+    motor=st.floats(-0.5, 0.5),
+    pushes=st.lists(
+        st.tuples(st.floats(-30.0, 30.0), st.floats(0.0, 30.0), st.floats(-20.0, 20.0)),
+        min_size=1,
+        max_size=40,
+    ),
+    tau_s=st.floats(0.001, 2.0),
+    onset=st.floats(0.0, 2.0),
+    span=st.floats(0.01, 2.0),
+)
+def test_weights_stay_in_0_1_and_the_blend_never_raises_the_motor_or_leaves_the_commands(
+    brakes: tuple[float, float, float],
+    open_loop: tuple[float, float, float],
+    motor: float,
+    pushes: list[tuple[float, float, float]],
+    tau_s: float,
+    onset: float,
+    span: float,
+) -> None:
+    p = ControllerParams(
+        fallback_tau_s=(tau_s, tau_s, tau_s), fallback_onset=onset, fallback_full=onset + span
+    )
+    f = OpenLoopFallback(p)
+    for tau_ve, b, err in pushes:
+        f.observe(DT, (tau_ve,) * 3, [err] * 3, (b, b, b), (err / 2,) * 3, LEVER, ENGAGED)
+        assert all(0.0 <= w <= 1.0 for w in f.weights)
+        assert all(r >= 0.0 for r in f.residuals)
+        out = f.blend([*brakes, motor], open_loop)
+        for j in range(3):  # between its two commands, so within [0, limit]
+            assert min(brakes[j], open_loop[j]) <= out[j] <= max(brakes[j], open_loop[j])
+        assert abs(out[3]) <= abs(motor) and out[3] * motor >= 0.0  # never more motor
+        if f.weights[1] == 1.0:
+            assert out[1] == open_loop[1]
+        if f.weights[1] == 0.0:
+            assert out[1] == brakes[1]
