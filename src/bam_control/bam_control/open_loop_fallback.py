@@ -34,6 +34,8 @@ the motor's command nor make the device active.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from bam_control.params import ControllerParams
 
 __all__ = ["OpenLoopFallback"]
@@ -78,7 +80,7 @@ class OpenLoopFallback:
         feed_forward: Vec3,
         error: list[float],
         effort: Vec3,
-        inertia: Vec3,
+        inertia: Sequence[float],
         lever: Vec3,
         free: list[bool],
     ) -> None:
