@@ -1,10 +1,10 @@
 """``bam sweep``: the protocol over a grid of plant deviations, control on against off.
 
 Each cell of :data:`bam_experiments.sweep.GRID` is the calibrated plant with one deviation
-(friction ±30 %, brake lag 15/25 ms, hysteresis ×0.5/×2, LUT drift ±15 %, mass +25 %, F/T noise
-×2, operator stiffness ×0.5/×2, reaction delay 80/200 ms); in each the viscous and Coulomb trials
-run on both axes with control off and on, in parallel worker processes. Writes DIR/sweep.md and
-sweep.json (on/off ratios of RMS, ITAE and damping error, passivity at the user's port) and the
+(friction ±30 %, brake lag 15/25/30 ms, hysteresis ×0.5/×2/×3, LUT drift ±15 %, mass +25 %, F/T
+noise ×2, operator stiffness ×0.5/×2, reaction delay 80/200 ms); in each the viscous and Coulomb
+trials run on both axes with control off and on, in parallel worker processes. Writes DIR/sweep.md
+and sweep.json (on/off ratios of RMS, ITAE and damping error, passivity at the user's port) and the
 heat map DIR/sweep.png; lists every cell where control on is not better than off. Deterministic
 for a seed whatever the number of workers. ``--quick``: three cells, short trials (the tests).
 """
