@@ -33,7 +33,7 @@ from bam_control.force_tracking import JointGains, add_unwinding, paper_band, tr
 from bam_control.friction import linear_axis_total, static_friction_assist
 from bam_control.hybrid_switch import HybridSwitch
 from bam_control.kinematics import Trig, jt_a_times, jt_times, lever_arms, trig
-from bam_control.open_loop_fallback import OpenLoopFallback
+from bam_control.open_loop_fallback import OpenLoopFallback, open_loop_brakes
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
 from bam_control.release_policy import FilteredRelease
 
@@ -412,7 +412,7 @@ class InteractionController:
         free = self._free
         fallback = self._fallback
         if fallback.joints and f_ve is not None:  # this step's weights, then this step's residual
-            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], self._open_loop_brakes(ff))
+            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], open_loop_brakes(self._p, ff))
             effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
             fallback.observe(dt, ff, err, effort, self._inertia_effort, lever, free)
         actuator = self._ramp.apply(dt, b0, b1, b2, motor)
@@ -425,22 +425,10 @@ class InteractionController:
         """Mode "off" (Sec. 4.1): brake_i = Kb_i·|τ_ve,i| within the limits, nothing else."""
         self.reset()
         self._last_error = err
-        b0, b1, b2 = self._open_loop_brakes(ff)
+        b0, b1, b2 = open_loop_brakes(self._p, ff)
         return StepResult(
             self._ramp.apply(dt, b0, b1, b2, 0.0), ff, ff, err, (False, False, False), False, 0.0
         )
-
-    def _open_loop_brakes(self, ff: Vec3) -> Vec3:
-        """The open loop's brake torques Kb_i·|τ_ve,i|, each within its limit (N·m)."""
-        p = self._p
-        l0, l1, l2 = p.brake_torque_limit_nm
-        b0 = p.kb_yaw * abs(ff[0])  # each min(b, limit)
-        b0 = l0 if l0 < b0 else b0
-        b1 = p.kb_pitch * abs(ff[1])
-        b1 = l1 if l1 < b1 else b1
-        b2 = p.kb_linear_m * abs(ff[2])
-        b2 = l2 if l2 < b2 else b2
-        return b0, b1, b2
 
     def _track(
         self,

@@ -38,9 +38,23 @@ from collections.abc import Sequence
 
 from bam_control.params import ControllerParams
 
-__all__ = ["OpenLoopFallback"]
+__all__ = ["OpenLoopFallback", "open_loop_brakes"]
 
 Vec3 = tuple[float, float, float]
+
+
+def open_loop_brakes(params: ControllerParams, feed_forward: Vec3) -> Vec3:
+    """The open loop's brake torques Kb_i·|τ_ve,i| (Sec. 4.1), each within its limit (N·m):
+    mode "off"'s command and the fallback's target."""
+    p, ff = params, feed_forward
+    l0, l1, l2 = p.brake_torque_limit_nm
+    b0 = p.kb_yaw * abs(ff[0])  # each min(b, limit)
+    b0 = l0 if l0 < b0 else b0
+    b1 = p.kb_pitch * abs(ff[1])
+    b1 = l1 if l1 < b1 else b1
+    b2 = p.kb_linear_m * abs(ff[2])
+    b2 = l2 if l2 < b2 else b2
+    return b0, b1, b2
 
 
 class OpenLoopFallback:
