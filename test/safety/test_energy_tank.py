@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from bam_control.friction import friction_power, gravity_compensation, motor_force_beyond_hold
 from bam_driver.passivity_guard import GuardParams, PassivityGuard
+from bam_experiments.sweep import GRID
 
 DT = 1e-3
 GP = GuardParams()
@@ -155,7 +156,7 @@ def _close(guard_j: float, true_j: float) -> bool:
         [("viscous", "pitch"), ("coulomb", "pitch"), ("viscous", "linear"), ("coulomb", "linear")]
     ),
     control=st.sampled_from(["on", "off"]),
-    cell=st.integers(0, 14),
+    cell=st.integers(0, len(GRID) - 1),
     stiffness=st.floats(0.5, 2.0),
     delay_s=st.sampled_from([0.08, 0.12, 0.2]),
     seed=st.integers(0, 1000),
@@ -169,7 +170,7 @@ def test_random_sessions_keep_the_tank_above_zero_and_agree_with_the_plant(
     import dataclasses
 
     from bam_experiments.protocols import load_config, run_trial
-    from bam_experiments.sweep import GRID, apply_cell
+    from bam_experiments.sweep import apply_cell
 
     cfg = apply_cell(load_config(), GRID[cell])
     op = cfg.sim.operator
