@@ -1119,7 +1119,7 @@ SOURCES = [
         "sweep",
         "bam sweep --seed 0 --workers 2 --out DIR",
         _sweep_cells,
-        "the robustness sweep, 15 cells (also docs/figures/sweep.md and sweep.png)",
+        "the robustness sweep, 17 cells (also docs/figures/sweep.md and sweep.png)",
         artifacts=(
             Artifact("sweep.md", "docs/figures/sweep.md"),
             Artifact("sweep.png", "docs/figures/sweep.png", checked=False),
