@@ -122,16 +122,20 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         config.hook.pytest_deselected(items=drop)
         items[:] = keep
     # pytest-xdist with --dist loadgroup (make test): a module's tests stay on one worker (its
-    # module fixtures, such as a demo run, run once; a worker that runs a lab-PC module builds
-    # the colcon workspace once for its process). The modules marked `long` are handed out
-    # first, then the others, each lot by its number of tests (make test: --no-loadscope-reorder
-    # keeps this order): the last modules are short ones, and the workers finish together instead
-    # of one starting a 20 s module while the other runs out of work.
+    # module fixtures, such as a demo run, run once), and every test of the colcon workspace on
+    # the same one: it is built once per worker process, and two lab-PC modules at once (two
+    # real-time graphs and a second workspace build) load the 2 cores enough to starve a
+    # graph's 1 Hz /diagnostics (a CI rehearsal: the lifecycle session's resumed segment lost).
+    # The groups with a module marked `long` are handed out first, then the others, each lot by
+    # its number of tests (make test: --no-loadscope-reorder keeps this order): the last groups
+    # are short ones, and the workers finish together instead of one starting a 20 s module
+    # while the other runs out of work.
     groups: dict[str, list[pytest.Item]] = {}
     for item in items:
-        module = item.nodeid.split("::", 1)[0]
-        item.add_marker(pytest.mark.xdist_group(module))
-        groups.setdefault(module, []).append(item)
+        group = "colcon_ws" if "colcon_ws" in getattr(item, "fixturenames", ()) else item.nodeid
+        group = group.split("::", 1)[0]
+        item.add_marker(pytest.mark.xdist_group(group))
+        groups.setdefault(group, []).append(item)
     order = sorted(
         groups.values(),
         key=lambda group: (not any(i.get_closest_marker("long") for i in group), -len(group)),
