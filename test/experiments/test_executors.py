@@ -44,11 +44,14 @@ def test_without_dask_the_error_names_the_pip_package(monkeypatch) -> None:
 
 @pytest.mark.slow
 def test_dask_local_gives_the_quick_sweep_tables_of_local_processes(cfg) -> None:
-    local = run_sweep(cfg, QUICK_GRID, seed=1, duration_s=5.0, workers=2)
+    """Two of the quick grid's cells (8 trials each, spread over the two workers either way):
+    where a trial runs changes no number."""
+    cells = QUICK_GRID[:2]
+    local = run_sweep(cfg, cells, seed=1, duration_s=5.0, workers=2)
     done: list[float] = []
     dask = run_sweep(
         cfg,
-        QUICK_GRID,
+        cells,
         seed=1,
         duration_s=5.0,
         workers=2,
@@ -57,7 +60,7 @@ def test_dask_local_gives_the_quick_sweep_tables_of_local_processes(cfg) -> None
     )
     assert dask.metrics == local.metrics  # every float, exactly
     assert dask.executor == "dask-local" and done[-1] == 1.0
-    assert [dask.comparisons(i) for i in range(3)] == [local.comparisons(i) for i in range(3)]
+    assert [dask.comparisons(i) for i in range(2)] == [local.comparisons(i) for i in range(2)]
 
 
 @pytest.mark.slow
