@@ -135,6 +135,17 @@ def workers(raw: str) -> int:
     return value
 
 
+def add_workers_argument(parser: Any) -> None:
+    """``--workers``: the worker processes of a batch command (:func:`workers`; default: the
+    machine's cores)."""
+    parser.add_argument(
+        "--workers",
+        type=workers,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: cores)",
+    )
+
+
 def writable_dir(path: str | os.PathLike[str]) -> Path:
     """``path`` if it is a folder, or can be made one, in which this process can write a file;
     else argparse.ArgumentTypeError naming why. Leaves nothing behind: the folders it had to

@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import error, workers
+from bam_experiments.commands import add_workers_argument, error
 from bam_experiments.executors import add_executor_argument
 from bam_experiments.jsonable import json_ready
 
@@ -31,12 +30,7 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--workers",
-        type=workers,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: cores)",
-    )
+    add_workers_argument(p)
     add_executor_argument(p)
     p.add_argument("--iterations", type=int, default=12, help="least-squares evaluations per axis")
     p.add_argument("--quick", action="store_true", help="short trials, 2 iterations (smoke run)")

@@ -15,12 +15,11 @@ NAME=VALUE`` runs one point instead; ``--quick``: two points, 8 s trials (the te
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import BATCH_TRIAL, error, out_dir, workers
+from bam_experiments.commands import BATCH_TRIAL, add_workers_argument, error, out_dir
 
 
 def _assignment(raw: str) -> tuple[str, str]:
@@ -42,12 +41,7 @@ def register(subparsers: Any) -> None:
         "--out", type=out_dir, default="out/pitchmap", help="output folder (default out/pitchmap)"
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--workers",
-        type=workers,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: cores)",
-    )
+    add_workers_argument(p)
     p.add_argument(
         "--duration",
         type=BATCH_TRIAL,

@@ -20,12 +20,13 @@ a Dask cluster on 127.0.0.1 for this run, or a running Dask scheduler
 from __future__ import annotations
 
 import argparse
-import os
 import sys
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import BATCH_TRIAL, error, out_dir, workers
+from bam_experiments.commands import BATCH_TRIAL, add_workers_argument, error, out_dir
 from bam_experiments.executors import add_executor_argument
 
 
@@ -41,12 +42,7 @@ def register(subparsers: Any) -> None:
         "--out", type=out_dir, default="out/sweep", help="output folder (default out/sweep)"
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--workers",
-        type=workers,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: cores)",
-    )
+    add_workers_argument(p)
     p.add_argument(
         "--duration",
         type=BATCH_TRIAL,
@@ -81,7 +77,6 @@ def plant_count(raw: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from bam_experiments.commands.progress import Progress
     from bam_experiments.protocols import load_config
     from bam_experiments.sweep import GRID, QUICK_GRID, run_sweep, write_outputs
 
@@ -97,23 +92,13 @@ def run(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else (8.0 if args.quick else None)
     if args.monte_carlo is not None:
         return _monte_carlo(args, cfg, duration)
-    bar = Progress("bam sweep")
-    try:
-        result = run_sweep(
-            cfg,
-            QUICK_GRID if args.quick else GRID,
-            seed=args.seed,
-            duration_s=duration,
-            workers=args.workers,
-            progress=bar,
-            executor=args.executor,
-        )
-    except ValueError as exc:
-        bar.done()
-        return error(str(exc), "bam sweep")
-    bar.done()
-    paths = write_outputs(result, Path(args.out))
-    sys.stdout.write(paths["md"].read_text(encoding="utf-8"))
+    grid = QUICK_GRID if args.quick else GRID
+    done = _run_and_report(
+        args, "bam sweep", partial(run_sweep, cfg, grid, duration_s=duration), write_outputs
+    )
+    if isinstance(done, int):
+        return done
+    result, paths = done
     print(
         f"{len(result.cells)} cells × 8 trials in {result.wall_s:.0f} s on {_where(result)}; "
         f"wrote {paths['md']}, {paths['json']} and {paths['png']}"
@@ -132,29 +117,39 @@ def _where(result: Any) -> str:
     return f"{result.executor} ({result.workers} worker(s))"
 
 
-def _monte_carlo(args: argparse.Namespace, cfg: Any, duration: float | None) -> int:
-    from bam_experiments import monte_carlo
+def _run_and_report(
+    args: argparse.Namespace,
+    title: str,
+    run: Callable[..., Any],
+    write: Callable[[Any, Path], dict[str, Path]],
+) -> tuple[Any, dict[str, Path]] | int:
+    """``run(seed=, workers=, progress=, executor=)`` (a sweep or a Monte-Carlo) under a
+    progress bar titled ``title``, its outputs written to ``--out`` and its table printed: the
+    result and the paths, or the exit code of a refused input."""
     from bam_experiments.commands.progress import Progress
 
-    if args.seed < 0:
-        return error(f"--monte-carlo needs a seed ≥ 0 (got {args.seed})", "bam sweep")
-    bar = Progress("bam sweep --monte-carlo")
+    bar = Progress(title)
     try:
-        result = monte_carlo.run_monte_carlo(
-            cfg,
-            args.monte_carlo,
-            seed=args.seed,
-            duration_s=duration,
-            workers=args.workers,
-            progress=bar,
-            executor=args.executor,
-        )
+        result = run(seed=args.seed, workers=args.workers, progress=bar, executor=args.executor)
     except ValueError as exc:
         bar.done()
         return error(str(exc), "bam sweep")
     bar.done()
-    paths = monte_carlo.write_outputs(result, Path(args.out))
+    paths = write(result, Path(args.out))
     sys.stdout.write(paths["md"].read_text(encoding="utf-8"))
+    return result, paths
+
+
+def _monte_carlo(args: argparse.Namespace, cfg: Any, duration: float | None) -> int:
+    from bam_experiments import monte_carlo
+
+    if args.seed < 0:
+        return error(f"--monte-carlo needs a seed ≥ 0 (got {args.seed})", "bam sweep")
+    run = partial(monte_carlo.run_monte_carlo, cfg, args.monte_carlo, duration_s=duration)
+    done = _run_and_report(args, "bam sweep --monte-carlo", run, monte_carlo.write_outputs)
+    if isinstance(done, int):
+        return done
+    result, paths = done
     sw = result.sweep
     print(
         f"{len(sw.cells)} random plants × 8 trials in {sw.wall_s:.0f} s on {_where(sw)}; "
