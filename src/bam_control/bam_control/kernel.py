@@ -1,0 +1,105 @@
+"""One law, interpreted or compiled: the registry behind the batch engine's numba kernels.
+
+A per-period law of the simulated closed loop (a plant substep, a sensor, the velocity estimator,
+a controller stage, a VE) is written once, as a plain function of floats, ints, bools and tuples
+of them: no objects, no lists, no numpy beyond scalar math. ``@law`` marks it and returns it
+unchanged, so the classes of the nodes call the very same function, interpreted, and importing a
+module never imports numba (the lab PC's apt Jazzy has none).
+
+Only the batch engine compiles. :func:`compiled` makes a numba ``njit`` kernel of a loop over
+those laws: every registered law becomes callable from compiled code (``register_jitable``: the
+Python function stays what it is), and the kernel is cached on disk under a folder keyed by a
+hash of the sources of every module that holds a law and of the kernel's own module, so that an
+edited law can never run through a stale cache (numba's own cache looks at the top function's
+file only). With ``BAM_ENGINE=python``, or without numba, :func:`compiled` returns the loop
+itself: the same numbers, interpreted (a test checks that they are identical).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+__all__ = ["ENGINE_ENV", "compiled", "engine", "law", "registered_laws"]
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+ENGINE_ENV = "BAM_ENGINE"
+"""Environment variable: "python" forces the interpreted engine; unset or "numba" compiles if
+numba is importable."""
+
+_LAWS: dict[str, Callable[..., Any]] = {}
+_jitable: set[str] = set()
+_kernels: dict[str, Callable[..., Any]] = {}
+
+
+def law(fn: F) -> F:
+    """Register ``fn`` as a law the compiled engine may call; returns ``fn`` itself."""
+    _LAWS[f"{fn.__module__}.{fn.__qualname__}"] = fn
+    return fn
+
+
+def registered_laws() -> dict[str, Callable[..., Any]]:
+    """Every law registered so far, by ``module.qualname``."""
+    return dict(_LAWS)
+
+
+def engine() -> str:
+    """ "numba" when kernels compile in this process, else "python" (``BAM_ENGINE`` or no numba)."""
+    wanted = os.environ.get(ENGINE_ENV, "numba").strip().lower()
+    if wanted not in ("numba", "python"):
+        raise ValueError(f"{ENGINE_ENV} must be 'numba' or 'python', got {wanted!r}")
+    if wanted == "python":
+        return "python"
+    try:
+        importlib.import_module("numba")
+    except ImportError:
+        return "python"
+    return "numba"
+
+
+def _sources_key(modules: set[str]) -> str:
+    """sha256 over the source files of ``modules``, numba's and Python's versions."""
+    import numba
+
+    h = hashlib.sha256(f"{numba.__version__} {sys.version}".encode())
+    for name in sorted(modules):
+        file = getattr(sys.modules[name], "__file__", None)
+        if file is not None:
+            h.update(name.encode())
+            h.update(Path(file).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_root() -> Path:
+    """Where compiled kernels are cached: ``$XDG_CACHE_HOME/bam/numba`` (``~/.cache/bam/numba``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "bam" / "numba"
+
+
+def compiled(loop: F) -> F:
+    """``loop`` as a cached numba kernel over the registered laws, or ``loop`` itself when the
+    engine is "python" (see the module docstring). Compilation happens on the first call."""
+    if engine() == "python":
+        return loop
+    key = f"{loop.__module__}.{loop.__qualname__}"
+    if key in _kernels:
+        return _kernels[key]  # type: ignore[return-value]
+    import numba
+    from numba.core import config
+    from numba.extending import register_jitable
+
+    for name, fn in _LAWS.items():
+        if name not in _jitable:
+            register_jitable(fn)
+            _jitable.add(name)
+    modules = {fn.__module__ for fn in _LAWS.values()} | {loop.__module__}
+    config.CACHE_DIR = str(cache_root() / _sources_key(modules))
+    kernel = numba.njit(cache=True)(loop)
+    _kernels[key] = kernel
+    return kernel  # type: ignore[no-any-return]
