@@ -20,7 +20,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
     install_requires=["numpy", "scipy"],
-    # the batch engine compiles the laws of bam_control.kernel with it; without it they run interpreted
+    # the batch engine compiles bam_control.kernel's laws with it; without it they run interpreted
     extras_require={"numba": ["numba"]},
     zip_safe=True,
     maintainer="bam maintainers",

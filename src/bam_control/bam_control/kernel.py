@@ -99,7 +99,7 @@ def compiled(loop: F) -> F:
             register_jitable(fn)
             _jitable.add(name)
     modules = {fn.__module__ for fn in _LAWS.values()} | {loop.__module__}
-    config.CACHE_DIR = str(cache_root() / _sources_key(modules))
-    kernel = numba.njit(cache=True)(loop)
+    config.CACHE_DIR = str(cache_root() / _sources_key(modules))  # type: ignore[attr-defined]
+    kernel: Any = numba.njit(cache=True)(loop)
     _kernels[key] = kernel
-    return kernel  # type: ignore[no-any-return]
+    return kernel
