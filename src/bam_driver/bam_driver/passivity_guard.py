@@ -58,13 +58,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from bam_control.friction import (
-    compensator,
-    friction_power,
-    gravity_compensation,
-    motor_force_beyond_hold,
-    static_friction_assist,
-)
+from bam_control.friction import static_friction_assist
+from bam_control.kernel import law
 from bam_control.passivity import KC_BOUND_TOL, confidence_half_width, kc_bound
 from bam_msgs_py.config import config_file
 from bam_msgs_py.health import ERROR
@@ -72,7 +67,19 @@ from bam_msgs_py.param_spec import check_fields, spec
 from bam_msgs_py.protections import Weakening
 from bam_msgs_py.settings import SettingsError, load_yaml
 
-__all__ = ["GUARD_FILE", "EnergyTank", "GuardParams", "GuardState", "PassivityGuard"]
+__all__ = [
+    "GUARD_FILE",
+    "EnergyTank",
+    "GuardParams",
+    "GuardState",
+    "PassivityGuard",
+    "guard_envelope",
+    "guard_filter",
+    "guard_kernel_params",
+    "guard_kernel_state",
+    "guard_load_kernel_state",
+    "tank_update",
+]
 
 GUARD_FILE = "guard.yaml"
 """The guard's own file in the config folder (section ``guard``): the defaults of
@@ -314,33 +321,248 @@ class GuardState:
     along the motion the tank withheld from the controller (J)."""
 
 
+# ------------------------------------------------------------------ laws
+# The guard's arithmetic on plain floats, the form the batch engine compiles (bam_control.kernel);
+# the classes below call these. The friction terms are bam_control.friction's formulas on floats,
+# operation for operation (test_passivity_guard checks them against those functions bit for bit):
+# the compensator (2) Kc·F̂c·tanh(α ṙ/2) + B̂ ṙ, the certain dissipation F_low tanh(α|ṙ|/2)|ṙ|
+# + B_low ṙ², the gravity hold (8) m g sin φ, and the motor force beyond the hold.
+static_friction_assist = law(static_friction_assist)
+
+GuardLaw = tuple[
+    bool, float, float, float, float, float, float, float, float, float, float, float, float,
+    float, float, float,
+]  # fmt: skip
+"""The parameters of :func:`guard_filter` (:func:`guard_kernel_params`): enabled, F̂c (N), B̂
+(N·s/m), α (s/m), Kc_max, F̂s (N), K_s,max, v_s (m/s), F_band (N), m (kg), g (m/s²), Km (m),
+F_low (N), B_low (N·s/m), tank max (J), tank low level (J)."""
+
+GuardTuple = tuple[int, int, int, float, float, float, float, float, float, float]
+"""A :class:`GuardState` as the tuple the laws step: cycles, clamped, tank_limited, tank level,
+tank minimum, motor work, injected, net motor work, credited, withheld (counts, J)."""
+
+
+@law
+def beyond_hold(motor_force_n: float, hold_n: float) -> float:
+    """F_m − clamp(F_m, min(0, h), max(0, h)) (N): the motor force beyond the gravity hold h
+    (:func:`bam_control.friction.motor_force_beyond_hold` on floats)."""
+    if hold_n >= 0.0:
+        if motor_force_n > hold_n:
+            return motor_force_n - hold_n
+        return motor_force_n if motor_force_n < 0.0 else 0.0
+    if motor_force_n < hold_n:
+        return motor_force_n - hold_n
+    return motor_force_n if motor_force_n > 0.0 else 0.0
+
+
+@law
+def tank_scale(level_j: float, low_j: float) -> float:
+    """Factor in [0, 1] on the friction part of the envelope: 1 at or above the tank's low level
+    (J), falling linearly to 0 when it is empty."""
+    if level_j >= low_j:
+        return 1.0
+    x = level_j / low_j
+    return x if x > 0.0 else 0.0
+
+
+@law
+def tank_dissipation(rdot_mps: float, f_low_n: float, b_low_nspm: float, alpha_spm: float) -> float:
+    """The certain friction dissipation D (W) at ṙ (m/s): F_low tanh(α|ṙ|/2)|ṙ| + B_low ṙ²
+    (:func:`bam_control.friction.friction_power` at (F_low, B_low))."""
+    speed = abs(rdot_mps)
+    return f_low_n * math.tanh(0.5 * alpha_spm * speed) * speed + b_low_nspm * rdot_mps * rdot_mps
+
+
+@law
+def tank_update(
+    p: GuardLaw,
+    s: GuardTuple,
+    dt_s: float,
+    motor_force_n: float,
+    gravity_force_n: float,
+    rdot_mps: float,
+    floor: bool,
+) -> GuardTuple:
+    """The energy account of one period (:meth:`EnergyTank.update`): charged with the certain
+    dissipation D, drained by the motor's power beyond the hold P = e(F_m)·ṙ (W);
+    E ← min(E_max, E + (D − P)·dt), put back at 0 below it when ``floor``."""
+    cycles, clamped, limited, level, level_min, work, injected, net, credited, withheld = s
+    power = beyond_hold(motor_force_n, gravity_force_n) * rdot_mps
+    dissipation = tank_dissipation(rdot_mps, p[12], p[13], p[3])
+    work += motor_force_n * rdot_mps * dt_s
+    net += power * dt_s
+    if power > 0.0:
+        injected += power * dt_s
+    credited += dissipation * dt_s
+    level = level + (dissipation - power) * dt_s
+    if floor and level < 0.0:
+        level = 0.0
+    cap = p[14]
+    level = level if level < cap else cap
+    if level < level_min:
+        level_min = level
+    return cycles, clamped, limited, level, level_min, work, injected, net, credited, withheld
+
+
+@law
+def guard_envelope(
+    p: GuardLaw, level_j: float, gravity_n: float, rdot_mps: float, push_n: float
+) -> tuple[float, float]:
+    """(lowest, highest) motor force along +r (N) allowed: the gravity hold plus the compensator
+    (2) at Kc_max along the motion and the static-friction assist along the push, the friction
+    part scaled by the tank (:func:`tank_scale`); 0 always inside."""
+    s = (p[4] * p[1]) * math.tanh(0.5 * p[3] * rdot_mps) + p[2] * rdot_mps
+    if p[5] > 0.0:
+        s += static_friction_assist(rdot_mps, push_n, p[5], p[6], p[7], p[8])
+    s *= tank_scale(level_j, p[15])
+    lo = gravity_n + (s if s < 0.0 else 0.0)
+    hi = gravity_n + (s if s > 0.0 else 0.0)
+    return (lo if lo < 0.0 else 0.0, hi if hi > 0.0 else 0.0)
+
+
+@law
+def guard_filter(
+    p: GuardLaw,
+    s: GuardTuple,
+    dt_s: float,
+    motor_torque_nm: float,
+    rdot_mps: float,
+    phi_rad: float,
+    push_n: float,
+) -> tuple[GuardTuple, float]:
+    """:meth:`PassivityGuard.filter` on floats: (the stepped state, the motor torque to apply
+    N·m), the command clamped into :func:`guard_envelope` and capped at the tank's budget
+    E + D·dt, the applied force accounted by :func:`tank_update`."""
+    cycles, clamped, limited_n, level, level_min, work, injected, net, credited, withheld = s
+    cycles += 1
+    finite = (
+        math.isfinite(motor_torque_nm)
+        and math.isfinite(rdot_mps)
+        and math.isfinite(phi_rad)
+        and math.isfinite(push_n)
+    )
+    km = p[11]
+    st = (cycles, clamped, limited_n, level, level_min, work, injected, net, credited, withheld)
+    if not p[0]:
+        if finite:
+            fg = p[9] * p[10] * math.sin(phi_rad)
+            st = tank_update(p, st, dt_s, motor_torque_nm / km, fg, rdot_mps, False)
+        return st, motor_torque_nm
+    if not finite:
+        clamped += 1
+        st = (cycles, clamped, limited_n, level, level_min, work, injected, net, credited, withheld)
+        return st, 0.0
+    asked = force = motor_torque_nm / km
+    fg = p[9] * p[10] * math.sin(phi_rad)
+    lo, hi = guard_envelope(p, level, fg, rdot_mps, push_n)
+    limited = False
+    if force < lo or force > hi:
+        # A command at the edge, computed by the controller in another order, can be out by a
+        # rounding error: put back on the edge, not counted as a clamp.
+        if force < lo - _ROUNDING_N or force > hi + _ROUNDING_N:
+            clamped += 1
+            if tank_scale(level, p[15]) < 1.0:
+                limited_n += 1
+                limited = True
+        force = lo if force < lo else hi
+    # The tank's cap, before the energy leaves: P·dt ≤ E + D·dt at the ṙ it accounts.
+    excess = beyond_hold(force, fg)
+    energy = excess * rdot_mps * dt_s
+    if energy > 0.0:
+        budget = (level if level > 0.0 else 0.0) + tank_dissipation(
+            rdot_mps, p[12], p[13], p[3]
+        ) * dt_s
+        if energy > budget:
+            force -= excess * (1.0 - budget / energy)
+            if not limited:
+                clamped += 1
+                limited_n += 1
+                limited = True
+    if limited:
+        held = (asked - force) * rdot_mps * dt_s
+        if held > 0.0:
+            withheld += held
+    st = (cycles, clamped, limited_n, level, level_min, work, injected, net, credited, withheld)
+    st = tank_update(p, st, dt_s, force, fg, rdot_mps, True)
+    return st, force * km
+
+
+def guard_kernel_params(params: GuardParams) -> GuardLaw:
+    """``params`` as the :data:`GuardLaw` tuple of :func:`guard_filter`."""
+    p = params
+    return (
+        bool(p.enabled),
+        float(p.fc_hat_n),
+        float(p.b_hat_nspm),
+        float(p.alpha_spm),
+        float(p.kc_max),
+        float(p.fs_hat_n),
+        float(p.static_gain_max),
+        float(p.static_speed_mps),
+        float(p.static_band_n),
+        float(p.mass_kg),
+        float(p.gravity_mps2),
+        float(p.km_m),
+        float(p.f_low_n),
+        float(p.dissipation_b_fraction * p.b_hat_nspm),
+        float(p.tank_max_j),
+        float(p.tank_low_j),
+    )
+
+
+def guard_kernel_state(state: GuardState) -> GuardTuple:
+    """``state`` as the :data:`GuardTuple` the laws step."""
+    s = state
+    return (
+        s.cycles,
+        s.clamped,
+        s.tank_limited,
+        s.tank_level_j,
+        s.tank_min_j,
+        s.motor_work_j,
+        s.injected_j,
+        s.net_motor_j,
+        s.credited_j,
+        s.withheld_j,
+    )
+
+
+def guard_load_kernel_state(state: GuardState, t: GuardTuple) -> None:
+    """Write the stepped tuple ``t`` back into ``state`` (in place)."""
+    (
+        state.cycles,
+        state.clamped,
+        state.tank_limited,
+        state.tank_level_j,
+        state.tank_min_j,
+        state.motor_work_j,
+        state.injected_j,
+        state.net_motor_j,
+        state.credited_j,
+        state.withheld_j,
+    ) = (int(t[0]), int(t[1]), int(t[2]), *(float(x) for x in t[3:]))
+
+
 class EnergyTank:
     """Energy tank on the motor's non-conservative power (see the module docstring)."""
 
-    __slots__ = ("_alpha", "_b_low", "_f_low", "_low", "_max", "state")
+    __slots__ = ("_law", "state")
 
     def __init__(self, params: GuardParams, state: GuardState) -> None:
-        self._f_low = params.f_low_n
-        self._b_low = params.dissipation_b_fraction * params.b_hat_nspm
-        self._alpha = params.alpha_spm
-        self._max = params.tank_max_j
-        self._low = params.tank_low_j
+        self._law = guard_kernel_params(params)
         self.state = state
         state.tank_level_j = state.tank_min_j = params.tank_initial_j
 
     def scale(self) -> float:
         """Factor in [0, 1] on the friction part of the envelope: 1 while the tank is above its
-        low level, falling linearly to 0 when it is empty."""
-        level = self.state.tank_level_j
-        if level >= self._low:
-            return 1.0
-        x = level / self._low
-        return x if x > 0.0 else 0.0
+        low level, falling linearly to 0 when it is empty (:func:`tank_scale`)."""
+        return tank_scale(self.state.tank_level_j, self._law[15])
 
     def dissipation_w(self, rdot_mps: float) -> float:
         """The certain friction dissipation D (W) at ṙ: model (1) at (F_low, B_low)
-        (:func:`bam_control.friction.friction_power`)."""
-        return friction_power(rdot_mps, self._f_low, self._b_low, self._alpha)
+        (:func:`tank_dissipation`)."""
+        p = self._law
+        return tank_dissipation(rdot_mps, p[12], p[13], p[3])
 
     def budget_j(self, dt_s: float, rdot_mps: float) -> float:
         """The most energy (J) the motor may put in beyond the hold over the next period: what
@@ -356,60 +578,50 @@ class EnergyTank:
         rdot_mps: float,
         floor: bool = True,
     ) -> None:
-        """Account one period: the motor force that was applied, the gravity hold, measured ṙ.
+        """Account one period: the motor force that was applied, the gravity hold, measured ṙ
+        (:func:`tank_update`).
 
-        Charged with the certain dissipation D (:meth:`dissipation_w`), drained by the motor's
-        power beyond the hold it provides (:func:`~bam_control.friction.motor_force_beyond_hold`).
-        The guard has capped that power at :meth:`budget_j` before the command left, so the
-        level stays ≥ 0 up to rounding, which ``floor`` puts back at 0; an unguarded account
-        (``floor=False``: the guard disabled) shows how far below 0 the motor drew."""
+        The guard has capped the motor's power beyond the hold at :meth:`budget_j` before the
+        command left, so the level stays ≥ 0 up to rounding, which ``floor`` puts back at 0; an
+        unguarded account (``floor=False``: the guard disabled) shows how far below 0 the motor
+        drew."""
         st = self.state
-        power = motor_force_beyond_hold(motor_force_n, gravity_force_n) * rdot_mps
-        dissipation = self.dissipation_w(rdot_mps)
-        st.motor_work_j += motor_force_n * rdot_mps * dt_s
-        st.net_motor_j += power * dt_s
-        if power > 0.0:
-            st.injected_j += power * dt_s
-        st.credited_j += dissipation * dt_s
-        level = st.tank_level_j + (dissipation - power) * dt_s
-        if floor and level < 0.0:
-            level = 0.0
-        level = level if level < self._max else self._max
-        st.tank_level_j = level
-        if level < st.tank_min_j:
-            st.tank_min_j = level
+        t = tank_update(
+            self._law,
+            guard_kernel_state(st),
+            dt_s,
+            motor_force_n,
+            gravity_force_n,
+            rdot_mps,
+            floor,
+        )
+        guard_load_kernel_state(st, t)
 
 
 class PassivityGuard:
     """Clamp a motor torque command into the passive envelope, with the energy tank behind it."""
 
-    __slots__ = ("_p", "_tank", "state")
+    __slots__ = ("_law", "_p", "_tank", "state")
 
     def __init__(self, params: GuardParams | None = None) -> None:
         self._p = params if params is not None else GuardParams()
         self.state = GuardState()
         self._tank = EnergyTank(self._p, self.state)
+        self._law = guard_kernel_params(self._p)
 
     @property
     def params(self) -> GuardParams:
         """The guard's parameters."""
         return self._p
 
+    @property
+    def law_params(self) -> GuardLaw:
+        """The parameters of :func:`guard_filter`."""
+        return self._law
+
     def gravity_force_n(self, phi_rad: float) -> float:
         """Gravity hold along r (8): m·g·sin φ (N)."""
-        return gravity_compensation(phi_rad, self._p.mass_kg, self._p.gravity_mps2)
-
-    def _envelope(self, gravity_n: float, rdot_mps: float, push_n: float) -> tuple[float, float]:
-        p = self._p
-        s = compensator(rdot_mps, p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.kc_max)
-        if p.fs_hat_n > 0.0:
-            s += static_friction_assist(
-                rdot_mps, push_n, p.fs_hat_n, p.static_gain_max, p.static_speed_mps, p.static_band_n
-            )
-        s *= self._tank.scale()
-        lo = gravity_n + (s if s < 0.0 else 0.0)
-        hi = gravity_n + (s if s > 0.0 else 0.0)
-        return (lo if lo < 0.0 else 0.0, hi if hi > 0.0 else 0.0)
+        return self._p.mass_kg * self._p.gravity_mps2 * math.sin(phi_rad)
 
     def envelope_n(
         self, rdot_mps: float, phi_rad: float, push_n: float = 0.0
@@ -417,8 +629,9 @@ class PassivityGuard:
         """(lowest, highest) motor force along +r (N) allowed now; 0 is always inside: the gravity
         hold (8) plus the compensator (2) at Kc_max along the motion and the static-friction
         assist along the user's push ``push_n`` (N along +r), the friction part scaled by the
-        tank."""
-        return self._envelope(self.gravity_force_n(phi_rad), rdot_mps, push_n)
+        tank (:func:`guard_envelope`)."""
+        fg = self.gravity_force_n(phi_rad)
+        return guard_envelope(self._law, self.state.tank_level_j, fg, rdot_mps, push_n)
 
     def filter(
         self,
@@ -429,55 +642,13 @@ class PassivityGuard:
         push_n: float = 0.0,
     ) -> float:
         """The motor torque (N·m) to apply: the command clamped into the envelope and capped at
-        what the tank holds; accounts the applied force in the energy tank. ``push_n``: the
-        user's force along +r (N) as the driver measured it (tared F/T x), 0 when not known.
-        Non-finite input gives 0 N·m. Disabled, the command passes unchanged and is still
-        accounted (the tank then says what the unguarded motor drew, below 0 too)."""
+        what the tank holds; accounts the applied force in the energy tank (:func:`guard_filter`).
+        ``push_n``: the user's force along +r (N) as the driver measured it (tared F/T x), 0 when
+        not known. Non-finite input gives 0 N·m. Disabled, the command passes unchanged and is
+        still accounted (the tank then says what the unguarded motor drew, below 0 too)."""
         st = self.state
-        st.cycles += 1
-        p = self._p
-        finite = (
-            math.isfinite(motor_torque_nm)
-            and math.isfinite(rdot_mps)
-            and math.isfinite(phi_rad)
-            and math.isfinite(push_n)
+        t, motor = guard_filter(
+            self._law, guard_kernel_state(st), dt_s, motor_torque_nm, rdot_mps, phi_rad, push_n
         )
-        if not p.enabled:
-            if finite:
-                fg = self.gravity_force_n(phi_rad)
-                self._tank.update(dt_s, motor_torque_nm / p.km_m, fg, rdot_mps, floor=False)
-            return motor_torque_nm
-        if not finite:
-            st.clamped += 1
-            return 0.0
-        tank = self._tank
-        asked = force = motor_torque_nm / p.km_m
-        fg = self.gravity_force_n(phi_rad)
-        lo, hi = self._envelope(fg, rdot_mps, push_n)
-        limited = False
-        if force < lo or force > hi:
-            # A command at the edge, computed by the controller in another order, can be out by
-            # a rounding error: put back on the edge, not counted as a clamp.
-            if force < lo - _ROUNDING_N or force > hi + _ROUNDING_N:
-                st.clamped += 1
-                if tank.scale() < 1.0:
-                    st.tank_limited += 1
-                    limited = True
-            force = lo if force < lo else hi
-        # The tank's cap, before the energy leaves: P·dt ≤ E + D·dt at the ṙ it accounts.
-        excess = motor_force_beyond_hold(force, fg)
-        energy = excess * rdot_mps * dt_s
-        if energy > 0.0:
-            budget = tank.budget_j(dt_s, rdot_mps)
-            if energy > budget:
-                force -= excess * (1.0 - budget / energy)
-                if not limited:
-                    st.clamped += 1
-                    st.tank_limited += 1
-                    limited = True
-        if limited:
-            withheld = (asked - force) * rdot_mps * dt_s
-            if withheld > 0.0:
-                st.withheld_j += withheld
-        tank.update(dt_s, force, fg, rdot_mps)
-        return force * p.km_m
+        guard_load_kernel_state(st, t)
+        return motor

@@ -30,6 +30,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_control.kernel import law
+
 __all__ = [
     "ESTIMATORS",
     "DeadbandEstimator",
@@ -37,6 +39,8 @@ __all__ = [
     "VelocityEstimator",
     "VelocityEstimatorLike",
     "encoder_resolution",
+    "ls_slope3",
+    "ls_velocity_update",
     "make_velocity_estimator",
 ]
 
@@ -61,6 +65,80 @@ def encoder_resolution(plant_params: Any) -> tuple[float, float, float]:
     return (q, q, float(s.encoder_linear_resolution_m))
 
 
+@law
+def ls_slope3(
+    weights: FloatArray, w_off: int, buf: FloatArray, start: int, k: int
+) -> tuple[float, float, float]:
+    """The least-squares slopes Σ_j w_j y_(start+j) of three joints over k samples: ``weights``
+    from ``w_off``, the samples ``buf`` (flat, three per row) from row ``start``.
+
+    The sum is ordered as the matrix-vector product (gemv) the estimator used to call, an
+    accumulator per joint over pairs of products, 4 samples a step, then one sample at a time,
+    added to 0.0 at the end: the very floats of ``weights @ rows`` (rad/s, rad/s, m/s)."""
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    j = 0
+    k4 = k - k % 4
+    while j < k4:
+        a = 3 * (start + j)
+        x0 = weights[w_off + j]
+        x1 = weights[w_off + j + 1]
+        x2 = weights[w_off + j + 2]
+        x3 = weights[w_off + j + 3]
+        t0 += buf[a] * x0 + buf[a + 3] * x1
+        t1 += buf[a + 1] * x0 + buf[a + 4] * x1
+        t2 += buf[a + 2] * x0 + buf[a + 5] * x1
+        t0 += buf[a + 6] * x2 + buf[a + 9] * x3
+        t1 += buf[a + 7] * x2 + buf[a + 10] * x3
+        t2 += buf[a + 8] * x2 + buf[a + 11] * x3
+        j += 4
+    while j < k:
+        a = 3 * (start + j)
+        x = weights[w_off + j]
+        t0 += buf[a] * x
+        t1 += buf[a + 1] * x
+        t2 += buf[a + 2] * x
+        j += 1
+    return 0.0 + t0, 0.0 + t1, 0.0 + t2
+
+
+@law
+def ls_velocity_update(
+    weights: FloatArray,
+    buf: FloatArray,
+    window: int,
+    i: int,
+    count: int,
+    p0: float,
+    p1: float,
+    p2: float,
+) -> tuple[int, int, float, float, float]:
+    """One sample (p0, p1, p2) (rad, rad, m) into the estimator's doubled ring ``buf`` (flat,
+    2·window rows of 3) at row i: (next i, sample count, velocity (rad/s, rad/s, m/s)). The
+    slope weights of k samples are ``weights[k·window : k·window + k]`` (:func:`ls_slope3`);
+    until the window is full the k samples seen so far are used (0 for the first)."""
+    w = window
+    a = 3 * i
+    b = 3 * (i + w)
+    buf[a] = p0
+    buf[a + 1] = p1
+    buf[a + 2] = p2
+    buf[b] = p0
+    buf[b + 1] = p1
+    buf[b + 2] = p2
+    i = (i + 1) % w
+    if count < w:
+        count += 1
+        if count < 2:
+            return i, count, 0.0, 0.0, 0.0
+        # the k samples seen so far are rows i-k .. i-1 (in the doubled ring at +w)
+        v0, v1, v2 = ls_slope3(weights, count * w, buf, i + w - count, count)
+        return i, count, v0, v1, v2
+    v0, v1, v2 = ls_slope3(weights, w * w, buf, i, w)
+    return i, count, v0, v1, v2
+
+
 class VelocityEstimator:
     """Joint velocity from quantized encoder positions: least-squares slope over a sliding window.
 
@@ -83,15 +161,19 @@ class VelocityEstimator:
         self.window = self._w = int(window)
         self.dt_s = float(dt_s)
         self.n = n
-        self._weights = [self._slope_weights(k) for k in range(self.window + 1)]
-        self._buf = np.zeros((2 * self.window, n))
-        # Views made once (the 1 kHz path indexes them instead of slicing every sample): the rows
-        # of the doubled ring, and the full windows buf[i : i + window].
-        self._rows = list(self._buf)
-        self._windows = [self._buf[i : i + self.window] for i in range(self.window)]
-        self._full = self._weights[self.window]
-        self._i = 0
-        self._count = 0
+        w = self.window
+        self.weights = np.zeros((w + 1) * w)
+        """The slope weights of k = 0..window samples, flat: k's at ``[k·window, k·window + k)``
+        (:func:`ls_velocity_update`)."""
+        for k in range(w + 1):
+            self.weights[k * w : k * w + k] = self._slope_weights(k)[:k]
+        self.buf = np.zeros(2 * w * n)
+        """The doubled ring of samples, flat (2·window rows of n)."""
+        self._buf = self.buf.reshape(2 * w, n)
+        self.i = 0
+        """The ring's next row."""
+        self.count = 0
+        """Samples seen (up to the window)."""
 
     def _slope_weights(self, k: int) -> FloatArray:
         if k < 2:
@@ -107,32 +189,33 @@ class VelocityEstimator:
 
     def reset(self) -> None:
         """Forget the history."""
-        self._buf[:] = 0.0
-        self._i = 0
-        self._count = 0
+        self.buf[:] = 0.0
+        self.i = 0
+        self.count = 0
+
+    def update3(self, p0: float, p1: float, p2: float) -> tuple[float, float, float]:
+        """Add one sample of three joints (floats) and return the velocity estimate, three floats
+        (:func:`ls_velocity_update`)."""
+        self.i, self.count, v0, v1, v2 = ls_velocity_update(
+            self.weights, self.buf, self._w, self.i, self.count, p0, p1, p2
+        )
+        return v0, v1, v2
 
     def update(self, position: ArrayLike) -> FloatArray:
         """Add one sample (n,) and return the velocity estimate (n,)."""
+        if self.n == 3:
+            p0, p1, p2 = (float(x) for x in np.asarray(position, dtype=float).reshape(3))
+            return np.array(self.update3(p0, p1, p2))
         w = self._w
-        i = self._i
-        row, twin = self._rows[i], self._rows[i + w]
-        if type(position) is list and len(position) == 3 == self.n:
-            # three scalar stores per row: cheaper than converting the list for a row store
-            row[0], row[1], row[2] = position
-            twin[0], twin[1], twin[2] = position
-        else:
-            row[:] = position
-            twin[:] = row
-        self._i = i = (i + 1) % w
-        if self._count < w:
-            self._count += 1
-            k = self._count
-            if k < 2:
-                return np.zeros(self.n)
-            # the k samples seen so far are buf[i-k .. i-1] (in the doubled buffer at +w)
-            return np.dot(self._weights[k], self._buf[i + w - k : i + w])
-        # ndarray.dot: the same product as np.dot / @ (one gemv), without the dispatch
-        return self._full.dot(self._windows[i])
+        i = self.i
+        self._buf[i] = self._buf[i + w] = position
+        self.i = i = (i + 1) % w
+        if self.count < w:
+            self.count += 1
+        k = self.count
+        if k < 2:
+            return np.zeros(self.n)
+        return np.dot(self.weights[k * w : k * w + k], self._buf[i + w - k : i + w])
 
 
 def _check(dt_s: float, resolution: Sequence[float]) -> tuple[float, list[float]]:

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bam_control.kernel import engine
 from bam_control.kinematics import attitude_times, grip_position, jacobian_times
 from bam_control.sample_assembler import SampleAssembler
 from bam_driver.driver_core import DriverCore
@@ -39,7 +40,7 @@ from bam_driver.passivity_guard import GuardState
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams
 
-__all__ = ["Trace", "run_closed_loop"]
+__all__ = ["Trace", "run_closed_loop", "trace_from_rows"]
 
 FloatArray = NDArray[np.float64]
 VeFn = Callable[[float, Sequence[float], Sequence[float]], Sequence[float]]
@@ -117,7 +118,42 @@ def run_closed_loop(
     ``sim``: plant, operator and trajectory; the plant starts at ``sim.trajectory.centre`` at
     rest. ``ve``: a VirtualEnvironment or None (free motion). ``controller``: an
     InteractionController (mode on/off) or None (actuators off). ``seed`` makes the run
-    deterministic. ``progress(fraction)`` is called about 100 times."""
+    deterministic. ``progress(fraction)`` is called about 100 times (about 10 in the kernel).
+
+    With the batch engine (:func:`bam_control.kernel.engine` "numba") a configuration every
+    component's kernel expresses runs as one compiled kernel
+    (:func:`bam_experiments.closed_loop_kernel.run_closed_loop_kernel`), the same Trace bit for
+    bit; anything else (``BAM_ENGINE=python``, a custom VE or controller, a fault) runs the
+    Python loop below."""
+    if engine() == "numba":
+        try:
+            from bam_experiments.closed_loop_kernel import run_closed_loop_kernel
+        except ImportError:  # a plant or controller without its kernel: the Python loop
+            pass
+        else:
+            trace = run_closed_loop_kernel(
+                sim, duration_s, seed, ve, controller, driver, energy_every, operator_enabled,
+                progress,
+            )  # fmt: skip
+            if trace is not None:
+                return trace
+    return _run_python_loop(
+        sim, duration_s, seed, ve, controller, driver, energy_every, operator_enabled, progress
+    )
+
+
+def _run_python_loop(
+    sim: SimParams,
+    duration_s: float,
+    seed: int,
+    ve: Any,
+    controller: Any,
+    driver: DriverParams | None,
+    energy_every: int,
+    operator_enabled: bool,
+    progress: Callable[[float], None] | None,
+) -> Trace:
+    """The interpreted loop of :func:`run_closed_loop` (the module docstring)."""
     dp = driver if driver is not None else DriverParams()
     dt = dp.dt_s
     n = round(duration_s / dt)
@@ -261,27 +297,56 @@ def run_closed_loop(
         """The flat column ``name`` as an (n, width) array."""
         return np.array(cols[name], dtype=dtype).reshape(n, width)
 
-    q_meas, qd_meas, f_u = arr("q_meas"), arr("qd_meas"), arr("f_u")
-    th, ph, r = q_meas.T  # the kinematics of the measured state, over all rows at once
+    return trace_from_rows(
+        np.array(rows_t, dtype=float),
+        {
+            name: arr(name, 4 if name in ("actuator", "applied") else 3)
+            for name in cols
+            if name != "free"
+        },
+        arr("free", 3, bool),
+        np.array(c_mm, dtype=bool),
+        np.array(en_t, dtype=float),
+        np.array(en, dtype=float).reshape(len(en_t), len(Trace.ENERGY_COLUMNS)),
+        has_ve,
+        core,
+    )
+
+
+def trace_from_rows(
+    t: FloatArray,
+    cols: dict[str, FloatArray],
+    free: NDArray[np.bool_],
+    motor_mode: NDArray[np.bool_],
+    energy_t: FloatArray,
+    energy: FloatArray,
+    has_ve: bool,
+    core: DriverCore,
+) -> Trace:
+    """The :class:`Trace` of a run from its recorded columns ((n, k) arrays by Trace field name:
+    q, qd, q_meas, qd_meas, f_u, f_ve, f_hand, u, actuator, applied), the kinematics of the
+    measured state computed over all rows at once, and the driver core's counters and guard."""
+    q_meas, qd_meas, f_u = cols["q_meas"], cols["qd_meas"], cols["f_u"]
+    th, ph, r = q_meas.T
     return Trace(
-        t=np.array(rows_t, dtype=float),
-        q=arr("q"),
-        qd=arr("qd"),
-        q_meas=q_meas,
-        qd_meas=qd_meas,
-        f_u=f_u,
+        t=np.ascontiguousarray(t),
+        q=np.ascontiguousarray(cols["q"]),
+        qd=np.ascontiguousarray(cols["qd"]),
+        q_meas=np.ascontiguousarray(q_meas),
+        qd_meas=np.ascontiguousarray(qd_meas),
+        f_u=np.ascontiguousarray(f_u),
         f_u_base=np.column_stack(attitude_times(th, ph, *f_u.T)),
-        f_ve=arr("f_ve"),
+        f_ve=np.ascontiguousarray(cols["f_ve"]),
         p=np.column_stack(grip_position(th, ph, r)),
         pd=np.column_stack(jacobian_times(th, ph, r, *qd_meas.T)),
-        f_hand=arr("f_hand"),
-        u=arr("u"),
-        actuator=arr("actuator", 4),
-        applied=arr("applied", 4),
-        free=arr("free", 3, bool),
-        motor_mode=np.array(c_mm, dtype=bool),
-        energy_t=np.array(en_t, dtype=float),
-        energy=np.array(en, dtype=float).reshape(len(en_t), len(Trace.ENERGY_COLUMNS)),
+        f_hand=np.ascontiguousarray(cols["f_hand"]),
+        u=np.ascontiguousarray(cols["u"]),
+        actuator=np.ascontiguousarray(cols["actuator"]),
+        applied=np.ascontiguousarray(cols["applied"]),
+        free=np.ascontiguousarray(free),
+        motor_mode=np.ascontiguousarray(motor_mode),
+        energy_t=np.ascontiguousarray(energy_t),
+        energy=np.ascontiguousarray(energy),
         has_ve=has_ve,
         counters=dict(core.counters),
         guard=replace(core.guard.state),

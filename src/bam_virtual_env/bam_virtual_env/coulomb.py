@@ -23,9 +23,54 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import jacobian_times, lever_arms, trig
+from bam_control.kernel import law
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
+from bam_virtual_env.kinematics_laws import a_times
 from bam_virtual_env.params import CoulombParams
+
+CoulombLaw = tuple[
+    float, float, float, float, float, float, float, float, float,
+    float, float, float, float, float, float, float,
+]  # fmt: skip
+"""The parameters of :func:`coulomb_force`: offsets (3), amplitudes (3), angular frequencies
+(3, rad/s), phases (3, rad), sign velocity scales (3) and the squared minimum lever arm (m²)."""
+
+
+@law
+def coulomb_coefficients(p: CoulombLaw, t: float) -> tuple[float, float, float]:
+    """Diagonal of C_ve(t) of eq. (14): c_i = max(0, offset_i + amplitude_i sin(ω_i t + φ0_i))
+    (N·m, N·m, N); ``0.0 if c < 0.0 else c`` is max(c, 0.0), bit for bit."""
+    c0 = p[0] + p[3] * math.sin(p[6] * t + p[9])
+    c1 = p[1] + p[4] * math.sin(p[7] * t + p[10])
+    c2 = p[2] + p[5] * math.sin(p[8] * t + p[11])
+    return (0.0 if c0 < 0.0 else c0, 0.0 if c1 < 0.0 else c1, 0.0 if c2 < 0.0 else c2)
+
+
+@law
+def coulomb_joint_effort(
+    p: CoulombLaw, t: float, qd0: float, qd1: float, qd2: float
+) -> tuple[float, float, float]:
+    """τ = Jᵀ f_ve = −C_ve(t) tanh(q̇ / v) (N·m, N·m, N), the right side of eq. (14)."""
+    c0, c1, c2 = coulomb_coefficients(p, t)
+    tanh = math.tanh
+    return (-c0 * tanh(qd0 / p[12]), -c1 * tanh(qd1 / p[13]), -c2 * tanh(qd2 / p[14]))
+
+
+@law
+def coulomb_force(
+    p: CoulombLaw, t: float, th: float, ph: float, r: float, qd0: float, qd1: float, qd2: float
+) -> tuple[float, float, float]:
+    """f_ve = J^{-T} τ = J diag(1/s²) τ (N, base frame), eq. (14); zero on axes whose lever arm
+    s_i (s = (r cos φ, r, 1)) is below the minimum (or where τ_i = 0)."""
+    t0, t1, t2 = coulomb_joint_effort(p, t, qd0, qd1, qd2)
+    lmin2 = p[15]
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+    s0 = r * cp
+    sq0, sq1, sq2 = s0 * s0, r * r, 1.0 * 1.0
+    k0 = t0 / sq0 if sq0 >= lmin2 and t0 != 0.0 else 0.0
+    k1 = t1 / sq1 if sq1 >= lmin2 and t1 != 0.0 else 0.0
+    k2 = t2 / sq2 if sq2 >= lmin2 and t2 != 0.0 else 0.0
+    return a_times(ct, st, cp, sp, k2, r * cp * k0, r * k1)
 
 
 class NonlinearCoulomb(VirtualEnvironment):
@@ -36,51 +81,28 @@ class NonlinearCoulomb(VirtualEnvironment):
     def __init__(self, params: CoulombParams | None = None) -> None:
         self.params = params if params is not None else CoulombParams()
         p = self.params
-        self._amp = [float(x) for x in p.amplitude]
-        self._off = [float(x) for x in p.offset]
-        self._omega = [2.0 * math.pi * float(x) for x in p.frequency_hz]
-        self._phase = [float(x) for x in p.phase_rad]
-        self._vscale = [float(x) for x in p.sign_velocity_scale]
-        self._lmin2 = float(p.min_lever_arm_m) ** 2
+        self.law_params: CoulombLaw = (
+            *(float(x) for x in p.offset),
+            *(float(x) for x in p.amplitude),
+            *(2.0 * math.pi * float(x) for x in p.frequency_hz),
+            *(float(x) for x in p.phase_rad),
+            *(float(x) for x in p.sign_velocity_scale),
+            float(p.min_lever_arm_m) ** 2,
+        )  # type: ignore[assignment]
+        """The parameters of :func:`coulomb_force` (:data:`CoulombLaw`)."""
 
     def coefficients(self, t: float) -> FloatArray:
         """Diagonal of C_ve(t) (N·m, N·m, N), never negative."""
-        return np.array(self._coefficients(check_time(t)))
-
-    def _coefficients(self, t: float) -> tuple[float, float, float]:
-        # written out per axis (1 kHz path); ``0.0 if c < 0.0 else c`` is max(c, 0.0), bit for bit
-        o0, o1, o2 = self._off
-        a0, a1, a2 = self._amp
-        w0, w1, w2 = self._omega
-        p0, p1, p2 = self._phase
-        c0 = o0 + a0 * math.sin(w0 * t + p0)
-        c1 = o1 + a1 * math.sin(w1 * t + p1)
-        c2 = o2 + a2 * math.sin(w2 * t + p2)
-        return (0.0 if c0 < 0.0 else c0, 0.0 if c1 < 0.0 else c1, 0.0 if c2 < 0.0 else c2)
+        return np.array(coulomb_coefficients(self.law_params, check_time(t)))
 
     def joint_effort(self, t: float, qd: ArrayLike) -> FloatArray:
         """τ = Jᵀ f_ve = −C_ve(t) tanh(q̇ / v) (N·m, N·m, N), the right side of eq. (14)."""
-        return np.array(self._joint_effort(check_time(t), as_vec3("qd", qd).tolist()))
-
-    def _joint_effort(self, t: float, qd: Sequence[float]) -> tuple[float, float, float]:
-        c0, c1, c2 = self._coefficients(t)
-        v0, v1, v2 = self._vscale
-        tanh = math.tanh
-        return (-c0 * tanh(qd[0] / v0), -c1 * tanh(qd[1] / v1), -c2 * tanh(qd[2] / v2))
+        q0, q1, q2 = as_vec3("qd", qd).tolist()
+        return np.array(coulomb_joint_effort(self.law_params, check_time(t), q0, q1, q2))
 
     def force_xyz(
         self, t: float, q: Sequence[float], qd: Sequence[float]
     ) -> tuple[float, float, float]:
         """f_ve = J^{-T} τ = J diag(1/s²) τ (N, base frame); zero on axes whose lever arm s_i is
         below the minimum."""
-        th, ph, r = q
-        t0, t1, t2 = self._joint_effort(t, qd)
-        lmin2 = self._lmin2
-        cs = trig(th, ph)
-        s0, s1, s2 = lever_arms(ph, r, cs)
-        # k_i = τ_i / s_i², 0 where the lever arm is below the minimum (or τ_i = 0)
-        sq0, sq1, sq2 = s0 * s0, s1 * s1, s2 * s2
-        k0 = t0 / sq0 if sq0 >= lmin2 and t0 != 0.0 else 0.0
-        k1 = t1 / sq1 if sq1 >= lmin2 and t1 != 0.0 else 0.0
-        k2 = t2 / sq2 if sq2 >= lmin2 and t2 != 0.0 else 0.0
-        return jacobian_times(th, ph, r, k0, k1, k2, cs)
+        return coulomb_force(self.law_params, t, q[0], q[1], q[2], qd[0], qd[1], qd[2])

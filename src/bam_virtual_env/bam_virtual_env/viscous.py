@@ -15,14 +15,43 @@ f_ve · ṗ = −Σ b_i (e_i·ṗ)² ≤ 0. The joint frame has no singularity (
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bam_control.kinematics import attitude, attitude_times, jacobian_times, lever_arms, trig
+from bam_control.kernel import law
+from bam_control.kinematics import attitude
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3
+from bam_virtual_env.kinematics_laws import a_times
 from bam_virtual_env.params import ViscousParams
+
+
+@law
+def viscous_force(
+    joint: bool,
+    b0: float,
+    b1: float,
+    b2: float,
+    th: float,
+    ph: float,
+    r: float,
+    qd0: float,
+    qd1: float,
+    qd2: float,
+) -> tuple[float, float, float]:
+    """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13), with b = (b0, b1, b2) (N·s/m) along
+    (e_θ, e_φ, e_r) (``joint``) or the base axes. Joint frame: ṗ has the components s ⊙ q̇ on
+    (e_θ, e_φ, e_r) (lever arms s = (r cos φ, r, 1)), so f_ve = A (−b_r ṙ, −b_θ s_θ θ̇, −b_φ s_φ φ̇);
+    base frame: f_ve = −diag(b) J q̇."""
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+    if joint:
+        s_yaw = r * cp
+        return a_times(ct, st, cp, sp, -b2 * qd2, -b0 * (s_yaw * qd0), -b1 * (r * qd1))
+    vx, vy, vz = a_times(ct, st, cp, sp, qd2, r * cp * qd0, r * qd1)
+    return -b0 * vx, -b1 * vy, -b2 * vz
+
 
 # Columns of A(q) = [e_r | e_θ | e_φ] reordered to joint order [e_θ | e_φ | e_r].
 _JOINT_ORDER = (1, 2, 0)
@@ -50,15 +79,6 @@ class ViscousField(VirtualEnvironment):
     def force_xyz(
         self, t: float, q: Sequence[float], qd: Sequence[float]
     ) -> tuple[float, float, float]:
-        """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13). Joint frame: ṗ has the components
-        s ⊙ q̇ on (e_θ, e_φ, e_r) (lever arms s), so f_ve = A (−b_r ṙ, −b_θ s_θ θ̇, −b_φ s_φ φ̇)."""
-        th, ph, r = q
+        """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13): :func:`viscous_force`."""
         b0, b1, b2 = self._bf
-        if self._joint:
-            cs = trig(th, ph)
-            s_yaw, s_pitch, _ = lever_arms(ph, r, cs)
-            return attitude_times(
-                th, ph, -b2 * qd[2], -b0 * (s_yaw * qd[0]), -b1 * (s_pitch * qd[1]), cs
-            )
-        vx, vy, vz = jacobian_times(th, ph, r, qd[0], qd[1], qd[2])
-        return -b0 * vx, -b1 * vy, -b2 * vz
+        return viscous_force(self._joint, b0, b1, b2, q[0], q[1], q[2], qd[0], qd[1], qd[2])

@@ -1,0 +1,367 @@
+"""The whole closed loop of :func:`bam_experiments.closed_loop.run_closed_loop` as one compiled
+kernel (the batch engine, :mod:`bam_control.kernel`): every control period, for all n periods,
+inside one loop over the laws, the rows written into preallocated arrays.
+
+One period of :func:`closed_loop_periods` is the lockstep graph of ``run_closed_loop``::
+
+    driver cycle   command freshness / limits (command_fresh, command_in_limits) → guard_filter
+                   → sim_period (SimBackend.apply, advance, read) → ls_velocity_update
+    f_ve           ve_force at t = (k + 1)·dt on the measured state (the VE's force_xyz)
+    controller     controller_period at the assembler's lockstep dt (InteractionController)
+    gate           command_admission of the command just computed (DriverCore.admit_command)
+    record         true state, hand force (sim_record), energy (sim_energy) every energy_every
+
+The laws are those the classes call (DriverCore, PassivityGuard, VelocityEstimator, the VEs,
+SimBackend, InteractionController), so the Trace is the Python loop's, bit for bit; the objects
+are left as the Python loop leaves them (the ``*_load_kernel_state`` functions). Batch conditions
+only (:func:`kernel_plan` says None otherwise and the caller runs the Python loop): no tare, no
+fault, the built-in VEs and controller, a plant the plant kernel expresses. A non-finite sample
+(which the Python loop would latch as a fault) or a refused command makes the kernel stop with
+a status the caller answers by running the Python loop from the start.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bam_control.controller_kernel import (
+    controller_kernel_params,
+    controller_kernel_state,
+    controller_load_kernel_state,
+    controller_period,
+)
+from bam_control.kernel import compiled, law
+from bam_control.sample_assembler import DT_MAX_S
+from bam_driver.driver_core import (
+    ADMIT_OK,
+    DriverCore,
+    command_admission,
+    command_fresh,
+    command_in_limits,
+    driver_kernel_params,
+    driver_kernel_state,
+    driver_load_kernel_state,
+)
+from bam_driver.driver_params import DriverParams
+from bam_driver.passivity_guard import guard_filter
+from bam_driver.velocity import ls_velocity_update
+from bam_experiments.closed_loop import Trace, trace_from_rows
+from bam_sim.backend import SimBackend
+from bam_sim.params import SimParams
+from bam_sim.plant_kernel import (
+    sim_energy,
+    sim_kernel_params,
+    sim_kernel_state,
+    sim_load_kernel_state,
+    sim_period,
+    sim_record,
+)
+from bam_virtual_env.ve_kernel import VE_NONE, ve_force, ve_kernel_params
+
+__all__ = [
+    "COLUMNS",
+    "STATUS_NON_FINITE",
+    "STATUS_OK",
+    "STATUS_REFUSED",
+    "KernelPlan",
+    "closed_loop_periods",
+    "kernel_plan",
+    "run_closed_loop_kernel",
+    "run_kernel_plan",
+]
+
+STATUS_OK, STATUS_NON_FINITE, STATUS_REFUSED = 0, 1, 2
+"""What :func:`closed_loop_periods` returns first: all periods run; stopped at a non-finite
+sample (the Python loop latches a fault there); stopped at a command the gate refused."""
+
+COLUMNS: dict[str, tuple[int, int]] = {}
+"""(first column, width) of each Trace array in the kernel's float rows."""
+_c = 0
+for _name, _width in (
+    ("t", 1),
+    ("q", 3),
+    ("qd", 3),
+    ("q_meas", 3),
+    ("qd_meas", 3),
+    ("f_u", 3),
+    ("f_ve", 3),
+    ("f_hand", 3),
+    ("u", 3),
+    ("actuator", 4),
+    ("applied", 4),
+):
+    COLUMNS[_name] = (_c, _width)
+    _c += _width
+N_COLUMNS = _c
+N_ENERGY = 10
+"""Energy columns (Trace.ENERGY_COLUMNS); the kernel's energy rows hold t first."""
+
+
+@law
+def closed_loop_periods(
+    k_start: int,
+    k_stop: int,
+    n: int,
+    dt: float,
+    dt_ns: int,
+    energy_every: int,
+    dp: Any,
+    ds: Any,
+    weights: NDArray[np.float64],
+    buf: NDArray[np.float64],
+    sp: Any,
+    ss: Any,
+    vp: Any,
+    cp: Any,
+    cs: Any,
+    carry: Any,
+    rows: NDArray[np.float64],
+    flags: NDArray[np.bool_],
+    energy: NDArray[np.float64],
+) -> Any:
+    """Periods k_start ≤ k < k_stop of the closed loop (module docstring), rows into ``rows``
+    (:data:`COLUMNS`), ``flags`` (free ×3, motor_mode) and ``energy`` (t, 10 values).
+
+    ``dp``/``ds``: driver_kernel_params/state; ``weights``/``buf``: the velocity estimator's
+    arrays (stepped in place); ``sp``/``ss``: sim_kernel_params/state; ``vp``: ve_kernel_params;
+    ``cp``/``cs``: controller_kernel_params/state, both None without a controller (all-zero
+    efforts); ``carry``:
+    (command (4, N·m), its stamp ns, energy row, last measurement (position, force, torque,
+    currents, saturated)). Returns (status, k reached, ds, ss, cs, carry)."""
+    timeout_ns, tol_ns, blim, mlim, safe, ddt, ft_tared, window, vmax, gp = dp
+    was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate = ds
+    cycles, stale, trips, rejected, ft_sat, guard_clamped = counts
+    n_commands, n_late = gate
+    cmd, stamp, e_row, last = carry
+    c0, c1, c2, c3 = cmd
+    has_ve = vp[0] != VE_NONE
+    k = k_start
+    while k < k_stop:
+        now = k * dt_ns
+        # ---- DriverCore.cycle_lists: the command's freshness and limits, the guard
+        cycles += 1
+        fresh = command_fresh(timeout_ns, now, stamp)
+        if not fresh:
+            stale += 1
+            if was_fresh:
+                trips += 1
+        was_fresh = fresh
+        a0, a1, a2, a3 = safe
+        if fresh:
+            if command_in_limits(blim, mlim, c0, c1, c2, c3):
+                a0, a1, a2, a3 = c0, c1, c2, c3
+            else:
+                rejected += 1
+        before = gs[1]
+        gs, motor = guard_filter(gp, gs, ddt, a3, g_rdot, g_phi, g_push)
+        if gs[1] != before:
+            guard_clamped += 1
+        if motor != a3:
+            a3 = motor
+        # ---- SimBackend.apply / advance / read
+        ss, e0, e1, e2, fx, fy, fz, tx, ty, tz, sat, u0, u1, u2, u3 = sim_period(
+            sp, ss, a0, a1, a2, a3, ddt
+        )
+        total = ((0.0 + e0 + e1 + e2) + (0.0 + fx + fy + fz) + (0.0 + tx + ty + tz)) + (
+            0.0 + u0 + u1 + u2 + u3
+        )
+        if total - total != 0.0:
+            counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
+            ds = (was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate)
+            return STATUS_NON_FINITE, k, ds, ss, cs, (cmd, stamp, e_row, last)
+        vel_i, vel_count, v0, v1, v2 = ls_velocity_update(
+            weights, buf, window, vel_i, vel_count, e0, e1, e2
+        )
+        g_rdot = v2
+        g_phi = e1
+        speed_ok = abs(v0) <= vmax[0] and abs(v1) <= vmax[1] and abs(v2) <= vmax[2]
+        if sat:
+            ft_sat += 1
+        g_push = fx if ft_tared and not sat else 0.0
+        last = ((e0, e1, e2), (fx, fy, fz), (tx, ty, tz), (u0, u1, u2, u3), sat)
+        # ---- the VE, the controller (SampleAssembler's lockstep step)
+        t = (k + 1) * dt
+        f0, f1, f2 = 0.0, 0.0, 0.0
+        if has_ve:
+            f0, f1, f2 = ve_force(vp, t, e0, e1, e2, v0, v1, v2)
+        s_dt = dt
+        if k > 0:
+            s_dt = (now - (k - 1) * dt_ns) * 1e-9
+            if s_dt > DT_MAX_S:
+                s_dt = DT_MAX_S
+        if cp is not None:
+            cs, c0, c1, c2, c3, w0, w1, w2, fr0, fr1, fr2, mm = controller_period(
+                cp, cs, s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2, has_ve
+            )
+        else:
+            c0, c1, c2, c3 = 0.0, 0.0, 0.0, 0.0
+            w0, w1, w2 = 0.0, 0.0, 0.0
+            fr0, fr1, fr2, mm = False, False, False, False
+        # ---- DriverCore.admit_command of the sample just published
+        if command_admission(tol_ns, timeout_ns, now, now) != ADMIT_OK:
+            counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
+            ds = (was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate)
+            return STATUS_REFUSED, k, ds, ss, cs, (cmd, stamp, e_row, last)
+        n_commands += 1
+        gate = (n_commands, n_late)
+        cmd = (c0, c1, c2, c3)
+        stamp = now
+        # ---- the row
+        q0, q1, q2, qd0, qd1, qd2, h0, h1, h2 = sim_record(sp, ss)
+        row = rows[k]
+        row[0] = t
+        row[1], row[2], row[3] = q0, q1, q2
+        row[4], row[5], row[6] = qd0, qd1, qd2
+        row[7], row[8], row[9] = e0, e1, e2
+        row[10], row[11], row[12] = v0, v1, v2
+        row[13], row[14], row[15] = fx, fy, fz
+        row[16], row[17], row[18] = f0, f1, f2
+        row[19], row[20], row[21] = h0, h1, h2
+        row[22], row[23], row[24] = w0, w1, w2
+        row[25], row[26], row[27], row[28] = c0, c1, c2, c3
+        row[29], row[30], row[31], row[32] = a0, a1, a2, a3
+        fl = flags[k]
+        fl[0], fl[1], fl[2], fl[3] = fr0, fr1, fr2, mm
+        if k % energy_every == 0 or k == n - 1:
+            en = sim_energy(sp, ss)
+            er = energy[e_row]
+            er[0] = t
+            er[1], er[2], er[3], er[4], er[5] = en[0], en[1], en[2], en[3], en[4]
+            er[6], er[7], er[8], er[9], er[10] = en[5], en[6], en[7], en[8], en[9]
+            e_row += 1
+        k += 1
+    counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
+    ds = (was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate)
+    return STATUS_OK, k, ds, ss, cs, (cmd, stamp, e_row, last)
+
+
+@dataclass
+class KernelPlan:
+    """The objects of one run and their kernel parameters/state (:func:`kernel_plan`)."""
+
+    backend: Any
+    core: Any
+    controller: Any
+    n: int
+    dt: float
+    dt_ns: int
+    energy_every: int
+    dp: Any
+    ds: Any
+    sp: Any
+    ss: Any
+    vp: Any
+    cp: Any
+    cs: Any
+
+
+def kernel_plan(
+    backend: Any, core: Any, ve: Any, controller: Any, n: int, energy_every: int
+) -> KernelPlan | None:
+    """The kernel's parameters and state for a run over ``backend`` (a fresh SimBackend) and
+    ``core`` (its DriverCore), or None when a component cannot run in the kernel (a custom VE or
+    controller, a plant configuration the plant kernel does not express, a tare, no plant or
+    controller kernel in this installation)."""
+    try:
+        dp, ds = driver_kernel_params(core), driver_kernel_state(core)
+        sp, ss = sim_kernel_params(backend), sim_kernel_state(backend)
+        vp = ve_kernel_params(ve)
+        if controller is None:
+            cp = cs = None
+        else:
+            cp, cs = controller_kernel_params(controller), controller_kernel_state(controller)
+    except ValueError:  # KernelUnsupported and its kin are ValueErrors
+        return None
+    dt = core.params.dt_s
+    return KernelPlan(
+        backend, core, controller, n, dt, round(dt * 1e9), energy_every, dp, ds, sp, ss, vp, cp, cs
+    )
+
+
+def energy_rows(n: int, energy_every: int) -> int:
+    """How many energy rows a run of n periods records: k % energy_every == 0 or the last."""
+    return len(range(0, n, energy_every)) + (1 if (n - 1) % energy_every != 0 else 0)
+
+
+def run_kernel_plan(
+    plan: KernelPlan, progress: Callable[[float], None] | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]] | None:
+    """Run all periods of ``plan`` through the compiled :func:`closed_loop_periods` (about 10
+    calls when ``progress`` is given, the state carried between them) and write the stepped
+    state back into the objects: (rows, flags, energy rows), or None when the kernel stopped
+    (a non-finite sample, a refused command: the caller runs the Python loop instead)."""
+    p = plan
+    n = p.n
+    rows = np.zeros((n, N_COLUMNS))
+    flags = np.zeros((n, 4), dtype=np.bool_)
+    energy = np.zeros((energy_rows(n, p.energy_every), N_ENERGY + 1))
+    vel = p.core.velocity_estimator
+    z3 = (0.0, 0.0, 0.0)
+    carry: Any = ((0.0, 0.0, 0.0, 0.0), 0, 0, (z3, z3, z3, (0.0, 0.0, 0.0, 0.0), False))
+    kernel = compiled(closed_loop_periods)
+    chunk = n if progress is None else max(1, -(-n // 10))
+    ds, ss, cs = p.ds, p.ss, p.cs
+    k = 0
+    while k < n:
+        stop = min(n, k + chunk)
+        status, k, ds, ss, cs, carry = kernel(
+            k, stop, n, p.dt, p.dt_ns, p.energy_every, p.dp, ds, vel.weights, vel.buf,
+            p.sp, ss, p.vp, p.cp, cs, carry, rows, flags, energy,
+        )  # fmt: skip
+        if status != STATUS_OK:
+            return None
+        if progress is not None:
+            progress(k / n)
+    sim_load_kernel_state(p.backend, ss)
+    pos, force, torque, cur, sat = carry[3]
+    driver_load_kernel_state(p.core, ds, ([*pos], [*force], [*torque], [*cur], bool(sat)))
+    if p.controller is not None:
+        controller_load_kernel_state(p.controller, cs)
+    return rows, flags, energy
+
+
+def run_closed_loop_kernel(
+    sim: SimParams,
+    duration_s: float,
+    seed: int,
+    ve: Any = None,
+    controller: Any = None,
+    driver: DriverParams | None = None,
+    energy_every: int = 10,
+    operator_enabled: bool = True,
+    progress: Callable[[float], None] | None = None,
+) -> Trace | None:
+    """:func:`bam_experiments.closed_loop.run_closed_loop` through the kernel (same arguments,
+    the same Trace bit for bit), or None when the configuration is not the kernel's or the
+    kernel stopped (the caller then runs the Python loop). Compiled when
+    :func:`bam_control.kernel.engine` is "numba", else the same loop interpreted."""
+    dp = driver if driver is not None else DriverParams()
+    dt = dp.dt_s
+    n = round(duration_s / dt)
+    if n < 2:
+        raise ValueError(f"duration_s must cover at least 2 periods, got {duration_s}")
+    backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
+    core = DriverCore(backend, dp)
+    plan = kernel_plan(backend, core, ve, controller, n, energy_every)
+    if plan is None:
+        return None
+    out = run_kernel_plan(plan, progress)
+    if out is None:
+        return None
+    rows, flags, energy = out
+    cols = {name: rows[:, c : c + w] for name, (c, w) in COLUMNS.items() if name != "t"}
+    return trace_from_rows(
+        rows[:, 0],
+        cols,
+        flags[:, :3],
+        flags[:, 3],
+        energy[:, 0],
+        energy[:, 1:],
+        ve is not None,
+        core,
+    )
