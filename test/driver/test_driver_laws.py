@@ -26,7 +26,7 @@ def _positions(seed: int, n: int) -> np.ndarray:
     """Quantized encoder-like samples of a random walk (rad, rad, m)."""
     rng = np.random.default_rng(seed)
     steps = rng.standard_normal((n, 3)) * (5e-4, 5e-4, 2e-4)
-    q = np.cumsum(steps, axis=0) + (0.1, 0.2, 0.6)
+    q = np.cumsum(steps, axis=0) + np.array([0.1, 0.2, 0.6])
     return np.round(q / (9.59e-5, 9.59e-5, 5e-6)) * (9.59e-5, 9.59e-5, 5e-6)
 
 
