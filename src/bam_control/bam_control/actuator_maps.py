@@ -16,9 +16,10 @@ from __future__ import annotations
 import math
 
 from bam_control.brake_hysteresis import InversePlay
+from bam_control.kernel import law
 from bam_control.params import ControllerParams
 
-__all__ = ["BrakeGainObserver", "BrakeHysteresis", "EnableRamp"]
+__all__ = ["BrakeGainObserver", "BrakeHysteresis", "EnableRamp", "brake_gain_update", "ramp_step"]
 
 Vec3 = tuple[float, float, float]
 
@@ -68,17 +69,43 @@ class BrakeGainObserver:
         lo_g, hi_g = self._range
         est = self.estimates
         for j in self.joints:
-            f, b, tau = feed_forward[j], effort[j], self._tau_s[j]
-            if f == 0.0 or b <= 0.0 or free[j]:
-                continue
-            if speed[j] < self._min_speed:
-                continue
-            k = dt / tau
-            floor = lever[j] * self._floor_n
-            rel = (error[j] if f > 0.0 else -error[j]) * b / (b * b + floor * floor)
-            rel = -1.0 if rel < -1.0 else (1.0 if rel > 1.0 else rel)
-            g = est[j] * math.exp(-k * rel)
-            est[j] = lo_g if g < lo_g else (hi_g if g > hi_g else g)
+            est[j] = brake_gain_update(
+                dt, self._tau_s[j], self._min_speed, self._floor_n, lo_g, hi_g,
+                feed_forward[j], error[j], effort[j], speed[j], lever[j], free[j], est[j],
+            )  # fmt: skip
+
+
+@law
+def brake_gain_update(
+    dt: float,
+    tau_s: float,
+    min_speed_mps: float,
+    floor_n: float,
+    lo_g: float,
+    hi_g: float,
+    feed_forward: float,
+    error: float,
+    effort: float,
+    speed_mps: float,
+    lever: float,
+    free: bool,
+    estimate: float,
+) -> float:
+    """One observed joint's step of :class:`BrakeGainObserver`: the new ĝ from ĝ (``estimate``)
+    over ``dt`` (s) with T_g (s, > 0), the speed floor (m/s), F_floor (N), the range of ĝ, τ_ve
+    and e (N·m or N), the brake effort b, the Cartesian speed (m/s), the lever arm and the free
+    flag; ĝ unchanged when the joint is not observed this step."""
+    f, b = feed_forward, effort
+    if f == 0.0 or b <= 0.0 or free:
+        return estimate
+    if speed_mps < min_speed_mps:
+        return estimate
+    k = dt / tau_s
+    floor = lever * floor_n
+    rel = (error if f > 0.0 else -error) * b / (b * b + floor * floor)
+    rel = -1.0 if rel < -1.0 else (1.0 if rel > 1.0 else rel)
+    g = estimate * math.exp(-k * rel)
+    return lo_g if g < lo_g else (hi_g if g > hi_g else g)
 
 
 class BrakeHysteresis:
@@ -133,9 +160,22 @@ class EnableRamp:
         r = self.progress
         if r >= 1.0:
             return [b0, b1, b2, motor]
-        r += dt / self.duration_s
-        if r > 1.0:  # min(1.0, r)
-            r = 1.0
-        self.progress = r
-        g = r * r * (3.0 - 2.0 * r)
-        return [g * b0, g * b1, g * b2, g * motor]
+        self.progress, a0, a1, a2, a3 = ramp_step(self.duration_s, r, dt, b0, b1, b2, motor)
+        return [a0, a1, a2, a3]
+
+
+@law
+def ramp_step(
+    duration_s: float, progress: float, dt: float, b0: float, b1: float, b2: float, motor: float
+) -> tuple[float, float, float, float, float]:
+    """One period ``dt`` (s) of :class:`EnableRamp` at ρ = ``progress``: (ρ, brake yaw, pitch,
+    linear, motor) with the commands (N·m) scaled by g = ρ²(3 − 2ρ) of the advanced ρ; the
+    commands unchanged once ρ = 1."""
+    r = progress
+    if r >= 1.0:
+        return r, b0, b1, b2, motor
+    r += dt / duration_s
+    if r > 1.0:  # min(1.0, r)
+        r = 1.0
+    g = r * r * (3.0 - 2.0 * r)
+    return r, g * b0, g * b1, g * b2, g * motor

@@ -7,10 +7,11 @@ inertia ratio (Sec. 5). docs/CONTROLLER.md, "Inertia band" and "Gain schedule".
 from __future__ import annotations
 
 from bam_control.force_tracking import Band, JointGains
+from bam_control.kernel import law
 from bam_control.kinematics import joint_inertias
 from bam_control.params import ControllerParams
 
-__all__ = ["GainSchedule", "gain_table", "inertia_band"]
+__all__ = ["GainSchedule", "gain_table", "inertia_band", "schedule_ratio", "scheduled_gains"]
 
 Vec3 = tuple[float, float, float]
 Gains = tuple[JointGains, JointGains, JointGains]
@@ -26,6 +27,7 @@ def gain_table(params: ControllerParams) -> Gains:
     )
 
 
+@law
 def inertia_band(magnitude: float, eta: float, widen: float) -> Band:
     """The band (11.a) (η|τ_ve|, (1+η)|τ_ve|) of :func:`~bam_control.force_tracking.paper_band`
     widened by ``widen`` w = g·(signed inertia effort) (g: ``inertia_band_gain``, the effort of
@@ -66,13 +68,34 @@ class GainSchedule:
         ref_y, ref_p, _ = self._reference
         i_y, i_p, _ = joint_inertias(phi, r, *self._estimates)
         lo, hi = self._clamp
-        return (min(max(ref_y / i_y, lo), hi), min(max(ref_p / i_p, lo), hi), 1.0)
+        return schedule_ratio(ref_y, ref_p, i_y, i_p, lo, hi)
 
     def gains_at(self, phi: float, r: float) -> Gains:
         """The scheduled gains at φ (rad), r (m)."""
         rho = self.ratio(phi, r)
         g0, g1, g2 = (
-            JointGains(g.kp * rho[i], g.kp_ki * rho[i], g.kis * max(1.0, rho[i]), g.eta)
+            JointGains(*scheduled_gains(g.kp, g.kp_ki, g.kis, rho[i]), g.eta)
             for i, g in enumerate(self._table)
         )
         return g0, g1, g2
+
+
+@law
+def schedule_ratio(
+    ref_yaw: float, ref_pitch: float, yaw: float, pitch: float, lo: float, hi: float
+) -> Vec3:
+    """ρ per joint: clamp(I_ref / I(q), lo, hi) for yaw and pitch from their inertias (kg·m²) at
+    q_ref and at q; linear 1 (:class:`GainSchedule`). ``min(max(x, lo), hi)`` written out."""
+    x = ref_yaw / yaw
+    x = lo if lo > x else x
+    x = hi if hi < x else x
+    y = ref_pitch / pitch
+    y = lo if lo > y else y
+    y = hi if hi < y else y
+    return x, y, 1.0
+
+
+@law
+def scheduled_gains(kp: float, kp_ki: float, kis: float, rho: float) -> Vec3:
+    """One joint's scheduled (Kp, Kp·Ki, Kis) at ratio ρ: (ρ Kp, ρ Kp·Ki, max(1, ρ) Kis)."""
+    return kp * rho, kp_ki * rho, kis * (rho if rho > 1.0 else 1.0)

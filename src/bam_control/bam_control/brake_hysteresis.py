@@ -25,7 +25,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["TURN_FRACTION", "InversePlay"]
+from bam_control.kernel import law
+
+__all__ = ["TURN_FRACTION", "InversePlay", "inverse_play"]
 
 TURN_FRACTION = 0.25
 """ε / w: how far b must move back from its last extreme before the direction d turns."""
@@ -52,19 +54,31 @@ class InversePlay:
 
     def __call__(self, desired_nm: float) -> float:
         """The command (N·m, in [0, limit]) for the desired brake torque ``desired_nm`` (≥ 0)."""
-        w, b = self.width_nm, desired_nm
-        if w > 0.0:
-            eps = TURN_FRACTION * w
-            if self.direction > 0.0:
-                if b > self.extreme_nm:
-                    self.extreme_nm = b
-                elif b < self.extreme_nm - eps:
-                    self.direction, self.extreme_nm = -1.0, b
-            elif b < self.extreme_nm:
-                self.extreme_nm = b
-            elif b > self.extreme_nm + eps:
-                self.direction, self.extreme_nm = 1.0, b
-        if b <= 0.0:
-            return 0.0
-        c = b + w * self.direction
-        return 0.0 if c < 0.0 else (self.limit_nm if c > self.limit_nm else c)
+        self.direction, self.extreme_nm, c = inverse_play(
+            self.width_nm, self.limit_nm, self.direction, self.extreme_nm, desired_nm
+        )
+        return c
+
+
+@law
+def inverse_play(
+    width_nm: float, limit_nm: float, direction: float, extreme_nm: float, desired_nm: float
+) -> tuple[float, float, float]:
+    """One call of :class:`InversePlay` on its state (d, extreme N·m): (d, extreme, command N·m
+    in [0, limit]) for the desired brake torque ``desired_nm`` (≥ 0, N·m)."""
+    w, b = width_nm, desired_nm
+    if w > 0.0:
+        eps = TURN_FRACTION * w
+        if direction > 0.0:
+            if b > extreme_nm:
+                extreme_nm = b
+            elif b < extreme_nm - eps:
+                direction, extreme_nm = -1.0, b
+        elif b < extreme_nm:
+            extreme_nm = b
+        elif b > extreme_nm + eps:
+            direction, extreme_nm = 1.0, b
+    if b <= 0.0:
+        return direction, extreme_nm, 0.0
+    c = b + w * direction
+    return direction, extreme_nm, 0.0 if c < 0.0 else (limit_nm if c > limit_nm else c)

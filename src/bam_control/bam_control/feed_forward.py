@@ -12,10 +12,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from bam_control.kinematics import Trig, joint_inertias
+from bam_control.kernel import law
+from bam_control.kinematics import Trig, joint_inertias_cos
 from bam_control.params import ControllerParams
 
-__all__ = ["InertiaEstimate", "inertia_efforts", "inertia_feed_forward"]
+__all__ = [
+    "InertiaEstimate",
+    "differentiator_step",
+    "inertia_efforts",
+    "inertia_feed_forward",
+    "inertia_feed_forward_joint",
+]
 
 Vec3 = tuple[float, float, float]
 
@@ -59,17 +66,26 @@ class InertiaEstimate:
             w = self._omega
             k1, k2 = w * w * dt, 2.0 * w * dt
             s0, s1, s2 = states  # written out per joint: this runs every 1 kHz step
-            s0[1] += k1 * (qd[0] - s0[0]) - k2 * s0[1]
-            s0[0] += dt * s0[1]
-            s1[1] += k1 * (qd[1] - s1[0]) - k2 * s1[1]
-            s1[0] += dt * s1[1]
-            s2[1] += k1 * (qd[2] - s2[0]) - k2 * s2[1]
-            s2[0] += dt * s2[1]
+            s0[0], s0[1] = differentiator_step(k1, k2, dt, s0[0], s0[1], qd[0])
+            s1[0], s1[1] = differentiator_step(k1, k2, dt, s1[0], s1[1], qd[1])
+            s2[0], s2[1] = differentiator_step(k1, k2, dt, s2[0], s2[1], qd[2])
         i0, i1, m, m_lin = self._estimates
-        inertia = joint_inertias(phi, r, i0, i1, m, m_lin, cs)
+        inertia = joint_inertias_cos(cs[2], r, i0, i1, m, m_lin)
         return [inertia[0] * s0[1], inertia[1] * s1[1], inertia[2] * s2[1]]
 
 
+@law
+def differentiator_step(
+    k1: float, k2: float, dt: float, x: float, xd: float, qd: float
+) -> tuple[float, float]:
+    """One step of the state-variable differentiator of :class:`InertiaEstimate` on the joint
+    velocity ``qd``: x' ← x' + k1 (q̇ − x) − k2 x', then x ← x + dt x' (k1 = ω² dt, k2 = 2ω dt,
+    ``dt`` s); returns (x, x'), x' ≈ q̈ (rad/s², rad/s², m/s²)."""
+    xd = xd + (k1 * (qd - x) - k2 * xd)
+    return x + dt * xd, xd
+
+
+@law
 def inertia_efforts(qd: Sequence[float], inertia_qdd: Sequence[float]) -> Vec3:
     """The arm's inertia effort per joint, signed on the brake's side (N·m, N·m, N): +|M̂ q̈|
     while the joint decelerates (q̇·q̈ < 0: the brake must add it to the VE's force), −|M̂ q̈|
@@ -88,11 +104,15 @@ def inertia_feed_forward(
 ) -> list[float]:
     """τ_ff = τ_ve + g_I·M̂ q̈ per joint, resistance only: in τ_ve's direction and never beyond 0
     (a brake cannot push); 0 where τ_ve = 0. ``gain`` g_I: ``inertia_ff_gain`` (0 = (10))."""
-    out = [0.0, 0.0, 0.0]
-    for j in range(3):
-        f = feed_forward[j]
-        if f == 0.0:
-            continue
-        a = f + gain * inertia_qdd[j]
-        out[j] = a if a * f > 0.0 else 0.0
-    return out
+    return [inertia_feed_forward_joint(feed_forward[j], inertia_qdd[j], gain) for j in range(3)]
+
+
+@law
+def inertia_feed_forward_joint(feed_forward: float, inertia_qdd: float, gain: float) -> float:
+    """One joint of :func:`inertia_feed_forward`: τ_ve + g_I·M̂ q̈ if that keeps τ_ve's sign,
+    else 0; 0 where τ_ve = 0 (N·m or N)."""
+    f = feed_forward
+    if f == 0.0:
+        return 0.0
+    a = f + gain * inertia_qdd
+    return a if a * f > 0.0 else 0.0

@@ -21,6 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from bam_control.kernel import law
+
 __all__ = [
     "Band",
     "ForceTrackingOutput",
@@ -56,12 +58,14 @@ Band = tuple[float, float]
 """(lower, upper) edge of the band (11.a) on s = u·sign(τ_ve) (N·m or N)."""
 
 
+@law
 def paper_band(magnitude: float, eta: float) -> Band:
     """The band (11.a) on s = u·sign(τ_ve): (η|τ_ve|, (1+η)|τ_ve|); ``magnitude`` |τ_ve|."""
     lower = eta * magnitude
     return lower, magnitude + lower
 
 
+@law
 def add_unwinding(target: float, other: float, inc: float) -> tuple[float, float]:
     """(target, other) after adding ``inc`` to ``target`` (I or S), unwinding ``other`` (S or I)
     first while it has the opposite sign: the two integrators of a joint keep I·S ≥ 0, so
@@ -74,6 +78,7 @@ def add_unwinding(target: float, other: float, inc: float) -> tuple[float, float
     return target + inc, other
 
 
+@law
 def track(
     u: float,
     feed_forward: float,

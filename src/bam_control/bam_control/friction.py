@@ -17,7 +17,10 @@ from typing import TypeVar
 
 import numpy as np
 
+from bam_control.kernel import law
+
 __all__ = [
+    "compensation_force",
     "compensator",
     "friction_model",
     "friction_power",
@@ -60,6 +63,7 @@ def compensator(rdot_mps: X, fc_hat_n: float, b_hat_nspm: float, alpha_spm: floa
     return sigmoid_coulomb(rdot_mps, kc * fc_hat_n, alpha_spm) + b_hat_nspm * rdot_mps
 
 
+@law
 def static_friction_assist(
     rdot_mps: float,
     push_n: float,
@@ -153,9 +157,36 @@ def linear_axis_total(
 
     The total compensation (8) — the compensator (2) plus the gravity hold
     (:func:`gravity_compensation`) — is this with u_r = 0; u_r is the linear row of the
-    interaction controller (11.b) (N). The controller's 1 kHz step calls this with plain floats."""
+    interaction controller (11.b) (N). With plain floats this is :func:`compensation_force`."""
+    if type(rdot_mps) is float and type(phi_rad) is float and not isinstance(u_r_n, np.ndarray):
+        return compensation_force(  # type: ignore[return-value]
+            rdot_mps, phi_rad, u_r_n, fc_hat_n, b_hat_nspm, alpha_spm, kc, mass_kg, gravity_mps2
+        )
     return (
         compensator(rdot_mps, fc_hat_n, b_hat_nspm, alpha_spm, kc)
         + gravity_compensation(phi_rad, mass_kg, gravity_mps2)
+        + u_r_n
+    )
+
+
+@law
+def compensation_force(
+    rdot_mps: float,
+    phi_rad: float,
+    u_r_n: float,
+    fc_hat_n: float,
+    b_hat_nspm: float,
+    alpha_spm: float,
+    kc: float,
+    mass_kg: float,
+    gravity_mps2: float,
+) -> float:
+    """(12) on plain floats, the controller's 1 kHz law: F_comp = Kc F̂c tanh(α ṙ / 2) + B̂ ṙ
+    + m g sin φ + u_r (N along +e_r), the same operations as :func:`compensator` +
+    :func:`gravity_compensation` + u_r (``rdot_mps`` m/s, ``phi_rad`` rad, ``u_r_n`` N)."""
+    return (
+        (kc * fc_hat_n) * math.tanh(0.5 * alpha_spm * rdot_mps)
+        + b_hat_nspm * rdot_mps
+        + mass_kg * gravity_mps2 * math.sin(phi_rad)
         + u_r_n
     )

@@ -16,7 +16,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["HybridSwitch"]
+from bam_control.kernel import law
+
+__all__ = ["HybridSwitch", "hybrid_switch"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,9 +50,32 @@ class HybridSwitch:
 
     def __call__(self, f_comp_n: float, f_r_n: float) -> tuple[float, float, bool]:
         """(motor N·m, signed, + drives r outward; brake N·m, ≥ 0; motor_mode) of (9)."""
-        if f_comp_n * f_r_n >= self.delta_n2:
-            tau = self.km_m * f_comp_n
-            lim = self.motor_limit_nm
-            return (lim if tau > lim else -lim if tau < -lim else tau), 0.0, True
-        tau_b = self.kb_m * abs(f_comp_n)
-        return 0.0, (tau_b if tau_b < self.brake_limit_nm else self.brake_limit_nm), False
+        return hybrid_switch(
+            f_comp_n,
+            f_r_n,
+            self.delta_n2,
+            self.km_m,
+            self.kb_m,
+            self.motor_limit_nm,
+            self.brake_limit_nm,
+        )
+
+
+@law
+def hybrid_switch(
+    f_comp_n: float,
+    f_r_n: float,
+    delta_n2: float,
+    km_m: float,
+    kb_m: float,
+    motor_limit_nm: float,
+    brake_limit_nm: float,
+) -> tuple[float, float, bool]:
+    """(9) on plain floats: (motor N·m, brake N·m, motor_mode) for F_comp (N) and F_r (N) with
+    δ (N²), the gearings Km, Kb (m) and the torque limits (N·m) (:class:`HybridSwitch`)."""
+    if f_comp_n * f_r_n >= delta_n2:
+        tau = km_m * f_comp_n
+        lim = motor_limit_nm
+        return (lim if tau > lim else -lim if tau < -lim else tau), 0.0, True
+    tau_b = kb_m * abs(f_comp_n)
+    return 0.0, (tau_b if tau_b < brake_limit_nm else brake_limit_nm), False

@@ -30,14 +30,21 @@ from bam_control.actuator_maps import BrakeGainObserver, BrakeHysteresis, Enable
 from bam_control.band_modifiers import GainSchedule, gain_table, inertia_band
 from bam_control.feed_forward import InertiaEstimate, inertia_efforts, inertia_feed_forward
 from bam_control.force_tracking import JointGains, add_unwinding, paper_band, track
-from bam_control.friction import linear_axis_total, static_friction_assist
-from bam_control.hybrid_switch import HybridSwitch
+from bam_control.friction import compensation_force, static_friction_assist
+from bam_control.hybrid_switch import HybridSwitch, hybrid_switch
+from bam_control.kernel import law
 from bam_control.kinematics import Trig, jt_a_times, jt_times, lever_arms, trig
 from bam_control.open_loop_fallback import OpenLoopFallback, open_loop_brakes
 from bam_control.params import FREE_SPEED_ALWAYS, ControllerParams
 from bam_control.release_policy import FilteredRelease
 
-__all__ = ["ControllerOutput", "InteractionController", "StepResult"]
+__all__ = [
+    "ControllerOutput",
+    "InteractionController",
+    "StepResult",
+    "controller_inputs_ok",
+    "track_joint",
+]
 
 Vec3 = tuple[float, float, float]
 _ZERO3 = (0.0, 0.0, 0.0)
@@ -183,9 +190,16 @@ class InteractionController:
             p.mass_kg,
             p.gravity_mps2,
         )
-        self._switch = HybridSwitch(  # (9), called bound: cheaper than calling the switch
+        switch = HybridSwitch(  # (9), its constants checked once
             p.delta, p.km_m, p.kb_linear_m, p.motor_torque_limit_nm, p.brake_torque_limit_nm[2]
-        ).__call__
+        )
+        self._switch = (
+            switch.delta_n2,
+            switch.km_m,
+            switch.kb_m,
+            switch.motor_limit_nm,
+            switch.brake_limit_nm,
+        )
         self._band_gain = p.inertia_band_gain if any(g > 0.0 for g in p.inertia_band_gain) else None
         self._needs_acceleration = (
             p.inertia_ff_gain > 0.0
@@ -357,8 +371,7 @@ class InteractionController:
         else:
             fvx, fvy, fvz = _vec3(f_ve, "f_ve")
         dt = float(dt)
-        total = dt + th + ph + r + qd_y + qd_p + qd_r + fux + fuy + fuz + fvx + fvy + fvz
-        if total - total != 0.0 or not dt > 0.0:
+        if not controller_inputs_ok(dt, th, ph, r, qd_y, qd_p, qd_r, fux, fuy, fuz, fvx, fvy, fvz):
             self._raise_bad_input(dt, q, qd, f_u, f_ve)
         p = self._p
 
@@ -387,12 +400,13 @@ class InteractionController:
 
         # Linear axis: (2) + (8) + (12), the static-friction assist, then (9).
         fc, b, alpha, kc, m, g = self._compensation  # positional: a starred call is not specialized
-        f_comp = linear_axis_total(qd_r, ph, u_app[2], fc, b, alpha, kc, m, g)
+        f_comp = compensation_force(qd_r, ph, u_app[2], fc, b, alpha, kc, m, g)
         if p.fs_hat_n > 0.0:
             f_comp += static_friction_assist(
                 qd_r, fux, p.fs_hat_n, p.static_gain, p.static_speed_mps, p.static_band_n
             )
-        motor, b2, motor_mode = self._switch(f_comp, fux)
+        delta, km, kb, motor_limit, brake_limit = self._switch
+        motor, b2, motor_mode = hybrid_switch(f_comp, fux, delta, km, kb, motor_limit, brake_limit)
         # Actuator maps: the brake-gain estimates ĝ of this step divide the table torques ...
         l0, l1, l2 = p.brake_torque_limit_nm
         g0, g1, g2 = self._observer.estimates
@@ -460,28 +474,18 @@ class InteractionController:
             inertia_eff = inertia_efforts(qd, inertia_qdd)
         self._inertia_effort = inertia_eff
         gate, threshold, band_gain = p.free_speed_mps, p.free_threshold, self._band_gain
+        band_on = band_gain is not None
         integral, saturation, free = self._integral, self._saturation, self._free
+        engaged = self._release.engaged
         u_app, u_raw = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         for j in range(3):
             kp, kp_ki, kis, eta = gains[j]
-            f, e = fwd[j], err[j]
-            u = f + kp * e + integral[j] + saturation[j]  # (11.b)
-            u_raw[j] = u
-            # the free-mode gate (slow, or not decelerating) and the release rule
-            if (speed[j] <= gate or inertia_eff[j] <= 0.0) and (
-                (not self._release.engaged[j]) if filtered else (u * tu[j] >= threshold)
-            ):  # free mode (Sec. 3.2): control off on this joint, integrals reset
-                free[j], integral[j], saturation[j] = True, 0.0, 0.0
-                continue
-            free[j] = False
-            lower, upper = (  # (11.a), or widened by the arm's inertia
-                paper_band(abs(f), eta)
-                if band_gain is None
-                else inertia_band(abs(f), eta, band_gain[j] * inertia_eff[j])
-            )
-            u_app[j], integral[j], saturation[j] = track(
-                u, f, e, integral[j], saturation[j], kp_ki, kis, lower, upper, dt
-            )
+            u_app[j], u_raw[j], free[j], integral[j], saturation[j] = track_joint(
+                dt, kp, kp_ki, kis, eta, fwd[j], err[j], tu[j], speed[j], inertia_eff[j],
+                gate, threshold, filtered, engaged[j], band_on,
+                band_gain[j] if band_gain is not None else 0.0,
+                integral[j], saturation[j],
+            )  # fmt: skip
         return u_app, u_raw
 
     def _raise_bad_input(
@@ -496,3 +500,69 @@ class InteractionController:
             if not all(math.isfinite(x) for x in vals):
                 raise ValueError(f"{name} must be finite, got {vals}")
         raise ValueError("inputs overflow to a non-finite sum")
+
+
+@law
+def track_joint(
+    dt: float,
+    kp: float,
+    kp_ki: float,
+    kis: float,
+    eta: float,
+    feed_forward: float,
+    error: float,
+    user: float,
+    speed_mps: float,
+    inertia_effort: float,
+    free_speed_mps: float,
+    free_threshold: float,
+    filtered: bool,
+    engaged: bool,
+    band_on: bool,
+    band_gain: float,
+    integral: float,
+    saturation: float,
+) -> tuple[float, float, bool, float, float]:
+    """One joint of (10)/(11) with the stages that act on it, over ``dt`` (s): gains (Kp, Kp·Ki,
+    Kis, η), the feed-forward τ_ff, the error e and τ_u (N·m or N), the Cartesian speed (m/s) and
+    the signed inertia effort for the free-mode gate (``free_speed_mps``), the release rule (the
+    paper's u·τ_u ≥ ``free_threshold``, or ``filtered``: not ``engaged``), the band (11.a) or the
+    inertia band (``band_on``, ``band_gain``), and (I, S).
+
+    Returns (u applied, u raw, free, I, S)."""
+    f, e = feed_forward, error
+    u = f + kp * e + integral + saturation  # (11.b)
+    # the free-mode gate (slow, or not decelerating) and the release rule
+    if (speed_mps <= free_speed_mps or inertia_effort <= 0.0) and (
+        (not engaged) if filtered else (u * user >= free_threshold)
+    ):  # free mode (Sec. 3.2): control off on this joint, integrals reset
+        return 0.0, u, True, 0.0, 0.0
+    lower, upper = (  # (11.a), or widened by the arm's inertia
+        inertia_band(abs(f), eta, band_gain * inertia_effort)
+        if band_on
+        else paper_band(abs(f), eta)
+    )
+    u_app, integral, saturation = track(u, f, e, integral, saturation, kp_ki, kis, lower, upper, dt)
+    return u_app, u, False, integral, saturation
+
+
+@law
+def controller_inputs_ok(
+    dt: float,
+    q0: float,
+    q1: float,
+    q2: float,
+    qd0: float,
+    qd1: float,
+    qd2: float,
+    fu0: float,
+    fu1: float,
+    fu2: float,
+    fve0: float,
+    fve1: float,
+    fve2: float,
+) -> bool:
+    """step_lists' input test: every input finite (their sum is) and dt > 0 (s); the f_ve of
+    free motion is passed as zeros."""
+    total = dt + q0 + q1 + q2 + qd0 + qd1 + qd2 + fu0 + fu1 + fu2 + fve0 + fve1 + fve2
+    return not (total - total != 0.0 or not dt > 0.0)

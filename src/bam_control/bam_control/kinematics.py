@@ -34,6 +34,8 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bam_control.kernel import law
+
 __all__ = [
     "attitude",
     "attitude_t_times",
@@ -43,8 +45,11 @@ __all__ = [
     "jacobian",
     "jacobian_times",
     "joint_inertias",
+    "joint_inertias_cos",
     "jt_a_times",
+    "jt_a_times_cos",
     "jt_times",
+    "jt_times_trig",
     "lever_arms",
     "trig",
     "unit_vectors",
@@ -88,6 +93,7 @@ def _q3(q: ArrayLike) -> tuple[float, float, float]:
     return float(arr[0]), float(arr[1]), float(arr[2])
 
 
+@law
 def _a(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     """A f = fx e_r + fy e_θ + fz e_φ from the trigonometry of q (the one formula of A)."""
     return (
@@ -97,6 +103,7 @@ def _a(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     )
 
 
+@law
 def _at(ct: Any, st: Any, cp: Any, sp: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
     """Aᵀ f = (e_r·f, e_θ·f, e_φ·f) from the trigonometry of q (the one formula of Aᵀ)."""
     return (
@@ -151,6 +158,13 @@ def jt_times(theta: X, phi: X, r: X, fx: X, fy: X, fz: X, cs: Trig | None = None
     """Jᵀ f: the joint efforts (N·m yaw, N·m pitch, N linear) of a base-frame force f (N) — the
     feed-forward term Jᵀ f_ve of (10)/(11.b): (r cos φ e_θ·f, r e_φ·f, e_r·f) from Aᵀ f."""
     ct, st, cp, sp = trig(theta, phi) if cs is None else cs
+    return jt_times_trig(ct, st, cp, sp, r, fx, fy, fz)
+
+
+@law
+def jt_times_trig(ct: Any, st: Any, cp: Any, sp: Any, r: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
+    """:func:`jt_times` from the trigonometry (cos θ, sin θ, cos φ, sin φ) of q: Jᵀ f (N·m, N·m,
+    N) of a base-frame force f (N), the feed-forward τ_ve of (10)."""
     f_r, f_theta, f_phi = _at(ct, st, cp, sp, fx, fy, fz)
     return r * cp * f_theta, r * f_phi, f_r
 
@@ -160,6 +174,12 @@ def jt_a_times(phi: X, r: X, fx: X, fy: X, fz: X, cs: Trig | None = None) -> Vec
     free-mode test of Sec. 3.2. Jᵀ A = [[0, r cos φ, 0], [0, 0, r], [1, 0, 0]], so the result is
     (r cos φ · f_y, r · f_z, f_x) in (N·m, N·m, N)."""
     c = cs[2] if cs is not None else _cos(phi) if type(phi) is float else _cos_of(phi)
+    return jt_a_times_cos(c, r, fx, fy, fz)
+
+
+@law
+def jt_a_times_cos(c: Any, r: Any, fx: Any, fy: Any, fz: Any) -> Vec3:
+    """:func:`jt_a_times` from c = cos φ: (r cos φ · f_y, r · f_z, f_x) (N·m, N·m, N)."""
     return r * c * fy, r * fz, fx
 
 
@@ -176,6 +196,22 @@ def joint_inertias(
     plus a point mass m at the grip: (I_θ0 + m r² cos²φ, I_φ0 + m r², m_lin) in (kg·m², kg·m²,
     kg). The simulated plant's dynamics and the controller's gain schedule both use it."""
     c = cs[2] if cs is not None else _cos(phi) if type(phi) is float else _cos_of(phi)
+    return joint_inertias_cos(
+        c, r, yaw_inertia0_kgm2, pitch_inertia0_kgm2, point_mass_kg, linear_mass_kg
+    )
+
+
+@law
+def joint_inertias_cos(
+    c: Any,
+    r: Any,
+    yaw_inertia0_kgm2: float,
+    pitch_inertia0_kgm2: float,
+    point_mass_kg: float,
+    linear_mass_kg: float,
+) -> Vec3:
+    """:func:`joint_inertias` from c = cos φ: (I_θ0 + m r² cos²φ, I_φ0 + m r², m_lin) (kg·m²,
+    kg·m², kg)."""
     mr2 = point_mass_kg * r * r
     return yaw_inertia0_kgm2 + mr2 * c * c, pitch_inertia0_kgm2 + mr2, linear_mass_kg
 

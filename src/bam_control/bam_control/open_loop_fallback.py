@@ -36,9 +36,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from bam_control.kernel import law
 from bam_control.params import ControllerParams
 
-__all__ = ["OpenLoopFallback", "open_loop_brakes"]
+__all__ = [
+    "OpenLoopFallback",
+    "fallback_blend",
+    "fallback_update",
+    "open_loop_brake_torques",
+    "open_loop_brakes",
+]
 
 Vec3 = tuple[float, float, float]
 
@@ -48,11 +55,29 @@ def open_loop_brakes(params: ControllerParams, feed_forward: Vec3) -> Vec3:
     mode "off"'s command and the fallback's target."""
     p, ff = params, feed_forward
     l0, l1, l2 = p.brake_torque_limit_nm
-    b0 = p.kb_yaw * abs(ff[0])  # each min(b, limit)
+    return open_loop_brake_torques(
+        p.kb_yaw, p.kb_pitch, p.kb_linear_m, l0, l1, l2, ff[0], ff[1], ff[2]
+    )
+
+
+@law
+def open_loop_brake_torques(
+    kb_yaw: float,
+    kb_pitch: float,
+    kb_linear_m: float,
+    l0: float,
+    l1: float,
+    l2: float,
+    f0: float,
+    f1: float,
+    f2: float,
+) -> Vec3:
+    """:func:`open_loop_brakes` on plain floats: Kb_i·|τ_ve,i| within the limits l_i (N·m)."""
+    b0 = kb_yaw * abs(f0)  # each min(b, limit)
     b0 = l0 if l0 < b0 else b0
-    b1 = p.kb_pitch * abs(ff[1])
+    b1 = kb_pitch * abs(f1)
     b1 = l1 if l1 < b1 else b1
-    b2 = p.kb_linear_m * abs(ff[2])
+    b2 = kb_linear_m * abs(f2)
     b2 = l2 if l2 < b2 else b2
     return b0, b1, b2
 
@@ -102,31 +127,87 @@ class OpenLoopFallback:
         loop's efforts b meant to be rendered and the inertia efforts ι (joint units), the lever
         arms (m; linear 1), the free flags."""
         span = self._full - self._onset
+        res, weights = self.residuals, self.weights
         for j in self.joints:
-            f, mag = feed_forward[j], abs(feed_forward[j])
-            b = effort[j] + self.weights[j] * (mag - effort[j])  # what the blended command asks
-            if f == 0.0 or b <= 0.0 or free[j]:
-                continue
-            felt = mag - (error[j] if f > 0.0 else -error[j])
-            excess = felt + inertia[j] - b
-            rho = excess / (mag + lever[j] * self._floor_n) if excess > 0.0 else 0.0
-            r = self.residuals[j] + dt / (self._tau_s[j] + dt) * (rho - self.residuals[j])
-            self.residuals[j] = r
-            w = (r - self._onset) / span
-            self.weights[j] = 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
+            res[j], weights[j] = fallback_update(
+                dt, self._tau_s[j], self._floor_n, self._onset, span,
+                feed_forward[j], error[j], effort[j], inertia[j], lever[j], free[j],
+                res[j], weights[j],
+            )  # fmt: skip
 
     def blend(self, command: list[float], open_loop: Vec3) -> list[float]:
         """(brake yaw, pitch, linear, motor) moved by w towards the open loop's brakes
         ``open_loop`` (N·m, each in [0, limit]) and a motor at 0; each brake stays between its
         two commands (no rounding past either), w = 1 gives the open loop's exactly."""
-        out = list(command)
-        for j in range(3):
-            w = self.weights[j]
-            if w > 0.0:
-                b, o = out[j], open_loop[j]
-                c = (1.0 - w) * b + w * o
-                lo, hi = (b, o) if b < o else (o, b)
-                out[j] = lo if c < lo else (hi if c > hi else c)
-        if self.weights[2] > 0.0:
-            out[3] *= 1.0 - self.weights[2]
-        return out
+        w = self.weights
+        return list(
+            fallback_blend(
+                w[0], w[1], w[2], command[0], command[1], command[2], command[3],
+                open_loop[0], open_loop[1], open_loop[2],
+            )
+        )  # fmt: skip
+
+
+@law
+def fallback_update(
+    dt: float,
+    tau_s: float,
+    floor_n: float,
+    onset: float,
+    span: float,
+    feed_forward: float,
+    error: float,
+    effort: float,
+    inertia: float,
+    lever: float,
+    free: bool,
+    residual: float,
+    weight: float,
+) -> tuple[float, float]:
+    """One falling-back joint's step of :meth:`OpenLoopFallback.observe` over ``dt`` (s): T_f
+    (s, > 0), F_floor (N), R_on, R_full − R_on, τ_ve and e (N·m or N), the closed loop's effort
+    b, the inertia effort ι, the lever arm, the free flag and (R, w); returns the new (R, w),
+    unchanged when the joint is not observed this step (module docstring)."""
+    f, mag = feed_forward, abs(feed_forward)
+    b = effort + weight * (mag - effort)  # what the blended command asks
+    if f == 0.0 or b <= 0.0 or free:
+        return residual, weight
+    felt = mag - (error if f > 0.0 else -error)
+    excess = felt + inertia - b
+    rho = excess / (mag + lever * floor_n) if excess > 0.0 else 0.0
+    r = residual + dt / (tau_s + dt) * (rho - residual)
+    w = (r - onset) / span
+    return r, 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
+
+
+@law
+def fallback_blend(
+    w0: float,
+    w1: float,
+    w2: float,
+    b0: float,
+    b1: float,
+    b2: float,
+    motor: float,
+    o0: float,
+    o1: float,
+    o2: float,
+) -> tuple[float, float, float, float]:
+    """:meth:`OpenLoopFallback.blend` on plain floats: the brakes b_i (N·m) moved by w_i towards
+    the open loop's o_i, each kept between the two, and the motor (N·m) scaled by 1 − w_r."""
+    return (
+        _blend_brake(w0, b0, o0),
+        _blend_brake(w1, b1, o1),
+        _blend_brake(w2, b2, o2),
+        motor * (1.0 - w2) if w2 > 0.0 else motor,
+    )
+
+
+@law
+def _blend_brake(w: float, b: float, o: float) -> float:
+    """One brake of :func:`fallback_blend`: (1 − w) b + w o within [min(b, o), max(b, o)]."""
+    if w > 0.0:
+        c = (1.0 - w) * b + w * o
+        lo, hi = (b, o) if b < o else (o, b)
+        return lo if c < lo else (hi if c > hi else c)
+    return b

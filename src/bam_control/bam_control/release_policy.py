@@ -13,9 +13,10 @@ docs/CONTROLLER.md, "Filtered release" and "Free-mode gate".
 
 from __future__ import annotations
 
+from bam_control.kernel import law
 from bam_control.params import ControllerParams
 
-__all__ = ["FilteredRelease"]
+__all__ = ["FilteredRelease", "filtered_release_joint"]
 
 Vec3 = tuple[float, float, float]
 
@@ -55,21 +56,46 @@ class FilteredRelease:
         a = dt / (tau + dt)
         direction, lp, dwelt, engaged = self._direction, self.filtered, self.dwell, self.engaged
         for j in range(3):
-            f = feed_forward[j]
-            if f != 0.0:
-                direction[j] = 1.0 if f > 0.0 else -1.0
-            s = abs(lever[j])
-            g = -direction[j] * user[j] / s if s > 1e-9 else 0.0
-            y = lp[j] + a * (g - lp[j])
-            lp[j] = y
-            if engaged[j]:
-                if y <= lo:
-                    dwelt[j] += dt
-                    if dwelt[j] >= dwell - 1e-12:
-                        engaged[j] = False
-                        dwelt[j] = 0.0
-                else:
-                    dwelt[j] = 0.0
-            elif y >= hi:
-                engaged[j] = True
-                dwelt[j] = 0.0
+            direction[j], lp[j], dwelt[j], engaged[j] = filtered_release_joint(
+                a, lo, hi, dwell, dt, feed_forward[j], user[j], lever[j],
+                direction[j], lp[j], dwelt[j], engaged[j],
+            )  # fmt: skip
+
+
+@law
+def filtered_release_joint(
+    a: float,
+    release_n: float,
+    engage_n: float,
+    dwell_s: float,
+    dt: float,
+    feed_forward: float,
+    user: float,
+    lever: float,
+    direction: float,
+    filtered: float,
+    dwelt_s: float,
+    engaged: bool,
+) -> tuple[float, float, float, bool]:
+    """One joint's period of :class:`FilteredRelease`: the low-pass gain ``a`` = Δt/(τ + Δt),
+    the release and engage forces (N), the dwell (s), ``dt`` (s), τ_ve, τ_u (N·m or N), the
+    lever arm (m or 1) and the state (direction, filtered force N, time dwelt s, engaged);
+    returns the new state."""
+    f = feed_forward
+    if f != 0.0:
+        direction = 1.0 if f > 0.0 else -1.0
+    s = abs(lever)
+    g = -direction * user / s if s > 1e-9 else 0.0
+    y = filtered + a * (g - filtered)
+    if engaged:
+        if y <= release_n:
+            dwelt_s += dt
+            if dwelt_s >= dwell_s - 1e-12:
+                engaged = False
+                dwelt_s = 0.0
+        else:
+            dwelt_s = 0.0
+    elif y >= engage_n:
+        engaged = True
+        dwelt_s = 0.0
+    return direction, y, dwelt_s, engaged
