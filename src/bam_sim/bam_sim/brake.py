@@ -43,13 +43,15 @@ at the brake shaft (N·m), currents in A:
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from bam_control.kernel import law
 from bam_sim.params import BrakeParams
 
-__all__ = ["BrakeBank", "static_torque_nm"]
+__all__ = ["BrakeBank", "brake_lag_factor", "brake_set_current", "static_torque_nm"]
 
 
 def static_torque_nm(params: BrakeParams, x_a: float, scale: float = 1.0) -> float:
@@ -60,15 +62,69 @@ def static_torque_nm(params: BrakeParams, x_a: float, scale: float = 1.0) -> flo
     return _curve(x_a - th, w, _softplus(-th, w), scale * span, params.torque_per_amp_NmpA / span)
 
 
+@law
 def _softplus(z: float, w: float) -> float:
     """w ln(1 + e^{z/w}) without overflow."""
     u = z / w
     return z + w * math.log1p(math.exp(-u)) if u > 0.0 else w * math.log1p(math.exp(u))
 
 
+@law
 def _curve(z: float, w: float, s0: float, span: float, k_span: float) -> float:
     """span · tanh(k_span · (softplus_w(z) − s0)): the static curve with z = x − i_th."""
     return span * math.tanh(k_span * (_softplus(z, w) - s0))
+
+
+@law
+def brake_set_current(
+    i_a: float,
+    current_a: float,
+    target_nm: float,
+    plays: Any,
+    base: int,
+    radii: Any,
+    inv_n: float,
+    imax_a: float,
+    threshold_a: float,
+    w: float,
+    s0: float,
+    span_nm: float,
+    k_span: float,
+) -> tuple[float, float]:
+    """One brake's new current setpoint ``i_a`` (A, ≥ 0): steps 1-3 of the module docstring.
+
+    The amplifier clamps it to ``imax_a``; an unchanged current changes nothing (the operator is
+    rate independent), else the play outputs ``plays[base + k]`` (A, updated in place; a list or
+    a 1-D float64 array) of half-widths ``radii[k]`` (A) follow it, and the static curve of their
+    mean x (``inv_n`` = 1/N) gives the new target T*(x) (N·m). Returns (coil current A, target
+    N·m), the given ones when nothing changed."""
+    i = i_a
+    if i > imax_a:
+        i = imax_a
+    if i == current_a:
+        return current_a, target_nm
+    x = 0.0
+    for k in range(len(radii)):
+        r = radii[k]
+        y = plays[base + k]
+        lo = i - r
+        if y < lo:
+            y = lo
+        else:
+            hi = i + r
+            if y > hi:
+                y = hi
+        if y < 0.0:
+            y = 0.0
+        plays[base + k] = y
+        x += y
+    return i, _curve(x * inv_n - threshold_a, w, s0, span_nm, k_span)
+
+
+@law
+def brake_lag_factor(dt_s: float, tau_s: float) -> float:
+    """1 − e^{−Δt/τ}: the fraction of the way to T* the lag covers in ``dt_s`` (s) (step 4)."""
+    return 1.0 - math.exp(-dt_s / tau_s)
 
 
 class BrakeBank:
@@ -99,51 +155,38 @@ class BrakeBank:
         # Public lists, read-only outside the bank except levels_nm, which the plant steps on its
         # locals with advance()'s arithmetic and writes back.
         self.currents_A = [0.0, 0.0, 0.0]  # amplifier outputs, the clamped setpoints (A)
-        self._plays = [[0.0] * len(self._radii) for _ in range(3)]  # play outputs y_k (A)
+        self._plays = [0.0] * (3 * len(self._radii))  # play outputs y_k (A) of brake j at jN + k
         self.targets_nm = [0.0, 0.0, 0.0]  # T*(x) the lags tend to (N·m)
         self.levels_nm = [0.0, 0.0, 0.0]  # lagged torques L, capacity = drag + L (N·m)
 
     def set_current(self, i_yaw_A: float, i_pitch_A: float, i_linear_A: float) -> None:
         """New current setpoints (A, ≥ 0, validated by the plant): amplifier clamp, hysteresis
-        and the static curve (steps 1-3)."""
-        imax, radii, inv_n = self._imax, self._radii, self._inv_n
-        w, s0, ks = self._w, self._s0, self._k_span
+        and the static curve (steps 1-3, :func:`brake_set_current`)."""
+        imax, radii, inv_n, n = self._imax, self._radii, self._inv_n, len(self._radii)
+        w, s0, ks, spans = self._w, self._s0, self._k_span, self._spans
         th = self.params.threshold_current_A
         cur, target, plays = self.currents_A, self.targets_nm, self._plays
-        plays_k = range(len(radii))
-        for j, i in enumerate((i_yaw_A, i_pitch_A, i_linear_A)):
-            if i > imax:
-                i = imax
-            if i != cur[j]:  # rate independent: an unchanged current changes nothing
-                cur[j] = i
-                ys = plays[j]
-                x = 0.0
-                for k in plays_k:
-                    r = radii[k]
-                    y = ys[k]
-                    lo = i - r
-                    if y < lo:
-                        y = lo
-                    else:
-                        hi = i + r
-                        if y > hi:
-                            y = hi
-                    if y < 0.0:
-                        y = 0.0
-                    ys[k] = y
-                    x += y
-                target[j] = _curve(x * inv_n - th, w, s0, self._spans[j], ks)
+        cur[0], target[0] = brake_set_current(
+            i_yaw_A, cur[0], target[0], plays, 0, radii, inv_n, imax, th, w, s0, spans[0], ks
+        )
+        cur[1], target[1] = brake_set_current(
+            i_pitch_A, cur[1], target[1], plays, n, radii, inv_n, imax, th, w, s0, spans[1], ks
+        )
+        cur[2], target[2] = brake_set_current(
+            i_linear_A, cur[2], target[2], plays, 2 * n, radii, inv_n, imax, th, w, s0, spans[2], ks
+        )
 
     def magnetizing_currents_A(self) -> tuple[float, float, float]:
         """The hysteresis operator's outputs x (A) per brake."""
-        return tuple(sum(ys) * self._inv_n for ys in self._plays)  # type: ignore[return-value]
+        n, ys = len(self._radii), self._plays
+        return tuple(sum(ys[j * n : (j + 1) * n]) * self._inv_n for j in range(3))  # type: ignore[return-value]
 
     def lag_factor(self, dt_s: float) -> float:
-        """1 − e^{−Δt/τ}: the fraction of the way to T* the lag covers in ``dt_s`` (s) (step 4;
-        cached for the last Δt)."""
+        """1 − e^{−Δt/τ}: the fraction of the way to T* the lag covers in ``dt_s`` (s) (step 4,
+        :func:`brake_lag_factor`; cached for the last Δt)."""
         if dt_s != self._alpha_h:
             self._alpha_h = dt_s
-            self._alpha = 1.0 - math.exp(-dt_s / self._tau)
+            self._alpha = brake_lag_factor(dt_s, self._tau)
         return self._alpha
 
     def advance(self, dt_s: float) -> tuple[float, float, float]:

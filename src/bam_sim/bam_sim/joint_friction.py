@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+from bam_control.kernel import law
+
 __all__ = [
     "STICK_VELOCITY_MPS",
     "linear_karnopp",
@@ -37,6 +39,7 @@ STICK_VELOCITY_MPS = 1e-3
 joint sticks if the impulse is within the static capacity."""
 
 
+@law
 def revolute_karnopp(imp: float, K: float, h: float, C: float) -> tuple[float, float]:
     """Karnopp friction of capacity ``C`` ≥ 0: (v', Coulomb force).
 
@@ -52,6 +55,7 @@ def revolute_karnopp(imp: float, K: float, h: float, C: float) -> tuple[float, f
     return 0.0, -imp / h
 
 
+@law
 def linear_karnopp(
     imp: float,
     K: float,
@@ -109,6 +113,7 @@ def linear_karnopp(
     return -u, fcoul, Cb
 
 
+@law
 def solve_revolute_joint(
     M: float,
     imp: float,
@@ -147,6 +152,7 @@ def solve_revolute_joint(
     return v, fc, 0.0
 
 
+@law
 def solve_linear_joint(
     M: float,
     imp: float,

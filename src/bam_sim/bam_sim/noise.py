@@ -12,9 +12,26 @@ import math
 
 import numpy as np
 
-__all__ = ["BandLimitedNoise"]
+from bam_control.kernel import law
 
-_BLOCK = 4096
+__all__ = ["BLOCK", "BandLimitedNoise", "ou_coefficients", "ou_step"]
+
+BLOCK = 4096
+"""Normals drawn at once (``rng.standard_normal(BLOCK)``)."""
+
+
+@law
+def ou_coefficients(std: float, cutoff_hz: float, dt_s: float) -> tuple[float, float]:
+    """(a, b) of the exact discretization at step ``dt_s`` (s): ``a = exp(−2π f_c Δt)``,
+    ``b = σ √(1 − a²)`` (σ = ``std``, f_c = ``cutoff_hz`` Hz)."""
+    a = math.exp(-2.0 * math.pi * cutoff_hz * dt_s)
+    return a, std * math.sqrt(1.0 - a * a)
+
+
+@law
+def ou_step(a: float, b: float, w: float, xi: float) -> float:
+    """One step ``w ← a w + b ξ`` of the process (ξ a standard normal)."""
+    return a * w + b * xi
 
 
 class BandLimitedNoise:
@@ -31,25 +48,26 @@ class BandLimitedNoise:
         self._dt = -1.0
         self._a = 0.0
         self._b = 0.0
-        self.value = self.std * self._normal()
+        self.value = self.std * self.normal()
 
-    def _normal(self) -> float:
+    def normal(self) -> float:
+        """The stream's next standard normal (a new block of :data:`BLOCK` when one is used up)."""
         if self._idx >= len(self._buf):
-            self._buf = self._rng.standard_normal(_BLOCK).tolist()
+            self._buf = self._rng.standard_normal(BLOCK).tolist()
             self._idx = 0
         x = self._buf[self._idx]
         self._idx += 1
         return x
 
-    def advance(self, dt_s: float) -> float:
-        """Advance by ``dt_s`` (s) and return the new value."""
+    def coefficients(self, dt_s: float) -> tuple[float, float]:
+        """:func:`ou_coefficients` at ``dt_s`` (s), cached for the last Δt."""
         if dt_s != self._dt:
             self._dt = dt_s
-            self._a = math.exp(-2.0 * math.pi * self.cutoff_hz * dt_s)
-            self._b = self.std * math.sqrt(1.0 - self._a * self._a)
-        if self._idx >= len(self._buf):
-            self._buf = self._rng.standard_normal(_BLOCK).tolist()
-            self._idx = 0
-        self.value = self._a * self.value + self._b * self._buf[self._idx]
-        self._idx += 1
+            self._a, self._b = ou_coefficients(self.std, self.cutoff_hz, dt_s)
+        return self._a, self._b
+
+    def advance(self, dt_s: float) -> float:
+        """Advance by ``dt_s`` (s) and return the new value (:func:`ou_step`)."""
+        a, b = self.coefficients(dt_s)
+        self.value = ou_step(a, b, self.value, self.normal())
         return self.value

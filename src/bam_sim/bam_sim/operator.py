@@ -25,13 +25,103 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
-from bam_control.kinematics import grip_position, jacobian_times, trig
+from bam_control.kernel import law
+from bam_control.kinematics import _a
 from bam_sim.params import OperatorParams, TrajectoryParams
 
-__all__ = ["Operator", "TargetTrajectory", "TrajectorySchedule"]
+__all__ = [
+    "AXIS_INDEX",
+    "TREMOR_CHUNK",
+    "Operator",
+    "TargetTrajectory",
+    "TrajectorySchedule",
+    "hand_force",
+    "target_cartesian",
+    "tremor_index",
+]
 
-_AXIS_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
-_CHUNK = 4096
+AXIS_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
+"""The joint a trajectory moves, by its ``axis`` name."""
+TREMOR_CHUNK = 4096
+"""Tremor grid points (of three axes) generated at once."""
+
+
+@law
+def target_cartesian(
+    t: float,
+    fbar_hz: float,
+    half_df_hz: float,
+    ws_radps: float,
+    amplitude: float,
+    axis: int,
+    c0: float,
+    c1: float,
+    c2: float,
+) -> tuple[float, float, float, float, float, float]:
+    """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s) of the
+    sinusoid of :class:`TargetTrajectory` (mean frequency ``fbar_hz``, half sweep ``half_df_hz``,
+    sweep angular rate ``ws_radps``, amplitude rad or m along joint ``axis`` about the centre
+    (``c0``, ``c1``, ``c2``) (rad, rad, m))."""
+    psi = 2.0 * math.pi * (fbar_hz * t - half_df_hz / ws_radps * math.sin(ws_radps * t))
+    s = amplitude * math.sin(psi)
+    v = amplitude * math.cos(psi) * 2.0 * math.pi * (fbar_hz - half_df_hz * math.cos(ws_radps * t))
+    th, ph, r = c0, c1, c2
+    vth = vph = vr = 0.0
+    if axis == 0:
+        th += s
+        vth = v
+    elif axis == 1:
+        ph += s
+        vph = v
+    else:
+        r += s
+        vr = v
+    ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+    px, py, pz = _a(ct, st, cp, sp, r, 0.0, 0.0)
+    ux, uy, uz = _a(ct, st, cp, sp, vr, r * cp * vth, r * vph)
+    return px, py, pz, ux, uy, uz
+
+
+@law
+def tremor_index(t: float, t0_s: float, sample_s: float) -> int:
+    """Index of the tremor grid point (x at 3k) held at t (s), the grid from ``t0_s`` (s) in steps
+    of ``sample_s`` (s); 0 before the grid."""
+    k = math.floor((t - t0_s) / sample_s)
+    return 3 * k if k > 0 else 0
+
+
+@law
+def hand_force(
+    xx: float,
+    xy: float,
+    xz: float,
+    ux: float,
+    uy: float,
+    uz: float,
+    px: float,
+    py: float,
+    pz: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    tx: float,
+    ty: float,
+    tz: float,
+    k_npm: float,
+    d_nspm: float,
+    max_force_n: float,
+) -> tuple[float, float, float]:
+    """The operator model's hand force (N, ``bam_base``; module docstring): the spring-damper
+    ``k_npm``, ``d_nspm`` from the grip (``px``.. m, ``vx``.. m/s) to the delayed target (``xx``..
+    m, ``ux``.. m/s) plus the tremor (``tx``.. N), scaled down to norm ≤ ``max_force_n``."""
+    fx = k_npm * (xx - px) + d_nspm * (ux - vx) + tx
+    fy = k_npm * (xy - py) + d_nspm * (uy - vy) + ty
+    fz = k_npm * (xz - pz) + d_nspm * (uz - vz) + tz
+    norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if norm > max_force_n:
+        scale = max_force_n / norm
+        fx, fy, fz = fx * scale, fy * scale, fz * scale
+    return fx, fy, fz
 
 
 class TargetTrajectory:
@@ -44,7 +134,7 @@ class TargetTrajectory:
 
     def __init__(self, params: TrajectoryParams) -> None:
         self.params = params
-        self._axis = _AXIS_INDEX[params.axis]
+        self._axis = AXIS_INDEX[params.axis]
         self._fbar = 0.5 * (params.frequency_hz + params.sweep_to_hz)
         self._half_df = 0.5 * (params.sweep_to_hz - params.frequency_hz)
         self._ws = 2.0 * math.pi / params.sweep_period_s
@@ -75,10 +165,13 @@ class TargetTrajectory:
         return np.array(self._joint(t)[1])
 
     def _cartesian(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)."""
-        (th, ph, r), (vth, vph, vr) = self._joint(t)
-        cs = trig(th, ph)
-        return grip_position(th, ph, r, cs), jacobian_times(th, ph, r, vth, vph, vr, cs)
+        """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)
+        (:func:`target_cartesian`)."""
+        c0, c1, c2 = self.params.centre
+        px, py, pz, ux, uy, uz = target_cartesian(
+            t, self._fbar, self._half_df, self._ws, self.params.amplitude, self._axis, c0, c1, c2
+        )
+        return (px, py, pz), (ux, uy, uz)
 
     def position(self, t: float) -> NDArray[np.float64]:
         """Target grip position in ``bam_base`` (m) at t (s)."""
@@ -184,11 +277,9 @@ class Operator:
         ).tolist()
 
     def _tremor_at(self, t: float) -> list[float]:
-        t = t - self._t0
-        k = math.floor(t / self.params.tremor_sample_s)
-        k = 3 * k if k > 0 else 0
+        k = tremor_index(t, self._t0, self.params.tremor_sample_s)
         while k >= len(self._tremor):
-            xi = self._rng.standard_normal((_CHUNK, 3))
+            xi = self._rng.standard_normal((TREMOR_CHUNK, 3))
             zi = (self._a * np.array(self._tremor[-3:]))[None, :]
             chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
             self._tremor.extend(chunk.ravel().tolist())
@@ -214,12 +305,7 @@ class Operator:
         p = self.params
         (xx, xy, xz), (ux, uy, uz) = self.trajectory._cartesian(t - p.reaction_delay_s)
         tx, ty, tz = self._tremor_at(t)
-        k, d = p.stiffness_Npm, p.damping_Nspm
-        fx = k * (xx - px) + d * (ux - vx) + tx
-        fy = k * (xy - py) + d * (uy - vy) + ty
-        fz = k * (xz - pz) + d * (uz - vz) + tz
-        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        if norm > p.max_force_N:
-            scale = p.max_force_N / norm
-            fx, fy, fz = fx * scale, fy * scale, fz * scale
-        return fx, fy, fz
+        return hand_force(
+            xx, xy, xz, ux, uy, uz, px, py, pz, vx, vy, vz, tx, ty, tz,
+            p.stiffness_Npm, p.damping_Nspm, p.max_force_N,
+        )  # fmt: skip

@@ -62,26 +62,34 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bam_control.kinematics import (
-    Trig,
-    grip_position,
-    jacobian_times,
-    joint_inertias,
-    jt_times,
-    trig,
-)
+from bam_control.kernel import law
+from bam_control.kinematics import Trig, _a, _at, joint_inertias, trig
 from bam_sim.brake import BrakeBank
 from bam_sim.energy_ledger import EnergyLedger
 from bam_sim.joint_friction import linear_karnopp, solve_linear_joint, solve_revolute_joint
-from bam_sim.noise import BandLimitedNoise
+from bam_sim.noise import BandLimitedNoise, ou_step
 from bam_sim.params import PlantParams
 from bam_sim.sensors import Encoders, ForceTorqueSensor
 
-__all__ = ["SimulatedBAM"]
+__all__ = [
+    "PLANT_CONSTANTS",
+    "SUBSTEP_STATE",
+    "SimulatedBAM",
+    "balance_potential",
+    "grip_state",
+    "kinetic_energy",
+    "mass_diagonal",
+    "motor_command",
+    "motor_lag_factor",
+    "plant_substeps",
+    "stop_potential",
+    "substep_count",
+]
 
 
 def _vec(x: ArrayLike, n: int, name: str) -> list[float]:
@@ -110,6 +118,276 @@ def _vec(x: ArrayLike, n: int, name: str) -> list[float]:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr.tolist()
+
+
+PLANT_CONSTANTS = (
+    "m_grip", "kb0", "kb1", "kb2", "fc0", "fc1", "fc_lin", "b0", "b1", "b2", "lo0", "lo1", "lo2",
+    "hi0", "hi1", "hi2", "k0", "k1", "k2", "d0", "d1", "d2", "mg", "gmu0", "gmu1", "kappa", "km",
+    "half_alpha", "static_ratio", "drag", "i0", "i1", "i2", "i3",
+)  # fmt: skip
+"""The fields of the plant's constants tuple (:meth:`SimulatedBAM.constants`; units of
+:class:`~bam_sim.params.PlantParams`: per joint yaw, pitch, linear)."""
+
+SUBSTEP_STATE = (
+    "th", "ph", "r", "vth", "vph", "vr", "ct", "st", "cp", "sp", "motor_tau", "lv0", "lv1", "lv2",
+    "w", "w_brakes", "w_friction", "w_motor", "w_gravity", "w_balance", "w_hand", "w_stops",
+    "w_num",
+)  # fmt: skip
+"""The fields of the state tuple :func:`plant_substeps` steps (:meth:`SimulatedBAM.substep_state`):
+q (rad, rad, m), q̇, (cos θ, sin θ, cos φ, sin φ) of q, the motor torque (N·m), the brakes' lagged
+torques L (N·m), the friction noise w (N) and the ledger's works (J)."""
+
+
+@law
+def mass_diagonal(
+    cos_phi: float, r: float, i0: float, i1: float, m_point: float, m_lin: float
+) -> tuple[float, float, float]:
+    """M(q)'s diagonal (kg·m², kg·m², kg) from cos φ and r (m): the parallel-axis formula of
+    :func:`bam_control.kinematics.joint_inertias` (same arithmetic) on plain floats."""
+    mr2 = m_point * r * r
+    return i0 + mr2 * cos_phi * cos_phi, i1 + mr2, m_lin
+
+
+@law
+def grip_state(
+    th: float,
+    ph: float,
+    r: float,
+    vth: float,
+    vph: float,
+    vr: float,
+    ct: float,
+    st: float,
+    cp: float,
+    sp: float,
+) -> tuple[float, float, float, float, float, float]:
+    """Grip position p = r e_r (m) and velocity ṗ = J q̇ (m/s) in ``bam_base`` of the joint
+    state, given its trigonometry (:func:`bam_control.kinematics.grip_position`,
+    :func:`~bam_control.kinematics.jacobian_times`, the same products)."""
+    px, py, pz = _a(ct, st, cp, sp, r, 0.0, 0.0)
+    vx, vy, vz = _a(ct, st, cp, sp, vr, r * cp * vth, r * vph)
+    return px, py, pz, vx, vy, vz
+
+
+@law
+def substep_count(dt_s: float, max_substep_s: float) -> tuple[int, float]:
+    """(n, h): ``n = ceil(dt / max_substep)`` substeps (≥ 1) of ``h = dt / n`` s per step."""
+    n = max(1, math.ceil(dt_s / max_substep_s - 1e-9))
+    return n, dt_s / n
+
+
+@law
+def motor_lag_factor(h_s: float, te_s: float) -> float:
+    """1 − e^{−h/τ_e}: the motor torque's electrical lag over a substep (1 without lag)."""
+    return 1.0 - math.exp(-h_s / te_s) if te_s > 0.0 else 1.0
+
+
+@law
+def motor_command(tau_nm: float, limit_nm: float) -> float:
+    """The motor command (N·m) saturated at ±``limit_nm``: min(max(τ, −lim), lim)."""
+    tau_cmd = -limit_nm if -limit_nm > tau_nm else tau_nm
+    if limit_nm < tau_cmd:
+        tau_cmd = limit_nm
+    return tau_cmd
+
+
+@law
+def kinetic_energy(P: Any, S: Any) -> float:
+    """½ q̇ᵀ M(q) q̇ (J) of the state ``S`` (:data:`SUBSTEP_STATE`) of the plant ``P``."""
+    m0, m1, m2 = mass_diagonal(S[8], S[2], P[30], P[31], P[32], P[33])
+    v0, v1, v2 = S[3], S[4], S[5]
+    return 0.5 * (m0 * v0 * v0 + m1 * v1 * v1 + m2 * v2 * v2)
+
+
+@law
+def _stop_energy(q: float, lo: float, hi: float, k: float) -> float:
+    """½ k pen² of one joint's end-stop penetration pen = max(lo − q, q − hi, 0) (J)."""
+    pen = lo - q  # without the builtins
+    above = q - hi
+    if above > pen:
+        pen = above
+    if pen < 0.0:
+        pen = 0.0
+    return 0.5 * k * pen * pen
+
+
+@law
+def stop_potential(P: Any, S: Any) -> float:
+    """Energy stored in the end-stop springs (J)."""
+    e = 0.0
+    e += _stop_energy(S[0], P[10], P[13], P[16])
+    e += _stop_energy(S[1], P[11], P[14], P[17])
+    e += _stop_energy(S[2], P[12], P[15], P[18])
+    return e
+
+
+@law
+def balance_potential(P: Any, S: Any) -> float:
+    """V_b(q) = g (μ0 + μ1 r) sin φ + ½ κ φ² of the pitch balancer's residual (J)."""
+    ph, r = S[1], S[2]
+    return (P[23] + P[24] * r) * math.sin(ph) + 0.5 * P[25] * ph * ph
+
+
+@law
+def plant_substeps(
+    P: Any,
+    S: Any,
+    n: int,
+    h: float,
+    fx: float,
+    fy: float,
+    fz: float,
+    tau_cmd: float,
+    motor_alpha: float,
+    brake_lag: float,
+    tg0: float,
+    tg1: float,
+    tg2: float,
+    noise_a: float,
+    noise_b: float,
+    xi: Any,
+    xi_idx: int,
+) -> Any:
+    """``n`` physics substeps of ``h`` s (module docstring, steps 1-4): the new state tuple.
+
+    ``P``: the plant's constants (:data:`PLANT_CONSTANTS`), ``S`` its state
+    (:data:`SUBSTEP_STATE`); the hand force (``fx``, ``fy``, ``fz``) N (``bam_base``) and the
+    saturated motor command ``tau_cmd`` N·m are held; ``motor_alpha``, ``brake_lag``: the
+    actuators' lag factors over h; ``tg0``..``tg2``: the brakes' targets T* (N·m); the friction
+    noise steps with (``noise_a``, ``noise_b``) (:func:`~bam_sim.noise.ou_step`) on the normals
+    ``xi[xi_idx]``, .., ``xi[xi_idx + n − 1]``. Suffixes 0, 1, 2 are the joints yaw, pitch,
+    linear."""
+    (
+        m_grip, kb0, kb1, kb2, fc0, fc1, fc_lin, b0, b1, b2, lo0, lo1, lo2, hi0, hi1, hi2,
+        k0, k1, k2, d0, d1, d2, mg, gmu0, gmu1, kappa, km, half_alpha, static_ratio, drag,
+        i0, i1, i2, i3,
+    ) = P  # fmt: skip
+    (
+        th, ph, r, vth, vph, vr, ct, st, cp, sp, motor_tau, lv0, lv1, lv2, w,
+        w_brakes, w_friction, w_motor, w_gravity, w_balance, w_hand, w_stops, w_num,
+    ) = S  # fmt: skip
+    neg_mg, neg_gmu1 = -mg, -gmu1
+    viscous_h0, viscous_h1, viscous_h2 = h * b0, h * b1, h * b2  # h·b in every substep
+    Mth, Mph, Mr = mass_diagonal(cp, r, i0, i1, i2, i3)
+    for s in range(n):
+        cos_ph, sin_ph = cp, sp
+        ke_start = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
+
+        # actuators and noise over this substep
+        motor_tau += (tau_cmd - motor_tau) * motor_alpha
+        f_motor = motor_tau / km
+        lv0 += (tg0 - lv0) * brake_lag  # the brakes' lag (BrakeBank.advance, same arithmetic)
+        lv1 += (tg1 - lv1) * brake_lag
+        lv2 += (tg2 - lv2) * brake_lag
+        brake0 = (drag + lv0) / kb0  # brake capacities in joint units (N·m, N·m, N)
+        brake1 = (drag + lv1) / kb1
+        brake2 = (drag + lv2) / kb2
+        w = ou_step(noise_a, noise_b, w, xi[xi_idx + s])
+        coulomb_lin = fc_lin + w  # F_c + w, clipped: friction only opposes
+        if coulomb_lin < 0.0:
+            coulomb_lin = 0.0
+
+        # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
+        # residual −∇V_b, motor, ∂T/∂q
+        f_r, f_theta, f_phi = _at(ct, st, cp, sp, fx, fy, fz)  # Jᵀ f = (r cos φ f_θ, r f_φ, f_r)
+        hand0, hand1, hand2 = r * cp * f_theta, r * f_phi, f_r
+        grav2 = neg_mg * sin_ph
+        bal1 = -(gmu0 + gmu1 * r) * cos_ph - kappa * ph
+        bal2 = neg_gmu1 * sin_ph
+        dT1 = -(m_grip * r * r) * cos_ph * sin_ph * vth * vth
+        dT2 = m_grip * r * (cos_ph * cos_ph * vth * vth + vph * vph)
+
+        # implicit friction, brakes and end stops per joint (bam_sim.joint_friction). Yaw and
+        # pitch: revolute_karnopp's free solve inlined (the same arithmetic; the calls cost
+        # ~5 % of a step, bench/plant_step.py), solve_revolute_joint only when the free step
+        # would end beyond a limit; test/sim/test_plant_reference.py covers both copies
+        cap0 = fc0 + brake0
+        imp0 = Mth * vth + h * hand0
+        cap_impulse = h * cap0
+        if imp0 > cap_impulse:
+            v0, f0 = (imp0 - cap_impulse) / (Mth + viscous_h0), -cap0
+        elif imp0 < -cap_impulse:
+            v0, f0 = (imp0 + cap_impulse) / (Mth + viscous_h0), cap0
+        else:
+            v0, f0 = 0.0, -imp0 / h
+        stop0 = 0.0
+        q_end = th + h * v0
+        if q_end < lo0 or q_end > hi0:
+            v0, f0, stop0 = solve_revolute_joint(Mth, imp0, h, b0, cap0, th, lo0, hi0, k0, d0)
+        cap1 = fc1 + brake1
+        imp1 = Mph * vph + h * (hand1 + bal1 + dT1)
+        cap_impulse = h * cap1
+        if imp1 > cap_impulse:
+            v1, f1 = (imp1 - cap_impulse) / (Mph + viscous_h1), -cap1
+        elif imp1 < -cap_impulse:
+            v1, f1 = (imp1 + cap_impulse) / (Mph + viscous_h1), cap1
+        else:
+            v1, f1 = 0.0, -imp1 / h
+        stop1 = 0.0
+        q_end = ph + h * v1
+        if q_end < lo1 or q_end > hi1:
+            v1, f1, stop1 = solve_revolute_joint(Mph, imp1, h, b1, cap1, ph, lo1, hi1, k1, d1)
+        imp2 = Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2)
+        v2, f2, fb2 = linear_karnopp(
+            imp2, Mr + viscous_h2, h, coulomb_lin, brake2, half_alpha, vr, static_ratio
+        )
+        stop2 = 0.0
+        q_end = r + h * v2
+        if q_end < lo2 or q_end > hi2:
+            v2, f2, fb2, stop2 = solve_linear_joint(
+                Mr, imp2, h, b2, coulomb_lin, brake2, half_alpha, vr, static_ratio, r, lo2,
+                hi2, k2, d2,
+            )  # fmt: skip
+
+        # works = force · displacement (h v'); a revolute brake's share of the capacity
+        dq0, dq1, dq2 = h * v0, h * v1, h * v2
+        wb = wf = 0.0
+        if dq0 != 0.0:
+            share = brake0 / cap0 if cap0 > 0.0 else 0.0
+            wb += f0 * share * dq0
+            wf += (f0 * (1.0 - share) - b0 * v0) * dq0
+        if dq1 != 0.0:
+            share = brake1 / cap1 if cap1 > 0.0 else 0.0
+            wb += f1 * share * dq1
+            wf += (f1 * (1.0 - share) - b1 * v1) * dq1
+        if dq2 != 0.0:
+            wb += fb2 * dq2
+            wf += (f2 - b2 * v2) * dq2
+        wm = f_motor * dq2
+        wg = grav2 * dq2
+        wbal = bal1 * dq1 + bal2 * dq2
+        wh = hand0 * dq0 + hand1 * dq1 + hand2 * dq2
+        ws = stop0 * dq0 + stop1 * dq1 + stop2 * dq2
+        w_brakes += wb
+        w_friction += wf
+        w_motor += wm
+        w_gravity += wg
+        w_balance += wbal
+        w_hand += wh
+        w_stops += ws
+
+        # drift, keeping the momenta p = M(q_old) v'
+        p0, p1, p2 = Mth * v0, Mph * v1, Mr * v2
+        th += dq0
+        ph += dq1
+        r += dq2
+        ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+        Mth, Mph, Mr = mass_diagonal(cp, r, i0, i1, i2, i3)
+        v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
+        ke_end = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
+        allowed = ke_start + wb + wf + wm + wg + wbal + wh + ws
+        if ke_end > allowed:  # the energy cap (module docstring, step 4)
+            scale = math.sqrt(allowed / ke_end) if allowed > 0.0 else 0.0
+            v0 *= scale
+            v1 *= scale
+            v2 *= scale
+            ke_end = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
+        w_num += ke_end - allowed
+        vth, vph, vr = v0, v1, v2
+    return (
+        th, ph, r, vth, vph, vr, ct, st, cp, sp, motor_tau, lv0, lv1, lv2, w,
+        w_brakes, w_friction, w_motor, w_gravity, w_balance, w_hand, w_stops, w_num,
+    )  # fmt: skip
 
 
 class SimulatedBAM:
@@ -158,7 +436,6 @@ class SimulatedBAM:
             p.moving_mass_kg,
             p.linear_mass_kg,
         )
-        self._ke0 = self.kinetic_energy_J()
         # per-joint constants as plain floats (speed: the substep runs in pure Python)
         self._kb = [float(x) for x in p.brake.kb]
         self._fc = [float(x) for x in p.coulomb_friction]
@@ -173,10 +450,19 @@ class SimulatedBAM:
         self._gmu0 = p.gravity_mps2 * p.pitch_balance_moment_kgm
         self._gmu1 = p.gravity_mps2 * p.pitch_balance_mass_kg
         self._kappa = p.pitch_balance_stiffness_Nmprad
-        self._vb0 = self.balance_potential_abs_J()
         self._km = p.motor.km_m
         self._half_alpha = 0.5 * p.friction_alpha_spm
         self._static_ratio = p.linear_static_friction_ratio
+        self._P: tuple[float, ...] = tuple(
+            float(x)
+            for x in (
+                self._mm, *self._kb, *self._fc, *self._b, *self._lo, *self._hi, *self._ks,
+                *self._ds, self._mg, self._gmu0, self._gmu1, self._kappa, self._km,
+                self._half_alpha, self._static_ratio, p.brake.residual_drag_nm, *self._inertia,
+            )
+        )  # fmt: skip
+        self._ke0 = self.kinetic_energy_J()
+        self._vb0 = self.balance_potential_abs_J()
 
     # ------------------------------------------------------------------ state
     @property
@@ -223,28 +509,16 @@ class SimulatedBAM:
         self._ft = ForceTorqueSensor(p.sensors, np.random.default_rng(ss_sensor))
 
     def kinetic_energy_J(self) -> float:
-        """Kinetic energy ½ q̇ᵀ M(q) q̇ (J)."""
-        m = joint_inertias(self._q[1], self._q[2], *self._inertia)
-        v = self._v
-        return 0.5 * (m[0] * v[0] * v[0] + m[1] * v[1] * v[1] + m[2] * v[2] * v[2])
+        """Kinetic energy ½ q̇ᵀ M(q) q̇ (J; :func:`kinetic_energy`)."""
+        return kinetic_energy(self._P, self.substep_state())
 
     def stop_potential_J(self) -> float:
-        """Energy stored in the end-stop springs (J)."""
-        e = 0.0
-        for q, lo, hi, k in zip(self._q, self._lo, self._hi, self._ks, strict=True):
-            pen = lo - q  # max(lo − q, q − hi, 0), without the builtin
-            above = q - hi
-            if above > pen:
-                pen = above
-            if pen < 0.0:
-                pen = 0.0
-            e += 0.5 * k * pen * pen
-        return e
+        """Energy stored in the end-stop springs (J; :func:`stop_potential`)."""
+        return stop_potential(self._P, self.substep_state())
 
     def balance_potential_abs_J(self) -> float:
-        """V_b(q) of the pitch balancer's residual (J; module docstring)."""
-        ph, r = self._q[1], self._q[2]
-        return (self._gmu0 + self._gmu1 * r) * math.sin(ph) + 0.5 * self._kappa * ph * ph
+        """V_b(q) of the pitch balancer's residual (J; :func:`balance_potential`)."""
+        return balance_potential(self._P, self.substep_state())
 
     def energy(self) -> EnergyLedger:
         """Snapshot of the energy ledger (J)."""
@@ -265,14 +539,11 @@ class SimulatedBAM:
 
     def grip_position(self) -> NDArray[np.float64]:
         """Grip position p(q) = r e_r in ``bam_base`` (m)."""
-        th, ph, r = self._q
-        return np.array(grip_position(th, ph, r, self._cs))
+        return np.array(self._grip_pv()[:3])
 
     def grip_velocity(self) -> NDArray[np.float64]:
         """Grip velocity ṗ = J(q) q̇ in ``bam_base`` (m/s)."""
-        th, ph, r = self._q
-        vth, vph, vr = self._v
-        return np.array(jacobian_times(th, ph, r, vth, vph, vr, self._cs))
+        return np.array(self._grip_pv()[3:])
 
     # ------------------------------------------------------------------ sensors
     def encoders(self) -> NDArray[np.float64]:
@@ -300,8 +571,8 @@ class SimulatedBAM:
         """Grip position and velocity as six floats (the operator model's input)."""
         th, ph, r = self._q
         vth, vph, vr = self._v
-        cs = self._cs
-        return (*grip_position(th, ph, r, cs), *jacobian_times(th, ph, r, vth, vph, vr, cs))
+        ct, st, cp, sp = self._cs
+        return grip_state(th, ph, r, vth, vph, vr, ct, st, cp, sp)
 
     def _currents_list(self) -> list[float]:
         """:meth:`actuator_currents` as a list of floats (same values)."""
@@ -367,175 +638,57 @@ class SimulatedBAM:
             fx, fy, fz = _vec(f_hand_base, 3, "f_hand_base")
         self._fh = (fx, fy, fz)
         self._brakes.set_current(c0, c1, c2)
-        lim = self.params.motor.torque_limit_nm
-        tau_cmd = -lim if -lim > c3 else c3  # min(max(c3, -lim), lim) without the builtins
-        if lim < tau_cmd:
-            tau_cmd = lim
+        tau_cmd = motor_command(c3, self.params.motor.torque_limit_nm)
         if dt == self._step_dt and self.params is self._step_p:  # cached for this dt
             n, h = self._step_nh
         else:
-            n = max(1, math.ceil(dt / self.params.max_substep_s - 1e-9))
-            h = dt / n
+            n, h = substep_count(dt, self.params.max_substep_s)
             self._step_dt, self._step_nh, self._step_p = dt, (n, h), self.params
         if h != self._motor_h:
             self._motor_h = h
-            te = self.params.motor.electrical_time_constant_s
-            self._motor_alpha = 1.0 - math.exp(-h / te) if te > 0.0 else 1.0
+            self._motor_alpha = motor_lag_factor(h, self.params.motor.electrical_time_constant_s)
         self._substeps(n, h, fx, fy, fz, tau_cmd)
         self._t += dt
 
     def _substeps(self, n: int, h: float, fx: float, fy: float, fz: float, tau_cmd: float) -> None:
-        """``n`` physics substeps of ``h`` s (module docstring, steps 1-4) with the hand force
-        (``fx``, ``fy``, ``fz``) N and the motor command ``tau_cmd`` N·m held. The state, the
-        actuators' lags, the noise and the works live in locals for the ``n`` substeps and are
-        stored once at the end (the 1 kHz batch path runs in pure Python). Suffixes 0, 1, 2 are
-        the joints yaw, pitch, linear."""
-        th, ph, r = self._q
-        vth, vph, vr = self._v
-        m_grip = self._mm
-        kb0, kb1, kb2 = self._kb
-        fc0, fc1, fc_lin = self._fc
-        b0, b1, b2 = self._b
-        lo0, lo1, lo2 = self._lo
-        hi0, hi1, hi2 = self._hi
-        k0, k1, k2 = self._ks
-        d0, d1, d2 = self._ds
-        mg, gmu0, gmu1, kappa = self._mg, self._gmu0, self._gmu1, self._kappa
-        km, half_alpha, static_ratio = self._km, self._half_alpha, self._static_ratio
-        motor_tau, motor_alpha = self._motor_tau, self._motor_alpha
+        """``n`` physics substeps of ``h`` s (:func:`plant_substeps`) with the hand force
+        (``fx``, ``fy``, ``fz``) N and the motor command ``tau_cmd`` N·m held: the friction
+        noise's next ``n`` normals drawn, the state packed into a tuple and stored back."""
         brakes = self._brakes
-        brake_lag = brakes.lag_factor(h)
-        levels = brakes.levels_nm
-        lv0, lv1, lv2 = levels
-        tg0, tg1, tg2 = brakes.targets_nm
-        drag = brakes.params.residual_drag_nm
         noise = self._noise
-        w_brakes, w_friction, w_motor = self._w_brakes, self._w_friction, self._w_motor
-        w_gravity, w_balance, w_hand = self._w_gravity, self._w_balance, self._w_hand
-        w_stops, w_num = self._w_stops, self._w_num
-        i0, i1, i2, i3 = self._inertia
-        neg_mg, neg_gmu1 = -mg, -gmu1
-        viscous_h0, viscous_h1, viscous_h2 = h * b0, h * b1, h * b2  # h·b in every substep
-        cs = self._cs  # trig(th, ph) of the state at the start of each substep
-        Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
-        for _ in range(n):
-            _, _, cos_ph, sin_ph = cs
-            ke_start = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
+        noise_a, noise_b = noise.coefficients(h)
+        normal = noise.normal
+        xi = [normal() for _ in range(n)]
+        tg0, tg1, tg2 = brakes.targets_nm
+        S = plant_substeps(
+            self._P, self.substep_state(), n, h, fx, fy, fz, tau_cmd, self._motor_alpha,
+            brakes.lag_factor(h), tg0, tg1, tg2, noise_a, noise_b, xi, 0,
+        )  # fmt: skip
+        self.load_substep_state(S)
 
-            # actuators and noise over this substep
-            motor_tau += (tau_cmd - motor_tau) * motor_alpha
-            f_motor = motor_tau / km
-            lv0 += (tg0 - lv0) * brake_lag  # the brakes' lag (BrakeBank.advance, same arithmetic)
-            lv1 += (tg1 - lv1) * brake_lag
-            lv2 += (tg2 - lv2) * brake_lag
-            brake0 = (drag + lv0) / kb0  # brake capacities in joint units (N·m, N·m, N)
-            brake1 = (drag + lv1) / kb1
-            brake2 = (drag + lv2) / kb2
-            coulomb_lin = fc_lin + noise.advance(h)  # F_c + w, clipped: friction only opposes
-            if coulomb_lin < 0.0:
-                coulomb_lin = 0.0
+    def substep_state(self) -> tuple[float, ...]:
+        """The state :func:`plant_substeps` steps, as a tuple (:data:`SUBSTEP_STATE`)."""
+        lv = self._brakes.levels_nm
+        return (
+            *self._q, *self._v, *self._cs, self._motor_tau, lv[0], lv[1], lv[2], self._noise.value,
+            self._w_brakes, self._w_friction, self._w_motor, self._w_gravity, self._w_balance,
+            self._w_hand, self._w_stops, self._w_num,
+        )  # fmt: skip
 
-            # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
-            # residual −∇V_b, motor, ∂T/∂q
-            hand0, hand1, hand2 = jt_times(th, ph, r, fx, fy, fz, cs)
-            grav2 = neg_mg * sin_ph
-            bal1 = -(gmu0 + gmu1 * r) * cos_ph - kappa * ph
-            bal2 = neg_gmu1 * sin_ph
-            dT1 = -(m_grip * r * r) * cos_ph * sin_ph * vth * vth
-            dT2 = m_grip * r * (cos_ph * cos_ph * vth * vth + vph * vph)
-
-            # implicit friction, brakes and end stops per joint (bam_sim.joint_friction). Yaw and
-            # pitch: revolute_karnopp's free solve inlined (the same arithmetic; the calls cost
-            # ~5 % of a step, bench/plant_step.py), solve_revolute_joint only when the free step
-            # would end beyond a limit; test/sim/test_plant_reference.py covers both copies
-            cap0 = fc0 + brake0
-            imp0 = Mth * vth + h * hand0
-            cap_impulse = h * cap0
-            if imp0 > cap_impulse:
-                v0, f0 = (imp0 - cap_impulse) / (Mth + viscous_h0), -cap0
-            elif imp0 < -cap_impulse:
-                v0, f0 = (imp0 + cap_impulse) / (Mth + viscous_h0), cap0
-            else:
-                v0, f0 = 0.0, -imp0 / h
-            stop0 = 0.0
-            q_end = th + h * v0
-            if q_end < lo0 or q_end > hi0:
-                v0, f0, stop0 = solve_revolute_joint(Mth, imp0, h, b0, cap0, th, lo0, hi0, k0, d0)
-            cap1 = fc1 + brake1
-            imp1 = Mph * vph + h * (hand1 + bal1 + dT1)
-            cap_impulse = h * cap1
-            if imp1 > cap_impulse:
-                v1, f1 = (imp1 - cap_impulse) / (Mph + viscous_h1), -cap1
-            elif imp1 < -cap_impulse:
-                v1, f1 = (imp1 + cap_impulse) / (Mph + viscous_h1), cap1
-            else:
-                v1, f1 = 0.0, -imp1 / h
-            stop1 = 0.0
-            q_end = ph + h * v1
-            if q_end < lo1 or q_end > hi1:
-                v1, f1, stop1 = solve_revolute_joint(Mph, imp1, h, b1, cap1, ph, lo1, hi1, k1, d1)
-            imp2 = Mr * vr + h * (hand2 + grav2 + bal2 + f_motor + dT2)
-            v2, f2, fb2 = linear_karnopp(
-                imp2, Mr + viscous_h2, h, coulomb_lin, brake2, half_alpha, vr, static_ratio
-            )
-            stop2 = 0.0
-            q_end = r + h * v2
-            if q_end < lo2 or q_end > hi2:
-                v2, f2, fb2, stop2 = solve_linear_joint(
-                    Mr, imp2, h, b2, coulomb_lin, brake2, half_alpha, vr, static_ratio, r, lo2,
-                    hi2, k2, d2,
-                )  # fmt: skip
-
-            # works = force · displacement (h v'); a revolute brake's share of the capacity
-            dq0, dq1, dq2 = h * v0, h * v1, h * v2
-            wb = wf = 0.0
-            if dq0 != 0.0:
-                share = brake0 / cap0 if cap0 > 0.0 else 0.0
-                wb += f0 * share * dq0
-                wf += (f0 * (1.0 - share) - b0 * v0) * dq0
-            if dq1 != 0.0:
-                share = brake1 / cap1 if cap1 > 0.0 else 0.0
-                wb += f1 * share * dq1
-                wf += (f1 * (1.0 - share) - b1 * v1) * dq1
-            if dq2 != 0.0:
-                wb += fb2 * dq2
-                wf += (f2 - b2 * v2) * dq2
-            wm = f_motor * dq2
-            wg = grav2 * dq2
-            wbal = bal1 * dq1 + bal2 * dq2
-            wh = hand0 * dq0 + hand1 * dq1 + hand2 * dq2
-            ws = stop0 * dq0 + stop1 * dq1 + stop2 * dq2
-            w_brakes += wb
-            w_friction += wf
-            w_motor += wm
-            w_gravity += wg
-            w_balance += wbal
-            w_hand += wh
-            w_stops += ws
-
-            # drift, keeping the momenta p = M(q_old) v'
-            p0, p1, p2 = Mth * v0, Mph * v1, Mr * v2
-            th += dq0
-            ph += dq1
-            r += dq2
-            cs = trig(th, ph)
-            Mth, Mph, Mr = joint_inertias(ph, r, i0, i1, i2, i3, cs)
-            v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
-            ke_end = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
-            allowed = ke_start + wb + wf + wm + wg + wbal + wh + ws
-            if ke_end > allowed:  # the energy cap (module docstring, step 4)
-                scale = math.sqrt(allowed / ke_end) if allowed > 0.0 else 0.0
-                v0 *= scale
-                v1 *= scale
-                v2 *= scale
-                ke_end = 0.5 * (Mth * v0 * v0 + Mph * v1 * v1 + Mr * v2 * v2)
-            w_num += ke_end - allowed
-            vth, vph, vr = v0, v1, v2
+    def load_substep_state(self, S: Sequence[float]) -> None:
+        """Store a :data:`SUBSTEP_STATE` tuple (the inverse of :meth:`substep_state`)."""
+        (
+            th, ph, r, vth, vph, vr, ct, st, cp, sp, self._motor_tau, lv0, lv1, lv2,
+            self._noise.value, self._w_brakes, self._w_friction, self._w_motor, self._w_gravity,
+            self._w_balance, self._w_hand, self._w_stops, self._w_num,
+        ) = S  # fmt: skip
         self._q = [th, ph, r]
-        self._cs = cs
         self._v = [vth, vph, vr]
-        self._motor_tau = motor_tau
+        self._cs = (ct, st, cp, sp)
+        levels = self._brakes.levels_nm
         levels[0], levels[1], levels[2] = lv0, lv1, lv2
-        self._w_brakes, self._w_friction, self._w_motor = w_brakes, w_friction, w_motor
-        self._w_gravity, self._w_balance, self._w_hand = w_gravity, w_balance, w_hand
-        self._w_stops, self._w_num = w_stops, w_num
+
+    @property
+    def constants(self) -> tuple[float, ...]:
+        """The constants tuple of :func:`plant_substeps` (:data:`PLANT_CONSTANTS`)."""
+        return self._P

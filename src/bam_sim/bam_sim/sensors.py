@@ -19,13 +19,76 @@ import math
 
 import numpy as np
 
-from bam_control.kinematics import Trig, attitude_t_times
+from bam_control.kernel import law
+from bam_control.kinematics import Trig, _at, trig
 from bam_sim.params import SensorParams
 
-__all__ = ["Encoders", "ForceTorqueSensor"]
+__all__ = ["NOISE_BLOCK", "Encoders", "ForceTorqueSensor", "encoder_counts", "ft_reading"]
 
-_NOISE_BLOCK = 1024
-"""F/T noise samples (of six channels) drawn at once."""
+NOISE_BLOCK = 1024
+"""F/T noise samples (of six channels) drawn at once (``rng.standard_normal((NOISE_BLOCK, 6))``)."""
+
+
+@law
+def encoder_counts(
+    q0: float, q1: float, q2: float, r0: float, r1: float, r2: float
+) -> tuple[float, float, float]:
+    """Positions (rad, rad, m) rounded to whole counts of sizes (``r0``, ``r1``, ``r2``)."""
+    return round(q0 / r0) * r0, round(q1 / r1) * r1, round(q2 / r2) * r2
+
+
+@law
+def _clip(v: float, top: float) -> float:
+    """``v`` clipped to ±``top`` (the sensor's range of that channel)."""
+    if abs(v) > top:
+        return top if v > 0.0 else -top
+    return v
+
+
+@law
+def ft_reading(
+    ct: float,
+    st: float,
+    cp: float,
+    sp: float,
+    fx_n: float,
+    fy_n: float,
+    fz_n: float,
+    n0: float,
+    n1: float,
+    n2: float,
+    n3: float,
+    n4: float,
+    n5: float,
+    force_std_n: float,
+    torque_std_nm: float,
+    force_res_n: float,
+    torque_res_nm: float,
+    lim: tuple[float, float, float, float, float, float],
+) -> tuple[float, float, float, float, float, float, bool]:
+    """The F/T reading (force N, torque N·m in ``bam_ft_sensor``, saturated) of the hand force
+    (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at the configuration of trigonometry
+    (``ct``, ``st``, ``cp``, ``sp``), with the six standard normals ``n0``..``n5``: f_u = Aᵀ f plus
+    noise, quantized, clipped to the ranges ``lim`` (module docstring)."""
+    f0, f1, f2 = _at(ct, st, cp, sp, fx_n, fy_n, fz_n)
+    a0 = round((f0 + force_std_n * n0) / force_res_n) * force_res_n
+    a1 = round((f1 + force_std_n * n1) / force_res_n) * force_res_n
+    a2 = round((f2 + force_std_n * n2) / force_res_n) * force_res_n
+    m0 = round(torque_std_nm * n3 / torque_res_nm) * torque_res_nm
+    m1 = round(torque_std_nm * n4 / torque_res_nm) * torque_res_nm
+    m2 = round(torque_std_nm * n5 / torque_res_nm) * torque_res_nm
+    saturated = (
+        abs(a0) > lim[0]
+        or abs(a1) > lim[1]
+        or abs(a2) > lim[2]
+        or abs(m0) > lim[3]
+        or abs(m1) > lim[4]
+        or abs(m2) > lim[5]
+    )
+    if saturated:
+        a0, a1, a2 = _clip(a0, lim[0]), _clip(a1, lim[1]), _clip(a2, lim[2])
+        m0, m1, m2 = _clip(m0, lim[3]), _clip(m1, lim[4]), _clip(m2, lim[5])
+    return a0, a1, a2, m0, m1, m2, saturated
 
 
 class Encoders:
@@ -39,7 +102,7 @@ class Encoders:
     def read(self, q: list[float]) -> list[float]:
         """Quantized positions (rad, rad, m) of the true joint positions ``q`` (three floats)."""
         r0, r1, r2 = self.resolution
-        return [round(q[0] / r0) * r0, round(q[1] / r1) * r1, round(q[2] / r2) * r2]
+        return list(encoder_counts(q[0], q[1], q[2], r0, r1, r2))
 
 
 class ForceTorqueSensor:
@@ -67,36 +130,17 @@ class ForceTorqueSensor:
         """(force in ``bam_ft_sensor`` [3] N, torque [3] N·m, saturated) for the hand force
         (``fx_n``, ``fy_n``, ``fz_n``) (N, ``bam_base``) at yaw/pitch (rad); ``cs``: their
         :func:`~bam_control.kinematics.trig` when the caller has it."""
-        f0, f1, f2 = attitude_t_times(theta_rad, phi_rad, fx_n, fy_n, fz_n, cs)
         i = self._i  # the next six noise samples (standard normal) of the current block
         n = self._noise
         if i + 6 > len(n):
-            self._noise = n = self._rng.standard_normal((_NOISE_BLOCK, 6)).ravel().tolist()
+            self._noise = n = self._rng.standard_normal((NOISE_BLOCK, 6)).ravel().tolist()
             i = 0
         self._i = i + 6
         n0, n1, n2, n3, n4, n5 = n[i : i + 6]
+        ct, st, cp, sp = trig(theta_rad, phi_rad) if cs is None else cs
         fs, ts = self._std
         fr, tr = self._res
-        a0 = round((f0 + fs * n0) / fr) * fr
-        a1 = round((f1 + fs * n1) / fr) * fr
-        a2 = round((f2 + fs * n2) / fr) * fr
-        m0 = round(ts * n3 / tr) * tr
-        m1 = round(ts * n4 / tr) * tr
-        m2 = round(ts * n5 / tr) * tr
-        force, torque = [a0, a1, a2], [m0, m1, m2]
-        lim = self._range
-        saturated = (
-            abs(a0) > lim[0]
-            or abs(a1) > lim[1]
-            or abs(a2) > lim[2]
-            or abs(m0) > lim[3]
-            or abs(m1) > lim[4]
-            or abs(m2) > lim[5]
+        a0, a1, a2, m0, m1, m2, saturated = ft_reading(
+            ct, st, cp, sp, fx_n, fy_n, fz_n, n0, n1, n2, n3, n4, n5, fs, ts, fr, tr, self._range
         )
-        if saturated:  # clip every component to its range
-            for values, base in ((force, 0), (torque, 3)):
-                for k in range(3):
-                    top = lim[base + k]
-                    if abs(values[k]) > top:
-                        values[k] = top if values[k] > 0.0 else -top
-        return force, torque, saturated
+        return [a0, a1, a2], [m0, m1, m2], saturated
