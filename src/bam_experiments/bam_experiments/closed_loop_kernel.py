@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bam_control.controller_kernel import (
+    controller_inputs_ok,
     controller_kernel_params,
     controller_kernel_state,
     controller_load_kernel_state,
@@ -195,6 +196,11 @@ def closed_loop_periods(
             if s_dt > DT_MAX_S:
                 s_dt = DT_MAX_S
         if cp is not None:
+            if not controller_inputs_ok(s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2):
+                # step_lists raises here: the Python loop says so
+                counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
+                ds = (was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate)
+                return STATUS_NON_FINITE, k, ds, ss, cs, (cmd, stamp, e_row, last)
             cs, c0, c1, c2, c3, w0, w1, w2, fr0, fr1, fr2, mm = controller_period(
                 cp, cs, s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2, has_ve
             )
@@ -269,7 +275,8 @@ def kernel_plan(
     controller kernel in this installation)."""
     try:
         dp, ds = driver_kernel_params(core), driver_kernel_state(core)
-        sp, ss = sim_kernel_params(backend), sim_kernel_state(backend)
+        sp = sim_kernel_params(backend)
+        ss = sim_kernel_state(backend, n, core.params.dt_s)
         vp = ve_kernel_params(ve)
         if controller is None:
             cp = cs = None
