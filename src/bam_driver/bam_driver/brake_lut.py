@@ -23,10 +23,32 @@ from __future__ import annotations
 import itertools
 from bisect import bisect_right
 from dataclasses import dataclass
+from typing import Any
 
+from bam_control.kernel import law
 from bam_msgs_py.param_spec import check_fields, spec
 
-__all__ = ["BrakeLut", "BrakeLutParams"]
+__all__ = ["BrakeLut", "BrakeLutParams", "lut_current"]
+
+
+@law
+def lut_current(torques_nm: Any, currents_a: Any, slopes: Any, torque_nm: float) -> float:
+    """Coil current (A) for a brake shaft torque (N·m) of the table (``torques_nm`` ascending,
+    ``currents_a``, ``slopes`` A per N·m of each segment), clamped to it; NaN gets the first
+    current (the drag needs none). A binary search as :func:`bisect.bisect_right`'s."""
+    if not torque_nm > torques_nm[0]:
+        return currents_a[0]
+    lo, hi = 0, len(torques_nm)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if torque_nm < torques_nm[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    k = lo - 1
+    if k >= len(torques_nm) - 1:
+        return currents_a[len(currents_a) - 1]
+    return currents_a[k] + (torque_nm - torques_nm[k]) * slopes[k]
 
 
 @dataclass(frozen=True)
@@ -94,7 +116,6 @@ class BrakeLut:
         self.params = p = params if params is not None else BrakeLutParams()
         self._t = list(p.torque_nm)
         self._c = list(p.current_a)
-        self._last = len(self._t) - 1
         # slope of each segment (A per N·m), for one multiply per lookup
         self._slope = [
             (c1 - c0) / (t1 - t0)
@@ -112,14 +133,9 @@ class BrakeLut:
         return self._t[-1]
 
     def current(self, torque_nm: float) -> float:
-        """Coil current (A) for a brake shaft torque (N·m), clamped to the table."""
-        t = self._t
-        if not torque_nm > t[0]:  # also NaN: the drag needs no current
-            return self._c[0]
-        k = bisect_right(t, torque_nm) - 1
-        if k >= self._last:
-            return self._c[-1]
-        return self._c[k] + (torque_nm - t[k]) * self._slope[k]
+        """Coil current (A) for a brake shaft torque (N·m), clamped to the table
+        (:func:`lut_current`)."""
+        return lut_current(self._t, self._c, self._slope, torque_nm)
 
     def torque(self, current_a: float) -> float:
         """Inverse (N·m for A; the first torque of a flat stretch), for reporting."""

@@ -279,11 +279,16 @@ class Operator:
     def _tremor_at(self, t: float) -> list[float]:
         k = tremor_index(t, self._t0, self.params.tremor_sample_s)
         while k >= len(self._tremor):
-            xi = self._rng.standard_normal((TREMOR_CHUNK, 3))
-            zi = (self._a * np.array(self._tremor[-3:]))[None, :]
-            chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
-            self._tremor.extend(chunk.ravel().tolist())
+            self._extend_tremor()
         return self._tremor[k : k + 3]
+
+    def _extend_tremor(self) -> None:
+        """The next :data:`TREMOR_CHUNK` grid points of the tremor (the low-pass of the stream's
+        next normals, continuing from the last point)."""
+        xi = self._rng.standard_normal((TREMOR_CHUNK, 3))
+        zi = (self._a * np.array(self._tremor[-3:]))[None, :]
+        chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
+        self._tremor.extend(chunk.ravel().tolist())
 
     def tremor(self, t: float) -> NDArray[np.float64]:
         """Tremor force (N, ``bam_base``) at t (s): zero-order hold on the tremor grid."""
