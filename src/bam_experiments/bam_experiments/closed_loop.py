@@ -126,17 +126,13 @@ def run_closed_loop(
     bit; anything else (``BAM_ENGINE=python``, a custom VE or controller, a fault) runs the
     Python loop below."""
     if engine() == "numba":
-        try:
-            from bam_experiments.closed_loop_kernel import run_closed_loop_kernel
-        except ImportError:  # a plant or controller without its kernel: the Python loop
-            pass
-        else:
-            trace = run_closed_loop_kernel(
-                sim, duration_s, seed, ve, controller, driver, energy_every, operator_enabled,
-                progress,
-            )  # fmt: skip
-            if trace is not None:
-                return trace
+        from bam_experiments.closed_loop_kernel import run_closed_loop_kernel
+
+        trace = run_closed_loop_kernel(
+            sim, duration_s, seed, ve, controller, driver, energy_every, operator_enabled, progress
+        )
+        if trace is not None:
+            return trace
     return _run_python_loop(
         sim, duration_s, seed, ve, controller, driver, energy_every, operator_enabled, progress
     )

@@ -199,7 +199,18 @@ def closed_loop_periods(
             if not controller_inputs_ok(s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2):
                 # step_lists raises here: the Python loop says so
                 counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
-                ds = (was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate)
+                ds = (
+                    was_fresh,
+                    g_rdot,
+                    g_phi,
+                    g_push,
+                    speed_ok,
+                    vel_i,
+                    vel_count,
+                    gs,
+                    counts,
+                    gate,
+                )
                 return STATUS_NON_FINITE, k, ds, ss, cs, (cmd, stamp, e_row, last)
             cs, c0, c1, c2, c3, w0, w1, w2, fr0, fr1, fr2, mm = controller_period(
                 cp, cs, s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2, has_ve
