@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bam_control import friction
-from bam_control.kernel import compiled
+from bam_control.kernel import ENGINE_ENV, compiled
 from bam_driver.passivity_guard import (
     GuardParams,
     PassivityGuard,
@@ -65,7 +65,10 @@ def _vel_loop(weights, buf, window, positions):  # type: ignore[no-untyped-def]
     return out, i, count
 
 
-def test_compiled_estimator_equals_the_class() -> None:
+@pytest.mark.parametrize("engine", ["numba", "python"])
+def test_compiled_estimator_equals_the_class(engine: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel (compiled, or interpreted under BAM_ENGINE=python) and the class."""
+    monkeypatch.setenv(ENGINE_ENV, engine)
     est = VelocityEstimator(15, 1e-3)
     positions = _positions(3, 500)
     want = np.array([est.update3(*p.tolist()) for p in positions])
@@ -112,10 +115,15 @@ def _guard_loop(p, s, inputs):  # type: ignore[no-untyped-def]
     return s, out
 
 
+@pytest.mark.parametrize("engine", ["numba", "python"])
 @pytest.mark.parametrize("enabled", [True, False])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_compiled_guard_equals_the_class(enabled: bool, seed: int) -> None:
-    """Clamps, tank limits and the energy account: the compiled law gives the class's floats."""
+def test_compiled_guard_equals_the_class(
+    engine: str, enabled: bool, seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Clamps, tank limits and the energy account: the law, compiled or interpreted, gives the
+    class's floats."""
+    monkeypatch.setenv(ENGINE_ENV, engine)
     rng = np.random.default_rng(seed)
     n = 3000
     inputs = np.column_stack(
@@ -135,4 +143,4 @@ def test_compiled_guard_equals_the_class(enabled: bool, seed: int) -> None:
     s, got = compiled(_guard_loop)(guard.law_params, start, inputs)
     assert [float(x).hex() for x in got] == [float(x).hex() for x in want]
     assert s == guard_kernel_state(guard.state)
-    assert guard.state.clamped > 0 or not enabled
+    assert (guard.state.clamped > 0 and guard.state.tank_limited > 0) or not enabled

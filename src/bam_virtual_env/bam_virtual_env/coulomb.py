@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from bam_control.kernel import law
+from bam_control.kinematics import _a
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3, check_time
-from bam_virtual_env.kinematics_laws import a_times
 from bam_virtual_env.params import CoulombParams
 
 CoulombLaw = tuple[
@@ -70,7 +70,7 @@ def coulomb_force(
     k0 = t0 / sq0 if sq0 >= lmin2 and t0 != 0.0 else 0.0
     k1 = t1 / sq1 if sq1 >= lmin2 and t1 != 0.0 else 0.0
     k2 = t2 / sq2 if sq2 >= lmin2 and t2 != 0.0 else 0.0
-    return a_times(ct, st, cp, sp, k2, r * cp * k0, r * k1)
+    return _a(ct, st, cp, sp, k2, r * cp * k0, r * k1)
 
 
 class NonlinearCoulomb(VirtualEnvironment):

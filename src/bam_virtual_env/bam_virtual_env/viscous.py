@@ -22,9 +22,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from bam_control.kernel import law
-from bam_control.kinematics import attitude
+from bam_control.kinematics import _a, attitude
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3
-from bam_virtual_env.kinematics_laws import a_times
 from bam_virtual_env.params import ViscousParams
 
 
@@ -48,8 +47,8 @@ def viscous_force(
     ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
     if joint:
         s_yaw = r * cp
-        return a_times(ct, st, cp, sp, -b2 * qd2, -b0 * (s_yaw * qd0), -b1 * (r * qd1))
-    vx, vy, vz = a_times(ct, st, cp, sp, qd2, r * cp * qd0, r * qd1)
+        return _a(ct, st, cp, sp, -b2 * qd2, -b0 * (s_yaw * qd0), -b1 * (r * qd1))
+    vx, vy, vz = _a(ct, st, cp, sp, qd2, r * cp * qd0, r * qd1)
     return -b0 * vx, -b1 * vy, -b2 * vz
 
 

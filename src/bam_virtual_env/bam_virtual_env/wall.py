@@ -28,9 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from bam_control.kernel import law
-from bam_control.kinematics import forward
+from bam_control.kinematics import _a, forward
 from bam_virtual_env.base import FloatArray, VirtualEnvironment, as_vec3
-from bam_virtual_env.kinematics_laws import a_times
 from bam_virtual_env.params import WallParams
 
 WALL_SHAPES = ("plane", "box", "cylinder")
@@ -116,11 +115,11 @@ def wall_force(
     """f_ve = min(−k d, cap) n while penetrating (d < 0) and not moving out (ṗ·n ≤ 0), else 0
     (N, base), at the grip position p = A (r, 0, 0) and velocity ṗ = J q̇."""
     ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-    px, py, pz = a_times(ct, st, cp, sp, r, 0.0, 0.0)
+    px, py, pz = _a(ct, st, cp, sp, r, 0.0, 0.0)
     d, n0, n1, n2 = wall_distance_normal(w, px, py, pz)
     if not d < 0.0:
         return 0.0, 0.0, 0.0
-    vx, vy, vz = a_times(ct, st, cp, sp, qd2, r * cp * qd0, r * qd1)
+    vx, vy, vz = _a(ct, st, cp, sp, qd2, r * cp * qd0, r * qd1)
     vn = vx * n0 + vy * n1 + vz * n2
     if vn > 0.0 or not math.isfinite(vn):
         return 0.0, 0.0, 0.0
