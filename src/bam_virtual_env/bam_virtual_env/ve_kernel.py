@@ -29,8 +29,8 @@ ViscousLaw = tuple[bool, float, float, float]
 VeLaw = tuple[int, ViscousLaw, CoulombLaw, WallLaw]
 
 _NO_VISCOUS: ViscousLaw = (False, 0.0, 0.0, 0.0)
-_NO_COULOMB: CoulombLaw = (0.0,) * 12 + (1.0, 1.0, 1.0, 0.0)  # type: ignore[assignment]
-_NO_WALL: WallLaw = (0,) + (0.0,) * 21  # type: ignore[assignment]
+_NO_COULOMB: CoulombLaw = (0.0,) * 12 + (1.0, 1.0, 1.0, 0.0)
+_NO_WALL: WallLaw = (0,) + (0.0,) * 21
 
 
 class VeKernelUnsupported(ValueError):  # noqa: N818 (the batch engine's name)

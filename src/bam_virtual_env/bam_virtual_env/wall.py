@@ -152,7 +152,7 @@ class Wall(VirtualEnvironment):
             float(p.cylinder_radius_m),
             float(p.stiffness_n_per_m),
             float(p.max_force_n),
-        )  # type: ignore[assignment]
+        )
         """The parameters of :func:`wall_force` (:data:`WallLaw`)."""
 
     @property
