@@ -24,8 +24,15 @@ from bam_control.controller_kernel import (
 from bam_control.interaction_controller import InteractionController
 from bam_control.kinematics import jacobian_times
 from bam_control.params import ControllerParams
+from bam_control.sample_assembler import DT_MAX_S, SampleAssembler, step_dt
 
 N = 3000
+
+
+def dts(stamps: Any, first_dt_s: float, out: Any) -> None:
+    """The assembler's lockstep dt of each stamp (ns) in a compiled loop."""
+    for k in range(stamps.shape[0]):
+        out[k] = step_dt(stamps[k], stamps[k - 1] if k else 0, k > 0, first_dt_s)
 
 
 def replay(
@@ -252,3 +259,22 @@ def params_variants(draw: Any) -> ControllerParams:
 @given(params=params_variants(), seed=st.integers(0, 1000), ramp=st.booleans())
 def test_controller_period_over_parameter_variants(params, seed, ramp) -> None:
     check(params, seed, ramp, n=400)
+
+
+@pytest.mark.parametrize("engine", ["numba", "python"])
+def test_step_dt_is_the_assemblers_dt(engine: str, monkeypatch) -> None:
+    if engine == "numba":
+        pytest.importorskip("numba")
+    monkeypatch.setenv(kernel.ENGINE_ENV, engine)
+    gaps = np.array([1_000_000, 1_000_001, 2_000_000, 999_999, 70_000_000, 3, 1_000_000])
+    stamps = np.cumsum(gaps).astype(np.int64) + 5_000_000_000
+    asm = SampleAssembler(0.02, 0.05, first_dt_s=0.001)
+    expected = []
+    for s in stamps.tolist():
+        asm.wrench(s, (1.0, 2.0, 3.0), s)
+        (step,) = asm.joint_state(s, (0.0, 0.1, 0.5), (0.0, 0.0, 0.0), s).steps
+        expected.append(step.dt_s)
+    out = np.zeros(len(stamps))
+    kernel.compiled(dts)(stamps, 0.001, out)
+    assert out.tobytes() == np.array(expected).tobytes()
+    assert out[0] == 0.001 and out[4] == DT_MAX_S

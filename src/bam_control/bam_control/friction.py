@@ -159,7 +159,7 @@ def linear_axis_total(
     (:func:`gravity_compensation`) — is this with u_r = 0; u_r is the linear row of the
     interaction controller (11.b) (N). With plain floats this is :func:`compensation_force`."""
     if type(rdot_mps) is float and type(phi_rad) is float and not isinstance(u_r_n, np.ndarray):
-        return compensation_force(  # type: ignore[return-value]
+        return compensation_force(
             rdot_mps, phi_rad, u_r_n, fc_hat_n, b_hat_nspm, alpha_spm, kc, mass_kg, gravity_mps2
         )
     return (

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+from bam_control.kernel import law
 from bam_msgs_py.health import ExecStats
 from bam_msgs_py.names import FUTURE_STAMP_TOLERANCE_NS
 
@@ -61,6 +62,7 @@ __all__ = [
     "SensorWatchdog",
     "Step",
     "assembly_mode",
+    "step_dt",
 ]
 
 ASSEMBLY_MODES = ("same_sample", "newest_ve")
@@ -285,14 +287,19 @@ class SampleAssembler:
                 f_ve = ve[1]
         if f_ve is None:
             self.counts["ve_absent_steps"] += 1
-        if last is None:
-            dt = self.first_dt_s
-        else:  # min(gap, DT_MAX_S)
-            dt = (stamp - last) * 1e-9
-            if dt > DT_MAX_S:
-                dt = DT_MAX_S
+        dt = step_dt(stamp, last if last is not None else 0, last is not None, self.first_dt_s)
         self._last = stamp
         return (_new(Step, (stamp, dt, q, qd, wrench[1], f_ve, complete)),)
+
+
+@law
+def step_dt(stamp_ns: int, last_ns: int, has_last: bool, first_dt_s: float) -> float:
+    """The dt of a step (s): the stamp difference to the last stepped sample (ns) at most
+    :data:`DT_MAX_S`, or ``first_dt_s`` for the first step (``has_last`` False)."""
+    if not has_last:
+        return first_dt_s
+    dt = (stamp_ns - last_ns) * 1e-9  # min(gap, DT_MAX_S)
+    return DT_MAX_S if dt > DT_MAX_S else dt
 
 
 class SensorWatchdog:
