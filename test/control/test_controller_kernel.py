@@ -162,10 +162,10 @@ CONFIGS: dict[str, ControllerParams] = {
 }
 
 
-def check(params: ControllerParams, seed: int, ramp: bool, n: int = N) -> None:
-    """Kernel and class over one recording: outputs, state, the state written back, and one
-    more step of each from there."""
-    rec = inputs(seed, n)
+def check(params: ControllerParams, seed: int, ramp: bool, n: int = N, rec: Any = None) -> None:
+    """Kernel and class over one recording (``rec``, else synthesized from ``seed``): outputs,
+    state, the state written back, and 50 more steps of each from there."""
+    rec = inputs(seed, n) if rec is None else rec
     reference, under_test = InteractionController(params), InteractionController(params)
     if ramp:
         reference.start_ramp()
@@ -193,6 +193,32 @@ def test_controller_period_is_step_lists(name: str, engine: str, monkeypatch) ->
     assert kernel.engine() == engine
     for seed, ramp in ((0, False), (7, True)):
         check(CONFIGS[name], seed, ramp)
+
+
+@pytest.fixture(scope="module")
+def closed_loop_recording() -> dict[str, np.ndarray]:
+    """The controller's inputs in 3 s of the viscous pitch trial (bam reproduce's), off the
+    Trace of run_closed_loop with the default controller."""
+    from bam_experiments.closed_loop import run_closed_loop
+    from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
+
+    cfg = load_config()
+    sim, ve = _trial_sim(cfg, "viscous", "pitch"), _trial_ve(cfg, "viscous", "pitch")
+    tr = run_closed_loop(sim, 3.0, 3, ve=ve, controller=InteractionController(cfg.controller))
+    n = tr.t.shape[0]
+    return {
+        "dt": np.full(n, 0.001),  # the lockstep dt of every step
+        "q": tr.q_meas,
+        "qd": tr.qd_meas,
+        "fu": tr.f_u,
+        "fve": tr.f_ve,
+        "has_ve": np.ones(n, dtype=bool),
+    }
+
+
+@pytest.mark.parametrize("name", ["default", "fallback", "every stage"])
+def test_controller_period_on_a_closed_loop_recording(name: str, closed_loop_recording) -> None:
+    check(CONFIGS[name], 0, True, rec=closed_loop_recording)
 
 
 def test_every_stage_runs_in_the_recordings() -> None:
