@@ -216,6 +216,7 @@ def closed_loop_recording() -> dict[str, np.ndarray]:
     }
 
 
+@pytest.mark.slow  # the recording: a 3 s closed-loop run
 @pytest.mark.parametrize("name", ["default", "fallback", "every stage"])
 def test_controller_period_on_a_closed_loop_recording(name: str, closed_loop_recording) -> None:
     check(CONFIGS[name], 0, True, rec=closed_loop_recording)
