@@ -24,8 +24,15 @@ from bam_control.controller_kernel import (
 from bam_control.interaction_controller import InteractionController
 from bam_control.kinematics import jacobian_times
 from bam_control.params import ControllerParams
+from bam_control.sample_assembler import DT_MAX_S, SampleAssembler, step_dt
 
 N = 3000
+
+
+def dts(stamps: Any, first_dt_s: float, out: Any) -> None:
+    """The assembler's lockstep dt of each stamp (ns) in a compiled loop."""
+    for k in range(stamps.shape[0]):
+        out[k] = step_dt(stamps[k], stamps[k - 1] if k else 0, k > 0, first_dt_s)
 
 
 def replay(
@@ -155,10 +162,10 @@ CONFIGS: dict[str, ControllerParams] = {
 }
 
 
-def check(params: ControllerParams, seed: int, ramp: bool, n: int = N) -> None:
-    """Kernel and class over one recording: outputs, state, the state written back, and one
-    more step of each from there."""
-    rec = inputs(seed, n)
+def check(params: ControllerParams, seed: int, ramp: bool, n: int = N, rec: Any = None) -> None:
+    """Kernel and class over one recording (``rec``, else synthesized from ``seed``): outputs,
+    state, the state written back, and 50 more steps of each from there."""
+    rec = inputs(seed, n) if rec is None else rec
     reference, under_test = InteractionController(params), InteractionController(params)
     if ramp:
         reference.start_ramp()
@@ -186,6 +193,33 @@ def test_controller_period_is_step_lists(name: str, engine: str, monkeypatch) ->
     assert kernel.engine() == engine
     for seed, ramp in ((0, False), (7, True)):
         check(CONFIGS[name], seed, ramp)
+
+
+@pytest.fixture(scope="module")
+def closed_loop_recording() -> dict[str, np.ndarray]:
+    """The controller's inputs in 3 s of the viscous pitch trial (bam reproduce's), off the
+    Trace of run_closed_loop with the default controller."""
+    from bam_experiments.closed_loop import run_closed_loop
+    from bam_experiments.protocols import _trial_sim, _trial_ve, load_config
+
+    cfg = load_config()
+    sim, ve = _trial_sim(cfg, "viscous", "pitch"), _trial_ve(cfg, "viscous", "pitch")
+    tr = run_closed_loop(sim, 3.0, 3, ve=ve, controller=InteractionController(cfg.controller))
+    n = tr.t.shape[0]
+    return {
+        "dt": np.full(n, 0.001),  # the lockstep dt of every step
+        "q": tr.q_meas,
+        "qd": tr.qd_meas,
+        "fu": tr.f_u,
+        "fve": tr.f_ve,
+        "has_ve": np.ones(n, dtype=bool),
+    }
+
+
+@pytest.mark.slow  # the recording: a 3 s closed-loop run
+@pytest.mark.parametrize("name", ["default", "fallback", "every stage"])
+def test_controller_period_on_a_closed_loop_recording(name: str, closed_loop_recording) -> None:
+    check(CONFIGS[name], 0, True, rec=closed_loop_recording)
 
 
 def test_every_stage_runs_in_the_recordings() -> None:
@@ -252,3 +286,22 @@ def params_variants(draw: Any) -> ControllerParams:
 @given(params=params_variants(), seed=st.integers(0, 1000), ramp=st.booleans())
 def test_controller_period_over_parameter_variants(params, seed, ramp) -> None:
     check(params, seed, ramp, n=400)
+
+
+@pytest.mark.parametrize("engine", ["numba", "python"])
+def test_step_dt_is_the_assemblers_dt(engine: str, monkeypatch) -> None:
+    if engine == "numba":
+        pytest.importorskip("numba")
+    monkeypatch.setenv(kernel.ENGINE_ENV, engine)
+    gaps = np.array([1_000_000, 1_000_001, 2_000_000, 999_999, 70_000_000, 3, 1_000_000])
+    stamps = np.cumsum(gaps).astype(np.int64) + 5_000_000_000
+    asm = SampleAssembler(0.02, 0.05, first_dt_s=0.001)
+    expected = []
+    for s in stamps.tolist():
+        asm.wrench(s, (1.0, 2.0, 3.0), s)
+        (step,) = asm.joint_state(s, (0.0, 0.1, 0.5), (0.0, 0.0, 0.0), s).steps
+        expected.append(step.dt_s)
+    out = np.zeros(len(stamps))
+    kernel.compiled(dts)(stamps, 0.001, out)
+    assert out.tobytes() == np.array(expected).tobytes()
+    assert out[0] == 0.001 and out[4] == DT_MAX_S
