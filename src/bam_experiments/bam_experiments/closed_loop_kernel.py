@@ -7,7 +7,7 @@ One period of :func:`closed_loop_periods` is the lockstep graph of ``run_closed_
     driver cycle   command freshness / limits (command_fresh, command_in_limits) → guard_filter
                    → sim_period (SimBackend.apply, advance, read) → ls_velocity_update
     f_ve           ve_force at t = (k + 1)·dt on the measured state (the VE's force_xyz)
-    controller     controller_period at the assembler's lockstep dt (InteractionController)
+    controller     controller_period at the assembler's lockstep dt (step_dt; InteractionController)
     gate           command_admission of the command just computed (DriverCore.admit_command)
     record         true state, hand force (sim_record), energy (sim_energy) every energy_every
 
@@ -37,7 +37,7 @@ from bam_control.controller_kernel import (
     controller_period,
 )
 from bam_control.kernel import compiled, law
-from bam_control.sample_assembler import DT_MAX_S
+from bam_control.sample_assembler import step_dt
 from bam_driver.driver_core import (
     ADMIT_OK,
     DriverCore,
@@ -190,11 +190,7 @@ def closed_loop_periods(
         f0, f1, f2 = 0.0, 0.0, 0.0
         if has_ve:
             f0, f1, f2 = ve_force(vp, t, e0, e1, e2, v0, v1, v2)
-        s_dt = dt
-        if k > 0:
-            s_dt = (now - (k - 1) * dt_ns) * 1e-9
-            if s_dt > DT_MAX_S:
-                s_dt = DT_MAX_S
+        s_dt = step_dt(now, now - dt_ns, k > 0, dt)
         if cp is not None:
             if not controller_inputs_ok(s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2):
                 # step_lists raises here: the Python loop says so
