@@ -974,13 +974,25 @@ def _wall(run: Run) -> dict[str, Any]:
 
 
 def _closed_loop(run: Run) -> dict[str, Any]:
-    cases = run.json("closed_loop.json")["cases"]
-    cpu = [c["cpu_us"] for name, c in cases.items() if name.startswith("closed loop")]
-    return {
-        "cpu_us_min": min(cpu),
-        "cpu_us_max": max(cpu),
-        "rt_min": 1e3 / max(cpu),
-        "rt_max": 1e3 / min(cpu),
+    res = run.json("closed_loop.json")
+    cases = res["cases"]
+    out: dict[str, Any] = {}
+    for engine, prefix in (("numba", ""), ("python", "py_")):
+        cpu = [
+            c["cpu_us"]
+            for name, c in cases.items()
+            if name.startswith("closed loop") and name.endswith(f"[{engine}]")
+        ]
+        out |= {
+            f"{prefix}cpu_us_min": min(cpu),
+            f"{prefix}cpu_us_max": max(cpu),
+            f"{prefix}rt_min": 1e3 / max(cpu),
+            f"{prefix}rt_max": 1e3 / min(cpu),
+        }
+    first = res["first_call_s"]
+    return out | {
+        "compile_s": first["empty cache (compile)"],
+        "load_s": first["cached (load)"],
     }
 
 
@@ -1164,7 +1176,7 @@ SOURCES = [
         "python bench/closed_loop.py --seconds 3 --repeats 5 --json DIR/closed_loop.json",
         _closed_loop,
         "batch closed-loop speed (CPU time per 1 ms period)",
-        approx={"cpu_us_*": TIMING, "rt_*": TIMING},
+        approx={"*cpu_us_*": TIMING, "*rt_*": TIMING, "compile_s": TIMING, "load_s": TIMING},
     ),
     Source(
         "bench-graph-latency",
@@ -1602,8 +1614,12 @@ BLOCKS = [  # in the README's order
     Block("sweep-quick", _sweep_quick, wrap=True),
     Block(
         "batch-speed",
-        "{.rt_min:~.1f} to {.rt_max:~.1f}× real time per core ({.cpu_us_min:~.0f} to "
-        "{.cpu_us_max:~.0f} µs of CPU per 1 ms period, control off and on)",
+        "{.rt_min:~.0f} to {.rt_max:~.0f}× real time per core with the batch kernel "
+        "({.cpu_us_min:~.1f} to {.cpu_us_max:~.1f} µs of CPU per 1 ms period, control off and on), "
+        "against {.py_rt_min:~.1f} to {.py_rt_max:~.1f}× for the Python loop "
+        "({.py_cpu_us_min:~.0f} to {.py_cpu_us_max:~.0f} µs); the kernel's first call in a "
+        "process compiles it in {.compile_s:~.0f} s, or loads it from the cache in "
+        "{.load_s:~.1f} s",
         inline=True,
         source="bench-closed-loop",
     ),
