@@ -68,7 +68,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bam_control.kernel import law
-from bam_control.kinematics import Trig, _a, _at, joint_inertias, trig
+from bam_control.kinematics import Trig, _a, joint_inertias, joint_inertias_cos, jt_times_trig, trig
 from bam_sim.brake import BrakeBank
 from bam_sim.energy_ledger import EnergyLedger
 from bam_sim.joint_friction import linear_karnopp, solve_linear_joint, solve_revolute_joint
@@ -83,7 +83,6 @@ __all__ = [
     "balance_potential",
     "grip_state",
     "kinetic_energy",
-    "mass_diagonal",
     "motor_command",
     "motor_lag_factor",
     "plant_substeps",
@@ -139,16 +138,6 @@ torques L (N·m), the friction noise w (N) and the ledger's works (J)."""
 
 
 @law
-def mass_diagonal(
-    cos_phi: float, r: float, i0: float, i1: float, m_point: float, m_lin: float
-) -> tuple[float, float, float]:
-    """M(q)'s diagonal (kg·m², kg·m², kg) from cos φ and r (m): the parallel-axis formula of
-    :func:`bam_control.kinematics.joint_inertias` (same arithmetic) on plain floats."""
-    mr2 = m_point * r * r
-    return i0 + mr2 * cos_phi * cos_phi, i1 + mr2, m_lin
-
-
-@law
 def grip_state(
     th: float,
     ph: float,
@@ -194,7 +183,7 @@ def motor_command(tau_nm: float, limit_nm: float) -> float:
 @law
 def kinetic_energy(P: Any, S: Any) -> float:
     """½ q̇ᵀ M(q) q̇ (J) of the state ``S`` (:data:`SUBSTEP_STATE`) of the plant ``P``."""
-    m0, m1, m2 = mass_diagonal(S[8], S[2], P[30], P[31], P[32], P[33])
+    m0, m1, m2 = joint_inertias_cos(S[8], S[2], P[30], P[31], P[32], P[33])
     v0, v1, v2 = S[3], S[4], S[5]
     return 0.5 * (m0 * v0 * v0 + m1 * v1 * v1 + m2 * v2 * v2)
 
@@ -268,7 +257,7 @@ def plant_substeps(
     ) = S  # fmt: skip
     neg_mg, neg_gmu1 = -mg, -gmu1
     viscous_h0, viscous_h1, viscous_h2 = h * b0, h * b1, h * b2  # h·b in every substep
-    Mth, Mph, Mr = mass_diagonal(cp, r, i0, i1, i2, i3)
+    Mth, Mph, Mr = joint_inertias_cos(cp, r, i0, i1, i2, i3)
     for s in range(n):
         cos_ph, sin_ph = cp, sp
         ke_start = 0.5 * (Mth * vth * vth + Mph * vph * vph + Mr * vr * vr)
@@ -289,8 +278,7 @@ def plant_substeps(
 
         # generalized forces without friction: hand (Jᵀ f), gravity along r, the balancer's
         # residual −∇V_b, motor, ∂T/∂q
-        f_r, f_theta, f_phi = _at(ct, st, cp, sp, fx, fy, fz)  # Jᵀ f = (r cos φ f_θ, r f_φ, f_r)
-        hand0, hand1, hand2 = r * cp * f_theta, r * f_phi, f_r
+        hand0, hand1, hand2 = jt_times_trig(ct, st, cp, sp, r, fx, fy, fz)
         grav2 = neg_mg * sin_ph
         bal1 = -(gmu0 + gmu1 * r) * cos_ph - kappa * ph
         bal2 = neg_gmu1 * sin_ph
@@ -372,7 +360,7 @@ def plant_substeps(
         ph += dq1
         r += dq2
         ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-        Mth, Mph, Mr = mass_diagonal(cp, r, i0, i1, i2, i3)
+        Mth, Mph, Mr = joint_inertias_cos(cp, r, i0, i1, i2, i3)
         v0, v1, v2 = p0 / Mth, p1 / Mph, p2 / Mr
         ke_end = 0.5 * (p0 * v0 + p1 * v1 + p2 * v2)
         allowed = ke_start + wb + wf + wm + wg + wbal + wh + ws

@@ -33,7 +33,6 @@ from typing import Any
 
 import numpy as np
 
-from bam_control import kinematics
 from bam_control.kernel import law
 from bam_driver.brake_lut import lut_current
 from bam_sim.backend import SimBackend
@@ -67,11 +66,6 @@ __all__ = [
     "sim_period",
     "sim_record",
 ]
-
-
-# the scalar products A f and Aᵀ f the plant's, the sensors' and the operator's laws call
-law(kinematics._a)
-law(kinematics._at)
 
 
 class SimKernelUnsupportedError(ValueError):
