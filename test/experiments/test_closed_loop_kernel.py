@@ -219,3 +219,26 @@ def test_a_second_process_loads_the_compiled_kernel_from_the_cache() -> None:
 
     stats = json.loads(out.stdout.strip().splitlines()[-1])
     assert stats == {"ran": True, "hits": 1, "misses": 0}
+
+
+def test_the_kernel_stops_where_the_plant_refuses_a_period() -> None:
+    """A period the plant kernel refuses (here: its pre-drawn noise runs out) gives NaN
+    encoders; the kernel stops there and says so (None), for the caller to run the Python loop."""
+    from bam_driver.driver_core import DriverCore
+    from bam_driver.driver_params import DriverParams
+    from bam_experiments.closed_loop_kernel import kernel_plan, run_kernel_plan
+    from bam_sim.backend import SimBackend
+    from bam_sim.plant_kernel import sim_kernel_state
+
+    sim, v, c = _setup("default", "viscous", "calibrated")
+    backend = SimBackend(sim, 0)
+    core = DriverCore(backend, DriverParams())
+    plan = kernel_plan(backend, core, v, c, 6000, 10)
+    assert plan is not None
+    assert run_kernel_plan(dataclasses.replace(plan)) is not None
+    backend = SimBackend(sim, 0)
+    core = DriverCore(backend, DriverParams())
+    short = kernel_plan(backend, core, v, InteractionController(ControllerParams()), 6000, 10)
+    assert short is not None
+    short.ss = sim_kernel_state(backend, 40, core.params.dt_s)  # noise for 40 periods (a block)
+    assert run_kernel_plan(short) is None

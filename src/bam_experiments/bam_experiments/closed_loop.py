@@ -18,8 +18,11 @@ node's sample assembly (:class:`bam_control.sample_assembler.SampleAssembler`: s
 sends (the passive device of the Table I trial). A sample the assembler would not step once, or
 a command the gate refuses, cannot happen in lockstep: it raises RuntimeError.
 
-Speed: the VE is evaluated through its float form ``VirtualEnvironment.force_xyz`` (the law the
-VE node renders), the controller and the driver core through their list fast paths.
+Speed: with numba (``bam_control.kernel.engine()`` "numba") the whole run is one compiled loop
+over the laws these classes call (:mod:`bam_experiments.closed_loop_kernel`), the same Trace bit
+for bit; the Python loop below (``BAM_ENGINE=python``, or what the kernel does not express)
+evaluates the VE through its float form ``VirtualEnvironment.force_xyz`` (the law the VE node
+renders), the controller and the driver core through their list fast paths.
 """
 
 from __future__ import annotations

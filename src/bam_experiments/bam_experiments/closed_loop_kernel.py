@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bam_control.controller_kernel import (
+    KernelUnsupported,
     controller_inputs_ok,
     controller_kernel_params,
     controller_kernel_state,
@@ -41,6 +42,7 @@ from bam_control.sample_assembler import step_dt
 from bam_driver.driver_core import (
     ADMIT_OK,
     DriverCore,
+    DriverKernelUnsupported,
     command_admission,
     command_fresh,
     command_in_limits,
@@ -55,6 +57,7 @@ from bam_experiments.closed_loop import Trace, trace_from_rows
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams
 from bam_sim.plant_kernel import (
+    SimKernelUnsupportedError,
     sim_energy,
     sim_kernel_params,
     sim_kernel_state,
@@ -62,7 +65,7 @@ from bam_sim.plant_kernel import (
     sim_period,
     sim_record,
 )
-from bam_virtual_env.ve_kernel import VE_NONE, ve_force, ve_kernel_params
+from bam_virtual_env.ve_kernel import VE_NONE, VeKernelUnsupported, ve_force, ve_kernel_params
 
 __all__ = [
     "COLUMNS",
@@ -278,8 +281,8 @@ def kernel_plan(
 ) -> KernelPlan | None:
     """The kernel's parameters and state for a run over ``backend`` (a fresh SimBackend) and
     ``core`` (its DriverCore), or None when a component cannot run in the kernel (a custom VE or
-    controller, a plant configuration the plant kernel does not express, a tare, no plant or
-    controller kernel in this installation)."""
+    controller, a plant configuration the plant kernel does not express, a tare: each
+    component's ``*KernelUnsupported``)."""
     try:
         dp, ds = driver_kernel_params(core), driver_kernel_state(core)
         sp = sim_kernel_params(backend)
@@ -289,7 +292,12 @@ def kernel_plan(
             cp = cs = None
         else:
             cp, cs = controller_kernel_params(controller), controller_kernel_state(controller)
-    except ValueError:  # KernelUnsupported and its kin are ValueErrors
+    except (
+        DriverKernelUnsupported,
+        SimKernelUnsupportedError,
+        VeKernelUnsupported,
+        KernelUnsupported,
+    ):
         return None
     dt = core.params.dt_s
     return KernelPlan(
