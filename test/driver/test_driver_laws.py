@@ -11,14 +11,8 @@ from hypothesis import strategies as st
 
 from bam_control import friction
 from bam_control.kernel import ENGINE_ENV, compiled
-from bam_driver.passivity_guard import (
-    GuardParams,
-    PassivityGuard,
-    beyond_hold,
-    guard_filter,
-    guard_kernel_state,
-    tank_dissipation,
-)
+from bam_driver.guard_laws import beyond_hold, guard_filter, guard_kernel_state, tank_dissipation
+from bam_driver.passivity_guard import GuardParams, PassivityGuard
 from bam_driver.velocity import VelocityEstimator, ls_velocity_update
 
 

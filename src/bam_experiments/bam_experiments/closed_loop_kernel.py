@@ -39,9 +39,9 @@ from bam_control.controller_kernel import (
 )
 from bam_control.kernel import compiled, law
 from bam_control.sample_assembler import step_dt
-from bam_driver.driver_core import (
+from bam_driver.driver_core import DriverCore
+from bam_driver.driver_laws import (
     ADMIT_OK,
-    DriverCore,
     DriverKernelUnsupported,
     command_admission,
     command_fresh,
@@ -51,7 +51,7 @@ from bam_driver.driver_core import (
     driver_load_kernel_state,
 )
 from bam_driver.driver_params import DriverParams
-from bam_driver.passivity_guard import guard_filter
+from bam_driver.guard_laws import guard_filter
 from bam_driver.velocity import ls_velocity_update
 from bam_experiments.closed_loop import Trace, trace_from_rows
 from bam_sim.backend import SimBackend
