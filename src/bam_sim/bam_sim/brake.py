@@ -51,7 +51,13 @@ from numpy.typing import NDArray
 from bam_control.kernel import law
 from bam_sim.params import BrakeParams
 
-__all__ = ["BrakeBank", "brake_lag_factor", "brake_set_current", "static_torque_nm"]
+__all__ = [
+    "BrakeBank",
+    "brake_lag_factor",
+    "brake_lag_step",
+    "brake_set_current",
+    "static_torque_nm",
+]
 
 
 def static_torque_nm(params: BrakeParams, x_a: float, scale: float = 1.0) -> float:
@@ -119,6 +125,12 @@ def brake_set_current(
         plays[base + k] = y
         x += y
     return i, _curve(x * inv_n - threshold_a, w, s0, span_nm, k_span)
+
+
+@law
+def brake_lag_step(level_nm: float, target_nm: float, factor: float) -> float:
+    """One step of the lag (step 4): ``L + (T* − L)·factor`` (N·m), factor = 1 − e^{−Δt/τ}."""
+    return level_nm + (target_nm - level_nm) * factor
 
 
 @law
@@ -193,9 +205,9 @@ class BrakeBank:
         """Advance the lag by ``dt_s`` (s); return the three capacities (N·m, brake shaft)."""
         a = self.lag_factor(dt_s)
         lv, tg = self.levels_nm, self.targets_nm
-        lv[0] += (tg[0] - lv[0]) * a
-        lv[1] += (tg[1] - lv[1]) * a
-        lv[2] += (tg[2] - lv[2]) * a
+        lv[0] = brake_lag_step(lv[0], tg[0], a)
+        lv[1] = brake_lag_step(lv[1], tg[1], a)
+        lv[2] = brake_lag_step(lv[2], tg[2], a)
         d = self._drag
         return d + lv[0], d + lv[1], d + lv[2]
 

@@ -37,6 +37,9 @@ __all__ = [
     "TrajectorySchedule",
     "hand_force",
     "target_cartesian",
+    "target_frequency",
+    "target_joint",
+    "target_phase",
     "tremor_index",
 ]
 
@@ -44,6 +47,57 @@ AXIS_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
 """The joint a trajectory moves, by its ``axis`` name."""
 TREMOR_CHUNK = 4096
 """Tremor grid points (of three axes) generated at once."""
+
+
+@law
+def target_frequency(t: float, fbar_hz: float, half_df_hz: float, ws_radps: float) -> float:
+    """Instantaneous frequency f(t) = f̄ − (Δf/2) cos(ω_s t) (Hz) of :class:`TargetTrajectory`
+    (mean ``fbar_hz``, half sweep ``half_df_hz``, sweep angular rate ``ws_radps`` = 2π/T_s)."""
+    return fbar_hz - half_df_hz * math.cos(ws_radps * t)
+
+
+@law
+def target_phase(t: float, fbar_hz: float, half_df_hz: float, ws_radps: float) -> float:
+    """Phase ψ(t) = 2π ∫ f (rad) of :func:`target_frequency`."""
+    return 2.0 * math.pi * (fbar_hz * t - half_df_hz / ws_radps * math.sin(ws_radps * t))
+
+
+@law
+def target_joint(
+    t: float,
+    fbar_hz: float,
+    half_df_hz: float,
+    ws_radps: float,
+    amplitude: float,
+    axis: int,
+    c0: float,
+    c1: float,
+    c2: float,
+) -> tuple[float, float, float, float, float, float]:
+    """(target q (rad, rad, m), q̇ (rad/s, rad/s, m/s)) at t (s): the sinusoid of
+    :class:`TargetTrajectory` of ``amplitude`` (rad or m) along joint ``axis`` about the centre
+    (``c0``, ``c1``, ``c2``); the frequency arguments as :func:`target_frequency`'s."""
+    psi = target_phase(t, fbar_hz, half_df_hz, ws_radps)
+    s = amplitude * math.sin(psi)
+    v = (
+        amplitude
+        * math.cos(psi)
+        * 2.0
+        * math.pi
+        * target_frequency(t, fbar_hz, half_df_hz, ws_radps)
+    )
+    th, ph, r = c0, c1, c2
+    vth = vph = vr = 0.0
+    if axis == 0:
+        th += s
+        vth = v
+    elif axis == 1:
+        ph += s
+        vph = v
+    else:
+        r += s
+        vr = v
+    return th, ph, r, vth, vph, vr
 
 
 @law
@@ -58,24 +112,11 @@ def target_cartesian(
     c1: float,
     c2: float,
 ) -> tuple[float, float, float, float, float, float]:
-    """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s) of the
-    sinusoid of :class:`TargetTrajectory` (mean frequency ``fbar_hz``, half sweep ``half_df_hz``,
-    sweep angular rate ``ws_radps``, amplitude rad or m along joint ``axis`` about the centre
-    (``c0``, ``c1``, ``c2``) (rad, rad, m))."""
-    psi = 2.0 * math.pi * (fbar_hz * t - half_df_hz / ws_radps * math.sin(ws_radps * t))
-    s = amplitude * math.sin(psi)
-    v = amplitude * math.cos(psi) * 2.0 * math.pi * (fbar_hz - half_df_hz * math.cos(ws_radps * t))
-    th, ph, r = c0, c1, c2
-    vth = vph = vr = 0.0
-    if axis == 0:
-        th += s
-        vth = v
-    elif axis == 1:
-        ph += s
-        vph = v
-    else:
-        r += s
-        vr = v
+    """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s) of
+    :func:`target_joint` (same arguments)."""
+    th, ph, r, vth, vph, vr = target_joint(
+        t, fbar_hz, half_df_hz, ws_radps, amplitude, axis, c0, c1, c2
+    )
     ct, st, cp, sp = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
     px, py, pz = _a(ct, st, cp, sp, r, 0.0, 0.0)
     ux, uy, uz = _a(ct, st, cp, sp, vr, r * cp * vth, r * vph)
@@ -140,21 +181,21 @@ class TargetTrajectory:
         self._ws = 2.0 * math.pi / params.sweep_period_s
 
     def frequency_hz(self, t: float) -> float:
-        """Instantaneous frequency f(t) (Hz)."""
-        return self._fbar - self._half_df * math.cos(self._ws * t)
+        """Instantaneous frequency f(t) (Hz; :func:`target_frequency`)."""
+        return target_frequency(t, self._fbar, self._half_df, self._ws)
 
     def phase_rad(self, t: float) -> float:
-        """Phase ψ(t) (rad)."""
-        return 2.0 * math.pi * (self._fbar * t - self._half_df / self._ws * math.sin(self._ws * t))
+        """Phase ψ(t) (rad; :func:`target_phase`)."""
+        return target_phase(t, self._fbar, self._half_df, self._ws)
+
+    def _law_args(self) -> tuple[float, float, float, float, int, float, float, float]:
+        """The arguments after t of :func:`target_joint` and :func:`target_cartesian`."""
+        c0, c1, c2 = self.params.centre
+        return self._fbar, self._half_df, self._ws, self.params.amplitude, self._axis, c0, c1, c2
 
     def _joint(self, t: float) -> tuple[list[float], list[float]]:
-        psi = self.phase_rad(t)
-        a = self.params.amplitude
-        q = list(self.params.centre)
-        qd = [0.0, 0.0, 0.0]
-        q[self._axis] += a * math.sin(psi)
-        qd[self._axis] = a * math.cos(psi) * 2.0 * math.pi * self.frequency_hz(t)
-        return q, qd
+        th, ph, r, vth, vph, vr = target_joint(t, *self._law_args())
+        return [th, ph, r], [vth, vph, vr]
 
     def joint_position(self, t: float) -> NDArray[np.float64]:
         """Target configuration (rad, rad, m) at t (s)."""
@@ -167,10 +208,7 @@ class TargetTrajectory:
     def _cartesian(self, t: float) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """(target grip position p (m), velocity ṗ = J q̇ (m/s)) in ``bam_base`` at t (s)
         (:func:`target_cartesian`)."""
-        c0, c1, c2 = self.params.centre
-        px, py, pz, ux, uy, uz = target_cartesian(
-            t, self._fbar, self._half_df, self._ws, self.params.amplitude, self._axis, c0, c1, c2
-        )
+        px, py, pz, ux, uy, uz = target_cartesian(t, *self._law_args())
         return (px, py, pz), (ux, uy, uz)
 
     def position(self, t: float) -> NDArray[np.float64]:

@@ -69,7 +69,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from bam_control.kernel import law
 from bam_control.kinematics import Trig, _a, joint_inertias, joint_inertias_cos, jt_times_trig, trig
-from bam_sim.brake import BrakeBank
+from bam_sim.brake import BrakeBank, brake_lag_step
 from bam_sim.energy_ledger import EnergyLedger
 from bam_sim.joint_friction import linear_karnopp, solve_linear_joint, solve_revolute_joint
 from bam_sim.noise import BandLimitedNoise, ou_step
@@ -265,9 +265,9 @@ def plant_substeps(
         # actuators and noise over this substep
         motor_tau += (tau_cmd - motor_tau) * motor_alpha
         f_motor = motor_tau / km
-        lv0 += (tg0 - lv0) * brake_lag  # the brakes' lag (BrakeBank.advance, same arithmetic)
-        lv1 += (tg1 - lv1) * brake_lag
-        lv2 += (tg2 - lv2) * brake_lag
+        lv0 = brake_lag_step(lv0, tg0, brake_lag)  # the brakes' lag
+        lv1 = brake_lag_step(lv1, tg1, brake_lag)
+        lv2 = brake_lag_step(lv2, tg2, brake_lag)
         brake0 = (drag + lv0) / kb0  # brake capacities in joint units (N·m, N·m, N)
         brake1 = (drag + lv1) / kb1
         brake2 = (drag + lv2) / kb2
