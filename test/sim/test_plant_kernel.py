@@ -301,6 +301,24 @@ def test_a_period_beyond_the_predrawn_numbers_or_refused_returns_nan(monkeypatch
     assert all(math.isnan(x) for x in sim_period(P, out[0], 0.5, 0.0, 0.2, 0.01, math.inf)[1:4])
 
 
+@pytest.mark.slow
+def test_a_pending_predraw_is_undone_by_loading_or_by_the_next_state(monkeypatch) -> None:
+    """Loading the state sim_kernel_state returned, or asking for a state again, leaves the
+    objects as a backend that never pre-drew: the periods then run alike."""
+    monkeypatch.setenv(kernel.ENGINE_ENV, "python")
+    sim = _sim("calibrated")
+    cmds = _commands(400, seed=5)
+    a, b, c = SimBackend(sim, 9), SimBackend(sim, 9), SimBackend(sim, 9)
+    sim_load_kernel_state(b, sim_kernel_state(b, 5000, DT))
+    _assert_same_objects(a, b)
+    sim_kernel_state(c, 5000, DT)
+    sim_kernel_state(c, 7000, DT)  # undoes the first pre-draw, then draws again
+    ref = _python(a, cmds)
+    _assert_identical(_python(b, cmds), ref)
+    _assert_identical(_kernel(c, cmds), ref)
+    _assert_same_objects(a, c)
+
+
 def test_outside_the_batch_conditions_the_kernel_refuses() -> None:
     b = SimBackend(_sim("calibrated"), 1)
     b.hand_force_override = np.zeros(3)

@@ -49,9 +49,13 @@ Integration (substeps h = dt / ceil(dt / ``max_substep_s``); default 2 per 1 ms 
    work_numerical_J ≤ 0 always and the plant can never gain energy.
 
 Layout: the joints' solve is :mod:`bam_sim.joint_friction`, the ledger's type
-:mod:`bam_sim.energy_ledger`. Over 500 lines because this module keeps the state, the actuators,
-the sensors and the substep loop together: the loop runs on locals in one method (the 1 kHz batch
-path is pure Python; calls per joint and substep cost ~5 % of a step, ``bench/plant_step.py``).
+:mod:`bam_sim.energy_ledger`. The per-step arithmetic is a set of laws (:mod:`bam_control.kernel`)
+on plain floats and tuples: :func:`plant_substeps` (the substep loop, on locals; the revolute
+joints' free solve inlined, calls per joint and substep cost ~5 % of an interpreted step,
+``bench/plant_step.py``), the motor's saturation and lag, the substep count and the energy terms.
+:class:`SimulatedBAM` keeps the state and calls them; the batch engine's kernel
+(:mod:`bam_sim.plant_kernel`) calls the same functions compiled. Over 500 lines because the
+state, the actuators, the sensors and the substep law stay together.
 
 Noise: the linear Coulomb friction magnitude is F_c + w, with w band-limited (first-order low-pass
 white noise) of stationary variance 5.47 N² (Table I), clipped so the capacity stays ≥ 0:

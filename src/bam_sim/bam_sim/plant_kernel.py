@@ -174,28 +174,34 @@ def _trajectory(backend: SimBackend) -> tuple[float, TargetTrajectory]:
 
 @dataclass
 class _Stream:
-    """A pre-drawn stream: the unread rest of the class's block, the blocks drawn after it and
-    the generator's state before each draw (``states[j]``: after j blocks)."""
+    """A pre-drawn stream: the unread rest of the class's block (``rest`` numbers), the blocks
+    of ``block_len`` drawn after it and the generator's state after j of them (``states[j]``)."""
 
     rest: int
     block_len: int
     blocks: list[np.ndarray]
     states: list[Any]
 
-    def restore(self, consumed: int, old: list[float], old_idx: int) -> tuple[list[float], int]:
-        """(block, index) of the class after ``consumed`` numbers; the generator's state set to
-        the caller by :attr:`states`."""
-        if consumed <= self.rest:
-            return old, old_idx + consumed
-        b = -(-(consumed - self.rest) // self.block_len)
-        return self.blocks[b - 1].tolist(), consumed - self.rest - (b - 1) * self.block_len
-
     def blocks_used(self, consumed: int) -> int:
+        """The blocks the class has drawn once ``consumed`` numbers are read (it draws a block
+        when it needs a number and has none left)."""
         return 0 if consumed <= self.rest else -(-(consumed - self.rest) // self.block_len)
+
+    def restore(self, consumed: int, old: list[float], old_idx: int) -> tuple[list[float], int]:
+        """The class's (block, index) once ``consumed`` numbers are read; ``old``, ``old_idx``:
+        its block and index when the stream was pre-drawn."""
+        b = self.blocks_used(consumed)
+        if b == 0:
+            return old, old_idx + consumed
+        return self.blocks[b - 1].tolist(), consumed - self.rest - (b - 1) * self.block_len
 
 
 @dataclass
 class _Draws:
+    """What :func:`sim_load_kernel_state` needs to put a backend's streams where a Python run
+    leaves them: the friction noise's and the F/T noise's pre-draws and the blocks they were in,
+    the tremor's length before its extension and the generator's state after each chunk."""
+
     noise: _Stream
     noise_buf: list[float]
     noise_idx: int
@@ -226,11 +232,30 @@ def _predraw(
     return arr, _Stream(len(rest), block_len, blocks, states)
 
 
+def _undo_predraw(backend: SimBackend) -> None:
+    """The generators and the tremor as before :func:`sim_kernel_state`'s last pre-draw, if one
+    is pending (the objects' blocks and indices were never changed)."""
+    d = _DRAWS.pop(backend, None)
+    if d is None:
+        return
+    plant, op = backend.plant, backend.operator
+    plant._noise._rng.bit_generator.state = d.noise.states[0]
+    plant._ft._rng.bit_generator.state = d.ft.states[0]
+    del op._tremor[d.tremor_len0 :]
+    op._rng.bit_generator.state = d.tremor_states[0]
+
+
 def sim_kernel_state(backend: SimBackend, n_periods: int, dt_s: float) -> tuple[Any, ...]:
     """The state of ``backend`` for :func:`sim_period`, with the random numbers ``n_periods``
     periods of ``dt_s`` (s) consume pre-drawn (module docstring). Raises
-    :class:`SimKernelUnsupportedError` outside the batch conditions."""
+    :class:`SimKernelUnsupportedError` outside the batch conditions.
+
+    The objects are left as they were but for their generators, which the pre-draw advanced:
+    :func:`sim_load_kernel_state` of the state returned (or of one a kernel stepped from it)
+    puts them where a Python run of as many periods leaves them; a second call before that
+    first undoes the pending pre-draw (a kernel that stopped, a run never started)."""
     _check_supported(backend)
+    _undo_predraw(backend)
     plant = backend.plant
     brakes = plant._brakes
     n_sub, _ = substep_count(dt_s, plant.params.max_substep_s)
