@@ -8,6 +8,8 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from bam_driver.brake_lut import BrakeLut, BrakeLutParams
 from bam_driver.node_settings import load_driver_config
@@ -87,3 +89,28 @@ def test_a_table_below_the_brake_limit_is_refused_at_load() -> None:
         load_driver_config(low)
     params, settings = load_driver_config({**low, "brake_max_torque_nm": 1.0})
     assert settings.brake_lut.torque_nm[-1] >= params.brake_max_torque_nm
+
+
+@given(
+    torque=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.sampled_from(BrakeLutParams().torque_nm),
+        st.floats(-0.1, 2.0),
+    )
+)
+def test_the_table_law_is_the_bisection_over_the_array_form_too(torque: float) -> None:
+    """lut_current (the law the batch kernel calls on arrays) = the segment bisect_right finds,
+    for the lists the table keeps and the arrays the kernel passes; NaN gets the first current."""
+    from bisect import bisect_right
+
+    from bam_driver.brake_lut import lut_current
+
+    lut = BrakeLut()
+    t, c, s = lut._t, lut._c, lut._slope
+    if not torque > t[0]:
+        want = c[0]
+    else:
+        k = bisect_right(t, torque) - 1
+        want = c[-1] if k >= len(t) - 1 else c[k] + (torque - t[k]) * s[k]
+    assert lut.current(torque) == want
+    assert lut_current(np.array(t), np.array(c), np.array(s), torque) == want
