@@ -37,7 +37,7 @@ from bam_control.controller_kernel import (
     controller_load_kernel_state,
     controller_period,
 )
-from bam_control.kernel import compiled, law
+from bam_control.kernel import compiled
 from bam_control.sample_assembler import step_dt
 from bam_driver.driver_core import DriverCore
 from bam_driver.driver_laws import (
@@ -106,7 +106,6 @@ N_ENERGY = 10
 """Energy columns (Trace.ENERGY_COLUMNS); the kernel's energy rows hold t first."""
 
 
-@law
 def closed_loop_periods(
     k_start: int,
     k_stop: int,
@@ -134,9 +133,9 @@ def closed_loop_periods(
     ``dp``/``ds``: driver_kernel_params/state; ``weights``/``buf``: the velocity estimator's
     arrays (stepped in place); ``sp``/``ss``: sim_kernel_params/state; ``vp``: ve_kernel_params;
     ``cp``/``cs``: controller_kernel_params/state, both None without a controller (all-zero
-    efforts); ``carry``:
-    (command (4, N·m), its stamp ns, energy row, last measurement (position, force, torque,
-    currents, saturated)). Returns (status, k reached, ds, ss, cs, carry)."""
+    efforts); ``carry``: (command (4, N·m), its stamp ns, energy row, last measurement
+    (position, force, torque, currents, saturated)). Returns (status, k reached, ds, ss, cs,
+    carry). The loop the batch engine compiles (:func:`bam_control.kernel.compiled`)."""
     timeout_ns, tol_ns, blim, mlim, safe, ddt, ft_tared, window, vmax, gp = dp
     was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate = ds
     cycles, stale, trips, rejected, ft_sat, guard_clamped = counts
