@@ -138,3 +138,34 @@ def test_compiled_guard_equals_the_class(
     assert [float(x).hex() for x in got] == [float(x).hex() for x in want]
     assert s == guard_kernel_state(guard.state)
     assert (guard.state.clamped > 0 and guard.state.tank_limited > 0) or not enabled
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(2, 40),
+    st.lists(
+        st.tuples(*(st.floats(-10.0, 10.0, allow_subnormal=False) for _ in range(3))),
+        min_size=1,
+        max_size=90,
+    ),
+)
+def test_the_estimator_is_numpys_product_for_any_window_and_samples(
+    window: int, samples: list[tuple[float, float, float]]
+) -> None:
+    """Whatever the window and the samples, the law's sum is np.dot's float (warm-up too)."""
+    est = VelocityEstimator(window, 1e-3)
+    ring = np.zeros((2 * window, 3))
+    for count, p in enumerate(samples, start=1):
+        i = est.i
+        ring[i] = ring[i + window] = p
+        got = est.update3(*p)
+        k = min(count, window)
+        nxt = (i + 1) % window
+        want = (
+            np.zeros(3)
+            if k < 2
+            else np.dot(
+                est.weights[k * window : k * window + k], ring[nxt + window - k : nxt + window]
+            )
+        )
+        assert [float(x).hex() for x in want] == [x.hex() for x in got]
