@@ -31,6 +31,7 @@ __all__ = [
     "guard_kernel_params",
     "guard_kernel_state",
     "guard_load_kernel_state",
+    "tank_budget",
     "tank_dissipation",
     "tank_scale",
     "tank_update",
@@ -82,6 +83,13 @@ def tank_dissipation(rdot_mps: float, f_low_n: float, b_low_nspm: float, alpha_s
     (:func:`bam_control.friction.friction_power` at (F_low, B_low))."""
     speed = abs(rdot_mps)
     return f_low_n * math.tanh(0.5 * alpha_spm * speed) * speed + b_low_nspm * rdot_mps * rdot_mps
+
+
+@law
+def tank_budget(level_j: float, dissipation_w: float, dt_s: float) -> float:
+    """The most energy (J) the motor may put in beyond the hold over the next period: what the
+    tank holds plus that period's certain dissipation, E + D·dt (≥ 0)."""
+    return (level_j if level_j > 0.0 else 0.0) + dissipation_w * dt_s
 
 
 @law
@@ -180,9 +188,7 @@ def guard_filter(
     excess = beyond_hold(force, fg)
     energy = excess * rdot_mps * dt_s
     if energy > 0.0:
-        budget = (level if level > 0.0 else 0.0) + tank_dissipation(
-            rdot_mps, p[12], p[13], p[3]
-        ) * dt_s
+        budget = tank_budget(level, tank_dissipation(rdot_mps, p[12], p[13], p[3]), dt_s)
         if energy > budget:
             force -= excess * (1.0 - budget / energy)
             if not limited:

@@ -66,6 +66,7 @@ from bam_driver.guard_laws import (
     guard_kernel_params,
     guard_kernel_state,
     guard_load_kernel_state,
+    tank_budget,
     tank_dissipation,
     tank_scale,
     tank_update,
@@ -337,8 +338,7 @@ class EnergyTank:
     def budget_j(self, dt_s: float, rdot_mps: float) -> float:
         """The most energy (J) the motor may put in beyond the hold over the next period: what
         the tank holds plus that period's certain dissipation, ``E + D·dt`` (≥ 0)."""
-        level = self.state.tank_level_j
-        return (level if level > 0.0 else 0.0) + self.dissipation_w(rdot_mps) * dt_s
+        return tank_budget(self.state.tank_level_j, self.dissipation_w(rdot_mps), dt_s)
 
     def update(
         self,

@@ -43,7 +43,7 @@ from bam_driver.passivity_guard import GuardState
 from bam_sim.backend import SimBackend
 from bam_sim.params import SimParams
 
-__all__ = ["Trace", "run_closed_loop", "trace_from_rows"]
+__all__ = ["Trace", "run_closed_loop", "run_objects", "trace_from_rows"]
 
 FloatArray = NDArray[np.float64]
 VeFn = Callable[[float, Sequence[float], Sequence[float]], Sequence[float]]
@@ -153,13 +153,8 @@ def _run_python_loop(
     progress: Callable[[float], None] | None,
 ) -> Trace:
     """The interpreted loop of :func:`run_closed_loop` (the module docstring)."""
-    dp = driver if driver is not None else DriverParams()
-    dt = dp.dt_s
-    n = round(duration_s / dt)
-    if n < 2:
-        raise ValueError(f"duration_s must cover at least 2 periods, got {duration_s}")
-    backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
-    core = DriverCore(backend, dp)
+    backend, core, n = run_objects(sim, duration_s, seed, driver, operator_enabled)
+    dt = core.params.dt_s
     plant = backend.plant
     q_list, qd_list, hand_list = plant.q_list, plant.qd_list, backend.last_hand_list
     ve_fn = ve.force_xyz if ve is not None else None
@@ -310,6 +305,23 @@ def _run_python_loop(
         has_ve,
         core,
     )
+
+
+def run_objects(
+    sim: SimParams,
+    duration_s: float,
+    seed: int,
+    driver: DriverParams | None,
+    operator_enabled: bool,
+) -> tuple[SimBackend, DriverCore, int]:
+    """The fresh SimBackend and DriverCore of a run and its number of periods (ValueError below
+    2 periods): both engines start from these."""
+    dp = driver if driver is not None else DriverParams()
+    n = round(duration_s / dp.dt_s)
+    if n < 2:
+        raise ValueError(f"duration_s must cover at least 2 periods, got {duration_s}")
+    backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
+    return backend, DriverCore(backend, dp), n
 
 
 def trace_from_rows(

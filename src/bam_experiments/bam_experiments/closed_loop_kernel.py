@@ -39,7 +39,6 @@ from bam_control.controller_kernel import (
 )
 from bam_control.kernel import compiled
 from bam_control.sample_assembler import step_dt
-from bam_driver.driver_core import DriverCore
 from bam_driver.driver_laws import (
     ADMIT_OK,
     DriverKernelUnsupported,
@@ -53,8 +52,7 @@ from bam_driver.driver_laws import (
 from bam_driver.driver_params import DriverParams
 from bam_driver.guard_laws import guard_filter
 from bam_driver.velocity import ls_velocity_update
-from bam_experiments.closed_loop import Trace, trace_from_rows
-from bam_sim.backend import SimBackend
+from bam_experiments.closed_loop import Trace, run_objects, trace_from_rows
 from bam_sim.params import SimParams
 from bam_sim.plant_kernel import (
     SimKernelUnsupportedError,
@@ -361,13 +359,7 @@ def run_closed_loop_kernel(
     the same Trace bit for bit), or None when the configuration is not the kernel's or the
     kernel stopped (the caller then runs the Python loop). Compiled when
     :func:`bam_control.kernel.engine` is "numba", else the same loop interpreted."""
-    dp = driver if driver is not None else DriverParams()
-    dt = dp.dt_s
-    n = round(duration_s / dt)
-    if n < 2:
-        raise ValueError(f"duration_s must cover at least 2 periods, got {duration_s}")
-    backend = SimBackend(sim, seed, operator_enabled=operator_enabled)
-    core = DriverCore(backend, dp)
+    backend, core, n = run_objects(sim, duration_s, seed, driver, operator_enabled)
     plan = kernel_plan(backend, core, ve, controller, n, energy_every)
     if plan is None:
         return None

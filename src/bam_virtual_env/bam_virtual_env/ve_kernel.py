@@ -46,8 +46,7 @@ def ve_kernel_params(ve: Any) -> VeLaw:
     if kind is Free:
         return VE_FREE, _NO_VISCOUS, _NO_COULOMB, _NO_WALL
     if kind is ViscousField:
-        b0, b1, b2 = ve._bf
-        return VE_VISCOUS, (bool(ve._joint), b0, b1, b2), _NO_COULOMB, _NO_WALL
+        return VE_VISCOUS, ve.law_params, _NO_COULOMB, _NO_WALL
     if kind is NonlinearCoulomb:
         return VE_COULOMB, _NO_VISCOUS, ve.law_params, _NO_WALL
     if kind is Wall:

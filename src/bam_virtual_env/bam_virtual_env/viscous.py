@@ -64,8 +64,14 @@ class ViscousField(VirtualEnvironment):
     def __init__(self, params: ViscousParams | None = None) -> None:
         self.params = params if params is not None else ViscousParams()
         self._b = np.asarray(self.params.damping_ns_per_m, dtype=float)
-        self._bf = tuple(float(x) for x in self.params.damping_ns_per_m)
-        self._joint = self.params.frame == "joint"
+        b0, b1, b2 = (float(x) for x in self.params.damping_ns_per_m)
+        self.law_params: tuple[bool, float, float, float] = (
+            self.params.frame == "joint",
+            b0,
+            b1,
+            b2,
+        )
+        """The parameters of :func:`viscous_force`: joint frame?, b (N·s/m)."""
 
     def damping_matrix(self, q: ArrayLike) -> FloatArray:
         """B_ve (N·s/m, 3×3, ``bam_base``) at configuration q: E diag(b) Eᵀ."""
@@ -79,5 +85,5 @@ class ViscousField(VirtualEnvironment):
         self, t: float, q: Sequence[float], qd: Sequence[float]
     ) -> tuple[float, float, float]:
         """f_ve = −B_ve J(q) q̇ (N, base frame), eq. (13): :func:`viscous_force`."""
-        b0, b1, b2 = self._bf
-        return viscous_force(self._joint, b0, b1, b2, q[0], q[1], q[2], qd[0], qd[1], qd[2])
+        j, b0, b1, b2 = self.law_params
+        return viscous_force(j, b0, b1, b2, q[0], q[1], q[2], qd[0], qd[1], qd[2])
