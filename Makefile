@@ -72,10 +72,13 @@ unit: $(STAMP)
 
 setup-jazzy: $(STAMP_JAZZY)
 
-# requirements.txt with the pins of requirements-jazzy.txt put in place of its own.
+# requirements.txt with the pins of requirements-jazzy.txt put in place of its own, and without
+# the packages it lists as "-name" (not on the lab PC).
 $(VENV_JAZZY)/requirements.txt: requirements.txt requirements-jazzy.txt
 	mkdir -p $(VENV_JAZZY)
-	awk -F'==' 'NR == FNR { if ($$0 ~ /^[A-Za-z]/) pin[tolower($$1)] = $$0; next } \
+	awk -F'==' 'NR == FNR { if ($$0 ~ /^[A-Za-z]/) pin[tolower($$1)] = $$0; \
+	    if ($$0 ~ /^-[A-Za-z]/) drop[tolower(substr($$1, 2))] = 1; next } \
+	  /^[A-Za-z]/ && (tolower($$1) in drop) { next } \
 	  /^[A-Za-z]/ && (tolower($$1) in pin) { print pin[tolower($$1)]; next } { print }' \
 	  requirements-jazzy.txt requirements.txt > $@
 

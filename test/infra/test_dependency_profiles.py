@@ -8,6 +8,7 @@ Jazzy's platform) ships and that the running interpreter has the profile it is s
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 from importlib.metadata import version
@@ -19,6 +20,9 @@ UBUNTU_2404 = {"numpy": "1.26.4", "scipy": "1.11.4", "matplotlib": "3.6.3", "pyy
 BUILT_FOR_NUMPY_1 = {"pin": "2.7.0"}
 """Test-only packages whose newest wheels need numpy 2: the profile takes the newest release
 built for numpy 1 (pinocchio 2.7.0 is what the URDF checks run on beside apt's numpy)."""
+NOT_ON_THE_LAB_PC = {"numba"}
+"""Dropped from the jazzy profile ("-name" lines): apt Jazzy has no numba (the batch engine's
+laws run interpreted there)."""
 
 
 def pins(path: Path) -> dict[str, str]:
@@ -36,6 +40,23 @@ def test_jazzy_profile_pins_ubuntu_2404_versions():
     assert jazzy == {**UBUNTU_2404, **BUILT_FOR_NUMPY_1}
     # The Makefile replaces these pins of requirements.txt; a name it lacks would be lost.
     assert set(jazzy) <= set(pins(REPO / "requirements.txt"))
+    assert absent(REPO / "requirements-jazzy.txt") == NOT_ON_THE_LAB_PC
+
+
+def absent(path: Path) -> set[str]:
+    """The ``-name`` lines of a profile: packages it drops from requirements.txt."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    return {line[1:].strip().lower() for line in lines if re.match(r"^-[A-Za-z]", line)}
+
+
+def test_the_lab_pc_profile_has_no_compiler_and_the_engine_says_so():
+    profile = REPO / os.environ.get("BAM_REQUIREMENTS", "requirements.txt")
+    from bam_control.kernel import engine
+
+    for name in absent(profile):
+        assert importlib.util.find_spec(name) is None, f"{name} is installed in {profile.name}"
+    # the lab PC's profile runs the laws interpreted; the bench's compiles them
+    assert engine() == ("python" if "numba" in absent(profile) else "numba")
 
 
 def test_the_running_profile_is_installed():

@@ -18,8 +18,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import stats
-from scipy.integrate import trapezoid
 
 FloatArray = NDArray[np.float64]
 
@@ -109,7 +107,9 @@ def damping_regression(
         raise ValueError(f"damping_regression needs at least 3 samples, got {n}")
     if np.ptp(v) <= 0.0:
         raise ValueError("velocity: all samples equal along the axis; the slope is undefined")
-    res = stats.linregress(v, f)
+    from scipy.stats import linregress  # here: scipy.stats costs a second at a CLI's start
+
+    res = linregress(v, f)
     return DampingFit(
         estimate=float(res.slope),
         se=float(res.stderr),
@@ -162,6 +162,8 @@ def itae(
         raise ValueError(f"t0: must be finite and <= t[0], got {t0!r}")
     w = tt - start
     integrand = np.abs(e) * (w if e.ndim == 1 else w[:, None])
+    from scipy.integrate import trapezoid
+
     value = trapezoid(integrand, tt, axis=0)
     return float(value) if e.ndim == 1 else value
 

@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 from bam_control.kinematics import grip_position, jacobian_times, trig
 from bam_sim.params import OperatorParams, TrajectoryParams
@@ -156,6 +155,19 @@ class TrajectorySchedule:
         return tr.velocity(lt)
 
 
+def tremor_chunk(xi: list[list[float]], last: list[float], a: float, b: float) -> list[float]:
+    """The tremor's first-order low-pass w_k = a·w_(k-1) + b·ξ_k over a chunk of (x, y, z)
+    normals ``xi`` from the last grid point ``last`` (N): the grid points, flat (N)."""
+    y0, y1, y2 = last
+    out: list[float] = []
+    for x0, x1, x2 in xi:
+        y0 = b * x0 + a * y0
+        y1 = b * x1 + a * y1
+        y2 = b * x2 + a * y2
+        out += (y0, y1, y2)
+    return out
+
+
 class Operator:
     """Human hand pushing at the grip: ``force(t, p_grip, v_grip) -> f_hand_base`` (N)."""
 
@@ -188,10 +200,14 @@ class Operator:
         k = math.floor(t / self.params.tremor_sample_s)
         k = 3 * k if k > 0 else 0
         while k >= len(self._tremor):
-            xi = self._rng.standard_normal((_CHUNK, 3))
-            zi = (self._a * np.array(self._tremor[-3:]))[None, :]
-            chunk = lfilter([self._b], [1.0, -self._a], xi, axis=0, zi=zi)[0]
-            self._tremor.extend(chunk.ravel().tolist())
+            self._tremor.extend(
+                tremor_chunk(
+                    self._rng.standard_normal((_CHUNK, 3)).tolist(),
+                    self._tremor[-3:],
+                    self._a,
+                    self._b,
+                )
+            )
         return self._tremor[k : k + 3]
 
     def tremor(self, t: float) -> NDArray[np.float64]:
