@@ -23,6 +23,7 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
@@ -122,17 +123,25 @@ BATCH_TRIAL = Duration(TRACE_BYTES_PER_PERIOD, "a batch trial")
 """``--duration`` of the batch commands (one simulated trial at a time)."""
 
 
-def workers(raw: str) -> int:
-    """The argparse type of ``--workers``: a whole number of worker processes ≥ 1."""
-    try:
-        value = int(raw)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a whole number of worker processes, got {raw!r}"
-        ) from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value}: at least 1 worker process is needed")
-    return value
+def whole_number(one: str, many: str) -> Callable[[str], int]:
+    """An argparse type: a whole number ≥ 1 of things called ``one`` / ``many``."""
+
+    def parse(raw: str) -> int:
+        try:
+            value = int(raw)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number of {many}, got {raw!r}"
+            ) from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f"{value}: at least 1 {one} is needed")
+        return value
+
+    return parse
+
+
+workers = whole_number("worker process", "worker processes")
+"""The argparse type of ``--workers``."""
 
 
 def add_workers_argument(parser: Any) -> None:

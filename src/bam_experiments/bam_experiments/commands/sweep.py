@@ -26,7 +26,13 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from bam_experiments.commands import BATCH_TRIAL, add_workers_argument, error, out_dir
+from bam_experiments.commands import (
+    BATCH_TRIAL,
+    add_workers_argument,
+    error,
+    out_dir,
+    whole_number,
+)
 from bam_experiments.executors import add_executor_argument
 
 
@@ -53,7 +59,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--quick", action="store_true", help="three cells, 8 s trials")
     p.add_argument(
         "--monte-carlo",
-        type=plant_count,
+        type=whole_number("plant", "plants"),
         default=None,
         metavar="N",
         help="N random plants, every deviation at once within the grid's ranges, instead of the "
@@ -61,19 +67,6 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--sim-config", default=None, help="YAML overriding config/sim.yaml sections")
     p.set_defaults(func=run)
-
-
-def plant_count(raw: str) -> int:
-    """The argparse type of ``--monte-carlo``: a whole number of plants ≥ 1."""
-    try:
-        value = int(raw)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a whole number of plants, got {raw!r}"
-        ) from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value}: at least 1 plant is needed")
-    return value
 
 
 def run(args: argparse.Namespace) -> int:
