@@ -42,9 +42,11 @@ and mcap have no key there."""
 OPTIONAL: dict[str, tuple[str, str]] = {
     # module: (the extra of setup.py's extras_require that installs it, its pip requirement)
     "distributed": ("dask", "dask[distributed]"),
+    "numba": ("numba", "numba"),
 }
 """Modules only an optional feature imports, lazily, with a clear error when missing (Dask:
-``bam sweep/calibrate --executor dask...``, bam_experiments.executors): not in
+``bam sweep/calibrate --executor dask...``, bam_experiments.executors; numba: the batch engine's
+compiler, bam_control.kernel, interpreted without it): not in
 ``install_requires`` nor package.xml, but in an ``extras_require`` of the package."""
 
 
