@@ -5,7 +5,7 @@
 (:func:`controller_kernel_params`) and a state tuple S (:func:`controller_kernel_state`): the
 paper's law (10)-(12), (9) and every stage of docs/CONTROLLER.md, mode "off" (Sec. 4.1) and free
 motion (``has_ve`` False), bit for bit. Its arithmetic is the laws the classes call
-(:func:`~bam_control.interaction_controller.track_joint`, :func:`~bam_control.force_tracking.
+(:func:`~bam_control.controller_laws.track_joint`, :func:`~bam_control.force_tracking.
 track`, :func:`~bam_control.friction.compensation_force`, :func:`~bam_control.hybrid_switch.
 hybrid_switch`, the stages' per-joint laws); the order of the calls is step_lists' own, and
 test/control/test_controller_kernel.py checks the two against each other. Stages that are off
@@ -34,6 +34,7 @@ from typing import Any
 from bam_control.actuator_maps import BrakeHysteresis, brake_gain_update, ramp_step
 from bam_control.band_modifiers import schedule_ratio, scheduled_gains
 from bam_control.brake_hysteresis import inverse_play
+from bam_control.controller_laws import controller_inputs_ok, track_joint
 from bam_control.feed_forward import (
     differentiator_step,
     inertia_efforts,
@@ -41,11 +42,7 @@ from bam_control.feed_forward import (
 )
 from bam_control.friction import compensation_force, static_friction_assist
 from bam_control.hybrid_switch import hybrid_switch
-from bam_control.interaction_controller import (
-    InteractionController,
-    controller_inputs_ok,
-    track_joint,
-)
+from bam_control.interaction_controller import InteractionController
 from bam_control.kernel import law
 from bam_control.kinematics import joint_inertias_cos, jt_a_times_cos, jt_times_trig
 from bam_control.open_loop_fallback import (
@@ -183,26 +180,10 @@ def controller_load_kernel_state(controller: InteractionController, state: tuple
     """Write S back into ``controller``: after it, the object is as after the same periods
     through :meth:`~bam_control.interaction_controller.InteractionController.step_lists`."""
     (
-        integral,
-        saturation,
-        free,
-        last_error,
-        last_phi_r,
-        inertia_effort,
-        started,
-        filt_x,
-        filt_xd,
-        rel_dir,
-        rel_lp,
-        rel_dwell,
-        rel_engaged,
-        gains,
-        play_dir,
-        play_ext,
-        ramp,
-        residuals,
-        weights,
-    ) = state
+        integral, saturation, free, last_error, last_phi_r, inertia_effort, started, filt_x,
+        filt_xd, rel_dir, rel_lp, rel_dwell, rel_engaged, gains, play_dir, play_ext, ramp,
+        residuals, weights,
+    ) = state  # fmt: skip
     c = controller
     c._integral = [float(x) for x in integral]
     c._saturation = [float(x) for x in saturation]
@@ -252,57 +233,15 @@ def controller_period(
     frame; ignored when ``has_ve`` is False: free motion). Returns (S, brake yaw, pitch, linear,
     motor (N·m), u (N·m, N·m, N), free flags, motor_mode)."""
     (
-        mode_off,
-        gains,
-        filtered,
-        schedule_on,
-        schedule,
-        compensation,
-        switch,
-        band_on,
-        band_gain,
-        needs_acc,
-        ff_gain,
-        inertia_est,
-        omega,
-        gate,
-        threshold,
-        static,
-        limits,
-        kb,
-        observer_on,
-        observer_tau,
-        observer_k,
-        hysteresis_on,
-        play_width,
-        play_limit,
-        ramp_s,
-        release_k,
-        fallback_on,
-        fallback_tau,
-        fallback_k,
-    ) = P
+        mode_off, gains, filtered, schedule_on, schedule, compensation, switch, band_on, band_gain,
+        needs_acc, ff_gain, inertia_est, omega, gate, threshold, static, limits, kb,
+        observer_on, observer_tau, observer_k, hysteresis_on, play_width, play_limit, ramp_s,
+        release_k, fallback_on, fallback_tau, fallback_k,
+    ) = P  # fmt: skip
     (
-        integ,
-        sat,
-        free,
-        last_error,
-        last_phi_r,
-        inertia_eff,
-        started,
-        filt_x,
-        filt_xd,
-        rel_dir,
-        rel_lp,
-        rel_dwell,
-        rel_engaged,
-        g_est,
-        play_dir,
-        play_ext,
-        ramp,
-        fb_res,
-        fb_w,
-    ) = S
+        integ, sat, free, last_error, last_phi_r, inertia_eff, started, filt_x, filt_xd,
+        rel_dir, rel_lp, rel_dwell, rel_engaged, g_est, play_dir, play_ext, ramp, fb_res, fb_w,
+    ) = S  # fmt: skip
     if not has_ve:
         fve0 = 0.0
         fve1 = 0.0
@@ -320,26 +259,9 @@ def controller_period(
         b0, b1, b2 = open_loop_brake_torques(kb[0], kb[1], kb[2], l0, l1, l2, ff0, ff1, ff2)
         ramp, a0, a1, a2, a3 = ramp_step(ramp_s, ramp, dt, b0, b1, b2, 0.0)
         S = (
-            _Z3,
-            _Z3,
-            _F3,
-            last_error,
-            last_phi_r,
-            inertia_eff,
-            False,
-            filt_x,
-            filt_xd,
-            _Z3,
-            _Z3,
-            _Z3,
-            _T3,
-            g_est,
-            play_dir,
-            play_ext,
-            ramp,
-            fb_res,
-            fb_w,
-        )
+            _Z3, _Z3, _F3, last_error, last_phi_r, inertia_eff, False, filt_x, filt_xd,
+            _Z3, _Z3, _Z3, _T3, g_est, play_dir, play_ext, ramp, fb_res, fb_w,
+        )  # fmt: skip
         return S, a0, a1, a2, a3, ff0, ff1, ff2, False, False, False, False
 
     lev0, lev1, lev2 = r * cp, r, 1.0
@@ -493,24 +415,7 @@ def controller_period(
         fb_res, fb_w = (r0, r1, r2), (w0, w1, w2)
     ramp, a0, a1, a2, a3 = ramp_step(ramp_s, ramp, dt, b0, b1, b2, motor)
     S = (
-        integ,
-        sat,
-        free,
-        last_error,
-        last_phi_r,
-        inertia_eff,
-        started,
-        filt_x,
-        filt_xd,
-        rel_dir,
-        rel_lp,
-        rel_dwell,
-        rel_engaged,
-        g_est,
-        play_dir,
-        play_ext,
-        ramp,
-        fb_res,
-        fb_w,
-    )
+        integ, sat, free, last_error, last_phi_r, inertia_eff, started, filt_x, filt_xd,
+        rel_dir, rel_lp, rel_dwell, rel_engaged, g_est, play_dir, play_ext, ramp, fb_res, fb_w,
+    )  # fmt: skip
     return S, a0, a1, a2, a3, u0, u1, u2, free[0], free[1], free[2], motor_mode
