@@ -149,6 +149,9 @@ CONFIGS: dict[str, ControllerParams] = {
     "paper": ControllerParams.paper(),
     "default": ControllerParams(),
     "fallback": ControllerParams(fallback_tau_s=(0.2, 0.2, 0.2)),
+    "fallback, CONTROLLER.md's closest": ControllerParams(
+        fallback_tau_s=(9.06, 9.06, 0.0), fallback_onset=0.426, fallback_full=0.536
+    ),
     "gain schedule": ControllerParams(gain_schedule="inertia"),
     "filtered release": ControllerParams(release_rule="filtered"),
     "every stage": ControllerParams(
@@ -217,7 +220,9 @@ def closed_loop_recording() -> dict[str, np.ndarray]:
 
 
 @pytest.mark.slow  # the recording: a 3 s closed-loop run
-@pytest.mark.parametrize("name", ["default", "fallback", "every stage"])
+@pytest.mark.parametrize(
+    "name", ["default", "fallback", "fallback, CONTROLLER.md's closest", "every stage"]
+)
 def test_controller_period_on_a_closed_loop_recording(name: str, closed_loop_recording) -> None:
     check(CONFIGS[name], 0, True, rec=closed_loop_recording)
 
