@@ -202,8 +202,11 @@ def test_ending_ros2_launch_stops_every_node(colcon_ws, launch, launch_file, sig
     assert len(nodes) == (5 if launch_file == "graph.launch.py" else 2), nodes
     os.kill(graph.pid, sig)  # the launch process alone, not its process group
     graph.wait()
+    # The recorder ends after its drain (at most 20 s: RecorderNode.drain), the parameter round
+    # and the bag's close; under a loaded CI machine that has taken more than 30 s.
     wait_for(
         lambda: not any(process_running(pid) for pid in nodes),
+        timeout=60.0,
         what=lambda: (
             "every node to end; still running: "
             + str({p: c for p, c in nodes.items() if process_running(p)})

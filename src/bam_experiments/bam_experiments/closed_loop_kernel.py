@@ -37,7 +37,9 @@ from bam_control.controller_kernel import (
     controller_load_kernel_state,
     controller_period,
 )
+from bam_control.interaction_controller import InteractionController
 from bam_control.kernel import compiled
+from bam_control.params import ControllerParams
 from bam_control.sample_assembler import step_dt
 from bam_driver.driver_laws import (
     ADMIT_OK,
@@ -118,6 +120,7 @@ def closed_loop_periods(
     sp: Any,
     ss: Any,
     vp: Any,
+    has_controller: bool,
     cp: Any,
     cs: Any,
     carry: Any,
@@ -130,10 +133,12 @@ def closed_loop_periods(
 
     ``dp``/``ds``: driver_kernel_params/state; ``weights``/``buf``: the velocity estimator's
     arrays (stepped in place); ``sp``/``ss``: sim_kernel_params/state; ``vp``: ve_kernel_params;
-    ``cp``/``cs``: controller_kernel_params/state, both None without a controller (all-zero
-    efforts); ``carry``: (command (4, N·m), its stamp ns, energy row, last measurement
-    (position, force, torque, currents, saturated)). Returns (status, k reached, ds, ss, cs,
-    carry). The loop the batch engine compiles (:func:`bam_control.kernel.compiled`)."""
+    ``cp``/``cs``: controller_kernel_params/state; without a controller (``has_controller``
+    False: all-zero efforts) those of a stand-in default controller, never stepped, so that runs
+    with and without one share one compiled signature; ``carry``: (command (4, N·m), its stamp
+    ns, energy row, last measurement (position, force, torque, currents, saturated)). Returns
+    (status, k reached, ds, ss, cs, carry). The loop the batch engine compiles
+    (:func:`bam_control.kernel.compiled`)."""
     timeout_ns, tol_ns, blim, mlim, safe, ddt, ft_tared, window, vmax, gp = dp
     was_fresh, g_rdot, g_phi, g_push, speed_ok, vel_i, vel_count, gs, counts, gate = ds
     cycles, stale, trips, rejected, ft_sat, guard_clamped = counts
@@ -191,7 +196,7 @@ def closed_loop_periods(
         if has_ve:
             f0, f1, f2 = ve_force(vp, t, e0, e1, e2, v0, v1, v2)
         s_dt = step_dt(now, now - dt_ns, k > 0, dt)
-        if cp is not None:
+        if has_controller:
             if not controller_inputs_ok(s_dt, e0, e1, e2, v0, v1, v2, fx, fy, fz, f0, f1, f2):
                 # step_lists raises here: the Python loop says so
                 counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
@@ -272,6 +277,11 @@ class KernelPlan:
     cp: Any
     cs: Any
 
+    @property
+    def has_controller(self) -> bool:
+        """Whether the run has a controller (else cp/cs are a stand-in's, never stepped)."""
+        return self.controller is not None
+
 
 def kernel_plan(
     backend: Any, core: Any, ve: Any, controller: Any, n: int, energy_every: int
@@ -285,10 +295,9 @@ def kernel_plan(
         sp = sim_kernel_params(backend)
         ss = sim_kernel_state(backend, n, core.params.dt_s)
         vp = ve_kernel_params(ve)
-        if controller is None:
-            cp = cs = None
-        else:
-            cp, cs = controller_kernel_params(controller), controller_kernel_state(controller)
+        # without a controller, a default one's params and state stand in (never stepped)
+        ctl = controller if controller is not None else InteractionController(ControllerParams())
+        cp, cs = controller_kernel_params(ctl), controller_kernel_state(ctl)
     except (
         DriverKernelUnsupported,
         SimKernelUnsupportedError,
@@ -330,7 +339,7 @@ def run_kernel_plan(
         stop = min(n, k + chunk)
         status, k, ds, ss, cs, carry = kernel(
             k, stop, n, p.dt, p.dt_ns, p.energy_every, p.dp, ds, vel.weights, vel.buf,
-            p.sp, ss, p.vp, p.cp, cs, carry, rows, flags, energy,
+            p.sp, ss, p.vp, p.has_controller, p.cp, cs, carry, rows, flags, energy,
         )  # fmt: skip
         if status != STATUS_OK:
             return None
