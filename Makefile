@@ -15,7 +15,7 @@ STAMP_JAZZY := $(VENV_JAZZY)/.bam-installed
 PYTEST_JAZZY_ARGS ?= $(PYTEST_ARGS)
 SETUP_PYS := $(foreach p,$(PKGS),src/$(p)/setup.py)
 
-.PHONY: setup test test-main unit demo lint bench docs docs-check clean setup-jazzy test-jazzy
+.PHONY: setup kernel test test-main unit demo lint bench docs docs-check clean setup-jazzy test-jazzy
 
 # The unit stage runs on this many pytest-xdist workers (the VM has 2 cores).
 UNIT_JOBS ?= 2
@@ -46,6 +46,14 @@ define install_venv
 endef
 
 setup: $(STAMP)
+
+# The batch engine's kernel compiled into ~/.cache/bam/numba (or loaded from there): the first
+# batch run after a law changed would wait ~20 s for it (bam_experiments.closed_loop_kernel).
+kernel: $(STAMP)
+	$(PY) -c "from bam_experiments.closed_loop_kernel import compile_kernel; \
+	from bam_control.kernel import engine; \
+	print('batch kernel ready in %.1f s' % compile_kernel() if engine() == 'numba' \
+	else 'batch engine interpreted (no numba or BAM_ENGINE=python)')"
 
 $(STAMP): requirements.txt $(ROS2_TOOLS) $(SETUP_PYS)
 	$(call install_venv,$(VENV),requirements.txt)

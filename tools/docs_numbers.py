@@ -1585,7 +1585,7 @@ BLOCKS = [  # in the README's order
         "{bench-can-lockstep.socketcand_tune_rate:~.0f} with TCP_NODELAY)",
         inline=True,
     ),
-    Block("calibrate-time", "{calibrate.wall_min:~.0f} min on the 2 cores", inline=True),
+    Block("calibrate-time", "{calibrate.wall_s:~.0f} s on the 2 cores", inline=True),
     Block("reproduce-time", "{reproduce.wall_s:~.0f} s", inline=True),
     Block("reproduce-table", REPRODUCE_TABLE),
     Block("reproduce-goals", _goals, wrap=True),

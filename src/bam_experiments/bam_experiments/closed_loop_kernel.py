@@ -387,3 +387,18 @@ def run_closed_loop_kernel(
         ve is not None,
         core,
     )
+
+
+def compile_kernel() -> float:
+    """Compile the kernel into the cache, or load it from there (the first batch run after a
+    law's source changes waits for this otherwise): a 3-period run of the default plant without
+    a controller, whose signature every run shares. Returns the seconds it took."""
+    import time
+
+    from bam_sim.params import load_sim_params
+
+    t0 = time.perf_counter()
+    if run_closed_loop_kernel(load_sim_params(), 0.003, 0) is None:
+        raise RuntimeError("the default plant did not run in the batch kernel")
+    return time.perf_counter() - t0
+
