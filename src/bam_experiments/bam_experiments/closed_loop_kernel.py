@@ -401,4 +401,3 @@ def compile_kernel() -> float:
     if run_closed_loop_kernel(load_sim_params(), 0.003, 0) is None:
         raise RuntimeError("the default plant did not run in the batch kernel")
     return time.perf_counter() - t0
-
