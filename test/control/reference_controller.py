@@ -318,7 +318,7 @@ class ReferenceController:
         """The open-loop fallback: this step's weights blend the commands, then the residual
         learns from this step."""
         p, s = self.p, self.s
-        w = self._fallback_weights()
+        w = np.where(s.free, 0.0, self._fallback_weights())  # a free joint keeps its brake
         open_loop = np.minimum(kb * np.abs(tau_ve), limits)
         blended = np.clip(
             (1.0 - w) * brakes + w * open_loop,

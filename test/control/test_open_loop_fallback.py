@@ -43,7 +43,7 @@ def test_a_new_brake_starts_at_the_open_loop_and_earns_the_closed_loop() -> None
 def test_off_is_the_paper_and_the_blend_the_identity() -> None:
     off = OpenLoopFallback(ControllerParams())
     assert off.joints == () and off.weights == [0.0, 0.0, 0.0]
-    assert off.blend([0.3, 0.2, 0.1, -0.4], (0.9, 0.9, 0.9)) == [0.3, 0.2, 0.1, -0.4]
+    assert off.blend([0.3, 0.2, 0.1, -0.4], (0.9, 0.9, 0.9), [False] * 3) == [0.3, 0.2, 0.1, -0.4]
     c = InteractionController(ControllerParams.paper())
     assert "open-loop fallback" not in c.stages
     assert "open-loop fallback" in InteractionController(ON).stages
@@ -67,6 +67,22 @@ def test_the_controller_starts_on_mode_off_commands_and_restart_goes_back_there(
     assert on.fallback_weights == (1.0, 1.0, 1.0)
 
 
+def test_a_joint_in_free_mode_keeps_the_loops_released_brake() -> None:
+    """w = 1 (a new brake) but the user pulls away: the free joints get the loop's own command
+    (brakes released, the linear axis its motor), not the open loop's, and w stays."""
+    q, qd, f_ve = (0.1, 0.2, 0.8), (0.3, -0.2, 0.1), (-6.0, 5.0, -4.0)
+    on = InteractionController(ON)
+    without = InteractionController(ON.with_changes(fallback_tau_s=(0.0, 0.0, 0.0)))
+    off = InteractionController(ON.with_changes(mode="off"))
+    leaving = (-4.0, 2.0, -3.0)
+    out = on.step_lists(DT, q, qd, leaving, f_ve)
+    assert out.free == (True, True, True)
+    assert out.actuator == without.step_lists(DT, q, qd, leaving, f_ve).actuator
+    assert out.actuator[:2] == [0.0, 0.0]
+    assert out.actuator != off.step_lists(DT, q, qd, leaving, f_ve).actuator
+    assert on.fallback_weights == (1.0, 1.0, 1.0)
+
+
 def test_fallback_parameters_are_checked() -> None:
     with pytest.raises(ValueError, match="fallback_full"):
         ControllerParams(fallback_onset=0.6, fallback_full=0.6)
@@ -83,6 +99,7 @@ command = st.floats(0.0, LIMIT)
     brakes=st.tuples(command, command, command),
     open_loop=st.tuples(command, command, command),
     motor=st.floats(-0.5, 0.5),
+    free=st.tuples(st.booleans(), st.booleans(), st.booleans()),
     pushes=st.lists(
         st.tuples(st.floats(-30.0, 30.0), st.floats(0.0, 30.0), st.floats(-20.0, 20.0)),
         min_size=1,
@@ -96,6 +113,7 @@ def test_weights_stay_in_0_1_and_the_blend_never_raises_the_motor_or_leaves_the_
     brakes: tuple[float, float, float],
     open_loop: tuple[float, float, float],
     motor: float,
+    free: tuple[bool, bool, bool],
     pushes: list[tuple[float, float, float]],
     tau_s: float,
     onset: float,
@@ -109,11 +127,14 @@ def test_weights_stay_in_0_1_and_the_blend_never_raises_the_motor_or_leaves_the_
         f.observe(DT, (tau_ve,) * 3, [err] * 3, (b, b, b), (err / 2,) * 3, LEVER, ENGAGED)
         assert all(0.0 <= w <= 1.0 for w in f.weights)
         assert all(r >= 0.0 for r in f.residuals)
-        out = f.blend([*brakes, motor], open_loop)
+        out = f.blend([*brakes, motor], open_loop, list(free))
         for j in range(3):  # between its two commands, so within [0, limit]
             assert min(brakes[j], open_loop[j]) <= out[j] <= max(brakes[j], open_loop[j])
         assert abs(out[3]) <= abs(motor) and out[3] * motor >= 0.0  # never more motor
-        if f.weights[1] == 1.0:
-            assert out[1] == open_loop[1]
-        if f.weights[1] == 0.0:
-            assert out[1] == brakes[1]
+        for j in range(3):
+            if free[j] or f.weights[j] == 0.0:  # a free joint keeps the loop's command
+                assert out[j] == brakes[j]
+            elif f.weights[j] == 1.0:
+                assert out[j] == open_loop[j]
+        if free[2]:
+            assert out[3] == motor

@@ -392,7 +392,9 @@ def controller_period(
         play_dir, play_ext = (pd0, pd1, pd2), (pe0, pe1, pe2)
     if fallback_on and has_ve:  # this step's weights, then this step's residual
         o0, o1, o2 = open_loop_brake_torques(kb[0], kb[1], kb[2], l0, l1, l2, ff0, ff1, ff2)
-        b0, b1, b2, motor = fallback_blend(fb_w[0], fb_w[1], fb_w[2], b0, b1, b2, motor, o0, o1, o2)
+        b0, b1, b2, motor = fallback_blend(
+            fb_w[0], fb_w[1], fb_w[2], free[0], free[1], free[2], b0, b1, b2, motor, o0, o1, o2
+        )
         floor_f, onset, full = fallback_k
         span = full - onset
         r0, r1, r2 = fb_res

@@ -24,10 +24,13 @@ joint's friction sits in it too, which ``fallback_onset`` lies above). It starts
 (w = 1: the open loop's command) after construction and :meth:`OpenLoopFallback.reset`: a brake
 has to show that it renders before the loop may move its command. The commands are::
 
-    brake_i ← (1 − w_i)·brake_i + w_i·min(Kb_i·|τ_ve,i|, limit_i)      motor ← (1 − w_r)·motor
+    w'_i = 0 if joint i is free this step (Sec. 3.2), else w_i
+    brake_i ← (1 − w'_i)·brake_i + w'_i·min(Kb_i·|τ_ve,i|, limit_i)    motor ← (1 − w'_r)·motor
 
 (after the inverse plays, before the enable ramp): w = 1 is mode "off"'s command exactly. The
-weight used in a step is the one from before that step's update. Each brake stays between its two
+weight used in a step is the one from before that step's update. A joint in free mode keeps the
+loop's own released brake (and the linear axis its motor): the user is leaving the VE there, and
+the open loop's Kb·|τ_ve| would hold on to the hand; its R and w stay as they were. Each brake stays between its two
 commands, both in [0, limit], and the motor is only scaled down, so the fallback can neither raise
 the motor's command nor make the device active.
 """
@@ -135,14 +138,16 @@ class OpenLoopFallback:
                 res[j], weights[j],
             )  # fmt: skip
 
-    def blend(self, command: list[float], open_loop: Vec3) -> list[float]:
+    def blend(self, command: list[float], open_loop: Vec3, free: list[bool]) -> list[float]:
         """(brake yaw, pitch, linear, motor) moved by w towards the open loop's brakes
         ``open_loop`` (N·m, each in [0, limit]) and a motor at 0; each brake stays between its
-        two commands (no rounding past either), w = 1 gives the open loop's exactly."""
+        two commands (no rounding past either), w = 1 gives the open loop's exactly; a joint
+        whose ``free`` flag of this step is set keeps its command (weight 0)."""
         w = self.weights
         return list(
             fallback_blend(
-                w[0], w[1], w[2], command[0], command[1], command[2], command[3],
+                w[0], w[1], w[2], free[0], free[1], free[2],
+                command[0], command[1], command[2], command[3],
                 open_loop[0], open_loop[1], open_loop[2],
             )
         )  # fmt: skip
@@ -185,6 +190,9 @@ def fallback_blend(
     w0: float,
     w1: float,
     w2: float,
+    free0: bool,
+    free1: bool,
+    free2: bool,
     b0: float,
     b1: float,
     b2: float,
@@ -194,7 +202,15 @@ def fallback_blend(
     o2: float,
 ) -> tuple[float, float, float, float]:
     """:meth:`OpenLoopFallback.blend` on plain floats: the brakes b_i (N·m) moved by w_i towards
-    the open loop's o_i, each kept between the two, and the motor (N·m) scaled by 1 − w_r."""
+    the open loop's o_i, each kept between the two, and the motor (N·m) scaled by 1 − w_r; a
+    joint free this step (flag ``free_i``, Sec. 3.2) has weight 0: its brake (and on the linear
+    axis the motor) as the loop commands."""
+    if free0:
+        w0 = 0.0
+    if free1:
+        w1 = 0.0
+    if free2:
+        w2 = 0.0
     return (
         _blend_brake(w0, b0, o0),
         _blend_brake(w1, b1, o1),
