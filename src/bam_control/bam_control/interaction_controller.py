@@ -420,7 +420,8 @@ class InteractionController:
         free = self._free
         fallback = self._fallback
         if fallback.joints and f_ve is not None:  # this step's weights, then this step's residual
-            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], open_loop_brakes(self._p, ff), free)
+            open_loop = open_loop_brakes(self._p, ff)
+            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], open_loop, free)
             effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
             fallback.observe(dt, ff, err, effort, self._inertia_effort, lever, free)
         actuator = self._ramp.apply(dt, b0, b1, b2, motor)

@@ -30,9 +30,9 @@ has to show that it renders before the loop may move its command. The commands a
 (after the inverse plays, before the enable ramp): w = 1 is mode "off"'s command exactly. The
 weight used in a step is the one from before that step's update. A joint in free mode keeps the
 loop's own released brake (and the linear axis its motor): the user is leaving the VE there, and
-the open loop's Kb·|τ_ve| would hold on to the hand; its R and w stay as they were. Each brake stays between its two
-commands, both in [0, limit], and the motor is only scaled down, so the fallback can neither raise
-the motor's command nor make the device active.
+the open loop's Kb·|τ_ve| would hold on to the hand; its R and w stay as they were. Each brake
+stays between its two commands, both in [0, limit], and the motor is only scaled down, so the
+fallback can neither raise the motor's command nor make the device active.
 """
 
 from __future__ import annotations
