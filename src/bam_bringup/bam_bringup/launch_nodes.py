@@ -178,6 +178,10 @@ def visualisation(s: LaunchSettings) -> list[Action]:
     return out
 
 
+RECORDER_STOP_S = 30.0
+"""Seconds launch waits, after SIGINT, for the recorder to finish its bag before SIGTERM."""
+
+
 def recorder(s: LaunchSettings) -> list[Node]:
     """The session recorder when ``record`` is true (on sim time in lockstep), else nothing."""
     if not s.record:
@@ -188,6 +192,10 @@ def recorder(s: LaunchSettings) -> list[Node]:
             s,
             arguments=["--out", str(s.record_out)],
             parameters=[{"use_sim_time": s.lockstep}],
+            # On Ctrl-C the recorder drains the streams (at most 20 s: RecorderNode.drain), asks
+            # for the parameters and closes the bag: launch's default 5 s before SIGTERM would
+            # cut that short on a loaded machine.
+            sigterm_timeout=str(RECORDER_STOP_S),
         )
     ]
 

@@ -148,6 +148,7 @@ def driver_load_kernel_state(
     core._last_speed_ok = bool(speed_ok)
     core._vel.i = int(vel_i)
     core._vel.count = int(vel_count)
+    core._vel.load_ring()
     guard_load_kernel_state(core.guard.state, guard)
     c = core.counters
     for name, value in zip(

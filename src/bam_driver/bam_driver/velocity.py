@@ -45,6 +45,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+Floats = FloatArray | list[float]
+"""A law's buffer: the batch kernel's array, or the interpreted path's list of the same floats."""
 
 ESTIMATORS: tuple[str, ...] = ("ls", "deadband", "foaw")
 """Known estimator kinds: the driver's least squares, least squares with a dead band, FOAW."""
@@ -67,7 +69,7 @@ def encoder_resolution(plant_params: Any) -> tuple[float, float, float]:
 
 @law
 def ls_slope3(
-    weights: FloatArray, w_off: int, buf: FloatArray, start: int, k: int
+    weights: Floats, w_off: int, buf: Floats, start: int, k: int
 ) -> tuple[float, float, float]:
     """The least-squares slopes Σ_j w_j y_(start+j) of three joints over k samples: ``weights``
     from ``w_off``, the samples ``buf`` (flat, three per row) from row ``start``.
@@ -105,8 +107,8 @@ def ls_slope3(
 
 @law
 def ls_velocity_update(
-    weights: FloatArray,
-    buf: FloatArray,
+    weights: Floats,
+    buf: Floats,
     window: int,
     i: int,
     count: int,
@@ -168,8 +170,13 @@ class VelocityEstimator:
         for k in range(w + 1):
             self.weights[k * w : k * w + k] = self._slope_weights(k)[:k]
         self.buf = np.zeros(2 * w * n)
-        """The doubled ring of samples, flat (2·window rows of n)."""
+        """The doubled ring of samples, flat (2·window rows of n): the batch kernel steps it in
+        place (then :meth:`load_ring`)."""
         self._buf = self.buf.reshape(2 * w, n)
+        # The same numbers as lists for update3's interpreted law: indexing a list is four times
+        # faster than an array's scalars (the driver's 1 kHz loop), and the floats are the same.
+        self._weights_l: list[float] = self.weights.tolist()
+        self._ring: list[float] = self.buf.tolist()
         self.i = 0
         """The ring's next row."""
         self.count = 0
@@ -190,15 +197,24 @@ class VelocityEstimator:
     def reset(self) -> None:
         """Forget the history."""
         self.buf[:] = 0.0
+        self._ring = self.buf.tolist()
         self.i = 0
         self.count = 0
+
+    def load_ring(self) -> None:
+        """Take up :attr:`buf` as the batch kernel left it (the interpreted path's copy)."""
+        self._ring = self.buf.tolist()
 
     def update3(self, p0: float, p1: float, p2: float) -> tuple[float, float, float]:
         """Add one sample of three joints (floats) and return the velocity estimate, three floats
         (:func:`ls_velocity_update`)."""
+        i0, w, ring = self.i, self._w, self._ring
         self.i, self.count, v0, v1, v2 = ls_velocity_update(
-            self.weights, self.buf, self._w, self.i, self.count, p0, p1, p2
+            self._weights_l, ring, w, i0, self.count, p0, p1, p2
         )
+        a, b = 3 * i0, 3 * (i0 + w)  # the two rows the law wrote, into the kernel's array too
+        self.buf[a : a + 3] = ring[a : a + 3]
+        self.buf[b : b + 3] = ring[b : b + 3]
         return v0, v1, v2
 
     def update(self, position: ArrayLike) -> FloatArray:
