@@ -144,12 +144,26 @@ def test_stream_check_counts_gaps_duplicates_and_reordering(tmp_path):
 
 
 @pytest.mark.ros
-def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
+def test_stop_records_the_backlog_sent_before_it(launch, ros_context, tmp_path):
     """A recorder that lags (here: SIGSTOP for 2 s while a reliable 500 Hz stream goes on) and is
     then stopped still records every sample sent before the stop: the reliable queues hold the
-    backlog and the stop drains it (DDS source timestamps before the cut)."""
+    backlog and the stop drains it (DDS source timestamps before the cut). What was sent is what a
+    test-side subscriber had received when the stop was sent, not a nominal rate: a loaded host
+    slows the talker's timer down."""
     import signal
     import time
+
+    from sensor_msgs.msg import JointState
+
+    from bam_msgs_py.qos import RECORDER_QOS
+
+    seen = ros_context.subscribe(JointState, Topics.JOINT_STATES, RECORDER_QOS, keep=1)
+
+    def last_seen() -> int:  # the talker's sample i is stamped i ms + 1 ns
+        msg = seen.latest
+        return (
+            -1 if msg is None else msg.header.stamp.sec * 1000 + msg.header.stamp.nanosec // 10**6
+        )
 
     bag = tmp_path / "bag"
     rec = launch(
@@ -165,25 +179,27 @@ def test_stop_records_the_backlog_sent_before_it(launch, tmp_path):
 
     wait_for(lambda: recorded() >= 300, what="a few hundred samples in the bag")
     rec.signal(signal.SIGSTOP)
-    stopped_at = time.monotonic()
+    sent_at_lag = last_seen()
     time.sleep(2.0)
+    sent_at_stop = last_seen()  # every sample up to this one was sent before the stop below
     rec.signal(signal.SIGCONT)
-    rec.signal(signal.SIGINT)  # the stop, with ~1000 samples still queued
-    lag_s = time.monotonic() - stopped_at
+    rec.signal(signal.SIGINT)  # the stop, with up to ~1000 samples still queued
     assert rec.wait(60) == 0, rec.output()[-2000:]
     talker.stop()
+    # the recorder really lagged behind a stream that went on (at least 100 samples queued)
+    assert sent_at_stop - sent_at_lag >= 100, (sent_at_lag, sent_at_stop)
     summary = json.loads(
         next(ln for ln in rec.output().splitlines() if ln.startswith('{"recording"'))
     )["recording"]
     stream = summary["streams"][Topics.JOINT_STATES]
     assert summary["complete"] and stream["missing"] == 0, summary
     session = read_session(bag)
-    # the samples sent while the recorder was stopped are in the bag (2 s at 500 Hz = 1000),
-    # up to the stop: its last stamp is at least ~lag_s of samples after the first
-    first = round(session.joint_t[0] / 1e-3)
-    last = round(session.joint_t[-1] / 1e-3)
+    # the bag holds one unbroken run of samples from its first to one at least as late as the
+    # last the test had seen when it sent the stop: the backlog of the lag is in it
+    first = session.t0_ns // 10**6
+    last = first + round(session.joint_t[-1] / 1e-3)
     assert last - first + 1 == stream["received"]
-    assert stream["received"] >= 300 + 0.8 * 500 * lag_s, (stream, lag_s)
+    assert last >= sent_at_stop, (first, last, sent_at_lag, sent_at_stop, stream)
 
 
 @pytest.mark.ros
