@@ -28,10 +28,14 @@ XDIST_INTEGRATION := -n $(INTEGRATION_JOBS) --dist loadgroup --no-loadscope-reor
 # requirements.txt's: besides the unit tests, the tests whose results depend on numpy, scipy,
 # matplotlib and PyYAML (bags, analysis, figures, the brake measurement) and the lab-PC paths
 # themselves (the colcon workspace, `ros2 run`, `ros2 launch`: the lab PC runs them on exactly
-# these versions).
+# these versions), and four graph modules whose nodes the lab PC runs on them too (the lockstep
+# container, the CAN backend, recorded sessions, the fault drills): beside the lab-PC modules,
+# which are one xdist group, they use the stage's second worker.
 JAZZY_TESTS := test/experiments/test_bag_analysis.py test/experiments/test_bad_bags.py \
                test/experiments/test_figures.py test/can/test_config_consistency.py test/session \
-               test/labpc test/infra/test_packaging.py
+               test/labpc test/infra/test_packaging.py \
+               test/graph/test_lockstep_container.py test/graph/test_can_backend.py \
+               test/graph/test_recorded_sessions.py test/safety/test_fault_drills.py
 
 # $(call install_venv,VENV,REQUIREMENTS): that venv with those pins, the ROS 2 CLI wheels, and
 # the packages of src/ in editable mode, built with the venv's setuptools (requirements.txt): a
