@@ -212,3 +212,37 @@ def test_demo_refuses_a_too_short_trial(tmp_path):
     assert proc.returncode == 2 and proc.stdout == "", proc.stdout
     assert proc.stderr.count("\n") == 1 and "at least 5 s" in proc.stderr, proc.stderr
     assert not tmp_path.exists() or not any(tmp_path.iterdir())  # nothing started
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_demo_whose_firmware_cannot_start_says_so_and_commands_nothing(tmp_path, ros_domain_id):
+    """``--backend can`` on a port another program holds: sim_firmware cannot serve, and the demo
+    says so in one line per problem, exit 1, before any node commanded the device."""
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = subprocess.run(
+            [
+                BAM,
+                "demo",
+                "--out",
+                str(tmp_path / "d"),
+                "--backend",
+                "can",
+                "--can-port",
+                str(port),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**os.environ, "ROS_DOMAIN_ID": str(ros_domain_id)},
+        )
+    assert proc.returncode == 1, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    assert "bam demo: sim_firmware did not start; see " in proc.stderr, proc.stderr
+    assert "driver not started (the device was never commanded)" in proc.stdout, proc.stdout
+    assert not (tmp_path / "d" / "metrics.json").exists()  # no trial: nothing to report

@@ -59,6 +59,10 @@ def refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
         (["analyze", "bag", "--out", "/proc/x"], "cannot write to /proc/x"),
         (["identify", "rec.csv", "--out", "/dev/null"], "is not a folder"),
         (["experiment", "spring"], "invalid choice: 'spring'"),
+        (["demo", "--can-port", "5532767"], "5532767: the first of 2 ports must be between 1024"),
+        (["demo", "--can-port", "65535"], "between 1024 and 65534"),
+        (["demo", "--can-port", "80"], "80: the first of 2 ports"),
+        (["demo", "--can-port", "x"], "expected a TCP port number, got 'x'"),
     ],
 )
 def test_bad_option_is_one_line_and_exit_2(argv, needle, capsys):

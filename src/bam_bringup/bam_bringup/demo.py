@@ -333,24 +333,30 @@ def run_demo(opts: DemoOptions) -> int:
             signal.signal(s, h)
     wall = time.monotonic() - t_wall
 
-    driver_log = procs.log("container" if opts.layout == "composed" else "driver") if names else ""
+    driver_name = "container" if opts.layout == "composed" else "driver"
+    driver_ran = driver_name in procs.procs  # not when the graph failed before it started
+    driver_log = procs.log(driver_name) if driver_ran else ""
     safe = "safe command applied (motor 0)" in driver_log
     for name, code in codes.items():
         if name != "recorder" and code != 0:
             problems.append(f"{name} exited with {code} (log: {opts.out / (name + '.log')})")
-    if not safe:
+    if driver_ran and not safe:
         problems.append("the driver did not report its safe command at shutdown")
     rec_log = procs.log("recorder") if "recorder" in procs.procs else ""
     summary_line = next((ln for ln in rec_log.splitlines() if ln.startswith('{"recording"')), "")
     recording = json.loads(summary_line)["recording"] if summary_line else None
+    if not driver_ran:
+        driver_state = "driver not started (the device was never commanded)"
+    else:
+        driver_state = f"driver safe state {'confirmed (motor 0)' if safe else 'NOT confirmed'}"
+    stopped = ", ".join(f"{n} exit {c}" for n, c in codes.items()) or "no node started"
     print(
-        f"  graph stopped: {', '.join(f'{n} exit {c}' for n, c in codes.items())}; "
-        f"driver safe state {'confirmed (motor 0)' if safe else 'NOT confirmed'}; "
-        f"{wall:.0f} s wall",
+        f"  graph stopped: {stopped}; {driver_state}; {wall:.0f} s wall",
         flush=True,
     )
     if recording is None:
-        problems.append("the recorder wrote no summary")
+        if "recorder" in procs.procs:
+            problems.append("the recorder wrote no summary")
         return _finish(problems, interrupted)
     streams = recording["streams"]
     print(

@@ -11,7 +11,7 @@ from bam_experiments.commands import (
     add_namespace_argument,
     out_dir,
 )
-from bam_sim.firmware.loopback import add_transport_argument
+from bam_sim.firmware.loopback import add_transport_argument, first_port
 
 MIN_DURATION_S = 5.0
 """The shortest phase (s of device time): the 3 s settle and some data."""
@@ -87,7 +87,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--can-port",
-        type=int,
+        type=first_port,
         default=54721,
         help="backend can: sim_firmware's first port on 127.0.0.1 (default 54721)",
     )

@@ -28,7 +28,7 @@ from bam_driver.can.buses import default_bus_factory
 from bam_driver.can.frame_map import load_can_map
 from bam_sim.firmware.control import assert_loopback, serve_control
 from bam_sim.firmware.device import SimulatedFirmware
-from bam_sim.firmware.loopback import add_transport_argument
+from bam_sim.firmware.loopback import add_transport_argument, first_port
 
 __all__ = ["main"]
 
@@ -89,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="sim_firmware", description=main.__doc__)
     ap.add_argument("--can-map", default=None, help="frame map (default config/can_map.yaml)")
     ap.add_argument("--host", default="127.0.0.1", help="bind address (loopback only)")
-    ap.add_argument("--port", type=int, default=54701)
+    ap.add_argument(
+        "--port", type=first_port, default=54701, help="first port (the F/T bus: the next one)"
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
     ap.add_argument("--no-operator", action="store_true", help="the simulated hand rests")

@@ -22,6 +22,7 @@ driver's ``can_map``). Never for the lab PC. From the shell (docs/REAL_DEVICE.md
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +31,11 @@ import yaml
 from bam_driver.can.frame_map import load_can_map
 
 __all__ = [
+    "CHANNEL_PORTS",
     "TRANSPORTS",
     "add_transport_argument",
     "driver_channels",
+    "first_port",
     "free_loopback_ports",
     "write_loopback_map",
 ]
@@ -40,6 +43,26 @@ __all__ = [
 TRANSPORTS = ("remote", "socketcand")
 """How ``sim_firmware`` serves each channel on 127.0.0.1:(port + i): python-can-remote (a
 websocket; the default) or the socketcand protocol (python-can's socketcand client)."""
+
+
+CHANNEL_PORTS = 2
+"""The ports ``sim_firmware`` serves on from its first one: port (the main bus) and port + 1
+(the F/T sensor's)."""
+
+
+def first_port(raw: str) -> int:
+    """An argparse type: ``sim_firmware``'s first TCP port on 127.0.0.1, so that it and the
+    :data:`CHANNEL_PORTS` - 1 after it are ports (1024..65535: no privileged port)."""
+    try:
+        port = int(raw)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a TCP port number, got {raw!r}") from None
+    last = 65535 - (CHANNEL_PORTS - 1)
+    if not 1024 <= port <= last:
+        raise argparse.ArgumentTypeError(
+            f"{port}: the first of {CHANNEL_PORTS} ports must be between 1024 and {last}"
+        )
+    return port
 
 
 def add_transport_argument(parser: Any, help: str) -> None:
