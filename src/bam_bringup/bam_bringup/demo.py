@@ -199,7 +199,9 @@ def _wait_sim_time(
 ) -> None:
     last_print = 0.0
     shown = ProgressBar(label)
-    while op.sim_time_s < until_s:
+    # A lockstep run that ends at until_s may publish its last device time (the decimated
+    # actuator state) a few samples before it: the driver's "ended" ends the wait as well.
+    while op.sim_time_s < until_s and not op.driver_ended:
         if stop.is_set():
             raise DemoInterrupted
         dead = [n for n in names if not procs.alive(n)]
@@ -290,13 +292,11 @@ def run_demo(opts: DemoOptions) -> int:
             procs.start(name, argv)
         from bam_bringup.demo_operator import DemoOperator  # rclpy: only once the graph runs
 
-        op = DemoOperator(namespace=opts.namespace)
+        op = DemoOperator(namespace=opts.namespace, lockstep=opts.lockstep)
         deadline = time.monotonic() + opts.time_limit_s
         # The switch is scheduled now, ahead of its device time: the controller steps the first
         # sample stamped after duration_s in mode on, whenever this request arrived.
-        op.schedule_controller_mode(
-            "on", op.device_stamp_s(opts.duration_s, opts.lockstep, opts.time_limit_s)
-        )
+        op.schedule_controller_mode("on", op.device_stamp_s(opts.duration_s, opts.time_limit_s))
         if op.sim_time_s >= opts.duration_s:
             raise RuntimeError("the mode switch was scheduled after its device time")
         watched = [*names, "recorder"]

@@ -17,14 +17,13 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from bam_msgs_py.convert import ns_to_stamp
 from bam_msgs_py.diagnostics import dict_status
 from bam_msgs_py.names import NodeNames, Topics, label_in, namespace_of, resolve
 from bam_msgs_py.node_process import BackgroundSpinner
-from bam_msgs_py.qos import SENSOR_QOS, STATE_QOS
+from bam_msgs_py.qos import STATE_QOS
 from bam_msgs_py.study_marks import STATUS_NAME as MARK_STATUS
 from bam_msgs_py.study_marks import TrialMark
 
@@ -34,31 +33,28 @@ RESEND_AFTER_S = 2.0
 
 class DemoOperator:
     """Node ``bam_demo`` in its own context, spun in a background thread. ``sim_time_s`` is the
-    device time (s): ``/clock`` in lockstep, else the actuator-state stamps since the first one."""
+    device time (s) from ``/bam/actuator_state``'s stamps (the driver's decimated stream, 100 Hz
+    at 1 kHz: a follower of the device time at 1 kHz, such as a ``/clock`` subscription, would
+    cost this process a callback per cycle): in lockstep the stamps are the simulated time
+    itself, in real time the time since the first one."""
 
-    def __init__(self, name: str = "bam_demo", namespace: str = "/") -> None:
+    def __init__(self, name: str = "bam_demo", namespace: str = "/", lockstep: bool = True) -> None:
         self.namespace = namespace_of(namespace)
         """The graph's namespace: its topics, its nodes' services, its nodes' statuses."""
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, namespace=self.namespace, context=self.context)
-        if self.namespace != "/":  # the graph's device time is on its own /clock
-            self._clock_topic = resolve(Topics.CLOCK.lstrip("/"), self.namespace)
-        else:
-            self._clock_topic = Topics.CLOCK
         self.sim_time_s = 0.0
         self.stamp_ns: int | None = None
-        """The newest device time seen (ns, the samples' clock): ``/clock`` in lockstep, the
-        actuator-state stamps in real time; None before the first."""
+        """The newest device time seen (ns, the samples' clock: the actuator-state stamps); None
+        before the first."""
         self.statuses: dict[str, dict[str, str]] = {}
         """The latest values of every ``/diagnostics`` status of the graph's nodes, by name
         (without the namespace: ``bam_driver: loop``)."""
         self._marks = self.node.create_publisher(DiagnosticArray, Topics.STUDY_TRIAL, STATE_QOS)
         self.driver_ended = False
         """The lockstep driver has answered its last sample (``lockstep_end_s``) and holds."""
-        self._t0_ns: int | None = None
-        self._clocked = False
-        self.node.create_subscription(Clock, self._clock_topic, self._on_clock, SENSOR_QOS)
+        self._t0_ns: int | None = 0 if lockstep else None
         self.node.create_subscription(JointState, Topics.ACTUATOR_STATE, self._on_state, STATE_QOS)
         self.node.create_subscription(
             DiagnosticArray, Topics.DIAGNOSTICS, self._on_diagnostics, STATE_QOS
@@ -69,14 +65,7 @@ class DemoOperator:
         self._spinner.executor.add_node(self.node)
         self._spinner.start()
 
-    def _on_clock(self, msg: Any) -> None:
-        self._clocked = True
-        self.sim_time_s = msg.clock.sec + msg.clock.nanosec * 1e-9
-        self.stamp_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
-
     def _on_state(self, msg: Any) -> None:
-        if self._clocked:
-            return  # lockstep: /clock is the device time
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self._t0_ns is None:
             self._t0_ns = ns
@@ -93,14 +82,10 @@ class DemoOperator:
             if name == f"{NodeNames.DRIVER}: loop" and values.get("ended") == "true":
                 self.driver_ended = True
 
-    def device_stamp_s(
-        self, device_time_s: float, lockstep: bool, timeout_s: float = 30.0
-    ) -> float:
+    def device_stamp_s(self, device_time_s: float, timeout_s: float = 30.0) -> float:
         """The sample stamp (s, the samples' clock) at ``device_time_s`` of device time: the
         same in lockstep (sim time from 0), the first sample's stamp + it in real time (waits
         for a first actuator state, RuntimeError after ``timeout_s``)."""
-        if lockstep:
-            return device_time_s
         deadline = time.monotonic() + timeout_s
         while self._t0_ns is None:
             if time.monotonic() > deadline:

@@ -403,7 +403,7 @@ def run_study(study: Study, opts: StudyOptions) -> int:
                 names.append(name)
         from bam_bringup.demo_operator import DemoOperator  # rclpy: only once the graph runs
 
-        op = DemoOperator("bam_study", namespace=opts.namespace)
+        op = DemoOperator("bam_study", namespace=opts.namespace, lockstep=study.lockstep)
         runner = _Runner(study, opts, op, procs, [*names, "recorder"], stop, progress)
         runner.run(trials)
     except (StudyInterrupted, InterruptedError):
