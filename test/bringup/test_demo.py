@@ -161,14 +161,24 @@ def test_demo_prints_the_table_of_bam_analyze_on_its_bag(sim_demo, tmp_path):
 @pytest.mark.slow
 def test_demo_over_can_gives_the_sim_metrics(sim_demo, tmp_path, ros_domain_id):
     """The same trial with ``--backend can``: sim_firmware in its own process, SYNC-clocked,
-    every sample over CAN frames (python-can-remote on 127.0.0.1), the driver in lockstep with
-    the lab frame map. The metrics equal the sim backend's within noise (the frames quantize
+    every sample over CAN frames (the socketcand protocol on 127.0.0.1: the lighter transport,
+    python-can-remote's is the CAN-backend graph tests'), the driver in lockstep with the lab
+    frame map. The metrics equal the sim backend's within noise (the frames quantize
     brake currents and motor torque)."""
     _, sim, _ = sim_demo
     from bam_sim.firmware.loopback import free_loopback_ports
 
     port = str(free_loopback_ports(2))  # not the default: a parallel session may hold it
-    can, _ = _demo(tmp_path / "demo_can", ros_domain_id, "--backend", "can", "--can-port", port)
+    can, _ = _demo(
+        tmp_path / "demo_can",
+        ros_domain_id,
+        "--backend",
+        "can",
+        "--can-port",
+        port,
+        "--transport",
+        "socketcand",
+    )
     assert set(can) == set(sim) == {"off", "on"}
     for mode in ("off", "on"):
         a, b = can[mode], sim[mode]
