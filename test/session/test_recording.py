@@ -7,10 +7,13 @@ import pytest
 
 from bam_msgs_py.names import STREAM_TOPICS, Topics
 from bam_session.recording import (
+    REPAIR_S,
+    STALL_S,
     DriverMissed,
     FirstProgress,
     ParameterLedger,
     SessionCut,
+    StallWatch,
     recorded_node,
     recorded_through,
 )
@@ -49,6 +52,45 @@ def test_session_cut_drain_waits_for_the_streams_or_the_timeout():
     cut2._sleep = sleep
     cut2.arrived(Topics.COMMAND, 10)
     assert cut2.drain(50, timeout_s=2.0, idle_s=1.0) == pytest.approx(2.0, abs=0.03)
+
+
+def test_after_a_stall_the_drain_waits_for_the_repair_and_stops_at_the_first_new_sample():
+    """repair_s: a stream silent after the cut is waited for REPAIR_S instead of idle_s; one
+    whose samples from after the cut arrive (the backlog came) is drained at once."""
+    t = [0.0]
+    cut = SessionCut(clock=lambda: t[0], sleep=lambda s: t.__setitem__(0, t[0] + s))
+    cut.arrived(Topics.JOINT_STATES, 1)
+    took = cut.drain(50, timeout_s=20.0, idle_s=1.0, repair_s=REPAIR_S)
+    assert took == pytest.approx(REPAIR_S, abs=0.03)
+    t2 = [0.0]
+    cut2 = SessionCut(clock=lambda: t2[0])
+    backlog = iter([20, 30, 40, 60])  # source stamps (ns): the last is after the cut at 50
+
+    def sleep(s: float) -> None:
+        t2[0] += s
+        if t2[0] > 2.5:  # the repair delivers after 2.5 s, past the 1 s of idle
+            cut2.arrived(Topics.JOINT_STATES, next(backlog, 70))
+
+    cut2._sleep = sleep
+    cut2.arrived(Topics.JOINT_STATES, 10)
+    took = cut2.drain(50, timeout_s=20.0, idle_s=1.0, repair_s=REPAIR_S)
+    assert 2.5 < took < 2.7 and Topics.JOINT_STATES in cut2.caught_up
+
+
+def test_stall_watch_reports_a_recent_gap_of_its_ticks():
+    w = StallWatch(window_s=10.0)
+    assert w.longest(0.0) == 0.0  # no tick yet
+    for k in range(20):
+        w.tick(0.05 * k)  # a 20 Hz timer: no stall
+    assert w.longest(1.0) == 0.0
+    w.tick(3.0)  # frozen from 0.95 s to 3.0 s
+    assert w.longest(3.01) == pytest.approx(2.05)
+    assert w.longest(12.9) == pytest.approx(9.9)  # still open: no tick since 3.0 s
+    for k in range(1, 300):
+        w.tick(3.0 + 0.05 * k)
+    assert w.longest(3.0 + 0.05 * 299) == 0.0  # the gap left the 10 s window
+    w.tick(30.0)  # a gap still open when asked counts too (the stop came before the tick)
+    assert w.longest(30.0 + STALL_S) > STALL_S
 
 
 def test_parameter_ledger_folds_events_and_keeps_the_recorded_nodes():

@@ -98,12 +98,14 @@ class RecordingSink:
         with self._lock:
             self._closed = True
 
-    def drain(self, now_ns: int, timeout_s: float = 20.0, idle_s: float = 1.0) -> float:
+    def drain(
+        self, now_ns: int, timeout_s: float = 20.0, idle_s: float = 1.0, repair_s: float = 0.0
+    ) -> float:
         """End the session at ``now_ns`` (wall clock: DDS source timestamps are system time),
         keep writing what was sent before it until every stream is drained
-        (:meth:`~bam_session.recording.SessionCut.drain`, at most ``timeout_s``), then stop;
-        the seconds it took."""
-        took = self.cut.drain(now_ns, timeout_s, idle_s)
+        (:meth:`~bam_session.recording.SessionCut.drain`, at most ``timeout_s``; ``repair_s``
+        after a stall), then stop; the seconds it took."""
+        took = self.cut.drain(now_ns, timeout_s, idle_s, repair_s=repair_s)
         self.stop()
         return took
 

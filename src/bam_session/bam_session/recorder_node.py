@@ -42,7 +42,7 @@ from bam_msgs_py.names import (
 from bam_msgs_py.qos import RECORDER_QOS, STATE_QOS
 from bam_session.parameter_client import ParameterCollector
 from bam_session.recorder_core import RecordingSink
-from bam_session.recording import recorded_node
+from bam_session.recording import REPAIR_S, StallWatch, recorded_node
 from bam_session.session_bag import RecordingSummary, SessionWriter
 
 
@@ -82,6 +82,8 @@ class RecorderNode(Node):
         self._params = ParameterCollector(f"{NodeNames.RECORDER}_params", self.context)
         self._progress = Time()
         self.taken_unwoken = 0
+        self.stalls = StallWatch()
+        """Gaps in this recorder's own progress ticks (:meth:`drain` waits longer after one)."""
         """Stream messages the progress timer found in their readers with no callback pending
         (:meth:`_take_pending`)."""
         self._pub_progress = self.create_publisher(Time, Topics.RECORDER_PROGRESS, STATE_QOS)
@@ -186,8 +188,18 @@ class RecorderNode(Node):
         """End the session at *now* (wall clock: DDS source timestamps are system time) and keep
         recording what was sent before it until every stream is drained
         (:class:`~bam_session.recording.SessionCut`), at most ``timeout_s``; then write no more.
-        Returns the seconds it took."""
-        took = self._sink.drain(time.time_ns(), timeout_s, idle_s)
+        Returns the seconds it took. If this process was stalled lately (say SIGSTOP, or a
+        machine that froze it), the streams get :data:`~bam_session.recording.REPAIR_S` to
+        deliver the samples its transport dropped meanwhile, and the recorder says so."""
+        now_ns = time.time_ns()
+        stalled_s = self.stalls.longest(time.monotonic())
+        repair_s = REPAIR_S if stalled_s else 0.0
+        if stalled_s:
+            self.get_logger().warning(
+                f"stalled for {stalled_s:.1f} s before the stop: waiting up to {REPAIR_S:g} s "
+                "for the samples queued meanwhile (the writers' reliable repair)"
+            )
+        took = self._sink.drain(now_ns, timeout_s, idle_s, repair_s=repair_s)
         self.stop_recording()
         return took
 
@@ -224,6 +236,7 @@ class RecorderNode(Node):
 
     def _report_progress(self) -> None:
         """Publish the newest sample written on every live stream (lockstep backpressure)."""
+        self.stalls.tick(time.monotonic())
         if self._sink.closed:
             return
         for topic in STREAM_TOPICS:

@@ -6,7 +6,9 @@ keeps, and how many cycles the driver skipped itself (no ROS import).
   sent before the cut: a stream is drained once a sample sent after the cut arrives (its DDS
   source timestamp; that sample is not the session's), or when none of it has arrived for
   ``idle_s`` since the later of its last sample and the cut (its publisher is gone), or it never
-  had one.
+  had one. After this process itself was stalled (:class:`StallWatch`) the wait is longer: the
+  samples queued for it meanwhile may have been dropped by the transport and come again only on
+  the writers' reliable repair (:data:`REPAIR_S`).
 - :class:`ParameterLedger`: the parameters in force of the bam nodes (:func:`recorded_node`):
   every declaration and change seen on ``/parameter_events``, then what the nodes still running
   answer at the end (the newest values win).
@@ -30,11 +32,14 @@ from bam_msgs_py.names import STREAM_TOPICS, NodeNames
 
 __all__ = [
     "PARAMETER_NODES",
+    "REPAIR_S",
+    "STALL_S",
     "DriverMissed",
     "FirstProgress",
     "ParameterLedger",
     "PublisherPresence",
     "SessionCut",
+    "StallWatch",
     "recorded_node",
     "recorded_through",
 ]
@@ -46,6 +51,47 @@ PARAMETER_NODES = (NodeNames.DRIVER, NodeNames.CONTROLLER, NodeNames.TASK)
 def recorded_node(name: str) -> bool:
     """Whether the parameters of node ``name`` (no leading slash) go into the bag."""
     return name in PARAMETER_NODES or name.startswith(NodeNames.virtual_env(""))
+
+
+STALL_S = 0.5
+"""A gap in the recorder's own 20 Hz progress ticks (s) from which it counts as stalled: a
+process that does not read its shared-memory port for long enough has the samples queued there
+dropped (Fast DDS overflows a port after its 512 descriptors, 0.1-0.5 s of the graph's streams,
+and counts one unread for 1 s as unhealthy), and the reliable writers send them again."""
+
+REPAIR_S = 4.0
+"""How long (s) a stream gets to deliver what was sent before the cut after a stall: the writers
+resend lost samples on their next heartbeat (Fast DDS's period: 3 s), so the 1 s of idle that
+tells a stream whose publisher is gone would end the drain before the repair came (a recorder
+SIGSTOPped for 2 s then stopped lost its whole 1000-sample backlog that way)."""
+
+
+class StallWatch:
+    """The longest time this process went without a tick (s, steady clock) lately: ticks come
+    from a timer of the recorder's own executor, so a gap is the process (or its executor)
+    stalled. Gaps of at least ``stall_s`` are kept for ``window_s``."""
+
+    def __init__(self, stall_s: float = STALL_S, window_s: float = 10.0) -> None:
+        self.stall_s = stall_s
+        self.window_s = window_s
+        self._last: float | None = None
+        self._gaps: list[tuple[float, float]] = []
+
+    def tick(self, now_s: float) -> None:
+        """The timer ran at ``now_s``."""
+        if self._last is not None and now_s - self._last >= self.stall_s:
+            self._gaps.append((now_s, now_s - self._last))
+        self._last = now_s
+        self._gaps = [(t, g) for t, g in self._gaps if now_s - t <= self.window_s]
+
+    def longest(self, now_s: float) -> float:
+        """The longest gap (s) within ``window_s`` before ``now_s``, the one still open (since
+        the last tick) included; 0 before the first tick or without a stall."""
+        gaps = [g for t, g in self._gaps if now_s - t <= self.window_s]
+        if self._last is not None:
+            gaps.append(now_s - self._last)
+        longest = max(gaps, default=0.0)
+        return longest if longest >= self.stall_s else 0.0
 
 
 class SessionCut:
@@ -89,11 +135,20 @@ class SessionCut:
             if t not in self.caught_up and t in seen and now - max(seen[t], since_s) < idle_s
         ]
 
-    def drain(self, cut_ns: int, timeout_s: float, idle_s: float, poll_s: float = 0.02) -> float:
+    def drain(
+        self,
+        cut_ns: int,
+        timeout_s: float,
+        idle_s: float,
+        poll_s: float = 0.02,
+        repair_s: float = 0.0,
+    ) -> float:
         """Cut the session at ``cut_ns`` (system time) and wait until every stream is drained,
-        at most ``timeout_s``; the seconds it took."""
+        at most ``timeout_s``; the seconds it took. ``repair_s`` (after a stall,
+        :data:`REPAIR_S`): the idle time that tells a stream drained is at least that."""
         t0 = self._clock()
         self.cut_ns = cut_ns
+        idle_s = max(idle_s, repair_s)
         while self._clock() - t0 < timeout_s and self.pending(t0, idle_s):
             self._sleep(poll_s)
         return self._clock() - t0
