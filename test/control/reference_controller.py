@@ -71,7 +71,8 @@ class ReferenceController:
         self.p = params
         self.s = ReferenceState()
         on = np.array(params.fallback_tau_s) > 0.0
-        self.s.fallback_r = np.where(on, params.fallback_full, 0.0)  # w = 1 until it renders
+        r0 = params.fallback_start * params.fallback_full  # 1: w = 1 until it renders
+        self.s.fallback_r = np.where(on, r0, 0.0)
 
     def reset(self) -> None:
         """Integrators, free flags, differentiator and release filter (not ĝ, plays, ramp)."""

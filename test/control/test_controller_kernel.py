@@ -282,6 +282,7 @@ def params_variants(draw: Any) -> ControllerParams:
         brake_gain_tau_s=draw(st.sampled_from([(0.0, 0.0, 0.0), (0.0, 0.0, 0.25), (0.3,) * 3])),
         brake_hysteresis_nm=draw(st.sampled_from([(0.0, 0.0, 0.0), (0.025, 0.0, 0.02)])),
         fallback_tau_s=draw(st.sampled_from([(0.0, 0.0, 0.0), (0.0, 0.2, 0.2), (0.2,) * 3])),
+        fallback_start=draw(st.sampled_from([0.0, 0.7, 1.0])),
         fs_hat_n=draw(st.sampled_from([0.0, 12.25])),
         enable_ramp_s=draw(st.sampled_from([0.0, 0.5])),
     )

@@ -40,6 +40,32 @@ def test_a_new_brake_starts_at_the_open_loop_and_earns_the_closed_loop() -> None
     assert all(w > 0.7 for w in f.weights[:2]) and f.weights[2] > 0.5
 
 
+def test_a_brake_started_at_no_evidence_gets_the_loops_command_until_it_renders_badly() -> None:
+    f = OpenLoopFallback(ON.with_changes(fallback_start=0.0))
+    assert f.weights == [0.0, 0.0, 0.0] and f.residuals == [0.0, 0.0, 0.0]
+    brakes = [0.3, 0.2, 0.1, -0.4]
+    assert f.blend(brakes, (0.9, 0.9, 0.9), [False] * 3) == brakes  # the loop's, exactly
+    _observe(f, 2000, 0.0)  # renders what it is asked: no evidence stays no evidence
+    assert f.weights == [0.0, 0.0, 0.0]
+    _observe(f, 2000, 8.0)  # renders 8 more than asked: the weight rises as from R_full
+    assert all(w > 0.7 for w in f.weights[:2]) and f.weights[2] > 0.5
+
+
+def test_a_start_between_sets_its_weight_and_restart_goes_back_to_it() -> None:
+    p = ON.with_changes(fallback_start=0.75)  # R = 0.45: halfway between onset 0.3 and full 0.6
+    f = OpenLoopFallback(p)
+    assert f.residuals == pytest.approx([0.45, 0.45, 0.45], abs=1e-12)
+    assert f.weights == pytest.approx([0.5, 0.5, 0.5], abs=1e-12)
+    c = InteractionController(p)
+    q, qd, f_ve = (0.1, 0.2, 0.8), (0.0, 0.0, 0.0), (-6.0, 5.0, -4.0)
+    held = (-attitude(q).T @ np.array(f_ve)).tolist()
+    for _ in range(500):
+        c.step_lists(DT, q, qd, held, f_ve)
+    assert c.fallback_weights[0] < 0.5
+    c.restart()
+    assert c.fallback_weights == pytest.approx((0.5, 0.5, 0.5), abs=1e-12)
+
+
 def test_off_is_the_paper_and_the_blend_the_identity() -> None:
     off = OpenLoopFallback(ControllerParams())
     assert off.joints == () and off.weights == [0.0, 0.0, 0.0]

@@ -92,6 +92,7 @@ def controller_params(draw: Any) -> tuple[ControllerParams, bool]:
             fallback_onset=onset,
             fallback_full=onset + draw(st.floats(0.05, 1.0)),
             fallback_floor_n=draw(st.floats(1.0, 10.0)),
+            fallback_start=draw(st.sampled_from([0.0, 0.9, 1.0])),
         )
     ramp = draw(on)
     if ramp:

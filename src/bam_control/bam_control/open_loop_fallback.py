@@ -20,9 +20,11 @@ accelerating) turns it into the resistance the device rendered, s_i + ι_i, so::
     w_i = clamp((R_i − R_on) / (R_full − R_on), 0, 1)
 
 R_i is the low-passed excess of the rendered over the asked resistance, relative to the VE's (the
-joint's friction sits in it too, which ``fallback_onset`` lies above). It starts at R_full
-(w = 1: the open loop's command) after construction and :meth:`OpenLoopFallback.reset`: a brake
-has to show that it renders before the loop may move its command. The commands are::
+joint's friction sits in it too, which ``fallback_onset`` lies above). After construction and
+:meth:`OpenLoopFallback.reset` it starts at R_0 = s·R_full (``fallback_start`` s in [0, 1]) and
+w at its clamp: s = 1 (the default) is w = 1, the open loop's command (a brake has to show that
+it renders before the loop may move its command); s = 0 is no evidence, w = 0 (the loop's
+command until a bad brake shows). The commands are::
 
     w'_i = 0 if joint i is free this step (Sec. 3.2), else w_i
     brake_i ← (1 − w'_i)·brake_i + w'_i·min(Kb_i·|τ_ve,i|, limit_i)    motor ← (1 − w'_r)·motor
@@ -89,7 +91,16 @@ class OpenLoopFallback:
     """The residual R_i and the fallback weight w_i per joint (module docstring); joints with
     ``fallback_tau_s`` 0 keep w = 0 (the paper)."""
 
-    __slots__ = ("_floor_n", "_full", "_onset", "_tau_s", "joints", "residuals", "weights")
+    __slots__ = (
+        "_floor_n",
+        "_full",
+        "_onset",
+        "_start",
+        "_tau_s",
+        "joints",
+        "residuals",
+        "weights",
+    )
 
     def __init__(self, params: ControllerParams) -> None:
         self.residuals = [0.0, 0.0, 0.0]
@@ -105,6 +116,7 @@ class OpenLoopFallback:
         self._floor_n = params.fallback_floor_n
         self._onset = params.fallback_onset
         self._full = params.fallback_full
+        self._start = params.fallback_start
         self.joints = tuple(j for j, t in enumerate(params.fallback_tau_s) if t > 0.0)
         """The joints that may fall back (T_f > 0); empty: the stage is off."""
         for j in range(3):
@@ -112,9 +124,14 @@ class OpenLoopFallback:
                 self.residuals[j] = self.weights[j] = 0.0
 
     def reset(self) -> None:
-        """A brake not yet seen to render: R = R_full and w = 1 on the joints that fall back."""
-        self.residuals = [self._full if j in self.joints else 0.0 for j in range(3)]
-        self.weights = [1.0 if j in self.joints else 0.0 for j in range(3)]
+        """A brake not yet seen to render: R = s·R_full (``fallback_start`` s) and its weight
+        clamp((R − R_on)/(R_full − R_on), 0, 1) on the joints that fall back (s = 1: R_full,
+        w = 1)."""
+        r = self._start * self._full
+        w = (r - self._onset) / (self._full - self._onset)
+        w = 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
+        self.residuals = [r if j in self.joints else 0.0 for j in range(3)]
+        self.weights = [w if j in self.joints else 0.0 for j in range(3)]
 
     def observe(
         self,

@@ -363,6 +363,13 @@ class ControllerParams:
         lo_open=True,
         constraints="fallback_full > fallback_onset",
     )
+    fallback_start: float = spec(
+        1.0,
+        "open-loop fallback: the residual a brake not yet seen to render starts at (start-up, "
+        "restart), as a fraction of fallback_full: 1 = fallback_full, the open loop's command; "
+        "0 = no evidence, the closed loop's command until the residual rises",
+        range=(0.0, 1.0),
+    )
     fallback_floor_n: float = spec(
         5.0,
         "open-loop fallback: force floor of the residual's normalization (no division by ~0)",
