@@ -39,11 +39,11 @@ JAZZY_TESTS := test/experiments/test_bag_analysis.py test/experiments/test_bad_b
 
 # $(call install_venv,VENV,REQUIREMENTS): that venv with those pins, the ROS 2 CLI wheels, and
 # the packages of src/ in editable mode, built with the venv's setuptools (requirements.txt): a
-# build environment per package costs minutes on a loaded CI machine. The venv's own pip (Python
-# 3.11's 23.2) installs the same packages; upgrading it first cost 10 s of every setup.
+# build environment per package costs minutes on a loaded CI machine.
 define install_venv
 	test -x $(1)/bin/python || $(PYTHON) -m venv $(1)
 	touch $(1)/COLCON_IGNORE  # a colcon build of the workspace around this clone skips it
+	$(1)/bin/python -m pip install --quiet --upgrade pip
 	$(1)/bin/python -m pip install --quiet -r $(2)
 	$(1)/bin/python -m pip install --quiet --no-deps $(ROS2_TOOLS)
 	$(1)/bin/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PKGS),-e src/$(p))
