@@ -105,7 +105,7 @@ def test_sim_firmware_refuses_non_loopback_host() -> None:
     from bam_sim.firmware.cli import main
 
     with pytest.raises(SystemExit, match="loopback only"):
-        main(["--host", "0.0.0.0", "--transport", "socketcand", "--port", "0"])
+        main(["--host", "0.0.0.0", "--transport", "socketcand"])  # refused before binding
 
 
 def test_disconnecting_clients_do_not_break_the_server(server: SocketcandServerBus) -> None:
