@@ -20,6 +20,7 @@ is a function of t alone (any call pattern gives the same force for the same arg
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,6 +41,7 @@ __all__ = [
     "target_joint",
     "target_phase",
     "tremor_index",
+    "tremor_lowpass",
 ]
 
 AXIS_INDEX = {"yaw": 0, "pitch": 1, "linear": 2}
@@ -286,17 +288,13 @@ class TrajectorySchedule:
         return tr.velocity(lt)
 
 
-def tremor_chunk(xi: list[list[float]], last: list[float], a: float, b: float) -> list[float]:
-    """The tremor's first-order low-pass w_k = a·w_(k-1) + b·ξ_k over a chunk of (x, y, z)
-    normals ``xi`` from the last grid point ``last`` (N): the grid points, flat (N)."""
-    y0, y1, y2 = last
-    out: list[float] = []
-    for x0, x1, x2 in xi:
-        y0 = b * x0 + a * y0
-        y1 = b * x1 + a * y1
-        y2 = b * x2 + a * y2
-        out += (y0, y1, y2)
-    return out
+@law
+def tremor_lowpass(w: Any, start: int, stop: int, a: float, b: float) -> None:
+    """The tremor's first-order low-pass w_k = a·w_(k-1) + b·ξ_k, in place on the flat (x, y,
+    z) grid ``w`` (a list or a float64 array): ``w[start:stop]`` holds the normals ξ on entry
+    and the grid points (N) on return, continuing from the point at ``w[start - 3 : start]``."""
+    for i in range(start, stop):
+        w[i] = b * w[i] + a * w[i - 3]
 
 
 class Operator:
@@ -335,8 +333,14 @@ class Operator:
     def _extend_tremor(self) -> None:
         """The next :data:`TREMOR_CHUNK` grid points of the tremor (the low-pass of the stream's
         next normals, continuing from the last point)."""
-        xi = self._rng.standard_normal((TREMOR_CHUNK, 3)).tolist()
-        self._tremor.extend(tremor_chunk(xi, self._tremor[-3:], self._a, self._b))
+        start = len(self._tremor)
+        self._tremor += self.tremor_normals().tolist()
+        tremor_lowpass(self._tremor, start, len(self._tremor), self._a, self._b)
+
+    def tremor_normals(self) -> NDArray[np.float64]:
+        """The normals ξ of the next :data:`TREMOR_CHUNK` grid points, flat (x, y, z), from the
+        tremor's generator (:meth:`_extend_tremor` filters them with :func:`tremor_lowpass`)."""
+        return self._rng.standard_normal((TREMOR_CHUNK, 3)).ravel()
 
     def tremor(self, t: float) -> NDArray[np.float64]:
         """Tremor force (N, ``bam_base``) at t (s): zero-order hold on the tremor grid."""

@@ -13,9 +13,12 @@ Random streams. Each is drawn in Python with the calls the classes make, in thei
 float64 array the kernel reads with an index in the state: the friction noise w
 (``rng.standard_normal(noise.BLOCK)``, n substeps' normals per period), the F/T noise
 (``rng.standard_normal((sensors.NOISE_BLOCK, 6))``, six per period) and the operator's tremor
-(its grid extended by :meth:`~bam_sim.operator.Operator._extend_tremor` up to the run's last
-time). Each consumption per period is fixed by dt, so :func:`sim_kernel_state` draws what the run
-needs (and a block ahead at most); :func:`sim_load_kernel_state` keeps the blocks a Python run
+(its grid extended up to the run's last time as :meth:`~bam_sim.operator.Operator.
+_extend_tremor` does, chunk by chunk: the chunks' normals drawn in Python, their low-pass
+:func:`~bam_sim.operator.tremor_lowpass` compiled, since the Python loop over a trial's ~40,000
+grid points took as long as the kernel's whole run). Each consumption per period is fixed by
+dt, so :func:`sim_kernel_state` draws what the run needs (and a block ahead at most);
+:func:`sim_load_kernel_state` keeps the blocks a Python run
 would have drawn by then and puts the generators back to the state after them.
 
 Batch conditions only: no pending trajectory switch, no ``hand_force_override``, one trajectory
@@ -33,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from bam_control.kernel import law
+from bam_control.kernel import compiled, law
 from bam_driver.brake_lut import lut_current
 from bam_sim.backend import SimBackend
 from bam_sim.brake import brake_lag_factor, brake_set_current
@@ -44,6 +47,7 @@ from bam_sim.operator import (
     hand_force,
     target_cartesian,
     tremor_index,
+    tremor_lowpass,
 )
 from bam_sim.plant import (
     balance_potential,
@@ -233,15 +237,14 @@ def _predraw(
 
 
 def _undo_predraw(backend: SimBackend) -> None:
-    """The generators and the tremor as before :func:`sim_kernel_state`'s last pre-draw, if one
-    is pending (the objects' blocks and indices were never changed)."""
+    """The generators as before :func:`sim_kernel_state`'s last pre-draw, if one is pending
+    (the objects' blocks, indices and tremor grid were never changed)."""
     d = _DRAWS.pop(backend, None)
     if d is None:
         return
     plant, op = backend.plant, backend.operator
     plant._noise._rng.bit_generator.state = d.noise.states[0]
     plant._ft._rng.bit_generator.state = d.ft.states[0]
-    del op._tremor[d.tremor_len0 :]
     op._rng.bit_generator.state = d.tremor_states[0]
 
 
@@ -276,12 +279,16 @@ def sim_kernel_state(backend: SimBackend, n_periods: int, dt_s: float) -> tuple[
     op = backend.operator
     len0 = len(op._tremor)
     t_states = [op._rng.bit_generator.state]
-    if backend.operator_enabled:
+    normals = []
+    if backend.operator_enabled:  # Operator._extend_tremor's chunks, filtered compiled
         t_end = plant._t + (n_periods + 1) * dt_s
         k_end = tremor_index(t_end, op._t0, op.params.tremor_sample_s)
-        while k_end >= len(op._tremor):
-            op._extend_tremor()
+        while k_end >= len0 + 3 * TREMOR_CHUNK * len(normals):
+            normals.append(op.tremor_normals())
             t_states.append(op._rng.bit_generator.state)
+    trem = np.concatenate([np.array(op._tremor, dtype=np.float64), *normals])
+    if normals:
+        compiled(tremor_lowpass)(trem, len0, len(trem), op._a, op._b)
     _DRAWS[backend] = _Draws(
         s_noise, noise._buf, noise._idx, s_ft, ft._noise, ft._i, len0, t_states
     )
@@ -300,7 +307,7 @@ def sim_kernel_state(backend: SimBackend, n_periods: int, dt_s: float) -> tuple[
         0,
         ftn,
         0,
-        np.array(op._tremor, dtype=np.float64),
+        trem,
         -1,
         -1.0,
     )
@@ -424,7 +431,7 @@ def sim_load_kernel_state(backend: SimBackend, S: tuple[Any, ...]) -> None:
     operator, last command and hand force), as the same periods run through the classes leave
     them. ``S`` must come from :func:`sim_kernel_state` of this backend (and its periods)."""
     draws = _DRAWS.pop(backend)
-    sub, t, br, plays, hand, cmd, _, xi_idx, _, ft_idx, _, kmax, last_dt = S
+    sub, t, br, plays, hand, cmd, _, xi_idx, _, ft_idx, trem, kmax, last_dt = S
     plant = backend.plant
     brakes = plant._brakes
     plant.load_substep_state(tuple(float(x) for x in sub))
@@ -460,5 +467,5 @@ def sim_load_kernel_state(backend: SimBackend, S: tuple[Any, ...]) -> None:
     len0, chunk = draws.tremor_len0, 3 * TREMOR_CHUNK
     k = int(kmax)
     used = 0 if k < len0 else -(-(k + 1 - len0) // chunk)
-    del op._tremor[len0 + used * chunk :]
+    op._tremor.extend(trem[len0 : len0 + used * chunk].tolist())
     op._rng.bit_generator.state = draws.tremor_states[used]
