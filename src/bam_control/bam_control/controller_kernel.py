@@ -209,7 +209,7 @@ def controller_load_kernel_state(controller: InteractionController, state: tuple
     c._fallback.weights = [float(x) for x in weights]
 
 
-@law
+@law(inline=True)
 def controller_period(
     P: Any,
     S: Any,

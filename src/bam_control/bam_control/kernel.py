@@ -23,7 +23,7 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 __all__ = ["ENGINE_ENV", "compiled", "engine", "law", "registered_laws"]
 
@@ -34,14 +34,36 @@ ENGINE_ENV = "BAM_ENGINE"
 numba is importable."""
 
 _LAWS: dict[str, Callable[..., Any]] = {}
+_INLINE: set[str] = set()
 _jitable: set[str] = set()
 _kernels: dict[str, Callable[..., Any]] = {}
 
 
-def law(fn: F) -> F:
-    """Register ``fn`` as a law the compiled engine may call; returns ``fn`` itself."""
-    _LAWS[f"{fn.__module__}.{fn.__qualname__}"] = fn
-    return fn
+@overload
+def law(fn: F, *, inline: bool = False) -> F: ...
+
+
+@overload
+def law(*, inline: bool = False) -> Callable[[F], F]: ...
+
+
+def law(fn: Any = None, *, inline: bool = False) -> Any:
+    """Register ``fn`` as a law the compiled engine may call; returns ``fn`` itself.
+
+    ``@law(inline=True)``: numba inlines the law's body into its compiled callers (its IR, not
+    a call): for the large per-period laws whose state and parameter tuples a call would copy
+    in and out every period (bench/closed_loop.py: sim_period, plant_substeps and
+    controller_period inlined make the kernel's period ~25 % faster; every law inlined, ~40 %,
+    but the kernel then takes ~10 min to compile, against ~1 min)."""
+
+    def register(f: F) -> F:
+        name = f"{f.__module__}.{f.__qualname__}"
+        _LAWS[name] = f
+        if inline:
+            _INLINE.add(name)
+        return f
+
+    return register if fn is None else register(fn)
 
 
 def registered_laws() -> dict[str, Callable[..., Any]]:
@@ -96,7 +118,7 @@ def compiled(loop: F) -> F:
 
     for name, fn in _LAWS.items():
         if name not in _jitable:
-            register_jitable(fn)
+            register_jitable(inline="always" if name in _INLINE else "never")(fn)
             _jitable.add(name)
     modules = {fn.__module__ for fn in _LAWS.values()} | {loop.__module__}
     config.CACHE_DIR = str(cache_root() / _sources_key(modules))  # type: ignore[attr-defined]

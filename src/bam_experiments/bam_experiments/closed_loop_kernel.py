@@ -84,7 +84,9 @@ STATUS_OK, STATUS_NON_FINITE, STATUS_REFUSED = 0, 1, 2
 sample (the Python loop latches a fault there); stopped at a command the gate refused."""
 
 COLUMNS: dict[str, tuple[int, int]] = {}
-"""(first column, width) of each Trace array in the kernel's float rows."""
+"""(first column, width) of each Trace array in the kernel's float record: the array of field
+(c, w) is the C-order (n, w) block ``record[n·c : n·(c + w)]``, handed to the Trace as it is
+(a view, no copy)."""
 _c = 0
 for _name, _width in (
     ("t", 1),
@@ -102,6 +104,8 @@ for _name, _width in (
     COLUMNS[_name] = (_c, _width)
     _c += _width
 N_COLUMNS = _c
+_ACTUATOR = COLUMNS["actuator"][0]
+_APPLIED = COLUMNS["applied"][0]
 N_ENERGY = 10
 """Energy columns (Trace.ENERGY_COLUMNS); the kernel's energy rows hold t first."""
 
@@ -124,12 +128,13 @@ def closed_loop_periods(
     cp: Any,
     cs: Any,
     carry: Any,
-    rows: NDArray[np.float64],
+    record: NDArray[np.float64],
     flags: NDArray[np.bool_],
     energy: NDArray[np.float64],
 ) -> Any:
-    """Periods k_start ≤ k < k_stop of the closed loop (module docstring), rows into ``rows``
-    (:data:`COLUMNS`), ``flags`` (free ×3, motor_mode) and ``energy`` (t, 10 values).
+    """Periods k_start ≤ k < k_stop of the closed loop (module docstring), recorded into the
+    flat ``record`` (:data:`COLUMNS`), ``flags`` (the (n, 3) free flags, then the n motor_mode
+    flags, flat) and ``energy`` (flat: the m energy rows' t, then their (m, 10) values).
 
     ``dp``/``ds``: driver_kernel_params/state; ``weights``/``buf``: the velocity estimator's
     arrays (stepped in place); ``sp``/``ss``: sim_kernel_params/state; ``vp``: ve_kernel_params;
@@ -146,6 +151,7 @@ def closed_loop_periods(
     cmd, stamp, e_row, last = carry
     c0, c1, c2, c3 = cmd
     has_ve = vp[0] != VE_NONE
+    n_energy = len(energy) // (N_ENERGY + 1)
     k = k_start
     while k < k_stop:
         now = k * dt_ns
@@ -231,26 +237,36 @@ def closed_loop_periods(
         stamp = now
         # ---- the row
         q0, q1, q2, qd0, qd1, qd2, h0, h1, h2 = sim_record(sp, ss)
-        row = rows[k]
-        row[0] = t
-        row[1], row[2], row[3] = q0, q1, q2
-        row[4], row[5], row[6] = qd0, qd1, qd2
-        row[7], row[8], row[9] = e0, e1, e2
-        row[10], row[11], row[12] = v0, v1, v2
-        row[13], row[14], row[15] = fx, fy, fz
-        row[16], row[17], row[18] = f0, f1, f2
-        row[19], row[20], row[21] = h0, h1, h2
-        row[22], row[23], row[24] = w0, w1, w2
-        row[25], row[26], row[27], row[28] = c0, c1, c2, c3
-        row[29], row[30], row[31], row[32] = a0, a1, a2, a3
-        fl = flags[k]
-        fl[0], fl[1], fl[2], fl[3] = fr0, fr1, fr2, mm
+        record[k] = t
+        j = n + 3 * k  # q, then the 3-wide fields after it, each an (n, 3) block
+        record[j], record[j + 1], record[j + 2] = q0, q1, q2
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = qd0, qd1, qd2
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = e0, e1, e2
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = v0, v1, v2
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = fx, fy, fz
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = f0, f1, f2
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = h0, h1, h2
+        j += 3 * n
+        record[j], record[j + 1], record[j + 2] = w0, w1, w2
+        j = _ACTUATOR * n + 4 * k
+        record[j], record[j + 1], record[j + 2], record[j + 3] = c0, c1, c2, c3
+        j = _APPLIED * n + 4 * k
+        record[j], record[j + 1], record[j + 2], record[j + 3] = a0, a1, a2, a3
+        j = 3 * k
+        flags[j], flags[j + 1], flags[j + 2], flags[3 * n + k] = fr0, fr1, fr2, mm
         if k % energy_every == 0 or k == n - 1:
             en = sim_energy(sp, ss)
-            er = energy[e_row]
-            er[0] = t
-            er[1], er[2], er[3], er[4], er[5] = en[0], en[1], en[2], en[3], en[4]
-            er[6], er[7], er[8], er[9], er[10] = en[5], en[6], en[7], en[8], en[9]
+            energy[e_row] = t
+            j = n_energy + N_ENERGY * e_row
+            energy[j], energy[j + 1], energy[j + 2], energy[j + 3] = en[0], en[1], en[2], en[3]
+            energy[j + 4], energy[j + 5], energy[j + 6] = en[4], en[5], en[6]
+            energy[j + 7], energy[j + 8], energy[j + 9] = en[7], en[8], en[9]
             e_row += 1
         k += 1
     counts = (cycles, stale, trips, rejected, ft_sat, guard_clamped)
@@ -321,13 +337,13 @@ def run_kernel_plan(
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]] | None:
     """Run all periods of ``plan`` through the compiled :func:`closed_loop_periods` (about 10
     calls when ``progress`` is given, the state carried between them) and write the stepped
-    state back into the objects: (rows, flags, energy rows), or None when the kernel stopped
+    state back into the objects: (record, flags, energy), or None when the kernel stopped
     (a non-finite sample, a refused command: the caller runs the Python loop instead)."""
     p = plan
     n = p.n
-    rows = np.zeros((n, N_COLUMNS))
-    flags = np.zeros((n, 4), dtype=np.bool_)
-    energy = np.zeros((energy_rows(n, p.energy_every), N_ENERGY + 1))
+    record = np.zeros(n * N_COLUMNS)
+    flags = np.zeros(4 * n, dtype=np.bool_)
+    energy = np.zeros(energy_rows(n, p.energy_every) * (N_ENERGY + 1))
     vel = p.core.velocity_estimator
     z3 = (0.0, 0.0, 0.0)
     carry: Any = ((0.0, 0.0, 0.0, 0.0), 0, 0, (z3, z3, z3, (0.0, 0.0, 0.0, 0.0), False))
@@ -339,7 +355,7 @@ def run_kernel_plan(
         stop = min(n, k + chunk)
         status, k, ds, ss, cs, carry = kernel(
             k, stop, n, p.dt, p.dt_ns, p.energy_every, p.dp, ds, vel.weights, vel.buf,
-            p.sp, ss, p.vp, p.has_controller, p.cp, cs, carry, rows, flags, energy,
+            p.sp, ss, p.vp, p.has_controller, p.cp, cs, carry, record, flags, energy,
         )  # fmt: skip
         if status != STATUS_OK:
             return None
@@ -350,7 +366,7 @@ def run_kernel_plan(
     driver_load_kernel_state(p.core, ds, ([*pos], [*force], [*torque], [*cur], bool(sat)))
     if p.controller is not None:
         controller_load_kernel_state(p.controller, cs)
-    return rows, flags, energy
+    return record, flags, energy
 
 
 def run_closed_loop_kernel(
@@ -375,15 +391,16 @@ def run_closed_loop_kernel(
     out = run_kernel_plan(plan, progress)
     if out is None:
         return None
-    rows, flags, energy = out
-    cols = {name: rows[:, c : c + w] for name, (c, w) in COLUMNS.items() if name != "t"}
+    record, flags, energy = out
+    n, m = plan.n, len(energy) // (N_ENERGY + 1)
+    cols = {name: record[n * c : n * (c + w)].reshape(n, w) for name, (c, w) in COLUMNS.items()}
     return trace_from_rows(
-        rows[:, 0],
+        cols.pop("t").reshape(n),
         cols,
-        flags[:, :3],
-        flags[:, 3],
-        energy[:, 0],
-        energy[:, 1:],
+        flags[: 3 * n].reshape(n, 3),
+        flags[3 * n :],
+        energy[:m],
+        energy[m:].reshape(m, N_ENERGY),
         ve is not None,
         core,
     )

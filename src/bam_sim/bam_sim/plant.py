@@ -221,7 +221,7 @@ def balance_potential(P: Any, S: Any) -> float:
     return (P[23] + P[24] * r) * math.sin(ph) + 0.5 * P[25] * ph * ph
 
 
-@law
+@law(inline=True)
 def plant_substeps(
     P: Any,
     S: Any,

@@ -313,7 +313,7 @@ def sim_kernel_state(backend: SimBackend, n_periods: int, dt_s: float) -> tuple[
     )
 
 
-@law
+@law(inline=True)
 def sim_period(
     P: Any, S: Any, cmd0: float, cmd1: float, cmd2: float, cmd3: float, dt: float
 ) -> Any:
