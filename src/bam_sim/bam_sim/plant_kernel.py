@@ -310,6 +310,7 @@ def sim_kernel_state(backend: SimBackend, n_periods: int, dt_s: float) -> tuple[
         trem,
         -1,
         -1.0,
+        (0, 0.0, 0.0, 0.0, 0.0, 0.0),
     )
 
 
@@ -324,13 +325,20 @@ def sim_period(
     saturated, coil currents (A) and the motor current (A)); NaN encoders and ``S`` itself when
     the classes would refuse the period or a pre-drawn stream ran out (module docstring)."""
     pp, brk, tab, sens, opr, trj, misc = P
-    sub, t, br, plays, _, _, xi, xi_idx, ftn, ft_idx, trem, kmax, _ = S
+    sub, t, br, plays, _, _, xi, xi_idx, ftn, ft_idx, trem, kmax, last_dt, per_dt = S
     max_sub, torque_limit, te, kt, noise_std, noise_cutoff, _ = misc
+    radii, inv_n, imax, thr, w, s0, span0, span1, span2, k_span, tau = brk
     nan = math.nan
     bad = (S, nan, nan, nan, nan, nan, nan, nan, nan, nan, False, nan, nan, nan, nan)
     if not (0.0 < dt < math.inf) or cmd3 - cmd3 != 0.0:
         return bad
-    n, h = substep_count(dt, max_sub)
+    if dt == last_dt:  # the substeps and lag factors of this dt, as the classes cache them
+        n, h, noise_a, noise_b, motor_lag, brake_lag = per_dt
+    else:
+        n, h = substep_count(dt, max_sub)
+        noise_a, noise_b = ou_coefficients(noise_std, noise_cutoff, h)
+        motor_lag, brake_lag = motor_lag_factor(h, te), brake_lag_factor(h, tau)
+        per_dt = (n, h, noise_a, noise_b, motor_lag, brake_lag)
     if xi_idx + n > len(xi) or ft_idx + 6 > len(ftn):
         return bad
     # apply: the brake table's currents
@@ -367,7 +375,6 @@ def sim_period(
     else:
         fx = fy = fz = 0.0
     # the plant's step: the brakes' new currents, the motor's saturation, the substeps
-    radii, inv_n, imax, thr, w, s0, span0, span1, span2, k_span, tau = brk
     npl = len(radii)
     cur0, tg0 = brake_set_current(
         i0, br[0], br[3], plays, 0, radii, inv_n, imax, thr, w, s0, span0, k_span
@@ -379,9 +386,8 @@ def sim_period(
         i2, br[2], br[5], plays, 2 * npl, radii, inv_n, imax, thr, w, s0, span2, k_span
     )
     tau_cmd = motor_command(cmd3, torque_limit)
-    noise_a, noise_b = ou_coefficients(noise_std, noise_cutoff, h)
     sub = plant_substeps(
-        pp, sub, n, h, fx, fy, fz, tau_cmd, motor_lag_factor(h, te), brake_lag_factor(h, tau),
+        pp, sub, n, h, fx, fy, fz, tau_cmd, motor_lag, brake_lag,
         tg0, tg1, tg2, noise_a, noise_b, xi, xi_idx,
     )  # fmt: skip
     t += dt
@@ -395,7 +401,7 @@ def sim_period(
     )  # fmt: skip
     S = (
         sub, t, (cur0, cur1, cur2, tg0, tg1, tg2), plays, (fx, fy, fz), (i0, i1, i2, cmd3),
-        xi, xi_idx + n, ftn, ft_idx + 6, trem, kmax, dt,
+        xi, xi_idx + n, ftn, ft_idx + 6, trem, kmax, dt, per_dt,
     )  # fmt: skip
     return (
         S, e0, e1, e2, a0, a1, a2, m0, m1, m2, saturated, cur0, cur1, cur2, sub[10] / kt,
@@ -431,7 +437,7 @@ def sim_load_kernel_state(backend: SimBackend, S: tuple[Any, ...]) -> None:
     operator, last command and hand force), as the same periods run through the classes leave
     them. ``S`` must come from :func:`sim_kernel_state` of this backend (and its periods)."""
     draws = _DRAWS.pop(backend)
-    sub, t, br, plays, hand, cmd, _, xi_idx, _, ft_idx, trem, kmax, last_dt = S
+    sub, t, br, plays, hand, cmd, _, xi_idx, _, ft_idx, trem, kmax, last_dt, _ = S
     plant = backend.plant
     brakes = plant._brakes
     plant.load_substep_state(tuple(float(x) for x in sub))
