@@ -50,11 +50,12 @@ def law(*, inline: bool = False) -> Callable[[F], F]: ...
 def law(fn: Any = None, *, inline: bool = False) -> Any:
     """Register ``fn`` as a law the compiled engine may call; returns ``fn`` itself.
 
-    ``@law(inline=True)``: numba inlines the law's body into its compiled callers (its IR, not
-    a call): for the large per-period laws whose state and parameter tuples a call would copy
-    in and out every period (bench/closed_loop.py: sim_period, plant_substeps and
-    controller_period inlined make the kernel's period ~25 % faster; every law inlined, ~40 %,
-    but the kernel then takes ~10 min to compile, against ~1 min)."""
+    ``@law(inline=True)``: numba inlines the law's body into its compiled callers instead of
+    calling it, for the per-period laws that take or return large state and parameter tuples
+    (a call copies them in and out every period): the plant's period, substeps, record and
+    energy, the controller's period, the guard, the velocity estimator and the VE. Kernel time
+    per 1 ms period on the 2-core VM (loaded): ~1.5 µs with no law inlined, ~1.1 µs with these;
+    every law inlined gave ~0.9 µs but took ~9 min to compile (these: ~45 s)."""
 
     def register(f: F) -> F:
         name = f"{f.__module__}.{f.__qualname__}"

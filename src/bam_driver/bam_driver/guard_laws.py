@@ -139,7 +139,7 @@ def guard_envelope(
     return (lo if lo < 0.0 else 0.0, hi if hi > 0.0 else 0.0)
 
 
-@law
+@law(inline=True)
 def guard_filter(
     p: GuardLaw,
     s: GuardTuple,

@@ -105,7 +105,7 @@ def ls_slope3(
     return 0.0 + t0, 0.0 + t1, 0.0 + t2
 
 
-@law
+@law(inline=True)
 def ls_velocity_update(
     weights: Floats,
     buf: Floats,

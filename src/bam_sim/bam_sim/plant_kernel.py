@@ -408,7 +408,7 @@ def sim_period(
     )  # fmt: skip
 
 
-@law
+@law(inline=True)
 def sim_record(
     P: Any, S: Any
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
@@ -418,7 +418,7 @@ def sim_record(
     return sub[0], sub[1], sub[2], sub[3], sub[4], sub[5], hand[0], hand[1], hand[2]
 
 
-@law
+@law(inline=True)
 def sim_energy(
     P: Any, S: Any
 ) -> tuple[float, float, float, float, float, float, float, float, float, float]:

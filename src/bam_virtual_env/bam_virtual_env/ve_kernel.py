@@ -56,7 +56,7 @@ def ve_kernel_params(ve: Any) -> VeLaw:
     )
 
 
-@law
+@law(inline=True)
 def ve_force(
     ve: VeLaw, t: float, q0: float, q1: float, q2: float, qd0: float, qd1: float, qd2: float
 ) -> tuple[float, float, float]:
