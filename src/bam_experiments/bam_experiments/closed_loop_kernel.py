@@ -333,12 +333,17 @@ def energy_rows(n: int, energy_every: int) -> int:
 
 
 def run_kernel_plan(
-    plan: KernelPlan, progress: Callable[[float], None] | None = None
+    plan: KernelPlan,
+    progress: Callable[[float], None] | None = None,
+    load_backend: bool = True,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]] | None:
     """Run all periods of ``plan`` through the compiled :func:`closed_loop_periods` (about 10
     calls when ``progress`` is given, the state carried between them) and write the stepped
     state back into the objects: (record, flags, energy), or None when the kernel stopped
-    (a non-finite sample, a refused command: the caller runs the Python loop instead)."""
+    (a non-finite sample, a refused command: the caller runs the Python loop instead).
+    ``load_backend`` False leaves the backend as the pre-draw left it (its generators advanced,
+    its plant at the start): for a caller that drops it, which saves the plant's write-back
+    (~5 ms of a 37.8 s trial, mostly the tremor grid made a list again)."""
     p = plan
     n = p.n
     record = np.zeros(n * N_COLUMNS)
@@ -361,7 +366,8 @@ def run_kernel_plan(
             return None
         if progress is not None:
             progress(k / n)
-    sim_load_kernel_state(p.backend, ss)
+    if load_backend:
+        sim_load_kernel_state(p.backend, ss)
     pos, force, torque, cur, sat = carry[3]
     driver_load_kernel_state(p.core, ds, ([*pos], [*force], [*torque], [*cur], bool(sat)))
     if p.controller is not None:
@@ -388,7 +394,7 @@ def run_closed_loop_kernel(
     plan = kernel_plan(backend, core, ve, controller, n, energy_every)
     if plan is None:
         return None
-    out = run_kernel_plan(plan, progress)
+    out = run_kernel_plan(plan, progress, load_backend=False)  # the backend is dropped here
     if out is None:
         return None
     record, flags, energy = out
