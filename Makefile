@@ -48,7 +48,7 @@ endef
 setup: $(STAMP)
 
 # The batch engine's kernel compiled into ~/.cache/bam/numba (or loaded from there): the first
-# batch run after a law changed would wait ~20 s for it (bam_experiments.closed_loop_kernel).
+# batch run after a law changed would wait ~1 min for it (bam_experiments.closed_loop_kernel).
 kernel: $(STAMP)
 	$(PY) -c "from bam_experiments.closed_loop_kernel import compile_kernel; \
 	from bam_control.kernel import engine; \
