@@ -279,7 +279,7 @@ def sim_kernel_state(backend: SimBackend, n_periods: int, dt_s: float) -> tuple[
     op = backend.operator
     len0 = len(op._tremor)
     t_states = [op._rng.bit_generator.state]
-    normals = []
+    normals: list[np.ndarray] = []
     if backend.operator_enabled:  # Operator._extend_tremor's chunks, filtered compiled
         t_end = plant._t + (n_periods + 1) * dt_s
         k_end = tremor_index(t_end, op._t0, op.params.tremor_sample_s)
