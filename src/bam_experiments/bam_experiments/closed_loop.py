@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bam_control.kernel import engine
-from bam_control.kinematics import attitude_times, grip_position, jacobian_times
+from bam_control.kinematics import attitude_times, grip_position, jacobian_times, trig
 from bam_control.sample_assembler import SampleAssembler
 from bam_driver.driver_core import DriverCore
 from bam_driver.driver_params import DriverParams
@@ -339,6 +339,7 @@ def trace_from_rows(
     measured state computed over all rows at once, and the driver core's counters and guard."""
     q_meas, qd_meas, f_u = cols["q_meas"], cols["qd_meas"], cols["f_u"]
     th, ph, r = q_meas.T
+    cs = trig(th, ph)  # once for the three products below
     return Trace(
         t=np.ascontiguousarray(t),
         q=np.ascontiguousarray(cols["q"]),
@@ -346,10 +347,12 @@ def trace_from_rows(
         q_meas=np.ascontiguousarray(q_meas),
         qd_meas=np.ascontiguousarray(qd_meas),
         f_u=np.ascontiguousarray(f_u),
-        f_u_base=np.column_stack(attitude_times(th, ph, *f_u.T)),
+        f_u_base=np.column_stack(attitude_times(th, ph, f_u[:, 0], f_u[:, 1], f_u[:, 2], cs=cs)),
         f_ve=np.ascontiguousarray(cols["f_ve"]),
-        p=np.column_stack(grip_position(th, ph, r)),
-        pd=np.column_stack(jacobian_times(th, ph, r, *qd_meas.T)),
+        p=np.column_stack(grip_position(th, ph, r, cs=cs)),
+        pd=np.column_stack(
+            jacobian_times(th, ph, r, qd_meas[:, 0], qd_meas[:, 1], qd_meas[:, 2], cs=cs)
+        ),
         f_hand=np.ascontiguousarray(cols["f_hand"]),
         u=np.ascontiguousarray(cols["u"]),
         actuator=np.ascontiguousarray(cols["actuator"]),
