@@ -23,7 +23,7 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 __all__ = ["ENGINE_ENV", "compiled", "engine", "law", "registered_laws"]
 
@@ -34,14 +34,37 @@ ENGINE_ENV = "BAM_ENGINE"
 numba is importable."""
 
 _LAWS: dict[str, Callable[..., Any]] = {}
+_INLINE: set[str] = set()
 _jitable: set[str] = set()
 _kernels: dict[str, Callable[..., Any]] = {}
 
 
-def law(fn: F) -> F:
-    """Register ``fn`` as a law the compiled engine may call; returns ``fn`` itself."""
-    _LAWS[f"{fn.__module__}.{fn.__qualname__}"] = fn
-    return fn
+@overload
+def law(fn: F, *, inline: bool = False) -> F: ...
+
+
+@overload
+def law(*, inline: bool = False) -> Callable[[F], F]: ...
+
+
+def law(fn: Any = None, *, inline: bool = False) -> Any:
+    """Register ``fn`` as a law the compiled engine may call; returns ``fn`` itself.
+
+    ``@law(inline=True)``: numba inlines the law's body into its compiled callers instead of
+    calling it, for the per-period laws that take or return large state and parameter tuples
+    (a call copies them in and out every period): the plant's period, substeps, record and
+    energy, the controller's period, the guard, the velocity estimator and the VE. Kernel time
+    per 1 ms period on the 2-core VM (loaded): ~1.5 µs with no law inlined, ~1.1 µs with these;
+    every law inlined gave ~0.9 µs but took ~9 min to compile (these: ~45 s)."""
+
+    def register(f: F) -> F:
+        name = f"{f.__module__}.{f.__qualname__}"
+        _LAWS[name] = f
+        if inline:
+            _INLINE.add(name)
+        return f
+
+    return register if fn is None else register(fn)
 
 
 def registered_laws() -> dict[str, Callable[..., Any]]:
@@ -96,7 +119,7 @@ def compiled(loop: F) -> F:
 
     for name, fn in _LAWS.items():
         if name not in _jitable:
-            register_jitable(fn)
+            register_jitable(inline="always" if name in _INLINE else "never")(fn)
             _jitable.add(name)
     modules = {fn.__module__ for fn in _LAWS.values()} | {loop.__module__}
     config.CACHE_DIR = str(cache_root() / _sources_key(modules))  # type: ignore[attr-defined]
