@@ -39,18 +39,41 @@ def test_python_engine_returns_the_loop_itself(monkeypatch) -> None:
         kernel.engine()
 
 
-def test_cache_hits_in_a_second_process_and_misses_after_an_edit(tmp_path) -> None:
+PROBE = (
+    "import edited_laws\n"
+    "from bam_control.kernel import compiled\n"
+    "k = compiled(edited_laws.loop)\n"
+    "print(k(100, 0.5)[0], sum(k.stats.cache_hits.values()))\n"
+)
+"""A process that compiles (or loads) the probe's kernel: its result and its cache hits."""
+
+
+def _edited_laws(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     src = tmp_path / "src"
     src.mkdir()
     law_file = src / "edited_laws.py"
     law_file.write_text((HERE / "kernel_laws.py").read_text())
-    probe = (
-        "import edited_laws\n"
-        "from bam_control.kernel import compiled\n"
-        "k = compiled(edited_laws.loop)\n"
-        "print(k(100, 0.5)[0], sum(k.stats.cache_hits.values()))\n"
-    )
     env = {"XDG_CACHE_HOME": str(tmp_path / "cache"), "PYTHONPATH": str(src), "PATH": "/usr/bin"}
+    return law_file, env
+
+
+def test_processes_started_together_compile_the_kernel_once(tmp_path) -> None:
+    """The first call holds a lock beside the cache: of three processes started at once on an
+    empty cache, one compiles and the others wait and load its kernel from the cache."""
+    _, env = _edited_laws(tmp_path)
+    procs = [
+        subprocess.Popen([sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE, text=True)
+        for _ in range(3)
+    ]
+    outs = [p.communicate(timeout=300)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert len({float(o[0]) for o in outs}) == 1
+    assert sorted(int(o[1]) for o in outs) == [0, 1, 1]
+
+
+def test_cache_hits_in_a_second_process_and_misses_after_an_edit(tmp_path) -> None:
+    law_file, env = _edited_laws(tmp_path)
+    probe = PROBE
 
     def run() -> tuple[float, int]:
         out = subprocess.run(

@@ -11,8 +11,12 @@ those laws: every registered law becomes callable from compiled code (``register
 Python function stays what it is), and the kernel is cached on disk under a folder keyed by a
 hash of the sources of every module that holds a law and of the kernel's own module, so that an
 edited law can never run through a stale cache (numba's own cache looks at the top function's
-file only). With ``BAM_ENGINE=python``, or without numba, :func:`compiled` returns the loop
-itself: the same numbers, interpreted (a test checks that they are identical).
+file only). The first call of a kernel in a process (numba compiles it, about a minute, or
+loads it from the cache) holds an exclusive lock on a file beside that cache: processes started
+together (a sweep's workers on a cold cache, CI's ``make kernel`` beside the tests) compile it
+once, the others wait for it and load it. With ``BAM_ENGINE=python``, or without numba,
+:func:`compiled` returns the loop itself: the same numbers, interpreted (a test checks that
+they are identical).
 """
 
 from __future__ import annotations
@@ -122,7 +126,36 @@ def compiled(loop: F) -> F:
             register_jitable(inline="always" if name in _INLINE else "never")(fn)
             _jitable.add(name)
     modules = {fn.__module__ for fn in _LAWS.values()} | {loop.__module__}
-    config.CACHE_DIR = str(cache_root() / _sources_key(modules))  # type: ignore[attr-defined]
-    kernel: Any = numba.njit(cache=True)(loop)
+    folder = cache_root() / _sources_key(modules)
+    config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
+    kernel: Any = _FirstCallLocked(numba.njit(cache=True)(loop), folder / f"{key}.lock")
     _kernels[key] = kernel
     return kernel
+
+
+class _FirstCallLocked:
+    """A numba kernel whose first call in this process (compiling it, or loading it from the
+    cache) holds an exclusive ``flock`` on ``lock_path``; later calls go straight through."""
+
+    def __init__(self, kernel: Any, lock_path: Path) -> None:
+        self.kernel = kernel
+        self.lock_path = lock_path
+        self._ready = False
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        if self._ready:
+            return self.kernel(*args, **kwargs)
+        import fcntl
+
+        self.lock_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.lock_path, "a") as held:
+            fcntl.flock(held, fcntl.LOCK_EX)
+            try:
+                out = self.kernel(*args, **kwargs)
+            finally:
+                fcntl.flock(held, fcntl.LOCK_UN)
+        self._ready = True
+        return out
+
+    def __getattr__(self, name: str) -> Any:  # the dispatcher's own: stats, signatures, ...
+        return getattr(self.kernel, name)
