@@ -122,12 +122,15 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     launch, ros_context, tmp_path, recorder_sim_time
 ):
     """The composed graph in lockstep, as fast as it answers, with a recorder in its own process
-    that is frozen (SIGSTOP) for 4 s (less than the 5 s participant lease of
-    config/fastdds_profile.xml: a longer freeze makes DDS drop the recorder as dead). Without the
-    gate the driver runs on (measured: 8.8 s ahead after an 8 s freeze, beyond the streams' 5 s
-    repair history). With it the driver holds its steps at ``lockstep_recorder_window_s`` (0.2 s
-    here) ahead of the recorder's /bam/recorder/progress: the bag is complete, and the driver's loop
-    status counts the holds. At the stop the recorder lets the driver go.
+    that is frozen (SIGSTOP) until the driver's loop status shows it held, at most 4 s (less
+    than the 5 s participant lease of config/fastdds_profile.xml: a longer freeze makes DDS drop
+    the recorder as dead). Without the gate the driver runs on (measured: 8.8 s ahead after an
+    8 s freeze, beyond the streams' 5 s repair history). With it the driver holds its steps at
+    ``lockstep_recorder_window_s`` (0.1 s here) ahead of the recorder's /bam/recorder/progress:
+    the bag is complete, and the driver's loop status counts the holds. At the stop the recorder
+    lets the driver go. (A fixed 4 s freeze with a 0.2 s window, about 800 messages queued for
+    the recorder, once left it receiving nothing at all afterwards, CI: the same loss of a
+    stalled reader as README "Recording"'s known limit; 0.1 s queues about half of that.)
 
     ``recorder_sim`` runs the recorder on sim time, as ``bam demo`` and ``bam study`` do (issue
     #20's rare lockstep stall: one demo in eight stalled for 10 s). A held driver stops sim
@@ -147,9 +150,9 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
         name="recorder",
     )
     rec.wait_for_output("ready")
-    # a window of 0.2 s: the driver reaches it within the freeze even on a loaded machine (at 1 s
+    # a window of 0.1 s: the driver reaches it within the freeze even on a loaded machine (at 1 s
     # it once ran only 0.6 s of device time in the 4 s, and no hold was seen)
-    window = ["--ros-args", "-p", "lockstep_recorder_window_s:=0.2"]
+    window = ["--ros-args", "-p", "lockstep_recorder_window_s:=0.1"]
     graph = launch(["container", "--ve", "viscous", "--lockstep", "--seed", "2", *window])
 
     def recorded() -> int:
@@ -159,12 +162,13 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     wait_for(lambda: recorded() >= 4000, 120.0, 0.1, lambda: rec.tail())
     diag.wait("bam_driver: loop", lambda v: v.get("recorder_paced") == "true")
     rec.signal(signal.SIGSTOP)
-    # while frozen, the driver waits at most the window (1 s) ahead of what the recorder had:
+    # while frozen, the driver waits at most the window (0.1 s) ahead of what the recorder had:
     # every loop status of the freeze says so, and one of them counts the hold (each status is
     # read as it comes: one snapshot at the end was once a status from before the hold, CI)
     seen: list[dict[str, str]] = []
-    end = time.monotonic() + 4.0  # let time pass: the freeze lasts 4 s (docstring)
-    while time.monotonic() < end:
+    holds_before = int(diag.latest("bam_driver: loop")["recorder_holds"])
+    end = time.monotonic() + 4.0  # the freeze lasts until a hold is seen, at most 4 s (docstring)
+    while time.monotonic() < end and not any(int(v["recorder_holds"]) > holds_before for v in seen):
         frozen = diag.latest("bam_driver: loop")
         if frozen is not None and (not seen or frozen != seen[-1]):
             seen.append(frozen)
@@ -172,8 +176,8 @@ def test_a_lockstep_run_waits_for_a_stalled_recorder_and_loses_no_sample(
     rec.signal(signal.SIGCONT)
     for frozen in seen:
         assert frozen["recorder_paced"] == "true" and int(frozen["recorder_stalls"]) == 0, frozen
-        assert float(frozen["recorder_lag_s"]) <= 0.21, frozen
-    assert any(int(v["recorder_holds"]) > 0 for v in seen), seen
+        assert float(frozen["recorder_lag_s"]) <= 0.11, frozen
+    assert any(int(v["recorder_holds"]) > holds_before for v in seen), (holds_before, seen)
     after = recorded()
     wait_for(lambda: recorded() >= after + 4000, 120.0, 0.1, lambda: rec.tail())
     rec.signal(signal.SIGINT)
