@@ -55,6 +55,7 @@ bam_controller:
     fallback_onset: 0.5         # residual at which the blend towards the open loop starts
     fallback_full: 1.0          # residual at which the command is the open loop's
     fallback_start: 1.0         # residual a new brake starts at, fraction of fallback_full (1 = open loop's command; 0 = no evidence: the loop's)
+    fallback_entry_s: 0.0       # after each contact's onset (J^T f_ve from 0 to nonzero; start-up) the loop's own command for this long, residual not updated, s (0 = off)
     fallback_floor_n: 5.0       # force floor of the residual's normalization, N
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))

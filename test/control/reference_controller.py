@@ -62,6 +62,7 @@ class ReferenceState:
     play_extreme: np.ndarray = field(default_factory=lambda: np.zeros(3))
     ramp: float = 1.0
     fallback_r: np.ndarray = field(default_factory=lambda: np.zeros(3))  # open-loop fallback R
+    entry_left: np.ndarray = field(default_factory=lambda: np.zeros(3))  # its entry windows (s)
 
 
 class ReferenceController:
@@ -73,6 +74,7 @@ class ReferenceController:
         on = np.array(params.fallback_tau_s) > 0.0
         r0 = params.fallback_start * params.fallback_full  # 1: w = 1 until it renders
         self.s.fallback_r = np.where(on, r0, 0.0)
+        self.s.entry_left = np.where(on, params.fallback_entry_s, 0.0)
 
     def reset(self) -> None:
         """Integrators, free flags, differentiator and release filter (not ĝ, plays, ramp)."""
@@ -165,7 +167,10 @@ class ReferenceController:
             effort = np.array([abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp)])
             self._observe(dt, tau_ve, e, effort, speed, lever)
         brakes = np.array([self._play(j, brakes[j], limits[j]) for j in range(3)])
-        if f_ve is not None and any(t > 0.0 for t in p.fallback_tau_s):
+        falls_back = np.array(p.fallback_tau_s) > 0.0
+        if f_ve is None:  # no VE: the next contact is an entry
+            self.s.entry_left = np.where(falls_back, p.fallback_entry_s, 0.0)
+        if f_ve is not None and falls_back.any():
             effort = np.array([abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp)])
             brakes, motor = self._fall_back(dt, tau_ve, e, effort, lever, brakes, motor, kb, limits)
         act = self._ramped(dt, np.append(brakes, motor))
@@ -319,7 +324,14 @@ class ReferenceController:
         """The open-loop fallback: this step's weights blend the commands, then the residual
         learns from this step."""
         p, s = self.p, self.s
-        w = np.where(s.free, 0.0, self._fallback_weights())  # a free joint keeps its brake
+        on = np.array(p.fallback_tau_s) > 0.0
+        contact = np.asarray(tau_ve) != 0.0
+        window = on & contact & (s.entry_left > 0.0)  # in a contact's entry window
+        s.entry_left = np.where(
+            on, np.where(contact, np.maximum(s.entry_left - dt, 0.0), p.fallback_entry_s), 0.0
+        )
+        held = s.free | window  # free or entering: the loop's own command, R not updated
+        w = np.where(held, 0.0, self._fallback_weights())
         open_loop = np.minimum(kb * np.abs(tau_ve), limits)
         blended = np.clip(
             (1.0 - w) * brakes + w * open_loop,
@@ -331,7 +343,7 @@ class ReferenceController:
         for j in range(3):
             tau = p.fallback_tau_s[j]
             asked = effort[j] + w[j] * (abs(tau_ve[j]) - effort[j])
-            if tau <= 0.0 or tau_ve[j] == 0.0 or asked <= 0.0 or s.free[j]:
+            if tau <= 0.0 or tau_ve[j] == 0.0 or asked <= 0.0 or held[j]:
                 continue
             felt = abs(tau_ve[j]) - e[j] * np.sign(tau_ve[j])
             excess = felt + self.inertia_effort[j] - asked

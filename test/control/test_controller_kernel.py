@@ -161,6 +161,7 @@ CONFIGS: dict[str, ControllerParams] = {
         brake_gain_tau_s=(0.3, 0.3, 0.25),
         brake_hysteresis_nm=(0.025, 0.025, 0.01),
         fallback_tau_s=(0.2, 0.0, 0.2),
+        fallback_entry_s=0.02,
     ),
 }
 
@@ -283,6 +284,7 @@ def params_variants(draw: Any) -> ControllerParams:
         brake_hysteresis_nm=draw(st.sampled_from([(0.0, 0.0, 0.0), (0.025, 0.0, 0.02)])),
         fallback_tau_s=draw(st.sampled_from([(0.0, 0.0, 0.0), (0.0, 0.2, 0.2), (0.2,) * 3])),
         fallback_start=draw(st.sampled_from([0.0, 0.7, 1.0])),
+        fallback_entry_s=draw(st.sampled_from([0.0, 0.0035, 0.05])),
         fs_hat_n=draw(st.sampled_from([0.0, 12.25])),
         enable_ramp_s=draw(st.sampled_from([0.0, 0.5])),
     )

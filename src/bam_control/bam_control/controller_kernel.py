@@ -23,7 +23,7 @@ S (nested tuples, floats and bools only)::
      filter_started, filter_x, filter_xd,
      release_direction, release_filtered, release_dwell, release_engaged,
      brake_gains, play_direction, play_extreme, ramp_progress,
-     fallback_residuals, fallback_weights)
+     fallback_residuals, fallback_weights, fallback_entry_left)
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ from bam_control.kernel import law
 from bam_control.kinematics import joint_inertias_cos, jt_a_times_cos, jt_times_trig
 from bam_control.open_loop_fallback import (
     fallback_blend,
+    fallback_entry,
     fallback_update,
     open_loop_brake_torques,
 )
@@ -142,7 +143,12 @@ def controller_kernel_params(controller: Any) -> tuple[Any, ...]:
         tuple(float(x) for x in (*release._params, release._dwell_s)),
         bool(fallback.joints),
         _f3(fallback._tau_s),
-        (float(fallback._floor_n), float(fallback._onset), float(fallback._full)),
+        (
+            float(fallback._floor_n),
+            float(fallback._onset),
+            float(fallback._full),
+            float(fallback._entry_s),
+        ),
     )
 
 
@@ -173,6 +179,7 @@ def controller_kernel_state(controller: InteractionController) -> tuple[Any, ...
         float(c._ramp.progress),
         _f3(c._fallback.residuals),
         _f3(c._fallback.weights),
+        _f3(c._fallback.entry_left_s),
     )
 
 
@@ -182,7 +189,7 @@ def controller_load_kernel_state(controller: InteractionController, state: tuple
     (
         integral, saturation, free, last_error, last_phi_r, inertia_effort, started, filt_x,
         filt_xd, rel_dir, rel_lp, rel_dwell, rel_engaged, gains, play_dir, play_ext, ramp,
-        residuals, weights,
+        residuals, weights, entry_left,
     ) = state  # fmt: skip
     c = controller
     c._integral = [float(x) for x in integral]
@@ -207,6 +214,7 @@ def controller_load_kernel_state(controller: InteractionController, state: tuple
     c._ramp.progress = float(ramp)
     c._fallback.residuals = [float(x) for x in residuals]
     c._fallback.weights = [float(x) for x in weights]
+    c._fallback.entry_left_s = [float(x) for x in entry_left]
 
 
 @law(inline=True)
@@ -241,6 +249,7 @@ def controller_period(
     (
         integ, sat, free, last_error, last_phi_r, inertia_eff, started, filt_x, filt_xd,
         rel_dir, rel_lp, rel_dwell, rel_engaged, g_est, play_dir, play_ext, ramp, fb_res, fb_w,
+        fb_entry,
     ) = S  # fmt: skip
     if not has_ve:
         fve0 = 0.0
@@ -260,7 +269,7 @@ def controller_period(
         ramp, a0, a1, a2, a3 = ramp_step(ramp_s, ramp, dt, b0, b1, b2, 0.0)
         S = (
             _Z3, _Z3, _F3, last_error, last_phi_r, inertia_eff, False, filt_x, filt_xd,
-            _Z3, _Z3, _Z3, _T3, g_est, play_dir, play_ext, ramp, fb_res, fb_w,
+            _Z3, _Z3, _Z3, _T3, g_est, play_dir, play_ext, ramp, fb_res, fb_w, fb_entry,
         )  # fmt: skip
         return S, a0, a1, a2, a3, ff0, ff1, ff2, False, False, False, False
 
@@ -391,33 +400,50 @@ def controller_period(
             pd2, pe2, b2 = inverse_play(play_width[2], play_limit[2], pd2, pe2, b2)
         play_dir, play_ext = (pd0, pd1, pd2), (pe0, pe1, pe2)
     if fallback_on and has_ve:  # this step's weights, then this step's residual
+        floor_f, onset, full, entry_s = fallback_k
+        ew0, ew1, ew2 = fb_entry
+        gf0, gf1, gf2 = free
+        if fallback_tau[0] > 0.0:
+            ew0, gf0 = fallback_entry(dt, entry_s, ff0, gf0, ew0)
+        if fallback_tau[1] > 0.0:
+            ew1, gf1 = fallback_entry(dt, entry_s, ff1, gf1, ew1)
+        if fallback_tau[2] > 0.0:
+            ew2, gf2 = fallback_entry(dt, entry_s, ff2, gf2, ew2)
+        fb_entry = (ew0, ew1, ew2)
         o0, o1, o2 = open_loop_brake_torques(kb[0], kb[1], kb[2], l0, l1, l2, ff0, ff1, ff2)
         b0, b1, b2, motor = fallback_blend(
-            fb_w[0], fb_w[1], fb_w[2], free[0], free[1], free[2], b0, b1, b2, motor, o0, o1, o2
+            fb_w[0], fb_w[1], fb_w[2], gf0, gf1, gf2, b0, b1, b2, motor, o0, o1, o2
         )
-        floor_f, onset, full = fallback_k
         span = full - onset
         r0, r1, r2 = fb_res
         w0, w1, w2 = fb_w
         if fallback_tau[0] > 0.0:
             r0, w0 = fallback_update(
                 dt, fallback_tau[0], floor_f, onset, span,
-                ff0, e0, eff0, inertia_eff[0], lev0, free[0], r0, w0,
+                ff0, e0, eff0, inertia_eff[0], lev0, gf0, r0, w0,
             )  # fmt: skip
         if fallback_tau[1] > 0.0:
             r1, w1 = fallback_update(
                 dt, fallback_tau[1], floor_f, onset, span,
-                ff1, e1, eff1, inertia_eff[1], lev1, free[1], r1, w1,
+                ff1, e1, eff1, inertia_eff[1], lev1, gf1, r1, w1,
             )  # fmt: skip
         if fallback_tau[2] > 0.0:
             r2, w2 = fallback_update(
                 dt, fallback_tau[2], floor_f, onset, span,
-                ff2, e2, eff2, inertia_eff[2], lev2, free[2], r2, w2,
+                ff2, e2, eff2, inertia_eff[2], lev2, gf2, r2, w2,
             )  # fmt: skip
         fb_res, fb_w = (r0, r1, r2), (w0, w1, w2)
+    elif fallback_on:  # no VE: the next contact is an entry
+        entry_s = fallback_k[3]
+        fb_entry = (
+            entry_s if fallback_tau[0] > 0.0 else 0.0,
+            entry_s if fallback_tau[1] > 0.0 else 0.0,
+            entry_s if fallback_tau[2] > 0.0 else 0.0,
+        )
     ramp, a0, a1, a2, a3 = ramp_step(ramp_s, ramp, dt, b0, b1, b2, motor)
     S = (
         integ, sat, free, last_error, last_phi_r, inertia_eff, started, filt_x, filt_xd,
         rel_dir, rel_lp, rel_dwell, rel_engaged, g_est, play_dir, play_ext, ramp, fb_res, fb_w,
+        fb_entry,
     )  # fmt: skip
     return S, a0, a1, a2, a3, u0, u1, u2, free[0], free[1], free[2], motor_mode

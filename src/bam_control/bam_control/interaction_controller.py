@@ -421,9 +421,12 @@ class InteractionController:
         fallback = self._fallback
         if fallback.joints and f_ve is not None:  # this step's weights, then this step's residual
             open_loop = open_loop_brakes(self._p, ff)
-            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], open_loop, free)
+            gated = fallback.gate(dt, ff, free)
+            b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], open_loop, gated)
             effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
-            fallback.observe(dt, ff, err, effort, self._inertia_effort, lever, free)
+            fallback.observe(dt, ff, err, effort, self._inertia_effort, lever, gated)
+        elif fallback.joints:
+            fallback.arm()
         actuator = self._ramp.apply(dt, b0, b1, b2, motor)
         return _result(
             StepResult,

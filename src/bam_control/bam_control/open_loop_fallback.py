@@ -26,7 +26,7 @@ w at its clamp: s = 1 (the default) is w = 1, the open loop's command (a brake h
 it renders before the loop may move its command); s = 0 is no evidence, w = 0 (the loop's
 command until a bad brake shows). The commands are::
 
-    w'_i = 0 if joint i is free this step (Sec. 3.2), else w_i
+    w'_i = 0 if joint i is free this step (Sec. 3.2) or in its entry window, else w_i
     brake_i ← (1 − w'_i)·brake_i + w'_i·min(Kb_i·|τ_ve,i|, limit_i)    motor ← (1 − w'_r)·motor
 
 (after the inverse plays, before the enable ramp): w = 1 is mode "off"'s command exactly. The
@@ -35,6 +35,13 @@ loop's own released brake (and the linear axis its motor): the user is leaving t
 the open loop's Kb·|τ_ve| would hold on to the hand; its R and w stay as they were. Each brake
 stays between its two commands, both in [0, limit], and the motor is only scaled down, so the
 fallback can neither raise the motor's command nor make the device active.
+
+Entry window (``fallback_entry_s`` T_e > 0): for T_e after each contact's onset on a joint (its
+τ_ve,i from 0 to ≠ 0; armed at start-up, at :meth:`OpenLoopFallback.reset` and while τ_ve,i = 0
+or no VE is given) the joint is treated as free by the two laws above: the loop's own command,
+R and w unchanged. At w = 1 the entry of a wall is otherwise rendered by Kb·|τ_ve|, small while
+the penetration is, where the loop's τ_ve + Kp·e answers the push at once: the hand goes deeper
+and the light contact that follows takes longer to leave (docs/CONTROLLER.md).
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ from bam_control.params import ControllerParams
 __all__ = [
     "OpenLoopFallback",
     "fallback_blend",
+    "fallback_entry",
     "fallback_update",
     "open_loop_brake_torques",
     "open_loop_brakes",
@@ -92,11 +100,13 @@ class OpenLoopFallback:
     ``fallback_tau_s`` 0 keep w = 0 (the paper)."""
 
     __slots__ = (
+        "_entry_s",
         "_floor_n",
         "_full",
         "_onset",
         "_start",
         "_tau_s",
+        "entry_left_s",
         "joints",
         "residuals",
         "weights",
@@ -107,6 +117,8 @@ class OpenLoopFallback:
         """R_i: the low-passed relative excess of rendered over asked resistance (≥ 0)."""
         self.weights = [0.0, 0.0, 0.0]
         """w_i in [0, 1]: 0 = the closed loop's command, 1 = the open loop's."""
+        self.entry_left_s = [0.0, 0.0, 0.0]
+        """What is left of each joint's entry window (s); T_e while armed (module docstring)."""
         self.configure(params)
         self.reset()
 
@@ -117,11 +129,12 @@ class OpenLoopFallback:
         self._onset = params.fallback_onset
         self._full = params.fallback_full
         self._start = params.fallback_start
+        self._entry_s = params.fallback_entry_s
         self.joints = tuple(j for j, t in enumerate(params.fallback_tau_s) if t > 0.0)
         """The joints that may fall back (T_f > 0); empty: the stage is off."""
         for j in range(3):
             if j not in self.joints:
-                self.residuals[j] = self.weights[j] = 0.0
+                self.residuals[j] = self.weights[j] = self.entry_left_s[j] = 0.0
 
     def reset(self) -> None:
         """A brake not yet seen to render: R = s·R_full (``fallback_start`` s) and its weight
@@ -130,8 +143,23 @@ class OpenLoopFallback:
         r = self._start * self._full
         w = (r - self._onset) / (self._full - self._onset)
         w = 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
+        self.arm()
         self.residuals = [r if j in self.joints else 0.0 for j in range(3)]
         self.weights = [w if j in self.joints else 0.0 for j in range(3)]
+
+    def arm(self) -> None:
+        """Arm the entry windows: the next contact on each joint that falls back is an entry
+        (no VE this step, start-up)."""
+        self.entry_left_s = [self._entry_s if j in self.joints else 0.0 for j in range(3)]
+
+    def gate(self, dt: float, feed_forward: Vec3, free: list[bool]) -> list[bool]:
+        """This step's flags for :meth:`blend` and :meth:`observe`: ``free`` or in an entry
+        window, which this advances by ``dt`` (s) for the τ_ve ``feed_forward`` (N·m, N·m, N)."""
+        gated = list(free)
+        left = self.entry_left_s
+        for j in self.joints:
+            left[j], gated[j] = fallback_entry(dt, self._entry_s, feed_forward[j], free[j], left[j])
+        return gated
 
     def observe(
         self,
@@ -200,6 +228,22 @@ def fallback_update(
     r = residual + dt / (tau_s + dt) * (rho - residual)
     w = (r - onset) / span
     return r, 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
+
+
+@law
+def fallback_entry(
+    dt: float, entry_s: float, feed_forward: float, free: bool, left: float
+) -> tuple[float, bool]:
+    """One falling-back joint's entry window over ``dt`` (s): T_e (s), τ_ve (N·m or N), the free
+    flag and what is left of the window (s); returns (what is left after this step, the flag
+    for :func:`fallback_blend` and :func:`fallback_update`: free or in the window). τ_ve = 0
+    arms the window; a step with τ_ve ≠ 0 and time left is in it (module docstring)."""
+    if feed_forward == 0.0:
+        return entry_s, free
+    if left > 0.0:
+        left = left - dt
+        return (left if left > 0.0 else 0.0), True
+    return 0.0, free
 
 
 @law

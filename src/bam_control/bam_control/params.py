@@ -370,6 +370,15 @@ class ControllerParams:
         "0 = no evidence, the closed loop's command until the residual rises",
         range=(0.0, 1.0),
     )
+    fallback_entry_s: float = spec(
+        0.0,
+        "open-loop fallback: after each contact's onset (a joint's Jᵀ f_ve from 0 to ≠ 0; and "
+        "at start-up) the joint keeps the closed loop's command for this long, its residual "
+        "not updated: the loop renders a wall's entry at once, the open loop's Kb·|Jᵀ f_ve| only "
+        "as the penetration grows (0 = off)",
+        unit="s",
+        range=(0.0, 10.0),
+    )
     fallback_floor_n: float = spec(
         5.0,
         "open-loop fallback: force floor of the residual's normalization (no division by ~0)",
