@@ -8,10 +8,10 @@ bam_controller:
     mode: "on"                  # "on": control (10)-(12) + compensation; "off": open loop, Sec. 4.1
     mode_switch_after_s: 0.0    # s device time; a change of mode takes effect at the first sample stamped after it (0 = the next)
     restart_after_s: 0.0        # s device time; the state starts over as at start-up at the first sample stamped after it (0 = never)
-    kp: [3.0, 3.0, 5.0]         # Kp of (10), dimensionless; Table III: [1, 1, 1] (retuned on the calibrated brakes, README)
-    ki: [10.0, 10.0, 10.0]      # Ki of (10), 1/s; Table III: [5, 5, 10]
-    kis: [31.0, 31.0, 51.0]     # Kis of (11.b), 1/s; must be >= Kp*Ki (Sec. 3.2); Table III: [6, 6, 11]
-    eta: [0.25, 0.75, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
+    kp: [3.0, 3.2, 5.0]         # Kp of (10), dimensionless; Table III: [1, 1, 1] (retuned on the calibrated brakes, README)
+    ki: [10.0, 9.75, 10.0]      # Ki of (10), 1/s; Table III: [5, 5, 10]
+    kis: [31.0, 33.0, 51.0]     # Kis of (11.b), 1/s; must be >= Kp*Ki (Sec. 3.2); Table III: [6, 6, 11]
+    eta: [0.25, 0.76, 0.25]     # eta of (11.a), Table III, dimensionless in [0, 1]
     delta: 3.0                  # effort bound delta of (9), N^2 (Sec. 2.3)
     kc: 0.704                   # compensation gain Kc of (2), dimensionless; passivity bound (6)
     # The device's values (Table I estimates fc_hat_n, b_hat_nspm, alpha_spm, sigma2_n2; mass_kg, schedule_mass_kg;
@@ -47,15 +47,15 @@ bam_controller:
     derivative_filter_hz: 15.0  # bandwidth of the differentiator giving qdd, Hz
     # Inertia band (beyond the paper, Sec. 4.2): (11.a) widened by the arm's inertia effort M(q)|qdd|:
     # upper edge (1+eta)(|tau_ve| + g*M|qdd|) decelerating, lower edge eta*max(0, |tau_ve| - g*M|qdd|) accelerating.
-    inertia_band_gain: [1.0, 1.0, 1.0]  # per joint g (0 = the paper's band)
+    inertia_band_gain: [1.0, 1.25, 1.0]  # per joint g (0 = the paper's band)
     # Hysteresis compensation (beyond the paper, Sec. 3): inverse play on each brake command.
     brake_hysteresis_nm: [0.025, 0.025, 0.0]  # per brake: half-width w at the brake shaft, N*m (0 = off)
     # Open-loop fallback (beyond the paper): a brake that renders more than asked blends towards Kb*|tau_ve|.
-    fallback_tau_s: [0.0, 0.0, 0.0]  # per joint: time constant of the brake-rendering residual, s (0 = off: the paper)
-    fallback_onset: 0.5         # residual at which the blend towards the open loop starts
-    fallback_full: 1.0          # residual at which the command is the open loop's
+    fallback_tau_s: [9.06, 9.06, 0.0]  # per joint: time constant of the brake-rendering residual, s (0 = off: the paper)
+    fallback_onset: 0.426       # residual at which the blend towards the open loop starts
+    fallback_full: 0.536        # residual at which the command is the open loop's
     fallback_start: 1.0         # residual a new brake starts at, fraction of fallback_full (1 = open loop's command; 0 = no evidence: the loop's)
-    fallback_entry_s: 0.0       # after each contact's onset (J^T f_ve from 0 to nonzero; start-up) the loop's own command for this long, residual not updated, s (0 = off)
+    fallback_entry_s: 0.15      # after each contact's onset (J^T f_ve from 0 to nonzero; start-up) the loop's own command for this long, residual not updated, s (0 = off)
     fallback_floor_n: 5.0       # force floor of the residual's normalization, N
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))

@@ -1406,7 +1406,7 @@ def _pitchmap_block(v: Values) -> str:
     cal = next(p for p in points if p["group"] == "calibrated")
     head = v.fmt(
         "`bam pitchmap --seed 0 --workers 2` ({n} points × 4 pitch trials of the protocol's "
-        "length, {pitchmap.wall_min:~.0f} min on the loaded 2 cores). Values are given as R², "
+        "length, {pitchmap.wall_s:~.0f} s on the 2 cores). Values are given as R², "
         "then the viscous ITAE / Coulomb RMS / Coulomb ITAE drops (goals 0.98 and 79 / 50 / "
         "67 %). ",
         n=len(points),

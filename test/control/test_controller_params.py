@@ -25,19 +25,22 @@ def test_paper_defaults() -> None:
     assert paper.inertia_band_gain == paper.brake_hysteresis_nm == (0.0, 0.0, 0.0)
     # ours differs from the paper's in the retuned PI gains, the linear brake observer and, on
     # the revolute brakes, the deceleration band, the free-mode gate and the hysteresis inverse,
-    # and the static-friction assist on the linear axis
+    # and the static-friction assist on the linear axis; the pitch η and the open-loop fallback
+    # on the revolute brakes (docs/CONTROLLER.md, "Open-loop fallback")
     differ = {f.name for f in dataclasses.fields(p) if getattr(p, f.name) != getattr(paper, f.name)}
     assert differ == {
         "kp",
         "ki",
         "kis",
+        "eta",
         "brake_gain_tau_s",
         "free_speed_mps",
         "inertia_band_gain",
         "brake_hysteresis_nm",
         "fs_hat_n",
+        "fallback_tau_s",
     }
-    assert p.eta == paper.eta
+    assert p.eta == (0.25, 0.76, 0.25) and p.fallback_tau_s == (9.06, 9.06, 0.0)
     assert (p.fc_hat_n, p.b_hat_nspm, p.alpha_spm, p.sigma2_n2, p.mass_kg) == (
         15.81,
         7.59,

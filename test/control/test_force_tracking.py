@@ -25,6 +25,7 @@ STAGES = (
     "free-mode gate",
     "brake-gain observer",
     "hysteresis compensation",
+    "open-loop fallback",
     "enable ramp",
 )
 
@@ -34,6 +35,7 @@ def test_paper_params_run_no_stage_and_the_defaults_run_theirs() -> None:
     defaults = InteractionController(ControllerParams()).stages
     assert set(defaults) <= set(STAGES)
     assert "inertia band" in defaults and "brake-gain observer" in defaults
+    assert "open-loop fallback" in defaults
     ramping = InteractionController(ControllerParams.paper())
     ramping.start_ramp()
     assert ramping.stages == ("enable ramp",)

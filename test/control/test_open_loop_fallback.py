@@ -15,7 +15,7 @@ from bam_control.params import ControllerParams
 
 DT = 0.001
 ON = ControllerParams().with_changes(
-    fallback_tau_s=[0.1, 0.1, 0.1], fallback_onset=0.3, fallback_full=0.6
+    fallback_tau_s=[0.1, 0.1, 0.1], fallback_onset=0.3, fallback_full=0.6, fallback_entry_s=0.0
 )
 LEVER = (0.76, 0.76, 1.0)
 ENGAGED = [False, False, False]
@@ -67,8 +67,9 @@ def test_a_start_between_sets_its_weight_and_restart_goes_back_to_it() -> None:
 
 
 def test_off_is_the_paper_and_the_blend_the_identity() -> None:
-    off = OpenLoopFallback(ControllerParams())
+    off = OpenLoopFallback(ControllerParams.paper())
     assert off.joints == () and off.weights == [0.0, 0.0, 0.0]
+    assert OpenLoopFallback(ControllerParams()).joints == (0, 1)  # the default: the brakes
     assert off.blend([0.3, 0.2, 0.1, -0.4], (0.9, 0.9, 0.9), [False] * 3) == [0.3, 0.2, 0.1, -0.4]
     c = InteractionController(ControllerParams.paper())
     assert "open-loop fallback" not in c.stages

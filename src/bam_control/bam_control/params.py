@@ -102,25 +102,25 @@ class ControllerParams:
         range=(0.0, 1e10),
     )
     kp: Vec3 = spec(
-        (3.0, 3.0, 5.0),
+        (3.0, 3.2, 5.0),
         "Kp of (10); Table III has 1, 1, 1 (retuned for the calibrated brakes, README)",
         range=(0.0, 100.0),
     )
     ki: Vec3 = spec(
-        (10.0, 10.0, 10.0),
+        (10.0, 9.75, 10.0),
         "Ki of (10); Table III has 5, 5, 10",
         unit="1/s",
         range=(0.0, 1000.0),
     )
     kis: Vec3 = spec(
-        (31.0, 31.0, 51.0),
+        (31.0, 33.0, 51.0),
         "Kis of (11.b); Table III has 6, 6, 11",
         unit="1/s",
         range=(0.0, 1e5),
         constraints="kis >= kp·ki on every joint (Sec. 3.2)",
     )
     eta: Vec3 = spec(
-        (0.25, 0.75, 0.25), "η of (11.a), Table III: band [η, 1+η]·|Jᵀ f_ve|", range=(0.0, 1.0)
+        (0.25, 0.76, 0.25), "η of (11.a), Table III: band [η, 1+η]·|Jᵀ f_ve|", range=(0.0, 1.0)
     )
     delta: float = spec(
         3.0, "effort bound δ of the hybrid switch (9) (Sec. 2.3)", unit="N²", range=(0.0, 1e4)
@@ -343,7 +343,7 @@ class ControllerParams:
         constraints="min < max",
     )
     fallback_tau_s: Vec3 = spec(
-        (0.0, 0.0, 0.0),
+        (9.06, 9.06, 0.0),
         "per joint: time constant of the open-loop fallback's brake-rendering residual, the "
         "low-passed excess of the resistance rendered over the one asked relative to the VE's; "
         "past fallback_onset the command blends towards the open loop's Kb·|Jᵀ f_ve| (beyond "
@@ -352,12 +352,12 @@ class ControllerParams:
         range=(0.0, 100.0),
     )
     fallback_onset: float = spec(
-        0.5,
+        0.426,
         "open-loop fallback: residual at which the blend towards the open loop starts",
         range=(0.0, 100.0),
     )
     fallback_full: float = spec(
-        1.0,
+        0.536,
         "open-loop fallback: residual at which the command is the open loop's",
         range=(0.0, 100.0),
         lo_open=True,
@@ -371,7 +371,7 @@ class ControllerParams:
         range=(0.0, 1.0),
     )
     fallback_entry_s: float = spec(
-        0.0,
+        0.15,
         "open-loop fallback: after each contact's onset (a joint's Jᵀ f_ve from 0 to ≠ 0; and "
         "at start-up) the joint keeps the closed loop's command for this long, its residual "
         "not updated: the loop renders a wall's entry at once, the open loop's Kb·|Jᵀ f_ve| only "
@@ -401,7 +401,7 @@ class ControllerParams:
         range=(0.0, 1.0),
     )
     inertia_band_gain: Vec3 = spec(
-        (1.0, 1.0, 1.0),
+        (1.0, 1.25, 1.0),
         "per joint: fraction g of the arm's inertia effort M̂(q)|q̈| by which the dynamic "
         "saturation (11.a) is widened: upper edge (1+η)(|τ_ve| + g M̂|q̈|) while the joint "
         "decelerates, lower edge η·max(0, |τ_ve| − g M̂|q̈|) while it accelerates (beyond the "
