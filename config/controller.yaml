@@ -55,7 +55,8 @@ bam_controller:
     fallback_onset: 0.426       # residual at which the blend towards the open loop starts
     fallback_full: 0.536        # residual at which the command is the open loop's
     fallback_start: 1.0         # residual a new brake starts at, fraction of fallback_full (1 = open loop's command; 0 = no evidence: the loop's)
-    fallback_entry_s: 0.15      # after each contact's onset (J^T f_ve from 0 to nonzero; start-up) the loop's own command for this long, residual not updated, s (0 = off)
+    fallback_entry_s: 0.15      # after each entry (J^T f_ve from 0 to nonzero after fallback_entry_after_s of free space) the loop's own command for this long, residual not updated, s (0 = off)
+    fallback_entry_after_s: 0.05  # free space (J^T f_ve = 0 or no VE) before a contact that makes it an entry, s
     fallback_floor_n: 5.0       # force floor of the residual's normalization, N
     # Gain scheduling over r by the parallel-axis theorem (Sec. 5; "none" = Table III everywhere).
     gain_schedule: "none"       # "none" | "inertia": Kp_i(q) = Kp_i * clamp(I_i(r_ref)/I_i(q))

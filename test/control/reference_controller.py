@@ -62,7 +62,7 @@ class ReferenceState:
     play_extreme: np.ndarray = field(default_factory=lambda: np.zeros(3))
     ramp: float = 1.0
     fallback_r: np.ndarray = field(default_factory=lambda: np.zeros(3))  # open-loop fallback R
-    entry_left: np.ndarray = field(default_factory=lambda: np.zeros(3))  # its entry windows (s)
+    entry_clock: np.ndarray = field(default_factory=lambda: np.zeros(3))  # >0 window, <=0 -free
 
 
 class ReferenceController:
@@ -74,7 +74,6 @@ class ReferenceController:
         on = np.array(params.fallback_tau_s) > 0.0
         r0 = params.fallback_start * params.fallback_full  # 1: w = 1 until it renders
         self.s.fallback_r = np.where(on, r0, 0.0)
-        self.s.entry_left = np.where(on, params.fallback_entry_s, 0.0)
 
     def reset(self) -> None:
         """Integrators, free flags, differentiator and release filter (not ĝ, plays, ramp)."""
@@ -168,8 +167,8 @@ class ReferenceController:
             self._observe(dt, tau_ve, e, effort, speed, lever)
         brakes = np.array([self._play(j, brakes[j], limits[j]) for j in range(3)])
         falls_back = np.array(p.fallback_tau_s) > 0.0
-        if f_ve is None:  # no VE: the next contact is an entry
-            self.s.entry_left = np.where(falls_back, p.fallback_entry_s, 0.0)
+        if f_ve is None and falls_back.any():  # no VE: free space for the entry clocks
+            self._entry_clocks(dt, np.zeros(3))
         if f_ve is not None and falls_back.any():
             effort = np.array([abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp)])
             brakes, motor = self._fall_back(dt, tau_ve, e, effort, lever, brakes, motor, kb, limits)
@@ -320,16 +319,28 @@ class ReferenceController:
         w = (self.s.fallback_r - p.fallback_onset) / (p.fallback_full - p.fallback_onset)
         return np.where(np.array(p.fallback_tau_s) > 0.0, np.clip(w, 0.0, 1.0), 0.0)
 
+    def _entry_clocks(self, dt: float, tau_ve: np.ndarray) -> np.ndarray:
+        """Advance the entry clocks; returns which joints are in an entry window this step."""
+        p, s = self.p, self.s
+        on = np.array(p.fallback_tau_s) > 0.0
+        window = np.zeros(3, dtype=bool)
+        for j in np.flatnonzero(on):
+            c = s.entry_clock[j]
+            if tau_ve[j] == 0.0:  # free space: count it (a window ends)
+                s.entry_clock[j] = c - dt if c <= 0.0 else -dt
+            elif c > 0.0:  # in a window
+                window[j], s.entry_clock[j] = True, max(c - dt, 0.0)
+            elif c < 0.0 and -c >= p.fallback_entry_after_s and p.fallback_entry_s > 0.0:
+                window[j], s.entry_clock[j] = True, max(p.fallback_entry_s - dt, 0.0)
+            else:  # in contact, no window
+                s.entry_clock[j] = 0.0
+        return window
+
     def _fall_back(self, dt, tau_ve, e, effort, lever, brakes, motor, kb, limits):
         """The open-loop fallback: this step's weights blend the commands, then the residual
         learns from this step."""
         p, s = self.p, self.s
-        on = np.array(p.fallback_tau_s) > 0.0
-        contact = np.asarray(tau_ve) != 0.0
-        window = on & contact & (s.entry_left > 0.0)  # in a contact's entry window
-        s.entry_left = np.where(
-            on, np.where(contact, np.maximum(s.entry_left - dt, 0.0), p.fallback_entry_s), 0.0
-        )
+        window = self._entry_clocks(dt, np.asarray(tau_ve))
         held = s.free | window  # free or entering: the loop's own command, R not updated
         w = np.where(held, 0.0, self._fallback_weights())
         open_loop = np.minimum(kb * np.abs(tau_ve), limits)

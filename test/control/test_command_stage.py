@@ -169,7 +169,9 @@ def test_new_timeouts_reach_the_assembler_and_the_watchdog():
 
 
 def test_a_gap_resets_the_integrators_before_stepping():
-    s, _ = stage()
+    # without the open-loop fallback, whose residuals belong to the brake and survive the reset
+    # (test_open_loop_fallback): the fresh controller below would start them over
+    s, _ = stage(fallback_tau_s=(0.0, 0.0, 0.0))
     for k in range(1, 30):
         sample(s, k * MS)
     ref = InteractionController(s.controller.params)  # fresh integrators

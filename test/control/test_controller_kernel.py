@@ -162,6 +162,7 @@ CONFIGS: dict[str, ControllerParams] = {
         brake_hysteresis_nm=(0.025, 0.025, 0.01),
         fallback_tau_s=(0.2, 0.0, 0.2),
         fallback_entry_s=0.02,
+        fallback_entry_after_s=0.0015,
     ),
 }
 
@@ -285,6 +286,7 @@ def params_variants(draw: Any) -> ControllerParams:
         fallback_tau_s=draw(st.sampled_from([(0.0, 0.0, 0.0), (0.0, 0.2, 0.2), (0.2,) * 3])),
         fallback_start=draw(st.sampled_from([0.0, 0.7, 1.0])),
         fallback_entry_s=draw(st.sampled_from([0.0, 0.0035, 0.05])),
+        fallback_entry_after_s=draw(st.sampled_from([0.0, 0.0015, 0.05])),
         fs_hat_n=draw(st.sampled_from([0.0, 12.25])),
         enable_ramp_s=draw(st.sampled_from([0.0, 0.5])),
     )

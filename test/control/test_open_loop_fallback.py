@@ -110,20 +110,30 @@ def test_a_joint_in_free_mode_keeps_the_loops_released_brake() -> None:
     assert on.fallback_weights == (1.0, 1.0, 1.0)
 
 
-def test_each_contact_starts_with_the_entry_window_and_zero_force_rearms_it() -> None:
-    """T_e = 4.5 ms at 1 ms steps: the first 5 steps of each contact are gated (the flags that
-    :meth:`blend` and :meth:`observe` take as free), then the joint's own free flag again;
-    τ_ve = 0 and :meth:`arm` re-arm the window; a joint that does not fall back is never
-    gated."""
-    f = OpenLoopFallback(ON.with_changes(fallback_tau_s=(0.1, 0.1, 0.0), fallback_entry_s=0.0045))
-    contact, engaged = (-10.0, 4.0, -3.0), [False, False, False]
-    gates = [f.gate(DT, contact, engaged) for _ in range(7)]
-    assert gates == [[True, True, False]] * 5 + [[False, False, False]] * 2
+def test_a_contact_after_free_space_is_an_entry_and_gets_the_window() -> None:
+    """T_e = 4.5 ms, T_a = 2.5 ms at 1 ms steps: a start in contact and a contact after a gap
+    shorter than T_a are no entry; after 3 steps of τ_ve = 0 the next 5 steps of the contact are
+    gated (the flags that :meth:`blend` and :meth:`observe` take as free), then the joint's own
+    free flag again; a joint that does not fall back is never gated."""
+    f = OpenLoopFallback(
+        ON.with_changes(
+            fallback_tau_s=(0.1, 0.1, 0.0), fallback_entry_s=0.0045, fallback_entry_after_s=0.0025
+        )
+    )
+    contact, out, engaged = (-10.0, 4.0, -3.0), (0.0, 0.0, 0.0), [False, False, False]
+
+    def steps(ff: tuple[float, float, float], n: int) -> list[list[bool]]:
+        return [f.gate(DT, ff, engaged) for _ in range(n)]
+
+    assert steps(contact, 3) == [engaged] * 3  # a start in contact
+    assert steps(out, 2) + steps(contact, 2) == [engaged] * 4  # 2 ms of free space: too short
+    assert steps(out, 3) == [engaged] * 3
+    assert steps(contact, 7) == [[True, True, False]] * 5 + [engaged] * 2
     assert f.gate(DT, contact, [True, False, True]) == [True, False, True]  # its free flags
-    assert f.gate(DT, (0.0, 4.0, 0.0), engaged) == [False, False, False]  # yaw out of contact
-    assert f.gate(DT, contact, engaged) == [True, False, False]  # yaw's new contact
-    f.arm()
-    assert [f.gate(DT, contact, engaged) for _ in range(6)][4:] == [[True, True, False], engaged]
+    steps(out, 3)
+    assert f.gate(DT, (-10.0, 0.0, -3.0), engaged) == [True, False, False]  # only yaw enters
+    f.reset()
+    assert steps(contact, 1) == [engaged]  # a restart is no free space
 
 
 def test_a_contact_is_entered_on_the_loops_command_then_blended() -> None:
@@ -131,7 +141,7 @@ def test_a_contact_is_entered_on_the_loops_command_then_blended() -> None:
     the fallback (the loop's state does not depend on the stage) and its residuals stay; after
     it, the open loop's brakes (mode "off"'s) and no motor; a step without a VE arms the next
     contact's window."""
-    p = ON.with_changes(fallback_entry_s=0.0045)
+    p = ON.with_changes(fallback_entry_s=0.0045, fallback_entry_after_s=0.0025)
     q, qd, f_u, f_ve = (0.1, 0.2, 0.8), (0.3, -0.2, 0.1), (4.0, -2.0, 3.0), (-6.0, 5.0, -4.0)
     on = InteractionController(p)
     without = InteractionController(p.with_changes(fallback_tau_s=(0.0, 0.0, 0.0)))
@@ -143,6 +153,8 @@ def test_a_contact_is_entered_on_the_loops_command_then_blended() -> None:
             without.step_lists(DT, q, qd, f_u, ve).actuator,
         )
 
+    for _ in range(3):  # the hand starts outside the VE
+        both(None)
     for _ in range(5):
         got, loop = both(f_ve)
         assert got == loop and got != off.step_lists(DT, q, qd, f_u, f_ve).actuator
@@ -150,7 +162,8 @@ def test_a_contact_is_entered_on_the_loops_command_then_blended() -> None:
     got, loop = both(f_ve)
     assert got[:3] == off.step_lists(DT, q, qd, f_u, f_ve).actuator[:3] and got[3] == 0.0
     assert got != loop
-    both(None)  # the hand leaves the VE: the next contact is an entry again
+    for _ in range(3):  # the hand leaves the VE: the next contact is an entry again
+        both(None)
     for _ in range(5):
         got, loop = both(f_ve)
         assert got == loop
@@ -165,6 +178,8 @@ def test_fallback_parameters_are_checked() -> None:
         ControllerParams(fallback_tau_s=(-1.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="fallback_entry_s"):
         ControllerParams(fallback_entry_s=-0.1)
+    with pytest.raises(ValueError, match="fallback_entry_after_s"):
+        ControllerParams(fallback_entry_after_s=11.0)
 
 
 LIMIT = 1.7

@@ -94,6 +94,7 @@ def controller_params(draw: Any) -> tuple[ControllerParams, bool]:
             fallback_floor_n=draw(st.floats(1.0, 10.0)),
             fallback_start=draw(st.sampled_from([0.0, 0.9, 1.0])),
             fallback_entry_s=draw(st.sampled_from([0.0, 0.0035, 0.02])),
+            fallback_entry_after_s=draw(st.sampled_from([0.0, 0.0015])),
         )
     ramp = draw(on)
     if ramp:
@@ -145,6 +146,7 @@ def test_reference_agreement_is_far_inside_the_tolerance() -> None:
         fallback_onset=0.1,
         fallback_full=0.3,
         fallback_entry_s=0.05,
+        fallback_entry_after_s=0.0015,
     )
     worst = max(
         _run(p, True, seed, 0.001, 2000) for p, seed in ((ControllerParams(), 1), (every, 2))

@@ -23,7 +23,7 @@ S (nested tuples, floats and bools only)::
      filter_started, filter_x, filter_xd,
      release_direction, release_filtered, release_dwell, release_engaged,
      brake_gains, play_direction, play_extreme, ramp_progress,
-     fallback_residuals, fallback_weights, fallback_entry_left)
+     fallback_residuals, fallback_weights, fallback_entry_clocks)
 """
 
 from __future__ import annotations
@@ -148,6 +148,7 @@ def controller_kernel_params(controller: Any) -> tuple[Any, ...]:
             float(fallback._onset),
             float(fallback._full),
             float(fallback._entry_s),
+            float(fallback._entry_after_s),
         ),
     )
 
@@ -179,7 +180,7 @@ def controller_kernel_state(controller: InteractionController) -> tuple[Any, ...
         float(c._ramp.progress),
         _f3(c._fallback.residuals),
         _f3(c._fallback.weights),
-        _f3(c._fallback.entry_left_s),
+        _f3(c._fallback.entry_clock_s),
     )
 
 
@@ -189,7 +190,7 @@ def controller_load_kernel_state(controller: InteractionController, state: tuple
     (
         integral, saturation, free, last_error, last_phi_r, inertia_effort, started, filt_x,
         filt_xd, rel_dir, rel_lp, rel_dwell, rel_engaged, gains, play_dir, play_ext, ramp,
-        residuals, weights, entry_left,
+        residuals, weights, entry_clock,
     ) = state  # fmt: skip
     c = controller
     c._integral = [float(x) for x in integral]
@@ -214,7 +215,7 @@ def controller_load_kernel_state(controller: InteractionController, state: tuple
     c._ramp.progress = float(ramp)
     c._fallback.residuals = [float(x) for x in residuals]
     c._fallback.weights = [float(x) for x in weights]
-    c._fallback.entry_left_s = [float(x) for x in entry_left]
+    c._fallback.entry_clock_s = [float(x) for x in entry_clock]
 
 
 @law(inline=True)
@@ -400,15 +401,15 @@ def controller_period(
             pd2, pe2, b2 = inverse_play(play_width[2], play_limit[2], pd2, pe2, b2)
         play_dir, play_ext = (pd0, pd1, pd2), (pe0, pe1, pe2)
     if fallback_on and has_ve:  # this step's weights, then this step's residual
-        floor_f, onset, full, entry_s = fallback_k
+        floor_f, onset, full, entry_s, after_s = fallback_k
         ew0, ew1, ew2 = fb_entry
         gf0, gf1, gf2 = free
         if fallback_tau[0] > 0.0:
-            ew0, gf0 = fallback_entry(dt, entry_s, ff0, gf0, ew0)
+            ew0, gf0 = fallback_entry(dt, entry_s, after_s, ff0, gf0, ew0)
         if fallback_tau[1] > 0.0:
-            ew1, gf1 = fallback_entry(dt, entry_s, ff1, gf1, ew1)
+            ew1, gf1 = fallback_entry(dt, entry_s, after_s, ff1, gf1, ew1)
         if fallback_tau[2] > 0.0:
-            ew2, gf2 = fallback_entry(dt, entry_s, ff2, gf2, ew2)
+            ew2, gf2 = fallback_entry(dt, entry_s, after_s, ff2, gf2, ew2)
         fb_entry = (ew0, ew1, ew2)
         o0, o1, o2 = open_loop_brake_torques(kb[0], kb[1], kb[2], l0, l1, l2, ff0, ff1, ff2)
         b0, b1, b2, motor = fallback_blend(
@@ -433,13 +434,16 @@ def controller_period(
                 ff2, e2, eff2, inertia_eff[2], lev2, gf2, r2, w2,
             )  # fmt: skip
         fb_res, fb_w = (r0, r1, r2), (w0, w1, w2)
-    elif fallback_on:  # no VE: the next contact is an entry
-        entry_s = fallback_k[3]
-        fb_entry = (
-            entry_s if fallback_tau[0] > 0.0 else 0.0,
-            entry_s if fallback_tau[1] > 0.0 else 0.0,
-            entry_s if fallback_tau[2] > 0.0 else 0.0,
-        )
+    elif fallback_on:  # no VE: free space for the entry clocks
+        entry_s, after_s = fallback_k[3], fallback_k[4]
+        ew0, ew1, ew2 = fb_entry
+        if fallback_tau[0] > 0.0:
+            ew0, _ = fallback_entry(dt, entry_s, after_s, 0.0, free[0], ew0)
+        if fallback_tau[1] > 0.0:
+            ew1, _ = fallback_entry(dt, entry_s, after_s, 0.0, free[1], ew1)
+        if fallback_tau[2] > 0.0:
+            ew2, _ = fallback_entry(dt, entry_s, after_s, 0.0, free[2], ew2)
+        fb_entry = (ew0, ew1, ew2)
     ramp, a0, a1, a2, a3 = ramp_step(ramp_s, ramp, dt, b0, b1, b2, motor)
     S = (
         integ, sat, free, last_error, last_phi_r, inertia_eff, started, filt_x, filt_xd,

@@ -425,8 +425,8 @@ class InteractionController:
             b0, b1, b2, motor = fallback.blend([b0, b1, b2, motor], open_loop, gated)
             effort = (abs(u_app[0]), abs(u_app[1]), 0.0 if motor_mode else abs(f_comp))
             fallback.observe(dt, ff, err, effort, self._inertia_effort, lever, gated)
-        elif fallback.joints:
-            fallback.arm()
+        elif fallback.joints:  # no VE: free space for the entry clocks
+            fallback.gate(dt, (0.0, 0.0, 0.0), free)
         actuator = self._ramp.apply(dt, b0, b1, b2, motor)
         return _result(
             StepResult,

@@ -36,12 +36,15 @@ the open loop's Kb·|τ_ve| would hold on to the hand; its R and w stay as they 
 stays between its two commands, both in [0, limit], and the motor is only scaled down, so the
 fallback can neither raise the motor's command nor make the device active.
 
-Entry window (``fallback_entry_s`` T_e > 0): for T_e after each contact's onset on a joint (its
-τ_ve,i from 0 to ≠ 0; armed at start-up, at :meth:`OpenLoopFallback.reset` and while τ_ve,i = 0
-or no VE is given) the joint is treated as free by the two laws above: the loop's own command,
-R and w unchanged. At w = 1 the entry of a wall is otherwise rendered by Kb·|τ_ve|, small while
-the penetration is, where the loop's τ_ve + Kp·e answers the push at once: the hand goes deeper
-and the light contact that follows takes longer to leave (docs/CONTROLLER.md).
+Entry window (``fallback_entry_s`` T_e > 0): for T_e after each entry on a joint, a contact
+(τ_ve,i ≠ 0) after free space (τ_ve,i = 0, or no VE, for at least ``fallback_entry_after_s``
+T_a), the joint is treated as free by the two laws above: the loop's own command, R and w
+unchanged. At w = 1 the entry of a wall is otherwise rendered by Kb·|τ_ve|, small while the
+penetration is, where the loop's τ_ve + Kp·e answers the push at once: the hand goes deeper and
+the light contact that follows takes longer to leave (docs/CONTROLLER.md). A field that acts
+from the first motion (viscous, Coulomb: τ_ve = 0 only while the arm is still) has no entry, and
+neither has a session's start in contact: there the loop's first high commands would set the
+remanence of a brake whose hysteresis is too wide, which the open loop's start avoids.
 """
 
 from __future__ import annotations
@@ -100,13 +103,14 @@ class OpenLoopFallback:
     ``fallback_tau_s`` 0 keep w = 0 (the paper)."""
 
     __slots__ = (
+        "_entry_after_s",
         "_entry_s",
         "_floor_n",
         "_full",
         "_onset",
         "_start",
         "_tau_s",
-        "entry_left_s",
+        "entry_clock_s",
         "joints",
         "residuals",
         "weights",
@@ -117,8 +121,9 @@ class OpenLoopFallback:
         """R_i: the low-passed relative excess of rendered over asked resistance (≥ 0)."""
         self.weights = [0.0, 0.0, 0.0]
         """w_i in [0, 1]: 0 = the closed loop's command, 1 = the open loop's."""
-        self.entry_left_s = [0.0, 0.0, 0.0]
-        """What is left of each joint's entry window (s); T_e while armed (module docstring)."""
+        self.entry_clock_s = [0.0, 0.0, 0.0]
+        """Per joint, > 0: what is left of its entry window (s); ≤ 0: minus the time it has been
+        in free space (s); 0 in contact (module docstring, :func:`fallback_entry`)."""
         self.configure(params)
         self.reset()
 
@@ -130,11 +135,12 @@ class OpenLoopFallback:
         self._full = params.fallback_full
         self._start = params.fallback_start
         self._entry_s = params.fallback_entry_s
+        self._entry_after_s = params.fallback_entry_after_s
         self.joints = tuple(j for j, t in enumerate(params.fallback_tau_s) if t > 0.0)
         """The joints that may fall back (T_f > 0); empty: the stage is off."""
         for j in range(3):
             if j not in self.joints:
-                self.residuals[j] = self.weights[j] = self.entry_left_s[j] = 0.0
+                self.residuals[j] = self.weights[j] = self.entry_clock_s[j] = 0.0
 
     def reset(self) -> None:
         """A brake not yet seen to render: R = s·R_full (``fallback_start`` s) and its weight
@@ -143,22 +149,20 @@ class OpenLoopFallback:
         r = self._start * self._full
         w = (r - self._onset) / (self._full - self._onset)
         w = 0.0 if w < 0.0 else (1.0 if w > 1.0 else w)
-        self.arm()
+        self.entry_clock_s = [0.0, 0.0, 0.0]  # not in free space: no entry before some is seen
         self.residuals = [r if j in self.joints else 0.0 for j in range(3)]
         self.weights = [w if j in self.joints else 0.0 for j in range(3)]
 
-    def arm(self) -> None:
-        """Arm the entry windows: the next contact on each joint that falls back is an entry
-        (no VE this step, start-up)."""
-        self.entry_left_s = [self._entry_s if j in self.joints else 0.0 for j in range(3)]
-
     def gate(self, dt: float, feed_forward: Vec3, free: list[bool]) -> list[bool]:
         """This step's flags for :meth:`blend` and :meth:`observe`: ``free`` or in an entry
-        window, which this advances by ``dt`` (s) for the τ_ve ``feed_forward`` (N·m, N·m, N)."""
+        window; advances the entry clocks by ``dt`` (s) for the τ_ve ``feed_forward`` (N·m, N·m,
+        N; all 0 for a step without a VE)."""
         gated = list(free)
-        left = self.entry_left_s
+        clock = self.entry_clock_s
         for j in self.joints:
-            left[j], gated[j] = fallback_entry(dt, self._entry_s, feed_forward[j], free[j], left[j])
+            clock[j], gated[j] = fallback_entry(
+                dt, self._entry_s, self._entry_after_s, feed_forward[j], free[j], clock[j]
+            )
         return gated
 
     def observe(
@@ -232,17 +236,22 @@ def fallback_update(
 
 @law
 def fallback_entry(
-    dt: float, entry_s: float, feed_forward: float, free: bool, left: float
+    dt: float, entry_s: float, after_s: float, feed_forward: float, free: bool, clock: float
 ) -> tuple[float, bool]:
-    """One falling-back joint's entry window over ``dt`` (s): T_e (s), τ_ve (N·m or N), the free
-    flag and what is left of the window (s); returns (what is left after this step, the flag
-    for :func:`fallback_blend` and :func:`fallback_update`: free or in the window). τ_ve = 0
-    arms the window; a step with τ_ve ≠ 0 and time left is in it (module docstring)."""
+    """One falling-back joint's entry window over ``dt`` (s): T_e and T_a (s), τ_ve (N·m or N),
+    the free flag and the joint's entry clock (s; > 0 what is left of a window, ≤ 0 minus the
+    time in free space); returns (the clock after this step, the flag for
+    :func:`fallback_blend` and :func:`fallback_update`: free or in the window). A step with
+    τ_ve ≠ 0 after at least T_a of τ_ve = 0 starts a window of T_e, this step included (module
+    docstring)."""
     if feed_forward == 0.0:
-        return entry_s, free
-    if left > 0.0:
-        left = left - dt
-        return (left if left > 0.0 else 0.0), True
+        return (clock - dt if clock <= 0.0 else -dt), free
+    if clock > 0.0:
+        clock = clock - dt
+        return (clock if clock > 0.0 else 0.0), True
+    if clock < 0.0 and clock <= -after_s and entry_s > 0.0:
+        clock = entry_s - dt
+        return (clock if clock > 0.0 else 0.0), True
     return 0.0, free
 
 

@@ -372,10 +372,17 @@ class ControllerParams:
     )
     fallback_entry_s: float = spec(
         0.15,
-        "open-loop fallback: after each contact's onset (a joint's Jᵀ f_ve from 0 to ≠ 0; and "
-        "at start-up) the joint keeps the closed loop's command for this long, its residual "
-        "not updated: the loop renders a wall's entry at once, the open loop's Kb·|Jᵀ f_ve| only "
-        "as the penetration grows (0 = off)",
+        "open-loop fallback: after each entry (a joint's Jᵀ f_ve from 0 to ≠ 0 after "
+        "fallback_entry_after_s of free space) the joint keeps the closed loop's command for "
+        "this long, its residual not updated: the loop renders a wall's entry at once, the open "
+        "loop's Kb·|Jᵀ f_ve| only as the penetration grows (0 = off)",
+        unit="s",
+        range=(0.0, 10.0),
+    )
+    fallback_entry_after_s: float = spec(
+        0.05,
+        "open-loop fallback: the free space (Jᵀ f_ve = 0 or no VE) before a contact that makes "
+        "it an entry; a field that acts from the first motion, or a start in contact, has none",
         unit="s",
         range=(0.0, 10.0),
     )
