@@ -90,3 +90,14 @@ def test_cli_quick(tmp_path: Path, capsys) -> None:
     out = capsys.readouterr().out
     assert f"{len(QUICK_GRID)} cells × 8 trials" in out
     assert (tmp_path / "sweep.png").exists() and (tmp_path / "sweep.json").exists()
+
+
+@pytest.mark.slow
+def test_the_default_controller_beats_the_open_loop_in_every_cell(cfg) -> None:
+    """Issue #23's bar, on the README's seed: in every cell of the grid (the widened brake cells
+    included) control on beats control off on every criterion, and every trial is passive at
+    the user's port (the open-loop fallback's job in the hysteresis ×3 cell)."""
+    result = run_sweep(cfg, GRID, seed=0, workers=2)
+    assert result.failures() == []
+    h3 = next(i for i, c in enumerate(result.cells) if c.label == "hysteresis ×3.0")
+    assert max(result.comparisons(h3).values()) < 1.0
