@@ -253,6 +253,11 @@ def test_health_values():
     for key in ("mode", "enabled", "ve_publishers", "free_yaw", "motor_mode", "ramp", "samples"):
         assert key in v
     assert v["samples"] == 1 and v["step_p50_us"] > 0.0
+    # the default's open-loop fallback on the revolute brakes: a new brake near the open loop's
+    # command (w = 1 at the start, one step of evidence since), the linear axis never falling
+    # back; the brake-gain estimates (yaw: no observer, 1)
+    assert v["fallback_yaw"] > 0.99 and v["fallback_pitch"] > 0.99 and v["fallback_linear"] == 0.0
+    assert v["brake_gain_yaw"] == 1.0 and v["brake_gain_linear"] > 0.0
 
 
 @pytest.mark.parametrize("enabled", [True, False])

@@ -53,7 +53,7 @@ from bam_control.sample_assembler import (
     assembly_mode,
 )
 from bam_msgs_py.health import ERROR, OK, WARN, ExecStats, Health, Log
-from bam_msgs_py.names import Topics
+from bam_msgs_py.names import JOINT_NAMES, Topics
 
 __all__ = ["Command", "CommandStage"]
 
@@ -302,11 +302,14 @@ class CommandStage:
     def health(self) -> Health:
         """The node's state status: ``mode`` (stepped, "on"/"off"), ``enabled`` and
         ``mode_since_ns`` as the bag analysis reads them (``bam_session.node_statuses.
-        controller_states``), ``mode_pending`` ("" or the mode asked for, not yet stepped)."""
+        controller_states``), ``mode_pending`` ("" or the mode asked for, not yet stepped);
+        per joint the open-loop fallback's weight w (``fallback_<joint>``: 0 the loop's brake
+        command, 1 the open loop's) and the brake-gain estimate ĝ (``brake_gain_<joint>``)."""
         out = self._last_out  # (actuator, u, u_raw, e, free, motor_mode, F)
         free = out[4] if out is not None else (False, False, False)
         counts = {**self.counts, **self.assembler.counts}
         counts["stale_events"] = self.watchdog.stale_events
+        weights, gains = self.controller.fallback_weights, self.controller.brake_gains
         values: dict[str, Any] = {
             "mode": self.mode,
             "mode_pending": self.params.mode if self._switch_after_ns is not None else "",
@@ -319,6 +322,8 @@ class CommandStage:
             "free_linear": free[2],
             "motor_mode": bool(out[5]) if out is not None else False,
             "ramp": self.controller.ramp,
+            **{f"fallback_{j}": weights[i] for i, j in enumerate(JOINT_NAMES)},
+            **{f"brake_gain_{j}": gains[i] for i, j in enumerate(JOINT_NAMES)},
             **counts,
             "last_error": self.last_error,
             **self.exec.snapshot("step"),
